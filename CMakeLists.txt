@@ -1,0 +1,39 @@
+cmake_minimum_required(VERSION 3.25)
+# C is enabled because PCL's CMake config pulls in VTK, whose targets name MPI::MPI_C.
+project(inkcell VERSION 0.1.0 LANGUAGES C CXX)
+
+option(INKCELL_BUILD_TESTS "Build the unit and integration tests" ON)
+option(INKCELL_BUILD_BENCHMARKS "Build the benchmarks (the scan benchmark needs PCL)" ON)
+option(INKCELL_WERROR "Treat warnings as errors" OFF)
+option(INKCELL_ENABLE_POSTGRES "Build the PostgreSQL job store" OFF)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+  set(CMAKE_C_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+add_compile_options(-Wall -Wextra)
+if(INKCELL_WERROR)
+  add_compile_options(-Werror)
+endif()
+
+include(cmake/Dependencies.cmake)
+include(cmake/InkcellHelpers.cmake)
+
+if(INKCELL_BUILD_TESTS)
+  enable_testing()
+endif()
+
+add_subdirectory(common)
+add_subdirectory(services/scan/core)
+add_subdirectory(services/planning/core)
+add_subdirectory(tools)

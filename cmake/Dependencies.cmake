@@ -1,0 +1,23 @@
+# Dependency lookup. Every package here is a Debian 12 package installed by tools/deps.sh.
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(absl REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(PNG REQUIRED)
+find_package(Threads REQUIRED)
+
+if(INKCELL_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+endif()
+
+if(INKCELL_BUILD_BENCHMARKS)
+  find_package(benchmark QUIET)
+  # PCL is used only by the baseline benchmark (stock PCL steps vs ours). Its config drags in VTK,
+  # whose targets reference MPI::MPI_C, so MPI must be looked up first.
+  find_package(MPI QUIET COMPONENTS C)
+  find_package(PCL 1.12 QUIET COMPONENTS common filters segmentation sample_consensus kdtree search)
+  if(PCL_FOUND)
+    message(STATUS "inkcell: PCL ${PCL_VERSION} found; the stock-PCL baseline benchmark is built")
+  else()
+    message(STATUS "inkcell: PCL not found; the scan benchmark runs without the PCL baseline")
+  endif()
+endif()

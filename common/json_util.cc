@@ -1,0 +1,66 @@
+#include "common/json_util.h"
+
+#include <cmath>
+
+#include "absl/strings/str_cat.h"
+
+namespace inkcell {
+
+nlohmann::json ToJson(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+nlohmann::json ToJson(const Eigen::Isometry3d& T) {
+  nlohmann::json rows = nlohmann::json::array();
+  const Eigen::Matrix4d& m = T.matrix();
+  for (int r = 0; r < 4; ++r) {
+    rows.push_back(nlohmann::json::array({m(r, 0), m(r, 1), m(r, 2), m(r, 3)}));
+  }
+  return rows;
+}
+
+absl::StatusOr<Eigen::Vector3d> Vector3FromJson(const nlohmann::json& j, absl::string_view field) {
+  if (!j.is_array() || j.size() != 3) {
+    return absl::InvalidArgumentError(absl::StrCat("'", field, "' must be [x, y, z]"));
+  }
+  Eigen::Vector3d v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[i].is_number() || !std::isfinite(j[i].get<double>())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("'", field, "'[", i, "] must be a finite number"));
+    }
+    v[i] = j[i].get<double>();
+  }
+  return v;
+}
+
+absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
+                                                   absl::string_view field) {
+  if (!j.is_array() || j.size() != 4) {
+    return absl::InvalidArgumentError(absl::StrCat("'", field, "' must be a 4x4 row-major matrix"));
+  }
+  Eigen::Matrix4d m;
+  for (int r = 0; r < 4; ++r) {
+    if (!j[r].is_array() || j[r].size() != 4) {
+      return absl::InvalidArgumentError(absl::StrCat("'", field, "' row ", r, " must have 4 numbers"));
+    }
+    for (int c = 0; c < 4; ++c) {
+      if (!j[r][c].is_number() || !std::isfinite(j[r][c].get<double>())) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("'", field, "'[", r, "][", c, "] must be a finite number"));
+      }
+      m(r, c) = j[r][c].get<double>();
+    }
+  }
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("'", field, "' rotation part is not a proper rotation"));
+  }
+  if (m.row(3).transpose() != Eigen::Vector4d(0, 0, 0, 1)) {
+    return absl::InvalidArgumentError(absl::StrCat("'", field, "' last row must be [0, 0, 0, 1]"));
+  }
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.matrix() = m;
+  return T;
+}
+
+}  // namespace inkcell
