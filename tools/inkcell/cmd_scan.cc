@@ -1,1 +1,78 @@
-// placeholder, replaced by the scan command
+// inkcell scan INPUT --out scan.json: the scan stage on one file.
+#include <cstdio>
+#include <iostream>
+
+#include "common/cloud_io.h"
+#include "common/file_util.h"
+#include "tools/inkcell/args.h"
+#include "tools/inkcell/commands.h"
+#include "tools/inkcell/reports.h"
+#include "tools/inkcell/scan_input.h"
+
+namespace inkcell::cli {
+
+int RunScan(int argc, char** argv) {
+  std::vector<std::string> inputs;
+  std::string out, recipe = "size5", units = "auto", groove_out, nan_policy = "reject";
+  bool quiet = false;
+  Args args("inkcell scan INPUT --out scan.json [options]",
+            "Cleans a raw scan (PLY, PCD or XYZ), fits the ball (RANSAC + trimmed least squares),\n"
+            "builds the ball frame from the two groove rings and extracts the groove points.\n"
+            "Writes a JSON report in the scan frame, millimetres. Exit 0 on success, 1 with a\n"
+            "one-line reason on stderr otherwise.");
+  args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz (format read from content)",
+                     1, 1);
+  args.AddString("out", &out, "output JSON path", /*required=*/true);
+  args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
+  args.AddString("units", &units, "input units: auto (decided from the fitted radius), mm or m");
+  args.AddString("groove-out", &groove_out,
+                 "also write the groove points as binary PLY (scan frame, mm)");
+  args.AddString("nan", &nan_policy, "points with NaN/Inf: reject the file, or drop them");
+  args.AddBool("quiet", &quiet, "print nothing on success");
+  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+
+  absl::StatusOr<ScanInput> in = ReadAndScan(inputs[0], recipe, units, nan_policy);
+  if (!in.ok()) {
+    std::cerr << "inkcell scan: " << in.status().message() << "\n";
+    return 1;
+  }
+  const scan::ScanResult& r = in->result;
+  nlohmann::json report = ScanReport(r);
+  report["input"] = {{"path", inputs[0]},
+                     {"format", CloudFormatName(in->read.format)},
+                     {"encoding", in->read.encoding},
+                     {"dropped_non_finite", in->read.dropped_non_finite},
+                     {"read_ms", in->read_ms}};
+  report["recipe"] = in->recipe.name;
+  if (!groove_out.empty()) {
+    PointCloud g;
+    g.points.reserve(r.groove_B.size());
+    const Eigen::Isometry3f T = r.T_S_B.cast<float>();
+    for (const auto& p : r.groove_B) g.points.push_back(T * p);
+    if (absl::Status s = WritePly(groove_out, g, {}); !s.ok()) {
+      std::cerr << "inkcell scan: " << s.message() << "\n";
+      return 1;
+    }
+    report["groove_out"] = groove_out;
+  }
+  if (absl::Status s = WriteFileAtomic(out, report.dump(2) + "\n"); !s.ok()) {
+    std::cerr << "inkcell scan: " << s.message() << "\n";
+    return 1;
+  }
+  if (!quiet) {
+    const auto& s = r.sphere;
+    std::printf("scan: %zu points (%s) -> %zu voxels -> %zu cleaned\n", r.counts.input,
+                scan::UnitsName(r.units_detected), r.counts.after_voxel, r.counts.after_outliers);
+    std::printf("sphere: centre (%.4f, %.4f, %.4f) mm, radius %.4f mm, inliers %.2f %%, rms %.3f mm\n",
+                s.center.x(), s.center.y(), s.center.z(), s.radius_mm, 100 * s.inlier_ratio,
+                s.rms_residual_mm);
+    std::printf("frame: %s (residual %.3f mm; ring planes %.2f deg apart)\n",
+                scan::FrameMethodName(r.frame.chosen.method), r.frame.chosen.residual_mm,
+                r.frame.ring_angle_deg);
+    std::printf("grooves: %zu points in %zu cluster(s); %.1f ms in total -> %s\n",
+                r.counts.groove_points, r.counts.groove_clusters, r.timings.total_ms, out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace inkcell::cli

@@ -1,0 +1,15 @@
+# Scan stage core: pure C++ (Eigen + Abseil), no gRPC, no PCL.
+add_library(inkcell_scan
+  ball_frame.cc
+  groove_extractor.cc
+  outlier_filter.cc
+  scan_stage.cc
+  sphere_fit.cc
+  voxel_filter.cc
+)
+target_link_libraries(inkcell_scan PUBLIC inkcell_common)
+
+inkcell_test(NAME scan_core_test
+  SOURCES sphere_fit_test.cc voxel_filter_test.cc outlier_filter_test.cc groove_extractor_test.cc
+  LIBS inkcell_scan)
+inkcell_test(NAME scan_stage_test SOURCES scan_stage_test.cc LIBS inkcell_scan inkcell_sim)

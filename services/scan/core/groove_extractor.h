@@ -1,0 +1,42 @@
+// Groove points by distance to the sphere centre (seed paper §2.1.3), then Euclidean clustering
+// so only the connected groove network is kept.
+//
+// Input points are centred on the fitted sphere (origin = centre). A point is a groove candidate
+// when R − max_depth_mm < ‖p‖ < R − depth_threshold_mm. Candidates are clustered with
+// `cluster_tolerance_mm`; clusters smaller than `min_cluster_fraction` of the largest (or than
+// `min_cluster_points`) are dropped: isolated noise under the surface, not grooves.
+//
+//   inkcell::scan::GrooveOptions options;                       // δ = 0.5 mm
+//   inkcell::scan::GrooveResult g = inkcell::scan::ExtractGrooves(centred, radius, options);
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "Eigen/Core"
+#include "absl/status/status.h"
+
+namespace inkcell::scan {
+
+struct GrooveOptions {
+  double depth_threshold_mm = 0.5;   ///< δ: candidates lie deeper than this below the surface
+  double max_depth_mm = 6.0;         ///< deeper than this is not a groove (interior junk)
+  double cluster_tolerance_mm = 3.0; ///< Euclidean clustering distance
+  double min_cluster_fraction = 0.05;  ///< keep clusters ≥ this share of the largest one
+  std::size_t min_cluster_points = 30; ///< and with at least this many points
+  absl::Status Validate() const;
+};
+
+struct GrooveResult {
+  std::vector<Eigen::Vector3f> points;  ///< kept groove points, same frame as the input
+  std::size_t candidates = 0;           ///< points passing the radial test
+  std::size_t clusters_found = 0;
+  std::size_t clusters_kept = 0;
+  std::size_t largest_cluster = 0;
+};
+
+/// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius.
+GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
+                            const GrooveOptions& options);
+
+}  // namespace inkcell::scan

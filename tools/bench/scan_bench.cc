@@ -1,0 +1,211 @@
+// Scan-stage benchmark: inkcell's scan stage against the same steps done with stock PCL classes
+// (VoxelGrid, StatisticalOutlierRemoval k = 50, SACSegmentation sphere RANSAC with radius limits,
+// EuclideanClusterExtraction) on one ≈500 k-point scan, in one run, single-threaded.
+//
+//   inkcell-bench-scan [--input scan.ply | --seed N] [--repeat 5]
+//
+// Prints time per step (median over the repeats), the ratio, peak memory after our stage and
+// after PCL's, and the centre error of both against the simulator's ground truth.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <optional>
+
+#include "common/cloud_io.h"
+#include "pcl/ModelCoefficients.h"
+#include "pcl/filters/statistical_outlier_removal.h"
+#include "pcl/filters/voxel_grid.h"
+#include "pcl/point_types.h"
+#include "pcl/search/kdtree.h"
+#include "pcl/segmentation/extract_clusters.h"
+#include "pcl/segmentation/sac_segmentation.h"
+#include "services/scan/core/scan_stage.h"
+#include "tools/inkcell/args.h"
+#include "tools/sim/scan_simulator.h"
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Ms(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+double PeakMb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+struct PclTimes {
+  double voxel = 0, sor = 0, sphere = 0, groove = 0, total = 0;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  double radius = 0;
+  std::size_t groove_points = 0;
+};
+
+PclTimes RunPcl(const inkcell::PointCloud& in, double rmin, double rmax) {
+  PclTimes t;
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->resize(in.size());
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    (*cloud)[i] = pcl::PointXYZ(in.points[i].x(), in.points[i].y(), in.points[i].z());
+  }
+  const auto t0 = Clock::now();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr down(new pcl::PointCloud<pcl::PointXYZ>);
+  pcl::VoxelGrid<pcl::PointXYZ> vg;
+  vg.setInputCloud(cloud);
+  vg.setLeafSize(1.5f, 1.5f, 1.5f);
+  vg.filter(*down);
+  const auto t1 = Clock::now();
+  pcl::PointCloud<pcl::PointXYZ>::Ptr clean(new pcl::PointCloud<pcl::PointXYZ>);
+  pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+  sor.setInputCloud(down);
+  sor.setMeanK(50);
+  sor.setStddevMulThresh(1.0);
+  sor.filter(*clean);
+  const auto t2 = Clock::now();
+  pcl::SACSegmentation<pcl::PointXYZ> seg;
+  seg.setOptimizeCoefficients(true);
+  seg.setModelType(pcl::SACMODEL_SPHERE);
+  seg.setMethodType(pcl::SAC_RANSAC);
+  seg.setDistanceThreshold(1.5);
+  seg.setRadiusLimits(rmin, rmax);
+  seg.setMaxIterations(1000);
+  seg.setInputCloud(clean);
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coeffs;
+  seg.segment(inliers, coeffs);
+  const auto t3 = Clock::now();
+  if (coeffs.values.size() == 4) {
+    t.center = Eigen::Vector3d(coeffs.values[0], coeffs.values[1], coeffs.values[2]);
+    t.radius = coeffs.values[3];
+  }
+  pcl::PointCloud<pcl::PointXYZ>::Ptr groove(new pcl::PointCloud<pcl::PointXYZ>);
+  for (const auto& p : *clean) {
+    const Eigen::Vector3d d = Eigen::Vector3d(p.x, p.y, p.z) - t.center;
+    const double r = d.norm();
+    if (r < t.radius - 0.5 && r > t.radius - 6.0) {
+      groove->push_back(pcl::PointXYZ(d.x(), d.y(), d.z()));
+    }
+  }
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  tree->setInputCloud(groove);
+  std::vector<pcl::PointIndices> clusters;
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> ec;
+  ec.setClusterTolerance(3.0);
+  ec.setMinClusterSize(30);
+  ec.setMaxClusterSize(100000000);
+  ec.setSearchMethod(tree);
+  ec.setInputCloud(groove);
+  ec.extract(clusters);
+  const auto t4 = Clock::now();
+  for (const auto& c : clusters) t.groove_points += c.indices.size();
+  t.voxel = Ms(t0, t1);
+  t.sor = Ms(t1, t2);
+  t.sphere = Ms(t2, t3);
+  t.groove = Ms(t3, t4);
+  t.total = Ms(t0, t4);
+  return t;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string input;
+  std::int64_t seed = 1, repeat = 5, points = 500000, logos = 1;
+  inkcell::cli::Args args(
+      "inkcell-bench-scan [--input FILE | --seed N] [--repeat N]",
+      "Times inkcell's scan stage and the stock-PCL steps on the same scan (single thread).");
+  args.AddString("input", &input, "scan file to use instead of a simulated one");
+  args.AddInt("seed", &seed, "simulator seed (when no --input)");
+  args.AddInt("points", &points, "simulated point count");
+  args.AddInt("logos", &logos, "simulated logo holes");
+  args.AddInt("repeat", &repeat, "runs of each pipeline; the median is printed");
+  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  if (repeat < 1) repeat = 1;
+
+  inkcell::PointCloud cloud;
+  std::optional<inkcell::sim::ScanTruth> truth;
+  if (!input.empty()) {
+    auto c = inkcell::ReadPointCloud(input, {});
+    if (!c.ok()) {
+      std::cerr << c.status().message() << "\n";
+      return 1;
+    }
+    cloud = *std::move(c);
+  } else {
+    inkcell::sim::ScanSimOptions o;
+    o.seed = static_cast<std::uint64_t>(seed);
+    o.points = static_cast<std::size_t>(points);
+    o.logos = static_cast<int>(logos);
+    o.noise_sigma_mm = 0.05;
+    o.outlier_fraction = 0.01;
+    auto s = inkcell::sim::SimulateScan(o);
+    if (!s.ok()) {
+      std::cerr << s.status().message() << "\n";
+      return 1;
+    }
+    cloud = std::move(s->cloud);
+    truth = s->truth;
+  }
+  const double mem_input = PeakMb();
+  inkcell::scan::ScanOptions options =
+      inkcell::scan::ScanOptions::ForRecipe(*inkcell::BuiltinRecipe("size5"));
+  std::vector<double> ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove, ours_frame;
+  inkcell::scan::ScanResult last;
+  for (int i = 0; i < repeat; ++i) {
+    auto r = inkcell::scan::RunScanStage(cloud, options);
+    if (!r.ok()) {
+      std::cerr << "inkcell scan stage failed: " << r.status().message() << "\n";
+      return 1;
+    }
+    ours_total.push_back(r->timings.total_ms);
+    ours_voxel.push_back(r->timings.voxel_ms);
+    ours_sor.push_back(r->timings.outliers_ms);
+    ours_sphere.push_back(r->timings.sphere_ms);
+    ours_groove.push_back(r->timings.groove_ms);
+    ours_frame.push_back(r->timings.frame_ms);
+    last = *std::move(r);
+  }
+  const double mem_ours = PeakMb();
+  std::vector<PclTimes> pcl;
+  for (int i = 0; i < repeat; ++i) {
+    pcl.push_back(RunPcl(cloud, options.sphere.radius_min_mm, options.sphere.radius_max_mm));
+  }
+  const double mem_pcl = PeakMb();
+  auto med = [&](double PclTimes::*f) {
+    std::vector<double> v;
+    for (const auto& p : pcl) v.push_back(p.*f);
+    return Median(v);
+  };
+  std::printf("scan benchmark: %zu points, median of %lld runs, single thread\n", cloud.size(),
+              static_cast<long long>(repeat));
+  std::printf("%-28s %12s %12s\n", "step", "inkcell ms", "stock PCL ms");
+  std::printf("%-28s %12.2f %12.2f\n", "voxel grid 1.5 mm", Median(ours_voxel), med(&PclTimes::voxel));
+  std::printf("%-28s %12.2f %12.2f\n", "outlier removal", Median(ours_sor), med(&PclTimes::sor));
+  std::printf("%-28s %12.2f %12.2f\n", "sphere fit", Median(ours_sphere), med(&PclTimes::sphere));
+  std::printf("%-28s %12.2f %12.2f\n", "groove points + clusters", Median(ours_groove),
+              med(&PclTimes::groove));
+  std::printf("%-28s %12.2f %12s\n", "ball frame (rings + PCA)", Median(ours_frame), "-");
+  std::printf("%-28s %12.2f %12.2f\n", "total", Median(ours_total), med(&PclTimes::total));
+  std::printf("speed-up (PCL steps / whole inkcell stage): %.1fx\n",
+              med(&PclTimes::total) / Median(ours_total));
+  std::printf("peak RSS: input %.1f MB, after inkcell %.1f MB, after PCL %.1f MB\n", mem_input,
+              mem_ours, mem_pcl);
+  if (truth) {
+    const double e_ours = (last.sphere.center - truth->center_mm).norm();
+    const double e_pcl = (pcl.back().center - truth->center_mm).norm();
+    std::printf("centre error vs truth: inkcell %.4f mm, stock PCL %.4f mm\n", e_ours, e_pcl);
+    std::printf("radius error vs truth: inkcell %.4f mm, stock PCL %.4f mm\n",
+                last.sphere.radius_mm - truth->radius_mm, pcl.back().radius - truth->radius_mm);
+    std::printf("groove points: inkcell %zu, stock PCL %zu\n", last.groove_B.size(),
+                pcl.back().groove_points);
+  }
+  return 0;
+}

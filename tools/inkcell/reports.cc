@@ -1,0 +1,167 @@
+#include "tools/inkcell/reports.h"
+
+#include <cmath>
+
+#include "common/json_util.h"
+
+namespace inkcell::cli {
+namespace {
+
+nlohmann::json Candidate(const scan::FrameCandidate& f) {
+  Eigen::Isometry3d R = Eigen::Isometry3d::Identity();
+  R.linear() = f.R_S_B;
+  nlohmann::json j = {{"method", scan::FrameMethodName(f.method)},
+                      {"valid", f.valid},
+                      {"ring_points", {f.ring_points[0], f.ring_points[1]}},
+                      {"x_axis", ToJson(Eigen::Vector3d(f.R_S_B.col(0)))}};
+  // JSON has no infinity: an invalid frame's residual is null.
+  j["residual_mm"] = std::isfinite(f.residual_mm) ? nlohmann::json(f.residual_mm) : nlohmann::json();
+  return j;
+}
+
+}  // namespace
+
+nlohmann::json ScanReport(const scan::ScanResult& r) {
+  const scan::SphereFit& s = r.sphere;
+  nlohmann::json j;
+  j["units"] = "mm";
+  j["frame"] = "scan";
+  j["units_detected"] = scan::UnitsName(r.units_detected);
+  j["units_reason"] = r.units_reason;
+  j["sphere"] = {{"center", ToJson(s.center)},
+                 {"radius", s.radius_mm},
+                 {"inlier_ratio", s.inlier_ratio},
+                 {"rms_residual_mm", s.rms_residual_mm},
+                 {"ransac_iterations", s.ransac_iterations},
+                 {"ransac_center", ToJson(s.ransac_center)},
+                 {"ransac_radius", s.ransac_radius_mm},
+                 {"refined_points", s.refined_points}};
+  j["T_S_B"] = ToJson(r.T_S_B);
+  j["frame_fit"] = {{"method", scan::FrameMethodName(r.frame.chosen.method)},
+                    {"residual_mm", r.frame.chosen.residual_mm},
+                    {"ring_angle_deg", r.frame.ring_angle_deg},
+                    {"pca", Candidate(r.frame.pca)},
+                    {"rings", Candidate(r.frame.rings)}};
+  const scan::ScanCounts& c = r.counts;
+  j["counts"] = {{"input", c.input},
+                 {"after_voxel", c.after_voxel},
+                 {"after_outliers", c.after_outliers},
+                 {"removed_sparse", c.removed_sparse},
+                 {"removed_statistic", c.removed_statistic},
+                 {"sphere_inliers", c.sphere_inliers},
+                 {"groove_candidates", c.groove_candidates},
+                 {"groove_points", c.groove_points},
+                 {"groove_clusters", c.groove_clusters}};
+  const scan::ScanTimings& t = r.timings;
+  j["timings_ms"] = {{"units", t.units_ms},   {"voxel", t.voxel_ms},   {"outliers", t.outliers_ms},
+                     {"sphere", t.sphere_ms}, {"groove", t.groove_ms}, {"frame", t.frame_ms},
+                     {"total", t.total_ms}};
+  return j;
+}
+
+}  // namespace inkcell::cli
+
+namespace inkcell::cli {
+namespace {
+
+double R4(double v) { return std::round(v * 1e4) / 1e4; }
+double R6(double v) { return std::round(v * 1e6) / 1e6; }
+
+nlohmann::json Points(const std::vector<Eigen::Vector3d>& pts, const Eigen::Isometry3d& T) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& p : pts) {
+    const Eigen::Vector3d q = T * p;
+    a.push_back({R4(q.x()), R4(q.y()), R4(q.z())});
+  }
+  return a;
+}
+
+nlohmann::json Directions(const std::vector<Eigen::Vector3d>& v, const Eigen::Matrix3d& R) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const auto& d : v) {
+    const Eigen::Vector3d q = R * d;
+    a.push_back({R6(q.x()), R6(q.y()), R6(q.z())});
+  }
+  return a;
+}
+
+}  // namespace
+
+nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
+                          const std::optional<planning::HandEyeResult>& calibration) {
+  const Eigen::Isometry3d& T_S_B = scan.T_S_B;
+  nlohmann::json j;
+  j["units"] = "mm";
+  j["frame"] = "scan";
+  j["sphere"] = {{"center", ToJson(scan.sphere.center)}, {"radius", scan.sphere.radius_mm}};
+  j["T_S_B"] = ToJson(T_S_B);
+  j["slicer"] = plan.slicer;
+  if (calibration) {
+    j["T_W_S"] = ToJson(calibration->T_W_S);
+    j["calibration"] = {{"rms_mm", calibration->rms_mm},
+                        {"residual_mm", calibration->residual_mm},
+                        {"rejected", calibration->rejected}};
+  }
+  nlohmann::json curves = nlohmann::json::array();
+  for (const planning::InkCurve& c : plan.curves) {
+    nlohmann::json jc = {{"name", c.name},
+                         {"closed", c.closed},
+                         {"length_mm", c.length_mm},
+                         {"path_points", c.nodes},
+                         {"points", Points(c.points, T_S_B)},
+                         {"normals", Directions(c.normals, T_S_B.linear())},
+                         {"tangents", Directions(c.tangents, T_S_B.linear())}};
+    if (calibration) {
+      const Eigen::Isometry3d T_W_B = calibration->T_W_S * T_S_B;
+      nlohmann::json poses = nlohmann::json::array();
+      for (std::size_t i = 0; i < c.points.size(); ++i) {
+        Eigen::Matrix3d R;
+        R.col(2) = -c.normals[i];
+        R.col(0) = c.tangents[i];
+        R.col(1) = R.col(2).cross(R.col(0));
+        const Eigen::Quaterniond q(T_W_B.linear() * R);
+        const Eigen::Vector3d p = T_W_B * c.points[i];
+        poses.push_back({R4(p.x()), R4(p.y()), R4(p.z()), R6(q.w()), R6(q.x()), R6(q.y()),
+                         R6(q.z())});
+      }
+      jc["poses_W"] = std::move(poses);
+    }
+    curves.push_back(std::move(jc));
+  }
+  j["curves"] = std::move(curves);
+  nlohmann::json transitions = nlohmann::json::array();
+  for (const planning::Transition& t : plan.transitions) {
+    transitions.push_back({{"from", t.from},
+                           {"to", t.to},
+                           {"kind", planning::TransitionKindName(t.kind)},
+                           {"length_mm", t.length_mm},
+                           {"points", Points(t.points, T_S_B)},
+                           {"normals", Directions(t.normals, T_S_B.linear())},
+                           {"speed_factor", t.speed_factor}});
+  }
+  j["transitions"] = std::move(transitions);
+  const planning::PlanStats& s = plan.stats;
+  j["stats"] = {{"layers", s.layers},
+                {"layers_with_points", s.layers_with_points},
+                {"groove_points", s.groove_points},
+                {"segments", s.segments},
+                {"split_segments", s.split_segments},
+                {"path_points", s.path_points},
+                {"crossing_points", s.crossing_points},
+                {"links", s.links},
+                {"joins", s.joins},
+                {"dropped_chains", s.dropped_chains},
+                {"curves", plan.curves.size()},
+                {"inked_length_mm", s.inked_length_mm},
+                {"transition_length_mm", s.transition_length_mm}};
+  const planning::PlanTimings& t = plan.timings;
+  j["timings_ms"] = {{"slice_and_path_points", t.slice_ms},
+                     {"topology", t.topology_ms},
+                     {"spline", t.spline_ms},
+                     {"order_and_transitions", t.order_ms},
+                     {"plan_total", t.total_ms},
+                     {"scan_total", scan.timings.total_ms}};
+  return j;
+}
+
+}  // namespace inkcell::cli

@@ -1,0 +1,29 @@
+// JSON documents written by the `inkcell` commands (the file contracts of scan.json, plan.json).
+#pragma once
+
+#include "nlohmann/json.hpp"
+#include "services/scan/core/scan_stage.h"
+
+namespace inkcell::cli {
+
+/// scan.json: {"units":"mm","frame":"scan","sphere":{...},"T_S_B":[[4x4]],"frame_fit":{...},
+/// "counts":{...},"timings_ms":{...},"units_detected":"mm|m","units_reason":"..."}
+nlohmann::json ScanReport(const scan::ScanResult& r);
+
+}  // namespace inkcell::cli
+
+#include <optional>
+
+#include "services/planning/core/hand_eye.h"
+#include "services/planning/core/planner.h"
+
+namespace inkcell::cli {
+
+/// plan.json: the planning stage's file contract. Points in the scan frame S, mm, at the pen
+/// contact point, in ink order; normals outward (the pen axis is −normal); with a calibration
+/// also T_W_S and per-point tool poses in the robot frame W as [x, y, z, qw, qx, qy, qz] (tool z
+/// along the pen, tool x along the ink direction).
+nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
+                          const std::optional<planning::HandEyeResult>& calibration);
+
+}  // namespace inkcell::cli
