@@ -1,1 +1,97 @@
+#include "common/file_util.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <string>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
+
+namespace inkcell {
+namespace {
+
+using ::testing::HasSubstr;
+
+// Per-process names so parallel test binaries never share a file.
+std::string TempPath(absl::string_view leaf) {
+  return absl::StrCat(::testing::TempDir(), "inkcell_file_util_", ::getpid(), "_", leaf);
+}
+
+TEST(FileUtilTest, WriteThenReadBinaryContent) {
+  const std::string path = TempPath("binary.bin");
+  const std::string content("a\0b\xff\r\n\x80z", 8);
+  ASSERT_TRUE(WriteFileAtomic(path, content).ok());
+  absl::StatusOr<std::string> back = ReadFileToString(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(*back, content);
+  std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, OverwriteReplacesWholeFile) {
+  const std::string path = TempPath("overwrite.txt");
+  ASSERT_TRUE(WriteFileAtomic(path, "a much longer first version").ok());
+  ASSERT_TRUE(WriteFileAtomic(path, "short").ok());
+  absl::StatusOr<std::string> back = ReadFileToString(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(*back, "short");
+  std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, EmptyContent) {
+  const std::string path = TempPath("empty.txt");
+  ASSERT_TRUE(WriteFileAtomic(path, "").ok());
+  absl::StatusOr<std::string> back = ReadFileToString(path);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_TRUE(back->empty());
+  std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, NoTemporaryFileLeftBehind) {
+  const std::string path = TempPath("clean.txt");
+  ASSERT_TRUE(WriteFileAtomic(path, "x").ok());
+  const std::string leaf = std::filesystem::path(path).filename().string();
+  for (const auto& e :
+       std::filesystem::directory_iterator(std::filesystem::path(path).parent_path())) {
+    const std::string name = e.path().filename().string();
+    EXPECT_FALSE(absl::StartsWith(name, leaf + ".tmp")) << name;
+  }
+  std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, MissingFileIsNotFound) {
+  const std::string path = TempPath("missing.txt");
+  absl::StatusOr<std::string> back = ReadFileToString(path);
+  EXPECT_EQ(back.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_THAT(std::string(back.status().message()), HasSubstr(path));
+}
+
+TEST(FileUtilTest, SizeLimit) {
+  const std::string path = TempPath("limit.txt");
+  ASSERT_TRUE(WriteFileAtomic(path, "0123456789").ok());
+  EXPECT_TRUE(ReadFileToString(path, 10).ok());  // the limit is inclusive
+  absl::StatusOr<std::string> back = ReadFileToString(path, 9);
+  EXPECT_EQ(back.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(back.status().message()), HasSubstr("is 10 bytes, above the limit of 9"));
+  EXPECT_THAT(std::string(back.status().message()), HasSubstr(path));
+  std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, DirectoryIsRefused) {
+  EXPECT_FALSE(ReadFileToString(::testing::TempDir()).ok());
+}
+
+TEST(FileUtilTest, WriteIntoMissingDirectoryFailsWithoutCreatingAnything) {
+  const std::string dir = TempPath("no_such_dir");
+  const std::string path = dir + "/out.txt";
+  absl::Status s = WriteFileAtomic(path, "x");
+  EXPECT_FALSE(s.ok());
+  EXPECT_THAT(std::string(s.message()), HasSubstr(path));
+  EXPECT_FALSE(std::filesystem::exists(dir));
+}
+
+}  // namespace
+}  // namespace inkcell

@@ -542,7 +542,8 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
       if (pebble_scale > 0) {
         const Eigen::Vector3d x = R * u;
         for (const PebbleWave& w : waves) pebble += std::sin(w.k.dot(x) + w.phase);
-        pebble *= pebble_scale;
+        // Channels are moulded smooth: the texture fades out towards the groove bottom.
+        pebble *= pebble_scale * (1.0 - depth / o.groove_depth_mm);
       }
       Eigen::Vector3d p_B = (R + pebble - depth) * u;
       if (o.noise_sigma_mm > 0) {

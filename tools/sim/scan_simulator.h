@@ -74,7 +74,8 @@ struct ScanSimOptions {
   double groove_width_mm = 6.0;
   double groove_depth_mm = 1.5;
   GrooveProfile profile = GrooveProfile::kU;
-  double pebble_amplitude_mm = 0.08;  ///< zero-mean texture amplitude (0 = smooth)
+  double pebble_amplitude_mm = 0.08;  ///< zero-mean texture amplitude on the panels (0 = smooth);
+                                      ///< fades to 0 at the groove bottom (channels are smooth)
   double pebble_size_mm = 2.5;        ///< texture wavelength
   double noise_sigma_mm = 0.03;       ///< isotropic Gaussian noise per coordinate
   double outlier_fraction = 0.0;      ///< share of points replaced by uniform outliers in the box

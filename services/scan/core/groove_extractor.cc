@@ -5,6 +5,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
+#include "common/spatial_grid.h"
 
 namespace inkcell::scan {
 
@@ -35,6 +36,18 @@ GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double 
   for (const Eigen::Vector3f& p : centred) {
     const double d2 = p.squaredNorm();
     if (d2 < hi2 && d2 > lo2) cand.push_back(p);
+  }
+  if (options.min_neighbors > 0 && !cand.empty()) {
+    const float r = static_cast<float>(options.neighbor_radius_mm);
+    SpatialGrid grid(cand, r);
+    std::vector<Eigen::Vector3f> dense;
+    dense.reserve(cand.size());
+    for (const Eigen::Vector3f& p : cand) {
+      int count = -1;  // the point itself is found too
+      grid.ForEachWithin(p, r, [&](std::uint32_t, float) { ++count; });
+      if (count >= options.min_neighbors) dense.push_back(p);
+    }
+    cand.swap(dense);
   }
   result.candidates = cand.size();
   if (cand.empty()) return result;

@@ -24,6 +24,10 @@ struct GrooveOptions {
   double cluster_tolerance_mm = 3.0; ///< Euclidean clustering distance
   double min_cluster_fraction = 0.05;  ///< keep clusters ≥ this share of the largest one
   std::size_t min_cluster_points = 30; ///< and with at least this many points
+  /// Isolated candidates (fewer than `min_neighbors` others within `neighbor_radius_mm`) are
+  /// dropped before clustering: stray returns below the surface, not groove. 0 disables.
+  int min_neighbors = 0;
+  double neighbor_radius_mm = 1.0;
   absl::Status Validate() const;
 };
 

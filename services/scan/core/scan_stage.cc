@@ -76,6 +76,7 @@ absl::Status ScanOptions::Validate() const {
   INKCELL_RETURN_IF_ERROR(outliers.Validate());
   INKCELL_RETURN_IF_ERROR(sphere.Validate());
   INKCELL_RETURN_IF_ERROR(groove.Validate());
+  INKCELL_RETURN_IF_ERROR(dense_groove.Validate());
   INKCELL_RETURN_IF_ERROR(frame.Validate());
   return absl::OkStatus();
 }
@@ -130,7 +131,6 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   // 2. Voxel grid.
   std::vector<Eigen::Vector3f> voxels = VoxelDownsample(*pts, options.voxel);
   r.counts.after_voxel = voxels.size();
-  std::vector<Eigen::Vector3f>().swap(scaled);
   const auto t2 = Clock::now();
 
   // 3. Outliers.
@@ -159,6 +159,15 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   r.counts.groove_candidates = groove.candidates;
   r.counts.groove_points = groove.points.size();
   r.counts.groove_clusters = groove.clusters_kept;
+  GrooveResult dense;
+  if (options.dense_grooves) {
+    std::vector<Eigen::Vector3f> centred;
+    centred.reserve(pts->size());
+    for (const auto& p : *pts) centred.push_back(p - c);
+    dense = ExtractGrooves(centred, r.sphere.radius_mm, options.dense_groove);
+    r.counts.dense_groove_points = dense.points.size();
+  }
+  std::vector<Eigen::Vector3f>().swap(scaled);
   const auto t5 = Clock::now();
   if (groove.points.empty()) {
     return absl::FailedPreconditionError(absl::StrCat(
@@ -174,8 +183,9 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   const Eigen::Matrix3f R_B_S = r.frame.chosen.R_S_B.transpose().cast<float>();
   r.cleaned_B.reserve(clean.kept.size());
   for (const auto& p : clean.kept) r.cleaned_B.push_back(R_B_S * p);
-  r.groove_B.reserve(groove.points.size());
-  for (const auto& p : groove.points) r.groove_B.push_back(R_B_S * p);
+  const std::vector<Eigen::Vector3f>& out = options.dense_grooves ? dense.points : groove.points;
+  r.groove_B.reserve(out.size());
+  for (const auto& p : out) r.groove_B.push_back(R_B_S * p);
   const auto t6 = Clock::now();
 
   r.timings = {Ms(t0, t1), Ms(t1, t2), Ms(t2, t3), Ms(t3, t4), Ms(t4, t5), Ms(t5, t6), Ms(t0, t6)};

@@ -40,8 +40,20 @@ struct ScanOptions {
   VoxelOptions voxel;
   OutlierOptions outliers;
   SphereFitOptions sphere;
-  GrooveOptions groove;
+  GrooveOptions groove;         ///< on the cleaned voxel cloud (for the ball frame)
+  /// Groove points for planning from the full-resolution scan instead of the voxel centroids:
+  /// about 7× denser, which is what the centreline estimate needs (see path_points.h).
+  bool dense_grooves = true;
+  GrooveOptions dense_groove = DenseGrooveDefaults();
   BallFrameOptions frame;
+
+  static GrooveOptions DenseGrooveDefaults() {
+    GrooveOptions g;
+    g.max_depth_mm = 4.0;
+    g.min_neighbors = 3;
+    g.neighbor_radius_mm = 1.0;
+    return g;
+  }
 
   /// Options with the recipe's radius range and groove width filled in.
   static ScanOptions ForRecipe(const Recipe& recipe);
@@ -59,6 +71,7 @@ struct ScanCounts {
   std::size_t groove_candidates = 0;
   std::size_t groove_points = 0;
   std::size_t groove_clusters = 0;
+  std::size_t dense_groove_points = 0;  ///< full-resolution groove points (0 when not asked)
 };
 
 /// Wall time per step, ms.
@@ -75,7 +88,7 @@ struct ScanResult {
   BallFrameResult frame;                 ///< rotation of B in S, both estimators
   Eigen::Isometry3d T_S_B = Eigen::Isometry3d::Identity();  ///< maps B into S
   std::vector<Eigen::Vector3f> cleaned_B;  ///< voxelised, filtered cloud in B (mm)
-  std::vector<Eigen::Vector3f> groove_B;   ///< groove points in B (mm)
+  std::vector<Eigen::Vector3f> groove_B;   ///< groove points in B (mm), dense when asked
   ScanCounts counts;
   ScanTimings timings;
 };
