@@ -1,14 +1,41 @@
 # common: cloud type + file IO, recipes, JSON conventions, status and file helpers.
 add_library(inkcell_common
+  allocator_tuning.cc
   cloud_io.cc
+  euclidean_clusters.cc
   file_util.cc
+  spatial_grid.cc
   json_util.cc
+  raster.cc
   recipe.cc
 )
 target_include_directories(inkcell_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_common PUBLIC
-  Eigen3::Eigen absl::status absl::statusor absl::strings nlohmann_json::nlohmann_json)
+  Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
 inkcell_test(NAME common_test
   SOURCES recipe_test.cc json_util_test.cc file_util_test.cc
   LIBS inkcell_common)
+
+inkcell_test(NAME cloud_io_test
+  SOURCES cloud_io_test.cc
+  LIBS inkcell_common)
+
+# The same tests (round trips + the malformed-input corpus) built with AddressSanitizer, so an
+# out-of-bounds read on hostile input fails the normal ctest run. Only the IO sources are
+# instrumented; Abseil and GoogleTest are linked as usual.
+inkcell_test(NAME cloud_io_asan_test
+  SOURCES cloud_io.cc file_util.cc cloud_io_test.cc
+  LIBS Eigen3::Eigen absl::status absl::statusor absl::strings)
+if(TARGET cloud_io_asan_test)
+  target_include_directories(cloud_io_asan_test PRIVATE ${PROJECT_SOURCE_DIR})
+  target_compile_options(cloud_io_asan_test PRIVATE -fsanitize=address -fno-omit-frame-pointer)
+  target_link_options(cloud_io_asan_test PRIVATE -fsanitize=address)
+endif()
+
+inkcell_test(NAME raster_test
+  SOURCES raster_test.cc
+  LIBS inkcell_common PNG::PNG)
+
+# The PNG codec in raster.cc; no public header exposes libpng.
+target_link_libraries(inkcell_common PRIVATE PNG::PNG)

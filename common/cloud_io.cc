@@ -815,13 +815,13 @@ absl::Status ReadBinaryVertices(absl::string_view name, const PlyElement& v, con
               ToFloat(LoadAsDouble(at, p.type, swap));
           break;
         case Role::kRed:
-          rgb[0] = static_cast<std::uint8_t>(*at);
+          rgb.r = static_cast<std::uint8_t>(*at);
           break;
         case Role::kGreen:
-          rgb[1] = static_cast<std::uint8_t>(*at);
+          rgb.g = static_cast<std::uint8_t>(*at);
           break;
         case Role::kBlue:
-          rgb[2] = static_cast<std::uint8_t>(*at);
+          rgb.b = static_cast<std::uint8_t>(*at);
           break;
         case Role::kLabel: {
           const std::int64_t x = LoadAsInt(at, p.type, swap);
@@ -942,8 +942,8 @@ absl::Status ReadAsciiPlyBody(absl::string_view name, const PlyHeader& h, const 
               if (v < INT32_MIN || v > INT32_MAX) return PlyLabelRange(name, i, v);
               label = static_cast<std::int32_t>(v);
             } else {
-              rgb[static_cast<int>(r) - static_cast<int>(Role::kRed)] =
-                  static_cast<std::uint8_t>(v);
+              const auto c = static_cast<std::uint8_t>(v);
+              (r == Role::kRed ? rgb.r : r == Role::kGreen ? rgb.g : rgb.b) = c;
             }
             return absl::OkStatus();
           });
@@ -1532,7 +1532,9 @@ absl::Status WritePly(const std::string& path, const PointCloud& cloud,
     put32(std::bit_cast<std::uint32_t>(q.y()));
     put32(std::bit_cast<std::uint32_t>(q.z()));
     if (colors) {
-      std::memcpy(p, cloud.colors[i].data(), 3);
+      p[0] = cloud.colors[i].r;
+      p[1] = cloud.colors[i].g;
+      p[2] = cloud.colors[i].b;
       p += 3;
     }
     if (labels) put32(std::bit_cast<std::uint32_t>(cloud.labels[i]));

@@ -1,5 +1,8 @@
 #include "common/file_util.h"
 
+#include <sys/stat.h>
+
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -12,7 +15,33 @@
 
 namespace inkcell {
 
+namespace {
+
+absl::Status ErrnoStatus(int err, const std::string& what) {
+  const std::string msg = absl::StrCat(what, ": ", std::strerror(err));
+  switch (err) {
+    case ENOENT:
+    case ENOTDIR:
+      return absl::NotFoundError(msg);
+    case EACCES:
+    case EPERM:
+    case EROFS:
+      return absl::PermissionDeniedError(msg);
+    case ENOSPC:
+    case EDQUOT:
+      return absl::ResourceExhaustedError(msg);
+    default:
+      return absl::InternalError(msg);
+  }
+}
+
+}  // namespace
+
 absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_t max_bytes) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is a directory, not a file"));
+  }
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) {
     return absl::NotFoundError(absl::StrCat("cannot open '", path, "': ", std::strerror(errno)));
@@ -32,26 +61,25 @@ absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_
 }
 
 absl::Status WriteFileAtomic(const std::string& path, absl::string_view content) {
-  const std::string tmp = absl::StrCat(path, ".tmp-", ::getpid());
+  // Unique per process and per call, so concurrent writers of one path never share a temp file.
+  static std::atomic<unsigned> counter{0};
+  const std::string tmp = absl::StrCat(path, ".tmp-", ::getpid(), "-", counter.fetch_add(1));
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) {
-      return absl::PermissionDeniedError(
-          absl::StrCat("cannot create '", tmp, "': ", std::strerror(errno)));
-    }
+    if (f == nullptr) return ErrnoStatus(errno, absl::StrCat("cannot create '", tmp, "'"));
     const std::size_t written = std::fwrite(content.data(), 1, content.size(), f);
     const bool flushed = std::fflush(f) == 0;
     const bool closed = std::fclose(f) == 0;
     if (written != content.size() || !flushed || !closed) {
+      const int err = errno;
       std::remove(tmp.c_str());
-      return absl::DataLossError(absl::StrCat("cannot write '", path, "': ", std::strerror(errno)));
+      return ErrnoStatus(err, absl::StrCat("cannot write '", path, "'"));
     }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     std::remove(tmp.c_str());
-    return absl::PermissionDeniedError(
-        absl::StrCat("cannot rename onto '", path, "': ", std::strerror(err)));
+    return ErrnoStatus(err, absl::StrCat("cannot rename onto '", path, "'"));
   }
   return absl::OkStatus();
 }

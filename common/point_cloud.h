@@ -8,17 +8,15 @@
 //   cloud.labels.assign(cloud.size(), 0);   // optional: empty or one per point
 #pragma once
 
-#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
 
 #include "Eigen/Core"
+#include "common/color.h"
 
 namespace inkcell {
 
-/// 8-bit RGB colour.
-using Rgb = std::array<std::uint8_t, 3>;
 
 /// A set of 3D points. `colors` and `labels` are either empty or have one entry per point.
 struct PointCloud {

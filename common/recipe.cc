@@ -1,6 +1,8 @@
 #include "common/recipe.h"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <numbers>
 
 #include "absl/strings/str_cat.h"
@@ -51,13 +53,16 @@ absl::Status Recipe::Validate() const {
                                                    radius_min_mm,
                                                    " radius_max_mm=", radius_max_mm));
   }
-  if (radius_max_mm > 1000.0) {
+  if (radius_max_mm > 1000.0 || radius_max_mm < 10.0) {
     return absl::InvalidArgumentError(
         absl::StrCat("recipe field 'radius_max_mm' = ", radius_max_mm,
                      " is not a ball radius in millimetres (metres given?)"));
   }
-  if (groove_width_mm >= radius_min_mm || groove_depth_mm >= radius_min_mm) {
-    return absl::InvalidArgumentError("recipe groove dimensions exceed the ball radius");
+  if (groove_width_mm >= 0.25 * radius_min_mm || groove_depth_mm >= groove_width_mm) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "recipe groove is not plausible: groove_width_mm=", groove_width_mm,
+        " groove_depth_mm=", groove_depth_mm, " for radius_min_mm=", radius_min_mm,
+        " (need width < radius/4 and depth < width)"));
   }
   if (auto s = Fraction("min_coverage", min_coverage); !s.ok()) return s;
   if (auto s = Fraction("max_overflow", max_overflow); !s.ok()) return s;
@@ -76,6 +81,14 @@ absl::StatusOr<Recipe> RecipeFromJson(absl::string_view json_text) {
   nlohmann::json j = nlohmann::json::parse(json_text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::InvalidArgumentError("recipe is not a JSON object");
+  }
+  static constexpr const char* kKnown[] = {
+      "name", "radius_min_mm", "radius_max_mm", "groove_width_mm", "groove_depth_mm",
+      "pen_diameter_mm", "ink_speed_mm_s", "min_coverage", "max_overflow"};
+  for (const auto& [key, value] : j.items()) {
+    if (std::find(std::begin(kKnown), std::end(kKnown), key) == std::end(kKnown)) {
+      return absl::InvalidArgumentError(absl::StrCat("unknown recipe field '", key, "'"));
+    }
   }
   Recipe r;
   try {

@@ -14,6 +14,7 @@
 #include <iostream>
 #include <optional>
 
+#include "common/allocator_tuning.h"
 #include "common/cloud_io.h"
 #include "pcl/ModelCoefficients.h"
 #include "pcl/filters/statistical_outlier_removal.h"
@@ -117,6 +118,7 @@ PclTimes RunPcl(const inkcell::PointCloud& in, double rmin, double rmax) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  inkcell::KeepFreedMemoryInProcess();  // for both pipelines alike
   std::string input;
   std::int64_t seed = 1, repeat = 5, points = 500000, logos = 1;
   inkcell::cli::Args args(
@@ -157,14 +159,22 @@ int main(int argc, char** argv) {
   const double mem_input = PeakMb();
   inkcell::scan::ScanOptions options =
       inkcell::scan::ScanOptions::ForRecipe(*inkcell::BuiltinRecipe("size5"));
-  std::vector<double> ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove, ours_frame;
+  std::vector<double> ours_units, ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove, ours_frame;
   inkcell::scan::ScanResult last;
+  // One warm-up run of each pipeline first: on some VMs the first touch of fresh memory costs
+  // ~3 µs a page, which would otherwise dominate whichever pipeline runs first.
+  const double first_ms = [&] {
+    auto r = inkcell::scan::RunScanStage(cloud, options);
+    return r.ok() ? r->timings.total_ms : -1.0;
+  }();
+  const double mem_first = PeakMb();
   for (int i = 0; i < repeat; ++i) {
     auto r = inkcell::scan::RunScanStage(cloud, options);
     if (!r.ok()) {
       std::cerr << "inkcell scan stage failed: " << r.status().message() << "\n";
       return 1;
     }
+    ours_units.push_back(r->timings.units_ms);
     ours_total.push_back(r->timings.total_ms);
     ours_voxel.push_back(r->timings.voxel_ms);
     ours_sor.push_back(r->timings.outliers_ms);
@@ -174,6 +184,8 @@ int main(int argc, char** argv) {
     last = *std::move(r);
   }
   const double mem_ours = PeakMb();
+  const double pcl_first_ms =
+      RunPcl(cloud, options.sphere.radius_min_mm, options.sphere.radius_max_mm).total;
   std::vector<PclTimes> pcl;
   for (int i = 0; i < repeat; ++i) {
     pcl.push_back(RunPcl(cloud, options.sphere.radius_min_mm, options.sphere.radius_max_mm));
@@ -187,6 +199,7 @@ int main(int argc, char** argv) {
   std::printf("scan benchmark: %zu points, median of %lld runs, single thread\n", cloud.size(),
               static_cast<long long>(repeat));
   std::printf("%-28s %12s %12s\n", "step", "inkcell ms", "stock PCL ms");
+  std::printf("%-28s %12.2f %12s\n", "validate + units", Median(ours_units), "-");
   std::printf("%-28s %12.2f %12.2f\n", "voxel grid 1.5 mm", Median(ours_voxel), med(&PclTimes::voxel));
   std::printf("%-28s %12.2f %12.2f\n", "outlier removal", Median(ours_sor), med(&PclTimes::sor));
   std::printf("%-28s %12.2f %12.2f\n", "sphere fit", Median(ours_sphere), med(&PclTimes::sphere));
@@ -196,8 +209,10 @@ int main(int argc, char** argv) {
   std::printf("%-28s %12.2f %12.2f\n", "total", Median(ours_total), med(&PclTimes::total));
   std::printf("speed-up (PCL steps / whole inkcell stage): %.1fx\n",
               med(&PclTimes::total) / Median(ours_total));
-  std::printf("peak RSS: input %.1f MB, after inkcell %.1f MB, after PCL %.1f MB\n", mem_input,
-              mem_ours, mem_pcl);
+  std::printf("first (cold) run: inkcell %.2f ms, stock PCL %.2f ms\n", first_ms, pcl_first_ms);
+  std::printf("peak RSS: input %.1f MB, after one inkcell run %.1f MB (+%.1f MB), after all "
+              "inkcell runs %.1f MB, after PCL %.1f MB\n",
+              mem_input, mem_first, mem_first - mem_input, mem_ours, mem_pcl);
   if (truth) {
     const double e_ours = (last.sphere.center - truth->center_mm).norm();
     const double e_pcl = (pcl.back().center - truth->center_mm).norm();

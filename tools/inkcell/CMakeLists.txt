@@ -3,6 +3,8 @@ target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
 
 add_executable(inkcell
   main.cc
+  reports.cc
+  scan_input.cc
   cmd_simulate_scan.cc
   cmd_scan.cc
   cmd_plan.cc

@@ -1,1 +1,133 @@
-// placeholder, replaced by the plan command
+// inkcell plan INPUT --out plan.json: scan + plan on one file.
+#include <cstdio>
+#include <iostream>
+#include <optional>
+
+#include "common/cloud_io.h"
+#include "common/file_util.h"
+#include "services/planning/core/hand_eye.h"
+#include "services/planning/core/planner.h"
+#include "services/planning/core/preview.h"
+#include "tools/inkcell/args.h"
+#include "tools/inkcell/commands.h"
+#include "tools/inkcell/reports.h"
+#include "tools/inkcell/scan_input.h"
+
+namespace inkcell::cli {
+namespace {
+
+// Colour for a layer or a curve index: a fixed, well-spread palette.
+Rgb Palette(int i) {
+  static constexpr Rgb kColors[] = {{230, 25, 75},  {60, 180, 75},  {255, 225, 25}, {0, 130, 200},
+                                    {245, 130, 48}, {145, 30, 180}, {70, 240, 240}, {240, 50, 230},
+                                    {210, 245, 60}, {250, 190, 212}, {0, 128, 128}, {170, 110, 40}};
+  return kColors[static_cast<std::size_t>(i) % std::size(kColors)];
+}
+
+int Fail(const absl::Status& s) {
+  std::cerr << "inkcell plan: " << s.message() << "\n";
+  return 1;
+}
+
+}  // namespace
+
+int RunPlan(int argc, char** argv) {
+  std::vector<std::string> inputs;
+  std::string out, recipe = "size5", units = "auto", calibration, slicer = "conical", preview, ply,
+                   nan_policy = "reject";
+  double step_deg = 3.6;
+  bool quiet = false;
+  Args args("inkcell plan INPUT --out plan.json [options]",
+            "Runs the scan stage and the planning stage: equiangular conical slicing of the groove\n"
+            "points, path points on the groove centreline, groove topology, cubic B-splines, ink\n"
+            "order (ring-1 from the pole, ring-2, loops) and transitions. plan.json holds the\n"
+            "curves in the scan frame (mm) at the pen contact point, in ink order.");
+  args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz", 1, 1);
+  args.AddString("out", &out, "output plan JSON path", /*required=*/true);
+  args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
+  args.AddString("units", &units, "input units: auto, mm or m");
+  args.AddString("calibration", &calibration,
+                 "hand-eye point pairs CSV (x_s,y_s,z_s,x_w,y_w,z_w; >= 3 rows): adds T_W_S and "
+                 "robot-frame tool poses");
+  args.AddString("slicer", &slicer, "conical (the paper's) or planar (for comparison)");
+  args.AddDouble("slice-step", &step_deg, "conical slicing step in degrees (must divide 180)");
+  args.AddString("preview", &preview, "write a PNG: unwrapped depth map with the curves and order");
+  args.AddString("ply", &ply, "write a PLY: groove points coloured per layer + the path");
+  args.AddString("nan", &nan_policy, "points with NaN/Inf: reject the file, or drop them");
+  args.AddBool("quiet", &quiet, "print nothing on success");
+  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+
+  std::optional<planning::HandEyeResult> calib;
+  if (!calibration.empty()) {
+    absl::StatusOr<std::vector<planning::PointPair>> pairs =
+        planning::ReadPointPairsCsv(calibration);
+    if (!pairs.ok()) return Fail(pairs.status());
+    absl::StatusOr<planning::HandEyeResult> he = planning::CalibrateHandEye(*pairs, {});
+    if (!he.ok()) return Fail(he.status());
+    calib = *std::move(he);
+  }
+  absl::StatusOr<ScanInput> in = ReadAndScan(inputs[0], recipe, units, nan_policy);
+  if (!in.ok()) return Fail(in.status());
+  const scan::ScanResult& sr = in->result;
+  planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(in->recipe);
+  po.slicer = slicer;
+  po.slice_step_deg = step_deg;
+  absl::StatusOr<planning::PlanResult> plan =
+      planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po);
+  if (!plan.ok()) return Fail(plan.status());
+
+  nlohmann::json report = PlanReport(sr, *plan, calib);
+  report["input"] = inputs[0];
+  report["recipe"] = in->recipe.name;
+  report["scan"] = ScanReport(sr);
+  if (!ply.empty()) {
+    PointCloud cloud;
+    const Eigen::Isometry3f T = sr.T_S_B.cast<float>();
+    for (std::size_t i = 0; i < sr.groove_B.size(); ++i) {
+      cloud.points.push_back(T * sr.groove_B[i]);
+      cloud.colors.push_back(Palette(plan->groove_layer[i]));
+      cloud.labels.push_back(plan->groove_layer[i]);
+    }
+    for (std::size_t k = 0; k < plan->curves.size(); ++k) {
+      for (const auto& p : plan->curves[k].points) {
+        cloud.points.push_back(T * p.cast<float>());
+        cloud.colors.push_back({255, 255, 255});
+        cloud.labels.push_back(1000 + static_cast<int>(k));
+      }
+    }
+    if (absl::Status s = WritePly(ply, cloud, {}); !s.ok()) return Fail(s);
+  }
+  if (!preview.empty()) {
+    planning::PreviewInput pin;
+    pin.cloud_B = sr.cleaned_B;
+    pin.radius_mm = sr.sphere.radius_mm;
+    pin.curves = plan->curves;
+    pin.transitions = plan->transitions;
+    pin.nodes = plan->nodes;
+    pin.title = inputs[0];
+    planning::PreviewOptions popt;
+    popt.layer_step_deg = step_deg;
+    if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok()) return Fail(s);
+  }
+  if (absl::Status s = WriteFileAtomic(out, report.dump() + "\n"); !s.ok()) return Fail(s);
+  if (!quiet) {
+    std::printf("scan: %zu points, sphere r = %.3f mm, frame %s; %zu groove points\n",
+                sr.counts.input, sr.sphere.radius_mm, scan::FrameMethodName(sr.frame.chosen.method),
+                sr.groove_B.size());
+    std::printf("plan (%s): %zu path points (%zu at crossings), %zu curves, %.1f mm inked\n",
+                plan->slicer.c_str(), plan->stats.path_points, plan->stats.crossing_points,
+                plan->curves.size(), plan->stats.inked_length_mm);
+    for (std::size_t k = 0; k < plan->curves.size(); ++k) {
+      const auto& c = plan->curves[k];
+      std::printf("  %zu. %-8s %s %7.1f mm, %zu points\n", k + 1, c.name.c_str(),
+                  c.closed ? "closed" : "open  ", c.length_mm, c.points.size());
+    }
+    if (calib) std::printf("calibration: rms %.3f mm, %zu pair(s) rejected\n", calib->rms_mm,
+                           calib->rejected.size());
+    std::printf("time: scan %.1f ms + plan %.1f ms -> %s\n", sr.timings.total_ms,
+                plan->timings.total_ms, out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace inkcell::cli

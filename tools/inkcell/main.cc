@@ -4,6 +4,7 @@
 #include <iostream>
 #include "absl/strings/string_view.h"
 
+#include "common/allocator_tuning.h"
 #include "tools/inkcell/commands.h"
 
 namespace {
@@ -31,6 +32,7 @@ void PrintUsage(std::ostream& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  inkcell::KeepFreedMemoryInProcess();
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
     PrintUsage(argc < 2 ? std::cerr : std::cout);
     return argc < 2 ? 2 : 0;

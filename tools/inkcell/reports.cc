@@ -51,7 +51,8 @@ nlohmann::json ScanReport(const scan::ScanResult& r) {
                  {"sphere_inliers", c.sphere_inliers},
                  {"groove_candidates", c.groove_candidates},
                  {"groove_points", c.groove_points},
-                 {"groove_clusters", c.groove_clusters}};
+                 {"groove_clusters", c.groove_clusters},
+                 {"dense_groove_points", c.dense_groove_points}};
   const scan::ScanTimings& t = r.timings;
   j["timings_ms"] = {{"units", t.units_ms},   {"voxel", t.voxel_ms},   {"outliers", t.outliers_ms},
                      {"sphere", t.sphere_ms}, {"groove", t.groove_ms}, {"frame", t.frame_ms},

@@ -1,1 +1,19 @@
-# placeholder
+# Planning stage core: groove points (ball frame) → ordered, smooth ink curves with tool poses.
+# Pure C++ (Eigen + Abseil), no gRPC, no PCL.
+add_library(inkcell_planning
+  bspline.cc
+  hand_eye.cc
+  path_points.cc
+  planner.cc
+  preview.cc
+  slicer.cc
+  topology.cc
+)
+target_link_libraries(inkcell_planning PUBLIC inkcell_common PRIVATE PNG::PNG)
+
+inkcell_test(NAME planning_core_test
+  SOURCES bspline_test.cc hand_eye_test.cc slicer_test.cc
+  LIBS inkcell_planning)
+inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
+  LIBS inkcell_planning inkcell_scan inkcell_sim)
+inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning)

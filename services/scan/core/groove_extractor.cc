@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
 #include "common/spatial_grid.h"
@@ -26,6 +27,64 @@ absl::Status GrooveOptions::Validate() const {
   return absl::OkStatus();
 }
 
+namespace {
+
+std::uint64_t CellKey(const Eigen::Vector3f& p, float inv, int dx = 0, int dy = 0, int dz = 0) {
+  constexpr std::int64_t kOff = 1 << 20;
+  constexpr std::uint64_t kMask = (1u << 21) - 1;
+  const auto c = [&](float v, int d) {
+    return (static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + d + kOff) &
+            kMask);
+  };
+  return (c(p.x(), dx) << 42) | (c(p.y(), dy) << 21) | c(p.z(), dz);
+}
+
+// Drops points with fewer than `min_neighbors` others within `radius`.
+void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double radius) {
+  if (min_neighbors <= 0 || pts->empty()) return;
+  const float r = static_cast<float>(radius);
+  SpatialGrid grid(*pts, r);
+  std::vector<Eigen::Vector3f> dense;
+  dense.reserve(pts->size());
+  for (const Eigen::Vector3f& p : *pts) {
+    int count = -1;  // the point itself is found too
+    grid.ForEachWithin(p, r, [&](std::uint32_t, float) { ++count; });
+    if (count >= min_neighbors) dense.push_back(p);
+  }
+  pts->swap(dense);
+}
+
+}  // namespace
+
+std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
+                                               const Eigen::Vector3f& center, double radius_mm,
+                                               const std::vector<Eigen::Vector3f>& groove_seed,
+                                               double cell_mm, const GrooveOptions& options) {
+  const float inv = static_cast<float>(1.0 / cell_mm);
+  absl::flat_hash_set<std::uint64_t> cells;
+  cells.reserve(groove_seed.size() * 27);
+  for (const Eigen::Vector3f& g : groove_seed) {
+    for (int dx = -1; dx <= 1; ++dx) {
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dz = -1; dz <= 1; ++dz) cells.insert(CellKey(g, inv, dx, dy, dz));
+      }
+    }
+  }
+  const double r_hi = radius_mm - options.depth_threshold_mm;
+  const double r_lo = radius_mm - options.max_depth_mm;
+  const float hi2 = static_cast<float>(r_hi * r_hi), lo2 = static_cast<float>(r_lo * r_lo);
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(groove_seed.size() * 8);
+  for (const Eigen::Vector3f& p : points) {
+    const Eigen::Vector3f q = p - center;
+    const float d2 = q.squaredNorm();
+    if (d2 >= hi2 || d2 <= lo2) continue;
+    if (cells.contains(CellKey(q, inv))) out.push_back(q);
+  }
+  DropIsolated(&out, options.min_neighbors, options.neighbor_radius_mm);
+  return out;
+}
+
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
                             const GrooveOptions& options) {
   GrooveResult result;
@@ -37,18 +96,7 @@ GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double 
     const double d2 = p.squaredNorm();
     if (d2 < hi2 && d2 > lo2) cand.push_back(p);
   }
-  if (options.min_neighbors > 0 && !cand.empty()) {
-    const float r = static_cast<float>(options.neighbor_radius_mm);
-    SpatialGrid grid(cand, r);
-    std::vector<Eigen::Vector3f> dense;
-    dense.reserve(cand.size());
-    for (const Eigen::Vector3f& p : cand) {
-      int count = -1;  // the point itself is found too
-      grid.ForEachWithin(p, r, [&](std::uint32_t, float) { ++count; });
-      if (count >= options.min_neighbors) dense.push_back(p);
-    }
-    cand.swap(dense);
-  }
+  DropIsolated(&cand, options.min_neighbors, options.neighbor_radius_mm);
   result.candidates = cand.size();
   if (cand.empty()) return result;
   std::vector<std::size_t> sizes;

@@ -39,6 +39,16 @@ struct GrooveResult {
   std::size_t largest_cluster = 0;
 };
 
+/// Full-resolution groove points: the points of `points` (scan frame, not centred) inside the
+/// radial window [R − max_depth_mm, R − depth_threshold_mm] around `center` that lie in or next
+/// to a cell (edge `cell_mm`) holding one of `groove_seed` (centred groove points from the
+/// cleaned voxel cloud, which already passed outlier removal and clustering). Returns them
+/// centred. About 7× denser than the voxel-level result at 1.5 mm, for the centreline fit.
+std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
+                                               const Eigen::Vector3f& center, double radius_mm,
+                                               const std::vector<Eigen::Vector3f>& groove_seed,
+                                               double cell_mm, const GrooveOptions& options);
+
 /// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius.
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
                             const GrooveOptions& options);

@@ -1,5 +1,6 @@
 #include "services/scan/core/outlier_filter.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
@@ -22,24 +23,144 @@ absl::Status OutlierOptions::Validate() const {
   return absl::OkStatus();
 }
 
+namespace {
+
+// Neighbour statistics by cell pairs: points are sorted into cubic cells of edge r (struct of
+// arrays, contiguous per cell), and every pair of neighbouring cells is visited once, each pair
+// of points within r adding its distance to both points. Half the distance computations of a
+// per-point query, and the inner loop runs over contiguous floats.
+struct CellSorted {
+  std::vector<float> x, y, z;
+  std::vector<std::uint32_t> index;  // original index of each sorted point
+  std::vector<std::uint32_t> start;  // per cell, first sorted point; size cells + 1
+  int nx = 0, ny = 0, nz = 0;
+};
+
+bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted* out) {
+  Eigen::Vector3f lo = pts[0], hi = pts[0];
+  for (const auto& p : pts) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const Eigen::Vector3f ext = (hi - lo) / r;
+  const double cells = (std::floor(ext.x()) + 1.0) * (std::floor(ext.y()) + 1.0) *
+                       (std::floor(ext.z()) + 1.0);
+  if (cells > 16e6) return false;  // sparse, far-flung cloud: use the hashed grid
+  out->nx = static_cast<int>(ext.x()) + 1;
+  out->ny = static_cast<int>(ext.y()) + 1;
+  out->nz = static_cast<int>(ext.z()) + 1;
+  const std::size_t nc = static_cast<std::size_t>(out->nx) * out->ny * out->nz;
+  std::vector<std::uint32_t> cell(pts.size());
+  out->start.assign(nc + 1, 0);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const Eigen::Vector3f q = (pts[i] - lo) / r;
+    const int ix = std::min(static_cast<int>(q.x()), out->nx - 1);
+    const int iy = std::min(static_cast<int>(q.y()), out->ny - 1);
+    const int iz = std::min(static_cast<int>(q.z()), out->nz - 1);
+    cell[i] = static_cast<std::uint32_t>((static_cast<std::size_t>(iz) * out->ny + iy) * out->nx + ix);
+    ++out->start[cell[i] + 1];
+  }
+  for (std::size_t c = 0; c < nc; ++c) out->start[c + 1] += out->start[c];
+  std::vector<std::uint32_t> fill(out->start.begin(), out->start.end() - 1);
+  out->x.resize(pts.size());
+  out->y.resize(pts.size());
+  out->z.resize(pts.size());
+  out->index.resize(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const std::uint32_t k = fill[cell[i]]++;
+    out->x[k] = pts[i].x();
+    out->y[k] = pts[i].y();
+    out->z[k] = pts[i].z();
+    out->index[k] = static_cast<std::uint32_t>(i);
+  }
+  return true;
+}
+
+// Sum of neighbour distances and neighbour count per point (original order).
+void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vector<double>* sum,
+                    std::vector<int>* count) {
+  sum->assign(pts.size(), 0.0);
+  count->assign(pts.size(), 0);
+  CellSorted g;
+  if (!SortIntoCells(pts, r, &g)) {
+    SpatialGrid grid(pts, r);
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      grid.ForEachWithin(pts[i], r, [&](std::uint32_t j, float d2) {
+        if (j == i) return;
+        (*sum)[i] += std::sqrt(d2);
+        ++(*count)[i];
+      });
+    }
+    return;
+  }
+  const float r2 = r * r;
+  std::vector<double> s(pts.size(), 0.0);
+  std::vector<int> c(pts.size(), 0);
+  // The 13 "forward" neighbour offsets plus the cell itself cover every unordered cell pair once.
+  static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
+                                      {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
+                                      {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+  auto pair_range = [&](std::uint32_t a0, std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
+                        bool same) {
+    for (std::uint32_t i = a0; i < a1; ++i) {
+      const float xi = g.x[i], yi = g.y[i], zi = g.z[i];
+      double si = 0;
+      int ci = 0;
+      for (std::uint32_t j = same ? i + 1 : b0; j < b1; ++j) {
+        const float dx = g.x[j] - xi, dy = g.y[j] - yi, dz = g.z[j] - zi;
+        const float d2 = dx * dx + dy * dy + dz * dz;
+        if (d2 <= r2) {
+          const float d = std::sqrt(d2);
+          si += d;
+          ++ci;
+          s[j] += d;
+          ++c[j];
+        }
+      }
+      s[i] += si;
+      c[i] += ci;
+    }
+  };
+  for (int iz = 0; iz < g.nz; ++iz) {
+    for (int iy = 0; iy < g.ny; ++iy) {
+      for (int ix = 0; ix < g.nx; ++ix) {
+        const std::size_t cell = (static_cast<std::size_t>(iz) * g.ny + iy) * g.nx + ix;
+        const std::uint32_t a0 = g.start[cell], a1 = g.start[cell + 1];
+        if (a0 == a1) continue;
+        pair_range(a0, a1, a0, a1, true);
+        for (const auto& o : kOff) {
+          const int jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
+          if (jx < 0 || jy < 0 || jz < 0 || jx >= g.nx || jy >= g.ny || jz >= g.nz) continue;
+          const std::size_t other = (static_cast<std::size_t>(jz) * g.ny + jy) * g.nx + jx;
+          const std::uint32_t b0 = g.start[other], b1 = g.start[other + 1];
+          if (b0 != b1) pair_range(a0, a1, b0, b1, false);
+        }
+      }
+    }
+  }
+  for (std::size_t k = 0; k < pts.size(); ++k) {
+    (*sum)[g.index[k]] = s[k];
+    (*count)[g.index[k]] = c[k];
+  }
+}
+
+}  // namespace
+
 OutlierResult RemoveOutliers(const std::vector<Eigen::Vector3f>& points,
                              const OutlierOptions& options) {
   OutlierResult result;
+  if (points.empty()) return result;
   const float r = static_cast<float>(options.radius_mm);
-  SpatialGrid grid(points, r);
+  std::vector<double> nsum;
+  std::vector<int> ncount;
+  NeighbourStats(points, r, &nsum, &ncount);
   std::vector<float> mean_d(points.size(), -1.0f);
   double sum = 0, sum2 = 0;
   std::size_t n_ok = 0;
   for (std::size_t i = 0; i < points.size(); ++i) {
-    double dsum = 0;
-    int count = 0;
-    grid.ForEachWithin(points[i], r, [&](std::uint32_t j, float d2) {
-      if (j == i) return;
-      dsum += std::sqrt(d2);
-      ++count;
-    });
+    const int count = ncount[i];
     if (count < options.min_neighbors || count == 0) continue;
-    mean_d[i] = static_cast<float>(dsum / count);
+    mean_d[i] = static_cast<float>(nsum[i] / count);
     sum += mean_d[i];
     sum2 += static_cast<double>(mean_d[i]) * mean_d[i];
     ++n_ok;

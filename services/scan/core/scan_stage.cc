@@ -161,10 +161,8 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   r.counts.groove_clusters = groove.clusters_kept;
   GrooveResult dense;
   if (options.dense_grooves) {
-    std::vector<Eigen::Vector3f> centred;
-    centred.reserve(pts->size());
-    for (const auto& p : *pts) centred.push_back(p - c);
-    dense = ExtractGrooves(centred, r.sphere.radius_mm, options.dense_groove);
+    dense.points = DenseGroovePoints(*pts, c, r.sphere.radius_mm, groove.points,
+                                     options.voxel.leaf_mm, options.dense_groove);
     r.counts.dense_groove_points = dense.points.size();
   }
   std::vector<Eigen::Vector3f>().swap(scaled);

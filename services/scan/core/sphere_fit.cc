@@ -53,7 +53,7 @@ void GeometricRefine(const std::vector<Eigen::Vector3f>& points,
     if (!step.allFinite()) return;
     *c += step.head<3>();
     *r += step[3];
-    if (step.norm() < 1e-9) return;
+    if (step.norm() < 1e-7) return;
   }
 }
 

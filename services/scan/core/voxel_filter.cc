@@ -1,12 +1,36 @@
 #include "services/scan/core/voxel_filter.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
 
 namespace inkcell::scan {
+namespace {
+
+struct Acc {
+  double x = 0, y = 0, z = 0;
+  std::uint32_t n = 0;
+};
+
+std::vector<Eigen::Vector3f> Centroids(const std::vector<Acc>& acc) {
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(acc.size());
+  for (const Acc& a : acc) {
+    out.emplace_back(static_cast<float>(a.x / a.n), static_cast<float>(a.y / a.n),
+                     static_cast<float>(a.z / a.n));
+  }
+  return out;
+}
+
+// Bounding boxes of up to 2^24 cells (a ball's box at 1.5 mm is a few million) take the sorted
+// path; larger ones (far-flung outliers) a hash map.
+constexpr std::size_t kMaxDenseCells = std::size_t{1} << 24;
+
+}  // namespace
 
 absl::Status VoxelOptions::Validate() const {
   if (!std::isfinite(leaf_mm) || leaf_mm <= 0.0 || leaf_mm > 100.0) {
@@ -18,15 +42,62 @@ absl::Status VoxelOptions::Validate() const {
 
 std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>& points,
                                              const VoxelOptions& options) {
-  struct Acc {
-    double x = 0, y = 0, z = 0;
-    std::uint32_t n = 0;
-  };
+  if (points.empty()) return {};
   const double inv = 1.0 / options.leaf_mm;
-  absl::flat_hash_map<std::uint64_t, std::uint32_t> slot;
-  slot.reserve(points.size() / 4 + 16);
+  Eigen::Vector3f lo = points[0], hi = points[0];
+  for (const auto& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const double fx = std::floor(lo.x() * inv), fy = std::floor(lo.y() * inv),
+               fz = std::floor(lo.z() * inv);
+  const double nx = std::floor(hi.x() * inv) - fx + 1, ny = std::floor(hi.y() * inv) - fy + 1,
+               nz = std::floor(hi.z() * inv) - fz + 1;
   std::vector<Acc> acc;
   acc.reserve(points.size() / 4 + 16);
+  if (nx * ny * nz <= static_cast<double>(kMaxDenseCells)) {
+    // Cell index per point, then a 3-pass LSD radix sort of (cell, point) and one sequential
+    // accumulation: no random access into a table larger than the cache (the points of a scan
+    // may come in any order).
+    const auto sx = static_cast<std::int64_t>(nx), sy = static_cast<std::int64_t>(ny),
+               sz = static_cast<std::int64_t>(nz);
+    const std::size_t n = points.size();
+    std::vector<std::uint32_t> key(n), idx(n), key2(n), idx2(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      const Eigen::Vector3f& p = points[i];
+      // p·inv − f ≥ 0 up to rounding, so truncation is floor (std::floor is a libm call on
+      // baseline x86-64); the clamp guards both ends of the box against that rounding.
+      const auto ix = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.x() * inv - fx), 0, sx - 1);
+      const auto iy = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.y() * inv - fy), 0, sy - 1);
+      const auto iz = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.z() * inv - fz), 0, sz - 1);
+      key[i] = static_cast<std::uint32_t>((iz * sy + iy) * sx + ix);
+      idx[i] = static_cast<std::uint32_t>(i);
+    }
+    for (int shift = 0; shift < 24; shift += 8) {
+      std::uint32_t count[257] = {0};
+      for (std::size_t i = 0; i < n; ++i) ++count[((key[i] >> shift) & 0xFF) + 1];
+      for (int b = 0; b < 256; ++b) count[b + 1] += count[b];
+      for (std::size_t i = 0; i < n; ++i) {
+        const std::uint32_t k = count[(key[i] >> shift) & 0xFF]++;
+        key2[k] = key[i];
+        idx2[k] = idx[i];
+      }
+      key.swap(key2);
+      idx.swap(idx2);
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (i == 0 || key[i] != key[i - 1]) acc.emplace_back();
+      const Eigen::Vector3f& p = points[idx[i]];
+      Acc& a = acc.back();
+      a.x += p.x();
+      a.y += p.y();
+      a.z += p.z();
+      ++a.n;
+    }
+    return Centroids(acc);
+  }
+  absl::flat_hash_map<std::uint64_t, std::uint32_t> slot;
+  slot.reserve(points.size() / 4 + 16);
   constexpr std::int64_t kOff = 1 << 20;
   constexpr std::uint64_t kMask = (1u << 21) - 1;
   for (const Eigen::Vector3f& p : points) {
@@ -44,13 +115,7 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
     a.z += p.z();
     ++a.n;
   }
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(acc.size());
-  for (const Acc& a : acc) {
-    out.emplace_back(static_cast<float>(a.x / a.n), static_cast<float>(a.y / a.n),
-                     static_cast<float>(a.z / a.n));
-  }
-  return out;
+  return Centroids(acc);
 }
 
 }  // namespace inkcell::scan

@@ -16,9 +16,8 @@ struct VoxelOptions {
   absl::Status Validate() const;
 };
 
-/// Returns the centroid of the points in every occupied voxel, in the order in which the voxels
-/// are first met in `points` (deterministic). Accumulates in double so large coordinates keep
-/// sub-micrometre precision.
+/// Returns the centroid of the points in every occupied voxel, ordered by voxel (deterministic).
+/// Accumulates in double so large coordinates keep sub-micrometre precision.
 std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>& points,
                                              const VoxelOptions& options);
 

@@ -1,0 +1,53 @@
+// The planning stage's result types: ink curves and transitions in the ball frame B.
+//
+// A Plan is what the motion stage consumes: curves in ink order, each a dense polyline at the pen
+// contact point (groove bottom) with outward surface normals (the pen axis is −normal) and unit
+// tangents in the ink direction, plus the transitions between consecutive curves.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "Eigen/Core"
+
+namespace inkcell::planning {
+
+/// One groove curve, ready to ink. All vectors in frame B, millimetres.
+struct InkCurve {
+  std::string name;                       ///< "ring-1", "ring-2", "loop-1", ... or "curve-N"
+  bool closed = false;                    ///< true: the last point connects back to the first
+  std::vector<Eigen::Vector3d> points;    ///< pen contact points, ≤ 1 mm apart, in ink order
+  std::vector<Eigen::Vector3d> normals;   ///< outward unit surface normal per point
+  std::vector<Eigen::Vector3d> tangents;  ///< unit tangent per point, in the ink direction
+  double length_mm = 0;                   ///< polyline length (closed: including the closing edge)
+  std::size_t nodes = 0;                  ///< path points (layer nodes) the curve was fitted to
+};
+
+/// How the pen goes from the end of one curve to the start of the next.
+enum class TransitionKind {
+  kContinue,  ///< the next curve starts where this one ends: pen stays down, slows at the corner
+  kBlend,     ///< pen lifts along a G1 Bézier (the seed paper's transition point J) and lands
+  kRetract,   ///< retract along the normal to the safe height, travel, approach
+};
+const char* TransitionKindName(TransitionKind kind);
+
+/// A transition path, frame B, mm. The valve is off on every transition point.
+struct Transition {
+  std::string from, to;                  ///< curve names
+  TransitionKind kind = TransitionKind::kRetract;
+  std::vector<Eigen::Vector3d> points;   ///< pen tip positions, from the end of `from` to `to`'s start
+  std::vector<Eigen::Vector3d> normals;  ///< outward surface normal under each point (pen axis = −n)
+  std::vector<double> speed_factor;      ///< fraction of the ink speed at each point (0, 1]
+  double length_mm = 0;
+};
+
+/// Per-layer diagnostics of the slicing (paper Fig. 14/15).
+struct LayerNode {
+  int layer = 0;                 ///< layer index (0 = the +X polar cap)
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();///< raw segment centroid (B, mm): inside the sphere on curves
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();///< after being put back on the groove bottom centreline
+  bool crossing = false;         ///< near a groove crossing (excluded from chaining)
+  bool split = false;            ///< came from a segment split along its extent
+};
+
+}  // namespace inkcell::planning
