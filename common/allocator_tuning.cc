@@ -1,5 +1,7 @@
 #include "common/allocator_tuning.h"
 
+#include <cstdlib>  // defines __GLIBC__ (through <features.h>) for the check below
+
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
@@ -8,7 +10,7 @@ namespace inkcell {
 
 void KeepFreedMemoryInProcess() {
 #if defined(__GLIBC__)
-  mallopt(M_MMAP_THRESHOLD, 256 << 20);
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc refuses more than 32 MiB on 64-bit
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
 #endif
 }

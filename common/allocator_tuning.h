@@ -9,7 +9,7 @@
 
 namespace inkcell {
 
-/// Raises glibc's mmap and trim thresholds (256 MiB / 1 GiB) so freed buffers are reused by the
+/// Raises glibc's mmap and trim thresholds (32 MiB, its maximum, / 1 GiB) so freed buffers are reused by the
 /// process instead of being unmapped. No effect on other C libraries.
 void KeepFreedMemoryInProcess();
 

@@ -84,7 +84,7 @@ TEST(RecipeTest, ValidateNamesFieldAndValue) {
   check(r, "'radius_max_mm' = 2000");
   r = Recipe{};
   r.groove_width_mm = 200;
-  check(r, "groove dimensions exceed the ball radius");
+  check(r, "recipe groove is not plausible: groove_width_mm=200");
   r = Recipe{};
   r.min_coverage = 1.5;
   check(r, "'min_coverage' must be a fraction in [0, 1], got 1.5");

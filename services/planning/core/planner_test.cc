@@ -115,28 +115,52 @@ TEST(Planner, OrderFollowsThePaper) {
   }
 }
 
-// The seed paper's claim (§3.5.1) measured: same scans, both slicers, near the poles and overall.
+// The seed paper's claim (§3.5.1) measured: same scans, both slicers. "raw" are the paper's path
+// points (segment centroids, which collapse into the sphere on curved segments), "path" the
+// final curves after our centreline fit, topology and smoothing; polar = within 30° of ±X.
 TEST(Planner, ConicalVersusPlanarSlicing) {
-  double c_rms = 0, p_rms = 0, c_polar = 0, p_polar = 0;
-  int c_ok = 0, p_ok = 0;
+  struct Acc {
+    double raw = 0, raw_polar = 0, path = 0, path_polar = 0, polar_nodes = 0;
+    int right_count = 0;
+  } acc[2];
+  const char* names[2] = {"conical", "planar"};
   const int runs = 3;
   for (std::uint64_t seed = 10; seed < 10 + runs; ++seed) {
     const auto so = Hard(seed, sim::GroovePattern::kPaper);
-    sim::PathScore c = Evaluate(ScanAndPlan(so, "conical"));
-    sim::PathScore p = Evaluate(ScanAndPlan(so, "planar"));
-    c_rms += c.rms_mm / runs;
-    p_rms += p.rms_mm / runs;
-    c_polar += c.polar_rms_mm / runs;
-    p_polar += p.polar_rms_mm / runs;
-    c_ok += c.curves == c.grooves;
-    p_ok += p.curves == p.grooves;
+    for (int k = 0; k < 2; ++k) {
+      const PlanRun run = ScanAndPlan(so, names[k]);
+      const sim::PathScore path = Evaluate(run);
+      std::vector<Eigen::Vector3d> raw;
+      for (const LayerNode& n : run.plan.nodes) {
+        if (!n.crossing) raw.push_back(run.scanned.T_S_B * n.centroid);
+      }
+      const sim::PathScore r = sim::ScorePath({raw}, {false}, run.scan.truth);
+      double polar = 0;
+      for (const LayerNode& n : run.plan.nodes) {
+        polar += std::abs(n.point.normalized().x()) > std::cos(30.0 * std::numbers::pi / 180.0);
+      }
+      acc[k].raw += r.rms_mm / runs;
+      acc[k].raw_polar += r.polar_rms_mm / runs;
+      acc[k].path += path.rms_mm / runs;
+      acc[k].path_polar += path.polar_rms_mm / runs;
+      acc[k].polar_nodes += polar / runs;
+      acc[k].right_count += path.curves == path.grooves && path.distinct_grooves == path.grooves;
+    }
   }
-  std::printf("conical: rms %.3f mm, polar rms %.3f mm, right curve count %d/%d\n", c_rms, c_polar,
-              c_ok, runs);
-  std::printf("planar:  rms %.3f mm, polar rms %.3f mm, right curve count %d/%d\n", p_rms, p_polar,
-              p_ok, runs);
-  EXPECT_EQ(c_ok, runs);
-  EXPECT_LE(c_rms, 0.15);
+  for (int k = 0; k < 2; ++k) {
+    std::printf(
+        "%-7s raw centroids: rms %.3f mm, polar rms %.3f mm | path: rms %.3f mm, polar rms %.3f "
+        "mm | path points within 30 deg of the poles %.0f | right curves %d/%d\n",
+        names[k], acc[k].raw, acc[k].raw_polar, acc[k].path, acc[k].path_polar,
+        acc[k].polar_nodes, acc[k].right_count, runs);
+  }
+  EXPECT_EQ(acc[0].right_count, runs);
+  EXPECT_LE(acc[0].path, 0.15);
+  // What the measurement shows (see the closing note of the planning issue): with the centreline
+  // fit both slicers reach the same accuracy, and the raw centroids are off by the depth band
+  // (~0.4 mm) for both; the difference is density: planar slabs meet the sphere at a grazing
+  // angle near the poles, so they give far fewer path points there.
+  EXPECT_GT(acc[0].polar_nodes, 1.5 * acc[1].polar_nodes);
 }
 
 TEST(Planner, RejectsBadInput) {

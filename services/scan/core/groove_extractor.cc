@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
@@ -39,17 +40,19 @@ std::uint64_t CellKey(const Eigen::Vector3f& p, float inv, int dx = 0, int dy = 
   return (c(p.x(), dx) << 42) | (c(p.y(), dy) << 21) | c(p.z(), dz);
 }
 
-// Drops points with fewer than `min_neighbors` others within `radius`.
-void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double radius) {
+// Drops points with fewer than `min_neighbors` others in their cubic cell of edge `cell`: a
+// stray return sits alone in its cell, groove points share theirs with several others. (A cell
+// count, not a radius search: one hash insert and lookup a point.)
+void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double cell) {
   if (min_neighbors <= 0 || pts->empty()) return;
-  const float r = static_cast<float>(radius);
-  SpatialGrid grid(*pts, r);
+  const float inv = static_cast<float>(1.0 / cell);
+  absl::flat_hash_map<std::uint64_t, int> count;
+  count.reserve(pts->size());
+  for (const Eigen::Vector3f& p : *pts) ++count[CellKey(p, inv)];
   std::vector<Eigen::Vector3f> dense;
   dense.reserve(pts->size());
   for (const Eigen::Vector3f& p : *pts) {
-    int count = -1;  // the point itself is found too
-    grid.ForEachWithin(p, r, [&](std::uint32_t, float) { ++count; });
-    if (count >= min_neighbors) dense.push_back(p);
+    if (count[CellKey(p, inv)] - 1 >= min_neighbors) dense.push_back(p);
   }
   pts->swap(dense);
 }
@@ -81,7 +84,7 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
     if (d2 >= hi2 || d2 <= lo2) continue;
     if (cells.contains(CellKey(q, inv))) out.push_back(q);
   }
-  DropIsolated(&out, options.min_neighbors, options.neighbor_radius_mm);
+  DropIsolated(&out, options.min_neighbors, options.neighbor_cell_mm);
   return out;
 }
 
@@ -96,7 +99,7 @@ GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double 
     const double d2 = p.squaredNorm();
     if (d2 < hi2 && d2 > lo2) cand.push_back(p);
   }
-  DropIsolated(&cand, options.min_neighbors, options.neighbor_radius_mm);
+  DropIsolated(&cand, options.min_neighbors, options.neighbor_cell_mm);
   result.candidates = cand.size();
   if (cand.empty()) return result;
   std::vector<std::size_t> sizes;

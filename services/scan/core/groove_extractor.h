@@ -22,12 +22,13 @@ struct GrooveOptions {
   double depth_threshold_mm = 0.5;   ///< δ: candidates lie deeper than this below the surface
   double max_depth_mm = 6.0;         ///< deeper than this is not a groove (interior junk)
   double cluster_tolerance_mm = 3.0; ///< Euclidean clustering distance
-  double min_cluster_fraction = 0.05;  ///< keep clusters ≥ this share of the largest one
-  std::size_t min_cluster_points = 30; ///< and with at least this many points
-  /// Isolated candidates (fewer than `min_neighbors` others within `neighbor_radius_mm`) are
-  /// dropped before clustering: stray returns below the surface, not groove. 0 disables.
+  double min_cluster_fraction = 0.01;  ///< keep clusters ≥ this share of the largest one
+  std::size_t min_cluster_points = 10; ///< and with at least this many points
+  /// Isolated candidates (fewer than `min_neighbors` others in their cubic cell of edge
+  /// `neighbor_cell_mm`) are dropped before clustering: stray returns below the surface, not
+  /// groove. 0 disables.
   int min_neighbors = 0;
-  double neighbor_radius_mm = 1.0;
+  double neighbor_cell_mm = 1.5;
   absl::Status Validate() const;
 };
 

@@ -94,7 +94,8 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
     return;
   }
   const float r2 = r * r;
-  std::vector<double> s(pts.size(), 0.0);
+  // float sums: ≤ a few hundred distances of ≤ r each, far inside float's precision here.
+  std::vector<float> s(pts.size(), 0.0f);
   std::vector<int> c(pts.size(), 0);
   // The 13 "forward" neighbour offsets plus the cell itself cover every unordered cell pair once.
   static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
@@ -104,7 +105,7 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
                         bool same) {
     for (std::uint32_t i = a0; i < a1; ++i) {
       const float xi = g.x[i], yi = g.y[i], zi = g.z[i];
-      double si = 0;
+      float si = 0;
       int ci = 0;
       for (std::uint32_t j = same ? i + 1 : b0; j < b1; ++j) {
         const float dx = g.x[j] - xi, dy = g.y[j] - yi, dz = g.z[j] - zi;

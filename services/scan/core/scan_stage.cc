@@ -144,8 +144,20 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   // 4. Sphere.
   absl::StatusOr<SphereFit> sphere = FitSphere(clean.kept, options.sphere);
   if (!sphere.ok()) {
+    // Say what the points are, so the operator can tell a wrong recipe from a bad scan.
+    SphereFitOptions any = options.sphere;
+    any.radius_min_mm = 1.0;
+    any.radius_max_mm = 5000.0;
+    any.refine_rounds = 1;
+    absl::StatusOr<SphereFit> seen = FitSphere(clean.kept, any);
+    const std::string hint =
+        seen.ok() ? absl::StrCat("; the points fit a sphere of radius ", seen->radius_mm,
+                                 " mm (", 100.0 * seen->inlier_ratio,
+                                 " % inliers): wrong recipe or units?")
+                  : std::string("; the points do not fit any sphere");
     return absl::Status(sphere.status().code(),
-                        absl::StrCat(sphere.status().message(), " [units: ", r.units_reason, "]"));
+                        absl::StrCat(sphere.status().message(), hint, " [units: ",
+                                     r.units_reason, "]"));
   }
   r.sphere = *sphere;
   r.counts.sphere_inliers =
@@ -162,7 +174,7 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   GrooveResult dense;
   if (options.dense_grooves) {
     dense.points = DenseGroovePoints(*pts, c, r.sphere.radius_mm, groove.points,
-                                     options.voxel.leaf_mm, options.dense_groove);
+                                     2.0 * options.voxel.leaf_mm, options.dense_groove);
     r.counts.dense_groove_points = dense.points.size();
   }
   std::vector<Eigen::Vector3f>().swap(scaled);

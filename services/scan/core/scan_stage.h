@@ -50,8 +50,8 @@ struct ScanOptions {
   static GrooveOptions DenseGrooveDefaults() {
     GrooveOptions g;
     g.max_depth_mm = 4.0;
-    g.min_neighbors = 3;
-    g.neighbor_radius_mm = 1.0;
+    g.min_neighbors = 1;
+    g.neighbor_cell_mm = 1.5;
     return g;
   }
 

@@ -167,7 +167,7 @@ TEST(ScanStage, WrongRecipeNamesTheRadiusSeen) {
   auto r = RunScanStage(s.cloud, OptionsFor("size7"));
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_NE(r.status().message().find("closest candidate radius outside the range 11"),
+  EXPECT_NE(r.status().message().find("the points fit a sphere of radius 110."),
             absl::string_view::npos)
       << r.status();
 }

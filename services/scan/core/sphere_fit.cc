@@ -53,7 +53,7 @@ void GeometricRefine(const std::vector<Eigen::Vector3f>& points,
     if (!step.allFinite()) return;
     *c += step.head<3>();
     *r += step[3];
-    if (step.norm() < 1e-7) return;
+    if (step.norm() < 1e-6) return;
   }
 }
 
@@ -175,12 +175,17 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
     GeometricRefine(points, inliers, &fit.center, &fit.radius_mm);
     std::vector<double> res;
     std::vector<std::uint32_t> kept;
+    // Median and MAD from a fixed subsample: plenty for a trimming band, and nth_element over
+    // all inliers would cost more than the fit itself.
+    const std::size_t stride = std::max<std::size_t>(1, inliers.size() / 20000);
+    std::vector<double> sorted;
     for (int round = 0; round < options.refine_rounds; ++round) {
       res.clear();
       for (std::uint32_t i : inliers) {
         res.push_back((points[i].cast<double>() - fit.center).norm() - fit.radius_mm);
       }
-      std::vector<double> sorted = res;
+      sorted.clear();
+      for (std::size_t k = 0; k < res.size(); k += stride) sorted.push_back(res[k]);
       const std::size_t mid = sorted.size() / 2;
       std::nth_element(sorted.begin(), sorted.begin() + mid, sorted.end());
       const double median = sorted[mid];

@@ -29,7 +29,7 @@ struct SphereFitOptions {
   double confidence = 0.999;       ///< probability of drawing one all-inlier sample
   int min_iterations = 8;          ///< draws before the adaptive stop may end the search
   int max_iterations = 2000;       ///< hard cap on draws
-  int refine_rounds = 6;           ///< trimmed least-squares rounds
+  int refine_rounds = 4;           ///< trimmed least-squares rounds
   double trim_sigmas = 2.5;        ///< trimming band, in robust σ (1.4826·MAD)
   double min_inlier_ratio = 0.3;   ///< a best candidate explaining fewer points is no ball
   bool refine = true;              ///< false = RANSAC only (the seed paper's method)
