@@ -32,6 +32,7 @@ void PrintUsage(std::ostream& o) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  inkcell::ReexecWithHugePageHeap(argv);
   inkcell::KeepFreedMemoryInProcess();
   if (argc < 2 || std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
     PrintUsage(argc < 2 ? std::cerr : std::cout);

@@ -6,6 +6,7 @@
 
 #include "Eigen/Eigenvalues"
 #include "Eigen/Geometry"
+#include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
 #include "common/spatial_grid.h"
@@ -148,10 +149,12 @@ absl::Status PathPointOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("path groove_width_mm must be in (0.5, 50) mm, got ", groove_width_mm));
   }
-  if (!(segment_tolerance_mm > 0) || !(split_factor >= 1) || refine_iterations < 0 ||
+  if (!(segment_tolerance_mm > 0) ||
+      !(segment_cell_mm >= 0 && segment_cell_mm < segment_tolerance_mm) || !(split_factor >= 1) || refine_iterations < 0 ||
       !(crossing_spread_factor > 1) || !(crossing_ratio > 0 && crossing_ratio < 1)) {
     return absl::InvalidArgumentError(
-        "path options: need segment_tolerance_mm > 0, split_factor ≥ 1, refine_iterations ≥ 0, "
+        "path options: need segment_tolerance_mm > 0, 0 ≤ segment_cell_mm < segment_tolerance_mm, "
+        "split_factor ≥ 1, refine_iterations ≥ 0, "
         "crossing_spread_factor > 1, 0 < crossing_ratio < 1");
   }
   return absl::OkStatus();
@@ -172,12 +175,29 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
   const double r_cross = 1.5 * w;
   const SpatialGrid grid(groove, static_cast<float>(r_cross));
 
-  std::vector<Layer> layers = slicer.Slice(groove, radius_mm);
+  // Segments only need the shape of each layer's groove pieces: slice a thinned copy (one point
+  // per cell) and keep the dense points for the centreline fit below.
+  std::vector<Eigen::Vector3f> thin;
+  if (o.segment_cell_mm > 0) {
+    const float inv = static_cast<float>(1.0 / o.segment_cell_mm);
+    absl::flat_hash_set<std::uint64_t> seen;
+    seen.reserve(groove.size() / 2);
+    for (const Eigen::Vector3f& p : groove) {
+      const auto c = [&](float v) {
+        return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) +
+                                          (1 << 20)) &
+               ((1u << 21) - 1);
+      };
+      if (seen.insert((c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z())).second) thin.push_back(p);
+    }
+  }
+  const std::vector<Eigen::Vector3f>& sliced = o.segment_cell_mm > 0 ? thin : groove;
+  std::vector<Layer> layers = slicer.Slice(sliced, radius_mm);
   for (const Layer& layer : layers) {
     if (layer.points.empty()) continue;
     std::vector<Eigen::Vector3f> lp;
     lp.reserve(layer.points.size());
-    for (std::uint32_t i : layer.points) lp.push_back(groove[i]);
+    for (std::uint32_t i : layer.points) lp.push_back(sliced[i]);
     std::vector<std::size_t> sizes;
     const std::vector<int> label = EuclideanClusters(lp, o.segment_tolerance_mm, &sizes);
     const bool cap = layer.index == 0 || layer.index == slicer.layers() - 1;

@@ -27,6 +27,7 @@ namespace inkcell::planning {
 struct PathPointOptions {
   double groove_width_mm = 6.0;       ///< recipe groove width; sets the neighbourhood sizes
   double segment_tolerance_mm = 2.5;  ///< continuity distance within a layer
+  double segment_cell_mm = 1.5;       ///< segments from one point per cell of this size (0: all)
   std::size_t min_segment_points = 3; ///< smaller segments are noise
   double split_factor = 1.6;          ///< split segments longer than this × the layer width
   int refine_iterations = 12;         ///< mean-shift steps per path point

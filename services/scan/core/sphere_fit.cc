@@ -34,12 +34,15 @@ bool SphereFrom4(const Eigen::Vector3d p[4], Eigen::Vector3d* c, double* r) {
 }
 
 // Gauss–Newton on the geometric residual ‖p − c‖ − r.
+// `stride` > 1 uses every stride-th point: the early rounds only need to get close.
 void GeometricRefine(const std::vector<Eigen::Vector3f>& points,
-                     const std::vector<std::uint32_t>& idx, Eigen::Vector3d* c, double* r) {
+                     const std::vector<std::uint32_t>& idx, Eigen::Vector3d* c, double* r,
+                     std::size_t stride = 1) {
   for (int it = 0; it < 10; ++it) {
     Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
     Eigen::Vector4d Jte = Eigen::Vector4d::Zero();
-    for (std::uint32_t i : idx) {
+    for (std::size_t k = 0; k < idx.size(); k += stride) {
+      const std::uint32_t i = idx[k];
       const Eigen::Vector3d d = points[i].cast<double>() - *c;
       const double n = d.norm();
       if (n < 1e-9) continue;
@@ -172,7 +175,8 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
   fit.radius_mm = fit.ransac_radius_mm;
   fit.refined_points = inliers.size();
   if (options.refine && inliers.size() >= 4) {
-    GeometricRefine(points, inliers, &fit.center, &fit.radius_mm);
+    const std::size_t coarse = std::max<std::size_t>(1, inliers.size() / 20000);
+    GeometricRefine(points, inliers, &fit.center, &fit.radius_mm, coarse);
     std::vector<double> res;
     std::vector<std::uint32_t> kept;
     // Median and MAD from a fixed subsample: plenty for a trimming band, and nth_element over
@@ -197,7 +201,8 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
         if (std::abs(res[k] - median) < options.trim_sigmas * sigma) kept.push_back(inliers[k]);
       }
       if (kept.size() < 4) break;
-      GeometricRefine(points, kept, &fit.center, &fit.radius_mm);
+      const bool last = round + 1 == options.refine_rounds;
+      GeometricRefine(points, kept, &fit.center, &fit.radius_mm, last ? 1 : coarse);
       fit.refined_points = kept.size();
     }
     double ss = 0;
