@@ -7,17 +7,17 @@
 //
 //   inkcell::CloudReadOptions options;            // auto format, 20 M points, reject NaN
 //   inkcell::CloudReadReport report;
-//   absl::StatusOr<inkcell::PointCloud> cloud = inkcell::ReadPointCloud("ball.ply", options, &report);
-//   if (!cloud.ok()) { std::cerr << cloud.status() << "\n"; return 1; }
+//   absl::StatusOr<inkcell::PointCloud> cloud = inkcell::ReadPointCloud("ball.ply", options,
+//   &report); if (!cloud.ok()) { std::cerr << cloud.status() << "\n"; return 1; }
 //   INKCELL_RETURN_IF_ERROR(inkcell::WritePly("out.ply", *cloud, {}));
 #pragma once
 
 #include <cstddef>
 #include <string>
-#include "absl/strings/string_view.h"
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "common/point_cloud.h"
 
 namespace inkcell {
@@ -43,10 +43,10 @@ struct CloudReadOptions {
 /// What a read found, for diagnostics and reports.
 struct CloudReadReport {
   CloudFormat format = CloudFormat::kAuto;  ///< the format actually parsed
-  std::string encoding;                     ///< e.g. "ascii", "binary_little_endian", "binary_compressed"
-  std::size_t declared_points = 0;          ///< count announced by the header (XYZ: lines read)
-  std::size_t points = 0;                   ///< points returned
-  std::size_t dropped_non_finite = 0;       ///< points dropped under NonFinitePolicy::kDrop
+  std::string encoding;             ///< e.g. "ascii", "binary_little_endian", "binary_compressed"
+  std::size_t declared_points = 0;  ///< count announced by the header (XYZ: lines read)
+  std::size_t points = 0;           ///< points returned
+  std::size_t dropped_non_finite = 0;  ///< points dropped under NonFinitePolicy::kDrop
 };
 
 /// Returns the lower-case name of a format ("auto", "ply", "pcd", "xyz").

@@ -1,6 +1,7 @@
 #include "common/file_util.h"
 
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
@@ -8,8 +9,6 @@
 #include <cstring>
 #include <fstream>
 #include <system_error>
-
-#include <unistd.h>
 
 #include "absl/strings/str_cat.h"
 
@@ -49,8 +48,8 @@ absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_
   const std::streamoff size = in.tellg();
   if (size < 0) return absl::InvalidArgumentError(absl::StrCat("cannot size '", path, "'"));
   if (static_cast<std::size_t>(size) > max_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is ", size,
-                                                   " bytes, above the limit of ", max_bytes));
+    return absl::InvalidArgumentError(
+        absl::StrCat("'", path, "' is ", size, " bytes, above the limit of ", max_bytes));
   }
   std::string data(static_cast<std::size_t>(size), '\0');
   in.seekg(0);

@@ -6,7 +6,9 @@
 
 namespace inkcell {
 
-nlohmann::json ToJson(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::json ToJson(const Eigen::Vector3d& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
 
 nlohmann::json ToJson(const Eigen::Isometry3d& T) {
   nlohmann::json rows = nlohmann::json::array();
@@ -40,7 +42,8 @@ absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
   Eigen::Matrix4d m;
   for (int r = 0; r < 4; ++r) {
     if (!j[r].is_array() || j[r].size() != 4) {
-      return absl::InvalidArgumentError(absl::StrCat("'", field, "' row ", r, " must have 4 numbers"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("'", field, "' row ", r, " must have 4 numbers"));
     }
     for (int c = 0; c < 4; ++c) {
       if (!j[r][c].is_number() || !std::isfinite(j[r][c].get<double>())) {

@@ -2,10 +2,9 @@
 // 4×4 row-major nested arrays (DESIGN.md §3). Only .cc files and tools include this header.
 #pragma once
 
-#include "absl/strings/string_view.h"
-
 #include "Eigen/Geometry"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell {
@@ -19,6 +18,7 @@ nlohmann::json ToJson(const Eigen::Isometry3d& T);
 absl::StatusOr<Eigen::Vector3d> Vector3FromJson(const nlohmann::json& j, absl::string_view field);
 /// Reads a 4×4 row-major rigid transform; INVALID_ARGUMENT naming `field` when it is malformed,
 /// not finite or its rotation part is not orthonormal (tolerance 1e-6).
-absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j, absl::string_view field);
+absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
+                                                   absl::string_view field);
 
 }  // namespace inkcell

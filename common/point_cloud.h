@@ -17,7 +17,6 @@
 
 namespace inkcell {
 
-
 /// A set of 3D points. `colors` and `labels` are either empty or have one entry per point.
 struct PointCloud {
   std::vector<Eigen::Vector3f> points;

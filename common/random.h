@@ -1,25 +1,33 @@
 // A small, fast, seeded random generator with platform-independent output (std:: distributions
-// differ between standard libraries; this does not). Same seed ⇒ same sequence everywhere.
+// differ between standard libraries; these draws do not). Same seed (and stream) ⇒ same sequence
+// everywhere.
 //
 //   inkcell::Rng rng(42);
 //   double u = rng.Uniform();            // [0, 1)
-//   std::size_t i = rng.Index(n);        // [0, n)
+//   std::size_t i = rng.Index(n);        // [0, n), unbiased
 //   double g = rng.Gaussian();           // N(0, 1)
+//   inkcell::Rng noise(42, /*stream=*/3);  // an independent sequence from the same seed
 #pragma once
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+
+#include "Eigen/Core"
 
 namespace inkcell {
 
 /// xoshiro256** seeded through splitmix64.
 class Rng {
  public:
-  explicit Rng(std::uint64_t seed) {
-    std::uint64_t x = seed;
-    for (std::uint64_t& s : s_) s = SplitMix(x);
+  /// `stream` selects one of many independent sequences for the same seed (stream 0 is the
+  /// default), so one part of a computation can change its draws without moving the others.
+  explicit Rng(std::uint64_t seed, std::uint64_t stream = 0) {
+    std::uint64_t s = seed ^ (stream * 0xD1B54A32D192ED03ULL);
+    for (std::uint64_t& w : s_) w = SplitMix64(s);
   }
 
   std::uint64_t Next() {
@@ -38,27 +46,49 @@ class Rng {
   double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
   /// Uniform in [lo, hi).
   double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
-  /// Uniform integer in [0, n); n must be > 0. (Multiply-shift; bias below 2^-32 for n < 2^32.)
-  std::size_t Index(std::size_t n) {
-    return static_cast<std::size_t>((static_cast<unsigned __int128>(Next()) * n) >> 64);
+
+  /// Unbiased integer in [0, n); n must be > 0.
+  std::uint64_t Index(std::uint64_t n) {
+    const std::uint64_t limit = -n % n;  // 2^64 mod n: values below it would bias the modulo
+    std::uint64_t x = Next();
+    while (x < limit) x = Next();
+    return x % n;
   }
-  /// Standard normal (Box–Muller, one value per call).
+
+  /// Standard normal (Box–Muller, pairs cached).
   double Gaussian() {
-    double u1 = Uniform();
-    if (u1 < 1e-300) u1 = 1e-300;
-    const double u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2);
+    if (has_spare_) {
+      has_spare_ = false;
+      return spare_;
+    }
+    const double u1 = 1.0 - Uniform();  // (0, 1]: log stays finite
+    const double a = 2.0 * std::numbers::pi * Uniform();
+    const double r = std::sqrt(-2.0 * std::log(u1));
+    spare_ = r * std::sin(a);
+    has_spare_ = true;
+    return r * std::cos(a);
+  }
+
+  /// Uniform on the unit sphere (Archimedes: z uniform, azimuth uniform).
+  Eigen::Vector3d UnitVector() {
+    const double z = 2.0 * Uniform() - 1.0;
+    const double phi = 2.0 * std::numbers::pi * Uniform();
+    const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
+    return {s * std::cos(phi), s * std::sin(phi), z};
   }
 
  private:
   static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-  static std::uint64_t SplitMix(std::uint64_t& x) {
-    std::uint64_t z = (x += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  static std::uint64_t SplitMix64(std::uint64_t& state) {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
     return z ^ (z >> 31);
   }
-  std::uint64_t s_[4];
+
+  std::array<std::uint64_t, 4> s_;
+  double spare_ = 0.0;
+  bool has_spare_ = false;
 };
 
 }  // namespace inkcell

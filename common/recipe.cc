@@ -49,9 +49,9 @@ absl::Status Recipe::Validate() const {
     if (auto s = Positive(field, v); !s.ok()) return s;
   }
   if (radius_max_mm <= radius_min_mm) {
-    return absl::InvalidArgumentError(absl::StrCat("recipe radius range is empty: radius_min_mm=",
-                                                   radius_min_mm,
-                                                   " radius_max_mm=", radius_max_mm));
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe radius range is empty: radius_min_mm=", radius_min_mm,
+                     " radius_max_mm=", radius_max_mm));
   }
   if (radius_max_mm > 1000.0 || radius_max_mm < 10.0) {
     return absl::InvalidArgumentError(
@@ -59,10 +59,10 @@ absl::Status Recipe::Validate() const {
                      " is not a ball radius in millimetres (metres given?)"));
   }
   if (groove_width_mm >= 0.25 * radius_min_mm || groove_depth_mm >= groove_width_mm) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "recipe groove is not plausible: groove_width_mm=", groove_width_mm,
-        " groove_depth_mm=", groove_depth_mm, " for radius_min_mm=", radius_min_mm,
-        " (need width < radius/4 and depth < width)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe groove is not plausible: groove_width_mm=", groove_width_mm,
+                     " groove_depth_mm=", groove_depth_mm, " for radius_min_mm=", radius_min_mm,
+                     " (need width < radius/4 and depth < width)"));
   }
   if (auto s = Fraction("min_coverage", min_coverage); !s.ok()) return s;
   if (auto s = Fraction("max_overflow", max_overflow); !s.ok()) return s;
@@ -82,9 +82,15 @@ absl::StatusOr<Recipe> RecipeFromJson(absl::string_view json_text) {
   if (j.is_discarded() || !j.is_object()) {
     return absl::InvalidArgumentError("recipe is not a JSON object");
   }
-  static constexpr const char* kKnown[] = {
-      "name", "radius_min_mm", "radius_max_mm", "groove_width_mm", "groove_depth_mm",
-      "pen_diameter_mm", "ink_speed_mm_s", "min_coverage", "max_overflow"};
+  static constexpr const char* kKnown[] = {"name",
+                                           "radius_min_mm",
+                                           "radius_max_mm",
+                                           "groove_width_mm",
+                                           "groove_depth_mm",
+                                           "pen_diameter_mm",
+                                           "ink_speed_mm_s",
+                                           "min_coverage",
+                                           "max_overflow"};
   for (const auto& [key, value] : j.items()) {
     if (std::find(std::begin(kKnown), std::end(kKnown), key) == std::end(kKnown)) {
       return absl::InvalidArgumentError(absl::StrCat("unknown recipe field '", key, "'"));
@@ -123,8 +129,8 @@ absl::StatusOr<Recipe> LoadRecipe(absl::string_view name_or_path) {
   }
   absl::StatusOr<Recipe> r = RecipeFromJson(*text);
   if (!r.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("recipe file '", name_or_path, "': ",
-                                                   r.status().message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe file '", name_or_path, "': ", r.status().message()));
   }
   return r;
 }

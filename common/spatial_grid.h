@@ -8,8 +8,8 @@
 //   grid.ForEachWithin(q, 5.0f, [&](std::uint32_t i, float d2) { ... });
 #pragma once
 
-#include <cstdint>
 #include <cmath>
+#include <cstdint>
 #include <vector>
 
 #include "Eigen/Core"

@@ -15,9 +15,9 @@
 #define INKCELL_STATUS_CONCAT(a, b) INKCELL_STATUS_CONCAT_INNER(a, b)
 
 /// Returns from the enclosing function when `expr` (an absl::Status) is not OK.
-#define INKCELL_RETURN_IF_ERROR(expr)              \
-  do {                                             \
-    ::absl::Status inkcell_status_ = (expr);       \
+#define INKCELL_RETURN_IF_ERROR(expr)                  \
+  do {                                                 \
+    ::absl::Status inkcell_status_ = (expr);           \
     if (!inkcell_status_.ok()) return inkcell_status_; \
   } while (false)
 

@@ -159,7 +159,8 @@ int main(int argc, char** argv) {
   const double mem_input = PeakMb();
   inkcell::scan::ScanOptions options =
       inkcell::scan::ScanOptions::ForRecipe(*inkcell::BuiltinRecipe("size5"));
-  std::vector<double> ours_units, ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove, ours_frame;
+  std::vector<double> ours_units, ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove,
+      ours_frame;
   inkcell::scan::ScanResult last;
   // One warm-up run of each pipeline first: on some VMs the first touch of fresh memory costs
   // ~3 µs a page, which would otherwise dominate whichever pipeline runs first.
@@ -200,7 +201,8 @@ int main(int argc, char** argv) {
               static_cast<long long>(repeat));
   std::printf("%-28s %12s %12s\n", "step", "inkcell ms", "stock PCL ms");
   std::printf("%-28s %12.2f %12s\n", "validate + units", Median(ours_units), "-");
-  std::printf("%-28s %12.2f %12.2f\n", "voxel grid 1.5 mm", Median(ours_voxel), med(&PclTimes::voxel));
+  std::printf("%-28s %12.2f %12.2f\n", "voxel grid 1.5 mm", Median(ours_voxel),
+              med(&PclTimes::voxel));
   std::printf("%-28s %12.2f %12.2f\n", "outlier removal", Median(ours_sor), med(&PclTimes::sor));
   std::printf("%-28s %12.2f %12.2f\n", "sphere fit", Median(ours_sphere), med(&PclTimes::sphere));
   std::printf("%-28s %12.2f %12.2f\n", "groove points + clusters", Median(ours_groove),
@@ -210,9 +212,10 @@ int main(int argc, char** argv) {
   std::printf("speed-up (PCL steps / whole inkcell stage): %.1fx\n",
               med(&PclTimes::total) / Median(ours_total));
   std::printf("first (cold) run: inkcell %.2f ms, stock PCL %.2f ms\n", first_ms, pcl_first_ms);
-  std::printf("peak RSS: input %.1f MB, after one inkcell run %.1f MB (+%.1f MB), after all "
-              "inkcell runs %.1f MB, after PCL %.1f MB\n",
-              mem_input, mem_first, mem_first - mem_input, mem_ours, mem_pcl);
+  std::printf(
+      "peak RSS: input %.1f MB, after one inkcell run %.1f MB (+%.1f MB), after all "
+      "inkcell runs %.1f MB, after PCL %.1f MB\n",
+      mem_input, mem_first, mem_first - mem_input, mem_ours, mem_pcl);
   if (truth) {
     const double e_ours = (last.sphere.center - truth->center_mm).norm();
     const double e_pcl = (pcl.back().center - truth->center_mm).norm();

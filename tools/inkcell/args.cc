@@ -34,14 +34,14 @@ void Args::AddDouble(const std::string& name, double* out, const std::string& he
 }
 
 void Args::AddInt(const std::string& name, std::int64_t* out, const std::string& help) {
-  options_.push_back({name, help, "integer", false, false, std::to_string(*out),
-                      [out](const std::string& v) {
-                        std::int64_t x = 0;
-                        auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
-                        if (ec != std::errc() || p != v.data() + v.size()) return false;
-                        *out = x;
-                        return true;
-                      }});
+  options_.push_back(
+      {name, help, "integer", false, false, std::to_string(*out), [out](const std::string& v) {
+         std::int64_t x = 0;
+         auto [p, ec] = std::from_chars(v.data(), v.data() + v.size(), x);
+         if (ec != std::errc() || p != v.data() + v.size()) return false;
+         *out = x;
+         return true;
+       }});
 }
 
 void Args::AddBool(const std::string& name, bool* out, const std::string& help) {
@@ -69,14 +69,16 @@ void Args::AddPositional(const std::string& name, std::vector<std::string>* out,
 std::string Args::Help() const {
   std::ostringstream o;
   o << "usage: " << usage_ << "\n\n" << description_ << "\n";
-  if (positional_ != nullptr) o << "\n  " << positional_name_ << "\n      " << positional_help_ << "\n";
+  if (positional_ != nullptr)
+    o << "\n  " << positional_name_ << "\n      " << positional_help_ << "\n";
   o << "\noptions:\n";
   for (const Option& opt : options_) {
     o << "  --" << opt.name;
     if (opt.kind != "flag") o << " <" << opt.kind << ">";
     o << "\n      " << opt.help;
     if (opt.required) o << " (required)";
-    if (!opt.default_text.empty() && opt.kind != "flag") o << " [default: " << opt.default_text << "]";
+    if (!opt.default_text.empty() && opt.kind != "flag")
+      o << " [default: " << opt.default_text << "]";
     o << "\n";
   }
   o << "  --help\n      print this help\n";

@@ -25,8 +25,8 @@ class Args {
   void AddInt(const std::string& name, std::int64_t* out, const std::string& help);
   void AddBool(const std::string& name, bool* out, const std::string& help);
   /// Positional arguments; `min`..`max` of them are accepted.
-  void AddPositional(const std::string& name, std::vector<std::string>* out, const std::string& help,
-                     int min, int max);
+  void AddPositional(const std::string& name, std::vector<std::string>* out,
+                     const std::string& help, int min, int max);
 
   /// Parses argv[1..] (argv[0] is the subcommand name). Returns -1 to go on, 0 after printing
   /// --help, 2 after printing a usage error to stderr.

@@ -96,8 +96,7 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   if (write_files) {
     nlohmann::json plan_json = PlanReport(*scanned, *plan, std::nullopt);
     plan_json["scan"] = ScanReport(*scanned);
-    if (absl::Status s = WriteFileAtomic(prefix + ".plan.json", plan_json.dump() + "\n");
-        !s.ok()) {
+    if (absl::Status s = WriteFileAtomic(prefix + ".plan.json", plan_json.dump() + "\n"); !s.ok()) {
       out.error = std::string(s.message());
       return out;
     }
@@ -172,9 +171,10 @@ int RunDemo(int argc, char** argv) {
       return 1;
     }
   }
-  std::printf("inkcell demo: %lld ball(s); stages: scan, plan (motion, execution, inspection, "
-              "jobs: not built yet)\n",
-              static_cast<long long>(balls));
+  std::printf(
+      "inkcell demo: %lld ball(s); stages: scan, plan (motion, execution, inspection, "
+      "jobs: not built yet)\n",
+      static_cast<long long>(balls));
   nlohmann::json per_ball = nlohmann::json::array();
   int ok = 0;
   for (int i = 0; i < balls; ++i) {

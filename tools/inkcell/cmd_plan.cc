@@ -18,9 +18,10 @@ namespace {
 
 // Colour for a layer or a curve index: a fixed, well-spread palette.
 Rgb Palette(int i) {
-  static constexpr Rgb kColors[] = {{230, 25, 75},  {60, 180, 75},  {255, 225, 25}, {0, 130, 200},
-                                    {245, 130, 48}, {145, 30, 180}, {70, 240, 240}, {240, 50, 230},
-                                    {210, 245, 60}, {250, 190, 212}, {0, 128, 128}, {170, 110, 40}};
+  static constexpr Rgb kColors[] = {{230, 25, 75},   {60, 180, 75},  {255, 225, 25},
+                                    {0, 130, 200},   {245, 130, 48}, {145, 30, 180},
+                                    {70, 240, 240},  {240, 50, 230}, {210, 245, 60},
+                                    {250, 190, 212}, {0, 128, 128},  {170, 110, 40}};
   return kColors[static_cast<std::size_t>(i) % std::size(kColors)];
 }
 
@@ -37,11 +38,12 @@ int RunPlan(int argc, char** argv) {
                    nan_policy = "reject";
   double step_deg = 3.6;
   bool quiet = false;
-  Args args("inkcell plan INPUT --out plan.json [options]",
-            "Runs the scan stage and the planning stage: equiangular conical slicing of the groove\n"
-            "points, path points on the groove centreline, groove topology, cubic B-splines, ink\n"
-            "order (ring-1 from the pole, ring-2, loops) and transitions. plan.json holds the\n"
-            "curves in the scan frame (mm) at the pen contact point, in ink order.");
+  Args args(
+      "inkcell plan INPUT --out plan.json [options]",
+      "Runs the scan stage and the planning stage: equiangular conical slicing of the groove\n"
+      "points, path points on the groove centreline, groove topology, cubic B-splines, ink\n"
+      "order (ring-1 from the pole, ring-2, loops) and transitions. plan.json holds the\n"
+      "curves in the scan frame (mm) at the pen contact point, in ink order.");
   args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz", 1, 1);
   args.AddString("out", &out, "output plan JSON path", /*required=*/true);
   args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
@@ -122,8 +124,9 @@ int RunPlan(int argc, char** argv) {
       std::printf("  %zu. %-8s %s %7.1f mm, %zu points\n", k + 1, c.name.c_str(),
                   c.closed ? "closed" : "open  ", c.length_mm, c.points.size());
     }
-    if (calib) std::printf("calibration: rms %.3f mm, %zu pair(s) rejected\n", calib->rms_mm,
-                           calib->rejected.size());
+    if (calib)
+      std::printf("calibration: rms %.3f mm, %zu pair(s) rejected\n", calib->rms_mm,
+                  calib->rejected.size());
     std::printf("time: scan %.1f ms + plan %.1f ms -> %s\n", sr.timings.total_ms,
                 plan->timings.total_ms, out.c_str());
   }

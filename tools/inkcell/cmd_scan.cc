@@ -63,9 +63,10 @@ int RunScan(int argc, char** argv) {
     const auto& s = r.sphere;
     std::printf("scan: %zu points (%s) -> %zu voxels -> %zu cleaned\n", r.counts.input,
                 scan::UnitsName(r.units_detected), r.counts.after_voxel, r.counts.after_outliers);
-    std::printf("sphere: centre (%.4f, %.4f, %.4f) mm, radius %.4f mm, inliers %.2f %%, rms %.3f mm\n",
-                s.center.x(), s.center.y(), s.center.z(), s.radius_mm, 100 * s.inlier_ratio,
-                s.rms_residual_mm);
+    std::printf(
+        "sphere: centre (%.4f, %.4f, %.4f) mm, radius %.4f mm, inliers %.2f %%, rms %.3f mm\n",
+        s.center.x(), s.center.y(), s.center.z(), s.radius_mm, 100 * s.inlier_ratio,
+        s.rms_residual_mm);
     std::printf("frame: %s (residual %.3f mm; ring planes %.2f deg apart)\n",
                 scan::FrameMethodName(r.frame.chosen.method), r.frame.chosen.residual_mm,
                 r.frame.ring_angle_deg);

@@ -2,8 +2,8 @@
 // services, no gRPC) for trying the system on a laptop and for the accuracy benchmarks.
 #include <cstring>
 #include <iostream>
-#include "absl/strings/string_view.h"
 
+#include "absl/strings/string_view.h"
 #include "common/allocator_tuning.h"
 #include "tools/inkcell/commands.h"
 

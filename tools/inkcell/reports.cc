@@ -15,7 +15,8 @@ nlohmann::json Candidate(const scan::FrameCandidate& f) {
                       {"ring_points", {f.ring_points[0], f.ring_points[1]}},
                       {"x_axis", ToJson(Eigen::Vector3d(f.R_S_B.col(0)))}};
   // JSON has no infinity: an invalid frame's residual is null.
-  j["residual_mm"] = std::isfinite(f.residual_mm) ? nlohmann::json(f.residual_mm) : nlohmann::json();
+  j["residual_mm"] =
+      std::isfinite(f.residual_mm) ? nlohmann::json(f.residual_mm) : nlohmann::json();
   return j;
 }
 
@@ -122,8 +123,8 @@ nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResu
         R.col(1) = R.col(2).cross(R.col(0));
         const Eigen::Quaterniond q(T_W_B.linear() * R);
         const Eigen::Vector3d p = T_W_B * c.points[i];
-        poses.push_back({R4(p.x()), R4(p.y()), R4(p.z()), R6(q.w()), R6(q.x()), R6(q.y()),
-                         R6(q.z())});
+        poses.push_back(
+            {R4(p.x()), R4(p.y()), R4(p.z()), R6(q.w()), R6(q.x()), R6(q.y()), R6(q.z())});
       }
       jc["poses_W"] = std::move(poses);
     }

@@ -38,8 +38,7 @@ class PolylineDistance {
         if (!closed_[l] && (j < 0 || j + 1 >= n)) continue;
         const Eigen::Vector3d a = L[(j + n) % n], b = L[(j + 1 + n) % n];
         const Eigen::Vector3d ab = b - a;
-        const double t =
-            std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+        const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
         const double d = (a + t * ab - q).norm();
         if (d < best) {
           best = d;

@@ -12,6 +12,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "common/json_util.h"
+#include "common/random.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
 
@@ -54,74 +55,11 @@ enum class Stream : std::uint64_t {
   kShuffle,
 };
 
-std::uint64_t SplitMix64(std::uint64_t& state) {
-  std::uint64_t z = (state += 0x9E3779B97F4A7C15ULL);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
-  return z ^ (z >> 31);
-}
-
-// xoshiro256** seeded by splitmix64, with our own uniform/Gaussian/direction draws: the standard
-// library's distributions differ between implementations, these are bit-identical everywhere.
-class Rng {
+// The simulator's random streams: one per part, so changing e.g. the point count does not move
+// the ball, its pose, its texture or its logos.
+class Rng : public inkcell::Rng {
  public:
-  Rng(std::uint64_t seed, Stream stream) {
-    std::uint64_t s = seed ^ (static_cast<std::uint64_t>(stream) * 0xD1B54A32D192ED03ULL);
-    for (std::uint64_t& w : s_) w = SplitMix64(s);
-  }
-
-  std::uint64_t Next() {
-    const std::uint64_t result = Rotl(s_[1] * 5, 7) * 9;
-    const std::uint64_t t = s_[1] << 17;
-    s_[2] ^= s_[0];
-    s_[3] ^= s_[1];
-    s_[1] ^= s_[2];
-    s_[0] ^= s_[3];
-    s_[2] ^= t;
-    s_[3] = Rotl(s_[3], 45);
-    return result;
-  }
-
-  /// [0, 1) with 53 random bits.
-  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
-  double Uniform(double lo, double hi) { return lo + (hi - lo) * Uniform(); }
-
-  /// Unbiased integer in [0, n), n > 0.
-  std::uint64_t Below(std::uint64_t n) {
-    const std::uint64_t limit = -n % n;  // 2^64 mod n: values below it would bias the modulo
-    std::uint64_t x = Next();
-    while (x < limit) x = Next();
-    return x % n;
-  }
-
-  /// Standard normal (Box–Muller, pairs cached).
-  double Gaussian() {
-    if (has_spare_) {
-      has_spare_ = false;
-      return spare_;
-    }
-    const double u1 = 1.0 - Uniform();  // (0, 1]: log stays finite
-    const double a = 2.0 * kPi * Uniform();
-    const double r = std::sqrt(-2.0 * std::log(u1));
-    spare_ = r * std::sin(a);
-    has_spare_ = true;
-    return r * std::cos(a);
-  }
-
-  /// Uniform on the unit sphere (Archimedes: z uniform, azimuth uniform).
-  Eigen::Vector3d UnitVector() {
-    const double z = 2.0 * Uniform() - 1.0;
-    const double phi = 2.0 * kPi * Uniform();
-    const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
-    return {s * std::cos(phi), s * std::sin(phi), z};
-  }
-
- private:
-  static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
-
-  std::array<std::uint64_t, 4> s_;
-  double spare_ = 0.0;
-  bool has_spare_ = false;
+  Rng(std::uint64_t seed, Stream stream) : inkcell::Rng(seed, static_cast<std::uint64_t>(stream)) {}
 };
 
 double ClampedAcos(double c) { return std::acos(std::clamp(c, -1.0, 1.0)); }
@@ -591,7 +529,7 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   {
     Rng rng(o.seed, Stream::kShuffle);
     for (std::size_t i = out.size() - 1; i > 0; --i) {
-      std::swap(out[i], out[rng.Below(i + 1)]);
+      std::swap(out[i], out[rng.Index(i + 1)]);
     }
   }
 

@@ -22,11 +22,11 @@
 #include <cstddef>
 #include <cstdint>
 #include <string>
-#include "absl/strings/string_view.h"
 #include <vector>
 
 #include "Eigen/Geometry"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "common/point_cloud.h"
 
 namespace inkcell::sim {
@@ -49,9 +49,9 @@ absl::string_view GroovePatternName(GroovePattern pattern);
 
 /// One groove centreline in the ball frame: the unit vectors u with u·axis = cos(angular_radius).
 struct GrooveCircle {
-  std::string name;            ///< "ring-1", "ring-2", "loop-1", ...
-  Eigen::Vector3d axis;        ///< unit vector, frame B
-  double angular_radius_rad;   ///< π/2 for a great circle
+  std::string name;           ///< "ring-1", "ring-2", "loop-1", ...
+  Eigen::Vector3d axis;       ///< unit vector, frame B
+  double angular_radius_rad;  ///< π/2 for a great circle
 };
 
 /// The circles of a pattern, rings first.
@@ -69,7 +69,7 @@ absl::StatusOr<GrooveProfile> ParseGrooveProfile(absl::string_view name);  // "u
 /// Everything the simulator can vary. Lengths in mm, angles in degrees where the name says so.
 struct ScanSimOptions {
   std::uint64_t seed = 1;
-  double radius_mm = 110.25;          ///< mean outer surface radius (size 5 ball)
+  double radius_mm = 110.25;  ///< mean outer surface radius (size 5 ball)
   GroovePattern pattern = GroovePattern::kPaper;
   double groove_width_mm = 6.0;
   double groove_depth_mm = 1.5;
@@ -101,17 +101,17 @@ struct TrueCentreline {
 
 /// Ground truth of a simulated scan. Always millimetres, frame S.
 struct ScanTruth {
-  Eigen::Vector3d center_mm;           ///< sphere centre in S
-  double radius_mm = 0;                ///< mean outer surface radius
-  Eigen::Isometry3d T_S_B;             ///< ball frame in the scanner frame
+  Eigen::Vector3d center_mm;  ///< sphere centre in S
+  double radius_mm = 0;       ///< mean outer surface radius
+  Eigen::Isometry3d T_S_B;    ///< ball frame in the scanner frame
   double groove_width_mm = 0;
   double groove_depth_mm = 0;
-  std::string pattern;                 ///< GroovePatternName
-  std::string file_units = "mm";       ///< units of the cloud file: "mm" or "m"
+  std::string pattern;            ///< GroovePatternName
+  std::string file_units = "mm";  ///< units of the cloud file: "mm" or "m"
   std::vector<TrueCentreline> centrelines;
   std::uint64_t seed = 0;
-  std::size_t points = 0;              ///< points in the cloud
-  std::size_t outliers = 0;            ///< of which uniform outliers and blob points
+  std::size_t points = 0;    ///< points in the cloud
+  std::size_t outliers = 0;  ///< of which uniform outliers and blob points
 };
 
 struct SimulatedScan {

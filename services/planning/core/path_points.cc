@@ -24,7 +24,8 @@ double WrapPi(double a) {
 
 // Orthonormal basis (e1, e2) of the plane perpendicular to the unit vector n.
 void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
-  const Eigen::Vector3d a = std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d a =
+      std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   *e1 = n.cross(a).normalized();
   *e2 = n.cross(*e1);
 }
@@ -66,8 +67,9 @@ Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& 
   L.l1 = tr / 2 + disc;
   L.l2 = std::max(0.0, tr / 2 - disc);
   // Eigenvector of the larger eigenvalue.
-  Eigen::Vector2d v = std::abs(cxy) > 1e-12 ? Eigen::Vector2d(L.l1 - cyy, cxy)
-                                            : (cxx >= cyy ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1));
+  Eigen::Vector2d v = std::abs(cxy) > 1e-12
+                          ? Eigen::Vector2d(L.l1 - cyy, cxy)
+                          : (cxx >= cyy ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1));
   v.normalize();
   L.major = (v.x() * e1 + v.y() * e2).normalized();
   return L;
@@ -80,10 +82,10 @@ Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& 
 // spread is the band width), and it does not depend on the band being cut symmetrically.
 struct Profile {
   bool ok = false;
-  double d0 = 0;       // lateral offset of the groove centre from p, mm
-  double bottom = 0;   // radius at the vertex, mm
-  double sigma = 0;    // RMS residual of the fit, mm
-  double mean_d = 0;   // mean lateral offset of the window's points (fallback step), mm
+  double d0 = 0;      // lateral offset of the groove centre from p, mm
+  double bottom = 0;  // radius at the vertex, mm
+  double sigma = 0;   // RMS residual of the fit, mm
+  double mean_d = 0;  // mean lateral offset of the window's points (fallback step), mm
   std::size_t used = 0;
 };
 
@@ -95,7 +97,8 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
   const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
   const Eigen::Vector3d lat = n.cross(tan);
   std::vector<std::pair<double, double>> dr;  // (d, radius)
-  const double reach = std::min(std::hypot(half_len, half_width), static_cast<double>(grid.cell_size()));
+  const double reach =
+      std::min(std::hypot(half_len, half_width), static_cast<double>(grid.cell_size()));
   grid.ForEachWithin(p.cast<float>(), static_cast<float>(reach), [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = pts[i].cast<double>();
     const Eigen::Vector3d v = q - p;
@@ -115,7 +118,8 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
     Eigen::Vector3d b = Eigen::Vector3d::Zero();
     std::size_t m = 0, left = 0, right = 0;
     for (const auto& [d, r] : dr) {
-      if (pass == 1 && std::abs(r - (coef[0] + coef[1] * d + coef[2] * d * d)) > 3 * sigma) continue;
+      if (pass == 1 && std::abs(r - (coef[0] + coef[1] * d + coef[2] * d * d)) > 3 * sigma)
+        continue;
       const Eigen::Vector3d x(1, d, d * d);
       A.noalias() += x * x.transpose();
       b += x * r;
@@ -150,8 +154,9 @@ absl::Status PathPointOptions::Validate() const {
         absl::StrCat("path groove_width_mm must be in (0.5, 50) mm, got ", groove_width_mm));
   }
   if (!(segment_tolerance_mm > 0) ||
-      !(segment_cell_mm >= 0 && segment_cell_mm < segment_tolerance_mm) || !(split_factor >= 1) || refine_iterations < 0 ||
-      !(crossing_spread_factor > 1) || !(crossing_ratio > 0 && crossing_ratio < 1)) {
+      !(segment_cell_mm >= 0 && segment_cell_mm < segment_tolerance_mm) || !(split_factor >= 1) ||
+      refine_iterations < 0 || !(crossing_spread_factor > 1) ||
+      !(crossing_ratio > 0 && crossing_ratio < 1)) {
     return absl::InvalidArgumentError(
         "path options: need segment_tolerance_mm > 0, 0 ≤ segment_cell_mm < segment_tolerance_mm, "
         "split_factor ≥ 1, refine_iterations ≥ 0, "

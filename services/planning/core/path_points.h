@@ -25,26 +25,27 @@
 namespace inkcell::planning {
 
 struct PathPointOptions {
-  double groove_width_mm = 6.0;       ///< recipe groove width; sets the neighbourhood sizes
-  double segment_tolerance_mm = 2.5;  ///< continuity distance within a layer
-  double segment_cell_mm = 1.5;       ///< segments from one point per cell of this size (0: all)
-  std::size_t min_segment_points = 3; ///< smaller segments are noise
-  double split_factor = 1.6;          ///< split segments longer than this × the layer width
-  int refine_iterations = 12;         ///< mean-shift steps per path point
+  double groove_width_mm = 6.0;         ///< recipe groove width; sets the neighbourhood sizes
+  double segment_tolerance_mm = 2.5;    ///< continuity distance within a layer
+  double segment_cell_mm = 1.5;         ///< segments from one point per cell of this size (0: all)
+  std::size_t min_segment_points = 3;   ///< smaller segments are noise
+  double split_factor = 1.6;            ///< split segments longer than this × the layer width
+  int refine_iterations = 12;           ///< mean-shift steps per path point
   double crossing_spread_factor = 2.5;  ///< lateral variance above this × the median ⇒ crossing
-  double crossing_ratio = 0.3;        ///< or λ₂/λ₁ of the wide neighbourhood above this
-  double crossing_sigma_factor = 2.0; ///< or a cross-section residual above this × the median
+  double crossing_ratio = 0.3;          ///< or λ₂/λ₁ of the wide neighbourhood above this
+  double crossing_sigma_factor = 2.0;   ///< or a cross-section residual above this × the median
   absl::Status Validate() const;
 };
 
 /// A path point with what topology needs.
 struct PathNode {
-  LayerNode node;                  ///< layer, raw centroid, refined point, flags (frame B, mm)
-  Eigen::Vector3d tangent = Eigen::Vector3d::UnitX();///< unit groove direction at the point (sign arbitrary)
-  double bottom_radius_mm = 0;     ///< ‖point‖
-  double lateral_variance = 0;     ///< of the groove points around it, mm²
-  bool profile_fit = false;        ///< centre and bottom from the cross-section fit
-  double profile_sigma = 0;        ///< RMS residual of that fit, mm
+  LayerNode node;  ///< layer, raw centroid, refined point, flags (frame B, mm)
+  Eigen::Vector3d tangent =
+      Eigen::Vector3d::UnitX();  ///< unit groove direction at the point (sign arbitrary)
+  double bottom_radius_mm = 0;   ///< ‖point‖
+  double lateral_variance = 0;   ///< of the groove points around it, mm²
+  bool profile_fit = false;      ///< centre and bottom from the cross-section fit
+  double profile_sigma = 0;      ///< RMS residual of that fit, mm
 };
 
 struct PathPointsResult {

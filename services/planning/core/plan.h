@@ -33,21 +33,25 @@ const char* TransitionKindName(TransitionKind kind);
 
 /// A transition path, frame B, mm. The valve is off on every transition point.
 struct Transition {
-  std::string from, to;                  ///< curve names
+  std::string from, to;  ///< curve names
   TransitionKind kind = TransitionKind::kRetract;
-  std::vector<Eigen::Vector3d> points;   ///< pen tip positions, from the end of `from` to `to`'s start
-  std::vector<Eigen::Vector3d> normals;  ///< outward surface normal under each point (pen axis = −n)
-  std::vector<double> speed_factor;      ///< fraction of the ink speed at each point (0, 1]
+  std::vector<Eigen::Vector3d>
+      points;  ///< pen tip positions, from the end of `from` to `to`'s start
+  std::vector<Eigen::Vector3d>
+      normals;                       ///< outward surface normal under each point (pen axis = −n)
+  std::vector<double> speed_factor;  ///< fraction of the ink speed at each point (0, 1]
   double length_mm = 0;
 };
 
 /// Per-layer diagnostics of the slicing (paper Fig. 14/15).
 struct LayerNode {
-  int layer = 0;                 ///< layer index (0 = the +X polar cap)
-  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();///< raw segment centroid (B, mm): inside the sphere on curves
-  Eigen::Vector3d point = Eigen::Vector3d::Zero();///< after being put back on the groove bottom centreline
-  bool crossing = false;         ///< near a groove crossing (excluded from chaining)
-  bool split = false;            ///< came from a segment split along its extent
+  int layer = 0;  ///< layer index (0 = the +X polar cap)
+  Eigen::Vector3d centroid =
+      Eigen::Vector3d::Zero();  ///< raw segment centroid (B, mm): inside the sphere on curves
+  Eigen::Vector3d point =
+      Eigen::Vector3d::Zero();  ///< after being put back on the groove bottom centreline
+  bool crossing = false;        ///< near a groove crossing (excluded from chaining)
+  bool split = false;           ///< came from a segment split along its extent
 };
 
 }  // namespace inkcell::planning

@@ -1,14 +1,14 @@
 #include "services/planning/core/planner.h"
 
 #include <algorithm>
-#include <memory>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <numbers>
 
-#include "Eigen/Eigenvalues"
 #include "Eigen/Geometry"
 #include "absl/strings/str_cat.h"
+#include "common/plane_fit.h"
 #include "common/status_macros.h"
 #include "services/planning/core/slicer.h"
 
@@ -25,16 +25,6 @@ double PolylineLength(const std::vector<Eigen::Vector3d>& p, bool closed) {
   for (std::size_t i = 1; i < p.size(); ++i) L += (p[i] - p[i - 1]).norm();
   if (closed && p.size() > 2) L += (p.front() - p.back()).norm();
   return L;
-}
-
-Eigen::Vector3d PlaneNormal(const std::vector<Eigen::Vector3d>& pts) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= static_cast<double>(pts.size());
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) C.noalias() += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-  return es.eigenvectors().col(0);
 }
 
 // Rotates a closed curve so that it starts at sample k.
@@ -72,8 +62,12 @@ std::size_t Nearest(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector
 }
 
 // The direction of travel at the end of an inked curve (a closed curve ends at its start).
-Eigen::Vector3d EndTangent(const InkCurve& c) { return c.closed ? c.tangents.front() : c.tangents.back(); }
-Eigen::Vector3d EndPoint(const InkCurve& c) { return c.closed ? c.points.front() : c.points.back(); }
+Eigen::Vector3d EndTangent(const InkCurve& c) {
+  return c.closed ? c.tangents.front() : c.tangents.back();
+}
+Eigen::Vector3d EndPoint(const InkCurve& c) {
+  return c.closed ? c.points.front() : c.points.back();
+}
 
 Transition MakeTransition(const InkCurve& a, const InkCurve& b, const PlannerOptions& o) {
   Transition t;
@@ -211,9 +205,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
   r.stats.joins = top.joins;
   r.stats.dropped_chains = top.dropped_chains;
   if (top.curves.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "no groove curve found: ", pp.nodes.size(), " path points, ", top.crossing_points,
-        " at crossings, ", top.links, " links"));
+    return absl::FailedPreconditionError(absl::StrCat("no groove curve found: ", pp.nodes.size(),
+                                                      " path points, ", top.crossing_points,
+                                                      " at crossings, ", top.links, " links"));
   }
   const auto t2 = Clock::now();
 
@@ -224,9 +218,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
     for (int k : chain.nodes) pts.push_back(pp.nodes[k].node.point);
     absl::StatusOr<CubicBSpline> spline = CubicBSpline::Fit(pts, chain.closed, o.spline);
     if (!spline.ok()) {
-      return absl::Status(spline.status().code(),
-                          absl::StrCat("curve with ", pts.size(),
-                                       " path points: ", spline.status().message()));
+      return absl::Status(
+          spline.status().code(),
+          absl::StrCat("curve with ", pts.size(), " path points: ", spline.status().message()));
     }
     InkCurve c;
     c.closed = chain.closed;
@@ -258,7 +252,8 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
     if (near_plus < pole_tol && near_minus < pole_tol) rings.push_back(i);
   }
   std::sort(rings.begin(), rings.end(), [&](int a, int b) {
-    return std::abs(PlaneNormal(curves[a].points).z()) > std::abs(PlaneNormal(curves[b].points).z());
+    return std::abs(FitPlane(curves[a].points).normal.z()) >
+           std::abs(FitPlane(curves[b].points).normal.z());
   });
   std::vector<char> used(curves.size(), 0);
   std::vector<InkCurve> ordered;

@@ -24,17 +24,17 @@
 namespace inkcell::planning {
 
 struct PlannerOptions {
-  std::string slicer = "conical";   ///< "conical" (the paper's) or "planar" (for comparison)
-  double slice_step_deg = 3.6;      ///< conical step; must divide 180°
-  int planar_layers = 50;           ///< planar slab count (same count as the conical default)
+  std::string slicer = "conical";  ///< "conical" (the paper's) or "planar" (for comparison)
+  double slice_step_deg = 3.6;     ///< conical step; must divide 180°
+  int planar_layers = 50;          ///< planar slab count (same count as the conical default)
   PathPointOptions path;
   TopologyOptions topology;
   BSplineOptions spline;
-  double resample_mm = 0.5;         ///< spacing of the output points (≤ 1 mm)
-  double continue_distance_mm = 1.0;  ///< next start this close to the end: pen stays down
-  double blend_distance_mm = 60.0;  ///< closer than this: lifted G1 blend; else retract/travel
-  double safe_height_mm = 10.0;     ///< retract height above the groove bottom
-  double blend_lift_mm = 3.0;       ///< pen lift at the middle of a blend
+  double resample_mm = 0.5;              ///< spacing of the output points (≤ 1 mm)
+  double continue_distance_mm = 1.0;     ///< next start this close to the end: pen stays down
+  double blend_distance_mm = 60.0;       ///< closer than this: lifted G1 blend; else retract/travel
+  double safe_height_mm = 10.0;          ///< retract height above the groove bottom
+  double blend_lift_mm = 3.0;            ///< pen lift at the middle of a blend
   double transition_speed_factor = 0.5;  ///< on blends, retracts and approaches
   double corner_speed_factor = 0.3;      ///< where the pen stays down between two curves
   double travel_speed_factor = 1.0;      ///< on the travel part of a retract
@@ -65,10 +65,10 @@ struct PlanTimings {
 
 struct PlanResult {
   std::string slicer;
-  std::vector<InkCurve> curves;          ///< in ink order, frame B
-  std::vector<Transition> transitions;   ///< transitions[i] goes from curves[i] to curves[i+1]
-  std::vector<LayerNode> nodes;          ///< every path point (diagnostics, previews)
-  std::vector<int> groove_layer;         ///< layer of every input groove point
+  std::vector<InkCurve> curves;         ///< in ink order, frame B
+  std::vector<Transition> transitions;  ///< transitions[i] goes from curves[i] to curves[i+1]
+  std::vector<LayerNode> nodes;         ///< every path point (diagnostics, previews)
+  std::vector<int> groove_layer;        ///< layer of every input groove point
   PlanStats stats;
   PlanTimings timings;
 };

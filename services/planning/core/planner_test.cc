@@ -26,7 +26,8 @@ PlanRun ScanAndPlan(const sim::ScanSimOptions& so, const std::string& slicer) {
   auto s = sim::SimulateScan(so);
   EXPECT_TRUE(s.ok()) << s.status();
   run.scan = *std::move(s);
-  auto sc = scan::RunScanStage(run.scan.cloud, scan::ScanOptions::ForRecipe(*BuiltinRecipe("size5")));
+  auto sc =
+      scan::RunScanStage(run.scan.cloud, scan::ScanOptions::ForRecipe(*BuiltinRecipe("size5")));
   EXPECT_TRUE(sc.ok()) << sc.status();
   run.scanned = *std::move(sc);
   PlannerOptions po = PlannerOptions::ForRecipe(*BuiltinRecipe("size5"));
@@ -151,8 +152,8 @@ TEST(Planner, ConicalVersusPlanarSlicing) {
     std::printf(
         "%-7s raw centroids: rms %.3f mm, polar rms %.3f mm | path: rms %.3f mm, polar rms %.3f "
         "mm | path points within 30 deg of the poles %.0f | right curves %d/%d\n",
-        names[k], acc[k].raw, acc[k].raw_polar, acc[k].path, acc[k].path_polar,
-        acc[k].polar_nodes, acc[k].right_count, runs);
+        names[k], acc[k].raw, acc[k].raw_polar, acc[k].path, acc[k].path_polar, acc[k].polar_nodes,
+        acc[k].right_count, runs);
   }
   EXPECT_EQ(acc[0].right_count, runs);
   EXPECT_LE(acc[0].path, 0.15);

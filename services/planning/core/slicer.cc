@@ -60,8 +60,8 @@ class PlanarSlicer final : public Slicer {
 absl::StatusOr<std::unique_ptr<Slicer>> MakeConicalSlicer(double step_deg) {
   const double n = 180.0 / step_deg;
   if (!std::isfinite(n) || n < 4 || std::abs(n - std::round(n)) > 1e-9 || n > 3600) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "conical slicing step ", step_deg, " deg must divide 180 deg into 4..3600 layers"));
+    return absl::InvalidArgumentError(absl::StrCat("conical slicing step ", step_deg,
+                                                   " deg must divide 180 deg into 4..3600 layers"));
   }
   return std::make_unique<ConicalSlicer>(static_cast<int>(std::round(n)));
 }

@@ -25,8 +25,8 @@ namespace inkcell::planning {
 /// One slice. Layer 0 is at the +X pole.
 struct Layer {
   int index = 0;
-  double lower = 0, upper = 0;          ///< bounds: polar angle (rad) or distance along −X (mm)
-  std::vector<std::uint32_t> points;    ///< indices into the sliced cloud
+  double lower = 0, upper = 0;        ///< bounds: polar angle (rad) or distance along −X (mm)
+  std::vector<std::uint32_t> points;  ///< indices into the sliced cloud
 };
 
 class Slicer {

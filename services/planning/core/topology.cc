@@ -1,12 +1,12 @@
 #include "services/planning/core/topology.h"
 
 #include <algorithm>
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <numbers>
 
-#include "Eigen/Eigenvalues"
 #include "absl/strings/str_cat.h"
+#include "common/plane_fit.h"
 
 namespace inkcell::planning {
 namespace {
@@ -19,23 +19,12 @@ struct Chain {
   bool alive = true;
 };
 
-// RMS distance of points to their best-fit plane.
-double PlaneRms(const std::vector<Eigen::Vector3d>& pts) {
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-  for (const auto& p : pts) mean += p;
-  mean /= static_cast<double>(pts.size());
-  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
-  for (const auto& p : pts) C.noalias() += (p - mean) * (p - mean).transpose();
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
-  return std::sqrt(std::max(0.0, es.eigenvalues()[0]) / static_cast<double>(pts.size()));
-}
-
 }  // namespace
 
 absl::Status TopologyOptions::Validate() const {
   if (!(link_distance_mm > 0) || !(max_link_angle_deg > 0 && max_link_angle_deg < 90) ||
-      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_rms_mm > 0) ||
-      join_points < 2 || min_chain_points < 2) {
+      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_rms_mm > 0) || join_points < 2 ||
+      min_chain_points < 2) {
     return absl::InvalidArgumentError(
         "topology options: need link_distance_mm > 0, 0 < max_link_angle_deg < 90, "
         "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_rms_mm > 0, join_points ≥ 2, "
@@ -175,7 +164,7 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
             std::vector<Eigen::Vector3d> both = e1;
             both.insert(both.end(), e2.begin(), e2.end());
-            const double rms = PlaneRms(both);
+            const double rms = FitPlane(both).rms_mm;
             if (rms > o.max_join_rms_mm) continue;
             const double cost = rms + 0.01 * g;
             if (cost < best_cost) {

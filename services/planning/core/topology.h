@@ -22,13 +22,13 @@
 namespace inkcell::planning {
 
 struct TopologyOptions {
-  double link_distance_mm = 16.0;   ///< farthest neighbour a path point links to
-  double max_link_angle_deg = 25.0; ///< off the groove direction
-  double merge_distance_mm = 1.5;   ///< path points closer than this are one point
-  double max_gap_mm = 80.0;         ///< longest gap bridged between two chain ends
-  double max_join_rms_mm = 0.6;     ///< plane-fit RMS of the two ends' points for a join
-  int join_points = 4;              ///< path points per end used for the join test
-  int min_chain_points = 4;         ///< shorter chains are dropped (noise)
+  double link_distance_mm = 16.0;    ///< farthest neighbour a path point links to
+  double max_link_angle_deg = 25.0;  ///< off the groove direction
+  double merge_distance_mm = 1.5;    ///< path points closer than this are one point
+  double max_gap_mm = 80.0;          ///< longest gap bridged between two chain ends
+  double max_join_rms_mm = 0.6;      ///< plane-fit RMS of the two ends' points for a join
+  int join_points = 4;               ///< path points per end used for the join test
+  int min_chain_points = 4;          ///< shorter chains are dropped (noise)
   absl::Status Validate() const;
 };
 
@@ -40,10 +40,10 @@ struct NodeChain {
 
 struct TopologyResult {
   std::vector<NodeChain> curves;
-  std::size_t links = 0;           ///< mutual neighbour links
-  std::size_t joins = 0;           ///< gaps bridged
-  std::size_t dropped_chains = 0;  ///< short chains discarded
-  std::size_t crossing_points = 0; ///< path points flagged at crossings
+  std::size_t links = 0;            ///< mutual neighbour links
+  std::size_t joins = 0;            ///< gaps bridged
+  std::size_t dropped_chains = 0;   ///< short chains discarded
+  std::size_t crossing_points = 0;  ///< path points flagged at crossings
 };
 
 /// INVALID_ARGUMENT for bad options.

@@ -169,9 +169,9 @@ absl::StatusOr<BallFrameResult> EstimateBallFrame(const std::vector<Eigen::Vecto
     }
   }
   if (!result.pca.valid && !result.rings.valid) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "no ball frame: neither PCA nor the ring fit explains the groove network (",
-        groove.size(), " groove points)"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("no ball frame: neither PCA nor the ring fit explains the groove network (",
+                     groove.size(), " groove points)"));
   }
   result.chosen = result.rings.residual_mm <= result.pca.residual_mm ? result.rings : result.pca;
   return result;

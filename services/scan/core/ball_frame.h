@@ -26,9 +26,9 @@ enum class FrameMethod { kPca, kRings };
 const char* FrameMethodName(FrameMethod m);
 
 struct BallFrameOptions {
-  double groove_width_mm = 6.0;   ///< ring band width (recipe)
-  int ransac_iterations = 300;    ///< draws per ring
-  double min_ring_angle_deg = 60; ///< ring-2's plane must be at least this far from ring-1's
+  double groove_width_mm = 6.0;    ///< ring band width (recipe)
+  int ransac_iterations = 300;     ///< draws per ring
+  double min_ring_angle_deg = 60;  ///< ring-2's plane must be at least this far from ring-1's
   std::uint64_t seed = 1;
   absl::Status Validate() const;
 };
@@ -36,7 +36,7 @@ struct BallFrameOptions {
 struct FrameCandidate {
   FrameMethod method = FrameMethod::kRings;
   Eigen::Matrix3d R_S_B = Eigen::Matrix3d::Identity();  ///< columns: X, Y, Z of B in S
-  double residual_mm = 0;        ///< ring residual, +inf when the frame explains no ring
+  double residual_mm = 0;               ///< ring residual, +inf when the frame explains no ring
   std::size_t ring_points[2] = {0, 0};  ///< groove points within the band of each ring plane
   bool valid = false;
 };

@@ -22,8 +22,8 @@ absl::Status GrooveOptions::Validate() const {
         "groove cluster_tolerance_mm must be in (0, 50] mm, got ", cluster_tolerance_mm));
   }
   if (!(min_cluster_fraction >= 0 && min_cluster_fraction <= 1)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "groove min_cluster_fraction must be in [0, 1], got ", min_cluster_fraction));
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove min_cluster_fraction must be in [0, 1], got ", min_cluster_fraction));
   }
   return absl::OkStatus();
 }

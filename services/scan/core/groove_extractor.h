@@ -19,11 +19,11 @@
 namespace inkcell::scan {
 
 struct GrooveOptions {
-  double depth_threshold_mm = 0.5;   ///< δ: candidates lie deeper than this below the surface
-  double max_depth_mm = 6.0;         ///< deeper than this is not a groove (interior junk)
-  double cluster_tolerance_mm = 3.0; ///< Euclidean clustering distance
-  double min_cluster_fraction = 0.01;  ///< keep clusters ≥ this share of the largest one
-  std::size_t min_cluster_points = 10; ///< and with at least this many points
+  double depth_threshold_mm = 0.5;      ///< δ: candidates lie deeper than this below the surface
+  double max_depth_mm = 6.0;            ///< deeper than this is not a groove (interior junk)
+  double cluster_tolerance_mm = 3.0;    ///< Euclidean clustering distance
+  double min_cluster_fraction = 0.01;   ///< keep clusters ≥ this share of the largest one
+  std::size_t min_cluster_points = 10;  ///< and with at least this many points
   /// Isolated candidates (fewer than `min_neighbors` others in their cubic cell of edge
   /// `neighbor_cell_mm`) are dropped before clustering: stray returns below the surface, not
   /// groove. 0 disables.

@@ -11,9 +11,9 @@ namespace {
 
 TEST(EuclideanClusters, LabelsBySize) {
   std::vector<Eigen::Vector3f> pts;
-  for (int i = 0; i < 5; ++i) pts.push_back({float(i), 0, 0});      // 5 in a line
-  for (int i = 0; i < 8; ++i) pts.push_back({100.f + i, 0, 0});     // 8 in a line
-  pts.push_back({50, 50, 50});                                      // alone
+  for (int i = 0; i < 5; ++i) pts.push_back({float(i), 0, 0});   // 5 in a line
+  for (int i = 0; i < 8; ++i) pts.push_back({100.f + i, 0, 0});  // 8 in a line
+  pts.push_back({50, 50, 50});                                   // alone
   std::vector<std::size_t> sizes;
   auto label = EuclideanClusters(pts, 1.5, &sizes);
   ASSERT_EQ(sizes.size(), 3u);

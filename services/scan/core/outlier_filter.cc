@@ -43,8 +43,8 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
     hi = hi.cwiseMax(p);
   }
   const Eigen::Vector3f ext = (hi - lo) / r;
-  const double cells = (std::floor(ext.x()) + 1.0) * (std::floor(ext.y()) + 1.0) *
-                       (std::floor(ext.z()) + 1.0);
+  const double cells =
+      (std::floor(ext.x()) + 1.0) * (std::floor(ext.y()) + 1.0) * (std::floor(ext.z()) + 1.0);
   if (cells > 16e6) return false;  // sparse, far-flung cloud: use the hashed grid
   out->nx = static_cast<int>(ext.x()) + 1;
   out->ny = static_cast<int>(ext.y()) + 1;
@@ -57,7 +57,8 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
     const int ix = std::min(static_cast<int>(q.x()), out->nx - 1);
     const int iy = std::min(static_cast<int>(q.y()), out->ny - 1);
     const int iz = std::min(static_cast<int>(q.z()), out->nz - 1);
-    cell[i] = static_cast<std::uint32_t>((static_cast<std::size_t>(iz) * out->ny + iy) * out->nx + ix);
+    cell[i] =
+        static_cast<std::uint32_t>((static_cast<std::size_t>(iz) * out->ny + iy) * out->nx + ix);
     ++out->start[cell[i] + 1];
   }
   for (std::size_t c = 0; c < nc; ++c) out->start[c + 1] += out->start[c];
@@ -98,8 +99,8 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
   std::vector<float> s(pts.size(), 0.0f);
   std::vector<int> c(pts.size(), 0);
   // The 13 "forward" neighbour offsets plus the cell itself cover every unordered cell pair once.
-  static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0},  {-1, -1, 1},
-                                      {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1},  {1, 0, 1},
+  static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0}, {-1, -1, 1},
+                                      {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1}, {1, 0, 1},
                                       {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
   auto pair_range = [&](std::uint32_t a0, std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
                         bool same) {

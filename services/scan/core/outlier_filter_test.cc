@@ -13,7 +13,7 @@ TEST(OutlierFilter, RemovesIsolatedAndOffSurfacePoints) {
     for (int y = 0; y < 60; ++y) pts.push_back({float(x), float(y), 0.f});
   }
   const std::size_t plane = pts.size();
-  pts.push_back({30.f, 30.f, 50.f});  // isolated
+  pts.push_back({30.f, 30.f, 50.f});    // isolated
   pts.push_back({30.5f, 30.5f, 3.0f});  // hovering above the plane
   OutlierOptions o;
   OutlierResult r = RemoveOutliers(pts, o);

@@ -30,10 +30,29 @@ absl::StatusOr<double> GuessScale(const std::vector<Eigen::Vector3f>& pts, const
                          mid, " mm ⇒ ", scale == 1.0 ? "millimetres" : "metres");
   if (std::min(e_mm, e_m) > std::log(3.0)) {
     return absl::FailedPreconditionError(
-        absl::StrCat("cannot decide units: rough radius ", rough.radius_mm,
-                     " is neither ~", mid, " mm nor ~", mid / 1000.0, " m (wrong recipe?)"));
+        absl::StrCat("cannot decide units: rough radius ", rough.radius_mm, " is neither ~", mid,
+                     " mm nor ~", mid / 1000.0, " m (wrong recipe?)"));
   }
   return scale;
+}
+
+// With units given, a cloud whose rough size is far from the recipe's ball is refused up front
+// with the reason, instead of failing later in a filter that sees one voxel.
+absl::Status CheckGivenScale(const std::vector<Eigen::Vector3f>& pts, const ScanOptions& o,
+                             double scale, const char* units) {
+  std::vector<Eigen::Vector3f> sub;
+  const std::size_t step = std::max<std::size_t>(1, pts.size() / 20000);
+  for (std::size_t i = 0; i < pts.size(); i += step) sub.push_back(pts[i]);
+  absl::StatusOr<SphereFit> rough = FitSphereAlgebraic(sub);
+  if (!rough.ok()) return absl::OkStatus();  // leave it to the robust fit to explain
+  const double r_mm = rough->radius_mm * scale;
+  if (r_mm < 0.5 * o.sphere.radius_min_mm || r_mm > 2.0 * o.sphere.radius_max_mm) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "the scan's rough radius is ", rough->radius_mm, " in ", units, " (", r_mm,
+        " mm) but the recipe's ball has a radius of ", o.sphere.radius_min_mm, "–",
+        o.sphere.radius_max_mm, " mm: wrong units or wrong recipe? (try --units auto)"));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -42,8 +61,7 @@ absl::StatusOr<Units> ParseUnits(absl::string_view text) {
   if (text == "auto") return Units::kAuto;
   if (text == "mm") return Units::kMillimetres;
   if (text == "m") return Units::kMetres;
-  return absl::InvalidArgumentError(
-      absl::StrCat("units must be auto, mm or m, got '", text, "'"));
+  return absl::InvalidArgumentError(absl::StrCat("units must be auto, mm or m, got '", text, "'"));
 }
 
 const char* UnitsName(Units u) {
@@ -87,9 +105,8 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   ScanResult r;
   r.counts.input = cloud.size();
   if (cloud.size() < options.min_points) {
-    return absl::InvalidArgumentError(absl::StrCat("scan has ", cloud.size(),
-                                                   " points, fewer than the minimum ",
-                                                   options.min_points));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "scan has ", cloud.size(), " points, fewer than the minimum ", options.min_points));
   }
   if (cloud.size() > options.max_points) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -107,10 +124,12 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
     case Units::kMillimetres:
       r.scale_to_mm = 1.0;
       r.units_reason = "given: millimetres";
+      INKCELL_RETURN_IF_ERROR(CheckGivenScale(cloud.points, options, 1.0, "millimetres"));
       break;
     case Units::kMetres:
       r.scale_to_mm = 1000.0;
       r.units_reason = "given: metres";
+      INKCELL_RETURN_IF_ERROR(CheckGivenScale(cloud.points, options, 1000.0, "metres"));
       break;
     case Units::kAuto: {
       INKCELL_ASSIGN_OR_RETURN(r.scale_to_mm, GuessScale(cloud.points, options, &r.units_reason));
@@ -136,6 +155,13 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   // 3. Outliers.
   OutlierResult clean = RemoveOutliers(voxels, options.outliers);
   r.counts.after_outliers = clean.kept.size();
+  if (clean.kept.size() < 100) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("only ", clean.kept.size(), " of ", cloud.size(),
+                     " points are left after the ", options.voxel.leaf_mm,
+                     " mm voxel grid and outlier removal: the scan is too sparse for "
+                     "these settings, or its units are wrong"));
+  }
   r.counts.removed_sparse = clean.removed_sparse;
   r.counts.removed_statistic = clean.removed_statistic;
   std::vector<Eigen::Vector3f>().swap(voxels);
@@ -151,13 +177,11 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
     any.refine_rounds = 1;
     absl::StatusOr<SphereFit> seen = FitSphere(clean.kept, any);
     const std::string hint =
-        seen.ok() ? absl::StrCat("; the points fit a sphere of radius ", seen->radius_mm,
-                                 " mm (", 100.0 * seen->inlier_ratio,
-                                 " % inliers): wrong recipe or units?")
+        seen.ok() ? absl::StrCat("; the points fit a sphere of radius ", seen->radius_mm, " mm (",
+                                 100.0 * seen->inlier_ratio, " % inliers): wrong recipe or units?")
                   : std::string("; the points do not fit any sphere");
-    return absl::Status(sphere.status().code(),
-                        absl::StrCat(sphere.status().message(), hint, " [units: ",
-                                     r.units_reason, "]"));
+    return absl::Status(sphere.status().code(), absl::StrCat(sphere.status().message(), hint,
+                                                             " [units: ", r.units_reason, "]"));
   }
   r.sphere = *sphere;
   r.counts.sphere_inliers =
@@ -180,14 +204,14 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   std::vector<Eigen::Vector3f>().swap(scaled);
   const auto t5 = Clock::now();
   if (groove.points.empty()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "no groove points found deeper than ", options.groove.depth_threshold_mm,
-        " mm below the fitted sphere (radius ", r.sphere.radius_mm, " mm)"));
+    return absl::FailedPreconditionError(
+        absl::StrCat("no groove points found deeper than ", options.groove.depth_threshold_mm,
+                     " mm below the fitted sphere (radius ", r.sphere.radius_mm, " mm)"));
   }
 
   // 7. Frame.
-  INKCELL_ASSIGN_OR_RETURN(r.frame, EstimateBallFrame(clean.kept, groove.points,
-                                                      r.sphere.radius_mm, options.frame));
+  INKCELL_ASSIGN_OR_RETURN(
+      r.frame, EstimateBallFrame(clean.kept, groove.points, r.sphere.radius_mm, options.frame));
   r.T_S_B.linear() = r.frame.chosen.R_S_B;
   r.T_S_B.translation() = r.sphere.center;
   const Eigen::Matrix3f R_B_S = r.frame.chosen.R_S_B.transpose().cast<float>();

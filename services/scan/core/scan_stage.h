@@ -40,7 +40,7 @@ struct ScanOptions {
   VoxelOptions voxel;
   OutlierOptions outliers;
   SphereFitOptions sphere;
-  GrooveOptions groove;         ///< on the cleaned voxel cloud (for the ball frame)
+  GrooveOptions groove;  ///< on the cleaned voxel cloud (for the ball frame)
   /// Groove points for planning from the full-resolution scan instead of the voxel centroids:
   /// about 7× denser, which is what the centreline estimate needs (see path_points.h).
   bool dense_grooves = true;
@@ -82,13 +82,13 @@ struct ScanTimings {
 
 struct ScanResult {
   Units units_detected = Units::kMillimetres;
-  std::string units_reason;              ///< how units were decided, for the report
-  double scale_to_mm = 1.0;              ///< input coordinate × this = mm
-  SphereFit sphere;                      ///< centre in S (mm)
-  BallFrameResult frame;                 ///< rotation of B in S, both estimators
+  std::string units_reason;  ///< how units were decided, for the report
+  double scale_to_mm = 1.0;  ///< input coordinate × this = mm
+  SphereFit sphere;          ///< centre in S (mm)
+  BallFrameResult frame;     ///< rotation of B in S, both estimators
   Eigen::Isometry3d T_S_B = Eigen::Isometry3d::Identity();  ///< maps B into S
-  std::vector<Eigen::Vector3f> cleaned_B;  ///< voxelised, filtered cloud in B (mm)
-  std::vector<Eigen::Vector3f> groove_B;   ///< groove points in B (mm), dense when asked
+  std::vector<Eigen::Vector3f> cleaned_B;                   ///< voxelised, filtered cloud in B (mm)
+  std::vector<Eigen::Vector3f> groove_B;  ///< groove points in B (mm), dense when asked
   ScanCounts counts;
   ScanTimings timings;
 };

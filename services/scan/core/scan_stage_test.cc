@@ -182,6 +182,7 @@ TEST(ScanStage, MetresGivenAsMillimetresIsRefused) {
   auto r = RunScanStage(s.cloud, opt);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("wrong units"), absl::string_view::npos) << r.status();
   opt.units = Units::kAuto;
   auto a = RunScanStage(s.cloud, opt);
   ASSERT_TRUE(a.ok()) << a.status();

@@ -68,7 +68,8 @@ absl::Status SphereFitOptions::Validate() const {
                                                    radius_max_mm, "] mm is not a valid range"));
   }
   if (!(inlier_mm > 0) || !std::isfinite(inlier_mm)) {
-    return absl::InvalidArgumentError(absl::StrCat("sphere inlier_mm must be > 0, got ", inlier_mm));
+    return absl::InvalidArgumentError(
+        absl::StrCat("sphere inlier_mm must be > 0, got ", inlier_mm));
   }
   if (!(min_inlier_ratio >= 0 && min_inlier_ratio < 1)) {
     return absl::InvalidArgumentError(
@@ -79,9 +80,8 @@ absl::Status SphereFitOptions::Validate() const {
         absl::StrCat("sphere confidence must be in (0, 1), got ", confidence));
   }
   if (min_iterations < 1 || max_iterations < min_iterations) {
-    return absl::InvalidArgumentError(absl::StrCat("sphere iterations: need 1 ≤ min (",
-                                                   min_iterations, ") ≤ max (", max_iterations,
-                                                   ")"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "sphere iterations: need 1 ≤ min (", min_iterations, ") ≤ max (", max_iterations, ")"));
   }
   if (refine_rounds < 0 || !(trim_sigmas > 0)) {
     return absl::InvalidArgumentError("sphere refine_rounds must be ≥ 0 and trim_sigmas > 0");
@@ -119,7 +119,8 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
     if (!SphereFrom4(s, &c, &r)) continue;
     if (r < options.radius_min_mm || r > options.radius_max_mm) {
       ++fit.ransac_rejected_radius;
-      const double gap = r < options.radius_min_mm ? options.radius_min_mm - r : r - options.radius_max_mm;
+      const double gap =
+          r < options.radius_min_mm ? options.radius_min_mm - r : r - options.radius_max_mm;
       if (gap < closest_gap) {
         closest_gap = gap;
         closest_radius = r;
@@ -146,10 +147,9 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
     return absl::FailedPreconditionError(absl::StrCat(
         "no sphere with radius in [", options.radius_min_mm, ", ", options.radius_max_mm,
         "] mm found in ", it, " RANSAC draws",
-        std::isfinite(closest_radius)
-            ? absl::StrCat(" (closest candidate radius ", closest_radius,
-                           " mm: wrong units or wrong recipe?)")
-            : std::string(" (no valid 4-point sample)")));
+        std::isfinite(closest_radius) ? absl::StrCat(" (closest candidate radius ", closest_radius,
+                                                     " mm: wrong units or wrong recipe?)")
+                                      : std::string(" (no valid 4-point sample)")));
   }
   // Final RANSAC inliers on all points.
   std::vector<std::uint32_t> inliers;
@@ -162,14 +162,14 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
   }
   fit.inlier_ratio = static_cast<double>(inliers.size()) / n;
   if (fit.inlier_ratio < options.min_inlier_ratio) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "no sphere with radius in [", options.radius_min_mm, ", ", options.radius_max_mm,
-        "] mm explains the points: the best candidate (radius ", fit.ransac_radius_mm,
-        " mm) has only ", 100.0 * fit.inlier_ratio, " % inliers",
-        std::isfinite(closest_radius)
-            ? absl::StrCat("; closest candidate radius outside the range ", closest_radius,
-                           " mm (wrong units or wrong recipe?)")
-            : std::string()));
+    return absl::FailedPreconditionError(
+        absl::StrCat("no sphere with radius in [", options.radius_min_mm, ", ",
+                     options.radius_max_mm, "] mm explains the points: the best candidate (radius ",
+                     fit.ransac_radius_mm, " mm) has only ", 100.0 * fit.inlier_ratio, " % inliers",
+                     std::isfinite(closest_radius)
+                         ? absl::StrCat("; closest candidate radius outside the range ",
+                                        closest_radius, " mm (wrong units or wrong recipe?)")
+                         : std::string()));
   }
   fit.center = fit.ransac_center;
   fit.radius_mm = fit.ransac_radius_mm;
@@ -220,10 +220,9 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
     fit.rms_residual_mm = std::sqrt(ss / std::max<std::size_t>(1, inliers.size()));
   }
   if (fit.radius_mm < options.radius_min_mm || fit.radius_mm > options.radius_max_mm) {
-    return absl::OutOfRangeError(absl::StrCat("refined sphere radius ", fit.radius_mm,
-                                              " mm is outside the recipe range [",
-                                              options.radius_min_mm, ", ", options.radius_max_mm,
-                                              "] mm"));
+    return absl::OutOfRangeError(
+        absl::StrCat("refined sphere radius ", fit.radius_mm, " mm is outside the recipe range [",
+                     options.radius_min_mm, ", ", options.radius_max_mm, "] mm"));
   }
   return fit;
 }

@@ -23,16 +23,16 @@
 namespace inkcell::scan {
 
 struct SphereFitOptions {
-  double radius_min_mm = 109.07;   ///< smallest accepted radius (recipe)
-  double radius_max_mm = 111.46;   ///< largest accepted radius (recipe)
-  double inlier_mm = 1.5;          ///< RANSAC inlier band half-width
-  double confidence = 0.999;       ///< probability of drawing one all-inlier sample
-  int min_iterations = 8;          ///< draws before the adaptive stop may end the search
-  int max_iterations = 2000;       ///< hard cap on draws
-  int refine_rounds = 4;           ///< trimmed least-squares rounds
-  double trim_sigmas = 2.5;        ///< trimming band, in robust σ (1.4826·MAD)
-  double min_inlier_ratio = 0.3;   ///< a best candidate explaining fewer points is no ball
-  bool refine = true;              ///< false = RANSAC only (the seed paper's method)
+  double radius_min_mm = 109.07;  ///< smallest accepted radius (recipe)
+  double radius_max_mm = 111.46;  ///< largest accepted radius (recipe)
+  double inlier_mm = 1.5;         ///< RANSAC inlier band half-width
+  double confidence = 0.999;      ///< probability of drawing one all-inlier sample
+  int min_iterations = 8;         ///< draws before the adaptive stop may end the search
+  int max_iterations = 2000;      ///< hard cap on draws
+  int refine_rounds = 4;          ///< trimmed least-squares rounds
+  double trim_sigmas = 2.5;       ///< trimming band, in robust σ (1.4826·MAD)
+  double min_inlier_ratio = 0.3;  ///< a best candidate explaining fewer points is no ball
+  bool refine = true;             ///< false = RANSAC only (the seed paper's method)
   std::uint64_t seed = 1;
   absl::Status Validate() const;
 };
@@ -40,8 +40,8 @@ struct SphereFitOptions {
 struct SphereFit {
   Eigen::Vector3d center = Eigen::Vector3d::Zero();  ///< frame of the input points, mm
   double radius_mm = 0;
-  double inlier_ratio = 0;       ///< RANSAC inliers / points (with inlier_mm)
-  int ransac_iterations = 0;     ///< draws made
+  double inlier_ratio = 0;         ///< RANSAC inliers / points (with inlier_mm)
+  int ransac_iterations = 0;       ///< draws made
   int ransac_rejected_radius = 0;  ///< candidates refused by the radius range
   Eigen::Vector3d ransac_center = Eigen::Vector3d::Zero();  ///< before refinement
   double ransac_radius_mm = 0;

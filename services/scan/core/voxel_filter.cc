@@ -67,9 +67,12 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
       const Eigen::Vector3f& p = points[i];
       // p·inv − f ≥ 0 up to rounding, so truncation is floor (std::floor is a libm call on
       // baseline x86-64); the clamp guards both ends of the box against that rounding.
-      const auto ix = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.x() * inv - fx), 0, sx - 1);
-      const auto iy = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.y() * inv - fy), 0, sy - 1);
-      const auto iz = std::clamp<std::int64_t>(static_cast<std::int64_t>(p.z() * inv - fz), 0, sz - 1);
+      const auto ix =
+          std::clamp<std::int64_t>(static_cast<std::int64_t>(p.x() * inv - fx), 0, sx - 1);
+      const auto iy =
+          std::clamp<std::int64_t>(static_cast<std::int64_t>(p.y() * inv - fy), 0, sy - 1);
+      const auto iz =
+          std::clamp<std::int64_t>(static_cast<std::int64_t>(p.z() * inv - fz), 0, sz - 1);
       key[i] = static_cast<std::uint32_t>((iz * sy + iy) * sx + ix);
       idx[i] = static_cast<std::uint32_t>(i);
     }

@@ -9,8 +9,8 @@ namespace inkcell::scan {
 namespace {
 
 TEST(VoxelFilter, OneCentroidPerVoxel) {
-  std::vector<Eigen::Vector3f> pts = {{0.1f, 0.1f, 0.1f}, {0.5f, 0.5f, 0.5f}, {1.6f, 0.1f, 0.1f},
-                                      {-0.1f, 0.1f, 0.1f}};
+  std::vector<Eigen::Vector3f> pts = {
+      {0.1f, 0.1f, 0.1f}, {0.5f, 0.5f, 0.5f}, {1.6f, 0.1f, 0.1f}, {-0.1f, 0.1f, 0.1f}};
   VoxelOptions o;  // 1.5 mm
   auto out = VoxelDownsample(pts, o);
   ASSERT_EQ(out.size(), 3u);

@@ -1,0 +1,208 @@
+// End-to-end: the `inkcell` binary on simulated scans, through its file contracts.
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <numbers>
+#include <sstream>
+#include <string>
+
+#include "Eigen/Geometry"
+#include "common/file_util.h"
+#include "common/json_util.h"
+#include "common/random.h"
+#include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
+#include "tools/sim/scan_simulator.h"
+
+namespace inkcell {
+namespace {
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = ::testing::TempDir() + "/inkcell_cli_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name();
+    std::system(("rm -rf '" + dir_ + "' && mkdir -p '" + dir_ + "'").c_str());
+  }
+  void TearDown() override { std::system(("rm -rf '" + dir_ + "'").c_str()); }
+
+  Result Run(const std::string& args) {
+    const std::string out = dir_ + "/stdout", err = dir_ + "/stderr";
+    const std::string cmd =
+        std::string(INKCELL_CLI) + " " + args + " > '" + out + "' 2> '" + err + "' < /dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFileToString(out).value_or("");
+    r.err = ReadFileToString(err).value_or("");
+    return r;
+  }
+  std::string P(const std::string& name) const { return dir_ + "/" + name; }
+  bool Exists(const std::string& name) const {
+    struct stat st {};
+    return ::stat(P(name).c_str(), &st) == 0;
+  }
+  nlohmann::json Json(const std::string& name) const {
+    return nlohmann::json::parse(ReadFileToString(P(name)).value_or("null"));
+  }
+  std::string dir_;
+};
+
+TEST_F(CliTest, HelpForEveryCommand) {
+  for (const char* c : {"simulate-scan", "scan", "plan", "demo"}) {
+    Result r = Run(std::string(c) + " --help");
+    EXPECT_EQ(r.code, 0) << c;
+    EXPECT_NE(r.out.find("usage: inkcell"), std::string::npos) << c;
+  }
+  EXPECT_EQ(Run("").code, 2);
+  EXPECT_EQ(Run("frobnicate").code, 2);
+  EXPECT_EQ(Run("scan --out x.json").code, 2);  // missing INPUT
+}
+
+TEST_F(CliTest, SimulateThenScanMatchesTheTruth) {
+  ASSERT_EQ(Run("simulate-scan --out " + P("ball") + " --seed 4 --points 200000 --logos 1").code,
+            0);
+  ASSERT_TRUE(Exists("ball.ply"));
+  auto truth = sim::TruthFromJson(ReadFileToString(P("ball.truth.json")).value());
+  ASSERT_TRUE(truth.ok()) << truth.status();
+  Result r = Run("scan " + P("ball.ply") + " --out " + P("scan.json") + " --groove-out " +
+                 P("groove.ply"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = Json("scan.json");
+  EXPECT_EQ(j["units"], "mm");
+  EXPECT_EQ(j["units_detected"], "mm");
+  auto c = Vector3FromJson(j["sphere"]["center"], "center");
+  ASSERT_TRUE(c.ok());
+  EXPECT_LT((*c - truth->center_mm).norm(), 0.05);
+  EXPECT_NEAR(j["sphere"]["radius"].get<double>(), truth->radius_mm, 0.1);
+  EXPECT_GT(j["sphere"]["inlier_ratio"].get<double>(), 0.5);
+  auto T = IsometryFromJson(j["T_S_B"], "T_S_B");
+  ASSERT_TRUE(T.ok()) << T.status();
+  EXPECT_GT(std::abs(T->linear().col(0).dot(truth->T_S_B.linear().col(0))),
+            std::cos(0.2 * std::numbers::pi / 180.0));
+  for (const char* k : {"input", "after_voxel", "after_outliers", "groove_points"}) {
+    EXPECT_GT(j["counts"][k].get<double>(), 0) << k;
+  }
+  EXPECT_TRUE(j["timings_ms"].contains("total"));
+  EXPECT_TRUE(Exists("groove.ply"));
+}
+
+TEST_F(CliTest, MetresAreDetectedAndReportedInMillimetres) {
+  ASSERT_EQ(Run("simulate-scan --out " + P("m") + " --units m --points 100000").code, 0);
+  Result r = Run("scan " + P("m.ply") + " --out " + P("scan.json"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = Json("scan.json");
+  EXPECT_EQ(j["units_detected"], "m");
+  EXPECT_NEAR(j["sphere"]["radius"].get<double>(), 110.25, 0.1);
+  // Told it is millimetres, it refuses and says why.
+  r = Run("scan " + P("m.ply") + " --units mm --out " + P("bad.json"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("radius"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists("bad.json"));
+}
+
+TEST_F(CliTest, BadInputFailsWithOneLineAndWritesNothing) {
+  Result r = Run("scan " + P("missing.ply") + " --out " + P("out.json"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("missing.ply"), std::string::npos);
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(Exists("out.json"));
+  std::ofstream(P("trunc.ply")) << "ply\nformat binary_little_endian 1.0\nelement vertex 1000\n"
+                                   "property float x\nproperty float y\nproperty float z\n"
+                                   "end_header\n0123456789";
+  r = Run("plan " + P("trunc.ply") + " --out " + P("plan.json"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_FALSE(Exists("plan.json"));
+  r = Run("scan " + P("trunc.ply") + " --out " + P("out.json") + " --recipe nosuch");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("nosuch"), std::string::npos) << r.err;
+}
+
+TEST_F(CliTest, PlanWithCalibrationWritesRobotPoses) {
+  ASSERT_EQ(Run("simulate-scan --out " + P("ball") + " --seed 8 --points 250000").code, 0);
+  // Ten pairs from a known T_W_S with 0.05 mm noise; pair 6 is corrupted by 5 mm.
+  Eigen::Isometry3d T_W_S = Eigen::Isometry3d::Identity();
+  T_W_S.linear() = Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  T_W_S.translation() = Eigen::Vector3d(450, -120, 300);
+  Rng rng(3);
+  std::ostringstream csv;
+  csv << "x_s,y_s,z_s,x_w,y_w,z_w\n";
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Vector3d s(rng.Uniform(-200, 200), rng.Uniform(-200, 200), rng.Uniform(300, 600));
+    Eigen::Vector3d w = T_W_S * s;
+    w += 0.05 * Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian());
+    if (i == 6) w.x() += 5.0;
+    csv << s.x() << "," << s.y() << "," << s.z() << "," << w.x() << "," << w.y() << "," << w.z()
+        << "\n";
+  }
+  std::ofstream(P("pairs.csv")) << csv.str();
+  Result r = Run("plan " + P("ball.ply") + " --out " + P("plan.json") + " --calibration " +
+                 P("pairs.csv") + " --preview " + P("plan.png") + " --ply " + P("plan.ply"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  nlohmann::json j = Json("plan.json");
+  EXPECT_EQ(j["units"], "mm");
+  EXPECT_EQ(j["frame"], "scan");
+  ASSERT_EQ(j["curves"].size(), 3u);
+  EXPECT_EQ(j["curves"][0]["name"], "ring-1");
+  EXPECT_EQ(j["curves"][0]["closed"], true);
+  EXPECT_EQ(j["calibration"]["rejected"], nlohmann::json::array({6}));
+  EXPECT_LT(j["calibration"]["rms_mm"].get<double>(), 0.12);
+  auto T = IsometryFromJson(j["T_W_S"], "T_W_S");
+  ASSERT_TRUE(T.ok()) << T.status();
+  EXPECT_LT((T->translation() - T_W_S.translation()).norm(), 0.3);
+  // The first robot pose is the first scan-frame point mapped by T_W_S, tool z along −normal.
+  auto p_S = Vector3FromJson(j["curves"][0]["points"][0], "p");
+  auto n_S = Vector3FromJson(j["curves"][0]["normals"][0], "n");
+  ASSERT_TRUE(p_S.ok() && n_S.ok());
+  const nlohmann::json& pose = j["curves"][0]["poses_W"][0];
+  const Eigen::Vector3d p_W(pose[0], pose[1], pose[2]);
+  EXPECT_LT((p_W - *T * *p_S).norm(), 1e-3);
+  const Eigen::Quaterniond q(pose[3].get<double>(), pose[4].get<double>(), pose[5].get<double>(),
+                             pose[6].get<double>());
+  EXPECT_GT((q * Eigen::Vector3d::UnitZ()).dot(-(T->linear() * *n_S)), 0.9999);
+  // Points are ≤ 1 mm apart.
+  for (const auto& c : j["curves"]) {
+    for (std::size_t i = 1; i < c["points"].size(); ++i) {
+      const Eigen::Vector3d a(c["points"][i - 1][0], c["points"][i - 1][1], c["points"][i - 1][2]);
+      const Eigen::Vector3d b(c["points"][i][0], c["points"][i][1], c["points"][i][2]);
+      ASSERT_LE((a - b).norm(), 1.0);
+    }
+  }
+  EXPECT_EQ(j["transitions"].size(), 2u);
+  const std::string png = ReadFileToString(P("plan.png")).value_or("");
+  EXPECT_EQ(png.substr(0, 4), "\x89PNG");
+  EXPECT_TRUE(Exists("plan.ply"));
+}
+
+TEST_F(CliTest, CollinearCalibrationIsRefused) {
+  ASSERT_EQ(Run("simulate-scan --out " + P("ball") + " --points 50000").code, 0);
+  std::ofstream(P("pairs.csv")) << "x_s,y_s,z_s,x_w,y_w,z_w\n0,0,0,1,1,1\n1,1,1,2,2,2\n"
+                                   "2,2,2,3,3,3\n3,3,3,4,4,4\n";
+  Result r = Run("plan " + P("ball.ply") + " --out " + P("plan.json") + " --calibration " +
+                 P("pairs.csv"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("collinear"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists("plan.json"));
+}
+
+TEST_F(CliTest, DemoRunsOneBallAndEndsWithJson) {
+  Result r = Run("demo --balls 1 --workdir " + P("demo"));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
+  nlohmann::json j = nlohmann::json::parse(last);
+  EXPECT_EQ(j["planned"], 1);
+  EXPECT_TRUE(Exists("demo/ball-1.plan.json"));
+  EXPECT_TRUE(Exists("demo/ball-1.plan.png"));
+}
+
+}  // namespace
+}  // namespace inkcell
