@@ -6,8 +6,6 @@
 //
 // Prints time per step (median over the repeats), the ratio, peak memory after our stage and
 // after PCL's, and the centre error of both against the simulator's ground truth.
-#include <sys/resource.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,6 +14,7 @@
 
 #include "common/allocator_tuning.h"
 #include "common/cloud_io.h"
+#include "common/resource_usage.h"
 #include "pcl/ModelCoefficients.h"
 #include "pcl/filters/statistical_outlier_removal.h"
 #include "pcl/filters/voxel_grid.h"
@@ -32,11 +31,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Ms(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double, std::milli>(b - a).count();
-}
-double PeakMb() {
-  rusage u{};
-  getrusage(RUSAGE_SELF, &u);
-  return u.ru_maxrss / 1024.0;
 }
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
@@ -156,7 +150,7 @@ int main(int argc, char** argv) {
     cloud = std::move(s->cloud);
     truth = s->truth;
   }
-  const double mem_input = PeakMb();
+  const double mem_input = inkcell::PeakRssMb();
   inkcell::scan::ScanOptions options =
       inkcell::scan::ScanOptions::ForRecipe(*inkcell::BuiltinRecipe("size5"));
   std::vector<double> ours_units, ours_total, ours_voxel, ours_sor, ours_sphere, ours_groove,
@@ -168,7 +162,7 @@ int main(int argc, char** argv) {
     auto r = inkcell::scan::RunScanStage(cloud, options);
     return r.ok() ? r->timings.total_ms : -1.0;
   }();
-  const double mem_first = PeakMb();
+  const double mem_first = inkcell::PeakRssMb();
   for (int i = 0; i < repeat; ++i) {
     auto r = inkcell::scan::RunScanStage(cloud, options);
     if (!r.ok()) {
@@ -184,14 +178,14 @@ int main(int argc, char** argv) {
     ours_frame.push_back(r->timings.frame_ms);
     last = *std::move(r);
   }
-  const double mem_ours = PeakMb();
+  const double mem_ours = inkcell::PeakRssMb();
   const double pcl_first_ms =
       RunPcl(cloud, options.sphere.radius_min_mm, options.sphere.radius_max_mm).total;
   std::vector<PclTimes> pcl;
   for (int i = 0; i < repeat; ++i) {
     pcl.push_back(RunPcl(cloud, options.sphere.radius_min_mm, options.sphere.radius_max_mm));
   }
-  const double mem_pcl = PeakMb();
+  const double mem_pcl = inkcell::PeakRssMb();
   auto med = [&](double PclTimes::*f) {
     std::vector<double> v;
     for (const auto& p : pcl) v.push_back(p.*f);

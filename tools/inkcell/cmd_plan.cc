@@ -5,6 +5,7 @@
 
 #include "common/cloud_io.h"
 #include "common/file_util.h"
+#include "common/resource_usage.h"
 #include "services/planning/core/hand_eye.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
@@ -111,6 +112,8 @@ int RunPlan(int argc, char** argv) {
     popt.layer_step_deg = step_deg;
     if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok()) return Fail(s);
   }
+  report["timings_ms"]["read"] = in->read_ms;
+  report["peak_rss_mb"] = PeakRssMb();
   if (absl::Status s = WriteFileAtomic(out, report.dump() + "\n"); !s.ok()) return Fail(s);
   if (!quiet) {
     std::printf("scan: %zu points, sphere r = %.3f mm, frame %s; %zu groove points\n",

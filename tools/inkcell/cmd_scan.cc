@@ -4,6 +4,7 @@
 
 #include "common/cloud_io.h"
 #include "common/file_util.h"
+#include "common/resource_usage.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
 #include "tools/inkcell/reports.h"
@@ -55,6 +56,7 @@ int RunScan(int argc, char** argv) {
     }
     report["groove_out"] = groove_out;
   }
+  report["peak_rss_mb"] = PeakRssMb();
   if (absl::Status s = WriteFileAtomic(out, report.dump(2) + "\n"); !s.ok()) {
     std::cerr << "inkcell scan: " << s.message() << "\n";
     return 1;

@@ -87,6 +87,18 @@ nlohmann::json Directions(const std::vector<Eigen::Vector3d>& v, const Eigen::Ma
   return a;
 }
 
+// Tool poses of a curve mapped by T (B → target frame) as [x, y, z, qw, qx, qy, qz].
+nlohmann::json Poses(const planning::InkCurve& c, const Eigen::Isometry3d& T) {
+  nlohmann::json poses = nlohmann::json::array();
+  for (std::size_t i = 0; i < c.points.size(); ++i) {
+    const Eigen::Isometry3d P = T * planning::ToolPoseB(c, i);
+    const Eigen::Quaterniond q(P.linear());
+    const Eigen::Vector3d& p = P.translation();
+    poses.push_back({R4(p.x()), R4(p.y()), R4(p.z()), R6(q.w()), R6(q.x()), R6(q.y()), R6(q.z())});
+  }
+  return poses;
+}
+
 }  // namespace
 
 nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
@@ -113,21 +125,8 @@ nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResu
                          {"points", Points(c.points, T_S_B)},
                          {"normals", Directions(c.normals, T_S_B.linear())},
                          {"tangents", Directions(c.tangents, T_S_B.linear())}};
-    if (calibration) {
-      const Eigen::Isometry3d T_W_B = calibration->T_W_S * T_S_B;
-      nlohmann::json poses = nlohmann::json::array();
-      for (std::size_t i = 0; i < c.points.size(); ++i) {
-        Eigen::Matrix3d R;
-        R.col(2) = -c.normals[i];
-        R.col(0) = c.tangents[i];
-        R.col(1) = R.col(2).cross(R.col(0));
-        const Eigen::Quaterniond q(T_W_B.linear() * R);
-        const Eigen::Vector3d p = T_W_B * c.points[i];
-        poses.push_back(
-            {R4(p.x()), R4(p.y()), R4(p.z()), R6(q.w()), R6(q.x()), R6(q.y()), R6(q.z())});
-      }
-      jc["poses_W"] = std::move(poses);
-    }
+    jc["poses_B"] = Poses(c, Eigen::Isometry3d::Identity());
+    if (calibration) jc["poses_W"] = Poses(c, calibration->T_W_S * T_S_B);
     curves.push_back(std::move(jc));
   }
   j["curves"] = std::move(curves);

@@ -20,9 +20,10 @@ nlohmann::json ScanReport(const scan::ScanResult& r);
 namespace inkcell::cli {
 
 /// plan.json: the planning stage's file contract. Points in the scan frame S, mm, at the pen
-/// contact point, in ink order; normals outward (the pen axis is −normal); with a calibration
-/// also T_W_S and per-point tool poses in the robot frame W as [x, y, z, qw, qx, qy, qz] (tool z
-/// along the pen, tool x along the ink direction).
+/// contact point, in ink order; normals outward (the pen axis is −normal); per-point tool poses
+/// in the ball frame B ("poses_B") and, with a calibration, T_W_S and the poses in the robot
+/// frame W ("poses_W"), each [x, y, z, qw, qx, qy, qz] (tool z along the pen, tool x along the
+/// ink direction).
 nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
                           const std::optional<planning::HandEyeResult>& calibration);
 

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "Eigen/Core"
+#include "Eigen/Geometry"
 
 namespace inkcell::planning {
 
@@ -22,6 +22,19 @@ struct InkCurve {
   double length_mm = 0;                   ///< polyline length (closed: including the closing edge)
   std::size_t nodes = 0;                  ///< path points (layer nodes) the curve was fitted to
 };
+
+/// The tool pose at point `i` of `curve`, in frame B: origin at the pen contact point, tool z
+/// along the pen into the surface (−normal), tool x along the ink direction.
+inline Eigen::Isometry3d ToolPoseB(const InkCurve& curve, std::size_t i) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  const Eigen::Vector3d z = -curve.normals[i];
+  const Eigen::Vector3d x = (curve.tangents[i] - curve.tangents[i].dot(z) * z).normalized();
+  T.linear().col(0) = x;
+  T.linear().col(1) = z.cross(x);
+  T.linear().col(2) = z;
+  T.translation() = curve.points[i];
+  return T;
+}
 
 /// How the pen goes from the end of one curve to the start of the next.
 enum class TransitionKind {

@@ -64,7 +64,7 @@ sim::ScanSimOptions Hard(std::uint64_t seed, sim::GroovePattern pattern) {
 class PlannerAccuracy : public ::testing::TestWithParam<sim::GroovePattern> {};
 
 TEST_P(PlannerAccuracy, PathFollowsTheTrueCentrelines) {
-  for (std::uint64_t seed : {1u, 2u, 3u}) {
+  for (std::uint64_t seed = 1; seed <= 6; ++seed) {
     PlanRun run = ScanAndPlan(Hard(seed, GetParam()), "conical");
     sim::PathScore s = Evaluate(run);
     const char* name = sim::GroovePatternName(GetParam()).data();
