@@ -8,6 +8,8 @@ add_executable(inkcell
   cmd_simulate_scan.cc
   cmd_scan.cc
   cmd_plan.cc
+  cmd_trajectory.cc
+  plan_reader.cc
   cmd_demo.cc
 )
-target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning)
+target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning inkcell_motion)

@@ -21,7 +21,8 @@ constexpr char kUsage[] =
     "inkcell simulate-scan --out PREFIX [--seed N] [--pattern paper|8panel|12panel] "
     "[--radius MM] [--groove-width MM] [--groove-depth MM] [--profile u|v|flat] [--pebble MM] "
     "[--pebble-size MM] [--noise MM] [--outliers FRACTION] [--blobs N] [--logos N] "
-    "[--logo-radius DEG] [--holder-cap DEG] [--one-sided] [--fixed-pose] [--units mm|m] "
+    "[--logo-radius DEG] [--holder-cap DEG] [--one-sided] [--fixed-pose | --on-holder] [--units "
+    "mm|m] "
     "[--points N]";
 
 constexpr char kDescription[] =
@@ -48,6 +49,7 @@ int RunSimulateScan(int argc, char** argv) {
   std::int64_t blobs = o.floating_blobs;
   std::int64_t logos = o.logos;
   bool fixed_pose = false;
+  bool on_holder = false;
 
   Args args(kUsage, kDescription);
   args.AddString("out", &out, "output prefix: writes PREFIX.ply and PREFIX.truth.json",
@@ -83,6 +85,8 @@ int RunSimulateScan(int argc, char** argv) {
                  "farthest from every groove, degrees (0..60; 0 = none)");
   args.AddBool("one-sided", &o.one_sided,
                "scan only the half facing the scanner (directions with z_S > 0.05)");
+  args.AddBool("on-holder", &on_holder,
+               "random orientation, centre fixed at the default cell's ball holder (for motion)");
   args.AddBool("fixed-pose", &fixed_pose,
                "no random pose: identity rotation, centre (145.15, -11.8859, -326.682) mm in S "
                "(the seed paper's); default is a random rotation and a centre in "
@@ -115,7 +119,8 @@ int RunSimulateScan(int argc, char** argv) {
   o.pattern = *parsed_pattern;
   o.profile = *parsed_profile;
   o.metres = units == "m";
-  o.random_pose = !fixed_pose;
+  o.random_pose = !fixed_pose && !on_holder;
+  o.random_rotation = on_holder;
   if (const absl::Status s = o.Validate(); !s.ok()) return UsageError(s.message());
 
   absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(o);

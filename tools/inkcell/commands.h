@@ -7,6 +7,7 @@ namespace inkcell::cli {
 int RunSimulateScan(int argc, char** argv);
 int RunScan(int argc, char** argv);
 int RunPlan(int argc, char** argv);
+int RunTrajectory(int argc, char** argv);
 int RunDemo(int argc, char** argv);
 
 }  // namespace inkcell::cli

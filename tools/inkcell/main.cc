@@ -21,6 +21,8 @@ constexpr Command kCommands[] = {
     {"scan", inkcell::cli::RunScan,
      "clean a scan, fit the ball, build the ball frame, extract the groove points"},
     {"plan", inkcell::cli::RunPlan, "scan + plan: ordered, smooth ink curves with tool poses"},
+    {"trajectory", inkcell::cli::RunTrajectory,
+     "plan -> robot + turntable joint trajectory at the bus cycle (traj.csv)"},
     {"demo", inkcell::cli::RunDemo, "run the cell in simulation on generated balls"},
 };
 

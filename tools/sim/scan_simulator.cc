@@ -213,7 +213,7 @@ struct PebbleWave {
 
 Eigen::Isometry3d MakePose(const ScanSimOptions& o) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-  if (!o.random_pose) {
+  if (!o.random_pose && !o.random_rotation) {
     T.translation() = Eigen::Vector3d(kPaperCentreMm[0], kPaperCentreMm[1], kPaperCentreMm[2]);
     return T;
   }
@@ -227,6 +227,10 @@ Eigen::Isometry3d MakePose(const ScanSimOptions& o) {
   const Eigen::Quaterniond q(s2 * std::cos(a3), s1 * std::sin(a2), s1 * std::cos(a2),
                              s2 * std::sin(a3));
   T.linear() = q.normalized().toRotationMatrix();
+  if (!o.random_pose) {  // random orientation at the fixed position (a ball on a fixed holder)
+    T.translation() = Eigen::Vector3d(kPaperCentreMm[0], kPaperCentreMm[1], kPaperCentreMm[2]);
+    return T;
+  }
   T.translation() = Eigen::Vector3d(rng.Uniform(-kPoseXyHalfRangeMm, kPoseXyHalfRangeMm),
                                     rng.Uniform(-kPoseXyHalfRangeMm, kPoseXyHalfRangeMm),
                                     rng.Uniform(kPoseZMinMm, kPoseZMaxMm));

@@ -85,8 +85,11 @@ struct ScanSimOptions {
   double holder_cap_deg = 0.0;        ///< unscanned cap (holder) centred on a panel; 0 = none
   bool one_sided = false;             ///< only the half facing the scanner (+Z of S) is seen
   bool random_pose = true;            ///< random rotation and position of B in S
-  bool metres = false;                ///< write the cloud in metres instead of millimetres
-  std::size_t points = 500'000;       ///< points in the cloud (outliers included)
+  /// With random_pose false: random rotation at the fixed position (145.15, −11.8859,
+  /// −326.682) mm in S (where the default cell's scanner sees the ball holder).
+  bool random_rotation = false;
+  bool metres = false;           ///< write the cloud in metres instead of millimetres
+  std::size_t points = 500'000;  ///< points in the cloud (outliers included)
 
   /// INVALID_ARGUMENT naming the field when a value is out of its sensible range.
   absl::Status Validate() const;

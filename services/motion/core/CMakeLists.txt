@@ -1,0 +1,16 @@
+# Motion stage core: plan (curves in the ball frame) → robot + turntable joint trajectory at the
+# bus cycle. Pure C++ (Eigen + Abseil), no gRPC.
+add_library(inkcell_motion
+  cell.cc
+  kinematics.cc
+  motion_planner.cc
+  trajectory.cc
+  trajectory_plot.cc
+)
+target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_planning)
+
+inkcell_test(NAME motion_core_test
+  SOURCES kinematics_test.cc cell_test.cc trajectory_test.cc
+  LIBS inkcell_motion)
+inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
+  LIBS inkcell_motion inkcell_scan inkcell_sim)

@@ -1,0 +1,362 @@
+#include "services/motion/core/cell.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+#include <initializer_list>
+#include <numbers>
+#include <span>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "common/file_util.h"
+#include "common/json_util.h"
+#include "common/status_macros.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::motion {
+namespace {
+
+using nlohmann::json;
+
+constexpr const char* kAxisLimitNames[] = {"pos_min", "pos_max", "vel", "acc", "jerk"};
+constexpr const char* kGeometryNames[] = {"d1", "a2", "a3", "d4", "d5", "d6"};
+constexpr std::size_t kMaxCellFileBytes = std::size_t{1} << 20;
+
+// ---- Validation -------------------------------------------------------------------------------
+
+absl::Status Invalid(absl::string_view field, double value, absl::string_view requirement) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("cell field '", field, "' = ", value, " ", requirement));
+}
+
+absl::Status Finite(absl::string_view field, double v) {
+  if (!std::isfinite(v)) return Invalid(field, v, "must be a finite number");
+  return absl::OkStatus();
+}
+
+// v in [lo, hi] (closed) after a finiteness check.
+absl::Status InRange(absl::string_view field, double v, double lo, double hi,
+                     absl::string_view unit) {
+  INKCELL_RETURN_IF_ERROR(Finite(field, v));
+  if (v < lo || v > hi) {
+    return Invalid(field, v, absl::StrCat("must be in [", lo, ", ", hi, "] ", unit));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateTransform(absl::string_view field, const Eigen::Isometry3d& T) {
+  const Eigen::Matrix4d& m = T.matrix();
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      INKCELL_RETURN_IF_ERROR(Finite(absl::StrCat(field, "[", r, "][", c, "]"), m(r, c)));
+    }
+  }
+  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
+  const double orth = (R * R.transpose() - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff();
+  if (orth > 1e-6 || R.determinant() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cell field '", field, "' rotation part is not a proper rotation (|R·Rᵀ − I| = ", orth,
+        ", det = ", R.determinant(), ")"));
+  }
+  if (m.row(3) != Eigen::RowVector4d(0, 0, 0, 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field '", field, "' last row must be [0, 0, 0, 1]"));
+  }
+  return absl::OkStatus();
+}
+
+std::array<double, 6> GeometryValues(const RobotGeometry& g) {
+  return {g.d1, g.a2, g.a3, g.d4, g.d5, g.d6};
+}
+
+// The five limit arrays in kAxisLimitNames order.
+std::array<std::array<double, 7>*, 5> LimitArrays(AxisLimits& l) {
+  return {&l.pos_min, &l.pos_max, &l.vel, &l.acc, &l.jerk};
+}
+std::array<const std::array<double, 7>*, 5> LimitArrays(const AxisLimits& l) {
+  return {&l.pos_min, &l.pos_max, &l.vel, &l.acc, &l.jerk};
+}
+
+// ---- JSON reading -----------------------------------------------------------------------------
+
+// `j` must be an object holding every key of `required`, optionally keys of `optional`, and
+// nothing else.
+absl::Status CheckObject(const json& j, absl::string_view field,
+                         std::initializer_list<const char*> required,
+                         std::initializer_list<const char*> optional = {}) {
+  if (!j.is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat("cell field '", field, "' must be an object"));
+  }
+  for (const auto& [key, value] : j.items()) {
+    auto same = [&](const char* k) { return key == k; };
+    if (std::none_of(required.begin(), required.end(), same) &&
+        std::none_of(optional.begin(), optional.end(), same)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "unknown cell field '", field.empty() ? "" : absl::StrCat(field, "."), key, "'"));
+    }
+  }
+  for (const char* key : required) {
+    if (!j.contains(key)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "missing cell field '", field.empty() ? "" : absl::StrCat(field, "."), key, "'"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<double> Number(const json& j, absl::string_view field) {
+  if (!j.is_number()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field '", field, "' must be a number, got ", j.dump()));
+  }
+  const double v = j.get<double>();
+  INKCELL_RETURN_IF_ERROR(Finite(field, v));
+  return v;
+}
+
+absl::Status NumberArray(const json& j, absl::string_view field, std::span<double> out) {
+  if (!j.is_array() || j.size() != out.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field '", field, "' must be an array of ", out.size(), " numbers"));
+  }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    INKCELL_ASSIGN_OR_RETURN(out[i], Number(j[i], absl::StrCat(field, "[", i, "]")));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<Eigen::Isometry3d> Transform(const json& j, absl::string_view field) {
+  absl::StatusOr<Eigen::Isometry3d> T = IsometryFromJson(j, field);
+  if (!T.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("cell field ", T.status().message()));
+  }
+  return T;
+}
+
+// ---- JSON writing -----------------------------------------------------------------------------
+
+std::string Num(double v) { return json(v).dump(); }
+
+std::string NumList(std::span<const double> v) {
+  std::string s = "[";
+  for (std::size_t i = 0; i < v.size(); ++i) absl::StrAppend(&s, i ? ", " : "", Num(v[i]));
+  return s + "]";
+}
+
+std::string MatrixJson(const Eigen::Isometry3d& T, int indent) {
+  const std::string pad(indent, ' ');
+  std::string s = "[";
+  for (int r = 0; r < 4; ++r) {
+    const std::array<double, 4> row = {T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2),
+                                       T.matrix()(r, 3)};
+    absl::StrAppend(&s, r ? absl::StrCat(",\n", pad) : "", NumList(row));
+  }
+  return s + "]";
+}
+
+}  // namespace
+
+absl::Status Cell::Validate() const {
+  if (name.empty()) return absl::InvalidArgumentError("cell field 'name' is empty");
+
+  const std::array<double, 6> geo = GeometryValues(robot);
+  for (int i = 0; i < 6; ++i) {
+    const std::string field = absl::StrCat("robot.", kGeometryNames[i]);
+    INKCELL_RETURN_IF_ERROR(Finite(field, geo[i]));
+    if (i == 1 || i == 2) {  // a2, a3: the two arm links, either sign (UR convention negative)
+      if (!(std::abs(geo[i]) > 50.0 && std::abs(geo[i]) < 2000.0)) {
+        return Invalid(field, geo[i], "must have a magnitude in (50, 2000) mm (metres given?)");
+      }
+    } else if (!(geo[i] > 0.0 && geo[i] <= 1000.0)) {  // d1, d4, d5, d6: offsets
+      return Invalid(field, geo[i], "must be in (0, 1000] mm");
+    }
+  }
+
+  const std::array<const std::array<double, 7>*, 5> arrays = LimitArrays(limits);
+  for (int a = 0; a < 5; ++a) {
+    for (int i = 0; i < 7; ++i) {
+      const std::string field = absl::StrCat("limits.", kAxisLimitNames[a], "[", i, "]");
+      const double v = (*arrays[a])[i];
+      INKCELL_RETURN_IF_ERROR(Finite(field, v));
+      if (a >= 2 && !(v > 0.0)) return Invalid(field, v, "must be > 0");
+    }
+  }
+  for (int i = 0; i < 7; ++i) {
+    if (!(limits.pos_min[i] < limits.pos_max[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("cell field 'limits.pos_min[", i, "]' = ", limits.pos_min[i],
+                       " must be below 'limits.pos_max[", i, "]' = ", limits.pos_max[i]));
+    }
+  }
+
+  for (const auto& [field, T] : {std::pair<const char*, const Eigen::Isometry3d*>{"T_F_P", &T_F_P},
+                                 {"T_W_T", &T_W_T},
+                                 {"T_T_B", &T_T_B},
+                                 {"T_W_S", &T_W_S}}) {
+    INKCELL_RETURN_IF_ERROR(ValidateTransform(field, *T));
+  }
+
+  INKCELL_RETURN_IF_ERROR(InRange("valve_on_delay_s", valve_on_delay_s, 0.0, 0.5, "s"));
+  INKCELL_RETURN_IF_ERROR(InRange("valve_off_delay_s", valve_off_delay_s, 0.0, 0.5, "s"));
+  INKCELL_RETURN_IF_ERROR(InRange("bus_cycle_s", bus_cycle_s, 0.0001, 0.01, "s"));
+
+  for (int i = 0; i < 6; ++i) {
+    const std::string field = absl::StrCat("home[", i, "]");
+    INKCELL_RETURN_IF_ERROR(Finite(field, home[i]));
+    if (home[i] < limits.pos_min[i] || home[i] > limits.pos_max[i]) {
+      return Invalid(field, home[i],
+                     absl::StrCat("is outside the joint limits [", limits.pos_min[i], ", ",
+                                  limits.pos_max[i], "] rad"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+Cell DefaultCell() {
+  constexpr double kTwoPi = 2.0 * std::numbers::pi;
+  Cell c;
+  c.name = "default";
+  c.description =
+      "Default inking cell. The robot geometry is an approximation of a ~900 mm-reach UR-family "
+      "collaborative arm of the SIASUN GCR5-910 class, not its data sheet. mm, rad, s.";
+  // The RobotGeometry defaults: an approximation of a ~900 mm-reach collaborative arm of the
+  // SIASUN GCR5-910 class (UR-family kinematics), not its data sheet.
+  c.robot = RobotGeometry{};
+  for (int i = 0; i < 6; ++i) {
+    c.limits.pos_min[i] = -kTwoPi;
+    c.limits.pos_max[i] = kTwoPi;
+    c.limits.vel[i] = 3.14;
+    c.limits.acc[i] = 15.0;
+    c.limits.jerk[i] = 500.0;
+  }
+  c.limits.pos_min[6] = -1000.0;  // the turntable turns continuously
+  c.limits.pos_max[6] = 1000.0;
+  c.limits.vel[6] = 6.28;
+  c.limits.acc[6] = 20.0;
+  c.limits.jerk[6] = 500.0;
+
+  c.T_F_P = Eigen::Isometry3d::Identity();
+  c.T_F_P.translation() = Eigen::Vector3d(0.0, 0.0, 120.0);  // pen tip on the flange z axis
+  c.T_W_T = Eigen::Isometry3d::Identity();
+  c.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);  // table axis = W z, 520 mm out
+  c.T_T_B = Eigen::Isometry3d::Identity();
+  c.T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);  // ball centre: W (520, 0, 130)
+  // Scanner looking down (x kept, y and z flipped), placed so that the S point
+  // (145.15, −11.8859, −326.682), where the simulator puts a ball with a fixed pose, maps to the
+  // ball centre W (520, 0, 130): t = (520, 0, 130) − R·c_S.
+  c.T_W_S = Eigen::Isometry3d::Identity();
+  c.T_W_S.linear() = Eigen::Vector3d(1.0, -1.0, -1.0).asDiagonal();
+  c.T_W_S.translation() = Eigen::Vector3d(374.85, -11.8859, -196.682);
+
+  c.valve_on_delay_s = 0.015;
+  c.valve_off_delay_s = 0.010;
+  c.bus_cycle_s = 0.001;
+  // Pen tip at W (520, 0, 330), 200 mm above the ball centre, pointing straight down: the
+  // branch-7 solution (shoulder bit 1, wrist q5 < 0, elbow q3 < 0; elbow up and forward) of the
+  // flange pose (R = diag(1, −1, −1), p = (520, 0, 450)), with q6 set to 0 (q6 only turns the
+  // pen about its own axis). kinematics_test/cell_test check it by forward kinematics.
+  c.home = {0.25924013709247351, -2.0238263758602884, -1.1953268340730792,
+            1.648356883138471,   -1.5707963267948966, 0.0};
+  return c;
+}
+
+absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
+  const json j = json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded()) return absl::InvalidArgumentError("cell is not valid JSON");
+  INKCELL_RETURN_IF_ERROR(
+      CheckObject(j, "",
+                  {"name", "robot", "limits", "T_F_P", "T_W_T", "T_T_B", "T_W_S",
+                   "valve_on_delay_s", "valve_off_delay_s", "bus_cycle_s", "home"},
+                  {"description"}));
+  Cell c;
+  if (!j["name"].is_string()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field 'name' must be a string, got ", j["name"].dump()));
+  }
+  c.name = j["name"].get<std::string>();
+  if (j.contains("description")) {
+    if (!j["description"].is_string()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("cell field 'description' must be a string, got ", j["description"].dump()));
+    }
+    c.description = j["description"].get<std::string>();
+  }
+
+  const json& robot = j["robot"];
+  INKCELL_RETURN_IF_ERROR(CheckObject(robot, "robot", {"d1", "a2", "a3", "d4", "d5", "d6"}));
+  std::array<double*, 6> geo = {&c.robot.d1, &c.robot.a2, &c.robot.a3,
+                                &c.robot.d4, &c.robot.d5, &c.robot.d6};
+  for (int i = 0; i < 6; ++i) {
+    INKCELL_ASSIGN_OR_RETURN(
+        *geo[i], Number(robot[kGeometryNames[i]], absl::StrCat("robot.", kGeometryNames[i])));
+  }
+
+  const json& limits = j["limits"];
+  INKCELL_RETURN_IF_ERROR(
+      CheckObject(limits, "limits", {"pos_min", "pos_max", "vel", "acc", "jerk"}));
+  const std::array<std::array<double, 7>*, 5> arrays = LimitArrays(c.limits);
+  for (int a = 0; a < 5; ++a) {
+    INKCELL_RETURN_IF_ERROR(NumberArray(limits[kAxisLimitNames[a]],
+                                        absl::StrCat("limits.", kAxisLimitNames[a]), *arrays[a]));
+  }
+
+  INKCELL_ASSIGN_OR_RETURN(c.T_F_P, Transform(j["T_F_P"], "T_F_P"));
+  INKCELL_ASSIGN_OR_RETURN(c.T_W_T, Transform(j["T_W_T"], "T_W_T"));
+  INKCELL_ASSIGN_OR_RETURN(c.T_T_B, Transform(j["T_T_B"], "T_T_B"));
+  INKCELL_ASSIGN_OR_RETURN(c.T_W_S, Transform(j["T_W_S"], "T_W_S"));
+  INKCELL_ASSIGN_OR_RETURN(c.valve_on_delay_s, Number(j["valve_on_delay_s"], "valve_on_delay_s"));
+  INKCELL_ASSIGN_OR_RETURN(c.valve_off_delay_s,
+                           Number(j["valve_off_delay_s"], "valve_off_delay_s"));
+  INKCELL_ASSIGN_OR_RETURN(c.bus_cycle_s, Number(j["bus_cycle_s"], "bus_cycle_s"));
+  INKCELL_RETURN_IF_ERROR(NumberArray(j["home"], "home", c.home));
+
+  INKCELL_RETURN_IF_ERROR(c.Validate());
+  return c;
+}
+
+absl::StatusOr<Cell> LoadCell(const std::string& path) {
+  absl::StatusOr<std::string> text = ReadFileToString(path, kMaxCellFileBytes);
+  if (!text.ok()) {
+    return absl::Status(text.status().code(),
+                        absl::StrCat("cell file '", path, "': ", text.status().message()));
+  }
+  absl::StatusOr<Cell> cell = CellFromJson(*text);
+  if (!cell.ok()) {
+    return absl::Status(cell.status().code(),
+                        absl::StrCat("cell file '", path, "': ", cell.status().message()));
+  }
+  return cell;
+}
+
+std::string CellToJson(const Cell& cell) {
+  std::string s = "{\n";
+  absl::StrAppend(&s, "  \"name\": ", json(cell.name).dump(), ",\n");
+  absl::StrAppend(&s, "  \"description\": ", json(cell.description).dump(), ",\n");
+  const std::array<double, 6> geo = GeometryValues(cell.robot);
+  absl::StrAppend(&s, "  \"robot\": {");
+  for (int i = 0; i < 6; ++i) {
+    absl::StrAppend(&s, i ? ", " : "", "\"", kGeometryNames[i], "\": ", Num(geo[i]));
+  }
+  absl::StrAppend(&s, "},\n  \"limits\": {\n");
+  const std::array<const std::array<double, 7>*, 5> arrays = LimitArrays(cell.limits);
+  for (int a = 0; a < 5; ++a) {
+    absl::StrAppend(&s, "    \"", kAxisLimitNames[a], "\": ", NumList(*arrays[a]),
+                    a < 4 ? ",\n" : "\n");
+  }
+  absl::StrAppend(&s, "  },\n");
+  for (const auto& [key, T] :
+       {std::pair<const char*, const Eigen::Isometry3d*>{"T_F_P", &cell.T_F_P},
+        {"T_W_T", &cell.T_W_T},
+        {"T_T_B", &cell.T_T_B},
+        {"T_W_S", &cell.T_W_S}}) {
+    absl::StrAppend(&s, "  \"", key, "\": ", MatrixJson(*T, 12), ",\n");
+  }
+  absl::StrAppend(&s, "  \"valve_on_delay_s\": ", Num(cell.valve_on_delay_s), ",\n");
+  absl::StrAppend(&s, "  \"valve_off_delay_s\": ", Num(cell.valve_off_delay_s), ",\n");
+  absl::StrAppend(&s, "  \"bus_cycle_s\": ", Num(cell.bus_cycle_s), ",\n");
+  absl::StrAppend(&s, "  \"home\": ", NumList(cell.home), "\n}\n");
+  return s;
+}
+
+}  // namespace inkcell::motion

@@ -1,0 +1,644 @@
+#include "services/motion/core/motion_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/status_macros.h"
+
+namespace inkcell::motion {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+// A path sample before IK: pen tip in B, outward normal, desired speed, valve, label.
+struct Raw {
+  Eigen::Vector3d p, n;
+  double v = 0;
+  bool ink = false;
+  int curve = -1;  // index of the curve it belongs to (-1: transition, approach, retract)
+};
+
+// Appends the segment from the last point to `p`, subdivided to ≤ step mm.
+void AppendTo(std::vector<Raw>& out, const Eigen::Vector3d& p, const Eigen::Vector3d& n, double v,
+              bool ink, int curve, double step) {
+  if (out.empty()) {
+    out.push_back({p, n.normalized(), v, ink, curve});
+    return;
+  }
+  const Raw last = out.back();
+  const double d = (p - last.p).norm();
+  if (d < 0.3 * step) {
+    // The same point (within 0.3 of a sample step, e.g. two curves meeting at a groove
+    // crossing): keep the stricter of the two speeds and the new labels (a curve start).
+    out.back().v = std::min(out.back().v, v);
+    out.back().ink = ink;
+    out.back().curve = curve;
+    return;
+  }
+  const int k = std::max(1, static_cast<int>(std::ceil(d / step)));
+  for (int i = 1; i <= k; ++i) {
+    const double f = static_cast<double>(i) / k;
+    out.push_back(
+        {last.p + f * (p - last.p), ((1 - f) * last.n + f * n).normalized(), v, ink, curve});
+  }
+}
+
+// The IK solution on `branch` (if it exists within the limits), else the one nearest `ref`;
+// every joint is unwrapped to the 2π-equivalent nearest `ref` within the position limits.
+std::optional<IkSolution> SolveOnBranch(const Kinematics& kin, const Eigen::Isometry3d& T_W_F,
+                                        const Joints& ref, int branch, const AxisLimits& lim) {
+  std::optional<IkSolution> same, nearest;
+  double nearest_d = std::numeric_limits<double>::infinity();
+  for (IkSolution sol : kin.Inverse(T_W_F)) {
+    bool ok = true;
+    double d = 0;
+    for (int j = 0; j < 6 && ok; ++j) {
+      double v = sol.q[j] + 2 * kPi * std::round((ref[j] - sol.q[j]) / (2 * kPi));
+      if (v < lim.pos_min[j]) v += 2 * kPi;
+      if (v > lim.pos_max[j]) v -= 2 * kPi;
+      ok = v >= lim.pos_min[j] && v <= lim.pos_max[j];
+      sol.q[j] = v;
+      d = std::max(d, std::abs(v - ref[j]));
+    }
+    if (!ok) continue;
+    if (sol.branch == branch) same = sol;
+    if (d < nearest_d) {
+      nearest_d = d;
+      nearest = sol;
+    }
+  }
+  return same ? same : nearest;
+}
+
+double Wrap(double a) {
+  while (a > kPi) a -= 2 * kPi;
+  while (a <= -kPi) a += 2 * kPi;
+  return a;
+}
+
+}  // namespace
+
+absl::Status MotionOptions::Validate() const {
+  auto positive = [](const char* name, double v) -> absl::Status {
+    if (!(v > 0) || !std::isfinite(v)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("motion option ", name, " must be > 0, got ", v));
+    }
+    return absl::OkStatus();
+  };
+  INKCELL_RETURN_IF_ERROR(positive("ink_speed_mm_s", ink_speed_mm_s));
+  INKCELL_RETURN_IF_ERROR(positive("path_accel_mm_s2", path_accel_mm_s2));
+  INKCELL_RETURN_IF_ERROR(positive("approach_mm", approach_mm));
+  INKCELL_RETURN_IF_ERROR(positive("table_smoothing_mm", table_smoothing_mm));
+  INKCELL_RETURN_IF_ERROR(positive("sample_mm", sample_mm));
+  INKCELL_RETURN_IF_ERROR(positive("max_joint_step_rad", max_joint_step_rad));
+  if (ink_speed_mm_s > 2000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("ink_speed_mm_s ", ink_speed_mm_s, " is not a pen speed in mm/s"));
+  }
+  if (!(approach_speed_factor > 0 && approach_speed_factor <= 1) ||
+      !(limit_margin > 0 && limit_margin <= 1) || sample_mm > 2) {
+    return absl::InvalidArgumentError(
+        "motion options: need 0 < approach_speed_factor ≤ 1, 0 < limit_margin ≤ 1, "
+        "sample_mm ≤ 2");
+  }
+  if (!std::isfinite(preferred_azimuth_rad)) {
+    return absl::InvalidArgumentError("preferred_azimuth_rad must be finite");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<MotionInput> MotionInputFromScanFrame(const Cell& cell,
+                                                     std::vector<planning::InkCurve> curves,
+                                                     std::vector<planning::Transition> transitions,
+                                                     const Eigen::Isometry3d& T_S_B,
+                                                     const Eigen::Isometry3d& T_W_S,
+                                                     double holder_tolerance_mm) {
+  const Eigen::Isometry3d T_B_S = T_S_B.inverse();
+  const Eigen::Matrix3d R_B_S = T_B_S.linear();
+  for (auto& c : curves) {
+    for (auto& p : c.points) p = T_B_S * p;
+    for (auto& v : c.normals) v = R_B_S * v;
+    for (auto& v : c.tangents) v = R_B_S * v;
+  }
+  for (auto& t : transitions) {
+    for (auto& p : t.points) p = T_B_S * p;
+    for (auto& v : t.normals) v = R_B_S * v;
+  }
+  const Eigen::Vector3d centre_W = T_W_S * T_S_B.translation();
+  const Eigen::Vector3d holder_W = cell.T_W_T * cell.T_T_B.translation();
+  const double off = (centre_W - holder_W).norm();
+  if (off > holder_tolerance_mm) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the scanned ball centre (%.1f, %.1f, %.1f) mm in W is %.1f mm from the cell's ball "
+        "holder (%.1f, %.1f, %.1f): the scan was not made in this cell or T_W_S is wrong "
+        "(tolerance %.1f mm)",
+        centre_W.x(), centre_W.y(), centre_W.z(), off, holder_W.x(), holder_W.y(), holder_W.z(),
+        holder_tolerance_mm));
+  }
+  MotionInput in;
+  in.curves = std::move(curves);
+  in.transitions = std::move(transitions);
+  in.R_T_B = cell.T_W_T.linear().transpose() * T_W_S.linear() * T_S_B.linear();
+  return in;
+}
+
+Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7) {
+  Eigen::Isometry3d T_T_B = Eigen::Isometry3d::Identity();
+  T_T_B.linear() = R_T_B;
+  T_T_B.translation() = cell.T_T_B.translation();
+  return cell.T_W_T * Eigen::AngleAxisd(q7, Eigen::Vector3d::UnitZ()) * T_T_B;
+}
+
+Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, 7>& q) {
+  const Joints j = {q[0], q[1], q[2], q[3], q[4], q[5]};
+  return (k.Forward(j) * cell.T_F_P).translation();
+}
+
+absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
+                                        const MotionOptions& o) {
+  INKCELL_RETURN_IF_ERROR(o.Validate());
+  INKCELL_RETURN_IF_ERROR(cell.Validate());
+  if (in.curves.empty()) return absl::InvalidArgumentError("the plan has no curves");
+  if (!in.transitions.empty() && in.transitions.size() + 1 != in.curves.size()) {
+    return absl::InvalidArgumentError(absl::StrCat("the plan has ", in.curves.size(),
+                                                   " curves but ", in.transitions.size(),
+                                                   " transitions (need curves − 1)"));
+  }
+  for (const auto& c : in.curves) {
+    if (c.points.size() < 2 || c.normals.size() != c.points.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("curve '", c.name, "' needs ≥ 2 points and one normal each"));
+    }
+    for (std::size_t i = 0; i < c.points.size(); ++i) {
+      if (!c.points[i].allFinite() || !c.normals[i].allFinite() || c.normals[i].norm() < 0.5) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("curve '", c.name, "' point ", i, " is not finite or has no normal"));
+      }
+    }
+  }
+  const double v_ink = o.ink_speed_mm_s;
+  MotionResult result;
+  MotionReport& rep = result.report;
+
+  // 1. The path.
+  std::vector<Raw> raw;
+  {
+    const auto& c0 = in.curves.front();
+    raw.push_back({c0.points.front() + o.approach_mm * c0.normals.front().normalized(),
+                   c0.normals.front().normalized(), o.approach_speed_factor * v_ink, false, -1});
+    for (std::size_t k = 0; k < in.curves.size(); ++k) {
+      const auto& c = in.curves[k];
+      const int ci = static_cast<int>(k);
+      AppendTo(raw, c.points.front(), c.normals.front(), o.approach_speed_factor * v_ink, false, -1,
+               o.sample_mm);
+      raw.back().curve = ci;
+      raw.back().ink = true;
+      raw.back().v = v_ink;
+      for (std::size_t i = 1; i < c.points.size(); ++i) {
+        AppendTo(raw, c.points[i], c.normals[i], v_ink, true, ci, o.sample_mm);
+      }
+      if (c.closed)
+        AppendTo(raw, c.points.front(), c.normals.front(), v_ink, true, ci, o.sample_mm);
+      rep.inked_length_mm += c.length_mm;
+      if (k < in.transitions.size()) {
+        const auto& t = in.transitions[k];
+        for (std::size_t i = 0; i < t.points.size(); ++i) {
+          const double f = i < t.speed_factor.size() ? t.speed_factor[i] : 0.5;
+          AppendTo(raw, t.points[i], t.normals[i], f * v_ink, false, -1, o.sample_mm);
+        }
+        rep.transition_length_mm += t.length_mm;
+      }
+    }
+    const Raw end = raw.back();
+    AppendTo(raw, end.p + o.approach_mm * end.n, end.n, o.approach_speed_factor * v_ink, false, -1,
+             o.sample_mm);
+  }
+  const std::size_t n = raw.size();
+  std::vector<double> s(n, 0.0);
+  for (std::size_t i = 1; i < n; ++i) s[i] = s[i - 1] + (raw[i].p - raw[i - 1].p).norm();
+
+  // 2. Turntable: keep the contact point at the preferred azimuth, smoothed along the path.
+  const Eigen::Vector3d c_T = cell.T_T_B.translation();
+  std::vector<double> target(n), weight(n);
+  double prev = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p_T = c_T + in.R_T_B * raw[i].p;
+    const double rho2 = p_T.x() * p_T.x() + p_T.y() * p_T.y();
+    weight[i] = rho2 / std::max(1e-9, (p_T - c_T).squaredNorm());
+    double a = o.preferred_azimuth_rad - std::atan2(p_T.y(), p_T.x());
+    a = i == 0 ? Wrap(a) : prev + Wrap(a - prev);  // unwrap: continuous table angle
+    target[i] = a;
+    prev = a;
+  }
+  std::vector<double> q7(n);
+  {
+    const double sigma = o.table_smoothing_mm;
+    std::size_t lo = 0, hi = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      while (s[i] - s[lo] > 3 * sigma) ++lo;
+      while (hi + 1 < n && s[hi + 1] - s[i] <= 3 * sigma) ++hi;
+      double num = 0, den = 0;
+      for (std::size_t j = lo; j <= hi; ++j) {
+        const double d = (s[j] - s[i]) / sigma;
+        const double w = std::exp(-0.5 * d * d) * (weight[j] + 1e-3);
+        num += w * target[j];
+        den += w;
+      }
+      q7[i] = num / den;
+    }
+  }
+
+  // 3. Robot joints along the path.
+  const Kinematics kin(cell.robot);
+  const Eigen::Isometry3d T_P_F = cell.T_F_P.inverse();
+  std::vector<std::array<double, 7>> q(n);
+  Joints ref = cell.home;
+  int branch = kin.BranchOf(cell.home);  // stay on the home configuration's branch
+  // Solve with open position limits; each joint's whole range is then shifted by the multiple of
+  // 2π that fits it inside the real limits (a wrist may need most of its ±2π, not from where the
+  // first sample happens to unwrap).
+  AxisLimits open = cell.limits;
+  for (int j = 0; j < 6; ++j) {
+    open.pos_min[j] = -1e3;
+    open.pos_max[j] = 1e3;
+  }
+  Eigen::Vector3d last_x = Eigen::Vector3d::UnitY();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Isometry3d T_W_B = BallInWorld(cell, in.R_T_B, q7[i]);
+    const Eigen::Vector3d z = -(T_W_B.linear() * raw[i].n).normalized();
+    Eigen::Vector3d x = Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(z) * z;
+    x = x.norm() > 0.2 ? x.normalized() : (last_x - last_x.dot(z) * z).normalized();
+    last_x = x;
+    Eigen::Isometry3d T_W_P = Eigen::Isometry3d::Identity();
+    T_W_P.linear().col(0) = x;
+    T_W_P.linear().col(1) = z.cross(x);
+    T_W_P.linear().col(2) = z;
+    T_W_P.translation() = T_W_B * raw[i].p;
+    const std::optional<IkSolution> ik = SolveOnBranch(kin, T_W_P * T_P_F, ref, branch, open);
+    std::optional<Joints> sol;
+    if (ik) {
+      sol = ik->q;
+      if (i == 0) branch = ik->branch;
+    }
+    const std::string where = raw[i].curve >= 0
+                                  ? absl::StrFormat("curve '%s' at %.1f mm of the path",
+                                                    in.curves[raw[i].curve].name, s[i])
+                                  : absl::StrFormat("a transition at %.1f mm of the path", s[i]);
+    if (!sol) {
+      const Eigen::Vector3d pw = T_W_P.translation();
+      return absl::OutOfRangeError(absl::StrFormat(
+          "%s (pen tip (%.1f, %.1f, %.1f) mm in W) is not reachable within the joint limits", where,
+          pw.x(), pw.y(), pw.z()));
+    }
+    if (i > 0) {
+      double step = 0;
+      int worst = 0;
+      for (int j = 0; j < 6; ++j) {
+        if (std::abs((*sol)[j] - ref[j]) > step) {
+          step = std::abs((*sol)[j] - ref[j]);
+          worst = j;
+        }
+      }
+      if (step > o.max_joint_step_rad) {
+        return absl::OutOfRangeError(absl::StrFormat(
+            "%s needs joint q%d to jump from %.3f to %.3f rad between neighbouring samples (a "
+            "branch switch, a singularity or the end of its range)",
+            where, worst + 1, ref[worst], (*sol)[worst]));
+      }
+    }
+    ref = *sol;
+    for (int j = 0; j < 6; ++j) q[i][j] = (*sol)[j];
+    q[i][6] = q7[i];
+    rep.min_wrist_singularity = std::min(rep.min_wrist_singularity, kin.WristSingularity(*sol));
+  }
+  for (int j = 0; j < 7; ++j) {
+    double lo = q[0][j], hi = q[0][j];
+    for (const auto& qi : q) {
+      lo = std::min(lo, qi[j]);
+      hi = std::max(hi, qi[j]);
+    }
+    const double lim_lo = cell.limits.pos_min[j], lim_hi = cell.limits.pos_max[j];
+    // Candidate shifts k·2π that fit [lo, hi] inside the limits; prefer the one that starts
+    // nearest the home configuration (the table: nearest 0).
+    const double start_ref = j < 6 ? cell.home[j] : 0.0;
+    const double k_min = std::ceil((lim_lo - lo) / (2 * kPi) - 1e-12);
+    const double k_max = std::floor((lim_hi - hi) / (2 * kPi) + 1e-12);
+    if (k_min > k_max) {
+      return absl::OutOfRangeError(absl::StrFormat(
+          "the path needs joint q%d over %.3f rad (from %.3f to %.3f), more than its limits "
+          "[%.3f, %.3f] allow",
+          j + 1, hi - lo, lo, hi, lim_lo, lim_hi));
+    }
+    const double k_best = std::clamp(std::round((start_ref - q[0][j]) / (2 * kPi)), k_min, k_max);
+    for (auto& qi : q) qi[j] += 2 * kPi * k_best;
+  }
+
+  // 4. Time law over the squared path speed x = ṡ².
+  std::vector<std::array<double, 7>> d1(n), d2(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const std::size_t a = i == 0 ? 0 : i - 1, b = i + 1 == n ? n - 1 : i + 1;
+    for (int j = 0; j < 7; ++j) {
+      d1[i][j] = (s[b] > s[a]) ? (q[b][j] - q[a][j]) / (s[b] - s[a]) : 0.0;
+      if (i == 0 || i + 1 == n) {
+        d2[i][j] = 0;
+      } else {
+        const double h1 = s[i] - s[i - 1], h2 = s[i + 1] - s[i];
+        d2[i][j] = 2.0 * ((q[i + 1][j] - q[i][j]) / h2 - (q[i][j] - q[i - 1][j]) / h1) / (h1 + h2);
+      }
+    }
+  }
+  const double m = o.limit_margin;
+  std::vector<double> xmax(n), xdes(n);
+  std::vector<int> tight_axis(n, -1);
+  std::vector<char> tight_acc(n, 0);
+  for (std::size_t i = 0; i < n; ++i) {
+    xdes[i] = raw[i].v * raw[i].v;
+    double x = xdes[i];
+    for (int j = 0; j < 7; ++j) {
+      const double vl = m * cell.limits.vel[j], al = m * cell.limits.acc[j];
+      if (std::abs(d1[i][j]) > 1e-12) {
+        const double xv = (vl / d1[i][j]) * (vl / d1[i][j]);
+        if (xv < x) {
+          x = xv;
+          tight_axis[i] = j;
+          tight_acc[i] = 0;
+        }
+      }
+      if (std::abs(d2[i][j]) > 1e-12) {
+        const double xa = al / std::abs(d2[i][j]);
+        if (xa < x) {
+          x = xa;
+          tight_axis[i] = j;
+          tight_acc[i] = 1;
+        }
+      }
+    }
+    xmax[i] = x;
+  }
+  xmax.front() = xmax.back() = 0;
+  // Corners of the pen path (the approach meeting a curve, two curves meeting at a point, the
+  // corners of a retract): no finite speed turns a corner, so the pen stops there.
+  std::size_t corners = 0;
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    const Eigen::Vector3d a = raw[i].p - raw[i - 1].p, b = raw[i + 1].p - raw[i].p;
+    if (a.norm() > 1e-9 && b.norm() > 1e-9 &&
+        a.normalized().dot(b.normalized()) < std::cos(o.corner_angle_deg * kPi / 180.0)) {
+      xmax[i] = 0;
+      ++corners;
+    }
+  }
+  rep.corner_stops = corners;
+  // Hermite tangents per segment end: central differences, but one-sided at a corner so the
+  // interpolation does not round the corner into its neighbouring segments (the pen is at rest
+  // at the corner, so the joint velocity is continuous all the same).
+  std::vector<std::array<double, 7>> tan_in = d1, tan_out = d1;
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    if (xmax[i] != 0) continue;
+    const double h1 = s[i] - s[i - 1], h2 = s[i + 1] - s[i];
+    for (int j = 0; j < 7; ++j) {
+      tan_in[i][j] = h1 > 0 ? (q[i][j] - q[i - 1][j]) / h1 : 0.0;
+      tan_out[i][j] = h2 > 0 ? (q[i + 1][j] - q[i][j]) / h2 : 0.0;
+    }
+  }
+  // The largest s̈ allowed at a sample with squared speed xv, in the direction `sign` (+1
+  // speeding up forwards, −1 for the backward pass).
+  // The same profile with the path acceleration limit alone tells where joints bind.
+  std::vector<double> xfree = xdes;
+  xfree.front() = xfree.back() = 0;
+  for (std::size_t i = 1; i + 1 < n; ++i) {
+    if (xmax[i] == 0) xfree[i] = 0;  // the corner stops are not joint limits
+  }
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    xfree[i + 1] = std::min(xfree[i + 1], xfree[i] + 2 * (s[i + 1] - s[i]) * o.path_accel_mm_s2);
+  }
+  for (std::size_t i = n - 1; i > 0; --i) {
+    xfree[i - 1] = std::min(xfree[i - 1], xfree[i] + 2 * (s[i] - s[i - 1]) * o.path_accel_mm_s2);
+  }
+  // 4b–5. Profile, times and sampling, then a check of every bus-cycle sample by finite
+  // differences: where the interpolated joints still exceed a limit (between path samples the
+  // interpolant can curve more than the samples show), the speed there is lowered and the whole
+  // profile is computed again.
+  std::vector<double> x, t;
+  std::vector<char> repaired(n, 0);
+  std::vector<double> accel_scale(n, 1.0);  // path acceleration factor, lowered by the check
+  Trajectory& traj = result.trajectory;
+  traj.cycle_s = cell.bus_cycle_s;
+  std::vector<std::pair<double, double>> windows;
+  double T = 0;
+  for (int attempt = 0;; ++attempt) {
+    x = xmax;
+    // Largest s̈ allowed at a sample with squared speed xv, in the direction `sign` (+1 speeding
+    // up forwards, −1 for the backward pass).
+    auto sdd_max = [&](std::size_t i, double xv, double sign) {
+      double best = o.path_accel_mm_s2;
+      for (int j = 0; j < 7; ++j) {
+        const double qp = d1[i][j];
+        if (std::abs(qp) < 1e-12) continue;
+        const double al = m * cell.limits.acc[j];
+        const double room = al - sign * (qp > 0 ? 1 : -1) * d2[i][j] * xv;
+        best = std::min(best, std::max(0.0, room) / std::abs(qp));
+      }
+      return best;
+    };
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double h = s[i + 1] - s[i];
+      x[i + 1] = std::min(x[i + 1], x[i] + 2 * h * sdd_max(i, x[i], +1));
+    }
+    for (std::size_t i = n - 1; i > 0; --i) {
+      const double h = s[i] - s[i - 1];
+      x[i - 1] = std::min(x[i - 1], x[i] + 2 * h * sdd_max(i, x[i], -1));
+    }
+    t.assign(n, 0.0);
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      const double vsum = std::sqrt(x[i]) + std::sqrt(x[i + 1]);
+      const double h = s[i + 1] - s[i];
+      if (!(vsum > 1e-9)) {
+        // Two stops in a row (the two sides of a corner a hair apart): creep across, speeding
+        // up and slowing down at the path acceleration.
+        if (h > 2.0) {
+          return absl::OutOfRangeError(absl::StrFormat(
+              "the speed profile stalls at %.1f mm of the path (a joint limit allows no motion)",
+              s[i]));
+        }
+        const double a = std::max(1e-3, std::min(sdd_max(i, 0.0, +1), sdd_max(i + 1, 0.0, -1)));
+        t[i + 1] = t[i] + 2 * std::sqrt(h / a) + 1e-6;
+        continue;
+      }
+      t[i + 1] = t[i] + 2 * h / vsum;
+    }
+
+    // 5. Sampling at the bus cycle: constant s̈ per segment, Hermite in s for the joints.
+    T = t.back();
+    const std::size_t samples = static_cast<std::size_t>(std::ceil(T / traj.cycle_s)) + 1;
+    traj.samples.assign(samples, TrajectorySample{});
+    // Valve command windows: open before the curve start by the on-delay, close before its end
+    // by the off-delay, so ink flows exactly over the curve.
+    windows.clear();
+    for (std::size_t i = 0; i < n;) {
+      if (raw[i].curve < 0 || !raw[i].ink) {
+        ++i;
+        continue;
+      }
+      std::size_t j = i;
+      while (j + 1 < n && raw[j + 1].curve == raw[i].curve && raw[j + 1].ink) ++j;
+      windows.push_back({t[i] - cell.valve_on_delay_s, t[j] - cell.valve_off_delay_s});
+      i = j + 1;
+    }
+    std::size_t seg = 0;
+    for (std::size_t k = 0; k < samples; ++k) {
+      const double tk = std::min(T, k * traj.cycle_s);
+      while (seg + 2 < n && t[seg + 1] <= tk) ++seg;
+      const double h = s[seg + 1] - s[seg];
+      const double dt = t[seg + 1] - t[seg];
+      const double v0 = std::sqrt(x[seg]);
+      const double acc = h > 0 ? (x[seg + 1] - x[seg]) / (2 * h) : 0.0;
+      const double tau = std::clamp(tk - t[seg], 0.0, dt);
+      double sk = std::clamp(v0 * tau + 0.5 * acc * tau * tau, 0.0, h);
+      if (x[seg] == 0 && x[seg + 1] == 0 && dt > 0) {  // a creep between two stops
+        const double a = 4 * h / (dt * dt);
+        sk = tau < dt / 2 ? 0.5 * a * tau * tau : h - 0.5 * a * (dt - tau) * (dt - tau);
+        sk = std::clamp(sk, 0.0, h);
+      }
+      const double u = h > 0 ? sk / h : 0.0;
+      const double h00 = 2 * u * u * u - 3 * u * u + 1, h10 = u * u * u - 2 * u * u + u;
+      const double h01 = -2 * u * u * u + 3 * u * u, h11 = u * u * u - u * u;
+      TrajectorySample& out = traj.samples[k];
+      out.t = k * traj.cycle_s;
+      for (int j = 0; j < 7; ++j) {
+        out.q[j] = h00 * q[seg][j] + h10 * h * tan_out[seg][j] + h01 * q[seg + 1][j] +
+                   h11 * h * tan_in[seg + 1][j];
+      }
+      for (const auto& [on, off] : windows) out.valve |= tk >= on && tk < off;
+    }
+
+    // Check: finite differences of the samples against the real (not margined) limits.
+    std::vector<double> scale(n, 1.0), ascale(n, 1.0);
+    bool violated = false;
+    std::string worst_where;
+    double worst_ratio = 1.0;
+    std::size_t si = 0;
+    const double dtc = traj.cycle_s;
+    for (std::size_t k = 1; k + 1 < samples; ++k) {
+      while (si + 2 < n && t[si + 1] <= traj.samples[k].t) ++si;
+      for (int j = 0; j < 7; ++j) {
+        const double v = std::abs(traj.samples[k + 1].q[j] - traj.samples[k].q[j]) / dtc;
+        const double acc_k = std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
+                                      traj.samples[k - 1].q[j]) /
+                             (dtc * dtc);
+        double f = 1.0, g = 1.0;
+        if (v > cell.limits.vel[j]) {
+          f = std::min(f, std::pow(0.95 * m * cell.limits.vel[j] / v, 2));
+        }
+        if (acc_k > cell.limits.acc[j]) {
+          // Both terms of q̈ = q''·ṡ² + q'·s̈ shrink: the speed and the path acceleration.
+          f = std::min(f, 0.9 * m * cell.limits.acc[j] / acc_k);
+          g = std::min(g, 0.9 * m * cell.limits.acc[j] / acc_k);
+        }
+        if (f < 1.0 || g < 1.0) {
+          violated = true;
+          const double ratio = std::max(v / cell.limits.vel[j], acc_k / cell.limits.acc[j]);
+          if (ratio > worst_ratio) {
+            worst_ratio = ratio;
+            worst_where = absl::StrFormat("q%d at %.2f s (%.1f mm of the path, %.2f× its %s limit)",
+                                          j + 1, traj.samples[k].t, s[si], ratio,
+                                          v / cell.limits.vel[j] > 1 ? "velocity" : "acceleration");
+          }
+          // A neighbourhood of ±10 mm: the interpolant's excess is spread over several samples.
+          for (std::size_t w = si > 20 ? si - 20 : 0; w <= std::min(n - 1, si + 21); ++w) {
+            scale[w] = std::min(scale[w], f);
+            ascale[w] = std::min(ascale[w], g);
+          }
+        }
+      }
+    }
+    if (!violated) break;
+    if (attempt >= 30) {
+      return absl::OutOfRangeError(absl::StrCat(
+          "the trajectory cannot be kept within the joint limits by slowing down (30 attempts); "
+          "worst: ",
+          worst_where));
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      if (scale[i] < 1.0 || ascale[i] < 1.0) {
+        if (x[i] > 0) xmax[i] = std::min(xmax[i], x[i]) * scale[i];
+        accel_scale[i] *= ascale[i];
+        repaired[i] = 1;
+      }
+    }
+  }
+  result.path.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    PathSample& ps = result.path[i];
+    ps.p_B = raw[i].p;
+    ps.n_B = raw[i].n;
+    ps.s_mm = s[i];
+    ps.t_s = t[i];
+    ps.v_desired = raw[i].v;
+    ps.v = std::sqrt(x[i]);
+    ps.ink = raw[i].ink;
+    ps.limited = (x[i] < 0.98 * xfree[i] && tight_axis[i] >= 0) || repaired[i];
+    ps.q = q[i];
+  }
+  // Bindings, grouped into stretches of one axis and kind.
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!result.path[i].limited) continue;
+    const std::string kind = tight_acc[i] ? "acc" : "vel";
+    const double ratio = std::sqrt(x[i] / std::max(1e-12, xfree[i]));
+    if (!rep.bindings.empty() && rep.bindings.back().axis == tight_axis[i] &&
+        rep.bindings.back().kind == kind && t[i] - rep.bindings.back().t_end_s < 0.05) {
+      rep.bindings.back().t_end_s = t[i];
+      rep.bindings.back().speed_ratio = std::min(rep.bindings.back().speed_ratio, ratio);
+      continue;
+    }
+    LimitBinding b;
+    b.t_start_s = b.t_end_s = t[i];
+    b.axis = tight_axis[i];
+    b.kind = kind;
+    b.where = raw[i].curve >= 0
+                  ? absl::StrFormat("%s at %.1f mm", in.curves[raw[i].curve].name, s[i])
+                  : absl::StrFormat("transition at %.1f mm", s[i]);
+    b.speed_ratio = ratio;
+    rep.bindings.push_back(b);
+  }
+
+  // 6. Report, from the samples themselves.
+  const std::size_t samples = traj.samples.size();
+  rep.cycle_time_s = T;
+  rep.ink_speed_mm_s = v_ink;
+  rep.path_samples = n;
+  rep.vel_limits = cell.limits.vel;
+  rep.acc_limits = cell.limits.acc;
+  rep.lower_bound_s = rep.inked_length_mm / v_ink;
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    if (raw[i + 1].ink && raw[i].ink) continue;  // inked length counted above
+    rep.lower_bound_s += (s[i + 1] - s[i]) / std::max(1e-9, std::min(raw[i].v, raw[i + 1].v));
+  }
+  const double dt = traj.cycle_s;
+  for (std::size_t k = 1; k < samples; ++k) {
+    for (int j = 0; j < 7; ++j) {
+      const double v = std::abs(traj.samples[k].q[j] - traj.samples[k - 1].q[j]) / dt;
+      rep.max_vel[j] = std::max(rep.max_vel[j], v);
+      if (k + 1 < samples) {
+        const double a = std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
+                                  traj.samples[k - 1].q[j]) /
+                         (dt * dt);
+        rep.max_acc[j] = std::max(rep.max_acc[j], a);
+      }
+    }
+  }
+  for (int j = 0; j < 7; ++j) {
+    rep.max_vel_ratio = std::max(rep.max_vel_ratio, rep.max_vel[j] / cell.limits.vel[j]);
+    rep.max_acc_ratio = std::max(rep.max_acc_ratio, rep.max_acc[j] / cell.limits.acc[j]);
+  }
+  rep.table_travel_rad = 0;
+  for (std::size_t i = 1; i < n; ++i) rep.table_travel_rad += std::abs(q7[i] - q7[i - 1]);
+  return result;
+}
+
+}  // namespace inkcell::motion

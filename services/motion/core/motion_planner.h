@@ -1,0 +1,125 @@
+// The motion stage's planner (DESIGN.md §6, paper §3.1 and §3.8): ink curves in the ball frame →
+// a robot + turntable joint trajectory sampled at the bus cycle, within every joint limit.
+//
+// 1. Path: approach → curves and transitions in ink order → retract, as pen-tip samples in B with
+//    a desired speed (ink speed on curves, the plan's speed factors on transitions) and the valve.
+// 2. Turntable ("dynamic processing mode"): the table angle follows the pen so that the contact
+//    point stays at the azimuth facing the robot, smoothed along the path and weighted by the
+//    distance from the table axis (near the axis the azimuth is meaningless and would whip).
+// 3. Robot: the pen along the inward normal, its roll about the pen axis fixed to the robot's
+//    y axis (the pen is round, so the roll is free: keeping it fixed keeps the wrist quiet), by
+//    analytic IK with branch continuity. An unreachable sample is an error naming the point.
+// 4. Time law: the fastest speed profile along the path under the desired speeds, every joint's
+//    velocity and acceleration limit (both the q'·s̈ and the q''·ṡ² terms) and a path
+//    acceleration limit (smooth start and stop): a forward and a backward pass over the squared
+//    speed. Where a joint limit, not the desired speed, sets the speed, it is reported.
+// 5. Sampling at the bus cycle with C¹ (Hermite) interpolation of the joints in path length;
+//    valve commands advanced by the valve's delays so ink starts and stops at the curve ends.
+//
+//   auto r = inkcell::motion::PlanMotion(cell, input, options);
+//   // r->trajectory (traj.csv), r->report (report.json)
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "Eigen/Geometry"
+#include "absl/status/statusor.h"
+#include "services/motion/core/cell.h"
+#include "services/motion/core/kinematics.h"
+#include "services/motion/core/trajectory.h"
+#include "services/planning/core/plan.h"
+
+namespace inkcell::motion {
+
+struct MotionOptions {
+  double ink_speed_mm_s = 100.0;  ///< pen speed over the ball surface while inking (recipe)
+  double path_accel_mm_s2 =
+      2000.0;                 ///< pen acceleration along the path (start, stop, speed changes)
+  double approach_mm = 15.0;  ///< approach from / retract to this far along the normal
+  double approach_speed_factor = 0.5;
+  double limit_margin = 0.97;        ///< use this fraction of each velocity/acceleration limit
+  double table_smoothing_mm = 40.0;  ///< σ of the turntable angle's smoothing along the path
+  /// Contact azimuth about the table axis, in T. π faces the robot; 3.40 (195°) keeps the
+  /// default arm's wrist well away from its singularity (|sin q5| ≈ 0.97 vs 0.04 at 150°).
+  double preferred_azimuth_rad = 3.40;
+  double sample_mm = 0.5;           ///< path sample spacing for IK and the time law
+  double max_joint_step_rad = 0.1;  ///< larger steps between samples: a branch switch (refused)
+  double corner_angle_deg = 20.0;   ///< the pen stops where its path turns more than this
+  absl::Status Validate() const;
+};
+
+/// What the planner needs from a plan, in the ball frame B (mm).
+struct MotionInput {
+  std::vector<planning::InkCurve> curves;
+  std::vector<planning::Transition> transitions;  ///< transitions[i]: curves[i] → curves[i+1]
+  /// Orientation of B in the turntable frame at table angle 0 (from the scan and T_W_S); the
+  /// ball centre is the cell's holder (cell.T_T_B's translation).
+  Eigen::Matrix3d R_T_B = Eigen::Matrix3d::Identity();
+};
+
+/// A stretch of the path where a joint limit, not the desired speed, set the speed.
+struct LimitBinding {
+  double t_start_s = 0, t_end_s = 0;
+  int axis = 0;            ///< 0–6 (6 = turntable)
+  std::string kind;        ///< "vel" or "acc"
+  std::string where;       ///< e.g. "ring-1 at 312.5 mm"
+  double speed_ratio = 1;  ///< lowest achieved / desired speed in the stretch
+};
+
+struct MotionReport {
+  double cycle_time_s = 0;
+  double inked_length_mm = 0;
+  double ink_speed_mm_s = 0;
+  double transition_length_mm = 0;
+  double lower_bound_s = 0;  ///< inked length / ink speed + transitions at their own speeds
+  std::array<double, 7> vel_limits{}, acc_limits{};
+  std::array<double, 7> max_vel{}, max_acc{};  ///< from finite differences of the samples
+  double max_vel_ratio = 0, max_acc_ratio = 0;
+  double table_travel_rad = 0;       ///< total turntable rotation
+  double min_wrist_singularity = 1;  ///< smallest |sin q5| along the path
+  std::vector<LimitBinding> bindings;
+  std::size_t path_samples = 0;
+  std::size_t corner_stops = 0;  ///< path corners where the pen comes to a stop
+};
+
+/// One path sample (for checks and plots): target in B and the joints found.
+struct PathSample {
+  Eigen::Vector3d p_B;   ///< pen tip target, mm
+  Eigen::Vector3d n_B;   ///< outward normal (pen axis = −n)
+  double s_mm = 0;       ///< path length from the start
+  double t_s = 0;        ///< time the pen is there
+  double v_desired = 0;  ///< mm/s
+  double v = 0;          ///< planned speed, mm/s
+  bool ink = false;      ///< on a curve (valve open)
+  bool limited = false;  ///< speed set by a joint limit
+  std::array<double, 7> q{};
+};
+
+struct MotionResult {
+  Trajectory trajectory;
+  MotionReport report;
+  std::vector<PathSample> path;
+};
+
+/// INVALID_ARGUMENT for bad options/input; OUT_OF_RANGE naming the point when a pose is not
+/// reachable within the joint limits or needs a branch switch.
+absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& input,
+                                        const MotionOptions& options);
+
+/// Builds the input from a plan as the planning stage writes it (curves and transitions in the
+/// scan frame S, T_S_B, the sphere centre in S) and the scanner placement T_W_S (the plan's
+/// calibration, or the cell's). FAILED_PRECONDITION when the scanned ball centre is more than
+/// `holder_tolerance_mm` from the cell's ball holder: the scan was not made in this cell.
+absl::StatusOr<MotionInput> MotionInputFromScanFrame(
+    const Cell& cell, std::vector<planning::InkCurve> curves_S,
+    std::vector<planning::Transition> transitions_S, const Eigen::Isometry3d& T_S_B,
+    const Eigen::Isometry3d& T_W_S, double holder_tolerance_mm = 10.0);
+
+/// The pen tip in W for a joint vector (robot FK, pen offset).
+Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, 7>& q);
+/// The ball frame in W at table angle q7.
+Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7);
+
+}  // namespace inkcell::motion

@@ -1,0 +1,229 @@
+// The motion planner on simulated balls in the default cell: the sampled trajectory is checked by
+// forward kinematics and finite differences, not by trusting the planner's own numbers.
+#include "services/motion/core/motion_planner.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <numbers>
+
+#include "gtest/gtest.h"
+#include "services/planning/core/planner.h"
+#include "services/scan/core/scan_stage.h"
+#include "tools/sim/scan_simulator.h"
+
+namespace inkcell::motion {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+struct Planned {
+  Cell cell;
+  MotionInput input;
+  MotionResult motion;
+};
+
+// Simulates a ball on the default cell's holder (random orientation), scans, plans and maps the
+// plan into the scan frame, as `inkcell plan` writes it.
+absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
+                                     sim::GroovePattern pattern) {
+  sim::ScanSimOptions so;
+  so.seed = seed;
+  so.pattern = pattern;
+  so.points = 200'000;
+  so.random_pose = false;
+  so.random_rotation = true;
+  so.noise_sigma_mm = 0.05;
+  auto scan_sim = sim::SimulateScan(so);
+  if (!scan_sim.ok()) return scan_sim.status();
+  const Recipe recipe = *BuiltinRecipe("size5");
+  auto scanned = scan::RunScanStage(scan_sim->cloud, scan::ScanOptions::ForRecipe(recipe));
+  if (!scanned.ok()) return scanned.status();
+  auto plan = planning::PlanInkPath(scanned->groove_B, scanned->sphere.radius_mm,
+                                    planning::PlannerOptions::ForRecipe(recipe));
+  if (!plan.ok()) return plan.status();
+  const Eigen::Isometry3d& T = scanned->T_S_B;
+  for (auto& c : plan->curves) {
+    for (auto& p : c.points) p = T * p;
+    for (auto& v : c.normals) v = T.linear() * v;
+    for (auto& v : c.tangents) v = T.linear() * v;
+  }
+  for (auto& t : plan->transitions) {
+    for (auto& p : t.points) p = T * p;
+    for (auto& v : t.normals) v = T.linear() * v;
+  }
+  return MotionInputFromScanFrame(cell, plan->curves, plan->transitions, T, cell.T_W_S);
+}
+
+// Distance from q to the polyline through the path samples near index `hint`.
+double DistanceToPath(const std::vector<PathSample>& path, const Eigen::Vector3d& q,
+                      std::size_t* hint) {
+  double best = 1e300;
+  std::size_t best_i = *hint;
+  const std::size_t lo = *hint > 40 ? *hint - 40 : 0, hi = std::min(path.size() - 1, *hint + 400);
+  for (std::size_t i = lo; i < hi; ++i) {
+    const Eigen::Vector3d a = path[i].p_B, b = path[i + 1].p_B;
+    const Eigen::Vector3d ab = b - a;
+    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+    const double d = (a + t * ab - q).norm();
+    if (d < best) {
+      best = d;
+      best_i = i;
+    }
+  }
+  *hint = best_i;
+  return best;
+}
+
+class MotionPlannerTest : public ::testing::TestWithParam<sim::GroovePattern> {};
+
+TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
+  const Cell cell = DefaultCell();
+  auto input = InputFor(cell, 3, GetParam());
+  ASSERT_TRUE(input.ok()) << input.status();
+  MotionOptions options;
+  auto r = PlanMotion(cell, *input, options);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const Trajectory& traj = r->trajectory;
+  ASSERT_GT(traj.samples.size(), 1000u);
+  const Kinematics kin(cell.robot);
+  const double dt = traj.cycle_s;
+
+  // Joint limits by finite differences of the samples.
+  double worst_vel = 0, worst_acc = 0, worst_acc_at = 0;
+  int worst_acc_axis = -1;
+  for (std::size_t k = 1; k < traj.samples.size(); ++k) {
+    for (int j = 0; j < 7; ++j) {
+      const double qk = traj.samples[k].q[j];
+      EXPECT_GE(qk, cell.limits.pos_min[j]);
+      EXPECT_LE(qk, cell.limits.pos_max[j]);
+      worst_vel =
+          std::max(worst_vel, std::abs(qk - traj.samples[k - 1].q[j]) / dt / cell.limits.vel[j]);
+      if (k + 1 < traj.samples.size()) {
+        const double a = (traj.samples[k + 1].q[j] - 2 * qk + traj.samples[k - 1].q[j]) / (dt * dt);
+        if (std::abs(a) / cell.limits.acc[j] > worst_acc) {
+          worst_acc = std::abs(a) / cell.limits.acc[j];
+          worst_acc_at = traj.samples[k].t;
+          worst_acc_axis = j;
+        }
+      }
+    }
+  }
+  EXPECT_LE(worst_vel, 1.0);
+  {
+    std::size_t i = 0;
+    while (i + 2 < r->path.size() && r->path[i + 1].t_s <= worst_acc_at) ++i;
+    EXPECT_LE(worst_acc, 1.0) << "axis q" << worst_acc_axis + 1 << " at t = " << worst_acc_at
+                              << " s = " << r->path[i].s_mm << " v = " << r->path[i].v << " ink "
+                              << r->path[i].ink << " limited " << r->path[i].limited;
+  }
+
+  // Pen tip on the path, pen along the normal, speed on the curves.
+  std::size_t hint = 0, seg = 0;
+  double worst_pos = 0, worst_angle = 0, worst_speed = 0;
+  std::size_t speed_checked = 0;
+  Eigen::Vector3d prev_B = Eigen::Vector3d::Zero();
+  for (std::size_t k = 0; k < traj.samples.size(); ++k) {
+    const auto& q = traj.samples[k].q;
+    const Joints j6 = {q[0], q[1], q[2], q[3], q[4], q[5]};
+    const Eigen::Isometry3d T_W_P = kin.Forward(j6) * cell.T_F_P;
+    const Eigen::Isometry3d T_B_W = BallInWorld(cell, input->R_T_B, q[6]).inverse();
+    const Eigen::Vector3d p_B = T_B_W * T_W_P.translation();
+    const double d = DistanceToPath(r->path, p_B, &hint);
+    worst_pos = std::max(worst_pos, d);
+    const Eigen::Vector3d z_B = T_B_W.linear() * T_W_P.linear().col(2);
+    const double ang = std::acos(std::clamp(z_B.dot(-r->path[hint].n_B), -1.0, 1.0));
+    worst_angle = std::max(worst_angle, ang);
+    while (seg + 2 < r->path.size() && r->path[seg + 1].t_s <= traj.samples[k].t) ++seg;
+    const PathSample& a = r->path[seg];
+    const PathSample& b = r->path[seg + 1];
+    if (k > 0 && a.ink && b.ink && !a.limited && !b.limited &&
+        std::abs(a.v - a.v_desired) < 1e-3 * a.v_desired &&
+        std::abs(b.v - b.v_desired) < 1e-3 * b.v_desired) {
+      const double v = (p_B - prev_B).norm() / dt;
+      worst_speed = std::max(worst_speed, std::abs(v / options.ink_speed_mm_s - 1.0));
+      ++speed_checked;
+    }
+    prev_B = p_B;
+  }
+  const MotionReport& rep = r->report;
+  std::printf(
+      "%s: cycle %.2f s (lower bound %.2f s, +%.1f %%), pen off path max %.4f mm, pen axis off "
+      "normal max %.3f deg, speed error max %.2f %% over %zu samples, max vel %.2f / acc %.2f of "
+      "limits, %zu binding stretch(es)\n",
+      sim::GroovePatternName(GetParam()).data(), rep.cycle_time_s, rep.lower_bound_s,
+      100 * (rep.cycle_time_s / rep.lower_bound_s - 1), worst_pos, worst_angle / kDeg,
+      100 * worst_speed, speed_checked, worst_vel, worst_acc, rep.bindings.size());
+  EXPECT_LE(worst_pos, 0.05);
+  EXPECT_LE(worst_angle, 1.0 * kDeg);
+  EXPECT_GT(speed_checked, traj.samples.size() / 4);
+  EXPECT_LE(worst_speed, 0.02);
+  EXPECT_LE(rep.cycle_time_s, 1.15 * rep.lower_bound_s);
+  // The valve is open about as long as the inked length takes.
+  double open = 0;
+  for (const auto& sm : traj.samples) open += sm.valve ? dt : 0;
+  EXPECT_NEAR(open, rep.inked_length_mm / options.ink_speed_mm_s, 0.15 * open);
+}
+
+INSTANTIATE_TEST_SUITE_P(Patterns, MotionPlannerTest,
+                         ::testing::Values(sim::GroovePattern::kPaper,
+                                           sim::GroovePattern::kEightPanel,
+                                           sim::GroovePattern::kTwelvePanel),
+                         [](const auto& i) {
+                           return std::string(i.param == sim::GroovePattern::kPaper ? "paper"
+                                              : i.param == sim::GroovePattern::kEightPanel
+                                                  ? "eight_panel"
+                                                  : "twelve_panel");
+                         });
+
+TEST(MotionPlanner, UnreachableBallIsRefusedNamingThePoint) {
+  Cell cell = DefaultCell();
+  auto input = InputFor(cell, 5, sim::GroovePattern::kPaper);
+  ASSERT_TRUE(input.ok()) << input.status();
+  cell.T_W_T.translation().x() += 1500;  // the table out of reach
+  auto r = PlanMotion(cell, *input, {});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kOutOfRange);
+  EXPECT_NE(r.status().message().find("not reachable"), absl::string_view::npos) << r.status();
+}
+
+TEST(MotionPlanner, SlowJointsBindAndAreReported) {
+  Cell cell = DefaultCell();
+  auto input = InputFor(cell, 6, sim::GroovePattern::kPaper);
+  ASSERT_TRUE(input.ok()) << input.status();
+  cell.limits.vel[6] = 1.0;  // a slow turntable
+  auto r = PlanMotion(cell, *input, {});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->report.bindings.empty());
+  bool table = false;
+  for (const auto& b : r->report.bindings) table |= b.axis == 6;
+  EXPECT_TRUE(table);
+  EXPECT_LE(r->report.max_vel[6], 1.0001);
+}
+
+TEST(MotionPlanner, ScanFromAnotherCellIsRefused) {
+  const Cell cell = DefaultCell();
+  std::vector<planning::InkCurve> curves(1);
+  curves[0].points = {{0, 0, 108}, {1, 0, 108}};
+  curves[0].normals = {{0, 0, 1}, {0, 0, 1}};
+  Eigen::Isometry3d T_S_B = Eigen::Isometry3d::Identity();
+  T_S_B.translation() = Eigen::Vector3d(0, 0, 900);  // nowhere near the holder
+  auto in = MotionInputFromScanFrame(cell, curves, {}, T_S_B, cell.T_W_S);
+  EXPECT_EQ(in.status().code(), absl::StatusCode::kFailedPrecondition);
+}
+
+TEST(MotionPlanner, RejectsBadInput) {
+  const Cell cell = DefaultCell();
+  MotionInput in;
+  EXPECT_EQ(PlanMotion(cell, in, {}).status().code(), absl::StatusCode::kInvalidArgument);
+  MotionOptions o;
+  o.ink_speed_mm_s = -1;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+  in.curves.resize(1);
+  in.curves[0].points = {{0, 0, 108}, {std::nan(""), 0, 108}};
+  in.curves[0].normals = {{0, 0, 1}, {0, 0, 1}};
+  EXPECT_EQ(PlanMotion(cell, in, {}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace inkcell::motion

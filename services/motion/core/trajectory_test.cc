@@ -1,0 +1,374 @@
+#include "services/motion/core/trajectory.h"
+
+#include <unistd.h>
+
+#include <charconv>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+#include "common/file_util.h"
+#include "common/raster.h"
+#include "gtest/gtest.h"
+
+namespace inkcell::motion {
+namespace {
+
+constexpr absl::string_view kHeader = "t,q1,q2,q3,q4,q5,q6,q7,valve\n";
+
+// A fresh directory for this test's files.
+std::string TempDir() {
+  const std::string dir = absl::StrCat(::testing::TempDir(), "/trajectory_test_", ::getpid());
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// Removes TempDir() after all tests.
+class TempDirCleanup : public ::testing::Environment {
+ public:
+  void TearDown() override { std::filesystem::remove_all(TempDir()); }
+};
+[[maybe_unused]] ::testing::Environment* const kCleanup =
+    ::testing::AddGlobalTestEnvironment(new TempDirCleanup);
+
+// `seconds` of smooth motion at `cycle_s`: sinusoids on the robot joints, a slow turntable ramp
+// of `table_rad` over the whole run, the valve on in two spans.
+Trajectory MakeTrajectory(double seconds, double cycle_s = 0.001, double table_rad = 1.0) {
+  Trajectory traj;
+  traj.cycle_s = cycle_s;
+  const auto n = static_cast<std::size_t>(std::llround(seconds / cycle_s)) + 1;
+  traj.samples.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    TrajectorySample& s = traj.samples[k];
+    s.t = static_cast<double>(k) * cycle_s;
+    for (int j = 0; j < 6; ++j) {
+      // Peak speed (0.3 + 0.1 j) · 0.5 (j + 1) ≤ 2.4 rad/s, below the 3.14 rad/s limit.
+      s.q[j] = (0.3 + 0.1 * j) * std::sin(0.5 * (j + 1) * s.t + j) - 0.5 + 0.2 * j;
+    }
+    s.q[6] = table_rad * s.t / seconds;
+    s.valve = (s.t >= 0.2 * seconds && s.t < 0.45 * seconds) ||
+              (s.t >= 0.6 * seconds && s.t < 0.85 * seconds);
+  }
+  return traj;
+}
+
+AxisLimits Limits() {
+  AxisLimits l;
+  l.pos_min.fill(-2 * M_PI);
+  l.pos_max.fill(2 * M_PI);
+  l.vel = {3.14, 3.14, 3.14, 3.14, 3.14, 3.14, 1.5};
+  l.acc.fill(10.0);
+  l.jerk.fill(100.0);
+  return l;
+}
+
+absl::StatusOr<Trajectory> Parse(absl::string_view text, std::size_t max_rows = 1000) {
+  TrajectoryReadOptions options;
+  options.max_rows = max_rows;
+  return ParseTrajectoryCsv(text, options);
+}
+
+// Expects INVALID_ARGUMENT whose message contains every `parts` substring.
+void ExpectInvalid(const absl::StatusOr<Trajectory>& result,
+                   std::initializer_list<absl::string_view> parts) {
+  ASSERT_FALSE(result.ok());
+  EXPECT_EQ(result.status().code(), absl::StatusCode::kInvalidArgument) << result.status();
+  for (absl::string_view part : parts) {
+    EXPECT_NE(result.status().message().find(part), absl::string_view::npos)
+        << "'" << result.status().message() << "' lacks '" << part << "'";
+  }
+}
+
+constexpr absl::string_view kRow0 = "0.000000,0,0,0,0,0,0,0,0\n";
+constexpr absl::string_view kRow1 = "0.001000,0.1,0.2,0.3,0.4,0.5,0.6,0.7,1\n";
+
+TEST(TrajectoryCsvTest, RoundTripIsExactToPrintedPrecision) {
+  const Trajectory traj = MakeTrajectory(2.0);
+  const std::string path = TempDir() + "/round_trip.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(path, traj).ok());
+  const absl::StatusOr<Trajectory> back = ReadTrajectoryCsv(path, {});
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->samples.size(), traj.samples.size());
+  EXPECT_NEAR(back->cycle_s, traj.cycle_s, 1e-12);
+  for (std::size_t k = 0; k < traj.samples.size(); ++k) {
+    const TrajectorySample& a = traj.samples[k];
+    const TrajectorySample& b = back->samples[k];
+    ASSERT_NEAR(b.t, a.t, 0.5e-6 + 1e-12) << k;
+    for (int j = 0; j < 7; ++j) ASSERT_NEAR(b.q[j], a.q[j], 0.5e-9 + 1e-15) << k << " " << j;
+    ASSERT_EQ(b.valve, a.valve) << k;
+  }
+  // Writing what was read gives the same bytes.
+  const std::string again = TempDir() + "/round_trip_again.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(again, *back).ok());
+  EXPECT_EQ(*ReadFileToString(path), *ReadFileToString(again));
+}
+
+TEST(TrajectoryCsvTest, WritesTheDocumentedFormat) {
+  Trajectory traj;
+  traj.samples.resize(2);
+  traj.samples[1].t = 0.001;
+  traj.samples[1].q = {1.5, -2.25, 1e-10, -1e-10, 3.141592653589793, 0, -100};
+  traj.samples[1].valve = true;
+  const std::string path = TempDir() + "/format.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(path, traj).ok());
+  EXPECT_EQ(*ReadFileToString(path),
+            absl::StrCat(kHeader,
+                         "0.000000,0.000000000,0.000000000,0.000000000,0.000000000,0.000000000,"
+                         "0.000000000,0.000000000,0\n"
+                         "0.001000,1.500000000,-2.250000000,0.000000000,0.000000000,3.141592654,"
+                         "0.000000000,-100.000000000,1\n"));
+}
+
+// The writer's own fixed-point formatting agrees with std::to_chars(fixed) digit for digit.
+TEST(TrajectoryCsvTest, NumbersAreFormattedLikeToChars) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<double> wide(-30.0, 30.0);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0);
+  std::vector<double> values = {1.0 / 1024, -1.0 / 1024,  0.5e-9,        1.5e-9,       2.5e-9,
+                                -2.5e-9,    0.9999999995, 0.99999999949, 1234.5678901, 999999.0,
+                                3e-10,      -3e-10,       M_PI,          -M_PI,        1e-9};
+  for (int i = 0; i < 20000; ++i) values.push_back(i % 2 ? wide(rng) : unit(rng) * 1e-6);
+  Trajectory traj;
+  traj.samples.resize((values.size() + 6) / 7);
+  for (std::size_t k = 0; k < traj.samples.size(); ++k) {
+    traj.samples[k].t = static_cast<double>(k) * traj.cycle_s;
+    for (int j = 0; j < 7; ++j) {
+      const std::size_t i = 7 * k + j;
+      traj.samples[k].q[j] = i < values.size() ? values[i] : 0.0;
+    }
+  }
+  const std::string path = TempDir() + "/format_random.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(path, traj).ok());
+  const std::string text = *ReadFileToString(path);
+  std::size_t pos = text.find('\n') + 1;
+  for (std::size_t k = 0; k < traj.samples.size(); ++k) {
+    const std::size_t end = text.find('\n', pos);
+    const std::string line = text.substr(pos, end - pos);
+    pos = end + 1;
+    char buf[64];
+    std::string expected = std::string(
+        buf, std::to_chars(buf, buf + sizeof(buf), static_cast<double>(k) * traj.cycle_s,
+                           std::chars_format::fixed, 6)
+                 .ptr);
+    for (int j = 0; j < 7; ++j) {
+      std::string field(buf, std::to_chars(buf, buf + sizeof(buf), traj.samples[k].q[j],
+                                           std::chars_format::fixed, 9)
+                                 .ptr);
+      if (field == "-0.000000000") field = "0.000000000";  // the writer never prints "-0"
+      absl::StrAppend(&expected, ",", field);
+    }
+    absl::StrAppend(&expected, ",0");
+    ASSERT_EQ(line, expected) << "row " << k;
+  }
+}
+
+TEST(TrajectoryCsvTest, WriterRejectsBadTrajectories) {
+  const std::string path = TempDir() + "/bad.csv";
+  EXPECT_EQ(WriteTrajectoryCsv(path, Trajectory{}).code(), absl::StatusCode::kInvalidArgument);
+  Trajectory traj = MakeTrajectory(0.01);
+  traj.samples[3].q[2] = std::nan("");
+  const absl::Status nan = WriteTrajectoryCsv(path, traj);
+  EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(nan.message().find("samples[3].q[2]"), absl::string_view::npos) << nan;
+  traj = MakeTrajectory(0.01);
+  traj.samples[4].t += 1e-4;
+  const absl::Status time = WriteTrajectoryCsv(path, traj);
+  EXPECT_EQ(time.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(time.message().find("samples[4].t"), absl::string_view::npos) << time;
+  EXPECT_FALSE(std::filesystem::exists(path));
+  EXPECT_EQ(WriteTrajectoryCsv(TempDir() + "/no/such/dir/t.csv", MakeTrajectory(0.01)).code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST(TrajectoryCsvTest, ParsesLenientButEquivalentForms) {
+  // CRLF, a byte-order mark, spaces around fields, a final line without '\n', trailing blanks.
+  const absl::StatusOr<Trajectory> crlf = Parse(
+      "\xEF\xBB\xBFt,q1,q2,q3,q4,q5,q6,q7,valve\r\n0,0,0,0,0,0,0,0,0\r\n 0.001 ,1,2,3,4,5,6,7, "
+      "1\r\n"
+      "0.002,1,2,3,4,5,6,7,0\n\n\n");
+  ASSERT_TRUE(crlf.ok()) << crlf.status();
+  ASSERT_EQ(crlf->samples.size(), 3u);
+  EXPECT_DOUBLE_EQ(crlf->samples[1].q[6], 7.0);
+  EXPECT_TRUE(crlf->samples[1].valve);
+  EXPECT_NEAR(crlf->cycle_s, 0.001, 1e-15);
+  const absl::StatusOr<Trajectory> no_newline =
+      Parse(absl::StrCat(kHeader, kRow0, "0.001,0,0,0,0,0,0,0,1"));
+  ASSERT_TRUE(no_newline.ok()) << no_newline.status();
+  EXPECT_EQ(no_newline->samples.size(), 2u);
+  // A single row is a valid (standing) trajectory.
+  const absl::StatusOr<Trajectory> one = Parse(absl::StrCat(kHeader, kRow0));
+  ASSERT_TRUE(one.ok()) << one.status();
+  EXPECT_EQ(one->samples.size(), 1u);
+  // A cycle that is not a whole number of µs: printed steps alternate between 333 and 334 µs.
+  Trajectory third = MakeTrajectory(0.1, 1.0 / 3000.0);
+  const std::string path = TempDir() + "/third.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(path, third).ok());
+  const absl::StatusOr<Trajectory> back = ReadTrajectoryCsv(path, {});
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_NEAR(back->cycle_s, 1.0 / 3000.0, 1e-8);
+}
+
+TEST(TrajectoryCsvTest, ParseErrorsNameTheLineAndColumn) {
+  ExpectInvalid(Parse(absl::StrCat("t,q1,q2,q3,q4,q5,q6,valve\n", kRow0)),
+                {"traj.csv:1:", "header must be exactly"});
+  ExpectInvalid(Parse(absl::StrCat("T,q1,q2,q3,q4,q5,q6,q7,valve\n", kRow0)), {":1:", "header"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3,4,5,6,7\n")),
+                {"traj.csv:3:", "expected 9 columns", "got 8"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3,4,5,6,7,0,0\n")),
+                {":3:", "got 10"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, kRow1, "0.002,1,nan,3,4,5,6,7,0\n")),
+                {"traj.csv:4:", "column 3 (q2)", "not a finite number", "'nan'"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3,4,5,6,inf,0\n")),
+                {":3:", "column 8 (q7)", "'inf'"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3,4,5,6,1e999,0\n")),
+                {":3:", "column 8 (q7)"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3x,4,5,6,7,0\n")),
+                {":3:", "column 4 (q3)", "'3x'"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,,4,5,6,7,0\n")),
+                {":3:", "column 4 (q3)"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, kRow1, "0.002,1,2,3,4,5,6,7,2\n")),
+                {"traj.csv:4:", "column 9 (valve)", "must be 0 or 1", "'2'"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.001,1,2,3,4,5,6,7,1.0\n")),
+                {":3:", "column 9 (valve)", "'1.0'"});
+  // Non-uniform time: the third step is 2 ms instead of 1 ms.
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, kRow1, "0.002000,0,0,0,0,0,0,0,0\n",
+                                   "0.004000,0,0,0,0,0,0,0,0\n")),
+                {"traj.csv:5:", "column 1 (t)", "differs from the cycle", "line 3"});
+  // 1 µs of jitter is tolerated, 2 µs is not.
+  EXPECT_TRUE(Parse(absl::StrCat(kHeader, kRow0, kRow1, "0.002001,0,0,0,0,0,0,0,0\n")).ok());
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, kRow1, "0.002002,0,0,0,0,0,0,0,0\n")),
+                {":4:", "column 1 (t)"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "0.000000,0,0,0,0,0,0,0,0\n")),
+                {":3:", "column 1 (t)", "must increase"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "-0.001,0,0,0,0,0,0,0,0\n")),
+                {":3:", "must increase"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, "0.500000,0,0,0,0,0,0,0,0\n", kRow1)),
+                {"traj.csv:2:", "column 1 (t)", "first time must be 0", "0.500000"});
+  ExpectInvalid(Parse(""), {"traj.csv:1:", "empty file"});
+  ExpectInvalid(Parse(kHeader), {"traj.csv:1:", "no data rows"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, "\n")), {":1:", "no data rows"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, "\n", kRow1)), {"traj.csv:3:", "empty line"});
+  ExpectInvalid(Parse(absl::StrCat(kHeader, kRow0, std::string(300, '1'), "\n")),
+                {":3:", "bytes long"});
+  // Name hint in the message.
+  ExpectInvalid(ParseTrajectoryCsv("", {}, "run7.csv"), {"run7.csv:1:"});
+}
+
+TEST(TrajectoryCsvTest, RowLimit) {
+  std::string text(kHeader);
+  for (int k = 0; k < 6; ++k) {
+    absl::StrAppend(&text, "0.00", k, ",0,0,0,0,0,0,0,0\n");
+  }
+  EXPECT_TRUE(Parse(text, 6).ok());
+  ExpectInvalid(Parse(text, 5), {"traj.csv:7:", "more than max_rows = 5"});
+  // The file reader refuses a file too large for the row limit before reading it.
+  const std::string path = TempDir() + "/rows.csv";
+  ASSERT_TRUE(WriteFileAtomic(path, text).ok());
+  TrajectoryReadOptions options;
+  options.max_rows = 6;
+  EXPECT_TRUE(ReadTrajectoryCsv(path, options).ok());
+  options.max_rows = 5;
+  EXPECT_EQ(ReadTrajectoryCsv(path, options).status().code(), absl::StatusCode::kInvalidArgument);
+  ASSERT_TRUE(WriteFileAtomic(path, absl::StrCat(text, std::string(10000, '\n'))).ok());
+  options.max_rows = 6;
+  const absl::Status big = ReadTrajectoryCsv(path, options).status();
+  EXPECT_EQ(big.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(big.message().find("above the limit"), absl::string_view::npos) << big;
+}
+
+TEST(TrajectoryCsvTest, MissingFileIsNotFound) {
+  const absl::StatusOr<Trajectory> r = ReadTrajectoryCsv(TempDir() + "/does_not_exist.csv", {});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound);
+}
+
+TEST(TrajectoryCsvTest, ThirtySecondsWriteAndReadQuickly) {
+  const Trajectory traj = MakeTrajectory(30.0);
+  ASSERT_EQ(traj.samples.size(), 30001u);
+  const std::string path = TempDir() + "/thirty.csv";
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(WriteTrajectoryCsv(path, traj).ok());
+  const auto t1 = std::chrono::steady_clock::now();
+  const absl::StatusOr<Trajectory> back = ReadTrajectoryCsv(path, {});
+  const auto t2 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->samples.size(), traj.samples.size());
+  const double write_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
+  const double read_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
+  std::printf("30001 rows (%ju bytes): write %.1f ms, read %.1f ms\n",
+              static_cast<std::uintmax_t>(std::filesystem::file_size(path)), write_ms, read_ms);
+  // Generous bounds (shared, possibly unoptimised builds): this is about not being quadratic.
+  EXPECT_LT(write_ms, 1000);
+  EXPECT_LT(read_ms, 1000);
+}
+
+// Pixels that are clearly the violation red (220, 0, 0) or close to it.
+int CountRed(const Image& image) {
+  int count = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      const Rgb c = GetPixel(image, x, y);
+      if (c.r > 200 && c.g < 40 && c.b < 40) ++count;
+    }
+  }
+  return count;
+}
+
+TEST(TrajectoryPlotTest, WritesAPngOfTheDocumentedSizeWithoutRedWhenWithinLimits) {
+  const std::string path = TempDir() + "/ok.png";
+  ASSERT_TRUE(WriteTrajectoryPlot(path, MakeTrajectory(30.0), Limits()).ok());
+  const absl::StatusOr<Image> image = ReadPng(path);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->width, kTrajectoryPlotWidth);
+  EXPECT_EQ(image->height, kTrajectoryPlotHeight);
+  EXPECT_EQ(CountRed(*image), 0);
+}
+
+TEST(TrajectoryPlotTest, MarksAnOverLimitSampleInRed) {
+  Trajectory traj = MakeTrajectory(30.0);
+  // One sample of q2 jumps by 10 mrad: 10 rad/s over two cycles against a 3.14 rad/s limit.
+  traj.samples[12000].q[1] += 0.01;
+  const std::string path = TempDir() + "/over.png";
+  ASSERT_TRUE(WriteTrajectoryPlot(path, traj, Limits()).ok());
+  const absl::StatusOr<Image> image = ReadPng(path);
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->width, kTrajectoryPlotWidth);
+  EXPECT_EQ(image->height, kTrajectoryPlotHeight);
+  EXPECT_GT(CountRed(*image), 20);
+}
+
+TEST(TrajectoryPlotTest, HandlesShortAndTurntableHeavyTrajectories) {
+  const std::string dir = TempDir();
+  // Fewer samples than pixel columns, and a turntable turning 4 rad (own panel).
+  ASSERT_TRUE(
+      WriteTrajectoryPlot(dir + "/short.png", MakeTrajectory(0.5, 0.001, 4 * M_PI), Limits()).ok());
+  EXPECT_TRUE(ReadPng(dir + "/short.png").ok());
+  Trajectory one;
+  one.samples.resize(1);
+  ASSERT_TRUE(WriteTrajectoryPlot(dir + "/one.png", one, Limits()).ok());
+  EXPECT_TRUE(ReadPng(dir + "/one.png").ok());
+}
+
+TEST(TrajectoryPlotTest, RejectsBadInput) {
+  const std::string path = TempDir() + "/bad.png";
+  EXPECT_EQ(WriteTrajectoryPlot(path, Trajectory{}, Limits()).code(),
+            absl::StatusCode::kInvalidArgument);
+  AxisLimits limits = Limits();
+  limits.vel[3] = 0;
+  const absl::Status vel = WriteTrajectoryPlot(path, MakeTrajectory(0.1), limits);
+  EXPECT_EQ(vel.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(vel.message().find("limits.vel[3]"), absl::string_view::npos) << vel;
+  Trajectory traj = MakeTrajectory(0.1);
+  traj.samples[5].t = traj.samples[4].t;
+  EXPECT_EQ(WriteTrajectoryPlot(path, traj, Limits()).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_FALSE(std::filesystem::exists(path));
+}
+
+}  // namespace
+}  // namespace inkcell::motion

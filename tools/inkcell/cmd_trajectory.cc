@@ -1,0 +1,123 @@
+// inkcell trajectory --plan plan.json --out traj.csv: the motion stage's planner on one plan.
+#include <cstdio>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "common/file_util.h"
+#include "common/recipe.h"
+#include "common/resource_usage.h"
+#include "nlohmann/json.hpp"
+#include "services/motion/core/motion_planner.h"
+#include "tools/inkcell/args.h"
+#include "tools/inkcell/commands.h"
+#include "tools/inkcell/plan_reader.h"
+
+namespace inkcell::cli {
+namespace {
+
+int Fail(const absl::Status& s) {
+  std::cerr << "inkcell trajectory: " << s.message() << "\n";
+  return 1;
+}
+
+nlohmann::json Array7(const std::array<double, 7>& a) {
+  return nlohmann::json::array({a[0], a[1], a[2], a[3], a[4], a[5], a[6]});
+}
+
+}  // namespace
+
+int RunTrajectory(int argc, char** argv) {
+  std::string plan_path, out, cell_path, report_path, plot_path, recipe_name = "size5";
+  double ink_speed = 0;
+  bool quiet = false;
+  Args args("inkcell trajectory --plan plan.json --out traj.csv [options]",
+            "Turns a plan into the cell's joint trajectory: 6 robot joints and the turntable,\n"
+            "sampled at the bus cycle, pen speed constant over the ball surface on the curves,\n"
+            "within every joint's velocity and acceleration limit. traj.csv has the header\n"
+            "t,q1,...,q7,valve (seconds, radians, valve 0/1).");
+  args.AddString("plan", &plan_path, "plan JSON written by `inkcell plan`", /*required=*/true);
+  args.AddString("out", &out, "trajectory CSV to write", /*required=*/true);
+  args.AddString("cell", &cell_path,
+                 "cell description JSON (default: the built-in cell, as in "
+                 "deploy/cells/default.json)");
+  args.AddString("report", &report_path, "also write a JSON report (cycle time, limits, ...)");
+  args.AddString("plot", &plot_path, "also write a PNG of joint positions and velocities");
+  args.AddString("recipe", &recipe_name, "recipe for the ink speed: size5, size6, size7 or a file");
+  args.AddDouble("ink-speed", &ink_speed, "pen speed on the curves in mm/s (overrides the recipe)");
+  args.AddBool("quiet", &quiet, "print nothing on success");
+  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+
+  absl::StatusOr<motion::Cell> cell = cell_path.empty()
+                                          ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
+                                          : motion::LoadCell(cell_path);
+  if (!cell.ok()) return Fail(cell.status());
+  absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
+  if (!recipe.ok()) return Fail(recipe.status());
+  absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path);
+  if (!plan.ok()) return Fail(plan.status());
+  const Eigen::Isometry3d T_W_S = plan->T_W_S.value_or(cell->T_W_S);
+  absl::StatusOr<motion::MotionInput> input =
+      motion::MotionInputFromScanFrame(*cell, plan->curves, plan->transitions, plan->T_S_B, T_W_S);
+  if (!input.ok()) return Fail(input.status());
+  motion::MotionOptions options;
+  options.ink_speed_mm_s = ink_speed > 0 ? ink_speed : recipe->ink_speed_mm_s;
+  absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
+  if (!r.ok()) return Fail(r.status());
+  const motion::MotionReport& rep = r->report;
+
+  if (!report_path.empty()) {
+    nlohmann::json bindings = nlohmann::json::array();
+    for (const auto& b : rep.bindings) {
+      bindings.push_back({{"t_start_s", b.t_start_s},
+                          {"t_end_s", b.t_end_s},
+                          {"axis", absl::StrCat("q", b.axis + 1)},
+                          {"kind", b.kind},
+                          {"where", b.where},
+                          {"speed_ratio", b.speed_ratio}});
+    }
+    nlohmann::json j = {
+        {"cycle_time_s", rep.cycle_time_s},
+        {"lower_bound_s", rep.lower_bound_s},
+        {"inked_length_mm", rep.inked_length_mm},
+        {"transition_length_mm", rep.transition_length_mm},
+        {"ink_speed_mm_s", rep.ink_speed_mm_s},
+        {"limits", {{"vel", Array7(rep.vel_limits)}, {"acc", Array7(rep.acc_limits)}}},
+        {"max_vel", Array7(rep.max_vel)},
+        {"max_acc", Array7(rep.max_acc)},
+        {"max_vel_ratio", rep.max_vel_ratio},
+        {"max_acc_ratio", rep.max_acc_ratio},
+        {"table_travel_rad", rep.table_travel_rad},
+        {"min_wrist_singularity", rep.min_wrist_singularity},
+        {"bus_cycle_s", r->trajectory.cycle_s},
+        {"samples", r->trajectory.samples.size()},
+        {"path_samples", rep.path_samples},
+        {"limits_bind", bindings},
+        {"cell", cell->name},
+        {"plan", plan_path},
+        {"peak_rss_mb", PeakRssMb()}};
+    if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok()) return Fail(s);
+  }
+  if (!plot_path.empty()) {
+    if (absl::Status s = motion::WriteTrajectoryPlot(plot_path, r->trajectory, cell->limits);
+        !s.ok()) {
+      return Fail(s);
+    }
+  }
+  if (absl::Status s = motion::WriteTrajectoryCsv(out, r->trajectory); !s.ok()) return Fail(s);
+  if (!quiet) {
+    std::printf(
+        "trajectory: %zu samples at %.1f ms, cycle time %.2f s (lower bound %.2f s), "
+        "%.0f mm inked at %.0f mm/s\n",
+        r->trajectory.samples.size(), 1000 * r->trajectory.cycle_s, rep.cycle_time_s,
+        rep.lower_bound_s, rep.inked_length_mm, rep.ink_speed_mm_s);
+    std::printf(
+        "limits: max %.0f %% of a velocity limit, %.0f %% of an acceleration limit; "
+        "%zu stretch(es) where a joint limit sets the speed; turntable %.1f rad\n",
+        100 * rep.max_vel_ratio, 100 * rep.max_acc_ratio, rep.bindings.size(),
+        rep.table_travel_rad);
+    std::printf("-> %s\n", out.c_str());
+  }
+  return 0;
+}
+
+}  // namespace inkcell::cli
