@@ -58,7 +58,7 @@ class CliTest : public ::testing::Test {
 };
 
 TEST_F(CliTest, HelpForEveryCommand) {
-  for (const char* c : {"simulate-scan", "scan", "plan", "demo"}) {
+  for (const char* c : {"simulate-scan", "scan", "plan", "trajectory", "demo"}) {
     Result r = Run(std::string(c) + " --help");
     EXPECT_EQ(r.code, 0) << c;
     EXPECT_NE(r.out.find("usage: inkcell"), std::string::npos) << c;
@@ -181,6 +181,37 @@ TEST_F(CliTest, PlanWithCalibrationWritesRobotPoses) {
   const std::string png = ReadFileToString(P("plan.png")).value_or("");
   EXPECT_EQ(png.substr(0, 4), "\x89PNG");
   EXPECT_TRUE(Exists("plan.ply"));
+}
+
+TEST_F(CliTest, TrajectoryFromAPlanInTheDefaultCell) {
+  ASSERT_EQ(Run("simulate-scan --out " + P("ball") + " --on-holder --seed 2 --points 200000").code,
+            0);
+  ASSERT_EQ(Run("plan " + P("ball.ply") + " --out " + P("plan.json")).code, 0);
+  Result r = Run("trajectory --plan " + P("plan.json") + " --out " + P("traj.csv") + " --report " +
+                 P("report.json") + " --plot " + P("traj.png"));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv = ReadFileToString(P("traj.csv")).value_or("");
+  EXPECT_EQ(csv.substr(0, csv.find('\n')), "t,q1,q2,q3,q4,q5,q6,q7,valve");
+  nlohmann::json j = Json("report.json");
+  for (const char* k :
+       {"cycle_time_s", "inked_length_mm", "ink_speed_mm_s", "max_vel_ratio", "max_acc_ratio"}) {
+    EXPECT_TRUE(j.contains(k)) << k;
+  }
+  EXPECT_EQ(j["limits"]["vel"].size(), 7u);
+  EXPECT_EQ(j["limits"]["acc"].size(), 7u);
+  EXPECT_LE(j["max_vel_ratio"].get<double>(), 1.0);
+  EXPECT_LE(j["max_acc_ratio"].get<double>(), 1.0);
+  EXPECT_LE(j["cycle_time_s"].get<double>(), 1.15 * j["lower_bound_s"].get<double>());
+  EXPECT_EQ(ReadFileToString(P("traj.png")).value_or("").substr(0, 4), "\x89PNG");
+  // A scan that was not made in this cell (random pose) is refused, and nothing is written.
+  ASSERT_EQ(Run("simulate-scan --out " + P("far") + " --seed 3 --points 100000").code, 0);
+  ASSERT_EQ(Run("plan " + P("far.ply") + " --out " + P("far.json")).code, 0);
+  r = Run("trajectory --plan " + P("far.json") + " --out " + P("far.csv"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("holder"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists("far.csv"));
+  r = Run("trajectory --plan " + P("missing.json") + " --out " + P("x.csv"));
+  EXPECT_EQ(r.code, 1);
 }
 
 TEST_F(CliTest, CollinearCalibrationIsRefused) {

@@ -14,6 +14,7 @@
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
+#include "services/motion/core/motion_planner.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
 #include "tools/inkcell/args.h"
@@ -56,6 +57,8 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   so.logo_radius_deg = so.pattern == sim::GroovePattern::kPaper ? 22 : 15;
   so.noise_sigma_mm = 0.05;
   so.outlier_fraction = 0.01;
+  so.random_pose = false;  // on the default cell's holder, in a random orientation
+  so.random_rotation = true;
   auto scan_sim = sim::SimulateScan(so);
   if (!scan_sim.ok()) {
     out.error = std::string(scan_sim.status().message());
@@ -81,6 +84,39 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   if (!plan.ok()) {
     out.error = absl::StrCat("plan: ", plan.status().message());
     return out;
+  }
+  // Motion: the trajectory in the default cell.
+  const motion::Cell cell = motion::DefaultCell();
+  std::vector<planning::InkCurve> curves_S = plan->curves;
+  std::vector<planning::Transition> transitions_S = plan->transitions;
+  const Eigen::Isometry3d& T_S_B = scanned->T_S_B;
+  for (auto& c : curves_S) {
+    for (auto& p : c.points) p = T_S_B * p;
+    for (auto& v : c.normals) v = T_S_B.linear() * v;
+    for (auto& v : c.tangents) v = T_S_B.linear() * v;
+  }
+  for (auto& t : transitions_S) {
+    for (auto& p : t.points) p = T_S_B * p;
+    for (auto& v : t.normals) v = T_S_B.linear() * v;
+  }
+  auto input = motion::MotionInputFromScanFrame(cell, curves_S, transitions_S, T_S_B, cell.T_W_S);
+  if (!input.ok()) {
+    out.error = absl::StrCat("motion: ", input.status().message());
+    return out;
+  }
+  motion::MotionOptions mo;
+  mo.ink_speed_mm_s = recipe.ink_speed_mm_s;
+  auto traj = motion::PlanMotion(cell, *input, mo);
+  if (!traj.ok()) {
+    out.error = absl::StrCat("motion: ", traj.status().message());
+    return out;
+  }
+  if (write_files) {
+    if (absl::Status st = motion::WriteTrajectoryCsv(prefix + ".traj.csv", traj->trajectory);
+        !st.ok()) {
+      out.error = std::string(st.message());
+      return out;
+    }
   }
   std::vector<std::vector<Eigen::Vector3d>> curves;
   std::vector<bool> closed;
@@ -117,7 +153,7 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   out.summary = {{"ball", id},
                  {"pattern", sim::GroovePatternName(so.pattern)},
                  {"seed", seed},
-                 {"state", out.ok ? "PLANNED" : "FAILED"},
+                 {"state", out.ok ? "TRAJECTORY" : "FAILED"},
                  {"fit_rms_mm", scanned->sphere.rms_residual_mm},
                  {"centre_error_mm", centre_err},
                  {"curves", plan->curves.size()},
@@ -127,6 +163,10 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
                  {"path_max_mm", score.max_mm},
                  {"covered", score.covered},
                  {"scan_plan_ms", ms},
+                 {"cycle_time_s", traj->report.cycle_time_s},
+                 {"cycle_lower_bound_s", traj->report.lower_bound_s},
+                 {"max_vel_ratio", traj->report.max_vel_ratio},
+                 {"max_acc_ratio", traj->report.max_acc_ratio},
                  {"preview", preview_path}};
   std::printf(
       "%s  %-7s  %s  fit rms %.3f mm, centre error %.4f mm | %zu curves (%d grooves), %.0f mm "
@@ -139,6 +179,11 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
     std::printf("          %-8s %-6s %6.1f mm\n", c.name.c_str(), c.closed ? "closed" : "open",
                 c.length_mm);
   }
+  std::printf(
+      "          trajectory: cycle %.2f s (lower bound %.2f s) at %.0f mm/s; max %.0f %% "
+      "of a velocity and %.0f %% of an acceleration limit\n",
+      traj->report.cycle_time_s, traj->report.lower_bound_s, mo.ink_speed_mm_s,
+      100 * traj->report.max_vel_ratio, 100 * traj->report.max_acc_ratio);
   if (!preview_path.empty()) std::printf("          preview: %s\n", preview_path.c_str());
   std::fflush(stdout);
   return out;
@@ -189,8 +234,8 @@ int RunDemo(int argc, char** argv) {
                             {"planned", ok},
                             {"failed", balls - ok},
                             {"workdir", no_files ? "" : workdir},
-                            {"stages_run", {"scan", "plan"}},
-                            {"stages_not_built", {"motion", "execute", "inspect", "jobs"}},
+                            {"stages_run", {"scan", "plan", "trajectory"}},
+                            {"stages_not_built", {"execute", "inspect", "jobs"}},
                             {"per_ball", per_ball}};
   std::printf("%s\n", summary.dump().c_str());
   return ok == balls ? 0 : 1;

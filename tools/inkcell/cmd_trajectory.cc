@@ -1,4 +1,5 @@
 // inkcell trajectory --plan plan.json --out traj.csv: the motion stage's planner on one plan.
+#include <chrono>
 #include <cstdio>
 #include <iostream>
 
@@ -53,6 +54,11 @@ int RunTrajectory(int argc, char** argv) {
   if (!cell.ok()) return Fail(cell.status());
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
   if (!recipe.ok()) return Fail(recipe.status());
+  using Clock = std::chrono::steady_clock;
+  auto ms = [](Clock::time_point a, Clock::time_point b) {
+    return std::chrono::duration<double, std::milli>(b - a).count();
+  };
+  const auto t0 = Clock::now();
   absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path);
   if (!plan.ok()) return Fail(plan.status());
   const Eigen::Isometry3d T_W_S = plan->T_W_S.value_or(cell->T_W_S);
@@ -61,8 +67,10 @@ int RunTrajectory(int argc, char** argv) {
   if (!input.ok()) return Fail(input.status());
   motion::MotionOptions options;
   options.ink_speed_mm_s = ink_speed > 0 ? ink_speed : recipe->ink_speed_mm_s;
+  const auto t1 = Clock::now();
   absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
   if (!r.ok()) return Fail(r.status());
+  const auto t2 = Clock::now();
   const motion::MotionReport& rep = r->report;
 
   if (!report_path.empty()) {
@@ -94,6 +102,7 @@ int RunTrajectory(int argc, char** argv) {
         {"limits_bind", bindings},
         {"cell", cell->name},
         {"plan", plan_path},
+        {"timings_ms", {{"read_plan", ms(t0, t1)}, {"plan_motion", ms(t1, t2)}}},
         {"peak_rss_mb", PeakRssMb()}};
     if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok()) return Fail(s);
   }

@@ -404,6 +404,9 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     for (int j = 0; j < 7; ++j) {
       tan_in[i][j] = h1 > 0 ? (q[i][j] - q[i - 1][j]) / h1 : 0.0;
       tan_out[i][j] = h2 > 0 ? (q[i + 1][j] - q[i][j]) / h2 : 0.0;
+      // The time law at the stop must respect the steeper side, not the average of the two.
+      d1[i][j] = std::abs(tan_in[i][j]) > std::abs(tan_out[i][j]) ? tan_in[i][j] : tan_out[i][j];
+      d2[i][j] = 0;
     }
   }
   // The largest s̈ allowed at a sample with squared speed xv, in the direction `sign` (+1

@@ -176,6 +176,34 @@ INSTANTIATE_TEST_SUITE_P(Patterns, MotionPlannerTest,
                                                   : "twelve_panel");
                          });
 
+// Many orientations of the ball on the holder: every one gives a trajectory within the limits.
+TEST(MotionPlanner, ManyOrientations) {
+  const Cell cell = DefaultCell();
+  int ok = 0;
+  const int n = 8;
+  for (std::uint64_t seed = 20; seed < 20 + n; ++seed) {
+    auto input = InputFor(cell, seed, static_cast<sim::GroovePattern>(seed % 3));
+    ASSERT_TRUE(input.ok()) << input.status();
+    auto r = PlanMotion(cell, *input, {});
+    EXPECT_TRUE(r.ok()) << "seed " << seed << ": " << r.status();
+    if (!r.ok()) continue;
+    const auto& smp = r->trajectory.samples;
+    const double dt = r->trajectory.cycle_s;
+    double worst = 0;
+    for (std::size_t k = 1; k + 1 < smp.size(); ++k) {
+      for (int j = 0; j < 7; ++j) {
+        worst = std::max(worst, std::abs(smp[k + 1].q[j] - smp[k].q[j]) / dt / cell.limits.vel[j]);
+        worst = std::max(worst, std::abs(smp[k + 1].q[j] - 2 * smp[k].q[j] + smp[k - 1].q[j]) /
+                                    (dt * dt) / cell.limits.acc[j]);
+      }
+    }
+    EXPECT_LE(worst, 1.0) << "seed " << seed;
+    EXPECT_LE(r->report.cycle_time_s, 1.15 * r->report.lower_bound_s) << "seed " << seed;
+    ok += worst <= 1.0;
+  }
+  std::printf("%d of %d orientations within every limit\n", ok, n);
+}
+
 TEST(MotionPlanner, UnreachableBallIsRefusedNamingThePoint) {
   Cell cell = DefaultCell();
   auto input = InputFor(cell, 5, sim::GroovePattern::kPaper);
