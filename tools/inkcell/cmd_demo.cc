@@ -90,15 +90,7 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   std::vector<planning::InkCurve> curves_S = plan->curves;
   std::vector<planning::Transition> transitions_S = plan->transitions;
   const Eigen::Isometry3d& T_S_B = scanned->T_S_B;
-  for (auto& c : curves_S) {
-    for (auto& p : c.points) p = T_S_B * p;
-    for (auto& v : c.normals) v = T_S_B.linear() * v;
-    for (auto& v : c.tangents) v = T_S_B.linear() * v;
-  }
-  for (auto& t : transitions_S) {
-    for (auto& p : t.points) p = T_S_B * p;
-    for (auto& v : t.normals) v = T_S_B.linear() * v;
-  }
+  planning::TransformPlan(T_S_B, &curves_S, &transitions_S);
   auto input = motion::MotionInputFromScanFrame(cell, curves_S, transitions_S, T_S_B, cell.T_W_S);
   if (!input.ok()) {
     out.error = absl::StrCat("motion: ", input.status().message());

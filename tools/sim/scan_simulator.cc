@@ -319,6 +319,18 @@ absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name) {
       absl::StrCat("pattern = '", name, "' is unknown: use paper, 8panel or 12panel"));
 }
 
+std::string GroovePatternTestName(GroovePattern pattern) {
+  switch (pattern) {
+    case GroovePattern::kPaper:
+      return "paper";
+    case GroovePattern::kEightPanel:
+      return "eight_panel";
+    case GroovePattern::kTwelvePanel:
+      return "twelve_panel";
+  }
+  return "unknown";
+}
+
 absl::string_view GroovePatternName(GroovePattern pattern) {
   switch (pattern) {
     case GroovePattern::kPaper:

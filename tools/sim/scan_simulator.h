@@ -46,6 +46,8 @@ enum class GroovePattern {
 /// "paper", "8panel" or "12panel"; INVALID_ARGUMENT otherwise.
 absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name);
 absl::string_view GroovePatternName(GroovePattern pattern);
+/// "paper", "eight_panel", "twelve_panel": names usable as GoogleTest parameter names.
+std::string GroovePatternTestName(GroovePattern pattern);
 
 /// One groove centreline in the ball frame: the unit vectors u with u·axis = cos(angular_radius).
 struct GrooveCircle {

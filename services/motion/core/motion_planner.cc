@@ -119,17 +119,7 @@ absl::StatusOr<MotionInput> MotionInputFromScanFrame(const Cell& cell,
                                                      const Eigen::Isometry3d& T_S_B,
                                                      const Eigen::Isometry3d& T_W_S,
                                                      double holder_tolerance_mm) {
-  const Eigen::Isometry3d T_B_S = T_S_B.inverse();
-  const Eigen::Matrix3d R_B_S = T_B_S.linear();
-  for (auto& c : curves) {
-    for (auto& p : c.points) p = T_B_S * p;
-    for (auto& v : c.normals) v = R_B_S * v;
-    for (auto& v : c.tangents) v = R_B_S * v;
-  }
-  for (auto& t : transitions) {
-    for (auto& p : t.points) p = T_B_S * p;
-    for (auto& v : t.normals) v = R_B_S * v;
-  }
+  planning::TransformPlan(T_S_B.inverse(), &curves, &transitions);
   const Eigen::Vector3d centre_W = T_W_S * T_S_B.translation();
   const Eigen::Vector3d holder_W = cell.T_W_T * cell.T_T_B.translation();
   const double off = (centre_W - holder_W).norm();

@@ -43,15 +43,7 @@ absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
                                     planning::PlannerOptions::ForRecipe(recipe));
   if (!plan.ok()) return plan.status();
   const Eigen::Isometry3d& T = scanned->T_S_B;
-  for (auto& c : plan->curves) {
-    for (auto& p : c.points) p = T * p;
-    for (auto& v : c.normals) v = T.linear() * v;
-    for (auto& v : c.tangents) v = T.linear() * v;
-  }
-  for (auto& t : plan->transitions) {
-    for (auto& p : t.points) p = T * p;
-    for (auto& v : t.normals) v = T.linear() * v;
-  }
+  planning::TransformPlan(T, &plan->curves, &plan->transitions);
   return MotionInputFromScanFrame(cell, plan->curves, plan->transitions, T, cell.T_W_S);
 }
 
@@ -169,12 +161,7 @@ INSTANTIATE_TEST_SUITE_P(Patterns, MotionPlannerTest,
                          ::testing::Values(sim::GroovePattern::kPaper,
                                            sim::GroovePattern::kEightPanel,
                                            sim::GroovePattern::kTwelvePanel),
-                         [](const auto& i) {
-                           return std::string(i.param == sim::GroovePattern::kPaper ? "paper"
-                                              : i.param == sim::GroovePattern::kEightPanel
-                                                  ? "eight_panel"
-                                                  : "twelve_panel");
-                         });
+                         [](const auto& i) { return sim::GroovePatternTestName(i.param); });
 
 // Many orientations of the ball on the holder: every one gives a trajectory within the limits.
 TEST(MotionPlanner, ManyOrientations) {

@@ -67,4 +67,20 @@ struct LayerNode {
   bool split = false;           ///< came from a segment split along its extent
 };
 
+/// Maps curves and transitions by the rigid transform T (points moved, directions rotated), e.g.
+/// T_S_B to take a plan from the ball frame into the scan frame.
+inline void TransformPlan(const Eigen::Isometry3d& T, std::vector<InkCurve>* curves,
+                          std::vector<Transition>* transitions) {
+  const Eigen::Matrix3d R = T.linear();
+  for (InkCurve& c : *curves) {
+    for (auto& p : c.points) p = T * p;
+    for (auto& v : c.normals) v = R * v;
+    for (auto& v : c.tangents) v = R * v;
+  }
+  for (Transition& t : *transitions) {
+    for (auto& p : t.points) p = T * p;
+    for (auto& v : t.normals) v = R * v;
+  }
+}
+
 }  // namespace inkcell::planning

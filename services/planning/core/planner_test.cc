@@ -90,12 +90,7 @@ INSTANTIATE_TEST_SUITE_P(Patterns, PlannerAccuracy,
                          ::testing::Values(sim::GroovePattern::kPaper,
                                            sim::GroovePattern::kEightPanel,
                                            sim::GroovePattern::kTwelvePanel),
-                         [](const auto& i) {
-                           return std::string(i.param == sim::GroovePattern::kPaper ? "paper"
-                                              : i.param == sim::GroovePattern::kEightPanel
-                                                  ? "eight_panel"
-                                                  : "twelve_panel");
-                         });
+                         [](const auto& i) { return sim::GroovePatternTestName(i.param); });
 
 TEST(Planner, OrderFollowsThePaper) {
   PlanRun run = ScanAndPlan(Hard(5, sim::GroovePattern::kPaper), "conical");
