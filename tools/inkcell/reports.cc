@@ -73,7 +73,7 @@ nlohmann::json Points(const std::vector<Eigen::Vector3d>& pts, const Eigen::Isom
   nlohmann::json a = nlohmann::json::array();
   for (const auto& p : pts) {
     const Eigen::Vector3d q = T * p;
-    a.push_back({R4(q.x()), R4(q.y()), R4(q.z())});
+    a.push_back({R6(q.x()), R6(q.y()), R6(q.z())});  // 1 nm: the motion stage differentiates these
   }
   return a;
 }

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Motion-planning benchmark: trajectory generation time for a whole ball and the cycle time
+# against its lower bound (inked length / ink speed + transitions at their own speeds), for the
+# three groove patterns on the default cell, one core.
+#   bash tools/bench/trajectory_bench.sh [BUILD_DIR] [INK_SPEED_MM_S]
+set -euo pipefail
+BUILD=${1:-build}
+SPEED=${2:-100}
+INKCELL="$BUILD/tools/inkcell/inkcell"
+WORK=$(mktemp -d)
+trap 'rm -rf "$WORK"' EXIT
+CPU=$(( $(nproc) - 1 ))
+printf '%-8s %10s %12s %12s %9s %10s %8s %8s\n' pattern plan_ms cycle_s bound_s over_% \
+  inked_mm max_vel max_acc
+for pattern in paper 8panel 12panel; do
+  "$INKCELL" simulate-scan --out "$WORK/$pattern" --pattern "$pattern" --on-holder --seed 2 \
+    > /dev/null
+  "$INKCELL" plan "$WORK/$pattern.ply" --out "$WORK/$pattern.plan.json" --quiet
+  taskset -c "$CPU" "$INKCELL" trajectory --plan "$WORK/$pattern.plan.json" \
+    --out "$WORK/$pattern.csv" --report "$WORK/$pattern.report.json" --ink-speed "$SPEED" --quiet
+  python3 - "$WORK/$pattern.report.json" "$pattern" <<'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+print(f"{sys.argv[2]:<8} {j['timings_ms']['plan_motion']:10.1f} {j['cycle_time_s']:12.2f} "
+      f"{j['lower_bound_s']:12.2f} {100 * (j['cycle_time_s'] / j['lower_bound_s'] - 1):9.1f} "
+      f"{j['inked_length_mm']:10.0f} {j['max_vel_ratio']:8.2f} {j['max_acc_ratio']:8.2f}")
+PY
+done
+echo "ink speed $SPEED mm/s; the seed paper reports 24.93 s per ball (its pattern) on its cell"
