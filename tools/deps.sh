@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages inkcell needs to build, test and run. Idempotent: packages that
 # are already installed are not touched, and apt is only called when something is missing.
 # Used by the README commands, .ci/run and the Dockerfiles.
-#   tools/deps.sh            build + test + run dependencies
+#   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts)
 set -euo pipefail
 
 packages=(
@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev zlib1g-dev
   libpcl-dev
+  python3
 )
 
 missing=()
