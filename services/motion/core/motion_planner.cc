@@ -81,6 +81,81 @@ double Wrap(double a) {
   return a;
 }
 
+// Step 1: approach → curves and transitions in ink order → retract, as pen-tip samples in B
+// at most `o.sample_mm` apart; adds the inked and transition lengths to the report.
+std::vector<Raw> BuildPath(const MotionInput& in, const MotionOptions& o, MotionReport* rep) {
+  const double v_ink = o.ink_speed_mm_s;
+  std::vector<Raw> raw;
+  const auto& c0 = in.curves.front();
+  raw.push_back({c0.points.front() + o.approach_mm * c0.normals.front().normalized(),
+                 c0.normals.front().normalized(), o.approach_speed_factor * v_ink, false, -1});
+  for (std::size_t k = 0; k < in.curves.size(); ++k) {
+    const auto& c = in.curves[k];
+    const int ci = static_cast<int>(k);
+    AppendTo(raw, c.points.front(), c.normals.front(), o.approach_speed_factor * v_ink, false, -1,
+             o.sample_mm);
+    raw.back().curve = ci;
+    raw.back().ink = true;
+    raw.back().v = v_ink;
+    for (std::size_t i = 1; i < c.points.size(); ++i) {
+      AppendTo(raw, c.points[i], c.normals[i], v_ink, true, ci, o.sample_mm);
+    }
+    if (c.closed) AppendTo(raw, c.points.front(), c.normals.front(), v_ink, true, ci, o.sample_mm);
+    rep->inked_length_mm += c.length_mm;
+    if (k < in.transitions.size()) {
+      const auto& t = in.transitions[k];
+      for (std::size_t i = 0; i < t.points.size(); ++i) {
+        const double f = i < t.speed_factor.size() ? t.speed_factor[i] : 0.5;
+        AppendTo(raw, t.points[i], t.normals[i], f * v_ink, false, -1, o.sample_mm);
+      }
+      rep->transition_length_mm += t.length_mm;
+    }
+  }
+  const Raw end = raw.back();
+  AppendTo(raw, end.p + o.approach_mm * end.n, end.n, o.approach_speed_factor * v_ink, false, -1,
+           o.sample_mm);
+  return raw;
+}
+
+// Step 2: the turntable angle along the path — the contact point kept at the preferred azimuth,
+// smoothed along the path and weighted by sin² of its angle from the table axis.
+std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
+                                const std::vector<Raw>& raw, const std::vector<double>& s,
+                                const MotionOptions& o) {
+  const std::size_t n = raw.size();
+  const Eigen::Vector3d c_T = cell.T_T_B.translation();
+  std::vector<double> target(n), weight(n);
+  double prev = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d p_T = c_T + R_T_B * raw[i].p;
+    const double rho2 = p_T.x() * p_T.x() + p_T.y() * p_T.y();
+    weight[i] = rho2 / std::max(1e-9, (p_T - c_T).squaredNorm());
+    double a = o.preferred_azimuth_rad - std::atan2(p_T.y(), p_T.x());
+    a = i == 0 ? Wrap(a) : prev + Wrap(a - prev);  // unwrap: continuous table angle
+    target[i] = a;
+    prev = a;
+  }
+  std::vector<double> q7(n);
+  {
+    const double sigma = o.table_smoothing_mm;
+    std::size_t lo = 0, hi = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      while (s[i] - s[lo] > 3 * sigma) ++lo;
+      while (hi + 1 < n && s[hi + 1] - s[i] <= 3 * sigma) ++hi;
+      double num = 0, den = 0;
+      for (std::size_t j = lo; j <= hi; ++j) {
+        const double d = (s[j] - s[i]) / sigma;
+        const double w = std::exp(-0.5 * d * d) * (weight[j] + 1e-3);
+        num += w * target[j];
+        den += w;
+      }
+      q7[i] = num / den;
+    }
+  }
+
+  return q7;
+}
+
 }  // namespace
 
 absl::Status MotionOptions::Validate() const {
@@ -176,73 +251,13 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   MotionResult result;
   MotionReport& rep = result.report;
 
-  // 1. The path.
-  std::vector<Raw> raw;
-  {
-    const auto& c0 = in.curves.front();
-    raw.push_back({c0.points.front() + o.approach_mm * c0.normals.front().normalized(),
-                   c0.normals.front().normalized(), o.approach_speed_factor * v_ink, false, -1});
-    for (std::size_t k = 0; k < in.curves.size(); ++k) {
-      const auto& c = in.curves[k];
-      const int ci = static_cast<int>(k);
-      AppendTo(raw, c.points.front(), c.normals.front(), o.approach_speed_factor * v_ink, false, -1,
-               o.sample_mm);
-      raw.back().curve = ci;
-      raw.back().ink = true;
-      raw.back().v = v_ink;
-      for (std::size_t i = 1; i < c.points.size(); ++i) {
-        AppendTo(raw, c.points[i], c.normals[i], v_ink, true, ci, o.sample_mm);
-      }
-      if (c.closed)
-        AppendTo(raw, c.points.front(), c.normals.front(), v_ink, true, ci, o.sample_mm);
-      rep.inked_length_mm += c.length_mm;
-      if (k < in.transitions.size()) {
-        const auto& t = in.transitions[k];
-        for (std::size_t i = 0; i < t.points.size(); ++i) {
-          const double f = i < t.speed_factor.size() ? t.speed_factor[i] : 0.5;
-          AppendTo(raw, t.points[i], t.normals[i], f * v_ink, false, -1, o.sample_mm);
-        }
-        rep.transition_length_mm += t.length_mm;
-      }
-    }
-    const Raw end = raw.back();
-    AppendTo(raw, end.p + o.approach_mm * end.n, end.n, o.approach_speed_factor * v_ink, false, -1,
-             o.sample_mm);
-  }
+  // 1. The path; 2. the turntable along it.
+  std::vector<Raw> raw = BuildPath(in, o, &rep);
   const std::size_t n = raw.size();
   std::vector<double> s(n, 0.0);
   for (std::size_t i = 1; i < n; ++i) s[i] = s[i - 1] + (raw[i].p - raw[i - 1].p).norm();
 
-  // 2. Turntable: keep the contact point at the preferred azimuth, smoothed along the path.
-  const Eigen::Vector3d c_T = cell.T_T_B.translation();
-  std::vector<double> target(n), weight(n);
-  double prev = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p_T = c_T + in.R_T_B * raw[i].p;
-    const double rho2 = p_T.x() * p_T.x() + p_T.y() * p_T.y();
-    weight[i] = rho2 / std::max(1e-9, (p_T - c_T).squaredNorm());
-    double a = o.preferred_azimuth_rad - std::atan2(p_T.y(), p_T.x());
-    a = i == 0 ? Wrap(a) : prev + Wrap(a - prev);  // unwrap: continuous table angle
-    target[i] = a;
-    prev = a;
-  }
-  std::vector<double> q7(n);
-  {
-    const double sigma = o.table_smoothing_mm;
-    std::size_t lo = 0, hi = 0;
-    for (std::size_t i = 0; i < n; ++i) {
-      while (s[i] - s[lo] > 3 * sigma) ++lo;
-      while (hi + 1 < n && s[hi + 1] - s[i] <= 3 * sigma) ++hi;
-      double num = 0, den = 0;
-      for (std::size_t j = lo; j <= hi; ++j) {
-        const double d = (s[j] - s[i]) / sigma;
-        const double w = std::exp(-0.5 * d * d) * (weight[j] + 1e-3);
-        num += w * target[j];
-        den += w;
-      }
-      q7[i] = num / den;
-    }
-  }
+  const std::vector<double> q7 = TableAngles(cell, in.R_T_B, raw, s, o);
 
   // 3. Robot joints along the path.
   const Kinematics kin(cell.robot);
