@@ -14,6 +14,7 @@
 
 #include "Eigen/Core"
 #include "absl/container/flat_hash_map.h"
+#include "common/grid_key.h"
 
 namespace inkcell {
 
@@ -47,12 +48,7 @@ class SpatialGrid {
 
  private:
   int Coord(float v) const { return static_cast<int>(std::floor(v * inv_cell_)); }
-  static std::uint64_t Key(int x, int y, int z) {
-    constexpr std::uint64_t kOff = 1u << 20, kMask = (1u << 21) - 1;
-    return ((static_cast<std::uint64_t>(x + kOff) & kMask) << 42) |
-           ((static_cast<std::uint64_t>(y + kOff) & kMask) << 21) |
-           (static_cast<std::uint64_t>(z + kOff) & kMask);
-  }
+  static std::uint64_t Key(int x, int y, int z) { return PackCell(x, y, z); }
 
   const std::vector<Eigen::Vector3f>& points_;
   float cell_size_;

@@ -9,6 +9,7 @@
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
+#include "common/grid_key.h"
 #include "common/spatial_grid.h"
 
 namespace inkcell::planning {
@@ -184,16 +185,11 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
   // per cell) and keep the dense points for the centreline fit below.
   std::vector<Eigen::Vector3f> thin;
   if (o.segment_cell_mm > 0) {
-    const float inv = static_cast<float>(1.0 / o.segment_cell_mm);
+    const double inv = 1.0 / o.segment_cell_mm;
     absl::flat_hash_set<std::uint64_t> seen;
     seen.reserve(groove.size() / 2);
     for (const Eigen::Vector3f& p : groove) {
-      const auto c = [&](float v) {
-        return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) +
-                                          (1 << 20)) &
-               ((1u << 21) - 1);
-      };
-      if (seen.insert((c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z())).second) thin.push_back(p);
+      if (seen.insert(CellKey(p, inv)).second) thin.push_back(p);
     }
   }
   const std::vector<Eigen::Vector3f>& sliced = o.segment_cell_mm > 0 ? thin : groove;

@@ -7,6 +7,7 @@
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
 #include "common/euclidean_clusters.h"
+#include "common/grid_key.h"
 #include "common/spatial_grid.h"
 
 namespace inkcell::scan {
@@ -30,22 +31,12 @@ absl::Status GrooveOptions::Validate() const {
 
 namespace {
 
-std::uint64_t CellKey(const Eigen::Vector3f& p, float inv, int dx = 0, int dy = 0, int dz = 0) {
-  constexpr std::int64_t kOff = 1 << 20;
-  constexpr std::uint64_t kMask = (1u << 21) - 1;
-  const auto c = [&](float v, int d) {
-    return (static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + d + kOff) &
-            kMask);
-  };
-  return (c(p.x(), dx) << 42) | (c(p.y(), dy) << 21) | c(p.z(), dz);
-}
-
 // Drops points with fewer than `min_neighbors` others in their cubic cell of edge `cell`: a
 // stray return sits alone in its cell, groove points share theirs with several others. (A cell
 // count, not a radius search: one hash insert and lookup a point.)
 void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double cell) {
   if (min_neighbors <= 0 || pts->empty()) return;
-  const float inv = static_cast<float>(1.0 / cell);
+  const double inv = 1.0 / cell;
   absl::flat_hash_map<std::uint64_t, int> count;
   count.reserve(pts->size());
   for (const Eigen::Vector3f& p : *pts) ++count[CellKey(p, inv)];
@@ -63,7 +54,7 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
                                                const Eigen::Vector3f& center, double radius_mm,
                                                const std::vector<Eigen::Vector3f>& groove_seed,
                                                double cell_mm, const GrooveOptions& options) {
-  const float inv = static_cast<float>(1.0 / cell_mm);
+  const double inv = 1.0 / cell_mm;
   absl::flat_hash_set<std::uint64_t> cells;
   cells.reserve(groove_seed.size() * 27);
   for (const Eigen::Vector3f& g : groove_seed) {

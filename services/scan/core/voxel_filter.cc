@@ -7,6 +7,7 @@
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
+#include "common/grid_key.h"
 
 namespace inkcell::scan {
 namespace {
@@ -101,15 +102,8 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
   }
   absl::flat_hash_map<std::uint64_t, std::uint32_t> slot;
   slot.reserve(points.size() / 4 + 16);
-  constexpr std::int64_t kOff = 1 << 20;
-  constexpr std::uint64_t kMask = (1u << 21) - 1;
   for (const Eigen::Vector3f& p : points) {
-    const std::int64_t ix = static_cast<std::int64_t>(std::floor(p.x() * inv)) + kOff;
-    const std::int64_t iy = static_cast<std::int64_t>(std::floor(p.y() * inv)) + kOff;
-    const std::int64_t iz = static_cast<std::int64_t>(std::floor(p.z() * inv)) + kOff;
-    const std::uint64_t key = ((static_cast<std::uint64_t>(ix) & kMask) << 42) |
-                              ((static_cast<std::uint64_t>(iy) & kMask) << 21) |
-                              (static_cast<std::uint64_t>(iz) & kMask);
+    const std::uint64_t key = CellKey(p, inv);
     auto [it, inserted] = slot.try_emplace(key, static_cast<std::uint32_t>(acc.size()));
     if (inserted) acc.emplace_back();
     Acc& a = acc[it->second];
