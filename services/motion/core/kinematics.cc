@@ -95,12 +95,6 @@ bool PoseMatches(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
 
 }  // namespace
 
-double WrapAngle(double a) {
-  double w = std::remainder(a, kTwoPi);  // [−π, π]
-  if (w <= -kPi) w += kTwoPi;
-  return w;
-}
-
 Kinematics::Kinematics(const RobotGeometry& g) : g_(g) {}
 
 Eigen::Isometry3d Kinematics::Forward(const Joints& q) const {

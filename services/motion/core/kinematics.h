@@ -15,15 +15,13 @@
 #include <vector>
 
 #include "Eigen/Geometry"
+#include "common/angles.h"
 #include "services/motion/core/cell.h"
 
 namespace inkcell::motion {
 
 /// Robot joint angles q1..q6 (rad), index 0–5.
 using Joints = std::array<double, 6>;
-
-/// `a` wrapped into (−π, π] (rad).
-double WrapAngle(double a);
 
 /// One inverse-kinematics solution. Branch bits (the same numbering Kinematics::BranchOf gives
 /// for any configuration):

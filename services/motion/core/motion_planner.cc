@@ -75,12 +75,6 @@ std::optional<IkSolution> SolveOnBranch(const Kinematics& kin, const Eigen::Isom
   return same ? same : nearest;
 }
 
-double Wrap(double a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a <= -kPi) a += 2 * kPi;
-  return a;
-}
-
 // Step 1: approach → curves and transitions in ink order → retract, as pen-tip samples in B
 // at most `o.sample_mm` apart; adds the inked and transition lengths to the report.
 std::vector<Raw> BuildPath(const MotionInput& in, const MotionOptions& o, MotionReport* rep) {
@@ -131,7 +125,7 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
     const double rho2 = p_T.x() * p_T.x() + p_T.y() * p_T.y();
     weight[i] = rho2 / std::max(1e-9, (p_T - c_T).squaredNorm());
     double a = o.preferred_azimuth_rad - std::atan2(p_T.y(), p_T.x());
-    a = i == 0 ? Wrap(a) : prev + Wrap(a - prev);  // unwrap: continuous table angle
+    a = i == 0 ? WrapAngle(a) : prev + WrapAngle(a - prev);  // unwrap: continuous table angle
     target[i] = a;
     prev = a;
   }

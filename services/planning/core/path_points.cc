@@ -8,6 +8,7 @@
 #include "Eigen/Geometry"
 #include "absl/container/flat_hash_set.h"
 #include "absl/strings/str_cat.h"
+#include "common/angles.h"
 #include "common/euclidean_clusters.h"
 #include "common/grid_key.h"
 #include "common/spatial_grid.h"
@@ -16,12 +17,6 @@ namespace inkcell::planning {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
-
-double WrapPi(double a) {
-  while (a > kPi) a -= 2 * kPi;
-  while (a < -kPi) a += 2 * kPi;
-  return a;
-}
 
 // Orthonormal basis (e1, e2) of the plane perpendicular to the unit vector n.
 void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
@@ -221,7 +216,7 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
       std::vector<double> dphi(members.size());
       for (std::size_t m = 0; m < members.size(); ++m) {
         const Eigen::Vector3f& q = lp[members[m]];
-        dphi[m] = WrapPi(std::atan2(q.z(), q.y()) - phi_c);
+        dphi[m] = WrapAngle(std::atan2(q.z(), q.y()) - phi_c);
         lo = std::min(lo, dphi[m]);
         hi = std::max(hi, dphi[m]);
       }
