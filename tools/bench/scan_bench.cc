@@ -15,6 +15,7 @@
 #include "common/allocator_tuning.h"
 #include "common/cloud_io.h"
 #include "common/resource_usage.h"
+#include "common/stopwatch.h"
 #include "pcl/ModelCoefficients.h"
 #include "pcl/filters/statistical_outlier_removal.h"
 #include "pcl/filters/voxel_grid.h"
@@ -28,10 +29,9 @@
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
+using inkcell::Clock;
+using inkcell::MillisecondsBetween;
+
 double Median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   return v[v.size() / 2];
@@ -101,11 +101,11 @@ PclTimes RunPcl(const inkcell::PointCloud& in, double rmin, double rmax) {
   ec.extract(clusters);
   const auto t4 = Clock::now();
   for (const auto& c : clusters) t.groove_points += c.indices.size();
-  t.voxel = Ms(t0, t1);
-  t.sor = Ms(t1, t2);
-  t.sphere = Ms(t2, t3);
-  t.groove = Ms(t3, t4);
-  t.total = Ms(t0, t4);
+  t.voxel = MillisecondsBetween(t0, t1);
+  t.sor = MillisecondsBetween(t1, t2);
+  t.sphere = MillisecondsBetween(t2, t3);
+  t.groove = MillisecondsBetween(t3, t4);
+  t.total = MillisecondsBetween(t0, t4);
   return t;
 }
 

@@ -14,6 +14,7 @@
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
+#include "common/stopwatch.h"
 #include "services/motion/core/motion_planner.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
@@ -25,8 +26,6 @@
 
 namespace inkcell::cli {
 namespace {
-
-using Clock = std::chrono::steady_clock;
 
 absl::Status MakeDirs(const std::string& dir) {
   std::string path;
@@ -80,7 +79,7 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   }
   auto plan = planning::PlanInkPath(scanned->groove_B, scanned->sphere.radius_mm,
                                     planning::PlannerOptions::ForRecipe(recipe));
-  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  const double ms = MillisecondsSince(t0);
   if (!plan.ok()) {
     out.error = absl::StrCat("plan: ", plan.status().message());
     return out;

@@ -7,6 +7,7 @@
 #include "common/file_util.h"
 #include "common/recipe.h"
 #include "common/resource_usage.h"
+#include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
 #include "services/motion/core/motion_planner.h"
 #include "tools/inkcell/args.h"
@@ -54,10 +55,6 @@ int RunTrajectory(int argc, char** argv) {
   if (!cell.ok()) return Fail(cell.status());
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
   if (!recipe.ok()) return Fail(recipe.status());
-  using Clock = std::chrono::steady_clock;
-  auto ms = [](Clock::time_point a, Clock::time_point b) {
-    return std::chrono::duration<double, std::milli>(b - a).count();
-  };
   const auto t0 = Clock::now();
   absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path);
   if (!plan.ok()) return Fail(plan.status());
@@ -102,7 +99,9 @@ int RunTrajectory(int argc, char** argv) {
         {"limits_bind", bindings},
         {"cell", cell->name},
         {"plan", plan_path},
-        {"timings_ms", {{"read_plan", ms(t0, t1)}, {"plan_motion", ms(t1, t2)}}},
+        {"timings_ms",
+         {{"read_plan", MillisecondsBetween(t0, t1)},
+          {"plan_motion", MillisecondsBetween(t1, t2)}}},
         {"peak_rss_mb", PeakRssMb()}};
     if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok()) return Fail(s);
   }

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "common/stopwatch.h"
 
 namespace inkcell::cli {
 
@@ -19,10 +20,9 @@ absl::StatusOr<ScanInput> ReadAndScan(const std::string& path, const std::string
     return absl::InvalidArgumentError(
         absl::StrCat("--nan must be reject or drop, got '", nan_policy, "'"));
   }
-  const auto t0 = std::chrono::steady_clock::now();
+  const Clock::time_point t0 = Clock::now();
   INKCELL_ASSIGN_OR_RETURN(PointCloud cloud, ReadPointCloud(path, read_options, &in.read));
-  in.read_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  in.read_ms = MillisecondsSince(t0);
   scan::ScanOptions options = scan::ScanOptions::ForRecipe(in.recipe);
   options.units = u;
   options.max_points = read_options.max_points;

@@ -16,8 +16,6 @@
 namespace inkcell::planning {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-
 // Orthonormal basis (e1, e2) of the plane perpendicular to the unit vector n.
 void TangentBasis(const Eigen::Vector3d& n, Eigen::Vector3d* e1, Eigen::Vector3d* e2) {
   const Eigen::Vector3d a =

@@ -10,15 +10,11 @@
 #include "absl/strings/str_cat.h"
 #include "common/plane_fit.h"
 #include "common/status_macros.h"
+#include "common/stopwatch.h"
 #include "services/planning/core/slicer.h"
 
 namespace inkcell::planning {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
 
 double PolylineLength(const std::vector<Eigen::Vector3d>& p, bool closed) {
   double L = 0;
@@ -320,7 +316,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
   }
   r.curves = std::move(ordered);
   const auto t4 = Clock::now();
-  r.timings = {Ms(t0, t1), Ms(t1, t2), Ms(t2, t3), Ms(t3, t4), Ms(t0, t4)};
+  r.timings = {MillisecondsBetween(t0, t1), MillisecondsBetween(t1, t2),
+               MillisecondsBetween(t2, t3), MillisecondsBetween(t3, t4),
+               MillisecondsBetween(t0, t4)};
   return r;
 }
 

@@ -5,14 +5,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
+#include "common/stopwatch.h"
 
 namespace inkcell::scan {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double Ms(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double, std::milli>(b - a).count();
-}
 
 // Decides mm vs m from an algebraic fit of a subsample: a ball of the recipe's size is ~100 mm,
 // i.e. ~0.1 in metres. Picks the scale whose radius is closer (in log terms) to the recipe range.
@@ -222,7 +218,10 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   for (const auto& p : out) r.groove_B.push_back(R_B_S * p);
   const auto t6 = Clock::now();
 
-  r.timings = {Ms(t0, t1), Ms(t1, t2), Ms(t2, t3), Ms(t3, t4), Ms(t4, t5), Ms(t5, t6), Ms(t0, t6)};
+  r.timings = {MillisecondsBetween(t0, t1), MillisecondsBetween(t1, t2),
+               MillisecondsBetween(t2, t3), MillisecondsBetween(t3, t4),
+               MillisecondsBetween(t4, t5), MillisecondsBetween(t5, t6),
+               MillisecondsBetween(t0, t6)};
   return r;
 }
 
