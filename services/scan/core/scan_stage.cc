@@ -10,14 +10,20 @@
 namespace inkcell::scan {
 namespace {
 
+// Algebraic sphere through an even subsample of ≤ 20 000 points: a cheap, non-robust size of the
+// cloud in its own units, enough to tell millimetres from metres.
+absl::StatusOr<SphereFit> RoughSphere(const std::vector<Eigen::Vector3f>& pts) {
+  std::vector<Eigen::Vector3f> sub;
+  const std::size_t step = std::max<std::size_t>(1, pts.size() / 20000);
+  for (std::size_t i = 0; i < pts.size(); i += step) sub.push_back(pts[i]);
+  return FitSphereAlgebraic(sub);
+}
+
 // Decides mm vs m from an algebraic fit of a subsample: a ball of the recipe's size is ~100 mm,
 // i.e. ~0.1 in metres. Picks the scale whose radius is closer (in log terms) to the recipe range.
 absl::StatusOr<double> GuessScale(const std::vector<Eigen::Vector3f>& pts, const ScanOptions& o,
                                   std::string* reason) {
-  std::vector<Eigen::Vector3f> sub;
-  const std::size_t step = std::max<std::size_t>(1, pts.size() / 20000);
-  for (std::size_t i = 0; i < pts.size(); i += step) sub.push_back(pts[i]);
-  INKCELL_ASSIGN_OR_RETURN(SphereFit rough, FitSphereAlgebraic(sub));
+  INKCELL_ASSIGN_OR_RETURN(SphereFit rough, RoughSphere(pts));
   const double mid = 0.5 * (o.sphere.radius_min_mm + o.sphere.radius_max_mm);
   const double e_mm = std::abs(std::log(rough.radius_mm / mid));
   const double e_m = std::abs(std::log(rough.radius_mm * 1000.0 / mid));
@@ -36,10 +42,7 @@ absl::StatusOr<double> GuessScale(const std::vector<Eigen::Vector3f>& pts, const
 // with the reason, instead of failing later in a filter that sees one voxel.
 absl::Status CheckGivenScale(const std::vector<Eigen::Vector3f>& pts, const ScanOptions& o,
                              double scale, const char* units) {
-  std::vector<Eigen::Vector3f> sub;
-  const std::size_t step = std::max<std::size_t>(1, pts.size() / 20000);
-  for (std::size_t i = 0; i < pts.size(); i += step) sub.push_back(pts[i]);
-  absl::StatusOr<SphereFit> rough = FitSphereAlgebraic(sub);
+  absl::StatusOr<SphereFit> rough = RoughSphere(pts);
   if (!rough.ok()) return absl::OkStatus();  // leave it to the robust fit to explain
   const double r_mm = rough->radius_mm * scale;
   if (r_mm < 0.5 * o.sphere.radius_min_mm || r_mm > 2.0 * o.sphere.radius_max_mm) {
