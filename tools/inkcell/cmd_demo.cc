@@ -86,11 +86,8 @@ BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool 
   }
   // Motion: the trajectory in the default cell.
   const motion::Cell cell = motion::DefaultCell();
-  std::vector<planning::InkCurve> curves_S = plan->curves;
-  std::vector<planning::Transition> transitions_S = plan->transitions;
-  const Eigen::Isometry3d& T_S_B = scanned->T_S_B;
-  planning::TransformPlan(T_S_B, &curves_S, &transitions_S);
-  auto input = motion::MotionInputFromScanFrame(cell, curves_S, transitions_S, T_S_B, cell.T_W_S);
+  auto input = motion::MotionInputFromBallFrame(cell, plan->curves, plan->transitions,
+                                                scanned->T_S_B, cell.T_W_S);
   if (!input.ok()) {
     out.error = absl::StrCat("motion: ", input.status().message());
     return out;

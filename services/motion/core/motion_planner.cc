@@ -189,6 +189,16 @@ absl::StatusOr<MotionInput> MotionInputFromScanFrame(const Cell& cell,
                                                      const Eigen::Isometry3d& T_W_S,
                                                      double holder_tolerance_mm) {
   planning::TransformPlan(T_S_B.inverse(), &curves, &transitions);
+  return MotionInputFromBallFrame(cell, std::move(curves), std::move(transitions), T_S_B, T_W_S,
+                                  holder_tolerance_mm);
+}
+
+absl::StatusOr<MotionInput> MotionInputFromBallFrame(const Cell& cell,
+                                                     std::vector<planning::InkCurve> curves,
+                                                     std::vector<planning::Transition> transitions,
+                                                     const Eigen::Isometry3d& T_S_B,
+                                                     const Eigen::Isometry3d& T_W_S,
+                                                     double holder_tolerance_mm) {
   const Eigen::Vector3d centre_W = T_W_S * T_S_B.translation();
   const Eigen::Vector3d holder_W = cell.T_W_T * cell.T_T_B.translation();
   const double off = (centre_W - holder_W).norm();

@@ -117,6 +117,13 @@ absl::StatusOr<MotionInput> MotionInputFromScanFrame(
     std::vector<planning::Transition> transitions_S, const Eigen::Isometry3d& T_S_B,
     const Eigen::Isometry3d& T_W_S, double holder_tolerance_mm = 10.0);
 
+/// The same from a plan still in the ball frame B (as PlanInkPath returns it), with T_S_B from the
+/// scan stage: no round trip through the scan frame.
+absl::StatusOr<MotionInput> MotionInputFromBallFrame(
+    const Cell& cell, std::vector<planning::InkCurve> curves_B,
+    std::vector<planning::Transition> transitions_B, const Eigen::Isometry3d& T_S_B,
+    const Eigen::Isometry3d& T_W_S, double holder_tolerance_mm = 10.0);
+
 /// The pen tip in W for a joint vector (robot FK, pen offset).
 Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, 7>& q);
 /// The ball frame in W at table angle q7.

@@ -23,8 +23,7 @@ struct Planned {
   MotionResult motion;
 };
 
-// Simulates a ball on the default cell's holder (random orientation), scans, plans and maps the
-// plan into the scan frame, as `inkcell plan` writes it.
+// Simulates a ball on the default cell's holder (random orientation), scans and plans.
 absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
                                      sim::GroovePattern pattern) {
   sim::ScanSimOptions so;
@@ -42,9 +41,8 @@ absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
   auto plan = planning::PlanInkPath(scanned->groove_B, scanned->sphere.radius_mm,
                                     planning::PlannerOptions::ForRecipe(recipe));
   if (!plan.ok()) return plan.status();
-  const Eigen::Isometry3d& T = scanned->T_S_B;
-  planning::TransformPlan(T, &plan->curves, &plan->transitions);
-  return MotionInputFromScanFrame(cell, plan->curves, plan->transitions, T, cell.T_W_S);
+  return MotionInputFromBallFrame(cell, plan->curves, plan->transitions, scanned->T_S_B,
+                                  cell.T_W_S);
 }
 
 // Distance from q to the polyline through the path samples near index `hint`.
