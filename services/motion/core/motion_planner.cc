@@ -536,13 +536,19 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     double worst_ratio = 1.0;
     std::size_t si = 0;
     const double dtc = traj.cycle_s;
-    for (std::size_t k = 1; k + 1 < samples; ++k) {
+    // The maxima of the accepted (last) round are the report's.
+    rep.max_vel.fill(0);
+    rep.max_acc.fill(0);
+    for (std::size_t k = 0; k + 1 < samples; ++k) {
       while (si + 2 < n && t[si + 1] <= traj.samples[k].t) ++si;
       for (int j = 0; j < 7; ++j) {
         const double v = std::abs(traj.samples[k + 1].q[j] - traj.samples[k].q[j]) / dtc;
-        const double acc_k = std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
-                                      traj.samples[k - 1].q[j]) /
-                             (dtc * dtc);
+        const double acc_k = k == 0 ? 0.0
+                                    : std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
+                                               traj.samples[k - 1].q[j]) /
+                                          (dtc * dtc);
+        rep.max_vel[j] = std::max(rep.max_vel[j], v);
+        rep.max_acc[j] = std::max(rep.max_acc[j], acc_k);
         double f = 1.0, g = 1.0;
         if (v > cell.limits.vel[j]) {
           f = std::min(f, std::pow(0.95 * m * cell.limits.vel[j] / v, 2));
@@ -620,7 +626,6 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   }
 
   // 6. Report, from the samples themselves.
-  const std::size_t samples = traj.samples.size();
   rep.cycle_time_s = T;
   rep.ink_speed_mm_s = v_ink;
   rep.path_samples = n;
@@ -630,19 +635,6 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   for (std::size_t i = 0; i + 1 < n; ++i) {
     if (raw[i + 1].ink && raw[i].ink) continue;  // inked length counted above
     rep.lower_bound_s += (s[i + 1] - s[i]) / std::max(1e-9, std::min(raw[i].v, raw[i + 1].v));
-  }
-  const double dt = traj.cycle_s;
-  for (std::size_t k = 1; k < samples; ++k) {
-    for (int j = 0; j < 7; ++j) {
-      const double v = std::abs(traj.samples[k].q[j] - traj.samples[k - 1].q[j]) / dt;
-      rep.max_vel[j] = std::max(rep.max_vel[j], v);
-      if (k + 1 < samples) {
-        const double a = std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
-                                  traj.samples[k - 1].q[j]) /
-                         (dt * dt);
-        rep.max_acc[j] = std::max(rep.max_acc[j], a);
-      }
-    }
   }
   for (int j = 0; j < 7; ++j) {
     rep.max_vel_ratio = std::max(rep.max_vel_ratio, rep.max_vel[j] / cell.limits.vel[j]);
