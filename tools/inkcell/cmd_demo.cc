@@ -200,8 +200,7 @@ int RunDemo(int argc, char** argv) {
   }
   if (!no_files) {
     if (absl::Status s = MakeDirs(workdir); !s.ok()) {
-      std::cerr << "inkcell demo: " << s.message() << "\n";
-      return 1;
+      return Fail("demo", s);
     }
   }
   std::printf(

@@ -26,10 +26,7 @@ Rgb Palette(int i) {
   return kColors[static_cast<std::size_t>(i) % std::size(kColors)];
 }
 
-int Fail(const absl::Status& s) {
-  std::cerr << "inkcell plan: " << s.message() << "\n";
-  return 1;
-}
+int Fail(const absl::Status& s) { return cli::Fail("plan", s); }
 
 }  // namespace
 

@@ -34,8 +34,7 @@ int RunScan(int argc, char** argv) {
 
   absl::StatusOr<ScanInput> in = ReadAndScan(inputs[0], recipe, units, nan_policy);
   if (!in.ok()) {
-    std::cerr << "inkcell scan: " << in.status().message() << "\n";
-    return 1;
+    return Fail("scan", in.status());
   }
   const scan::ScanResult& r = in->result;
   nlohmann::json report = ScanReport(r);
@@ -51,15 +50,13 @@ int RunScan(int argc, char** argv) {
     const Eigen::Isometry3f T = r.T_S_B.cast<float>();
     for (const auto& p : r.groove_B) g.points.push_back(T * p);
     if (absl::Status s = WritePly(groove_out, g, {}); !s.ok()) {
-      std::cerr << "inkcell scan: " << s.message() << "\n";
-      return 1;
+      return Fail("scan", s);
     }
     report["groove_out"] = groove_out;
   }
   report["peak_rss_mb"] = PeakRssMb();
   if (absl::Status s = WriteFileAtomic(out, report.dump(2) + "\n"); !s.ok()) {
-    std::cerr << "inkcell scan: " << s.message() << "\n";
-    return 1;
+    return Fail("scan", s);
   }
   if (!quiet) {
     const auto& s = r.sphere;

@@ -129,18 +129,15 @@ int RunSimulateScan(int argc, char** argv) {
     if (scan.status().code() == absl::StatusCode::kInvalidArgument) {
       return UsageError(scan.status().message());
     }
-    std::cerr << "simulate-scan: error: " << scan.status().message() << "\n";
-    return 1;
+    return Fail("simulate-scan", scan.status());
   }
   const std::string ply_path = absl::StrCat(out, ".ply");
   const std::string truth_path = absl::StrCat(out, ".truth.json");
   if (const absl::Status s = WritePly(ply_path, scan->cloud, PlyWriteOptions{}); !s.ok()) {
-    std::cerr << "simulate-scan: error: " << s.message() << "\n";
-    return 1;
+    return Fail("simulate-scan", s);
   }
   if (const absl::Status s = WriteFileAtomic(truth_path, sim::TruthToJson(scan->truth)); !s.ok()) {
-    std::cerr << "simulate-scan: error: " << s.message() << "\n";
-    return 1;
+    return Fail("simulate-scan", s);
   }
 
   const sim::ScanTruth& t = scan->truth;

@@ -17,10 +17,7 @@
 namespace inkcell::cli {
 namespace {
 
-int Fail(const absl::Status& s) {
-  std::cerr << "inkcell trajectory: " << s.message() << "\n";
-  return 1;
-}
+int Fail(const absl::Status& s) { return cli::Fail("trajectory", s); }
 
 nlohmann::json Array7(const std::array<double, 7>& a) {
   return nlohmann::json::array({a[0], a[1], a[2], a[3], a[4], a[5], a[6]});

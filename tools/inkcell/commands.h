@@ -2,6 +2,11 @@
 // process exit code (0 success, 1 failure with a one-line reason on stderr, 2 usage error).
 #pragma once
 
+#include <iostream>
+
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
+
 namespace inkcell::cli {
 
 int RunSimulateScan(int argc, char** argv);
@@ -9,5 +14,11 @@ int RunScan(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunTrajectory(int argc, char** argv);
 int RunDemo(int argc, char** argv);
+
+/// Prints "inkcell COMMAND: reason" on one line to stderr and returns exit code 1.
+inline int Fail(absl::string_view command, const absl::Status& status) {
+  std::cerr << "inkcell " << command << ": " << status.message() << "\n";
+  return 1;
+}
 
 }  // namespace inkcell::cli
