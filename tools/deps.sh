@@ -11,7 +11,11 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev zlib1g-dev
   libpcl-dev
-  python3
+  libopencv-dev
+  libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
+  libsqlite3-dev
+  iproute2 tshark
+  python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools
 )
 
 missing=()
