@@ -4,6 +4,7 @@ find_package(absl REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 if(INKCELL_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,0 +1,308 @@
+#include "services/job/core/job_store.h"
+
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <random>
+#include <thread>
+
+#include "gtest/gtest.h"
+
+namespace inkcell::job {
+namespace {
+
+namespace fs = std::filesystem;
+
+TransitionRequest Tr(std::string id, std::int64_t version, JobState from, JobState to,
+                     std::string reason, std::string metrics = "",
+                     std::vector<Artifact> artifacts = {}) {
+  TransitionRequest t;
+  t.job_id = std::move(id);
+  t.expected_version = version;
+  t.from = from;
+  t.to = to;
+  t.reason = std::move(reason);
+  t.metrics_json = std::move(metrics);
+  t.artifacts = std::move(artifacts);
+  return t;
+}
+
+class JobStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_job_store_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    path_ = (dir_ / "cell.db").string();
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  std::unique_ptr<JobStore> Open() {
+    auto s = OpenSqliteJobStore(path_, {});
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? *std::move(s) : nullptr;
+  }
+
+  static NewJob Ball(const std::string& n) {
+    NewJob j;
+    j.request_id = "req-" + n;
+    j.ball_id = "B-" + n;
+    j.recipe = "size7";
+    return j;
+  }
+
+  fs::path dir_;
+  std::string path_;
+};
+
+TEST_F(JobStoreTest, SameRequestIdHundredTimesMakesOneJob) {
+  auto store = Open();
+  std::string id;
+  for (int i = 0; i < 100; ++i) {
+    auto r = store->CreateJob(Ball("1"));
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->created, i == 0);
+    if (i == 0) id = r->job.id;
+    EXPECT_EQ(r->job.id, id);
+  }
+  auto page = store->ListJobs({});
+  ASSERT_TRUE(page.ok());
+  EXPECT_EQ(page->jobs.size(), 1u);
+  auto events = store->Events(id, 0);
+  ASSERT_TRUE(events.ok());
+  EXPECT_EQ(events->size(), 1u);  // one creation event, not 100
+}
+
+TEST_F(JobStoreTest, ConcurrentCreatesWithOneRequestIdMakeOneJob) {
+  auto store = Open();
+  std::vector<std::thread> threads;
+  std::vector<std::string> ids(8);
+  for (int t = 0; t < 8; ++t) {
+    threads.emplace_back([&, t] {
+      auto r = store->CreateJob(Ball("same"));
+      if (r.ok()) ids[t] = r->job.id;
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (const auto& id : ids) EXPECT_EQ(id, ids[0]);
+  EXPECT_EQ(store->ListJobs({})->jobs.size(), 1u);
+}
+
+TEST_F(JobStoreTest, RequestIdReusedForAnotherBallIsRefused) {
+  auto store = Open();
+  ASSERT_TRUE(store->CreateJob(Ball("1")).ok());
+  NewJob other = Ball("1");
+  other.ball_id = "B-2";
+  auto r = store->CreateJob(other);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_NE(r.status().message().find("req-1"), std::string::npos) << r.status();
+}
+
+TEST_F(JobStoreTest, MissingOrMalformedFieldsAreNamed) {
+  auto store = Open();
+  NewJob j = Ball("1");
+  j.request_id = "";
+  auto r = store->CreateJob(j);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("request_id"), std::string::npos);
+  j = Ball("1");
+  j.ball_id = "has space";
+  r = store->CreateJob(j);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("ball_id"), std::string::npos);
+  j = Ball("1");
+  j.recipe = std::string(200, 'x');
+  EXPECT_EQ(store->CreateJob(j).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(store->ListJobs({})->jobs.empty());  // nothing half-written
+}
+
+TEST_F(JobStoreTest, TransitionsAreCompareAndSetWithOneEventEach) {
+  auto store = Open();
+  Job j = store->CreateJob(Ball("1"))->job;
+  TransitionRequest t = Tr(j.id, j.version, JobState::kRegistered, JobState::kScanned, "scanned");
+  t.metrics_json = R"({"fit_rms_mm":0.03})";
+  t.artifacts.push_back({"scan", R"({"radius_mm":110.2})"});
+  auto after = store->Transition(t);
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_EQ(after->state, JobState::kScanned);
+  EXPECT_EQ(after->version, j.version + 1);
+  // Replaying the same request (stale version) is ABORTED and changes nothing.
+  EXPECT_EQ(store->Transition(t).status().code(), absl::StatusCode::kAborted);
+  // Wrong from-state.
+  TransitionRequest wrong = Tr(j.id, after->version, JobState::kPlanned, JobState::kExecuting, "");
+  EXPECT_EQ(store->Transition(wrong).status().code(), absl::StatusCode::kFailedPrecondition);
+  // Illegal jump.
+  TransitionRequest jump = Tr(j.id, after->version, JobState::kScanned, JobState::kPassed, "");
+  EXPECT_EQ(store->Transition(jump).status().code(), absl::StatusCode::kFailedPrecondition);
+  // Unknown job.
+  TransitionRequest none = Tr("J-nope", 1, JobState::kRegistered, JobState::kScanned, "");
+  EXPECT_EQ(store->Transition(none).status().code(), absl::StatusCode::kNotFound);
+  // Merged metrics and stored artifact.
+  TransitionRequest plan =
+      Tr(j.id, after->version, JobState::kScanned, JobState::kPlanned, "planned");
+  plan.metrics_json = R"({"curves":5})";
+  auto planned = store->Transition(plan);
+  ASSERT_TRUE(planned.ok());
+  EXPECT_EQ(planned->metrics_json, R"({"curves":5,"fit_rms_mm":0.03})");
+  EXPECT_EQ(*store->GetArtifact(j.id, "scan"), R"({"radius_mm":110.2})");
+  EXPECT_EQ(store->GetArtifact(j.id, "plan").status().code(), absl::StatusCode::kNotFound);
+  auto events = store->Events(j.id, 0);
+  ASSERT_TRUE(events.ok());
+  ASSERT_EQ(events->size(), 3u);
+  EXPECT_FALSE((*events)[0].from.has_value());
+  EXPECT_EQ((*events)[1].to, JobState::kScanned);
+  EXPECT_EQ((*events)[2].version, planned->version);
+  // Bad metrics: refused before anything is written.
+  TransitionRequest bad = Tr(j.id, planned->version, JobState::kPlanned, JobState::kExecuting, "");
+  bad.metrics_json = "[1,2]";
+  EXPECT_EQ(store->Transition(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->GetJob(j.id)->state, JobState::kPlanned);
+}
+
+TEST_F(JobStoreTest, ListFiltersAndPages) {
+  auto store = Open();
+  std::vector<std::string> ids;
+  for (int i = 0; i < 25; ++i) ids.push_back(store->CreateJob(Ball(std::to_string(i)))->job.id);
+  for (int i = 0; i < 25; i += 5) {
+    Job j = *store->GetJob(ids[i]);
+    ASSERT_TRUE(store
+                    ->Transition(Tr(j.id, j.version, JobState::kRegistered, JobState::kCancelled,
+                                    "operator"))
+                    .ok());
+  }
+  JobFilter f;
+  f.page_size = 10;
+  std::vector<std::string> seen;
+  while (true) {
+    auto page = store->ListJobs(f);
+    ASSERT_TRUE(page.ok()) << page.status();
+    for (const Job& j : page->jobs) seen.push_back(j.id);
+    if (page->next_page_token.empty()) break;
+    f.page_token = page->next_page_token;
+  }
+  EXPECT_EQ(seen, ids);  // every job once, oldest first
+  JobFilter cancelled;
+  cancelled.state = JobState::kCancelled;
+  EXPECT_EQ(store->ListJobs(cancelled)->jobs.size(), 5u);
+  JobFilter ball;
+  ball.ball_id = "B-7";
+  auto one = store->ListJobs(ball);
+  ASSERT_EQ(one->jobs.size(), 1u);
+  EXPECT_EQ(one->jobs[0].id, ids[7]);
+  JobFilter bad;
+  bad.page_size = 0;
+  EXPECT_EQ(store->ListJobs(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad.page_size = 10;
+  bad.page_token = "garbage";
+  EXPECT_EQ(store->ListJobs(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(JobStoreTest, RestartTurnsExecutingIntoInDoubtAndResumesTheRest) {
+  std::string executing_id, planned_id, passed_id;
+  {
+    auto store = Open();
+    auto walk = [&](const std::string& n, JobState until) {
+      Job j = store->CreateJob(Ball(n))->job;
+      JobState s = JobState::kRegistered;
+      while (s != until) {
+        JobState next = NextStageState(s).value_or(JobState::kPassed);
+        j = *store->Transition(Tr(j.id, j.version, s, next, "step"));
+        s = next;
+      }
+      return j.id;
+    };
+    executing_id = walk("x", JobState::kExecuting);
+    planned_id = walk("p", JobState::kPlanned);
+    passed_id = walk("d", JobState::kPassed);
+  }
+  auto store = Open();  // "restart"
+  auto resume = store->RecoverOnStart();
+  ASSERT_TRUE(resume.ok()) << resume.status();
+  ASSERT_EQ(resume->size(), 1u);
+  EXPECT_EQ((*resume)[0].id, planned_id);
+  Job doubt = *store->GetJob(executing_id);
+  EXPECT_EQ(doubt.state, JobState::kInDoubt);
+  EXPECT_NE(doubt.reason.find("operator"), std::string::npos);
+  EXPECT_EQ(store->GetJob(passed_id)->state, JobState::kPassed);
+  // In doubt waits for an operator: never back to EXECUTING.
+  EXPECT_FALSE(IsLegalTransition(JobState::kInDoubt, JobState::kExecuting));
+  EXPECT_TRUE(store
+                  ->Transition(Tr(doubt.id, doubt.version, JobState::kInDoubt, JobState::kExecuted,
+                                  "operator: inked"))
+                  .ok());
+  // A second recovery finds nothing new.
+  EXPECT_EQ(store->RecoverOnStart()->size(), 2u);  // planned + the now EXECUTED job
+}
+
+TEST_F(JobStoreTest, RecipesAreVersioned) {
+  auto store = Open();
+  EXPECT_EQ(store->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(store->PutRecipe("size7", "{}")->version, 1);
+  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})")->version, 2);
+  EXPECT_EQ(store->GetRecipe("size7")->json, R"({"ink_speed_mm_s":80})");
+  EXPECT_EQ(store->ListRecipes()->size(), 1u);
+  EXPECT_EQ(store->PutRecipe("", "{}").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(JobStoreTest, BadFilesAreRefusedClearly) {
+  EXPECT_EQ(OpenSqliteJobStore((dir_ / "no/such/dir/x.db").string(), {}).status().code(),
+            absl::StatusCode::kNotFound);
+  const std::string junk = (dir_ / "junk.db").string();
+  std::ofstream(junk) << std::string(4096, 'x');
+  auto r = OpenSqliteJobStore(junk, {});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+}
+
+// kill -9 a writer at random moments; after each, the store opens, passes its integrity check,
+// and every job's event rows agree with its version and state (nothing half-written).
+TEST_F(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
+  std::mt19937 rng(20261213);
+  for (int round = 0; round < 8; ++round) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      auto s = OpenSqliteJobStore(path_, {});
+      if (!s.ok()) ::_exit(3);
+      auto& store = *s;
+      for (int i = 0;; ++i) {
+        auto c = store->CreateJob(Ball(std::to_string(round) + "-" + std::to_string(i)));
+        if (!c.ok()) ::_exit(4);
+        Job j = c->job;
+        for (JobState st = JobState::kRegistered; NextStageState(st);) {
+          const JobState next = *NextStageState(st);
+          auto t = store->Transition(
+              Tr(j.id, j.version, st, next, "step", R"({"k":1})", {{"a", std::string(1000, 'z')}}));
+          if (!t.ok()) ::_exit(5);
+          j = *t;
+          st = next;
+        }
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(20 + rng() % 150));
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "writer exited by itself with " << WEXITSTATUS(status);
+    auto store = Open();
+    ASSERT_NE(store, nullptr);
+    JobFilter all;
+    all.page_size = 1000;
+    auto page = store->ListJobs(all);
+    ASSERT_TRUE(page.ok());
+    for (const Job& j : page->jobs) {
+      auto ev = store->Events(j.id, 0);
+      ASSERT_TRUE(ev.ok());
+      ASSERT_EQ(static_cast<std::int64_t>(ev->size()), j.version) << j.id;
+      EXPECT_EQ(ev->back().to, j.state) << j.id;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace inkcell::job
