@@ -33,6 +33,7 @@ if(INKCELL_BUILD_TESTS)
   enable_testing()
 endif()
 
+add_subdirectory(proto)
 add_subdirectory(common)
 add_subdirectory(services/scan/core)
 add_subdirectory(services/planning/core)

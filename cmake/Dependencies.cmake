@@ -5,6 +5,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
+# gRPC 1.51 + protobuf 3.21 (libgrpc++-dev, protobuf-compiler-grpc): the services and their API.
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
 
 if(INKCELL_BUILD_TESTS)
   find_package(GTest REQUIRED)
