@@ -1,0 +1,188 @@
+#include "services/job/core/orchestrator.h"
+
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::job {
+
+const char* StageName(Stage s) {
+  switch (s) {
+    case Stage::kScan:
+      return "scan";
+    case Stage::kPlan:
+      return "plan";
+    case Stage::kExecute:
+      return "execute";
+    case Stage::kInspect:
+      return "inspect";
+  }
+  return "unknown";
+}
+
+absl::Status OrchestratorOptions::Validate() const {
+  if (max_attempts < 1 || max_attempts > 20) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_attempts: ", max_attempts, " is outside 1–20"));
+  }
+  if (first_backoff < absl::ZeroDuration() || first_backoff > absl::Seconds(60)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("first_backoff: ", absl::FormatDuration(first_backoff), " is outside 0–60 s"));
+  }
+  return absl::OkStatus();
+}
+
+Orchestrator::Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options)
+    : store_(store), runner_(runner), options_(options) {}
+
+namespace {
+
+bool Transient(const absl::Status& s) {
+  return s.code() == absl::StatusCode::kUnavailable ||
+         s.code() == absl::StatusCode::kDeadlineExceeded ||
+         s.code() == absl::StatusCode::kResourceExhausted;
+}
+
+// Execution errors that mean "nothing moved": the motion service refused before enabling.
+bool RefusedBeforeMotion(const absl::Status& s) {
+  return s.code() == absl::StatusCode::kInvalidArgument ||
+         s.code() == absl::StatusCode::kFailedPrecondition ||
+         s.code() == absl::StatusCode::kNotFound || s.code() == absl::StatusCode::kAlreadyExists ||
+         s.code() == absl::StatusCode::kPermissionDenied ||
+         s.code() == absl::StatusCode::kUnauthenticated;
+}
+
+std::string Describe(Stage stage, const absl::Status& s) {
+  return absl::StrCat(StageName(stage), " failed: ", absl::StatusCodeToString(s.code()), ": ",
+                      s.message());
+}
+
+}  // namespace
+
+absl::StatusOr<Job> Orchestrator::Move(const Job& job, JobState to, const std::string& reason,
+                                       const StepResult* result) {
+  TransitionRequest t;
+  t.job_id = job.id;
+  t.expected_version = job.version;
+  t.from = job.state;
+  t.to = to;
+  t.reason = reason;
+  if (result != nullptr) {
+    t.metrics_json = result->metrics_json;
+    t.artifacts = result->artifacts;
+  }
+  absl::StatusOr<Job> moved = store_.Transition(t);
+  if (moved.ok()) return moved;
+  if (moved.status().code() == absl::StatusCode::kAborted ||
+      moved.status().code() == absl::StatusCode::kFailedPrecondition) {
+    return store_.GetJob(job.id);  // changed meanwhile (e.g. cancelled): the caller re-reads
+  }
+  return moved.status();
+}
+
+absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState to) {
+  absl::Duration backoff = options_.first_backoff;
+  absl::Status last;
+  for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+    absl::StatusOr<StepResult> r =
+        runner_.Run(stage, job, absl::StrCat(job.id, "/", StageName(stage), "/", attempt));
+    if (r.ok()) return Move(job, to, absl::StrCat(StageName(stage), " done"), &*r);
+    last = r.status();
+    if (!Transient(last) || attempt == options_.max_attempts) break;
+    std::this_thread::sleep_for(absl::ToChronoNanoseconds(backoff));
+    backoff *= 2;
+    // The job may have been cancelled while we waited.
+    absl::StatusOr<Job> fresh = store_.GetJob(job.id);
+    if (!fresh.ok()) return fresh.status();
+    if (fresh->version != job.version) return *fresh;
+  }
+  return Move(job, JobState::kFailed, Describe(stage, last), nullptr);
+}
+
+absl::StatusOr<Job> Orchestrator::RunExecute(Job job) {
+  // Durable before the robot moves: a crash from here on leaves the job EXECUTING, which the
+  // next start turns into IN_DOUBT.
+  absl::StatusOr<Job> executing = Move(job, JobState::kExecuting, "execution started", nullptr);
+  if (!executing.ok()) return executing.status();
+  if (executing->state != JobState::kExecuting) return executing;  // cancelled meanwhile
+  const std::string op = absl::StrCat(executing->id, "/execute/", executing->version);
+  absl::StatusOr<StepResult> r = runner_.Run(Stage::kExecute, *executing, op);
+  if (r.ok()) return Move(*executing, JobState::kExecuted, "execution completed", &*r);
+  if (RefusedBeforeMotion(r.status()) || r.status().code() == absl::StatusCode::kAborted) {
+    // kAborted: the motion service stopped the run safely (fault, e-stop, stop request).
+    return Move(*executing, JobState::kFailed, Describe(Stage::kExecute, r.status()), nullptr);
+  }
+  return Move(*executing, JobState::kInDoubt,
+              absl::StrCat(Describe(Stage::kExecute, r.status()),
+                           " — whether the ball was inked is unknown; an operator must decide"),
+              nullptr);
+}
+
+absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
+  if (job.state == JobState::kInspected) {
+    // Resumed between the inspection and the verdict: the verdict is in the stored metrics.
+    const nlohmann::json m = nlohmann::json::parse(job.metrics_json, nullptr, false);
+    const bool pass = m.is_object() && m.value("pass", false);
+    return Move(job, pass ? JobState::kPassed : JobState::kRejected,
+                pass ? "coverage and overflow within the recipe"
+                     : "coverage or overflow outside the recipe",
+                nullptr);
+  }
+  absl::Duration backoff = options_.first_backoff;
+  absl::Status last;
+  for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+    absl::StatusOr<StepResult> r =
+        runner_.Run(Stage::kInspect, job, absl::StrCat(job.id, "/inspect/", attempt));
+    if (r.ok()) {
+      nlohmann::json m = nlohmann::json::parse(r->metrics_json, nullptr, false);
+      if (!m.is_object()) m = nlohmann::json::object();
+      m["pass"] = r->pass;
+      r->metrics_json = m.dump();
+      absl::StatusOr<Job> inspected = Move(job, JobState::kInspected, "inspected", &*r);
+      if (!inspected.ok() || inspected->state != JobState::kInspected) return inspected;
+      return Move(*inspected, r->pass ? JobState::kPassed : JobState::kRejected,
+                  r->pass ? "coverage and overflow within the recipe"
+                          : "coverage or overflow outside the recipe",
+                  nullptr);
+    }
+    last = r.status();
+    if (!Transient(last) || attempt == options_.max_attempts) break;
+    std::this_thread::sleep_for(absl::ToChronoNanoseconds(backoff));
+    backoff *= 2;
+  }
+  return Move(job, JobState::kFailed, Describe(Stage::kInspect, last), nullptr);
+}
+
+absl::StatusOr<Job> Orchestrator::Advance(const std::string& job_id,
+                                          const std::atomic<bool>* stop) {
+  absl::StatusOr<Job> job = store_.GetJob(job_id);
+  while (job.ok() && !IsTerminal(job->state) && job->state != JobState::kInDoubt) {
+    if (stop != nullptr && stop->load()) break;
+    switch (job->state) {
+      case JobState::kRegistered:
+        job = RunIdempotent(*std::move(job), Stage::kScan, JobState::kScanned);
+        break;
+      case JobState::kScanned:
+        job = RunIdempotent(*std::move(job), Stage::kPlan, JobState::kPlanned);
+        break;
+      case JobState::kPlanned:
+        job = RunExecute(*std::move(job));
+        break;
+      case JobState::kExecuted:
+        job = RunInspect(*std::move(job));
+        break;
+      case JobState::kInspected:
+        job = RunInspect(*std::move(job));
+        break;
+      case JobState::kExecuting:
+        // Only RecoverOnStart finds jobs here (another process crashed); never re-execute.
+        return job;
+      default:
+        return job;
+    }
+  }
+  return job;
+}
+
+}  // namespace inkcell::job

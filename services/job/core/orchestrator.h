@@ -1,0 +1,83 @@
+// Drives one job through the cell's stages (DESIGN.md §1, §8): REGISTERED → scan → SCANNED →
+// plan → PLANNED → execute → EXECUTED → inspect → INSPECTED → PASSED | REJECTED, persisting every
+// step in the JobStore before the next begins.
+//
+// Rules that keep a ball from being inked twice:
+// - Scan, plan, trajectory and inspection are idempotent: a transient failure (UNAVAILABLE,
+//   DEADLINE_EXCEEDED) is retried with backoff, up to `max_attempts`.
+// - Execution is never retried. The job goes EXECUTING (committed) before the motion service is
+//   called. A clear refusal before motion (INVALID_ARGUMENT, FAILED_PRECONDITION, ALREADY_EXISTS)
+//   makes it FAILED; a stop during motion makes it FAILED with the reason; anything ambiguous
+//   (the call broke off, a deadline passed) makes it IN_DOUBT for an operator.
+// - A job changed by someone else meanwhile (cancel) is re-read; the orchestrator never
+//   overwrites a newer version.
+//
+// The stages themselves are behind StageRunner, implemented over gRPC by the job service and by
+// in-process fakes in tests.
+//
+//   Orchestrator orch(store, runner, {});
+//   absl::StatusOr<Job> final_state = orch.Advance(job_id);
+#pragma once
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "services/job/core/job_store.h"
+
+namespace inkcell::job {
+
+enum class Stage { kScan, kPlan, kExecute, kInspect };
+const char* StageName(Stage s);
+
+/// What a stage produced: metrics merged into the job (JSON object) and artifacts to keep.
+struct StepResult {
+  std::string metrics_json = "{}";
+  std::vector<Artifact> artifacts;
+  /// Inspect only: the verdict against the recipe.
+  bool pass = false;
+};
+
+/// Runs one stage for a job. Implementations read what they need (the scan path, earlier
+/// artifacts) from the job and the store. Status codes carry meaning (see Orchestrator).
+class StageRunner {
+ public:
+  virtual ~StageRunner() = default;
+  /// `operation_id` is unique per attempt of the stage on this job ("<job id>/execute/1"); the
+  /// motion service refuses an operation id it has already run.
+  virtual absl::StatusOr<StepResult> Run(Stage stage, const Job& job,
+                                         const std::string& operation_id) = 0;
+};
+
+struct OrchestratorOptions {
+  int max_attempts = 3;                                    ///< per idempotent stage
+  absl::Duration first_backoff = absl::Milliseconds(200);  ///< doubled per retry
+  absl::Status Validate() const;
+};
+
+class Orchestrator {
+ public:
+  /// `store` and `runner` must outlive the orchestrator.
+  Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options);
+
+  /// Advances the job until it is terminal, IN_DOUBT, or `stop` becomes true between stages.
+  /// Returns the job as it was left. Errors only for store trouble (the job's own failures are
+  /// recorded in the job as FAILED with the reason).
+  absl::StatusOr<Job> Advance(const std::string& job_id, const std::atomic<bool>* stop = nullptr);
+
+ private:
+  absl::StatusOr<Job> RunIdempotent(Job job, Stage stage, JobState to);
+  absl::StatusOr<Job> RunExecute(Job job);
+  absl::StatusOr<Job> RunInspect(Job job);
+  /// A CAS transition; on ABORTED (someone else changed the job) returns the fresh job instead.
+  absl::StatusOr<Job> Move(const Job& job, JobState to, const std::string& reason,
+                           const StepResult* result);
+
+  JobStore& store_;
+  StageRunner& runner_;
+  OrchestratorOptions options_;
+};
+
+}  // namespace inkcell::job

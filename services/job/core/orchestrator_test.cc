@@ -1,0 +1,223 @@
+#include "services/job/core/orchestrator.h"
+
+#include <unistd.h>
+
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <map>
+
+#include "gtest/gtest.h"
+
+namespace inkcell::job {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A stage runner that answers from a script per stage and records every call.
+class ScriptedRunner : public StageRunner {
+ public:
+  std::map<Stage, std::deque<absl::StatusOr<StepResult>>> script;
+  std::vector<std::pair<Stage, std::string>> calls;
+  std::function<void(Stage, const Job&)> during;  // runs inside Run (e.g. an operator cancels)
+
+  absl::StatusOr<StepResult> Run(Stage stage, const Job& job, const std::string& op) override {
+    calls.emplace_back(stage, op);
+    if (during) during(stage, job);
+    auto& q = script[stage];
+    if (q.empty()) {
+      StepResult ok;
+      ok.metrics_json = absl::StrCat(R"({")", StageName(stage), R"(_ok":true})");
+      ok.pass = true;
+      return ok;
+    }
+    absl::StatusOr<StepResult> r = q.front();
+    q.pop_front();
+    return r;
+  }
+  int Count(Stage s) const {
+    int n = 0;
+    for (const auto& c : calls) n += c.first == s;
+    return n;
+  }
+};
+
+class OrchestratorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_orch_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    store_ = *OpenSqliteJobStore((dir_ / "cell.db").string(), {});
+    NewJob nj;
+    nj.request_id = "r1";
+    nj.ball_id = "B-1";
+    job_id_ = store_->CreateJob(nj)->job.id;
+  }
+  void TearDown() override {
+    store_.reset();
+    fs::remove_all(dir_);
+  }
+  Job Advance() {
+    OrchestratorOptions o;
+    o.first_backoff = absl::Milliseconds(1);
+    Orchestrator orch(*store_, runner_, o);
+    auto j = orch.Advance(job_id_);
+    EXPECT_TRUE(j.ok()) << j.status();
+    return j.ok() ? *j : Job{};
+  }
+  std::vector<JobState> States() {
+    std::vector<JobState> out;
+    absl::StatusOr<std::vector<JobEvent>> events = store_->Events(job_id_, 0);
+    EXPECT_TRUE(events.ok()) << events.status();
+    if (events.ok()) {
+      for (const JobEvent& e : *events) out.push_back(e.to);
+    }
+    return out;
+  }
+
+  fs::path dir_;
+  std::unique_ptr<JobStore> store_;
+  std::string job_id_;
+  ScriptedRunner runner_;
+};
+
+TEST_F(OrchestratorTest, HappyPathEndsPassedWithEveryStepRecorded) {
+  StepResult insp;
+  insp.metrics_json = R"({"coverage":0.991})";
+  insp.pass = true;
+  insp.artifacts.push_back({"inspection", R"({"coverage":0.991})"});
+  runner_.script[Stage::kInspect].push_back(insp);
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kPassed);
+  EXPECT_EQ(States(),
+            (std::vector<JobState>{JobState::kRegistered, JobState::kScanned, JobState::kPlanned,
+                                   JobState::kExecuting, JobState::kExecuted, JobState::kInspected,
+                                   JobState::kPassed}));
+  EXPECT_NE(j.metrics_json.find("\"coverage\":0.991"), std::string::npos) << j.metrics_json;
+  EXPECT_NE(j.metrics_json.find("\"scan_ok\":true"), std::string::npos) << j.metrics_json;
+  EXPECT_NE(j.metrics_json.find("\"pass\":true"), std::string::npos) << j.metrics_json;
+  EXPECT_TRUE(store_->GetArtifact(job_id_, "inspection").ok());
+  ASSERT_EQ(runner_.calls.size(), 4u);
+  // The execution's operation id names the job and its EXECUTING version.
+  EXPECT_EQ(runner_.calls[2].second, absl::StrCat(job_id_, "/execute/4"));
+}
+
+TEST_F(OrchestratorTest, TransientScanFailuresAreRetried) {
+  runner_.script[Stage::kScan] = {absl::UnavailableError("scan service restarting"),
+                                  absl::DeadlineExceededError("slow")};
+  EXPECT_EQ(Advance().state, JobState::kPassed);
+  EXPECT_EQ(runner_.Count(Stage::kScan), 3);
+}
+
+TEST_F(OrchestratorTest, PersistentScanFailureFailsTheJobWithTheReason) {
+  runner_.script[Stage::kScan] = {absl::UnavailableError("a"), absl::UnavailableError("b"),
+                                  absl::UnavailableError("scan service down")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_NE(j.reason.find("scan service down"), std::string::npos) << j.reason;
+  EXPECT_EQ(runner_.Count(Stage::kScan), 3);
+  EXPECT_EQ(runner_.Count(Stage::kPlan), 0);
+}
+
+TEST_F(OrchestratorTest, BadInputIsNotRetried) {
+  runner_.script[Stage::kScan] = {absl::InvalidArgumentError("units: unspecified")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(runner_.Count(Stage::kScan), 1);
+  EXPECT_NE(j.reason.find("INVALID_ARGUMENT"), std::string::npos) << j.reason;
+}
+
+TEST_F(OrchestratorTest, AmbiguousExecutionIsInDoubtAndNeverRetried) {
+  runner_.script[Stage::kExecute] = {absl::UnavailableError("connection reset")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kInDoubt);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 1);
+  EXPECT_EQ(runner_.Count(Stage::kInspect), 0);
+  EXPECT_NE(j.reason.find("operator"), std::string::npos);
+  // Advancing again does nothing: it waits for an operator.
+  EXPECT_EQ(Advance().state, JobState::kInDoubt);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 1);
+}
+
+TEST_F(OrchestratorTest, RefusedOrStoppedExecutionFailsOnce) {
+  runner_.script[Stage::kExecute] = {
+      absl::FailedPreconditionError("start 0.4 rad from the drives' position")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 1);
+  EXPECT_NE(j.reason.find("0.4 rad"), std::string::npos);
+}
+
+TEST_F(OrchestratorTest, SafeStopDuringExecutionFails) {
+  runner_.script[Stage::kExecute] = {absl::AbortedError("stopped: e-stop input")};
+  EXPECT_EQ(Advance().state, JobState::kFailed);
+}
+
+TEST_F(OrchestratorTest, FailedInspectionRejects) {
+  StepResult bad;
+  bad.metrics_json = R"({"coverage":0.80})";
+  bad.pass = false;
+  runner_.script[Stage::kInspect] = {bad};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kRejected);
+  EXPECT_NE(j.metrics_json.find("\"pass\":false"), std::string::npos);
+}
+
+TEST_F(OrchestratorTest, CancelWhileAStageRunsWins) {
+  runner_.during = [&](Stage s, const Job& job) {
+    if (s != Stage::kPlan) return;
+    TransitionRequest t;
+    t.job_id = job.id;
+    t.expected_version = job.version;
+    t.from = job.state;
+    t.to = JobState::kCancelled;
+    t.reason = "operator cancelled";
+    ASSERT_TRUE(store_->Transition(t).ok());
+  };
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kCancelled);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 0);  // a cancelled ball is never inked
+}
+
+TEST_F(OrchestratorTest, ResumedInspectedJobTakesItsStoredVerdict) {
+  Job j = *store_->GetJob(job_id_);
+  for (JobState to : {JobState::kScanned, JobState::kPlanned, JobState::kExecuting,
+                      JobState::kExecuted, JobState::kInspected}) {
+    TransitionRequest t;
+    t.job_id = j.id;
+    t.expected_version = j.version;
+    t.from = j.state;
+    t.to = to;
+    if (to == JobState::kInspected) t.metrics_json = R"({"pass":false})";
+    j = *store_->Transition(t);
+  }
+  EXPECT_EQ(Advance().state, JobState::kRejected);
+  EXPECT_TRUE(runner_.calls.empty());
+}
+
+TEST_F(OrchestratorTest, ExecutingJobIsLeftAlone) {
+  Job j = *store_->GetJob(job_id_);
+  for (JobState to : {JobState::kScanned, JobState::kPlanned, JobState::kExecuting}) {
+    TransitionRequest t;
+    t.job_id = j.id;
+    t.expected_version = j.version;
+    t.from = j.state;
+    t.to = to;
+    j = *store_->Transition(t);
+  }
+  EXPECT_EQ(Advance().state, JobState::kExecuting);
+  EXPECT_TRUE(runner_.calls.empty());
+}
+
+TEST(OrchestratorOptionsTest, Validate) {
+  OrchestratorOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.max_attempts = 0;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace inkcell::job
