@@ -26,11 +26,12 @@ namespace inkcell::job {
 
 /// One ball's job. Times are Unix milliseconds (UTC).
 struct Job {
-  std::string id;          ///< assigned by the store ("J-" + 12 hex digits, unique)
-  std::string request_id;  ///< the client's idempotency key
-  std::string ball_id;     ///< the plant's ball identifier
-  std::string recipe;      ///< recipe name
-  std::string scan_path;   ///< where the ball's scan is (file reference), may be empty
+  std::string id;              ///< assigned by the store ("J-" + 12 hex digits, unique)
+  std::string request_id;      ///< the client's idempotency key
+  std::string ball_id;         ///< the plant's ball identifier
+  std::string recipe;          ///< recipe name
+  std::string scan_path;       ///< where the ball's scan is (file reference), may be empty
+  std::string units = "auto";  ///< units of the scan file: "mm", "m" or "auto"
   JobState state = JobState::kRegistered;
   std::int64_t version = 0;         ///< incremented by every change; compare-and-set key
   std::string reason;               ///< why the last transition happened (error text for FAILED)
@@ -44,6 +45,7 @@ struct NewJob {
   std::string ball_id;     ///< required, 1–128 printable ASCII characters
   std::string recipe = "size5";
   std::string scan_path;
+  std::string units = "auto";  ///< "mm", "m" or "auto"
 };
 
 struct CreateResult {
@@ -103,7 +105,7 @@ class JobStore {
   virtual ~JobStore() = default;
 
   /// Creates a job, or returns the job made earlier with the same request id (created = false).
-  /// ALREADY_EXISTS when that request id was used for a different ball, recipe or scan;
+  /// ALREADY_EXISTS when that request id was used for a different ball, recipe, scan or units;
   /// INVALID_ARGUMENT for a missing or malformed field (named).
   virtual absl::StatusOr<CreateResult> CreateJob(const NewJob& job) = 0;
 

@@ -117,6 +117,11 @@ TEST_F(JobStoreTest, MissingOrMalformedFieldsAreNamed) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("ball_id"), std::string::npos);
   j = Ball("1");
+  j.units = "inches";
+  r = store->CreateJob(j);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("units"), std::string::npos);
+  j = Ball("1");
   j.recipe = std::string(200, 'x');
   EXPECT_EQ(store->CreateJob(j).status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_TRUE(store->ListJobs({})->jobs.empty());  // nothing half-written

@@ -31,6 +31,7 @@ CREATE TABLE IF NOT EXISTS jobs (
   ball_id TEXT NOT NULL,
   recipe TEXT NOT NULL,
   scan_path TEXT NOT NULL,
+  units TEXT NOT NULL,
   state TEXT NOT NULL,
   version INTEGER NOT NULL,
   reason TEXT NOT NULL,
@@ -129,7 +130,7 @@ class Stmt {
 
 constexpr const char* kJobColumns =
     "id, request_id, ball_id, recipe, scan_path, state, version, reason, metrics, created_ms, "
-    "updated_ms, n";
+    "updated_ms, n, units";
 
 Job JobFromRow(const Stmt& s) {
   Job j;
@@ -144,6 +145,7 @@ Job JobFromRow(const Stmt& s) {
   j.metrics_json = s.Text(8);
   j.created_ms = s.Int(9);
   j.updated_ms = s.Int(10);
+  j.units = s.Text(12);
   return j;
 }
 
@@ -193,6 +195,10 @@ class SqliteJobStore final : public JobStore {
     INKCELL_RETURN_IF_ERROR(CheckKey("request_id", nj.request_id));
     INKCELL_RETURN_IF_ERROR(CheckKey("ball_id", nj.ball_id));
     INKCELL_RETURN_IF_ERROR(CheckKey("recipe", nj.recipe));
+    if (nj.units != "mm" && nj.units != "m" && nj.units != "auto") {
+      return absl::InvalidArgumentError(
+          absl::StrCat("units: '", nj.units, "' is not one of mm, m, auto"));
+    }
     if (nj.scan_path.size() > 4096) {
       return absl::InvalidArgumentError("scan_path: longer than 4096 characters");
     }
@@ -201,7 +207,7 @@ class SqliteJobStore final : public JobStore {
       absl::StatusOr<Job> existing = JobByRequestIdLocked(nj.request_id);
       if (existing.ok()) {
         if (existing->ball_id != nj.ball_id || existing->recipe != nj.recipe ||
-            existing->scan_path != nj.scan_path) {
+            existing->scan_path != nj.scan_path || existing->units != nj.units) {
           return absl::AlreadyExistsError(
               absl::StrCat("request_id: '", nj.request_id, "' was already used for job ",
                            existing->id, " (ball '", existing->ball_id, "', recipe '",
@@ -215,6 +221,7 @@ class SqliteJobStore final : public JobStore {
       j.ball_id = nj.ball_id;
       j.recipe = nj.recipe;
       j.scan_path = nj.scan_path;
+      j.units = nj.units;
       j.state = JobState::kRegistered;
       j.version = 1;
       j.reason = "created";
@@ -223,10 +230,11 @@ class SqliteJobStore final : public JobStore {
         j.id = NewId();
         Stmt ins = Prepare(
             "INSERT INTO jobs(id, request_id, ball_id, recipe, scan_path, state, version, reason, "
-            "metrics, created_ms, updated_ms) VALUES (?,?,?,?,?,?,?,?,?,?,?)");
+            "metrics, created_ms, updated_ms, units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)");
         ins.Bind(1, j.id).Bind(2, j.request_id).Bind(3, j.ball_id).Bind(4, j.recipe);
         ins.Bind(5, j.scan_path).Bind(6, std::string(JobStateName(j.state))).Bind(7, j.version);
         ins.Bind(8, j.reason).Bind(9, j.metrics_json).Bind(10, j.created_ms).Bind(11, j.updated_ms);
+        ins.Bind(12, j.units);
         const int rc = ins.Step();
         if (rc == SQLITE_DONE) break;
         if (rc == SQLITE_CONSTRAINT && attempt < 3) continue;  // id collision: draw again
