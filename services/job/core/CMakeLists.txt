@@ -1,5 +1,6 @@
 # Job service core: job states and the durable job store (SQLite). No gRPC.
-add_library(inkcell_job job_state.cc sqlite_job_store.cc orchestrator.cc)
+add_library(inkcell_job job_state.cc sqlite_job_store.cc orchestrator.cc job_runner.cc
+  notifying_job_store.cc)
 target_include_directories(inkcell_job PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_job PUBLIC absl::status absl::statusor absl::strings absl::time
   PRIVATE SQLite::SQLite3 nlohmann_json::nlohmann_json)

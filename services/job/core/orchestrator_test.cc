@@ -8,6 +8,8 @@
 #include <map>
 
 #include "gtest/gtest.h"
+#include "services/job/core/job_runner.h"
+#include "services/job/core/notifying_job_store.h"
 
 namespace inkcell::job {
 namespace {
@@ -210,6 +212,54 @@ TEST_F(OrchestratorTest, ExecutingJobIsLeftAlone) {
   }
   EXPECT_EQ(Advance().state, JobState::kExecuting);
   EXPECT_TRUE(runner_.calls.empty());
+}
+
+TEST_F(OrchestratorTest, RunnerFinishesQueuedJobsAndRecoversOnStart) {
+  // A job a crashed run left EXECUTING, and one left PLANNED.
+  auto walk = [&](const std::string& n, JobState until) {
+    NewJob nj;
+    nj.request_id = "req-" + n;
+    nj.ball_id = "B-" + n;
+    Job j = store_->CreateJob(nj)->job;
+    while (j.state != until) {
+      TransitionRequest t;
+      t.job_id = j.id;
+      t.expected_version = j.version;
+      t.from = j.state;
+      t.to = *NextStageState(j.state);
+      j = *store_->Transition(t);
+    }
+    return j.id;
+  };
+  const std::string crashed = walk("crashed", JobState::kExecuting);
+  const std::string planned = walk("planned", JobState::kPlanned);
+  NotifyingJobStore notifying(std::move(store_));
+  const std::uint64_t gen0 = notifying.generation();
+  JobRunnerOptions o;
+  o.orchestrator.first_backoff = absl::Milliseconds(1);
+  JobRunner runner(notifying, runner_, o);
+  ASSERT_TRUE(runner.Start().ok());
+  EXPECT_EQ(runner.Start().code(), absl::StatusCode::kFailedPrecondition);
+  std::vector<std::string> fresh;
+  for (int i = 0; i < 5; ++i) {
+    NewJob nj;
+    nj.request_id = "new-" + std::to_string(i);
+    nj.ball_id = "N-" + std::to_string(i);
+    fresh.push_back(notifying.CreateJob(nj)->job.id);
+    runner.Submit(fresh.back());
+    runner.Submit(fresh.back());  // a duplicate submit is ignored
+  }
+  runner.Submit(job_id_);  // the fixture's REGISTERED job
+  runner.WaitIdle();
+  EXPECT_TRUE(runner.last_error().ok()) << runner.last_error();
+  EXPECT_EQ(notifying.GetJob(crashed)->state, JobState::kInDoubt);
+  EXPECT_EQ(notifying.GetJob(planned)->state, JobState::kPassed);
+  for (const std::string& id : fresh) EXPECT_EQ(notifying.GetJob(id)->state, JobState::kPassed);
+  // Executed once per job that got there: 5 new + the planned one + the fixture's; never the
+  // crashed one.
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 7);
+  EXPECT_GT(notifying.generation(), gen0);
+  runner.Stop();
 }
 
 TEST(OrchestratorOptionsTest, Validate) {
