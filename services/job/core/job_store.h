@@ -137,7 +137,8 @@ class JobStore {
   /// says why); returns the jobs that are neither terminal nor IN_DOUBT, oldest first, to resume.
   virtual absl::StatusOr<std::vector<Job>> RecoverOnStart() = 0;
 
-  /// Creates or replaces a recipe (version + 1). INVALID_ARGUMENT for an empty name.
+  /// Creates or replaces a recipe (version + 1; the same content again keeps the version, so a
+  /// replayed request changes nothing). INVALID_ARGUMENT for an empty name.
   virtual absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) = 0;
   virtual absl::StatusOr<Recipe> GetRecipe(const std::string& name) = 0;
   virtual absl::StatusOr<std::vector<Recipe>> ListRecipes() = 0;

@@ -250,6 +250,7 @@ TEST_F(JobStoreTest, RecipesAreVersioned) {
   EXPECT_EQ(store->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(store->PutRecipe("size7", "{}")->version, 1);
   EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})")->version, 2);
+  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})")->version, 2);  // replay
   EXPECT_EQ(store->GetRecipe("size7")->json, R"({"ink_speed_mm_s":80})");
   EXPECT_EQ(store->ListRecipes()->size(), 1u);
   EXPECT_EQ(store->PutRecipe("", "{}").status().code(), absl::StatusCode::kInvalidArgument);

@@ -436,12 +436,18 @@ class SqliteJobStore final : public JobStore {
     INKCELL_RETURN_IF_ERROR(CheckKey("recipe name", name));
     std::lock_guard<std::mutex> lock(mu_);
     return InTransaction<Recipe>([&]() -> absl::StatusOr<Recipe> {
-      Stmt up = Prepare(
-          "INSERT INTO recipes(name, json, version) VALUES (?1, ?2, 1) ON CONFLICT(name) DO "
-          "UPDATE SET json = excluded.json, version = version + 1 RETURNING version");
-      up.Bind(1, name).Bind(2, json);
-      if (up.Step() != SQLITE_ROW) return Error("store recipe");
-      return Recipe{name, json, up.Int(0)};
+      {
+        // A replay with the same content keeps the version (the WHERE skips the update).
+        Stmt up = Prepare(
+            "INSERT INTO recipes(name, json, version) VALUES (?1, ?2, 1) ON CONFLICT(name) DO "
+            "UPDATE SET json = excluded.json, version = version + 1 WHERE json != excluded.json");
+        up.Bind(1, name).Bind(2, json);
+        if (up.Step() != SQLITE_DONE) return Error("store recipe");
+      }
+      Stmt q = Prepare("SELECT version FROM recipes WHERE name = ?1");
+      q.Bind(1, name);
+      if (q.Step() != SQLITE_ROW) return Error("read recipe");
+      return Recipe{name, json, q.Int(0)};
     });
   }
 
