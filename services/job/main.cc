@@ -1,0 +1,131 @@
+// inkcell-jobd: the job service. The one service the plant's MES/PLC talks to in production: it
+// keeps one job per ball in an SQLite store and drives each through the scan, planning, motion
+// and inspection services (proto/inkcell/v1/job.proto).
+#include <cstdio>
+#include <iostream>
+
+#include "absl/strings/str_cat.h"
+#include "common/rpc/client.h"
+#include "common/rpc/flags.h"
+#include "common/rpc/log.h"
+#include "common/rpc/server.h"
+#include "services/job/core/job_runner.h"
+#include "services/job/core/notifying_job_store.h"
+#include "services/job/server/camera.h"
+#include "services/job/server/grpc_stage_runner.h"
+#include "services/job/server/job_service.h"
+
+namespace {
+
+using inkcell::rpc::Role;
+
+inkcell::rpc::MethodRoles JobRoles() {
+  const std::string p = "/inkcell.v1.JobService/";
+  const std::vector<Role> readers = {Role::kMes, Role::kOperator, Role::kAdmin};
+  return {
+      {p + "CreateJob", {Role::kMes, Role::kAdmin}},
+      {p + "GetJob", readers},
+      {p + "ListJobs", readers},
+      {p + "WatchJob", readers},
+      {p + "CancelJob", {Role::kOperator, Role::kAdmin}},
+      {p + "ResolveInDoubt", {Role::kOperator, Role::kAdmin}},
+      {p + "CreateRecipe", {Role::kAdmin}},
+      {p + "GetRecipe", readers},
+      {p + "ListRecipes", readers},
+  };
+}
+
+int Fail(const std::string& what, const absl::Status& s, int code) {
+  std::cerr << "inkcell-jobd: " << what << ": " << s.message() << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  inkcell::rpc::BlockShutdownSignals();
+  inkcell::rpc::SetLogService("inkcell-jobd");
+  inkcell::rpc::ServerOptions options;
+  options.listen = "127.0.0.1:7005";
+  // Store reads are short; many MES clients may ask at once.
+  options.pool.threads = 4;
+  options.pool.queue_capacity = 256;
+  inkcell::rpc::FlagSet flags(
+      "inkcell-jobd",
+      "The job service: one job per ball, persisted in SQLite, driven through scan → plan → "
+      "execute → inspect by calling the other four services. A job found EXECUTING at start "
+      "becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never retried.");
+  inkcell::rpc::AddServerFlags(&flags, &options);
+  std::string store_path = "inkcell-jobs.db";
+  std::string scan_peer = "127.0.0.1:7001", plan_peer = "127.0.0.1:7002",
+              motion_peer = "127.0.0.1:7003", inspect_peer = "127.0.0.1:7004";
+  std::string peer_ca, peer_cert, peer_key, peer_token;
+  std::string camera_dir;
+  int workers = 1, max_attempts = 3;
+  double camera_wait_s = 30;
+  flags.AddString("store", &store_path, "SQLite job store file (created when missing)");
+  flags.AddString("scan", &scan_peer, "scan service HOST:PORT");
+  flags.AddString("planning", &plan_peer, "planning service HOST:PORT");
+  flags.AddString("motion", &motion_peer, "motion service HOST:PORT");
+  flags.AddString("inspection", &inspect_peer, "inspection service HOST:PORT");
+  flags.AddString("peer-tls-ca", &peer_ca, "CA bundle for TLS to the peers (empty: insecure)");
+  flags.AddString("peer-tls-cert", &peer_cert, "client certificate for mTLS to the peers");
+  flags.AddString("peer-tls-key", &peer_key, "client key for mTLS to the peers");
+  flags.AddString("peer-token", &peer_token, "bearer token sent to the peers (needs TLS)");
+  flags.AddString("camera-dir", &camera_dir,
+                  "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
+  flags.AddDouble("camera-wait-s", &camera_wait_s,
+                  "how long inspection waits for the camera's images (s)");
+  flags.AddInt("job-workers", &workers, "jobs advanced at once (1 per robot)");
+  flags.AddInt("max-attempts", &max_attempts, "attempts per idempotent stage");
+  if (absl::Status s = flags.Parse(argc, argv); !s.ok()) return Fail("flags", s, 2);
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return 0;
+  }
+  if (camera_dir.empty()) {
+    return Fail("flags", absl::InvalidArgumentError("--camera-dir: required"), 2);
+  }
+
+  auto sqlite = inkcell::job::OpenSqliteJobStore(store_path, {});
+  if (!sqlite.ok()) return Fail("store", sqlite.status(), 1);
+  inkcell::job::NotifyingJobStore store(*std::move(sqlite));
+
+  inkcell::job::StagePeers peers;
+  for (auto [target, channel] :
+       {std::pair{&scan_peer, &peers.scan}, std::pair{&plan_peer, &peers.planning},
+        std::pair{&motion_peer, &peers.motion}, std::pair{&inspect_peer, &peers.inspection}}) {
+    inkcell::rpc::ChannelOptions co;
+    co.target = *target;
+    co.tls_ca = peer_ca;
+    co.tls_cert = peer_cert;
+    co.tls_key = peer_key;
+    co.token = peer_token;
+    auto ch = inkcell::rpc::MakeChannel(co);
+    if (!ch.ok()) return Fail(absl::StrCat("peer ", *target), ch.status(), 2);
+    *channel = *ch;
+  }
+  inkcell::job::DirectoryCamera camera(camera_dir, absl::Seconds(camera_wait_s));
+  inkcell::job::GrpcStageRunner stages(store, peers, {}, camera);
+  inkcell::job::JobRunnerOptions ro;
+  ro.workers = workers;
+  ro.orchestrator.max_attempts = max_attempts;
+  inkcell::job::JobRunner runner(store, stages, ro);
+
+  auto server = inkcell::rpc::Server::Create(options, "inkcell-jobd");
+  if (!server.ok()) return Fail("server", server.status(), 2);
+  auto service = std::make_unique<inkcell::job::JobServiceImpl>(store, runner, (*server)->pool(),
+                                                                inkcell::job::JobServiceOptions{});
+  inkcell::job::JobServiceImpl* service_ptr = service.get();
+  (*server)->AddService(std::move(service), "inkcell.v1.JobService", JobRoles());
+  if (absl::Status s = (*server)->Start(); !s.ok()) return Fail("start", s, 1);
+  // Resume what a previous run left (EXECUTING → IN_DOUBT first), after the server is up so
+  // operators can already look at the jobs.
+  if (absl::Status s = runner.Start(); !s.ok()) return Fail("recovery", s, 1);
+  std::printf("listening on %s\n", (*server)->address().c_str());
+  std::fflush(stdout);
+  const int rc = (*server)->RunUntilSignal();
+  service_ptr->Shutdown();
+  runner.Stop();  // the current stage finishes; an execution in flight ends in the motion service
+  return rc;
+}

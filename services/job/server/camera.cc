@@ -1,0 +1,30 @@
+#include "services/job/server/camera.h"
+
+#include <chrono>
+#include <filesystem>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+
+namespace inkcell::job {
+
+absl::StatusOr<ImagePair> DirectoryCamera::Capture(const Job& job, const std::string&) {
+  const std::filesystem::path base = std::filesystem::path(dir_) / job.ball_id;
+  ImagePair p{(base / "before.png").string(), (base / "after.png").string()};
+  const absl::Time deadline = absl::Now() + wait_;
+  while (true) {
+    std::error_code e1, e2;
+    if (std::filesystem::is_regular_file(p.before_path, e1) &&
+        std::filesystem::is_regular_file(p.after_path, e2)) {
+      return p;
+    }
+    if (absl::Now() >= deadline) {
+      return absl::UnavailableError(absl::StrCat("camera: no images of ball '", job.ball_id,
+                                                 "' in ", base.string(), " after ",
+                                                 absl::FormatDuration(wait_)));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+}
+
+}  // namespace inkcell::job

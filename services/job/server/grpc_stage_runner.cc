@@ -1,0 +1,229 @@
+#include "services/job/server/grpc_stage_runner.h"
+
+#include <chrono>
+
+#include "absl/strings/str_cat.h"
+#include "google/protobuf/util/json_util.h"
+#include "grpcpp/client_context.h"
+#include "inkcell/v1/inspection.grpc.pb.h"
+#include "inkcell/v1/motion.grpc.pb.h"
+#include "inkcell/v1/planning.grpc.pb.h"
+#include "inkcell/v1/scan.grpc.pb.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::job {
+
+namespace v1 = ::inkcell::v1;
+
+struct GrpcStageRunner::Stubs {
+  std::unique_ptr<v1::ScanService::Stub> scan;
+  std::unique_ptr<v1::PlanningService::Stub> planning;
+  std::unique_ptr<v1::MotionService::Stub> motion;
+  std::unique_ptr<v1::InspectionService::Stub> inspection;
+};
+
+namespace {
+
+absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
+  if (s.ok()) return absl::OkStatus();
+  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                      absl::StrCat(what, ": ", s.error_message()));
+}
+
+void SetDeadline(grpc::ClientContext& ctx, absl::Duration d) {
+  ctx.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(d));
+}
+
+std::string ToJson(const google::protobuf::Message& m) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions o;
+  o.preserve_proto_field_names = true;
+  (void)google::protobuf::util::MessageToJsonString(m, &out, o);
+  return out;
+}
+
+template <typename T>
+absl::StatusOr<T> FromJsonArtifact(JobStore& store, const Job& job, const std::string& kind) {
+  absl::StatusOr<std::string> text = store.GetArtifact(job.id, kind);
+  if (!text.ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("job ", job.id, " has no '", kind, "' result: ", text.status().message()));
+  }
+  T m;
+  if (!google::protobuf::util::JsonStringToMessage(*text, &m).ok()) {
+    return absl::DataLossError(
+        absl::StrCat("job ", job.id, ": the stored '", kind, "' result does not parse"));
+  }
+  return m;
+}
+
+v1::Units UnitsOf(const Job& job) {
+  if (job.units == "mm") return v1::UNITS_MILLIMETRES;
+  if (job.units == "m") return v1::UNITS_METRES;
+  return v1::UNITS_AUTO;
+}
+
+double MetricValue(const google::protobuf::RepeatedPtrField<v1::Metric>& ms, absl::string_view name,
+                   double fallback) {
+  for (const v1::Metric& m : ms) {
+    if (m.name() == name) return m.value();
+  }
+  return fallback;
+}
+
+}  // namespace
+
+GrpcStageRunner::GrpcStageRunner(JobStore& store, StagePeers peers, StageDeadlines deadlines,
+                                 Camera& camera)
+    : store_(store), stubs_(std::make_unique<Stubs>()), deadlines_(deadlines), camera_(camera) {
+  stubs_->scan = v1::ScanService::NewStub(peers.scan);
+  stubs_->planning = v1::PlanningService::NewStub(peers.planning);
+  stubs_->motion = v1::MotionService::NewStub(peers.motion);
+  stubs_->inspection = v1::InspectionService::NewStub(peers.inspection);
+}
+
+GrpcStageRunner::~GrpcStageRunner() = default;
+
+absl::StatusOr<StepResult> GrpcStageRunner::Run(Stage stage, const Job& job,
+                                                const std::string& operation_id) {
+  switch (stage) {
+    case Stage::kScan:
+      return Scan(job);
+    case Stage::kPlan:
+      return Plan(job);
+    case Stage::kExecute:
+      return Execute(job, operation_id);
+    case Stage::kInspect:
+      return Inspect(job);
+  }
+  return absl::InternalError("unknown stage");
+}
+
+absl::StatusOr<StepResult> GrpcStageRunner::Scan(const Job& job) {
+  if (job.scan_path.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat("job ", job.id, ": scan_path is empty"));
+  }
+  v1::ProcessScanRequest req;
+  req.set_file_path(job.scan_path);
+  req.set_recipe(job.recipe);
+  req.set_units(UnitsOf(job));
+  req.set_ball_id(job.ball_id);
+  v1::ProcessScanResponse resp;
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, deadlines_.scan);
+  const grpc::Status s = stubs_->scan->ProcessScan(&ctx, req, &resp);
+  if (!s.ok()) return FromGrpc(s, "scan service");
+  StepResult r;
+  r.metrics_json = nlohmann::json{{"fit_rms_mm", resp.sphere().rms_mm()},
+                                  {"radius_mm", resp.sphere().radius_mm()},
+                                  {"groove_points", resp.groove_points()}}
+                       .dump();
+  r.artifacts.push_back({"scan", ToJson(resp)});
+  return r;
+}
+
+absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
+  absl::StatusOr<v1::ProcessScanResponse> scan =
+      FromJsonArtifact<v1::ProcessScanResponse>(store_, job, "scan");
+  if (!scan.ok()) return scan.status();
+  v1::PlanPathRequest preq;
+  preq.set_scan_result_id(scan->scan_result_id());
+  preq.set_recipe(job.recipe);
+  v1::PlanPathResponse plan;
+  {
+    grpc::ClientContext ctx;
+    SetDeadline(ctx, deadlines_.plan);
+    const grpc::Status s = stubs_->planning->PlanPath(&ctx, preq, &plan);
+    if (!s.ok()) return FromGrpc(s, "planning service");
+  }
+  v1::PlanTrajectoryRequest treq;
+  treq.set_plan_id(plan.plan_id());
+  v1::PlanTrajectoryResponse traj;
+  {
+    grpc::ClientContext ctx;
+    SetDeadline(ctx, deadlines_.plan);
+    const grpc::Status s = stubs_->motion->PlanTrajectory(&ctx, treq, &traj);
+    if (!s.ok()) return FromGrpc(s, "motion service (trajectory)");
+  }
+  StepResult r;
+  r.metrics_json = nlohmann::json{{"curves", plan.curves_size()},
+                                  {"inked_length_mm", plan.inked_length_mm()},
+                                  {"planned_cycle_time_s", traj.cycle_time_s()},
+                                  {"preview_png_path", plan.preview_png_path()}}
+                       .dump();
+  r.artifacts.push_back({"plan", ToJson(plan)});
+  r.artifacts.push_back({"trajectory", ToJson(traj)});
+  return r;
+}
+
+absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
+                                                    const std::string& operation_id) {
+  absl::StatusOr<v1::PlanTrajectoryResponse> traj =
+      FromJsonArtifact<v1::PlanTrajectoryResponse>(store_, job, "trajectory");
+  if (!traj.ok()) return traj.status();
+  v1::ExecuteRequest req;
+  req.set_trajectory_id(traj->trajectory_id());
+  req.set_operation_id(operation_id);
+  req.set_move_to_start(true);
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, absl::Seconds(traj->cycle_time_s()) + deadlines_.execute_margin);
+  std::unique_ptr<grpc::ClientReader<v1::ExecuteProgress>> reader =
+      stubs_->motion->Execute(&ctx, req);
+  v1::ExecuteProgress last, p;
+  bool got_final = false;
+  while (reader->Read(&p)) {
+    last = p;
+    if (p.result() != v1::EXECUTION_RESULT_RUNNING) got_final = true;
+  }
+  const grpc::Status s = reader->Finish();
+  if (!s.ok()) return FromGrpc(s, "motion service (execute)");
+  if (!got_final) {
+    return absl::UnavailableError(
+        "motion service (execute): the progress stream ended without a result");
+  }
+  if (last.result() == v1::EXECUTION_RESULT_STOPPED) {
+    return absl::AbortedError(absl::StrCat("execution stopped: ", last.stop_reason()));
+  }
+  if (last.result() != v1::EXECUTION_RESULT_COMPLETED) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "execution ended with ", v1::ExecutionResult_Name(last.result()), ", not COMPLETED"));
+  }
+  StepResult r;
+  r.metrics_json = nlohmann::json{{"cycle_time_s", last.duration_s()},
+                                  {"bus_cycles", last.cycles()},
+                                  {"wkc_errors", last.wkc_errors()},
+                                  {"max_following_error_rad", last.max_following_error_rad()}}
+                       .dump();
+  r.artifacts.push_back({"execution", ToJson(last)});
+  return r;
+}
+
+absl::StatusOr<StepResult> GrpcStageRunner::Inspect(const Job& job) {
+  absl::StatusOr<std::string> execution = store_.GetArtifact(job.id, "execution");
+  absl::StatusOr<ImagePair> images =
+      camera_.Capture(job, execution.ok() ? *execution : std::string("{}"));
+  if (!images.ok()) return images.status();
+  v1::InspectRequest req;
+  req.mutable_before()->set_path(images->before_path);
+  req.mutable_after()->set_path(images->after_path);
+  req.set_recipe(job.recipe);
+  req.set_ball_id(job.ball_id);
+  req.set_overlay_png_path(images->after_path + ".overlay.png");
+  v1::InspectionReport rep;
+  grpc::ClientContext ctx;
+  SetDeadline(ctx, deadlines_.inspect);
+  const grpc::Status s = stubs_->inspection->Inspect(&ctx, req, &rep);
+  if (!s.ok()) return FromGrpc(s, "inspection service");
+  StepResult r;
+  r.pass = rep.pass();
+  r.metrics_json = nlohmann::json{{"coverage", rep.coverage()},
+                                  {"overflow_of_ink", rep.overflow_of_ink()},
+                                  {"overflow_of_groove", rep.overflow_of_groove()},
+                                  {"overlay_png_path", rep.overlay_png_path()},
+                                  {"inspect_ms", MetricValue(rep.metrics(), "total_ms", 0)}}
+                       .dump();
+  r.artifacts.push_back({"inspection", ToJson(rep)});
+  return r;
+}
+
+}  // namespace inkcell::job

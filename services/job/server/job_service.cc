@@ -1,0 +1,510 @@
+#include "services/job/server/job_service.h"
+
+#include <condition_variable>
+#include <mutex>
+#include <thread>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "common/recipe.h"
+#include "common/rpc/log.h"
+#include "common/rpc/status.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::job {
+
+namespace {
+
+constexpr struct {
+  JobState core;
+  v1::JobState api;
+} kStates[] = {
+    {JobState::kRegistered, v1::JOB_STATE_REGISTERED},
+    {JobState::kScanned, v1::JOB_STATE_SCANNED},
+    {JobState::kPlanned, v1::JOB_STATE_PLANNED},
+    {JobState::kExecuting, v1::JOB_STATE_EXECUTING},
+    {JobState::kExecuted, v1::JOB_STATE_EXECUTED},
+    {JobState::kInspected, v1::JOB_STATE_INSPECTED},
+    {JobState::kPassed, v1::JOB_STATE_PASSED},
+    {JobState::kRejected, v1::JOB_STATE_REJECTED},
+    {JobState::kFailed, v1::JOB_STATE_FAILED},
+    {JobState::kCancelled, v1::JOB_STATE_CANCELLED},
+    {JobState::kInDoubt, v1::JOB_STATE_IN_DOUBT},
+};
+
+absl::StatusOr<std::string> UnitsName(v1::Units u) {
+  switch (u) {
+    case v1::UNITS_MILLIMETRES:
+      return std::string("mm");
+    case v1::UNITS_METRES:
+      return std::string("m");
+    case v1::UNITS_AUTO:
+      return std::string("auto");
+    default:
+      return absl::InvalidArgumentError(
+          "units: UNITS_UNSPECIFIED; say UNITS_MILLIMETRES, UNITS_METRES or UNITS_AUTO");
+  }
+}
+
+v1::Recipe RecipeToProto(const inkcell::Recipe& r, std::int64_t version) {
+  v1::Recipe p;
+  p.set_name(r.name);
+  p.set_radius_min_mm(r.radius_min_mm);
+  p.set_radius_max_mm(r.radius_max_mm);
+  p.set_groove_width_mm(r.groove_width_mm);
+  p.set_groove_depth_mm(r.groove_depth_mm);
+  p.set_pen_diameter_mm(r.pen_diameter_mm);
+  p.set_ink_speed_mm_s(r.ink_speed_mm_s);
+  p.set_min_coverage(r.min_coverage);
+  p.set_max_overflow(r.max_overflow);
+  p.set_version(version);
+  return p;
+}
+
+absl::StatusOr<v1::Recipe> StoredRecipeToProto(const Recipe& stored) {
+  absl::StatusOr<inkcell::Recipe> r = RecipeFromJson(stored.json);
+  if (!r.ok()) {
+    return absl::DataLossError(absl::StrCat(
+        "recipe '", stored.name, "' in the store does not parse: ", r.status().message()));
+  }
+  return RecipeToProto(*r, stored.version);
+}
+
+}  // namespace
+
+v1::JobState ToProto(JobState state) {
+  for (const auto& s : kStates) {
+    if (s.core == state) return s.api;
+  }
+  return v1::JOB_STATE_UNSPECIFIED;
+}
+
+std::optional<JobState> FromProto(v1::JobState state) {
+  for (const auto& s : kStates) {
+    if (s.api == state) return s.core;
+  }
+  return std::nullopt;
+}
+
+v1::Job ToProto(const Job& job) {
+  v1::Job p;
+  p.set_job_id(job.id);
+  p.set_request_id(job.request_id);
+  p.set_ball_id(job.ball_id);
+  p.set_recipe(job.recipe);
+  p.set_state(ToProto(job.state));
+  p.set_version(job.version);
+  p.set_reason(job.reason);
+  p.set_created_unix_ms(job.created_ms);
+  p.set_updated_unix_ms(job.updated_ms);
+  const nlohmann::json m = nlohmann::json::parse(job.metrics_json, nullptr, false);
+  if (m.is_object()) {
+    auto num = [&](const char* k) {
+      return m.contains(k) && m[k].is_number() ? m[k].get<double>() : 0.0;
+    };
+    auto str = [&](const char* k) {
+      return m.contains(k) && m[k].is_string() ? m[k].get<std::string>() : std::string();
+    };
+    v1::JobMetrics* jm = p.mutable_metrics();
+    jm->set_fit_rms_mm(num("fit_rms_mm"));
+    jm->set_curves(static_cast<std::uint32_t>(num("curves")));
+    jm->set_cycle_time_s(num("cycle_time_s"));
+    jm->set_coverage(num("coverage"));
+    jm->set_overflow_of_ink(num("overflow_of_ink"));
+    jm->set_overflow_of_groove(num("overflow_of_groove"));
+    p.set_preview_png_path(str("preview_png_path"));
+    p.set_overlay_png_path(str("overlay_png_path"));
+  }
+  return p;
+}
+
+v1::JobEvent ToProto(const JobEvent& e) {
+  v1::JobEvent p;
+  p.set_seq(e.seq);
+  p.set_job_id(e.job_id);
+  if (e.from) p.set_from(ToProto(*e.from));
+  p.set_to(ToProto(e.to));
+  p.set_reason(e.reason);
+  p.set_at_unix_ms(e.at_ms);
+  p.set_version(e.version);
+  return p;
+}
+
+JobServiceImpl::JobServiceImpl(NotifyingJobStore& store, JobRunner& runner, rpc::WorkerPool& pool,
+                               JobServiceOptions options)
+    : store_(store), runner_(runner), pool_(pool), options_(options) {}
+
+JobServiceImpl::~JobServiceImpl() { Shutdown(); }
+
+void JobServiceImpl::Shutdown() {
+  shutting_down_ = true;
+  store_.WakeAll();
+}
+
+template <typename Fn>
+grpc::ServerUnaryReactor* JobServiceImpl::Offload(grpc::CallbackServerContext* ctx,
+                                                  const char* method, Fn&& fn) {
+  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
+  const absl::Time start = absl::Now();
+  absl::Status queued = pool_.Submit([reactor, method, start, fn = std::forward<Fn>(fn)]() mutable {
+    const absl::Status s = fn();
+    const std::string code = absl::StatusCodeToString(s.code());
+    rpc::LogFields f;
+    f.method = method;
+    f.code = code;
+    f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);
+    f.detail = s.message();
+    rpc::Log(s.ok() ? rpc::LogLevel::kDebug : rpc::LogLevel::kWarning, "call", f);
+    reactor->Finish(rpc::ToGrpcStatus(s));
+  });
+  if (!queued.ok()) {
+    reactor->Finish(rpc::ToGrpcStatus(absl::ResourceExhaustedError(
+        absl::StrCat("job service busy: ", queued.message(), "; retry shortly"))));
+  }
+  return reactor;
+}
+
+absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::CreateJobRequest& req) {
+  NewJob nj;
+  nj.request_id = req.request_id();
+  nj.ball_id = req.ball_id();
+  nj.recipe = req.recipe().empty() ? "size5" : req.recipe();
+  nj.scan_path = req.scan_path();
+  absl::StatusOr<std::string> units = UnitsName(req.units());
+  if (!units.ok()) return units.status();
+  nj.units = *units;
+  if (nj.scan_path.empty()) return absl::InvalidArgumentError("scan_path: empty");
+  if (!BuiltinRecipe(nj.recipe).ok() && !store_.GetRecipe(nj.recipe).ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "recipe: '", nj.recipe, "' is neither built in (size5, size6, size7) nor in the store"));
+  }
+  absl::StatusOr<CreateResult> r = store_.CreateJob(nj);
+  if (!r.ok()) return r.status();
+  if (r->created) {
+    rpc::LogFields f;
+    f.method = "CreateJob";
+    f.job_id = r->job.id;
+    f.ball_id = r->job.ball_id;
+    rpc::Log(rpc::LogLevel::kInfo, "job created", f);
+  }
+  // Also on a replay: a job whose first submit was lost in a crash is queued again (the runner
+  // ignores a job it already has, and the orchestrator leaves finished jobs alone).
+  if (!IsTerminal(r->job.state) && r->job.state != JobState::kInDoubt) runner_.Submit(r->job.id);
+  v1::CreateJobResponse resp;
+  *resp.mutable_job() = ToProto(r->job);
+  resp.set_created(r->created);
+  return resp;
+}
+
+absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& req) {
+  if (req.job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    absl::StatusOr<Job> j = store_.GetJob(req.job_id());
+    if (!j.ok()) return j.status();
+    if (j->state == JobState::kCancelled) return ToProto(*j);  // a replay, or cancelled already
+    if (j->state == JobState::kExecuting) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("job ", j->id,
+                       " is EXECUTING: stop the motion (MotionService.Stop) instead; the job "
+                       "then ends FAILED"));
+    }
+    if (IsTerminal(j->state) || j->state == JobState::kInDoubt) {
+      return absl::FailedPreconditionError(
+          absl::StrCat("job ", j->id, " is ", JobStateName(j->state), " and cannot be cancelled"));
+    }
+    TransitionRequest t;
+    t.job_id = j->id;
+    t.expected_version = j->version;
+    t.from = j->state;
+    t.to = JobState::kCancelled;
+    t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")",
+                            req.reason().empty() ? "" : ": ", req.reason());
+    absl::StatusOr<Job> moved = store_.Transition(t);
+    if (moved.ok()) return ToProto(*moved);
+    if (moved.status().code() != absl::StatusCode::kAborted) return moved.status();
+    // The orchestrator moved the job meanwhile: read it again.
+  }
+  return absl::AbortedError(absl::StrCat("job ", req.job_id(), " keeps changing; try again"));
+}
+
+absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoubtRequest& req) {
+  if (req.job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+  if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
+  absl::StatusOr<Job> j = store_.GetJob(req.job_id());
+  if (!j.ok()) return j.status();
+  const std::string tag = absl::StrCat("(request ", req.request_id(), ")");
+  if (j->state != JobState::kInDoubt) {
+    // A replay of the request that resolved it returns the job as it is now.
+    absl::StatusOr<std::vector<JobEvent>> events = store_.Events(j->id, 0, 100000);
+    if (events.ok()) {
+      for (const JobEvent& e : *events) {
+        if (e.from == JobState::kInDoubt && absl::StrContains(e.reason, tag)) return ToProto(*j);
+      }
+    }
+    return absl::FailedPreconditionError(
+        absl::StrCat("job ", j->id, " is ", JobStateName(j->state), ", not IN_DOUBT"));
+  }
+  TransitionRequest t;
+  t.job_id = j->id;
+  t.expected_version = j->version;
+  t.from = JobState::kInDoubt;
+  t.to = req.inked() ? JobState::kExecuted : JobState::kFailed;
+  t.reason =
+      absl::StrCat("operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ",
+                   tag, req.note().empty() ? "" : ": ", req.note());
+  absl::StatusOr<Job> moved = store_.Transition(t);
+  if (!moved.ok()) return moved.status();
+  rpc::LogFields f;
+  f.method = "ResolveInDoubt";
+  f.job_id = moved->id;
+  f.ball_id = moved->ball_id;
+  f.detail = t.reason;
+  rpc::Log(rpc::LogLevel::kInfo, "in-doubt job resolved", f);
+  if (req.inked()) runner_.Submit(moved->id);  // on to inspection
+  return ToProto(*moved);
+}
+
+absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipeRequest& req) {
+  const v1::Recipe& p = req.recipe();
+  inkcell::Recipe r;
+  r.name = p.name();
+  r.radius_min_mm = p.radius_min_mm();
+  r.radius_max_mm = p.radius_max_mm();
+  r.groove_width_mm = p.groove_width_mm();
+  r.groove_depth_mm = p.groove_depth_mm();
+  r.pen_diameter_mm = p.pen_diameter_mm();
+  r.ink_speed_mm_s = p.ink_speed_mm_s();
+  r.min_coverage = p.min_coverage();
+  r.max_overflow = p.max_overflow();
+  if (r.name.empty()) return absl::InvalidArgumentError("recipe.name: empty");
+  if (BuiltinRecipe(r.name).ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe.name: '", r.name, "' is a built-in recipe; choose another name"));
+  }
+  absl::Status valid = r.Validate();
+  if (!valid.ok()) return absl::InvalidArgumentError(absl::StrCat("recipe.", valid.message()));
+  absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r));
+  if (!stored.ok()) return stored.status();
+  return RecipeToProto(r, stored->version);
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::CreateJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::CreateJobRequest* req,
+                                                    v1::CreateJobResponse* resp) {
+  return Offload(ctx, "CreateJob", [this, req, resp]() -> absl::Status {
+    absl::StatusOr<v1::CreateJobResponse> r = DoCreateJob(*req);
+    if (!r.ok()) return r.status();
+    *resp = *std::move(r);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
+                                                 const v1::GetJobRequest* req, v1::Job* resp) {
+  return Offload(ctx, "GetJob", [this, req, resp]() -> absl::Status {
+    if (req->job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+    absl::StatusOr<Job> j = store_.GetJob(req->job_id());
+    if (!j.ok()) return j.status();
+    *resp = ToProto(*j);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
+                                                   const v1::ListJobsRequest* req,
+                                                   v1::ListJobsResponse* resp) {
+  return Offload(ctx, "ListJobs", [this, req, resp]() -> absl::Status {
+    JobFilter f;
+    if (req->state() != v1::JOB_STATE_UNSPECIFIED) {
+      f.state = FromProto(req->state());
+      if (!f.state) {
+        return absl::InvalidArgumentError(absl::StrCat("state: ", req->state(), " is unknown"));
+      }
+    }
+    f.ball_id = req->ball_id();
+    f.page_size = req->page_size() == 0 ? 100 : req->page_size();
+    f.page_token = req->page_token();
+    absl::StatusOr<JobPage> page = store_.ListJobs(f);
+    if (!page.ok()) return page.status();
+    for (const Job& j : page->jobs) *resp->add_jobs() = ToProto(j);
+    resp->set_next_page_token(page->next_page_token);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
+                                                    const v1::CancelJobRequest* req,
+                                                    v1::Job* resp) {
+  return Offload(ctx, "CancelJob", [this, req, resp]() -> absl::Status {
+    absl::StatusOr<v1::Job> j = DoCancelJob(*req);
+    if (!j.ok()) return j.status();
+    *resp = *std::move(j);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ResolveInDoubt(grpc::CallbackServerContext* ctx,
+                                                         const v1::ResolveInDoubtRequest* req,
+                                                         v1::Job* resp) {
+  return Offload(ctx, "ResolveInDoubt", [this, req, resp]() -> absl::Status {
+    absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req);
+    if (!j.ok()) return j.status();
+    *resp = *std::move(j);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::CreateRecipe(grpc::CallbackServerContext* ctx,
+                                                       const v1::CreateRecipeRequest* req,
+                                                       v1::Recipe* resp) {
+  return Offload(ctx, "CreateRecipe", [this, req, resp]() -> absl::Status {
+    absl::StatusOr<v1::Recipe> r = DoCreateRecipe(*req);
+    if (!r.ok()) return r.status();
+    *resp = *std::move(r);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::GetRecipe(grpc::CallbackServerContext* ctx,
+                                                    const v1::GetRecipeRequest* req,
+                                                    v1::Recipe* resp) {
+  return Offload(ctx, "GetRecipe", [this, req, resp]() -> absl::Status {
+    absl::StatusOr<inkcell::Recipe> builtin = BuiltinRecipe(req->name());
+    if (builtin.ok()) {
+      *resp = RecipeToProto(*builtin, 0);
+      return absl::OkStatus();
+    }
+    absl::StatusOr<Recipe> stored = store_.GetRecipe(req->name());
+    if (!stored.ok()) return stored.status();
+    absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(*stored);
+    if (!p.ok()) return p.status();
+    *resp = *std::move(p);
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListRecipes(grpc::CallbackServerContext* ctx,
+                                                      const v1::ListRecipesRequest*,
+                                                      v1::ListRecipesResponse* resp) {
+  return Offload(ctx, "ListRecipes", [this, resp]() -> absl::Status {
+    for (const char* name : {"size5", "size6", "size7"}) {
+      *resp->add_recipes() = RecipeToProto(*BuiltinRecipe(name), 0);
+    }
+    absl::StatusOr<std::vector<Recipe>> stored = store_.ListRecipes();
+    if (!stored.ok()) return stored.status();
+    for (const Recipe& r : *stored) {
+      absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(r);
+      if (!p.ok()) return p.status();
+      *resp->add_recipes() = *std::move(p);
+    }
+    return absl::OkStatus();
+  });
+}
+
+// One thread per stream: it waits on the store's change notifications (never on a reactor
+// thread) and writes one event at a time, waiting for each OnWriteDone.
+class JobServiceImpl::WatchReactor final : public grpc::ServerWriteReactor<v1::JobEvent> {
+ public:
+  WatchReactor(JobServiceImpl& service, std::string job_id, std::int64_t after_seq)
+      : service_(service), job_id_(std::move(job_id)), after_seq_(after_seq) {
+    thread_ = std::thread([this] { Run(); });
+  }
+
+  void OnWriteDone(bool ok) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    writing_ = false;
+    if (!ok) broken_ = true;
+    cv_.notify_all();
+  }
+  void OnCancel() override {
+    std::lock_guard<std::mutex> lock(mu_);
+    broken_ = true;
+    cv_.notify_all();
+    service_.store_.WakeAll();
+  }
+  void OnDone() override {
+    thread_.join();
+    --service_.watchers_;
+    delete this;
+  }
+
+ private:
+  bool Broken() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return broken_;
+  }
+
+  void Run() {
+    grpc::Status final_status = grpc::Status::OK;
+    std::uint64_t gen = service_.store_.generation();
+    if (absl::StatusOr<Job> j = service_.store_.GetJob(job_id_); !j.ok()) {
+      Finish(rpc::ToGrpcStatus(j.status()));  // unknown job: NOT_FOUND
+      return;
+    }
+    while (true) {
+      if (Broken()) break;
+      if (service_.shutting_down_) {
+        final_status = grpc::Status(grpc::StatusCode::UNAVAILABLE, "job service shutting down");
+        break;
+      }
+      absl::StatusOr<std::vector<JobEvent>> events =
+          service_.store_.Events(job_id_, after_seq_, 100);
+      if (!events.ok()) {
+        final_status = rpc::ToGrpcStatus(events.status());
+        break;
+      }
+      bool terminal = false;
+      for (const JobEvent& e : *events) {
+        event_ = ToProto(e);
+        {
+          std::unique_lock<std::mutex> lock(mu_);
+          if (broken_) break;
+          writing_ = true;
+          StartWrite(&event_);
+          cv_.wait(lock, [&] { return !writing_; });
+          if (broken_) break;
+        }
+        after_seq_ = e.seq;
+        terminal = IsTerminal(e.to);
+      }
+      if (terminal) break;
+      if (events->size() == 100) continue;  // more are waiting
+      gen = service_.store_.WaitForChange(gen, service_.options_.watch_poll);
+    }
+    Finish(final_status);
+  }
+
+  JobServiceImpl& service_;
+  std::string job_id_;
+  std::int64_t after_seq_;
+  v1::JobEvent event_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  bool writing_ = false;
+  bool broken_ = false;
+  std::thread thread_;
+};
+
+grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackServerContext*,
+                                                                 const v1::WatchJobRequest* req) {
+  auto refuse = [](grpc::Status s) {
+    class Refused final : public grpc::ServerWriteReactor<v1::JobEvent> {
+     public:
+      explicit Refused(grpc::Status s) { Finish(std::move(s)); }
+      void OnDone() override { delete this; }
+    };
+    return new Refused(std::move(s));
+  };
+  if (req->job_id().empty()) {
+    return refuse(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "job_id: empty"));
+  }
+  if (++watchers_ > options_.max_watchers) {
+    --watchers_;
+    return refuse(grpc::Status(grpc::StatusCode::RESOURCE_EXHAUSTED,
+                               absl::StrCat("more than ", options_.max_watchers,
+                                            " WatchJob streams are open; close one")));
+  }
+  return new WatchReactor(*this, req->job_id(), req->after_seq());
+}
+
+}  // namespace inkcell::job

@@ -1,0 +1,87 @@
+// The job service's gRPC API (proto/inkcell/v1/job.proto) over the job core: every handler runs
+// its store work on the bounded pool (RESOURCE_EXHAUSTED when full) and finishes the call from
+// there, so no reactor thread ever waits on SQLite; WatchJob streams run on a thread each, at most
+// `max_watchers` at a time.
+//
+//   JobServiceImpl service(store, runner, pool, {});
+//   builder.RegisterService(&service);
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+
+#include "absl/status/status.h"
+#include "common/rpc/worker_pool.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "services/job/core/job_runner.h"
+#include "services/job/core/notifying_job_store.h"
+
+namespace inkcell::job {
+
+struct JobServiceOptions {
+  int max_watchers = 64;  ///< concurrent WatchJob streams
+  /// How long a watch waits for a change before checking for cancellation again.
+  absl::Duration watch_poll = absl::Milliseconds(250);
+};
+
+/// Core job → API job (metrics unpacked from the job's metrics JSON).
+v1::Job ToProto(const Job& job);
+v1::JobEvent ToProto(const JobEvent& event);
+v1::JobState ToProto(JobState state);
+/// UNSPECIFIED → nullopt.
+std::optional<JobState> FromProto(v1::JobState state);
+
+class JobServiceImpl final : public v1::JobService::CallbackService {
+ public:
+  /// All references must outlive the service.
+  JobServiceImpl(NotifyingJobStore& store, JobRunner& runner, rpc::WorkerPool& pool,
+                 JobServiceOptions options);
+  ~JobServiceImpl() override;
+
+  /// Ends every watch stream (server shutdown).
+  void Shutdown();
+
+  grpc::ServerUnaryReactor* CreateJob(grpc::CallbackServerContext* ctx,
+                                      const v1::CreateJobRequest* req,
+                                      v1::CreateJobResponse* resp) override;
+  grpc::ServerUnaryReactor* GetJob(grpc::CallbackServerContext* ctx, const v1::GetJobRequest* req,
+                                   v1::Job* resp) override;
+  grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx,
+                                     const v1::ListJobsRequest* req,
+                                     v1::ListJobsResponse* resp) override;
+  grpc::ServerWriteReactor<v1::JobEvent>* WatchJob(grpc::CallbackServerContext* ctx,
+                                                   const v1::WatchJobRequest* req) override;
+  grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx,
+                                      const v1::CancelJobRequest* req, v1::Job* resp) override;
+  grpc::ServerUnaryReactor* ResolveInDoubt(grpc::CallbackServerContext* ctx,
+                                           const v1::ResolveInDoubtRequest* req,
+                                           v1::Job* resp) override;
+  grpc::ServerUnaryReactor* CreateRecipe(grpc::CallbackServerContext* ctx,
+                                         const v1::CreateRecipeRequest* req,
+                                         v1::Recipe* resp) override;
+  grpc::ServerUnaryReactor* GetRecipe(grpc::CallbackServerContext* ctx,
+                                      const v1::GetRecipeRequest* req, v1::Recipe* resp) override;
+  grpc::ServerUnaryReactor* ListRecipes(grpc::CallbackServerContext* ctx,
+                                        const v1::ListRecipesRequest* req,
+                                        v1::ListRecipesResponse* resp) override;
+
+  /// The work behind each call, callable without gRPC (tests, the CLI).
+  absl::StatusOr<v1::CreateJobResponse> DoCreateJob(const v1::CreateJobRequest& req);
+  absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req);
+  absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req);
+  absl::StatusOr<v1::Recipe> DoCreateRecipe(const v1::CreateRecipeRequest& req);
+
+ private:
+  class WatchReactor;
+  template <typename Fn>
+  grpc::ServerUnaryReactor* Offload(grpc::CallbackServerContext* ctx, const char* method, Fn&& fn);
+
+  NotifyingJobStore& store_;
+  JobRunner& runner_;
+  rpc::WorkerPool& pool_;
+  JobServiceOptions options_;
+  std::atomic<int> watchers_{0};
+  std::atomic<bool> shutting_down_{false};
+};
+
+}  // namespace inkcell::job

@@ -1,0 +1,524 @@
+// The job service over real gRPC on loopback (port 0): its API, error codes, idempotency,
+// watch streams, cancel/in-doubt rules and restart recovery. The four stage services are small
+// stand-ins here (scripted answers, counted calls), so each job-service rule can be driven
+// deterministically; the whole cell with the real services is the end-to-end test.
+#include "services/job/server/job_service.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <thread>
+
+#include "common/rpc/client.h"
+#include "common/rpc/server.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "inkcell/v1/inspection.grpc.pb.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "inkcell/v1/motion.grpc.pb.h"
+#include "inkcell/v1/planning.grpc.pb.h"
+#include "inkcell/v1/scan.grpc.pb.h"
+#include "services/job/core/job_runner.h"
+#include "services/job/core/notifying_job_store.h"
+#include "services/job/server/camera.h"
+#include "services/job/server/grpc_stage_runner.h"
+
+namespace inkcell {
+namespace {
+
+namespace fs = std::filesystem;
+using v1::JobState;
+
+// ---- stand-in stage services ------------------------------------------------------------------
+
+struct Script {
+  std::mutex mu;
+  std::condition_variable cv;
+  int scans = 0, plans = 0, trajectories = 0, executions = 0, inspections = 0;
+  bool hold_execution = false;   // Execute waits until released
+  bool break_execution = false;  // Execute ends with UNAVAILABLE after one progress message
+  double coverage = 0.99;
+};
+
+class FakeScan final : public v1::ScanService::Service {
+ public:
+  explicit FakeScan(Script& s) : s_(s) {}
+  grpc::Status ProcessScan(grpc::ServerContext*, const v1::ProcessScanRequest* req,
+                           v1::ProcessScanResponse* resp) override {
+    std::lock_guard<std::mutex> l(s_.mu);
+    ++s_.scans;
+    if (req->file_path().find("bad") != std::string::npos) {
+      return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "file_path: not a point cloud");
+    }
+    resp->set_scan_result_id("scan-" + req->ball_id());
+    resp->mutable_sphere()->set_radius_mm(110.2);
+    resp->mutable_sphere()->set_rms_mm(0.031);
+    return grpc::Status::OK;
+  }
+
+ private:
+  Script& s_;
+};
+
+class FakePlanning final : public v1::PlanningService::Service {
+ public:
+  explicit FakePlanning(Script& s) : s_(s) {}
+  grpc::Status PlanPath(grpc::ServerContext*, const v1::PlanPathRequest* req,
+                        v1::PlanPathResponse* resp) override {
+    std::lock_guard<std::mutex> l(s_.mu);
+    ++s_.plans;
+    resp->set_plan_id("plan-of-" + req->scan_result_id());
+    for (int i = 0; i < 3; ++i) resp->add_curves()->set_name("curve");
+    return grpc::Status::OK;
+  }
+
+ private:
+  Script& s_;
+};
+
+class FakeMotion final : public v1::MotionService::Service {
+ public:
+  explicit FakeMotion(Script& s) : s_(s) {}
+  grpc::Status PlanTrajectory(grpc::ServerContext*, const v1::PlanTrajectoryRequest* req,
+                              v1::PlanTrajectoryResponse* resp) override {
+    std::lock_guard<std::mutex> l(s_.mu);
+    ++s_.trajectories;
+    resp->set_trajectory_id("traj-of-" + req->plan_id());
+    resp->set_cycle_time_s(0.5);
+    return grpc::Status::OK;
+  }
+  grpc::Status Execute(grpc::ServerContext* ctx, const v1::ExecuteRequest* req,
+                       grpc::ServerWriter<v1::ExecuteProgress>* w) override {
+    std::unique_lock<std::mutex> l(s_.mu);
+    ++s_.executions;
+    ops.push_back(req->operation_id());
+    v1::ExecuteProgress p;
+    p.set_result(v1::EXECUTION_RESULT_RUNNING);
+    w->Write(p);
+    if (s_.break_execution) {
+      return grpc::Status(grpc::StatusCode::UNAVAILABLE, "connection to the drives lost");
+    }
+    s_.cv.wait(l, [&] { return !s_.hold_execution || ctx->IsCancelled(); });
+    p.set_result(v1::EXECUTION_RESULT_COMPLETED);
+    p.set_duration_s(0.5);
+    w->Write(p);
+    return grpc::Status::OK;
+  }
+  std::vector<std::string> ops;
+
+ private:
+  Script& s_;
+};
+
+class FakeInspection final : public v1::InspectionService::Service {
+ public:
+  explicit FakeInspection(Script& s) : s_(s) {}
+  grpc::Status Inspect(grpc::ServerContext*, const v1::InspectRequest*,
+                       v1::InspectionReport* resp) override {
+    std::lock_guard<std::mutex> l(s_.mu);
+    ++s_.inspections;
+    resp->set_coverage(s_.coverage);
+    resp->set_overflow_of_ink(0.01);
+    resp->set_pass(s_.coverage >= 0.95);
+    return grpc::Status::OK;
+  }
+
+ private:
+  Script& s_;
+};
+
+// ---- fixture: the stand-ins on one server, the real job service on another ----------------------
+
+class JobServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_jobsvc_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "camera");
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    scan_ = std::make_unique<FakeScan>(script_);
+    planning_ = std::make_unique<FakePlanning>(script_);
+    motion_ = std::make_unique<FakeMotion>(script_);
+    inspection_ = std::make_unique<FakeInspection>(script_);
+    b.RegisterService(scan_.get());
+    b.RegisterService(planning_.get());
+    b.RegisterService(motion_.get());
+    b.RegisterService(inspection_.get());
+    peers_server_ = b.BuildAndStart();
+    ASSERT_NE(peers_server_, nullptr);
+    peers_address_ = "127.0.0.1:" + std::to_string(port);
+    StartJobService();
+  }
+
+  void StartJobService() {
+    auto sqlite = job::OpenSqliteJobStore((dir_ / "jobs.db").string(), {});
+    ASSERT_TRUE(sqlite.ok()) << sqlite.status();
+    store_ = std::make_unique<job::NotifyingJobStore>(*std::move(sqlite));
+    auto ch = grpc::CreateChannel(peers_address_, grpc::InsecureChannelCredentials());
+    camera_ =
+        std::make_unique<job::DirectoryCamera>((dir_ / "camera").string(), absl::Milliseconds(200));
+    stages_ = std::make_unique<job::GrpcStageRunner>(*store_, job::StagePeers{ch, ch, ch, ch},
+                                                     job::StageDeadlines{}, *camera_);
+    job::JobRunnerOptions ro;
+    ro.orchestrator.first_backoff = absl::Milliseconds(10);
+    runner_ = std::make_unique<job::JobRunner>(*store_, *stages_, ro);
+    rpc::ServerOptions o;
+    o.listen = "127.0.0.1:0";
+    auto server = rpc::Server::Create(o, "inkcell-jobd-test");
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    auto svc = std::make_unique<job::JobServiceImpl>(*store_, *runner_, server_->pool(),
+                                                     job::JobServiceOptions{});
+    service_ = svc.get();
+    server_->AddService(std::move(svc), "inkcell.v1.JobService", {});
+    ASSERT_TRUE(server_->Start().ok());
+    ASSERT_TRUE(runner_->Start().ok());
+    auto channel = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+    stub_ = v1::JobService::NewStub(channel);
+    channel_ = channel;
+  }
+
+  void StopJobService() {
+    service_->Shutdown();
+    server_->Shutdown();
+    runner_->Stop();
+    server_.reset();
+    runner_.reset();
+    stages_.reset();
+    store_.reset();
+  }
+
+  void TearDown() override {
+    {
+      std::lock_guard<std::mutex> l(script_.mu);
+      script_.hold_execution = false;
+      script_.cv.notify_all();
+    }
+    if (server_) StopJobService();
+    peers_server_->Shutdown();
+    fs::remove_all(dir_);
+  }
+
+  void CameraImages(const std::string& ball) {
+    fs::create_directories(dir_ / "camera" / ball);
+    std::ofstream(dir_ / "camera" / ball / "before.png") << "x";
+    std::ofstream(dir_ / "camera" / ball / "after.png") << "x";
+  }
+
+  v1::CreateJobRequest Request(const std::string& n) {
+    v1::CreateJobRequest r;
+    r.set_request_id("req-" + n);
+    r.set_ball_id("ball-" + n);
+    r.set_recipe("size7");
+    r.set_scan_path("/scans/" + n + ".ply");
+    r.set_units(v1::UNITS_MILLIMETRES);
+    return r;
+  }
+
+  grpc::Status Create(const v1::CreateJobRequest& r, v1::CreateJobResponse* out) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    return stub_->CreateJob(&ctx, r, out);
+  }
+
+  v1::Job Get(const std::string& id) {
+    grpc::ClientContext ctx;
+    v1::GetJobRequest r;
+    r.set_job_id(id);
+    v1::Job j;
+    EXPECT_TRUE(stub_->GetJob(&ctx, r, &j).ok());
+    return j;
+  }
+
+  // Watches until the job rests (terminal or IN_DOUBT); returns the states seen.
+  std::vector<JobState> Watch(const std::string& id, JobState until) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(20));
+    v1::WatchJobRequest r;
+    r.set_job_id(id);
+    auto reader = stub_->WatchJob(&ctx, r);
+    std::vector<JobState> seen;
+    v1::JobEvent e;
+    while (reader->Read(&e)) {
+      seen.push_back(e.to());
+      if (e.to() == until) {
+        ctx.TryCancel();
+        break;
+      }
+    }
+    reader->Finish();
+    return seen;
+  }
+
+  fs::path dir_;
+  Script script_;
+  std::unique_ptr<FakeScan> scan_;
+  std::unique_ptr<FakePlanning> planning_;
+  std::unique_ptr<FakeMotion> motion_;
+  std::unique_ptr<FakeInspection> inspection_;
+  std::unique_ptr<grpc::Server> peers_server_;
+  std::string peers_address_;
+  std::unique_ptr<job::NotifyingJobStore> store_;
+  std::unique_ptr<job::DirectoryCamera> camera_;
+  std::unique_ptr<job::GrpcStageRunner> stages_;
+  std::unique_ptr<job::JobRunner> runner_;
+  std::unique_ptr<rpc::Server> server_;
+  job::JobServiceImpl* service_ = nullptr;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::JobService::Stub> stub_;
+};
+
+TEST_F(JobServiceTest, HealthAndAJobFromCreationToPassedWatched) {
+  EXPECT_TRUE(*rpc::CheckHealth(channel_, "inkcell.v1.JobService", 2.0));
+  EXPECT_TRUE(*rpc::CheckHealth(channel_, "", 2.0));
+  CameraImages("ball-1");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("1"), &c).ok());
+  EXPECT_TRUE(c.created());
+  const std::vector<JobState> seen = Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  EXPECT_EQ(seen, (std::vector<JobState>{v1::JOB_STATE_REGISTERED, v1::JOB_STATE_SCANNED,
+                                         v1::JOB_STATE_PLANNED, v1::JOB_STATE_EXECUTING,
+                                         v1::JOB_STATE_EXECUTED, v1::JOB_STATE_INSPECTED,
+                                         v1::JOB_STATE_PASSED}));
+  const v1::Job j = Get(c.job().job_id());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_PASSED);
+  EXPECT_DOUBLE_EQ(j.metrics().coverage(), 0.99);
+  EXPECT_DOUBLE_EQ(j.metrics().fit_rms_mm(), 0.031);
+  EXPECT_EQ(j.metrics().curves(), 3u);
+  EXPECT_EQ(script_.executions, 1);
+}
+
+TEST_F(JobServiceTest, SameRequestIdHundredTimesMakesOneJob) {
+  std::string id;
+  for (int i = 0; i < 100; ++i) {
+    v1::CreateJobResponse c;
+    ASSERT_TRUE(Create(Request("same"), &c).ok());
+    EXPECT_EQ(c.created(), i == 0);
+    if (i == 0) id = c.job().job_id();
+    EXPECT_EQ(c.job().job_id(), id);
+  }
+  grpc::ClientContext ctx;
+  v1::ListJobsRequest lr;
+  v1::ListJobsResponse lj;
+  ASSERT_TRUE(stub_->ListJobs(&ctx, lr, &lj).ok());
+  EXPECT_EQ(lj.jobs_size(), 1);
+  v1::CreateJobRequest other = Request("same");
+  other.set_ball_id("another-ball");
+  v1::CreateJobResponse c;
+  EXPECT_EQ(Create(other, &c).error_code(), grpc::StatusCode::ALREADY_EXISTS);
+}
+
+TEST_F(JobServiceTest, BadRequestsNameTheField) {
+  struct Case {
+    const char* name;
+    void (*mutate)(v1::CreateJobRequest&);
+    const char* field;
+  } cases[] = {
+      {"no request id", [](v1::CreateJobRequest& r) { r.clear_request_id(); }, "request_id"},
+      {"no ball id", [](v1::CreateJobRequest& r) { r.clear_ball_id(); }, "ball_id"},
+      {"no units", [](v1::CreateJobRequest& r) { r.set_units(v1::UNITS_UNSPECIFIED); }, "units"},
+      {"no scan", [](v1::CreateJobRequest& r) { r.clear_scan_path(); }, "scan_path"},
+      {"unknown recipe", [](v1::CreateJobRequest& r) { r.set_recipe("size9"); }, "recipe"},
+  };
+  for (const Case& k : cases) {
+    v1::CreateJobRequest r = Request("x");
+    k.mutate(r);
+    v1::CreateJobResponse c;
+    const grpc::Status s = Create(r, &c);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << k.name;
+    EXPECT_NE(s.error_message().find(k.field), std::string::npos)
+        << k.name << ": " << s.error_message();
+  }
+  grpc::ClientContext ctx;
+  v1::GetJobRequest g;
+  g.set_job_id("J-000000000000");
+  v1::Job j;
+  EXPECT_EQ(stub_->GetJob(&ctx, g, &j).error_code(), grpc::StatusCode::NOT_FOUND);
+  grpc::ClientContext wctx;
+  v1::WatchJobRequest w;
+  w.set_job_id("J-000000000000");
+  auto reader = stub_->WatchJob(&wctx, w);
+  v1::JobEvent e;
+  EXPECT_FALSE(reader->Read(&e));
+  EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(JobServiceTest, OversizeMessageAndDeadline) {
+  v1::CreateJobRequest r = Request("big");
+  r.set_scan_path(std::string(3 << 20, 'x'));  // over the 2 MiB receive limit
+  v1::CreateJobResponse c;
+  EXPECT_EQ(Create(r, &c).error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() - std::chrono::milliseconds(1));
+  v1::ListJobsRequest lr;
+  v1::ListJobsResponse lj;
+  EXPECT_EQ(stub_->ListJobs(&ctx, lr, &lj).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+}
+
+TEST_F(JobServiceTest, ExecutingJobCannotBeCancelledOthersCan) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = true;
+  }
+  CameraImages("ball-run");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("run"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_EXECUTING);
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest cr;
+  cr.set_job_id(c.job().job_id());
+  cr.set_request_id("cancel-1");
+  v1::Job j;
+  EXPECT_EQ(stub_->CancelJob(&ctx, cr, &j).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  // A second job waits behind the first (one robot): it can be cancelled, twice (idempotent).
+  v1::CreateJobResponse c2;
+  ASSERT_TRUE(Create(Request("queued"), &c2).ok());
+  for (int i = 0; i < 2; ++i) {
+    grpc::ClientContext ctx2;
+    cr.set_job_id(c2.job().job_id());
+    ASSERT_TRUE(stub_->CancelJob(&ctx2, cr, &j).ok());
+    EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+  }
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = false;
+    script_.cv.notify_all();
+  }
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  runner_->WaitIdle();
+  EXPECT_EQ(Get(c2.job().job_id()).state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_EQ(script_.executions, 1);  // the cancelled ball was never inked
+}
+
+TEST_F(JobServiceTest, BrokenExecutionIsInDoubtUntilAnOperatorResolvesIt) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.break_execution = true;
+  }
+  CameraImages("ball-d");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("d"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_IN_DOUBT);
+  runner_->WaitIdle();
+  EXPECT_EQ(script_.executions, 1);  // never retried
+  v1::ResolveInDoubtRequest rr;
+  rr.set_job_id(c.job().job_id());
+  rr.set_request_id("op-7");
+  rr.set_inked(true);
+  v1::Job j;
+  for (int i = 0; i < 2; ++i) {  // the replay returns the job, it does not fail
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->ResolveInDoubt(&ctx, rr, &j).ok()) << i;
+  }
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  EXPECT_EQ(script_.executions, 1);
+  // Resolving a job that is not in doubt (with a new request id) is refused.
+  grpc::ClientContext ctx;
+  rr.set_request_id("op-8");
+  EXPECT_EQ(stub_->ResolveInDoubt(&ctx, rr, &j).error_code(),
+            grpc::StatusCode::FAILED_PRECONDITION);
+}
+
+TEST_F(JobServiceTest, BadScanFailsTheJobWithTheReason) {
+  v1::CreateJobRequest r = Request("b");
+  r.set_scan_path("/scans/bad.ply");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(r, &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_FAILED);
+  const v1::Job j = Get(c.job().job_id());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(j.reason().find("not a point cloud"), std::string::npos) << j.reason();
+  EXPECT_EQ(script_.scans, 1);  // INVALID_ARGUMENT is not retried
+}
+
+TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
+  v1::CreateRecipeRequest cr;
+  v1::Recipe out;
+  {
+    grpc::ClientContext ctx;
+    cr.mutable_recipe()->set_name("size5");
+    EXPECT_EQ(stub_->CreateRecipe(&ctx, cr, &out).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  *cr.mutable_recipe() = v1::Recipe();
+  cr.mutable_recipe()->set_name("youth-5");
+  cr.mutable_recipe()->set_radius_min_mm(100);
+  cr.mutable_recipe()->set_radius_max_mm(105);
+  cr.mutable_recipe()->set_groove_width_mm(5);
+  cr.mutable_recipe()->set_groove_depth_mm(1.2);
+  cr.mutable_recipe()->set_pen_diameter_mm(2.5);
+  cr.mutable_recipe()->set_ink_speed_mm_s(90);
+  cr.mutable_recipe()->set_min_coverage(0.95);
+  cr.mutable_recipe()->set_max_overflow(0.05);
+  for (int i = 0; i < 2; ++i) {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->CreateRecipe(&ctx, cr, &out).ok());
+    EXPECT_EQ(out.version(), 1);  // a replay keeps the version
+  }
+  {
+    grpc::ClientContext ctx;
+    cr.mutable_recipe()->set_min_coverage(1.5);
+    const grpc::Status s = stub_->CreateRecipe(&ctx, cr, &out);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(s.error_message().find("min_coverage"), std::string::npos) << s.error_message();
+  }
+  grpc::ClientContext ctx;
+  v1::ListRecipesResponse all;
+  ASSERT_TRUE(stub_->ListRecipes(&ctx, v1::ListRecipesRequest(), &all).ok());
+  EXPECT_EQ(all.recipes_size(), 4);  // 3 built in + youth-5
+  v1::CreateJobRequest r = Request("y");
+  r.set_recipe("youth-5");
+  v1::CreateJobResponse c;
+  EXPECT_TRUE(Create(r, &c).ok());
+}
+
+TEST_F(JobServiceTest, RestartTurnsAnExecutingJobInDoubtAndFinishesTheRest) {
+  // What a killed job service leaves behind: one ball EXECUTING, one PLANNED.
+  StopJobService();
+  std::string executing_id, planned_id;
+  {
+    auto raw = job::OpenSqliteJobStore((dir_ / "jobs.db").string(), {});
+    ASSERT_TRUE(raw.ok());
+    auto walk = [&](const std::string& n, job::JobState until) {
+      job::NewJob nj;
+      nj.request_id = "req-" + n;
+      nj.ball_id = "ball-" + n;
+      nj.recipe = "size7";
+      nj.scan_path = "/scans/" + n + ".ply";
+      nj.units = "mm";
+      job::Job j = (*raw)->CreateJob(nj)->job;
+      while (j.state != until) {
+        job::TransitionRequest t;
+        t.job_id = j.id;
+        t.expected_version = j.version;
+        t.from = j.state;
+        t.to = *job::NextStageState(j.state);
+        if (t.to == job::JobState::kPlanned) {
+          // What the plan stage stores, so the restarted service can execute it.
+          t.artifacts.push_back({"trajectory", R"({"trajectory_id":"traj-x","cycle_time_s":0.5})"});
+        }
+        j = *(*raw)->Transition(t);
+      }
+      return j.id;
+    };
+    executing_id = walk("crashed", job::JobState::kExecuting);
+    planned_id = walk("waiting", job::JobState::kPlanned);
+  }
+  CameraImages("ball-waiting");
+  StartJobService();
+  Watch(planned_id, v1::JOB_STATE_PASSED);
+  EXPECT_EQ(Get(executing_id).state(), v1::JOB_STATE_IN_DOUBT);
+  EXPECT_NE(Get(executing_id).reason().find("operator"), std::string::npos);
+  ASSERT_EQ(motion_->ops.size(), 1u);  // only the waiting ball was executed
+  EXPECT_EQ(motion_->ops[0].rfind(planned_id, 0), 0u) << motion_->ops[0];
+}
+
+}  // namespace
+}  // namespace inkcell
