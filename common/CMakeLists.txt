@@ -8,13 +8,14 @@ add_library(inkcell_common
   json_util.cc
   raster.cc
   recipe.cc
+  sha256.cc
 )
 target_include_directories(inkcell_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_common PUBLIC
   Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
 inkcell_test(NAME common_test
-  SOURCES recipe_test.cc json_util_test.cc file_util_test.cc
+  SOURCES recipe_test.cc json_util_test.cc file_util_test.cc sha256_test.cc
   LIBS inkcell_common)
 
 inkcell_test(NAME cloud_io_test

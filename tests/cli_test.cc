@@ -58,7 +58,8 @@ class CliTest : public ::testing::Test {
 };
 
 TEST_F(CliTest, HelpForEveryCommand) {
-  for (const char* c : {"simulate-scan", "scan", "plan", "trajectory", "demo"}) {
+  for (const char* c :
+       {"simulate-scan", "scan", "plan", "trajectory", "demo", "render", "inspect", "execute"}) {
     Result r = Run(std::string(c) + " --help");
     EXPECT_EQ(r.code, 0) << c;
     EXPECT_NE(r.out.find("usage: inkcell"), std::string::npos) << c;
@@ -225,14 +226,24 @@ TEST_F(CliTest, CollinearCalibrationIsRefused) {
   EXPECT_FALSE(Exists("plan.json"));
 }
 
-TEST_F(CliTest, DemoRunsOneBallAndEndsWithJson) {
-  Result r = Run("demo --balls 1 --workdir " + P("demo"));
+// The README's main job: the whole cell as processes (in-memory bus here; the veth bus is
+// covered by the end-to-end tests), one ball to PASSED, the JSON summary last.
+TEST_F(CliTest, DemoRunsOneBallThroughTheCellAndEndsWithJson) {
+  Result r = Run("demo --balls 1 --bus in-memory --workdir " + P("demo"));
   ASSERT_EQ(r.code, 0) << r.out << r.err;
   const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
   nlohmann::json j = nlohmann::json::parse(last);
-  EXPECT_EQ(j["planned"], 1);
-  EXPECT_TRUE(Exists("demo/ball-1.plan.json"));
-  EXPECT_TRUE(Exists("demo/ball-1.plan.png"));
+  EXPECT_EQ(j["balls"], 1);
+  EXPECT_EQ(j["passed"], 1);
+  EXPECT_EQ(j["failed"], 0);
+  EXPECT_GE(j["coverage_mean"].get<double>(), 0.95);
+  EXPECT_LE(j["overflow_mean"].get<double>(), 0.05);
+  EXPECT_GT(j["cycle_time_mean_s"].get<double>(), 5.0);
+  EXPECT_EQ(j["bus"], "in-memory");
+  EXPECT_NE(r.out.find("in-memory (as asked)"), std::string::npos) << r.out;
+  EXPECT_TRUE(Exists("demo/jobs.db"));
+  EXPECT_NE(r.out.find("inspection overlay: "), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("plan preview: "), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -4,7 +4,9 @@
 #include <cstdio>
 #include <iostream>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
+#include "common/file_util.h"
 #include "common/rpc/client.h"
 #include "common/rpc/flags.h"
 #include "common/rpc/log.h"
@@ -59,10 +61,11 @@ int main(int argc, char** argv) {
   std::string store_path = "inkcell-jobs.db";
   std::string scan_peer = "127.0.0.1:7001", plan_peer = "127.0.0.1:7002",
               motion_peer = "127.0.0.1:7003", inspect_peer = "127.0.0.1:7004";
-  std::string peer_ca, peer_cert, peer_key, peer_token;
+  std::string peer_ca, peer_cert, peer_key, peer_token, peer_token_file;
   std::string camera_dir;
   int workers = 1, max_attempts = 3;
   double camera_wait_s = 30;
+  double ink_speed = 0;
   flags.AddString("store", &store_path, "SQLite job store file (created when missing)");
   flags.AddString("scan", &scan_peer, "scan service HOST:PORT");
   flags.AddString("planning", &plan_peer, "planning service HOST:PORT");
@@ -72,16 +75,25 @@ int main(int argc, char** argv) {
   flags.AddString("peer-tls-cert", &peer_cert, "client certificate for mTLS to the peers");
   flags.AddString("peer-tls-key", &peer_key, "client key for mTLS to the peers");
   flags.AddString("peer-token", &peer_token, "bearer token sent to the peers (needs TLS)");
+  flags.AddString("peer-token-file", &peer_token_file,
+                  "file holding the bearer token for the peers (keeps it off the command line)");
   flags.AddString("camera-dir", &camera_dir,
                   "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
   flags.AddDouble("camera-wait-s", &camera_wait_s,
                   "how long inspection waits for the camera's images (s)");
+  flags.AddDouble("ink-speed-mm-s", &ink_speed,
+                  "pen speed on the curves for every job, mm/s (0 = the recipe's)");
   flags.AddInt("job-workers", &workers, "jobs advanced at once (1 per robot)");
   flags.AddInt("max-attempts", &max_attempts, "attempts per idempotent stage");
   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) return Fail("flags", s, 2);
   if (flags.help_requested()) {
     std::cout << flags.Help();
     return 0;
+  }
+  if (!peer_token_file.empty()) {
+    absl::StatusOr<std::string> t = inkcell::ReadFileToString(peer_token_file, 4096);
+    if (!t.ok()) return Fail("--peer-token-file", t.status(), 2);
+    peer_token = std::string(absl::StripAsciiWhitespace(*t));
   }
   if (camera_dir.empty()) {
     return Fail("flags", absl::InvalidArgumentError("--camera-dir: required"), 2);
@@ -106,7 +118,9 @@ int main(int argc, char** argv) {
     *channel = *ch;
   }
   inkcell::job::DirectoryCamera camera(camera_dir, absl::Seconds(camera_wait_s));
-  inkcell::job::GrpcStageRunner stages(store, peers, {}, camera);
+  inkcell::job::StageDeadlines deadlines;
+  deadlines.ink_speed_mm_s = ink_speed;
+  inkcell::job::GrpcStageRunner stages(store, peers, deadlines, camera);
   inkcell::job::JobRunnerOptions ro;
   ro.workers = workers;
   ro.orchestrator.max_attempts = max_attempts;

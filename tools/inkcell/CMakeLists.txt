@@ -1,15 +1,26 @@
 add_library(inkcell_cli_args args.cc)
 target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
 
+# The file contracts scan.json / plan.json (reports.h, plan_reader.h): written and read by the
+# CLI and by the scan, planning and motion servers (services/*/server).
+add_library(inkcell_reports reports.cc plan_reader.cc)
+target_link_libraries(inkcell_reports PUBLIC inkcell_scan inkcell_planning)
+
 add_executable(inkcell
   main.cc
-  reports.cc
   scan_input.cc
   cmd_simulate_scan.cc
   cmd_scan.cc
   cmd_plan.cc
   cmd_trajectory.cc
-  plan_reader.cc
   cmd_demo.cc
+  cmd_render.cc
+  cmd_inspect.cc
+  cmd_execute.cc
 )
-target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning inkcell_motion)
+target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_reports inkcell_sim inkcell_scan inkcell_planning inkcell_motion
+                      inkcell_inspection inkcell_render inkcell_ethercat inkcell_ecat_sim
+                      inkcell_cell gRPC::grpc++)
+# `inkcell demo` starts the daemons: build them with the CLI.
+add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
+                 inkcell-jobd inkcell-ecat-sim)

@@ -1,231 +1,252 @@
-// inkcell demo: the cell in simulation on generated balls, one process.
-//
-// Today this runs the stages that exist — simulated scan → scan stage → planning stage — on N
-// generated balls, judges every plan against the simulator's ground truth and writes the
-// artifacts (scan, plan JSON, preview PNG) into the work directory. The motion, EtherCAT,
-// inspection and job stages join this command as they land.
-#include <sys/stat.h>
+// inkcell demo: the whole cell in simulation. The five services run as processes on loopback
+// (SQLite job store in the work dir), the EtherCAT slave simulator on a veth pair when the
+// machine allows it (otherwise inside the motion service, and the demo says so), a simulated
+// camera renders the before/after images from the drives' feedback, and N generated balls are
+// submitted as jobs by a gRPC client — the way a plant's MES would. It prints progress, one
+// block per ball, and a JSON summary as its last line.
+#include <unistd.h>
 
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
+#include <map>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
-#include "common/json_util.h"
-#include "common/stopwatch.h"
-#include "services/motion/core/motion_planner.h"
-#include "services/planning/core/planner.h"
-#include "services/planning/core/preview.h"
+#include "grpcpp/grpcpp.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "nlohmann/json.hpp"
+#include "tools/cell/sim_camera.h"
+#include "tools/cell/simulated_cell.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/inkcell/reports.h"
-#include "tools/sim/path_truth.h"
 #include "tools/sim/scan_simulator.h"
 
 namespace inkcell::cli {
 namespace {
 
-absl::Status MakeDirs(const std::string& dir) {
-  std::string path;
-  for (std::size_t i = 0; i <= dir.size(); ++i) {
-    if (i == dir.size() || dir[i] == '/') {
-      if (!path.empty() && ::mkdir(path.c_str(), 0755) != 0 && errno != EEXIST) {
-        return absl::PermissionDeniedError(absl::StrCat("cannot create directory '", path, "'"));
-      }
-    }
-    if (i < dir.size()) path.push_back(dir[i]);
-  }
-  return absl::OkStatus();
+namespace fs = std::filesystem;
+
+int Fail(const absl::Status& s) { return cli::Fail("demo", s); }
+
+bool Resting(v1::JobState s) {
+  return s == v1::JOB_STATE_PASSED || s == v1::JOB_STATE_REJECTED || s == v1::JOB_STATE_FAILED ||
+         s == v1::JOB_STATE_CANCELLED || s == v1::JOB_STATE_IN_DOUBT;
 }
 
-struct BallOutcome {
-  bool ok = false;
-  std::string error;
-  nlohmann::json summary;
-};
+std::string StateName(v1::JobState s) {
+  std::string n = v1::JobState_Name(s);
+  return n.rfind("JOB_STATE_", 0) == 0 ? n.substr(10) : n;
+}
 
-BallOutcome RunBall(int index, std::uint64_t seed, const std::string& dir, bool write_files) {
-  BallOutcome out;
-  const std::string id = absl::StrCat("ball-", index + 1);
-  sim::ScanSimOptions so;
-  so.seed = seed;
-  so.pattern = static_cast<sim::GroovePattern>(index % 3);
-  so.logos = 1 + index % 2;
-  so.logo_radius_deg = so.pattern == sim::GroovePattern::kPaper ? 22 : 15;
-  so.noise_sigma_mm = 0.05;
-  so.outlier_fraction = 0.01;
-  so.random_pose = false;  // on the default cell's holder, in a random orientation
-  so.random_rotation = true;
-  auto scan_sim = sim::SimulateScan(so);
-  if (!scan_sim.ok()) {
-    out.error = std::string(scan_sim.status().message());
-    return out;
-  }
-  const std::string prefix = absl::StrCat(dir, "/", id);
-  if (write_files) {
-    if (absl::Status s = WritePly(prefix + ".ply", scan_sim->cloud, {}); !s.ok()) {
-      out.error = std::string(s.message());
-      return out;
-    }
-  }
-  const Recipe recipe = *BuiltinRecipe("size5");
-  const auto t0 = Clock::now();
-  auto scanned = scan::RunScanStage(scan_sim->cloud, scan::ScanOptions::ForRecipe(recipe));
-  if (!scanned.ok()) {
-    out.error = absl::StrCat("scan: ", scanned.status().message());
-    return out;
-  }
-  auto plan = planning::PlanInkPath(scanned->groove_B, scanned->sphere.radius_mm,
-                                    planning::PlannerOptions::ForRecipe(recipe));
-  const double ms = MillisecondsSince(t0);
-  if (!plan.ok()) {
-    out.error = absl::StrCat("plan: ", plan.status().message());
-    return out;
-  }
-  // Motion: the trajectory in the default cell.
-  const motion::Cell cell = motion::DefaultCell();
-  auto input = motion::MotionInputFromBallFrame(cell, plan->curves, plan->transitions,
-                                                scanned->T_S_B, cell.T_W_S);
-  if (!input.ok()) {
-    out.error = absl::StrCat("motion: ", input.status().message());
-    return out;
-  }
-  motion::MotionOptions mo;
-  mo.ink_speed_mm_s = recipe.ink_speed_mm_s;
-  auto traj = motion::PlanMotion(cell, *input, mo);
-  if (!traj.ok()) {
-    out.error = absl::StrCat("motion: ", traj.status().message());
-    return out;
-  }
-  if (write_files) {
-    if (absl::Status st = motion::WriteTrajectoryCsv(prefix + ".traj.csv", traj->trajectory);
-        !st.ok()) {
-      out.error = std::string(st.message());
-      return out;
-    }
-  }
-  std::vector<std::vector<Eigen::Vector3d>> curves;
-  std::vector<bool> closed;
-  for (const auto& c : plan->curves) {
-    std::vector<Eigen::Vector3d> ps;
-    for (const auto& p : c.points) ps.push_back(scanned->T_S_B * p);
-    curves.push_back(std::move(ps));
-    closed.push_back(c.closed);
-  }
-  const sim::PathScore score = sim::ScorePath(curves, closed, scan_sim->truth);
-  const double centre_err = (scanned->sphere.center - scan_sim->truth.center_mm).norm();
-  std::string preview_path;
-  if (write_files) {
-    nlohmann::json plan_json = PlanReport(*scanned, *plan, std::nullopt);
-    plan_json["scan"] = ScanReport(*scanned);
-    if (absl::Status s = WriteFileAtomic(prefix + ".plan.json", plan_json.dump() + "\n"); !s.ok()) {
-      out.error = std::string(s.message());
-      return out;
-    }
-    planning::PreviewInput pin;
-    pin.cloud_B = scanned->cleaned_B;
-    pin.radius_mm = scanned->sphere.radius_mm;
-    pin.curves = plan->curves;
-    pin.transitions = plan->transitions;
-    pin.title = absl::StrCat(id, " (", sim::GroovePatternName(so.pattern), ", seed ", seed, ")");
-    preview_path = prefix + ".plan.png";
-    if (absl::Status s = planning::WritePlanPreview(preview_path, pin, {}); !s.ok()) {
-      out.error = std::string(s.message());
-      return out;
-    }
-  }
-  out.ok = score.curves == score.grooves && score.distinct_grooves == score.grooves;
-  if (!out.ok) out.error = absl::StrCat(score.curves, " curves for ", score.grooves, " grooves");
-  out.summary = {{"ball", id},
-                 {"pattern", sim::GroovePatternName(so.pattern)},
-                 {"seed", seed},
-                 {"state", out.ok ? "TRAJECTORY" : "FAILED"},
-                 {"fit_rms_mm", scanned->sphere.rms_residual_mm},
-                 {"centre_error_mm", centre_err},
-                 {"curves", plan->curves.size()},
-                 {"grooves", score.grooves},
-                 {"inked_length_mm", plan->stats.inked_length_mm},
-                 {"path_rms_mm", score.rms_mm},
-                 {"path_max_mm", score.max_mm},
-                 {"covered", score.covered},
-                 {"scan_plan_ms", ms},
-                 {"cycle_time_s", traj->report.cycle_time_s},
-                 {"cycle_lower_bound_s", traj->report.lower_bound_s},
-                 {"max_vel_ratio", traj->report.max_vel_ratio},
-                 {"max_acc_ratio", traj->report.max_acc_ratio},
-                 {"preview", preview_path}};
-  std::printf(
-      "%s  %-7s  %s  fit rms %.3f mm, centre error %.4f mm | %zu curves (%d grooves), %.0f mm "
-      "inked | path vs truth: rms %.3f mm, max %.3f mm, covered %.1f %% | %.0f ms\n",
-      id.c_str(), std::string(sim::GroovePatternName(so.pattern)).c_str(),
-      out.ok ? "PLANNED" : "FAILED ", scanned->sphere.rms_residual_mm, centre_err,
-      plan->curves.size(), score.grooves, plan->stats.inked_length_mm, score.rms_mm, score.max_mm,
-      100 * score.covered, ms);
-  for (const auto& c : plan->curves) {
-    std::printf("          %-8s %-6s %6.1f mm\n", c.name.c_str(), c.closed ? "closed" : "open",
-                c.length_mm);
-  }
-  std::printf(
-      "          trajectory: cycle %.2f s (lower bound %.2f s) at %.0f mm/s; max %.0f %% "
-      "of a velocity and %.0f %% of an acceleration limit\n",
-      traj->report.cycle_time_s, traj->report.lower_bound_s, mo.ink_speed_mm_s,
-      100 * traj->report.max_vel_ratio, 100 * traj->report.max_acc_ratio);
-  if (!preview_path.empty()) std::printf("          preview: %s\n", preview_path.c_str());
-  std::fflush(stdout);
-  return out;
+// Where this program's siblings are (the daemons).
+std::string SelfDir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
 }
 
 }  // namespace
 
 int RunDemo(int argc, char** argv) {
   std::int64_t balls = 3, seed = 1;
-  std::string workdir = "out/demo";
-  bool no_files = false;
-  Args args("inkcell demo [--balls N] [--workdir DIR] [--seed S]",
-            "Runs the cell in simulation on N generated balls (patterns paper, 8-panel,\n"
-            "12-panel in turn, with logos, noise and outliers): simulated scan -> scan stage ->\n"
-            "planning stage, each plan judged against the simulator's ground truth. Prints one\n"
-            "block per ball and, as the last line, a JSON summary. Stages still to come (motion,\n"
-            "EtherCAT execution, inspection, the job service) are listed as not run.");
-  args.AddInt("balls", &balls, "number of balls");
-  args.AddInt("seed", &seed, "seed of the first ball (ball k uses seed + k)");
-  args.AddString("workdir", &workdir, "directory for the artifacts (created if missing)");
-  args.AddBool("no-files", &no_files, "write no artifacts");
+  std::string workdir = "inkcell-demo", bus = "auto";
+  Args args(
+      "inkcell demo [--balls N] [--workdir DIR] [--bus auto|veth|in-memory]",
+      "Runs the whole cell in simulation: the scan, planning, motion, inspection and job\n"
+      "services as processes on loopback, the job store (SQLite) in DIR, the EtherCAT slave\n"
+      "simulator on a veth pair (root) or inside the motion service, and a simulated camera.\n"
+      "N generated balls (paper, 8-panel and 12-panel patterns in turn, each in a random\n"
+      "orientation on the holder) are submitted as jobs and followed to the end. Logs of\n"
+      "every service are in DIR/logs; artifacts under DIR/data and DIR/camera. The last\n"
+      "line is a JSON summary.");
+  args.AddInt("balls", &balls, "number of generated balls (1–50)");
+  args.AddString("workdir", &workdir, "work directory (created; reused runs add new jobs)");
+  args.AddString("bus", &bus, "auto (veth when root, else in-memory), veth or in-memory");
+  args.AddInt("seed", &seed, "seed of the generated balls");
   if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
-  if (balls < 1 || balls > 1000) {
-    std::cerr << "inkcell demo: --balls must be in [1, 1000], got " << balls << "\n";
+  if (balls < 1 || balls > 50) {
+    std::cerr << "inkcell demo: --balls " << balls << " is outside 1–50\n";
     return 2;
   }
-  if (!no_files) {
-    if (absl::Status s = MakeDirs(workdir); !s.ok()) {
-      return Fail("demo", s);
+  if (bus != "auto" && bus != "veth" && bus != "in-memory") {
+    std::cerr << "inkcell demo: --bus '" << bus << "' is not auto, veth or in-memory\n";
+    return 2;
+  }
+  const auto t_start = std::chrono::steady_clock::now();
+  const fs::path w = fs::absolute(workdir);
+  std::error_code ec;
+  fs::create_directories(w / "balls", ec);
+  if (ec) return Fail(absl::PermissionDeniedError(absl::StrCat(w.string(), ": ", ec.message())));
+  // A run id keeps the balls of this run apart from earlier runs in the same work dir.
+  const std::string run = absl::StrCat("r", std::chrono::duration_cast<std::chrono::seconds>(
+                                                std::chrono::system_clock::now().time_since_epoch())
+                                                    .count() %
+                                                1000000);
+
+  // 1. The balls.
+  std::printf("inkcell demo: %lld ball(s), work dir %s\n", static_cast<long long>(balls),
+              w.string().c_str());
+  std::vector<std::string> ball_ids, scan_paths;
+  for (int i = 0; i < balls; ++i) {
+    sim::ScanSimOptions so;
+    so.seed = static_cast<std::uint64_t>(seed) * 1000 + i;
+    so.pattern = static_cast<sim::GroovePattern>(i % 3);
+    so.noise_sigma_mm = 0.05;
+    so.outlier_fraction = 0.01;
+    so.random_pose = false;  // on the default cell's holder, in a random orientation
+    so.random_rotation = true;
+    absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
+    if (!scan.ok()) return Fail(scan.status());
+    const std::string id = absl::StrCat("ball-", run, "-", i + 1);
+    const std::string prefix = (w / "balls" / id).string();
+    if (absl::Status s = WritePly(prefix + ".ply", scan->cloud, {}); !s.ok()) return Fail(s);
+    if (absl::Status s = WriteFileAtomic(prefix + ".truth.json", sim::TruthToJson(scan->truth));
+        !s.ok()) {
+      return Fail(s);
+    }
+    ball_ids.push_back(id);
+    scan_paths.push_back(prefix + ".ply");
+    std::printf("  generated %s: %s pattern, %zu points\n", id.c_str(),
+                std::string(sim::GroovePatternName(so.pattern)).c_str(), scan->cloud.size());
+  }
+
+  // 2. The cell.
+  absl::StatusOr<cell::CellBinaries> bins = cell::FindCellBinaries(SelfDir());
+  if (!bins.ok()) return Fail(bins.status());
+  cell::CellOptions co;
+  co.workdir = w.string();
+  co.bins = *bins;
+  co.bus = bus;
+  std::printf("starting the cell ...\n");
+  std::fflush(stdout);
+  absl::StatusOr<std::unique_ptr<cell::SimulatedCell>> cell = cell::SimulatedCell::Start(co);
+  if (!cell.ok()) return Fail(cell.status());
+  std::printf("  services: scan, planning, motion, inspection, job (job service on %s)\n",
+              (*cell)->job_address().c_str());
+  std::printf("  EtherCAT bus: %s\n", (*cell)->bus_description().c_str());
+  std::printf("  job store: %s; logs: %s\n", (*cell)->store_path().c_str(),
+              (*cell)->logs_dir().c_str());
+  std::fflush(stdout);
+  auto channel = grpc::CreateChannel((*cell)->job_address(), grpc::InsecureChannelCredentials());
+  cell::SimCameraOptions cam_options;
+  cam_options.dir = (*cell)->camera_dir();
+  cell::SimCamera camera(channel, cam_options);
+  camera.Start();
+  auto stub = v1::JobService::NewStub(channel);
+
+  // 3. The jobs, as MES would submit them.
+  std::vector<std::string> job_ids;
+  for (int i = 0; i < balls; ++i) {
+    v1::CreateJobRequest req;
+    req.set_request_id(absl::StrCat("demo-", ball_ids[i]));
+    req.set_ball_id(ball_ids[i]);
+    req.set_recipe("size5");
+    req.set_scan_path(scan_paths[i]);
+    req.set_units(v1::UNITS_MILLIMETRES);
+    v1::CreateJobResponse resp;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    const grpc::Status s = stub->CreateJob(&ctx, req, &resp);
+    if (!s.ok()) {
+      return Fail(absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                               absl::StrCat("CreateJob: ", s.error_message())));
+    }
+    job_ids.push_back(resp.job().job_id());
+    std::printf("  submitted %s as job %s\n", ball_ids[i].c_str(), resp.job().job_id().c_str());
+  }
+  std::fflush(stdout);
+
+  // 4. Follow them (progress: every state change, with the time since submission).
+  std::map<std::string, v1::Job> last;
+  const auto t_jobs = std::chrono::steady_clock::now();
+  const auto deadline = t_jobs + std::chrono::minutes(10 + 2 * balls);
+  while (true) {
+    bool all = true;
+    for (std::size_t i = 0; i < job_ids.size(); ++i) {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      v1::GetJobRequest g;
+      g.set_job_id(job_ids[i]);
+      v1::Job j;
+      if (!stub->GetJob(&ctx, g, &j).ok()) {
+        all = false;
+        continue;
+      }
+      auto it = last.find(j.job_id());
+      if (it == last.end() || it->second.state() != j.state()) {
+        const double t =
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t_jobs).count();
+        std::printf("  [%6.1f s] %s: %s\n", t, ball_ids[i].c_str(), StateName(j.state()).c_str());
+        std::fflush(stdout);
+      }
+      last[j.job_id()] = j;
+      if (!Resting(j.state())) all = false;
+    }
+    if (all) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      std::printf("  timed out waiting for the jobs\n");
+      break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  camera.Stop();
+
+  // 5. The report.
+  int passed = 0, failed = 0;
+  double cov_sum = 0, ovf_sum = 0, cyc_sum = 0;
+  int measured = 0;
+  std::printf("\nresults\n");
+  for (std::size_t i = 0; i < job_ids.size(); ++i) {
+    const v1::Job& j = last[job_ids[i]];
+    const v1::JobMetrics& m = j.metrics();
+    std::printf("  %s (job %s): %s\n", ball_ids[i].c_str(), j.job_id().c_str(),
+                StateName(j.state()).c_str());
+    std::printf("      sphere fit residual %.3f mm, %u curves, cycle time %.1f s\n", m.fit_rms_mm(),
+                m.curves(), m.cycle_time_s());
+    std::printf("      coverage %.2f %%, overflow %.2f %% of the ink (%.2f %% of the groove)\n",
+                100 * m.coverage(), 100 * m.overflow_of_ink(), 100 * m.overflow_of_groove());
+    if (!j.preview_png_path().empty()) {
+      std::printf("      plan preview: %s\n", j.preview_png_path().c_str());
+    }
+    if (!j.overlay_png_path().empty()) {
+      std::printf("      inspection overlay: %s\n", j.overlay_png_path().c_str());
+    }
+    if (j.state() != v1::JOB_STATE_PASSED) std::printf("      reason: %s\n", j.reason().c_str());
+    if (j.state() == v1::JOB_STATE_PASSED) {
+      ++passed;
+    } else {
+      ++failed;
+    }
+    if (j.state() == v1::JOB_STATE_PASSED || j.state() == v1::JOB_STATE_REJECTED) {
+      cov_sum += m.coverage();
+      ovf_sum += m.overflow_of_ink();
+      cyc_sum += m.cycle_time_s();
+      ++measured;
     }
   }
-  std::printf(
-      "inkcell demo: %lld ball(s); stages: scan, plan (motion, execution, inspection, "
-      "jobs: not built yet)\n",
-      static_cast<long long>(balls));
-  nlohmann::json per_ball = nlohmann::json::array();
-  int ok = 0;
-  for (int i = 0; i < balls; ++i) {
-    std::printf("[%d/%lld] ", i + 1, static_cast<long long>(balls));
-    BallOutcome b = RunBall(i, static_cast<std::uint64_t>(seed + i), workdir, !no_files);
-    if (!b.ok) std::printf("ball-%d FAILED: %s\n", i + 1, b.error.c_str());
-    ok += b.ok;
-    per_ball.push_back(b.summary.is_null() ? nlohmann::json{{"ball", i + 1}, {"error", b.error}}
-                                           : b.summary);
+  if (!camera.last_error().ok()) {
+    std::printf("  camera: %s\n", std::string(camera.last_error().message()).c_str());
   }
-  nlohmann::json summary = {{"balls", balls},
-                            {"planned", ok},
-                            {"failed", balls - ok},
-                            {"workdir", no_files ? "" : workdir},
-                            {"stages_run", {"scan", "plan", "trajectory"}},
-                            {"stages_not_built", {"execute", "inspect", "jobs"}},
-                            {"per_ball", per_ball}};
+  const double total_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
+  std::printf("bus: %s\nwall time %.1f s\n", (*cell)->bus_description().c_str(), total_s);
+  const nlohmann::json summary = {
+      {"balls", balls},
+      {"passed", passed},
+      {"failed", failed},
+      {"coverage_mean", measured > 0 ? cov_sum / measured : 0.0},
+      {"overflow_mean", measured > 0 ? ovf_sum / measured : 0.0},
+      {"cycle_time_mean_s", measured > 0 ? cyc_sum / measured : 0.0},
+      {"bus", bus == "in-memory" || (*cell)->bus_description().rfind("in-memory", 0) == 0
+                  ? "in-memory"
+                  : "veth"},
+      {"workdir", w.string()}};
   std::printf("%s\n", summary.dump().c_str());
-  return ok == balls ? 0 : 1;
+  return failed == 0 ? 0 : 1;
 }
 
 }  // namespace inkcell::cli

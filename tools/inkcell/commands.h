@@ -14,6 +14,9 @@ int RunScan(int argc, char** argv);
 int RunPlan(int argc, char** argv);
 int RunTrajectory(int argc, char** argv);
 int RunDemo(int argc, char** argv);
+int RunRender(int argc, char** argv);
+int RunInspect(int argc, char** argv);
+int RunExecute(int argc, char** argv);
 
 /// Prints "inkcell COMMAND: reason" on one line to stderr and returns exit code 1.
 inline int Fail(absl::string_view command, const absl::Status& status) {

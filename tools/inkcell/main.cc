@@ -23,6 +23,12 @@ constexpr Command kCommands[] = {
     {"plan", inkcell::cli::RunPlan, "scan + plan: ordered, smooth ink curves with tool poses"},
     {"trajectory", inkcell::cli::RunTrajectory,
      "plan -> robot + turntable joint trajectory at the bus cycle (traj.csv)"},
+    {"render", inkcell::cli::RunRender,
+     "synthetic before/after images of a ball with the true groove and ink masks"},
+    {"inspect", inkcell::cli::RunInspect,
+     "before/after images -> coverage, overflow, pass/fail (report JSON, overlay PNG)"},
+    {"execute", inkcell::cli::RunExecute,
+     "run traj.csv on the EtherCAT drives (or the in-process simulator), record the feedback"},
     {"demo", inkcell::cli::RunDemo, "run the cell in simulation on generated balls"},
 };
 

@@ -138,6 +138,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   }
   v1::PlanTrajectoryRequest treq;
   treq.set_plan_id(plan.plan_id());
+  treq.set_ink_speed_mm_s(deadlines_.ink_speed_mm_s);
   v1::PlanTrajectoryResponse traj;
   {
     grpc::ClientContext ctx;
@@ -192,7 +193,8 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
   r.metrics_json = nlohmann::json{{"cycle_time_s", last.duration_s()},
                                   {"bus_cycles", last.cycles()},
                                   {"wkc_errors", last.wkc_errors()},
-                                  {"max_following_error_rad", last.max_following_error_rad()}}
+                                  {"max_following_error_rad", last.max_following_error_rad()},
+                                  {"feedback_csv_path", last.feedback_csv_path()}}
                        .dump();
   r.artifacts.push_back({"execution", ToJson(last)});
   return r;

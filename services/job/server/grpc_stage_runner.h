@@ -27,12 +27,14 @@ struct StagePeers {
   std::shared_ptr<grpc::Channel> scan, planning, motion, inspection;
 };
 
+/// Per-call deadlines, and the few stage parameters the job service sets.
 struct StageDeadlines {
   absl::Duration scan = absl::Seconds(60);
   absl::Duration plan = absl::Seconds(120);  ///< path planning + trajectory
   /// Execute gets the trajectory's duration plus this.
   absl::Duration execute_margin = absl::Seconds(60);
   absl::Duration inspect = absl::Seconds(60);
+  double ink_speed_mm_s = 0;  ///< passed to PlanTrajectory; 0 = the recipe's
 };
 
 class GrpcStageRunner final : public StageRunner {

@@ -97,6 +97,10 @@ v1::Job ToProto(const Job& job) {
   p.set_reason(job.reason);
   p.set_created_unix_ms(job.created_ms);
   p.set_updated_unix_ms(job.updated_ms);
+  p.set_scan_path(job.scan_path);
+  p.set_units(job.units == "mm"  ? v1::UNITS_MILLIMETRES
+              : job.units == "m" ? v1::UNITS_METRES
+                                 : v1::UNITS_AUTO);
   const nlohmann::json m = nlohmann::json::parse(job.metrics_json, nullptr, false);
   if (m.is_object()) {
     auto num = [&](const char* k) {
@@ -114,6 +118,7 @@ v1::Job ToProto(const Job& job) {
     jm->set_overflow_of_groove(num("overflow_of_groove"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
+    p.set_feedback_csv_path(str("feedback_csv_path"));
   }
   return p;
 }

@@ -12,3 +12,22 @@ target_link_libraries(inkcell_ethercat_wire PUBLIC absl::status absl::statusor a
 inkcell_test(NAME ethercat_wire_test
   SOURCES frame_test.cc
   LIBS inkcell_ethercat_wire)
+
+# The master: datagram exchange, SDO client, our EthercatBus implementation, the cell's bus
+# bring-up, CiA 402, the cyclic executor and the repeatability statistics.
+add_library(inkcell_ethercat
+  cia402.cc
+  datagram_link.cc
+  sdo_client.cc
+  master.cc
+  cell_bus.cc
+  executor.cc
+  repeatability.cc
+)
+target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_motion absl::str_format)
+
+# CiA 402 (pure) and the master against the slave simulator in-process (in-memory link).
+inkcell_test(NAME ethercat_master_test
+  SOURCES cia402_test.cc master_test.cc
+  LIBS inkcell_ethercat inkcell_ecat_sim
+  TIMEOUT 120)

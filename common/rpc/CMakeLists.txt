@@ -1,0 +1,22 @@
+# common/rpc: the bootstrap every inkcell daemon uses (flags, TLS/tokens, health, reflection,
+# limits, keepalive, graceful shutdown, bounded worker pool, JSON logs, Status conversion) and
+# the matching client helpers. gRPC headers are allowed here and nowhere under */core.
+add_library(inkcell_rpc
+  auth.cc
+  call_metadata.cc
+  client.cc
+  flags.cc
+  log.cc
+  server.cc
+  server_options.cc
+  status.cc
+  worker_pool.cc
+)
+target_include_directories(inkcell_rpc PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(inkcell_rpc
+  PUBLIC inkcell_common gRPC::grpc++ absl::status absl::statusor absl::strings
+         absl::flat_hash_map Threads::Threads
+  # Linked, not just found: without it reflection is silently absent.
+  PRIVATE gRPC::grpc++_reflection)
+
+inkcell_test(NAME rpc_test SOURCES rpc_test.cc LIBS inkcell_rpc)

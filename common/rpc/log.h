@@ -1,0 +1,48 @@
+// Structured logs for the daemons: one JSON object per line on stderr, written with a single
+// write(2) so lines from concurrent threads never interleave. Our own (Debian's Abseil 20220623
+// has no absl/log; no glog/spdlog dependency).
+//
+//   inkcell::rpc::SetLogService("inkcell-scand");
+//   inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, "scan processed",
+//                     {.method = "ProcessScan", .ball_id = "ball-7", .code = "OK", .ms = 812.5});
+//   // {"time":"2024-05-01T10:00:00.123Z","level":"info","service":"inkcell-scand",
+//   //  "method":"ProcessScan","ball_id":"ball-7","code":"OK","ms":812.5,"msg":"scan processed"}
+//
+// Empty fields are left out. Never call this from a hard real-time thread (it takes a mutex).
+#pragma once
+
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "absl/strings/string_view.h"
+
+namespace inkcell::rpc {
+
+enum class LogLevel { kDebug = 0, kInfo = 1, kWarning = 2, kError = 3 };
+
+/// Optional per-line fields. `code` is a status code name ("OK", "INVALID_ARGUMENT"); `ms` is
+/// the call's duration in milliseconds.
+struct LogFields {
+  absl::string_view method = {};
+  absl::string_view job_id = {};
+  absl::string_view ball_id = {};
+  absl::string_view code = {};
+  std::optional<double> ms = {};
+  absl::string_view detail = {};  ///< free text beyond the message (e.g. the error message)
+};
+
+/// The "service" field of every line (default: empty, left out). Call once at start-up.
+void SetLogService(std::string service);
+/// Lines below `level` are dropped (default kInfo).
+void SetLogLevel(LogLevel level);
+/// Replaces the sink (default: stderr). Gets every line including its '\n'. For tests; pass
+/// nullptr to restore stderr.
+void SetLogSink(std::function<void(absl::string_view line)> sink);
+
+/// Formats one line (without writing it). `time` is the current UTC time.
+std::string FormatLogLine(LogLevel level, absl::string_view message, const LogFields& fields);
+/// Writes one line.
+void Log(LogLevel level, absl::string_view message, const LogFields& fields = {});
+
+}  // namespace inkcell::rpc

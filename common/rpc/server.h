@@ -1,0 +1,107 @@
+// The bootstrap every inkcell daemon uses: one gRPC server with
+//   - the services it registers (owned), on the callback API;
+//   - grpc.health.v1.Health for "" and each service's full name (SetServing flips one; "" is
+//     SERVING only while every service is), NOT_SERVING for all first thing on shutdown;
+//   - server reflection (grpc.reflection.v1alpha);
+//   - TLS / mutual TLS and bearer tokens with per-method roles when configured (auth.h);
+//   - message-size limits and a keepalive policy that lets clients ping every 30 s;
+//   - a bounded WorkerPool for the handlers' heavy work;
+//   - graceful shutdown with a deadline (on SIGTERM/SIGINT with RunUntilSignal).
+//
+//   int main(int argc, char** argv) {
+//     inkcell::rpc::BlockShutdownSignals();            // first: before any thread starts
+//     inkcell::rpc::ServerOptions options;
+//     inkcell::rpc::FlagSet flags("inkcell-food", "The food service.");
+//     inkcell::rpc::AddServerFlags(&flags, &options);
+//     ...service flags...; parse; on error print and return 2
+//     auto server = inkcell::rpc::Server::Create(options, "inkcell-food");
+//     if (!server.ok()) { ...print, return 2... }
+//     (*server)->AddService(std::make_unique<FoodServiceImpl>(&(*server)->pool()),
+//                           "inkcell.v1.FoodService", kFoodRoles);
+//     if (absl::Status s = (*server)->Start(); !s.ok()) { ...print, return 1... }
+//     std::printf("listening on %s\n", (*server)->address().c_str());  // tests read this line
+//     return (*server)->RunUntilSignal();               // 0 after a graceful shutdown
+//   }
+#pragma once
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "common/rpc/auth.h"
+#include "common/rpc/server_options.h"
+#include "common/rpc/worker_pool.h"
+#include "grpcpp/impl/service_type.h"
+#include "grpcpp/server.h"
+
+namespace inkcell::rpc {
+
+/// Blocks SIGTERM and SIGINT in the calling thread and every thread started after it, so that
+/// RunUntilSignal can wait for them. Call first thing in main().
+void BlockShutdownSignals();
+
+class Server {
+ public:
+  /// Validates `options`, reads the TLS and token files and starts the worker pool. Nothing is
+  /// bound yet. INVALID_ARGUMENT / NOT_FOUND naming the flag on bad options or files.
+  static absl::StatusOr<std::unique_ptr<Server>> Create(const ServerOptions& options,
+                                                        std::string program);
+  /// Shutdown() and Wait(), then the services are destroyed.
+  ~Server();
+  Server(const Server&) = delete;
+  Server& operator=(const Server&) = delete;
+
+  /// The pool handlers submit heavy work to; lives until after the gRPC server has stopped.
+  WorkerPool& pool() { return *pool_; }
+  const ServerOptions& options() const { return options_; }
+
+  /// Registers a service before Start. `full_name` is its proto name ("inkcell.v1.ScanService"),
+  /// used for health; `roles` its method table (used when tokens are on).
+  void AddService(std::unique_ptr<grpc::Service> service, std::string full_name, MethodRoles roles);
+
+  /// Binds and starts serving; every service SERVING. UNAVAILABLE when the address cannot be
+  /// bound (in use, not local), FAILED_PRECONDITION when called twice.
+  absl::Status Start();
+  /// The bound port (after Start) and "HOST:PORT" with it.
+  int port() const { return port_; }
+  std::string address() const;
+
+  /// Health of one registered service (e.g. NOT_SERVING while a dependency is down). "" follows:
+  /// SERVING only while every service is. Ignored after shutdown began.
+  void SetServing(const std::string& full_name, bool serving);
+
+  /// Graceful shutdown: health NOT_SERVING for all, stop accepting calls, give running calls
+  /// options.shutdown_deadline_s to finish and cancel them after that, then finish the queued
+  /// pool work. Idempotent; returns when the server has stopped.
+  void Shutdown();
+  /// Blocks until the server has stopped (after Shutdown from another thread).
+  void Wait();
+  /// Waits for SIGTERM or SIGINT (see BlockShutdownSignals), logs it, Shutdown(). Returns 0.
+  int RunUntilSignal();
+
+  grpc::Server* grpc_server() { return server_.get(); }
+
+ private:
+  Server(const ServerOptions& options, std::string program);
+
+  ServerOptions options_;
+  std::string program_;
+  std::string host_;
+  std::shared_ptr<TokenTable> tokens_;  // null when tokens are off
+  std::string cert_pem_, key_pem_, ca_pem_;
+  std::unique_ptr<WorkerPool> pool_;
+  std::vector<std::unique_ptr<grpc::Service>> services_;
+  std::shared_ptr<MethodRoles> roles_ = std::make_shared<MethodRoles>();
+  std::unique_ptr<grpc::Server> server_;
+  int port_ = 0;
+  std::mutex mu_;
+  std::map<std::string, bool> serving_;
+  bool shutting_down_ = false;
+  std::once_flag shutdown_once_;
+};
+
+}  // namespace inkcell::rpc

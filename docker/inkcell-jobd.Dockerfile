@@ -1,0 +1,22 @@
+# inkcell-jobd, the job service (see DESIGN.md §1). Build from the repository root:
+#   docker build -f docker/inkcell-jobd.Dockerfile -t inkcell-jobd .
+# The image listens on 0.0.0.0:7005 and therefore needs TLS (--tls-cert/--tls-key, see
+# deploy/compose.yaml); insecure mode is refused off loopback.
+FROM debian:12 AS build
+WORKDIR /src
+COPY . .
+RUN bash tools/deps.sh \
+ && cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DINKCELL_BUILD_TESTS=OFF \
+      -DINKCELL_BUILD_BENCHMARKS=OFF \
+ && cmake --build build --target inkcell-jobd \
+ && bash docker/collect-libs.sh /out build/services/job/server/inkcell-jobd
+
+FROM debian:12-slim
+COPY --from=build /out/bin/ /usr/local/bin/
+COPY --from=build /out/lib/ /usr/local/lib/inkcell/
+ENV LD_LIBRARY_PATH=/usr/local/lib/inkcell
+RUN useradd --system --home /var/lib/inkcell --create-home inkcell
+USER inkcell
+EXPOSE 7005
+HEALTHCHECK NONE
+ENTRYPOINT ["/usr/local/bin/inkcell-jobd", "--listen", "0.0.0.0:7005"]

@@ -1,0 +1,25 @@
+# Inspection stage core: before/after images -> registration -> groove and ink masks -> coverage,
+# overflow, pass/fail (DESIGN.md §7). OpenCV is used only inside image_io.cc, registration.cc,
+# segmentation.cc and onnx_segmenter.cc; no public header includes it.
+add_library(inkcell_inspection
+  image.cc
+  image_io.cc
+  registration.cc
+  segmentation.cc
+  onnx_segmenter.cc
+  metrics.cc
+  inspection.cc
+)
+target_link_libraries(inkcell_inspection PUBLIC inkcell_common
+                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_video
+                              opencv_features2d opencv_calib3d opencv_dnn)
+target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+
+inkcell_test(NAME inspection_test
+  SOURCES image_io_test.cc metrics_test.cc inspection_test.cc onnx_segmenter_test.cc
+  LIBS inkcell_inspection inkcell_render)
+if(TARGET inspection_test)
+  # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
+  target_compile_definitions(inspection_test PRIVATE
+    INKCELL_ONNX_BUILDER="${CMAKE_CURRENT_SOURCE_DIR}/testdata/make_test_segmenter.py")
+endif()

@@ -1,0 +1,69 @@
+// The inspection stage (paper §3.10, DESIGN.md §7): a before/after image pair of one ball →
+// registration → groove mask (before) and ink mask (after) → coverage, overflow, pass/fail.
+//
+//   InspectionOptions options = InspectionOptions::ForRecipe(recipe);
+//   absl::StatusOr<InspectionResult> r = Inspect(before_photo, after_photo, options);
+//   std::string json = InspectionReportJson(*r);       // {"coverage":..,"pass":..,...}
+//
+// Segmentation is classical by default (segmentation.h); with `model_path` an ONNX model
+// (onnx_segmenter.h) makes both masks. Every mask is in the before image's pixel grid.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "common/recipe.h"
+#include "services/inspection/core/image.h"
+#include "services/inspection/core/metrics.h"
+#include "services/inspection/core/onnx_segmenter.h"
+#include "services/inspection/core/registration.h"
+#include "services/inspection/core/segmentation.h"
+
+namespace inkcell::inspection {
+
+struct InspectionOptions {
+  RegistrationOptions registration;
+  BallOptions ball;
+  GrooveOptions groove;
+  InkOptions ink;
+  Thresholds thresholds;
+  std::string model_path;  ///< ONNX model; empty = classical segmentation
+  OnnxOptions onnx;
+  /// Thresholds and groove size from a recipe.
+  static InspectionOptions ForRecipe(const Recipe& recipe);
+  absl::Status Validate() const;
+};
+
+struct InspectionResult {
+  Registration registration;
+  BallRegion ball;
+  Mask groove;     ///< groove pixels (inside `inspected`)
+  Mask ink;        ///< ink pixels (inside `inspected`)
+  Mask inspected;  ///< the ball's inspected disc ∩ pixels the after image covers
+  /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
+  /// sub-pixel along the edges; ONNX: the masks as 0/1).
+  GreyImage groove_fraction, ink_fraction;
+  GreyImage covered_fraction;  ///< part of each pixel both groove and ink (≤ groove_fraction)
+  InkStats ink_stats;
+  InspectionMetrics metrics;
+  std::string segmentation = "classical";  ///< or "onnx"
+  std::vector<std::pair<std::string, double>> timings_ms;  ///< per step, in order
+};
+
+/// Runs the stage. INVALID_ARGUMENT for bad options or images of different sizes (naming both
+/// sizes); FAILED_PRECONDITION when registration fails (with its residual) or no ball is found;
+/// the model's errors with `model_path`. `polar` (optional, the before image's size) marks the
+/// pixels near the poles for the per-region breakdown.
+absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after,
+                                         const InspectionOptions& options,
+                                         const Mask* polar = nullptr);
+
+/// The report JSON: {"coverage", "overflow_of_ink", "overflow_of_groove", "pass", "verdict",
+/// "thresholds", "pixels" {...}, "regions" {"polar", "elsewhere"} (when given), "registration"
+/// {"method", "correlation", "residual", "shift_px", "rotation_deg", "scale", "H_after_before"},
+/// "ball" {...}, "segmentation", "timings_ms"}. Ratios are fractions.
+std::string InspectionReportJson(const InspectionResult& result);
+
+}  // namespace inkcell::inspection

@@ -1,0 +1,216 @@
+// The inspection stage against rendered pairs whose true masks are known (tools/render).
+#include "services/inspection/core/inspection.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <numbers>
+#include <string>
+
+#include "gtest/gtest.h"
+#include "services/inspection/core/image_io.h"
+#include "tools/render/renderer.h"
+
+namespace inkcell::inspection {
+
+// onnx_segmenter_test.cc: builds the tiny test model; "" and why when it cannot.
+std::string BuildTestSegmenter(std::string* why);
+
+namespace {
+
+struct Case {
+  std::string name;
+  double shift_x = 0, shift_y = 0, roll_deg = 0, brightness = 1;
+  double offset_mm = 0;
+  double miss_start_mm = 0, miss_length_mm = 0;
+};
+
+// 1296 × 972, half the paper's 2592 × 1944 camera: the grooves are ≈ 20 px wide (≈ 40 px at full
+// size), so a groove-edge pixel is ≈ 10 % of the groove area, not the 20 % of a 640 × 480 image.
+constexpr int kWidth = 1296, kHeight = 972;
+
+render::PairOptions TestPair() {
+  render::PairOptions o;
+  o.camera.width = kWidth;
+  o.camera.height = kHeight;
+  o.seed = 5;
+  return o;
+}
+
+const render::BallModel& Ball() {
+  static const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  return ball;
+}
+
+// The before view is the same for every case (same camera, light, seed): render it once.
+const render::RenderedView& Before() {
+  static const render::RenderedView view = [] {
+    absl::StatusOr<render::RenderedView> v = render::RenderBefore(Ball(), TestPair());
+    EXPECT_TRUE(v.ok()) << v.status();
+    return v.ok() ? *std::move(v) : render::RenderedView{};
+  }();
+  return view;
+}
+
+struct Outcome {
+  render::RenderedPair pair;
+  InspectionResult result;
+};
+
+Outcome RunCase(const Case& c) {
+  render::InkPath path = render::PathFromCircles(Ball());
+  if (c.offset_mm != 0) render::OffsetPath(&path, Ball().radius_mm, c.offset_mm);
+  if (c.miss_length_mm > 0) render::MissStretch(&path, c.miss_start_mm, c.miss_length_mm);
+  render::PairOptions o = TestPair();
+  o.after_shift_x_px = c.shift_x;
+  o.after_shift_y_px = c.shift_y;
+  o.after_roll_deg = c.roll_deg;
+  o.after_brightness = c.brightness;
+  absl::StatusOr<render::RenderedPair> pair = render::RenderPair(Ball(), path, o, &Before());
+  EXPECT_TRUE(pair.ok()) << pair.status();
+  Outcome out{std::move(*pair), {}};
+  absl::StatusOr<InspectionResult> r =
+      Inspect(out.pair.before, out.pair.after, InspectionOptions{}, &out.pair.polar);
+  EXPECT_TRUE(r.ok()) << r.status();
+  if (r.ok()) out.result = std::move(*r);
+  return out;
+}
+
+// Each case is rendered and inspected once (the accuracy suite and the perfect-path test share).
+const Outcome& Cached(const Case& c) {
+  static std::map<std::string, Outcome>* cache = new std::map<std::string, Outcome>();
+  auto it = cache->find(c.name);
+  if (it == cache->end()) it = cache->emplace(c.name, RunCase(c)).first;
+  return it->second;
+}
+
+// Largest distance (px) between where the estimated and the true homography send points of the
+// inspected disc (its centre and 8 points on its rim).
+double RegistrationErrorPx(const Outcome& o) {
+  const Eigen::Matrix3d Ht = render::TrueHomography(o.pair.before_camera, o.pair.after_camera);
+  const Eigen::Matrix3d& He = o.result.registration.H_after_before;
+  const BallRegion& b = o.result.ball;
+  double worst = 0;
+  for (int i = 0; i <= 8; ++i) {
+    const double a = i * std::numbers::pi / 4, rad = i == 8 ? 0 : b.roi_radius_px;
+    const Eigen::Vector3d p(b.centre_x_px + rad * std::cos(a), b.centre_y_px + rad * std::sin(a),
+                            1);
+    const Eigen::Vector3d qt = Ht * p, qe = He * p;
+    worst = std::max(worst, (qt.hnormalized() - qe.hnormalized()).norm());
+  }
+  return worst;
+}
+
+void Report(const Case& c, const Outcome& o) {
+  const RegionMetrics& t = o.pair.truth.roi;
+  const RegionMetrics& m = o.result.metrics.all;
+  // Mask errors against the truth, inside the inspected region.
+  std::size_t gfp = 0, gfn = 0, ifp = 0, ifn = 0;
+  for (std::size_t i = 0; i < o.pair.roi.data.size(); ++i) {
+    if (!o.result.inspected.data[i]) continue;
+    const bool tg = o.pair.groove.data[i], ti = o.pair.ink.data[i];
+    gfp += o.result.groove.data[i] && !tg;
+    gfn += !o.result.groove.data[i] && tg;
+    ifp += o.result.ink.data[i] && !ti;
+    ifn += !o.result.ink.data[i] && ti;
+  }
+  std::printf(
+      "[%-12s] truth cov %6.2f%% ovf/ink %6.2f%% ovf/groove %6.2f%% | measured %6.2f%% %6.2f%% "
+      "%6.2f%% | groove area %.0f (truth %.0f; mask fp %zu fn %zu) ink area %.0f (truth %.0f; "
+      "mask fp %zu fn %zu) | reg %s corr %.4f err %.3f px\n",
+      c.name.c_str(), 100 * t.coverage, 100 * t.overflow_of_ink, 100 * t.overflow_of_groove,
+      100 * m.coverage, 100 * m.overflow_of_ink, 100 * m.overflow_of_groove, m.groove_px,
+      t.groove_px, gfp, gfn, m.ink_px, t.ink_px, ifp, ifn, o.result.registration.method.c_str(),
+      o.result.registration.correlation, RegistrationErrorPx(o));
+}
+
+// The issue's bound: within 1 percentage point of the truth.
+constexpr double kTolerance = 0.01;
+
+class AccuracyTest : public ::testing::TestWithParam<Case> {};
+
+TEST_P(AccuracyTest, WithinOnePointOfTheTruth) {
+  const Case& c = GetParam();
+  const Outcome& o = Cached(c);
+  Report(c, o);
+  const RegionMetrics& t = o.pair.truth.roi;
+  const RegionMetrics& m = o.result.metrics.all;
+  ASSERT_GT(t.groove_px, 20000);
+  ASSERT_GT(t.ink_px, 20000);
+  EXPECT_NEAR(m.coverage, t.coverage, kTolerance);
+  EXPECT_NEAR(m.overflow_of_ink, t.overflow_of_ink, kTolerance);
+  EXPECT_NEAR(m.overflow_of_groove, t.overflow_of_groove, kTolerance);
+  // The per-region breakdown: the polar region holds a sixth of the grooves, so its ratios
+  // carry six times the noise of the whole; 2 points there, 1 elsewhere.
+  ASSERT_TRUE(o.result.metrics.has_regions);
+  EXPECT_NEAR(o.result.metrics.polar.coverage, o.pair.truth.roi_polar.coverage, 2 * kTolerance);
+  EXPECT_NEAR(o.result.metrics.polar.overflow_of_ink, o.pair.truth.roi_polar.overflow_of_ink,
+              2 * kTolerance);
+  EXPECT_NEAR(o.result.metrics.elsewhere.coverage, o.pair.truth.roi_elsewhere.coverage,
+              kTolerance);
+  EXPECT_NEAR(o.result.metrics.elsewhere.overflow_of_ink,
+              o.pair.truth.roi_elsewhere.overflow_of_ink, kTolerance);
+  // Registration recovers the camera motion to a small fraction of a pixel.
+  EXPECT_NEAR(o.result.registration.rotation_deg, c.roll_deg, 0.02);
+  EXPECT_LT(RegistrationErrorPx(o), 0.2);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Pairs, AccuracyTest,
+    ::testing::Values(Case{"perfect"}, Case{"moved", 20, 0, 2, 1.2},
+                      Case{"moved_diag", -14, 14, -2, 1.2},
+                      Case{"offset_half", 0, 0, 0, 1, 3.0},
+                      Case{"offset_moved", 20, 0, 2, 1.2, 3.0},
+                      Case{"missed", 0, 0, 0, 1, 0, 300, 250},
+                      Case{"missed_moved", 20, 0, 2, 1.2, 0, 300, 250}),
+    [](const auto& info) { return info.param.name; });
+
+TEST(InspectionTest, PerfectPathScoresHigh) {
+  // The issue: a perfect path scores >= 99 % coverage and <= 1 % overflow, also after the camera
+  // moved and the light changed.
+  for (const Case& c : {Case{"perfect"}, Case{"moved", 20, 0, 2, 1.2}}) {
+    const Outcome& o = Cached(c);
+    EXPECT_GE(o.result.metrics.all.coverage, 0.99) << c.name;
+    EXPECT_LE(o.result.metrics.all.overflow_of_ink, 0.01) << c.name;
+    EXPECT_LE(o.result.metrics.all.overflow_of_groove, 0.01) << c.name;
+    EXPECT_TRUE(o.result.metrics.pass) << c.name << ": " << o.result.metrics.verdict;
+  }
+}
+
+TEST(InspectionTest, OnnxModelMakesTheMasks) {
+  std::string why;
+  const std::string model = BuildTestSegmenter(&why);
+  if (model.empty()) GTEST_SKIP() << why;
+  // The test model (testdata/make_test_segmenter.py) calls "groove" what is dark red and "ink"
+  // what is dark green: on the rendered ball both are the grooves.
+  InspectionOptions o;
+  o.model_path = model;
+  o.registration.enabled = false;
+  absl::StatusOr<InspectionResult> r = Inspect(Before().image, Before().image, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->segmentation, "onnx");
+  EXPECT_GT(r->metrics.all.groove_px, 20000);
+  EXPECT_GT(r->metrics.all.coverage, 0.5);
+  o.model_path = "/nonexistent/m.onnx";
+  EXPECT_EQ(Inspect(Before().image, Before().image, o).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST(InspectionTest, MismatchedSizesAndUnrelatedImagesAreRefused) {
+  Photo a = MakePhoto(64, 48, 3), b = MakePhoto(48, 64, 3);
+  auto r = Inspect(a, b, InspectionOptions{});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(r.status().message()).find("64 x 48"), std::string::npos);
+  // A ball against an image of something else: registration refuses, naming the residual.
+  Photo noise = Before().image;
+  for (std::size_t i = 0; i < noise.data.size(); ++i) noise.data[i] = (i * 7919) % 251;
+  r = Inspect(Before().image, noise, InspectionOptions{});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(r.status().message()).find("registration"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace inkcell::inspection
+

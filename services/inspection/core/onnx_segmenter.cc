@@ -1,0 +1,107 @@
+// The only translation unit that includes OpenCV DNN.
+#include "services/inspection/core/onnx_segmenter.h"
+
+#include <cstring>
+#include <fstream>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "opencv2/core.hpp"
+#include "opencv2/dnn.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace inkcell::inspection {
+
+struct OnnxSegmenter::Impl {
+  mutable cv::dnn::Net net;
+  OnnxOptions options;
+  std::string path;
+};
+
+absl::Status OnnxOptions::Validate() const {
+  if (input_width < 0 || input_width > 16384 || input_height < 0 || input_height > 16384 ||
+      ((input_width == 0) != (input_height == 0))) {
+    return absl::InvalidArgumentError(absl::StrCat("input size ", input_width, " x ", input_height,
+                                                   ": both 0 or both in [1, 16384]"));
+  }
+  return absl::OkStatus();
+}
+
+OnnxSegmenter::OnnxSegmenter(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+OnnxSegmenter::OnnxSegmenter(OnnxSegmenter&&) noexcept = default;
+OnnxSegmenter& OnnxSegmenter::operator=(OnnxSegmenter&&) noexcept = default;
+OnnxSegmenter::~OnnxSegmenter() = default;
+
+absl::StatusOr<OnnxSegmenter> OnnxSegmenter::Load(const std::string& path,
+                                                  const OnnxOptions& options) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  if (!std::ifstream(path).good()) {
+    return absl::NotFoundError(absl::StrCat("cannot open model '", path, "'"));
+  }
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  impl->path = path;
+  try {
+    impl->net = cv::dnn::readNetFromONNX(path);
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": not a usable ONNX model (", e.what(), ")"));
+  }
+  if (impl->net.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(path, ": not a usable ONNX model (empty)"));
+  }
+  impl->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
+  impl->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
+  return OnnxSegmenter(std::move(impl));
+}
+
+absl::StatusOr<Mask> OnnxSegmenter::Segment(const Photo& photo, int channel) const {
+  if (absl::Status s = photo.Validate(); !s.ok()) return s;
+  if (channel != kGroove && channel != kInk) {
+    return absl::InvalidArgumentError(absl::StrCat("channel ", channel, " is not 0 or 1"));
+  }
+  const int type = CV_MAKETYPE(photo.bit_depth == 16 ? CV_16U : CV_8U, photo.channels);
+  const cv::Mat view(photo.height, photo.width, type, const_cast<std::uint8_t*>(photo.data.data()));
+  cv::Mat rgb;
+  if (photo.channels == 1) {
+    cv::cvtColor(view, rgb, cv::COLOR_GRAY2RGB);
+  } else {
+    rgb = view;
+  }
+  cv::Mat f;
+  rgb.convertTo(f, CV_32F, 1.0 / photo.max_value());
+  const OnnxOptions& o = impl_->options;
+  const cv::Size in_size = o.input_width > 0 ? cv::Size(o.input_width, o.input_height) : f.size();
+  cv::Mat out;
+  try {
+    // blobFromImage: HWC → 1×C×H×W, no channel swap (the photo is already RGB).
+    const cv::Mat blob = cv::dnn::blobFromImage(f, 1.0, in_size, cv::Scalar(), false, false);
+    impl_->net.setInput(blob);
+    out = impl_->net.forward();
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(impl_->path, ": inference failed (", e.what(), ")"));
+  }
+  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 ||
+      out.size[3] < 1) {
+    std::string shape;
+    for (int i = 0; i < out.dims; ++i) absl::StrAppend(&shape, i ? " x " : "", out.size[i]);
+    return absl::InvalidArgumentError(absl::StrCat(
+        impl_->path, ": output shape ", shape, " does not follow the contract 1 x 2 x H x W"));
+  }
+  const cv::Mat logits(out.size[2], out.size[3], CV_32F, out.ptr<float>(0, channel));
+  cv::Mat full;
+  if (logits.size() != f.size()) {
+    cv::resize(logits, full, f.size(), 0, 0, cv::INTER_LINEAR);
+  } else {
+    full = logits;
+  }
+  Mask m = MakeMask(photo.width, photo.height);
+  for (int y = 0; y < photo.height; ++y) {
+    const float* row = full.ptr<float>(y);
+    for (int x = 0; x < photo.width; ++x) m.data[static_cast<std::size_t>(y) * photo.width + x] = row[x] > 0;
+  }
+  return m;
+}
+
+}  // namespace inkcell::inspection

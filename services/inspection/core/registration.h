@@ -1,0 +1,81 @@
+// Registration of the after-inking image onto the before-inking image: a homography found by
+// ECC (enhanced correlation coefficient, OpenCV's findTransformECC with MOTION_HOMOGRAPHY) on an
+// image pyramid, started from a phase-correlation shift estimate; ORB feature matching with
+// RANSAC is the fallback for large offsets. ECC's correlation coefficient is invariant to a
+// global gain and offset of the brightness, so a brighter after image registers as well.
+//
+//   absl::StatusOr<Registration> r = RegisterImages(before_grey, after_grey, {});
+//   if (!r.ok()) ...                     // FAILED_PRECONDITION: could not register, says why
+//   Mask valid;
+//   GreyImage after_in_before = WarpToBefore(after_grey, *r, &valid);
+//
+// Pixel coordinates as in image.h. H_after_before maps homogeneous pixel coordinates of the
+// before image to the after image: the after pixel that shows what before pixel x shows.
+#pragma once
+
+#include <string>
+
+#include "Eigen/Core"
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "services/inspection/core/image.h"
+
+namespace inkcell::inspection {
+
+/// A rectangle of pixels: x0, y0 inclusive, width × height.
+struct PixelBox {
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+};
+
+struct RegistrationOptions {
+  bool enabled = true;           ///< false: identity (a camera trusted not to move)
+  int coarse_width_px = 160;     ///< the pyramid's top level is at most this wide
+  int finest_width_px = 700;     ///< ECC stops at the first level at most this wide (speed);
+                                 ///< the homography is scaled up to full resolution
+  int iterations_per_level = 40;  ///< ECC iteration cap per pyramid level
+  /// ECC iteration cap at the finest level and in the masked refinement (they start close).
+  int fine_iterations = 40;
+  /// ECC runs on high-passed images (each level minus its Gaussian blur of this σ, in that
+  /// level's pixels; 0 = off): a smooth change of shading between the two images (the light
+  /// moved with the camera) would otherwise pull the estimate.
+  double highpass_sigma_px = 0.0;
+  double epsilon = 1e-6;          ///< ECC convergence threshold on the parameter update
+  /// Refuse (FAILED_PRECONDITION) when the final ECC correlation is below this.
+  double min_correlation = 0.75;
+  bool feature_fallback = true;  ///< try ORB + RANSAC when the phase-correlation start fails
+  /// Refuse a homography whose scale (sqrt |det| of its linear part) is outside
+  /// [1 / max_scale_change, max_scale_change].
+  double max_scale_change = 1.5;
+  /// Refine once more at the finest level with the changed (inked) pixels left out, so the ink
+  /// does not pull the estimate.
+  bool mask_changes = true;
+  absl::Status Validate() const;
+};
+
+struct Registration {
+  Eigen::Matrix3d H_after_before = Eigen::Matrix3d::Identity();  ///< see the header comment
+  std::string method = "identity";  ///< "identity", "ecc" (phase-correlation start) or "features+ecc"
+  double correlation = 1.0;         ///< final ECC correlation coefficient in [−1, 1]
+  double residual = 0.0;            ///< 1 − correlation
+  double shift_x_px = 0, shift_y_px = 0;  ///< where the before image centre lands in the after image, minus the centre
+  double rotation_deg = 0;  ///< rotation of the after image relative to the before image
+  double scale = 1;         ///< sqrt |det| of the linear part
+  int levels = 0;           ///< pyramid levels ECC ran on
+  int finest_level = 0;     ///< 0 = full resolution, 1 = half, ...
+  int masked_px = 0;        ///< changed pixels left out of the refinement (finest level)
+};
+
+/// Registers `after` onto `before` (same size). INVALID_ARGUMENT for mismatched or empty
+/// images; FAILED_PRECONDITION naming the residual when no start converges to a correlation
+/// ≥ min_correlation with a plausible scale.
+absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyImage& after,
+                                            const RegistrationOptions& options);
+
+/// The after image resampled (bilinear) into the before image's pixel grid. `valid` (optional)
+/// receives the pixels whose source lies inside the after image.
+GreyImage WarpToBefore(const GreyImage& after, const Registration& registration, Mask* valid);
+
+/// The same for a whole photo (every channel, same bit depth), e.g. for a learned segmenter.
+Photo WarpPhotoToBefore(const Photo& after, const Registration& registration);
+
+}  // namespace inkcell::inspection

@@ -1,0 +1,143 @@
+// Classical segmentation of the inspection images (OpenCV, no learning):
+//
+// - BallRegion: the ball against the dark background (a threshold between background and
+//   panels, the convex hull of the bright pieces) and the inspected disc inside it: the rim,
+//   where the surface turns away from the camera and grooves are foreshortened to a few pixels,
+//   is left out.
+// - SegmentGrooves (before image): grooves are dark, narrow, curved bands. A first mask comes
+//   from the ratio to a smooth panel envelope (a grey closing at reduced resolution); then the
+//   two levels are estimated locally from that mask: the panel level P (mean of panel pixels
+//   around, box filters) and the groove level G (mean of the groove's interior pixels close by,
+//   so a shaded wall is judged against itself). A pixel is groove where it is darker than
+//   (P + G) / 2, i.e. more than half of it lies in the groove; its groove fraction
+//   g = (P − before) / (P − G) in [0, 1] is kept for the pixels along the mask's boundary.
+// - SegmentInk (before + registered after image): the ink is a change from before to after.
+//   The after image's brightness is matched to the before image by a robust gain/offset fit on
+//   unchanged panel pixels, refined by a smooth local gain; the ink level I is estimated locally
+//   from surely inked pixels. Ink covers what was there: a pixel a fraction b inked (the groove
+//   part first) darkens by Δ = min(b, g)·(G − I) + max(b − g, 0)·(P − I), which gives b; a pixel
+//   is ink where b > 1/2, and b is kept along the ink mask's boundary.
+//
+// The fractions let the metrics count area rather than whole pixels: a groove-edge pixel half in
+// the groove adds 0.5 to |groove|, which is what a pixel-centre truth gives on average, and an
+// interpolating warp (which spreads an edge over two pixels) keeps the sum.
+//
+//   absl::StatusOr<BallRegion> ball = FindBall(before, {});
+//   absl::StatusOr<GrooveSegmentation> grooves = SegmentGrooves(before, *ball, {});
+//   absl::StatusOr<InkSegmentation> ink =
+//       SegmentInk(before, after_in_before, valid, *ball, *grooves, {});
+#pragma once
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "services/inspection/core/image.h"
+
+namespace inkcell::inspection {
+
+struct BallOptions {
+  /// The inspected disc: this fraction of the ball's radius in the image (0.92 ≈ surface normals
+  /// within 67° of the view direction).
+  double roi_fraction = 0.92;
+  /// The ball must cover at least this fraction of the image.
+  double min_area_fraction = 0.02;
+  absl::Status Validate() const;
+};
+
+/// Where the ball is in an image.
+struct BallRegion {
+  Mask ball;             ///< the ball's silhouette
+  Mask roi;              ///< ball ∩ the inspected disc
+  double centre_x_px = 0, centre_y_px = 0;  ///< silhouette centroid
+  double radius_px = 0;                     ///< sqrt(area / π) of the silhouette
+  double roi_radius_px = 0;                 ///< radius of the inspected disc
+  /// Bounding box of `ball` (pixels; x0, y0 inclusive, width × height); the segmentation works
+  /// inside it.
+  int box_x0 = 0, box_y0 = 0, box_width = 0, box_height = 0;
+};
+
+/// FAILED_PRECONDITION when no ball-sized bright blob is found.
+absl::StatusOr<BallRegion> FindBall(const GreyImage& image, const BallOptions& options);
+
+struct GrooveOptions {
+  /// Expected groove width in pixels; 0 = from the ball's image radius and the two lengths below
+  /// (groove_width_mm / ball_radius_mm · radius_px).
+  double groove_width_px = 0;
+  double groove_width_mm = 6.0;    ///< recipe
+  double ball_radius_mm = 110.25;  ///< recipe (nominal)
+  double background_kernel_factor = 2.5;  ///< first pass: closing width = this × groove width
+  /// Panel level: mean of the panel pixels in a box this × groove width wide.
+  double panel_window_factor = 1.5;
+  /// Groove level: mean of the groove's interior pixels in a box this × groove width wide
+  /// (at least 5 px): small, so each wall's shading is its own.
+  double groove_window_factor = 0.2;
+  /// Components smaller than this × groove_width_px² are dropped (texture, noise).
+  double min_component_factor = 1.5;
+  absl::Status Validate() const;
+};
+
+/// The grooves of the before image, all in its pixel grid.
+struct GrooveSegmentation {
+  Mask mask;             ///< groove pixels (more than half in a groove), inside ball.roi
+  GreyImage fraction;    ///< groove fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
+  GreyImage panel;       ///< local panel level P (grey, [0, 1]) around every pixel of the ball
+  GreyImage floor;       ///< local groove level G around every pixel of the ball
+  double width_px = 0;   ///< the groove width used
+  double groove_ratio = 0;  ///< median G / P over the grooves
+};
+
+/// The groove segmentation of the before image inside ball.roi. INVALID_ARGUMENT for bad
+/// options or a ball region of another size; FAILED_PRECONDITION when grooves would be narrower
+/// than 1.5 px or the inspected region is tiny.
+absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const BallRegion& ball,
+                                                  const GrooveOptions& options);
+
+struct InkOptions {
+  /// A pixel whose after/before ratio is below this (after the brightness match) is surely ink
+  /// (used to estimate the ink's level).
+  double sure_ink_ratio = 0.45;
+  /// Fewer sure-ink pixels than this fraction of the ROI: no ink at all.
+  double min_ink_fraction = 1e-4;
+  /// Ink blobs smaller than this × groove width² are noise.
+  double min_component_factor = 0.1;
+  /// Ink level: mean of the surely inked pixels in a box this × groove width wide (the ink's
+  /// highlight varies over the ball).
+  double ink_window_factor = 2.0;
+  /// Pixels within this many pixels of the ink mask's boundary keep their sub-pixel fraction
+  /// (the warp spreads an edge over about two pixels).
+  int edge_band_px = 2;
+  /// A groove-edge pixel's groove part counts as covered when the ink darkened it by at least
+  /// (1 − this) of what full ink would (c = min(1, Δ / ((1 − tol) · g · (G − I)))): the groove
+  /// fraction g of an edge pixel carries the panel texture's error (the panel level under the
+  /// pixel is only known on average), and a covered part judged by the same g must not lose
+  /// that error twice.
+  double covered_tolerance = 0.25;
+  absl::Status Validate() const;
+};
+
+/// Statistics of the brightness match and the ink level SegmentInk used.
+struct InkStats {
+  double gain = 1, offset = 0;  ///< after ≈ gain · before + offset on unchanged pixels (global)
+  double ink_level = 0;         ///< median ink level in the before image's brightness
+  double local_gain_min = 1, local_gain_max = 1;  ///< range of the smooth local gain refinement
+};
+
+/// The ink of the after image, in the before image's grid.
+struct InkSegmentation {
+  Mask mask;           ///< inked pixels (more than half inked), inside ball.roi ∩ valid
+  GreyImage fraction;  ///< inked fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
+  GreyImage covered;   ///< part of each pixel that is groove and inked, in [0, groove fraction]
+  InkStats stats;
+};
+
+/// The ink: `after` registered onto `before` (WarpToBefore), `valid` its valid pixels, `grooves`
+/// from SegmentGrooves on `before`. INVALID_ARGUMENT for mismatched sizes; FAILED_PRECONDITION
+/// when too few pixels can be compared.
+absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyImage& after,
+                                           const Mask& valid, const BallRegion& ball,
+                                           const GrooveSegmentation& grooves,
+                                           const InkOptions& options);
+
+/// The pixels of `mask` with an unset 4-neighbour (or on the image edge): its outline.
+Mask Outline(const Mask& mask);
+
+}  // namespace inkcell::inspection

@@ -1,0 +1,150 @@
+// The boundary between the cell's execution logic (bring-up sequence, CiA 402, the cyclic
+// executor) and an EtherCAT master. inkcell's own master (master.h, over a FrameTransport)
+// implements it; a production build could implement it with another master (e.g. SOEM's
+// ecx_* calls: ecx_config_init → Scan, ecx_SDOread/SDOwrite → SdoUpload/SdoDownload,
+// ecx_config_map_group → ConfigureProcessImage, ecx_dcsync0 → ConfigureSync0,
+// ecx_writestate/ecx_statecheck → RequestState/ReadState, send/receive_processdata → Exchange).
+//
+//   INKCELL_ASSIGN_OR_RETURN(std::vector<SlaveInfo> slaves, bus.Scan());
+//   INKCELL_RETURN_IF_ERROR(bus.RequestState(kAllSlaves, AlState::kPreOp));
+//   INKCELL_RETURN_IF_ERROR(bus.SdoDownload(0, 0x6060, 0, std::vector<std::uint8_t>{8}));
+//   INKCELL_ASSIGN_OR_RETURN(ProcessImageLayout pi, bus.ConfigureProcessImage(requests));
+//   INKCELL_ASSIGN_OR_RETURN(CycleResult r, bus.Exchange(outputs, inputs));  // every cycle
+//   if (r.wkc != bus.ExpectedWkc()) { /* stop */ }
+//
+// Slaves are numbered by chain position from 0; messages name them 1-based with their station
+// address ("slave 3 (0x1003)").
+#pragma once
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/time/time.h"
+#include "services/motion/ethercat/registers.h"
+
+namespace inkcell::ethercat {
+
+/// Vendor id, product code and revision from the slave's SII.
+struct SlaveIdentity {
+  std::uint32_t vendor = 0;
+  std::uint32_t product = 0;
+  std::uint32_t revision = 0;
+  bool operator==(const SlaveIdentity&) const = default;
+};
+
+/// What a scan learns about one slave.
+struct SlaveInfo {
+  int position = 0;           ///< chain position, 0-based
+  std::uint16_t station = 0;  ///< configured station address
+  SlaveIdentity identity;
+  std::uint16_t mailbox_protocols = 0;  ///< SII word 0x1C (bit 2 = CoE)
+  std::uint16_t mailbox_out_start = 0;  ///< SM0 (master → slave) physical start
+  std::uint16_t mailbox_out_bytes = 0;  ///< 0 = no mailbox
+  std::uint16_t mailbox_in_start = 0;   ///< SM1 (slave → master)
+  std::uint16_t mailbox_in_bytes = 0;
+  bool dc_supported = false;  ///< ESC register 0x0008 bit 2
+  bool has_coe() const { return (mailbox_protocols & 0x0004) != 0 && mailbox_out_bytes > 0; }
+};
+
+/// Process data of one slave: its SM2 (outputs) and SM3 (inputs) physical windows.
+struct SlaveProcessData {
+  int slave = 0;
+  std::uint16_t output_start = 0;  ///< SM2 physical start
+  std::uint16_t output_bytes = 0;  ///< 0 = no outputs
+  std::uint16_t input_start = 0;   ///< SM3 physical start
+  std::uint16_t input_bytes = 0;   ///< 0 = no inputs
+};
+
+/// Where each slave's data sits in the one logical process image: all outputs in chain order,
+/// then all inputs in chain order.
+struct ProcessImageLayout {
+  struct Slave {
+    int slave = 0;
+    std::size_t output_offset = 0;  ///< byte offset in the output image
+    std::size_t output_bytes = 0;
+    std::size_t input_offset = 0;  ///< byte offset in the input image
+    std::size_t input_bytes = 0;
+  };
+  std::uint32_t logical_start = 0x00010000;  ///< logical address of the first output byte
+  std::size_t output_bytes = 0;              ///< size of the output image
+  std::size_t input_bytes = 0;               ///< size of the input image
+  std::vector<Slave> slaves;                 ///< in chain order
+  std::uint16_t expected_wkc = 0;            ///< LRW in OP: 2 per output slave + 1 per input
+};
+
+/// AL state of one slave as read from 0x0130/0x0134.
+struct SlaveState {
+  AlState state = AlState::kNone;
+  bool error = false;         ///< AL status bit 4
+  std::uint16_t al_code = 0;  ///< AL status code (0x0134)
+};
+
+/// One cyclic exchange.
+struct CycleResult {
+  std::uint16_t wkc = 0;  ///< the LRW's working counter
+  /// Bitwise OR of every slave's AL status register (a broadcast read in the same frame):
+  /// 0x0008 when all are in OP without error. Valid only when al_status_read.
+  std::uint16_t al_status = 0;
+  std::uint16_t al_status_wkc = 0;  ///< slaves that answered the AL status read
+  bool al_status_read = false;
+};
+
+/// "All slaves" for RequestState.
+inline constexpr int kAllSlaves = -1;
+
+/// An EtherCAT master as the cell needs it. Not thread-safe: one thread drives the bus.
+class EthercatBus {
+ public:
+  virtual ~EthercatBus() = default;
+
+  /// Resets the bus to INIT (with error acknowledge), counts the slaves, assigns station
+  /// addresses, reads each slave's identity and mailbox layout from the SII and configures the
+  /// mailbox sync managers. UNAVAILABLE when no slave answers or the link fails.
+  virtual absl::StatusOr<std::vector<SlaveInfo>> Scan() = 0;
+  /// Slaves found by the last Scan().
+  virtual const std::vector<SlaveInfo>& slaves() const = 0;
+
+  /// CoE SDO download (write) of `data` to index:subindex of `slave`. Expedited for ≤ 4 bytes
+  /// unless `segmented`; otherwise a normal transfer followed by segments. An SDO abort is
+  /// FAILED_PRECONDITION naming the slave, the object, the abort code and its text;
+  /// DEADLINE_EXCEEDED when the slave does not answer in time.
+  virtual absl::Status SdoDownload(int slave, std::uint16_t index, std::uint8_t subindex,
+                                   std::span<const std::uint8_t> data, bool segmented = false) = 0;
+  /// CoE SDO upload (read); expedited or segmented as the slave answers. Errors as SdoDownload.
+  virtual absl::StatusOr<std::vector<std::uint8_t>> SdoUpload(int slave, std::uint16_t index,
+                                                              std::uint8_t subindex) = 0;
+
+  /// Programs SM2/SM3 and FMMU0 (outputs, write) / FMMU1 (inputs, read) of each slave in
+  /// `slaves` for one logical process image and returns the layout. Resets the expected WKC.
+  virtual absl::StatusOr<ProcessImageLayout> ConfigureProcessImage(
+      std::span<const SlaveProcessData> slaves) = 0;
+
+  /// Minimal distributed clocks for `slave`: SYNC0 every `cycle_ns` starting a little ahead
+  /// of the slave's system time, shifted by `shift_ns` (0x0981 = 3 activates it).
+  virtual absl::Status ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int32_t shift_ns) = 0;
+
+  /// Writes the AL control register of `slave` (or of all with kAllSlaves). `ack` sets the
+  /// error acknowledge bit. Does not wait.
+  virtual absl::Status RequestState(int slave, AlState state, bool ack = false) = 0;
+  /// Reads the AL status and AL status code of `slave`.
+  virtual absl::StatusOr<SlaveState> ReadState(int slave) = 0;
+
+  /// One cycle: sends `outputs` (the output image) and fills `inputs` (the input image) from
+  /// one LRW, plus a broadcast read of the AL status in the same frame. One attempt, no retry.
+  /// DEADLINE_EXCEEDED for a lost or late reply (within the cycle timeout), UNAVAILABLE for a
+  /// link error; the working counter is returned, not checked. Does not allocate once warm.
+  virtual absl::StatusOr<CycleResult> Exchange(std::span<const std::uint8_t> outputs,
+                                               std::span<std::uint8_t> inputs) = 0;
+  /// The LRW working counter when every slave is in OP (from the last ConfigureProcessImage).
+  virtual std::uint16_t ExpectedWkc() const = 0;
+  /// How long Exchange() waits for the reply.
+  virtual void SetCycleTimeout(absl::Duration timeout) = 0;
+  /// Frames sent, replies, timeouts, stale replies (diagnostics).
+  virtual std::string StatsText() const = 0;
+};
+
+}  // namespace inkcell::ethercat

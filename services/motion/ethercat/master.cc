@@ -1,0 +1,439 @@
+#include "services/motion/ethercat/master.h"
+
+#include <array>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/status_macros.h"
+
+namespace inkcell::ethercat {
+
+namespace {
+
+std::array<std::uint8_t, 2> U16Bytes(std::uint16_t v) {
+  return {static_cast<std::uint8_t>(v), static_cast<std::uint8_t>(v >> 8)};
+}
+
+// An SM register block: start, length, control, status, activate, PDI control.
+std::array<std::uint8_t, 8> SmBlock(std::uint16_t start, std::uint16_t len, std::uint8_t ctrl) {
+  std::array<std::uint8_t, 8> b{};
+  PutU16(b.data(), start);
+  PutU16(b.data() + 2, len);
+  b[4] = ctrl;
+  b[6] = 0x01;  // activate
+  return b;
+}
+
+// An FMMU register block: logical start, length, start/end bit, physical start, bit, type,
+// activate.
+std::array<std::uint8_t, 16> FmmuBlock(std::uint32_t logical, std::uint16_t len,
+                                       std::uint16_t physical, std::uint8_t type) {
+  std::array<std::uint8_t, 16> b{};
+  PutU32(b.data(), logical);
+  PutU16(b.data() + 4, len);
+  b[6] = 0;  // logical start bit
+  b[7] = 7;  // logical end bit
+  PutU16(b.data() + 8, physical);
+  b[10] = 0;
+  b[11] = type;  // 1 read (inputs), 2 write (outputs)
+  b[12] = 0x01;  // activate
+  return b;
+}
+
+}  // namespace
+
+absl::Status MasterOptions::Validate() const {
+  if (frame_timeout <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "master.frame_timeout: ", absl::FormatDuration(frame_timeout), " must be positive"));
+  }
+  if (retries < 0 || retries > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("master.retries: ", retries, " is outside [0, 100]"));
+  }
+  if (cycle_timeout <= absl::ZeroDuration()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "master.cycle_timeout: ", absl::FormatDuration(cycle_timeout), " must be positive"));
+  }
+  if (first_station == 0) {
+    return absl::InvalidArgumentError("master.first_station: 0 is not a station address");
+  }
+  if (max_slaves < 1 || max_slaves > 4096) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("master.max_slaves: ", max_slaves, " is outside [1, 4096]"));
+  }
+  return sdo.Validate();
+}
+
+Master::Master(FrameTransport& transport, MasterOptions options)
+    : options_(options), link_(transport) {
+  link_.set_timeout(options_.frame_timeout);
+}
+
+std::string Master::Name(int slave) const {
+  if (slave >= 0 && slave < static_cast<int>(slaves_.size())) {
+    return SlaveName(slave, slaves_[slave].station);
+  }
+  return absl::StrCat("slave ", slave + 1);
+}
+
+absl::Status Master::CheckSlave(int slave) const {
+  if (slave < 0 || slave >= static_cast<int>(slaves_.size())) {
+    return absl::InvalidArgumentError(absl::StrCat("slave: ", slave + 1, " is not on the bus (",
+                                                   slaves_.size(), " slaves scanned)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t word) {
+  const std::string what =
+      absl::StrFormat("%s SII word 0x%04x", SlaveName(s.position, s.station), word);
+  std::array<std::uint8_t, 2> ctrl{};
+  auto read_ctrl = [&]() -> absl::Status {
+    INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
+                             link_.Read(Command::kFprd, Address(s.station, reg::kSiiControl), ctrl,
+                                        options_.retries, what));
+    return CheckWkc(wkc, 1, what);
+  };
+  auto wait_idle = [&]() -> absl::Status {
+    const absl::Time deadline = absl::Now() + options_.sii_timeout;
+    while (true) {
+      INKCELL_RETURN_IF_ERROR(read_ctrl());
+      if ((GetU16(ctrl.data()) & sii::kControlBusy) == 0) return absl::OkStatus();
+      if (absl::Now() >= deadline) {
+        return absl::DeadlineExceededError(absl::StrCat(
+            what, ": EEPROM busy for more than ", absl::FormatDuration(options_.sii_timeout)));
+      }
+      std::this_thread::sleep_for(std::chrono::microseconds(50));
+    }
+  };
+  INKCELL_RETURN_IF_ERROR(wait_idle());
+  // The SOEM way: command, word address and 0 in one write to 0x0502..0x0507.
+  std::array<std::uint8_t, 6> cmd{};
+  PutU16(cmd.data(), sii::kControlRead);
+  PutU16(cmd.data() + 2, word);
+  INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
+                           link_.Write(Command::kFpwr, Address(s.station, reg::kSiiControl), cmd,
+                                       options_.retries, what));
+  INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+  INKCELL_RETURN_IF_ERROR(wait_idle());
+  const std::uint16_t c = GetU16(ctrl.data());
+  if (c & 0x6000) {  // bit 13 command error, bit 14 EEPROM error (no acknowledge)
+    return absl::UnavailableError(
+        absl::StrCat(what, ": EEPROM error, SII control 0x", absl::Hex(c, absl::kZeroPad4)));
+  }
+  std::array<std::uint8_t, 4> data{};
+  INKCELL_ASSIGN_OR_RETURN(wkc, link_.Read(Command::kFprd, Address(s.station, reg::kSiiData), data,
+                                           options_.retries, what));
+  INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+  return GetU32(data.data());
+}
+
+absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
+  INKCELL_RETURN_IF_ERROR(options_.Validate());
+  slaves_.clear();
+  sdo_.clear();
+  layout_ = {};
+  const int r = options_.retries;
+  // 1. Every slave to INIT, acknowledging errors.
+  INKCELL_RETURN_IF_ERROR(
+      link_
+          .Write(Command::kBwr, Address(0, reg::kAlControl),
+                 U16Bytes(static_cast<std::uint16_t>(AlState::kInit) | kAlErrorBit), r,
+                 "INIT request (BWR 0x0120)")
+          .status());
+  // 2. Count: every slave increments the working counter of a broadcast read.
+  std::array<std::uint8_t, 2> type{};
+  INKCELL_ASSIGN_OR_RETURN(std::uint16_t count, link_.Read(Command::kBrd, Address(0, reg::kType),
+                                                           type, r, "slave count (BRD 0x0000)"));
+  if (count == 0) {
+    return absl::UnavailableError(
+        absl::StrCat("no EtherCAT slave answered on ", link_.transport().Name()));
+  }
+  if (count > options_.max_slaves) {
+    return absl::UnavailableError(
+        absl::StrCat(count, " slaves answered, more than the ", options_.max_slaves, " allowed"));
+  }
+  // 3. Resets: FMMUs, SMs, DC activation; the EEPROM to the master.
+  const std::vector<std::uint8_t> zeros(64, 0);
+  INKCELL_RETURN_IF_ERROR(link_
+                              .Write(Command::kBwr, Address(0, reg::kFmmu0),
+                                     std::span(zeros).first(48), r, "FMMU reset")
+                              .status());
+  INKCELL_RETURN_IF_ERROR(
+      link_.Write(Command::kBwr, Address(0, reg::kSm0), std::span(zeros).first(32), r, "SM reset")
+          .status());
+  INKCELL_RETURN_IF_ERROR(link_
+                              .Write(Command::kBwr, Address(0, reg::kDcActivation),
+                                     std::span(zeros).first(1), r, "DC reset")
+                              .status());
+  INKCELL_RETURN_IF_ERROR(link_
+                              .Write(Command::kBwr, Address(0, reg::kSiiConfig),
+                                     std::span(zeros).first(2), r, "EEPROM to master")
+                              .status());
+  // 4. Station addresses by position.
+  for (int i = 0; i < count; ++i) {
+    SlaveInfo s;
+    s.position = i;
+    s.station = static_cast<std::uint16_t>(options_.first_station + i);
+    const std::string what = absl::StrCat("station address of ", SlaveName(i, s.station));
+    INKCELL_ASSIGN_OR_RETURN(
+        std::uint16_t wkc,
+        link_.Write(Command::kApwr, Address(AutoIncrementAdp(i), reg::kStationAddress),
+                    U16Bytes(s.station), r, what));
+    INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    slaves_.push_back(s);
+  }
+  // 5. Identity and mailbox layout from the SII; DC support from the ESC features.
+  for (SlaveInfo& s : slaves_) {
+    INKCELL_ASSIGN_OR_RETURN(s.identity.vendor, ReadSii(s, sii::kVendorId));
+    INKCELL_ASSIGN_OR_RETURN(s.identity.product, ReadSii(s, sii::kProductCode));
+    INKCELL_ASSIGN_OR_RETURN(s.identity.revision, ReadSii(s, sii::kRevision));
+    INKCELL_ASSIGN_OR_RETURN(std::uint32_t rx, ReadSii(s, sii::kRxMailboxOffset));
+    INKCELL_ASSIGN_OR_RETURN(std::uint32_t tx, ReadSii(s, sii::kTxMailboxOffset));
+    INKCELL_ASSIGN_OR_RETURN(std::uint32_t proto, ReadSii(s, sii::kMailboxProtocols));
+    s.mailbox_out_start = static_cast<std::uint16_t>(rx);
+    s.mailbox_out_bytes = static_cast<std::uint16_t>(rx >> 16);
+    s.mailbox_in_start = static_cast<std::uint16_t>(tx);
+    s.mailbox_in_bytes = static_cast<std::uint16_t>(tx >> 16);
+    s.mailbox_protocols = static_cast<std::uint16_t>(proto);
+    std::array<std::uint8_t, 2> features{};
+    const std::string what = absl::StrCat(SlaveName(s.position, s.station), " ESC features");
+    INKCELL_ASSIGN_OR_RETURN(
+        std::uint16_t wkc,
+        link_.Read(Command::kFprd, Address(s.station, reg::kFeatures), features, r, what));
+    INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    s.dc_supported = (GetU16(features.data()) & 0x0004) != 0;
+    // 6. Mailbox sync managers.
+    if (s.mailbox_protocols != 0 && s.mailbox_out_bytes > 0 && s.mailbox_in_bytes > 0) {
+      if (s.mailbox_out_bytes < 16 || s.mailbox_in_bytes < 16) {
+        return absl::FailedPreconditionError(
+            absl::StrCat(SlaveName(s.position, s.station), ": mailbox of ", s.mailbox_out_bytes,
+                         "/", s.mailbox_in_bytes, " bytes is too small for CoE"));
+      }
+      std::array<std::uint8_t, 16> sms{};
+      const auto sm0 = SmBlock(s.mailbox_out_start, s.mailbox_out_bytes, sm::kMailboxOut);
+      const auto sm1 = SmBlock(s.mailbox_in_start, s.mailbox_in_bytes, sm::kMailboxIn);
+      std::copy(sm0.begin(), sm0.end(), sms.begin());
+      std::copy(sm1.begin(), sm1.end(), sms.begin() + 8);
+      const std::string w = absl::StrCat(SlaveName(s.position, s.station), " mailbox SM0/SM1");
+      INKCELL_ASSIGN_OR_RETURN(
+          wkc, link_.Write(Command::kFpwr, Address(s.station, reg::Sm(0)), sms, r, w));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, w));
+    }
+    sdo_.push_back(s.has_coe() ? std::make_unique<SdoClient>(link_, s, options_.sdo) : nullptr);
+  }
+  return slaves_;
+}
+
+absl::Status Master::SdoDownload(int slave, std::uint16_t index, std::uint8_t subindex,
+                                 std::span<const std::uint8_t> data, bool segmented) {
+  INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
+  if (!sdo_[slave]) {
+    return absl::FailedPreconditionError(absl::StrCat(Name(slave), " has no CoE mailbox"));
+  }
+  return sdo_[slave]->Download(index, subindex, data, segmented);
+}
+
+absl::StatusOr<std::vector<std::uint8_t>> Master::SdoUpload(int slave, std::uint16_t index,
+                                                            std::uint8_t subindex) {
+  INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
+  if (!sdo_[slave]) {
+    return absl::FailedPreconditionError(absl::StrCat(Name(slave), " has no CoE mailbox"));
+  }
+  return sdo_[slave]->Upload(index, subindex);
+}
+
+absl::StatusOr<ProcessImageLayout> Master::ConfigureProcessImage(
+    std::span<const SlaveProcessData> requests) {
+  ProcessImageLayout layout;
+  layout.logical_start = options_.logical_start;
+  for (const SlaveProcessData& p : requests) {
+    INKCELL_RETURN_IF_ERROR(CheckSlave(p.slave));
+    if (!layout.slaves.empty() && p.slave <= layout.slaves.back().slave) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("process image: slaves must be given in chain order (", Name(p.slave),
+                       " after ", Name(layout.slaves.back().slave), ")"));
+    }
+    ProcessImageLayout::Slave s;
+    s.slave = p.slave;
+    s.output_offset = layout.output_bytes;
+    s.output_bytes = p.output_bytes;
+    s.input_offset = layout.input_bytes;
+    s.input_bytes = p.input_bytes;
+    layout.output_bytes += p.output_bytes;
+    layout.input_bytes += p.input_bytes;
+    layout.expected_wkc = static_cast<std::uint16_t>(
+        layout.expected_wkc + (p.output_bytes ? 2 : 0) + (p.input_bytes ? 1 : 0));
+    layout.slaves.push_back(s);
+  }
+  const std::size_t total = layout.output_bytes + layout.input_bytes;
+  if (total == 0 || total > kMaxDatagramData - 16) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("process image: ", total, " bytes do not fit one LRW"));
+  }
+  for (std::size_t i = 0; i < requests.size(); ++i) {
+    const SlaveProcessData& p = requests[i];
+    const ProcessImageLayout::Slave& s = layout.slaves[i];
+    const std::uint16_t station = slaves_[p.slave].station;
+    const std::string name = Name(p.slave);
+    const int r = options_.retries;
+    if (p.output_bytes) {
+      const std::string what = absl::StrCat(name, " SM2/FMMU0 (outputs)");
+      INKCELL_ASSIGN_OR_RETURN(
+          std::uint16_t wkc,
+          link_.Write(Command::kFpwr, Address(station, reg::Sm(2)),
+                      SmBlock(p.output_start, p.output_bytes, sm::kOutputs), r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+      INKCELL_ASSIGN_OR_RETURN(
+          wkc,
+          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(0)),
+                      FmmuBlock(static_cast<std::uint32_t>(layout.logical_start + s.output_offset),
+                                p.output_bytes, p.output_start, 2),
+                      r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    }
+    if (p.input_bytes) {
+      const std::string what = absl::StrCat(name, " SM3/FMMU1 (inputs)");
+      INKCELL_ASSIGN_OR_RETURN(
+          std::uint16_t wkc,
+          link_.Write(Command::kFpwr, Address(station, reg::Sm(3)),
+                      SmBlock(p.input_start, p.input_bytes, sm::kInputs), r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+      INKCELL_ASSIGN_OR_RETURN(
+          wkc,
+          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(1)),
+                      FmmuBlock(static_cast<std::uint32_t>(layout.logical_start +
+                                                           layout.output_bytes + s.input_offset),
+                                p.input_bytes, p.input_start, 1),
+                      r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    }
+  }
+  // The cyclic frame: LRW over the whole image, then the AL status of every slave.
+  cycle_frame_.datagrams.clear();
+  Datagram& lrw = cycle_frame_.datagrams.emplace_back();
+  lrw.command = Command::kLrw;
+  lrw.address = layout.logical_start;
+  lrw.data.assign(total, 0);
+  if (options_.read_al_status_each_cycle) {
+    Datagram& brd = cycle_frame_.datagrams.emplace_back();
+    brd.command = Command::kBrd;
+    brd.SetPhysical(0, reg::kAlStatus);
+    brd.data.assign(2, 0);
+  }
+  layout_ = layout;
+  return layout;
+}
+
+absl::Status Master::ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int32_t shift_ns) {
+  INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
+  if (cycle_ns == 0) {
+    return absl::InvalidArgumentError(absl::StrCat("sync0 cycle: 0 ns for ", Name(slave)));
+  }
+  const std::uint16_t st = slaves_[slave].station;
+  const std::string what = absl::StrCat(Name(slave), " DC SYNC0");
+  const int r = options_.retries;
+  auto write = [&](std::uint16_t reg, std::span<const std::uint8_t> data) -> absl::Status {
+    INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
+                             link_.Write(Command::kFpwr, Address(st, reg), data, r, what));
+    return CheckWkc(wkc, 1, what);
+  };
+  const std::uint8_t off = 0;
+  INKCELL_RETURN_IF_ERROR(write(reg::kDcActivation, std::span(&off, 1)));
+  std::array<std::uint8_t, 8> t{};
+  INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
+                           link_.Read(Command::kFprd, Address(st, reg::kDcSystemTime), t, r, what));
+  INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+  // Start on a cycle boundary a little ahead of the slave's clock, plus the shift.
+  const std::uint64_t now = GetU64(t.data());
+  const std::uint64_t ahead =
+      static_cast<std::uint64_t>(absl::ToInt64Nanoseconds(options_.sync0_start_delay));
+  std::uint64_t start = ((now + ahead) / cycle_ns + 1) * cycle_ns;
+  start = static_cast<std::uint64_t>(static_cast<std::int64_t>(start) + shift_ns);
+  std::array<std::uint8_t, 8> start_bytes{};
+  PutU64(start_bytes.data(), start);
+  INKCELL_RETURN_IF_ERROR(write(reg::kDcStartTime, start_bytes));
+  std::array<std::uint8_t, 4> cycle{};
+  PutU32(cycle.data(), cycle_ns);
+  INKCELL_RETURN_IF_ERROR(write(reg::kDcSync0Cycle, cycle));
+  const std::uint8_t on = 0x03;  // cyclic operation + SYNC0
+  return write(reg::kDcActivation, std::span(&on, 1));
+}
+
+absl::Status Master::RequestState(int slave, AlState state, bool ack) {
+  const auto value =
+      static_cast<std::uint16_t>(static_cast<std::uint16_t>(state) | (ack ? kAlErrorBit : 0));
+  if (slave == kAllSlaves) {
+    const std::string what = absl::StrCat(AlStateName(state), " request to all slaves");
+    INKCELL_ASSIGN_OR_RETURN(
+        std::uint16_t wkc, link_.Write(Command::kBwr, Address(0, reg::kAlControl), U16Bytes(value),
+                                       options_.retries, what));
+    return CheckWkc(wkc, static_cast<std::uint16_t>(slaves_.size()), what);
+  }
+  INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
+  const std::string what = absl::StrCat(AlStateName(state), " request to ", Name(slave));
+  INKCELL_ASSIGN_OR_RETURN(
+      std::uint16_t wkc,
+      link_.Write(Command::kFpwr, Address(slaves_[slave].station, reg::kAlControl), U16Bytes(value),
+                  options_.retries, what));
+  return CheckWkc(wkc, 1, what);
+}
+
+absl::StatusOr<SlaveState> Master::ReadState(int slave) {
+  INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
+  const std::string what = absl::StrCat("AL status of ", Name(slave));
+  std::array<std::uint8_t, 6> b{};
+  INKCELL_ASSIGN_OR_RETURN(
+      std::uint16_t wkc, link_.Read(Command::kFprd, Address(slaves_[slave].station, reg::kAlStatus),
+                                    b, options_.retries, what));
+  INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+  SlaveState s;
+  const std::uint16_t st = GetU16(b.data());
+  s.state = static_cast<AlState>(st & 0x0f);
+  s.error = (st & kAlErrorBit) != 0;
+  s.al_code = GetU16(b.data() + 4);
+  return s;
+}
+
+absl::StatusOr<CycleResult> Master::Exchange(std::span<const std::uint8_t> outputs,
+                                             std::span<std::uint8_t> inputs) {
+  if (cycle_frame_.datagrams.empty()) {
+    return absl::FailedPreconditionError("exchange: the process image is not configured");
+  }
+  Datagram& lrw = cycle_frame_.datagrams[0];
+  if (outputs.size() != layout_.output_bytes || inputs.size() != layout_.input_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat("exchange: ", outputs.size(), "/", inputs.size(),
+                                                   " bytes given for an image of ",
+                                                   layout_.output_bytes, "/", layout_.input_bytes));
+  }
+  std::copy(outputs.begin(), outputs.end(), lrw.data.begin());
+  std::fill(lrw.data.begin() + static_cast<std::ptrdiff_t>(outputs.size()), lrw.data.end(), 0);
+  if (cycle_frame_.datagrams.size() > 1) {
+    std::fill(cycle_frame_.datagrams[1].data.begin(), cycle_frame_.datagrams[1].data.end(), 0);
+  }
+  INKCELL_RETURN_IF_ERROR(link_.Transact(cycle_frame_, options_.cycle_timeout, "cyclic LRW"));
+  std::copy(lrw.data.begin() + static_cast<std::ptrdiff_t>(outputs.size()), lrw.data.end(),
+            inputs.begin());
+  CycleResult r;
+  r.wkc = lrw.wkc;
+  lrw.address = layout_.logical_start;
+  if (cycle_frame_.datagrams.size() > 1) {
+    Datagram& brd = cycle_frame_.datagrams[1];
+    r.al_status = GetU16(brd.data.data());
+    r.al_status_wkc = brd.wkc;
+    r.al_status_read = true;
+    brd.SetPhysical(0, reg::kAlStatus);
+  }
+  return r;
+}
+
+std::string Master::StatsText() const {
+  const LinkStats& s = link_.stats();
+  return absl::StrCat("frames sent ", s.frames_sent, ", replies ", s.replies, ", timeouts ",
+                      s.timeouts, ", stale replies ", s.stale_replies, ", malformed ",
+                      s.malformed_replies);
+}
+
+}  // namespace inkcell::ethercat

@@ -1,0 +1,78 @@
+// inkcell's own EtherCAT master: implements EthercatBus over a FrameTransport (a raw socket on
+// a network interface, or the in-memory link in tests) with the datagram sequence SOEM uses:
+// INIT with acknowledge, slave count by BRD, station addresses by APWR, SII identity through
+// the EEPROM interface, mailbox SMs, CoE SDOs, SM2/SM3 + FMMU0/FMMU1 for one logical image,
+// minimal DC SYNC0, AL control/status, and one LRW (+ a BRD of the AL status) per cycle.
+//
+//   INKCELL_ASSIGN_OR_RETURN(std::unique_ptr<FrameTransport> t, OpenRawSocket("eth1"));
+//   Master master(*t);
+//   INKCELL_ASSIGN_OR_RETURN(std::vector<SlaveInfo> slaves, master.Scan());
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/time/time.h"
+#include "services/motion/ethercat/bus.h"
+#include "services/motion/ethercat/datagram_link.h"
+#include "services/motion/ethercat/sdo_client.h"
+#include "services/motion/ethercat/transport.h"
+
+namespace inkcell::ethercat {
+
+struct MasterOptions {
+  absl::Duration frame_timeout = absl::Milliseconds(20);   ///< config frames, per attempt
+  int retries = 3;                                         ///< resends of a lost config frame
+  std::uint16_t first_station = 0x1001;                    ///< station address of chain position 0
+  std::uint32_t logical_start = 0x00010000;                ///< logical address of the process image
+  absl::Duration cycle_timeout = absl::Microseconds(900);  ///< wait for a cyclic reply
+  absl::Duration sii_timeout = absl::Milliseconds(100);    ///< one EEPROM read
+  /// DC start time ahead of the slave's system time when SYNC0 is configured.
+  absl::Duration sync0_start_delay = absl::Milliseconds(20);
+  bool read_al_status_each_cycle = true;  ///< BRD 0x0130 in every cyclic frame
+  int max_slaves = 256;
+  SdoClientOptions sdo;
+  /// OK or INVALID_ARGUMENT naming the field and its value.
+  absl::Status Validate() const;
+};
+
+class Master final : public EthercatBus {
+ public:
+  /// `transport` must outlive the master.
+  explicit Master(FrameTransport& transport, MasterOptions options = {});
+
+  absl::StatusOr<std::vector<SlaveInfo>> Scan() override;
+  const std::vector<SlaveInfo>& slaves() const override { return slaves_; }
+  absl::Status SdoDownload(int slave, std::uint16_t index, std::uint8_t subindex,
+                           std::span<const std::uint8_t> data, bool segmented = false) override;
+  absl::StatusOr<std::vector<std::uint8_t>> SdoUpload(int slave, std::uint16_t index,
+                                                      std::uint8_t subindex) override;
+  absl::StatusOr<ProcessImageLayout> ConfigureProcessImage(
+      std::span<const SlaveProcessData> slaves) override;
+  absl::Status ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int32_t shift_ns) override;
+  absl::Status RequestState(int slave, AlState state, bool ack = false) override;
+  absl::StatusOr<SlaveState> ReadState(int slave) override;
+  absl::StatusOr<CycleResult> Exchange(std::span<const std::uint8_t> outputs,
+                                       std::span<std::uint8_t> inputs) override;
+  std::uint16_t ExpectedWkc() const override { return layout_.expected_wkc; }
+  void SetCycleTimeout(absl::Duration timeout) override { options_.cycle_timeout = timeout; }
+  std::string StatsText() const override;
+
+  const LinkStats& link_stats() const { return link_.stats(); }
+
+ private:
+  absl::StatusOr<std::uint32_t> ReadSii(const SlaveInfo& s, std::uint16_t word);
+  absl::Status CheckSlave(int slave) const;
+  std::string Name(int slave) const;
+
+  MasterOptions options_;
+  DatagramLink link_;
+  std::vector<SlaveInfo> slaves_;
+  std::vector<std::unique_ptr<SdoClient>> sdo_;
+  ProcessImageLayout layout_;
+  Frame cycle_frame_;  // LRW [+ BRD 0x0130], preallocated by ConfigureProcessImage
+};
+
+}  // namespace inkcell::ethercat

@@ -1,0 +1,491 @@
+// The master against the slave simulator in-process (tools/ecat_sim over CreateInMemoryLink):
+// SDO client, bring-up to OP, the cyclic executor, its refusals and its fault reactions.
+#include "services/motion/ethercat/master.h"
+
+#include <atomic>
+#include <cmath>
+#include <deque>
+#include <memory>
+#include <numbers>
+#include <thread>
+
+#include "common/random.h"
+#include "gtest/gtest.h"
+#include "services/motion/core/cell.h"
+#include "services/motion/ethercat/cell_bus.h"
+#include "services/motion/ethercat/cia402.h"
+#include "services/motion/ethercat/executor.h"
+#include "services/motion/ethercat/repeatability.h"
+#include "services/motion/ethercat/transport.h"
+#include "tools/ecat_sim/in_process_bus.h"
+#include "tools/ecat_sim/slave_chain.h"
+
+namespace inkcell::ethercat {
+namespace {
+
+using ecat_sim::SimOptions;
+using ecat_sim::SimStats;
+using ecat_sim::SlaveChain;
+
+// A simulator and a master on it: over the in-memory link with the simulator's Serve() thread
+// (threaded), or synchronously (ecat_sim::InProcessBus: the simulator answers inside Send(),
+// deterministic on a loaded machine; seeded drops and the delay fault applied there).
+class SimBus {
+ public:
+  explicit SimBus(const SimOptions& options, bool threaded = false) {
+    if (threaded) {
+      absl::StatusOr<std::unique_ptr<SlaveChain>> sim = SlaveChain::Create(options);
+      EXPECT_TRUE(sim.ok()) << sim.status();
+      sim_ = std::move(*sim);
+      auto [a, b] = CreateInMemoryLink();
+      master_end_ = std::move(a);
+      sim_end_ = std::move(b);
+      thread_ = std::thread([this] { served_ = sim_->Serve(*sim_end_, stop_); });
+      master_ = std::make_unique<Master>(*master_end_);
+    } else {
+      absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
+          ecat_sim::InProcessBus::Start(options);
+      EXPECT_TRUE(bus.ok()) << bus.status();
+      sync_ = *std::move(bus);
+      master_ = std::make_unique<Master>(sync_->transport());
+    }
+  }
+  ~SimBus() {
+    if (thread_.joinable()) {
+      stop_ = true;
+      thread_.join();
+      EXPECT_TRUE(served_.ok()) << served_;
+    }
+  }
+  Master& master() { return *master_; }
+  SimStats Stats() const { return sync_ ? sync_->Stats() : sim_->Stats(); }
+  /// Frames the master sent (synchronous mode).
+  std::int64_t frames_sent() const { return sync_ ? sync_->frames_sent() : Stats().frames_seen; }
+
+ private:
+  std::unique_ptr<SlaveChain> sim_;
+  std::unique_ptr<FrameTransport> master_end_, sim_end_;
+  std::unique_ptr<ecat_sim::InProcessBus> sync_;
+  std::atomic<bool> stop_{false};
+  absl::Status served_;
+  std::thread thread_;
+  std::unique_ptr<Master> master_;
+};
+
+// Replies come synchronously; the delay fault (5 ms) is beyond this timeout.
+constexpr double kTestReplyTimeoutCycles = 0.9;
+
+std::vector<std::uint8_t> Bytes(std::initializer_list<std::uint8_t> b) { return b; }
+
+TEST(SdoClientTest, ExpeditedSegmentedAndAbortsAgainstTheSimulator) {
+  SimOptions o;
+  SimBus bus(o, /*threaded=*/true);
+  Master& m = bus.master();
+  absl::StatusOr<std::vector<SlaveInfo>> slaves = m.Scan();
+  ASSERT_TRUE(slaves.ok()) << slaves.status();
+  ASSERT_EQ(slaves->size(), 8u);
+  EXPECT_EQ((*slaves)[2].station, 0x1003);
+  EXPECT_EQ((*slaves)[0].identity, kDriveIdentity);
+  EXPECT_EQ((*slaves)[7].identity, kIoIdentity);
+  EXPECT_TRUE((*slaves)[0].has_coe());
+  EXPECT_FALSE((*slaves)[7].has_coe());
+  EXPECT_TRUE((*slaves)[0].dc_supported);
+  EXPECT_EQ((*slaves)[0].mailbox_out_start, 0x1000);
+  EXPECT_EQ((*slaves)[0].mailbox_in_bytes, 128);
+  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2)).ok());
+
+  // Expedited upload and download, both ways.
+  absl::StatusOr<std::vector<std::uint8_t>> type = m.SdoUpload(2, obj::kDeviceType, 0);
+  ASSERT_TRUE(type.ok()) << type.status();
+  ASSERT_EQ(type->size(), 4u);
+  EXPECT_EQ(GetU32(type->data()), kDriveDeviceType);
+  ASSERT_TRUE(m.SdoDownload(2, obj::kFollowingErrorWindow, 0, Bytes({0x34, 0x12, 0, 0})).ok());
+  absl::StatusOr<std::vector<std::uint8_t>> w = m.SdoUpload(2, obj::kFollowingErrorWindow, 0);
+  ASSERT_TRUE(w.ok()) << w.status();
+  EXPECT_EQ(GetU32(w->data()), 0x1234u);
+
+  // Segmented upload (17 bytes) and segmented download, read back.
+  absl::StatusOr<std::vector<std::uint8_t>> name = m.SdoUpload(0, 0x1008, 0);
+  ASSERT_TRUE(name.ok()) << name.status();
+  EXPECT_EQ(std::string(name->begin(), name->end()), "inkcell CSP drive");
+  for (const std::string axis : {"q3", "turntable q7, the long name!"}) {
+    const std::vector<std::uint8_t> a(axis.begin(), axis.end());
+    ASSERT_TRUE(m.SdoDownload(2, 0x2000, 0, a, /*segmented=*/true).ok());
+    absl::StatusOr<std::vector<std::uint8_t>> back = m.SdoUpload(2, 0x2000, 0);
+    ASSERT_TRUE(back.ok()) << back.status();
+    EXPECT_EQ(std::string(back->begin(), back->end()), axis);
+  }
+  // A normal (non-forced) download longer than 4 bytes carries the data in the init message.
+  const std::string longer = "axis seven";
+  ASSERT_TRUE(
+      m.SdoDownload(6, 0x2000, 0, std::vector<std::uint8_t>(longer.begin(), longer.end())).ok());
+
+  // Aborts surface with their code and text.
+  absl::Status s = m.SdoDownload(2, obj::kModesOfOperation, 0, Bytes({1}));
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("slave 3 (0x1003)"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("0x6060:00"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("0x06090030"), std::string::npos) << s;
+  EXPECT_NE(s.message().find("value range"), std::string::npos) << s;
+  s = m.SdoDownload(1, obj::kDeviceType, 0, Bytes({1, 2, 3, 4}));
+  EXPECT_NE(s.message().find("0x06010002"), std::string::npos) << s;
+  absl::StatusOr<std::vector<std::uint8_t>> none = m.SdoUpload(1, 0x5FFF, 0);
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(none.status().message().find("0x06020000"), std::string::npos) << none.status();
+  // The I/O slave has no mailbox.
+  EXPECT_EQ(m.SdoUpload(7, 0x1000, 0).status().code(), absl::StatusCode::kFailedPrecondition);
+  // 8 is accepted, and the master keeps working after aborts.
+  EXPECT_TRUE(m.SdoDownload(2, obj::kModesOfOperation, 0, Bytes({8})).ok());
+}
+
+TEST(BringUpTest, ReachesOpWithWorkingCounter24) {
+  SimOptions o;
+  SimBus bus(o, /*threaded=*/true);
+  Master& m = bus.master();
+  BusConfig cfg;
+  absl::StatusOr<BringUpResult> up = BringUpToSafeOp(m, cfg);
+  ASSERT_TRUE(up.ok()) << up.status();
+  EXPECT_EQ(up->layout.expected_wkc, 24);
+  EXPECT_EQ(up->layout.output_bytes, 7u * 6 + 1);
+  EXPECT_EQ(up->layout.input_bytes, 7u * 10 + 1);
+  ASSERT_EQ(up->device_names.size(), 7u);
+  EXPECT_EQ(up->device_names[0], "inkcell CSP drive");
+  EXPECT_EQ(up->axis_names[2], "q3");
+  CellImage image(cfg, up->layout);
+  ASSERT_TRUE(EnterOp(m, cfg, image, [](CellImage& im) {
+                for (int j = 0; j < 7; ++j) im.SetDrive(j, 0, im.Drive(j).position_counts);
+              }).ok());
+  for (int i = 0; i < 20; ++i) {
+    absl::StatusOr<CycleResult> r = m.Exchange(image.outputs(), image.inputs());
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->wkc, 24);
+    EXPECT_EQ(r->al_status, 0x0008);
+    EXPECT_EQ(r->al_status_wkc, 8);
+  }
+  EXPECT_EQ(m.ExpectedWkc(), 24);
+  EXPECT_EQ(DecodeStatusword(image.Drive(0).statusword), DriveState::kSwitchOnDisabled);
+  const SimStats st = bus.Stats();
+  for (const auto& s : st.slaves) EXPECT_EQ(s.state, AlState::kOp);
+}
+
+TEST(BringUpTest, WrongOutputSizeIsRefusedAtSafeOpWithTheAlCode) {
+  SimOptions o;
+  o.drives = 1;
+  o.io = 0;
+  SimBus bus(o);
+  Master& m = bus.master();
+  ASSERT_TRUE(m.Scan().ok());
+  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2)).ok());
+  // The default mapping (6/10 bytes) against an SM2 of 4 bytes.
+  const SlaveProcessData pd[] = {{0, kDriveSm2Start, 4, kDriveSm3Start, kDriveInputBytes}};
+  ASSERT_TRUE(m.ConfigureProcessImage(pd).ok());
+  absl::Status s = WaitForState(m, kAllSlaves, AlState::kSafeOp, absl::Seconds(2));
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(s.message().find("slave 1 (0x1001) refused SAFE-OP: AL status code 0x001d invalid "
+                             "output configuration"),
+            std::string::npos)
+      << s;
+}
+
+TEST(BringUpTest, WrongChainIsRefusedWithTheCounts) {
+  SimOptions o;
+  o.drives = 5;
+  SimBus bus(o);
+  absl::StatusOr<BringUpResult> up = BringUpToSafeOp(bus.master(), BusConfig{});
+  EXPECT_EQ(up.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(up.status().message().find("expected 8 slaves (7 drives + 1 I/O), found 6"),
+            std::string::npos)
+      << up.status();
+}
+
+// A smooth move of every axis by `amplitude` rad and back over `seconds`, starting at 0, with
+// the valve on between 10 % and 90 % of the time.
+motion::Trajectory TestTrajectory(double seconds, double amplitude) {
+  motion::Trajectory t;
+  t.cycle_s = 0.001;
+  const int n = static_cast<int>(seconds / t.cycle_s) + 1;
+  for (int k = 0; k < n; ++k) {
+    motion::TrajectorySample s;
+    s.t = k * t.cycle_s;
+    const double u = s.t / seconds;
+    for (int j = 0; j < 7; ++j) {
+      const double a = amplitude * (j % 2 == 0 ? 1.0 : -0.8);
+      s.q[j] = a * 0.5 * (1 - std::cos(2 * std::numbers::pi * u));
+    }
+    s.valve = u >= 0.1 && u < 0.9;
+    t.samples.push_back(s);
+  }
+  return t;
+}
+
+TEST(ExecutorTest, RunsATrajectoryToTheEndAndFollowsIt) {
+  SimOptions o;
+  SimBus bus(o);
+  const motion::Trajectory traj = TestTrajectory(0.6, 0.2);
+  ExecutorOptions opt;
+  opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+  ExecutionControl control;
+  absl::StatusOr<ExecutionResult> r =
+      Execute(bus.master(), traj, motion::DefaultCell(), opt, &control);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->completed) << r->reason_text;
+  EXPECT_EQ(r->reason, StopReason::kNone);
+  EXPECT_EQ(r->samples_sent, static_cast<std::int64_t>(traj.samples.size()));
+  EXPECT_EQ(r->wkc_errors, 0);
+  EXPECT_EQ(r->lost_frames, 0);
+  EXPECT_EQ(r->expected_wkc, 24);
+  EXPECT_EQ(control.phase.load(), 4);
+  // Every run row: target = the trajectory sample, actual within the lag of the target.
+  // Lag: the first-order 2 ms time constant plus ~2 cycles of transport at ≤ 2 rad/s.
+  std::size_t run_rows = 0;
+  for (const FeedbackRow& row : r->feedback) {
+    if (row.phase != RowPhase::kRun) continue;
+    ASSERT_GE(row.sample, 0);
+    const motion::TrajectorySample& s = traj.samples[row.sample];
+    EXPECT_EQ(row.valve, s.valve) << row.sample;
+    EXPECT_EQ(row.wkc, 24);
+    for (int j = 0; j < 7; ++j) {
+      EXPECT_NEAR(row.target[j], s.q[j], 1e-5) << "q" << j + 1 << " sample " << row.sample;
+      EXPECT_NEAR(row.q[j], s.q[j], 0.012) << "q" << j + 1 << " sample " << row.sample;
+    }
+    ++run_rows;
+  }
+  EXPECT_EQ(run_rows, traj.samples.size());
+  // The end position is reached (settled within 0.5 mrad) and the valve ends off, inked once.
+  const SimStats st = bus.Stats();
+  ASSERT_EQ(st.drives.size(), 7u);
+  for (int j = 0; j < 7; ++j) {
+    EXPECT_NEAR(st.drives[j].position_rad, traj.samples.back().q[j], 6e-4) << j;
+    EXPECT_LT(r->max_following_error_counts[j], 5000) << j;
+  }
+  EXPECT_EQ(st.valve_on_transitions, 1);
+  ASSERT_EQ(st.io.size(), 1u);
+  EXPECT_FALSE(st.io[0].valve_on);
+  EXPECT_NEAR(r->valve_on_s, 0.8 * 0.6, 0.003);
+}
+
+TEST(ExecutorTest, RefusesLimitPlusOnePercentBeforeTouchingTheBus) {
+  SimOptions o;
+  SimBus bus(o);
+  motion::Cell cell = motion::DefaultCell();
+  // A ramp at 101 % of q2's velocity limit.
+  motion::Trajectory t;
+  for (int k = 0; k < 100; ++k) {
+    motion::TrajectorySample s;
+    s.t = k * 0.001;
+    s.q[1] = 1.01 * cell.limits.vel[1] * s.t;
+    t.samples.push_back(s);
+  }
+  // The acceleration of the first step is also beyond the limit: use a gentle ramp-up check
+  // by allowing a huge acceleration limit, so the velocity is what is refused.
+  cell.limits.acc[1] = 1e9;
+  absl::StatusOr<ExecutionResult> r = Execute(bus.master(), t, cell, ExecutorOptions{});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("q2 velocity"), std::string::npos) << r.status();
+  // At 99 % it passes validation.
+  for (auto& s : t.samples) s.q[1] *= 0.99 / 1.01;
+  EXPECT_TRUE(ValidateTrajectory(t, cell.limits, ExecutorOptions{}).ok());
+  // Position limit + 1 %.
+  motion::Trajectory p = TestTrajectory(0.2, 0.0);
+  p.samples[50].q[0] = cell.limits.pos_max[0] * 1.01;
+  EXPECT_EQ(ValidateTrajectory(p, motion::DefaultCell().limits, ExecutorOptions{}).code(),
+            absl::StatusCode::kInvalidArgument);
+  // Acceleration limit + 1 %: a velocity step of 1.01 × acc × dt.
+  motion::Trajectory a = TestTrajectory(0.2, 0.0);
+  const double dv = 1.01 * motion::DefaultCell().limits.acc[3] * 0.001;
+  for (std::size_t k = 100; k < a.samples.size(); ++k) a.samples[k].q[3] = dv * (k - 99) * 0.001;
+  absl::Status as = ValidateTrajectory(a, motion::DefaultCell().limits, ExecutorOptions{});
+  EXPECT_NE(as.message().find("q4 acceleration"), std::string::npos) << as;
+  // A step other than the bus cycle.
+  motion::Trajectory c = TestTrajectory(0.2, 0.1);
+  c.cycle_s = 0.002;
+  EXPECT_EQ(ValidateTrajectory(c, motion::DefaultCell().limits, ExecutorOptions{}).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(bus.frames_sent(), 0);  // nothing was sent at all
+}
+
+TEST(ExecutorTest, RefusesAStartFarFromTheActualPositionWithZeroSetpoints) {
+  SimOptions o;
+  o.initial_position_rad = {0, 0.5, 0, 0, 0, 0, 0};
+  SimBus bus(o);
+  absl::StatusOr<ExecutionResult> r =
+      Execute(bus.master(), TestTrajectory(0.5, 0.1), motion::DefaultCell(), ExecutorOptions{});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.status().message().find("on q2"), std::string::npos) << r.status();
+  const SimStats st = bus.Stats();
+  EXPECT_EQ(st.lrw_in_op, 0);
+  EXPECT_EQ(st.enabled_lrw, -1);
+  EXPECT_NEAR(st.drives[1].position_rad, 0.5, 1e-4);
+}
+
+TEST(ExecutorTest, MovesToStartWhenAsked) {
+  SimOptions o;
+  o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1};
+  SimBus bus(o);
+  ExecutorOptions opt;
+  opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+  opt.move_to_start = true;
+  const motion::Trajectory traj = TestTrajectory(0.5, 0.1);
+  absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->completed) << r->reason_text;
+  EXPECT_GT(r->move_samples, 10);
+  EXPECT_EQ(r->samples_sent, r->move_samples + static_cast<std::int64_t>(traj.samples.size()));
+  EXPECT_NEAR(bus.Stats().drives[6].position_rad, traj.samples.back().q[6], 6e-4);
+}
+
+TEST(ExecutorTest, DryRunReachesOpAndNeverEnables) {
+  SimOptions o;
+  SimBus bus(o);
+  ExecutorOptions opt;
+  opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+  opt.dry_run = true;
+  absl::StatusOr<ExecutionResult> r =
+      Execute(bus.master(), TestTrajectory(0.5, 0.1), motion::DefaultCell(), opt);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->completed) << r->reason_text;
+  EXPECT_TRUE(r->dry_run);
+  EXPECT_EQ(r->samples_sent, 0);
+  EXPECT_EQ(r->wkc_errors, 0);
+  const SimStats st = bus.Stats();
+  EXPECT_GT(st.lrw_in_op, 50);
+  EXPECT_EQ(st.enabled_lrw, -1);  // never enabled
+  for (const auto& d : st.drives) EXPECT_NEAR(d.position_rad, 0, 1e-4);
+}
+
+// The common checks of a stopped run: reason, stop within 10 cycles, valve off from the stop,
+// no new setpoint after it, the simulator's axes still at the end. With `replies_lost` (every
+// reply late from the fault on) the stop cannot be seen in the feedback; the simulator's end
+// state then shows it: axes within 10 cycles of travel at full speed of the last known
+// position.
+void ExpectSafeStop(const ExecutionResult& r, const SimStats& st, StopReason reason,
+                    const std::string& text, bool replies_lost) {
+  EXPECT_FALSE(r.completed);
+  EXPECT_EQ(r.reason, reason) << StopReasonName(r.reason) << ": " << r.reason_text;
+  EXPECT_NE(r.reason_text.find(text), std::string::npos) << r.reason_text;
+  ASSERT_GE(r.stop_row, 0);
+  const auto n = static_cast<std::int64_t>(r.feedback.size());
+  ASSERT_EQ(st.drives.size(), 7u);
+  for (const auto& d : st.drives) {
+    EXPECT_NE(std::string(d.state), "Operation enabled") << d.axis;
+  }
+  if (replies_lost) {
+    EXPECT_FALSE(r.stop_confirmed);
+    EXPECT_NE(r.reason_text.find("NOT confirmed"), std::string::npos) << r.reason_text;
+    ASSERT_GT(r.stop_row, 0);
+    for (int j = 0; j < 7; ++j) {
+      EXPECT_NEAR(st.drives[j].position_rad, r.feedback[r.stop_row - 1].q[j], 10 * 0.001 * 1.3)
+          << "q" << j + 1;
+    }
+    EXPECT_FALSE(st.io[0].valve_on);
+    EXPECT_LE(st.valve_on_transitions, 1);
+    return;
+  }
+  EXPECT_TRUE(r.stop_confirmed) << r.reason_text;
+  EXPECT_LE(r.stopped_row - r.stop_row, 10);
+  ASSERT_GT(n, r.stop_row + 1);
+  const FeedbackRow& first_after = r.feedback[r.stop_row + 1];
+  for (std::int64_t i = r.stop_row + 1; i < n; ++i) {
+    const FeedbackRow& row = r.feedback[i];
+    EXPECT_FALSE(row.valve) << i;
+    EXPECT_TRUE(row.phase == RowPhase::kStop || row.phase == RowPhase::kDisable) << i;
+    for (int j = 0; j < 7; ++j) EXPECT_EQ(row.target[j], first_after.target[j]) << i;
+  }
+  // Still within 10 cycles: the actual positions 10 rows after the stop equal the end ones.
+  const std::int64_t k = std::min(n - 1, r.stop_row + 10);
+  for (int j = 0; j < 7; ++j) {
+    EXPECT_NEAR(r.feedback[k].q[j], r.feedback[n - 1].q[j], 2e-4) << "q" << j + 1;
+  }
+  ASSERT_EQ(st.io.size(), 1u);
+  EXPECT_FALSE(st.io[0].valve_on);
+  EXPECT_LE(st.valve_on_transitions, 1);
+  // The simulator ends where the feedback ended.
+  for (int j = 0; j < 7; ++j) {
+    EXPECT_NEAR(st.drives[j].position_rad, r.feedback[n - 1].q[j], 2e-4) << "q" << j + 1;
+  }
+}
+
+struct FaultCase {
+  const char* name;
+  const char* fault;  // --fault spec ("" = none)
+  double drop_rate;
+  bool client_stop;
+  StopReason reason;
+  const char* text;
+  bool replies_lost = false;
+};
+
+class FaultTest : public ::testing::TestWithParam<FaultCase> {};
+
+TEST_P(FaultTest, StopsAllAxesWithinTenCyclesValveOff) {
+  const FaultCase& c = GetParam();
+  SimOptions o;
+  o.seed = 7;
+  o.drop_rate = c.drop_rate;
+  if (*c.fault) {
+    absl::StatusOr<ecat_sim::FaultSpec> f = ecat_sim::ParseFaultSpec(c.fault);
+    ASSERT_TRUE(f.ok()) << f.status();
+    o.faults.push_back(*f);
+  }
+  SimBus bus(o);
+  ExecutionControl control;
+  std::thread stopper;
+  if (c.client_stop) {
+    stopper = std::thread([&] {
+      while (control.sample.load() < 250) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+      control.stop = true;
+    });
+  }
+  ExecutorOptions opt;
+  opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+  absl::StatusOr<ExecutionResult> r =
+      Execute(bus.master(), TestTrajectory(1.0, 0.4), motion::DefaultCell(), opt, &control);
+  if (stopper.joinable()) stopper.join();
+  ASSERT_TRUE(r.ok()) << r.status();
+  ExpectSafeStop(*r, bus.Stats(), c.reason, c.text, c.replies_lost);
+  // The stop came during the run, after some setpoints, well before the end.
+  EXPECT_GT(r->stop_row, 50);
+  EXPECT_LT(r->samples_sent, 1001);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Faults, FaultTest,
+    ::testing::Values(
+        FaultCase{"drive_fault", "drive-fault:3@200", 0, false, StopReason::kDriveFault,
+                  "drive q3 (slave 3 (0x1003))"},
+        FaultCase{"stall", "stall:2@300", 0, false, StopReason::kFollowingError, "q2"},
+        FaultCase{"safeop", "safeop:4@200", 0, false, StopReason::kSlaveLeftOp,
+                  "slave 4 (0x1004) left OP"},
+        FaultCase{"estop", "estop@200", 0, false, StopReason::kEstop, "e-stop"},
+        FaultCase{"delay", "delay:5@200", 0, false, StopReason::kLostFrame, "lost or late", true},
+        FaultCase{"drops", "", 0.01, false, StopReason::kLostFrame, "lost or late"},
+        FaultCase{"client_stop", "", 0, true, StopReason::kClientStop, "client"}),
+    [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+
+TEST(RepeatabilityTest, SigmasOfThePenTip) {
+  const motion::Cell cell = motion::DefaultCell();
+  std::vector<std::vector<std::array<double, 7>>> runs(3, std::vector<std::array<double, 7>>(5));
+  for (int r = 0; r < 3; ++r) {
+    for (int k = 0; k < 5; ++k) {
+      runs[r][k] = {0.1 * k, -1.2, 1.0, -1.4, -1.57, 0, 0};
+      runs[r][k][0] += (r - 1) * 1e-4;  // q1 spread: moves the tip sideways
+    }
+  }
+  absl::StatusOr<RepeatabilityReport> rep = ComputeRepeatability(runs, cell);
+  ASSERT_TRUE(rep.ok()) << rep.status();
+  EXPECT_EQ(rep->points, 5u);
+  EXPECT_EQ(rep->middle.sample, 2u);
+  EXPECT_GT(rep->start.spatial_mm, 0.01);
+  EXPECT_LT(rep->start.spatial_mm, 0.2);
+  EXPECT_NEAR(rep->start.spatial_mm,
+              std::sqrt(rep->start.sigma_x_mm * rep->start.sigma_x_mm +
+                        rep->start.sigma_y_mm * rep->start.sigma_y_mm +
+                        rep->start.sigma_z_mm * rep->start.sigma_z_mm),
+              1e-12);
+  EXPECT_NEAR(rep->start.sigma_z_mm, 0, 1e-9);  // q1 turns about z
+  runs[1].pop_back();
+  EXPECT_EQ(ComputeRepeatability(runs, cell).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace inkcell::ethercat

@@ -1,0 +1,74 @@
+// inkcell-motiond: the motion service daemon (inkcell.v1.MotionService): plan → robot +
+// turntable trajectory, and its execution over EtherCAT (a raw socket on --interface, or the
+// slave simulator inside this process when no interface is given).
+//
+//   inkcell-motiond --listen 127.0.0.1:7003 --data-dir DATA --plan-data PLANNING_DATA
+//                   [--interface eth1]
+#include <cstdio>
+#include <iostream>
+
+#include "common/rpc/flags.h"
+#include "common/rpc/log.h"
+#include "common/rpc/server.h"
+#include "services/motion/server/motion_service.h"
+
+int main(int argc, char** argv) {
+  inkcell::rpc::BlockShutdownSignals();
+  inkcell::rpc::SetLogService("inkcell-motiond");
+  inkcell::rpc::ServerOptions server_options;
+  server_options.listen = "127.0.0.1:7003";
+  inkcell::motion_server::MotionServiceOptions options;
+  inkcell::rpc::FlagSet flags(
+      "inkcell-motiond",
+      "The motion service: plan -> joint trajectory of the robot and the turntable, and its "
+      "execution on CiA 402 drives over EtherCAT with the ink valve; one execution at a time, "
+      "each operation id at most once (inkcell.v1.MotionService).");
+  inkcell::rpc::AddServerFlags(&flags, &server_options);
+  flags.AddString("data-dir", &options.data_dir,
+                  "trajectories, operation records and feedback (DIR/trajectories, DIR/ops, "
+                  "DIR/executions)");
+  flags.AddString("plan-data", &options.plan_data,
+                  "the planning service's data dir (plans/<plan_id>/plan.json)");
+  flags.AddString("cell", &options.cell_path, "cell JSON (default: the built-in cell)");
+  flags.AddString("interface", &options.interface,
+                  "network interface of the EtherCAT bus (needs root); empty: the slave "
+                  "simulator inside this process");
+  flags.AddString("sim-faults", &options.sim_faults,
+                  "faults for the in-process simulator, ';'-separated (e.g. 'estop@500')");
+  flags.AddDouble("cycle-ms", &options.cycle_ms, "bus cycle, ms");
+  flags.AddInt("rt-priority", &options.rt_priority,
+               "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root)");
+  flags.AddDouble("reply-timeout-cycles", &options.reply_timeout_cycles,
+                  "how long a cycle waits for its reply, in bus cycles");
+  flags.AddInt("wkc-error-tolerance", &options.wkc_error_tolerance,
+               "consecutive cycles with a lost reply or a wrong working counter tolerated "
+               "before the motion stops");
+  if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
+    std::cerr << "inkcell-motiond: " << s.message() << "\n(see --help)\n";
+    return 2;
+  }
+  if (flags.help_requested()) {
+    std::cout << flags.Help();
+    return 0;
+  }
+  auto server = inkcell::rpc::Server::Create(server_options, "inkcell-motiond");
+  if (!server.ok()) {
+    std::cerr << "inkcell-motiond: " << server.status().message() << "\n";
+    return 2;
+  }
+  auto service = inkcell::motion_server::MakeMotionService(options, &(*server)->pool());
+  if (!service.ok()) {
+    std::cerr << "inkcell-motiond: " << service.status().message() << "\n";
+    return 1;
+  }
+  (*server)->AddService(*std::move(service), inkcell::motion_server::kMotionServiceName,
+                        inkcell::motion_server::MotionServiceRoles());
+  if (absl::Status s = (*server)->Start(); !s.ok()) {
+    std::cerr << "inkcell-motiond: " << s.message() << "\n";
+    return 1;
+  }
+  std::printf("listening on %s (bus: %s)\n", (*server)->address().c_str(),
+              options.interface.empty() ? "in-process simulator" : options.interface.c_str());
+  std::fflush(stdout);
+  return (*server)->RunUntilSignal();
+}

@@ -1,0 +1,61 @@
+// inkcell.v1.MotionService over gRPC: PlanTrajectory (plan → joint trajectory, motion core),
+// Execute (the trajectory on the drives over EtherCAT, server-streaming progress), Stop and
+// GetBusStatus. No algorithm lives here.
+//
+// Execution rules kept here:
+// - One execution at a time (FAILED_PRECONDITION while one runs).
+// - Every execution has an operation id, recorded durably in DATA/ops before anything moves;
+//   an id that was already used is refused (ALREADY_EXISTS, with what happened to it), so a
+//   retried request can never ink a ball twice. Dry runs are not recorded.
+// - A cancelled call, Stop, or a dropped client stops the motion (quick stop, valve off).
+// - The bus (a raw socket on a network interface, or the slave simulator in-process) lives as
+//   long as the service, so the axes keep their positions from one execution to the next.
+//
+// Data layout under options.data_dir: trajectories/<trajectory_id>/{traj.csv,report.json},
+// ops/<sha256(operation_id)>.json, executions/<sha256(operation_id)>/feedback.csv.
+//
+//   auto motion = inkcell::motion_server::MakeMotionService(options, &(*server)->pool());
+//   (*server)->AddService(*std::move(motion), kMotionServiceName, MotionServiceRoles());
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "common/rpc/auth.h"
+#include "common/rpc/worker_pool.h"
+#include "grpcpp/impl/service_type.h"
+
+namespace inkcell::motion_server {
+
+inline constexpr char kMotionServiceName[] = "inkcell.v1.MotionService";
+
+struct MotionServiceOptions {
+  std::string data_dir = "inkcell-data";  ///< trajectories, operation records, feedback
+  std::string plan_data;  ///< the planning service's data dir (plans/<plan_id>/plan.json)
+  std::string cell_path;  ///< cell JSON; empty = the built-in cell
+  /// Network interface of the EtherCAT bus; empty = the slave simulator in this process.
+  std::string interface;
+  std::string sim_faults;          ///< in-process simulator faults, ';'-separated (tests, demos)
+  double cycle_ms = 1.0;           ///< bus cycle
+  double progress_period_s = 0.2;  ///< progress messages at most this often
+  /// SCHED_FIFO priority of the bus cycle thread (0 = normal scheduling; needs root).
+  int rt_priority = 0;
+  /// How long a cycle waits for its reply, in cycles (a lost reply stops the motion).
+  double reply_timeout_cycles = 0.9;
+  /// Consecutive cycles with a lost reply or a wrong working counter that are tolerated before
+  /// the motion stops (the drives hold their last setpoint meanwhile).
+  int wkc_error_tolerance = 0;
+  absl::Status Validate() const;
+};
+
+/// Stage services are for the job service and engineering use: operator and admin; execution
+/// is operator/admin only as well.
+rpc::MethodRoles MotionServiceRoles();
+
+/// Prepares the data directory, opens the bus (or starts the in-process simulator) and makes
+/// the service. NOT_FOUND / PERMISSION_DENIED for the interface; the cell's errors.
+absl::StatusOr<std::unique_ptr<grpc::Service>> MakeMotionService(
+    const MotionServiceOptions& options, rpc::WorkerPool* pool);
+
+}  // namespace inkcell::motion_server

@@ -1,0 +1,141 @@
+#include "services/planning/server/plan_store.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <optional>
+
+#include "absl/strings/str_cat.h"
+#include "common/file_util.h"
+#include "common/json_util.h"
+#include "common/recipe.h"
+#include "common/sha256.h"
+#include "common/status_macros.h"
+#include "common/stopwatch.h"
+#include "services/planning/core/planner.h"
+#include "services/planning/core/preview.h"
+#include "services/scan/server/scan_store.h"
+#include "tools/inkcell/reports.h"
+
+namespace inkcell::planning_server {
+namespace {
+
+namespace fs = std::filesystem;
+
+// Bump when the planner's output for the same input changes, so old plans are not reused.
+constexpr char kPlanVersion[] = "inkcell-plan-v1";
+
+std::string PlansDir(const PlanStoreOptions& o) { return o.data_dir + "/plans"; }
+
+absl::StatusOr<nlohmann::json> ReadJson(const std::string& path) {
+  INKCELL_ASSIGN_OR_RETURN(std::string text, ReadFileToString(path, std::size_t{1} << 30));
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (j.is_discarded() || !j.is_object()) {
+    return absl::DataLossError(absl::StrCat(path, " is not a JSON object"));
+  }
+  return j;
+}
+
+absl::Status ReadBack(PlanOutcome* out) {
+  INKCELL_ASSIGN_OR_RETURN(out->plan, ReadJson(out->dir + "/plan.json"));
+  if (!out->plan.contains("T_S_B")) return absl::DataLossError("plan.json has no T_S_B");
+  absl::StatusOr<Eigen::Isometry3d> T = IsometryFromJson(out->plan["T_S_B"], "T_S_B");
+  if (!T.ok()) return absl::DataLossError(absl::StrCat("plan.json: ", T.status().message()));
+  out->T_S_B = *T;
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status PlanStoreOptions::Validate() const {
+  if (data_dir.empty()) return absl::InvalidArgumentError("--data-dir: required");
+  if (scan_data_dir.empty()) {
+    return absl::InvalidArgumentError("--scan-data: required (the scan service's --data-dir)");
+  }
+  return absl::OkStatus();
+}
+
+absl::Status PreparePlanDataDir(const PlanStoreOptions& options) {
+  INKCELL_RETURN_IF_ERROR(options.Validate());
+  std::error_code ec;
+  fs::create_directories(PlansDir(options), ec);
+  if (ec) {
+    return absl::InternalError(
+        absl::StrCat("--data-dir: cannot create ", PlansDir(options), ": ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& req) {
+  INKCELL_ASSIGN_OR_RETURN(scan_server::StoredScan scan,
+                           scan_server::LoadStoredScan(options.scan_data_dir, req.scan_result_id));
+  const std::string recipe_name = req.recipe.empty() ? scan.recipe : req.recipe;
+  absl::StatusOr<Recipe> recipe = BuiltinRecipe(recipe_name);
+  if (!recipe.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "recipe: '", recipe_name, "' is not a recipe of this server; say size5, size6 or size7"));
+  }
+  const std::string recipe_json = RecipeToJson(*recipe);
+  PlanOutcome out;
+  out.plan_id = absl::StrCat(
+      "pl-", Sha256Hex(absl::StrCat(kPlanVersion, "\n", req.scan_result_id, "\n", recipe_json))
+                 .substr(0, 32));
+  out.dir = absl::StrCat(PlansDir(options), "/", out.plan_id);
+  if (fs::exists(out.dir + "/plan.json")) {
+    INKCELL_RETURN_IF_ERROR(ReadBack(&out));
+    out.reused = true;
+    return out;
+  }
+
+  const Clock::time_point t0 = Clock::now();
+  const scan::ScanResult& sr = scan.result;
+  planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(*recipe);
+  INKCELL_ASSIGN_OR_RETURN(planning::PlanResult plan,
+                           planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po));
+  nlohmann::json j = cli::PlanReport(sr, plan, std::nullopt);
+  j["plan_id"] = out.plan_id;
+  j["scan_result_id"] = req.scan_result_id;
+  j["recipe"] = recipe->name;
+  j["files"] = {{"preview_png", "preview.png"}};
+
+  static std::atomic<unsigned> counter{0};
+  const std::string tmp = absl::StrCat(PlansDir(options), "/.tmp-", out.plan_id, "-", ::getpid(),
+                                       "-", counter.fetch_add(1));
+  std::error_code ec;
+  fs::create_directories(tmp, ec);
+  if (ec) return absl::InternalError(absl::StrCat("cannot create ", tmp, ": ", ec.message()));
+  auto fail = [&](absl::Status s) {
+    fs::remove_all(tmp, ec);
+    return s;
+  };
+  planning::PreviewInput pin;
+  pin.cloud_B = sr.cleaned_B;
+  pin.radius_mm = sr.sphere.radius_mm;
+  pin.curves = plan.curves;
+  pin.transitions = plan.transitions;
+  pin.nodes = plan.nodes;
+  pin.title =
+      absl::StrCat(out.plan_id, " (", req.scan_result_id, "): ", plan.curves.size(), " curves");
+  planning::PreviewOptions popt;
+  popt.layer_step_deg = po.slice_step_deg;
+  if (absl::Status s = planning::WritePlanPreview(tmp + "/preview.png", pin, popt); !s.ok())
+    return fail(s);
+  if (absl::Status s = WriteFileAtomic(tmp + "/plan.json", j.dump() + "\n"); !s.ok())
+    return fail(s);
+  if (std::rename(tmp.c_str(), out.dir.c_str()) != 0) {
+    const int err = errno;
+    fs::remove_all(tmp, ec);
+    if (!((err == EEXIST || err == ENOTEMPTY) && fs::exists(out.dir + "/plan.json"))) {
+      return absl::InternalError(
+          absl::StrCat("cannot rename into ", out.dir, ": ", std::strerror(err)));
+    }
+  }
+  out.compute_ms = MillisecondsSince(t0);
+  INKCELL_RETURN_IF_ERROR(ReadBack(&out));
+  return out;
+}
+
+}  // namespace inkcell::planning_server

@@ -1,0 +1,57 @@
+// The planning service's storage and request flow, without gRPC (planning_service.h translates
+// protos). It reads processed scans from the scan service's data directory (one cell shares a
+// volume) and writes under its own:
+//
+//   SCAN_DATA/scans/<scan_result_id>/{scan.json, groove_B.ply, cleaned_B.ply}   (read)
+//   DIR/plans/<plan_id>/plan.json     the CLI's plan.json contract (reports.h: curves in the scan
+//                                     frame S, poses_B, transitions, stats) plus plan_id,
+//                                     scan_result_id, recipe
+//   DIR/plans/<plan_id>/preview.png   the unwrapped-ball preview (preview.h)
+//
+// plan_id = "pl-" + 32 hex of SHA-256(scan_result_id, recipe): a repeat returns the stored plan
+// without planning again. Result directories are built under a temporary name and renamed.
+//
+//   inkcell::planning_server::PlanStoreOptions o{.data_dir = "/var/lib/inkcell",
+//                                                .scan_data_dir = "/var/lib/inkcell"};
+//   auto plan = inkcell::planning_server::PlanPath(o, {.scan_result_id = "sr-..."});
+#pragma once
+
+#include <string>
+
+#include "Eigen/Geometry"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::planning_server {
+
+struct PlanStoreOptions {
+  std::string data_dir;       ///< where plans go (DIR/plans); required
+  std::string scan_data_dir;  ///< the scan service's --data-dir; required
+  /// INVALID_ARGUMENT naming the flag (--data-dir, --scan-data).
+  absl::Status Validate() const;
+};
+
+/// Creates DIR/plans.
+absl::Status PreparePlanDataDir(const PlanStoreOptions& options);
+
+struct PlanRequest {
+  std::string scan_result_id;
+  std::string recipe;  ///< built-in recipe name; "" = the one the scan was processed with
+};
+
+struct PlanOutcome {
+  std::string plan_id;
+  std::string dir;                                          ///< DIR/plans/<plan_id>
+  nlohmann::json plan;                                      ///< the stored plan.json
+  Eigen::Isometry3d T_S_B = Eigen::Isometry3d::Identity();  ///< of the scan, from plan.json
+  bool reused = false;    ///< true: the stored plan was returned, nothing was planned
+  double compute_ms = 0;  ///< planning + preview + write, 0 when reused
+};
+
+/// INVALID_ARGUMENT naming scan_result_id (malformed) or recipe (unknown); NOT_FOUND for a scan
+/// result the scan service has not produced; the planning stage's errors (FAILED_PRECONDITION
+/// when no groove curve can be formed) pass through.
+absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& request);
+
+}  // namespace inkcell::planning_server

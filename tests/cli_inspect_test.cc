@@ -1,0 +1,88 @@
+// End-to-end: `inkcell render` then `inkcell inspect` on its files.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <string>
+
+#include "common/file_util.h"
+#include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell {
+namespace {
+
+int Sh(const std::string& args, const std::string& dir) {
+  const std::string cmd = std::string(INKCELL_CLI) + " " + args + " > '" + dir + "/out' 2> '" +
+                          dir + "/err' < /dev/null";
+  const int st = std::system(cmd.c_str());
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
+  const std::string d = ::testing::TempDir() + "/inkcell_cli_inspect";
+  std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
+  ASSERT_EQ(Sh("render --out " + d + "/r --width 480 --height 360 --offset-mm 3 --shift-x 20 "
+               "--rotate-deg 2 --brightness 1.2",
+               d),
+            0);
+  ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " + d +
+                   "/rep.json --overlay " + d + "/o.png --polar-mask " + d + "/r.polar.png",
+               d),
+            0)
+      << ReadFileToString(d + "/err").value_or("");
+  const auto rep = nlohmann::json::parse(ReadFileToString(d + "/rep.json").value());
+  const auto truth = nlohmann::json::parse(ReadFileToString(d + "/r.truth.json").value());
+  for (const char* k : {"coverage", "overflow_of_ink", "overflow_of_groove"}) {
+    // 480 × 360 (grooves 11 px): within 1.5 points here; the 1-point bound of the issue is
+    // asserted at 1296 × 972 in inspection_test.
+    EXPECT_NEAR(rep[k].get<double>(), truth[k].get<double>(), 0.015) << k;
+  }
+  EXPECT_FALSE(rep["pass"].get<bool>());  // 20 % overflow
+  EXPECT_TRUE(rep["registration"].contains("correlation"));
+  EXPECT_TRUE(rep.contains("regions"));
+  // Bad input: one clear line, exit 1, nothing written.
+  EXPECT_EQ(Sh("inspect --before " + d + "/missing.png --after " + d + "/r.after.png --out " + d +
+                   "/bad.json",
+               d),
+            1);
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("missing.png"), std::string::npos);
+  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " +
+                   d + "/bad.json",
+               d),
+            1);
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("registration"), std::string::npos);
+  EXPECT_FALSE(ReadFileToString(d + "/bad.json").ok());
+  EXPECT_EQ(Sh("inspect --before x.png", d), 2);
+  std::system(("rm -rf '" + d + "'").c_str());
+}
+
+// A recorded execution judged end to end: simulate a ball on the cell's holder, scan and plan it,
+// make the joint trajectory (t,q1..q7,valve: a perfect execution), render the ink where forward
+// kinematics puts the pen, inspect.
+TEST(CliInspectTest, FeedbackOfAPerfectExecutionScoresFullCoverage) {
+  const std::string d = ::testing::TempDir() + "/inkcell_cli_feedback";
+  std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
+  ASSERT_EQ(Sh("simulate-scan --out " + d + "/ball --seed 4 --points 200000 --on-holder", d), 0);
+  ASSERT_EQ(Sh("plan " + d + "/ball.ply --out " + d + "/plan.json", d), 0);
+  ASSERT_EQ(Sh("trajectory --plan " + d + "/plan.json --out " + d + "/traj.csv", d), 0);
+  ASSERT_EQ(Sh("render --out " + d + "/r --truth " + d + "/ball.truth.json --feedback " + d +
+                   "/traj.csv --width 648 --height 486",
+               d),
+            0)
+      << ReadFileToString(d + "/err").value_or("");
+  ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " + d +
+                   "/rep.json",
+               d),
+            0)
+      << ReadFileToString(d + "/err").value_or("");
+  const auto rep = nlohmann::json::parse(ReadFileToString(d + "/rep.json").value());
+  const auto truth = nlohmann::json::parse(ReadFileToString(d + "/r.truth.json").value());
+  EXPECT_GE(truth["coverage"].get<double>(), 0.99);
+  EXPECT_GE(rep["coverage"].get<double>(), 0.99);
+  EXPECT_LE(rep["overflow_of_ink"].get<double>(), 0.01);
+  EXPECT_TRUE(rep["pass"].get<bool>());
+  std::system(("rm -rf '" + d + "'").c_str());
+}
+
+}  // namespace
+}  // namespace inkcell

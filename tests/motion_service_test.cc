@@ -1,0 +1,269 @@
+// The motion service over real gRPC on loopback (port 0), with the slave simulator in-process:
+// a plan → trajectory, executions streamed to the end, the operation-id rule (never twice),
+// one execution at a time, Stop and a dropped client stopping the motion, and the error codes.
+#include "services/motion/server/motion_service.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "common/file_util.h"
+#include "common/rpc/client.h"
+#include "common/rpc/server.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "inkcell/v1/motion.grpc.pb.h"
+#include "services/motion/core/trajectory.h"
+#include "services/planning/core/planner.h"
+#include "services/scan/core/scan_stage.h"
+#include "tools/inkcell/reports.h"
+#include "tools/sim/scan_simulator.h"
+
+namespace inkcell {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A short joint trajectory from the simulator's rest pose (0): q1 and q7 ramp out and back over
+// `seconds`, the valve on in the middle third.
+motion::Trajectory ShortTrajectory(double seconds) {
+  motion::Trajectory t;
+  const int n = static_cast<int>(seconds * 1000);
+  for (int k = 0; k < n; ++k) {
+    motion::TrajectorySample s;
+    s.t = k * 0.001;
+    const double u = static_cast<double>(k) / (n - 1);
+    const double bump = 0.5 * (1 - std::cos(2 * M_PI * u));  // 0 → 1 → 0, smooth
+    s.q[0] = 0.2 * bump;
+    s.q[6] = 0.3 * bump;
+    s.valve = u > 1.0 / 3 && u < 2.0 / 3;
+    t.samples.push_back(s);
+  }
+  return t;
+}
+
+class MotionServiceTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_motionsvc_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "data" / "trajectories" / "T-short");
+    fs::create_directories(dir_ / "data" / "trajectories" / "T-long");
+    ASSERT_TRUE(motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-short/traj.csv").string(),
+                                           ShortTrajectory(0.6))
+                    .ok());
+    ASSERT_TRUE(motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-long/traj.csv").string(),
+                                           ShortTrajectory(8.0))
+                    .ok());
+    rpc::ServerOptions o;
+    o.listen = "127.0.0.1:0";
+    auto server = rpc::Server::Create(o, "inkcell-motiond-test");
+    ASSERT_TRUE(server.ok()) << server.status();
+    server_ = *std::move(server);
+    motion_server::MotionServiceOptions mo;
+    mo.data_dir = (dir_ / "data").string();
+    mo.plan_data = (dir_ / "plans").string();
+    mo.progress_period_s = 0.05;
+    auto svc = motion_server::MakeMotionService(mo, &server_->pool());
+    ASSERT_TRUE(svc.ok()) << svc.status();
+    server_->AddService(*std::move(svc), motion_server::kMotionServiceName,
+                        motion_server::MotionServiceRoles());
+    ASSERT_TRUE(server_->Start().ok());
+    channel_ = grpc::CreateChannel(server_->address(), grpc::InsecureChannelCredentials());
+    stub_ = v1::MotionService::NewStub(channel_);
+  }
+  void TearDown() override {
+    server_.reset();
+    fs::remove_all(dir_);
+  }
+
+  struct Run {
+    grpc::Status status;
+    std::vector<v1::ExecuteProgress> messages;
+  };
+  Run Execute(const std::string& traj, const std::string& op, bool dry = false,
+              std::function<void(int)> on_message = nullptr, grpc::ClientContext* ctx = nullptr) {
+    grpc::ClientContext own;
+    grpc::ClientContext& c = ctx != nullptr ? *ctx : own;
+    c.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+    v1::ExecuteRequest req;
+    req.set_trajectory_id(traj);
+    req.set_operation_id(op);
+    req.set_dry_run(dry);
+    req.set_move_to_start(true);
+    auto reader = stub_->Execute(&c, req);
+    Run r;
+    v1::ExecuteProgress p;
+    while (reader->Read(&p)) {
+      r.messages.push_back(p);
+      if (on_message) on_message(static_cast<int>(r.messages.size()));
+    }
+    r.status = reader->Finish();
+    return r;
+  }
+
+  fs::path dir_;
+  std::unique_ptr<rpc::Server> server_;
+  std::shared_ptr<grpc::Channel> channel_;
+  std::unique_ptr<v1::MotionService::Stub> stub_;
+};
+
+TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
+  // A plan as the planning service stores it: simulate a ball on the holder, scan, plan.
+  sim::ScanSimOptions so;
+  so.seed = 3;
+  so.points = 150'000;
+  so.random_pose = false;
+  so.random_rotation = true;
+  auto scan = sim::SimulateScan(so);
+  ASSERT_TRUE(scan.ok()) << scan.status();
+  auto sr = scan::RunScanStage(scan->cloud, scan::ScanOptions::ForRecipe(*LoadRecipe("size5")));
+  ASSERT_TRUE(sr.ok()) << sr.status();
+  auto plan = planning::PlanInkPath(sr->groove_B, sr->sphere.radius_mm,
+                                    planning::PlannerOptions::ForRecipe(*LoadRecipe("size5")));
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  fs::create_directories(dir_ / "plans/plans/P-1");
+  ASSERT_TRUE(WriteFileAtomic((dir_ / "plans/plans/P-1/plan.json").string(),
+                              cli::PlanReport(*sr, *plan, std::nullopt).dump())
+                  .ok());
+  v1::PlanTrajectoryRequest req;
+  req.set_plan_id("P-1");
+  v1::PlanTrajectoryResponse a, b;
+  {
+    grpc::ClientContext ctx;
+    const grpc::Status s = stub_->PlanTrajectory(&ctx, req, &a);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  EXPECT_GT(a.cycle_time_s(), 5);
+  EXPECT_EQ(a.cycle_s(), 0.001);
+  EXPECT_EQ(a.samples(), static_cast<std::uint64_t>(std::llround(a.cycle_time_s() * 1000)) + 1)
+      << a.cycle_time_s();
+  auto traj = motion::ReadTrajectoryCsv(a.trajectory_csv_path(), {});
+  ASSERT_TRUE(traj.ok()) << traj.status();
+  EXPECT_EQ(traj->samples.size(), a.samples());
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->PlanTrajectory(&ctx, req, &b).ok());
+  }
+  EXPECT_EQ(a.trajectory_id(), b.trajectory_id());
+  EXPECT_DOUBLE_EQ(a.cycle_time_s(), b.cycle_time_s());
+  // Unknown and malformed plan ids.
+  for (const char* id : {"P-404", "../etc"}) {
+    grpc::ClientContext ctx;
+    req.set_plan_id(id);
+    v1::PlanTrajectoryResponse r;
+    const grpc::Status s = stub_->PlanTrajectory(&ctx, req, &r);
+    EXPECT_TRUE(s.error_code() == grpc::StatusCode::NOT_FOUND ||
+                s.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
+        << id << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find("plan_id"), std::string::npos) << s.error_message();
+  }
+}
+
+TEST_F(MotionServiceTest, ExecutesToTheEndAndNeverRunsAnOperationTwice) {
+  Run r = Execute("T-short", "job-1/execute/4");
+  ASSERT_TRUE(r.status.ok()) << r.status.error_message();
+  ASSERT_FALSE(r.messages.empty());
+  const v1::ExecuteProgress& fin = r.messages.back();
+  EXPECT_EQ(fin.result(), v1::EXECUTION_RESULT_COMPLETED) << fin.stop_reason();
+  EXPECT_EQ(fin.wkc_errors(), 0u) << fin.stop_reason();
+  EXPECT_LT(fin.max_following_error_rad(), 0.03);
+  ASSERT_FALSE(fin.feedback_csv_path().empty());
+  std::ifstream fb(fin.feedback_csv_path());
+  std::string header;
+  std::getline(fb, header);
+  EXPECT_EQ(header.rfind("t,q1,q2,q3,q4,q5,q6,q7,valve", 0), 0u) << header;
+  // The same operation id again: refused, nothing moves.
+  Run again = Execute("T-short", "job-1/execute/4");
+  EXPECT_EQ(again.status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_NE(again.status.error_message().find("completed"), std::string::npos)
+      << again.status.error_message();
+  // A dry run does not use up an operation id; a new id runs again (from where the axes are).
+  Run dry = Execute("T-short", "job-2/execute/4", /*dry=*/true);
+  ASSERT_TRUE(dry.status.ok()) << dry.status.error_message();
+  EXPECT_EQ(dry.messages.back().result(), v1::EXECUTION_RESULT_DRY_RUN_OK);
+  Run second = Execute("T-short", "job-2/execute/4");
+  ASSERT_TRUE(second.status.ok()) << second.status.error_message();
+  EXPECT_EQ(second.messages.back().result(), v1::EXECUTION_RESULT_COMPLETED);
+}
+
+TEST_F(MotionServiceTest, BadRequestsAreRefusedBeforeAnythingMoves) {
+  Run none = Execute("T-none", "op-a");
+  EXPECT_EQ(none.status.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_NE(none.status.error_message().find("trajectory_id"), std::string::npos);
+  Run bad = Execute("../x", "op-b");
+  EXPECT_EQ(bad.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  Run noop = Execute("T-short", "");
+  EXPECT_EQ(noop.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(noop.status.error_message().find("operation_id"), std::string::npos);
+  // A trajectory beyond a joint limit: INVALID_ARGUMENT from the executor's check.
+  motion::Trajectory fast = ShortTrajectory(0.6);
+  for (auto& s : fast.samples) s.q[0] *= 60;  // 12 rad swings in 0.6 s
+  fs::create_directories(dir_ / "data/trajectories/T-fast");
+  ASSERT_TRUE(
+      motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-fast/traj.csv").string(), fast).ok());
+  Run limit = Execute("T-fast", "op-c");
+  EXPECT_EQ(limit.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+      << limit.status.error_message();
+}
+
+TEST_F(MotionServiceTest, OneAtATimeAndStopStopsIt) {
+  std::atomic<bool> started{false};
+  Run first;
+  std::thread t([&] {
+    first = Execute("T-long", "op-long", false, [&](int n) {
+      if (n == 1) started = true;
+    });
+  });
+  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  Run second = Execute("T-short", "op-other");
+  EXPECT_EQ(second.status.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  {
+    grpc::ClientContext ctx;
+    v1::StopRequest sr;
+    sr.set_reason("operator pressed stop");
+    v1::StopResponse resp;
+    ASSERT_TRUE(stub_->Stop(&ctx, sr, &resp).ok());
+    EXPECT_TRUE(resp.was_running());
+  }
+  t.join();
+  ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+  EXPECT_EQ(first.messages.back().result(), v1::EXECUTION_RESULT_STOPPED);
+  EXPECT_NE(first.messages.back().stop_reason().find("operator pressed stop"), std::string::npos)
+      << first.messages.back().stop_reason();
+  EXPECT_LT(first.messages.back().t_s(), 7.0);  // it did not run to the end
+}
+
+TEST_F(MotionServiceTest, ADroppedClientStopsTheMotion) {
+  grpc::ClientContext ctx;
+  Run r = Execute(
+      "T-long", "op-drop", false,
+      [&](int n) {
+        if (n == 2) ctx.TryCancel();
+      },
+      &ctx);
+  EXPECT_EQ(r.status.error_code(), grpc::StatusCode::CANCELLED);
+  // The service is free again soon (the motion was stopped, not run for 8 s).
+  const auto t0 = std::chrono::steady_clock::now();
+  Run next;
+  do {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    next = Execute("T-short", "op-after-drop");
+  } while (next.status.error_code() == grpc::StatusCode::FAILED_PRECONDITION &&
+           std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20));
+  ASSERT_TRUE(next.status.ok()) << next.status.error_message();
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(5));
+  v1::BusStatus bs;
+  grpc::ClientContext sctx;
+  ASSERT_TRUE(stub_->GetBusStatus(&sctx, v1::GetBusStatusRequest(), &bs).ok());
+  EXPECT_EQ(bs.interface(), "in-memory");
+  EXPECT_EQ(bs.expected_wkc(), 24u);
+  EXPECT_EQ(bs.drives_size(), 7);
+}
+
+}  // namespace
+}  // namespace inkcell

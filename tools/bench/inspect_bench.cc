@@ -1,0 +1,101 @@
+// inspect_bench: inspection time for a 2592 × 1944 pair (the paper's camera), single thread.
+// Renders one pair (perfect path, after image shifted 20 px, rotated 2°, 20 % brighter), then
+// runs the inspection stage N times and prints the first (cold) run and the median of the others
+// (warm) per step, and the accuracy vs truth.
+//
+// Like the CLI, the benchmark re-executes itself with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 and
+// keeps freed memory in the process (common/allocator_tuning.h); --plain 1 runs without both.
+//
+//   inspect_bench [--runs N] [--width W --height H] [--plain 1]
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "common/allocator_tuning.h"
+#include "common/stopwatch.h"
+#include "opencv2/core.hpp"
+#include "services/inspection/core/image_io.h"
+#include "services/inspection/core/inspection.h"
+#include "tools/render/renderer.h"
+
+int main(int argc, char** argv) {
+  int runs = 5, width = 2592, height = 1944;
+  bool plain = false;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--plain") == 0) plain = std::atoi(argv[i + 1]) != 0;
+  }
+  if (!plain) {
+    inkcell::ReexecWithHugePageHeap(argv);
+    inkcell::KeepFreedMemoryInProcess();
+  }
+  for (int i = 1; i + 1 < argc; i += 2) {
+    if (std::strcmp(argv[i], "--runs") == 0) runs = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--width") == 0) width = std::atoi(argv[i + 1]);
+    if (std::strcmp(argv[i], "--height") == 0) height = std::atoi(argv[i + 1]);
+  }
+  runs = std::max(runs, 1);
+  cv::setNumThreads(1);
+  using namespace inkcell;
+  const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  render::PairOptions o;
+  o.camera.width = width;
+  o.camera.height = height;
+  o.after_shift_x_px = 20;
+  o.after_roll_deg = 2;
+  o.after_brightness = 1.2;
+  const auto t0 = Clock::now();
+  auto pair = render::RenderPair(ball, render::PathFromCircles(ball), o);
+  if (!pair.ok()) {
+    std::fprintf(stderr, "render: %s\n", std::string(pair.status().message()).c_str());
+    return 1;
+  }
+  std::printf("rendered %d x %d pair in %.0f ms\n", width, height, MillisecondsSince(t0));
+  // Decoding cost, for reference (PNG at compression 1).
+  auto png = inspection::EncodePhoto(pair->after, "png");
+  std::vector<double> decode;
+  std::map<std::string, std::vector<double>> steps;
+  std::vector<std::string> order;
+  inspection::InspectionResult last;
+  for (int r = 0; r < runs; ++r) {
+    const auto td = Clock::now();
+    auto dec = inspection::DecodePhoto(*png, "after.png");
+    decode.push_back(MillisecondsSince(td));
+    auto res = inspection::Inspect(pair->before, pair->after, {}, &pair->polar);
+    if (!res.ok()) {
+      std::fprintf(stderr, "inspect: %s\n", std::string(res.status().message()).c_str());
+      return 1;
+    }
+    for (const auto& [k, v] : res->timings_ms) {
+      if (steps[k].empty()) order.push_back(k);
+      steps[k].push_back(v);
+    }
+    last = std::move(*res);
+  }
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("inspection, 1 thread (ms), allocator tuning %s: first (cold) run, median of the "
+              "other %d (warm)\n", plain ? "off" : "on", runs - 1);
+  for (const auto& k : order) {
+    const std::vector<double>& v = steps[k];
+    const std::vector<double> warm(v.size() > 1 ? v.begin() + 1 : v.begin(), v.end());
+    std::printf("  %-10s %8.1f %8.1f\n", k.c_str(), v.front(), median(warm));
+  }
+  std::printf("  (PNG decode of one image: %.1f ms, not included)\n", median(decode));
+  const auto& t = pair->truth.roi;
+  const auto& m = last.metrics.all;
+  std::printf(
+      "accuracy: coverage %.2f %% (truth %.2f %%), overflow of ink %.2f %% (truth %.2f %%), "
+      "overflow of groove %.2f %% (truth %.2f %%); registration %s corr %.4f shift (%.2f, %.2f) "
+      "rot %.3f deg\n",
+      100 * m.coverage, 100 * t.coverage, 100 * m.overflow_of_ink, 100 * t.overflow_of_ink,
+      100 * m.overflow_of_groove, 100 * t.overflow_of_groove, last.registration.method.c_str(),
+      last.registration.correlation, last.registration.shift_x_px, last.registration.shift_y_px,
+      last.registration.rotation_deg);
+  return 0;
+}

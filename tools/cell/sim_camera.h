@@ -1,0 +1,75 @@
+// The simulated inspection camera of a cell run: it watches the job service for jobs whose ball
+// was just executed and, for each, renders the before/after images a fixed camera would take —
+// from the simulator's truth of the ball (pattern, radius, pose) and the drives' recorded
+// feedback (forward kinematics → where the pen really put ink) — into
+// DIR/<ball_id>/{before,after}.png, where the job service's DirectoryCamera picks them up.
+// A real cell has a real camera writing the same files.
+//
+//   SimCamera cam(job_channel, {.dir = "work/camera"});
+//   cam.Start();   // a thread; Stop() or the destructor ends it
+#pragma once
+
+#include <atomic>
+#include <memory>
+#include <mutex>
+#include <set>
+#include <string>
+#include <thread>
+
+#include "absl/status/status.h"
+#include "grpcpp/channel.h"
+
+namespace inkcell::cell {
+
+struct SimCameraOptions {
+  std::string dir;                 ///< DIR/<ball_id>/{before,after}.png
+  int width = 1296, height = 972;  ///< image size, px (half the paper's 2592 × 1944 camera)
+  double poll_s = 0.1;             ///< how often the job service is asked
+  /// The motion service's data dir (DATA/motion), optional. When set, a job that is EXECUTED
+  /// without a feedback record of its own — an IN_DOUBT job an operator resolved as inked — is
+  /// rendered from the feedback of its operation in DIR/ops (what a stopped execution did), or
+  /// as an un-inked ball when the motion service never ran it. Unset: such jobs are skipped.
+  std::string motion_data_dir;
+};
+
+class SimCamera {
+ public:
+  SimCamera(std::shared_ptr<grpc::Channel> job_service, SimCameraOptions options);
+  ~SimCamera();  ///< Stop()s
+  void Start();
+  void Stop();
+  /// The job service moved (restarted on another address): ask this channel from now on.
+  void SetJobService(std::shared_ptr<grpc::Channel> job_service);
+  /// Images rendered so far, and the first error met (OK when none).
+  int rendered() const { return rendered_.load(); }
+  absl::Status last_error() const;
+
+  /// Renders one ball's pair: `truth_path` the simulator's truth JSON, `feedback_csv` the
+  /// execution's feedback (empty: nothing was inked). Writes before.png, then after.png (each
+  /// atomically).
+  static absl::Status RenderBall(const std::string& truth_path, const std::string& feedback_csv,
+                                 const std::string& out_dir, const SimCameraOptions& options);
+
+ private:
+  void Run();
+
+  /// The feedback CSV of `job_id`'s execution from the motion service's operation records
+  /// ("" when it has none).
+  std::string FeedbackFromOps(const std::string& job_id) const;
+
+  std::shared_ptr<grpc::Channel> channel_;  // guarded by mu_
+  int channel_gen_ = 0;                     // guarded by mu_; bumped by SetJobService
+  SimCameraOptions options_;
+  std::atomic<bool> stop_{false};
+  std::atomic<int> rendered_{0};
+  std::set<std::string> done_;  // job ids rendered (touched by the thread only)
+  mutable std::mutex mu_;
+  absl::Status last_error_;
+  std::thread thread_;
+};
+
+/// The simulator's truth file next to a scan written by `inkcell simulate-scan` (PREFIX.ply →
+/// PREFIX.truth.json).
+std::string TruthPathForScan(const std::string& scan_path);
+
+}  // namespace inkcell::cell

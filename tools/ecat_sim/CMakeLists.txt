@@ -1,0 +1,25 @@
+# The EtherCAT slave simulator: emulated ESCs, CoE SDO server, CiA 402 drive model, valve I/O
+# slave and the chain that answers frames (library, usable in-process over the in-memory
+# transport), plus the `inkcell-ecat-sim` program that serves it on a network interface.
+add_library(inkcell_ecat_sim
+  sim_options.cc
+  esc.cc
+  object_dictionary.cc
+  sdo_server.cc
+  cia402_drive.cc
+  drive_slave.cc
+  io_slave.cc
+  slave_chain.cc
+  in_process_bus.cc
+)
+target_include_directories(inkcell_ecat_sim PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(inkcell_ecat_sim PUBLIC inkcell_ethercat_wire inkcell_common
+  absl::status absl::statusor absl::strings Threads::Threads)
+
+add_executable(inkcell-ecat-sim main.cc)
+target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim)
+
+inkcell_test(NAME ecat_sim_test
+  SOURCES esc_test.cc sdo_server_test.cc cia402_drive_test.cc slave_chain_test.cc
+  LIBS inkcell_ecat_sim
+  TIMEOUT 60)

@@ -1,0 +1,154 @@
+// An emulated EtherCAT slave controller (ESC): 64 KiB of physical memory (registers below
+// 0x1000, process RAM above), the AL state machine with the ETG.1000.6 transition rules and
+// error acknowledge, the SII EEPROM interface (SOEM style: 0x0502 = 0x0100 read command, word
+// address at 0x0504, never busy, data at 0x0508), sync managers (mailbox full/empty semantics:
+// a write to a full SM0 or a read of an empty SM1 is not performed and does not count in the
+// working counter; a write of SM0's last byte delivers the message; a read of SM1's last byte
+// empties it), FMMUs for logical addressing, DC registers with a local clock, and the SM2
+// output watchdog. The device behind the ESC (a drive, an I/O module) derives from it and
+// implements the application hooks. SlaveChain routes datagrams to it.
+//
+//   EscIdentity id;  id.product = 0x00402001;  id.mailbox = true;
+//   MyDevice dev(id);                      // : public EmulatedEsc
+//   std::uint8_t b[2];  dev.Read(ethercat::reg::kAlStatus, b);   // AL status
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "services/motion/ethercat/frame.h"
+#include "services/motion/ethercat/registers.h"
+
+namespace inkcell::ecat_sim {
+
+/// What a slave says about itself (SII content and ESC features).
+struct EscIdentity {
+  std::uint32_t vendor = 0x00000ACE;
+  std::uint32_t product = 0;
+  std::uint32_t revision = 1;
+  std::uint32_t serial = 0;
+  std::string name;                      ///< SII strings category, device name
+  bool mailbox = false;                  ///< CoE mailbox on SM0/SM1
+  std::uint16_t mbx_out_start = 0x1000;  ///< SM0 (master → slave)
+  std::uint16_t mbx_out_size = 128;
+  std::uint16_t mbx_in_start = 0x1080;  ///< SM1 (slave → master)
+  std::uint16_t mbx_in_size = 128;
+  bool dc = false;                    ///< 0x0008 bit 2 (and bit 3, 64-bit)
+  std::int64_t dc_port_delay_ns = 0;  ///< local clock offset against the chain's time
+};
+
+/// One sync manager's registers, decoded.
+struct SmConfig {
+  std::uint16_t start = 0;   ///< physical start address
+  std::uint16_t length = 0;  ///< bytes
+  std::uint8_t control = 0;  ///< mode bits 1:0, direction bits 3:2, bit 6 watchdog
+  bool enabled = false;      ///< activate bit 0
+  bool mailbox() const { return (control & 0x03) == 0x02; }
+  bool written_by_master() const { return ((control >> 2) & 0x03) == 0x01; }
+  bool watchdog() const { return (control & 0x40) != 0; }
+};
+
+class EmulatedEsc {
+ public:
+  explicit EmulatedEsc(const EscIdentity& identity);
+  virtual ~EmulatedEsc() = default;
+  EmulatedEsc(const EmulatedEsc&) = delete;
+  EmulatedEsc& operator=(const EmulatedEsc&) = delete;
+
+  /// The chain's time for the following accesses (DC local clock, watchdog), ns.
+  void SetTime(std::int64_t now_ns) { now_ns_ = now_ns; }
+
+  /// Physical read of data.size() bytes at `address` into `data` (overwrites; `or_data` ORs,
+  /// as a broadcast read does). False when the access is refused (empty mailbox SM1): then
+  /// nothing is copied and the working counter must not count it.
+  bool Read(std::uint16_t address, std::span<std::uint8_t> data, bool or_data = false);
+  /// Physical write with the side effects of the registers touched (AL control, SII control,
+  /// mailbox delivery, DC latch). False when refused (full mailbox SM0).
+  bool Write(std::uint16_t address, std::span<const std::uint8_t> data);
+
+  /// Logical access through the FMMUs (LRD/LWR/LRW at `logical_address`). Inputs are read only
+  /// in SAFE-OP and OP, outputs written only in OP. Returns the working counter increment:
+  /// LRD +1 / LWR +1 when a matching FMMU did its part, LRW +1 (read) +2 (write).
+  int Logical(ethercat::Command command, std::uint32_t logical_address,
+              std::span<std::uint8_t> data);
+
+  /// SM2 watchdog: in OP, outputs not written for the watchdog time → SAFE-OP, AL code 0x001B.
+  void CheckWatchdog();
+
+  /// The application forces a state (fault injection, local error): the AL status shows
+  /// `state` with the error flag and `code`, as an ESC whose PDI reported an error.
+  void ApplicationError(ethercat::AlState state, std::uint16_t code);
+
+  /// One bus cycle for the application (called by the chain after each LRW datagram).
+  virtual void Cycle() {}
+
+  std::uint16_t station_address() const;
+  ethercat::AlState al_state() const { return state_; }
+  bool al_error() const { return error_; }
+  std::uint16_t al_code() const { return code_; }
+  const EscIdentity& identity() const { return identity_; }
+  /// SM n as currently configured by the master.
+  SmConfig Sm(int n) const;
+  /// SII EEPROM words (tests).
+  const std::vector<std::uint16_t>& sii() const { return sii_; }
+  /// The watchdog time from 0x0400/0x0420, ns (0 = disabled).
+  std::int64_t WatchdogTimeNs() const;
+
+ protected:
+  /// Application check of an upward transition the ESC rules allow (INIT→PRE-OP after the
+  /// mailbox SM check, PRE-OP→SAFE-OP, SAFE-OP→OP). Return 0 to accept or an AL status code.
+  virtual std::uint16_t CheckTransition(ethercat::AlState from, ethercat::AlState to) {
+    (void)from;
+    (void)to;
+    return 0;
+  }
+  /// Called after the state changed (either direction, including ApplicationError and the
+  /// watchdog).
+  virtual void OnStateChanged(ethercat::AlState from, ethercat::AlState to) {
+    (void)from;
+    (void)to;
+  }
+  /// A complete mailbox message arrived in SM0 (the whole SM0 area).
+  virtual void OnMailbox(std::span<const std::uint8_t> message) { (void)message; }
+  /// Queues a mailbox message for the master (copied into SM1 when it is empty).
+  void PostMailbox(std::span<const std::uint8_t> message);
+
+  /// Direct memory access for the application side (PDI): no side effects.
+  std::uint8_t* Memory(std::uint16_t address) { return &mem_[address]; }
+  const std::uint8_t* Memory(std::uint16_t address) const { return &mem_[address]; }
+  std::int64_t now_ns() const { return now_ns_; }
+  /// True once the master wrote outputs in the current OP period.
+  bool outputs_valid() const { return outputs_valid_; }
+
+ private:
+  void RequestState(std::uint16_t control);
+  void SetState(ethercat::AlState s);
+  void RefreshReadOnly();
+  void FillSiiData();
+  void LoadMailboxIn();
+  bool Overlaps(std::uint32_t a, std::uint32_t n, std::uint32_t b, std::uint32_t m) const {
+    return a < b + m && b < a + n;
+  }
+  std::int64_t LocalTime() const;
+
+  EscIdentity identity_;
+  std::vector<std::uint8_t> mem_;
+  std::vector<std::uint16_t> sii_;
+  ethercat::AlState state_ = ethercat::AlState::kInit;
+  bool error_ = false;
+  std::uint16_t code_ = 0;
+  std::int64_t now_ns_ = 0;
+  bool mbx_in_full_ = false;
+  std::deque<std::vector<std::uint8_t>> mbx_pending_;
+  bool outputs_valid_ = false;
+  std::int64_t last_output_write_ns_ = 0;
+};
+
+/// The SII image for `identity`: config area with checksum, identity, mailbox words, a strings
+/// category with the name and a general category, then the end marker.
+std::vector<std::uint16_t> BuildSii(const EscIdentity& identity);
+
+}  // namespace inkcell::ecat_sim

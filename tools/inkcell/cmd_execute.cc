@@ -1,0 +1,341 @@
+// inkcell execute --trajectory traj.csv --interface IF: runs a trajectory on the cell's EtherCAT
+// drives (or, with --bus in-memory, on the slave simulator inside this process), records the
+// feedback and prints a summary; --repeat N also reports the paper's Table 1 repeatability.
+#include <signal.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "nlohmann/json.hpp"
+#include "services/motion/core/cell.h"
+#include "services/motion/core/trajectory.h"
+#include "services/motion/ethercat/executor.h"
+#include "services/motion/ethercat/master.h"
+#include "services/motion/ethercat/repeatability.h"
+#include "services/motion/ethercat/transport.h"
+#include "tools/ecat_sim/in_process_bus.h"
+#include "tools/ecat_sim/slave_chain.h"
+#include "tools/inkcell/args.h"
+#include "tools/inkcell/commands.h"
+
+namespace inkcell::cli {
+namespace {
+
+namespace ec = inkcell::ethercat;
+
+std::atomic<bool> g_interrupted{false};
+extern "C" void OnSignal(int) { g_interrupted.store(true); }
+
+int Fail(const absl::Status& s) { return cli::Fail("execute", s); }
+
+// The record path of run `run` (1-based) of `runs`: the path itself for one run, otherwise
+// "<stem>.run<k><ext>" for runs after the first.
+std::string RecordPath(const std::string& path, int run, int runs) {
+  if (runs == 1 || run == 1) return path;
+  const std::size_t dot = path.rfind('.');
+  const std::size_t slash = path.rfind('/');
+  if (dot == std::string::npos || (slash != std::string::npos && dot < slash)) {
+    return absl::StrCat(path, ".run", run);
+  }
+  return absl::StrCat(path.substr(0, dot), ".run", run, path.substr(dot));
+}
+
+nlohmann::json Array7(const std::array<double, 7>& a) {
+  return nlohmann::json::array({a[0], a[1], a[2], a[3], a[4], a[5], a[6]});
+}
+
+}  // namespace
+
+int RunExecute(int argc, char** argv) {
+  std::string traj_path, interface, bus_kind, record, cell_path, sim_faults;
+  std::int64_t repeat = 1, rt_priority = 0;
+  double cycle_ms = 1.0, reply_timeout_cycles = 0, start_tolerance = 0.002;
+  double fe_window = 0.03;
+  bool dry_run = false, move_to_start = false, quiet = false;
+  Args args(
+      "inkcell execute --trajectory traj.csv (--interface IF | --bus in-memory) [options]",
+      "Runs a joint trajectory (traj.csv: t,q1..q7,valve) on the cell's EtherCAT bus: 7 CiA 402\n"
+      "drives in cyclic synchronous position (q1..q6 robot, q7 turntable) and the ink-valve I/O\n"
+      "slave. Refuses, before anything moves, a trajectory beyond the cell's limits or one whose\n"
+      "start is far from the drives' actual position (--move-to-start moves there slowly\n"
+      "first). Any fault (working counter, lost frame, slave leaving OP, drive fault, following\n"
+      "error, e-stop, Ctrl-C) quick-stops every axis and turns the valve off. Exit status 0 when\n"
+      "the trajectory ran to the end, 1 when refused or stopped, 2 for usage errors.");
+  args.AddString("trajectory", &traj_path, "trajectory CSV (from `inkcell trajectory`)",
+                 /*required=*/true);
+  args.AddString("interface", &interface,
+                 "network interface of the EtherCAT segment (raw socket; needs root)");
+  args.AddString("bus", &bus_kind,
+                 "'raw' (default with --interface) or 'in-memory': the slave simulator inside "
+                 "this process, for machines without root or a network interface");
+  args.AddString("record", &record,
+                 "feedback CSV: t,q1..q7,valve,target_q1..q7,wkc,status (actual positions; "
+                 "with --repeat, runs after the first go to <stem>.run<k>.csv)");
+  args.AddInt("repeat", &repeat, "run the path N times and report its repeatability (Table 1)");
+  args.AddBool("dry-run", &dry_run, "validate and bring the bus to OP, never enable the drives");
+  args.AddBool("move-to-start", &move_to_start,
+               "first move slowly (joint space, 25 % of the limits) from the actual position to "
+               "the trajectory's start");
+  args.AddString("cell", &cell_path, "cell description JSON (default: the built-in cell)");
+  args.AddDouble("cycle-ms", &cycle_ms, "bus cycle in ms (must equal the trajectory's step)");
+  args.AddDouble("reply-timeout-cycles", &reply_timeout_cycles,
+                 "wait this many cycles for a cyclic reply before calling it lost "
+                 "(0 = 0.9 on a real interface, 5 in-memory, where the simulator thread shares "
+                 "the CPU)");
+  args.AddDouble("start-tolerance", &start_tolerance, "allowed |start − actual| per axis, rad");
+  args.AddDouble("following-error-window", &fe_window,
+                 "following error window per axis, rad (0x6065 and the master's own check)");
+  args.AddInt("rt-priority", &rt_priority,
+              "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root)");
+  args.AddString("sim-faults", &sim_faults,
+                 "with --bus in-memory: simulator faults, ';'-separated (e.g. "
+                 "'stall:2@300;estop@900')");
+  args.AddBool("quiet", &quiet, "print only the summary");
+  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  if (bus_kind.empty()) bus_kind = interface.empty() ? "" : "raw";
+  if (bus_kind != "raw" && bus_kind != "in-memory") {
+    std::cerr << "error: give --interface IF or --bus in-memory (--bus is 'raw' or 'in-memory', "
+                 "got '"
+              << bus_kind << "')\n";
+    return 2;
+  }
+  if (bus_kind == "raw" && interface.empty()) {
+    std::cerr << "error: --bus raw needs --interface IF\n";
+    return 2;
+  }
+  if (repeat < 1 || repeat > 1000) {
+    std::cerr << "error: --repeat " << repeat << " is outside [1, 1000]\n";
+    return 2;
+  }
+  if (!sim_faults.empty() && bus_kind != "in-memory") {
+    std::cerr << "error: --sim-faults needs --bus in-memory\n";
+    return 2;
+  }
+
+  absl::StatusOr<motion::Cell> cell = cell_path.empty()
+                                          ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
+                                          : motion::LoadCell(cell_path);
+  if (!cell.ok()) return Fail(cell.status());
+  absl::StatusOr<motion::Trajectory> traj = motion::ReadTrajectoryCsv(traj_path, {});
+  if (!traj.ok()) return Fail(traj.status());
+
+  ec::ExecutorOptions opt;
+  opt.cycle_s = cycle_ms / 1000.0;
+  opt.dry_run = dry_run;
+  opt.start_tolerance_rad = start_tolerance;
+  opt.following_error_window_rad = fe_window;
+  opt.rt_priority = static_cast<int>(rt_priority);
+  opt.reply_timeout_cycles =
+      reply_timeout_cycles > 0 ? reply_timeout_cycles : (bus_kind == "raw" ? 0.9 : 5.0);
+  if (absl::Status s = opt.Validate(); !s.ok()) return Fail(s);
+
+  // The bus.
+  std::unique_ptr<ec::FrameTransport> raw;
+  std::unique_ptr<ecat_sim::InProcessBus> sim;
+  ec::FrameTransport* transport = nullptr;
+  if (bus_kind == "raw") {
+    absl::StatusOr<std::unique_ptr<ec::FrameTransport>> t = ec::OpenRawSocket(interface);
+    if (!t.ok()) return Fail(t.status());
+    raw = std::move(*t);
+    transport = raw.get();
+    if (!quiet) std::printf("bus: raw socket on %s\n", interface.c_str());
+  } else {
+    ecat_sim::SimOptions so;
+    so.io = opt.io_slaves;
+    for (absl::string_view f : absl::StrSplit(sim_faults, ';', absl::SkipWhitespace())) {
+      absl::StatusOr<ecat_sim::FaultSpec> spec = ecat_sim::ParseFaultSpec(f);
+      if (!spec.ok()) return Fail(spec.status());
+      so.faults.push_back(*spec);
+    }
+    absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
+        ecat_sim::InProcessBus::Start(so, /*max_clock_step_ns=*/10'000'000);
+    if (!bus.ok()) return Fail(bus.status());
+    sim = *std::move(bus);
+    transport = &sim->transport();
+    if (!quiet) {
+      std::printf(
+          "bus: in-memory — the slave simulator (7 drives + 1 I/O) runs inside this process; "
+          "no network interface is used\n");
+    }
+  }
+  ec::Master master(*transport);
+
+  struct sigaction sa {};
+  sa.sa_handler = OnSignal;
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+
+  std::vector<std::vector<std::array<double, 7>>> path_actual;
+  nlohmann::json runs_json = nlohmann::json::array();
+  int exit_code = 0;
+  ec::ExecutionResult last;
+  std::string result_word = "completed";
+  for (int run = 1; run <= repeat; ++run) {
+    ec::ExecutorOptions o = opt;
+    o.move_to_start = move_to_start || run > 1;
+    if (run == 2 && !move_to_start && !quiet) {
+      std::printf("runs 2..%lld start with a slow move back to the trajectory's start\n",
+                  static_cast<long long>(repeat));
+    }
+    ec::ExecutionControl control;
+    std::atomic<bool> done{false};
+    const std::size_t total = traj->samples.size();
+    std::thread progress([&] {
+      auto last_print = std::chrono::steady_clock::now();
+      while (!done.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        if (g_interrupted.load()) control.stop = true;
+        const auto now = std::chrono::steady_clock::now();
+        if (!quiet && now - last_print >= std::chrono::seconds(1) && control.phase.load() >= 1 &&
+            control.phase.load() < 4) {
+          last_print = now;
+          const long long s = control.sample.load();
+          std::printf("run %d/%lld: %s, %lld samples sent (path %zu), cycle %lld\n", run,
+                      static_cast<long long>(repeat),
+                      control.phase.load() == 1   ? "enabling"
+                      : control.phase.load() == 2 ? "running"
+                                                  : "stopping",
+                      s, total, static_cast<long long>(control.cycle.load()));
+          std::fflush(stdout);
+        }
+      }
+    });
+    absl::StatusOr<ec::ExecutionResult> r = ec::Execute(master, *traj, *cell, o, &control);
+    done = true;
+    progress.join();
+    if (!r.ok()) {
+      std::cerr << "inkcell execute: refused: " << r.status().message() << "\n";
+      std::printf("{\"result\":\"refused\",\"run\":%d,\"code\":\"%s\",\"reason\":%s}\n", run,
+                  absl::StatusCodeToString(r.status().code()).c_str(),
+                  nlohmann::json(std::string(r.status().message())).dump().c_str());
+      return 1;
+    }
+    last = std::move(*r);
+    if (!record.empty() && !dry_run) {
+      if (absl::Status s =
+              ec::WriteFeedbackCsv(RecordPath(record, run, static_cast<int>(repeat)), last);
+          !s.ok()) {
+        return Fail(s);
+      }
+    }
+    // Summary of the run.
+    const ec::CycleTiming timing =
+        ec::ComputeCycleTiming(last.wake_ns, static_cast<std::int64_t>(opt.cycle_s * 1e9));
+    result_word = last.dry_run ? (last.completed ? "dry-run ok" : "dry-run failed")
+                               : (last.completed ? "completed" : "stopped");
+    std::printf("run %d/%lld: %s%s%s\n", run, static_cast<long long>(repeat), result_word.c_str(),
+                last.completed ? "" : ": ", last.completed ? "" : last.reason_text.c_str());
+    std::printf(
+        "  cycles %lld (expected WKC %u), WKC errors %lld, lost frames %lld, late cycles %lld "
+        "(max %.0f µs late; period jitter p50 %.1f µs, p99 %.1f µs, max %.1f µs)\n",
+        static_cast<long long>(last.cycles), last.expected_wkc,
+        static_cast<long long>(last.wkc_errors), static_cast<long long>(last.lost_frames),
+        static_cast<long long>(last.late_cycles), last.max_lateness_us, timing.p50_us,
+        timing.p99_us, timing.max_us);
+    if (last.dry_run) {
+      std::printf("  would run %zu samples (%.3f s); start error %.5f rad%s\n", total,
+                  total * opt.cycle_s, last.start_error_rad,
+                  last.start_error_rad > opt.start_tolerance_rad ? " (a move to start first)" : "");
+    } else {
+      std::printf("  samples sent %lld (move to start %lld, path %zu), valve on %.3f s\n",
+                  static_cast<long long>(last.samples_sent),
+                  static_cast<long long>(last.move_samples), total, last.valve_on_s);
+      std::printf("  max following error:");
+      for (int j = 0; j < 7; ++j) {
+        std::printf(" q%d %.5f rad (%lld)", j + 1,
+                    last.max_following_error_counts[j] / opt.counts_per_rad[j],
+                    static_cast<long long>(last.max_following_error_counts[j]));
+      }
+      std::printf("\n");
+    }
+    if (!last.cleanup_error.empty()) std::printf("  note: %s\n", last.cleanup_error.c_str());
+    std::fflush(stdout);
+    std::array<double, 7> fe_rad{};
+    for (int j = 0; j < 7; ++j) {
+      fe_rad[j] = last.max_following_error_counts[j] / opt.counts_per_rad[j];
+    }
+    runs_json.push_back(
+        {{"run", run},
+         {"result", result_word},
+         {"reason", last.completed ? "" : last.reason_text},
+         {"stop_reason", ec::StopReasonName(last.reason)},
+         {"cycles", last.cycles},
+         {"wkc_errors", last.wkc_errors},
+         {"lost_frames", last.lost_frames},
+         {"late_cycles", last.late_cycles},
+         {"jitter_us", {{"p50", timing.p50_us}, {"p99", timing.p99_us}, {"max", timing.max_us}}},
+         {"max_following_error_rad", Array7(fe_rad)},
+         {"max_following_error_counts", last.max_following_error_counts},
+         {"valve_on_s", last.valve_on_s},
+         {"samples_sent", last.samples_sent}});
+    if (!last.completed) {
+      std::cerr << "inkcell execute: " << result_word << ": " << last.reason_text << "\n";
+      exit_code = 1;
+      break;
+    }
+    if (!last.dry_run) {
+      std::vector<std::array<double, 7>> actual(total);
+      for (const ec::FeedbackRow& row : last.feedback) {
+        if (row.phase != ec::RowPhase::kRun) continue;
+        const std::int64_t k = row.sample - last.move_samples;
+        if (k >= 0 && k < static_cast<std::int64_t>(total)) actual[k] = row.q;
+      }
+      path_actual.push_back(std::move(actual));
+    }
+    if (g_interrupted.load()) break;
+  }
+
+  nlohmann::json summary = {{"result", result_word},
+                            {"runs", runs_json.size()},
+                            {"trajectory", traj_path},
+                            {"samples", traj->samples.size()},
+                            {"bus", bus_kind == "raw" ? interface : "in-memory"},
+                            {"per_run", runs_json}};
+  if (path_actual.size() >= 2) {
+    absl::StatusOr<ec::RepeatabilityReport> rep = ec::ComputeRepeatability(path_actual, *cell);
+    if (!rep.ok()) return Fail(rep.status());
+    std::printf("repeatability over %d runs (pen tip in the robot base frame, mm; Table 1):\n",
+                rep->runs);
+    std::printf("  %-8s %10s %10s %10s %12s\n", "point", "sigma_x", "sigma_y", "sigma_z",
+                "spatial");
+    auto row = [](const char* name, const ec::PointRepeatability& p) {
+      std::printf("  %-8s %10.5f %10.5f %10.5f %12.5f\n", name, p.sigma_x_mm, p.sigma_y_mm,
+                  p.sigma_z_mm, p.spatial_mm);
+    };
+    row("start", rep->start);
+    row("middle", rep->middle);
+    row("end", rep->end);
+    std::printf("  %-8s %10.5f %10.5f %10.5f %12.5f  (mean over %zu points; max %.5f)\n", "all",
+                rep->mean_sigma_x_mm, rep->mean_sigma_y_mm, rep->mean_sigma_z_mm,
+                rep->mean_spatial_mm, rep->points, rep->max_spatial_mm);
+    auto point = [](const ec::PointRepeatability& p) {
+      return nlohmann::json{{"sample", p.sample},
+                            {"sigma_x_mm", p.sigma_x_mm},
+                            {"sigma_y_mm", p.sigma_y_mm},
+                            {"sigma_z_mm", p.sigma_z_mm},
+                            {"spatial_mm", p.spatial_mm}};
+    };
+    summary["repeatability"] = {{"runs", rep->runs},
+                                {"start", point(rep->start)},
+                                {"middle", point(rep->middle)},
+                                {"end", point(rep->end)},
+                                {"all",
+                                 {{"mean_sigma_x_mm", rep->mean_sigma_x_mm},
+                                  {"mean_sigma_y_mm", rep->mean_sigma_y_mm},
+                                  {"mean_sigma_z_mm", rep->mean_sigma_z_mm},
+                                  {"mean_spatial_mm", rep->mean_spatial_mm},
+                                  {"max_spatial_mm", rep->max_spatial_mm}}}};
+  }
+  std::printf("%s\n", summary.dump().c_str());
+  std::fflush(stdout);
+  return exit_code;
+}
+
+}  // namespace inkcell::cli
