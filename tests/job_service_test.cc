@@ -26,6 +26,7 @@
 #include "services/job/core/notifying_job_store.h"
 #include "services/job/server/camera.h"
 #include "services/job/server/grpc_stage_runner.h"
+#include "services/job/server/peer_health.h"
 
 namespace inkcell {
 namespace {
@@ -141,6 +142,7 @@ class JobServiceTest : public ::testing::Test {
             ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(dir_);
     fs::create_directories(dir_ / "camera");
+    grpc::EnableDefaultHealthCheckService(true);  // the stand-ins answer health checks too
     grpc::ServerBuilder b;
     int port = 0;
     b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
@@ -294,6 +296,31 @@ TEST_F(JobServiceTest, HealthAndAJobFromCreationToPassedWatched) {
   EXPECT_DOUBLE_EQ(j.metrics().fit_rms_mm(), 0.031);
   EXPECT_EQ(j.metrics().curves(), 3u);
   EXPECT_EQ(script_.executions, 1);
+}
+
+TEST_F(JobServiceTest, PeerHealthFollowsTheStageServices) {
+  std::mutex mu;
+  std::condition_variable cv;
+  std::vector<std::pair<bool, std::string>> changes;
+  auto ch = grpc::CreateChannel(peers_address_, grpc::InsecureChannelCredentials());
+  job::PeerHealthWatcher w({{"scan", ch}, {"motion", ch}}, absl::Milliseconds(50),
+                           [&](bool up, const std::string& down) {
+                             std::lock_guard<std::mutex> l(mu);
+                             changes.emplace_back(up, down);
+                             cv.notify_all();
+                           });
+  w.Start();
+  auto wait_for = [&](std::size_t n) {
+    std::unique_lock<std::mutex> l(mu);
+    return cv.wait_for(l, std::chrono::seconds(10), [&] { return changes.size() >= n; });
+  };
+  ASSERT_TRUE(wait_for(1));
+  EXPECT_TRUE(changes[0].first);
+  peers_server_->Shutdown();  // every stage service goes away
+  ASSERT_TRUE(wait_for(2));
+  EXPECT_FALSE(changes[1].first);
+  EXPECT_EQ(changes[1].second, "scan");
+  w.Stop();
 }
 
 TEST_F(JobServiceTest, SameRequestIdHundredTimesMakesOneJob) {

@@ -1,8 +1,11 @@
 // inkcell-jobd: the job service. The one service the plant's MES/PLC talks to in production: it
 // keeps one job per ball in an SQLite store and drives each through the scan, planning, motion
 // and inspection services (proto/inkcell/v1/job.proto).
+#include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <iostream>
+#include <thread>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
@@ -16,6 +19,7 @@
 #include "services/job/server/camera.h"
 #include "services/job/server/grpc_stage_runner.h"
 #include "services/job/server/job_service.h"
+#include "services/job/server/peer_health.h"
 
 namespace {
 
@@ -138,7 +142,22 @@ int main(int argc, char** argv) {
   if (absl::Status s = runner.Start(); !s.ok()) return Fail("recovery", s, 1);
   std::printf("listening on %s\n", (*server)->address().c_str());
   std::fflush(stdout);
+  // Health follows the peers: NOT_SERVING while any stage service is down (a job would stall).
+  inkcell::job::PeerHealthWatcher watch(
+      {{"scan", peers.scan},
+       {"planning", peers.planning},
+       {"motion", peers.motion},
+       {"inspection", peers.inspection}},
+      absl::Seconds(2), [&](bool all_up, const std::string& down) {
+        inkcell::rpc::LogFields f;
+        f.detail = all_up ? "every peer serving" : "peer down: " + down;
+        inkcell::rpc::Log(all_up ? inkcell::rpc::LogLevel::kInfo : inkcell::rpc::LogLevel::kWarning,
+                          "dependency health", f);
+        (*server)->SetServing("inkcell.v1.JobService", all_up);
+      });
+  watch.Start();
   const int rc = (*server)->RunUntilSignal();
+  watch.Stop();
   service_ptr->Shutdown();
   runner.Stop();  // the current stage finishes; an execution in flight ends in the motion service
   return rc;

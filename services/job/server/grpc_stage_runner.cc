@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "absl/strings/str_cat.h"
+#include "common/rpc/call_metadata.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/client_context.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -30,8 +31,11 @@ absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
                       absl::StrCat(what, ": ", s.error_message()));
 }
 
-void SetDeadline(grpc::ClientContext& ctx, absl::Duration d) {
+// Deadline, and the job and ball the call works for (the stage services log them).
+void Prepare(grpc::ClientContext& ctx, absl::Duration d, const Job& job) {
   ctx.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(d));
+  ctx.AddMetadata(rpc::kJobIdMetadata, job.id);
+  ctx.AddMetadata(rpc::kBallIdMetadata, job.ball_id);
 }
 
 std::string ToJson(const google::protobuf::Message& m) {
@@ -110,7 +114,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Scan(const Job& job) {
   req.set_ball_id(job.ball_id);
   v1::ProcessScanResponse resp;
   grpc::ClientContext ctx;
-  SetDeadline(ctx, deadlines_.scan);
+  Prepare(ctx, deadlines_.scan, job);
   const grpc::Status s = stubs_->scan->ProcessScan(&ctx, req, &resp);
   if (!s.ok()) return FromGrpc(s, "scan service");
   StepResult r;
@@ -132,7 +136,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   v1::PlanPathResponse plan;
   {
     grpc::ClientContext ctx;
-    SetDeadline(ctx, deadlines_.plan);
+    Prepare(ctx, deadlines_.plan, job);
     const grpc::Status s = stubs_->planning->PlanPath(&ctx, preq, &plan);
     if (!s.ok()) return FromGrpc(s, "planning service");
   }
@@ -142,7 +146,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   v1::PlanTrajectoryResponse traj;
   {
     grpc::ClientContext ctx;
-    SetDeadline(ctx, deadlines_.plan);
+    Prepare(ctx, deadlines_.plan, job);
     const grpc::Status s = stubs_->motion->PlanTrajectory(&ctx, treq, &traj);
     if (!s.ok()) return FromGrpc(s, "motion service (trajectory)");
   }
@@ -167,7 +171,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
   req.set_operation_id(operation_id);
   req.set_move_to_start(true);
   grpc::ClientContext ctx;
-  SetDeadline(ctx, absl::Seconds(traj->cycle_time_s()) + deadlines_.execute_margin);
+  Prepare(ctx, absl::Seconds(traj->cycle_time_s()) + deadlines_.execute_margin, job);
   std::unique_ptr<grpc::ClientReader<v1::ExecuteProgress>> reader =
       stubs_->motion->Execute(&ctx, req);
   v1::ExecuteProgress last, p;
@@ -213,7 +217,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Inspect(const Job& job) {
   req.set_overlay_png_path(images->after_path + ".overlay.png");
   v1::InspectionReport rep;
   grpc::ClientContext ctx;
-  SetDeadline(ctx, deadlines_.inspect);
+  Prepare(ctx, deadlines_.inspect, job);
   const grpc::Status s = stubs_->inspection->Inspect(&ctx, req, &rep);
   if (!s.ok()) return FromGrpc(s, "inspection service");
   StepResult r;
