@@ -7,6 +7,7 @@
 #include "absl/time/clock.h"
 #include "common/raster.h"
 #include "common/recipe.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -133,7 +134,8 @@ class InspectionServiceImpl final : public v1::InspectionService::CallbackServic
                                     v1::InspectionReport* resp) override {
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
     const absl::Time start = absl::Now();
-    absl::Status queued = pool_->Submit([this, ctx, req, resp, reactor, start] {
+    const std::string job = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
+    absl::Status queued = pool_->Submit([this, ctx, req, resp, reactor, start, job] {
       if (ctx->IsCancelled()) {
         reactor->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled before it ran"));
         return;
@@ -144,6 +146,7 @@ class InspectionServiceImpl final : public v1::InspectionService::CallbackServic
       const std::string code = absl::StatusCodeToString(s.code());
       rpc::LogFields f;
       f.method = "Inspect";
+      f.job_id = job;
       f.ball_id = req->ball_id();
       f.code = code;
       f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);

@@ -4,12 +4,14 @@
 #include <condition_variable>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
 #include "common/file_util.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "common/sha256.h"
@@ -190,10 +192,11 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
                                            const v1::PlanTrajectoryRequest* req,
                                            v1::PlanTrajectoryResponse* resp) override {
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-    absl::Status q = pool_->Submit([this, req, resp, reactor] {
+    const std::string job = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
+    absl::Status q = pool_->Submit([this, req, resp, reactor, job, start = absl::Now()] {
       absl::StatusOr<v1::PlanTrajectoryResponse> r = DoPlanTrajectory(*req);
       if (r.ok()) *resp = *std::move(r);
-      LogCall("PlanTrajectory", r.status());
+      LogCall("PlanTrajectory", r.status(), job, absl::ToDoubleMilliseconds(absl::Now() - start));
       reactor->Finish(rpc::ToGrpcStatus(r.status()));
     });
     if (!q.ok()) {
@@ -248,12 +251,14 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     return reactor;
   }
 
-  void LogCall(const char* method, const absl::Status& s, absl::string_view op = "") {
+  void LogCall(const char* method, const absl::Status& s, absl::string_view op = "",
+               std::optional<double> ms = std::nullopt) {
     const std::string code = absl::StatusCodeToString(s.code());
     rpc::LogFields f;
     f.method = method;
     f.job_id = op;
     f.code = code;
+    f.ms = ms;
     f.detail = s.message();
     rpc::Log(s.ok() ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning, method, f);
   }
@@ -327,8 +332,12 @@ class MotionServiceImpl::ExecuteReactor final
   }
 
   void Run() {
+    const absl::Time start = absl::Now();
     absl::Status s = RunExecution();
-    if (!s.ok()) svc_.LogCall("Execute", s, req_.operation_id());
+    if (!s.ok()) {
+      svc_.LogCall("Execute", s, req_.operation_id(),
+                   absl::ToDoubleMilliseconds(absl::Now() - start));
+    }
     End(rpc::ToGrpcStatus(s));
   }
 
@@ -367,6 +376,7 @@ class MotionServiceImpl::ExecuteReactor final
   }
 
   absl::Status RunLocked(const motion::Trajectory& traj) {
+    const absl::Time run_start = absl::Now();
     const std::string op_hash = Sha256Hex(req_.operation_id()).substr(0, 32);
     const fs::path op_path = fs::path(svc_.options_.data_dir) / "ops" / (op_hash + ".json");
     const bool dry = req_.dry_run();
@@ -465,7 +475,8 @@ class MotionServiceImpl::ExecuteReactor final
       svc_.status_.set_last_error(r->completed ? "" : r->reason_text);
     }
     Post(fin);
-    svc_.LogCall("Execute", absl::OkStatus(), req_.operation_id());
+    svc_.LogCall("Execute", absl::OkStatus(), req_.operation_id(),
+                 absl::ToDoubleMilliseconds(absl::Now() - run_start));
     return absl::OkStatus();
   }
 
