@@ -6,12 +6,17 @@
 #include <cstdio>
 #include <iostream>
 
+#include "common/allocator_tuning.h"
 #include "common/rpc/flags.h"
 #include "common/rpc/log.h"
 #include "common/rpc/server.h"
 #include "services/scan/server/scan_service.h"
 
 int main(int argc, char** argv) {
+  // Large images/clouds: transparent huge pages and freed memory kept in the process (first
+  // touches of fresh pages are expensive; see common/allocator_tuning.h).
+  inkcell::ReexecWithHugePageHeap(argv);
+  inkcell::KeepFreedMemoryInProcess();
   inkcell::rpc::BlockShutdownSignals();
   inkcell::rpc::SetLogService("inkcell-scand");
   inkcell::rpc::ServerOptions server_options;

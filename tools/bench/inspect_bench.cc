@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
@@ -64,7 +65,10 @@ int main(int argc, char** argv) {
     const auto td = Clock::now();
     auto dec = inspection::DecodePhoto(*png, "after.png");
     decode.push_back(MillisecondsSince(td));
+    timespec c0{}, c1{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
     auto res = inspection::Inspect(pair->before, pair->after, {}, &pair->polar);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     if (!res.ok()) {
       std::fprintf(stderr, "inspect: %s\n", std::string(res.status().message()).c_str());
       return 1;
@@ -73,6 +77,10 @@ int main(int argc, char** argv) {
       if (steps[k].empty()) order.push_back(k);
       steps[k].push_back(v);
     }
+    // CPU time of this thread (the stage runs on it alone): less disturbed by other processes
+    // on a loaded machine than the wall-clock steps.
+    if (steps["total CPU"].empty()) order.push_back("total CPU");
+    steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
     last = std::move(*res);
   }
   auto median = [](std::vector<double> v) {

@@ -461,7 +461,8 @@ Eigen::Matrix3d TrueHomography(const Camera& b, const Camera& a) {
 }
 
 absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& path,
-                                        const PairOptions& o, const RenderedView* given_before) {
+                                        const PairOptions& o, const RenderedView* given_before,
+                                        const inspection::Mask* truth_ink) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   RenderedPair r;
   r.before_camera = MakeCamera(o.camera, ball.radius_mm);
@@ -483,7 +484,15 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
       RenderView(ball, r.after_camera, &path, o.ink, after_look, o.seed, 1, true);
   if (!after.ok()) return after.status();
   const bool moved = o.after_shift_x_px != 0 || o.after_shift_y_px != 0 || o.after_roll_deg != 0;
-  if (moved) {
+  if (truth_ink != nullptr && (truth_ink->width != o.camera.width ||
+                                truth_ink->height != o.camera.height)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the given truth ink mask is ", truth_ink->width, " x ", truth_ink->height,
+        ", the camera ", o.camera.width, " x ", o.camera.height));
+  }
+  if (moved && truth_ink != nullptr) {
+    r.ink = *truth_ink;
+  } else if (moved) {
     absl::StatusOr<RenderedView> truth =
         RenderView(ball, r.before_camera, &path, o.ink, o.look, o.seed, 0, false);
     if (!truth.ok()) return truth.status();

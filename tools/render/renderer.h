@@ -165,10 +165,13 @@ absl::StatusOr<RenderedView> RenderBefore(const BallModel& ball, const PairOptio
 /// Renders the before image (no ink) and the after image (ink along `path`, moved camera,
 /// brighter light), plus the truth in the before frame. `before` (optional) is what
 /// RenderBefore(ball, options) returned for the same ball, camera, look and seed: it is used
-/// instead of rendering the before view again.
+/// instead of rendering the before view again. `truth_ink` (optional) is the true ink mask in the
+/// before frame for the same ball, camera, ink options and path — the `ink` of a pair rendered
+/// with the unmoved camera — used instead of rendering it again when the camera moved.
 absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& path,
                                         const PairOptions& options,
-                                        const RenderedView* before = nullptr);
+                                        const RenderedView* before = nullptr,
+                                        const inspection::Mask* truth_ink = nullptr);
 
 /// The homography H_after_before (homogeneous pixels of the before image → the after image) of
 /// a camera moved by MoveCamera: K_after · R_roll · K_before⁻¹ (exact for a pure rotation about

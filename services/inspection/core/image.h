@@ -68,6 +68,11 @@ struct Mask {
   void Set(int x, int y, bool v) { data[static_cast<std::size_t>(y) * width + x] = v ? 1 : 0; }
 };
 
+/// A rectangle of pixels: x0, y0 inclusive, width × height.
+struct PixelBox {
+  int x0 = 0, y0 = 0, width = 0, height = 0;
+};
+
 /// An all-zero width × height mask.
 Mask MakeMask(int width, int height);
 /// Number of set pixels.

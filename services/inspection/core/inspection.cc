@@ -21,8 +21,25 @@ nlohmann::json RegionJson(const RegionMetrics& r) {
           {"overflow_px", r.overflow_px}};
 }
 
-void AndInto(Mask& m, const Mask& with) {
-  for (std::size_t i = 0; i < m.data.size(); ++i) m.data[i] = m.data[i] && with.data[i];
+// m &= with inside `box` (where m may be set; it must be clear outside).
+void AndInto(Mask& m, const Mask& with, const PixelBox& box) {
+  for (int y = box.y0; y < box.y0 + box.height; ++y) {
+    const std::size_t row = static_cast<std::size_t>(y) * m.width;
+    for (int x = box.x0; x < box.x0 + box.width; ++x) {
+      m.data[row + x] = m.data[row + x] && with.data[row + x];
+    }
+  }
+}
+
+// The part of `m` inside `box`, as a box-sized mask.
+Mask Crop(const Mask& m, const PixelBox& box) {
+  Mask c = MakeMask(box.width, box.height);
+  for (int y = 0; y < box.height; ++y) {
+    const std::uint8_t* row =
+        m.data.data() + static_cast<std::size_t>(y + box.y0) * m.width + box.x0;
+    std::copy(row, row + box.width, c.data.begin() + static_cast<std::size_t>(y) * box.width);
+  }
+  return c;
 }
 
 GreyImage MaskFraction(const Mask& m) {
@@ -88,15 +105,21 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   const auto t_start = t;
   const GreyImage gb = ToGrey(before), ga = ToGrey(after);
   lap("grey");
+  // The ball first: the warp resamples only its bounding box.
+  INKCELL_ASSIGN_OR_RETURN(r.ball, FindBall(gb, o.ball));
+  lap("ball");
+  const PixelBox ball_box{r.ball.box_x0, r.ball.box_y0, r.ball.box_width, r.ball.box_height};
   INKCELL_ASSIGN_OR_RETURN(r.registration, RegisterImages(gb, ga, o.registration));
   lap("register");
   Mask valid;
-  const GreyImage ga_w = WarpToBefore(ga, r.registration, &valid);
+  // The segmentation works in the box grown by 2 pixels (segmentation.cc); a few more spare.
+  constexpr int kPad = 4;
+  const PixelBox warp_box{ball_box.x0 - kPad, ball_box.y0 - kPad, ball_box.width + 2 * kPad,
+                          ball_box.height + 2 * kPad};
+  const GreyImage ga_w = WarpToBefore(ga, r.registration, &valid, &warp_box);
+  r.inspected = r.ball.roi;  // inside the ball's box
+  AndInto(r.inspected, valid, ball_box);
   lap("warp");
-  INKCELL_ASSIGN_OR_RETURN(r.ball, FindBall(gb, o.ball));
-  r.inspected = r.ball.roi;
-  AndInto(r.inspected, valid);
-  lap("ball");
   if (o.model_path.empty()) {
     INKCELL_ASSIGN_OR_RETURN(GrooveSegmentation grooves, SegmentGrooves(gb, r.ball, o.groove));
     lap("grooves");
@@ -104,6 +127,7 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
                              SegmentInk(gb, ga_w, valid, r.ball, grooves, o.ink));
     lap("ink");
     r.groove = std::move(grooves.mask);
+    r.fraction_box = grooves.box;
     r.groove_fraction = std::move(grooves.fraction);
     r.ink = std::move(ink.mask);
     r.ink_fraction = std::move(ink.fraction);
@@ -118,9 +142,14 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     INKCELL_ASSIGN_OR_RETURN(r.ink, seg.Segment(after_w, OnnxSegmenter::kInk));
     lap("ink");
   }
-  AndInto(r.groove, r.inspected);
-  AndInto(r.ink, r.inspected);
-  if (r.segmentation == "onnx") {
+  if (r.segmentation != "onnx") {
+    // The classical masks are clear outside the grooves' box (which holds the ball's).
+    AndInto(r.groove, r.inspected, r.fraction_box);
+    AndInto(r.ink, r.inspected, r.fraction_box);
+  } else {
+    r.fraction_box = PixelBox{0, 0, before.width, before.height};
+    AndInto(r.groove, r.inspected, r.fraction_box);
+    AndInto(r.ink, r.inspected, r.fraction_box);
     r.groove_fraction = MaskFraction(r.groove);
     r.ink_fraction = MaskFraction(r.ink);
     r.covered_fraction = r.groove_fraction;
@@ -128,8 +157,13 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       r.covered_fraction.data[i] = std::min(r.covered_fraction.data[i], r.ink_fraction.data[i]);
     }
   }
-  r.metrics = ComputeMetrics(r.groove_fraction, r.ink_fraction, &r.covered_fraction, r.inspected,
-                             polar, o.thresholds);
+  // The fractions are 0 outside their box, which holds the inspected disc: count inside it.
+  const Mask inspected_box = Crop(r.inspected, r.fraction_box);
+  Mask polar_box;
+  if (polar != nullptr) polar_box = Crop(*polar, r.fraction_box);
+  r.metrics = ComputeMetrics(r.groove_fraction, r.ink_fraction, &r.covered_fraction,
+                             inspected_box, polar != nullptr ? &polar_box : nullptr,
+                             o.thresholds);
   lap("metrics");
   r.timings_ms.emplace_back("total", MillisecondsSince(t_start));
   return r;

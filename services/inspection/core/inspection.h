@@ -43,9 +43,11 @@ struct InspectionResult {
   Mask ink;        ///< ink pixels (inside `inspected`)
   Mask inspected;  ///< the ball's inspected disc ∩ pixels the after image covers
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
-  /// sub-pixel along the edges; ONNX: the masks as 0/1).
+  /// sub-pixel along the edges; ONNX: the masks as 0/1), over `fraction_box` only (the ball's
+  /// box; the whole image with ONNX): their pixel (x, y) is image pixel (x0 + x, y0 + y).
   GreyImage groove_fraction, ink_fraction;
   GreyImage covered_fraction;  ///< part of each pixel both groove and ink (≤ groove_fraction)
+  PixelBox fraction_box;
   InkStats ink_stats;
   InspectionMetrics metrics;
   std::string segmentation = "classical";  ///< or "onnx"

@@ -1,11 +1,16 @@
 // The inspection stage against rendered pairs whose true masks are known (tools/render).
 #include "services/inspection/core/inspection.h"
 
+#include <atomic>
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <mutex>
 #include <numbers>
 #include <string>
+#include <thread>
+#include <utility>
+#include <vector>
 
 #include "gtest/gtest.h"
 #include "services/inspection/core/image_io.h"
@@ -23,6 +28,19 @@ struct Case {
   double shift_x = 0, shift_y = 0, roll_deg = 0, brightness = 1;
   double offset_mm = 0;
   double miss_start_mm = 0, miss_length_mm = 0;
+  bool moved() const { return shift_x != 0 || shift_y != 0 || roll_deg != 0; }
+  // The same path seen by the unmoved camera in the same light (its true ink mask is this
+  // case's).
+  Case Unmoved() const {
+    return Case{name + "_unmoved", 0, 0, 0, 1, offset_mm, miss_start_mm, miss_length_mm};
+  }
+  // What the outcome depends on (not the name).
+  std::string Key() const {
+    char k[160];
+    std::snprintf(k, sizeof k, "%g %g %g %g %g %g %g", shift_x, shift_y, roll_deg, brightness,
+                  offset_mm, miss_start_mm, miss_length_mm);
+    return k;
+  }
 };
 
 // 1296 × 972, half the paper's 2592 × 1944 camera: the grooves are ≈ 20 px wide (≈ 40 px at full
@@ -57,6 +75,8 @@ struct Outcome {
   InspectionResult result;
 };
 
+const Outcome& Cached(const Case& c);
+
 Outcome RunCase(const Case& c) {
   render::InkPath path = render::PathFromCircles(Ball());
   if (c.offset_mm != 0) render::OffsetPath(&path, Ball().radius_mm, c.offset_mm);
@@ -66,7 +86,12 @@ Outcome RunCase(const Case& c) {
   o.after_shift_y_px = c.shift_y;
   o.after_roll_deg = c.roll_deg;
   o.after_brightness = c.brightness;
-  absl::StatusOr<render::RenderedPair> pair = render::RenderPair(Ball(), path, o, &Before());
+  // A moved case's true ink mask is the unmoved case's: the pairs of one path share it. (The
+  // unmoved case of every moved case here is a case of the suite itself, so nothing extra is
+  // rendered.)
+  const inspection::Mask* truth_ink = c.moved() ? &Cached(c.Unmoved()).pair.ink : nullptr;
+  absl::StatusOr<render::RenderedPair> pair =
+      render::RenderPair(Ball(), path, o, &Before(), truth_ink);
   EXPECT_TRUE(pair.ok()) << pair.status();
   Outcome out{std::move(*pair), {}};
   absl::StatusOr<InspectionResult> r =
@@ -76,12 +101,69 @@ Outcome RunCase(const Case& c) {
   return out;
 }
 
-// Each case is rendered and inspected once (the accuracy suite and the perfect-path test share).
-const Outcome& Cached(const Case& c) {
+// The suite's cases.
+const std::vector<Case>& SuiteCases() {
+  static const std::vector<Case>* cases = new std::vector<Case>{
+      Case{"perfect"},
+      Case{"moved", 20, 0, 2, 1.2},
+      Case{"moved_diag", -14, 14, -2, 1.2},
+      Case{"offset_half", 0, 0, 0, 1, 3.0},
+      Case{"offset_moved", 20, 0, 2, 1.2, 3.0},
+      Case{"missed", 0, 0, 0, 1, 0, 300, 250},
+      Case{"missed_moved", 20, 0, 2, 1.2, 0, 300, 250}};
+  return *cases;
+}
+
+std::mutex cache_mutex;
+
+std::map<std::string, Outcome>& Cache() {
   static std::map<std::string, Outcome>* cache = new std::map<std::string, Outcome>();
-  auto it = cache->find(c.name);
-  if (it == cache->end()) it = cache->emplace(c.name, RunCase(c)).first;
-  return it->second;
+  return *cache;
+}
+
+// Renders and inspects all of the suite's cases once, two at a time (the unmoved ones first:
+// the moved ones take their true ink masks); the results do not depend on the order.
+void PrepareSuite() {
+  static std::once_flag once;
+  std::call_once(once, [] {
+    Before();  // shared by all, rendered once before the workers start
+    for (const bool moved : {false, true}) {
+      std::vector<Case> todo;
+      for (const Case& c : SuiteCases()) {
+        if (c.moved() == moved) todo.push_back(c);
+      }
+      std::atomic<std::size_t> next{0};
+      auto work = [&] {
+        for (std::size_t i; (i = next++) < todo.size();) {
+          Outcome o = RunCase(todo[i]);
+          std::lock_guard<std::mutex> lock(cache_mutex);
+          Cache().emplace(todo[i].Key(), std::move(o));
+        }
+      };
+      std::thread helper(work);
+      work();
+      helper.join();
+    }
+  });
+}
+
+// Each case is rendered and inspected once (the accuracy suite and the perfect-path test share;
+// cases are told apart by their parameters, not their names).
+const Outcome& Cached(const Case& c) {
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    auto it = Cache().find(c.Key());
+    if (it != Cache().end()) return it->second;
+  }
+  PrepareSuite();
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex);
+    auto it = Cache().find(c.Key());
+    if (it != Cache().end()) return it->second;
+  }
+  Outcome o = RunCase(c);  // not a suite case
+  std::lock_guard<std::mutex> lock(cache_mutex);
+  return Cache().emplace(c.Key(), std::move(o)).first->second;
 }
 
 // Largest distance (px) between where the estimated and the true homography send points of the
@@ -155,15 +237,8 @@ TEST_P(AccuracyTest, WithinOnePointOfTheTruth) {
   EXPECT_LT(RegistrationErrorPx(o), 0.2);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Pairs, AccuracyTest,
-    ::testing::Values(Case{"perfect"}, Case{"moved", 20, 0, 2, 1.2},
-                      Case{"moved_diag", -14, 14, -2, 1.2},
-                      Case{"offset_half", 0, 0, 0, 1, 3.0},
-                      Case{"offset_moved", 20, 0, 2, 1.2, 3.0},
-                      Case{"missed", 0, 0, 0, 1, 0, 300, 250},
-                      Case{"missed_moved", 20, 0, 2, 1.2, 0, 300, 250}),
-    [](const auto& info) { return info.param.name; });
+INSTANTIATE_TEST_SUITE_P(Pairs, AccuracyTest, ::testing::ValuesIn(SuiteCases()),
+                         [](const auto& info) { return info.param.name; });
 
 TEST(InspectionTest, PerfectPathScoresHigh) {
   // The issue: a perfect path scores >= 99 % coverage and <= 1 % overflow, also after the camera

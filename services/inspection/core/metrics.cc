@@ -67,36 +67,59 @@ RegionMetrics CountRegion(const Mask& groove, const Mask& ink, const Mask& inspe
   return r;
 }
 
+namespace {
+
+// Sums of the groove, ink and covered fractions over some pixels.
+struct Sums {
+  double groove = 0, ink = 0, covered = 0;
+  void Add(double g, double k, double c) {
+    groove += g;
+    ink += k;
+    covered += c;
+  }
+  Sums operator+(const Sums& o) const {
+    return {groove + o.groove, ink + o.ink, covered + o.covered};
+  }
+};
+
+RegionMetrics FromSums(const Sums& s) {
+  RegionMetrics r;
+  // The covered area is estimated per pixel from both images (segmentation.h); where it exceeds
+  // the ink area (the two estimates differ by their errors) the ink area is raised to it, so
+  // |ink| = |ink ∩ groove| + |ink \ groove| holds.
+  r.groove_px = std::max(0.0, s.groove);
+  r.covered_px = std::clamp(s.covered, 0.0, r.groove_px);
+  r.ink_px = std::max({0.0, s.ink, r.covered_px});
+  r.overflow_px = r.ink_px - r.covered_px;
+  r.missed_px = s.groove - r.covered_px;
+  FinishRatios(r);
+  return r;
+}
+
+bool SameSize(const GreyImage& groove, const GreyImage& ink, const GreyImage* covered,
+              const Mask& inspected, const Mask* region) {
+  const std::size_t n = inspected.data.size();
+  return groove.data.size() == n && ink.data.size() == n &&
+         (covered == nullptr || covered->data.size() == n) &&
+         (region == nullptr || region->data.size() == n);
+}
+
+}  // namespace
+
 RegionMetrics MeasureRegion(const GreyImage& groove, const GreyImage& ink,
                             const GreyImage* covered, const Mask& inspected, const Mask* region,
                             bool invert_region) {
-  RegionMetrics r;
+  if (!SameSize(groove, ink, covered, inspected, region)) return {};
+  Sums s;
   const std::size_t n = inspected.data.size();
-  if (groove.data.size() != n || ink.data.size() != n ||
-      (covered != nullptr && covered->data.size() != n) ||
-      (region != nullptr && region->data.size() != n)) {
-    return r;
-  }
-  double sg = 0, sk = 0, sc = 0;
   for (std::size_t i = 0; i < n; ++i) {
     if (!inspected.data[i]) continue;
     if (region != nullptr && ((region->data[i] != 0) == invert_region)) continue;
     // Not clamped to [0, 1]: sub-pixel estimates carry zero-mean errors that cancel in the sums.
     const double g = groove.data[i], k = ink.data[i];
-    sg += g;
-    sk += k;
-    sc += covered != nullptr ? covered->data[i] : std::min(g, k);
+    s.Add(g, k, covered != nullptr ? covered->data[i] : std::min(g, k));
   }
-  // The covered area is estimated per pixel from both images (segmentation.h); where it exceeds
-  // the ink area (the two estimates differ by their errors) the ink area is raised to it, so
-  // |ink| = |ink ∩ groove| + |ink \ groove| holds.
-  r.groove_px = std::max(0.0, sg);
-  r.covered_px = std::clamp(sc, 0.0, r.groove_px);
-  r.ink_px = std::max({0.0, sk, r.covered_px});
-  r.overflow_px = r.ink_px - r.covered_px;
-  r.missed_px = sg - r.covered_px;
-  FinishRatios(r);
-  return r;
+  return FromSums(s);
 }
 
 InspectionMetrics ComputeMetrics(const Mask& groove, const Mask& ink, const Mask& inspected,
@@ -118,11 +141,22 @@ InspectionMetrics ComputeMetrics(const GreyImage& groove, const GreyImage& ink,
                                  const Mask* polar, const Thresholds& t) {
   InspectionMetrics m;
   m.thresholds = t;
-  m.all = MeasureRegion(groove, ink, covered, inspected, nullptr);
-  if (polar != nullptr && polar->data.size() == inspected.data.size()) {
+  if (polar == nullptr || polar->data.size() != inspected.data.size()) {
+    m.all = MeasureRegion(groove, ink, covered, inspected, nullptr);
+  } else if (SameSize(groove, ink, covered, inspected, polar)) {
+    // One pass for both regions (the whole is their sum), as MeasureRegion counts them.
+    Sums in_polar, elsewhere;
+    const std::size_t n = inspected.data.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!inspected.data[i]) continue;
+      const double g = groove.data[i], k = ink.data[i];
+      (polar->data[i] != 0 ? in_polar : elsewhere)
+          .Add(g, k, covered != nullptr ? covered->data[i] : std::min(g, k));
+    }
     m.has_regions = true;
-    m.polar = MeasureRegion(groove, ink, covered, inspected, polar, false);
-    m.elsewhere = MeasureRegion(groove, ink, covered, inspected, polar, true);
+    m.all = FromSums(in_polar + elsewhere);
+    m.polar = FromSums(in_polar);
+    m.elsewhere = FromSums(elsewhere);
   }
   Judge(m);
   return m;

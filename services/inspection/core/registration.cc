@@ -15,9 +15,6 @@
 #include "opencv2/features2d.hpp"
 #include "opencv2/imgproc.hpp"
 #include "opencv2/video/tracking.hpp"
-#include "common/stopwatch.h"
-#include <cstdio>
-#define TLAP(name) do { std::fprintf(stderr, "  reg %-12s %6.1f\n", name, MillisecondsSince(tt)); tt = Clock::now(); } while (0)
 
 namespace inkcell::inspection {
 namespace {
@@ -40,6 +37,14 @@ Eigen::Matrix3d FromCv(const cv::Mat& m) {
   for (int r = 0; r < 3; ++r)
     for (int c = 0; c < 3; ++c) H(r, c) = d.at<double>(r, c);
   return H / H(2, 2);
+}
+
+// H for a cropped destination: crop pixel p is pixel p + origin of the full image.
+Eigen::Matrix3d ForCrop(const Eigen::Matrix3d& H, const cv::Point& origin) {
+  Eigen::Matrix3d T = Eigen::Matrix3d::Identity();
+  T(0, 2) = origin.x;
+  T(1, 2) = origin.y;
+  return H * T;
 }
 
 // Pixel coordinates of level l+1 are half those of level l (pyrDown keeps the even pixels).
@@ -70,10 +75,8 @@ EccRun RunEcc(const std::vector<cv::Mat>& pb, const std::vector<cv::Mat>& pa, in
   for (int l = top; l >= finest; --l) {
     cv::Mat W = ToCv(H);
     try {
-      auto t1 = Clock::now();
       run.correlation = cv::findTransformECC(pb[l], pa[l], W, cv::MOTION_HOMOGRAPHY,
                                              l == top ? crit : fine, cv::noArray(), 1);
-      std::fprintf(stderr, "   ecc level %d (%d px) %.1f ms\n", l, pb[l].cols, MillisecondsSince(t1));
     } catch (const cv::Exception& e) {
       run.error = absl::StrCat("ECC did not converge at pyramid level ", l);
       return run;
@@ -168,7 +171,6 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   Registration r;
   if (!o.enabled) return r;
 
-  auto tt = Clock::now();
   // Pyramids: level 0 is full resolution.
   std::vector<cv::Mat> pb{View(before)}, pa{View(after)};
   while (pb.back().cols > o.coarse_width_px && pb.back().rows > 16) {
@@ -179,7 +181,6 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     pa.push_back(na);
   }
   const int top = static_cast<int>(pb.size()) - 1;
-  TLAP("pyramid");
   int finest = 0;
   while (finest < top && pb[finest].cols > o.finest_width_px) ++finest;
   // High-passed copies of the levels ECC uses (the phase correlation and the change mask below
@@ -207,9 +208,7 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     const double s = ScaleOf(run.H);
     return s < o.max_scale_change && s > 1.0 / o.max_scale_change;
   };
-  TLAP("phase");
   EccRun run = RunEcc(hb, ha, top, finest, H0, o);
-  TLAP("ecc");
   r.method = "ecc";
   if (!accept(run) && o.feature_fallback) {
     // Start 2: ORB features at the finest ECC level, refined by ECC from one level above it.
@@ -260,7 +259,6 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
       cv::warpPerspective(changed, changed_after, W, pa[l].size(), cv::INTER_NEAREST,
                           cv::BORDER_CONSTANT, 0);
       const cv::Mat keep = changed_after == 0;
-      TLAP("changemask");
       const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                                   o.fine_iterations, o.epsilon);
       try {
@@ -276,7 +274,6 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
       }
     }
   }
-  TLAP("refine");
   r.H_after_before = run.H;
   r.correlation = run.correlation;
   r.residual = 1 - run.correlation;
@@ -292,23 +289,32 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   return r;
 }
 
-GreyImage WarpToBefore(const GreyImage& after, const Registration& reg, Mask* valid) {
+GreyImage WarpToBefore(const GreyImage& after, const Registration& reg, Mask* valid,
+                       const PixelBox* box) {
   GreyImage out;
   out.width = after.width;
   out.height = after.height;
   out.data.assign(after.data.size(), 0.0f);
-  cv::Mat dst(out.height, out.width, CV_32F, out.data.data());
-  const cv::Mat H = ToCv(reg.H_after_before);
-  cv::warpPerspective(View(after), dst, H, dst.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
-                      cv::BORDER_CONSTANT, 0);
+  const cv::Rect all(0, 0, out.width, out.height);
+  const cv::Rect rect =
+      box == nullptr ? all : cv::Rect(box->x0, box->y0, box->width, box->height) & all;
+  if (valid != nullptr) *valid = MakeMask(out.width, out.height);
+  if (rect.empty()) return out;
+  cv::Mat dst = cv::Mat(out.height, out.width, CV_32F, out.data.data())(rect);
+  cv::warpPerspective(View(after), dst, ToCv(ForCrop(reg.H_after_before, rect.tl())), dst.size(),
+                      cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
   if (valid != nullptr) {
-    *valid = MakeMask(out.width, out.height);
-    cv::Mat ones(after.height, after.width, CV_8U, cv::Scalar(1));
+    // The nearest-neighbour warp of an all-ones image, eroded by one pixel of margin (bilinear
+    // samples at the very edge mix in the border); computed on the box grown by that pixel so
+    // the erosion sees what lies around the box, then cut to the box.
+    const cv::Mat ones(after.height, after.width, CV_8U, cv::Scalar(1));
+    const cv::Rect grown = cv::Rect(rect.x - 1, rect.y - 1, rect.width + 2, rect.height + 2) & all;
+    cv::Mat vg;
+    cv::warpPerspective(ones, vg, ToCv(ForCrop(reg.H_after_before, grown.tl())), grown.size(),
+                        cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
+    cv::erode(vg, vg, cv::Mat());
     cv::Mat v(out.height, out.width, CV_8U, valid->data.data());
-    cv::warpPerspective(ones, v, H, v.size(), cv::INTER_NEAREST | cv::WARP_INVERSE_MAP,
-                        cv::BORDER_CONSTANT, 0);
-    // One pixel of margin: bilinear samples at the very edge mix in the border.
-    cv::erode(v, v, cv::Mat());
+    vg(cv::Rect(rect.tl() - grown.tl(), rect.size())).copyTo(v(rect));
   }
   return out;
 }

@@ -22,11 +22,6 @@
 
 namespace inkcell::inspection {
 
-/// A rectangle of pixels: x0, y0 inclusive, width × height.
-struct PixelBox {
-  int x0 = 0, y0 = 0, width = 0, height = 0;
-};
-
 struct RegistrationOptions {
   bool enabled = true;           ///< false: identity (a camera trusted not to move)
   int coarse_width_px = 160;     ///< the pyramid's top level is at most this wide
@@ -72,8 +67,10 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
                                             const RegistrationOptions& options);
 
 /// The after image resampled (bilinear) into the before image's pixel grid. `valid` (optional)
-/// receives the pixels whose source lies inside the after image.
-GreyImage WarpToBefore(const GreyImage& after, const Registration& registration, Mask* valid);
+/// receives the pixels whose source lies inside the after image. With `box` (optional) only the
+/// pixels inside it are resampled (and can be valid); the rest is 0.
+GreyImage WarpToBefore(const GreyImage& after, const Registration& registration, Mask* valid,
+                       const PixelBox* box = nullptr);
 
 /// The same for a whole photo (every channel, same bit depth), e.g. for a learned segmenter.
 Photo WarpPhotoToBefore(const Photo& after, const Registration& registration);

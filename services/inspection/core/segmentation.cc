@@ -2,8 +2,10 @@
 #include "services/inspection/core/segmentation.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <numeric>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -187,14 +189,24 @@ absl::StatusOr<BallRegion> FindBall(const GreyImage& image, const BallOptions& o
   r.ball = MakeMask(image.width, image.height);
   cv::Mat bm = View(r.ball);
   cv::fillConvexPoly(bm, hull, cv::Scalar(1), cv::LINE_8);
-  const cv::Moments mo = cv::moments(bm, true);
+  // The silhouette lies in the hull's bounding rectangle (grown by a pixel for the rasterisation):
+  // its box and moments from there.
+  const cv::Rect hull_box = [&] {
+    const cv::Rect b = cv::boundingRect(hull);
+    return cv::Rect(b.x - 1, b.y - 1, b.width + 2, b.height + 2) &
+           cv::Rect(0, 0, image.width, image.height);
+  }();
+  cv::Rect box = cv::boundingRect(bm(hull_box));
+  box.x += hull_box.x;
+  box.y += hull_box.y;
+  if (box.empty()) return absl::FailedPreconditionError("no ball found (empty silhouette)");
+  const cv::Moments mo = cv::moments(bm(box), true);
   if (mo.m00 <= 0) return absl::FailedPreconditionError("no ball found (empty silhouette)");
-  r.centre_x_px = mo.m10 / mo.m00;
-  r.centre_y_px = mo.m01 / mo.m00;
+  r.centre_x_px = box.x + mo.m10 / mo.m00;
+  r.centre_y_px = box.y + mo.m01 / mo.m00;
   r.radius_px = std::sqrt(mo.m00 / std::numbers::pi);
   r.roi_radius_px = o.roi_fraction * r.radius_px;
   r.roi = MakeMask(image.width, image.height);
-  const cv::Rect box = cv::boundingRect(bm);
   r.box_x0 = box.x;
   r.box_y0 = box.y;
   r.box_width = box.width;
@@ -215,94 +227,182 @@ absl::StatusOr<BallRegion> FindBall(const GreyImage& image, const BallOptions& o
 
 namespace {
 
-// The working rectangle: the ball's bounding box, grown by `pad` pixels, inside the image.
-cv::Rect WorkBox(const BallRegion& ball, int width, int height, int pad) {
-  const cv::Rect box(ball.box_x0 - pad, ball.box_y0 - pad, ball.box_width + 2 * pad,
-                     ball.box_height + 2 * pad);
-  return box & cv::Rect(0, 0, width, height);
+// Per-thread scratch images reused from call to call (same size and type: no new memory, no page
+// faults for the kernel to serve; on a virtual machine a fresh full-size image costs tens of ms
+// in those alone). Slot `slot` as a `size` image of `type`; its content is undefined. A slot is
+// one buffer: callers use distinct slots for images alive at the same time.
+cv::Mat& Scratch(int slot, cv::Size size, int type) {
+  thread_local std::array<cv::Mat, 24> mats;
+  cv::Mat& m = mats.at(slot);
+  m.create(size, type);
+  return m;
 }
 
-// Mean of `value` over the pixels where `weight` (CV_8U, 0/non-zero) is set, in a box `window`
-// pixels wide around every pixel, computed at 1/`down` resolution (the result is smooth) and
-// upsampled bilinearly. Where fewer than `min_support` of the window's pixels are set the result
-// is `fallback` (a same-size CV_32F image). CV_32F result the size of `value`.
-cv::Mat MaskedBoxMean(const cv::Mat& value, const cv::Mat& weight, double window, int down,
-                      const cv::Mat& fallback, double min_support = 0.02) {
-  cv::Mat w;
-  weight.convertTo(w, CV_32F, 1.0 / 255.0);
-  cv::threshold(w, w, 0.0, 1.0, cv::THRESH_BINARY);  // any non-zero weight counts as 1
-  cv::Mat vw = value.mul(w);
-  cv::Mat fb = fallback;
+// The working rectangle: the ball's bounding box, grown by `pad` pixels, inside the image, and
+// grown further (where the image allows) to a multiple of `multiple` pixels both ways, so that
+// the reduced-resolution steps divide it evenly (OpenCV's fast paths for integer scales).
+cv::Rect WorkBox(const BallRegion& ball, int width, int height, int pad, int multiple) {
+  cv::Rect box = cv::Rect(ball.box_x0 - pad, ball.box_y0 - pad, ball.box_width + 2 * pad,
+                          ball.box_height + 2 * pad) &
+                 cv::Rect(0, 0, width, height);
+  auto grow = [&](int& x0, int& len, int limit) {
+    const int want = (len + multiple - 1) / multiple * multiple;
+    if (want > limit) return;
+    x0 = std::clamp(x0 - (want - len) / 2, 0, limit - want);
+    len = want;
+  };
+  if (multiple > 1 && !box.empty()) {
+    grow(box.x, box.width, width);
+    grow(box.y, box.height, height);
+  }
+  return box;
+}
+
+// Means of `value_a` (and `value_b`, which may be empty) over the pixels where `weight` (CV_8U,
+// 0/non-zero) is set, in a box `window` pixels wide around every pixel, computed at 1/`down`
+// resolution (the results are smooth) and upsampled bilinearly. Where fewer than `min_support`
+// of the window's pixels are set the result is `fallback_scale` × `fallback` (a CV_32F image of
+// the values' size). The weight's half of the work is done once for both values. Results (CV_32F,
+// the values' size) go into *mean_a and *mean_b (may be null); views of a larger image of that
+// size and type are written in place.
+void MaskedBoxMeans(const cv::Mat& value_a, const cv::Mat& value_b, const cv::Mat& weight,
+                    double window, int down, const cv::Mat& fallback, cv::Mat* mean_a,
+                    cv::Mat* mean_b, double min_support = 0.02, double fallback_scale = 1.0) {
+  const cv::Size size = value_a.size();
+  const bool two = !value_b.empty() && mean_b != nullptr;
+  // Scratch slots 0–3 (full size) and 18–21 (reduced).
+  cv::Mat &w = Scratch(0, size, CV_32F), &va = Scratch(1, size, CV_32F);
+  cv::Mat& vb = Scratch(2, two ? size : cv::Size(1, 1), CV_32F);
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t* m = weight.ptr<std::uint8_t>(y);
+    const float* a = value_a.ptr<float>(y);
+    const float* b = two ? value_b.ptr<float>(y) : nullptr;
+    float *pw = w.ptr<float>(y), *pa = va.ptr<float>(y);
+    float* pb = two ? vb.ptr<float>(y) : nullptr;
+    for (int x = 0; x < size.width; ++x) {
+      const float on = m[x] != 0 ? 1.0f : 0.0f;  // any non-zero weight counts as 1
+      pw[x] = on;
+      pa[x] = a[x] * on;
+      if (two) pb[x] = b[x] * on;
+    }
+  }
+  cv::Size small = size;
+  cv::Mat sa = va, sb = vb, sw = w, fb = fallback;
   if (down > 1) {
-    const cv::Size small((value.cols + down - 1) / down, (value.rows + down - 1) / down);
-    cv::resize(vw, vw, small, 0, 0, cv::INTER_AREA);
-    cv::resize(w, w, small, 0, 0, cv::INTER_AREA);
+    small = cv::Size((size.width + down - 1) / down, (size.height + down - 1) / down);
+    sa = Scratch(18, small, CV_32F);
+    sb = Scratch(19, small, CV_32F);
+    sw = Scratch(20, small, CV_32F);
+    fb = Scratch(21, small, CV_32F);
+    cv::resize(va, sa, small, 0, 0, cv::INTER_AREA);
+    if (two) cv::resize(vb, sb, small, 0, 0, cv::INTER_AREA);
+    cv::resize(w, sw, small, 0, 0, cv::INTER_AREA);
     cv::resize(fallback, fb, small, 0, 0, cv::INTER_AREA);
   }
   const int k = std::max(3, static_cast<int>(std::lround(window / down)) | 1);
-  cv::boxFilter(vw, vw, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-  cv::boxFilter(w, w, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
-  cv::Mat mean;
-  cv::divide(vw, cv::max(w, 1e-6), mean);
-  fb.copyTo(mean, w < min_support);
-  if (down > 1) cv::resize(mean, mean, value.size(), 0, 0, cv::INTER_LINEAR);
-  return mean;
+  auto box = [&](cv::Mat& m) {
+    cv::boxFilter(m, m, CV_32F, cv::Size(k, k), cv::Point(-1, -1), true, cv::BORDER_REFLECT);
+  };
+  box(sa);
+  if (two) box(sb);
+  box(sw);
+  const float support = static_cast<float>(min_support);
+  const float fs = static_cast<float>(fallback_scale);
+  for (int y = 0; y < small.height; ++y) {
+    const float *pw = sw.ptr<float>(y), *f = fb.ptr<float>(y);
+    float *pa = sa.ptr<float>(y), *pb = two ? sb.ptr<float>(y) : nullptr;
+    for (int x = 0; x < small.width; ++x) {
+      const float d = std::max(pw[x], 1e-6f);
+      const bool fall = pw[x] < support;
+      pa[x] = fall ? fs * f[x] : pa[x] / d;
+      if (two) pb[x] = fall ? fs * f[x] : pb[x] / d;
+    }
+  }
+  auto emit = [&](const cv::Mat& v, cv::Mat* mean) {
+    if (down > 1) {
+      cv::resize(v, *mean, size, 0, 0, cv::INTER_LINEAR);
+    } else if (mean->empty()) {
+      *mean = v.clone();  // not the scratch image
+    } else {
+      v.copyTo(*mean);
+    }
+  };
+  emit(sa, mean_a);
+  if (two) emit(sb, mean_b);
 }
 
 cv::Mat Square(int k) { return cv::getStructuringElement(cv::MORPH_RECT, cv::Size(k, k)); }
 
-// Drops 8-connected components of a 0/255 mask smaller than `min_area` pixels.
+// Drops 8-connected components of a 0/255 mask smaller than `min_area` pixels. The masks are
+// sparse: the components are found on the runs of set pixels of each row (union-find), which is
+// much faster than labelling every pixel.
 void DropSmallCv(cv::Mat& m, double min_area) {
   if (min_area <= 1) return;
-  cv::Mat labels, stats, centroids;
-  const int n = cv::connectedComponentsWithStats(m, labels, stats, centroids, 8, CV_32S);
-  std::vector<std::uint8_t> keep(n, 255);
-  keep[0] = 0;
-  bool any = false;
-  for (int i = 1; i < n; ++i) {
-    if (stats.at<int>(i, cv::CC_STAT_AREA) < min_area) {
-      keep[i] = 0;
-      any = true;
+  struct Run {
+    int y, x0, x1;  // x1 inclusive
+  };
+  std::vector<Run> runs;
+  std::vector<int> row_start(m.rows + 1);
+  for (int y = 0; y < m.rows; ++y) {
+    row_start[y] = static_cast<int>(runs.size());
+    const std::uint8_t* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < m.cols;) {
+      if (row[x] == 0) {
+        ++x;
+        continue;
+      }
+      const int x0 = x;
+      while (x < m.cols && row[x] != 0) ++x;
+      runs.push_back({y, x0, x - 1});
     }
   }
-  if (!any) return;
-  for (int y = 0; y < m.rows; ++y) {
-    const int* l = labels.ptr<int>(y);
-    std::uint8_t* row = m.ptr<std::uint8_t>(y);
-    for (int x = 0; x < m.cols; ++x) row[x] = keep[l[x]];
+  row_start[m.rows] = static_cast<int>(runs.size());
+  std::vector<int> parent(runs.size());
+  for (std::size_t i = 0; i < parent.size(); ++i) parent[i] = static_cast<int>(i);
+  auto find = [&](int i) {
+    while (parent[i] != i) {
+      parent[i] = parent[parent[i]];
+      i = parent[i];
+    }
+    return i;
+  };
+  for (int y = 1; y < m.rows; ++y) {
+    // Runs of rows y − 1 and y touch (8-connected) when their column ranges, one grown by a
+    // pixel, overlap.
+    int i = row_start[y - 1], j = row_start[y];
+    while (i < row_start[y] && j < row_start[y + 1]) {
+      const Run &up = runs[i], &here = runs[j];
+      if (up.x1 + 1 < here.x0) {
+        ++i;
+      } else if (here.x1 + 1 < up.x0) {
+        ++j;
+      } else {
+        const int a = find(i), b = find(j);
+        if (a != b) parent[std::max(a, b)] = std::min(a, b);
+        if (up.x1 < here.x1) {
+          ++i;
+        } else {
+          ++j;
+        }
+      }
+    }
+  }
+  std::vector<double> area(runs.size(), 0.0);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    area[find(static_cast<int>(i))] += runs[i].x1 - runs[i].x0 + 1;
+  }
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    if (area[find(static_cast<int>(i))] >= min_area) continue;
+    std::uint8_t* row = m.ptr<std::uint8_t>(runs[i].y);
+    std::fill(row + runs[i].x0, row + runs[i].x1 + 1, std::uint8_t{0});
   }
 }
 
-// A full-size image/mask with `part` copied into `box` (zero elsewhere).
-GreyImage Embed(const cv::Mat& part, const cv::Rect& box, int width, int height) {
-  GreyImage g;
-  g.width = width;
-  g.height = height;
-  g.data.assign(static_cast<std::size_t>(width) * height, 0.0f);
-  cv::Mat v(height, width, CV_32F, g.data.data());
-  part.copyTo(v(box));
-  return g;
-}
-Mask EmbedMask(const cv::Mat& part, const cv::Rect& box, int width, int height) {
-  Mask m = MakeMask(width, height);
-  cv::Mat v = View(m);
-  cv::Mat p01;
-  cv::min(part, 1, p01);
-  p01.copyTo(v(box));
-  return m;
-}
-
-// Fractions: `inner` pixels 1, pixels of `band` (and not inner) `estimate`, the rest 0. The
-// estimate is NOT clamped to [0, 1] (only to [-1, 2] against outliers): a pure panel pixel in
-// the band reads 0 ± its texture's error, and clamping that to 0 would add half the error's
-// mean absolute value to every such pixel; unclamped the errors cancel in the sums.
-cv::Mat BandFraction(const cv::Mat& estimate, const cv::Mat& inner, const cv::Mat& band) {
-  cv::Mat f(estimate.size(), CV_32F, cv::Scalar(0));
-  cv::Mat e = cv::min(cv::max(estimate, -1.0), 2.0);
-  e.copyTo(f, band);
-  f.setTo(1.0f, inner);
-  return f;
-}
+// Sub-pixel fractions (SegmentGrooves, SegmentInk): pixels inside a mask's eroded interior are 1,
+// pixels of the band around its boundary keep their estimate, the rest are 0. The estimate is
+// NOT clamped to [0, 1] (only to [-1, 2] against outliers): a pure panel pixel in the band reads
+// 0 ± its texture's error, and clamping that to 0 would add half the error's mean absolute value
+// to every such pixel; unclamped the errors cancel in the sums.
 
 // A subsample (every `step`-th pixel of every `step`-th row) of `v` where `m` is set.
 std::vector<float> Sample(const cv::Mat& v, const cv::Mat& m, int step) {
@@ -333,15 +433,33 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
     return absl::FailedPreconditionError(absl::StrFormat(
         "grooves are %.2f px wide in this image: too small to inspect (need >= 1.5 px)", gw));
   }
-  const cv::Rect box = WorkBox(ball, before.width, before.height, 2);
+  // The reduction factors of the steps below (envelope, panel and groove levels, ink).
+  const int f = std::max(1, static_cast<int>(o.background_kernel_factor * gw / 12.0));
+  const int down_p = std::max(1, static_cast<int>(std::lround(gw / 5)));
+  const int down_g = std::max(1, static_cast<int>(std::lround(gw / 20)));
+  const int down_i = std::max(1, static_cast<int>(std::lround(gw / 5)));  // as SegmentInk
+  const int multiple = std::lcm(std::lcm(f, down_p), std::lcm(down_g, down_i));
+  const cv::Rect box = WorkBox(ball, before.width, before.height, 2, multiple);
   if (box.width < 8 || box.height < 8) {
     return absl::FailedPreconditionError("the inspected region of the ball is too small");
   }
+  const cv::Size size = box.size();
   const cv::Mat B = View(before)(box);
-  const cv::Mat ballm = cv::Mat(before.height, before.width, CV_8U,
-                                const_cast<std::uint8_t*>(ball.ball.data.data()))(box) != 0;
-  const cv::Mat roim = cv::Mat(before.height, before.width, CV_8U,
-                               const_cast<std::uint8_t*>(ball.roi.data.data()))(box) != 0;
+  const cv::Mat ball_v =
+      cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(ball.ball.data.data()))(
+          box);
+  const cv::Mat roi_v =
+      cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(
+          box);
+  cv::Mat ballm(size, CV_8U), roim(size, CV_8U);  // 0/255
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t *pb = ball_v.ptr<std::uint8_t>(y), *pr = roi_v.ptr<std::uint8_t>(y);
+    std::uint8_t *qb = ballm.ptr<std::uint8_t>(y), *qr = roim.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      qb[x] = pb[x] != 0 ? 255 : 0;
+      qr[x] = pr[x] != 0 ? 255 : 0;
+    }
+  }
 
   // 1. A smooth panel envelope: grey closing wider than a groove, at reduced resolution (outside
   //    the ball the ball's median, so the closing does not see the dark background).
@@ -350,10 +468,14 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
     return absl::FailedPreconditionError("the inspected region of the ball is too small");
   }
   const float fill = static_cast<float>(Median(inside));
-  cv::Mat work = B.clone();
-  work.setTo(fill, ~ballm);
+  cv::Mat work(size, CV_32F);
+  for (int y = 0; y < size.height; ++y) {
+    const float* pb = B.ptr<float>(y);
+    const std::uint8_t* m = ballm.ptr<std::uint8_t>(y);
+    float* q = work.ptr<float>(y);
+    for (int x = 0; x < size.width; ++x) q[x] = m[x] != 0 ? pb[x] : fill;
+  }
   const double kernel = o.background_kernel_factor * gw;
-  const int f = std::max(1, static_cast<int>(kernel / 12.0));
   cv::Mat small;
   if (f > 1) {
     cv::resize(work, small, cv::Size((box.width + f - 1) / f, (box.height + f - 1) / f), 0, 0,
@@ -373,9 +495,16 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
     envelope = closed;
   }
   // 2. First mask: the ratio to the envelope below the midpoint of its two classes.
-  cv::Mat ratio;
-  cv::divide(B, cv::max(envelope, 1e-4), ratio);
-  std::vector<float> samples = Sample(ratio, roim, 2);
+  auto ratio_at = [&](int x, int y) {
+    return B.ptr<float>(y)[x] / std::max(envelope.ptr<float>(y)[x], 1e-4f);
+  };
+  std::vector<float> samples;
+  for (int y = 0; y < size.height; y += 2) {
+    const std::uint8_t* q = roim.ptr<std::uint8_t>(y);
+    for (int x = (y / 2) % 2; x < size.width; x += 2) {
+      if (q[x]) samples.push_back(ratio_at(x, y));
+    }
+  }
   if (samples.size() < 64) {
     return absl::FailedPreconditionError("the inspected region of the ball is too small");
   }
@@ -385,50 +514,79 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
   for (float r : samples) (r < t0 ? low : high).push_back(r);
   GrooveSegmentation out;
   out.width_px = gw;
+  out.box = PixelBox{box.x, box.y, box.width, box.height};
+  const std::size_t nb = static_cast<std::size_t>(box.width) * box.height;
+  out.panel = GreyImage{box.width, box.height, std::vector<float>(nb)};
+  cv::Mat P = View(out.panel);
   if (low.size() < 16) {  // no grooves seen
     out.mask = MakeMask(before.width, before.height);
-    out.fraction = Embed(cv::Mat::zeros(box.size(), CV_32F), box, before.width, before.height);
-    out.panel = Embed(envelope, box, before.width, before.height);
+    out.fraction = GreyImage{box.width, box.height, std::vector<float>(nb, 0.0f)};
+    envelope.copyTo(P);
     out.floor = out.panel;
     return out;
   }
   const double groove_ratio = Median(low);
-  const double tau = 0.5 * (groove_ratio + Median(high));
+  const float tau = static_cast<float>(0.5 * (groove_ratio + Median(high)));
   out.groove_ratio = groove_ratio;
-  cv::Mat m0 = (ratio < tau) & ballm;
+  cv::Mat m0(size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t* q = ballm.ptr<std::uint8_t>(y);
+    std::uint8_t* r = m0.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) r[x] = q[x] != 0 && ratio_at(x, y) < tau ? 255 : 0;
+  }
   DropSmallCv(m0, o.min_component_factor * gw * gw);
   // 3. Local levels from that mask: the panel's mean over panel pixels (2 px clear of the mask)
   //    in a box wider than a groove, the groove's over interior pixels in a small box.
-  const cv::Mat panel_px = ballm & ~[&] {
-    cv::Mat d;
-    cv::dilate(m0, d, Square(5));
-    return d;
-  }();
+  cv::Mat panel_px;
+  cv::dilate(m0, panel_px, Square(5));
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t* q = ballm.ptr<std::uint8_t>(y);
+    std::uint8_t* r = panel_px.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) r[x] = q[x] != 0 && r[x] == 0 ? 255 : 0;
+  }
   cv::Mat interior;
   cv::erode(m0, interior, Square(3));
-  const int down_p = std::max(1, static_cast<int>(std::lround(gw / 5)));
-  const int down_g = std::max(1, static_cast<int>(std::lround(gw / 20)));
-  const cv::Mat P = MaskedBoxMean(B, panel_px, o.panel_window_factor * gw, down_p, envelope);
-  const cv::Mat G_fallback = P * groove_ratio;
-  const cv::Mat G = MaskedBoxMean(B, interior, std::max(3.0, o.groove_window_factor * gw), down_g,
-                                  G_fallback, 0.05);
+  MaskedBoxMeans(B, cv::Mat(), panel_px, o.panel_window_factor * gw, down_p, envelope, &P,
+                 nullptr);
+  out.floor = GreyImage{box.width, box.height, std::vector<float>(nb)};
+  cv::Mat G = View(out.floor);
+  MaskedBoxMeans(B, cv::Mat(), interior, std::max(3.0, o.groove_window_factor * gw), down_g, P,
+                 &G, nullptr, 0.05, groove_ratio);
   // 4. Groove where more than half of the pixel is groove: darker than the midpoint.
-  cv::Mat mid = 0.5 * (P + G);
-  cv::Mat m = (B < mid) & ballm;
+  cv::Mat m(size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    const float *pb = B.ptr<float>(y), *pp = P.ptr<float>(y), *pg = G.ptr<float>(y);
+    const std::uint8_t* q = ballm.ptr<std::uint8_t>(y);
+    std::uint8_t* r = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      r[x] = q[x] != 0 && pb[x] < 0.5f * (pp[x] + pg[x]) ? 255 : 0;
+    }
+  }
   DropSmallCv(m, o.min_component_factor * gw * gw);
-  // 5. Sub-pixel fraction along the boundary.
-  cv::Mat est;
-  cv::divide(P - B, cv::max(P - G, 1e-3), est);
+  // 5. Sub-pixel fraction along the boundary (see the sub-pixel fractions above).
   cv::Mat inner, outer;
   cv::erode(m, inner, Square(3));
   cv::dilate(m, outer, Square(3));
-  cv::Mat band = outer & ~inner & roim;
-  cv::Mat frac = BandFraction(est, inner & roim, band);
-  m &= roim;
-  out.mask = EmbedMask(m, box, before.width, before.height);
-  out.fraction = Embed(frac, box, before.width, before.height);
-  out.panel = Embed(P, box, before.width, before.height);
-  out.floor = Embed(G, box, before.width, before.height);
+  out.mask = MakeMask(before.width, before.height);
+  out.fraction = GreyImage{box.width, box.height, std::vector<float>(nb, 0.0f)};
+  for (int y = 0; y < size.height; ++y) {
+    const float *pb = B.ptr<float>(y), *pp = P.ptr<float>(y), *pg = G.ptr<float>(y);
+    const std::uint8_t *pi = inner.ptr<std::uint8_t>(y), *po = outer.ptr<std::uint8_t>(y),
+                       *r = roim.ptr<std::uint8_t>(y), *pm = m.ptr<std::uint8_t>(y);
+    const std::size_t row = static_cast<std::size_t>(y + box.y) * before.width + box.x;
+    float* fr = out.fraction.data.data() + static_cast<std::size_t>(y) * size.width;
+    std::uint8_t* mk = out.mask.data.data() + row;
+    for (int x = 0; x < size.width; ++x) {
+      if (r[x] == 0) continue;
+      mk[x] = pm[x] != 0 ? 1 : 0;
+      if (pi[x] != 0) {
+        fr[x] = 1;
+      } else if (po[x] != 0) {
+        const float est = (pp[x] - pb[x]) / std::max(pp[x] - pg[x], 1e-3f);
+        fr[x] = std::min(std::max(est, -1.0f), 2.0f);
+      }
+    }
+  }
   return out;
 }
 
@@ -438,29 +596,52 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
                                            const InkOptions& o) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   const int w = before.width, h = before.height;
-  const std::size_t n = before.data.size();
   if (after.width != w || after.height != h || valid.width != w || valid.height != h ||
       ball.roi.width != w || ball.roi.height != h || grooves.mask.width != w ||
-      grooves.mask.height != h || grooves.fraction.data.size() != n ||
-      grooves.panel.data.size() != n || grooves.floor.data.size() != n) {
+      grooves.mask.height != h) {
     return absl::InvalidArgumentError(
         "before, after, valid, ball and groove images differ in size");
   }
   const double gw = std::max(grooves.width_px, 1.5);
-  const cv::Rect box = WorkBox(ball, w, h, 2);
+  // The grooves' box (it holds the ball's bounding box).
+  const PixelBox& gb = grooves.box;
+  const cv::Rect box(gb.x0, gb.y0, gb.width, gb.height);
+  const std::size_t nb = static_cast<std::size_t>(box.width) * box.height;
+  if (box.empty() || (box & cv::Rect(0, 0, w, h)) != box ||
+      (box & WorkBox(ball, w, h, 0, 1)) != WorkBox(ball, w, h, 0, 1) ||
+      grooves.fraction.data.size() != nb || grooves.panel.data.size() != nb ||
+      grooves.floor.data.size() != nb) {
+    return absl::InvalidArgumentError("the groove segmentation is not of this ball's box");
+  }
+  const cv::Size size = box.size();
   const cv::Mat B = View(before)(box), A = View(after)(box);
-  const cv::Mat P = View(grooves.panel)(box), G = View(grooves.floor)(box);
-  const cv::Mat g = View(grooves.fraction)(box);
-  const cv::Mat cmp =
-      (cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(box) != 0) &
-      (cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(valid.data.data()))(box) != 0);
+  const cv::Mat P = View(grooves.panel), G = View(grooves.floor);
+  const cv::Mat g = View(grooves.fraction);
+  const cv::Mat roi_v =
+      cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(box);
+  const cv::Mat valid_v = cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(valid.data.data()))(box);
   InkSegmentation out;
   out.mask = MakeMask(w, h);
-  out.fraction = Embed(cv::Mat::zeros(box.size(), CV_32F), box, w, h);
+  out.box = gb;
+  out.fraction = GreyImage{box.width, box.height, std::vector<float>(nb, 0.0f)};
   out.covered = out.fraction;
+  // The compared pixels (ball ∩ valid) and among them the panel pixels (0/255).
+  // Scratch slots 4–17 and 22 (MaskedBoxMeans takes 0–3, 18–21).
+  cv::Mat &cmp = Scratch(4, size, CV_8U), &panel_cmp = Scratch(5, size, CV_8U);
+  int cmp_n = 0;
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t *r = roi_v.ptr<std::uint8_t>(y), *v = valid_v.ptr<std::uint8_t>(y);
+    const float *pg = g.ptr<float>(y), *pb = B.ptr<float>(y);
+    std::uint8_t *c = cmp.ptr<std::uint8_t>(y), *pc = panel_cmp.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      const bool in = r[x] != 0 && v[x] != 0;
+      cmp_n += in;
+      c[x] = in ? 255 : 0;
+      pc[x] = in && pg[x] == 0 && pb[x] > 0.02f ? 255 : 0;
+    }
+  }
   // Robust global brightness match on panel pixels: gain from the median ratio, then least
   // squares on the pixels that agree with it (the unchanged ones).
-  const cv::Mat panel_cmp = cmp & (g == 0) & (B > 0.02f);
   std::vector<float> xs = Sample(B, panel_cmp, 3), ys = Sample(A, panel_cmp, 3);
   if (xs.size() < 64) {
     return absl::FailedPreconditionError(
@@ -491,75 +672,150 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
   }
   out.stats.gain = gain;
   out.stats.offset = offset;
-  cv::Mat An = (A - offset) * (1.0 / gain);
-  cv::Mat ratio;
-  cv::divide(An, cv::max(B, 1e-3), ratio);
-  cv::Mat sure = (ratio < o.sure_ink_ratio) & cmp;
-  const int sure_n = cv::countNonZero(sure), cmp_n = cv::countNonZero(cmp);
+  // The matched after image An = (A − offset) / gain, its ratio to the before image and the
+  // surely inked pixels.
+  cv::Mat &An = Scratch(6, size, CV_32F), &ratio = Scratch(7, size, CV_32F),
+          &sure = Scratch(8, size, CV_8U);
+  int sure_n = 0;
+  {
+    const double alpha = 1.0 / gain, beta = -offset / gain;
+    const float sure_ratio = static_cast<float>(o.sure_ink_ratio);
+    for (int y = 0; y < size.height; ++y) {
+      const float *pa = A.ptr<float>(y), *pb = B.ptr<float>(y);
+      const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
+      float *an = An.ptr<float>(y), *rt = ratio.ptr<float>(y);
+      std::uint8_t* su = sure.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        an[x] = static_cast<float>(pa[x] * alpha + beta);
+        rt[x] = an[x] / std::max(pb[x], 1e-3f);
+        const bool s = rt[x] < sure_ratio && c[x] != 0;
+        sure_n += s;
+        su[x] = s ? 255 : 0;
+      }
+    }
+  }
   if (sure_n < std::max<double>(16, o.min_ink_fraction * cmp_n)) return out;
   // A smooth local gain on unchanged panel pixels (clipping, shading that changed a little with
   // the camera's motion).
-  cv::Mat near_ink;
-  cv::dilate(sure, near_ink, Square(std::max(3, static_cast<int>(gw) | 1)));
-  const cv::Mat unchanged = panel_cmp & (ratio > 0.8) & (ratio < 1.25) & ~near_ink;
+  cv::Mat& unchanged = Scratch(9, size, CV_8U);
+  cv::dilate(sure, unchanged, Square(std::max(3, static_cast<int>(gw) | 1)));  // near ink
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t* pc = panel_cmp.ptr<std::uint8_t>(y);
+    const float* rt = ratio.ptr<float>(y);
+    std::uint8_t* u = unchanged.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      u[x] = pc[x] != 0 && rt[x] > 0.8f && rt[x] < 1.25f && u[x] == 0 ? 255 : 0;
+    }
+  }
   const int down = std::max(1, static_cast<int>(std::lround(gw / 5)));
-  const cv::Mat ones(box.size(), CV_32F, cv::Scalar(1));
-  const cv::Mat mean_a = MaskedBoxMean(An, unchanged, 4 * gw, down, An);
-  const cv::Mat mean_b = MaskedBoxMean(B, unchanged, 4 * gw, down, An);
-  cv::Mat local;
-  cv::divide(mean_a, cv::max(mean_b, 1e-3), local);
-  local.setTo(1.0, (local < 0.5) | (local > 2.0));
+  cv::Mat &mean_a = Scratch(10, size, CV_32F), &mean_b = Scratch(11, size, CV_32F);
+  MaskedBoxMeans(An, B, unchanged, 4 * gw, down, An, &mean_a, &mean_b);
   {
-    double lo = 1, hi = 1;
-    cv::minMaxLoc(local, &lo, &hi, nullptr, nullptr, cmp);
+    float lo = 1, hi = 1;
+    bool any = false;
+    for (int y = 0; y < size.height; ++y) {
+      const float *ma = mean_a.ptr<float>(y), *mb = mean_b.ptr<float>(y);
+      const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
+      float* an = An.ptr<float>(y);
+      for (int x = 0; x < size.width; ++x) {
+        float local = ma[x] / std::max(mb[x], 1e-3f);
+        if (local < 0.5f || local > 2.0f) local = 1.0f;
+        if (c[x] != 0) {
+          lo = any ? std::min(lo, local) : local;
+          hi = any ? std::max(hi, local) : local;
+          any = true;
+        }
+        an[x] /= local;
+      }
+    }
     out.stats.local_gain_min = lo;
     out.stats.local_gain_max = hi;
   }
-  cv::divide(An, local, An);
   // The ink's level, locally (a highlight on the ink), from the surely inked interior pixels.
-  cv::Mat sure_inner;
+  cv::Mat& sure_inner = Scratch(12, size, CV_8U);
   cv::erode(sure, sure_inner, Square(3));
   std::vector<float> sv = Sample(An, sure_inner, 2);
   if (sv.size() < 16) sv = Sample(An, sure, 1);
   const double ink_level = Median(sv);
   out.stats.ink_level = ink_level;
-  const cv::Mat I = MaskedBoxMean(An, sure_inner, o.ink_window_factor * gw, down,
-                                  cv::Mat(box.size(), CV_32F, cv::Scalar(ink_level)));
+  cv::Mat& I = Scratch(13, size, CV_32F);
+  cv::Mat& ink_fallback = Scratch(22, size, CV_32F);
+  ink_fallback.setTo(ink_level);
+  MaskedBoxMeans(An, cv::Mat(), sure_inner, o.ink_window_factor * gw, down, ink_fallback, &I,
+                 nullptr);
   // The inked fraction b: ink covers the groove part of a pixel (fraction g) first, then the
   // panel part: Δ = min(b, g)·(G − I) + max(b − g, 0)·(P − I).
   //    The interpolating warp spread the after image's edges over about two pixels while the
   //    before image's stayed sharp, so the change and the groove's share are compared summed
   //    over 3 × 3 pixels (a sum the spreading keeps).
-  cv::Mat delta = B - An;
-  const cv::Mat GI = cv::max(G - I, 0.02), PI = cv::max(P - I, 0.02);
-  // The physical groove fraction (the band's estimates can leave [0, 1], see BandFraction).
-  const cv::Mat gc = cv::min(cv::max(g, 0.0), 1.0);
-  cv::Mat cap = gc.mul(GI), gs;
-  cv::boxFilter(delta, delta, CV_32F, cv::Size(3, 3));
-  cv::boxFilter(cap, cap, CV_32F, cv::Size(3, 3));
-  cv::boxFilter(gc, gs, CV_32F, cv::Size(3, 3));
-  cv::Mat b, b2;
-  cv::divide(delta, GI, b);
-  cv::divide(delta - cap, PI, b2);
-  b2 += gs;
-  b2.copyTo(b, delta > cap);
-  cv::Mat m = (b > 0.5) & cmp;
+  // Per pixel: the change Δ, the groove part's capacity g·(G − I) and the groove fraction g,
+  // one 3-channel image so the 3 × 3 sums take one pass.
+  cv::Mat& sums = Scratch(14, size, CV_32FC3);
+  for (int y = 0; y < size.height; ++y) {
+    const float *pb = B.ptr<float>(y), *an = An.ptr<float>(y), *pg = G.ptr<float>(y),
+                *pi = I.ptr<float>(y), *pf = g.ptr<float>(y);
+    float* q = sums.ptr<float>(y);
+    for (int x = 0; x < size.width; ++x, q += 3) {
+      q[0] = pb[x] - an[x];
+      // The physical groove fraction (the band's estimates can leave [0, 1], see the sub-pixel
+      // fractions above).
+      q[2] = std::min(std::max(pf[x], 0.0f), 1.0f);
+      q[1] = q[2] * std::max(pg[x] - pi[x], 0.02f);
+    }
+  }
+  cv::boxFilter(sums, sums, CV_32F, cv::Size(3, 3));
+  // b, the mask b > 1/2 and the covered part g · c, c = the share of the groove part the ink
+  // darkened, with the tolerance (see InkOptions::covered_tolerance); b and the covered part go
+  // into channels 0 and 1 (not needed after).
+  cv::Mat& m = Scratch(15, size, CV_8U);
+  {
+    const float keep = static_cast<float>(1.0 - o.covered_tolerance);
+    for (int y = 0; y < size.height; ++y) {
+      const float *pp = P.ptr<float>(y), *pg = G.ptr<float>(y), *pi = I.ptr<float>(y),
+                  *pf = g.ptr<float>(y);
+      const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
+      float* q = sums.ptr<float>(y);
+      std::uint8_t* pm = m.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x, q += 3) {
+        const float d = q[0], cp = q[1], gs = q[2];
+        const float GI = std::max(pg[x] - pi[x], 0.02f), PI = std::max(pp[x] - pi[x], 0.02f);
+        const float b = d > cp ? (d - cp) / PI + gs : d / GI;
+        const float cov = std::min(std::max(d / std::max(cp * keep, 1e-4f), 0.0f), 1.0f);
+        pm[x] = b > 0.5f && c[x] != 0 ? 255 : 0;
+        q[0] = b;
+        q[1] = pf[x] * cov;  // g may be slightly < 0 or > 1 on the band
+      }
+    }
+  }
   DropSmallCv(m, o.min_component_factor * gw * gw);
-  cv::Mat inner, outer;
+  cv::Mat &inner = Scratch(16, size, CV_8U), &outer = Scratch(17, size, CV_8U);
   cv::erode(m, inner, Square(3));
   cv::dilate(m, outer, Square(2 * o.edge_band_px + 1));
-  const cv::Mat band = outer & ~inner & cmp;
-  const cv::Mat frac = BandFraction(b, inner & cmp, band);
-  // The covered part: g · c where the pixel carries ink, c = the share of its groove part the
-  // ink darkened, with the tolerance (see InkOptions::covered_tolerance).
-  cv::Mat c;
-  cv::divide(delta, cv::max(cap * (1.0 - o.covered_tolerance), 1e-4), c);
-  c = cv::min(cv::max(c, 0.0), 1.0);
-  cv::Mat covered = g.mul(c);  // g may be slightly < 0 or > 1 on the band (see BandFraction)
-  covered.setTo(0.0f, frac <= 0);
-  out.mask = EmbedMask(m, box, w, h);
-  out.fraction = Embed(frac, box, w, h);
-  out.covered = Embed(covered, box, w, h);
+  // Fractions (see the sub-pixel fractions above) and the covered part where the pixel carries
+  // ink.
+  // into the full-size results.
+  for (int y = 0; y < size.height; ++y) {
+    const std::uint8_t *pi = inner.ptr<std::uint8_t>(y), *po = outer.ptr<std::uint8_t>(y),
+                       *c = cmp.ptr<std::uint8_t>(y), *pm = m.ptr<std::uint8_t>(y);
+    const float* q = sums.ptr<float>(y);
+    const std::size_t row = static_cast<std::size_t>(y + box.y) * w + box.x;
+    float* fr = out.fraction.data.data() + static_cast<std::size_t>(y) * size.width;
+    float* cv_out = out.covered.data.data() + static_cast<std::size_t>(y) * size.width;
+    std::uint8_t* mk = out.mask.data.data() + row;
+    for (int x = 0; x < size.width; ++x) {
+      float f = 0;
+      if (c[x] != 0) {
+        if (pi[x] != 0) {
+          f = 1;
+        } else if (po[x] != 0) {
+          f = std::min(std::max(q[3 * x], -1.0f), 2.0f);
+        }
+      }
+      fr[x] = f;
+      cv_out[x] = f <= 0 ? 0.0f : q[3 * x + 1];
+      mk[x] = pm[x] != 0 ? 1 : 0;
+    }
+  }
   return out;
 }
 

@@ -75,9 +75,12 @@ struct GrooveOptions {
   absl::Status Validate() const;
 };
 
-/// The grooves of the before image, all in its pixel grid.
+/// The grooves of the before image. `mask` is in its pixel grid; the images cover only `box`
+/// (the ball's bounding box grown by 2 pixels): their pixel (x, y) is pixel (box.x0 + x,
+/// box.y0 + y) of the before image (outside the box all would be 0).
 struct GrooveSegmentation {
   Mask mask;             ///< groove pixels (more than half in a groove), inside ball.roi
+  PixelBox box;          ///< what the images below cover
   GreyImage fraction;    ///< groove fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
   GreyImage panel;       ///< local panel level P (grey, [0, 1]) around every pixel of the ball
   GreyImage floor;       ///< local groove level G around every pixel of the ball
@@ -121,9 +124,11 @@ struct InkStats {
   double local_gain_min = 1, local_gain_max = 1;  ///< range of the smooth local gain refinement
 };
 
-/// The ink of the after image, in the before image's grid.
+/// The ink of the after image, in the before image's grid; the images cover only `box` (the
+/// grooves' box, see GrooveSegmentation).
 struct InkSegmentation {
   Mask mask;           ///< inked pixels (more than half inked), inside ball.roi ∩ valid
+  PixelBox box;        ///< what the images below cover
   GreyImage fraction;  ///< inked fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
   GreyImage covered;   ///< part of each pixel that is groove and inked, in [0, groove fraction]
   InkStats stats;
@@ -131,7 +136,9 @@ struct InkSegmentation {
 
 /// The ink: `after` registered onto `before` (WarpToBefore), `valid` its valid pixels, `grooves`
 /// from SegmentGrooves on `before`. INVALID_ARGUMENT for mismatched sizes; FAILED_PRECONDITION
-/// when too few pixels can be compared.
+/// when too few pixels can be compared. Speed: the work images are per-thread scratch buffers
+/// kept from call to call (about 120 MB per thread for the ball of a 2592 × 1944 image), so a
+/// second call of the same size touches no fresh memory.
 absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyImage& after,
                                            const Mask& valid, const BallRegion& ball,
                                            const GrooveSegmentation& grooves,
