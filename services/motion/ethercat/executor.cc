@@ -588,11 +588,26 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
   std::array<std::int32_t, kAxes> actual{};
   INKCELL_RETURN_IF_ERROR(ReadActualInSafeOp(bus, cfg, image, actual));
   std::array<double, kAxes> actual_rad{};
+  for (int j = 0; j < kAxes; ++j) actual_rad[j] = actual[j] / options.counts_per_rad[j];
+  // The turntable turns without end: the same motion one or more full turns away is the same
+  // motion. With move-to-start, run it at the turn nearest to where the table stands, instead
+  // of unwinding the table first (the previous ball may have left it many turns away).
+  const motion::Trajectory* src = &traj;
+  motion::Trajectory wrapped;
+  if (options.move_to_start && options.wrap_turntable) {
+    constexpr int kTable = kAxes - 1;
+    constexpr double kTurn = 6.283185307179586;
+    const double k = std::round((actual_rad[kTable] - traj.samples.front().q[kTable]) / kTurn);
+    if (k != 0) {
+      wrapped = traj;
+      for (motion::TrajectorySample& smp : wrapped.samples) smp.q[kTable] += k * kTurn;
+      if (ValidateTrajectory(wrapped, cell.limits, options).ok()) src = &wrapped;
+    }
+  }
   double worst = 0;
   int worst_axis = 0;
   for (int j = 0; j < kAxes; ++j) {
-    actual_rad[j] = actual[j] / options.counts_per_rad[j];
-    const double e = std::abs(traj.samples.front().q[j] - actual_rad[j]);
+    const double e = std::abs(src->samples.front().q[j] - actual_rad[j]);
     if (e > worst) {
       worst = e;
       worst_axis = j;
@@ -600,7 +615,7 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
   }
   result.start_actual_rad = actual_rad;
   result.start_error_rad = worst;
-  const motion::Trajectory* run = &traj;
+  const motion::Trajectory* run = src;
   motion::Trajectory combined;
   if (worst > options.start_tolerance_rad) {
     if (!options.move_to_start) {
@@ -609,12 +624,12 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
           "trajectory start is %.4f rad from the actual position on q%d (first sample %.4f rad, "
           "actual %.4f rad; tolerance %.4f rad): refused before any motion (use "
           "--move-to-start)",
-          worst, worst_axis + 1, traj.samples.front().q[worst_axis], actual_rad[worst_axis],
+          worst, worst_axis + 1, src->samples.front().q[worst_axis], actual_rad[worst_axis],
           options.start_tolerance_rad));
     }
-    combined = MoveBetween(actual_rad, traj.samples.front().q, cell.limits, options);
+    combined = MoveBetween(actual_rad, src->samples.front().q, cell.limits, options);
     result.move_samples = static_cast<std::int64_t>(combined.samples.size());
-    for (const motion::TrajectorySample& s : traj.samples) {
+    for (const motion::TrajectorySample& s : src->samples) {
       combined.samples.push_back(s);
       combined.samples.back().t = (combined.samples.size() - 1) * options.cycle_s;
     }

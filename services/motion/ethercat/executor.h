@@ -58,6 +58,9 @@ struct ExecutorOptions {
   int disable_cycles = 3;             ///< cycles of "disable voltage" before leaving
   bool dry_run = false;               ///< validate and reach OP, never enable the drives
   bool move_to_start = false;         ///< prepend a slow joint move from the actual position
+  /// With move_to_start: run the trajectory shifted by whole turns of the turntable (q7) to the
+  /// turn nearest its actual angle (the same motion of the ball), when that stays within limits.
+  bool wrap_turntable = true;
   double move_limit_fraction = 0.25;  ///< move-to-start speed, fraction of vel/acc limits
   int io_slaves = 1;                  ///< I/O slaves after the 7 drives
   int rt_priority = 0;                ///< SCHED_FIFO priority of the calling thread (0 = unchanged)

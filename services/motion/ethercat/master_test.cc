@@ -334,6 +334,37 @@ TEST(ExecutorTest, MovesToStartWhenAsked) {
   EXPECT_NEAR(bus.Stats().drives[6].position_rad, traj.samples.back().q[6], 6e-4);
 }
 
+// The turntable turns without end: a table standing two turns away runs the trajectory two
+// turns on, with a move as short as from the nearby angle — it does not unwind first.
+TEST(ExecutorTest, MoveToStartTakesTheNearestTurnOfTheTable) {
+  constexpr double kTwoTurns = 4 * 3.14159265358979323846;
+  const motion::Trajectory traj = TestTrajectory(0.5, 0.1);
+  std::int64_t move_near = 0;
+  {
+    SimOptions o;
+    o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1};
+    SimBus bus(o);
+    ExecutorOptions opt;
+    opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+    opt.move_to_start = true;
+    absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
+    ASSERT_TRUE(r.ok()) << r.status();
+    move_near = r->move_samples;
+  }
+  SimOptions o;
+  o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1 + kTwoTurns};
+  SimBus bus(o);
+  ExecutorOptions opt;
+  opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
+  opt.move_to_start = true;
+  absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->completed) << r->reason_text;
+  EXPECT_EQ(r->move_samples, move_near);
+  EXPECT_NEAR(bus.Stats().drives[6].position_rad, traj.samples.back().q[6] + kTwoTurns, 6e-4);
+  // (Without wrap_turntable the table would first unwind two turns: a move of ~15 s.)
+}
+
 TEST(ExecutorTest, DryRunReachesOpAndNeverEnables) {
   SimOptions o;
   SimBus bus(o);
