@@ -4,7 +4,11 @@
 //
 //   inkcell-motiond --listen 127.0.0.1:7003 --data-dir DATA --plan-data PLANNING_DATA
 //                   [--interface eth1]
+#include <sys/mman.h>
+
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 
 #include "common/rpc/flags.h"
@@ -50,6 +54,11 @@ int main(int argc, char** argv) {
   if (flags.help_requested()) {
     std::cout << flags.Help();
     return 0;
+  }
+  if (options.rt_priority > 0 && ::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    // Real-time cycles want no page faults; without the right (CAP_IPC_LOCK) it runs on.
+    std::cerr << "inkcell-motiond: mlockall failed (" << std::strerror(errno)
+              << "); memory stays pageable\n";
   }
   auto server = inkcell::rpc::Server::Create(server_options, "inkcell-motiond");
   if (!server.ok()) {

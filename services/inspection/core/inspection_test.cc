@@ -232,7 +232,10 @@ TEST_P(AccuracyTest, WithinOnePointOfTheTruth) {
               kTolerance);
   EXPECT_NEAR(o.result.metrics.elsewhere.overflow_of_ink,
               o.pair.truth.roi_elsewhere.overflow_of_ink, kTolerance);
-  // Registration recovers the camera motion to a small fraction of a pixel.
+  // Registration recovers the camera motion to a small fraction of a pixel: the sparse
+  // refinement ran down to full resolution (the test images are 1296 px wide).
+  EXPECT_GT(o.result.registration.refine_px, 1000);
+  EXPECT_EQ(o.result.registration.finest_level, 0);
   EXPECT_NEAR(o.result.registration.rotation_deg, c.roll_deg, 0.02);
   EXPECT_LT(RegistrationErrorPx(o), 0.2);
 }
@@ -269,6 +272,38 @@ TEST(InspectionTest, OnnxModelMakesTheMasks) {
   o.model_path = "/nonexistent/m.onnx";
   EXPECT_EQ(Inspect(Before().image, Before().image, o).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+TEST(InspectionTest, RegistrationOptionsAreValidated) {
+  RegistrationOptions o;
+  EXPECT_TRUE(o.Validate().ok());
+  o.refine_width_px = 0;  // no refinement
+  EXPECT_TRUE(o.Validate().ok());
+  o.refine_width_px = o.finest_width_px - 1;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+  o = RegistrationOptions{};
+  o.refine_pixels = 10;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+  o = RegistrationOptions{};
+  o.refine_iterations = 0;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(InspectionTest, RegistrationWithoutRefinementStillRegisters) {
+  // ECC alone down to the 648 px level (no sparse refinement) on the moved pair: slower and a
+  // little less precise, but it registers.
+  const Outcome& moved = Cached(Case{"moved", 20, 0, 2, 1.2});
+  RegistrationOptions o;
+  o.finest_width_px = 700;
+  o.refine_width_px = 0;
+  absl::StatusOr<Registration> r =
+      RegisterImages(ToGrey(moved.pair.before), ToGrey(moved.pair.after), o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->method, "ecc");
+  EXPECT_EQ(r->refine_px, 0);
+  EXPECT_EQ(r->finest_level, 1);
+  EXPECT_NEAR(r->rotation_deg, 2, 0.05);
+  EXPECT_NEAR(r->shift_x_px, moved.result.registration.shift_x_px, 0.5);
 }
 
 TEST(InspectionTest, MismatchedSizesAndUnrelatedImagesAreRefused) {

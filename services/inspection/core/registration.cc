@@ -3,10 +3,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 #include <optional>
+#include <utility>
 #include <vector>
 
+#include "Eigen/Cholesky"
+#include "Eigen/Geometry"
 #include "Eigen/LU"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -119,6 +123,224 @@ std::optional<Eigen::Matrix3d> FeatureStart(const cv::Mat& b, const cv::Mat& a) 
   return FromCv(H);
 }
 
+// Bilinear sample of a CV_32F image at (x, y); false outside [0, cols − 1] × [0, rows − 1].
+bool Sample(const cv::Mat& m, double x, double y, float* v) {
+  if (!(x >= 0 && y >= 0 && x < m.cols - 1 && y < m.rows - 1)) return false;
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const float* r0 = m.ptr<float>(y0) + x0;
+  const float* r1 = m.ptr<float>(y0 + 1) + x0;
+  const float top = r0[0] + fx * (r0[1] - r0[0]), bottom = r1[0] + fx * (r1[1] - r1[0]);
+  *v = top + fy * (bottom - top);
+  return true;
+}
+
+// A pixel of the before image that the sparse refinement fits: normalized coordinates (see
+// RefineSparse), brightness, and the geometric part of its Jacobian (before-image gradient times
+// the derivative of the warp at the identity, in normalized coordinates).
+struct FitPixel {
+  float x, y;  // level pixels
+  float u, v;  // normalized
+  float t;     // before brightness
+  float jg[8];
+};
+
+struct SparseFit {
+  bool ok = false;
+  Eigen::Matrix3d H;
+  double correlation = -1;
+  int pixels = 0;
+};
+
+// Brightness above which a before pixel shows the ball, not the dark background.
+constexpr float kBallLevel = 0.1f;
+
+// Refines H (before level pixels → after level pixels) by robust inverse-compositional
+// Gauss-Newton on a sparse set of before pixels: in each cell of a grid over the ball, the pixel
+// with the strongest gradient that lies on the ball (at least 2 px from the background) and is not
+// marked in `excluded` (before-frame mask `shift` levels coarser; may be empty). The model is
+//   after(H x) = (g0 + g1 u + g2 v) · before(x) + c
+// in coordinates (u, v) normalized to the image centre and half-width, with the gain field and
+// offset fitted along with H; residuals are weighted by Huber (first iteration) then Tukey
+// weights scaled by the residuals' median absolute deviation, so changes the mask missed (ink,
+// highlights) do not pull the fit.
+SparseFit RefineSparse(const cv::Mat& b, const cv::Mat& a, const Eigen::Matrix3d& H0,
+                       const cv::Mat& excluded, int shift, double gain,
+                       const RegistrationOptions& o) {
+  SparseFit fit;
+  const int w = b.cols, h = b.rows, m = 2;  // margin: the gradient and the ball test
+  auto candidate = [&](int x, int y) {
+    const float* r = b.ptr<float>(y);
+    if (!(r[x] > kBallLevel && r[x - m] > kBallLevel && r[x + m] > kBallLevel &&
+          b.at<float>(y - m, x) > kBallLevel && b.at<float>(y + m, x) > kBallLevel)) {
+      return false;
+    }
+    if (excluded.empty()) return true;
+    // Coarse pixel i is fine pixel 2^shift · i.
+    const int half = (1 << shift) >> 1;
+    const int cx = std::min((x + half) >> shift, excluded.cols - 1),
+              cy = std::min((y + half) >> shift, excluded.rows - 1);
+    return excluded.at<std::uint8_t>(cy, cx) == 0;
+  };
+  std::int64_t n = 0;
+  for (int y = m; y < h - m; y += 2) {
+    for (int x = m; x < w - m; x += 2) n += candidate(x, y);
+  }
+  n *= 4;
+  if (n < 200) return fit;
+  const int cell = std::clamp(
+      static_cast<int>(std::ceil(std::sqrt(static_cast<double>(n) / o.refine_pixels))), 1, 64);
+  const double cu = 0.5 * (w - 1), cv0 = 0.5 * (h - 1), s = 0.5 * w;
+  std::vector<FitPixel> px;
+  px.reserve(static_cast<std::size_t>(n / (cell * cell)) + 64);
+  for (int y0 = m; y0 < h - m; y0 += cell) {
+    for (int x0 = m; x0 < w - m; x0 += cell) {
+      float best = 0;
+      int bx = -1, by = -1;
+      for (int y = y0; y < std::min(y0 + cell, h - m); ++y) {
+        const float* r = b.ptr<float>(y);
+        const float* up = b.ptr<float>(y - 1);
+        const float* down = b.ptr<float>(y + 1);
+        for (int x = x0; x < std::min(x0 + cell, w - m); ++x) {
+          const float gx = r[x + 1] - r[x - 1], gy = down[x] - up[x];
+          const float g2 = gx * gx + gy * gy;
+          if (g2 > best && candidate(x, y)) {
+            best = g2;
+            bx = x;
+            by = y;
+          }
+        }
+      }
+      if (bx < 0) continue;
+      FitPixel p;
+      p.x = static_cast<float>(bx);
+      p.y = static_cast<float>(by);
+      p.u = static_cast<float>((bx - cu) / s);
+      p.v = static_cast<float>((by - cv0) / s);
+      p.t = b.at<float>(by, bx);
+      // Gradient in normalized units (central differences are 2 px wide: × s / 2).
+      const float gx =
+          0.5f * static_cast<float>(s) * (b.at<float>(by, bx + 1) - b.at<float>(by, bx - 1));
+      const float gy =
+          0.5f * static_cast<float>(s) * (b.at<float>(by + 1, bx) - b.at<float>(by - 1, bx));
+      const float gr = gx * p.u + gy * p.v;
+      const float jg[8] = {gx * p.u, gx * p.v, gx, gy * p.u, gy * p.v, gy, -p.u * gr, -p.v * gr};
+      std::copy(jg, jg + 8, p.jg);
+      px.push_back(p);
+    }
+  }
+  if (px.size() < 200) return fit;
+
+  constexpr int kP = 12;  // 8 homography + 3 gain field + 1 offset
+  using Vec = Eigen::Matrix<double, kP, 1>;
+  using Mat = Eigen::Matrix<double, kP, kP>;
+  Eigen::Matrix3d N = Eigen::Matrix3d::Identity();  // level pixels → normalized
+  N(0, 0) = N(1, 1) = 1 / s;
+  N(0, 2) = -cu / s;
+  N(1, 2) = -cv0 / s;
+  const Eigen::Matrix3d Ninv = N.inverse();
+  Eigen::Matrix3d H = H0;
+  double g0 = gain, g1 = 0, g2 = 0, c = 0;
+  std::vector<float> e(px.size()), ae;
+  std::vector<char> in(px.size());
+  auto residuals = [&] {
+    int k = 0;
+    for (std::size_t i = 0; i < px.size(); ++i) {
+      const FitPixel& p = px[i];
+      const Eigen::Vector3d q = H * Eigen::Vector3d(p.x, p.y, 1);
+      float va;
+      in[i] = q.z() > 0 && Sample(a, q.x() / q.z(), q.y() / q.z(), &va);
+      if (!in[i]) continue;
+      e[i] = va - static_cast<float>((g0 + g1 * p.u + g2 * p.v) * p.t + c);
+      ++k;
+    }
+    return k;
+  };
+  for (int it = 0; it < o.refine_iterations; ++it) {
+    if (residuals() < 200) return fit;
+    ae.clear();
+    for (std::size_t i = 0; i < px.size(); ++i) {
+      if (in[i]) ae.push_back(std::abs(e[i]));
+    }
+    std::nth_element(ae.begin(), ae.begin() + ae.size() / 2, ae.end());
+    const double sigma = std::max(1.4826 * ae[ae.size() / 2], 1e-4);
+    const double k = it == 0 ? 1.345 * sigma : 4.685 * sigma;
+    Mat A = Mat::Zero();
+    Vec rhs = Vec::Zero();
+    for (std::size_t i = 0; i < px.size(); ++i) {
+      if (!in[i]) continue;
+      const double r = e[i], ar = std::abs(r);
+      double wt;
+      if (it == 0) {
+        wt = ar <= k ? 1.0 : k / ar;
+      } else {
+        if (ar >= k) continue;
+        const double q = 1 - (r / k) * (r / k);
+        wt = q * q;
+      }
+      const FitPixel& p = px[i];
+      const double gl = g0 + g1 * p.u + g2 * p.v;
+      double J[kP];
+      for (int j = 0; j < 8; ++j) J[j] = gl * p.jg[j];
+      J[8] = p.t;
+      J[9] = p.t * p.u;
+      J[10] = p.t * p.v;
+      J[11] = 1;
+      for (int j = 0; j < kP; ++j) {
+        const double wj = wt * J[j];
+        rhs[j] += wj * r;
+        for (int l = j; l < kP; ++l) A(j, l) += wj * J[l];
+      }
+    }
+    A.triangularView<Eigen::StrictlyLower>() = A.transpose();
+    const Vec d = A.ldlt().solve(rhs);
+    if (!d.allFinite()) return fit;
+    Eigen::Matrix3d D;
+    D << 1 + d[0], d[1], d[2], d[3], 1 + d[4], d[5], d[6], d[7], 1;
+    const Eigen::Matrix3d step = Ninv * D.inverse() * N;
+    H = H * step;
+    H /= H(2, 2);
+    g0 += d[8];
+    g1 += d[9];
+    g2 += d[10];
+    c += d[11];
+    // Converged when the step moves no corner of the image by more than 0.005 px.
+    double moved = 0;
+    for (const auto& [x, y] : {std::pair{0, 0}, {w - 1, 0}, {0, h - 1}, {w - 1, h - 1}}) {
+      const Eigen::Vector3d q = step * Eigen::Vector3d(x, y, 1);
+      moved = std::max(moved, (q.hnormalized() - Eigen::Vector2d(x, y)).norm());
+    }
+    if (moved < 0.005) break;
+  }
+  if (!H.allFinite()) return fit;
+  // Plausibility: the refinement corrects ECC's estimate by a few pixels at most.
+  for (const auto& [x, y] : {std::pair{0, 0}, {w - 1, 0}, {0, h - 1}, {w - 1, h - 1}}) {
+    const Eigen::Vector3d p(x, y, 1), q1 = H * p, q0 = H0 * p;
+    if (!((q1.hnormalized() - q0.hnormalized()).norm() < 8)) return fit;
+  }
+  // The correlation coefficient of before and registered after over the fitted pixels.
+  double st = 0, sa = 0, stt = 0, saa = 0, sta = 0;
+  int k = 0;
+  for (const FitPixel& p : px) {
+    const Eigen::Vector3d q = H * Eigen::Vector3d(p.x, p.y, 1);
+    float va;
+    if (!(q.z() > 0 && Sample(a, q.x() / q.z(), q.y() / q.z(), &va))) continue;
+    st += p.t;
+    sa += va;
+    stt += p.t * p.t;
+    saa += static_cast<double>(va) * va;
+    sta += p.t * va;
+    ++k;
+  }
+  if (k < 200) return fit;
+  const double vt = stt - st * st / k, va = saa - sa * sa / k;
+  fit.correlation = vt > 0 && va > 0 ? (sta - st * sa / k) / std::sqrt(vt * va) : 0;
+  fit.H = H;
+  fit.pixels = static_cast<int>(px.size());
+  fit.ok = true;
+  return fit;
+}
+
 }  // namespace
 
 absl::Status RegistrationOptions::Validate() const {
@@ -128,6 +350,19 @@ absl::Status RegistrationOptions::Validate() const {
   if (finest_width_px < coarse_width_px) {
     return absl::InvalidArgumentError(absl::StrCat("finest_width_px ", finest_width_px,
                                                    " < coarse_width_px ", coarse_width_px));
+  }
+  if (refine_width_px != 0 && refine_width_px < finest_width_px) {
+    return absl::InvalidArgumentError(absl::StrCat("refine_width_px ", refine_width_px,
+                                                   " is neither 0 nor ≥ finest_width_px ",
+                                                   finest_width_px));
+  }
+  if (refine_pixels < 200 || refine_pixels > 10000000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("refine_pixels ", refine_pixels, " not in [200, 10000000]"));
+  }
+  if (refine_iterations < 1 || refine_iterations > 1000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("refine_iterations ", refine_iterations, " not in [1, 1000]"));
   }
   if (fine_iterations < 1 || fine_iterations > 1000) {
     return absl::InvalidArgumentError(
@@ -211,10 +446,11 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   EccRun run = RunEcc(hb, ha, top, finest, H0, o);
   r.method = "ecc";
   if (!accept(run) && o.feature_fallback) {
-    // Start 2: ORB features at the finest ECC level, refined by ECC from one level above it.
-    const int fl = std::min(finest + 1, top);
+    // Start 2: ORB features one level below ECC's finest (where there are enough of them),
+    // refined by ECC at its finest level.
+    const int fl = std::max(finest - 1, 0);
     if (std::optional<Eigen::Matrix3d> Hf = FeatureStart(pb[fl], pa[fl]); Hf) {
-      EccRun run2 = RunEcc(hb, ha, fl, finest, *Hf, o);
+      EccRun run2 = RunEcc(hb, ha, finest, finest, ScaleH(*Hf, std::pow(2.0, fl - finest)), o);
       if (accept(run2) || (run2.ok && run2.correlation > run.correlation)) {
         run = run2;
         r.method = "features+ecc";
@@ -231,13 +467,19 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
         "registration failed: ECC correlation %.3f (residual %.3f) below the minimum %.3f, "
         "scale %.3f", run.correlation, 1 - run.correlation, o.min_correlation, ScaleOf(run.H)));
   }
-  if (o.mask_changes) {
-    // The ink is a change ECC would try to explain by motion: find it with the first estimate
-    // (pixels much darker after than before, widened by 2 px), leave it out, and refine once
-    // more at the finest level.
+  // The refinement levels: below ECC's finest, down to the first at most refine_width_px wide.
+  int refine_to = finest;
+  if (o.refine_width_px > 0) {
+    while (refine_to > 0 && pb[refine_to - 1].cols <= o.refine_width_px) --refine_to;
+  }
+  r.levels = top - finest + 1;
+  r.finest_level = finest;
+  if (refine_to < finest) {
+    // The ink is a change the fit would try to explain by motion: find it with ECC's estimate at
+    // its finest level (pixels much darker after than before, relative to the median gain,
+    // widened by a pixel there) and leave it out. The median gain also starts the fit.
     const int l = finest;
-    const double f = std::pow(2.0, l);
-    cv::Mat W = ToCv(ScaleH(run.H, 1.0 / f));
+    const cv::Mat W = ToCv(ScaleH(run.H, std::pow(2.0, -l)));
     cv::Mat aw;
     cv::warpPerspective(pa[l], aw, W, pb[l].size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                         cv::BORDER_CONSTANT, 0);
@@ -246,39 +488,43 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
       const float* b = pb[l].ptr<float>(y);
       const float* a = aw.ptr<float>(y);
       for (int x = 0; x < aw.cols; x += 2) {
-        if (b[x] > 0.1f && a[x] > 0) q.push_back(a[x] / b[x]);
+        if (b[x] > kBallLevel && a[x] > 0) q.push_back(a[x] / b[x]);
       }
     }
+    float gain = 1;
     if (q.size() > 100) {
       std::nth_element(q.begin(), q.begin() + q.size() / 2, q.end());
-      const float gain = q[q.size() / 2];
+      gain = q[q.size() / 2];
+    }
+    // The fit also keeps a pixel of this level away from the ball's silhouette: the background
+    // does not brighten with the ball, which would look like a change of scale.
+    const cv::Mat box3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
+    cv::Mat ball;
+    cv::erode(pb[l] > kBallLevel, ball, box3);
+    cv::Mat excluded = ball == 0;
+    if (o.mask_changes) {
       // Only on the ball (the background carries no ink, and its noise is not a change).
-      cv::Mat changed = (aw < 0.75f * gain * pb[l]) & (pb[l] > 0.1f) & (aw > 0.0f);
-      cv::dilate(changed, changed, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5)));
-      cv::Mat changed_after;
-      cv::warpPerspective(changed, changed_after, W, pa[l].size(), cv::INTER_NEAREST,
-                          cv::BORDER_CONSTANT, 0);
-      const cv::Mat keep = changed_after == 0;
-      const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                                  o.fine_iterations, o.epsilon);
-      try {
-        const double c = cv::findTransformECC(hb[l], ha[l], W, cv::MOTION_HOMOGRAPHY, crit, keep, 1);
-        const Eigen::Matrix3d H2 = ScaleH(FromCv(W), f);
-        if (H2.allFinite() && c >= o.min_correlation) {
-          run.H = H2;
-          run.correlation = c;
-          r.masked_px = cv::countNonZero(changed);
-        }
-      } catch (const cv::Exception&) {
-        // Keep the unmasked estimate.
-      }
+      cv::Mat changed = (aw < 0.75f * gain * pb[l]) & (pb[l] > kBallLevel) & (aw > 0.0f);
+      cv::dilate(changed, changed, box3);
+      r.masked_px = cv::countNonZero(changed);
+      excluded |= changed;
+    }
+    // Coarse to fine; should a level fail, the estimate of the level above it stands.
+    for (int k = finest - 1; k >= refine_to; --k) {
+      const double f = std::pow(2.0, k);
+      const SparseFit fit =
+          RefineSparse(pb[k], pa[k], ScaleH(run.H, 1 / f), excluded, finest - k, gain, o);
+      if (!fit.ok) break;
+      run.H = ScaleH(fit.H, f);
+      run.correlation = fit.correlation;
+      r.refine_px = fit.pixels;
+      r.levels = top - k + 1;
+      r.finest_level = k;
     }
   }
   r.H_after_before = run.H;
   r.correlation = run.correlation;
   r.residual = 1 - run.correlation;
-  r.levels = top - finest + 1;
-  r.finest_level = finest;
   const Eigen::Vector3d c(0.5 * (before.width - 1), 0.5 * (before.height - 1), 1);
   const Eigen::Vector3d m = run.H * c;
   r.shift_x_px = m.x() / m.z() - c.x();

@@ -1,8 +1,12 @@
 // Registration of the after-inking image onto the before-inking image: a homography found by
-// ECC (enhanced correlation coefficient, OpenCV's findTransformECC with MOTION_HOMOGRAPHY) on an
-// image pyramid, started from a phase-correlation shift estimate; ORB feature matching with
-// RANSAC is the fallback for large offsets. ECC's correlation coefficient is invariant to a
-// global gain and offset of the brightness, so a brighter after image registers as well.
+// ECC (enhanced correlation coefficient, OpenCV's findTransformECC with MOTION_HOMOGRAPHY) on the
+// coarse levels of an image pyramid, started from a phase-correlation shift estimate (ORB feature
+// matching with RANSAC is the fallback for large offsets), then refined on the finer levels by a
+// sparse, robust inverse-compositional Gauss-Newton (Lucas-Kanade) fit of the homography on the
+// ball pixels with the strongest gradients that the ink did not change. ECC's correlation
+// coefficient is invariant to a global gain and offset of the brightness, and the refinement fits
+// a brightness gain that varies linearly across the image plus an offset, so a brighter after
+// image (or light that moved a little with the camera) registers as well.
 //
 //   absl::StatusOr<Registration> r = RegisterImages(before_grey, after_grey, {});
 //   if (!r.ok()) ...                     // FAILED_PRECONDITION: could not register, says why
@@ -25,10 +29,14 @@ namespace inkcell::inspection {
 struct RegistrationOptions {
   bool enabled = true;           ///< false: identity (a camera trusted not to move)
   int coarse_width_px = 160;     ///< the pyramid's top level is at most this wide
-  int finest_width_px = 700;     ///< ECC stops at the first level at most this wide (speed);
-                                 ///< the homography is scaled up to full resolution
+  int finest_width_px = 170;     ///< ECC stops at the first level at most this wide (speed)
+  /// The sparse refinement runs on each level below ECC's finest down to the first level at most
+  /// this wide (0 = no refinement: ECC's homography is scaled up to full resolution).
+  int refine_width_px = 1400;
+  int refine_pixels = 16000;     ///< about this many pixels per refinement level (≥ 200)
+  int refine_iterations = 8;     ///< Gauss-Newton iteration cap per refinement level
   int iterations_per_level = 40;  ///< ECC iteration cap per pyramid level
-  /// ECC iteration cap at the finest level and in the masked refinement (they start close).
+  /// ECC iteration cap at its finest level (it starts close).
   int fine_iterations = 40;
   /// ECC runs on high-passed images (each level minus its Gaussian blur of this σ, in that
   /// level's pixels; 0 = off): a smooth change of shading between the two images (the light
@@ -41,8 +49,8 @@ struct RegistrationOptions {
   /// Refuse a homography whose scale (sqrt |det| of its linear part) is outside
   /// [1 / max_scale_change, max_scale_change].
   double max_scale_change = 1.5;
-  /// Refine once more at the finest level with the changed (inked) pixels left out, so the ink
-  /// does not pull the estimate.
+  /// Leave the changed (inked) pixels, found with ECC's estimate, out of the refinement, so the
+  /// ink does not pull the estimate (the refinement's robust weights also discount changes).
   bool mask_changes = true;
   absl::Status Validate() const;
 };
@@ -50,14 +58,18 @@ struct RegistrationOptions {
 struct Registration {
   Eigen::Matrix3d H_after_before = Eigen::Matrix3d::Identity();  ///< see the header comment
   std::string method = "identity";  ///< "identity", "ecc" (phase-correlation start) or "features+ecc"
-  double correlation = 1.0;         ///< final ECC correlation coefficient in [−1, 1]
+  /// Correlation coefficient in [−1, 1] of the before image and the registered after image:
+  /// over the refinement's pixels when it ran, else ECC's final one.
+  double correlation = 1.0;
   double residual = 0.0;            ///< 1 − correlation
   double shift_x_px = 0, shift_y_px = 0;  ///< where the before image centre lands in the after image, minus the centre
   double rotation_deg = 0;  ///< rotation of the after image relative to the before image
   double scale = 1;         ///< sqrt |det| of the linear part
-  int levels = 0;           ///< pyramid levels ECC ran on
-  int finest_level = 0;     ///< 0 = full resolution, 1 = half, ...
-  int masked_px = 0;        ///< changed pixels left out of the refinement (finest level)
+  int levels = 0;           ///< pyramid levels ECC and the refinement ran on
+  int finest_level = 0;     ///< of them the finest: 0 = full resolution, 1 = half, ...
+  int masked_px = 0;        ///< changed pixels found (at ECC's finest level), left out
+  int refine_px = 0;        ///< pixels the refinement fitted at the finest level (0: it did not run
+                            ///< or failed, and the homography is ECC's)
 };
 
 /// Registers `after` onto `before` (same size). INVALID_ARGUMENT for mismatched or empty

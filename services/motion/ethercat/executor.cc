@@ -267,6 +267,12 @@ class CyclicRun {
         static_cast<std::size_t>(o.quick_stop_budget_cycles + o.disable_cycles) + 16;
     r_.feedback.reserve(rows);
     r_.wake_ns.reserve(rows + static_cast<std::size_t>(o.enable_timeout_cycles));
+    // Touch every page now: a first touch inside the cycle loop is a page fault, and on a busy
+    // machine a page fault can wait for the process's memory lock for milliseconds.
+    r_.feedback.resize(rows);
+    r_.feedback.clear();
+    r_.wake_ns.resize(r_.wake_ns.capacity());
+    r_.wake_ns.clear();
     fe_window_counts_.fill(0);
     for (int j = 0; j < kAxes; ++j) {
       fe_window_counts_[j] = cfg.Drive(j).following_error_window_counts;
