@@ -1,6 +1,8 @@
 #include "services/inspection/core/inspection.h"
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
@@ -40,6 +42,46 @@ Mask Crop(const Mask& m, const PixelBox& box) {
     std::copy(row, row + box.width, c.data.begin() + static_cast<std::size_t>(y) * box.width);
   }
   return c;
+}
+
+// Median over (a subsample of) the mask's pixels inside `box` of the specular-free luma's share
+// of the luma: how coloured the grooves are (SpecularFreeGrey: ≈ 2/3 for the rendered brown
+// grooves, ≈ 0 for neutral ones); 0 when the mask is empty.
+double ColourShare(const GreyImage& specular_free, const GreyImage& grey, const Mask& m,
+                   const PixelBox& box) {
+  std::vector<float> share;
+  for (int y = box.y0; y < box.y0 + box.height; y += 2) {
+    const std::size_t row = static_cast<std::size_t>(y) * m.width;
+    for (int x = box.x0 + (y / 2) % 2; x < box.x0 + box.width; x += 2) {
+      if (m.data[row + x] && grey.data[row + x] > 1e-3f) {
+        share.push_back(specular_free.data[row + x] / grey.data[row + x]);
+      }
+    }
+  }
+  if (share.empty()) return 0;
+  auto mid = share.begin() + share.size() / 2;
+  std::nth_element(share.begin(), mid, share.end());
+  return *mid;
+}
+
+// The bounding box of where H sends the corners of `box` (a homography sends the box to the
+// quadrilateral of its corners' images), grown by `pad` pixels; the whole plane (clipped by the
+// user) when a corner goes to infinity.
+PixelBox MappedBox(const Eigen::Matrix3d& H, const PixelBox& box, int pad) {
+  double x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;
+  for (int i = 0; i < 4; ++i) {
+    const Eigen::Vector3d p(box.x0 + (i & 1 ? box.width : 0), box.y0 + (i & 2 ? box.height : 0), 1);
+    const Eigen::Vector3d q = H * p;
+    if (!(q.z() > 1e-9)) return PixelBox{-(1 << 29), -(1 << 29), 1 << 30, 1 << 30};
+    x0 = std::min(x0, q.x() / q.z());
+    x1 = std::max(x1, q.x() / q.z());
+    y0 = std::min(y0, q.y() / q.z());
+    y1 = std::max(y1, q.y() / q.z());
+  }
+  auto clampi = [](double v) { return static_cast<int>(std::clamp(v, -1e8, 1e8)); };
+  return PixelBox{clampi(std::floor(x0)) - pad, clampi(std::floor(y0)) - pad,
+                  clampi(std::ceil(x1 - x0)) + 2 * pad + 1,
+                  clampi(std::ceil(y1 - y0)) + 2 * pad + 1};
 }
 
 GreyImage MaskFraction(const Mask& m) {
@@ -116,15 +158,41 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   constexpr int kPad = 4;
   const PixelBox warp_box{ball_box.x0 - kPad, ball_box.y0 - kPad, ball_box.width + 2 * kPad,
                           ball_box.height + 2 * kPad};
-  const GreyImage ga_w = WarpToBefore(ga, r.registration, &valid, &warp_box);
+  // The classical segmentation judges the images without their highlights (SpecularFreeGrey):
+  // a glossy black ink inside the highlight is as bright as the bare groove was, so in the luma
+  // it is no change at all. The before image only around the ball (the segmentation's box).
+  constexpr int kColourPad = 32;
+  const bool specular_free =
+      o.model_path.empty() && o.ink.specular_free && before.channels == 3 && after.channels == 3;
+  GreyImage sb;
+  PixelBox after_box;  // the after pixels the warp of warp_box reads
+  if (specular_free) {
+    const PixelBox colour_box{ball_box.x0 - kColourPad, ball_box.y0 - kColourPad,
+                              ball_box.width + 2 * kColourPad, ball_box.height + 2 * kColourPad};
+    sb = SpecularFreeGrey(before, &colour_box);
+    after_box = MappedBox(r.registration.H_after_before, warp_box, kColourPad);
+  }
+  GreyImage ga_w = specular_free ? WarpToBefore(SpecularFreeGrey(after, &after_box), r.registration,
+                                                &valid, &warp_box)
+                                 : WarpToBefore(ga, r.registration, &valid, &warp_box);
   r.inspected = r.ball.roi;  // inside the ball's box
   AndInto(r.inspected, valid, ball_box);
   lap("warp");
   if (o.model_path.empty()) {
-    INKCELL_ASSIGN_OR_RETURN(GrooveSegmentation grooves, SegmentGrooves(gb, r.ball, o.groove));
+    INKCELL_ASSIGN_OR_RETURN(GrooveSegmentation grooves,
+                             SegmentGrooves(specular_free ? sb : gb, r.ball, o.groove));
+    bool judged_specular_free = specular_free;
+    if (specular_free && ColourShare(sb, gb, grooves.mask, grooves.box) < o.ink.min_groove_colour) {
+      // Grooves about as neutral as the ink (or none found without colour): without their
+      // colour the ink is no change from before; judge the luma (a highlight on the ink is then
+      // missed).
+      judged_specular_free = false;
+      INKCELL_ASSIGN_OR_RETURN(grooves, SegmentGrooves(gb, r.ball, o.groove));
+      ga_w = WarpToBefore(ga, r.registration, &valid, &warp_box);
+    }
     lap("grooves");
-    INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink,
-                             SegmentInk(gb, ga_w, valid, r.ball, grooves, o.ink));
+    INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink, SegmentInk(judged_specular_free ? sb : gb, ga_w,
+                                                             valid, r.ball, grooves, o.ink));
     lap("ink");
     r.groove = std::move(grooves.mask);
     r.fraction_box = grooves.box;
@@ -133,6 +201,7 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     r.ink_fraction = std::move(ink.fraction);
     r.covered_fraction = std::move(ink.covered);
     r.ink_stats = ink.stats;
+    r.ink_stats.specular_free = judged_specular_free;
   } else {
     r.segmentation = "onnx";
     INKCELL_ASSIGN_OR_RETURN(OnnxSegmenter seg, OnnxSegmenter::Load(o.model_path, o.onnx));
@@ -205,7 +274,8 @@ std::string InspectionReportJson(const InspectionResult& r) {
        {{"gain", r.ink_stats.gain},
         {"offset", r.ink_stats.offset},
         {"ink_level", r.ink_stats.ink_level},
-        {"local_gain", {r.ink_stats.local_gain_min, r.ink_stats.local_gain_max}}}},
+        {"local_gain", {r.ink_stats.local_gain_min, r.ink_stats.local_gain_max}},
+        {"specular_free", r.ink_stats.specular_free}}},
       {"segmentation", r.segmentation},
       {"timings_ms", timings}};
   if (m.has_regions) {

@@ -2,8 +2,11 @@
 #include "services/inspection/core/inspection.h"
 
 #include <atomic>
+#include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <map>
 #include <mutex>
 #include <numbers>
@@ -28,17 +31,18 @@ struct Case {
   double shift_x = 0, shift_y = 0, roll_deg = 0, brightness = 1;
   double offset_mm = 0;
   double miss_start_mm = 0, miss_length_mm = 0;
+  sim::GroovePattern pattern = sim::GroovePattern::kPaper;
   bool moved() const { return shift_x != 0 || shift_y != 0 || roll_deg != 0; }
   // The same path seen by the unmoved camera in the same light (its true ink mask is this
   // case's).
   Case Unmoved() const {
-    return Case{name + "_unmoved", 0, 0, 0, 1, offset_mm, miss_start_mm, miss_length_mm};
+    return Case{name + "_unmoved", 0, 0, 0, 1, offset_mm, miss_start_mm, miss_length_mm, pattern};
   }
   // What the outcome depends on (not the name).
   std::string Key() const {
     char k[160];
-    std::snprintf(k, sizeof k, "%g %g %g %g %g %g %g", shift_x, shift_y, roll_deg, brightness,
-                  offset_mm, miss_start_mm, miss_length_mm);
+    std::snprintf(k, sizeof k, "%g %g %g %g %g %g %g %d", shift_x, shift_y, roll_deg, brightness,
+                  offset_mm, miss_start_mm, miss_length_mm, static_cast<int>(pattern));
     return k;
   }
 };
@@ -55,19 +59,24 @@ render::PairOptions TestPair() {
   return o;
 }
 
-const render::BallModel& Ball() {
-  static const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
-  return ball;
+const render::BallModel& Ball(sim::GroovePattern pattern = sim::GroovePattern::kPaper) {
+  static const render::BallModel paper = render::BallFromPattern(sim::GroovePattern::kPaper);
+  static const render::BallModel twelve = render::BallFromPattern(sim::GroovePattern::kTwelvePanel);
+  return pattern == sim::GroovePattern::kTwelvePanel ? twelve : paper;
 }
 
-// The before view is the same for every case (same camera, light, seed): render it once.
-const render::RenderedView& Before() {
-  static const render::RenderedView view = [] {
-    absl::StatusOr<render::RenderedView> v = render::RenderBefore(Ball(), TestPair());
+// The before view is the same for every case of a ball (same camera, light, seed): render it
+// once.
+const render::RenderedView& Before(sim::GroovePattern pattern = sim::GroovePattern::kPaper) {
+  auto render = [](sim::GroovePattern p) {
+    absl::StatusOr<render::RenderedView> v = render::RenderBefore(Ball(p), TestPair());
     EXPECT_TRUE(v.ok()) << v.status();
     return v.ok() ? *std::move(v) : render::RenderedView{};
-  }();
-  return view;
+  };
+  static const render::RenderedView paper = render(sim::GroovePattern::kPaper);
+  if (pattern != sim::GroovePattern::kTwelvePanel) return paper;
+  static const render::RenderedView twelve = render(sim::GroovePattern::kTwelvePanel);
+  return twelve;
 }
 
 struct Outcome {
@@ -78,8 +87,9 @@ struct Outcome {
 const Outcome& Cached(const Case& c);
 
 Outcome RunCase(const Case& c) {
-  render::InkPath path = render::PathFromCircles(Ball());
-  if (c.offset_mm != 0) render::OffsetPath(&path, Ball().radius_mm, c.offset_mm);
+  const render::BallModel& ball = Ball(c.pattern);
+  render::InkPath path = render::PathFromCircles(ball);
+  if (c.offset_mm != 0) render::OffsetPath(&path, ball.radius_mm, c.offset_mm);
   if (c.miss_length_mm > 0) render::MissStretch(&path, c.miss_start_mm, c.miss_length_mm);
   render::PairOptions o = TestPair();
   o.after_shift_x_px = c.shift_x;
@@ -91,7 +101,7 @@ Outcome RunCase(const Case& c) {
   // rendered.)
   const inspection::Mask* truth_ink = c.moved() ? &Cached(c.Unmoved()).pair.ink : nullptr;
   absl::StatusOr<render::RenderedPair> pair =
-      render::RenderPair(Ball(), path, o, &Before(), truth_ink);
+      render::RenderPair(ball, path, o, &Before(c.pattern), truth_ink);
   EXPECT_TRUE(pair.ok()) << pair.status();
   Outcome out{std::move(*pair), {}};
   absl::StatusOr<InspectionResult> r =
@@ -110,7 +120,14 @@ const std::vector<Case>& SuiteCases() {
       Case{"offset_half", 0, 0, 0, 1, 3.0},
       Case{"offset_moved", 20, 0, 2, 1.2, 3.0},
       Case{"missed", 0, 0, 0, 1, 0, 300, 250},
-      Case{"missed_moved", 20, 0, 2, 1.2, 0, 300, 250}};
+      Case{"missed_moved", 20, 0, 2, 1.2, 0, 300, 250},
+      // The 12-panel ball: its perfect path's ink lies under the light's highlight, where the
+      // glossy black ink is as bright as the bare brown groove was (no change in the luma).
+      // (Its moved pair, 20 px, 2°, 20 % brighter, is left out: a third round of moved renders
+      // would add ~3 s; `inkcell render --pattern 12panel --shift-x 20 --rotate-deg 2
+      // --brightness 1.2` then `inkcell inspect` scores 99.67 %.)
+      Case{"p12_perfect", 0, 0, 0, 1, 0, 0, 0, sim::GroovePattern::kTwelvePanel},
+  };
   return *cases;
 }
 
@@ -126,7 +143,10 @@ std::map<std::string, Outcome>& Cache() {
 void PrepareSuite() {
   static std::once_flag once;
   std::call_once(once, [] {
-    Before();  // shared by all, rendered once before the workers start
+    // Shared by all, rendered once (one per ball, side by side) before the workers start.
+    std::thread twelve([] { Before(sim::GroovePattern::kTwelvePanel); });
+    Before(sim::GroovePattern::kPaper);
+    twelve.join();
     for (const bool moved : {false, true}) {
       std::vector<Case> todo;
       for (const Case& c : SuiteCases()) {
@@ -245,14 +265,79 @@ INSTANTIATE_TEST_SUITE_P(Pairs, AccuracyTest, ::testing::ValuesIn(SuiteCases()),
 
 TEST(InspectionTest, PerfectPathScoresHigh) {
   // The issue: a perfect path scores >= 99 % coverage and <= 1 % overflow, also after the camera
-  // moved and the light changed.
-  for (const Case& c : {Case{"perfect"}, Case{"moved", 20, 0, 2, 1.2}}) {
+  // moved and the light changed; also on the 12-panel ball, whose ink lies under the highlight.
+  for (const Case& c :
+       {Case{"perfect"}, Case{"moved", 20, 0, 2, 1.2},
+        Case{"p12_perfect", 0, 0, 0, 1, 0, 0, 0, sim::GroovePattern::kTwelvePanel}}) {
     const Outcome& o = Cached(c);
     EXPECT_GE(o.result.metrics.all.coverage, 0.99) << c.name;
     EXPECT_LE(o.result.metrics.all.overflow_of_ink, 0.01) << c.name;
     EXPECT_LE(o.result.metrics.all.overflow_of_groove, 0.01) << c.name;
     EXPECT_TRUE(o.result.metrics.pass) << c.name << ": " << o.result.metrics.verdict;
   }
+}
+
+TEST(InspectionTest, SpecularFreeGreyIgnoresAWhiteHighlight) {
+  // An orange panel pixel, the same with a white highlight added, a neutral ink pixel with and
+  // without one: the highlight adds nothing, the neutral ink is 0.
+  Photo p = MakePhoto(4, 1, 3);
+  const std::uint8_t px[4][3] = {{200, 100, 40}, {250, 150, 90}, {9, 9, 9}, {60, 60, 60}};
+  for (int x = 0; x < 4; ++x) {
+    for (int c = 0; c < 3; ++c) p.data[3 * x + c] = px[x][c];
+  }
+  const GreyImage g = SpecularFreeGrey(p);
+  EXPECT_NEAR(g.at(0, 0), (0.299 * 160 + 0.587 * 60) / 255, 1e-5);
+  EXPECT_NEAR(g.at(1, 0), g.at(0, 0), 1e-5);
+  EXPECT_NEAR(g.at(2, 0), 0, 1e-6);
+  EXPECT_NEAR(g.at(3, 0), 0, 1e-6);
+  // Only the box; a grey photo has no colour: its luma.
+  const PixelBox box{1, 0, 2, 1};
+  const GreyImage b = SpecularFreeGrey(p, &box);
+  EXPECT_EQ(b.at(0, 0), 0);
+  EXPECT_EQ(b.at(1, 0), g.at(1, 0));
+  // 16 bits: (40000, 30000, 20000) + a highlight of 5000.
+  Photo deep = MakePhoto(1, 1, 3, 16);
+  const std::uint16_t v[3] = {45000, 35000, 25000};
+  std::memcpy(deep.data.data(), v, sizeof v);
+  EXPECT_NEAR(SpecularFreeGrey(deep).at(0, 0), (0.299 * 20000 + 0.587 * 10000) / 65535, 1e-5);
+  Photo grey = MakePhoto(2, 1, 1);
+  grey.data = {51, 102};
+  EXPECT_EQ(SpecularFreeGrey(grey).data, ToGrey(grey).data);
+}
+
+TEST(InspectionTest, TwelvePanelInkUnderTheHighlightIsJudgedByColour) {
+  // The 12-panel ball's perfect path: in the luma the inked stretch under the highlight is no
+  // change from before (a false negative: coverage ~93 %); without the highlight (the
+  // specular-free images) it is ink.
+  const Outcome& o =
+      Cached(Case{"p12_perfect", 0, 0, 0, 1, 0, 0, 0, sim::GroovePattern::kTwelvePanel});
+  EXPECT_TRUE(o.result.ink_stats.specular_free);
+  EXPECT_GE(o.result.metrics.all.coverage, 0.99);
+  InspectionOptions luma;
+  luma.ink.specular_free = false;
+  absl::StatusOr<InspectionResult> r = Inspect(o.pair.before, o.pair.after, luma);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_FALSE(r->ink_stats.specular_free);
+  EXPECT_LT(r->metrics.all.coverage, 0.97);
+  // Colour photos of a neutral scene (R = G = B): nothing to judge by colour, the luma is judged
+  // (the grooves are not coloured enough), with the luma's result.
+  auto neutral = [](const Photo& p) {
+    Photo n = p;
+    for (std::size_t i = 0; i + 2 < n.data.size(); i += 3) {
+      const auto v = static_cast<std::uint8_t>(
+          std::lround(0.299 * p.data[i] + 0.587 * p.data[i + 1] + 0.114 * p.data[i + 2]));
+      n.data[i] = n.data[i + 1] = n.data[i + 2] = v;
+    }
+    return n;
+  };
+  const Photo nb = neutral(o.pair.before), na = neutral(o.pair.after);
+  absl::StatusOr<InspectionResult> n = Inspect(nb, na, InspectionOptions{});
+  ASSERT_TRUE(n.ok()) << n.status();
+  EXPECT_FALSE(n->ink_stats.specular_free);
+  absl::StatusOr<InspectionResult> nl = Inspect(nb, na, luma);
+  ASSERT_TRUE(nl.ok()) << nl.status();
+  EXPECT_EQ(n->metrics.all.coverage, nl->metrics.all.coverage);
+  EXPECT_LT(n->metrics.all.coverage, 0.97);
 }
 
 TEST(InspectionTest, OnnxModelMakesTheMasks) {

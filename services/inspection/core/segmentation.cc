@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <numbers>
 #include <numeric>
 #include <vector>
@@ -119,6 +120,10 @@ absl::Status InkOptions::Validate() const {
   if (!(covered_tolerance >= 0 && covered_tolerance < 0.9)) {
     return absl::InvalidArgumentError(
         absl::StrCat("covered_tolerance ", covered_tolerance, " not in [0, 0.9)"));
+  }
+  if (!(min_groove_colour >= 0 && min_groove_colour < 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_groove_colour ", min_groove_colour, " not in [0, 1)"));
   }
   if (!(ink_window_factor >= 0.5 && ink_window_factor <= 10)) {
     return absl::InvalidArgumentError(
@@ -817,6 +822,41 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
     }
   }
   return out;
+}
+
+GreyImage SpecularFreeGrey(const Photo& p, const PixelBox* box) {
+  if (p.channels != 3) return ToGrey(p);
+  GreyImage g{p.width, p.height,
+              std::vector<float>(static_cast<std::size_t>(p.width) * p.height, 0.0f)};
+  int x0 = 0, y0 = 0, x1 = p.width, y1 = p.height;
+  if (box != nullptr) {
+    x0 = std::clamp(box->x0, 0, p.width);
+    y0 = std::clamp(box->y0, 0, p.height);
+    x1 = std::clamp(box->x0 + box->width, x0, p.width);
+    y1 = std::clamp(box->y0 + box->height, y0, p.height);
+  }
+  // luma − min = the luma weights (0.299, 0.587, 0.114) on the channels less their minimum.
+  const float scale = 1.0f / static_cast<float>(p.max_value());
+  const float wr = 0.299f * scale, wg = 0.587f * scale, wb = 0.114f * scale;
+  for (int y = y0; y < y1; ++y) {
+    float* out = g.data.data() + static_cast<std::size_t>(y) * p.width;
+    const std::uint8_t* row = p.data.data() + static_cast<std::size_t>(y) * p.row_bytes();
+    if (p.bit_depth == 16) {
+      for (int x = x0; x < x1; ++x) {
+        std::uint16_t v[3];
+        std::memcpy(v, row + 6 * static_cast<std::size_t>(x), sizeof v);
+        const int m = std::min(std::min(v[0], v[1]), v[2]);
+        out[x] = wr * (v[0] - m) + wg * (v[1] - m) + wb * (v[2] - m);
+      }
+    } else {
+      for (int x = x0; x < x1; ++x) {
+        const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
+        const int m = std::min(std::min(q[0], q[1]), q[2]);
+        out[x] = wr * (q[0] - m) + wg * (q[1] - m) + wb * (q[2] - m);
+      }
+    }
+  }
+  return g;
 }
 
 Mask Outline(const Mask& m) {

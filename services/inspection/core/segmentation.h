@@ -114,6 +114,12 @@ struct InkOptions {
   /// pixel is only known on average), and a covered part judged by the same g must not lose
   /// that error twice.
   double covered_tolerance = 0.25;
+  /// Inspect: judge the images without their white highlights (SpecularFreeGrey) when both are
+  /// colour photos; else (or false) their luma.
+  bool specular_free = true;
+  /// ... unless the grooves are this neutral: the median of their specular-free luma's share of
+  /// their luma below it (a neutral ink would then hardly change them): then the luma.
+  double min_groove_colour = 0.25;
   absl::Status Validate() const;
 };
 
@@ -122,6 +128,8 @@ struct InkStats {
   double gain = 1, offset = 0;  ///< after ≈ gain · before + offset on unchanged pixels (global)
   double ink_level = 0;         ///< median ink level in the before image's brightness
   double local_gain_min = 1, local_gain_max = 1;  ///< range of the smooth local gain refinement
+  /// Inspect judged the specular-free images (SpecularFreeGrey), not the luma.
+  bool specular_free = false;
 };
 
 /// The ink of the after image, in the before image's grid; the images cover only `box` (the
@@ -143,6 +151,17 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
                                            const Mask& valid, const BallRegion& ball,
                                            const GrooveSegmentation& grooves,
                                            const InkOptions& options);
+
+/// The specular-free grey form of a photo: its luma minus min(R, G, B) (the luma of the photo
+/// with its smallest channel taken off every channel). Under a white light a glossy surface's
+/// highlight adds the same amount to R, G and B (the dichromatic model): this image does not see
+/// it, while a coloured surface keeps its shading and texture (the rendered ball's orange panels
+/// and brown grooves keep ≈ 2/3 of their luma) and a neutral (black) ink goes to ≈ 0. The ink is
+/// judged in it (Inspect): a dark glossy ink inside the highlight can be as bright as the bare
+/// groove was before, but it stays neutral. Only the pixels in `box` (clipped to the photo) are
+/// computed when it is given, the rest are 0. A grey (1-channel) photo has no colour to tell a
+/// highlight by: ToGrey(photo).
+GreyImage SpecularFreeGrey(const Photo& photo, const PixelBox* box = nullptr);
 
 /// The pixels of `mask` with an unset 4-neighbour (or on the image edge): its outline.
 Mask Outline(const Mask& mask);
