@@ -307,7 +307,11 @@ TEST(ScanServerBootstrapTest, FullPoolIsResourceExhausted) {
   const grpc::Status s = stub->ProcessScan(&ctx, req, &r);
   EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
   release.set_value();
-  // With the worker free again the same call gets through to the service (NOT_FOUND: no upload).
+  // Once the worker is free again the same call gets through to the service (NOT_FOUND: no
+  // upload). Freed means the blocking task has returned, not just been released.
+  for (int i = 0; i < 5000 && server->pool().running() + server->pool().queued() > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
   grpc::ClientContext ctx2;
   EXPECT_EQ(stub->ProcessScan(&ctx2, req, &r).error_code(), grpc::StatusCode::NOT_FOUND);
 }

@@ -44,6 +44,9 @@ int main(int argc, char** argv) {
                "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root)");
   flags.AddDouble("reply-timeout-cycles", &options.reply_timeout_cycles,
                   "how long a cycle waits for its reply, in bus cycles");
+  flags.AddDouble("overrun-stop-cycles", &options.overrun_stop_cycles,
+                  "stop when the cycle thread wakes this many cycles late (0: 50 on a wire, "
+                  "1000 with the in-process simulator)");
   flags.AddInt("wkc-error-tolerance", &options.wkc_error_tolerance,
                "consecutive cycles with a lost reply or a wrong working counter tolerated "
                "before the motion stops");

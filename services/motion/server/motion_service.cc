@@ -405,6 +405,9 @@ class MotionServiceImpl::ExecuteReactor final
     o.reply_timeout_cycles = svc_.options_.reply_timeout_cycles;
     o.rt_priority = svc_.options_.rt_priority;
     o.wkc_error_tolerance = svc_.options_.wkc_error_tolerance;
+    o.overrun_stop_cycles = svc_.options_.overrun_stop_cycles > 0
+                                ? svc_.options_.overrun_stop_cycles
+                                : (svc_.sim_ != nullptr ? 1000.0 : o.overrun_stop_cycles);
     ec::Master master(*svc_.transport_);
     std::atomic<bool> done{false};
     std::thread progress([&] {

@@ -46,6 +46,10 @@ struct MotionServiceOptions {
   /// Consecutive cycles with a lost reply or a wrong working counter that are tolerated before
   /// the motion stops (the drives hold their last setpoint meanwhile).
   int wkc_error_tolerance = 0;
+  /// The master stops when its cycle thread wakes this many cycles late (its own watchdog).
+  /// 0 = 50 on a wire; with the in-process simulator, whose clock does not see host stalls,
+  /// 1000 (a host too busy to run the master is not a bus fault there).
+  double overrun_stop_cycles = 0;
   absl::Status Validate() const;
 };
 
