@@ -87,8 +87,10 @@ int main(int argc, char** argv) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  std::printf("inspection, 1 thread (ms), allocator tuning %s: first (cold) run, median of the "
-              "other %d (warm)\n", plain ? "off" : "on", runs - 1);
+  std::printf(
+      "inspection, 1 thread (ms), allocator tuning %s: first (cold) run, median of the "
+      "other %d (warm)\n",
+      plain ? "off" : "on", runs - 1);
   for (const auto& k : order) {
     const std::vector<double>& v = steps[k];
     const std::vector<double> warm(v.size() > 1 ? v.begin() + 1 : v.begin(), v.end());

@@ -63,7 +63,8 @@ int main(int argc, char** argv) {
     std::printf("%s", flags.Help().c_str());
     return 0;
   }
-  const fs::path dir = fs::temp_directory_path() / ("inkcell_job_bench_" + std::to_string(getpid()));
+  const fs::path dir =
+      fs::temp_directory_path() / ("inkcell_job_bench_" + std::to_string(getpid()));
   fs::remove_all(dir);
   fs::create_directories(dir);
   const std::string db = (dir / "jobs.db").string();
@@ -92,9 +93,9 @@ int main(int argc, char** argv) {
         t.expected_version = j.version;
         t.from = j.state;
         auto next = inkcell::job::NextStageState(j.state);
-        t.to = next ? *next
-                    : (reject ? inkcell::job::JobState::kRejected
-                              : inkcell::job::JobState::kPassed);
+        t.to = next
+                   ? *next
+                   : (reject ? inkcell::job::JobState::kRejected : inkcell::job::JobState::kPassed);
         if (t.to == inkcell::job::JobState::kInspected) {
           t.metrics_json = R"({"coverage":0.985,"overflow_of_ink":0.012,"pass":true})";
         }
@@ -129,8 +130,8 @@ int main(int argc, char** argv) {
     threads.emplace_back([&, c] {
       grpc::ChannelArguments args;
       args.SetInt("grpc.channel_id", c);  // one connection per client, not a shared one
-      auto ch = grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(),
-                                          args);
+      auto ch =
+          grpc::CreateCustomChannel((*server)->address(), grpc::InsecureChannelCredentials(), args);
       auto stub = inkcell::v1::JobService::NewStub(ch);
       std::mt19937 rng(1000 + c);
       while (!go) std::this_thread::yield();

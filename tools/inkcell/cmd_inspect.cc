@@ -38,7 +38,8 @@ int RunInspect(int argc, char** argv) {
                  "also write a PNG: covered green, missed red, overflow magenta, groove outline "
                  "cyan");
   args.AddString("recipe", &recipe_name, "recipe (thresholds, groove width): size5/6/7 or a file");
-  args.AddString("model", &model, "ONNX segmentation model (see onnx_segmenter.h for the contract)");
+  args.AddString("model", &model,
+                 "ONNX segmentation model (see onnx_segmenter.h for the contract)");
   args.AddString("polar-mask", &polar_path,
                  "mask image (non-zero = near a pole) for the per-region breakdown, e.g. the "
                  "PREFIX.polar.png of `inkcell render`");
@@ -71,8 +72,9 @@ int RunInspect(int argc, char** argv) {
     if (absl::Status s = WritePng(overlay, img); !s.ok()) return Fail(s);
   }
   if (!masks.empty()) {
-    for (const auto& [suffix, m] : {std::pair<const char*, const inspection::Mask*>{".groove.png", &r->groove},
-                                    {".ink.png", &r->ink}}) {
+    for (const auto& [suffix, m] :
+         {std::pair<const char*, const inspection::Mask*>{".groove.png", &r->groove},
+          {".ink.png", &r->ink}}) {
       if (absl::Status s = inspection::WritePhoto(masks + suffix, inspection::MaskToPhoto(*m));
           !s.ok()) {
         return Fail(s);

@@ -23,9 +23,12 @@ namespace {
 int Fail(const absl::Status& s) { return cli::Fail("render", s); }
 
 nlohmann::json RegionJson(const inspection::RegionMetrics& r) {
-  return {{"coverage", r.coverage},       {"overflow_of_ink", r.overflow_of_ink},
-          {"overflow_of_groove", r.overflow_of_groove}, {"groove_px", r.groove_px},
-          {"ink_px", r.ink_px},           {"covered_px", r.covered_px},
+  return {{"coverage", r.coverage},
+          {"overflow_of_ink", r.overflow_of_ink},
+          {"overflow_of_groove", r.overflow_of_groove},
+          {"groove_px", r.groove_px},
+          {"ink_px", r.ink_px},
+          {"covered_px", r.covered_px},
           {"overflow_px", r.overflow_px}};
 }
 
@@ -50,7 +53,8 @@ int RunRender(int argc, char** argv) {
   args.AddString("pattern", &pattern, "groove pattern of the ball (without --truth)");
   args.AddString("truth", &truth_path, "simulator truth JSON (ball radius, pattern, pose T_S_B)");
   args.AddString("plan", &plan_path, "ink along this plan's curves (needs --truth)");
-  args.AddString("feedback", &feedback_path, "ink where this execution put the pen (needs --truth)");
+  args.AddString("feedback", &feedback_path,
+                 "ink where this execution put the pen (needs --truth)");
   args.AddString("cell", &cell_path, "cell JSON for --feedback (default: the built-in cell)");
   args.AddInt("width", &width, "image width, px");
   args.AddInt("height", &height, "image height, px");
@@ -74,7 +78,8 @@ int RunRender(int argc, char** argv) {
     absl::StatusOr<std::string> text = ReadFileToString(truth_path);
     if (!text.ok()) return Fail(text.status());
     absl::StatusOr<sim::ScanTruth> t = sim::TruthFromJson(*text);
-    if (!t.ok()) return Fail(absl::InvalidArgumentError(absl::StrCat(truth_path, ": ", t.status().message())));
+    if (!t.ok())
+      return Fail(absl::InvalidArgumentError(absl::StrCat(truth_path, ": ", t.status().message())));
     truth = *t;
     pattern = t->pattern;
     T_S_B = t->T_S_B;
@@ -131,15 +136,16 @@ int RunRender(int argc, char** argv) {
   o.seed = static_cast<std::uint64_t>(seed);
   absl::StatusOr<render::RenderedPair> pair = render::RenderPair(ball, path, o);
   if (!pair.ok()) return Fail(pair.status());
-  const std::pair<std::string, const inspection::Photo*> photos[] = {
-      {".before.png", &pair->before}, {".after.png", &pair->after}};
+  const std::pair<std::string, const inspection::Photo*> photos[] = {{".before.png", &pair->before},
+                                                                     {".after.png", &pair->after}};
   for (const auto& [suffix, p] : photos) {
     if (absl::Status s = inspection::WritePhoto(out + suffix, *p); !s.ok()) return Fail(s);
   }
   const std::pair<std::string, const inspection::Mask*> masks[] = {
       {".groove.png", &pair->groove}, {".ink.png", &pair->ink}, {".polar.png", &pair->polar}};
   for (const auto& [suffix, m] : masks) {
-    if (absl::Status s = inspection::WritePhoto(out + suffix, inspection::MaskToPhoto(*m)); !s.ok()) {
+    if (absl::Status s = inspection::WritePhoto(out + suffix, inspection::MaskToPhoto(*m));
+        !s.ok()) {
       return Fail(s);
     }
   }
@@ -153,7 +159,8 @@ int RunRender(int argc, char** argv) {
       {"stroke_points", points},
       {"blobs", path.blobs.size()},
       {"image", {{"width", width}, {"height", height}, {"bits", bits}}},
-      {"after_motion", {{"shift_px", {shift_x, shift_y}}, {"rotation_deg", roll}, {"brightness", brightness}}},
+      {"after_motion",
+       {{"shift_px", {shift_x, shift_y}}, {"rotation_deg", roll}, {"brightness", brightness}}},
       {"ball_px", {{"centre", {t.centre_x_px, t.centre_y_px}}, {"radius", t.radius_px}}},
       {"truth",
        {{"visible", RegionJson(t.visible)},
@@ -164,7 +171,8 @@ int RunRender(int argc, char** argv) {
       {"coverage", t.roi.coverage},
       {"overflow_of_ink", t.roi.overflow_of_ink},
       {"overflow_of_groove", t.roi.overflow_of_groove}};
-  if (absl::Status s = WriteFileAtomic(out + ".truth.json", j.dump(2) + "\n"); !s.ok()) return Fail(s);
+  if (absl::Status s = WriteFileAtomic(out + ".truth.json", j.dump(2) + "\n"); !s.ok())
+    return Fail(s);
   std::printf("render: %s path, true coverage %.2f %%, overflow %.2f %% of the ink -> %s.*\n",
               source.c_str(), 100 * t.roi.coverage, 100 * t.roi.overflow_of_ink, out.c_str());
   return 0;

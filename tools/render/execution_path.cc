@@ -57,16 +57,15 @@ absl::StatusOr<std::vector<FeedbackSample>> ParseFeedbackCsv(absl::string_view t
       if (k >= 1 && k <= 7) s.q[k - 1] = v;
       if (k == 8) {
         if (v != 0 && v != 1) {
-          return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": column ",
-                                                         col[k] + 1, " (valve): ", v,
-                                                         " is not 0 or 1"));
+          return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": column ", col[k] + 1,
+                                                         " (valve): ", v, " is not 0 or 1"));
         }
         s.valve = v == 1;
       }
     }
     if (!out.empty() && !(s.t > out.back().t)) {
-      return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": time ", s.t,
-                                                     " s does not increase"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ":", li + 1, ": time ", s.t, " s does not increase"));
     }
     out.push_back(s);
   }

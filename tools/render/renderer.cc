@@ -31,7 +31,9 @@ class InkIndex {
   InkIndex(const InkPath& path, double R, const InkOptions& o, double groove_width)
       : cell_(std::max(o.pen_width_mm, o.blob_diameter_mm) + groove_width + 1.0) {
     const double pen_r = 0.5 * o.pen_width_mm, blob_r = 0.5 * o.blob_diameter_mm;
-    auto on_sphere = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d { return R * p.normalized(); };
+    auto on_sphere = [&](const Eigen::Vector3d& p) -> Eigen::Vector3d {
+      return R * p.normalized();
+    };
     for (const auto& s : path.strokes) {
       for (std::size_t i = 0; i + 1 < s.size(); ++i) {
         Add({on_sphere(s[i]), on_sphere(s[i + 1]), pen_r});
@@ -100,8 +102,8 @@ struct SurfaceHit {
   Eigen::Vector3d rgb = Eigen::Vector3d::Zero();
 };
 
-bool Inked(const Scene& s, const Eigen::Vector3d& u, double R,
-           const std::array<double, 8>& lateral, const std::array<bool, 8>& in_groove) {
+bool Inked(const Scene& s, const Eigen::Vector3d& u, double R, const std::array<double, 8>& lateral,
+           const std::array<bool, 8>& in_groove) {
   if (s.ink == nullptr) return false;
   const Eigen::Vector3d p = R * u;
   const double half_w = 0.5 * s.ball.groove_width_mm;
@@ -243,7 +245,7 @@ Camera MakeCamera(const CameraOptions& o, double R) {
   const double alpha = std::atan(r_px / c.fx);
   const double D = R / std::sin(alpha);
   const Eigen::Vector3d v = o.view_dir_B.normalized();
-  const Eigen::Vector3d z = -v;  // optical axis, in B
+  const Eigen::Vector3d z = -v;                                          // optical axis, in B
   const Eigen::Vector3d x = z.cross(-o.up_B.normalized()).normalized();  // image right
   const Eigen::Vector3d y = z.cross(x);                                  // image down
   Eigen::Matrix3d R_B_C;
@@ -276,9 +278,9 @@ InkPath PathFromCircles(const BallModel& ball, double spacing_mm) {
     std::vector<Eigen::Vector3d> pts;
     for (int i = 0; i <= n; ++i) {
       const double t = 2 * kPi * i / n;
-      pts.push_back(ball.radius_mm * (std::cos(c.angular_radius_rad) * a +
-                                      std::sin(c.angular_radius_rad) *
-                                          (std::cos(t) * e1 + std::sin(t) * e2)));
+      pts.push_back(ball.radius_mm *
+                    (std::cos(c.angular_radius_rad) * a +
+                     std::sin(c.angular_radius_rad) * (std::cos(t) * e1 + std::sin(t) * e2)));
     }
     p.strokes.push_back(std::move(pts));
   }
@@ -291,8 +293,7 @@ void OffsetPath(InkPath* path, double R, double offset_mm) {
     std::vector<Eigen::Vector3d> out(s.size());
     for (std::size_t i = 0; i < s.size(); ++i) {
       const Eigen::Vector3d u = s[i].normalized();
-      const Eigen::Vector3d t =
-          (i + 1 < s.size() ? s[i + 1] - s[i] : s[i] - s[i - 1]).normalized();
+      const Eigen::Vector3d t = (i + 1 < s.size() ? s[i + 1] - s[i] : s[i] - s[i - 1]).normalized();
       const Eigen::Vector3d left = u.cross(t).normalized();
       out[i] = R * (u + (offset_mm / R) * left).normalized();
     }
@@ -361,7 +362,8 @@ absl::Status LookOptions::Validate() const {
   if (!(pebble_size_mm > 0.1 && pebble_size_mm < 100)) {
     return Bad("look.pebble_size_mm", pebble_size_mm, "(0.1, 100)");
   }
-  if (!(noise_sigma >= 0 && noise_sigma < 0.5)) return Bad("look.noise_sigma", noise_sigma, "[0, 0.5)");
+  if (!(noise_sigma >= 0 && noise_sigma < 0.5))
+    return Bad("look.noise_sigma", noise_sigma, "[0, 0.5)");
   if (supersample < 1 || supersample > 8) return Bad("look.supersample", supersample, "[1, 8]");
   if (bit_depth != 8 && bit_depth != 16) return Bad("look.bit_depth", bit_depth, "{8, 16}");
   return absl::OkStatus();
@@ -381,7 +383,8 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
     return Bad("ball.radius_mm", ball.radius_mm, "(10, 1000)");
   }
   std::unique_ptr<InkIndex> index;
-  if (ink != nullptr) index = std::make_unique<InkIndex>(*ink, ball.radius_mm, io, ball.groove_width_mm);
+  if (ink != nullptr)
+    index = std::make_unique<InkIndex>(*ink, ball.radius_mm, io, ball.groove_width_mm);
   Scene s{ball, index.get(), io, look, {}, {}};
   {
     Rng rng(seed, 11);
@@ -438,11 +441,13 @@ absl::Status PairOptions::Validate() const {
   if (!(std::abs(after_shift_x_px) < 10000 && std::abs(after_shift_y_px) < 10000)) {
     return absl::InvalidArgumentError("after shift must be finite and below 10000 px");
   }
-  if (!(std::abs(after_roll_deg) <= 180)) return Bad("after_roll_deg", after_roll_deg, "[-180, 180]");
+  if (!(std::abs(after_roll_deg) <= 180))
+    return Bad("after_roll_deg", after_roll_deg, "[-180, 180]");
   if (!(after_brightness > 0.1 && after_brightness < 5)) {
     return Bad("after_brightness", after_brightness, "(0.1, 5)");
   }
-  if (!(roi_fraction > 0.1 && roi_fraction <= 1)) return Bad("roi_fraction", roi_fraction, "(0.1, 1]");
+  if (!(roi_fraction > 0.1 && roi_fraction <= 1))
+    return Bad("roi_fraction", roi_fraction, "(0.1, 1]");
   return absl::OkStatus();
 }
 
@@ -474,9 +479,9 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
           : RenderView(ball, r.before_camera, nullptr, o.ink, o.look, o.seed, 0, true);
   if (!before.ok()) return before.status();
   if (before->image.width != o.camera.width || before->image.height != o.camera.height) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the given before view is ", before->image.width, " x ", before->image.height,
-        ", the camera ", o.camera.width, " x ", o.camera.height));
+    return absl::InvalidArgumentError(absl::StrCat("the given before view is ", before->image.width,
+                                                   " x ", before->image.height, ", the camera ",
+                                                   o.camera.width, " x ", o.camera.height));
   }
   LookOptions after_look = o.look;
   after_look.light *= o.after_brightness;
@@ -484,11 +489,11 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
       RenderView(ball, r.after_camera, &path, o.ink, after_look, o.seed, 1, true);
   if (!after.ok()) return after.status();
   const bool moved = o.after_shift_x_px != 0 || o.after_shift_y_px != 0 || o.after_roll_deg != 0;
-  if (truth_ink != nullptr && (truth_ink->width != o.camera.width ||
-                                truth_ink->height != o.camera.height)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "the given truth ink mask is ", truth_ink->width, " x ", truth_ink->height,
-        ", the camera ", o.camera.width, " x ", o.camera.height));
+  if (truth_ink != nullptr &&
+      (truth_ink->width != o.camera.width || truth_ink->height != o.camera.height)) {
+    return absl::InvalidArgumentError(absl::StrCat("the given truth ink mask is ", truth_ink->width,
+                                                   " x ", truth_ink->height, ", the camera ",
+                                                   o.camera.width, " x ", o.camera.height));
   }
   if (moved && truth_ink != nullptr) {
     r.ink = *truth_ink;
@@ -523,8 +528,9 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
   const double rr = std::pow(o.roi_fraction * t.radius_px, 2);
   for (int y = 0; y < vis.height; ++y)
     for (int x = 0; x < vis.width; ++x)
-      r.roi.Set(x, y, vis.at(x, y) && std::pow(x - t.centre_x_px, 2) +
-                                              std::pow(y - t.centre_y_px, 2) <= rr);
+      r.roi.Set(
+          x, y,
+          vis.at(x, y) && std::pow(x - t.centre_x_px, 2) + std::pow(y - t.centre_y_px, 2) <= rr);
   t.visible = inspection::CountRegion(r.groove, r.ink, vis, nullptr);
   t.roi = inspection::CountRegion(r.groove, r.ink, r.roi, nullptr);
   t.roi_polar = inspection::CountRegion(r.groove, r.ink, r.roi, &r.polar, false);

@@ -9,7 +9,8 @@
 //   inkcell::render::BallModel ball = inkcell::render::BallFromPattern(sim::GroovePattern::kPaper);
 //   inkcell::render::InkPath path = inkcell::render::PathFromCircles(ball);   // a perfect path
 //   inkcell::render::OffsetPath(&path, ball.radius_mm, 1.5);                 // 1.5 mm sideways
-//   absl::StatusOr<inkcell::render::RenderedPair> pair = inkcell::render::RenderPair(ball, path, o);
+//   absl::StatusOr<inkcell::render::RenderedPair> pair = inkcell::render::RenderPair(ball, path,
+//   o);
 //   // pair->before, pair->after: images; pair->groove, pair->ink: true masks (before frame);
 //   // pair->truth: the metrics those masks give.
 //
@@ -49,8 +50,8 @@ struct Camera {
 };
 
 struct CameraOptions {
-  int width = 640, height = 480;        ///< pixels
-  double focal_px = 0;                  ///< 0: 1.6 × width (≈ 34° horizontal field of view)
+  int width = 640, height = 480;  ///< pixels
+  double focal_px = 0;            ///< 0: 1.6 × width (≈ 34° horizontal field of view)
   /// Direction from the ball centre to the camera, frame B (normalised). The default sees the
   /// +X pole about 40° from the image centre, so the polar region is in view.
   Eigen::Vector3d view_dir_B = Eigen::Vector3d(1.0, 0.9, 0.7);
@@ -89,7 +90,7 @@ void MissStretch(InkPath* path, double start_mm, double length_mm);
 
 /// How ink lies on the ball.
 struct InkOptions {
-  double pen_width_mm = 3.0;     ///< recipe pen diameter: width of the line on a flat panel
+  double pen_width_mm = 3.0;      ///< recipe pen diameter: width of the line on a flat panel
   double blob_diameter_mm = 6.0;  ///< a stop of the pen leaves a disc this wide
   /// Inside a groove the ink wicks across the channel wherever the pen's footprint touches it
   /// (over the footprint's length along the groove).
@@ -117,7 +118,7 @@ struct LookOptions {
 
 /// The image and the masks of one view. Masks test the pixel centre.
 struct RenderedView {
-  inspection::Photo image;  ///< RGB
+  inspection::Photo image;   ///< RGB
   inspection::Mask visible;  ///< the ball's silhouette
   inspection::Mask groove;   ///< visible groove pixels
   inspection::Mask ink;      ///< visible inked pixels
@@ -146,7 +147,7 @@ struct PairOptions {
 /// The true metrics of a pair, from the true masks in the before image's frame.
 struct PairTruth {
   inspection::RegionMetrics visible;  ///< over the whole visible ball
-  inspection::RegionMetrics roi;      ///< over the inspected disc (centroid, roi_fraction · radius)
+  inspection::RegionMetrics roi;  ///< over the inspected disc (centroid, roi_fraction · radius)
   inspection::RegionMetrics roi_polar, roi_elsewhere;
   double centre_x_px = 0, centre_y_px = 0, radius_px = 0;  ///< true silhouette
 };

@@ -31,8 +31,8 @@ absl::Status Photo::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("image bit_depth ", bit_depth, " not 8 or 16"));
   }
   if (data.size() != static_cast<std::size_t>(height) * row_bytes()) {
-    return absl::InvalidArgumentError(absl::StrCat("image data has ", data.size(),
-                                                   " bytes, expected ", height * row_bytes()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("image data has ", data.size(), " bytes, expected ", height * row_bytes()));
   }
   return absl::OkStatus();
 }

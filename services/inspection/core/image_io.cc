@@ -39,7 +39,8 @@ std::uint32_t Be32(const unsigned char* p) {
 // The size a PNG declares in its IHDR chunk, checked before anything is allocated.
 absl::Status CheckPngHeader(absl::string_view d, absl::string_view name,
                             const PhotoReadOptions& o) {
-  if (d.size() < 33) return absl::InvalidArgumentError(absl::StrCat(name, ": truncated PNG header"));
+  if (d.size() < 33)
+    return absl::InvalidArgumentError(absl::StrCat(name, ": truncated PNG header"));
   const auto* u = reinterpret_cast<const unsigned char*>(d.data());
   if (std::memcmp(u + 12, "IHDR", 4) != 0) {
     return absl::InvalidArgumentError(absl::StrCat(name, ": PNG without an IHDR chunk"));
@@ -68,8 +69,8 @@ absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   if (data.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": empty file"));
   if (static_cast<std::int64_t>(data.size()) > o.max_file_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": ", data.size(), " bytes (limit ",
-                                                   o.max_file_bytes, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": ", data.size(), " bytes (limit ", o.max_file_bytes, ")"));
   }
   const Format f = Sniff(data);
   if (f == Format::kUnknown) {
@@ -81,8 +82,7 @@ absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name
   }
   cv::Mat m;
   try {
-    const cv::Mat buf(1, static_cast<int>(data.size()), CV_8U,
-                      const_cast<char*>(data.data()));
+    const cv::Mat buf(1, static_cast<int>(data.size()), CV_8U, const_cast<char*>(data.data()));
     // libpng's (and libtiff's) default error handlers print their own line to stderr before
     // OpenCV gives up, and OpenCV offers no way to install ours: stderr points at /dev/null
     // while the decoder runs (serialised, so one decode does not restore another's), and the
@@ -113,8 +113,8 @@ absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name
   }
   if (m.dims != 2) return absl::InvalidArgumentError(absl::StrCat(name, ": not a 2-D image"));
   if (static_cast<std::int64_t>(m.cols) * m.rows > o.max_pixels) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": ", m.cols, " x ", m.rows,
-                                                   " pixels (limit ", o.max_pixels, ")"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(name, ": ", m.cols, " x ", m.rows, " pixels (limit ", o.max_pixels, ")"));
   }
   if (m.cols < o.min_side || m.rows < o.min_side) {
     return absl::InvalidArgumentError(absl::StrCat(name, ": image ", m.cols, " x ", m.rows,

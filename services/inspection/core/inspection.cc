@@ -230,9 +230,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   const Mask inspected_box = Crop(r.inspected, r.fraction_box);
   Mask polar_box;
   if (polar != nullptr) polar_box = Crop(*polar, r.fraction_box);
-  r.metrics = ComputeMetrics(r.groove_fraction, r.ink_fraction, &r.covered_fraction,
-                             inspected_box, polar != nullptr ? &polar_box : nullptr,
-                             o.thresholds);
+  r.metrics = ComputeMetrics(r.groove_fraction, r.ink_fraction, &r.covered_fraction, inspected_box,
+                             polar != nullptr ? &polar_box : nullptr, o.thresholds);
   lap("metrics");
   r.timings_ms.emplace_back("total", MillisecondsSince(t_start));
   return r;

@@ -50,7 +50,7 @@ struct InspectionResult {
   PixelBox fraction_box;
   InkStats ink_stats;
   InspectionMetrics metrics;
-  std::string segmentation = "classical";  ///< or "onnx"
+  std::string segmentation = "classical";                  ///< or "onnx"
   std::vector<std::pair<std::string, double>> timings_ms;  ///< per step, in order
 };
 

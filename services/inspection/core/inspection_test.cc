@@ -248,8 +248,7 @@ TEST_P(AccuracyTest, WithinOnePointOfTheTruth) {
   EXPECT_NEAR(o.result.metrics.polar.coverage, o.pair.truth.roi_polar.coverage, 2 * kTolerance);
   EXPECT_NEAR(o.result.metrics.polar.overflow_of_ink, o.pair.truth.roi_polar.overflow_of_ink,
               2 * kTolerance);
-  EXPECT_NEAR(o.result.metrics.elsewhere.coverage, o.pair.truth.roi_elsewhere.coverage,
-              kTolerance);
+  EXPECT_NEAR(o.result.metrics.elsewhere.coverage, o.pair.truth.roi_elsewhere.coverage, kTolerance);
   EXPECT_NEAR(o.result.metrics.elsewhere.overflow_of_ink,
               o.pair.truth.roi_elsewhere.overflow_of_ink, kTolerance);
   // Registration recovers the camera motion to a small fraction of a pixel: the sparse
@@ -408,4 +407,3 @@ TEST(InspectionTest, MismatchedSizesAndUnrelatedImagesAreRefused) {
 
 }  // namespace
 }  // namespace inkcell::inspection
-

@@ -106,9 +106,8 @@ bool SameSize(const GreyImage& groove, const GreyImage& ink, const GreyImage* co
 
 }  // namespace
 
-RegionMetrics MeasureRegion(const GreyImage& groove, const GreyImage& ink,
-                            const GreyImage* covered, const Mask& inspected, const Mask* region,
-                            bool invert_region) {
+RegionMetrics MeasureRegion(const GreyImage& groove, const GreyImage& ink, const GreyImage* covered,
+                            const Mask& inspected, const Mask* region, bool invert_region) {
   if (!SameSize(groove, ink, covered, inspected, region)) return {};
   Sums s;
   const std::size_t n = inspected.data.size();
@@ -137,8 +136,8 @@ InspectionMetrics ComputeMetrics(const Mask& groove, const Mask& ink, const Mask
 }
 
 InspectionMetrics ComputeMetrics(const GreyImage& groove, const GreyImage& ink,
-                                 const GreyImage* covered, const Mask& inspected,
-                                 const Mask* polar, const Thresholds& t) {
+                                 const GreyImage* covered, const Mask& inspected, const Mask* polar,
+                                 const Thresholds& t) {
   InspectionMetrics m;
   m.thresholds = t;
   if (polar == nullptr || polar->data.size() != inspected.data.size()) {

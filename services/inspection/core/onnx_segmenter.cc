@@ -82,12 +82,11 @@ absl::StatusOr<Mask> OnnxSegmenter::Segment(const Photo& photo, int channel) con
     return absl::InvalidArgumentError(
         absl::StrCat(impl_->path, ": inference failed (", e.what(), ")"));
   }
-  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 ||
-      out.size[3] < 1) {
+  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 || out.size[3] < 1) {
     std::string shape;
     for (int i = 0; i < out.dims; ++i) absl::StrAppend(&shape, i ? " x " : "", out.size[i]);
-    return absl::InvalidArgumentError(absl::StrCat(
-        impl_->path, ": output shape ", shape, " does not follow the contract 1 x 2 x H x W"));
+    return absl::InvalidArgumentError(absl::StrCat(impl_->path, ": output shape ", shape,
+                                                   " does not follow the contract 1 x 2 x H x W"));
   }
   const cv::Mat logits(out.size[2], out.size[3], CV_32F, out.ptr<float>(0, channel));
   cv::Mat full;
@@ -99,7 +98,8 @@ absl::StatusOr<Mask> OnnxSegmenter::Segment(const Photo& photo, int channel) con
   Mask m = MakeMask(photo.width, photo.height);
   for (int y = 0; y < photo.height; ++y) {
     const float* row = full.ptr<float>(y);
-    for (int x = 0; x < photo.width; ++x) m.data[static_cast<std::size_t>(y) * photo.width + x] = row[x] > 0;
+    for (int x = 0; x < photo.width; ++x)
+      m.data[static_cast<std::size_t>(y) * photo.width + x] = row[x] > 0;
   }
   return m;
 }

@@ -74,8 +74,8 @@ EccRun RunEcc(const std::vector<cv::Mat>& pb, const std::vector<cv::Mat>& pa, in
   EccRun run;
   const cv::TermCriteria crit(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                               o.iterations_per_level, o.epsilon);
-  const cv::TermCriteria fine(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                              o.fine_iterations, o.epsilon);
+  const cv::TermCriteria fine(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, o.fine_iterations,
+                              o.epsilon);
   for (int l = top; l >= finest; --l) {
     cv::Mat W = ToCv(H);
     try {
@@ -348,8 +348,8 @@ absl::Status RegistrationOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("coarse_width_px ", coarse_width_px, " < 32"));
   }
   if (finest_width_px < coarse_width_px) {
-    return absl::InvalidArgumentError(absl::StrCat("finest_width_px ", finest_width_px,
-                                                   " < coarse_width_px ", coarse_width_px));
+    return absl::InvalidArgumentError(
+        absl::StrCat("finest_width_px ", finest_width_px, " < coarse_width_px ", coarse_width_px));
   }
   if (refine_width_px != 0 && refine_width_px < finest_width_px) {
     return absl::InvalidArgumentError(absl::StrCat("refine_width_px ", refine_width_px,
@@ -459,13 +459,14 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   }
   if (!accept(run)) {
     if (!run.ok) {
-      return absl::FailedPreconditionError(
-          absl::StrCat("registration failed: ", run.error, " (the images may not show the same "
-                       "ball from the same camera)"));
+      return absl::FailedPreconditionError(absl::StrCat("registration failed: ", run.error,
+                                                        " (the images may not show the same "
+                                                        "ball from the same camera)"));
     }
     return absl::FailedPreconditionError(absl::StrFormat(
         "registration failed: ECC correlation %.3f (residual %.3f) below the minimum %.3f, "
-        "scale %.3f", run.correlation, 1 - run.correlation, o.min_correlation, ScaleOf(run.H)));
+        "scale %.3f",
+        run.correlation, 1 - run.correlation, o.min_correlation, ScaleOf(run.H)));
   }
   // The refinement levels: below ECC's finest, down to the first at most refine_width_px wide.
   int refine_to = finest;
@@ -529,8 +530,8 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   const Eigen::Vector3d m = run.H * c;
   r.shift_x_px = m.x() / m.z() - c.x();
   r.shift_y_px = m.y() / m.z() - c.y();
-  r.rotation_deg = std::atan2(run.H(1, 0) - run.H(0, 1), run.H(0, 0) + run.H(1, 1)) * 180.0 /
-                   std::numbers::pi;
+  r.rotation_deg =
+      std::atan2(run.H(1, 0) - run.H(0, 1), run.H(0, 0) + run.H(1, 1)) * 180.0 / std::numbers::pi;
   r.scale = ScaleOf(run.H);
   return r;
 }

@@ -27,14 +27,14 @@
 namespace inkcell::inspection {
 
 struct RegistrationOptions {
-  bool enabled = true;           ///< false: identity (a camera trusted not to move)
-  int coarse_width_px = 160;     ///< the pyramid's top level is at most this wide
-  int finest_width_px = 170;     ///< ECC stops at the first level at most this wide (speed)
+  bool enabled = true;        ///< false: identity (a camera trusted not to move)
+  int coarse_width_px = 160;  ///< the pyramid's top level is at most this wide
+  int finest_width_px = 170;  ///< ECC stops at the first level at most this wide (speed)
   /// The sparse refinement runs on each level below ECC's finest down to the first level at most
   /// this wide (0 = no refinement: ECC's homography is scaled up to full resolution).
   int refine_width_px = 1400;
-  int refine_pixels = 16000;     ///< about this many pixels per refinement level (≥ 200)
-  int refine_iterations = 8;     ///< Gauss-Newton iteration cap per refinement level
+  int refine_pixels = 16000;      ///< about this many pixels per refinement level (≥ 200)
+  int refine_iterations = 8;      ///< Gauss-Newton iteration cap per refinement level
   int iterations_per_level = 40;  ///< ECC iteration cap per pyramid level
   /// ECC iteration cap at its finest level (it starts close).
   int fine_iterations = 40;
@@ -42,7 +42,7 @@ struct RegistrationOptions {
   /// level's pixels; 0 = off): a smooth change of shading between the two images (the light
   /// moved with the camera) would otherwise pull the estimate.
   double highpass_sigma_px = 0.0;
-  double epsilon = 1e-6;          ///< ECC convergence threshold on the parameter update
+  double epsilon = 1e-6;  ///< ECC convergence threshold on the parameter update
   /// Refuse (FAILED_PRECONDITION) when the final ECC correlation is below this.
   double min_correlation = 0.75;
   bool feature_fallback = true;  ///< try ORB + RANSAC when the phase-correlation start fails
@@ -57,12 +57,15 @@ struct RegistrationOptions {
 
 struct Registration {
   Eigen::Matrix3d H_after_before = Eigen::Matrix3d::Identity();  ///< see the header comment
-  std::string method = "identity";  ///< "identity", "ecc" (phase-correlation start) or "features+ecc"
+  std::string method =
+      "identity";  ///< "identity", "ecc" (phase-correlation start) or "features+ecc"
   /// Correlation coefficient in [−1, 1] of the before image and the registered after image:
   /// over the refinement's pixels when it ran, else ECC's final one.
   double correlation = 1.0;
-  double residual = 0.0;            ///< 1 − correlation
-  double shift_x_px = 0, shift_y_px = 0;  ///< where the before image centre lands in the after image, minus the centre
+  double residual = 0.0;  ///< 1 − correlation
+  double shift_x_px = 0,
+         shift_y_px =
+             0;  ///< where the before image centre lands in the after image, minus the centre
   double rotation_deg = 0;  ///< rotation of the after image relative to the before image
   double scale = 1;         ///< sqrt |det| of the linear part
   int levels = 0;           ///< pyramid levels ECC and the refinement ran on

@@ -62,8 +62,8 @@ double OtsuThreshold(const std::vector<float>& v, double lo, double hi) {
 
 absl::Status BallOptions::Validate() const {
   if (!(roi_fraction > 0.1 && roi_fraction <= 1.0)) {
-    return absl::InvalidArgumentError(absl::StrCat("roi_fraction ", roi_fraction,
-                                                   " not in (0.1, 1]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("roi_fraction ", roi_fraction, " not in (0.1, 1]"));
   }
   if (!(min_area_fraction > 0 && min_area_fraction < 1)) {
     return absl::InvalidArgumentError(
@@ -74,20 +74,20 @@ absl::Status BallOptions::Validate() const {
 
 absl::Status GrooveOptions::Validate() const {
   if (!(groove_width_px >= 0 && groove_width_px < 10000)) {
-    return absl::InvalidArgumentError(absl::StrCat("groove_width_px ", groove_width_px,
-                                                   " not in [0, 10000)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove_width_px ", groove_width_px, " not in [0, 10000)"));
   }
   if (!(groove_width_mm > 0 && groove_width_mm < 100)) {
-    return absl::InvalidArgumentError(absl::StrCat("groove_width_mm ", groove_width_mm,
-                                                   " not in (0, 100)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove_width_mm ", groove_width_mm, " not in (0, 100)"));
   }
   if (!(ball_radius_mm > groove_width_mm && ball_radius_mm < 1000)) {
-    return absl::InvalidArgumentError(absl::StrCat("ball_radius_mm ", ball_radius_mm,
-                                                   " not in (groove_width_mm, 1000)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("ball_radius_mm ", ball_radius_mm, " not in (groove_width_mm, 1000)"));
   }
   if (!(background_kernel_factor >= 1.2 && background_kernel_factor <= 10)) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "background_kernel_factor ", background_kernel_factor, " not in [1.2, 10]"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("background_kernel_factor ", background_kernel_factor, " not in [1.2, 10]"));
   }
   if (!(panel_window_factor >= 0.5 && panel_window_factor <= 10)) {
     return absl::InvalidArgumentError(
@@ -223,7 +223,8 @@ absl::StatusOr<BallRegion> FindBall(const GreyImage& image, const BallOptions& o
     if (dy * dy > rr) continue;
     const double half = std::sqrt(rr - dy * dy);
     const int x0 = std::max(box.x, static_cast<int>(std::ceil(r.centre_x_px - half)));
-    const int x1 = std::min(box.x + box.width - 1, static_cast<int>(std::floor(r.centre_x_px + half)));
+    const int x1 =
+        std::min(box.x + box.width - 1, static_cast<int>(std::floor(r.centre_x_px + half)));
     const std::size_t row = static_cast<std::size_t>(y) * image.width;
     for (int x = x0; x <= x1; ++x) r.roi.data[row + x] = r.ball.data[row + x];
   }
@@ -431,9 +432,8 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
       ball.ball.width != before.width || ball.ball.height != before.height) {
     return absl::InvalidArgumentError("ball region and before image differ in size");
   }
-  const double gw = o.groove_width_px > 0
-                        ? o.groove_width_px
-                        : o.groove_width_mm / o.ball_radius_mm * ball.radius_px;
+  const double gw = o.groove_width_px > 0 ? o.groove_width_px
+                                          : o.groove_width_mm / o.ball_radius_mm * ball.radius_px;
   if (gw < 1.5) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "grooves are %.2f px wide in this image: too small to inspect (need >= 1.5 px)", gw));
@@ -450,12 +450,10 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
   }
   const cv::Size size = box.size();
   const cv::Mat B = View(before)(box);
-  const cv::Mat ball_v =
-      cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(ball.ball.data.data()))(
-          box);
-  const cv::Mat roi_v =
-      cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(
-          box);
+  const cv::Mat ball_v = cv::Mat(before.height, before.width, CV_8U,
+                                 const_cast<std::uint8_t*>(ball.ball.data.data()))(box);
+  const cv::Mat roi_v = cv::Mat(before.height, before.width, CV_8U,
+                                const_cast<std::uint8_t*>(ball.roi.data.data()))(box);
   cv::Mat ballm(size, CV_8U), roim(size, CV_8U);  // 0/255
   for (int y = 0; y < size.height; ++y) {
     const std::uint8_t *pb = ball_v.ptr<std::uint8_t>(y), *pr = roi_v.ptr<std::uint8_t>(y);
@@ -551,12 +549,11 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
   }
   cv::Mat interior;
   cv::erode(m0, interior, Square(3));
-  MaskedBoxMeans(B, cv::Mat(), panel_px, o.panel_window_factor * gw, down_p, envelope, &P,
-                 nullptr);
+  MaskedBoxMeans(B, cv::Mat(), panel_px, o.panel_window_factor * gw, down_p, envelope, &P, nullptr);
   out.floor = GreyImage{box.width, box.height, std::vector<float>(nb)};
   cv::Mat G = View(out.floor);
-  MaskedBoxMeans(B, cv::Mat(), interior, std::max(3.0, o.groove_window_factor * gw), down_g, P,
-                 &G, nullptr, 0.05, groove_ratio);
+  MaskedBoxMeans(B, cv::Mat(), interior, std::max(3.0, o.groove_window_factor * gw), down_g, P, &G,
+                 nullptr, 0.05, groove_ratio);
   // 4. Groove where more than half of the pixel is groove: darker than the midpoint.
   cv::Mat m(size, CV_8U);
   for (int y = 0; y < size.height; ++y) {
@@ -597,8 +594,7 @@ absl::StatusOr<GrooveSegmentation> SegmentGrooves(const GreyImage& before, const
 
 absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyImage& after,
                                            const Mask& valid, const BallRegion& ball,
-                                           const GrooveSegmentation& grooves,
-                                           const InkOptions& o) {
+                                           const GrooveSegmentation& grooves, const InkOptions& o) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   const int w = before.width, h = before.height;
   if (after.width != w || after.height != h || valid.width != w || valid.height != h ||
@@ -622,8 +618,7 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
   const cv::Mat B = View(before)(box), A = View(after)(box);
   const cv::Mat P = View(grooves.panel), G = View(grooves.floor);
   const cv::Mat g = View(grooves.fraction);
-  const cv::Mat roi_v =
-      cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(box);
+  const cv::Mat roi_v = cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(ball.roi.data.data()))(box);
   const cv::Mat valid_v = cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(valid.data.data()))(box);
   InkSegmentation out;
   out.mask = MakeMask(w, h);

@@ -45,8 +45,8 @@ struct BallOptions {
 
 /// Where the ball is in an image.
 struct BallRegion {
-  Mask ball;             ///< the ball's silhouette
-  Mask roi;              ///< ball ∩ the inspected disc
+  Mask ball;                                ///< the ball's silhouette
+  Mask roi;                                 ///< ball ∩ the inspected disc
   double centre_x_px = 0, centre_y_px = 0;  ///< silhouette centroid
   double radius_px = 0;                     ///< sqrt(area / π) of the silhouette
   double roi_radius_px = 0;                 ///< radius of the inspected disc
@@ -62,8 +62,8 @@ struct GrooveOptions {
   /// Expected groove width in pixels; 0 = from the ball's image radius and the two lengths below
   /// (groove_width_mm / ball_radius_mm · radius_px).
   double groove_width_px = 0;
-  double groove_width_mm = 6.0;    ///< recipe
-  double ball_radius_mm = 110.25;  ///< recipe (nominal)
+  double groove_width_mm = 6.0;           ///< recipe
+  double ball_radius_mm = 110.25;         ///< recipe (nominal)
   double background_kernel_factor = 2.5;  ///< first pass: closing width = this × groove width
   /// Panel level: mean of the panel pixels in a box this × groove width wide.
   double panel_window_factor = 1.5;
@@ -79,12 +79,12 @@ struct GrooveOptions {
 /// (the ball's bounding box grown by 2 pixels): their pixel (x, y) is pixel (box.x0 + x,
 /// box.y0 + y) of the before image (outside the box all would be 0).
 struct GrooveSegmentation {
-  Mask mask;             ///< groove pixels (more than half in a groove), inside ball.roi
-  PixelBox box;          ///< what the images below cover
-  GreyImage fraction;    ///< groove fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
-  GreyImage panel;       ///< local panel level P (grey, [0, 1]) around every pixel of the ball
-  GreyImage floor;       ///< local groove level G around every pixel of the ball
-  double width_px = 0;   ///< the groove width used
+  Mask mask;                ///< groove pixels (more than half in a groove), inside ball.roi
+  PixelBox box;             ///< what the images below cover
+  GreyImage fraction;       ///< groove fraction in [0, 1]: 1 inside, 0 outside, sub-pixel at edges
+  GreyImage panel;          ///< local panel level P (grey, [0, 1]) around every pixel of the ball
+  GreyImage floor;          ///< local groove level G around every pixel of the ball
+  double width_px = 0;      ///< the groove width used
   double groove_ratio = 0;  ///< median G / P over the grooves
 };
 

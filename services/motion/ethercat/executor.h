@@ -54,10 +54,10 @@ struct ExecutorOptions {
   int enable_timeout_cycles = 1000;      ///< drives must reach Operation enabled within this
   int settle_max_cycles = 300;           ///< after the last sample, wait at most this for the end
   double settle_tolerance_rad = 0.0005;  ///< ... until every |target − actual| is below this
-  int stationary_counts = 20;         ///< |Δactual| per cycle at or below which an axis is still
-  int disable_cycles = 3;             ///< cycles of "disable voltage" before leaving
-  bool dry_run = false;               ///< validate and reach OP, never enable the drives
-  bool move_to_start = false;         ///< prepend a slow joint move from the actual position
+  int stationary_counts = 20;  ///< |Δactual| per cycle at or below which an axis is still
+  int disable_cycles = 3;      ///< cycles of "disable voltage" before leaving
+  bool dry_run = false;        ///< validate and reach OP, never enable the drives
+  bool move_to_start = false;  ///< prepend a slow joint move from the actual position
   /// With move_to_start: run the trajectory shifted by whole turns of the turntable (q7) to the
   /// turn nearest its actual angle (the same motion of the ball), when that stays within limits.
   bool wrap_turntable = true;

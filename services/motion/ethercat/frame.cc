@@ -7,35 +7,49 @@
 namespace inkcell::ethercat {
 
 const char* CommandName(Command c) {
-  static constexpr const char* kNames[] = {"NOP", "APRD", "APWR", "APRW", "FPRD",
-                                           "FPWR", "FPRW", "BRD", "BWR", "BRW",
-                                           "LRD", "LWR", "LRW", "ARMW", "FRMW"};
+  static constexpr const char* kNames[] = {"NOP",  "APRD", "APWR", "APRW", "FPRD",
+                                           "FPWR", "FPRW", "BRD",  "BWR",  "BRW",
+                                           "LRD",  "LWR",  "LRW",  "ARMW", "FRMW"};
   const auto i = static_cast<std::size_t>(c);
   return i < std::size(kNames) ? kNames[i] : "UNKNOWN";
 }
 
 const char* AlStateName(AlState s) {
   switch (s) {
-    case AlState::kNone: return "NONE";
-    case AlState::kInit: return "INIT";
-    case AlState::kPreOp: return "PRE-OP";
-    case AlState::kBoot: return "BOOT";
-    case AlState::kSafeOp: return "SAFE-OP";
-    case AlState::kOp: return "OP";
+    case AlState::kNone:
+      return "NONE";
+    case AlState::kInit:
+      return "INIT";
+    case AlState::kPreOp:
+      return "PRE-OP";
+    case AlState::kBoot:
+      return "BOOT";
+    case AlState::kSafeOp:
+      return "SAFE-OP";
+    case AlState::kOp:
+      return "OP";
   }
   return "UNKNOWN";
 }
 
 const char* AlCodeText(std::uint16_t code) {
   switch (code) {
-    case al_code::kNoError: return "no error";
-    case al_code::kInvalidStateChange: return "invalid requested state change";
-    case al_code::kUnknownState: return "unknown requested state";
-    case al_code::kInvalidMailboxConfig: return "invalid mailbox configuration";
-    case al_code::kSmWatchdog: return "sync manager watchdog";
-    case al_code::kInvalidOutputConfig: return "invalid output configuration";
-    case al_code::kInvalidInputConfig: return "invalid input configuration";
-    case al_code::kInvalidDcSync: return "invalid DC SYNC configuration";
+    case al_code::kNoError:
+      return "no error";
+    case al_code::kInvalidStateChange:
+      return "invalid requested state change";
+    case al_code::kUnknownState:
+      return "unknown requested state";
+    case al_code::kInvalidMailboxConfig:
+      return "invalid mailbox configuration";
+    case al_code::kSmWatchdog:
+      return "sync manager watchdog";
+    case al_code::kInvalidOutputConfig:
+      return "invalid output configuration";
+    case al_code::kInvalidInputConfig:
+      return "invalid input configuration";
+    case al_code::kInvalidDcSync:
+      return "invalid DC SYNC configuration";
   }
   return "unknown AL status code";
 }
@@ -111,9 +125,9 @@ absl::Status DecodeFrameInto(std::span<const std::uint8_t> bytes, Frame& out) {
   }
   const std::uint16_t ether_type = static_cast<std::uint16_t>((bytes[12] << 8) | bytes[13]);
   if (ether_type != kEtherType) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("frame: EtherType 0x", absl::Hex(ether_type, absl::kZeroPad4),
-                     " is not EtherCAT (0x88a4)"));
+    return absl::InvalidArgumentError(absl::StrCat("frame: EtherType 0x",
+                                                   absl::Hex(ether_type, absl::kZeroPad4),
+                                                   " is not EtherCAT (0x88a4)"));
   }
   const std::uint16_t header = GetU16(bytes.data() + 14);
   const std::size_t ecat_len = header & kLenMask;
@@ -123,9 +137,8 @@ absl::Status DecodeFrameInto(std::span<const std::uint8_t> bytes, Frame& out) {
         absl::StrCat("frame: EtherCAT type ", type, " is not 1 (commands)"));
   }
   if (first + ecat_len > bytes.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("frame: EtherCAT length ", ecat_len,
-                                                   " runs past the frame's ", bytes.size(),
-                                                   " bytes"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "frame: EtherCAT length ", ecat_len, " runs past the frame's ", bytes.size(), " bytes"));
   }
   if (ecat_len < kDatagramHeaderBytes + kWkcBytes) {
     return absl::InvalidArgumentError(
@@ -166,9 +179,9 @@ absl::Status DecodeFrameInto(std::span<const std::uint8_t> bytes, Frame& out) {
     const bool more = (len_field & kMoreBit) != 0;
     if (!more) {
       if (off != end) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "frame: last datagram ends at byte ", off - first, " but the EtherCAT length is ",
-            ecat_len));
+        return absl::InvalidArgumentError(absl::StrCat("frame: last datagram ends at byte ",
+                                                       off - first, " but the EtherCAT length is ",
+                                                       ecat_len));
       }
       break;
     }

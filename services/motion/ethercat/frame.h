@@ -32,7 +32,7 @@ inline constexpr MacAddress kMasterMac = {0x02, 0x00, 0x00, 0x00, 0x00, 0x01};
 /// ADO (register offset); for logical commands it is the 32-bit logical address.
 struct Datagram {
   Command command = Command::kNop;
-  std::uint8_t index = 0;   ///< echoed by the slaves; the master matches replies by it
+  std::uint8_t index = 0;  ///< echoed by the slaves; the master matches replies by it
   std::uint32_t address = 0;
   bool circulating = false;  ///< len bit 14
   std::uint16_t irq = 0;

@@ -94,8 +94,7 @@ TEST(FrameTest, MalformedFramesAreRejectedWithAReason) {
       {"wrong ethertype", [](auto& b) { b[13] = 0x00; }, "not EtherCAT"},
       {"wrong type", [](auto& b) { b[15] = static_cast<std::uint8_t>((b[15] & 0x0f) | 0x40); },
        "type 4"},
-      {"length past frame", [](auto& b) { PutU16(b.data() + 14, 0x1000 | 0x7ff); },
-       "runs past"},
+      {"length past frame", [](auto& b) { PutU16(b.data() + 14, 0x1000 | 0x7ff); }, "runs past"},
       {"length too short", [](auto& b) { PutU16(b.data() + 14, 0x1000 | 5); }, "too short"},
       {"unknown command", [](auto& b) { b[16] = 15; }, "unknown command"},
       {"datagram overruns",
@@ -223,8 +222,7 @@ TEST(TransportTest, InMemoryLinkDeliversInOrderAndTimesOut) {
   ASSERT_TRUE(n.ok());
   EXPECT_EQ(*n, 2u);
   b.reset();
-  EXPECT_EQ(a->Receive(buf, absl::Milliseconds(5)).status().code(),
-            absl::StatusCode::kUnavailable);
+  EXPECT_EQ(a->Receive(buf, absl::Milliseconds(5)).status().code(), absl::StatusCode::kUnavailable);
   EXPECT_EQ(a->Send(f1).code(), absl::StatusCode::kUnavailable);
 }
 

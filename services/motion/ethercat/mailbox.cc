@@ -29,8 +29,7 @@ std::vector<std::uint8_t> Expedited(std::uint8_t base, std::uint16_t index, std:
 }
 
 std::vector<std::uint8_t> Normal(std::uint8_t cmd, std::uint16_t index, std::uint8_t subindex,
-                                 std::uint32_t complete_size,
-                                 std::span<const std::uint8_t> first) {
+                                 std::uint32_t complete_size, std::span<const std::uint8_t> first) {
   std::vector<std::uint8_t> m = InitMessage(cmd, index, subindex, 4 + first.size());
   PutU32(m.data() + 4, complete_size);
   std::copy(first.begin(), first.end(), m.begin() + 8);
@@ -57,8 +56,8 @@ absl::Status EncodeCoeMailbox(const CoeMailbox& m, std::size_t mailbox_size,
   const std::size_t len = coe::kHeaderBytes + m.sdo.size();
   if (mbx::kHeaderBytes + len > mailbox_size) {
     return absl::InvalidArgumentError(absl::StrCat("mailbox: a ", mbx::kHeaderBytes + len,
-                                                   "-byte message does not fit the ",
-                                                   mailbox_size, "-byte mailbox"));
+                                                   "-byte message does not fit the ", mailbox_size,
+                                                   "-byte mailbox"));
   }
   if (m.counter > 7) {
     return absl::InvalidArgumentError(absl::StrCat("mailbox: counter ", m.counter, " > 7"));
@@ -81,9 +80,8 @@ absl::StatusOr<CoeMailbox> DecodeCoeMailbox(std::span<const std::uint8_t> bytes)
   }
   const std::size_t len = GetU16(bytes.data());
   if (mbx::kHeaderBytes + len > bytes.size()) {
-    return absl::InvalidArgumentError(absl::StrCat("mailbox: length ", len,
-                                                   " runs past the ", bytes.size(),
-                                                   "-byte mailbox"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("mailbox: length ", len, " runs past the ", bytes.size(), "-byte mailbox"));
   }
   const std::uint8_t type = bytes[5] & 0x0f;
   if (type == mbx::kTypeError && len >= 4) {
@@ -112,17 +110,28 @@ absl::StatusOr<CoeMailbox> DecodeCoeMailbox(std::span<const std::uint8_t> bytes)
 
 const char* SdoAbortText(std::uint32_t code) {
   switch (code) {
-    case sdo::kAbortToggle: return "toggle bit not changed";
-    case sdo::kAbortTimeout: return "SDO protocol timeout";
-    case sdo::kAbortUnknownCommand: return "client/server command specifier not valid or unknown";
-    case sdo::kAbortUnsupportedAccess: return "unsupported access to an object";
-    case sdo::kAbortWriteOnly: return "attempt to read a write-only object";
-    case sdo::kAbortReadOnly: return "attempt to write a read-only object";
-    case sdo::kAbortNoObject: return "object does not exist in the object dictionary";
-    case sdo::kAbortLengthMismatch: return "data type does not match, length does not match";
-    case sdo::kAbortNoSubindex: return "subindex does not exist";
-    case sdo::kAbortValueRange: return "value range of parameter exceeded";
-    case sdo::kAbortGeneral: return "general error";
+    case sdo::kAbortToggle:
+      return "toggle bit not changed";
+    case sdo::kAbortTimeout:
+      return "SDO protocol timeout";
+    case sdo::kAbortUnknownCommand:
+      return "client/server command specifier not valid or unknown";
+    case sdo::kAbortUnsupportedAccess:
+      return "unsupported access to an object";
+    case sdo::kAbortWriteOnly:
+      return "attempt to read a write-only object";
+    case sdo::kAbortReadOnly:
+      return "attempt to write a read-only object";
+    case sdo::kAbortNoObject:
+      return "object does not exist in the object dictionary";
+    case sdo::kAbortLengthMismatch:
+      return "data type does not match, length does not match";
+    case sdo::kAbortNoSubindex:
+      return "subindex does not exist";
+    case sdo::kAbortValueRange:
+      return "value range of parameter exceeded";
+    case sdo::kAbortGeneral:
+      return "general error";
     case sdo::kAbortStateForbids:
       return "data cannot be transferred or stored because of the present device state";
   }

@@ -22,12 +22,12 @@ namespace inkcell::ethercat {
 
 /// One CoE mailbox message.
 struct CoeMailbox {
-  std::uint16_t address = 0;   ///< station address of the source (0 = master)
-  std::uint8_t priority = 0;   ///< bits 6–7 of the channel/priority byte
-  std::uint8_t counter = 0;    ///< 1..7 (0 = not used); a repeated counter is a retry
+  std::uint16_t address = 0;                ///< station address of the source (0 = master)
+  std::uint8_t priority = 0;                ///< bits 6–7 of the channel/priority byte
+  std::uint8_t counter = 0;                 ///< 1..7 (0 = not used); a repeated counter is a retry
   std::uint8_t service = coe::kSdoRequest;  ///< coe::kSdoRequest, kSdoResponse, kEmergency
-  std::uint16_t number = 0;    ///< CoE number field (bits 0–8)
-  std::vector<std::uint8_t> sdo;  ///< the SDO bytes: command specifier first
+  std::uint16_t number = 0;                 ///< CoE number field (bits 0–8)
+  std::vector<std::uint8_t> sdo;            ///< the SDO bytes: command specifier first
 };
 
 /// Encodes header + CoE header + SDO bytes into `out`, padded with zeros to `mailbox_size`
@@ -43,7 +43,7 @@ absl::StatusOr<CoeMailbox> DecodeCoeMailbox(std::span<const std::uint8_t> bytes)
 
 /// SDO command specifiers (first SDO byte).
 namespace sdo {
-inline constexpr std::uint8_t kDownloadInitNormal = 0x21;   ///< + u32 size + data
+inline constexpr std::uint8_t kDownloadInitNormal = 0x21;  ///< + u32 size + data
 inline constexpr std::uint8_t kDownloadResponse = 0x60;
 inline constexpr std::uint8_t kDownloadSegmentResponse = 0x20;  ///< | toggle << 4
 inline constexpr std::uint8_t kUploadRequest = 0x40;

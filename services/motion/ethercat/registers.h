@@ -51,32 +51,32 @@ const char* CommandName(Command c);
 
 /// ESC register addresses (physical memory of a slave).
 namespace reg {
-inline constexpr std::uint16_t kType = 0x0000;            ///< u8 type, u8 revision, u16 build
-inline constexpr std::uint16_t kFmmuCount = 0x0004;       ///< u8
-inline constexpr std::uint16_t kSmCount = 0x0005;         ///< u8
-inline constexpr std::uint16_t kFeatures = 0x0008;        ///< u16; bit 2 = DC supported
-inline constexpr std::uint16_t kStationAddress = 0x0010;  ///< u16 configured station address
-inline constexpr std::uint16_t kDlStatus = 0x0110;        ///< u16
-inline constexpr std::uint16_t kAlControl = 0x0120;       ///< u16: state bits 0–3, bit 4 ack
-inline constexpr std::uint16_t kAlStatus = 0x0130;        ///< u16: state bits 0–3, bit 4 error
-inline constexpr std::uint16_t kAlStatusCode = 0x0134;    ///< u16
-inline constexpr std::uint16_t kWatchdogDivider = 0x0400;     ///< u16
+inline constexpr std::uint16_t kType = 0x0000;             ///< u8 type, u8 revision, u16 build
+inline constexpr std::uint16_t kFmmuCount = 0x0004;        ///< u8
+inline constexpr std::uint16_t kSmCount = 0x0005;          ///< u8
+inline constexpr std::uint16_t kFeatures = 0x0008;         ///< u16; bit 2 = DC supported
+inline constexpr std::uint16_t kStationAddress = 0x0010;   ///< u16 configured station address
+inline constexpr std::uint16_t kDlStatus = 0x0110;         ///< u16
+inline constexpr std::uint16_t kAlControl = 0x0120;        ///< u16: state bits 0–3, bit 4 ack
+inline constexpr std::uint16_t kAlStatus = 0x0130;         ///< u16: state bits 0–3, bit 4 error
+inline constexpr std::uint16_t kAlStatusCode = 0x0134;     ///< u16
+inline constexpr std::uint16_t kWatchdogDivider = 0x0400;  ///< u16
 inline constexpr std::uint16_t kWatchdogProcessData = 0x0420;  ///< u16, 0 disables
-inline constexpr std::uint16_t kSiiConfig = 0x0500;     ///< u8: 0 = EEPROM owned by the master
-inline constexpr std::uint16_t kSiiControl = 0x0502;    ///< u16: 0x0100 read, bit 15 busy
-inline constexpr std::uint16_t kSiiAddress = 0x0504;    ///< u32 word address
-inline constexpr std::uint16_t kSiiData = 0x0508;       ///< 4 or 8 bytes read data
-inline constexpr std::uint16_t kFmmu0 = 0x0600;         ///< 16 bytes per FMMU
+inline constexpr std::uint16_t kSiiConfig = 0x0500;   ///< u8: 0 = EEPROM owned by the master
+inline constexpr std::uint16_t kSiiControl = 0x0502;  ///< u16: 0x0100 read, bit 15 busy
+inline constexpr std::uint16_t kSiiAddress = 0x0504;  ///< u32 word address
+inline constexpr std::uint16_t kSiiData = 0x0508;     ///< 4 or 8 bytes read data
+inline constexpr std::uint16_t kFmmu0 = 0x0600;       ///< 16 bytes per FMMU
 inline constexpr std::uint16_t kFmmuSize = 16;
-inline constexpr std::uint16_t kSm0 = 0x0800;           ///< 8 bytes per sync manager
+inline constexpr std::uint16_t kSm0 = 0x0800;  ///< 8 bytes per sync manager
 inline constexpr std::uint16_t kSmSize = 8;
-inline constexpr std::uint16_t kDcSystemTime = 0x0910;      ///< u64 ns
-inline constexpr std::uint16_t kDcSystemTimeOffset = 0x0920;  ///< u64 ns
-inline constexpr std::uint16_t kDcSystemTimeDelay = 0x0928;   ///< u32 ns
+inline constexpr std::uint16_t kDcSystemTime = 0x0910;         ///< u64 ns
+inline constexpr std::uint16_t kDcSystemTimeOffset = 0x0920;   ///< u64 ns
+inline constexpr std::uint16_t kDcSystemTimeDelay = 0x0928;    ///< u32 ns
 inline constexpr std::uint16_t kDcCyclicUnitControl = 0x0980;  ///< u8
-inline constexpr std::uint16_t kDcActivation = 0x0981;   ///< u8: bit 0 cyclic op, bit 1 SYNC0
-inline constexpr std::uint16_t kDcStartTime = 0x0990;    ///< u64 ns
-inline constexpr std::uint16_t kDcSync0Cycle = 0x09A0;   ///< u32 ns
+inline constexpr std::uint16_t kDcActivation = 0x0981;         ///< u8: bit 0 cyclic op, bit 1 SYNC0
+inline constexpr std::uint16_t kDcStartTime = 0x0990;          ///< u64 ns
+inline constexpr std::uint16_t kDcSync0Cycle = 0x09A0;         ///< u32 ns
 /// Offset of SM n's register block.
 constexpr std::uint16_t Sm(int n) { return static_cast<std::uint16_t>(kSm0 + kSmSize * n); }
 /// Offset of FMMU n's register block.
@@ -124,18 +124,18 @@ const char* AlCodeText(std::uint16_t code);
 
 /// SII (EEPROM) word addresses.
 namespace sii {
-inline constexpr std::uint16_t kVendorId = 0x0008;         ///< u32
-inline constexpr std::uint16_t kProductCode = 0x000A;      ///< u32
-inline constexpr std::uint16_t kRevision = 0x000C;         ///< u32
-inline constexpr std::uint16_t kSerial = 0x000E;           ///< u32
-inline constexpr std::uint16_t kRxMailboxOffset = 0x0018;  ///< u16 (SM0 start)
-inline constexpr std::uint16_t kRxMailboxSize = 0x0019;    ///< u16
-inline constexpr std::uint16_t kTxMailboxOffset = 0x001A;  ///< u16 (SM1 start)
-inline constexpr std::uint16_t kTxMailboxSize = 0x001B;    ///< u16
-inline constexpr std::uint16_t kMailboxProtocols = 0x001C; ///< u16; bit 2 = CoE
-inline constexpr std::uint16_t kCategories = 0x0040;       ///< first category header
-inline constexpr std::uint16_t kControlRead = 0x0100;      ///< SII control: read command
-inline constexpr std::uint16_t kControlBusy = 0x8000;      ///< SII control: busy
+inline constexpr std::uint16_t kVendorId = 0x0008;          ///< u32
+inline constexpr std::uint16_t kProductCode = 0x000A;       ///< u32
+inline constexpr std::uint16_t kRevision = 0x000C;          ///< u32
+inline constexpr std::uint16_t kSerial = 0x000E;            ///< u32
+inline constexpr std::uint16_t kRxMailboxOffset = 0x0018;   ///< u16 (SM0 start)
+inline constexpr std::uint16_t kRxMailboxSize = 0x0019;     ///< u16
+inline constexpr std::uint16_t kTxMailboxOffset = 0x001A;   ///< u16 (SM1 start)
+inline constexpr std::uint16_t kTxMailboxSize = 0x001B;     ///< u16
+inline constexpr std::uint16_t kMailboxProtocols = 0x001C;  ///< u16; bit 2 = CoE
+inline constexpr std::uint16_t kCategories = 0x0040;        ///< first category header
+inline constexpr std::uint16_t kControlRead = 0x0100;       ///< SII control: read command
+inline constexpr std::uint16_t kControlBusy = 0x8000;       ///< SII control: busy
 inline constexpr std::uint16_t kProtocolCoe = 0x0004;
 }  // namespace sii
 
@@ -157,8 +157,8 @@ inline constexpr std::size_t kHeaderBytes = 2;
 /// CiA 402 and communication objects used by the cell.
 namespace obj {
 inline constexpr std::uint16_t kDeviceType = 0x1000;
-inline constexpr std::uint16_t kRxPdoMap = 0x1600;   ///< first RxPDO (outputs) mapping
-inline constexpr std::uint16_t kTxPdoMap = 0x1A00;   ///< first TxPDO (inputs) mapping
+inline constexpr std::uint16_t kRxPdoMap = 0x1600;  ///< first RxPDO (outputs) mapping
+inline constexpr std::uint16_t kTxPdoMap = 0x1A00;  ///< first TxPDO (inputs) mapping
 inline constexpr std::uint16_t kSmComType = 0x1C00;
 inline constexpr std::uint16_t kRxPdoAssign = 0x1C12;  ///< SM2 PDO assignment
 inline constexpr std::uint16_t kTxPdoAssign = 0x1C13;  ///< SM3 PDO assignment

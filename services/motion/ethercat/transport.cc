@@ -70,12 +70,11 @@ class InMemoryEnd final : public FrameTransport {
                                       absl::Duration timeout) override {
     Queue& q = in();
     std::unique_lock<std::mutex> lock(q.mu);
-    const auto deadline =
-        std::chrono::steady_clock::now() + absl::ToChronoNanoseconds(timeout);
+    const auto deadline = std::chrono::steady_clock::now() + absl::ToChronoNanoseconds(timeout);
     while (q.frames.empty() && !q.closed) {
       if (q.cv.wait_until(lock, deadline) == std::cv_status::timeout && q.frames.empty()) {
-        return absl::DeadlineExceededError(absl::StrCat(Name(), ": no frame within ",
-                                                        absl::FormatDuration(timeout)));
+        return absl::DeadlineExceededError(
+            absl::StrCat(Name(), ": no frame within ", absl::FormatDuration(timeout)));
       }
     }
     if (q.frames.empty()) return absl::UnavailableError(absl::StrCat(Name(), ": link closed"));
