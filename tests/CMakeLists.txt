@@ -31,3 +31,19 @@ if(TARGET stage_services_test)
 endif()
 inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc
   LIBS inkcell_motion_server inkcell_reports inkcell_sim gRPC::grpc++ TIMEOUT 300)
+
+# The whole cell as processes (the five daemons, the EtherCAT simulator, SQLite, the simulated
+# camera): 5 balls from a C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s
+# of inkcell-jobd. ≈ 9 min on 2 cores (the robot inks ~10 + 4 balls in full; ~28 s each).
+inkcell_test(NAME cell_e2e_test SOURCES cell_e2e_test.cc
+  LIBS inkcell_cell inkcell_job inkcell_sim inkcell_common gRPC::grpc++ SQLite::SQLite3
+       nlohmann_json::nlohmann_json
+  TIMEOUT 900 LABELS e2e)
+if(TARGET cell_e2e_test)
+  target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
+                   inkcell-jobd inkcell-ecat-sim)
+  # Alone: the simulated bus runs at 1 kHz, and a saturated 2-core VM delays even its
+  # SCHED_FIFO cycle thread by up to 100 ms, which the motion service rightly stops on.
+  set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
+endif()

@@ -1,0 +1,981 @@
+// The whole cell as processes (issue 7, "What it must show"): the five daemons on loopback, the
+// EtherCAT slave simulator on a veth pair (root) or inside the motion service, the SQLite job
+// store in a work dir, the simulated camera — and a client that submits generated balls the way
+// a plant's MES would.
+//
+// - CppClient: 5 balls (paper, 8-panel, 12-panel in turn) → all PASSED with their metrics in
+//   the store; one request id sent 100 times (from 4 threads) → one job.
+// - PythonClient: the same flow from a Python client built from the same protos with Debian's
+//   python3-grpcio (skipped when /usr/bin/python3 lacks grpc).
+// - CrashSafety: a 10-ball run during which inkcell-jobd is killed with SIGKILL 20 times (aimed
+//   at seeded random moments inside the scan, plan, execute and inspect stages) and restarted;
+//   the client keeps going on the new address and re-sends its CreateJobs. Checked: no job lost
+//   or duplicated (after every crash, on the store as the crash left it, and at the end), every
+//   store passes PRAGMA integrity_check, no ball executed twice (the motion service's operation
+//   records), exactly the balls caught EXECUTING are IN_DOUBT; an operator then resolves them.
+//
+// Every test prints its timings (per ball and stage) and, for the crash test, where each kill
+// landed.
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <map>
+#include <mutex>
+#include <random>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
+#include "common/cloud_io.h"
+#include "common/file_util.h"
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "nlohmann/json.hpp"
+#include "services/job/core/job_store.h"
+#include "tools/cell/sim_camera.h"
+#include "tools/cell/simulated_cell.h"
+#include "tools/sim/scan_simulator.h"
+
+namespace inkcell::cell {
+namespace {
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+// Pen speed on the curves. The recipe's 100 mm/s makes one ball ≈ 34 s (29 s of motion); at
+// this speed a ball takes ≈ 16 s on this 2-core machine and the robot stays within its limits.
+constexpr double kInkSpeedMmS = 300;
+// How long inspection waits for the camera's images (the camera renders within ~2 s).
+constexpr double kCameraWaitS = 30;
+
+double Since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+std::chrono::system_clock::time_point In(double s) {
+  return std::chrono::system_clock::now() +
+         std::chrono::duration_cast<std::chrono::system_clock::duration>(
+             std::chrono::duration<double>(s));
+}
+
+bool Resting(v1::JobState s) {
+  return s == v1::JOB_STATE_PASSED || s == v1::JOB_STATE_REJECTED || s == v1::JOB_STATE_FAILED ||
+         s == v1::JOB_STATE_CANCELLED || s == v1::JOB_STATE_IN_DOUBT;
+}
+
+std::string Name(v1::JobState s) {
+  const std::string n = v1::JobState_Name(s);
+  return absl::StartsWith(n, "JOB_STATE_") ? n.substr(10) : n;
+}
+
+std::string SelfDir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+std::string RunShell(const std::string& cmd, int* rc) {
+  std::string out;
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) {
+    *rc = -1;
+    return out;
+  }
+  char buf[4096];
+  while (std::fgets(buf, sizeof buf, p)) out += buf;
+  const int status = ::pclose(p);
+  *rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return out;
+}
+
+// A fresh work dir per test, removed when the test passed (kept with the logs otherwise).
+class WorkDir {
+ public:
+  explicit WorkDir(const std::string& name)
+      : path_(fs::path(::testing::TempDir()) /
+              absl::StrCat("inkcell-cell-e2e-", ::getpid(), "-", name)) {
+    fs::remove_all(path_);
+    fs::create_directories(path_ / "balls");
+  }
+  ~WorkDir() {
+    if (::testing::Test::HasFailure()) {
+      std::printf("work dir kept (logs in %s/logs)\n", path_.c_str());
+    } else {
+      std::error_code ec;
+      fs::remove_all(path_, ec);
+    }
+  }
+  const fs::path& path() const { return path_; }
+
+ private:
+  fs::path path_;
+};
+
+struct Ball {
+  std::string id, scan_path, pattern;
+  std::size_t points = 0;
+};
+
+// Generated balls on the default cell's holder in random orientations, patterns in turn; each
+// written as PLY + the simulator's truth (which the camera renders from).
+std::vector<Ball> MakeBalls(const fs::path& dir, int n, std::uint64_t seed,
+                            const std::string& prefix) {
+  std::vector<Ball> balls;
+  for (int i = 0; i < n; ++i) {
+    sim::ScanSimOptions so;
+    so.seed = seed * 1000 + static_cast<std::uint64_t>(i);
+    so.pattern = static_cast<sim::GroovePattern>(i % 3);
+    so.noise_sigma_mm = 0.05;
+    so.outlier_fraction = 0.01;
+    so.random_pose = false;
+    so.random_rotation = true;
+    absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
+    EXPECT_TRUE(scan.ok()) << scan.status();
+    if (!scan.ok()) return {};
+    Ball b;
+    b.id = absl::StrCat(prefix, "-", i + 1);
+    const std::string p = (dir / b.id).string();
+    b.scan_path = p + ".ply";
+    b.pattern = std::string(sim::GroovePatternName(so.pattern));
+    b.points = scan->cloud.size();
+    EXPECT_TRUE(WritePly(b.scan_path, scan->cloud, {}).ok());
+    EXPECT_TRUE(WriteFileAtomic(p + ".truth.json", sim::TruthToJson(scan->truth)).ok());
+    balls.push_back(b);
+  }
+  return balls;
+}
+
+v1::CreateJobRequest CreateRequest(const Ball& b, const std::string& request_prefix) {
+  v1::CreateJobRequest req;
+  req.set_request_id(absl::StrCat(request_prefix, b.id));
+  req.set_ball_id(b.id);
+  req.set_recipe("size5");
+  req.set_scan_path(b.scan_path);
+  req.set_units(v1::UNITS_MILLIMETRES);
+  return req;
+}
+
+// The cell and its camera, started for one test.
+struct CellRun {
+  std::unique_ptr<SimulatedCell> cell;
+  std::unique_ptr<SimCamera> camera;
+  fs::path workdir;
+
+  std::shared_ptr<grpc::Channel> JobChannel() const {
+    return grpc::CreateChannel(cell->job_address(), grpc::InsecureChannelCredentials());
+  }
+  std::string motion_data() const { return (workdir / "data" / "motion").string(); }
+};
+
+std::unique_ptr<CellRun> StartCell(const fs::path& workdir) {
+  absl::StatusOr<CellBinaries> bins = FindCellBinaries(SelfDir());
+  EXPECT_TRUE(bins.ok()) << bins.status();
+  if (!bins.ok()) return nullptr;
+  CellOptions o;
+  o.workdir = workdir.string();
+  o.bins = *bins;
+  o.ink_speed_mm_s = kInkSpeedMmS;
+  o.camera_wait_s = kCameraWaitS;
+  const auto t0 = Clock::now();
+  absl::StatusOr<std::unique_ptr<SimulatedCell>> cell = SimulatedCell::Start(o);
+  EXPECT_TRUE(cell.ok()) << cell.status();
+  if (!cell.ok()) return nullptr;
+  auto run = std::make_unique<CellRun>();
+  run->cell = *std::move(cell);
+  run->workdir = workdir;
+  SimCameraOptions co;
+  co.dir = run->cell->camera_dir();
+  co.motion_data_dir = run->motion_data();
+  run->camera = std::make_unique<SimCamera>(run->JobChannel(), co);
+  run->camera->Start();
+  std::printf("cell up in %.1f s; job service %s; bus: %s\n", Since(t0),
+              run->cell->job_address().c_str(), run->cell->bus_description().c_str());
+  std::fflush(stdout);
+  return run;
+}
+
+// Polls GetJob until every job rests (or `timeout_s`), printing each state change.
+std::map<std::string, v1::Job> FollowJobs(v1::JobService::Stub& stub,
+                                          const std::vector<std::string>& job_ids,
+                                          double timeout_s) {
+  std::map<std::string, v1::Job> last;
+  const auto t0 = Clock::now();
+  while (Since(t0) < timeout_s) {
+    bool all = true;
+    for (const std::string& id : job_ids) {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(In(5));
+      v1::GetJobRequest g;
+      g.set_job_id(id);
+      v1::Job j;
+      if (!stub.GetJob(&ctx, g, &j).ok()) {
+        all = false;
+        continue;
+      }
+      auto it = last.find(id);
+      if (it == last.end() || it->second.state() != j.state()) {
+        std::printf("  [%6.1f s] %s %s\n", Since(t0), j.ball_id().c_str(), Name(j.state()).c_str());
+        std::fflush(stdout);
+      }
+      last[id] = j;
+      if (!Resting(j.state())) all = false;
+    }
+    if (all) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+  return last;
+}
+
+// The motion service's operation records: job id → its operation ids (with their states).
+struct Op {
+  std::string id, state, reason;
+};
+std::map<std::string, std::vector<Op>> OpsByJob(const std::string& motion_data) {
+  std::map<std::string, std::vector<Op>> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(fs::path(motion_data) / "ops", ec)) {
+    absl::StatusOr<std::string> text = ReadFileToString(e.path().string());
+    if (!text.ok()) continue;
+    const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+    EXPECT_TRUE(j.is_object()) << e.path();
+    if (!j.is_object()) continue;
+    const std::string op = j.value("operation_id", std::string());
+    out[op.substr(0, op.find('/'))].push_back(
+        {op, j.value("state", std::string()), j.value("reason", std::string())});
+  }
+  return out;
+}
+
+// Per-stage times of the jobs from their events (in processing order, one robot): a job's scan
+// starts when it was created or when the previous job first came to rest, whichever is later;
+// its execution ends with the first of EXECUTED, FAILED or IN_DOUBT (the latter includes the
+// time the job service was down); inspection runs from EXECUTED to the verdict. "-" = did not
+// happen. An IN_DOUBT job resolved later has its inspection after the resolution.
+void PrintBallTimes(job::JobStore& store, const std::vector<job::Job>& jobs) {
+  std::int64_t prev_end = 0;
+  double total = 0;
+  int counted = 0;
+  std::printf("  %-16s %-9s %6s %6s %6s %6s %7s\n", "ball", "state", "scan", "plan", "exec", "insp",
+              "total s");
+  for (const job::Job& j : jobs) {
+    absl::StatusOr<std::vector<job::JobEvent>> ev = store.Events(j.id, 0, 1000);
+    ASSERT_TRUE(ev.ok()) << ev.status();
+    std::map<job::JobState, std::int64_t> at;  // first time the job reached each state
+    std::int64_t rest = 0, exec_end = 0, verdict = 0;
+    for (const job::JobEvent& e : *ev) {
+      at.try_emplace(e.to, e.at_ms);
+      const bool resting = job::IsTerminal(e.to) || e.to == job::JobState::kInDoubt;
+      if (resting && rest == 0) rest = e.at_ms;
+      if (exec_end == 0 && at.count(job::JobState::kExecuting) &&
+          (e.to == job::JobState::kExecuted || e.to == job::JobState::kFailed ||
+           e.to == job::JobState::kInDoubt)) {
+        exec_end = e.at_ms;
+      }
+      if (e.to == job::JobState::kPassed || e.to == job::JobState::kRejected) verdict = e.at_ms;
+    }
+    const std::int64_t start = std::max(j.created_ms, prev_end);
+    auto span = [](std::int64_t a, std::int64_t b) {
+      return a > 0 && b > 0 ? absl::StrFormat("%6.2f", (b - a) / 1000.0) : std::string("     -");
+    };
+    auto when = [&](job::JobState s) { return at.count(s) ? at[s] : std::int64_t{0}; };
+    std::printf("  %-16s %-9s %s %s %s %s %s\n", j.ball_id.c_str(), job::JobStateName(j.state),
+                span(start, when(job::JobState::kScanned)).c_str(),
+                span(when(job::JobState::kScanned), when(job::JobState::kPlanned)).c_str(),
+                span(when(job::JobState::kExecuting), exec_end).c_str(),
+                span(when(job::JobState::kExecuted), verdict).c_str(), span(start, rest).c_str());
+    if (rest > 0) {
+      total += (rest - start) / 1000.0;
+      ++counted;
+      prev_end = std::max(prev_end, rest);
+    }
+  }
+  std::printf("  mean %.2f s per ball (to its first rest)\n", counted ? total / counted : 0.0);
+}
+
+// Checks the finished store of a happy run: `balls` jobs, all PASSED, with their metrics and
+// artifacts; prints the per-ball numbers.
+void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ball>& balls) {
+  absl::StatusOr<std::unique_ptr<job::JobStore>> store = job::OpenSqliteJobStore(store_path, {});
+  ASSERT_TRUE(store.ok()) << store.status();
+  job::JobFilter f;
+  f.page_size = 1000;
+  absl::StatusOr<job::JobPage> page = (*store)->ListJobs(f);
+  ASSERT_TRUE(page.ok()) << page.status();
+  ASSERT_EQ(page->jobs.size(), balls.size());
+  std::set<std::string> ids;
+  std::printf("  %-22s %-9s %8s %6s %8s %9s %9s\n", "ball", "pattern", "fit mm", "curves",
+              "cycle s", "coverage", "overflow");
+  for (std::size_t i = 0; i < page->jobs.size(); ++i) {
+    const job::Job& j = page->jobs[i];
+    ids.insert(j.ball_id);
+    EXPECT_EQ(j.state, job::JobState::kPassed) << j.ball_id << ": " << j.reason;
+    const nlohmann::json m = nlohmann::json::parse(j.metrics_json, nullptr, false);
+    ASSERT_TRUE(m.is_object()) << j.metrics_json;
+    const double coverage = m.value("coverage", -1.0), overflow = m.value("overflow_of_ink", 1.0);
+    const double fit = m.value("fit_rms_mm", 0.0), cycle = m.value("cycle_time_s", 0.0);
+    const int curves = m.value("curves", 0);
+    EXPECT_GE(coverage, 0.95) << j.ball_id;
+    EXPECT_LE(overflow, 0.05) << j.ball_id;
+    EXPECT_GT(fit, 0) << j.ball_id;
+    EXPECT_GE(curves, 3) << j.ball_id;
+    EXPECT_GT(cycle, 0) << j.ball_id;
+    EXPECT_TRUE(m.value("pass", false)) << j.ball_id;
+    for (const char* kind : {"scan", "plan", "trajectory", "execution", "inspection"}) {
+      EXPECT_TRUE((*store)->GetArtifact(j.id, kind).ok()) << j.ball_id << " has no " << kind;
+    }
+    const std::string pattern = i < balls.size() ? balls[i].pattern : "?";
+    std::printf("  %-22s %-9s %8.3f %6d %8.1f %8.2f%% %8.2f%%\n", j.ball_id.c_str(),
+                pattern.c_str(), fit, curves, cycle, 100 * coverage, 100 * overflow);
+  }
+  EXPECT_EQ(ids.size(), balls.size()) << "a ball has more than one job";
+  PrintBallTimes(**store, page->jobs);
+}
+
+// PRAGMA integrity_check and the jobs (id, request id, ball, state; in creation order) of a
+// store as it is on disk, opened read-only.
+struct StoreSnapshot {
+  std::string integrity;
+  struct Row {
+    std::string id, request_id, ball_id, state, reason;
+  };
+  std::vector<Row> jobs;
+};
+StoreSnapshot ReadStoreReadOnly(const std::string& path) {
+  StoreSnapshot snap;
+  sqlite3* db = nullptr;
+  if (sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr) != SQLITE_OK) {
+    snap.integrity = absl::StrCat("open: ", db ? sqlite3_errmsg(db) : "out of memory");
+    sqlite3_close(db);
+    return snap;
+  }
+  sqlite3_busy_timeout(db, 5000);
+  auto query = [&](const char* sql, auto&& row) {
+    sqlite3_stmt* st = nullptr;
+    if (sqlite3_prepare_v2(db, sql, -1, &st, nullptr) != SQLITE_OK) {
+      snap.integrity = absl::StrCat(sql, ": ", sqlite3_errmsg(db));
+      return;
+    }
+    while (sqlite3_step(st) == SQLITE_ROW) row(st);
+    sqlite3_finalize(st);
+  };
+  auto text = [](sqlite3_stmt* st, int c) {
+    const unsigned char* t = sqlite3_column_text(st, c);
+    return t ? std::string(reinterpret_cast<const char*>(t)) : std::string();
+  };
+  std::vector<std::string> check;
+  query("PRAGMA integrity_check", [&](sqlite3_stmt* st) { check.push_back(text(st, 0)); });
+  if (snap.integrity.empty()) snap.integrity = absl::StrJoin(check, "; ");
+  query("SELECT id, request_id, ball_id, state, reason FROM jobs ORDER BY n",
+        [&](sqlite3_stmt* st) {
+          snap.jobs.push_back({text(st, 0), text(st, 1), text(st, 2), text(st, 3), text(st, 4)});
+        });
+  sqlite3_close(db);
+  return snap;
+}
+
+// ---------------------------------------------------------------------------------------------
+
+TEST(CellE2eTest, CppClientFiveBallsPassWithMetricsInTheStore) {
+  const auto t0 = Clock::now();
+  WorkDir w("cpp");
+  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 5, 1, "cpp-ball");
+  ASSERT_EQ(balls.size(), 5u);
+  std::unique_ptr<CellRun> run = StartCell(w.path());
+  ASSERT_NE(run, nullptr);
+  auto stub = v1::JobService::NewStub(run->JobChannel());
+
+  std::vector<std::string> job_ids;
+  for (const Ball& b : balls) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(10));
+    v1::CreateJobResponse resp;
+    const grpc::Status s = stub->CreateJob(&ctx, CreateRequest(b, "cpp-"), &resp);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_TRUE(resp.created());
+    job_ids.push_back(resp.job().job_id());
+    std::printf("  submitted %s (%s, %zu points) as %s\n", b.id.c_str(), b.pattern.c_str(),
+                b.points, resp.job().job_id().c_str());
+  }
+
+  // The first ball's request id 100 times more, from 4 threads at once, while the cell works:
+  // the same job every time, never a new one.
+  std::atomic<int> same{0}, created{0}, errors{0};
+  {
+    std::vector<std::thread> threads;
+    for (int t = 0; t < 4; ++t) {
+      threads.emplace_back([&] {
+        auto s2 = v1::JobService::NewStub(run->JobChannel());
+        for (int i = 0; i < 25; ++i) {
+          grpc::ClientContext ctx;
+          ctx.set_deadline(In(10));
+          v1::CreateJobResponse resp;
+          if (!s2->CreateJob(&ctx, CreateRequest(balls[0], "cpp-"), &resp).ok()) {
+            ++errors;
+            continue;
+          }
+          if (resp.job().job_id() == job_ids[0]) ++same;
+          if (resp.created()) ++created;
+        }
+      });
+    }
+    for (std::thread& t : threads) t.join();
+  }
+  EXPECT_EQ(same.load(), 100);
+  EXPECT_EQ(created.load(), 0);
+  EXPECT_EQ(errors.load(), 0);
+  std::printf("  request id %s sent 100 more times: %d × the same job, %d created\n",
+              ("cpp-" + balls[0].id).c_str(), same.load(), created.load());
+
+  const std::map<std::string, v1::Job> last = FollowJobs(*stub, job_ids, 600);
+  for (const std::string& id : job_ids) {
+    ASSERT_TRUE(last.count(id)) << id;
+    const v1::Job& j = last.at(id);
+    EXPECT_EQ(j.state(), v1::JOB_STATE_PASSED) << j.ball_id() << ": " << j.reason();
+    EXPECT_GE(j.metrics().coverage(), 0.95);
+    EXPECT_LE(j.metrics().overflow_of_ink(), 0.05);
+    EXPECT_FALSE(j.overlay_png_path().empty());
+    EXPECT_TRUE(fs::exists(j.overlay_png_path())) << j.overlay_png_path();
+  }
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(10));
+    v1::ListJobsRequest req;
+    req.set_page_size(1000);
+    v1::ListJobsResponse resp;
+    ASSERT_TRUE(stub->ListJobs(&ctx, req, &resp).ok());
+    EXPECT_EQ(resp.jobs_size(), 5) << "the 100 replays made a job";
+  }
+  EXPECT_TRUE(run->camera->last_error().ok()) << run->camera->last_error();
+  // Every ball executed exactly once.
+  const auto ops = OpsByJob(run->motion_data());
+  for (const std::string& id : job_ids) {
+    EXPECT_EQ(ops.count(id) ? ops.at(id).size() : 0u, 1u) << id;
+  }
+  const std::string store_path = run->cell->store_path();
+  run.reset();  // stops the cell: the store is ours now
+  CheckStoreAfterHappyRun(store_path, balls);
+  std::printf("CppClient: %.1f s\n", Since(t0));
+}
+
+TEST(CellE2eTest, PythonClientFiveBallsPass) {
+  const auto t0 = Clock::now();
+  int rc = 0;
+  RunShell("/usr/bin/python3 -c 'import grpc, grpc_tools.protoc' 2>/dev/null", &rc);
+  if (rc != 0) {
+    GTEST_SKIP() << "/usr/bin/python3 has no grpc / grpc_tools (install python3-grpcio and "
+                    "python3-grpc-tools)";
+  }
+  WorkDir w("python");
+  const std::string gen = RunShell(absl::StrCat(INKCELL_SOURCE_DIR, "/tools/gen_python_protos.sh ",
+                                                w.path().string(), "/py 2>&1"),
+                                   &rc);
+  ASSERT_EQ(rc, 0) << gen;
+  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 5, 2, "py-ball");
+  ASSERT_EQ(balls.size(), 5u);
+  std::unique_ptr<CellRun> run = StartCell(w.path());
+  ASSERT_NE(run, nullptr);
+
+  std::string cmd = absl::StrCat("PYTHONPATH=", w.path().string(), "/py /usr/bin/python3 -u ",
+                                 INKCELL_SOURCE_DIR, "/tests/python/cell_client.py --target ",
+                                 run->cell->job_address(), " --timeout-s 600");
+  for (const Ball& b : balls) absl::StrAppend(&cmd, " --ball ", b.id, "=", b.scan_path);
+  const std::string out = RunShell(cmd + " 2>&1", &rc);
+  std::printf("%s", out.c_str());
+  ASSERT_EQ(rc, 0) << out;
+  const std::size_t end = out.find_last_not_of('\n');
+  const std::size_t begin = out.rfind('\n', end);
+  const nlohmann::json j =
+      nlohmann::json::parse(out.substr(begin == std::string::npos ? 0 : begin + 1), nullptr, false);
+  ASSERT_TRUE(j.is_object()) << out;
+  ASSERT_EQ(j["jobs"].size(), 5u);
+  for (const nlohmann::json& job : j["jobs"]) {
+    EXPECT_EQ(job["state"], "JOB_STATE_PASSED") << job.dump();
+    EXPECT_GE(job["coverage"].get<double>(), 0.95) << job.dump();
+    EXPECT_LE(job["overflow_of_ink"].get<double>(), 0.05) << job.dump();
+  }
+  EXPECT_EQ(j["replays_same_job"], true);
+  EXPECT_EQ(j["listed"], 5);
+  const std::vector<std::string> want = {
+      "JOB_STATE_REGISTERED", "JOB_STATE_SCANNED",   "JOB_STATE_PLANNED", "JOB_STATE_EXECUTING",
+      "JOB_STATE_EXECUTED",   "JOB_STATE_INSPECTED", "JOB_STATE_PASSED"};
+  EXPECT_EQ(j["watch_states"].get<std::vector<std::string>>(), want);
+  EXPECT_EQ(j["error_code"], "INVALID_ARGUMENT");
+  EXPECT_TRUE(run->camera->last_error().ok()) << run->camera->last_error();
+  const std::string store_path = run->cell->store_path();
+  run.reset();
+  CheckStoreAfterHappyRun(store_path, balls);
+  std::printf("PythonClient: %.1f s\n", Since(t0));
+}
+
+// ---------------------------------------------------------------------------------------------
+
+// Where a kill is aimed: the stage the cell's current job is in (one robot: the oldest job that
+// is not at rest is the one being worked on, and its stored state names its stage).
+enum class Aim { kScan, kPlan, kExecute, kInspect };
+const char* AimName(Aim a) {
+  switch (a) {
+    case Aim::kScan:
+      return "scan";
+    case Aim::kPlan:
+      return "plan";
+    case Aim::kExecute:
+      return "execute";
+    case Aim::kInspect:
+      return "inspect";
+  }
+  return "?";
+}
+bool InStage(Aim a, v1::JobState s) {
+  switch (a) {
+    case Aim::kScan:
+      return s == v1::JOB_STATE_REGISTERED;
+    case Aim::kPlan:
+      return s == v1::JOB_STATE_SCANNED;
+    case Aim::kExecute:
+      return s == v1::JOB_STATE_EXECUTING;
+    case Aim::kInspect:
+      return s == v1::JOB_STATE_EXECUTED;
+  }
+  return false;
+}
+// The stage a stored state means for the current job.
+std::string StageOf(const std::string& state) {
+  if (state == "REGISTERED") return "scan";
+  if (state == "SCANNED") return "plan";
+  if (state == "PLANNED") return "execute (not moving yet)";
+  if (state == "EXECUTING") return "execute";
+  if (state == "EXECUTED" || state == "INSPECTED") return "inspect";
+  return "idle";
+}
+bool StoredResting(const std::string& s) {
+  return s == "PASSED" || s == "REJECTED" || s == "FAILED" || s == "CANCELLED" || s == "IN_DOUBT";
+}
+
+// The MES side of the crash test, on its own thread: submits the balls (at most 3 waiting at a
+// time), follows them with GetJob, and on every new job-service address re-sends the CreateJob
+// of every ball it has submitted. Every failed call is retried.
+class MesClient {
+ public:
+  MesClient(std::vector<Ball> balls, std::string address)
+      : balls_(std::move(balls)), address_(std::move(address)) {}
+  ~MesClient() { Stop(); }
+
+  void Start() {
+    thread_ = std::thread([this] { Run(); });
+  }
+  void Stop() {
+    stop_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+  void SetAddress(const std::string& a) {
+    std::lock_guard<std::mutex> l(mu_);
+    address_ = a;
+  }
+  // All balls submitted and at rest (as last seen).
+  bool Done() const { return done_.load(); }
+
+  // Ball → job id, as the job service acknowledged them (a copy; any time).
+  std::map<std::string, std::string> Acknowledged() const {
+    std::lock_guard<std::mutex> l(ack_mu_);
+    return job_ids_;
+  }
+  // After Stop().
+  int create_calls = 0, create_failures = 0, resends = 0, resend_mismatches = 0, get_failures = 0;
+  int addresses_seen = 0;
+  std::vector<std::string> errors;
+
+ private:
+  void Run() {
+    std::string current;
+    std::unique_ptr<v1::JobService::Stub> stub;
+    std::map<std::string, v1::JobState> state;  // ball → last seen
+    std::size_t next = 0;
+    const auto t0 = Clock::now();
+    while (!stop_) {
+      std::string a;
+      {
+        std::lock_guard<std::mutex> l(mu_);
+        a = address_;
+      }
+      if (a != current) {
+        current = a;
+        ++addresses_seen;
+        stub = v1::JobService::NewStub(
+            grpc::CreateChannel(current, grpc::InsecureChannelCredentials()));
+        pending_resend_ = true;
+      }
+      if (pending_resend_) {
+        // Idempotency across crashes: every ball submitted so far, again, same request id.
+        bool all = true;
+        for (const auto& [ball, job] : job_ids_) {
+          const Ball& b = *std::find_if(balls_.begin(), balls_.end(),
+                                        [&](const Ball& x) { return x.id == ball; });
+          v1::CreateJobResponse resp;
+          if (!Create(*stub, b, &resp)) {
+            all = false;
+            break;
+          }
+          ++resends;
+          if (resp.job().job_id() != job || resp.created()) {
+            ++resend_mismatches;
+            errors.push_back(absl::StrCat("re-sent CreateJob of ", ball, " gave job ",
+                                          resp.job().job_id(), " (created=", resp.created(),
+                                          "), first answer was ", job));
+          }
+        }
+        if (all) pending_resend_ = false;
+      }
+      int waiting = 0;
+      for (const auto& [ball, s] : state) waiting += Resting(s) ? 0 : 1;
+      if (next < balls_.size() && waiting < 3) {
+        v1::CreateJobResponse resp;
+        if (Create(*stub, balls_[next], &resp)) {
+          {
+            std::lock_guard<std::mutex> l(ack_mu_);
+            job_ids_[balls_[next].id] = resp.job().job_id();
+          }
+          state[balls_[next].id] = resp.job().state();
+          std::printf("  [%6.1f s] MES: submitted %s as %s (created=%d)\n", Since(t0),
+                      balls_[next].id.c_str(), resp.job().job_id().c_str(), resp.created());
+          std::fflush(stdout);
+          ++next;
+        }
+      }
+      bool all_resting = next == balls_.size();
+      for (const auto& [ball, job] : job_ids_) {
+        grpc::ClientContext ctx;
+        ctx.set_deadline(In(2));
+        v1::GetJobRequest g;
+        g.set_job_id(job);
+        v1::Job j;
+        if (!stub->GetJob(&ctx, g, &j).ok()) {
+          ++get_failures;
+          all_resting = false;
+          break;  // the job service is probably down: next round
+        }
+        if (state[ball] != j.state()) {
+          std::printf("  [%6.1f s] MES: %s %s\n", Since(t0), ball.c_str(), Name(j.state()).c_str());
+          std::fflush(stdout);
+        }
+        state[ball] = j.state();
+        if (!Resting(j.state())) all_resting = false;
+      }
+      done_ = all_resting;
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+  }
+
+  bool Create(v1::JobService::Stub& stub, const Ball& b, v1::CreateJobResponse* resp) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(2));
+    ++create_calls;
+    const grpc::Status s = stub.CreateJob(&ctx, CreateRequest(b, "mes-"), resp);
+    if (!s.ok()) ++create_failures;
+    return s.ok();
+  }
+
+  std::vector<Ball> balls_;
+  std::mutex mu_;
+  std::string address_;
+  std::atomic<bool> stop_{false}, done_{false};
+  bool pending_resend_ = false;
+  mutable std::mutex ack_mu_;
+  std::map<std::string, std::string> job_ids_;  // written by the thread only, under ack_mu_
+  std::thread thread_;
+};
+
+// How far into its stage a kill comes, for a seeded u in [0, 1).
+double DelayInto(Aim a, double u) {
+  switch (a) {
+    case Aim::kScan:
+      return 0.05 * u;
+    case Aim::kPlan:
+      return 0.4 * u;
+    case Aim::kExecute:
+      return 0.5 + 14.5 * u;  // the move to the start (≈ 7–13 s), then inking
+    case Aim::kInspect:
+      return 2.0 * u;
+  }
+  return 0;
+}
+
+struct Kill {
+  Aim aim;
+  double u = 0;  // seeded; the delay into the stage is DelayInto(aim, u)
+  bool re_aimed = false;
+  double delay_s = 0;
+  double at_s = 0;               // since the run began
+  std::string job, ball, state;  // the current job and its stored state, as the crash left it
+  double restart_s = 0;          // how long the restart took
+};
+
+TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
+  const auto t0 = Clock::now();
+  constexpr int kBalls = 10, kKills = 20;
+  WorkDir w("crash");
+  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", kBalls, 3, "crash-ball");
+  ASSERT_EQ(balls.size(), static_cast<std::size_t>(kBalls));
+  std::unique_ptr<CellRun> run = StartCell(w.path());
+  ASSERT_NE(run, nullptr);
+
+  // The kills, aimed at the stage the current job is in, each after a seeded random delay into
+  // it (stage times here: scan ≈ 0.2 s, plan ≈ 0.9 s, execution 20–35 s of which the move to
+  // the start is 7–13 s, inspection ≈ 3.5 s).
+  // Per job: scan, plan, then execution (the job ends IN_DOUBT) or inspection (it goes on to
+  // PASSED); 8 jobs take the 20 kills, the last 2 run undisturbed. Execution kills dominate:
+  // they are what must never ink twice, and they keep the run short.
+  const Aim S = Aim::kScan, P = Aim::kPlan, E = Aim::kExecute, I = Aim::kInspect;
+  const std::vector<Aim> aims = {S, P, E, S, P, I, S, P, E, S, P, E, S, P, I, S, P, E, E, E};
+  static_assert(kKills == 20);
+  std::mt19937 rng(20250607);
+  std::vector<Kill> kills;
+  for (int i = 0; i < kKills; ++i) {
+    Kill k;
+    k.aim = aims[i];
+    k.u = std::uniform_real_distribution<>(0, 1)(rng);
+    kills.push_back(k);
+  }
+
+  MesClient mes(balls, run->cell->job_address());
+  mes.Start();
+  std::set<std::string> seen_at_a_kill;       // jobs in the store at some crash
+  std::set<std::string> executing_at_a_kill;  // jobs the crash left EXECUTING
+  std::vector<std::string> integrity_errors, lost, duplicated;
+  auto watch = v1::JobService::NewStub(run->JobChannel());
+  std::size_t k = 0;
+  const double kRunTimeoutS = 600;
+  while (k < kills.size() && Since(t0) < kRunTimeoutS && !mes.Done()) {
+    // Wait until the current job is in the aimed stage.
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(2));
+    v1::ListJobsRequest req;
+    req.set_page_size(1000);
+    v1::ListJobsResponse resp;
+    if (!watch->ListJobs(&ctx, req, &resp).ok()) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      continue;
+    }
+    const v1::Job* current = nullptr;
+    int unfinished = 0;
+    for (const v1::Job& j : resp.jobs()) {
+      if (Resting(j.state())) continue;
+      if (current == nullptr) current = &j;
+      ++unfinished;
+    }
+    Kill& kill = kills[k];
+    if (current != nullptr && unfinished == 1 && resp.jobs_size() == kBalls &&
+        kills.size() - k > 1) {
+      // The last ball, and more kills to come (balls the motion service failed on its own
+      // — a loaded machine — went faster than planned): keep it alive, aim at the stages a
+      // restart repeats (plan before its execution, inspection after).
+      const v1::JobState st = current->state();
+      const Aim keep = st == v1::JOB_STATE_REGISTERED || st == v1::JOB_STATE_SCANNED ||
+                               st == v1::JOB_STATE_PLANNED
+                           ? Aim::kPlan
+                           : Aim::kInspect;
+      kill.re_aimed = kill.re_aimed || keep != kill.aim;
+      kill.aim = keep;
+    }
+    if (current == nullptr || !InStage(kill.aim, current->state())) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(15));
+      continue;
+    }
+    kill.delay_s = DelayInto(kill.aim, kill.u);
+    std::this_thread::sleep_for(std::chrono::duration<double>(kill.delay_s));
+    run->cell->KillJobService();
+    kill.at_s = Since(t0);
+    // The store exactly as the crash left it.
+    const StoreSnapshot snap = ReadStoreReadOnly(run->cell->store_path());
+    if (snap.integrity != "ok") integrity_errors.push_back(snap.integrity);
+    std::set<std::string> balls_seen;
+    std::map<std::string, std::string> stored;  // ball → job
+    for (const StoreSnapshot::Row& r : snap.jobs) {
+      if (!balls_seen.insert(r.ball_id).second) duplicated.push_back(r.ball_id);
+      seen_at_a_kill.insert(r.id);
+      stored[r.ball_id] = r.id;
+    }
+    // Every CreateJob the MES got an answer to is durable.
+    for (const auto& [ball, job] : mes.Acknowledged()) {
+      if (stored.count(ball) == 0 || stored[ball] != job) {
+        lost.push_back(absl::StrCat(ball, " (job ", job, ") at kill ", k + 1));
+      }
+    }
+    for (const StoreSnapshot::Row& r : snap.jobs) {
+      if (!StoredResting(r.state)) {
+        kill.job = r.id;
+        kill.ball = r.ball_id;
+        kill.state = r.state;
+        if (r.state == "EXECUTING") executing_at_a_kill.insert(r.id);
+        break;
+      }
+    }
+    const auto t_restart = Clock::now();
+    const absl::Status restarted = run->cell->RestartJobService();
+    ASSERT_TRUE(restarted.ok()) << restarted;
+    kill.restart_s = Since(t_restart);
+    mes.SetAddress(run->cell->job_address());
+    run->camera->SetJobService(run->JobChannel());
+    watch = v1::JobService::NewStub(run->JobChannel());
+    std::printf(
+        "  [%6.1f s] KILL %2zu aimed at %-7s (+%.2f s)%s: %s %s → landed in %s; restart %.2f s\n",
+        kill.at_s, k + 1, AimName(kill.aim), kill.delay_s,
+        kill.re_aimed ? " (re-aimed: last ball)" : "", kill.ball.c_str(), kill.state.c_str(),
+        StageOf(kill.state).c_str(), kill.restart_s);
+    std::fflush(stdout);
+    ++k;
+  }
+  EXPECT_EQ(k, kills.size()) << "the run ended before all kills were made";
+  // Let the run finish.
+  while (!mes.Done() && Since(t0) < kRunTimeoutS) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  mes.Stop();
+  const double run_s = Since(t0);
+  ASSERT_LT(run_s, kRunTimeoutS) << "the run did not finish: a hang";
+  std::printf(
+      "  MES: %d CreateJob calls (%d failed and were retried, %d re-sends after "
+      "restarts), %d failed GetJob rounds, %d job-service addresses\n",
+      mes.create_calls, mes.create_failures, mes.resends, mes.get_failures, mes.addresses_seen);
+  EXPECT_EQ(mes.resend_mismatches, 0) << absl::StrJoin(mes.errors, "\n");
+  EXPECT_GE(mes.resends, kKills) << "CreateJob was not re-sent after the restarts";
+  EXPECT_TRUE(integrity_errors.empty()) << absl::StrJoin(integrity_errors, "\n");
+  EXPECT_TRUE(duplicated.empty()) << "balls with two jobs: " << absl::StrJoin(duplicated, ", ");
+  EXPECT_TRUE(lost.empty()) << "acknowledged jobs missing from the store a crash left: "
+                            << absl::StrJoin(lost, ", ");
+
+  // Where the kills landed.
+  std::map<std::string, int> landed;
+  for (const Kill& kill : kills) {
+    if (kill.at_s > 0) ++landed[StageOf(kill.state)];
+  }
+  std::string summary;
+  for (const auto& [stage, n] : landed) absl::StrAppend(&summary, " ", stage, "=", n);
+  std::printf("  kills landed in:%s\n", summary.c_str());
+  EXPECT_GE(landed["execute"], 1) << "no kill caught a ball executing";
+  EXPECT_GE(landed["inspect"], 1) << "no kill caught a ball in inspection";
+  EXPECT_GE(landed["scan"] + landed["plan"], 1) << "no kill caught a ball in scan or plan";
+
+  // The store after the run (the job service still up: WAL readers are fine).
+  const StoreSnapshot after = ReadStoreReadOnly(run->cell->store_path());
+  EXPECT_EQ(after.integrity, "ok");
+  ASSERT_EQ(after.jobs.size(), static_cast<std::size_t>(kBalls)) << "jobs lost or duplicated";
+  std::map<std::string, std::string> job_of_ball, state_of_job, reason_of_job;
+  for (const StoreSnapshot::Row& r : after.jobs) {
+    EXPECT_TRUE(job_of_ball.emplace(r.ball_id, r.id).second) << r.ball_id << " has two jobs";
+    state_of_job[r.id] = r.state;
+    reason_of_job[r.id] = r.reason;
+    EXPECT_EQ(r.request_id, "mes-" + r.ball_id);
+  }
+  const std::map<std::string, std::string> acked = mes.Acknowledged();
+  for (const Ball& b : balls) {
+    ASSERT_TRUE(job_of_ball.count(b.id)) << b.id << " was lost";
+    EXPECT_EQ(acked.count(b.id) ? acked.at(b.id) : "", job_of_ball[b.id])
+        << "the MES was told another job for " << b.id;
+  }
+  for (const std::string& id : seen_at_a_kill) {
+    EXPECT_TRUE(state_of_job.count(id)) << "job " << id << " was in the store, then lost";
+  }
+
+  // No ball executed twice; exactly the balls caught executing are IN_DOUBT.
+  const auto ops = OpsByJob(run->motion_data());
+  std::set<std::string> in_doubt;
+  int motion_faults = 0;
+  for (const auto& [id, state] : state_of_job) {
+    if (state == "IN_DOUBT") in_doubt.insert(id);
+    const std::size_t n = ops.count(id) ? ops.at(id).size() : 0;
+    EXPECT_LE(n, 1u) << "job " << id << " was executed " << n << " times";
+    if (state == "PASSED" || state == "REJECTED") {
+      EXPECT_EQ(n, 1u) << id << " was inspected without its execution on record";
+    }
+    // Motion cut off by the crash (the client went away, or no end recorded): IN_DOUBT.
+    const bool cut_off = n == 1 && (ops.at(id)[0].state == "started" ||
+                                    absl::StrContains(ops.at(id)[0].reason, "by the client"));
+    if (cut_off) {
+      EXPECT_EQ(state, "IN_DOUBT")
+          << "job " << id << ": its motion was cut off (" << ops.at(id)[0].state << ": "
+          << ops.at(id)[0].reason << ") but the job says " << state;
+    }
+    if (state == "FAILED" && n == 1 && !cut_off && ops.at(id)[0].state == "stopped") {
+      // The motion service stopped the robot on a fault of its own (a drive, the bus, a late
+      // cycle on a loaded machine): FAILED with the reason is right, and not the crash's doing.
+      std::printf("  note: job %s FAILED on a motion fault, not the crash: %s\n", id.c_str(),
+                  reason_of_job[id].c_str());
+      ++motion_faults;
+    } else if (state != "IN_DOUBT") {
+      // Inspected to a verdict (whether it is PASSED is the end-to-end tests' business).
+      EXPECT_TRUE(state == "PASSED" || state == "REJECTED")
+          << "job " << id << " is " << state << ": " << reason_of_job[id];
+    }
+  }
+  for (const auto& [id, list] : ops) {
+    EXPECT_TRUE(state_of_job.count(id)) << "an execution of an unknown job " << id;
+  }
+  EXPECT_EQ(in_doubt, executing_at_a_kill)
+      << "IN_DOUBT: " << absl::StrJoin(in_doubt, ", ")
+      << "; caught EXECUTING: " << absl::StrJoin(executing_at_a_kill, ", ");
+  std::printf("  %d job(s) FAILED on a motion fault of their own (not the crash)\n", motion_faults);
+  std::printf("  %zu ball(s) caught executing, all IN_DOUBT:", in_doubt.size());
+  for (const std::string& id : in_doubt) {
+    std::printf(" %s (motion %s)", id.c_str(),
+                ops.count(id) ? ops.at(id)[0].state.c_str() : "never started");
+  }
+  std::printf("\n");
+
+  // The operator looks at each IN_DOUBT ball and says it was inked: inspection decides.
+  auto stub = v1::JobService::NewStub(run->JobChannel());
+  for (const std::string& id : in_doubt) {
+    for (int replay = 0; replay < 2; ++replay) {  // the second is a replay: same answer
+      grpc::ClientContext ctx;
+      ctx.set_deadline(In(10));
+      v1::ResolveInDoubtRequest req;
+      req.set_job_id(id);
+      req.set_request_id("operator-" + id);
+      req.set_inked(true);
+      req.set_note("crash test: resolved as inked");
+      v1::Job j;
+      const grpc::Status s = stub->ResolveInDoubt(&ctx, req, &j);
+      EXPECT_TRUE(s.ok()) << id << ": " << s.error_message();
+    }
+  }
+  const std::vector<std::string> doubt_ids(in_doubt.begin(), in_doubt.end());
+  const std::map<std::string, v1::Job> resolved = FollowJobs(*stub, doubt_ids, 300);
+  for (const std::string& id : doubt_ids) {
+    ASSERT_TRUE(resolved.count(id)) << id;
+    const v1::JobState s = resolved.at(id).state();
+    EXPECT_TRUE(s == v1::JOB_STATE_PASSED || s == v1::JOB_STATE_REJECTED)
+        << id << " is " << Name(s) << ": " << resolved.at(id).reason();
+    std::printf("  resolved %s: %s, coverage %.1f %%\n", id.c_str(), Name(s).c_str(),
+                100 * resolved.at(id).metrics().coverage());
+  }
+  EXPECT_TRUE(run->camera->last_error().ok()) << run->camera->last_error();
+  // Still no second execution, and the store opens (its own integrity check) with 10 jobs.
+  for (const auto& [id, list] : OpsByJob(run->motion_data())) {
+    EXPECT_LE(list.size(), 1u) << id;
+  }
+  const std::string store_path = run->cell->store_path();
+  run.reset();
+  absl::StatusOr<std::unique_ptr<job::JobStore>> store = job::OpenSqliteJobStore(store_path, {});
+  ASSERT_TRUE(store.ok()) << store.status();
+  job::JobFilter f;
+  f.page_size = 1000;
+  absl::StatusOr<job::JobPage> page = (*store)->ListJobs(f);
+  ASSERT_TRUE(page.ok());
+  EXPECT_EQ(page->jobs.size(), static_cast<std::size_t>(kBalls));
+  PrintBallTimes(**store, page->jobs);
+  std::printf("CrashSafety: %.1f s (the 10-ball run with %zu kills %.1f s)\n", Since(t0), k, run_s);
+}
+
+}  // namespace
+}  // namespace inkcell::cell
