@@ -21,8 +21,9 @@ int Sh(const std::string& args, const std::string& dir) {
 TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
   const std::string d = ::testing::TempDir() + "/inkcell_cli_inspect";
   std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
-  ASSERT_EQ(Sh("render --out " + d + "/r --width 480 --height 360 --offset-mm 3 --shift-x 20 "
-               "--rotate-deg 2 --brightness 1.2",
+  ASSERT_EQ(Sh("render --out " + d +
+                   "/r --width 480 --height 360 --offset-mm 3 --shift-x 20 "
+                   "--rotate-deg 2 --brightness 1.2",
                d),
             0);
   ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " + d +
@@ -46,8 +47,8 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
                d),
             1);
   EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("missing.png"), std::string::npos);
-  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " +
-                   d + "/bad.json",
+  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " + d +
+                   "/bad.json",
                d),
             1);
   EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("registration"), std::string::npos);
