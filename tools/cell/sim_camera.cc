@@ -55,11 +55,8 @@ absl::Status SimCamera::RenderBall(const std::string& truth_path, const std::str
       render::BallFromPattern(*pattern, truth->radius_mm, truth->groove_width_mm);
   absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
   if (!feedback_csv.empty()) {
-    absl::StatusOr<std::vector<render::FeedbackSample>> fb = render::ReadFeedbackCsv(feedback_csv);
-    if (!fb.ok()) return fb.status();
-    const motion::Cell cell = motion::DefaultCell();
-    const Eigen::Isometry3d T_T_B = cell.T_W_T.inverse() * cell.T_W_S * truth->T_S_B;
-    path = render::PathFromFeedback(*fb, cell, T_T_B, ball.radius_mm, {});
+    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), truth->T_S_B,
+                                       ball.radius_mm, {});
     if (!path.ok()) return path.status();
   }
   render::PairOptions o;

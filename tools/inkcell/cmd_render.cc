@@ -109,11 +109,8 @@ int RunRender(int argc, char** argv) {
                                             ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
                                             : motion::LoadCell(cell_path);
     if (!cell.ok()) return Fail(cell.status());
-    absl::StatusOr<std::vector<render::FeedbackSample>> fb = render::ReadFeedbackCsv(feedback_path);
-    if (!fb.ok()) return Fail(fb.status());
-    const Eigen::Isometry3d T_T_B = cell->T_W_T.inverse() * cell->T_W_S * T_S_B;
     absl::StatusOr<render::InkPath> p =
-        render::PathFromFeedback(*fb, *cell, T_T_B, ball.radius_mm, {});
+        render::PathFromFeedbackCsv(feedback_path, *cell, T_S_B, ball.radius_mm, {});
     if (!p.ok()) return Fail(p.status());
     path = *p;
     source = "feedback";

@@ -170,4 +170,14 @@ InkPath PathFromCurves(const std::vector<planning::InkCurve>& curves) {
   return p;
 }
 
+absl::StatusOr<InkPath> PathFromFeedbackCsv(const std::string& feedback_csv,
+                                            const motion::Cell& cell,
+                                            const Eigen::Isometry3d& T_S_B, double radius_mm,
+                                            const ExecutionPathOptions& options) {
+  absl::StatusOr<std::vector<FeedbackSample>> fb = ReadFeedbackCsv(feedback_csv);
+  if (!fb.ok()) return fb.status();
+  const Eigen::Isometry3d T_T_B = cell.T_W_T.inverse() * cell.T_W_S * T_S_B;
+  return PathFromFeedback(*fb, cell, T_T_B, radius_mm, options);
+}
+
 }  // namespace inkcell::render

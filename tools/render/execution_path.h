@@ -53,6 +53,14 @@ absl::StatusOr<InkPath> PathFromFeedback(const std::vector<FeedbackSample>& samp
                                          const motion::Cell& cell, const Eigen::Isometry3d& T_T_B,
                                          double radius_mm, const ExecutionPathOptions& options);
 
+/// The ink path of a recorded execution of a ball whose true pose in the scanner frame is T_S_B
+/// (the simulator's truth): reads the feedback CSV, places the ball on the turntable through the
+/// cell's scanner placement (T_T_B = T_W_T⁻¹ · T_W_S · T_S_B) and calls PathFromFeedback.
+absl::StatusOr<InkPath> PathFromFeedbackCsv(const std::string& feedback_csv,
+                                            const motion::Cell& cell,
+                                            const Eigen::Isometry3d& T_S_B, double radius_mm,
+                                            const ExecutionPathOptions& options);
+
 /// The ink path of a plan executed perfectly: every curve a stroke (closed ones closed).
 InkPath PathFromCurves(const std::vector<planning::InkCurve>& curves_B);
 

@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/call_metadata.h"
+#include "common/rpc/status.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/client_context.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -25,10 +26,11 @@ struct GrpcStageRunner::Stubs {
 
 namespace {
 
+// The call's status, same code, with the stage named in front of the message.
 absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
-  if (s.ok()) return absl::OkStatus();
-  return absl::Status(static_cast<absl::StatusCode>(s.error_code()),
-                      absl::StrCat(what, ": ", s.error_message()));
+  const absl::Status st = rpc::FromGrpcStatus(s);
+  if (st.ok()) return st;
+  return absl::Status(st.code(), absl::StrCat(what, ": ", st.message()));
 }
 
 // Deadline, and the job and ball the call works for (the stage services log them).
