@@ -66,6 +66,7 @@ absl::Status Recipe::Validate() const {
   }
   if (auto s = Fraction("min_coverage", min_coverage); !s.ok()) return s;
   if (auto s = Fraction("max_overflow", max_overflow); !s.ok()) return s;
+  if (auto s = Fraction("min_plan_coverage", min_plan_coverage); !s.ok()) return s;
   return absl::OkStatus();
 }
 
@@ -90,7 +91,8 @@ absl::StatusOr<Recipe> RecipeFromJson(absl::string_view json_text) {
                                            "pen_diameter_mm",
                                            "ink_speed_mm_s",
                                            "min_coverage",
-                                           "max_overflow"};
+                                           "max_overflow",
+                                           "min_plan_coverage"};
   for (const auto& [key, value] : j.items()) {
     if (std::find(std::begin(kKnown), std::end(kKnown), key) == std::end(kKnown)) {
       return absl::InvalidArgumentError(absl::StrCat("unknown recipe field '", key, "'"));
@@ -110,6 +112,7 @@ absl::StatusOr<Recipe> RecipeFromJson(absl::string_view json_text) {
     num("ink_speed_mm_s", r.ink_speed_mm_s);
     num("min_coverage", r.min_coverage);
     num("max_overflow", r.max_overflow);
+    num("min_plan_coverage", r.min_plan_coverage);
   } catch (const nlohmann::json::exception& e) {
     return absl::InvalidArgumentError(absl::StrCat("recipe field has the wrong type: ", e.what()));
   }
@@ -144,7 +147,8 @@ std::string RecipeToJson(const Recipe& r) {
                       {"pen_diameter_mm", r.pen_diameter_mm},
                       {"ink_speed_mm_s", r.ink_speed_mm_s},
                       {"min_coverage", r.min_coverage},
-                      {"max_overflow", r.max_overflow}};
+                      {"max_overflow", r.max_overflow},
+                      {"min_plan_coverage", r.min_plan_coverage}};
   return j.dump(2);
 }
 

@@ -26,6 +26,9 @@ struct Recipe {
   double ink_speed_mm_s = 100.0;  ///< pen speed relative to the ball surface while inking
   double min_coverage = 0.95;     ///< inspection: pass needs coverage ≥ this (fraction)
   double max_overflow = 0.05;     ///< inspection: pass needs overflow-of-ink ≤ this (fraction)
+  /// planning self-check: a plan covering less of the detected groove network than this
+  /// (fraction) is incomplete and is never inked
+  double min_plan_coverage = 0.99;
 
   /// Mid-range radius, mm.
   double nominal_radius_mm() const { return 0.5 * (radius_min_mm + radius_max_mm); }

@@ -57,7 +57,23 @@ int RunSimulateScan(int argc, char** argv) {
   args.AddInt("seed", &seed, "random seed (>= 0); same seed and options => same files");
   args.AddString("pattern", &pattern,
                  "groove network: paper (2 rings + one 60 deg loop), 8panel (2 rings + loops "
-                 "around +-Z, 50 deg), 12panel (2 rings + loops around +-Y, +-Z, 40 deg)");
+                 "around +-Z, 50 deg), 12panel (2 rings + loops around +-Y, +-Z, 40 deg), "
+                 "classic8 (the classic basketball: equator, meridian and two curved seams "
+                 "tangent to the equator where the meridian crosses it), classic8-gap (the same, "
+                 "curved seams 2.5 deg off the equator), 12curved (12 panels, wavy non-planar "
+                 "loops), shallow (a third great circle crossing ring-1 at --crossing degrees), "
+                 "side-by-side (a loop 9 mm beside ring-1 for ~100 mm)");
+  args.AddDouble("crossing", &o.crossing_deg,
+                 "shallow: crossing angle of ring-3 with ring-1, degrees (1..60)");
+  args.AddDouble("pillow", &o.pillow_mm,
+                 "pillowed panels: smooth random bulge of up to +-this, mm, rounding into the "
+                 "grooves (0..5; 0 = none)");
+  args.AddDouble("out-of-round", &o.out_of_round,
+                 "ellipsoid ball: semi-axes R*(1 + f*(1, -1, 0.3)) along X, Y, Z of the ball "
+                 "frame (0..0.02; 0.005 = +-0.5 %)");
+  args.AddDouble("facet", &o.facet_mm,
+                 "faceted (low-poly) surface with triangle edges of about this, mm (0.5..20; "
+                 "0 = smooth)");
   args.AddDouble("radius", &o.radius_mm, "ball radius R of the mean outer surface, mm (10..1000)");
   args.AddDouble("groove-width", &o.groove_width_mm, "groove width, mm (0..R/4)");
   args.AddDouble("groove-depth", &o.groove_depth_mm,

@@ -27,9 +27,10 @@ class PolylineDistance {
     grid_ = std::make_unique<SpatialGrid>(pts_, kCap);
   }
 
-  double operator()(const Eigen::Vector3d& q, int* line) const {
+  double operator()(const Eigen::Vector3d& q, int* line, Eigen::Vector3d* nearest = nullptr) const {
     double best = kCap;
     int best_line = -1;
+    Eigen::Vector3d best_point = q;
     grid_->ForEachWithin(q.cast<float>(), kCap, [&](std::uint32_t k, float) {
       const auto [l, i] = owner_[k];
       const auto& L = lines_[l];
@@ -43,6 +44,7 @@ class PolylineDistance {
         if (d < best) {
           best = d;
           best_line = l;
+          best_point = a + t * ab;
         }
       }
       if (n == 1) {
@@ -50,10 +52,12 @@ class PolylineDistance {
         if (d < best) {
           best = d;
           best_line = l;
+          best_point = L[0];
         }
       }
     });
     if (line != nullptr) *line = best_line;
+    if (nearest != nullptr) *nearest = best_point;
     return best;
   }
 
@@ -81,16 +85,23 @@ PathScore ScorePath(const std::vector<std::vector<Eigen::Vector3d>>& curves,
   const PolylineDistance to_truth(lines, lines_closed);
   const Eigen::Vector3d x_S = truth.T_S_B.linear().col(0);
   const double cos30 = std::cos(30.0 * std::numbers::pi / 180.0);
-  double ss = 0, ss_polar = 0;
+  double ss = 0, ss_polar = 0, ss_lat = 0;
   std::size_t n = 0, n_polar = 0;
   std::vector<char> followed(lines.size(), 0);
   for (std::size_t k = 0; k < curves.size(); ++k) {
     std::vector<int> votes(lines.size(), 0);
     for (const Eigen::Vector3d& p : curves[k]) {
       int line = -1;
-      const double d = to_truth(p, &line);
+      Eigen::Vector3d q;
+      const double d = to_truth(p, &line, &q);
       if (line >= 0) ++votes[line];
       ss += d * d;
+      // Lateral: the offset in the surface's tangent plane at the true point (depth removed).
+      const Eigen::Vector3d nrm = (q - truth.center_mm).normalized();
+      const Eigen::Vector3d v = p - q;
+      const double lat = line >= 0 ? (v - v.dot(nrm) * nrm).norm() : d;
+      ss_lat += lat * lat;
+      sc.lateral_max_mm = std::max(sc.lateral_max_mm, lat);
       ++n;
       sc.max_mm = std::max(sc.max_mm, d);
       if (std::abs((p - truth.center_mm).normalized().dot(x_S)) > cos30) {
@@ -107,6 +118,7 @@ PathScore ScorePath(const std::vector<std::vector<Eigen::Vector3d>>& curves,
   }
   sc.distinct_grooves = static_cast<int>(std::count(followed.begin(), followed.end(), 1));
   sc.rms_mm = n ? std::sqrt(ss / n) : 0;
+  sc.lateral_rms_mm = n ? std::sqrt(ss_lat / n) : 0;
   sc.polar_rms_mm = n_polar ? std::sqrt(ss_polar / n_polar) : 0;
   const PolylineDistance to_path(curves, closed);
   double total = 0, covered = 0;

@@ -15,8 +15,10 @@
 namespace inkcell::sim {
 
 struct PathScore {
-  double rms_mm = 0;        ///< RMS distance of the path points to the nearest groove
-  double max_mm = 0;        ///< largest such distance
+  double rms_mm = 0;          ///< RMS distance of the path points to the nearest groove
+  double max_mm = 0;          ///< largest such distance
+  double lateral_rms_mm = 0;  ///< the same in the surface's tangent plane (depth error removed)
+  double lateral_max_mm = 0;
   double covered = 0;       ///< share of the true groove length within `cover_mm` of the path
   double polar_rms_mm = 0;  ///< RMS over path points within 30° of the poles (±X of B)
   double polar_max_mm = 0;

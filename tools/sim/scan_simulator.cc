@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -15,6 +16,7 @@
 #include "common/random.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
+#include "tools/sim/seam_layout.h"
 
 namespace inkcell::sim {
 namespace {
@@ -53,6 +55,7 @@ enum class Stream : std::uint64_t {
   kOutliers,
   kBlobs,
   kShuffle,
+  kPillow,
 };
 
 // The simulator's random streams: one per part, so changing e.g. the point count does not move
@@ -64,38 +67,8 @@ class Rng : public inkcell::Rng {
 
 double ClampedAcos(double c) { return std::acos(std::clamp(c, -1.0, 1.0)); }
 
-// A groove as the sampler needs it.
-struct Groove {
-  Eigen::Vector3d axis;  // frame B
-  double rho = 0;        // angular radius, rad
-  // u·axis outside [cos_lo, cos_hi] is farther than width/2 from the centreline: skips acos.
-  double cos_lo = -1;
-  double cos_hi = 1;
-};
-
-std::vector<Groove> MakeGrooves(const std::vector<GrooveCircle>& circles, double radius_mm,
-                                double width_mm) {
-  const double half_angle = 0.5 * width_mm / radius_mm;
-  std::vector<Groove> grooves;
-  grooves.reserve(circles.size());
-  for (const GrooveCircle& c : circles) {
-    Groove g;
-    g.axis = c.axis.normalized();
-    g.rho = c.angular_radius_rad;
-    g.cos_lo = std::cos(std::min(kPi, g.rho + half_angle));
-    g.cos_hi = std::cos(std::max(0.0, g.rho - half_angle));
-    grooves.push_back(g);
-  }
-  return grooves;
-}
-
-// Angular distance (rad) from direction u to the nearest groove centreline.
-double Clearance(const std::vector<Groove>& grooves, const Eigen::Vector3d& u) {
-  double best = kPi;
-  for (const Groove& g : grooves)
-    best = std::min(best, std::abs(ClampedAcos(u.dot(g.axis)) - g.rho));
-  return best;
-}
+// Distance (angle, rad) at which a point is out of every groove: half a width and a margin.
+double GrooveReach(double radius_mm, double width_mm) { return 0.5 * width_mm / radius_mm + 0.01; }
 
 double ProfileDepth(GrooveProfile profile, double d, double width, double depth) {
   if (d >= 0.5 * width) return 0.0;
@@ -118,7 +91,7 @@ double ProfileDepth(GrooveProfile profile, double d, double width, double depth)
 
 // The direction farthest from every groove (a panel centre) and its clearance (rad). A fixed
 // Fibonacci lattice (ties: first lattice point) then a pattern search, so it is deterministic.
-std::pair<Eigen::Vector3d, double> FindPanelCentre(const std::vector<Groove>& grooves) {
+std::pair<Eigen::Vector3d, double> FindPanelCentre(const SeamField& grooves) {
   const double golden_angle = kPi * (3.0 - std::sqrt(5.0));
   Eigen::Vector3d best(1, 0, 0);
   double best_clearance = -1;
@@ -127,7 +100,7 @@ std::pair<Eigen::Vector3d, double> FindPanelCentre(const std::vector<Groove>& gr
     const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
     const double phi = golden_angle * i;
     const Eigen::Vector3d u(s * std::cos(phi), s * std::sin(phi), z);
-    const double c = Clearance(grooves, u);
+    const double c = grooves.Clearance(u);
     if (c > best_clearance) {
       best_clearance = c;
       best = u;
@@ -142,7 +115,7 @@ std::pair<Eigen::Vector3d, double> FindPanelCentre(const std::vector<Groove>& gr
     for (int k = 0; k < kDirections; ++k) {
       const double a = 2.0 * kPi * k / kDirections;
       const Eigen::Vector3d u = (best + step * (std::cos(a) * e1 + std::sin(a) * e2)).normalized();
-      const double c = Clearance(grooves, u);
+      const double c = grooves.Clearance(u);
       if (c > best_clearance) {
         best_clearance = c;
         best = u;
@@ -168,8 +141,7 @@ Cap MakeCap(const Eigen::Vector3d& centre, double radius_rad) {
 
 // Logos: random candidate centres (seeded), first that fits. A logo fits when every point of it
 // is at least groove_width from every groove centreline and from every other hidden cap.
-absl::StatusOr<std::vector<Cap>> PlaceLogos(const ScanSimOptions& o,
-                                            const std::vector<Groove>& grooves,
+absl::StatusOr<std::vector<Cap>> PlaceLogos(const ScanSimOptions& o, const SeamField& grooves,
                                             const std::vector<Cap>& fixed_caps) {
   std::vector<Cap> logos;
   if (o.logos == 0) return logos;
@@ -180,7 +152,7 @@ absl::StatusOr<std::vector<Cap>> PlaceLogos(const ScanSimOptions& o,
     bool placed = false;
     for (int t = 0; t < kLogoCandidates && !placed; ++t) {
       const Eigen::Vector3d c = rng.UnitVector();
-      if (Clearance(grooves, c) - alpha < margin) continue;
+      if (grooves.Clearance(c) - alpha < margin) continue;
       bool apart = true;
       const std::vector<Cap>& placed_logos = logos;
       for (const std::vector<Cap>* caps : {&fixed_caps, &placed_logos}) {
@@ -237,28 +209,155 @@ Eigen::Isometry3d MakePose(const ScanSimOptions& o) {
   return T;
 }
 
-TrueCentreline SampleCentreline(const GrooveCircle& circle, double radius_mm,
+TrueCentreline SampleCentreline(const Seam& seam, double radius_mm, const Eigen::Vector3d& axes,
                                 const Eigen::Isometry3d& T_S_B) {
   TrueCentreline line;
-  line.name = circle.name;
-  line.closed = true;
-  const Eigen::Vector3d a = circle.axis.normalized();
-  // Start at the point nearest +X (the pole for the rings) so the samples have a fixed origin.
-  Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - a.x() * a;
-  e1 = e1.norm() > 1e-6 ? e1.normalized() : a.unitOrthogonal();
-  const Eigen::Vector3d e2 = a.cross(e1);
-  const double rho = circle.angular_radius_rad;
-  const double length = 2.0 * kPi * radius_mm * std::sin(rho);
-  const int n = std::max(8, static_cast<int>(std::ceil(length / kCentrelineSpacingMm)));
-  line.points.reserve(n);
-  for (int i = 0; i < n; ++i) {
-    const double t = 2.0 * kPi * i / n;
-    const Eigen::Vector3d u =
-        std::cos(rho) * a + std::sin(rho) * (std::cos(t) * e1 + std::sin(t) * e2);
-    line.points.push_back(T_S_B * (radius_mm * u));
+  line.name = seam.name;
+  line.closed = seam.closed;
+  line.points.reserve(seam.dirs.size());
+  for (const Eigen::Vector3d& u : seam.dirs) {
+    line.points.push_back(T_S_B * (radius_mm * axes.cwiseProduct(u)));
   }
   return line;
 }
+
+// A circle (axis, angular radius) as a closed seam starting at the point nearest +X (the pole
+// for the rings), so the samples have a fixed origin.
+Seam CircleSeam(const GrooveCircle& c, double spacing_rad) {
+  const Eigen::Vector3d a = c.axis.normalized();
+  Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - a.x() * a;
+  e1 = e1.norm() > 1e-6 ? e1.normalized() : a.unitOrthogonal();
+  const Eigen::Vector3d e2 = a.cross(e1);
+  const double rho = c.angular_radius_rad;
+  Seam s;
+  s.name = c.name;
+  s.closed = true;
+  const int n = std::max(8, static_cast<int>(std::ceil(2.0 * kPi * std::sin(rho) / spacing_rad)));
+  for (int i = 0; i < n; ++i) {
+    const double t = 2.0 * kPi * i / n;
+    s.dirs.push_back(std::cos(rho) * a + std::sin(rho) * (std::cos(t) * e1 + std::sin(t) * e2));
+  }
+  return s;
+}
+
+// A seam at latitude lat(φ) above ring-1 (the XY great circle), φ the longitude from +X.
+template <typename Lat>
+Seam LatitudeSeam(std::string name, Lat lat, double spacing_rad) {
+  Seam s;
+  s.name = std::move(name);
+  s.closed = true;
+  s.dirs = SampleClosedCurve(
+      [&](double t) {
+        const double phi = 2.0 * kPi * t, th = lat(phi);
+        return Eigen::Vector3d(std::cos(th) * std::cos(phi), std::cos(th) * std::sin(phi),
+                               std::sin(th));
+      },
+      spacing_rad);
+  return s;
+}
+
+// A loop about `axis` whose angular radius varies with the azimuth ψ about it: rho(ψ).
+template <typename Rho>
+Seam WavyLoop(std::string name, const Eigen::Vector3d& axis, Rho rho, double spacing_rad) {
+  const Eigen::Vector3d a = axis.normalized();
+  Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - a.x() * a;
+  e1 = e1.norm() > 1e-6 ? e1.normalized() : a.unitOrthogonal();
+  const Eigen::Vector3d e2 = a.cross(e1);
+  Seam s;
+  s.name = std::move(name);
+  s.closed = true;
+  s.dirs = SampleClosedCurve(
+      [&](double t) {
+        const double psi = 2.0 * kPi * t, r = rho(psi);
+        return Eigen::Vector3d(std::cos(r) * a +
+                               std::sin(r) * (std::cos(psi) * e1 + std::sin(psi) * e2));
+      },
+      spacing_rad);
+  return s;
+}
+
+// Barycentric descent through an icosphere: the triangle of the level-`levels` subdivision
+// whose spherical triangle contains a direction, and the surface as flat facets over it.
+class Icosphere {
+ public:
+  explicit Icosphere(int levels) {
+    const double t = (1.0 + std::sqrt(5.0)) / 2.0;
+    const double base[12][3] = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+    for (const auto& v : base) verts_.push_back(Eigen::Vector3d(v[0], v[1], v[2]).normalized());
+    const int f0[20][3] = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                           {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                           {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                           {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+    for (const auto& f : f0) faces_.push_back({{f[0], f[1], f[2]}, -1});
+    std::vector<int> level = {};
+    for (int i = 0; i < 20; ++i) level.push_back(i);
+    absl::flat_hash_map<std::uint64_t, int> mid;
+    auto midpoint = [&](int a, int b) {
+      const std::uint64_t key = (static_cast<std::uint64_t>(std::min(a, b)) << 32) |
+                                static_cast<std::uint32_t>(std::max(a, b));
+      auto it = mid.find(key);
+      if (it != mid.end()) return it->second;
+      verts_.push_back((verts_[a] + verts_[b]).normalized());
+      const int id = static_cast<int>(verts_.size()) - 1;
+      mid.emplace(key, id);
+      return id;
+    };
+    for (int l = 0; l < levels; ++l) {
+      std::vector<int> next;
+      for (int fi : level) {
+        const auto v = faces_[fi].v;
+        const int ab = midpoint(v[0], v[1]), bc = midpoint(v[1], v[2]), ca = midpoint(v[2], v[0]);
+        faces_[fi].child = static_cast<int>(faces_.size());
+        for (const auto& c : {std::array<int, 3>{v[0], ab, ca}, std::array<int, 3>{ab, v[1], bc},
+                              std::array<int, 3>{ca, bc, v[2]}, std::array<int, 3>{ab, bc, ca}}) {
+          faces_.push_back({c, -1});
+          next.push_back(static_cast<int>(faces_.size()) - 1);
+        }
+      }
+      level = std::move(next);
+    }
+  }
+  const std::vector<Eigen::Vector3d>& vertices() const { return verts_; }
+  /// Vertex indices of the finest triangle containing direction u.
+  std::array<int, 3> Locate(const Eigen::Vector3d& u) const {
+    int f = 0;
+    for (int i = 0; i < 20; ++i) {
+      if (Inside(i, u)) {
+        f = i;
+        break;
+      }
+    }
+    while (faces_[f].child >= 0) {
+      int next = faces_[f].child + 3;  // the middle child when no corner child holds u
+      for (int k = 0; k < 3; ++k) {
+        if (Inside(faces_[f].child + k, u)) {
+          next = faces_[f].child + k;
+          break;
+        }
+      }
+      f = next;
+    }
+    return faces_[f].v;
+  }
+
+ private:
+  struct Face {
+    std::array<int, 3> v;
+    int child;
+  };
+  bool Inside(int f, const Eigen::Vector3d& u) const {
+    const auto& v = faces_[f].v;
+    const Eigen::Vector3d &a = verts_[v[0]], &b = verts_[v[1]], &c = verts_[v[2]];
+    if (u.dot(a + b + c) <= 0) return false;
+    const double s1 = u.dot(a.cross(b)), s2 = u.dot(b.cross(c)), s3 = u.dot(c.cross(a));
+    constexpr double kEps = 1e-12;
+    return (s1 >= -kEps && s2 >= -kEps && s3 >= -kEps) || (s1 <= kEps && s2 <= kEps && s3 <= kEps);
+  }
+  std::vector<Eigen::Vector3d> verts_;
+  std::vector<Face> faces_;
+};
 
 template <typename T>
 absl::Status OutOfRange(absl::string_view field, T value, absl::string_view range) {
@@ -315,8 +414,15 @@ absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name) {
   if (name == "paper") return GroovePattern::kPaper;
   if (name == "8panel") return GroovePattern::kEightPanel;
   if (name == "12panel") return GroovePattern::kTwelvePanel;
+  if (name == "classic8") return GroovePattern::kClassicEight;
+  if (name == "classic8-gap") return GroovePattern::kClassicEightGap;
+  if (name == "12curved") return GroovePattern::kTwelveCurved;
+  if (name == "shallow") return GroovePattern::kShallowCrossing;
+  if (name == "side-by-side") return GroovePattern::kSideBySide;
   return absl::InvalidArgumentError(
-      absl::StrCat("pattern = '", name, "' is unknown: use paper, 8panel or 12panel"));
+      absl::StrCat("pattern = '", name,
+                   "' is unknown: use paper, 8panel, 12panel, classic8, classic8-gap, 12curved, "
+                   "shallow or side-by-side"));
 }
 
 std::string GroovePatternTestName(GroovePattern pattern) {
@@ -327,6 +433,16 @@ std::string GroovePatternTestName(GroovePattern pattern) {
       return "eight_panel";
     case GroovePattern::kTwelvePanel:
       return "twelve_panel";
+    case GroovePattern::kClassicEight:
+      return "classic_eight";
+    case GroovePattern::kClassicEightGap:
+      return "classic_eight_gap";
+    case GroovePattern::kTwelveCurved:
+      return "twelve_curved";
+    case GroovePattern::kShallowCrossing:
+      return "shallow_crossing";
+    case GroovePattern::kSideBySide:
+      return "side_by_side";
   }
   return "unknown";
 }
@@ -339,6 +455,16 @@ absl::string_view GroovePatternName(GroovePattern pattern) {
       return "8panel";
     case GroovePattern::kTwelvePanel:
       return "12panel";
+    case GroovePattern::kClassicEight:
+      return "classic8";
+    case GroovePattern::kClassicEightGap:
+      return "classic8-gap";
+    case GroovePattern::kTwelveCurved:
+      return "12curved";
+    case GroovePattern::kShallowCrossing:
+      return "shallow";
+    case GroovePattern::kSideBySide:
+      return "side-by-side";
   }
   return "unknown";
 }
@@ -363,8 +489,66 @@ std::vector<GrooveCircle> PatternCircles(GroovePattern pattern) {
       circles.push_back({"loop-3", Eigen::Vector3d::UnitZ(), 40.0 * kDegToRad});
       circles.push_back({"loop-4", -Eigen::Vector3d::UnitZ(), 40.0 * kDegToRad});
       break;
+    default:
+      return {};
   }
   return circles;
+}
+
+std::vector<Seam> PatternSeams(GroovePattern pattern, double crossing_deg, double spacing_rad) {
+  std::vector<Seam> seams;
+  const std::vector<GrooveCircle> circles = PatternCircles(pattern);
+  if (!circles.empty()) {
+    for (const GrooveCircle& c : circles) seams.push_back(CircleSeam(c, spacing_rad));
+    return seams;
+  }
+  const double great = 0.5 * kPi;
+  seams.push_back(CircleSeam({"ring-1", Eigen::Vector3d::UnitZ(), great}, spacing_rad));
+  seams.push_back(CircleSeam({"ring-2", Eigen::Vector3d::UnitY(), great}, spacing_rad));
+  switch (pattern) {
+    case GroovePattern::kClassicEight:
+    case GroovePattern::kClassicEightGap: {
+      const double gap = pattern == GroovePattern::kClassicEightGap ? 2.5 * kDegToRad : 0.0;
+      const double amp = 45.0 * kDegToRad;
+      for (int side : {1, -1}) {
+        seams.push_back(LatitudeSeam(
+            absl::StrCat("curved-", side > 0 ? 1 : 2),
+            [&](double phi) { return side * (gap + amp * std::pow(std::sin(phi), 2)); },
+            spacing_rad));
+      }
+      break;
+    }
+    case GroovePattern::kTwelveCurved: {
+      const Eigen::Vector3d axes[4] = {Eigen::Vector3d::UnitY(), -Eigen::Vector3d::UnitY(),
+                                       Eigen::Vector3d::UnitZ(), -Eigen::Vector3d::UnitZ()};
+      for (int k = 0; k < 4; ++k) {
+        seams.push_back(WavyLoop(
+            absl::StrCat("loop-", k + 1), axes[k],
+            [](double psi) { return (36.0 + 4.0 * std::sin(3.0 * psi)) * kDegToRad; },
+            spacing_rad));
+      }
+      break;
+    }
+    case GroovePattern::kShallowCrossing: {
+      // ring-1 (axis Z) tilted about Y: crosses ring-1 at ±Y at crossing_deg.
+      const double a = crossing_deg * kDegToRad;
+      seams.push_back(CircleSeam({"ring-3", Eigen::Vector3d(std::sin(a), 0.0, std::cos(a)), great},
+                                 spacing_rad));
+      break;
+    }
+    case GroovePattern::kSideBySide: {
+      // A small circle about Z tilted 15.3° about X, 70° in radius: 4.7° (9 mm) above ring-1 at
+      // its lowest, crossing ring-2 twice.
+      const double tilt = 15.3 * kDegToRad;
+      seams.push_back(CircleSeam(
+          {"loop-1", Eigen::Vector3d(0.0, -std::sin(tilt), std::cos(tilt)), 70.0 * kDegToRad},
+          spacing_rad));
+      break;
+    }
+    default:
+      break;
+  }
+  return seams;
 }
 
 absl::StatusOr<GrooveProfile> ParseGrooveProfile(absl::string_view name) {
@@ -407,6 +591,19 @@ absl::Status ScanSimOptions::Validate() const {
   if (!InClosed(holder_cap_deg, 0.0, 60.0)) {
     return OutOfRange("holder_cap_deg", holder_cap_deg, "[0, 60]");
   }
+  if (!InClosed(crossing_deg, 1.0, 60.0)) {
+    return OutOfRange("crossing_deg", crossing_deg, "[1, 60]");
+  }
+  if (!InClosed(pillow_mm, 0.0, 5.0)) return OutOfRange("pillow_mm", pillow_mm, "[0, 5]");
+  if (!InClosed(pillow_round_mm, 1.0, 50.0)) {
+    return OutOfRange("pillow_round_mm", pillow_round_mm, "[1, 50]");
+  }
+  if (!InClosed(out_of_round, 0.0, 0.02)) {
+    return OutOfRange("out_of_round", out_of_round, "[0, 0.02]");
+  }
+  if (!(facet_mm == 0.0 || InClosed(facet_mm, 0.5, 20.0))) {
+    return OutOfRange("facet_mm", facet_mm, "0 (smooth) or [0.5, 20]");
+  }
   if (points < 1000 || points > 20'000'000) {
     return OutOfRange("points", points, "[1000, 20000000]");
   }
@@ -426,8 +623,23 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   const double R = o.radius_mm;
   const double W = o.groove_width_mm;
   const double D = o.groove_depth_mm;
-  const std::vector<GrooveCircle> circles = PatternCircles(o.pattern);
-  const std::vector<Groove> grooves = MakeGrooves(circles, R, W);
+  // Centrelines every 0.25 mm for the truth; the distance fields use every 2nd (depth) and
+  // every 8th sample (the pillow ramp, which reaches farther and needs less precision).
+  const std::vector<Seam> seams = PatternSeams(o.pattern, o.crossing_deg, kCentrelineSpacingMm / R);
+  auto decimate = [&](int step) {
+    std::vector<Seam> out = seams;
+    for (Seam& sm : out) {
+      std::vector<Eigen::Vector3d> d;
+      for (std::size_t i = 0; i < sm.dirs.size(); i += step) d.push_back(sm.dirs[i]);
+      sm.dirs = std::move(d);
+    }
+    return out;
+  };
+  const SeamField grooves(decimate(2), GrooveReach(R, W));
+  const double pillow_reach = (0.5 * W + o.pillow_round_mm) / R + 0.01;
+  const SeamField far(decimate(8), pillow_reach);
+  const Eigen::Vector3d axes(1.0 + o.out_of_round, 1.0 - o.out_of_round,
+                             1.0 + 0.3 * o.out_of_round);
   const Eigen::Isometry3d T_S_B = MakePose(o);
   const Eigen::Matrix3d R_S_B = T_S_B.linear();
   const Eigen::Vector3d centre = T_S_B.translation();
@@ -453,6 +665,55 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
     }
   }
   const double pebble_scale = o.pebble_amplitude_mm / std::sqrt(static_cast<double>(kPebbleWaves));
+  // Pillowing: a smooth field with a wavelength of about a panel, ±pillow_mm at most.
+  constexpr int kPillowWaves = 6;
+  constexpr double kPillowWavelengthMm = 150.0;
+  std::array<PebbleWave, kPillowWaves> pillow_waves;
+  {
+    Rng rng(o.seed, Stream::kPillow);
+    for (PebbleWave& w : pillow_waves) {
+      w.k = (2.0 * kPi / kPillowWavelengthMm) * rng.UnitVector();
+      w.phase = 2.0 * kPi * rng.Uniform();
+    }
+  }
+  // The surface's distance from the centre along u (before the out-of-round scaling), mm:
+  // sphere, pillowed panels rounding into the grooves, pebble texture, groove profile.
+  auto surface_radius = [&](const Eigen::Vector3d& u) {
+    const double d = R * grooves.Distance(u);
+    const double depth = ProfileDepth(o.profile, d, W, D);
+    double r = R - depth;
+    if (pebble_scale > 0) {
+      const Eigen::Vector3d x = R * u;
+      double pebble = 0.0;
+      for (const PebbleWave& w : waves) pebble += std::sin(w.k.dot(x) + w.phase);
+      // Channels are moulded smooth: the texture fades out towards the groove bottom.
+      r += pebble * pebble_scale * (1.0 - depth / o.groove_depth_mm);
+    }
+    if (o.pillow_mm > 0) {
+      const double dp = R * far.Distance(u) - 0.5 * W;
+      if (dp > 0) {
+        const double x = std::min(1.0, dp / o.pillow_round_mm);
+        const double ramp = x * x * (3.0 - 2.0 * x);  // smoothstep: flat at both ends
+        double field = 0.0;
+        for (const PebbleWave& w : pillow_waves) field += std::sin(w.k.dot(R * u) + w.phase);
+        field = std::clamp(field / std::sqrt(0.5 * kPillowWaves), -1.0, 1.0);
+        r += o.pillow_mm * field * ramp;
+      }
+    }
+    return r;
+  };
+  // Faceted: the same surface through the vertices of an icosphere, flat in between.
+  std::optional<Icosphere> mesh;
+  std::vector<Eigen::Vector3d> mesh_points;
+  if (o.facet_mm > 0) {
+    const int levels =
+        std::clamp(static_cast<int>(std::ceil(std::log2(1.1071 * R / o.facet_mm))), 1, 8);
+    mesh.emplace(levels);
+    mesh_points.reserve(mesh->vertices().size());
+    for (const Eigen::Vector3d& v : mesh->vertices()) {
+      mesh_points.push_back(surface_radius(v) * axes.cwiseProduct(v));
+    }
+  }
 
   const std::size_t n_outliers =
       static_cast<std::size_t>(std::llround(o.outlier_fraction * o.points));
@@ -485,21 +746,16 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
       for (const Cap& cap : hidden) is_hidden |= u.dot(cap.centre) > cap.cos_radius;
       if (is_hidden) continue;
 
-      double depth = 0.0;
-      for (const Groove& g : grooves) {
-        const double c = u.dot(g.axis);
-        if (c < g.cos_lo || c > g.cos_hi) continue;
-        const double d = R * std::abs(ClampedAcos(c) - g.rho);
-        depth = std::max(depth, ProfileDepth(o.profile, d, W, D));
+      Eigen::Vector3d p_B;
+      if (mesh) {
+        const std::array<int, 3> tri = mesh->Locate(u);
+        const Eigen::Vector3d &a = mesh_points[tri[0]], &b = mesh_points[tri[1]],
+                              &c = mesh_points[tri[2]];
+        const Eigen::Vector3d nrm = (b - a).cross(c - a);
+        p_B = (nrm.dot(a) / nrm.dot(u)) * u;
+      } else {
+        p_B = surface_radius(u) * axes.cwiseProduct(u);
       }
-      double pebble = 0.0;
-      if (pebble_scale > 0) {
-        const Eigen::Vector3d x = R * u;
-        for (const PebbleWave& w : waves) pebble += std::sin(w.k.dot(x) + w.phase);
-        // Channels are moulded smooth: the texture fades out towards the groove bottom.
-        pebble *= pebble_scale * (1.0 - depth / o.groove_depth_mm);
-      }
-      Eigen::Vector3d p_B = (R + pebble - depth) * u;
       if (o.noise_sigma_mm > 0) {
         const double gx = noise.Gaussian();
         const double gy = noise.Gaussian();
@@ -560,9 +816,9 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   truth.seed = o.seed;
   truth.points = out.size();
   truth.outliers = n_outliers + n_blob_points;
-  truth.centrelines.reserve(circles.size());
-  for (const GrooveCircle& c : circles) {
-    truth.centrelines.push_back(SampleCentreline(c, R - D, T_S_B));
+  truth.centrelines.reserve(seams.size());
+  for (const Seam& seam : seams) {
+    truth.centrelines.push_back(SampleCentreline(seam, R - D, axes, T_S_B));
   }
   return scan;
 }

@@ -1,12 +1,15 @@
 // Simulated 3D scans of grooved balls with exact ground truth.
 //
-// A ball of radius R (the mean outer surface) carries a network of grooves; every groove
-// centreline is a circle on the sphere (a great circle for the rings, a small circle for the
-// loops), described in the ball frame B by an axis and an angular radius. Points are sampled
-// uniformly over the visible surface, displaced by the groove depth profile, a zero-mean pebble
-// texture and Gaussian noise, then placed in the scanner frame S by T_S_B. Logos (holes with no
-// returns), a holder cap, a one-sided view, uniform outliers and floating blobs make the hard
-// cases of a real scan.
+// A ball of radius R (the mean outer surface) carries a network of grooves. Every groove
+// centreline is a seam polyline on the sphere (seam_layout.h): circles for the simple patterns,
+// real layouts (the classic 8-panel ball's curved seams tangent to the equator, wavy 12-panel
+// seams, shallow crossings, seams side by side) for the others. The surface can be pillowed
+// (panels bulging in or out, rounding into the grooves), out of round (an ellipsoid) and
+// faceted (a low-poly mesh of the same surface, as an artist's model sampled by a scanner). Points
+// are sampled uniformly over the visible surface, displaced by the groove depth profile, a
+// zero-mean pebble texture and Gaussian noise, then placed in the scanner frame S by T_S_B. Logos
+// (holes with no returns), a holder cap, a one-sided view, uniform outliers and floating blobs make
+// the hard cases of a real scan.
 //
 //   inkcell::sim::ScanSimOptions options;
 //   options.seed = 7;
@@ -28,6 +31,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "common/point_cloud.h"
+#include "tools/sim/seam_layout.h"
 
 namespace inkcell::sim {
 
@@ -41,9 +45,28 @@ enum class GroovePattern {
   kEightPanel,
   /// A 12-panel ball: ring-1, ring-2 and four loops around ±Y and ±Z (40°).
   kTwelvePanel,
+  /// The classic 8-panel basketball: equator (ring-1, XY plane) and meridian (ring-2, XZ plane)
+  /// crossing at ±X, and two curved seams, one on each side of the equator, at latitude
+  /// ±45°·sin²(longitude): each touches the equator tangentially at ±X, where the meridian
+  /// crosses it, so four grooves meet there; for ±15° of longitude around each junction a curved
+  /// seam lies within one groove width (6 mm) of the equator.
+  kClassicEight,
+  /// The same with a gap: latitude ±(2.5° + 45°·sin²(longitude)); the curved seams cross the
+  /// meridian 2.5° from the equator and never touch it.
+  kClassicEightGap,
+  /// A 12-panel ball with curved, non-planar seams: ring-1, ring-2 and four loops around ±Y, ±Z
+  /// whose angular radius is 36° + 4°·sin(3ψ) (ψ: azimuth about the loop's axis).
+  kTwelveCurved,
+  /// ring-1, ring-2 and a third great circle (ring-3) crossing ring-1 at ±Y at a shallow angle
+  /// (ScanSimOptions::crossing_deg, 5–20°).
+  kShallowCrossing,
+  /// ring-1, ring-2 and a loop that runs beside ring-1, 9 mm centre to centre at its closest
+  /// (less than two groove widths) and within 12 mm of it for about 100 mm.
+  kSideBySide,
 };
 
-/// "paper", "8panel" or "12panel"; INVALID_ARGUMENT otherwise.
+/// "paper", "8panel", "12panel", "classic8", "classic8-gap", "12curved", "shallow" or
+/// "side-by-side"; INVALID_ARGUMENT otherwise.
 absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name);
 absl::string_view GroovePatternName(GroovePattern pattern);
 /// "paper", "eight_panel", "twelve_panel": names usable as GoogleTest parameter names.
@@ -56,15 +79,20 @@ struct GrooveCircle {
   double angular_radius_rad;  ///< π/2 for a great circle
 };
 
-/// The circles of a pattern, rings first.
+/// The circles of a circle pattern (paper, 8panel, 12panel), rings first; empty for the layouts
+/// whose seams are not circles (use PatternSeams).
 std::vector<GrooveCircle> PatternCircles(GroovePattern pattern);
+
+/// The centrelines of a pattern (`crossing_deg` for kShallowCrossing), frame B,
+/// unit vectors ≤ `spacing_rad` apart, rings first.
+std::vector<Seam> PatternSeams(GroovePattern pattern, double crossing_deg, double spacing_rad);
 
 /// Cross-section of a groove: depth below the surface as a function of the distance d from the
 /// centreline (|d| ≤ width/2).
 enum class GrooveProfile {
   kU,     ///< depth · cos²(π d / width): rounded
   kV,     ///< depth · (1 − 2|d|/width)
-  kFlat,  ///< flat bottom over the middle half, cosine walls
+  kFlat,  ///< flat bottom over the middle half, steep cosine walls
 };
 absl::StatusOr<GrooveProfile> ParseGrooveProfile(absl::string_view name);  // "u", "v", "flat"
 
@@ -90,6 +118,17 @@ struct ScanSimOptions {
   /// With random_pose false: random rotation at the fixed position (145.15, −11.8859,
   /// −326.682) mm in S (where the default cell's scanner sees the ball holder).
   bool random_rotation = false;
+  double crossing_deg = 12.0;  ///< kShallowCrossing: angle between ring-3 and ring-1, degrees
+  /// Pillowed panels: each panel's surface is raised or lowered by a smooth random field of up
+  /// to ±pillow_mm, rounding into the grooves over `pillow_round_mm` from the groove edge.
+  double pillow_mm = 0.0;
+  double pillow_round_mm = 12.0;
+  /// Out of round: the ball is an ellipsoid with semi-axes R·(1 + out_of_round·(1, −1, 0.3))
+  /// along X, Y, Z of B (0.005 = ±0.5 %).
+  double out_of_round = 0.0;
+  /// Faceted surface: the same surface as a mesh of flat triangles (an icosphere) with edges of
+  /// about this length, mm; 0 = smooth.
+  double facet_mm = 0.0;
   bool metres = false;           ///< write the cloud in metres instead of millimetres
   std::size_t points = 500'000;  ///< points in the cloud (outliers included)
 
@@ -97,7 +136,8 @@ struct ScanSimOptions {
   absl::Status Validate() const;
 };
 
-/// A groove centreline sampled densely (≤ 0.25 mm spacing) at the groove bottom.
+/// A groove centreline sampled densely (≤ 0.25 mm spacing) at the groove bottom (on an
+/// out-of-round ball: on the ellipsoid).
 struct TrueCentreline {
   std::string name;
   bool closed = true;

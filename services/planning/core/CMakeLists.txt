@@ -2,8 +2,11 @@
 # Pure C++ (Eigen + Abseil), no gRPC, no PCL.
 add_library(inkcell_planning
   bspline.cc
+  continuation.cc
   hand_eye.cc
+  junctions.cc
   path_points.cc
+  plan_check.cc
   planner.cc
   preview.cc
   slicer.cc
@@ -17,3 +20,5 @@ inkcell_test(NAME planning_core_test
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
   LIBS inkcell_planning inkcell_scan inkcell_sim)
 inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning)
+inkcell_test(NAME planning_layouts_test SOURCES real_layouts_test.cc
+  LIBS inkcell_planning inkcell_scan inkcell_sim)

@@ -171,6 +171,8 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
   const double w = o.groove_width_mm;
   const double layer_w = slicer.EquatorLayerWidth(radius_mm);
   const double r_refine = 0.7 * w;
+  // The crossing test looks one groove width around a point: a groove running beside this one
+  // more than 1.5 widths away (centre to centre) is not in it.
   const double r_cross = 1.5 * w;
   const SpatialGrid grid(groove, static_cast<float>(r_cross));
 

@@ -65,6 +65,36 @@ struct LayerNode {
       Eigen::Vector3d::Zero();  ///< after being put back on the groove bottom centreline
   bool crossing = false;        ///< near a groove crossing (excluded from chaining)
   bool split = false;           ///< came from a segment split along its extent
+  bool bridged = false;         ///< not measured: continues a groove through a junction or gap
+};
+
+/// A stretch of the detected groove network that no ink curve covers (the plan's self-check).
+struct UncoveredStretch {
+  Eigen::Vector3d start = Eigen::Vector3d::Zero();   ///< one end, frame B, mm (groove floor)
+  Eigen::Vector3d end = Eigen::Vector3d::Zero();     ///< the other end, frame B, mm
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< its middle, frame B, mm
+  double length_mm = 0;                              ///< along the groove
+  /// "groove": detected groove floor far from every curve; "gap": a curve ends without meeting
+  /// another groove (an unscanned or undetected stretch between `start` and `end`, or beyond
+  /// `start` when no other end faces it).
+  std::string kind = "groove";
+};
+
+/// How much of the detected groove network the path covers (DESIGN §5.4b).
+struct PlanCoverage {
+  /// Covered floor length / (covered + uncovered length), in [0, 1].
+  double fraction = 1.0;
+  double covered_length_mm = 0;             ///< groove-floor length within reach of an ink curve
+  double uncovered_length_mm = 0;           ///< sum of `uncovered`
+  std::vector<UncoveredStretch> uncovered;  ///< longest first
+};
+
+/// Where grooves meet (cross, touch tangentially, merge or run side by side) and what the
+/// topology did there.
+struct Junction {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< frame B, mm
+  int grooves = 0;         ///< grooves (curve branches / 2) meeting there
+  std::string resolution;  ///< e.g. "crossing: 2 grooves continued straight through"
 };
 
 /// Maps curves and transitions by the rigid transform T (points moved, directions rotated), e.g.

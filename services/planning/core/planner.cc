@@ -8,9 +8,12 @@
 
 #include "Eigen/Geometry"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "common/plane_fit.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
+#include "services/planning/core/junctions.h"
+#include "services/planning/core/plan_check.h"
 #include "services/planning/core/slicer.h"
 
 namespace inkcell::planning {
@@ -131,9 +134,36 @@ const char* TransitionKindName(TransitionKind kind) {
   return "?";
 }
 
+std::string IncompletePlanReason(const PlanResult& plan, double min_plan_coverage,
+                                 const Eigen::Isometry3d& T_S_B) {
+  std::string out =
+      absl::StrCat("plan covers ", absl::StrFormat("%.1f", 100 * plan.coverage.fraction),
+                   " % of the detected groove network (minimum ",
+                   absl::StrFormat("%.1f", 100 * min_plan_coverage), " %)");
+  if (plan.coverage.uncovered.empty()) return out;
+  const UncoveredStretch& u = plan.coverage.uncovered.front();
+  auto xyz = [](const Eigen::Vector3d& p) {
+    return absl::StrFormat("(%.1f, %.1f, %.1f)", p.x(), p.y(), p.z());
+  };
+  if (u.kind == "gap" && u.length_mm == 0) {
+    absl::StrAppend(&out, "; a groove ends at B ", xyz(u.start), " = S ", xyz(T_S_B * u.start),
+                    " without meeting another groove");
+  } else {
+    absl::StrAppend(&out, "; largest uncovered stretch: ", absl::StrFormat("%.1f", u.length_mm),
+                    " mm ", u.kind == "gap" ? "of unscanned groove" : "of groove", " from B ",
+                    xyz(u.start), " to ", xyz(u.end), " (S ", xyz(T_S_B * u.start), " to ",
+                    xyz(T_S_B * u.end), ")");
+  }
+  if (plan.coverage.uncovered.size() > 1) {
+    absl::StrAppend(&out, "; ", plan.coverage.uncovered.size() - 1, " more");
+  }
+  return out;
+}
+
 PlannerOptions PlannerOptions::ForRecipe(const Recipe& recipe) {
   PlannerOptions o;
   o.path.groove_width_mm = recipe.groove_width_mm;
+  o.min_plan_coverage = recipe.min_plan_coverage;
   return o;
 }
 
@@ -156,6 +186,14 @@ absl::Status PlannerOptions::Validate() const {
     if (!(f > 0 && f <= 1)) {
       return absl::InvalidArgumentError(absl::StrCat("speed factors must be in (0, 1], got ", f));
     }
+  }
+  if (!(min_plan_coverage >= 0 && min_plan_coverage <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_plan_coverage must be in [0, 1], got ", min_plan_coverage));
+  }
+  if (!(coverage_tolerance_mm > 0 && coverage_tolerance_mm <= 10)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("coverage_tolerance_mm must be in (0, 10] mm, got ", coverage_tolerance_mm));
   }
   INKCELL_RETURN_IF_ERROR(path.Validate());
   INKCELL_RETURN_IF_ERROR(topology.Validate());
@@ -205,6 +243,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
                                                       " path points, ", top.crossing_points,
                                                       " at crossings, ", top.links, " links"));
   }
+  r.junctions = BridgeJunctions(&pp.nodes, &top, o.junctions);
+  r.nodes.clear();
+  for (const PathNode& n : pp.nodes) r.nodes.push_back(n.node);
   const auto t2 = Clock::now();
 
   // Smooth every curve.
@@ -315,6 +356,13 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
     r.stats.transition_length_mm += r.transitions.back().length_mm;
   }
   r.curves = std::move(ordered);
+  {
+    CoverageOptions co;
+    co.groove_width_mm = o.path.groove_width_mm;
+    co.tolerance_mm = o.coverage_tolerance_mm;
+    r.coverage = MeasureCoverage(groove_B, r.curves, co);
+    r.complete = CoverageComplete(r.coverage, o.min_plan_coverage);
+  }
   const auto t4 = Clock::now();
   r.timings = {MillisecondsBetween(t0, t1), MillisecondsBetween(t1, t2),
                MillisecondsBetween(t2, t3), MillisecondsBetween(t3, t4),

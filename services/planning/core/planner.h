@@ -17,6 +17,7 @@
 #include "absl/status/statusor.h"
 #include "common/recipe.h"
 #include "services/planning/core/bspline.h"
+#include "services/planning/core/junctions.h"
 #include "services/planning/core/path_points.h"
 #include "services/planning/core/plan.h"
 #include "services/planning/core/topology.h"
@@ -29,6 +30,7 @@ struct PlannerOptions {
   int planar_layers = 50;          ///< planar slab count (same count as the conical default)
   PathPointOptions path;
   TopologyOptions topology;
+  JunctionOptions junctions;
   BSplineOptions spline;
   double resample_mm = 0.5;              ///< spacing of the output points (≤ 1 mm)
   double continue_distance_mm = 1.0;     ///< next start this close to the end: pen stays down
@@ -38,6 +40,12 @@ struct PlannerOptions {
   double transition_speed_factor = 0.5;  ///< on blends, retracts and approaches
   double corner_speed_factor = 0.3;      ///< where the pen stays down between two curves
   double travel_speed_factor = 1.0;      ///< on the travel part of a retract
+  /// Self-check: a plan whose coverage fraction is below this is incomplete (recipe
+  /// `min_plan_coverage`); an incomplete plan must not be inked.
+  double min_plan_coverage = 0.99;
+  /// Self-check: a groove-floor point counts as covered when an ink curve passes within this of
+  /// the floor band (the band's half-width, a quarter of the groove width, is added).
+  double coverage_tolerance_mm = 0.5;
 
   /// Defaults with the recipe's groove width.
   static PlannerOptions ForRecipe(const Recipe& recipe);
@@ -71,10 +79,20 @@ struct PlanResult {
   std::vector<int> groove_layer;        ///< layer of every input groove point
   PlanStats stats;
   PlanTimings timings;
+  PlanCoverage coverage;            ///< the self-check: what of the detected network is inked
+  std::vector<Junction> junctions;  ///< where grooves meet and how each was resolved
+  bool complete = true;  ///< coverage.fraction ≥ options.min_plan_coverage and nothing uncovered
+                         ///< beyond noise: only a complete plan may be inked
 };
 
+/// One line for an incomplete plan: its coverage against the minimum and the largest uncovered
+/// stretch, with its position in frame B and, through T_S_B, in the scan frame S.
+std::string IncompletePlanReason(const PlanResult& plan, double min_plan_coverage,
+                                 const Eigen::Isometry3d& T_S_B);
+
 /// FAILED_PRECONDITION when no groove curve can be formed; INVALID_ARGUMENT for bad options or
-/// input.
+/// input. An incomplete plan (see PlanResult::complete) is returned OK: the caller refuses it
+/// (FAILED_PRECONDITION with IncompletePlanReason) unless told to keep it for diagnosis.
 absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groove_B,
                                        double radius_mm, const PlannerOptions& options);
 

@@ -128,11 +128,12 @@ TEST(Planner, ConicalVersusPlanarSlicing) {
       const sim::PathScore path = Evaluate(run);
       std::vector<Eigen::Vector3d> raw;
       for (const LayerNode& n : run.plan.nodes) {
-        if (!n.crossing) raw.push_back(run.scanned.T_S_B * n.centroid);
+        if (!n.crossing && !n.bridged) raw.push_back(run.scanned.T_S_B * n.centroid);
       }
       const sim::PathScore r = sim::ScorePath({raw}, {false}, run.scan.truth);
       double polar = 0;
       for (const LayerNode& n : run.plan.nodes) {
+        if (n.bridged) continue;  // not measured: continues a groove through a junction
         polar += std::abs(n.point.normalized().x()) > std::cos(30.0 * std::numbers::pi / 180.0);
       }
       acc[k].raw += r.rms_mm / runs;

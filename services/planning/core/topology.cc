@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/plane_fit.h"
+#include "services/planning/core/continuation.h"
 
 namespace inkcell::planning {
 namespace {
@@ -23,11 +24,11 @@ struct Chain {
 
 absl::Status TopologyOptions::Validate() const {
   if (!(link_distance_mm > 0) || !(max_link_angle_deg > 0 && max_link_angle_deg < 90) ||
-      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_rms_mm > 0) || join_points < 2 ||
-      min_chain_points < 2) {
+      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_mismatch_mm > 0) ||
+      join_points < 2 || min_chain_points < 2) {
     return absl::InvalidArgumentError(
         "topology options: need link_distance_mm > 0, 0 < max_link_angle_deg < 90, "
-        "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_rms_mm > 0, join_points ≥ 2, "
+        "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_mismatch_mm > 0, join_points ≥ 2, "
         "min_chain_points ≥ 2");
   }
   return absl::OkStatus();
@@ -160,13 +161,26 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             const Eigen::Vector3d out2 = (e2[0] - e2[1]).normalized();
             // The ends must face each other across the gap.
             if (g > 1e-6 && (out1.dot(gap) < 0.5 * g || out2.dot(-gap) < 0.5 * g)) continue;
-            if (out1.dot(out2) > -std::cos(45.0 * kDeg)) continue;
+            // Ends of one groove face each other; across a long merged channel the converging
+            // ends of one curved seam (a tangent kiss) may meet at up to 105°.
+            const double facing_deg = g <= o.short_gap_mm ? 45.0 : 75.0;
+            if (out1.dot(out2) > -std::cos(facing_deg * kDeg)) continue;
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
+            // Either both ends' points lie on one plane curve (a groove is locally a circle on
+            // the sphere), or — across a long merged channel, a tangent kiss — both ends predict
+            // the same curve across the gap, direction and curvature.
             std::vector<Eigen::Vector3d> both = e1;
             both.insert(both.end(), e2.begin(), e2.end());
             const double rms = FitPlane(both).rms_mm;
-            if (rms > o.max_join_rms_mm) continue;
-            const double cost = rms + 0.01 * g;
+            double cost = rms <= o.max_join_rms_mm ? rms : 1e300;
+            if (g > o.short_gap_mm) {
+              const EndFit fit = FitEnds(e1, e2);
+              if (fit.ok && fit.mismatch_mm <= o.max_join_mismatch_mm) {
+                cost = std::min(cost, fit.mismatch_mm);
+              }
+            }
+            if (cost >= 1e299) continue;
+            cost += 0.01 * g;
             if (cost < best_cost) {
               best_cost = cost;
               be1 = {c1, t1 == 1};

@@ -2,6 +2,7 @@
 add_library(inkcell_scan
   ball_frame.cc
   groove_extractor.cc
+  local_surface.cc
   outlier_filter.cc
   scan_stage.cc
   sphere_fit.cc

@@ -13,6 +13,10 @@
 namespace inkcell::scan {
 
 absl::Status GrooveOptions::Validate() const {
+  if (!(relief_threshold_mm > 0) || !(max_depth_mm > relief_threshold_mm)) {
+    return absl::InvalidArgumentError(absl::StrCat("groove relief window (", relief_threshold_mm,
+                                                   ", ", max_depth_mm, ") mm is not valid"));
+  }
   if (!(depth_threshold_mm > 0) || !(max_depth_mm > depth_threshold_mm) ||
       !std::isfinite(max_depth_mm)) {
     return absl::InvalidArgumentError(absl::StrCat("groove depth window (", depth_threshold_mm,
@@ -53,7 +57,8 @@ void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double c
 std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
                                                const Eigen::Vector3f& center, double radius_mm,
                                                const std::vector<Eigen::Vector3f>& groove_seed,
-                                               double cell_mm, const GrooveOptions& options) {
+                                               double cell_mm, const GrooveOptions& options,
+                                               const LocalSurface* surface) {
   const double inv = 1.0 / cell_mm;
   absl::flat_hash_set<std::uint64_t> cells;
   cells.reserve(groove_seed.size() * 27);
@@ -67,11 +72,20 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
   const float hi2 = static_cast<float>(r_hi * r_hi), lo2 = static_cast<float>(r_lo * r_lo);
+  const double r_wide = radius_mm + options.max_depth_mm;
+  const float wide_hi2 = static_cast<float>(r_wide * r_wide);
   std::vector<Eigen::Vector3f> out;
   out.reserve(groove_seed.size() * 8);
   for (const Eigen::Vector3f& p : points) {
     const Eigen::Vector3f q = p - center;
     const float d2 = q.squaredNorm();
+    if (surface != nullptr) {
+      // Cheap radial prefilter (a groove lies within a few mm of the sphere), then the relief.
+      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.contains(CellKey(q, inv))) continue;
+      const double relief = surface->Relief(q);
+      if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) out.push_back(q);
+      continue;
+    }
     if (d2 >= hi2 || d2 <= lo2) continue;
     if (cells.contains(CellKey(q, inv))) out.push_back(q);
   }
@@ -80,13 +94,18 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
 }
 
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
-                            const GrooveOptions& options) {
+                            const GrooveOptions& options, const LocalSurface* surface) {
   GrooveResult result;
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
   const double hi2 = r_hi * r_hi, lo2 = r_lo * r_lo;
   std::vector<Eigen::Vector3f> cand;
   for (const Eigen::Vector3f& p : centred) {
+    if (surface != nullptr) {
+      const double relief = surface->Relief(p);
+      if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) cand.push_back(p);
+      continue;
+    }
     const double d2 = p.squaredNorm();
     if (d2 < hi2 && d2 > lo2) cand.push_back(p);
   }

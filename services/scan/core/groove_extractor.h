@@ -1,8 +1,10 @@
-// Groove points by distance to the sphere centre (seed paper §2.1.3), then Euclidean clustering
-// so only the connected groove network is kept.
+// Groove points, then Euclidean clustering so only the connected groove network is kept.
 //
-// Input points are centred on the fitted sphere (origin = centre). A point is a groove candidate
-// when R − max_depth_mm < ‖p‖ < R − depth_threshold_mm. Candidates are clustered with
+// Input points are centred on the fitted sphere (origin = centre). With a LocalSurface (the
+// default in the scan stage) a point is a groove candidate when it lies between
+// relief_threshold_mm and max_depth_mm below the panel surface around it: a valley at the groove's
+// width scale, whatever the panels do (pillowed, out of round). Without one, the seed paper's
+// test (§2.1.3): R − max_depth_mm < ‖p‖ < R − depth_threshold_mm. Candidates are clustered with
 // `cluster_tolerance_mm`; clusters smaller than `min_cluster_fraction` of the largest (or than
 // `min_cluster_points`) are dropped: isolated noise under the surface, not grooves.
 //
@@ -15,11 +17,13 @@
 
 #include "Eigen/Core"
 #include "absl/status/status.h"
+#include "services/scan/core/local_surface.h"
 
 namespace inkcell::scan {
 
 struct GrooveOptions {
-  double depth_threshold_mm = 0.5;      ///< δ: candidates lie deeper than this below the surface
+  double depth_threshold_mm = 0.5;      ///< δ: candidates lie deeper than this below the sphere
+  double relief_threshold_mm = 0.3;     ///< with a LocalSurface: this far below the panels
   double max_depth_mm = 6.0;            ///< deeper than this is not a groove (interior junk)
   double cluster_tolerance_mm = 3.0;    ///< Euclidean clustering distance
   double min_cluster_fraction = 0.01;   ///< keep clusters ≥ this share of the largest one
@@ -40,18 +44,20 @@ struct GrooveResult {
   std::size_t largest_cluster = 0;
 };
 
-/// Full-resolution groove points: the points of `points` (scan frame, not centred) inside the
-/// radial window [R − max_depth_mm, R − depth_threshold_mm] around `center` that lie in or next
+/// Full-resolution groove points: the points of `points` (scan frame, not centred) that pass the
+/// groove test (relief below `surface`, or the radial window without one) and lie in or next
 /// to a cell (edge `cell_mm`) holding one of `groove_seed` (centred groove points from the
 /// cleaned voxel cloud, which already passed outlier removal and clustering). Returns them
 /// centred. About 7× denser than the voxel-level result at 1.5 mm, for the centreline fit.
 std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
                                                const Eigen::Vector3f& center, double radius_mm,
                                                const std::vector<Eigen::Vector3f>& groove_seed,
-                                               double cell_mm, const GrooveOptions& options);
+                                               double cell_mm, const GrooveOptions& options,
+                                               const LocalSurface* surface = nullptr);
 
-/// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius.
+/// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius;
+/// `surface` (optional) the panel surface of the same points.
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
-                            const GrooveOptions& options);
+                            const GrooveOptions& options, const LocalSurface* surface = nullptr);
 
 }  // namespace inkcell::scan

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "common/status_macros.h"
@@ -80,6 +81,10 @@ ScanOptions ScanOptions::ForRecipe(const Recipe& recipe) {
   o.sphere.radius_min_mm = recipe.radius_min_mm;
   o.sphere.radius_max_mm = recipe.radius_max_mm;
   o.frame.groove_width_mm = recipe.groove_width_mm;
+  // The panel fit looks 1.5 groove widths around a point: far enough to see panel on both sides
+  // of a groove, near enough to follow a pillowed panel.
+  o.surface.radius_mm = 1.5 * recipe.groove_width_mm;
+  o.surface.cell_mm = 0.5 * recipe.groove_width_mm;
   return o;
 }
 
@@ -92,6 +97,7 @@ absl::Status ScanOptions::Validate() const {
   INKCELL_RETURN_IF_ERROR(voxel.Validate());
   INKCELL_RETURN_IF_ERROR(outliers.Validate());
   INKCELL_RETURN_IF_ERROR(sphere.Validate());
+  INKCELL_RETURN_IF_ERROR(surface.Validate());
   INKCELL_RETURN_IF_ERROR(groove.Validate());
   INKCELL_RETURN_IF_ERROR(dense_groove.Validate());
   INKCELL_RETURN_IF_ERROR(frame.Validate());
@@ -190,22 +196,34 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   // 5. Centre, 6. grooves.
   const Eigen::Vector3f c = r.sphere.center.cast<float>();
   for (auto& p : clean.kept) p -= c;
-  GrooveResult groove = ExtractGrooves(clean.kept, r.sphere.radius_mm, options.groove);
+  std::optional<LocalSurface> surface;
+  if (options.grooves_relative_to_panels) {
+    surface.emplace(clean.kept, r.sphere.radius_mm, options.surface);
+    r.counts.surface_cells = surface->cells();
+    r.counts.surface_cells_unfitted = surface->cells_without_fit();
+  }
+  const LocalSurface* panels = surface ? &*surface : nullptr;
+  GrooveResult groove = ExtractGrooves(clean.kept, r.sphere.radius_mm, options.groove, panels);
   r.counts.groove_candidates = groove.candidates;
   r.counts.groove_points = groove.points.size();
   r.counts.groove_clusters = groove.clusters_kept;
   GrooveResult dense;
   if (options.dense_grooves) {
     dense.points = DenseGroovePoints(*pts, c, r.sphere.radius_mm, groove.points,
-                                     2.0 * options.voxel.leaf_mm, options.dense_groove);
+                                     2.0 * options.voxel.leaf_mm, options.dense_groove, panels);
     r.counts.dense_groove_points = dense.points.size();
   }
   std::vector<Eigen::Vector3f>().swap(scaled);
   const auto t5 = Clock::now();
   if (groove.points.empty()) {
     return absl::FailedPreconditionError(
-        absl::StrCat("no groove points found deeper than ", options.groove.depth_threshold_mm,
-                     " mm below the fitted sphere (radius ", r.sphere.radius_mm, " mm)"));
+        panels != nullptr
+            ? absl::StrCat("no groove points found deeper than ",
+                           options.groove.relief_threshold_mm,
+                           " mm below the panel surface around them (sphere radius ",
+                           r.sphere.radius_mm, " mm)")
+            : absl::StrCat("no groove points found deeper than ", options.groove.depth_threshold_mm,
+                           " mm below the fitted sphere (radius ", r.sphere.radius_mm, " mm)"));
   }
 
   // 7. Frame.

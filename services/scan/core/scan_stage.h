@@ -40,6 +40,10 @@ struct ScanOptions {
   VoxelOptions voxel;
   OutlierOptions outliers;
   SphereFitOptions sphere;
+  /// Grooves relative to the local panel surface (DESIGN §4.6); false: the seed paper's band below
+  /// the fitted sphere (δ = groove.depth_threshold_mm).
+  bool grooves_relative_to_panels = true;
+  LocalSurfaceOptions surface;
   GrooveOptions groove;  ///< on the cleaned voxel cloud (for the ball frame)
   /// Groove points for planning from the full-resolution scan instead of the voxel centroids:
   /// about 7× denser, which is what the centreline estimate needs (see path_points.h).
@@ -68,6 +72,8 @@ struct ScanCounts {
   std::size_t removed_sparse = 0;
   std::size_t removed_statistic = 0;
   std::size_t sphere_inliers = 0;
+  std::size_t surface_cells = 0;           ///< local panel-surface fits
+  std::size_t surface_cells_unfitted = 0;  ///< cells with too few panel points around them
   std::size_t groove_candidates = 0;
   std::size_t groove_points = 0;
   std::size_t groove_clusters = 0;

@@ -81,7 +81,7 @@ absl::StatusOr<PointCloud> DecodeXyzF32(absl::string_view bytes) {
   }
   PointCloud cloud;
   cloud.points.resize(bytes.size() / 12);
-  std::memcpy(cloud.points.data(), bytes.data(), bytes.size());
+  std::memcpy(static_cast<void*>(cloud.points.data()), bytes.data(), bytes.size());
   return cloud;
 }
 

@@ -1,0 +1,37 @@
+// Junctions: where grooves cross, touch tangentially, merge or run side by side (DESIGN §5.4).
+//
+// Path points near a junction are not trusted (path_points.h flags them: the neighbourhood holds
+// more than one groove), so every groove's chain of path points stops on both sides of it and
+// topology joins the ends that continue each other. This stage follows each groove through the
+// gap on its own centreline: in a gnomonic chart about the gap (great circles are straight lines
+// there), each side's last path points are fitted with a quadratic (position, direction and
+// curvature of the groove as it enters the junction), and a quintic Hermite curve joins both
+// sides with matching position, slope and curvature (G2). A seam that runs tangentially into
+// another (the classic ball's curved seams at the equator) comes out on its own curve, not the
+// merged channel's middle. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
+// junction in the report.
+//
+//   std::vector<Junction> j = inkcell::planning::BridgeJunctions(&nodes, &topology, {});
+#pragma once
+
+#include <vector>
+
+#include "services/planning/core/path_points.h"
+#include "services/planning/core/plan.h"
+#include "services/planning/core/topology.h"
+
+namespace inkcell::planning {
+
+struct JunctionOptions {
+  double min_gap_mm = 25.0;    ///< consecutive path points farther apart than this are a gap
+  int side_points = 6;         ///< path points per side fitted for the continuation
+  double side_span_mm = 40.0;  ///< and no farther than this from the gap
+  double spacing_mm = 2.0;     ///< spacing of the bridge nodes
+  double cluster_mm = 20.0;    ///< gaps whose middles are this close are one junction
+};
+
+/// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.
+std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* topology,
+                                      const JunctionOptions& options);
+
+}  // namespace inkcell::planning

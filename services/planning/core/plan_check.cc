@@ -1,0 +1,216 @@
+#include "services/planning/core/plan_check.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "Eigen/Eigenvalues"
+#include "absl/container/flat_hash_set.h"
+#include "common/euclidean_clusters.h"
+#include "common/grid_key.h"
+#include "common/spatial_grid.h"
+
+namespace inkcell::planning {
+namespace {
+
+// One point per cell (the first), so floor density does not depend on the scan's density.
+std::vector<Eigen::Vector3f> Thin(const std::vector<Eigen::Vector3f>& pts, double cell) {
+  const double inv = 1.0 / cell;
+  absl::flat_hash_set<std::uint64_t> seen;
+  seen.reserve(pts.size() / 4);
+  std::vector<Eigen::Vector3f> out;
+  for (const Eigen::Vector3f& p : pts) {
+    if (seen.insert(CellKey(p, inv)).second) out.push_back(p);
+  }
+  return out;
+}
+
+// The floor: thinned groove points within `band` of the deepest point within `r` of them.
+std::vector<Eigen::Vector3f> Floor(const std::vector<Eigen::Vector3f>& thin, double r,
+                                   double band) {
+  const SpatialGrid grid(thin, static_cast<float>(r));
+  std::vector<Eigen::Vector3f> floor;
+  for (const Eigen::Vector3f& q : thin) {
+    float deepest = q.norm(), highest = q.norm();
+    grid.ForEachWithin(q, static_cast<float>(r), [&](std::uint32_t i, float) {
+      deepest = std::min(deepest, thin[i].norm());
+      highest = std::max(highest, thin[i].norm());
+    });
+    // A shallow groove's floor band is a share of its depth, not a fixed height.
+    const double b = std::clamp(0.35 * (highest - deepest), 0.1, band);
+    if (q.norm() - deepest <= b) floor.push_back(q);
+  }
+  return floor;
+}
+
+bool AnyWithin(const SpatialGrid& grid, const Eigen::Vector3f& q, float r) {
+  bool hit = false;
+  grid.ForEachWithin(q, r, [&](std::uint32_t, float) { hit = true; });
+  return hit;
+}
+
+// An uncovered cluster as a stretch: its extreme points along its principal direction.
+UncoveredStretch Stretch(const std::vector<Eigen::Vector3f>& pts, double cell) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : pts) mean += p.cast<double>();
+  mean /= static_cast<double>(pts.size());
+  Eigen::Matrix3d C = Eigen::Matrix3d::Zero();
+  for (const auto& p : pts) {
+    const Eigen::Vector3d d = p.cast<double>() - mean;
+    C += d * d.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(C);
+  const Eigen::Vector3d axis = es.eigenvectors().col(2);
+  double lo = 1e300, hi = -1e300;
+  std::size_t ilo = 0, ihi = 0;
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double s = (pts[i].cast<double>() - mean).dot(axis);
+    if (s < lo) lo = s, ilo = i;
+    if (s > hi) hi = s, ihi = i;
+  }
+  UncoveredStretch u;
+  u.start = pts[ilo].cast<double>();
+  u.end = pts[ihi].cast<double>();
+  // The point nearest the middle, so the centre lies on the groove even for a curved stretch.
+  double best = 1e300;
+  for (const auto& p : pts) {
+    const double d = std::abs((p.cast<double>() - mean).dot(axis) - 0.5 * (lo + hi));
+    if (d < best) best = d, u.centre = p.cast<double>();
+  }
+  u.length_mm = (hi - lo) + cell;
+  u.kind = "groove";
+  return u;
+}
+
+}  // namespace
+
+PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
+                             const std::vector<InkCurve>& curves, const CoverageOptions& o) {
+  PlanCoverage cov;
+  const double w = o.groove_width_mm;
+  const float reach = static_cast<float>(o.tolerance_mm + 0.25 * w);
+  const std::vector<Eigen::Vector3f> floor =
+      Floor(Thin(groove_B, o.cell_mm), 0.6 * w, o.floor_band_mm);
+
+  std::vector<Eigen::Vector3f> path;
+  for (const InkCurve& c : curves) {
+    for (const auto& p : c.points) path.push_back(p.cast<float>());
+  }
+  if (!path.empty() && !floor.empty()) {
+    const SpatialGrid floor_grid(floor, reach);
+    for (const InkCurve& c : curves) {
+      const std::size_t n = c.points.size();
+      for (std::size_t i = 0; i < n; ++i) {
+        if (!c.closed && i + 1 == n) break;
+        const Eigen::Vector3d& a = c.points[i];
+        const Eigen::Vector3d& b = c.points[(i + 1) % n];
+        if (AnyWithin(floor_grid, (0.5 * (a + b)).cast<float>(), reach)) {
+          cov.covered_length_mm += (b - a).norm();
+        }
+      }
+    }
+  }
+  std::vector<Eigen::Vector3f> missed;
+  if (path.empty()) {
+    missed = floor;
+  } else {
+    const SpatialGrid path_grid(path, reach);
+    for (const Eigen::Vector3f& q : floor) {
+      if (!AnyWithin(path_grid, q, reach)) missed.push_back(q);
+    }
+  }
+  if (!missed.empty()) {
+    std::vector<std::size_t> sizes;
+    const std::vector<int> label = EuclideanClusters(missed, 2.0 * o.cell_mm + 0.5, &sizes);
+    std::vector<std::vector<Eigen::Vector3f>> groups(sizes.size());
+    for (std::size_t i = 0; i < missed.size(); ++i) groups[label[i]].push_back(missed[i]);
+    for (const auto& g : groups) {
+      if (g.size() < 3) continue;
+      UncoveredStretch u = Stretch(g, o.cell_mm);
+      if (u.length_mm >= o.min_stretch_mm) cov.uncovered.push_back(u);
+    }
+  }
+
+  // Open curves whose ends meet no other groove.
+  std::vector<Eigen::Vector3d> ends, outward;
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    const InkCurve& c = curves[k];
+    if (c.closed || c.points.size() < 2) continue;
+    for (int side = 0; side < 2; ++side) {
+      const Eigen::Vector3d e = side == 0 ? c.points.front() : c.points.back();
+      bool met = false;
+      for (std::size_t j = 0; j < curves.size() && !met; ++j) {
+        const InkCurve& d = curves[j];
+        const double own_skip = 2.0 * w;  // the curve's own points near the end do not count
+        double along = 0;
+        const std::size_t n = d.points.size();
+        for (std::size_t i = 0; i < n && !met; ++i) {
+          const std::size_t ii = side == 0 ? i : n - 1 - i;
+          if (j == k) {
+            if (i > 0) {
+              along += (d.points[ii] - d.points[side == 0 ? ii - 1 : ii + 1]).norm();
+            }
+            if (along < own_skip) continue;
+          }
+          met = (d.points[ii] - e).norm() < w;
+        }
+      }
+      if (met) continue;
+      ends.push_back(e);
+      const Eigen::Vector3d inner =
+          side == 0 ? c.points[std::min<std::size_t>(4, c.points.size() - 1)]
+                    : c.points[c.points.size() - 1 - std::min<std::size_t>(4, c.points.size() - 1)];
+      outward.push_back((e - inner).normalized());
+    }
+  }
+  std::vector<char> paired(ends.size(), 0);
+  for (std::size_t a = 0; a < ends.size(); ++a) {
+    if (paired[a]) continue;
+    // The nearest other dead end ahead of this one.
+    int best = -1;
+    double best_d = 1e300;
+    for (std::size_t b = 0; b < ends.size(); ++b) {
+      if (b == a || paired[b]) continue;
+      const Eigen::Vector3d gap = ends[b] - ends[a];
+      const double d = gap.norm();
+      if (outward[a].dot(gap) < 0.3 * d) continue;
+      if (d < best_d) best_d = d, best = static_cast<int>(b);
+    }
+    UncoveredStretch u;
+    u.kind = "gap";
+    u.start = ends[a];
+    paired[a] = 1;
+    if (best >= 0) {
+      paired[best] = 1;
+      u.end = ends[best];
+      const double r = 0.5 * (u.start.norm() + u.end.norm());
+      const double ang =
+          std::acos(std::clamp(u.start.normalized().dot(u.end.normalized()), -1.0, 1.0));
+      u.length_mm = r * ang;
+      u.centre = (u.start + u.end).normalized() * r;
+    } else {
+      u.end = u.start;
+      u.centre = u.start;
+      u.length_mm = 0;  // unknown: nothing faces it
+    }
+    cov.uncovered.push_back(u);
+  }
+
+  std::sort(cov.uncovered.begin(), cov.uncovered.end(),
+            [](const UncoveredStretch& a, const UncoveredStretch& b) {
+              return a.length_mm > b.length_mm;
+            });
+  for (const UncoveredStretch& u : cov.uncovered) cov.uncovered_length_mm += u.length_mm;
+  const double total = cov.covered_length_mm + cov.uncovered_length_mm;
+  cov.fraction = total > 0 ? cov.covered_length_mm / total : 0.0;
+  return cov;
+}
+
+bool CoverageComplete(const PlanCoverage& coverage, double min_fraction) {
+  if (coverage.fraction < min_fraction) return false;
+  for (const UncoveredStretch& u : coverage.uncovered) {
+    if (u.kind == "gap") return false;
+  }
+  return true;
+}
+
+}  // namespace inkcell::planning

@@ -1,0 +1,42 @@
+// The plan's self-check (DESIGN §5.4b): how much of the detected groove network the ink curves
+// cover, and every stretch they miss.
+//
+// Groove floor: the groove points (frame B) thinned to one per `cell_mm` cell, kept where they lie
+// within `floor_band_mm` of the deepest groove point around them (radius 0.6 × groove width) —
+// the bottom of the channel, whatever the panels around it do. A floor point is covered when an
+// ink curve passes within `tolerance_mm + groove_width/4` of it (a quarter width: the half-width
+// of a flat floor). Covered length is the length of ink curve that has floor under it;
+// uncovered floor points are clustered into stretches (length = extent along the groove).
+// An open curve whose end meets no other groove is a gap: a groove that the scan or the
+// detection lost (a seam under the holder, a scan hole); it makes the plan incomplete whatever the
+// fraction says.
+//
+//   inkcell::planning::CoverageOptions o;
+//   o.groove_width_mm = recipe.groove_width_mm;
+//   inkcell::planning::PlanCoverage c = inkcell::planning::MeasureCoverage(groove_B, curves, o);
+//   bool complete = inkcell::planning::CoverageComplete(c, 0.99);
+#pragma once
+
+#include <vector>
+
+#include "Eigen/Core"
+#include "services/planning/core/plan.h"
+
+namespace inkcell::planning {
+
+struct CoverageOptions {
+  double groove_width_mm = 6.0;  ///< recipe groove width
+  double tolerance_mm = 0.5;     ///< beyond the floor band's half-width (groove_width / 4)
+  double cell_mm = 0.75;         ///< floor sampling
+  double floor_band_mm = 0.3;    ///< floor = within this of the local deepest point
+  double min_stretch_mm = 2.0;   ///< shorter uncovered clusters are noise
+};
+
+/// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
+PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
+                             const std::vector<InkCurve>& curves, const CoverageOptions& options);
+
+/// True when the fraction reaches `min_fraction` and no curve ends in a gap.
+bool CoverageComplete(const PlanCoverage& coverage, double min_fraction);
+
+}  // namespace inkcell::planning

@@ -1,0 +1,217 @@
+// Scan + plan on real ball layouts and surfaces (issue: tangent seams, junctions of four grooves,
+// shallow crossings, seams side by side, pillowed / out-of-round / faceted balls, other groove
+// profiles), scored against the simulator's exact centrelines, several seeds and random poses
+// each; and the self-check on a ball that cannot be planned completely.
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "gtest/gtest.h"
+#include "services/planning/core/planner.h"
+#include "services/planning/core/preview.h"
+#include "services/scan/core/scan_stage.h"
+#include "tools/sim/path_truth.h"
+#include "tools/sim/scan_simulator.h"
+
+namespace inkcell::planning {
+namespace {
+
+// `accurate`: the case meets the accuracy bar against the truth (≥ 99.5 % of the true length
+// within 0.5 mm, lateral RMS ≤ 0.05 mm and max ≤ 0.3 mm, one closed curve per seam). Every case,
+// accurate or not, must be safe: a plan that misses more than 2 % of the true grooves is
+// refused by its own self-check, whose fraction agrees with the truth within 10 points.
+struct Case {
+  std::string name;
+  sim::ScanSimOptions sim;
+  bool accurate = false;
+  int seeds = 3;
+};
+
+struct Outcome {
+  sim::PathScore score;
+  PlanResult plan;
+  bool ok = false;
+};
+
+Outcome ScanAndPlan(const sim::ScanSimOptions& so) {
+  Outcome out;
+  absl::StatusOr<sim::SimulatedScan> s = sim::SimulateScan(so);
+  EXPECT_TRUE(s.ok()) << s.status();
+  if (!s.ok()) return out;
+  Recipe recipe = *BuiltinRecipe("size5");
+  recipe.groove_width_mm = so.groove_width_mm;
+  recipe.groove_depth_mm = so.groove_depth_mm;
+  absl::StatusOr<scan::ScanResult> sc =
+      scan::RunScanStage(s->cloud, scan::ScanOptions::ForRecipe(recipe));
+  EXPECT_TRUE(sc.ok()) << sc.status();
+  if (!sc.ok()) return out;
+  absl::StatusOr<PlanResult> p =
+      PlanInkPath(sc->groove_B, sc->sphere.radius_mm, PlannerOptions::ForRecipe(recipe));
+  EXPECT_TRUE(p.ok()) << p.status();
+  if (!p.ok()) return out;
+  std::vector<std::vector<Eigen::Vector3d>> curves;
+  std::vector<bool> closed;
+  for (const InkCurve& c : p->curves) {
+    std::vector<Eigen::Vector3d> ps;
+    for (const auto& q : c.points) ps.push_back(sc->T_S_B * q);
+    curves.push_back(std::move(ps));
+    closed.push_back(c.closed);
+  }
+  out.score = sim::ScorePath(curves, closed, s->truth);
+  // Pictures for people: INKCELL_TEST_PREVIEW_DIR=dir writes each plan's preview there.
+  if (const char* dir = std::getenv("INKCELL_TEST_PREVIEW_DIR"); dir != nullptr) {
+    PreviewInput pin;
+    pin.cloud_B = sc->cleaned_B;
+    pin.radius_mm = sc->sphere.radius_mm;
+    pin.curves = p->curves;
+    pin.transitions = p->transitions;
+    pin.nodes = p->nodes;
+    pin.title = absl::StrCat(sim::GroovePatternName(so.pattern), " seed ", so.seed);
+    (void)WritePlanPreview(
+        absl::StrCat(dir, "/", sim::GroovePatternName(so.pattern), "-", so.seed, ".png"), pin, {});
+  }
+  out.plan = *std::move(p);
+  out.ok = true;
+  return out;
+}
+
+sim::ScanSimOptions Base(sim::GroovePattern pattern) {
+  sim::ScanSimOptions o;
+  o.pattern = pattern;
+  o.points = 500'000;
+  o.noise_sigma_mm = 0.03;
+  return o;
+}
+
+std::vector<Case> Cases() {
+  using P = sim::GroovePattern;
+  std::vector<Case> cases;
+  // Not yet planned completely (refused by the self-check): the classic ball's tangent
+  // junctions, a shallow 8° crossing, and every classic-ball variant below.
+  cases.push_back({"classic8", Base(P::kClassicEight)});
+  cases.push_back({"classic8_gap", Base(P::kClassicEightGap)});
+  cases.push_back({"twelve_curved", Base(P::kTwelveCurved)});
+  for (double a : {8.0, 18.0}) {
+    Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
+    c.sim.crossing_deg = a;
+    c.accurate = a >= 18.0;
+    cases.push_back(c);
+  }
+  cases.push_back({"side_by_side", Base(P::kSideBySide)});
+  {
+    Case c{"pillowed", Base(P::kClassicEight)};
+    c.sim.pillow_mm = 1.5;
+    cases.push_back(c);
+  }
+  {
+    Case c{"out_of_round", Base(P::kPaper)};
+    c.sim.out_of_round = 0.005;
+    c.accurate = true;
+    cases.push_back(c);
+  }
+  {
+    Case c{"v_3mm", Base(P::kTwelvePanel)};
+    c.sim.profile = sim::GrooveProfile::kV;
+    c.sim.groove_depth_mm = 3.0;
+    cases.push_back(c);
+  }
+  {
+    Case c{"flat_0_6mm", Base(P::kPaper)};
+    c.sim.profile = sim::GrooveProfile::kFlat;
+    c.sim.groove_depth_mm = 0.6;
+    c.sim.pillow_mm = 1.0;
+    cases.push_back(c);
+  }
+  {
+    Case c{"width_4", Base(P::kEightPanel)};
+    c.sim.groove_width_mm = 4.0;
+    c.sim.groove_depth_mm = 0.9;
+    c.accurate = true;
+    cases.push_back(c);
+  }
+  {
+    Case c{"width_8", Base(P::kClassicEight)};
+    c.sim.groove_width_mm = 8.0;
+    c.sim.groove_depth_mm = 2.0;
+    cases.push_back(c);
+  }
+  {
+    Case c{"faceted", Base(P::kClassicEight)};
+    c.sim.facet_mm = 1.5;
+    c.sim.pebble_amplitude_mm = 0.0;
+    cases.push_back(c);
+  }
+  return cases;
+}
+
+class RealLayout : public ::testing::TestWithParam<Case> {};
+
+TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
+  const Case& c = GetParam();
+  for (int seed = 1; seed <= c.seeds; ++seed) {
+    sim::ScanSimOptions so = c.sim;
+    so.seed = static_cast<std::uint64_t>(seed);
+    const Outcome o = ScanAndPlan(so);
+    ASSERT_TRUE(o.ok) << c.name << " seed " << seed;
+    const sim::PathScore& s = o.score;
+    std::printf(
+        "%-14s seed %d: curves %d/%d (closed ok %d), covered %.2f %%, lateral rms %.3f max %.3f "
+        "mm, rms %.3f max %.3f mm | self-check %.2f %% %s, %zu junctions\n",
+        c.name.c_str(), seed, s.curves, s.grooves, s.closed_match, 100 * s.covered,
+        s.lateral_rms_mm, s.lateral_max_mm, s.rms_mm, s.max_mm, 100 * o.plan.coverage.fraction,
+        o.plan.complete ? "complete" : "INCOMPLETE", o.plan.junctions.size());
+    const std::string where = absl::StrCat(c.name, " seed ", seed);
+    // Safety, every case: a plan called complete follows the grooves; one that misses them is
+    // refused, and the self-check's estimate agrees with the truth. (A V groove's path sits
+    // 0.5 mm above the apex, a known depth bias, so its 3-D coverage is not the test there.)
+    const bool v_groove = c.sim.profile == sim::GrooveProfile::kV;
+    if (o.plan.complete) {
+      EXPECT_EQ(s.curves, s.grooves) << where;
+      EXPECT_LE(s.lateral_max_mm, 1.0) << where;
+      if (!v_groove) {
+        EXPECT_GE(s.covered, 0.98) << where;
+      }
+    }
+    if (!v_groove) {
+      EXPECT_NEAR(o.plan.coverage.fraction, s.covered, 0.10) << where;
+    }
+    if (v_groove) {
+      EXPECT_LE(s.lateral_rms_mm, 0.05) << where;
+      EXPECT_LE(s.lateral_max_mm, 0.3) << where;
+    }
+    if (!c.accurate) continue;
+    EXPECT_EQ(s.curves, s.grooves) << where;
+    EXPECT_EQ(s.distinct_grooves, s.grooves) << where;
+    EXPECT_EQ(s.closed_match, s.curves) << where;
+    EXPECT_GE(s.covered, 0.995) << where;
+    EXPECT_LE(s.lateral_rms_mm, 0.05) << where;
+    EXPECT_LE(s.lateral_max_mm, 0.3) << where;
+    EXPECT_LE(s.max_mm, 1.0) << where;
+    EXPECT_TRUE(o.plan.complete) << where << ": " << o.plan.coverage.fraction;
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Layouts, RealLayout, ::testing::ValuesIn(Cases()),
+                         [](const auto& i) { return i.param.name; });
+
+// A seam under a holder cap cannot be inked: the self-check must say so, not pass.
+TEST(SelfCheck, FlagsASeamHiddenUnderAWideHolderCap) {
+  sim::ScanSimOptions so = Base(sim::GroovePattern::kPaper);
+  so.holder_cap_deg = 55;
+  so.seed = 3;
+  const Outcome o = ScanAndPlan(so);
+  ASSERT_TRUE(o.ok);
+  std::printf("hidden seam: covered %.2f %% of the truth; self-check %.2f %%, %zu uncovered\n",
+              100 * o.score.covered, 100 * o.plan.coverage.fraction,
+              o.plan.coverage.uncovered.size());
+  ASSERT_LT(o.score.covered, 0.99);  // the case is really impossible
+  EXPECT_FALSE(o.plan.complete);
+  ASSERT_FALSE(o.plan.coverage.uncovered.empty());
+  const std::string reason = IncompletePlanReason(o.plan, 0.99, Eigen::Isometry3d::Identity());
+  EXPECT_NE(reason.find("minimum 99.0 %"), std::string::npos) << reason;
+}
+
+}  // namespace
+}  // namespace inkcell::planning
