@@ -240,20 +240,27 @@ Seam CircleSeam(const GrooveCircle& c, double spacing_rad) {
   return s;
 }
 
-// A seam at latitude lat(φ) above ring-1 (the XY great circle), φ the longitude from +X.
-template <typename Lat>
-Seam LatitudeSeam(std::string name, Lat lat, double spacing_rad) {
+// A closed seam through the unit vectors f(t), t ∈ [0, 1).
+template <typename F>
+Seam ClosedSeam(std::string name, F&& f, double spacing_rad) {
   Seam s;
   s.name = std::move(name);
   s.closed = true;
-  s.dirs = SampleClosedCurve(
+  s.dirs = SampleClosedCurve(std::forward<F>(f), spacing_rad);
+  return s;
+}
+
+// A seam at latitude lat(φ) above ring-1 (the XY great circle), φ the longitude from +X.
+template <typename Lat>
+Seam LatitudeSeam(std::string name, Lat lat, double spacing_rad) {
+  return ClosedSeam(
+      std::move(name),
       [&](double t) {
         const double phi = 2.0 * kPi * t, th = lat(phi);
         return Eigen::Vector3d(std::cos(th) * std::cos(phi), std::cos(th) * std::sin(phi),
                                std::sin(th));
       },
       spacing_rad);
-  return s;
 }
 
 // A loop about `axis` whose angular radius varies with the azimuth ψ about it: rho(ψ).
@@ -263,17 +270,14 @@ Seam WavyLoop(std::string name, const Eigen::Vector3d& axis, Rho rho, double spa
   Eigen::Vector3d e1 = Eigen::Vector3d::UnitX() - a.x() * a;
   e1 = e1.norm() > 1e-6 ? e1.normalized() : a.unitOrthogonal();
   const Eigen::Vector3d e2 = a.cross(e1);
-  Seam s;
-  s.name = std::move(name);
-  s.closed = true;
-  s.dirs = SampleClosedCurve(
+  return ClosedSeam(
+      std::move(name),
       [&](double t) {
         const double psi = 2.0 * kPi * t, r = rho(psi);
         return Eigen::Vector3d(std::cos(r) * a +
                                std::sin(r) * (std::cos(psi) * e1 + std::sin(psi) * e2));
       },
       spacing_rad);
-  return s;
 }
 
 // Barycentric descent through an icosphere: the triangle of the level-`levels` subdivision
