@@ -42,6 +42,8 @@ constexpr Rgb kFrame{150, 150, 156};
 constexpr int kTextScale = 2;
 constexpr double kLayerAlpha = 0.18;  // opacity of the layer boundary lines
 constexpr double kArrowSpacingMm = 60.0;
+constexpr double kJunctionRadius = 6.0;  // pixels
+constexpr double kGapRingRadius = 9.0;   // pixels: larger than a curve's end cap
 
 std::string Fmt(const char* format, double v) {
   char buf[64];
@@ -214,6 +216,17 @@ absl::Status CheckInput(const PreviewInput& in) {
   }
   for (std::size_t i = 0; i < in.nodes.size(); ++i) {
     INKCELL_RETURN_IF_ERROR(CheckFinite(in.nodes[i].point, absl::StrCat("nodes[", i, "].point")));
+  }
+  for (std::size_t i = 0; i < in.uncovered.size(); ++i) {
+    const UncoveredStretch& u = in.uncovered[i];
+    for (const auto& [p, name] :
+         {std::pair{&u.start, "start"}, std::pair{&u.centre, "centre"}, std::pair{&u.end, "end"}}) {
+      INKCELL_RETURN_IF_ERROR(CheckFinite(*p, absl::StrCat("uncovered[", i, "].", name)));
+    }
+  }
+  for (std::size_t i = 0; i < in.junctions.size(); ++i) {
+    INKCELL_RETURN_IF_ERROR(
+        CheckFinite(in.junctions[i].position, absl::StrCat("junctions[", i, "].position")));
   }
   return absl::OkStatus();
 }
@@ -466,6 +479,35 @@ void DrawStartMarkers(Image& map, const PreviewLayout& layout, const std::vector
   }
 }
 
+// Uncovered stretches over everything but the arrows and order numbers: a thick red line from
+// start through centre to end (through the centre, so a stretch bending along its groove is not
+// drawn as a chord), on a black outline; a zero-length gap — a groove end facing nothing — is a
+// red ring around that end.
+void DrawUncovered(Image& map, const PreviewLayout& layout,
+                   const std::vector<UncoveredStretch>& uncovered, double thickness) {
+  const int w = layout.map_width;
+  const double width = thickness + 2;
+  for (const UncoveredStretch& u : uncovered) {
+    if (u.kind == "gap" && u.length_mm == 0) {
+      const MapPoint p = Project(layout, u.start);
+      for (int k : kCopyShifts) {
+        DrawCircle(map, p.x + k * w, p.y, kGapRingRadius, kBlack, width + 3);
+        DrawCircle(map, p.x + k * w, p.y, kGapRingRadius, kPreviewUncoveredColor, width);
+      }
+      continue;
+    }
+    const std::vector<Eigen::Vector3d> path = {u.start, u.centre, u.end};
+    for (const auto& [line_color, line_width] :
+         {std::pair{kBlack, width + 3}, std::pair{kPreviewUncoveredColor, width}}) {
+      EmitPath(path, false, layout, [&](double x0, double y0, double x1, double y1) {
+        for (int k : kCopyShifts) {
+          DrawLine(map, x0 + k * w, y0, x1 + k * w, y1, line_color, line_width);
+        }
+      });
+    }
+  }
+}
+
 void DrawOverlays(Image& map, const PreviewLayout& layout, const PreviewInput& in,
                   const PreviewOptions& options) {
   const int w = layout.map_width, h = layout.map_height;
@@ -532,6 +574,14 @@ void DrawOverlays(Image& map, const PreviewLayout& layout, const PreviewInput& i
       FillCircle(map, p.x + shift, p.y, 2.0, fill);
     }
   }
+  DrawUncovered(map, layout, in.uncovered, thickness);
+  for (const Junction& j : in.junctions) {
+    const MapPoint p = Project(layout, j.position);
+    for (int k : kCopyShifts) {
+      DrawCircle(map, p.x + k * w, p.y, kJunctionRadius, kBlack, 3.5);
+      DrawCircle(map, p.x + k * w, p.y, kJunctionRadius, kWhite, 1.6);
+    }
+  }
   for (std::size_t c = 0; c < in.curves.size(); ++c) {
     DrawArrows(map, layout, in.curves[c], PreviewCurveColor(c), thickness);
   }
@@ -587,6 +637,8 @@ void DrawLegend(Image& image, const PreviewLayout& layout, const PreviewInput& i
   int notes = 7;  // depth caption, bar, bar labels, transition, hole, poles, spacing
   if (!in.nodes.empty()) notes += 1;
   if (options.draw_layers) notes += 1;
+  if (!in.uncovered.empty()) notes += 1;
+  if (!in.junctions.empty()) notes += 1;
   const int bottom =
       std::max(layout.map_y + layout.map_height, layout.image_height - kMarginBottom);
   const int max_rows = std::max(1, (bottom - y - (notes + 4) * row) / row);
@@ -618,6 +670,16 @@ void DrawLegend(Image& image, const PreviewLayout& layout, const PreviewInput& i
   }
   DrawText(image, x, y + 4, absl::StrCat("ink total ", Fmt("%.0f", total_ink), " mm"), kText, s);
   y += row + 4;
+  if (!in.uncovered.empty()) {
+    double length = 0;
+    for (const UncoveredStretch& u : in.uncovered) length += u.length_mm;
+    DrawText(image, x, y,
+             absl::StrCat("uncovered: ", in.uncovered.size(),
+                          in.uncovered.size() == 1 ? " stretch, " : " stretches, ",
+                          Fmt("%.0f", length), " mm"),
+             kPreviewUncoveredColor, s);
+    y += row;
+  }
   if (!in.transitions.empty()) {
     int retract = 0, blend = 0, cont = 0;
     double travel = 0;
@@ -685,6 +747,12 @@ void DrawLegend(Image& image, const PreviewLayout& layout, const PreviewInput& i
     DrawText(image, text_x, y, "node / crossing / split", kText, s);
     y += row;
   }
+  if (!in.junctions.empty()) {
+    DrawCircle(image, x + 8, y + cy, kJunctionRadius, kBlack, 3.5);
+    DrawCircle(image, x + 8, y + cy, kJunctionRadius, kWhite, 1.6);
+    DrawText(image, text_x, y, absl::StrCat("junction (", in.junctions.size(), ")"), kText, s);
+    y += row;
+  }
   if (options.draw_layers) {
     FillRect(image, x, y, 40, TextHeight(s), MapColor(1.0));
     DrawLine(image, x, y + cy, x + 39, y + cy, kBlack, 1, true, 2 * kLayerAlpha);
@@ -744,9 +812,9 @@ PreviewLayout ComputePreviewLayout(const PreviewOptions& options) {
 
 Rgb PreviewCurveColor(std::size_t index) {
   // Saturated colours that stand out on the blue grooves and the yellow surface; each drawn with
-  // a black outline.
+  // a black outline. No red: that is kPreviewUncoveredColor.
   static constexpr std::array<Rgb, 12> kPalette = {{
-      {235, 30, 40},    // red
+      {30, 144, 255},   // azure
       {255, 70, 230},   // magenta
       {255, 150, 20},   // orange
       {120, 255, 70},   // lime
@@ -755,7 +823,7 @@ Rgb PreviewCurveColor(std::size_t index) {
       {0, 235, 255},    // cyan
       {165, 85, 40},    // brown
       {255, 245, 140},  // cream
-      {140, 0, 40},     // maroon
+      {150, 255, 200},  // mint
       {255, 120, 90},   // coral
       {200, 205, 255},  // lavender
   }};

@@ -8,14 +8,19 @@
 // Fig. 4: the surface is yellow, the grooves blue, regions without scan points (holes) grey.
 // Over it: each curve as a thick line in its own colour with arrowheads every ~60 mm in the ink
 // direction and its ink order number at its start, the transitions as dashed white lines, the
-// slicing nodes as small dots, optionally the layer boundaries; around it: the title, θ/φ axes
-// with ticks every 30°, a legend (order, name, closed/open, length) and the depth colour scale.
+// slicing nodes as small dots, optionally the layer boundaries, and the plan's self-check: each
+// uncovered stretch of groove as a thick red line (start → centre → end; a groove end that meets
+// nothing as a red ring) and each junction as a small white circle; around it: the title, θ/φ
+// axes with ticks every 30°, a legend (order, name, closed/open, length, "uncovered: N
+// stretches, L mm" in red when there are any) and the depth colour scale.
 //
 //   inkcell::planning::PreviewInput in;
 //   in.cloud_B = cleaned.points;  // scan points, frame B, mm
 //   in.radius_mm = sphere.radius_mm;
 //   in.curves = plan.curves;
 //   in.transitions = plan.transitions;
+//   in.uncovered = plan.coverage.uncovered;
+//   in.junctions = plan.junctions;
 //   in.title = "ball-0042.ply: 3 curves, 2 transitions";
 //   INKCELL_RETURN_IF_ERROR(inkcell::planning::WritePlanPreview("plan.png", in, {}));
 #pragma once
@@ -53,7 +58,9 @@ struct PreviewInput {
   std::vector<InkCurve> curves;          ///< in ink order: the first is numbered 1
   std::vector<Transition> transitions;   ///< drawn dashed
   std::vector<LayerNode> nodes;          ///< optional slicing nodes, drawn as small dots at `point`
-  std::string title;                     ///< top line, e.g. file name and counts
+  std::vector<UncoveredStretch> uncovered;  ///< the self-check's misses, drawn in red
+  std::vector<Junction> junctions;          ///< where grooves meet, drawn as small white circles
+  std::string title;                        ///< top line, e.g. file name and counts
 };
 
 /// Where the map lies in the preview image and how frame B maps onto it.
@@ -72,11 +79,16 @@ struct PreviewLayout {
 /// The layout of a preview drawn with `options` (assumed valid).
 PreviewLayout ComputePreviewLayout(const PreviewOptions& options);
 
-/// The colour curve `index` (0-based ink order) is drawn in; colours repeat after a dozen.
+/// The colour curve `index` (0-based ink order) is drawn in; colours repeat after a dozen. None is
+/// red: red is for what the plan does not cover.
 Rgb PreviewCurveColor(std::size_t index);
 
+/// The colour of uncovered stretches (their line cores are exactly this colour).
+inline constexpr Rgb kPreviewUncoveredColor{255, 0, 0};
+
 /// Renders the preview. INVALID_ARGUMENT for invalid options, a radius that is not a positive
-/// finite number, or a non-finite scan, curve, transition or node point (the message names it).
+/// finite number, or a non-finite scan, curve, transition, node, uncovered or junction point (the
+/// message names it).
 absl::StatusOr<Image> RenderPlanPreview(const PreviewInput& in, const PreviewOptions& options);
 
 /// Renders the preview and writes it as a PNG at `path` (atomically: a failure leaves no file).

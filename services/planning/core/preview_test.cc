@@ -251,6 +251,98 @@ TEST_F(PreviewTest, LayersAndNodesChangeThePicture) {
             (Rgb{255, 255, 255}));
 }
 
+// Pixels of exactly `color` inside the map, and how many of them lie within `radius_px` of the
+// projection of one of `near` (points in frame B).
+struct ColourCount {
+  int total = 0, near = 0;
+};
+ColourCount CountOnMap(const Image& image, const PreviewLayout& layout, Rgb color,
+                       const std::vector<Eigen::Vector3d>& near, double radius_px) {
+  std::vector<Eigen::Vector2d> anchors;
+  for (const Eigen::Vector3d& p : near) anchors.push_back(layout.ImagePixel(p));
+  ColourCount c;
+  for (int y = layout.map_y; y < layout.map_y + layout.map_height; ++y) {
+    for (int x = layout.map_x; x < layout.map_x + layout.map_width; ++x) {
+      if (!(GetPixel(image, x, y) == color)) continue;
+      ++c.total;
+      for (const Eigen::Vector2d& a : anchors) {
+        if ((a - Eigen::Vector2d(x, y)).norm() <= radius_px) {
+          ++c.near;
+          break;
+        }
+      }
+    }
+  }
+  return c;
+}
+
+TEST_F(PreviewTest, UncoveredStretchesAreRedThereAndNowhereElse) {
+  const PreviewLayout layout = ComputePreviewLayout(SmallOptions());
+  // Without a self-check finding, no pixel of the whole preview is the uncovered red.
+  int red = 0;
+  for (int y = 0; y < image_->height; ++y) {
+    for (int x = 0; x < image_->width; ++x)
+      red += GetPixel(*image_, x, y) == kPreviewUncoveredColor;
+  }
+  EXPECT_EQ(red, 0);
+
+  PreviewInput in = *input_;
+  UncoveredStretch groove;  // 28 mm along the cone θ = 60°, φ 80° → 100°, away from every curve
+  groove.start = At(60, 80);
+  groove.centre = At(60, 90);
+  groove.end = At(60, 100);
+  groove.length_mm = 28;
+  groove.kind = "groove";
+  in.uncovered.push_back(groove);
+  UncoveredStretch gap;  // a groove end that faces nothing: a ring
+  gap.start = gap.end = gap.centre = At(110, -100);
+  gap.kind = "gap";
+  in.uncovered.push_back(gap);
+  absl::StatusOr<Image> image = RenderPlanPreview(in, SmallOptions());
+  ASSERT_TRUE(image.ok()) << image.status();
+
+  EXPECT_EQ(PixelAt(*image, layout, 60, 85), kPreviewUncoveredColor);
+  EXPECT_EQ(PixelAt(*image, layout, 60, 95), kPreviewUncoveredColor);
+  // Every red pixel of the map is on the stretch (points every 1° along it) or on the ring.
+  std::vector<Eigen::Vector3d> along;
+  for (double phi = 80; phi <= 100; phi += 1) along.push_back(At(60, phi));
+  along.push_back(gap.start);
+  const ColourCount c = CountOnMap(*image, layout, kPreviewUncoveredColor, along, 16);
+  EXPECT_GT(c.total, 100);
+  EXPECT_EQ(c.near, c.total);
+  // The gap's ring: red around the end, not at its middle.
+  const ColourCount ring = CountOnMap(*image, layout, kPreviewUncoveredColor, {gap.start}, 16);
+  EXPECT_GT(ring.near, 40);
+  EXPECT_NE(PixelAt(*image, layout, 110, -100), kPreviewUncoveredColor);
+  // The legend says it in red ("uncovered: 2 stretches, 28 mm").
+  int legend_red = 0;
+  for (int y = 0; y < image->height; ++y) {
+    for (int x = layout.map_x + layout.map_width + 1; x < image->width; ++x) {
+      legend_red += GetPixel(*image, x, y) == kPreviewUncoveredColor;
+    }
+  }
+  EXPECT_GT(legend_red, 50);
+}
+
+TEST_F(PreviewTest, JunctionsAreSmallWhiteCircles) {
+  const PreviewLayout layout = ComputePreviewLayout(SmallOptions());
+  PreviewInput in = *input_;
+  Junction j;
+  j.position = At(100, 60);  // on the yellow surface, away from curves and transitions
+  j.grooves = 2;
+  j.resolution = "crossing: 2 grooves continued straight through";
+  in.junctions.push_back(j);
+  absl::StatusOr<Image> image = RenderPlanPreview(in, SmallOptions());
+  ASSERT_TRUE(image.ok()) << image.status();
+  const Rgb white{255, 255, 255};
+  const ColourCount before = CountOnMap(*image_, layout, white, {j.position}, 12);
+  const ColourCount after = CountOnMap(*image, layout, white, {j.position}, 12);
+  EXPECT_EQ(before.near, 0);
+  EXPECT_GT(after.near, 15);
+  EXPECT_EQ(after.total - after.near, before.total);   // nothing else changed colour to white
+  EXPECT_NE(PixelAt(*image, layout, 100, 60), white);  // a circle, not a disc
+}
+
 TEST(PreviewEdgeTest, EmptyCloudAndManyCurvesRender) {
   PreviewInput in;
   in.radius_mm = kRadius;
@@ -343,6 +435,20 @@ TEST(PreviewEdgeTest, Errors) {
   const absl::Status nan = RenderPlanPreview(in, SmallOptions()).status();
   EXPECT_EQ(nan.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(nan.message().find("broken"), std::string::npos) << nan;
+  in.curves.clear();
+  UncoveredStretch u;
+  u.centre = Eigen::Vector3d(std::nan(""), 0, 0);
+  in.uncovered.push_back(u);
+  const absl::Status bad_stretch = RenderPlanPreview(in, SmallOptions()).status();
+  EXPECT_EQ(bad_stretch.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad_stretch.message().find("uncovered[0].centre"), std::string::npos) << bad_stretch;
+  in.uncovered.clear();
+  Junction j;
+  j.position = Eigen::Vector3d(0, std::numeric_limits<double>::infinity(), 0);
+  in.junctions.push_back(j);
+  const absl::Status bad_junction = RenderPlanPreview(in, SmallOptions()).status();
+  EXPECT_EQ(bad_junction.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad_junction.message().find("junctions[0]"), std::string::npos) << bad_junction;
 }
 
 }  // namespace
