@@ -2,6 +2,7 @@
 #include <sys/stat.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -152,6 +153,12 @@ TEST_F(CliTest, PlanWithCalibrationWritesRobotPoses) {
   nlohmann::json j = Json("plan.json");
   EXPECT_EQ(j["units"], "mm");
   EXPECT_EQ(j["frame"], "scan");
+  // The self-check passed and says so.
+  EXPECT_NE(r.out.find("% of the detected groove network, "), std::string::npos) << r.out;
+  EXPECT_EQ(j["complete"], true);
+  EXPECT_FALSE(j.contains("incomplete_reason"));
+  EXPECT_GE(j["coverage"]["fraction"].get<double>(), j["coverage"]["min_plan_coverage"]);
+  EXPECT_TRUE(j["junctions"].is_array());
   ASSERT_EQ(j["curves"].size(), 3u);
   EXPECT_EQ(j["curves"][0]["name"], "ring-1");
   EXPECT_EQ(j["curves"][0]["closed"], true);
@@ -213,6 +220,71 @@ TEST_F(CliTest, TrajectoryFromAPlanInTheDefaultCell) {
   EXPECT_FALSE(Exists("far.csv"));
   r = Run("trajectory --plan " + P("missing.json") + " --out " + P("x.csv"));
   EXPECT_EQ(r.code, 1);
+}
+
+// The plan's self-check end to end: a ball whose holder cap (60°) hides part of a seam.
+TEST_F(CliTest, IncompletePlanIsRefusedWrittenOnlyWhenAllowedAndNeverBecomesATrajectory) {
+  ASSERT_EQ(
+      Run("simulate-scan --out " + P("capped") + " --on-holder --holder-cap 60 --seed 2").code, 0);
+  Result r = Run("plan " + P("capped.ply") + " --out " + P("plan.json") + " --ply " +
+                 P("plan.ply") + " --preview " + P("plan.png"));
+  EXPECT_EQ(r.code, 1) << r.out;
+  EXPECT_EQ(r.err.rfind("inkcell plan: incomplete: plan covers ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("of the detected groove network (minimum 99.0 %)"), std::string::npos)
+      << r.err;
+  EXPECT_NE(r.err.find("S ("), std::string::npos) << r.err;  // where, in the scan frame
+  EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << r.err;
+  EXPECT_FALSE(Exists("plan.json"));
+  EXPECT_FALSE(Exists("plan.ply"));
+  // The preview is the diagnosis: written anyway.
+  EXPECT_EQ(ReadFileToString(P("plan.png")).value_or("").substr(0, 4), "\x89PNG");
+
+  r = Run("plan " + P("capped.ply") + " --out " + P("plan.json") + " --allow-incomplete --quiet");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  EXPECT_EQ(r.err.rfind("inkcell plan: warning: incomplete plan written to ", 0), 0u) << r.err;
+  nlohmann::json j = Json("plan.json");
+  EXPECT_EQ(j["complete"], false);
+  EXPECT_NE(j["incomplete_reason"].get<std::string>().find("plan covers "), std::string::npos);
+  const nlohmann::json& cov = j["coverage"];
+  EXPECT_DOUBLE_EQ(cov["min_plan_coverage"].get<double>(), 0.99);
+  EXPECT_GE(cov["fraction"].get<double>(), 0.0);
+  EXPECT_LE(cov["fraction"].get<double>(), 1.0);
+  ASSERT_FALSE(cov["uncovered"].empty());
+  auto T_S_B = IsometryFromJson(j["T_S_B"], "T_S_B");
+  ASSERT_TRUE(T_S_B.ok()) << T_S_B.status();
+  double sum = 0;
+  for (const nlohmann::json& u : cov["uncovered"]) {
+    EXPECT_TRUE(u["kind"] == "groove" || u["kind"] == "gap") << u.dump();
+    sum += u["length_mm"].get<double>();
+    for (const char* where : {"start", "end", "centre"}) {
+      auto b = Vector3FromJson(u[std::string(where) + "_B"], where);
+      auto s = Vector3FromJson(u[std::string(where) + "_S"], where);
+      ASSERT_TRUE(b.ok() && s.ok()) << u.dump();
+      EXPECT_LT((*T_S_B * *b - *s).norm(), 1e-3) << where;
+    }
+  }
+  EXPECT_NEAR(cov["uncovered_length_mm"].get<double>(), sum, 1e-6 * (1 + sum));
+  ASSERT_TRUE(j["junctions"].is_array());
+  for (const nlohmann::json& x : j["junctions"]) {
+    for (const char* k : {"position_B", "position_S", "grooves", "resolution"}) {
+      EXPECT_TRUE(x.contains(k)) << k;
+    }
+  }
+
+  // Downstream refuses it, whatever else the file holds, and writes nothing.
+  r = Run("trajectory --plan " + P("plan.json") + " --out " + P("traj.csv"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_EQ(r.err.rfind("inkcell trajectory: plan is incomplete: plan covers ", 0), 0u) << r.err;
+  EXPECT_NE(r.err.find("re-plan; it must not be inked"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists("traj.csv"));
+  // A "complete" that is not a boolean is malformed, not complete.
+  j["complete"] = "yes";
+  std::ofstream(P("odd.json")) << j.dump();
+  r = Run("trajectory --plan " + P("odd.json") + " --out " + P("traj.csv"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("'complete' must be true or false"), std::string::npos) << r.err;
+  EXPECT_FALSE(Exists("traj.csv"));
 }
 
 TEST_F(CliTest, CollinearCalibrationIsRefused) {

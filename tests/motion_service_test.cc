@@ -126,9 +126,11 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   auto plan = planning::PlanInkPath(sr->groove_B, sr->sphere.radius_mm,
                                     planning::PlannerOptions::ForRecipe(*LoadRecipe("size5")));
   ASSERT_TRUE(plan.ok()) << plan.status();
+  // The motion service refuses an incomplete plan (see RefusesAnIncompletePlan).
+  ASSERT_TRUE(plan->complete) << planning::IncompletePlanReason(*plan, 0.99, sr->T_S_B);
   fs::create_directories(dir_ / "plans/plans/P-1");
   ASSERT_TRUE(WriteFileAtomic((dir_ / "plans/plans/P-1/plan.json").string(),
-                              cli::PlanReport(*sr, *plan, std::nullopt).dump())
+                              cli::PlanReport(*sr, *plan, std::nullopt, 0.99).dump())
                   .ok());
   v1::PlanTrajectoryRequest req;
   req.set_plan_id("P-1");
@@ -162,6 +164,58 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
         << id << ": " << s.error_message();
     EXPECT_NE(s.error_message().find("plan_id"), std::string::npos) << s.error_message();
   }
+}
+
+TEST_F(MotionServiceTest, RefusesAnIncompletePlan) {
+  // An incomplete plan made by hand (its self-check found 120 mm of groove no curve covers), as
+  // `inkcell plan --allow-incomplete` writes it: no trajectory is planned from it.
+  scan::ScanResult sr;
+  sr.sphere.radius_mm = 110;
+  sr.T_S_B.translation() = Eigen::Vector3d(0, 0, 400);
+  planning::PlanResult plan;
+  planning::InkCurve arc;
+  arc.name = "ring-1";
+  for (int i = 0; i <= 100; ++i) {
+    const double a = 0.02 * i;
+    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
+    arc.normals.push_back(arc.points.back().normalized());
+    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
+  }
+  arc.length_mm = 108 * 2.0;
+  plan.curves.push_back(arc);
+  plan.coverage.fraction = 0.64;
+  plan.coverage.covered_length_mm = 216;
+  plan.coverage.uncovered_length_mm = 120;
+  planning::UncoveredStretch u;
+  u.start = Eigen::Vector3d(0, 0, 108);
+  u.end = Eigen::Vector3d(0, 108, 0);
+  u.centre = Eigen::Vector3d(0, 76.4, 76.4);
+  u.length_mm = 120;
+  u.kind = "gap";
+  plan.coverage.uncovered.push_back(u);
+  plan.complete = false;
+  fs::create_directories(dir_ / "plans/plans/P-incomplete");
+  ASSERT_TRUE(WriteFileAtomic((dir_ / "plans/plans/P-incomplete/plan.json").string(),
+                              cli::PlanReport(sr, plan, std::nullopt, 0.99).dump())
+                  .ok());
+  v1::PlanTrajectoryRequest req;
+  req.set_plan_id("P-incomplete");
+  for (int i = 0; i < 2; ++i) {
+    grpc::ClientContext ctx;
+    v1::PlanTrajectoryResponse r;
+    const grpc::Status s = stub_->PlanTrajectory(&ctx, req, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION) << s.error_message();
+    EXPECT_EQ(s.error_message().rfind("plan is incomplete: plan covers 64.0 %", 0), 0u)
+        << s.error_message();
+    EXPECT_NE(s.error_message().find("re-plan; it must not be inked"), std::string::npos)
+        << s.error_message();
+  }
+  // Nothing was planned from it: only the fixture's two trajectories exist.
+  int trajectories = 0;
+  for (const auto& e : fs::directory_iterator(dir_ / "data" / "trajectories")) {
+    trajectories += e.is_directory();
+  }
+  EXPECT_EQ(trajectories, 2);
 }
 
 TEST_F(MotionServiceTest, ExecutesToTheEndAndNeverRunsAnOperationTwice) {

@@ -3,6 +3,7 @@
 #include <iostream>
 #include <optional>
 
+#include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "common/resource_usage.h"
@@ -35,13 +36,17 @@ int RunPlan(int argc, char** argv) {
   std::string out, recipe = "size5", units = "auto", calibration, slicer = "conical", preview, ply,
                    nan_policy = "reject";
   double step_deg = 3.6;
-  bool quiet = false;
+  bool quiet = false, allow_incomplete = false;
   Args args(
       "inkcell plan INPUT --out plan.json [options]",
       "Runs the scan stage and the planning stage: equiangular conical slicing of the groove\n"
       "points, path points on the groove centreline, groove topology, cubic B-splines, ink\n"
       "order (ring-1 from the pole, ring-2, loops) and transitions. plan.json holds the\n"
-      "curves in the scan frame (mm) at the pen contact point, in ink order.");
+      "curves in the scan frame (mm) at the pen contact point, in ink order.\n"
+      "The plan checks itself: it measures how much of the detected groove network the curves\n"
+      "cover and where grooves meet. A plan below the recipe's min_plan_coverage, or with a\n"
+      "groove that ends without meeting another, is incomplete: nothing is written (exit 1)\n"
+      "except --preview, which shows the uncovered stretches in red.");
   args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz", 1, 1);
   args.AddString("out", &out, "output plan JSON path", /*required=*/true);
   args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
@@ -51,9 +56,14 @@ int RunPlan(int argc, char** argv) {
                  "robot-frame tool poses");
   args.AddString("slicer", &slicer, "conical (the paper's) or planar (for comparison)");
   args.AddDouble("slice-step", &step_deg, "conical slicing step in degrees (must divide 180)");
-  args.AddString("preview", &preview, "write a PNG: unwrapped depth map with the curves and order");
+  args.AddString("preview", &preview,
+                 "write a PNG: unwrapped depth map with the curves and order, uncovered stretches "
+                 "in red, junctions as white circles (written for an incomplete plan too)");
   args.AddString("ply", &ply, "write a PLY: groove points coloured per layer + the path");
   args.AddString("nan", &nan_policy, "points with NaN/Inf: reject the file, or drop them");
+  args.AddBool("allow-incomplete", &allow_incomplete,
+               "write an incomplete plan anyway, marked \"complete\": false (for diagnosis: "
+               "trajectory and the motion service refuse it)");
   args.AddBool("quiet", &quiet, "print nothing on success");
   if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
 
@@ -76,7 +86,31 @@ int RunPlan(int argc, char** argv) {
       planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po);
   if (!plan.ok()) return Fail(plan.status());
 
-  nlohmann::json report = PlanReport(sr, *plan, calib);
+  // The preview first: for an incomplete plan it is the diagnosis, written although the plan
+  // is not.
+  if (!preview.empty()) {
+    planning::PreviewInput pin;
+    pin.cloud_B = sr.cleaned_B;
+    pin.radius_mm = sr.sphere.radius_mm;
+    pin.curves = plan->curves;
+    pin.transitions = plan->transitions;
+    pin.nodes = plan->nodes;
+    pin.uncovered = plan->coverage.uncovered;
+    pin.junctions = plan->junctions;
+    pin.title = plan->complete ? inputs[0] : absl::StrCat(inputs[0], " (INCOMPLETE)");
+    planning::PreviewOptions popt;
+    popt.layer_step_deg = step_deg;
+    if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok()) return Fail(s);
+  }
+  std::string incomplete;
+  if (!plan->complete) {
+    incomplete = planning::IncompletePlanReason(*plan, po.min_plan_coverage, sr.T_S_B);
+    if (!allow_incomplete) {
+      return Fail(absl::FailedPreconditionError(absl::StrCat("incomplete: ", incomplete)));
+    }
+  }
+
+  nlohmann::json report = PlanReport(sr, *plan, calib, po.min_plan_coverage);
   report["input"] = inputs[0];
   report["recipe"] = in->recipe.name;
   report["scan"] = ScanReport(sr);
@@ -97,21 +131,13 @@ int RunPlan(int argc, char** argv) {
     }
     if (absl::Status s = WritePly(ply, cloud, {}); !s.ok()) return Fail(s);
   }
-  if (!preview.empty()) {
-    planning::PreviewInput pin;
-    pin.cloud_B = sr.cleaned_B;
-    pin.radius_mm = sr.sphere.radius_mm;
-    pin.curves = plan->curves;
-    pin.transitions = plan->transitions;
-    pin.nodes = plan->nodes;
-    pin.title = inputs[0];
-    planning::PreviewOptions popt;
-    popt.layer_step_deg = step_deg;
-    if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok()) return Fail(s);
-  }
   report["timings_ms"]["read"] = in->read_ms;
   report["peak_rss_mb"] = PeakRssMb();
   if (absl::Status s = WriteFileAtomic(out, report.dump() + "\n"); !s.ok()) return Fail(s);
+  if (!plan->complete) {  // --allow-incomplete: said even with --quiet
+    std::cerr << "inkcell plan: warning: incomplete plan written to " << out
+              << " (\"complete\": false; it must not be inked): " << incomplete << "\n";
+  }
   if (!quiet) {
     std::printf("scan: %zu points, sphere r = %.3f mm, frame %s; %zu groove points\n",
                 sr.counts.input, sr.sphere.radius_mm, scan::FrameMethodName(sr.frame.chosen.method),
@@ -119,6 +145,9 @@ int RunPlan(int argc, char** argv) {
     std::printf("plan (%s): %zu path points (%zu at crossings), %zu curves, %.1f mm inked\n",
                 plan->slicer.c_str(), plan->stats.path_points, plan->stats.crossing_points,
                 plan->curves.size(), plan->stats.inked_length_mm);
+    std::printf("coverage %.1f %% of the detected groove network, %zu junctions%s\n",
+                100 * plan->coverage.fraction, plan->junctions.size(),
+                plan->complete ? "" : " (INCOMPLETE)");
     for (std::size_t k = 0; k < plan->curves.size(); ++k) {
       const auto& c = plan->curves[k];
       std::printf("  %zu. %-8s %s %7.1f mm, %zu points\n", k + 1, c.name.c_str(),

@@ -97,7 +97,8 @@ int RunRender(int argc, char** argv) {
   render::InkPath path;
   std::string source = "perfect";
   if (!plan_path.empty()) {
-    absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path);
+    // Rendering moves no robot: an incomplete plan is drawn too, to show what it would miss.
+    absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path, {.allow_incomplete = true});
     if (!plan.ok()) return Fail(plan.status());
     std::vector<planning::InkCurve> curves = plan->curves;
     std::vector<planning::Transition> none;

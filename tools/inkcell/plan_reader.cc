@@ -34,7 +34,7 @@ absl::StatusOr<const nlohmann::json*> Field(const nlohmann::json& j, const char*
 
 }  // namespace
 
-absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path) {
+absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path, const ReadPlanOptions& options) {
   INKCELL_ASSIGN_OR_RETURN(std::string text, ReadFileToString(path, std::size_t{1} << 30));
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
@@ -45,6 +45,33 @@ absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path) {
         absl::StrCat("'", path, "' is not a plan (need \"units\":\"mm\", \"frame\":\"scan\")"));
   }
   PlanFile plan;
+  // Checked first: an incomplete plan is refused whatever else is in it. A file without the field
+  // was written before the self-check existed; like every other optional field here (T_W_S,
+  // tangents, transitions) its absence takes the default, here "complete". The planning service
+  // versions its stored plans, so it never hands such an old file to the motion service.
+  if (j.contains("complete")) {
+    if (!j["complete"].is_boolean()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("plan 'complete' must be true or false, got ", j["complete"].dump()));
+    }
+    plan.complete = j["complete"].get<bool>();
+  }
+  if (!plan.complete) {
+    if (j.contains("incomplete_reason") && j["incomplete_reason"].is_string()) {
+      plan.incomplete_reason = j["incomplete_reason"].get<std::string>();
+    }
+    if (plan.incomplete_reason.empty() && j.contains("coverage") && j["coverage"].is_object() &&
+        j["coverage"].contains("fraction") && j["coverage"]["fraction"].is_number()) {
+      plan.incomplete_reason = absl::StrCat(
+          "plan covers ", std::round(1000 * j["coverage"]["fraction"].get<double>()) / 10,
+          " % of the detected groove network");
+    }
+    if (plan.incomplete_reason.empty()) plan.incomplete_reason = "its self-check failed";
+    if (!options.allow_incomplete) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "plan is incomplete: ", plan.incomplete_reason, ", re-plan; it must not be inked"));
+    }
+  }
   INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* tsb, Field(j, "T_S_B", path));
   INKCELL_ASSIGN_OR_RETURN(plan.T_S_B, IsometryFromJson(*tsb, "T_S_B"));
   if (j.contains("T_W_S")) {

@@ -99,10 +99,36 @@ nlohmann::json Poses(const planning::InkCurve& c, const Eigen::Isometry3d& T) {
   return poses;
 }
 
+// Diagnostic positions (for people and the preview, not for motion): 0.1 µm is plenty.
+nlohmann::json Point(const Eigen::Vector3d& p) { return {R4(p.x()), R4(p.y()), R4(p.z())}; }
+
+// The self-check: every uncovered stretch in B (where the planner measured it) and in S (where
+// an operator finds it on the scan).
+nlohmann::json CoverageJson(const planning::PlanCoverage& c, double min_plan_coverage,
+                            const Eigen::Isometry3d& T_S_B) {
+  nlohmann::json uncovered = nlohmann::json::array();
+  for (const planning::UncoveredStretch& u : c.uncovered) {
+    uncovered.push_back({{"kind", u.kind},
+                         {"length_mm", u.length_mm},
+                         {"start_B", Point(u.start)},
+                         {"end_B", Point(u.end)},
+                         {"centre_B", Point(u.centre)},
+                         {"start_S", Point(T_S_B * u.start)},
+                         {"end_S", Point(T_S_B * u.end)},
+                         {"centre_S", Point(T_S_B * u.centre)}});
+  }
+  return {{"fraction", c.fraction},
+          {"covered_length_mm", c.covered_length_mm},
+          {"uncovered_length_mm", c.uncovered_length_mm},
+          {"min_plan_coverage", min_plan_coverage},
+          {"uncovered", std::move(uncovered)}};
+}
+
 }  // namespace
 
 nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
-                          const std::optional<planning::HandEyeResult>& calibration) {
+                          const std::optional<planning::HandEyeResult>& calibration,
+                          double min_plan_coverage) {
   const Eigen::Isometry3d& T_S_B = scan.T_S_B;
   nlohmann::json j;
   j["units"] = "mm";
@@ -141,6 +167,19 @@ nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResu
                            {"speed_factor", t.speed_factor}});
   }
   j["transitions"] = std::move(transitions);
+  j["coverage"] = CoverageJson(plan.coverage, min_plan_coverage, T_S_B);
+  j["complete"] = plan.complete;
+  if (!plan.complete) {
+    j["incomplete_reason"] = planning::IncompletePlanReason(plan, min_plan_coverage, T_S_B);
+  }
+  nlohmann::json junctions = nlohmann::json::array();
+  for (const planning::Junction& x : plan.junctions) {
+    junctions.push_back({{"position_B", Point(x.position)},
+                         {"position_S", Point(T_S_B * x.position)},
+                         {"grooves", x.grooves},
+                         {"resolution", x.resolution}});
+  }
+  j["junctions"] = std::move(junctions);
   const planning::PlanStats& s = plan.stats;
   j["stats"] = {{"layers", s.layers},
                 {"layers_with_points", s.layers_with_points},

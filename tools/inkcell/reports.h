@@ -23,8 +23,12 @@ namespace inkcell::cli {
 /// contact point, in ink order; normals outward (the pen axis is −normal); per-point tool poses
 /// in the ball frame B ("poses_B") and, with a calibration, T_W_S and the poses in the robot
 /// frame W ("poses_W"), each [x, y, z, qw, qx, qy, qz] (tool z along the pen, tool x along the
-/// ink direction).
+/// ink direction). The self-check: "coverage" {fraction, covered_length_mm, uncovered_length_mm,
+/// min_plan_coverage, uncovered[] {kind, length_mm, start/end/centre in B and S}}, "complete"
+/// (false: must not be inked; then "incomplete_reason" says why) and "junctions" [] {position_B,
+/// position_S, grooves, resolution}. `min_plan_coverage` is the minimum the plan was judged by.
 nlohmann::json PlanReport(const scan::ScanResult& scan, const planning::PlanResult& plan,
-                          const std::optional<planning::HandEyeResult>& calibration);
+                          const std::optional<planning::HandEyeResult>& calibration,
+                          double min_plan_coverage);
 
 }  // namespace inkcell::cli

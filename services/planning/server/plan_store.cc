@@ -95,7 +95,7 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(*recipe);
   INKCELL_ASSIGN_OR_RETURN(planning::PlanResult plan,
                            planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po));
-  nlohmann::json j = cli::PlanReport(sr, plan, std::nullopt);
+  nlohmann::json j = cli::PlanReport(sr, plan, std::nullopt, po.min_plan_coverage);
   j["plan_id"] = out.plan_id;
   j["scan_result_id"] = req.scan_result_id;
   j["recipe"] = recipe->name;
