@@ -1,6 +1,9 @@
 // inkcell.v1.PlanningService over real gRPC on loopback: a simulated scan uploaded, processed
 // and planned; the curves against the simulator's grooves; the documented errors.
+#include <algorithm>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/client.h"
@@ -100,6 +103,57 @@ TEST_F(PlanningServiceTest, PlansTheSimulatedBallsGrooves) {
   EXPECT_EQ(again.curves(0).points_size(), 0);
   EXPECT_EQ(again.curves(0).point_count(), plan.curves(0).point_count());
   EXPECT_EQ(again.curves(2).length_mm(), plan.curves(2).length_mm());
+}
+
+TEST_F(PlanningServiceTest, IncompletePlanIsRefusedEveryTimeAndNothingIsStored) {
+  // The holder's cap (60°, centred on a panel) hides part of a seam: no plan can cover it.
+  sim::ScanSimOptions o;
+  o.seed = 11;
+  o.points = 200'000;
+  o.holder_cap_deg = 60;
+  absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(o);
+  ASSERT_TRUE(scan.ok()) << scan.status();
+  const std::string bytes = XyzBytes(scan->cloud);
+  ASSERT_TRUE(Upload(scan_.get(), HeaderFor("capped", bytes), bytes, 1 << 20).ok());
+  v1::ProcessScanRequest preq;
+  preq.set_scan_id("capped");
+  v1::ProcessScanResponse presp;
+  {
+    grpc::ClientContext ctx;
+    const grpc::Status s = scan_->ProcessScan(&ctx, preq, &presp);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  const std::filesystem::path plans = std::filesystem::path(*dir_) / "plans";
+  auto stored = [&] {
+    std::vector<std::string> names;
+    for (const auto& e : std::filesystem::directory_iterator(plans)) {
+      names.push_back(e.path().filename().string());
+    }
+    std::sort(names.begin(), names.end());
+    return names;
+  };
+  const std::vector<std::string> before = stored();
+  v1::PlanPathRequest req;
+  req.set_scan_result_id(presp.scan_result_id());
+  std::string first;
+  for (int i = 0; i < 2; ++i) {  // the second time plans again: a refusal is never reused
+    v1::PlanPathResponse resp;
+    const grpc::Status s = Plan(req, &resp);
+    ASSERT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION)
+        << i << ": " << s.error_message();
+    EXPECT_EQ(s.error_message().rfind("plan is incomplete: plan covers ", 0), 0u)
+        << s.error_message();
+    EXPECT_NE(s.error_message().find("of the detected groove network (minimum 99.0 %)"),
+              std::string::npos)
+        << s.error_message();
+    EXPECT_NE(s.error_message().find(" B ("), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find("S ("), std::string::npos) << s.error_message();
+    EXPECT_NE(s.error_message().find("must not be inked"), std::string::npos);
+    EXPECT_TRUE(resp.plan_id().empty());
+    if (i == 0) first = s.error_message();
+    EXPECT_EQ(s.error_message(), first);  // deterministic
+    EXPECT_EQ(stored(), before);          // no plan, no leftover temporary directory
+  }
 }
 
 TEST_F(PlanningServiceTest, Errors) {

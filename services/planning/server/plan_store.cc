@@ -26,7 +26,8 @@ namespace {
 namespace fs = std::filesystem;
 
 // Bump when the planner's output for the same input changes, so old plans are not reused.
-constexpr char kPlanVersion[] = "inkcell-plan-v1";
+// v2: the self-check (coverage, junctions, "complete"); an incomplete plan is never stored.
+constexpr char kPlanVersion[] = "inkcell-plan-v2";
 
 std::string PlansDir(const PlanStoreOptions& o) { return o.data_dir + "/plans"; }
 
@@ -45,6 +46,12 @@ absl::Status ReadBack(PlanOutcome* out) {
   absl::StatusOr<Eigen::Isometry3d> T = IsometryFromJson(out->plan["T_S_B"], "T_S_B");
   if (!T.ok()) return absl::DataLossError(absl::StrCat("plan.json: ", T.status().message()));
   out->T_S_B = *T;
+  // Never stored (PlanPath refuses first); checked anyway so no path hands one to motion.
+  if (out->plan.contains("complete") && out->plan["complete"] != true) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("plan is incomplete: stored plan ", out->plan_id,
+                     " did not pass its self-check, re-plan; it must not be inked"));
+  }
   return absl::OkStatus();
 }
 
@@ -95,6 +102,13 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(*recipe);
   INKCELL_ASSIGN_OR_RETURN(planning::PlanResult plan,
                            planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po));
+  if (!plan.complete) {
+    // Nothing is stored: a repeat plans again and fails the same way, it never reuses a refusal.
+    return absl::FailedPreconditionError(
+        absl::StrCat("plan is incomplete: ",
+                     planning::IncompletePlanReason(plan, po.min_plan_coverage, sr.T_S_B),
+                     "; it must not be inked"));
+  }
   nlohmann::json j = cli::PlanReport(sr, plan, std::nullopt, po.min_plan_coverage);
   j["plan_id"] = out.plan_id;
   j["scan_result_id"] = req.scan_result_id;
@@ -117,6 +131,8 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   pin.curves = plan.curves;
   pin.transitions = plan.transitions;
   pin.nodes = plan.nodes;
+  pin.uncovered = plan.coverage.uncovered;
+  pin.junctions = plan.junctions;
   pin.title =
       absl::StrCat(out.plan_id, " (", req.scan_result_id, "): ", plan.curves.size(), " curves");
   planning::PreviewOptions popt;

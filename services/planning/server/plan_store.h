@@ -51,7 +51,10 @@ struct PlanOutcome {
 
 /// INVALID_ARGUMENT naming scan_result_id (malformed) or recipe (unknown); NOT_FOUND for a scan
 /// result the scan service has not produced; the planning stage's errors (FAILED_PRECONDITION
-/// when no groove curve can be formed) pass through.
+/// when no groove curve can be formed) pass through. An incomplete plan (its self-check failed,
+/// planning::PlanResult::complete) is FAILED_PRECONDITION "plan is incomplete: <the reason, with
+/// the largest uncovered stretch in B and S>" and nothing is stored, so a repeat fails the same
+/// way.
 absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& request);
 
 }  // namespace inkcell::planning_server

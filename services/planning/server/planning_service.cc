@@ -59,6 +59,11 @@ absl::Status FillResponse(const PlanOutcome& out, bool include_points, v1::PlanP
       m->set_name(absl::StrCat(name, "_ms"));
       m->set_value(value.get<double>());
     }
+    if (j.contains("coverage")) {  // the self-check's fraction, for the job's metrics
+      v1::Metric* coverage = resp->add_metrics();
+      coverage->set_name("plan_coverage");
+      coverage->set_value(j.at("coverage").at("fraction").get<double>());
+    }
     v1::Metric* reused = resp->add_metrics();
     reused->set_name("reused");
     reused->set_value(out.reused ? 1 : 0);
