@@ -72,7 +72,18 @@ class FakePlanning final : public v1::PlanningService::Service {
                         v1::PlanPathResponse* resp) override {
     std::lock_guard<std::mutex> l(s_.mu);
     ++s_.plans;
+    if (req->scan_result_id().find("incomplete") != std::string::npos) {
+      // What the planning service answers when the plan's self-check fails.
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          "plan is incomplete: plan covers 81.0 % of the detected groove network "
+                          "(minimum 99.0 %); largest uncovered stretch: 186.5 mm of unscanned "
+                          "groove from B (81.4, -0.1, 72.2) to (-83.1, 0.0, 70.2) (S (4.0, 69.7, "
+                          "360.7) to (-103.4, 34.5, 241.2)); it must not be inked");
+    }
     resp->set_plan_id("plan-of-" + req->scan_result_id());
+    auto* coverage = resp->add_metrics();
+    coverage->set_name("plan_coverage");
+    coverage->set_value(0.997);
     for (int i = 0; i < 3; ++i) resp->add_curves()->set_name("curve");
     return grpc::Status::OK;
   }
@@ -466,6 +477,33 @@ TEST_F(JobServiceTest, BadScanFailsTheJobWithTheReason) {
   EXPECT_EQ(script_.scans, 1);  // INVALID_ARGUMENT is not retried
 }
 
+TEST_F(JobServiceTest, IncompletePlanFailsTheJobAtPlanningAndNeverReachesMotion) {
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("incomplete"), &c).ok());
+  const std::vector<JobState> seen = Watch(c.job().job_id(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(seen, (std::vector<JobState>{v1::JOB_STATE_REGISTERED, v1::JOB_STATE_SCANNED,
+                                         v1::JOB_STATE_FAILED}));
+  runner_->WaitIdle();
+  const v1::Job j = Get(c.job().job_id());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(j.reason().find("FAILED_PRECONDITION"), std::string::npos) << j.reason();
+  EXPECT_NE(j.reason().find("plan is incomplete"), std::string::npos) << j.reason();
+  EXPECT_NE(j.reason().find("covers 81.0 %"), std::string::npos) << j.reason();
+  std::lock_guard<std::mutex> l(script_.mu);
+  EXPECT_EQ(script_.plans, 1);         // FAILED_PRECONDITION is not retried
+  EXPECT_EQ(script_.trajectories, 0);  // motion is never called, not even for a trajectory
+  EXPECT_EQ(script_.executions, 0);
+  EXPECT_EQ(script_.inspections, 0);
+}
+
+TEST_F(JobServiceTest, PlanCoverageIsAJobMetric) {
+  CameraImages("ball-cov");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("cov"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  EXPECT_DOUBLE_EQ(Get(c.job().job_id()).metrics().plan_coverage(), 0.997);
+}
+
 TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
   v1::CreateRecipeRequest cr;
   v1::Recipe out;
@@ -487,7 +525,34 @@ TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
   for (int i = 0; i < 2; ++i) {
     grpc::ClientContext ctx;
     ASSERT_TRUE(stub_->CreateRecipe(&ctx, cr, &out).ok());
-    EXPECT_EQ(out.version(), 1);  // a replay keeps the version
+    EXPECT_EQ(out.version(), 1);                              // a replay keeps the version
+    EXPECT_DOUBLE_EQ(out.min_plan_coverage().value(), 0.99);  // unset: the default, not 0
+  }
+  for (double bad : {1.5, -0.1}) {
+    grpc::ClientContext ctx;
+    v1::CreateRecipeRequest b = cr;
+    b.mutable_recipe()->mutable_min_plan_coverage()->set_value(bad);
+    const grpc::Status s = stub_->CreateRecipe(&ctx, b, &out);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad;
+    EXPECT_NE(s.error_message().find("min_plan_coverage"), std::string::npos) << s.error_message();
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::CreateRecipeRequest strict = cr;
+    strict.mutable_recipe()->set_name("youth-5-strict");
+    strict.mutable_recipe()->mutable_min_plan_coverage()->set_value(0.995);
+    ASSERT_TRUE(stub_->CreateRecipe(&ctx, strict, &out).ok());
+    EXPECT_DOUBLE_EQ(out.min_plan_coverage().value(), 0.995);
+    grpc::ClientContext get_ctx;
+    v1::GetRecipeRequest g;
+    g.set_name("youth-5-strict");
+    v1::Recipe back;
+    ASSERT_TRUE(stub_->GetRecipe(&get_ctx, g, &back).ok());
+    EXPECT_DOUBLE_EQ(back.min_plan_coverage().value(), 0.995);  // kept by the store
+    grpc::ClientContext builtin_ctx;
+    g.set_name("size7");
+    ASSERT_TRUE(stub_->GetRecipe(&builtin_ctx, g, &back).ok());
+    EXPECT_DOUBLE_EQ(back.min_plan_coverage().value(), 0.99);
   }
   {
     grpc::ClientContext ctx;
@@ -499,7 +564,7 @@ TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
   grpc::ClientContext ctx;
   v1::ListRecipesResponse all;
   ASSERT_TRUE(stub_->ListRecipes(&ctx, v1::ListRecipesRequest(), &all).ok());
-  EXPECT_EQ(all.recipes_size(), 4);  // 3 built in + youth-5
+  EXPECT_EQ(all.recipes_size(), 5);  // 3 built in + youth-5 + youth-5-strict
   v1::CreateJobRequest r = Request("y");
   r.set_recipe("youth-5");
   v1::CreateJobResponse c;

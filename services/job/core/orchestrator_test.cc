@@ -132,6 +132,22 @@ TEST_F(OrchestratorTest, BadInputIsNotRetried) {
   EXPECT_NE(j.reason.find("INVALID_ARGUMENT"), std::string::npos) << j.reason;
 }
 
+TEST_F(OrchestratorTest, IncompletePlanFailsAtPlanningOnceAndNeverExecutes) {
+  // What the planning service answers when the plan's self-check fails.
+  runner_.script[Stage::kPlan] = {absl::FailedPreconditionError(
+      "planning service: plan is incomplete: plan covers 81.0 % of the detected groove network "
+      "(minimum 99.0 %); it must not be inked")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(States(),
+            (std::vector<JobState>{JobState::kRegistered, JobState::kScanned, JobState::kFailed}));
+  EXPECT_EQ(runner_.Count(Stage::kPlan), 1);  // not transient: no retry
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 0);
+  EXPECT_EQ(runner_.Count(Stage::kInspect), 0);
+  EXPECT_EQ(j.reason.rfind("plan failed: FAILED_PRECONDITION: ", 0), 0u) << j.reason;
+  EXPECT_NE(j.reason.find("plan is incomplete: plan covers 81.0 %"), std::string::npos) << j.reason;
+}
+
 TEST_F(OrchestratorTest, AmbiguousExecutionIsInDoubtAndNeverRetried) {
   runner_.script[Stage::kExecute] = {absl::UnavailableError("connection reset")};
   Job j = Advance();

@@ -153,11 +153,13 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
     if (!s.ok()) return FromGrpc(s, "motion service (trajectory)");
   }
   StepResult r;
-  r.metrics_json = nlohmann::json{{"curves", plan.curves_size()},
-                                  {"inked_length_mm", plan.inked_length_mm()},
-                                  {"planned_cycle_time_s", traj.cycle_time_s()},
-                                  {"preview_png_path", plan.preview_png_path()}}
-                       .dump();
+  r.metrics_json =
+      nlohmann::json{{"curves", plan.curves_size()},
+                     {"inked_length_mm", plan.inked_length_mm()},
+                     {"plan_coverage", MetricValue(plan.metrics(), "plan_coverage", 0)},
+                     {"planned_cycle_time_s", traj.cycle_time_s()},
+                     {"preview_png_path", plan.preview_png_path()}}
+          .dump();
   r.artifacts.push_back({"plan", ToJson(plan)});
   r.artifacts.push_back({"trajectory", ToJson(traj)});
   return r;

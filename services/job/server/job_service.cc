@@ -57,6 +57,7 @@ v1::Recipe RecipeToProto(const inkcell::Recipe& r, std::int64_t version) {
   p.set_ink_speed_mm_s(r.ink_speed_mm_s);
   p.set_min_coverage(r.min_coverage);
   p.set_max_overflow(r.max_overflow);
+  p.mutable_min_plan_coverage()->set_value(r.min_plan_coverage);
   p.set_version(version);
   return p;
 }
@@ -116,6 +117,7 @@ v1::Job ToProto(const Job& job) {
     jm->set_coverage(num("coverage"));
     jm->set_overflow_of_ink(num("overflow_of_ink"));
     jm->set_overflow_of_groove(num("overflow_of_groove"));
+    jm->set_plan_coverage(num("plan_coverage"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));
@@ -281,6 +283,8 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
   r.ink_speed_mm_s = p.ink_speed_mm_s();
   r.min_coverage = p.min_coverage();
   r.max_overflow = p.max_overflow();
+  // Presence, not zero: an unset field keeps the default (0.99); 0 would accept any plan.
+  if (p.has_min_plan_coverage()) r.min_plan_coverage = p.min_plan_coverage().value();
   if (r.name.empty()) return absl::InvalidArgumentError("recipe.name: empty");
   if (BuiltinRecipe(r.name).ok()) {
     return absl::InvalidArgumentError(
