@@ -2,9 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <optional>
 
+#include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/spatial_grid.h"
 #include "services/planning/core/continuation.h"
 
 namespace inkcell::planning {
@@ -19,10 +23,120 @@ double Quintic(double t, double y0, double d0, double a0, double y1, double d1, 
   return h0 * y0 + h1 * d0 + h2 * a0 + h3 * a1 + h4 * d1 + h5 * y1;
 }
 
+// The G2 bridge between two ends (each list from the end inwards): points strictly between
+// side_a[0] and side_b[0], about `spacing` apart. Empty when the ends cannot be charted.
+std::vector<Eigen::Vector3d> Bridge(const std::vector<Eigen::Vector3d>& side_a,
+                                    const std::vector<Eigen::Vector3d>& side_b, double spacing) {
+  std::vector<Eigen::Vector3d> out;
+  const EndFit fit = FitEnds(side_a, side_b);
+  if (!fit.ok) return out;
+  const Eigen::Vector3d &ca = fit.a, &cb = fit.b;
+  const double xa = fit.xa, xb = fit.xb, L = xb - xa;
+  auto val = [](const Eigen::Vector3d& c, double x) { return c[0] + c[1] * x + c[2] * x * x; };
+  auto der = [](const Eigen::Vector3d& c, double x) { return c[1] + 2 * c[2] * x; };
+  const double y0 = val(ca, xa), d0 = der(ca, xa) * L, a0 = 2 * ca[2] * L * L;
+  const double y1 = val(cb, xb), d1 = der(cb, xb) * L, a1 = 2 * cb[2] * L * L;
+  const double ra = side_a[0].norm(), rb = side_b[0].norm();
+  const double g = (side_b[0] - side_a[0]).norm();
+  const int steps = std::max(2, static_cast<int>(std::ceil(g / spacing)));
+  for (int k = 1; k < steps; ++k) {
+    const double t = static_cast<double>(k) / steps;
+    const double y = Quintic(t, y0, d0, a0, y1, d1, a1);
+    out.push_back(fit.chart.Direction({xa + t * L, y}) * ((1 - t) * ra + t * rb));
+  }
+  return out;
+}
+
+// One step of `step` mm beyond hist[0] along the curve through hist (nearest first): a quadratic
+// in a gnomonic chart about hist[0], x along the last direction.
+std::optional<Eigen::Vector3d> PredictStep(const std::vector<Eigen::Vector3d>& hist, double step) {
+  if (hist.size() < 3) return std::nullopt;
+  const Eigen::Vector3d& p0 = hist[0];
+  GnomonicChart ch = GnomonicChart::Between(hist[1], p0);
+  ch.m = p0.normalized();
+  ch.ex = (ch.ex - ch.ex.dot(ch.m) * ch.m).normalized();
+  ch.ey = ch.m.cross(ch.ex);
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+  for (const auto& h : hist) {
+    if (h.dot(ch.m) <= 0) return std::nullopt;
+    const Eigen::Vector2d c = ch.To(h);
+    const Eigen::Vector3d x(1, c.x(), c.x() * c.x());
+    A += x * x.transpose();
+    rhs += x * c.y();
+  }
+  const Eigen::Vector3d c = A.ldlt().solve(rhs);
+  if (!c.allFinite()) return std::nullopt;
+  const double r = p0.norm();
+  const double x = step / r;
+  return ch.Direction({x, c[0] + c[1] * x + c[2] * x * x}) * r;
+}
+
+// Moves a predicted centreline point p (groove direction t) onto the floor of its own groove
+// when the cross-section shows one there: the lateral profile of the groove points (mean radius
+// in 0.4 mm bins across ±w, 4 mm along) has a valley within `max_shift` of p whose walls rise on
+// both sides. Where two grooves have merged into one channel the valley nearest the prediction
+// is this groove's own floor as long as the floors are apart; where they are not, nothing moves.
+std::optional<Eigen::Vector3d> SnapToFloor(const Eigen::Vector3d& p, const Eigen::Vector3d& t,
+                                           const std::vector<Eigen::Vector3f>& groove,
+                                           const SpatialGrid& grid, double w, double max_shift) {
+  const Eigen::Vector3d n = p.normalized();
+  const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
+  const Eigen::Vector3d lat = n.cross(tan);
+  constexpr double kBin = 0.4, kHalfLen = 2.0;
+  const int nb = static_cast<int>(std::ceil(2 * w / kBin));
+  std::vector<double> sum(nb, 0.0);
+  std::vector<int> cnt(nb, 0);
+  grid.ForEachWithin(p.cast<float>(), grid.cell_size(), [&](std::uint32_t i, float) {
+    const Eigen::Vector3d q = groove[i].cast<double>();
+    const Eigen::Vector3d v = q - p;
+    if (std::abs(v.dot(tan)) > kHalfLen) return;
+    const int b = static_cast<int>(std::floor((v.dot(lat) + w) / kBin));
+    if (b < 0 || b >= nb) return;
+    sum[b] += q.norm();
+    ++cnt[b];
+  });
+  std::vector<double> r(nb, std::numeric_limits<double>::quiet_NaN());
+  for (int b = 0; b < nb; ++b) {
+    if (cnt[b] >= 3) r[b] = sum[b] / cnt[b];
+  }
+  auto centre = [&](int b) { return -w + (b + 0.5) * kBin; };
+  int best = -1;
+  for (int b = 1; b + 1 < nb; ++b) {
+    if (!std::isfinite(r[b - 1]) || !std::isfinite(r[b]) || !std::isfinite(r[b + 1])) continue;
+    if (!(r[b] <= r[b - 1] && r[b] <= r[b + 1])) continue;
+    if (std::abs(centre(b)) > max_shift) continue;
+    if (best < 0 || std::abs(centre(b)) < std::abs(centre(best))) best = b;
+  }
+  if (best < 0) return std::nullopt;
+  // Vertex of the parabola through the three bins.
+  const double ym = r[best - 1], y0 = r[best], yp = r[best + 1];
+  const double den = ym - 2 * y0 + yp;
+  const double off = den > 1e-9 ? std::clamp(0.5 * (ym - yp) / den, -0.5, 0.5) : 0.0;
+  const double d = centre(best) + off * kBin;
+  const double bottom = y0 - 0.25 * (ym - yp) * off;
+  // The walls: both sides must rise clearly within 0.8–1.6 mm of the floor.
+  for (int side : {-1, 1}) {
+    double top = -1e300;
+    for (int b = 0; b < nb; ++b) {
+      const double dd = (centre(b) - d) * side;
+      if (dd >= 0.8 && dd <= 1.6 && std::isfinite(r[b])) top = std::max(top, r[b]);
+    }
+    if (!(top >= bottom + 0.12)) return std::nullopt;
+  }
+  return (p + d * lat).normalized() * bottom;
+}
+
 }  // namespace
 
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* top,
+                                      const std::vector<Eigen::Vector3f>& groove,
                                       const JunctionOptions& o) {
+  std::optional<SpatialGrid> grid_storage;
+  if (!groove.empty()) {
+    grid_storage.emplace(groove, static_cast<float>(std::hypot(o.groove_width_mm, 2.0) + 0.1));
+  }
+  const SpatialGrid* grid = grid_storage ? &*grid_storage : nullptr;
   struct Gap {
     Eigen::Vector3d middle;
     double length;
@@ -57,30 +171,54 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
           prev = p;
         }
       }
-      const EndFit fit = FitEnds(side[0], side[1]);
-      if (!fit.ok) continue;
-      const GnomonicChart& ch = fit.chart;
-      const Eigen::Vector3d &ca = fit.a, &cb = fit.b;
-      const double xa = fit.xa, xb = fit.xb, L = xb - xa;
-      auto val = [](const Eigen::Vector3d& c, double x) { return c[0] + c[1] * x + c[2] * x * x; };
-      auto der = [](const Eigen::Vector3d& c, double x) { return c[1] + 2 * c[2] * x; };
-      const double y0 = val(ca, xa), d0 = der(ca, xa) * L, a0 = 2 * ca[2] * L * L;
-      const double y1 = val(cb, xb), d1 = der(cb, xb) * L, a1 = 2 * cb[2] * L * L;
-      const double ra = a.norm(), rb = b.norm();
-      const int steps = std::max(2, static_cast<int>(std::ceil(g / o.spacing_mm)));
+      std::vector<Eigen::Vector3d> pts = Bridge(side[0], side[1], o.spacing_mm);
+      if (pts.empty()) continue;
+      // Measure what can be measured: from each side, track the groove into the gap — predict
+      // a step ahead from the last measured points (direction and curvature), put the
+      // prediction on the floor it finds there — until the floor is no longer its own (the
+      // channels have merged). The rest of the gap is bridged from the tracked points, shorter.
+      if (grid != nullptr) {
+        std::vector<Eigen::Vector3d> run[2];
+        for (int sd = 0; sd < 2; ++sd) {
+          std::vector<Eigen::Vector3d> hist = side[sd];  // nearest the gap first
+          const Eigen::Vector3d target = sd == 0 ? b : a;
+          while ((hist[0] - target).norm() > 2.0 * o.spacing_mm) {
+            const std::optional<Eigen::Vector3d> next = PredictStep(hist, o.spacing_mm);
+            if (!next) break;
+            if (!run[1 - sd].empty() && (*next - run[1 - sd].back()).norm() < o.spacing_mm) break;
+            const std::optional<Eigen::Vector3d> snap = SnapToFloor(
+                *next, *next - hist[0], groove, *grid, o.groove_width_mm, o.max_snap_mm);
+            if (!snap) break;
+            run[sd].push_back(*snap);
+            hist.insert(hist.begin(), *snap);
+            if (hist.size() > static_cast<std::size_t>(o.side_points)) hist.pop_back();
+          }
+        }
+        if (!run[0].empty() || !run[1].empty()) {
+          std::vector<Eigen::Vector3d> sa(run[0].rbegin(), run[0].rend()),
+              sb(run[1].rbegin(), run[1].rend());
+          sa.insert(sa.end(), side[0].begin(), side[0].end());
+          sb.insert(sb.end(), side[1].begin(), side[1].end());
+          if (sa.size() > static_cast<std::size_t>(o.side_points)) sa.resize(o.side_points);
+          if (sb.size() > static_cast<std::size_t>(o.side_points)) sb.resize(o.side_points);
+          std::vector<Eigen::Vector3d> middle;
+          if ((sb[0] - sa[0]).norm() > o.spacing_mm) middle = Bridge(sa, sb, o.spacing_mm);
+          std::vector<Eigen::Vector3d> all = run[0];
+          all.insert(all.end(), middle.begin(), middle.end());
+          all.insert(all.end(), run[1].rbegin(), run[1].rend());
+          pts = std::move(all);
+        }
+      }
       Eigen::Vector3d last = a;
-      for (int k = 1; k < steps; ++k) {
-        const double t = static_cast<double>(k) / steps;
-        const double x = xa + t * L;
-        const double y = Quintic(t, y0, d0, a0, y1, d1, a1);
+      for (const Eigen::Vector3d& q : pts) {
         PathNode pn;
-        pn.node.point = ch.Direction({x, y}) * ((1 - t) * ra + t * rb);
-        pn.node.centroid = pn.node.point;
+        pn.node.point = q;
+        pn.node.centroid = q;
         pn.node.layer = -1;
         pn.node.bridged = true;
-        pn.bottom_radius_mm = pn.node.point.norm();
-        pn.tangent = (pn.node.point - last).normalized();
-        last = pn.node.point;
+        pn.bottom_radius_mm = q.norm();
+        pn.tangent = (q - last).normalized();
+        last = q;
         nodes->push_back(pn);
         out.push_back(static_cast<int>(nodes->size()) - 1);
       }

@@ -8,7 +8,9 @@
 // curvature of the groove as it enters the junction), and a quintic Hermite curve joins both
 // sides with matching position, slope and curvature (G2). A seam that runs tangentially into
 // another (the classic ball's curved seams at the equator) comes out on its own curve, not the
-// merged channel's middle. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
+// merged channel's middle. Inside the gap, wherever the groove's own floor is visible (two
+// merged grooves still show two valleys), bridge points are moved onto it and the rest is
+// bridged again, shorter. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
 // junction in the report.
 //
 //   std::vector<Junction> j = inkcell::planning::BridgeJunctions(&nodes, &topology, {});
@@ -23,15 +25,21 @@
 namespace inkcell::planning {
 
 struct JunctionOptions {
-  double min_gap_mm = 25.0;    ///< consecutive path points farther apart than this are a gap
-  int side_points = 6;         ///< path points per side fitted for the continuation
-  double side_span_mm = 40.0;  ///< and no farther than this from the gap
-  double spacing_mm = 2.0;     ///< spacing of the bridge nodes
-  double cluster_mm = 20.0;    ///< gaps whose middles are this close are one junction
+  double min_gap_mm = 25.0;      ///< consecutive path points farther apart than this are a gap
+  int side_points = 6;           ///< path points per side fitted for the continuation
+  double side_span_mm = 40.0;    ///< and no farther than this from the gap
+  double spacing_mm = 2.0;       ///< spacing of the bridge nodes
+  double cluster_mm = 20.0;      ///< gaps whose middles are this close are one junction
+  double groove_width_mm = 6.0;  ///< recipe groove width (the floor search looks ±1 width)
+  double max_snap_mm = 0.6;      ///< farthest a bridge point moves onto a measured floor
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.
+/// `groove` (frame B, mm; may be empty) are the groove points: where a bridge point finds its
+/// own groove's floor in them (a valley with walls on both sides within max_snap_mm), it is put
+/// there and the rest of the gap is bridged again from the measured points.
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* topology,
+                                      const std::vector<Eigen::Vector3f>& groove,
                                       const JunctionOptions& options);
 
 }  // namespace inkcell::planning

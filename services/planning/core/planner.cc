@@ -243,7 +243,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
                                                       " path points, ", top.crossing_points,
                                                       " at crossings, ", top.links, " links"));
   }
-  r.junctions = BridgeJunctions(&pp.nodes, &top, o.junctions);
+  JunctionOptions jo = o.junctions;
+  jo.groove_width_mm = o.path.groove_width_mm;
+  r.junctions = BridgeJunctions(&pp.nodes, &top, groove_B, jo);
   r.nodes.clear();
   for (const PathNode& n : pp.nodes) r.nodes.push_back(n.node);
   const auto t2 = Clock::now();

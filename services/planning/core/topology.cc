@@ -161,10 +161,10 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             const Eigen::Vector3d out2 = (e2[0] - e2[1]).normalized();
             // The ends must face each other across the gap.
             if (g > 1e-6 && (out1.dot(gap) < 0.5 * g || out2.dot(-gap) < 0.5 * g)) continue;
-            // Ends of one groove face each other; across a long merged channel the converging
-            // ends of one curved seam (a tangent kiss) may meet at up to 105°.
-            const double facing_deg = g <= o.short_gap_mm ? 45.0 : 75.0;
-            if (out1.dot(out2) > -std::cos(facing_deg * kDeg)) continue;
+            // Ends of one groove face each other. Across a long gap the ends' tangent planes
+            // differ and the converging ends of a curved seam (a tangent kiss) meet at an angle:
+            // there the continuation test below decides.
+            if (g <= o.short_gap_mm && out1.dot(out2) > -std::cos(45.0 * kDeg)) continue;
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
             // Either both ends' points lie on one plane curve (a groove is locally a circle on
             // the sphere), or — across a long merged channel, a tangent kiss — both ends predict
