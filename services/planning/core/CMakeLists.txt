@@ -3,6 +3,7 @@
 add_library(inkcell_planning
   bspline.cc
   continuation.cc
+  floor_profile.cc
   hand_eye.cc
   junctions.cc
   path_points.cc

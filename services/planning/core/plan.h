@@ -74,7 +74,9 @@ struct UncoveredStretch {
   Eigen::Vector3d end = Eigen::Vector3d::Zero();     ///< the other end, frame B, mm
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< its middle, frame B, mm
   double length_mm = 0;                              ///< along the groove
-  /// "groove": detected groove floor far from every curve; "gap": a curve ends without meeting
+  /// "groove": detected groove floor far from every curve; "off_floor": a curve stretch whose
+  /// groove floor lies more than the tolerance aside (it would ink beside it); "gap": a curve
+  /// ends without meeting
   /// another groove (an unscanned or undetected stretch between `start` and `end`, or beyond
   /// `start` when no other end faces it).
   std::string kind = "groove";

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include "Eigen/Eigenvalues"
 #include "absl/container/flat_hash_set.h"
 #include "common/euclidean_clusters.h"
 #include "common/grid_key.h"
 #include "common/spatial_grid.h"
+#include "services/planning/core/floor_profile.h"
 
 namespace inkcell::planning {
 namespace {
@@ -109,6 +111,49 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
       }
     }
   }
+  // Ink beside the floor: where the cross-section under the path shows the groove's own floor
+  // (a valley with walls), it must lie within the tolerance of the path.
+  if (!groove_B.empty()) {
+    const SpatialGrid grid(groove_B, FloorGridCell(w));
+    for (const InkCurve& c : curves) {
+      const std::size_t n = c.points.size();
+      UncoveredStretch off;
+      std::vector<Eigen::Vector3d> run;
+      auto close_run = [&]() {
+        if (off.length_mm >= o.min_stretch_mm) {
+          off.centre = run[run.size() / 2];
+          cov.uncovered.push_back(off);
+          cov.covered_length_mm = std::max(0.0, cov.covered_length_mm - off.length_mm);
+        }
+        off = UncoveredStretch();
+        run.clear();
+      };
+      for (std::size_t i = 0; i + 1 < n || (c.closed && i < n); ++i) {
+        const Eigen::Vector3d& a = c.points[i];
+        const Eigen::Vector3d& b = c.points[(i + 1) % n];
+        const std::optional<Eigen::Vector3d> f =
+            FindOwnFloor(a, c.tangents[i], groove_B, grid, w, o.floor_search_mm);
+        bool beside = false;
+        if (f) {
+          const Eigen::Vector3d nrm = a.normalized();
+          const Eigen::Vector3d v = *f - a;
+          beside = (v - v.dot(nrm) * nrm).norm() > o.tolerance_mm;
+        }
+        if (!beside) {
+          close_run();
+          continue;
+        }
+        if (off.length_mm == 0) {
+          off.kind = "off_floor";
+          off.start = a;
+        }
+        off.end = b;
+        off.length_mm += (b - a).norm();
+        run.push_back(b);
+      }
+      close_run();
+    }
+  }
   std::vector<Eigen::Vector3f> missed;
   if (path.empty()) {
     missed = floor;
@@ -205,10 +250,12 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
   return cov;
 }
 
-bool CoverageComplete(const PlanCoverage& coverage, double min_fraction) {
+bool CoverageComplete(const PlanCoverage& coverage, double min_fraction, double max_off_floor_mm) {
   if (coverage.fraction < min_fraction) return false;
   for (const UncoveredStretch& u : coverage.uncovered) {
     if (u.kind == "gap") return false;
+    // Ink beside the groove is overflow on the panel, not a missed bit of floor.
+    if (u.kind == "off_floor" && u.length_mm > max_off_floor_mm) return false;
   }
   return true;
 }

@@ -7,7 +7,10 @@
 // ink curve passes within `tolerance_mm + groove_width/4` of it (a quarter width: the half-width
 // of a flat floor). Covered length is the length of ink curve that has floor under it;
 // uncovered floor points are clustered into stretches (length = extent along the groove).
-// An open curve whose end meets no other groove is a gap: a groove that the scan or the
+// Where the cross-section under the path shows the groove's own floor (floor_profile.h) farther
+// than `tolerance_mm` aside, the stretch is "off_floor": inked beside the floor, counted as
+// uncovered (this is what catches a path gone astray in a junction next to another groove's
+// floor). An open curve whose end meets no other groove is a gap: a groove that the scan or the
 // detection lost (a seam under the holder, a scan hole); it makes the plan incomplete whatever the
 // fraction says.
 //
@@ -30,13 +33,16 @@ struct CoverageOptions {
   double cell_mm = 0.75;         ///< floor sampling
   double floor_band_mm = 0.3;    ///< floor = within this of the local deepest point
   double min_stretch_mm = 2.0;   ///< shorter uncovered clusters are noise
+  double floor_search_mm = 1.5;  ///< the floor under the path is looked for this far aside
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
 PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
                              const std::vector<InkCurve>& curves, const CoverageOptions& options);
 
-/// True when the fraction reaches `min_fraction` and no curve ends in a gap.
-bool CoverageComplete(const PlanCoverage& coverage, double min_fraction);
+/// True when the fraction reaches `min_fraction`, no curve ends in a gap and no stretch of curve
+/// longer than `max_off_floor_mm` lies beside its groove's floor.
+bool CoverageComplete(const PlanCoverage& coverage, double min_fraction,
+                      double max_off_floor_mm = 4.0);
 
 }  // namespace inkcell::planning

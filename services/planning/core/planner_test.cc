@@ -77,6 +77,9 @@ TEST_P(PlannerAccuracy, PathFollowsTheTrueCentrelines) {
     EXPECT_LE(s.rms_mm, 0.15) << name << " seed " << seed;
     EXPECT_LE(s.max_mm, 0.5) << name << " seed " << seed;
     EXPECT_GE(s.covered, 0.99) << name << " seed " << seed;
+    // The self-check must not refuse a good plan.
+    EXPECT_TRUE(run.plan.complete) << name << " seed " << seed << ": "
+                                   << IncompletePlanReason(run.plan, 0.99, run.scanned.T_S_B);
     // Spacing of the output points.
     for (const InkCurve& c : run.plan.curves) {
       for (std::size_t i = 1; i < c.points.size(); ++i) {

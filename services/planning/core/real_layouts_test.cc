@@ -60,6 +60,23 @@ Outcome ScanAndPlan(const sim::ScanSimOptions& so) {
     closed.push_back(c.closed);
   }
   out.score = sim::ScorePath(curves, closed, s->truth);
+  // Diagnosis: INKCELL_TEST_DEBUG_BRIDGES=1 prints each run of bridge nodes and its error.
+  if (std::getenv("INKCELL_TEST_DEBUG_BRIDGES") != nullptr) {
+    std::vector<std::vector<Eigen::Vector3d>> runs;
+    Eigen::Vector3d last(1e9, 0, 0);
+    for (const LayerNode& n : p->nodes) {
+      if (!n.bridged) continue;
+      if ((n.point - last).norm() > 5.0) runs.emplace_back();
+      runs.back().push_back(sc->T_S_B * n.point);
+      last = n.point;
+    }
+    for (const auto& r : runs) {
+      const sim::PathScore e = sim::ScorePath({r}, {false}, s->truth);
+      const Eigen::Vector3d a = sc->T_S_B.inverse() * r.front(), b = sc->T_S_B.inverse() * r.back();
+      std::printf("  bridge %zu nodes (%.0f %.0f %.0f)->(%.0f %.0f %.0f): max %.2f rms %.2f mm\n",
+                  r.size(), a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), e.max_mm, e.rms_mm);
+    }
+  }
   // Pictures for people: INKCELL_TEST_PREVIEW_DIR=dir writes each plan's preview there.
   if (const char* dir = std::getenv("INKCELL_TEST_PREVIEW_DIR"); dir != nullptr) {
     PreviewInput pin;

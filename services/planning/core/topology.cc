@@ -161,10 +161,18 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             const Eigen::Vector3d out2 = (e2[0] - e2[1]).normalized();
             // The ends must face each other across the gap.
             if (g > 1e-6 && (out1.dot(gap) < 0.5 * g || out2.dot(-gap) < 0.5 * g)) continue;
-            // Ends of one groove face each other. Across a long gap the ends' tangent planes
-            // differ and the converging ends of a curved seam (a tangent kiss) meet at an angle:
-            // there the continuation test below decides.
-            if (g <= o.short_gap_mm && out1.dot(out2) > -std::cos(45.0 * kDeg)) continue;
+            // Ends of one groove face each other, compared in the tangent plane at the gap's
+            // middle (the ends' own tangent planes differ across a long gap). Across a long
+            // merged channel the converging ends of a curved seam (a tangent kiss) meet at an
+            // angle, so the limit is looser there; a hairpin (two seams leaving the same side
+            // of a junction) never passes.
+            {
+              const Eigen::Vector3d m = (e1[0] + e2[0]).normalized();
+              const Eigen::Vector3d f1 = (out1 - out1.dot(m) * m).normalized();
+              const Eigen::Vector3d f2 = (out2 - out2.dot(m) * m).normalized();
+              const double limit = g <= o.short_gap_mm ? -std::cos(45.0 * kDeg) : -0.2;
+              if (f1.dot(f2) > limit) continue;
+            }
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
             // Either both ends' points lie on one plane curve (a groove is locally a circle on
             // the sphere), or — across a long merged channel, a tangent kiss — both ends predict

@@ -25,7 +25,7 @@ struct TopologyOptions {
   double link_distance_mm = 16.0;    ///< farthest neighbour a path point links to
   double max_link_angle_deg = 25.0;  ///< off the groove direction
   double merge_distance_mm = 1.5;    ///< path points closer than this are one point
-  double max_gap_mm = 80.0;          ///< longest gap bridged between two chain ends
+  double max_gap_mm = 100.0;         ///< longest gap bridged between two chain ends
   double short_gap_mm = 25.0;        ///< up to this gap, the plane test; beyond, continuation
   double max_join_rms_mm = 0.6;      ///< plane-fit RMS of the two ends' points (short gaps)
   /// Long gaps: both ends' quadratic continuations (continuation.h) may disagree by this RMS.
