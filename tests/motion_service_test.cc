@@ -142,7 +142,8 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   }
   EXPECT_GT(a.cycle_time_s(), 5);
   EXPECT_EQ(a.cycle_s(), 0.001);
-  EXPECT_EQ(a.samples(), static_cast<std::uint64_t>(std::llround(a.cycle_time_s() * 1000)) + 1)
+  // The time law samples [0, T] every cycle and holds the last pose: ceil(T / cycle) + 1 samples.
+  EXPECT_EQ(a.samples(), static_cast<std::uint64_t>(std::ceil(a.cycle_time_s() * 1000 - 1e-9)) + 1)
       << a.cycle_time_s();
   auto traj = motion::ReadTrajectoryCsv(a.trajectory_csv_path(), {});
   ASSERT_TRUE(traj.ok()) << traj.status();
