@@ -5,6 +5,7 @@
 #include <optional>
 
 #include "Eigen/Eigenvalues"
+#include "absl/container/flat_hash_map.h"
 #include "absl/container/flat_hash_set.h"
 #include "common/euclidean_clusters.h"
 #include "common/grid_key.h"
@@ -29,14 +30,38 @@ std::vector<Eigen::Vector3f> Thin(const std::vector<Eigen::Vector3f>& pts, doubl
 // The floor: thinned groove points within `band` of the deepest point within `r` of them.
 std::vector<Eigen::Vector3f> Floor(const std::vector<Eigen::Vector3f>& thin, double r,
                                    double band) {
-  const SpatialGrid grid(thin, static_cast<float>(r));
+  // Deepest and highest radius per cell of r/2, then over each cell's 27 neighbours (a
+  // neighbourhood of r/2–r): one pass over the points, a few over the cells.
+  const double inv = 2.0 / r;
+  absl::flat_hash_map<std::uint64_t, std::pair<float, float>> cell;
+  for (const Eigen::Vector3f& q : thin) {
+    auto [it, fresh] = cell.try_emplace(CellKey(q, inv), q.norm(), q.norm());
+    if (!fresh) {
+      it->second.first = std::min(it->second.first, q.norm());
+      it->second.second = std::max(it->second.second, q.norm());
+    }
+  }
+  absl::flat_hash_map<std::uint64_t, std::pair<float, float>> around;
+  around.reserve(cell.size());
   std::vector<Eigen::Vector3f> floor;
   for (const Eigen::Vector3f& q : thin) {
-    float deepest = q.norm(), highest = q.norm();
-    grid.ForEachWithin(q, static_cast<float>(r), [&](std::uint32_t i, float) {
-      deepest = std::min(deepest, thin[i].norm());
-      highest = std::max(highest, thin[i].norm());
-    });
+    const std::uint64_t key = CellKey(q, inv);
+    auto it = around.find(key);
+    if (it == around.end()) {
+      std::pair<float, float> mm(q.norm(), q.norm());
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            auto c = cell.find(CellKey(q, inv, dx, dy, dz));
+            if (c == cell.end()) continue;
+            mm.first = std::min(mm.first, c->second.first);
+            mm.second = std::max(mm.second, c->second.second);
+          }
+        }
+      }
+      it = around.emplace(key, mm).first;
+    }
+    const float deepest = it->second.first, highest = it->second.second;
     // A shallow groove's floor band is a share of its depth, not a fixed height.
     const double b = std::clamp(0.35 * (highest - deepest), 0.1, band);
     if (q.norm() - deepest <= b) floor.push_back(q);
@@ -128,9 +153,12 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
         off = UncoveredStretch();
         run.clear();
       };
-      for (std::size_t i = 0; i + 1 < n || (c.closed && i < n); ++i) {
+      // Every ~2 mm of curve (the cross-section needs no finer sampling than that).
+      constexpr std::size_t kStride = 4;
+      const std::size_t last = c.closed ? n : n - 1;
+      for (std::size_t i = 0; i < last; i += kStride) {
         const Eigen::Vector3d& a = c.points[i];
-        const Eigen::Vector3d& b = c.points[(i + 1) % n];
+        const Eigen::Vector3d& b = c.points[std::min(i + kStride, last) % n];
         const std::optional<Eigen::Vector3d> f =
             FindOwnFloor(a, c.tangents[i], groove_B, grid, w, o.floor_search_mm);
         bool beside = false;

@@ -72,7 +72,12 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
   const float hi2 = static_cast<float>(r_hi * r_hi), lo2 = static_cast<float>(r_lo * r_lo);
-  const double r_wide = radius_mm + options.max_depth_mm;
+  // A groove point lies relief_threshold below its panel, and no panel lies higher than the
+  // highest fit (plus a margin for the fits' slopes): points above that are panel, skipped
+  // before any lookup.
+  const double r_wide = surface != nullptr ? radius_mm + surface->max_panel_height() -
+                                                 options.relief_threshold_mm + 0.3
+                                           : radius_mm;
   const float wide_hi2 = static_cast<float>(r_wide * r_wide);
   std::vector<Eigen::Vector3f> out;
   out.reserve(groove_seed.size() * 8);

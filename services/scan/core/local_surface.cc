@@ -48,8 +48,11 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
         std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     const Eigen::Vector3d e1 = n.cross(a).normalized(), e2 = n.cross(e1);
     local.clear();
+    // Every other neighbour is plenty for six coefficients (~50 of ~110 at a 1.5 mm voxel grid).
+    std::size_t seen = 0;
     grid.ForEachWithin(centre.cast<float>(), static_cast<float>(o.radius_mm),
                        [&](std::uint32_t i, float) {
+                         if (seen++ % 2 != 0) return;
                          const Eigen::Vector3d q = pts[i].cast<double>();
                          const Eigen::Vector3d d = q - centre;
                          local.emplace_back(d.dot(e1), d.dot(e2), q.norm() - radius_mm);
@@ -76,7 +79,7 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
         Vector6 x;
         x << 1, l.x(), l.y(), l.x() * l.x(), l.x() * l.y(), l.y() * l.y();
         if (l.z() < coef.dot(x) - o.tolerance_mm) continue;
-        A.noalias() += x * x.transpose();
+        A.selfadjointView<Eigen::Upper>().rankUpdate(x);
         b += x * l.z();
         ++used;
       }
@@ -87,7 +90,7 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
       A(1, 1) += lam;
       A(2, 2) += lam;
       for (int j = 3; j < 6; ++j) A(j, j) += lam * r2;
-      coef = A.ldlt().solve(b);
+      coef = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
       ok = coef.allFinite();
       if (!ok) break;
     }
@@ -100,6 +103,7 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     f.e1 = e1.cast<float>();
     f.e2 = e2.cast<float>();
     for (int j = 0; j < 6; ++j) f.c[j] = static_cast<float>(coef[j]);
+    max_height_ = std::max(max_height_, coef[0]);
     fits_.emplace(key, f);
   }
 }

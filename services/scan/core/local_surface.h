@@ -28,7 +28,7 @@ struct LocalSurfaceOptions {
   double radius_mm = 9.0;        ///< neighbourhood of a fit (≈ 1.5 groove widths)
   double tolerance_mm = 0.2;     ///< points this far below the fit still count as panel
   double start_quantile = 0.75;  ///< first estimate of the panel height
-  int iterations = 4;
+  int iterations = 3;
   std::size_t min_points = 12;  ///< fewer panel points: no fit for the cell
   absl::Status Validate() const;
 };
@@ -43,6 +43,8 @@ class LocalSurface {
   /// Depth of q (centred, mm) below the panel surface around it, mm; NaN without a fit there.
   double Relief(const Eigen::Vector3f& q) const;
   std::size_t cells() const { return fits_.size(); }
+  /// The highest panel surface of any fit above the sphere, mm (at the cells' centres).
+  double max_panel_height() const { return max_height_; }
   std::size_t cells_without_fit() const { return unfitted_; }
 
  private:
@@ -55,6 +57,7 @@ class LocalSurface {
   double inv_cell_;
   absl::flat_hash_map<std::uint64_t, Fit> fits_;
   std::size_t unfitted_ = 0;
+  double max_height_ = 0;
 };
 
 }  // namespace inkcell::scan

@@ -82,9 +82,11 @@ ScanOptions ScanOptions::ForRecipe(const Recipe& recipe) {
   o.sphere.radius_max_mm = recipe.radius_max_mm;
   o.frame.groove_width_mm = recipe.groove_width_mm;
   // The panel fit looks 1.5 groove widths around a point: far enough to see panel on both sides
-  // of a groove, near enough to follow a pillowed panel.
+  // of a groove, near enough to follow a pillowed panel; one fit per cell of that size (a
+  // quadric fitted over the disc holds across its cell; a groove-width cell is 25 % slower and
+  // follows pillowed panels a little better).
   o.surface.radius_mm = 1.5 * recipe.groove_width_mm;
-  o.surface.cell_mm = 0.5 * recipe.groove_width_mm;
+  o.surface.cell_mm = 1.5 * recipe.groove_width_mm;
   return o;
 }
 
