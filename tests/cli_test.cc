@@ -212,7 +212,9 @@ TEST_F(CliTest, TrajectoryFromAPlanInTheDefaultCell) {
   EXPECT_LE(j["cycle_time_s"].get<double>(), 1.15 * j["lower_bound_s"].get<double>());
   EXPECT_EQ(ReadFileToString(P("traj.png")).value_or("").substr(0, 4), "\x89PNG");
   // A scan that was not made in this cell (random pose) is refused, and nothing is written.
-  ASSERT_EQ(Run("simulate-scan --out " + P("far") + " --seed 3 --points 100000").code, 0);
+  // 300 k points: a 100 k-point scan is sparse enough that the plan can come out incomplete
+  // (and is then refused before the holder check this is about).
+  ASSERT_EQ(Run("simulate-scan --out " + P("far") + " --seed 3 --points 300000").code, 0);
   ASSERT_EQ(Run("plan " + P("far.ply") + " --out " + P("far.json")).code, 0);
   r = Run("trajectory --plan " + P("far.json") + " --out " + P("far.csv"));
   EXPECT_EQ(r.code, 1);

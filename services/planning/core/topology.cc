@@ -7,7 +7,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/plane_fit.h"
-#include "services/planning/core/continuation.h"
 
 namespace inkcell::planning {
 namespace {
@@ -24,11 +23,11 @@ struct Chain {
 
 absl::Status TopologyOptions::Validate() const {
   if (!(link_distance_mm > 0) || !(max_link_angle_deg > 0 && max_link_angle_deg < 90) ||
-      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_mismatch_mm > 0) ||
-      join_points < 2 || min_chain_points < 2) {
+      !(merge_distance_mm >= 0) || !(max_gap_mm > 0) || !(max_join_rms_mm > 0) || join_points < 2 ||
+      min_chain_points < 2) {
     return absl::InvalidArgumentError(
         "topology options: need link_distance_mm > 0, 0 < max_link_angle_deg < 90, "
-        "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_mismatch_mm > 0, join_points ≥ 2, "
+        "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_rms_mm > 0, join_points ≥ 2, "
         "min_chain_points ≥ 2");
   }
   return absl::OkStatus();
@@ -174,20 +173,16 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
               if (f1.dot(f2) > limit) continue;
             }
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
-            // Either both ends' points lie on one plane curve (a groove is locally a circle on
-            // the sphere), or — across a long merged channel, a tangent kiss — both ends predict
-            // the same curve across the gap, direction and curvature.
+            // Both ends' points lie on one plane curve: a groove is locally a circle on the
+            // sphere, and a seam that runs tangentially into another is still nearly planar
+            // across the junction (0.06 mm in the classic ball's) where the wrong pairings are
+            // not (≥ 2 mm). (Quadratic continuations, tried as a second test, paired a loop with
+            // the ring it crosses on sparse scans.)
             std::vector<Eigen::Vector3d> both = e1;
             both.insert(both.end(), e2.begin(), e2.end());
             const double rms = FitPlane(both).rms_mm;
-            double cost = rms <= o.max_join_rms_mm ? rms : 1e300;
-            if (g > o.short_gap_mm) {
-              const EndFit fit = FitEnds(e1, e2);
-              if (fit.ok && fit.mismatch_mm <= o.max_join_mismatch_mm) {
-                cost = std::min(cost, fit.mismatch_mm);
-              }
-            }
-            if (cost >= 1e299) continue;
+            if (rms > o.max_join_rms_mm) continue;
+            double cost = rms;
             cost += 0.01 * g;
             if (cost < best_cost) {
               best_cost = cost;

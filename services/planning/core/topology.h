@@ -4,10 +4,11 @@
 //    along the local groove direction; only mutual links are kept, so every point has ≤ 2 links
 //    and the graph falls apart into chains and cycles.
 // 2. Chains end at crossings (whose points were flagged) and at scan holes. Chain ends are
-//    joined across such gaps by the best continuation: two ends that face each other and whose
-//    last path points predict the same curve across the gap — position, direction and curvature
-//    (continuation.h). At a crossing this pairs a groove with itself, not with the groove that
-//    crosses it; where a seam runs tangentially into another, their curvatures tell them apart.
+//    joined across such gaps by the straightest continuation: two ends that face each other (in
+//    the tangent plane at the gap's middle; across a long merged channel a curved seam's ends
+//    may meet at an angle, a hairpin never passes) and whose last path points lie on one plane
+//    curve (a groove is locally a circle on the sphere). At a crossing this pairs a groove with
+//    itself; where a seam runs tangentially into another, the wrong pairings are not planar.
 // 3. A chain joined to itself is a closed curve.
 // Nothing here knows the ball's pattern: 8- and 12-panel balls come out the same way.
 //
@@ -26,12 +27,10 @@ struct TopologyOptions {
   double max_link_angle_deg = 25.0;  ///< off the groove direction
   double merge_distance_mm = 1.5;    ///< path points closer than this are one point
   double max_gap_mm = 100.0;         ///< longest gap bridged between two chain ends
-  double short_gap_mm = 25.0;        ///< up to this gap, the plane test; beyond, continuation
-  double max_join_rms_mm = 0.6;      ///< plane-fit RMS of the two ends' points (short gaps)
-  /// Long gaps: both ends' quadratic continuations (continuation.h) may disagree by this RMS.
-  double max_join_mismatch_mm = 1.0;
-  int join_points = 4;       ///< path points per end used for the join test
-  int min_chain_points = 4;  ///< shorter chains are dropped (noise)
+  double short_gap_mm = 25.0;        ///< longer gaps allow ends that meet at an angle
+  double max_join_rms_mm = 0.6;      ///< plane-fit RMS of the two ends' points
+  int join_points = 4;               ///< path points per end used for the join test
+  int min_chain_points = 4;          ///< shorter chains are dropped (noise)
   absl::Status Validate() const;
 };
 
