@@ -77,12 +77,7 @@ std::optional<Eigen::Vector3d> PredictStep(const std::vector<Eigen::Vector3d>& h
 
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* top,
                                       const std::vector<Eigen::Vector3f>& groove,
-                                      const JunctionOptions& o) {
-  std::optional<SpatialGrid> grid_storage;
-  if (!groove.empty()) {
-    grid_storage.emplace(groove, FloorGridCell(o.groove_width_mm));
-  }
-  const SpatialGrid* grid = grid_storage ? &*grid_storage : nullptr;
+                                      const SpatialGrid* grid, const JunctionOptions& o) {
   struct Gap {
     Eigen::Vector3d middle;
     double length;

@@ -13,11 +13,13 @@
 // bridged again, shorter. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
 // junction in the report.
 //
-//   std::vector<Junction> j = inkcell::planning::BridgeJunctions(&nodes, &topology, {});
+//   SpatialGrid grid(groove_B, FloorGridCell(w));
+//   std::vector<Junction> j = BridgeJunctions(&nodes, &topology, groove_B, &grid, {});
 #pragma once
 
 #include <vector>
 
+#include "common/spatial_grid.h"
 #include "services/planning/core/path_points.h"
 #include "services/planning/core/plan.h"
 #include "services/planning/core/topology.h"
@@ -35,11 +37,12 @@ struct JunctionOptions {
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.
-/// `groove` (frame B, mm; may be empty) are the groove points: where a bridge point finds its
-/// own groove's floor in them (a valley with walls on both sides within max_snap_mm), it is put
-/// there and the rest of the gap is bridged again from the measured points.
+/// `groove` (frame B, mm) are the groove points, indexed by `grid` (cell ≥
+/// FloorGridCell(groove_width_mm); null: bridge without measuring): where a bridge point finds
+/// its own groove's floor in them (a valley with walls on both sides within max_snap_mm), it is
+/// put there and the rest of the gap is bridged again from the measured points.
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* topology,
                                       const std::vector<Eigen::Vector3f>& groove,
-                                      const JunctionOptions& options);
+                                      const SpatialGrid* grid, const JunctionOptions& options);
 
 }  // namespace inkcell::planning

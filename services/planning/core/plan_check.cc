@@ -111,7 +111,8 @@ UncoveredStretch Stretch(const std::vector<Eigen::Vector3f>& pts, double cell) {
 }  // namespace
 
 PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
-                             const std::vector<InkCurve>& curves, const CoverageOptions& o) {
+                             const std::vector<InkCurve>& curves, const CoverageOptions& o,
+                             const SpatialGrid* floor_grid) {
   PlanCoverage cov;
   const double w = o.groove_width_mm;
   const float reach = static_cast<float>(o.tolerance_mm + 0.25 * w);
@@ -139,7 +140,9 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
   // Ink beside the floor: where the cross-section under the path shows the groove's own floor
   // (a valley with walls), it must lie within the tolerance of the path.
   if (!groove_B.empty()) {
-    const SpatialGrid grid(groove_B, FloorGridCell(w));
+    std::optional<SpatialGrid> own;
+    if (floor_grid == nullptr) own.emplace(groove_B, FloorGridCell(w));
+    const SpatialGrid& grid = floor_grid != nullptr ? *floor_grid : *own;
     for (const InkCurve& c : curves) {
       const std::size_t n = c.points.size();
       UncoveredStretch off;

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "Eigen/Core"
+#include "common/spatial_grid.h"
 #include "services/planning/core/plan.h"
 
 namespace inkcell::planning {
@@ -37,8 +38,11 @@ struct CoverageOptions {
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
+/// `floor_grid`: a SpatialGrid over groove_B with cell ≥ FloorGridCell(groove_width_mm), when
+/// the caller has one already (null: built here).
 PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
-                             const std::vector<InkCurve>& curves, const CoverageOptions& options);
+                             const std::vector<InkCurve>& curves, const CoverageOptions& options,
+                             const SpatialGrid* floor_grid = nullptr);
 
 /// True when the fraction reaches `min_fraction`, no curve ends in a gap and no stretch of curve
 /// longer than `max_off_floor_mm` lies beside its groove's floor.

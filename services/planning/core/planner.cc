@@ -12,6 +12,7 @@
 #include "common/plane_fit.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
+#include "services/planning/core/floor_profile.h"
 #include "services/planning/core/junctions.h"
 #include "services/planning/core/plan_check.h"
 #include "services/planning/core/slicer.h"
@@ -229,7 +230,6 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
   r.stats.segments = pp.segments;
   r.stats.split_segments = pp.split_segments;
   r.stats.path_points = pp.nodes.size();
-  for (const PathNode& n : pp.nodes) r.nodes.push_back(n.node);
   const auto t1 = Clock::now();
 
   TopologyOptions topo = o.topology;
@@ -245,8 +245,9 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
   }
   JunctionOptions jo = o.junctions;
   jo.groove_width_mm = o.path.groove_width_mm;
-  r.junctions = BridgeJunctions(&pp.nodes, &top, groove_B, jo);
-  r.nodes.clear();
+  // One index of the groove points for the floor searches of the bridges and the self-check.
+  const SpatialGrid floor_grid(groove_B, FloorGridCell(o.path.groove_width_mm));
+  r.junctions = BridgeJunctions(&pp.nodes, &top, groove_B, &floor_grid, jo);
   for (const PathNode& n : pp.nodes) r.nodes.push_back(n.node);
   const auto t2 = Clock::now();
 
@@ -362,7 +363,7 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
     CoverageOptions co;
     co.groove_width_mm = o.path.groove_width_mm;
     co.tolerance_mm = o.coverage_tolerance_mm;
-    r.coverage = MeasureCoverage(groove_B, r.curves, co);
+    r.coverage = MeasureCoverage(groove_B, r.curves, co, &floor_grid);
     r.complete = CoverageComplete(r.coverage, o.min_plan_coverage);
   }
   const auto t4 = Clock::now();
