@@ -1,8 +1,10 @@
 # common: cloud type + file IO, recipes, JSON conventions, status and file helpers.
 add_library(inkcell_common
   allocator_tuning.cc
+  client_text.cc
   cloud_io.cc
   euclidean_clusters.cc
+  file_root.cc
   file_util.cc
   spatial_grid.cc
   json_util.cc
@@ -15,7 +17,7 @@ target_link_libraries(inkcell_common PUBLIC
   Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
 inkcell_test(NAME common_test
-  SOURCES recipe_test.cc json_util_test.cc file_util_test.cc sha256_test.cc
+  SOURCES recipe_test.cc json_util_test.cc file_util_test.cc file_root_test.cc sha256_test.cc
   LIBS inkcell_common)
 
 inkcell_test(NAME cloud_io_test
@@ -26,7 +28,7 @@ inkcell_test(NAME cloud_io_test
 # out-of-bounds read on hostile input fails the normal ctest run. Only the IO sources are
 # instrumented; Abseil and GoogleTest are linked as usual.
 inkcell_test(NAME cloud_io_asan_test
-  SOURCES cloud_io.cc file_util.cc cloud_io_test.cc
+  SOURCES cloud_io.cc file_util.cc client_text.cc cloud_io_test.cc
   LIBS Eigen3::Eigen absl::status absl::statusor absl::strings)
 if(TARGET cloud_io_asan_test)
   target_include_directories(cloud_io_asan_test PRIVATE ${PROJECT_SOURCE_DIR})

@@ -1,22 +1,22 @@
 #include "common/file_util.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <system_error>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
+#include "common/unique_fd.h"
 
 namespace inkcell {
 
-namespace {
-
-absl::Status ErrnoStatus(int err, const std::string& what) {
+absl::Status ErrnoToStatus(int err, absl::string_view what) {
   const std::string msg = absl::StrCat(what, ": ", std::strerror(err));
   switch (err) {
     case ENOENT:
@@ -29,34 +29,57 @@ absl::Status ErrnoStatus(int err, const std::string& what) {
     case ENOSPC:
     case EDQUOT:
       return absl::ResourceExhaustedError(msg);
+    case ENAMETOOLONG:
+    case ELOOP:
+    case EISDIR:
+      return absl::InvalidArgumentError(msg);
     default:
       return absl::InternalError(msg);
   }
 }
 
-}  // namespace
-
-absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_t max_bytes) {
+absl::Status RequireRegularFile(int fd, absl::string_view what) {
   struct stat st {};
-  if (::stat(path.c_str(), &st) == 0 && S_ISDIR(st.st_mode)) {
-    return absl::InvalidArgumentError(absl::StrCat("'", path, "' is a directory, not a file"));
-  }
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) {
-    return absl::NotFoundError(absl::StrCat("cannot open '", path, "': ", std::strerror(errno)));
-  }
-  const std::streamoff size = in.tellg();
-  if (size < 0) return absl::InvalidArgumentError(absl::StrCat("cannot size '", path, "'"));
-  if (static_cast<std::size_t>(size) > max_bytes) {
+  if (::fstat(fd, &st) != 0) return ErrnoToStatus(errno, absl::StrCat("cannot stat ", what));
+  if (S_ISREG(st.st_mode)) return absl::OkStatus();
+  const char* kind = S_ISDIR(st.st_mode)    ? "a directory"
+                     : S_ISFIFO(st.st_mode) ? "a FIFO"
+                     : S_ISCHR(st.st_mode)  ? "a character device"
+                     : S_ISBLK(st.st_mode)  ? "a block device"
+                     : S_ISSOCK(st.st_mode) ? "a socket"
+                                            : "a special file";
+  return absl::InvalidArgumentError(absl::StrCat(what, " is ", kind, ", not a regular file"));
+}
+
+absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std::size_t max_bytes) {
+  if (absl::Status s = RequireRegularFile(fd, what); !s.ok()) return s;
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return ErrnoToStatus(errno, absl::StrCat("cannot stat ", what));
+  if (static_cast<std::uint64_t>(st.st_size) > max_bytes) {
     return absl::InvalidArgumentError(
-        absl::StrCat("'", path, "' is ", size, " bytes, above the limit of ", max_bytes));
+        absl::StrCat(what, " is ", st.st_size, " bytes, above the limit of ", max_bytes));
   }
-  std::string data(static_cast<std::size_t>(size), '\0');
-  in.seekg(0);
-  if (size > 0 && !in.read(data.data(), size)) {
-    return absl::DataLossError(absl::StrCat("short read on '", path, "'"));
+  std::string data(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t got = 0;
+  // pread from 0: the descriptor may have been read before. A file that grows while it is read
+  // is cut at the size fstat gave; one that shrinks is a short read.
+  while (got < data.size()) {
+    const ssize_t n = ::pread(fd, data.data() + got, data.size() - got, static_cast<off_t>(got));
+    if (n < 0) {
+      if (errno == EINTR) continue;
+      return ErrnoToStatus(errno, absl::StrCat("cannot read ", what));
+    }
+    if (n == 0) return absl::DataLossError(absl::StrCat("short read on ", what));
+    got += static_cast<std::size_t>(n);
   }
   return data;
+}
+
+absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_t max_bytes) {
+  const std::string what = absl::StrCat("'", ClientText(path), "'");
+  UniqueFd fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC));
+  if (!fd.valid()) return ErrnoToStatus(errno, absl::StrCat("cannot open ", what));
+  return ReadRegularFile(fd.get(), what, max_bytes);
 }
 
 absl::Status WriteFileAtomic(const std::string& path, absl::string_view content) {
@@ -65,20 +88,20 @@ absl::Status WriteFileAtomic(const std::string& path, absl::string_view content)
   const std::string tmp = absl::StrCat(path, ".tmp-", ::getpid(), "-", counter.fetch_add(1));
   {
     std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) return ErrnoStatus(errno, absl::StrCat("cannot create '", tmp, "'"));
+    if (f == nullptr) return ErrnoToStatus(errno, absl::StrCat("cannot create '", tmp, "'"));
     const std::size_t written = std::fwrite(content.data(), 1, content.size(), f);
     const bool flushed = std::fflush(f) == 0;
     const bool closed = std::fclose(f) == 0;
     if (written != content.size() || !flushed || !closed) {
       const int err = errno;
       std::remove(tmp.c_str());
-      return ErrnoStatus(err, absl::StrCat("cannot write '", path, "'"));
+      return ErrnoToStatus(err, absl::StrCat("cannot write '", path, "'"));
     }
   }
   if (std::rename(tmp.c_str(), path.c_str()) != 0) {
     const int err = errno;
     std::remove(tmp.c_str());
-    return ErrnoStatus(err, absl::StrCat("cannot rename onto '", path, "'"));
+    return ErrnoToStatus(err, absl::StrCat("cannot rename onto '", path, "'"));
   }
   return absl::OkStatus();
 }

@@ -10,10 +10,25 @@
 
 namespace inkcell {
 
-/// Reads a whole file. NOT_FOUND if it cannot be opened; INVALID_ARGUMENT if it is a directory
-/// or larger than `max_bytes`.
+/// Reads a whole regular file. The file is opened once, without blocking, and its type checked
+/// on the open descriptor before any read, so a FIFO, a device (/dev/zero) or a directory is
+/// refused (INVALID_ARGUMENT) instead of stalling or filling memory. NOT_FOUND if it does not
+/// exist, PERMISSION_DENIED if it is not readable, INVALID_ARGUMENT if larger than `max_bytes`.
+/// Messages quote the path (capped, see client_text.h), never the file's content.
 absl::StatusOr<std::string> ReadFileToString(const std::string& path,
                                              std::size_t max_bytes = std::size_t{4} << 30);
+
+/// Reads the whole of an open regular file from its start (`what` names it in errors). For
+/// descriptors opened with O_NONBLOCK: refuses anything but a regular file before reading.
+absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std::size_t max_bytes);
+
+/// OK if `fd` is a regular file; otherwise INVALID_ARGUMENT naming what it is ("a FIFO", ...).
+absl::Status RequireRegularFile(int fd, absl::string_view what);
+
+/// The absl::Status for an errno value: NOT_FOUND (ENOENT, ENOTDIR), PERMISSION_DENIED (EACCES,
+/// EPERM, EROFS), RESOURCE_EXHAUSTED (ENOSPC, EDQUOT), INVALID_ARGUMENT (ENAMETOOLONG, ELOOP,
+/// EISDIR), INTERNAL otherwise; the message is "`what`: strerror".
+absl::Status ErrnoToStatus(int err, absl::string_view what);
 
 /// Writes `content` to `path` through a temporary file in the same directory and a rename, so
 /// readers see either the old file or the whole new one, never a partial write. NOT_FOUND when

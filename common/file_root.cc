@@ -1,0 +1,239 @@
+#include "common/file_root.h"
+
+#include <fcntl.h>
+#include <linux/openat2.h>
+#include <sys/stat.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <climits>
+#include <cstdlib>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
+#include "common/client_text.h"
+#include "common/file_util.h"
+
+namespace inkcell {
+
+namespace {
+
+int OpenAt2(int dirfd, const char* path, int flags, unsigned long long resolve) {
+  struct open_how how {};
+  how.flags = static_cast<unsigned long long>(flags);
+  how.resolve = resolve;
+  return static_cast<int>(::syscall(SYS_openat2, dirfd, path, &how, sizeof(how)));
+}
+
+constexpr unsigned long long kBeneath = RESOLVE_BENEATH | RESOLVE_NO_MAGICLINKS;
+
+std::string StripTrailingSlashes(std::string s) {
+  while (s.size() > 1 && s.back() == '/') s.pop_back();
+  return s;
+}
+
+// `path` without the root prefix when it starts with `root` + "/" (or is `root`).
+bool StripRoot(absl::string_view path, const std::string& root, absl::string_view* rest) {
+  if (root.empty() || path.substr(0, root.size()) != root) return false;
+  if (path.size() == root.size()) {
+    *rest = "";
+    return true;
+  }
+  if (root == "/") {
+    *rest = path.substr(1);
+    return true;
+  }
+  if (path[root.size()] != '/') return false;
+  *rest = path.substr(root.size() + 1);
+  return true;
+}
+
+}  // namespace
+
+absl::StatusOr<FileRoot> FileRoot::Open(const std::string& dir, FileRootOptions options) {
+  if (dir.empty()) return absl::InvalidArgumentError("file root: empty path");
+  char resolved[PATH_MAX];
+  if (::realpath(dir.c_str(), resolved) == nullptr) {
+    return ErrnoToStatus(errno, absl::StrCat("file root '", ClientText(dir), "'"));
+  }
+  UniqueFd fd(::open(resolved, O_PATH | O_DIRECTORY | O_CLOEXEC));
+  if (!fd.valid()) {
+    if (errno == ENOTDIR) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("file root '", ClientText(dir), "' is not a directory"));
+    }
+    return ErrnoToStatus(errno, absl::StrCat("file root '", ClientText(dir), "'"));
+  }
+  FileRoot root;
+  root.given_ = StripTrailingSlashes(dir);
+  root.canonical_ = resolved;
+  root.use_openat2_ = !options.force_component_walk;
+  if (root.use_openat2_) {
+    // Kernels before 5.6 lack openat2 (ENOSYS); some container sandboxes refuse it (EPERM).
+    UniqueFd probe(OpenAt2(fd.get(), ".", O_PATH | O_CLOEXEC, kBeneath));
+    if (!probe.valid()) root.use_openat2_ = false;
+  }
+  root.dir_ = std::make_shared<const UniqueFd>(std::move(fd));
+  return root;
+}
+
+absl::StatusOr<std::string> FileRoot::Relative(absl::string_view field,
+                                               absl::string_view path) const {
+  if (path.empty()) return absl::InvalidArgumentError(absl::StrCat(field, ": empty path"));
+  if (path.find('\0') != absl::string_view::npos) {
+    return absl::InvalidArgumentError(absl::StrCat(field, ": path contains a NUL byte"));
+  }
+  absl::string_view rest = path;
+  if (path.front() == '/') {
+    if (!StripRoot(path, canonical_, &rest) && !StripRoot(path, given_, &rest)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ": '", ClientText(path), "' is outside the file root ", canonical_));
+    }
+  }
+  // Lexical: "a/../b" is "b" whatever "a" is, and nothing may climb above the root.
+  std::vector<absl::string_view> parts;
+  for (absl::string_view c : absl::StrSplit(rest, '/')) {
+    if (c.empty() || c == ".") continue;
+    if (c == "..") {
+      if (parts.empty()) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            field, ": '", ClientText(path), "' climbs above the file root ", canonical_));
+      }
+      parts.pop_back();
+      continue;
+    }
+    if (c.size() > NAME_MAX) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ": '", ClientText(path), "' has a component longer than ", NAME_MAX, " bytes"));
+    }
+    parts.push_back(c);
+  }
+  if (parts.empty()) return std::string(".");
+  std::string rel = absl::StrJoin(parts, "/");
+  if (rel.size() >= PATH_MAX) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": path longer than ", PATH_MAX - 1, " bytes"));
+  }
+  return rel;
+}
+
+absl::StatusOr<UniqueFd> FileRoot::Resolve(const std::string& rel, int flags,
+                                           const std::string& what) const {
+  const int dir = dir_->get();
+  if (use_openat2_) {
+    for (int attempt = 0;; ++attempt) {
+      UniqueFd fd(OpenAt2(dir, rel.c_str(), flags | O_CLOEXEC, kBeneath));
+      if (fd.valid()) return fd;
+      const int err = errno;
+      // EAGAIN: a rename or mount raced the lookup; the kernel asks for a retry.
+      if (err == EAGAIN && attempt < 8) continue;
+      if (err == EXDEV) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(what, " resolves outside the file root ", canonical_));
+      }
+      if (err == ELOOP) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(what, ": too many symlinks (a loop) or a /proc magic link"));
+      }
+      return ErrnoToStatus(err, what);
+    }
+  }
+  // Component walk: every component opened with O_NOFOLLOW from the one before, so no symlink
+  // is followed at all (stricter than openat2, which follows symlinks that stay beneath).
+  if (rel == ".") {
+    UniqueFd fd(::openat(dir, ".", flags | O_CLOEXEC));
+    if (!fd.valid()) return ErrnoToStatus(errno, what);
+    return fd;
+  }
+  const std::vector<std::string> parts = absl::StrSplit(rel, '/');
+  UniqueFd cur;
+  for (std::size_t i = 0; i < parts.size(); ++i) {
+    const bool last = i + 1 == parts.size();
+    const int from = cur.valid() ? cur.get() : dir;
+    const int f =
+        last ? (flags | O_NOFOLLOW | O_CLOEXEC) : (O_PATH | O_DIRECTORY | O_NOFOLLOW | O_CLOEXEC);
+    UniqueFd next(::openat(from, parts[i].c_str(), f));
+    if (!next.valid()) {
+      const int err = errno;
+      struct stat st {};
+      if ((err == ELOOP || err == ENOTDIR) &&
+          ::fstatat(from, parts[i].c_str(), &st, AT_SYMLINK_NOFOLLOW) == 0 && S_ISLNK(st.st_mode)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(what, ": '", ClientText(parts[i]),
+                         "' is a symlink, which this file root does not follow"));
+      }
+      return ErrnoToStatus(err, what);
+    }
+    cur = std::move(next);
+  }
+  return cur;
+}
+
+absl::StatusOr<UniqueFd> FileRoot::OpenRegularFile(absl::string_view field,
+                                                   absl::string_view path) const {
+  absl::StatusOr<std::string> rel = Relative(field, path);
+  if (!rel.ok()) return rel.status();
+  const std::string what = absl::StrCat(field, ": '", ClientText(path), "'");
+  absl::StatusOr<UniqueFd> fd = Resolve(*rel, O_RDONLY | O_NONBLOCK | O_NOCTTY, what);
+  if (!fd.ok()) return fd.status();
+  if (absl::Status s = RequireRegularFile(fd->get(), what); !s.ok()) return s;
+  // Regular files never block; clear the flag so callers see an ordinary descriptor.
+  const int fl = ::fcntl(fd->get(), F_GETFL);
+  if (fl >= 0) ::fcntl(fd->get(), F_SETFL, fl & ~O_NONBLOCK);
+  return fd;
+}
+
+absl::StatusOr<std::string> FileRoot::ReadFile(absl::string_view field, absl::string_view path,
+                                               std::size_t max_bytes) const {
+  absl::StatusOr<UniqueFd> fd = OpenRegularFile(field, path);
+  if (!fd.ok()) return fd.status();
+  return ReadRegularFile(fd->get(), absl::StrCat(field, ": '", ClientText(path), "'"), max_bytes);
+}
+
+absl::Status FileRoot::WriteFileAtomic(absl::string_view field, absl::string_view path,
+                                       absl::string_view content) const {
+  absl::StatusOr<std::string> rel = Relative(field, path);
+  if (!rel.ok()) return rel.status();
+  const std::string what = absl::StrCat(field, ": '", ClientText(path), "'");
+  if (*rel == ".") return absl::InvalidArgumentError(absl::StrCat(what, " names the file root"));
+  const std::size_t slash = rel->rfind('/');
+  const std::string parent = slash == std::string::npos ? "." : rel->substr(0, slash);
+  const std::string base = slash == std::string::npos ? *rel : rel->substr(slash + 1);
+  absl::StatusOr<UniqueFd> dir = Resolve(parent, O_PATH | O_DIRECTORY, what);
+  if (!dir.ok()) return dir.status();
+  // Unique per process and call, so concurrent writers never share a temporary file; short, so it
+  // fits NAME_MAX whatever the final name's length.
+  static std::atomic<unsigned> counter{0};
+  const std::string tmp = absl::StrCat(".inkcell-tmp-", ::getpid(), "-", counter.fetch_add(1));
+  UniqueFd out(::openat(dir->get(), tmp.c_str(),
+                        O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
+  if (!out.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot create"));
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(out.get(), content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      ::unlinkat(dir->get(), tmp.c_str(), 0);
+      return ErrnoToStatus(err, absl::StrCat(what, ": cannot write"));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  if (::close(out.release()) != 0) {
+    const int err = errno;
+    ::unlinkat(dir->get(), tmp.c_str(), 0);
+    return ErrnoToStatus(err, absl::StrCat(what, ": cannot write"));
+  }
+  if (::renameat(dir->get(), tmp.c_str(), dir->get(), base.c_str()) != 0) {
+    const int err = errno;
+    ::unlinkat(dir->get(), tmp.c_str(), 0);
+    return ErrnoToStatus(err, absl::StrCat(what, ": cannot rename into place"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace inkcell
