@@ -35,8 +35,25 @@ absl::Status Bad(absl::string_view name, const Args&... args) {
   return absl::InvalidArgumentError(absl::StrCat(name, ": ", args...));
 }
 
-// A token or line quoted in a message: escaped (binary garbage stays printable) and shortened.
+// Whether this thread's parse may quote the file's lines and tokens (CloudReadOptions::
+// quote_content). Set for the duration of one ParsePointCloud call, which runs on one thread.
+thread_local bool t_quote_content = false;
+
+class QuoteContentScope {
+ public:
+  explicit QuoteContentScope(bool quote) : saved_(t_quote_content) { t_quote_content = quote; }
+  ~QuoteContentScope() { t_quote_content = saved_; }
+  QuoteContentScope(const QuoteContentScope&) = delete;
+  QuoteContentScope& operator=(const QuoteContentScope&) = delete;
+
+ private:
+  bool saved_;
+};
+
+// A token or line quoted in a message: escaped (binary garbage stays printable) and shortened;
+// only its length when content must not be quoted (a daemon reading a file a client named).
 std::string Quote(absl::string_view s) {
+  if (!t_quote_content) return absl::StrCat("<", s.size(), " bytes, not shown>");
   constexpr std::size_t kMax = 48;
   std::string out = absl::StrCat("'", absl::CHexEscape(s.substr(0, kMax)), "'");
   if (s.size() > kMax) out += "...";
@@ -1459,6 +1476,7 @@ absl::StatusOr<PointCloud> ParsePointCloud(absl::string_view bytes, const CloudR
   rep = CloudReadReport{};
   const std::string name = name_hint.empty() ? std::string("<memory>") : std::string(name_hint);
   if (bytes.empty()) return Bad(name, "file is empty (0 bytes)");
+  const QuoteContentScope quote_scope(options.quote_content);
 
   CloudFormat format = options.format;
   if (format == CloudFormat::kAuto) {

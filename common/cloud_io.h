@@ -38,6 +38,11 @@ struct CloudReadOptions {
   /// Largest accepted point count (declared or actual). Above it: INVALID_ARGUMENT.
   std::size_t max_points = 20'000'000;
   NonFinitePolicy non_finite = NonFinitePolicy::kReject;
+  /// Whether error messages may quote the file's lines and tokens ("got 'plx'"). Off by default:
+  /// a daemon must not echo a file's first line to whoever named the file (element and property
+  /// names of a recognised PLY/PCD header are still named). Command-line tools reading the
+  /// user's own files turn it on.
+  bool quote_content = false;
 };
 
 /// What a read found, for diagnostics and reports.

@@ -24,6 +24,7 @@ namespace inkcell {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 // ---------------------------------------------------------------------------------------------
 // Helpers
@@ -680,8 +681,10 @@ struct BadCase {
 
 std::vector<BadCase> Corpus() {
   std::vector<BadCase> c;
+  // The corpus checks the messages a user sees for their own file, quoted tokens included.
   auto add = [&](std::string name, std::string ext, std::string bytes, std::string substr,
                  CloudReadOptions options = {}) {
+    options.quote_content = true;
     c.push_back(
         BadCase{std::move(name), std::move(ext), std::move(bytes), std::move(substr), options});
   };
@@ -1022,6 +1025,24 @@ INSTANTIATE_TEST_SUITE_P(Malformed, CloudIoCorpusTest, ::testing::ValuesIn(Corpu
                          [](const ::testing::TestParamInfo<BadCase>& info) {
                            return info.param.name;
                          });
+
+TEST(CloudIoTest, DefaultMessagesNeverQuoteTheFilesContent) {
+  // A daemon asked to read /etc/passwd as a scan must not hand its first line to the client.
+  const std::string passwd = "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1::/:/sbin/nologin\n";
+  for (const char* hint : {"", "passwd", "passwd.ply", "passwd.xyz", "passwd.pcd"}) {
+    absl::StatusOr<PointCloud> r = ParsePointCloud(passwd, CloudReadOptions{}, hint);
+    ASSERT_FALSE(r.ok()) << hint;
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << hint;
+    EXPECT_THAT(r.status().message(), Not(HasSubstr("root"))) << hint;
+    EXPECT_THAT(r.status().message(), Not(HasSubstr("x:0"))) << hint;
+  }
+  CloudReadOptions quoting;
+  quoting.quote_content = true;
+  EXPECT_THAT(ParsePointCloud("plx\nformat ascii 1.0\n", quoting, "a.ply").status().message(),
+              HasSubstr("'plx'"));
+  EXPECT_THAT(ParsePointCloud("plx\nformat ascii 1.0\n", {}, "a.ply").status().message(),
+              HasSubstr("<3 bytes, not shown>"));
+}
 
 }  // namespace
 }  // namespace inkcell

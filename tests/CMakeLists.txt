@@ -20,8 +20,8 @@ inkcell_test(NAME inspection_service_test SOURCES inspection_service_test.cc
 # The scan and planning services over real gRPC on loopback (in-process servers, the real
 # inkcell-scand for the SIGTERM test, openssl-made certificates for TLS/tokens, a Python client).
 inkcell_test(NAME stage_services_test
-  SOURCES service_test_util.cc scan_service_test.cc planning_service_test.cc
-          python_client_test.cc
+  SOURCES service_test_util.cc scan_service_test.cc scan_file_root_test.cc
+          planning_service_test.cc python_client_test.cc
   LIBS inkcell_scan_server inkcell_planning_server inkcell_sim TIMEOUT 300)
 if(TARGET stage_services_test)
   target_compile_definitions(stage_services_test PRIVATE

@@ -2,9 +2,12 @@
 // inline bytes, the overlay file, and every documented error code.
 #include "services/inspection/server/inspection_service.h"
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <filesystem>
+#include <fstream>
+#include <functional>
 #include <random>
 
 #include "common/rpc/client.h"
@@ -27,7 +30,7 @@ class InspectionServiceTest : public ::testing::Test {
     dir_ =
         new fs::path(fs::temp_directory_path() / ("inkcell_inspsvc_" + std::to_string(::getpid())));
     fs::remove_all(*dir_);
-    fs::create_directories(*dir_);
+    fs::create_directories(*dir_ / "root");
     const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
     render::PairOptions o;
     o.after_shift_x_px = 6;
@@ -40,12 +43,17 @@ class InspectionServiceTest : public ::testing::Test {
     std::mt19937 rng(7);
     for (std::uint8_t& v : noise.data) v = static_cast<std::uint8_t>(rng());
     ASSERT_TRUE(inspection::WritePhoto(Path("unrelated.png"), noise).ok());
+    // Beside the root, not beneath it: a valid image and a file no response may quote.
+    ASSERT_TRUE(inspection::WritePhoto(Outside("outside.png"), pair->after).ok());
+    std::ofstream(Outside("secret.txt")) << "root:x:0:0:SECRET-LINE\n";
   }
   static void TearDownTestSuite() {
     fs::remove_all(*dir_);
     delete dir_;
   }
-  static std::string Path(const std::string& name) { return (*dir_ / name).string(); }
+  // Beneath the service's file root.
+  static std::string Path(const std::string& name) { return (*dir_ / "root" / name).string(); }
+  static std::string Outside(const std::string& name) { return (*dir_ / name).string(); }
 
   void SetUp() override {
     rpc::ServerOptions o;
@@ -57,7 +65,9 @@ class InspectionServiceTest : public ::testing::Test {
     auto server = rpc::Server::Create(o, "inkcell-inspectd-test");
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = *std::move(server);
-    server_->AddService(inspection_server::MakeInspectionService({}, &server_->pool()),
+    inspection_server::InspectionServiceOptions options;
+    options.file_root = (*dir_ / "root").string();
+    server_->AddService(inspection_server::MakeInspectionService(options, &server_->pool()),
                         inspection_server::kInspectionServiceName,
                         inspection_server::InspectionServiceRoles());
     ASSERT_TRUE(server_->Start().ok());
@@ -167,6 +177,75 @@ TEST_F(InspectionServiceTest, ErrorsNameTheField) {
   grpc::ClientContext ctx;
   ctx.set_deadline(std::chrono::system_clock::now() - std::chrono::milliseconds(1));
   EXPECT_EQ(stub_->Inspect(&ctx, ByPath(), &rep).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
+}
+
+TEST_F(InspectionServiceTest, PathsAreOpenedBeneathTheFileRootOnly) {
+  // Each probe is refused with INVALID_ARGUMENT naming the field, at once (a FIFO is never
+  // waited on), quoting nothing of a file outside the root; the service stays up.
+  ASSERT_EQ(::mkfifo(Path("pipe.png").c_str(), 0600), 0);
+  ASSERT_EQ(::mkfifo(Path("pipe.json").c_str(), 0600), 0);
+  fs::create_symlink(Outside("outside.png"), Path("link-out.png"));
+  fs::create_symlink("loop-b.png", Path("loop-a.png"));
+  fs::create_symlink("loop-a.png", Path("loop-b.png"));
+  struct Case {
+    const char* name;
+    std::function<void(v1::InspectRequest&)> edit;
+    const char* field;
+  };
+  const std::string long_component(300, 'n');
+  const std::vector<Case> cases = {
+      {"absolute outside", [](auto& r) { r.mutable_after()->set_path(Outside("outside.png")); },
+       "after.path"},
+      {"dot-dot", [](auto& r) { r.mutable_after()->set_path("../outside.png"); }, "after.path"},
+      {"symlink out", [](auto& r) { r.mutable_before()->set_path(Path("link-out.png")); },
+       "before.path"},
+      {"symlink loop", [](auto& r) { r.mutable_before()->set_path(Path("loop-a.png")); },
+       "before.path"},
+      {"300-character component",
+       [&](auto& r) { r.mutable_before()->set_path(Path(long_component + "/x.png")); },
+       "before.path"},
+      {"FIFO image", [](auto& r) { r.mutable_after()->set_path(Path("pipe.png")); }, "after.path"},
+      {"device", [](auto& r) { r.mutable_after()->set_path("/dev/zero"); }, "after.path"},
+      {"FIFO recipe", [](auto& r) { r.set_recipe(Path("pipe.json")); }, "recipe"},
+      {"recipe outside", [](auto& r) { r.set_recipe(Outside("secret.txt")); }, "recipe"},
+      {"recipe /etc/passwd", [](auto& r) { r.set_recipe("/etc/passwd"); }, "recipe"},
+      {"overlay outside", [](auto& r) { r.set_overlay_png_path(Outside("overlay.png")); },
+       "overlay_png_path"},
+      {"overlay dot-dot", [](auto& r) { r.set_overlay_png_path("../secret.txt"); },
+       "overlay_png_path"},
+  };
+  for (const Case& c : cases) {
+    v1::InspectRequest r = ByPath();
+    c.edit(r);
+    v1::InspectionReport rep;
+    const grpc::Status s = Call(r, &rep);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT)
+        << c.name << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find(c.field), std::string::npos) << c.name;
+    EXPECT_EQ(s.error_message().find("SECRET"), std::string::npos) << c.name;
+    EXPECT_EQ(s.error_message().find("root:x"), std::string::npos) << c.name;
+    EXPECT_LT(s.error_message().size(), 600u) << c.name;
+  }
+  EXPECT_FALSE(fs::exists(Outside("overlay.png")));
+  // An overlay name that is a symlink to a file outside is replaced, not written through.
+  fs::create_symlink(Outside("secret.txt"), Path("overlay-link.png"));
+  v1::InspectRequest r = ByPath();
+  r.set_overlay_png_path(Path("overlay-link.png"));
+  v1::InspectionReport rep;
+  ASSERT_TRUE(Call(r, &rep).ok());
+  std::ifstream secret(Outside("secret.txt"));
+  std::string line;
+  std::getline(secret, line);
+  EXPECT_EQ(line, "root:x:0:0:SECRET-LINE");
+  EXPECT_FALSE(fs::is_symlink(Path("overlay-link.png")));
+  EXPECT_TRUE(inspection::ReadPhoto(Path("overlay-link.png")).ok());
+  EXPECT_TRUE(*rpc::CheckHealth(channel_, inspection_server::kInspectionServiceName, 2.0));
+}
+
+TEST(InspectionServiceOptionsTest, TheDefaultFileRootIsADirectoryOfItsOwn) {
+  const inspection_server::InspectionServiceOptions o;
+  EXPECT_EQ(o.EffectiveFileRoot(), inspection_server::kDefaultFileRoot);
+  EXPECT_FALSE(o.EffectiveFileRoot().empty());
 }
 
 TEST_F(InspectionServiceTest, FullPoolSaysResourceExhausted) {

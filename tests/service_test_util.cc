@@ -64,6 +64,7 @@ std::unique_ptr<rpc::Server> StartServer(const rpc::ServerOptions& options, cons
   if (!server.ok()) return nullptr;
   scan_server::ScanStoreOptions so;
   so.data_dir = dir;
+  so.file_root = dir;  // the tests' scan files are written beside the store
   auto scan = scan_server::MakeScanService(so, &(*server)->pool());
   EXPECT_TRUE(scan.ok()) << scan.status();
   (*server)->AddService(*std::move(scan), scan_server::kScanServiceName,

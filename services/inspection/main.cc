@@ -27,7 +27,8 @@ int main(int argc, char** argv) {
       "masks, coverage, overflow and pass/fail against the recipe (inkcell.v1.InspectionService).");
   inkcell::rpc::AddServerFlags(&flags, &server_options);
   flags.AddString("file-root", &options.file_root,
-                  "image and overlay paths must lie under this directory (empty: any path)");
+                  "image, recipe and overlay paths are opened beneath this directory only "
+                  "(default inkcell-data/files, created)");
   flags.AddString("model", &options.model_path,
                   "ONNX segmentation model (empty: classical segmentation)");
   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
@@ -37,6 +38,10 @@ int main(int argc, char** argv) {
   if (flags.help_requested()) {
     std::cout << flags.Help();
     return 0;
+  }
+  if (absl::Status s = inkcell::inspection_server::PrepareFileRoot(options); !s.ok()) {
+    std::cerr << "inkcell-inspectd: " << s.message() << "\n";
+    return 2;
   }
   auto server = inkcell::rpc::Server::Create(server_options, "inkcell-inspectd");
   if (!server.ok()) {

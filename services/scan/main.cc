@@ -31,7 +31,8 @@ int main(int argc, char** argv) {
   flags.AddUint64("max-file-bytes", &store.max_file_bytes,
                   "largest accepted whole-file upload or file_path source, bytes");
   flags.AddString("file-root", &store.file_root,
-                  "file_path sources must lie under this directory (empty: any readable path)");
+                  "file_path sources are opened beneath this directory only (default "
+                  "DATA_DIR/files, created)");
   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
     std::cerr << "inkcell-scand: " << s.message() << "\n(see --help)\n";
     return 2;

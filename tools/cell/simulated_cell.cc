@@ -143,9 +143,10 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   }
 
   const std::string data = (w / "data").string();
-  INKCELL_RETURN_IF_ERROR(
-      spawn(&c->scand_, {o.bins.scand, "--listen", "127.0.0.1:0", "--data-dir", data + "/scan"},
-            "inkcell-scand", "listening on "));
+  INKCELL_RETURN_IF_ERROR(spawn(&c->scand_,
+                                {o.bins.scand, "--listen", "127.0.0.1:0", "--data-dir",
+                                 data + "/scan", "--file-root", w.string()},
+                                "inkcell-scand", "listening on "));
   c->scan_address_ = AddressOf(*c->scand_);
   INKCELL_RETURN_IF_ERROR(spawn(&c->pland_,
                                 {o.bins.pland, "--listen", "127.0.0.1:0", "--data-dir",
@@ -166,8 +167,9 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   }
   INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, "inkcell-motiond", "listening on "));
   c->motion_address_ = AddressOf(*c->motiond_);
-  INKCELL_RETURN_IF_ERROR(spawn(&c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0"},
-                                "inkcell-inspectd", "listening on "));
+  INKCELL_RETURN_IF_ERROR(
+      spawn(&c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root", w.string()},
+            "inkcell-inspectd", "listening on "));
   c->inspect_address_ = AddressOf(*c->inspectd_);
   INKCELL_RETURN_IF_ERROR(c->StartJobService());
   return c;

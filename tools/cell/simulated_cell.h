@@ -29,7 +29,9 @@ struct CellBinaries {
 absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir);
 
 struct CellOptions {
-  std::string workdir;  ///< created when missing: logs/, data/, camera/, jobs.db
+  /// Created when missing: logs/, data/, camera/, jobs.db. It is also the scan and inspection
+  /// services' file root: the scans a client names must lie beneath it.
+  std::string workdir;
   CellBinaries bins;
   /// "auto" (veth when root and `ip` work, else in-memory), "veth" or "in-memory".
   std::string bus = "auto";

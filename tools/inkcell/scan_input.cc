@@ -14,6 +14,7 @@ absl::StatusOr<ScanInput> ReadAndScan(const std::string& path, const std::string
   INKCELL_ASSIGN_OR_RETURN(in.recipe, LoadRecipe(recipe_name));
   INKCELL_ASSIGN_OR_RETURN(scan::Units u, scan::ParseUnits(units));
   CloudReadOptions read_options;
+  read_options.quote_content = true;  // the user's own file: quoting it helps fix it
   if (nan_policy == "drop") {
     read_options.non_finite = NonFinitePolicy::kDrop;
   } else if (nan_policy != "reject") {

@@ -5,11 +5,14 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "common/client_text.h"
+#include "common/file_root.h"
 #include "common/raster.h"
 #include "common/recipe.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
+#include "common/status_macros.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
@@ -18,44 +21,70 @@ namespace inkcell::inspection_server {
 
 namespace {
 
-absl::Status CheckPath(const std::string& field, const std::string& path,
-                       const InspectionServiceOptions& o) {
-  if (path.empty()) return absl::InvalidArgumentError(absl::StrCat(field, ": empty"));
-  if (o.file_root.empty()) return absl::OkStatus();
-  const std::filesystem::path p = std::filesystem::weakly_canonical(path);
-  const std::filesystem::path root = std::filesystem::weakly_canonical(o.file_root);
-  const auto rel = p.lexically_relative(root);
-  if (rel.empty() || *rel.begin() == "..") {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": '", path, "' is outside the allowed directory ", o.file_root));
-  }
-  return absl::OkStatus();
+// Image, recipe and overlay paths are the client's: opened beneath the file root only.
+absl::StatusOr<FileRoot> OpenRoot(const InspectionServiceOptions& o) {
+  absl::StatusOr<FileRoot> root = FileRoot::Open(o.EffectiveFileRoot());
+  if (!root.ok()) return absl::InternalError(absl::StrCat("file root: ", root.status().message()));
+  return root;
 }
 
 absl::StatusOr<inspection::Photo> ReadImage(const std::string& field, const v1::Image& image,
-                                            const InspectionServiceOptions& o) {
+                                            const FileRoot& root) {
+  const inspection::PhotoReadOptions limits;
   switch (image.source_case()) {
     case v1::Image::kPath: {
-      absl::Status ok = CheckPath(absl::StrCat(field, ".path"), image.path(), o);
-      if (!ok.ok()) return ok;
-      absl::StatusOr<inspection::Photo> p = inspection::ReadPhoto(image.path());
-      if (!p.ok()) {
-        return absl::Status(p.status().code(),
-                            absl::StrCat(field, ".path: ", p.status().message()));
-      }
-      return p;
+      const std::string f = absl::StrCat(field, ".path");
+      absl::StatusOr<std::string> bytes =
+          root.ReadFile(f, image.path(), static_cast<std::size_t>(limits.max_file_bytes));
+      if (!bytes.ok()) return bytes.status();
+      return inspection::DecodePhoto(*bytes, absl::StrCat(f, " '", ClientText(image.path()), "'"),
+                                     limits);
     }
-    case v1::Image::kData: {
-      absl::StatusOr<inspection::Photo> p =
-          inspection::DecodePhoto(image.data(), absl::StrCat(field, ".data"));
-      return p;
-    }
+    case v1::Image::kData:
+      return inspection::DecodePhoto(image.data(), absl::StrCat(field, ".data"), limits);
     default:
       return absl::InvalidArgumentError(absl::StrCat(field, ": neither path nor data is set"));
   }
 }
 
+// A built-in recipe name, or a JSON recipe file beneath the file root (at most 1 MiB).
+absl::StatusOr<Recipe> ResolveRecipe(const std::string& name, const FileRoot& root) {
+  if (name.empty()) return BuiltinRecipe("size5");
+  if (absl::StatusOr<Recipe> builtin = BuiltinRecipe(name); builtin.ok()) return builtin;
+  absl::StatusOr<std::string> json = root.ReadFile("recipe", name, std::size_t{1} << 20);
+  if (!json.ok()) {
+    if (json.status().code() != absl::StatusCode::kNotFound) return json.status();
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe: '", ClientText(name),
+                     "' is neither a built-in recipe (size5, size6, size7) nor a file beneath the "
+                     "file root"));
+  }
+  absl::StatusOr<Recipe> r = RecipeFromJson(*json);
+  if (!r.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe '", ClientText(name), "': ", r.status().message()));
+  }
+  return r;
+}
+
 }  // namespace
+
+absl::Status PrepareFileRoot(const InspectionServiceOptions& options) {
+  if (options.file_root.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(kDefaultFileRoot, ec);
+    if (ec) {
+      return absl::PermissionDeniedError(
+          absl::StrCat("--file-root: cannot create ", kDefaultFileRoot, ": ", ec.message()));
+    }
+  }
+  absl::StatusOr<FileRoot> root = FileRoot::Open(options.EffectiveFileRoot());
+  if (!root.ok()) {
+    return absl::Status(root.status().code(),
+                        absl::StrCat("--file-root: ", root.status().message()));
+  }
+  return absl::OkStatus();
+}
 
 rpc::MethodRoles InspectionServiceRoles() {
   return {{"/inkcell.v1.InspectionService/Inspect", {rpc::Role::kOperator, rpc::Role::kAdmin}}};
@@ -64,19 +93,18 @@ rpc::MethodRoles InspectionServiceRoles() {
 absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
                                                 const InspectionServiceOptions& o) {
   const absl::Time start = absl::Now();
-  absl::StatusOr<Recipe> recipe = LoadRecipe(req.recipe().empty() ? "size5" : req.recipe());
-  if (!recipe.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("recipe: ", recipe.status().message()));
-  }
+  INKCELL_ASSIGN_OR_RETURN(const FileRoot root, OpenRoot(o));
+  INKCELL_ASSIGN_OR_RETURN(const Recipe recipe, ResolveRecipe(req.recipe(), root));
   if (!req.overlay_png_path().empty()) {
-    absl::Status ok = CheckPath("overlay_png_path", req.overlay_png_path(), o);
-    if (!ok.ok()) return ok;
+    // Refused before the work, not after it.
+    absl::StatusOr<std::string> rel = root.Relative("overlay_png_path", req.overlay_png_path());
+    if (!rel.ok()) return rel.status();
   }
-  absl::StatusOr<inspection::Photo> before = ReadImage("before", req.before(), o);
+  absl::StatusOr<inspection::Photo> before = ReadImage("before", req.before(), root);
   if (!before.ok()) return before.status();
-  absl::StatusOr<inspection::Photo> after = ReadImage("after", req.after(), o);
+  absl::StatusOr<inspection::Photo> after = ReadImage("after", req.after(), root);
   if (!after.ok()) return after.status();
-  inspection::InspectionOptions options = inspection::InspectionOptions::ForRecipe(*recipe);
+  inspection::InspectionOptions options = inspection::InspectionOptions::ForRecipe(recipe);
   options.model_path = o.model_path;
   absl::StatusOr<inspection::InspectionResult> r = inspection::Inspect(*before, *after, options);
   if (!r.ok()) return r.status();
@@ -106,10 +134,8 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
   if (!req.overlay_png_path().empty()) {
     const Image overlay =
         inspection::RenderOverlay(inspection::ToGrey(*before), r->groove, r->ink, r->inspected, m);
-    absl::Status w = WritePng(req.overlay_png_path(), overlay);
-    if (!w.ok()) {
-      return absl::Status(w.code(), absl::StrCat("overlay_png_path: ", w.message()));
-    }
+    INKCELL_ASSIGN_OR_RETURN(const std::string png, EncodePng(overlay));
+    INKCELL_RETURN_IF_ERROR(root.WriteFileAtomic("overlay_png_path", req.overlay_png_path(), png));
     rep.set_overlay_png_path(req.overlay_png_path());
   }
   for (const auto& [step, ms] : r->timings_ms) {

@@ -22,20 +22,33 @@
 namespace inkcell::inspection_server {
 
 inline constexpr char kInspectionServiceName[] = "inkcell.v1.InspectionService";
+/// The file root when none is configured, relative to the daemon's working directory.
+inline constexpr char kDefaultFileRoot[] = "inkcell-data/files";
 
 struct InspectionServiceOptions {
-  /// Image paths and the overlay path must lie under this directory (empty: any path).
+  /// Image paths, recipe files and the overlay path are opened beneath this directory and
+  /// nowhere else (common/file_root.h). Empty = kDefaultFileRoot.
   std::string file_root;
   /// ONNX segmentation model for every request (empty: classical segmentation).
   std::string model_path;
+
+  /// `file_root`, or kDefaultFileRoot when that is empty.
+  std::string EffectiveFileRoot() const {
+    return file_root.empty() ? std::string(kDefaultFileRoot) : file_root;
+  }
 };
+
+/// Creates the default file root when it is the one in force; INVALID_ARGUMENT / NOT_FOUND
+/// naming --file-root when a configured root is missing or not a directory.
+absl::Status PrepareFileRoot(const InspectionServiceOptions& options);
 
 /// The stage services are for the job service and engineering use: operator and admin.
 rpc::MethodRoles InspectionServiceRoles();
 
 /// The work of one Inspect call, without gRPC: INVALID_ARGUMENT naming the field (before.path,
-/// after.data, recipe, overlay_png_path) for bad input; the stage's errors otherwise
-/// (FAILED_PRECONDITION when registration fails).
+/// after.data, recipe, overlay_png_path) for bad input (a path outside the file root, a FIFO or
+/// device, an image whose header declares too many pixels); NOT_FOUND for a missing image; the
+/// stage's errors otherwise (FAILED_PRECONDITION when registration fails).
 absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& request,
                                                 const InspectionServiceOptions& options);
 

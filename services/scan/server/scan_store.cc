@@ -12,6 +12,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
+#include "common/file_root.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
 #include "common/status_macros.h"
@@ -140,13 +141,25 @@ absl::Status ScanStoreOptions::Validate() const {
   return absl::OkStatus();
 }
 
+std::string ScanStoreOptions::EffectiveFileRoot() const {
+  return file_root.empty() ? data_dir + "/files" : file_root;
+}
+
 absl::Status PrepareDataDir(const ScanStoreOptions& options) {
   INKCELL_RETURN_IF_ERROR(options.Validate());
   std::error_code ec;
-  for (const std::string& d : {UploadsDir(options), ScansDir(options.data_dir)}) {
+  std::vector<std::string> dirs = {UploadsDir(options), ScansDir(options.data_dir)};
+  if (options.file_root.empty()) dirs.push_back(options.EffectiveFileRoot());
+  for (const std::string& d : dirs) {
     fs::create_directories(d, ec);
     if (ec)
       return absl::InternalError(absl::StrCat("--data-dir: cannot create ", d, ": ", ec.message()));
+  }
+  // A configured root must exist: a typo would otherwise refuse every file_path at run time.
+  absl::StatusOr<FileRoot> root = FileRoot::Open(options.EffectiveFileRoot());
+  if (!root.ok()) {
+    return absl::Status(root.status().code(),
+                        absl::StrCat("--file-root: ", root.status().message()));
   }
   return absl::OkStatus();
 }
@@ -328,26 +341,19 @@ absl::StatusOr<ProcessOutcome> ProcessScan(const ScanStoreOptions& options,
           "units: UNITS_UNSPECIFIED; say UNITS_MILLIMETRES, UNITS_METRES or UNITS_AUTO");
     }
     units = *req.units;
-    std::error_code ec;
-    const fs::path canonical = fs::weakly_canonical(req.file_path, ec);
-    if (!options.file_root.empty()) {
-      const fs::path root = fs::weakly_canonical(options.file_root, ec);
-      const std::string c = canonical.string(), r = root.string();
-      if (ec || c.size() <= r.size() || c.compare(0, r.size(), r) != 0 || c[r.size()] != '/') {
-        return absl::InvalidArgumentError(absl::StrCat("file_path: '", req.file_path,
-                                                       "' is outside this server's file root ",
-                                                       options.file_root));
-      }
-    }
-    absl::StatusOr<std::string> content = ReadFileToString(req.file_path, options.max_file_bytes);
-    if (!content.ok()) {
-      return absl::Status(content.status().code(),
-                          absl::StrCat("file_path: ", content.status().message()));
-    }
+    // Opened once, beneath the root, and read from that descriptor (no check-then-open race).
+    absl::StatusOr<FileRoot> root = FileRoot::Open(options.EffectiveFileRoot());
+    if (!root.ok())
+      return absl::InternalError(absl::StrCat("file root: ", root.status().message()));
+    absl::StatusOr<std::string> rel = root->Relative("file_path", req.file_path);
+    if (!rel.ok()) return rel.status();
+    absl::StatusOr<std::string> content =
+        root->ReadFile("file_path", req.file_path, options.max_file_bytes);
+    if (!content.ok()) return content.status();
     bytes = *std::move(content);
     input_sha = Sha256Hex(bytes);
     layout = "file";
-    input = {{"source", "file"}, {"path", canonical.string()}};
+    input = {{"source", "file"}, {"path", absl::StrCat(root->path(), "/", *rel)}};
   }
   input["sha256"] = input_sha;
   input["layout"] = layout;

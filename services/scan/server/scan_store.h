@@ -41,15 +41,18 @@ struct ScanStoreOptions {
   std::string data_dir;                       ///< required; created when missing
   std::uint64_t max_points = 20'000'000;      ///< larger uploads/files → RESOURCE_EXHAUSTED
   std::uint64_t max_file_bytes = 1ull << 30;  ///< whole-file uploads and file_path sources
-  /// When set, file_path sources must resolve to a file under this directory; empty = any path
-  /// the server can read (engineering use on a trusted cell network).
+  /// file_path sources are opened beneath this directory and nowhere else (common/file_root.h:
+  /// no symlink out, no "..", no FIFO or device). Empty = DATA_DIR/files, created when missing.
   std::string file_root;
+
+  /// The file root in force: `file_root`, or DATA_DIR/files when that is empty.
+  std::string EffectiveFileRoot() const;
 
   /// INVALID_ARGUMENT naming the flag (--data-dir, --max-points).
   absl::Status Validate() const;
 };
 
-/// Creates DIR/uploads and DIR/scans.
+/// Creates DIR/uploads and DIR/scans (and DIR/files when it is the file root).
 absl::Status PrepareDataDir(const ScanStoreOptions& options);
 
 /// How uploaded bytes are laid out (the API's CloudLayout).
