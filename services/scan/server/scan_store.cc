@@ -11,6 +11,7 @@
 #include <mutex>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/cloud_io.h"
 #include "common/file_root.h"
 #include "common/file_util.h"
@@ -216,9 +217,10 @@ absl::StatusOr<std::unique_ptr<UploadWriter>> UploadWriter::Begin(const ScanStor
   }
   if (absl::StatusOr<UploadInfo> old = FindUpload(options, info.scan_id);
       old.ok() && old->sha256_hex != info.sha256_hex) {
-    return absl::AlreadyExistsError(absl::StrCat(
-        "header.scan_id: '", info.scan_id, "' was already uploaded with other content (sha256 ",
-        old->sha256_hex, "); choose a new scan_id"));
+    return absl::AlreadyExistsError(
+        absl::StrCat("header.scan_id: '", ClientText(info.scan_id),
+                     "' was already uploaded with other content (sha256 ", old->sha256_hex,
+                     "); choose a new scan_id"));
   }
   std::unique_ptr<UploadWriter> w(new UploadWriter(options, std::move(info)));
   w->tmp_path_ =
@@ -270,7 +272,7 @@ absl::StatusOr<UploadInfo> UploadWriter::Commit() {
   std::lock_guard<std::mutex> lock(CommitMutex());
   if (absl::StatusOr<UploadInfo> old = FindUpload(options_, info_.scan_id); old.ok()) {
     if (old->sha256_hex != info_.sha256_hex) {
-      return absl::AlreadyExistsError(absl::StrCat("header.scan_id: '", info_.scan_id,
+      return absl::AlreadyExistsError(absl::StrCat("header.scan_id: '", ClientText(info_.scan_id),
                                                    "' was uploaded meanwhile with other content"));
     }
     return *old;  // same bytes already stored; the temporary file goes in the destructor
@@ -288,8 +290,8 @@ absl::StatusOr<UploadInfo> UploadWriter::Commit() {
 absl::StatusOr<UploadInfo> FindUpload(const ScanStoreOptions& options, absl::string_view scan_id) {
   const std::string path = absl::StrCat(UploadsDir(options), "/", UploadKey(scan_id), ".json");
   if (!fs::exists(path)) {
-    return absl::NotFoundError(
-        absl::StrCat("scan_id: '", scan_id, "' has not been uploaded (UploadScan it first)"));
+    return absl::NotFoundError(absl::StrCat("scan_id: '", ClientText(scan_id),
+                                            "' has not been uploaded (UploadScan it first)"));
   }
   INKCELL_ASSIGN_OR_RETURN(nlohmann::json j, ReadJsonFile(path));
   INKCELL_ASSIGN_OR_RETURN(UploadInfo u, UploadFromJson(j));
