@@ -4,11 +4,13 @@
 # The stage services share one data volume (the planning service reads the scan service's
 # results, the motion service the planning service's). The motion service drives the EtherCAT
 # NIC directly: host network, CAP_NET_RAW (+ CAP_SYS_NICE for its real-time cycle thread).
+# Files named in requests are opened beneath each service's --file-root only: scans a client
+# names by path go in /data/scan/files, the camera's images and the overlays in /data/camera.
 services:
   scan:
     image: inkcell-scand
     command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --data-dir=/data/scan]
+              --tokens=/secrets/tokens.txt, --data-dir=/data/scan, --file-root=/data/scan/files]
     volumes: [data:/data, ./secrets:/secrets:ro]
     ports: ["7001:7001"]
   planning:
@@ -28,7 +30,7 @@ services:
   inspection:
     image: inkcell-inspectd
     command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --file-root=/data]
+              --tokens=/secrets/tokens.txt, --file-root=/data/camera]
     volumes: [data:/data, ./secrets:/secrets:ro]
     ports: ["7004:7004"]
   job:
