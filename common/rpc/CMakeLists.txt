@@ -4,18 +4,20 @@
 add_library(inkcell_rpc
   auth.cc
   call_metadata.cc
+  client_text.cc
   client.cc
   flags.cc
   log.cc
   server.cc
   server_options.cc
   status.cc
+  stream_limits.cc
   worker_pool.cc
 )
 target_include_directories(inkcell_rpc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_rpc
   PUBLIC inkcell_common gRPC::grpc++ absl::status absl::statusor absl::strings
-         absl::flat_hash_map Threads::Threads
+         absl::flat_hash_map absl::str_format Threads::Threads
   # Linked, not just found: without it reflection is silently absent.
   PRIVATE gRPC::grpc++_reflection)
 

@@ -1,12 +1,15 @@
 #include "common/rpc/auth.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
 #include "common/file_util.h"
+#include "common/rpc/client_text.h"
 #include "common/sha256.h"
 
 namespace inkcell::rpc {
@@ -42,25 +45,39 @@ absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text) {
   int line_no = 0;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     ++line_no;
-    if (const std::size_t hash = line.find('#'); hash != absl::string_view::npos) {
-      line = line.substr(0, hash);
-    }
+    // A comment only when '#' opens the line: a '#' inside a token must never cut it short.
+    if (absl::StartsWith(absl::StripLeadingAsciiWhitespace(line), "#")) continue;
     const std::vector<absl::string_view> cols =
         absl::StrSplit(line, absl::ByAnyChar(" \t\r"), absl::SkipEmpty());
     if (cols.empty()) continue;
     const std::string where = absl::StrCat("tokens line ", line_no, ": ");
     if (cols.size() < 2 || cols.size() > 3) {
-      return absl::InvalidArgumentError(absl::StrCat(where, "want 'ROLE TOKEN [NAME]'"));
+      return absl::InvalidArgumentError(absl::StrCat(
+          where, "want 'ROLE TOKEN [NAME]' (a '#' comment must be on a line of its own)"));
     }
     absl::StatusOr<Role> role = ParseRole(cols[0]);
     if (!role.ok()) return absl::InvalidArgumentError(absl::StrCat(where, role.status().message()));
-    if (cols[1].size() < 16) {
+    const absl::string_view token = cols[1];
+    if (token.size() < kMinTokenLength || token.size() > 4096) {
+      return absl::InvalidArgumentError(absl::StrCat(where, "token is ", token.size(),
+                                                     " characters; use ", kMinTokenLength,
+                                                     " to 4096 (e.g. openssl rand -hex 16)"));
+    }
+    for (char c : token) {
+      if (c == '#' || c < 0x21 || c > 0x7e) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(where,
+                         "token has a '#' or a non-printable character; tokens are printable ASCII "
+                         "without '#' ('#' starts a comment only at the start of a line)"));
+      }
+    }
+    if (cols.size() == 3 && absl::StrContains(cols[2], '#')) {
       return absl::InvalidArgumentError(
-          absl::StrCat(where, "token is ", cols[1].size(), " characters; use at least 16"));
+          absl::StrCat(where, "name has a '#' (a '#' comment must be on a line of its own)"));
     }
     TokenIdentity id{*role, cols.size() == 3 ? std::string(cols[2])
                                              : absl::StrCat(RoleName(*role), "-", line_no)};
-    if (!table.by_hash_.emplace(Sha256Hex(cols[1]), std::move(id)).second) {
+    if (!table.by_hash_.emplace(Sha256Hex(token), std::move(id)).second) {
       return absl::InvalidArgumentError(absl::StrCat(where, "duplicate token"));
     }
   }
@@ -97,10 +114,83 @@ absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl:
   const auto it = roles.find(method);
   if (it == roles.end() ||
       std::find(it->second.begin(), it->second.end(), id->role) == it->second.end()) {
-    return absl::PermissionDeniedError(
-        absl::StrCat("role '", RoleName(id->role), "' (", id->name, ") may not call ", method));
+    return absl::PermissionDeniedError(absl::StrCat("role '", RoleName(id->role), "' (", id->name,
+                                                    ") may not call ", ClientText(method)));
   }
   return absl::OkStatus();
+}
+
+AuthThrottle::AuthThrottle(AuthThrottleOptions options)
+    : options_(std::move(options)), budget_(options_.global_burst), budget_time_(Now()) {}
+
+std::chrono::steady_clock::time_point AuthThrottle::Now() const {
+  return options_.clock ? options_.clock() : std::chrono::steady_clock::now();
+}
+
+void AuthThrottle::RefillLocked(std::chrono::steady_clock::time_point now) {
+  const double dt = std::chrono::duration<double>(now - budget_time_).count();
+  if (dt > 0) {
+    budget_ = std::min(options_.global_burst, budget_ + dt * options_.global_per_s);
+    budget_time_ = now;
+  }
+}
+
+absl::Status AuthThrottle::Check(absl::string_view peer) {
+  const auto now = Now();
+  std::lock_guard<std::mutex> lock(mu_);
+  RefillLocked(now);
+  const auto it = peers_.find(peer);
+  if (it != peers_.end() && now < it->second.locked_until) {
+    const double wait = std::chrono::duration<double>(it->second.locked_until - now).count();
+    return absl::UnauthenticatedError(absl::StrFormat(
+        "too many failed authentications from this client; retry in %.0f s", std::ceil(wait)));
+  }
+  const bool known_good = it != peers_.end() && it->second.ever_ok;
+  if (budget_ < 1 && !known_good) {
+    const double wait = (1 - budget_) / options_.global_per_s;
+    return absl::UnauthenticatedError(absl::StrFormat(
+        "too many failed authentications at this server; retry in %.0f s", std::ceil(wait)));
+  }
+  return absl::OkStatus();
+}
+
+void AuthThrottle::Record(absl::string_view peer, bool authenticated) {
+  const auto now = Now();
+  std::lock_guard<std::mutex> lock(mu_);
+  RefillLocked(now);
+  auto it = peers_.find(peer);
+  if (it == peers_.end()) {
+    if (peers_.size() >= options_.max_peers) {
+      // Forget the peers that are neither locked out nor known good; then, if still full,
+      // this one is not remembered (the global budget still counts its failures).
+      for (auto p = peers_.begin(); p != peers_.end();) {
+        auto cur = p++;
+        if (!cur->second.ever_ok && now >= cur->second.locked_until) peers_.erase(cur);
+      }
+    }
+    if (peers_.size() < options_.max_peers) it = peers_.emplace(std::string(peer), Peer{}).first;
+  }
+  if (authenticated) {
+    if (it != peers_.end()) it->second = Peer{.ever_ok = true};
+    return;
+  }
+  budget_ = std::max(0.0, budget_ - 1);
+  if (it == peers_.end()) return;
+  Peer& p = it->second;
+  if (p.failures > 0 &&
+      std::chrono::duration<double>(now - p.last_failure).count() > options_.forget_after_s) {
+    p.failures = 0;
+  }
+  ++p.failures;
+  p.last_failure = now;
+  const int beyond = p.failures - options_.free_failures;
+  if (beyond > 0) {
+    const double penalty =
+        std::min(options_.max_penalty_s,
+                 options_.first_penalty_s * std::ldexp(1.0, std::min(beyond - 1, 30)));
+    p.locked_until = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                               std::chrono::duration<double>(penalty));
+  }
 }
 
 }  // namespace inkcell::rpc

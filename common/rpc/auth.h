@@ -1,8 +1,12 @@
 // Bearer tokens and roles, deny by default.
 //
-// A token file has one token per line: `ROLE TOKEN [NAME]` (whitespace-separated; '#' starts a
-// comment), ROLE one of mes, operator, admin:
+// A token file has one token per line: `ROLE TOKEN [NAME]` (whitespace-separated), ROLE one of
+// mes, operator, admin. A line whose first non-blank character is '#' is a comment; a '#'
+// anywhere else is refused (never a silent cut: "TOKEN#x" would otherwise authenticate its
+// prefix). Tokens are kMinTokenLength (32) to 4096 printable ASCII characters without '#', e.g.
+// `openssl rand -hex 16`:
 //
+//   # role   token                              name
 //   mes       9f1c...e2   mes-line-3
 //   operator  77ab...01   shift-lead
 //
@@ -20,6 +24,9 @@
 // refused without TLS (ServerOptions::Validate).
 #pragma once
 
+#include <chrono>
+#include <functional>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -42,6 +49,9 @@ using MethodRoles = absl::flat_hash_map<std::string, std::vector<Role>>;
 /// True for the methods every caller may use without a token (health, reflection).
 bool IsPublicMethod(absl::string_view method);
 
+/// Shortest token a token file may hold.
+inline constexpr std::size_t kMinTokenLength = 32;
+
 /// Who a token belongs to.
 struct TokenIdentity {
   Role role = Role::kMes;
@@ -53,7 +63,8 @@ struct TokenIdentity {
 class TokenTable {
  public:
   /// Parses the file format above. INVALID_ARGUMENT naming the line for a bad role, a missing
-  /// token, a token shorter than 16 characters or a duplicate.
+  /// token, a token shorter than kMinTokenLength, longer than 4096 or with a '#' or a
+  /// non-printable character, extra columns, or a duplicate (messages never quote a token).
   static absl::StatusOr<TokenTable> Parse(absl::string_view text);
   /// Reads and parses a file (NOT_FOUND when missing).
   static absl::StatusOr<TokenTable> Load(const std::string& path);
@@ -70,5 +81,45 @@ class TokenTable {
 /// (empty when absent). OK, UNAUTHENTICATED or PERMISSION_DENIED (messages never echo tokens).
 absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl::string_view method,
                        absl::string_view authorization);
+
+struct AuthThrottleOptions {
+  int free_failures = 3;           ///< failures a peer may have before it is locked out
+  double first_penalty_s = 1.0;    ///< lockout after the first failure beyond those
+  double max_penalty_s = 60.0;     ///< doubling stops here
+  double forget_after_s = 600.0;   ///< a peer's failures are forgotten after this long quiet
+  double global_burst = 50;        ///< failures over all peers before the global lockout
+  double global_per_s = 10;        ///< ... and its refill rate
+  std::size_t max_peers = 10'000;  ///< peers remembered (then only the global budget counts)
+  /// Empty = std::chrono::steady_clock::now (tests inject one).
+  std::function<std::chrono::steady_clock::time_point()> clock = {};
+};
+
+/// Per-peer and global back-off after failed authentication (see above). Thread-safe; every
+/// call is a map lookup under a mutex.
+class AuthThrottle {
+ public:
+  explicit AuthThrottle(AuthThrottleOptions options = {});
+
+  /// OK, or UNAUTHENTICATED "too many failed authentications ...; retry in N s" while `peer`
+  /// is locked out.
+  absl::Status Check(absl::string_view peer);
+  /// The outcome of one token check of `peer` (true: the token was known, whatever its role).
+  void Record(absl::string_view peer, bool authenticated);
+
+ private:
+  struct Peer {
+    int failures = 0;
+    bool ever_ok = false;
+    std::chrono::steady_clock::time_point last_failure{}, locked_until{};
+  };
+  std::chrono::steady_clock::time_point Now() const;
+  void RefillLocked(std::chrono::steady_clock::time_point now);
+
+  const AuthThrottleOptions options_;
+  std::mutex mu_;
+  absl::flat_hash_map<std::string, Peer> peers_;
+  double budget_;
+  std::chrono::steady_clock::time_point budget_time_{};
+};
 
 }  // namespace inkcell::rpc

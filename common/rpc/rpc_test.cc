@@ -4,8 +4,12 @@
 #include <cstdio>
 #include <fstream>
 #include <future>
+#include <stdexcept>
+#include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "common/rpc/auth.h"
+#include "common/rpc/client_text.h"
 #include "common/rpc/flags.h"
 #include "common/rpc/log.h"
 #include "common/rpc/server_options.h"
@@ -38,9 +42,85 @@ TEST(WorkerPoolTest, RejectsWhenThreadsAndQueueAreFull) {
   EXPECT_EQ((*pool)->Submit([] {}).code(), absl::StatusCode::kUnavailable);
 }
 
+TEST(WorkerPoolTest, ThrowingTaskEndsItsCallWithInternalAndThePoolLivesOn) {
+  auto pool = WorkerPool::Create({.threads = 1, .queue_capacity = 4});
+  ASSERT_TRUE(pool.ok()) << pool.status();
+  std::promise<absl::Status> failed;
+  ASSERT_TRUE((*pool)
+                  ->Submit([] { throw std::runtime_error("filesystem error: /secret/path"); },
+                           [&failed](const absl::Status& s) { failed.set_value(s); })
+                  .ok());
+  const absl::Status s = failed.get_future().get();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInternal) << s;
+  EXPECT_EQ(s.message().find("/secret/path"), std::string::npos) << s;  // only in the log
+  // Non-std exceptions too, and without a handler; the same worker goes on with the next task.
+  ASSERT_TRUE((*pool)->Submit([] { throw 42; }).ok());
+  std::promise<void> ran;
+  ASSERT_TRUE((*pool)->Submit([&ran] { ran.set_value(); }).ok());
+  ran.get_future().get();
+  EXPECT_EQ((*pool)->exceptions(), 2u);
+  EXPECT_EQ((*pool)->Shutdown(), 0u);
+}
+
+// A fake clock the test advances by hand.
+struct FakeClock {
+  std::shared_ptr<std::atomic<std::int64_t>> ns = std::make_shared<std::atomic<std::int64_t>>(0);
+  std::function<std::chrono::steady_clock::time_point()> fn() const {
+    return
+        [ns = ns] { return std::chrono::steady_clock::time_point(std::chrono::nanoseconds(*ns)); };
+  }
+  void Advance(double s) { *ns += static_cast<std::int64_t>(s * 1e9); }
+};
+
+TEST(WorkerPoolTest, StuckOnlyWhileEveryWorkerRunsATaskOlderThanTheBound) {
+  FakeClock clock;
+  auto pool = WorkerPool::Create(
+      {.threads = 2, .queue_capacity = 2, .stuck_after_s = 10, .clock = clock.fn()});
+  ASSERT_TRUE(pool.ok()) << pool.status();
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  std::atomic<int> started{0};
+  auto blocker = [&] {
+    ++started;
+    gate.wait();
+  };
+  ASSERT_TRUE((*pool)->Submit(blocker).ok());
+  while (started.load() < 1) std::this_thread::yield();
+  clock.Advance(11);
+  EXPECT_FALSE((*pool)->stuck());  // one worker is still free
+  ASSERT_TRUE((*pool)->Submit(blocker).ok());
+  while (started.load() < 2) std::this_thread::yield();
+  EXPECT_FALSE((*pool)->stuck());  // the second task is young
+  clock.Advance(11);
+  EXPECT_TRUE((*pool)->stuck());
+  release.set_value();
+  while ((*pool)->running() > 0) std::this_thread::yield();
+  EXPECT_FALSE((*pool)->stuck());
+}
+
+TEST(WorkerPoolTest, ShutdownAbandonsAWorkerThatNeverReturns) {
+  auto pool = WorkerPool::Create({.threads = 1, .queue_capacity = 1});
+  ASSERT_TRUE(pool.ok()) << pool.status();
+  auto release = std::make_shared<std::promise<void>>();
+  std::shared_future<void> gate = release->get_future().share();
+  std::atomic<bool> started{false};
+  ASSERT_TRUE((*pool)
+                  ->Submit([gate, &started] {
+                    started = true;
+                    gate.wait();
+                  })
+                  .ok());
+  ASSERT_TRUE((*pool)->Submit([] {}).ok());  // queued behind it: dropped at shutdown
+  while (!started.load()) std::this_thread::yield();
+  EXPECT_EQ((*pool)->Shutdown(/*wait_s=*/0.05), 1u);  // returns although the task is blocked
+  pool->reset();                                      // and the pool can go
+  release->set_value();                               // the abandoned worker ends on its own later
+}
+
 TEST(WorkerPoolTest, ValidatesOptions) {
   EXPECT_FALSE(WorkerPool::Create({.threads = 0}).ok());
   EXPECT_FALSE(WorkerPool::Create({.threads = 1, .queue_capacity = -1}).ok());
+  EXPECT_FALSE(WorkerPool::Create({.threads = 1, .stuck_after_s = 0}).ok());
 }
 
 TEST(FlagSetTest, ParsesFormsAndConfigFileWithCommandLineOverride) {
@@ -95,26 +175,111 @@ TEST(ServerOptionsTest, InsecureOnlyOnLoopback) {
 
 TEST(AuthTest, TokensAndRolesDenyByDefault) {
   absl::StatusOr<TokenTable> t = TokenTable::Parse(
-      "# comment\nmes mes-token-0123456789 line-3\n\noperator op-token-0123456789\n");
+      "# comment\nmes mes-token-0123456789-0123456789ab line-3\n\n"
+      "operator op-token-0123456789-0123456789abcd\n");
   ASSERT_TRUE(t.ok()) << t.status();
   EXPECT_EQ(t->size(), 2u);
   const MethodRoles roles = {{"/x.S/Op", {Role::kOperator}}};
-  EXPECT_TRUE(Authorize(*t, roles, "/x.S/Op", "Bearer op-token-0123456789").ok());
-  EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "Bearer mes-token-0123456789").code(),
+  EXPECT_TRUE(Authorize(*t, roles, "/x.S/Op", "Bearer op-token-0123456789-0123456789abcd").ok());
+  EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "Bearer mes-token-0123456789-0123456789ab").code(),
             absl::StatusCode::kPermissionDenied);
-  EXPECT_EQ(Authorize(*t, roles, "/x.S/Other", "Bearer op-token-0123456789").code(),
+  EXPECT_EQ(Authorize(*t, roles, "/x.S/Other", "Bearer op-token-0123456789-0123456789abcd").code(),
             absl::StatusCode::kPermissionDenied);  // not in the table: nobody
   EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "").code(), absl::StatusCode::kUnauthenticated);
-  EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "Bearer wrong-token-0123456789").code(),
+  EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "Bearer wrong-token-0123456789-0123456789").code(),
             absl::StatusCode::kUnauthenticated);
   EXPECT_EQ(Authorize(*t, roles, "/x.S/Op", "Basic abc").code(),
             absl::StatusCode::kUnauthenticated);
   EXPECT_TRUE(Authorize(*t, roles, "/grpc.health.v1.Health/Check", "").ok());
 
-  EXPECT_NE(TokenTable::Parse("boss tok-0123456789abcdef").status().message().find("line 1"),
+  EXPECT_NE(TokenTable::Parse("boss tok-0123456789abcdef-0123456789abcdef")
+                .status()
+                .message()
+                .find("line 1"),
             std::string::npos);
   EXPECT_FALSE(TokenTable::Parse("mes short").ok());
-  EXPECT_FALSE(TokenTable::Parse("mes a-token-0123456789\nadmin a-token-0123456789").ok());
+  EXPECT_FALSE(TokenTable::Parse("mes a-token-0123456789-0123456789\n"
+                                 "admin a-token-0123456789-0123456789")
+                   .ok());
+}
+
+TEST(AuthTest, HashInsideATokenIsRefusedNotACommentThatCutsIt) {
+  // Before: "#" anywhere started a comment, so this line registered the 16-character prefix
+  // "0123456789abcdef" as an admin token.
+  const absl::StatusOr<TokenTable> cut =
+      TokenTable::Parse("admin 0123456789abcdef#0123456789abcdef0123456789\n");
+  ASSERT_FALSE(cut.ok());
+  EXPECT_EQ(cut.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(cut.status().message().find("'#'"), std::string::npos) << cut.status();
+  EXPECT_EQ(cut.status().message().find("0123456789abcdef"), std::string::npos);  // no echo
+  // A trailing comment is refused loudly too; a comment line (indented or not) is fine.
+  EXPECT_FALSE(TokenTable::Parse("mes 0123456789abcdef0123456789abcdef name # c").ok());
+  const absl::StatusOr<TokenTable> ok =
+      TokenTable::Parse("  # role token\n\t# more\nmes 0123456789abcdef0123456789abcdef n\n");
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_EQ(ok->size(), 1u);
+}
+
+TEST(AuthTest, TokensShorterThanTheMinimumAreRefused) {
+  const std::string short_token(kMinTokenLength - 1, 'a');
+  const absl::StatusOr<TokenTable> t = TokenTable::Parse("admin " + short_token);
+  ASSERT_FALSE(t.ok());
+  EXPECT_NE(t.status().message().find("use 32"), std::string::npos) << t.status();
+  EXPECT_TRUE(TokenTable::Parse("admin " + std::string(kMinTokenLength, 'a')).ok());
+}
+
+TEST(AuthThrottleTest, RepeatedFailuresLockThePeerOutWithGrowingPenalty) {
+  auto now = std::make_shared<std::chrono::steady_clock::time_point>();
+  AuthThrottleOptions o;
+  o.clock = [now] { return *now; };
+  AuthThrottle throttle(o);
+  for (int i = 0; i < o.free_failures; ++i) {
+    ASSERT_TRUE(throttle.Check("peer-a").ok()) << i;
+    throttle.Record("peer-a", false);
+  }
+  // Still allowed to try once more; that failure locks it out for 1 s.
+  ASSERT_TRUE(throttle.Check("peer-a").ok());
+  throttle.Record("peer-a", false);
+  const absl::Status locked = throttle.Check("peer-a");
+  EXPECT_EQ(locked.code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_NE(locked.message().find("retry in 1 s"), std::string::npos) << locked;
+  EXPECT_TRUE(throttle.Check("peer-b").ok());  // another peer is not affected
+  *now += std::chrono::milliseconds(1100);
+  ASSERT_TRUE(throttle.Check("peer-a").ok());
+  throttle.Record("peer-a", false);  // the next failure doubles it
+  EXPECT_NE(throttle.Check("peer-a").message().find("retry in 2 s"), std::string::npos);
+  *now += std::chrono::seconds(3);
+  ASSERT_TRUE(throttle.Check("peer-a").ok());
+  throttle.Record("peer-a", true);  // a success clears it
+  throttle.Record("peer-a", false);
+  EXPECT_TRUE(throttle.Check("peer-a").ok());
+}
+
+TEST(AuthThrottleTest, GlobalBudgetLocksOutOnlyPeersNotYetKnownGood) {
+  auto now = std::make_shared<std::chrono::steady_clock::time_point>();
+  AuthThrottleOptions o;
+  o.clock = [now] { return *now; };
+  o.global_burst = 5;
+  o.global_per_s = 1;
+  AuthThrottle throttle(o);
+  throttle.Record("good", true);
+  for (int i = 0; i < 5; ++i) throttle.Record(absl::StrCat("guesser-", i), false);
+  EXPECT_EQ(throttle.Check("new-peer").code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_TRUE(throttle.Check("good").ok());
+  *now += std::chrono::seconds(2);  // the budget refills
+  EXPECT_TRUE(throttle.Check("new-peer").ok());
+}
+
+TEST(ClientTextTest, CapsAtTwoHundredBytesAndReplacesControlCharacters) {
+  EXPECT_EQ(ClientText("ball-7"), "ball-7");
+  const std::string long_id(10000, 'x');
+  const std::string capped = ClientText(long_id);
+  EXPECT_EQ(capped, std::string(kMaxClientText, 'x') + "...(10000 bytes)");
+  EXPECT_EQ(ClientText("a\nb\x01" "c"), "a?b?c");
+  // A multi-byte character is never split.
+  const std::string euros = std::string(199, 'e') + "\xE2\x82\xAC";
+  EXPECT_EQ(ClientText(euros), std::string(199, 'e') + "...(202 bytes)");
+  EXPECT_EQ(ClientText("\xff\xfe"), "??");
 }
 
 TEST(StatusTest, CodesAndMessagesRoundTrip) {

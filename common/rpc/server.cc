@@ -3,12 +3,19 @@
 #include <pthread.h>
 #include <signal.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
+#include "common/sha256.h"
+#include "grpc/grpc_security_constants.h"
 #include "grpcpp/ext/proto_server_reflection_plugin.h"
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/auth_metadata_processor.h"
@@ -26,8 +33,9 @@ sigset_t ShutdownSignals() {
   return set;
 }
 
-// Checks the bearer token of every call against the method's roles (auth.h). Runs on gRPC's
-// own thread for auth processing; the work is a hash lookup.
+// Checks the bearer token of every call against the method's roles (auth.h), with the back-off
+// of AuthThrottle. Runs on gRPC's own thread for auth processing; the work is a hash lookup and
+// nothing ever sleeps here.
 class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
  public:
   TokenAuthProcessor(std::shared_ptr<const TokenTable> tokens,
@@ -36,7 +44,7 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
 
   bool IsBlocking() const override { return false; }
 
-  grpc::Status Process(const InputMetadata& md, grpc::AuthContext* /*context*/,
+  grpc::Status Process(const InputMetadata& md, grpc::AuthContext* context,
                        OutputMetadata* /*consumed*/, OutputMetadata* /*response*/) override {
     absl::string_view method, authorization;
     for (const auto& [key, value] : md) {
@@ -45,17 +53,44 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
       if (k == "authorization") authorization = absl::string_view(value.data(), value.size());
     }
     if (method.empty()) return grpc::Status(grpc::StatusCode::INTERNAL, "call without :path");
-    absl::Status s = Authorize(*tokens_, *roles_, method, authorization);
+    if (IsPublicMethod(method)) return grpc::Status::OK;  // probes work even during a lockout
+    const std::string peer = PeerKey(context);
+    absl::Status s = throttle_.Check(peer);
+    if (s.ok()) {
+      s = Authorize(*tokens_, *roles_, method, authorization);
+      throttle_.Record(peer, s.code() != absl::StatusCode::kUnauthenticated);
+    }
     if (!s.ok()) {
       Log(LogLevel::kWarning, "call refused",
-          {.method = method, .code = absl::StatusCodeToString(s.code()), .detail = s.message()});
+          {.method = ClientText(method),
+           .code = absl::StatusCodeToString(s.code()),
+           .detail = s.message()});
     }
     return ToGrpcStatus(s);
   }
 
  private:
+  // The client certificate under mutual TLS (stable across reconnects), else the connection
+  // (the AuthContext is per connection; we tag it on first sight).
+  std::string PeerKey(grpc::AuthContext* context) {
+    if (context == nullptr) return "unknown";
+    for (const grpc::string_ref& cert :
+         context->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME)) {
+      return "cert:" + Sha256Hex(absl::string_view(cert.data(), cert.size()));
+    }
+    for (const grpc::string_ref& id : context->FindPropertyValues(kConnectionProperty)) {
+      return std::string(id.data(), id.size());
+    }
+    const std::string id = absl::StrCat("conn:", next_connection_.fetch_add(1));
+    context->AddProperty(kConnectionProperty, id);
+    return id;
+  }
+
+  static constexpr char kConnectionProperty[] = "inkcell_connection";
   std::shared_ptr<const TokenTable> tokens_;
   std::shared_ptr<const MethodRoles> roles_;
+  AuthThrottle throttle_;
+  std::atomic<std::uint64_t> next_connection_{1};
 };
 
 absl::Status ReadPem(const std::string& path, const char* flag, std::string* out) {
@@ -110,6 +145,13 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& opti
 Server::~Server() {
   Shutdown();
   Wait();
+  if (abandoned()) {
+    // Abandoned threads still point into these: leave them be (the process is ending).
+    (void)server_.release();
+    (void)pool_.release();
+    for (auto& s : services_) (void)s.release();
+    return;
+  }
   server_.reset();
   services_.clear();
 }
@@ -161,10 +203,9 @@ absl::Status Server::Start() {
   }
   {
     std::lock_guard<std::mutex> lock(mu_);
-    grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
-    for (const auto& [name, ok] : serving_) health->SetServingStatus(name, ok);
-    health->SetServingStatus("", true);
+    ApplyHealthLocked();
   }
+  watchdog_ = std::thread([this] { WatchPool(); });
   Log(LogLevel::kInfo, "listening",
       {.detail = absl::StrCat(
            address(), options_.tls() ? (ca_pem_.empty() ? " tls" : " mtls") : " insecure-loopback",
@@ -181,12 +222,56 @@ void Server::SetServing(const std::string& full_name, bool serving) {
   std::lock_guard<std::mutex> lock(mu_);
   if (shutting_down_) return;
   serving_[full_name] = serving;
-  if (server_ == nullptr) return;
+  ApplyHealthLocked();
+}
+
+void Server::ApplyHealthLocked() {
+  if (server_ == nullptr || shutting_down_) return;
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
-  health->SetServingStatus(full_name, serving);
   bool all = true;
-  for (const auto& [name, ok] : serving_) all = all && ok;
-  health->SetServingStatus("", all);
+  for (const auto& [name, ok] : serving_) {
+    health->SetServingStatus(name, ok && !pool_stuck_);
+    all = all && ok;
+  }
+  health->SetServingStatus("", all && !pool_stuck_);
+}
+
+void Server::WatchPool() {
+  // Often enough to notice within a quarter of the bound, at most once a second.
+  const double period_s = std::clamp(options_.pool.stuck_after_s / 4, 0.01, 1.0);
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(period_s));
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!shutting_down_) {
+    cv_.wait_for(lock, period, [this] { return shutting_down_; });
+    if (shutting_down_) break;
+    lock.unlock();
+    const bool stuck = pool_->stuck();
+    const std::size_t running = pool_->running(), queued = pool_->queued();
+    lock.lock();
+    if (stuck == pool_stuck_ || shutting_down_) continue;
+    pool_stuck_ = stuck;
+    ApplyHealthLocked();
+    lock.unlock();
+    if (stuck) {
+      Log(LogLevel::kError, "worker pool stuck: health NOT_SERVING",
+          {.detail = absl::StrCat("every worker (", running, ") has run its task for more than ",
+                                  options_.pool.stuck_after_s, " s; ", queued, " queued")});
+    } else {
+      Log(LogLevel::kInfo, "worker pool moving again: health restored");
+    }
+    lock.lock();
+  }
+}
+
+bool Server::abandoned() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return abandoned_;
+}
+
+bool Server::pool_stuck() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return pool_stuck_;
 }
 
 void Server::Shutdown() {
@@ -195,24 +280,82 @@ void Server::Shutdown() {
       std::lock_guard<std::mutex> lock(mu_);
       shutting_down_ = true;
     }
+    cv_.notify_all();
+    if (watchdog_.joinable()) watchdog_.join();
+    const double deadline_s = options_.shutdown_deadline_s;
+    const double bound_s = deadline_s + options_.shutdown_grace_s;
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto bound = t0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                std::chrono::duration<double>(bound_s));
     if (server_ != nullptr) {
       Log(LogLevel::kInfo, "shutting down",
-          {.detail = absl::StrCat("deadline ", options_.shutdown_deadline_s, " s")});
+          {.detail = absl::StrCat("deadline ", deadline_s, " s, then ", options_.shutdown_grace_s,
+                                  " s grace; stuck work is abandoned after ", bound_s, " s")});
       // Freezes every status at NOT_SERVING, so load balancers stop sending first.
       server_->GetHealthCheckService()->Shutdown();
-      const auto deadline =
-          std::chrono::system_clock::now() +
-          std::chrono::milliseconds(static_cast<long>(options_.shutdown_deadline_s * 1000));
-      server_->Shutdown(deadline);
     }
-    // Queued tasks still run (their calls are cancelled by now and finish quickly).
-    if (pool_ != nullptr) pool_->Shutdown();
-    if (server_ != nullptr) Log(LogLevel::kInfo, "stopped");
+    // gRPC's shutdown waits for every call to finish, and a call whose pool task is stuck never
+    // does: run it on a thread of its own and stop waiting for it at the bound.
+    // Its own state and raw pointers: when it is abandoned it may outlive this object (the
+    // gRPC server and the pool are then leaked, never destroyed).
+    struct StopState {
+      std::mutex mu;
+      std::condition_variable cv;
+      bool done = false;
+      std::size_t abandoned_workers = 0;
+    };
+    auto st = std::make_shared<StopState>();
+    grpc::Server* grpc_server = server_.get();
+    WorkerPool* pool = pool_.get();
+    std::thread stopper([st, grpc_server, pool, deadline_s, bound] {
+      if (grpc_server != nullptr) {
+        grpc_server->Shutdown(std::chrono::system_clock::now() +
+                              std::chrono::milliseconds(static_cast<long>(deadline_s * 1000)));
+      }
+      // Queued tasks still run (their calls are cancelled by now and finish quickly).
+      if (pool != nullptr) {
+        const double left =
+            std::chrono::duration<double>(bound - std::chrono::steady_clock::now()).count();
+        const std::size_t abandoned = pool->Shutdown(std::max(0.0, left));
+        std::lock_guard<std::mutex> lock(st->mu);
+        st->abandoned_workers = abandoned;
+      }
+      std::lock_guard<std::mutex> lock(st->mu);
+      st->done = true;
+      st->cv.notify_all();
+    });
+    bool done = false;
+    std::size_t abandoned_workers = 0;
+    {
+      std::unique_lock<std::mutex> lock(st->mu);
+      // A little beyond the bound, so that the pool's own bounded wait can end first.
+      done =
+          st->cv.wait_until(lock, bound + std::chrono::milliseconds(200), [&] { return st->done; });
+      abandoned_workers = st->abandoned_workers;
+    }
+    if (done) {
+      stopper.join();
+      if (server_ != nullptr) Log(LogLevel::kInfo, "stopped");
+    } else {
+      stopper.detach();
+      Log(LogLevel::kError, "shutdown bound reached: stuck work abandoned",
+          {.detail =
+               absl::StrCat(pool != nullptr ? pool->running() : 0,
+                            " task(s) still running on the worker pool after ", bound_s, " s")});
+    }
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stopped_ = true;
+      // Abandoned workers still hold tasks that point into the services.
+      abandoned_ = !done || abandoned_workers > 0;
+    }
+    cv_.notify_all();
   });
 }
 
 void Server::Wait() {
-  if (server_ != nullptr) server_->Wait();
+  std::unique_lock<std::mutex> lock(mu_);
+  cv_.wait(lock, [this] { return stopped_; });
 }
 
 int Server::RunUntilSignal() {
@@ -222,6 +365,10 @@ int Server::RunUntilSignal() {
   Log(LogLevel::kInfo, "signal", {.detail = sig == SIGTERM ? "SIGTERM" : "SIGINT"});
   Shutdown();
   Wait();
+  if (abandoned()) {
+    std::fflush(nullptr);
+    std::_Exit(0);
+  }
   return 0;
 }
 

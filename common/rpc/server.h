@@ -5,8 +5,12 @@
 //   - server reflection (grpc.reflection.v1alpha);
 //   - TLS / mutual TLS and bearer tokens with per-method roles when configured (auth.h);
 //   - message-size limits and a keepalive policy that lets clients ping every 30 s;
-//   - a bounded WorkerPool for the handlers' heavy work;
-//   - graceful shutdown with a deadline (on SIGTERM/SIGINT with RunUntilSignal).
+//   - a bounded WorkerPool for the handlers' heavy work, watched: while the pool is stuck (every
+//     worker on a task older than --stuck-after, see worker_pool.h) every health status says
+//     NOT_SERVING, and the services' own statuses come back when a worker is free again;
+//   - graceful shutdown with a deadline (on SIGTERM/SIGINT with RunUntilSignal), bounded
+//     whatever is in flight: it returns within shutdown_deadline_s + shutdown_grace_s (see
+//     server_options.h); stuck work is abandoned rather than waited for.
 //
 //   int main(int argc, char** argv) {
 //     inkcell::rpc::BlockShutdownSignals();            // first: before any thread starts
@@ -24,10 +28,12 @@
 //   }
 #pragma once
 
+#include <condition_variable>
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -76,17 +82,28 @@ class Server {
 
   /// Graceful shutdown: health NOT_SERVING for all, stop accepting calls, give running calls
   /// options.shutdown_deadline_s to finish and cancel them after that, then finish the queued
-  /// pool work. Idempotent; returns when the server has stopped.
+  /// pool work. Idempotent; returns when the server has stopped, or after
+  /// shutdown_deadline_s + shutdown_grace_s with the stuck work abandoned (abandoned() true:
+  /// the gRPC server, the pool and the services are then never destroyed, since abandoned
+  /// threads still use them).
   void Shutdown();
-  /// Blocks until the server has stopped (after Shutdown from another thread).
+  /// Blocks until Shutdown (from another thread) has returned.
   void Wait();
   /// Waits for SIGTERM or SIGINT (see BlockShutdownSignals), logs it, Shutdown(). Returns 0.
+  /// When work had to be abandoned, ends the process at once with status 0 (std::_Exit, after
+  /// flushing stdio) instead of returning: the abandoned threads must not see destructors run.
   int RunUntilSignal();
+  /// True after a Shutdown that had to abandon stuck work.
+  bool abandoned() const;
+  /// True while the worker pool is stuck (health is NOT_SERVING for it).
+  bool pool_stuck() const;
 
   grpc::Server* grpc_server() { return server_.get(); }
 
  private:
   Server(const ServerOptions& options, std::string program);
+  void ApplyHealthLocked();  // under mu_
+  void WatchPool();          // the watchdog thread
 
   ServerOptions options_;
   std::string program_;
@@ -98,9 +115,14 @@ class Server {
   std::shared_ptr<MethodRoles> roles_ = std::make_shared<MethodRoles>();
   std::unique_ptr<grpc::Server> server_;
   int port_ = 0;
-  std::mutex mu_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;  // watchdog stop, shutdown done
   std::map<std::string, bool> serving_;
   bool shutting_down_ = false;
+  bool pool_stuck_ = false;
+  bool stopped_ = false;    // Shutdown returned
+  bool abandoned_ = false;  // ... leaving stuck work behind
+  std::thread watchdog_;
   std::once_flag shutdown_once_;
 };
 

@@ -81,8 +81,13 @@ absl::Status ServerOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("--shutdown-deadline: ", shutdown_deadline_s, " s; must be 0..600"));
   }
+  if (!(shutdown_grace_s >= 0 && shutdown_grace_s <= 600)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--shutdown-grace: ", shutdown_grace_s, " s; must be 0..600"));
+  }
   if (absl::Status s = pool.Validate(); !s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("--workers/--queue: ", s.message()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("--workers/--queue/--stuck-after: ", s.message()));
   }
   return absl::OkStatus();
 }
@@ -100,8 +105,15 @@ void AddServerFlags(FlagSet* flags, ServerOptions* o) {
   flags->AddInt("workers", &o->pool.threads, "worker threads for the heavy stage work");
   flags->AddInt("queue", &o->pool.queue_capacity,
                 "tasks that may wait for a worker; beyond it calls get RESOURCE_EXHAUSTED");
+  flags->AddDouble("stuck-after", &o->pool.stuck_after_s,
+                   "seconds after which a running task counts as stuck; while every worker runs "
+                   "a stuck task, health says NOT_SERVING");
   flags->AddDouble("shutdown-deadline", &o->shutdown_deadline_s,
                    "seconds calls get to finish on SIGTERM before they are cancelled");
+  flags->AddDouble("shutdown-grace", &o->shutdown_grace_s,
+                   "seconds cancelled calls and queued work get after the deadline; then stuck "
+                   "work is abandoned, so shutdown ends within --shutdown-deadline + "
+                   "--shutdown-grace seconds whatever is in flight");
 }
 
 }  // namespace inkcell::rpc

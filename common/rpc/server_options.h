@@ -1,7 +1,12 @@
 // Options every inkcell daemon shares: where to listen, TLS/mTLS files, bearer tokens, message
-// size limits, keepalive policy, shutdown deadline and the bounded worker pool; plus the flags
+// size limits, keepalive policy, shutdown bounds and the bounded worker pool; plus the flags
 // that set them (--listen, --tls-cert, --tls-key, --tls-ca, --tokens, --max-receive-bytes,
-// --workers, --queue, --shutdown-deadline).
+// --workers, --queue, --stuck-after, --shutdown-deadline, --shutdown-grace).
+//
+// Shutdown is bounded whatever is in flight: it returns at most
+// shutdown_deadline_s + shutdown_grace_s + 0.2 s after it began. Calls get
+// shutdown_deadline_s to finish and are then cancelled; cancelled calls and queued pool work get
+// shutdown_grace_s more; work still stuck after that (a task blocked on a FIFO) is abandoned.
 //
 //   inkcell::rpc::ServerOptions options;            // 127.0.0.1:0, insecure, 2 MiB receive limit
 //   inkcell::rpc::FlagSet flags("inkcell-scand", "...");
@@ -38,11 +43,15 @@ struct ServerOptions {
   int keepalive_time_ms = 60'000;     ///< the server pings idle connections this often (ms)
   int keepalive_timeout_ms = 20'000;  ///< and drops them when a ping is not answered in this (ms)
   double shutdown_deadline_s = 5.0;   ///< graceful-shutdown budget; then calls are cancelled
-  WorkerPoolOptions pool;             ///< heavy work of the handlers
+  /// After the deadline, this long for cancelled calls and queued work; then stuck work is
+  /// abandoned and shutdown returns (s).
+  double shutdown_grace_s = 5.0;
+  WorkerPoolOptions pool;  ///< heavy work of the handlers
 
   /// INVALID_ARGUMENT naming the flag: malformed --listen, a TLS key without a certificate (or
   /// the reverse), --tls-ca or --tokens without TLS, insecure mode on an address that is not
-  /// loopback, limits out of range.
+  /// loopback, limits out of range (shutdown deadline and grace 0..600 s, --stuck-after
+  /// 0.01..86400 s).
   absl::Status Validate() const;
   bool tls() const { return !tls_cert.empty(); }
 };
