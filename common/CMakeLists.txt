@@ -6,6 +6,7 @@ add_library(inkcell_common
   euclidean_clusters.cc
   file_root.cc
   file_util.cc
+  ids.cc
   spatial_grid.cc
   json_util.cc
   raster.cc
@@ -17,7 +18,7 @@ target_link_libraries(inkcell_common PUBLIC
   Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
 inkcell_test(NAME common_test
-  SOURCES recipe_test.cc json_util_test.cc file_util_test.cc file_root_test.cc sha256_test.cc
+  SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc sha256_test.cc
   LIBS inkcell_common)
 
 inkcell_test(NAME cloud_io_test

@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/ids.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell {
@@ -20,18 +21,13 @@ Recipe FromCircumference(std::string name, double c_min_mm, double c_max_mm) {
   return r;
 }
 
-absl::Status Positive(absl::string_view field, double v) {
-  if (!std::isfinite(v) || v <= 0.0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("recipe field '", field, "' must be a positive finite number, got ", v));
-  }
-  return absl::OkStatus();
-}
-
-absl::Status Fraction(absl::string_view field, double v) {
-  if (!std::isfinite(v) || v < 0.0 || v > 1.0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("recipe field '", field, "' must be a fraction in [0, 1], got ", v));
+// Finite and within [lo, hi] (NaN and infinities refused), naming the field.
+absl::Status Within(absl::string_view field, double v, double lo, double hi,
+                    absl::string_view unit) {
+  if (!std::isfinite(v) || v < lo || v > hi) {
+    return absl::InvalidArgumentError(absl::StrCat("recipe field '", field, "' must be within [",
+                                                   lo, ", ", hi, "]", unit.empty() ? "" : " ", unit,
+                                                   ", got ", v));
   }
   return absl::OkStatus();
 }
@@ -40,23 +36,32 @@ absl::Status Fraction(absl::string_view field, double v) {
 
 absl::Status Recipe::Validate() const {
   if (name.empty()) return absl::InvalidArgumentError("recipe field 'name' is empty");
-  for (auto [field, v] : {std::pair{"radius_min_mm", radius_min_mm},
-                          {"radius_max_mm", radius_max_mm},
-                          {"groove_width_mm", groove_width_mm},
-                          {"groove_depth_mm", groove_depth_mm},
-                          {"pen_diameter_mm", pen_diameter_mm},
-                          {"ink_speed_mm_s", ink_speed_mm_s}}) {
-    if (auto s = Positive(field, v); !s.ok()) return s;
+  if (absl::Status s = ValidateId("recipe field 'name'", name); !s.ok()) return s;
+  const struct {
+    const char* field;
+    double value;
+    RecipeBounds bounds;
+  } fields[] = {
+      {"radius_min_mm", radius_min_mm, kRadiusBounds},
+      {"radius_max_mm", radius_max_mm, kRadiusBounds},
+      {"groove_width_mm", groove_width_mm, kGrooveWidthBounds},
+      {"groove_depth_mm", groove_depth_mm, kGrooveDepthBounds},
+      {"pen_diameter_mm", pen_diameter_mm, kPenDiameterBounds},
+      {"ink_speed_mm_s", ink_speed_mm_s, kInkSpeedBounds},
+      {"min_coverage", min_coverage, kFractionBounds},
+      {"max_overflow", max_overflow, kFractionBounds},
+      {"min_plan_coverage", min_plan_coverage, kMinPlanCoverageBounds},
+  };
+  for (const auto& f : fields) {
+    if (absl::Status s = Within(f.field, f.value, f.bounds.lo, f.bounds.hi, f.bounds.unit);
+        !s.ok()) {
+      return s;
+    }
   }
   if (radius_max_mm <= radius_min_mm) {
     return absl::InvalidArgumentError(
         absl::StrCat("recipe radius range is empty: radius_min_mm=", radius_min_mm,
                      " radius_max_mm=", radius_max_mm));
-  }
-  if (radius_max_mm > 1000.0 || radius_max_mm < 10.0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("recipe field 'radius_max_mm' = ", radius_max_mm,
-                     " is not a ball radius in millimetres (metres given?)"));
   }
   if (groove_width_mm >= 0.25 * radius_min_mm || groove_depth_mm >= groove_width_mm) {
     return absl::InvalidArgumentError(
@@ -64,9 +69,6 @@ absl::Status Recipe::Validate() const {
                      " groove_depth_mm=", groove_depth_mm, " for radius_min_mm=", radius_min_mm,
                      " (need width < radius/4 and depth < width)"));
   }
-  if (auto s = Fraction("min_coverage", min_coverage); !s.ok()) return s;
-  if (auto s = Fraction("max_overflow", max_overflow); !s.ok()) return s;
-  if (auto s = Fraction("min_plan_coverage", min_plan_coverage); !s.ok()) return s;
   return absl::OkStatus();
 }
 

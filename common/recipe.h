@@ -15,6 +15,28 @@
 
 namespace inkcell {
 
+/// The accepted range of a recipe value (inclusive); NaN and infinities are always refused.
+struct RecipeBounds {
+  double lo, hi;
+  const char* unit;
+};
+/// Fitted-ball radius: from a mini ball to a large medicine ball, in millimetres (a value in
+/// metres is refused, not silently scaled).
+inline constexpr RecipeBounds kRadiusBounds{10.0, 1000.0, "mm"};
+/// Groove width at the surface; also below a quarter of radius_min_mm.
+inline constexpr RecipeBounds kGrooveWidthBounds{0.5, 30.0, "mm"};
+/// Groove depth; also below groove_width_mm.
+inline constexpr RecipeBounds kGrooveDepthBounds{0.05, 20.0, "mm"};
+inline constexpr RecipeBounds kPenDiameterBounds{0.1, 20.0, "mm"};
+/// Pen speed over the surface. The upper bound is the motion service's; the lower one keeps a
+/// trajectory's sample count sane (a 3 m path at 1 mm/s is 50 min, ≈ 3 M bus cycles).
+inline constexpr RecipeBounds kInkSpeedBounds{1.0, 1000.0, "mm/s"};
+/// min_coverage, max_overflow.
+inline constexpr RecipeBounds kFractionBounds{0.0, 1.0, ""};
+/// A plan covering less than half the detected grooves is never a plan of the ball: the
+/// self-check cannot be switched off by a recipe.
+inline constexpr RecipeBounds kMinPlanCoverageBounds{0.5, 1.0, ""};
+
 /// Parameters for one ball type. All lengths in millimetres, speeds in mm/s.
 struct Recipe {
   std::string name = "size5";
@@ -32,8 +54,8 @@ struct Recipe {
 
   /// Mid-range radius, mm.
   double nominal_radius_mm() const { return 0.5 * (radius_min_mm + radius_max_mm); }
-  /// OK when every field is finite, positive and consistent; otherwise INVALID_ARGUMENT naming
-  /// the field and its value.
+  /// OK when the name is an id (common/ids.h) and every field is finite, within its bounds
+  /// above and consistent; otherwise INVALID_ARGUMENT naming the field and its value.
   absl::Status Validate() const;
 };
 

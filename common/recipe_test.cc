@@ -7,6 +7,7 @@
 #include <limits>
 #include <numbers>
 #include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
@@ -69,10 +70,10 @@ TEST(RecipeTest, ValidateNamesFieldAndValue) {
   check(r, "'name' is empty");
   r = Recipe{};
   r.pen_diameter_mm = -3;
-  check(r, "'pen_diameter_mm' must be a positive finite number, got -3");
+  check(r, "'pen_diameter_mm' must be within [0.1, 20] mm, got -3");
   r = Recipe{};
   r.ink_speed_mm_s = std::numeric_limits<double>::quiet_NaN();
-  check(r, "'ink_speed_mm_s' must be a positive finite number, got nan");
+  check(r, "'ink_speed_mm_s' must be within [1, 1000] mm/s, got nan");
   r = Recipe{};
   r.groove_depth_mm = 0;
   check(r, "'groove_depth_mm'");
@@ -81,16 +82,70 @@ TEST(RecipeTest, ValidateNamesFieldAndValue) {
   check(r, "radius range is empty: radius_min_mm=112 radius_max_mm=111.46");
   r = Recipe{};
   r.radius_max_mm = 2000;
-  check(r, "'radius_max_mm' = 2000");
+  check(r, "'radius_max_mm' must be within [10, 1000] mm, got 2000");
   r = Recipe{};
   r.groove_width_mm = 200;
-  check(r, "recipe groove is not plausible: groove_width_mm=200");
+  check(r, "'groove_width_mm' must be within [0.5, 30] mm, got 200");
+  r = Recipe{};
+  r.radius_min_mm = 20;
+  r.groove_width_mm = 25;
+  check(r, "recipe groove is not plausible: groove_width_mm=25");
   r = Recipe{};
   r.min_coverage = 1.5;
-  check(r, "'min_coverage' must be a fraction in [0, 1], got 1.5");
+  check(r, "'min_coverage' must be within [0, 1], got 1.5");
   r = Recipe{};
   r.max_overflow = -0.1;
-  check(r, "'max_overflow' must be a fraction in [0, 1], got -0.1");
+  check(r, "'max_overflow' must be within [0, 1], got -0.1");
+}
+
+TEST(RecipeTest, EveryValueHasALowerAndAnUpperBoundAndNaNOrInfinityIsRefused) {
+  const double inf = std::numeric_limits<double>::infinity();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  struct Case {
+    const char* field;
+    double Recipe::*member;
+    std::vector<double> bad;
+  } cases[] = {
+      {"radius_min_mm", &Recipe::radius_min_mm, {1, nan, -inf}},
+      {"radius_max_mm", &Recipe::radius_max_mm, {1e6, inf, nan}},
+      {"groove_width_mm", &Recipe::groove_width_mm, {0.01, nan, inf}},
+      {"groove_depth_mm", &Recipe::groove_depth_mm, {0.001, nan, inf}},
+      {"pen_diameter_mm", &Recipe::pen_diameter_mm, {1e-6, 1e6, inf, nan}},
+      {"ink_speed_mm_s", &Recipe::ink_speed_mm_s, {1e-9, 0.5, 1e4, 1e300, inf, nan}},
+      {"min_coverage", &Recipe::min_coverage, {-1e-9, 1.0001, inf, nan}},
+      {"max_overflow", &Recipe::max_overflow, {-1, 2, inf, nan}},
+      {"min_plan_coverage", &Recipe::min_plan_coverage, {0, 0.1, 1.01, inf, nan}},
+  };
+  for (const Case& c : cases) {
+    for (double v : c.bad) {
+      Recipe r;
+      r.*c.member = v;
+      const absl::Status s = r.Validate();
+      EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << c.field << " = " << v;
+      EXPECT_THAT(Msg(s), HasSubstr(c.field)) << v;
+    }
+  }
+  // The bounds themselves are accepted.
+  Recipe edge;
+  edge.ink_speed_mm_s = kInkSpeedBounds.hi;
+  edge.min_plan_coverage = kMinPlanCoverageBounds.lo;
+  EXPECT_TRUE(edge.Validate().ok()) << edge.Validate();
+  edge.ink_speed_mm_s = kInkSpeedBounds.lo;
+  edge.min_plan_coverage = 1.0;
+  EXPECT_TRUE(edge.Validate().ok()) << edge.Validate();
+  // JSON cannot say NaN, but it can say 1e400 (infinity once parsed).
+  EXPECT_EQ(RecipeFromJson(R"({"ink_speed_mm_s": 1e400})").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(RecipeTest, RecipeNamesAreIdsNotPaths) {
+  for (const char* name : {"../size5", "/etc/passwd", "a/b", ".hidden", "with space"}) {
+    Recipe r;
+    r.name = name;
+    const absl::Status s = r.Validate();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << name;
+    EXPECT_THAT(Msg(s), HasSubstr("name")) << name;
+  }
 }
 
 TEST(RecipeTest, JsonRoundTrip) {
@@ -134,7 +189,7 @@ TEST(RecipeTest, JsonErrors) {
   r = RecipeFromJson(R"({"name": 5})");
   EXPECT_THAT(Msg(r.status()), HasSubstr("wrong type"));
   r = RecipeFromJson(R"({"min_coverage": 2})");
-  EXPECT_THAT(Msg(r.status()), HasSubstr("'min_coverage' must be a fraction in [0, 1], got 2"));
+  EXPECT_THAT(Msg(r.status()), HasSubstr("'min_coverage' must be within [0, 1], got 2"));
 }
 
 TEST(RecipeTest, LoadBuiltinOrFile) {

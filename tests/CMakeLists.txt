@@ -14,6 +14,13 @@ endif()
 # The job service over real gRPC (stand-in stage services; the whole cell is the e2e test).
 inkcell_test(NAME job_service_test SOURCES job_service_test.cc
   LIBS inkcell_job_server gRPC::grpc++)
+# inkcell-jobd as a process: SIGTERM with a stage call hanging.
+inkcell_test(NAME jobd_shutdown_test SOURCES jobd_shutdown_test.cc
+  LIBS inkcell_job_server gRPC::grpc++)
+if(TARGET jobd_shutdown_test)
+  target_compile_definitions(jobd_shutdown_test PRIVATE INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
+  add_dependencies(jobd_shutdown_test inkcell-jobd)
+endif()
 inkcell_test(NAME inspection_service_test SOURCES inspection_service_test.cc
   LIBS inkcell_inspection_server inkcell_render gRPC::grpc++)
 
@@ -31,6 +38,10 @@ if(TARGET stage_services_test)
 endif()
 inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc
   LIBS inkcell_motion_server inkcell_reports inkcell_sim gRPC::grpc++ TIMEOUT 300)
+# The rpc bootstrap over real gRPC: stuck pool → NOT_SERVING, throwing handler → INTERNAL,
+# bounded shutdown with a call stuck for good.
+inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc
+  LIBS inkcell_rpc inkcell_proto gRPC::grpc++ TIMEOUT 300)
 
 # The whole cell as processes (the five daemons, the EtherCAT simulator, SQLite, the simulated
 # camera): 5 balls from a C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s

@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
@@ -43,6 +44,10 @@ struct Script {
   bool hold_execution = false;   // Execute waits until released
   bool break_execution = false;  // Execute ends with UNAVAILABLE after one progress message
   double coverage = 0.99;
+  // What the stages were sent last.
+  std::string scan_recipe, scan_file, inspect_recipe, overlay_path;
+  v1::PlanPathRequest plan_request;
+  double ink_speed_mm_s = -1;
 };
 
 class FakeScan final : public v1::ScanService::Service {
@@ -52,6 +57,8 @@ class FakeScan final : public v1::ScanService::Service {
                            v1::ProcessScanResponse* resp) override {
     std::lock_guard<std::mutex> l(s_.mu);
     ++s_.scans;
+    s_.scan_recipe = req->recipe();
+    s_.scan_file = req->file_path();
     if (req->file_path().find("bad") != std::string::npos) {
       return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "file_path: not a point cloud");
     }
@@ -72,6 +79,7 @@ class FakePlanning final : public v1::PlanningService::Service {
                         v1::PlanPathResponse* resp) override {
     std::lock_guard<std::mutex> l(s_.mu);
     ++s_.plans;
+    s_.plan_request = *req;
     if (req->scan_result_id().find("incomplete") != std::string::npos) {
       // What the planning service answers when the plan's self-check fails.
       return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
@@ -99,6 +107,7 @@ class FakeMotion final : public v1::MotionService::Service {
                               v1::PlanTrajectoryResponse* resp) override {
     std::lock_guard<std::mutex> l(s_.mu);
     ++s_.trajectories;
+    s_.ink_speed_mm_s = req->ink_speed_mm_s();
     resp->set_trajectory_id("traj-of-" + req->plan_id());
     resp->set_cycle_time_s(0.5);
     return grpc::Status::OK;
@@ -129,10 +138,12 @@ class FakeMotion final : public v1::MotionService::Service {
 class FakeInspection final : public v1::InspectionService::Service {
  public:
   explicit FakeInspection(Script& s) : s_(s) {}
-  grpc::Status Inspect(grpc::ServerContext*, const v1::InspectRequest*,
+  grpc::Status Inspect(grpc::ServerContext*, const v1::InspectRequest* req,
                        v1::InspectionReport* resp) override {
     std::lock_guard<std::mutex> l(s_.mu);
     ++s_.inspections;
+    s_.inspect_recipe = req->recipe();
+    s_.overlay_path = req->overlay_png_path();
     resp->set_coverage(s_.coverage);
     resp->set_overflow_of_ink(0.01);
     resp->set_pass(s_.coverage >= 0.95);
@@ -188,8 +199,10 @@ class JobServiceTest : public ::testing::Test {
     auto server = rpc::Server::Create(o, "inkcell-jobd-test");
     ASSERT_TRUE(server.ok()) << server.status();
     server_ = *std::move(server);
-    auto svc = std::make_unique<job::JobServiceImpl>(*store_, *runner_, server_->pool(),
-                                                     job::JobServiceOptions{});
+    job::JobServiceOptions so;
+    so.scan_root = "/scans";
+    so.watch_poll = watch_poll_;
+    auto svc = std::make_unique<job::JobServiceImpl>(*store_, *runner_, server_->pool(), so);
     service_ = svc.get();
     server_->AddService(std::move(svc), "inkcell.v1.JobService", {});
     ASSERT_TRUE(server_->Start().ok());
@@ -272,6 +285,7 @@ class JobServiceTest : public ::testing::Test {
   }
 
   fs::path dir_;
+  absl::Duration watch_poll_ = absl::Milliseconds(250);
   Script script_;
   std::unique_ptr<FakeScan> scan_;
   std::unique_ptr<FakePlanning> planning_;
@@ -522,6 +536,14 @@ TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
   cr.mutable_recipe()->set_ink_speed_mm_s(90);
   cr.mutable_recipe()->set_min_coverage(0.95);
   cr.mutable_recipe()->set_max_overflow(0.05);
+  cr.mutable_recipe()->set_ink_speed_mm_s(0.000001);
+  {
+    grpc::ClientContext ctx;
+    const grpc::Status s = stub_->CreateRecipe(&ctx, cr, &out);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+    EXPECT_NE(s.error_message().find("ink_speed_mm_s"), std::string::npos) << s.error_message();
+  }
+  cr.mutable_recipe()->set_ink_speed_mm_s(90);
   for (int i = 0; i < 2; ++i) {
     grpc::ClientContext ctx;
     ASSERT_TRUE(stub_->CreateRecipe(&ctx, cr, &out).ok());
@@ -565,10 +587,268 @@ TEST_F(JobServiceTest, RecipesAreValidatedAndVersioned) {
   v1::ListRecipesResponse all;
   ASSERT_TRUE(stub_->ListRecipes(&ctx, v1::ListRecipesRequest(), &all).ok());
   EXPECT_EQ(all.recipes_size(), 5);  // 3 built in + youth-5 + youth-5-strict
+  // Its 100–105 mm radius and 5 mm groove match no built-in, which the scan and inspection
+  // services need: a job naming it is refused with the reason, not scanned with other geometry.
   v1::CreateJobRequest r = Request("y");
   r.set_recipe("youth-5");
   v1::CreateJobResponse c;
-  EXPECT_TRUE(Create(r, &c).ok());
+  const grpc::Status s = Create(r, &c);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_NE(s.error_message().find("built-in base"), std::string::npos) << s.error_message();
+}
+
+TEST_F(JobServiceTest, AJobUsesAStoredRecipeAndEveryValueReachesItsStage) {
+  v1::CreateRecipeRequest cr;
+  // size7's geometry (its base), slower ink, a stricter plan self-check and inspection.
+  v1::Recipe* rec = cr.mutable_recipe();
+  rec->set_name("size7-slow");
+  rec->set_radius_min_mm(749.0 / (2 * M_PI) + 0.5);
+  rec->set_radius_max_mm(780.0 / (2 * M_PI));
+  rec->set_groove_width_mm(6.0);
+  rec->set_groove_depth_mm(1.5);
+  rec->set_pen_diameter_mm(3.0);
+  rec->set_ink_speed_mm_s(40);
+  rec->set_min_coverage(0.995);
+  rec->set_max_overflow(0.05);
+  rec->mutable_min_plan_coverage()->set_value(0.995);
+  v1::Recipe out;
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->CreateRecipe(&ctx, cr, &out).ok());
+  }
+  // The stand-in scan fits 110.2 mm: outside size7-slow's range, so first a ball that fits.
+  CameraImages("ball-slow");
+  v1::CreateJobRequest r = Request("slow");
+  r.set_recipe("size7-slow");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(r, &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_FAILED);
+  v1::Job j = Get(c.job().job_id());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  EXPECT_NE(j.reason().find("outside recipe 'size7-slow'"), std::string::npos) << j.reason();
+
+  // A recipe whose range holds the fitted ball: the whole job runs on it.
+  rec->set_name("size5-slow");
+  rec->set_radius_min_mm(109.5);
+  rec->set_radius_max_mm(111.0);
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->CreateRecipe(&ctx, cr, &out).ok());
+  }
+  r.set_request_id("req-slow-5");
+  r.set_recipe("size5-slow");
+  ASSERT_TRUE(Create(r, &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_REJECTED);
+  j = Get(c.job().job_id());
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    EXPECT_EQ(script_.scan_recipe, "size5");  // the built-in base, by name
+    ASSERT_TRUE(script_.plan_request.has_recipe_values());
+    EXPECT_EQ(script_.plan_request.recipe_values().name(), "size5-slow");
+    EXPECT_DOUBLE_EQ(script_.plan_request.recipe_values().min_plan_coverage().value(), 0.995);
+    EXPECT_DOUBLE_EQ(script_.plan_request.recipe_values().groove_width_mm(), 6.0);
+    EXPECT_DOUBLE_EQ(script_.ink_speed_mm_s, 40);  // the recipe's ink speed, sent to motion
+    EXPECT_EQ(script_.inspect_recipe, "size5");
+  }
+  // Coverage 0.99 passes the base's 0.95 but not the recipe's own 0.995.
+  EXPECT_EQ(j.state(), v1::JOB_STATE_REJECTED) << j.reason();
+}
+
+TEST_F(JobServiceTest, IdsThatArePathsAreRefusedAtEveryCallWithABoundedMessage) {
+  const std::string huge(10000, 'x');
+  auto bounded = [&](const grpc::Status& s, const char* field, const std::string& what) {
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << what;
+    EXPECT_NE(s.error_message().find(field), std::string::npos)
+        << what << ": " << s.error_message();
+    EXPECT_LT(s.error_message().size(), 400u) << what;
+  };
+  for (const std::string& bad : {std::string("../../etc"), std::string("/tmp/abs"),
+                                 std::string("a/b"), std::string(".."), huge}) {
+    v1::CreateJobRequest r = Request("ids");
+    r.set_ball_id(bad);
+    v1::CreateJobResponse c;
+    bounded(Create(r, &c), "ball_id", "CreateJob ball_id " + bad.substr(0, 20));
+    r = Request("ids");
+    r.set_recipe(bad);
+    bounded(Create(r, &c), "recipe", "CreateJob recipe " + bad.substr(0, 20));
+    {
+      grpc::ClientContext ctx;
+      v1::GetJobRequest g;
+      g.set_job_id(bad);
+      v1::Job j;
+      bounded(stub_->GetJob(&ctx, g, &j), "job_id", "GetJob");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::CancelJobRequest cr;
+      cr.set_job_id(bad);
+      cr.set_request_id("cancel-ids");
+      v1::Job j;
+      bounded(stub_->CancelJob(&ctx, cr, &j), "job_id", "CancelJob");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::ResolveInDoubtRequest rr;
+      rr.set_job_id(bad);
+      rr.set_request_id("op-ids");
+      v1::Job j;
+      bounded(stub_->ResolveInDoubt(&ctx, rr, &j), "job_id", "ResolveInDoubt");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::WatchJobRequest w;
+      w.set_job_id(bad);
+      auto reader = stub_->WatchJob(&ctx, w);
+      v1::JobEvent e;
+      EXPECT_FALSE(reader->Read(&e));
+      bounded(reader->Finish(), "job_id", "WatchJob");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::ListJobsRequest lr;
+      lr.set_ball_id(bad);
+      v1::ListJobsResponse lj;
+      bounded(stub_->ListJobs(&ctx, lr, &lj), "ball_id", "ListJobs");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::CreateRecipeRequest cr;
+      *cr.mutable_recipe() = v1::Recipe();
+      cr.mutable_recipe()->set_name(bad);
+      v1::Recipe out;
+      bounded(stub_->CreateRecipe(&ctx, cr, &out), "name", "CreateRecipe");
+    }
+    {
+      grpc::ClientContext ctx;
+      v1::GetRecipeRequest g;
+      g.set_name(bad);
+      v1::Recipe out;
+      bounded(stub_->GetRecipe(&ctx, g, &out), "name", "GetRecipe");
+    }
+  }
+  // Request ids are opaque but bounded too.
+  v1::CreateJobRequest r = Request("ids");
+  r.set_request_id(huge);
+  v1::CreateJobResponse c;
+  bounded(Create(r, &c), "request_id", "CreateJob request_id");
+  grpc::ClientContext ctx;
+  v1::ListJobsResponse lj;
+  ASSERT_TRUE(stub_->ListJobs(&ctx, v1::ListJobsRequest(), &lj).ok());
+  EXPECT_EQ(lj.jobs_size(), 0);  // nothing was made
+  EXPECT_EQ(script_.scans, 0);
+}
+
+TEST_F(JobServiceTest, CameraPathsAndTheOverlayStayInTheCameraDirectory) {
+  // A job row older than the id rule could carry any ball id: the camera checks it itself.
+  job::DirectoryCamera cam((dir_ / "camera").string(), absl::Milliseconds(1));
+  std::atomic<bool> cancelled{false};
+  for (const char* bad : {"../outside", "/tmp", "..", "a/../../b"}) {
+    job::Job j;
+    j.id = "J-000000000001";
+    j.ball_id = bad;
+    absl::StatusOr<job::ImagePair> p = cam.Capture(j, "{}", cancelled);
+    EXPECT_EQ(p.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+  }
+  CameraImages("ball-cam");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("cam"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  std::lock_guard<std::mutex> l(script_.mu);
+  EXPECT_EQ(script_.overlay_path,
+            (dir_ / "camera" / "ball-cam" / "after.png.overlay.png").string());
+}
+
+TEST_F(JobServiceTest, ScanPathsOutsideTheScanRootAreRefusedAndNeverSent) {
+  for (const char* bad :
+       {"/etc/passwd", "/etc/shadow", "../etc/passwd", "/scans/../etc/passwd", "/scansX/a.ply"}) {
+    v1::CreateJobRequest r = Request("leak");
+    r.set_scan_path(bad);
+    v1::CreateJobResponse c;
+    const grpc::Status s = Create(r, &c);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << bad;
+    EXPECT_NE(s.error_message().find("scan_path"), std::string::npos) << s.error_message();
+    EXPECT_EQ(s.error_message().find("root:"), std::string::npos) << s.error_message();
+  }
+  EXPECT_EQ(script_.scans, 0);  // the scan service never saw them
+  // Relative paths are taken beneath the root; the job keeps (and sends) ROOT/REL.
+  CameraImages("ball-rel");
+  v1::CreateJobRequest r = Request("rel");
+  r.set_scan_path("lot-7/rel.ply");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(r, &c).ok());
+  EXPECT_EQ(c.job().scan_path(), "/scans/lot-7/rel.ply");
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  std::lock_guard<std::mutex> l(script_.mu);
+  EXPECT_EQ(script_.scan_file, "/scans/lot-7/rel.ply");
+}
+
+TEST_F(JobServiceTest, ClientTextInAReasonIsCappedAt200Characters) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = true;
+  }
+  CameraImages("ball-hold");
+  v1::CreateJobResponse first, queued;
+  ASSERT_TRUE(Create(Request("hold"), &first).ok());
+  Watch(first.job().job_id(), v1::JOB_STATE_EXECUTING);
+  ASSERT_TRUE(Create(Request("queued"), &queued).ok());
+  grpc::ClientContext ctx;
+  v1::CancelJobRequest cr;
+  cr.set_job_id(queued.job().job_id());
+  cr.set_request_id("cancel-long");
+  cr.set_reason(std::string(10000, 'r'));
+  v1::Job j;
+  ASSERT_TRUE(stub_->CancelJob(&ctx, cr, &j).ok());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_CANCELLED);
+  EXPECT_LT(j.reason().size(), 300u);
+  EXPECT_NE(j.reason().find(std::string(200, 'r')), std::string::npos);
+  EXPECT_EQ(j.reason().find(std::string(201, 'r')), std::string::npos);
+}
+
+TEST_F(JobServiceTest, CancellingOneWatchDoesNotMakeTheOtherWatchesSpin) {
+  // Long polls: a watch that waits properly wakes only on a change (there is none here).
+  StopJobService();
+  watch_poll_ = absl::Seconds(30);
+  StartJobService();
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = true;  // the job rests in EXECUTING: no more events
+  }
+  CameraImages("ball-w");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("w"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_EXECUTING);
+  // Two watchers of the resting job.
+  auto open = [&](grpc::ClientContext* ctx) {
+    v1::WatchJobRequest w;
+    w.set_job_id(c.job().job_id());
+    auto reader = stub_->WatchJob(ctx, w);
+    v1::JobEvent e;
+    while (reader->Read(&e) && e.to() != v1::JOB_STATE_EXECUTING) {
+    }
+    return reader;
+  };
+  grpc::ClientContext a_ctx, b_ctx;
+  auto a = open(&a_ctx);
+  auto b = open(&b_ctx);
+  // Both are in their wait once the store's wait count stops moving; then cancel A.
+  for (int i = 0; i < 200 && service_->active_watchers() != 2; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(service_->active_watchers(), 2);
+  a_ctx.TryCancel();
+  a->Finish();
+  for (int i = 0; i < 500 && service_->active_watchers() != 1; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_EQ(service_->active_watchers(), 1);
+  const std::uint64_t before = store_->waits_returned();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  // B waits for a change (none comes within its 30 s poll): it may return once from the wait
+  // it was in, never thousands of times.
+  EXPECT_LE(store_->waits_returned() - before, 2u);
+  b_ctx.TryCancel();
+  b->Finish();
 }
 
 TEST_F(JobServiceTest, RestartTurnsAnExecutingJobInDoubtAndFinishesTheRest) {

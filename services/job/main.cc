@@ -1,6 +1,14 @@
 // inkcell-jobd: the job service. The one service the plant's MES/PLC talks to in production: it
 // keeps one job per ball in an SQLite store and drives each through the scan, planning, motion
 // and inspection services (proto/inkcell/v1/job.proto).
+//
+// Shutdown (SIGTERM/SIGINT) is bounded whatever is in flight: health goes NOT_SERVING, watch
+// streams end, every stage call in flight is cancelled and no retry starts; the process exits
+// within --shutdown-deadline + 5 s (10 s by default). An idempotent stage cut short leaves its
+// job where it was (resumed at the next start); an execution cut short is quick-stopped by the
+// motion service and its job is IN_DOUBT for an operator.
+#include <signal.h>
+
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -10,6 +18,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/recipe.h"
 #include "common/rpc/client.h"
 #include "common/rpc/flags.h"
 #include "common/rpc/log.h"
@@ -41,6 +50,10 @@ inkcell::rpc::MethodRoles JobRoles() {
   };
 }
 
+// The part of the shutdown bound beyond the server's own drain (--shutdown-deadline): one store
+// write per worker (SQLite's busy timeout) and the peers' health round (1 s per peer).
+constexpr double kShutdownSlackS = 5.0;
+
 int Fail(const std::string& what, const absl::Status& s, int code) {
   std::cerr << "inkcell-jobd: " << what << ": " << s.message() << "\n";
   return code;
@@ -60,13 +73,19 @@ int main(int argc, char** argv) {
       "inkcell-jobd",
       "The job service: one job per ball, persisted in SQLite, driven through scan → plan → "
       "execute → inspect by calling the other four services. A job found EXECUTING at start "
-      "becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never retried.");
+      "becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never retried. "
+      "Ball ids, job ids and recipe names are ids: 1–64 characters of A-Z a-z 0-9 . _ -, the "
+      "first a letter or digit. A job's scan_path must name a file beneath --scan-root. "
+      "On SIGTERM/SIGINT the process exits within --shutdown-deadline + 5 s whatever is in "
+      "flight: stage calls are cancelled (an interrupted scan, plan or inspection is resumed at "
+      "the next start; an interrupted execution is quick-stopped and its job is IN_DOUBT).");
   inkcell::rpc::AddServerFlags(&flags, &options);
   std::string store_path = "inkcell-jobs.db";
   std::string scan_peer = "127.0.0.1:7001", plan_peer = "127.0.0.1:7002",
               motion_peer = "127.0.0.1:7003", inspect_peer = "127.0.0.1:7004";
   std::string peer_ca, peer_cert, peer_key, peer_token, peer_token_file;
   std::string camera_dir;
+  std::string scan_root = inkcell::job::kDefaultScanRoot;
   int workers = 1, max_attempts = 3;
   double camera_wait_s = 30;
   double ink_speed = 0;
@@ -83,6 +102,9 @@ int main(int argc, char** argv) {
                   "file holding the bearer token for the peers (keeps it off the command line)");
   flags.AddString("camera-dir", &camera_dir,
                   "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
+  flags.AddString("scan-root", &scan_root,
+                  "absolute directory a job's scan_path must lie beneath (relative paths are "
+                  "taken beneath it); the scan service reads the file, beneath its own root");
   flags.AddDouble("camera-wait-s", &camera_wait_s,
                   "how long inspection waits for the camera's images (s)");
   flags.AddDouble("ink-speed-mm-s", &ink_speed,
@@ -101,6 +123,21 @@ int main(int argc, char** argv) {
   }
   if (camera_dir.empty()) {
     return Fail("flags", absl::InvalidArgumentError("--camera-dir: required"), 2);
+  }
+  if (scan_root.empty() || scan_root[0] != '/') {
+    return Fail("flags", absl::InvalidArgumentError("--scan-root: must be an absolute directory"),
+                2);
+  }
+  if (!(camera_wait_s >= 0 && camera_wait_s <= 3600)) {
+    return Fail("flags", absl::InvalidArgumentError("--camera-wait-s: must be 0..3600"), 2);
+  }
+  if (!(ink_speed == 0 ||
+        (ink_speed >= inkcell::kInkSpeedBounds.lo && ink_speed <= inkcell::kInkSpeedBounds.hi))) {
+    return Fail("flags",
+                absl::InvalidArgumentError(absl::StrCat("--ink-speed-mm-s: 0 (the recipe's) or ",
+                                                        inkcell::kInkSpeedBounds.lo, "..",
+                                                        inkcell::kInkSpeedBounds.hi)),
+                2);
   }
 
   auto sqlite = inkcell::job::OpenSqliteJobStore(store_path, {});
@@ -124,6 +161,7 @@ int main(int argc, char** argv) {
   inkcell::job::DirectoryCamera camera(camera_dir, absl::Seconds(camera_wait_s));
   inkcell::job::StageDeadlines deadlines;
   deadlines.ink_speed_mm_s = ink_speed;
+  deadlines.scan_root = scan_root;
   inkcell::job::GrpcStageRunner stages(store, peers, deadlines, camera);
   inkcell::job::JobRunnerOptions ro;
   ro.workers = workers;
@@ -132,8 +170,10 @@ int main(int argc, char** argv) {
 
   auto server = inkcell::rpc::Server::Create(options, "inkcell-jobd");
   if (!server.ok()) return Fail("server", server.status(), 2);
+  inkcell::job::JobServiceOptions service_options;
+  service_options.scan_root = scan_root;
   auto service = std::make_unique<inkcell::job::JobServiceImpl>(store, runner, (*server)->pool(),
-                                                                inkcell::job::JobServiceOptions{});
+                                                                service_options);
   inkcell::job::JobServiceImpl* service_ptr = service.get();
   (*server)->AddService(std::move(service), "inkcell.v1.JobService", JobRoles());
   if (absl::Status s = (*server)->Start(); !s.ok()) return Fail("start", s, 1);
@@ -156,9 +196,28 @@ int main(int argc, char** argv) {
         (*server)->SetServing("inkcell.v1.JobService", all_up);
       });
   watch.Start();
-  const int rc = (*server)->RunUntilSignal();
-  watch.Stop();
+  {
+    sigset_t set;
+    sigemptyset(&set);
+    sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGINT);
+    int sig = 0;
+    sigwait(&set, &sig);  // blocked in every thread (BlockShutdownSignals)
+    inkcell::rpc::LogFields f;
+    f.detail = absl::StrCat(sig == SIGTERM ? "SIGTERM" : "SIGINT", ": stopping within ",
+                            options.shutdown_deadline_s + kShutdownSlackS, " s");
+    inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, "signal", f);
+  }
+  // Everything at once, so the bound is the longest part, not the sum: watch streams end, the
+  // runner cancels its stage calls and records where each job was left, and the server drains
+  // (health NOT_SERVING first) within its deadline.
   service_ptr->Shutdown();
-  runner.Stop();  // the current stage finishes; an execution in flight ends in the motion service
-  return rc;
+  std::thread stopper([&] {
+    runner.Stop();
+    watch.Stop();
+  });
+  (*server)->Shutdown();
+  (*server)->Wait();
+  stopper.join();
+  return 0;
 }

@@ -28,6 +28,7 @@ absl::Status JobRunner::Start() {
   std::lock_guard<std::mutex> lock(mu_);
   started_ = true;
   stop_ = false;
+  stages_.ResumeCalls();
   for (const Job& j : *resume) {
     if (pending_.insert(j.id).second) queue_.push_back(j.id);
   }
@@ -50,6 +51,9 @@ void JobRunner::Stop() {
     stop_ = true;
     cv_.notify_all();
   }
+  // A stage call in flight (a hung peer, a camera that never delivers) must not hold the stop
+  // up until its deadline: cancel it. The orchestrator sees stop and leaves the job resumable.
+  stages_.CancelCalls();
   for (std::thread& t : threads_) t.join();
   std::lock_guard<std::mutex> lock(mu_);
   threads_.clear();

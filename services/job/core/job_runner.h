@@ -6,7 +6,7 @@
 //   JobRunner runner(store, stages, {});
 //   INKCELL_RETURN_IF_ERROR(runner.Start());
 //   runner.Submit(job.id);          // after CreateJob
-//   runner.Stop();                  // finishes the current stage, then returns
+//   runner.Stop();                  // cancels the stage calls in flight, then returns
 #pragma once
 
 #include <atomic>
@@ -40,7 +40,10 @@ class JobRunner {
   absl::Status Start();
   /// Queues a job (a job already queued or running is not queued twice).
   void Submit(const std::string& job_id);
-  /// Stops after the stage each worker is in; queued jobs stay in the store for the next start.
+  /// Stops promptly whatever is in flight: stage calls are cancelled (StageRunner::CancelCalls),
+  /// retry waits end, and each worker records the job it had (an idempotent stage cut short
+  /// leaves it where it was, an execution cut short makes it IN_DOUBT) and exits. Queued jobs
+  /// stay in the store for the next start. Bounded by one store write per worker.
   void Stop();
   /// Blocks until the queue is empty and no worker is busy (tests, the demo).
   void WaitIdle();

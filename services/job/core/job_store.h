@@ -41,9 +41,9 @@ struct Job {
 };
 
 struct NewJob {
-  std::string request_id;  ///< required, 1–128 printable ASCII characters
-  std::string ball_id;     ///< required, 1–128 printable ASCII characters
-  std::string recipe = "size5";
+  std::string request_id;        ///< required, 1–128 printable ASCII characters
+  std::string ball_id;           ///< required, an id (common/ids.h: never a path)
+  std::string recipe = "size5";  ///< an id: a built-in or stored recipe name
   std::string scan_path;
   std::string units = "auto";  ///< "mm", "m" or "auto"
 };
@@ -138,7 +138,7 @@ class JobStore {
   virtual absl::StatusOr<std::vector<Job>> RecoverOnStart() = 0;
 
   /// Creates or replaces a recipe (version + 1; the same content again keeps the version, so a
-  /// replayed request changes nothing). INVALID_ARGUMENT for an empty name.
+  /// replayed request changes nothing). INVALID_ARGUMENT for a name that is not an id.
   virtual absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) = 0;
   virtual absl::StatusOr<Recipe> GetRecipe(const std::string& name) = 0;
   virtual absl::StatusOr<std::vector<Recipe>> ListRecipes() = 0;

@@ -7,16 +7,25 @@ std::uint64_t NotifyingJobStore::generation() const {
   return generation_;
 }
 
-std::uint64_t NotifyingJobStore::WaitForChange(std::uint64_t seen, absl::Duration timeout) const {
+std::uint64_t NotifyingJobStore::WaitForChange(std::uint64_t seen, absl::Duration timeout,
+                                               const std::atomic<bool>* cancelled) const {
   std::unique_lock<std::mutex> lock(mu_);
-  cv_.wait_for(lock, absl::ToChronoNanoseconds(timeout),
-               [&] { return generation_ != seen || woken_; });
+  cv_.wait_for(lock, absl::ToChronoNanoseconds(timeout), [&] {
+    return generation_ != seen || closed_ || (cancelled != nullptr && cancelled->load());
+  });
+  ++waits_returned_;
   return generation_;
+}
+
+void NotifyingJobStore::Interrupt() {
+  // Taking the lock orders the caller's flag store before the waiters' predicate checks.
+  std::lock_guard<std::mutex> lock(mu_);
+  cv_.notify_all();
 }
 
 void NotifyingJobStore::WakeAll() {
   std::lock_guard<std::mutex> lock(mu_);
-  woken_ = true;
+  closed_ = true;
   cv_.notify_all();
 }
 

@@ -8,6 +8,7 @@
 //   store.WaitForChange(seen, absl::Seconds(1));   // returns the new generation
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <memory>
@@ -24,10 +25,18 @@ class NotifyingJobStore final : public JobStore {
 
   /// The change counter (starts at 0).
   std::uint64_t generation() const;
-  /// Blocks until generation() != seen or `timeout` passes; returns generation().
-  std::uint64_t WaitForChange(std::uint64_t seen, absl::Duration timeout) const;
-  /// Wakes every waiter without a change (shutdown).
+  /// Blocks until generation() != seen, `*cancelled` is true (checked whenever Interrupt()
+  /// wakes the waiters), the store is closed (WakeAll), or `timeout` passes; returns
+  /// generation(). A waiter whose own flag is false keeps waiting when another one is
+  /// interrupted: interrupting one watch never wakes the others for good.
+  std::uint64_t WaitForChange(std::uint64_t seen, absl::Duration timeout,
+                              const std::atomic<bool>* cancelled = nullptr) const;
+  /// Makes every waiter re-check its `cancelled` flag (set that flag first). Changes nothing.
+  void Interrupt();
+  /// Shutdown: every wait returns now, and every later one at once.
   void WakeAll();
+  /// How many WaitForChange calls have returned (a test hook: a watch that spins shows here).
+  std::uint64_t waits_returned() const { return waits_returned_.load(); }
 
   absl::StatusOr<CreateResult> CreateJob(const NewJob& job) override;
   absl::StatusOr<Job> GetJob(const std::string& job_id) override { return inner_->GetJob(job_id); }
@@ -65,7 +74,8 @@ class NotifyingJobStore final : public JobStore {
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
   std::uint64_t generation_ = 0;
-  bool woken_ = false;
+  bool closed_ = false;
+  mutable std::atomic<std::uint64_t> waits_returned_{0};
 };
 
 }  // namespace inkcell::job

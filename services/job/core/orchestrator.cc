@@ -1,8 +1,10 @@
 #include "services/job/core/orchestrator.h"
 
+#include <algorithm>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "common/ids.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell::job {
@@ -53,9 +55,13 @@ bool RefusedBeforeMotion(const absl::Status& s) {
          s.code() == absl::StatusCode::kUnauthenticated;
 }
 
+// A stage's error as a job reason: one line, bounded (a peer's message may quote what it was
+// sent; it must not flood the store or a client's metadata).
+constexpr std::size_t kMaxStageMessage = 1000;
+
 std::string Describe(Stage stage, const absl::Status& s) {
   return absl::StrCat(StageName(stage), " failed: ", absl::StatusCodeToString(s.code()), ": ",
-                      s.message());
+                      QuoteInput(s.message(), kMaxStageMessage));
 }
 
 }  // namespace
@@ -81,16 +87,31 @@ absl::StatusOr<Job> Orchestrator::Move(const Job& job, JobState to, const std::s
   return moved.status();
 }
 
+bool Orchestrator::SleepUnlessStopped(absl::Duration d) const {
+  const absl::Time until = absl::Now() + d;
+  while (!Stopping()) {
+    const absl::Duration left = until - absl::Now();
+    if (left <= absl::ZeroDuration()) return true;
+    std::this_thread::sleep_for(absl::ToChronoNanoseconds(std::min(left, absl::Milliseconds(10))));
+  }
+  return false;
+}
+
 absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState to) {
   absl::Duration backoff = options_.first_backoff;
   absl::Status last;
   for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+    if (Stopping()) return job;  // left where it was: resumed on the next start
     absl::StatusOr<StepResult> r =
         runner_.Run(stage, job, absl::StrCat(job.id, "/", StageName(stage), "/", attempt));
     if (r.ok()) return Move(job, to, absl::StrCat(StageName(stage), " done"), &*r);
     last = r.status();
+    // Cut short by stop (the call was cancelled, or failed while stopping): not the job's fault.
+    if (Stopping() && (Transient(last) || last.code() == absl::StatusCode::kCancelled)) {
+      return job;
+    }
     if (!Transient(last) || attempt == options_.max_attempts) break;
-    std::this_thread::sleep_for(absl::ToChronoNanoseconds(backoff));
+    if (!SleepUnlessStopped(backoff)) return job;
     backoff *= 2;
     // The job may have been cancelled while we waited.
     absl::StatusOr<Job> fresh = store_.GetJob(job.id);
@@ -115,6 +136,9 @@ absl::StatusOr<Job> Orchestrator::RunExecute(Job job) {
   }
   return Move(*executing, JobState::kInDoubt,
               absl::StrCat(Describe(Stage::kExecute, r.status()),
+                           Stopping() ? " — the job service was stopping and cancelled the call "
+                                        "(the motion service quick-stops)"
+                                      : "",
                            " — whether the ball was inked is unknown; an operator must decide"),
               nullptr);
 }
@@ -132,6 +156,7 @@ absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
   absl::Duration backoff = options_.first_backoff;
   absl::Status last;
   for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+    if (Stopping()) return job;
     absl::StatusOr<StepResult> r =
         runner_.Run(Stage::kInspect, job, absl::StrCat(job.id, "/inspect/", attempt));
     if (r.ok()) {
@@ -147,8 +172,11 @@ absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
                   nullptr);
     }
     last = r.status();
+    if (Stopping() && (Transient(last) || last.code() == absl::StatusCode::kCancelled)) {
+      return job;
+    }
     if (!Transient(last) || attempt == options_.max_attempts) break;
-    std::this_thread::sleep_for(absl::ToChronoNanoseconds(backoff));
+    if (!SleepUnlessStopped(backoff)) return job;
     backoff *= 2;
   }
   return Move(job, JobState::kFailed, Describe(Stage::kInspect, last), nullptr);
@@ -156,6 +184,7 @@ absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
 
 absl::StatusOr<Job> Orchestrator::Advance(const std::string& job_id,
                                           const std::atomic<bool>* stop) {
+  stop_ = stop;
   absl::StatusOr<Job> job = store_.GetJob(job_id);
   while (job.ok() && !IsTerminal(job->state) && job->state != JobState::kInDoubt) {
     if (stop != nullptr && stop->load()) break;

@@ -11,6 +11,10 @@
 //   (the call broke off, a deadline passed) makes it IN_DOUBT for an operator.
 // - A job changed by someone else meanwhile (cancel) is re-read; the orchestrator never
 //   overwrites a newer version.
+// - Stop (shutdown) is honoured inside a stage too: the retry loop checks it before every
+//   attempt and its backoff wait ends when it is set, and the StageRunner's calls in flight are
+//   cancelled (StageRunner::CancelCalls). An idempotent stage cut short by stop leaves the job
+//   where it was (resumed on the next start); an execution cut short is IN_DOUBT.
 //
 // The stages themselves are behind StageRunner, implemented over gRPC by the job service and by
 // in-process fakes in tests.
@@ -49,6 +53,10 @@ class StageRunner {
   /// motion service refuses an operation id it has already run.
   virtual absl::StatusOr<StepResult> Run(Stage stage, const Job& job,
                                          const std::string& operation_id) = 0;
+  /// Shutdown: the calls in flight end promptly (CANCELLED, or what they had by then) and Run
+  /// returns CANCELLED at once until ResumeCalls(). Thread-safe.
+  virtual void CancelCalls() {}
+  virtual void ResumeCalls() {}
 };
 
 struct OrchestratorOptions {
@@ -62,13 +70,17 @@ class Orchestrator {
   /// `store` and `runner` must outlive the orchestrator.
   Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options);
 
-  /// Advances the job until it is terminal, IN_DOUBT, or `stop` becomes true between stages.
-  /// Returns the job as it was left. Errors only for store trouble (the job's own failures are
-  /// recorded in the job as FAILED with the reason).
+  /// Advances the job until it is terminal, IN_DOUBT, or `stop` becomes true (between stages,
+  /// between attempts, during a backoff wait; a stage call in flight is the StageRunner's to
+  /// cut short). Returns the job as it was left. Errors only for store trouble (the job's own
+  /// failures are recorded in the job as FAILED with the reason).
   absl::StatusOr<Job> Advance(const std::string& job_id, const std::atomic<bool>* stop = nullptr);
 
  private:
   absl::StatusOr<Job> RunIdempotent(Job job, Stage stage, JobState to);
+  bool Stopping() const { return stop_ != nullptr && stop_->load(); }
+  /// Sleeps `d` unless stop is set meanwhile; false when stopped.
+  bool SleepUnlessStopped(absl::Duration d) const;
   absl::StatusOr<Job> RunExecute(Job job);
   absl::StatusOr<Job> RunInspect(Job job);
   /// A CAS transition; on ABORTED (someone else changed the job) returns the fresh job instead.
@@ -78,6 +90,7 @@ class Orchestrator {
   JobStore& store_;
   StageRunner& runner_;
   OrchestratorOptions options_;
+  const std::atomic<bool>* stop_ = nullptr;  // of the current Advance
 };
 
 }  // namespace inkcell::job

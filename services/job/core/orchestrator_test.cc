@@ -2,10 +2,14 @@
 
 #include <unistd.h>
 
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <deque>
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <mutex>
 
 #include "gtest/gtest.h"
 #include "services/job/core/job_runner.h"
@@ -283,6 +287,74 @@ TEST(OrchestratorOptionsTest, Validate) {
   EXPECT_TRUE(o.Validate().ok());
   o.max_attempts = 0;
   EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace inkcell::job
+
+namespace inkcell::job {
+namespace {
+
+TEST_F(OrchestratorTest, StopDuringRetriesLeavesTheJobResumableAndStartsNoNewAttempt) {
+  std::atomic<bool> stop{false};
+  runner_.script[Stage::kScan] = {absl::UnavailableError("scanner busy"),
+                                  absl::UnavailableError("scanner busy"),
+                                  absl::UnavailableError("scanner busy")};
+  runner_.during = [&](Stage, const Job&) { stop = true; };  // SIGTERM while the call runs
+  OrchestratorOptions o;
+  o.first_backoff = absl::Seconds(10);  // the wait the stop must cut short
+  Orchestrator orch(*store_, runner_, o);
+  absl::StatusOr<Job> j = orch.Advance(job_id_, &stop);
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->state, JobState::kRegistered);  // not FAILED: resumed at the next start
+  EXPECT_EQ(runner_.Count(Stage::kScan), 1);   // no new attempt after the stop
+  EXPECT_EQ(States(), std::vector<JobState>{JobState::kRegistered});
+}
+
+// A stage that blocks until its calls are cancelled (or 20 s pass: the failure case).
+class BlockingRunner final : public StageRunner {
+ public:
+  absl::StatusOr<StepResult> Run(Stage, const Job&, const std::string&) override {
+    std::unique_lock<std::mutex> lock(mu);
+    ++calls;
+    cv.notify_all();
+    if (!cv.wait_for(lock, std::chrono::seconds(20), [&] { return cancelled; })) {
+      return absl::DeadlineExceededError("stage deadline");
+    }
+    ++cancelled_calls;
+    return absl::CancelledError("cancelled");
+  }
+  void CancelCalls() override {
+    std::lock_guard<std::mutex> lock(mu);
+    cancelled = true;
+    cv.notify_all();
+  }
+  void ResumeCalls() override {
+    std::lock_guard<std::mutex> lock(mu);
+    cancelled = false;
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  bool cancelled = false;
+  int calls = 0, cancelled_calls = 0;
+};
+
+TEST_F(OrchestratorTest, RunnerStopCancelsTheStageCallInFlightAndKeepsTheJob) {
+  BlockingRunner stages;
+  JobRunnerOptions ro;
+  ro.orchestrator.first_backoff = absl::Seconds(10);
+  JobRunner runner(*store_, stages, ro);
+  ASSERT_TRUE(runner.Start().ok());  // recovers the REGISTERED job and starts scanning it
+  {
+    std::unique_lock<std::mutex> lock(stages.mu);
+    ASSERT_TRUE(
+        stages.cv.wait_for(lock, std::chrono::seconds(30), [&] { return stages.calls > 0; }));
+  }
+  runner.Stop();
+  std::lock_guard<std::mutex> lock(stages.mu);
+  EXPECT_EQ(stages.cancelled_calls, 1);  // ended by the stop, not by its deadline
+  EXPECT_EQ(stages.calls, 1);            // and not tried again
+  EXPECT_EQ(store_->GetJob(job_id_)->state, JobState::kRegistered);
 }
 
 }  // namespace

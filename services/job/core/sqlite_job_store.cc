@@ -11,6 +11,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/ids.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
 #include "services/job/core/job_store.h"
@@ -74,7 +75,7 @@ absl::Status CheckKey(const char* field, const std::string& v) {
   for (char c : v) {
     if (c < 0x21 || c > 0x7e) {
       return absl::InvalidArgumentError(
-          absl::StrCat(field, ": '", v, "' has a character outside printable ASCII"));
+          absl::StrCat(field, ": '", QuoteInput(v), "' has a character outside printable ASCII"));
     }
   }
   return absl::OkStatus();
@@ -193,11 +194,12 @@ class SqliteJobStore final : public JobStore {
 
   absl::StatusOr<CreateResult> CreateJob(const NewJob& nj) override {
     INKCELL_RETURN_IF_ERROR(CheckKey("request_id", nj.request_id));
-    INKCELL_RETURN_IF_ERROR(CheckKey("ball_id", nj.ball_id));
-    INKCELL_RETURN_IF_ERROR(CheckKey("recipe", nj.recipe));
+    // Ids are never paths (common/ids.h): the camera names files after the ball id.
+    INKCELL_RETURN_IF_ERROR(ValidateId("ball_id", nj.ball_id));
+    INKCELL_RETURN_IF_ERROR(ValidateId("recipe", nj.recipe));
     if (nj.units != "mm" && nj.units != "m" && nj.units != "auto") {
       return absl::InvalidArgumentError(
-          absl::StrCat("units: '", nj.units, "' is not one of mm, m, auto"));
+          absl::StrCat("units: '", QuoteInput(nj.units), "' is not one of mm, m, auto"));
     }
     if (nj.scan_path.size() > 4096) {
       return absl::InvalidArgumentError("scan_path: longer than 4096 characters");
@@ -264,8 +266,8 @@ class SqliteJobStore final : public JobStore {
     std::int64_t after = 0;
     if (!f.page_token.empty() && (f.page_token[0] != 'p' ||
                                   !absl::SimpleAtoi(f.page_token.substr(1), &after) || after < 0)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("page_token: '", f.page_token, "' is not a token this service issued"));
+      return absl::InvalidArgumentError(absl::StrCat("page_token: '", QuoteInput(f.page_token),
+                                                     "' is not a token this service issued"));
     }
     std::lock_guard<std::mutex> lock(mu_);
     std::string sql = absl::StrCat("SELECT ", kJobColumns, " FROM jobs WHERE n > ?1");
@@ -433,7 +435,7 @@ class SqliteJobStore final : public JobStore {
   }
 
   absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
-    INKCELL_RETURN_IF_ERROR(CheckKey("recipe name", name));
+    INKCELL_RETURN_IF_ERROR(ValidateId("recipe name", name));
     std::lock_guard<std::mutex> lock(mu_);
     return InTransaction<Recipe>([&]() -> absl::StatusOr<Recipe> {
       {

@@ -1,8 +1,12 @@
 #include "services/job/server/grpc_stage_runner.h"
 
 #include <chrono>
+#include <cmath>
+#include <mutex>
+#include <set>
 
 #include "absl/strings/str_cat.h"
+#include "common/ids.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/status.h"
 #include "google/protobuf/util/json_util.h"
@@ -12,6 +16,9 @@
 #include "inkcell/v1/planning.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
 #include "nlohmann/json.hpp"
+#include "services/job/core/job_recipe.h"
+#include "services/job/core/scan_path.h"
+#include "services/job/server/recipe_proto.h"
 
 namespace inkcell::job {
 
@@ -24,13 +31,44 @@ struct GrpcStageRunner::Stubs {
   std::unique_ptr<v1::InspectionService::Stub> inspection;
 };
 
+// The calls in flight, so that CancelCalls can end them (shutdown).
+struct GrpcStageRunner::Calls {
+  std::mutex mu;
+  std::set<grpc::ClientContext*> active;
+  bool cancelled = false;
+};
+
+// Registers a call's context for its lifetime; `status()` is CANCELLED once CancelCalls ran.
+class GrpcStageRunner::CallScope {
+ public:
+  CallScope(GrpcStageRunner& runner, grpc::ClientContext& ctx) : calls_(*runner.calls_), ctx_(ctx) {
+    std::lock_guard<std::mutex> lock(calls_.mu);
+    if (calls_.cancelled) {
+      status_ = absl::CancelledError("the job service is stopping; the stage was not called");
+    } else {
+      calls_.active.insert(&ctx_);
+    }
+  }
+  ~CallScope() {
+    std::lock_guard<std::mutex> lock(calls_.mu);
+    calls_.active.erase(&ctx_);
+  }
+  const absl::Status& status() const { return status_; }
+
+ private:
+  Calls& calls_;
+  grpc::ClientContext& ctx_;
+  absl::Status status_;
+};
+
 namespace {
 
-// The call's status, same code, with the stage named in front of the message.
+// The call's status, same code, with the stage named in front of the message (one line,
+// bounded: the reason of a job quotes it).
 absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
   const absl::Status st = rpc::FromGrpcStatus(s);
   if (st.ok()) return st;
-  return absl::Status(st.code(), absl::StrCat(what, ": ", st.message()));
+  return absl::Status(st.code(), absl::StrCat(what, ": ", QuoteInput(st.message(), 1000)));
 }
 
 // Deadline, and the job and ball the call works for (the stage services log them).
@@ -81,7 +119,11 @@ double MetricValue(const google::protobuf::RepeatedPtrField<v1::Metric>& ms, abs
 
 GrpcStageRunner::GrpcStageRunner(JobStore& store, StagePeers peers, StageDeadlines deadlines,
                                  Camera& camera)
-    : store_(store), stubs_(std::make_unique<Stubs>()), deadlines_(deadlines), camera_(camera) {
+    : store_(store),
+      stubs_(std::make_unique<Stubs>()),
+      calls_(std::make_unique<Calls>()),
+      deadlines_(std::move(deadlines)),
+      camera_(camera) {
   stubs_->scan = v1::ScanService::NewStub(peers.scan);
   stubs_->planning = v1::PlanningService::NewStub(peers.planning);
   stubs_->motion = v1::MotionService::NewStub(peers.motion);
@@ -90,8 +132,46 @@ GrpcStageRunner::GrpcStageRunner(JobStore& store, StagePeers peers, StageDeadlin
 
 GrpcStageRunner::~GrpcStageRunner() = default;
 
+void GrpcStageRunner::CancelCalls() {
+  std::lock_guard<std::mutex> lock(calls_->mu);
+  calls_->cancelled = true;
+  cancelled_ = true;
+  for (grpc::ClientContext* ctx : calls_->active) ctx->TryCancel();
+}
+
+void GrpcStageRunner::ResumeCalls() {
+  std::lock_guard<std::mutex> lock(calls_->mu);
+  calls_->cancelled = false;
+  cancelled_ = false;
+}
+
+absl::StatusOr<JobRecipe> GrpcStageRunner::RecipeOf(const Job& job) {
+  // Pinned when the job was scanned; resolved by name before that.
+  absl::StatusOr<std::string> pinned = store_.GetArtifact(job.id, "recipe");
+  if (pinned.ok()) {
+    absl::StatusOr<inkcell::Recipe> values = RecipeFromJson(*pinned);
+    if (!values.ok()) {
+      return absl::DataLossError(absl::StrCat(
+          "job ", job.id,
+          ": its recipe artifact does not parse: ", QuoteInput(values.status().message())));
+    }
+    return JobRecipeFromValues(*values);
+  }
+  if (pinned.status().code() != absl::StatusCode::kNotFound) return pinned.status();
+  absl::StatusOr<JobRecipe> r = ResolveJobRecipe(store_, job.recipe);
+  if (!r.ok() && r.status().code() == absl::StatusCode::kNotFound) {
+    // The recipe was there when the job was made: a job that cannot be done, not a retry.
+    return absl::FailedPreconditionError(r.status().message());
+  }
+  return r;
+}
+
 absl::StatusOr<StepResult> GrpcStageRunner::Run(Stage stage, const Job& job,
                                                 const std::string& operation_id) {
+  // Jobs come from the store, which may hold rows older than the id rules: a ball id is a file
+  // name component for the camera and must never be a path.
+  if (absl::Status s = ValidateId("ball_id", job.ball_id); !s.ok()) return s;
+  if (absl::Status s = ValidateId("recipe", job.recipe); !s.ok()) return s;
   switch (stage) {
     case Stage::kScan:
       return Scan(job);
@@ -109,22 +189,41 @@ absl::StatusOr<StepResult> GrpcStageRunner::Scan(const Job& job) {
   if (job.scan_path.empty()) {
     return absl::InvalidArgumentError(absl::StrCat("job ", job.id, ": scan_path is empty"));
   }
+  std::string scan_path = job.scan_path;
+  if (!deadlines_.scan_root.empty()) {
+    absl::StatusOr<std::string> confined = ConfineScanPath(deadlines_.scan_root, job.scan_path);
+    if (!confined.ok()) return confined.status();
+    scan_path = *confined;
+  }
+  absl::StatusOr<JobRecipe> recipe = RecipeOf(job);
+  if (!recipe.ok()) return recipe.status();
   v1::ProcessScanRequest req;
-  req.set_file_path(job.scan_path);
-  req.set_recipe(job.recipe);
+  req.set_file_path(scan_path);
+  req.set_recipe(recipe->base);
   req.set_units(UnitsOf(job));
   req.set_ball_id(job.ball_id);
   v1::ProcessScanResponse resp;
   grpc::ClientContext ctx;
   Prepare(ctx, deadlines_.scan, job);
+  CallScope scope(*this, ctx);
+  if (!scope.status().ok()) return scope.status();
   const grpc::Status s = stubs_->scan->ProcessScan(&ctx, req, &resp);
   if (!s.ok()) return FromGrpc(s, "scan service");
+  const inkcell::Recipe& v = recipe->values;
+  const double radius = resp.sphere().radius_mm();
+  if (recipe->stored && !(radius >= v.radius_min_mm && radius <= v.radius_max_mm)) {
+    // The scan service fitted within the base's range; the job's recipe may be narrower.
+    return absl::FailedPreconditionError(
+        absl::StrCat("scan: the fitted radius ", radius, " mm is outside recipe '", v.name, "' (",
+                     v.radius_min_mm, "–", v.radius_max_mm, " mm)"));
+  }
   StepResult r;
   r.metrics_json = nlohmann::json{{"fit_rms_mm", resp.sphere().rms_mm()},
                                   {"radius_mm", resp.sphere().radius_mm()},
                                   {"groove_points", resp.groove_points()}}
                        .dump();
   r.artifacts.push_back({"scan", ToJson(resp)});
+  r.artifacts.push_back({"recipe", RecipeToJson(v)});
   return r;
 }
 
@@ -132,23 +231,31 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   absl::StatusOr<v1::ProcessScanResponse> scan =
       FromJsonArtifact<v1::ProcessScanResponse>(store_, job, "scan");
   if (!scan.ok()) return scan.status();
+  absl::StatusOr<JobRecipe> recipe = RecipeOf(job);
+  if (!recipe.ok()) return recipe.status();
   v1::PlanPathRequest preq;
   preq.set_scan_result_id(scan->scan_result_id());
-  preq.set_recipe(job.recipe);
+  preq.set_recipe(recipe->base);
+  *preq.mutable_recipe_values() = RecipeToProto(recipe->values, 0);
   v1::PlanPathResponse plan;
   {
     grpc::ClientContext ctx;
     Prepare(ctx, deadlines_.plan, job);
+    CallScope scope(*this, ctx);
+    if (!scope.status().ok()) return scope.status();
     const grpc::Status s = stubs_->planning->PlanPath(&ctx, preq, &plan);
     if (!s.ok()) return FromGrpc(s, "planning service");
   }
   v1::PlanTrajectoryRequest treq;
   treq.set_plan_id(plan.plan_id());
-  treq.set_ink_speed_mm_s(deadlines_.ink_speed_mm_s);
+  treq.set_ink_speed_mm_s(deadlines_.ink_speed_mm_s > 0 ? deadlines_.ink_speed_mm_s
+                                                        : recipe->values.ink_speed_mm_s);
   v1::PlanTrajectoryResponse traj;
   {
     grpc::ClientContext ctx;
     Prepare(ctx, deadlines_.plan, job);
+    CallScope scope(*this, ctx);
+    if (!scope.status().ok()) return scope.status();
     const grpc::Status s = stubs_->motion->PlanTrajectory(&ctx, treq, &traj);
     if (!s.ok()) return FromGrpc(s, "motion service (trajectory)");
   }
@@ -175,7 +282,16 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
   req.set_operation_id(operation_id);
   req.set_move_to_start(true);
   grpc::ClientContext ctx;
-  Prepare(ctx, absl::Seconds(traj->cycle_time_s()) + deadlines_.execute_margin, job);
+  // The trajectory's own duration is bounded by the motion service (sample count); a stored
+  // value that is not a duration falls back to the margin alone.
+  const double cycle_s = traj->cycle_time_s();
+  Prepare(ctx,
+          (std::isfinite(cycle_s) && cycle_s > 0 && cycle_s < 86400 ? absl::Seconds(cycle_s)
+                                                                    : absl::ZeroDuration()) +
+              deadlines_.execute_margin,
+          job);
+  CallScope scope(*this, ctx);
+  if (!scope.status().ok()) return scope.status();
   std::unique_ptr<grpc::ClientReader<v1::ExecuteProgress>> reader =
       stubs_->motion->Execute(&ctx, req);
   v1::ExecuteProgress last, p;
@@ -209,23 +325,29 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
 }
 
 absl::StatusOr<StepResult> GrpcStageRunner::Inspect(const Job& job) {
+  absl::StatusOr<JobRecipe> recipe = RecipeOf(job);
+  if (!recipe.ok()) return recipe.status();
   absl::StatusOr<std::string> execution = store_.GetArtifact(job.id, "execution");
   absl::StatusOr<ImagePair> images =
-      camera_.Capture(job, execution.ok() ? *execution : std::string("{}"));
+      camera_.Capture(job, execution.ok() ? *execution : std::string("{}"), cancelled_);
   if (!images.ok()) return images.status();
   v1::InspectRequest req;
   req.mutable_before()->set_path(images->before_path);
   req.mutable_after()->set_path(images->after_path);
-  req.set_recipe(job.recipe);
+  req.set_recipe(recipe->base);
   req.set_ball_id(job.ball_id);
-  req.set_overlay_png_path(images->after_path + ".overlay.png");
+  req.set_overlay_png_path(images->overlay_path);
   v1::InspectionReport rep;
   grpc::ClientContext ctx;
   Prepare(ctx, deadlines_.inspect, job);
+  CallScope scope(*this, ctx);
+  if (!scope.status().ok()) return scope.status();
   const grpc::Status s = stubs_->inspection->Inspect(&ctx, req, &rep);
   if (!s.ok()) return FromGrpc(s, "inspection service");
   StepResult r;
-  r.pass = rep.pass();
+  // A stored recipe's thresholds are the job's own (the service judged against the base's).
+  r.pass = recipe->stored ? PassesInspection(recipe->values, rep.coverage(), rep.overflow_of_ink())
+                          : rep.pass();
   r.metrics_json = nlohmann::json{{"coverage", rep.coverage()},
                                   {"overflow_of_ink", rep.overflow_of_ink()},
                                   {"overflow_of_groove", rep.overflow_of_groove()},

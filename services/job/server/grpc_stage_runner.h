@@ -1,10 +1,14 @@
 // The job service's StageRunner over gRPC: each stage is a call to its service, with a deadline,
 // and what comes back is kept with the job (metrics + the response as a JSON artifact).
 //
-//   scan     ScanService.ProcessScan(file = job.scan_path)              → artifact "scan"
+//   scan     ScanService.ProcessScan(file = job.scan_path)              → "scan", "recipe"
 //   plan     PlanningService.PlanPath + MotionService.PlanTrajectory     → "plan", "trajectory"
 //   execute  MotionService.Execute (server stream, operation id = job's)  → "execution"
 //   inspect  Camera.Capture + InspectionService.Inspect                  → "inspection"
+//
+// The job's recipe (built-in or stored) is resolved at the scan and kept with the job; its
+// values reach each stage as job_recipe.h describes. CancelCalls() ends every call in flight
+// (and the camera's wait) at once, for a shutdown within its bound.
 //
 // Status codes pass through unchanged (the Orchestrator decides what is retried); an Execute
 // stream that ends without its final message is UNAVAILABLE (ambiguous: maybe inked).
@@ -13,11 +17,13 @@
 //   Orchestrator orch(store, runner, {});
 #pragma once
 
+#include <atomic>
 #include <memory>
 #include <string>
 
 #include "absl/time/time.h"
 #include "grpcpp/channel.h"
+#include "services/job/core/job_recipe.h"
 #include "services/job/core/orchestrator.h"
 #include "services/job/server/camera.h"
 
@@ -34,7 +40,10 @@ struct StageDeadlines {
   /// Execute gets the trajectory's duration plus this.
   absl::Duration execute_margin = absl::Seconds(60);
   absl::Duration inspect = absl::Seconds(60);
-  double ink_speed_mm_s = 0;  ///< passed to PlanTrajectory; 0 = the recipe's
+  double ink_speed_mm_s = 0;  ///< passed to PlanTrajectory; 0 = the job recipe's
+  /// When set, a job's scan_path is confined beneath it again before the scan (rows written
+  /// before the rule); the job service checks it at CreateJob (scan_path.h).
+  std::string scan_root;
 };
 
 class GrpcStageRunner final : public StageRunner {
@@ -45,9 +54,14 @@ class GrpcStageRunner final : public StageRunner {
 
   absl::StatusOr<StepResult> Run(Stage stage, const Job& job,
                                  const std::string& operation_id) override;
+  void CancelCalls() override;
+  void ResumeCalls() override;
 
  private:
   struct Stubs;
+  struct Calls;
+  class CallScope;
+  absl::StatusOr<JobRecipe> RecipeOf(const Job& job);
   absl::StatusOr<StepResult> Scan(const Job& job);
   absl::StatusOr<StepResult> Plan(const Job& job);
   absl::StatusOr<StepResult> Execute(const Job& job, const std::string& operation_id);
@@ -55,6 +69,8 @@ class GrpcStageRunner final : public StageRunner {
 
   JobStore& store_;
   std::unique_ptr<Stubs> stubs_;
+  std::unique_ptr<Calls> calls_;
+  std::atomic<bool> cancelled_{false};  // for the camera's wait
   StageDeadlines deadlines_;
   Camera& camera_;
 };

@@ -6,10 +6,14 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "common/ids.h"
 #include "common/recipe.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "nlohmann/json.hpp"
+#include "services/job/core/job_recipe.h"
+#include "services/job/core/scan_path.h"
+#include "services/job/server/recipe_proto.h"
 
 namespace inkcell::job {
 
@@ -46,27 +50,12 @@ absl::StatusOr<std::string> UnitsName(v1::Units u) {
   }
 }
 
-v1::Recipe RecipeToProto(const inkcell::Recipe& r, std::int64_t version) {
-  v1::Recipe p;
-  p.set_name(r.name);
-  p.set_radius_min_mm(r.radius_min_mm);
-  p.set_radius_max_mm(r.radius_max_mm);
-  p.set_groove_width_mm(r.groove_width_mm);
-  p.set_groove_depth_mm(r.groove_depth_mm);
-  p.set_pen_diameter_mm(r.pen_diameter_mm);
-  p.set_ink_speed_mm_s(r.ink_speed_mm_s);
-  p.set_min_coverage(r.min_coverage);
-  p.set_max_overflow(r.max_overflow);
-  p.mutable_min_plan_coverage()->set_value(r.min_plan_coverage);
-  p.set_version(version);
-  return p;
-}
-
 absl::StatusOr<v1::Recipe> StoredRecipeToProto(const Recipe& stored) {
   absl::StatusOr<inkcell::Recipe> r = RecipeFromJson(stored.json);
   if (!r.ok()) {
-    return absl::DataLossError(absl::StrCat(
-        "recipe '", stored.name, "' in the store does not parse: ", r.status().message()));
+    return absl::DataLossError(
+        absl::StrCat("recipe '", QuoteInput(stored.name),
+                     "' in the store does not parse: ", QuoteInput(r.status().message())));
   }
   return RecipeToProto(*r, stored.version);
 }
@@ -176,14 +165,23 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
   nj.request_id = req.request_id();
   nj.ball_id = req.ball_id();
   nj.recipe = req.recipe().empty() ? "size5" : req.recipe();
-  nj.scan_path = req.scan_path();
+  if (absl::Status s = ValidateRequestId("request_id", nj.request_id); !s.ok()) return s;
+  if (absl::Status s = ValidateId("ball_id", nj.ball_id); !s.ok()) return s;
+  if (absl::Status s = ValidateId("recipe", nj.recipe); !s.ok()) return s;
   absl::StatusOr<std::string> units = UnitsName(req.units());
   if (!units.ok()) return units.status();
   nj.units = *units;
-  if (nj.scan_path.empty()) return absl::InvalidArgumentError("scan_path: empty");
-  if (!BuiltinRecipe(nj.recipe).ok() && !store_.GetRecipe(nj.recipe).ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "recipe: '", nj.recipe, "' is neither built in (size5, size6, size7) nor in the store"));
+  // Never an arbitrary host path: beneath the scan root, stored as ROOT/REL (scan_path.h).
+  absl::StatusOr<std::string> scan_path = ConfineScanPath(options_.scan_root, req.scan_path());
+  if (!scan_path.ok()) return scan_path.status();
+  nj.scan_path = *std::move(scan_path);
+  // A recipe the cell can run: built in, or stored with a built-in base (job_recipe.h).
+  absl::StatusOr<JobRecipe> recipe = ResolveJobRecipe(store_, nj.recipe);
+  if (!recipe.ok()) {
+    if (recipe.status().code() == absl::StatusCode::kNotFound) {
+      return absl::InvalidArgumentError(recipe.status().message());
+    }
+    return recipe.status();
   }
   absl::StatusOr<CreateResult> r = store_.CreateJob(nj);
   if (!r.ok()) return r.status();
@@ -204,7 +202,10 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
 }
 
 absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& req) {
-  if (req.job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+  if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
+  if (!req.request_id().empty()) {
+    if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
+  }
   for (int attempt = 0; attempt < 5; ++attempt) {
     absl::StatusOr<Job> j = store_.GetJob(req.job_id());
     if (!j.ok()) return j.status();
@@ -225,7 +226,7 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
     t.from = j->state;
     t.to = JobState::kCancelled;
     t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")",
-                            req.reason().empty() ? "" : ": ", req.reason());
+                            req.reason().empty() ? "" : ": ", QuoteInput(req.reason()));
     absl::StatusOr<Job> moved = store_.Transition(t);
     if (moved.ok()) return ToProto(*moved);
     if (moved.status().code() != absl::StatusCode::kAborted) return moved.status();
@@ -235,8 +236,9 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
 }
 
 absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoubtRequest& req) {
-  if (req.job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+  if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
+  if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
   absl::StatusOr<Job> j = store_.GetJob(req.job_id());
   if (!j.ok()) return j.status();
   const std::string tag = absl::StrCat("(request ", req.request_id(), ")");
@@ -258,7 +260,7 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
   t.to = req.inked() ? JobState::kExecuted : JobState::kFailed;
   t.reason =
       absl::StrCat("operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ",
-                   tag, req.note().empty() ? "" : ": ", req.note());
+                   tag, req.note().empty() ? "" : ": ", QuoteInput(req.note()));
   absl::StatusOr<Job> moved = store_.Transition(t);
   if (!moved.ok()) return moved.status();
   rpc::LogFields f;
@@ -272,20 +274,12 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
 }
 
 absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipeRequest& req) {
-  const v1::Recipe& p = req.recipe();
-  inkcell::Recipe r;
-  r.name = p.name();
-  r.radius_min_mm = p.radius_min_mm();
-  r.radius_max_mm = p.radius_max_mm();
-  r.groove_width_mm = p.groove_width_mm();
-  r.groove_depth_mm = p.groove_depth_mm();
-  r.pen_diameter_mm = p.pen_diameter_mm();
-  r.ink_speed_mm_s = p.ink_speed_mm_s();
-  r.min_coverage = p.min_coverage();
-  r.max_overflow = p.max_overflow();
-  // Presence, not zero: an unset field keeps the default (0.99); 0 would accept any plan.
-  if (p.has_min_plan_coverage()) r.min_plan_coverage = p.min_plan_coverage().value();
-  if (r.name.empty()) return absl::InvalidArgumentError("recipe.name: empty");
+  // Presence, not zero: an unset min_plan_coverage keeps the default (0.99).
+  const inkcell::Recipe r = RecipeFromProto(req.recipe());
+  if (!req.request_id().empty()) {
+    if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
+  }
+  if (absl::Status s = ValidateId("recipe.name", r.name); !s.ok()) return s;
   if (BuiltinRecipe(r.name).ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat("recipe.name: '", r.name, "' is a built-in recipe; choose another name"));
@@ -311,7 +305,7 @@ grpc::ServerUnaryReactor* JobServiceImpl::CreateJob(grpc::CallbackServerContext*
 grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
                                                  const v1::GetJobRequest* req, v1::Job* resp) {
   return Offload(ctx, "GetJob", [this, req, resp]() -> absl::Status {
-    if (req->job_id().empty()) return absl::InvalidArgumentError("job_id: empty");
+    if (absl::Status s = ValidateId("job_id", req->job_id()); !s.ok()) return s;
     absl::StatusOr<Job> j = store_.GetJob(req->job_id());
     if (!j.ok()) return j.status();
     *resp = ToProto(*j);
@@ -329,6 +323,9 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* 
       if (!f.state) {
         return absl::InvalidArgumentError(absl::StrCat("state: ", req->state(), " is unknown"));
       }
+    }
+    if (!req->ball_id().empty()) {
+      if (absl::Status s = ValidateId("ball_id", req->ball_id()); !s.ok()) return s;
     }
     f.ball_id = req->ball_id();
     f.page_size = req->page_size() == 0 ? 100 : req->page_size();
@@ -378,6 +375,7 @@ grpc::ServerUnaryReactor* JobServiceImpl::GetRecipe(grpc::CallbackServerContext*
                                                     const v1::GetRecipeRequest* req,
                                                     v1::Recipe* resp) {
   return Offload(ctx, "GetRecipe", [this, req, resp]() -> absl::Status {
+    if (absl::Status s = ValidateId("name", req->name()); !s.ok()) return s;
     absl::StatusOr<inkcell::Recipe> builtin = BuiltinRecipe(req->name());
     if (builtin.ok()) {
       *resp = RecipeToProto(*builtin, 0);
@@ -426,10 +424,14 @@ class JobServiceImpl::WatchReactor final : public grpc::ServerWriteReactor<v1::J
     cv_.notify_all();
   }
   void OnCancel() override {
-    std::lock_guard<std::mutex> lock(mu_);
-    broken_ = true;
-    cv_.notify_all();
-    service_.store_.WakeAll();
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      broken_ = true;
+      cv_.notify_all();
+    }
+    // Wakes this stream's wait only: the others re-check their own flag and keep waiting.
+    cancelled_ = true;
+    service_.store_.Interrupt();
   }
   void OnDone() override {
     thread_.join();
@@ -466,10 +468,13 @@ class JobServiceImpl::WatchReactor final : public grpc::ServerWriteReactor<v1::J
       for (const JobEvent& e : *events) {
         event_ = ToProto(e);
         {
-          std::unique_lock<std::mutex> lock(mu_);
+          std::lock_guard<std::mutex> lock(mu_);
           if (broken_) break;
           writing_ = true;
-          StartWrite(&event_);
+        }
+        StartWrite(&event_);  // not under mu_: OnWriteDone takes it
+        {
+          std::unique_lock<std::mutex> lock(mu_);
           cv_.wait(lock, [&] { return !writing_; });
           if (broken_) break;
         }
@@ -478,7 +483,7 @@ class JobServiceImpl::WatchReactor final : public grpc::ServerWriteReactor<v1::J
       }
       if (terminal) break;
       if (events->size() == 100) continue;  // more are waiting
-      gen = service_.store_.WaitForChange(gen, service_.options_.watch_poll);
+      gen = service_.store_.WaitForChange(gen, service_.options_.watch_poll, &cancelled_);
     }
     Finish(final_status);
   }
@@ -491,6 +496,7 @@ class JobServiceImpl::WatchReactor final : public grpc::ServerWriteReactor<v1::J
   std::condition_variable cv_;
   bool writing_ = false;
   bool broken_ = false;
+  std::atomic<bool> cancelled_{false};  // set by OnCancel, read by the store's wait
   std::thread thread_;
 };
 
@@ -504,8 +510,8 @@ grpc::ServerWriteReactor<v1::JobEvent>* JobServiceImpl::WatchJob(grpc::CallbackS
     };
     return new Refused(std::move(s));
   };
-  if (req->job_id().empty()) {
-    return refuse(grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "job_id: empty"));
+  if (absl::Status s = ValidateId("job_id", req->job_id()); !s.ok()) {
+    return refuse(rpc::ToGrpcStatus(s));
   }
   if (++watchers_ > options_.max_watchers) {
     --watchers_;

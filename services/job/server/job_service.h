@@ -3,12 +3,19 @@
 // there, so no reactor thread ever waits on SQLite; WatchJob streams run on a thread each, at most
 // `max_watchers` at a time.
 //
+// Every id a call carries is checked at the boundary (common/ids.h): ball ids, job ids and
+// recipe names are ids, never paths; request ids are 1–128 printable characters. A scan_path
+// must lie beneath the scan root (scan_path.h). Free text a client adds (a cancel reason, an
+// operator's note) is kept to 200 characters in the job's reason, and no error quotes more
+// than 200 characters of what a client sent.
+//
 //   JobServiceImpl service(store, runner, pool, {});
 //   builder.RegisterService(&service);
 #pragma once
 
 #include <atomic>
 #include <cstdint>
+#include <string>
 
 #include "absl/status/status.h"
 #include "common/rpc/worker_pool.h"
@@ -18,8 +25,13 @@
 
 namespace inkcell::job {
 
+/// Where scans are unless jobd is told otherwise (--scan-root).
+inline constexpr const char* kDefaultScanRoot = "/data/scans";
+
 struct JobServiceOptions {
   int max_watchers = 64;  ///< concurrent WatchJob streams
+  /// CreateJob's scan_path must name a file beneath this absolute directory (scan_path.h).
+  std::string scan_root = kDefaultScanRoot;
   /// How long a watch waits for a change before checking for cancellation again.
   absl::Duration watch_poll = absl::Milliseconds(250);
 };
@@ -40,6 +52,8 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
 
   /// Ends every watch stream (server shutdown).
   void Shutdown();
+  /// WatchJob streams open now.
+  int active_watchers() const { return watchers_.load(); }
 
   grpc::ServerUnaryReactor* CreateJob(grpc::CallbackServerContext* ctx,
                                       const v1::CreateJobRequest* req,

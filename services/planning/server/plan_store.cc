@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/ids.h"
 #include "common/json_util.h"
 #include "common/recipe.h"
 #include "common/sha256.h"
@@ -79,11 +80,21 @@ absl::Status PreparePlanDataDir(const PlanStoreOptions& options) {
 absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& req) {
   INKCELL_ASSIGN_OR_RETURN(scan_server::StoredScan scan,
                            scan_server::LoadStoredScan(options.scan_data_dir, req.scan_result_id));
-  const std::string recipe_name = req.recipe.empty() ? scan.recipe : req.recipe;
-  absl::StatusOr<Recipe> recipe = BuiltinRecipe(recipe_name);
-  if (!recipe.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "recipe: '", recipe_name, "' is not a recipe of this server; say size5, size6 or size7"));
+  absl::StatusOr<Recipe> recipe;
+  if (req.recipe_values) {
+    // The caller's values, e.g. a job's stored recipe: every value counts, min_plan_coverage too.
+    if (absl::Status s = req.recipe_values->Validate(); !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("recipe_values: ", s.message()));
+    }
+    recipe = *req.recipe_values;
+  } else {
+    const std::string recipe_name = req.recipe.empty() ? scan.recipe : req.recipe;
+    recipe = BuiltinRecipe(recipe_name);
+    if (!recipe.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("recipe: '", QuoteInput(recipe_name),
+                       "' is not a recipe of this server; say size5, size6 or size7"));
+    }
   }
   const std::string recipe_json = RecipeToJson(*recipe);
   PlanOutcome out;

@@ -8,7 +8,8 @@
 //                                     scan_result_id, recipe
 //   DIR/plans/<plan_id>/preview.png   the unwrapped-ball preview (preview.h)
 //
-// plan_id = "pl-" + 32 hex of SHA-256(scan_result_id, recipe): a repeat returns the stored plan
+// plan_id = "pl-" + 32 hex of SHA-256(scan_result_id, the recipe's values): a repeat returns the
+// stored plan
 // without planning again. Result directories are built under a temporary name and renamed.
 //
 //   inkcell::planning_server::PlanStoreOptions o{.data_dir = "/var/lib/inkcell",
@@ -16,11 +17,13 @@
 //   auto plan = inkcell::planning_server::PlanPath(o, {.scan_result_id = "sr-..."});
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "Eigen/Geometry"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "common/recipe.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell::planning_server {
@@ -38,6 +41,8 @@ absl::Status PreparePlanDataDir(const PlanStoreOptions& options);
 struct PlanRequest {
   std::string scan_result_id;
   std::string recipe;  ///< built-in recipe name; "" = the one the scan was processed with
+  /// The recipe's values (a job's stored recipe); used instead of `recipe` when set.
+  std::optional<Recipe> recipe_values;
 };
 
 struct PlanOutcome {
@@ -49,7 +54,8 @@ struct PlanOutcome {
   double compute_ms = 0;  ///< planning + preview + write, 0 when reused
 };
 
-/// INVALID_ARGUMENT naming scan_result_id (malformed) or recipe (unknown); NOT_FOUND for a scan
+/// INVALID_ARGUMENT naming scan_result_id (malformed), recipe (unknown) or recipe_values.<field>
+/// (out of its bounds, common/recipe.h); NOT_FOUND for a scan
 /// result the scan service has not produced; the planning stage's errors (FAILED_PRECONDITION
 /// when no groove curve can be formed) pass through. An incomplete plan (its self-check failed,
 /// planning::PlanResult::complete) is FAILED_PRECONDITION "plan is incomplete: <the reason, with

@@ -1,0 +1,172 @@
+// inkcell-jobd as a process: SIGTERM while a stage call hangs. The daemon must exit within its
+// stated bound (--shutdown-deadline + 5 s) with the job left resumable, and start no new
+// attempt after the signal. The stage services are an in-process stand-in whose scan never
+// answers until its call is cancelled.
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "inkcell/v1/scan.grpc.pb.h"
+#include "services/job/core/job_store.h"
+
+namespace inkcell {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A scan service that hangs: it answers only when its call is cancelled (or after 10 min).
+class HangingScan final : public v1::ScanService::Service {
+ public:
+  grpc::Status ProcessScan(grpc::ServerContext* ctx, const v1::ProcessScanRequest*,
+                           v1::ProcessScanResponse*) override {
+    {
+      std::lock_guard<std::mutex> l(mu);
+      ++calls;
+      cv.notify_all();
+    }
+    const auto until = std::chrono::steady_clock::now() + std::chrono::minutes(10);
+    while (!ctx->IsCancelled() && std::chrono::steady_clock::now() < until) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    std::lock_guard<std::mutex> l(mu);
+    if (ctx->IsCancelled()) ++cancelled;
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "scanner hung");
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  int calls = 0, cancelled = 0;
+};
+
+// Starts the daemon; returns its pid and sets `port` from its "listening on" line.
+pid_t SpawnJobd(const std::vector<std::string>& args, const std::string& log, int* port) {
+  int out[2];
+  if (::pipe(out) != 0) return -1;
+  const pid_t pid = ::fork();
+  if (pid == 0) {
+    ::dup2(out[1], STDOUT_FILENO);
+    ::close(out[0]);
+    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(fd, STDERR_FILENO);
+    std::vector<char*> argv;
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    ::execv(argv[0], argv.data());
+    ::_exit(127);
+  }
+  ::close(out[1]);
+  std::string line;
+  pollfd pfd{out[0], POLLIN, 0};
+  while (line.find('\n') == std::string::npos && ::poll(&pfd, 1, 30'000) > 0) {
+    char buf[256];
+    const ssize_t n = ::read(out[0], buf, sizeof buf);
+    if (n <= 0) break;
+    line.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(out[0]);
+  const std::string prefix = "listening on 127.0.0.1:";
+  if (line.rfind(prefix, 0) != 0) return pid;  // *port stays 0
+  *port = std::stoi(line.substr(prefix.size()));
+  return pid;
+}
+
+TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobResumable) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("inkcell_jobd_stop_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "camera");
+
+  HangingScan scan;
+  grpc::ServerBuilder b;
+  int peer_port = 0;
+  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &peer_port);
+  b.RegisterService(&scan);
+  std::unique_ptr<grpc::Server> peers = b.BuildAndStart();
+  ASSERT_NE(peers, nullptr);
+  const std::string peer = "127.0.0.1:" + std::to_string(peer_port);
+
+  constexpr double kShutdownDeadlineS = 1;
+  // The bound jobd states: --shutdown-deadline + 5 s.
+  const auto bound = std::chrono::milliseconds(static_cast<int>((kShutdownDeadlineS + 5) * 1000));
+  int port = 0;
+  const pid_t pid =
+      SpawnJobd({INKCELL_JOBD, "--listen", "127.0.0.1:0", "--store", (dir / "jobs.db").string(),
+                 "--camera-dir", (dir / "camera").string(), "--scan-root", "/scans", "--scan", peer,
+                 "--planning", peer, "--motion", peer, "--inspection", peer, "--shutdown-deadline",
+                 std::to_string(kShutdownDeadlineS)},
+                (dir / "jobd.log").string(), &port);
+  ASSERT_GT(pid, 0);
+  ASSERT_GT(port, 0) << "inkcell-jobd did not start; see " << (dir / "jobd.log");
+
+  auto stub = v1::JobService::NewStub(
+      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  v1::CreateJobRequest req;
+  req.set_request_id("req-hang");
+  req.set_ball_id("ball-hang");
+  req.set_recipe("size5");
+  req.set_scan_path("hang.ply");
+  req.set_units(v1::UNITS_MILLIMETRES);
+  v1::CreateJobResponse created;
+  {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    const grpc::Status s = stub->CreateJob(&ctx, req, &created);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+  }
+  {
+    std::unique_lock<std::mutex> l(scan.mu);
+    ASSERT_TRUE(scan.cv.wait_for(l, std::chrono::seconds(30), [&] { return scan.calls > 0; }));
+  }
+
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(::kill(pid, SIGTERM), 0);
+  int status = 0;
+  pid_t done = 0;
+  while ((done = ::waitpid(pid, &status, WNOHANG)) == 0 &&
+         std::chrono::steady_clock::now() - t0 < bound) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (done == 0) {
+    ::kill(pid, SIGKILL);
+    ::waitpid(pid, &status, 0);
+    FAIL() << "inkcell-jobd was still running " << bound.count()
+           << " ms after SIGTERM with a stage call in flight";
+  }
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  {
+    std::lock_guard<std::mutex> l(scan.mu);
+    EXPECT_EQ(scan.calls, 1);  // no new attempt after the signal
+  }
+  // The hung call was cancelled (its handler sees it shortly after jobd is gone).
+  for (int i = 0; i < 500; ++i) {
+    std::lock_guard<std::mutex> l(scan.mu);
+    if (scan.cancelled == 1) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(scan.cancelled, 1);
+
+  // The job is where it was, not lost and not failed: the next start resumes it.
+  auto store = job::OpenSqliteJobStore((dir / "jobs.db").string(), {});
+  ASSERT_TRUE(store.ok()) << store.status();
+  absl::StatusOr<job::Job> j = (*store)->GetJob(created.job().job_id());
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->state, job::JobState::kRegistered) << j->reason;
+  EXPECT_EQ(j->scan_path, "/scans/hang.ply");
+  store->reset();
+  peers->Shutdown();
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace inkcell
