@@ -7,6 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <limits>
 #include <thread>
 
 #include "common/file_util.h"
@@ -15,6 +17,8 @@
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "inkcell/v1/motion.grpc.pb.h"
+#include "services/motion/core/cell.h"
+#include "services/motion/core/motion_planner.h"
 #include "services/motion/core/trajectory.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
@@ -44,6 +48,33 @@ motion::Trajectory ShortTrajectory(double seconds) {
   return t;
 }
 
+// A small complete plan as the planning service stores it: a 216 mm arc on a 108 mm groove
+// radius, with the ball where the default cell's holder is (so the holder check passes).
+void WriteArcPlan(const fs::path& plan_json) {
+  const motion::Cell cell = motion::DefaultCell();
+  scan::ScanResult sr;
+  sr.sphere.radius_mm = 110;
+  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
+  planning::PlanResult plan;
+  planning::InkCurve arc;
+  arc.name = "ring-1";
+  for (int i = 0; i <= 100; ++i) {
+    const double a = 0.02 * i;
+    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
+    arc.normals.push_back(arc.points.back().normalized());
+    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
+  }
+  arc.length_mm = 108 * 2.0;
+  plan.curves.push_back(arc);
+  plan.coverage.fraction = 1;
+  plan.coverage.covered_length_mm = 216;
+  plan.complete = true;
+  fs::create_directories(plan_json.parent_path());
+  ASSERT_TRUE(
+      WriteFileAtomic(plan_json.string(), cli::PlanReport(sr, plan, std::nullopt, 0.99).dump())
+          .ok());
+}
+
 class MotionServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -59,6 +90,11 @@ class MotionServiceTest : public ::testing::Test {
     ASSERT_TRUE(motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-long/traj.csv").string(),
                                            ShortTrajectory(8.0))
                     .ok());
+    StartServer({});
+  }
+  // (Re)starts the server with the fixture's data and `tweak` applied to the service options.
+  void StartServer(std::function<void(motion_server::MotionServiceOptions&)> tweak) {
+    server_.reset();
     rpc::ServerOptions o;
     o.listen = "127.0.0.1:0";
     auto server = rpc::Server::Create(o, "inkcell-motiond-test");
@@ -68,6 +104,7 @@ class MotionServiceTest : public ::testing::Test {
     mo.data_dir = (dir_ / "data").string();
     mo.plan_data = (dir_ / "plans").string();
     mo.progress_period_s = 0.05;
+    if (tweak) tweak(mo);
     auto svc = motion_server::MakeMotionService(mo, &server_->pool());
     ASSERT_TRUE(svc.ok()) << svc.status();
     server_->AddService(*std::move(svc), motion_server::kMotionServiceName,
@@ -318,6 +355,81 @@ TEST_F(MotionServiceTest, ADroppedClientStopsTheMotion) {
   EXPECT_EQ(bs.interface(), "in-memory");
   EXPECT_EQ(bs.expected_wkc(), 24u);
   EXPECT_EQ(bs.drives_size(), 7);
+}
+
+TEST_F(MotionServiceTest, TinyOrNonFiniteInkSpeedIsInvalidArgumentNotACrash) {
+  WriteArcPlan(dir_ / "plans/plans/P-arc/plan.json");
+  auto plan = [&](double ink_speed) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+    v1::PlanTrajectoryRequest req;
+    req.set_plan_id("P-arc");
+    req.set_ink_speed_mm_s(ink_speed);
+    v1::PlanTrajectoryResponse r;
+    return stub_->PlanTrajectory(&ctx, req, &r);
+  };
+  // Before: 1e-9 mm/s passed the 0–1000 check and sized ~1e15 samples (std::bad_alloc, abort).
+  for (double v : {1e-9, 1e-6, 0.5, -1.0, 1001.0, std::numeric_limits<double>::quiet_NaN(),
+                   std::numeric_limits<double>::infinity()}) {
+    const grpc::Status s = plan(v);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::INVALID_ARGUMENT) << v << ": " << s.error_message();
+    EXPECT_EQ(s.error_message().rfind("ink_speed_mm_s: ", 0), 0u) << s.error_message();
+  }
+  // The daemon is alive and the same plan is fine at a real speed.
+  const grpc::Status ok = plan(motion::kMinInkSpeedMmS * 50);
+  EXPECT_TRUE(ok.ok()) << ok.error_message();
+}
+
+TEST_F(MotionServiceTest, TrajectoryLongerThanTheLimitIsResourceExhaustedBeforeSampling) {
+  StartServer([](motion_server::MotionServiceOptions& o) { o.max_trajectory_samples = 20'000; });
+  WriteArcPlan(dir_ / "plans/plans/P-arc/plan.json");
+  grpc::ClientContext ctx;
+  v1::PlanTrajectoryRequest req;
+  req.set_plan_id("P-arc");
+  req.set_ink_speed_mm_s(1);  // 216 mm at 1 mm/s: > 216 s, past 20 000 cycles of 1 ms
+  v1::PlanTrajectoryResponse r;
+  const grpc::Status s = stub_->PlanTrajectory(&ctx, req, &r);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_NE(s.error_message().find("the limit is 20000"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find("ink_speed_mm_s"), std::string::npos) << s.error_message();
+}
+
+TEST_F(MotionServiceTest, ExecuteStreamsBeyondTheCapAreResourceExhausted) {
+  StartServer([](motion_server::MotionServiceOptions& o) { o.max_execute_streams = 1; });
+  std::atomic<bool> started{false};
+  Run first;
+  std::thread t([&] {
+    first = Execute("T-long", "op-cap-long", false, [&](int n) {
+      if (n == 1) started = true;
+    });
+  });
+  while (!started) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  // Before: every stream got a thread of its own and this one FAILED_PRECONDITION from it.
+  Run second = Execute("T-short", "op-cap-other");
+  EXPECT_EQ(second.status.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED)
+      << second.status.error_message();
+  EXPECT_NE(second.status.error_message().find("Execute"), std::string::npos);
+  {
+    grpc::ClientContext ctx;
+    v1::StopResponse resp;
+    ASSERT_TRUE(stub_->Stop(&ctx, v1::StopRequest(), &resp).ok());
+  }
+  t.join();
+  ASSERT_TRUE(first.status.ok()) << first.status.error_message();
+}
+
+TEST_F(MotionServiceTest, ErrorsQuoteAtMostTwoHundredBytesOfAClientId) {
+  const std::string long_id(10'000, 'x');
+  Run r = Execute(long_id, "op-long-id");
+  EXPECT_EQ(r.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_LT(r.status.error_message().size(), 400u);
+  // An operation id may be 256 characters: its ALREADY_EXISTS message stays bounded too.
+  const std::string op(256, '\x01');
+  ASSERT_TRUE(Execute("T-short", op).status.ok());
+  Run again = Execute("T-short", op);
+  EXPECT_EQ(again.status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_LT(again.status.error_message().size(), 400u) << again.status.error_message();
+  EXPECT_EQ(again.status.error_message().find('\x01'), std::string::npos);
 }
 
 }  // namespace

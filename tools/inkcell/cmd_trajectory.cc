@@ -42,9 +42,19 @@ int RunTrajectory(int argc, char** argv) {
   args.AddString("report", &report_path, "also write a JSON report (cycle time, limits, ...)");
   args.AddString("plot", &plot_path, "also write a PNG of joint positions and velocities");
   args.AddString("recipe", &recipe_name, "recipe for the ink speed: size5, size6, size7 or a file");
-  args.AddDouble("ink-speed", &ink_speed, "pen speed on the curves in mm/s (overrides the recipe)");
+  args.AddDouble("ink-speed", &ink_speed,
+                 "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan "
+                 "whose trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");
   args.AddBool("quiet", &quiet, "print nothing on success");
   if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  // Checked before anything is read: NaN, inf, negative and too slow are refused (too slow
+  // would size an enormous trajectory).
+  if (ink_speed != 0 &&
+      !(ink_speed >= motion::kMinInkSpeedMmS && ink_speed <= motion::kMaxInkSpeedMmS)) {
+    return Fail(absl::InvalidArgumentError(
+        absl::StrCat("--ink-speed: ", ink_speed, " mm/s is outside ", motion::kMinInkSpeedMmS, "–",
+                     motion::kMaxInkSpeedMmS, " mm/s")));
+  }
 
   absl::StatusOr<motion::Cell> cell = cell_path.empty()
                                           ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
@@ -60,7 +70,7 @@ int RunTrajectory(int argc, char** argv) {
       motion::MotionInputFromScanFrame(*cell, plan->curves, plan->transitions, plan->T_S_B, T_W_S);
   if (!input.ok()) return Fail(input.status());
   motion::MotionOptions options;
-  options.ink_speed_mm_s = ink_speed > 0 ? ink_speed : recipe->ink_speed_mm_s;
+  options.ink_speed_mm_s = ink_speed != 0 ? ink_speed : recipe->ink_speed_mm_s;
   const auto t1 = Clock::now();
   absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
   if (!r.ok()) return Fail(r.status());

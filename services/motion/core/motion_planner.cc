@@ -111,6 +111,47 @@ std::vector<Raw> BuildPath(const MotionInput& in, const MotionOptions& o, Motion
   return raw;
 }
 
+// The path's length bounds its sample count: refuse a plan whose path would need more than
+// kMaxPathSamples samples before any of them is made.
+absl::Status CheckPathSize(const MotionInput& in, const MotionOptions& o) {
+  double length = 2 * o.approach_mm;
+  Eigen::Vector3d last = in.curves.front().points.front();
+  auto add = [&](const Eigen::Vector3d& p) {
+    length += (p - last).norm();
+    last = p;
+  };
+  for (std::size_t k = 0; k < in.curves.size(); ++k) {
+    for (const Eigen::Vector3d& p : in.curves[k].points) add(p);
+    if (in.curves[k].closed) add(in.curves[k].points.front());
+    if (k < in.transitions.size()) {
+      for (const Eigen::Vector3d& p : in.transitions[k].points) add(p);
+    }
+  }
+  // Each segment adds at most one sample more than its length needs.
+  const double samples = length / o.sample_mm + 2.0 * static_cast<double>(in.curves.size()) +
+                         static_cast<double>(in.transitions.size());
+  if (!(samples <= static_cast<double>(kMaxPathSamples))) {
+    return absl::ResourceExhaustedError(
+        absl::StrFormat("path: %.4g mm at %.2g mm spacing would be %.4g samples; the limit is "
+                        "%zu (is the plan in mm?)",
+                        length, o.sample_mm, samples, kMaxPathSamples));
+  }
+  return absl::OkStatus();
+}
+
+// A trajectory of `duration_s` sampled every `cycle_s` must fit options.max_samples.
+absl::Status CheckDuration(double duration_s, double cycle_s, const MotionOptions& o) {
+  const double samples = std::ceil(duration_s / cycle_s) + 1;
+  if (!(samples <= static_cast<double>(o.max_samples))) {
+    return absl::ResourceExhaustedError(absl::StrFormat(
+        "trajectory: %.4g s at a %.3g ms bus cycle would be %.4g samples; the limit is %zu "
+        "(%.0f s): raise ink_speed_mm_s (now %g mm/s) or split the plan",
+        duration_s, 1000 * cycle_s, samples, o.max_samples,
+        static_cast<double>(o.max_samples - 1) * cycle_s, o.ink_speed_mm_s));
+  }
+  return absl::OkStatus();
+}
+
 // Step 2: the turntable angle along the path — the contact point kept at the preferred azimuth,
 // smoothed along the path and weighted by sin² of its angle from the table axis.
 std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
@@ -166,18 +207,26 @@ absl::Status MotionOptions::Validate() const {
   INKCELL_RETURN_IF_ERROR(positive("table_smoothing_mm", table_smoothing_mm));
   INKCELL_RETURN_IF_ERROR(positive("sample_mm", sample_mm));
   INKCELL_RETURN_IF_ERROR(positive("max_joint_step_rad", max_joint_step_rad));
-  if (ink_speed_mm_s > 2000) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("ink_speed_mm_s ", ink_speed_mm_s, " is not a pen speed in mm/s"));
+  if (ink_speed_mm_s < kMinInkSpeedMmS || ink_speed_mm_s > kMaxInkSpeedMmS) {
+    return absl::InvalidArgumentError(absl::StrCat("ink_speed_mm_s: ", ink_speed_mm_s,
+                                                   " mm/s is outside ", kMinInkSpeedMmS, "–",
+                                                   kMaxInkSpeedMmS, " mm/s"));
   }
+  if (sample_mm < 0.05) {
+    return absl::InvalidArgumentError(absl::StrCat("sample_mm: ", sample_mm, " is below 0.05 mm"));
+  }
+  if (max_samples == 0) return absl::InvalidArgumentError("max_samples: 0");
   if (!(approach_speed_factor > 0 && approach_speed_factor <= 1) ||
       !(limit_margin > 0 && limit_margin <= 1) || sample_mm > 2) {
     return absl::InvalidArgumentError(
         "motion options: need 0 < approach_speed_factor ≤ 1, 0 < limit_margin ≤ 1, "
         "sample_mm ≤ 2");
   }
-  if (!std::isfinite(preferred_azimuth_rad)) {
-    return absl::InvalidArgumentError("preferred_azimuth_rad must be finite");
+  if (!std::isfinite(preferred_azimuth_rad) || !std::isfinite(corner_angle_deg) ||
+      !std::isfinite(approach_speed_factor) || !std::isfinite(limit_margin)) {
+    return absl::InvalidArgumentError(
+        "motion options: preferred_azimuth_rad, corner_angle_deg, approach_speed_factor and "
+        "limit_margin must be finite");
   }
   return absl::OkStatus();
 }
@@ -251,6 +300,21 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       }
     }
   }
+  for (std::size_t k = 0; k < in.transitions.size(); ++k) {
+    const auto& t = in.transitions[k];
+    if (t.normals.size() != t.points.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("transition ", k, " needs one normal per point"));
+    }
+    for (std::size_t i = 0; i < t.points.size(); ++i) {
+      const double f = i < t.speed_factor.size() ? t.speed_factor[i] : 0.5;
+      if (!t.points[i].allFinite() || !t.normals[i].allFinite() || !(f > 0 && f <= 1)) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "transition ", k, " point ", i, " is not finite or its speed factor is not in (0, 1]"));
+      }
+    }
+  }
+  INKCELL_RETURN_IF_ERROR(CheckPathSize(in, o));
   const double v_ink = o.ink_speed_mm_s;
   MotionResult result;
   MotionReport& rep = result.report;
@@ -260,6 +324,15 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   const std::size_t n = raw.size();
   std::vector<double> s(n, 0.0);
   for (std::size_t i = 1; i < n; ++i) s[i] = s[i - 1] + (raw[i].p - raw[i - 1].p).norm();
+  {
+    // No time law is faster than the desired speeds: refuse a trajectory too long to sample
+    // before the expensive steps (the exact count is checked again before sampling).
+    double t_min = 0;
+    for (std::size_t i = 0; i + 1 < n; ++i) {
+      t_min += (s[i + 1] - s[i]) / std::max(raw[i].v, raw[i + 1].v);
+    }
+    INKCELL_RETURN_IF_ERROR(CheckDuration(t_min, cell.bus_cycle_s, o));
+  }
 
   const std::vector<double> q7 = TableAngles(cell, in.R_T_B, raw, s, o);
 
@@ -487,6 +560,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
 
     // 5. Sampling at the bus cycle: constant s̈ per segment, Hermite in s for the joints.
     T = t.back();
+    INKCELL_RETURN_IF_ERROR(CheckDuration(T, traj.cycle_s, o));
     const std::size_t samples = static_cast<std::size_t>(std::ceil(T / traj.cycle_s)) + 1;
     traj.samples.assign(samples, TrajectorySample{});
     // Valve command windows: open before the curve start by the on-delay, close before its end

@@ -33,8 +33,18 @@
 
 namespace inkcell::motion {
 
+/// Slowest ink speed the planner accepts (mm/s): below it even a small ball's grooves take
+/// longer than a trajectory may last (MotionOptions::max_samples), and a request such as 1e-9
+/// would size ~1e15 samples.
+inline constexpr double kMinInkSpeedMmS = 1.0;
+/// Fastest ink speed the planner accepts (mm/s).
+inline constexpr double kMaxInkSpeedMmS = 2000.0;
+/// Most pen-tip path samples a plan may produce at sample_mm (≈ 2.5 km of path at 0.5 mm).
+inline constexpr std::size_t kMaxPathSamples = 5'000'000;
+
 struct MotionOptions {
-  double ink_speed_mm_s = 100.0;  ///< pen speed over the ball surface while inking (recipe)
+  /// Pen speed over the ball surface while inking (recipe), kMinInkSpeedMmS–kMaxInkSpeedMmS.
+  double ink_speed_mm_s = 100.0;
   double path_accel_mm_s2 =
       2000.0;                 ///< pen acceleration along the path (start, stop, speed changes)
   double approach_mm = 15.0;  ///< approach from / retract to this far along the normal
@@ -47,6 +57,11 @@ struct MotionOptions {
   double sample_mm = 0.5;           ///< path sample spacing for IK and the time law
   double max_joint_step_rad = 0.1;  ///< larger steps between samples: a branch switch (refused)
   double corner_angle_deg = 20.0;   ///< the pen stops where its path turns more than this
+  /// Most bus-cycle samples a trajectory may have: 2 M = 2000 s at a 1 ms cycle, ≈ 150 MB in
+  /// memory. Checked before anything that size is allocated (RESOURCE_EXHAUSTED).
+  std::size_t max_samples = 2'000'000;
+  /// INVALID_ARGUMENT naming the field: NaN/inf anywhere, ink_speed_mm_s outside
+  /// kMinInkSpeedMmS–kMaxInkSpeedMmS, sample_mm outside 0.05–2, max_samples 0, ...
   absl::Status Validate() const;
 };
 
@@ -104,7 +119,10 @@ struct MotionResult {
 };
 
 /// INVALID_ARGUMENT for bad options/input; OUT_OF_RANGE naming the point when a pose is not
-/// reachable within the joint limits or needs a branch switch.
+/// reachable within the joint limits or needs a branch switch. RESOURCE_EXHAUSTED, before the
+/// memory is allocated, when the path would need more than kMaxPathSamples samples or the
+/// trajectory more than options.max_samples bus cycles (too slow an ink speed or speed factor
+/// for the plan's length): the message names the duration and the limit.
 absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& input,
                                         const MotionOptions& options);
 

@@ -12,8 +12,10 @@
 #include "absl/time/clock.h"
 #include "common/file_util.h"
 #include "common/rpc/call_metadata.h"
+#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
+#include "common/rpc/stream_limits.h"
 #include "common/sha256.h"
 #include "common/status_macros.h"
 #include "inkcell/v1/motion.grpc.pb.h"
@@ -40,6 +42,10 @@ std::int64_t NowMs() {
       .count();
 }
 
+// Fastest ink speed a request may ask for (mm/s); the planner itself accepts up to
+// motion::kMaxInkSpeedMmS.
+constexpr double kMaxRequestInkSpeedMmS = 1000;
+
 // Ids we hand out and accept as path components.
 absl::Status CheckId(const char* field, const std::string& id) {
   if (id.empty() || id.size() > 128) {
@@ -49,8 +55,8 @@ absl::Status CheckId(const char* field, const std::string& id) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                     c == '-' || c == '_' || c == '.';
     if (!ok || id == "." || id == "..") {
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, ": '", id, "' has a character outside [A-Za-z0-9._-]"));
+      return absl::InvalidArgumentError(absl::StrCat(field, ": '", rpc::ClientText(id),
+                                                     "' has a character outside [A-Za-z0-9._-]"));
     }
   }
   return absl::OkStatus();
@@ -67,6 +73,14 @@ absl::Status MotionServiceOptions::Validate() const {
   if (!(progress_period_s >= 0.01 && progress_period_s <= 10)) {
     return absl::InvalidArgumentError(
         absl::StrCat("progress_period_s: ", progress_period_s, " is outside 0.01–10"));
+  }
+  if (max_execute_streams < 1 || max_execute_streams > 64) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_execute_streams: ", max_execute_streams, " is outside 1–64"));
+  }
+  if (max_trajectory_samples < 1000 || max_trajectory_samples > 50'000'000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_trajectory_samples: ", max_trajectory_samples, " is outside 1000–50000000"));
   }
   if (!sim_faults.empty() && !interface.empty()) {
     return absl::InvalidArgumentError(
@@ -129,17 +143,22 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
 
   absl::StatusOr<v1::PlanTrajectoryResponse> DoPlanTrajectory(const v1::PlanTrajectoryRequest& r) {
     INKCELL_RETURN_IF_ERROR(CheckId("plan_id", r.plan_id()));
-    if (!(r.ink_speed_mm_s() >= 0 && r.ink_speed_mm_s() <= 1000)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("ink_speed_mm_s: ", r.ink_speed_mm_s(), " is outside 0–1000"));
+    // 0 = the default; otherwise a real pen speed. NaN and ±inf fail both comparisons.
+    if (r.ink_speed_mm_s() != 0 && !(r.ink_speed_mm_s() >= motion::kMinInkSpeedMmS &&
+                                     r.ink_speed_mm_s() <= kMaxRequestInkSpeedMmS)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "ink_speed_mm_s: ", r.ink_speed_mm_s(), " mm/s is outside ", motion::kMinInkSpeedMmS, "–",
+          kMaxRequestInkSpeedMmS, " mm/s (0 = the default, ",
+          motion::MotionOptions().ink_speed_mm_s, " mm/s)"));
     }
     const fs::path plan_path = fs::path(options_.plan_data) / "plans" / r.plan_id() / "plan.json";
     std::error_code ec_;
     if (!fs::is_regular_file(plan_path, ec_)) {
-      return absl::NotFoundError(
-          absl::StrCat("plan_id: no plan '", r.plan_id(), "' in ", options_.plan_data));
+      return absl::NotFoundError(absl::StrCat("plan_id: no plan '", rpc::ClientText(r.plan_id()),
+                                              "' in ", options_.plan_data));
     }
     motion::MotionOptions mo;
+    mo.max_samples = options_.max_trajectory_samples;
     if (r.ink_speed_mm_s() > 0) mo.ink_speed_mm_s = r.ink_speed_mm_s();
     const std::string id =
         absl::StrCat("T-", Sha256Hex(absl::StrCat(r.plan_id(), "|", mo.ink_speed_mm_s, "|",
@@ -193,12 +212,18 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
                                            v1::PlanTrajectoryResponse* resp) override {
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
     const std::string job = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
-    absl::Status q = pool_->Submit([this, req, resp, reactor, job, start = absl::Now()] {
-      absl::StatusOr<v1::PlanTrajectoryResponse> r = DoPlanTrajectory(*req);
-      if (r.ok()) *resp = *std::move(r);
-      LogCall("PlanTrajectory", r.status(), job, absl::ToDoubleMilliseconds(absl::Now() - start));
-      reactor->Finish(rpc::ToGrpcStatus(r.status()));
-    });
+    const absl::Time start = absl::Now();
+    auto finish = [this, reactor, job, start](const absl::Status& s) {
+      LogCall("PlanTrajectory", s, job, absl::ToDoubleMilliseconds(absl::Now() - start));
+      reactor->Finish(rpc::ToGrpcStatus(s));
+    };
+    absl::Status q = pool_->Submit(
+        [this, req, resp, finish] {
+          absl::StatusOr<v1::PlanTrajectoryResponse> r = DoPlanTrajectory(*req);
+          if (r.ok()) *resp = *std::move(r);
+          finish(r.status());  // last: a throw before it leaves the call to on_exception
+        },
+        finish);
     if (!q.ok()) {
       reactor->Finish(rpc::ToGrpcStatus(
           absl::ResourceExhaustedError(absl::StrCat("motion service busy: ", q.message()))));
@@ -219,7 +244,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
       resp->set_was_running(control_ != nullptr);
       if (control_ != nullptr) {
         control_->stop = true;
-        stop_reason_ = req->reason().empty() ? "Stop requested" : req->reason();
+        stop_reason_ = req->reason().empty() ? "Stop requested" : rpc::ClientText(req->reason());
       }
     }
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
@@ -271,6 +296,8 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
   ec::FrameTransport* transport_ = nullptr;
   std::string bus_name_;
 
+  rpc::StreamLimiter execute_streams_{"Execute", options_.max_execute_streams,
+                                      "--max-execute-streams"};
   std::mutex mu_;
   std::condition_variable idle_cv_;
   bool busy_ = false;
@@ -281,61 +308,87 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
 
 // One execution: a thread runs the cyclic executor, a second one posts progress; writes go out
 // one at a time (latest progress wins while one is in flight; the final message always goes).
+// The reactor's mutex only guards the decision what to send next: StartWrite and Finish are
+// called after it is released, since a reaction (OnWriteDone, OnDone) may run at once and
+// would otherwise need the same mutex, or delete the reactor under it.
 class MotionServiceImpl::ExecuteReactor final
     : public grpc::ServerWriteReactor<v1::ExecuteProgress> {
  public:
-  ExecuteReactor(MotionServiceImpl& svc, v1::ExecuteRequest req) : svc_(svc), req_(std::move(req)) {
+  ExecuteReactor(MotionServiceImpl& svc, v1::ExecuteRequest req, rpc::StreamSlot slot)
+      : svc_(svc), req_(std::move(req)), slot_(std::move(slot)) {
     worker_ = std::thread([this] { Run(); });
   }
 
   void OnWriteDone(bool ok) override {
-    std::lock_guard<std::mutex> l(mu_);
-    writing_ = false;
-    if (!ok) {
-      control_.stop = true;  // the client went away: stop the motion
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      writing_ = false;
     }
+    if (!ok) control_.stop = true;  // the client went away: stop the motion
     Pump();
   }
   void OnCancel() override { control_.stop = true; }
   void OnDone() override {
-    worker_.join();
+    // Finish may come from the worker itself (End), and OnDone could then run on it.
+    if (worker_.get_id() == std::this_thread::get_id()) {
+      worker_.detach();
+    } else {
+      worker_.join();
+    }
     delete this;
   }
 
  private:
-  // Under mu_.
+  // Sends the next message or the final status, if nothing is in flight.
   void Pump() {
-    if (writing_ || finished_) return;
-    if (has_pending_) {
-      current_ = pending_;
-      has_pending_ = false;
-      writing_ = true;
-      StartWrite(&current_);
-      return;
+    enum { kNothing, kWrite, kFinish } action = kNothing;
+    grpc::Status status;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      if (writing_ || finished_) return;
+      if (has_pending_) {
+        current_ = pending_;
+        has_pending_ = false;
+        writing_ = true;
+        action = kWrite;
+      } else if (final_ready_) {
+        finished_ = true;
+        status = final_status_;
+        action = kFinish;
+      }
     }
-    if (final_ready_) {
-      finished_ = true;
-      Finish(final_status_);
-    }
+    // current_ is not touched again until OnWriteDone clears writing_.
+    if (action == kWrite) StartWrite(&current_);
+    if (action == kFinish) Finish(std::move(status));  // may delete this: nothing after it
   }
   void Post(const v1::ExecuteProgress& p) {
-    std::lock_guard<std::mutex> l(mu_);
-    pending_ = p;
-    has_pending_ = true;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      pending_ = p;
+      has_pending_ = true;
+    }
     Pump();
   }
   void End(grpc::Status s) {
-    std::lock_guard<std::mutex> l(mu_);
-    final_status_ = std::move(s);
-    final_ready_ = true;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      final_status_ = std::move(s);
+      final_ready_ = true;
+    }
     Pump();
   }
 
   void Run() {
     const absl::Time start = absl::Now();
-    absl::Status s = RunExecution();
+    absl::Status s;
+    try {
+      s = RunExecution();
+    } catch (const std::exception& e) {
+      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = rpc::ClientText(e.what())});
+      s = absl::InternalError("internal error during the execution (details in the server log)");
+    }
     if (!s.ok()) {
-      svc_.LogCall("Execute", s, req_.operation_id(),
+      svc_.LogCall("Execute", s, rpc::ClientText(req_.operation_id()),
                    absl::ToDoubleMilliseconds(absl::Now() - start));
     }
     End(rpc::ToGrpcStatus(s));
@@ -348,11 +401,12 @@ class MotionServiceImpl::ExecuteReactor final
     }
     const fs::path traj_path =
         fs::path(svc_.options_.data_dir) / "trajectories" / req_.trajectory_id() / "traj.csv";
-    absl::StatusOr<motion::Trajectory> traj = motion::ReadTrajectoryCsv(traj_path.string(), {});
+    absl::StatusOr<motion::Trajectory> traj = motion::ReadTrajectoryCsv(
+        traj_path.string(), {.max_rows = svc_.options_.max_trajectory_samples});
     if (!traj.ok()) {
       if (traj.status().code() == absl::StatusCode::kNotFound) {
-        return absl::NotFoundError(
-            absl::StrCat("trajectory_id: no trajectory '", req_.trajectory_id(), "'"));
+        return absl::NotFoundError(absl::StrCat("trajectory_id: no trajectory '",
+                                                rpc::ClientText(req_.trajectory_id()), "'"));
       }
       return traj.status();
     }
@@ -365,7 +419,14 @@ class MotionServiceImpl::ExecuteReactor final
       svc_.control_ = &control_;
       svc_.stop_reason_.clear();
     }
-    absl::Status s = RunLocked(*traj);
+    absl::Status s;
+    try {
+      s = RunLocked(*traj);
+    } catch (const std::exception& e) {
+      // Never leave the service busy (and the thread must not end in std::terminate).
+      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = rpc::ClientText(e.what())});
+      s = absl::InternalError("internal error during the execution (details in the server log)");
+    }
     {
       std::lock_guard<std::mutex> l(svc_.mu_);
       svc_.busy_ = false;
@@ -391,7 +452,7 @@ class MotionServiceImpl::ExecuteReactor final
         const nlohmann::json p =
             prev.ok() ? nlohmann::json::parse(*prev, nullptr, false) : nlohmann::json();
         return absl::AlreadyExistsError(absl::StrCat(
-            "operation_id: '", req_.operation_id(), "' already ran (",
+            "operation_id: '", rpc::ClientText(req_.operation_id()), "' already ran (",
             p.is_object() ? p.value("state", std::string("unknown")) : std::string("unknown"),
             "); a new execution needs a new operation id"));
       }
@@ -478,13 +539,14 @@ class MotionServiceImpl::ExecuteReactor final
       svc_.status_.set_last_error(r->completed ? "" : r->reason_text);
     }
     Post(fin);
-    svc_.LogCall("Execute", absl::OkStatus(), req_.operation_id(),
+    svc_.LogCall("Execute", absl::OkStatus(), rpc::ClientText(req_.operation_id()),
                  absl::ToDoubleMilliseconds(absl::Now() - run_start));
     return absl::OkStatus();
   }
 
   MotionServiceImpl& svc_;
   v1::ExecuteRequest req_;
+  rpc::StreamSlot slot_;  // one of the service's Execute streams, freed with the reactor
   ec::ExecutionControl control_;
   std::thread worker_;
   std::mutex mu_;
@@ -495,7 +557,13 @@ class MotionServiceImpl::ExecuteReactor final
 
 grpc::ServerWriteReactor<v1::ExecuteProgress>* MotionServiceImpl::Execute(
     grpc::CallbackServerContext*, const v1::ExecuteRequest* req) {
-  return new ExecuteReactor(*this, *req);
+  // Each stream has a thread of its own: capped, and refused before the thread exists.
+  absl::StatusOr<rpc::StreamSlot> slot = execute_streams_.Acquire();
+  if (!slot.ok()) {
+    LogCall("Execute", slot.status(), rpc::ClientText(req->operation_id()));
+    return rpc::RefuseServerStream<v1::ExecuteProgress>(slot.status());
+  }
+  return new ExecuteReactor(*this, *req, *std::move(slot));
 }
 
 }  // namespace

@@ -3,7 +3,11 @@
 // GetBusStatus. No algorithm lives here.
 //
 // Execution rules kept here:
-// - One execution at a time (FAILED_PRECONDITION while one runs).
+// - One execution at a time (FAILED_PRECONDITION while one runs); at most
+//   max_execute_streams Execute streams open (RESOURCE_EXHAUSTED beyond).
+// - PlanTrajectory: ink_speed_mm_s 0 (the default) or 1–1000 mm/s, NaN/inf refused
+//   (INVALID_ARGUMENT); a trajectory longer than max_trajectory_samples bus cycles is
+//   RESOURCE_EXHAUSTED before it is sampled.
 // - Every execution has an operation id, recorded durably in DATA/ops before anything moves;
 //   an id that was already used is refused (ALREADY_EXISTS, with what happened to it), so a
 //   retried request can never ink a ball twice. Dry runs are not recorded.
@@ -18,6 +22,7 @@
 //   (*server)->AddService(*std::move(motion), kMotionServiceName, MotionServiceRoles());
 #pragma once
 
+#include <cstddef>
 #include <memory>
 #include <string>
 
@@ -50,6 +55,13 @@ struct MotionServiceOptions {
   /// 0 = 50 on a wire; with the in-process simulator, whose clock does not see host stalls,
   /// 1000 (a host too busy to run the master is not a bus fault there).
   double overrun_stop_cycles = 0;
+  /// Execute streams open at once (each has a thread of its own while it lasts); more are
+  /// RESOURCE_EXHAUSTED at once. Only one executes at a time; the others are refused
+  /// (FAILED_PRECONDITION) after reading their trajectory.
+  int max_execute_streams = 4;
+  /// Longest trajectory PlanTrajectory makes and Execute reads, in bus cycles (2 M = 2000 s at
+  /// 1 ms); beyond it RESOURCE_EXHAUSTED, checked before the memory is allocated.
+  std::size_t max_trajectory_samples = 2'000'000;
   absl::Status Validate() const;
 };
 
