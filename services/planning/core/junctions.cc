@@ -15,34 +15,53 @@
 namespace inkcell::planning {
 namespace {
 
-// Quintic Hermite on [0, 1] from (y, y', y'') at both ends (derivatives per unit parameter).
-double Quintic(double t, double y0, double d0, double a0, double y1, double d1, double a1) {
-  const double t2 = t * t, t3 = t2 * t, t4 = t3 * t, t5 = t4 * t;
-  const double h0 = 1 - 10 * t3 + 15 * t4 - 6 * t5, h1 = t - 6 * t3 + 8 * t4 - 3 * t5,
-               h2 = 0.5 * (t2 - 3 * t3 + 3 * t4 - t5), h3 = 0.5 * (t3 - 2 * t4 + t5),
-               h4 = -4 * t3 + 7 * t4 - 3 * t5, h5 = 10 * t3 - 15 * t4 + 6 * t5;
-  return h0 * y0 + h1 * d0 + h2 * a0 + h3 * a1 + h4 * d1 + h5 * y1;
-}
-
-// The G2 bridge between two ends (each list from the end inwards): points strictly between
+// The bridge between two ends (each list from the end inwards): points strictly between
 // side_a[0] and side_b[0], about `spacing` apart. Empty when the ends cannot be charted.
+//
+// One polynomial y(x) is fitted to both sides at once in the gap's gnomonic chart, so the curve
+// across the gap is held by data on both sides of it instead of by each side's own slope and
+// curvature (a quadratic through six noisy points a few centimetres long misjudges curvature
+// enough to put an 80 mm bridge a millimetre off). The fit's small misses at the two end points
+// are blended out with a quintic smoothstep (zero slope and curvature at both ends), so the
+// bridge starts and ends on the path.
 std::vector<Eigen::Vector3d> Bridge(const std::vector<Eigen::Vector3d>& side_a,
                                     const std::vector<Eigen::Vector3d>& side_b, double spacing) {
   std::vector<Eigen::Vector3d> out;
   const EndFit fit = FitEnds(side_a, side_b);
   if (!fit.ok) return out;
-  const Eigen::Vector3d &ca = fit.a, &cb = fit.b;
   const double xa = fit.xa, xb = fit.xb, L = xb - xa;
-  auto val = [](const Eigen::Vector3d& c, double x) { return c[0] + c[1] * x + c[2] * x * x; };
-  auto der = [](const Eigen::Vector3d& c, double x) { return c[1] + 2 * c[2] * x; };
-  const double y0 = val(ca, xa), d0 = der(ca, xa) * L, a0 = 2 * ca[2] * L * L;
-  const double y1 = val(cb, xb), d1 = der(cb, xb) * L, a1 = 2 * cb[2] * L * L;
+  std::vector<Eigen::Vector2d> pts;
+  for (const auto* side : {&side_a, &side_b}) {
+    for (const Eigen::Vector3d& p : *side) pts.push_back(fit.chart.To(p));
+  }
+  // Degree 4 (5 unknowns) with enough points; x scaled by the gap for conditioning.
+  const int deg = std::min(4, static_cast<int>(pts.size()) - 2);
+  const double xm = 0.5 * (xa + xb);
+  Eigen::MatrixXd A(pts.size(), deg + 1);
+  Eigen::VectorXd rhs(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    const double u = (pts[i].x() - xm) / L;
+    double pw = 1;
+    for (int k = 0; k <= deg; ++k, pw *= u) A(i, k) = pw;
+    rhs(i) = pts[i].y();
+  }
+  const Eigen::VectorXd c = A.colPivHouseholderQr().solve(rhs);
+  if (!c.allFinite()) return out;
+  auto poly = [&](double x) {
+    const double u = (x - xm) / L;
+    double y = 0, pw = 1;
+    for (int k = 0; k <= deg; ++k, pw *= u) y += c(k) * pw;
+    return y;
+  };
+  const double miss_a = pts.front().y() - poly(xa);
+  const double miss_b = pts[side_a.size()].y() - poly(xb);
   const double ra = side_a[0].norm(), rb = side_b[0].norm();
   const double g = (side_b[0] - side_a[0]).norm();
   const int steps = std::max(2, static_cast<int>(std::ceil(g / spacing)));
   for (int k = 1; k < steps; ++k) {
     const double t = static_cast<double>(k) / steps;
-    const double y = Quintic(t, y0, d0, a0, y1, d1, a1);
+    const double s = t * t * t * (10 - 15 * t + 6 * t * t);
+    const double y = poly(xa + t * L) + (1 - s) * miss_a + s * miss_b;
     out.push_back(fit.chart.Direction({xa + t * L, y}) * ((1 - t) * ra + t * rb));
   }
   return out;
@@ -192,11 +211,12 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
       absl::StrAppend(&ls, ls.empty() ? "" : ", ", absl::StrFormat("%.0f", l));
     junctions[j].resolution =
         junctions[j].grooves == 1
-            ? absl::StrCat("1 groove bridged over a gap of ", ls,
-                           " mm (scan hole or merged channel) on a curvature-continuous curve")
+            ? absl::StrCat(
+                  "1 groove bridged over a gap of ", ls,
+                  " mm (scan hole or merged channel) on a smooth curve fitted to both sides")
             : absl::StrCat(junctions[j].grooves,
                            " grooves followed through on their own centrelines "
-                           "(curvature-continuous bridges of ",
+                           "(bridges of ",
                            ls, " mm)");
   }
   return junctions;

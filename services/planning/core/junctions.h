@@ -4,11 +4,13 @@
 // more than one groove), so every groove's chain of path points stops on both sides of it and
 // topology joins the ends that continue each other. This stage follows each groove through the
 // gap on its own centreline: in a gnomonic chart about the gap (great circles are straight lines
-// there), each side's last path points are fitted with a quadratic (position, direction and
-// curvature of the groove as it enters the junction), and a quintic Hermite curve joins both
-// sides with matching position, slope and curvature (G2). A seam that runs tangentially into
-// another (the classic ball's curved seams at the equator) comes out on its own curve, not the
-// merged channel's middle. Inside the gap, wherever the groove's own floor is visible (two
+// there), one quartic y(x) is fitted to both sides' last path points at once, so the curve
+// across the gap is held by measurements on both sides of it (each side's own slope and
+// curvature, from a few noisy points, put 80 mm bridges up to 1.7 mm off); its small misses at
+// the two ends are blended out with a quintic smoothstep, so the bridge starts and ends on the
+// path with the fit's slope and curvature. A seam that runs tangentially into another (the
+// classic ball's curved seams at the equator) comes out on its own curve, not the merged
+// channel's middle. Inside the gap, wherever the groove's own floor is visible (two
 // merged grooves still show two valleys), bridge points are moved onto it and the rest is
 // bridged again, shorter. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
 // junction in the report.

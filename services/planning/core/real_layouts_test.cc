@@ -27,6 +27,9 @@ struct Case {
   sim::ScanSimOptions sim;
   bool accurate = false;
   int seeds = 3;
+  /// No seed's lateral max may exceed this, accurate or not: where each case stands now (worst
+  /// seed, with about 20 % to spare), so that a change that loses accuracy fails here.
+  double max_lateral_mm = 1.0;
 };
 
 struct Outcome {
@@ -105,22 +108,29 @@ sim::ScanSimOptions Base(sim::GroovePattern pattern) {
 std::vector<Case> Cases() {
   using P = sim::GroovePattern;
   std::vector<Case> cases;
-  // Not yet planned completely (refused by the self-check): the classic ball's tangent
-  // junctions, a shallow 8° crossing, and every classic-ball variant below. Planned completely
-  // but short of the accuracy bar (lateral max 0.3–0.6 mm at bridged junctions): classic8-gap,
-  // 12curved, shallow 18°, side-by-side.
-  cases.push_back({"classic8", Base(P::kClassicEight)});
-  cases.push_back({"classic8_gap", Base(P::kClassicEightGap)});
-  cases.push_back({"twelve_curved", Base(P::kTwelveCurved)});
+  // Worst lateral max over the seeds, with the bridges fitted to both sides of each gap at
+  // once: classic8 0.50 mm (seed 2 still refused: a 6 mm stretch beside the floor), classic8-gap
+  // 0.45, 12curved 0.25, shallow 18° 0.18, side-by-side 0.10 — all planned completely but short
+  // of the accuracy bar. A shallow 8° crossing and the pillowed, 8 mm and faceted classic balls
+  // are still refused by the self-check (gaps, uncovered grooves).
+  auto with_max = [](Case c, double m) {
+    c.max_lateral_mm = m;
+    return c;
+  };
+  cases.push_back(with_max({"classic8", Base(P::kClassicEight)}, 0.6));
+  cases.push_back(with_max({"classic8_gap", Base(P::kClassicEightGap)}, 0.55));
+  cases.push_back(with_max({"twelve_curved", Base(P::kTwelveCurved)}, 0.3));
   for (double a : {8.0, 18.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
+    c.max_lateral_mm = a < 10 ? 1.2 : 0.22;
     cases.push_back(c);
   }
-  cases.push_back({"side_by_side", Base(P::kSideBySide)});
+  cases.push_back(with_max({"side_by_side", Base(P::kSideBySide)}, 0.12));
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
+    c.max_lateral_mm = 0.55;
     cases.push_back(c);
   }
   {
@@ -140,6 +150,7 @@ std::vector<Case> Cases() {
     c.sim.profile = sim::GrooveProfile::kFlat;
     c.sim.groove_depth_mm = 0.6;
     c.sim.pillow_mm = 1.0;
+    c.max_lateral_mm = 0.4;
     cases.push_back(c);
   }
   {
@@ -153,12 +164,14 @@ std::vector<Case> Cases() {
     Case c{"width_8", Base(P::kClassicEight)};
     c.sim.groove_width_mm = 8.0;
     c.sim.groove_depth_mm = 2.0;
+    c.max_lateral_mm = 0.7;
     cases.push_back(c);
   }
   {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
+    c.max_lateral_mm = 0.72;
     cases.push_back(c);
   }
   return cases;
@@ -187,6 +200,7 @@ TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
                   o.plan.coverage.uncovered.size());
     }
     const std::string where = absl::StrCat(c.name, " seed ", seed);
+    EXPECT_LE(s.lateral_max_mm, c.max_lateral_mm) << where;
     // Safety, every case: a plan called complete follows the grooves; one that misses them is
     // refused, and the self-check's estimate agrees with the truth. (A V groove's path sits
     // 0.5 mm above the apex, a known depth bias, so its 3-D coverage is not the test there.)
