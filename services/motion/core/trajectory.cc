@@ -254,7 +254,7 @@ absl::StatusOr<Trajectory> ParseTrajectoryCsv(absl::string_view text,
       return column_error(line_no, kColumns - 1, "must be 0 or 1, got ", Quote(valve));
     }
     s.t = values[0];
-    std::copy(values + 1, values + kColumns - 1, s.q.begin());
+    std::copy(values + 1, values + (kColumns - 1), s.q.begin());  // not past the end
     s.valve = valve == "1";
 
     const std::size_t k = traj.samples.size();
