@@ -7,6 +7,7 @@
 #include <sys/mman.h>
 
 #include <cerrno>
+#include <cstdint>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
@@ -22,6 +23,7 @@ int main(int argc, char** argv) {
   inkcell::rpc::ServerOptions server_options;
   server_options.listen = "127.0.0.1:7003";
   inkcell::motion_server::MotionServiceOptions options;
+  std::uint64_t max_trajectory_samples = options.max_trajectory_samples;
   inkcell::rpc::FlagSet flags(
       "inkcell-motiond",
       "The motion service: plan -> joint trajectory of the robot and the turntable, and its "
@@ -50,6 +52,11 @@ int main(int argc, char** argv) {
   flags.AddInt("wkc-error-tolerance", &options.wkc_error_tolerance,
                "consecutive cycles with a lost reply or a wrong working counter tolerated "
                "before the motion stops");
+  flags.AddInt("max-execute-streams", &options.max_execute_streams,
+               "Execute streams open at once (each holds a thread); more get RESOURCE_EXHAUSTED");
+  flags.AddUint64("max-trajectory-samples", &max_trajectory_samples,
+                  "longest trajectory planned or executed, in bus cycles (2000000 = 2000 s at "
+                  "1 ms); longer is RESOURCE_EXHAUSTED");
   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
     std::cerr << "inkcell-motiond: " << s.message() << "\n(see --help)\n";
     return 2;
@@ -58,6 +65,7 @@ int main(int argc, char** argv) {
     std::cout << flags.Help();
     return 0;
   }
+  options.max_trajectory_samples = static_cast<std::size_t>(max_trajectory_samples);
   if (options.rt_priority > 0 && ::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
     // Real-time cycles want no page faults; without the right (CAP_IPC_LOCK) it runs on.
     std::cerr << "inkcell-motiond: mlockall failed (" << std::strerror(errno)
