@@ -58,3 +58,20 @@ if(TARGET cell_e2e_test)
   # SCHED_FIFO cycle thread by up to 100 ms, which the motion service rightly stops on.
   set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
 endif()
+
+# The attack suite: the hardening probes (FIFOs, /dev/zero, symlink races, traversal, huge and
+# NaN numbers, 10 k-character ids, stream floods, SIGTERM in flight) against the five daemons
+# as processes; no daemon dies, health stays truthful, nothing outside the roots is touched,
+# RSS stays bounded. ≈ 1–2 min.
+inkcell_test(NAME attack_test SOURCES attack_test.cc attack/daemon.cc attack/attack_util.cc
+  LIBS inkcell_render inkcell_inspection inkcell_sim inkcell_rpc inkcell_proto inkcell_common
+       gRPC::grpc++
+  TIMEOUT 600)
+if(TARGET attack_test)
+  target_compile_definitions(attack_test PRIVATE
+    INKCELL_SCAND="$<TARGET_FILE:inkcell-scand>" INKCELL_PLAND="$<TARGET_FILE:inkcell-pland>"
+    INKCELL_MOTIOND="$<TARGET_FILE:inkcell-motiond>"
+    INKCELL_INSPECTD="$<TARGET_FILE:inkcell-inspectd>" INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
+  add_dependencies(attack_test inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
+                   inkcell-jobd)
+endif()
