@@ -1,7 +1,7 @@
 // inkcell-jobd as a process: SIGTERM while a stage call hangs. The daemon must exit within its
-// stated bound (--shutdown-deadline + 5 s) with the job left resumable, and start no new
-// attempt after the signal. The stage services are an in-process stand-in whose scan never
-// answers until its call is cancelled.
+// stated bound (--shutdown-deadline + --shutdown-grace + 5 s) with the job left resumable, and
+// start no new attempt after the signal. The stage services are an in-process stand-in whose scan
+// never answers until its call is cancelled.
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -96,16 +96,33 @@ TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobR
   ASSERT_NE(peers, nullptr);
   const std::string peer = "127.0.0.1:" + std::to_string(peer_port);
 
-  constexpr double kShutdownDeadlineS = 1;
-  // The bound jobd states: --shutdown-deadline + 5 s.
-  const auto bound = std::chrono::milliseconds(static_cast<int>((kShutdownDeadlineS + 5) * 1000));
+  constexpr double kShutdownDeadlineS = 1, kShutdownGraceS = 1;
+  // The bound jobd states: --shutdown-deadline + --shutdown-grace + 5 s.
+  const auto bound = std::chrono::milliseconds(
+      static_cast<int>((kShutdownDeadlineS + kShutdownGraceS + 5) * 1000));
   int port = 0;
-  const pid_t pid =
-      SpawnJobd({INKCELL_JOBD, "--listen", "127.0.0.1:0", "--store", (dir / "jobs.db").string(),
-                 "--camera-dir", (dir / "camera").string(), "--scan-root", "/scans", "--scan", peer,
-                 "--planning", peer, "--motion", peer, "--inspection", peer, "--shutdown-deadline",
-                 std::to_string(kShutdownDeadlineS)},
-                (dir / "jobd.log").string(), &port);
+  const pid_t pid = SpawnJobd({INKCELL_JOBD,
+                               "--listen",
+                               "127.0.0.1:0",
+                               "--store",
+                               (dir / "jobs.db").string(),
+                               "--camera-dir",
+                               (dir / "camera").string(),
+                               "--scan-root",
+                               "/scans",
+                               "--scan",
+                               peer,
+                               "--planning",
+                               peer,
+                               "--motion",
+                               peer,
+                               "--inspection",
+                               peer,
+                               "--shutdown-deadline",
+                               std::to_string(kShutdownDeadlineS),
+                               "--shutdown-grace",
+                               std::to_string(kShutdownGraceS)},
+                              (dir / "jobd.log").string(), &port);
   ASSERT_GT(pid, 0);
   ASSERT_GT(port, 0) << "inkcell-jobd did not start; see " << (dir / "jobd.log");
 

@@ -4,14 +4,15 @@
 //
 // Shutdown (SIGTERM/SIGINT) is bounded whatever is in flight: health goes NOT_SERVING, watch
 // streams end, every stage call in flight is cancelled and no retry starts; the process exits
-// within --shutdown-deadline + 5 s (10 s by default). An idempotent stage cut short leaves its
-// job where it was (resumed at the next start); an execution cut short is quick-stopped by the
-// motion service and its job is IN_DOUBT for an operator.
+// within --shutdown-deadline + --shutdown-grace + 5 s (15 s by default). An idempotent stage cut
+// short leaves its job where it was (resumed at the next start); an execution cut short is
+// quick-stopped by the motion service and its job is IN_DOUBT for an operator.
 #include <signal.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <thread>
 
@@ -50,8 +51,9 @@ inkcell::rpc::MethodRoles JobRoles() {
   };
 }
 
-// The part of the shutdown bound beyond the server's own drain (--shutdown-deadline): one store
-// write per worker (SQLite's busy timeout) and the peers' health round (1 s per peer).
+// The part of the shutdown bound beyond the server's own (--shutdown-deadline + --shutdown-grace,
+// common/rpc/server.h): the runner stops meanwhile, bounded by one store write per worker
+// (SQLite's busy timeout, 5 s) and the peers' health round (1 s per peer).
 constexpr double kShutdownSlackS = 5.0;
 
 int Fail(const std::string& what, const absl::Status& s, int code) {
@@ -76,7 +78,8 @@ int main(int argc, char** argv) {
       "becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never retried. "
       "Ball ids, job ids and recipe names are ids: 1–64 characters of A-Z a-z 0-9 . _ -, the "
       "first a letter or digit. A job's scan_path must name a file beneath --scan-root. "
-      "On SIGTERM/SIGINT the process exits within --shutdown-deadline + 5 s whatever is in "
+      "On SIGTERM/SIGINT the process exits within --shutdown-deadline + --shutdown-grace + 5 s "
+      "whatever is in "
       "flight: stage calls are cancelled (an interrupted scan, plan or inspection is resumed at "
       "the next start; an interrupted execution is quick-stopped and its job is IN_DOUBT).");
   inkcell::rpc::AddServerFlags(&flags, &options);
@@ -204,8 +207,9 @@ int main(int argc, char** argv) {
     int sig = 0;
     sigwait(&set, &sig);  // blocked in every thread (BlockShutdownSignals)
     inkcell::rpc::LogFields f;
-    f.detail = absl::StrCat(sig == SIGTERM ? "SIGTERM" : "SIGINT", ": stopping within ",
-                            options.shutdown_deadline_s + kShutdownSlackS, " s");
+    f.detail = absl::StrCat(
+        sig == SIGTERM ? "SIGTERM" : "SIGINT", ": stopping within ",
+        options.shutdown_deadline_s + options.shutdown_grace_s + kShutdownSlackS, " s");
     inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, "signal", f);
   }
   // Everything at once, so the bound is the longest part, not the sum: watch streams end, the
@@ -219,5 +223,10 @@ int main(int argc, char** argv) {
   (*server)->Shutdown();
   (*server)->Wait();
   stopper.join();
+  if ((*server)->abandoned()) {
+    // Stuck handler work was left behind (common/rpc/server.h): no destructors may run under it.
+    std::fflush(nullptr);
+    std::_Exit(0);
+  }
   return 0;
 }
