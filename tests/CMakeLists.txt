@@ -42,6 +42,13 @@ inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc
 # bounded shutdown with a call stuck for good.
 inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc
   LIBS inkcell_rpc inkcell_proto gRPC::grpc++ TIMEOUT 300)
+# `inkcell trajectory` as a process: ink speeds it must refuse (exit code and message).
+inkcell_test(NAME cli_trajectory_test SOURCES cli_trajectory_test.cc
+  LIBS inkcell_reports inkcell_motion inkcell_common)
+if(TARGET cli_trajectory_test)
+  target_compile_definitions(cli_trajectory_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>")
+  add_dependencies(cli_trajectory_test inkcell)
+endif()
 
 # The whole cell as processes (the five daemons, the EtherCAT simulator, SQLite, the simulated
 # camera): 5 balls from a C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s
