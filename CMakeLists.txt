@@ -6,6 +6,9 @@ option(INKCELL_BUILD_TESTS "Build the unit and integration tests" ON)
 option(INKCELL_BUILD_BENCHMARKS "Build the benchmarks (the scan benchmark needs PCL)" ON)
 option(INKCELL_WERROR "Treat warnings as errors" OFF)
 option(INKCELL_ENABLE_POSTGRES "Build the PostgreSQL job store" OFF)
+# Fuzz build (clang, ASan + UBSan + libFuzzer): only fuzz/ and the libraries it links, not the
+# product; see tools/fuzz.sh.
+option(INKCELL_FUZZ "Build only the libFuzzer targets in fuzz/ (needs clang)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -28,6 +31,11 @@ endif()
 
 include(cmake/Dependencies.cmake)
 include(cmake/InkcellHelpers.cmake)
+
+if(INKCELL_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 if(INKCELL_BUILD_TESTS)
   enable_testing()

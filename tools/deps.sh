@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages inkcell needs to build, test and run. Idempotent: packages that
 # are already installed are not touched, and apt is only called when something is missing.
 # Used by the README commands, .ci/run and the Dockerfiles.
-#   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts)
+#   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts;
+#                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh)
 set -euo pipefail
 
 packages=(
@@ -14,6 +15,7 @@ packages=(
   libopencv-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsqlite3-dev
+  clang-16 libclang-rt-16-dev
   iproute2 tshark
   python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools
 )

@@ -1,0 +1,39 @@
+// Fuzzes the plan.json reader (tools/inkcell/plan_reader.h ReadPlanFile). The reader only takes a
+// path, so each input is written to an in-memory file (memfd) first and read back through its
+// /proc/self/fd path: no file system traffic, nothing left behind.
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cstddef>
+#include <cstdint>
+#include <cstdlib>
+#include <string>
+
+#include "tools/inkcell/plan_reader.h"
+
+namespace {
+
+int PlanFd() {
+  static const int fd = [] {
+    const int f = ::memfd_create("plan.json", MFD_CLOEXEC);
+    if (f < 0) std::abort();
+    return f;
+  }();
+  return fd;
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const int fd = PlanFd();
+  if (::ftruncate(fd, 0) != 0 || ::pwrite(fd, data, size, 0) != static_cast<ssize_t>(size)) {
+    std::abort();
+  }
+  const std::string path = "/proc/self/fd/" + std::to_string(fd);
+  for (bool allow_incomplete : {false, true}) {
+    inkcell::cli::ReadPlanOptions o;
+    o.allow_incomplete = allow_incomplete;
+    (void)inkcell::cli::ReadPlanFile(path, o);
+  }
+  return 0;
+}

@@ -1,0 +1,58 @@
+#!/usr/bin/env bash
+# Builds the libFuzzer targets of fuzz/ (clang-16, ASan + UBSan) in their own build directory and
+# runs each for N seconds from its seed corpus (fuzz/corpus/<target>/). Fails on the first crash,
+# leak, sanitizer report or timeout; the input that caused it is left as
+# <build dir>/artifacts/<target>/crash-<sha1> (or leak-, timeout-, oom-).
+#   bash tools/fuzz.sh          10 s per target (the short run tools/test.sh does)
+#   bash tools/fuzz.sh 600      the long run
+#   FUZZ_TARGETS="cloud_io_fuzzer" bash tools/fuzz.sh 60    one target
+# New inputs found during a run go to <build dir>/corpus/<target>/, never into the repository's
+# corpus: add an interesting one by hand.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+SECONDS_PER_TARGET=${1:-10}
+BUILD_DIR=${INKCELL_FUZZ_BUILD_DIR:-build-fuzz}
+JOBS=${FUZZ_BUILD_JOBS:-2}
+# clang 16: the product's C++20 (lambdas capturing structured bindings) needs it; clang 14 fails.
+FUZZ_CC=${FUZZ_CC:-clang-16}
+FUZZ_CXX=${FUZZ_CXX:-clang++-16}
+ALL_TARGETS="cloud_io_fuzzer image_header_fuzzer image_decode_fuzzer ethercat_frame_fuzzer
+  ethercat_mailbox_fuzzer recipe_fuzzer cell_fuzzer plan_fuzzer trajectory_fuzzer"
+TARGETS=${FUZZ_TARGETS:-$ALL_TARGETS}
+
+start=$(date +%s)
+mkdir -p "$BUILD_DIR"
+CC=$FUZZ_CC CXX=$FUZZ_CXX cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DINKCELL_FUZZ=ON -DINKCELL_WERROR=OFF -DINKCELL_BUILD_TESTS=OFF -DINKCELL_BUILD_BENCHMARKS=OFF \
+  >"$BUILD_DIR/configure.log" 2>&1 || { cat "$BUILD_DIR/configure.log"; exit 1; }
+cmake --build "$BUILD_DIR" --target inkcell_fuzzers -j "$JOBS"
+built=$(date +%s)
+echo "fuzz: built in $((built - start)) s; running ${SECONDS_PER_TARGET} s per target"
+
+failed=()
+for t in $TARGETS; do
+  work="$BUILD_DIR/corpus/$t"
+  artifacts="$BUILD_DIR/artifacts/$t"
+  mkdir -p "$work" "$artifacts"
+  log="$BUILD_DIR/$t.log"
+  dict=()
+  if [ -f "fuzz/dict/$t.dict" ]; then dict=(-dict="fuzz/dict/$t.dict"); fi
+  # The repository corpus is read; new inputs are written to the build dir's corpus only.
+  # -rss_limit_mb bounds memory like a daemon's container; -timeout catches stalls.
+  if "$BUILD_DIR/fuzz/$t" "$work" "fuzz/corpus/$t" -max_total_time="$SECONDS_PER_TARGET" \
+    -rss_limit_mb=2048 -timeout=10 -max_len=65536 -print_final_stats=1 "${dict[@]}" \
+    -artifact_prefix="$artifacts/" >"$log" 2>&1; then
+    execs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' || true)
+    cov=$(grep -o 'cov: [0-9]*' "$log" | tail -1 || true)
+    echo "fuzz: $t ok: ${execs:-?} runs, ${cov:-cov: ?}"
+  else
+    echo "fuzz: $t FAILED (log $log, input in $artifacts/):"
+    grep -E 'ERROR|SUMMARY|runtime error|Test unit written|terminate|what\(\)|No such' "$log" | head -20 || true
+    failed+=("$t")
+  fi
+done
+echo "fuzz: done in $(($(date +%s) - start)) s"
+if [ ${#failed[@]} -ne 0 ]; then
+  echo "fuzz: crashes in ${failed[*]}"
+  exit 1
+fi
