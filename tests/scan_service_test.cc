@@ -1,6 +1,8 @@
 // inkcell.v1.ScanService over real gRPC on loopback (port 0): the happy path against the
 // simulator's truth, every error code the API documents, the bootstrap (health, reflection,
 // limits, pool, deadlines, shutdown, TLS, tokens) and the real inkcell-scand binary.
+#include "services/scan/server/scan_service.h"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -371,8 +373,8 @@ TEST(ScanServerSecurityTest, MutualTlsTokensAndRoles) {
   const std::string dir = MakeTempDir("tls");
   const std::string tokens = dir + "/tokens.txt";
   std::ofstream(tokens) << "# role token name\n"
-                           "operator operator-token-0123456789 shift-lead\n"
-                           "mes      mes-token-0123456789abcdef line-3\n";
+                           "operator operator-token-0123456789abcdefgh shift-lead\n"
+                           "mes      mes-token-0123456789abcdef0123456 line-3\n";
   rpc::ServerOptions o = TestServerOptions();
   o.tls_cert = pki.server_cert;
   o.tls_key = pki.server_key;
@@ -402,30 +404,177 @@ TEST(ScanServerSecurityTest, MutualTlsTokensAndRoles) {
     return stub->ProcessScan(&ctx, req, &resp);
   };
   // The operator passes authentication and authorisation and reaches the service (NOT_FOUND).
-  grpc::Status s = process(channel("operator-token-0123456789", pki.client_cert, pki.client_key));
+  grpc::Status s =
+      process(channel("operator-token-0123456789abcdefgh", pki.client_cert, pki.client_key));
   EXPECT_EQ(s.error_code(), grpc::StatusCode::NOT_FOUND) << s.error_message();
   // MES may not call the stage services directly.
-  s = process(channel("mes-token-0123456789abcdef", pki.client_cert, pki.client_key));
+  s = process(channel("mes-token-0123456789abcdef0123456", pki.client_cert, pki.client_key));
   EXPECT_EQ(s.error_code(), grpc::StatusCode::PERMISSION_DENIED) << s.error_message();
   EXPECT_NE(s.error_message().find("role 'mes'"), std::string::npos) << s.error_message();
   // No token, an unknown token.
   s = process(channel("", pki.client_cert, pki.client_key));
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
-  s = process(channel("guessed-token-0123456789", pki.client_cert, pki.client_key));
+  s = process(channel("guessed-token-0123456789abcdefghi", pki.client_cert, pki.client_key));
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
   // Health needs no token (orchestrator probes), but still the client certificate.
   absl::StatusOr<bool> up =
       rpc::CheckHealth(channel("", pki.client_cert, pki.client_key), "inkcell.v1.ScanService", 5);
   ASSERT_TRUE(up.ok()) << up.status();
   EXPECT_TRUE(*up);
+  // Back-off: this client certificate has failed twice (no token, a guess); two more guesses
+  // lock it out, and then even the right token is refused unchecked for a while.
+  for (int i = 0; i < 2; ++i) {
+    s = process(channel(absl::StrCat("guess-", i, "-0123456789abcdef0123456789"), pki.client_cert,
+                        pki.client_key));
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
+  }
+  s = process(channel("operator-token-0123456789abcdefgh", pki.client_cert, pki.client_key));
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
+  EXPECT_NE(s.error_message().find("too many failed authentications"), std::string::npos)
+      << s.error_message();
   // Mutual TLS: no client certificate, or one from another CA, fails the handshake.
-  EXPECT_EQ(process(channel("operator-token-0123456789", "", "")).error_code(),
+  EXPECT_EQ(process(channel("operator-token-0123456789abcdefgh", "", "")).error_code(),
             grpc::StatusCode::UNAVAILABLE);
-  EXPECT_EQ(
-      process(channel("operator-token-0123456789", pki.foreign_cert, pki.foreign_key)).error_code(),
-      grpc::StatusCode::UNAVAILABLE);
+  EXPECT_EQ(process(channel("operator-token-0123456789abcdefgh", pki.foreign_cert, pki.foreign_key))
+                .error_code(),
+            grpc::StatusCode::UNAVAILABLE);
   // An insecure client cannot talk to the TLS port at all.
   EXPECT_FALSE(rpc::CheckHealth(LoopbackChannel(server->port()), "", 2).ok());
+}
+
+// A scan service with its own upload bounds, on a fresh server and data dir.
+struct UploadBoundsServer {
+  std::string dir;
+  std::unique_ptr<rpc::Server> server;
+  std::unique_ptr<v1::ScanService::Stub> stub;
+};
+UploadBoundsServer StartUploadBoundsServer(const std::string& name,
+                                           const scan_server::ScanUploadOptions& uploads) {
+  UploadBoundsServer u;
+  u.dir = MakeTempDir(name);
+  auto server = rpc::Server::Create(TestServerOptions(), "test");
+  EXPECT_TRUE(server.ok()) << server.status();
+  if (!server.ok()) return u;
+  u.server = *std::move(server);
+  scan_server::ScanStoreOptions so;
+  so.data_dir = u.dir;
+  so.file_root = u.dir;
+  auto scan = scan_server::MakeScanService(so, &u.server->pool(), uploads);
+  EXPECT_TRUE(scan.ok()) << scan.status();
+  if (!scan.ok()) return u;
+  u.server->AddService(*std::move(scan), scan_server::kScanServiceName,
+                       scan_server::ScanServiceRoles());
+  EXPECT_TRUE(u.server->Start().ok());
+  u.stub = v1::ScanService::NewStub(LoopbackChannel(u.server->port()));
+  return u;
+}
+
+int TemporaryUploads(const std::string& dir) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/uploads")) {
+    n += e.path().filename().string().rfind(".tmp-", 0) == 0;
+  }
+  return n;
+}
+
+// An upload stream left open: header sent, nothing more.
+struct OpenUpload {
+  grpc::ClientContext ctx;
+  v1::UploadScanResponse resp;
+  std::unique_ptr<grpc::ClientWriter<v1::UploadScanRequest>> writer;
+};
+std::unique_ptr<OpenUpload> StartUpload(v1::ScanService::Stub* stub, const std::string& scan_id) {
+  auto u = std::make_unique<OpenUpload>();
+  u->ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(120));
+  u->writer = stub->UploadScan(&u->ctx, &u->resp);
+  v1::UploadScanRequest req;
+  *req.mutable_header() = HeaderFor(scan_id, std::string(1200, 'p'));
+  EXPECT_TRUE(u->writer->Write(req));
+  return u;
+}
+
+TEST(ScanUploadBoundsTest, StreamsBeyondTheCapAreResourceExhausted) {
+  scan_server::ScanUploadOptions uploads;
+  uploads.max_streams = 2;
+  UploadBoundsServer u = StartUploadBoundsServer("upload-cap", uploads);
+  ASSERT_NE(u.stub, nullptr);
+  std::unique_ptr<OpenUpload> a = StartUpload(u.stub.get(), "cap-a");
+  std::unique_ptr<OpenUpload> b = StartUpload(u.stub.get(), "cap-b");
+  // Once both are open on the server, a third is refused at once. (Until then a third may get
+  // in: it ends INVALID_ARGUMENT, having no header, and frees its slot.)
+  grpc::Status third;
+  for (int i = 0; i < 500; ++i) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
+    v1::UploadScanResponse r;
+    auto w = u.stub->UploadScan(&ctx, &r);
+    w->WritesDone();
+    third = w->Finish();
+    if (third.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(third.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << third.error_message();
+  EXPECT_NE(third.error_message().find("--max-upload-streams"), std::string::npos)
+      << third.error_message();
+  // One ends: a whole upload gets through again.
+  a->ctx.TryCancel();
+  EXPECT_EQ(a->writer->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  const std::string bytes = XyzBytes(SmallScan().cloud).substr(0, 1200 * 12);
+  grpc::Status s;
+  for (int i = 0; i < 500; ++i) {
+    s = Upload(u.stub.get(), HeaderFor("cap-c", bytes), bytes, 4096);
+    if (s.error_code() != grpc::StatusCode::RESOURCE_EXHAUSTED) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(s.ok()) << s.error_message();
+  b->ctx.TryCancel();
+  b->writer->Finish();
+}
+
+TEST(ScanUploadBoundsTest, IdleStreamIsCancelledAndItsTemporaryFileRemoved) {
+  scan_server::ScanUploadOptions uploads;
+  uploads.idle_timeout_s = 0.3;
+  UploadBoundsServer u = StartUploadBoundsServer("upload-idle", uploads);
+  ASSERT_NE(u.stub, nullptr);
+  std::unique_ptr<OpenUpload> idle = StartUpload(u.stub.get(), "idle-a");
+  // The client sends nothing more and waits for the server (up to its own 120 s deadline,
+  // which it never reaches: before, the stream stayed open and held its file until then).
+  const grpc::Status s = idle->writer->Finish();
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::CANCELLED) << s.error_message();
+  for (int i = 0; i < 500 && TemporaryUploads(u.dir) > 0; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_EQ(TemporaryUploads(u.dir), 0);
+  // A stream that keeps sending is not idle, however long it lasts in total.
+  const std::string bytes = XyzBytes(SmallScan().cloud).substr(0, 1200 * 12);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(60));
+  v1::UploadScanResponse r;
+  auto w = u.stub->UploadScan(&ctx, &r);
+  v1::UploadScanRequest req;
+  *req.mutable_header() = HeaderFor("busy-a", bytes);
+  ASSERT_TRUE(w->Write(req));
+  for (std::size_t off = 0; off < bytes.size(); off += 1200) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // 12 chunks: ≈ 2 × the timeout
+    req.set_chunk(bytes.substr(off, 1200));
+    ASSERT_TRUE(w->Write(req));
+  }
+  w->WritesDone();
+  const grpc::Status busy = w->Finish();
+  EXPECT_TRUE(busy.ok()) << busy.error_message();
+}
+
+TEST(ScanUploadBoundsTest, DeclaredSizeAboveTheLimitIsRefusedBeforeAnyFile) {
+  UploadBoundsServer u = StartUploadBoundsServer("upload-size", {});
+  ASSERT_NE(u.stub, nullptr);
+  v1::ScanHeader h = HeaderFor("one-gib", "x");
+  h.set_layout(v1::CLOUD_LAYOUT_FILE);
+  h.set_total_bytes(std::uint64_t{1} << 30);  // allowed before (the 1 GiB file limit)
+  const grpc::Status s = Upload(u.stub.get(), h, "", 0);
+  EXPECT_EQ(s.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << s.error_message();
+  EXPECT_NE(s.error_message().find("header.total_bytes"), std::string::npos) << s.error_message();
+  EXPECT_NE(s.error_message().find("--max-upload-bytes"), std::string::npos) << s.error_message();
+  EXPECT_EQ(TemporaryUploads(u.dir), 0);
 }
 
 // Spawns the real binary, reads the port it prints, calls it, sends SIGTERM.

@@ -33,6 +33,14 @@ int main(int argc, char** argv) {
   flags.AddString("file-root", &store.file_root,
                   "file_path sources are opened beneath this directory only (default "
                   "DATA_DIR/files, created)");
+  inkcell::scan_server::ScanUploadOptions uploads;
+  flags.AddInt("max-upload-streams", &uploads.max_streams,
+               "UploadScan streams open at once; more get RESOURCE_EXHAUSTED");
+  flags.AddDouble("upload-idle-timeout", &uploads.idle_timeout_s,
+                  "seconds an UploadScan stream may send nothing before it is cancelled and its "
+                  "temporary file removed");
+  flags.AddUint64("max-upload-bytes", &uploads.max_upload_bytes,
+                  "largest total_bytes an upload may declare; larger gets RESOURCE_EXHAUSTED");
   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
     std::cerr << "inkcell-scand: " << s.message() << "\n(see --help)\n";
     return 2;
@@ -46,7 +54,7 @@ int main(int argc, char** argv) {
     std::cerr << "inkcell-scand: " << server.status().message() << "\n";
     return 2;
   }
-  auto service = inkcell::scan_server::MakeScanService(store, &(*server)->pool());
+  auto service = inkcell::scan_server::MakeScanService(store, &(*server)->pool(), uploads);
   if (!service.ok()) {
     std::cerr << "inkcell-scand: " << service.status().message() << "\n";
     return 2;

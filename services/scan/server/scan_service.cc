@@ -4,8 +4,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/call_metadata.h"
+#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
+#include "common/rpc/stream_limits.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "inkcell/v1/scan.grpc.pb.h"
@@ -91,19 +93,31 @@ absl::Status FillResponse(const ProcessOutcome& out, v1::ProcessScanResponse* re
 
 // One UploadScan stream. Each reaction does bounded work (one ≤ 2 MiB message: hash and append
 // to the page cache), so the reactor threads are never held for long.
+// The stream holds a slot of the service's UploadScan cap and is watched for idleness: silent for
+// uploads.idle_timeout_s, it is cancelled and ends here through OnReadDone(false).
 class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest> {
  public:
-  UploadReactor(const ScanStoreOptions& options, grpc::CallbackServerContext* ctx,
-                v1::UploadScanResponse* resp)
+  UploadReactor(const ScanStoreOptions& options, const ScanUploadOptions& uploads,
+                grpc::CallbackServerContext* ctx, v1::UploadScanResponse* resp,
+                rpc::StreamSlot slot, rpc::IdleWatcher* idle)
       : options_(options),
+        uploads_(uploads),
         ctx_(ctx),
         resp_(resp),
-        job_id_(rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata)) {
+        job_id_(rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata)),
+        slot_(std::move(slot)),
+        idle_(idle->Watch([ctx] { ctx->TryCancel(); })) {
     StartRead(&req_);
   }
 
   void OnReadDone(bool ok) override {
+    idle_->Touch();
     if (!ok) {  // the client closed its side, or the call was cancelled
+      if (idle_->expired()) {
+        return Done(absl::DeadlineExceededError(
+            absl::StrCat("upload idle for more than ", uploads_.idle_timeout_s,
+                         " s; the stream was cancelled and its data discarded")));
+      }
       if (ctx_->IsCancelled()) return Done(absl::CancelledError("upload cancelled"));
       if (writer_ == nullptr) {
         return Done(absl::InvalidArgumentError(
@@ -138,7 +152,12 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest
         info.point_count = h.point_count();
         info.total_bytes = h.total_bytes();
         info.sha256_hex = h.sha256_hex();
-        ball_id_ = h.ball_id();
+        ball_id_ = rpc::ClientText(h.ball_id());
+        if (h.total_bytes() > uploads_.max_upload_bytes) {
+          return absl::ResourceExhaustedError(absl::StrCat(
+              "header.total_bytes: ", h.total_bytes(), " bytes exceed this server's limit of ",
+              uploads_.max_upload_bytes, " bytes for an upload (--max-upload-bytes)"));
+        }
         switch (h.layout()) {
           case v1::CLOUD_LAYOUT_XYZ_F32_LE:
             info.layout = UploadLayout::kXyzF32Le;
@@ -184,6 +203,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest
   }
 
   const ScanStoreOptions& options_;
+  const ScanUploadOptions& uploads_;
   grpc::CallbackServerContext* ctx_;
   v1::UploadScanResponse* resp_;
   v1::UploadScanRequest req_;
@@ -191,16 +211,28 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest
   const std::string job_id_;
   std::string ball_id_;
   const Clock::time_point t0_ = Clock::now();
+  rpc::StreamSlot slot_;                            // freed when the reactor goes
+  std::unique_ptr<rpc::IdleWatcher::Handle> idle_;  // ditto: never fires after that
 };
 
 class ScanServiceImpl final : public v1::ScanService::CallbackService {
  public:
-  ScanServiceImpl(ScanStoreOptions options, rpc::WorkerPool* pool)
-      : options_(std::move(options)), pool_(pool) {}
+  ScanServiceImpl(ScanStoreOptions options, rpc::WorkerPool* pool, ScanUploadOptions uploads)
+      : options_(std::move(options)),
+        pool_(pool),
+        uploads_(uploads),
+        upload_streams_("UploadScan", uploads.max_streams, "--max-upload-streams"),
+        idle_(uploads.idle_timeout_s) {}
 
   grpc::ServerReadReactor<v1::UploadScanRequest>* UploadScan(
       grpc::CallbackServerContext* ctx, v1::UploadScanResponse* resp) override {
-    return new UploadReactor(options_, ctx, resp);
+    absl::StatusOr<rpc::StreamSlot> slot = upload_streams_.Acquire();
+    if (!slot.ok()) {
+      LogCall("UploadScan", rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata), "", slot.status(),
+              Clock::now(), "");
+      return rpc::RefuseClientStream<v1::UploadScanRequest>(slot.status());
+    }
+    return new UploadReactor(options_, uploads_, ctx, resp, *std::move(slot), &idle_);
   }
 
   grpc::ServerUnaryReactor* ProcessScan(grpc::CallbackServerContext* ctx,
@@ -220,16 +252,19 @@ class ScanServiceImpl final : public v1::ScanService::CallbackService {
       finish(pr.status(), "");
       return reactor;
     }
-    absl::Status queued = pool_->Submit([this, ctx, resp, finish, pr = *std::move(pr)] {
-      if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
-      if (std::chrono::system_clock::now() > ctx->deadline()) {
-        return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
-      }
-      absl::StatusOr<ProcessOutcome> out = scan_server::ProcessScan(options_, pr);
-      if (!out.ok()) return finish(out.status(), "");
-      absl::Status s = FillResponse(*out, resp);
-      finish(s, absl::StrCat(out->scan_result_id, out->reused ? " (stored)" : " (computed)"));
-    });
+    absl::Status queued = pool_->Submit(
+        [this, ctx, resp, finish, pr = *std::move(pr)] {
+          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
+          if (std::chrono::system_clock::now() > ctx->deadline()) {
+            return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
+          }
+          absl::StatusOr<ProcessOutcome> out = scan_server::ProcessScan(options_, pr);
+          if (!out.ok()) return finish(out.status(), "");
+          absl::Status s = FillResponse(*out, resp);
+          finish(s, absl::StrCat(out->scan_result_id, out->reused ? " (stored)" : " (computed)"));
+        },
+        // A throw on the worker (before finish) ends the call with INTERNAL.
+        [finish](const absl::Status& s) { finish(s, ""); });
     if (!queued.ok()) finish(queued, "");
     return reactor;
   }
@@ -262,6 +297,9 @@ class ScanServiceImpl final : public v1::ScanService::CallbackService {
 
   const ScanStoreOptions options_;
   rpc::WorkerPool* pool_;
+  const ScanUploadOptions uploads_;
+  rpc::StreamLimiter upload_streams_;
+  rpc::IdleWatcher idle_;
 };
 
 }  // namespace
@@ -272,13 +310,28 @@ rpc::MethodRoles ScanServiceRoles() {
           {"/inkcell.v1.ScanService/ProcessScan", {Role::kOperator, Role::kAdmin}}};
 }
 
+absl::Status ScanUploadOptions::Validate() const {
+  if (max_streams < 1 || max_streams > 1024) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--max-upload-streams: ", max_streams, "; must be 1..1024"));
+  }
+  if (!(idle_timeout_s >= 0.1 && idle_timeout_s <= 3600)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("--upload-idle-timeout: ", idle_timeout_s, " s; must be 0.1..3600"));
+  }
+  if (max_upload_bytes < 1) return absl::InvalidArgumentError("--max-upload-bytes: must be ≥ 1");
+  return absl::OkStatus();
+}
+
 absl::StatusOr<std::unique_ptr<grpc::Service>> MakeScanService(const ScanStoreOptions& options,
-                                                               rpc::WorkerPool* pool) {
+                                                               rpc::WorkerPool* pool,
+                                                               const ScanUploadOptions& uploads) {
+  INKCELL_RETURN_IF_ERROR(uploads.Validate());
   ScanStoreOptions o = options;
   std::error_code ec;
   if (!o.data_dir.empty()) o.data_dir = std::filesystem::absolute(o.data_dir, ec).string();
   INKCELL_RETURN_IF_ERROR(PrepareDataDir(o));
-  return std::unique_ptr<grpc::Service>(new ScanServiceImpl(std::move(o), pool));
+  return std::unique_ptr<grpc::Service>(new ScanServiceImpl(std::move(o), pool, uploads));
 }
 
 }  // namespace inkcell::scan_server
