@@ -21,6 +21,9 @@ if(TARGET jobd_shutdown_test)
   target_compile_definitions(jobd_shutdown_test PRIVATE INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
   add_dependencies(jobd_shutdown_test inkcell-jobd)
 endif()
+# The planning service with a recipe's values inline (as the job service sends a stored recipe).
+inkcell_test(NAME planning_recipe_test SOURCES service_test_util.cc planning_recipe_test.cc
+  LIBS inkcell_scan_server inkcell_planning_server inkcell_sim TIMEOUT 300)
 inkcell_test(NAME inspection_service_test SOURCES inspection_service_test.cc
   LIBS inkcell_inspection_server inkcell_render gRPC::grpc++)
 
