@@ -1747,12 +1747,20 @@ TEST_F(AttackTest, JobRecipesWithNonFiniteOrUnboundedNumbersAreRefused) {
   }
 }
 
-TEST_F(AttackTest, JobScanPathsOutsideTheRootDoNotLeakIntoTheJobReason) {
+TEST_F(AttackTest, JobScanPathsOutsideTheRootOrNotFilesFailWithoutLeakingIntoTheReason) {
   Daemon* jobd = StartCell();
   ASSERT_NE(jobd, nullptr);
   auto stub = v1::JobService::NewStub(jobd->channel());
-  const std::vector<std::string> paths = {"/etc/passwd", "/etc/shadow",
-                                          (TheWorld().outside / "canary.ply").string()};
+  // Outside every root, and inside the scan root but not a file (the scan stage must refuse
+  // them promptly: the job then fails instead of holding the robot's only worker).
+  ASSERT_TRUE(MakeFifo(ScanRoot() + "/fifo.ply").ok());
+  fs::create_symlink(TheWorld().outside / "canary.ply", ScanRoot() + "/escape.ply");
+  const std::vector<std::string> paths = {"/etc/passwd",
+                                          "/etc/shadow",
+                                          (TheWorld().outside / "canary.ply").string(),
+                                          "/dev/zero",
+                                          ScanRoot() + "/fifo.ply",
+                                          ScanRoot() + "/escape.ply"};
   std::vector<std::string> jobs;
   int n = 0;
   for (const std::string& p : paths) {
