@@ -14,6 +14,7 @@
 #include "common/rpc/log.h"
 #include "common/rpc/server_options.h"
 #include "common/rpc/status.h"
+#include "common/rpc/stream_limits.h"
 #include "common/rpc/worker_pool.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
@@ -275,11 +276,42 @@ TEST(ClientTextTest, CapsAtTwoHundredBytesAndReplacesControlCharacters) {
   const std::string long_id(10000, 'x');
   const std::string capped = ClientText(long_id);
   EXPECT_EQ(capped, std::string(kMaxClientText, 'x') + "...(10000 bytes)");
-  EXPECT_EQ(ClientText("a\nb\x01" "c"), "a?b?c");
+  EXPECT_EQ(ClientText("a\nb\x01"
+                       "c"),
+            "a?b?c");
   // A multi-byte character is never split.
   const std::string euros = std::string(199, 'e') + "\xE2\x82\xAC";
   EXPECT_EQ(ClientText(euros), std::string(199, 'e') + "...(202 bytes)");
   EXPECT_EQ(ClientText("\xff\xfe"), "??");
+}
+
+TEST(StreamLimiterTest, RefusesBeyondTheCapAndFreesOnRelease) {
+  StreamLimiter limiter("UploadScan", 2, "--max-upload-streams");
+  absl::StatusOr<StreamSlot> a = limiter.Acquire();
+  absl::StatusOr<StreamSlot> b = limiter.Acquire();
+  ASSERT_TRUE(a.ok() && b.ok());
+  const absl::StatusOr<StreamSlot> c = limiter.Acquire();
+  EXPECT_EQ(c.status().code(), absl::StatusCode::kResourceExhausted);
+  EXPECT_NE(c.status().message().find("--max-upload-streams"), std::string::npos);
+  StreamSlot moved = *std::move(a);
+  EXPECT_EQ(limiter.open(), 2);
+  { StreamSlot gone = std::move(moved); }
+  EXPECT_EQ(limiter.open(), 1);
+  EXPECT_TRUE(limiter.Acquire().ok());  // and released again at once
+  EXPECT_EQ(limiter.open(), 1);
+}
+
+TEST(IdleWatcherTest, CallsOnIdleOnceForAStreamNobodyTouches) {
+  IdleWatcher watcher(0.05);
+  std::atomic<int> fired{0};
+  std::unique_ptr<IdleWatcher::Handle> h = watcher.Watch([&fired] { ++fired; });
+  for (int i = 0; i < 3000 && !h->expired(); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  EXPECT_TRUE(h->expired());
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_EQ(fired.load(), 1);
+  h.reset();  // after this, on_idle never runs for it
 }
 
 TEST(StatusTest, CodesAndMessagesRoundTrip) {

@@ -99,7 +99,10 @@ void AddServerFlags(FlagSet* flags, ServerOptions* o) {
   flags->AddString("tls-ca", &o->tls_ca,
                    "PEM CA bundle: require and verify client certificates (mutual TLS)");
   flags->AddString("tokens", &o->tokens_file,
-                   "bearer-token file, lines 'ROLE TOKEN [NAME]', roles mes/operator/admin");
+                   "bearer-token file, lines 'ROLE TOKEN [NAME]', roles mes/operator/admin; "
+                   "tokens 32+ printable characters without '#', '#' comments on lines of "
+                   "their own; a client that fails authentication 3 times is locked out for "
+                   "1 s, doubling per further failure up to 60 s");
   flags->AddInt("max-receive-bytes", &o->max_receive_bytes, "largest accepted message, bytes");
   flags->AddInt("max-send-bytes", &o->max_send_bytes, "largest sent message, bytes");
   flags->AddInt("workers", &o->pool.threads, "worker threads for the heavy stage work");
