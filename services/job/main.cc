@@ -107,7 +107,8 @@ int main(int argc, char** argv) {
                   "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
   flags.AddString("scan-root", &scan_root,
                   "absolute directory a job's scan_path must lie beneath (relative paths are "
-                  "taken beneath it); the scan service reads the file, beneath its own root");
+                  "taken beneath it); the scan service reads ROOT/REL beneath its own "
+                  "--file-root, which must be this same directory");
   flags.AddDouble("camera-wait-s", &camera_wait_s,
                   "how long inspection waits for the camera's images (s)");
   flags.AddDouble("ink-speed-mm-s", &ink_speed,

@@ -25,8 +25,11 @@
 
 namespace inkcell::job {
 
-/// Where scans are unless jobd is told otherwise (--scan-root).
-inline constexpr const char* kDefaultScanRoot = "/data/scans";
+/// Where scans are unless jobd is told otherwise (--scan-root): the scan service's file root in
+/// deploy/compose.yaml (its DATA_DIR/files with --data-dir=/data/scan). jobd sends the scan
+/// service ROOT/REL, so the two roots must be the same directory; when they are not, the scan
+/// service refuses the path (outside its root) rather than read another file of that name.
+inline constexpr const char* kDefaultScanRoot = "/data/scan/files";
 
 struct JobServiceOptions {
   int max_watchers = 64;  ///< concurrent WatchJob streams
