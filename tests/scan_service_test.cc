@@ -21,6 +21,8 @@
 #include "common/rpc/client.h"
 #include "common/sha256.h"
 #include "grpcpp/create_channel.h"
+#include "grpcpp/security/credentials.h"
+#include "grpcpp/support/channel_arguments.h"
 #include "gtest/gtest.h"
 #include "tests/service_test_util.h"
 
@@ -440,6 +442,55 @@ TEST(ScanServerSecurityTest, MutualTlsTokensAndRoles) {
             grpc::StatusCode::UNAVAILABLE);
   // An insecure client cannot talk to the TLS port at all.
   EXPECT_FALSE(rpc::CheckHealth(LoopbackChannel(server->port()), "", 2).ok());
+}
+
+TEST(ScanServerSecurityTest, TokenLockoutIsPerConnectionWithoutClientCertificates) {
+  const TestPki pki = MakeTestPki();
+  if (pki.ca.empty()) GTEST_SKIP() << "openssl CLI not available";
+  const std::string dir = MakeTempDir("tls-lockout");
+  const std::string tokens = dir + "/tokens.txt";
+  std::ofstream(tokens) << "operator operator-token-0123456789abcdefgh\n";
+  rpc::ServerOptions o = TestServerOptions();
+  o.tls_cert = pki.server_cert;
+  o.tls_key = pki.server_key;
+  o.tokens_file = tokens;  // TLS without client certificates: the peer is the connection
+  std::unique_ptr<rpc::Server> server = StartServer(o, dir, false);
+  ASSERT_NE(server, nullptr);
+  absl::StatusOr<std::string> ca = ReadFileToString(pki.ca);
+  ASSERT_TRUE(ca.ok()) << ca.status();
+  // Each channel with a subchannel pool of its own, so each has its own connection.
+  auto channel = [&] {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = *ca;
+    grpc::ChannelArguments args;
+    args.SetInt(GRPC_ARG_USE_LOCAL_SUBCHANNEL_POOL, 1);
+    args.SetSslTargetNameOverride("localhost");
+    return grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", server->port()),
+                                     grpc::SslCredentials(ssl), args);
+  };
+  auto process = [](const std::shared_ptr<grpc::Channel>& ch, const std::string& token) {
+    auto stub = v1::ScanService::NewStub(ch);
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+    ctx.set_credentials(grpc::AccessTokenCredentials(token));
+    v1::ProcessScanRequest req;
+    req.set_scan_id("not-uploaded");
+    v1::ProcessScanResponse resp;
+    return stub->ProcessScan(&ctx, req, &resp);
+  };
+  std::shared_ptr<grpc::Channel> guesser = channel();
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_EQ(
+        process(guesser, absl::StrCat("guess-", i, "-0123456789abcdef0123456789")).error_code(),
+        grpc::StatusCode::UNAUTHENTICATED);
+  }
+  const grpc::Status locked = process(guesser, "operator-token-0123456789abcdefgh");
+  EXPECT_EQ(locked.error_code(), grpc::StatusCode::UNAUTHENTICATED) << locked.error_message();
+  EXPECT_NE(locked.error_message().find("too many failed authentications"), std::string::npos)
+      << locked.error_message();
+  // Another connection is not locked out by this one's failures.
+  const grpc::Status other = process(channel(), "operator-token-0123456789abcdefgh");
+  EXPECT_EQ(other.error_code(), grpc::StatusCode::NOT_FOUND) << other.error_message();
 }
 
 // A scan service with its own upload bounds, on a fresh server and data dir.

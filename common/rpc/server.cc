@@ -74,6 +74,10 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
   // (the AuthContext is per connection; we tag it on first sight).
   std::string PeerKey(grpc::AuthContext* context) {
     if (context == nullptr) return "unknown";
+    // Calls of one connection may be processed on several threads at once, and the
+    // AuthContext is not thread-safe: only this processor touches it after the handshake,
+    // always under this mutex.
+    std::lock_guard<std::mutex> lock(context_mu_);
     for (const grpc::string_ref& cert :
          context->FindPropertyValues(GRPC_X509_PEM_CERT_PROPERTY_NAME)) {
       return "cert:" + Sha256Hex(absl::string_view(cert.data(), cert.size()));
@@ -90,6 +94,7 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
   std::shared_ptr<const TokenTable> tokens_;
   std::shared_ptr<const MethodRoles> roles_;
   AuthThrottle throttle_;
+  std::mutex context_mu_;
   std::atomic<std::uint64_t> next_connection_{1};
 };
 
