@@ -11,6 +11,7 @@
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <mutex>
 #include <thread>
 
@@ -849,6 +850,38 @@ TEST_F(JobServiceTest, CancellingOneWatchDoesNotMakeTheOtherWatchesSpin) {
   EXPECT_LE(store_->waits_returned() - before, 2u);
   b_ctx.TryCancel();
   b->Finish();
+}
+
+TEST_F(JobServiceTest, StoppingDuringAnExecutionCancelsItAndLeavesTheJobInDoubtWithTheReason) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = true;  // the robot is inking: the call stays open
+  }
+  CameraImages("ball-stop");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("stop"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_EXECUTING);
+  for (int i = 0; i < 3000; ++i) {  // the motion service has the call
+    {
+      std::lock_guard<std::mutex> l(script_.mu);
+      if (script_.executions == 1) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::future<void> stopped = std::async(std::launch::async, [&] { runner_->Stop(); });
+  const bool in_time = stopped.wait_for(std::chrono::seconds(30)) == std::future_status::ready;
+  if (!in_time) {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.hold_execution = false;  // let the old behaviour finish so the test can end
+    script_.cv.notify_all();
+  }
+  stopped.wait();
+  ASSERT_TRUE(in_time) << "JobRunner::Stop waited for the execution in flight";
+  const v1::Job j = Get(c.job().job_id());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_IN_DOUBT) << j.reason();
+  EXPECT_NE(j.reason().find("stopping"), std::string::npos) << j.reason();
+  EXPECT_NE(j.reason().find("operator"), std::string::npos) << j.reason();
+  EXPECT_EQ(script_.executions, 1);
 }
 
 TEST_F(JobServiceTest, RestartTurnsAnExecutingJobInDoubtAndFinishesTheRest) {

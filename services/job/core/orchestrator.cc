@@ -122,6 +122,7 @@ absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState t
 }
 
 absl::StatusOr<Job> Orchestrator::RunExecute(Job job) {
+  if (Stopping()) return job;  // still PLANNED: executed after the next start
   // Durable before the robot moves: a crash from here on leaves the job EXECUTING, which the
   // next start turns into IN_DOUBT.
   absl::StatusOr<Job> executing = Move(job, JobState::kExecuting, "execution started", nullptr);

@@ -291,7 +291,11 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
               deadlines_.execute_margin,
           job);
   CallScope scope(*this, ctx);
-  if (!scope.status().ok()) return scope.status();
+  if (!scope.status().ok()) {
+    // The job is EXECUTING already, but the motion service was never called: nothing moved.
+    return absl::FailedPreconditionError(
+        "execution not started: the job service is stopping; nothing moved");
+  }
   std::unique_ptr<grpc::ClientReader<v1::ExecuteProgress>> reader =
       stubs_->motion->Execute(&ctx, req);
   v1::ExecuteProgress last, p;
