@@ -196,8 +196,7 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
 absl::Status MotionOptions::Validate() const {
   auto positive = [](const char* name, double v) -> absl::Status {
     if (!(v > 0) || !std::isfinite(v)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("motion option ", name, " must be > 0, got ", v));
+      return absl::InvalidArgumentError(absl::StrCat(name, ": ", v, " is not a finite number > 0"));
     }
     return absl::OkStatus();
   };

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <numbers>
 
 #include "gtest/gtest.h"
@@ -236,6 +237,51 @@ TEST(MotionPlanner, RejectsBadInput) {
   in.curves[0].points = {{0, 0, 108}, {std::nan(""), 0, 108}};
   in.curves[0].normals = {{0, 0, 1}, {0, 0, 1}};
   EXPECT_EQ(PlanMotion(cell, in, {}).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A 216 mm arc on a 108 mm radius, in B (its reachability does not matter: every case below is
+// refused before the kinematics).
+MotionInput ArcInput() {
+  MotionInput in;
+  planning::InkCurve arc;
+  arc.name = "ring-1";
+  for (int i = 0; i <= 100; ++i) {
+    const double a = 0.02 * i;
+    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
+    arc.normals.push_back(arc.points.back().normalized());
+  }
+  arc.length_mm = 216;
+  in.curves.push_back(arc);
+  return in;
+}
+
+TEST(MotionPlanner, InkSpeedBelowTheMinimumOrNotFiniteIsInvalidArgument) {
+  // Before: 1e-6 mm/s passed the check (> 0) and sized ~2e11 samples (std::bad_alloc, abort).
+  for (double v :
+       {1e-9, 1e-6, 0.99, std::nan(""), std::numeric_limits<double>::infinity(), 2001.0}) {
+    MotionOptions o;
+    o.ink_speed_mm_s = v;
+    const absl::Status s = PlanMotion(DefaultCell(), ArcInput(), o).status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << v << ": " << s;
+    EXPECT_EQ(s.message().rfind("ink_speed_mm_s: ", 0), 0u) << s;
+  }
+}
+
+TEST(MotionPlanner, TrajectoryBeyondMaxSamplesIsResourceExhaustedBeforeSampling) {
+  MotionOptions o;
+  o.ink_speed_mm_s = kMinInkSpeedMmS;  // 216 mm: > 216 s
+  o.max_samples = 100'000;             // 100 s at 1 ms
+  const absl::Status s = PlanMotion(DefaultCell(), ArcInput(), o).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
+  EXPECT_NE(s.message().find("the limit is 100000"), std::string::npos) << s;
+}
+
+TEST(MotionPlanner, PathBeyondMaxPathSamplesIsResourceExhaustedBeforeBuildingIt) {
+  MotionInput in = ArcInput();
+  in.curves[0].points.back() = Eigen::Vector3d(1e7, 0, 0);  // a 10 km stretch (metres as mm?)
+  const absl::Status s = PlanMotion(DefaultCell(), in, {}).status();
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
+  EXPECT_NE(s.message().find("path: "), std::string::npos) << s;
 }
 
 }  // namespace
