@@ -285,7 +285,7 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
         absl::StrCat("recipe.name: '", r.name, "' is a built-in recipe; choose another name"));
   }
   absl::Status valid = r.Validate();
-  if (!valid.ok()) return absl::InvalidArgumentError(absl::StrCat("recipe.", valid.message()));
+  if (!valid.ok()) return valid;  // INVALID_ARGUMENT "recipe field '<field>' must be ..."
   absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r));
   if (!stored.ok()) return stored.status();
   return RecipeToProto(r, stored->version);
