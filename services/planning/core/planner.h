@@ -34,7 +34,7 @@ struct PlannerOptions {
   /// Smoothing 1e-5 (ℓ ≈ 5.6 mm; bspline.h): the path points are already denoised by their
   /// cross-section fits, and ℓ = 10 mm flattened the classic ball's curved seams (lateral RMS
   /// over 3 seeds: classic8-gap 0.08 → 0.04 mm, classic8 0.11 → 0.09; 4 mm grooves on the
-  /// 8-panel ball 0.011 → 0.03, still within the 0.05 mm bar).
+  /// 8-panel ball 0.03 either way).
   BSplineOptions spline = {.smoothing = 1e-5};
   double resample_mm = 0.5;              ///< spacing of the output points (≤ 1 mm)
   double continue_distance_mm = 1.0;     ///< next start this close to the end: pen stays down
