@@ -704,6 +704,9 @@ absl::Status PlyLabelRange(absl::string_view name, std::size_t i, std::int64_t v
 // Skips one non-vertex element of a binary body.
 absl::Status SkipBinaryElement(absl::string_view name, const PlyElement& e, absl::string_view body,
                                bool swap, std::size_t* pos) {
+  // No instances (the only way an element may have no properties): no bytes, and no stride to
+  // divide by.
+  if (e.count == 0) return absl::OkStatus();
   const std::size_t left = body.size() - *pos;
   if (e.fixed_size()) {
     const std::size_t stride = e.fixed_stride();

@@ -288,6 +288,22 @@ TEST(CloudIoTest, BigEndianDoublePlyWithFacesBeforeAndAfterVertices) {
   EXPECT_EQ(report.encoding, "binary_big_endian");
 }
 
+TEST(CloudIoTest, BinaryPlyWithAnEmptyElementWithoutPropertiesIsRead) {
+  // Found by the cloud_io fuzzer: skipping "element face 0" with no properties divided by its
+  // zero stride (SIGFPE / SIGILL, the scan daemon died on a 140-byte upload).
+  for (const char* other : {"element face 0\n", "element face 0\nelement edge 0\n"}) {
+    Buf b;
+    b.S(PlyHead("binary_little_endian",
+                std::string("element vertex 1\nproperty float x\nproperty float y\n"
+                            "property float z\n") +
+                    other));
+    b.P(1.0f).P(2.0f).P(3.0f);
+    absl::StatusOr<PointCloud> out = ParsePointCloud(b.str(), {}, "empty_element.ply");
+    ASSERT_TRUE(out.ok()) << out.status();
+    EXPECT_EQ(out->points, std::vector<Eigen::Vector3f>{Eigen::Vector3f(1, 2, 3)});
+  }
+}
+
 TEST(CloudIoTest, LittleEndianPlyWithListInsideVertex) {
   const std::string head = PlyHead("binary_little_endian",
                                    "element vertex 3\nproperty list uchar float samples\n"
