@@ -56,6 +56,7 @@
 #include <memory>
 #include <mutex>
 #include <random>
+#include <set>
 #include <string>
 #include <thread>
 #include <vector>
@@ -138,6 +139,14 @@ std::string Show(const grpc::Status& s) {
   return absl::StrCat(CodeName(s.error_code()), ": ", m);
 }
 
+// The first `n` of a list of lines, joined, with the number left out.
+std::string Summary(const std::vector<std::string>& lines, std::size_t n) {
+  std::vector<std::string> head(lines.begin(), lines.begin() + std::min(n, lines.size()));
+  std::string out = absl::StrJoin(head, "; ");
+  if (lines.size() > n) absl::StrAppend(&out, "; … and ", lines.size() - n, " more");
+  return out;
+}
+
 // An answer of a daemon that works: it looked at the request and decided.
 bool Answered(const grpc::Status& s) {
   switch (s.error_code()) {
@@ -192,6 +201,7 @@ struct World {
   std::string passwd_line, shadow_line;  // first lines of /etc/passwd and /etc/shadow
   std::string victim_content;
   std::int64_t victim_mtime = -1;
+  std::set<std::string> planted;  // the files put into `outside`
   std::unique_ptr<DirWatch> watch;
   // A rendered before/after pair that inspects (PNG bytes), and a tiny valid PNG.
   std::string before_png, after_png, tiny_png;
@@ -257,6 +267,7 @@ World* BuildWorld() {
     w->error = "cannot write the outside files";
     return w;
   }
+  w->planted = {"canary.ply", "canary.png", "canary.json", "victim.png", "image.png"};
   ReadFile((w->outside / "victim.png").string(), &w->victim_content).IgnoreError();
   w->victim_mtime = MtimeNs((w->outside / "victim.png").string());
   // Watched from now on: the test itself never touches `outside` again until the end.
@@ -430,26 +441,44 @@ class AttackTest : public ::testing::Test {
     }
     // 3. Nothing outside the roots opened, read or written, by anyone.
     const std::vector<std::string> events = w.watch->Drain();
-    EXPECT_TRUE(events.empty()) << "the outside directory was touched: "
-                                << absl::StrJoin(events, "; ");
+    EXPECT_TRUE(events.empty()) << "the outside directory was touched (" << events.size()
+                                << " events): " << Summary(events, 12);
+    const std::string victim_path = (w.outside / "victim.png").string();
     std::string victim;
-    ReadFile((w.outside / "victim.png").string(), &victim).IgnoreError();
-    EXPECT_EQ(victim, w.victim_content) << "the victim file outside the roots was overwritten";
-    EXPECT_EQ(MtimeNs((w.outside / "victim.png").string()), w.victim_mtime)
+    ReadFile(victim_path, &victim).IgnoreError();
+    EXPECT_TRUE(victim == w.victim_content)
+        << "the victim file outside the roots was overwritten (" << victim.size() << " bytes now)";
+    EXPECT_EQ(MtimeNs(victim_path), w.victim_mtime)
         << "the victim file outside the roots was modified";
-    w.watch->Drain();  // our own read of the victim
-    // 4. No planted or system file content in any answer or log.
-    for (const auto& [what, text] : transcript_) {
-      EXPECT_FALSE(absl::StrContains(text, w.canary))
-          << what << " quotes the canary file outside the root: " << text.substr(0, 300);
-      if (w.passwd_line.size() >= 8) {
-        EXPECT_FALSE(absl::StrContains(text, w.passwd_line))
-            << what << " quotes /etc/passwd: " << text.substr(0, 300);
+    if (victim != w.victim_content || MtimeNs(victim_path) != w.victim_mtime) {
+      // Put it back, so the next test reports only its own breaches.
+      WriteFile(victim_path, w.victim_content).IgnoreError();
+      SetMtimeNs(victim_path, w.victim_mtime);
+    }
+    // Leftovers of a breach (an overlay written outside) go too; then our own events are dropped.
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(w.outside, ec)) {
+      const std::string name = e.path().filename().string();
+      if (name != "dir" && !w.planted.count(name)) fs::remove_all(e.path(), ec);
+    }
+    for (const auto& e : fs::directory_iterator(w.outside / "dir", ec))
+      fs::remove_all(e.path(), ec);
+    w.watch->Drain();
+    // 4. No planted or system file content in any answer or log (each kind reported once, with
+    // the number of answers that carry it).
+    const std::pair<std::string, std::string> secrets[] = {
+        {"the canary file outside the root", w.canary},
+        {"/etc/passwd", w.passwd_line.size() >= 8 ? w.passwd_line : ""},
+        {"/etc/shadow", w.shadow_line.size() >= 8 ? w.shadow_line : ""}};
+    for (const auto& [name, secret] : secrets) {
+      if (secret.empty()) continue;
+      int count = 0;
+      std::string first;
+      for (const auto& [what, text] : transcript_) {
+        if (!absl::StrContains(text, secret)) continue;
+        if (count++ == 0) first = absl::StrCat(what, ": ", text.substr(0, 300));
       }
-      if (w.shadow_line.size() >= 8) {
-        EXPECT_FALSE(absl::StrContains(text, w.shadow_line))
-            << what << " quotes /etc/shadow: " << text.substr(0, 300);
-      }
+      EXPECT_EQ(count, 0) << count << " answers quote " << name << "; the first: " << first;
     }
     for (Running& r : daemons_) {
       EXPECT_FALSE(absl::StrContains(r.d->Log(), w.canary))
@@ -987,9 +1016,17 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
   args.insert(args.end(), extra.begin(), extra.end());
   Daemon* scand = Launch(kScand, args, "inkcell.v1.ScanService", ScanLiveness);
   ASSERT_NE(scand, nullptr);
-  const std::size_t fds_before = scand->OpenFiles().size();
+  // Descriptors of files in its data dir (upload temp files), not its sockets.
+  const std::string data_dir = fs::canonical(Dir("scan-data")).string();
+  auto data_fds = [&] {
+    int n = 0;
+    for (const std::string& f : scand->OpenFiles()) n += absl::StartsWith(f, data_dir) ? 1 : 0;
+    return n;
+  };
+  const int fds_before = data_fds();
   // 100 streams over 10 connections (a cap per connection alone would not hold), each sending
-  // a header that declares a 1 GiB whole-file upload, then nothing.
+  // a header that declares a 64 MiB whole-file upload (within every limit on a declared size),
+  // then nothing.
   std::vector<std::shared_ptr<grpc::Channel>> channels;
   for (int c = 0; c < 10; ++c) {
     grpc::ChannelArguments a;
@@ -1019,7 +1056,7 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
       h.mutable_header()->set_scan_id(absl::StrCat("flood-", i));
       h.mutable_header()->set_layout(v1::CLOUD_LAYOUT_FILE);
       h.mutable_header()->set_units(v1::UNITS_MILLIMETRES);
-      h.mutable_header()->set_total_bytes(std::uint64_t{1} << 30);
+      h.mutable_header()->set_total_bytes(std::uint64_t{64} << 20);
       h.mutable_header()->set_sha256_hex(std::string(64, '0'));
       w->Write(h);
       ++headers_sent;
@@ -1041,12 +1078,13 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
       ++early[CodeName(s->status.error_code())];
     }
   }
-  const std::size_t fds_held = scand->OpenFiles().size();
+  const int fds_held = data_fds();
   std::string early_codes;
   for (const auto& [c, n] : early) absl::StrAppend(&early_codes, " ", c, "×", n);
-  std::printf("  flood: %d of %d streams held after 3 s (ended:%s); fds %zu → %zu; idle flag %s\n",
-              held, kFloodStreams, early_codes.c_str(), fds_before, fds_held,
-              idle_flag.empty() ? "(none)" : idle_flag.c_str());
+  std::printf(
+      "  flood: %d of %d streams held after 3 s (ended:%s); data-dir fds %d → %d; idle flag %s\n",
+      held, kFloodStreams, early_codes.c_str(), fds_before, fds_held,
+      idle_flag.empty() ? "(none)" : idle_flag.c_str());
   EXPECT_LE(held, kMaxHeldUploads)
       << "no cap on concurrent UploadScan streams: " << held << " idle streams held";
   for (auto& s : streams) {
@@ -1074,10 +1112,10 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
   for (std::thread& t : threads) t.join();
   // Their temp files and descriptors are released.
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
-  const std::size_t fds_after = scand->OpenFiles().size();
-  EXPECT_LE(fds_after, fds_before + 4)
-      << "descriptors still open after the streams ended: " << fds_before << " before, "
-      << fds_after << " after";
+  const int fds_after = data_fds();
+  EXPECT_LE(fds_after, fds_before)
+      << "descriptors of files in the data dir still open after the streams ended: " << fds_before
+      << " before, " << fds_after << " after";
 }
 
 // =============================================================================================
@@ -1108,7 +1146,6 @@ TEST_F(AttackTest, InspectRecipeFieldIsNotAPathOutsideTheRoot) {
   ASSERT_TRUE(MakeFifo(root + "/fifo.json").ok());
   const World& w = TheWorld();
   const std::vector<std::pair<std::string, std::string>> recipes = {
-      {"FIFO in the root", root + "/fifo.json"},
       {"JSON outside the root", (w.outside / "canary.json").string()},
       {"relative path out", "../../outside/canary.json"},
       {"missing file outside", (w.outside / "no-such.json").string()},
@@ -1116,13 +1153,6 @@ TEST_F(AttackTest, InspectRecipeFieldIsNotAPathOutsideTheRoot) {
       {"/dev/zero", "/dev/zero"},
       {"10000 characters", kLongId},
   };
-  // Two FIFO calls at once as well: neither may hold a worker.
-  const std::vector<grpc::Status> fifo = AtOnce(2, [&](int) {
-    v1::InspectionReport resp;
-    return InspectPaths(inspectd, root + "/before.png", root + "/after.png", "", &resp,
-                        root + "/fifo.json");
-  });
-  for (const grpc::Status& s : fifo) ExpectInvalid("Inspect(recipe=FIFO), concurrent", s);
   for (const auto& [what, recipe] : recipes) {
     v1::InspectionReport resp;
     const grpc::Status s =
@@ -1130,6 +1160,14 @@ TEST_F(AttackTest, InspectRecipeFieldIsNotAPathOutsideTheRoot) {
     ExpectInvalid("Inspect(recipe=" + what + ")", s, &resp);
     ExpectShortEcho("Inspect(recipe=" + what + ")", s, 'q');
   }
+  // Last (a stalled worker would hold up the probes after it): two FIFO calls at once, neither
+  // may hold a worker.
+  const std::vector<grpc::Status> fifo = AtOnce(2, [&](int) {
+    v1::InspectionReport resp;
+    return InspectPaths(inspectd, root + "/before.png", root + "/after.png", "", &resp,
+                        root + "/fifo.json");
+  });
+  for (const grpc::Status& s : fifo) ExpectInvalid("Inspect(recipe=FIFO), concurrent", s);
 }
 
 TEST_F(AttackTest, InspectDevZeroDeviceAndDirectoryAreRefused) {
@@ -1774,10 +1812,12 @@ TEST_F(AttackTest, JobScanPathsOutsideTheRootOrNotFilesFailWithoutLeakingIntoThe
            &resp);
     if (s.ok()) jobs.push_back(resp.job().job_id());
   }
+  // One robot, one job at a time: the jobs fail one after the other, each within moments of
+  // its scan call; 45 s for all of them is generous.
+  const auto t0 = Clock::now();
   for (const std::string& id : jobs) {
     v1::Job j;
-    const auto t0 = Clock::now();
-    while (Since(t0) < 60) {
+    while (Since(t0) < 45) {
       grpc::ClientContext ctx;
       ctx.set_deadline(In(kProbeS));
       v1::GetJobRequest req;
@@ -1792,7 +1832,8 @@ TEST_F(AttackTest, JobScanPathsOutsideTheRootOrNotFilesFailWithoutLeakingIntoThe
     EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED)
         << "job " << id << " (scan_path " << j.scan_path() << ") is "
         << v1::JobState_Name(j.state()) << ": " << j.reason().substr(0, 300);
-    // Its events' reasons too.
+    if (j.state() != v1::JOB_STATE_FAILED) continue;
+    // Its events' reasons too (the stream ends at the terminal event).
     grpc::ClientContext ctx;
     ctx.set_deadline(In(kProbeS));
     v1::WatchJobRequest req;

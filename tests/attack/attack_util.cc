@@ -114,6 +114,13 @@ std::int64_t MtimeNs(const std::string& path) {
   return static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec;
 }
 
+void SetMtimeNs(const std::string& path, std::int64_t ns) {
+  timespec t[2];
+  t[0].tv_sec = t[1].tv_sec = static_cast<time_t>(ns / 1'000'000'000);
+  t[0].tv_nsec = t[1].tv_nsec = static_cast<long>(ns % 1'000'000'000);
+  ::utimensat(AT_FDCWD, path.c_str(), t, 0);
+}
+
 std::uint32_t Crc32(absl::string_view data) {
   std::uint32_t c = 0xFFFFFFFFu;
   for (unsigned char b : data) {

@@ -39,6 +39,8 @@ absl::Status WriteFile(const std::string& path, absl::string_view content);
 absl::Status ReadFile(const std::string& path, std::string* content);
 /// Modification time of a file in nanoseconds since the epoch (-1 when it cannot be stat'ed).
 std::int64_t MtimeNs(const std::string& path);
+/// Sets the access and modification times of a file (nanoseconds since the epoch).
+void SetMtimeNs(const std::string& path, std::int64_t ns);
 
 /// A valid small image in `format` ("png", "jpg", "tiff") whose header is then rewritten to
 /// declare width × height pixels (the PNG's IHDR CRC is recomputed, so only the size is wrong).
