@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of fuzz/ (clang-16, ASan + UBSan) in their own build directory and
-# runs each for N seconds from its seed corpus (fuzz/corpus/<target>/). Fails on the first crash,
-# leak, sanitizer report or timeout; the input that caused it is left as
-# <build dir>/artifacts/<target>/crash-<sha1> (or leak-, timeout-, oom-).
+# runs each for N seconds from its seed corpus (fuzz/corpus/<target>/). A target stops at its first
+# crash, leak, sanitizer report, 10 s stall or 2 GB of memory, leaving the input as
+# <build dir>/artifacts/<target>/crash-<sha1> (or leak-, timeout-, oom-); the others still run,
+# and the script fails if any target stopped.
 #   bash tools/fuzz.sh          10 s per target (the short run tools/test.sh does)
 #   bash tools/fuzz.sh 600      the long run
 #   FUZZ_TARGETS="cloud_io_fuzzer" bash tools/fuzz.sh 60    one target
