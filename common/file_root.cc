@@ -36,19 +36,28 @@ std::string StripTrailingSlashes(std::string s) {
   return s;
 }
 
-// `path` without the root prefix when it starts with `root` + "/" (or is `root`).
-bool StripRoot(absl::string_view path, const std::string& root, absl::string_view* rest) {
-  if (root.empty() || path.substr(0, root.size()) != root) return false;
-  if (path.size() == root.size()) {
-    *rest = "";
-    return true;
+// The components of a path, lexically: no empty ones, no ".", and ".." taking one back (never
+// above the first). "//a/./b/../c" → {a, c}.
+std::vector<std::string> Components(absl::string_view path) {
+  std::vector<std::string> out;
+  for (absl::string_view c : absl::StrSplit(path, '/')) {
+    if (c.empty() || c == ".") continue;
+    if (c == "..") {
+      if (!out.empty()) out.pop_back();
+      continue;
+    }
+    out.emplace_back(c);
   }
-  if (root == "/") {
-    *rest = path.substr(1);
-    return true;
-  }
-  if (path[root.size()] != '/') return false;
-  *rest = path.substr(root.size() + 1);
+  return out;
+}
+
+// The rest of absolute `path` after the root `root` (both compared component by component, so
+// "/srv//files/./a" is beneath "/srv/files"); false when it is not beneath it.
+bool StripRoot(absl::string_view path, const std::string& root, std::string* rest) {
+  if (root.empty()) return false;
+  const std::vector<std::string> p = Components(path), r = Components(root);
+  if (p.size() < r.size() || !std::equal(r.begin(), r.end(), p.begin())) return false;
+  *rest = absl::StrJoin(p.begin() + static_cast<std::ptrdiff_t>(r.size()), p.end(), "/");
   return true;
 }
 
@@ -87,9 +96,12 @@ absl::StatusOr<std::string> FileRoot::Relative(absl::string_view field,
   if (path.find('\0') != absl::string_view::npos) {
     return absl::InvalidArgumentError(absl::StrCat(field, ": path contains a NUL byte"));
   }
+  std::string stripped;
   absl::string_view rest = path;
   if (path.front() == '/') {
-    if (!StripRoot(path, canonical_, &rest) && !StripRoot(path, given_, &rest)) {
+    if (StripRoot(path, canonical_, &stripped) || StripRoot(path, given_, &stripped)) {
+      rest = stripped;
+    } else {
       return absl::InvalidArgumentError(
           absl::StrCat(field, ": '", ClientText(path), "' is outside the file root ", canonical_));
     }

@@ -22,9 +22,7 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::Not;
 
-void Write(const fs::path& p, const std::string& s) {
-  std::ofstream(p, std::ios::binary) << s;
-}
+void Write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
 std::string Slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -63,12 +61,16 @@ TEST_P(FileRootTest, ReadsFilesBeneathTheRootByRelativeOrAbsolutePath) {
       root_.ReadFile("f", (base_ / "root" / "sub" / ".." / "inside.txt").string(), 1 << 20);
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_EQ(*b, "inside");
+  // The root's own spelling with doubled slashes and "." is still the root.
+  absl::StatusOr<std::string> c =
+      root_.ReadFile("f", absl::StrCat(base_.string(), "//root/./inside.txt"), 1 << 20);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(*c, "inside");
 }
 
 TEST_P(FileRootTest, RefusesTraversalAndAbsolutePathsOutsideTheRoot) {
-  for (const std::string& p :
-       {std::string("../outside.txt"), std::string("sub/../../outside.txt"),
-        (base_ / "outside.txt").string(), std::string("/etc/passwd")}) {
+  for (const std::string& p : {std::string("../outside.txt"), std::string("sub/../../outside.txt"),
+                               (base_ / "outside.txt").string(), std::string("/etc/passwd")}) {
     absl::StatusOr<std::string> r = root_.ReadFile("file_path", p, 1 << 20);
     EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << p;
     EXPECT_THAT(r.status().message(), HasSubstr("file_path")) << p;
@@ -110,8 +112,7 @@ TEST_P(FileRootTest, RefusesAFifoWithoutWaitingForAWriter) {
 TEST_P(FileRootTest, SymlinkLoopAndOverlongNamesAreInvalidArguments) {
   fs::create_symlink("b", base_ / "root" / "a");
   fs::create_symlink("a", base_ / "root" / "b");
-  EXPECT_EQ(root_.ReadFile("f", "a", 1 << 20).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(root_.ReadFile("f", "a", 1 << 20).status().code(), absl::StatusCode::kInvalidArgument);
   const std::string long_name(300, 'x');
   absl::StatusOr<std::string> r = root_.ReadFile("f", long_name + "/y", 1 << 20);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
@@ -194,15 +195,18 @@ TEST(ReadFileToStringTest, RefusesDevicesAndFifosBeforeReading) {
   ::unlink(fifo.c_str());
 }
 
-TEST(ClientTextTest, CapsLengthAndKeepsOneLine) {
-  EXPECT_EQ(ClientText("ball-1"), "ball-1");
-  const std::string big(10000, 'a');
-  const std::string q = ClientText(big);
-  EXPECT_LE(q.size(), kMaxQuotedClientText + 24);
-  EXPECT_THAT(q, HasSubstr("(10000 bytes)"));
-  EXPECT_EQ(ClientText("a\nb\tc"), "a?b?c");
-  // Cut before a multi-byte character rather than inside it.
-  EXPECT_EQ(ClientText("ab\xc3\xa9", 3), "ab…(4 bytes)");
+TEST(ClientTextTest, CapsAtTwoHundredBytesAndReplacesControlCharacters) {
+  EXPECT_EQ(ClientText("ball-7"), "ball-7");
+  const std::string long_id(10000, 'x');
+  const std::string capped = ClientText(long_id);
+  EXPECT_EQ(capped, std::string(kMaxQuotedClientText, 'x') + "...(10000 bytes)");
+  EXPECT_EQ(ClientText("a\nb\x01"
+                       "c"),
+            "a?b?c");
+  // A multi-byte character is never split.
+  const std::string euros = std::string(199, 'e') + "\xE2\x82\xAC";
+  EXPECT_EQ(ClientText(euros), std::string(199, 'e') + "...(202 bytes)");
+  EXPECT_EQ(ClientText("\xff\xfe"), "??");
 }
 
 }  // namespace

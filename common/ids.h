@@ -8,7 +8,7 @@
 //   INKCELL_RETURN_IF_ERROR(ValidateId("ball_id", req.ball_id()));
 //
 // Request ids (idempotency keys) are opaque and never used as names: 1–128 printable ASCII
-// characters. Every error quotes at most kMaxQuotedInput characters of the input (QuoteInput).
+// characters. Every error quotes at most 200 characters of the input (ClientText, client_text.h).
 #pragma once
 
 #include <cstddef>
@@ -21,9 +21,6 @@ namespace inkcell {
 
 inline constexpr std::size_t kMaxIdLength = 64;
 inline constexpr std::size_t kMaxRequestIdLength = 128;
-/// The most characters of client input any error message or job reason quotes.
-inline constexpr std::size_t kMaxQuotedInput = 200;
-
 /// Whether `id` follows the rule above.
 bool IsValidId(absl::string_view id);
 
@@ -32,9 +29,5 @@ absl::Status ValidateId(absl::string_view field, absl::string_view id);
 
 /// 1–128 printable ASCII characters (0x21–0x7E); INVALID_ARGUMENT naming `field` otherwise.
 absl::Status ValidateRequestId(absl::string_view field, absl::string_view id);
-
-/// `text` safe to put in a message: at most `max_chars` bytes (never cut inside a UTF-8
-/// sequence), control characters shown as '?', and "…(N bytes)" when it was cut.
-std::string QuoteInput(absl::string_view text, std::size_t max_chars = kMaxQuotedInput);
 
 }  // namespace inkcell

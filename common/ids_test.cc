@@ -39,10 +39,6 @@ TEST(IdsTest, ErrorsQuoteAtMost200CharactersOfTheInput) {
     EXPECT_LT(s.message().size(), 300u) << s.message().size();
     EXPECT_EQ(std::string(s.message()).find(std::string(201, 'y')), std::string::npos);
   }
-  const std::string q = QuoteInput(std::string(1000, 'z') + "\n");
-  EXPECT_EQ(q.rfind(std::string(200, 'z'), 0), 0u);
-  EXPECT_THAT(q, HasSubstr("(1001 bytes)"));
-  EXPECT_EQ(QuoteInput("a\nb"), "a?b");  // one line
 }
 
 TEST(IdsTest, RequestIdsArePrintableAscii) {

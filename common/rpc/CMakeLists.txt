@@ -4,7 +4,6 @@
 add_library(inkcell_rpc
   auth.cc
   call_metadata.cc
-  client_text.cc
   client.cc
   flags.cc
   log.cc

@@ -8,8 +8,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_split.h"
+#include "common/client_text.h"
 #include "common/file_util.h"
-#include "common/rpc/client_text.h"
 #include "common/sha256.h"
 
 namespace inkcell::rpc {

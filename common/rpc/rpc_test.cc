@@ -9,7 +9,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/auth.h"
-#include "common/rpc/client_text.h"
 #include "common/rpc/flags.h"
 #include "common/rpc/log.h"
 #include "common/rpc/server_options.h"
@@ -269,20 +268,6 @@ TEST(AuthThrottleTest, GlobalBudgetLocksOutOnlyPeersNotYetKnownGood) {
   EXPECT_TRUE(throttle.Check("good").ok());
   *now += std::chrono::seconds(2);  // the budget refills
   EXPECT_TRUE(throttle.Check("new-peer").ok());
-}
-
-TEST(ClientTextTest, CapsAtTwoHundredBytesAndReplacesControlCharacters) {
-  EXPECT_EQ(ClientText("ball-7"), "ball-7");
-  const std::string long_id(10000, 'x');
-  const std::string capped = ClientText(long_id);
-  EXPECT_EQ(capped, std::string(kMaxClientText, 'x') + "...(10000 bytes)");
-  EXPECT_EQ(ClientText("a\nb\x01"
-                       "c"),
-            "a?b?c");
-  // A multi-byte character is never split.
-  const std::string euros = std::string(199, 'e') + "\xE2\x82\xAC";
-  EXPECT_EQ(ClientText(euros), std::string(199, 'e') + "...(202 bytes)");
-  EXPECT_EQ(ClientText("\xff\xfe"), "??");
 }
 
 TEST(StreamLimiterTest, RefusesBeyondTheCapAndFreesOnRelease) {

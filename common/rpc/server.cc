@@ -10,8 +10,8 @@
 #include <cstdlib>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/file_util.h"
-#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "common/sha256.h"

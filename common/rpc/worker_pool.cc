@@ -4,7 +4,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
-#include "common/rpc/client_text.h"
+#include "common/client_text.h"
 #include "common/rpc/log.h"
 
 namespace inkcell::rpc {

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 
 namespace inkcell::job {
@@ -56,7 +57,7 @@ absl::StatusOr<JobRecipe> ResolveJobRecipe(JobStore& store, const std::string& n
   absl::StatusOr<inkcell::Recipe> values = RecipeFromJson(stored->json);
   if (!values.ok()) {
     return absl::DataLossError(absl::StrCat("recipe '", name, "' in the store does not parse: ",
-                                            QuoteInput(values.status().message())));
+                                            ClientText(values.status().message())));
   }
   values->name = name;
   return JobRecipeFromValues(*values);

@@ -4,6 +4,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 #include "nlohmann/json.hpp"
 
@@ -61,7 +62,7 @@ constexpr std::size_t kMaxStageMessage = 1000;
 
 std::string Describe(Stage stage, const absl::Status& s) {
   return absl::StrCat(StageName(stage), " failed: ", absl::StatusCodeToString(s.code()), ": ",
-                      QuoteInput(s.message(), kMaxStageMessage));
+                      ClientText(s.message(), kMaxStageMessage));
 }
 
 }  // namespace

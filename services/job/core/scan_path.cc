@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 
 namespace inkcell::job {
@@ -23,7 +24,7 @@ bool Components(absl::string_view p, std::vector<std::string>* out) {
 }
 
 absl::Status Bad(absl::string_view path, absl::string_view why) {
-  return absl::InvalidArgumentError(absl::StrCat("scan_path: '", QuoteInput(path), "' ", why));
+  return absl::InvalidArgumentError(absl::StrCat("scan_path: '", ClientText(path), "' ", why));
 }
 
 }  // namespace
@@ -31,7 +32,7 @@ absl::Status Bad(absl::string_view path, absl::string_view why) {
 absl::StatusOr<std::string> ConfineScanPath(absl::string_view root, absl::string_view path) {
   if (root.empty() || root[0] != '/') {
     return absl::InvalidArgumentError(
-        absl::StrCat("--scan-root: '", QuoteInput(root), "' is not an absolute directory"));
+        absl::StrCat("--scan-root: '", ClientText(root), "' is not an absolute directory"));
   }
   if (path.empty()) return absl::InvalidArgumentError("scan_path: empty");
   if (path.size() > kMaxScanPathLength) {
@@ -46,14 +47,14 @@ absl::StatusOr<std::string> ConfineScanPath(absl::string_view root, absl::string
   std::vector<std::string> root_parts, parts;
   if (!Components(root, &root_parts)) {
     return absl::InvalidArgumentError(
-        absl::StrCat("--scan-root: '", QuoteInput(root), "' has a '..' component"));
+        absl::StrCat("--scan-root: '", ClientText(root), "' has a '..' component"));
   }
   if (!Components(path, &parts)) return Bad(path, "has a '..' component");
   if (path[0] == '/') {
     const bool beneath = parts.size() > root_parts.size() &&
                          std::equal(root_parts.begin(), root_parts.end(), parts.begin());
     if (!beneath) {
-      return Bad(path, absl::StrCat("is not beneath the scan root ", QuoteInput(root),
+      return Bad(path, absl::StrCat("is not beneath the scan root ", ClientText(root),
                                     " (give a path relative to it)"));
     }
     parts.erase(parts.begin(), parts.begin() + static_cast<std::ptrdiff_t>(root_parts.size()));

@@ -11,6 +11,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
@@ -75,7 +76,7 @@ absl::Status CheckKey(const char* field, const std::string& v) {
   for (char c : v) {
     if (c < 0x21 || c > 0x7e) {
       return absl::InvalidArgumentError(
-          absl::StrCat(field, ": '", QuoteInput(v), "' has a character outside printable ASCII"));
+          absl::StrCat(field, ": '", ClientText(v), "' has a character outside printable ASCII"));
     }
   }
   return absl::OkStatus();
@@ -199,7 +200,7 @@ class SqliteJobStore final : public JobStore {
     INKCELL_RETURN_IF_ERROR(ValidateId("recipe", nj.recipe));
     if (nj.units != "mm" && nj.units != "m" && nj.units != "auto") {
       return absl::InvalidArgumentError(
-          absl::StrCat("units: '", QuoteInput(nj.units), "' is not one of mm, m, auto"));
+          absl::StrCat("units: '", ClientText(nj.units), "' is not one of mm, m, auto"));
     }
     if (nj.scan_path.size() > 4096) {
       return absl::InvalidArgumentError("scan_path: longer than 4096 characters");
@@ -266,7 +267,7 @@ class SqliteJobStore final : public JobStore {
     std::int64_t after = 0;
     if (!f.page_token.empty() && (f.page_token[0] != 'p' ||
                                   !absl::SimpleAtoi(f.page_token.substr(1), &after) || after < 0)) {
-      return absl::InvalidArgumentError(absl::StrCat("page_token: '", QuoteInput(f.page_token),
+      return absl::InvalidArgumentError(absl::StrCat("page_token: '", ClientText(f.page_token),
                                                      "' is not a token this service issued"));
     }
     std::lock_guard<std::mutex> lock(mu_);

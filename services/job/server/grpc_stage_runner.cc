@@ -6,6 +6,7 @@
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/status.h"
@@ -68,7 +69,7 @@ namespace {
 absl::Status FromGrpc(const grpc::Status& s, absl::string_view what) {
   const absl::Status st = rpc::FromGrpcStatus(s);
   if (st.ok()) return st;
-  return absl::Status(st.code(), absl::StrCat(what, ": ", QuoteInput(st.message(), 1000)));
+  return absl::Status(st.code(), absl::StrCat(what, ": ", ClientText(st.message(), 1000)));
 }
 
 // Deadline, and the job and ball the call works for (the stage services log them).
@@ -153,7 +154,7 @@ absl::StatusOr<JobRecipe> GrpcStageRunner::RecipeOf(const Job& job) {
     if (!values.ok()) {
       return absl::DataLossError(absl::StrCat(
           "job ", job.id,
-          ": its recipe artifact does not parse: ", QuoteInput(values.status().message())));
+          ": its recipe artifact does not parse: ", ClientText(values.status().message())));
     }
     return JobRecipeFromValues(*values);
   }

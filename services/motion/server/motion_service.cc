@@ -10,9 +10,9 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/time/clock.h"
+#include "common/client_text.h"
 #include "common/file_util.h"
 #include "common/rpc/call_metadata.h"
-#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "common/rpc/stream_limits.h"
@@ -55,8 +55,8 @@ absl::Status CheckId(const char* field, const std::string& id) {
     const bool ok = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                     c == '-' || c == '_' || c == '.';
     if (!ok || id == "." || id == "..") {
-      return absl::InvalidArgumentError(absl::StrCat(field, ": '", rpc::ClientText(id),
-                                                     "' has a character outside [A-Za-z0-9._-]"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, ": '", ClientText(id), "' has a character outside [A-Za-z0-9._-]"));
     }
   }
   return absl::OkStatus();
@@ -154,8 +154,8 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     const fs::path plan_path = fs::path(options_.plan_data) / "plans" / r.plan_id() / "plan.json";
     std::error_code ec_;
     if (!fs::is_regular_file(plan_path, ec_)) {
-      return absl::NotFoundError(absl::StrCat("plan_id: no plan '", rpc::ClientText(r.plan_id()),
-                                              "' in ", options_.plan_data));
+      return absl::NotFoundError(
+          absl::StrCat("plan_id: no plan '", ClientText(r.plan_id()), "' in ", options_.plan_data));
     }
     motion::MotionOptions mo;
     mo.max_samples = options_.max_trajectory_samples;
@@ -244,7 +244,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
       resp->set_was_running(control_ != nullptr);
       if (control_ != nullptr) {
         control_->stop = true;
-        stop_reason_ = req->reason().empty() ? "Stop requested" : rpc::ClientText(req->reason());
+        stop_reason_ = req->reason().empty() ? "Stop requested" : ClientText(req->reason());
       }
     }
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
@@ -384,11 +384,11 @@ class MotionServiceImpl::ExecuteReactor final
     try {
       s = RunExecution();
     } catch (const std::exception& e) {
-      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = rpc::ClientText(e.what())});
+      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = ClientText(e.what())});
       s = absl::InternalError("internal error during the execution (details in the server log)");
     }
     if (!s.ok()) {
-      svc_.LogCall("Execute", s, rpc::ClientText(req_.operation_id()),
+      svc_.LogCall("Execute", s, ClientText(req_.operation_id()),
                    absl::ToDoubleMilliseconds(absl::Now() - start));
     }
     End(rpc::ToGrpcStatus(s));
@@ -405,8 +405,8 @@ class MotionServiceImpl::ExecuteReactor final
         traj_path.string(), {.max_rows = svc_.options_.max_trajectory_samples});
     if (!traj.ok()) {
       if (traj.status().code() == absl::StatusCode::kNotFound) {
-        return absl::NotFoundError(absl::StrCat("trajectory_id: no trajectory '",
-                                                rpc::ClientText(req_.trajectory_id()), "'"));
+        return absl::NotFoundError(
+            absl::StrCat("trajectory_id: no trajectory '", ClientText(req_.trajectory_id()), "'"));
       }
       return traj.status();
     }
@@ -424,7 +424,7 @@ class MotionServiceImpl::ExecuteReactor final
       s = RunLocked(*traj);
     } catch (const std::exception& e) {
       // Never leave the service busy (and the thread must not end in std::terminate).
-      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = rpc::ClientText(e.what())});
+      rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = ClientText(e.what())});
       s = absl::InternalError("internal error during the execution (details in the server log)");
     }
     {
@@ -452,7 +452,7 @@ class MotionServiceImpl::ExecuteReactor final
         const nlohmann::json p =
             prev.ok() ? nlohmann::json::parse(*prev, nullptr, false) : nlohmann::json();
         return absl::AlreadyExistsError(absl::StrCat(
-            "operation_id: '", rpc::ClientText(req_.operation_id()), "' already ran (",
+            "operation_id: '", ClientText(req_.operation_id()), "' already ran (",
             p.is_object() ? p.value("state", std::string("unknown")) : std::string("unknown"),
             "); a new execution needs a new operation id"));
       }
@@ -539,7 +539,7 @@ class MotionServiceImpl::ExecuteReactor final
       svc_.status_.set_last_error(r->completed ? "" : r->reason_text);
     }
     Post(fin);
-    svc_.LogCall("Execute", absl::OkStatus(), rpc::ClientText(req_.operation_id()),
+    svc_.LogCall("Execute", absl::OkStatus(), ClientText(req_.operation_id()),
                  absl::ToDoubleMilliseconds(absl::Now() - run_start));
     return absl::OkStatus();
   }
@@ -560,7 +560,7 @@ grpc::ServerWriteReactor<v1::ExecuteProgress>* MotionServiceImpl::Execute(
   // Each stream has a thread of its own: capped, and refused before the thread exists.
   absl::StatusOr<rpc::StreamSlot> slot = execute_streams_.Acquire();
   if (!slot.ok()) {
-    LogCall("Execute", slot.status(), rpc::ClientText(req->operation_id()));
+    LogCall("Execute", slot.status(), ClientText(req->operation_id()));
     return rpc::RefuseServerStream<v1::ExecuteProgress>(slot.status());
   }
   return new ExecuteReactor(*this, *req, *std::move(slot));

@@ -9,6 +9,7 @@
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/file_util.h"
 #include "common/ids.h"
 #include "common/json_util.h"
@@ -92,7 +93,7 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
     recipe = BuiltinRecipe(recipe_name);
     if (!recipe.ok()) {
       return absl::InvalidArgumentError(
-          absl::StrCat("recipe: '", QuoteInput(recipe_name),
+          absl::StrCat("recipe: '", ClientText(recipe_name),
                        "' is not a recipe of this server; say size5, size6 or size7"));
     }
   }

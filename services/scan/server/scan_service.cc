@@ -3,8 +3,8 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/rpc/call_metadata.h"
-#include "common/rpc/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/status.h"
 #include "common/rpc/stream_limits.h"
@@ -152,7 +152,7 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest
         info.point_count = h.point_count();
         info.total_bytes = h.total_bytes();
         info.sha256_hex = h.sha256_hex();
-        ball_id_ = rpc::ClientText(h.ball_id());
+        ball_id_ = ClientText(h.ball_id());
         if (h.total_bytes() > uploads_.max_upload_bytes) {
           return absl::ResourceExhaustedError(absl::StrCat(
               "header.total_bytes: ", h.total_bytes(), " bytes exceed this server's limit of ",
