@@ -161,28 +161,30 @@ class InspectionServiceImpl final : public v1::InspectionService::CallbackServic
     grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
     const absl::Time start = absl::Now();
     const std::string job = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
-    absl::Status queued = pool_->Submit([this, ctx, req, resp, reactor, start, job] {
-      if (ctx->IsCancelled()) {
-        reactor->Finish(grpc::Status(grpc::StatusCode::CANCELLED, "cancelled before it ran"));
-        return;
-      }
-      absl::StatusOr<v1::InspectionReport> r = RunInspect(*req, options_);
-      absl::Status s = r.status();
-      if (r.ok()) *resp = *std::move(r);
-      const std::string code = absl::StatusCodeToString(s.code());
+    // One way out for every outcome: logged, then finished.
+    auto finish = [reactor, req, start, job](const absl::Status& s) {
       rpc::LogFields f;
       f.method = "Inspect";
       f.job_id = job;
-      f.ball_id = req->ball_id();
-      f.code = code;
+      f.ball_id = ClientText(req->ball_id());
+      f.code = absl::StatusCodeToString(s.code());
       f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);
       f.detail = s.message();
       rpc::Log(s.ok() ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning, "inspect", f);
       reactor->Finish(rpc::ToGrpcStatus(s));
-    });
+    };
+    absl::Status queued = pool_->Submit(
+        [this, ctx, req, resp, finish] {
+          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled before it ran"));
+          absl::StatusOr<v1::InspectionReport> r = RunInspect(*req, options_);
+          if (r.ok()) *resp = *std::move(r);
+          finish(r.status());
+        },
+        // A throw on the worker (before finish) ends the call with INTERNAL.
+        finish);
     if (!queued.ok()) {
-      reactor->Finish(rpc::ToGrpcStatus(absl::ResourceExhaustedError(
-          absl::StrCat("inspection service busy: ", queued.message()))));
+      finish(absl::ResourceExhaustedError(
+          absl::StrCat("inspection service busy: ", queued.message())));
     }
     return reactor;
   }

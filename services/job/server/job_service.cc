@@ -6,6 +6,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "common/client_text.h"
 #include "common/ids.h"
 #include "common/recipe.h"
 #include "common/rpc/log.h"
@@ -54,8 +55,8 @@ absl::StatusOr<v1::Recipe> StoredRecipeToProto(const Recipe& stored) {
   absl::StatusOr<inkcell::Recipe> r = RecipeFromJson(stored.json);
   if (!r.ok()) {
     return absl::DataLossError(
-        absl::StrCat("recipe '", QuoteInput(stored.name),
-                     "' in the store does not parse: ", QuoteInput(r.status().message())));
+        absl::StrCat("recipe '", ClientText(stored.name),
+                     "' in the store does not parse: ", ClientText(r.status().message())));
   }
   return RecipeToProto(*r, stored.version);
 }
@@ -142,17 +143,18 @@ grpc::ServerUnaryReactor* JobServiceImpl::Offload(grpc::CallbackServerContext* c
                                                   const char* method, Fn&& fn) {
   grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
   const absl::Time start = absl::Now();
-  absl::Status queued = pool_.Submit([reactor, method, start, fn = std::forward<Fn>(fn)]() mutable {
-    const absl::Status s = fn();
-    const std::string code = absl::StatusCodeToString(s.code());
+  auto finish = [reactor, method, start](const absl::Status& s) {
     rpc::LogFields f;
     f.method = method;
-    f.code = code;
+    f.code = absl::StatusCodeToString(s.code());
     f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);
     f.detail = s.message();
     rpc::Log(s.ok() ? rpc::LogLevel::kDebug : rpc::LogLevel::kWarning, "call", f);
     reactor->Finish(rpc::ToGrpcStatus(s));
-  });
+  };
+  // A throw on the worker (before finish) ends the call with INTERNAL.
+  absl::Status queued =
+      pool_.Submit([finish, fn = std::forward<Fn>(fn)]() mutable { finish(fn()); }, finish);
   if (!queued.ok()) {
     reactor->Finish(rpc::ToGrpcStatus(absl::ResourceExhaustedError(
         absl::StrCat("job service busy: ", queued.message(), "; retry shortly"))));
@@ -226,7 +228,7 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
     t.from = j->state;
     t.to = JobState::kCancelled;
     t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")",
-                            req.reason().empty() ? "" : ": ", QuoteInput(req.reason()));
+                            req.reason().empty() ? "" : ": ", ClientText(req.reason()));
     absl::StatusOr<Job> moved = store_.Transition(t);
     if (moved.ok()) return ToProto(*moved);
     if (moved.status().code() != absl::StatusCode::kAborted) return moved.status();
@@ -260,7 +262,7 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
   t.to = req.inked() ? JobState::kExecuted : JobState::kFailed;
   t.reason =
       absl::StrCat("operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ",
-                   tag, req.note().empty() ? "" : ": ", QuoteInput(req.note()));
+                   tag, req.note().empty() ? "" : ": ", ClientText(req.note()));
   absl::StatusOr<Job> moved = store_.Transition(t);
   if (!moved.ok()) return moved.status();
   rpc::LogFields f;

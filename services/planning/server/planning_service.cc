@@ -122,16 +122,19 @@ class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
     pr.recipe = req->recipe();
     if (req->has_recipe_values()) pr.recipe_values = RecipeFromProto(req->recipe_values());
     const bool include_points = req->include_points();
-    absl::Status queued = pool_->Submit([this, ctx, resp, finish, pr, include_points] {
-      if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
-      if (std::chrono::system_clock::now() > ctx->deadline()) {
-        return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
-      }
-      absl::StatusOr<PlanOutcome> out = planning_server::PlanPath(options_, pr);
-      if (!out.ok()) return finish(out.status(), "");
-      absl::Status s = FillResponse(*out, include_points, resp);
-      finish(s, absl::StrCat(out->plan_id, out->reused ? " (stored)" : " (computed)"));
-    });
+    absl::Status queued = pool_->Submit(
+        [this, ctx, resp, finish, pr, include_points] {
+          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
+          if (std::chrono::system_clock::now() > ctx->deadline()) {
+            return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
+          }
+          absl::StatusOr<PlanOutcome> out = planning_server::PlanPath(options_, pr);
+          if (!out.ok()) return finish(out.status(), "");
+          absl::Status s = FillResponse(*out, include_points, resp);
+          finish(s, absl::StrCat(out->plan_id, out->reused ? " (stored)" : " (computed)"));
+        },
+        // A throw on the worker (before finish) ends the call with INTERNAL.
+        [finish](const absl::Status& s) { finish(s, ""); });
     if (!queued.ok()) finish(queued, "");
     return reactor;
   }
