@@ -63,6 +63,7 @@ std::string WriteArcPlan(const fs::path& dir) {
 
 TEST(CliTrajectoryTest, TooSlowOrNonFiniteInkSpeedExitsOneNamingTheFlag) {
   const fs::path dir = fs::path(::testing::TempDir()) / "cli_trajectory_ink";
+  fs::remove_all(dir);  // a traj.csv left by an earlier run would hide a half-written one
   fs::create_directories(dir);
   const std::string plan = WriteArcPlan(dir);
   const std::string out = (dir / "traj.csv").string();

@@ -38,14 +38,15 @@ TEST(PythonClientTest, CallsHealthUploadAndProcessScan) {
 
   const sim::SimulatedScan& scan = SmallScan();
   std::ofstream(dir + "/scan.bin", std::ios::binary) << XyzBytes(scan.cloud);
-  ASSERT_TRUE(WritePly(dir + "/scan.ply", scan.cloud, {}).ok());
   std::unique_ptr<rpc::Server> server = StartServer(TestServerOptions(), dir + "/data", false);
   ASSERT_NE(server, nullptr);
+  // Beneath the server's file root (its data dir, see StartServer).
+  ASSERT_TRUE(WritePly(dir + "/data/scan.ply", scan.cloud, {}).ok());
 
   const std::string out = RunShell(
       absl::StrCat("PYTHONPATH=", dir, "/py /usr/bin/python3 ", INKCELL_SOURCE_DIR,
                    "/tests/python/scan_client_check.py --target 127.0.0.1:", server->port(),
-                   " --xyz ", dir, "/scan.bin --file ", dir, "/scan.ply 2>&1"),
+                   " --xyz ", dir, "/scan.bin --file ", dir, "/data/scan.ply 2>&1"),
       &rc);
   ASSERT_EQ(rc, 0) << out;
   // The script's last line is its JSON report.

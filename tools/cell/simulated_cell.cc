@@ -79,6 +79,8 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
           absl::StrCat("workdir: cannot create ", (w / sub).string(), ": ", ec.message()));
     }
   }
+  c->file_root_ = w.lexically_normal().string();
+  while (c->file_root_.size() > 1 && c->file_root_.back() == '/') c->file_root_.pop_back();
   c->logs_dir_ = (w / "logs").string();
   c->camera_dir_ = (w / "camera").string();
   c->store_path_ = (w / "jobs.db").string();
@@ -145,7 +147,7 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   const std::string data = (w / "data").string();
   INKCELL_RETURN_IF_ERROR(spawn(&c->scand_,
                                 {o.bins.scand, "--listen", "127.0.0.1:0", "--data-dir",
-                                 data + "/scan", "--file-root", w.string()},
+                                 data + "/scan", "--file-root", c->file_root_},
                                 "inkcell-scand", "listening on "));
   c->scan_address_ = AddressOf(*c->scand_);
   INKCELL_RETURN_IF_ERROR(spawn(&c->pland_,
@@ -167,9 +169,9 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   }
   INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, "inkcell-motiond", "listening on "));
   c->motion_address_ = AddressOf(*c->motiond_);
-  INKCELL_RETURN_IF_ERROR(
-      spawn(&c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root", w.string()},
-            "inkcell-inspectd", "listening on "));
+  INKCELL_RETURN_IF_ERROR(spawn(
+      &c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root", c->file_root_},
+      "inkcell-inspectd", "listening on "));
   c->inspect_address_ = AddressOf(*c->inspectd_);
   INKCELL_RETURN_IF_ERROR(c->StartJobService());
   return c;
@@ -177,10 +179,27 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
 
 absl::Status SimulatedCell::StartJobService() {
   absl::StatusOr<std::unique_ptr<ChildProcess>> p = ChildProcess::Spawn(
-      {options_.bins.jobd, "--listen", "127.0.0.1:0", "--store", store_path_, "--ink-speed-mm-s",
-       std::to_string(options_.ink_speed_mm_s), "--scan", scan_address_, "--planning",
-       plan_address_, "--motion", motion_address_, "--inspection", inspect_address_, "--camera-dir",
-       camera_dir_, "--camera-wait-s", std::to_string(options_.camera_wait_s)},
+      {options_.bins.jobd,
+       "--listen",
+       "127.0.0.1:0",
+       "--store",
+       store_path_,
+       "--ink-speed-mm-s",
+       std::to_string(options_.ink_speed_mm_s),
+       "--scan",
+       scan_address_,
+       "--planning",
+       plan_address_,
+       "--motion",
+       motion_address_,
+       "--inspection",
+       inspect_address_,
+       "--camera-dir",
+       camera_dir_,
+       "--camera-wait-s",
+       std::to_string(options_.camera_wait_s),
+       "--scan-root",
+       file_root_},
       logs_dir_ + "/inkcell-jobd.log", "listening on ", absl::Seconds(options_.startup_timeout_s));
   if (!p.ok()) return p.status();
   jobd_ = *std::move(p);

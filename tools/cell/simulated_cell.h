@@ -30,7 +30,8 @@ absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir);
 
 struct CellOptions {
   /// Created when missing: logs/, data/, camera/, jobs.db. It is also the scan and inspection
-  /// services' file root: the scans a client names must lie beneath it.
+  /// services' file root and the job service's scan root: the scans a client names must lie
+  /// beneath it.
   std::string workdir;
   CellBinaries bins;
   /// "auto" (veth when root and `ip` work, else in-memory), "veth" or "in-memory".
@@ -72,6 +73,7 @@ class SimulatedCell {
   std::unique_ptr<ChildProcess> ecat_sim_, scand_, pland_, motiond_, inspectd_, jobd_;
   std::string scan_address_, plan_address_, motion_address_, inspect_address_, job_address_;
   std::string bus_description_, camera_dir_, store_path_, logs_dir_;
+  std::string file_root_;  // the work dir: scand's and inspectd's file root, jobd's scan root
 };
 
 }  // namespace inkcell::cell

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <bit>
 #include <cerrno>
@@ -315,8 +316,19 @@ absl::StatusOr<ProcessOutcome> ProcessScan(const ScanStoreOptions& options,
   const std::string recipe_name = req.recipe.empty() ? "size5" : req.recipe;
   absl::StatusOr<Recipe> recipe = BuiltinRecipe(recipe_name);
   if (!recipe.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "recipe: '", recipe_name, "' is not a recipe of this server; say size5, size6 or size7"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("recipe: '", ClientText(recipe_name),
+                     "' is not a recipe of this server; say size5, size6 or size7"));
+  }
+  if (!req.scan_id.empty()) {
+    // The upload header's rule (1–128 printable ASCII): anything else was never uploaded.
+    const bool printable = std::all_of(req.scan_id.begin(), req.scan_id.end(),
+                                       [](char c) { return c >= 0x20 && c <= 0x7e; });
+    if (req.scan_id.size() > 128 || !printable) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("scan_id: '", ClientText(req.scan_id),
+                       "' is not a scan id (1–128 printable ASCII characters)"));
+    }
   }
 
   // The input: its SHA-256 and how to read it (read lazily: a repeat needs only the hash).
