@@ -5,7 +5,8 @@
 # results, the motion service the planning service's). The motion service drives the EtherCAT
 # NIC directly: host network, CAP_NET_RAW (+ CAP_SYS_NICE for its real-time cycle thread).
 # Files named in requests are opened beneath each service's --file-root only: scans a client
-# names by path go in /data/scan/files, the camera's images and the overlays in /data/camera.
+# names by path go in /data/scan/files (the job service's --scan-root too), the camera's images
+# and the overlays in /data/camera. Tokens in secrets/tokens.txt: 32-4096 characters each.
 services:
   scan:
     image: inkcell-scand
@@ -37,6 +38,7 @@ services:
     image: inkcell-jobd
     command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
               --tokens=/secrets/tokens.txt, --store=/data/jobs.db, --camera-dir=/data/camera,
+              --scan-root=/data/scan/files,
               --scan=scan:7001, --planning=planning:7002, --motion=host.docker.internal:7003,
               --inspection=inspection:7004, --peer-tls-ca=/secrets/ca.pem,
               --peer-tls-cert=/secrets/client.pem, --peer-tls-key=/secrets/client.key,
