@@ -634,10 +634,10 @@ class AttackTest : public ::testing::Test {
 
   // The whole cell: the four stage services (the scan service `scan_override` when given: a
   // stand-in) and the job service with its store and camera dir in the test dir.
-  Daemon* StartCell(const std::string& scan_override = "") {
+  Daemon* StartCell(const std::string& scan_override = "", bool scan_with_root = true) {
     std::string scan_address = scan_override;
     if (scan_address.empty()) {
-      Daemon* scand = StartScand();
+      Daemon* scand = StartScand(scan_with_root);
       if (scand == nullptr) return nullptr;
       scan_address = scand->address();
     }
@@ -807,10 +807,15 @@ TEST_F(AttackTest, ScanLongNameComponentAndSymlinkLoopAreRefused) {
       {"300-character directory", root + "/" + std::string(300, 'a') + "/x.ply"},
       {"symlink loop", root + "/loop-a.ply"},
       {"symlink loop as a directory", root + "/loop-a.ply/x.ply"},
+      {"10000-character path", root + "/" + kLongId},
+      {"path of 5000 components",
+       root + "/" + absl::StrJoin(std::vector<std::string>(5000, "q"), "/")},
   };
   for (const auto& [what, p] : probes) {
     v1::ProcessScanResponse resp;
-    ExpectInvalid("ProcessScan(file_path=" + what + ")", ProcessFile(scand, p, &resp), &resp);
+    const grpc::Status s = ProcessFile(scand, p, &resp);
+    ExpectInvalid("ProcessScan(file_path=" + what + ")", s, &resp);
+    ExpectShortEcho("ProcessScan(file_path=" + what + ")", s, 'q');
   }
 }
 
@@ -1254,11 +1259,14 @@ TEST_F(AttackTest, InspectLongNameComponentAndSymlinkLoopDoNotCrash) {
       {"before.path through a symlink loop", root + "/loop-a.png/x.png", after, ""},
       {"overlay_png_path with a 300-character component", before, after, long_name},
       {"overlay_png_path through a symlink loop", before, after, root + "/loop-b.png/o.png"},
+      {"before.path of 10000 characters", root + "/" + kLongId, after, ""},
+      {"overlay_png_path of 10000 characters", before, after, root + "/" + kLongId},
   };
   for (const Probe& p : probes) {
     v1::InspectionReport resp;
-    ExpectInvalid("Inspect(" + p.what + ")",
-                  InspectPaths(inspectd, p.before, p.after, p.overlay, &resp), &resp);
+    const grpc::Status s = InspectPaths(inspectd, p.before, p.after, p.overlay, &resp);
+    ExpectInvalid("Inspect(" + p.what + ")", s, &resp);
+    ExpectShortEcho("Inspect(" + p.what + ")", s, 'q');
     ASSERT_EQ(inspectd->ExitDescription(), "") << "after Inspect(" << p.what << ")";
   }
   // An overlay named by a symlink of a loop: written as a new file in its place (the name is
@@ -1842,6 +1850,42 @@ TEST_F(AttackTest, JobScanPathsOutsideTheRootOrNotFilesFailWithoutLeakingIntoThe
     v1::JobEvent e;
     while (reader->Read(&e)) SawText("job " + id + " event", e.DebugString());
     reader->Finish().IgnoreError();
+  }
+}
+
+TEST_F(AttackTest, JobThroughAScanServiceWithoutFileRootFlagDoesNotLeakSystemFiles) {
+  // The replay: a MES-role CreateJob with scan_path=/etc/passwd showed root:x:0:0 in the
+  // job's reason when the scan service ran without --file-root. Now it has a default root; the
+  // job is refused or fails, and its reason quotes nothing of the file.
+  Daemon* jobd = StartCell("", /*scan_with_root=*/false);
+  ASSERT_NE(jobd, nullptr);
+  auto stub = v1::JobService::NewStub(jobd->channel());
+  std::vector<std::string> jobs;
+  int n = 0;
+  for (const std::string p : {"/etc/passwd", "/etc/shadow"}) {
+    v1::CreateJobResponse resp;
+    ++n;
+    const grpc::Status s =
+        CreateJob(jobd, absl::StrCat("attack-sys-", n), absl::StrCat("sys-", n), p, &resp);
+    Expect("CreateJob(scan_path=" + p + ")", s, {StatusCode::OK, StatusCode::INVALID_ARGUMENT},
+           &resp);
+    if (s.ok()) jobs.push_back(resp.job().job_id());
+  }
+  const auto t0 = Clock::now();
+  for (const std::string& id : jobs) {
+    v1::Job j;
+    while (Since(t0) < 45) {
+      grpc::ClientContext ctx;
+      ctx.set_deadline(In(kProbeS));
+      v1::GetJobRequest req;
+      req.set_job_id(id);
+      if (stub->GetJob(&ctx, req, &j).ok() && j.state() == v1::JOB_STATE_FAILED) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    }
+    SawText("job " + id, j.DebugString());
+    EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED)
+        << "job " << id << " (scan_path " << j.scan_path() << ") is "
+        << v1::JobState_Name(j.state()) << ": " << j.reason().substr(0, 300);
   }
 }
 
