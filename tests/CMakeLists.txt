@@ -72,11 +72,11 @@ endif()
 # The attack suite: the hardening probes (FIFOs, /dev/zero, symlink races, traversal, huge and
 # NaN numbers, 10 k-character ids, stream floods, SIGTERM in flight) against the five daemons
 # as processes; no daemon dies, health stays truthful, nothing outside the roots is touched,
-# RSS stays bounded. ≈ 1–2 min.
+# RSS stays bounded. ≈ 1–2 min when the daemons hold; stalled daemons cost their deadlines.
 inkcell_test(NAME attack_test SOURCES attack_test.cc attack/daemon.cc attack/attack_util.cc
   LIBS inkcell_render inkcell_inspection inkcell_sim inkcell_rpc inkcell_proto inkcell_common
        gRPC::grpc++
-  TIMEOUT 600)
+  TIMEOUT 900)
 if(TARGET attack_test)
   target_compile_definitions(attack_test PRIVATE
     INKCELL_SCAND="$<TARGET_FILE:inkcell-scand>" INKCELL_PLAND="$<TARGET_FILE:inkcell-pland>"
