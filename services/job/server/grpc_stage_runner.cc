@@ -9,6 +9,7 @@
 #include "common/client_text.h"
 #include "common/ids.h"
 #include "common/rpc/call_metadata.h"
+#include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/client_context.h"
@@ -19,7 +20,6 @@
 #include "nlohmann/json.hpp"
 #include "services/job/core/job_recipe.h"
 #include "services/job/core/scan_path.h"
-#include "services/job/server/recipe_proto.h"
 
 namespace inkcell::job {
 
@@ -237,7 +237,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   v1::PlanPathRequest preq;
   preq.set_scan_result_id(scan->scan_result_id());
   preq.set_recipe(recipe->base);
-  *preq.mutable_recipe_values() = RecipeToProto(recipe->values, 0);
+  *preq.mutable_recipe_values() = rpc::RecipeToProto(recipe->values, 0);
   v1::PlanPathResponse plan;
   {
     grpc::ClientContext ctx;

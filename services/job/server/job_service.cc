@@ -10,11 +10,11 @@
 #include "common/ids.h"
 #include "common/recipe.h"
 #include "common/rpc/log.h"
+#include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "nlohmann/json.hpp"
 #include "services/job/core/job_recipe.h"
 #include "services/job/core/scan_path.h"
-#include "services/job/server/recipe_proto.h"
 
 namespace inkcell::job {
 
@@ -58,7 +58,7 @@ absl::StatusOr<v1::Recipe> StoredRecipeToProto(const Recipe& stored) {
         absl::StrCat("recipe '", ClientText(stored.name),
                      "' in the store does not parse: ", ClientText(r.status().message())));
   }
-  return RecipeToProto(*r, stored.version);
+  return rpc::RecipeToProto(*r, stored.version);
 }
 
 }  // namespace
@@ -277,7 +277,7 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
 
 absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipeRequest& req) {
   // Presence, not zero: an unset min_plan_coverage keeps the default (0.99).
-  const inkcell::Recipe r = RecipeFromProto(req.recipe());
+  const inkcell::Recipe r = rpc::RecipeFromProto(req.recipe());
   if (!req.request_id().empty()) {
     if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
   }
@@ -290,7 +290,7 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
   if (!valid.ok()) return valid;  // INVALID_ARGUMENT "recipe field '<field>' must be ..."
   absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r));
   if (!stored.ok()) return stored.status();
-  return RecipeToProto(r, stored->version);
+  return rpc::RecipeToProto(r, stored->version);
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CreateJob(grpc::CallbackServerContext* ctx,
@@ -380,7 +380,7 @@ grpc::ServerUnaryReactor* JobServiceImpl::GetRecipe(grpc::CallbackServerContext*
     if (absl::Status s = ValidateId("name", req->name()); !s.ok()) return s;
     absl::StatusOr<inkcell::Recipe> builtin = BuiltinRecipe(req->name());
     if (builtin.ok()) {
-      *resp = RecipeToProto(*builtin, 0);
+      *resp = rpc::RecipeToProto(*builtin, 0);
       return absl::OkStatus();
     }
     absl::StatusOr<Recipe> stored = store_.GetRecipe(req->name());
@@ -397,7 +397,7 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListRecipes(grpc::CallbackServerContex
                                                       v1::ListRecipesResponse* resp) {
   return Offload(ctx, "ListRecipes", [this, resp]() -> absl::Status {
     for (const char* name : {"size5", "size6", "size7"}) {
-      *resp->add_recipes() = RecipeToProto(*BuiltinRecipe(name), 0);
+      *resp->add_recipes() = rpc::RecipeToProto(*BuiltinRecipe(name), 0);
     }
     absl::StatusOr<std::vector<Recipe>> stored = store_.ListRecipes();
     if (!stored.ok()) return stored.status();

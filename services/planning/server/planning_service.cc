@@ -5,6 +5,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
+#include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
@@ -25,23 +26,6 @@ void SetVec(const Eigen::Vector3d& v, v1::Vector3* out) {
 
 // PlanPathResponse from the stored plan.json. plan.json holds points in the scan frame S; the
 // API returns them in the ball frame B.
-// The request's inline recipe (validated by PlanPath). An unset min_plan_coverage keeps the
-// default: presence, not zero, since 0 would accept any plan.
-Recipe RecipeFromProto(const v1::Recipe& p) {
-  Recipe r;
-  r.name = p.name();
-  r.radius_min_mm = p.radius_min_mm();
-  r.radius_max_mm = p.radius_max_mm();
-  r.groove_width_mm = p.groove_width_mm();
-  r.groove_depth_mm = p.groove_depth_mm();
-  r.pen_diameter_mm = p.pen_diameter_mm();
-  r.ink_speed_mm_s = p.ink_speed_mm_s();
-  r.min_coverage = p.min_coverage();
-  r.max_overflow = p.max_overflow();
-  if (p.has_min_plan_coverage()) r.min_plan_coverage = p.min_plan_coverage().value();
-  return r;
-}
-
 absl::Status FillResponse(const PlanOutcome& out, bool include_points, v1::PlanPathResponse* resp) {
   try {
     const nlohmann::json& j = out.plan;
@@ -120,7 +104,7 @@ class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
     PlanRequest pr;
     pr.scan_result_id = req->scan_result_id();
     pr.recipe = req->recipe();
-    if (req->has_recipe_values()) pr.recipe_values = RecipeFromProto(req->recipe_values());
+    if (req->has_recipe_values()) pr.recipe_values = rpc::RecipeFromProto(req->recipe_values());
     const bool include_points = req->include_points();
     absl::Status queued = pool_->Submit(
         [this, ctx, resp, finish, pr, include_points] {

@@ -1,5 +1,8 @@
-// inkcell::Recipe ⇄ v1::Recipe (proto/inkcell/v1/common.proto), for the job service's recipe
-// calls and for sending a job's recipe values to the planning service.
+// inkcell::Recipe ⇄ v1::Recipe (proto/inkcell/v1/common.proto): the job service's recipe calls,
+// and a job's recipe values as the planning service receives them (PlanPathRequest.recipe_values).
+//
+//   v1::Recipe p = inkcell::rpc::RecipeToProto(recipe, /*version=*/0);
+//   inkcell::Recipe back = inkcell::rpc::RecipeFromProto(p);  // then back.Validate()
 #pragma once
 
 #include <cstdint>
@@ -7,7 +10,7 @@
 #include "common/recipe.h"
 #include "inkcell/v1/common.pb.h"
 
-namespace inkcell::job {
+namespace inkcell::rpc {
 
 inline v1::Recipe RecipeToProto(const inkcell::Recipe& r, std::int64_t version) {
   v1::Recipe p;
@@ -42,4 +45,4 @@ inline inkcell::Recipe RecipeFromProto(const v1::Recipe& p) {
   return r;
 }
 
-}  // namespace inkcell::job
+}  // namespace inkcell::rpc
