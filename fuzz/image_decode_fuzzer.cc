@@ -17,6 +17,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   absl::StatusOr<inkcell::inspection::Photo> p = inkcell::inspection::DecodePhoto(bytes, "fuzz", o);
   // The decoder runs only on what the header parser accepted, and its output is a valid photo.
   if (!header_ok && inkcell::inspection::PixelDecoderRunsForTesting() != runs) std::abort();
+  // The decoder read another image than the one the header parser sized: the bound before
+  // decoding would not hold.
+  if (!p.ok() && absl::string_view(p.status().message()).find("the header declares") !=
+                     absl::string_view::npos) {
+    std::abort();
+  }
   if (p.ok() &&
       (!p->Validate().ok() || static_cast<std::int64_t>(p->width) * p->height > o.max_pixels)) {
     std::abort();
