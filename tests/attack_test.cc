@@ -888,6 +888,61 @@ TEST_F(AttackTest, ScanSymlinkSwappedInALoopNeverReachesOutsideTheRoot) {
               summary.c_str(), inside_opens);
 }
 
+TEST_F(AttackTest, ScanHealthSaysNotServingWhileItsOnlyWorkerIsBusyPastStuckAfter) {
+  // Health is truthful about a pool that cannot take work: one worker, --stuck-after 0.2 s, and a
+  // real 3 M-point scan that keeps it busy for longer than that; health must say NOT_SERVING
+  // at some moment during the call and SERVING again after it (TearDown).
+  if (!HasFlag(kScand, "stuck-after")) GTEST_SKIP() << "inkcell-scand has no --stuck-after flag";
+  sim::ScanSimOptions so;
+  so.seed = 5;
+  so.points = 3'000'000;
+  absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
+  ASSERT_TRUE(scan.ok()) << scan.status();
+  const std::string ply = ScanRoot() + "/big.ply";
+  ASSERT_TRUE(WritePly(ply, scan->cloud, {}).ok());
+  Daemon* scand = Launch(kScand,
+                         {"--data-dir", Dir("scan-data"), "--file-root", ScanRoot(), "--workers",
+                          "1", "--queue", "1", "--stuck-after", "0.2"},
+                         "inkcell.v1.ScanService", ScanLiveness);
+  ASSERT_NE(scand, nullptr);
+  std::atomic<bool> done{false};
+  grpc::Status status;
+  double call_s = 0;
+  std::thread call([&] {
+    const auto t0 = Clock::now();
+    v1::ProcessScanResponse resp;
+    status = ProcessFile(scand, ply, &resp, 120);
+    call_s = Since(t0);
+    done = true;
+  });
+  int serving = 0, not_serving = 0;
+  while (!done) {
+    const absl::StatusOr<bool> up = rpc::CheckHealth(scand->channel(), "", 2.0);
+    if (up.ok()) ++(*up ? serving : not_serving);
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  call.join();
+  // Once the call is over the worker is free: health says so again within a few seconds.
+  const auto t1 = Clock::now();
+  bool back = false;
+  while (!back && Since(t1) < 5) {
+    const absl::StatusOr<bool> up = rpc::CheckHealth(scand->channel(), "", 2.0);
+    back = up.ok() && *up;
+    if (!back) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  std::printf(
+      "  the 3 M-point scan took %.1f s; health polls: %d SERVING, %d NOT_SERVING; "
+      "SERVING again %.1f s after it\n",
+      call_s, serving, not_serving, Since(t1));
+  EXPECT_TRUE(back) << "health still NOT_SERVING 5 s after the only worker became free";
+  Expect("ProcessScan(3 M points)", status, {StatusCode::OK});
+  if (call_s < 0.5) {
+    GTEST_SKIP() << "the scan took only " << call_s << " s: too short to see the pool stuck";
+  }
+  EXPECT_GT(not_serving, 0) << "health said SERVING throughout a " << call_s
+                            << " s call on the only worker (--stuck-after 0.2)";
+}
+
 TEST_F(AttackTest, ScanIdsThatArePathsOrHugeAreRefused) {
   Daemon* scand = StartScand();
   ASSERT_NE(scand, nullptr);
