@@ -9,7 +9,8 @@
 //     call that goes through its worker pool is answered (not DEADLINE_EXCEEDED /
 //     RESOURCE_EXHAUSTED / UNAVAILABLE) within kLivenessS;
 //   - its peak resident set (VmHWM) stayed below kRssBoundKib (1 GiB);
-//   - SIGTERM ends it, with status 0, within kStopBoundS (4× the 5 s shutdown deadline);
+//   - SIGTERM ends it, with status 0, within kStopBoundS = 20 s (twice the default bound of
+//     --shutdown-deadline 5 s + --shutdown-grace 5 s);
 // and on the world outside every root:
 //   - nothing opened, read, written, created, renamed or deleted anything in the `outside`
 //     directory (inotify on it, for any process), where the canary files and the victim file
@@ -30,8 +31,20 @@
 //     unbounded (ink_speed_mm_s = 1e-9 or 1e300): INVALID_ARGUMENT;
 //   - an image whose header declares more pixels than the limit: INVALID_ARGUMENT, refused
 //     before the pixel decoder allocates (peak RSS stays bounded);
-//   - a flood of idle UploadScan streams: beyond a per-method cap RESOURCE_EXHAUSTED (at most
-//     kMaxHeldUploads of 100 held), and the held ones ended by the server's idle deadline.
+//   - a header declaring more points than the server accepts: RESOURCE_EXHAUSTED (as the proto
+//     documents); a byte count that overflows or a 2^63-byte file: either code;
+//   - a flood of idle UploadScan streams: beyond a per-method cap RESOURCE_EXHAUSTED at once (at
+//     most kMaxHeldUploads = 50 of 100 held), the held ones ended by the server's idle deadline
+//     (its --upload-idle-timeout set to 3 s when it has such a flag, else within 45 s), their
+//     temp files' descriptors released;
+//   - a job whose scan_path is outside the roots or not a file: CreateJob INVALID_ARGUMENT or OK,
+//     and then the job FAILED within 45 s; never content of the file in its reason;
+//   - a one-of-several WatchJob cancelled: the others stay idle (jobd < 0.75 s CPU in 5 s) and
+//     still see the job's end; SIGTERM of jobd with a stage call in flight: exit 0 within 30 s
+//     and no new stage attempt after the signal.
+// Controls make sure the probes test what they claim: the watch sees another process read the
+// canary; valid requests next to the invalid ones succeed (an inspection in the root, a recipe
+// with size 5's values, a trajectory at the recipe's speed).
 //
 // Hermetic: one temp dir (kept when a test fails, with the daemons' logs), port 0 everywhere,
 // every daemon killed with the test process (PR_SET_PDEATHSIG) and stopped in TearDown.
@@ -91,7 +104,7 @@ using grpc::StatusCode;
 // ---- bounds ---------------------------------------------------------------------------------
 
 constexpr std::int64_t kRssBoundKib = std::int64_t{1} << 20;  // 1 GiB peak RSS per daemon
-constexpr double kStopBoundS = 20;          // SIGTERM → exit in TearDown (shutdown deadline 5 s)
+constexpr double kStopBoundS = 20;          // SIGTERM → exit in TearDown (default bound 10 s)
 constexpr double kInFlightStopBoundS = 30;  // SIGTERM of jobd with a stage call in flight
 constexpr double kProbeS = 10;              // deadline of one probe call (refusals take ms)
 constexpr double kLivenessS = 10;           // deadline of the liveness call after the probes
