@@ -508,8 +508,11 @@ absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name
         absl::StrCat(name, ": corrupt or truncated image (the decoder could not read it)"));
   }
   if (m.dims != 2) return absl::InvalidArgumentError(absl::StrCat(name, ": not a 2-D image"));
-  // The decoder must have read the image our parser sized, not another one in the same file.
-  if (m.cols != header->width || m.rows != header->height) {
+  // The decoder must have read the image our parser sized, not another one in the same file;
+  // a TIFF Orientation of 5-8 makes it come out transposed, which is the same image turned.
+  const bool as_declared = m.cols == header->width && m.rows == header->height;
+  const bool transposed = m.cols == header->height && m.rows == header->width;
+  if (!as_declared && !transposed) {
     return absl::InvalidArgumentError(absl::StrCat(name, ": decoded ", m.cols, " x ", m.rows,
                                                    " pixels, the header declares ", header->width,
                                                    " x ", header->height));

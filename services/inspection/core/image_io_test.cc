@@ -351,6 +351,20 @@ TEST(ImageIoTest, UnparseableHeadersAreRefusedBeforeTheDecoderRuns) {
       "");
 }
 
+TEST(ImageIoTest, TiffWhoseOrientationTransposesItDecodes) {
+  // Found by the image_decode fuzzer: a TIFF with Orientation 5-8 decodes transposed (8 x 9 for a
+  // declared 9 x 8); that is the declared image, turned, not another one.
+  std::vector<TiffEntry> e = GreyStrip(9, 8);
+  e.push_back({274, 3, 1, 8});  // Orientation: rotate 90 degrees
+  e = With(e, {273, 4, 1, 8 + 2 + 10 * 12 + 4});
+  std::string tiff = Tiff(false, e, 0);
+  for (int i = 0; i < 72; ++i) tiff += static_cast<char>(i * 3);
+  auto p = DecodePhoto(tiff, "turned.tiff");
+  ASSERT_TRUE(p.ok()) << p.status();
+  EXPECT_EQ(static_cast<std::int64_t>(p->width) * p->height, 72);
+  EXPECT_TRUE((p->width == 9 && p->height == 8) || (p->width == 8 && p->height == 9));
+}
+
 TEST(ImageIoTest, HeadersOfRealFilesOfEveryFormatMatchWhatDecodes) {
   for (const char* fmt : {"png", "jpg", "tiff"}) {
     for (int channels : {1, 3}) {
