@@ -5,6 +5,7 @@ target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
 # CLI and by the scan, planning and motion servers (services/*/server).
 add_library(inkcell_reports reports.cc plan_reader.cc)
 target_link_libraries(inkcell_reports PUBLIC inkcell_scan inkcell_planning)
+inkcell_test(NAME plan_reader_test SOURCES plan_reader_test.cc LIBS inkcell_reports)
 
 add_executable(inkcell
   main.cc

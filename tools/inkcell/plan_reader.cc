@@ -32,10 +32,10 @@ absl::StatusOr<const nlohmann::json*> Field(const nlohmann::json& j, const char*
   return &j.at(key);
 }
 
-}  // namespace
-
-absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path, const ReadPlanOptions& options) {
-  INKCELL_ASSIGN_OR_RETURN(std::string text, ReadFileToString(path, std::size_t{1} << 30));
+// The reading itself; json::value() and get<>() throw json::type_error on a field of the wrong
+// type, which ReadPlanFile turns into INVALID_ARGUMENT.
+absl::StatusOr<PlanFile> ReadPlanText(const std::string& path, const std::string& text,
+                                      const ReadPlanOptions& options) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::InvalidArgumentError(absl::StrCat("'", path, "' is not a JSON object"));
@@ -142,6 +142,19 @@ absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path, const ReadPlanOpt
                                                    " transitions; need one transition fewer"));
   }
   return plan;
+}
+
+}  // namespace
+
+absl::StatusOr<PlanFile> ReadPlanFile(const std::string& path, const ReadPlanOptions& options) {
+  INKCELL_ASSIGN_OR_RETURN(std::string text, ReadFileToString(path, std::size_t{1} << 30));
+  try {
+    return ReadPlanText(path, text, options);
+  } catch (const nlohmann::json::exception& e) {
+    // e.what() names the JSON type expected and found, not the file's content.
+    return absl::InvalidArgumentError(absl::StrCat(
+        "'", path, "' is not a plan: a field has the wrong JSON type (", e.what(), ")"));
+  }
 }
 
 }  // namespace inkcell::cli
