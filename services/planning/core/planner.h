@@ -31,11 +31,12 @@ struct PlannerOptions {
   PathPointOptions path;
   TopologyOptions topology;
   JunctionOptions junctions;
-  /// Smoothing 1e-5 (ℓ ≈ 5.6 mm; bspline.h): the path points are already denoised by their
+  /// Smoothing 3e-5 (ℓ ≈ 7.4 mm; bspline.h): the path points are already denoised by their
   /// cross-section fits, and ℓ = 10 mm flattened the classic ball's curved seams (lateral RMS
-  /// over 3 seeds: classic8-gap 0.08 → 0.04 mm, classic8 0.11 → 0.09; 4 mm grooves on the
-  /// 8-panel ball 0.03 either way).
-  BSplineOptions spline = {.smoothing = 1e-5};
+  /// over 3 seeds: classic8-gap 0.08 → 0.05 mm, classic8 0.11 → 0.09). Less smoothing still
+  /// (1e-5, ℓ ≈ 5.6 mm: classic8-gap 0.04) leaves enough tangent noise that a paper ball's
+  /// trajectory at 300 mm/s cannot be kept within the wrist's acceleration limit.
+  BSplineOptions spline = {.smoothing = 3e-5};
   double resample_mm = 0.5;              ///< spacing of the output points (≤ 1 mm)
   double continue_distance_mm = 1.0;     ///< next start this close to the end: pen stays down
   double blend_distance_mm = 60.0;       ///< closer than this: lifted G1 blend; else retract/travel
