@@ -3,17 +3,12 @@
 // and a plan that is fine at a real speed is planned.
 #include <sys/wait.h>
 
-#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <string>
 
-#include "common/file_util.h"
 #include "gtest/gtest.h"
-#include "services/motion/core/cell.h"
-#include "services/planning/core/plan.h"
-#include "services/scan/core/scan_stage.h"
-#include "tools/inkcell/reports.h"
+#include "tests/arc_plan.h"
 
 namespace inkcell {
 namespace {
@@ -36,28 +31,9 @@ Result RunCli(const std::string& args) {
   return r;
 }
 
-// A small complete plan with the ball on the default cell's holder: a 216 mm arc.
 std::string WriteArcPlan(const fs::path& dir) {
-  const motion::Cell cell = motion::DefaultCell();
-  scan::ScanResult sr;
-  sr.sphere.radius_mm = 110;
-  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
-  planning::PlanResult plan;
-  planning::InkCurve arc;
-  arc.name = "ring-1";
-  for (int i = 0; i <= 100; ++i) {
-    const double a = 0.02 * i;
-    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
-    arc.normals.push_back(arc.points.back().normalized());
-    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
-  }
-  arc.length_mm = 216;
-  plan.curves.push_back(arc);
-  plan.coverage.fraction = 1;
-  plan.coverage.covered_length_mm = 216;
-  plan.complete = true;
   const std::string path = (dir / "plan.json").string();
-  EXPECT_TRUE(WriteFileAtomic(path, cli::PlanReport(sr, plan, std::nullopt, 0.99).dump()).ok());
+  EXPECT_TRUE(testing::WriteArcPlan(path).ok());
   return path;
 }
 

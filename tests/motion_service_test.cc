@@ -22,6 +22,7 @@
 #include "services/motion/core/trajectory.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
+#include "tests/arc_plan.h"
 #include "tools/inkcell/reports.h"
 #include "tools/sim/scan_simulator.h"
 
@@ -48,32 +49,7 @@ motion::Trajectory ShortTrajectory(double seconds) {
   return t;
 }
 
-// A small complete plan as the planning service stores it: a 216 mm arc on a 108 mm groove
-// radius, with the ball where the default cell's holder is (so the holder check passes).
-void WriteArcPlan(const fs::path& plan_json) {
-  const motion::Cell cell = motion::DefaultCell();
-  scan::ScanResult sr;
-  sr.sphere.radius_mm = 110;
-  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
-  planning::PlanResult plan;
-  planning::InkCurve arc;
-  arc.name = "ring-1";
-  for (int i = 0; i <= 100; ++i) {
-    const double a = 0.02 * i;
-    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
-    arc.normals.push_back(arc.points.back().normalized());
-    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
-  }
-  arc.length_mm = 108 * 2.0;
-  plan.curves.push_back(arc);
-  plan.coverage.fraction = 1;
-  plan.coverage.covered_length_mm = 216;
-  plan.complete = true;
-  fs::create_directories(plan_json.parent_path());
-  ASSERT_TRUE(
-      WriteFileAtomic(plan_json.string(), cli::PlanReport(sr, plan, std::nullopt, 0.99).dump())
-          .ok());
-}
+void WriteArcPlan(const fs::path& plan_json) { ASSERT_TRUE(testing::WriteArcPlan(plan_json).ok()); }
 
 class MotionServiceTest : public ::testing::Test {
  protected:

@@ -1,0 +1,39 @@
+#include "tests/arc_plan.h"
+
+#include <cmath>
+#include <optional>
+#include <system_error>
+
+#include "common/file_util.h"
+#include "services/motion/core/cell.h"
+#include "services/planning/core/plan.h"
+#include "services/scan/core/scan_stage.h"
+#include "tools/inkcell/reports.h"
+
+namespace inkcell::testing {
+
+absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
+  const motion::Cell cell = motion::DefaultCell();
+  scan::ScanResult sr;
+  sr.sphere.radius_mm = 110;
+  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
+  planning::PlanResult plan;
+  planning::InkCurve arc;
+  arc.name = "ring-1";
+  for (int i = 0; i <= 100; ++i) {
+    const double a = 0.02 * i;
+    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
+    arc.normals.push_back(arc.points.back().normalized());
+    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
+  }
+  arc.length_mm = 216;
+  plan.curves.push_back(arc);
+  plan.coverage.fraction = 1;
+  plan.coverage.covered_length_mm = 216;
+  plan.complete = true;
+  std::error_code ec;
+  std::filesystem::create_directories(plan_json.parent_path(), ec);
+  return WriteFileAtomic(plan_json.string(), cli::PlanReport(sr, plan, std::nullopt, 0.99).dump());
+}
+
+}  // namespace inkcell::testing

@@ -1,0 +1,17 @@
+// A small complete plan.json for the motion tests: a 216 mm arc on a 108 mm groove radius, with
+// the ball where the default cell's holder is (so the holder check passes), written as the
+// planning service stores it.
+//
+//   ASSERT_TRUE(inkcell::testing::WriteArcPlan(dir / "plan.json").ok());
+#pragma once
+
+#include <filesystem>
+
+#include "absl/status/status.h"
+
+namespace inkcell::testing {
+
+/// Writes the plan to `plan_json`, creating its directory.
+absl::Status WriteArcPlan(const std::filesystem::path& plan_json);
+
+}  // namespace inkcell::testing
