@@ -16,7 +16,7 @@ inkcell_test(NAME job_service_test SOURCES job_service_test.cc
   LIBS inkcell_job_server gRPC::grpc++)
 # inkcell-jobd as a process: SIGTERM with a stage call hanging.
 inkcell_test(NAME jobd_shutdown_test SOURCES jobd_shutdown_test.cc
-  LIBS inkcell_job_server gRPC::grpc++)
+  LIBS inkcell_job_server inkcell_cell gRPC::grpc++)
 if(TARGET jobd_shutdown_test)
   target_compile_definitions(jobd_shutdown_test PRIVATE INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
   add_dependencies(jobd_shutdown_test inkcell-jobd)

@@ -2,8 +2,6 @@
 // stated bound (--shutdown-deadline + --shutdown-grace + 5 s) with the job left resumable, and
 // start no new attempt after the signal. The stage services are an in-process stand-in whose scan
 // never answers until its call is cancelled.
-#include <fcntl.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -20,6 +18,7 @@
 #include "inkcell/v1/job.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
 #include "services/job/core/job_store.h"
+#include "tools/cell/child_process.h"
 
 namespace inkcell {
 namespace {
@@ -49,38 +48,6 @@ class HangingScan final : public v1::ScanService::Service {
   int calls = 0, cancelled = 0;
 };
 
-// Starts the daemon; returns its pid and sets `port` from its "listening on" line.
-pid_t SpawnJobd(const std::vector<std::string>& args, const std::string& log, int* port) {
-  int out[2];
-  if (::pipe(out) != 0) return -1;
-  const pid_t pid = ::fork();
-  if (pid == 0) {
-    ::dup2(out[1], STDOUT_FILENO);
-    ::close(out[0]);
-    const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(fd, STDERR_FILENO);
-    std::vector<char*> argv;
-    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-    argv.push_back(nullptr);
-    ::execv(argv[0], argv.data());
-    ::_exit(127);
-  }
-  ::close(out[1]);
-  std::string line;
-  pollfd pfd{out[0], POLLIN, 0};
-  while (line.find('\n') == std::string::npos && ::poll(&pfd, 1, 30'000) > 0) {
-    char buf[256];
-    const ssize_t n = ::read(out[0], buf, sizeof buf);
-    if (n <= 0) break;
-    line.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(out[0]);
-  const std::string prefix = "listening on 127.0.0.1:";
-  if (line.rfind(prefix, 0) != 0) return pid;  // *port stays 0
-  *port = std::stoi(line.substr(prefix.size()));
-  return pid;
-}
-
 TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobResumable) {
   const fs::path dir =
       fs::temp_directory_path() / ("inkcell_jobd_stop_" + std::to_string(::getpid()));
@@ -100,34 +67,34 @@ TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobR
   // The bound jobd states: --shutdown-deadline + --shutdown-grace + 5 s.
   const auto bound = std::chrono::milliseconds(
       static_cast<int>((kShutdownDeadlineS + kShutdownGraceS + 5) * 1000));
-  int port = 0;
-  const pid_t pid = SpawnJobd({INKCELL_JOBD,
-                               "--listen",
-                               "127.0.0.1:0",
-                               "--store",
-                               (dir / "jobs.db").string(),
-                               "--camera-dir",
-                               (dir / "camera").string(),
-                               "--scan-root",
-                               "/scans",
-                               "--scan",
-                               peer,
-                               "--planning",
-                               peer,
-                               "--motion",
-                               peer,
-                               "--inspection",
-                               peer,
-                               "--shutdown-deadline",
-                               std::to_string(kShutdownDeadlineS),
-                               "--shutdown-grace",
-                               std::to_string(kShutdownGraceS)},
-                              (dir / "jobd.log").string(), &port);
-  ASSERT_GT(pid, 0);
-  ASSERT_GT(port, 0) << "inkcell-jobd did not start; see " << (dir / "jobd.log");
+  absl::StatusOr<std::unique_ptr<cell::ChildProcess>> jobd =
+      cell::ChildProcess::Spawn({INKCELL_JOBD,
+                                 "--listen",
+                                 "127.0.0.1:0",
+                                 "--store",
+                                 (dir / "jobs.db").string(),
+                                 "--camera-dir",
+                                 (dir / "camera").string(),
+                                 "--scan-root",
+                                 "/scans",
+                                 "--scan",
+                                 peer,
+                                 "--planning",
+                                 peer,
+                                 "--motion",
+                                 peer,
+                                 "--inspection",
+                                 peer,
+                                 "--shutdown-deadline",
+                                 std::to_string(kShutdownDeadlineS),
+                                 "--shutdown-grace",
+                                 std::to_string(kShutdownGraceS)},
+                                (dir / "jobd.log").string(), "listening on ", absl::Seconds(30));
+  ASSERT_TRUE(jobd.ok()) << jobd.status();
+  const std::string address = (*jobd)->ready_line().substr(std::string("listening on ").size());
 
-  auto stub = v1::JobService::NewStub(
-      grpc::CreateChannel("127.0.0.1:" + std::to_string(port), grpc::InsecureChannelCredentials()));
+  auto stub =
+      v1::JobService::NewStub(grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
   v1::CreateJobRequest req;
   req.set_request_id("req-hang");
   req.set_ball_id("ball-hang");
@@ -146,20 +113,11 @@ TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobR
     ASSERT_TRUE(scan.cv.wait_for(l, std::chrono::seconds(30), [&] { return scan.calls > 0; }));
   }
 
-  const auto t0 = std::chrono::steady_clock::now();
-  ASSERT_EQ(::kill(pid, SIGTERM), 0);
-  int status = 0;
-  pid_t done = 0;
-  while ((done = ::waitpid(pid, &status, WNOHANG)) == 0 &&
-         std::chrono::steady_clock::now() - t0 < bound) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  if (done == 0) {
-    ::kill(pid, SIGKILL);
-    ::waitpid(pid, &status, 0);
-    FAIL() << "inkcell-jobd was still running " << bound.count()
-           << " ms after SIGTERM with a stage call in flight";
-  }
+  (*jobd)->Signal(SIGTERM);
+  const absl::StatusOr<int> exited = (*jobd)->Wait(absl::FromChrono(bound));
+  ASSERT_TRUE(exited.ok()) << "inkcell-jobd was still running " << bound.count()
+                           << " ms after SIGTERM with a stage call in flight";
+  const int status = *exited;
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   {
     std::lock_guard<std::mutex> l(scan.mu);
