@@ -8,6 +8,8 @@ find_package(SQLite3 REQUIRED)
 # gRPC 1.51 + protobuf 3.21 (libgrpc++-dev, protobuf-compiler-grpc): the services and their API.
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
+# OpenSSL's libcrypto 3.0 (libssl-dev): SHA-256 in common/sha256.cc; gRPC loads it already.
+find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 # The inspection stage (services/inspection/core) and its benchmark; OpenCV 4.6 (libopencv-dev).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video features2d calib3d dnn)
 

@@ -41,5 +41,5 @@ inkcell_test(NAME raster_test
   SOURCES raster_test.cc
   LIBS inkcell_common PNG::PNG)
 
-# The PNG codec in raster.cc; no public header exposes libpng.
-target_link_libraries(inkcell_common PRIVATE PNG::PNG)
+# The PNG codec in raster.cc, SHA-256 in sha256.cc; no public header exposes libpng or OpenSSL.
+target_link_libraries(inkcell_common PRIVATE PNG::PNG OpenSSL::Crypto)

@@ -1,4 +1,4 @@
-// SHA-256 (FIPS 180-4), our own small implementation: upload checksums and content-derived ids
+// SHA-256 (FIPS 180-4) through OpenSSL's EVP interface: upload checksums and content-derived ids
 // (scan_result_id, plan_id). Incremental, so a streamed upload is hashed chunk by chunk.
 //
 //   inkcell::Sha256 h;
@@ -9,18 +9,24 @@
 #pragma once
 
 #include <array>
-#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "absl/strings/string_view.h"
 
+// OpenSSL's context type, declared here so that callers do not include OpenSSL headers.
+struct evp_md_ctx_st;
+
 namespace inkcell {
 
-/// Incremental SHA-256. Not thread-safe; one instance per stream.
+/// Incremental SHA-256. Not thread-safe; one instance per stream. Movable, not copyable.
 class Sha256 {
  public:
   Sha256();
+  ~Sha256();
+  Sha256(Sha256&&) noexcept;
+  Sha256& operator=(Sha256&&) noexcept;
   /// Appends bytes to the message.
   void Update(absl::string_view bytes);
   /// Finishes the message and returns the 32-byte digest. The object must not be updated after.
@@ -29,11 +35,10 @@ class Sha256 {
   std::string HexDigest();
 
  private:
-  void Block(const std::uint8_t* p);
-  std::array<std::uint32_t, 8> h_;
-  std::array<std::uint8_t, 64> buf_{};
-  std::size_t buf_len_ = 0;
-  std::uint64_t total_bytes_ = 0;
+  struct CtxFree {
+    void operator()(evp_md_ctx_st* ctx) const;
+  };
+  std::unique_ptr<evp_md_ctx_st, CtxFree> ctx_;
 };
 
 /// SHA-256 of `bytes` as 64 lower-case hex characters.

@@ -1,6 +1,7 @@
 #include "common/sha256.h"
 
 #include <string>
+#include <utility>
 
 #include "gtest/gtest.h"
 
@@ -32,6 +33,47 @@ TEST(Sha256Test, IncrementalEqualsOneShotAtEveryBoundary) {
   }
   EXPECT_EQ(Sha256Hex(std::string(64, 'a')),
             "ffe054fe7ae0cb6dc65c3af9b61d5209f439851db43d0ba5997337df154668eb");
+}
+
+// The NIST vectors fed in uneven pieces, as a chunked upload arrives.
+TEST(Sha256Test, StreamedInPiecesMatchesNistVectors) {
+  Sha256 abc;
+  abc.Update("a");
+  abc.Update("");
+  abc.Update("bc");
+  EXPECT_EQ(abc.HexDigest(), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+
+  // The 448-bit message: its padding needs a second block.
+  const std::string m448 = "abcdbcdecdefdefgefghfghighijhijkijkljklmklmnlmnomnopnopq";
+  Sha256 h448;
+  for (std::size_t i = 0; i < m448.size(); i += 7) h448.Update(m448.substr(i, 7));
+  EXPECT_EQ(h448.HexDigest(), "248d6a61d20638b8e5c026930c3e6039a33ce45964ff2167f6ecedd419db06c1");
+
+  // The 896-bit message of FIPS 180-4's examples, in chunks of 1, 2, 3, ... bytes.
+  const std::string m896 =
+      "abcdefghbcdefghicdefghijdefghijkefghijklfghijklmghijklmnhijklmnoijklmnopjklmnopqklmnopqrlmn"
+      "opqrsmnopqrstnopqrstu";
+  Sha256 h896;
+  for (std::size_t i = 0, step = 1; i < m896.size(); i += step, ++step) {
+    h896.Update(m896.substr(i, step));
+  }
+  EXPECT_EQ(h896.HexDigest(), "cf5b16a778af8380036ce59e7b0492370b249b11e8f07a51afac45037afee9d1");
+
+  // A million 'a' in 1000 chunks of 1000.
+  Sha256 million;
+  const std::string chunk(1000, 'a');
+  for (int i = 0; i < 1000; ++i) million.Update(chunk);
+  EXPECT_EQ(million.HexDigest(),
+            "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}
+
+// A moved-from hasher's state goes with it (the upload session keeps one as a member).
+TEST(Sha256Test, MoveKeepsState) {
+  Sha256 a;
+  a.Update("ab");
+  Sha256 b = std::move(a);
+  b.Update("c");
+  EXPECT_EQ(b.HexDigest(), Sha256Hex("abc"));
 }
 
 TEST(Sha256Test, IsSha256Hex) {
