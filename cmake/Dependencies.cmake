@@ -10,6 +10,12 @@ find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 # OpenSSL's libcrypto 3.0 (libssl-dev): SHA-256 in common/sha256.cc; gRPC loads it already.
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
+# liblzf 3.6 (liblzf-dev): the LZF blocks of PCL's binary_compressed PCD (common/cloud_io.cc).
+find_package(liblzf CONFIG QUIET)
+if(NOT TARGET liblzf::liblzf)
+  message(FATAL_ERROR "inkcell: liblzf not found; install the Debian package liblzf-dev "
+                      "(bash tools/deps.sh installs every dependency)")
+endif()
 # The inspection stage (services/inspection/core) and its benchmark; OpenCV 4.6 (libopencv-dev).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video features2d calib3d dnn)
 

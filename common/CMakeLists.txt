@@ -23,14 +23,18 @@ inkcell_test(NAME common_test
 
 inkcell_test(NAME cloud_io_test
   SOURCES cloud_io_test.cc
-  LIBS inkcell_common)
+  LIBS inkcell_common liblzf::liblzf)
 
 # The same tests (round trips + the malformed-input corpus) built with AddressSanitizer, so an
 # out-of-bounds read on hostile input fails the normal ctest run. Only the IO sources are
-# instrumented; Abseil and GoogleTest are linked as usual.
+# instrumented (with liblzf's sources compiled in); Abseil and GoogleTest are linked as usual.
 inkcell_test(NAME cloud_io_asan_test
   SOURCES cloud_io.cc file_util.cc client_text.cc cloud_io_test.cc
-  LIBS Eigen3::Eigen absl::status absl::statusor absl::strings)
+  LIBS Eigen3::Eigen absl::status absl::statusor absl::strings liblzf::embed)
+# liblzf's own sources, compiled into the sanitized targets: third-party code, not held to our
+# warnings (its lzfP.h trips -Wexpansion-to-defined).
+set_source_files_properties(${liblzf_SOURCES} PROPERTIES COMPILE_OPTIONS "-w")
+
 if(TARGET cloud_io_asan_test)
   target_include_directories(cloud_io_asan_test PRIVATE ${PROJECT_SOURCE_DIR})
   target_compile_options(cloud_io_asan_test PRIVATE -fsanitize=address -fno-omit-frame-pointer)
@@ -41,5 +45,11 @@ inkcell_test(NAME raster_test
   SOURCES raster_test.cc
   LIBS inkcell_common PNG::PNG)
 
-# The PNG codec in raster.cc, SHA-256 in sha256.cc; no public header exposes libpng or OpenSSL.
-target_link_libraries(inkcell_common PRIVATE PNG::PNG OpenSSL::Crypto)
+# The PNG codec in raster.cc, SHA-256 in sha256.cc, LZF in cloud_io.cc; no public header exposes
+# libpng, OpenSSL or liblzf. The fuzz build compiles liblzf's decoder in, so it is instrumented
+# with the rest.
+if(INKCELL_FUZZ)
+  target_link_libraries(inkcell_common PRIVATE PNG::PNG OpenSSL::Crypto liblzf::embed)
+else()
+  target_link_libraries(inkcell_common PRIVATE PNG::PNG OpenSSL::Crypto liblzf::liblzf)
+endif()

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <bit>
+#include <cerrno>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
@@ -21,6 +22,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "common/file_util.h"
+#include "lzf.h"
 
 namespace inkcell {
 namespace {
@@ -1048,24 +1050,20 @@ std::optional<Scalar> PcdScalar(char type, std::size_t size) {
   return std::nullopt;
 }
 
-// LZF (liblzf's format, as used by PCL for binary_compressed). Control byte c:
-//   c < 32: literal run of c + 1 bytes follows;
-//   else: back-reference of length (c >> 5) + 2 (7 means "add the next byte"), distance
-//   ((c & 31) << 8 | next byte) + 1 behind the output position. Copies may overlap.
-absl::Status LzfDecompress(absl::string_view in, char* out, std::size_t out_len,
-                           absl::string_view name) {
+// Why liblzf refused an LZF block, and where: liblzf only reports E2BIG or EINVAL, so this walks
+// the control bytes (no copying) to name the offset and the fault. Control byte c: c < 32 is a
+// literal run of c + 1 bytes; otherwise a back-reference of length (c >> 5) + 2 (7 means "add the
+// next byte") at distance ((c & 31) << 8 | next byte) + 1 behind the output position.
+std::string LzfFault(absl::string_view in, std::size_t out_len, std::size_t* at) {
   std::size_t ip = 0;
   std::size_t op = 0;
-  auto corrupt = [&](absl::string_view what) {
-    return Bad(name, "PCD binary_compressed data is corrupt at compressed offset ", ip, ": ", what);
-  };
   while (ip < in.size()) {
+    *at = ip;
     const unsigned ctrl = static_cast<unsigned char>(in[ip++]);
     if (ctrl < 32) {
       const std::size_t len = ctrl + 1;
-      if (in.size() - ip < len) return corrupt("literal run past the end of the compressed block");
-      if (out_len - op < len) return corrupt("output longer than the declared uncompressed size");
-      std::memcpy(out + op, in.data() + ip, len);
+      if (in.size() - ip < len) return "literal run past the end of the compressed block";
+      if (out_len - op < len) return "output longer than the declared uncompressed size";
       ip += len;
       op += len;
       continue;
@@ -1073,23 +1071,48 @@ absl::Status LzfDecompress(absl::string_view in, char* out, std::size_t out_len,
     std::size_t len = ctrl >> 5;
     std::size_t dist = (ctrl & 0x1f) << 8;
     if (len == 7) {
-      if (ip >= in.size()) return corrupt("back-reference length past the end of the block");
+      if (ip >= in.size()) return "back-reference length past the end of the block";
       len += static_cast<unsigned char>(in[ip++]);
     }
-    if (ip >= in.size()) return corrupt("back-reference distance past the end of the block");
+    if (ip >= in.size()) return "back-reference distance past the end of the block";
     dist += static_cast<unsigned char>(in[ip++]);
     len += 2;
     if (dist + 1 > op) {
-      return corrupt(absl::StrCat("back-reference ", dist + 1, " bytes back from output offset ",
-                                  op, " points before the start of the output"));
+      return absl::StrCat("back-reference ", dist + 1, " bytes back from output offset ", op,
+                          " points before the start of the output");
     }
-    if (out_len - op < len) return corrupt("output longer than the declared uncompressed size");
-    const char* ref = out + op - dist - 1;
-    for (std::size_t k = 0; k < len; ++k) out[op + k] = ref[k];  // overlap is the point (runs)
+    if (out_len - op < len) return "output longer than the declared uncompressed size";
     op += len;
   }
-  if (op != out_len) {
-    return Bad(name, "PCD binary_compressed data decompresses to ", op,
+  *at = in.size();
+  return "";
+}
+
+// Decompresses one LZF block (PCL writes binary_compressed with the same format as liblzf) with
+// liblzf into out[0, out_len); the output must fill out_len exactly.
+absl::Status LzfDecompress(absl::string_view in, char* out, std::size_t out_len,
+                           absl::string_view name) {
+  // liblzf reads a control byte before any check, so an empty block must not reach it. Sizes
+  // come from the 32-bit size prefix and fit its unsigned int.
+  std::size_t got = 0;
+  if (!in.empty()) {
+    errno = 0;
+    got = lzf_decompress(in.data(), static_cast<unsigned>(in.size()), out,
+                         static_cast<unsigned>(out_len));
+    if (got == 0) {  // a non-empty block always yields at least one byte
+      const int err = errno;
+      std::size_t at = 0;
+      std::string fault = LzfFault(in, out_len, &at);
+      if (fault.empty()) {
+        fault = err == E2BIG ? "output longer than the declared uncompressed size"
+                             : absl::StrCat("refused by liblzf (", std::strerror(err), ")");
+      }
+      return Bad(name, "PCD binary_compressed data is corrupt at compressed offset ", at, ": ",
+                 fault);
+    }
+  }
+  if (got != out_len) {
+    return Bad(name, "PCD binary_compressed data decompresses to ", got,
                " bytes but the header declares ", out_len);
   }
   return absl::OkStatus();

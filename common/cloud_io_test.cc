@@ -13,12 +13,15 @@
 #include <limits>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
+#include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "lzf.h"
 
 namespace inkcell {
 namespace {
@@ -88,51 +91,13 @@ std::string PlyHead(absl::string_view format, absl::string_view decls) {
 constexpr absl::string_view kXyzFloat =
     "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n";
 
-// Minimal LZF compressor (liblzf format): greedy, 3-byte hash, literal runs of up to 32 bytes,
-// back-references of 3..264 bytes up to 8192 bytes back.
+// LZF block of `in` from liblzf's compressor, the one PCL's writer carries a copy of.
 std::string LzfCompress(absl::string_view in) {
-  std::string out;
-  std::vector<std::int64_t> table(1 << 14, -1);
-  std::size_t lit = 0;
-  auto flush = [&](std::size_t end) {
-    while (lit < end) {
-      const std::size_t len = std::min<std::size_t>(32, end - lit);
-      out.push_back(static_cast<char>(len - 1));
-      out.append(in.data() + lit, len);
-      lit += len;
-    }
-  };
-  std::size_t i = 0;
-  while (i + 2 < in.size()) {
-    const std::uint32_t key = static_cast<std::uint8_t>(in[i]) << 16 |
-                              static_cast<std::uint8_t>(in[i + 1]) << 8 |
-                              static_cast<std::uint8_t>(in[i + 2]);
-    const std::uint32_t h = (key * 2654435761u) >> 18;
-    const std::int64_t ref = table[h];
-    table[h] = static_cast<std::int64_t>(i);
-    if (ref >= 0 && i - static_cast<std::size_t>(ref) <= 8192 &&
-        in.substr(static_cast<std::size_t>(ref), 3) == in.substr(i, 3)) {
-      const std::size_t r = static_cast<std::size_t>(ref);
-      const std::size_t max_len = std::min<std::size_t>(264, in.size() - i);
-      std::size_t len = 3;
-      while (len < max_len && in[r + len] == in[i + len]) ++len;
-      flush(i);
-      const std::size_t off = i - r - 1;
-      const std::size_t l = len - 2;
-      if (l < 7) {
-        out.push_back(static_cast<char>(l << 5 | off >> 8));
-      } else {
-        out.push_back(static_cast<char>(7 << 5 | off >> 8));
-        out.push_back(static_cast<char>(l - 7));
-      }
-      out.push_back(static_cast<char>(off & 0xff));
-      i += len;
-      lit = i;
-    } else {
-      ++i;
-    }
-  }
-  flush(in.size());
+  std::string out(in.size() + in.size() / 16 + 64, '\0');
+  const unsigned n = lzf_compress(in.data(), static_cast<unsigned>(in.size()), out.data(),
+                                  static_cast<unsigned>(out.size()));
+  EXPECT_GT(n, 0u) << "lzf_compress of " << in.size() << " bytes";
+  out.resize(n);
   return out;
 }
 
@@ -379,7 +344,7 @@ TEST(CloudIoTest, PcdBinaryMixedTypesNoCountLine) {
   EXPECT_EQ(report.declared_points, 4u);
 }
 
-TEST(CloudIoTest, PcdBinaryCompressedRoundTripWithOwnCompressor) {
+TEST(CloudIoTest, PcdBinaryCompressedRoundTripWithLiblzfCompressor) {
   // 2000 points on a grid: lots of repetition, so the block holds many back-references.
   const std::size_t n = 2000;
   std::vector<float> x(n), y(n), z(n), rgb(n, 0.f);
@@ -445,6 +410,106 @@ TEST(CloudIoTest, PcdBinaryCompressedHandCraftedBlock) {
       {}, "hand1.pcd");
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_EQ(out->points, Pts({{1, 1, 1}}));
+}
+
+// Files written by PCL 1.13's pcl::io::savePCDFileBinaryCompressed, byte for byte (the header as
+// text, the size prefix and LZF block as hex). Point i: x = 0.25 i, y = 3 - 1.5 i, z = sqrt(1 + i).
+// PCL drops the "_" padding fields of PointXYZRGBNormal from the header and the block, and lays
+// the block out field-major; the organised cloud is WIDTH 8 HEIGHT 5.
+constexpr absl::string_view kPclXyzOrganisedLzfHex =
+    "d8010000e0010000010000400001803e2005033f00004020030080200300a0200300c0200300e0200304004000"
+    "001020030020200300302003004020030050200300602003007020030080200300882003009020030098200300"
+    "a0200300a8200300b0200300b8200300c0200300c8200300d0200300d8200300e0200300e8200300f0200300f8"
+    "2003040041000004200300082003000c2003001020030014200300182003001c2003406f408b400001c0bf208e"
+    "03c0000090200300c0200300f020030410c100002820030040200300582003007020030084200300902003009c"
+    "200300a8200300b4200300c0200300cc200300d8200300e4200300f0200300fc20030404c200000a2003001020"
+    "0300162003001c20030022200300282003002e200300342003003a20030040200300462003004c200300522003"
+    "00582003005e200308803ff304b53fd7b3dd612b0ebd1b0f4071c41c40fd532940f3043520df184040c2624a40"
+    "95435440d7b35d405ac1664051776f40f6de77201b0c80407bf08340b6c387401a7c8b203b0c8f4076a49240e3"
+    "1796407477992047009c202308a0402b2ba340e146a620530ca9404553ac406f45af40202bb2205f0cb54075d3"
+    "b7402897ba408750bd202b0cc040fea5c240e142c54006d7c7207701ca40";
+constexpr absl::string_view kPclXyzRgbNormalLzfHex =
+    "2603000000050000010000400001803e2005033f00004020030080200300a0200300c0200300e0200304004000"
+    "001020030020200300302003004020030050200300602003007020030080200300882003009020030098200300"
+    "a0200300a8200300b0200300b8200300c0200300c8200300d0200300d8200300e0200300e8200300f0200300f8"
+    "2003040041000004200300082003000c2003001020030014200300182003001c2003406f408b400001c0bf208e"
+    "03c0000090200300c0200300f020030410c100002820030040200300582003007020030084200300902003009c"
+    "200300a8200300b4200300c0200300cc200300d8200300e4200300f0200300fc20030404c200000a2003001020"
+    "0300162003001c20030022200300282003002e200300342003003a20030040200300462003004c200300522003"
+    "00582003005e200308803ff304b53fd7b3dd612b0ebd1b0f4071c41c40fd532940f3043520df184040c2624a40"
+    "95435440d7b35d405ac1664051776f40f6de77201b0c80407bf08340b6c387401a7c8b203b0c8f4076a49240e3"
+    "1796407477992047009c202308a0402b2ba340e146a620530ca9404553ac406f45af40202bb2205f0cb54075d3"
+    "b7402897ba408750bd202b0cc040fea5c240e142c54006d7c7207700ca20131f00ff030201ff060402ff090603"
+    "ff0c0804ff0f0a05ff120c06ff150e07ff18101f08ff1b1209ff1e140aff21160bff24180cff271a0dff2a1c0e"
+    "ff2d1e0fff30201f10ff332211ff362412ff392613ff3c2814ff3f2a15ff422c16ff452e17ff48301f18ff4b32"
+    "19ff4e341aff51361bff54381cff573a1dff5a3c1eff5d3e1fff60401d20ff634221ff664422ff694623ff6c48"
+    "24ff6f4a25ff724c26ff754e27ff41d5e0ff00e02d0043afe09303235d09d7233c0ad7a33c8fc2f520070d233d"
+    "cccc4c3d8fc2753d295c8f3d2017033deb51b8201304cc3dae47e120170df53db81e053e295c0f3e9999193e20"
+    "3b0c3e7b142e3eeb51383e5c8f423e203b0c3e3d0a573eae47613e1e856b3e204724bb08803eb81e853e703d8a"
+    "2037048f3ee17a94203b04993e52b89e203f04a33ec2f5a8204304ae3e3333b3204704b83ea470bd204b05c23e"
+    "14aec73e";
+
+std::string PclFile(absl::string_view fields, absl::string_view size, absl::string_view type,
+                    absl::string_view count, absl::string_view width, absl::string_view height,
+                    absl::string_view lzf_hex) {
+  const std::string block = absl::HexStringToBytes(lzf_hex);
+  return absl::StrCat("# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS ", fields,
+                      "\nSIZE ", size, "\nTYPE ", type, "\nCOUNT ", count, "\nWIDTH ", width,
+                      "\nHEIGHT ", height, "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 40\n",
+                      "DATA binary_compressed\n", block);
+}
+
+TEST(CloudIoTest, PcdBinaryCompressedAsPclWritesIt) {
+  const std::string organised =
+      PclFile("x y z", "4 4 4", "F F F", "1 1 1", "8", "5", kPclXyzOrganisedLzfHex);
+  const std::string normals =
+      PclFile("x y z rgb normal_x normal_y normal_z curvature", "4 4 4 4 4 4 4 4",
+              "F F F U F F F F", "1 1 1 1 1 1 1 1", "40", "1", kPclXyzRgbNormalLzfHex);
+  EXPECT_EQ(normals.size(), 1062u);  // the size of PCL's file
+  for (const auto& [name, file] : {std::pair<std::string, std::string>{"organised.pcd", organised},
+                                   {"normals.pcd", normals}}) {
+    CloudReadReport report;
+    absl::StatusOr<PointCloud> out = ParsePointCloud(file, {}, name, &report);
+    ASSERT_TRUE(out.ok()) << name << ": " << out.status();
+    ASSERT_EQ(out->size(), 40u) << name;
+    for (int i = 0; i < 40; ++i) {
+      EXPECT_EQ(out->points[i],
+                Eigen::Vector3f(0.25f * i, -1.5f * i + 3, std::sqrt(1.0f + static_cast<float>(i))))
+          << name << " point " << i;
+    }
+    EXPECT_EQ(report.encoding, "binary_compressed") << name;
+  }
+}
+
+// liblzf decodes; every refusal must still be INVALID_ARGUMENT naming the file: every truncation
+// of the block (with the size prefix adjusted so the earlier checks pass) and every single-byte
+// corruption of a control byte.
+TEST(CloudIoTest, PcdBinaryCompressedCorruptBlocksAreInvalidArgument) {
+  std::string raw;
+  for (int i = 0; i < 300; ++i) raw.push_back(static_cast<char>((i * 7) % 64));  // repeats
+  raw.resize(600, '\x11');
+  const std::string lzf = LzfCompress(raw);
+  const std::string head = PcdHead("x y z", "4 4 4", "F F F", "1 1 1", 50, "binary_compressed");
+  // Shorter cuts are refused before decoding (impossible compression ratio).
+  for (std::size_t len = (raw.size() - 32) / 88 + 1; len < lzf.size(); ++len) {
+    absl::StatusOr<PointCloud> out =
+        ParsePointCloud(PcdCompressed(head, raw, lzf.substr(0, len)), {}, "cut.pcd");
+    ASSERT_FALSE(out.ok()) << "block cut to " << len;
+    EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument) << len;
+    EXPECT_THAT(std::string(out.status().message()), HasSubstr("cut.pcd")) << len;
+    EXPECT_THAT(std::string(out.status().message()), HasSubstr("PCD binary_compressed data"))
+        << len;
+  }
+  for (std::size_t at = 0; at < lzf.size(); ++at) {
+    for (unsigned char v : {0x00, 0x1f, 0x20, 0xe0, 0xff}) {
+      std::string bad = lzf;
+      bad[at] = static_cast<char>(v);
+      absl::StatusOr<PointCloud> out = ParsePointCloud(PcdCompressed(head, raw, bad), {}, "f.pcd");
+      if (out.ok()) continue;  // a literal byte changed: still a valid block
+      EXPECT_EQ(out.status().code(), absl::StatusCode::kInvalidArgument) << at;
+      EXPECT_THAT(std::string(out.status().message()), HasSubstr("f.pcd")) << at;
+    }
+  }
 }
 
 TEST(CloudIoTest, XyzWithCommentsCommasTabsBomAndCrLf) {

@@ -11,7 +11,7 @@ RUN bash tools/deps.sh \
 FROM debian:12-slim
 RUN apt-get update -qq \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends \
-      libabsl20220623 libpng16-16 libssl3 \
+      libabsl20220623 libpng16-16 libssl3 liblzf1 \
  && rm -rf /var/lib/apt/lists/*
 COPY --from=build /src/build/tools/inkcell/inkcell /usr/local/bin/inkcell
 ENTRYPOINT ["/usr/local/bin/inkcell"]
