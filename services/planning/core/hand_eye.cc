@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "Eigen/Eigenvalues"
-#include "Eigen/SVD"
+#include "Eigen/Geometry"
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -68,26 +68,15 @@ absl::Status CheckSubset(const std::vector<PointPair>& pairs, const std::vector<
   return CheckSpread(w, "W (robot base)");
 }
 
-// Least-squares rigid transform W ← S over the pairs `idx` (Kabsch; proper rotation).
+// Least-squares rigid transform W ← S over the pairs `idx`: Umeyama without scaling (Kabsch),
+// always a proper rotation.
 Eigen::Isometry3d Kabsch(const std::vector<PointPair>& pairs, const std::vector<int>& idx) {
-  Eigen::Vector3d cs = Eigen::Vector3d::Zero(), cw = Eigen::Vector3d::Zero();
-  for (int i : idx) {
-    cs += pairs[i].p_s;
-    cw += pairs[i].p_w;
+  Eigen::Matrix3Xd s(3, idx.size()), w(3, idx.size());
+  for (std::size_t k = 0; k < idx.size(); ++k) {
+    s.col(static_cast<Eigen::Index>(k)) = pairs[idx[k]].p_s;
+    w.col(static_cast<Eigen::Index>(k)) = pairs[idx[k]].p_w;
   }
-  cs /= static_cast<double>(idx.size());
-  cw /= static_cast<double>(idx.size());
-  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-  for (int i : idx) h += (pairs[i].p_s - cs) * (pairs[i].p_w - cw).transpose();
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Matrix3d u = svd.matrixU(), v = svd.matrixV();
-  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
-  if ((v * u.transpose()).determinant() < 0) d(2, 2) = -1.0;  // reflection → rotation
-  const Eigen::Matrix3d r = v * d * u.transpose();
-  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
-  t.linear() = r;
-  t.translation() = cw - r * cs;
-  return t;
+  return Eigen::Isometry3d(Eigen::umeyama(s, w, /*with_scaling=*/false));
 }
 
 double Residual(const Eigen::Isometry3d& t, const PointPair& p) {
