@@ -134,27 +134,6 @@ absl::StatusOr<Eigen::Isometry3d> Transform(const json& j, absl::string_view fie
   return T;
 }
 
-// ---- JSON writing -----------------------------------------------------------------------------
-
-std::string Num(double v) { return json(v).dump(); }
-
-std::string NumList(std::span<const double> v) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < v.size(); ++i) absl::StrAppend(&s, i ? ", " : "", Num(v[i]));
-  return s + "]";
-}
-
-std::string MatrixJson(const Eigen::Isometry3d& T, int indent) {
-  const std::string pad(indent, ' ');
-  std::string s = "[";
-  for (int r = 0; r < 4; ++r) {
-    const std::array<double, 4> row = {T.matrix()(r, 0), T.matrix()(r, 1), T.matrix()(r, 2),
-                                       T.matrix()(r, 3)};
-    absl::StrAppend(&s, r ? absl::StrCat(",\n", pad) : "", NumList(row));
-  }
-  return s + "]";
-}
-
 }  // namespace
 
 absl::Status Cell::Validate() const {
@@ -330,33 +309,26 @@ absl::StatusOr<Cell> LoadCell(const std::string& path) {
 }
 
 std::string CellToJson(const Cell& cell) {
-  std::string s = "{\n";
-  absl::StrAppend(&s, "  \"name\": ", json(cell.name).dump(), ",\n");
-  absl::StrAppend(&s, "  \"description\": ", json(cell.description).dump(), ",\n");
+  // ordered_json keeps the keys in the order the header documents.
+  using ordered_json = nlohmann::ordered_json;
+  ordered_json j;
+  j["name"] = cell.name;
+  j["description"] = cell.description;
   const std::array<double, 6> geo = GeometryValues(cell.robot);
-  absl::StrAppend(&s, "  \"robot\": {");
-  for (int i = 0; i < 6; ++i) {
-    absl::StrAppend(&s, i ? ", " : "", "\"", kGeometryNames[i], "\": ", Num(geo[i]));
-  }
-  absl::StrAppend(&s, "},\n  \"limits\": {\n");
+  ordered_json& robot = j["robot"] = ordered_json::object();
+  for (int i = 0; i < 6; ++i) robot[kGeometryNames[i]] = geo[i];
   const std::array<const std::array<double, 7>*, 5> arrays = LimitArrays(cell.limits);
-  for (int a = 0; a < 5; ++a) {
-    absl::StrAppend(&s, "    \"", kAxisLimitNames[a], "\": ", NumList(*arrays[a]),
-                    a < 4 ? ",\n" : "\n");
-  }
-  absl::StrAppend(&s, "  },\n");
-  for (const auto& [key, T] :
-       {std::pair<const char*, const Eigen::Isometry3d*>{"T_F_P", &cell.T_F_P},
-        {"T_W_T", &cell.T_W_T},
-        {"T_T_B", &cell.T_T_B},
-        {"T_W_S", &cell.T_W_S}}) {
-    absl::StrAppend(&s, "  \"", key, "\": ", MatrixJson(*T, 12), ",\n");
-  }
-  absl::StrAppend(&s, "  \"valve_on_delay_s\": ", Num(cell.valve_on_delay_s), ",\n");
-  absl::StrAppend(&s, "  \"valve_off_delay_s\": ", Num(cell.valve_off_delay_s), ",\n");
-  absl::StrAppend(&s, "  \"bus_cycle_s\": ", Num(cell.bus_cycle_s), ",\n");
-  absl::StrAppend(&s, "  \"home\": ", NumList(cell.home), "\n}\n");
-  return s;
+  ordered_json& limits = j["limits"] = ordered_json::object();
+  for (int a = 0; a < 5; ++a) limits[kAxisLimitNames[a]] = *arrays[a];
+  j["T_F_P"] = ordered_json(ToJson(cell.T_F_P));
+  j["T_W_T"] = ordered_json(ToJson(cell.T_W_T));
+  j["T_T_B"] = ordered_json(ToJson(cell.T_T_B));
+  j["T_W_S"] = ordered_json(ToJson(cell.T_W_S));
+  j["valve_on_delay_s"] = cell.valve_on_delay_s;
+  j["valve_off_delay_s"] = cell.valve_off_delay_s;
+  j["bus_cycle_s"] = cell.bus_cycle_s;
+  j["home"] = cell.home;
+  return j.dump(2) + "\n";
 }
 
 }  // namespace inkcell::motion
