@@ -510,13 +510,86 @@ TEST(SimulateScanTest, HolderCapIsAnEmptyPanelCap) {
   EXPECT_NEAR(clearance, 25 * kDeg, 0.1 * kDeg);
 }
 
+// Every hole in the cloud (empty cap wider than min_rad), found without the simulator's logo list:
+// a Fibonacci lattice of directions is scored by its angle to the nearest point, and the best
+// lattice direction left is refined into a hole until none is wider than min_rad.
+std::vector<std::pair<Eigen::Vector3d, double>> Holes(const PointCloud& cloud,
+                                                      const Eigen::Vector3d& centre,
+                                                      double min_rad) {
+  std::vector<Eigen::Vector3d> dirs;
+  for (std::size_t i = 0; i < cloud.size(); i += 3) {  // a third of the points: 0.6° spacing
+    dirs.push_back((cloud.points[i].cast<double>() - centre).normalized());
+  }
+  const int n = 4000;  // lattice spacing about 3.2°
+  std::vector<std::pair<Eigen::Vector3d, double>> lattice;
+  for (int k = 0; k < n; ++k) {
+    const double z = 1 - (2 * k + 1.0) / n;
+    const double phi = k * kPi * (3 - std::sqrt(5.0));
+    const double rxy = std::sqrt(1 - z * z);
+    const Eigen::Vector3d u(rxy * std::cos(phi), rxy * std::sin(phi), z);
+    double best_dot = -1;
+    for (const Eigen::Vector3d& v : dirs) best_dot = std::max(best_dot, v.dot(u));
+    const double clearance = std::acos(std::clamp(best_dot, -1.0, 1.0));
+    if (clearance > min_rad) lattice.emplace_back(u, clearance);
+  }
+  std::vector<std::pair<Eigen::Vector3d, double>> holes;
+  while (!lattice.empty() && holes.size() < 50) {
+    const auto widest =
+        std::max_element(lattice.begin(), lattice.end(),
+                         [](const auto& a, const auto& b) { return a.second < b.second; });
+    const auto hole = LargestEmptyCap(cloud, centre, widest->first, widest->second + 5 * kDeg);
+    holes.push_back(hole);
+    std::erase_if(lattice, [&](const auto& l) {
+      return std::acos(std::clamp(l.first.dot(hole.first), -1.0, 1.0)) < hole.second + 2 * kDeg;
+    });
+  }
+  return holes;
+}
+
 TEST(SimulateScanTest, ManyLogosStayApart) {
   ScanSimOptions o;
-  o.points = 2000;
+  o.points = 300'000;
   o.logos = 6;
   o.logo_radius_deg = 10;
   o.holder_cap_deg = 20;
-  EXPECT_TRUE(SimulateScan(o).ok());
+  o.noise_sigma_mm = 0;  // noise would move points across the holes' rims
+  const SimulatedScan scan = Simulate(o);
+  const ScanTruth& t = scan.truth;
+  ASSERT_EQ(scan.cloud.size(), o.points);
+  const std::vector<std::pair<Eigen::Vector3d, double>> holes =
+      Holes(scan.cloud, t.center_mm, 5 * kDeg);
+  // Six logos and the holder cap, each a hole of its own radius: no two merged or overlapping.
+  ASSERT_EQ(holes.size(), 7u);
+  int caps = 0, logos = 0;
+  for (const auto& [h, r] : holes) {
+    if (r > 15 * kDeg) {
+      ++caps;
+      EXPECT_GE(r, 20 * kDeg - 2e-4);
+      EXPECT_LT(r, 20.5 * kDeg);
+    } else {
+      ++logos;
+      EXPECT_GE(r, 10 * kDeg - 2e-4);
+      EXPECT_LT(r, 10.5 * kDeg);
+    }
+  }
+  EXPECT_EQ(caps, 1);
+  EXPECT_EQ(logos, 6);
+  // At least groove_width between any two holes' rims, and from every logo to every groove
+  // centreline (the 0.5° allow for the rims found in a finite cloud).
+  const double width_rad = t.groove_width_mm / t.radius_mm;
+  for (std::size_t i = 0; i < holes.size(); ++i) {
+    for (std::size_t j = i + 1; j < holes.size(); ++j) {
+      const double apart = std::acos(std::clamp(holes[i].first.dot(holes[j].first), -1.0, 1.0));
+      EXPECT_GE(apart - holes[i].second - holes[j].second, width_rad - 0.5 * kDeg)
+          << "holes " << i << " and " << j;
+    }
+    if (holes[i].second > 15 * kDeg) continue;  // the holder cap may cross grooves
+    for (const Circle& c : Circles(t)) {
+      const double clearance =
+          std::abs(std::acos(std::clamp(holes[i].first.dot(c.axis), -1.0, 1.0)) - c.rho);
+      EXPECT_GE(clearance - holes[i].second, width_rad - 0.5 * kDeg) << "logo hole " << i;
+    }
+  }
 }
 
 TEST(SimulateScanTest, LogoThatCannotFitIsAnError) {
