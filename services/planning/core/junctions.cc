@@ -92,6 +92,47 @@ std::optional<Eigen::Vector3d> PredictStep(const std::vector<Eigen::Vector3d>& h
   return ch.Direction({x, c[0] + c[1] * x + c[2] * x * x}) * r;
 }
 
+// Removes from `chain` every short run of path points with a gap on both sides: where two
+// seams cross at a shallow angle, the merged channel's middle is measured as a groove of its own
+// for a few millimetres at the crossing; its direction there is neither seam's, and a bridge held
+// by it bends (0.6-1.2 mm off at 8 degrees). Without it the whole channel is one bridge, held by
+// the two seams' well-measured sides (0.06-0.14 mm over 150 mm).
+void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const JunctionOptions& o) {
+  const int n = static_cast<int>(chain->nodes.size());
+  if (n < 8) return;
+  auto P = [&](int i) -> const Eigen::Vector3d& {
+    return nodes[chain->nodes[((i % n) + n) % n]].node.point;
+  };
+  // Runs between gaps: [start, end] index ranges.
+  std::vector<int> gap_after;  // i such that P(i) → P(i + 1) is a gap
+  const int pairs = chain->closed ? n : n - 1;
+  for (int i = 0; i < pairs; ++i) {
+    if ((P(i + 1) - P(i)).norm() > o.min_gap_mm) gap_after.push_back(i);
+  }
+  if (gap_after.size() < 2) return;
+  std::vector<char> drop(n, 0);
+  bool any = false;
+  const int g = static_cast<int>(gap_after.size());
+  for (int k = 0; k + 1 < g || (chain->closed && k < g); ++k) {
+    const int first = gap_after[k] + 1;
+    const int last = k + 1 < g ? gap_after[k + 1] : gap_after[0] + n;
+    double span = 0;
+    for (int i = first; i < last; ++i) span += (P(i + 1) - P(i)).norm();
+    // Short against the gaps around it too: 24 mm of channel middle between two 74 mm gaps.
+    const double before = (P(first) - P(first - 1)).norm(), after = (P(last + 1) - P(last)).norm();
+    const double limit = std::max(o.island_mm, 0.4 * std::min(before, after));
+    if (span >= limit || last - first + 1 >= n / 2) continue;
+    for (int i = first; i <= last; ++i) drop[((i % n) + n) % n] = 1;
+    any = true;
+  }
+  if (!any) return;
+  std::vector<int> kept;
+  for (int i = 0; i < n; ++i) {
+    if (!drop[i]) kept.push_back(chain->nodes[i]);
+  }
+  if (kept.size() >= 8) chain->nodes = std::move(kept);
+}
+
 }  // namespace
 
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* top,
@@ -103,6 +144,7 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
   };
   std::vector<Gap> gaps;
   for (NodeChain& chain : top->curves) {
+    DropIslands(*nodes, &chain, o);
     const int n = static_cast<int>(chain.nodes.size());
     if (n < 4) continue;
     auto P = [&](int i) -> Eigen::Vector3d {
@@ -159,8 +201,6 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
               sb(run[1].rbegin(), run[1].rend());
           sa.insert(sa.end(), side[0].begin(), side[0].end());
           sb.insert(sb.end(), side[1].begin(), side[1].end());
-          if (sa.size() > static_cast<std::size_t>(o.side_points)) sa.resize(o.side_points);
-          if (sb.size() > static_cast<std::size_t>(o.side_points)) sb.resize(o.side_points);
           std::vector<Eigen::Vector3d> middle;
           if ((sb[0] - sa[0]).norm() > o.spacing_mm) middle = Bridge(sa, sb, o.spacing_mm);
           std::vector<Eigen::Vector3d> all = run[0];

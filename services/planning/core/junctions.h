@@ -12,8 +12,10 @@
 // classic ball's curved seams at the equator) comes out on its own curve, not the merged
 // channel's middle. Inside the gap, wherever the groove's own floor is visible (two
 // merged grooves still show two valleys), bridge points are moved onto it and the rest is
-// bridged again, shorter. Every gap becomes bridge nodes (flag `bridged`); nearby gaps are one
-// junction in the report.
+// bridged again, shorter. A short run of path points between two gaps (the merged channel's
+// middle at a shallow crossing, measured for a few millimetres as a groove of its own) is
+// dropped first: it belongs to neither seam's direction. Every gap becomes bridge nodes (flag
+// `bridged`); nearby gaps are one junction in the report.
 //
 //   SpatialGrid grid(groove_B, FloorGridCell(w));
 //   std::vector<Junction> j = BridgeJunctions(&nodes, &topology, groove_B, &grid, {});
@@ -36,6 +38,7 @@ struct JunctionOptions {
   double cluster_mm = 20.0;      ///< gaps whose middles are this close are one junction
   double groove_width_mm = 6.0;  ///< recipe groove width (the floor search looks ±1 width)
   double max_snap_mm = 0.6;      ///< farthest a bridge point moves onto a measured floor
+  double island_mm = 15.0;       ///< runs of path points this short between two gaps are dropped
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.

@@ -69,6 +69,48 @@ Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& 
   return L;
 }
 
+// The crossing test's neighbourhood (radius r about p, groove direction t): all groove points,
+// unless those outside p's own band (|lateral| > 0.6 w) are one other groove running beside this
+// one — on one side, nearly parallel, its points on average more than 0.9 widths away — in which
+// case only the band's own points count. Two seams converging at 5° run 9-14 mm apart for 100 mm on
+// each side of their crossing: each is a groove of its own there, not a junction.
+Local CrossingNeighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& grid,
+                            const Eigen::Vector3d& p, const Eigen::Vector3d& t, double r,
+                            double w) {
+  const Local all = Neighbourhood(pts, grid, p, r);
+  const Eigen::Vector3d n = p.normalized();
+  const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
+  const Eigen::Vector3d lat = n.cross(tan);
+  // Least squares d = a + b·x over the points outside the band; one side only.
+  double sx = 0, sd = 0, sxx = 0, sxd = 0, sdd = 0;
+  std::size_t out = 0, left = 0;
+  grid.ForEachWithin(p.cast<float>(), static_cast<float>(r), [&](std::uint32_t i, float) {
+    const Eigen::Vector3d v = pts[i].cast<double>() - p;
+    const double d = v.dot(lat);
+    if (std::abs(d) <= 0.6 * w) return;
+    const double x = v.dot(tan);
+    sx += x, sd += d, sxx += x * x, sxd += x * d, sdd += d * d;
+    ++out;
+    left += d < 0;
+  });
+  if (out < 10 || out * 20 < all.count) return all;
+  if (left != 0 && left != out) {
+    const std::size_t minority = std::min(left, out - left);
+    if (minority * 20 > out) return all;  // grooves on both sides: not one neighbour
+  }
+  const double m = static_cast<double>(out);
+  const double vx = sxx / m - (sx / m) * (sx / m);
+  if (!(vx > 1e-9)) return all;
+  const double b = (sxd / m - (sx / m) * (sd / m)) / vx;
+  const double a = sd / m - b * sx / m;
+  const double vd = sdd / m - (sd / m) * (sd / m) - b * b * vx;  // residual variance
+  if (std::abs(b) > std::tan(20.0 * std::numbers::pi / 180) || std::abs(a) < 0.9 * w ||
+      vd > 0.35 * 0.35 * w * w) {
+    return all;
+  }
+  return Neighbourhood(pts, grid, p, 0.6 * w);
+}
+
 // Cross-section fit: the groove points within `half_len` along the groove and `half_width`
 // across it, as radius ‖q‖ against the lateral offset d, fitted with ‖q‖ = a + b·d + c·d².
 // The vertex d₀ = −b / 2c is where the groove is deepest: its centre. This uses the depth of
@@ -263,7 +305,7 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
       ++result.dropped;
       continue;
     }
-    const Local wide = Neighbourhood(groove, grid, p, r_cross);
+    const Local wide = CrossingNeighbourhood(groove, grid, p, L.major, r_cross, w);
     pn.lateral_variance = wide.l2;
     pn.node.crossing = wide.l1 > 0 && wide.l2 / wide.l1 > o.crossing_ratio;
     pn.tangent = (pn.node.crossing ? L.major : wide.major).normalized();

@@ -80,6 +80,46 @@ Outcome ScanAndPlan(const sim::ScanSimOptions& so) {
                   r.size(), a.x(), a.y(), a.z(), b.x(), b.y(), b.z(), e.max_mm, e.rms_mm);
     }
   }
+  // Analysis: INKCELL_TEST_DUMP_DIR=dir writes the path nodes, curves, groove points and true
+  // centrelines (true frame B, mm) as CSV there.
+  if (const char* dir = std::getenv("INKCELL_TEST_DUMP_DIR"); dir != nullptr) {
+    const Eigen::Isometry3d to_true = s->truth.T_S_B.inverse() * sc->T_S_B;
+    const std::string stem =
+        absl::StrCat(dir, "/", sim::GroovePatternName(so.pattern), "-", so.seed, "-");
+    if (FILE* f = std::fopen((stem + "nodes.csv").c_str(), "w"); f != nullptr) {
+      for (const LayerNode& n : p->nodes) {
+        const Eigen::Vector3d q = to_true * n.point;
+        std::fprintf(f, "%.4f,%.4f,%.4f,%d,%d,%d\n", q.x(), q.y(), q.z(), n.crossing ? 1 : 0,
+                     n.bridged ? 1 : 0, n.layer);
+      }
+      std::fclose(f);
+    }
+    if (FILE* f = std::fopen((stem + "curves.csv").c_str(), "w"); f != nullptr) {
+      for (std::size_t i = 0; i < p->curves.size(); ++i) {
+        for (const Eigen::Vector3d& x : p->curves[i].points) {
+          const Eigen::Vector3d q = to_true * x;
+          std::fprintf(f, "%zu,%.4f,%.4f,%.4f\n", i, q.x(), q.y(), q.z());
+        }
+      }
+      std::fclose(f);
+    }
+    if (FILE* f = std::fopen((stem + "groove.csv").c_str(), "w"); f != nullptr) {
+      for (const Eigen::Vector3f& x : sc->groove_B) {
+        const Eigen::Vector3d q = to_true * x.cast<double>();
+        std::fprintf(f, "%.3f,%.3f,%.3f\n", q.x(), q.y(), q.z());
+      }
+      std::fclose(f);
+    }
+    if (FILE* f = std::fopen((stem + "truth.csv").c_str(), "w"); f != nullptr) {
+      for (std::size_t i = 0; i < s->truth.centrelines.size(); ++i) {
+        for (const Eigen::Vector3d& x : s->truth.centrelines[i].points) {
+          const Eigen::Vector3d q = s->truth.T_S_B.inverse() * x;
+          std::fprintf(f, "%zu,%.4f,%.4f,%.4f\n", i, q.x(), q.y(), q.z());
+        }
+      }
+      std::fclose(f);
+    }
+  }
   // Pictures for people: INKCELL_TEST_PREVIEW_DIR=dir writes each plan's preview there.
   if (const char* dir = std::getenv("INKCELL_TEST_PREVIEW_DIR"); dir != nullptr) {
     PreviewInput pin;
@@ -108,25 +148,27 @@ sim::ScanSimOptions Base(sim::GroovePattern pattern) {
 std::vector<Case> Cases() {
   using P = sim::GroovePattern;
   std::vector<Case> cases;
-  // Worst lateral max over the seeds, with the bridges fitted to both sides of each gap at once
-  // and the splines smoothed over ≈ 7.4 mm: classic8 0.49 mm (seed 2 still refused: a 6 mm
-  // stretch beside the floor at a tangent junction), classic8-gap 0.28 (lateral RMS 0.046–0.051,
-  // at the bar), 12curved 0.19 (RMS 0.065: the cross-section fit averages a curved seam's centre
-  // inwards) — planned completely but short of the accuracy bar; shallow 18° 0.19 and
-  // side-by-side 0.10 meet it. A shallow 8° crossing and the pillowed, 8 mm and faceted classic
-  // balls are still refused by the self-check (gaps, uncovered grooves) on some or all seeds.
+  // Worst lateral max over the seeds (bridges fitted to both sides of each gap with every
+  // measured point on either side; gaps up to 250 mm joined where measured groove runs all
+  // along them; a groove beside another is not a junction): classic8 0.49 mm (seed 3 refused:
+  // a stretch beside the floor at a tangent junction), classic8-gap 0.24 (lateral RMS
+  // 0.043-0.045), 12curved 0.19 (RMS 0.065: the cross-section fit averages a curved seam's centre
+  // inwards) — planned completely but short of the accuracy bar; shallow 8° 0.11, 18° 0.19 and
+  // side-by-side 0.10 meet it. A shallow 5° crossing (merged and beside for 300 mm) and the
+  // pillowed, 8 mm and faceted classic balls are still refused by the self-check on some or all
+  // seeds.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
   };
   cases.push_back(with_max({"classic8", Base(P::kClassicEight)}, 0.6));
-  cases.push_back(with_max({"classic8_gap", Base(P::kClassicEightGap)}, 0.35));
-  cases.push_back(with_max({"twelve_curved", Base(P::kTwelveCurved)}, 0.27));
-  for (double a : {8.0, 18.0}) {
+  cases.push_back(with_max({"classic8_gap", Base(P::kClassicEightGap)}, 0.3));
+  cases.push_back(with_max({"twelve_curved", Base(P::kTwelveCurved)}, 0.24));
+  for (double a : {5.0, 8.0, 18.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
-    c.max_lateral_mm = 1.4;
-    c.accurate = a > 10;
+    c.max_lateral_mm = 2.1;
+    c.accurate = a > 6;
     cases.push_back(c);
   }
   {
@@ -137,7 +179,7 @@ std::vector<Case> Cases() {
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
-    c.max_lateral_mm = 0.55;
+    c.max_lateral_mm = 0.5;
     cases.push_back(c);
   }
   {
@@ -178,7 +220,7 @@ std::vector<Case> Cases() {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
-    c.max_lateral_mm = 0.72;
+    c.max_lateral_mm = 0.65;
     cases.push_back(c);
   }
   return cases;

@@ -19,6 +19,28 @@ struct Chain {
   bool alive = true;
 };
 
+// Whether path points (crossings included) lie all along the arc from a to b: a merged
+// channel is scanned groove, a seam under the holder or in a scan hole is not, and a long gap
+// with nothing measured in it is not bridged (the pen would ink where nobody looked).
+bool Scanned(const std::vector<PathNode>& nodes, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+             const TopologyOptions& o) {
+  const double g = (b - a).norm();
+  const int samples = std::max(2, static_cast<int>(g / 5.0));
+  int seen = 0;
+  for (int k = 1; k < samples; ++k) {
+    const double t = static_cast<double>(k) / samples;
+    const Eigen::Vector3d q =
+        ((1 - t) * a + t * b).normalized() * ((1 - t) * a.norm() + t * b.norm());
+    for (const PathNode& n : nodes) {
+      if ((n.node.point - q).squaredNorm() < o.long_gap_reach_mm * o.long_gap_reach_mm) {
+        ++seen;
+        break;
+      }
+    }
+  }
+  return seen >= 0.9 * (samples - 1);
+}
+
 }  // namespace
 
 absl::Status TopologyOptions::Validate() const {
@@ -182,6 +204,14 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             both.insert(both.end(), e2.begin(), e2.end());
             const double rms = FitPlane(both).rms_mm;
             if (rms > o.max_join_rms_mm) continue;
+            // Across a gap longer than any junction of seams that are not planar, only a nearly
+            // planar pairing is believed: a wrong pairing of two seams' ends far apart can be
+            // planar within a few tenths (0.15 mm seen on a pillowed ball, 100 mm apart), one
+            // groove's two ends are within 0.01 mm.
+            if (g > o.long_gap_mm &&
+                (rms > o.max_long_join_rms_mm || !Scanned(nodes, e1[0], e2[0], o))) {
+              continue;
+            }
             double cost = rms;
             cost += 0.01 * g;
             if (cost < best_cost) {

@@ -9,6 +9,9 @@
 //    may meet at an angle, a hairpin never passes) and whose last path points lie on one plane
 //    curve (a groove is locally a circle on the sphere). At a crossing this pairs a groove with
 //    itself; where a seam runs tangentially into another, the wrong pairings are not planar.
+//    A gap longer than `long_gap_mm` (two seams crossing at 5-10° share a channel 150 mm long)
+//    is joined only by a nearly planar pairing and only where path points lie all along it
+//    (a merged channel was scanned; a seam under the holder or in a scan hole was not).
 // 3. A chain joined to itself is a closed curve.
 // Nothing here knows the ball's pattern: 8- and 12-panel balls come out the same way.
 //
@@ -23,14 +26,17 @@
 namespace inkcell::planning {
 
 struct TopologyOptions {
-  double link_distance_mm = 16.0;    ///< farthest neighbour a path point links to
-  double max_link_angle_deg = 25.0;  ///< off the groove direction
-  double merge_distance_mm = 1.5;    ///< path points closer than this are one point
-  double max_gap_mm = 100.0;         ///< longest gap bridged between two chain ends
-  double short_gap_mm = 25.0;        ///< longer gaps allow ends that meet at an angle
-  double max_join_rms_mm = 0.6;      ///< plane-fit RMS of the two ends' points
-  int join_points = 4;               ///< path points per end used for the join test
-  int min_chain_points = 4;          ///< shorter chains are dropped (noise)
+  double link_distance_mm = 16.0;     ///< farthest neighbour a path point links to
+  double max_link_angle_deg = 25.0;   ///< off the groove direction
+  double merge_distance_mm = 1.5;     ///< path points closer than this are one point
+  double max_gap_mm = 250.0;          ///< longest gap bridged between two chain ends
+  double short_gap_mm = 25.0;         ///< longer gaps allow ends that meet at an angle
+  double max_join_rms_mm = 0.6;       ///< plane-fit RMS of the two ends' points
+  double long_gap_mm = 100.0;         ///< gaps longer than this (a shallow crossing's channel)
+  double max_long_join_rms_mm = 0.1;  ///< need a plane-fit RMS this small
+  double long_gap_reach_mm = 9.0;     ///< and path points this close all along the gap
+  int join_points = 4;                ///< path points per end used for the join test
+  int min_chain_points = 4;           ///< shorter chains are dropped (noise)
   absl::Status Validate() const;
 };
 
