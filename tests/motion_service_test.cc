@@ -279,7 +279,12 @@ TEST_F(MotionServiceTest, BadRequestsAreRefusedBeforeAnythingMoves) {
       << limit.status.error_message();
 }
 
+// The tests that reach a running execution from outside hold the simulator's virtual time to
+// the wall clock's pace: unpaced, the 8 s motion is over in a few ms.
+void Paced(motion_server::MotionServiceOptions& o) { o.sim_paced = true; }
+
 TEST_F(MotionServiceTest, OneAtATimeAndStopStopsIt) {
+  StartServer(Paced);
   std::atomic<bool> started{false};
   Run first;
   std::thread t([&] {
@@ -307,6 +312,7 @@ TEST_F(MotionServiceTest, OneAtATimeAndStopStopsIt) {
 }
 
 TEST_F(MotionServiceTest, ADroppedClientStopsTheMotion) {
+  StartServer(Paced);
   grpc::ClientContext ctx;
   Run r = Execute(
       "T-long", "op-drop", false,
@@ -371,7 +377,10 @@ TEST_F(MotionServiceTest, TrajectoryLongerThanTheLimitIsResourceExhaustedBeforeS
 }
 
 TEST_F(MotionServiceTest, ExecuteStreamsBeyondTheCapAreResourceExhausted) {
-  StartServer([](motion_server::MotionServiceOptions& o) { o.max_execute_streams = 1; });
+  StartServer([](motion_server::MotionServiceOptions& o) {
+    Paced(o);
+    o.max_execute_streams = 1;
+  });
   std::atomic<bool> started{false};
   Run first;
   std::thread t([&] {

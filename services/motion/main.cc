@@ -1,6 +1,7 @@
 // inkcell-motiond: the motion service daemon (inkcell.v1.MotionService): plan → robot +
-// turntable trajectory, and its execution over EtherCAT (a raw socket on --interface, or the
-// slave simulator inside this process when no interface is given).
+// turntable trajectory, and its execution over EtherCAT (a raw socket on --interface, on the
+// wall clock; or the slave simulator inside this process, on virtual time, when no interface is
+// given).
 //
 //   inkcell-motiond --listen 127.0.0.1:7003 --data-dir DATA --plan-data PLANNING_DATA
 //                   [--interface eth1]
@@ -47,8 +48,8 @@ int main(int argc, char** argv) {
   flags.AddDouble("reply-timeout-cycles", &options.reply_timeout_cycles,
                   "how long a cycle waits for its reply, in bus cycles");
   flags.AddDouble("overrun-stop-cycles", &options.overrun_stop_cycles,
-                  "stop when the cycle thread wakes this many cycles late (0: 50 on a wire, "
-                  "1000 with the in-process simulator)");
+                  "stop when the cycle thread wakes this many cycles late (0: 50; the "
+                  "in-process simulator runs on virtual time, where no cycle is late)");
   flags.AddInt("wkc-error-tolerance", &options.wkc_error_tolerance,
                "consecutive cycles with a lost reply or a wrong working counter tolerated "
                "before the motion stops");

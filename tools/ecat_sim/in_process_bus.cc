@@ -1,7 +1,5 @@
 #include "tools/ecat_sim/in_process_bus.h"
 
-#include <time.h>
-
 #include <algorithm>
 #include <deque>
 #include <vector>
@@ -13,50 +11,44 @@ namespace inkcell::ecat_sim {
 
 namespace {
 
-std::int64_t NowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return std::int64_t{ts.tv_sec} * 1'000'000'000 + ts.tv_nsec;
-}
-
-void SleepUntil(std::int64_t t_ns) {
-  timespec ts{};
-  ts.tv_sec = t_ns / 1'000'000'000;
-  ts.tv_nsec = t_ns % 1'000'000'000;
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) != 0) {
-  }
+// A frame's time on a 100 Mbit/s wire, ns: preamble + SFD (8), the frame padded to 60 bytes,
+// FCS (4) and the inter-frame gap (12), 80 ns a byte. Virtual time only: on the wall clock the
+// host's own time passes instead.
+std::int64_t WireNs(std::size_t frame_bytes) {
+  return static_cast<std::int64_t>(std::max<std::size_t>(frame_bytes, 60) + 24) * 80;
 }
 
 class SyncTransport final : public ethercat::FrameTransport {
  public:
-  SyncTransport(SlaveChain& chain, double drop_rate, std::uint64_t seed,
-                std::int64_t max_clock_step_ns)
-      : chain_(chain), drop_rate_(drop_rate), rng_(seed, 17), max_step_ns_(max_clock_step_ns) {}
+  SyncTransport(SlaveChain& chain, double drop_rate, std::uint64_t seed, ethercat::Clock& clock,
+                bool virtual_time)
+      : chain_(chain), drop_rate_(drop_rate), rng_(seed, 17), clock_(clock), wire_(virtual_time) {}
 
   absl::Status Send(std::span<const std::uint8_t> bytes) override {
     ++sent_;
     if (drop_rate_ > 0 && rng_.Uniform() < drop_rate_) return absl::OkStatus();
     if (!ethercat::DecodeFrameInto(bytes, frame_).ok()) return absl::OkStatus();  // as a wire
-    const std::int64_t now = NowNs();
-    chain_.ProcessFrame(frame_, SimClock(now));
+    const std::int64_t now = clock_.NowNs();
+    chain_.ProcessFrame(frame_, now);
     Reply r;
     if (!spare_.empty()) {
       r.bytes = std::move(spare_.back());
       spare_.pop_back();
     }
-    r.ready_ns = now + std::int64_t{chain_.reply_delay_ms()} * 1'000'000;
+    r.ready_ns = now + std::int64_t{chain_.reply_delay_ms()} * 1'000'000 +
+                 (wire_ ? WireNs(bytes.size()) : 0);
     if (ethercat::EncodeFrameInto(frame_, r.bytes).ok()) replies_.push_back(std::move(r));
     return absl::OkStatus();
   }
 
   absl::StatusOr<std::size_t> Receive(std::span<std::uint8_t> buffer,
                                       absl::Duration timeout) override {
-    const std::int64_t deadline = NowNs() + absl::ToInt64Nanoseconds(timeout);
+    const std::int64_t deadline = clock_.NowNs() + absl::ToInt64Nanoseconds(timeout);
     if (replies_.empty() || replies_.front().ready_ns > deadline) {
-      SleepUntil(deadline);
+      clock_.SleepUntilNs(deadline);
       return absl::DeadlineExceededError("in-process simulator: no reply within the timeout");
     }
-    SleepUntil(replies_.front().ready_ns);
+    clock_.SleepUntilNs(replies_.front().ready_ns);
     Reply& r = replies_.front();
     const std::size_t n = std::min(r.bytes.size(), buffer.size());
     std::copy(r.bytes.begin(), r.bytes.begin() + static_cast<std::ptrdiff_t>(n), buffer.begin());
@@ -69,18 +61,6 @@ class SyncTransport final : public ethercat::FrameTransport {
   std::int64_t sent() const { return sent_; }
 
  private:
-  // The simulator's time for a frame sent at wall time `now`.
-  std::int64_t SimClock(std::int64_t now) {
-    if (max_step_ns_ <= 0) return now;
-    if (last_wall_ns_ == 0) {
-      sim_ns_ = now;
-    } else {
-      sim_ns_ += std::min(now - last_wall_ns_, max_step_ns_);
-    }
-    last_wall_ns_ = now;
-    return sim_ns_;
-  }
-
   struct Reply {
     std::int64_t ready_ns = 0;
     std::vector<std::uint8_t> bytes;
@@ -88,23 +68,33 @@ class SyncTransport final : public ethercat::FrameTransport {
   SlaveChain& chain_;
   double drop_rate_;
   Rng rng_;
+  ethercat::Clock& clock_;
+  bool wire_;  // add the wire time to every reply (virtual time)
   ethercat::Frame frame_;
   std::deque<Reply> replies_;
   std::vector<std::vector<std::uint8_t>> spare_;  // recycled buffers: no allocation when warm
   std::int64_t sent_ = 0;
-  std::int64_t max_step_ns_ = 0, last_wall_ns_ = 0, sim_ns_ = 0;
 };
 
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<InProcessBus>> InProcessBus::Start(const SimOptions& options,
-                                                                  std::int64_t max_clock_step_ns) {
+                                                                  SimTime time) {
   absl::StatusOr<std::unique_ptr<SlaveChain>> chain = SlaveChain::Create(options);
   if (!chain.ok()) return chain.status();
   std::unique_ptr<InProcessBus> bus(new InProcessBus());
+  bus->time_ = time;
+  const bool virtual_time = time != SimTime::kWall;
+  if (virtual_time) {
+    bus->virtual_clock_ = std::make_unique<ethercat::VirtualClock>(
+        1'000'000'000, time == SimTime::kVirtualPaced ? 1.0 : 0.0);
+    bus->clock_ = bus->virtual_clock_.get();
+  } else {
+    bus->clock_ = &ethercat::DefaultMonotonicClock();
+  }
   bus->chain_ = *std::move(chain);
   bus->transport_ = std::make_unique<SyncTransport>(*bus->chain_, options.drop_rate, options.seed,
-                                                    max_clock_step_ns);
+                                                    *bus->clock_, virtual_time);
   return bus;
 }
 

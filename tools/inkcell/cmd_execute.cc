@@ -87,8 +87,8 @@ int RunExecute(int argc, char** argv) {
   args.AddDouble("cycle-ms", &cycle_ms, "bus cycle in ms (must equal the trajectory's step)");
   args.AddDouble("reply-timeout-cycles", &reply_timeout_cycles,
                  "wait this many cycles for a cyclic reply before calling it lost "
-                 "(0 = 0.9 on a real interface, 5 in-memory, where the simulator thread shares "
-                 "the CPU)");
+                 "(0 = 0.9; in-memory the simulator runs on virtual time, where replies are "
+                 "never late)");
   args.AddDouble("start-tolerance", &start_tolerance, "allowed |start − actual| per axis, rad");
   args.AddDouble("following-error-window", &fe_window,
                  "following error window per axis, rad (0x6065 and the master's own check)");
@@ -132,8 +132,9 @@ int RunExecute(int argc, char** argv) {
   opt.start_tolerance_rad = start_tolerance;
   opt.following_error_window_rad = fe_window;
   opt.rt_priority = static_cast<int>(rt_priority);
-  opt.reply_timeout_cycles =
-      reply_timeout_cycles > 0 ? reply_timeout_cycles : (bus_kind == "raw" ? 0.9 : 5.0);
+  // The in-process simulator runs on virtual time, where a reply is never late: the same
+  // 0.9 cycle as on a wire.
+  if (reply_timeout_cycles > 0) opt.reply_timeout_cycles = reply_timeout_cycles;
   if (absl::Status s = opt.Validate(); !s.ok()) return Fail(s);
 
   // The bus.
@@ -155,17 +156,20 @@ int RunExecute(int argc, char** argv) {
       so.faults.push_back(*spec);
     }
     absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
-        ecat_sim::InProcessBus::Start(so, /*max_clock_step_ns=*/10'000'000);
+        ecat_sim::InProcessBus::Start(so, ecat_sim::SimTime::kVirtual);
     if (!bus.ok()) return Fail(bus.status());
     sim = *std::move(bus);
     transport = &sim->transport();
+    opt.clock = &sim->clock();  // the executor and the master sleep on the simulator's time
     if (!quiet) {
       std::printf(
           "bus: in-memory — the slave simulator (7 drives + 1 I/O) runs inside this process; "
           "no network interface is used\n");
     }
   }
-  ec::Master master(*transport);
+  ec::MasterOptions master_options;
+  master_options.clock = opt.clock;
+  ec::Master master(*transport, master_options);
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;

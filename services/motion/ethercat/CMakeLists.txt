@@ -1,6 +1,8 @@
 # EtherCAT wire layer shared by the master and the slave simulator: frame codec, CoE mailbox
-# codec, frame transports (raw socket, in-memory). No gRPC; Abseil only.
+# codec, frame transports (raw socket, in-memory), the clock of the real-time path (monotonic or
+# virtual). No gRPC; Abseil only.
 add_library(inkcell_ethercat_wire
+  clock.cc
   frame.cc
   mailbox.cc
   transport.cc

@@ -1,9 +1,6 @@
 #include "services/motion/ethercat/cell_bus.h"
 
-#include <time.h>
-
 #include <array>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -102,9 +99,10 @@ DriveSettings BusConfig::Drive(int i) const {
 }
 
 absl::Status WaitForState(EthercatBus& bus, int slave, AlState state, absl::Duration timeout,
-                          const std::function<absl::Status()>& between_polls) {
+                          const std::function<absl::Status()>& between_polls, Clock* clock) {
+  Clock& c = clock != nullptr ? *clock : DefaultMonotonicClock();
   INKCELL_RETURN_IF_ERROR(bus.RequestState(slave, state));
-  const absl::Time deadline = absl::Now() + timeout;
+  const std::int64_t deadline_ns = c.NowNs() + absl::ToInt64Nanoseconds(timeout);
   const int n = static_cast<int>(bus.slaves().size());
   std::vector<bool> done(n, false);
   while (true) {
@@ -123,7 +121,7 @@ absl::Status WaitForState(EthercatBus& bus, int slave, AlState state, absl::Dura
       }
     }
     if (all) return absl::OkStatus();
-    if (absl::Now() >= deadline) {
+    if (c.NowNs() >= deadline_ns) {
       for (int i = 0; i < n; ++i) {
         if ((slave != kAllSlaves && i != slave) || done[i]) continue;
         INKCELL_ASSIGN_OR_RETURN(SlaveState st, bus.ReadState(i));
@@ -135,7 +133,7 @@ absl::Status WaitForState(EthercatBus& bus, int slave, AlState state, absl::Dura
       }
       return absl::OkStatus();
     }
-    if (!between_polls) std::this_thread::sleep_for(std::chrono::microseconds(500));
+    if (!between_polls) c.SleepForNs(500'000);
   }
 }
 
@@ -164,7 +162,8 @@ absl::StatusOr<BringUpResult> BringUpToSafeOp(EthercatBus& bus, const BusConfig&
           absl::StrCat(SlaveName(s.position, s.station), ": the drive has no CoE mailbox"));
     }
   }
-  INKCELL_RETURN_IF_ERROR(WaitForState(bus, kAllSlaves, AlState::kPreOp, config.state_timeout));
+  INKCELL_RETURN_IF_ERROR(
+      WaitForState(bus, kAllSlaves, AlState::kPreOp, config.state_timeout, {}, config.clock));
 
   // CoE configuration of every drive.
   for (int i = 0; i < config.drives; ++i) {
@@ -227,7 +226,8 @@ absl::StatusOr<BringUpResult> BringUpToSafeOp(EthercatBus& bus, const BusConfig&
       INKCELL_RETURN_IF_ERROR(bus.ConfigureSync0(i, config.cycle_ns, 0));
     }
   }
-  INKCELL_RETURN_IF_ERROR(WaitForState(bus, kAllSlaves, AlState::kSafeOp, config.state_timeout));
+  INKCELL_RETURN_IF_ERROR(
+      WaitForState(bus, kAllSlaves, AlState::kSafeOp, config.state_timeout, {}, config.clock));
   return result;
 }
 
@@ -271,42 +271,32 @@ bool CellImage::Estop() const {
   return false;
 }
 
-std::int64_t MonotonicNowNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
-}
-
-void SleepUntilNs(std::int64_t deadline_ns) {
-  timespec ts{};
-  ts.tv_sec = deadline_ns / 1'000'000'000;
-  ts.tv_nsec = deadline_ns % 1'000'000'000;
-  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
-  }
-}
-
 absl::Status EnterOp(EthercatBus& bus, const BusConfig& config, CellImage& image,
                      const std::function<void(CellImage&)>& fill_outputs) {
-  std::int64_t next = MonotonicNowNs();
+  Clock& clock = config.clock != nullptr ? *config.clock : DefaultMonotonicClock();
+  std::int64_t next = clock.NowNs();
   std::int64_t cycles = 0;
   auto cycle = [&]() -> absl::Status {
     next += config.cycle_ns;
-    SleepUntilNs(next);
+    clock.SleepUntilNs(next);
     fill_outputs(image);
     absl::StatusOr<CycleResult> r = bus.Exchange(image.outputs(), image.inputs());
     ++cycles;
     // A lost frame while entering OP is tolerated (config phase); the state poll decides.
     if (!r.ok() && !absl::IsDeadlineExceeded(r.status())) return r.status();
-    const std::int64_t now = MonotonicNowNs();
+    const std::int64_t now = clock.NowNs();
     if (now > next + 10 * static_cast<std::int64_t>(config.cycle_ns)) next = now;
     return absl::OkStatus();
   };
   // A few cycles in SAFE-OP first so the slaves see valid outputs before OP.
   for (int i = 0; i < 10; ++i) INKCELL_RETURN_IF_ERROR(cycle());
-  return WaitForState(bus, kAllSlaves, AlState::kOp, config.state_timeout, [&]() -> absl::Status {
-    for (int i = 0; i < 5; ++i) INKCELL_RETURN_IF_ERROR(cycle());
-    return absl::OkStatus();
-  });
+  return WaitForState(
+      bus, kAllSlaves, AlState::kOp, config.state_timeout,
+      [&]() -> absl::Status {
+        for (int i = 0; i < 5; ++i) INKCELL_RETURN_IF_ERROR(cycle());
+        return absl::OkStatus();
+      },
+      config.clock);
 }
 
 }  // namespace inkcell::ethercat

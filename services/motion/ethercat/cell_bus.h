@@ -22,6 +22,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "services/motion/ethercat/bus.h"
+#include "services/motion/ethercat/clock.h"
 
 namespace inkcell::ethercat {
 
@@ -59,7 +60,10 @@ struct BusConfig {
   std::uint32_t cycle_ns = 1'000'000;  ///< SYNC0 / bus cycle
   /// One per drive; empty = defaults with axis names q1..qD.
   std::vector<DriveSettings> drive_settings;
-  absl::Duration state_timeout = absl::Seconds(3);  ///< per AL state transition
+  absl::Duration state_timeout = absl::Seconds(3);  ///< per AL state transition, on `clock`
+  /// Time of the state polls and the cycles of EnterOp; nullptr = CLOCK_MONOTONIC. Must be the
+  /// clock the bus itself runs on (the in-process simulator's VirtualClock, or the wall).
+  Clock* clock = nullptr;
   /// OK or INVALID_ARGUMENT naming the field: drives 1..64, io 0..8, cycle 100 µs..100 ms,
   /// drive_settings empty or one per drive, axis names 1..32 bytes, window ≠ 0xFFFFFFFF and
   /// > 0, timeout > 0, min < max.
@@ -85,10 +89,12 @@ struct BringUpResult {
 absl::StatusOr<BringUpResult> BringUpToSafeOp(EthercatBus& bus, const BusConfig& config);
 
 /// Requests `state` of `slave` (or all) and polls until reached. Refusal (error flag) is
-/// FAILED_PRECONDITION with the AL status code and its text; DEADLINE_EXCEEDED after `timeout`.
-/// `between_polls` (may be empty) runs before each poll (e.g. one cyclic exchange).
+/// FAILED_PRECONDITION with the AL status code and its text; DEADLINE_EXCEEDED after `timeout`
+/// on `clock` (nullptr = CLOCK_MONOTONIC). `between_polls` (may be empty) runs before each poll
+/// (e.g. one cyclic exchange); without it the polls are 500 µs apart.
 absl::Status WaitForState(EthercatBus& bus, int slave, AlState state, absl::Duration timeout,
-                          const std::function<absl::Status()>& between_polls = {});
+                          const std::function<absl::Status()>& between_polls = {},
+                          Clock* clock = nullptr);
 
 /// The decoded process data of one drive.
 struct DriveInputs {
@@ -120,15 +126,11 @@ class CellImage {
 };
 
 /// Brings every slave from SAFE-OP to OP while exchanging process data at the bus cycle
-/// (absolute-time sleeps). Before each exchange `fill_outputs(image)` sets the outputs (the
-/// caller holds the drives disabled with target = actual). Refusal is FAILED_PRECONDITION
+/// (absolute-time sleeps on config.clock). Before each exchange `fill_outputs(image)` sets the
+/// outputs (the caller holds the drives disabled with target = actual). Refusal is
+/// FAILED_PRECONDITION
 /// ("slave 2 (0x1002) refused OP: AL status code 0x0030 invalid DC SYNC configuration").
 absl::Status EnterOp(EthercatBus& bus, const BusConfig& config, CellImage& image,
                      const std::function<void(CellImage&)>& fill_outputs);
-
-/// Sleeps until `deadline_ns` on CLOCK_MONOTONIC (clock_nanosleep TIMER_ABSTIME).
-void SleepUntilNs(std::int64_t deadline_ns);
-/// CLOCK_MONOTONIC now, ns.
-std::int64_t MonotonicNowNs();
 
 }  // namespace inkcell::ethercat

@@ -1,12 +1,11 @@
 #include "services/motion/ethercat/datagram_link.h"
 
-#include <chrono>
-
 #include "absl/strings/str_cat.h"
 
 namespace inkcell::ethercat {
 
-DatagramLink::DatagramLink(FrameTransport& transport) : transport_(transport) {
+DatagramLink::DatagramLink(FrameTransport& transport, Clock& clock)
+    : transport_(transport), clock_(clock) {
   tx_.reserve(kMaxFrameBytes);
   reply_.datagrams.reserve(8);
   single_.datagrams.resize(1);
@@ -26,11 +25,12 @@ absl::Status DatagramLink::Transact(Frame& frame, absl::Duration timeout, absl::
   }
   if (absl::Status s = transport_.Send(tx_); !s.ok()) return s;
   ++stats_.frames_sent;
-  const auto deadline = std::chrono::steady_clock::now() + absl::ToChronoNanoseconds(timeout);
+  const std::int64_t deadline_ns = clock_.NowNs() + absl::ToInt64Nanoseconds(timeout);
   while (true) {
-    const auto now = std::chrono::steady_clock::now();
-    if (now >= deadline) break;
-    absl::StatusOr<std::size_t> n = transport_.Receive(rx_, absl::FromChrono(deadline - now));
+    const std::int64_t now_ns = clock_.NowNs();
+    if (now_ns >= deadline_ns) break;
+    absl::StatusOr<std::size_t> n =
+        transport_.Receive(rx_, absl::Nanoseconds(deadline_ns - now_ns));
     if (!n.ok()) {
       if (absl::IsDeadlineExceeded(n.status())) break;
       return n.status();

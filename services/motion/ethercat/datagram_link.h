@@ -20,6 +20,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "absl/time/time.h"
+#include "services/motion/ethercat/clock.h"
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/transport.h"
 
@@ -47,8 +48,10 @@ struct LinkStats {
 
 class DatagramLink {
  public:
-  /// `transport` must outlive the link.
-  explicit DatagramLink(FrameTransport& transport);
+  /// `transport` and `clock` must outlive the link. Reply timeouts are measured on `clock`,
+  /// which must be the one the transport waits on (the wall for a socket, the in-process
+  /// simulator's VirtualClock for it).
+  explicit DatagramLink(FrameTransport& transport, Clock& clock = DefaultMonotonicClock());
 
   /// Sends `frame` once and waits up to `timeout` for the reply whose first datagram has the
   /// index assigned here (all datagrams of the frame get it). On success the frame holds the
@@ -77,9 +80,11 @@ class DatagramLink {
   absl::Duration timeout() const { return timeout_; }
   const LinkStats& stats() const { return stats_; }
   FrameTransport& transport() { return transport_; }
+  Clock& clock() { return clock_; }
 
  private:
   FrameTransport& transport_;
+  Clock& clock_;
   absl::Duration timeout_ = absl::Milliseconds(20);
   std::uint8_t next_index_ = 0;
   std::vector<std::uint8_t> tx_;

@@ -231,6 +231,7 @@ BusConfig MakeBusConfig(const motion::Cell& cell, const ExecutorOptions& o) {
   cfg.drives = kAxes;
   cfg.io_slaves = o.io_slaves;
   cfg.cycle_ns = static_cast<std::uint32_t>(std::llround(o.cycle_s * 1e9));
+  cfg.clock = o.clock;
   for (int j = 0; j < kAxes; ++j) {
     DriveSettings d;
     d.axis_name = absl::StrCat("q", j + 1);
@@ -260,7 +261,8 @@ class CyclicRun {
         move_samples_(move_samples),
         o_(o),
         control_(control),
-        r_(result) {
+        r_(result),
+        clock_(o.clock != nullptr ? *o.clock : DefaultMonotonicClock()) {
     cycle_ns_ = static_cast<std::int64_t>(cfg.cycle_ns);
     const std::size_t rows =
         traj.samples.size() + static_cast<std::size_t>(o.settle_max_cycles) +
@@ -294,12 +296,12 @@ class CyclicRun {
     std::int64_t disable = o_.dry_run ? -100 : 0;
     const auto late_ns = static_cast<std::int64_t>(o_.late_threshold_cycles * cycle_ns_);
     const auto overrun_ns = static_cast<std::int64_t>(o_.overrun_stop_cycles * cycle_ns_);
-    std::int64_t next = MonotonicNowNs();
+    std::int64_t next = clock_.NowNs();
     if (control_) control_->phase = o_.dry_run ? 3 : 1;
     while (phase_ != Phase::kDone) {
       next += cycle_ns_;
-      SleepUntilNs(next);
-      const std::int64_t wake = MonotonicNowNs();
+      clock_.SleepUntilNs(next);
+      const std::int64_t wake = clock_.NowNs();
       if (r_.wake_ns.size() < r_.wake_ns.capacity()) r_.wake_ns.push_back(wake);  // no realloc
       const std::int64_t lateness = wake - next;
       if (lateness > late_ns) ++r_.late_cycles;
@@ -532,6 +534,7 @@ class CyclicRun {
   const ExecutorOptions& o_;
   ExecutionControl* control_;
   ExecutionResult& r_;
+  Clock& clock_;
   std::int64_t cycle_ns_ = 0;
   std::array<std::uint16_t, kAxes> cw_{};
   std::array<std::int32_t, kAxes> target_{}, actual_{}, prev_actual_{}, hold_{};
@@ -551,10 +554,11 @@ absl::Status ReadActualInSafeOp(EthercatBus& bus, const BusConfig& cfg, CellImag
                                 std::array<std::int32_t, kAxes>& actual) {
   const std::uint16_t want = static_cast<std::uint16_t>(cfg.drives + cfg.io_slaves);
   int good = 0;
-  std::int64_t next = MonotonicNowNs();
+  Clock& clock = cfg.clock != nullptr ? *cfg.clock : DefaultMonotonicClock();
+  std::int64_t next = clock.NowNs();
   for (int i = 0; i < 50 && good < 3; ++i) {
     next += cfg.cycle_ns;
-    SleepUntilNs(next);
+    clock.SleepUntilNs(next);
     std::fill(image.outputs().begin(), image.outputs().end(), 0);
     absl::StatusOr<CycleResult> r = bus.Exchange(image.outputs(), image.inputs());
     if (!r.ok()) {

@@ -28,6 +28,7 @@
 #include "services/motion/core/trajectory.h"
 #include "services/motion/ethercat/bus.h"
 #include "services/motion/ethercat/cell_bus.h"
+#include "services/motion/ethercat/clock.h"
 
 namespace inkcell::ethercat {
 
@@ -64,6 +65,10 @@ struct ExecutorOptions {
   double move_limit_fraction = 0.25;  ///< move-to-start speed, fraction of vel/acc limits
   int io_slaves = 1;                  ///< I/O slaves after the 7 drives
   int rt_priority = 0;                ///< SCHED_FIFO priority of the calling thread (0 = unchanged)
+  /// The cycle's time base (sleeps, lateness, the bring-up's timeouts); nullptr =
+  /// CLOCK_MONOTONIC. With the in-process simulator: its VirtualClock (the bus and the master
+  /// must run on the same clock).
+  Clock* clock = nullptr;
 
   /// OK or INVALID_ARGUMENT naming the field and its value.
   absl::Status Validate() const;
@@ -125,7 +130,7 @@ struct ExecutionResult {
   std::uint16_t expected_wkc = 0;
   std::vector<std::string> device_names;  ///< 0x1008 of each drive
   std::vector<FeedbackRow> feedback;
-  /// Wake-up times of the cycle thread, ns (CLOCK_MONOTONIC), one per cycle.
+  /// Wake-up times of the cycle thread, ns on ExecutorOptions::clock, one per cycle.
   std::vector<std::int64_t> wake_ns;
   std::string cleanup_error;  ///< set when returning the bus to INIT failed
 };

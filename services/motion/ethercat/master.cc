@@ -1,7 +1,6 @@
 #include "services/motion/ethercat/master.h"
 
 #include <array>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -67,7 +66,8 @@ absl::Status MasterOptions::Validate() const {
 }
 
 Master::Master(FrameTransport& transport, MasterOptions options)
-    : options_(options), link_(transport) {
+    : options_(options),
+      link_(transport, options.clock != nullptr ? *options.clock : DefaultMonotonicClock()) {
   link_.set_timeout(options_.frame_timeout);
 }
 
@@ -97,15 +97,16 @@ absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t 
     return CheckWkc(wkc, 1, what);
   };
   auto wait_idle = [&]() -> absl::Status {
-    const absl::Time deadline = absl::Now() + options_.sii_timeout;
+    Clock& clock = link_.clock();
+    const std::int64_t deadline_ns = clock.NowNs() + absl::ToInt64Nanoseconds(options_.sii_timeout);
     while (true) {
       INKCELL_RETURN_IF_ERROR(read_ctrl());
       if ((GetU16(ctrl.data()) & sii::kControlBusy) == 0) return absl::OkStatus();
-      if (absl::Now() >= deadline) {
+      if (clock.NowNs() >= deadline_ns) {
         return absl::DeadlineExceededError(absl::StrCat(
             what, ": EEPROM busy for more than ", absl::FormatDuration(options_.sii_timeout)));
       }
-      std::this_thread::sleep_for(std::chrono::microseconds(50));
+      clock.SleepForNs(50'000);
     }
   };
   INKCELL_RETURN_IF_ERROR(wait_idle());

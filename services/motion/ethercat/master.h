@@ -16,6 +16,7 @@
 
 #include "absl/time/time.h"
 #include "services/motion/ethercat/bus.h"
+#include "services/motion/ethercat/clock.h"
 #include "services/motion/ethercat/datagram_link.h"
 #include "services/motion/ethercat/sdo_client.h"
 #include "services/motion/ethercat/transport.h"
@@ -34,13 +35,16 @@ struct MasterOptions {
   bool read_al_status_each_cycle = true;  ///< BRD 0x0130 in every cyclic frame
   int max_slaves = 256;
   SdoClientOptions sdo;
+  /// Time of the reply timeouts and of the SII/mailbox polls; nullptr = CLOCK_MONOTONIC. Must
+  /// be the clock the transport runs on (see ecat_sim::InProcessBus::clock()).
+  Clock* clock = nullptr;
   /// OK or INVALID_ARGUMENT naming the field and its value.
   absl::Status Validate() const;
 };
 
 class Master final : public EthercatBus {
  public:
-  /// `transport` must outlive the master.
+  /// `transport` (and options.clock) must outlive the master.
   explicit Master(FrameTransport& transport, MasterOptions options = {});
 
   absl::StatusOr<std::vector<SlaveInfo>> Scan() override;

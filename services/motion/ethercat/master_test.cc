@@ -3,7 +3,9 @@
 #include "services/motion/ethercat/master.h"
 
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <deque>
 #include <memory>
 #include <numbers>
@@ -14,6 +16,7 @@
 #include "services/motion/core/cell.h"
 #include "services/motion/ethercat/cell_bus.h"
 #include "services/motion/ethercat/cia402.h"
+#include "services/motion/ethercat/clock.h"
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/repeatability.h"
 #include "services/motion/ethercat/transport.h"
@@ -28,11 +31,13 @@ using ecat_sim::SimStats;
 using ecat_sim::SlaveChain;
 
 // A simulator and a master on it: over the in-memory link with the simulator's Serve() thread
-// (threaded), or synchronously (ecat_sim::InProcessBus: the simulator answers inside Send(),
-// deterministic on a loaded machine; seeded drops and the delay fault applied there).
+// (threaded, wall clock), or synchronously (ecat_sim::InProcessBus: the simulator answers inside
+// Send(), deterministic on a loaded machine; seeded drops and the delay fault applied there; on
+// virtual time unless `time` says otherwise).
 class SimBus {
  public:
-  explicit SimBus(const SimOptions& options, bool threaded = false) {
+  explicit SimBus(const SimOptions& options, bool threaded = false,
+                  ecat_sim::SimTime time = ecat_sim::SimTime::kVirtual) {
     if (threaded) {
       absl::StatusOr<std::unique_ptr<SlaveChain>> sim = SlaveChain::Create(options);
       EXPECT_TRUE(sim.ok()) << sim.status();
@@ -44,10 +49,13 @@ class SimBus {
       master_ = std::make_unique<Master>(*master_end_);
     } else {
       absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
-          ecat_sim::InProcessBus::Start(options);
+          ecat_sim::InProcessBus::Start(options, time);
       EXPECT_TRUE(bus.ok()) << bus.status();
       sync_ = *std::move(bus);
-      master_ = std::make_unique<Master>(sync_->transport());
+      clock_ = &sync_->clock();
+      MasterOptions mo;
+      mo.clock = clock_;
+      master_ = std::make_unique<Master>(sync_->transport(), mo);
     }
   }
   ~SimBus() {
@@ -58,6 +66,14 @@ class SimBus {
     }
   }
   Master& master() { return *master_; }
+  /// The bus's clock (nullptr = the wall: the threaded simulator).
+  Clock* clock() const { return clock_; }
+  /// Executor options on the bus's clock.
+  ExecutorOptions Options() const {
+    ExecutorOptions o;
+    o.clock = clock_;
+    return o;
+  }
   SimStats Stats() const { return sync_ ? sync_->Stats() : sim_->Stats(); }
   /// Frames the master sent (synchronous mode).
   std::int64_t frames_sent() const { return sync_ ? sync_->frames_sent() : Stats().frames_seen; }
@@ -66,6 +82,7 @@ class SimBus {
   std::unique_ptr<SlaveChain> sim_;
   std::unique_ptr<FrameTransport> master_end_, sim_end_;
   std::unique_ptr<ecat_sim::InProcessBus> sync_;
+  Clock* clock_ = nullptr;
   std::atomic<bool> stop_{false};
   absl::Status served_;
   std::thread thread_;
@@ -92,7 +109,7 @@ TEST(SdoClientTest, ExpeditedSegmentedAndAbortsAgainstTheSimulator) {
   EXPECT_TRUE((*slaves)[0].dc_supported);
   EXPECT_EQ((*slaves)[0].mailbox_out_start, 0x1000);
   EXPECT_EQ((*slaves)[0].mailbox_in_bytes, 128);
-  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2)).ok());
+  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2), {}, bus.clock()).ok());
 
   // Expedited upload and download, both ways.
   absl::StatusOr<std::vector<std::uint8_t>> type = m.SdoUpload(2, obj::kDeviceType, 0);
@@ -175,11 +192,11 @@ TEST(BringUpTest, WrongOutputSizeIsRefusedAtSafeOpWithTheAlCode) {
   SimBus bus(o);
   Master& m = bus.master();
   ASSERT_TRUE(m.Scan().ok());
-  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2)).ok());
+  ASSERT_TRUE(WaitForState(m, kAllSlaves, AlState::kPreOp, absl::Seconds(2), {}, bus.clock()).ok());
   // The default mapping (6/10 bytes) against an SM2 of 4 bytes.
   const SlaveProcessData pd[] = {{0, kDriveSm2Start, 4, kDriveSm3Start, kDriveInputBytes}};
   ASSERT_TRUE(m.ConfigureProcessImage(pd).ok());
-  absl::Status s = WaitForState(m, kAllSlaves, AlState::kSafeOp, absl::Seconds(2));
+  absl::Status s = WaitForState(m, kAllSlaves, AlState::kSafeOp, absl::Seconds(2), {}, bus.clock());
   EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_NE(s.message().find("slave 1 (0x1001) refused SAFE-OP: AL status code 0x001d invalid "
                              "output configuration"),
@@ -222,7 +239,7 @@ TEST(ExecutorTest, RunsATrajectoryToTheEndAndFollowsIt) {
   SimOptions o;
   SimBus bus(o);
   const motion::Trajectory traj = TestTrajectory(0.6, 0.2);
-  ExecutorOptions opt;
+  ExecutorOptions opt = bus.Options();
   opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
   ExecutionControl control;
   absl::StatusOr<ExecutionResult> r =
@@ -279,7 +296,7 @@ TEST(ExecutorTest, RefusesLimitPlusOnePercentBeforeTouchingTheBus) {
   // The acceleration of the first step is also beyond the limit: use a gentle ramp-up check
   // by allowing a huge acceleration limit, so the velocity is what is refused.
   cell.limits.acc[1] = 1e9;
-  absl::StatusOr<ExecutionResult> r = Execute(bus.master(), t, cell, ExecutorOptions{});
+  absl::StatusOr<ExecutionResult> r = Execute(bus.master(), t, cell, bus.Options());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("q2 velocity"), std::string::npos) << r.status();
   // At 99 % it passes validation.
@@ -309,7 +326,7 @@ TEST(ExecutorTest, RefusesAStartFarFromTheActualPositionWithZeroSetpoints) {
   o.initial_position_rad = {0, 0.5, 0, 0, 0, 0, 0};
   SimBus bus(o);
   absl::StatusOr<ExecutionResult> r =
-      Execute(bus.master(), TestTrajectory(0.5, 0.1), motion::DefaultCell(), ExecutorOptions{});
+      Execute(bus.master(), TestTrajectory(0.5, 0.1), motion::DefaultCell(), bus.Options());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("on q2"), std::string::npos) << r.status();
   const SimStats st = bus.Stats();
@@ -322,7 +339,7 @@ TEST(ExecutorTest, MovesToStartWhenAsked) {
   SimOptions o;
   o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1};
   SimBus bus(o);
-  ExecutorOptions opt;
+  ExecutorOptions opt = bus.Options();
   opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
   opt.move_to_start = true;
   const motion::Trajectory traj = TestTrajectory(0.5, 0.1);
@@ -344,7 +361,7 @@ TEST(ExecutorTest, MoveToStartTakesTheNearestTurnOfTheTable) {
     SimOptions o;
     o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1};
     SimBus bus(o);
-    ExecutorOptions opt;
+    ExecutorOptions opt = bus.Options();
     opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
     opt.move_to_start = true;
     absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
@@ -354,7 +371,7 @@ TEST(ExecutorTest, MoveToStartTakesTheNearestTurnOfTheTable) {
   SimOptions o;
   o.initial_position_rad = {0.05, -0.05, 0, 0, 0, 0, 0.1 + kTwoTurns};
   SimBus bus(o);
-  ExecutorOptions opt;
+  ExecutorOptions opt = bus.Options();
   opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
   opt.move_to_start = true;
   absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
@@ -368,7 +385,7 @@ TEST(ExecutorTest, MoveToStartTakesTheNearestTurnOfTheTable) {
 TEST(ExecutorTest, DryRunReachesOpAndNeverEnables) {
   SimOptions o;
   SimBus bus(o);
-  ExecutorOptions opt;
+  ExecutorOptions opt = bus.Options();
   opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
   opt.dry_run = true;
   absl::StatusOr<ExecutionResult> r =
@@ -458,7 +475,9 @@ TEST_P(FaultTest, StopsAllAxesWithinTenCyclesValveOff) {
     ASSERT_TRUE(f.ok()) << f.status();
     o.faults.push_back(*f);
   }
-  SimBus bus(o);
+  // A client stop comes from another thread at a moment of the wall clock: wall time there.
+  SimBus bus(o, /*threaded=*/false,
+             c.client_stop ? ecat_sim::SimTime::kWall : ecat_sim::SimTime::kVirtual);
   ExecutionControl control;
   std::thread stopper;
   if (c.client_stop) {
@@ -467,7 +486,7 @@ TEST_P(FaultTest, StopsAllAxesWithinTenCyclesValveOff) {
       control.stop = true;
     });
   }
-  ExecutorOptions opt;
+  ExecutorOptions opt = bus.Options();
   opt.reply_timeout_cycles = kTestReplyTimeoutCycles;
   absl::StatusOr<ExecutionResult> r =
       Execute(bus.master(), TestTrajectory(1.0, 0.4), motion::DefaultCell(), opt, &control);
@@ -492,6 +511,121 @@ INSTANTIATE_TEST_SUITE_P(
         FaultCase{"drops", "", 0.01, false, StopReason::kLostFrame, "lost or late"},
         FaultCase{"client_stop", "", 0, true, StopReason::kClientStop, "client"}),
     [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
+
+TEST(VirtualClockTest, SleepingMovesTimeOnlyForwardAndNeverWaits) {
+  VirtualClock clock(5'000);
+  EXPECT_EQ(clock.NowNs(), 5'000);
+  clock.SleepUntilNs(1'000);  // in the past: nothing
+  EXPECT_EQ(clock.NowNs(), 5'000);
+  const auto t0 = std::chrono::steady_clock::now();
+  clock.SleepUntilNs(3'600'000'000'000);  // an hour on
+  EXPECT_LT(std::chrono::steady_clock::now() - t0, std::chrono::seconds(1));
+  EXPECT_EQ(clock.NowNs(), 3'600'000'000'000);
+  clock.SleepForNs(10);
+  clock.AdvanceNs(5);
+  clock.AdvanceNs(-100);  // ignored
+  EXPECT_EQ(clock.NowNs(), 3'600'000'000'015);
+  // Concurrent sleepers leave it at the latest deadline, and no reader sees it go back.
+  VirtualClock shared(0);
+  std::atomic<bool> went_back{false};
+  std::vector<std::thread> threads;
+  for (int t = 0; t < 4; ++t) {
+    threads.emplace_back([&, t] {
+      std::int64_t seen = 0;
+      for (std::int64_t k = 1; k <= 20'000; ++k) {
+        shared.SleepUntilNs(k * 4 + t);
+        const std::int64_t now = shared.NowNs();
+        if (now < seen) went_back = true;
+        seen = now;
+      }
+    });
+  }
+  for (std::thread& th : threads) th.join();
+  EXPECT_FALSE(went_back.load());
+  EXPECT_EQ(shared.NowNs(), 20'000 * 4 + 3);
+}
+
+TEST(MonotonicClockTest, SleepsToAnAbsoluteDeadline) {
+  MonotonicClock clock;
+  const std::int64_t t0 = clock.NowNs();
+  clock.SleepUntilNs(t0 + 2'000'000);
+  EXPECT_GE(clock.NowNs(), t0 + 2'000'000);
+  clock.SleepUntilNs(t0);  // in the past: returns at once
+}
+
+// The same seeded run on the wall clock and on the bus's virtual clock: identical feedback
+// (every row's actual and target positions, valve, working counter, phase and sample) and the
+// same following errors; only the wall time it takes differs (printed, not asserted).
+TEST(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
+  SimOptions o;
+  o.seed = 11;
+  o.initial_position_rad = {0.02, -0.03, 0, 0.01, 0, 0, 0.05};
+  const motion::Trajectory traj = TestTrajectory(0.8, 0.3);
+  struct Run {
+    ExecutionResult result;
+    SimStats stats;
+    double wall_s = 0;
+    std::int64_t bus_ns = 0;  // time on the bus's clock from bring-up to the end
+  };
+  auto run = [&](ecat_sim::SimTime time) {
+    SimBus bus(o, /*threaded=*/false, time);
+    ExecutorOptions opt = bus.Options();
+    opt.move_to_start = true;
+    Run out;
+    const std::int64_t bus0 = bus.clock()->NowNs();
+    const auto t0 = std::chrono::steady_clock::now();
+    absl::StatusOr<ExecutionResult> r = Execute(bus.master(), traj, motion::DefaultCell(), opt);
+    out.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    out.bus_ns = bus.clock()->NowNs() - bus0;
+    EXPECT_TRUE(r.ok()) << r.status();
+    if (r.ok()) out.result = *std::move(r);
+    out.stats = bus.Stats();
+    return out;
+  };
+  const Run wall = run(ecat_sim::SimTime::kWall);
+  const Run virt = run(ecat_sim::SimTime::kVirtual);
+  for (const Run* r : {&wall, &virt}) {
+    EXPECT_TRUE(r->result.completed) << r->result.reason_text;
+    EXPECT_EQ(r->result.lost_frames, 0);
+    EXPECT_EQ(r->result.wkc_errors, 0);
+  }
+  EXPECT_EQ(virt.result.late_cycles, 0);  // nothing is late on virtual time
+  EXPECT_EQ(virt.result.max_lateness_us, 0);
+  EXPECT_EQ(virt.result.cycles, wall.result.cycles);
+  EXPECT_EQ(virt.result.samples_sent, wall.result.samples_sent);
+  EXPECT_EQ(virt.result.move_samples, wall.result.move_samples);
+  EXPECT_EQ(virt.result.max_following_error_counts, wall.result.max_following_error_counts);
+  EXPECT_EQ(virt.result.max_following_error_rad, wall.result.max_following_error_rad);
+  EXPECT_EQ(virt.result.valve_on_s, wall.result.valve_on_s);
+  ASSERT_EQ(virt.result.feedback.size(), wall.result.feedback.size());
+  for (std::size_t i = 0; i < wall.result.feedback.size(); ++i) {
+    const FeedbackRow& a = wall.result.feedback[i];
+    const FeedbackRow& b = virt.result.feedback[i];
+    ASSERT_EQ(a.t, b.t) << i;
+    ASSERT_EQ(a.q, b.q) << "row " << i;
+    ASSERT_EQ(a.target, b.target) << "row " << i;
+    ASSERT_EQ(a.valve, b.valve) << i;
+    ASSERT_EQ(a.wkc, b.wkc) << i;
+    ASSERT_EQ(a.phase, b.phase) << i;
+    ASSERT_EQ(a.sample, b.sample) << i;
+  }
+  ASSERT_EQ(virt.stats.drives.size(), wall.stats.drives.size());
+  for (std::size_t j = 0; j < wall.stats.drives.size(); ++j) {
+    EXPECT_EQ(virt.stats.drives[j].position_counts, wall.stats.drives[j].position_counts) << j;
+    EXPECT_EQ(virt.stats.drives[j].max_following_error_counts,
+              wall.stats.drives[j].max_following_error_counts)
+        << j;
+  }
+  EXPECT_EQ(virt.stats.lrw_count, wall.stats.lrw_count);
+  EXPECT_EQ(virt.stats.valve_on_cycles, wall.stats.valve_on_cycles);
+  // The virtual run spans at least its cycles on its own clock.
+  EXPECT_GE(virt.bus_ns, virt.result.cycles * 1'000'000);
+  std::printf(
+      "benchmark: %lld cycles (%.2f s of bus time): wall clock %.3f s, virtual clock "
+      "%.3f s (%.0fx)\n",
+      static_cast<long long>(virt.result.cycles), static_cast<double>(virt.bus_ns) * 1e-9,
+      wall.wall_s, virt.wall_s, wall.wall_s / std::max(virt.wall_s, 1e-9));
+}
 
 TEST(RepeatabilityTest, SigmasOfThePenTip) {
   const motion::Cell cell = motion::DefaultCell();

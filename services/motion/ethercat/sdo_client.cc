@@ -1,7 +1,6 @@
 #include "services/motion/ethercat/sdo_client.h"
 
 #include <algorithm>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -37,7 +36,8 @@ std::string SdoClient::Name() const { return SlaveName(slave_.position, slave_.s
 
 absl::Status SdoClient::WaitMailbox(std::uint16_t sm_status_reg, bool want_full,
                                     absl::string_view what) {
-  const absl::Time deadline = absl::Now() + options_.timeout;
+  Clock& clock = link_.clock();
+  const std::int64_t deadline_ns = clock.NowNs() + absl::ToInt64Nanoseconds(options_.timeout);
   std::uint8_t status = 0;
   while (true) {
     INKCELL_ASSIGN_OR_RETURN(
@@ -47,14 +47,14 @@ absl::Status SdoClient::WaitMailbox(std::uint16_t sm_status_reg, bool want_full,
     if (wkc == 1 && ((status & sm::kStatusMailboxFull) != 0) == want_full) {
       return absl::OkStatus();
     }
-    if (absl::Now() >= deadline) {
+    if (clock.NowNs() >= deadline_ns) {
       return absl::DeadlineExceededError(
           absl::StrCat(what, ": mailbox ", want_full ? "reply" : "empty", " not seen within ",
                        absl::FormatDuration(options_.timeout), " (SM status 0x", absl::Hex(status),
                        ", wkc ", wkc, ")"));
     }
     if (options_.poll_interval > absl::ZeroDuration()) {
-      std::this_thread::sleep_for(absl::ToChronoNanoseconds(options_.poll_interval));
+      clock.SleepForNs(absl::ToInt64Nanoseconds(options_.poll_interval));
     }
   }
 }
@@ -76,7 +76,8 @@ absl::StatusOr<std::vector<std::uint8_t>> SdoClient::Roundtrip(const std::vector
       link_.Write(Command::kFpwr, Address(slave_.station, slave_.mailbox_out_start), out_,
                   options_.frame_retries, what));
   INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, absl::StrCat(what, ": mailbox write")));
-  const absl::Time deadline = absl::Now() + options_.timeout;
+  Clock& clock = link_.clock();
+  const std::int64_t deadline_ns = clock.NowNs() + absl::ToInt64Nanoseconds(options_.timeout);
   in_.resize(slave_.mailbox_in_bytes);
   while (true) {
     INKCELL_RETURN_IF_ERROR(WaitMailbox(reg::Sm(1) + reg::kSmStatusByte, true, what));
@@ -96,7 +97,7 @@ absl::StatusOr<std::vector<std::uint8_t>> SdoClient::Roundtrip(const std::vector
       }
       // An emergency or another service: not our answer, keep waiting.
     }
-    if (absl::Now() >= deadline) {
+    if (clock.NowNs() >= deadline_ns) {
       return absl::DeadlineExceededError(
           absl::StrCat(what, ": no SDO response within ", absl::FormatDuration(options_.timeout)));
     }

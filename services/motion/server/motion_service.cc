@@ -123,8 +123,10 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
         if (!spec.ok()) return spec.status();
         so.faults.push_back(*spec);
       }
-      absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
-          ecat_sim::InProcessBus::Start(so, /*max_clock_step_ns=*/10'000'000);
+      // Virtual time: an execution runs as fast as the CPU allows, its feedback the same as on
+      // the wall clock, and a busy host cannot make a cycle late.
+      absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus = ecat_sim::InProcessBus::Start(
+          so, options_.sim_paced ? ecat_sim::SimTime::kVirtualPaced : ecat_sim::SimTime::kVirtual);
       if (!bus.ok()) return bus.status();
       sim_ = *std::move(bus);
       transport_ = &sim_->transport();
@@ -466,10 +468,14 @@ class MotionServiceImpl::ExecuteReactor final
     o.reply_timeout_cycles = svc_.options_.reply_timeout_cycles;
     o.rt_priority = svc_.options_.rt_priority;
     o.wkc_error_tolerance = svc_.options_.wkc_error_tolerance;
-    o.overrun_stop_cycles = svc_.options_.overrun_stop_cycles > 0
-                                ? svc_.options_.overrun_stop_cycles
-                                : (svc_.sim_ != nullptr ? 1000.0 : o.overrun_stop_cycles);
-    ec::Master master(*svc_.transport_);
+    if (svc_.options_.overrun_stop_cycles > 0) {
+      o.overrun_stop_cycles = svc_.options_.overrun_stop_cycles;
+    }
+    // The in-process simulator's clock for the executor and the master; a wire keeps the wall.
+    o.clock = svc_.sim_ != nullptr ? &svc_.sim_->clock() : nullptr;
+    ec::MasterOptions mo;
+    mo.clock = o.clock;
+    ec::Master master(*svc_.transport_, mo);
     std::atomic<bool> done{false};
     std::thread progress([&] {
       const auto period = std::chrono::duration<double>(svc_.options_.progress_period_s);

@@ -12,8 +12,9 @@
 //   an id that was already used is refused (ALREADY_EXISTS, with what happened to it), so a
 //   retried request can never ink a ball twice. Dry runs are not recorded.
 // - A cancelled call, Stop, or a dropped client stops the motion (quick stop, valve off).
-// - The bus (a raw socket on a network interface, or the slave simulator in-process) lives as
-//   long as the service, so the axes keep their positions from one execution to the next.
+// - The bus (a raw socket on a network interface, or the slave simulator in-process on virtual
+//   time) lives as long as the service, so the axes keep their positions from one execution to
+//   the next.
 //
 // Data layout under options.data_dir: trajectories/<trajectory_id>/{traj.csv,report.json},
 // ops/<sha256(operation_id)>.json, executions/<sha256(operation_id)>/feedback.csv.
@@ -39,9 +40,13 @@ struct MotionServiceOptions {
   std::string data_dir = "inkcell-data";  ///< trajectories, operation records, feedback
   std::string plan_data;  ///< the planning service's data dir (plans/<plan_id>/plan.json)
   std::string cell_path;  ///< cell JSON; empty = the built-in cell
-  /// Network interface of the EtherCAT bus; empty = the slave simulator in this process.
+  /// Network interface of the EtherCAT bus (wall clock); empty = the slave simulator in this
+  /// process, on virtual time (an execution takes as long as the CPU needs, not the motion's).
   std::string interface;
-  std::string sim_faults;          ///< in-process simulator faults, ';'-separated (tests, demos)
+  std::string sim_faults;  ///< in-process simulator faults, ';'-separated (tests, demos)
+  /// In-process simulator only: hold its virtual time to the wall clock's pace, so an execution
+  /// lasts as long as its motion (tests that stop a running execution from outside).
+  bool sim_paced = false;
   double cycle_ms = 1.0;           ///< bus cycle
   double progress_period_s = 0.2;  ///< progress messages at most this often
   /// SCHED_FIFO priority of the bus cycle thread (0 = normal scheduling; needs root).
@@ -52,8 +57,7 @@ struct MotionServiceOptions {
   /// the motion stops (the drives hold their last setpoint meanwhile).
   int wkc_error_tolerance = 0;
   /// The master stops when its cycle thread wakes this many cycles late (its own watchdog).
-  /// 0 = 50 on a wire; with the in-process simulator, whose clock does not see host stalls,
-  /// 1000 (a host too busy to run the master is not a bus fault there).
+  /// 0 = the executor's 50 (on virtual time no cycle is ever late).
   double overrun_stop_cycles = 0;
   /// Execute streams open at once (each has a thread of its own while it lasts); more are
   /// RESOURCE_EXHAUSTED at once. Only one executes at a time; the others are refused
