@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <charconv>
 #include <chrono>
 #include <cmath>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <random>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -343,16 +345,206 @@ TEST(TrajectoryPlotTest, MarksAnOverLimitSampleInRed) {
   EXPECT_GT(CountRed(*image), 20);
 }
 
+// The plot's colours the checks below look for (trajectory_plot.cc).
+constexpr Rgb kWhite{255, 255, 255};
+constexpr Rgb kFrameGrey{90, 90, 90};
+constexpr Rgb kQ1Blue{31, 119, 180};
+constexpr Rgb kQ2Orange{255, 127, 14};
+constexpr Rgb kQ7Black{40, 40, 40};
+
+// A data rectangle found in the picture from its frame: columns [x0, x1], rows [y0, y1].
+struct PlotBox {
+  int x0 = 0, x1 = 0, y0 = 0, y1 = 0;
+};
+
+// Runs of indices whose count is at least `min_count`, each run as [first, last].
+std::vector<std::pair<int, int>> Runs(const std::vector<int>& count, int min_count) {
+  std::vector<std::pair<int, int>> runs;
+  for (int i = 0; i < static_cast<int>(count.size()); ++i) {
+    if (count[i] < min_count) continue;
+    if (!runs.empty() && runs.back().second == i - 1) {
+      runs.back().second = i;
+    } else {
+      runs.emplace_back(i, i);
+    }
+  }
+  return runs;
+}
+
+// The panels, top to bottom, found as the long frame-grey lines (the frame is drawn last).
+std::vector<PlotBox> FindPanels(const Image& image) {
+  std::vector<int> per_row(image.height, 0), per_col(image.width, 0);
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      if (GetPixel(image, x, y) == kFrameGrey) {
+        ++per_row[y];
+        ++per_col[x];
+      }
+    }
+  }
+  const std::vector<std::pair<int, int>> rows = Runs(per_row, image.width / 2);
+  const std::vector<std::pair<int, int>> cols = Runs(per_col, 100);
+  std::vector<PlotBox> boxes;
+  if (cols.size() != 2 || rows.size() % 2 != 0) return boxes;
+  for (std::size_t i = 0; i + 1 < rows.size(); i += 2) {
+    boxes.push_back(
+        {cols[0].second + 1, cols[1].first - 1, rows[i].second + 1, rows[i + 1].first - 1});
+  }
+  return boxes;
+}
+
+// Mean row of the pixels of `color` in each column of `box`; NaN where the column has none.
+std::vector<double> CurveRows(const Image& image, const PlotBox& box, Rgb color) {
+  std::vector<double> rows;
+  for (int x = box.x0; x <= box.x1; ++x) {
+    double sum = 0;
+    int n = 0;
+    for (int y = box.y0; y <= box.y1; ++y) {
+      if (GetPixel(image, x, y) == color) {
+        sum += y;
+        ++n;
+      }
+    }
+    rows.push_back(n > 0 ? sum / n : std::nan(""));
+  }
+  return rows;
+}
+
+// Fits row = a + b·value over the columns where the curve was found; returns {a, b, RMS px}.
+struct RowFit {
+  double a = 0, b = 0, rms = 1e9;
+  int columns = 0;
+};
+RowFit FitRows(const std::vector<double>& rows, const std::vector<double>& values) {
+  double n = 0, sv = 0, sr = 0, svv = 0, svr = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (std::isnan(rows[i])) continue;
+    n += 1;
+    sv += values[i];
+    sr += rows[i];
+    svv += values[i] * values[i];
+    svr += values[i] * rows[i];
+  }
+  RowFit f;
+  f.columns = static_cast<int>(n);
+  if (n < 2) return f;
+  f.b = (n * svr - sv * sr) / (n * svv - sv * sv);
+  f.a = (sr - f.b * sv) / n;
+  double e = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (!std::isnan(rows[i])) e += std::pow(rows[i] - (f.a + f.b * values[i]), 2);
+  }
+  f.rms = std::sqrt(e / n);
+  return f;
+}
+
+// Residual RMS (px) of `rows` against row = a + b·value with a given fit.
+double RmsAgainst(const RowFit& f, const std::vector<double>& rows,
+                  const std::vector<double>& values) {
+  double e = 0;
+  int n = 0;
+  for (std::size_t i = 0; i < rows.size(); ++i) {
+    if (std::isnan(rows[i])) continue;
+    e += std::pow(rows[i] - (f.a + f.b * values[i]), 2);
+    ++n;
+  }
+  return n > 0 ? std::sqrt(e / n) : 1e9;
+}
+
+int NonBackground(const Image& image) {
+  int n = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) n += !(GetPixel(image, x, y) == kWhite);
+  }
+  return n;
+}
+
+// Axis j of MakeTrajectory(seconds, ., table_rad) at time t (its definition, written out).
+double MadeQ(int j, double t, double seconds, double table_rad) {
+  if (j == 6) return table_rad * t / seconds;
+  return (0.3 + 0.1 * j) * std::sin(0.5 * (j + 1) * t + j) - 0.5 + 0.2 * j;
+}
+
+TEST(TrajectoryPlotTest, CurvesLieWhereTheSamplesSay) {
+  const std::string path = TempDir() + "/curves.png";
+  ASSERT_TRUE(WriteTrajectoryPlot(path, MakeTrajectory(30.0), Limits()).ok());
+  const absl::StatusOr<Image> image = ReadPng(path);
+  ASSERT_TRUE(image.ok()) << image.status();
+  // Positions and velocities: two panels, the full width less the tick labels.
+  const std::vector<PlotBox> panels = FindPanels(*image);
+  ASSERT_EQ(panels.size(), 2u);
+  const PlotBox& pos = panels[0];
+  EXPECT_GT(pos.x1 - pos.x0, kTrajectoryPlotWidth * 3 / 4);
+  EXPECT_GT(pos.y1 - pos.y0, kTrajectoryPlotHeight / 4);
+  EXPECT_LT(pos.y1, panels[1].y0);
+  // Column x shows time (x - x0) / (x1 - x0) · 30 s. q1's pixels follow its sine up to a linear
+  // value scale, higher values higher up; q2 shares that scale (same panel).
+  std::vector<double> q1, q2;
+  for (int x = pos.x0; x <= pos.x1; ++x) {
+    const double t = 30.0 * (x - pos.x0) / (pos.x1 - pos.x0);
+    q1.push_back(MadeQ(0, t, 30.0, 1.0));
+    q2.push_back(MadeQ(1, t, 30.0, 1.0));
+  }
+  const std::vector<double> rows1 = CurveRows(*image, pos, kQ1Blue);
+  const RowFit fit = FitRows(rows1, q1);
+  // Where other curves cross it they hide it (q1 is drawn first).
+  EXPECT_GT(fit.columns, (pos.x1 - pos.x0) * 3 / 4) << "q1 is drawn across the whole panel";
+  EXPECT_LT(fit.rms, 1.5) << "q1's pixels are off its values";
+  EXPECT_LT(fit.b, 0) << "larger values must be drawn higher";
+  // The panel's value range holds every position (q2 reaches about 1.0 rad, q1 about -0.8).
+  EXPECT_LT(std::abs(fit.b) * (1.0 - -0.8), pos.y1 - pos.y0);
+  EXPECT_GT(std::abs(fit.b) * (1.0 - -0.8), (pos.y1 - pos.y0) / 2.0);
+  EXPECT_LT(RmsAgainst(fit, CurveRows(*image, pos, kQ2Orange), q2), 1.5);
+  // A shifted copy of the truth does not fit: the check can tell a misplaced curve.
+  std::vector<double> q1_late;
+  for (int x = pos.x0; x <= pos.x1; ++x) {
+    q1_late.push_back(MadeQ(0, 30.0 * (x - pos.x0) / (pos.x1 - pos.x0) + 1.0, 30.0, 1.0));
+  }
+  EXPECT_GT(FitRows(rows1, q1_late).rms, 3.0);
+  // Ink, not paint: curves, text, grid and valve shading cover some but not most of the picture.
+  const int ink = NonBackground(*image);
+  EXPECT_GT(ink, kTrajectoryPlotWidth * kTrajectoryPlotHeight / 10);
+  EXPECT_LT(ink, kTrajectoryPlotWidth * kTrajectoryPlotHeight * 55 / 100);  // about 41 %
+}
+
 TEST(TrajectoryPlotTest, HandlesShortAndTurntableHeavyTrajectories) {
   const std::string dir = TempDir();
-  // Fewer samples than pixel columns, and a turntable turning 4 rad (own panel).
+  // Fewer samples than pixel columns, and a turntable turning 4π rad: q7 gets its own panel
+  // between positions and velocities, where it is a straight ramp from 0 to 4π.
+  // Limits it stays within, so that no violation shading covers the ramp.
+  AxisLimits limits = Limits();
+  limits.vel[6] = 30.0;
+  limits.pos_max[6] = 20.0;
   ASSERT_TRUE(
-      WriteTrajectoryPlot(dir + "/short.png", MakeTrajectory(0.5, 0.001, 4 * M_PI), Limits()).ok());
-  EXPECT_TRUE(ReadPng(dir + "/short.png").ok());
+      WriteTrajectoryPlot(dir + "/short.png", MakeTrajectory(0.5, 0.001, 4 * M_PI), limits).ok());
+  const absl::StatusOr<Image> image = ReadPng(dir + "/short.png");
+  ASSERT_TRUE(image.ok()) << image.status();
+  EXPECT_EQ(image->width, kTrajectoryPlotWidth);
+  EXPECT_EQ(image->height, kTrajectoryPlotHeight);
+  const std::vector<PlotBox> panels = FindPanels(*image);
+  ASSERT_EQ(panels.size(), 3u);
+  const PlotBox& table = panels[1];
+  EXPECT_LT(table.y1 - table.y0, panels[0].y1 - panels[0].y0) << "the turntable panel is small";
+  std::vector<double> q7;
+  for (int x = table.x0; x <= table.x1; ++x) {
+    q7.push_back(MadeQ(6, 0.5 * (x - table.x0) / (table.x1 - table.x0), 0.5, 4 * M_PI));
+  }
+  const RowFit fit = FitRows(CurveRows(*image, table, kQ7Black), q7);
+  EXPECT_GT(fit.columns, (table.x1 - table.x0) * 8 / 10);
+  EXPECT_LT(fit.rms, 1.5);
+  EXPECT_LT(fit.b, 0);
+  // The ramp spans the panel's height less a 6 % margin at each end.
+  EXPECT_NEAR(std::abs(fit.b) * 4 * M_PI, (table.y1 - table.y0) / 1.12, 3.0);
+  EXPECT_EQ(CountRed(*image), 0);
+
+  // One sample: a dot per axis, still two panels and little ink.
   Trajectory one;
   one.samples.resize(1);
   ASSERT_TRUE(WriteTrajectoryPlot(dir + "/one.png", one, Limits()).ok());
-  EXPECT_TRUE(ReadPng(dir + "/one.png").ok());
+  const absl::StatusOr<Image> dot = ReadPng(dir + "/one.png");
+  ASSERT_TRUE(dot.ok()) << dot.status();
+  EXPECT_EQ(FindPanels(*dot).size(), 2u);
+  EXPECT_LT(NonBackground(*dot), NonBackground(*image));
 }
 
 TEST(TrajectoryPlotTest, RejectsBadInput) {
