@@ -8,3 +8,6 @@ target_link_libraries(inkcell_scan_server PUBLIC inkcell_scan_store inkcell_rpc 
 
 add_executable(inkcell-scand ../main.cc)
 target_link_libraries(inkcell-scand PRIVATE inkcell_scan_server)
+
+inkcell_test(NAME scan_store_test SOURCES scan_store_test.cc
+  LIBS inkcell_scan_store inkcell_sim GTest::gmock)
