@@ -39,8 +39,9 @@ if(TARGET stage_services_test)
     INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(stage_services_test inkcell-scand)
 endif()
+# The simulator in-process on virtual time: ≈ 2 s.
 inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc arc_plan.cc
-  LIBS inkcell_motion_server inkcell_reports inkcell_sim gRPC::grpc++ TIMEOUT 300)
+  LIBS inkcell_motion_server inkcell_reports inkcell_sim gRPC::grpc++ TIMEOUT 60)
 # The rpc bootstrap over real gRPC: stuck pool → NOT_SERVING, throwing handler → INTERNAL,
 # bounded shutdown with a call stuck for good.
 inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc
@@ -53,19 +54,20 @@ if(TARGET cli_trajectory_test)
   add_dependencies(cli_trajectory_test inkcell)
 endif()
 
-# The whole cell as processes (the five daemons, the EtherCAT simulator, SQLite, the simulated
-# camera): 5 balls from a C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s
-# of inkcell-jobd. ≈ 9 min on 2 cores (the robot inks ~10 + 4 balls in full; ~28 s each).
+# The whole cell as processes (the five daemons, the EtherCAT simulator inside the motion
+# service on virtual time, SQLite, the simulated camera): 5 balls from a C++ client, 5 from a
+# Python client, and a 10-ball run with 20 kill -9s of inkcell-jobd. ≈ 2 min on 2 cores (a ball
+# ≈ 5.5 s, its 15–29 s of motion 0.15–0.3 s of it; was ≈ 8.5 min on the wall clock).
 inkcell_test(NAME cell_e2e_test SOURCES cell_e2e_test.cc
   LIBS inkcell_cell inkcell_job inkcell_sim inkcell_common gRPC::grpc++ SQLite::SQLite3
        nlohmann_json::nlohmann_json
-  TIMEOUT 900 LABELS e2e)
+  TIMEOUT 360 LABELS e2e)
 if(TARGET cell_e2e_test)
   target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
                    inkcell-jobd inkcell-ecat-sim)
-  # Alone: the simulated bus runs at 1 kHz, and a saturated 2-core VM delays even its
-  # SCHED_FIFO cycle thread by up to 100 ms, which the motion service rightly stops on.
+  # Alone: the crash test aims its kills at stages a fraction of a second long (the bus, on
+  # virtual time, no longer needs it: no cycle can be late there).
   set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
 endif()
 

@@ -1,7 +1,8 @@
 // The whole cell as processes (issue 7, "What it must show"): the five daemons on loopback, the
-// EtherCAT slave simulator on a veth pair (root) or inside the motion service, the SQLite job
-// store in a work dir, the simulated camera — and a client that submits generated balls the way
-// a plant's MES would.
+// EtherCAT slave simulator inside the motion service on virtual time (a ball's motion takes
+// well under a second of wall time, with the feedback it would have on the wall clock; the
+// wall-clock bus over a veth pair is ecat_veth_test's), the SQLite job store in a work dir, the
+// simulated camera — and a client that submits generated balls the way a plant's MES would.
 //
 // - CppClient: 5 balls (paper, 8-panel, 12-panel in turn) → all PASSED with their metrics in
 //   the store; one request id sent 100 times (from 4 threads) → one job.
@@ -54,8 +55,9 @@ namespace {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
-// Pen speed on the curves. The recipe's 100 mm/s makes one ball ≈ 34 s (29 s of motion); at
-// this speed a ball takes ≈ 16 s on this 2-core machine and the robot stays within its limits.
+// Pen speed on the curves. The recipe's 100 mm/s makes one ball's motion ≈ 29 s; at this speed
+// it is 15–29 s and the robot stays within its limits. On virtual time that motion takes
+// 0.15–0.3 s of wall time; a ball ≈ 5.5 s, most of it the camera and the inspection.
 constexpr double kInkSpeedMmS = 300;
 // How long inspection waits for the camera's images (the camera renders within ~2 s).
 constexpr double kCameraWaitS = 30;
@@ -188,6 +190,7 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir) {
   o.bins = *bins;
   o.ink_speed_mm_s = kInkSpeedMmS;
   o.camera_wait_s = kCameraWaitS;
+  o.bus = "in-memory";  // virtual time
   const auto t0 = Clock::now();
   absl::StatusOr<std::unique_ptr<SimulatedCell>> cell = SimulatedCell::Start(o);
   EXPECT_TRUE(cell.ok()) << cell.status();
@@ -704,7 +707,7 @@ double DelayInto(Aim a, double u) {
     case Aim::kPlan:
       return 0.4 * u;
     case Aim::kExecute:
-      return 0.5 + 14.5 * u;  // the move to the start (≈ 7–13 s), then inking
+      return 0.12 * u;  // planning the trajectory, the move to the start, then inking
     case Aim::kInspect:
       return 2.0 * u;
   }
@@ -731,8 +734,8 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   ASSERT_NE(run, nullptr);
 
   // The kills, aimed at the stage the current job is in, each after a seeded random delay into
-  // it (stage times here: scan ≈ 0.2 s, plan ≈ 0.9 s, execution 20–35 s of which the move to
-  // the start is 7–13 s, inspection ≈ 3.5 s).
+  // it (stage times here: scan ≈ 0.2 s, plan ≈ 0.9 s, execution 0.15–0.3 s — 20–35 s of motion
+  // on virtual time, the trajectory's planning included — inspection ≈ 4 s).
   // Per job: scan, plan, then execution (the job ends IN_DOUBT) or inspection (it goes on to
   // PASSED); 8 jobs take the 20 kills, the last 2 run undisturbed. Execution kills dominate:
   // they are what must never ink twice, and they keep the run short.

@@ -28,8 +28,9 @@ add_library(inkcell_ethercat
 )
 target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_motion absl::str_format)
 
-# CiA 402 (pure) and the master against the slave simulator in-process (in-memory link).
+# CiA 402 (pure), the clocks, and the master against the slave simulator in-process (in-memory
+# link; the synchronous bus on virtual time, one run on the wall clock to compare): ≈ 2 s.
 inkcell_test(NAME ethercat_master_test
   SOURCES cia402_test.cc master_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
-  TIMEOUT 120)
+  TIMEOUT 60)
