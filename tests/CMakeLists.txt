@@ -4,8 +4,9 @@ if(INKCELL_BUILD_TESTS)
   target_compile_definitions(cli_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>")
   add_dependencies(cli_test inkcell)
   # The EtherCAT master and the slave simulator as two processes on a veth pair (root only;
-  # skips otherwise), with tshark checking the wire.
-  inkcell_test(NAME ecat_veth_test SOURCES ecat_veth_test.cc LIBS inkcell_motion TIMEOUT 120)
+  # skips otherwise), with tshark checking the wire. On the wall clock, as a real bus.
+  inkcell_test(NAME ecat_veth_test SOURCES ecat_veth_test.cc LIBS inkcell_motion TIMEOUT 120
+               LABELS wall-clock)
   target_compile_definitions(ecat_veth_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>"
                              INKCELL_ECAT_SIM="$<TARGET_FILE:inkcell-ecat-sim>")
   add_dependencies(ecat_veth_test inkcell inkcell-ecat-sim)
@@ -69,6 +70,13 @@ if(TARGET cell_e2e_test)
   # Alone: the crash test aims its kills at stages a fraction of a second long (the bus, on
   # virtual time, no longer needs it: no cycle can be late there).
   set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
+  # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
+  # the motion service on a raw socket (root; skips otherwise). ≈ 35 s; alone, as a real-time
+  # bus on a shared 2-core machine needs.
+  add_test(NAME cell_veth_test COMMAND cell_e2e_test --gtest_also_run_disabled_tests
+                                       --gtest_filter=CellVethTest.*)
+  set_tests_properties(cell_veth_test PROPERTIES TIMEOUT 300 LABELS "e2e;wall-clock"
+                       RUN_SERIAL TRUE)
 endif()
 
 # The attack suite: the hardening probes (FIFOs, /dev/zero, symlink races, traversal, huge and

@@ -181,7 +181,9 @@ struct CellRun {
   std::string motion_data() const { return (workdir / "data" / "motion").string(); }
 };
 
-std::unique_ptr<CellRun> StartCell(const fs::path& workdir) {
+// `bus`: "in-memory" (the simulator inside the motion service, virtual time) or "veth" (the
+// simulator as a process on a veth pair, the wall clock).
+std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& bus = "in-memory") {
   absl::StatusOr<CellBinaries> bins = FindCellBinaries(SelfDir());
   EXPECT_TRUE(bins.ok()) << bins.status();
   if (!bins.ok()) return nullptr;
@@ -190,7 +192,7 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir) {
   o.bins = *bins;
   o.ink_speed_mm_s = kInkSpeedMmS;
   o.camera_wait_s = kCameraWaitS;
-  o.bus = "in-memory";  // virtual time
+  o.bus = bus;
   const auto t0 = Clock::now();
   absl::StatusOr<std::unique_ptr<SimulatedCell>> cell = SimulatedCell::Start(o);
   EXPECT_TRUE(cell.ok()) << cell.status();
@@ -470,6 +472,40 @@ TEST(CellE2eTest, CppClientFiveBallsPassWithMetricsInTheStore) {
   run.reset();  // stops the cell: the store is ours now
   CheckStoreAfterHappyRun(store_path, balls);
   std::printf("CppClient: %.1f s\n", Since(t0));
+}
+
+// One ball on the wall clock, as a real bus runs: the slave simulator as its own process on a
+// veth pair, the motion service's master on a raw socket (its cycle on CLOCK_MONOTONIC). Its own
+// CTest entry (cell_veth_test, label wall-clock, with --gtest_also_run_disabled_tests), so
+// cell_e2e_test stays on virtual time. Skips without root or iproute2.
+TEST(CellVethTest, DISABLED_OneBallPassesOnTheWallClockOverVeth) {
+  int rc = 0;
+  RunShell("command -v ip", &rc);
+  if (::geteuid() != 0 || rc != 0) GTEST_SKIP() << "a veth pair needs root and iproute2 (ip)";
+  const auto t0 = Clock::now();
+  WorkDir w("veth");
+  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 1, 1, "veth-ball");
+  ASSERT_EQ(balls.size(), 1u);
+  std::unique_ptr<CellRun> run = StartCell(w.path(), "veth");
+  ASSERT_NE(run, nullptr);
+  EXPECT_EQ(run->cell->bus_description().rfind("veth pair ", 0), 0u)
+      << run->cell->bus_description();
+  auto stub = v1::JobService::NewStub(run->JobChannel());
+  grpc::ClientContext ctx;
+  ctx.set_deadline(In(10));
+  v1::CreateJobResponse resp;
+  const grpc::Status s = stub->CreateJob(&ctx, CreateRequest(balls[0], "veth-"), &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  const std::string id = resp.job().job_id();
+  const std::map<std::string, v1::Job> last = FollowJobs(*stub, {id}, 300);
+  ASSERT_TRUE(last.count(id));
+  EXPECT_EQ(last.at(id).state(), v1::JOB_STATE_PASSED) << last.at(id).reason();
+  const auto ops = OpsByJob(run->motion_data());
+  EXPECT_EQ(ops.count(id) ? ops.at(id).size() : 0u, 1u);
+  const std::string store_path = run->cell->store_path();
+  run.reset();
+  CheckStoreAfterHappyRun(store_path, balls);
+  std::printf("Veth: %.1f s\n", Since(t0));
 }
 
 TEST(CellE2eTest, PythonClientFiveBallsPass) {
@@ -894,7 +930,6 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   // No ball executed twice; exactly the balls caught executing are IN_DOUBT.
   const auto ops = OpsByJob(run->motion_data());
   std::set<std::string> in_doubt;
-  int motion_faults = 0;
   for (const auto& [id, state] : state_of_job) {
     if (state == "IN_DOUBT") in_doubt.insert(id);
     const std::size_t n = ops.count(id) ? ops.at(id).size() : 0;
@@ -910,14 +945,10 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
           << "job " << id << ": its motion was cut off (" << ops.at(id)[0].state << ": "
           << ops.at(id)[0].reason << ") but the job says " << state;
     }
-    if (state == "FAILED" && n == 1 && !cut_off && ops.at(id)[0].state == "stopped") {
-      // The motion service stopped the robot on a fault of its own (a drive, the bus, a late
-      // cycle on a loaded machine): FAILED with the reason is right, and not the crash's doing.
-      std::printf("  note: job %s FAILED on a motion fault, not the crash: %s\n", id.c_str(),
-                  reason_of_job[id].c_str());
-      ++motion_faults;
-    } else if (state != "IN_DOUBT") {
-      // Inspected to a verdict (whether it is PASSED is the end-to-end tests' business).
+    if (state != "IN_DOUBT") {
+      // Inspected to a verdict (whether it is PASSED is the end-to-end tests' business). On
+      // virtual time no cycle is late, so no motion stops on a fault of its own either (on the
+      // wall clock a loaded machine could make one FAILED).
       EXPECT_TRUE(state == "PASSED" || state == "REJECTED")
           << "job " << id << " is " << state << ": " << reason_of_job[id];
     }
@@ -928,7 +959,6 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   EXPECT_EQ(in_doubt, executing_at_a_kill)
       << "IN_DOUBT: " << absl::StrJoin(in_doubt, ", ")
       << "; caught EXECUTING: " << absl::StrJoin(executing_at_a_kill, ", ");
-  std::printf("  %d job(s) FAILED on a motion fault of their own (not the crash)\n", motion_faults);
   std::printf("  %zu ball(s) caught executing, all IN_DOUBT:", in_doubt.size());
   for (const std::string& id : in_doubt) {
     std::printf(" %s (motion %s)", id.c_str(),

@@ -300,8 +300,8 @@ TEST_F(CliTest, CollinearCalibrationIsRefused) {
   EXPECT_FALSE(Exists("plan.json"));
 }
 
-// The README's main job: the whole cell as processes (in-memory bus here; the veth bus is
-// covered by the end-to-end tests), one ball to PASSED, the JSON summary last.
+// The README's main job: the whole cell as processes (in-memory bus here, on virtual time; the
+// veth bus is covered by cell_veth_test), one ball to PASSED, the JSON summary last.
 TEST_F(CliTest, DemoRunsOneBallThroughTheCellAndEndsWithJson) {
   Result r = Run("demo --balls 1 --bus in-memory --workdir " + P("demo"));
   ASSERT_EQ(r.code, 0) << r.out << r.err;

@@ -139,9 +139,10 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   } else {
     c->bus_description_ =
         o.bus == "in-memory"
-            ? "in-memory (as asked): the slave simulator runs inside inkcell-motiond"
-            : "in-memory: the slave simulator runs inside inkcell-motiond (no veth pair: that "
-              "needs root and iproute2)";
+            ? "in-memory (as asked): the slave simulator runs inside inkcell-motiond, on "
+              "virtual time"
+            : "in-memory: the slave simulator runs inside inkcell-motiond, on virtual time (no "
+              "veth pair: that needs root and iproute2)";
   }
 
   const std::string data = (w / "data").string();

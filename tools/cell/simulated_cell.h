@@ -2,7 +2,8 @@
 // motion and inspection services and the job service (SQLite in the work dir), each on a free
 // loopback port; the EtherCAT bus either on a veth pair — the slave simulator
 // (inkcell-ecat-sim) in a network namespace of its own, the motion service's master on the other
-// end — when the machine allows it (root, iproute2), or the simulator inside the motion service.
+// end, on the wall clock — when the machine allows it (root, iproute2), or the simulator inside
+// the motion service, on virtual time (a ball's motion takes a fraction of a second).
 // Used by `inkcell demo` and the end-to-end and crash tests.
 //
 //   CellOptions o;  o.workdir = "demo";  o.bins = *FindCellBinaries(argv0_dir);
@@ -53,7 +54,7 @@ class SimulatedCell {
 
   const std::string& job_address() const { return job_address_; }
   /// One line: "veth pair ikA1234 ⇄ ikB1234 (simulator in namespace inkcell-1234)" or
-  /// "in-memory (the slave simulator runs inside inkcell-motiond: ...)".
+  /// "in-memory (the slave simulator runs inside inkcell-motiond, on virtual time ...)".
   const std::string& bus_description() const { return bus_description_; }
   const std::string& camera_dir() const { return camera_dir_; }
   const std::string& store_path() const { return store_path_; }
