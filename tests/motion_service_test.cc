@@ -239,6 +239,7 @@ TEST_F(MotionServiceTest, ExecutesToTheEndAndNeverRunsAnOperationTwice) {
   const v1::ExecuteProgress& fin = r.messages.back();
   EXPECT_EQ(fin.result(), v1::EXECUTION_RESULT_COMPLETED) << fin.stop_reason();
   EXPECT_EQ(fin.wkc_errors(), 0u) << fin.stop_reason();
+  EXPECT_EQ(fin.late_cycles(), 0u);  // the in-process simulator runs on virtual time
   EXPECT_LT(fin.max_following_error_rad(), 0.03);
   ASSERT_FALSE(fin.feedback_csv_path().empty());
   std::ifstream fb(fin.feedback_csv_path());

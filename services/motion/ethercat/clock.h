@@ -4,11 +4,12 @@
 // slave simulator inside the process it is a VirtualClock, so a simulated execution runs as fast
 // as the CPU allows and its feedback does not depend on how busy the machine is.
 //
-//   ethercat::VirtualClock clock;                  // starts at 1 s, ns
+//   auto bus = ecat_sim::InProcessBus::Start(sim_options);  // owns a VirtualClock
 //   ethercat::ExecutorOptions o;
-//   o.clock = &clock;                              // nullptr = CLOCK_MONOTONIC
-//   std::int64_t next = clock.NowNs();
-//   next += 1'000'000;                             // one 1 ms bus cycle
+//   o.clock = &(*bus)->clock();                    // nullptr = CLOCK_MONOTONIC (a wire)
+//
+//   ethercat::VirtualClock clock;                  // starts at 1 s
+//   const std::int64_t next = clock.NowNs() + 1'000'000;  // one 1 ms bus cycle on, ns
 //   clock.SleepUntilNs(next);                      // returns at once; NowNs() == next
 #pragma once
 
