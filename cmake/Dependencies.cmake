@@ -10,7 +10,7 @@ find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)
 # OpenSSL's libcrypto 3.0 (libssl-dev): SHA-256 in common/sha256.cc; gRPC loads it already.
 find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
-# liblzf 3.6 (liblzf-dev): the LZF blocks of PCL's binary_compressed PCD (common/cloud_io.cc).
+# liblzf 3.6 (liblzf-dev): the LZF blocks of PCL's binary_compressed PCD (common/cloud_io_lzf.cc).
 find_package(liblzf CONFIG QUIET)
 if(NOT TARGET liblzf::liblzf)
   message(FATAL_ERROR "inkcell: liblzf not found; install the Debian package liblzf-dev "

@@ -1,8 +1,19 @@
 # common: cloud type + file IO, recipes, JSON conventions, status and file helpers.
+# The point cloud readers and writer (cloud_io.h): entry points, shared values, one file a format.
+set(INKCELL_CLOUD_IO_SOURCES
+  cloud_io.cc
+  cloud_io_detect.cc
+  cloud_io_lzf.cc
+  cloud_io_pcd.cc
+  cloud_io_ply.cc
+  cloud_io_values.cc
+  cloud_io_write.cc
+  cloud_io_xyz.cc
+)
 add_library(inkcell_common
   allocator_tuning.cc
   client_text.cc
-  cloud_io.cc
+  ${INKCELL_CLOUD_IO_SOURCES}
   euclidean_clusters.cc
   file_root.cc
   file_util.cc
@@ -29,7 +40,7 @@ inkcell_test(NAME cloud_io_test
 # out-of-bounds read on hostile input fails the normal ctest run. Only the IO sources are
 # instrumented (with liblzf's sources compiled in); Abseil and GoogleTest are linked as usual.
 inkcell_test(NAME cloud_io_asan_test
-  SOURCES cloud_io.cc file_util.cc client_text.cc cloud_io_test.cc
+  SOURCES ${INKCELL_CLOUD_IO_SOURCES} file_util.cc client_text.cc cloud_io_test.cc
   LIBS Eigen3::Eigen absl::status absl::statusor absl::strings liblzf::embed)
 # liblzf's own sources, compiled into the sanitized targets: third-party code, not held to our
 # warnings (its lzfP.h trips -Wexpansion-to-defined).
@@ -45,9 +56,9 @@ inkcell_test(NAME raster_test
   SOURCES raster_test.cc
   LIBS inkcell_common PNG::PNG)
 
-# The PNG codec in raster.cc, SHA-256 in sha256.cc, LZF in cloud_io.cc; no public header exposes
-# libpng, OpenSSL or liblzf. The fuzz build compiles liblzf's decoder in, so it is instrumented
-# with the rest.
+# The PNG codec in raster.cc, SHA-256 in sha256.cc, LZF in cloud_io_lzf.cc; no public header
+# exposes libpng, OpenSSL or liblzf. The fuzz build compiles liblzf's decoder in, so it is
+# instrumented with the rest.
 if(INKCELL_FUZZ)
   target_link_libraries(inkcell_common PRIVATE PNG::PNG OpenSSL::Crypto liblzf::embed)
 else()
