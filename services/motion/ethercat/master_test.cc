@@ -555,15 +555,26 @@ TEST(MonotonicClockTest, SleepsToAnAbsoluteDeadline) {
 
 // The same seeded run on the wall clock and on the bus's virtual clock: identical feedback
 // (every row's actual and target positions, valve, working counter, phase and sample) and the
-// same following errors; only the wall time it takes differs (printed, not asserted).
-TEST(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
+// same following errors; only the wall time it takes differs (printed, not asserted). With
+// seeded frame drops too: the same frames are lost, in bring-up and in the cycle.
+struct SameFeedbackCase {
+  const char* name;
+  double drop_rate;
+  int wkc_error_tolerance;
+};
+class VirtualTimeTest : public ::testing::TestWithParam<SameFeedbackCase> {};
+
+TEST_P(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
+  const SameFeedbackCase& c = GetParam();
   SimOptions o;
   o.seed = 11;
+  o.drop_rate = c.drop_rate;
   o.initial_position_rad = {0.02, -0.03, 0, 0.01, 0, 0, 0.05};
   const motion::Trajectory traj = TestTrajectory(0.8, 0.3);
   struct Run {
     ExecutionResult result;
     SimStats stats;
+    std::int64_t frames_sent = 0;
     double wall_s = 0;
     std::int64_t bus_ns = 0;  // time on the bus's clock from bring-up to the end
   };
@@ -571,6 +582,7 @@ TEST(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
     SimBus bus(o, /*threaded=*/false, time);
     ExecutorOptions opt = bus.Options();
     opt.move_to_start = true;
+    opt.wkc_error_tolerance = c.wkc_error_tolerance;
     Run out;
     const std::int64_t bus0 = bus.clock()->NowNs();
     const auto t0 = std::chrono::steady_clock::now();
@@ -580,17 +592,25 @@ TEST(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
     EXPECT_TRUE(r.ok()) << r.status();
     if (r.ok()) out.result = *std::move(r);
     out.stats = bus.Stats();
+    out.frames_sent = bus.frames_sent();
     return out;
   };
   const Run wall = run(ecat_sim::SimTime::kWall);
   const Run virt = run(ecat_sim::SimTime::kVirtual);
   for (const Run* r : {&wall, &virt}) {
     EXPECT_TRUE(r->result.completed) << r->result.reason_text;
-    EXPECT_EQ(r->result.lost_frames, 0);
     EXPECT_EQ(r->result.wkc_errors, 0);
+    if (c.drop_rate == 0) {
+      EXPECT_EQ(r->result.lost_frames, 0);
+    }
+  }
+  if (c.drop_rate > 0) {
+    EXPECT_GT(virt.result.lost_frames, 0);
   }
   EXPECT_EQ(virt.result.late_cycles, 0);  // nothing is late on virtual time
   EXPECT_EQ(virt.result.max_lateness_us, 0);
+  EXPECT_EQ(virt.frames_sent, wall.frames_sent);
+  EXPECT_EQ(virt.result.lost_frames, wall.result.lost_frames);
   EXPECT_EQ(virt.result.cycles, wall.result.cycles);
   EXPECT_EQ(virt.result.samples_sent, wall.result.samples_sent);
   EXPECT_EQ(virt.result.move_samples, wall.result.move_samples);
@@ -617,15 +637,23 @@ TEST(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
         << j;
   }
   EXPECT_EQ(virt.stats.lrw_count, wall.stats.lrw_count);
+  EXPECT_EQ(virt.stats.frames_dropped, wall.stats.frames_dropped);
   EXPECT_EQ(virt.stats.valve_on_cycles, wall.stats.valve_on_cycles);
   // The virtual run spans at least its cycles on its own clock.
   EXPECT_GE(virt.bus_ns, virt.result.cycles * 1'000'000);
   std::printf(
-      "benchmark: %lld cycles (%.2f s of bus time): wall clock %.3f s, virtual clock "
+      "benchmark (%s): %lld cycles (%.2f s of bus time): wall clock %.3f s, virtual clock "
       "%.3f s (%.0fx)\n",
-      static_cast<long long>(virt.result.cycles), static_cast<double>(virt.bus_ns) * 1e-9,
+      c.name, static_cast<long long>(virt.result.cycles), static_cast<double>(virt.bus_ns) * 1e-9,
       wall.wall_s, virt.wall_s, wall.wall_s / std::max(virt.wall_s, 1e-9));
 }
+
+INSTANTIATE_TEST_SUITE_P(Runs, VirtualTimeTest,
+                         ::testing::Values(SameFeedbackCase{"clean", 0, 0},
+                                           SameFeedbackCase{"drops", 0.002, 2}),
+                         [](const ::testing::TestParamInfo<SameFeedbackCase>& i) {
+                           return std::string(i.param.name);
+                         });
 
 TEST(RepeatabilityTest, SigmasOfThePenTip) {
   const motion::Cell cell = motion::DefaultCell();
