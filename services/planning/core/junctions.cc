@@ -133,6 +133,53 @@ void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const Jun
   if (kept.size() >= 8) chain->nodes = std::move(kept);
 }
 
+// Distance from q to the polyline through `chain`'s nodes (closed chains wrap).
+double DistanceToChain(const std::vector<PathNode>& nodes, const NodeChain& chain,
+                       const Eigen::Vector3d& q) {
+  const int n = static_cast<int>(chain.nodes.size());
+  double best = std::numeric_limits<double>::infinity();
+  const int segs = chain.closed ? n : n - 1;
+  for (int i = 0; i < segs; ++i) {
+    const Eigen::Vector3d& a = nodes[chain.nodes[i]].node.point;
+    const Eigen::Vector3d& b = nodes[chain.nodes[(i + 1) % n]].node.point;
+    const Eigen::Vector3d ab = b - a;
+    const double t = std::clamp((q - a).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+    best = std::min(best, (a + t * ab - q).norm());
+  }
+  return best;
+}
+
+// Drops every short open chain that lies along another curve all the way (within a third of a
+// groove width): the merged channel's middle at a shallow crossing, left over when both seams
+// have been bridged through it. Inking it would ink that groove twice.
+void DropDuplicates(const std::vector<PathNode>& nodes, TopologyResult* top,
+                    const JunctionOptions& o) {
+  std::vector<char> drop(top->curves.size(), 0);
+  for (std::size_t c = 0; c < top->curves.size(); ++c) {
+    const NodeChain& chain = top->curves[c];
+    if (chain.closed || chain.nodes.size() > 40) continue;
+    bool along = true;
+    for (int k : chain.nodes) {
+      double d = std::numeric_limits<double>::infinity();
+      for (std::size_t other = 0; other < top->curves.size() && d > o.groove_width_mm / 3;
+           ++other) {
+        if (other == c || drop[other] || top->curves[other].nodes.size() < 2) continue;
+        d = std::min(d, DistanceToChain(nodes, top->curves[other], nodes[k].node.point));
+      }
+      if (d > o.groove_width_mm / 3) {
+        along = false;
+        break;
+      }
+    }
+    if (along) drop[c] = 1;
+  }
+  std::vector<NodeChain> kept;
+  for (std::size_t c = 0; c < top->curves.size(); ++c) {
+    if (!drop[c]) kept.push_back(std::move(top->curves[c]));
+  }
+  top->curves = std::move(kept);
+}
+
 }  // namespace
 
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* top,
@@ -226,6 +273,8 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
     }
     chain.nodes = std::move(out);
   }
+
+  DropDuplicates(*nodes, top, o);
 
   // Gaps close together are one junction.
   std::vector<Junction> junctions;

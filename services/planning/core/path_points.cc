@@ -198,6 +198,10 @@ absl::Status PathPointOptions::Validate() const {
         "split_factor ≥ 1, refine_iterations ≥ 0, "
         "crossing_spread_factor > 1, 0 < crossing_ratio < 1");
   }
+  if (!(profile_half_length >= 0.1 && profile_half_length <= 2)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "path profile_half_length must be in [0.1, 2] layer widths, got ", profile_half_length));
+  }
   return absl::OkStatus();
 }
 
@@ -314,7 +318,8 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
       // Fine: the cross-section vertex, in a short slab across the groove. Where the slab sees
       // one side of the groove only, step towards its points and try again.
       for (int it = 0; it < o.refine_iterations; ++it) {
-        const Profile pr = FitProfile(groove, grid, p, pn.tangent, 0.8 * layer_w, 0.45 * w);
+        const Profile pr =
+            FitProfile(groove, grid, p, pn.tangent, o.profile_half_length * layer_w, 0.45 * w);
         const Eigen::Vector3d lat = p.normalized().cross(pn.tangent).normalized();
         if (!pr.ok) {
           if (pr.used == 0 && std::abs(pr.mean_d) > 0.05) {

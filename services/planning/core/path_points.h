@@ -34,6 +34,11 @@ struct PathPointOptions {
   double crossing_spread_factor = 2.5;  ///< lateral variance above this × the median ⇒ crossing
   double crossing_ratio = 0.3;          ///< or λ₂/λ₁ of the wide neighbourhood above this
   double crossing_sigma_factor = 2.0;   ///< or a cross-section residual above this × the median
+  /// Half-length of the cross-section slab along the groove, in layer widths. Along a curved
+  /// groove the slab's points are centred inwards by κ·h²/6 on average: 0.8 put the 12-panel
+  /// ball's curved seams (κ ≈ 0.013 /mm) 0.055 mm inwards; 0.45 leaves 0.017 mm and still
+  /// averages enough points (lateral RMS 0.02-0.03 mm on straight seams).
+  double profile_half_length = 0.45;
   absl::Status Validate() const;
 };
 

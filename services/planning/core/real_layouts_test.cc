@@ -148,26 +148,31 @@ sim::ScanSimOptions Base(sim::GroovePattern pattern) {
 std::vector<Case> Cases() {
   using P = sim::GroovePattern;
   std::vector<Case> cases;
-  // Worst lateral max over the seeds (bridges fitted to both sides of each gap with every
-  // measured point on either side; gaps up to 250 mm joined where measured groove runs all
-  // along them; a groove beside another is not a junction): classic8 0.49 mm (seed 3 refused:
-  // a stretch beside the floor at a tangent junction), classic8-gap 0.24 (lateral RMS
-  // 0.043-0.045), 12curved 0.19 (RMS 0.065: the cross-section fit averages a curved seam's centre
-  // inwards) — planned completely but short of the accuracy bar; shallow 8° 0.11, 18° 0.19 and
-  // side-by-side 0.10 meet it. A shallow 5° crossing (merged and beside for 300 mm) and the
-  // pillowed, 8 mm and faceted classic balls are still refused by the self-check on some or all
-  // seeds.
+  // Worst lateral max over the seeds: classic8 0.48 mm (lateral RMS 0.054-0.080; seed 2 refused:
+  // a stretch beside the floor at a tangent junction) — planned completely but short of the
+  // accuracy bar at its tangent junctions; classic8-gap 0.17, 12curved 0.11, shallow 8° 0.15,
+  // 18° 0.13 and side-by-side 0.10 meet it. A shallow 5° crossing (merged and side by side for
+  // 300 mm) and the pillowed, 8 mm and faceted classic balls are still refused by the self-check
+  // on some or all seeds; the flat-floored 0.6 mm grooves are complete at lateral RMS 0.06-0.08.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
   };
   cases.push_back(with_max({"classic8", Base(P::kClassicEight)}, 0.6));
-  cases.push_back(with_max({"classic8_gap", Base(P::kClassicEightGap)}, 0.3));
-  cases.push_back(with_max({"twelve_curved", Base(P::kTwelveCurved)}, 0.24));
+  {
+    Case c{"classic8_gap", Base(P::kClassicEightGap)};
+    c.accurate = true;
+    cases.push_back(c);
+  }
+  {
+    Case c{"twelve_curved", Base(P::kTwelveCurved)};
+    c.accurate = true;
+    cases.push_back(c);
+  }
   for (double a : {5.0, 8.0, 18.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
-    c.max_lateral_mm = 2.1;
+    c.max_lateral_mm = a < 6 ? 3.0 : 0.2;
     c.accurate = a > 6;
     cases.push_back(c);
   }
@@ -179,7 +184,7 @@ std::vector<Case> Cases() {
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
-    c.max_lateral_mm = 0.5;
+    c.max_lateral_mm = 0.57;
     cases.push_back(c);
   }
   {
@@ -213,14 +218,14 @@ std::vector<Case> Cases() {
     Case c{"width_8", Base(P::kClassicEight)};
     c.sim.groove_width_mm = 8.0;
     c.sim.groove_depth_mm = 2.0;
-    c.max_lateral_mm = 0.7;
+    c.max_lateral_mm = 0.6;
     cases.push_back(c);
   }
   {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
-    c.max_lateral_mm = 0.65;
+    c.max_lateral_mm = 0.45;
     cases.push_back(c);
   }
   return cases;

@@ -52,6 +52,12 @@ absl::Status TopologyOptions::Validate() const {
         "merge_distance_mm ≥ 0, max_gap_mm > 0, max_join_rms_mm > 0, join_points ≥ 2, "
         "min_chain_points ≥ 2");
   }
+  if (!(long_gap_mm > 0 && long_gap_mm <= max_gap_mm) || !(max_long_join_rms_mm > 0) ||
+      !(long_gap_reach_mm > 0) || !(join_rms_weight > 0)) {
+    return absl::InvalidArgumentError(
+        "topology options: need 0 < long_gap_mm ≤ max_gap_mm, max_long_join_rms_mm > 0, "
+        "long_gap_reach_mm > 0, join_rms_weight > 0");
+  }
   return absl::OkStatus();
 }
 
@@ -212,8 +218,12 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
                 (rms > o.max_long_join_rms_mm || !Scanned(nodes, e1[0], e2[0], o))) {
               continue;
             }
-            double cost = rms;
-            cost += 0.01 * g;
+            // Shorter gaps first, but among gaps longer than long_gap_mm (a shallow crossing's
+            // channel, where the two seams' ends lie 5-15 mm apart) only the plane fit decides:
+            // a seam's own far end is planar within 0.02 mm, the other seam's end 7 mm nearer
+            // is 0.03-0.1 mm off.
+            double cost = o.join_rms_weight * rms;
+            cost += 0.01 * std::min(g, o.long_gap_mm);
             if (cost < best_cost) {
               best_cost = cost;
               be1 = {c1, t1 == 1};

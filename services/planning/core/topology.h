@@ -36,7 +36,11 @@ struct TopologyOptions {
   double max_long_join_rms_mm = 0.1;  ///< need a plane-fit RMS this small
   double long_gap_reach_mm = 9.0;     ///< and path points this close all along the gap
   int join_points = 4;                ///< path points per end used for the join test
-  int min_chain_points = 4;           ///< shorter chains are dropped (noise)
+  /// Join cost = weight × plane-fit RMS + 0.01 × min(gap, long_gap_mm): a seam's own ends fit
+  /// within 0.01-0.08 mm, a junction's wrong pairings 0.15-0.6 mm; at 1 a wrong pairing 60 mm
+  /// across could beat a right one 140 mm across.
+  double join_rms_weight = 3.0;
+  int min_chain_points = 4;  ///< shorter chains are dropped (noise)
   absl::Status Validate() const;
 };
 
