@@ -179,6 +179,23 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
   out.d0 = std::clamp(-coef[1] / (2 * coef[2]), -half_width, half_width);
   out.bottom = coef[0] - coef[1] * coef[1] / (4 * coef[2]);
   out.ok = std::isfinite(out.d0) && std::isfinite(out.bottom);
+  // The parabola's vertex lies above a V groove's apex (by 0.19 × its half-width × the wall
+  // slope: 0.5 mm in a 3 mm deep V). About the centre found, fit r = a + b·|d − d0| + c·(d − d0)²:
+  // a is the floor of a U (b ≈ 0), of a V (c ≈ 0) and of anything between.
+  if (out.ok) {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d b = Eigen::Vector3d::Zero();
+    for (const auto& [d, r] : dr) {
+      const double e = d - out.d0;
+      const Eigen::Vector3d x(1, std::abs(e), e * e);
+      A.noalias() += x * x.transpose();
+      b += x * r;
+    }
+    const Eigen::Vector3d k = A.ldlt().solve(b);
+    if (k.allFinite() && k[1] >= 0 && std::abs(k[0] - out.bottom) < 0.25 * half_width) {
+      out.bottom = k[0];
+    }
+  }
   return out;
 }
 

@@ -154,6 +154,7 @@ std::vector<Case> Cases() {
   // 18° 0.13 and side-by-side 0.10 meet it. A shallow 5° crossing (merged and side by side for
   // 300 mm) and the pillowed, 8 mm and faceted classic balls are still refused by the self-check
   // on some or all seeds; the flat-floored 0.6 mm grooves are complete at lateral RMS 0.06-0.08.
+  // V grooves 3 mm deep meet the bar in 3-D too (RMS 0.03 mm): the floor is fitted as a V/U mix.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
@@ -197,6 +198,7 @@ std::vector<Case> Cases() {
     Case c{"v_3mm", Base(P::kTwelvePanel)};
     c.sim.profile = sim::GrooveProfile::kV;
     c.sim.groove_depth_mm = 3.0;
+    c.accurate = true;
     cases.push_back(c);
   }
   {
@@ -256,25 +258,15 @@ TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
     const std::string where = absl::StrCat(c.name, " seed ", seed);
     EXPECT_LE(s.lateral_max_mm, c.max_lateral_mm) << where;
     // Safety, every case: a plan called complete follows the grooves; one that misses them is
-    // refused, and the self-check's estimate agrees with the truth. (A V groove's path sits
-    // 0.5 mm above the apex, a known depth bias, so its 3-D coverage is not the test there.)
-    const bool v_groove = c.sim.profile == sim::GrooveProfile::kV;
+    // refused, and the self-check's estimate agrees with the truth.
     if (o.plan.complete) {
       EXPECT_EQ(s.curves, s.grooves) << where;
       EXPECT_LE(s.lateral_max_mm, 1.0) << where;
-      if (!v_groove) {
-        EXPECT_GE(s.covered, 0.98) << where;
-      }
+      EXPECT_GE(s.covered, 0.98) << where;
     }
-    if (!v_groove) {
-      // Worst case seen: +11 points (classic8, 8 mm grooves), where a path gone astray in a
-      // tangent junction still lies within reach of the other seam's floor.
-      EXPECT_NEAR(o.plan.coverage.fraction, s.covered, 0.12) << where;
-    }
-    if (v_groove) {
-      EXPECT_LE(s.lateral_rms_mm, 0.05) << where;
-      EXPECT_LE(s.lateral_max_mm, 0.3) << where;
-    }
+    // Worst case seen: +11 points (classic8, 8 mm grooves), where a path gone astray in a
+    // tangent junction still lies within reach of the other seam's floor.
+    EXPECT_NEAR(o.plan.coverage.fraction, s.covered, 0.12) << where;
     if (!c.accurate) continue;
     EXPECT_EQ(s.curves, s.grooves) << where;
     EXPECT_EQ(s.distinct_grooves, s.grooves) << where;
