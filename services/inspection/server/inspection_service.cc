@@ -9,8 +9,7 @@
 #include "common/file_root.h"
 #include "common/raster.h"
 #include "common/recipe.h"
-#include "common/rpc/call_metadata.h"
-#include "common/rpc/log.h"
+#include "common/rpc/offload_unary.h"
 #include "common/rpc/status.h"
 #include "common/status_macros.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -158,35 +157,13 @@ class InspectionServiceImpl final : public v1::InspectionService::CallbackServic
 
   grpc::ServerUnaryReactor* Inspect(grpc::CallbackServerContext* ctx, const v1::InspectRequest* req,
                                     v1::InspectionReport* resp) override {
-    grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-    const absl::Time start = absl::Now();
-    const std::string job = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
-    // One way out for every outcome: logged, then finished.
-    auto finish = [reactor, req, start, job](const absl::Status& s) {
-      rpc::LogFields f;
-      f.method = "Inspect";
-      f.job_id = job;
-      f.ball_id = ClientText(req->ball_id());
-      f.code = absl::StatusCodeToString(s.code());
-      f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);
-      f.detail = s.message();
-      rpc::Log(s.ok() ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning, "inspect", f);
-      reactor->Finish(rpc::ToGrpcStatus(s));
-    };
-    absl::Status queued = pool_->Submit(
-        [this, ctx, req, resp, finish] {
-          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled before it ran"));
-          absl::StatusOr<v1::InspectionReport> r = RunInspect(*req, options_);
-          if (r.ok()) *resp = *std::move(r);
-          finish(r.status());
-        },
-        // A throw on the worker (before finish) ends the call with INTERNAL.
-        finish);
-    if (!queued.ok()) {
-      finish(absl::ResourceExhaustedError(
-          absl::StrCat("inspection service busy: ", queued.message())));
-    }
-    return reactor;
+    return rpc::OffloadUnary(ctx, *pool_, {.method = "Inspect", .ball_id = req->ball_id()},
+                             [this, req, resp]() -> absl::Status {
+                               absl::StatusOr<v1::InspectionReport> r = RunInspect(*req, options_);
+                               if (!r.ok()) return r.status();
+                               *resp = *std::move(r);
+                               return absl::OkStatus();
+                             });
   }
 
  private:

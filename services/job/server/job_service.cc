@@ -10,6 +10,7 @@
 #include "common/ids.h"
 #include "common/recipe.h"
 #include "common/rpc/log.h"
+#include "common/rpc/offload_unary.h"
 #include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "nlohmann/json.hpp"
@@ -136,30 +137,6 @@ JobServiceImpl::~JobServiceImpl() { Shutdown(); }
 void JobServiceImpl::Shutdown() {
   shutting_down_ = true;
   store_.WakeAll();
-}
-
-template <typename Fn>
-grpc::ServerUnaryReactor* JobServiceImpl::Offload(grpc::CallbackServerContext* ctx,
-                                                  const char* method, Fn&& fn) {
-  grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-  const absl::Time start = absl::Now();
-  auto finish = [reactor, method, start](const absl::Status& s) {
-    rpc::LogFields f;
-    f.method = method;
-    f.code = absl::StatusCodeToString(s.code());
-    f.ms = absl::ToDoubleMilliseconds(absl::Now() - start);
-    f.detail = s.message();
-    rpc::Log(s.ok() ? rpc::LogLevel::kDebug : rpc::LogLevel::kWarning, "call", f);
-    reactor->Finish(rpc::ToGrpcStatus(s));
-  };
-  // A throw on the worker (before finish) ends the call with INTERNAL.
-  absl::Status queued =
-      pool_.Submit([finish, fn = std::forward<Fn>(fn)]() mutable { finish(fn()); }, finish);
-  if (!queued.ok()) {
-    reactor->Finish(rpc::ToGrpcStatus(absl::ResourceExhaustedError(
-        absl::StrCat("job service busy: ", queued.message(), "; retry shortly"))));
-  }
-  return reactor;
 }
 
 absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::CreateJobRequest& req) {
@@ -296,118 +273,128 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
 grpc::ServerUnaryReactor* JobServiceImpl::CreateJob(grpc::CallbackServerContext* ctx,
                                                     const v1::CreateJobRequest* req,
                                                     v1::CreateJobResponse* resp) {
-  return Offload(ctx, "CreateJob", [this, req, resp]() -> absl::Status {
-    absl::StatusOr<v1::CreateJobResponse> r = DoCreateJob(*req);
-    if (!r.ok()) return r.status();
-    *resp = *std::move(r);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "CreateJob"},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::CreateJobResponse> r = DoCreateJob(*req);
+                             if (!r.ok()) return r.status();
+                             *resp = *std::move(r);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
                                                  const v1::GetJobRequest* req, v1::Job* resp) {
-  return Offload(ctx, "GetJob", [this, req, resp]() -> absl::Status {
-    if (absl::Status s = ValidateId("job_id", req->job_id()); !s.ok()) return s;
-    absl::StatusOr<Job> j = store_.GetJob(req->job_id());
-    if (!j.ok()) return j.status();
-    *resp = ToProto(*j);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "GetJob", .polled = true},
+                           [this, req, resp]() -> absl::Status {
+                             if (absl::Status s = ValidateId("job_id", req->job_id()); !s.ok())
+                               return s;
+                             absl::StatusOr<Job> j = store_.GetJob(req->job_id());
+                             if (!j.ok()) return j.status();
+                             *resp = ToProto(*j);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
                                                    const v1::ListJobsRequest* req,
                                                    v1::ListJobsResponse* resp) {
-  return Offload(ctx, "ListJobs", [this, req, resp]() -> absl::Status {
-    JobFilter f;
-    if (req->state() != v1::JOB_STATE_UNSPECIFIED) {
-      f.state = FromProto(req->state());
-      if (!f.state) {
-        return absl::InvalidArgumentError(absl::StrCat("state: ", req->state(), " is unknown"));
-      }
-    }
-    if (!req->ball_id().empty()) {
-      if (absl::Status s = ValidateId("ball_id", req->ball_id()); !s.ok()) return s;
-    }
-    f.ball_id = req->ball_id();
-    f.page_size = req->page_size() == 0 ? 100 : req->page_size();
-    f.page_token = req->page_token();
-    absl::StatusOr<JobPage> page = store_.ListJobs(f);
-    if (!page.ok()) return page.status();
-    for (const Job& j : page->jobs) *resp->add_jobs() = ToProto(j);
-    resp->set_next_page_token(page->next_page_token);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(
+      ctx, pool_, {.method = "ListJobs", .polled = true}, [this, req, resp]() -> absl::Status {
+        JobFilter f;
+        if (req->state() != v1::JOB_STATE_UNSPECIFIED) {
+          f.state = FromProto(req->state());
+          if (!f.state) {
+            return absl::InvalidArgumentError(absl::StrCat("state: ", req->state(), " is unknown"));
+          }
+        }
+        if (!req->ball_id().empty()) {
+          if (absl::Status s = ValidateId("ball_id", req->ball_id()); !s.ok()) return s;
+        }
+        f.ball_id = req->ball_id();
+        f.page_size = req->page_size() == 0 ? 100 : req->page_size();
+        f.page_token = req->page_token();
+        absl::StatusOr<JobPage> page = store_.ListJobs(f);
+        if (!page.ok()) return page.status();
+        for (const Job& j : page->jobs) *resp->add_jobs() = ToProto(j);
+        resp->set_next_page_token(page->next_page_token);
+        return absl::OkStatus();
+      });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                     const v1::CancelJobRequest* req,
                                                     v1::Job* resp) {
-  return Offload(ctx, "CancelJob", [this, req, resp]() -> absl::Status {
-    absl::StatusOr<v1::Job> j = DoCancelJob(*req);
-    if (!j.ok()) return j.status();
-    *resp = *std::move(j);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "CancelJob"},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::Job> j = DoCancelJob(*req);
+                             if (!j.ok()) return j.status();
+                             *resp = *std::move(j);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::ResolveInDoubt(grpc::CallbackServerContext* ctx,
                                                          const v1::ResolveInDoubtRequest* req,
                                                          v1::Job* resp) {
-  return Offload(ctx, "ResolveInDoubt", [this, req, resp]() -> absl::Status {
-    absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req);
-    if (!j.ok()) return j.status();
-    *resp = *std::move(j);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "ResolveInDoubt"},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req);
+                             if (!j.ok()) return j.status();
+                             *resp = *std::move(j);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CreateRecipe(grpc::CallbackServerContext* ctx,
                                                        const v1::CreateRecipeRequest* req,
                                                        v1::Recipe* resp) {
-  return Offload(ctx, "CreateRecipe", [this, req, resp]() -> absl::Status {
-    absl::StatusOr<v1::Recipe> r = DoCreateRecipe(*req);
-    if (!r.ok()) return r.status();
-    *resp = *std::move(r);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "CreateRecipe"},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::Recipe> r = DoCreateRecipe(*req);
+                             if (!r.ok()) return r.status();
+                             *resp = *std::move(r);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetRecipe(grpc::CallbackServerContext* ctx,
                                                     const v1::GetRecipeRequest* req,
                                                     v1::Recipe* resp) {
-  return Offload(ctx, "GetRecipe", [this, req, resp]() -> absl::Status {
-    if (absl::Status s = ValidateId("name", req->name()); !s.ok()) return s;
-    absl::StatusOr<inkcell::Recipe> builtin = BuiltinRecipe(req->name());
-    if (builtin.ok()) {
-      *resp = rpc::RecipeToProto(*builtin, 0);
-      return absl::OkStatus();
-    }
-    absl::StatusOr<Recipe> stored = store_.GetRecipe(req->name());
-    if (!stored.ok()) return stored.status();
-    absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(*stored);
-    if (!p.ok()) return p.status();
-    *resp = *std::move(p);
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "GetRecipe", .polled = true},
+                           [this, req, resp]() -> absl::Status {
+                             if (absl::Status s = ValidateId("name", req->name()); !s.ok())
+                               return s;
+                             absl::StatusOr<inkcell::Recipe> builtin = BuiltinRecipe(req->name());
+                             if (builtin.ok()) {
+                               *resp = rpc::RecipeToProto(*builtin, 0);
+                               return absl::OkStatus();
+                             }
+                             absl::StatusOr<Recipe> stored = store_.GetRecipe(req->name());
+                             if (!stored.ok()) return stored.status();
+                             absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(*stored);
+                             if (!p.ok()) return p.status();
+                             *resp = *std::move(p);
+                             return absl::OkStatus();
+                           });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::ListRecipes(grpc::CallbackServerContext* ctx,
                                                       const v1::ListRecipesRequest*,
                                                       v1::ListRecipesResponse* resp) {
-  return Offload(ctx, "ListRecipes", [this, resp]() -> absl::Status {
-    for (const char* name : {"size5", "size6", "size7"}) {
-      *resp->add_recipes() = rpc::RecipeToProto(*BuiltinRecipe(name), 0);
-    }
-    absl::StatusOr<std::vector<Recipe>> stored = store_.ListRecipes();
-    if (!stored.ok()) return stored.status();
-    for (const Recipe& r : *stored) {
-      absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(r);
-      if (!p.ok()) return p.status();
-      *resp->add_recipes() = *std::move(p);
-    }
-    return absl::OkStatus();
-  });
+  return rpc::OffloadUnary(ctx, pool_, {.method = "ListRecipes", .polled = true},
+                           [this, resp]() -> absl::Status {
+                             for (const char* name : {"size5", "size6", "size7"}) {
+                               *resp->add_recipes() = rpc::RecipeToProto(*BuiltinRecipe(name), 0);
+                             }
+                             absl::StatusOr<std::vector<Recipe>> stored = store_.ListRecipes();
+                             if (!stored.ok()) return stored.status();
+                             for (const Recipe& r : *stored) {
+                               absl::StatusOr<v1::Recipe> p = StoredRecipeToProto(r);
+                               if (!p.ok()) return p.status();
+                               *resp->add_recipes() = *std::move(p);
+                             }
+                             return absl::OkStatus();
+                           });
 }
 
 // One thread per stream: it waits on the store's change notifications (never on a reactor

@@ -1,6 +1,7 @@
-// The job service's gRPC API (proto/inkcell/v1/job.proto) over the job core: every handler runs
-// its store work on the bounded pool (RESOURCE_EXHAUSTED when full) and finishes the call from
-// there, so no reactor thread ever waits on SQLite; WatchJob streams run on a thread each, at most
+// The job service's gRPC API (proto/inkcell/v1/job.proto) over the job core: every unary handler
+// runs its store work on the bounded pool through rpc::OffloadUnary (RESOURCE_EXHAUSTED when
+// full, deadline and cancel checked, one log line per call) and finishes the call from there, so
+// no reactor thread ever waits on SQLite; WatchJob streams run on a thread each, at most
 // `max_watchers` at a time.
 //
 // Every id a call carries is checked at the boundary (common/ids.h): ball ids, job ids and
@@ -90,8 +91,6 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
 
  private:
   class WatchReactor;
-  template <typename Fn>
-  grpc::ServerUnaryReactor* Offload(grpc::CallbackServerContext* ctx, const char* method, Fn&& fn);
 
   NotifyingJobStore& store_;
   JobRunner& runner_;

@@ -3,12 +3,10 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
-#include "common/rpc/call_metadata.h"
-#include "common/rpc/log.h"
+#include "common/rpc/offload_unary.h"
 #include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "common/status_macros.h"
-#include "common/stopwatch.h"
 #include "inkcell/v1/planning.grpc.pb.h"
 
 namespace inkcell::planning_server {
@@ -82,45 +80,25 @@ class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
   grpc::ServerUnaryReactor* PlanPath(grpc::CallbackServerContext* ctx,
                                      const v1::PlanPathRequest* req,
                                      v1::PlanPathResponse* resp) override {
-    grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-    const Clock::time_point t0 = Clock::now();
-    const std::string job_id = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
-    const std::string ball_id = rpc::ClientMetadata(*ctx, rpc::kBallIdMetadata);
-    auto finish = [reactor, t0, job_id, ball_id](const absl::Status& s, absl::string_view detail) {
-      rpc::Log(s.ok() ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning,
-               s.ok() ? "call done" : "call failed",
-               {.method = "PlanPath",
-                .job_id = job_id,
-                .ball_id = ball_id,
-                .code = absl::StatusCodeToString(s.code()),
-                .ms = MillisecondsSince(t0),
-                .detail = s.ok() ? detail : s.message()});
-      reactor->Finish(rpc::ToGrpcStatus(s));
-    };
+    const rpc::UnaryCall call{.method = "PlanPath"};
     if (req->scan_result_id().empty()) {
-      finish(absl::InvalidArgumentError("scan_result_id: empty; pass ProcessScan's result id"), "");
-      return reactor;
+      return rpc::RefuseUnary(
+          ctx, call,
+          absl::InvalidArgumentError("scan_result_id: empty; pass ProcessScan's result id"));
     }
     PlanRequest pr;
     pr.scan_result_id = req->scan_result_id();
     pr.recipe = req->recipe();
     if (req->has_recipe_values()) pr.recipe_values = rpc::RecipeFromProto(req->recipe_values());
     const bool include_points = req->include_points();
-    absl::Status queued = pool_->Submit(
-        [this, ctx, resp, finish, pr, include_points] {
-          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
-          if (std::chrono::system_clock::now() > ctx->deadline()) {
-            return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
-          }
+    return rpc::OffloadUnary(
+        ctx, *pool_, call,
+        [this, resp, pr = std::move(pr), include_points](std::string* note) -> absl::Status {
           absl::StatusOr<PlanOutcome> out = planning_server::PlanPath(options_, pr);
-          if (!out.ok()) return finish(out.status(), "");
-          absl::Status s = FillResponse(*out, include_points, resp);
-          finish(s, absl::StrCat(out->plan_id, out->reused ? " (stored)" : " (computed)"));
-        },
-        // A throw on the worker (before finish) ends the call with INTERNAL.
-        [finish](const absl::Status& s) { finish(s, ""); });
-    if (!queued.ok()) finish(queued, "");
-    return reactor;
+          if (!out.ok()) return out.status();
+          *note = absl::StrCat(out->plan_id, out->reused ? " (stored)" : " (computed)");
+          return FillResponse(*out, include_points, resp);
+        });
   }
 
  private:

@@ -6,6 +6,7 @@
 #include "common/client_text.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
+#include "common/rpc/offload_unary.h"
 #include "common/rpc/status.h"
 #include "common/rpc/stream_limits.h"
 #include "common/status_macros.h"
@@ -238,35 +239,16 @@ class ScanServiceImpl final : public v1::ScanService::CallbackService {
   grpc::ServerUnaryReactor* ProcessScan(grpc::CallbackServerContext* ctx,
                                         const v1::ProcessScanRequest* req,
                                         v1::ProcessScanResponse* resp) override {
-    grpc::ServerUnaryReactor* reactor = ctx->DefaultReactor();
-    const Clock::time_point t0 = Clock::now();
-    const std::string ball_id =
-        !req->ball_id().empty() ? req->ball_id() : rpc::ClientMetadata(*ctx, rpc::kBallIdMetadata);
-    const std::string job_id = rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata);
-    auto finish = [reactor, job_id, ball_id, t0](const absl::Status& s, absl::string_view detail) {
-      LogCall("ProcessScan", job_id, ball_id, s, t0, detail);
-      reactor->Finish(rpc::ToGrpcStatus(s));
-    };
+    const rpc::UnaryCall call{.method = "ProcessScan", .ball_id = req->ball_id()};
     absl::StatusOr<ProcessRequest> pr = Translate(*req);
-    if (!pr.ok()) {
-      finish(pr.status(), "");
-      return reactor;
-    }
-    absl::Status queued = pool_->Submit(
-        [this, ctx, resp, finish, pr = *std::move(pr)] {
-          if (ctx->IsCancelled()) return finish(absl::CancelledError("cancelled while queued"), "");
-          if (std::chrono::system_clock::now() > ctx->deadline()) {
-            return finish(absl::DeadlineExceededError("deadline passed while queued"), "");
-          }
+    if (!pr.ok()) return rpc::RefuseUnary(ctx, call, pr.status());
+    return rpc::OffloadUnary(
+        ctx, *pool_, call, [this, resp, pr = *std::move(pr)](std::string* note) -> absl::Status {
           absl::StatusOr<ProcessOutcome> out = scan_server::ProcessScan(options_, pr);
-          if (!out.ok()) return finish(out.status(), "");
-          absl::Status s = FillResponse(*out, resp);
-          finish(s, absl::StrCat(out->scan_result_id, out->reused ? " (stored)" : " (computed)"));
-        },
-        // A throw on the worker (before finish) ends the call with INTERNAL.
-        [finish](const absl::Status& s) { finish(s, ""); });
-    if (!queued.ok()) finish(queued, "");
-    return reactor;
+          if (!out.ok()) return out.status();
+          *note = absl::StrCat(out->scan_result_id, out->reused ? " (stored)" : " (computed)");
+          return FillResponse(*out, resp);
+        });
   }
 
  private:
