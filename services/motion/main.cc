@@ -44,7 +44,8 @@ int main(int argc, char** argv) {
                   "faults for the in-process simulator, ';'-separated (e.g. 'estop@500')");
   flags.AddDouble("cycle-ms", &options.cycle_ms, "bus cycle, ms");
   flags.AddInt("rt-priority", &options.rt_priority,
-               "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root)");
+               "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root; not with the "
+               "in-process simulator, whose virtual-time cycle never sleeps)");
   flags.AddDouble("reply-timeout-cycles", &options.reply_timeout_cycles,
                   "how long a cycle waits for its reply, in bus cycles");
   flags.AddDouble("overrun-stop-cycles", &options.overrun_stop_cycles,

@@ -93,7 +93,8 @@ int RunExecute(int argc, char** argv) {
   args.AddDouble("following-error-window", &fe_window,
                  "following error window per axis, rad (0x6065 and the master's own check)");
   args.AddInt("rt-priority", &rt_priority,
-              "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root)");
+              "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root; "
+              "ignored in-memory, where the cycle runs on virtual time and never sleeps)");
   args.AddString("sim-faults", &sim_faults,
                  "with --bus in-memory: simulator faults, ';'-separated (e.g. "
                  "'stall:2@300;estop@900')");
@@ -161,6 +162,7 @@ int RunExecute(int argc, char** argv) {
     sim = *std::move(bus);
     transport = &sim->transport();
     opt.clock = &sim->clock();  // the executor and the master sleep on the simulator's time
+    opt.rt_priority = 0;        // a cycle thread that never sleeps must not be SCHED_FIFO
     if (!quiet) {
       std::printf(
           "bus: in-memory — the slave simulator (7 drives + 1 I/O) runs inside this process; "

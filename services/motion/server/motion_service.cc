@@ -466,7 +466,8 @@ class MotionServiceImpl::ExecuteReactor final
     o.dry_run = dry;
     o.move_to_start = req_.move_to_start();
     o.reply_timeout_cycles = svc_.options_.reply_timeout_cycles;
-    o.rt_priority = svc_.options_.rt_priority;
+    // On virtual time the cycle thread never sleeps: SCHED_FIFO would only starve the host.
+    o.rt_priority = svc_.sim_ != nullptr ? 0 : svc_.options_.rt_priority;
     o.wkc_error_tolerance = svc_.options_.wkc_error_tolerance;
     if (svc_.options_.overrun_stop_cycles > 0) {
       o.overrun_stop_cycles = svc_.options_.overrun_stop_cycles;

@@ -49,7 +49,8 @@ struct MotionServiceOptions {
   bool sim_paced = false;
   double cycle_ms = 1.0;           ///< bus cycle
   double progress_period_s = 0.2;  ///< progress messages at most this often
-  /// SCHED_FIFO priority of the bus cycle thread (0 = normal scheduling; needs root).
+  /// SCHED_FIFO priority of the bus cycle thread (0 = normal scheduling; needs root). Not used
+  /// with the in-process simulator (virtual time: the cycle thread never sleeps).
   int rt_priority = 0;
   /// How long a cycle waits for its reply, in cycles (a lost reply stops the motion).
   double reply_timeout_cycles = 0.9;
