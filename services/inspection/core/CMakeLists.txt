@@ -1,11 +1,15 @@
 # Inspection stage core: before/after images -> registration -> groove and ink masks -> coverage,
 # overflow, pass/fail (DESIGN.md §7). OpenCV is used only inside image_io.cc, registration.cc,
-# segmentation.cc and onnx_segmenter.cc; no public header includes it.
+# segmentation*.cc (segmentation_internal.h is private to them) and onnx_segmenter.cc; no public
+# header includes it.
 add_library(inkcell_inspection
   image.cc
   image_io.cc
   registration.cc
   segmentation.cc
+  segmentation_ball.cc
+  segmentation_grooves.cc
+  segmentation_ink.cc
   onnx_segmenter.cc
   metrics.cc
   inspection.cc

@@ -154,7 +154,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   INKCELL_ASSIGN_OR_RETURN(r.registration, RegisterImages(gb, ga, o.registration));
   lap("register");
   Mask valid;
-  // The segmentation works in the box grown by 2 pixels (segmentation.cc); a few more spare.
+  // The segmentation works in the box grown by 2 pixels (segmentation_grooves.cc); a few more
+  // spare.
   constexpr int kPad = 4;
   const PixelBox warp_box{ball_box.x0 - kPad, ball_box.y0 - kPad, ball_box.width + 2 * kPad,
                           ball_box.height + 2 * kPad};

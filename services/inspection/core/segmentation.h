@@ -144,9 +144,10 @@ struct InkSegmentation {
 
 /// The ink: `after` registered onto `before` (WarpToBefore), `valid` its valid pixels, `grooves`
 /// from SegmentGrooves on `before`. INVALID_ARGUMENT for mismatched sizes; FAILED_PRECONDITION
-/// when too few pixels can be compared. Speed: the work images are per-thread scratch buffers
-/// kept from call to call (about 120 MB per thread for the ball of a 2592 × 1944 image), so a
-/// second call of the same size touches no fresh memory.
+/// when too few pixels can be compared. Speed: its work images (about 120 MB for the ball of a
+/// 2592 × 1944 image) live for the call; in a process that keeps freed memory
+/// (KeepFreedMemoryInProcess, common/allocator_tuning.h: the daemon and the CLI do) a second
+/// call of the same size reuses that memory instead of faulting in fresh pages.
 absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyImage& after,
                                            const Mask& valid, const BallRegion& ball,
                                            const GrooveSegmentation& grooves,
