@@ -185,6 +185,37 @@ TEST(BringUpTest, ReachesOpWithWorkingCounter24) {
   for (const auto& s : st.slaves) EXPECT_EQ(s.state, AlState::kOp);
 }
 
+// The simulator's SM watchdog (100 ms without output writes in OP) runs on the bus's virtual
+// clock: a master stalled for longer in wall time trips nothing, while 150 ms of bus time
+// without a frame does (SAFE-OP with AL code 0x001B), as on real drives.
+TEST(BringUpTest, TheWatchdogFollowsTheVirtualClockNotTheHost) {
+  SimOptions o;
+  SimBus bus(o);
+  Master& m = bus.master();
+  BusConfig cfg;
+  cfg.clock = bus.clock();
+  absl::StatusOr<BringUpResult> up = BringUpToSafeOp(m, cfg);
+  ASSERT_TRUE(up.ok()) << up.status();
+  CellImage image(cfg, up->layout);
+  auto hold = [](CellImage& im) {
+    for (int j = 0; j < 7; ++j) im.SetDrive(j, 0, im.Drive(j).position_counts);
+  };
+  ASSERT_TRUE(EnterOp(m, cfg, image, hold).ok());
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));  // the host stalls
+  absl::StatusOr<CycleResult> r = m.Exchange(image.outputs(), image.inputs());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->al_status, 0x0008);       // still OP: no bus time passed
+  bus.clock()->SleepForNs(150'000'000);  // 150 ms of bus time without a frame
+  r = m.Exchange(image.outputs(), image.inputs());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NE(r->al_status, 0x0008);
+  absl::StatusOr<SlaveState> st = m.ReadState(0);
+  ASSERT_TRUE(st.ok()) << st.status();
+  EXPECT_EQ(st->state, AlState::kSafeOp);
+  EXPECT_TRUE(st->error);
+  EXPECT_EQ(st->al_code, al_code::kSmWatchdog);
+}
+
 TEST(BringUpTest, WrongOutputSizeIsRefusedAtSafeOpWithTheAlCode) {
   SimOptions o;
   o.drives = 1;
