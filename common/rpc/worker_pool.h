@@ -9,6 +9,9 @@
 //   }; absl::Status s = (*pool)->Submit([reactor] { ...; reactor->Finish(grpc::Status::OK); },
 //   fail); if (!s.ok()) fail(s);                                             // RESOURCE_EXHAUSTED
 //
+// A unary handler goes through rpc::OffloadUnary (offload_unary.h), which adds the deadline and
+// cancel checks and the call's log line; Submit is for what that does not cover.
+//
 // One bad task never takes the process down:
 // - A task that throws is caught (whatever it throws), logged with the exception's text, and its
 //   `on_exception` gets INTERNAL, so the handler can finish its call; the worker lives on.
