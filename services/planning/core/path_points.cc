@@ -127,7 +127,7 @@ struct Profile {
 
 Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& grid,
                    const Eigen::Vector3d& p, const Eigen::Vector3d& t, double half_len,
-                   double half_width) {
+                   double half_width, bool even = false) {
   Profile out;
   const Eigen::Vector3d n = p.normalized();
   const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
@@ -179,22 +179,45 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
   out.d0 = std::clamp(-coef[1] / (2 * coef[2]), -half_width, half_width);
   out.bottom = coef[0] - coef[1] * coef[1] / (4 * coef[2]);
   out.ok = std::isfinite(out.d0) && std::isfinite(out.bottom);
-  // The parabola's vertex lies above a V groove's apex (by 0.19 × its half-width × the wall
-  // slope: 0.5 mm in a 3 mm deep V). About the centre found, fit r = a + b·|d − d0| + c·(d − d0)²:
-  // a is the floor of a U (b ≈ 0), of a V (c ≈ 0) and of anything between.
+  // The parabola is a poor model of a V or a flat floor with steep walls: its vertex lies above
+  // a V's apex (0.19 × half-width × wall slope: 0.5 mm in a 3 mm deep V) and wanders sideways on
+  // a flat floor. Refine with an even profile about a free centre, r = f(|d − d0|), f a cubic in
+  // |d − d0| (U, V and flat-floored grooves alike): d0 by golden-section search on the fit's
+  // residual near the parabola's vertex, the floor f(0).
   if (out.ok) {
-    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d b = Eigen::Vector3d::Zero();
-    for (const auto& [d, r] : dr) {
-      const double e = d - out.d0;
-      const Eigen::Vector3d x(1, std::abs(e), e * e);
-      A.noalias() += x * x.transpose();
-      b += x * r;
+    auto even_fit = [&](double c0, double* floor) {
+      Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+      Eigen::Vector4d b = Eigen::Vector4d::Zero();
+      double rr = 0;
+      for (const auto& [d, r] : dr) {
+        const double e = std::abs(d - c0);
+        const Eigen::Vector4d x(1, e, e * e, e * e * e);
+        A.selfadjointView<Eigen::Upper>().rankUpdate(x);
+        b += x * r;
+        rr += r * r;
+      }
+      const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
+      if (floor != nullptr) *floor = k[0];
+      return rr - k.dot(b);  // residual sum of squares
+    };
+    if (even) {
+      const double g = 0.5 * (std::sqrt(5.0) - 1);
+      double lo = std::max(-half_width, out.d0 - 0.25), hi = std::min(half_width, out.d0 + 0.25);
+      double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+      double f1 = even_fit(x1, nullptr), f2 = even_fit(x2, nullptr);
+      while (hi - lo > 0.004) {
+        if (f1 < f2) {
+          hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = even_fit(x1, nullptr);
+        } else {
+          lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo), f2 = even_fit(x2, nullptr);
+        }
+      }
+      out.d0 = 0.5 * (lo + hi);
     }
-    const Eigen::Vector3d k = A.ldlt().solve(b);
-    if (k.allFinite() && k[1] >= 0 && std::abs(k[0] - out.bottom) < 0.25 * half_width) {
-      out.bottom = k[0];
-    }
+    double floor = out.bottom;
+    even_fit(out.d0, &floor);
+    if (std::isfinite(floor) && std::abs(floor - out.bottom) < 0.25 * half_width)
+      out.bottom = floor;
   }
   return out;
 }
@@ -350,6 +373,17 @@ absl::StatusOr<PathPointsResult> ComputePathPoints(const std::vector<Eigen::Vect
         pn.profile_fit = true;
         pn.profile_sigma = pr.sigma;
         if (std::abs(pr.d0) < 0.002) break;
+      }
+      // Once converged, the centre of the even profile (the parabola's vertex wanders on a flat
+      // floor: lateral RMS 0.063-0.075 mm on 0.6 mm flat-floored grooves, 0.023-0.037 so).
+      if (pn.profile_fit) {
+        const Profile pr = FitProfile(groove, grid, p, pn.tangent, o.profile_half_length * layer_w,
+                                      0.45 * w, /*even=*/true);
+        if (pr.ok) {
+          const Eigen::Vector3d lat = p.normalized().cross(pn.tangent).normalized();
+          p = (p + pr.d0 * lat).normalized() * pr.bottom;
+          pn.bottom_radius_mm = pr.bottom;
+        }
       }
     }
     pn.node.point = p.normalized() * pn.bottom_radius_mm;

@@ -9,9 +9,11 @@
 // path point is moved sideways (never along the groove): first by mean shift over the groove
 // points around it, from all layers, then to the vertex of a quadratic fit of the groove's
 // cross-section (radius against lateral offset), which is the groove's deepest line: the centre,
-// at the groove bottom (its depth from a fit r = a + b·|d| + c·d² about that centre, which is
-// the floor of a U, a V or a flat-floored groove alike). Points whose neighbourhood is not one band
-// — groove crossings — are flagged, so topology can bridge them instead of averaging two grooves.
+// at the groove bottom. Once converged, centre and floor are refined with an even profile
+// r = f(|d − d0|), f a cubic, d0 searched: a parabola's vertex wanders sideways on a flat floor
+// and lies above a V's apex; the even profile fits U, V and flat-floored grooves alike. Points
+// whose neighbourhood is not one band — groove crossings — are flagged, so topology can bridge them
+// instead of averaging two grooves.
 //
 //   auto nodes = inkcell::planning::ComputePathPoints(groove_B, radius, *slicer, options);
 #pragma once

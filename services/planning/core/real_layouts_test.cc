@@ -153,8 +153,8 @@ std::vector<Case> Cases() {
   // accuracy bar at its tangent junctions; classic8-gap 0.17, 12curved 0.11, shallow 8° 0.15,
   // 18° 0.13 and side-by-side 0.10 meet it. A shallow 5° crossing (merged and side by side for
   // 300 mm) and the pillowed, 8 mm and faceted classic balls are still refused by the self-check
-  // on some or all seeds; the flat-floored 0.6 mm grooves are complete at lateral RMS 0.06-0.08.
-  // V grooves 3 mm deep meet the bar in 3-D too (RMS 0.03 mm): the floor is fitted as a V/U mix.
+  // on some or all seeds. Flat-floored 0.6 mm grooves on a pillowed ball (0.026-0.036, max 0.25)
+  // and 3 mm V grooves (3-D RMS 0.03 mm) meet it: the centre and floor come from an even profile.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
@@ -206,7 +206,7 @@ std::vector<Case> Cases() {
     c.sim.profile = sim::GrooveProfile::kFlat;
     c.sim.groove_depth_mm = 0.6;
     c.sim.pillow_mm = 1.0;
-    c.max_lateral_mm = 0.45;
+    c.accurate = true;
     cases.push_back(c);
   }
   {
