@@ -1,11 +1,12 @@
 # common/rpc: the bootstrap every inkcell daemon uses (flags, TLS/tokens, health, reflection,
-# limits, keepalive, graceful shutdown, bounded worker pool and unary offload, JSON logs, Status
-# conversion) and the matching client helpers. gRPC headers are allowed here and nowhere under
-# */core.
+# limits, keepalive, graceful shutdown, bounded worker pool and unary offload, daemon main, JSON
+# logs, Status conversion) and the matching client helpers. gRPC headers are allowed here and
+# nowhere under */core.
 add_library(inkcell_rpc
   auth.cc
   call_metadata.cc
   client.cc
+  daemon_main.cc
   flags.cc
   log.cc
   offload_unary.cc
@@ -23,6 +24,8 @@ target_link_libraries(inkcell_rpc
   PRIVATE gRPC::grpc++_reflection)
 
 inkcell_test(NAME rpc_test SOURCES rpc_test.cc LIBS inkcell_rpc)
+# The daemon main: exit statuses, --help, SIGTERM → clean return.
+inkcell_test(NAME daemon_main_test SOURCES daemon_main_test.cc LIBS inkcell_rpc)
 # OffloadUnary over real gRPC on loopback: deadline, cancel, full pool, a throwing task.
 inkcell_test(NAME offload_unary_test SOURCES offload_unary_test.cc
   LIBS inkcell_rpc inkcell_proto gRPC::grpc++)

@@ -8,24 +8,17 @@
 //   - a bounded WorkerPool for the handlers' heavy work, watched: while the pool is stuck (every
 //     worker on a task older than --stuck-after, see worker_pool.h) every health status says
 //     NOT_SERVING, and the services' own statuses come back when a worker is free again;
-//   - graceful shutdown with a deadline (on SIGTERM/SIGINT with RunUntilSignal), bounded
-//     whatever is in flight: it returns within shutdown_deadline_s + shutdown_grace_s (see
-//     server_options.h); stuck work is abandoned rather than waited for.
+//   - graceful shutdown with a deadline (on SIGTERM/SIGINT with Daemon::Serve or RunUntilSignal),
+//     bounded whatever is in flight: it returns within shutdown_deadline_s + shutdown_grace_s
+//     (see server_options.h); stuck work is abandoned rather than waited for.
 //
-//   int main(int argc, char** argv) {
-//     inkcell::rpc::BlockShutdownSignals();            // first: before any thread starts
-//     inkcell::rpc::ServerOptions options;
-//     inkcell::rpc::FlagSet flags("inkcell-food", "The food service.");
-//     inkcell::rpc::AddServerFlags(&flags, &options);
-//     ...service flags...; parse; on error print and return 2
-//     auto server = inkcell::rpc::Server::Create(options, "inkcell-food");
-//     if (!server.ok()) { ...print, return 2... }
-//     (*server)->AddService(std::make_unique<FoodServiceImpl>(&(*server)->pool()),
-//                           "inkcell.v1.FoodService", kFoodRoles);
-//     if (absl::Status s = (*server)->Start(); !s.ok()) { ...print, return 1... }
-//     std::printf("listening on %s\n", (*server)->address().c_str());  // tests read this line
-//     return (*server)->RunUntilSignal();               // 0 after a graceful shutdown
-//   }
+// A daemon's main() goes through rpc::Daemon (daemon_main.h: flags, exit statuses, signals):
+//
+//   auto server = daemon.CreateServer();                 // Server::Create with the parsed flags
+//   if (!server.ok()) return daemon.Fail(server.status());
+//   (*server)->AddService(std::make_unique<FoodServiceImpl>(&(*server)->pool()),
+//                         "inkcell.v1.FoodService", kFoodRoles);
+//   return daemon.Serve(**server);  // Start, "listening on HOST:PORT", SIGTERM → Shutdown, 0
 #pragma once
 
 #include <condition_variable>

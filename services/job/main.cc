@@ -1,29 +1,25 @@
 // inkcell-jobd: the job service. The one service the plant's MES/PLC talks to in production: it
 // keeps one job per ball in an SQLite store and drives each through the scan, planning, motion
-// and inspection services (proto/inkcell/v1/job.proto).
+// and inspection services (proto/inkcell/v1/job.proto). Start-up, flags and exit statuses are
+// those of every daemon (common/rpc/daemon_main.h).
 //
 // Shutdown (SIGTERM/SIGINT) is bounded whatever is in flight: health goes NOT_SERVING, watch
 // streams end, every stage call in flight is cancelled and no retry starts; the process exits
 // within --shutdown-deadline + --shutdown-grace + 5 s (15 s by default). An idempotent stage cut
 // short leaves its job where it was (resumed at the next start); an execution cut short is
 // quick-stopped by the motion service and its job is IN_DOUBT for an operator.
-#include <signal.h>
-
-#include <atomic>
-#include <chrono>
-#include <cstdio>
-#include <cstdlib>
-#include <iostream>
-#include <thread>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "common/recipe.h"
 #include "common/rpc/client.h"
-#include "common/rpc/flags.h"
+#include "common/rpc/daemon_main.h"
 #include "common/rpc/log.h"
-#include "common/rpc/server.h"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
 #include "services/job/server/camera.h"
@@ -56,22 +52,15 @@ inkcell::rpc::MethodRoles JobRoles() {
 // (SQLite's busy timeout, 5 s) and the peers' health round (1 s per peer).
 constexpr double kShutdownSlackS = 5.0;
 
-int Fail(const std::string& what, const absl::Status& s, int code) {
-  std::cerr << "inkcell-jobd: " << what << ": " << s.message() << "\n";
-  return code;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  inkcell::rpc::BlockShutdownSignals();
-  inkcell::rpc::SetLogService("inkcell-jobd");
-  inkcell::rpc::ServerOptions options;
-  options.listen = "127.0.0.1:7005";
+  inkcell::rpc::ServerOptions defaults;
+  defaults.listen = "127.0.0.1:7005";
   // Store reads are short; many MES clients may ask at once.
-  options.pool.threads = 4;
-  options.pool.queue_capacity = 256;
-  inkcell::rpc::FlagSet flags(
+  defaults.pool.threads = 4;
+  defaults.pool.queue_capacity = 256;
+  inkcell::rpc::Daemon daemon(
       "inkcell-jobd",
       "The job service: one job per ball, persisted in SQLite, driven through scan → plan → "
       "execute → inspect by calling the other four services. A job found EXECUTING at start "
@@ -81,8 +70,9 @@ int main(int argc, char** argv) {
       "On SIGTERM/SIGINT the process exits within --shutdown-deadline + --shutdown-grace + 5 s "
       "whatever is in "
       "flight: stage calls are cancelled (an interrupted scan, plan or inspection is resumed at "
-      "the next start; an interrupted execution is quick-stopped and its job is IN_DOUBT).");
-  inkcell::rpc::AddServerFlags(&flags, &options);
+      "the next start; an interrupted execution is quick-stopped and its job is IN_DOUBT).",
+      defaults);
+  inkcell::rpc::FlagSet& flags = daemon.flags();
   std::string store_path = "inkcell-jobs.db";
   std::string scan_peer = "127.0.0.1:7001", plan_peer = "127.0.0.1:7002",
               motion_peer = "127.0.0.1:7003", inspect_peer = "127.0.0.1:7004";
@@ -115,37 +105,28 @@ int main(int argc, char** argv) {
                   "pen speed on the curves for every job, mm/s (0 = the recipe's)");
   flags.AddInt("job-workers", &workers, "jobs advanced at once (1 per robot)");
   flags.AddInt("max-attempts", &max_attempts, "attempts per idempotent stage");
-  if (absl::Status s = flags.Parse(argc, argv); !s.ok()) return Fail("flags", s, 2);
-  if (flags.help_requested()) {
-    std::cout << flags.Help();
-    return 0;
-  }
+  if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   if (!peer_token_file.empty()) {
     absl::StatusOr<std::string> t = inkcell::ReadFileToString(peer_token_file, 4096);
-    if (!t.ok()) return Fail("--peer-token-file", t.status(), 2);
+    if (!t.ok()) return daemon.Fail(t.status(), "--peer-token-file");
     peer_token = std::string(absl::StripAsciiWhitespace(*t));
   }
-  if (camera_dir.empty()) {
-    return Fail("flags", absl::InvalidArgumentError("--camera-dir: required"), 2);
-  }
+  if (camera_dir.empty()) return daemon.Fail(absl::InvalidArgumentError("--camera-dir: required"));
   if (scan_root.empty() || scan_root[0] != '/') {
-    return Fail("flags", absl::InvalidArgumentError("--scan-root: must be an absolute directory"),
-                2);
+    return daemon.Fail(absl::InvalidArgumentError("--scan-root: must be an absolute directory"));
   }
   if (!(camera_wait_s >= 0 && camera_wait_s <= 3600)) {
-    return Fail("flags", absl::InvalidArgumentError("--camera-wait-s: must be 0..3600"), 2);
+    return daemon.Fail(absl::InvalidArgumentError("--camera-wait-s: must be 0..3600"));
   }
   if (!(ink_speed == 0 ||
         (ink_speed >= inkcell::kInkSpeedBounds.lo && ink_speed <= inkcell::kInkSpeedBounds.hi))) {
-    return Fail("flags",
-                absl::InvalidArgumentError(absl::StrCat("--ink-speed-mm-s: 0 (the recipe's) or ",
-                                                        inkcell::kInkSpeedBounds.lo, "..",
-                                                        inkcell::kInkSpeedBounds.hi)),
-                2);
+    return daemon.Fail(absl::InvalidArgumentError(
+        absl::StrCat("--ink-speed-mm-s: 0 (the recipe's) or ", inkcell::kInkSpeedBounds.lo, "..",
+                     inkcell::kInkSpeedBounds.hi)));
   }
 
   auto sqlite = inkcell::job::OpenSqliteJobStore(store_path, {});
-  if (!sqlite.ok()) return Fail("store", sqlite.status(), 1);
+  if (!sqlite.ok()) return daemon.Fail(sqlite.status(), "store");
   inkcell::job::NotifyingJobStore store(*std::move(sqlite));
 
   inkcell::job::StagePeers peers;
@@ -159,7 +140,7 @@ int main(int argc, char** argv) {
     co.tls_key = peer_key;
     co.token = peer_token;
     auto ch = inkcell::rpc::MakeChannel(co);
-    if (!ch.ok()) return Fail(absl::StrCat("peer ", *target), ch.status(), 2);
+    if (!ch.ok()) return daemon.Fail(ch.status(), absl::StrCat("peer ", *target));
     *channel = *ch;
   }
   inkcell::job::DirectoryCamera camera(camera_dir, absl::Seconds(camera_wait_s));
@@ -172,20 +153,15 @@ int main(int argc, char** argv) {
   ro.orchestrator.max_attempts = max_attempts;
   inkcell::job::JobRunner runner(store, stages, ro);
 
-  auto server = inkcell::rpc::Server::Create(options, "inkcell-jobd");
-  if (!server.ok()) return Fail("server", server.status(), 2);
+  // After the runner and the store: the server and its service go first.
+  auto server = daemon.CreateServer();
+  if (!server.ok()) return daemon.Fail(server.status());
   inkcell::job::JobServiceOptions service_options;
   service_options.scan_root = scan_root;
   auto service = std::make_unique<inkcell::job::JobServiceImpl>(store, runner, (*server)->pool(),
                                                                 service_options);
   inkcell::job::JobServiceImpl* service_ptr = service.get();
   (*server)->AddService(std::move(service), "inkcell.v1.JobService", JobRoles());
-  if (absl::Status s = (*server)->Start(); !s.ok()) return Fail("start", s, 1);
-  // Resume what a previous run left (EXECUTING → IN_DOUBT first), after the server is up so
-  // operators can already look at the jobs.
-  if (absl::Status s = runner.Start(); !s.ok()) return Fail("recovery", s, 1);
-  std::printf("listening on %s\n", (*server)->address().c_str());
-  std::fflush(stdout);
   // Health follows the peers: NOT_SERVING while any stage service is down (a job would stall).
   inkcell::job::PeerHealthWatcher watch(
       {{"scan", peers.scan},
@@ -199,35 +175,24 @@ int main(int argc, char** argv) {
                           "dependency health", f);
         (*server)->SetServing("inkcell.v1.JobService", all_up);
       });
-  watch.Start();
-  {
-    sigset_t set;
-    sigemptyset(&set);
-    sigaddset(&set, SIGTERM);
-    sigaddset(&set, SIGINT);
-    int sig = 0;
-    sigwait(&set, &sig);  // blocked in every thread (BlockShutdownSignals)
-    inkcell::rpc::LogFields f;
-    f.detail = absl::StrCat(
-        sig == SIGTERM ? "SIGTERM" : "SIGINT", ": stopping within ",
-        options.shutdown_deadline_s + options.shutdown_grace_s + kShutdownSlackS, " s");
-    inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, "signal", f);
-  }
-  // Everything at once, so the bound is the longest part, not the sum: watch streams end, the
-  // runner cancels its stage calls and records where each job was left, and the server drains
-  // (health NOT_SERVING first) within its deadline.
-  service_ptr->Shutdown();
-  std::thread stopper([&] {
+  inkcell::rpc::ServeOptions serve;
+  serve.on_started = [&]() -> absl::Status {
+    // Resume what a previous run left (EXECUTING → IN_DOUBT first), after the server is up so
+    // operators can already look at the jobs.
+    if (absl::Status s = runner.Start(); !s.ok()) {
+      return absl::Status(s.code(), absl::StrCat("recovery: ", s.message()));
+    }
+    watch.Start();
+    return absl::OkStatus();
+  };
+  // Alongside the server's drain (health NOT_SERVING first), so the bound is the longest part,
+  // not the sum: watch streams end, the runner cancels its stage calls and records where each
+  // job was left.
+  serve.on_shutdown = [&] {
+    service_ptr->Shutdown();
     runner.Stop();
     watch.Stop();
-  });
-  (*server)->Shutdown();
-  (*server)->Wait();
-  stopper.join();
-  if ((*server)->abandoned()) {
-    // Stuck handler work was left behind (common/rpc/server.h): no destructors may run under it.
-    std::fflush(nullptr);
-    std::_Exit(0);
-  }
-  return 0;
+  };
+  serve.shutdown_slack_s = kShutdownSlackS;
+  return daemon.Serve(**server, serve);
 }

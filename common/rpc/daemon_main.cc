@@ -1,0 +1,101 @@
+#include "common/rpc/daemon_main.h"
+
+#include <signal.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "common/rpc/log.h"
+
+namespace inkcell::rpc {
+namespace {
+
+constexpr char kExitStatusHelp[] =
+    "\nexit status:\n"
+    "  0  clean: --help, or a shutdown on SIGTERM/SIGINT\n"
+    "  1  runtime failure: a file, directory or store that cannot be opened or created, an\n"
+    "     address that cannot be bound, a failure while starting\n"
+    "  2  bad command line: a flag or --config file that does not parse, or a refused value\n";
+
+}  // namespace
+
+int ExitCodeFor(const absl::Status& status) {
+  if (status.ok()) return kExitClean;
+  return status.code() == absl::StatusCode::kInvalidArgument ? kExitBadCommandLine : kExitFailure;
+}
+
+Daemon::Daemon(std::string program, std::string description, ServerOptions defaults)
+    : program_(std::move(program)), options_(std::move(defaults)) {
+  BlockShutdownSignals();
+  SetLogService(program_);
+  flags_ = std::make_unique<FlagSet>(program_, std::move(description));
+  AddServerFlags(flags_.get(), &options_);
+}
+
+std::optional<int> Daemon::ParseFlags(int argc, const char* const* argv) {
+  if (absl::Status s = flags_->Parse(argc, argv); !s.ok()) {
+    // Whatever the parser's code (a --config file that is missing is NOT_FOUND): the command
+    // line is wrong.
+    std::cerr << program_ << ": " << s.message() << "\n(see --help)\n";
+    return kExitBadCommandLine;
+  }
+  if (flags_->help_requested()) {
+    std::cout << flags_->Help() << kExitStatusHelp;
+    return kExitClean;
+  }
+  return std::nullopt;
+}
+
+int Daemon::Fail(const absl::Status& status, absl::string_view what) const {
+  const int code = ExitCodeFor(status);
+  std::cerr << program_ << ": " << (what.empty() ? "" : absl::StrCat(what, ": "))
+            << status.message() << (code == kExitBadCommandLine ? "\n(see --help)\n" : "\n");
+  return code;
+}
+
+absl::StatusOr<std::unique_ptr<Server>> Daemon::CreateServer() const {
+  return Server::Create(options_, program_);
+}
+
+int Daemon::Serve(Server& server, const ServeOptions& options) {
+  if (absl::Status s = server.Start(); !s.ok()) {
+    std::cerr << program_ << ": " << s.message() << "\n";
+    return kExitFailure;
+  }
+  if (options.on_started) {
+    if (absl::Status s = options.on_started(); !s.ok()) {
+      std::cerr << program_ << ": " << s.message() << "\n";
+      server.Shutdown();
+      return kExitFailure;
+    }
+  }
+  std::printf("listening on %s%s\n", server.address().c_str(), options.listening_suffix.c_str());
+  std::fflush(stdout);
+
+  sigset_t set;
+  sigemptyset(&set);
+  sigaddset(&set, SIGTERM);
+  sigaddset(&set, SIGINT);
+  int sig = 0;
+  sigwait(&set, &sig);  // blocked in every thread since the constructor
+  Log(LogLevel::kInfo, "signal",
+      {.detail = absl::StrCat(
+           sig == SIGTERM ? "SIGTERM" : "SIGINT", ": stopping within ",
+           options_.shutdown_deadline_s + options_.shutdown_grace_s + options.shutdown_slack_s,
+           " s")});
+  std::thread stopper;
+  if (options.on_shutdown) stopper = std::thread(options.on_shutdown);
+  server.Shutdown();
+  server.Wait();
+  if (stopper.joinable()) stopper.join();
+  if (server.abandoned()) {
+    std::fflush(nullptr);
+    std::_Exit(kExitClean);
+  }
+  return kExitClean;
+}
+
+}  // namespace inkcell::rpc
