@@ -20,6 +20,7 @@ add_executable(inkcell
   cmd_execute.cc
 )
 target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_reports inkcell_sim inkcell_scan inkcell_planning inkcell_motion
+                      inkcell_planning_preview inkcell_motion_plot
                       inkcell_inspection inkcell_render inkcell_ethercat inkcell_ecat_sim
                       inkcell_cell gRPC::grpc++)
 # `inkcell demo` starts the daemons: build them with the CLI.

@@ -10,6 +10,7 @@
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
 #include "services/motion/core/motion_planner.h"
+#include "services/motion/core/trajectory_plot.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
 #include "tools/inkcell/plan_reader.h"

@@ -5,12 +5,16 @@ add_library(inkcell_motion
   kinematics.cc
   motion_planner.cc
   trajectory.cc
-  trajectory_plot.cc
 )
 target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_planning)
 
+# The trajectory's picture for people (trajectory_plot.h): linked by the CLI and tests, not by the
+# core or the daemons.
+add_library(inkcell_motion_plot trajectory_plot.cc)
+target_link_libraries(inkcell_motion_plot PUBLIC inkcell_motion)
+
 inkcell_test(NAME motion_core_test
   SOURCES kinematics_test.cc cell_test.cc trajectory_test.cc
-  LIBS inkcell_motion)
+  LIBS inkcell_motion inkcell_motion_plot)
 inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
   LIBS inkcell_motion inkcell_scan inkcell_sim)

@@ -5,6 +5,8 @@
 //   inkcell::motion::Trajectory traj;           // from the motion planner
 //   INKCELL_RETURN_IF_ERROR(inkcell::motion::WriteTrajectoryCsv("traj.csv", traj));
 //   auto back = inkcell::motion::ReadTrajectoryCsv("traj.csv", {});
+//
+// Its picture for people, WriteTrajectoryPlot, is trajectory_plot.h (library inkcell_motion_plot).
 #pragma once
 
 #include <array>
@@ -54,26 +56,5 @@ absl::StatusOr<Trajectory> ReadTrajectoryCsv(const std::string& path,
 absl::StatusOr<Trajectory> ParseTrajectoryCsv(absl::string_view text,
                                               const TrajectoryReadOptions& options,
                                               absl::string_view name_hint = "traj.csv");
-
-/// Size of the PNG written by WriteTrajectoryPlot, pixels.
-inline constexpr int kTrajectoryPlotWidth = 1600;
-inline constexpr int kTrajectoryPlotHeight = 1000;
-
-/// A PNG a person can read: joint positions (top) and velocities (bottom) over time for all 7
-/// axes, each with its limits drawn, the valve-on spans shaded, and where a limit binds marked.
-///
-/// Positions are in rad; when the turntable's range would stretch the shared position scale more
-/// than twice, q7 gets its own small panel between the two. Velocities (rad/s) are forward finite
-/// differences of the samples, drawn with ±limits.vel as dashed lines in the axis colour;
-/// position limits are drawn where they fall inside the shown range. Samples beyond a velocity
-/// or position limit are marked in red (dots and ticks on the panel's bottom edge) and counted in
-/// a red line under the title; red appears nowhere else. The velocity scale stops at 2.5× the
-/// largest velocity limit (values beyond are drawn on the edge, and the title says so), so one
-/// glitch sample cannot flatten the other curves. With more samples than pixel columns
-/// each column shows the min/max of its samples, so single-sample spikes stay visible.
-/// INVALID_ARGUMENT for no samples, non-finite or non-increasing times, non-finite angles,
-/// limits.vel not positive and finite, or pos_min > pos_max; otherwise the errors of WritePng.
-absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
-                                 const AxisLimits& limits);
 
 }  // namespace inkcell::motion

@@ -1,5 +1,7 @@
 // WriteTrajectoryPlot: joint positions and velocities of a trajectory over time, with the
-// limits, the valve-on spans and every limit violation marked (see trajectory.h).
+// limits, the valve-on spans and every limit violation marked (see trajectory_plot.h).
+#include "services/motion/core/trajectory_plot.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -13,7 +15,6 @@
 #include "absl/strings/string_view.h"
 #include "common/raster.h"
 #include "common/status_macros.h"
-#include "services/motion/core/trajectory.h"
 
 namespace inkcell::motion {
 namespace {

@@ -19,6 +19,7 @@
 #include "common/file_util.h"
 #include "common/raster.h"
 #include "gtest/gtest.h"
+#include "services/motion/core/trajectory_plot.h"
 
 namespace inkcell::motion {
 namespace {

@@ -9,17 +9,21 @@ add_library(inkcell_planning
   path_points.cc
   plan_check.cc
   planner.cc
-  preview.cc
   slicer.cc
   topology.cc
 )
-target_link_libraries(inkcell_planning PUBLIC inkcell_common PRIVATE PNG::PNG)
+target_link_libraries(inkcell_planning PUBLIC inkcell_common)
+
+# The plan's picture for people (preview.h): linked by the CLI, the planning service's store and
+# tests, not by the core.
+add_library(inkcell_planning_preview preview.cc)
+target_link_libraries(inkcell_planning_preview PUBLIC inkcell_planning)
 
 inkcell_test(NAME planning_core_test
   SOURCES bspline_test.cc hand_eye_test.cc slicer_test.cc
   LIBS inkcell_planning)
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
   LIBS inkcell_planning inkcell_scan inkcell_sim)
-inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning)
+inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning_preview)
 inkcell_test(NAME planning_layouts_test SOURCES real_layouts_test.cc
-  LIBS inkcell_planning inkcell_scan inkcell_sim)
+  LIBS inkcell_planning inkcell_planning_preview inkcell_scan inkcell_sim)

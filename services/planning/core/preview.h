@@ -14,6 +14,9 @@
 // axes with ticks every 30°, a legend (order, name, closed/open, length, "uncovered: N
 // stretches, L mm" in red when there are any) and the depth colour scale.
 //
+// Its own library (inkcell_planning_preview), linked by the CLI, the planning service's store and
+// tests, not by the planning core.
+//
 //   inkcell::planning::PreviewInput in;
 //   in.cloud_B = cleaned.points;  // scan points, frame B, mm
 //   in.radius_mm = sphere.radius_mm;
