@@ -152,9 +152,11 @@ std::vector<Case> Cases() {
   // a stretch beside the floor at a tangent junction) — planned completely but short of the
   // accuracy bar at its tangent junctions; classic8-gap 0.17, 12curved 0.11, shallow 8° 0.15,
   // 18° 0.13 and side-by-side 0.10 meet it. A shallow 5° crossing (merged and side by side for
-  // 300 mm) and the pillowed, 8 mm and faceted classic balls are still refused by the self-check
-  // on some or all seeds. Flat-floored 0.6 mm grooves on a pillowed ball (0.026-0.036, max 0.25)
-  // and 3 mm V grooves (3-D RMS 0.03 mm) meet it: the centre and floor come from an even profile.
+  // 300 mm) is refused by the self-check; the pillowed, 8 mm and faceted classic balls are now
+  // planned with every seam closed (96-100 % of the truth) but short of the bar at the tangent
+  // junctions, and refused on some seeds. Flat-floored 0.6 mm grooves on a pillowed ball
+  // (0.026-0.036, max 0.25) and 3 mm V grooves (3-D RMS 0.03 mm) meet it: the centre and floor come
+  // from an even profile.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
@@ -185,7 +187,7 @@ std::vector<Case> Cases() {
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
-    c.max_lateral_mm = 0.57;
+    c.max_lateral_mm = 0.83;
     cases.push_back(c);
   }
   {
@@ -220,7 +222,7 @@ std::vector<Case> Cases() {
     Case c{"width_8", Base(P::kClassicEight)};
     c.sim.groove_width_mm = 8.0;
     c.sim.groove_depth_mm = 2.0;
-    c.max_lateral_mm = 0.6;
+    c.max_lateral_mm = 0.71;
     cases.push_back(c);
   }
   {

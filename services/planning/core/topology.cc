@@ -191,13 +191,14 @@ absl::StatusOr<TopologyResult> BuildCurves(const std::vector<PathNode>& nodes,
             // Ends of one groove face each other, compared in the tangent plane at the gap's
             // middle (the ends' own tangent planes differ across a long gap). Across a long
             // merged channel the converging ends of a curved seam (a tangent kiss) meet at an
-            // angle, so the limit is looser there; a hairpin (two seams leaving the same side
-            // of a junction) never passes.
+            // angle (up to 96°: a classic ball's curved seam, ended 40 and 50 mm from the
+            // junction on a pillowed or 8 mm-groove ball), so the limit is looser there; a
+            // hairpin (two seams leaving the same side of a junction) never passes.
             {
               const Eigen::Vector3d m = (e1[0] + e2[0]).normalized();
               const Eigen::Vector3d f1 = (out1 - out1.dot(m) * m).normalized();
               const Eigen::Vector3d f2 = (out2 - out2.dot(m) * m).normalized();
-              const double limit = g <= o.short_gap_mm ? -std::cos(45.0 * kDeg) : -0.2;
+              const double limit = g <= o.short_gap_mm ? -std::cos(45.0 * kDeg) : -0.1;
               if (f1.dot(f2) > limit) continue;
             }
             if (c1 == c2 && static_cast<int>(chains[c1].nodes.size()) < 2 * o.join_points) continue;
