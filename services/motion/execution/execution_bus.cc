@@ -1,0 +1,156 @@
+#include "services/motion/execution/execution_bus.h"
+
+#include <utility>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "common/client_text.h"
+#include "tools/ecat_sim/in_process_bus.h"
+
+namespace inkcell::motion_exec {
+
+namespace ec = ::inkcell::ethercat;
+
+namespace {
+
+absl::Status BadBus(absl::string_view text, absl::string_view why) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("--bus: '", ClientText(text), "' ", why, " (give 'raw:IFNAME' or 'sim')"));
+}
+
+absl::StatusOr<std::vector<ecat_sim::FaultSpec>> ParseFaults(absl::string_view text) {
+  std::vector<ecat_sim::FaultSpec> out;
+  for (absl::string_view f : absl::StrSplit(text, ';', absl::SkipWhitespace())) {
+    absl::StatusOr<ecat_sim::FaultSpec> spec = ecat_sim::ParseFaultSpec(f);
+    if (!spec.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat("sim_faults: ", spec.status().message()));
+    }
+    out.push_back(*spec);
+  }
+  return out;
+}
+
+}  // namespace
+
+absl::StatusOr<BusSpec> ParseBusSpec(absl::string_view text) {
+  if (text.empty()) return BadBus(text, "is empty: the bus must be named");
+  if (text == "sim") return BusSpec{BusSpec::Kind::kSim, ""};
+  if (absl::StartsWith(text, "raw:")) {
+    const absl::string_view ifname = text.substr(4);
+    if (ifname.empty()) return BadBus(text, "names no network interface after 'raw:'");
+    // The kernel's limit (IFNAMSIZ 16 with the terminator) and its forbidden characters.
+    if (ifname.size() > 15) return BadBus(text, "has an interface name longer than 15 characters");
+    for (char c : ifname) {
+      if (c == '/' || c == ':' || absl::ascii_isspace(static_cast<unsigned char>(c)) ||
+          !absl::ascii_isprint(static_cast<unsigned char>(c))) {
+        return BadBus(text, "has a character not allowed in an interface name");
+      }
+    }
+    return BusSpec{BusSpec::Kind::kRaw, std::string(ifname)};
+  }
+  return BadBus(text, "is not a bus");
+}
+
+absl::Status TolerancePolicy::Validate() const {
+  if (!(overrun_stop_cycles >= 1 && overrun_stop_cycles <= 10000)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("overrun_stop_cycles: ", overrun_stop_cycles, " is outside [1, 10000]"));
+  }
+  if (!(reply_timeout_cycles > 0 && reply_timeout_cycles < overrun_stop_cycles)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("reply_timeout_cycles: ", reply_timeout_cycles,
+                     " is outside (0, overrun_stop_cycles = ", overrun_stop_cycles, ")"));
+  }
+  if (wkc_error_tolerance < 0 || wkc_error_tolerance > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("wkc_error_tolerance: ", wkc_error_tolerance, " is outside [0, 100]"));
+  }
+  return absl::OkStatus();
+}
+
+void TolerancePolicy::ApplyTo(ec::ExecutorOptions* o) const {
+  o->reply_timeout_cycles = reply_timeout_cycles;
+  o->overrun_stop_cycles = overrun_stop_cycles;
+  o->wkc_error_tolerance = wkc_error_tolerance;
+}
+
+absl::Status BusOptions::Validate() const {
+  absl::StatusOr<BusSpec> s = ParseBusSpec(spec);
+  if (!s.ok()) return s.status();
+  if (s->kind == BusSpec::Kind::kRaw) {
+    if (!sim_faults.empty()) {
+      return absl::InvalidArgumentError(
+          "sim_faults: only with the in-process simulator (--bus sim)");
+    }
+    if (sim_paced) {
+      return absl::InvalidArgumentError(
+          "sim_paced: only with the in-process simulator (--bus sim)");
+    }
+  }
+  if (io_slaves < 0 || io_slaves > 8) {
+    return absl::InvalidArgumentError(absl::StrCat("io_slaves: ", io_slaves, " is outside 0–8"));
+  }
+  return ParseFaults(sim_faults).status();
+}
+
+struct ExecutionBus::Sim {
+  std::unique_ptr<ecat_sim::InProcessBus> bus;
+};
+
+ExecutionBus::~ExecutionBus() = default;
+
+absl::StatusOr<std::unique_ptr<ExecutionBus>> ExecutionBus::Open(const BusOptions& options) {
+  if (absl::Status s = options.Validate(); !s.ok()) return s;
+  std::unique_ptr<ExecutionBus> b(new ExecutionBus());
+  b->spec_ = *ParseBusSpec(options.spec);
+  if (b->spec_.kind == BusSpec::Kind::kSim) {
+    ecat_sim::SimOptions so;
+    so.io = options.io_slaves;
+    so.faults = *ParseFaults(options.sim_faults);
+    // Virtual time: an execution runs as fast as the CPU allows, its feedback the same as on
+    // the wall clock, and a busy host cannot make a cycle late.
+    absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus = ecat_sim::InProcessBus::Start(
+        so, options.sim_paced ? ecat_sim::SimTime::kVirtualPaced : ecat_sim::SimTime::kVirtual);
+    if (!bus.ok()) return bus.status();
+    b->sim_ = std::make_unique<Sim>();
+    b->sim_->bus = *std::move(bus);
+    b->transport_ = &b->sim_->bus->transport();
+    b->clock_ = &b->sim_->bus->clock();
+    b->name_ = "in-memory";
+  } else {
+    absl::StatusOr<std::unique_ptr<ec::FrameTransport>> t = ec::OpenRawSocket(b->spec_.interface);
+    if (!t.ok()) return t.status();
+    b->raw_ = *std::move(t);
+    b->transport_ = b->raw_.get();
+    b->name_ = b->spec_.interface;
+  }
+  return b;
+}
+
+std::string ExecutionBus::Describe() const {
+  return simulated() ? "in-process simulator, virtual time"
+                     : absl::StrCat("raw socket on ", spec_.interface);
+}
+
+void ExecutionBus::ApplyTo(ec::ExecutorOptions* o) {
+  o->clock = clock_;
+  if (simulated()) o->rt_priority = 0;
+}
+
+ec::MasterOptions ExecutionBus::master_options() {
+  ec::MasterOptions mo;
+  mo.clock = clock_;
+  return mo;
+}
+
+std::vector<SimDriveState> ExecutionBus::SimDrives() const {
+  std::vector<SimDriveState> out;
+  if (sim_ == nullptr) return out;
+  const ecat_sim::SimStats s = sim_->bus->Stats();
+  for (const ecat_sim::DriveStats& d : s.drives) out.push_back({d.statusword, d.position_rad});
+  return out;
+}
+
+}  // namespace inkcell::motion_exec

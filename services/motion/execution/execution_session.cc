@@ -1,0 +1,176 @@
+#include "services/motion/execution/execution_session.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <thread>
+
+#include "absl/strings/str_cat.h"
+#include "services/motion/ethercat/master.h"
+
+namespace inkcell::motion_exec {
+
+namespace ec = ::inkcell::ethercat;
+
+absl::Status SessionOptions::Validate() const {
+  if (!(cycle_ms >= 0.125 && cycle_ms <= 100)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cycle_ms: ", cycle_ms, " is outside 0.125–100"));
+  }
+  if (!(progress_period_s >= 0.01 && progress_period_s <= 10)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("progress_period_s: ", progress_period_s, " is outside 0.01–10"));
+  }
+  if (rt_priority < 0 || rt_priority > 99) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("rt_priority: ", rt_priority, " is outside 0–99"));
+  }
+  if (absl::Status s = tolerance.Validate(); !s.ok()) return s;
+  return ExecutorOptions().Validate();
+}
+
+ec::ExecutorOptions SessionOptions::ExecutorOptions() const {
+  ec::ExecutorOptions o;
+  o.cycle_s = cycle_ms / 1000.0;
+  o.rt_priority = rt_priority;
+  o.start_tolerance_rad = start_tolerance_rad;
+  o.following_error_window_rad = following_error_window_rad;
+  tolerance.ApplyTo(&o);
+  return o;
+}
+
+ExecutionSession::ExecutionSession(ExecutionBus& bus, const motion::Cell& cell,
+                                   SessionOptions options, OperationLedger* ledger)
+    : bus_(bus), cell_(cell), options_(std::move(options)), ledger_(ledger) {}
+
+ExecutionSession::~ExecutionSession() {
+  std::unique_lock<std::mutex> l(mu_);
+  if (control_ != nullptr) control_->stop = true;
+  idle_cv_.wait(l, [&] { return !busy_; });
+}
+
+bool ExecutionSession::Stop(absl::string_view reason) {
+  std::lock_guard<std::mutex> l(mu_);
+  if (control_ == nullptr) return false;
+  control_->stop = true;
+  stop_reason_ = std::string(reason);
+  return true;
+}
+
+bool ExecutionSession::busy() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return busy_;
+}
+
+BusState ExecutionSession::state() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return state_;
+}
+
+absl::StatusOr<ExecutionOutcome> ExecutionSession::Run(const ExecutionRequest& request,
+                                                       const motion::Trajectory& traj,
+                                                       ec::ExecutionControl* control,
+                                                       const ProgressFn& on_progress) {
+  ec::ExecutionControl own;
+  ec::ExecutionControl& c = control != nullptr ? *control : own;
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    if (busy_) {
+      return absl::FailedPreconditionError("another execution is running; wait or Stop it");
+    }
+    busy_ = true;
+    control_ = &c;
+    stop_reason_.clear();
+  }
+  // Never leave the session busy, also when something below throws.
+  struct Release {
+    ExecutionSession* s;
+    ~Release() {
+      std::lock_guard<std::mutex> l(s->mu_);
+      s->busy_ = false;
+      s->control_ = nullptr;
+      s->idle_cv_.notify_all();
+    }
+  } release{this};
+  return RunLocked(request, traj, c, on_progress);
+}
+
+absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequest& request,
+                                                             const motion::Trajectory& traj,
+                                                             ec::ExecutionControl& control,
+                                                             const ProgressFn& on_progress) {
+  const bool record = ledger_ != nullptr && !request.dry_run;
+  OperationLedger::Entry entry;
+  if (record) {
+    absl::StatusOr<OperationLedger::Entry> e =
+        ledger_->Begin(request.operation_id, request.trajectory_id);
+    if (!e.ok()) return e.status();
+    entry = *std::move(e);
+  }
+  ec::ExecutorOptions o = options_.ExecutorOptions();
+  o.dry_run = request.dry_run;
+  o.move_to_start = request.move_to_start;
+  bus_.ApplyTo(&o);
+  ec::Master master(bus_.transport(), bus_.master_options());
+
+  const double duration_s = static_cast<double>(traj.samples.size()) * o.cycle_s;
+  std::atomic<bool> done{false};
+  std::thread progress;
+  if (on_progress) {
+    progress = std::thread([&] {
+      const auto period = std::chrono::duration<double>(options_.progress_period_s);
+      auto last = std::chrono::steady_clock::now();
+      while (!done.load()) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(
+            std::min<int>(20, static_cast<int>(options_.progress_period_s * 1000))));
+        if (std::chrono::steady_clock::now() - last < period) continue;
+        last = std::chrono::steady_clock::now();
+        ExecutionProgress p;
+        p.phase = control.phase.load();
+        p.samples_sent = control.sample.load();
+        p.cycles = control.cycle.load();
+        p.t_s = static_cast<double>(p.samples_sent) * o.cycle_s;
+        p.duration_s = duration_s;
+        on_progress(p);
+      }
+    });
+  }
+  absl::StatusOr<ec::ExecutionResult> r;
+  try {
+    r = ec::Execute(master, traj, cell_, o, &control);
+  } catch (...) {
+    done = true;
+    if (progress.joinable()) progress.join();
+    throw;
+  }
+  done = true;
+  if (progress.joinable()) progress.join();
+  if (!r.ok()) {
+    if (record) (void)ledger_->Finish(entry, "refused", r.status().message());
+    return r.status();  // nothing moved
+  }
+  ExecutionOutcome out;
+  out.result = *std::move(r);
+  const ec::ExecutionResult& res = out.result;
+  if (record) {
+    if (ec::WriteFeedbackCsv(entry.feedback_csv_path, res).ok()) {
+      out.feedback_csv_path = entry.feedback_csv_path;
+    }
+    (void)ledger_->Finish(entry, res.completed ? "completed" : "stopped", res.reason_text,
+                          out.feedback_csv_path);
+  }
+  std::lock_guard<std::mutex> l(mu_);
+  if (!res.completed) {
+    out.stop_reason = res.reason_text;
+    if (res.reason == ec::StopReason::kClientStop && !stop_reason_.empty()) {
+      out.stop_reason = absl::StrCat(stop_reason_, " (", res.reason_text, ")");
+    }
+  }
+  state_.operational = res.completed;
+  state_.expected_wkc = res.expected_wkc;
+  state_.estop_pressed = res.reason == ec::StopReason::kEstop;
+  state_.last_error = res.completed ? "" : res.reason_text;
+  return out;
+}
+
+}  // namespace inkcell::motion_exec

@@ -1,0 +1,173 @@
+#include "services/motion/execution/execution_session.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <thread>
+
+#include "common/file_util.h"
+#include "gtest/gtest.h"
+#include "services/motion/core/cell.h"
+
+namespace inkcell::motion_exec {
+namespace {
+
+namespace fs = std::filesystem;
+
+// From the simulator's rest pose (0): q1 and q7 ramp out and back over `seconds`, the valve on in
+// the middle third.
+motion::Trajectory Bump(double seconds) {
+  motion::Trajectory t;
+  const int n = static_cast<int>(seconds * 1000);
+  for (int k = 0; k < n; ++k) {
+    motion::TrajectorySample s;
+    s.t = k * 0.001;
+    const double u = static_cast<double>(k) / (n - 1);
+    const double bump = 0.5 * (1 - std::cos(2 * M_PI * u));
+    s.q[0] = 0.2 * bump;
+    s.q[6] = 0.3 * bump;
+    s.valve = u > 1.0 / 3 && u < 2.0 / 3;
+    t.samples.push_back(s);
+  }
+  return t;
+}
+
+class ExecutionSessionTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_session_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    absl::StatusOr<std::unique_ptr<OperationLedger>> l = OperationLedger::Open({dir_.string()});
+    ASSERT_TRUE(l.ok()) << l.status();
+    ledger_ = *std::move(l);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  // Paced: a client must reach the execution while it runs.
+  void OpenBus(bool paced) {
+    absl::StatusOr<std::unique_ptr<ExecutionBus>> b =
+        ExecutionBus::Open({.spec = "sim", .sim_paced = paced});
+    ASSERT_TRUE(b.ok()) << b.status();
+    bus_ = *std::move(b);
+    SessionOptions o;
+    o.progress_period_s = 0.05;
+    ASSERT_TRUE(o.Validate().ok());
+    session_ = std::make_unique<ExecutionSession>(*bus_, cell_, o, ledger_.get());
+  }
+  motion::Cell cell_ = motion::DefaultCell();
+  fs::path dir_;
+  std::unique_ptr<OperationLedger> ledger_;
+  std::unique_ptr<ExecutionBus> bus_;
+  std::unique_ptr<ExecutionSession> session_;
+};
+
+TEST_F(ExecutionSessionTest, RunsToTheEndRecordsItAndNeverRunsTheOperationTwice) {
+  OpenBus(false);
+  absl::StatusOr<ExecutionOutcome> out =
+      session_->Run({.operation_id = "op-1", .trajectory_id = "T-bump", .move_to_start = true},
+                    Bump(0.6), nullptr, nullptr);
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_TRUE(out->result.completed) << out->result.reason_text;
+  EXPECT_EQ(out->stop_reason, "");
+  ASSERT_FALSE(out->feedback_csv_path.empty());
+  EXPECT_TRUE(fs::is_regular_file(out->feedback_csv_path));
+  EXPECT_TRUE(session_->state().operational);
+  EXPECT_EQ(session_->state().expected_wkc, 24u);
+
+  absl::StatusOr<ExecutionOutcome> again =
+      session_->Run({.operation_id = "op-1", .trajectory_id = "T-bump", .move_to_start = true},
+                    Bump(0.6), nullptr, nullptr);
+  EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists) << again.status();
+  // A dry run is not recorded: the same id may be used for it any number of times.
+  for (int i = 0; i < 2; ++i) {
+    absl::StatusOr<ExecutionOutcome> dry =
+        session_->Run({.operation_id = "op-dry", .dry_run = true, .move_to_start = true}, Bump(0.6),
+                      nullptr, nullptr);
+    ASSERT_TRUE(dry.ok()) << dry.status();
+    EXPECT_TRUE(dry->result.dry_run);
+    EXPECT_EQ(dry->feedback_csv_path, "");
+  }
+}
+
+TEST_F(ExecutionSessionTest, RefusedBeforeAnythingMovesIsRecordedAsRefused) {
+  OpenBus(false);
+  motion::Trajectory far = Bump(0.6);
+  for (motion::TrajectorySample& s : far.samples) s.q[0] += 0.5;  // start 0.5 rad away
+  absl::StatusOr<ExecutionOutcome> out =
+      session_->Run({.operation_id = "op-far", .trajectory_id = "T-far"}, far, nullptr, nullptr);
+  EXPECT_EQ(out.status().code(), absl::StatusCode::kFailedPrecondition) << out.status();
+  absl::StatusOr<ExecutionOutcome> again =
+      session_->Run({.operation_id = "op-far", .trajectory_id = "T-far", .move_to_start = true},
+                    far, nullptr, nullptr);
+  EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists);
+  EXPECT_NE(again.status().message().find("already ran (refused)"), absl::string_view::npos)
+      << again.status();
+  EXPECT_FALSE(session_->busy());
+}
+
+TEST_F(ExecutionSessionTest, OneAtATimeWithProgressAndStop) {
+  OpenBus(true);
+  std::atomic<int> progress{0};
+  absl::StatusOr<ExecutionOutcome> first;
+  std::thread t([&] {
+    first =
+        session_->Run({.operation_id = "op-long", .trajectory_id = "T-long", .move_to_start = true},
+                      Bump(8.0), nullptr, [&](const ExecutionProgress& p) {
+                        if (p.phase == 2 && p.duration_s > 7.9) ++progress;
+                      });
+  });
+  while (progress.load() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_TRUE(session_->busy());
+  absl::StatusOr<ExecutionOutcome> second = session_->Run(
+      {.operation_id = "op-other", .trajectory_id = "T-short"}, Bump(0.6), nullptr, nullptr);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(second.status().message(), "another execution is running; wait or Stop it");
+  EXPECT_TRUE(session_->Stop("operator pressed stop"));
+  t.join();
+  ASSERT_TRUE(first.ok()) << first.status();
+  EXPECT_FALSE(first->result.completed);
+  EXPECT_EQ(first->stop_reason.rfind("operator pressed stop (", 0), 0u) << first->stop_reason;
+  EXPECT_FALSE(session_->Stop("nothing runs"));
+  EXPECT_FALSE(session_->state().operational);
+  // The refused second one used nothing: its id is still free.
+  absl::StatusOr<ExecutionOutcome> after =
+      session_->Run({.operation_id = "op-other", .trajectory_id = "T-short", .move_to_start = true},
+                    Bump(0.6), nullptr, nullptr);
+  ASSERT_TRUE(after.ok()) << after.status();
+  EXPECT_TRUE(after->result.completed) << after->result.reason_text;
+}
+
+TEST_F(ExecutionSessionTest, TheCallersControlStopsItsOwnRun) {
+  OpenBus(true);
+  ethercat::ExecutionControl control;
+  absl::StatusOr<ExecutionOutcome> out =
+      session_->Run({.operation_id = "op-c", .trajectory_id = "T-long", .move_to_start = true},
+                    Bump(8.0), &control, [&](const ExecutionProgress& p) {
+                      if (p.phase == 2) control.stop = true;
+                    });
+  ASSERT_TRUE(out.ok()) << out.status();
+  EXPECT_FALSE(out->result.completed);
+  EXPECT_EQ(out->result.reason, ethercat::StopReason::kClientStop);
+}
+
+TEST(SessionOptions, Validate) {
+  EXPECT_TRUE(SessionOptions().Validate().ok());
+  SessionOptions o;
+  o.cycle_ms = 0;
+  EXPECT_NE(o.Validate().message().find("cycle_ms"), absl::string_view::npos);
+  o = {};
+  o.progress_period_s = 0;
+  EXPECT_NE(o.Validate().message().find("progress_period_s"), absl::string_view::npos);
+  o = {};
+  o.tolerance.reply_timeout_cycles = -1;
+  EXPECT_NE(o.Validate().message().find("reply_timeout_cycles"), absl::string_view::npos);
+  o = {};
+  o.rt_priority = 100;
+  EXPECT_NE(o.Validate().message().find("rt_priority"), absl::string_view::npos);
+}
+
+}  // namespace
+}  // namespace inkcell::motion_exec
