@@ -1,6 +1,7 @@
 #include "common/json_util.h"
 
 #include <cmath>
+#include <limits>
 
 #include "absl/strings/str_cat.h"
 
@@ -64,6 +65,85 @@ absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   T.matrix() = m;
   return T;
+}
+
+std::string JsonPath(absl::string_view where, absl::string_view key) {
+  return where.empty() ? std::string(key) : absl::StrCat(where, ".", key);
+}
+
+namespace {
+
+// What was found instead, short enough for a log line.
+std::string Found(const nlohmann::json& v) {
+  std::string text = v.dump();
+  if (text.size() > 60) text = text.substr(0, 57) + "...";
+  return absl::StrCat(v.type_name(), " ", text);
+}
+
+absl::Status WrongType(absl::string_view where, absl::string_view key, absl::string_view want,
+                       const nlohmann::json& v) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("'", JsonPath(where, key), "' must be ", want, ", got ", Found(v)));
+}
+
+}  // namespace
+
+absl::StatusOr<const nlohmann::json*> JsonMember(const nlohmann::json& j, absl::string_view key,
+                                                 absl::string_view where) {
+  if (!j.is_object()) {
+    return absl::InvalidArgumentError(absl::StrCat("'", where.empty() ? "(document)" : where,
+                                                   "' must be an object, got ", Found(j)));
+  }
+  const auto it = j.find(std::string(key));
+  if (it == j.end()) {
+    return absl::InvalidArgumentError(absl::StrCat("'", JsonPath(where, key), "' is missing"));
+  }
+  return &*it;
+}
+
+absl::StatusOr<double> JsonNumber(const nlohmann::json& j, absl::string_view key,
+                                  absl::string_view where) {
+  absl::StatusOr<const nlohmann::json*> v = JsonMember(j, key, where);
+  if (!v.ok()) return v.status();
+  if (!(*v)->is_number() || !std::isfinite((*v)->get<double>())) {
+    return WrongType(where, key, "a finite number", **v);
+  }
+  return (*v)->get<double>();
+}
+
+absl::StatusOr<double> JsonNumberOrInfinity(const nlohmann::json& j, absl::string_view key,
+                                            absl::string_view where) {
+  absl::StatusOr<const nlohmann::json*> v = JsonMember(j, key, where);
+  if (!v.ok()) return v.status();
+  if ((*v)->is_null()) return std::numeric_limits<double>::infinity();
+  return JsonNumber(j, key, where);
+}
+
+absl::StatusOr<std::uint64_t> JsonCount(const nlohmann::json& j, absl::string_view key,
+                                        absl::string_view where) {
+  absl::StatusOr<const nlohmann::json*> v = JsonMember(j, key, where);
+  if (!v.ok()) return v.status();
+  if (!(*v)->is_number_unsigned() &&
+      !((*v)->is_number_integer() && (*v)->get<std::int64_t>() >= 0)) {
+    return WrongType(where, key, "a non-negative integer", **v);
+  }
+  return (*v)->get<std::uint64_t>();
+}
+
+absl::StatusOr<std::string> JsonString(const nlohmann::json& j, absl::string_view key,
+                                       absl::string_view where) {
+  absl::StatusOr<const nlohmann::json*> v = JsonMember(j, key, where);
+  if (!v.ok()) return v.status();
+  if (!(*v)->is_string()) return WrongType(where, key, "a string", **v);
+  return (*v)->get<std::string>();
+}
+
+absl::StatusOr<bool> JsonBool(const nlohmann::json& j, absl::string_view key,
+                              absl::string_view where) {
+  absl::StatusOr<const nlohmann::json*> v = JsonMember(j, key, where);
+  if (!v.ok()) return v.status();
+  if (!(*v)->is_boolean()) return WrongType(where, key, "true or false", **v);
+  return (*v)->get<bool>();
 }
 
 }  // namespace inkcell

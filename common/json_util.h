@@ -2,6 +2,9 @@
 // 4×4 row-major nested arrays (DESIGN.md §3). Only .cc files and tools include this header.
 #pragma once
 
+#include <cstdint>
+#include <string>
+
 #include "Eigen/Geometry"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
@@ -20,5 +23,30 @@ absl::StatusOr<Eigen::Vector3d> Vector3FromJson(const nlohmann::json& j, absl::s
 /// not finite or its rotation part is not orthonormal (tolerance 1e-6).
 absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
                                                    absl::string_view field);
+
+// Required members of a JSON object, for the readers of the stages' files: every error is
+// INVALID_ARGUMENT naming the member's path ("<where>.<key>"; `where` empty: "<key>") and, for a
+// wrong type, what was found. No member has a default: a missing one is an error.
+//
+//   INKCELL_ASSIGN_OR_RETURN(double r, JsonNumber(j["sphere"], "radius", "sphere"));
+
+/// The path a reader names in errors: "where.key", or "key" when `where` is empty.
+std::string JsonPath(absl::string_view where, absl::string_view key);
+/// `j[key]`; INVALID_ARGUMENT when `j` is not an object or has no `key`.
+absl::StatusOr<const nlohmann::json*> JsonMember(const nlohmann::json& j, absl::string_view key,
+                                                 absl::string_view where);
+/// A finite number.
+absl::StatusOr<double> JsonNumber(const nlohmann::json& j, absl::string_view key,
+                                  absl::string_view where);
+/// A number, or null for +infinity (JSON has none; nlohmann writes a non-finite double as null).
+absl::StatusOr<double> JsonNumberOrInfinity(const nlohmann::json& j, absl::string_view key,
+                                            absl::string_view where);
+/// A non-negative integer (a count).
+absl::StatusOr<std::uint64_t> JsonCount(const nlohmann::json& j, absl::string_view key,
+                                        absl::string_view where);
+absl::StatusOr<std::string> JsonString(const nlohmann::json& j, absl::string_view key,
+                                       absl::string_view where);
+absl::StatusOr<bool> JsonBool(const nlohmann::json& j, absl::string_view key,
+                              absl::string_view where);
 
 }  // namespace inkcell

@@ -5,9 +5,9 @@
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "common/resource_usage.h"
+#include "services/scan/core/scan_artifact.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/inkcell/reports.h"
 #include "tools/inkcell/scan_input.h"
 
 namespace inkcell::cli {
@@ -37,13 +37,13 @@ int RunScan(int argc, char** argv) {
     return Fail("scan", in.status());
   }
   const scan::ScanResult& r = in->result;
-  nlohmann::json report = ScanReport(r);
+  // The CLI's own members beside the contract (scan_artifact.h).
+  nlohmann::json report;
   report["input"] = {{"path", inputs[0]},
                      {"format", CloudFormatName(in->read.format)},
                      {"encoding", in->read.encoding},
                      {"dropped_non_finite", in->read.dropped_non_finite},
                      {"read_ms", in->read_ms}};
-  report["recipe"] = in->recipe.name;
   if (!groove_out.empty()) {
     PointCloud g;
     g.points.reserve(r.groove_B.size());
@@ -55,7 +55,7 @@ int RunScan(int argc, char** argv) {
     report["groove_out"] = groove_out;
   }
   report["peak_rss_mb"] = PeakRssMb();
-  if (absl::Status s = WriteFileAtomic(out, report.dump(2) + "\n"); !s.ok()) {
+  if (absl::Status s = scan::WriteScanArtifact(out, r, in->recipe.name, report); !s.ok()) {
     return Fail("scan", s);
   }
   if (!quiet) {

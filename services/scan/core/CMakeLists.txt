@@ -4,6 +4,7 @@ add_library(inkcell_scan
   groove_extractor.cc
   local_surface.cc
   outlier_filter.cc
+  scan_artifact.cc
   scan_stage.cc
   sphere_fit.cc
   voxel_filter.cc
@@ -13,4 +14,5 @@ target_link_libraries(inkcell_scan PUBLIC inkcell_common)
 inkcell_test(NAME scan_core_test
   SOURCES sphere_fit_test.cc voxel_filter_test.cc outlier_filter_test.cc groove_extractor_test.cc
   LIBS inkcell_scan)
+inkcell_test(NAME scan_artifact_test SOURCES scan_artifact_test.cc LIBS inkcell_scan GTest::gmock)
 inkcell_test(NAME scan_stage_test SOURCES scan_stage_test.cc LIBS inkcell_scan inkcell_sim)

@@ -19,7 +19,7 @@
 #include "common/json_util.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
-#include "tools/inkcell/reports.h"
+#include "services/scan/core/scan_artifact.h"
 
 namespace inkcell::scan_server {
 namespace {
@@ -125,6 +125,16 @@ absl::StatusOr<nlohmann::json> ReadJsonFile(const std::string& path) {
   nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::DataLossError(absl::StrCat(path, " is not a JSON object"));
+  }
+  return j;
+}
+
+// A stored scan.json, checked against the contract: a stored file that is not one is DATA_LOSS.
+absl::StatusOr<nlohmann::json> ReadStoredScanJson(const std::string& dir) {
+  const std::string path = dir + "/scan.json";
+  INKCELL_ASSIGN_OR_RETURN(nlohmann::json j, ReadJsonFile(path));
+  if (absl::Status s = scan::ScanArtifactFromJson(j).status(); !s.ok()) {
+    return absl::DataLossError(absl::StrCat(path, ": ", s.message()));
   }
   return j;
 }
@@ -382,7 +392,7 @@ absl::StatusOr<ProcessOutcome> ProcessScan(const ScanStoreOptions& options,
   out.scan_result_id = id;
   out.dir = absl::StrCat(ScansDir(options.data_dir), "/", id);
   if (fs::exists(out.dir + "/scan.json")) {
-    INKCELL_ASSIGN_OR_RETURN(out.scan, ReadJsonFile(out.dir + "/scan.json"));
+    INKCELL_ASSIGN_OR_RETURN(out.scan, ReadStoredScanJson(out.dir));
     out.reused = true;
     return out;
   }
@@ -422,18 +432,19 @@ absl::StatusOr<ProcessOutcome> ProcessScan(const ScanStoreOptions& options,
   scan_options.max_points = options.max_points;
   INKCELL_ASSIGN_OR_RETURN(scan::ScanResult result, scan::RunScanStage(cloud, scan_options));
 
-  nlohmann::json j = cli::ScanReport(result);
+  // The service's own members beside the contract (scan_artifact.h).
+  nlohmann::json j;
   j["scan_result_id"] = id;
-  j["recipe"] = recipe->name;
   j["recipe_params"] = nlohmann::json::parse(recipe_json);
   j["input"] = std::move(input);
   j["files"] = {{"groove_B", "groove_B.ply"}, {"cleaned_B", "cleaned_B.ply"}};
   j["groove_frame"] = "B";
   j["groove_B_points"] = result.groove_B.size();
-  INKCELL_RETURN_IF_ERROR(WriteResult(options.data_dir, id, result, j));
+  INKCELL_RETURN_IF_ERROR(
+      WriteResult(options.data_dir, id, result, scan::ScanArtifactJson(result, recipe->name, j)));
   out.compute_ms = MillisecondsSince(t0);
   // Read back what is stored, so a first call and its repeats answer the same.
-  INKCELL_ASSIGN_OR_RETURN(out.scan, ReadJsonFile(out.dir + "/scan.json"));
+  INKCELL_ASSIGN_OR_RETURN(out.scan, ReadStoredScanJson(out.dir));
   return out;
 }
 
@@ -449,24 +460,10 @@ absl::StatusOr<StoredScan> LoadStoredScan(const std::string& data_dir, absl::str
   }
   StoredScan s;
   INKCELL_ASSIGN_OR_RETURN(s.scan, ReadJsonFile(dir + "/scan.json"));
-  const auto bad = [&](absl::string_view what) {
-    return absl::DataLossError(absl::StrCat(dir, "/scan.json: ", what));
-  };
-  const nlohmann::json& j = s.scan;
-  if (!j.contains("T_S_B") || !j.contains("sphere") || !j["sphere"].contains("radius") ||
-      !j["sphere"]["radius"].is_number() || !j.contains("recipe") || !j["recipe"].is_string()) {
-    return bad("missing T_S_B, sphere.radius or recipe");
-  }
-  absl::StatusOr<Eigen::Isometry3d> T = IsometryFromJson(j["T_S_B"], "T_S_B");
-  if (!T.ok()) return bad(T.status().message());
-  absl::StatusOr<Eigen::Vector3d> c = Vector3FromJson(j["sphere"]["center"], "sphere.center");
-  if (!c.ok()) return bad(c.status().message());
-  s.recipe = j["recipe"].get<std::string>();
-  s.result.T_S_B = *T;
-  s.result.sphere.center = *c;
-  s.result.sphere.radius_mm = j["sphere"]["radius"].get<double>();
-  s.result.sphere.rms_residual_mm = j["sphere"].value("rms_residual_mm", 0.0);
-  s.result.timings.total_ms = j.contains("timings_ms") ? j["timings_ms"].value("total", 0.0) : 0.0;
+  absl::StatusOr<scan::ScanArtifact> a = scan::ScanArtifactFromJson(s.scan);
+  if (!a.ok()) return absl::DataLossError(absl::StrCat(dir, "/scan.json: ", a.status().message()));
+  s.recipe = a->recipe;
+  s.result = std::move(a->result);
   CloudReadOptions ro;
   ro.max_points = 500'000'000;
   for (auto [name, out] : {std::pair{"groove_B.ply", &s.result.groove_B},

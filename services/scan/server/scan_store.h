@@ -3,8 +3,8 @@
 //
 //   DIR/uploads/<key>.bin   the bytes of an upload (key: 32 hex of the scan_id's SHA-256)
 //   DIR/uploads/<key>.json  its header, written after the bytes: present ⇒ the upload is whole
-//   DIR/scans/<scan_result_id>/scan.json      the CLI's scan.json contract (reports.h) plus
-//                                             scan_result_id, recipe, input, files
+//   DIR/scans/<scan_result_id>/scan.json      the scan stage's contract (scan_artifact.h) plus
+//                                             scan_result_id, recipe_params, input, files
 //   DIR/scans/<scan_result_id>/groove_B.ply   groove points, ball frame B, mm (for planning)
 //   DIR/scans/<scan_result_id>/cleaned_B.ply  cleaned cloud, frame B, mm (for the preview)
 //
@@ -142,7 +142,8 @@ struct StoredScan {
 };
 
 /// Reads DIR/scans/<id>. INVALID_ARGUMENT naming scan_result_id for a malformed id, NOT_FOUND
-/// when there is no such result, DATA_LOSS when its files are unreadable.
+/// when there is no such result, DATA_LOSS when its files are unreadable or scan.json is not the
+/// contract (scan_artifact.h: unknown schema, a missing or mistyped member, named).
 absl::StatusOr<StoredScan> LoadStoredScan(const std::string& data_dir, absl::string_view id);
 
 }  // namespace inkcell::scan_server
