@@ -231,13 +231,21 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
         for (int sd = 0; sd < 2; ++sd) {
           std::vector<Eigen::Vector3d> hist = side[sd];  // nearest the gap first
           const Eigen::Vector3d target = sd == 0 ? b : a;
-          while ((hist[0] - target).norm() > 2.0 * o.spacing_mm) {
-            const std::optional<Eigen::Vector3d> next = PredictStep(hist, o.spacing_mm);
+          int misses = 0;
+          while ((hist[0] - target).norm() > (2.0 + misses) * o.spacing_mm) {
+            const std::optional<Eigen::Vector3d> next =
+                PredictStep(hist, (1 + misses) * o.spacing_mm);
             if (!next) break;
             if (!run[1 - sd].empty() && (*next - run[1 - sd].back()).norm() < o.spacing_mm) break;
             const std::optional<Eigen::Vector3d> snap = FindOwnFloor(
                 *next, *next - hist[0], groove, *grid, o.groove_width_mm, o.max_snap_mm);
-            if (!snap) break;
+            // One noisy cross-section does not end the track: look a step farther, up to
+            // track_misses times (more, and a track can jump to the other groove's floor).
+            if (!snap) {
+              if (++misses > o.track_misses) break;
+              continue;
+            }
+            misses = 0;
             run[sd].push_back(*snap);
             hist.insert(hist.begin(), *snap);
             if (hist.size() > static_cast<std::size_t>(o.side_points)) hist.pop_back();

@@ -39,6 +39,11 @@ struct JunctionOptions {
   double groove_width_mm = 6.0;  ///< recipe groove width (the floor search looks ±1 width)
   double max_snap_mm = 0.6;      ///< farthest a bridge point moves onto a measured floor
   double island_mm = 15.0;       ///< runs of path points this short between two gaps are dropped
+  /// Cross-sections in a row without the groove's own floor before its track into a gap ends:
+  /// at 0 a classic ball's curved seams were tracked 0-16 mm into their tangent junctions (noisy
+  /// sections) and bridged 0.3-0.5 mm off; at 2 they are tracked to the merge (lateral RMS
+  /// 0.026-0.059 mm on 10 seeds); at 4 a track can jump onto the other groove.
+  int track_misses = 2;
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.

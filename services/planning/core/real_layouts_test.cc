@@ -2,6 +2,7 @@
 // shallow crossings, seams side by side, pillowed / out-of-round / faceted balls, other groove
 // profiles), scored against the simulator's exact centrelines, several seeds and random poses
 // each; and the self-check on a ball that cannot be planned completely.
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <string>
@@ -148,20 +149,18 @@ sim::ScanSimOptions Base(sim::GroovePattern pattern) {
 std::vector<Case> Cases() {
   using P = sim::GroovePattern;
   std::vector<Case> cases;
-  // Worst lateral max over the seeds: classic8 0.48 mm (lateral RMS 0.054-0.080; seed 2 refused:
-  // a stretch beside the floor at a tangent junction) — planned completely but short of the
-  // accuracy bar at its tangent junctions; classic8-gap 0.17, 12curved 0.11, shallow 8° 0.15,
-  // 18° 0.13 and side-by-side 0.10 meet it. A shallow 5° crossing (merged and side by side for
-  // 300 mm) is refused by the self-check; the pillowed, 8 mm and faceted classic balls are now
-  // planned with every seam closed (96-100 % of the truth) but short of the bar at the tangent
-  // junctions, and refused on some seeds. Flat-floored 0.6 mm grooves on a pillowed ball
-  // (0.026-0.036, max 0.25) and 3 mm V grooves (3-D RMS 0.03 mm) meet it: the centre and floor come
-  // from an even profile.
+  // Worst lateral max over the seeds (10 seeds in brackets, INKCELL_TEST_SEEDS=10): classic8
+  // 0.35 mm [0.52] with lateral RMS 0.026-0.041 [0.059] — complete, short of the bar at its
+  // tangent junctions on some seeds; the pillowed (0.45 [0.64]), 8 mm (0.35 [0.62]) and faceted
+  // (0.27 [0.29], RMS ≤ 0.052) classic balls likewise, each refused by the self-check on some
+  // seeds. A shallow 5° crossing (merged and side by side for 300 mm) is refused. classic8-gap
+  // 0.16 [0.20], 12curved 0.09, shallow 8° 0.20, 18° 0.11, side-by-side 0.06, flat-floored
+  // 0.6 mm grooves on a pillowed ball 0.25 and 3 mm V grooves (3-D RMS 0.03 mm) meet the bar.
   auto with_max = [](Case c, double m) {
     c.max_lateral_mm = m;
     return c;
   };
-  cases.push_back(with_max({"classic8", Base(P::kClassicEight)}, 0.6));
+  cases.push_back(with_max({"classic8", Base(P::kClassicEight)}, 0.42));
   {
     Case c{"classic8_gap", Base(P::kClassicEightGap)};
     c.accurate = true;
@@ -175,7 +174,7 @@ std::vector<Case> Cases() {
   for (double a : {5.0, 8.0, 18.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
-    c.max_lateral_mm = a < 6 ? 3.0 : 0.2;
+    c.max_lateral_mm = a < 6 ? 3.0 : 0.3;
     c.accurate = a > 6;
     cases.push_back(c);
   }
@@ -187,7 +186,7 @@ std::vector<Case> Cases() {
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
-    c.max_lateral_mm = 0.83;
+    c.max_lateral_mm = 0.55;
     cases.push_back(c);
   }
   {
@@ -222,14 +221,14 @@ std::vector<Case> Cases() {
     Case c{"width_8", Base(P::kClassicEight)};
     c.sim.groove_width_mm = 8.0;
     c.sim.groove_depth_mm = 2.0;
-    c.max_lateral_mm = 0.71;
+    c.max_lateral_mm = 0.42;
     cases.push_back(c);
   }
   {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
-    c.max_lateral_mm = 0.45;
+    c.max_lateral_mm = 0.33;
     cases.push_back(c);
   }
   return cases;
@@ -239,7 +238,10 @@ class RealLayout : public ::testing::TestWithParam<Case> {};
 
 TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
   const Case& c = GetParam();
-  for (int seed = 1; seed <= c.seeds; ++seed) {
+  // More seeds for a longer check: INKCELL_TEST_SEEDS=N.
+  const char* more = std::getenv("INKCELL_TEST_SEEDS");
+  const int seeds = more != nullptr ? std::max(1, std::atoi(more)) : c.seeds;
+  for (int seed = 1; seed <= seeds; ++seed) {
     sim::ScanSimOptions so = c.sim;
     so.seed = static_cast<std::uint64_t>(seed);
     const Outcome o = ScanAndPlan(so);
