@@ -30,8 +30,9 @@ add_library(inkcell_fuzz_motion_io STATIC
   ${PROJECT_SOURCE_DIR}/services/motion/core/trajectory.cc)
 target_link_libraries(inkcell_fuzz_motion_io PUBLIC inkcell_common)
 
-# plan.json's reader lives in the CLI's report library, which also pulls in the scan stage.
-add_library(inkcell_fuzz_plan_reader STATIC ${PROJECT_SOURCE_DIR}/tools/inkcell/plan_reader.cc)
+# plan.json's reader without the planner (plan_artifact.cc; its writer is plan_artifact_write.cc).
+add_library(inkcell_fuzz_plan_reader STATIC
+  ${PROJECT_SOURCE_DIR}/services/planning/core/plan_artifact.cc)
 target_link_libraries(inkcell_fuzz_plan_reader PUBLIC inkcell_common)
 
 add_custom_target(inkcell_fuzzers)

@@ -1,4 +1,4 @@
-// Fuzzes the plan.json reader (tools/inkcell/plan_reader.h ReadPlanFile). The reader only takes a
+// Fuzzes the plan.json reader (services/planning/core/plan_artifact.h ReadPlanArtifact). It takes a
 // path, so each input is written to an in-memory file (memfd) first and read back through its
 // /proc/self/fd path: no file system traffic, nothing left behind.
 #include <sys/mman.h>
@@ -9,7 +9,7 @@
 #include <cstdlib>
 #include <string>
 
-#include "tools/inkcell/plan_reader.h"
+#include "services/planning/core/plan_artifact.h"
 
 namespace {
 
@@ -31,9 +31,9 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   const std::string path = "/proc/self/fd/" + std::to_string(fd);
   for (bool allow_incomplete : {false, true}) {
-    inkcell::cli::ReadPlanOptions o;
+    inkcell::planning::ReadPlanOptions o;
     o.allow_incomplete = allow_incomplete;
-    (void)inkcell::cli::ReadPlanFile(path, o);
+    (void)inkcell::planning::ReadPlanArtifact(path, o);
   }
   return 0;
 }

@@ -42,14 +42,14 @@ if(TARGET stage_services_test)
 endif()
 # The simulator in-process on virtual time: ≈ 2 s.
 inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc arc_plan.cc
-  LIBS inkcell_motion_server inkcell_reports inkcell_sim gRPC::grpc++ TIMEOUT 60)
+  LIBS inkcell_motion_server inkcell_planning inkcell_scan inkcell_sim gRPC::grpc++ TIMEOUT 60)
 # The rpc bootstrap over real gRPC: stuck pool → NOT_SERVING, throwing handler → INTERNAL,
 # bounded shutdown with a call stuck for good.
 inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc
   LIBS inkcell_rpc inkcell_proto gRPC::grpc++ TIMEOUT 300)
 # `inkcell trajectory` as a process: ink speeds it must refuse (exit code and message).
 inkcell_test(NAME cli_trajectory_test SOURCES cli_trajectory_test.cc arc_plan.cc
-  LIBS inkcell_reports inkcell_motion inkcell_common)
+  LIBS inkcell_planning inkcell_scan inkcell_motion inkcell_common)
 if(TARGET cli_trajectory_test)
   target_compile_definitions(cli_trajectory_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>")
   add_dependencies(cli_trajectory_test inkcell)

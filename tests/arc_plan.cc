@@ -4,13 +4,20 @@
 #include <optional>
 #include <system_error>
 
-#include "common/file_util.h"
 #include "services/motion/core/cell.h"
 #include "services/planning/core/plan.h"
+#include "services/planning/core/plan_artifact.h"
 #include "services/scan/core/scan_stage.h"
-#include "tools/inkcell/reports.h"
 
 namespace inkcell::testing {
+
+nlohmann::json PlanJson(const scan::ScanResult& scan, const planning::PlanResult& plan) {
+  const planning::PlanScan s{.center_S = scan.sphere.center,
+                             .radius_mm = scan.sphere.radius_mm,
+                             .T_S_B = scan.T_S_B,
+                             .scan_total_ms = scan.timings.total_ms};
+  return planning::PlanArtifactJson(s, plan, std::nullopt, 0.99);
+}
 
 absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
   const motion::Cell cell = motion::DefaultCell();
@@ -33,7 +40,7 @@ absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
   plan.complete = true;
   std::error_code ec;
   std::filesystem::create_directories(plan_json.parent_path(), ec);
-  return WriteFileAtomic(plan_json.string(), cli::PlanReport(sr, plan, std::nullopt, 0.99).dump());
+  return planning::WritePlanArtifact(plan_json.string(), PlanJson(sr, plan));
 }
 
 }  // namespace inkcell::testing

@@ -8,10 +8,16 @@
 #include <filesystem>
 
 #include "absl/status/status.h"
+#include "nlohmann/json.hpp"
+#include "services/planning/core/planner.h"
+#include "services/scan/core/scan_stage.h"
 
 namespace inkcell::testing {
 
 /// Writes the plan to `plan_json`, creating its directory.
 absl::Status WriteArcPlan(const std::filesystem::path& plan_json);
+
+/// plan.json (plan_artifact.h) of `plan` made on `scan`, judged by min_plan_coverage 0.99.
+nlohmann::json PlanJson(const scan::ScanResult& scan, const planning::PlanResult& plan);
 
 }  // namespace inkcell::testing

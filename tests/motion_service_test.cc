@@ -23,7 +23,6 @@
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
 #include "tests/arc_plan.h"
-#include "tools/inkcell/reports.h"
 #include "tools/sim/scan_simulator.h"
 
 namespace inkcell {
@@ -143,7 +142,7 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   ASSERT_TRUE(plan->complete) << planning::IncompletePlanReason(*plan, 0.99, sr->T_S_B);
   fs::create_directories(dir_ / "plans/plans/P-1");
   ASSERT_TRUE(WriteFileAtomic((dir_ / "plans/plans/P-1/plan.json").string(),
-                              cli::PlanReport(*sr, *plan, std::nullopt, 0.99).dump())
+                              testing::PlanJson(*sr, *plan).dump())
                   .ok());
   v1::PlanTrajectoryRequest req;
   req.set_plan_id("P-1");
@@ -210,7 +209,7 @@ TEST_F(MotionServiceTest, RefusesAnIncompletePlan) {
   plan.complete = false;
   fs::create_directories(dir_ / "plans/plans/P-incomplete");
   ASSERT_TRUE(WriteFileAtomic((dir_ / "plans/plans/P-incomplete/plan.json").string(),
-                              cli::PlanReport(sr, plan, std::nullopt, 0.99).dump())
+                              testing::PlanJson(sr, plan).dump())
                   .ok());
   v1::PlanTrajectoryRequest req;
   req.set_plan_id("P-incomplete");

@@ -1,11 +1,11 @@
 add_library(inkcell_cli_args args.cc)
 target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
 
-# The file contracts scan.json / plan.json (reports.h, plan_reader.h): written and read by the
-# CLI and by the scan, planning and motion servers (services/*/server).
-add_library(inkcell_reports reports.cc plan_reader.cc)
+# The file contracts are the stages' own (services/scan/core/scan_artifact.h,
+# services/planning/core/plan_artifact.h). inkcell_reports is what is left of the CLI's copy:
+# plan_reader.h forwards to plan_artifact.h until the motion server includes that directly.
+add_library(inkcell_reports reports.cc)
 target_link_libraries(inkcell_reports PUBLIC inkcell_scan inkcell_planning)
-inkcell_test(NAME plan_reader_test SOURCES plan_reader_test.cc LIBS inkcell_reports)
 
 add_executable(inkcell
   main.cc

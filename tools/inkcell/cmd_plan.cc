@@ -8,11 +8,12 @@
 #include "common/file_util.h"
 #include "common/resource_usage.h"
 #include "services/planning/core/hand_eye.h"
+#include "services/planning/core/plan_artifact.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
+#include "services/scan/core/scan_artifact.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/inkcell/reports.h"
 #include "tools/inkcell/scan_input.h"
 
 namespace inkcell::cli {
@@ -110,10 +111,14 @@ int RunPlan(int argc, char** argv) {
     }
   }
 
-  nlohmann::json report = PlanReport(sr, *plan, calib, po.min_plan_coverage);
+  const planning::PlanScan plan_scan{.center_S = sr.sphere.center,
+                                     .radius_mm = sr.sphere.radius_mm,
+                                     .T_S_B = sr.T_S_B,
+                                     .scan_total_ms = sr.timings.total_ms};
+  nlohmann::json report = planning::PlanArtifactJson(plan_scan, *plan, calib, po.min_plan_coverage);
   report["input"] = inputs[0];
   report["recipe"] = in->recipe.name;
-  report["scan"] = ScanReport(sr);
+  report["scan"] = scan::ScanArtifactJson(sr, in->recipe.name, nlohmann::json::object());
   if (!ply.empty()) {
     PointCloud cloud;
     const Eigen::Isometry3f T = sr.T_S_B.cast<float>();
@@ -133,7 +138,7 @@ int RunPlan(int argc, char** argv) {
   }
   report["timings_ms"]["read"] = in->read_ms;
   report["peak_rss_mb"] = PeakRssMb();
-  if (absl::Status s = WriteFileAtomic(out, report.dump() + "\n"); !s.ok()) return Fail(s);
+  if (absl::Status s = planning::WritePlanArtifact(out, report); !s.ok()) return Fail(s);
   if (!plan->complete) {  // --allow-incomplete: said even with --quiet
     std::cerr << "inkcell plan: warning: incomplete plan written to " << out
               << " (\"complete\": false; it must not be inked): " << incomplete << "\n";

@@ -10,9 +10,9 @@
 #include "nlohmann/json.hpp"
 #include "services/inspection/core/image_io.h"
 #include "services/motion/core/cell.h"
+#include "services/planning/core/plan_artifact.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/inkcell/plan_reader.h"
 #include "tools/render/execution_path.h"
 #include "tools/render/renderer.h"
 #include "tools/sim/scan_simulator.h"
@@ -98,7 +98,8 @@ int RunRender(int argc, char** argv) {
   std::string source = "perfect";
   if (!plan_path.empty()) {
     // Rendering moves no robot: an incomplete plan is drawn too, to show what it would miss.
-    absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path, {.allow_incomplete = true});
+    absl::StatusOr<planning::PlanArtifact> plan =
+        planning::ReadPlanArtifact(plan_path, {.allow_incomplete = true});
     if (!plan.ok()) return Fail(plan.status());
     std::vector<planning::InkCurve> curves = plan->curves;
     std::vector<planning::Transition> none;

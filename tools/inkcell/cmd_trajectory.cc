@@ -11,9 +11,9 @@
 #include "nlohmann/json.hpp"
 #include "services/motion/core/motion_planner.h"
 #include "services/motion/core/trajectory_plot.h"
+#include "services/planning/core/plan_artifact.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/inkcell/plan_reader.h"
 
 namespace inkcell::cli {
 namespace {
@@ -64,7 +64,7 @@ int RunTrajectory(int argc, char** argv) {
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
   if (!recipe.ok()) return Fail(recipe.status());
   const auto t0 = Clock::now();
-  absl::StatusOr<PlanFile> plan = ReadPlanFile(plan_path);
+  absl::StatusOr<planning::PlanArtifact> plan = planning::ReadPlanArtifact(plan_path);
   if (!plan.ok()) return Fail(plan.status());
   const Eigen::Isometry3d T_W_S = plan->T_W_S.value_or(cell->T_W_S);
   absl::StatusOr<motion::MotionInput> input =

@@ -7,6 +7,8 @@ add_library(inkcell_planning
   hand_eye.cc
   junctions.cc
   path_points.cc
+  plan_artifact.cc
+  plan_artifact_write.cc
   plan_check.cc
   planner.cc
   slicer.cc
@@ -24,6 +26,12 @@ inkcell_test(NAME planning_core_test
   LIBS inkcell_planning)
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
   LIBS inkcell_planning inkcell_scan inkcell_sim)
+inkcell_test(NAME plan_artifact_test SOURCES plan_artifact_test.cc
+  LIBS inkcell_planning GTest::gmock)
+inkcell_test(NAME plan_reader_test SOURCES plan_reader_test.cc LIBS inkcell_planning)
+if(TARGET plan_reader_test)
+  target_compile_definitions(plan_reader_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning_preview)
 inkcell_test(NAME planning_layouts_test SOURCES real_layouts_test.cc
   LIBS inkcell_planning inkcell_planning_preview inkcell_scan inkcell_sim)

@@ -1,8 +1,6 @@
-// plan.json reader on hostile input: a field of the wrong JSON type is INVALID_ARGUMENT, never an
-// uncaught nlohmann::json exception (which aborts the CLI and the motion daemon). The inputs are
-// the ones the plan fuzzer found (fuzz/corpus/plan_fuzzer/regression-*.json).
-#include "tools/inkcell/plan_reader.h"
-
+// plan.json reader (plan_artifact.h) on hostile input: a field of the wrong JSON type is
+// INVALID_ARGUMENT, never an uncaught nlohmann::json exception (which aborts the CLI and the motion
+// daemon). The inputs are the ones the plan fuzzer found (fuzz/corpus/plan_fuzzer/regression-*).
 #include <unistd.h>
 
 #include <filesystem>
@@ -10,8 +8,9 @@
 #include <string>
 
 #include "gtest/gtest.h"
+#include "services/planning/core/plan_artifact.h"
 
-namespace inkcell::cli {
+namespace inkcell::planning {
 namespace {
 
 class PlanReaderTest : public ::testing::Test {
@@ -22,10 +21,10 @@ class PlanReaderTest : public ::testing::Test {
     dir_ = dir;
   }
   void TearDown() override { std::filesystem::remove_all(dir_); }
-  absl::StatusOr<PlanFile> Read(const std::string& text) {
+  absl::StatusOr<PlanArtifact> Read(const std::string& text) {
     const std::string path = dir_ + "/plan.json";
     std::ofstream(path, std::ios::binary) << text;
-    return ReadPlanFile(path, {.allow_incomplete = true});
+    return ReadPlanArtifact(path, {.allow_incomplete = true});
   }
   std::string dir_;
 };
@@ -33,9 +32,13 @@ class PlanReaderTest : public ::testing::Test {
 constexpr char kTsb[] = R"("T_S_B": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])";
 
 TEST_F(PlanReaderTest, FieldsOfTheWrongJsonTypeAreInvalidArgumentNotAnException) {
-  const std::string head = std::string(R"({"units": "mm", "frame": "scan", )") + kTsb + ", ";
+  const std::string head =
+      std::string(
+          R"({"schema": "inkcell.plan/1", "units": "mm", "frame": "scan", "complete": true, )") +
+      R"("sphere": {"radius": 110}, )" + kTsb + ", ";
   const std::string curve =
-      R"("points": [[1, 0, 0], [0, 1, 0]], "normals": [[1, 0, 0], [0, 1, 0]])";
+      R"("points": [[1, 0, 0], [0, 1, 0]], "normals": [[1, 0, 0], [0, 1, 0]], )"
+      R"("tangents": [[0, 1, 0], [1, 0, 0]])";
   const std::string cases[] = {
       R"({"units": 5, "frame": "scan"})",
       R"({"units": "mm", "frame": ["scan"]})",
@@ -48,12 +51,27 @@ TEST_F(PlanReaderTest, FieldsOfTheWrongJsonTypeAreInvalidArgumentNotAnException)
           R"(}], "transitions": [{"from": 1, "points": [], "normals": [], "speed_factor": []}]})",
   };
   for (const std::string& text : cases) {
-    absl::StatusOr<PlanFile> plan;
+    absl::StatusOr<PlanArtifact> plan;
     EXPECT_NO_THROW(plan = Read(text)) << text;
     EXPECT_EQ(plan.status().code(), absl::StatusCode::kInvalidArgument) << text << "\n"
                                                                         << plan.status();
   }
 }
 
+// The plan fuzzer's seeds are whole version-1 plans, so the fuzzer starts past the checks.
+TEST(PlanFuzzerSeedsTest, ReadAsPlans) {
+  const std::string dir = std::string(INKCELL_SOURCE_DIR) + "/fuzz/corpus/plan_fuzzer/";
+  const absl::StatusOr<PlanArtifact> two = ReadPlanArtifact(dir + "two_curves.json");
+  ASSERT_TRUE(two.ok()) << two.status();
+  EXPECT_EQ(two->curves.size(), 2u);
+  EXPECT_TRUE(two->T_W_S.has_value());
+  EXPECT_EQ(ReadPlanArtifact(dir + "incomplete.json").status().code(),
+            absl::StatusCode::kFailedPrecondition);
+  const absl::StatusOr<PlanArtifact> incomplete =
+      ReadPlanArtifact(dir + "incomplete.json", {.allow_incomplete = true});
+  ASSERT_TRUE(incomplete.ok()) << incomplete.status();
+  EXPECT_EQ(incomplete->incomplete_reason, "an uncovered stretch of 40 mm");
+}
+
 }  // namespace
-}  // namespace inkcell::cli
+}  // namespace inkcell::planning

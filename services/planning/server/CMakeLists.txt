@@ -1,7 +1,7 @@
 # The planning service: storage + request flow without gRPC (inkcell_plan_store), the gRPC
 # adapter (inkcell_planning_server) and the daemon inkcell-pland.
 add_library(inkcell_plan_store plan_store.cc)
-target_link_libraries(inkcell_plan_store PUBLIC inkcell_planning inkcell_planning_preview inkcell_scan_store inkcell_reports)
+target_link_libraries(inkcell_plan_store PUBLIC inkcell_planning inkcell_planning_preview inkcell_scan_store)
 
 add_library(inkcell_planning_server planning_service.cc)
 target_link_libraries(inkcell_planning_server PUBLIC inkcell_plan_store inkcell_rpc inkcell_proto)

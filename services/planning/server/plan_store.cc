@@ -17,10 +17,10 @@
 #include "common/sha256.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
+#include "services/planning/core/plan_artifact.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
 #include "services/scan/server/scan_store.h"
-#include "tools/inkcell/reports.h"
 
 namespace inkcell::planning_server {
 namespace {
@@ -42,18 +42,20 @@ absl::StatusOr<nlohmann::json> ReadJson(const std::string& path) {
   return j;
 }
 
+// The stored plan.json, checked against the contract (plan_artifact.h): a stored file that is not
+// one is DATA_LOSS. An incomplete plan is never stored (PlanPath refuses first); it is refused here
+// anyway so no path hands one to motion.
 absl::Status ReadBack(PlanOutcome* out) {
-  INKCELL_ASSIGN_OR_RETURN(out->plan, ReadJson(out->dir + "/plan.json"));
-  if (!out->plan.contains("T_S_B")) return absl::DataLossError("plan.json has no T_S_B");
-  absl::StatusOr<Eigen::Isometry3d> T = IsometryFromJson(out->plan["T_S_B"], "T_S_B");
-  if (!T.ok()) return absl::DataLossError(absl::StrCat("plan.json: ", T.status().message()));
-  out->T_S_B = *T;
-  // Never stored (PlanPath refuses first); checked anyway so no path hands one to motion.
-  if (out->plan.contains("complete") && out->plan["complete"] != true) {
+  const std::string path = out->dir + "/plan.json";
+  INKCELL_ASSIGN_OR_RETURN(out->plan, ReadJson(path));
+  absl::StatusOr<planning::PlanArtifact> plan = planning::PlanArtifactFromJson(out->plan);
+  if (plan.status().code() == absl::StatusCode::kFailedPrecondition) {
     return absl::FailedPreconditionError(
         absl::StrCat("plan is incomplete: stored plan ", out->plan_id,
                      " did not pass its self-check, re-plan; it must not be inked"));
   }
+  if (!plan.ok()) return absl::DataLossError(absl::StrCat(path, ": ", plan.status().message()));
+  out->T_S_B = plan->T_S_B;
   return absl::OkStatus();
 }
 
@@ -121,7 +123,12 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
                      planning::IncompletePlanReason(plan, po.min_plan_coverage, sr.T_S_B),
                      "; it must not be inked"));
   }
-  nlohmann::json j = cli::PlanReport(sr, plan, std::nullopt, po.min_plan_coverage);
+  const planning::PlanScan plan_scan{.center_S = sr.sphere.center,
+                                     .radius_mm = sr.sphere.radius_mm,
+                                     .T_S_B = sr.T_S_B,
+                                     .scan_total_ms = sr.timings.total_ms};
+  nlohmann::json j =
+      planning::PlanArtifactJson(plan_scan, plan, std::nullopt, po.min_plan_coverage);
   j["plan_id"] = out.plan_id;
   j["scan_result_id"] = req.scan_result_id;
   j["recipe"] = recipe->name;
@@ -151,8 +158,7 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   popt.layer_step_deg = po.slice_step_deg;
   if (absl::Status s = planning::WritePlanPreview(tmp + "/preview.png", pin, popt); !s.ok())
     return fail(s);
-  if (absl::Status s = WriteFileAtomic(tmp + "/plan.json", j.dump() + "\n"); !s.ok())
-    return fail(s);
+  if (absl::Status s = planning::WritePlanArtifact(tmp + "/plan.json", j); !s.ok()) return fail(s);
   if (std::rename(tmp.c_str(), out.dir.c_str()) != 0) {
     const int err = errno;
     fs::remove_all(tmp, ec);

@@ -3,9 +3,9 @@
 // volume) and writes under its own:
 //
 //   SCAN_DATA/scans/<scan_result_id>/{scan.json, groove_B.ply, cleaned_B.ply}   (read)
-//   DIR/plans/<plan_id>/plan.json     the CLI's plan.json contract (reports.h: curves in the scan
-//                                     frame S, poses_B, transitions, stats) plus plan_id,
-//                                     scan_result_id, recipe
+//   DIR/plans/<plan_id>/plan.json     the planning stage's contract (plan_artifact.h: curves in
+//                                     the scan frame S, poses_B, transitions, stats) plus
+//                                     plan_id, scan_result_id, recipe
 //   DIR/plans/<plan_id>/preview.png   the unwrapped-ball preview (preview.h)
 //
 // plan_id = "pl-" + 32 hex of SHA-256(scan_result_id, the recipe's values): a repeat returns the
