@@ -26,7 +26,7 @@ services:
     cap_add: [NET_RAW, SYS_NICE]
     command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
               --tokens=/secrets/tokens.txt, --data-dir=/data/motion, --plan-data=/data/planning,
-              --interface=eth1, --rt-priority=80]
+              --bus=raw:eth1, --rt-priority=80]
     volumes: [data:/data, ./secrets:/secrets:ro]
   inspection:
     image: inkcell-inspectd

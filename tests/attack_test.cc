@@ -631,7 +631,8 @@ class AttackTest : public ::testing::Test {
                   "inkcell.v1.PlanningService", PlanLiveness);
   }
   Daemon* StartMotiond(const std::string& plan_data) {
-    return Launch(kMotiond, {"--data-dir", Dir("motion-data"), "--plan-data", plan_data},
+    return Launch(kMotiond,
+                  {"--data-dir", Dir("motion-data"), "--plan-data", plan_data, "--bus", "sim"},
                   "inkcell.v1.MotionService", MotionLiveness);
   }
   // The inspection service with a file root (`insp-root`) holding before.png and after.png.

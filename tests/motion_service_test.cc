@@ -79,6 +79,7 @@ class MotionServiceTest : public ::testing::Test {
     mo.data_dir = (dir_ / "data").string();
     mo.plan_data = (dir_ / "plans").string();
     mo.progress_period_s = 0.05;
+    mo.bus.spec = "sim";
     if (tweak) tweak(mo);
     auto svc = motion_server::MakeMotionService(mo, &server_->pool());
     ASSERT_TRUE(svc.ok()) << svc.status();
@@ -281,7 +282,7 @@ TEST_F(MotionServiceTest, BadRequestsAreRefusedBeforeAnythingMoves) {
 
 // The tests that reach a running execution from outside hold the simulator's virtual time to
 // the wall clock's pace: unpaced, the 8 s motion is over in a few ms.
-void Paced(motion_server::MotionServiceOptions& o) { o.sim_paced = true; }
+void Paced(motion_server::MotionServiceOptions& o) { o.bus.sim_paced = true; }
 
 TEST_F(MotionServiceTest, OneAtATimeAndStopStopsIt) {
   StartServer(Paced);

@@ -165,8 +165,10 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
     // 2 cycles for a reply and tolerates 25 such cycles in a row (50 ms, half the drives' SM
     // watchdog). A real cell runs the master on an isolated core with the defaults (0.9 cycle,
     // no tolerance).
-    motion.insert(motion.end(), {"--interface", c->veth_a_, "--rt-priority", "60",
+    motion.insert(motion.end(), {"--bus", "raw:" + c->veth_a_, "--rt-priority", "60",
                                  "--reply-timeout-cycles", "2", "--wkc-error-tolerance", "25"});
+  } else {
+    motion.insert(motion.end(), {"--bus", "sim"});  // the simulator inside the motion service
   }
   INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, "inkcell-motiond", "listening on "));
   c->motion_address_ = AddressOf(*c->motiond_);

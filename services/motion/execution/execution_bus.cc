@@ -129,10 +129,12 @@ absl::StatusOr<std::unique_ptr<ExecutionBus>> ExecutionBus::Open(const BusOption
   return b;
 }
 
-std::string ExecutionBus::Describe() const {
-  return simulated() ? "in-process simulator, virtual time"
-                     : absl::StrCat("raw socket on ", spec_.interface);
+std::string DescribeBus(const BusSpec& spec) {
+  return spec.kind == BusSpec::Kind::kSim ? "in-process simulator, virtual time"
+                                          : absl::StrCat("raw socket on ", spec.interface);
 }
+
+std::string ExecutionBus::Describe() const { return DescribeBus(spec_); }
 
 void ExecutionBus::ApplyTo(ec::ExecutorOptions* o) {
   o->clock = clock_;

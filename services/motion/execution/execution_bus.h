@@ -49,6 +49,9 @@ struct BusSpec {
 /// characters or with '/' or whitespace, an unknown kind.
 absl::StatusOr<BusSpec> ParseBusSpec(absl::string_view text);
 
+/// For log lines: "in-process simulator, virtual time" or "raw socket on eth1".
+std::string DescribeBus(const BusSpec& spec);
+
 /// How much a running execution forgives before it stops, in bus cycles. One policy, defined
 /// here; the defaults are a real cell's (master on an isolated core).
 struct TolerancePolicy {

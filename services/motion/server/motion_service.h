@@ -1,24 +1,18 @@
-// inkcell.v1.MotionService over gRPC: PlanTrajectory (plan → joint trajectory, motion core),
-// Execute (the trajectory on the drives over EtherCAT, server-streaming progress), Stop and
-// GetBusStatus. No algorithm lives here.
-//
-// Execution rules kept here:
-// - One execution at a time (FAILED_PRECONDITION while one runs); at most
-//   max_execute_streams Execute streams open (RESOURCE_EXHAUSTED beyond).
-// - PlanTrajectory: ink_speed_mm_s 0 (the default) or 1–1000 mm/s, NaN/inf refused
-//   (INVALID_ARGUMENT); a trajectory longer than max_trajectory_samples bus cycles is
-//   RESOURCE_EXHAUSTED before it is sampled.
-// - Every execution has an operation id, recorded durably in DATA/ops before anything moves;
-//   an id that was already used is refused (ALREADY_EXISTS, with what happened to it), so a
-//   retried request can never ink a ball twice. Dry runs are not recorded.
-// - A cancelled call, Stop, or a dropped client stops the motion (quick stop, valve off).
-// - The bus (a raw socket on a network interface, or the slave simulator in-process on virtual
-//   time) lives as long as the service, so the axes keep their positions from one execution to
-//   the next.
+// inkcell.v1.MotionService over gRPC: PlanTrajectory (plan → joint trajectory), Execute (the
+// trajectory on the drives over EtherCAT, server-streaming progress), Stop and GetBusStatus.
+// The reactor only: the rules live in the execution layer (services/motion/execution/) that
+// `inkcell execute` uses too — the trajectory store, the operation ledger (never run an
+// operation id twice, ALREADY_EXISTS), the execution session (one at a time,
+// FAILED_PRECONDITION; Stop) and the bus opened from --bus (raw:IFNAME or sim) with one
+// tolerance policy. What stays here is gRPC's: proto ⇄ types, Status ⇄ grpc::Status, at most
+// max_execute_streams Execute streams open (RESOURCE_EXHAUSTED beyond), a cancelled call or a
+// dropped client stopping its motion, one log line per call.
 //
 // Data layout under options.data_dir: trajectories/<trajectory_id>/{traj.csv,report.json},
 // ops/<sha256(operation_id)>.json, executions/<sha256(operation_id)>/feedback.csv.
 //
+//   MotionServiceOptions options;
+//   options.bus.spec = "sim";                   // required: "raw:eth1" or "sim"
 //   auto motion = inkcell::motion_server::MakeMotionService(options, &(*server)->pool());
 //   (*server)->AddService(*std::move(motion), kMotionServiceName, MotionServiceRoles());
 #pragma once
@@ -31,6 +25,7 @@
 #include "common/rpc/auth.h"
 #include "common/rpc/worker_pool.h"
 #include "grpcpp/impl/service_type.h"
+#include "services/motion/execution/execution_bus.h"
 
 namespace inkcell::motion_server {
 
@@ -40,26 +35,14 @@ struct MotionServiceOptions {
   std::string data_dir = "inkcell-data";  ///< trajectories, operation records, feedback
   std::string plan_data;  ///< the planning service's data dir (plans/<plan_id>/plan.json)
   std::string cell_path;  ///< cell JSON; empty = the built-in cell
-  /// Network interface of the EtherCAT bus (wall clock); empty = the slave simulator in this
-  /// process, on virtual time (an execution takes as long as the CPU needs, not the motion's).
-  std::string interface;
-  std::string sim_faults;  ///< in-process simulator faults, ';'-separated (tests, demos)
-  /// In-process simulator only: hold its virtual time to the wall clock's pace, so an execution
-  /// lasts as long as its motion (tests that stop a running execution from outside).
-  bool sim_paced = false;
+  /// The bus (required: spec "raw:IFNAME" or "sim"), its simulator faults and pacing.
+  motion_exec::BusOptions bus;
   double cycle_ms = 1.0;           ///< bus cycle
   double progress_period_s = 0.2;  ///< progress messages at most this often
   /// SCHED_FIFO priority of the bus cycle thread (0 = normal scheduling; needs root). Not used
   /// with the in-process simulator (virtual time: the cycle thread never sleeps).
   int rt_priority = 0;
-  /// How long a cycle waits for its reply, in cycles (a lost reply stops the motion).
-  double reply_timeout_cycles = 0.9;
-  /// Consecutive cycles with a lost reply or a wrong working counter that are tolerated before
-  /// the motion stops (the drives hold their last setpoint meanwhile).
-  int wkc_error_tolerance = 0;
-  /// The master stops when its cycle thread wakes this many cycles late (its own watchdog).
-  /// 0 = the executor's 50 (on virtual time no cycle is ever late).
-  double overrun_stop_cycles = 0;
+  motion_exec::TolerancePolicy tolerance;  ///< reply timeout, overrun stop, WKC tolerance
   /// Execute streams open at once (each has a thread of its own while it lasts); more are
   /// RESOURCE_EXHAUSTED at once. Only one executes at a time; the others are refused
   /// (FAILED_PRECONDITION) after reading their trajectory.
@@ -75,7 +58,8 @@ struct MotionServiceOptions {
 rpc::MethodRoles MotionServiceRoles();
 
 /// Prepares the data directory, opens the bus (or starts the in-process simulator) and makes
-/// the service. NOT_FOUND / PERMISSION_DENIED for the interface; the cell's errors.
+/// the service. INVALID_ARGUMENT for bad options (an empty or unknown bus among them);
+/// NOT_FOUND / PERMISSION_DENIED for the interface or the data directory; the cell's errors.
 absl::StatusOr<std::unique_ptr<grpc::Service>> MakeMotionService(
     const MotionServiceOptions& options, rpc::WorkerPool* pool);
 
