@@ -209,10 +209,11 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
 
   // The feedback against the trajectory.
   const std::vector<std::string> rows = Lines(ReadFile(Path("feedback.csv")));
-  ASSERT_GT(rows.size(), traj_.samples.size());
-  ASSERT_EQ(rows[0].rfind("t,q1,q2,q3,q4,q5,q6,q7,valve,target_q1,", 0), 0u) << rows[0];
+  ASSERT_GT(rows.size(), traj_.samples.size() + 1);
+  ASSERT_EQ(rows[0], "# inkcell.feedback/1");
+  ASSERT_EQ(rows[1].rfind("t,q1,q2,q3,q4,q5,q6,q7,valve,target_q1,", 0), 0u) << rows[1];
   std::size_t run = 0;
-  for (std::size_t i = 1; i < rows.size(); ++i) {
+  for (std::size_t i = 2; i < rows.size(); ++i) {
     const std::vector<std::string> f = absl::StrSplit(rows[i], ',');
     ASSERT_EQ(f.size(), 18u) << rows[i];
     if (f[17] != "run") continue;
@@ -376,7 +377,9 @@ TEST(ExecuteCliTest, InMemoryBusExitCodesAndSummary) {
   const nlohmann::json j = nlohmann::json::parse(lines.back());  // last line: JSON summary
   EXPECT_EQ(j["result"], "completed");
   EXPECT_EQ(j["per_run"][0]["wkc_errors"], 0);
-  EXPECT_EQ(ReadFile(dir + "/fb.csv").rfind("t,q1,q2,q3,q4,q5,q6,q7,valve,target_q1", 0), 0u);
+  EXPECT_EQ(ReadFile(dir + "/fb.csv")
+                .rfind("# inkcell.feedback/1\nt,q1,q2,q3,q4,q5,q6,q7,valve,target_q1", 0),
+            0u);
   // An e-stop in the simulator: stopped, exit 1, the reason on stderr.
   EXPECT_EQ(run("--bus in-memory --sim-faults estop@150"), 1);
   EXPECT_NE(ReadFile(dir + "/err.txt").find("e-stop"), std::string::npos)

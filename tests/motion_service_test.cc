@@ -243,8 +243,10 @@ TEST_F(MotionServiceTest, ExecutesToTheEndAndNeverRunsAnOperationTwice) {
   EXPECT_LT(fin.max_following_error_rad(), 0.03);
   ASSERT_FALSE(fin.feedback_csv_path().empty());
   std::ifstream fb(fin.feedback_csv_path());
-  std::string header;
+  std::string schema, header;
+  std::getline(fb, schema);
   std::getline(fb, header);
+  EXPECT_EQ(schema, "# inkcell.feedback/1");
   EXPECT_EQ(header.rfind("t,q1,q2,q3,q4,q5,q6,q7,valve", 0), 0u) << header;
   // The same operation id again: refused, nothing moves.
   Run again = Execute("T-short", "job-1/execute/4");

@@ -10,64 +10,23 @@
 #include "common/file_util.h"
 #include "services/motion/core/kinematics.h"
 #include "services/motion/core/motion_planner.h"
+#include "services/motion/core/trajectory.h"
+#include "services/motion/ethercat/feedback.h"
 
 namespace inkcell::render {
 
 absl::StatusOr<std::vector<FeedbackSample>> ParseFeedbackCsv(absl::string_view text,
                                                              absl::string_view name) {
-  if (absl::ConsumePrefix(&text, "\xEF\xBB\xBF")) {
-  }
-  std::vector<absl::string_view> lines = absl::StrSplit(text, '\n');
-  while (!lines.empty() && absl::StripAsciiWhitespace(lines.back()).empty()) lines.pop_back();
-  if (lines.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": empty file"));
-  const char* kNames[9] = {"t", "q1", "q2", "q3", "q4", "q5", "q6", "q7", "valve"};
-  int col[9];
-  std::fill(col, col + 9, -1);
-  std::vector<absl::string_view> header = absl::StrSplit(lines[0], ',');
-  for (int i = 0; i < static_cast<int>(header.size()); ++i) {
-    const absl::string_view h = absl::StripAsciiWhitespace(header[i]);
-    for (int k = 0; k < 9; ++k) {
-      if (h == kNames[k] && col[k] < 0) col[k] = i;
-    }
-  }
-  for (int k = 0; k < 9; ++k) {
-    if (col[k] < 0) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(name, ":1: header has no column '", kNames[k], "'"));
-    }
-  }
+  // Each file through its own contract's reader: an execution's record or a trajectory.
   std::vector<FeedbackSample> out;
-  out.reserve(lines.size());
-  for (std::size_t li = 1; li < lines.size(); ++li) {
-    std::vector<absl::string_view> f = absl::StrSplit(lines[li], ',');
-    FeedbackSample s;
-    for (int k = 0; k < 9; ++k) {
-      if (col[k] >= static_cast<int>(f.size())) {
-        return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": row has ", f.size(),
-                                                       " columns, column ", kNames[k],
-                                                       " is number ", col[k] + 1));
-      }
-      double v;
-      if (!absl::SimpleAtod(absl::StripAsciiWhitespace(f[col[k]]), &v) || !std::isfinite(v)) {
-        return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": column ", col[k] + 1,
-                                                       " (", kNames[k], "): '", f[col[k]],
-                                                       "' is not a finite number"));
-      }
-      if (k == 0) s.t = v;
-      if (k >= 1 && k <= 7) s.q[k - 1] = v;
-      if (k == 8) {
-        if (v != 0 && v != 1) {
-          return absl::InvalidArgumentError(absl::StrCat(name, ":", li + 1, ": column ", col[k] + 1,
-                                                         " (valve): ", v, " is not 0 or 1"));
-        }
-        s.valve = v == 1;
-      }
-    }
-    if (!out.empty() && !(s.t > out.back().t)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(name, ":", li + 1, ": time ", s.t, " s does not increase"));
-    }
-    out.push_back(s);
+  if (ethercat::LooksLikeFeedbackCsv(text)) {
+    absl::StatusOr<ethercat::FeedbackRecord> fb = ethercat::ParseFeedbackCsv(text, name);
+    if (!fb.ok()) return fb.status();
+    for (const ethercat::FeedbackRow& r : fb->rows) out.push_back({r.t, r.q, r.valve});
+  } else {
+    absl::StatusOr<motion::Trajectory> traj = motion::ParseTrajectoryCsv(text, {}, name);
+    if (!traj.ok()) return traj.status();
+    for (const motion::TrajectorySample& s : traj->samples) out.push_back({s.t, s.q, s.valve});
   }
   if (out.empty()) return absl::InvalidArgumentError(absl::StrCat(name, ": no data rows"));
   return out;

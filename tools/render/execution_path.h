@@ -5,9 +5,9 @@
 //   absl::StatusOr<std::vector<FeedbackSample>> fb = ReadFeedbackCsv("feedback.csv");
 //   absl::StatusOr<InkPath> path = PathFromFeedback(*fb, cell, T_T_B, ball.radius_mm, {});
 //
-// Feedback CSV: a header naming the columns, then one row per cycle. The columns t (s), q1..q7
-// (rad; q7 the turntable) and valve (0/1) are read by name wherever they are; other columns
-// (targets, following errors, ...) are ignored, so a plain traj.csv is valid input too.
+// Feedback CSV: an execution's record (feedback.csv, services/motion/ethercat/feedback.h) or a
+// joint trajectory (traj.csv, services/motion/core/trajectory.h, a perfect execution), each read
+// by its own contract's reader; t (s), q1..q7 (rad; q7 the turntable) and valve are used.
 #pragma once
 
 #include <array>
@@ -30,9 +30,8 @@ struct FeedbackSample {
   bool valve = false;         ///< ink valve open
 };
 
-/// Parses feedback CSV text. INVALID_ARGUMENT naming `name`, the line and the column for a
-/// missing column, a non-numeric or non-finite value, a valve other than 0/1, a short row,
-/// non-increasing time or no data rows.
+/// Parses feedback.csv or traj.csv text. INVALID_ARGUMENT naming `name`, the line and the column
+/// (the two readers' refusals), or for no data rows.
 absl::StatusOr<std::vector<FeedbackSample>> ParseFeedbackCsv(absl::string_view text,
                                                              absl::string_view name);
 /// Reads a feedback CSV file (see ParseFeedbackCsv). NOT_FOUND when it cannot be opened.

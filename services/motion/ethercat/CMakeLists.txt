@@ -24,6 +24,7 @@ add_library(inkcell_ethercat
   master.cc
   cell_bus.cc
   executor.cc
+  feedback.cc
   repeatability.cc
 )
 target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_motion absl::str_format)
@@ -34,3 +35,6 @@ inkcell_test(NAME ethercat_master_test
   SOURCES cia402_test.cc master_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
   TIMEOUT 60)
+
+# feedback.csv, the execution record's contract (feedback.h): round trip and refusals.
+inkcell_test(NAME feedback_test SOURCES feedback_test.cc LIBS inkcell_ethercat GTest::gmock)

@@ -758,19 +758,6 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
   return result;
 }
 
-absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result) {
-  std::string out = "t,q1,q2,q3,q4,q5,q6,q7,valve";
-  for (int j = 1; j <= kAxes; ++j) absl::StrAppend(&out, ",target_q", j);
-  out += ",wkc,status\n";
-  out.reserve(out.size() + result.feedback.size() * 200);
-  for (const FeedbackRow& r : result.feedback) {
-    absl::StrAppendFormat(&out, "%.6f", r.t);
-    for (double q : r.q) absl::StrAppendFormat(&out, ",%.9f", q);
-    absl::StrAppend(&out, ",", r.valve ? 1 : 0);
-    for (double q : r.target) absl::StrAppendFormat(&out, ",%.9f", q);
-    absl::StrAppend(&out, ",", r.wkc, ",", RowPhaseName(r.phase), "\n");
-  }
-  return WriteFileAtomic(path, out);
-}
+// WriteFeedbackCsv is the feedback contract's writer: feedback.cc.
 
 }  // namespace inkcell::ethercat

@@ -166,8 +166,8 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
                                         const motion::Cell& cell, const ExecutorOptions& options,
                                         ExecutionControl* control = nullptr);
 
-/// Writes the feedback record: header
-/// `t,q1..q7,valve,target_q1..target_q7,wkc,status` (s, rad, 0/1, counts, phase name).
+/// Writes the feedback record (feedback.h, the contract, with its reader): a schema line, the
+/// header `t,q1..q7,valve,target_q1..target_q7,wkc,status` (s, rad, 0/1, counts, phase name).
 absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result);
 
 /// Cycle-period statistics of the wake-up times.

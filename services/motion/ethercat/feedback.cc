@@ -1,0 +1,142 @@
+#include "services/motion/ethercat/feedback.h"
+
+#include <cmath>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
+#include "common/file_util.h"
+
+namespace inkcell::ethercat {
+namespace {
+
+constexpr int kColumns = 1 + kAxes + 1 + kAxes + 2;  // t, q, valve, targets, wkc, status
+
+std::string SchemaLine() { return absl::StrCat("# ", kFeedbackSchema); }
+
+absl::Status LineError(absl::string_view name, std::size_t line, absl::string_view what) {
+  return absl::InvalidArgumentError(absl::StrCat(name, ":", line, ": ", what));
+}
+
+bool PhaseFromName(absl::string_view s, RowPhase* out) {
+  for (RowPhase p :
+       {RowPhase::kMove, RowPhase::kRun, RowPhase::kSettle, RowPhase::kStop, RowPhase::kDisable}) {
+    if (s == RowPhaseName(p)) {
+      *out = p;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+std::string FeedbackCsvHeader() {
+  std::string h = "t";
+  for (int j = 1; j <= kAxes; ++j) absl::StrAppend(&h, ",q", j);
+  h += ",valve";
+  for (int j = 1; j <= kAxes; ++j) absl::StrAppend(&h, ",target_q", j);
+  return h + ",wkc,status";
+}
+
+absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result) {
+  std::string out = absl::StrCat(SchemaLine(), "\n", FeedbackCsvHeader(), "\n");
+  out.reserve(out.size() + result.feedback.size() * 200);
+  for (const FeedbackRow& r : result.feedback) {
+    absl::StrAppendFormat(&out, "%.6f", r.t);
+    for (double q : r.q) absl::StrAppendFormat(&out, ",%.9f", q);
+    absl::StrAppend(&out, ",", r.valve ? 1 : 0);
+    for (double q : r.target) absl::StrAppendFormat(&out, ",%.9f", q);
+    absl::StrAppend(&out, ",", r.wkc, ",", RowPhaseName(r.phase), "\n");
+  }
+  return WriteFileAtomic(path, out);
+}
+
+bool LooksLikeFeedbackCsv(absl::string_view text) {
+  absl::ConsumePrefix(&text, "\xEF\xBB\xBF");
+  return absl::StartsWith(text, "# inkcell.feedback/") ||
+         absl::StartsWith(text, absl::StrCat(FeedbackCsvHeader(), "\n")) ||
+         absl::StartsWith(text, absl::StrCat(FeedbackCsvHeader(), "\r\n"));
+}
+
+absl::StatusOr<FeedbackRecord> ParseFeedbackCsv(absl::string_view text, absl::string_view name) {
+  absl::ConsumePrefix(&text, "\xEF\xBB\xBF");
+  std::vector<absl::string_view> lines = absl::StrSplit(text, '\n');
+  for (absl::string_view& l : lines) absl::ConsumeSuffix(&l, "\r");
+  while (!lines.empty() && lines.back().empty()) lines.pop_back();
+  FeedbackRecord record;
+  std::size_t li = 0;
+  if (li < lines.size() && absl::StartsWith(lines[li], "#")) {
+    if (lines[li] != SchemaLine()) {
+      return LineError(name, 1,
+                       absl::StrCat("schema line '", lines[li].substr(0, 60),
+                                    "'; this build reads '", SchemaLine(), "'"));
+    }
+    ++li;
+  } else {
+    record.schema_inferred = true;
+  }
+  if (li >= lines.size() || lines[li] != FeedbackCsvHeader()) {
+    return LineError(name, li + 1,
+                     absl::StrCat("header must be '", FeedbackCsvHeader(), "', got '",
+                                  li < lines.size() ? lines[li].substr(0, 200) : "", "'"));
+  }
+  const std::vector<std::string> columns = absl::StrSplit(FeedbackCsvHeader(), ',');
+  for (++li; li < lines.size(); ++li) {
+    const std::size_t line = li + 1;
+    const std::vector<absl::string_view> f = absl::StrSplit(lines[li], ',');
+    if (f.size() != kColumns) {
+      return LineError(name, line, absl::StrCat("row has ", f.size(), " columns, need ", kColumns));
+    }
+    FeedbackRow r;
+    double v[kColumns - 1];
+    for (int c = 0; c < kColumns - 1; ++c) {
+      if (!absl::SimpleAtod(absl::StripAsciiWhitespace(f[c]), &v[c]) || !std::isfinite(v[c])) {
+        return LineError(name, line,
+                         absl::StrCat("column ", c + 1, " (", columns[c], "): '",
+                                      f[c].substr(0, 40), "' is not a finite number"));
+      }
+    }
+    r.t = v[0];
+    for (int j = 0; j < kAxes; ++j) {
+      r.q[j] = v[1 + j];
+      r.target[j] = v[2 + kAxes + j];
+    }
+    if (v[1 + kAxes] != 0 && v[1 + kAxes] != 1) {
+      return LineError(
+          name, line,
+          absl::StrCat("column ", 2 + kAxes, " (valve): ", v[1 + kAxes], " is not 0 or 1"));
+    }
+    r.valve = v[1 + kAxes] == 1;
+    const double wkc = v[kColumns - 2];
+    if (!(wkc >= 0 && wkc <= 65535 && wkc == std::floor(wkc))) {
+      return LineError(name, line,
+                       absl::StrCat("column ", kColumns - 1, " (wkc): ", wkc,
+                                    " is not a working counter (0..65535)"));
+    }
+    r.wkc = static_cast<std::uint16_t>(wkc);
+    const absl::string_view status = absl::StripAsciiWhitespace(f[kColumns - 1]);
+    if (!PhaseFromName(status, &r.phase)) {
+      return LineError(name, line,
+                       absl::StrCat("column ", kColumns, " (status): '", status.substr(0, 40),
+                                    "' is not move, run, settle, stop or disable"));
+    }
+    if (!record.rows.empty() && !(r.t > record.rows.back().t)) {
+      return LineError(name, line, absl::StrCat("time ", r.t, " s does not increase"));
+    }
+    record.rows.push_back(r);
+  }
+  return record;
+}
+
+absl::StatusOr<FeedbackRecord> ReadFeedbackCsv(const std::string& path) {
+  absl::StatusOr<std::string> text = ReadFileToString(path, std::size_t{2} << 30);
+  if (!text.ok()) return text.status();
+  return ParseFeedbackCsv(*text, path);
+}
+
+}  // namespace inkcell::ethercat

@@ -1,0 +1,55 @@
+// feedback.csv, the motion stage's record of an execution: what the drives fed back each cycle.
+// Written by the executor's callers (the motion service, `inkcell execute`), read by the renderer
+// and the simulated camera. One writer and one reader, so they cannot drift.
+//
+//   # inkcell.feedback/1
+//   t,q1,q2,q3,q4,q5,q6,q7,valve,target_q1,...,target_q7,wkc,status
+//   0.000000,0.100000000,...,0,0.100000000,...,21,move
+//
+// t in s since the first recorded cycle (6 decimals), q and targets in rad (9 decimals; q7 the
+// turntable), valve 0/1, wkc the cycle's working counter, status the row's phase (move, run,
+// settle, stop, disable). The first line carries the schema; reading refuses another version,
+// another header and any short, non-numeric, non-finite or out-of-range field, naming line and
+// column. A file whose first line is the column header predates the schema line; it has the
+// version-1 layout and is read as version 1, flagged schema_inferred.
+//
+//   INKCELL_RETURN_IF_ERROR(ethercat::WriteFeedbackCsv("feedback.csv", *result));
+//   INKCELL_ASSIGN_OR_RETURN(ethercat::FeedbackRecord fb,
+//   ethercat::ReadFeedbackCsv("feedback.csv"));
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "services/motion/ethercat/executor.h"
+
+namespace inkcell::ethercat {
+
+/// The version this build writes and the only one it reads.
+inline constexpr char kFeedbackSchema[] = "inkcell.feedback/1";
+
+/// The column header of version 1.
+std::string FeedbackCsvHeader();
+
+/// feedback.csv read back.
+struct FeedbackRecord {
+  std::vector<FeedbackRow> rows;  ///< FeedbackRow::sample is not stored: −1
+  bool schema_inferred = false;   ///< the file had no schema line (written before versioning)
+};
+
+/// Writes `result.feedback` atomically (also declared in executor.h, where callers look for it).
+absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result);
+
+/// True when `text` begins like a feedback record (schema line or feedback header), so a reader
+/// that also takes other CSVs (the renderer takes traj.csv too) can tell which contract applies.
+bool LooksLikeFeedbackCsv(absl::string_view text);
+
+/// Parses feedback.csv text; INVALID_ARGUMENT "<name>:<line>: ..." naming the column. Zero data
+/// rows is a valid record (a run refused before its first cycle); time must increase.
+absl::StatusOr<FeedbackRecord> ParseFeedbackCsv(absl::string_view text, absl::string_view name);
+/// Reads feedback.csv: NOT_FOUND for a missing file, otherwise as ParseFeedbackCsv.
+absl::StatusOr<FeedbackRecord> ReadFeedbackCsv(const std::string& path);
+
+}  // namespace inkcell::ethercat
