@@ -197,7 +197,7 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
   ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
       << ReadFile(Path("tshark.err"));
   const pid_t master = net.Start(
-      {INKCELL_CLI, "execute", "--trajectory", traj, "--interface", net.master_if(), "--record",
+      {INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(), "--record",
        Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
       Path("master.out"), Path("master.err"));
   const int master_rc = net.Join(master);
@@ -321,7 +321,7 @@ TEST_F(EcatVethTest, ADriveFaultOnTheWireStopsEverythingAndTurnsTheValveOff) {
                               Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
   const pid_t master = net.Start(
-      {INKCELL_CLI, "execute", "--trajectory", traj, "--interface", net.master_if(), "--record",
+      {INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(), "--record",
        Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
       Path("master.out"), Path("master.err"));
   const int master_rc = net.Join(master);
@@ -348,7 +348,8 @@ TEST_F(EcatVethTest, ADriveFaultOnTheWireStopsEverythingAndTurnsTheValveOff) {
   EXPECT_FALSE(hold.empty());
 }
 
-// The CLI without root: the simulator in-process (--bus in-memory); exit codes 0 / 1 / 2.
+// The CLI without root: the simulator in-process (--bus sim); exit codes 0 / 1 / 2; the
+// operation ledger with --data-dir.
 TEST(ExecuteCliTest, InMemoryBusExitCodesAndSummary) {
   char tmpl[] = "/tmp/inkcell_exec_XXXXXX";
   ASSERT_NE(mkdtemp(tmpl), nullptr);
@@ -368,7 +369,7 @@ TEST(ExecuteCliTest, InMemoryBusExitCodesAndSummary) {
                                    dir, "/out.txt 2> ", dir, "/err.txt"));
     return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
   };
-  EXPECT_EQ(run("--bus in-memory --record " + dir + "/fb.csv"), 0) << ReadFile(dir + "/err.txt");
+  EXPECT_EQ(run("--bus sim --record " + dir + "/fb.csv"), 0) << ReadFile(dir + "/err.txt");
   const std::string out = ReadFile(dir + "/out.txt");
   EXPECT_NE(out.find("in-memory"), std::string::npos) << out;
   EXPECT_NE(out.find("WKC errors 0"), std::string::npos) << out;
@@ -381,16 +382,32 @@ TEST(ExecuteCliTest, InMemoryBusExitCodesAndSummary) {
                 .rfind("# inkcell.feedback/1\nt,q1,q2,q3,q4,q5,q6,q7,valve,target_q1", 0),
             0u);
   // An e-stop in the simulator: stopped, exit 1, the reason on stderr.
-  EXPECT_EQ(run("--bus in-memory --sim-faults estop@150"), 1);
+  EXPECT_EQ(run("--bus sim --sim-faults estop@150"), 1);
   EXPECT_NE(ReadFile(dir + "/err.txt").find("e-stop"), std::string::npos)
       << ReadFile(dir + "/err.txt");
   // Refused: a bus cycle that is not the trajectory's step.
-  EXPECT_EQ(run("--bus in-memory --cycle-ms 2"), 1);
+  EXPECT_EQ(run("--bus sim --cycle-ms 2"), 1);
   EXPECT_NE(ReadFile(dir + "/err.txt").find("refused"), std::string::npos);
   // Usage errors.
   EXPECT_EQ(run(""), 2);
   EXPECT_EQ(run("--bus nowhere"), 2);
-  EXPECT_EQ(run("--bus in-memory --repeat 0"), 2);
+  EXPECT_NE(ReadFile(dir + "/err.txt").find("'raw:IFNAME' or 'sim'"), std::string::npos)
+      << ReadFile(dir + "/err.txt");
+  EXPECT_EQ(run("--bus raw:"), 2);
+  EXPECT_EQ(run("--bus in-memory"), 2);
+  EXPECT_EQ(run("--bus raw:eth0 --sim-faults estop@150"), 2);
+  EXPECT_EQ(run("--bus sim --data-dir " + dir + "/data"), 2);  // needs --operation-id
+  // With a data dir: recorded before anything moves, and never run twice.
+  EXPECT_EQ(run("--bus sim --data-dir " + dir + "/data --operation-id op-1"), 0)
+      << ReadFile(dir + "/err.txt");
+  EXPECT_NE(ReadFile(dir + "/out.txt").find("operation op-1 recorded"), std::string::npos)
+      << ReadFile(dir + "/out.txt");
+  EXPECT_EQ(run("--bus sim --data-dir " + dir + "/data --operation-id op-1"), 1);
+  EXPECT_NE(ReadFile(dir + "/err.txt").find("already ran (completed)"), std::string::npos)
+      << ReadFile(dir + "/err.txt");
+  EXPECT_NE(ReadFile(dir + "/out.txt").find("ALREADY_EXISTS"), std::string::npos)
+      << ReadFile(dir + "/out.txt");
+  EXPECT_EQ(run("--bus sim --repeat 0"), 2);
   Sh("rm -rf " + dir);
 }
 

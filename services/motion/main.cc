@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
   flags.AddString("plan-data", &options.plan_data,
                   "the planning service's data dir (plans/<plan_id>/plan.json)");
   flags.AddString("cell", &options.cell_path, "cell JSON (default: the built-in cell)");
-  flags.AddString("bus", &options.bus.spec, mx::kBusFlagHelp);
+  flags.AddString("bus", &options.bus.spec, absl::StrCat(mx::kBusFlagHelp, " (required)"));
   flags.AddString("sim-faults", &options.bus.sim_faults,
                   "with --bus sim: simulator faults, ';'-separated (e.g. 'estop@500')");
   flags.AddDouble("cycle-ms", &options.cycle_ms, "bus cycle, ms");

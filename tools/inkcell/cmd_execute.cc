@@ -1,5 +1,7 @@
-// inkcell execute --trajectory traj.csv --interface IF: runs a trajectory on the cell's EtherCAT
-// drives (or, with --bus in-memory, on the slave simulator inside this process), records the
+// inkcell execute --trajectory traj.csv --bus raw:IF|sim: runs a trajectory on the cell's EtherCAT
+// drives (or, with --bus sim, on the slave simulator inside this process, on virtual time)
+// through the execution layer the motion service uses (services/motion/execution: the same bus
+// opening, tolerance policy and session; the operation ledger with --data-dir), records the
 // feedback and prints a summary; --repeat N also reports the paper's Table 1 repeatability.
 #include <signal.h>
 
@@ -8,20 +10,17 @@
 #include <cstdio>
 #include <iostream>
 #include <memory>
-#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
-#include "absl/strings/str_split.h"
 #include "nlohmann/json.hpp"
 #include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
 #include "services/motion/ethercat/executor.h"
-#include "services/motion/ethercat/master.h"
 #include "services/motion/ethercat/repeatability.h"
-#include "services/motion/ethercat/transport.h"
-#include "tools/ecat_sim/in_process_bus.h"
-#include "tools/ecat_sim/slave_chain.h"
+#include "services/motion/execution/execution_bus.h"
+#include "services/motion/execution/execution_session.h"
+#include "services/motion/execution/operation_ledger.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
 
@@ -54,27 +53,36 @@ nlohmann::json Array7(const std::array<double, 7>& a) {
 }  // namespace
 
 int RunExecute(int argc, char** argv) {
-  std::string traj_path, interface, bus_kind, record, cell_path, sim_faults;
-  std::int64_t repeat = 1, rt_priority = 0;
-  double cycle_ms = 1.0, reply_timeout_cycles = 0, start_tolerance = 0.002;
+  std::string traj_path, bus_spec, record, cell_path, sim_faults, data_dir, operation_id;
+  std::int64_t repeat = 1, rt_priority = 0, wkc_error_tolerance = 0;
+  double cycle_ms = 1.0, start_tolerance = 0.002;
   double fe_window = 0.03;
+  motion_exec::TolerancePolicy tolerance;
   bool dry_run = false, move_to_start = false, quiet = false;
   Args args(
-      "inkcell execute --trajectory traj.csv (--interface IF | --bus in-memory) [options]",
+      "inkcell execute --trajectory traj.csv --bus raw:IFNAME|sim [options]",
       "Runs a joint trajectory (traj.csv: t,q1..q7,valve) on the cell's EtherCAT bus: 7 CiA 402\n"
       "drives in cyclic synchronous position (q1..q6 robot, q7 turntable) and the ink-valve I/O\n"
       "slave. Refuses, before anything moves, a trajectory beyond the cell's limits or one whose\n"
       "start is far from the drives' actual position (--move-to-start moves there slowly\n"
       "first). Any fault (working counter, lost frame, slave leaving OP, drive fault, following\n"
-      "error, e-stop, Ctrl-C) quick-stops every axis and turns the valve off. Exit status 0 when\n"
-      "the trajectory ran to the end, 1 when refused or stopped, 2 for usage errors.");
+      "error, e-stop, Ctrl-C) quick-stops every axis and turns the valve off. With --data-dir\n"
+      "each run is an operation recorded before anything moves, as the motion service does, and\n"
+      "an operation id already used is refused. Exit status 0 when the trajectory ran to the\n"
+      "end, 1 when refused or stopped, 2 for usage errors.");
   args.AddString("trajectory", &traj_path, "trajectory CSV (from `inkcell trajectory`)",
                  /*required=*/true);
-  args.AddString("interface", &interface,
-                 "network interface of the EtherCAT segment (raw socket; needs root)");
-  args.AddString("bus", &bus_kind,
-                 "'raw' (default with --interface) or 'in-memory': the slave simulator inside "
-                 "this process, for machines without root or a network interface");
+  args.AddString("bus", &bus_spec,
+                 absl::StrCat(motion_exec::kBusFlagHelp,
+                              "; sim is for machines without root or a network interface"),
+                 /*required=*/true);
+  args.AddString("data-dir", &data_dir,
+                 "record each run as an operation (DIR/ops, feedback in DIR/executions) and refuse "
+                 "an operation id already used there; needs --operation-id. Without it nothing "
+                 "is recorded and the same trajectory may run again");
+  args.AddString("operation-id", &operation_id,
+                 "with --data-dir: the operation's id (runs after the first of --repeat are "
+                 "ID/run<k>)");
   args.AddString("record", &record,
                  "feedback CSV: t,q1..q7,valve,target_q1..q7,wkc,status (actual positions; "
                  "with --repeat, runs after the first go to <stem>.run<k>.csv)");
@@ -85,40 +93,51 @@ int RunExecute(int argc, char** argv) {
                "the trajectory's start");
   args.AddString("cell", &cell_path, "cell description JSON (default: the built-in cell)");
   args.AddDouble("cycle-ms", &cycle_ms, "bus cycle in ms (must equal the trajectory's step)");
-  args.AddDouble("reply-timeout-cycles", &reply_timeout_cycles,
-                 "wait this many cycles for a cyclic reply before calling it lost "
-                 "(0 = 0.9; in-memory the simulator runs on virtual time, where replies are "
-                 "never late)");
+  args.AddDouble("reply-timeout-cycles", &tolerance.reply_timeout_cycles,
+                 motion_exec::kReplyTimeoutFlagHelp);
+  args.AddDouble("overrun-stop-cycles", &tolerance.overrun_stop_cycles,
+                 motion_exec::kOverrunStopFlagHelp);
+  args.AddInt("wkc-error-tolerance", &wkc_error_tolerance, motion_exec::kWkcToleranceFlagHelp);
   args.AddDouble("start-tolerance", &start_tolerance, "allowed |start − actual| per axis, rad");
   args.AddDouble("following-error-window", &fe_window,
                  "following error window per axis, rad (0x6065 and the master's own check)");
   args.AddInt("rt-priority", &rt_priority,
               "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root; "
-              "ignored in-memory, where the cycle runs on virtual time and never sleeps)");
+              "ignored with --bus sim, where the cycle runs on virtual time and never sleeps)");
   args.AddString("sim-faults", &sim_faults,
-                 "with --bus in-memory: simulator faults, ';'-separated (e.g. "
+                 "with --bus sim: simulator faults, ';'-separated (e.g. "
                  "'stall:2@300;estop@900')");
   args.AddBool("quiet", &quiet, "print only the summary");
   if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
-  if (bus_kind.empty()) bus_kind = interface.empty() ? "" : "raw";
-  if (bus_kind != "raw" && bus_kind != "in-memory") {
-    std::cerr << "error: give --interface IF or --bus in-memory (--bus is 'raw' or 'in-memory', "
-                 "got '"
-              << bus_kind << "')\n";
+  auto usage = [](const absl::Status& s) {
+    std::cerr << "error: " << s.message() << "\n";
     return 2;
-  }
-  if (bus_kind == "raw" && interface.empty()) {
-    std::cerr << "error: --bus raw needs --interface IF\n";
-    return 2;
-  }
+  };
   if (repeat < 1 || repeat > 1000) {
     std::cerr << "error: --repeat " << repeat << " is outside [1, 1000]\n";
     return 2;
   }
-  if (!sim_faults.empty() && bus_kind != "in-memory") {
-    std::cerr << "error: --sim-faults needs --bus in-memory\n";
+  if (data_dir.empty() != operation_id.empty()) {
+    std::cerr << "error: --data-dir and --operation-id go together\n";
     return 2;
   }
+  if (!operation_id.empty()) {
+    if (absl::Status s = motion_exec::OperationLedger::CheckOperationId(operation_id); !s.ok()) {
+      return usage(s);
+    }
+  }
+  const motion_exec::BusOptions bus_options{.spec = bus_spec, .sim_faults = sim_faults};
+  if (absl::Status s = bus_options.Validate(); !s.ok()) return usage(s);
+  tolerance.wkc_error_tolerance = static_cast<int>(wkc_error_tolerance);
+  motion_exec::SessionOptions session_options;
+  session_options.cycle_ms = cycle_ms;
+  session_options.progress_period_s = 0.05;  // Ctrl-C is looked at this often
+  session_options.rt_priority = static_cast<int>(rt_priority);
+  session_options.tolerance = tolerance;
+  session_options.start_tolerance_rad = start_tolerance;
+  session_options.following_error_window_rad = fe_window;
+  if (absl::Status s = session_options.Validate(); !s.ok()) return usage(s);
+  const ec::ExecutorOptions opt = session_options.ExecutorOptions();
 
   absl::StatusOr<motion::Cell> cell = cell_path.empty()
                                           ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
@@ -127,51 +146,31 @@ int RunExecute(int argc, char** argv) {
   absl::StatusOr<motion::Trajectory> traj = motion::ReadTrajectoryCsv(traj_path, {});
   if (!traj.ok()) return Fail(traj.status());
 
-  ec::ExecutorOptions opt;
-  opt.cycle_s = cycle_ms / 1000.0;
-  opt.dry_run = dry_run;
-  opt.start_tolerance_rad = start_tolerance;
-  opt.following_error_window_rad = fe_window;
-  opt.rt_priority = static_cast<int>(rt_priority);
-  // The in-process simulator runs on virtual time, where a reply is never late: the same
-  // 0.9 cycle as on a wire.
-  if (reply_timeout_cycles > 0) opt.reply_timeout_cycles = reply_timeout_cycles;
-  if (absl::Status s = opt.Validate(); !s.ok()) return Fail(s);
-
-  // The bus.
-  std::unique_ptr<ec::FrameTransport> raw;
-  std::unique_ptr<ecat_sim::InProcessBus> sim;
-  ec::FrameTransport* transport = nullptr;
-  if (bus_kind == "raw") {
-    absl::StatusOr<std::unique_ptr<ec::FrameTransport>> t = ec::OpenRawSocket(interface);
-    if (!t.ok()) return Fail(t.status());
-    raw = std::move(*t);
-    transport = raw.get();
-    if (!quiet) std::printf("bus: raw socket on %s\n", interface.c_str());
-  } else {
-    ecat_sim::SimOptions so;
-    so.io = opt.io_slaves;
-    for (absl::string_view f : absl::StrSplit(sim_faults, ';', absl::SkipWhitespace())) {
-      absl::StatusOr<ecat_sim::FaultSpec> spec = ecat_sim::ParseFaultSpec(f);
-      if (!spec.ok()) return Fail(spec.status());
-      so.faults.push_back(*spec);
-    }
-    absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
-        ecat_sim::InProcessBus::Start(so, ecat_sim::SimTime::kVirtual);
-    if (!bus.ok()) return Fail(bus.status());
-    sim = *std::move(bus);
-    transport = &sim->transport();
-    opt.clock = &sim->clock();  // the executor and the master sleep on the simulator's time
-    opt.rt_priority = 0;        // a cycle thread that never sleeps must not be SCHED_FIFO
-    if (!quiet) {
+  std::unique_ptr<motion_exec::OperationLedger> ledger;
+  if (!data_dir.empty()) {
+    absl::StatusOr<std::unique_ptr<motion_exec::OperationLedger>> l =
+        motion_exec::OperationLedger::Open({.dir = data_dir});
+    if (!l.ok()) return Fail(l.status());
+    ledger = *std::move(l);
+  }
+  absl::StatusOr<std::unique_ptr<motion_exec::ExecutionBus>> bus =
+      motion_exec::ExecutionBus::Open(bus_options);
+  if (!bus.ok()) return Fail(bus.status());
+  if (!quiet) {
+    if ((*bus)->simulated()) {
       std::printf(
-          "bus: in-memory — the slave simulator (7 drives + 1 I/O) runs inside this process; "
-          "no network interface is used\n");
+          "bus: in-memory — the slave simulator (7 drives + 1 I/O) runs inside this process on "
+          "virtual time; no network interface is used\n");
+    } else {
+      std::printf("bus: %s\n", (*bus)->Describe().c_str());
+    }
+    if (ledger == nullptr) {
+      std::printf("operations: not recorded (no --data-dir)\n");
+    } else {
+      std::printf("operations: recorded in %s/ops\n", data_dir.c_str());
     }
   }
-  ec::MasterOptions master_options;
-  master_options.clock = opt.clock;
-  ec::Master master(*transport, master_options);
+  motion_exec::ExecutionSession session(**bus, *cell, session_options, ledger.get());
 
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -184,38 +183,34 @@ int RunExecute(int argc, char** argv) {
   ec::ExecutionResult last;
   std::string result_word = "completed";
   for (int run = 1; run <= repeat; ++run) {
-    ec::ExecutorOptions o = opt;
-    o.move_to_start = move_to_start || run > 1;
+    const bool move = move_to_start || run > 1;
     if (run == 2 && !move_to_start && !quiet) {
       std::printf("runs 2..%lld start with a slow move back to the trajectory's start\n",
                   static_cast<long long>(repeat));
     }
     ec::ExecutionControl control;
-    std::atomic<bool> done{false};
     const std::size_t total = traj->samples.size();
-    std::thread progress([&] {
-      auto last_print = std::chrono::steady_clock::now();
-      while (!done.load()) {
-        std::this_thread::sleep_for(std::chrono::milliseconds(50));
-        if (g_interrupted.load()) control.stop = true;
-        const auto now = std::chrono::steady_clock::now();
-        if (!quiet && now - last_print >= std::chrono::seconds(1) && control.phase.load() >= 1 &&
-            control.phase.load() < 4) {
-          last_print = now;
-          const long long s = control.sample.load();
-          std::printf("run %d/%lld: %s, %lld samples sent (path %zu), cycle %lld\n", run,
-                      static_cast<long long>(repeat),
-                      control.phase.load() == 1   ? "enabling"
-                      : control.phase.load() == 2 ? "running"
-                                                  : "stopping",
-                      s, total, static_cast<long long>(control.cycle.load()));
-          std::fflush(stdout);
-        }
+    auto last_print = std::chrono::steady_clock::now();
+    auto on_progress = [&](const motion_exec::ExecutionProgress& p) {
+      if (g_interrupted.load()) control.stop = true;
+      const auto now = std::chrono::steady_clock::now();
+      if (!quiet && now - last_print >= std::chrono::seconds(1) && p.phase >= 1 && p.phase < 4) {
+        last_print = now;
+        std::printf("run %d/%lld: %s, %lld samples sent (path %zu), cycle %lld\n", run,
+                    static_cast<long long>(repeat),
+                    p.phase == 1   ? "enabling"
+                    : p.phase == 2 ? "running"
+                                   : "stopping",
+                    static_cast<long long>(p.samples_sent), total,
+                    static_cast<long long>(p.cycles));
+        std::fflush(stdout);
       }
-    });
-    absl::StatusOr<ec::ExecutionResult> r = ec::Execute(master, *traj, *cell, o, &control);
-    done = true;
-    progress.join();
+    };
+    const std::string op =
+        operation_id.empty() || run == 1 ? operation_id : absl::StrCat(operation_id, "/run", run);
+    absl::StatusOr<motion_exec::ExecutionOutcome> r = session.Run(
+        {.operation_id = op, .trajectory_id = traj_path, .dry_run = dry_run, .move_to_start = move},
+        *traj, &control, on_progress);
     if (!r.ok()) {
       std::cerr << "inkcell execute: refused: " << r.status().message() << "\n";
       std::printf("{\"result\":\"refused\",\"run\":%d,\"code\":\"%s\",\"reason\":%s}\n", run,
@@ -223,7 +218,11 @@ int RunExecute(int argc, char** argv) {
                   nlohmann::json(std::string(r.status().message())).dump().c_str());
       return 1;
     }
-    last = std::move(*r);
+    if (!r->feedback_csv_path.empty() && !quiet) {
+      std::printf("run %d/%lld: operation %s recorded, feedback %s\n", run,
+                  static_cast<long long>(repeat), op.c_str(), r->feedback_csv_path.c_str());
+    }
+    last = std::move(r->result);
     if (!record.empty() && !dry_run) {
       if (absl::Status s =
               ec::WriteFeedbackCsv(RecordPath(record, run, static_cast<int>(repeat)), last);
@@ -298,12 +297,9 @@ int RunExecute(int argc, char** argv) {
     if (g_interrupted.load()) break;
   }
 
-  nlohmann::json summary = {{"result", result_word},
-                            {"runs", runs_json.size()},
-                            {"trajectory", traj_path},
-                            {"samples", traj->samples.size()},
-                            {"bus", bus_kind == "raw" ? interface : "in-memory"},
-                            {"per_run", runs_json}};
+  nlohmann::json summary = {{"result", result_word},   {"runs", runs_json.size()},
+                            {"trajectory", traj_path}, {"samples", traj->samples.size()},
+                            {"bus", (*bus)->name()},   {"per_run", runs_json}};
   if (path_actual.size() >= 2) {
     absl::StatusOr<ec::RepeatabilityReport> rep = ec::ComputeRepeatability(path_actual, *cell);
     if (!rep.ok()) return Fail(rep.status());

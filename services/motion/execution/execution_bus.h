@@ -34,7 +34,7 @@ namespace inkcell::motion_exec {
 
 /// Help text of the --bus flag, the same in every program that takes it.
 inline constexpr char kBusFlagHelp[] =
-    "the EtherCAT bus (required): 'raw:IFNAME' (raw socket on that network interface, wall "
+    "the EtherCAT bus: 'raw:IFNAME' (raw socket on that network interface, wall "
     "clock; needs root) or 'sim' (the slave simulator inside this process, on virtual time)";
 
 /// A parsed --bus value.
