@@ -20,7 +20,6 @@
 #include "services/planning/core/plan_artifact.h"
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
-#include "services/scan/server/scan_store.h"
 
 namespace inkcell::planning_server {
 namespace {
@@ -80,9 +79,9 @@ absl::Status PreparePlanDataDir(const PlanStoreOptions& options) {
   return absl::OkStatus();
 }
 
-absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& req) {
-  INKCELL_ASSIGN_OR_RETURN(scan_server::StoredScan scan,
-                           scan_server::LoadStoredScan(options.scan_data_dir, req.scan_result_id));
+absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const ScanSource& scans,
+                                     const PlanRequest& req) {
+  INKCELL_ASSIGN_OR_RETURN(PlanningScan scan, scans.Load(req.scan_result_id));
   absl::StatusOr<Recipe> recipe;
   if (req.recipe_values) {
     // The caller's values, e.g. a job's stored recipe: every value counts, min_plan_coverage too.
@@ -112,10 +111,10 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   }
 
   const Clock::time_point t0 = Clock::now();
-  const scan::ScanResult& sr = scan.result;
+  const PlanningScan& sr = scan;
   planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(*recipe);
   INKCELL_ASSIGN_OR_RETURN(planning::PlanResult plan,
-                           planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po));
+                           planning::PlanInkPath(sr.groove_B, sr.radius_mm, po));
   if (!plan.complete) {
     // Nothing is stored: a repeat plans again and fails the same way, it never reuses a refusal.
     return absl::FailedPreconditionError(
@@ -123,10 +122,10 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
                      planning::IncompletePlanReason(plan, po.min_plan_coverage, sr.T_S_B),
                      "; it must not be inked"));
   }
-  const planning::PlanScan plan_scan{.center_S = sr.sphere.center,
-                                     .radius_mm = sr.sphere.radius_mm,
+  const planning::PlanScan plan_scan{.center_S = sr.center_S,
+                                     .radius_mm = sr.radius_mm,
                                      .T_S_B = sr.T_S_B,
-                                     .scan_total_ms = sr.timings.total_ms};
+                                     .scan_total_ms = sr.scan_total_ms};
   nlohmann::json j =
       planning::PlanArtifactJson(plan_scan, plan, std::nullopt, po.min_plan_coverage);
   j["plan_id"] = out.plan_id;
@@ -146,7 +145,7 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Plan
   };
   planning::PreviewInput pin;
   pin.cloud_B = sr.cleaned_B;
-  pin.radius_mm = sr.sphere.radius_mm;
+  pin.radius_mm = sr.radius_mm;
   pin.curves = plan.curves;
   pin.transitions = plan.transitions;
   pin.nodes = plan.nodes;

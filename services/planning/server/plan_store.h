@@ -1,8 +1,7 @@
 // The planning service's storage and request flow, without gRPC (planning_service.h translates
-// protos). It reads processed scans from the scan service's data directory (one cell shares a
-// volume) and writes under its own:
+// protos). It gets processed scans from a ScanSource (scan_source.h; in the cell the scan
+// service's store, stored_scan_source.h) and writes under its own directory:
 //
-//   SCAN_DATA/scans/<scan_result_id>/{scan.json, groove_B.ply, cleaned_B.ply}   (read)
 //   DIR/plans/<plan_id>/plan.json     the planning stage's contract (plan_artifact.h: curves in
 //                                     the scan frame S, poses_B, transitions, stats) plus
 //                                     plan_id, scan_result_id, recipe
@@ -14,7 +13,8 @@
 //
 //   inkcell::planning_server::PlanStoreOptions o{.data_dir = "/var/lib/inkcell",
 //                                                .scan_data_dir = "/var/lib/inkcell"};
-//   auto plan = inkcell::planning_server::PlanPath(o, {.scan_result_id = "sr-..."});
+//   inkcell::planning_server::StoredScanSource scans(o.scan_data_dir);
+//   auto plan = inkcell::planning_server::PlanPath(o, scans, {.scan_result_id = "sr-..."});
 #pragma once
 
 #include <optional>
@@ -25,12 +25,15 @@
 #include "absl/strings/string_view.h"
 #include "common/recipe.h"
 #include "nlohmann/json.hpp"
+#include "services/planning/server/scan_source.h"
 
 namespace inkcell::planning_server {
 
 struct PlanStoreOptions {
-  std::string data_dir;       ///< where plans go (DIR/plans); required
-  std::string scan_data_dir;  ///< the scan service's --data-dir; required
+  std::string data_dir;  ///< where plans go (DIR/plans); required
+  /// The scan service's --data-dir; required. Only the service's wiring reads it (it makes the
+  /// StoredScanSource); PlanPath takes its scans from the ScanSource it is given.
+  std::string scan_data_dir;
   /// INVALID_ARGUMENT naming the flag (--data-dir, --scan-data).
   absl::Status Validate() const;
 };
@@ -54,13 +57,14 @@ struct PlanOutcome {
   double compute_ms = 0;  ///< planning + preview + write, 0 when reused
 };
 
-/// INVALID_ARGUMENT naming scan_result_id (malformed), recipe (unknown) or recipe_values.<field>
-/// (out of its bounds, common/recipe.h); NOT_FOUND for a scan
-/// result the scan service has not produced; the planning stage's errors (FAILED_PRECONDITION
-/// when no groove curve can be formed) pass through. An incomplete plan (its self-check failed,
-/// planning::PlanResult::complete) is FAILED_PRECONDITION "plan is incomplete: <the reason, with
-/// the largest uncovered stretch in B and S>" and nothing is stored, so a repeat fails the same
-/// way.
-absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const PlanRequest& request);
+/// Plans `request.scan_result_id` from `scans`. INVALID_ARGUMENT naming scan_result_id
+/// (malformed), recipe (unknown) or recipe_values.<field> (out of its bounds, common/recipe.h);
+/// NOT_FOUND for a scan result `scans` does not have (ScanSource::Load's codes pass through); the
+/// planning stage's errors (FAILED_PRECONDITION when no groove curve can be formed) pass through.
+/// An incomplete plan (its self-check failed, planning::PlanResult::complete) is
+/// FAILED_PRECONDITION "plan is incomplete: <the reason, with the largest uncovered stretch in B
+/// and S>" and nothing is stored, so a repeat fails the same way.
+absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const ScanSource& scans,
+                                     const PlanRequest& request);
 
 }  // namespace inkcell::planning_server

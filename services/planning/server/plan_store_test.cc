@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,6 +18,7 @@
 #include "common/sha256.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
+#include "services/planning/server/stored_scan_source.h"
 #include "services/scan/server/scan_store.h"
 #include "tools/sim/scan_simulator.h"
 
@@ -92,7 +94,9 @@ class PlanStoreTest : public ::testing::Test {
     options_.data_dir = MakeTempDir();
     options_.scan_data_dir = *scan_dir_;
     ASSERT_TRUE(PreparePlanDataDir(options_).ok());
+    scans_ = std::make_unique<StoredScanSource>(options_.scan_data_dir);
   }
+  const ScanSource& Scans() const { return *scans_; }
   void TearDown() override { fs::remove_all(options_.data_dir); }
   std::string Plans() const { return options_.data_dir + "/plans"; }
   PlanRequest Request() const {
@@ -104,12 +108,13 @@ class PlanStoreTest : public ::testing::Test {
   static std::string* scan_dir_;
   static std::string* scan_result_id_;
   PlanStoreOptions options_;
+  std::unique_ptr<StoredScanSource> scans_;
 };
 std::string* PlanStoreTest::scan_dir_ = nullptr;
 std::string* PlanStoreTest::scan_result_id_ = nullptr;
 
 TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
-  const absl::StatusOr<PlanOutcome> first = PlanPath(options_, Request());
+  const absl::StatusOr<PlanOutcome> first = PlanPath(options_, Scans(), Request());
   ASSERT_TRUE(first.ok()) << first.status();
   EXPECT_FALSE(first->reused);
   EXPECT_GT(first->compute_ms, 0.0);
@@ -135,7 +140,7 @@ TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
   std::ifstream in(first->dir + "/plan.json");
   EXPECT_EQ(nlohmann::json::parse(in), first->plan);
 
-  const absl::StatusOr<PlanOutcome> again = PlanPath(options_, Request());
+  const absl::StatusOr<PlanOutcome> again = PlanPath(options_, Scans(), Request());
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_TRUE(again->reused);
   EXPECT_EQ(again->compute_ms, 0.0);
@@ -148,7 +153,7 @@ TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
   ASSERT_TRUE(recipe.ok());
   recipe->ink_speed_mm_s = 150.0;
   faster.recipe_values = *recipe;
-  const absl::StatusOr<PlanOutcome> other = PlanPath(options_, faster);
+  const absl::StatusOr<PlanOutcome> other = PlanPath(options_, Scans(), faster);
   ASSERT_TRUE(other.ok()) << other.status();
   EXPECT_NE(other->plan_id, first->plan_id);
   EXPECT_FALSE(other->reused);
@@ -158,19 +163,19 @@ TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
 TEST_F(PlanStoreTest, RequestErrorsHaveTheirCodes) {
   PlanRequest r = Request();
   r.scan_result_id = "sr-../../etc/passwd";
-  EXPECT_EQ(PlanPath(options_, r).status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(PlanPath(options_, Scans(), r).status().code(), absl::StatusCode::kInvalidArgument);
   r.scan_result_id = "sr-" + std::string(32, '0');
-  EXPECT_EQ(PlanPath(options_, r).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(PlanPath(options_, Scans(), r).status().code(), absl::StatusCode::kNotFound);
   r = Request();
   r.recipe = "size9";
-  const absl::Status unknown = PlanPath(options_, r).status();
+  const absl::Status unknown = PlanPath(options_, Scans(), r).status();
   EXPECT_EQ(unknown.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(unknown.message(), HasSubstr("recipe: 'size9'"));
   r = Request();
   Recipe bad;
   bad.ink_speed_mm_s = 0;
   r.recipe_values = bad;
-  const absl::Status values = PlanPath(options_, r).status();
+  const absl::Status values = PlanPath(options_, Scans(), r).status();
   EXPECT_EQ(values.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(values.message(), HasSubstr("recipe_values: "));
   EXPECT_THAT(Entries(Plans()), IsEmpty());
@@ -183,28 +188,58 @@ TEST_F(PlanStoreTest, RequestErrorsHaveTheirCodes) {
 }
 
 TEST_F(PlanStoreTest, DamagedStoredPlanIsNeverHandedOn) {
-  const absl::StatusOr<PlanOutcome> first = PlanPath(options_, Request());
+  const absl::StatusOr<PlanOutcome> first = PlanPath(options_, Scans(), Request());
   ASSERT_TRUE(first.ok()) << first.status();
   const std::string path = first->dir + "/plan.json";
   nlohmann::json plan = first->plan;
 
   std::ofstream(path, std::ios::trunc) << plan.dump().substr(0, 100);  // cut short
-  EXPECT_EQ(PlanPath(options_, Request()).status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(PlanPath(options_, Scans(), Request()).status().code(), absl::StatusCode::kDataLoss);
 
   nlohmann::json no_frame = plan;
   no_frame.erase("T_S_B");
   std::ofstream(path, std::ios::trunc) << no_frame.dump();
-  EXPECT_EQ(PlanPath(options_, Request()).status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_EQ(PlanPath(options_, Scans(), Request()).status().code(), absl::StatusCode::kDataLoss);
 
   nlohmann::json incomplete = plan;
   incomplete["complete"] = false;
   std::ofstream(path, std::ios::trunc) << incomplete.dump();
-  const absl::Status refused = PlanPath(options_, Request()).status();
+  const absl::Status refused = PlanPath(options_, Scans(), Request()).status();
   EXPECT_EQ(refused.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(refused.message(), HasSubstr("plan is incomplete"));
 
   std::ofstream(path, std::ios::trunc) << plan.dump();
-  EXPECT_TRUE(PlanPath(options_, Request()).ok());
+  EXPECT_TRUE(PlanPath(options_, Scans(), Request()).ok());
+}
+
+// The store knows scans only through the ScanSource: what it is handed is what it plans, and the
+// source's refusals pass through.
+class FakeScans final : public ScanSource {
+ public:
+  absl::StatusOr<PlanningScan> Load(absl::string_view id) const override {
+    ++loads;
+    if (id != "sr-fake") return absl::NotFoundError(absl::StrCat("scan_result_id: '", id, "'"));
+    return scan;
+  }
+  PlanningScan scan;
+  mutable int loads = 0;
+};
+
+TEST_F(PlanStoreTest, ScansComeFromTheSourceItIsGiven) {
+  absl::StatusOr<PlanningScan> stored = StoredScanSource(*scan_dir_).Load(*scan_result_id_);
+  ASSERT_TRUE(stored.ok()) << stored.status();
+  FakeScans fake;
+  fake.scan = *std::move(stored);
+  fake.scan.T_S_B.translation() += Eigen::Vector3d(1, 2, 3);  // only this source says so
+  PlanRequest r;
+  r.scan_result_id = "sr-fake";
+  const absl::StatusOr<PlanOutcome> plan = PlanPath(options_, fake, r);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_EQ(fake.loads, 1);
+  EXPECT_TRUE(plan->T_S_B.isApprox(fake.scan.T_S_B, 1e-12));
+  EXPECT_EQ(plan->plan["scan_result_id"], "sr-fake");
+  r.scan_result_id = "sr-other";
+  EXPECT_EQ(PlanPath(options_, fake, r).status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST(PlanStoreIncompleteTest, IncompletePlanIsRefusedAndNothingIsStored) {
@@ -222,7 +257,7 @@ TEST(PlanStoreIncompleteTest, IncompletePlanIsRefusedAndNothingIsStored) {
   r.scan_result_id = ProcessedScan(scan_dir, o);
   ASSERT_FALSE(r.scan_result_id.empty());
   for (int attempt = 0; attempt < 2; ++attempt) {
-    const absl::Status s = PlanPath(options, r).status();
+    const absl::Status s = PlanPath(options, StoredScanSource(scan_dir), r).status();
     EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << s;
     EXPECT_THAT(s.message(), HasSubstr("plan is incomplete")) << attempt;
     // No plan directory and no temporary one.

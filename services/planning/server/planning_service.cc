@@ -1,6 +1,7 @@
 #include "services/planning/server/planning_service.h"
 
 #include <filesystem>
+#include <memory>
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/offload_unary.h"
@@ -8,6 +9,7 @@
 #include "common/rpc/status.h"
 #include "common/status_macros.h"
 #include "inkcell/v1/planning.grpc.pb.h"
+#include "services/planning/server/stored_scan_source.h"
 
 namespace inkcell::planning_server {
 namespace {
@@ -74,8 +76,9 @@ absl::Status FillResponse(const PlanOutcome& out, bool include_points, v1::PlanP
 
 class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
  public:
-  PlanningServiceImpl(PlanStoreOptions options, rpc::WorkerPool* pool)
-      : options_(std::move(options)), pool_(pool) {}
+  PlanningServiceImpl(PlanStoreOptions options, std::unique_ptr<const ScanSource> scans,
+                      rpc::WorkerPool* pool)
+      : options_(std::move(options)), scans_(std::move(scans)), pool_(pool) {}
 
   grpc::ServerUnaryReactor* PlanPath(grpc::CallbackServerContext* ctx,
                                      const v1::PlanPathRequest* req,
@@ -94,7 +97,7 @@ class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
     return rpc::OffloadUnary(
         ctx, *pool_, call,
         [this, resp, pr = std::move(pr), include_points](std::string* note) -> absl::Status {
-          absl::StatusOr<PlanOutcome> out = planning_server::PlanPath(options_, pr);
+          absl::StatusOr<PlanOutcome> out = planning_server::PlanPath(options_, *scans_, pr);
           if (!out.ok()) return out.status();
           *note = absl::StrCat(out->plan_id, out->reused ? " (stored)" : " (computed)");
           return FillResponse(*out, include_points, resp);
@@ -103,6 +106,7 @@ class PlanningServiceImpl final : public v1::PlanningService::CallbackService {
 
  private:
   const PlanStoreOptions options_;
+  const std::unique_ptr<const ScanSource> scans_;
   rpc::WorkerPool* pool_;
 };
 
@@ -122,7 +126,10 @@ absl::StatusOr<std::unique_ptr<grpc::Service>> MakePlanningService(const PlanSto
     o.scan_data_dir = std::filesystem::absolute(o.scan_data_dir, ec).string();
   }
   INKCELL_RETURN_IF_ERROR(PreparePlanDataDir(o));
-  return std::unique_ptr<grpc::Service>(new PlanningServiceImpl(std::move(o), pool));
+  // The wiring point: in the cell, scans come from the scan service's store.
+  auto scans = std::make_unique<const StoredScanSource>(o.scan_data_dir);
+  return std::unique_ptr<grpc::Service>(
+      new PlanningServiceImpl(std::move(o), std::move(scans), pool));
 }
 
 }  // namespace inkcell::planning_server
