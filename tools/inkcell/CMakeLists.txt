@@ -1,11 +1,8 @@
 add_library(inkcell_cli_args args.cc)
 target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
 
-# The file contracts are the stages' own (services/scan/core/scan_artifact.h,
-# services/planning/core/plan_artifact.h). inkcell_reports is what is left of the CLI's copy:
-# plan_reader.h forwards to plan_artifact.h until the motion server includes that directly.
-add_library(inkcell_reports reports.cc)
-target_link_libraries(inkcell_reports PUBLIC inkcell_scan inkcell_planning)
+# The file contracts are the stages' own: services/scan/core/scan_artifact.h,
+# services/planning/core/plan_artifact.h, services/motion/ethercat/feedback.h.
 
 add_executable(inkcell
   main.cc
@@ -19,7 +16,7 @@ add_executable(inkcell
   cmd_inspect.cc
   cmd_execute.cc
 )
-target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_reports inkcell_sim inkcell_scan inkcell_planning inkcell_motion
+target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning inkcell_motion
                       inkcell_planning_preview inkcell_motion_plot
                       inkcell_inspection inkcell_render inkcell_ethercat inkcell_motion_execution
                       inkcell_ecat_sim
