@@ -37,7 +37,7 @@ struct JunctionOptions {
   double spacing_mm = 2.0;       ///< spacing of the bridge nodes
   double cluster_mm = 20.0;      ///< gaps whose middles are this close are one junction
   double groove_width_mm = 6.0;  ///< recipe groove width (the floor search looks ±1 width)
-  double max_snap_mm = 0.6;      ///< farthest a bridge point moves onto a measured floor
+  double max_snap_mm = 0.45;     ///< farthest a bridge point moves onto a measured floor
   double island_mm = 15.0;       ///< runs of path points this short between two gaps are dropped
   /// Cross-sections in a row without the groove's own floor before its track into a gap ends:
   /// at 0 a classic ball's curved seams were tracked 0-16 mm into their tangent junctions (noisy
