@@ -46,8 +46,8 @@ std::string RecordPath(const std::string& path, int run, int runs) {
   return absl::StrCat(path.substr(0, dot), ".run", run, path.substr(dot));
 }
 
-nlohmann::json Array7(const std::array<double, 7>& a) {
-  return nlohmann::json::array({a[0], a[1], a[2], a[3], a[4], a[5], a[6]});
+nlohmann::json AxisArray(const std::array<double, motion::kAxes>& a) {
+  return nlohmann::json(std::vector<double>(a.begin(), a.end()));
 }
 
 }  // namespace
@@ -177,7 +177,7 @@ int RunExecute(int argc, char** argv) {
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 
-  std::vector<std::vector<std::array<double, 7>>> path_actual;
+  std::vector<std::vector<std::array<double, motion::kAxes>>> path_actual;
   nlohmann::json runs_json = nlohmann::json::array();
   int exit_code = 0;
   ec::ExecutionResult last;
@@ -253,7 +253,7 @@ int RunExecute(int argc, char** argv) {
                   static_cast<long long>(last.samples_sent),
                   static_cast<long long>(last.move_samples), total, last.valve_on_s);
       std::printf("  max following error:");
-      for (int j = 0; j < 7; ++j) {
+      for (int j = 0; j < motion::kAxes; ++j) {
         std::printf(" q%d %.5f rad (%lld)", j + 1,
                     last.max_following_error_counts[j] / opt.counts_per_rad[j],
                     static_cast<long long>(last.max_following_error_counts[j]));
@@ -262,8 +262,8 @@ int RunExecute(int argc, char** argv) {
     }
     if (!last.cleanup_error.empty()) std::printf("  note: %s\n", last.cleanup_error.c_str());
     std::fflush(stdout);
-    std::array<double, 7> fe_rad{};
-    for (int j = 0; j < 7; ++j) {
+    std::array<double, motion::kAxes> fe_rad{};
+    for (int j = 0; j < motion::kAxes; ++j) {
       fe_rad[j] = last.max_following_error_counts[j] / opt.counts_per_rad[j];
     }
     runs_json.push_back(
@@ -276,7 +276,7 @@ int RunExecute(int argc, char** argv) {
          {"lost_frames", last.lost_frames},
          {"late_cycles", last.late_cycles},
          {"jitter_us", {{"p50", timing.p50_us}, {"p99", timing.p99_us}, {"max", timing.max_us}}},
-         {"max_following_error_rad", Array7(fe_rad)},
+         {"max_following_error_rad", AxisArray(fe_rad)},
          {"max_following_error_counts", last.max_following_error_counts},
          {"valve_on_s", last.valve_on_s},
          {"samples_sent", last.samples_sent}});
@@ -286,7 +286,7 @@ int RunExecute(int argc, char** argv) {
       break;
     }
     if (!last.dry_run) {
-      std::vector<std::array<double, 7>> actual(total);
+      std::vector<std::array<double, motion::kAxes>> actual(total);
       for (const ec::FeedbackRow& row : last.feedback) {
         if (row.phase != ec::RowPhase::kRun) continue;
         const std::int64_t k = row.sample - last.move_samples;

@@ -16,6 +16,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "services/motion/core/axes.h"
 
 namespace inkcell::motion {
 
@@ -32,11 +33,11 @@ struct RobotGeometry {
 
 /// Per-axis limits; index 0–5 the robot joints, 6 the turntable.
 struct AxisLimits {
-  std::array<double, 7> pos_min{};  ///< rad
-  std::array<double, 7> pos_max{};  ///< rad
-  std::array<double, 7> vel{};      ///< rad/s (> 0)
-  std::array<double, 7> acc{};      ///< rad/s² (> 0)
-  std::array<double, 7> jerk{};     ///< rad/s³ (> 0; informational for now)
+  std::array<double, kAxes> pos_min{};  ///< rad
+  std::array<double, kAxes> pos_max{};  ///< rad
+  std::array<double, kAxes> vel{};      ///< rad/s (> 0)
+  std::array<double, kAxes> acc{};      ///< rad/s² (> 0)
+  std::array<double, kAxes> jerk{};     ///< rad/s³ (> 0; informational for now)
 };
 
 /// The whole cell. A default-constructed Cell has zero limits and identity transforms and does

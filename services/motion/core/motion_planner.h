@@ -89,8 +89,8 @@ struct MotionReport {
   double ink_speed_mm_s = 0;
   double transition_length_mm = 0;
   double lower_bound_s = 0;  ///< inked length / ink speed + transitions at their own speeds
-  std::array<double, 7> vel_limits{}, acc_limits{};
-  std::array<double, 7> max_vel{}, max_acc{};  ///< from finite differences of the samples
+  std::array<double, kAxes> vel_limits{}, acc_limits{};
+  std::array<double, kAxes> max_vel{}, max_acc{};  ///< from finite differences of the samples
   double max_vel_ratio = 0, max_acc_ratio = 0;
   double table_travel_rad = 0;       ///< total turntable rotation
   double min_wrist_singularity = 1;  ///< smallest |sin q5| along the path
@@ -109,7 +109,7 @@ struct PathSample {
   double v = 0;          ///< planned speed, mm/s
   bool ink = false;      ///< on a curve (valve open)
   bool limited = false;  ///< speed set by a joint limit
-  std::array<double, 7> q{};
+  std::array<double, kAxes> q{};
 };
 
 struct MotionResult {
@@ -143,7 +143,7 @@ absl::StatusOr<MotionInput> MotionInputFromBallFrame(
     const Eigen::Isometry3d& T_W_S, double holder_tolerance_mm = 10.0);
 
 /// The pen tip in W for a joint vector (robot FK, pen offset).
-Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, 7>& q);
+Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, kAxes>& q);
 /// The ball frame in W at table angle q7.
 Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7);
 

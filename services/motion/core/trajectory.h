@@ -21,9 +21,9 @@
 namespace inkcell::motion {
 
 struct TrajectorySample {
-  double t = 0;               ///< s, from the start
-  std::array<double, 7> q{};  ///< rad: q[0..5] robot joints, q[6] turntable
-  bool valve = false;         ///< ink valve command
+  double t = 0;                   ///< s, from the start
+  std::array<double, kAxes> q{};  ///< rad: q[0..5] robot joints, q[6] turntable
+  bool valve = false;             ///< ink valve command
 };
 
 struct Trajectory {

@@ -19,8 +19,7 @@
 namespace inkcell::motion {
 namespace {
 
-constexpr int kAxes = 7;
-constexpr int kTurntable = 6;
+constexpr int kTurntable = kTurntableAxis;
 
 // Layout, pixels.
 constexpr int kWidth = kTrajectoryPlotWidth;

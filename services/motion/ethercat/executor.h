@@ -32,8 +32,8 @@
 
 namespace inkcell::ethercat {
 
-/// Number of axes the executor drives: q1..q6 and the turntable q7.
-inline constexpr int kAxes = 7;
+/// Number of axes the executor drives: the cell's (q1..q6 and the turntable q7).
+inline constexpr int kAxes = motion::kAxes;
 /// 2^20 counts per revolution, in counts per radian.
 inline constexpr double kDefaultCountsPerRad = 1048576.0 / 6.283185307179586;
 

@@ -4,8 +4,8 @@
 // runs and the spatial repeatability sqrt(σx² + σy² + σz²), reported at the start, middle and
 // end points and over all points.
 //
-//   std::vector<std::vector<std::array<double, 7>>> runs;  // runs[r][k] = actual q at sample k
-//   absl::StatusOr<RepeatabilityReport> rep = ComputeRepeatability(runs, cell);
+//   std::vector<std::vector<std::array<double, motion::kAxes>>> runs;  // runs[r][k] = actual q at
+//   sample k absl::StatusOr<RepeatabilityReport> rep = ComputeRepeatability(runs, cell);
 //   std::printf("%.4f mm\n", rep->end.spatial_mm);
 #pragma once
 
@@ -41,6 +41,7 @@ struct RepeatabilityReport {
 /// INVALID_ARGUMENT for fewer than 2 runs, no points, or runs of different lengths. The pen tip
 /// is FK(q1..q6) · T_F_P in the robot base frame (the turntable q7 does not move the pen).
 absl::StatusOr<RepeatabilityReport> ComputeRepeatability(
-    const std::vector<std::vector<std::array<double, 7>>>& runs, const motion::Cell& cell);
+    const std::vector<std::vector<std::array<double, motion::kAxes>>>& runs,
+    const motion::Cell& cell);
 
 }  // namespace inkcell::ethercat
