@@ -5,7 +5,6 @@ project(inkcell VERSION 0.1.0 LANGUAGES C CXX)
 option(INKCELL_BUILD_TESTS "Build the unit and integration tests" ON)
 option(INKCELL_BUILD_BENCHMARKS "Build the benchmarks (the scan benchmark needs PCL)" ON)
 option(INKCELL_WERROR "Treat warnings as errors" OFF)
-option(INKCELL_ENABLE_POSTGRES "Build the PostgreSQL job store" OFF)
 # Fuzz build (clang, ASan + UBSan + libFuzzer): only fuzz/ and the libraries it links, not the
 # product; see tools/fuzz.sh.
 option(INKCELL_FUZZ "Build only the libFuzzer targets in fuzz/ (needs clang)" OFF)
