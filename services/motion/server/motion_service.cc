@@ -73,6 +73,9 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
  public:
   MotionServiceImpl(MotionServiceOptions options, rpc::WorkerPool* pool, motion::Cell cell)
       : options_(std::move(options)), pool_(pool), cell_(std::move(cell)) {}
+  // A running execution is stopped and waited for before anything else goes: the process must
+  // not leave drives enabled.
+  ~MotionServiceImpl() override { session_.reset(); }
 
   absl::Status Open() {
     INKCELL_ASSIGN_OR_RETURN(
@@ -174,8 +177,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
   MotionServiceOptions options_;
   rpc::WorkerPool* pool_;
   motion::Cell cell_;
-  // The session last: it is destroyed first, stopping a running execution and waiting for it
-  // while the bus and the ledger still exist.
+  // The session after what it uses (the destructor ends it first anyway).
   std::unique_ptr<mx::TrajectoryStore> store_;
   std::unique_ptr<mx::OperationLedger> ledger_;
   std::unique_ptr<mx::ExecutionBus> bus_;
