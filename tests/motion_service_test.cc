@@ -420,5 +420,31 @@ TEST_F(MotionServiceTest, ErrorsQuoteAtMostTwoHundredBytesOfAClientId) {
   EXPECT_EQ(again.status.error_message().find('\x01'), std::string::npos);
 }
 
+// The bus is never implied: no bus, or one that is neither raw:IFNAME nor sim, is refused before
+// anything opens; simulator faults need the simulator. An operation survives a restart.
+TEST_F(MotionServiceTest, TheBusMustBeNamedAndTheLedgerOutlivesARestart) {
+  for (const char* spec : {"", "foo", "raw:", "in-memory"}) {
+    motion_server::MotionServiceOptions mo;
+    mo.data_dir = (dir_ / "data").string();
+    mo.bus.spec = spec;
+    auto svc = motion_server::MakeMotionService(mo, &server_->pool());
+    ASSERT_FALSE(svc.ok()) << spec;
+    EXPECT_EQ(svc.status().code(), absl::StatusCode::kInvalidArgument) << spec;
+    EXPECT_NE(svc.status().message().find("--bus"), absl::string_view::npos) << svc.status();
+  }
+  motion_server::MotionServiceOptions raw;
+  raw.data_dir = (dir_ / "data").string();
+  raw.bus = {.spec = "raw:eth0", .sim_faults = "estop@5"};
+  EXPECT_EQ(motion_server::MakeMotionService(raw, &server_->pool()).status().code(),
+            absl::StatusCode::kInvalidArgument);
+
+  ASSERT_TRUE(Execute("T-short", "op-restart").status.ok());
+  StartServer({});
+  Run again = Execute("T-short", "op-restart");
+  EXPECT_EQ(again.status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  EXPECT_NE(again.status.error_message().find("already ran (completed)"), std::string::npos)
+      << again.status.error_message();
+}
+
 }  // namespace
 }  // namespace inkcell
