@@ -261,11 +261,16 @@ TEST_F(ScanServiceTest, ProcessErrors) {
 }
 
 TEST_F(ScanServiceTest, TinyDeadlineIsDeadlineExceeded) {
+  // Work that certainly outlasts the deadline: a whole scan stage on 100 k points (tens of ms),
+  // of a cloud no other test has processed (one point moved), in the right units. (With wrong
+  // units the stage refused within the 5 ms on a fast run: FAILED_PRECONDITION, a flaky test.)
+  PointCloud cloud = SmallScan().cloud;
+  cloud.points[0].x() += 0.001f;
   const std::string ply = *dir_ + "/deadline.ply";
-  ASSERT_TRUE(WritePly(ply, SmallScan().cloud, {}).ok());
+  ASSERT_TRUE(WritePly(ply, cloud, {}).ok());
   v1::ProcessScanRequest req;
   req.set_file_path(ply);
-  req.set_units(v1::UNITS_METRES);  // an id nobody has computed
+  req.set_units(v1::UNITS_MILLIMETRES);
   v1::ProcessScanResponse r;
   const auto t0 = std::chrono::steady_clock::now();
   const grpc::Status s = Process(req, &r, /*timeout_ms=*/5);
