@@ -111,48 +111,38 @@ T Load(const char* p, bool swap) {
   }
 }
 
-inline double LoadAsDouble(const char* p, Scalar t, bool swap) {
+// One load of a value of type t, converted to R.
+template <typename R>
+R LoadAs(const char* p, Scalar t, bool swap) {
   switch (t) {
     case Scalar::kInt8:
-      return Load<std::int8_t>(p, swap);
+      return static_cast<R>(Load<std::int8_t>(p, swap));
     case Scalar::kUint8:
-      return Load<std::uint8_t>(p, swap);
+      return static_cast<R>(Load<std::uint8_t>(p, swap));
     case Scalar::kInt16:
-      return Load<std::int16_t>(p, swap);
+      return static_cast<R>(Load<std::int16_t>(p, swap));
     case Scalar::kUint16:
-      return Load<std::uint16_t>(p, swap);
+      return static_cast<R>(Load<std::uint16_t>(p, swap));
     case Scalar::kInt32:
-      return Load<std::int32_t>(p, swap);
+      return static_cast<R>(Load<std::int32_t>(p, swap));
     case Scalar::kUint32:
-      return Load<std::uint32_t>(p, swap);
+      return static_cast<R>(Load<std::uint32_t>(p, swap));
     case Scalar::kFloat32:
-      return Load<float>(p, swap);
+      return static_cast<R>(Load<float>(p, swap));
     case Scalar::kFloat64:
-      return Load<double>(p, swap);
+      return static_cast<R>(Load<double>(p, swap));
   }
-  return 0.0;
+  return R{};
 }
 
-// Integer types only (list counts, labels).
+inline double LoadAsDouble(const char* p, Scalar t, bool swap) {
+  return LoadAs<double>(p, t, swap);
+}
+
+// Integer types only (list counts, labels); 0 for a floating-point type.
 inline std::int64_t LoadAsInt(const char* p, Scalar t, bool swap) {
-  switch (t) {
-    case Scalar::kInt8:
-      return Load<std::int8_t>(p, swap);
-    case Scalar::kUint8:
-      return Load<std::uint8_t>(p, swap);
-    case Scalar::kInt16:
-      return Load<std::int16_t>(p, swap);
-    case Scalar::kUint16:
-      return Load<std::uint16_t>(p, swap);
-    case Scalar::kInt32:
-      return Load<std::int32_t>(p, swap);
-    case Scalar::kUint32:
-      return Load<std::uint32_t>(p, swap);
-    case Scalar::kFloat32:
-    case Scalar::kFloat64:
-      break;
-  }
-  return 0;
+  if (t == Scalar::kFloat32 || t == Scalar::kFloat64) return 0;
+  return LoadAs<std::int64_t>(p, t, swap);
 }
 
 // Where one coordinate lives in a binary payload: element i is at base + i * stride.

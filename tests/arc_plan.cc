@@ -19,12 +19,7 @@ nlohmann::json PlanJson(const scan::ScanResult& scan, const planning::PlanResult
   return planning::PlanArtifactJson(s, plan, std::nullopt, 0.99);
 }
 
-absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
-  const motion::Cell cell = motion::DefaultCell();
-  scan::ScanResult sr;
-  sr.sphere.radius_mm = 110;
-  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
-  planning::PlanResult plan;
+planning::InkCurve ArcCurve() {
   planning::InkCurve arc;
   arc.name = "ring-1";
   for (int i = 0; i <= 100; ++i) {
@@ -34,7 +29,16 @@ absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
     arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
   }
   arc.length_mm = 216;
-  plan.curves.push_back(arc);
+  return arc;
+}
+
+absl::Status WriteArcPlan(const std::filesystem::path& plan_json) {
+  const motion::Cell cell = motion::DefaultCell();
+  scan::ScanResult sr;
+  sr.sphere.radius_mm = 110;
+  sr.T_S_B.translation() = cell.T_W_S.inverse() * (cell.T_W_T * cell.T_T_B.translation());
+  planning::PlanResult plan;
+  plan.curves.push_back(ArcCurve());
   plan.coverage.fraction = 1;
   plan.coverage.covered_length_mm = 216;
   plan.complete = true;

@@ -14,6 +14,9 @@
 
 namespace inkcell::testing {
 
+/// The arc: 101 points from (108, 0, 0) towards +Y in the z = 0 plane of frame B, 216 mm.
+planning::InkCurve ArcCurve();
+
 /// Writes the plan to `plan_json`, creating its directory.
 absl::Status WriteArcPlan(const std::filesystem::path& plan_json);
 

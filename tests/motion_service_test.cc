@@ -187,16 +187,7 @@ TEST_F(MotionServiceTest, RefusesAnIncompletePlan) {
   sr.sphere.radius_mm = 110;
   sr.T_S_B.translation() = Eigen::Vector3d(0, 0, 400);
   planning::PlanResult plan;
-  planning::InkCurve arc;
-  arc.name = "ring-1";
-  for (int i = 0; i <= 100; ++i) {
-    const double a = 0.02 * i;
-    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
-    arc.normals.push_back(arc.points.back().normalized());
-    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
-  }
-  arc.length_mm = 108 * 2.0;
-  plan.curves.push_back(arc);
+  plan.curves.push_back(testing::ArcCurve());
   plan.coverage.fraction = 0.64;
   plan.coverage.covered_length_mm = 216;
   plan.coverage.uncovered_length_mm = 120;
