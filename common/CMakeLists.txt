@@ -14,6 +14,7 @@ add_library(inkcell_common
   allocator_tuning.cc
   client_text.cc
   ${INKCELL_CLOUD_IO_SOURCES}
+  atomic_dir.cc
   euclidean_clusters.cc
   file_root.cc
   file_util.cc
@@ -29,7 +30,8 @@ target_link_libraries(inkcell_common PUBLIC
   Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
 inkcell_test(NAME common_test
-  SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc sha256_test.cc
+  SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc
+    atomic_dir_test.cc sha256_test.cc
   LIBS inkcell_common)
 
 inkcell_test(NAME cloud_io_test
