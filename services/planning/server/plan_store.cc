@@ -1,14 +1,10 @@
 #include "services/planning/server/plan_store.h"
 
-#include <unistd.h>
-
-#include <atomic>
-#include <cerrno>
-#include <cstring>
 #include <filesystem>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "common/atomic_dir.h"
 #include "common/client_text.h"
 #include "common/file_util.h"
 #include "common/ids.h"
@@ -133,38 +129,28 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Scan
   j["recipe"] = recipe->name;
   j["files"] = {{"preview_png", "preview.png"}};
 
-  static std::atomic<unsigned> counter{0};
-  const std::string tmp = absl::StrCat(PlansDir(options), "/.tmp-", out.plan_id, "-", ::getpid(),
-                                       "-", counter.fetch_add(1));
-  std::error_code ec;
-  fs::create_directories(tmp, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot create ", tmp, ": ", ec.message()));
-  auto fail = [&](absl::Status s) {
-    fs::remove_all(tmp, ec);
-    return s;
-  };
-  planning::PreviewInput pin;
-  pin.cloud_B = sr.cleaned_B;
-  pin.radius_mm = sr.radius_mm;
-  pin.curves = plan.curves;
-  pin.transitions = plan.transitions;
-  pin.nodes = plan.nodes;
-  pin.uncovered = plan.coverage.uncovered;
-  pin.junctions = plan.junctions;
-  pin.title =
-      absl::StrCat(out.plan_id, " (", req.scan_result_id, "): ", plan.curves.size(), " curves");
-  planning::PreviewOptions popt;
-  popt.layer_step_deg = po.slice_step_deg;
-  if (absl::Status s = planning::WritePlanPreview(tmp + "/preview.png", pin, popt); !s.ok())
-    return fail(s);
-  if (absl::Status s = planning::WritePlanArtifact(tmp + "/plan.json", j); !s.ok()) return fail(s);
-  if (std::rename(tmp.c_str(), out.dir.c_str()) != 0) {
-    const int err = errno;
-    fs::remove_all(tmp, ec);
-    if (!((err == EEXIST || err == ENOTEMPTY) && fs::exists(out.dir + "/plan.json"))) {
-      return absl::InternalError(
-          absl::StrCat("cannot rename into ", out.dir, ": ", std::strerror(err)));
-    }
+  INKCELL_ASSIGN_OR_RETURN(
+      Published published,
+      PublishDirectory(PlansDir(options), out.plan_id, [&](const std::string& tmp) -> absl::Status {
+        planning::PreviewInput pin;
+        pin.cloud_B = sr.cleaned_B;
+        pin.radius_mm = sr.radius_mm;
+        pin.curves = plan.curves;
+        pin.transitions = plan.transitions;
+        pin.nodes = plan.nodes;
+        pin.uncovered = plan.coverage.uncovered;
+        pin.junctions = plan.junctions;
+        pin.title = absl::StrCat(out.plan_id, " (", req.scan_result_id, "): ", plan.curves.size(),
+                                 " curves");
+        planning::PreviewOptions popt;
+        popt.layer_step_deg = po.slice_step_deg;
+        INKCELL_RETURN_IF_ERROR(planning::WritePlanPreview(tmp + "/preview.png", pin, popt));
+        return planning::WritePlanArtifact(tmp + "/plan.json", j);
+      }));
+  // Another request for the same plan finished first: its plan is the same one.
+  if (published == Published::kExisting && !fs::exists(out.dir + "/plan.json")) {
+    return absl::InternalError(
+        absl::StrCat("cannot rename into ", out.dir, ": it exists without plan.json"));
   }
   out.compute_ms = MillisecondsSince(t0);
   INKCELL_RETURN_IF_ERROR(ReadBack(&out));

@@ -12,6 +12,7 @@
 #include <mutex>
 
 #include "absl/strings/str_cat.h"
+#include "common/atomic_dir.h"
 #include "common/client_text.h"
 #include "common/cloud_io.h"
 #include "common/file_root.h"
@@ -88,34 +89,24 @@ absl::StatusOr<PointCloud> DecodeXyzF32(absl::string_view bytes) {
   return cloud;
 }
 
-// Builds DIR/scans/<id> from a finished scan stage through a temporary directory.
+// Builds DIR/scans/<id> from a finished scan stage through a temporary directory (atomic_dir.h).
 absl::Status WriteResult(const std::string& data_dir, const std::string& id,
                          const scan::ScanResult& r, const nlohmann::json& scan_json) {
   const std::string final_dir = absl::StrCat(ScansDir(data_dir), "/", id);
-  const std::string tmp = absl::StrCat(ScansDir(data_dir), "/.tmp-", id, "-", UniqueSuffix());
-  std::error_code ec;
-  fs::create_directories(tmp, ec);
-  if (ec) return absl::InternalError(absl::StrCat("cannot create ", tmp, ": ", ec.message()));
-  auto fail = [&](absl::Status s) {
-    fs::remove_all(tmp, ec);
-    return s;
-  };
-  PointCloud groove, cleaned;
-  groove.points = r.groove_B;
-  cleaned.points = r.cleaned_B;
-  if (absl::Status s = WritePly(tmp + "/groove_B.ply", groove, {}); !s.ok()) return fail(s);
-  if (absl::Status s = WritePly(tmp + "/cleaned_B.ply", cleaned, {}); !s.ok()) return fail(s);
-  if (absl::Status s = WriteFileAtomic(tmp + "/scan.json", scan_json.dump(2) + "\n"); !s.ok())
-    return fail(s);
-  if (std::rename(tmp.c_str(), final_dir.c_str()) != 0) {
-    const int err = errno;
-    fs::remove_all(tmp, ec);
-    // Another request for the same id finished first: its result is the same one.
-    if ((err == EEXIST || err == ENOTEMPTY) && fs::exists(final_dir + "/scan.json")) {
-      return absl::OkStatus();
-    }
+  INKCELL_ASSIGN_OR_RETURN(
+      Published published,
+      PublishDirectory(ScansDir(data_dir), id, [&](const std::string& tmp) -> absl::Status {
+        PointCloud groove, cleaned;
+        groove.points = r.groove_B;
+        cleaned.points = r.cleaned_B;
+        INKCELL_RETURN_IF_ERROR(WritePly(tmp + "/groove_B.ply", groove, {}));
+        INKCELL_RETURN_IF_ERROR(WritePly(tmp + "/cleaned_B.ply", cleaned, {}));
+        return WriteFileAtomic(tmp + "/scan.json", scan_json.dump(2) + "\n");
+      }));
+  // Another request for the same id finished first: its result is the same one.
+  if (published == Published::kExisting && !fs::exists(final_dir + "/scan.json")) {
     return absl::InternalError(
-        absl::StrCat("cannot rename into ", final_dir, ": ", std::strerror(err)));
+        absl::StrCat("cannot rename into ", final_dir, ": it exists without scan.json"));
   }
   return absl::OkStatus();
 }
