@@ -112,7 +112,8 @@ UncoveredStretch Stretch(const std::vector<Eigen::Vector3f>& pts, double cell) {
 
 PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
                              const std::vector<InkCurve>& curves, const CoverageOptions& o,
-                             const SpatialGrid* floor_grid) {
+                             const SpatialGrid* floor_grid,
+                             const std::vector<Junction>& junctions) {
   PlanCoverage cov;
   const double w = o.groove_width_mm;
   const float reach = static_cast<float>(o.tolerance_mm + 0.25 * w);
@@ -162,8 +163,11 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
       for (std::size_t i = 0; i < last; i += kStride) {
         const Eigen::Vector3d& a = c.points[i];
         const Eigen::Vector3d& b = c.points[std::min(i + kStride, last) % n];
+        bool in_core = false;
+        for (const Junction& jn : junctions) in_core |= (jn.position - a).norm() < w;
         const std::optional<Eigen::Vector3d> f =
-            FindOwnFloor(a, c.tangents[i], groove_B, grid, w, o.floor_search_mm);
+            in_core ? std::nullopt
+                    : FindOwnFloor(a, c.tangents[i], groove_B, grid, w, o.floor_search_mm);
         bool beside = false;
         if (f) {
           const Eigen::Vector3d nrm = a.normalized();

@@ -40,9 +40,13 @@ struct CoverageOptions {
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
 /// `floor_grid`: a SpatialGrid over groove_B with cell ≥ FloorGridCell(groove_width_mm), when
 /// the caller has one already (null: built here).
+/// `junctions`: where grooves meet (BridgeJunctions). Within one groove width of a junction's
+/// position the seams lie on one floor (a tangent kiss: 0.26 mm apart 6 mm out), and the
+/// cross-section there is no single groove's, so "beside the floor" is not judged there.
 PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
                              const std::vector<InkCurve>& curves, const CoverageOptions& options,
-                             const SpatialGrid* floor_grid = nullptr);
+                             const SpatialGrid* floor_grid = nullptr,
+                             const std::vector<Junction>& junctions = {});
 
 /// True when the fraction reaches `min_fraction`, no curve ends in a gap and no stretch of curve
 /// longer than `max_off_floor_mm` lies beside its groove's floor.

@@ -363,7 +363,7 @@ absl::StatusOr<PlanResult> PlanInkPath(const std::vector<Eigen::Vector3f>& groov
     CoverageOptions co;
     co.groove_width_mm = o.path.groove_width_mm;
     co.tolerance_mm = o.coverage_tolerance_mm;
-    r.coverage = MeasureCoverage(groove_B, r.curves, co, &floor_grid);
+    r.coverage = MeasureCoverage(groove_B, r.curves, co, &floor_grid, r.junctions);
     r.complete = CoverageComplete(r.coverage, o.min_plan_coverage);
   }
   const auto t4 = Clock::now();
