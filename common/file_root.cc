@@ -6,10 +6,12 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <climits>
 #include <cstdlib>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -36,9 +38,18 @@ std::string StripTrailingSlashes(std::string s) {
   return s;
 }
 
-// The components of a path, lexically: no empty ones, no ".", and ".." taking one back (never
-// above the first). "//a/./b/../c" → {a, c}.
-std::vector<std::string> Components(absl::string_view path) {
+// The rest of absolute `path` after the root `root` (ComponentsBeneath), joined with '/'; false
+// when it is not beneath it.
+bool StripRoot(absl::string_view path, const std::string& root, std::string* rest) {
+  const std::optional<std::vector<std::string>> parts = ComponentsBeneath(path, root);
+  if (!parts) return false;
+  *rest = absl::StrJoin(*parts, "/");
+  return true;
+}
+
+}  // namespace
+
+std::vector<std::string> LexicalComponents(absl::string_view path) {
   std::vector<std::string> out;
   for (absl::string_view c : absl::StrSplit(path, '/')) {
     if (c.empty() || c == ".") continue;
@@ -51,17 +62,15 @@ std::vector<std::string> Components(absl::string_view path) {
   return out;
 }
 
-// The rest of absolute `path` after the root `root` (both compared component by component, so
-// "/srv//files/./a" is beneath "/srv/files"); false when it is not beneath it.
-bool StripRoot(absl::string_view path, const std::string& root, std::string* rest) {
-  if (root.empty()) return false;
-  const std::vector<std::string> p = Components(path), r = Components(root);
-  if (p.size() < r.size() || !std::equal(r.begin(), r.end(), p.begin())) return false;
-  *rest = absl::StrJoin(p.begin() + static_cast<std::ptrdiff_t>(r.size()), p.end(), "/");
-  return true;
+std::optional<std::vector<std::string>> ComponentsBeneath(absl::string_view path,
+                                                          absl::string_view root) {
+  if (root.empty()) return std::nullopt;
+  std::vector<std::string> p = LexicalComponents(path);
+  const std::vector<std::string> r = LexicalComponents(root);
+  if (p.size() < r.size() || !std::equal(r.begin(), r.end(), p.begin())) return std::nullopt;
+  p.erase(p.begin(), p.begin() + static_cast<std::ptrdiff_t>(r.size()));
+  return p;
 }
-
-}  // namespace
 
 absl::StatusOr<FileRoot> FileRoot::Open(const std::string& dir, FileRootOptions options) {
   if (dir.empty()) return absl::InvalidArgumentError("file root: empty path");

@@ -25,7 +25,9 @@
 
 #include <cstddef>
 #include <memory>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -33,6 +35,18 @@
 #include "common/unique_fd.h"
 
 namespace inkcell {
+
+/// The components of `path`, lexically: no empty ones, no ".", and ".." taking one back (never
+/// above the first). "//a/./b/../c" gives {a, c}. Nothing is opened.
+std::vector<std::string> LexicalComponents(absl::string_view path);
+
+/// The components of absolute `path` after `root`, both taken through LexicalComponents and
+/// compared component by component ("/srv//files/./a" is beneath "/srv/files" and gives {a}; the
+/// root itself gives {}); std::nullopt when `path` is not beneath `root` or `root` is empty.
+/// This is FileRoot's rule for absolute paths, for a service that passes a path on instead of
+/// opening it (the job service's scan root, services/job/core/scan_path.h).
+std::optional<std::vector<std::string>> ComponentsBeneath(absl::string_view path,
+                                                          absl::string_view root);
 
 struct FileRootOptions {
   /// Resolve component by component with O_NOFOLLOW even when openat2 is available (tests;

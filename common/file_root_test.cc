@@ -8,6 +8,7 @@
 #include <fstream>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/client_text.h"
@@ -207,6 +208,24 @@ TEST(ClientTextTest, CapsAtTwoHundredBytesAndReplacesControlCharacters) {
   const std::string euros = std::string(199, 'e') + "\xE2\x82\xAC";
   EXPECT_EQ(ClientText(euros), std::string(199, 'e') + "...(202 bytes)");
   EXPECT_EQ(ClientText("\xff\xfe"), "??");
+}
+
+TEST(LexicalPathTest, ComponentsDropEmptyAndDotAndTakeDotDotBack) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(LexicalComponents("//a/./b/../c"), (V{"a", "c"}));
+  EXPECT_EQ(LexicalComponents("../../a"), (V{"a"}));  // never above the first
+  EXPECT_EQ(LexicalComponents("/"), V{});
+}
+
+TEST(LexicalPathTest, ComponentsBeneathComparesWholeComponents) {
+  using V = std::vector<std::string>;
+  EXPECT_EQ(ComponentsBeneath("/srv//files/./a/b.ply", "/srv/files/"), (V{"a", "b.ply"}));
+  EXPECT_EQ(ComponentsBeneath("/srv/files", "/srv/files"), V{});  // the root itself
+  EXPECT_EQ(ComponentsBeneath("/tmp/x", "/"), (V{"tmp", "x"}));
+  EXPECT_EQ(ComponentsBeneath("/srv/filesX/a", "/srv/files"), std::nullopt);
+  EXPECT_EQ(ComponentsBeneath("/srv", "/srv/files"), std::nullopt);
+  EXPECT_EQ(ComponentsBeneath("/srv/files/../etc/passwd", "/srv/files"), std::nullopt);
+  EXPECT_EQ(ComponentsBeneath("/srv/files/a", ""), std::nullopt);
 }
 
 }  // namespace

@@ -1,26 +1,25 @@
 #include "services/job/core/scan_path.h"
 
-#include <algorithm>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "common/client_text.h"
-#include "common/ids.h"
+#include "common/file_root.h"
 
 namespace inkcell::job {
 
 namespace {
 
-// The non-empty, non-"." components of `p`; false when one is "..".
-bool Components(absl::string_view p, std::vector<std::string>* out) {
-  for (absl::string_view c : absl::StrSplit(p, '/', absl::SkipEmpty())) {
-    if (c == ".") continue;
-    if (c == "..") return false;
-    out->emplace_back(c);
+// True when `p` has a ".." component, which a scan path may not have anywhere (FileRoot allows one
+// that stays beneath; the job service, which opens nothing, is stricter).
+bool HasDotDot(absl::string_view p) {
+  for (absl::string_view c : absl::StrSplit(p, '/')) {
+    if (c == "..") return true;
   }
-  return true;
+  return false;
 }
 
 absl::Status Bad(absl::string_view path, absl::string_view why) {
@@ -44,20 +43,23 @@ absl::StatusOr<std::string> ConfineScanPath(absl::string_view root, absl::string
       return Bad(path, "has a control character");
     }
   }
-  std::vector<std::string> root_parts, parts;
-  if (!Components(root, &root_parts)) {
+  if (HasDotDot(root)) {
     return absl::InvalidArgumentError(
         absl::StrCat("--scan-root: '", ClientText(root), "' has a '..' component"));
   }
-  if (!Components(path, &parts)) return Bad(path, "has a '..' component");
+  if (HasDotDot(path)) return Bad(path, "has a '..' component");
+  const std::vector<std::string> root_parts = LexicalComponents(root);
+  std::vector<std::string> parts;
   if (path[0] == '/') {
-    const bool beneath = parts.size() > root_parts.size() &&
-                         std::equal(root_parts.begin(), root_parts.end(), parts.begin());
-    if (!beneath) {
+    // FileRoot's rule for absolute paths (common/file_root.h); the root itself names no file.
+    std::optional<std::vector<std::string>> rest = ComponentsBeneath(path, root);
+    if (!rest || rest->empty()) {
       return Bad(path, absl::StrCat("is not beneath the scan root ", ClientText(root),
                                     " (give a path relative to it)"));
     }
-    parts.erase(parts.begin(), parts.begin() + static_cast<std::ptrdiff_t>(root_parts.size()));
+    parts = *std::move(rest);
+  } else {
+    parts = LexicalComponents(path);
   }
   if (parts.empty()) return Bad(path, "names no file beneath the scan root");
   return absl::StrCat("/", absl::StrJoin(root_parts, "/"), root_parts.empty() ? "" : "/",

@@ -4,10 +4,11 @@
 // outside the root, so a client cannot make the cell read /etc/passwd on its behalf.
 //
 // Accepted: a relative path ("lot-7/B-0042.ply"), taken beneath the root, or an absolute path
-// that starts with the root. Refused (INVALID_ARGUMENT naming scan_path, quoting at most 200
-// characters): empty, longer than 1024 bytes, a NUL or control character, a ".." component
-// anywhere, an absolute path outside the root, a path that is the root itself.
-// The result is the absolute, lexically normal path ROOT/REL that is stored and sent.
+// that starts with the root (compared component by component: ComponentsBeneath in
+// common/file_root.h, the rule FileRoot applies). Refused (INVALID_ARGUMENT naming scan_path,
+// quoting at most 200 characters): empty, longer than 1024 bytes, a NUL or control character, a
+// ".." component anywhere, an absolute path outside the root, a path that is the root itself. The
+// result is the absolute, lexically normal path ROOT/REL that is stored and sent.
 //
 //   absl::StatusOr<std::string> p = ConfineScanPath("/data/scans", "lot-7/B-0042.ply");
 //   // "/data/scans/lot-7/B-0042.ply"
