@@ -42,7 +42,8 @@ if(TARGET stage_services_test)
 endif()
 # The simulator in-process on virtual time: ≈ 2 s.
 inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc arc_plan.cc
-  LIBS inkcell_motion_server inkcell_planning inkcell_scan inkcell_sim gRPC::grpc++ TIMEOUT 60)
+  LIBS inkcell_motion_server inkcell_ecat_sim_execution inkcell_planning inkcell_scan inkcell_sim
+    gRPC::grpc++ TIMEOUT 60)
 # The rpc bootstrap over real gRPC: stuck pool → NOT_SERVING, throwing handler → INTERNAL,
 # bounded shutdown with a call stuck for good.
 inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc

@@ -23,6 +23,7 @@
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
 #include "tests/arc_plan.h"
+#include "tools/ecat_sim/execution_simulator.h"
 #include "tools/sim/scan_simulator.h"
 
 namespace inkcell {
@@ -80,6 +81,7 @@ class MotionServiceTest : public ::testing::Test {
     mo.plan_data = (dir_ / "plans").string();
     mo.progress_period_s = 0.05;
     mo.bus.spec = "sim";
+    mo.bus.simulator = &ecat_sim::ExecutionSimulator();
     if (tweak) tweak(mo);
     auto svc = motion_server::MakeMotionService(mo, &server_->pool());
     ASSERT_TRUE(svc.ok()) << svc.status();
@@ -418,6 +420,7 @@ TEST_F(MotionServiceTest, TheBusMustBeNamedAndTheLedgerOutlivesARestart) {
     motion_server::MotionServiceOptions mo;
     mo.data_dir = (dir_ / "data").string();
     mo.bus.spec = spec;
+    mo.bus.simulator = &ecat_sim::ExecutionSimulator();
     auto svc = motion_server::MakeMotionService(mo, &server_->pool());
     ASSERT_FALSE(svc.ok()) << spec;
     EXPECT_EQ(svc.status().code(), absl::StatusCode::kInvalidArgument) << spec;

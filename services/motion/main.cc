@@ -58,6 +58,7 @@ int main(int argc, char** argv) {
                   "1 ms); longer is RESOURCE_EXHAUSTED");
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   options.max_trajectory_samples = static_cast<std::size_t>(max_trajectory_samples);
+  options.bus.simulator = mx::DaemonSimulator();
   // A missing or unknown bus is a command-line error (exit 2) before anything starts.
   absl::StatusOr<mx::BusSpec> bus = mx::ParseBusSpec(options.bus.spec);
   if (!bus.ok()) return daemon.Fail(bus.status());

@@ -16,6 +16,10 @@ target_include_directories(inkcell_ecat_sim PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_ecat_sim PUBLIC inkcell_ethercat_wire inkcell_common
   absl::status absl::statusor absl::strings Threads::Threads)
 
+# The simulator as the motion execution layer's --bus sim, for the programs that offer one.
+add_library(inkcell_ecat_sim_execution execution_simulator.cc)
+target_link_libraries(inkcell_ecat_sim_execution PUBLIC inkcell_ecat_sim inkcell_motion_execution)
+
 add_executable(inkcell-ecat-sim main.cc)
 target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim)
 

@@ -19,7 +19,7 @@ add_executable(inkcell
 target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning inkcell_motion
                       inkcell_planning_preview inkcell_motion_plot
                       inkcell_inspection inkcell_render inkcell_ethercat inkcell_motion_execution
-                      inkcell_ecat_sim
+                      inkcell_ecat_sim inkcell_ecat_sim_execution
                       inkcell_cell gRPC::grpc++)
 # `inkcell demo` starts the daemons: build them with the CLI.
 add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd

@@ -21,6 +21,7 @@
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/execution/execution_session.h"
 #include "services/motion/execution/operation_ledger.h"
+#include "tools/ecat_sim/execution_simulator.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
 
@@ -126,7 +127,8 @@ int RunExecute(int argc, char** argv) {
       return usage(s);
     }
   }
-  const motion_exec::BusOptions bus_options{.spec = bus_spec, .sim_faults = sim_faults};
+  const motion_exec::BusOptions bus_options{
+      .spec = bus_spec, .sim_faults = sim_faults, .simulator = &ecat_sim::ExecutionSimulator()};
   if (absl::Status s = bus_options.Validate(); !s.ok()) return usage(s);
   tolerance.wkc_error_tolerance = static_cast<int>(wkc_error_tolerance);
   motion_exec::SessionOptions session_options;

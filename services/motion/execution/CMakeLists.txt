@@ -1,8 +1,8 @@
 # The execution layer: the rules of running trajectories on the drives, without gRPC — the
 # trajectory store, the operation ledger (never run an operation twice), the execution session
 # (one at a time, progress, stop) and the bus opened from one --bus value with one tolerance
-# policy. Used by the motion daemon and `inkcell execute` alike. The in-process simulator
-# (--bus sim) comes from inkcell_ecat_sim, linked only into the bus opening.
+# policy. Used by the motion daemon and `inkcell execute` alike. No simulator is linked here:
+# a program that offers --bus sim passes one (tools/ecat_sim: inkcell_ecat_sim_execution).
 add_library(inkcell_motion_execution
   execution_bus.cc
   execution_session.cc
@@ -10,7 +10,7 @@ add_library(inkcell_motion_execution
   trajectory_store.cc
 )
 target_link_libraries(inkcell_motion_execution PUBLIC inkcell_ethercat inkcell_motion
-  inkcell_common PRIVATE inkcell_ecat_sim)
+  inkcell_common)
 
 # Bus spec parsing and the tolerance policy, the ledger (never twice, also after reopening and
 # between threads), the session on the in-process simulator (one at a time, Stop, progress,
@@ -18,5 +18,5 @@ target_link_libraries(inkcell_motion_execution PUBLIC inkcell_ethercat inkcell_m
 inkcell_test(NAME motion_execution_test
   SOURCES execution_bus_test.cc operation_ledger_test.cc execution_session_test.cc
     trajectory_store_test.cc
-  LIBS inkcell_motion_execution
+  LIBS inkcell_motion_execution inkcell_ecat_sim_execution
   TIMEOUT 60)

@@ -5,9 +5,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "absl/strings/str_split.h"
 #include "common/client_text.h"
-#include "tools/ecat_sim/in_process_bus.h"
 
 namespace inkcell::motion_exec {
 
@@ -18,18 +16,6 @@ namespace {
 absl::Status BadBus(absl::string_view text, absl::string_view why) {
   return absl::InvalidArgumentError(
       absl::StrCat("--bus: '", ClientText(text), "' ", why, " (give 'raw:IFNAME' or 'sim')"));
-}
-
-absl::StatusOr<std::vector<ecat_sim::FaultSpec>> ParseFaults(absl::string_view text) {
-  std::vector<ecat_sim::FaultSpec> out;
-  for (absl::string_view f : absl::StrSplit(text, ';', absl::SkipWhitespace())) {
-    absl::StatusOr<ecat_sim::FaultSpec> spec = ecat_sim::ParseFaultSpec(f);
-    if (!spec.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat("sim_faults: ", spec.status().message()));
-    }
-    out.push_back(*spec);
-  }
-  return out;
 }
 
 }  // namespace
@@ -92,12 +78,11 @@ absl::Status BusOptions::Validate() const {
   if (io_slaves < 0 || io_slaves > 8) {
     return absl::InvalidArgumentError(absl::StrCat("io_slaves: ", io_slaves, " is outside 0–8"));
   }
-  return ParseFaults(sim_faults).status();
+  if (s->kind == BusSpec::Kind::kSim && simulator != nullptr) {
+    return simulator->check_faults(sim_faults);
+  }
+  return absl::OkStatus();
 }
-
-struct ExecutionBus::Sim {
-  std::unique_ptr<ecat_sim::InProcessBus> bus;
-};
 
 ExecutionBus::~ExecutionBus() = default;
 
@@ -106,18 +91,16 @@ absl::StatusOr<std::unique_ptr<ExecutionBus>> ExecutionBus::Open(const BusOption
   std::unique_ptr<ExecutionBus> b(new ExecutionBus());
   b->spec_ = *ParseBusSpec(options.spec);
   if (b->spec_.kind == BusSpec::Kind::kSim) {
-    ecat_sim::SimOptions so;
-    so.io = options.io_slaves;
-    so.faults = *ParseFaults(options.sim_faults);
-    // Virtual time: an execution runs as fast as the CPU allows, its feedback the same as on
-    // the wall clock, and a busy host cannot make a cycle late.
-    absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus = ecat_sim::InProcessBus::Start(
-        so, options.sim_paced ? ecat_sim::SimTime::kVirtualPaced : ecat_sim::SimTime::kVirtual);
-    if (!bus.ok()) return bus.status();
-    b->sim_ = std::make_unique<Sim>();
-    b->sim_->bus = *std::move(bus);
-    b->transport_ = &b->sim_->bus->transport();
-    b->clock_ = &b->sim_->bus->clock();
+    if (options.simulator == nullptr) {
+      return absl::FailedPreconditionError(
+          "--bus sim: this program has no slave simulator built in; name a network interface "
+          "(raw:IFNAME)");
+    }
+    absl::StatusOr<std::unique_ptr<SimulatedBus>> sim = options.simulator->start(options);
+    if (!sim.ok()) return sim.status();
+    b->sim_ = *std::move(sim);
+    b->transport_ = &b->sim_->transport();
+    b->clock_ = &b->sim_->clock();
     b->name_ = "in-memory";
   } else {
     absl::StatusOr<std::unique_ptr<ec::FrameTransport>> t = ec::OpenRawSocket(b->spec_.interface);
@@ -148,11 +131,7 @@ ec::MasterOptions ExecutionBus::master_options() {
 }
 
 std::vector<SimDriveState> ExecutionBus::SimDrives() const {
-  std::vector<SimDriveState> out;
-  if (sim_ == nullptr) return out;
-  const ecat_sim::SimStats s = sim_->bus->Stats();
-  for (const ecat_sim::DriveStats& d : s.drives) out.push_back({d.statusword, d.position_rad});
-  return out;
+  return sim_ != nullptr ? sim_->Drives() : std::vector<SimDriveState>{};
 }
 
 }  // namespace inkcell::motion_exec

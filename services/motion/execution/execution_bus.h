@@ -18,6 +18,7 @@
 //   ... ethercat::Execute(master, traj, cell, o) ...
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -80,6 +81,39 @@ inline constexpr char kWkcToleranceFlagHelp[] =
     "consecutive cycles with a lost reply or a wrong working counter tolerated before the motion "
     "stops";
 
+/// One drive as the simulator sees it (sim only).
+struct SimDriveState {
+  std::uint16_t statusword = 0;
+  double position_rad = 0;
+};
+
+/// A running slave simulator as `--bus sim` uses it: frames in and out, the virtual clock it
+/// keeps, and its drives' state for the bus status.
+class SimulatedBus {
+ public:
+  virtual ~SimulatedBus() = default;
+  virtual ethercat::FrameTransport& transport() = 0;
+  virtual ethercat::Clock& clock() = 0;
+  virtual std::vector<SimDriveState> Drives() const = 0;
+};
+
+struct BusOptions;
+
+/// What `--bus sim` needs from a slave simulator. A simulator is test and tooling code, never
+/// part of this layer: the program that offers `--bus sim` supplies one
+/// (ecat_sim::ExecutionSimulator() in tools/ecat_sim/execution_simulator.h).
+struct Simulator {
+  /// OK, or INVALID_ARGUMENT naming sim_faults for a fault list this simulator cannot run.
+  std::function<absl::Status(absl::string_view faults)> check_faults;
+  /// Starts the simulator for `options` (already validated).
+  std::function<absl::StatusOr<std::unique_ptr<SimulatedBus>>(const BusOptions& options)> start;
+};
+
+/// The simulator the motion daemon offers for `--bus sim`. Declared here, defined by the
+/// simulator library the daemon is linked with (tools/ecat_sim/execution_simulator.cc), so no
+/// production source names a simulator; a daemon built without one defines it as nullptr.
+const Simulator* DaemonSimulator();
+
 struct BusOptions {
   std::string spec = {};        ///< the --bus value (ParseBusSpec)
   std::string sim_faults = {};  ///< sim only: simulator faults, ';'-separated ("estop@500")
@@ -87,16 +121,12 @@ struct BusOptions {
   /// motion (for clients that stop it from outside while it runs).
   bool sim_paced = false;
   int io_slaves = 1;  ///< sim only: I/O slaves after the 7 drives
+  /// sim only: the simulator to run (null: this program offers no `--bus sim`). Not owned.
+  const Simulator* simulator = nullptr;
 
-  /// INVALID_ARGUMENT: the spec does not parse, faults that do not parse, faults or pacing with a
-  /// raw bus, io_slaves outside 0–8.
+  /// INVALID_ARGUMENT: the spec does not parse, faults the simulator cannot run, faults or pacing
+  /// with a raw bus, io_slaves outside 0–8.
   absl::Status Validate() const;
-};
-
-/// One drive as the simulator sees it (sim only).
-struct SimDriveState {
-  std::uint16_t statusword = 0;
-  double position_rad = 0;
 };
 
 /// An open bus; lives as long as its user, so the axes keep their positions from one execution
@@ -104,7 +134,7 @@ struct SimDriveState {
 class ExecutionBus {
  public:
   /// Validates and opens. INVALID_ARGUMENT from Validate; NOT_FOUND / PERMISSION_DENIED for the
-  /// interface of a raw bus.
+  /// interface of a raw bus; FAILED_PRECONDITION for `sim` without a simulator.
   static absl::StatusOr<std::unique_ptr<ExecutionBus>> Open(const BusOptions& options);
   ~ExecutionBus();
   ExecutionBus(const ExecutionBus&) = delete;
@@ -128,12 +158,11 @@ class ExecutionBus {
   std::vector<SimDriveState> SimDrives() const;
 
  private:
-  struct Sim;
   ExecutionBus() = default;
 
   BusSpec spec_;
   std::string name_;
-  std::unique_ptr<Sim> sim_;
+  std::unique_ptr<SimulatedBus> sim_;
   std::unique_ptr<ethercat::FrameTransport> raw_;
   ethercat::FrameTransport* transport_ = nullptr;
   ethercat::Clock* clock_ = nullptr;

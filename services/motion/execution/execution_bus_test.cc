@@ -1,9 +1,12 @@
 #include "services/motion/execution/execution_bus.h"
 
 #include "gtest/gtest.h"
+#include "tools/ecat_sim/execution_simulator.h"
 
 namespace inkcell::motion_exec {
 namespace {
+
+const Simulator* const kSim = &ecat_sim::ExecutionSimulator();
 
 TEST(ParseBusSpec, RawWithAnInterfaceAndSim) {
   absl::StatusOr<BusSpec> raw = ParseBusSpec("raw:eth0");
@@ -58,19 +61,22 @@ TEST(TolerancePolicy, DefaultsAreARealCellsAndBadValuesNameTheField) {
 }
 
 TEST(BusOptions, SimulatorOptionsOnlyWithTheSimulator) {
-  EXPECT_TRUE((BusOptions{.spec = "sim", .sim_faults = "estop@500"}).Validate().ok());
+  EXPECT_TRUE(
+      (BusOptions{.spec = "sim", .sim_faults = "estop@500", .simulator = kSim}).Validate().ok());
   EXPECT_EQ((BusOptions{.spec = "raw:eth0", .sim_faults = "estop@500"}).Validate().code(),
             absl::StatusCode::kInvalidArgument);
   EXPECT_EQ((BusOptions{.spec = "raw:eth0", .sim_paced = true}).Validate().code(),
             absl::StatusCode::kInvalidArgument);
-  const absl::Status bad = (BusOptions{.spec = "sim", .sim_faults = "nonsense"}).Validate();
+  const absl::Status bad =
+      (BusOptions{.spec = "sim", .sim_faults = "nonsense", .simulator = kSim}).Validate();
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.message().find("sim_faults"), absl::string_view::npos) << bad;
   EXPECT_EQ((BusOptions{}).Validate().code(), absl::StatusCode::kInvalidArgument);  // no bus
 }
 
 TEST(ExecutionBus, SimRunsOnVirtualTimeAndRawNeedsAnInterfaceThatExists) {
-  absl::StatusOr<std::unique_ptr<ExecutionBus>> sim = ExecutionBus::Open({.spec = "sim"});
+  absl::StatusOr<std::unique_ptr<ExecutionBus>> sim =
+      ExecutionBus::Open({.spec = "sim", .simulator = kSim});
   ASSERT_TRUE(sim.ok()) << sim.status();
   EXPECT_TRUE((*sim)->simulated());
   EXPECT_EQ((*sim)->name(), "in-memory");
@@ -87,6 +93,10 @@ TEST(ExecutionBus, SimRunsOnVirtualTimeAndRawNeedsAnInterfaceThatExists) {
   ASSERT_FALSE(raw.ok());
   EXPECT_NE(raw.status().code(), absl::StatusCode::kOk);
   EXPECT_EQ(ExecutionBus::Open({.spec = ""}).status().code(), absl::StatusCode::kInvalidArgument);
+  // A program without a simulator says so instead of opening something else.
+  const absl::Status none = ExecutionBus::Open({.spec = "sim"}).status();
+  EXPECT_EQ(none.code(), absl::StatusCode::kFailedPrecondition) << none;
+  EXPECT_NE(none.message().find("no slave simulator"), absl::string_view::npos) << none;
 }
 
 }  // namespace

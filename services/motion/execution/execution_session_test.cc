@@ -10,6 +10,7 @@
 #include "common/file_util.h"
 #include "gtest/gtest.h"
 #include "services/motion/core/cell.h"
+#include "tools/ecat_sim/execution_simulator.h"
 
 namespace inkcell::motion_exec {
 namespace {
@@ -48,8 +49,8 @@ class ExecutionSessionTest : public ::testing::Test {
   void TearDown() override { fs::remove_all(dir_); }
   // Paced: a client must reach the execution while it runs.
   void OpenBus(bool paced) {
-    absl::StatusOr<std::unique_ptr<ExecutionBus>> b =
-        ExecutionBus::Open({.spec = "sim", .sim_paced = paced});
+    absl::StatusOr<std::unique_ptr<ExecutionBus>> b = ExecutionBus::Open(
+        {.spec = "sim", .sim_paced = paced, .simulator = &ecat_sim::ExecutionSimulator()});
     ASSERT_TRUE(b.ok()) << b.status();
     bus_ = *std::move(b);
     SessionOptions o;
