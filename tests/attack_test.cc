@@ -89,10 +89,10 @@
 #include "inkcell/v1/planning.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
 #include "services/inspection/core/image_io.h"
+#include "sim/render/renderer.h"
+#include "sim/scan/scan_simulator.h"
 #include "tests/attack/attack_util.h"
 #include "tests/attack/daemon.h"
-#include "tools/render/renderer.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace inkcell::attack {
 namespace {

@@ -45,9 +45,9 @@
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
 #include "services/job/core/job_store.h"
-#include "tools/cell/sim_camera.h"
-#include "tools/cell/simulated_cell.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/cell/sim_camera.h"
+#include "sim/cell/simulated_cell.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::cell {
 namespace {

@@ -17,7 +17,7 @@
 #include "common/random.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell {
 namespace {

@@ -17,7 +17,7 @@
 #include "inkcell/v1/inspection.grpc.pb.h"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
-#include "tools/render/renderer.h"
+#include "sim/render/renderer.h"
 
 namespace inkcell {
 namespace {

@@ -18,7 +18,7 @@
 #include "inkcell/v1/job.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
 #include "services/job/core/job_store.h"
-#include "tools/cell/child_process.h"
+#include "sim/cell/child_process.h"
 
 namespace inkcell {
 namespace {

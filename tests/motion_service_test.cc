@@ -22,9 +22,9 @@
 #include "services/motion/core/trajectory.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
+#include "sim/ecat/execution_simulator.h"
+#include "sim/scan/scan_simulator.h"
 #include "tests/arc_plan.h"
-#include "tools/ecat_sim/execution_simulator.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace inkcell {
 namespace {

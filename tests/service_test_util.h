@@ -10,7 +10,7 @@
 #include "grpcpp/channel.h"
 #include "grpcpp/support/status.h"
 #include "inkcell/v1/scan.grpc.pb.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::testing {
 

@@ -1,7 +1,3 @@
-# Tools: the scan simulator library, the `inkcell` CLI and the benchmarks.
-add_subdirectory(sim)
-add_subdirectory(ecat_sim)
-add_subdirectory(render)
-add_subdirectory(cell)
+# Tools: the `inkcell` CLI and the benchmarks (the simulators they use are in sim/).
 add_subdirectory(inkcell)
 add_subdirectory(bench)

@@ -26,7 +26,7 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/master.h"
 #include "services/motion/ethercat/transport.h"
-#include "tools/ecat_sim/slave_chain.h"
+#include "sim/ecat/slave_chain.h"
 #include "tools/inkcell/args.h"
 
 namespace ec = inkcell::ethercat;

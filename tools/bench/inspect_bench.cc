@@ -21,7 +21,7 @@
 #include "opencv2/core.hpp"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
-#include "tools/render/renderer.h"
+#include "sim/render/renderer.h"
 
 int main(int argc, char** argv) {
   int runs = 5, width = 2592, height = 1944;

@@ -24,8 +24,8 @@
 #include "pcl/segmentation/extract_clusters.h"
 #include "pcl/segmentation/sac_segmentation.h"
 #include "services/scan/core/scan_stage.h"
+#include "sim/scan/scan_simulator.h"
 #include "tools/inkcell/args.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace {
 

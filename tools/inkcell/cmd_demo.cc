@@ -19,11 +19,11 @@
 #include "grpcpp/grpcpp.h"
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
-#include "tools/cell/sim_camera.h"
-#include "tools/cell/simulated_cell.h"
+#include "sim/cell/sim_camera.h"
+#include "sim/cell/simulated_cell.h"
+#include "sim/scan/scan_simulator.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace inkcell::cli {
 namespace {

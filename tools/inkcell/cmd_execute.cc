@@ -21,7 +21,7 @@
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/execution/execution_session.h"
 #include "services/motion/execution/operation_ledger.h"
-#include "tools/ecat_sim/execution_simulator.h"
+#include "sim/ecat/execution_simulator.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
 

@@ -1,5 +1,5 @@
 // inkcell render --out PREFIX: synthetic before/after images of the simulator's ball with the
-// true groove and ink masks (tools/render), from a perfect path, a plan or an execution's
+// true groove and ink masks (sim/render), from a perfect path, a plan or an execution's
 // recorded feedback.
 #include <cstdio>
 #include <iostream>
@@ -11,11 +11,11 @@
 #include "services/inspection/core/image_io.h"
 #include "services/motion/core/cell.h"
 #include "services/planning/core/plan_artifact.h"
+#include "sim/render/execution_path.h"
+#include "sim/render/renderer.h"
+#include "sim/scan/scan_simulator.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/render/execution_path.h"
-#include "tools/render/renderer.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace inkcell::cli {
 namespace {

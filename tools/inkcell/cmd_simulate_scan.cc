@@ -1,5 +1,5 @@
 // `inkcell simulate-scan`: writes a simulated scan (PREFIX.ply) and its ground truth
-// (PREFIX.truth.json) from the model in tools/sim/scan_simulator.h.
+// (PREFIX.truth.json) from the model in sim/scan/scan_simulator.h.
 #include <cinttypes>
 #include <cstdint>
 #include <cstdio>
@@ -10,9 +10,9 @@
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
+#include "sim/scan/scan_simulator.h"
 #include "tools/inkcell/args.h"
 #include "tools/inkcell/commands.h"
-#include "tools/sim/scan_simulator.h"
 
 namespace inkcell::cli {
 namespace {

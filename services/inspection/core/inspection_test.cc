@@ -1,4 +1,4 @@
-// The inspection stage against rendered pairs whose true masks are known (tools/render).
+// The inspection stage against rendered pairs whose true masks are known (sim/render).
 #include "services/inspection/core/inspection.h"
 
 #include <atomic>
@@ -17,7 +17,7 @@
 
 #include "gtest/gtest.h"
 #include "services/inspection/core/image_io.h"
-#include "tools/render/renderer.h"
+#include "sim/render/renderer.h"
 
 namespace inkcell::inspection {
 

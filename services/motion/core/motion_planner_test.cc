@@ -11,7 +11,7 @@
 #include "gtest/gtest.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::motion {
 namespace {

@@ -1,4 +1,4 @@
-// The master against the slave simulator in-process (tools/ecat_sim over CreateInMemoryLink):
+// The master against the slave simulator in-process (sim/ecat over CreateInMemoryLink):
 // SDO client, bring-up to OP, the cyclic executor, its refusals and its fault reactions.
 #include "services/motion/ethercat/master.h"
 
@@ -20,8 +20,8 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/repeatability.h"
 #include "services/motion/ethercat/transport.h"
-#include "tools/ecat_sim/in_process_bus.h"
-#include "tools/ecat_sim/slave_chain.h"
+#include "sim/ecat/in_process_bus.h"
+#include "sim/ecat/slave_chain.h"
 
 namespace inkcell::ethercat {
 namespace {

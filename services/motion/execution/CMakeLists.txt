@@ -2,7 +2,7 @@
 # trajectory store, the operation ledger (never run an operation twice), the execution session
 # (one at a time, progress, stop) and the bus opened from one --bus value with one tolerance
 # policy. Used by the motion daemon and `inkcell execute` alike. No simulator is linked here:
-# a program that offers --bus sim passes one (tools/ecat_sim: inkcell_ecat_sim_execution).
+# a program that offers --bus sim passes one (sim/ecat: inkcell_ecat_sim_execution).
 add_library(inkcell_motion_execution
   execution_bus.cc
   execution_session.cc

@@ -101,7 +101,7 @@ struct BusOptions;
 
 /// What `--bus sim` needs from a slave simulator. A simulator is test and tooling code, never
 /// part of this layer: the program that offers `--bus sim` supplies one
-/// (ecat_sim::ExecutionSimulator() in tools/ecat_sim/execution_simulator.h).
+/// (ecat_sim::ExecutionSimulator() in sim/ecat/execution_simulator.h).
 struct Simulator {
   /// OK, or INVALID_ARGUMENT naming sim_faults for a fault list this simulator cannot run.
   std::function<absl::Status(absl::string_view faults)> check_faults;
@@ -110,7 +110,7 @@ struct Simulator {
 };
 
 /// The simulator the motion daemon offers for `--bus sim`. Declared here, defined by the
-/// simulator library the daemon is linked with (tools/ecat_sim/execution_simulator.cc), so no
+/// simulator library the daemon is linked with (sim/ecat/execution_simulator.cc), so no
 /// production source names a simulator; a daemon built without one defines it as nullptr.
 const Simulator* DaemonSimulator();
 

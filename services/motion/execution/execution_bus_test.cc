@@ -1,7 +1,7 @@
 #include "services/motion/execution/execution_bus.h"
 
 #include "gtest/gtest.h"
-#include "tools/ecat_sim/execution_simulator.h"
+#include "sim/ecat/execution_simulator.h"
 
 namespace inkcell::motion_exec {
 namespace {

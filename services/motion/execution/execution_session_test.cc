@@ -10,7 +10,7 @@
 #include "common/file_util.h"
 #include "gtest/gtest.h"
 #include "services/motion/core/cell.h"
-#include "tools/ecat_sim/execution_simulator.h"
+#include "sim/ecat/execution_simulator.h"
 
 namespace inkcell::motion_exec {
 namespace {

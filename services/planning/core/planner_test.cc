@@ -9,8 +9,8 @@
 
 #include "gtest/gtest.h"
 #include "services/scan/core/scan_stage.h"
-#include "tools/sim/path_truth.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/path_truth.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::planning {
 namespace {

@@ -13,8 +13,8 @@
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
 #include "services/scan/core/scan_stage.h"
-#include "tools/sim/path_truth.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/path_truth.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::planning {
 namespace {

@@ -20,7 +20,7 @@
 #include "gtest/gtest.h"
 #include "services/planning/server/stored_scan_source.h"
 #include "services/scan/server/scan_store.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::planning_server {
 namespace {

@@ -7,7 +7,7 @@
 #include <numbers>
 
 #include "gtest/gtest.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::scan {
 namespace {

@@ -18,7 +18,7 @@
 #include "common/sha256.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
-#include "tools/sim/scan_simulator.h"
+#include "sim/scan/scan_simulator.h"
 
 namespace inkcell::scan_server {
 namespace {

@@ -1,0 +1,140 @@
+#include "sim/cell/sim_camera.h"
+
+#include <chrono>
+#include <filesystem>
+
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
+#include "common/file_util.h"
+#include "grpcpp/client_context.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "nlohmann/json.hpp"
+#include "services/inspection/core/image_io.h"
+#include "services/motion/core/cell.h"
+#include "sim/render/execution_path.h"
+#include "sim/render/renderer.h"
+#include "sim/scan/scan_simulator.h"
+
+namespace inkcell::cell {
+
+std::string TruthPathForScan(const std::string& scan_path) {
+  std::string p = scan_path;
+  if (absl::EndsWith(p, ".ply")) p.resize(p.size() - 4);
+  return p + ".truth.json";
+}
+
+SimCamera::SimCamera(std::shared_ptr<grpc::Channel> job_service, SimCameraOptions options)
+    : channel_(std::move(job_service)), options_(std::move(options)) {}
+
+SimCamera::~SimCamera() { Stop(); }
+
+void SimCamera::Start() {
+  stop_ = false;
+  thread_ = std::thread([this] { Run(); });
+}
+
+void SimCamera::Stop() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+absl::Status SimCamera::last_error() const {
+  std::lock_guard<std::mutex> l(mu_);
+  return last_error_;
+}
+
+absl::Status SimCamera::RenderBall(const std::string& truth_path, const std::string& feedback_csv,
+                                   const std::string& out_dir, const SimCameraOptions& options) {
+  absl::StatusOr<std::string> text = ReadFileToString(truth_path);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<sim::ScanTruth> truth = sim::TruthFromJson(*text);
+  if (!truth.ok()) return truth.status();
+  absl::StatusOr<sim::GroovePattern> pattern = sim::ParseGroovePattern(truth->pattern);
+  if (!pattern.ok()) return pattern.status();
+  const render::BallModel ball =
+      render::BallFromPattern(*pattern, truth->radius_mm, truth->groove_width_mm);
+  absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
+  if (!feedback_csv.empty()) {
+    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), truth->T_S_B,
+                                       ball.radius_mm, {});
+    if (!path.ok()) return path.status();
+  }
+  render::PairOptions o;
+  o.camera.width = options.width;
+  o.camera.height = options.height;
+  absl::StatusOr<render::RenderedPair> pair = render::RenderPair(ball, *path, o);
+  if (!pair.ok()) return pair.status();
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  // before first, after last: the job service starts once both exist.
+  absl::Status s = inspection::WritePhoto(out_dir + "/before.png", pair->before);
+  if (!s.ok()) return s;
+  return inspection::WritePhoto(out_dir + "/after.png", pair->after);
+}
+
+void SimCamera::SetJobService(std::shared_ptr<grpc::Channel> job_service) {
+  std::lock_guard<std::mutex> l(mu_);
+  channel_ = std::move(job_service);
+  ++channel_gen_;
+}
+
+std::string SimCamera::FeedbackFromOps(const std::string& job_id) const {
+  // ops/<sha256(operation id)>.json = {"operation_id": "<job id>/execute/<version>", ...}
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(options_.motion_data_dir + "/ops", ec)) {
+    if (e.path().extension() != ".json") continue;
+    absl::StatusOr<std::string> text = ReadFileToString(e.path().string());
+    if (!text.ok()) continue;
+    const nlohmann::json op = nlohmann::json::parse(*text, nullptr, false);
+    if (!op.is_object() ||
+        !absl::StartsWith(op.value("operation_id", std::string()), job_id + "/")) {
+      continue;
+    }
+    return op.value("feedback_csv_path", std::string());
+  }
+  return "";
+}
+
+void SimCamera::Run() {
+  std::unique_ptr<v1::JobService::Stub> stub;
+  int gen = -1;
+  while (!stop_) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(options_.poll_s));
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      if (gen != channel_gen_) {
+        stub = v1::JobService::NewStub(channel_);
+        gen = channel_gen_;
+      }
+    }
+    v1::ListJobsRequest req;
+    req.set_state(v1::JOB_STATE_EXECUTED);
+    req.set_page_size(100);
+    v1::ListJobsResponse resp;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    if (!stub->ListJobs(&ctx, req, &resp).ok()) continue;  // the job service may be restarting
+    for (const v1::Job& j : resp.jobs()) {
+      if (done_.count(j.job_id()) != 0) continue;
+      std::string feedback = j.feedback_csv_path();
+      if (feedback.empty()) {
+        if (options_.motion_data_dir.empty()) continue;
+        feedback = FeedbackFromOps(j.job_id());  // resolved IN_DOUBT: what really happened
+      }
+      const std::string out = (std::filesystem::path(options_.dir) / j.ball_id()).string();
+      absl::Status s = RenderBall(TruthPathForScan(j.scan_path()), feedback, out, options_);
+      if (!s.ok()) {
+        std::lock_guard<std::mutex> l(mu_);
+        if (last_error_.ok()) {
+          last_error_ =
+              absl::Status(s.code(), absl::StrCat("camera, ball ", j.ball_id(), ": ", s.message()));
+        }
+      } else {
+        ++rendered_;
+      }
+      done_.insert(j.job_id());
+    }
+  }
+}
+
+}  // namespace inkcell::cell

@@ -1,0 +1,80 @@
+// The whole cell in simulation, as separate processes on this machine: the scan, planning,
+// motion and inspection services and the job service (SQLite in the work dir), each on a free
+// loopback port; the EtherCAT bus either on a veth pair — the slave simulator
+// (inkcell-ecat-sim) in a network namespace of its own, the motion service's master on the other
+// end, on the wall clock — when the machine allows it (root, iproute2), or the simulator inside
+// the motion service, on virtual time (a ball's motion takes a fraction of a second).
+// Used by `inkcell demo` and the end-to-end and crash tests.
+//
+//   CellOptions o;  o.workdir = "demo";  o.bins = *FindCellBinaries(argv0_dir);
+//   auto cell = SimulatedCell::Start(o);
+//   auto channel = grpc::CreateChannel((*cell)->job_address(), ...);
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "sim/cell/child_process.h"
+
+namespace inkcell::cell {
+
+/// Paths of the programs a cell run starts.
+struct CellBinaries {
+  std::string scand, pland, motiond, inspectd, jobd, ecat_sim;
+};
+
+/// Looks for the programs next to `dir` (an installed layout: all in one directory) or in a
+/// build tree where `dir` is <build>/tools/inkcell or <build>/tests. NOT_FOUND naming the first
+/// program missing.
+absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir);
+
+struct CellOptions {
+  /// Created when missing: logs/, data/, camera/, jobs.db. It is also the scan and inspection
+  /// services' file root and the job service's scan root: the scans a client names must lie
+  /// beneath it.
+  std::string workdir;
+  CellBinaries bins;
+  /// "auto" (veth when root and `ip` work, else in-memory), "veth" or "in-memory".
+  std::string bus = "auto";
+  double camera_wait_s = 120;  ///< how long inspection waits for the camera's images
+  /// Pen speed on the curves, mm/s; 0 = the recipe's (100 mm/s for size 5). Tests use a faster
+  /// one to keep the runs short.
+  double ink_speed_mm_s = 0;
+  double startup_timeout_s = 30;
+};
+
+class SimulatedCell {
+ public:
+  /// Starts everything; on any failure what was started is stopped again, and the error names
+  /// the program and the tail of its log.
+  static absl::StatusOr<std::unique_ptr<SimulatedCell>> Start(const CellOptions& options);
+  /// Stops every process (SIGTERM, then SIGKILL) and removes the network namespace.
+  ~SimulatedCell();
+
+  const std::string& job_address() const { return job_address_; }
+  /// One line: "veth pair ikA1234 ⇄ ikB1234 (simulator in namespace inkcell-1234)" or
+  /// "in-memory (the slave simulator runs inside inkcell-motiond, on virtual time ...)".
+  const std::string& bus_description() const { return bus_description_; }
+  const std::string& camera_dir() const { return camera_dir_; }
+  const std::string& store_path() const { return store_path_; }
+  const std::string& logs_dir() const { return logs_dir_; }
+
+  /// kill -9 of the job service (crash tests). The store and the other services stay.
+  void KillJobService();
+  /// Starts the job service again (after KillJobService), on a new port; job_address() changes.
+  absl::Status RestartJobService();
+
+ private:
+  SimulatedCell() = default;
+  absl::Status StartJobService();
+
+  CellOptions options_;
+  std::string netns_, veth_a_, veth_b_;
+  std::unique_ptr<ChildProcess> ecat_sim_, scand_, pland_, motiond_, inspectd_, jobd_;
+  std::string scan_address_, plan_address_, motion_address_, inspect_address_, job_address_;
+  std::string bus_description_, camera_dir_, store_path_, logs_dir_;
+  std::string file_root_;  // the work dir: scand's and inspectd's file root, jobd's scan root
+};
+
+}  // namespace inkcell::cell

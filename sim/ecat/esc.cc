@@ -1,0 +1,357 @@
+#include "sim/ecat/esc.h"
+
+#include <algorithm>
+
+namespace inkcell::ecat_sim {
+
+namespace e = ::inkcell::ethercat;
+
+namespace {
+
+constexpr std::uint32_t kMemBytes = 0x10000;
+constexpr int kFmmuCount = 3;
+constexpr int kSmCount = 4;
+constexpr std::uint16_t kDcReceiveTime0 = 0x0900;
+constexpr std::uint16_t kDcReceiveTimeUnit = 0x0918;
+constexpr std::uint16_t kSiiCommandMask = 0x0700;  // bits 8–10 of 0x0502
+
+// CRC-8 of the SII configuration area (ETG.2010: x^8 + x^2 + x + 1, initial 0xFF).
+std::uint8_t SiiCrc(const std::vector<std::uint16_t>& words) {
+  std::uint8_t crc = 0xff;
+  for (int i = 0; i < 7; ++i) {
+    for (int b = 0; b < 2; ++b) {
+      crc ^= static_cast<std::uint8_t>(words[i] >> (8 * b));
+      for (int k = 0; k < 8; ++k) {
+        crc = (crc & 0x80) ? static_cast<std::uint8_t>((crc << 1) ^ 0x07)
+                           : static_cast<std::uint8_t>(crc << 1);
+      }
+    }
+  }
+  return crc;
+}
+
+void PutWords32(std::vector<std::uint16_t>& w, std::size_t at, std::uint32_t v) {
+  w[at] = static_cast<std::uint16_t>(v & 0xffff);
+  w[at + 1] = static_cast<std::uint16_t>(v >> 16);
+}
+
+bool IsKnownState(std::uint8_t s) { return s == 1 || s == 2 || s == 3 || s == 4 || s == 8; }
+
+}  // namespace
+
+std::vector<std::uint16_t> BuildSii(const EscIdentity& id) {
+  std::vector<std::uint16_t> w(0x40, 0);
+  PutWords32(w, e::sii::kVendorId, id.vendor);
+  PutWords32(w, e::sii::kProductCode, id.product);
+  PutWords32(w, e::sii::kRevision, id.revision);
+  PutWords32(w, e::sii::kSerial, id.serial);
+  if (id.mailbox) {
+    for (std::size_t base : {std::size_t{0x14}, std::size_t{e::sii::kRxMailboxOffset}}) {
+      w[base] = id.mbx_out_start;
+      w[base + 1] = id.mbx_out_size;
+      w[base + 2] = id.mbx_in_start;
+      w[base + 3] = id.mbx_in_size;
+    }
+    w[e::sii::kMailboxProtocols] = e::sii::kProtocolCoe;
+  }
+  w[0x3E] = 0x0001;  // EEPROM size: 2 Kbit
+  w[0x3F] = 0x0001;  // version
+  w[7] = SiiCrc(w);
+  // Strings category (10): one string, the device name.
+  std::vector<std::uint8_t> s = {1, static_cast<std::uint8_t>(id.name.size())};
+  s.insert(s.end(), id.name.begin(), id.name.end());
+  if (s.size() % 2) s.push_back(0);
+  w.push_back(10);
+  w.push_back(static_cast<std::uint16_t>(s.size() / 2));
+  for (std::size_t i = 0; i < s.size(); i += 2) {
+    w.push_back(static_cast<std::uint16_t>(s[i] | (s[i + 1] << 8)));
+  }
+  // General category (30), 16 words: name string index 1, CoE details (SDO) for mailbox slaves.
+  std::vector<std::uint8_t> g(32, 0);
+  g[3] = 1;
+  g[5] = id.mailbox ? 0x01 : 0x00;
+  w.push_back(30);
+  w.push_back(16);
+  for (std::size_t i = 0; i < g.size(); i += 2) {
+    w.push_back(static_cast<std::uint16_t>(g[i] | (g[i + 1] << 8)));
+  }
+  w.push_back(0xffff);  // end of categories
+  while (w.size() < 128) w.push_back(0xffff);
+  return w;
+}
+
+EmulatedEsc::EmulatedEsc(const EscIdentity& identity)
+    : identity_(identity), mem_(kMemBytes, 0), sii_(BuildSii(identity)) {
+  e::PutU16(&mem_[e::reg::kWatchdogDivider], 2498);      // 100 µs at 25 MHz
+  e::PutU16(&mem_[e::reg::kWatchdogProcessData], 1000);  // × 1000 = 100 ms
+  RefreshReadOnly();
+}
+
+std::uint16_t EmulatedEsc::station_address() const {
+  return e::GetU16(&mem_[e::reg::kStationAddress]);
+}
+
+SmConfig EmulatedEsc::Sm(int n) const {
+  const std::uint8_t* p = &mem_[e::reg::Sm(n)];
+  SmConfig c;
+  c.start = e::GetU16(p);
+  c.length = e::GetU16(p + 2);
+  c.control = p[4];
+  c.enabled = (p[6] & 0x01) != 0;
+  return c;
+}
+
+std::int64_t EmulatedEsc::WatchdogTimeNs() const {
+  const std::int64_t divider = e::GetU16(&mem_[e::reg::kWatchdogDivider]);
+  const std::int64_t count = e::GetU16(&mem_[e::reg::kWatchdogProcessData]);
+  return (divider + 2) * 40 * count;
+}
+
+std::int64_t EmulatedEsc::LocalTime() const { return now_ns_ + identity_.dc_port_delay_ns; }
+
+void EmulatedEsc::RefreshReadOnly() {
+  mem_[e::reg::kType] = 0x11;
+  mem_[e::reg::kType + 1] = 0x02;
+  e::PutU16(&mem_[e::reg::kType + 2], 0x0001);
+  mem_[e::reg::kFmmuCount] = kFmmuCount;
+  mem_[e::reg::kSmCount] = kSmCount;
+  mem_[0x0006] = 8;     // process RAM, KiB
+  mem_[0x0007] = 0x0f;  // port descriptor: two MII ports
+  e::PutU16(&mem_[e::reg::kFeatures], identity_.dc ? 0x000C : 0x0000);
+  e::PutU16(&mem_[e::reg::kDlStatus], 0x0250);  // PDI operational, link and loop on port 0
+  e::PutU16(&mem_[e::reg::kAlStatus], static_cast<std::uint16_t>(static_cast<std::uint8_t>(state_) |
+                                                                 (error_ ? e::kAlErrorBit : 0)));
+  e::PutU16(&mem_[e::reg::kAlStatusCode], code_);
+  for (int n = 0; n < kSmCount; ++n) {
+    std::uint8_t status = 0;
+    if (n == 1 && mbx_in_full_) status |= e::sm::kStatusMailboxFull;
+    mem_[e::reg::Sm(n) + e::reg::kSmStatusByte] = status;
+  }
+}
+
+bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool or_data) {
+  const std::uint32_t len =
+      static_cast<std::uint32_t>(std::min<std::size_t>(data.size(), kMemBytes - address));
+  if (Overlaps(address, len, e::reg::kDcSystemTime, 8)) {
+    e::PutU64(&mem_[e::reg::kDcSystemTime], static_cast<std::uint64_t>(LocalTime()) +
+                                                e::GetU64(&mem_[e::reg::kDcSystemTimeOffset]));
+  }
+  const SmConfig sm1 = Sm(1);
+  const bool mbx = identity_.mailbox && state_ != e::AlState::kInit && sm1.enabled &&
+                   sm1.mailbox() && sm1.length > 0;
+  const bool touches_mbx = mbx && Overlaps(address, len, sm1.start, sm1.length);
+  if (touches_mbx && !mbx_in_full_) return false;
+  for (std::uint32_t i = 0; i < len; ++i) {
+    if (or_data) {
+      data[i] |= mem_[address + i];
+    } else {
+      data[i] = mem_[address + i];
+    }
+  }
+  const std::uint32_t last = sm1.start + sm1.length - 1u;
+  if (touches_mbx && address <= last && last < address + len) {
+    mbx_in_full_ = false;
+    LoadMailboxIn();
+    RefreshReadOnly();
+  }
+  return true;
+}
+
+bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> data) {
+  const std::uint32_t len =
+      static_cast<std::uint32_t>(std::min<std::size_t>(data.size(), kMemBytes - address));
+  std::copy(data.begin(), data.begin() + len, mem_.begin() + address);
+  RefreshReadOnly();
+  if (Overlaps(address, len, e::reg::kAlControl, 1)) {
+    RequestState(e::GetU16(&mem_[e::reg::kAlControl]));
+  }
+  if (Overlaps(address, len, e::reg::kSiiControl, 2) &&
+      (e::GetU16(&mem_[e::reg::kSiiControl]) & kSiiCommandMask) == e::sii::kControlRead) {
+    FillSiiData();
+  }
+  if (Overlaps(address, len, kDcReceiveTime0, 1)) {  // latch the receive times
+    const std::int64_t t = LocalTime();
+    for (int port = 0; port < 4; ++port) {
+      e::PutU32(&mem_[kDcReceiveTime0 + 4 * port], static_cast<std::uint32_t>(t + 20 * port));
+    }
+    e::PutU64(&mem_[kDcReceiveTimeUnit], static_cast<std::uint64_t>(t));
+  }
+  const SmConfig sm2 = Sm(2);
+  if (state_ == e::AlState::kOp && sm2.enabled && Overlaps(address, len, sm2.start, sm2.length)) {
+    outputs_valid_ = true;
+    last_output_write_ns_ = now_ns_;
+  }
+  const SmConfig sm0 = Sm(0);
+  if (identity_.mailbox && state_ != e::AlState::kInit && sm0.enabled && sm0.mailbox() &&
+      sm0.length > 0) {
+    const std::uint32_t last = sm0.start + sm0.length - 1u;
+    if (address <= last && last < address + len) {
+      // SM0 is emptied at once (the application reads it synchronously), so it is never
+      // found full by the next write.
+      std::vector<std::uint8_t> msg(mem_.begin() + sm0.start, mem_.begin() + last + 1);
+      OnMailbox(msg);
+    }
+  }
+  return true;
+}
+
+int EmulatedEsc::Logical(e::Command command, std::uint32_t logical_address,
+                         std::span<std::uint8_t> data) {
+  const bool can_read = state_ == e::AlState::kSafeOp || state_ == e::AlState::kOp;
+  const bool can_write = state_ == e::AlState::kOp;
+  bool read_hit = false;
+  bool write_hit = false;
+  const std::uint64_t d0 = logical_address;
+  const std::uint64_t d1 = d0 + data.size();
+  for (int n = 0; n < kFmmuCount; ++n) {
+    const std::uint8_t* f = &mem_[e::reg::Fmmu(n)];
+    if ((f[12] & 0x01) == 0) continue;
+    const std::uint64_t l0 = e::GetU32(f);
+    const std::uint64_t l1 = l0 + e::GetU16(f + 4);
+    const std::uint32_t phys = e::GetU16(f + 8);
+    const std::uint8_t type = f[11];
+    const std::uint64_t o0 = std::max(d0, l0);
+    const std::uint64_t o1 = std::min(d1, l1);
+    if (o0 >= o1) continue;
+    const std::size_t at_data = o0 - d0;
+    const std::uint32_t at_mem = static_cast<std::uint32_t>(phys + (o0 - l0));
+    const std::size_t n_bytes = std::min<std::size_t>(o1 - o0, kMemBytes - at_mem);
+    if ((type & 0x01) && command != e::Command::kLwr && can_read) {
+      std::copy(mem_.begin() + at_mem, mem_.begin() + at_mem + n_bytes, data.begin() + at_data);
+      read_hit = true;
+    }
+    if ((type & 0x02) && command != e::Command::kLrd && can_write) {
+      std::copy(data.begin() + at_data, data.begin() + at_data + n_bytes, mem_.begin() + at_mem);
+      write_hit = true;
+      const SmConfig sm2 = Sm(2);
+      if (sm2.enabled &&
+          Overlaps(at_mem, static_cast<std::uint32_t>(n_bytes), sm2.start, sm2.length)) {
+        outputs_valid_ = true;
+        last_output_write_ns_ = now_ns_;
+      }
+    }
+  }
+  switch (command) {
+    case e::Command::kLrd:
+      return read_hit ? 1 : 0;
+    case e::Command::kLwr:
+      return write_hit ? 1 : 0;
+    default:
+      return (read_hit ? 1 : 0) + (write_hit ? 2 : 0);
+  }
+}
+
+void EmulatedEsc::CheckWatchdog() {
+  if (state_ != e::AlState::kOp) return;
+  const std::int64_t t = WatchdogTimeNs();
+  const SmConfig sm2 = Sm(2);
+  if (t == 0 || !sm2.enabled || !sm2.watchdog()) return;
+  if (now_ns_ - last_output_write_ns_ > t) {
+    ApplicationError(e::AlState::kSafeOp, e::al_code::kSmWatchdog);
+  }
+}
+
+void EmulatedEsc::ApplicationError(e::AlState state, std::uint16_t code) {
+  error_ = true;
+  code_ = code;
+  if (static_cast<std::uint8_t>(state) < static_cast<std::uint8_t>(state_)) {
+    SetState(state);
+  } else {
+    RefreshReadOnly();
+  }
+}
+
+void EmulatedEsc::RequestState(std::uint16_t control) {
+  const auto req = static_cast<std::uint8_t>(control & 0x0f);
+  const bool ack = (control & e::kAlErrorBit) != 0;
+  const auto cur = static_cast<std::uint8_t>(state_);
+  if (ack) {
+    error_ = false;
+    code_ = 0;
+  } else if (error_ && req >= cur) {
+    return;  // an unacknowledged error blocks the same or a higher state
+  }
+  if (!IsKnownState(req)) {
+    error_ = true;
+    code_ = e::al_code::kUnknownState;
+    RefreshReadOnly();
+    return;
+  }
+  if (req == cur) {
+    RefreshReadOnly();
+    return;
+  }
+  const auto from = state_;
+  const auto to = static_cast<e::AlState>(req);
+  const bool allowed = (req < cur && to != e::AlState::kBoot) ||
+                       (from == e::AlState::kInit && to == e::AlState::kPreOp) ||
+                       (from == e::AlState::kPreOp && to == e::AlState::kSafeOp) ||
+                       (from == e::AlState::kSafeOp && to == e::AlState::kOp);
+  if (!allowed) {
+    error_ = true;
+    code_ = e::al_code::kInvalidStateChange;
+    RefreshReadOnly();
+    return;
+  }
+  std::uint16_t refuse = 0;
+  if (from == e::AlState::kInit && to == e::AlState::kPreOp && identity_.mailbox) {
+    const SmConfig sm0 = Sm(0);
+    const SmConfig sm1 = Sm(1);
+    const bool ok0 = sm0.enabled && sm0.mailbox() && sm0.written_by_master() &&
+                     sm0.start == identity_.mbx_out_start && sm0.length == identity_.mbx_out_size;
+    const bool ok1 = sm1.enabled && sm1.mailbox() && !sm1.written_by_master() &&
+                     sm1.start == identity_.mbx_in_start && sm1.length == identity_.mbx_in_size;
+    if (!ok0 || !ok1) refuse = e::al_code::kInvalidMailboxConfig;
+  }
+  if (refuse == 0 && req > cur) refuse = CheckTransition(from, to);
+  if (refuse != 0) {
+    error_ = true;
+    code_ = refuse;
+    RefreshReadOnly();
+    return;
+  }
+  SetState(to);
+}
+
+void EmulatedEsc::SetState(e::AlState s) {
+  const e::AlState prev = state_;
+  state_ = s;
+  if (s != e::AlState::kOp) outputs_valid_ = false;
+  if (s == e::AlState::kOp) last_output_write_ns_ = now_ns_;
+  if (s == e::AlState::kInit) {
+    mbx_in_full_ = false;
+    mbx_pending_.clear();
+  }
+  RefreshReadOnly();
+  OnStateChanged(prev, s);
+}
+
+void EmulatedEsc::FillSiiData() {
+  const std::uint32_t word = e::GetU32(&mem_[e::reg::kSiiAddress]);
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    const std::uint32_t a = word + i;
+    const std::uint16_t v = a < sii_.size() ? sii_[a] : 0xffff;
+    e::PutU16(&mem_[e::reg::kSiiData + 2 * i], v);
+  }
+  e::PutU16(&mem_[e::reg::kSiiControl], 0x0000);  // done: not busy, no error, 4-byte reads
+}
+
+void EmulatedEsc::PostMailbox(std::span<const std::uint8_t> message) {
+  mbx_pending_.emplace_back(message.begin(), message.end());
+  LoadMailboxIn();
+  RefreshReadOnly();
+}
+
+void EmulatedEsc::LoadMailboxIn() {
+  if (mbx_in_full_ || mbx_pending_.empty()) return;
+  const SmConfig sm1 = Sm(1);
+  if (!sm1.enabled || sm1.length == 0) return;
+  const std::vector<std::uint8_t>& m = mbx_pending_.front();
+  const std::size_t n = std::min<std::size_t>(m.size(), sm1.length);
+  std::fill(mem_.begin() + sm1.start, mem_.begin() + sm1.start + sm1.length, 0);
+  std::copy(m.begin(), m.begin() + n, mem_.begin() + sm1.start);
+  mbx_pending_.pop_front();
+  mbx_in_full_ = true;
+}
+
+}  // namespace inkcell::ecat_sim

@@ -1,0 +1,279 @@
+// ESC behaviour through hand-built frames: addressing and working counters per command type,
+// SII reads, AL transitions (accepted, refused with their codes, error acknowledge), mailbox
+// full/empty semantics, FMMU mapping of the LRW image, DC registers and the SM watchdog.
+#include "sim/ecat/esc.h"
+
+#include "gtest/gtest.h"
+#include "sim/ecat/drive_slave.h"
+#include "sim/ecat/io_slave.h"
+#include "sim/ecat/slave_chain.h"
+#include "sim/ecat/test_bus.h"
+
+namespace inkcell::ecat_sim {
+namespace {
+
+using testing::BringUp;
+using testing::Image;
+using testing::Lrw;
+using testing::Station;
+using testing::TestBus;
+namespace e = ::inkcell::ethercat;
+
+std::pair<std::uint16_t, std::uint16_t> AlPair(std::uint16_t status, std::uint16_t code) {
+  return {status, code};
+}
+
+std::unique_ptr<SlaveChain> MakeChain(int drives = 7, int io = 1) {
+  SimOptions o;
+  o.drives = drives;
+  o.io = io;
+  absl::StatusOr<std::unique_ptr<SlaveChain>> c = SlaveChain::Create(o);
+  EXPECT_TRUE(c.ok()) << c.status();
+  return std::move(*c);
+}
+
+TEST(EscTest, BroadcastCountsSlavesAndAutoIncrementAddressesEach) {
+  auto chain = MakeChain();
+  TestBus bus(*chain);
+  testing::Reply r = bus.Brd(e::reg::kType, 2);
+  EXPECT_EQ(r.wkc, 8);
+  EXPECT_EQ(r.address & 0xffff, 8u) << "ADP counted up once per slave";
+  for (int p = 0; p < 8; ++p) {
+    testing::Reply w = bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p)));
+    EXPECT_EQ(w.wkc, 1);
+    EXPECT_EQ(w.address & 0xffff, static_cast<std::uint16_t>(-p + 8));
+  }
+  for (int p = 0; p < 8; ++p) {
+    EXPECT_EQ(bus.Aprd(p, e::reg::kStationAddress, 2).u16(), Station(p));
+    EXPECT_EQ(bus.Fprd(Station(p), e::reg::kStationAddress, 2).u16(), Station(p));
+  }
+  EXPECT_EQ(bus.Fprd(0x2000, e::reg::kStationAddress, 2).wkc, 0) << "no such station";
+  EXPECT_EQ(bus.Aprd(8, e::reg::kType, 2).wkc, 0) << "position beyond the chain";
+  // DC feature only on the drives.
+  EXPECT_EQ(bus.Fprd(Station(0), e::reg::kFeatures, 2).u16() & 0x0004, 0x0004);
+  EXPECT_EQ(bus.Fprd(Station(7), e::reg::kFeatures, 2).u16() & 0x0004, 0);
+  // BWR reaches all, BRD ORs.
+  EXPECT_EQ(bus.Bwr(e::reg::kAlControl, TestBus::U16(0x0011)).wkc, 8);
+  EXPECT_EQ(bus.Brd(e::reg::kAlStatus, 2).u16(), 0x0001);
+}
+
+TEST(EscTest, ReadWriteAndMultipleWriteCommandsCountPerEscRules) {
+  auto chain = MakeChain(3, 1);
+  TestBus bus(*chain);
+  for (int p = 0; p < 4; ++p) bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p)));
+  // FPRW: +1 read, +2 write; the old value comes back, the new one is stored.
+  bus.Fpwr(Station(1), e::reg::kDcSystemTimeDelay, TestBus::U32(111));
+  testing::Reply rw =
+      bus.Send(e::Command::kFprw, TestBus::Phys(Station(1), 0x0928), TestBus::U32(222));
+  EXPECT_EQ(rw.wkc, 3);
+  EXPECT_EQ(rw.u32(), 111u);
+  EXPECT_EQ(bus.Fprd(Station(1), 0x0928, 4).u32(), 222u);
+  EXPECT_EQ(bus.Send(e::Command::kAprw, TestBus::Phys(static_cast<std::uint16_t>(-2), 0x0928),
+                     TestBus::U32(5))
+                .wkc,
+            3);
+  EXPECT_EQ(bus.Send(e::Command::kBrw, TestBus::Phys(0, 0x0928), TestBus::U32(7)).wkc, 12);
+  // FRMW at the first drive: it reads (+1), the 3 other slaves write (+1 each).
+  testing::Reply fr = bus.Send(e::Command::kFrmw, TestBus::Phys(Station(0), e::reg::kDcSystemTime),
+                               std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(fr.wkc, 4);
+  EXPECT_GT(e::GetU64(fr.data.data()), 0u);
+  testing::Reply ar = bus.Send(e::Command::kArmw,
+                               TestBus::Phys(static_cast<std::uint16_t>(-1), e::reg::kDcSystemTime),
+                               std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(ar.wkc, 4) << "ARMW at position 1: one reader + 3 writers";
+  testing::Reply fr2 = bus.Send(e::Command::kFrmw, TestBus::Phys(Station(2), e::reg::kDcSystemTime),
+                                std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(fr2.wkc, 4) << "FRMW at position 2: one reader + 3 writers";
+  // NOP touches nobody.
+  EXPECT_EQ(bus.Send(e::Command::kNop, 0, {0, 0}).wkc, 0);
+}
+
+TEST(EscTest, SiiReadsTheSoemWay) {
+  auto chain = MakeChain(1, 1);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.Apwr(1, e::reg::kStationAddress, TestBus::U16(Station(1)));
+  EXPECT_EQ(bus.SiiRead32(Station(0), e::sii::kVendorId), 0x00000ACEu);
+  EXPECT_EQ(bus.SiiRead32(Station(0), e::sii::kProductCode), 0x00402001u);
+  EXPECT_EQ(bus.SiiRead32(Station(0), e::sii::kRevision), 1u);
+  const std::uint32_t rx = bus.SiiRead32(Station(0), e::sii::kRxMailboxOffset);
+  EXPECT_EQ(rx & 0xffff, 0x1000u);
+  EXPECT_EQ(rx >> 16, 128u);
+  const std::uint32_t tx = bus.SiiRead32(Station(0), e::sii::kTxMailboxOffset);
+  EXPECT_EQ(tx & 0xffff, 0x1080u);
+  EXPECT_EQ(tx >> 16, 128u);
+  EXPECT_EQ(bus.SiiRead32(Station(0), e::sii::kMailboxProtocols) & 0xffff, e::sii::kProtocolCoe);
+  EXPECT_EQ(bus.SiiRead32(Station(0), e::sii::kCategories) & 0xffff, 10u) << "strings first";
+  EXPECT_EQ(bus.SiiRead32(Station(1), e::sii::kVendorId), 0x00000ACEu);
+  EXPECT_EQ(bus.SiiRead32(Station(1), e::sii::kProductCode), 0x00001001u);
+  EXPECT_EQ(bus.SiiRead32(Station(1), e::sii::kMailboxProtocols) & 0xffff, 0u);
+  EXPECT_EQ(bus.SiiRead32(Station(1), 0x0400), 0xFFFFFFFFu) << "beyond the EEPROM";
+}
+
+TEST(EscTest, AlTransitionsFollowTheRulesAndReportCodes) {
+  auto chain = MakeChain(1, 1);
+  TestBus bus(*chain);
+  const std::uint16_t d = Station(0);
+  const std::uint16_t io = Station(1);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(d));
+  bus.Apwr(1, e::reg::kStationAddress, TestBus::U16(io));
+  // INIT → SAFE-OP skips PRE-OP: refused, error flag, 0x0011.
+  EXPECT_EQ(bus.RequestState(d, 0x04), AlPair(0x11, 0x11));
+  // Unacknowledged error: a request to go up is ignored.
+  EXPECT_EQ(bus.RequestState(d, 0x02).first, 0x11);
+  // Acknowledged, but the mailbox SMs are not configured: 0x0016.
+  EXPECT_EQ(bus.RequestState(d, 0x12), AlPair(0x11, 0x16));
+  bus.ConfigureMailbox(d);
+  EXPECT_EQ(bus.RequestState(d, 0x12), AlPair(0x02, 0));
+  EXPECT_EQ(bus.RequestState(d, 0x08).second, 0x11) << "PRE-OP → OP is not allowed";
+  EXPECT_EQ(bus.RequestState(d, 0x15).second, 0x12) << "unknown state 5";
+  // SAFE-OP with no process-data SMs: outputs refused first (0x001D).
+  EXPECT_EQ(bus.RequestState(d, 0x14), AlPair(0x12, 0x1D));
+  // SM2 right, SM3 with the wrong length: 0x001E.
+  std::vector<std::uint8_t> sm(16, 0);
+  e::PutU16(sm.data(), 0x1100);
+  e::PutU16(sm.data() + 2, 6);
+  sm[4] = e::sm::kOutputs;
+  sm[6] = 1;
+  e::PutU16(sm.data() + 8, 0x1180);
+  e::PutU16(sm.data() + 10, 8);
+  sm[12] = e::sm::kInputs;
+  sm[14] = 1;
+  bus.Fpwr(d, e::reg::Sm(2), sm);
+  EXPECT_EQ(bus.RequestState(d, 0x14).second, 0x1E);
+  e::PutU16(sm.data() + 10, 10);
+  bus.Fpwr(d, e::reg::Sm(2), sm);
+  EXPECT_EQ(bus.RequestState(d, 0x14), AlPair(0x04, 0));
+  // OP needs SYNC0.
+  EXPECT_EQ(bus.RequestState(d, 0x08), AlPair(0x14, 0x30));
+  testing::EnableSync0(bus, 1);
+  EXPECT_EQ(bus.RequestState(d, 0x18), AlPair(0x08, 0));
+  // Down is always allowed; INIT empties the mailbox state.
+  EXPECT_EQ(bus.RequestState(d, 0x02).first, 0x02);
+  EXPECT_EQ(bus.RequestState(d, 0x01).first, 0x01);
+  // The I/O slave: no mailbox check, its own SM sizes.
+  EXPECT_EQ(bus.RequestState(io, 0x02).first, 0x02);
+  EXPECT_EQ(bus.RequestState(io, 0x04).second, 0x1D);
+  std::vector<std::uint8_t> iosm(16, 0);
+  e::PutU16(iosm.data(), 0x1000);
+  e::PutU16(iosm.data() + 2, 1);
+  iosm[4] = e::sm::kOutputs;
+  iosm[6] = 1;
+  e::PutU16(iosm.data() + 8, 0x1080);
+  e::PutU16(iosm.data() + 10, 1);
+  iosm[12] = e::sm::kInputs;
+  iosm[14] = 1;
+  bus.Fpwr(io, e::reg::Sm(2), iosm);
+  EXPECT_EQ(bus.RequestState(io, 0x14), AlPair(0x04, 0));
+  EXPECT_EQ(bus.RequestState(io, 0x08).first, 0x08) << "no DC needed on the I/O slave";
+}
+
+TEST(EscTest, MailboxReadOfEmptySm1DoesNotCount) {
+  auto chain = MakeChain(1, 0);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.ConfigureMailbox(Station(0));
+  ASSERT_EQ(bus.RequestState(Station(0), 0x02).first, 0x02);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x1080, 128).wkc, 0) << "empty mailbox";
+  std::vector<std::uint8_t> v;
+  EXPECT_EQ(bus.SdoRead(Station(0), e::obj::kDeviceType, 0, v), 0u);
+  EXPECT_EQ(bus.Fprd(Station(0), e::reg::Sm(1) + 5, 1).data[0] & 0x08, 0) << "emptied by read";
+  EXPECT_EQ(bus.Fprd(Station(0), 0x1080, 128).wkc, 0);
+}
+
+TEST(EscTest, LrwMapsTheImageThroughFmmusWithContractWkc) {
+  auto chain = MakeChain();
+  TestBus bus(*chain);
+  Image img = BringUp(bus, 7, 1);
+  ASSERT_EQ(img.out_bytes, 43u);
+  ASSERT_EQ(img.in_bytes, 71u);
+  std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
+  image[img.IoOut(7)] = kIoValveBit;
+  testing::Reply r = Lrw(bus, image);
+  EXPECT_EQ(r.wkc, 24);
+  for (int a = 0; a < 7; ++a) {
+    const std::uint16_t status = e::GetU16(r.data.data() + img.DriveIn(a));
+    EXPECT_EQ(status & 0x4F, 0x40) << "switch on disabled, axis " << a;
+  }
+  EXPECT_TRUE(chain->io(0).valve_on());
+  r = Lrw(bus, image);
+  EXPECT_EQ(r.data[img.IoIn(7)] & kIoValveEchoBit, kIoValveEchoBit);
+  // LRD and LWR count the one direction each.
+  EXPECT_EQ(bus.Send(e::Command::kLrd, testing::kLogicalBase, image).wkc, 8);
+  EXPECT_EQ(bus.Send(e::Command::kLwr, testing::kLogicalBase, image).wkc, 8);
+  // A datagram covering only part of the image touches only those slaves.
+  EXPECT_EQ(bus.Send(e::Command::kLrw, testing::kLogicalBase, std::vector<std::uint8_t>(12, 0)).wkc,
+            4);
+  // SAFE-OP: inputs only (8).
+  for (int p = 0; p < 8; ++p) bus.RequestState(Station(p), 0x04);
+  EXPECT_EQ(Lrw(bus, image).wkc, 8);
+  EXPECT_FALSE(chain->io(0).valve_on());
+}
+
+TEST(EscTest, DcRegistersRunOnTheChainClock) {
+  auto chain = MakeChain(2, 0);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.Apwr(1, e::reg::kStationAddress, TestBus::U16(Station(1)));
+  const std::uint64_t t0 = e::GetU64(bus.Fprd(Station(0), e::reg::kDcSystemTime, 8).data.data());
+  bus.Advance(5000);
+  const std::uint64_t t1 = e::GetU64(bus.Fprd(Station(0), e::reg::kDcSystemTime, 8).data.data());
+  EXPECT_EQ(t1 - t0, 5000u);
+  bus.Fpwr(Station(1), e::reg::kDcSystemTimeOffset,
+           std::vector<std::uint8_t>{0x10, 0, 0, 0, 0, 0, 0, 0});
+  const std::uint64_t t2 = e::GetU64(bus.Fprd(Station(1), e::reg::kDcSystemTime, 8).data.data());
+  EXPECT_EQ(t2, t1 + 150 + 16) << "port delay of position 1 plus the offset";
+  EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, 2);
+  const std::uint32_t r0 = bus.Fprd(Station(0), 0x0900, 4).u32();
+  const std::uint32_t r1 = bus.Fprd(Station(1), 0x0900, 4).u32();
+  EXPECT_EQ(r1 - r0, 150u) << "receive times latched per position";
+}
+
+TEST(EscTest, WatchdogDropsToSafeOpAndStopsOutputs) {
+  auto chain = MakeChain(1, 1);
+  TestBus bus(*chain);
+  Image img = BringUp(bus, 1, 1);
+  std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
+  // Enable the drive and open the valve.
+  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
+    e::PutU16(image.data(), cw);
+    image[img.IoOut(1)] = 1;
+    Lrw(bus, image);
+  }
+  ASSERT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
+  ASSERT_TRUE(chain->io(0).valve_on());
+  EXPECT_EQ(chain->slave(0).WatchdogTimeNs(), 100000000);
+  bus.Advance(99000000);  // 99 ms + the LRW's 1 ms: still exactly 100 ms
+  chain->CheckWatchdogs(bus.now());
+  EXPECT_EQ(chain->slave(0).al_state(), e::AlState::kOp);
+  bus.Advance(2000000);
+  chain->CheckWatchdogs(bus.now());
+  for (int p = 0; p < 2; ++p) {
+    EXPECT_EQ(chain->slave(p).al_state(), e::AlState::kSafeOp);
+    EXPECT_TRUE(chain->slave(p).al_error());
+    EXPECT_EQ(chain->slave(p).al_code(), e::al_code::kSmWatchdog);
+  }
+  EXPECT_FALSE(chain->io(0).valve_on());
+  EXPECT_EQ(Lrw(bus, image).wkc, 2) << "inputs only";
+  EXPECT_EQ(chain->drive(0).model().state(), Cia402State::kFault);
+  EXPECT_EQ(chain->drive(0).model().error_code(), drive_error::kCommunication);
+  // Going back to OP needs the error acknowledged.
+  EXPECT_EQ(bus.RequestState(Station(0), 0x08).first, 0x14);
+  EXPECT_EQ(bus.RequestState(Station(0), 0x18).first, 0x08);
+}
+
+TEST(EscTest, WatchdogZeroDisablesIt) {
+  auto chain = MakeChain(0, 1);
+  TestBus bus(*chain);
+  Image img = BringUp(bus, 0, 1);
+  bus.Fpwr(Station(0), e::reg::kWatchdogProcessData, TestBus::U16(0));
+  Lrw(bus, std::vector<std::uint8_t>(2, 0));
+  bus.Advance(1000000000);
+  chain->CheckWatchdogs(bus.now());
+  EXPECT_EQ(chain->slave(0).al_state(), e::AlState::kOp);
+  (void)img;
+}
+
+}  // namespace
+}  // namespace inkcell::ecat_sim

@@ -1,0 +1,273 @@
+// Test-only helper (not part of the library): a minimal hand-rolled "master" that builds single
+// datagram frames, pushes them through a SlaveChain with a simulated clock, and offers register
+// and SDO shortcuts. It is deliberately naive (no retries, one mailbox message at a time); the
+// real master lives in services/motion/ethercat.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "gtest/gtest.h"
+#include "services/motion/ethercat/frame.h"
+#include "services/motion/ethercat/mailbox.h"
+#include "services/motion/ethercat/registers.h"
+#include "sim/ecat/slave_chain.h"
+
+namespace inkcell::ecat_sim::testing {
+
+namespace e = ::inkcell::ethercat;
+
+struct Reply {
+  std::vector<std::uint8_t> data;
+  std::uint16_t wkc = 0;
+  std::uint32_t address = 0;  ///< the address field as it came back
+  std::uint16_t u16() const { return e::GetU16(data.data()); }
+  std::uint32_t u32() const { return e::GetU32(data.data()); }
+};
+
+class TestBus {
+ public:
+  explicit TestBus(SlaveChain& chain) : chain_(chain) {}
+
+  /// Advances the simulated clock, ns.
+  void Advance(std::int64_t ns) { now_ += ns; }
+  std::int64_t now() const { return now_; }
+
+  Reply Send(e::Command cmd, std::uint32_t address, std::vector<std::uint8_t> data) {
+    e::Frame f;
+    e::Datagram& d = f.datagrams.emplace_back();
+    d.command = cmd;
+    d.index = ++index_;
+    d.address = address;
+    d.data = std::move(data);
+    // Through the codec both ways, as on the wire.
+    std::vector<std::uint8_t> bytes = *e::EncodeFrame(f);
+    e::Frame g = *e::DecodeFrame(bytes);
+    chain_.ProcessFrame(g, now_);
+    bytes = *e::EncodeFrame(g);
+    e::Frame back = *e::DecodeFrame(bytes);
+    EXPECT_EQ(back.datagrams[0].index, index_);
+    return {back.datagrams[0].data, back.datagrams[0].wkc, back.datagrams[0].address};
+  }
+  static std::uint32_t Phys(std::uint16_t adp, std::uint16_t ado) {
+    return static_cast<std::uint32_t>(adp) | (static_cast<std::uint32_t>(ado) << 16);
+  }
+  static std::vector<std::uint8_t> U16(std::uint16_t v) {
+    std::vector<std::uint8_t> b(2);
+    e::PutU16(b.data(), v);
+    return b;
+  }
+  static std::vector<std::uint8_t> U32(std::uint32_t v) {
+    std::vector<std::uint8_t> b(4);
+    e::PutU32(b.data(), v);
+    return b;
+  }
+  Reply Fprd(std::uint16_t station, std::uint16_t ado, std::size_t n) {
+    return Send(e::Command::kFprd, Phys(station, ado), std::vector<std::uint8_t>(n, 0));
+  }
+  Reply Fpwr(std::uint16_t station, std::uint16_t ado, std::vector<std::uint8_t> data) {
+    return Send(e::Command::kFpwr, Phys(station, ado), std::move(data));
+  }
+  Reply Bwr(std::uint16_t ado, std::vector<std::uint8_t> data) {
+    return Send(e::Command::kBwr, Phys(0, ado), std::move(data));
+  }
+  Reply Brd(std::uint16_t ado, std::size_t n) {
+    return Send(e::Command::kBrd, Phys(0, ado), std::vector<std::uint8_t>(n, 0));
+  }
+  Reply Apwr(int position, std::uint16_t ado, std::vector<std::uint8_t> data) {
+    return Send(e::Command::kApwr, Phys(static_cast<std::uint16_t>(-position), ado),
+                std::move(data));
+  }
+  Reply Aprd(int position, std::uint16_t ado, std::size_t n) {
+    return Send(e::Command::kAprd, Phys(static_cast<std::uint16_t>(-position), ado),
+                std::vector<std::uint8_t>(n, 0));
+  }
+
+  /// Requests an AL state on one slave, returns {AL status, AL code}.
+  std::pair<std::uint16_t, std::uint16_t> RequestState(std::uint16_t station, std::uint16_t ctl) {
+    Fpwr(station, e::reg::kAlControl, U16(ctl));
+    Reply r = Fprd(station, e::reg::kAlStatus, 6);
+    return {r.u16(), e::GetU16(r.data.data() + 4)};
+  }
+
+  /// Reads SII words the SOEM way (2 words per read).
+  std::uint32_t SiiRead32(std::uint16_t station, std::uint16_t word) {
+    std::vector<std::uint8_t> cmd(6, 0);
+    e::PutU16(cmd.data(), e::sii::kControlRead);
+    e::PutU16(cmd.data() + 2, word);
+    EXPECT_EQ(Fpwr(station, e::reg::kSiiControl, cmd).wkc, 1);
+    EXPECT_EQ(Fprd(station, e::reg::kSiiControl, 2).u16() & e::sii::kControlBusy, 0);
+    return Fprd(station, e::reg::kSiiData, 4).u32();
+  }
+
+  /// Writes the two mailbox SMs as the contract says.
+  void ConfigureMailbox(std::uint16_t station) {
+    std::vector<std::uint8_t> sm(16, 0);
+    e::PutU16(sm.data(), 0x1000);
+    e::PutU16(sm.data() + 2, 128);
+    sm[4] = e::sm::kMailboxOut;
+    sm[6] = 1;
+    e::PutU16(sm.data() + 8, 0x1080);
+    e::PutU16(sm.data() + 10, 128);
+    sm[12] = e::sm::kMailboxIn;
+    sm[14] = 1;
+    EXPECT_EQ(Fpwr(station, e::reg::Sm(0), sm).wkc, 1);
+  }
+
+  /// One mailbox round trip: writes the SDO request into SM0, reads SM1. Returns the reply's
+  /// SDO bytes (empty when none came).
+  std::vector<std::uint8_t> Mailbox(std::uint16_t station, const std::vector<std::uint8_t>& sdo) {
+    e::CoeMailbox m;
+    m.counter = counter_ = static_cast<std::uint8_t>(counter_ % 7 + 1);
+    m.service = e::coe::kSdoRequest;
+    m.sdo = sdo;
+    std::vector<std::uint8_t> bytes;
+    EXPECT_TRUE(e::EncodeCoeMailbox(m, 128, bytes).ok());
+    EXPECT_EQ(Fpwr(station, 0x1000, bytes).wkc, 1);
+    if ((Fprd(station, e::reg::Sm(1) + e::reg::kSmStatusByte, 1).data[0] &
+         e::sm::kStatusMailboxFull) == 0) {
+      return {};
+    }
+    Reply r = Fprd(station, 0x1080, 128);
+    EXPECT_EQ(r.wkc, 1);
+    absl::StatusOr<e::CoeMailbox> back = e::DecodeCoeMailbox(r.data);
+    EXPECT_TRUE(back.ok()) << back.status();
+    if (!back.ok()) return {};
+    EXPECT_EQ(back->service, e::coe::kSdoResponse);
+    return back->sdo;
+  }
+  /// Expedited download; returns 0 or the abort code.
+  std::uint32_t SdoWrite(std::uint16_t station, std::uint16_t index, std::uint8_t sub,
+                         std::vector<std::uint8_t> data) {
+    std::vector<std::uint8_t> r = Mailbox(station, e::SdoDownloadExpedited(index, sub, data));
+    if (r.empty()) return 0xFFFFFFFF;
+    if (r[0] == e::sdo::kAbort) return e::GetU32(r.data() + 4);
+    EXPECT_EQ(r[0], e::sdo::kDownloadResponse);
+    return 0;
+  }
+  /// Upload (expedited or segmented); returns 0 or the abort code.
+  std::uint32_t SdoRead(std::uint16_t station, std::uint16_t index, std::uint8_t sub,
+                        std::vector<std::uint8_t>& out) {
+    out.clear();
+    std::vector<std::uint8_t> r = Mailbox(station, e::SdoUploadRequest(index, sub));
+    if (r.empty()) return 0xFFFFFFFF;
+    if (r[0] == e::sdo::kAbort) return e::GetU32(r.data() + 4);
+    if (r[0] & 0x02) {
+      out = *e::SdoExpeditedData(r);
+      return 0;
+    }
+    const std::uint32_t size = e::GetU32(r.data() + 4);
+    out.assign(r.begin() + 8, r.end());
+    bool toggle = false;
+    while (out.size() < size) {
+      std::vector<std::uint8_t> s = Mailbox(station, e::SdoUploadSegmentRequest(toggle));
+      if (s.empty()) return 0xFFFFFFFF;
+      if (s[0] == e::sdo::kAbort) return e::GetU32(s.data() + 4);
+      EXPECT_EQ((s[0] & e::sdo::kToggle) != 0, toggle);
+      std::span<const std::uint8_t> d = e::SdoSegmentData(s);
+      out.insert(out.end(), d.begin(), d.end());
+      toggle = !toggle;
+      if (s[0] & e::sdo::kLastSegment) break;
+    }
+    EXPECT_EQ(out.size(), size);
+    return 0;
+  }
+
+ private:
+  SlaveChain& chain_;
+  std::int64_t now_ = 1'000'000'000;
+  std::uint8_t index_ = 0;
+  std::uint8_t counter_ = 0;
+};
+
+/// Contract constants for the tests.
+inline constexpr std::uint32_t kLogicalBase = 0x00010000;
+inline std::uint16_t Station(int position) { return static_cast<std::uint16_t>(0x1001 + position); }
+
+/// Brings the whole chain to OP the contract way (default mapping kept, SYNC0 at 1 ms) and
+/// returns the LRW image layout: outputs (6 per drive, 1 for I/O) then inputs (10 / 1).
+struct Image {
+  std::size_t out_bytes = 0;
+  std::size_t in_bytes = 0;
+  std::size_t DriveOut(int axis) const { return 6 * static_cast<std::size_t>(axis); }
+  std::size_t IoOut(int drives) const { return 6 * static_cast<std::size_t>(drives); }
+  std::size_t DriveIn(int axis) const { return out_bytes + 10 * static_cast<std::size_t>(axis); }
+  std::size_t IoIn(int drives) const { return out_bytes + 10 * static_cast<std::size_t>(drives); }
+};
+
+inline void ConfigureProcessData(TestBus& bus, int drives, int io, Image& img) {
+  img.out_bytes = 6 * drives + io;
+  img.in_bytes = 10 * drives + io;
+  std::uint32_t out_log = kLogicalBase;
+  std::uint32_t in_log = kLogicalBase + static_cast<std::uint32_t>(img.out_bytes);
+  for (int p = 0; p < drives + io; ++p) {
+    const bool drive = p < drives;
+    const std::uint16_t out_phys = drive ? 0x1100 : 0x1000;
+    const std::uint16_t in_phys = drive ? 0x1180 : 0x1080;
+    const std::uint16_t out_len = drive ? 6 : 1;
+    const std::uint16_t in_len = drive ? 10 : 1;
+    std::vector<std::uint8_t> sm(16, 0);
+    e::PutU16(sm.data(), out_phys);
+    e::PutU16(sm.data() + 2, out_len);
+    sm[4] = e::sm::kOutputs;
+    sm[6] = 1;
+    e::PutU16(sm.data() + 8, in_phys);
+    e::PutU16(sm.data() + 10, in_len);
+    sm[12] = e::sm::kInputs;
+    sm[14] = 1;
+    EXPECT_EQ(bus.Fpwr(Station(p), e::reg::Sm(2), sm).wkc, 1);
+    std::vector<std::uint8_t> fm(32, 0);
+    e::PutU32(fm.data(), out_log);
+    e::PutU16(fm.data() + 4, out_len);
+    fm[7] = 7;
+    e::PutU16(fm.data() + 8, out_phys);
+    fm[11] = 2;
+    fm[12] = 1;
+    e::PutU32(fm.data() + 16, in_log);
+    e::PutU16(fm.data() + 20, in_len);
+    fm[23] = 7;
+    e::PutU16(fm.data() + 24, in_phys);
+    fm[27] = 1;
+    fm[28] = 1;
+    EXPECT_EQ(bus.Fpwr(Station(p), e::reg::Fmmu(0), fm).wkc, 1);
+    out_log += out_len;
+    in_log += in_len;
+  }
+}
+
+inline void EnableSync0(TestBus& bus, int drives) {
+  for (int p = 0; p < drives; ++p) {
+    bus.Fpwr(Station(p), e::reg::kDcSync0Cycle, TestBus::U32(1000000));
+    bus.Fpwr(Station(p), e::reg::kDcActivation, {0x03});
+  }
+}
+
+/// INIT → OP for the whole chain; the drives get mode 8. Returns the image layout.
+inline Image BringUp(TestBus& bus, int drives, int io) {
+  Image img;
+  bus.Bwr(e::reg::kAlControl, TestBus::U16(0x11));
+  const int n = drives + io;
+  EXPECT_EQ(bus.Brd(e::reg::kType, 2).wkc, n);
+  for (int p = 0; p < n; ++p) {
+    EXPECT_EQ(bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p))).wkc, 1);
+  }
+  for (int p = 0; p < drives; ++p) bus.ConfigureMailbox(Station(p));
+  for (int p = 0; p < n; ++p) EXPECT_EQ(bus.RequestState(Station(p), 0x02).first, 0x02);
+  for (int p = 0; p < drives; ++p) {
+    EXPECT_EQ(bus.SdoWrite(Station(p), e::obj::kModesOfOperation, 0, {8}), 0u);
+  }
+  ConfigureProcessData(bus, drives, io, img);
+  for (int p = 0; p < n; ++p) EXPECT_EQ(bus.RequestState(Station(p), 0x04).first, 0x04);
+  EnableSync0(bus, drives);
+  for (int p = 0; p < n; ++p) EXPECT_EQ(bus.RequestState(Station(p), 0x08).first, 0x08);
+  return img;
+}
+
+/// One LRW cycle of the image; advances the clock by 1 ms first.
+inline Reply Lrw(TestBus& bus, const std::vector<std::uint8_t>& image) {
+  bus.Advance(1000000);
+  return bus.Send(e::Command::kLrw, kLogicalBase, image);
+}
+
+}  // namespace inkcell::ecat_sim::testing
