@@ -22,7 +22,7 @@ add_library(inkcell_planning_preview preview.cc)
 target_link_libraries(inkcell_planning_preview PUBLIC inkcell_planning)
 
 inkcell_test(NAME planning_core_test
-  SOURCES bspline_test.cc hand_eye_test.cc slicer_test.cc
+  SOURCES bspline_test.cc hand_eye_test.cc plan_check_test.cc slicer_test.cc
   LIBS inkcell_planning)
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
   LIBS inkcell_planning inkcell_scan inkcell_sim)

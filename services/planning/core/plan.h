@@ -76,9 +76,9 @@ struct UncoveredStretch {
   double length_mm = 0;                              ///< along the groove
   /// "groove": detected groove floor far from every curve; "off_floor": a curve stretch whose
   /// groove floor lies more than the tolerance aside (it would ink beside it); "gap": a curve
-  /// ends without meeting
-  /// another groove (an unscanned or undetected stretch between `start` and `end`, or beyond
-  /// `start` when no other end faces it).
+  /// ends without meeting another groove (an unscanned or undetected stretch between `start` and
+  /// `end`, or beyond `start` when no other end faces it); "detached": a valley connected to no
+  /// inked groove (PlanCoverage::detached).
   std::string kind = "groove";
 };
 
@@ -89,6 +89,9 @@ struct PlanCoverage {
   double covered_length_mm = 0;             ///< groove-floor length within reach of an ink curve
   double uncovered_length_mm = 0;           ///< sum of `uncovered`
   std::vector<UncoveredStretch> uncovered;  ///< longest first
+  /// Valleys connected to no inked groove and shorter than a seam piece could be (kind
+  /// "detached"): not inked and not counted, listed for people. Longest first.
+  std::vector<UncoveredStretch> detached;
 };
 
 /// Where grooves meet (cross, touch tangentially, merge or run side by side) and what the

@@ -9,7 +9,8 @@
 //                [poses_W]}],
 //    "transitions": [{from, to, kind, length_mm, points, normals, speed_factor}],
 //    "coverage": {fraction, covered_length_mm, uncovered_length_mm, min_plan_coverage,
-//                 uncovered [] {kind, length_mm, start/end/centre in B and S}},
+//                 uncovered [] {kind, length_mm, start/end/centre in B and S},
+//                 detached [] (the same fields: valleys apart from the network, not counted)},
 //    "complete": true|false, ["incomplete_reason": "..."], "junctions": [] {position_B,
 //    position_S, grooves, resolution}, "stats": {...}, "timings_ms": {...},
 //    ...the writer's own members (plan_id, recipe, input), kept as they are}

@@ -50,22 +50,26 @@ nlohmann::json Point(const Eigen::Vector3d& p) { return {R4(p.x()), R4(p.y()), R
 // an operator finds it on the scan).
 nlohmann::json CoverageJson(const PlanCoverage& c, double min_plan_coverage,
                             const Eigen::Isometry3d& T_S_B) {
-  nlohmann::json uncovered = nlohmann::json::array();
-  for (const UncoveredStretch& u : c.uncovered) {
-    uncovered.push_back({{"kind", u.kind},
-                         {"length_mm", u.length_mm},
-                         {"start_B", Point(u.start)},
-                         {"end_B", Point(u.end)},
-                         {"centre_B", Point(u.centre)},
-                         {"start_S", Point(T_S_B * u.start)},
-                         {"end_S", Point(T_S_B * u.end)},
-                         {"centre_S", Point(T_S_B * u.centre)}});
-  }
+  auto stretches = [&](const std::vector<UncoveredStretch>& list) {
+    nlohmann::json out = nlohmann::json::array();
+    for (const UncoveredStretch& u : list) {
+      out.push_back({{"kind", u.kind},
+                     {"length_mm", u.length_mm},
+                     {"start_B", Point(u.start)},
+                     {"end_B", Point(u.end)},
+                     {"centre_B", Point(u.centre)},
+                     {"start_S", Point(T_S_B * u.start)},
+                     {"end_S", Point(T_S_B * u.end)},
+                     {"centre_S", Point(T_S_B * u.centre)}});
+    }
+    return out;
+  };
   return {{"fraction", c.fraction},
           {"covered_length_mm", c.covered_length_mm},
           {"uncovered_length_mm", c.uncovered_length_mm},
           {"min_plan_coverage", min_plan_coverage},
-          {"uncovered", std::move(uncovered)}};
+          {"uncovered", stretches(c.uncovered)},
+          {"detached", stretches(c.detached)}};
 }
 
 }  // namespace

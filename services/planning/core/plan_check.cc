@@ -27,9 +27,9 @@ std::vector<Eigen::Vector3f> Thin(const std::vector<Eigen::Vector3f>& pts, doubl
   return out;
 }
 
-// The floor: thinned groove points within `band` of the deepest point within `r` of them.
-std::vector<Eigen::Vector3f> Floor(const std::vector<Eigen::Vector3f>& thin, double r,
-                                   double band) {
+// The floor: indices of the thinned groove points within `band` of the deepest point within `r`
+// of them.
+std::vector<std::size_t> Floor(const std::vector<Eigen::Vector3f>& thin, double r, double band) {
   // Deepest and highest radius per cell of r/2, then over each cell's 27 neighbours (a
   // neighbourhood of r/2–r): one pass over the points, a few over the cells.
   const double inv = 2.0 / r;
@@ -43,8 +43,9 @@ std::vector<Eigen::Vector3f> Floor(const std::vector<Eigen::Vector3f>& thin, dou
   }
   absl::flat_hash_map<std::uint64_t, std::pair<float, float>> around;
   around.reserve(cell.size());
-  std::vector<Eigen::Vector3f> floor;
-  for (const Eigen::Vector3f& q : thin) {
+  std::vector<std::size_t> floor;
+  for (std::size_t i = 0; i < thin.size(); ++i) {
+    const Eigen::Vector3f& q = thin[i];
     const std::uint64_t key = CellKey(q, inv);
     auto it = around.find(key);
     if (it == around.end()) {
@@ -64,7 +65,7 @@ std::vector<Eigen::Vector3f> Floor(const std::vector<Eigen::Vector3f>& thin, dou
     const float deepest = it->second.first, highest = it->second.second;
     // A shallow groove's floor band is a share of its depth, not a fixed height.
     const double b = std::clamp(0.35 * (highest - deepest), 0.1, band);
-    if (q.norm() - deepest <= b) floor.push_back(q);
+    if (q.norm() - deepest <= b) floor.push_back(i);
   }
   return floor;
 }
@@ -117,12 +118,19 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
   PlanCoverage cov;
   const double w = o.groove_width_mm;
   const float reach = static_cast<float>(o.tolerance_mm + 0.25 * w);
-  const std::vector<Eigen::Vector3f> floor =
-      Floor(Thin(groove_B, o.cell_mm), 0.6 * w, o.floor_band_mm);
+  const std::vector<Eigen::Vector3f> thin = Thin(groove_B, o.cell_mm);
+  const std::vector<std::size_t> floor_index = Floor(thin, 0.6 * w, o.floor_band_mm);
+  std::vector<Eigen::Vector3f> floor;
+  floor.reserve(floor_index.size());
+  for (std::size_t i : floor_index) floor.push_back(thin[i]);
 
   std::vector<Eigen::Vector3f> path;
-  for (const InkCurve& c : curves) {
-    for (const auto& p : c.points) path.push_back(p.cast<float>());
+  std::vector<std::size_t> path_curve;  // the curve of every path point
+  for (std::size_t k = 0; k < curves.size(); ++k) {
+    for (const auto& p : curves[k].points) {
+      path.push_back(p.cast<float>());
+      path_curve.push_back(k);
+    }
   }
   if (!path.empty() && !floor.empty()) {
     const SpatialGrid floor_grid(floor, reach);
@@ -144,7 +152,9 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
     std::optional<SpatialGrid> own;
     if (floor_grid == nullptr) own.emplace(groove_B, FloorGridCell(w));
     const SpatialGrid& grid = floor_grid != nullptr ? *floor_grid : *own;
-    for (const InkCurve& c : curves) {
+    const SpatialGrid path_grid(path, static_cast<float>(o.tolerance_mm));
+    for (std::size_t k = 0; k < curves.size(); ++k) {
+      const InkCurve& c = curves[k];
       const std::size_t n = c.points.size();
       UncoveredStretch off;
       std::vector<Eigen::Vector3d> run;
@@ -173,6 +183,12 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
           const Eigen::Vector3d nrm = a.normalized();
           const Eigen::Vector3d v = *f - a;
           beside = (v - v.dot(nrm) * nrm).norm() > o.tolerance_mm;
+          // The floor aside is another curve's (two seams merging into a tangent junction, their
+          // floors 0.3-1.6 mm apart 6-15 mm out): this curve's own floor is not visible there.
+          if (beside) {
+            path_grid.ForEachWithin(f->cast<float>(), static_cast<float>(o.tolerance_mm),
+                                    [&](std::uint32_t j, float) { beside &= path_curve[j] == k; });
+          }
         }
         if (!beside) {
           close_run();
@@ -189,26 +205,57 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
       close_run();
     }
   }
-  std::vector<Eigen::Vector3f> missed;
-  if (path.empty()) {
-    missed = floor;
-  } else {
+  // Floor far from every curve. Where it lies in a small valley of its own, connected to no
+  // inked floor (a sunk sliver of panel between two seams near a tangent junction reads as a
+  // 20-26 mm piece of groove on a pillowed ball), it is reported apart and not counted: every
+  // seam crosses or meets another, so a real groove missed by the path stays connected to the
+  // inked network, and a real piece cut off by scan holes leaves curve ends that are gaps.
+  std::vector<char> covered(floor.size(), 0);
+  if (!path.empty()) {
     const SpatialGrid path_grid(path, reach);
-    for (const Eigen::Vector3f& q : floor) {
-      if (!AnyWithin(path_grid, q, reach)) missed.push_back(q);
+    for (std::size_t k = 0; k < floor.size(); ++k)
+      covered[k] = AnyWithin(path_grid, floor[k], reach);
+  }
+  std::vector<int> component(thin.size(), 0);
+  std::vector<char> inked, small;
+  if (!thin.empty() && o.max_detached_mm > 0) {
+    std::vector<std::size_t> sizes;
+    component = EuclideanClusters(thin, o.network_link_mm, &sizes);
+    inked.assign(sizes.size(), 0);
+    for (std::size_t k = 0; k < floor.size(); ++k) {
+      if (covered[k]) inked[component[floor_index[k]]] = 1;
+    }
+    std::vector<std::vector<Eigen::Vector3f>> members(sizes.size());
+    for (std::size_t i = 0; i < thin.size(); ++i) {
+      if (!inked[component[i]]) members[component[i]].push_back(thin[i]);
+    }
+    small.assign(sizes.size(), 0);
+    for (std::size_t c = 0; c < sizes.size(); ++c) {
+      small[c] = !inked[c] && Stretch(members[c], o.cell_mm).length_mm <= o.max_detached_mm;
     }
   }
-  if (!missed.empty()) {
+  std::vector<Eigen::Vector3f> missed, detached;
+  for (std::size_t k = 0; k < floor.size(); ++k) {
+    if (covered[k]) continue;
+    const bool apart = !small.empty() && small[component[floor_index[k]]];
+    (apart ? detached : missed).push_back(floor[k]);
+  }
+  auto stretches = [&](const std::vector<Eigen::Vector3f>& pts, const char* kind,
+                       std::vector<UncoveredStretch>* out) {
+    if (pts.empty()) return;
     std::vector<std::size_t> sizes;
-    const std::vector<int> label = EuclideanClusters(missed, 2.0 * o.cell_mm + 0.5, &sizes);
+    const std::vector<int> label = EuclideanClusters(pts, 2.0 * o.cell_mm + 0.5, &sizes);
     std::vector<std::vector<Eigen::Vector3f>> groups(sizes.size());
-    for (std::size_t i = 0; i < missed.size(); ++i) groups[label[i]].push_back(missed[i]);
+    for (std::size_t i = 0; i < pts.size(); ++i) groups[label[i]].push_back(pts[i]);
     for (const auto& g : groups) {
       if (g.size() < 3) continue;
       UncoveredStretch u = Stretch(g, o.cell_mm);
-      if (u.length_mm >= o.min_stretch_mm) cov.uncovered.push_back(u);
+      u.kind = kind;
+      if (u.length_mm >= o.min_stretch_mm) out->push_back(u);
     }
-  }
+  };
+  stretches(missed, "groove", &cov.uncovered);
+  stretches(detached, "detached", &cov.detached);
 
   // Open curves whose ends meet no other groove.
   std::vector<Eigen::Vector3d> ends, outward;
@@ -275,10 +322,11 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
     cov.uncovered.push_back(u);
   }
 
-  std::sort(cov.uncovered.begin(), cov.uncovered.end(),
-            [](const UncoveredStretch& a, const UncoveredStretch& b) {
-              return a.length_mm > b.length_mm;
-            });
+  auto longest_first = [](const UncoveredStretch& a, const UncoveredStretch& b) {
+    return a.length_mm > b.length_mm;
+  };
+  std::sort(cov.uncovered.begin(), cov.uncovered.end(), longest_first);
+  std::sort(cov.detached.begin(), cov.detached.end(), longest_first);
   for (const UncoveredStretch& u : cov.uncovered) cov.uncovered_length_mm += u.length_mm;
   const double total = cov.covered_length_mm + cov.uncovered_length_mm;
   cov.fraction = total > 0 ? cov.covered_length_mm / total : 0.0;

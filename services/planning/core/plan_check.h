@@ -10,7 +10,9 @@
 // Where the cross-section under the path shows the groove's own floor (floor_profile.h) farther
 // than `tolerance_mm` aside, the stretch is "off_floor": inked beside the floor, counted as
 // uncovered (this is what catches a path gone astray in a junction next to another groove's
-// floor). An open curve whose end meets no other groove is a gap: a groove that the scan or the
+// floor). Uncovered floor in a short piece of its own, connected to no inked floor, is
+// "detached": listed apart, not counted (a valley that is not part of the seam network). An open
+// curve whose end meets no other groove is a gap: a groove that the scan or the
 // detection lost (a seam under the holder, a scan hole); it makes the plan incomplete whatever the
 // fraction says.
 //
@@ -35,6 +37,10 @@ struct CoverageOptions {
   double floor_band_mm = 0.3;    ///< floor = within this of the local deepest point
   double min_stretch_mm = 2.0;   ///< shorter uncovered clusters are noise
   double floor_search_mm = 1.5;  ///< the floor under the path is looked for this far aside
+  double network_link_mm = 3.0;  ///< groove points this close are one piece of the network
+  /// A piece of groove points connected to no inked floor and no longer than this is a valley
+  /// of its own (a sunk sliver of panel), reported in `detached`, not counted; 0: none is.
+  double max_detached_mm = 40.0;
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.

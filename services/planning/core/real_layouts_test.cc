@@ -154,9 +154,10 @@ std::vector<Case> Cases() {
   // 0.059; 8 of 10 seeds within 0.3], classic8-gap 0.16 [0.20], 12curved 0.09 [0.11; 1/10 left
   // a loop open and was refused], shallow 8° 0.24 [0.37], 18° 0.14, side-by-side 0.06, flat-
   // floored 0.6 mm grooves on a pillowed ball 0.25, 3 mm V grooves (3-D RMS 0.03 mm). Complete
-  // on most seeds but short of the bar at the tangent junctions: the pillowed (0.45 [0.56] /4),
-  // 8 mm (0.42 [0.62] /2) and faceted (0.27 [0.29], RMS ≤ 0.054 /1) classic balls. A shallow 5°
-  // crossing (merged and side by side for 300 mm) is refused.
+  // on all 10 seeds but short of the bar at the tangent junctions: the pillowed (0.45 [0.56]),
+  // 8 mm (0.42 [0.62]) and faceted (0.27 [0.29], RMS up to 0.054) classic balls. Two great
+  // circles crossing at 5° (never more than 10.4 mm apart, merged for 140 mm at each crossing)
+  // are refused.
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
