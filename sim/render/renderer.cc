@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstring>
 #include <numbers>
+#include <thread>
+#include <vector>
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
@@ -15,6 +18,7 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr int kPebbleWaves = 8;
+constexpr int kMaxRenderThreads = 8;  // rows shaded in parallel, at most
 
 absl::Status Bad(absl::string_view field, double v, absl::string_view range) {
   return absl::InvalidArgumentError(absl::StrCat(field, " ", v, " not in ", range));
@@ -401,13 +405,23 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
   v.visible = inspection::MakeMask(cam.width, cam.height);
   v.groove = v.ink = v.polar = v.visible;
   if (image) v.image = inspection::MakePhoto(cam.width, cam.height, 3, look.bit_depth);
-  Rng noise(seed, 1000 + noise_stream);
+  // The sensor noise is drawn in raster order before the rows are shaded in parallel, so the
+  // image does not depend on the number of threads.
+  std::vector<double> noise_samples;
+  if (image) {
+    Rng noise(seed, 1000 + noise_stream);
+    noise_samples.resize(static_cast<std::size_t>(cam.width) * cam.height * 3);
+    for (double& g : noise_samples) g = look.noise_sigma * noise.Gaussian();
+  }
   const int ss = look.supersample;
   auto ray = [&](double px, double py) {
     const Eigen::Vector3d d_C((px - cam.cx) / cam.fx, (py - cam.cy) / cam.fy, 1.0);
     return (T_B_C.linear() * d_C).normalized().eval();
   };
-  for (int y = 0; y < cam.height; ++y) {
+  // Rows are independent (the scene is read-only, every pixel writes its own samples).
+  const int threads =
+      std::clamp(static_cast<int>(std::thread::hardware_concurrency()), 1, kMaxRenderThreads);
+  auto shade_row = [&](int y) {
     for (int x = 0; x < cam.width; ++x) {
       const SurfaceHit centre = Shade(s, o, ray(x, y), false);
       if (centre.hit) {
@@ -426,11 +440,18 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
         }
       }
       acc /= ss * ss;
-      for (int c = 0; c < 3; ++c) {
-        PutSample(v.image, x, y, c, acc[c] + look.noise_sigma * noise.Gaussian());
-      }
+      const std::size_t at = (static_cast<std::size_t>(y) * cam.width + x) * 3;
+      for (int c = 0; c < 3; ++c) PutSample(v.image, x, y, c, acc[c] + noise_samples[at + c]);
     }
-  }
+  };
+  std::atomic<int> next_row{0};
+  auto shade_rows = [&] {
+    for (int y = next_row++; y < cam.height; y = next_row++) shade_row(y);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(shade_rows);
+  shade_rows();
+  for (std::thread& t : pool) t.join();
   return v;
 }
 
