@@ -5,6 +5,18 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(PNG REQUIRED)
 find_package(Threads REQUIRED)
 find_package(SQLite3 REQUIRED)
+# libpqxx 6.4 (libpqxx-dev, pulls in libpq-dev): the PostgreSQL job store (services/job/core).
+# Without it the store is not built and `inkcell-jobd --store postgresql://...` says so.
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(PQXX QUIET IMPORTED_TARGET libpqxx libpq)
+endif()
+if(PQXX_FOUND)
+  message(STATUS "inkcell: libpqxx ${PQXX_libpqxx_VERSION} found; the PostgreSQL job store is built")
+else()
+  message(STATUS "inkcell: libpqxx not found (libpqxx-dev); the job service has no PostgreSQL "
+                 "store (bash tools/deps.sh installs it)")
+endif()
 # gRPC 1.51 + protobuf 3.21 (libgrpc++-dev, protobuf-compiler-grpc): the services and their API.
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)

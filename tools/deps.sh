@@ -3,7 +3,8 @@
 # are already installed are not touched, and apt is only called when something is missing.
 # Used by the README commands, .ci/run and the Dockerfiles.
 #   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts;
-#                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh)
+#                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
+#                            postgresql-15: the server the PostgreSQL job store's tests start)
 set -euo pipefail
 
 packages=(
@@ -15,6 +16,7 @@ packages=(
   libopencv-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsqlite3-dev
+  libpq-dev libpqxx-dev postgresql-15
   clang-16 libclang-rt-16-dev
   iproute2 tshark
   python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools

@@ -1,7 +1,8 @@
 // Durable job records (DESIGN.md §8): one row per ball, an event row per state change written in
 // the same transaction, compare-and-set on a version, artifacts kept with the job, recipes.
-// JobStore is the interface the job service uses; OpenSqliteJobStore() is the embedded default
-// (a PostgreSQL store for multi-cell plants implements the same interface).
+// JobStore is the interface the job service uses; OpenSqliteJobStore() is the embedded default,
+// OpenPostgresJobStore() (postgres_job_store.h) the store several cells share, and OpenJobStore()
+// (open_job_store.h) picks one from the job service's --store.
 //
 //   absl::StatusOr<std::unique_ptr<JobStore>> store = OpenSqliteJobStore("cell.db", {});
 //   NewJob nj;  nj.request_id = "mes-42";  nj.ball_id = "B-0042";  nj.recipe = "size7";
@@ -38,6 +39,9 @@ struct Job {
   std::string metrics_json = "{}";  ///< stage metrics gathered so far (fit residual, coverage…)
   std::int64_t created_ms = 0;
   std::int64_t updated_ms = 0;
+  /// The cell whose job service made the job (PostgreSQL store); empty in an SQLite store,
+  /// which holds one cell's jobs.
+  std::string cell;
 };
 
 struct NewJob {
@@ -86,6 +90,9 @@ struct JobFilter {
   std::string ball_id;           ///< exact match when not empty
   std::int64_t page_size = 100;  ///< 1–1000
   std::string page_token;        ///< from the previous page's next_page_token
+  /// Every cell's jobs, not only the store's own cell's (a store shared by several cells; the
+  /// plant's view). A store that holds one cell's jobs ignores it. The caller decides who may.
+  bool all_cells = false;
 };
 
 struct JobPage {

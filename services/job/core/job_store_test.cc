@@ -1,3 +1,7 @@
+// The JobStore contract, run against every backend: SQLite (a file in a temp dir) and
+// PostgreSQL (a database of its own per test on the one throwaway server of this binary,
+// postgres_test_server.h; skipped, saying so, where the PostgreSQL binaries are not installed).
+// Then what only the PostgreSQL store has: cells sharing one database, schema migrations.
 #include "services/job/core/job_store.h"
 
 #include <signal.h>
@@ -10,7 +14,11 @@
 #include <random>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "gtest/gtest.h"
+#include "services/job/core/open_job_store.h"
+#include "services/job/core/postgres_job_store.h"
+#include "services/job/core/postgres_test_server.h"
 
 namespace inkcell::job {
 namespace {
@@ -31,20 +39,55 @@ TransitionRequest Tr(std::string id, std::int64_t version, JobState from, JobSta
   return t;
 }
 
-class JobStoreTest : public ::testing::Test {
+enum class Backend { kSqlite, kPostgres };
+
+std::string TestName() {
+  const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+  std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+  for (char& c : name) {
+    if (c == '/') c = '_';
+  }
+  return name;
+}
+
+PostgresOptions Cell(const std::string& cell) {
+  PostgresOptions o;
+  o.cell = cell;
+  return o;
+}
+
+// The PostgreSQL server of this binary and a fresh database for the current test; skips the
+// test when the server binaries are not installed.
+#define INKCELL_PG_DATABASE(uri_out)                                               \
+  do {                                                                             \
+    absl::StatusOr<PostgresTestServer*> pg = PostgresTestServer::Shared();         \
+    if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message(); \
+    ASSERT_TRUE(pg.ok()) << pg.status();                                           \
+    pg_ = *pg;                                                                     \
+    absl::StatusOr<std::string> db = pg_->CreateDatabase(TestName());              \
+    ASSERT_TRUE(db.ok()) << db.status();                                           \
+    uri_out = *db;                                                                 \
+  } while (false)
+
+class JobStoreTest : public ::testing::TestWithParam<Backend> {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() /
-           ("inkcell_job_store_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+           ("inkcell_job_store_" + std::to_string(::getpid()) + "_" + TestName());
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     path_ = (dir_ / "cell.db").string();
+    if (GetParam() == Backend::kPostgres) INKCELL_PG_DATABASE(uri_);
   }
   void TearDown() override { fs::remove_all(dir_); }
 
+  // The store of the test's backend: the SQLite file, or cell-1 of the test's database.
+  absl::StatusOr<std::unique_ptr<JobStore>> OpenStore() {
+    if (GetParam() == Backend::kPostgres) return OpenPostgresJobStore(uri_, Cell("cell-1"));
+    return OpenSqliteJobStore(path_, {});
+  }
   std::unique_ptr<JobStore> Open() {
-    auto s = OpenSqliteJobStore(path_, {});
+    auto s = OpenStore();
     EXPECT_TRUE(s.ok()) << s.status();
     return s.ok() ? *std::move(s) : nullptr;
   }
@@ -59,9 +102,11 @@ class JobStoreTest : public ::testing::Test {
 
   fs::path dir_;
   std::string path_;
+  PostgresTestServer* pg_ = nullptr;
+  std::string uri_;  // PostgreSQL: the test's database
 };
 
-TEST_F(JobStoreTest, SameRequestIdHundredTimesMakesOneJob) {
+TEST_P(JobStoreTest, SameRequestIdHundredTimesMakesOneJob) {
   auto store = Open();
   std::string id;
   for (int i = 0; i < 100; ++i) {
@@ -79,7 +124,7 @@ TEST_F(JobStoreTest, SameRequestIdHundredTimesMakesOneJob) {
   EXPECT_EQ(events->size(), 1u);  // one creation event, not 100
 }
 
-TEST_F(JobStoreTest, ConcurrentCreatesWithOneRequestIdMakeOneJob) {
+TEST_P(JobStoreTest, ConcurrentCreatesWithOneRequestIdMakeOneJob) {
   auto store = Open();
   std::vector<std::thread> threads;
   std::vector<std::string> ids(8);
@@ -94,7 +139,7 @@ TEST_F(JobStoreTest, ConcurrentCreatesWithOneRequestIdMakeOneJob) {
   EXPECT_EQ(store->ListJobs({})->jobs.size(), 1u);
 }
 
-TEST_F(JobStoreTest, RequestIdReusedForAnotherBallIsRefused) {
+TEST_P(JobStoreTest, RequestIdReusedForAnotherBallIsRefused) {
   auto store = Open();
   ASSERT_TRUE(store->CreateJob(Ball("1")).ok());
   NewJob other = Ball("1");
@@ -104,7 +149,7 @@ TEST_F(JobStoreTest, RequestIdReusedForAnotherBallIsRefused) {
   EXPECT_NE(r.status().message().find("req-1"), std::string::npos) << r.status();
 }
 
-TEST_F(JobStoreTest, MissingOrMalformedFieldsAreNamed) {
+TEST_P(JobStoreTest, MissingOrMalformedFieldsAreNamed) {
   auto store = Open();
   NewJob j = Ball("1");
   j.request_id = "";
@@ -127,7 +172,7 @@ TEST_F(JobStoreTest, MissingOrMalformedFieldsAreNamed) {
   EXPECT_TRUE(store->ListJobs({})->jobs.empty());  // nothing half-written
 }
 
-TEST_F(JobStoreTest, TransitionsAreCompareAndSetWithOneEventEach) {
+TEST_P(JobStoreTest, TransitionsAreCompareAndSetWithOneEventEach) {
   auto store = Open();
   Job j = store->CreateJob(Ball("1"))->job;
   TransitionRequest t = Tr(j.id, j.version, JobState::kRegistered, JobState::kScanned, "scanned");
@@ -170,7 +215,7 @@ TEST_F(JobStoreTest, TransitionsAreCompareAndSetWithOneEventEach) {
   EXPECT_EQ(store->GetJob(j.id)->state, JobState::kPlanned);
 }
 
-TEST_F(JobStoreTest, ListFiltersAndPages) {
+TEST_P(JobStoreTest, ListFiltersAndPages) {
   auto store = Open();
   std::vector<std::string> ids;
   for (int i = 0; i < 25; ++i) ids.push_back(store->CreateJob(Ball(std::to_string(i)))->job.id);
@@ -208,7 +253,7 @@ TEST_F(JobStoreTest, ListFiltersAndPages) {
   EXPECT_EQ(store->ListJobs(bad).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-TEST_F(JobStoreTest, RestartTurnsExecutingIntoInDoubtAndResumesTheRest) {
+TEST_P(JobStoreTest, RestartTurnsExecutingIntoInDoubtAndResumesTheRest) {
   std::string executing_id, planned_id, passed_id;
   {
     auto store = Open();
@@ -245,7 +290,7 @@ TEST_F(JobStoreTest, RestartTurnsExecutingIntoInDoubtAndResumesTheRest) {
   EXPECT_EQ(store->RecoverOnStart()->size(), 2u);  // planned + the now EXECUTED job
 }
 
-TEST_F(JobStoreTest, RecipesAreVersioned) {
+TEST_P(JobStoreTest, RecipesAreVersioned) {
   auto store = Open();
   EXPECT_EQ(store->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
   EXPECT_EQ(store->PutRecipe("size7", "{}")->version, 1);
@@ -256,24 +301,42 @@ TEST_F(JobStoreTest, RecipesAreVersioned) {
   EXPECT_EQ(store->PutRecipe("", "{}").status().code(), absl::StatusCode::kInvalidArgument);
 }
 
-TEST_F(JobStoreTest, BadFilesAreRefusedClearly) {
-  EXPECT_EQ(OpenSqliteJobStore((dir_ / "no/such/dir/x.db").string(), {}).status().code(),
-            absl::StatusCode::kNotFound);
-  const std::string junk = (dir_ / "junk.db").string();
-  std::ofstream(junk) << std::string(4096, 'x');
-  auto r = OpenSqliteJobStore(junk, {});
+TEST_P(JobStoreTest, BadStoresAreRefusedClearly) {
+  if (GetParam() == Backend::kSqlite) {
+    EXPECT_EQ(OpenSqliteJobStore((dir_ / "no/such/dir/x.db").string(), {}).status().code(),
+              absl::StatusCode::kNotFound);
+    const std::string junk = (dir_ / "junk.db").string();
+    std::ofstream(junk) << std::string(4096, 'x');
+    auto r = OpenSqliteJobStore(junk, {});
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+    return;
+  }
+  // No such database; no server on that socket; a database with someone else's jobs table.
+  auto r = OpenPostgresJobStore(pg_->Uri("no_such_db"), Cell("cell-1"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound) << r.status();
+  r = OpenPostgresJobStore("postgresql:///x?host=" + dir_.string() + "&port=1", Cell("cell-1"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable) << r.status();
+  ASSERT_TRUE(pg_->Sql(uri_, "CREATE TABLE jobs (x INTEGER)").ok());
+  r = OpenPostgresJobStore(uri_, Cell("cell-1"));
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+  EXPECT_NE(r.status().message().find("not an inkcell job store"), std::string::npos);
+  // Bad arguments, named.
+  r = OpenPostgresJobStore(uri_, Cell("has space"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("cell"), std::string::npos) << r.status();
+  r = OpenPostgresJobStore("postgresql://h/db?nonsense=1", Cell("cell-1"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << r.status();
 }
 
 // kill -9 a writer at random moments; after each, the store opens, passes its integrity check,
 // and every job's event rows agree with its version and state (nothing half-written).
-TEST_F(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
+TEST_P(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
   std::mt19937 rng(20261213);
   for (int round = 0; round < 8; ++round) {
     const pid_t child = ::fork();
     ASSERT_GE(child, 0);
     if (child == 0) {
-      auto s = OpenSqliteJobStore(path_, {});
+      auto s = OpenStore();
       if (!s.ok()) ::_exit(3);
       auto& store = *s;
       for (int i = 0;; ++i) {
@@ -309,6 +372,12 @@ TEST_F(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
     }
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(Backends, JobStoreTest,
+                         ::testing::Values(Backend::kSqlite, Backend::kPostgres),
+                         [](const ::testing::TestParamInfo<Backend>& p) {
+                           return p.param == Backend::kSqlite ? "Sqlite" : "Postgres";
+                         });
 
 }  // namespace
 }  // namespace inkcell::job

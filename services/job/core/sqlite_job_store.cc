@@ -3,26 +3,21 @@
 // (a second job service by mistake, a backup) wait up to busy_timeout.
 #include <sqlite3.h>
 
-#include <chrono>
 #include <map>
 #include <mutex>
 #include <random>
 
-#include "absl/strings/ascii.h"
-#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
-#include "common/client_text.h"
 #include "common/ids.h"
 #include "common/status_macros.h"
-#include "nlohmann/json.hpp"
 #include "services/job/core/job_store.h"
+#include "services/job/core/job_store_rules.h"
 
 namespace inkcell::job {
 
 namespace {
 
 constexpr int kSchemaVersion = 1;
-constexpr std::size_t kMaxArtifactBytes = std::size_t{64} << 20;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL) STRICT;
@@ -61,26 +56,6 @@ CREATE TABLE IF NOT EXISTS recipes (
   json TEXT NOT NULL,
   version INTEGER NOT NULL) STRICT;
 )sql";
-
-std::int64_t NowMs() {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(
-             std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-absl::Status CheckKey(const char* field, const std::string& v) {
-  if (v.empty() || v.size() > 128) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": must be 1–128 characters, got ", v.size()));
-  }
-  for (char c : v) {
-    if (c < 0x21 || c > 0x7e) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, ": '", ClientText(v), "' has a character outside printable ASCII"));
-    }
-  }
-  return absl::OkStatus();
-}
 
 // A prepared statement, reset on destruction so the cached statement can be reused.
 class Stmt {
@@ -194,28 +169,12 @@ class SqliteJobStore final : public JobStore {
   }
 
   absl::StatusOr<CreateResult> CreateJob(const NewJob& nj) override {
-    INKCELL_RETURN_IF_ERROR(CheckKey("request_id", nj.request_id));
-    // Ids are never paths (common/ids.h): the camera names files after the ball id.
-    INKCELL_RETURN_IF_ERROR(ValidateId("ball_id", nj.ball_id));
-    INKCELL_RETURN_IF_ERROR(ValidateId("recipe", nj.recipe));
-    if (nj.units != "mm" && nj.units != "m" && nj.units != "auto") {
-      return absl::InvalidArgumentError(
-          absl::StrCat("units: '", ClientText(nj.units), "' is not one of mm, m, auto"));
-    }
-    if (nj.scan_path.size() > 4096) {
-      return absl::InvalidArgumentError("scan_path: longer than 4096 characters");
-    }
+    INKCELL_RETURN_IF_ERROR(CheckNewJob(nj));
     std::lock_guard<std::mutex> lock(mu_);
     return InTransaction<CreateResult>([&]() -> absl::StatusOr<CreateResult> {
       absl::StatusOr<Job> existing = JobByRequestIdLocked(nj.request_id);
       if (existing.ok()) {
-        if (existing->ball_id != nj.ball_id || existing->recipe != nj.recipe ||
-            existing->scan_path != nj.scan_path || existing->units != nj.units) {
-          return absl::AlreadyExistsError(
-              absl::StrCat("request_id: '", nj.request_id, "' was already used for job ",
-                           existing->id, " (ball '", existing->ball_id, "', recipe '",
-                           existing->recipe, "'); a new job needs a new request id"));
-        }
+        INKCELL_RETURN_IF_ERROR(CheckSameRequest(*existing, nj));
         return CreateResult{*std::move(existing), false};
       }
       if (existing.status().code() != absl::StatusCode::kNotFound) return existing.status();
@@ -230,7 +189,7 @@ class SqliteJobStore final : public JobStore {
       j.reason = "created";
       j.created_ms = j.updated_ms = NowMs();
       for (int attempt = 0;; ++attempt) {
-        j.id = NewId();
+        j.id = NewJobId(rng_);
         Stmt ins = Prepare(
             "INSERT INTO jobs(id, request_id, ball_id, recipe, scan_path, state, version, reason, "
             "metrics, created_ms, updated_ms, units) VALUES (?,?,?,?,?,?,?,?,?,?,?,?)");
@@ -260,16 +219,8 @@ class SqliteJobStore final : public JobStore {
   }
 
   absl::StatusOr<JobPage> ListJobs(const JobFilter& f) override {
-    if (f.page_size < 1 || f.page_size > 1000) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("page_size: ", f.page_size, " is outside 1–1000"));
-    }
     std::int64_t after = 0;
-    if (!f.page_token.empty() && (f.page_token[0] != 'p' ||
-                                  !absl::SimpleAtoi(f.page_token.substr(1), &after) || after < 0)) {
-      return absl::InvalidArgumentError(absl::StrCat("page_token: '", ClientText(f.page_token),
-                                                     "' is not a token this service issued"));
-    }
+    INKCELL_RETURN_IF_ERROR(CheckListFilter(f, &after));
     std::lock_guard<std::mutex> lock(mu_);
     std::string sql = absl::StrCat("SELECT ", kJobColumns, " FROM jobs WHERE n > ?1");
     if (f.state) absl::StrAppend(&sql, " AND state = ?2");
@@ -285,7 +236,7 @@ class SqliteJobStore final : public JobStore {
     int rc;
     while ((rc = q.Step()) == SQLITE_ROW) {
       if (static_cast<std::int64_t>(page.jobs.size()) == f.page_size) {
-        page.next_page_token = absl::StrCat("p", last_n);
+        page.next_page_token = PageTokenAfter(last_n);
         break;
       }
       page.jobs.push_back(JobFromRow(q));
@@ -296,45 +247,14 @@ class SqliteJobStore final : public JobStore {
   }
 
   absl::StatusOr<Job> Transition(const TransitionRequest& r) override {
-    nlohmann::json metrics_patch;
-    if (!r.metrics_json.empty()) {
-      metrics_patch = nlohmann::json::parse(r.metrics_json, nullptr, false);
-      if (metrics_patch.is_discarded() || !metrics_patch.is_object()) {
-        return absl::InvalidArgumentError("metrics_json: not a JSON object");
-      }
-    }
-    for (const Artifact& a : r.artifacts) {
-      INKCELL_RETURN_IF_ERROR(CheckKey("artifact kind", a.kind));
-      if (a.content.size() > kMaxArtifactBytes) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("artifact '", a.kind, "': ", a.content.size(), " bytes exceed 64 MiB"));
-      }
-    }
+    INKCELL_RETURN_IF_ERROR(CheckTransitionInput(r));
     std::lock_guard<std::mutex> lock(mu_);
     return InTransaction<Job>([&]() -> absl::StatusOr<Job> {
       absl::StatusOr<Job> cur = JobLocked(r.job_id);
       if (!cur.ok()) return cur.status();
-      if (cur->version != r.expected_version) {
-        return absl::AbortedError(absl::StrCat("job ", r.job_id, ": version ", cur->version,
-                                               ", expected ", r.expected_version,
-                                               " (changed meanwhile; read it again)"));
-      }
-      if (cur->state != r.from) {
-        return absl::FailedPreconditionError(absl::StrCat(
-            "job ", r.job_id, " is ", JobStateName(cur->state), ", not ", JobStateName(r.from)));
-      }
-      if (!IsLegalTransition(r.from, r.to)) {
-        return absl::FailedPreconditionError(
-            absl::StrCat("job ", r.job_id, ": ", JobStateName(r.from), " → ", JobStateName(r.to),
-                         " is not a legal transition"));
-      }
+      INKCELL_RETURN_IF_ERROR(CheckTransitionOf(*cur, r));
       Job j = *std::move(cur);
-      if (!metrics_patch.is_null()) {
-        nlohmann::json m = nlohmann::json::parse(j.metrics_json, nullptr, false);
-        if (m.is_discarded() || !m.is_object()) m = nlohmann::json::object();
-        for (auto& [k, v] : metrics_patch.items()) m[k] = v;
-        j.metrics_json = m.dump();
-      }
+      j.metrics_json = MergeMetrics(j.metrics_json, r.metrics_json);
       j.state = r.to;
       j.reason = r.reason;
       j.updated_ms = NowMs();
@@ -344,9 +264,7 @@ class SqliteJobStore final : public JobStore {
       up.Bind(1, std::string(JobStateName(j.state))).Bind(2, j.reason).Bind(3, j.metrics_json);
       up.Bind(4, j.updated_ms).Bind(5, j.id).Bind(6, r.expected_version);
       if (up.Step() != SQLITE_DONE) return Error("update job");
-      if (sqlite3_changes(db_) != 1) {
-        return absl::AbortedError(absl::StrCat("job ", r.job_id, ": changed meanwhile"));
-      }
+      if (sqlite3_changes(db_) != 1) return ChangedMeanwhile(r.job_id);
       j.version = r.expected_version + 1;
       INKCELL_RETURN_IF_ERROR(AddEvent(j.id, r.from, r.to, r.reason, j.updated_ms, j.version));
       for (const Artifact& a : r.artifacts) {
@@ -362,9 +280,7 @@ class SqliteJobStore final : public JobStore {
 
   absl::StatusOr<std::vector<JobEvent>> Events(const std::string& job_id, std::int64_t after_seq,
                                                std::int64_t limit) override {
-    if (limit < 1 || limit > 100000) {
-      return absl::InvalidArgumentError(absl::StrCat("limit: ", limit, " is outside 1–100000"));
-    }
+    INKCELL_RETURN_IF_ERROR(CheckEventsLimit(limit));
     std::lock_guard<std::mutex> lock(mu_);
     Stmt q = Prepare(job_id.empty()
                          ? "SELECT seq, job_id, from_state, to_state, reason, at_ms, version FROM "
@@ -398,7 +314,7 @@ class SqliteJobStore final : public JobStore {
     const int rc = q.Step();
     if (rc == SQLITE_ROW) return q.Blob(0);
     if (rc != SQLITE_DONE) return Error("read artifact");
-    return absl::NotFoundError(absl::StrCat("job ", job_id, " has no '", kind, "' artifact"));
+    return ArtifactNotFound(job_id, kind);
   }
 
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override {
@@ -411,9 +327,7 @@ class SqliteJobStore final : public JobStore {
                                       " FROM jobs WHERE state = 'EXECUTING' ORDER BY n"));
         while (q.Step() == SQLITE_ROW) executing.push_back(JobFromRow(q));
       }
-      const std::string reason =
-          "the job service restarted while this ball was executing: whether it was inked is "
-          "unknown; an operator must inspect it and resolve the job";
+      const std::string reason = kInDoubtAfterRestartReason;
       for (const Job& j : executing) {
         Stmt up = Prepare(
             "UPDATE jobs SET state = 'IN_DOUBT', version = version + 1, reason = ?1, "
@@ -424,10 +338,8 @@ class SqliteJobStore final : public JobStore {
             AddEvent(j.id, JobState::kExecuting, JobState::kInDoubt, reason, now, j.version + 1));
       }
       std::vector<Job> resume;
-      Stmt q = Prepare(absl::StrCat(
-          "SELECT ", kJobColumns,
-          " FROM jobs WHERE state IN ('REGISTERED','SCANNED','PLANNED','EXECUTED','INSPECTED') "
-          "ORDER BY n"));
+      Stmt q = Prepare(absl::StrCat("SELECT ", kJobColumns, " FROM jobs WHERE state IN ",
+                                    kResumableStatesSql, " ORDER BY n"));
       int rc;
       while ((rc = q.Step()) == SQLITE_ROW) resume.push_back(JobFromRow(q));
       if (rc != SQLITE_DONE) return Error("list jobs to resume");
@@ -461,7 +373,7 @@ class SqliteJobStore final : public JobStore {
     const int rc = q.Step();
     if (rc == SQLITE_ROW) return Recipe{name, q.Text(0), q.Int(1)};
     if (rc != SQLITE_DONE) return Error("read recipe");
-    return absl::NotFoundError(absl::StrCat("recipe '", name, "' is not in the store"));
+    return RecipeNotFound(name);
   }
 
   absl::StatusOr<std::vector<Recipe>> ListRecipes() override {
@@ -575,7 +487,7 @@ class SqliteJobStore final : public JobStore {
     const int rc = q.Step();
     if (rc == SQLITE_ROW) return JobFromRow(q);
     if (rc != SQLITE_DONE) return Error("read job");
-    return absl::NotFoundError(absl::StrCat("job '", id, "' does not exist"));
+    return JobNotFound(id);
   }
 
   absl::StatusOr<Job> JobByRequestIdLocked(const std::string& request_id) {
@@ -584,7 +496,7 @@ class SqliteJobStore final : public JobStore {
     const int rc = q.Step();
     if (rc == SQLITE_ROW) return JobFromRow(q);
     if (rc != SQLITE_DONE) return Error("read job");
-    return absl::NotFoundError(absl::StrCat("no job was made by request id '", request_id, "'"));
+    return RequestIdNotFound(request_id);
   }
 
   absl::Status AddEvent(const std::string& job_id, std::optional<JobState> from, JobState to,
@@ -601,11 +513,6 @@ class SqliteJobStore final : public JobStore {
     ins.Bind(3, std::string(JobStateName(to))).Bind(4, reason).Bind(5, at_ms).Bind(6, version);
     if (ins.Step() != SQLITE_DONE) return Error("insert event");
     return absl::OkStatus();
-  }
-
-  std::string NewId() {
-    const std::uint64_t v = rng_() & 0xffffffffffffULL;
-    return absl::StrCat("J-", absl::Hex(v, absl::kZeroPad12));
   }
 
   std::mutex mu_;
