@@ -8,6 +8,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -371,6 +372,199 @@ TEST_P(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
       EXPECT_EQ(ev->back().to, j.state) << j.id;
     }
   }
+}
+
+// What only the PostgreSQL store has: one database shared by several cells, migrations, writers
+// on several connections.
+class PostgresJobStoreTest : public ::testing::Test {
+ protected:
+  void SetUp() override { INKCELL_PG_DATABASE(uri_); }
+
+  std::unique_ptr<JobStore> Open(const std::string& cell, int migrate_to = 0) {
+    PostgresOptions o = Cell(cell);
+    o.migrate_to_for_test = migrate_to;
+    auto s = OpenPostgresJobStore(uri_, o);
+    EXPECT_TRUE(s.ok()) << s.status();
+    return s.ok() ? *std::move(s) : nullptr;
+  }
+  std::string Query(const std::string& sql) {
+    absl::StatusOr<std::string> out = pg_->Sql(uri_, sql);
+    EXPECT_TRUE(out.ok()) << out.status();
+    return out.value_or("");
+  }
+
+  PostgresTestServer* pg_ = nullptr;
+  std::string uri_;
+};
+
+NewJob Ball(const std::string& n) {
+  NewJob j;
+  j.request_id = "req-" + n;
+  j.ball_id = "B-" + n;
+  return j;
+}
+
+TEST_F(PostgresJobStoreTest, CellsSharingADatabaseSeeOnlyTheirOwnJobsUnlessAllCellsAreAsked) {
+  auto a = Open("cell-a");
+  auto b = Open("cell-b");
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  // The same request id in two cells is two jobs: idempotency is per cell.
+  auto ja = a->CreateJob(Ball("1"));
+  auto jb = b->CreateJob(Ball("1"));
+  ASSERT_TRUE(ja.ok() && jb.ok());
+  EXPECT_TRUE(ja->created && jb->created);
+  EXPECT_NE(ja->job.id, jb->job.id);
+  EXPECT_EQ(ja->job.cell, "cell-a");
+  ASSERT_TRUE(a->CreateJob(Ball("2")).ok());
+  // B cannot read, change, list or recover A's jobs.
+  EXPECT_EQ(b->GetJob(ja->job.id).status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(b->GetJobByRequestId("req-2").status().code(), absl::StatusCode::kNotFound);
+  TransitionRequest t = Tr(ja->job.id, 1, JobState::kRegistered, JobState::kScanned, "scanned");
+  t.artifacts.push_back({"scan", "{}"});
+  EXPECT_EQ(b->Transition(t).status().code(), absl::StatusCode::kNotFound);
+  Job moved = *a->Transition(t);
+  moved = *a->Transition(Tr(moved.id, moved.version, JobState::kScanned, JobState::kPlanned, ""));
+  moved = *a->Transition(Tr(moved.id, moved.version, JobState::kPlanned, JobState::kExecuting, ""));
+  EXPECT_EQ(b->GetArtifact(ja->job.id, "scan").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_EQ(*a->GetArtifact(ja->job.id, "scan"), "{}");
+  EXPECT_EQ(b->ListJobs({})->jobs.size(), 1u);
+  EXPECT_EQ(a->ListJobs({})->jobs.size(), 2u);
+  EXPECT_TRUE(b->Events(ja->job.id, 0)->empty());
+  const std::vector<JobEvent> b_events = b->Events("", 0).value_or(std::vector<JobEvent>{});
+  ASSERT_EQ(b_events.size(), 1u);
+  EXPECT_EQ(b_events[0].job_id, jb->job.id);
+  EXPECT_EQ(a->Events("", 0)->size(), 5u);  // 2 creations + 3 transitions
+  auto resumed = b->RecoverOnStart();       // B restarting leaves A's executing ball alone
+  ASSERT_TRUE(resumed.ok());
+  ASSERT_EQ(resumed->size(), 1u);
+  EXPECT_EQ((*resumed)[0].id, jb->job.id);
+  EXPECT_EQ(a->GetJob(ja->job.id)->state, JobState::kExecuting);
+  const std::vector<std::pair<std::string, std::int64_t>> b_counts = {{"REGISTERED", 1}};
+  EXPECT_EQ(*b->CountByState(), b_counts);
+  // Recipes are per cell too.
+  ASSERT_TRUE(a->PutRecipe("size7", R"({"ink_speed_mm_s":80})").ok());
+  EXPECT_EQ(b->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
+  EXPECT_TRUE(b->ListRecipes()->empty());
+  // The plant's view: every cell's jobs, oldest first, paged, each naming its cell.
+  JobFilter all;
+  all.all_cells = true;
+  all.page_size = 2;
+  auto p1 = b->ListJobs(all);
+  ASSERT_TRUE(p1.ok()) << p1.status();
+  ASSERT_EQ(p1->jobs.size(), 2u);
+  EXPECT_EQ(p1->jobs[0].cell, "cell-a");
+  EXPECT_EQ(p1->jobs[1].cell, "cell-b");
+  all.page_token = p1->next_page_token;
+  auto p2 = b->ListJobs(all);
+  ASSERT_TRUE(p2.ok());
+  ASSERT_EQ(p2->jobs.size(), 1u);
+  EXPECT_TRUE(p2->next_page_token.empty());
+  JobFilter all_registered;
+  all_registered.all_cells = true;
+  all_registered.state = JobState::kRegistered;
+  EXPECT_EQ(a->ListJobs(all_registered)->jobs.size(), 2u);  // A's 2nd ball and B's
+}
+
+TEST_F(PostgresJobStoreTest, WritersOnTwoConnectionsOfOneCellKeepCompareAndSetAndIdempotency) {
+  auto s1 = Open("cell-1");
+  auto s2 = Open("cell-1");
+  ASSERT_NE(s1, nullptr);
+  ASSERT_NE(s2, nullptr);
+  // The same request id from two job services at once: one job.
+  std::vector<std::string> ids(8);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 8; ++i) {
+    threads.emplace_back([&, i] {
+      auto r = (i % 2 == 0 ? s1 : s2)->CreateJob(Ball("same"));
+      if (r.ok()) ids[i] = r->job.id;
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (const std::string& id : ids) EXPECT_EQ(id, ids[0]);
+  // The same transition from both: one wins, the other is ABORTED, one event.
+  threads.clear();
+  std::vector<absl::StatusCode> codes(2);
+  for (int i = 0; i < 2; ++i) {
+    threads.emplace_back([&, i] {
+      codes[i] = (i == 0 ? s1 : s2)
+                     ->Transition(Tr(ids[0], 1, JobState::kRegistered, JobState::kScanned, "scan"))
+                     .status()
+                     .code();
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(std::count(codes.begin(), codes.end(), absl::StatusCode::kOk), 1);
+  EXPECT_EQ(std::count(codes.begin(), codes.end(), absl::StatusCode::kAborted), 1);
+  EXPECT_EQ(s1->Events(ids[0], 0)->size(), 2u);
+  EXPECT_EQ(s2->GetJob(ids[0])->version, 2);
+}
+
+TEST_F(PostgresJobStoreTest, MigrationsApplyOnceKeepTheJobsAndANewerSchemaIsRefused) {
+  std::string id;
+  {
+    auto old = Open("cell-1", /*migrate_to=*/1);  // the database an older build left
+    ASSERT_NE(old, nullptr);
+    id = old->CreateJob(Ball("1"))->job.id;
+  }
+  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n");
+  EXPECT_EQ(Query("SELECT to_regclass('jobs_cell_state') IS NULL"), "t\n");
+  {
+    auto store = Open("cell-1");
+    ASSERT_NE(store, nullptr);
+    EXPECT_EQ(store->GetJob(id)->ball_id, "B-1");
+  }
+  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n");
+  EXPECT_EQ(Query("SELECT to_regclass('jobs_cell_state') IS NULL"), "f\n");
+  // Several job services starting at once on a fresh database: each migration applied once.
+  ASSERT_TRUE(
+      pg_->Sql(uri_, "DROP TABLE artifacts, job_events, jobs, recipes, schema_version").ok());
+  std::vector<std::thread> threads;
+  std::vector<absl::Status> opened(4);
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&, i] {
+      opened[i] = OpenPostgresJobStore(uri_, Cell("cell-" + std::to_string(i))).status();
+    });
+  }
+  for (auto& t : threads) t.join();
+  for (const absl::Status& s : opened) EXPECT_TRUE(s.ok()) << s;
+  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n");
+  // A database a newer build migrated is refused, saying which version it is.
+  ASSERT_TRUE(pg_->Sql(uri_, "INSERT INTO schema_version VALUES (99, 0, 'from the future')").ok());
+  auto newer = OpenPostgresJobStore(uri_, Cell("cell-1"));
+  EXPECT_EQ(newer.status().code(), absl::StatusCode::kFailedPrecondition) << newer.status();
+  EXPECT_TRUE(absl::StrContains(newer.status().message(), "schema version 99")) << newer.status();
+}
+
+TEST_F(PostgresJobStoreTest, TheStoreFlagPicksTheBackendAndNamesWhatIsMissing) {
+  // postgresql:// needs a cell; a cell with an SQLite file is refused, not ignored.
+  auto r = OpenJobStore(uri_, "");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "--cell")) << r.status();
+  r = OpenJobStore(uri_, "cell-7");
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ((*r)->CreateJob(Ball("1"))->job.cell, "cell-7");
+  const fs::path dir = fs::temp_directory_path() / ("inkcell_open_store_" + TestName());
+  fs::create_directories(dir);
+  EXPECT_EQ(OpenJobStore((dir / "a.db").string(), "cell-7").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(OpenJobStore((dir / "a.db").string(), "").ok());
+  EXPECT_TRUE(OpenJobStore("sqlite:" + (dir / "b.db").string(), "").ok());
+  EXPECT_TRUE(fs::exists(dir / "b.db"));
+  fs::remove_all(dir);
+  EXPECT_EQ(OpenJobStore("", "").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+TEST(PostgresUriTest, PasswordsNeverReachAMessage) {
+  EXPECT_EQ(RedactPostgresUri("postgresql://jobd:s3cret@db.plant:5432/inkcell"),
+            "postgresql://jobd:***@db.plant:5432/inkcell");
+  EXPECT_EQ(RedactPostgresUri("postgresql:///inkcell?host=/run/pg&password=s3cret&user=jobd"),
+            "postgresql:///inkcell?host=/run/pg&password=***&user=jobd");
+  EXPECT_EQ(RedactPostgresUri("postgresql://jobd@db/inkcell"), "postgresql://jobd@db/inkcell");
+  auto r =
+      OpenPostgresJobStore("postgresql://jobd:s3cret@/x?host=/nonexistent&bogus=1", Cell("cell-1"));
+  EXPECT_FALSE(r.ok());
+  EXPECT_FALSE(absl::StrContains(r.status().message(), "s3cret")) << r.status();
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, JobStoreTest,
