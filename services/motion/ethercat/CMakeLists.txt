@@ -16,14 +16,25 @@ inkcell_test(NAME ethercat_wire_test
   LIBS inkcell_ethercat_wire)
 
 # The master: datagram exchange, SDO client, our EthercatBus implementation, the cell's bus
-# bring-up, CiA 402, the cyclic executor and the repeatability statistics.
+# bring-up, CiA 402, the cyclic executor (executor.h, one concept per file: options, preflight,
+# turntable wrap, quintic move to start, bus config, the cyclic loop, stop texts, the result
+# types, cycle timing), the feedback record (feedback.h) and the repeatability statistics.
 add_library(inkcell_ethercat
   cia402.cc
   datagram_link.cc
   sdo_client.cc
   master.cc
   cell_bus.cc
+  cycle_timing.cc
+  cyclic_run.cc
+  execution_result.cc
   executor.cc
+  executor_bus_config.cc
+  executor_options.cc
+  preflight.cc
+  quintic_move.cc
+  stop_text.cc
+  turntable_wrap.cc
   feedback.cc
   repeatability.cc
 )
@@ -35,6 +46,14 @@ inkcell_test(NAME ethercat_master_test
   SOURCES cia402_test.cc master_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
   TIMEOUT 60)
+
+# The executor's pieces without a bus (stop texts against a bus that only answers the diagnostic
+# reads): options, counts and bus config, preflight, turntable wrap, the quintic move, stop
+# texts, result names, cycle timing. Milliseconds.
+inkcell_test(NAME ethercat_executor_test
+  SOURCES executor_options_test.cc preflight_test.cc turntable_wrap_test.cc quintic_move_test.cc
+    stop_text_test.cc execution_result_test.cc cycle_timing_test.cc
+  LIBS inkcell_ethercat GTest::gmock)
 
 # feedback.csv, the execution record's contract (feedback.h): round trip and refusals.
 inkcell_test(NAME feedback_test SOURCES feedback_test.cc LIBS inkcell_ethercat GTest::gmock)

@@ -330,25 +330,7 @@ TEST(ExecutorTest, RefusesLimitPlusOnePercentBeforeTouchingTheBus) {
   absl::StatusOr<ExecutionResult> r = Execute(bus.master(), t, cell, bus.Options());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(r.status().message().find("q2 velocity"), std::string::npos) << r.status();
-  // At 99 % it passes validation.
-  for (auto& s : t.samples) s.q[1] *= 0.99 / 1.01;
-  EXPECT_TRUE(ValidateTrajectory(t, cell.limits, ExecutorOptions{}).ok());
-  // Position limit + 1 %.
-  motion::Trajectory p = TestTrajectory(0.2, 0.0);
-  p.samples[50].q[0] = cell.limits.pos_max[0] * 1.01;
-  EXPECT_EQ(ValidateTrajectory(p, motion::DefaultCell().limits, ExecutorOptions{}).code(),
-            absl::StatusCode::kInvalidArgument);
-  // Acceleration limit + 1 %: a velocity step of 1.01 × acc × dt.
-  motion::Trajectory a = TestTrajectory(0.2, 0.0);
-  const double dv = 1.01 * motion::DefaultCell().limits.acc[3] * 0.001;
-  for (std::size_t k = 100; k < a.samples.size(); ++k) a.samples[k].q[3] = dv * (k - 99) * 0.001;
-  absl::Status as = ValidateTrajectory(a, motion::DefaultCell().limits, ExecutorOptions{});
-  EXPECT_NE(as.message().find("q4 acceleration"), std::string::npos) << as;
-  // A step other than the bus cycle.
-  motion::Trajectory c = TestTrajectory(0.2, 0.1);
-  c.cycle_s = 0.002;
-  EXPECT_EQ(ValidateTrajectory(c, motion::DefaultCell().limits, ExecutorOptions{}).code(),
-            absl::StatusCode::kInvalidArgument);
+  // The position, acceleration and cycle checks and the 99 % pass: preflight_test.cc.
   EXPECT_EQ(bus.frames_sent(), 0);  // nothing was sent at all
 }
 

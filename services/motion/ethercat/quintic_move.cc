@@ -1,0 +1,42 @@
+#include "services/motion/ethercat/quintic_move.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
+
+namespace inkcell::ethercat {
+
+motion::Trajectory MoveBetween(const std::array<double, kAxes>& from,
+                               const std::array<double, kAxes>& to,
+                               const motion::AxisLimits& limits, const ExecutorOptions& options) {
+  // Quintic 10u³ − 15u⁴ + 6u⁵: peak velocity 1.875 d/T, peak acceleration 5.7735 d/T².
+  double T = 0.05;
+  for (int j = 0; j < kAxes; ++j) {
+    const double d = std::abs(to[j] - from[j]);
+    const double f = options.move_limit_fraction;
+    T = std::max({T, 1.875 * d / (f * limits.vel[j]), std::sqrt(5.7735 * d / (f * limits.acc[j]))});
+  }
+  const auto n = static_cast<std::size_t>(std::ceil(T / options.cycle_s)) + 1;
+  motion::Trajectory m;
+  m.cycle_s = options.cycle_s;
+  m.samples.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const double u = static_cast<double>(k) / static_cast<double>(n - 1);
+    const double h = u * u * u * (10 - 15 * u + 6 * u * u);
+    m.samples[k].t = k * options.cycle_s;
+    for (int j = 0; j < kAxes; ++j) m.samples[k].q[j] = from[j] + (to[j] - from[j]) * h;
+  }
+  m.samples.back().q = to;
+  return m;
+}
+
+motion::Trajectory PrependMove(motion::Trajectory move, const motion::Trajectory& path,
+                               double cycle_s) {
+  for (const motion::TrajectorySample& s : path.samples) {
+    move.samples.push_back(s);
+    move.samples.back().t = (move.samples.size() - 1) * cycle_s;
+  }
+  return move;
+}
+
+}  // namespace inkcell::ethercat
