@@ -11,7 +11,7 @@
 #include "services/motion/core/kinematics.h"
 #include "services/motion/core/motion_planner.h"
 #include "services/motion/core/trajectory.h"
-#include "services/motion/ethercat/feedback.h"
+#include "services/motion/execution/feedback.h"
 
 namespace inkcell::render {
 
@@ -19,8 +19,8 @@ absl::StatusOr<std::vector<FeedbackSample>> ParseFeedbackCsv(absl::string_view t
                                                              absl::string_view name) {
   // Each file through its own contract's reader: an execution's record or a trajectory.
   std::vector<FeedbackSample> out;
-  if (ethercat::LooksLikeFeedbackCsv(text)) {
-    absl::StatusOr<ethercat::FeedbackRecord> fb = ethercat::ParseFeedbackCsv(text, name);
+  if (motion_exec::LooksLikeFeedbackCsv(text)) {
+    absl::StatusOr<motion_exec::FeedbackRecord> fb = motion_exec::ParseFeedbackCsv(text, name);
     if (!fb.ok()) return fb.status();
     for (const ethercat::FeedbackRow& r : fb->rows) out.push_back({r.t, r.q, r.valve});
   } else {

@@ -5,7 +5,7 @@
 //   absl::StatusOr<std::vector<FeedbackSample>> fb = ReadFeedbackCsv("feedback.csv");
 //   absl::StatusOr<InkPath> path = PathFromFeedback(*fb, cell, T_T_B, ball.radius_mm, {});
 //
-// Feedback CSV: an execution's record (feedback.csv, services/motion/ethercat/feedback.h) or a
+// Feedback CSV: an execution's record (feedback.csv, services/motion/execution/feedback.h) or a
 // joint trajectory (traj.csv, services/motion/core/trajectory.h, a perfect execution), each read
 // by its own contract's reader; t (s), q1..q7 (rad; q7 the turntable) and valve are used.
 #pragma once

@@ -20,6 +20,7 @@
 #include "services/motion/ethercat/repeatability.h"
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/execution/execution_session.h"
+#include "services/motion/execution/feedback.h"
 #include "services/motion/execution/operation_ledger.h"
 #include "sim/ecat/execution_simulator.h"
 #include "tools/inkcell/args.h"
@@ -226,8 +227,8 @@ int RunExecute(int argc, char** argv) {
     }
     last = std::move(r->result);
     if (!record.empty() && !dry_run) {
-      if (absl::Status s =
-              ec::WriteFeedbackCsv(RecordPath(record, run, static_cast<int>(repeat)), last);
+      if (absl::Status s = motion_exec::WriteFeedbackCsv(
+              RecordPath(record, run, static_cast<int>(repeat)), last);
           !s.ok()) {
         return Fail(s);
       }

@@ -18,7 +18,8 @@ inkcell_test(NAME ethercat_wire_test
 # The master: datagram exchange, SDO client, our EthercatBus implementation, the cell's bus
 # bring-up, CiA 402, the cyclic executor (executor.h, one concept per file: options, preflight,
 # turntable wrap, quintic move to start, bus config, the cyclic loop, stop texts, the result
-# types, cycle timing), the feedback record (feedback.h) and the repeatability statistics.
+# types, cycle timing) and the repeatability statistics. The feedback record's contract is the
+# execution layer's (services/motion/execution/feedback.h).
 add_library(inkcell_ethercat
   cia402.cc
   datagram_link.cc
@@ -35,7 +36,6 @@ add_library(inkcell_ethercat
   quintic_move.cc
   stop_text.cc
   turntable_wrap.cc
-  feedback.cc
   repeatability.cc
 )
 target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_motion absl::str_format)
@@ -54,6 +54,3 @@ inkcell_test(NAME ethercat_executor_test
   SOURCES executor_options_test.cc preflight_test.cc turntable_wrap_test.cc quintic_move_test.cc
     stop_text_test.cc execution_result_test.cc cycle_timing_test.cc
   LIBS inkcell_ethercat GTest::gmock)
-
-# feedback.csv, the execution record's contract (feedback.h): round trip and refusals.
-inkcell_test(NAME feedback_test SOURCES feedback_test.cc LIBS inkcell_ethercat GTest::gmock)

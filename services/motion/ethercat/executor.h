@@ -13,7 +13,7 @@
 //   ExecutionControl control;                     // control.stop = true from another thread
 //   absl::StatusOr<ExecutionResult> r = Execute(bus, traj, cell, opt, &control);
 //   if (r.ok() && !r->completed) std::cerr << r->reason_text;
-//   INKCELL_RETURN_IF_ERROR(WriteFeedbackCsv("feedback.csv", *r));
+//   // the record: motion_exec::WriteFeedbackCsv (services/motion/execution/feedback.h)
 //
 // The pieces, one concept each: executor_options.h (the options), preflight.h (trajectory, actual
 // positions and start checks), turntable_wrap.h, quintic_move.h (move to start),
@@ -21,9 +21,6 @@
 // execution_result.h and execution_control.h (what a run returns and shares), cycle_timing.h.
 #pragma once
 
-#include <string>
-
-#include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
@@ -45,9 +42,5 @@ namespace inkcell::ethercat {
 absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajectory& traj,
                                         const motion::Cell& cell, const ExecutorOptions& options,
                                         ExecutionControl* control = nullptr);
-
-/// Writes the feedback record (feedback.h, the contract, with its reader): a schema line, the
-/// header `t,q1..q7,valve,target_q1..target_q7,wkc,status` (s, rad, 0/1, counts, phase name).
-absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result);
 
 }  // namespace inkcell::ethercat

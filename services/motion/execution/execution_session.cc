@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "services/motion/ethercat/master.h"
+#include "services/motion/execution/feedback.h"
 
 namespace inkcell::motion_exec {
 
@@ -153,7 +154,7 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   out.result = *std::move(r);
   const ec::ExecutionResult& res = out.result;
   if (record) {
-    if (ec::WriteFeedbackCsv(entry.feedback_csv_path, res).ok()) {
+    if (WriteFeedbackCsv(entry.feedback_csv_path, res).ok()) {
       out.feedback_csv_path = entry.feedback_csv_path;
     }
     (void)ledger_->Finish(entry, res.completed ? "completed" : "stopped", res.reason_text,

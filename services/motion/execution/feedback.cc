@@ -1,4 +1,4 @@
-#include "services/motion/ethercat/feedback.h"
+#include "services/motion/execution/feedback.h"
 
 #include <cmath>
 
@@ -11,8 +11,14 @@
 #include "absl/strings/strip.h"
 #include "common/file_util.h"
 
-namespace inkcell::ethercat {
+namespace inkcell::motion_exec {
 namespace {
+
+using ethercat::ExecutionResult;
+using ethercat::FeedbackRow;
+using ethercat::RowPhase;
+using ethercat::RowPhaseName;
+using motion::kAxes;
 
 constexpr int kColumns = 1 + kAxes + 1 + kAxes + 2;  // t, q, valve, targets, wkc, status
 
@@ -139,4 +145,4 @@ absl::StatusOr<FeedbackRecord> ReadFeedbackCsv(const std::string& path) {
   return ParseFeedbackCsv(*text, path);
 }
 
-}  // namespace inkcell::ethercat
+}  // namespace inkcell::motion_exec

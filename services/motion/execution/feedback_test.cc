@@ -1,6 +1,6 @@
 // feedback.csv: what the executor's record writes reads back the same; another schema, another
 // header and every malformed field are refused, naming line and column.
-#include "services/motion/ethercat/feedback.h"
+#include "services/motion/execution/feedback.h"
 
 #include <unistd.h>
 
@@ -13,8 +13,13 @@
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
-namespace inkcell::ethercat {
+namespace inkcell::motion_exec {
 namespace {
+
+using ethercat::ExecutionResult;
+using ethercat::FeedbackRow;
+using ethercat::RowPhase;
+using motion::kAxes;
 
 using ::testing::HasSubstr;
 
@@ -135,4 +140,4 @@ TEST_F(FeedbackTest, RefusalsNameLineAndColumn) {
 }
 
 }  // namespace
-}  // namespace inkcell::ethercat
+}  // namespace inkcell::motion_exec

@@ -1,6 +1,8 @@
 // feedback.csv, the motion stage's record of an execution: what the drives fed back each cycle.
-// Written by the executor's callers (the motion service, `inkcell execute`), read by the renderer
-// and the simulated camera. One writer and one reader, so they cannot drift.
+// Owned by the execution layer: written by the execution session (the motion service) and
+// `inkcell execute` from the executor's ExecutionResult (services/motion/ethercat/
+// execution_result.h), read by the renderer and the simulated camera. One writer and one reader,
+// so they cannot drift.
 //
 //   # inkcell.feedback/1
 //   t,q1,q2,q3,q4,q5,q6,q7,valve,target_q1,...,target_q7,wkc,status
@@ -13,9 +15,9 @@
 // column. A file whose first line is the column header predates the schema line; it has the
 // version-1 layout and is read as version 1, flagged schema_inferred.
 //
-//   INKCELL_RETURN_IF_ERROR(ethercat::WriteFeedbackCsv("feedback.csv", *result));
-//   INKCELL_ASSIGN_OR_RETURN(ethercat::FeedbackRecord fb,
-//   ethercat::ReadFeedbackCsv("feedback.csv"));
+//   INKCELL_RETURN_IF_ERROR(motion_exec::WriteFeedbackCsv("feedback.csv", *result));
+//   INKCELL_ASSIGN_OR_RETURN(motion_exec::FeedbackRecord fb,
+//                            motion_exec::ReadFeedbackCsv("feedback.csv"));
 #pragma once
 
 #include <string>
@@ -23,9 +25,9 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
-#include "services/motion/ethercat/executor.h"
+#include "services/motion/ethercat/execution_result.h"
 
-namespace inkcell::ethercat {
+namespace inkcell::motion_exec {
 
 /// The version this build writes and the only one it reads.
 inline constexpr char kFeedbackSchema[] = "inkcell.feedback/1";
@@ -35,12 +37,12 @@ std::string FeedbackCsvHeader();
 
 /// feedback.csv read back.
 struct FeedbackRecord {
-  std::vector<FeedbackRow> rows;  ///< FeedbackRow::sample is not stored: −1
-  bool schema_inferred = false;   ///< the file had no schema line (written before versioning)
+  std::vector<ethercat::FeedbackRow> rows;  ///< FeedbackRow::sample is not stored: −1
+  bool schema_inferred = false;  ///< the file had no schema line (written before versioning)
 };
 
-/// Writes `result.feedback` atomically (also declared in executor.h, where callers look for it).
-absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result);
+/// Writes `result.feedback` atomically.
+absl::Status WriteFeedbackCsv(const std::string& path, const ethercat::ExecutionResult& result);
 
 /// True when `text` begins like a feedback record (schema line or feedback header), so a reader
 /// that also takes other CSVs (the renderer takes traj.csv too) can tell which contract applies.
@@ -52,4 +54,4 @@ absl::StatusOr<FeedbackRecord> ParseFeedbackCsv(absl::string_view text, absl::st
 /// Reads feedback.csv: NOT_FOUND for a missing file, otherwise as ParseFeedbackCsv.
 absl::StatusOr<FeedbackRecord> ReadFeedbackCsv(const std::string& path);
 
-}  // namespace inkcell::ethercat
+}  // namespace inkcell::motion_exec
