@@ -6,17 +6,23 @@
 namespace inkcell::ethercat {
 namespace {
 
+// Every field of `t` against the expected values.
+void ExpectTiming(const CycleTiming& t, std::int64_t periods, double p50_us, double p99_us,
+                  double max_us, std::int64_t late_cycles) {
+  EXPECT_EQ(t.periods, periods);
+  EXPECT_DOUBLE_EQ(t.p50_us, p50_us);
+  EXPECT_DOUBLE_EQ(t.p99_us, p99_us);
+  EXPECT_DOUBLE_EQ(t.max_us, max_us);
+  EXPECT_EQ(t.late_cycles, late_cycles);
+}
+
 TEST(CycleTimingTest, FourPeriods) {
   // Periods 1000, 1000.5, 999.5 and 1600 µs at a 1 ms cycle: deviations 0, 0.5, 0.5, 600 µs.
   // Sorted, p50 is index ⌊0.5 · 3 + 0.5⌋ = 2 → 0.5; p99 is index ⌊0.99 · 3 + 0.5⌋ = 3 → 600.
   // One period is longer than 1.5 cycles.
   const CycleTiming t =
       ComputeCycleTiming({0, 1'000'000, 2'000'500, 3'000'000, 4'600'000}, 1'000'000);
-  EXPECT_EQ(t.periods, 4);
-  EXPECT_DOUBLE_EQ(t.p50_us, 0.5);
-  EXPECT_DOUBLE_EQ(t.p99_us, 600);
-  EXPECT_DOUBLE_EQ(t.max_us, 600);
-  EXPECT_EQ(t.late_cycles, 1);
+  ExpectTiming(t, 4, 0.5, 600, 600, 1);
 }
 
 TEST(CycleTimingTest, HundredPeriods) {
@@ -29,29 +35,19 @@ TEST(CycleTimingTest, HundredPeriods) {
     wake.push_back(wake.back() + 1'000'000 + k * 1000);
   }
   const CycleTiming t = ComputeCycleTiming(wake, 1'000'000);
-  EXPECT_EQ(t.periods, 100);
-  EXPECT_DOUBLE_EQ(t.p50_us, 51);
-  EXPECT_DOUBLE_EQ(t.p99_us, 99);
-  EXPECT_DOUBLE_EQ(t.max_us, 100);
-  EXPECT_EQ(t.late_cycles, 0);
+  ExpectTiming(t, 100, 51, 99, 100, 0);
 }
 
 TEST(CycleTimingTest, EarlyWakeUpsCountAsDeviationNotAsLate) {
   // Exactly 1.5 cycles is not late; 0.5 cycles early is a 500 µs deviation.
-  const CycleTiming t = ComputeCycleTiming({0, 1'500'000, 2'000'000}, 1'000'000);
-  EXPECT_EQ(t.late_cycles, 0);
-  EXPECT_DOUBLE_EQ(t.max_us, 500);
-  EXPECT_DOUBLE_EQ(t.p50_us, 500);  // index round(0.5) = 1 of {500, 500}
+  // p50 and p99 are index 1 of {500, 500}.
+  ExpectTiming(ComputeCycleTiming({0, 1'500'000, 2'000'000}, 1'000'000), 2, 500, 500, 500, 0);
 }
 
 TEST(CycleTimingTest, FewerThanTwoWakeUpsAreNoPeriods) {
   for (const std::vector<std::int64_t>& w :
        {std::vector<std::int64_t>{}, std::vector<std::int64_t>{42}}) {
-    const CycleTiming t = ComputeCycleTiming(w, 1'000'000);
-    EXPECT_EQ(t.periods, 0);
-    EXPECT_EQ(t.p50_us, 0);
-    EXPECT_EQ(t.max_us, 0);
-    EXPECT_EQ(t.late_cycles, 0);
+    ExpectTiming(ComputeCycleTiming(w, 1'000'000), 0, 0, 0, 0, 0);
   }
 }
 

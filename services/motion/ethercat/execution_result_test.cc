@@ -2,8 +2,10 @@
 // say, one distinct name each.
 #include "services/motion/ethercat/execution_result.h"
 
+#include <iterator>
 #include <set>
 #include <string>
+#include <utility>
 
 #include "gtest/gtest.h"
 
@@ -11,31 +13,34 @@ namespace inkcell::ethercat {
 namespace {
 
 TEST(ExecutionResultTest, StopReasonNames) {
-  EXPECT_STREQ(StopReasonName(StopReason::kNone), "completed");
-  EXPECT_STREQ(StopReasonName(StopReason::kClientStop), "client stop");
-  EXPECT_STREQ(StopReasonName(StopReason::kEstop), "e-stop");
-  EXPECT_STREQ(StopReasonName(StopReason::kDriveFault), "drive fault");
-  EXPECT_STREQ(StopReasonName(StopReason::kFollowingError), "following error");
-  EXPECT_STREQ(StopReasonName(StopReason::kWkcError), "working counter error");
-  EXPECT_STREQ(StopReasonName(StopReason::kLostFrame), "lost frame");
-  EXPECT_STREQ(StopReasonName(StopReason::kSlaveLeftOp), "slave left OP");
-  EXPECT_STREQ(StopReasonName(StopReason::kCycleOverrun), "cycle overrun");
-  EXPECT_STREQ(StopReasonName(StopReason::kLinkError), "link error");
-  EXPECT_STREQ(StopReasonName(static_cast<StopReason>(200)), "unknown");
-  std::set<std::string> names;
-  for (int r = 0; r <= static_cast<int>(StopReason::kLinkError); ++r) {
-    names.insert(StopReasonName(static_cast<StopReason>(r)));
+  const std::pair<StopReason, const char*> names[] = {
+      {StopReason::kNone, "completed"},
+      {StopReason::kClientStop, "client stop"},
+      {StopReason::kEstop, "e-stop"},
+      {StopReason::kDriveFault, "drive fault"},
+      {StopReason::kFollowingError, "following error"},
+      {StopReason::kWkcError, "working counter error"},
+      {StopReason::kLostFrame, "lost frame"},
+      {StopReason::kSlaveLeftOp, "slave left OP"},
+      {StopReason::kCycleOverrun, "cycle overrun"},
+      {StopReason::kLinkError, "link error"},
+      {static_cast<StopReason>(200), "unknown"},
+  };
+  std::set<std::string> distinct;
+  for (const auto& [reason, name] : names) {
+    EXPECT_STREQ(StopReasonName(reason), name);
+    distinct.insert(StopReasonName(reason));
   }
-  EXPECT_EQ(names.size(), 10u);
+  EXPECT_EQ(distinct.size(), std::size(names));
 }
 
 TEST(ExecutionResultTest, RowPhaseNames) {
-  EXPECT_STREQ(RowPhaseName(RowPhase::kMove), "move");
-  EXPECT_STREQ(RowPhaseName(RowPhase::kRun), "run");
-  EXPECT_STREQ(RowPhaseName(RowPhase::kSettle), "settle");
-  EXPECT_STREQ(RowPhaseName(RowPhase::kStop), "stop");
-  EXPECT_STREQ(RowPhaseName(RowPhase::kDisable), "disable");
-  EXPECT_STREQ(RowPhaseName(static_cast<RowPhase>(9)), "unknown");
+  const std::pair<RowPhase, const char*> names[] = {
+      {RowPhase::kMove, "move"},       {RowPhase::kRun, "run"},
+      {RowPhase::kSettle, "settle"},   {RowPhase::kStop, "stop"},
+      {RowPhase::kDisable, "disable"}, {static_cast<RowPhase>(9), "unknown"},
+  };
+  for (const auto& [phase, name] : names) EXPECT_STREQ(RowPhaseName(phase), name);
 }
 
 }  // namespace
