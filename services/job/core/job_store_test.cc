@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "services/job/core/open_job_store.h"
 #include "services/job/core/postgres_job_store.h"
@@ -57,17 +58,14 @@ PostgresOptions Cell(const std::string& cell) {
   return o;
 }
 
-// The PostgreSQL server of this binary and a fresh database for the current test; skips the
-// test when the server binaries are not installed.
-#define INKCELL_PG_DATABASE(uri_out)                                               \
+// Sets pg_ to the PostgreSQL server of this binary; skips the test when the server binaries are
+// not installed.
+#define INKCELL_PG_SERVER()                                                        \
   do {                                                                             \
     absl::StatusOr<PostgresTestServer*> pg = PostgresTestServer::Shared();         \
     if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message(); \
     ASSERT_TRUE(pg.ok()) << pg.status();                                           \
     pg_ = *pg;                                                                     \
-    absl::StatusOr<std::string> db = pg_->CreateDatabase(TestName());              \
-    ASSERT_TRUE(db.ok()) << db.status();                                           \
-    uri_out = *db;                                                                 \
   } while (false)
 
 class JobStoreTest : public ::testing::TestWithParam<Backend> {
@@ -78,13 +76,22 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     path_ = (dir_ / "cell.db").string();
-    if (GetParam() == Backend::kPostgres) INKCELL_PG_DATABASE(uri_);
+    if (GetParam() == Backend::kPostgres) {
+      // One database for the contract tests, a cell of its own per test: cells isolate
+      // everything a store sees, and a database is made (and migrated) once, not per test.
+      INKCELL_PG_SERVER();
+      static int tests = 0;
+      static absl::StatusOr<std::string> shared = pg_->CreateDatabase("contract");
+      ASSERT_TRUE(shared.ok()) << shared.status();
+      uri_ = *shared;
+      cell_ = absl::StrCat("cell-", ++tests);
+    }
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  // The store of the test's backend: the SQLite file, or cell-1 of the test's database.
+  // The store of the test's backend: the SQLite file, or the test's cell of the database.
   absl::StatusOr<std::unique_ptr<JobStore>> OpenStore() {
-    if (GetParam() == Backend::kPostgres) return OpenPostgresJobStore(uri_, Cell("cell-1"));
+    if (GetParam() == Backend::kPostgres) return OpenPostgresJobStore(uri_, Cell(cell_));
     return OpenSqliteJobStore(path_, {});
   }
   std::unique_ptr<JobStore> Open() {
@@ -104,7 +111,8 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
   fs::path dir_;
   std::string path_;
   PostgresTestServer* pg_ = nullptr;
-  std::string uri_;  // PostgreSQL: the test's database
+  std::string uri_;   // PostgreSQL: the contract tests' database
+  std::string cell_;  // ... and the test's cell in it
 };
 
 TEST_P(JobStoreTest, SameRequestIdHundredTimesMakesOneJob) {
@@ -317,8 +325,10 @@ TEST_P(JobStoreTest, BadStoresAreRefusedClearly) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound) << r.status();
   r = OpenPostgresJobStore("postgresql:///x?host=" + dir_.string() + "&port=1", Cell("cell-1"));
   EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable) << r.status();
-  ASSERT_TRUE(pg_->Sql(uri_, "CREATE TABLE jobs (x INTEGER)").ok());
-  r = OpenPostgresJobStore(uri_, Cell("cell-1"));
+  absl::StatusOr<std::string> foreign = pg_->CreateDatabase("foreign");
+  ASSERT_TRUE(foreign.ok()) << foreign.status();
+  ASSERT_TRUE(pg_->Sql(*foreign, "CREATE TABLE jobs (x INTEGER)").ok());
+  r = OpenPostgresJobStore(*foreign, Cell("cell-1"));
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
   EXPECT_NE(r.status().message().find("not an inkcell job store"), std::string::npos);
   // Bad arguments, named.
@@ -378,7 +388,12 @@ TEST_P(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
 // on several connections.
 class PostgresJobStoreTest : public ::testing::Test {
  protected:
-  void SetUp() override { INKCELL_PG_DATABASE(uri_); }
+  void SetUp() override {
+    INKCELL_PG_SERVER();
+    absl::StatusOr<std::string> db = pg_->CreateDatabase(TestName());
+    ASSERT_TRUE(db.ok()) << db.status();
+    uri_ = *db;
+  }
 
   std::unique_ptr<JobStore> Open(const std::string& cell, int migrate_to = 0) {
     PostgresOptions o = Cell(cell);
