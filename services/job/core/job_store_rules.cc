@@ -62,6 +62,20 @@ absl::Status CheckNewJob(const NewJob& nj) {
   return absl::OkStatus();
 }
 
+Job JobCreatedFrom(const NewJob& nj) {
+  Job j;
+  j.request_id = nj.request_id;
+  j.ball_id = nj.ball_id;
+  j.recipe = nj.recipe;
+  j.scan_path = nj.scan_path;
+  j.units = nj.units;
+  j.state = JobState::kRegistered;
+  j.version = 1;
+  j.reason = "created";
+  j.created_ms = j.updated_ms = NowMs();
+  return j;
+}
+
 absl::Status CheckSameRequest(const Job& existing, const NewJob& nj) {
   if (existing.ball_id != nj.ball_id || existing.recipe != nj.recipe ||
       existing.scan_path != nj.scan_path || existing.units != nj.units) {

@@ -29,6 +29,9 @@ std::string NewJobId(std::mt19937_64& rng);
 
 /// CreateJob's field checks (INVALID_ARGUMENT naming the field).
 absl::Status CheckNewJob(const NewJob& job);
+/// The job CreateJob records for `job`: REGISTERED, version 1, reason "created", made now (no
+/// id, no cell yet).
+Job JobCreatedFrom(const NewJob& job);
 /// OK when `existing` (made by the same request id) is the same job as `job`; ALREADY_EXISTS
 /// naming the request id and the job otherwise.
 absl::Status CheckSameRequest(const Job& existing, const NewJob& job);

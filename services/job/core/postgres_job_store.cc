@@ -137,16 +137,7 @@ class PostgresJobStore final : public JobStore {
     INKCELL_RETURN_IF_ERROR(CheckNewJob(nj));
     return Transact<
         CreateResult>("create job", [&](pqxx::work& tx) -> absl::StatusOr<CreateResult> {
-      Job j;
-      j.request_id = nj.request_id;
-      j.ball_id = nj.ball_id;
-      j.recipe = nj.recipe;
-      j.scan_path = nj.scan_path;
-      j.units = nj.units;
-      j.state = JobState::kRegistered;
-      j.version = 1;
-      j.reason = "created";
-      j.created_ms = j.updated_ms = NowMs();
+      Job j = JobCreatedFrom(nj);
       j.cell = options_.cell;
       for (int attempt = 0;; ++attempt) {
         j.id = NewJobId(rng_);

@@ -178,16 +178,7 @@ class SqliteJobStore final : public JobStore {
         return CreateResult{*std::move(existing), false};
       }
       if (existing.status().code() != absl::StatusCode::kNotFound) return existing.status();
-      Job j;
-      j.request_id = nj.request_id;
-      j.ball_id = nj.ball_id;
-      j.recipe = nj.recipe;
-      j.scan_path = nj.scan_path;
-      j.units = nj.units;
-      j.state = JobState::kRegistered;
-      j.version = 1;
-      j.reason = "created";
-      j.created_ms = j.updated_ms = NowMs();
+      Job j = JobCreatedFrom(nj);
       for (int attempt = 0;; ++attempt) {
         j.id = NewJobId(rng_);
         Stmt ins = Prepare(
