@@ -1,4 +1,6 @@
-# inkcell-motiond, the motion service (see DESIGN.md §1). Build from the repository root:
+# inkcell-motiond, the motion service (see DESIGN.md §1), the production build: no simulator is
+# linked, the bus is --bus raw:IFNAME (inkcell-motiond-sim, for simulated cells, is not shipped).
+# Build from the repository root:
 #   docker build -f docker/inkcell-motiond.Dockerfile -t inkcell-motiond .
 # The image listens on 0.0.0.0:7003 and therefore needs TLS (--tls-cert/--tls-key, see
 # deploy/compose.yaml); insecure mode is refused off loopback.

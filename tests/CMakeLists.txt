@@ -57,23 +57,24 @@ if(TARGET cli_trajectory_test)
 endif()
 
 # The whole cell as processes (the five daemons, the EtherCAT simulator inside the motion
-# service on virtual time, SQLite, the simulated camera): 5 balls from a C++ client, 5 from a
-# Python client, and a 10-ball run with 20 kill -9s of inkcell-jobd. ≈ 2 min on 2 cores (a ball
-# ≈ 5.5 s, its 15–29 s of motion 0.15–0.3 s of it; was ≈ 8.5 min on the wall clock).
+# service, inkcell-motiond-sim, on virtual time, SQLite, the simulated camera): 5 balls from a
+# C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s of inkcell-jobd. ≈ 2 min
+# on 2 cores (a ball ≈ 5.5 s, its 15–29 s of motion 0.15–0.3 s of it; was ≈ 8.5 min on the wall
+# clock).
 inkcell_test(NAME cell_e2e_test SOURCES cell_e2e_test.cc
   LIBS inkcell_cell inkcell_job inkcell_sim inkcell_common gRPC::grpc++ SQLite::SQLite3
        nlohmann_json::nlohmann_json
   TIMEOUT 360 LABELS e2e)
 if(TARGET cell_e2e_test)
   target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
-                   inkcell-jobd inkcell-ecat-sim)
+  add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond
+                   inkcell-motiond-sim inkcell-inspectd inkcell-jobd inkcell-ecat-sim)
   # Alone: the crash test aims its kills at stages a fraction of a second long (the bus, on
   # virtual time, no longer needs it: no cycle can be late there).
   set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
   # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
-  # the motion service on a raw socket (root; skips otherwise). ≈ 35 s; alone, as a real-time
-  # bus on a shared 2-core machine needs.
+  # the production motion service (inkcell-motiond) on a raw socket (root; skips otherwise).
+  # ≈ 35 s; alone, as a real-time bus on a shared 2-core machine needs.
   add_test(NAME cell_veth_test COMMAND cell_e2e_test --gtest_also_run_disabled_tests
                                        --gtest_filter=CellVethTest.*)
   set_tests_properties(cell_veth_test PROPERTIES TIMEOUT 300 LABELS "e2e;wall-clock"
@@ -91,8 +92,8 @@ inkcell_test(NAME attack_test SOURCES attack_test.cc attack/daemon.cc attack/att
 if(TARGET attack_test)
   target_compile_definitions(attack_test PRIVATE
     INKCELL_SCAND="$<TARGET_FILE:inkcell-scand>" INKCELL_PLAND="$<TARGET_FILE:inkcell-pland>"
-    INKCELL_MOTIOND="$<TARGET_FILE:inkcell-motiond>"
+    INKCELL_MOTIOND="$<TARGET_FILE:inkcell-motiond-sim>"
     INKCELL_INSPECTD="$<TARGET_FILE:inkcell-inspectd>" INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
-  add_dependencies(attack_test inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
+  add_dependencies(attack_test inkcell-scand inkcell-pland inkcell-motiond-sim inkcell-inspectd
                    inkcell-jobd)
 endif()

@@ -1,7 +1,7 @@
 // The attack suite: the probes of the services' hardening issue replayed against the five real
-// daemons (inkcell-scand, -pland, -motiond with its in-process EtherCAT simulator, -inspectd,
-// -jobd) started as processes on loopback port 0, each with a file root in a temp dir where it
-// has one, over real gRPC. Each probe is its own test, named after what it proves.
+// daemons (inkcell-scand, -pland, -motiond-sim with its in-process EtherCAT simulator,
+// -inspectd, -jobd) started as processes on loopback port 0, each with a file root in a temp dir
+// where it has one, over real gRPC. Each probe is its own test, named after what it proves.
 //
 // Every test ends with the same checks on every daemon it started (TearDown):
 //   - it is still running (otherwise how it ended: exit status or signal, and its log);
@@ -190,7 +190,7 @@ std::string Program(const char* built, const char* name) {
 }
 const std::string kScand = Program(INKCELL_SCAND, "inkcell-scand");
 const std::string kPland = Program(INKCELL_PLAND, "inkcell-pland");
-const std::string kMotiond = Program(INKCELL_MOTIOND, "inkcell-motiond");
+const std::string kMotiond = Program(INKCELL_MOTIOND, "inkcell-motiond-sim");
 const std::string kInspectd = Program(INKCELL_INSPECTD, "inkcell-inspectd");
 const std::string kJobd = Program(INKCELL_JOBD, "inkcell-jobd");
 

@@ -1,9 +1,11 @@
 // inkcell-motiond: the motion service daemon (inkcell.v1.MotionService): plan → robot +
 // turntable trajectory, and its execution over EtherCAT on the bus named by --bus (required):
 // raw:IFNAME, a raw socket on that interface on the wall clock, or sim, the slave simulator
-// inside this process on virtual time. See common/rpc/daemon_main.h for start-up, shutdown and
-// exit statuses (2 for a bad command line, a missing or unknown --bus among them; 1 when the bus
-// or the data directory cannot be opened), and services/motion/execution/ for the rules.
+// inside this process on virtual time: inkcell-motiond-sim only, this main linked with the
+// simulator (sim/ecat) instead of no_simulator.cc. See common/rpc/daemon_main.h for start-up,
+// shutdown and exit statuses (2 for a bad command line, a missing or unknown --bus among them;
+// 1 when the bus or the data directory cannot be opened, or for --bus sim without a simulator),
+// and services/motion/execution/ for the rules.
 //
 //   inkcell-motiond --listen 127.0.0.1:7003 --data-dir DATA --plan-data PLANNING_DATA --bus
 //   raw:eth1 # prints "listening on 127.0.0.1:7003 (bus: raw socket on eth1)"
@@ -21,13 +23,22 @@
 
 int main(int argc, char** argv) {
   namespace mx = inkcell::motion_exec;
+  // Chosen at link time: none in the production inkcell-motiond, the slave simulator in
+  // inkcell-motiond-sim.
+  const mx::Simulator* simulator = mx::DaemonSimulator();
   inkcell::rpc::ServerOptions defaults;
   defaults.listen = "127.0.0.1:7003";
   inkcell::rpc::Daemon daemon(
-      "inkcell-motiond",
-      "The motion service: plan -> joint trajectory of the robot and the turntable, and its "
-      "execution on CiA 402 drives over EtherCAT with the ink valve; one execution at a time, "
-      "each operation id at most once (inkcell.v1.MotionService).",
+      simulator != nullptr ? "inkcell-motiond-sim" : "inkcell-motiond",
+      absl::StrCat(
+          "The motion service: plan -> joint trajectory of the robot and the turntable, and its "
+          "execution on CiA 402 drives over EtherCAT with the ink valve; one execution at a "
+          "time, each operation id at most once (inkcell.v1.MotionService). ",
+          simulator != nullptr
+              ? "This is inkcell-motiond-sim: the EtherCAT slave simulator is built in for --bus "
+                "sim (simulated cells, the demo, tests), never for a real cell."
+              : "This is the production build: no simulator, --bus raw:IFNAME; --bus sim is "
+                "inkcell-motiond-sim's."),
       defaults);
   inkcell::motion_server::MotionServiceOptions options;
   std::uint64_t max_trajectory_samples = options.max_trajectory_samples;
@@ -58,10 +69,15 @@ int main(int argc, char** argv) {
                   "1 ms); longer is RESOURCE_EXHAUSTED");
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   options.max_trajectory_samples = static_cast<std::size_t>(max_trajectory_samples);
-  options.bus.simulator = mx::DaemonSimulator();
+  options.bus.simulator = simulator;
   // A missing or unknown bus is a command-line error (exit 2) before anything starts.
   absl::StatusOr<mx::BusSpec> bus = mx::ParseBusSpec(options.bus.spec);
   if (!bus.ok()) return daemon.Fail(bus.status());
+  if (bus->kind == mx::BusSpec::Kind::kSim && simulator == nullptr) {
+    return daemon.Fail(absl::FailedPreconditionError(
+        "--bus sim: this build has no slave simulator; run inkcell-motiond-sim for a simulated "
+        "cell, or use --bus raw:IFNAME"));
+  }
   if (options.rt_priority > 0 && ::mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
     // Real-time cycles want no page faults; without the right (CAP_IPC_LOCK) it runs on.
     std::fprintf(stderr, "inkcell-motiond: mlockall failed (%s); memory stays pageable\n",

@@ -37,6 +37,7 @@ absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir) {
       {&b.scand, "inkcell-scand", {"services/scan/server"}},
       {&b.pland, "inkcell-pland", {"services/planning/server"}},
       {&b.motiond, "inkcell-motiond", {"services/motion/server"}},
+      {&b.motiond_sim, "inkcell-motiond-sim", {"sim/ecat"}},
       {&b.inspectd, "inkcell-inspectd", {"services/inspection/server"}},
       {&b.jobd, "inkcell-jobd", {"services/job/server"}},
       {&b.ecat_sim, "inkcell-ecat-sim", {"sim/ecat"}},
@@ -139,10 +140,10 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   } else {
     c->bus_description_ =
         o.bus == "in-memory"
-            ? "in-memory (as asked): the slave simulator runs inside inkcell-motiond, on "
+            ? "in-memory (as asked): the slave simulator runs inside inkcell-motiond-sim, on "
               "virtual time"
-            : "in-memory: the slave simulator runs inside inkcell-motiond, on virtual time (no "
-              "veth pair: that needs root and iproute2)";
+            : "in-memory: the slave simulator runs inside inkcell-motiond-sim, on virtual time "
+              "(no veth pair: that needs root and iproute2)";
   }
 
   const std::string data = (w / "data").string();
@@ -156,7 +157,11 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
                                  data + "/planning", "--scan-data", data + "/scan"},
                                 "inkcell-pland", "listening on "));
   c->plan_address_ = AddressOf(*c->pland_);
-  std::vector<std::string> motion = {o.bins.motiond,    "--listen",       "127.0.0.1:0",
+  // On the veth pair the production daemon (no simulator linked) drives a raw socket; in memory
+  // the simulator runs inside inkcell-motiond-sim.
+  const std::string& motiond = veth ? o.bins.motiond : o.bins.motiond_sim;
+  const char* motiond_name = veth ? "inkcell-motiond" : "inkcell-motiond-sim";
+  std::vector<std::string> motion = {motiond,           "--listen",       "127.0.0.1:0",
                                      "--data-dir",      data + "/motion", "--plan-data",
                                      data + "/planning"};
   if (veth) {
@@ -170,7 +175,7 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   } else {
     motion.insert(motion.end(), {"--bus", "sim"});  // the simulator inside the motion service
   }
-  INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, "inkcell-motiond", "listening on "));
+  INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, motiond_name, "listening on "));
   c->motion_address_ = AddressOf(*c->motiond_);
   INKCELL_RETURN_IF_ERROR(spawn(
       &c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root", c->file_root_},

@@ -19,9 +19,11 @@
 
 namespace inkcell::cell {
 
-/// Paths of the programs a cell run starts.
+/// Paths of the programs a cell run starts. The motion service is the production inkcell-motiond
+/// on a veth pair (a raw socket, as on a real cell) and inkcell-motiond-sim, the same daemon with
+/// the slave simulator inside, on the in-memory bus.
 struct CellBinaries {
-  std::string scand, pland, motiond, inspectd, jobd, ecat_sim;
+  std::string scand, pland, motiond, motiond_sim, inspectd, jobd, ecat_sim;
 };
 
 /// Looks for the programs next to `dir` (an installed layout: all in one directory) or in a
@@ -54,7 +56,7 @@ class SimulatedCell {
 
   const std::string& job_address() const { return job_address_; }
   /// One line: "veth pair ikA1234 ⇄ ikB1234 (simulator in namespace inkcell-1234)" or
-  /// "in-memory (the slave simulator runs inside inkcell-motiond, on virtual time ...)".
+  /// "in-memory (the slave simulator runs inside inkcell-motiond-sim, on virtual time ...)".
   const std::string& bus_description() const { return bus_description_; }
   const std::string& camera_dir() const { return camera_dir_; }
   const std::string& store_path() const { return store_path_; }

@@ -23,6 +23,13 @@ target_link_libraries(inkcell_ecat_sim_execution PUBLIC inkcell_ecat_sim inkcell
 add_executable(inkcell-ecat-sim main.cc)
 target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim)
 
+# inkcell-motiond-sim: the motion daemon (services/motion/main.cc) with this simulator behind
+# --bus sim, for the simulated cell, the demo and the tests. The production inkcell-motiond
+# (services/motion/server) links none.
+add_executable(inkcell-motiond-sim ${PROJECT_SOURCE_DIR}/services/motion/main.cc
+               motiond_simulator.cc)
+target_link_libraries(inkcell-motiond-sim PRIVATE inkcell_motion_server inkcell_ecat_sim_execution)
+
 inkcell_test(NAME ecat_sim_test
   SOURCES esc_test.cc sdo_server_test.cc cia402_drive_test.cc slave_chain_test.cc
   LIBS inkcell_ecat_sim

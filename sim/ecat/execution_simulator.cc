@@ -61,9 +61,3 @@ const motion_exec::Simulator& ExecutionSimulator() {
 }
 
 }  // namespace inkcell::ecat_sim
-
-namespace inkcell::motion_exec {
-
-const Simulator* DaemonSimulator() { return &ecat_sim::ExecutionSimulator(); }
-
-}  // namespace inkcell::motion_exec

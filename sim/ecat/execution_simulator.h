@@ -1,7 +1,7 @@
 // The in-process slave simulator (in_process_bus.h: 7 CiA 402 drives + I/O slaves) as the
 // motion execution layer's `--bus sim`. Programs that offer a simulated bus (the CLI, the tests,
-// the simulated cell's motion daemon) pass it in BusOptions; the execution layer itself never
-// links a simulator.
+// inkcell-motiond-sim) pass it in BusOptions; the execution layer itself and the production
+// inkcell-motiond never link a simulator.
 //
 //   motion_exec::BusOptions o{.spec = "sim", .simulator = &ecat_sim::ExecutionSimulator()};
 //   auto bus = motion_exec::ExecutionBus::Open(o);

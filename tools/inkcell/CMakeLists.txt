@@ -21,6 +21,7 @@ target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan 
                       inkcell_inspection inkcell_render inkcell_ethercat inkcell_motion_execution
                       inkcell_ecat_sim inkcell_ecat_sim_execution
                       inkcell_cell gRPC::grpc++)
-# `inkcell demo` starts the daemons: build them with the CLI.
-add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-inspectd
-                 inkcell-jobd inkcell-ecat-sim)
+# `inkcell demo` starts the daemons: build them with the CLI (the motion service as
+# inkcell-motiond on a veth pair, inkcell-motiond-sim with the simulator inside otherwise).
+add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
+                 inkcell-inspectd inkcell-jobd inkcell-ecat-sim)

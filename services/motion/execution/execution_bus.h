@@ -109,9 +109,9 @@ struct Simulator {
   std::function<absl::StatusOr<std::unique_ptr<SimulatedBus>>(const BusOptions& options)> start;
 };
 
-/// The simulator the motion daemon offers for `--bus sim`. Declared here, defined by the
-/// simulator library the daemon is linked with (sim/ecat/execution_simulator.cc), so no
-/// production source names a simulator; a daemon built without one defines it as nullptr.
+/// The simulator the motion daemon offers for `--bus sim`. Declared here, chosen at link time so
+/// no production source names a simulator: inkcell-motiond links services/motion/no_simulator.cc
+/// (nullptr), inkcell-motiond-sim links sim/ecat/motiond_simulator.cc.
 const Simulator* DaemonSimulator();
 
 struct BusOptions {
