@@ -29,10 +29,19 @@ target_include_directories(inkcell_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_common PUBLIC
   Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
 
+# The command line of every program: Abseil flags, parsed and explained (command_line.h).
+add_library(inkcell_command_line command_line.cc)
+target_link_libraries(inkcell_command_line PUBLIC inkcell_common absl::flags absl::flags_reflection
+  absl::status absl::strings)
+
 inkcell_test(NAME common_test
   SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc
     atomic_dir_test.cc sha256_test.cc
   LIBS inkcell_common)
+
+inkcell_test(NAME command_line_test
+  SOURCES command_line_test.cc
+  LIBS inkcell_command_line)
 
 inkcell_test(NAME cloud_io_test
   SOURCES cloud_io_test.cc

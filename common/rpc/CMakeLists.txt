@@ -18,7 +18,7 @@ add_library(inkcell_rpc
 )
 target_include_directories(inkcell_rpc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_rpc
-  PUBLIC inkcell_common gRPC::grpc++ absl::status absl::statusor absl::strings
+  PUBLIC inkcell_common inkcell_command_line gRPC::grpc++ absl::status absl::statusor absl::strings
          absl::flat_hash_map absl::str_format Threads::Threads
   # Linked, not just found: without it reflection is silently absent.
   PRIVATE gRPC::grpc++_reflection)

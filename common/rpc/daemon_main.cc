@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "common/rpc/flags.h"
 #include "common/rpc/log.h"
 
 namespace inkcell::rpc {
@@ -18,7 +19,8 @@ constexpr char kExitStatusHelp[] =
     "  0  clean: --help, or a shutdown on SIGTERM/SIGINT\n"
     "  1  runtime failure: a file, directory or store that cannot be opened or created, an\n"
     "     address that cannot be bound, a failure while starting\n"
-    "  2  bad command line: a flag or --config file that does not parse, or a refused value\n";
+    "  2  bad command line: an unknown flag, a value that does not parse (or a number that is\n"
+    "     not finite), a --config file that is missing or does not parse, a refused value\n";
 
 }  // namespace
 
@@ -27,25 +29,31 @@ int ExitCodeFor(const absl::Status& status) {
   return status.code() == absl::StatusCode::kInvalidArgument ? kExitBadCommandLine : kExitFailure;
 }
 
-Daemon::Daemon(std::string program, std::string description, ServerOptions defaults)
-    : program_(std::move(program)), options_(std::move(defaults)) {
+Daemon::Daemon(std::string program, std::string description, std::string example,
+               ServerOptions defaults, std::source_location where)
+    : program_(std::move(program)),
+      defaults_(std::move(defaults)),
+      options_(defaults_),
+      command_line_(program_,
+                    absl::StrCat("usage: ", program_, " [flags]\n\n", WrapText(description),
+                                 "\nexample:\n  ", example, "\n")) {
   BlockShutdownSignals();
   SetLogService(program_);
-  flags_ = std::make_unique<FlagSet>(program_, std::move(description));
-  AddServerFlags(flags_.get(), &options_);
+  SetServerFlagDefaults(defaults_);
+  command_line_.TakeFlagsDefinedIn(where.file_name()).TakeConfigFile();
+  TakeServerFlags(command_line_);
 }
 
 std::optional<int> Daemon::ParseFlags(int argc, const char* const* argv) {
-  if (absl::Status s = flags_->Parse(argc, argv); !s.ok()) {
-    // Whatever the parser's code (a --config file that is missing is NOT_FOUND): the command
-    // line is wrong.
+  if (absl::Status s = command_line_.Parse(argc, argv); !s.ok()) {
     std::cerr << program_ << ": " << s.message() << "\n(see --help)\n";
     return kExitBadCommandLine;
   }
-  if (flags_->help_requested()) {
-    std::cout << flags_->Help() << kExitStatusHelp;
+  if (command_line_.help()) {
+    std::cout << command_line_.Help() << kExitStatusHelp;
     return kExitClean;
   }
+  options_ = ServerOptionsFromFlags(defaults_);
   return std::nullopt;
 }
 

@@ -1,25 +1,31 @@
 // rpc::Daemon: the main() every inkcell daemon shares. It blocks the shutdown signals before any
-// thread starts, parses the shared server flags and the daemon's own with FlagSet (--help
-// prints them with the exit statuses below), builds the rpc::Server (health, reflection, TLS,
-// tokens, pool; server.h), prints "listening on HOST:PORT" once serving (tests and the simulated
-// cell wait for that line), waits for SIGTERM/SIGINT and shuts down within the server's bound
-// (shutdown_deadline_s + shutdown_grace_s, plus the daemon's own slack when it has more to stop).
+// thread starts, parses the command line (common/command_line.h: Abseil flags) into the shared
+// server flags (flags.h) and the daemon's own, the ABSL_FLAGs defined in its main.cc (--help
+// prints what the daemon is for, an example, every flag with its default, and the exit statuses
+// below), builds the rpc::Server (health, reflection, TLS, tokens, pool; server.h), prints
+// "listening on HOST:PORT" once serving (tests and the simulated cell wait for that line), waits
+// for SIGTERM/SIGINT and shuts down within the server's bound (shutdown_deadline_s +
+// shutdown_grace_s, plus the daemon's own slack when it has more to stop).
 //
 // Exit status, the same for every daemon:
 //   0  clean: --help, or a shutdown on SIGTERM/SIGINT (also when stuck work had to be abandoned
 //      at the bound; the process then ends at once, see server.h);
 //   1  runtime failure: a file, directory or store that cannot be read, created or opened, an
 //      address that cannot be bound, a failure while starting;
-//   2  bad command line: a flag or --config file that does not parse, or a flag value refused as
-//      such (INVALID_ARGUMENT, naming the flag).
+//   2  bad command line: an unknown flag, a missing or malformed value (a number that does not
+//      parse or is not finite), a --config file that is missing or does not parse, or a flag
+//      value refused as such (INVALID_ARGUMENT, naming the flag).
+//
+//   ABSL_FLAG(std::string, file_root, "", "image paths are opened beneath this directory only");
 //
 //   int main(int argc, char** argv) {
 //     inkcell::rpc::ServerOptions defaults;
 //     defaults.listen = "127.0.0.1:7004";
-//     inkcell::rpc::Daemon daemon("inkcell-inspectd", "The inspection service: ...", defaults);
-//     InspectionServiceOptions options;
-//     daemon.flags().AddString("file-root", &options.file_root, "...");
+//     inkcell::rpc::Daemon daemon("inkcell-inspectd", "The inspection service: ...",
+//                                 "inkcell-inspectd --listen 127.0.0.1:7004", defaults);
 //     if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;  // --help, bad
+//     InspectionServiceOptions options;
+//     options.file_root = absl::GetFlag(FLAGS_file_root);
 //     if (absl::Status s = PrepareFileRoot(options); !s.ok()) return daemon.Fail(s);
 //     auto server = daemon.CreateServer();
 //     if (!server.ok()) return daemon.Fail(server.status());
@@ -31,12 +37,13 @@
 #include <functional>
 #include <memory>
 #include <optional>
+#include <source_location>
 #include <string>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
-#include "common/rpc/flags.h"
+#include "common/command_line.h"
 #include "common/rpc/server.h"
 #include "common/rpc/server_options.h"
 
@@ -66,20 +73,25 @@ struct ServeOptions {
 class Daemon {
  public:
   /// Blocks SIGTERM/SIGINT in this thread and every thread started after it (make the Daemon
-  /// before any thread starts), names the log's service `program`, and registers the shared
-  /// server flags with `defaults` as their defaults.
-  Daemon(std::string program, std::string description, ServerOptions defaults = {});
+  /// before any thread starts) and names the log's service `program`. The command line takes
+  /// the shared server flags, set to `defaults`, `--config FILE`, and the daemon's own flags:
+  /// every ABSL_FLAG defined in the file that makes the Daemon (`where`, its main.cc).
+  /// `description` says what the daemon is for and `example` shows a command line; --help
+  /// prints both.
+  Daemon(std::string program, std::string description, std::string example,
+         ServerOptions defaults = {}, std::source_location where = std::source_location::current());
   Daemon(const Daemon&) = delete;
   Daemon& operator=(const Daemon&) = delete;
 
-  /// Where the daemon adds its own flags (before ParseFlags).
-  FlagSet& flags() { return *flags_; }
+  /// The command line (ParseFlags parses it; Given() says which flags were set).
+  CommandLine& command_line() { return command_line_; }
   /// The shared server options, as parsed.
   const ServerOptions& server_options() const { return options_; }
   const std::string& program() const { return program_; }
 
-  /// Parses argv[1..] (and --config). nullopt: carry on. Otherwise the exit status main()
-  /// returns now: 0 after printing --help, 2 after saying what is wrong with the command line.
+  /// Parses argv[1..] (and --config). nullopt: carry on, the flags hold their values. Otherwise
+  /// the exit status main() returns now: 0 after printing --help, 2 after saying what is wrong
+  /// with the command line.
   std::optional<int> ParseFlags(int argc, const char* const* argv);
 
   /// Says "PROGRAM: [what: ]message" on stderr ("(see --help)" too when the command line is
@@ -98,8 +110,8 @@ class Daemon {
 
  private:
   std::string program_;
-  ServerOptions options_;
-  std::unique_ptr<FlagSet> flags_;  // holds pointers into options_
+  ServerOptions defaults_, options_;
+  CommandLine command_line_;
 };
 
 }  // namespace inkcell::rpc

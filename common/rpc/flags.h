@@ -1,54 +1,32 @@
-// Command-line flags for the daemons: --name VALUE or --name=VALUE, boolean --name, --help, and
-// `--config FILE`: a JSON object whose keys are flag names ({"listen": "0.0.0.0:7001",
-// "tls-cert": "/etc/inkcell/scand.pem"}); the command line overrides the file.
+// The flags every inkcell daemon shares, as Abseil flags: --listen, --tls-cert, --tls-key,
+// --tls-ca, --tokens, --max-receive-bytes, --max-send-bytes, --workers, --queue, --stuck-after,
+// --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make (server_options.h,
+// whose Validate() judges them). rpc::Daemon (daemon_main.h) uses these; a daemon's main needs
+// them only through it.
 //
-//   inkcell::rpc::FlagSet flags("inkcell-scand", "The scan service.");
-//   std::string data_dir = "/var/lib/inkcell";
-//   flags.AddString("data-dir", &data_dir, "where uploads and results are kept");
-//   if (absl::Status s = flags.Parse(argc, argv); !s.ok()) { ...print s, exit 2... }
-//   if (flags.help_requested()) { std::cout << flags.Help(); return 0; }
+//   inkcell::rpc::ServerOptions defaults;
+//   defaults.listen = "127.0.0.1:7004";                // this daemon's default
+//   inkcell::rpc::SetServerFlagDefaults(defaults);     // before parsing
+//   inkcell::CommandLine cl("inkcell-inspectd", "...");
+//   inkcell::rpc::TakeServerFlags(cl);
+//   ... cl.Parse(argc, argv) ...
+//   inkcell::rpc::ServerOptions options = inkcell::rpc::ServerOptionsFromFlags(defaults);
 #pragma once
 
-#include <cstdint>
-#include <functional>
-#include <string>
-#include <vector>
-
-#include "absl/status/status.h"
-#include "absl/strings/string_view.h"
+#include "common/command_line.h"
+#include "common/rpc/server_options.h"
 
 namespace inkcell::rpc {
 
-class FlagSet {
- public:
-  FlagSet(std::string program, std::string description);
+/// Sets the shared flags to `defaults` (a daemon's own defaults; the command line overrides them
+/// and --help shows them).
+void SetServerFlagDefaults(const ServerOptions& defaults);
 
-  void AddString(const std::string& name, std::string* out, const std::string& help);
-  void AddInt(const std::string& name, int* out, const std::string& help);
-  void AddUint64(const std::string& name, std::uint64_t* out, const std::string& help);
-  void AddDouble(const std::string& name, double* out, const std::string& help);
-  void AddBool(const std::string& name, bool* out, const std::string& help);
+/// Takes the shared flags on `command_line`.
+void TakeServerFlags(CommandLine& command_line);
 
-  /// Parses argv[1..]. INVALID_ARGUMENT naming the flag for an unknown flag, a missing or
-  /// malformed value, or a bad --config file (NOT_FOUND when it does not exist).
-  absl::Status Parse(int argc, const char* const* argv);
-  /// True after Parse saw --help or -h.
-  bool help_requested() const { return help_; }
-  /// Usage text with every flag, its default and help.
-  std::string Help() const;
-
- private:
-  struct Flag {
-    std::string name, help, kind, default_text;
-    std::function<bool(const std::string&)> set;  // false when the value does not parse
-  };
-  Flag* Find(absl::string_view name);
-  absl::Status Set(Flag& flag, const std::string& value, absl::string_view where);
-  absl::Status ApplyConfigFile(const std::string& path);
-
-  std::string program_, description_;
-  std::vector<Flag> flags_;
-  bool help_ = false;
-};
+/// `base` with every field the shared flags set replaced by the flag's value (the keepalive
+/// settings have no flag and stay `base`'s).
+ServerOptions ServerOptionsFromFlags(ServerOptions base);
 
 }  // namespace inkcell::rpc

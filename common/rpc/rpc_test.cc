@@ -1,5 +1,6 @@
-// Unit tests of the rpc bootstrap pieces that need no server: pool, flags, options, tokens and
-// roles, status conversion, log lines. (Servers over real gRPC: tests/service_test.)
+// Unit tests of the rpc bootstrap pieces that need no server: pool, options, tokens and
+// roles, status conversion, log lines (the flags: daemon_main_test). (Servers over real gRPC:
+// tests/service_test.)
 #include <atomic>
 #include <cstdio>
 #include <fstream>
@@ -9,7 +10,6 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/rpc/auth.h"
-#include "common/rpc/flags.h"
 #include "common/rpc/log.h"
 #include "common/rpc/server_options.h"
 #include "common/rpc/status.h"
@@ -121,31 +121,6 @@ TEST(WorkerPoolTest, ValidatesOptions) {
   EXPECT_FALSE(WorkerPool::Create({.threads = 0}).ok());
   EXPECT_FALSE(WorkerPool::Create({.threads = 1, .queue_capacity = -1}).ok());
   EXPECT_FALSE(WorkerPool::Create({.threads = 1, .stuck_after_s = 0}).ok());
-}
-
-TEST(FlagSetTest, ParsesFormsAndConfigFileWithCommandLineOverride) {
-  const std::string config = ::testing::TempDir() + "/rpc_test_config.json";
-  std::ofstream(config) << R"({"listen": "127.0.0.1:7001", "workers": 3, "data-dir": "/a"})";
-  ServerOptions o;
-  std::string data_dir;
-  FlagSet flags("prog", "desc");
-  AddServerFlags(&flags, &o);
-  flags.AddString("data-dir", &data_dir, "dir");
-  const char* argv[] = {"prog", "--config", config.c_str(), "--workers=5", "--queue", "7"};
-  ASSERT_TRUE(flags.Parse(6, argv).ok());
-  EXPECT_EQ(o.listen, "127.0.0.1:7001");
-  EXPECT_EQ(o.pool.threads, 5);
-  EXPECT_EQ(o.pool.queue_capacity, 7);
-  EXPECT_EQ(data_dir, "/a");
-  EXPECT_NE(flags.Help().find("--tls-ca"), std::string::npos);
-
-  FlagSet bad("prog", "");
-  int n = 0;
-  bad.AddInt("n", &n, "");
-  const char* unknown[] = {"prog", "--nope"};
-  EXPECT_EQ(bad.Parse(2, unknown).message(), "unknown flag --nope");
-  const char* notint[] = {"prog", "--n", "x"};
-  EXPECT_EQ(bad.Parse(3, notint).code(), absl::StatusCode::kInvalidArgument);
 }
 
 TEST(ServerOptionsTest, InsecureOnlyOnLoopback) {

@@ -92,31 +92,4 @@ absl::Status ServerOptions::Validate() const {
   return absl::OkStatus();
 }
 
-void AddServerFlags(FlagSet* flags, ServerOptions* o) {
-  flags->AddString("listen", &o->listen, "HOST:PORT to serve on; port 0 picks a free port");
-  flags->AddString("tls-cert", &o->tls_cert, "PEM server certificate chain (enables TLS)");
-  flags->AddString("tls-key", &o->tls_key, "PEM server private key");
-  flags->AddString("tls-ca", &o->tls_ca,
-                   "PEM CA bundle: require and verify client certificates (mutual TLS)");
-  flags->AddString("tokens", &o->tokens_file,
-                   "bearer-token file, lines 'ROLE TOKEN [NAME]', roles mes/operator/admin; "
-                   "tokens 32+ printable characters without '#', '#' comments on lines of "
-                   "their own; a client that fails authentication 3 times is locked out for "
-                   "1 s, doubling per further failure up to 60 s");
-  flags->AddInt("max-receive-bytes", &o->max_receive_bytes, "largest accepted message, bytes");
-  flags->AddInt("max-send-bytes", &o->max_send_bytes, "largest sent message, bytes");
-  flags->AddInt("workers", &o->pool.threads, "worker threads for the heavy stage work");
-  flags->AddInt("queue", &o->pool.queue_capacity,
-                "tasks that may wait for a worker; beyond it calls get RESOURCE_EXHAUSTED");
-  flags->AddDouble("stuck-after", &o->pool.stuck_after_s,
-                   "seconds after which a running task counts as stuck; while every worker runs "
-                   "a stuck task, health says NOT_SERVING");
-  flags->AddDouble("shutdown-deadline", &o->shutdown_deadline_s,
-                   "seconds calls get to finish on SIGTERM before they are cancelled");
-  flags->AddDouble("shutdown-grace", &o->shutdown_grace_s,
-                   "seconds cancelled calls and queued work get after the deadline; then stuck "
-                   "work is abandoned, so shutdown ends within --shutdown-deadline + "
-                   "--shutdown-grace seconds whatever is in flight");
-}
-
 }  // namespace inkcell::rpc

@@ -1,7 +1,6 @@
 // Options every inkcell daemon shares: where to listen, TLS/mTLS files, bearer tokens, message
-// size limits, keepalive policy, shutdown bounds and the bounded worker pool; plus the flags
-// that set them (--listen, --tls-cert, --tls-key, --tls-ca, --tokens, --max-receive-bytes,
-// --workers, --queue, --stuck-after, --shutdown-deadline, --shutdown-grace).
+// size limits, keepalive policy, shutdown bounds and the bounded worker pool. The flags that set
+// them (--listen, --tls-cert, ...) are in flags.h.
 //
 // Shutdown is bounded whatever is in flight: it returns at most
 // shutdown_deadline_s + shutdown_grace_s + 0.2 s after it began. Calls get
@@ -9,17 +8,14 @@
 // shutdown_grace_s more; work still stuck after that (a task blocked on a FIFO) is abandoned.
 //
 //   inkcell::rpc::ServerOptions options;            // 127.0.0.1:0, insecure, 2 MiB receive limit
-//   inkcell::rpc::FlagSet flags("inkcell-scand", "...");
-//   inkcell::rpc::AddServerFlags(&flags, &options);
-//   INKCELL_RETURN_IF_ERROR(flags.Parse(argc, argv));
-//   INKCELL_RETURN_IF_ERROR(options.Validate());    // e.g. refuses insecure on 0.0.0.0
+//   options.listen = "0.0.0.0:7001";
+//   INKCELL_RETURN_IF_ERROR(options.Validate());    // refuses insecure on 0.0.0.0
 #pragma once
 
 #include <string>
 
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
-#include "common/rpc/flags.h"
 #include "common/rpc/worker_pool.h"
 
 namespace inkcell::rpc {
@@ -55,9 +51,6 @@ struct ServerOptions {
   absl::Status Validate() const;
   bool tls() const { return !tls_cert.empty(); }
 };
-
-/// Registers the flags above on `flags`, writing into `options` (whose values are the defaults).
-void AddServerFlags(FlagSet* flags, ServerOptions* options);
 
 /// Splits "HOST:PORT" / "[V6]:PORT". INVALID_ARGUMENT naming `--listen` when malformed.
 absl::Status SplitHostPort(absl::string_view address, std::string* host, int* port);

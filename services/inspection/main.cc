@@ -1,11 +1,20 @@
 // inkcell-inspectd: the inspection service daemon (inkcell.v1.InspectionService): before/after
-// images of a ball → coverage, overflow, pass/fail. See common/rpc/server.h for the shared flags
+// images of a ball → coverage, overflow, pass/fail. See common/rpc/flags.h for the shared flags
 // and common/rpc/daemon_main.h for start-up, shutdown and exit statuses.
 //
 //   inkcell-inspectd --listen 127.0.0.1:7004
+#include <string>
+
+#include "absl/flags/flag.h"
 #include "common/allocator_tuning.h"
 #include "common/rpc/daemon_main.h"
 #include "services/inspection/server/inspection_service.h"
+
+ABSL_FLAG(std::string, file_root, inkcell::inspection_server::InspectionServiceOptions{}.file_root,
+          "image, recipe and overlay paths are opened beneath this directory only (default "
+          "inkcell-data/files, created)");
+ABSL_FLAG(std::string, model, inkcell::inspection_server::InspectionServiceOptions{}.model_path,
+          "ONNX segmentation model (empty: classical segmentation)");
 
 int main(int argc, char** argv) {
   // Large images/clouds: transparent huge pages and freed memory kept in the process (first
@@ -18,14 +27,11 @@ int main(int argc, char** argv) {
       "inkcell-inspectd",
       "The inspection service: before/after images of a ball -> registration, groove and ink "
       "masks, coverage, overflow and pass/fail against the recipe (inkcell.v1.InspectionService).",
-      defaults);
-  inkcell::inspection_server::InspectionServiceOptions options;
-  daemon.flags().AddString("file-root", &options.file_root,
-                           "image, recipe and overlay paths are opened beneath this directory "
-                           "only (default inkcell-data/files, created)");
-  daemon.flags().AddString("model", &options.model_path,
-                           "ONNX segmentation model (empty: classical segmentation)");
+      "inkcell-inspectd --listen 127.0.0.1:7004 --file-root /data/inspection/files", defaults);
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
+  inkcell::inspection_server::InspectionServiceOptions options;
+  options.file_root = absl::GetFlag(FLAGS_file_root);
+  options.model_path = absl::GetFlag(FLAGS_model);
   if (absl::Status s = inkcell::inspection_server::PrepareFileRoot(options); !s.ok()) {
     return daemon.Fail(s);
   }

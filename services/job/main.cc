@@ -13,6 +13,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
@@ -54,6 +55,29 @@ constexpr double kShutdownSlackS = 5.0;
 
 }  // namespace
 
+ABSL_FLAG(std::string, store, "inkcell-jobs.db", "SQLite job store file (created when missing)");
+ABSL_FLAG(std::string, scan, "127.0.0.1:7001", "scan service HOST:PORT");
+ABSL_FLAG(std::string, planning, "127.0.0.1:7002", "planning service HOST:PORT");
+ABSL_FLAG(std::string, motion, "127.0.0.1:7003", "motion service HOST:PORT");
+ABSL_FLAG(std::string, inspection, "127.0.0.1:7004", "inspection service HOST:PORT");
+ABSL_FLAG(std::string, peer_tls_ca, "", "CA bundle for TLS to the peers (empty: insecure)");
+ABSL_FLAG(std::string, peer_tls_cert, "", "client certificate for mTLS to the peers");
+ABSL_FLAG(std::string, peer_tls_key, "", "client key for mTLS to the peers");
+ABSL_FLAG(std::string, peer_token, "", "bearer token sent to the peers (needs TLS)");
+ABSL_FLAG(std::string, peer_token_file, "",
+          "file holding the bearer token for the peers (keeps it off the command line)");
+ABSL_FLAG(std::string, camera_dir, "",
+          "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
+ABSL_FLAG(std::string, scan_root, inkcell::job::kDefaultScanRoot,
+          "absolute directory a job's scan_path must lie beneath (relative paths are taken "
+          "beneath it); the scan service reads ROOT/REL beneath its own --file-root, which must "
+          "be this same directory");
+ABSL_FLAG(double, camera_wait_s, 30, "how long inspection waits for the camera's images (s)");
+ABSL_FLAG(double, ink_speed_mm_s, 0,
+          "pen speed on the curves for every job, mm/s (0 = the recipe's)");
+ABSL_FLAG(int, job_workers, 1, "jobs advanced at once (1 per robot)");
+ABSL_FLAG(int, max_attempts, 3, "attempts per idempotent stage");
+
 int main(int argc, char** argv) {
   inkcell::rpc::ServerOptions defaults;
   defaults.listen = "127.0.0.1:7005";
@@ -71,41 +95,26 @@ int main(int argc, char** argv) {
       "whatever is in "
       "flight: stage calls are cancelled (an interrupted scan, plan or inspection is resumed at "
       "the next start; an interrupted execution is quick-stopped and its job is IN_DOUBT).",
+      "inkcell-jobd --listen 127.0.0.1:7005 --store /var/lib/inkcell/jobs.db --camera-dir "
+      "/data/camera --scan-root /data/scan/files",
       defaults);
-  inkcell::rpc::FlagSet& flags = daemon.flags();
-  std::string store_path = "inkcell-jobs.db";
-  std::string scan_peer = "127.0.0.1:7001", plan_peer = "127.0.0.1:7002",
-              motion_peer = "127.0.0.1:7003", inspect_peer = "127.0.0.1:7004";
-  std::string peer_ca, peer_cert, peer_key, peer_token, peer_token_file;
-  std::string camera_dir;
-  std::string scan_root = inkcell::job::kDefaultScanRoot;
-  int workers = 1, max_attempts = 3;
-  double camera_wait_s = 30;
-  double ink_speed = 0;
-  flags.AddString("store", &store_path, "SQLite job store file (created when missing)");
-  flags.AddString("scan", &scan_peer, "scan service HOST:PORT");
-  flags.AddString("planning", &plan_peer, "planning service HOST:PORT");
-  flags.AddString("motion", &motion_peer, "motion service HOST:PORT");
-  flags.AddString("inspection", &inspect_peer, "inspection service HOST:PORT");
-  flags.AddString("peer-tls-ca", &peer_ca, "CA bundle for TLS to the peers (empty: insecure)");
-  flags.AddString("peer-tls-cert", &peer_cert, "client certificate for mTLS to the peers");
-  flags.AddString("peer-tls-key", &peer_key, "client key for mTLS to the peers");
-  flags.AddString("peer-token", &peer_token, "bearer token sent to the peers (needs TLS)");
-  flags.AddString("peer-token-file", &peer_token_file,
-                  "file holding the bearer token for the peers (keeps it off the command line)");
-  flags.AddString("camera-dir", &camera_dir,
-                  "where the camera writes DIR/<ball_id>/{before,after}.png (required)");
-  flags.AddString("scan-root", &scan_root,
-                  "absolute directory a job's scan_path must lie beneath (relative paths are "
-                  "taken beneath it); the scan service reads ROOT/REL beneath its own "
-                  "--file-root, which must be this same directory");
-  flags.AddDouble("camera-wait-s", &camera_wait_s,
-                  "how long inspection waits for the camera's images (s)");
-  flags.AddDouble("ink-speed-mm-s", &ink_speed,
-                  "pen speed on the curves for every job, mm/s (0 = the recipe's)");
-  flags.AddInt("job-workers", &workers, "jobs advanced at once (1 per robot)");
-  flags.AddInt("max-attempts", &max_attempts, "attempts per idempotent stage");
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
+  const std::string store_path = absl::GetFlag(FLAGS_store);
+  const std::string scan_peer = absl::GetFlag(FLAGS_scan),
+                    plan_peer = absl::GetFlag(FLAGS_planning),
+                    motion_peer = absl::GetFlag(FLAGS_motion),
+                    inspect_peer = absl::GetFlag(FLAGS_inspection);
+  const std::string peer_ca = absl::GetFlag(FLAGS_peer_tls_ca),
+                    peer_cert = absl::GetFlag(FLAGS_peer_tls_cert),
+                    peer_key = absl::GetFlag(FLAGS_peer_tls_key),
+                    peer_token_file = absl::GetFlag(FLAGS_peer_token_file);
+  std::string peer_token = absl::GetFlag(FLAGS_peer_token);
+  const std::string camera_dir = absl::GetFlag(FLAGS_camera_dir);
+  const std::string scan_root = absl::GetFlag(FLAGS_scan_root);
+  const int workers = absl::GetFlag(FLAGS_job_workers),
+            max_attempts = absl::GetFlag(FLAGS_max_attempts);
+  const double camera_wait_s = absl::GetFlag(FLAGS_camera_wait_s);
+  const double ink_speed = absl::GetFlag(FLAGS_ink_speed_mm_s);
   if (!peer_token_file.empty()) {
     absl::StatusOr<std::string> t = inkcell::ReadFileToString(peer_token_file, 4096);
     if (!t.ok()) return daemon.Fail(t.status(), "--peer-token-file");

@@ -15,11 +15,42 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <string>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "common/rpc/daemon_main.h"
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/server/motion_service.h"
+
+namespace {
+using Defaults = inkcell::motion_server::MotionServiceOptions;
+}  // namespace
+
+ABSL_FLAG(std::string, data_dir, Defaults{}.data_dir,
+          "trajectories, operation records and feedback (DIR/trajectories, DIR/ops, "
+          "DIR/executions)");
+ABSL_FLAG(std::string, plan_data, Defaults{}.plan_data,
+          "the planning service's data dir (plans/<plan_id>/plan.json)");
+ABSL_FLAG(std::string, cell, Defaults{}.cell_path, "cell JSON (default: the built-in cell)");
+ABSL_FLAG(std::string, bus, "", inkcell::motion_exec::kBusFlagHelp);
+ABSL_FLAG(std::string, sim_faults, "",
+          "with --bus sim: simulator faults, ';'-separated (e.g. 'estop@500')");
+ABSL_FLAG(double, cycle_ms, Defaults{}.cycle_ms, "bus cycle, ms");
+ABSL_FLAG(int, rt_priority, Defaults{}.rt_priority,
+          "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root; not with --bus "
+          "sim, whose virtual-time cycle never sleeps)");
+ABSL_FLAG(double, reply_timeout_cycles, Defaults{}.tolerance.reply_timeout_cycles,
+          inkcell::motion_exec::kReplyTimeoutFlagHelp);
+ABSL_FLAG(double, overrun_stop_cycles, Defaults{}.tolerance.overrun_stop_cycles,
+          inkcell::motion_exec::kOverrunStopFlagHelp);
+ABSL_FLAG(int, wkc_error_tolerance, Defaults{}.tolerance.wkc_error_tolerance,
+          inkcell::motion_exec::kWkcToleranceFlagHelp);
+ABSL_FLAG(int, max_execute_streams, Defaults{}.max_execute_streams,
+          "Execute streams open at once (each holds a thread); more get RESOURCE_EXHAUSTED");
+ABSL_FLAG(std::uint64_t, max_trajectory_samples, Defaults{}.max_trajectory_samples,
+          "longest trajectory planned or executed, in bus cycles (2000000 = 2000 s at 1 ms); "
+          "longer is RESOURCE_EXHAUSTED");
 
 int main(int argc, char** argv) {
   namespace mx = inkcell::motion_exec;
@@ -39,36 +70,25 @@ int main(int argc, char** argv) {
                 "sim (simulated cells, the demo, tests), never for a real cell."
               : "This is the production build: no simulator, --bus raw:IFNAME; --bus sim is "
                 "inkcell-motiond-sim's."),
+      "inkcell-motiond --listen 127.0.0.1:7003 --data-dir DATA --plan-data PLANNING_DATA --bus "
+      "raw:eth1",
       defaults);
-  inkcell::motion_server::MotionServiceOptions options;
-  std::uint64_t max_trajectory_samples = options.max_trajectory_samples;
-  inkcell::rpc::FlagSet& flags = daemon.flags();
-  flags.AddString("data-dir", &options.data_dir,
-                  "trajectories, operation records and feedback (DIR/trajectories, DIR/ops, "
-                  "DIR/executions)");
-  flags.AddString("plan-data", &options.plan_data,
-                  "the planning service's data dir (plans/<plan_id>/plan.json)");
-  flags.AddString("cell", &options.cell_path, "cell JSON (default: the built-in cell)");
-  flags.AddString("bus", &options.bus.spec, absl::StrCat(mx::kBusFlagHelp, " (required)"));
-  flags.AddString("sim-faults", &options.bus.sim_faults,
-                  "with --bus sim: simulator faults, ';'-separated (e.g. 'estop@500')");
-  flags.AddDouble("cycle-ms", &options.cycle_ms, "bus cycle, ms");
-  flags.AddInt("rt-priority", &options.rt_priority,
-               "SCHED_FIFO priority of the bus cycle thread (0 = normal; needs root; not with "
-               "--bus sim, whose virtual-time cycle never sleeps)");
-  flags.AddDouble("reply-timeout-cycles", &options.tolerance.reply_timeout_cycles,
-                  mx::kReplyTimeoutFlagHelp);
-  flags.AddDouble("overrun-stop-cycles", &options.tolerance.overrun_stop_cycles,
-                  mx::kOverrunStopFlagHelp);
-  flags.AddInt("wkc-error-tolerance", &options.tolerance.wkc_error_tolerance,
-               mx::kWkcToleranceFlagHelp);
-  flags.AddInt("max-execute-streams", &options.max_execute_streams,
-               "Execute streams open at once (each holds a thread); more get RESOURCE_EXHAUSTED");
-  flags.AddUint64("max-trajectory-samples", &max_trajectory_samples,
-                  "longest trajectory planned or executed, in bus cycles (2000000 = 2000 s at "
-                  "1 ms); longer is RESOURCE_EXHAUSTED");
+  daemon.command_line().Take(FLAGS_bus, absl::StrCat(mx::kBusFlagHelp, " (required)"));
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
-  options.max_trajectory_samples = static_cast<std::size_t>(max_trajectory_samples);
+  inkcell::motion_server::MotionServiceOptions options;
+  options.data_dir = absl::GetFlag(FLAGS_data_dir);
+  options.plan_data = absl::GetFlag(FLAGS_plan_data);
+  options.cell_path = absl::GetFlag(FLAGS_cell);
+  options.bus.spec = absl::GetFlag(FLAGS_bus);
+  options.bus.sim_faults = absl::GetFlag(FLAGS_sim_faults);
+  options.cycle_ms = absl::GetFlag(FLAGS_cycle_ms);
+  options.rt_priority = absl::GetFlag(FLAGS_rt_priority);
+  options.tolerance.reply_timeout_cycles = absl::GetFlag(FLAGS_reply_timeout_cycles);
+  options.tolerance.overrun_stop_cycles = absl::GetFlag(FLAGS_overrun_stop_cycles);
+  options.tolerance.wkc_error_tolerance = absl::GetFlag(FLAGS_wkc_error_tolerance);
+  options.max_execute_streams = absl::GetFlag(FLAGS_max_execute_streams);
+  options.max_trajectory_samples =
+      static_cast<std::size_t>(absl::GetFlag(FLAGS_max_trajectory_samples));
   options.bus.simulator = simulator;
   // A missing or unknown bus is a command-line error (exit 2) before anything starts.
   absl::StatusOr<mx::BusSpec> bus = mx::ParseBusSpec(options.bus.spec);

@@ -1,25 +1,31 @@
 // inkcell-pland: the planning service daemon (inkcell.v1.PlanningService). See
-// common/rpc/server.h for the shared flags (--listen, TLS, tokens, limits, pool),
+// common/rpc/flags.h for the shared flags (--listen, TLS, tokens, limits, pool),
 // common/rpc/daemon_main.h for start-up, shutdown and exit statuses, and plan_store.h for the
 // data layout.
 //
 //   inkcell-pland --listen 127.0.0.1:7002 --data-dir /var/lib/inkcell --scan-data /var/lib/inkcell
 //   # prints "listening on 127.0.0.1:7002"; SIGTERM → graceful shutdown, exit 0
+#include <string>
+
+#include "absl/flags/flag.h"
 #include "common/rpc/daemon_main.h"
 #include "services/planning/server/planning_service.h"
 
+ABSL_FLAG(std::string, data_dir, "inkcell-data", "where plans are written (DIR/plans)");
+ABSL_FLAG(std::string, scan_data, "inkcell-data",
+          "the scan service's --data-dir (processed scans are read from DIR/scans)");
+
 int main(int argc, char** argv) {
-  inkcell::rpc::Daemon daemon("inkcell-pland",
-                              "The planning service: processed scan -> ordered ink curves with "
-                              "tool poses and a preview (inkcell.v1.PlanningService).");
-  inkcell::planning_server::PlanStoreOptions store;
-  store.data_dir = "inkcell-data";
-  store.scan_data_dir = "inkcell-data";
-  daemon.flags().AddString("data-dir", &store.data_dir, "where plans are written (DIR/plans)");
-  daemon.flags().AddString(
-      "scan-data", &store.scan_data_dir,
-      "the scan service's --data-dir (processed scans are read from DIR/scans)");
+  inkcell::rpc::Daemon daemon(
+      "inkcell-pland",
+      "The planning service: processed scan -> ordered ink curves with tool poses and a preview "
+      "(inkcell.v1.PlanningService).",
+      "inkcell-pland --listen 127.0.0.1:7002 --data-dir /var/lib/inkcell --scan-data "
+      "/var/lib/inkcell");
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
+  inkcell::planning_server::PlanStoreOptions store;
+  store.data_dir = absl::GetFlag(FLAGS_data_dir);
+  store.scan_data_dir = absl::GetFlag(FLAGS_scan_data);
   auto server = daemon.CreateServer();
   if (!server.ok()) return daemon.Fail(server.status());
   auto service = inkcell::planning_server::MakePlanningService(store, &(*server)->pool());

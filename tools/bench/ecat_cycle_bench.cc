@@ -21,13 +21,14 @@
 #include <string>
 #include <thread>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "common/command_line.h"
 #include "services/motion/core/cell.h"
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/master.h"
 #include "services/motion/ethercat/transport.h"
 #include "sim/ecat/slave_chain.h"
-#include "tools/inkcell/args.h"
 
 namespace ec = inkcell::ethercat;
 
@@ -88,26 +89,37 @@ class VethSim {
 
 }  // namespace
 
+ABSL_FLAG(double, seconds, 60, "duration of the cyclic run, s (0..3600]");
+ABSL_FLAG(double, cycle_ms, 1, "bus cycle, ms [0.1, 100]");
+ABSL_FLAG(std::string, mode, "auto", "auto (veth when root), veth or in-memory");
+ABSL_FLAG(int, rt_priority, geteuid() == 0 ? 80 : 0,
+          "SCHED_FIFO priority of master and simulator (0 = off; default 80 as root)");
+
 int main(int argc, char** argv) {
-  double seconds = 60, cycle_ms = 1;
-  std::string mode = "auto";
-  std::int64_t rt_priority = geteuid() == 0 ? 80 : 0;
-  inkcell::cli::Args args(
-      "ecat_cycle_bench [--seconds 60] [--cycle-ms 1] [--mode auto|veth|in-memory]",
-      "Runs the EtherCAT cyclic loop against the slave simulator and prints the cycle-period "
-      "jitter.");
-  args.AddDouble("seconds", &seconds, "duration of the cyclic run, s");
-  args.AddDouble("cycle-ms", &cycle_ms, "bus cycle, ms");
-  args.AddString("mode", &mode, "auto (veth when root), veth or in-memory");
-  args.AddInt("rt-priority", &rt_priority, "SCHED_FIFO priority of master and simulator (0 = off)");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  inkcell::CommandLine command_line(
+      "ecat_cycle_bench",
+      "usage: ecat_cycle_bench [--seconds 60] [--cycle-ms 1] [--mode auto|veth|in-memory]\n\n"
+      "Runs the EtherCAT cyclic loop against the slave simulator and prints the cycle-period\n"
+      "jitter.\n\n"
+      "example:\n  ecat_cycle_bench --seconds 60 --mode veth\n");
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const double seconds = absl::GetFlag(FLAGS_seconds), cycle_ms = absl::GetFlag(FLAGS_cycle_ms);
+  std::string mode = absl::GetFlag(FLAGS_mode);
+  const std::int64_t rt_priority = absl::GetFlag(FLAGS_rt_priority);
+  if (rt_priority < 0 || rt_priority > 99) {
+    std::fprintf(stderr, "ecat_cycle_bench: --rt-priority %lld is not 0..99 (see --help)\n",
+                 static_cast<long long>(rt_priority));
+    return 2;
+  }
   if (mode == "auto") mode = geteuid() == 0 ? "veth" : "in-memory";
   if (mode != "veth" && mode != "in-memory") {
-    std::fprintf(stderr, "error: --mode %s is not auto, veth or in-memory\n", mode.c_str());
+    std::fprintf(stderr, "ecat_cycle_bench: --mode %s is not auto, veth or in-memory\n",
+                 mode.c_str());
     return 2;
   }
   if (!(seconds > 0 && seconds <= 3600) || !(cycle_ms >= 0.1 && cycle_ms <= 100)) {
-    std::fprintf(stderr, "error: --seconds in (0, 3600], --cycle-ms in [0.1, 100]\n");
+    std::fprintf(stderr, "ecat_cycle_bench: --seconds in (0, 3600], --cycle-ms in [0.1, 100]\n");
     return 2;
   }
   const inkcell::motion::Cell cell = inkcell::motion::DefaultCell();

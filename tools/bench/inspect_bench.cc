@@ -9,36 +9,50 @@
 //   inspect_bench [--runs N] [--width W --height H] [--plain 1]
 #include <algorithm>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <ctime>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "absl/flags/flag.h"
 #include "common/allocator_tuning.h"
+#include "common/command_line.h"
 #include "common/stopwatch.h"
 #include "opencv2/core.hpp"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
 #include "sim/render/renderer.h"
 
+ABSL_FLAG(std::uint32_t, runs, 5,
+          "inspection runs: the first is cold, the median of the rest warm");
+ABSL_FLAG(std::uint32_t, width, 2592, "image width, px (64..10000)");
+ABSL_FLAG(std::uint32_t, height, 1944, "image height, px (64..10000)");
+ABSL_FLAG(std::uint32_t, plain, 0,
+          "1: run without the huge-page heap and the kept freed memory (0 or 1)");
+
 int main(int argc, char** argv) {
-  int runs = 5, width = 2592, height = 1944;
-  bool plain = false;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--plain") == 0) plain = std::atoi(argv[i + 1]) != 0;
+  inkcell::CommandLine command_line(
+      "inspect_bench",
+      "usage: inspect_bench [--runs N] [--width W --height H] [--plain 1]\n\n"
+      "Inspection time for a rendered 2592 x 1944 pair on one thread: the first (cold) run and\n"
+      "the median of the others (warm) per step, and the accuracy against the truth.\n\n"
+      "example:\n  inspect_bench --runs 3\n");
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  // Before the re-execution, so a wrong command line is said once.
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const int runs = std::max(static_cast<int>(absl::GetFlag(FLAGS_runs)), 1);
+  const int width = static_cast<int>(absl::GetFlag(FLAGS_width));
+  const int height = static_cast<int>(absl::GetFlag(FLAGS_height));
+  const std::uint32_t plain = absl::GetFlag(FLAGS_plain);
+  if (width < 64 || width > 10000 || height < 64 || height > 10000 || plain > 1) {
+    std::fprintf(stderr,
+                 "inspect_bench: --width and --height 64..10000, --plain 0 or 1 (see --help)\n");
+    return 2;
   }
-  if (!plain) {
+  if (plain == 0) {
     inkcell::ReexecWithHugePageHeap(argv);
     inkcell::KeepFreedMemoryInProcess();
   }
-  for (int i = 1; i + 1 < argc; i += 2) {
-    if (std::strcmp(argv[i], "--runs") == 0) runs = std::atoi(argv[i + 1]);
-    if (std::strcmp(argv[i], "--width") == 0) width = std::atoi(argv[i + 1]);
-    if (std::strcmp(argv[i], "--height") == 0) height = std::atoi(argv[i + 1]);
-  }
-  runs = std::max(runs, 1);
   cv::setNumThreads(1);
   using namespace inkcell;
   const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);

@@ -14,7 +14,8 @@
 #include <random>
 #include <thread>
 
-#include "common/rpc/flags.h"
+#include "absl/flags/flag.h"
+#include "common/command_line.h"
 #include "common/rpc/server.h"
 #include "grpcpp/grpcpp.h"
 #include "inkcell/v1/job.grpc.pb.h"
@@ -45,23 +46,30 @@ double Percentile(std::vector<double>& v, double p) {
 
 }  // namespace
 
+ABSL_FLAG(std::uint32_t, jobs, 10000, "jobs in the store (1..1000000)");
+ABSL_FLAG(std::uint32_t, clients, 50, "concurrent clients, one thread and channel each (1..1000)");
+ABSL_FLAG(double, seconds, 10, "measurement time, s (0..3600]");
+ABSL_FLAG(std::uint32_t, pool_threads, 4, "job service worker threads (1..256)");
+
 int main(int argc, char** argv) {
-  int jobs = 10000, clients = 50, pool_threads = 4;
-  double seconds = 10;
-  inkcell::rpc::FlagSet flags("inkcell-bench-job",
-                              "GetJob/ListJobs latency and throughput of the job service with "
-                              "many concurrent clients against a large store.");
-  flags.AddInt("jobs", &jobs, "jobs in the store");
-  flags.AddInt("clients", &clients, "concurrent clients (one thread and channel each)");
-  flags.AddDouble("seconds", &seconds, "measurement time");
-  flags.AddInt("pool-threads", &pool_threads, "job service worker threads");
-  if (absl::Status s = flags.Parse(argc, argv); !s.ok()) {
-    std::fprintf(stderr, "inkcell-bench-job: %s\n", std::string(s.message()).c_str());
+  inkcell::CommandLine command_line(
+      "inkcell-bench-job",
+      "usage: inkcell-bench-job [flags]\n\n"
+      "GetJob/ListJobs latency and throughput of the job service with many concurrent clients\n"
+      "against a large store.\n\n"
+      "example:\n  inkcell-bench-job --clients 50 --jobs 10000 --seconds 10\n");
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const int jobs = static_cast<int>(absl::GetFlag(FLAGS_jobs));
+  const int clients = static_cast<int>(absl::GetFlag(FLAGS_clients));
+  const int pool_threads = static_cast<int>(absl::GetFlag(FLAGS_pool_threads));
+  const double seconds = absl::GetFlag(FLAGS_seconds);
+  if (jobs < 1 || jobs > 1'000'000 || clients < 1 || clients > 1000 || pool_threads < 1 ||
+      pool_threads > 256 || !(seconds > 0 && seconds <= 3600)) {
+    std::fprintf(stderr,
+                 "inkcell-bench-job: --jobs 1..1000000, --clients 1..1000, --pool-threads "
+                 "1..256, --seconds (0, 3600] (see --help)\n");
     return 2;
-  }
-  if (flags.help_requested()) {
-    std::printf("%s", flags.Help().c_str());
-    return 0;
   }
   const fs::path dir =
       fs::temp_directory_path() / ("inkcell_job_bench_" + std::to_string(getpid()));

@@ -12,8 +12,10 @@
 #include <iostream>
 #include <optional>
 
+#include "absl/flags/flag.h"
 #include "common/allocator_tuning.h"
 #include "common/cloud_io.h"
+#include "common/command_line.h"
 #include "common/resource_usage.h"
 #include "common/stopwatch.h"
 #include "pcl/ModelCoefficients.h"
@@ -25,7 +27,6 @@
 #include "pcl/segmentation/sac_segmentation.h"
 #include "services/scan/core/scan_stage.h"
 #include "sim/scan/scan_simulator.h"
-#include "tools/inkcell/args.h"
 
 namespace {
 
@@ -111,20 +112,25 @@ PclTimes RunPcl(const inkcell::PointCloud& in, double rmin, double rmax) {
 
 }  // namespace
 
+ABSL_FLAG(std::string, input, "", "scan file to use instead of a simulated one");
+ABSL_FLAG(std::uint64_t, seed, 1, "simulator seed (when no --input)");
+ABSL_FLAG(std::uint64_t, points, 500000, "simulated point count");
+ABSL_FLAG(std::uint32_t, logos, 1, "simulated logo holes");
+ABSL_FLAG(std::uint32_t, repeat, 5, "runs of each pipeline; the median is printed");
+
 int main(int argc, char** argv) {
   inkcell::KeepFreedMemoryInProcess();  // for both pipelines alike
-  std::string input;
-  std::int64_t seed = 1, repeat = 5, points = 500000, logos = 1;
-  inkcell::cli::Args args(
-      "inkcell-bench-scan [--input FILE | --seed N] [--repeat N]",
-      "Times inkcell's scan stage and the stock-PCL steps on the same scan (single thread).");
-  args.AddString("input", &input, "scan file to use instead of a simulated one");
-  args.AddInt("seed", &seed, "simulator seed (when no --input)");
-  args.AddInt("points", &points, "simulated point count");
-  args.AddInt("logos", &logos, "simulated logo holes");
-  args.AddInt("repeat", &repeat, "runs of each pipeline; the median is printed");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
-  if (repeat < 1) repeat = 1;
+  inkcell::CommandLine command_line(
+      "inkcell-bench-scan",
+      "usage: inkcell-bench-scan [--input FILE | --seed N] [--repeat N]\n\n"
+      "Times inkcell's scan stage and the stock-PCL steps on the same scan (single thread).\n\n"
+      "example:\n  taskset -c 1 inkcell-bench-scan --repeat 5\n");
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::string input = absl::GetFlag(FLAGS_input);
+  const std::uint64_t seed = absl::GetFlag(FLAGS_seed), points = absl::GetFlag(FLAGS_points);
+  const std::uint32_t logos = absl::GetFlag(FLAGS_logos);
+  const std::int64_t repeat = std::max<std::uint32_t>(absl::GetFlag(FLAGS_repeat), 1);
 
   inkcell::PointCloud cloud;
   std::optional<inkcell::sim::ScanTruth> truth;
@@ -137,7 +143,7 @@ int main(int argc, char** argv) {
     cloud = *std::move(c);
   } else {
     inkcell::sim::ScanSimOptions o;
-    o.seed = static_cast<std::uint64_t>(seed);
+    o.seed = seed;
     o.points = static_cast<std::size_t>(points);
     o.logos = static_cast<int>(logos);
     o.noise_sigma_mm = 0.05;
