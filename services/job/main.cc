@@ -178,8 +178,10 @@ int main(int argc, char** argv) {
        {"motion", peers.motion},
        {"inspection", peers.inspection}},
       absl::Seconds(2), [&](bool all_up, const std::string& down) {
+        // LogFields holds a view: the text must outlive the Log call.
+        const std::string detail = all_up ? "every peer serving" : "peer down: " + down;
         inkcell::rpc::LogFields f;
-        f.detail = all_up ? "every peer serving" : "peer down: " + down;
+        f.detail = detail;
         inkcell::rpc::Log(all_up ? inkcell::rpc::LogLevel::kInfo : inkcell::rpc::LogLevel::kWarning,
                           "dependency health", f);
         (*server)->SetServing("inkcell.v1.JobService", all_up);
