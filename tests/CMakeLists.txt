@@ -97,3 +97,18 @@ if(TARGET attack_test)
   add_dependencies(attack_test inkcell-scand inkcell-pland inkcell-motiond-sim inkcell-inspectd
                    inkcell-jobd)
 endif()
+
+if(INKCELL_BUILD_TESTS)
+  # Layering (DESIGN.md §2) on the sources: common/ and services/ include no sim/, tools/ or
+  # tests/ (unit tests beside the code may use the simulators). Instant.
+  add_test(NAME layering_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/layering_test.sh ${PROJECT_SOURCE_DIR})
+  # On the built daemons: none links a simulator, inkcell-motiond refuses --bus sim naming
+  # inkcell-motiond-sim, and both motion builds' --help say which they are. Under a second.
+  add_test(NAME daemon_builds_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/daemon_builds_test.sh
+                   $<TARGET_FILE:inkcell-motiond> $<TARGET_FILE:inkcell-motiond-sim>
+                   $<TARGET_FILE:inkcell-scand> $<TARGET_FILE:inkcell-pland>
+                   $<TARGET_FILE:inkcell-inspectd> $<TARGET_FILE:inkcell-jobd>)
+  set_tests_properties(layering_test daemon_builds_test PROPERTIES TIMEOUT 60)
+endif()
