@@ -103,7 +103,7 @@ absl::Status CheckTransitionInput(const TransitionRequest& r) {
   return absl::OkStatus();
 }
 
-absl::Status CheckTransitionOf(const Job& cur, const TransitionRequest& r) {
+absl::StatusOr<Job> TransitionedJob(Job cur, const TransitionRequest& r) {
   if (cur.version != r.expected_version) {
     return absl::AbortedError(absl::StrCat("job ", r.job_id, ": version ", cur.version,
                                            ", expected ", r.expected_version,
@@ -118,7 +118,11 @@ absl::Status CheckTransitionOf(const Job& cur, const TransitionRequest& r) {
                                                       " → ", JobStateName(r.to),
                                                       " is not a legal transition"));
   }
-  return absl::OkStatus();
+  cur.metrics_json = MergeMetrics(cur.metrics_json, r.metrics_json);
+  cur.state = r.to;
+  cur.reason = r.reason;
+  cur.updated_ms = NowMs();
+  return cur;
 }
 
 absl::Status ChangedMeanwhile(const std::string& job_id) {

@@ -4,8 +4,7 @@
 //
 //   INKCELL_RETURN_IF_ERROR(CheckNewJob(nj));
 //   absl::StatusOr<Job> cur = ...;                       // the row, read in the transaction
-//   INKCELL_RETURN_IF_ERROR(CheckTransitionOf(*cur, request));
-//   cur->metrics_json = MergeMetrics(cur->metrics_json, request.metrics_json);
+//   INKCELL_ASSIGN_OR_RETURN(Job next, TransitionedJob(*std::move(cur), request));
 #pragma once
 
 #include <cstdint>
@@ -40,8 +39,10 @@ absl::Status CheckSameRequest(const Job& existing, const NewJob& job);
 /// sizes (INVALID_ARGUMENT).
 absl::Status CheckTransitionInput(const TransitionRequest& request);
 /// Compare-and-set against the job as read in the transaction: ABORTED for another version,
-/// FAILED_PRECONDITION when the job is not in `from` or `from → to` is not legal.
-absl::Status CheckTransitionOf(const Job& current, const TransitionRequest& request);
+/// FAILED_PRECONDITION when the job is not in `from` or `from → to` is not legal. Otherwise the
+/// job as the transition leaves it (state, reason, merged metrics, updated now), still at the
+/// version it had: the store writes it where the version is still that one, then adds 1.
+absl::StatusOr<Job> TransitionedJob(Job current, const TransitionRequest& request);
 /// ABORTED: the job changed between the read and the write.
 absl::Status ChangedMeanwhile(const std::string& job_id);
 /// `current` with the top-level keys of `patch` replaced (patch empty: `current` unchanged; a

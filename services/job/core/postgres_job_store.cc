@@ -206,12 +206,7 @@ class PostgresJobStore final : public JobStore {
       // The row lock makes the check and the write one step against other writers.
       absl::StatusOr<Job> cur = JobWhere(tx, "id", r.job_id, /*for_update=*/true);
       if (!cur.ok()) return cur.status();
-      INKCELL_RETURN_IF_ERROR(CheckTransitionOf(*cur, r));
-      Job j = *std::move(cur);
-      j.metrics_json = MergeMetrics(j.metrics_json, r.metrics_json);
-      j.state = r.to;
-      j.reason = r.reason;
-      j.updated_ms = NowMs();
+      INKCELL_ASSIGN_OR_RETURN(Job j, TransitionedJob(*std::move(cur), r));
       const pqxx::result up = tx.exec_params(
           "UPDATE jobs SET state = $1, version = version + 1, reason = $2, metrics = $3, "
           "updated_ms = $4 WHERE id = $5 AND cell = $6 AND version = $7",

@@ -243,12 +243,7 @@ class SqliteJobStore final : public JobStore {
     return InTransaction<Job>([&]() -> absl::StatusOr<Job> {
       absl::StatusOr<Job> cur = JobLocked(r.job_id);
       if (!cur.ok()) return cur.status();
-      INKCELL_RETURN_IF_ERROR(CheckTransitionOf(*cur, r));
-      Job j = *std::move(cur);
-      j.metrics_json = MergeMetrics(j.metrics_json, r.metrics_json);
-      j.state = r.to;
-      j.reason = r.reason;
-      j.updated_ms = NowMs();
+      INKCELL_ASSIGN_OR_RETURN(Job j, TransitionedJob(*std::move(cur), r));
       Stmt up = Prepare(
           "UPDATE jobs SET state = ?1, version = version + 1, reason = ?2, metrics = ?3, "
           "updated_ms = ?4 WHERE id = ?5 AND version = ?6");
