@@ -23,6 +23,59 @@ std::string TruthPathForScan(const std::string& scan_path) {
   return p + ".truth.json";
 }
 
+struct SimCamera::BeforeView {
+  render::RenderedView view;
+};
+
+namespace {
+
+struct Ball {
+  render::BallModel model;
+  Eigen::Isometry3d T_S_B;
+};
+
+absl::StatusOr<Ball> LoadBall(const std::string& truth_path) {
+  absl::StatusOr<std::string> text = ReadFileToString(truth_path);
+  if (!text.ok()) return text.status();
+  absl::StatusOr<sim::ScanTruth> truth = sim::TruthFromJson(*text);
+  if (!truth.ok()) return truth.status();
+  absl::StatusOr<sim::GroovePattern> pattern = sim::ParseGroovePattern(truth->pattern);
+  if (!pattern.ok()) return pattern.status();
+  return Ball{render::BallFromPattern(*pattern, truth->radius_mm, truth->groove_width_mm),
+              truth->T_S_B};
+}
+
+render::PairOptions PairFor(const SimCameraOptions& options) {
+  render::PairOptions o;
+  o.camera.width = options.width;
+  o.camera.height = options.height;
+  return o;
+}
+
+// The pair of `ball` inked along `feedback_csv` (empty: not inked) into out_dir; `before` (may be
+// null) is its before view rendered ahead.
+absl::Status RenderAndWrite(const Ball& ball, const render::RenderedView* before,
+                            const std::string& feedback_csv, const std::string& out_dir,
+                            const SimCameraOptions& options) {
+  absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
+  if (!feedback_csv.empty()) {
+    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), ball.T_S_B,
+                                       ball.model.radius_mm, {});
+    if (!path.ok()) return path.status();
+  }
+  absl::StatusOr<render::RenderedPair> pair =
+      render::RenderPair(ball.model, *path, PairFor(options), before);
+  if (!pair.ok()) return pair.status();
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  // before first, after last: the job service starts once both exist.
+  absl::Status s = inspection::WritePhoto(out_dir + "/before.png", pair->before);
+  if (!s.ok()) return s;
+  return inspection::WritePhoto(out_dir + "/after.png", pair->after);
+}
+
+}  // namespace
+
 SimCamera::SimCamera(std::shared_ptr<grpc::Channel> job_service, SimCameraOptions options)
     : channel_(std::move(job_service)), options_(std::move(options)) {}
 
@@ -45,31 +98,9 @@ absl::Status SimCamera::last_error() const {
 
 absl::Status SimCamera::RenderBall(const std::string& truth_path, const std::string& feedback_csv,
                                    const std::string& out_dir, const SimCameraOptions& options) {
-  absl::StatusOr<std::string> text = ReadFileToString(truth_path);
-  if (!text.ok()) return text.status();
-  absl::StatusOr<sim::ScanTruth> truth = sim::TruthFromJson(*text);
-  if (!truth.ok()) return truth.status();
-  absl::StatusOr<sim::GroovePattern> pattern = sim::ParseGroovePattern(truth->pattern);
-  if (!pattern.ok()) return pattern.status();
-  const render::BallModel ball =
-      render::BallFromPattern(*pattern, truth->radius_mm, truth->groove_width_mm);
-  absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
-  if (!feedback_csv.empty()) {
-    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), truth->T_S_B,
-                                       ball.radius_mm, {});
-    if (!path.ok()) return path.status();
-  }
-  render::PairOptions o;
-  o.camera.width = options.width;
-  o.camera.height = options.height;
-  absl::StatusOr<render::RenderedPair> pair = render::RenderPair(ball, *path, o);
-  if (!pair.ok()) return pair.status();
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  // before first, after last: the job service starts once both exist.
-  absl::Status s = inspection::WritePhoto(out_dir + "/before.png", pair->before);
-  if (!s.ok()) return s;
-  return inspection::WritePhoto(out_dir + "/after.png", pair->after);
+  absl::StatusOr<Ball> ball = LoadBall(truth_path);
+  if (!ball.ok()) return ball.status();
+  return RenderAndWrite(*ball, nullptr, feedback_csv, out_dir, options);
 }
 
 void SimCamera::SetJobService(std::shared_ptr<grpc::Channel> job_service) {
@@ -107,13 +138,32 @@ void SimCamera::Run() {
         gen = channel_gen_;
       }
     }
-    v1::ListJobsRequest req;
-    req.set_state(v1::JOB_STATE_EXECUTED);
-    req.set_page_size(100);
+    auto list = [&](v1::JobState state, v1::ListJobsResponse* resp) {
+      v1::ListJobsRequest req;
+      req.set_state(state);
+      req.set_page_size(100);
+      grpc::ClientContext ctx;
+      ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+      return stub->ListJobs(&ctx, req, resp).ok();  // not while the job service restarts
+    };
+    // Before views of the balls not inked yet (a handful in flight; more is a stuck cell).
+    for (v1::JobState state :
+         {v1::JOB_STATE_SCANNED, v1::JOB_STATE_PLANNED, v1::JOB_STATE_EXECUTING}) {
+      v1::ListJobsResponse ahead;
+      if (!list(state, &ahead)) break;
+      for (const v1::Job& j : ahead.jobs()) {
+        if (done_.count(j.job_id()) != 0 || before_.count(j.job_id()) != 0) continue;
+        if (before_.size() >= 8) before_.clear();
+        absl::StatusOr<Ball> ball = LoadBall(TruthPathForScan(j.scan_path()));
+        if (!ball.ok()) continue;  // reported when the pair is rendered
+        absl::StatusOr<render::RenderedView> view =
+            render::RenderBefore(ball->model, PairFor(options_));
+        if (!view.ok()) continue;
+        before_[j.job_id()] = std::make_unique<BeforeView>(BeforeView{std::move(*view)});
+      }
+    }
     v1::ListJobsResponse resp;
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
-    if (!stub->ListJobs(&ctx, req, &resp).ok()) continue;  // the job service may be restarting
+    if (!list(v1::JOB_STATE_EXECUTED, &resp)) continue;
     for (const v1::Job& j : resp.jobs()) {
       if (done_.count(j.job_id()) != 0) continue;
       std::string feedback = j.feedback_csv_path();
@@ -122,7 +172,15 @@ void SimCamera::Run() {
         feedback = FeedbackFromOps(j.job_id());  // resolved IN_DOUBT: what really happened
       }
       const std::string out = (std::filesystem::path(options_.dir) / j.ball_id()).string();
-      absl::Status s = RenderBall(TruthPathForScan(j.scan_path()), feedback, out, options_);
+      absl::Status s;
+      if (auto it = before_.find(j.job_id()); it != before_.end()) {
+        absl::StatusOr<Ball> ball = LoadBall(TruthPathForScan(j.scan_path()));
+        s = ball.ok() ? RenderAndWrite(*ball, &it->second->view, feedback, out, options_)
+                      : ball.status();
+        before_.erase(it);
+      } else {
+        s = RenderBall(TruthPathForScan(j.scan_path()), feedback, out, options_);
+      }
       if (!s.ok()) {
         std::lock_guard<std::mutex> l(mu_);
         if (last_error_.ok()) {

@@ -3,13 +3,16 @@
 // from the simulator's truth of the ball (pattern, radius, pose) and the drives' recorded
 // feedback (forward kinematics → where the pen really put ink) — into
 // DIR/<ball_id>/{before,after}.png, where the job service's DirectoryCamera picks them up.
-// A real cell has a real camera writing the same files.
+// As a camera station does, it takes the before view while the ball is scanned, planned or
+// being inked (a job seen SCANNED, PLANNED or EXECUTING), so only the after view is left to
+// render once the ball is inked. A real cell has a real camera writing the same files.
 //
 //   SimCamera cam(job_channel, {.dir = "work/camera"});
 //   cam.Start();   // a thread; Stop() or the destructor ends it
 #pragma once
 
 #include <atomic>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <set>
@@ -51,6 +54,8 @@ class SimCamera {
                                  const std::string& out_dir, const SimCameraOptions& options);
 
  private:
+  struct BeforeView;  // a ball's model and its before view, rendered ahead (sim_camera.cc)
+
   void Run();
 
   /// The feedback CSV of `job_id`'s execution from the motion service's operation records
@@ -63,6 +68,7 @@ class SimCamera {
   std::atomic<bool> stop_{false};
   std::atomic<int> rendered_{0};
   std::set<std::string> done_;  // job ids rendered (touched by the thread only)
+  std::map<std::string, std::unique_ptr<BeforeView>> before_;  // by job id (the thread only)
   mutable std::mutex mu_;
   absl::Status last_error_;
   std::thread thread_;
