@@ -1,5 +1,6 @@
 // inkcell-jobd: the job service. The one service the plant's MES/PLC talks to in production: it
-// keeps one job per ball in an SQLite store and drives each through the scan, planning, motion
+// keeps one job per ball in its store (an SQLite file, or a PostgreSQL database several cells
+// share, --store / --cell) and drives each through the scan, planning, motion
 // and inspection services (proto/inkcell/v1/job.proto). Start-up, flags and exit statuses are
 // those of every daemon (common/rpc/daemon_main.h).
 //
@@ -23,6 +24,7 @@
 #include "common/rpc/log.h"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
+#include "services/job/core/open_job_store.h"
 #include "services/job/server/camera.h"
 #include "services/job/server/grpc_stage_runner.h"
 #include "services/job/server/job_service.h"
@@ -50,12 +52,19 @@ inkcell::rpc::MethodRoles JobRoles() {
 
 // The part of the shutdown bound beyond the server's own (--shutdown-deadline + --shutdown-grace,
 // common/rpc/server.h): the runner stops meanwhile, bounded by one store write per worker
-// (SQLite's busy timeout, 5 s) and the peers' health round (1 s per peer).
+// (the store's wait, 5 s: SQLite's busy timeout, PostgreSQL's statement timeout) and the peers'
+// health round (1 s per peer).
 constexpr double kShutdownSlackS = 5.0;
 
 }  // namespace
 
-ABSL_FLAG(std::string, store, "inkcell-jobs.db", "SQLite job store file (created when missing)");
+ABSL_FLAG(std::string, store, "inkcell-jobs.db",
+          "the job store: an SQLite file (PATH or sqlite:PATH, created when missing) or a "
+          "PostgreSQL database several cells share (postgresql://USER@HOST/DB, or "
+          "postgresql:///DB?host=/run/postgresql for a Unix socket; needs --cell)");
+ABSL_FLAG(std::string, cell, "",
+          "this cell's name in a PostgreSQL store (an id, e.g. cell-3): the job service sees "
+          "only this cell's jobs and recipes; not used with an SQLite file");
 ABSL_FLAG(std::string, scan, "127.0.0.1:7001", "scan service HOST:PORT");
 ABSL_FLAG(std::string, planning, "127.0.0.1:7002", "planning service HOST:PORT");
 ABSL_FLAG(std::string, motion, "127.0.0.1:7003", "motion service HOST:PORT");
@@ -86,9 +95,11 @@ int main(int argc, char** argv) {
   defaults.pool.queue_capacity = 256;
   inkcell::rpc::Daemon daemon(
       "inkcell-jobd",
-      "The job service: one job per ball, persisted in SQLite, driven through scan → plan → "
-      "execute → inspect by calling the other four services. A job found EXECUTING at start "
-      "becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never retried. "
+      "The job service: one job per ball, persisted in SQLite or PostgreSQL, driven through "
+      "scan → plan → execute → inspect by calling the other four services. A job found EXECUTING "
+      "at start becomes IN_DOUBT and waits for an operator (ResolveInDoubt); execution is never "
+      "retried. With --store postgresql://... several cells share one database, each job service "
+      "seeing only its --cell's jobs. "
       "Ball ids, job ids and recipe names are ids: 1–64 characters of A-Z a-z 0-9 . _ -, the "
       "first a letter or digit. A job's scan_path must name a file beneath --scan-root. "
       "On SIGTERM/SIGINT the process exits within --shutdown-deadline + --shutdown-grace + 5 s "
@@ -99,7 +110,7 @@ int main(int argc, char** argv) {
       "/data/camera --scan-root /data/scan/files",
       defaults);
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
-  const std::string store_path = absl::GetFlag(FLAGS_store);
+  const std::string store_spec = absl::GetFlag(FLAGS_store), cell = absl::GetFlag(FLAGS_cell);
   const std::string scan_peer = absl::GetFlag(FLAGS_scan),
                     plan_peer = absl::GetFlag(FLAGS_planning),
                     motion_peer = absl::GetFlag(FLAGS_motion),
@@ -134,9 +145,9 @@ int main(int argc, char** argv) {
                      inkcell::kInkSpeedBounds.hi)));
   }
 
-  auto sqlite = inkcell::job::OpenSqliteJobStore(store_path, {});
-  if (!sqlite.ok()) return daemon.Fail(sqlite.status(), "store");
-  inkcell::job::NotifyingJobStore store(*std::move(sqlite));
+  auto opened = inkcell::job::OpenJobStore(store_spec, cell);
+  if (!opened.ok()) return daemon.Fail(opened.status(), "store");
+  inkcell::job::NotifyingJobStore store(*std::move(opened));
 
   inkcell::job::StagePeers peers;
   for (auto [target, channel] :

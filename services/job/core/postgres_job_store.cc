@@ -114,6 +114,7 @@ absl::Status FromSqlError(const std::string& where, const pqxx::sql_error& e) {
   const std::string msg = absl::StrCat(where, ": ", e.what(), " (SQLSTATE ", state, ")");
   if (absl::StartsWith(state, "53")) return absl::ResourceExhaustedError(msg);
   if (state == "42501") return absl::PermissionDeniedError(msg);
+  if (state == "57014") return absl::DeadlineExceededError(msg);  // statement_timeout
   // Connection trouble, the server shutting down or a read-only standby: try again later.
   if (absl::StartsWith(state, "08") || absl::StartsWith(state, "57P") || state == "25006" ||
       absl::StartsWith(state, "40")) {
@@ -349,6 +350,8 @@ class PostgresJobStore final : public JobStore {
   absl::Status ConnectLocked() {
     try {
       conn_ = std::make_unique<pqxx::connection>(uri_);
+      pqxx::nontransaction session(*conn_);
+      session.exec(absl::StrCat("SET statement_timeout = ", options_.statement_timeout_ms));
       return absl::OkStatus();
     } catch (const std::exception& e) {
       conn_.reset();
@@ -498,6 +501,10 @@ absl::StatusOr<std::unique_ptr<JobStore>> OpenPostgresJobStore(const std::string
   if (options.max_retries < 0 || options.max_retries > 100) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_retries: ", options.max_retries, " is outside 0–100"));
+  }
+  if (options.statement_timeout_ms < 1 || options.statement_timeout_ms > 3'600'000) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "statement_timeout_ms: ", options.statement_timeout_ms, " is outside 1–3600000"));
   }
   const std::string shown = RedactPostgresUri(uri);
   char* err = nullptr;

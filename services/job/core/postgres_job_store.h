@@ -40,6 +40,9 @@ struct PostgresOptions {
   int max_retries = 5;
   /// Seconds to wait for the server at open (libpq connect_timeout); 0 = libpq's default.
   int connect_timeout_s = 10;
+  /// Longest one statement may take, waits for another writer's row lock included (the job
+  /// service's shutdown bound counts on it); beyond it the call is DEADLINE_EXCEEDED.
+  int statement_timeout_ms = 5000;
   /// Apply migrations up to this version only (0 = all): leaves the database an older build
   /// would have left, for the migration tests. Never set in production.
   int migrate_to_for_test = 0;
