@@ -21,7 +21,7 @@ add_library(inkcell_ecat_sim_execution execution_simulator.cc)
 target_link_libraries(inkcell_ecat_sim_execution PUBLIC inkcell_ecat_sim inkcell_motion_execution)
 
 add_executable(inkcell-ecat-sim main.cc)
-target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim)
+target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim inkcell_command_line)
 
 # inkcell-motiond-sim: the motion daemon (services/motion/main.cc) with this simulator behind
 # --bus sim, for the simulated cell, the demo and the tests. The production inkcell-motiond
