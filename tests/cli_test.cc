@@ -10,6 +10,8 @@
 #include <numbers>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "Eigen/Geometry"
 #include "common/file_util.h"
@@ -68,6 +70,41 @@ TEST_F(CliTest, HelpForEveryCommand) {
   EXPECT_EQ(Run("").code, 2);
   EXPECT_EQ(Run("frobnicate").code, 2);
   EXPECT_EQ(Run("scan --out x.json").code, 2);  // missing INPUT
+}
+
+// A wrong command line runs nothing: exit 2 and one line on stderr naming the flag.
+TEST_F(CliTest, UsageErrorsAreOneLineAndExitTwo) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"scan " + P("in.ply") + " --out " + P("s.json") + " --seed 3",
+       "inkcell scan: unknown flag --seed"},  // simulate-scan's flag, not scan's
+      {"scan " + P("in.ply") + " --out", "inkcell scan: --out needs a value"},
+      {"scan " + P("in.ply"), "inkcell scan: --out is required"},
+      {"simulate-scan --out " + P("b") + " --points abc",
+       "inkcell simulate-scan: --points: 'abc' is not a valid integer"},
+      {"simulate-scan --out " + P("b") + " --seed -1",
+       "inkcell simulate-scan: --seed: '-1' is not a valid integer >= 0"},
+      {"simulate-scan --out " + P("b") + " --radius nan",
+       "inkcell simulate-scan: --radius: 'nan' is not a finite number"},
+      {"render --out " + P("r") + " --shift-x inf",
+       "inkcell render: --shift-x: 'inf' is not a finite number"},
+      {"demo --balls many", "inkcell demo: --balls: 'many' is not a valid integer"},
+      {"demo --balls -1", "inkcell demo: --balls -1 is outside 1–50"},
+      {"execute --trajectory " + P("t.csv"), "inkcell execute: --bus is required"},
+  };
+  for (const auto& [args, message] : cases) {
+    const Result r = Run(args);
+    EXPECT_EQ(r.code, 2) << args << "\n" << r.err;
+    EXPECT_EQ(r.err.rfind(message, 0), 0u) << args << "\n" << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << args << "\n" << r.err;
+    EXPECT_FALSE(Exists("b.ply")) << args;
+  }
+  // --help explains every flag the command takes, with its default.
+  const Result help = Run("simulate-scan --help");
+  EXPECT_NE(help.out.find("--units STRING\n      units of the PLY file: mm or m (the truth is "
+                          "always mm) (default: \"mm\")"),
+            std::string::npos)
+      << help.out;
+  EXPECT_NE(help.out.find("example:\n  inkcell simulate-scan"), std::string::npos) << help.out;
 }
 
 TEST_F(CliTest, SimulateThenScanMatchesTheTruth) {

@@ -1,11 +1,11 @@
-add_library(inkcell_cli_args args.cc)
-target_include_directories(inkcell_cli_args PUBLIC ${PROJECT_SOURCE_DIR})
-
 # The file contracts are the stages' own: services/scan/core/scan_artifact.h,
-# services/planning/core/plan_artifact.h, services/motion/ethercat/feedback.h.
+# services/planning/core/plan_artifact.h, services/motion/execution/feedback.h.
 
+# Flags: common/command_line.h over Abseil flags; the ones several commands take in cli_flags.cc,
+# the others in each command's cmd_*.cc.
 add_executable(inkcell
   main.cc
+  cli_flags.cc
   scan_input.cc
   cmd_simulate_scan.cc
   cmd_scan.cc
@@ -16,7 +16,7 @@ add_executable(inkcell
   cmd_inspect.cc
   cmd_execute.cc
 )
-target_link_libraries(inkcell PRIVATE inkcell_cli_args inkcell_sim inkcell_scan inkcell_planning inkcell_motion
+target_link_libraries(inkcell PRIVATE inkcell_command_line inkcell_sim inkcell_scan inkcell_planning inkcell_motion
                       inkcell_planning_preview inkcell_motion_plot
                       inkcell_inspection inkcell_render inkcell_ethercat inkcell_motion_execution
                       inkcell_ecat_sim inkcell_ecat_sim_execution

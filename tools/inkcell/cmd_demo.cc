@@ -13,8 +13,10 @@
 #include <map>
 #include <thread>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "grpcpp/grpcpp.h"
 #include "inkcell/v1/job.grpc.pb.h"
@@ -22,8 +24,12 @@
 #include "sim/cell/sim_camera.h"
 #include "sim/cell/simulated_cell.h"
 #include "sim/scan/scan_simulator.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+ABSL_FLAG(std::int64_t, balls, 3, "number of generated balls (1–50)");
+ABSL_FLAG(std::string, workdir, "inkcell-demo",
+          "work directory (created; reused runs add new jobs)");
 
 namespace inkcell::cli {
 namespace {
@@ -52,22 +58,26 @@ std::string SelfDir() {
 }  // namespace
 
 int RunDemo(int argc, char** argv) {
-  std::int64_t balls = 3, seed = 1;
-  std::string workdir = "inkcell-demo", bus = "auto";
-  Args args(
-      "inkcell demo [--balls N] [--workdir DIR] [--bus auto|veth|in-memory]",
+  absl::SetFlag(&FLAGS_bus, "auto");
+  absl::SetFlag(&FLAGS_seed, 1);
+  CommandLine command_line(
+      "inkcell demo",
+      "usage: inkcell demo [--balls N] [--workdir DIR] [--bus auto|veth|in-memory]\n\n"
       "Runs the whole cell in simulation: the scan, planning, motion, inspection and job\n"
       "services as processes on loopback, the job store (SQLite) in DIR, the EtherCAT slave\n"
       "simulator on a veth pair (root) or inside the motion service, and a simulated camera.\n"
       "N generated balls (paper, 8-panel and 12-panel patterns in turn, each in a random\n"
       "orientation on the holder) are submitted as jobs and followed to the end. Logs of\n"
       "every service are in DIR/logs; artifacts under DIR/data and DIR/camera. The last\n"
-      "line is a JSON summary.");
-  args.AddInt("balls", &balls, "number of generated balls (1–50)");
-  args.AddString("workdir", &workdir, "work directory (created; reused runs add new jobs)");
-  args.AddString("bus", &bus, "auto (veth when root, else in-memory), veth or in-memory");
-  args.AddInt("seed", &seed, "seed of the generated balls");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+      "line is a JSON summary.\n\n"
+      "example:\n  inkcell demo --balls 5 --workdir out/demo\n");
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  command_line.Take(FLAGS_bus, "auto (veth when root, else in-memory), veth or in-memory");
+  command_line.Take(FLAGS_seed, "seed of the generated balls");
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::int64_t balls = absl::GetFlag(FLAGS_balls);
+  const std::uint64_t seed = absl::GetFlag(FLAGS_seed);
+  const std::string workdir = absl::GetFlag(FLAGS_workdir), bus = absl::GetFlag(FLAGS_bus);
   if (balls < 1 || balls > 50) {
     std::cerr << "inkcell demo: --balls " << balls << " is outside 1–50\n";
     return 2;

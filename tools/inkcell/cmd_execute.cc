@@ -11,8 +11,10 @@
 #include <iostream>
 #include <memory>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/command_line.h"
 #include "nlohmann/json.hpp"
 #include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
@@ -23,8 +25,42 @@
 #include "services/motion/execution/feedback.h"
 #include "services/motion/execution/operation_ledger.h"
 #include "sim/ecat/execution_simulator.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+namespace {
+using Tolerance = inkcell::motion_exec::TolerancePolicy;
+}  // namespace
+
+ABSL_FLAG(std::string, trajectory, "", "trajectory CSV (from `inkcell trajectory`)");
+ABSL_FLAG(std::string, data_dir, "",
+          "record each run as an operation (DIR/ops, feedback in DIR/executions) and refuse an "
+          "operation id already used there; needs --operation-id. Without it nothing is recorded "
+          "and the same trajectory may run again");
+ABSL_FLAG(std::string, operation_id, "",
+          "with --data-dir: the operation's id (runs after the first of --repeat are ID/run<k>)");
+ABSL_FLAG(std::string, record, "",
+          "feedback CSV: t,q1..q7,valve,target_q1..q7,wkc,status (actual positions; with "
+          "--repeat, runs after the first go to <stem>.run<k>.csv)");
+ABSL_FLAG(std::int64_t, repeat, 1, "run the path N times and report its repeatability (Table 1)");
+ABSL_FLAG(bool, dry_run, false, "validate and bring the bus to OP, never enable the drives");
+ABSL_FLAG(bool, move_to_start, false,
+          "first move slowly (joint space, 25 % of the limits) from the actual position to the "
+          "trajectory's start");
+ABSL_FLAG(double, cycle_ms, 1.0, "bus cycle in ms (must equal the trajectory's step)");
+ABSL_FLAG(double, reply_timeout_cycles, Tolerance{}.reply_timeout_cycles,
+          inkcell::motion_exec::kReplyTimeoutFlagHelp);
+ABSL_FLAG(double, overrun_stop_cycles, Tolerance{}.overrun_stop_cycles,
+          inkcell::motion_exec::kOverrunStopFlagHelp);
+ABSL_FLAG(std::int64_t, wkc_error_tolerance, 0, inkcell::motion_exec::kWkcToleranceFlagHelp);
+ABSL_FLAG(double, start_tolerance, 0.002, "allowed |start − actual| per axis, rad");
+ABSL_FLAG(double, following_error_window, 0.03,
+          "following error window per axis, rad (0x6065 and the master's own check)");
+ABSL_FLAG(std::int64_t, rt_priority, 0,
+          "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root; ignored "
+          "with --bus sim, where the cycle runs on virtual time and never sleeps)");
+ABSL_FLAG(std::string, sim_faults, "",
+          "with --bus sim: simulator faults, ';'-separated (e.g. 'stall:2@300;estop@900')");
 
 namespace inkcell::cli {
 namespace {
@@ -55,14 +91,9 @@ nlohmann::json AxisArray(const std::array<double, motion::kAxes>& a) {
 }  // namespace
 
 int RunExecute(int argc, char** argv) {
-  std::string traj_path, bus_spec, record, cell_path, sim_faults, data_dir, operation_id;
-  std::int64_t repeat = 1, rt_priority = 0, wkc_error_tolerance = 0;
-  double cycle_ms = 1.0, start_tolerance = 0.002;
-  double fe_window = 0.03;
-  motion_exec::TolerancePolicy tolerance;
-  bool dry_run = false, move_to_start = false, quiet = false;
-  Args args(
-      "inkcell execute --trajectory traj.csv --bus raw:IFNAME|sim [options]",
+  CommandLine command_line(
+      "inkcell execute",
+      "usage: inkcell execute --trajectory traj.csv --bus raw:IFNAME|sim [flags]\n\n"
       "Runs a joint trajectory (traj.csv: t,q1..q7,valve) on the cell's EtherCAT bus: 7 CiA 402\n"
       "drives in cyclic synchronous position (q1..q6 robot, q7 turntable) and the ink-valve I/O\n"
       "slave. Refuses, before anything moves, a trajectory beyond the cell's limits or one whose\n"
@@ -71,46 +102,32 @@ int RunExecute(int argc, char** argv) {
       "error, e-stop, Ctrl-C) quick-stops every axis and turns the valve off. With --data-dir\n"
       "each run is an operation recorded before anything moves, as the motion service does, and\n"
       "an operation id already used is refused. Exit status 0 when the trajectory ran to the\n"
-      "end, 1 when refused or stopped, 2 for usage errors.");
-  args.AddString("trajectory", &traj_path, "trajectory CSV (from `inkcell trajectory`)",
-                 /*required=*/true);
-  args.AddString("bus", &bus_spec,
-                 absl::StrCat(motion_exec::kBusFlagHelp,
-                              "; sim is for machines without root or a network interface"),
-                 /*required=*/true);
-  args.AddString("data-dir", &data_dir,
-                 "record each run as an operation (DIR/ops, feedback in DIR/executions) and refuse "
-                 "an operation id already used there; needs --operation-id. Without it nothing "
-                 "is recorded and the same trajectory may run again");
-  args.AddString("operation-id", &operation_id,
-                 "with --data-dir: the operation's id (runs after the first of --repeat are "
-                 "ID/run<k>)");
-  args.AddString("record", &record,
-                 "feedback CSV: t,q1..q7,valve,target_q1..q7,wkc,status (actual positions; "
-                 "with --repeat, runs after the first go to <stem>.run<k>.csv)");
-  args.AddInt("repeat", &repeat, "run the path N times and report its repeatability (Table 1)");
-  args.AddBool("dry-run", &dry_run, "validate and bring the bus to OP, never enable the drives");
-  args.AddBool("move-to-start", &move_to_start,
-               "first move slowly (joint space, 25 % of the limits) from the actual position to "
-               "the trajectory's start");
-  args.AddString("cell", &cell_path, "cell description JSON (default: the built-in cell)");
-  args.AddDouble("cycle-ms", &cycle_ms, "bus cycle in ms (must equal the trajectory's step)");
-  args.AddDouble("reply-timeout-cycles", &tolerance.reply_timeout_cycles,
-                 motion_exec::kReplyTimeoutFlagHelp);
-  args.AddDouble("overrun-stop-cycles", &tolerance.overrun_stop_cycles,
-                 motion_exec::kOverrunStopFlagHelp);
-  args.AddInt("wkc-error-tolerance", &wkc_error_tolerance, motion_exec::kWkcToleranceFlagHelp);
-  args.AddDouble("start-tolerance", &start_tolerance, "allowed |start − actual| per axis, rad");
-  args.AddDouble("following-error-window", &fe_window,
-                 "following error window per axis, rad (0x6065 and the master's own check)");
-  args.AddInt("rt-priority", &rt_priority,
-              "SCHED_FIFO priority of the cycle thread (0 = normal scheduling; needs root; "
-              "ignored with --bus sim, where the cycle runs on virtual time and never sleeps)");
-  args.AddString("sim-faults", &sim_faults,
-                 "with --bus sim: simulator faults, ';'-separated (e.g. "
-                 "'stall:2@300;estop@900')");
-  args.AddBool("quiet", &quiet, "print only the summary");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+      "end, 1 when refused or stopped, 2 for usage errors.\n\n"
+      "example:\n  inkcell execute --trajectory traj.csv --bus sim --record feedback.csv\n");
+  command_line.TakeFlagsDefinedIn(__FILE__).Require(FLAGS_trajectory);
+  command_line
+      .Take(FLAGS_bus, absl::StrCat(motion_exec::kBusFlagHelp,
+                                    "; sim is for machines without root or a network interface"))
+      .Require(FLAGS_bus);
+  command_line.Take(FLAGS_cell).Take(FLAGS_quiet, "print only the summary");
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::string traj_path = absl::GetFlag(FLAGS_trajectory),
+                    bus_spec = absl::GetFlag(FLAGS_bus), record = absl::GetFlag(FLAGS_record),
+                    cell_path = absl::GetFlag(FLAGS_cell),
+                    sim_faults = absl::GetFlag(FLAGS_sim_faults),
+                    data_dir = absl::GetFlag(FLAGS_data_dir),
+                    operation_id = absl::GetFlag(FLAGS_operation_id);
+  const std::int64_t repeat = absl::GetFlag(FLAGS_repeat),
+                     rt_priority = absl::GetFlag(FLAGS_rt_priority),
+                     wkc_error_tolerance = absl::GetFlag(FLAGS_wkc_error_tolerance);
+  const double cycle_ms = absl::GetFlag(FLAGS_cycle_ms),
+               start_tolerance = absl::GetFlag(FLAGS_start_tolerance),
+               fe_window = absl::GetFlag(FLAGS_following_error_window);
+  motion_exec::TolerancePolicy tolerance;
+  tolerance.reply_timeout_cycles = absl::GetFlag(FLAGS_reply_timeout_cycles);
+  tolerance.overrun_stop_cycles = absl::GetFlag(FLAGS_overrun_stop_cycles);
+  const bool dry_run = absl::GetFlag(FLAGS_dry_run),
+             move_to_start = absl::GetFlag(FLAGS_move_to_start), quiet = absl::GetFlag(FLAGS_quiet);
   auto usage = [](const absl::Status& s) {
     std::cerr << "error: " << s.message() << "\n";
     return 2;

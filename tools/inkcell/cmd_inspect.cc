@@ -4,14 +4,28 @@
 #include <iostream>
 #include <optional>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "common/raster.h"
 #include "common/recipe.h"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+ABSL_FLAG(std::string, before, "", "image before inking");
+ABSL_FLAG(std::string, after, "", "image after inking");
+ABSL_FLAG(std::string, overlay, "",
+          "also write a PNG: covered green, missed red, overflow magenta, groove outline cyan");
+ABSL_FLAG(std::string, model, "",
+          "ONNX segmentation model (see onnx_segmenter.h for the contract)");
+ABSL_FLAG(std::string, polar_mask, "",
+          "mask image (non-zero = near a pole) for the per-region breakdown, e.g. the "
+          "PREFIX.polar.png of `inkcell render`");
+ABSL_FLAG(std::string, masks, "", "also write PREFIX.groove.png and PREFIX.ink.png");
+ABSL_FLAG(bool, no_register, false, "trust the camera: no registration");
 
 namespace inkcell::cli {
 namespace {
@@ -19,34 +33,30 @@ int Fail(const absl::Status& s) { return cli::Fail("inspect", s); }
 }  // namespace
 
 int RunInspect(int argc, char** argv) {
-  std::string before_path, after_path, out, overlay, recipe_name = "size5", model, polar_path,
-                                                     masks;
-  bool no_register = false, quiet = false;
-  Args args(
-      "inkcell inspect --before b.png --after a.png --out report.json [--overlay o.png] "
-      "[--recipe size5|FILE] [--model m.onnx] [--polar-mask p.png] [--masks PREFIX]",
+  CommandLine command_line(
+      "inkcell inspect",
+      "usage: inkcell inspect --before b.png --after a.png --out report.json [--overlay o.png] "
+      "[--recipe size5|FILE] [--model m.onnx] [--polar-mask p.png] [--masks PREFIX]\n\n"
       "Judges one inked ball from a before/after image pair (PNG, JPEG or TIFF; 8/16-bit; grey\n"
       "or colour): registers the after image onto the before image (ECC homography, feature\n"
       "fallback), segments the grooves (before) and the ink (the change from before to after),\n"
       "and reports coverage = |ink & groove| / |groove|, overflow as |ink \\ groove| / |ink| and\n"
       "/ |groove|, and pass/fail against the recipe. Exit 1 with one line on stderr when an\n"
-      "image is unreadable, the sizes differ or registration fails.");
-  args.AddString("before", &before_path, "image before inking", /*required=*/true);
-  args.AddString("after", &after_path, "image after inking", /*required=*/true);
-  args.AddString("out", &out, "report JSON to write", /*required=*/true);
-  args.AddString("overlay", &overlay,
-                 "also write a PNG: covered green, missed red, overflow magenta, groove outline "
-                 "cyan");
-  args.AddString("recipe", &recipe_name, "recipe (thresholds, groove width): size5/6/7 or a file");
-  args.AddString("model", &model,
-                 "ONNX segmentation model (see onnx_segmenter.h for the contract)");
-  args.AddString("polar-mask", &polar_path,
-                 "mask image (non-zero = near a pole) for the per-region breakdown, e.g. the "
-                 "PREFIX.polar.png of `inkcell render`");
-  args.AddString("masks", &masks, "also write PREFIX.groove.png and PREFIX.ink.png");
-  args.AddBool("no-register", &no_register, "trust the camera: no registration");
-  args.AddBool("quiet", &quiet, "print nothing on success");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+      "image is unreadable, the sizes differ or registration fails.\n\n"
+      "example:\n  inkcell inspect --before b.png --after a.png --out report.json --overlay "
+      "o.png\n");
+  command_line.TakeFlagsDefinedIn(__FILE__).Require(FLAGS_before).Require(FLAGS_after);
+  command_line.Take(FLAGS_out, "report JSON to write").Require(FLAGS_out);
+  command_line.Take(FLAGS_recipe, "recipe (thresholds, groove width): size5/6/7 or a file");
+  command_line.Take(FLAGS_quiet);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::string before_path = absl::GetFlag(FLAGS_before),
+                    after_path = absl::GetFlag(FLAGS_after), out = absl::GetFlag(FLAGS_out),
+                    overlay = absl::GetFlag(FLAGS_overlay),
+                    recipe_name = absl::GetFlag(FLAGS_recipe), model = absl::GetFlag(FLAGS_model),
+                    polar_path = absl::GetFlag(FLAGS_polar_mask),
+                    masks = absl::GetFlag(FLAGS_masks);
+  const bool no_register = absl::GetFlag(FLAGS_no_register), quiet = absl::GetFlag(FLAGS_quiet);
 
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
   if (!recipe.ok()) return Fail(recipe.status());

@@ -3,8 +3,10 @@
 #include <iostream>
 #include <optional>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "common/resource_usage.h"
 #include "services/planning/core/hand_eye.h"
@@ -12,9 +14,22 @@
 #include "services/planning/core/planner.h"
 #include "services/planning/core/preview.h"
 #include "services/scan/core/scan_artifact.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
 #include "tools/inkcell/scan_input.h"
+
+ABSL_FLAG(std::string, calibration, "",
+          "hand-eye point pairs CSV (x_s,y_s,z_s,x_w,y_w,z_w; >= 3 rows): adds T_W_S and "
+          "robot-frame tool poses");
+ABSL_FLAG(std::string, slicer, "conical", "conical (the paper's) or planar (for comparison)");
+ABSL_FLAG(double, slice_step, 3.6, "conical slicing step in degrees (must divide 180)");
+ABSL_FLAG(std::string, preview, "",
+          "write a PNG: unwrapped depth map with the curves and order, uncovered stretches in "
+          "red, junctions as white circles (written for an incomplete plan too)");
+ABSL_FLAG(std::string, ply, "", "write a PLY: groove points coloured per layer + the path");
+ABSL_FLAG(bool, allow_incomplete, false,
+          "write an incomplete plan anyway, marked \"complete\": false (for diagnosis: "
+          "trajectory and the motion service refuse it)");
 
 namespace inkcell::cli {
 namespace {
@@ -33,13 +48,10 @@ int Fail(const absl::Status& s) { return cli::Fail("plan", s); }
 }  // namespace
 
 int RunPlan(int argc, char** argv) {
-  std::vector<std::string> inputs;
-  std::string out, recipe = "size5", units = "auto", calibration, slicer = "conical", preview, ply,
-                   nan_policy = "reject";
-  double step_deg = 3.6;
-  bool quiet = false, allow_incomplete = false;
-  Args args(
-      "inkcell plan INPUT --out plan.json [options]",
+  absl::SetFlag(&FLAGS_units, "auto");
+  CommandLine command_line(
+      "inkcell plan",
+      "usage: inkcell plan INPUT --out plan.json [flags]\n\n"
       "Runs the scan stage and the planning stage: equiangular conical slicing of the groove\n"
       "points, path points on the groove centreline, groove topology, cubic B-splines, ink\n"
       "order (ring-1 from the pole, ring-2, loops) and transitions. plan.json holds the\n"
@@ -47,26 +59,22 @@ int RunPlan(int argc, char** argv) {
       "The plan checks itself: it measures how much of the detected groove network the curves\n"
       "cover and where grooves meet. A plan below the recipe's min_plan_coverage, or with a\n"
       "groove that ends without meeting another, is incomplete: nothing is written (exit 1)\n"
-      "except --preview, which shows the uncovered stretches in red.");
-  args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz", 1, 1);
-  args.AddString("out", &out, "output plan JSON path", /*required=*/true);
-  args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
-  args.AddString("units", &units, "input units: auto, mm or m");
-  args.AddString("calibration", &calibration,
-                 "hand-eye point pairs CSV (x_s,y_s,z_s,x_w,y_w,z_w; >= 3 rows): adds T_W_S and "
-                 "robot-frame tool poses");
-  args.AddString("slicer", &slicer, "conical (the paper's) or planar (for comparison)");
-  args.AddDouble("slice-step", &step_deg, "conical slicing step in degrees (must divide 180)");
-  args.AddString("preview", &preview,
-                 "write a PNG: unwrapped depth map with the curves and order, uncovered stretches "
-                 "in red, junctions as white circles (written for an incomplete plan too)");
-  args.AddString("ply", &ply, "write a PLY: groove points coloured per layer + the path");
-  args.AddString("nan", &nan_policy, "points with NaN/Inf: reject the file, or drop them");
-  args.AddBool("allow-incomplete", &allow_incomplete,
-               "write an incomplete plan anyway, marked \"complete\": false (for diagnosis: "
-               "trajectory and the motion service refuse it)");
-  args.AddBool("quiet", &quiet, "print nothing on success");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+      "except --preview, which shows the uncovered stretches in red.\n\n"
+      "example:\n  inkcell plan ball.ply --out plan.json --preview plan.png\n");
+  command_line.TakePositional("INPUT", "scan file: .ply, .pcd or .xyz", 1, 1);
+  command_line.Take(FLAGS_out, "output plan JSON path").Require(FLAGS_out);
+  command_line.Take(FLAGS_recipe).Take(FLAGS_units, "input units: auto, mm or m").Take(FLAGS_nan);
+  command_line.TakeFlagsDefinedIn(__FILE__).Take(FLAGS_quiet);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::vector<std::string>& inputs = command_line.positional();
+  const std::string out = absl::GetFlag(FLAGS_out), recipe = absl::GetFlag(FLAGS_recipe),
+                    units = absl::GetFlag(FLAGS_units), nan_policy = absl::GetFlag(FLAGS_nan),
+                    calibration = absl::GetFlag(FLAGS_calibration),
+                    slicer = absl::GetFlag(FLAGS_slicer), preview = absl::GetFlag(FLAGS_preview),
+                    ply = absl::GetFlag(FLAGS_ply);
+  const double step_deg = absl::GetFlag(FLAGS_slice_step);
+  const bool quiet = absl::GetFlag(FLAGS_quiet),
+             allow_incomplete = absl::GetFlag(FLAGS_allow_incomplete);
 
   std::optional<planning::HandEyeResult> calib;
   if (!calibration.empty()) {

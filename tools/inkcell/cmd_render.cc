@@ -5,7 +5,9 @@
 #include <iostream>
 #include <optional>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "nlohmann/json.hpp"
 #include "services/inspection/core/image_io.h"
@@ -14,8 +16,23 @@
 #include "sim/render/execution_path.h"
 #include "sim/render/renderer.h"
 #include "sim/scan/scan_simulator.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+ABSL_FLAG(std::string, truth, "", "simulator truth JSON (ball radius, pattern, pose T_S_B)");
+ABSL_FLAG(std::string, feedback, "", "ink where this execution put the pen (needs --truth)");
+ABSL_FLAG(std::int64_t, width, 640, "image width, px");
+ABSL_FLAG(std::int64_t, height, 480, "image height, px");
+ABSL_FLAG(std::int64_t, bits, 8, "bits per sample: 8 or 16");
+ABSL_FLAG(double, offset_mm, 0, "move the path sideways by this much (mm)");
+ABSL_FLAG(double, miss_start_mm, 0, "a missed stretch starts this far along the path");
+ABSL_FLAG(double, miss_length_mm, 0, "length of the missed stretch (mm)");
+ABSL_FLAG(double, pen_mm, 3.0, "pen (ink line) width, mm");
+ABSL_FLAG(double, blob_mm, 6.0, "diameter of the blob where the pen stops, mm");
+ABSL_FLAG(double, shift_x, 0, "after image: camera shift, px");
+ABSL_FLAG(double, shift_y, 0, "after image: camera shift, px");
+ABSL_FLAG(double, rotate_deg, 0, "after image: camera roll about the optical axis, deg");
+ABSL_FLAG(double, brightness, 1, "after image: light factor (1.2 = 20 % brighter)");
 
 namespace inkcell::cli {
 namespace {
@@ -35,41 +52,40 @@ nlohmann::json RegionJson(const inspection::RegionMetrics& r) {
 }  // namespace
 
 int RunRender(int argc, char** argv) {
-  std::string out, pattern = "paper", truth_path, plan_path, feedback_path, cell_path;
-  std::int64_t width = 640, height = 480, seed = 1, bits = 8;
-  double offset = 0, miss_start = 0, miss_length = 0, shift_x = 0, shift_y = 0, roll = 0,
-         brightness = 1, pen = 3.0, blob = 6.0;
-  Args args(
-      "inkcell render --out PREFIX [--pattern paper|8panel|12panel | --truth T.json] "
-      "[--plan plan.json | --feedback f.csv] [options]",
+  absl::SetFlag(&FLAGS_pattern, "paper");
+  absl::SetFlag(&FLAGS_seed, 1);
+  CommandLine command_line(
+      "inkcell render",
+      "usage: inkcell render --out PREFIX [--pattern paper|8panel|12panel | --truth T.json] "
+      "[--plan plan.json | --feedback f.csv] [flags]\n\n"
       "Renders a before/after image pair of a grooved ball with the true masks: writes\n"
       "PREFIX.before.png, PREFIX.after.png, PREFIX.groove.png, PREFIX.ink.png (true masks in\n"
       "the before image), PREFIX.polar.png (within 30 deg of the poles) and PREFIX.truth.json\n"
       "(the true coverage and overflow). The ink follows the grooves perfectly unless --plan\n"
       "(curves as planned, mapped into the ball by the simulator's truth) or --feedback (a\n"
       "recorded execution or a traj.csv: columns t,q1..q7,valve by name; the pen tip by forward\n"
-      "kinematics of the cell, into the ball through the turntable angle q7; needs --truth).");
-  args.AddString("out", &out, "output prefix", /*required=*/true);
-  args.AddString("pattern", &pattern, "groove pattern of the ball (without --truth)");
-  args.AddString("truth", &truth_path, "simulator truth JSON (ball radius, pattern, pose T_S_B)");
-  args.AddString("plan", &plan_path, "ink along this plan's curves (needs --truth)");
-  args.AddString("feedback", &feedback_path,
-                 "ink where this execution put the pen (needs --truth)");
-  args.AddString("cell", &cell_path, "cell JSON for --feedback (default: the built-in cell)");
-  args.AddInt("width", &width, "image width, px");
-  args.AddInt("height", &height, "image height, px");
-  args.AddInt("bits", &bits, "bits per sample: 8 or 16");
-  args.AddInt("seed", &seed, "texture and noise seed");
-  args.AddDouble("offset-mm", &offset, "move the path sideways by this much (mm)");
-  args.AddDouble("miss-start-mm", &miss_start, "a missed stretch starts this far along the path");
-  args.AddDouble("miss-length-mm", &miss_length, "length of the missed stretch (mm)");
-  args.AddDouble("pen-mm", &pen, "pen (ink line) width, mm");
-  args.AddDouble("blob-mm", &blob, "diameter of the blob where the pen stops, mm");
-  args.AddDouble("shift-x", &shift_x, "after image: camera shift, px");
-  args.AddDouble("shift-y", &shift_y, "after image: camera shift, px");
-  args.AddDouble("rotate-deg", &roll, "after image: camera roll about the optical axis, deg");
-  args.AddDouble("brightness", &brightness, "after image: light factor (1.2 = 20 % brighter)");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+      "kinematics of the cell, into the ball through the turntable angle q7; needs --truth).\n\n"
+      "example:\n  inkcell render --out pair --truth ball.truth.json --plan plan.json\n");
+  command_line.Take(FLAGS_out, "output prefix").Require(FLAGS_out);
+  command_line.Take(FLAGS_pattern, "groove pattern of the ball (without --truth)");
+  command_line.Take(FLAGS_plan, "ink along this plan's curves (needs --truth)");
+  command_line.Take(FLAGS_cell, "cell JSON for --feedback (default: the built-in cell)");
+  command_line.Take(FLAGS_seed, "texture and noise seed").TakeFlagsDefinedIn(__FILE__);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  std::string pattern = absl::GetFlag(FLAGS_pattern);
+  const std::string out = absl::GetFlag(FLAGS_out), truth_path = absl::GetFlag(FLAGS_truth),
+                    plan_path = absl::GetFlag(FLAGS_plan),
+                    feedback_path = absl::GetFlag(FLAGS_feedback),
+                    cell_path = absl::GetFlag(FLAGS_cell);
+  const std::int64_t width = absl::GetFlag(FLAGS_width), height = absl::GetFlag(FLAGS_height),
+                     bits = absl::GetFlag(FLAGS_bits);
+  const std::uint64_t seed = absl::GetFlag(FLAGS_seed);
+  const double offset = absl::GetFlag(FLAGS_offset_mm),
+               miss_start = absl::GetFlag(FLAGS_miss_start_mm),
+               miss_length = absl::GetFlag(FLAGS_miss_length_mm),
+               shift_x = absl::GetFlag(FLAGS_shift_x), shift_y = absl::GetFlag(FLAGS_shift_y),
+               roll = absl::GetFlag(FLAGS_rotate_deg), brightness = absl::GetFlag(FLAGS_brightness),
+               pen = absl::GetFlag(FLAGS_pen_mm), blob = absl::GetFlag(FLAGS_blob_mm);
 
   render::BallModel ball;
   Eigen::Isometry3d T_S_B = Eigen::Isometry3d::Identity();

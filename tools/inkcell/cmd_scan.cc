@@ -1,36 +1,44 @@
 // inkcell scan INPUT --out scan.json: the scan stage on one file.
 #include <cstdio>
 #include <iostream>
+#include <string>
 
+#include "absl/flags/flag.h"
 #include "common/cloud_io.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "common/resource_usage.h"
 #include "services/scan/core/scan_artifact.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
 #include "tools/inkcell/scan_input.h"
+
+ABSL_FLAG(std::string, groove_out, "",
+          "also write the groove points as binary PLY (scan frame, mm)");
 
 namespace inkcell::cli {
 
 int RunScan(int argc, char** argv) {
-  std::vector<std::string> inputs;
-  std::string out, recipe = "size5", units = "auto", groove_out, nan_policy = "reject";
-  bool quiet = false;
-  Args args("inkcell scan INPUT --out scan.json [options]",
-            "Cleans a raw scan (PLY, PCD or XYZ), fits the ball (RANSAC + trimmed least squares),\n"
-            "builds the ball frame from the two groove rings and extracts the groove points.\n"
-            "Writes a JSON report in the scan frame, millimetres. Exit 0 on success, 1 with a\n"
-            "one-line reason on stderr otherwise.");
-  args.AddPositional("INPUT", &inputs, "scan file: .ply, .pcd or .xyz (format read from content)",
-                     1, 1);
-  args.AddString("out", &out, "output JSON path", /*required=*/true);
-  args.AddString("recipe", &recipe, "size5, size6, size7 or a recipe JSON file");
-  args.AddString("units", &units, "input units: auto (decided from the fitted radius), mm or m");
-  args.AddString("groove-out", &groove_out,
-                 "also write the groove points as binary PLY (scan frame, mm)");
-  args.AddString("nan", &nan_policy, "points with NaN/Inf: reject the file, or drop them");
-  args.AddBool("quiet", &quiet, "print nothing on success");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  absl::SetFlag(&FLAGS_units, "auto");
+  CommandLine command_line(
+      "inkcell scan",
+      "usage: inkcell scan INPUT --out scan.json [flags]\n\n"
+      "Cleans a raw scan (PLY, PCD or XYZ), fits the ball (RANSAC + trimmed least squares),\n"
+      "builds the ball frame from the two groove rings and extracts the groove points.\n"
+      "Writes a JSON report in the scan frame, millimetres. Exit 0 on success, 1 with a\n"
+      "one-line reason on stderr otherwise, 2 for a wrong command line.\n\n"
+      "example:\n  inkcell scan ball.ply --out scan.json --groove-out groove.ply\n");
+  command_line.TakePositional("INPUT", "scan file: .ply, .pcd or .xyz (format read from content)",
+                              1, 1);
+  command_line.Take(FLAGS_out, "output JSON path").Require(FLAGS_out);
+  command_line.Take(FLAGS_recipe).Take(FLAGS_units).Take(FLAGS_nan).Take(FLAGS_quiet);
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::vector<std::string>& inputs = command_line.positional();
+  const std::string out = absl::GetFlag(FLAGS_out), recipe = absl::GetFlag(FLAGS_recipe),
+                    units = absl::GetFlag(FLAGS_units), nan_policy = absl::GetFlag(FLAGS_nan),
+                    groove_out = absl::GetFlag(FLAGS_groove_out);
+  const bool quiet = absl::GetFlag(FLAGS_quiet);
 
   absl::StatusOr<ScanInput> in = ReadAndScan(inputs[0], recipe, units, nan_policy);
   if (!in.ok()) {

@@ -6,13 +6,67 @@
 #include <iostream>
 #include <string>
 
+#include "absl/flags/flag.h"
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "sim/scan/scan_simulator.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+namespace {
+using Defaults = inkcell::sim::ScanSimOptions;
+}  // namespace
+
+ABSL_FLAG(double, crossing, Defaults{}.crossing_deg,
+          "shallow: crossing angle of ring-3 with ring-1, degrees (1..60)");
+ABSL_FLAG(double, pillow, Defaults{}.pillow_mm,
+          "pillowed panels: smooth random bulge of up to +-this, mm, rounding into the grooves "
+          "(0..5; 0 = none)");
+ABSL_FLAG(double, out_of_round, Defaults{}.out_of_round,
+          "ellipsoid ball: semi-axes R*(1 + f*(1, -1, 0.3)) along X, Y, Z of the ball frame "
+          "(0..0.02; 0.005 = +-0.5 %)");
+ABSL_FLAG(double, facet, Defaults{}.facet_mm,
+          "faceted (low-poly) surface with triangle edges of about this, mm (0.5..20; 0 = smooth)");
+ABSL_FLAG(double, radius, Defaults{}.radius_mm,
+          "ball radius R of the mean outer surface, mm (10..1000)");
+ABSL_FLAG(double, groove_width, Defaults{}.groove_width_mm, "groove width, mm (0..R/4)");
+ABSL_FLAG(double, groove_depth, Defaults{}.groove_depth_mm,
+          "groove depth below the surface, mm (0..groove width)");
+ABSL_FLAG(std::string, profile, "u",
+          "groove cross-section: u (cos^2, rounded), v (linear), flat (flat bottom over the "
+          "middle half, cos^2 walls)");
+ABSL_FLAG(double, pebble, Defaults{}.pebble_amplitude_mm,
+          "pebble texture amplitude, mm (0..2; 0 = smooth; RMS is amplitude/sqrt(2))");
+ABSL_FLAG(double, pebble_size, Defaults{}.pebble_size_mm,
+          "pebble texture wavelength, mm (0.5..100)");
+ABSL_FLAG(double, noise, Defaults{}.noise_sigma_mm,
+          "scanner noise, Gaussian sigma per coordinate, mm (0..5)");
+ABSL_FLAG(double, outliers, Defaults{}.outlier_fraction,
+          "fraction of the points that are uniform outliers in the ball's box grown by 30 mm "
+          "(0..0.5)");
+ABSL_FLAG(std::int64_t, blobs, Defaults{}.floating_blobs,
+          "floating blobs: clusters of 300 points (sigma 2 mm) 10-40 mm off the surface (0..100)");
+ABSL_FLAG(std::int64_t, logos, Defaults{}.logos,
+          "black logos: caps with no returns, placed inside panels at least one groove width "
+          "from every groove (0..6)");
+ABSL_FLAG(double, logo_radius, Defaults{}.logo_radius_deg,
+          "angular radius of each logo, degrees (0..60)");
+ABSL_FLAG(double, holder_cap, Defaults{}.holder_cap_deg,
+          "angular radius of the unscanned holder cap, centred on the panel centre farthest from "
+          "every groove, degrees (0..60; 0 = none)");
+ABSL_FLAG(bool, one_sided, Defaults{}.one_sided,
+          "scan only the half facing the scanner (directions with z_S > 0.05)");
+ABSL_FLAG(bool, on_holder, false,
+          "random orientation, centre fixed at the default cell's ball holder (for motion)");
+ABSL_FLAG(bool, fixed_pose, false,
+          "no random pose: identity rotation, centre (145.15, -11.8859, -326.682) mm in S (the "
+          "seed paper's); default is a random rotation and a centre in x, y in [-200, 200], z in "
+          "[300, 600] mm");
+ABSL_FLAG(std::int64_t, points, static_cast<std::int64_t>(Defaults{}.points),
+          "points in the cloud, outliers and blobs included (1000..20000000)");
 
 namespace inkcell::cli {
 namespace {
@@ -40,80 +94,43 @@ int UsageError(absl::string_view message) {
 
 int RunSimulateScan(int argc, char** argv) {
   sim::ScanSimOptions o;
-  std::string out;
-  std::string pattern = "paper";
-  std::string profile = "u";
-  std::string units = "mm";
-  std::int64_t seed = static_cast<std::int64_t>(o.seed);
-  std::int64_t points = static_cast<std::int64_t>(o.points);
-  std::int64_t blobs = o.floating_blobs;
-  std::int64_t logos = o.logos;
-  bool fixed_pose = false;
-  bool on_holder = false;
-
-  Args args(kUsage, kDescription);
-  args.AddString("out", &out, "output prefix: writes PREFIX.ply and PREFIX.truth.json",
-                 /*required=*/true);
-  args.AddInt("seed", &seed, "random seed (>= 0); same seed and options => same files");
-  args.AddString("pattern", &pattern,
-                 "groove network: paper (2 rings + one 60 deg loop), 8panel (2 rings + loops "
-                 "around +-Z, 50 deg), 12panel (2 rings + loops around +-Y, +-Z, 40 deg), "
-                 "classic8 (the classic basketball: equator, meridian and two curved seams "
-                 "tangent to the equator where the meridian crosses it), classic8-gap (the same, "
-                 "curved seams 2.5 deg off the equator), 12curved (12 panels, wavy non-planar "
-                 "loops), shallow (a third great circle crossing ring-1 at --crossing degrees), "
-                 "side-by-side (a loop 9 mm beside ring-1 for ~100 mm)");
-  args.AddDouble("crossing", &o.crossing_deg,
-                 "shallow: crossing angle of ring-3 with ring-1, degrees (1..60)");
-  args.AddDouble("pillow", &o.pillow_mm,
-                 "pillowed panels: smooth random bulge of up to +-this, mm, rounding into the "
-                 "grooves (0..5; 0 = none)");
-  args.AddDouble("out-of-round", &o.out_of_round,
-                 "ellipsoid ball: semi-axes R*(1 + f*(1, -1, 0.3)) along X, Y, Z of the ball "
-                 "frame (0..0.02; 0.005 = +-0.5 %)");
-  args.AddDouble("facet", &o.facet_mm,
-                 "faceted (low-poly) surface with triangle edges of about this, mm (0.5..20; "
-                 "0 = smooth)");
-  args.AddDouble("radius", &o.radius_mm, "ball radius R of the mean outer surface, mm (10..1000)");
-  args.AddDouble("groove-width", &o.groove_width_mm, "groove width, mm (0..R/4)");
-  args.AddDouble("groove-depth", &o.groove_depth_mm,
-                 "groove depth below the surface, mm (0..groove width)");
-  args.AddString("profile", &profile,
-                 "groove cross-section: u (cos^2, rounded), v (linear), flat (flat bottom over "
-                 "the middle half, cos^2 walls)");
-  args.AddDouble("pebble", &o.pebble_amplitude_mm,
-                 "pebble texture amplitude, mm (0..2; 0 = smooth; RMS is amplitude/sqrt(2))");
-  args.AddDouble("pebble-size", &o.pebble_size_mm, "pebble texture wavelength, mm (0.5..100)");
-  args.AddDouble("noise", &o.noise_sigma_mm,
-                 "scanner noise, Gaussian sigma per coordinate, mm (0..5)");
-  args.AddDouble("outliers", &o.outlier_fraction,
-                 "fraction of the points that are uniform outliers in the ball's box grown by "
-                 "30 mm (0..0.5)");
-  args.AddInt("blobs", &blobs,
-              "floating blobs: clusters of 300 points (sigma 2 mm) 10-40 mm off the surface "
-              "(0..100)");
-  args.AddInt("logos", &logos,
-              "black logos: caps with no returns, placed inside panels at least one groove "
-              "width from every groove (0..6)");
-  args.AddDouble("logo-radius", &o.logo_radius_deg, "angular radius of each logo, degrees (0..60)");
-  args.AddDouble("holder-cap", &o.holder_cap_deg,
-                 "angular radius of the unscanned holder cap, centred on the panel centre "
-                 "farthest from every groove, degrees (0..60; 0 = none)");
-  args.AddBool("one-sided", &o.one_sided,
-               "scan only the half facing the scanner (directions with z_S > 0.05)");
-  args.AddBool("on-holder", &on_holder,
-               "random orientation, centre fixed at the default cell's ball holder (for motion)");
-  args.AddBool("fixed-pose", &fixed_pose,
-               "no random pose: identity rotation, centre (145.15, -11.8859, -326.682) mm in S "
-               "(the seed paper's); default is a random rotation and a centre in "
-               "x, y in [-200, 200], z in [300, 600] mm");
-  args.AddString("units", &units, "units of the PLY file: mm or m (the truth is always mm)");
-  args.AddInt("points", &points,
-              "points in the cloud, outliers and blobs included (1000..20000000)");
-  if (const int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  absl::SetFlag(&FLAGS_seed, o.seed);
+  absl::SetFlag(&FLAGS_pattern, "paper");
+  absl::SetFlag(&FLAGS_units, "mm");
+  CommandLine command_line(
+      "inkcell simulate-scan",
+      absl::StrCat(WrapText(absl::StrCat("usage: ", kUsage)), "\n", kDescription,
+                   "\n\nexample:\n  inkcell simulate-scan --out ball --seed 4 "
+                   "--pattern classic8 --logos 1\n"));
+  command_line.Take(FLAGS_out, "output prefix: writes PREFIX.ply and PREFIX.truth.json")
+      .Require(FLAGS_out);
+  command_line.Take(FLAGS_seed, "random seed (>= 0); same seed and options => same files");
+  command_line.Take(FLAGS_pattern).TakeFlagsDefinedIn(__FILE__);
+  command_line.Take(FLAGS_units, "units of the PLY file: mm or m (the truth is always mm)");
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::string out = absl::GetFlag(FLAGS_out), pattern = absl::GetFlag(FLAGS_pattern),
+                    profile = absl::GetFlag(FLAGS_profile), units = absl::GetFlag(FLAGS_units);
+  const std::uint64_t seed = absl::GetFlag(FLAGS_seed);
+  const std::int64_t points = absl::GetFlag(FLAGS_points), blobs = absl::GetFlag(FLAGS_blobs),
+                     logos = absl::GetFlag(FLAGS_logos);
+  const bool fixed_pose = absl::GetFlag(FLAGS_fixed_pose),
+             on_holder = absl::GetFlag(FLAGS_on_holder);
+  o.crossing_deg = absl::GetFlag(FLAGS_crossing);
+  o.pillow_mm = absl::GetFlag(FLAGS_pillow);
+  o.out_of_round = absl::GetFlag(FLAGS_out_of_round);
+  o.facet_mm = absl::GetFlag(FLAGS_facet);
+  o.radius_mm = absl::GetFlag(FLAGS_radius);
+  o.groove_width_mm = absl::GetFlag(FLAGS_groove_width);
+  o.groove_depth_mm = absl::GetFlag(FLAGS_groove_depth);
+  o.pebble_amplitude_mm = absl::GetFlag(FLAGS_pebble);
+  o.pebble_size_mm = absl::GetFlag(FLAGS_pebble_size);
+  o.noise_sigma_mm = absl::GetFlag(FLAGS_noise);
+  o.outlier_fraction = absl::GetFlag(FLAGS_outliers);
+  o.logo_radius_deg = absl::GetFlag(FLAGS_logo_radius);
+  o.holder_cap_deg = absl::GetFlag(FLAGS_holder_cap);
+  o.one_sided = absl::GetFlag(FLAGS_one_sided);
 
   if (out.empty()) return UsageError("--out must not be empty");
-  if (seed < 0) return UsageError(absl::StrCat("--seed ", seed, " must be >= 0"));
   if (points < 0) return UsageError(absl::StrCat("--points ", points, " must be >= 0"));
   if (blobs < 0 || blobs > 1'000'000) {
     return UsageError(absl::StrCat("--blobs ", blobs, " is out of range [0, 100]"));
@@ -128,7 +145,7 @@ int RunSimulateScan(int argc, char** argv) {
   if (units != "mm" && units != "m") {
     return UsageError(absl::StrCat("--units '", units, "' is unknown: use mm or m"));
   }
-  o.seed = static_cast<std::uint64_t>(seed);
+  o.seed = seed;
   o.points = static_cast<std::size_t>(points);
   o.floating_blobs = static_cast<int>(blobs);
   o.logos = static_cast<int>(logos);

@@ -3,7 +3,9 @@
 #include <cstdio>
 #include <iostream>
 
+#include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "common/command_line.h"
 #include "common/file_util.h"
 #include "common/recipe.h"
 #include "common/resource_usage.h"
@@ -12,8 +14,14 @@
 #include "services/motion/core/motion_planner.h"
 #include "services/motion/core/trajectory_plot.h"
 #include "services/planning/core/plan_artifact.h"
-#include "tools/inkcell/args.h"
+#include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
+
+ABSL_FLAG(std::string, report, "", "also write a JSON report (cycle time, limits, ...)");
+ABSL_FLAG(std::string, plot, "", "also write a PNG of joint positions and velocities");
+ABSL_FLAG(double, ink_speed, 0,
+          "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan whose "
+          "trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");
 
 namespace inkcell::cli {
 namespace {
@@ -27,27 +35,27 @@ nlohmann::json Array7(const std::array<double, 7>& a) {
 }  // namespace
 
 int RunTrajectory(int argc, char** argv) {
-  std::string plan_path, out, cell_path, report_path, plot_path, recipe_name = "size5";
-  double ink_speed = 0;
-  bool quiet = false;
-  Args args("inkcell trajectory --plan plan.json --out traj.csv [options]",
-            "Turns a plan into the cell's joint trajectory: 6 robot joints and the turntable,\n"
-            "sampled at the bus cycle, pen speed constant over the ball surface on the curves,\n"
-            "within every joint's velocity and acceleration limit. traj.csv has the header\n"
-            "t,q1,...,q7,valve (seconds, radians, valve 0/1).");
-  args.AddString("plan", &plan_path, "plan JSON written by `inkcell plan`", /*required=*/true);
-  args.AddString("out", &out, "trajectory CSV to write", /*required=*/true);
-  args.AddString("cell", &cell_path,
-                 "cell description JSON (default: the built-in cell, as in "
-                 "deploy/cells/default.json)");
-  args.AddString("report", &report_path, "also write a JSON report (cycle time, limits, ...)");
-  args.AddString("plot", &plot_path, "also write a PNG of joint positions and velocities");
-  args.AddString("recipe", &recipe_name, "recipe for the ink speed: size5, size6, size7 or a file");
-  args.AddDouble("ink-speed", &ink_speed,
-                 "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan "
-                 "whose trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");
-  args.AddBool("quiet", &quiet, "print nothing on success");
-  if (int rc = args.Parse(argc, argv); rc >= 0) return rc;
+  CommandLine command_line(
+      "inkcell trajectory",
+      "usage: inkcell trajectory --plan plan.json --out traj.csv [flags]\n\n"
+      "Turns a plan into the cell's joint trajectory: 6 robot joints and the turntable,\n"
+      "sampled at the bus cycle, pen speed constant over the ball surface on the curves,\n"
+      "within every joint's velocity and acceleration limit. traj.csv has the header\n"
+      "t,q1,...,q7,valve (seconds, radians, valve 0/1).\n\n"
+      "example:\n  inkcell trajectory --plan plan.json --out traj.csv --report traj.json\n");
+  command_line.Take(FLAGS_plan).Require(FLAGS_plan);
+  command_line.Take(FLAGS_out, "trajectory CSV to write").Require(FLAGS_out).Take(FLAGS_cell);
+  command_line.TakeFlagsDefinedIn(__FILE__);
+  command_line.Take(FLAGS_recipe, "recipe for the ink speed: size5, size6, size7 or a file");
+  command_line.Take(FLAGS_quiet);
+  if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  const std::string plan_path = absl::GetFlag(FLAGS_plan), out = absl::GetFlag(FLAGS_out),
+                    cell_path = absl::GetFlag(FLAGS_cell),
+                    report_path = absl::GetFlag(FLAGS_report),
+                    plot_path = absl::GetFlag(FLAGS_plot),
+                    recipe_name = absl::GetFlag(FLAGS_recipe);
+  const double ink_speed = absl::GetFlag(FLAGS_ink_speed);
+  const bool quiet = absl::GetFlag(FLAGS_quiet);
   // Checked before anything is read: NaN, inf, negative and too slow are refused (too slow
   // would size an enormous trajectory).
   if (ink_speed != 0 &&
