@@ -22,6 +22,14 @@ if(TARGET jobd_shutdown_test)
   target_compile_definitions(jobd_shutdown_test PRIVATE INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
   add_dependencies(jobd_shutdown_test inkcell-jobd)
 endif()
+# inkcell-jobd as a process on PostgreSQL (the test starts its own server): kill -9 mid-write,
+# restart, a second cell on the same database.
+inkcell_test(NAME jobd_postgres_test SOURCES jobd_postgres_test.cc
+  LIBS inkcell_job_server inkcell_cell inkcell_postgres_test_server gRPC::grpc++)
+if(TARGET jobd_postgres_test)
+  target_compile_definitions(jobd_postgres_test PRIVATE INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
+  add_dependencies(jobd_postgres_test inkcell-jobd)
+endif()
 # The planning service with a recipe's values inline (as the job service sends a stored recipe).
 inkcell_test(NAME planning_recipe_test SOURCES service_test_util.cc planning_recipe_test.cc
   LIBS inkcell_scan_server inkcell_planning_server inkcell_sim TIMEOUT 300)

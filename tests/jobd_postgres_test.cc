@@ -1,0 +1,171 @@
+// inkcell-jobd as a process on a PostgreSQL store (the throwaway server of
+// services/job/core/postgres_test_server.h; skipped, saying so, without the PostgreSQL
+// binaries): kill -9 while MES creates jobs and the runner writes their transitions leaves every
+// job's events in step with its version; the restarted daemon serves the same jobs (a replayed
+// request id is the same job); a second cell's daemon on the same database sees none of them.
+// The stage services are an in-process stand-in whose scan refuses every ball at once, so each
+// job is written twice quickly (created, then FAILED).
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "grpcpp/grpcpp.h"
+#include "gtest/gtest.h"
+#include "inkcell/v1/job.grpc.pb.h"
+#include "inkcell/v1/scan.grpc.pb.h"
+#include "services/job/core/postgres_job_store.h"
+#include "services/job/core/postgres_test_server.h"
+#include "sim/cell/child_process.h"
+
+namespace inkcell {
+namespace {
+
+namespace fs = std::filesystem;
+
+class RefusingScan final : public v1::ScanService::Service {
+ public:
+  grpc::Status ProcessScan(grpc::ServerContext*, const v1::ProcessScanRequest*,
+                           v1::ProcessScanResponse*) override {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "no such scan");
+  }
+};
+
+class JobdPostgresTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    absl::StatusOr<job::PostgresTestServer*> pg = job::PostgresTestServer::Shared();
+    if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message();
+    ASSERT_TRUE(pg.ok()) << pg.status();
+    absl::StatusOr<std::string> db = (*pg)->CreateDatabase("jobd");
+    ASSERT_TRUE(db.ok()) << db.status();
+    uri_ = *db;
+    dir_ = fs::temp_directory_path() / ("inkcell_jobd_pg_" + std::to_string(::getpid()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_ / "camera");
+    grpc::ServerBuilder b;
+    int port = 0;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(&scan_);
+    peers_ = b.BuildAndStart();
+    ASSERT_NE(peers_, nullptr);
+    peer_ = "127.0.0.1:" + std::to_string(port);
+  }
+  void TearDown() override {
+    if (peers_ != nullptr) peers_->Shutdown();
+    fs::remove_all(dir_);
+  }
+
+  absl::StatusOr<std::unique_ptr<cell::ChildProcess>> StartJobd(const std::string& cell,
+                                                                const std::string& log) {
+    return cell::ChildProcess::Spawn(
+        {INKCELL_JOBD, "--listen", "127.0.0.1:0", "--store", uri_, "--cell", cell, "--camera-dir",
+         (dir_ / "camera").string(), "--scan-root", "/scans", "--scan", peer_, "--planning", peer_,
+         "--motion", peer_, "--inspection", peer_},
+        (dir_ / log).string(), "listening on ", absl::Seconds(30));
+  }
+  static std::unique_ptr<v1::JobService::Stub> Stub(const cell::ChildProcess& p) {
+    const std::string address = p.ready_line().substr(std::string("listening on ").size());
+    return v1::JobService::NewStub(
+        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+  }
+  static grpc::Status Create(v1::JobService::Stub& stub, int n, v1::CreateJobResponse* out) {
+    v1::CreateJobRequest req;
+    req.set_request_id("req-" + std::to_string(n));
+    req.set_ball_id("ball-" + std::to_string(n));
+    req.set_recipe("size5");
+    req.set_scan_path("b.ply");
+    req.set_units(v1::UNITS_MILLIMETRES);
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    return stub.CreateJob(&ctx, req, out);
+  }
+
+  RefusingScan scan_;
+  std::unique_ptr<grpc::Server> peers_;
+  std::string peer_, uri_;
+  fs::path dir_;
+};
+
+TEST_F(JobdPostgresTest, KillNineMidWriteRestartAndASecondCell) {
+  auto jobd = StartJobd("cell-a", "jobd-a.log");
+  ASSERT_TRUE(jobd.ok()) << jobd.status();
+  auto stub = Stub(**jobd);
+  // MES creates jobs as fast as it can; the runner fails each at its scan meanwhile.
+  std::atomic<bool> stop{false};
+  std::atomic<int> acknowledged{0};
+  std::thread mes([&] {
+    for (int n = 0; !stop.load(); ++n) {
+      v1::CreateJobResponse r;
+      if (!Create(*stub, n, &r).ok()) break;  // the daemon is gone
+      acknowledged = n + 1;
+    }
+  });
+  for (int i = 0; i < 2000 && acknowledged.load() < 20; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ASSERT_GE(acknowledged.load(), 20) << "inkcell-jobd made fewer than 20 jobs in 10 s";
+  (*jobd)->Signal(SIGKILL);
+  const absl::StatusOr<int> status = (*jobd)->Wait(absl::Seconds(10));
+  stop = true;
+  mes.join();
+  ASSERT_TRUE(status.ok());
+  EXPECT_TRUE(WIFSIGNALED(*status)) << *status;
+
+  // Nothing half-written: every job's events agree with its version and state.
+  job::PostgresOptions a;
+  a.cell = "cell-a";
+  auto store = job::OpenPostgresJobStore(uri_, a);
+  ASSERT_TRUE(store.ok()) << store.status();
+  job::JobFilter all;
+  all.page_size = 1000;
+  auto page = (*store)->ListJobs(all);
+  ASSERT_TRUE(page.ok()) << page.status();
+  ASSERT_GE(page->jobs.size(), static_cast<std::size_t>(acknowledged.load()));
+  int failed = 0;
+  for (const job::Job& j : page->jobs) {
+    failed += j.state == job::JobState::kFailed;
+    auto ev = (*store)->Events(j.id, 0);
+    ASSERT_TRUE(ev.ok());
+    ASSERT_EQ(static_cast<std::int64_t>(ev->size()), j.version) << j.id;
+    EXPECT_EQ(ev->back().to, j.state) << j.id;
+  }
+  std::printf("%zu jobs at the kill, %d of them FAILED by the runner\n", page->jobs.size(), failed);
+
+  // The restarted daemon has them: an acknowledged request replayed is the same job.
+  jobd = StartJobd("cell-a", "jobd-a2.log");
+  ASSERT_TRUE(jobd.ok()) << jobd.status();
+  stub = Stub(**jobd);
+  v1::CreateJobResponse replay;
+  ASSERT_TRUE(Create(*stub, 0, &replay).ok());
+  EXPECT_FALSE(replay.created());
+  EXPECT_EQ(replay.job().job_id(), page->jobs[0].id);
+
+  // Cell B's daemon on the same database: none of A's jobs, and its own request 0 is new.
+  auto other = StartJobd("cell-b", "jobd-b.log");
+  ASSERT_TRUE(other.ok()) << other.status();
+  auto stub_b = Stub(**other);
+  {
+    v1::ListJobsRequest req;
+    v1::ListJobsResponse resp;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_b->ListJobs(&ctx, req, &resp).ok());
+    EXPECT_EQ(resp.jobs_size(), 0);
+  }
+  v1::CreateJobResponse fresh;
+  ASSERT_TRUE(Create(*stub_b, 0, &fresh).ok());
+  EXPECT_TRUE(fresh.created());
+  EXPECT_NE(fresh.job().job_id(), replay.job().job_id());
+  EXPECT_EQ((*other)->Terminate(absl::Seconds(10)), 0);
+  EXPECT_EQ((*jobd)->Terminate(absl::Seconds(10)), 0);
+}
+
+}  // namespace
+}  // namespace inkcell
