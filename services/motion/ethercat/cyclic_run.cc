@@ -158,7 +158,10 @@ void CyclicRun::Run() {
         actual_[j] = in.position_counts;
         if (!tracking) continue;
         const std::int64_t fe = std::abs(static_cast<std::int64_t>(in.following_error_counts));
-        r_.max_following_error_counts[j] = std::max(r_.max_following_error_counts[j], fe);
+        if (fe > r_.max_following_error_counts[j]) {
+          r_.max_following_error_counts[j] = fe;
+          r_.max_following_error_rad[j] = static_cast<double>(fe) / o_.counts_per_rad[j];
+        }
         fe_over_[j] = fe > fe_window_counts_[j] ? fe_over_[j] + 1 : 0;
         const DriveState s = DecodeStatusword(in.statusword);
         // A following error first: the drive's fault reaction to it comes with bit 13 set.

@@ -305,6 +305,14 @@ TEST(ExecutorTest, RunsATrajectoryToTheEndAndFollowsIt) {
   for (int j = 0; j < 7; ++j) {
     EXPECT_NEAR(st.drives[j].position_rad, traj.samples.back().q[j], 6e-4) << j;
     EXPECT_LT(r->max_following_error_counts[j], 5000) << j;
+    // The same maximum in radians, as the motion service reports it (it stayed 0 once).
+    EXPECT_DOUBLE_EQ(r->max_following_error_rad[j],
+                     r->max_following_error_counts[j] / opt.counts_per_rad[j])
+        << j;
+    // A drive that follows a moving setpoint lags it (the simulator's drive model does).
+    if (traj.samples.front().q[j] != traj.samples.back().q[j]) {
+      EXPECT_GT(r->max_following_error_counts[j], 0) << j;
+    }
   }
   EXPECT_EQ(st.valve_on_transitions, 1);
   ASSERT_EQ(st.io.size(), 1u);
