@@ -41,6 +41,7 @@ class RefusingScan final : public v1::ScanService::Service {
 class JobdPostgresTest : public ::testing::Test {
  protected:
   void SetUp() override {
+    if (!job::PostgresJobStoreAvailable()) GTEST_SKIP() << "this build has no PostgreSQL store";
     absl::StatusOr<job::PostgresTestServer*> pg = job::PostgresTestServer::Shared();
     if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message();
     ASSERT_TRUE(pg.ok()) << pg.status();

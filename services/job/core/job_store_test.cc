@@ -59,13 +59,14 @@ PostgresOptions Cell(const std::string& cell) {
 }
 
 // Sets pg_ to the PostgreSQL server of this binary; skips the test when the server binaries are
-// not installed.
-#define INKCELL_PG_SERVER()                                                        \
-  do {                                                                             \
-    absl::StatusOr<PostgresTestServer*> pg = PostgresTestServer::Shared();         \
-    if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message(); \
-    ASSERT_TRUE(pg.ok()) << pg.status();                                           \
-    pg_ = *pg;                                                                     \
+// not installed or this build has no PostgreSQL store (libpqxx was not found).
+#define INKCELL_PG_SERVER()                                                                 \
+  do {                                                                                      \
+    if (!PostgresJobStoreAvailable()) GTEST_SKIP() << "this build has no PostgreSQL store"; \
+    absl::StatusOr<PostgresTestServer*> pg = PostgresTestServer::Shared();                  \
+    if (absl::IsUnimplemented(pg.status())) GTEST_SKIP() << pg.status().message();          \
+    ASSERT_TRUE(pg.ok()) << pg.status();                                                    \
+    pg_ = *pg;                                                                              \
   } while (false)
 
 class JobStoreTest : public ::testing::TestWithParam<Backend> {
@@ -580,6 +581,17 @@ TEST(PostgresUriTest, PasswordsNeverReachAMessage) {
       OpenPostgresJobStore("postgresql://jobd:s3cret@/x?host=/nonexistent&bogus=1", Cell("cell-1"));
   EXPECT_FALSE(r.ok());
   EXPECT_FALSE(absl::StrContains(r.status().message(), "s3cret")) << r.status();
+}
+
+// Runs in every build: without libpqxx a postgresql:// store says so and nothing else.
+TEST(PostgresUriTest, ABuildWithoutPostgresSaysSo) {
+  auto r = OpenJobStore("postgresql:///x?host=/nonexistent", "cell-1");
+  if (PostgresJobStoreAvailable()) {
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable) << r.status();
+  } else {
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kUnimplemented) << r.status();
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "no PostgreSQL support")) << r.status();
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(Backends, JobStoreTest,
