@@ -18,6 +18,11 @@
 // PostgresOptions::max_retries times. One connection per store, guarded by a mutex (as SQLite's);
 // a broken connection is UNAVAILABLE for that call and reopened by the next one.
 //
+// One job service per cell: RecoverOnStart takes every EXECUTING job of the cell for its own.
+// A job's events are in seq order as committed (its row lock orders them); events of different
+// jobs written by two connections at once may commit out of seq order, so Events("") is exact
+// only with one writer per cell (one job service, one connection).
+//
 // Only built when libpqxx was found (cmake/Dependencies.cmake); otherwise
 // PostgresJobStoreAvailable() is false and OpenPostgresJobStore is UNIMPLEMENTED, saying so.
 #pragma once
