@@ -6,7 +6,7 @@ add_library(inkcell_motion
   motion_planner.cc
   trajectory.cc
 )
-target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_planning)
+target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_plan_types)
 
 # The trajectory's picture for people (trajectory_plot.h): linked by the CLI and tests, not by the
 # core or the daemons.
@@ -17,4 +17,4 @@ inkcell_test(NAME motion_core_test
   SOURCES kinematics_test.cc cell_test.cc trajectory_test.cc
   LIBS inkcell_motion inkcell_motion_plot)
 inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
-  LIBS inkcell_motion inkcell_scan inkcell_sim)
+  LIBS inkcell_motion inkcell_planning inkcell_scan inkcell_sim)

@@ -1,3 +1,8 @@
+# The plan's types (plan.h: ink curves, transitions, coverage), header only: what the motion
+# stage needs of a plan, without the planning algorithms.
+add_library(inkcell_plan_types INTERFACE)
+target_link_libraries(inkcell_plan_types INTERFACE inkcell_common)
+
 # Planning stage core: groove points (ball frame) → ordered, smooth ink curves with tool poses.
 # Pure C++ (Eigen + Abseil), no gRPC, no PCL.
 add_library(inkcell_planning
@@ -14,7 +19,7 @@ add_library(inkcell_planning
   slicer.cc
   topology.cc
 )
-target_link_libraries(inkcell_planning PUBLIC inkcell_common)
+target_link_libraries(inkcell_planning PUBLIC inkcell_plan_types inkcell_common)
 
 # The plan's picture for people (preview.h): linked by the CLI, the planning service's store and
 # tests, not by the core.

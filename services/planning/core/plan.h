@@ -42,7 +42,18 @@ enum class TransitionKind {
   kBlend,     ///< pen lifts along a G1 Bézier (the seed paper's transition point J) and lands
   kRetract,   ///< retract along the normal to the safe height, travel, approach
 };
-const char* TransitionKindName(TransitionKind kind);
+/// "continue", "blend" or "retract" (plan.json's names).
+inline const char* TransitionKindName(TransitionKind kind) {
+  switch (kind) {
+    case TransitionKind::kContinue:
+      return "continue";
+    case TransitionKind::kBlend:
+      return "blend";
+    case TransitionKind::kRetract:
+      return "retract";
+  }
+  return "?";
+}
 
 /// A transition path, frame B, mm. The valve is off on every transition point.
 struct Transition {

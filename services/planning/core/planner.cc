@@ -123,18 +123,6 @@ Transition MakeTransition(const InkCurve& a, const InkCurve& b, const PlannerOpt
 
 }  // namespace
 
-const char* TransitionKindName(TransitionKind kind) {
-  switch (kind) {
-    case TransitionKind::kContinue:
-      return "continue";
-    case TransitionKind::kBlend:
-      return "blend";
-    case TransitionKind::kRetract:
-      return "retract";
-  }
-  return "?";
-}
-
 std::string IncompletePlanReason(const PlanResult& plan, double min_plan_coverage,
                                  const Eigen::Isometry3d& T_S_B) {
   std::string out =
