@@ -25,19 +25,6 @@ constexpr std::uint16_t kSoftwareVersion = 0x100A;
 constexpr int kMaxPdoEntries = 8;
 constexpr std::uint16_t kMailboxErrorUnsupportedProtocol = 0x0002;
 
-EscIdentity DriveIdentity(int position) {
-  EscIdentity id;
-  id.vendor = kVendorId;
-  id.product = kDriveProductCode;
-  id.revision = 1;
-  id.serial = static_cast<std::uint32_t>(position + 1);
-  id.name = kDriveDeviceName;
-  id.mailbox = true;
-  id.dc = true;
-  id.dc_port_delay_ns = 150 * position;
-  return id;
-}
-
 std::uint32_t U32Of(std::span<const std::uint8_t> v) {
   std::uint32_t u = 0;
   for (std::size_t i = v.size(); i-- > 0;) u = (u << 8) | v[i];
@@ -46,8 +33,52 @@ std::uint32_t U32Of(std::span<const std::uint8_t> v) {
 
 }  // namespace
 
+DeviceDescription DriveDescription(int position) {
+  DeviceDescription d;
+  EscIdentity& id = d.esc;
+  id.vendor = kVendorId;
+  id.product = kDriveProductCode;
+  id.revision = 1;
+  id.serial = static_cast<std::uint32_t>(position + 1);
+  id.name = kDriveDeviceName;
+  id.mailbox = true;
+  id.dc = true;
+  id.dc_port_delay_ns = 150 * position;
+  d.group = "inkcell drives";
+  d.order = "IC-CSP-1";
+  d.coe_details =
+      coe_details::kSdo | coe_details::kSdoInfo | coe_details::kPdoAssign | coe_details::kPdoConfig;
+  d.flags = general_flags::kMailboxDataLinkLayer;
+  d.fmmus = {SiiFmmuUse::kOutputs, SiiFmmuUse::kInputs, SiiFmmuUse::kSmStatus};
+  d.sync_managers = {
+      {id.mbx_out_start, id.mbx_out_size, e::sm::kMailboxOut, true, SiiSmType::kMailboxOut},
+      {id.mbx_in_start, id.mbx_in_size, e::sm::kMailboxIn, true, SiiSmType::kMailboxIn},
+      {kDriveOutputAddress, 6, e::sm::kOutputs, true, SiiSmType::kOutputs},
+      {kDriveInputAddress, 10, e::sm::kInputs, true, SiiSmType::kInputs},
+  };
+  constexpr std::uint8_t kInt32 = 4;
+  constexpr std::uint8_t kUint16 = 6;
+  d.rx_pdos = {{obj::kRxPdoMap,
+                "Outputs",
+                2,
+                false,
+                true,
+                {{obj::kControlword, 0, "Controlword", kUint16, 16},
+                 {obj::kTargetPosition, 0, "Target position", kInt32, 32}}}};
+  d.tx_pdos = {{obj::kTxPdoMap,
+                "Inputs",
+                3,
+                false,
+                true,
+                {{obj::kStatusword, 0, "Statusword", kUint16, 16},
+                 {obj::kPositionActual, 0, "Position actual value", kInt32, 32},
+                 {obj::kFollowingErrorActual, 0, "Following error actual value", kInt32, 32}}}};
+  d.dc_modes = {{"DC SYNC0", 0, 0, 0, 1, 0, 0x0300}, {"Free run", 0, 0, 0, 0, 0, 0x0000}};
+  return d;
+}
+
 DriveSlave::DriveSlave(int position, const SimOptions& options)
-    : EmulatedEsc(DriveIdentity(position)),
+    : EmulatedEsc(DriveDescription(position)),
       position_(position),
       default_cycle_ns_(options.default_cycle_ns),
       sdo_(od_),

@@ -29,6 +29,14 @@ inline constexpr std::uint32_t kDriveProductCode = 0x00402001;
 inline constexpr std::uint32_t kIoProductCode = 0x00001001;
 inline constexpr std::uint32_t kDeviceTypeCsp = 0x00020192;
 inline constexpr char kDriveDeviceName[] = "inkcell CSP drive";
+/// Default process data sync managers of a drive (SM2 outputs, SM3 inputs).
+inline constexpr std::uint16_t kDriveOutputAddress = 0x1100;
+inline constexpr std::uint16_t kDriveInputAddress = 0x1180;
+
+/// The drive's ESI content (SII image source): CoE with SDO info and configurable PDOs, mailbox
+/// 0x1000/0x1080 × 128, SM2 0x1100 (6 bytes), SM3 0x1180 (10 bytes), DC modes "DC SYNC0"
+/// (AssignActivate 0x0300) and "Free run".
+DeviceDescription DriveDescription(int position);
 
 class DriveSlave : public EmulatedEsc {
  public:

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "sim/ecat/sii_image.h"
+
 namespace inkcell::ecat_sim {
 
 namespace e = ::inkcell::ethercat;
@@ -15,73 +17,12 @@ constexpr std::uint16_t kDcReceiveTime0 = 0x0900;
 constexpr std::uint16_t kDcReceiveTimeUnit = 0x0918;
 constexpr std::uint16_t kSiiCommandMask = 0x0700;  // bits 8–10 of 0x0502
 
-// CRC-8 of the SII configuration area (ETG.2010: x^8 + x^2 + x + 1, initial 0xFF).
-std::uint8_t SiiCrc(const std::vector<std::uint16_t>& words) {
-  std::uint8_t crc = 0xff;
-  for (int i = 0; i < 7; ++i) {
-    for (int b = 0; b < 2; ++b) {
-      crc ^= static_cast<std::uint8_t>(words[i] >> (8 * b));
-      for (int k = 0; k < 8; ++k) {
-        crc = (crc & 0x80) ? static_cast<std::uint8_t>((crc << 1) ^ 0x07)
-                           : static_cast<std::uint8_t>(crc << 1);
-      }
-    }
-  }
-  return crc;
-}
-
-void PutWords32(std::vector<std::uint16_t>& w, std::size_t at, std::uint32_t v) {
-  w[at] = static_cast<std::uint16_t>(v & 0xffff);
-  w[at + 1] = static_cast<std::uint16_t>(v >> 16);
-}
-
 bool IsKnownState(std::uint8_t s) { return s == 1 || s == 2 || s == 3 || s == 4 || s == 8; }
 
 }  // namespace
 
-std::vector<std::uint16_t> BuildSii(const EscIdentity& id) {
-  std::vector<std::uint16_t> w(0x40, 0);
-  PutWords32(w, e::sii::kVendorId, id.vendor);
-  PutWords32(w, e::sii::kProductCode, id.product);
-  PutWords32(w, e::sii::kRevision, id.revision);
-  PutWords32(w, e::sii::kSerial, id.serial);
-  if (id.mailbox) {
-    for (std::size_t base : {std::size_t{0x14}, std::size_t{e::sii::kRxMailboxOffset}}) {
-      w[base] = id.mbx_out_start;
-      w[base + 1] = id.mbx_out_size;
-      w[base + 2] = id.mbx_in_start;
-      w[base + 3] = id.mbx_in_size;
-    }
-    w[e::sii::kMailboxProtocols] = e::sii::kProtocolCoe;
-  }
-  w[0x3E] = 0x0001;  // EEPROM size: 2 Kbit
-  w[0x3F] = 0x0001;  // version
-  w[7] = SiiCrc(w);
-  // Strings category (10): one string, the device name.
-  std::vector<std::uint8_t> s = {1, static_cast<std::uint8_t>(id.name.size())};
-  s.insert(s.end(), id.name.begin(), id.name.end());
-  if (s.size() % 2) s.push_back(0);
-  w.push_back(10);
-  w.push_back(static_cast<std::uint16_t>(s.size() / 2));
-  for (std::size_t i = 0; i < s.size(); i += 2) {
-    w.push_back(static_cast<std::uint16_t>(s[i] | (s[i + 1] << 8)));
-  }
-  // General category (30), 16 words: name string index 1, CoE details (SDO) for mailbox slaves.
-  std::vector<std::uint8_t> g(32, 0);
-  g[3] = 1;
-  g[5] = id.mailbox ? 0x01 : 0x00;
-  w.push_back(30);
-  w.push_back(16);
-  for (std::size_t i = 0; i < g.size(); i += 2) {
-    w.push_back(static_cast<std::uint16_t>(g[i] | (g[i + 1] << 8)));
-  }
-  w.push_back(0xffff);  // end of categories
-  while (w.size() < 128) w.push_back(0xffff);
-  return w;
-}
-
-EmulatedEsc::EmulatedEsc(const EscIdentity& identity)
-    : identity_(identity), mem_(kMemBytes, 0), sii_(BuildSii(identity)) {
+EmulatedEsc::EmulatedEsc(const DeviceDescription& description)
+    : identity_(description.esc), mem_(kMemBytes, 0), sii_(BuildSiiImage(description)) {
   e::PutU16(&mem_[e::reg::kWatchdogDivider], 2498);      // 100 µs at 25 MHz
   e::PutU16(&mem_[e::reg::kWatchdogProcessData], 1000);  // × 1000 = 100 ms
   RefreshReadOnly();

@@ -8,8 +8,8 @@
 // output watchdog. The device behind the ESC (a drive, an I/O module) derives from it and
 // implements the application hooks. SlaveChain routes datagrams to it.
 //
-//   EscIdentity id;  id.product = 0x00402001;  id.mailbox = true;
-//   MyDevice dev(id);                      // : public EmulatedEsc
+//   DeviceDescription d;  d.esc.product = 0x00402001;  d.esc.mailbox = true;
+//   MyDevice dev(d);                       // : public EmulatedEsc
 //   std::uint8_t b[2];  dev.Read(ethercat::reg::kAlStatus, b);   // AL status
 #pragma once
 
@@ -21,24 +21,9 @@
 
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/registers.h"
+#include "sim/ecat/device_description.h"
 
 namespace inkcell::ecat_sim {
-
-/// What a slave says about itself (SII content and ESC features).
-struct EscIdentity {
-  std::uint32_t vendor = 0x00000ACE;
-  std::uint32_t product = 0;
-  std::uint32_t revision = 1;
-  std::uint32_t serial = 0;
-  std::string name;                      ///< SII strings category, device name
-  bool mailbox = false;                  ///< CoE mailbox on SM0/SM1
-  std::uint16_t mbx_out_start = 0x1000;  ///< SM0 (master → slave)
-  std::uint16_t mbx_out_size = 128;
-  std::uint16_t mbx_in_start = 0x1080;  ///< SM1 (slave → master)
-  std::uint16_t mbx_in_size = 128;
-  bool dc = false;                    ///< 0x0008 bit 2 (and bit 3, 64-bit)
-  std::int64_t dc_port_delay_ns = 0;  ///< local clock offset against the chain's time
-};
 
 /// One sync manager's registers, decoded.
 struct SmConfig {
@@ -53,7 +38,8 @@ struct SmConfig {
 
 class EmulatedEsc {
  public:
-  explicit EmulatedEsc(const EscIdentity& identity);
+  /// The ESC of the device `description` (its SII image built from it).
+  explicit EmulatedEsc(const DeviceDescription& description);
   virtual ~EmulatedEsc() = default;
   EmulatedEsc(const EmulatedEsc&) = delete;
   EmulatedEsc& operator=(const EmulatedEsc&) = delete;
@@ -146,9 +132,5 @@ class EmulatedEsc {
   bool outputs_valid_ = false;
   std::int64_t last_output_write_ns_ = 0;
 };
-
-/// The SII image for `identity`: config area with checksum, identity, mailbox words, a strings
-/// category with the name and a general category, then the end marker.
-std::vector<std::uint16_t> BuildSii(const EscIdentity& identity);
 
 }  // namespace inkcell::ecat_sim

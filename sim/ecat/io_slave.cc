@@ -6,10 +6,9 @@ namespace inkcell::ecat_sim {
 
 namespace e = ::inkcell::ethercat;
 
-namespace {
-
-EscIdentity IoIdentity(int position) {
-  EscIdentity id;
+DeviceDescription IoDescription(int position) {
+  DeviceDescription d;
+  EscIdentity& id = d.esc;
   id.vendor = kVendorId;
   id.product = kIoProductCode;
   id.revision = 1;
@@ -17,12 +16,30 @@ EscIdentity IoIdentity(int position) {
   id.name = "inkcell valve I/O";
   id.mailbox = false;
   id.dc = false;
-  return id;
+  d.group = "inkcell I/O";
+  d.order = "IC-VIO-1";
+  d.fmmus = {SiiFmmuUse::kOutputs, SiiFmmuUse::kInputs};
+  d.sync_managers = {
+      {0, 0, 0, false, SiiSmType::kUnused},
+      {0, 0, 0, false, SiiSmType::kUnused},
+      {kIoOutputAddress, 1, e::sm::kOutputs, true, SiiSmType::kOutputs},
+      {kIoInputAddress, 1, e::sm::kInputs, true, SiiSmType::kInputs},
+  };
+  constexpr std::uint8_t kBool = 1;
+  d.rx_pdos = {
+      {0x1600, "Valve", 2, true, true, {{0x7000, 1, "Ink valve", kBool, 1}, {0, 0, "", 0, 7}}}};
+  d.tx_pdos = {{0x1A00,
+                "Inputs",
+                3,
+                true,
+                true,
+                {{0x6000, 1, "E-stop pressed", kBool, 1},
+                 {0x6000, 2, "Ink valve applied", kBool, 1},
+                 {0, 0, "", 0, 6}}}};
+  return d;
 }
 
-}  // namespace
-
-IoSlave::IoSlave(int position) : EmulatedEsc(IoIdentity(position)) {}
+IoSlave::IoSlave(int position) : EmulatedEsc(IoDescription(position)) {}
 
 std::uint16_t IoSlave::CheckTransition(e::AlState from, e::AlState to) {
   if (from == e::AlState::kPreOp && to == e::AlState::kSafeOp) {

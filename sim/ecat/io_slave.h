@@ -22,6 +22,10 @@ inline constexpr std::uint8_t kIoValveBit = 0x01;      ///< output bit 0
 inline constexpr std::uint8_t kIoEstopBit = 0x01;      ///< input bit 0 (1 = pressed)
 inline constexpr std::uint8_t kIoValveEchoBit = 0x02;  ///< input bit 1
 
+/// The I/O slave's ESI content: no mailbox, no DC, SM0/SM1 unused, SM2 0x1000 and SM3 0x1080
+/// of one byte each with fixed PDOs 0x1600 (valve bit) and 0x1A00 (e-stop, valve echo).
+DeviceDescription IoDescription(int position);
+
 class IoSlave : public EmulatedEsc {
  public:
   explicit IoSlave(int position);
