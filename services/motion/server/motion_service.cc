@@ -19,7 +19,7 @@
 #include "services/motion/execution/execution_session.h"
 #include "services/motion/execution/operation_ledger.h"
 #include "services/motion/execution/trajectory_store.h"
-#include "services/planning/core/plan_artifact.h"
+#include "services/motion/server/stored_plan_source.h"
 
 namespace inkcell::motion_server {
 
@@ -72,7 +72,10 @@ void LogCall(const char* method, const absl::Status& s, absl::string_view op = "
 class MotionServiceImpl final : public v1::MotionService::CallbackService {
  public:
   MotionServiceImpl(MotionServiceOptions options, rpc::WorkerPool* pool, motion::Cell cell)
-      : options_(std::move(options)), pool_(pool), cell_(std::move(cell)) {}
+      : options_(std::move(options)),
+        plans_(options_.plan_data),
+        pool_(pool),
+        cell_(std::move(cell)) {}
   // A running execution is stopped and waited for before anything else goes: the process must
   // not leave drives enabled.
   ~MotionServiceImpl() override { session_.reset(); }
@@ -102,17 +105,11 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     const mx::TrajectoryRequest request{.plan_id = r.plan_id(),
                                         .ink_speed_mm_s = r.ink_speed_mm_s()};
     INKCELL_RETURN_IF_ERROR(mx::TrajectoryStore::CheckRequest(request));
-    const fs::path plan_path = fs::path(options_.plan_data) / "plans" / r.plan_id() / "plan.json";
-    std::error_code e;
-    if (!fs::is_regular_file(plan_path, e)) {
-      return absl::NotFoundError(
-          absl::StrCat("plan_id: no plan '", ClientText(r.plan_id()), "' in ", options_.plan_data));
-    }
+    // The plan is read even when its trajectory is stored: a plan that is gone is NOT_FOUND.
+    INKCELL_ASSIGN_OR_RETURN(const planning::PlanArtifact plan, plans_.Load(r.plan_id()));
     INKCELL_ASSIGN_OR_RETURN(
         mx::StoredTrajectory t,
         store_->GetOrPlan(request, [&]() -> absl::StatusOr<motion::MotionInput> {
-          INKCELL_ASSIGN_OR_RETURN(planning::PlanArtifact plan,
-                                   planning::ReadPlanArtifact(plan_path.string()));
           return motion::MotionInputFromScanFrame(cell_, plan.curves, plan.transitions, plan.T_S_B,
                                                   plan.T_W_S.value_or(cell_.T_W_S));
         }));
@@ -175,6 +172,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
   }
 
   MotionServiceOptions options_;
+  StoredPlanSource plans_;  // the planning service's plans (plan_source.h)
   rpc::WorkerPool* pool_;
   motion::Cell cell_;
   // The session after what it uses (the destructor ends it first anyway).

@@ -157,4 +157,16 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Scan
   return out;
 }
 
+absl::StatusOr<planning::PlanArtifact> LoadStoredPlan(const std::string& data_dir,
+                                                      absl::string_view plan_id) {
+  INKCELL_RETURN_IF_ERROR(ValidateId("plan_id", plan_id));
+  const fs::path path = fs::path(data_dir) / "plans" / std::string(plan_id) / "plan.json";
+  std::error_code e;
+  if (!fs::is_regular_file(path, e)) {
+    return absl::NotFoundError(
+        absl::StrCat("plan_id: no plan '", ClientText(plan_id), "' in ", data_dir));
+  }
+  return planning::ReadPlanArtifact(path.string());
+}
+
 }  // namespace inkcell::planning_server

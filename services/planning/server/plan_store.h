@@ -25,6 +25,7 @@
 #include "absl/strings/string_view.h"
 #include "common/recipe.h"
 #include "nlohmann/json.hpp"
+#include "services/planning/core/plan_artifact.h"
 #include "services/planning/server/scan_source.h"
 
 namespace inkcell::planning_server {
@@ -66,5 +67,11 @@ struct PlanOutcome {
 /// and S>" and nothing is stored, so a repeat fails the same way.
 absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const ScanSource& scans,
                                      const PlanRequest& request);
+
+/// The stored plan `plan_id` under `data_dir` (the planning service's --data-dir), read with
+/// planning::ReadPlanArtifact: INVALID_ARGUMENT naming plan_id for a malformed id, NOT_FOUND
+/// "plan_id: no plan '<id>' in <data_dir>", the reader's codes for a damaged plan.json.
+absl::StatusOr<planning::PlanArtifact> LoadStoredPlan(const std::string& data_dir,
+                                                      absl::string_view plan_id);
 
 }  // namespace inkcell::planning_server

@@ -160,6 +160,25 @@ TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
   EXPECT_EQ(Entries(Plans()).size(), 2u);
 }
 
+TEST_F(PlanStoreTest, StoredPlanIsLoadedByItsId) {
+  const absl::StatusOr<PlanOutcome> first = PlanPath(options_, Scans(), Request());
+  ASSERT_TRUE(first.ok()) << first.status();
+  const absl::StatusOr<planning::PlanArtifact> plan =
+      LoadStoredPlan(options_.data_dir, first->plan_id);
+  ASSERT_TRUE(plan.ok()) << plan.status();
+  EXPECT_EQ(plan->curves.size(), first->plan["curves"].size());
+  EXPECT_TRUE(plan->T_S_B.isApprox(first->T_S_B, 1e-9));
+  // Malformed ids never reach the file system; a well-formed unknown id is NOT_FOUND naming it.
+  for (const char* bad : {"", "../plans", "pl-1/plan.json", "a b"}) {
+    const absl::Status s = LoadStoredPlan(options_.data_dir, bad).status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << bad << ": " << s;
+    EXPECT_TRUE(absl::StartsWith(s.message(), "plan_id")) << s;
+  }
+  const absl::Status missing = LoadStoredPlan(options_.data_dir, "pl-0000").status();
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_EQ(missing.message(), "plan_id: no plan 'pl-0000' in " + options_.data_dir);
+}
+
 TEST_F(PlanStoreTest, RequestErrorsHaveTheirCodes) {
   PlanRequest r = Request();
   r.scan_result_id = "sr-../../etc/passwd";
