@@ -315,6 +315,15 @@ std::uint16_t DriveSlave::CheckTransition(e::AlState from, e::AlState to) {
 
 void DriveSlave::OnStateChanged(e::AlState from, e::AlState to) {
   if (from == e::AlState::kOp) model_.CommunicationLost();
+  if (to == e::AlState::kInit || to == e::AlState::kPreOp) {
+    // No more process data cycles: the drive finishes its fault reaction on its own clock
+    // (decelerates to standstill) and reports Fault, as a real one does after its reaction time.
+    const double dt_s = static_cast<double>(CycleNs()) * 1e-9;
+    for (int i = 0; i < 1000000 && model_.state() == Cia402State::kFaultReactionActive; ++i) {
+      model_.Step(0, static_cast<std::int32_t>(od_.GetInt(obj::kTargetPosition, 0)), dt_s);
+    }
+    SyncObjects();
+  }
   if (to == e::AlState::kSafeOp && from == e::AlState::kPreOp) PackInputs();
   if (to == e::AlState::kInit) {
     sdo_.Reset();

@@ -23,6 +23,11 @@ bool IsKnownState(std::uint8_t s) { return s == 1 || s == 2 || s == 3 || s == 4 
 
 EmulatedEsc::EmulatedEsc(const DeviceDescription& description)
     : identity_(description.esc), mem_(kMemBytes, 0), sii_(BuildSiiImage(description)) {
+  for (int port = 0; port < 4; ++port) {
+    const int kind = (description.physical_ports >> (4 * port)) & 0x0f;
+    const int code = kind == 1 ? 0x3 : kind == 3 ? 0x2 : 0x0;  // MII / EBUS / not implemented
+    port_descriptor_ = static_cast<std::uint8_t>(port_descriptor_ | (code << (2 * port)));
+  }
   e::PutU16(&mem_[e::reg::kWatchdogDivider], 2498);      // 100 µs at 25 MHz
   e::PutU16(&mem_[e::reg::kWatchdogProcessData], 1000);  // × 1000 = 100 ms
   RefreshReadOnly();
@@ -48,7 +53,14 @@ std::int64_t EmulatedEsc::WatchdogTimeNs() const {
   return (divider + 2) * 40 * count;
 }
 
-std::int64_t EmulatedEsc::LocalTime() const { return now_ns_ + identity_.dc_port_delay_ns; }
+std::int64_t EmulatedEsc::LocalTime() const {
+  return now_ns_ + ports_.port0_arrival_ns + identity_.dc_port_delay_ns;
+}
+
+void EmulatedEsc::SetPorts(const EscPorts& ports) {
+  ports_ = ports;
+  RefreshReadOnly();
+}
 
 void EmulatedEsc::RefreshReadOnly() {
   mem_[e::reg::kType] = 0x11;
@@ -56,10 +68,19 @@ void EmulatedEsc::RefreshReadOnly() {
   e::PutU16(&mem_[e::reg::kType + 2], 0x0001);
   mem_[e::reg::kFmmuCount] = kFmmuCount;
   mem_[e::reg::kSmCount] = kSmCount;
-  mem_[0x0006] = 8;     // process RAM, KiB
-  mem_[0x0007] = 0x0f;  // port descriptor: two MII ports
+  mem_[0x0006] = 8;  // process RAM, KiB
+  mem_[0x0007] = port_descriptor_;
   e::PutU16(&mem_[e::reg::kFeatures], identity_.dc ? 0x000C : 0x0000);
-  e::PutU16(&mem_[e::reg::kDlStatus], 0x0250);  // PDI operational, link and loop on port 0
+  // Port 0 faces the master: link, loop open, communication. Port 1 likewise when a neighbour
+  // is connected, else its loop is closed. Ports not implemented read as closed loops.
+  std::uint16_t dl = dl_status::kPdiOperational | dl_status::kPdiWatchdogOk;
+  for (int port = 0; port < 4; ++port) {
+    const bool implemented = ((port_descriptor_ >> (2 * port)) & 0x3) != 0;
+    const bool linked = implemented && (port == 0 || (port == 1 && ports_.port1_linked));
+    dl |= linked ? dl_status::Link(port) | dl_status::Communication(port)
+                 : dl_status::LoopClosed(port);
+  }
+  e::PutU16(&mem_[e::reg::kDlStatus], dl);
   e::PutU16(&mem_[e::reg::kAlStatus], static_cast<std::uint16_t>(static_cast<std::uint8_t>(state_) |
                                                                  (error_ ? e::kAlErrorBit : 0)));
   e::PutU16(&mem_[e::reg::kAlStatusCode], code_);
@@ -73,7 +94,7 @@ void EmulatedEsc::RefreshReadOnly() {
 bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool or_data) {
   const std::uint32_t len =
       static_cast<std::uint32_t>(std::min<std::size_t>(data.size(), kMemBytes - address));
-  if (Overlaps(address, len, e::reg::kDcSystemTime, 8)) {
+  if (identity_.dc && Overlaps(address, len, e::reg::kDcSystemTime, 8)) {
     e::PutU64(&mem_[e::reg::kDcSystemTime], static_cast<std::uint64_t>(LocalTime()) +
                                                 e::GetU64(&mem_[e::reg::kDcSystemTimeOffset]));
   }
@@ -83,10 +104,11 @@ bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool
   const bool touches_mbx = mbx && Overlaps(address, len, sm1.start, sm1.length);
   if (touches_mbx && !mbx_in_full_) return false;
   for (std::uint32_t i = 0; i < len; ++i) {
+    const std::uint8_t v = !identity_.dc && InDcRange(address + i) ? 0 : mem_[address + i];
     if (or_data) {
-      data[i] |= mem_[address + i];
+      data[i] |= v;
     } else {
-      data[i] = mem_[address + i];
+      data[i] = v;
     }
   }
   const std::uint32_t last = sm1.start + sm1.length - 1u;
@@ -101,7 +123,9 @@ bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool
 bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> data) {
   const std::uint32_t len =
       static_cast<std::uint32_t>(std::min<std::size_t>(data.size(), kMemBytes - address));
-  std::copy(data.begin(), data.begin() + len, mem_.begin() + address);
+  for (std::uint32_t i = 0; i < len; ++i) {
+    if (identity_.dc || !InDcRange(address + i)) mem_[address + i] = data[i];
+  }
   RefreshReadOnly();
   if (Overlaps(address, len, e::reg::kAlControl, 1)) {
     RequestState(e::GetU16(&mem_[e::reg::kAlControl]));
@@ -110,10 +134,14 @@ bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> dat
       (e::GetU16(&mem_[e::reg::kSiiControl]) & kSiiCommandMask) == e::sii::kControlRead) {
     FillSiiData();
   }
-  if (Overlaps(address, len, kDcReceiveTime0, 1)) {  // latch the receive times
+  if (identity_.dc && Overlaps(address, len, kDcReceiveTime0, 1)) {
+    // Latch the receive times: port 0 as the frame arrives, port 1 as it comes back from the
+    // slaves behind; a port without link sees no frame and keeps its old value.
     const std::int64_t t = LocalTime();
-    for (int port = 0; port < 4; ++port) {
-      e::PutU32(&mem_[kDcReceiveTime0 + 4 * port], static_cast<std::uint32_t>(t + 20 * port));
+    e::PutU32(&mem_[kDcReceiveTime0], static_cast<std::uint32_t>(t));
+    if (ports_.port1_linked) {
+      const std::int64_t t1 = t - ports_.port0_arrival_ns + ports_.port1_arrival_ns;
+      e::PutU32(&mem_[kDcReceiveTime0 + 4], static_cast<std::uint32_t>(t1));
     }
     e::PutU64(&mem_[kDcReceiveTimeUnit], static_cast<std::uint64_t>(t));
   }

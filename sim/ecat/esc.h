@@ -4,9 +4,12 @@
 // address at 0x0504, never busy, data at 0x0508), sync managers (mailbox full/empty semantics:
 // a write to a full SM0 or a read of an empty SM1 is not performed and does not count in the
 // working counter; a write of SM0's last byte delivers the message; a read of SM1's last byte
-// empties it), FMMUs for logical addressing, DC registers with a local clock, and the SM2
-// output watchdog. The device behind the ESC (a drive, an I/O module) derives from it and
-// implements the application hooks. SlaveChain routes datagrams to it.
+// empties it), FMMUs for logical addressing, DC registers with a local clock and receive-time
+// latches that see the frame's propagation through the chain (an ESC without DC reads 0x0900–
+// 0x09FF as 0 and ignores writes there, the working counter still counting), DL status and port
+// descriptor per port for the ESC's place in the chain, and the SM2 output watchdog. The device
+// behind the ESC (a drive, an I/O module) derives from it and implements the application hooks.
+// SlaveChain routes datagrams to it.
 //
 //   DeviceDescription d;  d.esc.product = 0x00402001;  d.esc.mailbox = true;
 //   MyDevice dev(d);                       // : public EmulatedEsc
@@ -24,6 +27,31 @@
 #include "sim/ecat/device_description.h"
 
 namespace inkcell::ecat_sim {
+
+/// Where the ESC sits in the chain, set by the chain: port 0 faces the master, port 1 the next
+/// slave (or nothing at the end of the line). Times count from the moment the frame leaves the
+/// master; the frame comes back through port 1 after the slaves behind it.
+struct EscPorts {
+  bool port1_linked = false;          ///< a neighbour on port 1
+  std::int64_t port0_arrival_ns = 0;  ///< the frame reaches port 0
+  std::int64_t port1_arrival_ns = 0;  ///< the frame returns at port 1 (port1_linked only)
+};
+
+/// DL status (0x0110) bits, ETG.1000.4 / ESC register description.
+namespace dl_status {
+inline constexpr std::uint16_t kPdiOperational = 0x0001;
+inline constexpr std::uint16_t kPdiWatchdogOk = 0x0002;
+/// Physical link on port n.
+constexpr std::uint16_t Link(int port) { return static_cast<std::uint16_t>(0x0010 << port); }
+/// Loop of port n closed.
+constexpr std::uint16_t LoopClosed(int port) {
+  return static_cast<std::uint16_t>(0x0100 << (2 * port));
+}
+/// Communication established on port n.
+constexpr std::uint16_t Communication(int port) {
+  return static_cast<std::uint16_t>(0x0200 << (2 * port));
+}
+}  // namespace dl_status
 
 /// One sync manager's registers, decoded.
 struct SmConfig {
@@ -46,6 +74,8 @@ class EmulatedEsc {
 
   /// The chain's time for the following accesses (DC local clock, watchdog), ns.
   void SetTime(std::int64_t now_ns) { now_ns_ = now_ns; }
+  /// The ESC's place in the chain: DL status 0x0110 per port and the DC receive times.
+  void SetPorts(const EscPorts& ports);
 
   /// Physical read of data.size() bytes at `address` into `data` (overwrites; `or_data` ORs,
   /// as a broadcast read does). False when the access is refused (empty mailbox SM1): then
@@ -118,9 +148,13 @@ class EmulatedEsc {
   bool Overlaps(std::uint32_t a, std::uint32_t n, std::uint32_t b, std::uint32_t m) const {
     return a < b + m && b < a + n;
   }
+  /// DC local time when the current frame passes port 0.
   std::int64_t LocalTime() const;
+  static bool InDcRange(std::uint32_t address) { return address >= 0x0900 && address < 0x0A00; }
 
   EscIdentity identity_;
+  std::uint8_t port_descriptor_ = 0;  // 0x0007, 2 bits per port
+  EscPorts ports_;
   std::vector<std::uint8_t> mem_;
   std::vector<std::uint16_t> sii_;
   ethercat::AlState state_ = ethercat::AlState::kInit;

@@ -223,11 +223,79 @@ TEST(EscTest, DcRegistersRunOnTheChainClock) {
   bus.Fpwr(Station(1), e::reg::kDcSystemTimeOffset,
            std::vector<std::uint8_t>{0x10, 0, 0, 0, 0, 0, 0, 0});
   const std::uint64_t t2 = e::GetU64(bus.Fprd(Station(1), e::reg::kDcSystemTime, 8).data.data());
-  EXPECT_EQ(t2, t1 + 150 + 16) << "port delay of position 1 plus the offset";
-  EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, 2);
-  const std::uint32_t r0 = bus.Fprd(Station(0), 0x0900, 4).u32();
-  const std::uint32_t r1 = bus.Fprd(Station(1), 0x0900, 4).u32();
-  EXPECT_EQ(r1 - r0, 150u) << "receive times latched per position";
+  EXPECT_EQ(t2, t1 + 150 + 150 + 16)
+      << "local clock offset of position 1, one hop of 150 ns, plus the offset";
+}
+
+TEST(EscTest, DlStatusAndPortDescriptorFollowTheChainPosition) {
+  auto chain = MakeChain(2, 1);
+  TestBus bus(*chain);
+  for (int p = 0; p < 3; ++p) bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p)));
+  // PDI operational + watchdog ok; port 0 link + communication; port 1 likewise where a
+  // neighbour follows, else loop closed; ports 2 and 3 (not implemented) closed.
+  EXPECT_EQ(bus.Fprd(Station(0), e::reg::kDlStatus, 2).u16(), 0x5A33) << "first";
+  EXPECT_EQ(bus.Fprd(Station(1), e::reg::kDlStatus, 2).u16(), 0x5A33) << "middle";
+  EXPECT_EQ(bus.Fprd(Station(2), e::reg::kDlStatus, 2).u16(), 0x5613) << "last";
+  for (int p = 0; p < 3; ++p) {
+    EXPECT_EQ(bus.Fprd(Station(p), 0x0007, 1).data[0], 0x0F) << "ports 0 and 1 MII, 2 and 3 none";
+  }
+  auto single = MakeChain(1, 0);
+  TestBus one(*single);
+  EXPECT_EQ(one.Aprd(0, e::reg::kDlStatus, 2).u16(), 0x5613);
+}
+
+// The propagation delays a master measures the ETG.1000.4 way: latch the receive times with a
+// write to 0x0900, then per slave delay = parent's delay + (parent's loop time − own loop
+// time) / 2, the loop time being port 1 − port 0 receive time (0 at the end of the line).
+TEST(EscTest, ReceiveTimesGiveTheConfiguredDelayPerHop) {
+  for (std::int64_t hop : {100, 400, 800}) {
+    SimOptions o;
+    o.drives = 5;
+    o.io = 0;
+    o.dc_hop_delay_ns = hop;
+    auto chain = std::move(*SlaveChain::Create(o));
+    TestBus bus(*chain);
+    for (int p = 0; p < 5; ++p) bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p)));
+    EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, 5);
+    std::int64_t loop[5];
+    for (int p = 0; p < 5; ++p) {
+      testing::Reply r = bus.Fprd(Station(p), 0x0900, 8);
+      const std::uint32_t t0 = e::GetU32(r.data.data());
+      const std::uint32_t t1 = e::GetU32(r.data.data() + 4);
+      loop[p] = p < 4 ? static_cast<std::int64_t>(t1 - t0) : 0;
+      EXPECT_EQ(p < 4 ? loop[p] : t1, p < 4 ? 2 * (4 - p) * hop : 0) << "position " << p;
+    }
+    std::int64_t delay = 0;
+    for (int p = 1; p < 5; ++p) {
+      delay += (loop[p - 1] - loop[p]) / 2;
+      EXPECT_EQ(delay, p * hop) << "position " << p;
+    }
+  }
+}
+
+TEST(EscTest, AnEscWithoutDcReadsItsDcRegistersAsZeroAndIgnoresWrites) {
+  auto chain = MakeChain(1, 1);
+  TestBus bus(*chain);
+  for (int p = 0; p < 2; ++p) bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(Station(p)));
+  EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, 2) << "the working counter still counts";
+  testing::Reply r = bus.Fprd(Station(1), e::reg::kDcSystemTime, 8);
+  EXPECT_EQ(r.wkc, 1);
+  EXPECT_EQ(r.data, std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(bus.Fpwr(Station(1), e::reg::kDcSystemTimeOffset, {1, 2, 3, 4, 5, 6, 7, 8}).wkc, 1);
+  EXPECT_EQ(bus.Fprd(Station(1), e::reg::kDcSystemTimeOffset, 8).data,
+            std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(bus.Fprd(Station(1), 0x0900, 16).data, std::vector<std::uint8_t>(16, 0));
+  EXPECT_EQ(bus.Fprd(Station(1), e::reg::kDcSync0Cycle, 4).u32(), 0u);
+  // FRMW of the reference clock: the drive reads, the I/O slave "writes" (ignored), WKC 2.
+  testing::Reply f = bus.Send(e::Command::kFrmw, TestBus::Phys(Station(0), e::reg::kDcSystemTime),
+                              std::vector<std::uint8_t>(8, 0));
+  EXPECT_EQ(f.wkc, 2);
+  EXPECT_NE(e::GetU64(f.data.data()), 0u);
+  EXPECT_EQ(bus.Fprd(Station(1), e::reg::kDcSystemTime, 8).data, std::vector<std::uint8_t>(8, 0));
+  // BRD of the system time ORs nothing in from the DC-less slave.
+  const std::uint64_t drive_time =
+      e::GetU64(bus.Fprd(Station(0), e::reg::kDcSystemTime, 8).data.data());
+  EXPECT_EQ(e::GetU64(bus.Brd(e::reg::kDcSystemTime, 8).data.data()), drive_time);
 }
 
 TEST(EscTest, WatchdogDropsToSafeOpAndStopsOutputs) {
@@ -261,6 +329,29 @@ TEST(EscTest, WatchdogDropsToSafeOpAndStopsOutputs) {
   // Going back to OP needs the error acknowledged.
   EXPECT_EQ(bus.RequestState(Station(0), 0x08).first, 0x14);
   EXPECT_EQ(bus.RequestState(Station(0), 0x18).first, 0x08);
+}
+
+TEST(EscTest, ADriveLeftInInitHasFinishedItsFaultReaction) {
+  auto chain = MakeChain(1, 0);
+  TestBus bus(*chain);
+  Image img = BringUp(bus, 1, 0);
+  std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
+  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
+    e::PutU16(image.data(), cw);
+    Lrw(bus, image);
+  }
+  ASSERT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
+  // The master goes straight to INIT (as a new bring-up does): no LRW follows.
+  EXPECT_EQ(bus.RequestState(Station(0), 0x01).first, 0x01);
+  EXPECT_EQ(chain->drive(0).model().state(), Cia402State::kFault);
+  EXPECT_EQ(chain->drive(0).model().error_code(), drive_error::kCommunication);
+  EXPECT_DOUBLE_EQ(chain->drive(0).model().velocity(), 0.0);
+  // The statusword over SDO says Fault (0x0008 + remote), not Fault reaction active.
+  bus.ConfigureMailbox(Station(0));
+  EXPECT_EQ(bus.RequestState(Station(0), 0x02).first, 0x02);
+  std::vector<std::uint8_t> sw;
+  EXPECT_EQ(bus.SdoRead(Station(0), e::obj::kStatusword, 0, sw), 0u);
+  EXPECT_EQ(e::GetU16(sw.data()), 0x0208);
 }
 
 TEST(EscTest, WatchdogZeroDisablesIt) {

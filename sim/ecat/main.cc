@@ -41,6 +41,9 @@ ABSL_FLAG(double, time_constant, Defaults{}.time_constant_s, "drive lag time con
 ABSL_FLAG(double, noise, Defaults{}.noise_counts, "position noise sigma, counts");
 ABSL_FLAG(double, quick_stop_decel, Defaults{}.quick_stop_decel_rad_s2,
           "quick stop / fault reaction deceleration, rad/s^2");
+ABSL_FLAG(std::int64_t, dc_hop_delay, Defaults{}.dc_hop_delay_ns,
+          "propagation delay per hop between neighbouring slaves, ns (0..100000): what a master "
+          "measures from the DC receive times 0x0900/0x0904");
 ABSL_FLAG(std::string, stats, "",
           "write JSON stats on exit (frames, LRWs, per-drive final position, max following "
           "error, valve transitions/cycles, faults, AL states)");
@@ -63,6 +66,7 @@ exit status: 0 after a signal, 1 on a bus/link error, 2 on a usage error.
 
 example:
   inkcell-ecat-sim --interface veth-sim --fault estop@500 --stats stats.json
+  inkcell-ecat-sim --interface veth-sim --dc-hop-delay 400
 )";
 
 int Usage(const std::string& why) {
@@ -105,6 +109,7 @@ int main(int argc, char** argv) {
   o.time_constant_s = absl::GetFlag(FLAGS_time_constant);
   o.noise_counts = absl::GetFlag(FLAGS_noise);
   o.quick_stop_decel_rad_s2 = absl::GetFlag(FLAGS_quick_stop_decel);
+  o.dc_hop_delay_ns = absl::GetFlag(FLAGS_dc_hop_delay);
   absl::StatusOr<std::unique_ptr<inkcell::ecat_sim::SlaveChain>> chain =
       inkcell::ecat_sim::SlaveChain::Create(o);
   if (!chain.ok()) return Usage(std::string(chain.status().message()));

@@ -127,6 +127,9 @@ absl::Status SimOptions::Validate() const {
   if (default_cycle_ns < 10000 || default_cycle_ns > 1000000000) {
     return bad("default_cycle_ns", default_cycle_ns, "must be in [10 µs, 1 s]");
   }
+  if (dc_hop_delay_ns < 0 || dc_hop_delay_ns > 100000) {
+    return bad("dc_hop_delay_ns", dc_hop_delay_ns, "must be in [0, 100 µs]");
+  }
   for (const FaultSpec& f : faults) {
     const std::string name = absl::StrCat("fault ", f.ToString());
     if (f.at_lrw < 0) return bad(name, f.at_lrw, "the LRW count must be >= 0");

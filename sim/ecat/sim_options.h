@@ -75,11 +75,16 @@ struct SimOptions {
   std::uint16_t following_error_timeout_ms = 10;
   /// Model time step per LRW when the master has not written a SYNC0 cycle (0x09A0), ns.
   std::int64_t default_cycle_ns = 1000000;
+  /// Propagation delay of one hop (wire, PHYs and forwarding) between neighbouring slaves, each
+  /// way, ns: the DC receive times (0x0900/0x0904) of slave i see the frame i hops late and its
+  /// return through port 1 after the slaves behind, so a master measures this delay per slave.
+  std::int64_t dc_hop_delay_ns = 150;
 
   /// INVALID_ARGUMENT naming the field and value: drives 0..64, io 0..8, at least one slave,
-  /// drop_rate in [0, 1), counts_per_rev 2..2^30, initial_position_rad empty or one per drive
-  /// and finite, positive finite model parameters, default_cycle_ns in [10 µs, 1 s], and every
-  /// fault's axis/slave in range (estop needs an I/O slave, delay 1..10000 ms, at_lrw >= 0).
+  /// drop_rate in [0, 1), counts_per_rev 2..2^30, dc_hop_delay_ns in [0, 100 µs],
+  /// initial_position_rad empty or one per drive and finite, positive finite model parameters,
+  /// default_cycle_ns in [10 µs, 1 s], and every fault's axis/slave in range (estop needs an I/O
+  /// slave, delay 1..10000 ms, at_lrw >= 0).
   absl::Status Validate() const;
 
   /// counts per radian = counts_per_rev / 2π.

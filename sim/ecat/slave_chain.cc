@@ -44,6 +44,16 @@ SlaveChain::SlaveChain(const SimOptions& options) : options_(options) {
     ios_.push_back(io.get());
     slaves_.push_back(std::move(io));
   }
+  // A line: slave i sees the frame i hops after the master sent it; the last slave's closed port
+  // 1 turns it round, so it comes back at port 1 of slave i after 2 (n − 1) − i hops.
+  const auto n = static_cast<std::int64_t>(slaves_.size());
+  for (std::int64_t i = 0; i < n; ++i) {
+    EscPorts ports;
+    ports.port1_linked = i + 1 < n;
+    ports.port0_arrival_ns = i * options.dc_hop_delay_ns;
+    ports.port1_arrival_ns = ports.port1_linked ? (2 * (n - 1) - i) * options.dc_hop_delay_ns : 0;
+    slaves_[static_cast<std::size_t>(i)]->SetPorts(ports);
+  }
   fault_done_.assign(options.faults.size(), false);
   live_.drives.resize(drives_.size());
   live_.io.resize(ios_.size());
