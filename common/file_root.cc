@@ -226,35 +226,7 @@ absl::Status FileRoot::WriteFileAtomic(absl::string_view field, absl::string_vie
   const std::string base = slash == std::string::npos ? *rel : rel->substr(slash + 1);
   absl::StatusOr<UniqueFd> dir = Resolve(parent, O_PATH | O_DIRECTORY, what);
   if (!dir.ok()) return dir.status();
-  // Unique per process and call, so concurrent writers never share a temporary file; short, so it
-  // fits NAME_MAX whatever the final name's length.
-  static std::atomic<unsigned> counter{0};
-  const std::string tmp = absl::StrCat(".inkcell-tmp-", ::getpid(), "-", counter.fetch_add(1));
-  UniqueFd out(::openat(dir->get(), tmp.c_str(),
-                        O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
-  if (!out.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot create"));
-  std::size_t done = 0;
-  while (done < content.size()) {
-    const ssize_t n = ::write(out.get(), content.data() + done, content.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      const int err = n < 0 ? errno : ENOSPC;
-      ::unlinkat(dir->get(), tmp.c_str(), 0);
-      return ErrnoToStatus(err, absl::StrCat(what, ": cannot write"));
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  if (::close(out.release()) != 0) {
-    const int err = errno;
-    ::unlinkat(dir->get(), tmp.c_str(), 0);
-    return ErrnoToStatus(err, absl::StrCat(what, ": cannot write"));
-  }
-  if (::renameat(dir->get(), tmp.c_str(), dir->get(), base.c_str()) != 0) {
-    const int err = errno;
-    ::unlinkat(dir->get(), tmp.c_str(), 0);
-    return ErrnoToStatus(err, absl::StrCat(what, ": cannot rename into place"));
-  }
-  return absl::OkStatus();
+  return WriteFileAtomicAt(dir->get(), base, content, what);
 }
 
 }  // namespace inkcell

@@ -82,28 +82,48 @@ absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_
   return ReadRegularFile(fd.get(), what, max_bytes);
 }
 
-absl::Status WriteFileAtomic(const std::string& path, absl::string_view content) {
-  // Unique per process and per call, so concurrent writers of one path never share a temp file.
+absl::Status WriteFileAtomicAt(int dir_fd, const std::string& base, absl::string_view content,
+                               absl::string_view what) {
+  // Unique per process and call, so concurrent writers never share a temporary file; short, so it
+  // fits NAME_MAX whatever the final name's length.
   static std::atomic<unsigned> counter{0};
-  const std::string tmp = absl::StrCat(path, ".tmp-", ::getpid(), "-", counter.fetch_add(1));
-  {
-    std::FILE* f = std::fopen(tmp.c_str(), "wb");
-    if (f == nullptr) return ErrnoToStatus(errno, absl::StrCat("cannot create '", tmp, "'"));
-    const std::size_t written = std::fwrite(content.data(), 1, content.size(), f);
-    const bool flushed = std::fflush(f) == 0;
-    const bool closed = std::fclose(f) == 0;
-    if (written != content.size() || !flushed || !closed) {
-      const int err = errno;
-      std::remove(tmp.c_str());
-      return ErrnoToStatus(err, absl::StrCat("cannot write '", path, "'"));
-    }
+  const std::string tmp = absl::StrCat(".inkcell-tmp-", ::getpid(), "-", counter.fetch_add(1));
+  UniqueFd out(
+      ::openat(dir_fd, tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
+  if (!out.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot create"));
+  auto fail = [&](int err, absl::string_view doing) {
+    ::unlinkat(dir_fd, tmp.c_str(), 0);
+    return ErrnoToStatus(err, absl::StrCat(what, ": ", doing));
+  };
+  std::size_t done = 0;
+  while (done < content.size()) {
+    const ssize_t n = ::write(out.get(), content.data() + done, content.size() - done);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return fail(n < 0 ? errno : ENOSPC, "cannot write");
+    done += static_cast<std::size_t>(n);
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
-    const int err = errno;
-    std::remove(tmp.c_str());
-    return ErrnoToStatus(err, absl::StrCat("cannot rename onto '", path, "'"));
+  // On disk before the rename: after a power cut the name holds the old file or the whole new
+  // one, never an empty one.
+  if (::fdatasync(out.get()) != 0) return fail(errno, "cannot write");
+  if (::close(out.release()) != 0) return fail(errno, "cannot write");
+  if (::renameat(dir_fd, tmp.c_str(), dir_fd, base.c_str()) != 0) {
+    return fail(errno, "cannot rename into place");
   }
   return absl::OkStatus();
+}
+
+absl::Status WriteFileAtomic(const std::string& path, absl::string_view content) {
+  const std::string what = absl::StrCat("'", ClientText(path), "'");
+  const std::size_t slash = path.rfind('/');
+  const std::string parent =
+      slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const std::string base = slash == std::string::npos ? path : path.substr(slash + 1);
+  if (base.empty() || base == "." || base == "..") {
+    return absl::InvalidArgumentError(absl::StrCat(what, " names no file"));
+  }
+  UniqueFd dir(::open(parent.c_str(), O_PATH | O_DIRECTORY | O_CLOEXEC));
+  if (!dir.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot open its directory"));
+  return WriteFileAtomicAt(dir.get(), base, content, what);
 }
 
 }  // namespace inkcell

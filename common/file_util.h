@@ -31,9 +31,17 @@ absl::Status RequireRegularFile(int fd, absl::string_view what);
 absl::Status ErrnoToStatus(int err, absl::string_view what);
 
 /// Writes `content` to `path` through a temporary file in the same directory and a rename, so
-/// readers see either the old file or the whole new one, never a partial write. NOT_FOUND when
-/// the directory does not exist, PERMISSION_DENIED when it is not writable, RESOURCE_EXHAUSTED
-/// when the disk is full.
+/// readers see either the old file or the whole new one, never a partial write (the data is on
+/// disk before the rename). NOT_FOUND when the directory does not exist, PERMISSION_DENIED when
+/// it is not writable, RESOURCE_EXHAUSTED when the disk is full.
 absl::Status WriteFileAtomic(const std::string& path, absl::string_view content);
+
+/// WriteFileAtomic for the name `base` (no '/') in the open directory `dir_fd`: the temporary
+/// file is created beside it (O_EXCL, O_NOFOLLOW, a short name that fits NAME_MAX), written,
+/// flushed to disk and renamed onto `base`, so a symlink or FIFO at the name is replaced, never
+/// followed; on failure it is removed. `what` names the file in errors ("<what>: cannot write").
+/// FileRoot::WriteFileAtomic uses it with the directory it resolved beneath its root.
+absl::Status WriteFileAtomicAt(int dir_fd, const std::string& base, absl::string_view content,
+                               absl::string_view what);
 
 }  // namespace inkcell

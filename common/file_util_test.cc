@@ -58,8 +58,31 @@ TEST(FileUtilTest, NoTemporaryFileLeftBehind) {
        std::filesystem::directory_iterator(std::filesystem::path(path).parent_path())) {
     const std::string name = e.path().filename().string();
     EXPECT_FALSE(absl::StartsWith(name, leaf + ".tmp")) << name;
+    EXPECT_FALSE(absl::StartsWith(name, ".inkcell-tmp-")) << name;
   }
   std::remove(path.c_str());
+}
+
+TEST(FileUtilTest, SymlinkAtTheNameIsReplacedNotFollowed) {
+  const std::string target = TempPath("symlink-target.txt");
+  const std::string path = TempPath("symlink.txt");
+  ASSERT_TRUE(WriteFileAtomic(target, "outside").ok());
+  std::filesystem::remove(path);
+  std::filesystem::create_symlink(target, path);
+  ASSERT_TRUE(WriteFileAtomic(path, "new").ok());
+  EXPECT_FALSE(std::filesystem::is_symlink(path));
+  EXPECT_EQ(*ReadFileToString(path), "new");
+  EXPECT_EQ(*ReadFileToString(target), "outside");
+  std::remove(path.c_str());
+  std::remove(target.c_str());
+}
+
+TEST(FileUtilTest, MissingDirectoryAndNoFileNameAreRefused) {
+  const absl::Status missing = WriteFileAtomic(TempPath("no-such-dir/x.txt"), "x");
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_THAT(std::string(missing.message()), HasSubstr("no-such-dir/x.txt"));
+  const absl::Status dir = WriteFileAtomic(TempPath("a-dir") + "/", "x");
+  EXPECT_EQ(dir.code(), absl::StatusCode::kInvalidArgument) << dir;
 }
 
 TEST(FileUtilTest, MissingFileIsNotFound) {
