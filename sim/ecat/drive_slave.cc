@@ -8,6 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/mailbox.h"
+#include "sim/ecat/sdo_info.h"
 
 namespace inkcell::ecat_sim {
 
@@ -240,6 +241,67 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
   od_.AddInt(obj::kInterpolationPeriod, 2, T::kI8, A::kReadWrite, -3);
   od_.AddInt(obj::kFollowingErrorActual, 0, T::kI32, A::kReadOnly, 0, OdPdo::kTx);
   od_.AddInt(kSupportedModes, 0, T::kU32, A::kReadOnly, 0x80);  // bit 7: CSP
+  DescribeObjects();
+}
+
+void DriveSlave::DescribeObjects() {
+  using C = OdObjectCode;
+  struct Object {
+    std::uint16_t index;
+    const char* name;
+    C code;
+    std::uint16_t data_type;
+  };
+  static constexpr Object kObjects[] = {
+      {obj::kDeviceType, "Device type", C::kVar, 0},
+      {kDeviceName, "Device name", C::kVar, 0},
+      {kSoftwareVersion, "Software version", C::kVar, 0},
+      {kIdentity, "Identity", C::kRecord, 0x0023},
+      {obj::kRxPdoMap, "RxPDO 1 mapping", C::kRecord, 0x0021},
+      {obj::kTxPdoMap, "TxPDO 1 mapping", C::kRecord, 0x0021},
+      {obj::kSmComType, "Sync manager communication type", C::kArray, 0},
+      {obj::kRxPdoAssign, "RxPDO assign", C::kArray, 0},
+      {obj::kTxPdoAssign, "TxPDO assign", C::kArray, 0},
+      {obj::kSyncOutput, "SM output parameter", C::kRecord, 0},
+      {kAxisName, "Axis name", C::kVar, 0},
+      {obj::kErrorCode, "Error code", C::kVar, 0},
+      {obj::kControlword, "Controlword", C::kVar, 0},
+      {obj::kStatusword, "Statusword", C::kVar, 0},
+      {obj::kQuickStopOption, "Quick stop option code", C::kVar, 0},
+      {obj::kModesOfOperation, "Modes of operation", C::kVar, 0},
+      {obj::kModesDisplay, "Modes of operation display", C::kVar, 0},
+      {obj::kPositionActual, "Position actual value", C::kVar, 0},
+      {obj::kFollowingErrorWindow, "Following error window", C::kVar, 0},
+      {obj::kFollowingErrorTimeout, "Following error time out", C::kVar, 0},
+      {obj::kTargetPosition, "Target position", C::kVar, 0},
+      {obj::kSoftwareLimits, "Software position limit", C::kArray, 0},
+      {obj::kMaxProfileVelocity, "Max profile velocity", C::kVar, 0},
+      {kQuickStopDecel, "Quick stop deceleration", C::kVar, 0},
+      {obj::kInterpolationPeriod, "Interpolation time period", C::kRecord, 0},
+      {obj::kFollowingErrorActual, "Following error actual value", C::kVar, 0},
+      {kSupportedModes, "Supported drive modes", C::kVar, 0},
+  };
+  for (const Object& o : kObjects) od_.Describe(o.index, o.name, o.code, o.data_type);
+  struct Entry {
+    std::uint16_t index;
+    std::uint8_t sub;
+    const char* name;
+  };
+  static constexpr Entry kEntries[] = {
+      {kIdentity, 1, "Vendor ID"},
+      {kIdentity, 2, "Product code"},
+      {kIdentity, 3, "Revision number"},
+      {kIdentity, 4, "Serial number"},
+      {obj::kSyncOutput, 1, "Synchronization type"},
+      {obj::kSyncOutput, 2, "Cycle time"},
+      {obj::kSoftwareLimits, 1, "Min position limit"},
+      {obj::kSoftwareLimits, 2, "Max position limit"},
+      {obj::kInterpolationPeriod, 1, "Interpolation time period value"},
+      {obj::kInterpolationPeriod, 2, "Interpolation time index"},
+  };
+  for (const Entry& en : kEntries) {
+    if (OdEntry* p = od_.Find(en.index, en.sub)) p->name = en.name;
+  }
 }
 
 bool DriveSlave::Mapping(std::uint16_t assign, std::vector<Mapped>* out, std::size_t& bytes) {
@@ -384,6 +446,20 @@ void DriveSlave::Cycle() {
   PackInputs();
 }
 
+void DriveSlave::AnswerSdoInfo(std::span<const std::uint8_t> request) {
+  const std::size_t room = identity().mbx_in_size - e::mbx::kHeaderBytes - e::coe::kHeaderBytes;
+  for (std::vector<std::uint8_t>& fragment : SdoInfoReply(od_, request, room)) {
+    e::CoeMailbox resp;
+    resp.address = station_address();
+    reply_counter_ = static_cast<std::uint8_t>(reply_counter_ % 7 + 1);
+    resp.counter = reply_counter_;
+    resp.service = sdo_info::kCoeService;
+    resp.sdo = std::move(fragment);
+    if (!e::EncodeCoeMailbox(resp, identity().mbx_in_size, scratch_).ok()) return;
+    PostMailbox(scratch_);
+  }
+}
+
 void DriveSlave::PostMailboxError(std::uint16_t detail) {
   std::vector<std::uint8_t> m(identity().mbx_in_size, 0);
   e::PutU16(m.data(), 4);
@@ -396,6 +472,10 @@ void DriveSlave::PostMailboxError(std::uint16_t detail) {
 
 void DriveSlave::OnMailbox(std::span<const std::uint8_t> message) {
   absl::StatusOr<e::CoeMailbox> req = e::DecodeCoeMailbox(message);
+  if (req.ok() && req->service == sdo_info::kCoeService) {
+    AnswerSdoInfo(req->sdo);
+    return;
+  }
   if (!req.ok() || req->service != e::coe::kSdoRequest) {
     PostMailboxError(kMailboxErrorUnsupportedProtocol);
     return;

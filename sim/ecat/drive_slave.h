@@ -1,6 +1,7 @@
 // A simulated CiA 402 servo drive on the bus: an EmulatedEsc with a CoE mailbox (SM0 0x1000 /
 // SM1 0x1080, 128 bytes each), an object dictionary (identity, PDO mapping and assignment,
-// CiA 402 objects, axis name), its SDO server, and the Cia402Drive model. Process data follow
+// CiA 402 objects, axis name), its SDO server and SDO Information service (CoE service 8,
+// fragmented when longer than the mailbox), and the Cia402Drive model. Process data follow
 // the PDO mapping the master wrote in PRE-OP (default RxPDO 0x1600 = controlword + target,
 // 6 bytes; TxPDO 0x1A00 = statusword + position actual + following error actual, 10 bytes); the
 // SAFE-OP request is refused with 0x001D/0x001E when SM2/SM3 disagree with it, and OP with
@@ -68,6 +69,8 @@ class DriveSlave : public EmulatedEsc {
     std::size_t bytes;
   };
   void BuildDictionary(const SimOptions& options);
+  void DescribeObjects();  // names and object codes for the SDO Information service
+  void AnswerSdoInfo(std::span<const std::uint8_t> request);
   /// Bytes mapped by assignment object `assign` (0x1C12/0x1C13); false when the assignment
   /// names a PDO the drive does not have. Fills `out` when given.
   bool Mapping(std::uint16_t assign, std::vector<Mapped>* out, std::size_t& bytes);

@@ -15,6 +15,9 @@ constexpr int kFmmuCount = 3;
 constexpr int kSmCount = 4;
 constexpr std::uint16_t kDcReceiveTime0 = 0x0900;
 constexpr std::uint16_t kDcReceiveTimeUnit = 0x0918;
+constexpr std::uint16_t kSmActivateByte = 6;    // bit 0 enable, bit 1 repeat request
+constexpr std::uint16_t kSmPdiControlByte = 7;  // bit 1 repeat acknowledge
+constexpr std::uint8_t kSmRepeat = 0x02;
 constexpr std::uint16_t kSiiCommandMask = 0x0700;  // bits 8–10 of 0x0502
 
 bool IsKnownState(std::uint8_t s) { return s == 1 || s == 2 || s == 3 || s == 4 || s == 8; }
@@ -88,6 +91,7 @@ void EmulatedEsc::RefreshReadOnly() {
     std::uint8_t status = 0;
     if (n == 1 && mbx_in_full_) status |= e::sm::kStatusMailboxFull;
     mem_[e::reg::Sm(n) + e::reg::kSmStatusByte] = status;
+    mem_[e::reg::Sm(n) + kSmPdiControlByte] = sm_pdi_control_[n];
   }
 }
 
@@ -114,6 +118,7 @@ bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool
   const std::uint32_t last = sm1.start + sm1.length - 1u;
   if (touches_mbx && address <= last && last < address + len) {
     mbx_in_full_ = false;
+    mbx_last_read_ = mbx_in_current_;
     LoadMailboxIn();
     RefreshReadOnly();
   }
@@ -144,6 +149,16 @@ bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> dat
       e::PutU32(&mem_[kDcReceiveTime0 + 4], static_cast<std::uint32_t>(t1));
     }
     e::PutU64(&mem_[kDcReceiveTimeUnit], static_cast<std::uint64_t>(t));
+  }
+  if (Overlaps(address, len, e::reg::Sm(1) + kSmActivateByte, 1)) {
+    const bool request = (mem_[e::reg::Sm(1) + kSmActivateByte] & kSmRepeat) != 0;
+    if (request != repeat_request_) {
+      repeat_request_ = request;
+      if (identity_.mailbox && state_ != e::AlState::kInit) RepeatMailbox();
+      sm_pdi_control_[1] =
+          static_cast<std::uint8_t>((sm_pdi_control_[1] & ~kSmRepeat) | (request ? kSmRepeat : 0));
+      RefreshReadOnly();
+    }
   }
   const SmConfig sm2 = Sm(2);
   if (state_ == e::AlState::kOp && sm2.enabled && Overlaps(address, len, sm2.start, sm2.length)) {
@@ -290,6 +305,8 @@ void EmulatedEsc::SetState(e::AlState s) {
   if (s == e::AlState::kInit) {
     mbx_in_full_ = false;
     mbx_pending_.clear();
+    mbx_in_current_.clear();
+    mbx_last_read_.clear();
   }
   RefreshReadOnly();
   OnStateChanged(prev, s);
@@ -319,8 +336,19 @@ void EmulatedEsc::LoadMailboxIn() {
   const std::size_t n = std::min<std::size_t>(m.size(), sm1.length);
   std::fill(mem_.begin() + sm1.start, mem_.begin() + sm1.start + sm1.length, 0);
   std::copy(m.begin(), m.begin() + n, mem_.begin() + sm1.start);
+  mbx_in_current_ = m;
   mbx_pending_.pop_front();
   mbx_in_full_ = true;
+}
+
+void EmulatedEsc::RepeatMailbox() {
+  if (mbx_last_read_.empty()) return;
+  if (mbx_in_full_) {  // an unread newer message goes back to the queue, after the repeat
+    mbx_pending_.push_front(mbx_in_current_);
+    mbx_in_full_ = false;
+  }
+  mbx_pending_.push_front(mbx_last_read_);
+  LoadMailboxIn();
 }
 
 }  // namespace inkcell::ecat_sim

@@ -4,12 +4,13 @@
 // address at 0x0504, never busy, data at 0x0508), sync managers (mailbox full/empty semantics:
 // a write to a full SM0 or a read of an empty SM1 is not performed and does not count in the
 // working counter; a write of SM0's last byte delivers the message; a read of SM1's last byte
-// empties it), FMMUs for logical addressing, DC registers with a local clock and receive-time
-// latches that see the frame's propagation through the chain (an ESC without DC reads 0x0900–
-// 0x09FF as 0 and ignores writes there, the working counter still counting), DL status and port
-// descriptor per port for the ESC's place in the chain, and the SM2 output watchdog. The device
-// behind the ESC (a drive, an I/O module) derives from it and implements the application hooks.
-// SlaveChain routes datagrams to it.
+// empties it; toggling the repeat request 0x080E bit 1 puts the last message read back into
+// SM1 and is acknowledged in 0x080F bit 1), FMMUs for logical addressing, DC registers with a local
+// clock and receive-time latches that see the frame's propagation through the chain (an ESC without
+// DC reads 0x0900– 0x09FF as 0 and ignores writes there, the working counter still counting), DL
+// status and port descriptor per port for the ESC's place in the chain, and the SM2 output
+// watchdog. The device behind the ESC (a drive, an I/O module) derives from it and implements the
+// application hooks. SlaveChain routes datagrams to it.
 //
 //   DeviceDescription d;  d.esc.product = 0x00402001;  d.esc.mailbox = true;
 //   MyDevice dev(d);                       // : public EmulatedEsc
@@ -145,6 +146,7 @@ class EmulatedEsc {
   void RefreshReadOnly();
   void FillSiiData();
   void LoadMailboxIn();
+  void RepeatMailbox();
   bool Overlaps(std::uint32_t a, std::uint32_t n, std::uint32_t b, std::uint32_t m) const {
     return a < b + m && b < a + n;
   }
@@ -163,6 +165,10 @@ class EmulatedEsc {
   std::int64_t now_ns_ = 0;
   bool mbx_in_full_ = false;
   std::deque<std::vector<std::uint8_t>> mbx_pending_;
+  std::vector<std::uint8_t> mbx_in_current_;  // the message in SM1
+  std::vector<std::uint8_t> mbx_last_read_;   // the last message the master read from SM1
+  bool repeat_request_ = false;               // 0x080E bit 1 as last written
+  std::uint8_t sm_pdi_control_[4] = {};       // 0x0807 + 8n, read-only for the master
   bool outputs_valid_ = false;
   std::int64_t last_output_write_ns_ = 0;
 };

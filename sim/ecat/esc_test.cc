@@ -354,6 +354,59 @@ TEST(EscTest, ADriveLeftInInitHasFinishedItsFaultReaction) {
   EXPECT_EQ(e::GetU16(sw.data()), 0x0208);
 }
 
+// ETG.1000.4 mailbox repeat: the master toggles SM1's repeat request (0x080E bit 1) when a
+// mailbox read got lost; the slave puts the last message read back into SM1 (an unread newer
+// one waits behind it) and acknowledges with the same value in 0x080F bit 1.
+TEST(EscTest, MailboxRepeatPutsTheLastMessageBackAndIsAcknowledged) {
+  auto chain = MakeChain(1, 0);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.ConfigureMailbox(Station(0));
+  ASSERT_EQ(bus.RequestState(Station(0), 0x02).first, 0x02);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x00);
+  std::vector<std::uint8_t> v;
+  ASSERT_EQ(bus.SdoRead(Station(0), e::obj::kStatusword, 0, v), 0u);
+  // The reply was read (SM1 empty now); as if that read got lost, ask for a repeat.
+  EXPECT_EQ(bus.Fprd(Station(0), 0x080D, 1).data[0] & 0x08, 0);
+  const std::vector<std::uint8_t> first = [&] {
+    // What the master got: recover it through the repeat.
+    EXPECT_EQ(bus.Fpwr(Station(0), 0x080E, {0x03}).wkc, 1);
+    EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x02) << "acknowledged";
+    EXPECT_EQ(bus.Fprd(Station(0), 0x080D, 1).data[0] & 0x08, 0x08) << "SM1 full again";
+    return bus.Fprd(Station(0), 0x1080, 128).data;
+  }();
+  absl::StatusOr<e::CoeMailbox> m = e::DecodeCoeMailbox(first);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_EQ(m->sdo[0], 0x4B) << "the expedited 2-byte upload response";
+  EXPECT_EQ(e::GetU16(m->sdo.data() + 1), e::obj::kStatusword);
+  // Writing the same value again is no new request.
+  EXPECT_EQ(bus.Fpwr(Station(0), 0x080E, {0x03}).wkc, 1);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x1080, 128).wkc, 0) << "nothing repeated";
+  // A newer unread reply waits behind the repeated one.
+  e::CoeMailbox req;
+  req.counter = 5;
+  req.service = e::coe::kSdoRequest;
+  req.sdo = e::SdoUploadRequest(e::obj::kDeviceType, 0);
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE(e::EncodeCoeMailbox(req, 128, bytes).ok());
+  EXPECT_EQ(bus.Fpwr(Station(0), 0x1000, bytes).wkc, 1);
+  EXPECT_EQ(bus.Fpwr(Station(0), 0x080E, {0x01}).wkc, 1);  // toggle back: a request too
+  EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x00);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x1080, 128).data, first);
+  absl::StatusOr<e::CoeMailbox> newer = e::DecodeCoeMailbox(bus.Fprd(Station(0), 0x1080, 128).data);
+  ASSERT_TRUE(newer.ok()) << newer.status();
+  EXPECT_EQ(e::GetU16(newer->sdo.data() + 1), e::obj::kDeviceType);
+  // The master cannot overwrite the acknowledge byte.
+  std::vector<std::uint8_t> sm1(8, 0);
+  e::PutU16(sm1.data(), 0x1080);
+  e::PutU16(sm1.data() + 2, 128);
+  sm1[4] = e::sm::kMailboxIn;
+  sm1[6] = 0x03;
+  sm1[7] = 0x00;
+  EXPECT_EQ(bus.Fpwr(Station(0), e::reg::Sm(1), sm1).wkc, 1);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x02);
+}
+
 TEST(EscTest, WatchdogZeroDisablesIt) {
   auto chain = MakeChain(0, 1);
   TestBus bus(*chain);

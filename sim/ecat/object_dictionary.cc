@@ -25,6 +25,26 @@ std::size_t OdTypeSize(OdType t) {
   return 0;
 }
 
+std::uint16_t OdDataTypeCode(OdType t) {
+  switch (t) {
+    case OdType::kI8:
+      return 0x0002;
+    case OdType::kI16:
+      return 0x0003;
+    case OdType::kI32:
+      return 0x0004;
+    case OdType::kU8:
+      return 0x0005;
+    case OdType::kU16:
+      return 0x0006;
+    case OdType::kU32:
+      return 0x0007;
+    case OdType::kString:
+      return 0x0009;
+  }
+  return 0;
+}
+
 void ObjectDictionary::Add(OdEntry entry) {
   if (entry.type != OdType::kString) entry.value.resize(OdTypeSize(entry.type), 0);
   const std::uint32_t k = Key(entry.index, entry.sub);
@@ -67,6 +87,43 @@ const OdEntry* ObjectDictionary::Find(std::uint16_t index, std::uint8_t sub) con
 bool ObjectDictionary::HasIndex(std::uint16_t index) const {
   auto it = entries_.lower_bound(Key(index, 0));
   return it != entries_.end() && (it->first >> 8) == index;
+}
+
+std::vector<std::uint16_t> ObjectDictionary::Indexes() const {
+  std::vector<std::uint16_t> out;
+  for (const auto& [key, en] : entries_) {
+    if (out.empty() || out.back() != en.index) out.push_back(en.index);
+  }
+  return out;
+}
+
+std::uint8_t ObjectDictionary::MaxSub(std::uint16_t index) const {
+  auto it = entries_.upper_bound(Key(index, 0xff));
+  if (it == entries_.begin()) return 0;
+  --it;
+  return it->second.index == index ? it->second.sub : 0;
+}
+
+void ObjectDictionary::Describe(std::uint16_t index, std::string name, OdObjectCode code,
+                                std::uint16_t data_type) {
+  objects_[index] = {std::move(name), code, data_type};
+}
+
+OdObjectInfo ObjectDictionary::Info(std::uint16_t index) const {
+  OdObjectInfo info;
+  if (auto it = objects_.find(index); it != objects_.end()) {
+    info = it->second;
+  } else {
+    static constexpr char kHex[] = "0123456789ABCDEF";
+    info.name = "Object ";
+    for (int shift = 12; shift >= 0; shift -= 4) info.name += kHex[(index >> shift) & 0xf];
+    info.code = MaxSub(index) > 0 ? OdObjectCode::kRecord : OdObjectCode::kVar;
+  }
+  if (info.data_type == 0) {
+    const OdEntry* en = Find(index, info.code == OdObjectCode::kVar ? 0 : 1);
+    if (en != nullptr) info.data_type = OdDataTypeCode(en->type);
+  }
+  return info;
 }
 
 std::uint32_t ObjectDictionary::Read(std::uint16_t index, std::uint8_t sub,

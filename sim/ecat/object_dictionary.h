@@ -33,9 +33,24 @@ enum class OdAccess {
 /// Where an object may be mapped to process data.
 enum class OdPdo { kNone, kRx, kTx };
 
+/// CoE object codes (ETG.1000.6, as the SDO Information service reports them).
+enum class OdObjectCode : std::uint8_t { kVar = 7, kArray = 8, kRecord = 9 };
+
+/// What the SDO Information service says about an object as a whole.
+struct OdObjectInfo {
+  std::string name;
+  OdObjectCode code = OdObjectCode::kVar;
+  std::uint16_t data_type = 0;  ///< 0: the type of subindex 0 (VAR) or 1 (ARRAY/RECORD)
+};
+
+/// CoE data type code of an entry type (ETG.1000.6: 2 INT8, 3 INT16, 4 INT32, 5 UINT8,
+/// 6 UINT16, 7 UINT32, 9 VISIBLE_STRING).
+std::uint16_t OdDataTypeCode(OdType t);
+
 struct OdEntry {
   std::uint16_t index = 0;
   std::uint8_t sub = 0;
+  std::string name;  ///< entry description (SDO Information); empty: a generated one
   OdType type = OdType::kU8;
   OdAccess access = OdAccess::kReadOnly;
   OdPdo pdo = OdPdo::kNone;
@@ -60,6 +75,18 @@ class ObjectDictionary {
   OdEntry* Find(std::uint16_t index, std::uint8_t sub);
   const OdEntry* Find(std::uint16_t index, std::uint8_t sub) const;
   bool HasIndex(std::uint16_t index) const;
+  /// Every object index, ascending.
+  std::vector<std::uint16_t> Indexes() const;
+  /// Highest subindex of `index` (0 when absent).
+  std::uint8_t MaxSub(std::uint16_t index) const;
+
+  /// Names an object and gives its object code (SDO Information); entries may be added before
+  /// or after.
+  void Describe(std::uint16_t index, std::string name, OdObjectCode code = OdObjectCode::kVar,
+                std::uint16_t data_type = 0);
+  /// The object's description: as given to Describe(), else VAR "Object XXXX" (RECORD when it
+  /// has subindexes beyond 0), with the data type filled in.
+  OdObjectInfo Info(std::uint16_t index) const;
 
   /// SDO upload. 0, or 0x06020000 (no object) / 0x06090011 (no subindex).
   std::uint32_t Read(std::uint16_t index, std::uint8_t sub, std::vector<std::uint8_t>& out) const;
@@ -82,6 +109,7 @@ class ObjectDictionary {
     return (static_cast<std::uint32_t>(index) << 8) | sub;
   }
   std::map<std::uint32_t, OdEntry> entries_;  // node-based: entry pointers stay valid
+  std::map<std::uint16_t, OdObjectInfo> objects_;
 };
 
 /// Abort code "data cannot be transferred: length too high" (CiA 301).
