@@ -161,6 +161,15 @@ int RunPlan(int argc, char** argv) {
     std::printf("coverage %.1f %% of the detected groove network, %zu junctions%s\n",
                 100 * plan->coverage.fraction, plan->junctions.size(),
                 plan->complete ? "" : " (INCOMPLETE)");
+    if (!plan->coverage.detached.empty()) {
+      // Valleys apart from the seam network (e.g. a sunk sliver of panel): not inked, said so.
+      double mm = 0;
+      for (const auto& d : plan->coverage.detached) mm += d.length_mm;
+      std::printf(
+          "  %zu valley(s) apart from the groove network not inked (%.1f mm; plan.json "
+          "coverage.detached)\n",
+          plan->coverage.detached.size(), mm);
+    }
     for (std::size_t k = 0; k < plan->curves.size(); ++k) {
       const auto& c = plan->curves[k];
       std::printf("  %zu. %-8s %s %7.1f mm, %zu points\n", k + 1, c.name.c_str(),
