@@ -32,6 +32,7 @@ struct EscIdentity {
   std::uint16_t mbx_in_size = 128;
   bool dc = false;                    ///< 0x0008 bit 2 (and bit 3, 64-bit); false: 0x0900.. read 0
   std::int64_t dc_port_delay_ns = 0;  ///< local clock offset against the chain's time
+  bool outputs_in_safeop = false;     ///< LRW writes to SM2 counted (and taken) in SAFE-OP too
 };
 
 /// SII SyncM category: the use of a sync manager (ETG.2010 "SM type").

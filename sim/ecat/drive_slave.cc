@@ -25,6 +25,12 @@ constexpr std::uint16_t kDeviceName = 0x1008;
 constexpr std::uint16_t kSoftwareVersion = 0x100A;
 constexpr int kMaxPdoEntries = 8;
 constexpr std::uint16_t kMailboxErrorUnsupportedProtocol = 0x0002;
+// 0x1C32:01 synchronization types (ETG.1020) and :04 the supported ones (bit 0 free run, bit 1
+// SM-synchronous, bits 2-4 DC: 001 = SYNC0).
+constexpr std::int64_t kSyncFreeRun = 0;
+constexpr std::int64_t kSyncSm = 1;
+constexpr std::int64_t kSyncDc0 = 2;
+constexpr std::int64_t kSyncTypesSupported = 0x0007;
 
 std::uint32_t U32Of(std::span<const std::uint8_t> v) {
   std::uint32_t u = 0;
@@ -187,7 +193,7 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
     od_.Add(std::move(a1));
     od_.SetInt(p.assign, 1, map);
   }
-  od_.AddInt(obj::kSyncOutput, 0, T::kU8, A::kReadOnly, 2);
+  od_.AddInt(obj::kSyncOutput, 0, T::kU8, A::kReadOnly, 4);
   OdEntry sync_mode;
   sync_mode.index = obj::kSyncOutput;
   sync_mode.sub = 1;
@@ -197,7 +203,10 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
     return e::GetU16(v.data()) <= 3 ? 0 : e::sdo::kAbortValueRange;
   };
   od_.Add(std::move(sync_mode));
+  od_.SetInt(obj::kSyncOutput, 1, kSyncDc0);
   od_.AddInt(obj::kSyncOutput, 2, T::kU32, A::kReadWrite, o.default_cycle_ns);
+  od_.AddInt(obj::kSyncOutput, 3, T::kU32, A::kReadOnly, 0);
+  od_.AddInt(obj::kSyncOutput, 4, T::kU16, A::kReadOnly, kSyncTypesSupported);
 
   // CiA 402.
   od_.AddInt(obj::kErrorCode, 0, T::kU16, A::kReadOnly, 0, OdPdo::kTx);
@@ -294,6 +303,8 @@ void DriveSlave::DescribeObjects() {
       {kIdentity, 4, "Serial number"},
       {obj::kSyncOutput, 1, "Synchronization type"},
       {obj::kSyncOutput, 2, "Cycle time"},
+      {obj::kSyncOutput, 3, "Shift time"},
+      {obj::kSyncOutput, 4, "Synchronization types supported"},
       {obj::kSoftwareLimits, 1, "Min position limit"},
       {obj::kSoftwareLimits, 2, "Max position limit"},
       {obj::kInterpolationPeriod, 1, "Interpolation time period value"},
@@ -340,7 +351,9 @@ std::int64_t DriveSlave::CycleNs() const {
   std::uint8_t b[4];
   std::copy_n(Memory(e::reg::kDcSync0Cycle), 4, b);
   const std::uint32_t c = e::GetU32(b);
-  return c != 0 ? c : default_cycle_ns_;
+  if (c != 0 && od_.GetInt(obj::kSyncOutput, 1) >= kSyncDc0) return c;
+  const std::int64_t local = od_.GetInt(obj::kSyncOutput, 2);  // free run: the local cycle
+  return local > 0 ? local : default_cycle_ns_;
 }
 
 std::uint16_t DriveSlave::CheckTransition(e::AlState from, e::AlState to) {
@@ -366,9 +379,13 @@ std::uint16_t DriveSlave::CheckTransition(e::AlState from, e::AlState to) {
     if (!check(obj::kTxPdoAssign, 3, false, tx_map_)) return e::al_code::kInvalidInputConfig;
   }
   if (from == e::AlState::kSafeOp && to == e::AlState::kOp) {
+    // Free run and SM-synchronous need no DC; DC SYNC0 (and SYNC1) need the sync unit on.
+    const std::int64_t mode = od_.GetInt(obj::kSyncOutput, 1);
     std::uint8_t cyc[4];
     std::copy_n(Memory(e::reg::kDcSync0Cycle), 4, cyc);
-    if ((*Memory(e::reg::kDcActivation) & 0x03) != 0x03 || e::GetU32(cyc) == 0) {
+    const std::uint8_t need = mode == kSyncDc0 ? 0x03 : 0x07;  // cyclic + SYNC0 (+ SYNC1)
+    if (mode != kSyncFreeRun && mode != kSyncSm &&
+        ((*Memory(e::reg::kDcActivation) & need) != need || e::GetU32(cyc) == 0)) {
       return e::al_code::kInvalidDcSync;
     }
   }

@@ -5,7 +5,9 @@
 // the PDO mapping the master wrote in PRE-OP (default RxPDO 0x1600 = controlword + target,
 // 6 bytes; TxPDO 0x1A00 = statusword + position actual + following error actual, 10 bytes); the
 // SAFE-OP request is refused with 0x001D/0x001E when SM2/SM3 disagree with it, and OP with
-// 0x0030 unless DC SYNC0 is active (0x0981 = 3, 0x09A0 ≠ 0). The model advances one SYNC0
+// 0x0030 when 0x1C32:01 asks for DC SYNC0 (2, the default) but SYNC0 is not active (0x0981 = 3,
+// 0x09A0 ≠ 0); free run (0) and SM-synchronous (1) go to OP without DC, the model then running
+// on the 0x1C32:02 cycle. The model advances one SYNC0
 // cycle per Cycle() (one per LRW), with outputs applied only in OP.
 //
 //   DriveSlave d(/*position=*/0, SimOptions{});

@@ -179,39 +179,84 @@ bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> dat
   return true;
 }
 
+bool EmulatedEsc::InProcessDataSm(std::uint32_t address) const {
+  for (int n = 0; n < kSmCount; ++n) {
+    const SmConfig sm = Sm(n);
+    if (sm.enabled && !sm.mailbox() && sm.length > 0 && address >= sm.start &&
+        address < static_cast<std::uint32_t>(sm.start) + sm.length) {
+      return true;
+    }
+  }
+  return false;
+}
+
 int EmulatedEsc::Logical(e::Command command, std::uint32_t logical_address,
                          std::span<std::uint8_t> data) {
-  const bool can_read = state_ == e::AlState::kSafeOp || state_ == e::AlState::kOp;
-  const bool can_write = state_ == e::AlState::kOp;
+  // The FMMUs map in every state; what the AL state gates is the process data sync managers:
+  // their inputs are read in SAFE-OP and OP, their outputs written in OP (and SAFE-OP for a
+  // device that takes them there). Registers and plain memory are served in every state.
+  const bool sm_read = state_ == e::AlState::kSafeOp || state_ == e::AlState::kOp;
+  const bool sm_write =
+      state_ == e::AlState::kOp || (state_ == e::AlState::kSafeOp && identity_.outputs_in_safeop);
+  const SmConfig sm2 = Sm(2);
   bool read_hit = false;
   bool write_hit = false;
-  const std::uint64_t d0 = logical_address;
-  const std::uint64_t d1 = d0 + data.size();
+  const std::uint64_t d0 = static_cast<std::uint64_t>(logical_address) * 8;
+  const std::uint64_t d1 = d0 + data.size() * 8;
   for (int n = 0; n < kFmmuCount; ++n) {
     const std::uint8_t* f = &mem_[e::reg::Fmmu(n)];
-    if ((f[12] & 0x01) == 0) continue;
-    const std::uint64_t l0 = e::GetU32(f);
-    const std::uint64_t l1 = l0 + e::GetU16(f + 4);
-    const std::uint32_t phys = e::GetU16(f + 8);
+    const std::uint16_t length = e::GetU16(f + 4);
+    if ((f[12] & 0x01) == 0 || length == 0) continue;
     const std::uint8_t type = f[11];
+    const bool reads = (type & 0x01) && command != e::Command::kLwr;
+    const bool writes = (type & 0x02) && command != e::Command::kLrd;
+    if (!reads && !writes) continue;
+    // Bit ranges: logical [l0, l1), physical from p0; byte-aligned maps copy whole bytes.
+    const std::uint64_t l0 = static_cast<std::uint64_t>(e::GetU32(f)) * 8 + (f[6] & 0x07);
+    const std::uint64_t l1 =
+        (static_cast<std::uint64_t>(e::GetU32(f)) + length - 1) * 8 + (f[7] & 0x07) + 1;
+    const std::uint64_t p0 = static_cast<std::uint64_t>(e::GetU16(f + 8)) * 8 + (f[10] & 0x07);
     const std::uint64_t o0 = std::max(d0, l0);
     const std::uint64_t o1 = std::min(d1, l1);
-    if (o0 >= o1) continue;
-    const std::size_t at_data = o0 - d0;
-    const std::uint32_t at_mem = static_cast<std::uint32_t>(phys + (o0 - l0));
-    const std::size_t n_bytes = std::min<std::size_t>(o1 - o0, kMemBytes - at_mem);
-    if ((type & 0x01) && command != e::Command::kLwr && can_read) {
-      std::copy(mem_.begin() + at_mem, mem_.begin() + at_mem + n_bytes, data.begin() + at_data);
-      read_hit = true;
-    }
-    if ((type & 0x02) && command != e::Command::kLrd && can_write) {
-      std::copy(data.begin() + at_data, data.begin() + at_data + n_bytes, mem_.begin() + at_mem);
-      write_hit = true;
-      const SmConfig sm2 = Sm(2);
-      if (sm2.enabled &&
-          Overlaps(at_mem, static_cast<std::uint32_t>(n_bytes), sm2.start, sm2.length)) {
-        outputs_valid_ = true;
-        last_output_write_ns_ = now_ns_;
+    const bool aligned = (l0 % 8) == 0 && (p0 % 8) == 0 && (o1 - o0) % 8 == 0;
+    const std::uint64_t step = aligned ? 8 : 1;
+    for (std::uint64_t b = o0; b < o1; b += step) {
+      const std::uint64_t pb = p0 + (b - l0);
+      const auto addr = static_cast<std::uint32_t>(pb / 8);
+      if (addr >= kMemBytes) break;
+      const bool pd = InProcessDataSm(addr);
+      const bool do_read = reads && (!pd || sm_read);
+      const bool do_write = writes && (!pd || sm_write);
+      if (!do_read && !do_write) continue;
+      std::uint8_t& frame_byte = data[(b - d0) / 8];
+      const std::uint8_t incoming = frame_byte;
+      std::uint8_t mem_byte = mem_[addr];
+      if (addr < 0x1000) Read(static_cast<std::uint16_t>(addr), std::span(&mem_byte, 1));
+      const auto fmask = static_cast<std::uint8_t>(aligned ? 0xff : 1u << ((b - d0) % 8));
+      const auto pmask = static_cast<std::uint8_t>(aligned ? 0xff : 1u << (pb % 8));
+      if (do_read) {
+        const bool bit = (mem_byte & pmask) != 0;
+        frame_byte =
+            aligned ? mem_byte
+                    : static_cast<std::uint8_t>(bit ? frame_byte | fmask : frame_byte & ~fmask);
+        read_hit = true;
+      }
+      if (do_write) {
+        const bool bit = (incoming & fmask) != 0;
+        const std::uint8_t v =
+            aligned ? incoming
+                    : static_cast<std::uint8_t>(bit ? mem_byte | pmask : mem_byte & ~pmask);
+        if (addr < 0x1000) {
+          Write(static_cast<std::uint16_t>(addr), std::span(&v, 1));
+        } else {
+          mem_[addr] = v;
+        }
+        write_hit = true;
+        if (sm2.enabled && addr >= sm2.start &&
+            addr < static_cast<std::uint32_t>(sm2.start) + sm2.length) {
+          outputs_valid_ = true;
+          last_output_write_ns_ = now_ns_;
+        }
       }
     }
   }

@@ -86,9 +86,12 @@ class EmulatedEsc {
   /// mailbox delivery, DC latch). False when refused (full mailbox SM0).
   bool Write(std::uint16_t address, std::span<const std::uint8_t> data);
 
-  /// Logical access through the FMMUs (LRD/LWR/LRW at `logical_address`). Inputs are read only
-  /// in SAFE-OP and OP, outputs written only in OP. Returns the working counter increment:
-  /// LRD +1 / LWR +1 when a matching FMMU did its part, LRW +1 (read) +2 (write).
+  /// Logical access through the FMMUs (LRD/LWR/LRW at `logical_address`), bit-exact (logical
+  /// start/end bits, physical start bit), in every AL state: bytes inside an enabled process
+  /// data sync manager are read only in SAFE-OP and OP and written only in OP (also SAFE-OP when
+  /// EscIdentity::outputs_in_safeop); registers (e.g. the SM1 status 0x080D) and plain memory
+  /// are served in any state. Returns the working counter increment: LRD +1 / LWR +1 when a
+  /// matching FMMU did its part, LRW +1 (read) +2 (write).
   int Logical(ethercat::Command command, std::uint32_t logical_address,
               std::span<std::uint8_t> data);
 
@@ -152,6 +155,7 @@ class EmulatedEsc {
   }
   /// DC local time when the current frame passes port 0.
   std::int64_t LocalTime() const;
+  bool InProcessDataSm(std::uint32_t address) const;
   static bool InDcRange(std::uint32_t address) { return address >= 0x0900 && address < 0x0A00; }
 
   EscIdentity identity_;

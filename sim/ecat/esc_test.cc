@@ -407,6 +407,105 @@ TEST(EscTest, MailboxRepeatPutsTheLastMessageBackAndIsAcknowledged) {
   EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x02);
 }
 
+// A register FMMU (here the mailbox status, SM1 status 0x080D, as SOEM and IgH map it) works in
+// every AL state, bit-exact; process data SMs stay gated by the state.
+TEST(EscTest, RegisterFmmusWorkInEveryStateAndBitExact) {
+  auto chain = MakeChain(1, 0);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.ConfigureMailbox(Station(0));
+  // FMMU 2: logical 0x00090000 byte 0x080D (read); FMMU 1: logical 0x00090001 bit 5 ← bit 3.
+  std::vector<std::uint8_t> fm(32, 0);
+  e::PutU32(fm.data(), 0x00090001);
+  e::PutU16(fm.data() + 4, 1);
+  fm[6] = 5;
+  fm[7] = 5;
+  e::PutU16(fm.data() + 8, 0x080D);
+  fm[10] = 3;
+  fm[11] = 1;
+  fm[12] = 1;
+  e::PutU32(fm.data() + 16, 0x00090000);
+  e::PutU16(fm.data() + 20, 1);
+  fm[23] = 7;
+  e::PutU16(fm.data() + 24, 0x080D);
+  fm[27] = 1;
+  fm[28] = 1;
+  EXPECT_EQ(bus.Fpwr(Station(0), e::reg::Fmmu(1), fm).wkc, 1);
+  auto lrd = [&] { return bus.Send(e::Command::kLrd, 0x00090000, {0x00, 0x41}); };
+  testing::Reply r = lrd();
+  EXPECT_EQ(r.wkc, 1) << "INIT";
+  EXPECT_EQ(r.data, (std::vector<std::uint8_t>{0x00, 0x41})) << "mailbox empty; other bits kept";
+  ASSERT_EQ(bus.RequestState(Station(0), 0x02).first, 0x02);
+  // A reply waiting in SM1: status bit 3.
+  e::CoeMailbox req;
+  req.counter = 1;
+  req.service = e::coe::kSdoRequest;
+  req.sdo = e::SdoUploadRequest(e::obj::kStatusword, 0);
+  std::vector<std::uint8_t> bytes;
+  ASSERT_TRUE(e::EncodeCoeMailbox(req, 128, bytes).ok());
+  bus.Fpwr(Station(0), 0x1000, bytes);
+  r = lrd();
+  EXPECT_EQ(r.wkc, 1) << "PRE-OP";
+  EXPECT_EQ(r.data[0], bus.Fprd(Station(0), 0x080D, 1).data[0]);
+  EXPECT_EQ(r.data[0] & 0x08, 0x08);
+  EXPECT_EQ(r.data[1], 0x41 | 0x20) << "bit 3 of 0x080D lands in bit 5";
+  bus.Fprd(Station(0), 0x1080, 128);
+  r = lrd();
+  EXPECT_EQ(r.data, (std::vector<std::uint8_t>{0x00, 0x41})) << "emptied";
+  // A write FMMU onto plain memory in PRE-OP.
+  std::vector<std::uint8_t> w(16, 0);
+  e::PutU32(w.data(), 0x000A0000);
+  e::PutU16(w.data() + 4, 2);
+  w[7] = 7;
+  e::PutU16(w.data() + 8, 0x1400);
+  w[11] = 2;
+  w[12] = 1;
+  bus.Fpwr(Station(0), e::reg::Fmmu(0), w);
+  EXPECT_EQ(bus.Send(e::Command::kLwr, 0x000A0000, {0xAB, 0xCD}).wkc, 1);
+  EXPECT_EQ(bus.Fprd(Station(0), 0x1400, 2).u16(), 0xCDAB);
+}
+
+TEST(EscTest, FreeRunGoesToOpWithoutSync0) {
+  auto chain = MakeChain(1, 0);
+  TestBus bus(*chain);
+  bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
+  bus.ConfigureMailbox(Station(0));
+  ASSERT_EQ(bus.RequestState(Station(0), 0x02).first, 0x02);
+  std::vector<std::uint8_t> v;
+  EXPECT_EQ(bus.SdoRead(Station(0), e::obj::kSyncOutput, 1, v), 0u);
+  EXPECT_EQ(v, (std::vector<std::uint8_t>{0x02, 0x00})) << "default: DC SYNC0";
+  EXPECT_EQ(bus.SdoRead(Station(0), e::obj::kSyncOutput, 4, v), 0u);
+  EXPECT_EQ(v, (std::vector<std::uint8_t>{0x07, 0x00})) << "free run, SM sync, DC SYNC0";
+  EXPECT_EQ(bus.SdoWrite(Station(0), e::obj::kModesOfOperation, 0, {8}), 0u);
+  testing::Image img;
+  testing::ConfigureProcessData(bus, 1, 0, img);
+  ASSERT_EQ(bus.RequestState(Station(0), 0x04).first, 0x04);
+  // DC SYNC0 configured but not active: refused.
+  EXPECT_EQ(bus.RequestState(Station(0), 0x08), AlPair(0x14, e::al_code::kInvalidDcSync));
+  EXPECT_EQ(bus.RequestState(Station(0), 0x14).first, 0x04);
+  // Free run with a 2 ms local cycle: OP without SYNC0.
+  EXPECT_EQ(bus.SdoWrite(Station(0), e::obj::kSyncOutput, 1, TestBus::U16(0)), 0u);
+  EXPECT_EQ(bus.SdoWrite(Station(0), e::obj::kSyncOutput, 2, TestBus::U32(2000000)), 0u);
+  EXPECT_EQ(bus.RequestState(Station(0), 0x08), AlPair(0x08, 0));
+  EXPECT_EQ(chain->drive(0).CycleNs(), 2000000);
+  std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
+  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
+    e::PutU16(image.data(), cw);
+    EXPECT_EQ(Lrw(bus, image).wkc, 3);
+  }
+  EXPECT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
+  // SM-synchronous (1) needs no DC either; SYNC1 (3) needs SYNC0 + SYNC1 activated.
+  EXPECT_EQ(bus.RequestState(Station(0), 0x04).first, 0x04);
+  EXPECT_EQ(bus.SdoWrite(Station(0), e::obj::kSyncOutput, 1, TestBus::U16(1)), 0u);
+  EXPECT_EQ(bus.RequestState(Station(0), 0x08), AlPair(0x08, 0));
+  EXPECT_EQ(bus.RequestState(Station(0), 0x04).first, 0x04);
+  EXPECT_EQ(bus.SdoWrite(Station(0), e::obj::kSyncOutput, 1, TestBus::U16(3)), 0u);
+  testing::EnableSync0(bus, 1);
+  EXPECT_EQ(bus.RequestState(Station(0), 0x08), AlPair(0x14, e::al_code::kInvalidDcSync));
+  bus.Fpwr(Station(0), e::reg::kDcActivation, {0x07});
+  EXPECT_EQ(bus.RequestState(Station(0), 0x18), AlPair(0x08, 0));
+}
+
 TEST(EscTest, WatchdogZeroDisablesIt) {
   auto chain = MakeChain(0, 1);
   TestBus bus(*chain);
