@@ -85,7 +85,11 @@ DeviceDescription DriveDescription(int position) {
 }
 
 DriveSlave::DriveSlave(int position, const SimOptions& options)
-    : EmulatedEsc(DriveDescription(position)),
+    : DriveSlave(position, options, DriveDescription(position)) {}
+
+DriveSlave::DriveSlave(int position, const SimOptions& options,
+                       const DeviceDescription& description)
+    : EmulatedEsc(description),
       position_(position),
       default_cycle_ns_(options.default_cycle_ns),
       sdo_(od_),
@@ -101,37 +105,52 @@ DriveSlave::DriveSlave(int position, const SimOptions& options)
         p.stream = static_cast<std::uint64_t>(position) + 1;
         return p;
       }()) {
-  BuildDictionary(options);
+  BuildDictionary(options, description);
   model_.Step(0, 0, 0.0);  // power-on: Not ready to switch on → Switch on disabled
   SyncObjects();
 }
 
-void DriveSlave::BuildDictionary(const SimOptions& o) {
+void DriveSlave::BuildDictionary(const SimOptions& o, const DeviceDescription& d) {
   using T = OdType;
   using A = OdAccess;
   const double cpr_rad = o.CountsPerRad();
   od_.AddInt(obj::kDeviceType, 0, T::kU32, A::kReadOnly, kDeviceTypeCsp);
-  od_.AddString(kDeviceName, 0, A::kReadOnly, kDriveDeviceName, 0);
+  od_.AddString(kDeviceName, 0, A::kReadOnly, d.esc.name, 0);
   od_.AddString(kSoftwareVersion, 0, A::kReadOnly, "inkcell-ecat-sim 1", 0);
   od_.AddInt(kIdentity, 0, T::kU8, A::kReadOnly, 4);
-  od_.AddInt(kIdentity, 1, T::kU32, A::kReadOnly, kVendorId);
-  od_.AddInt(kIdentity, 2, T::kU32, A::kReadOnly, kDriveProductCode);
-  od_.AddInt(kIdentity, 3, T::kU32, A::kReadOnly, 1);
+  od_.AddInt(kIdentity, 1, T::kU32, A::kReadOnly, d.esc.vendor);
+  od_.AddInt(kIdentity, 2, T::kU32, A::kReadOnly, d.esc.product);
+  od_.AddInt(kIdentity, 3, T::kU32, A::kReadOnly, d.esc.revision);
   od_.AddInt(kIdentity, 4, T::kU32, A::kReadOnly, position_ + 1);
   od_.AddString(kAxisName, 0, A::kReadWrite, absl::StrCat("q", position_ + 1), 32);
 
   // Sync manager communication types and PDO assignment / mapping.
   od_.AddInt(obj::kSmComType, 0, T::kU8, A::kReadOnly, 4);
   for (int i = 1; i <= 4; ++i) od_.AddInt(obj::kSmComType, i, T::kU8, A::kReadOnly, i);
+  // The default mapping is the description's first RxPDO/TxPDO; fixed PDOs are read-only, so
+  // are their assignments.
   struct Pdo {
     std::uint16_t assign, map;
     OdPdo dir;
     std::vector<std::uint32_t> entries;
+    bool fixed;
+  };
+  const auto entries = [](const std::vector<SiiPdo>& pdos) {
+    std::vector<std::uint32_t> v;
+    if (pdos.empty()) return v;
+    for (const SiiPdoEntry& en : pdos[0].entries) {
+      v.push_back((static_cast<std::uint32_t>(en.index) << 16) |
+                  (static_cast<std::uint32_t>(en.sub) << 8) | en.bits);
+    }
+    return v;
   };
   const Pdo pdos[] = {
-      {obj::kRxPdoAssign, obj::kRxPdoMap, OdPdo::kRx, {0x60400010, 0x607A0020}},
-      {obj::kTxPdoAssign, obj::kTxPdoMap, OdPdo::kTx, {0x60410010, 0x60640020, 0x60F40020}},
+      {obj::kRxPdoAssign, obj::kRxPdoMap, OdPdo::kRx, entries(d.rx_pdos),
+       !d.rx_pdos.empty() && d.rx_pdos[0].fixed},
+      {obj::kTxPdoAssign, obj::kTxPdoMap, OdPdo::kTx, entries(d.tx_pdos),
+       !d.tx_pdos.empty() && d.tx_pdos[0].fixed},
   };
+  const A pdo_access = pdos[0].fixed && pdos[1].fixed ? A::kReadOnly : A::kReadWritePreOp;
   for (const Pdo& p : pdos) {
     const std::uint16_t map = p.map;
     const OdPdo dir = p.dir;
@@ -149,7 +168,7 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
     count.index = map;
     count.sub = 0;
     count.type = T::kU8;
-    count.access = A::kReadWritePreOp;
+    count.access = p.fixed ? A::kReadOnly : A::kReadWritePreOp;
     count.check = [this, map, entry_ok](std::span<const std::uint8_t> v) -> std::uint32_t {
       if (v[0] > kMaxPdoEntries) return e::sdo::kAbortValueRange;
       for (int i = 1; i <= v[0]; ++i) {
@@ -166,7 +185,7 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
       en.index = map;
       en.sub = static_cast<std::uint8_t>(i);
       en.type = T::kU32;
-      en.access = A::kReadWritePreOp;
+      en.access = p.fixed ? A::kReadOnly : A::kReadWritePreOp;
       en.check = [entry_ok](std::span<const std::uint8_t> v) { return entry_ok(U32Of(v)); };
       od_.Add(std::move(en));
       const std::size_t k = static_cast<std::size_t>(i - 1);
@@ -176,7 +195,7 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
     acount.index = p.assign;
     acount.sub = 0;
     acount.type = T::kU8;
-    acount.access = A::kReadWritePreOp;
+    acount.access = pdo_access;
     acount.check = [](std::span<const std::uint8_t> v) -> std::uint32_t {
       return v[0] <= 1 ? 0 : e::sdo::kAbortValueRange;
     };
@@ -186,7 +205,7 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
     a1.index = p.assign;
     a1.sub = 1;
     a1.type = T::kU16;
-    a1.access = A::kReadWritePreOp;
+    a1.access = pdo_access;
     a1.check = [map](std::span<const std::uint8_t> v) -> std::uint32_t {
       return e::GetU16(v.data()) == map ? 0 : e::sdo::kAbortValueRange;
     };
@@ -248,7 +267,12 @@ void DriveSlave::BuildDictionary(const SimOptions& o) {
   od_.AddInt(obj::kInterpolationPeriod, 0, T::kU8, A::kReadOnly, 2);
   od_.AddInt(obj::kInterpolationPeriod, 1, T::kU8, A::kReadWrite, 1);
   od_.AddInt(obj::kInterpolationPeriod, 2, T::kI8, A::kReadWrite, -3);
-  od_.AddInt(obj::kFollowingErrorActual, 0, T::kI32, A::kReadOnly, 0, OdPdo::kTx);
+  // Optional: only a drive whose default inputs carry it has 0x60F4.
+  const std::vector<std::uint32_t> tx = pdos[1].entries;
+  if (std::any_of(tx.begin(), tx.end(),
+                  [](std::uint32_t v) { return (v >> 16) == obj::kFollowingErrorActual; })) {
+    od_.AddInt(obj::kFollowingErrorActual, 0, T::kI32, A::kReadOnly, 0, OdPdo::kTx);
+  }
   od_.AddInt(kSupportedModes, 0, T::kU32, A::kReadOnly, 0x80);  // bit 7: CSP
   DescribeObjects();
 }

@@ -45,6 +45,10 @@ class DriveSlave : public EmulatedEsc {
  public:
   /// The drive at 0-based chain `position` (axis position+1) configured from `options`.
   DriveSlave(int position, const SimOptions& options);
+  /// The same with another device description (a drive profile): its identity, mailbox and
+  /// process data sync managers, its first RxPDO/TxPDO as the default mapping (read-only, as
+  /// are the assignments, when the PDOs are fixed), 0x60F4 only when those inputs map it.
+  DriveSlave(int position, const SimOptions& options, const DeviceDescription& description);
 
   void Cycle() override;
 
@@ -70,7 +74,7 @@ class DriveSlave : public EmulatedEsc {
     std::size_t offset;
     std::size_t bytes;
   };
-  void BuildDictionary(const SimOptions& options);
+  void BuildDictionary(const SimOptions& options, const DeviceDescription& description);
   void DescribeObjects();  // names and object codes for the SDO Information service
   void AnswerSdoInfo(std::span<const std::uint8_t> request);
   /// Bytes mapped by assignment object `assign` (0x1C12/0x1C13); false when the assignment

@@ -31,6 +31,12 @@ EmulatedEsc::EmulatedEsc(const DeviceDescription& description)
     const int code = kind == 1 ? 0x3 : kind == 3 ? 0x2 : 0x0;  // MII / EBUS / not implemented
     port_descriptor_ = static_cast<std::uint8_t>(port_descriptor_ | (code << (2 * port)));
   }
+  for (std::size_t n = 0; n < description.sync_managers.size(); ++n) {
+    if (description.sync_managers[n].type == SiiSmType::kOutputs) {
+      output_sm_ = static_cast<int>(n);
+      break;
+    }
+  }
   e::PutU16(&mem_[e::reg::kWatchdogDivider], 2498);      // 100 µs at 25 MHz
   e::PutU16(&mem_[e::reg::kWatchdogProcessData], 1000);  // × 1000 = 100 ms
   RefreshReadOnly();
@@ -160,7 +166,7 @@ bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> dat
       RefreshReadOnly();
     }
   }
-  const SmConfig sm2 = Sm(2);
+  const SmConfig sm2 = Sm(output_sm_);
   if (state_ == e::AlState::kOp && sm2.enabled && Overlaps(address, len, sm2.start, sm2.length)) {
     outputs_valid_ = true;
     last_output_write_ns_ = now_ns_;
@@ -198,7 +204,7 @@ int EmulatedEsc::Logical(e::Command command, std::uint32_t logical_address,
   const bool sm_read = state_ == e::AlState::kSafeOp || state_ == e::AlState::kOp;
   const bool sm_write =
       state_ == e::AlState::kOp || (state_ == e::AlState::kSafeOp && identity_.outputs_in_safeop);
-  const SmConfig sm2 = Sm(2);
+  const SmConfig sm2 = Sm(output_sm_);
   bool read_hit = false;
   bool write_hit = false;
   const std::uint64_t d0 = static_cast<std::uint64_t>(logical_address) * 8;
@@ -273,7 +279,7 @@ int EmulatedEsc::Logical(e::Command command, std::uint32_t logical_address,
 void EmulatedEsc::CheckWatchdog() {
   if (state_ != e::AlState::kOp) return;
   const std::int64_t t = WatchdogTimeNs();
-  const SmConfig sm2 = Sm(2);
+  const SmConfig sm2 = Sm(output_sm_);
   if (t == 0 || !sm2.enabled || !sm2.watchdog()) return;
   if (now_ns_ - last_output_write_ns_ > t) {
     ApplicationError(e::AlState::kSafeOp, e::al_code::kSmWatchdog);

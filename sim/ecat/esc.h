@@ -95,7 +95,8 @@ class EmulatedEsc {
   int Logical(ethercat::Command command, std::uint32_t logical_address,
               std::span<std::uint8_t> data);
 
-  /// SM2 watchdog: in OP, outputs not written for the watchdog time → SAFE-OP, AL code 0x001B.
+  /// Output SM watchdog (SM2, or the description's outputs SM): in OP, outputs not written for
+  /// the watchdog time → SAFE-OP, AL code 0x001B.
   void CheckWatchdog();
 
   /// The application forces a state (fault injection, local error): the AL status shows
@@ -160,6 +161,7 @@ class EmulatedEsc {
 
   EscIdentity identity_;
   std::uint8_t port_descriptor_ = 0;  // 0x0007, 2 bits per port
+  int output_sm_ = 2;                 // the outputs SM (watchdog, outputs valid)
   EscPorts ports_;
   std::vector<std::uint8_t> mem_;
   std::vector<std::uint16_t> sii_;

@@ -304,11 +304,8 @@ TEST(EscTest, WatchdogDropsToSafeOpAndStopsOutputs) {
   Image img = BringUp(bus, 1, 1);
   std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
   // Enable the drive and open the valve.
-  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
-    e::PutU16(image.data(), cw);
-    image[img.IoOut(1)] = 1;
-    Lrw(bus, image);
-  }
+  image[img.IoOut(1)] = 1;
+  testing::SwitchOn(bus, image);
   ASSERT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
   ASSERT_TRUE(chain->io(0).valve_on());
   EXPECT_EQ(chain->slave(0).WatchdogTimeNs(), 100000000);
@@ -336,10 +333,7 @@ TEST(EscTest, ADriveLeftInInitHasFinishedItsFaultReaction) {
   TestBus bus(*chain);
   Image img = BringUp(bus, 1, 0);
   std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
-  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
-    e::PutU16(image.data(), cw);
-    Lrw(bus, image);
-  }
+  testing::SwitchOn(bus, image);
   ASSERT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
   // The master goes straight to INIT (as a new bring-up does): no LRW follows.
   EXPECT_EQ(bus.RequestState(Station(0), 0x01).first, 0x01);
@@ -397,12 +391,8 @@ TEST(EscTest, MailboxRepeatPutsTheLastMessageBackAndIsAcknowledged) {
   ASSERT_TRUE(newer.ok()) << newer.status();
   EXPECT_EQ(e::GetU16(newer->sdo.data() + 1), e::obj::kDeviceType);
   // The master cannot overwrite the acknowledge byte.
-  std::vector<std::uint8_t> sm1(8, 0);
-  e::PutU16(sm1.data(), 0x1080);
-  e::PutU16(sm1.data() + 2, 128);
-  sm1[4] = e::sm::kMailboxIn;
+  std::vector<std::uint8_t> sm1 = testing::SmBlock(0x1080, 128, e::sm::kMailboxIn);
   sm1[6] = 0x03;
-  sm1[7] = 0x00;
   EXPECT_EQ(bus.Fpwr(Station(0), e::reg::Sm(1), sm1).wkc, 1);
   EXPECT_EQ(bus.Fprd(Station(0), 0x080F, 1).data[0], 0x02);
 }
@@ -414,22 +404,10 @@ TEST(EscTest, RegisterFmmusWorkInEveryStateAndBitExact) {
   TestBus bus(*chain);
   bus.Apwr(0, e::reg::kStationAddress, TestBus::U16(Station(0)));
   bus.ConfigureMailbox(Station(0));
-  // FMMU 2: logical 0x00090000 byte 0x080D (read); FMMU 1: logical 0x00090001 bit 5 ← bit 3.
-  std::vector<std::uint8_t> fm(32, 0);
-  e::PutU32(fm.data(), 0x00090001);
-  e::PutU16(fm.data() + 4, 1);
-  fm[6] = 5;
-  fm[7] = 5;
-  e::PutU16(fm.data() + 8, 0x080D);
-  fm[10] = 3;
-  fm[11] = 1;
-  fm[12] = 1;
-  e::PutU32(fm.data() + 16, 0x00090000);
-  e::PutU16(fm.data() + 20, 1);
-  fm[23] = 7;
-  e::PutU16(fm.data() + 24, 0x080D);
-  fm[27] = 1;
-  fm[28] = 1;
+  // FMMU 1: logical 0x00090001 bit 5 ← 0x080D bit 3; FMMU 2: logical 0x00090000 ← 0x080D.
+  std::vector<std::uint8_t> fm = testing::FmmuBlock(0x00090001, 1, 0x080D, 1, 5, 5, 3);
+  const std::vector<std::uint8_t> fm2 = testing::FmmuBlock(0x00090000, 1, 0x080D, 1);
+  fm.insert(fm.end(), fm2.begin(), fm2.end());
   EXPECT_EQ(bus.Fpwr(Station(0), e::reg::Fmmu(1), fm).wkc, 1);
   auto lrd = [&] { return bus.Send(e::Command::kLrd, 0x00090000, {0x00, 0x41}); };
   testing::Reply r = lrd();
@@ -453,13 +431,7 @@ TEST(EscTest, RegisterFmmusWorkInEveryStateAndBitExact) {
   r = lrd();
   EXPECT_EQ(r.data, (std::vector<std::uint8_t>{0x00, 0x41})) << "emptied";
   // A write FMMU onto plain memory in PRE-OP.
-  std::vector<std::uint8_t> w(16, 0);
-  e::PutU32(w.data(), 0x000A0000);
-  e::PutU16(w.data() + 4, 2);
-  w[7] = 7;
-  e::PutU16(w.data() + 8, 0x1400);
-  w[11] = 2;
-  w[12] = 1;
+  const std::vector<std::uint8_t> w = testing::FmmuBlock(0x000A0000, 2, 0x1400, 2);
   bus.Fpwr(Station(0), e::reg::Fmmu(0), w);
   EXPECT_EQ(bus.Send(e::Command::kLwr, 0x000A0000, {0xAB, 0xCD}).wkc, 1);
   EXPECT_EQ(bus.Fprd(Station(0), 0x1400, 2).u16(), 0xCDAB);
@@ -489,10 +461,7 @@ TEST(EscTest, FreeRunGoesToOpWithoutSync0) {
   EXPECT_EQ(bus.RequestState(Station(0), 0x08), AlPair(0x08, 0));
   EXPECT_EQ(chain->drive(0).CycleNs(), 2000000);
   std::vector<std::uint8_t> image(img.out_bytes + img.in_bytes, 0);
-  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
-    e::PutU16(image.data(), cw);
-    EXPECT_EQ(Lrw(bus, image).wkc, 3);
-  }
+  EXPECT_EQ(testing::SwitchOn(bus, image).wkc, 3);
   EXPECT_EQ(chain->drive(0).model().state(), Cia402State::kOperationEnabled);
   // SM-synchronous (1) needs no DC either; SYNC1 (3) needs SYNC0 + SYNC1 activated.
   EXPECT_EQ(bus.RequestState(Station(0), 0x04).first, 0x04);

@@ -39,17 +39,25 @@ DeviceDescription IoDescription(int position) {
   return d;
 }
 
-IoSlave::IoSlave(int position) : EmulatedEsc(IoDescription(position)) {}
+IoSlave::IoSlave(int position) : IoSlave(IoDescription(position)) {}
+
+IoSlave::IoSlave(const DeviceDescription& description) : EmulatedEsc(description) {
+  for (std::size_t n = 0; n < description.sync_managers.size(); ++n) {
+    const SiiSyncManager& sm = description.sync_managers[n];
+    if (sm.type == SiiSmType::kOutputs) out_ = {static_cast<int>(n), sm.start};
+    if (sm.type == SiiSmType::kInputs) in_ = {static_cast<int>(n), sm.start};
+  }
+}
 
 std::uint16_t IoSlave::CheckTransition(e::AlState from, e::AlState to) {
   if (from == e::AlState::kPreOp && to == e::AlState::kSafeOp) {
-    const SmConfig out = Sm(2);
-    const SmConfig in = Sm(3);
-    if (!out.enabled || out.length != 1 || out.start != kIoOutputAddress ||
-        !out.written_by_master() || out.mailbox()) {
+    const SmConfig out = Sm(out_.sm);
+    const SmConfig in = Sm(in_.sm);
+    if (!out.enabled || out.length != 1 || out.start != out_.address || !out.written_by_master() ||
+        out.mailbox()) {
       return e::al_code::kInvalidOutputConfig;
     }
-    if (!in.enabled || in.length != 1 || in.start != kIoInputAddress || in.written_by_master() ||
+    if (!in.enabled || in.length != 1 || in.start != in_.address || in.written_by_master() ||
         in.mailbox()) {
       return e::al_code::kInvalidInputConfig;
     }
@@ -74,13 +82,13 @@ void IoSlave::SetValve(bool on) {
 }
 
 void IoSlave::PackInputs() {
-  *Memory(kIoInputAddress) =
+  *Memory(in_.address) =
       static_cast<std::uint8_t>((estop_ ? kIoEstopBit : 0) | (valve_ ? kIoValveEchoBit : 0));
 }
 
 void IoSlave::Cycle() {
   const bool op = al_state() == e::AlState::kOp && outputs_valid();
-  SetValve(op && (*Memory(kIoOutputAddress) & kIoValveBit) != 0);
+  SetValve(op && (*Memory(out_.address) & kIoValveBit) != 0);
   if (valve_) ++on_cycles_;
   PackInputs();
 }

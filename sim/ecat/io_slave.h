@@ -29,6 +29,9 @@ DeviceDescription IoDescription(int position);
 class IoSlave : public EmulatedEsc {
  public:
   explicit IoSlave(int position);
+  /// An I/O device of another description (profile): its process data SMs are the ones of
+  /// type outputs/inputs there, one byte each.
+  explicit IoSlave(const DeviceDescription& description);
 
   void Cycle() override;
 
@@ -46,6 +49,12 @@ class IoSlave : public EmulatedEsc {
   void SetValve(bool on);
   void PackInputs();
 
+  struct ProcessSm {
+    int sm = 0;
+    std::uint16_t address = 0;
+  };
+  ProcessSm out_{2, kIoOutputAddress};
+  ProcessSm in_{3, kIoInputAddress};
   bool estop_ = false;
   bool valve_ = false;
   std::int64_t on_transitions_ = 0;

@@ -44,6 +44,11 @@ ABSL_FLAG(double, quick_stop_decel, Defaults{}.quick_stop_decel_rad_s2,
 ABSL_FLAG(std::int64_t, dc_hop_delay, Defaults{}.dc_hop_delay_ns,
           "propagation delay per hop between neighbouring slaves, ns (0..100000): what a master "
           "measures from the DC receive times 0x0900/0x0904");
+ABSL_FLAG(std::vector<std::string>, profile, {},
+          "device profile of the slave at a 1-based chain position, POSITION=PROFILE, repeatable "
+          "(or A,B): csp-drive (default drive), compact-drive (mailbox 0x1800/0x1840 x 64, SM2 "
+          "0x1000, SM3 0x1200, fixed PDOs without 0x60F4), valve-io (default I/O), terminal-io "
+          "(no mailbox, process data on SM0 0x0F00 / SM1 0x1000)");
 ABSL_FLAG(std::string, stats, "",
           "write JSON stats on exit (frames, LRWs, per-drive final position, max following "
           "error, valve transitions/cycles, faults, AL states)");
@@ -66,7 +71,7 @@ exit status: 0 after a signal, 1 on a bus/link error, 2 on a usage error.
 
 example:
   inkcell-ecat-sim --interface veth-sim --fault estop@500 --stats stats.json
-  inkcell-ecat-sim --interface veth-sim --dc-hop-delay 400
+  inkcell-ecat-sim --interface veth-sim --dc-hop-delay 400 --profile 2=compact-drive
 )";
 
 int Usage(const std::string& why) {
@@ -110,6 +115,11 @@ int main(int argc, char** argv) {
   o.noise_counts = absl::GetFlag(FLAGS_noise);
   o.quick_stop_decel_rad_s2 = absl::GetFlag(FLAGS_quick_stop_decel);
   o.dc_hop_delay_ns = absl::GetFlag(FLAGS_dc_hop_delay);
+  for (const std::string& spec : absl::GetFlag(FLAGS_profile)) {
+    if (absl::Status s = inkcell::ecat_sim::ParseProfileSpec(spec, o); !s.ok()) {
+      return Usage(std::string(s.message()));
+    }
+  }
   absl::StatusOr<std::unique_ptr<inkcell::ecat_sim::SlaveChain>> chain =
       inkcell::ecat_sim::SlaveChain::Create(o);
   if (!chain.ok()) return Usage(std::string(chain.status().message()));

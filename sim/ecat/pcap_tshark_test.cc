@@ -20,6 +20,7 @@
 #include "services/motion/ethercat/mailbox.h"
 #include "sim/ecat/sdo_info.h"
 #include "sim/ecat/slave_chain.h"
+#include "sim/ecat/test_bus.h"
 
 namespace inkcell::ecat_sim {
 namespace {
@@ -69,65 +70,6 @@ class PcapWriter {
   int count_ = 0;
 };
 
-// A capturing one-datagram master.
-class CaptureBus {
- public:
-  explicit CaptureBus(SlaveChain& chain) : chain_(chain) {}
-  e::Datagram Send(e::Command cmd, std::uint16_t adp, std::uint16_t ado, Bytes data) {
-    e::Frame f;
-    e::Datagram& d = f.datagrams.emplace_back();
-    d.command = cmd;
-    d.index = ++index_;
-    d.SetPhysical(adp, ado);
-    d.data = std::move(data);
-    return Exchange(f);
-  }
-  e::Datagram Exchange(e::Frame& f) {
-    now_ += 100000;
-    Bytes out = *e::EncodeFrame(f);
-    pcap_.Add(out, now_);
-    e::Frame g = *e::DecodeFrame(out);
-    chain_.ProcessFrame(g, now_);
-    Bytes back = *e::EncodeFrame(g);
-    pcap_.Add(back, now_ + 5000);
-    return e::DecodeFrame(back)->datagrams[0];
-  }
-  std::uint32_t Sii(std::uint16_t station, std::uint16_t word) {
-    Bytes cmd(6, 0);
-    e::PutU16(cmd.data(), e::sii::kControlRead);
-    e::PutU16(cmd.data() + 2, word);
-    Send(e::Command::kFpwr, station, e::reg::kSiiControl, cmd);
-    Send(e::Command::kFprd, station, e::reg::kSiiControl, Bytes(2, 0));
-    return e::GetU32(Send(e::Command::kFprd, station, e::reg::kSiiData, Bytes(4, 0)).data.data());
-  }
-  // One CoE message into SM0, then SM1 read until empty; the replies' CoE payloads.
-  std::vector<e::CoeMailbox> Mailbox(std::uint16_t station, std::uint8_t service, Bytes payload) {
-    e::CoeMailbox m;
-    m.counter = counter_ = static_cast<std::uint8_t>(counter_ % 7 + 1);
-    m.service = service;
-    m.sdo = std::move(payload);
-    Bytes bytes;
-    EXPECT_TRUE(e::EncodeCoeMailbox(m, 128, bytes).ok());
-    Send(e::Command::kFpwr, station, 0x1000, bytes);
-    std::vector<e::CoeMailbox> out;
-    while (Send(e::Command::kFprd, station, 0x080D, Bytes(1, 0)).data[0] & 0x08) {
-      e::Datagram r = Send(e::Command::kFprd, station, 0x1080, Bytes(128, 0));
-      absl::StatusOr<e::CoeMailbox> back = e::DecodeCoeMailbox(r.data);
-      EXPECT_TRUE(back.ok()) << back.status();
-      if (back.ok()) out.push_back(*back);
-    }
-    return out;
-  }
-  PcapWriter& pcap() { return pcap_; }
-
- private:
-  SlaveChain& chain_;
-  PcapWriter pcap_;
-  std::int64_t now_ = 1'700'000'000'000'000'000;
-  std::uint8_t index_ = 0;
-  std::uint8_t counter_ = 0;
-};
-
 std::string RunCommand(const std::string& command) {
   std::string out;
   FILE* p = popen(command.c_str(), "r");
@@ -152,62 +94,52 @@ TEST(PcapTsharkTest, WiresharkDecodesSiiSdoAndSdoInformationWithoutMalformedFram
   o.drives = 1;
   o.io = 1;
   std::unique_ptr<SlaveChain> chain = std::move(*SlaveChain::Create(o));
-  CaptureBus bus(*chain);
+  testing::TestBus bus(*chain);
+  PcapWriter pcap;
+  bus.on_frame = [&](const Bytes& frame, std::int64_t t_ns) { pcap.Add(frame, t_ns); };
   constexpr std::uint16_t kStation = 0x1001;
-  EXPECT_EQ(bus.Send(e::Command::kBrd, 0, e::reg::kType, Bytes(2, 0)).wkc, 2);
-  bus.Send(e::Command::kApwr, 0, e::reg::kStationAddress, {0x01, 0x10});
-  bus.Send(e::Command::kApwr, 0xFFFF, e::reg::kStationAddress, {0x02, 0x10});
-  EXPECT_EQ(
-      e::GetU16(bus.Send(e::Command::kFprd, kStation, e::reg::kDlStatus, Bytes(2, 0)).data.data()),
-      0x5A33);
+  EXPECT_EQ(bus.Brd(e::reg::kType, 2).wkc, 2);
+  bus.Apwr(0, e::reg::kStationAddress, {0x01, 0x10});
+  bus.Apwr(1, e::reg::kStationAddress, {0x02, 0x10});
+  EXPECT_EQ(e::GetU16(bus.Fprd(kStation, e::reg::kDlStatus, 2).data.data()), 0x5A33);
   // Identity, mailbox words and the first categories from the SII.
-  EXPECT_EQ(bus.Sii(kStation, e::sii::kVendorId), 0x00000ACEu);
-  EXPECT_EQ(bus.Sii(kStation, e::sii::kProductCode), 0x00402001u);
-  bus.Sii(kStation, e::sii::kRxMailboxOffset);
-  bus.Sii(kStation, e::sii::kTxMailboxOffset);
-  bus.Sii(kStation, e::sii::kMailboxProtocols);
-  EXPECT_EQ(bus.Sii(kStation, e::sii::kCategories) & 0xFFFF, 10u);
+  EXPECT_EQ(bus.SiiRead32(kStation, e::sii::kVendorId), 0x00000ACEu);
+  EXPECT_EQ(bus.SiiRead32(kStation, e::sii::kProductCode), 0x00402001u);
+  bus.SiiRead32(kStation, e::sii::kRxMailboxOffset);
+  bus.SiiRead32(kStation, e::sii::kTxMailboxOffset);
+  bus.SiiRead32(kStation, e::sii::kMailboxProtocols);
+  EXPECT_EQ(bus.SiiRead32(kStation, e::sii::kCategories) & 0xFFFF, 10u);
   // Mailbox sync managers, PRE-OP.
-  Bytes sm(16, 0);
-  e::PutU16(sm.data(), 0x1000);
-  e::PutU16(sm.data() + 2, 128);
-  sm[4] = e::sm::kMailboxOut;
-  sm[6] = 1;
-  e::PutU16(sm.data() + 8, 0x1080);
-  e::PutU16(sm.data() + 10, 128);
-  sm[12] = e::sm::kMailboxIn;
-  sm[14] = 1;
-  bus.Send(e::Command::kFpwr, kStation, e::reg::Sm(0), sm);
-  bus.Send(e::Command::kFpwr, kStation, e::reg::kAlControl, {0x02, 0x00});
-  EXPECT_EQ(bus.Send(e::Command::kFprd, kStation, e::reg::kAlStatus, Bytes(2, 0)).data[0], 0x02);
+  bus.ConfigureMailbox(kStation);
+  EXPECT_EQ(bus.RequestState(kStation, 0x02).first, 0x02);
   // SDO uploads: expedited (vendor id), segmented (device name).
   std::vector<e::CoeMailbox> r =
-      bus.Mailbox(kStation, e::coe::kSdoRequest, e::SdoUploadRequest(0x1018, 1));
+      bus.MailboxAll(kStation, e::coe::kSdoRequest, e::SdoUploadRequest(0x1018, 1));
   ASSERT_EQ(r.size(), 1u);
   EXPECT_EQ(r[0].sdo[0], 0x43);
-  r = bus.Mailbox(kStation, e::coe::kSdoRequest, e::SdoUploadRequest(0x1008, 0));
+  r = bus.MailboxAll(kStation, e::coe::kSdoRequest, e::SdoUploadRequest(0x1008, 0));
   ASSERT_EQ(r.size(), 1u);
   bool toggle = false;
   for (int i = 0; i < 4; ++i, toggle = !toggle) {
-    r = bus.Mailbox(kStation, e::coe::kSdoRequest, e::SdoUploadSegmentRequest(toggle));
+    r = bus.MailboxAll(kStation, e::coe::kSdoRequest, e::SdoUploadSegmentRequest(toggle));
     ASSERT_EQ(r.size(), 1u);
     if (r[0].sdo[0] & e::sdo::kLastSegment) break;
   }
   // SDO Information: OD list (all objects), object description, entry description.
-  r = bus.Mailbox(kStation, sdo_info::kCoeService, {0x01, 0, 0, 0, 0x01, 0x00});
+  r = bus.MailboxAll(kStation, sdo_info::kCoeService, {0x01, 0, 0, 0, 0x01, 0x00});
   ASSERT_EQ(r.size(), 1u);
   EXPECT_EQ(r[0].sdo[0], sdo_info::kGetOdListResponse);
-  r = bus.Mailbox(kStation, sdo_info::kCoeService, {0x03, 0, 0, 0, 0x18, 0x10});
+  r = bus.MailboxAll(kStation, sdo_info::kCoeService, {0x03, 0, 0, 0, 0x18, 0x10});
   ASSERT_EQ(r.size(), 1u);
-  r = bus.Mailbox(kStation, sdo_info::kCoeService, {0x05, 0, 0, 0, 0x40, 0x60, 0x00, 0x00});
+  r = bus.MailboxAll(kStation, sdo_info::kCoeService, {0x05, 0, 0, 0, 0x40, 0x60, 0x00, 0x00});
   ASSERT_EQ(r.size(), 1u);
-  r = bus.Mailbox(kStation, sdo_info::kCoeService, {0x03, 0, 0, 0, 0x00, 0x50});
+  r = bus.MailboxAll(kStation, sdo_info::kCoeService, {0x03, 0, 0, 0, 0x00, 0x50});
   ASSERT_EQ(r.size(), 1u);
   EXPECT_EQ(r[0].sdo[0], sdo_info::kErrorRequest);
 
   const std::string path = ::testing::TempDir() + "/inkcell_ecat_sim.pcap";
-  ASSERT_TRUE(bus.pcap().Write(path));
-  if (const char* keep = std::getenv("INKCELL_KEEP_PCAP")) bus.pcap().Write(keep);
+  ASSERT_TRUE(pcap.Write(path));
+  if (const char* keep = std::getenv("INKCELL_KEEP_PCAP")) pcap.Write(keep);
   const std::string verbose = RunCommand(tshark + " -r " + path + " -V 2>&1");
   ASSERT_NE(verbose.find("EtherCAT"), std::string::npos) << verbose.substr(0, 2000);
   EXPECT_EQ(verbose.find("Malformed"), std::string::npos) << verbose;
@@ -226,7 +158,7 @@ TEST(PcapTsharkTest, WiresharkDecodesSiiSdoAndSdoInformationWithoutMalformedFram
   }
   const std::string count =
       RunCommand(tshark + " -r " + path + " -T fields -e frame.number 2>/dev/null");
-  EXPECT_EQ(std::count(count.begin(), count.end(), '\n'), bus.pcap().count());
+  EXPECT_EQ(std::count(count.begin(), count.end(), '\n'), pcap.count());
   const std::string pdml = RunCommand(tshark + " -r " + path + " -T pdml 2>/dev/null");
   for (const char* field : {
            "\"ecat.cmd\"", "\"ecat.adp\"", "\"ecat.ado\"", "\"ecat.cnt\"",  // datagrams

@@ -35,22 +35,10 @@ class SdoInfoTest : public ::testing::Test {
   }
   // Sends an SDO Information request, returns the CoE payloads of every reply message.
   std::vector<Bytes> Ask(const Bytes& request) {
-    e::CoeMailbox m;
-    m.counter = 1;
-    m.service = sdo_info::kCoeService;
-    m.sdo = request;
-    Bytes bytes;
-    EXPECT_TRUE(e::EncodeCoeMailbox(m, 128, bytes).ok());
-    EXPECT_EQ(bus_->Fpwr(Station(0), 0x1000, bytes).wkc, 1);
     std::vector<Bytes> out;
-    while (true) {
-      testing::Reply r = bus_->Fprd(Station(0), 0x1080, 128);
-      if (r.wkc == 0) break;  // SM1 empty
-      absl::StatusOr<e::CoeMailbox> back = e::DecodeCoeMailbox(r.data);
-      EXPECT_TRUE(back.ok()) << back.status();
-      if (!back.ok()) break;
-      EXPECT_EQ(back->service, sdo_info::kCoeService);
-      out.push_back(back->sdo);
+    for (e::CoeMailbox& m : bus_->MailboxAll(Station(0), sdo_info::kCoeService, request)) {
+      EXPECT_EQ(m.service, sdo_info::kCoeService);
+      out.push_back(std::move(m.sdo));
     }
     return out;
   }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "sim/ecat/device_profiles.h"
 #include "sim/ecat/drive_slave.h"
 #include "sim/ecat/io_slave.h"
 #include "sim/ecat/slave_chain.h"
@@ -265,6 +266,34 @@ TEST_F(SiiImageTest, IoImageDescribesItsOneByteImageAndNoMailboxNorDc) {
   EXPECT_EQ(rx_bits, 8);
   EXPECT_EQ(tx_bits, 8);
   EXPECT_EQ(rx[0].e[0], std::make_tuple(std::uint16_t{0x7000}, 1, std::string("Ink valve"), 1, 1));
+}
+
+TEST(SiiProfileImageTest, OtherProfilesDescribeTheirOwnLayout) {
+  const ParsedSii drive = Parse(BuildSiiImage(ProfileDescription(DeviceProfile::kCompactDrive, 0)));
+  EXPECT_EQ(drive.header[0x18], 0x1800);
+  EXPECT_EQ(drive.header[0x19], 64);
+  EXPECT_EQ(drive.header[0x1A], 0x1840);
+  EXPECT_EQ(drive.header[0x1B], 64);
+  EXPECT_EQ(drive.Find(30)->data[5], 0x03) << "SDO + SDO info; PDOs neither assignable nor "
+                                              "configurable";
+  EXPECT_EQ(drive.Find(41)->data, (std::vector<std::uint8_t>{
+                                      0x00, 0x18, 64, 0, 0x26, 0, 1, 1,  // SM0
+                                      0x40, 0x18, 64, 0, 0x22, 0, 1, 2,  // SM1
+                                      0x00, 0x10, 6,  0, 0x64, 0, 1, 3,  // SM2
+                                      0x00, 0x12, 6,  0, 0x20, 0, 1, 4,  // SM3
+                                  }));
+  const std::vector<std::string> str = Strings(*drive.Find(10));
+  const std::vector<Pdo> tx = Pdos(*drive.Find(50), str);
+  ASSERT_EQ(tx.size(), 1u);
+  EXPECT_EQ(tx[0].flags & 0x0010, 0x0010) << "fixed";
+  EXPECT_EQ(tx[0].e.size(), 2u) << "no 0x60F4";
+  const ParsedSii io = Parse(BuildSiiImage(ProfileDescription(DeviceProfile::kTerminalIo, 7)));
+  EXPECT_EQ(io.Find(41)->data, (std::vector<std::uint8_t>{
+                                   0x00, 0x0F, 1, 0, 0x44, 0, 1, 3,  // SM0 outputs
+                                   0x00, 0x10, 1, 0, 0x00, 0, 1, 4,  // SM1 inputs
+                               }));
+  EXPECT_EQ(Pdos(*io.Find(51), Strings(*io.Find(10))).at(0).sm, 0);
+  EXPECT_EQ(Pdos(*io.Find(50), Strings(*io.Find(10))).at(0).sm, 1);
 }
 
 }  // namespace

@@ -84,6 +84,31 @@ absl::StatusOr<std::vector<double>> ParsePositionList(absl::string_view text) {
   return out;
 }
 
+DeviceProfile SimOptions::ProfileAt(int position) const {
+  if (position >= 0 && static_cast<std::size_t>(position) < profiles.size()) {
+    return profiles[static_cast<std::size_t>(position)];
+  }
+  return position < drives ? DeviceProfile::kCspDrive : DeviceProfile::kValveIo;
+}
+
+absl::Status ParseProfileSpec(absl::string_view text, SimOptions& options) {
+  const std::size_t eq = text.find('=');
+  int position = 0;
+  if (eq == absl::string_view::npos || !absl::SimpleAtoi(text.substr(0, eq), &position) ||
+      position < 1 || position > options.drives + options.io) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "profile \"", text.substr(0, 64), "\": expected POSITION=PROFILE with POSITION in 1..",
+        options.drives + options.io));
+  }
+  absl::StatusOr<DeviceProfile> p = ParseDeviceProfile(text.substr(eq + 1));
+  if (!p.ok()) return p.status();
+  for (int i = static_cast<int>(options.profiles.size()); i < options.drives + options.io; ++i) {
+    options.profiles.push_back(options.ProfileAt(i));
+  }
+  options.profiles[static_cast<std::size_t>(position - 1)] = *p;
+  return absl::OkStatus();
+}
+
 double SimOptions::CountsPerRad() const {
   return static_cast<double>(counts_per_rev) / (2.0 * std::numbers::pi);
 }
@@ -126,6 +151,18 @@ absl::Status SimOptions::Validate() const {
   }
   if (default_cycle_ns < 10000 || default_cycle_ns > 1000000000) {
     return bad("default_cycle_ns", default_cycle_ns, "must be in [10 µs, 1 s]");
+  }
+  if (!profiles.empty() && profiles.size() != static_cast<std::size_t>(drives + io)) {
+    return bad("profiles", absl::StrCat(profiles.size(), " values"),
+               absl::StrCat("needs one profile per slave (", drives + io, ")"));
+  }
+  for (std::size_t i = 0; i < profiles.size(); ++i) {
+    const bool drive_position = static_cast<int>(i) < drives;
+    if (IsDriveProfile(profiles[i]) != drive_position) {
+      return bad(absl::StrCat("profiles[", i + 1, "]"), DeviceProfileName(profiles[i]),
+                 drive_position ? "a drive position needs a drive profile"
+                                : "an I/O position needs an I/O profile");
+    }
   }
   if (dc_hop_delay_ns < 0 || dc_hop_delay_ns > 100000) {
     return bad("dc_hop_delay_ns", dc_hop_delay_ns, "must be in [0, 100 µs]");

@@ -18,6 +18,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "sim/ecat/device_profiles.h"
 
 namespace inkcell::ecat_sim {
 
@@ -42,6 +43,12 @@ struct FaultSpec {
 /// Parses "drive-fault:AXIS@N", "stall:AXIS@N", "safeop:SLAVE@N", "estop@N" or "delay:MS@N".
 /// INVALID_ARGUMENT naming the text when it does not parse (ranges are checked by Validate()).
 absl::StatusOr<FaultSpec> ParseFaultSpec(absl::string_view text);
+
+/// Parses "POSITION=PROFILE" (1-based chain position, e.g. "3=compact-drive") into `options`
+/// (profiles filled with the defaults up to the chain's size). INVALID_ARGUMENT when it does not
+/// parse; ranges are checked by Validate().
+struct SimOptions;
+absl::Status ParseProfileSpec(absl::string_view text, SimOptions& options);
 
 /// Parses "q1,q2,...": comma-separated finite numbers (rad). INVALID_ARGUMENT otherwise.
 absl::StatusOr<std::vector<double>> ParsePositionList(absl::string_view text);
@@ -79,9 +86,15 @@ struct SimOptions {
   /// way, ns: the DC receive times (0x0900/0x0904) of slave i see the frame i hops late and its
   /// return through port 1 after the slaves behind, so a master measures this delay per slave.
   std::int64_t dc_hop_delay_ns = 150;
+  /// Device profile per chain position (device_profiles.h); empty: csp-drive for the drives,
+  /// valve-io for the I/O slaves (what our master is built for).
+  std::vector<DeviceProfile> profiles;
+  /// The profile of the slave at 0-based chain `position`.
+  DeviceProfile ProfileAt(int position) const;
 
   /// INVALID_ARGUMENT naming the field and value: drives 0..64, io 0..8, at least one slave,
   /// drop_rate in [0, 1), counts_per_rev 2..2^30, dc_hop_delay_ns in [0, 100 µs],
+  /// profiles empty or one per slave with drive profiles on the drives' positions,
   /// initial_position_rad empty or one per drive and finite, positive finite model parameters,
   /// default_cycle_ns in [10 µs, 1 s], and every fault's axis/slave in range (estop needs an I/O
   /// slave, delay 1..10000 ms, at_lrw >= 0).

@@ -35,12 +35,12 @@ absl::StatusOr<std::unique_ptr<SlaveChain>> SlaveChain::Create(const SimOptions&
 
 SlaveChain::SlaveChain(const SimOptions& options) : options_(options) {
   for (int i = 0; i < options.drives; ++i) {
-    auto d = std::make_unique<DriveSlave>(i, options);
+    auto d = std::make_unique<DriveSlave>(i, options, ProfileDescription(options.ProfileAt(i), i));
     drives_.push_back(d.get());
     slaves_.push_back(std::move(d));
   }
-  for (int i = 0; i < options.io; ++i) {
-    auto io = std::make_unique<IoSlave>(options.drives + i);
+  for (int i = options.drives; i < options.drives + options.io; ++i) {
+    auto io = std::make_unique<IoSlave>(ProfileDescription(options.ProfileAt(i), i));
     ios_.push_back(io.get());
     slaves_.push_back(std::move(io));
   }

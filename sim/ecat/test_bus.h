@@ -5,6 +5,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,9 +27,47 @@ struct Reply {
   std::uint32_t u32() const { return e::GetU32(data.data()); }
 };
 
+/// One sync manager's 8 register bytes (0x0800 + 8n), enabled.
+inline std::vector<std::uint8_t> SmBlock(std::uint16_t start, std::uint16_t length,
+                                         std::uint8_t control) {
+  std::vector<std::uint8_t> b(8, 0);
+  e::PutU16(b.data(), start);
+  e::PutU16(b.data() + 2, length);
+  b[4] = control;
+  b[6] = 1;
+  return b;
+}
+
+/// One FMMU's 16 register bytes (0x0600 + 16n), enabled; type 1 read, 2 write.
+inline std::vector<std::uint8_t> FmmuBlock(std::uint32_t logical, std::uint16_t length,
+                                           std::uint16_t physical, std::uint8_t type,
+                                           std::uint8_t start_bit = 0, std::uint8_t end_bit = 7,
+                                           std::uint8_t physical_bit = 0) {
+  std::vector<std::uint8_t> b(16, 0);
+  e::PutU32(b.data(), logical);
+  e::PutU16(b.data() + 4, length);
+  b[6] = start_bit;
+  b[7] = end_bit;
+  e::PutU16(b.data() + 8, physical);
+  b[10] = physical_bit;
+  b[11] = type;
+  b[12] = 1;
+  return b;
+}
+
+/// Where a slave's mailbox sync managers are (the contract's by default).
+struct MailboxLayout {
+  std::uint16_t out = 0x1000;
+  std::uint16_t in = 0x1080;
+  std::uint16_t size = 128;
+};
+
 class TestBus {
  public:
   explicit TestBus(SlaveChain& chain) : chain_(chain) {}
+
+  /// Called with every frame's bytes as sent and as they come back, and the time (pcap).
+  std::function<void(const std::vector<std::uint8_t>&, std::int64_t)> on_frame;
 
   /// Advances the simulated clock, ns.
   void Advance(std::int64_t ns) { now_ += ns; }
@@ -43,9 +82,11 @@ class TestBus {
     d.data = std::move(data);
     // Through the codec both ways, as on the wire.
     std::vector<std::uint8_t> bytes = *e::EncodeFrame(f);
+    if (on_frame) on_frame(bytes, now_);
     e::Frame g = *e::DecodeFrame(bytes);
     chain_.ProcessFrame(g, now_);
     bytes = *e::EncodeFrame(g);
+    if (on_frame) on_frame(bytes, now_ + 5000);
     e::Frame back = *e::DecodeFrame(bytes);
     EXPECT_EQ(back.datagrams[0].index, index_);
     return {back.datagrams[0].data, back.datagrams[0].wkc, back.datagrams[0].address};
@@ -101,18 +142,36 @@ class TestBus {
     return Fprd(station, e::reg::kSiiData, 4).u32();
   }
 
-  /// Writes the two mailbox SMs as the contract says.
-  void ConfigureMailbox(std::uint16_t station) {
-    std::vector<std::uint8_t> sm(16, 0);
-    e::PutU16(sm.data(), 0x1000);
-    e::PutU16(sm.data() + 2, 128);
-    sm[4] = e::sm::kMailboxOut;
-    sm[6] = 1;
-    e::PutU16(sm.data() + 8, 0x1080);
-    e::PutU16(sm.data() + 10, 128);
-    sm[12] = e::sm::kMailboxIn;
-    sm[14] = 1;
+  /// Writes the two mailbox SMs (as the contract says by default).
+  void ConfigureMailbox(std::uint16_t station, const MailboxLayout& m = {}) {
+    std::vector<std::uint8_t> sm = SmBlock(m.out, m.size, e::sm::kMailboxOut);
+    const std::vector<std::uint8_t> sm1 = SmBlock(m.in, m.size, e::sm::kMailboxIn);
+    sm.insert(sm.end(), sm1.begin(), sm1.end());
     EXPECT_EQ(Fpwr(station, e::reg::Sm(0), sm).wkc, 1);
+  }
+
+  /// Writes one CoE message of `service` into SM0, then reads SM1 while its status says full:
+  /// every reply (several for a fragmented SDO Information reply).
+  std::vector<e::CoeMailbox> MailboxAll(std::uint16_t station, std::uint8_t service,
+                                        std::vector<std::uint8_t> payload,
+                                        const MailboxLayout& layout = {}) {
+    e::CoeMailbox m;
+    m.counter = counter_ = static_cast<std::uint8_t>(counter_ % 7 + 1);
+    m.service = service;
+    m.sdo = std::move(payload);
+    std::vector<std::uint8_t> bytes;
+    EXPECT_TRUE(e::EncodeCoeMailbox(m, layout.size, bytes).ok());
+    EXPECT_EQ(Fpwr(station, layout.out, bytes).wkc, 1);
+    std::vector<e::CoeMailbox> out;
+    const std::uint16_t status = e::reg::Sm(1) + e::reg::kSmStatusByte;
+    while (Fprd(station, status, 1).data[0] & e::sm::kStatusMailboxFull) {
+      absl::StatusOr<e::CoeMailbox> back =
+          e::DecodeCoeMailbox(Fprd(station, layout.in, layout.size).data);
+      EXPECT_TRUE(back.ok()) << back.status();
+      if (!back.ok()) break;
+      out.push_back(*back);
+    }
+    return out;
   }
 
   /// One mailbox round trip: writes the SDO request into SM0, reads SM1. Returns the reply's
@@ -207,29 +266,13 @@ inline void ConfigureProcessData(TestBus& bus, int drives, int io, Image& img) {
     const std::uint16_t in_phys = drive ? 0x1180 : 0x1080;
     const std::uint16_t out_len = drive ? 6 : 1;
     const std::uint16_t in_len = drive ? 10 : 1;
-    std::vector<std::uint8_t> sm(16, 0);
-    e::PutU16(sm.data(), out_phys);
-    e::PutU16(sm.data() + 2, out_len);
-    sm[4] = e::sm::kOutputs;
-    sm[6] = 1;
-    e::PutU16(sm.data() + 8, in_phys);
-    e::PutU16(sm.data() + 10, in_len);
-    sm[12] = e::sm::kInputs;
-    sm[14] = 1;
+    std::vector<std::uint8_t> sm = SmBlock(out_phys, out_len, e::sm::kOutputs);
+    const std::vector<std::uint8_t> sm3 = SmBlock(in_phys, in_len, e::sm::kInputs);
+    sm.insert(sm.end(), sm3.begin(), sm3.end());
     EXPECT_EQ(bus.Fpwr(Station(p), e::reg::Sm(2), sm).wkc, 1);
-    std::vector<std::uint8_t> fm(32, 0);
-    e::PutU32(fm.data(), out_log);
-    e::PutU16(fm.data() + 4, out_len);
-    fm[7] = 7;
-    e::PutU16(fm.data() + 8, out_phys);
-    fm[11] = 2;
-    fm[12] = 1;
-    e::PutU32(fm.data() + 16, in_log);
-    e::PutU16(fm.data() + 20, in_len);
-    fm[23] = 7;
-    e::PutU16(fm.data() + 24, in_phys);
-    fm[27] = 1;
-    fm[28] = 1;
+    std::vector<std::uint8_t> fm = FmmuBlock(out_log, out_len, out_phys, 2);
+    const std::vector<std::uint8_t> fm1 = FmmuBlock(in_log, in_len, in_phys, 1);
+    fm.insert(fm.end(), fm1.begin(), fm1.end());
     EXPECT_EQ(bus.Fpwr(Station(p), e::reg::Fmmu(0), fm).wkc, 1);
     out_log += out_len;
     in_log += in_len;
@@ -268,6 +311,18 @@ inline Image BringUp(TestBus& bus, int drives, int io) {
 inline Reply Lrw(TestBus& bus, const std::vector<std::uint8_t>& image) {
   bus.Advance(1000000);
   return bus.Send(e::Command::kLrw, kLogicalBase, image);
+}
+
+/// Shutdown, switch on, enable operation (twice) through the image's controlword at each of
+/// `controlwords` (byte offsets): a drive in OP ends in "Operation enabled". The last reply.
+inline Reply SwitchOn(TestBus& bus, std::vector<std::uint8_t>& image,
+                      const std::vector<std::size_t>& controlwords = {0}) {
+  Reply r;
+  for (std::uint16_t cw : {0x06, 0x07, 0x0F, 0x0F}) {
+    for (std::size_t at : controlwords) e::PutU16(image.data() + at, cw);
+    r = Lrw(bus, image);
+  }
+  return r;
 }
 
 }  // namespace inkcell::ecat_sim::testing
