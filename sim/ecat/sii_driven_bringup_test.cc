@@ -1,0 +1,204 @@
+// A bring-up that assumes nothing about the slaves, as an independent master does it: the chain
+// (csp-drive, compact-drive, terminal-io, valve-io) is configured only from what each slave's
+// SII says (mailbox and process data sync managers, PDO sizes, FMMU usage, DC operation mode),
+// the propagation delays and clock offsets are measured from the DC receive times and written
+// to 0x0928/0x0920, and the drives are switched on through the PDO entry offsets the SII names.
+// The simulator must accept all of it with the working counters of the ESC rules.
+#include <map>
+#include <vector>
+
+#include "gtest/gtest.h"
+#include "services/motion/ethercat/mailbox.h"
+#include "sim/ecat/device_profiles.h"
+#include "sim/ecat/slave_chain.h"
+#include "sim/ecat/test_bus.h"
+#include "sim/ecat/test_sii_reader.h"
+
+namespace inkcell::ecat_sim {
+namespace {
+
+namespace e = ::inkcell::ethercat;
+using Bytes = std::vector<std::uint8_t>;
+using namespace testing;  // NOLINT: the test helpers
+
+// What the master learned about one slave.
+struct Learned {
+  std::uint16_t station = 0;
+  ParsedSii sii;
+  std::vector<std::string> strings;
+  bool dc = false;
+  MailboxLayout mailbox;
+  bool has_mailbox = false;
+  std::map<int, std::size_t> sm_bytes;  // process data SM → bytes (from the PDOs)
+  int out_sm = -1;
+  int in_sm = -1;
+  std::uint32_t out_logical = 0;
+  std::uint32_t in_logical = 0;
+  std::size_t controlword = 0;  // offset in the outputs (drives)
+  std::size_t statusword = 0;   // offset in the inputs (drives)
+  bool drive = false;
+};
+
+TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
+  SimOptions o;
+  o.drives = 2;
+  o.io = 2;
+  o.dc_hop_delay_ns = 400;
+  o.profiles = {DeviceProfile::kCspDrive, DeviceProfile::kCompactDrive, DeviceProfile::kTerminalIo,
+                DeviceProfile::kValveIo};
+  std::unique_ptr<SlaveChain> chain = std::move(*SlaveChain::Create(o));
+  TestBus bus(*chain);
+  bus.Bwr(e::reg::kAlControl, TestBus::U16(0x11));
+  const int n = bus.Brd(e::reg::kType, 2).wkc;
+  ASSERT_EQ(n, 4);
+  std::vector<Learned> slaves(static_cast<std::size_t>(n));
+  for (int p = 0; p < n; ++p) {
+    Learned& s = slaves[static_cast<std::size_t>(p)];
+    s.station = Station(p);
+    ASSERT_EQ(bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(s.station)).wkc, 1);
+    // The EEPROM size from word 0x3E, then all of it.
+    const std::uint32_t size_word = bus.SiiRead32(s.station, 0x3E) & 0xFFFF;
+    s.sii = Parse(ReadOverBus(bus, s.station, (size_word + 1) * 64));
+    ASSERT_TRUE(s.sii.ended);
+    s.strings = Strings(*s.sii.Find(10));
+    s.dc = (bus.Fprd(s.station, e::reg::kFeatures, 2).u16() & 0x0004) != 0;
+    EXPECT_EQ(s.dc, s.sii.Find(60) != nullptr) << "DC category only where the ESC has DC";
+  }
+  // Sync managers from the SyncM category: mailboxes now, process data sized from the PDOs.
+  for (Learned& s : slaves) {
+    const Category& sm = *s.sii.Find(41);
+    for (const std::uint16_t cat : {std::uint16_t{50}, std::uint16_t{51}}) {
+      for (const Pdo& pdo : Pdos(*s.sii.Find(cat), s.strings)) {
+        std::size_t bits = 0;
+        for (const auto& en : pdo.e) {
+          const auto index = std::get<0>(en);
+          if (index == e::obj::kControlword) s.controlword = s.sm_bytes[pdo.sm] + bits / 8;
+          if (index == e::obj::kStatusword) s.statusword = s.sm_bytes[pdo.sm] + bits / 8;
+          bits += static_cast<std::size_t>(std::get<4>(en));
+        }
+        s.sm_bytes[pdo.sm] += (bits + 7) / 8;
+      }
+    }
+    for (std::size_t k = 0; k * 8 < sm.data.size(); ++k) {
+      const std::uint16_t start = Le16(sm.data, 8 * k);
+      const std::uint16_t length = Le16(sm.data, 8 * k + 2);
+      const std::uint8_t control = sm.data[8 * k + 4];
+      const int type = sm.data[8 * k + 7];
+      if (type == 1 || type == 2) {
+        EXPECT_EQ(
+            bus.Fpwr(s.station, e::reg::Sm(static_cast<int>(k)), SmBlock(start, length, control))
+                .wkc,
+            1);
+        s.has_mailbox = true;
+        (type == 1 ? s.mailbox.out : s.mailbox.in) = start;
+        s.mailbox.size = length;
+      }
+      if (type == 3) s.out_sm = static_cast<int>(k);
+      if (type == 4) s.in_sm = static_cast<int>(k);
+    }
+    EXPECT_EQ(s.has_mailbox, s.sii.header[0x1C] != 0);
+  }
+  for (Learned& s : slaves) {
+    EXPECT_EQ(bus.RequestState(s.station, 0x02).first, 0x02) << s.station;
+    if (!s.has_mailbox) continue;
+    // A CiA 402 drive (device type 0x00020192) gets mode CSP.
+    std::vector<e::CoeMailbox> r =
+        bus.MailboxAll(s.station, e::coe::kSdoRequest, e::SdoUploadRequest(0x1000, 0), s.mailbox);
+    ASSERT_EQ(r.size(), 1u);
+    s.drive = (e::GetU32(r[0].sdo.data() + 4) & 0xFFFF) == 402;
+    if (s.drive) {
+      r = bus.MailboxAll(s.station, e::coe::kSdoRequest,
+                         e::SdoDownloadExpedited(e::obj::kModesOfOperation, 0, Bytes{8}),
+                         s.mailbox);
+      ASSERT_EQ(r.size(), 1u);
+      EXPECT_EQ(r[0].sdo[0], e::sdo::kDownloadResponse);
+    }
+  }
+  // Process data SMs and FMMUs: all outputs first, then all inputs, in chain order.
+  std::uint32_t logical = kLogicalBase;
+  for (Learned& s : slaves) {
+    s.out_logical = logical;
+    logical += static_cast<std::uint32_t>(s.sm_bytes[s.out_sm]);
+  }
+  for (Learned& s : slaves) {
+    s.in_logical = logical;
+    logical += static_cast<std::uint32_t>(s.sm_bytes[s.in_sm]);
+  }
+  for (Learned& s : slaves) {
+    const Category& sm = *s.sii.Find(41);
+    for (int k : {s.out_sm, s.in_sm}) {
+      const auto at = static_cast<std::size_t>(8 * k);
+      EXPECT_EQ(bus.Fpwr(s.station, e::reg::Sm(k),
+                         SmBlock(Le16(sm.data, at), static_cast<std::uint16_t>(s.sm_bytes[k]),
+                                 sm.data[at + 4]))
+                    .wkc,
+                1);
+    }
+    const Category& fmmu = *s.sii.Find(40);
+    for (std::size_t f = 0; f < fmmu.data.size(); ++f) {
+      const std::uint8_t use = fmmu.data[f];
+      if (use != 1 && use != 2) continue;
+      const int k = use == 1 ? s.out_sm : s.in_sm;
+      EXPECT_EQ(bus.Fpwr(s.station, e::reg::Fmmu(static_cast<int>(f)),
+                         FmmuBlock(use == 1 ? s.out_logical : s.in_logical,
+                                   static_cast<std::uint16_t>(s.sm_bytes[k]),
+                                   Le16(sm.data, static_cast<std::size_t>(8 * k)),
+                                   use == 1 ? 2 : 1))  // outputs: write, inputs: read
+                    .wkc,
+                1);
+    }
+  }
+  // DC: latch, measure the delays per hop, compensate offsets against the first DC slave.
+  EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, n);
+  std::vector<std::int64_t> loop;
+  std::vector<std::uint64_t> t0;
+  for (const Learned& s : slaves) {
+    if (!s.dc) continue;
+    Reply r = bus.Fprd(s.station, 0x0900, 16);
+    const bool port1 = (bus.Fprd(s.station, e::reg::kDlStatus, 2).u16() & 0x0C00) == 0x0800;
+    t0.push_back(e::GetU32(r.data.data()));
+    loop.push_back(port1 ? static_cast<std::int64_t>(e::GetU32(r.data.data() + 4)) -
+                               static_cast<std::int64_t>(e::GetU32(r.data.data()))
+                         : 0);
+  }
+  ASSERT_EQ(loop.size(), 2u);
+  // Behind the compact drive: two DC-less slaves still forward the frame (2 × 2 hops back).
+  EXPECT_EQ(loop[0], 2 * 3 * 400);
+  EXPECT_EQ(loop[1], 2 * 2 * 400);
+  const std::int64_t delay1 = (loop[0] - loop[1]) / 2;
+  EXPECT_EQ(delay1, 400) << "one hop";
+  Bytes offset(8, 0);
+  e::PutU64(offset.data(), t0[0] + static_cast<std::uint64_t>(delay1) - t0[1]);
+  bus.Fpwr(Station(1), e::reg::kDcSystemTimeOffset, offset);
+  bus.Fpwr(Station(1), e::reg::kDcSystemTimeDelay,
+           TestBus::U32(static_cast<std::uint32_t>(delay1)));
+  const std::uint64_t sys0 = e::GetU64(bus.Fprd(Station(0), e::reg::kDcSystemTime, 8).data.data());
+  const std::uint64_t sys1 = e::GetU64(bus.Fprd(Station(1), e::reg::kDcSystemTime, 8).data.data());
+  EXPECT_EQ(sys1 - sys0, 400u) << "one clock: slave 1 reads it one hop later";
+  // SYNC0 per the first DC operation mode's AssignActivate.
+  for (const Learned& s : slaves) {
+    if (!s.dc) continue;
+    const Category& dc = *s.sii.Find(60);
+    EXPECT_EQ(s.strings.at(dc.data[18] - 1u), "DC SYNC0");
+    bus.Fpwr(s.station, e::reg::kDcSync0Cycle, TestBus::U32(1000000));
+    bus.Fpwr(s.station, e::reg::kDcActivation, {static_cast<std::uint8_t>(Le16(dc.data, 14) >> 8)});
+  }
+  for (const Learned& s : slaves) EXPECT_EQ(bus.RequestState(s.station, 0x04).first, 0x04);
+  for (const Learned& s : slaves) EXPECT_EQ(bus.RequestState(s.station, 0x08).first, 0x08);
+  // Cyclic: every slave reads and writes (+3 each); switch the drives on.
+  Bytes image(logical - kLogicalBase, 0);
+  std::vector<std::size_t> cws;
+  for (const Learned& s : slaves) {
+    if (s.drive) cws.push_back(s.out_logical - kLogicalBase + s.controlword);
+  }
+  EXPECT_EQ(SwitchOn(bus, image, cws).wkc, 3 * n);
+  Reply r = Lrw(bus, image);
+  for (const Learned& s : slaves) {
+    if (!s.drive) continue;
+    EXPECT_EQ(e::GetU16(r.data.data() + (s.in_logical - kLogicalBase) + s.statusword) & 0x6F, 0x27)
+        << "Operation enabled at station " << s.station;
+  }
+}
+
+}  // namespace
+}  // namespace inkcell::ecat_sim
