@@ -5,6 +5,10 @@
 // ESC rules: reads +1, writes +1, read-writes +1 read / +2 write per slave; ARMW/FRMW: the
 // addressed slave reads (+1), every other slave writes (+1), so FRMW 0x0910 gives N; LRW +1 per
 // slave whose read FMMU matched (SAFE-OP/OP) and +2 per slave whose write FMMU matched (OP).
+// The chain is a line: slave i's port 0 faces the master, its port 1 the next slave (DL status
+// per position), and the frame reaches it i hops of options.dc_hop_delay_ns late and comes back
+// through its port 1 after the slaves behind (DC receive times). Each slave is built from the
+// description of its device profile (options.profiles; default CiA 402 drives, valve I/O).
 // Serve() runs it on a FrameTransport (a raw socket in `inkcell-ecat-sim`, or one end of
 // CreateInMemoryLink() inside a test) with frame drops and reply delays; faults scheduled in the
 // options fire at their LRW. See sim_options.h for the contract's numbers.
