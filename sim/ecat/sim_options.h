@@ -1,8 +1,9 @@
 // Options of the EtherCAT slave simulator (`inkcell-ecat-sim` and the in-process SlaveChain):
 // the chain's make-up (CiA 402 drives, then I/O slaves, each of a device profile), the
 // propagation delay per hop, the drive model (scaling, lag, velocity limit, noise, quick-stop
-// deceleration, following-error defaults) and the faults to inject. Fault times count LRW frames from the first LRW at which every drive reports
-// "Operation enabled" (that LRW is number 0), so a run with the same options is deterministic.
+// deceleration, following-error defaults) and the faults to inject. Fault times count LRW
+// frames from the first LRW at which every drive reports "Operation enabled" (that LRW is
+// number 0), so a run with the same options is deterministic.
 //
 //   SimOptions o;                       // 7 drives + 1 I/O slave, 2^20 counts/rev
 //   o.drives = 2;
