@@ -22,6 +22,7 @@
 #include "services/motion/core/trajectory.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
+#include "sim/ecat/bump_trajectory.h"
 #include "sim/ecat/execution_simulator.h"
 #include "sim/scan/scan_simulator.h"
 #include "tests/arc_plan.h"
@@ -30,24 +31,6 @@ namespace inkcell {
 namespace {
 
 namespace fs = std::filesystem;
-
-// A short joint trajectory from the simulator's rest pose (0): q1 and q7 ramp out and back over
-// `seconds`, the valve on in the middle third.
-motion::Trajectory ShortTrajectory(double seconds) {
-  motion::Trajectory t;
-  const int n = static_cast<int>(seconds * 1000);
-  for (int k = 0; k < n; ++k) {
-    motion::TrajectorySample s;
-    s.t = k * 0.001;
-    const double u = static_cast<double>(k) / (n - 1);
-    const double bump = 0.5 * (1 - std::cos(2 * M_PI * u));  // 0 → 1 → 0, smooth
-    s.q[0] = 0.2 * bump;
-    s.q[6] = 0.3 * bump;
-    s.valve = u > 1.0 / 3 && u < 2.0 / 3;
-    t.samples.push_back(s);
-  }
-  return t;
-}
 
 void WriteArcPlan(const fs::path& plan_json) { ASSERT_TRUE(testing::WriteArcPlan(plan_json).ok()); }
 
@@ -61,10 +44,10 @@ class MotionServiceTest : public ::testing::Test {
     fs::create_directories(dir_ / "data" / "trajectories" / "T-short");
     fs::create_directories(dir_ / "data" / "trajectories" / "T-long");
     ASSERT_TRUE(motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-short/traj.csv").string(),
-                                           ShortTrajectory(0.6))
+                                           ecat_sim::BumpTrajectory(0.6))
                     .ok());
     ASSERT_TRUE(motion::WriteTrajectoryCsv((dir_ / "data/trajectories/T-long/traj.csv").string(),
-                                           ShortTrajectory(8.0))
+                                           ecat_sim::BumpTrajectory(8.0))
                     .ok());
     StartServer({});
   }
@@ -265,7 +248,7 @@ TEST_F(MotionServiceTest, BadRequestsAreRefusedBeforeAnythingMoves) {
   EXPECT_EQ(noop.status.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_NE(noop.status.error_message().find("operation_id"), std::string::npos);
   // A trajectory beyond a joint limit: INVALID_ARGUMENT from the executor's check.
-  motion::Trajectory fast = ShortTrajectory(0.6);
+  motion::Trajectory fast = ecat_sim::BumpTrajectory(0.6);
   for (auto& s : fast.samples) s.q[0] *= 60;  // 12 rad swings in 0.6 s
   fs::create_directories(dir_ / "data/trajectories/T-fast");
   ASSERT_TRUE(

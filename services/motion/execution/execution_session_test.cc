@@ -10,30 +10,13 @@
 #include "common/file_util.h"
 #include "gtest/gtest.h"
 #include "services/motion/core/cell.h"
+#include "sim/ecat/bump_trajectory.h"
 #include "sim/ecat/execution_simulator.h"
 
 namespace inkcell::motion_exec {
 namespace {
 
 namespace fs = std::filesystem;
-
-// From the simulator's rest pose (0): q1 and q7 ramp out and back over `seconds`, the valve on in
-// the middle third.
-motion::Trajectory Bump(double seconds) {
-  motion::Trajectory t;
-  const int n = static_cast<int>(seconds * 1000);
-  for (int k = 0; k < n; ++k) {
-    motion::TrajectorySample s;
-    s.t = k * 0.001;
-    const double u = static_cast<double>(k) / (n - 1);
-    const double bump = 0.5 * (1 - std::cos(2 * M_PI * u));
-    s.q[0] = 0.2 * bump;
-    s.q[6] = 0.3 * bump;
-    s.valve = u > 1.0 / 3 && u < 2.0 / 3;
-    t.samples.push_back(s);
-  }
-  return t;
-}
 
 class ExecutionSessionTest : public ::testing::Test {
  protected:
@@ -69,7 +52,7 @@ TEST_F(ExecutionSessionTest, RunsToTheEndRecordsItAndNeverRunsTheOperationTwice)
   OpenBus(false);
   absl::StatusOr<ExecutionOutcome> out =
       session_->Run({.operation_id = "op-1", .trajectory_id = "T-bump", .move_to_start = true},
-                    Bump(0.6), nullptr, nullptr);
+                    ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_TRUE(out->result.completed) << out->result.reason_text;
   EXPECT_EQ(out->stop_reason, "");
@@ -80,13 +63,13 @@ TEST_F(ExecutionSessionTest, RunsToTheEndRecordsItAndNeverRunsTheOperationTwice)
 
   absl::StatusOr<ExecutionOutcome> again =
       session_->Run({.operation_id = "op-1", .trajectory_id = "T-bump", .move_to_start = true},
-                    Bump(0.6), nullptr, nullptr);
+                    ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
   EXPECT_EQ(again.status().code(), absl::StatusCode::kAlreadyExists) << again.status();
   // A dry run is not recorded: the same id may be used for it any number of times.
   for (int i = 0; i < 2; ++i) {
     absl::StatusOr<ExecutionOutcome> dry =
-        session_->Run({.operation_id = "op-dry", .dry_run = true, .move_to_start = true}, Bump(0.6),
-                      nullptr, nullptr);
+        session_->Run({.operation_id = "op-dry", .dry_run = true, .move_to_start = true},
+                      ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
     ASSERT_TRUE(dry.ok()) << dry.status();
     EXPECT_TRUE(dry->result.dry_run);
     EXPECT_EQ(dry->feedback_csv_path, "");
@@ -95,7 +78,7 @@ TEST_F(ExecutionSessionTest, RunsToTheEndRecordsItAndNeverRunsTheOperationTwice)
 
 TEST_F(ExecutionSessionTest, RefusedBeforeAnythingMovesIsRecordedAsRefused) {
   OpenBus(false);
-  motion::Trajectory far = Bump(0.6);
+  motion::Trajectory far = ecat_sim::BumpTrajectory(0.6);
   for (motion::TrajectorySample& s : far.samples) s.q[0] += 0.5;  // start 0.5 rad away
   absl::StatusOr<ExecutionOutcome> out =
       session_->Run({.operation_id = "op-far", .trajectory_id = "T-far"}, far, nullptr, nullptr);
@@ -116,14 +99,15 @@ TEST_F(ExecutionSessionTest, OneAtATimeWithProgressAndStop) {
   std::thread t([&] {
     first =
         session_->Run({.operation_id = "op-long", .trajectory_id = "T-long", .move_to_start = true},
-                      Bump(8.0), nullptr, [&](const ExecutionProgress& p) {
+                      ecat_sim::BumpTrajectory(8.0), nullptr, [&](const ExecutionProgress& p) {
                         if (p.phase == 2 && p.duration_s > 7.9) ++progress;
                       });
   });
   while (progress.load() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_TRUE(session_->busy());
-  absl::StatusOr<ExecutionOutcome> second = session_->Run(
-      {.operation_id = "op-other", .trajectory_id = "T-short"}, Bump(0.6), nullptr, nullptr);
+  absl::StatusOr<ExecutionOutcome> second =
+      session_->Run({.operation_id = "op-other", .trajectory_id = "T-short"},
+                    ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
   EXPECT_EQ(second.status().code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_EQ(second.status().message(), "another execution is running; wait or Stop it");
   EXPECT_TRUE(session_->Stop("operator pressed stop"));
@@ -136,7 +120,7 @@ TEST_F(ExecutionSessionTest, OneAtATimeWithProgressAndStop) {
   // The refused second one used nothing: its id is still free.
   absl::StatusOr<ExecutionOutcome> after =
       session_->Run({.operation_id = "op-other", .trajectory_id = "T-short", .move_to_start = true},
-                    Bump(0.6), nullptr, nullptr);
+                    ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
   ASSERT_TRUE(after.ok()) << after.status();
   EXPECT_TRUE(after->result.completed) << after->result.reason_text;
 }
@@ -146,7 +130,7 @@ TEST_F(ExecutionSessionTest, TheCallersControlStopsItsOwnRun) {
   ethercat::ExecutionControl control;
   absl::StatusOr<ExecutionOutcome> out =
       session_->Run({.operation_id = "op-c", .trajectory_id = "T-long", .move_to_start = true},
-                    Bump(8.0), &control, [&](const ExecutionProgress& p) {
+                    ecat_sim::BumpTrajectory(8.0), &control, [&](const ExecutionProgress& p) {
                       if (p.phase == 2) control.stop = true;
                     });
   ASSERT_TRUE(out.ok()) << out.status();
