@@ -120,7 +120,7 @@ absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t 
   INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
   INKCELL_RETURN_IF_ERROR(wait_idle());
   const std::uint16_t c = GetU16(ctrl.data());
-  if (c & 0x6000) {  // bit 13 command error, bit 14 EEPROM error (no acknowledge)
+  if (c & 0x6000) {  // bit 13 acknowledge/command error, bit 14 write-enable error
     return absl::UnavailableError(
         absl::StrCat(what, ": EEPROM error, SII control 0x", absl::Hex(c, absl::kZeroPad4)));
   }
