@@ -131,15 +131,7 @@ TEST(EscTest, AlTransitionsFollowTheRulesAndReportCodes) {
   // SAFE-OP with no process-data SMs: outputs refused first (0x001D).
   EXPECT_EQ(bus.RequestState(d, 0x14), AlPair(0x12, 0x1D));
   // SM2 right, SM3 with the wrong length: 0x001E.
-  std::vector<std::uint8_t> sm(16, 0);
-  e::PutU16(sm.data(), 0x1100);
-  e::PutU16(sm.data() + 2, 6);
-  sm[4] = e::sm::kOutputs;
-  sm[6] = 1;
-  e::PutU16(sm.data() + 8, 0x1180);
-  e::PutU16(sm.data() + 10, 8);
-  sm[12] = e::sm::kInputs;
-  sm[14] = 1;
+  std::vector<std::uint8_t> sm = testing::ProcessDataSms(0x1100, 6, 0x1180, 8);
   bus.Fpwr(d, e::reg::Sm(2), sm);
   EXPECT_EQ(bus.RequestState(d, 0x14).second, 0x1E);
   e::PutU16(sm.data() + 10, 10);
@@ -155,15 +147,7 @@ TEST(EscTest, AlTransitionsFollowTheRulesAndReportCodes) {
   // The I/O slave: no mailbox check, its own SM sizes.
   EXPECT_EQ(bus.RequestState(io, 0x02).first, 0x02);
   EXPECT_EQ(bus.RequestState(io, 0x04).second, 0x1D);
-  std::vector<std::uint8_t> iosm(16, 0);
-  e::PutU16(iosm.data(), 0x1000);
-  e::PutU16(iosm.data() + 2, 1);
-  iosm[4] = e::sm::kOutputs;
-  iosm[6] = 1;
-  e::PutU16(iosm.data() + 8, 0x1080);
-  e::PutU16(iosm.data() + 10, 1);
-  iosm[12] = e::sm::kInputs;
-  iosm[14] = 1;
+  std::vector<std::uint8_t> iosm = testing::ProcessDataSms(0x1000, 1, 0x1080, 1);
   bus.Fpwr(io, e::reg::Sm(2), iosm);
   EXPECT_EQ(bus.RequestState(io, 0x14), AlPair(0x04, 0));
   EXPECT_EQ(bus.RequestState(io, 0x08).first, 0x08) << "no DC needed on the I/O slave";

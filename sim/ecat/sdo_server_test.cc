@@ -168,15 +168,7 @@ TEST_F(SdoTest, MappingWrittenTheContractWaySizesTheProcessData) {
   // A count naming an empty entry is refused.
   EXPECT_EQ(bus_->SdoWrite(st, e::obj::kTxPdoMap, 0, {5}), kAbortNotMappable);
   // SAFE-OP with the old 10-byte SM3 is refused with 0x001E, with 6 bytes accepted.
-  std::vector<std::uint8_t> sm(16, 0);
-  e::PutU16(sm.data(), 0x1100);
-  e::PutU16(sm.data() + 2, 6);
-  sm[4] = e::sm::kOutputs;
-  sm[6] = 1;
-  e::PutU16(sm.data() + 8, 0x1180);
-  e::PutU16(sm.data() + 10, 10);
-  sm[12] = e::sm::kInputs;
-  sm[14] = 1;
+  std::vector<std::uint8_t> sm = testing::ProcessDataSms(0x1100, 6, 0x1180, 10);
   bus_->Fpwr(st, e::reg::Sm(2), sm);
   EXPECT_EQ(bus_->RequestState(st, 0x04).second, e::al_code::kInvalidInputConfig);
   e::PutU16(sm.data() + 10, 6);

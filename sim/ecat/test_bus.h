@@ -38,6 +38,15 @@ inline std::vector<std::uint8_t> SmBlock(std::uint16_t start, std::uint16_t leng
   return b;
 }
 
+/// SM2 (outputs) and SM3 (inputs) as the 16 register bytes written at 0x0810, both enabled.
+inline std::vector<std::uint8_t> ProcessDataSms(std::uint16_t out_start, std::uint16_t out_len,
+                                                std::uint16_t in_start, std::uint16_t in_len) {
+  std::vector<std::uint8_t> sm = SmBlock(out_start, out_len, e::sm::kOutputs);
+  const std::vector<std::uint8_t> sm3 = SmBlock(in_start, in_len, e::sm::kInputs);
+  sm.insert(sm.end(), sm3.begin(), sm3.end());
+  return sm;
+}
+
 /// One FMMU's 16 register bytes (0x0600 + 16n), enabled; type 1 read, 2 write.
 inline std::vector<std::uint8_t> FmmuBlock(std::uint32_t logical, std::uint16_t length,
                                            std::uint16_t physical, std::uint8_t type,
@@ -266,10 +275,9 @@ inline void ConfigureProcessData(TestBus& bus, int drives, int io, Image& img) {
     const std::uint16_t in_phys = drive ? 0x1180 : 0x1080;
     const std::uint16_t out_len = drive ? 6 : 1;
     const std::uint16_t in_len = drive ? 10 : 1;
-    std::vector<std::uint8_t> sm = SmBlock(out_phys, out_len, e::sm::kOutputs);
-    const std::vector<std::uint8_t> sm3 = SmBlock(in_phys, in_len, e::sm::kInputs);
-    sm.insert(sm.end(), sm3.begin(), sm3.end());
-    EXPECT_EQ(bus.Fpwr(Station(p), e::reg::Sm(2), sm).wkc, 1);
+    EXPECT_EQ(
+        bus.Fpwr(Station(p), e::reg::Sm(2), ProcessDataSms(out_phys, out_len, in_phys, in_len)).wkc,
+        1);
     std::vector<std::uint8_t> fm = FmmuBlock(out_log, out_len, out_phys, 2);
     const std::vector<std::uint8_t> fm1 = FmmuBlock(in_log, in_len, in_phys, 1);
     fm.insert(fm.end(), fm1.begin(), fm1.end());
