@@ -23,7 +23,10 @@ std::string TruthPathForScan(const std::string& scan_path) {
   return p + ".truth.json";
 }
 
+// What a ball's pair needs besides its ink, read and rendered once, ahead of inking.
 struct SimCamera::BeforeView {
+  render::BallModel model;
+  Eigen::Isometry3d T_S_B;
   render::RenderedView view;
 };
 
@@ -54,17 +57,17 @@ render::PairOptions PairFor(const SimCameraOptions& options) {
 
 // The pair of `ball` inked along `feedback_csv` (empty: not inked) into out_dir; `before` (may be
 // null) is its before view rendered ahead.
-absl::Status RenderAndWrite(const Ball& ball, const render::RenderedView* before,
-                            const std::string& feedback_csv, const std::string& out_dir,
-                            const SimCameraOptions& options) {
+absl::Status RenderAndWrite(const render::BallModel& model, const Eigen::Isometry3d& T_S_B,
+                            const render::RenderedView* before, const std::string& feedback_csv,
+                            const std::string& out_dir, const SimCameraOptions& options) {
   absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
   if (!feedback_csv.empty()) {
-    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), ball.T_S_B,
-                                       ball.model.radius_mm, {});
+    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), T_S_B, model.radius_mm,
+                                       {});
     if (!path.ok()) return path.status();
   }
   absl::StatusOr<render::RenderedPair> pair =
-      render::RenderPair(ball.model, *path, PairFor(options), before);
+      render::RenderPair(model, *path, PairFor(options), before);
   if (!pair.ok()) return pair.status();
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
@@ -100,7 +103,7 @@ absl::Status SimCamera::RenderBall(const std::string& truth_path, const std::str
                                    const std::string& out_dir, const SimCameraOptions& options) {
   absl::StatusOr<Ball> ball = LoadBall(truth_path);
   if (!ball.ok()) return ball.status();
-  return RenderAndWrite(*ball, nullptr, feedback_csv, out_dir, options);
+  return RenderAndWrite(ball->model, ball->T_S_B, nullptr, feedback_csv, out_dir, options);
 }
 
 void SimCamera::SetJobService(std::shared_ptr<grpc::Channel> job_service) {
@@ -154,12 +157,16 @@ void SimCamera::Run() {
       for (const v1::Job& j : ahead.jobs()) {
         if (done_.count(j.job_id()) != 0 || before_.count(j.job_id()) != 0) continue;
         if (before_.size() >= 8) before_.clear();
+        // Tried once: a ball whose truth or view fails is held as null and rendered whole
+        // when inked, which reports the error.
+        std::unique_ptr<BeforeView>& held = before_[j.job_id()];
         absl::StatusOr<Ball> ball = LoadBall(TruthPathForScan(j.scan_path()));
-        if (!ball.ok()) continue;  // reported when the pair is rendered
+        if (!ball.ok()) continue;
         absl::StatusOr<render::RenderedView> view =
             render::RenderBefore(ball->model, PairFor(options_));
         if (!view.ok()) continue;
-        before_[j.job_id()] = std::make_unique<BeforeView>(BeforeView{std::move(*view)});
+        held = std::make_unique<BeforeView>(
+            BeforeView{std::move(ball->model), ball->T_S_B, std::move(*view)});
       }
     }
     v1::ListJobsResponse resp;
@@ -173,11 +180,9 @@ void SimCamera::Run() {
       }
       const std::string out = (std::filesystem::path(options_.dir) / j.ball_id()).string();
       absl::Status s;
-      if (auto it = before_.find(j.job_id()); it != before_.end()) {
-        absl::StatusOr<Ball> ball = LoadBall(TruthPathForScan(j.scan_path()));
-        s = ball.ok() ? RenderAndWrite(*ball, &it->second->view, feedback, out, options_)
-                      : ball.status();
-        before_.erase(it);
+      if (auto it = before_.find(j.job_id()); it != before_.end() && it->second != nullptr) {
+        const BeforeView& b = *it->second;
+        s = RenderAndWrite(b.model, b.T_S_B, &b.view, feedback, out, options_);
       } else {
         s = RenderBall(TruthPathForScan(j.scan_path()), feedback, out, options_);
       }
@@ -191,6 +196,7 @@ void SimCamera::Run() {
         ++rendered_;
       }
       done_.insert(j.job_id());
+      before_.erase(j.job_id());
     }
   }
 }
