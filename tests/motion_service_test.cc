@@ -165,6 +165,40 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   }
 }
 
+// Plans come from the PlanSource the service is given, not from a directory it knows.
+class OnePlanSource final : public motion_server::PlanSource {
+ public:
+  explicit OnePlanSource(fs::path plan_json) : path_(std::move(plan_json)) {}
+  absl::StatusOr<planning::PlanArtifact> Load(absl::string_view plan_id) const override {
+    if (plan_id != "P-given") return absl::NotFoundError("plan_id: not in the given source");
+    return planning::ReadPlanArtifact(path_.string());
+  }
+
+ private:
+  const fs::path path_;
+};
+
+TEST_F(MotionServiceTest, PlansComeFromThePlanSourceItIsGiven) {
+  const fs::path elsewhere = dir_ / "elsewhere" / "plan.json";
+  fs::create_directories(elsewhere.parent_path());
+  WriteArcPlan(elsewhere);
+  StartServer([&](motion_server::MotionServiceOptions& mo) {
+    mo.plans = std::make_shared<const OnePlanSource>(elsewhere);
+  });
+  grpc::ClientContext ctx;
+  v1::PlanTrajectoryRequest req;
+  req.set_plan_id("P-given");
+  v1::PlanTrajectoryResponse resp;
+  const grpc::Status s = stub_->PlanTrajectory(&ctx, req, &resp);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  EXPECT_GT(resp.samples(), 0);
+  grpc::ClientContext ctx2;
+  req.set_plan_id("P-other");
+  const grpc::Status missing = stub_->PlanTrajectory(&ctx2, req, &resp);
+  EXPECT_EQ(missing.error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(missing.error_message(), "plan_id: not in the given source");
+}
+
 TEST_F(MotionServiceTest, RefusesAnIncompletePlan) {
   // An incomplete plan made by hand (its self-check found 120 mm of groove no curve covers), as
   // `inkcell plan --allow-incomplete` writes it: no trajectory is planned from it.

@@ -73,7 +73,9 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
  public:
   MotionServiceImpl(MotionServiceOptions options, rpc::WorkerPool* pool, motion::Cell cell)
       : options_(std::move(options)),
-        plans_(options_.plan_data),
+        plans_(options_.plans != nullptr
+                   ? options_.plans
+                   : std::make_shared<const StoredPlanSource>(options_.plan_data)),
         pool_(pool),
         cell_(std::move(cell)) {}
   // A running execution is stopped and waited for before anything else goes: the process must
@@ -106,7 +108,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
                                         .ink_speed_mm_s = r.ink_speed_mm_s()};
     INKCELL_RETURN_IF_ERROR(mx::TrajectoryStore::CheckRequest(request));
     // The plan is read even when its trajectory is stored: a plan that is gone is NOT_FOUND.
-    INKCELL_ASSIGN_OR_RETURN(const planning::PlanArtifact plan, plans_.Load(r.plan_id()));
+    INKCELL_ASSIGN_OR_RETURN(const planning::PlanArtifact plan, plans_->Load(r.plan_id()));
     INKCELL_ASSIGN_OR_RETURN(
         mx::StoredTrajectory t,
         store_->GetOrPlan(request, [&]() -> absl::StatusOr<motion::MotionInput> {
@@ -172,7 +174,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
   }
 
   MotionServiceOptions options_;
-  StoredPlanSource plans_;  // the planning service's plans (plan_source.h)
+  std::shared_ptr<const PlanSource> plans_;  // options_.plans or the planning service's store
   rpc::WorkerPool* pool_;
   motion::Cell cell_;
   // The session after what it uses (the destructor ends it first anyway).

@@ -26,6 +26,7 @@
 #include "common/rpc/worker_pool.h"
 #include "grpcpp/impl/service_type.h"
 #include "services/motion/execution/execution_bus.h"
+#include "services/motion/server/plan_source.h"
 
 namespace inkcell::motion_server {
 
@@ -34,6 +35,8 @@ inline constexpr char kMotionServiceName[] = "inkcell.v1.MotionService";
 struct MotionServiceOptions {
   std::string data_dir = "inkcell-data";  ///< trajectories, operation records, feedback
   std::string plan_data;  ///< the planning service's data dir (plans/<plan_id>/plan.json)
+  /// Where plans come from; null: the planning service's store at plan_data (StoredPlanSource).
+  std::shared_ptr<const PlanSource> plans;
   std::string cell_path;  ///< cell JSON; empty = the built-in cell
   /// The bus (required: spec "raw:IFNAME" or "sim"), its simulator faults and pacing.
   motion_exec::BusOptions bus;

@@ -1,7 +1,7 @@
 // Where the motion service gets its plans: an interface, so the motion service knows what it
 // needs of a plan (the planning stage's contract, plan_artifact.h) and nothing of how or where
 // the planning service keeps it. The cell's implementation reads the planning service's store
-// (stored_plan_source.h); tests can hand in plans directly.
+// (stored_plan_source.h); tests can hand in plans directly (MotionServiceOptions::plans).
 //
 //   StoredPlanSource plans("/var/lib/inkcell");                  // the planning --data-dir
 //   absl::StatusOr<planning::PlanArtifact> p = plans.Load("pl-0123...");  // curves in S, mm
