@@ -18,6 +18,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/client.h"
 #include "common/sha256.h"
 #include "grpcpp/create_channel.h"
@@ -538,6 +539,7 @@ struct OpenUpload {
   grpc::ClientContext ctx;
   v1::UploadScanResponse resp;
   std::unique_ptr<grpc::ClientWriter<v1::UploadScanRequest>> writer;
+  bool admitted = false;  // the server sent "inkcell-stream: admitted"
 };
 std::unique_ptr<OpenUpload> StartUpload(v1::ScanService::Stub* stub, const std::string& scan_id) {
   auto u = std::make_unique<OpenUpload>();
@@ -545,7 +547,12 @@ std::unique_ptr<OpenUpload> StartUpload(v1::ScanService::Stub* stub, const std::
   u->writer = stub->UploadScan(&u->ctx, &u->resp);
   v1::UploadScanRequest req;
   *req.mutable_header() = HeaderFor(scan_id, std::string(1200, 'p'));
-  EXPECT_TRUE(u->writer->Write(req));
+  // A refused stream may already be finished here, so the write's result is not checked.
+  u->writer->Write(req);
+  u->writer->WaitForInitialMetadata();
+  const auto& md = u->ctx.GetServerInitialMetadata();
+  const auto it = md.find(rpc::kStreamAdmittedMetadata);
+  u->admitted = it != md.end() && it->second == "admitted";
   return u;
 }
 
@@ -554,25 +561,20 @@ TEST(ScanUploadBoundsTest, StreamsBeyondTheCapAreResourceExhausted) {
   uploads.max_streams = 2;
   UploadBoundsServer u = StartUploadBoundsServer("upload-cap", uploads);
   ASSERT_NE(u.stub, nullptr);
+  // Each waits until the server has admitted it (streams opened together may reach the server's
+  // cap check in any order; before, the second could be the one refused and the test flaked).
   std::unique_ptr<OpenUpload> a = StartUpload(u.stub.get(), "cap-a");
+  ASSERT_TRUE(a->admitted);
   std::unique_ptr<OpenUpload> b = StartUpload(u.stub.get(), "cap-b");
-  // Once both are open on the server, a third is refused at once. (Until then a third may get
-  // in: it ends INVALID_ARGUMENT, having no header, and frees its slot.)
-  grpc::Status third;
-  for (int i = 0; i < 500; ++i) {
-    grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(30));
-    v1::UploadScanResponse r;
-    auto w = u.stub->UploadScan(&ctx, &r);
-    w->WritesDone();
-    third = w->Finish();
-    if (third.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(10));
-  }
-  EXPECT_EQ(third.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << third.error_message();
-  EXPECT_NE(third.error_message().find("--max-upload-streams"), std::string::npos)
-      << third.error_message();
-  // One ends: a whole upload gets through again.
+  ASSERT_TRUE(b->admitted);
+  // Both hold their slots: a third is refused at once, and is told so without admission.
+  std::unique_ptr<OpenUpload> third = StartUpload(u.stub.get(), "cap-third");
+  EXPECT_FALSE(third->admitted);
+  const grpc::Status refused = third->writer->Finish();
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::RESOURCE_EXHAUSTED) << refused.error_message();
+  EXPECT_NE(refused.error_message().find("--max-upload-streams"), std::string::npos)
+      << refused.error_message();
+  // One ends: a whole upload gets through again (once the server has released its slot).
   a->ctx.TryCancel();
   EXPECT_EQ(a->writer->Finish().error_code(), grpc::StatusCode::CANCELLED);
   const std::string bytes = XyzBytes(SmallScan().cloud).substr(0, 1200 * 12);

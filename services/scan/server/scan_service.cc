@@ -108,6 +108,9 @@ class UploadReactor final : public grpc::ServerReadReactor<v1::UploadScanRequest
         job_id_(rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata)),
         slot_(std::move(slot)),
         idle_(idle->Watch([ctx] { ctx->TryCancel(); })) {
+    // Tells the client now, not at the end, that the stream holds a slot under the cap.
+    ctx->AddInitialMetadata(rpc::kStreamAdmittedMetadata, "admitted");
+    StartSendInitialMetadata();
     StartRead(&req_);
   }
 
