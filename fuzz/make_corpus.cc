@@ -16,6 +16,7 @@
 #include "services/motion/core/trajectory.h"
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/mailbox.h"
+#include "services/motion/ethercat/sii.h"
 
 namespace fs = std::filesystem;
 namespace ec = inkcell::ethercat;
@@ -142,6 +143,53 @@ void Mailboxes() {
   put("abort.bin", ec::coe::kSdoRequest, ec::SdoAbortMessage(0x6060, 0, ec::sdo::kAbortNoObject));
 }
 
+// A drive's SII as ETG.2010 lays it out: header, strings, General, FMMU, SyncM, RxPDO, TxPDO,
+// DC, end marker (bytes little-endian).
+void SiiImages() {
+  std::vector<std::uint16_t> w(0x40, 0);
+  w[0x08] = 0x0ACE;
+  w[0x0A] = 0x2001;
+  w[0x0B] = 0x0040;
+  w[0x0C] = 1;
+  w[0x18] = 0x1000;
+  w[0x19] = 128;
+  w[0x1A] = 0x1080;
+  w[0x1B] = 128;
+  w[0x1C] = ec::sii::kProtocolCoe;
+  w[0x3E] = 1;
+  auto cat = [&](std::uint16_t type, std::vector<std::uint8_t> b) {
+    if (b.size() % 2) b.push_back(0);
+    w.push_back(type);
+    w.push_back(static_cast<std::uint16_t>(b.size() / 2));
+    for (std::size_t i = 0; i < b.size(); i += 2) {
+      w.push_back(static_cast<std::uint16_t>(b[i] | (b[i + 1] << 8)));
+    }
+  };
+  cat(ec::sii_cat::kStrings, {2, 5, 'd', 'r', 'i', 'v', 'e', 3, 'D', 'C', '0'});
+  std::vector<std::uint8_t> general(32, 0);
+  general[3] = 1;
+  general[5] = 0x0F;
+  cat(ec::sii_cat::kGeneral, general);
+  cat(ec::sii_cat::kFmmu, {1, 2, 3, 0xFF});
+  cat(ec::sii_cat::kSyncM, {0x00, 0x10, 128, 0, 0x26, 0, 1, 1, 0x80, 0x10, 128, 0, 0x22, 0, 1, 2,
+                            0x00, 0x11, 6,   0, 0x64, 0, 1, 3, 0x80, 0x11, 10,  0, 0x20, 0, 1, 4});
+  cat(ec::sii_cat::kRxPdo, {0x00, 0x16, 2, 2, 0, 0, 3, 0, 0x40, 0x60, 0, 0, 6, 16, 0, 0,
+                            0x7A, 0x60, 0, 0, 4, 32, 0, 0});
+  cat(ec::sii_cat::kTxPdo, {0x00, 0x1A, 1, 3, 0, 0, 3, 0, 0x41, 0x60, 0, 0, 6, 16, 0, 0});
+  std::vector<std::uint8_t> dc(24, 0);
+  dc[15] = 0x03;
+  dc[16] = 1;
+  dc[18] = 2;
+  cat(ec::sii_cat::kDc, dc);
+  w.push_back(ec::sii_cat::kEnd);
+  std::vector<std::uint8_t> bytes;
+  for (std::uint16_t v : w) {
+    bytes.push_back(static_cast<std::uint8_t>(v));
+    bytes.push_back(static_cast<std::uint8_t>(v >> 8));
+  }
+  Write("sii_fuzzer", "drive.bin", bytes);
+}
+
 void Trajectories() {
   inkcell::motion::Trajectory t;
   t.cycle_s = 0.001;
@@ -171,6 +219,7 @@ int main(int argc, char** argv) {
   Images();
   Frames();
   Mailboxes();
+  SiiImages();
   Trajectories();
   return 0;
 }

@@ -25,6 +25,7 @@
 #include "absl/status/statusor.h"
 #include "absl/time/time.h"
 #include "services/motion/ethercat/registers.h"
+#include "services/motion/ethercat/sii.h"
 
 namespace inkcell::ethercat {
 
@@ -36,7 +37,8 @@ struct SlaveIdentity {
   bool operator==(const SlaveIdentity&) const = default;
 };
 
-/// What a scan learns about one slave.
+/// What a scan learns about one slave. The mailbox layout comes from the SII's SyncM category
+/// (the header's standard mailbox words when it has none).
 struct SlaveInfo {
   int position = 0;           ///< chain position, 0-based
   std::uint16_t station = 0;  ///< configured station address
@@ -47,16 +49,24 @@ struct SlaveInfo {
   std::uint16_t mailbox_in_start = 0;   ///< SM1 (slave → master)
   std::uint16_t mailbox_in_bytes = 0;
   bool dc_supported = false;  ///< ESC register 0x0008 bit 2
+  SiiInfo sii;                ///< the SII header and categories as read (sii.h)
   bool has_coe() const { return (mailbox_protocols & 0x0004) != 0 && mailbox_out_bytes > 0; }
 };
 
-/// Process data of one slave: its SM2 (outputs) and SM3 (inputs) physical windows.
+/// Process data of one slave: its output and input SM physical windows (SM2/SM3 with FMMU0/1
+/// by default; the SII says which on other devices, e.g. SM0/SM1 on a terminal without mailbox).
 struct SlaveProcessData {
   int slave = 0;
-  std::uint16_t output_start = 0;  ///< SM2 physical start
+  std::uint16_t output_start = 0;  ///< output SM physical start
   std::uint16_t output_bytes = 0;  ///< 0 = no outputs
-  std::uint16_t input_start = 0;   ///< SM3 physical start
+  std::uint16_t input_start = 0;   ///< input SM physical start
   std::uint16_t input_bytes = 0;   ///< 0 = no inputs
+  int output_sm = 2;
+  int input_sm = 3;
+  std::uint8_t output_control = sm::kOutputs;  ///< SM control byte (0x0804 + 8n)
+  std::uint8_t input_control = sm::kInputs;
+  int output_fmmu = 0;
+  int input_fmmu = 1;
 };
 
 /// Where each slave's data sits in the one logical process image: all outputs in chain order,

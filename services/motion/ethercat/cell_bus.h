@@ -1,14 +1,19 @@
 // The cell's expected bus (the role of the ENI/ESI files of a plant) and its bring-up over any
-// EthercatBus: D CiA 402 drives (robot q1..q6, turntable q7) then the I/O slave(s), identities
-// checked against the SII, CoE configuration of every drive (PDO mapping, CSP mode 8,
-// following-error window/timeout, quick-stop option, software limits, SYNC0 sync mode, axis
-// name by segmented download, device name by segmented upload), SM2/SM3 + FMMUs for one
-// logical image, DC SYNC0, SAFE-OP; then OP while cycling. CellImage reads and writes the
-// drives' and the valve's process data in that image.
+// EthercatBus. The bus is a chain of slaves, each with an expected identity and a role: a CiA 402
+// drive of axis k, the valve I/O (ink valve output bit, e-stop input bit) or an e-stop input.
+// Without a description it is the default chain: D inkcell CSP drives (robot q1..q6, turntable
+// q7) then the I/O slave(s). Everything else comes from the devices: sync manager and FMMU use
+// from the SII categories, the drives' PDO assignment and mapping (0x1C12/0x1C13, 0x16xx/0x1Axx)
+// over CoE — written first where the slave allows it and the description wants entries —, the
+// offsets of 0x6040/0x607A/0x6041/0x6064 (and 0x60F4 when mapped) from that mapping, the sync
+// type from 0x1C32:04 (DC SYNC0 where supported, else free run). Then CSP mode 8, following-error
+// window/timeout, quick-stop option, software limits; the axis name into a vendor object only
+// where configured; one logical image; DC SYNC0; SAFE-OP; then OP while cycling. CellImage reads
+// and writes the drives' and the valve's process data in that image.
 //
 //   BusConfig cfg;                                   // 7 drives + 1 I/O, 1 ms
 //   INKCELL_ASSIGN_OR_RETURN(BringUpResult up, BringUpToSafeOp(bus, cfg));
-//   CellImage image(cfg, up.layout);
+//   CellImage image(cfg, up);
 //   image.SetDrive(0, cia402::kCwShutdown, target_counts);
 //   INKCELL_RETURN_IF_ERROR(EnterOp(bus, cfg, image, [&](CellImage& im) { /* hold */ }));
 #pragma once
@@ -26,22 +31,49 @@
 
 namespace inkcell::ethercat {
 
-/// Identities of the cell's slaves (the contract between master and simulator).
+/// Identities of the default chain's slaves.
 inline constexpr std::uint32_t kCellVendorId = 0x00000ACE;
 inline constexpr SlaveIdentity kDriveIdentity = {kCellVendorId, 0x00402001, 1};
 inline constexpr SlaveIdentity kIoIdentity = {kCellVendorId, 0x00001001, 1};
 /// CiA 402 device type (0x1000) of the drives.
 inline constexpr std::uint32_t kDriveDeviceType = 0x00020192;
 
-/// Drive process data: RxPDO 0x1600 = controlword U16 + target position I32 (6 bytes);
-/// TxPDO 0x1A00 = statusword U16 + position actual I32 + following error actual I32 (10 bytes).
+/// The default chain's drive process data, mapped where the drive allows it: RxPDO 0x1600 =
+/// controlword U16 + target position I32 (6 bytes); TxPDO 0x1A00 = statusword U16 + position
+/// actual I32 + following error actual I32 (10 bytes).
 inline constexpr std::uint16_t kDriveOutputBytes = 6;
 inline constexpr std::uint16_t kDriveInputBytes = 10;
+inline constexpr std::uint32_t kDefaultRxEntries[] = {0x60400010, 0x607A0020};
+inline constexpr std::uint32_t kDefaultTxEntries[] = {0x60410010, 0x60640020, 0x60F40020};
+/// Where a slave whose SII has no SyncM category gets its process data SMs (SM2/SM3).
 inline constexpr std::uint16_t kDriveSm2Start = 0x1100;
 inline constexpr std::uint16_t kDriveSm3Start = 0x1180;
-/// I/O slave: 1 output byte (bit 0 ink valve) at 0x1000, 1 input byte (bit 0 e-stop) at 0x1080.
 inline constexpr std::uint16_t kIoSm2Start = 0x1000;
 inline constexpr std::uint16_t kIoSm3Start = 0x1080;
+
+/// What a slave is for in the cell.
+enum class SlaveRole {
+  kAxis,        ///< CiA 402 drive of one axis (CSP)
+  kValveIo,     ///< the ink valve output (and an e-stop input unless estop_bit < 0)
+  kEstopInput,  ///< an e-stop input only
+};
+/// "axis", "valve_io", "estop_input".
+const char* SlaveRoleName(SlaveRole role);
+
+/// One expected slave of the chain (the cell file's bus section, or the default chain).
+struct SlaveSpec {
+  SlaveRole role = SlaveRole::kAxis;
+  int axis = 0;  ///< kAxis: 0-based axis (q1 = 0)
+  SlaveIdentity identity;
+  std::uint32_t revision_mask = 0xFFFFFFFF;  ///< revision bits compared (0: any revision)
+  /// kAxis: wanted RxPDO/TxPDO entries (index << 16 | subindex << 8 | bits), written into the
+  /// first PDO where the slave's SII allows it; empty: the device's mapping as it is.
+  std::vector<std::uint32_t> rx_entries, tx_entries;
+  int valve_bit = 0;  ///< kValveIo: bit of the valve in the slave's outputs
+  int estop_bit = 0;  ///< kValveIo / kEstopInput: bit of the e-stop in its inputs; -1: none
+  /// kAxis: vendor object (0x2000..0x5FFF) that takes the axis name (segmented); 0: none.
+  std::uint16_t axis_name_object = 0;
+};
 
 /// Per-drive CoE settings written in PRE-OP.
 struct DriveSettings {
@@ -55,8 +87,11 @@ struct DriveSettings {
 
 /// The expected bus and its cycle.
 struct BusConfig {
-  int drives = 7;                      ///< at chain positions 0..drives-1
-  int io_slaves = 1;                   ///< after the drives
+  int drives = 7;     ///< axes (default chain: at chain positions 0..drives-1)
+  int io_slaves = 1;  ///< default chain: after the drives; the first drives the valve
+  /// The chain by position; empty: the default chain of `drives` and `io_slaves`. When given it
+  /// has `drives` axis slaves (each axis once) and decides io_slaves.
+  std::vector<SlaveSpec> slaves;
   std::uint32_t cycle_ns = 1'000'000;  ///< SYNC0 / bus cycle
   /// One per drive; empty = defaults with axis names q1..qD.
   std::vector<DriveSettings> drive_settings;
@@ -70,19 +105,44 @@ struct BusConfig {
   absl::Status Validate() const;
   /// drive_settings, or the defaults when empty.
   DriveSettings Drive(int i) const;
+  /// `slaves`, or the default chain.
+  std::vector<SlaveSpec> Chain() const;
+  /// Chain position of axis `axis` (0-based), -1 when there is none.
+  int SlaveOfAxis(int axis) const;
 };
+
+/// What the bring-up configured on one slave: its process data windows and, for a drive, the
+/// byte offsets of the CiA 402 objects in its own outputs/inputs (-1: not mapped).
+struct ConfiguredSlave {
+  SlaveSpec spec;
+  SlaveProcessData pd;
+  std::vector<std::uint32_t> rx_entries, tx_entries;                ///< the mapping in force
+  int controlword = -1, target_position = -1;                       ///< output byte offsets
+  int statusword = -1, position_actual = -1, following_error = -1;  ///< input byte offsets
+  /// 0x1C32:01 chosen: 0 free run, 1 SM-synchronous, 2 DC SYNC0; -1: not a CoE drive.
+  int sync_type = -1;
+  std::uint16_t sync_types_supported = 0;  ///< 0x1C32:04 as read (0: not readable)
+};
+
+/// The sync type (0x1C32:01) for a drive that supports `supported` (0x1C32:04; < 0 when it
+/// cannot be read) and has DC (`dc`): DC SYNC0 where both allow it, else free run, else
+/// SM-synchronous; unreadable: SYNC0 with DC, else free run; -1 when none is supported.
+int ChooseSyncType(bool dc, int supported);
 
 /// What the bring-up learnt.
 struct BringUpResult {
   std::vector<SlaveInfo> slaves;
   ProcessImageLayout layout;
-  std::vector<std::string> device_names;  ///< 0x1008 of each drive (segmented upload)
-  std::vector<std::string> axis_names;    ///< 0x2000 read back from each drive
+  std::vector<std::string> device_names;    ///< per axis: 0x1008, else the SII's device name
+  std::vector<std::string> axis_names;      ///< per axis: read back from the name object, or ""
+  std::vector<ConfiguredSlave> configured;  ///< per chain position
 };
 
 /// Scan, identity check, PRE-OP, CoE configuration of every drive, process image, DC, SAFE-OP.
-/// FAILED_PRECONDITION for a wrong bus ("expected 8 slaves (7 drives + 1 I/O), found 5";
-/// "slave 2 (0x1002): product 0x00001001, expected the drive 0x00402001"), a slave refusing a
+/// FAILED_PRECONDITION for a wrong bus, before any slave leaves INIT ("expected 8 slaves
+/// (7 drives + 1 I/O), found 5"; "slave 2 (0x1002): found vendor 0x00000ace product 0x00001001
+/// revision 0x00000001, expected axis q2: vendor 0x00000ace product 0x00402001 revision
+/// 0x00000001 (mask 0xffffffff)"), a drive whose mapping lacks a CiA 402 object, a slave refusing a
 /// state ("slave 3 (0x1003) refused SAFE-OP: AL status code 0x001D invalid output
 /// configuration") or an SDO abort; DEADLINE_EXCEEDED when a state is not reached in time;
 /// UNAVAILABLE for link trouble.
@@ -106,22 +166,35 @@ struct DriveInputs {
 /// Typed access to the cell's process image (output and input buffers owned here, sized once).
 class CellImage {
  public:
-  CellImage(const BusConfig& config, const ProcessImageLayout& layout);
+  CellImage(const BusConfig& config, const BringUpResult& up);
   /// Controlword and target position of drive `i` (0-based axis).
   void SetDrive(int i, std::uint16_t controlword, std::int32_t target_counts);
   DriveInputs Drive(int i) const;
-  /// Ink valve output (I/O slave 0, bit 0).
+  /// Ink valve output (the valve I/O slave's valve bit; default: first I/O slave, bit 0).
   void SetValve(bool on);
   bool valve() const;
-  /// E-stop input (any I/O slave's bit 0).
+  /// E-stop input (any e-stop bit set).
   bool Estop() const;
+  /// Working counters of a SAFE-OP exchange: inputs only (1 per slave with inputs) up to
+  /// outputs counted too (+2 per slave with outputs), as slaves differ there.
+  std::uint16_t safeop_wkc_min() const { return safeop_wkc_min_; }
+  std::uint16_t safeop_wkc_max() const { return safeop_wkc_max_; }
   std::vector<std::uint8_t>& outputs() { return outputs_; }
   std::vector<std::uint8_t>& inputs() { return inputs_; }
   int drives() const { return drives_; }
 
  private:
+  struct Bit {
+    std::size_t byte = 0;
+    std::uint8_t mask = 0;
+  };
   int drives_ = 0;
-  std::vector<std::size_t> drive_out_, drive_in_, io_out_, io_in_;
+  // Per axis: image byte offsets of controlword, target, statusword, position, following error
+  // (-1: not mapped).
+  std::vector<std::size_t> cw_, target_, sw_, pos_;
+  std::vector<std::ptrdiff_t> fe_;
+  std::vector<Bit> valve_, estop_;
+  std::uint16_t safeop_wkc_min_ = 0, safeop_wkc_max_ = 0;
   std::vector<std::uint8_t> outputs_, inputs_;
 };
 

@@ -31,7 +31,7 @@ absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajecto
   result.expected_wkc = up.layout.expected_wkc;
   bus.SetCycleTimeout(
       absl::Nanoseconds(static_cast<std::int64_t>(options.reply_timeout_cycles * cfg.cycle_ns)));
-  CellImage image(cfg, up.layout);
+  CellImage image(cfg, up);
 
   // Start check against the actual positions, before any setpoint is applied.
   std::array<std::int32_t, kAxes> actual{};

@@ -1,5 +1,6 @@
 #include "services/motion/ethercat/master.h"
 
+#include <algorithm>
 #include <array>
 
 #include "absl/strings/str_cat.h"
@@ -61,6 +62,10 @@ absl::Status MasterOptions::Validate() const {
   if (max_slaves < 1 || max_slaves > 4096) {
     return absl::InvalidArgumentError(
         absl::StrCat("master.max_slaves: ", max_slaves, " is outside [1, 4096]"));
+  }
+  if (max_sii_words < 64 || max_sii_words > 65536) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("master.max_sii_words: ", max_sii_words, " is outside [64, 65536]"));
   }
   return sdo.Validate();
 }
@@ -131,6 +136,42 @@ absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t 
   return GetU32(data.data());
 }
 
+absl::StatusOr<SiiInfo> Master::ReadSiiInfo(const SlaveInfo& s) {
+  // The header words the master uses, then the category chain as far as it goes (never past
+  // the EEPROM size the header states, nor options.max_sii_words).
+  std::vector<std::uint16_t> words(kSiiHeaderWords, 0);
+  auto read_pair = [&](std::size_t at) -> absl::Status {
+    INKCELL_ASSIGN_OR_RETURN(std::uint32_t v, ReadSii(s, static_cast<std::uint16_t>(at)));
+    if (words.size() < at + 2) words.resize(at + 2, 0);
+    words[at] = static_cast<std::uint16_t>(v);
+    words[at + 1] = static_cast<std::uint16_t>(v >> 16);
+    return absl::OkStatus();
+  };
+  for (std::size_t at = sii::kVendorId; at <= sii::kMailboxProtocols; at += 2) {
+    INKCELL_RETURN_IF_ERROR(read_pair(at));
+  }
+  INKCELL_RETURN_IF_ERROR(read_pair(kSiiSizeWord));
+  const std::size_t eeprom_words = (static_cast<std::size_t>(words[kSiiSizeWord]) + 1) * 64;
+  const std::size_t limit =
+      std::min(eeprom_words, static_cast<std::size_t>(options_.max_sii_words));
+  words.resize(kSiiHeaderWords);
+  while (true) {
+    absl::StatusOr<std::size_t> end = SiiChainEnd(words, limit);
+    if (!end.ok()) {
+      return absl::FailedPreconditionError(
+          absl::StrCat(SlaveName(s.position, s.station), ": ", end.status().message()));
+    }
+    if (*end < words.size()) break;
+    while (words.size() < *end) INKCELL_RETURN_IF_ERROR(read_pair(words.size()));
+  }
+  absl::StatusOr<SiiInfo> info = ParseSii(words);
+  if (!info.ok()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat(SlaveName(s.position, s.station), ": ", info.status().message()));
+  }
+  return info;
+}
+
 absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
   INKCELL_RETURN_IF_ERROR(options_.Validate());
   slaves_.clear();
@@ -186,19 +227,29 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
     INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
     slaves_.push_back(s);
   }
-  // 5. Identity and mailbox layout from the SII; DC support from the ESC features.
+  // 5. Identity, mailbox layout, sync managers, PDOs and DC modes from the SII; DC support
+  // from the ESC features.
   for (SlaveInfo& s : slaves_) {
-    INKCELL_ASSIGN_OR_RETURN(s.identity.vendor, ReadSii(s, sii::kVendorId));
-    INKCELL_ASSIGN_OR_RETURN(s.identity.product, ReadSii(s, sii::kProductCode));
-    INKCELL_ASSIGN_OR_RETURN(s.identity.revision, ReadSii(s, sii::kRevision));
-    INKCELL_ASSIGN_OR_RETURN(std::uint32_t rx, ReadSii(s, sii::kRxMailboxOffset));
-    INKCELL_ASSIGN_OR_RETURN(std::uint32_t tx, ReadSii(s, sii::kTxMailboxOffset));
-    INKCELL_ASSIGN_OR_RETURN(std::uint32_t proto, ReadSii(s, sii::kMailboxProtocols));
-    s.mailbox_out_start = static_cast<std::uint16_t>(rx);
-    s.mailbox_out_bytes = static_cast<std::uint16_t>(rx >> 16);
-    s.mailbox_in_start = static_cast<std::uint16_t>(tx);
-    s.mailbox_in_bytes = static_cast<std::uint16_t>(tx >> 16);
-    s.mailbox_protocols = static_cast<std::uint16_t>(proto);
+    INKCELL_ASSIGN_OR_RETURN(s.sii, ReadSiiInfo(s));
+    s.identity = {s.sii.vendor, s.sii.product, s.sii.revision};
+    s.mailbox_protocols = s.sii.mailbox_protocols;
+    const SiiSyncManager* mo = s.sii.FindSm(SiiSmType::kMailboxOut);
+    const SiiSyncManager* mi = s.sii.FindSm(SiiSmType::kMailboxIn);
+    std::uint8_t out_control = sm::kMailboxOut;
+    std::uint8_t in_control = sm::kMailboxIn;
+    if (mo != nullptr && mi != nullptr) {
+      s.mailbox_out_start = mo->start;
+      s.mailbox_out_bytes = mo->length;
+      s.mailbox_in_start = mi->start;
+      s.mailbox_in_bytes = mi->length;
+      out_control = mo->control;
+      in_control = mi->control;
+    } else if (s.sii.sync_managers.empty()) {  // no SyncM category: the header's mailbox words
+      s.mailbox_out_start = s.sii.rx_mailbox_start;
+      s.mailbox_out_bytes = s.sii.rx_mailbox_bytes;
+      s.mailbox_in_start = s.sii.tx_mailbox_start;
+      s.mailbox_in_bytes = s.sii.tx_mailbox_bytes;
+    }
     std::array<std::uint8_t, 2> features{};
     const std::string what = absl::StrCat(SlaveName(s.position, s.station), " ESC features");
     INKCELL_ASSIGN_OR_RETURN(
@@ -206,7 +257,7 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
         link_.Read(Command::kFprd, Address(s.station, reg::kFeatures), features, r, what));
     INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
     s.dc_supported = (GetU16(features.data()) & 0x0004) != 0;
-    // 6. Mailbox sync managers.
+    // 6. Mailbox sync managers (SM0/SM1, as ETG.1000 fixes them for mailboxes).
     if (s.mailbox_protocols != 0 && s.mailbox_out_bytes > 0 && s.mailbox_in_bytes > 0) {
       if (s.mailbox_out_bytes < 16 || s.mailbox_in_bytes < 16) {
         return absl::FailedPreconditionError(
@@ -214,8 +265,8 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
                          "/", s.mailbox_in_bytes, " bytes is too small for CoE"));
       }
       std::array<std::uint8_t, 16> sms{};
-      const auto sm0 = SmBlock(s.mailbox_out_start, s.mailbox_out_bytes, sm::kMailboxOut);
-      const auto sm1 = SmBlock(s.mailbox_in_start, s.mailbox_in_bytes, sm::kMailboxIn);
+      const auto sm0 = SmBlock(s.mailbox_out_start, s.mailbox_out_bytes, out_control);
+      const auto sm1 = SmBlock(s.mailbox_in_start, s.mailbox_in_bytes, in_control);
       std::copy(sm0.begin(), sm0.end(), sms.begin());
       std::copy(sm1.begin(), sm1.end(), sms.begin() + 8);
       const std::string w = absl::StrCat(SlaveName(s.position, s.station), " mailbox SM0/SM1");
@@ -281,30 +332,32 @@ absl::StatusOr<ProcessImageLayout> Master::ConfigureProcessImage(
     const std::string name = Name(p.slave);
     const int r = options_.retries;
     if (p.output_bytes) {
-      const std::string what = absl::StrCat(name, " SM2/FMMU0 (outputs)");
+      const std::string what =
+          absl::StrCat(name, " SM", p.output_sm, "/FMMU", p.output_fmmu, " (outputs)");
       INKCELL_ASSIGN_OR_RETURN(
           std::uint16_t wkc,
-          link_.Write(Command::kFpwr, Address(station, reg::Sm(2)),
-                      SmBlock(p.output_start, p.output_bytes, sm::kOutputs), r, what));
+          link_.Write(Command::kFpwr, Address(station, reg::Sm(p.output_sm)),
+                      SmBlock(p.output_start, p.output_bytes, p.output_control), r, what));
       INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
       INKCELL_ASSIGN_OR_RETURN(
           wkc,
-          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(0)),
+          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(p.output_fmmu)),
                       FmmuBlock(static_cast<std::uint32_t>(layout.logical_start + s.output_offset),
                                 p.output_bytes, p.output_start, 2),
                       r, what));
       INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
     }
     if (p.input_bytes) {
-      const std::string what = absl::StrCat(name, " SM3/FMMU1 (inputs)");
+      const std::string what =
+          absl::StrCat(name, " SM", p.input_sm, "/FMMU", p.input_fmmu, " (inputs)");
       INKCELL_ASSIGN_OR_RETURN(
           std::uint16_t wkc,
-          link_.Write(Command::kFpwr, Address(station, reg::Sm(3)),
-                      SmBlock(p.input_start, p.input_bytes, sm::kInputs), r, what));
+          link_.Write(Command::kFpwr, Address(station, reg::Sm(p.input_sm)),
+                      SmBlock(p.input_start, p.input_bytes, p.input_control), r, what));
       INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
       INKCELL_ASSIGN_OR_RETURN(
           wkc,
-          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(1)),
+          link_.Write(Command::kFpwr, Address(station, reg::Fmmu(p.input_fmmu)),
                       FmmuBlock(static_cast<std::uint32_t>(layout.logical_start +
                                                            layout.output_bytes + s.input_offset),
                                 p.input_bytes, p.input_start, 1),

@@ -1,8 +1,9 @@
 // inkcell's own EtherCAT master: implements EthercatBus over a FrameTransport (a raw socket on
 // a network interface, or the in-memory link in tests) with the datagram sequence SOEM uses:
-// INIT with acknowledge, slave count by BRD, station addresses by APWR, SII identity through
-// the EEPROM interface, mailbox SMs, CoE SDOs, SM2/SM3 + FMMU0/FMMU1 for one logical image,
-// minimal DC SYNC0, AL control/status, and one LRW (+ a BRD of the AL status) per cycle.
+// INIT with acknowledge, slave count by BRD, station addresses by APWR, the SII header and
+// categories (sii.h) through the EEPROM interface, mailbox SMs, CoE SDOs, SM2/SM3 + FMMU0/FMMU1 for
+// one logical image, minimal DC SYNC0, AL control/status, and one LRW (+ a BRD of the AL status)
+// per cycle.
 //
 //   INKCELL_ASSIGN_OR_RETURN(std::unique_ptr<FrameTransport> t, OpenRawSocket("eth1"));
 //   Master master(*t);
@@ -34,6 +35,8 @@ struct MasterOptions {
   absl::Duration sync0_start_delay = absl::Milliseconds(20);
   bool read_al_status_each_cycle = true;  ///< BRD 0x0130 in every cyclic frame
   int max_slaves = 256;
+  /// The most SII words read per slave (header + categories); the EEPROM size caps it too.
+  int max_sii_words = 4096;
   SdoClientOptions sdo;
   /// Time of the reply timeouts and of the SII/mailbox polls; nullptr = CLOCK_MONOTONIC. Must
   /// be the clock the transport runs on (see ecat_sim::InProcessBus::clock()).
@@ -68,6 +71,7 @@ class Master final : public EthercatBus {
 
  private:
   absl::StatusOr<std::uint32_t> ReadSii(const SlaveInfo& s, std::uint16_t word);
+  absl::StatusOr<SiiInfo> ReadSiiInfo(const SlaveInfo& s);
   absl::Status CheckSlave(int slave) const;
   std::string Name(int slave) const;
 

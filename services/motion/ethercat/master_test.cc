@@ -168,7 +168,7 @@ TEST(BringUpTest, ReachesOpWithWorkingCounter24) {
   ASSERT_EQ(up->device_names.size(), 7u);
   EXPECT_EQ(up->device_names[0], "inkcell CSP drive");
   EXPECT_EQ(up->axis_names[2], "q3");
-  CellImage image(cfg, up->layout);
+  CellImage image(cfg, *up);
   ASSERT_TRUE(EnterOp(m, cfg, image, [](CellImage& im) {
                 for (int j = 0; j < 7; ++j) im.SetDrive(j, 0, im.Drive(j).position_counts);
               }).ok());
@@ -196,7 +196,7 @@ TEST(BringUpTest, TheWatchdogFollowsTheVirtualClockNotTheHost) {
   cfg.clock = bus.clock();
   absl::StatusOr<BringUpResult> up = BringUpToSafeOp(m, cfg);
   ASSERT_TRUE(up.ok()) << up.status();
-  CellImage image(cfg, up->layout);
+  CellImage image(cfg, *up);
   auto hold = [](CellImage& im) {
     for (int j = 0; j < 7; ++j) im.SetDrive(j, 0, im.Drive(j).position_counts);
   };

@@ -69,7 +69,9 @@ absl::Status ValidateTrajectory(const motion::Trajectory& traj, const motion::Ax
 
 absl::Status ReadActualInSafeOp(EthercatBus& bus, const BusConfig& cfg, CellImage& image,
                                 std::array<std::int32_t, kAxes>& actual) {
-  const std::uint16_t want = static_cast<std::uint16_t>(cfg.drives + cfg.io_slaves);
+  // Inputs of every slave; slaves that take outputs in SAFE-OP count them too (+2 each).
+  const std::uint16_t min = image.safeop_wkc_min();
+  const std::uint16_t max = image.safeop_wkc_max();
   int good = 0;
   Clock& clock = cfg.clock != nullptr ? *cfg.clock : DefaultMonotonicClock();
   std::int64_t next = clock.NowNs();
@@ -82,12 +84,12 @@ absl::Status ReadActualInSafeOp(EthercatBus& bus, const BusConfig& cfg, CellImag
       if (absl::IsDeadlineExceeded(r.status())) continue;
       return r.status();
     }
-    if (r->wkc == want) ++good;
+    if (r->wkc >= min && r->wkc <= max && (r->wkc - min) % 2 == 0) ++good;
   }
   if (good < 3) {
     return absl::UnavailableError(absl::StrCat(
-        "could not read the actual positions in SAFE-OP: no exchange with working counter ", want,
-        " (inputs of every slave)"));
+        "could not read the actual positions in SAFE-OP: no exchange with working counter ", min,
+        "..", max, " (inputs of every slave, outputs counted or not)"));
   }
   for (int j = 0; j < kAxes; ++j) actual[j] = image.Drive(j).position_counts;
   return absl::OkStatus();

@@ -14,6 +14,10 @@ std::string StopText(EthercatBus& bus, const StopEvent& stop, bool stop_confirme
                      const std::vector<SlaveInfo>& slaves, const BusConfig& cfg,
                      const ExecutorOptions& options) {
   const int axis = stop.axis;
+  const int slave = axis >= 0 ? cfg.SlaveOfAxis(axis) : -1;
+  const std::string slave_name = slave >= 0 && slave < static_cast<int>(slaves.size())
+                                     ? SlaveName(slave, slaves[slave].station)
+                                     : "no slave";
   std::string text;
   switch (stop.reason) {
     case StopReason::kNone:
@@ -25,25 +29,24 @@ std::string StopText(EthercatBus& bus, const StopEvent& stop, bool stop_confirme
         break;
       }
       std::string code;
-      if (axis >= 0) {
-        absl::StatusOr<std::vector<std::uint8_t>> e = bus.SdoUpload(axis, obj::kErrorCode, 0);
+      if (slave >= 0) {
+        absl::StatusOr<std::vector<std::uint8_t>> e = bus.SdoUpload(slave, obj::kErrorCode, 0);
         code = e.ok() && e->size() >= 2
                    ? absl::StrFormat(", error code 0x603F = 0x%04x", GetU16(e->data()))
                    : absl::StrCat(", error code unreadable: ", e.status().message());
       }
       const auto sw = static_cast<std::uint16_t>(stop.value);
       text = absl::StrFormat(
-          "drive q%d (%s) left Operation enabled: statusword 0x%04x (%s%s)%s", axis + 1,
-          SlaveName(axis, slaves[axis].station), sw, DriveStateName(DecodeStatusword(sw)),
+          "drive q%d (%s) left Operation enabled: statusword 0x%04x (%s%s)%s", axis + 1, slave_name,
+          sw, DriveStateName(DecodeStatusword(sw)),
           StatuswordFaults(sw).empty() ? "" : absl::StrCat(", ", StatuswordFaults(sw)), code);
       break;
     }
     case StopReason::kFollowingError:
       text = absl::StrFormat(
           "following error on q%d (%s): %d counts (%.5f rad), window %u counts for %d ms", axis + 1,
-          SlaveName(axis, slaves[axis].station), stop.value,
-          stop.value / options.counts_per_rad[axis], cfg.Drive(axis).following_error_window_counts,
-          options.following_error_timeout_ms);
+          slave_name, stop.value, stop.value / options.counts_per_rad[axis],
+          cfg.Drive(axis).following_error_window_counts, options.following_error_timeout_ms);
       break;
     case StopReason::kSlaveLeftOp: {
       text = absl::StrFormat("a slave left OP (AL status OR 0x%04x)",
