@@ -9,6 +9,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/status_macros.h"
+#include "services/motion/core/cubic_spline.h"
+#include "services/motion/core/jerk_profile.h"
 
 namespace inkcell::motion {
 namespace {
@@ -179,8 +181,13 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
       while (hi + 1 < n && s[hi + 1] - s[i] <= 3 * sigma) ++hi;
       double num = 0, den = 0;
       for (std::size_t j = lo; j <= hi; ++j) {
-        const double d = (s[j] - s[i]) / sigma;
-        const double w = std::exp(-0.5 * d * d) * (weight[j] + 1e-3);
+        // A Gaussian tapered to zero at ±3σ with three vanishing derivatives: samples entering
+        // and leaving the window do not step the angle's derivatives (a plain cut Gaussian
+        // does, by up to e^-4.5 of the target's swing, which at the poles is a jerk of the
+        // table far over its limit).
+        const double d = (s[j] - s[i]) / sigma, u = d / 3.0;
+        const double taper = (1 - u * u) * (1 - u * u) * (1 - u * u) * (1 - u * u);
+        const double w = std::exp(-0.5 * d * d) * taper * (weight[j] + 1e-3);
         num += w * target[j];
         den += w;
       }
@@ -202,6 +209,11 @@ absl::Status MotionOptions::Validate() const {
   };
   INKCELL_RETURN_IF_ERROR(positive("ink_speed_mm_s", ink_speed_mm_s));
   INKCELL_RETURN_IF_ERROR(positive("path_accel_mm_s2", path_accel_mm_s2));
+  INKCELL_RETURN_IF_ERROR(positive("path_jerk_mm_s3", path_jerk_mm_s3));
+  if (!(jerk_window_s == 0 || (jerk_window_s >= 1e-4 && jerk_window_s <= 1))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "jerk_window_s: ", jerk_window_s, " is neither 0 (from the limits) nor in [0.0001, 1] s"));
+  }
   INKCELL_RETURN_IF_ERROR(positive("approach_mm", approach_mm));
   INKCELL_RETURN_IF_ERROR(positive("table_smoothing_mm", table_smoothing_mm));
   INKCELL_RETURN_IF_ERROR(positive("sample_mm", sample_mm));
@@ -475,9 +487,9 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     }
   }
   rep.corner_stops = corners;
-  // Hermite tangents per segment end: central differences, but one-sided at a corner so the
-  // interpolation does not round the corner into its neighbouring segments (the pen is at rest
-  // at the corner, so the joint velocity is continuous all the same).
+  // One-sided joint slopes at the corners: the end slopes of the joint splines on either side, so
+  // the interpolation does not round the corner into its neighbouring stretches (the pen is at
+  // rest there, so the joint velocity is continuous all the same).
   std::vector<std::array<double, 7>> tan_in = d1, tan_out = d1;
   for (std::size_t i = 1; i + 1 < n; ++i) {
     if (xmax[i] != 0) continue;
@@ -490,8 +502,6 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       d2[i][j] = 0;
     }
   }
-  // The largest s̈ allowed at a sample with squared speed xv, in the direction `sign` (+1
-  // speeding up forwards, −1 for the backward pass).
   // The same profile with the path acceleration limit alone tells where joints bind.
   std::vector<double> xfree = xdes;
   xfree.front() = xfree.back() = 0;
@@ -504,16 +514,30 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   for (std::size_t i = n - 1; i > 0; --i) {
     xfree[i - 1] = std::min(xfree[i - 1], xfree[i] + 2 * (s[i] - s[i - 1]) * o.path_accel_mm_s2);
   }
-  // 4b–5. Profile, times and sampling, then a check of every bus-cycle sample by finite
-  // differences: where the interpolated joints still exceed a limit (between path samples the
-  // interpolant can curve more than the samples show), the speed there is lowered and the whole
-  // profile is computed again.
+  // 4b–5. Profile, jerk smoothing, sampling, then a check of every bus-cycle sample by finite
+  // differences: where the joints still exceed a limit (between path samples the interpolant can
+  // curve more than the samples show; the smoothing averages speed over a window), the speed and
+  // the path acceleration there are lowered and the whole profile is computed again.
+  //
+  // The acceleration-limited profile (pieces of constant s̈) is smoothed by a moving average of
+  // width w in time (jerk_profile.h): s̈ continuous, s⃛ ≤ Δs̈ / w. A joint's jerk is
+  // q'''·ṡ³ + 3·q''·ṡ·s̈ + q'·s⃛; the last term dominates where the pen starts and stops, and
+  // |q'·Δs̈| ≤ 2·acc limit, so w ≥ 2·acc/jerk per joint (and the path's own 2·a/j) bounds it.
+  double window_s = o.jerk_window_s;
+  if (window_s == 0) {
+    window_s = std::max(2 * cell.bus_cycle_s, 2 * o.path_accel_mm_s2 / o.path_jerk_mm_s3);
+    for (int j = 0; j < 7; ++j) {
+      window_s = std::max(window_s, 2 * cell.limits.acc[j] / cell.limits.jerk[j]);
+    }
+  }
   std::vector<double> x, t;
   std::vector<char> repaired(n, 0);
+  std::vector<int> jerk_axis(n, -1);        // the axis whose jerk limit lowered the speed here
   std::vector<double> accel_scale(n, 1.0);  // path acceleration factor, lowered by the check
   Trajectory& traj = result.trajectory;
   traj.cycle_s = cell.bus_cycle_s;
-  std::vector<std::pair<double, double>> windows;
+  std::vector<double> sample_s;  // the smoothed path position of every bus-cycle sample
+  std::optional<SmoothedPathProfile> profile;
   double T = 0;
   for (int attempt = 0;; ++attempt) {
     x = xmax;
@@ -528,7 +552,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
         const double room = al - sign * (qp > 0 ? 1 : -1) * d2[i][j] * xv;
         best = std::min(best, std::max(0.0, room) / std::abs(qp));
       }
-      return best;
+      return accel_scale[i] * best;
     };
     for (std::size_t i = 0; i + 1 < n; ++i) {
       const double h = s[i + 1] - s[i];
@@ -538,10 +562,23 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       const double h = s[i] - s[i - 1];
       x[i - 1] = std::min(x[i - 1], x[i] + 2 * h * sdd_max(i, x[i], -1));
     }
-    t.assign(n, 0.0);
+    // The raw profile as pieces of constant s̈; a dwell of w at every stop inside the path so
+    // the smoothed pen comes to rest there too. stops[k]: path sample of the k-th stop,
+    // stop_t[k]: when the smoothed profile is at rest there.
+    std::vector<AccelPiece> pieces;
+    pieces.reserve(n + 16);
+    std::vector<std::size_t> stops = {0};
+    std::vector<double> stop_t = {0.0};
+    double t_raw = 0;
     for (std::size_t i = 0; i + 1 < n; ++i) {
-      const double vsum = std::sqrt(x[i]) + std::sqrt(x[i + 1]);
+      if (i > 0 && x[i] == 0) {
+        pieces.push_back({window_s, 0.0});
+        t_raw += window_s;
+        stops.push_back(i);
+        stop_t.push_back(t_raw);
+      }
       const double h = s[i + 1] - s[i];
+      const double vsum = std::sqrt(x[i]) + std::sqrt(x[i + 1]);
       if (!(vsum > 1e-9)) {
         // Two stops in a row (the two sides of a corner a hair apart): creep across, speeding
         // up and slowing down at the path acceleration.
@@ -551,59 +588,56 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
               s[i]));
         }
         const double a = std::max(1e-3, std::min(sdd_max(i, 0.0, +1), sdd_max(i + 1, 0.0, -1)));
-        t[i + 1] = t[i] + 2 * std::sqrt(h / a) + 1e-6;
+        const double half = std::sqrt(h / a);
+        pieces.push_back({half, a});
+        pieces.push_back({half, -a});
+        t_raw += 2 * half;
         continue;
       }
-      t[i + 1] = t[i] + 2 * h / vsum;
+      const double dt = 2 * h / vsum;
+      pieces.push_back({dt, (x[i + 1] - x[i]) / (2 * h)});
+      t_raw += dt;
     }
+    profile.emplace(std::move(pieces), SmoothingOptions{.window_s = window_s});
+    stops.push_back(n - 1);
+    stop_t.push_back(profile->duration_s());
 
-    // 5. Sampling at the bus cycle: constant s̈ per segment, Hermite in s for the joints.
-    T = t.back();
+    // 5. Sampling at the bus cycle: the smoothed path position, then per stretch between two
+    // stops a C² cubic spline of each joint in path length (cubic_spline.h).
+    T = profile->duration_s();
     INKCELL_RETURN_IF_ERROR(CheckDuration(T, traj.cycle_s, o));
     const std::size_t samples = static_cast<std::size_t>(std::ceil(T / traj.cycle_s)) + 1;
     traj.samples.assign(samples, TrajectorySample{});
-    // Valve command windows: open before the curve start by the on-delay, close before its end
-    // by the off-delay, so ink flows exactly over the curve.
-    windows.clear();
-    for (std::size_t i = 0; i < n;) {
-      if (raw[i].curve < 0 || !raw[i].ink) {
-        ++i;
-        continue;
+    sample_s.assign(samples, 0.0);
+    std::size_t stretch = 0;
+    std::vector<CubicSpline> splines;
+    std::array<std::size_t, 7> hints{};
+    auto build_stretch = [&](std::size_t k) {
+      const std::size_t a = stops[k], b = stops[k + 1];
+      splines.clear();
+      hints.fill(0);
+      const std::vector<double> knots(s.begin() + a, s.begin() + b + 1);
+      for (int j = 0; j < 7; ++j) {
+        std::vector<double> y(b - a + 1);
+        for (std::size_t i = a; i <= b; ++i) y[i - a] = q[i][j];
+        splines.emplace_back(knots, std::move(y), tan_out[a][j], tan_in[b][j]);
       }
-      std::size_t j = i;
-      while (j + 1 < n && raw[j + 1].curve == raw[i].curve && raw[j + 1].ink) ++j;
-      windows.push_back({t[i] - cell.valve_on_delay_s, t[j] - cell.valve_off_delay_s});
-      i = j + 1;
-    }
-    std::size_t seg = 0;
+    };
+    build_stretch(0);
     for (std::size_t k = 0; k < samples; ++k) {
       const double tk = std::min(T, k * traj.cycle_s);
-      while (seg + 2 < n && t[seg + 1] <= tk) ++seg;
-      const double h = s[seg + 1] - s[seg];
-      const double dt = t[seg + 1] - t[seg];
-      const double v0 = std::sqrt(x[seg]);
-      const double acc = h > 0 ? (x[seg + 1] - x[seg]) / (2 * h) : 0.0;
-      const double tau = std::clamp(tk - t[seg], 0.0, dt);
-      double sk = std::clamp(v0 * tau + 0.5 * acc * tau * tau, 0.0, h);
-      if (x[seg] == 0 && x[seg + 1] == 0 && dt > 0) {  // a creep between two stops
-        const double a = 4 * h / (dt * dt);
-        sk = tau < dt / 2 ? 0.5 * a * tau * tau : h - 0.5 * a * (dt - tau) * (dt - tau);
-        sk = std::clamp(sk, 0.0, h);
-      }
-      const double u = h > 0 ? sk / h : 0.0;
-      const double h00 = 2 * u * u * u - 3 * u * u + 1, h10 = u * u * u - 2 * u * u + u;
-      const double h01 = -2 * u * u * u + 3 * u * u, h11 = u * u * u - u * u;
+      while (stretch + 2 < stops.size() && tk > stop_t[stretch + 1]) build_stretch(++stretch);
+      const double sk = std::clamp(profile->At(tk).s_mm, s[stops[stretch]], s[stops[stretch + 1]]);
+      sample_s[k] = sk;
       TrajectorySample& out = traj.samples[k];
       out.t = k * traj.cycle_s;
-      for (int j = 0; j < 7; ++j) {
-        out.q[j] = h00 * q[seg][j] + h10 * h * tan_out[seg][j] + h01 * q[seg + 1][j] +
-                   h11 * h * tan_in[seg + 1][j];
-      }
-      for (const auto& [on, off] : windows) out.valve |= tk >= on && tk < off;
+      for (int j = 0; j < 7; ++j) out.q[j] = splines[j].At(sk, &hints[j]);
     }
 
-    // Check: finite differences of the samples against the real (not margined) limits.
+    // Check: finite differences of the samples against the real (not margined) limits; jerk as
+    // the third difference over one cycle.
     std::vector<double> scale(n, 1.0), ascale(n, 1.0);
+    std::vector<int> jerk_hit(n, -1);
     bool violated = false;
     std::string worst_where;
     double worst_ratio = 1.0;
@@ -612,38 +646,56 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     // The maxima of the accepted (last) round are the report's.
     rep.max_vel.fill(0);
     rep.max_acc.fill(0);
+    rep.max_jerk.fill(0);
+    const auto& sm = traj.samples;
     for (std::size_t k = 0; k + 1 < samples; ++k) {
-      while (si + 2 < n && t[si + 1] <= traj.samples[k].t) ++si;
+      while (si + 2 < n && s[si + 1] <= sample_s[k]) ++si;
       for (int j = 0; j < 7; ++j) {
-        const double v = std::abs(traj.samples[k + 1].q[j] - traj.samples[k].q[j]) / dtc;
-        const double acc_k = k == 0 ? 0.0
-                                    : std::abs(traj.samples[k + 1].q[j] - 2 * traj.samples[k].q[j] +
-                                               traj.samples[k - 1].q[j]) /
-                                          (dtc * dtc);
+        const double v = std::abs(sm[k + 1].q[j] - sm[k].q[j]) / dtc;
+        const double acc_k =
+            k == 0 ? 0.0 : std::abs(sm[k + 1].q[j] - 2 * sm[k].q[j] + sm[k - 1].q[j]) / (dtc * dtc);
+        const double jerk_k =
+            k == 0 || k + 2 >= samples
+                ? 0.0
+                : std::abs(sm[k + 2].q[j] - 3 * sm[k + 1].q[j] + 3 * sm[k].q[j] - sm[k - 1].q[j]) /
+                      (dtc * dtc * dtc);
         rep.max_vel[j] = std::max(rep.max_vel[j], v);
         rep.max_acc[j] = std::max(rep.max_acc[j], acc_k);
+        rep.max_jerk[j] = std::max(rep.max_jerk[j], jerk_k);
+        const double vl = cell.limits.vel[j], al = cell.limits.acc[j], jl = cell.limits.jerk[j];
         double f = 1.0, g = 1.0;
-        if (v > cell.limits.vel[j]) {
-          f = std::min(f, std::pow(0.95 * m * cell.limits.vel[j] / v, 2));
-        }
-        if (acc_k > cell.limits.acc[j]) {
+        if (v > vl) f = std::min(f, std::pow(0.95 * m * vl / v, 2));
+        if (acc_k > al) {
           // Both terms of q̈ = q''·ṡ² + q'·s̈ shrink: the speed and the path acceleration.
-          f = std::min(f, 0.9 * m * cell.limits.acc[j] / acc_k);
-          g = std::min(g, 0.9 * m * cell.limits.acc[j] / acc_k);
+          f = std::min(f, 0.9 * m * al / acc_k);
+          g = std::min(g, 0.9 * m * al / acc_k);
+        }
+        if (jerk_k > jl) {
+          // q⃛ = q'''·ṡ³ + 3·q''·ṡ·s̈ + q'·s⃛: the speed as the cube root, s̈ (and with it s⃛)
+          // in proportion.
+          // At most a quarter per round: a spike far over the limit is often a place the
+          // smoothing spreads, and lowering all around it at once costs far more time than it
+          // needs.
+          f = std::min(f, std::max(0.25, std::pow(0.9 * m * jl / jerk_k, 2.0 / 3.0)));
+          g = std::min(g, std::max(0.25, 0.9 * m * jl / jerk_k));
         }
         if (f < 1.0 || g < 1.0) {
           violated = true;
-          const double ratio = std::max(v / cell.limits.vel[j], acc_k / cell.limits.acc[j]);
+          const double ratio = std::max({v / vl, acc_k / al, jerk_k / jl});
           if (ratio > worst_ratio) {
             worst_ratio = ratio;
-            worst_where = absl::StrFormat("q%d at %.2f s (%.1f mm of the path, %.2f× its %s limit)",
-                                          j + 1, traj.samples[k].t, s[si], ratio,
-                                          v / cell.limits.vel[j] > 1 ? "velocity" : "acceleration");
+            const char* what = ratio == v / vl       ? "velocity"
+                               : ratio == acc_k / al ? "acceleration"
+                                                     : "jerk";
+            worst_where = absl::StrFormat("q%d at %.3f s (%.1f mm of the path, %.2f× its %s limit)",
+                                          j + 1, sm[k].t, s[si], ratio, what);
           }
-          // A neighbourhood of ±10 mm: the interpolant's excess is spread over several samples.
+          // A neighbourhood of ±10 mm: the interpolant's excess and the smoothing window spread
+          // over several samples.
           for (std::size_t w = si > 20 ? si - 20 : 0; w <= std::min(n - 1, si + 21); ++w) {
             scale[w] = std::min(scale[w], f);
             ascale[w] = std::min(ascale[w], g);
+            if (jerk_k > jl) jerk_hit[w] = j;
           }
         }
       }
@@ -660,8 +712,37 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
         if (x[i] > 0) xmax[i] = std::min(xmax[i], x[i]) * scale[i];
         accel_scale[i] *= ascale[i];
         repaired[i] = 1;
+        if (jerk_hit[i] >= 0) jerk_axis[i] = jerk_hit[i];
       }
     }
+  }
+  // When the smoothed pen is at each path sample (linear between the bus-cycle samples), and the
+  // valve: open before the curve start by the on-delay, close before its end by the off-delay, so
+  // ink flows exactly over the curve.
+  t.assign(n, 0.0);
+  {
+    std::size_t k = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      while (k + 2 < sample_s.size() && sample_s[k + 1] < s[i]) ++k;
+      const double s0 = sample_s[k], s1 = sample_s[k + 1];
+      const double f = s1 > s0 ? std::clamp((s[i] - s0) / (s1 - s0), 0.0, 1.0) : 0.0;
+      t[i] = std::min(T, (k + f) * traj.cycle_s);
+    }
+    t.back() = T;
+  }
+  std::vector<std::pair<double, double>> windows;
+  for (std::size_t i = 0; i < n;) {
+    if (raw[i].curve < 0 || !raw[i].ink) {
+      ++i;
+      continue;
+    }
+    std::size_t j = i;
+    while (j + 1 < n && raw[j + 1].curve == raw[i].curve && raw[j + 1].ink) ++j;
+    windows.push_back({t[i] - cell.valve_on_delay_s, t[j] - cell.valve_off_delay_s});
+    i = j + 1;
+  }
+  for (TrajectorySample& out : traj.samples) {
+    for (const auto& [on, off] : windows) out.valve |= out.t >= on && out.t < off;
   }
   result.path.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
@@ -671,7 +752,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     ps.s_mm = s[i];
     ps.t_s = t[i];
     ps.v_desired = raw[i].v;
-    ps.v = std::sqrt(x[i]);
+    ps.v = profile->At(t[i]).v_mm_s;
     ps.ink = raw[i].ink;
     ps.limited = (x[i] < 0.98 * xfree[i] && tight_axis[i] >= 0) || repaired[i];
     ps.q = q[i];
@@ -679,9 +760,11 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   // Bindings, grouped into stretches of one axis and kind.
   for (std::size_t i = 0; i < n; ++i) {
     if (!result.path[i].limited) continue;
-    const std::string kind = tight_acc[i] ? "acc" : "vel";
+    const bool jerk = jerk_axis[i] >= 0;
+    const std::string kind = jerk ? "jerk" : tight_acc[i] ? "acc" : "vel";
+    const int axis = jerk ? jerk_axis[i] : tight_axis[i];
     const double ratio = std::sqrt(x[i] / std::max(1e-12, xfree[i]));
-    if (!rep.bindings.empty() && rep.bindings.back().axis == tight_axis[i] &&
+    if (!rep.bindings.empty() && rep.bindings.back().axis == axis &&
         rep.bindings.back().kind == kind && t[i] - rep.bindings.back().t_end_s < 0.05) {
       rep.bindings.back().t_end_s = t[i];
       rep.bindings.back().speed_ratio = std::min(rep.bindings.back().speed_ratio, ratio);
@@ -689,7 +772,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     }
     LimitBinding b;
     b.t_start_s = b.t_end_s = t[i];
-    b.axis = tight_axis[i];
+    b.axis = axis;
     b.kind = kind;
     b.where = raw[i].curve >= 0
                   ? absl::StrFormat("%s at %.1f mm", in.curves[raw[i].curve].name, s[i])
@@ -704,6 +787,8 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   rep.path_samples = n;
   rep.vel_limits = cell.limits.vel;
   rep.acc_limits = cell.limits.acc;
+  rep.jerk_limits = cell.limits.jerk;
+  rep.jerk_window_s = window_s;
   rep.lower_bound_s = rep.inked_length_mm / v_ink;
   for (std::size_t i = 0; i + 1 < n; ++i) {
     if (raw[i + 1].ink && raw[i].ink) continue;  // inked length counted above
@@ -712,6 +797,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   for (int j = 0; j < 7; ++j) {
     rep.max_vel_ratio = std::max(rep.max_vel_ratio, rep.max_vel[j] / cell.limits.vel[j]);
     rep.max_acc_ratio = std::max(rep.max_acc_ratio, rep.max_acc[j] / cell.limits.acc[j]);
+    rep.max_jerk_ratio = std::max(rep.max_jerk_ratio, rep.max_jerk[j] / cell.limits.jerk[j]);
   }
   rep.table_travel_rad = 0;
   for (std::size_t i = 1; i < n; ++i) rep.table_travel_rad += std::abs(q7[i] - q7[i - 1]);

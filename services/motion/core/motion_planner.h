@@ -11,10 +11,16 @@
 //    analytic IK with branch continuity. An unreachable sample is an error naming the point.
 // 4. Time law: the fastest speed profile along the path under the desired speeds, every joint's
 //    velocity and acceleration limit (both the q'·s̈ and the q''·ṡ² terms) and a path
-//    acceleration limit (smooth start and stop): a forward and a backward pass over the squared
-//    speed. Where a joint limit, not the desired speed, sets the speed, it is reported.
-// 5. Sampling at the bus cycle with C¹ (Hermite) interpolation of the joints in path length;
-//    valve commands advanced by the valve's delays so ink starts and stops at the curve ends.
+//    acceleration limit: a forward and a backward pass over the squared speed; then, for jerk,
+//    that profile averaged over a window in time (jerk_profile.h), which keeps a constant speed
+//    constant, makes s̈ continuous and bounds s⃛ (the pen still stops dead at path corners, now
+//    with zero acceleration too). Where a joint limit, not the desired speed, sets the speed, it
+//    is reported.
+// 5. Sampling at the bus cycle with C² cubic splines of the joints in path length between stops
+//    (cubic_spline.h), so joint acceleration has no steps at the path samples; valve commands
+//    advanced by the valve's delays so ink starts and stops at the curve ends. Every sample is
+//    checked by finite differences against each joint's velocity, acceleration and jerk limit;
+//    where one is exceeded the speed and path acceleration there are lowered and 4–5 repeated.
 //
 //   auto r = inkcell::motion::PlanMotion(cell, input, options);
 //   // r->trajectory (traj.csv), r->report (report.json)
@@ -46,7 +52,13 @@ struct MotionOptions {
   /// Pen speed over the ball surface while inking (recipe), kMinInkSpeedMmS–kMaxInkSpeedMmS.
   double ink_speed_mm_s = 100.0;
   double path_accel_mm_s2 =
-      2000.0;                 ///< pen acceleration along the path (start, stop, speed changes)
+      2000.0;  ///< pen acceleration along the path (start, stop, speed changes)
+  /// Pen jerk along the path; with path_accel_mm_s2 it sets the smallest smoothing window
+  /// (2·accel / jerk).
+  double path_jerk_mm_s3 = 100'000.0;
+  /// Width of the time law's smoothing window (s); 0: the smallest that bounds the path's jerk
+  /// and every axis's (max over axes of 2·acc / jerk limit, at least 2 bus cycles).
+  double jerk_window_s = 0.0;
   double approach_mm = 15.0;  ///< approach from / retract to this far along the normal
   double approach_speed_factor = 0.5;
   double limit_margin = 0.97;        ///< use this fraction of each velocity/acceleration limit
@@ -78,7 +90,7 @@ struct MotionInput {
 struct LimitBinding {
   double t_start_s = 0, t_end_s = 0;
   int axis = 0;            ///< 0–6 (6 = turntable)
-  std::string kind;        ///< "vel" or "acc"
+  std::string kind;        ///< "vel", "acc" or "jerk"
   std::string where;       ///< e.g. "ring-1 at 312.5 mm"
   double speed_ratio = 1;  ///< lowest achieved / desired speed in the stretch
 };
@@ -89,9 +101,11 @@ struct MotionReport {
   double ink_speed_mm_s = 0;
   double transition_length_mm = 0;
   double lower_bound_s = 0;  ///< inked length / ink speed + transitions at their own speeds
-  std::array<double, kAxes> vel_limits{}, acc_limits{};
-  std::array<double, kAxes> max_vel{}, max_acc{};  ///< from finite differences of the samples
-  double max_vel_ratio = 0, max_acc_ratio = 0;
+  std::array<double, kAxes> vel_limits{}, acc_limits{}, jerk_limits{};
+  /// From finite differences of the samples (jerk: the third difference over one cycle).
+  std::array<double, kAxes> max_vel{}, max_acc{}, max_jerk{};
+  double max_vel_ratio = 0, max_acc_ratio = 0, max_jerk_ratio = 0;
+  double jerk_window_s = 0;          ///< the time law's smoothing window used
   double table_travel_rad = 0;       ///< total turntable rotation
   double min_wrist_singularity = 1;  ///< smallest |sin q5| along the path
   std::vector<LimitBinding> bindings;

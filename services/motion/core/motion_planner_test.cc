@@ -1,13 +1,18 @@
 // The motion planner on simulated balls in the default cell: the sampled trajectory is checked by
-// forward kinematics and finite differences, not by trusting the planner's own numbers.
+// forward kinematics and finite differences, not by trusting the planner's own numbers. The limit
+// checks run on the samples as traj.csv carries them to the executor (written and read back).
 #include "services/motion/core/motion_planner.h"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <limits>
 #include <numbers>
+#include <string>
 
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "gtest/gtest.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
@@ -18,11 +23,56 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-struct Planned {
-  Cell cell;
-  MotionInput input;
-  MotionResult motion;
+// traj.csv writes angles with 9 decimals (trajectory.h): each is off by at most 0.5e-9 rad, so
+// the third difference over one cycle — |1| + |3| + |3| + |1| = 8 samples' worth — is off by at
+// most 4e-9 rad / dt³ = 4 rad/s³ at 1 ms, under 1 % of the default jerk limits (500 rad/s³).
+// That is why jerk is checked over one cycle: a wider window would also average away an
+// acceleration step (Δa over a window w reads as Δa / w), which one cycle shows whole.
+constexpr double kCsvAngleQuantumRad = 1e-9;
+double CsvJerkNoise(double dt) { return 8 * 0.5 * kCsvAngleQuantumRad / (dt * dt * dt); }
+
+// The trajectory as the executor gets it: written to traj.csv and read back.
+Trajectory ThroughCsv(const Trajectory& traj, const std::string& name) {
+  const std::string path =
+      absl::StrCat(::testing::TempDir(), "/motion_planner_test_", name, ".csv");
+  const absl::Status w = WriteTrajectoryCsv(path, traj);
+  EXPECT_TRUE(w.ok()) << w;
+  auto back = ReadTrajectoryCsv(path, {});
+  EXPECT_TRUE(back.ok()) << back.status();
+  std::filesystem::remove(path);
+  return back.ok() ? *back : Trajectory{};
+}
+
+// Per axis the largest |finite difference| of the samples: velocity over one cycle,
+// acceleration and jerk as the second and third differences over one cycle each.
+struct Peaks {
+  std::array<double, kAxes> vel{}, acc{}, jerk{};
+  std::array<double, kAxes> jerk_t{};  // when the jerk peaked, s
 };
+Peaks FiniteDifferencePeaks(const Trajectory& traj) {
+  Peaks p;
+  const auto& q = traj.samples;
+  const double dt = traj.cycle_s;
+  for (std::size_t k = 1; k < q.size(); ++k) {
+    for (int j = 0; j < kAxes; ++j) {
+      p.vel[j] = std::max(p.vel[j], std::abs(q[k].q[j] - q[k - 1].q[j]) / dt);
+      if (k + 1 < q.size()) {
+        p.acc[j] =
+            std::max(p.acc[j], std::abs(q[k + 1].q[j] - 2 * q[k].q[j] + q[k - 1].q[j]) / (dt * dt));
+      }
+      if (k + 2 < q.size()) {
+        const double jk =
+            std::abs(q[k + 2].q[j] - 3 * q[k + 1].q[j] + 3 * q[k].q[j] - q[k - 1].q[j]) /
+            (dt * dt * dt);
+        if (jk > p.jerk[j]) {
+          p.jerk[j] = jk;
+          p.jerk_t[j] = q[k].t;
+        }
+      }
+    }
+  }
+  return p;
+}
 
 // Simulates a ball on the default cell's holder (random orientation), scans and plans.
 absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
@@ -79,6 +129,21 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
   ASSERT_GT(traj.samples.size(), 1000u);
   const Kinematics kin(cell.robot);
   const double dt = traj.cycle_s;
+
+  // Every joint's velocity, acceleration and jerk limit, by finite differences of the samples
+  // read back from traj.csv; the file's rounding is allowed for (see CsvJerkNoise).
+  const std::string name(sim::GroovePatternName(GetParam()));
+  const Peaks csv = FiniteDifferencePeaks(ThroughCsv(traj, name));
+  const double noise = CsvJerkNoise(dt);
+  std::string jerks;
+  for (int j = 0; j < kAxes; ++j) {
+    ASSERT_LT(noise, 0.01 * cell.limits.jerk[j]);  // the window is one the file cannot fake
+    EXPECT_LE(csv.vel[j], cell.limits.vel[j] * (1 + 1e-6)) << "q" << j + 1;
+    EXPECT_LE(csv.acc[j], cell.limits.acc[j] + 4 * 0.5e-9 / (dt * dt)) << "q" << j + 1;
+    EXPECT_LE(csv.jerk[j], cell.limits.jerk[j] + noise)
+        << "q" << j + 1 << " at t = " << csv.jerk_t[j] << " s";
+    jerks += absl::StrFormat(" q%d %.0f", j + 1, csv.jerk[j]);
+  }
 
   // Joint limits by finite differences of the samples.
   double worst_vel = 0, worst_acc = 0, worst_acc_at = 0;
@@ -149,6 +214,11 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
   EXPECT_LE(worst_angle, 1.0 * kDeg);
   EXPECT_GT(speed_checked, traj.samples.size() / 4);
   EXPECT_LE(worst_speed, 0.02);
+  std::printf(
+      "%s: cycle/bound %.3f (%.2f s / %.2f s), jerk window %.0f ms, peak jerk rad/s³ "
+      "(limit %.0f, from traj.csv):%s\n",
+      name.c_str(), rep.cycle_time_s / rep.lower_bound_s, rep.cycle_time_s, rep.lower_bound_s,
+      1000 * rep.jerk_window_s, cell.limits.jerk[0], jerks.c_str());
   EXPECT_LE(rep.cycle_time_s, 1.15 * rep.lower_bound_s);
   // The valve is open about as long as the inked length takes.
   double open = 0;
@@ -173,15 +243,11 @@ TEST(MotionPlanner, ManyOrientations) {
     auto r = PlanMotion(cell, *input, {});
     EXPECT_TRUE(r.ok()) << "seed " << seed << ": " << r.status();
     if (!r.ok()) continue;
-    const auto& smp = r->trajectory.samples;
-    const double dt = r->trajectory.cycle_s;
+    const Peaks p = FiniteDifferencePeaks(r->trajectory);
     double worst = 0;
-    for (std::size_t k = 1; k + 1 < smp.size(); ++k) {
-      for (int j = 0; j < 7; ++j) {
-        worst = std::max(worst, std::abs(smp[k + 1].q[j] - smp[k].q[j]) / dt / cell.limits.vel[j]);
-        worst = std::max(worst, std::abs(smp[k + 1].q[j] - 2 * smp[k].q[j] + smp[k - 1].q[j]) /
-                                    (dt * dt) / cell.limits.acc[j]);
-      }
+    for (int j = 0; j < kAxes; ++j) {
+      worst = std::max({worst, p.vel[j] / cell.limits.vel[j], p.acc[j] / cell.limits.acc[j],
+                        p.jerk[j] / cell.limits.jerk[j]});
     }
     EXPECT_LE(worst, 1.0) << "seed " << seed;
     EXPECT_LE(r->report.cycle_time_s, 1.15 * r->report.lower_bound_s) << "seed " << seed;
