@@ -1,11 +1,14 @@
 #include "services/motion/core/cell.h"
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
 #include <initializer_list>
 #include <numbers>
 #include <span>
+#include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -134,6 +137,170 @@ absl::StatusOr<Eigen::Isometry3d> Transform(const json& j, absl::string_view fie
   return T;
 }
 
+constexpr const char* kRoleNames[] = {"axis", "valve_io", "estop_input"};
+constexpr std::size_t kMaxBusSlaves = 72;
+constexpr int kMaxIoBit = 8191;
+
+// An unsigned 32-bit field: a JSON integer or a "0x…" hex string (identities read as hex).
+absl::StatusOr<std::uint32_t> U32(const json& j, absl::string_view field) {
+  if (j.is_number_unsigned()) {
+    const std::uint64_t v = j.get<std::uint64_t>();
+    if (v <= 0xFFFFFFFFu) return static_cast<std::uint32_t>(v);
+  } else if (j.is_string()) {
+    const std::string t = j.get<std::string>();
+    if (t.size() > 2 && t.size() <= 10 && t[0] == '0' && (t[1] == 'x' || t[1] == 'X') &&
+        std::all_of(t.begin() + 2, t.end(),
+                    [](char c) { return std::isxdigit(static_cast<unsigned char>(c)) != 0; })) {
+      return static_cast<std::uint32_t>(std::stoul(t.substr(2), nullptr, 16));
+    }
+  }
+  return absl::InvalidArgumentError(absl::StrCat("cell field '", field,
+                                                 "' must be an unsigned 32-bit integer or a "
+                                                 "\"0x…\" hex string, got ",
+                                                 j.dump().substr(0, 64)));
+}
+
+absl::StatusOr<int> Int(const json& j, absl::string_view field) {
+  if (!j.is_number_integer()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field '", field, "' must be an integer, got ", j.dump().substr(0, 64)));
+  }
+  const std::int64_t v = j.get<std::int64_t>();
+  if (v < -1000000 || v > 1000000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field '", field, "' = ", v, " is out of range"));
+  }
+  return static_cast<int>(v);
+}
+
+std::string Hex(std::uint32_t v) {
+  char b[16];
+  std::snprintf(b, sizeof b, "0x%08X", v);
+  return b;
+}
+
+absl::StatusOr<std::vector<BusSlave>> BusFromJson(const json& j) {
+  INKCELL_RETURN_IF_ERROR(CheckObject(j, "bus", {"slaves"}));
+  const json& list = j["slaves"];
+  if (!list.is_array() || list.size() > kMaxBusSlaves) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cell field 'bus.slaves' must be an array of at most ", kMaxBusSlaves, " slaves"));
+  }
+  std::vector<BusSlave> bus;
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const json& e = list[i];
+    const std::string f = absl::StrCat("bus.slaves[", i, "]");
+    INKCELL_RETURN_IF_ERROR(CheckObject(e, f, {"position", "role", "vendor", "product", "revision"},
+                                        {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
+                                         "estop_bit", "axis_name_object"}));
+    BusSlave b;
+    INKCELL_ASSIGN_OR_RETURN(int position, Int(e["position"], f + ".position"));
+    if (position != static_cast<int>(i) + 1) {
+      return absl::InvalidArgumentError(absl::StrCat("cell field '", f, ".position' = ", position,
+                                                     ": slaves are listed by position, expected ",
+                                                     i + 1));
+    }
+    const json& role = e["role"];
+    const auto* r = std::find_if(std::begin(kRoleNames), std::end(kRoleNames),
+                                 [&](const char* n) { return role.is_string() && role == n; });
+    if (r == std::end(kRoleNames)) {
+      return absl::InvalidArgumentError(absl::StrCat("cell field '", f,
+                                                     ".role' = ", role.dump().substr(0, 64),
+                                                     " must be \"axis\", \"valve_io\" or "
+                                                     "\"estop_input\""));
+    }
+    b.role = static_cast<BusSlave::Role>(r - std::begin(kRoleNames));
+    if (b.role == BusSlave::Role::kAxis) {
+      if (!e.contains("axis")) {
+        return absl::InvalidArgumentError(absl::StrCat("missing cell field '", f, ".axis'"));
+      }
+      INKCELL_ASSIGN_OR_RETURN(b.axis, Int(e["axis"], f + ".axis"));
+    } else if (e.contains("axis")) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("cell field '", f, ".axis' is for role axis only"));
+    }
+    INKCELL_ASSIGN_OR_RETURN(b.vendor, U32(e["vendor"], f + ".vendor"));
+    INKCELL_ASSIGN_OR_RETURN(b.product, U32(e["product"], f + ".product"));
+    INKCELL_ASSIGN_OR_RETURN(b.revision, U32(e["revision"], f + ".revision"));
+    if (e.contains("revision_mask")) {
+      INKCELL_ASSIGN_OR_RETURN(b.revision_mask, U32(e["revision_mask"], f + ".revision_mask"));
+    }
+    for (const auto& [key, out] :
+         {std::pair<const char*, std::vector<std::uint32_t>*>{"rx_pdo", &b.rx_pdo},
+          {"tx_pdo", &b.tx_pdo}}) {
+      if (!e.contains(key)) continue;
+      const json& a = e[key];
+      if (!a.is_array() || a.size() > 64) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("cell field '", f, ".", key, "' must be an array of at most 64 entries"));
+      }
+      for (std::size_t k = 0; k < a.size(); ++k) {
+        INKCELL_ASSIGN_OR_RETURN(std::uint32_t v,
+                                 U32(a[k], absl::StrCat(f, ".", key, "[", k, "]")));
+        out->push_back(v);
+      }
+    }
+    if (e.contains("valve_bit")) {
+      INKCELL_ASSIGN_OR_RETURN(b.valve_bit, Int(e["valve_bit"], f + ".valve_bit"));
+    }
+    if (e.contains("estop_bit")) {
+      INKCELL_ASSIGN_OR_RETURN(b.estop_bit, Int(e["estop_bit"], f + ".estop_bit"));
+    }
+    if (e.contains("axis_name_object")) {
+      INKCELL_ASSIGN_OR_RETURN(std::uint32_t o,
+                               U32(e["axis_name_object"], f + ".axis_name_object"));
+      if (o > 0xFFFF) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "cell field '", f, ".axis_name_object' = ", Hex(o), " is not an object index"));
+      }
+      b.axis_name_object = static_cast<std::uint16_t>(o);
+    }
+    bus.push_back(std::move(b));
+  }
+  return bus;
+}
+
+absl::Status ValidateBus(const std::vector<BusSlave>& bus) {
+  if (bus.empty()) return absl::OkStatus();
+  if (bus.size() > kMaxBusSlaves) {
+    return absl::InvalidArgumentError(absl::StrCat("cell field 'bus.slaves' has ", bus.size(),
+                                                   " slaves, at most ", kMaxBusSlaves));
+  }
+  std::array<int, kAxes> seen{};
+  int valves = 0;
+  for (std::size_t i = 0; i < bus.size(); ++i) {
+    const BusSlave& b = bus[i];
+    const std::string f = absl::StrCat("bus.slaves[", i, "]");
+    if (b.role == BusSlave::Role::kAxis) {
+      if (b.axis < 1 || b.axis > kAxes)
+        return Invalid(f + ".axis", b.axis, absl::StrCat("must be in [1, ", kAxes, "]"));
+      if (seen[b.axis - 1]++) return Invalid(f + ".axis", b.axis, "is given twice");
+      if (b.axis_name_object != 0 && (b.axis_name_object < 0x2000 || b.axis_name_object > 0x5FFF)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("cell field '", f, ".axis_name_object' = ", Hex(b.axis_name_object),
+                         " is not a vendor object (0x2000..0x5FFF)"));
+      }
+    }
+    if (b.role == BusSlave::Role::kValveIo) ++valves;
+    if (b.valve_bit < 0 || b.valve_bit > kMaxIoBit)
+      return Invalid(f + ".valve_bit", b.valve_bit,
+                     absl::StrCat("must be in [0, ", kMaxIoBit, "]"));
+    if (b.estop_bit < -1 || b.estop_bit > kMaxIoBit)
+      return Invalid(f + ".estop_bit", b.estop_bit,
+                     absl::StrCat("must be in [-1, ", kMaxIoBit, "] (-1: none)"));
+  }
+  for (int a = 0; a < kAxes; ++a) {
+    if (!seen[a])
+      return absl::InvalidArgumentError(
+          absl::StrCat("cell field 'bus.slaves' has no slave for axis ", a + 1));
+  }
+  if (valves != 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("cell field 'bus.slaves' has ", valves, " valve_io slaves, expected 1"));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status Cell::Validate() const {
@@ -189,7 +356,7 @@ absl::Status Cell::Validate() const {
                                   limits.pos_max[i], "] rad"));
     }
   }
-  return absl::OkStatus();
+  return ValidateBus(bus);
 }
 
 Cell DefaultCell() {
@@ -247,7 +414,7 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
       CheckObject(j, "",
                   {"name", "robot", "limits", "T_F_P", "T_W_T", "T_T_B", "T_W_S",
                    "valve_on_delay_s", "valve_off_delay_s", "bus_cycle_s", "home"},
-                  {"description"}));
+                  {"description", "bus"}));
   Cell c;
   if (!j["name"].is_string()) {
     return absl::InvalidArgumentError(
@@ -289,6 +456,9 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
                            Number(j["valve_off_delay_s"], "valve_off_delay_s"));
   INKCELL_ASSIGN_OR_RETURN(c.bus_cycle_s, Number(j["bus_cycle_s"], "bus_cycle_s"));
   INKCELL_RETURN_IF_ERROR(NumberArray(j["home"], "home", c.home));
+  if (j.contains("bus")) {
+    INKCELL_ASSIGN_OR_RETURN(c.bus, BusFromJson(j["bus"]));
+  }
 
   INKCELL_RETURN_IF_ERROR(c.Validate());
   return c;
@@ -328,6 +498,33 @@ std::string CellToJson(const Cell& cell) {
   j["valve_off_delay_s"] = cell.valve_off_delay_s;
   j["bus_cycle_s"] = cell.bus_cycle_s;
   j["home"] = cell.home;
+  if (!cell.bus.empty()) {
+    ordered_json slaves = ordered_json::array();
+    for (std::size_t i = 0; i < cell.bus.size(); ++i) {
+      const BusSlave& b = cell.bus[i];
+      ordered_json e;
+      e["position"] = i + 1;
+      e["role"] = kRoleNames[static_cast<int>(b.role)];
+      if (b.role == BusSlave::Role::kAxis) e["axis"] = b.axis;
+      e["vendor"] = Hex(b.vendor);
+      e["product"] = Hex(b.product);
+      e["revision"] = Hex(b.revision);
+      e["revision_mask"] = Hex(b.revision_mask);
+      for (const auto& [key, v] :
+           {std::pair<const char*, const std::vector<std::uint32_t>*>{"rx_pdo", &b.rx_pdo},
+            {"tx_pdo", &b.tx_pdo}}) {
+        if (v->empty()) continue;
+        ordered_json a = ordered_json::array();
+        for (std::uint32_t x : *v) a.push_back(Hex(x));
+        e[key] = a;
+      }
+      if (b.role == BusSlave::Role::kValveIo) e["valve_bit"] = b.valve_bit;
+      if (b.role != BusSlave::Role::kAxis) e["estop_bit"] = b.estop_bit;
+      if (b.axis_name_object != 0) e["axis_name_object"] = Hex(b.axis_name_object);
+      slaves.push_back(e);
+    }
+    j["bus"]["slaves"] = slaves;
+  }
   return j.dump(2) + "\n";
 }
 

@@ -10,7 +10,9 @@
 #pragma once
 
 #include <array>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "Eigen/Geometry"
 #include "absl/status/status.h"
@@ -40,6 +42,27 @@ struct AxisLimits {
   std::array<double, kAxes> jerk{};     ///< rad/s³ (> 0; informational for now)
 };
 
+/// One slave of the cell's EtherCAT chain, by position (the cell file's optional "bus" section):
+/// the identity it must have, what it is for, and where needed the PDO entries wanted and the
+/// bit of each I/O signal. Without a bus section the chain is the default one (7 inkcell CSP
+/// drives q1..q7, then the valve I/O with valve and e-stop on bit 0).
+struct BusSlave {
+  enum class Role { kAxis, kValveIo, kEstopInput };
+  Role role = Role::kAxis;
+  int axis = 1;  ///< kAxis: 1..7 (q1..q6 the robot, q7 the turntable)
+  std::uint32_t vendor = 0;
+  std::uint32_t product = 0;
+  std::uint32_t revision = 0;
+  std::uint32_t revision_mask = 0xFFFFFFFF;  ///< revision bits compared (0: any revision)
+  /// kAxis: wanted RxPDO / TxPDO entries (index << 16 | subindex << 8 | bits), written where the
+  /// drive lets the master configure its PDOs; empty: the drive's mapping as it is.
+  std::vector<std::uint32_t> rx_pdo, tx_pdo;
+  int valve_bit = 0;                   ///< kValveIo: output bit of the ink valve
+  int estop_bit = 0;                   ///< kValveIo / kEstopInput: input bit; -1 none
+  std::uint16_t axis_name_object = 0;  ///< kAxis: vendor object for the axis name; 0 none
+  bool operator==(const BusSlave&) const = default;
+};
+
 /// The whole cell. A default-constructed Cell has zero limits and identity transforms and does
 /// not validate; start from DefaultCell() or LoadCell().
 struct Cell {
@@ -62,11 +85,15 @@ struct Cell {
   double bus_cycle_s = 0.001;        ///< EtherCAT cycle = trajectory sample period, s
   /// Robot configuration the cell starts from and returns to (rad).
   std::array<double, 6> home{};
+  /// The EtherCAT chain by position (index 0 = the first slave); empty: the default chain.
+  std::vector<BusSlave> bus;
 
   /// OK, or INVALID_ARGUMENT naming the first bad field and its value: every number finite;
   /// |a2|, |a3| in (50, 2000) mm; d1, d4, d5, d6 in (0, 1000] mm; per axis pos_min < pos_max and
   /// vel, acc, jerk > 0; transforms proper rigid (rotation orthonormal to 1e-6, det +1); valve
-  /// delays in [0, 0.5] s; bus_cycle_s in [0.0001, 0.01] s; home within the position limits.
+  /// delays in [0, 0.5] s; bus_cycle_s in [0.0001, 0.01] s; home within the position limits;
+  /// bus empty or ≤ 72 slaves with every axis 1..7 exactly once, exactly one valve_io, bits in
+  /// [0, 8191] (e-stop −1 for none), axis_name_object 0 or in 0x2000..0x5FFF.
   absl::Status Validate() const;
 };
 
@@ -82,8 +109,12 @@ absl::StatusOr<Cell> LoadCell(const std::string& path);
 /// "description", "robot" {d1, a2, a3, d4, d5, d6} (mm), "limits" {pos_min, pos_max, vel, acc,
 /// jerk} (arrays of 7 numbers: joints 1–6 then the turntable; rad, rad/s, rad/s², rad/s³),
 /// "T_F_P", "T_W_T", "T_T_B", "T_W_S" (4×4 row-major, mm), "valve_on_delay_s",
-/// "valve_off_delay_s", "bus_cycle_s" (s), "home" (6 numbers, rad). Unknown keys at any level
-/// are INVALID_ARGUMENT so a typo cannot pass silently.
+/// "valve_off_delay_s", "bus_cycle_s" (s), "home" (6 numbers, rad); optional "bus" {"slaves":
+/// [{"position": 1, "role": "axis"|"valve_io"|"estop_input", "axis": 1..7, "vendor",
+/// "product", "revision", optional "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
+/// "estop_bit", "axis_name_object"}]} — identities and PDO entries as numbers or "0x…" hex
+/// strings, positions 1, 2, … in order. Unknown keys at any level are INVALID_ARGUMENT so a
+/// typo cannot pass silently.
 absl::StatusOr<Cell> CellFromJson(absl::string_view text);
 /// The JSON text CellFromJson reads (keys in the order above, doubles in shortest round-trip
 /// form, so CellFromJson(CellToJson(c)) reproduces c exactly).

@@ -51,6 +51,7 @@ void ExpectCellsEqual(const Cell& a, const Cell& b) {
   EXPECT_EQ(a.valve_off_delay_s, b.valve_off_delay_s);
   EXPECT_EQ(a.bus_cycle_s, b.bus_cycle_s);
   EXPECT_EQ(a.home, b.home);
+  EXPECT_EQ(a.bus, b.bus);
 }
 
 // The default cell's JSON with one edit applied.
@@ -127,6 +128,97 @@ TEST(CellTest, DeployFileEqualsDefaultCell) {
   const absl::StatusOr<Cell> loaded = LoadCell(DefaultCellPath());
   ASSERT_TRUE(loaded.ok()) << loaded.status();
   ExpectCellsEqual(*loaded, DefaultCell());
+}
+
+// A bus section: 7 drives (q7 first, one with its own PDO entries and name object), the valve
+// I/O with valve bit 3 and no e-stop, an e-stop input on bit 5.
+std::vector<BusSlave> TestBus() {
+  std::vector<BusSlave> bus;
+  for (int k = 0; k < 7; ++k) {
+    BusSlave b;
+    b.axis = k == 0 ? 7 : k;
+    b.vendor = 0x0ACE;
+    b.product = 0x00402001 + (k % 2);
+    b.revision = 0x00010002;
+    b.revision_mask = 0xFFFF0000;
+    bus.push_back(b);
+  }
+  bus[1].rx_pdo = {0x60400010, 0x607A0020};
+  bus[1].tx_pdo = {0x60410010, 0x60640020};
+  bus[1].axis_name_object = 0x2000;
+  BusSlave valve;
+  valve.role = BusSlave::Role::kValveIo;
+  valve.vendor = 0x0ACE;
+  valve.product = 0x1001;
+  valve.revision = 1;
+  valve.valve_bit = 3;
+  valve.estop_bit = -1;
+  bus.push_back(valve);
+  BusSlave estop = valve;
+  estop.role = BusSlave::Role::kEstopInput;
+  estop.valve_bit = 0;
+  estop.estop_bit = 5;
+  bus.push_back(estop);
+  return bus;
+}
+
+TEST(CellTest, BusSectionRoundTripsAndAbsentMeansTheDefaultChain) {
+  EXPECT_TRUE(DefaultCell().bus.empty());
+  EXPECT_EQ(nlohmann::json::parse(CellToJson(DefaultCell())).count("bus"), 0u);
+  Cell c = DefaultCell();
+  c.bus = TestBus();
+  ASSERT_TRUE(c.Validate().ok()) << c.Validate();
+  const std::string text = CellToJson(c);
+  const absl::StatusOr<Cell> back = CellFromJson(text);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ExpectCellsEqual(*back, c);
+  // Hex strings and plain numbers alike.
+  const nlohmann::json j = nlohmann::json::parse(text);
+  EXPECT_EQ(j["bus"]["slaves"][1]["product"], "0x00402002");
+  EXPECT_EQ(j["bus"]["slaves"][7]["role"], "valve_io");
+  nlohmann::json k = j;
+  k["bus"]["slaves"][0]["vendor"] = 2766;
+  const absl::StatusOr<Cell> numbers = CellFromJson(k.dump());
+  ASSERT_TRUE(numbers.ok()) << numbers.status();
+  EXPECT_EQ(numbers->bus[0].vendor, 0x0ACEu);
+}
+
+TEST(CellTest, BadBusSectionNamesTheSlaveField) {
+  Cell c = DefaultCell();
+  c.bus = TestBus();
+  const nlohmann::json good = nlohmann::json::parse(CellToJson(c));
+  const std::vector<std::pair<std::function<void(nlohmann::json&)>, std::string>> cases = {
+      {[](auto& j) { j["bus"]["slaves"][2]["axis"] = 1; },
+       "cell field 'bus.slaves[2].axis' = 1 is given twice"},
+      {[](auto& j) { j["bus"]["slaves"][2]["axis"] = 8; },
+       "cell field 'bus.slaves[2].axis' = 8 must be in [1, 7]"},
+      {[](auto& j) { j["bus"]["slaves"][3]["position"] = 7; },
+       "cell field 'bus.slaves[3].position' = 7: slaves are listed by position, expected 4"},
+      {[](auto& j) { j["bus"]["slaves"][0]["role"] = "drive"; },
+       "cell field 'bus.slaves[0].role' = \"drive\" must be \"axis\", \"valve_io\" or "
+       "\"estop_input\""},
+      {[](auto& j) { j["bus"]["slaves"][0]["vendor"] = "0xACEG"; },
+       "cell field 'bus.slaves[0].vendor' must be an unsigned 32-bit integer or a \"0x…\" hex "
+       "string, got \"0xACEG\""},
+      {[](auto& j) { j["bus"]["slaves"][0]["vendor_id"] = 1; },
+       "unknown cell field 'bus.slaves[0].vendor_id'"},
+      {[](auto& j) { j["bus"]["slaves"][8]["estop_bit"] = -2; },
+       "cell field 'bus.slaves[8].estop_bit' = -2 must be in [-1, 8191] (-1: none)"},
+      {[](auto& j) { j["bus"]["slaves"][8]["role"] = "valve_io"; },
+       "cell field 'bus.slaves' has 2 valve_io slaves, expected 1"},
+      {[](auto& j) { j["bus"]["slaves"].erase(0); },
+       "cell field 'bus.slaves[0].position' = 2: slaves are listed by position, expected 1"},
+      {[](auto& j) { j["bus"]["slaves"][1]["axis_name_object"] = "0x6040"; },
+       "cell field 'bus.slaves[1].axis_name_object' = 0x00006040 is not a vendor object "
+       "(0x2000..0x5FFF)"},
+  };
+  for (const auto& [edit, want] : cases) {
+    nlohmann::json j = good;
+    edit(j);
+    const absl::StatusOr<Cell> cell = CellFromJson(j.dump());
+    EXPECT_EQ(cell.status().code(), absl::StatusCode::kInvalidArgument) << want;
+    EXPECT_EQ(cell.status().message(), want);
+  }
 }
 
 TEST(CellTest, MissingFileIsNotFound) {

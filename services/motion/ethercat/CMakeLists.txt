@@ -44,7 +44,7 @@ target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_moti
 # CiA 402 (pure), the clocks, and the master against the slave simulator in-process (in-memory
 # link; the synchronous bus on virtual time, one run on the wall clock to compare): ≈ 2 s.
 inkcell_test(NAME ethercat_master_test
-  SOURCES cia402_test.cc master_test.cc sii_test.cc
+  SOURCES cia402_test.cc master_test.cc sii_test.cc profile_bringup_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
   TIMEOUT 60)
 

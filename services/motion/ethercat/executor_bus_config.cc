@@ -27,6 +27,23 @@ BusConfig MakeBusConfig(const motion::Cell& cell, const ExecutorOptions& o) {
     d.max_position_counts = ToCounts(cell.limits.pos_max[j] + margin, o.counts_per_rad[j]);
     cfg.drive_settings.push_back(d);
   }
+  // The cell file's bus section, when it has one; else the default chain of io_slaves.
+  for (const motion::BusSlave& b : cell.bus) {
+    SlaveSpec s;
+    s.role = b.role == motion::BusSlave::Role::kAxis      ? SlaveRole::kAxis
+             : b.role == motion::BusSlave::Role::kValveIo ? SlaveRole::kValveIo
+                                                          : SlaveRole::kEstopInput;
+    s.axis = b.axis - 1;
+    s.identity = {b.vendor, b.product, b.revision};
+    s.revision_mask = b.revision_mask;
+    s.rx_entries = b.rx_pdo;
+    s.tx_entries = b.tx_pdo;
+    s.valve_bit = b.valve_bit;
+    s.estop_bit = b.estop_bit;
+    s.axis_name_object = b.axis_name_object;
+    cfg.slaves.push_back(s);
+  }
+  if (!cfg.slaves.empty()) cfg.io_slaves = static_cast<int>(cfg.slaves.size()) - kAxes;
   return cfg;
 }
 
