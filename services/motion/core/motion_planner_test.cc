@@ -281,6 +281,44 @@ TEST(MotionPlanner, SlowJointsBindAndAreReported) {
   EXPECT_LE(r->report.max_vel[6], 1.0001);
 }
 
+// A cell with a third of the default jerk limits: the law stays within them by finite
+// differences, widens its window (2·acc / jerk) and reports where jerk set the speed.
+TEST(MotionPlanner, TightJerkLimitsAreHonoured) {
+  Cell cell = DefaultCell();
+  auto input = InputFor(cell, 7, sim::GroovePattern::kPaper);
+  ASSERT_TRUE(input.ok()) << input.status();
+  const auto base = PlanMotion(cell, *input, {});
+  ASSERT_TRUE(base.ok()) << base.status();
+  cell.limits.jerk.fill(150.0);
+  auto r = PlanMotion(cell, *input, {});
+  ASSERT_TRUE(r.ok()) << r.status();
+  const Peaks p = FiniteDifferencePeaks(r->trajectory);
+  for (int j = 0; j < kAxes; ++j) EXPECT_LE(p.jerk[j], 150.0) << "q" << j + 1;
+  EXPECT_NEAR(r->report.jerk_window_s, 2 * 20.0 / 150.0, 1e-12);  // the turntable's 20 rad/s²
+  for (int j = 0; j < kAxes; ++j) EXPECT_EQ(r->report.max_jerk[j], p.jerk[j]);
+  EXPECT_GT(r->report.cycle_time_s, base->report.cycle_time_s);
+  std::printf("jerk limits 500 → 150 rad/s³: cycle %.2f → %.2f s, window %.0f → %.0f ms\n",
+              base->report.cycle_time_s, r->report.cycle_time_s, 1000 * base->report.jerk_window_s,
+              1000 * r->report.jerk_window_s);
+}
+
+// The path's own jerk limit sets the window when it is the tighter one.
+TEST(MotionPlanner, PathJerkLimitSetsTheWindow) {
+  const Cell cell = DefaultCell();
+  auto input = InputFor(cell, 8, sim::GroovePattern::kPaper);
+  ASSERT_TRUE(input.ok()) << input.status();
+  MotionOptions o;
+  o.path_jerk_mm_s3 = 20'000;  // 2 · 2000 / 20 000 = 0.2 s > the axes' 0.08 s
+  auto r = PlanMotion(cell, *input, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NEAR(r->report.jerk_window_s, 0.2, 1e-12);
+  o.path_jerk_mm_s3 = -1;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+  o = MotionOptions{};
+  o.jerk_window_s = 5;
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(MotionPlanner, ScanFromAnotherCellIsRefused) {
   const Cell cell = DefaultCell();
   std::vector<planning::InkCurve> curves(1);
