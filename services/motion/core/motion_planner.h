@@ -118,9 +118,9 @@ struct PathSample {
   Eigen::Vector3d p_B;   ///< pen tip target, mm
   Eigen::Vector3d n_B;   ///< outward normal (pen axis = −n)
   double s_mm = 0;       ///< path length from the start
-  double t_s = 0;        ///< time the pen is there
+  double t_s = 0;        ///< time the pen is there (on the jerk-smoothed profile)
   double v_desired = 0;  ///< mm/s
-  double v = 0;          ///< planned speed, mm/s
+  double v = 0;          ///< planned speed there (the jerk-smoothed profile's), mm/s
   bool ink = false;      ///< on a curve (valve open)
   bool limited = false;  ///< speed set by a joint limit
   std::array<double, kAxes> q{};
