@@ -1,14 +1,16 @@
 // A bring-up that assumes nothing about the slaves, as an independent master does it: the chain
 // (csp-drive, compact-drive, terminal-io, valve-io) is configured only from what each slave's
-// SII says (mailbox and process data sync managers, PDO sizes, FMMU usage, DC operation mode),
-// the propagation delays and clock offsets are measured from the DC receive times and written
-// to 0x0928/0x0920, and the drives are switched on through the PDO entry offsets the SII names.
-// The simulator must accept all of it with the working counters of the ESC rules.
+// SII says (decoded by the master's parser, services/motion/ethercat/sii.h) (mailbox and process
+// data sync managers, PDO sizes, FMMU usage, DC operation mode), the propagation delays and clock
+// offsets are measured from the DC receive times and written to 0x0928/0x0920, and the drives are
+// switched on through the PDO entry offsets the SII names. The simulator must accept all of it with
+// the working counters of the ESC rules.
 #include <map>
 #include <vector>
 
 #include "gtest/gtest.h"
 #include "services/motion/ethercat/mailbox.h"
+#include "services/motion/ethercat/sii.h"
 #include "sim/ecat/device_profiles.h"
 #include "sim/ecat/slave_chain.h"
 #include "sim/ecat/test_bus.h"
@@ -24,8 +26,7 @@ using namespace testing;  // NOLINT: the test helpers
 // What the master learned about one slave.
 struct Learned {
   std::uint16_t station = 0;
-  ParsedSii sii;
-  std::vector<std::string> strings;
+  e::SiiInfo sii;  // the master's parser
   bool dc = false;
   MailboxLayout mailbox;
   bool has_mailbox = false;
@@ -58,45 +59,39 @@ TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
     ASSERT_EQ(bus.Apwr(p, e::reg::kStationAddress, TestBus::U16(s.station)).wkc, 1);
     // The EEPROM size from word 0x3E, then all of it.
     const std::uint32_t size_word = bus.SiiRead32(s.station, 0x3E) & 0xFFFF;
-    s.sii = Parse(ReadOverBus(bus, s.station, (size_word + 1) * 64));
-    ASSERT_TRUE(s.sii.ended);
-    s.strings = Strings(*s.sii.Find(10));
+    const std::vector<std::uint16_t> words = ReadOverBus(bus, s.station, (size_word + 1) * 64);
+    ASSERT_TRUE(e::SiiChainEnd(words, words.size()).ok()) << "the end marker is there";
+    absl::StatusOr<e::SiiInfo> sii = e::ParseSii(words);
+    ASSERT_TRUE(sii.ok()) << sii.status();
+    s.sii = *std::move(sii);
     s.dc = (bus.Fprd(s.station, e::reg::kFeatures, 2).u16() & 0x0004) != 0;
-    EXPECT_EQ(s.dc, s.sii.Find(60) != nullptr) << "DC category only where the ESC has DC";
+    EXPECT_EQ(s.dc, !s.sii.dc_modes.empty()) << "DC category only where the ESC has DC";
   }
   // Sync managers from the SyncM category: mailboxes now, process data sized from the PDOs.
   for (Learned& s : slaves) {
-    const Category& sm = *s.sii.Find(41);
-    for (const std::uint16_t cat : {std::uint16_t{50}, std::uint16_t{51}}) {
-      for (const Pdo& pdo : Pdos(*s.sii.Find(cat), s.strings)) {
+    for (const auto* pdos : {&s.sii.tx_pdos, &s.sii.rx_pdos}) {
+      for (const e::SiiPdo& pdo : *pdos) {
         std::size_t bits = 0;
-        for (const auto& en : pdo.e) {
-          const auto index = std::get<0>(en);
-          if (index == e::obj::kControlword) s.controlword = s.sm_bytes[pdo.sm] + bits / 8;
-          if (index == e::obj::kStatusword) s.statusword = s.sm_bytes[pdo.sm] + bits / 8;
-          bits += static_cast<std::size_t>(std::get<4>(en));
+        for (const e::SiiPdoEntry& en : pdo.entries) {
+          if (en.index == e::obj::kControlword) s.controlword = s.sm_bytes[pdo.sm] + bits / 8;
+          if (en.index == e::obj::kStatusword) s.statusword = s.sm_bytes[pdo.sm] + bits / 8;
+          bits += en.bits;
         }
         s.sm_bytes[pdo.sm] += (bits + 7) / 8;
       }
     }
-    for (std::size_t k = 0; k * 8 < sm.data.size(); ++k) {
-      const std::uint16_t start = Le16(sm.data, 8 * k);
-      const std::uint16_t length = Le16(sm.data, 8 * k + 2);
-      const std::uint8_t control = sm.data[8 * k + 4];
-      const int type = sm.data[8 * k + 7];
-      if (type == 1 || type == 2) {
+    for (const e::SiiSyncManager& m : s.sii.sync_managers) {
+      if (m.type == e::SiiSmType::kMailboxOut || m.type == e::SiiSmType::kMailboxIn) {
         EXPECT_EQ(
-            bus.Fpwr(s.station, e::reg::Sm(static_cast<int>(k)), SmBlock(start, length, control))
-                .wkc,
-            1);
+            bus.Fpwr(s.station, e::reg::Sm(m.index), SmBlock(m.start, m.length, m.control)).wkc, 1);
         s.has_mailbox = true;
-        (type == 1 ? s.mailbox.out : s.mailbox.in) = start;
-        s.mailbox.size = length;
+        (m.type == e::SiiSmType::kMailboxOut ? s.mailbox.out : s.mailbox.in) = m.start;
+        s.mailbox.size = m.length;
       }
-      if (type == 3) s.out_sm = static_cast<int>(k);
-      if (type == 4) s.in_sm = static_cast<int>(k);
+      if (m.type == e::SiiSmType::kOutputs) s.out_sm = m.index;
+      if (m.type == e::SiiSmType::kInputs) s.in_sm = m.index;
     }
-    EXPECT_EQ(s.has_mailbox, s.sii.header[0x1C] != 0);
+    EXPECT_EQ(s.has_mailbox, s.sii.mailbox_protocols != 0);
   }
   for (Learned& s : slaves) {
     EXPECT_EQ(bus.RequestState(s.station, 0x02).first, 0x02) << s.station;
@@ -125,25 +120,23 @@ TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
     logical += static_cast<std::uint32_t>(s.sm_bytes[s.in_sm]);
   }
   for (Learned& s : slaves) {
-    const Category& sm = *s.sii.Find(41);
+    const std::vector<e::SiiSyncManager>& sm = s.sii.sync_managers;
     for (int k : {s.out_sm, s.in_sm}) {
-      const auto at = static_cast<std::size_t>(8 * k);
-      EXPECT_EQ(bus.Fpwr(s.station, e::reg::Sm(k),
-                         SmBlock(Le16(sm.data, at), static_cast<std::uint16_t>(s.sm_bytes[k]),
-                                 sm.data[at + 4]))
-                    .wkc,
-                1);
+      EXPECT_EQ(
+          bus.Fpwr(s.station, e::reg::Sm(k),
+                   SmBlock(sm[k].start, static_cast<std::uint16_t>(s.sm_bytes[k]), sm[k].control))
+              .wkc,
+          1);
     }
-    const Category& fmmu = *s.sii.Find(40);
-    for (std::size_t f = 0; f < fmmu.data.size(); ++f) {
-      const std::uint8_t use = fmmu.data[f];
-      if (use != 1 && use != 2) continue;
-      const int k = use == 1 ? s.out_sm : s.in_sm;
+    for (std::size_t f = 0; f < s.sii.fmmus.size(); ++f) {
+      const e::SiiFmmuUse use = s.sii.fmmus[f];
+      if (use != e::SiiFmmuUse::kOutputs && use != e::SiiFmmuUse::kInputs) continue;
+      const bool out = use == e::SiiFmmuUse::kOutputs;
+      const int k = out ? s.out_sm : s.in_sm;
       EXPECT_EQ(bus.Fpwr(s.station, e::reg::Fmmu(static_cast<int>(f)),
-                         FmmuBlock(use == 1 ? s.out_logical : s.in_logical,
-                                   static_cast<std::uint16_t>(s.sm_bytes[k]),
-                                   Le16(sm.data, static_cast<std::size_t>(8 * k)),
-                                   use == 1 ? 2 : 1))  // outputs: write, inputs: read
+                         FmmuBlock(out ? s.out_logical : s.in_logical,
+                                   static_cast<std::uint16_t>(s.sm_bytes[k]), sm[k].start,
+                                   out ? 2 : 1))  // outputs: write, inputs: read
                     .wkc,
                 1);
     }
@@ -178,10 +171,11 @@ TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
   // SYNC0 per the first DC operation mode's AssignActivate.
   for (const Learned& s : slaves) {
     if (!s.dc) continue;
-    const Category& dc = *s.sii.Find(60);
-    EXPECT_EQ(s.strings.at(dc.data[18] - 1u), "DC SYNC0");
+    const e::SiiDcMode& dc = s.sii.dc_modes.at(0);
+    EXPECT_EQ(dc.name, "DC SYNC0");
     bus.Fpwr(s.station, e::reg::kDcSync0Cycle, TestBus::U32(1000000));
-    bus.Fpwr(s.station, e::reg::kDcActivation, {static_cast<std::uint8_t>(Le16(dc.data, 14) >> 8)});
+    bus.Fpwr(s.station, e::reg::kDcActivation,
+             {static_cast<std::uint8_t>(dc.assign_activate >> 8)});
   }
   for (const Learned& s : slaves) EXPECT_EQ(bus.RequestState(s.station, 0x04).first, 0x04);
   for (const Learned& s : slaves) EXPECT_EQ(bus.RequestState(s.station, 0x08).first, 0x08);
