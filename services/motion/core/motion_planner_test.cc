@@ -26,8 +26,9 @@ constexpr double kDeg = std::numbers::pi / 180.0;
 // traj.csv writes angles with 9 decimals (trajectory.h): each is off by at most 0.5e-9 rad, so
 // the third difference over one cycle — |1| + |3| + |3| + |1| = 8 samples' worth — is off by at
 // most 4e-9 rad / dt³ = 4 rad/s³ at 1 ms, under 1 % of the default jerk limits (500 rad/s³).
-// That is why jerk is checked over one cycle: a wider window would also average away an
-// acceleration step (Δa over a window w reads as Δa / w), which one cycle shows whole.
+// That is why jerk is checked over one cycle: a wider window w would also average away an
+// acceleration step (it reads Δa as at most Δa / w), which one cycle shows at Δa / (2 dt) or
+// more (trajectory_test.cc checks both on the file).
 constexpr double kCsvAngleQuantumRad = 1e-9;
 double CsvJerkNoise(double dt) { return 8 * 0.5 * kCsvAngleQuantumRad / (dt * dt * dt); }
 

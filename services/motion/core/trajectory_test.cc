@@ -113,6 +113,48 @@ TEST(TrajectoryCsvTest, RoundTripIsExactToPrintedPrecision) {
   EXPECT_EQ(*ReadFileToString(path), *ReadFileToString(again));
 }
 
+// What the file's 9 decimals do to jerk measured by finite differences: a constant jerk read
+// back over one cycle is off by at most 8 × 0.5e-9 rad / dt³ (4 rad/s³ at 1 ms, the bound the
+// planner's tests allow for), while a step of acceleration between two samples shows at least
+// half over that window (a third difference with a step of w reads a step Δa as Δa / w or less).
+TEST(TrajectoryCsvTest, ThirdDifferencesOverOneCycleKeepJerkToTheFilesPrecision) {
+  Trajectory traj;
+  traj.cycle_s = 0.001;
+  const double dt = traj.cycle_s;
+  // Per axis q = offset + jerk·t³/6 over 2 s, offsets up to ±6 rad (the most digits), and on
+  // q7 an acceleration step of 1 rad/s² at t = 1 s.
+  const std::array<double, kAxes> jerk = {100, -250, 500, 37, -499, 1, 0};
+  for (int k = 0; k <= 2000; ++k) {
+    TrajectorySample s;
+    s.t = k * dt;
+    for (int j = 0; j < kAxes; ++j) {
+      s.q[j] = (j % 2 == 0 ? 6.1 : -5.9) + jerk[j] * s.t * s.t * s.t / 6;
+    }
+    s.q[6] += s.t > 1.0 ? 0.5 * (s.t - 1.0) * (s.t - 1.0) : 0.0;
+    traj.samples.push_back(s);
+  }
+  const std::string path = TempDir() + "/jerk.csv";
+  ASSERT_TRUE(WriteTrajectoryCsv(path, traj).ok());
+  const absl::StatusOr<Trajectory> back = ReadTrajectoryCsv(path, {});
+  ASSERT_TRUE(back.ok()) << back.status();
+  const double noise = 8 * 0.5e-9 / (dt * dt * dt);
+  double worst = 0, step = 0;
+  for (std::size_t k = 1; k + 2 < back->samples.size(); ++k) {
+    const auto& q = back->samples;
+    for (int j = 0; j < kAxes; ++j) {
+      const double fd =
+          (q[k + 2].q[j] - 3 * q[k + 1].q[j] + 3 * q[k].q[j] - q[k - 1].q[j]) / (dt * dt * dt);
+      if (j < 6) worst = std::max(worst, std::abs(fd - jerk[j]));
+      if (j == 6) step = std::max(step, std::abs(fd));
+    }
+  }
+  EXPECT_LE(worst, noise);
+  EXPECT_GT(worst, 0.1);  // the rounding is there: the bound is not vacuous
+  // The step: 1 rad/s² reads as ≥ 500 rad/s³ over one cycle, the default jerk limit.
+  EXPECT_GE(step, 0.5 / dt - noise);
+  EXPECT_LE(step, 1 / dt + noise);
+}
+
 TEST(TrajectoryCsvTest, WritesTheDocumentedFormat) {
   Trajectory traj;
   traj.samples.resize(2);
