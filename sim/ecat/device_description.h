@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "services/motion/ethercat/sii.h"
+
 namespace inkcell::ecat_sim {
 
 /// What a slave says about itself that the ESC emulation needs (and the SII header carries).
@@ -35,14 +37,8 @@ struct EscIdentity {
   bool outputs_in_safeop = false;     ///< LRW writes to SM2 counted (and taken) in SAFE-OP too
 };
 
-/// SII SyncM category: the use of a sync manager (ETG.2010 "SM type").
-enum class SiiSmType : std::uint8_t {
-  kUnused = 0,
-  kMailboxOut = 1,  ///< master → slave mailbox
-  kMailboxIn = 2,   ///< slave → master mailbox
-  kOutputs = 3,     ///< process data outputs
-  kInputs = 4,      ///< process data inputs
-};
+/// SII SyncM category: the use of a sync manager (ETG.2010 "SM type"), as the master decodes it.
+using SiiSmType = ::inkcell::ethercat::SiiSmType;
 
 /// One sync manager as the SII describes it (the master writes these into 0x0800 + 8n).
 struct SiiSyncManager {
@@ -53,13 +49,8 @@ struct SiiSyncManager {
   SiiSmType type = SiiSmType::kUnused;
 };
 
-/// SII FMMU category: what the master should use FMMU n for.
-enum class SiiFmmuUse : std::uint8_t {
-  kUnused = 0,
-  kOutputs = 1,
-  kInputs = 2,
-  kSmStatus = 3,  ///< the mailbox status (SM1 status byte 0x080D)
-};
+/// SII FMMU category: what the master should use FMMU n for (the master's enum).
+using SiiFmmuUse = ::inkcell::ethercat::SiiFmmuUse;
 
 /// A PDO entry: the mapped object and its size (index 0 = a gap of `bits`).
 struct SiiPdoEntry {

@@ -14,22 +14,13 @@
 #include <cstdint>
 #include <vector>
 
+#include "services/motion/ethercat/sii.h"
 #include "sim/ecat/device_description.h"
 
 namespace inkcell::ecat_sim {
 
-/// SII category types (ETG.2010).
-namespace sii_category {
-inline constexpr std::uint16_t kStrings = 10;
-inline constexpr std::uint16_t kDataTypes = 20;
-inline constexpr std::uint16_t kGeneral = 30;
-inline constexpr std::uint16_t kFmmu = 40;
-inline constexpr std::uint16_t kSyncM = 41;
-inline constexpr std::uint16_t kTxPdo = 50;
-inline constexpr std::uint16_t kRxPdo = 51;
-inline constexpr std::uint16_t kDc = 60;
-inline constexpr std::uint16_t kEnd = 0xFFFF;
-}  // namespace sii_category
+/// SII category types (ETG.2010): the master's (services/motion/ethercat/sii.h).
+namespace sii_category = ::inkcell::ethercat::sii_cat;
 
 /// The EEPROM words of `description` (see the file comment).
 std::vector<std::uint16_t> BuildSiiImage(const DeviceDescription& description);

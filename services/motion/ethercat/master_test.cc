@@ -19,6 +19,7 @@
 #include "services/motion/ethercat/clock.h"
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/repeatability.h"
+#include "services/motion/ethercat/test_trajectory.h"
 #include "services/motion/ethercat/transport.h"
 #include "sim/ecat/in_process_bus.h"
 #include "sim/ecat/slave_chain.h"
@@ -246,24 +247,12 @@ TEST(BringUpTest, WrongChainIsRefusedWithTheCounts) {
       << up.status();
 }
 
-// A smooth move of every axis by `amplitude` rad and back over `seconds`, starting at 0, with
-// the valve on between 10 % and 90 % of the time.
+// A smooth move of every axis by `amplitude` rad (−0.8 × on the odd ones) and back over
+// `seconds`, starting at 0, with the valve on between 10 % and 90 % of the time.
 motion::Trajectory TestTrajectory(double seconds, double amplitude) {
-  motion::Trajectory t;
-  t.cycle_s = 0.001;
-  const int n = static_cast<int>(seconds / t.cycle_s) + 1;
-  for (int k = 0; k < n; ++k) {
-    motion::TrajectorySample s;
-    s.t = k * t.cycle_s;
-    const double u = s.t / seconds;
-    for (int j = 0; j < 7; ++j) {
-      const double a = amplitude * (j % 2 == 0 ? 1.0 : -0.8);
-      s.q[j] = a * 0.5 * (1 - std::cos(2 * std::numbers::pi * u));
-    }
-    s.valve = u >= 0.1 && u < 0.9;
-    t.samples.push_back(s);
-  }
-  return t;
+  const double a = amplitude;
+  const double b = -0.8 * amplitude;
+  return OutAndBack(seconds, {a, b, a, b, a, b, a});
 }
 
 TEST(ExecutorTest, RunsATrajectoryToTheEndAndFollowsIt) {

@@ -17,6 +17,7 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/executor_bus_config.h"
 #include "services/motion/ethercat/master.h"
+#include "services/motion/ethercat/test_trajectory.h"
 #include "sim/ecat/device_profiles.h"
 #include "sim/ecat/in_process_bus.h"
 
@@ -78,23 +79,9 @@ motion::Cell CellFor(const Chain& c) {
 }
 
 // Every axis moves by its own amplitude and back over `seconds` (a mix-up of two axes' offsets
-// shows), the valve on in the middle 80 %.
+// shows).
 motion::Trajectory AllAxes(double seconds) {
-  motion::Trajectory t;
-  t.cycle_s = 0.001;
-  const int n = static_cast<int>(seconds / t.cycle_s) + 1;
-  for (int k = 0; k < n; ++k) {
-    motion::TrajectorySample s;
-    s.t = k * t.cycle_s;
-    const double u = s.t / seconds;
-    for (int j = 0; j < 7; ++j) {
-      s.q[j] =
-          (0.05 + 0.03 * j) * (j % 2 ? -1 : 1) * 0.5 * (1 - std::cos(2 * std::numbers::pi * u));
-    }
-    s.valve = u >= 0.1 && u < 0.9;
-    t.samples.push_back(s);
-  }
-  return t;
+  return OutAndBack(seconds, {0.05, -0.08, 0.11, -0.14, 0.17, -0.20, 0.23});
 }
 
 struct SimRun {

@@ -28,6 +28,7 @@ namespace inkcell::ethercat {
 /// SII category types (ETG.2010 table "category types").
 namespace sii_cat {
 inline constexpr std::uint16_t kStrings = 10;
+inline constexpr std::uint16_t kDataTypes = 20;  ///< not decoded
 inline constexpr std::uint16_t kGeneral = 30;
 inline constexpr std::uint16_t kFmmu = 40;
 inline constexpr std::uint16_t kSyncM = 41;
@@ -51,7 +52,12 @@ enum class SiiSmType : std::uint8_t {
 };
 
 /// What an FMMU is for (FMMU category, one byte each).
-enum class SiiFmmuUse : std::uint8_t { kUnused = 0, kOutputs = 1, kInputs = 2, kSmStatus = 3 };
+enum class SiiFmmuUse : std::uint8_t {
+  kUnused = 0,
+  kOutputs = 1,
+  kInputs = 2,
+  kSmStatus = 3,  ///< the mailbox status (SM1 status byte 0x080D)
+};
 
 struct SiiSyncManager {
   int index = 0;             ///< SM number (position in the category)
