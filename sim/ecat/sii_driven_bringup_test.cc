@@ -1,14 +1,16 @@
 // A bring-up that assumes nothing about the slaves, as an independent master does it: the chain
 // (csp-drive, compact-drive, terminal-io, valve-io) is configured only from what each slave's
-// SII says (decoded by the master's parser, services/motion/ethercat/sii.h) (mailbox and process
-// data sync managers, PDO sizes, FMMU usage, DC operation mode), the propagation delays and clock
-// offsets are measured from the DC receive times and written to 0x0928/0x0920, and the drives are
-// switched on through the PDO entry offsets the SII names. The simulator must accept all of it with
-// the working counters of the ESC rules.
+// SII says, decoded by the master's parser (services/motion/ethercat/sii.h): mailbox and process
+// data sync managers, PDO sizes, FMMU usage, DC operation mode. The propagation delays and clock
+// offsets come from the DC receive times through the master's own computation
+// (services/motion/ethercat/dc.h) and are written to 0x0928/0x0920; the drives are switched on
+// through the PDO entry offsets the SII names. The simulator must accept all of it with the
+// working counters of the ESC rules.
 #include <map>
 #include <vector>
 
 #include "gtest/gtest.h"
+#include "services/motion/ethercat/dc.h"
 #include "services/motion/ethercat/mailbox.h"
 #include "services/motion/ethercat/sii.h"
 #include "sim/ecat/device_profiles.h"
@@ -141,30 +143,29 @@ TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
                 1);
     }
   }
-  // DC: latch, measure the delays per hop, compensate offsets against the first DC slave.
-  EXPECT_EQ(bus.Bwr(0x0900, {0, 0, 0, 0}).wkc, n);
-  std::vector<std::int64_t> loop;
-  std::vector<std::uint64_t> t0;
+  // DC: latch, then the master's computation (dc.h) of the delays per hop and of the offsets
+  // against the first DC slave.
+  EXPECT_EQ(bus.Bwr(e::reg::kDcReceiveTime, {0, 0, 0, 0}).wkc, n);
+  std::vector<e::DcLatch> latches;
   for (const Learned& s : slaves) {
+    e::DcLatch& l = latches.emplace_back();
+    l.dc = s.dc;
     if (!s.dc) continue;
-    Reply r = bus.Fprd(s.station, 0x0900, 16);
-    const bool port1 = (bus.Fprd(s.station, e::reg::kDlStatus, 2).u16() & 0x0C00) == 0x0800;
-    t0.push_back(e::GetU32(r.data.data()));
-    loop.push_back(port1 ? static_cast<std::int64_t>(e::GetU32(r.data.data() + 4)) -
-                               static_cast<std::int64_t>(e::GetU32(r.data.data()))
-                         : 0);
+    const Reply r = bus.Fprd(s.station, e::reg::kDcReceiveTime, 0x20);
+    for (int p = 0; p < 4; ++p) l.port_ns[p] = e::GetU32(r.data.data() + 4 * p);
+    l.unit_ns = e::GetU64(r.data.data() + 0x18);
+    l.dl_status = bus.Fprd(s.station, e::reg::kDlStatus, 2).u16();
   }
-  ASSERT_EQ(loop.size(), 2u);
+  const std::vector<e::DcTiming> t = e::ComputeDcTimings(latches);
   // Behind the compact drive: two DC-less slaves still forward the frame (2 × 2 hops back).
-  EXPECT_EQ(loop[0], 2 * 3 * 400);
-  EXPECT_EQ(loop[1], 2 * 2 * 400);
-  const std::int64_t delay1 = (loop[0] - loop[1]) / 2;
-  EXPECT_EQ(delay1, 400) << "one hop";
+  EXPECT_EQ(t[0].loop_ns, 2 * 3 * 400);
+  EXPECT_EQ(t[1].loop_ns, 2 * 2 * 400);
+  EXPECT_EQ(t[1].delay_ns, 400) << "one hop";
   Bytes offset(8, 0);
-  e::PutU64(offset.data(), t0[0] + static_cast<std::uint64_t>(delay1) - t0[1]);
+  e::PutU64(offset.data(), t[1].offset_ns);
   bus.Fpwr(Station(1), e::reg::kDcSystemTimeOffset, offset);
   bus.Fpwr(Station(1), e::reg::kDcSystemTimeDelay,
-           TestBus::U32(static_cast<std::uint32_t>(delay1)));
+           TestBus::U32(static_cast<std::uint32_t>(t[1].delay_ns)));
   const std::uint64_t sys0 = e::GetU64(bus.Fprd(Station(0), e::reg::kDcSystemTime, 8).data.data());
   const std::uint64_t sys1 = e::GetU64(bus.Fprd(Station(1), e::reg::kDcSystemTime, 8).data.data());
   EXPECT_EQ(sys1 - sys0, 400u) << "one clock: slave 1 reads it one hop later";

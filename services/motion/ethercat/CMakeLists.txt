@@ -3,6 +3,7 @@
 # virtual). No gRPC; Abseil only.
 add_library(inkcell_ethercat_wire
   clock.cc
+  dc.cc
   frame.cc
   mailbox.cc
   sii.cc

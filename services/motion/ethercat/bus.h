@@ -49,7 +49,12 @@ struct SlaveInfo {
   std::uint16_t mailbox_in_start = 0;   ///< SM1 (slave → master)
   std::uint16_t mailbox_in_bytes = 0;
   bool dc_supported = false;  ///< ESC register 0x0008 bit 2
-  SiiInfo sii;                ///< the SII header and categories as read (sii.h)
+  /// DC slaves after Scan(): the first is the reference clock; the propagation delay from it
+  /// (written to 0x0928) and the system time offset (0x0920) from the receive-time latches.
+  bool dc_reference = false;
+  std::int64_t dc_delay_ns = 0;
+  std::int64_t dc_offset_ns = 0;
+  SiiInfo sii;  ///< the SII header and categories as read (sii.h)
   bool has_coe() const { return (mailbox_protocols & 0x0004) != 0 && mailbox_out_bytes > 0; }
 };
 
@@ -112,8 +117,9 @@ class EthercatBus {
   virtual ~EthercatBus() = default;
 
   /// Resets the bus to INIT (with error acknowledge), counts the slaves, assigns station
-  /// addresses, reads each slave's identity and mailbox layout from the SII and configures the
-  /// mailbox sync managers. UNAVAILABLE when no slave answers or the link fails.
+  /// addresses, reads each slave's SII (identity, mailbox layout, categories), configures the
+  /// mailbox sync managers and measures the DC propagation delays (0x0928/0x0920 written).
+  /// UNAVAILABLE when no slave answers or the link fails.
   virtual absl::StatusOr<std::vector<SlaveInfo>> Scan() = 0;
   /// Slaves found by the last Scan().
   virtual const std::vector<SlaveInfo>& slaves() const = 0;

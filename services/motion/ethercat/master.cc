@@ -6,6 +6,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/status_macros.h"
+#include "services/motion/ethercat/dc.h"
 
 namespace inkcell::ethercat {
 
@@ -276,7 +277,76 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
     }
     sdo_.push_back(s.has_coe() ? std::make_unique<SdoClient>(link_, s, options_.sdo) : nullptr);
   }
+  INKCELL_RETURN_IF_ERROR(MeasureDc());
   return slaves_;
+}
+
+absl::Status Master::MeasureDc() {
+  const int r = options_.retries;
+  std::vector<int> dc;
+  for (const SlaveInfo& s : slaves_) {
+    if (s.dc_supported) dc.push_back(s.position);
+  }
+  if (dc.empty()) return absl::OkStatus();
+  // One broadcast write latches every ESC's receive times as the frame passes.
+  const std::array<std::uint8_t, 4> zero{};
+  INKCELL_RETURN_IF_ERROR(
+      link_.Write(Command::kBwr, Address(0, reg::kDcReceiveTime), zero, r, "DC latch (BWR 0x0900)")
+          .status());
+  // The latches and DL status of every DC slave, in as few frames as fit.
+  std::vector<DcLatch> latches(slaves_.size());
+  constexpr std::size_t kPerFrame = 24;
+  for (std::size_t first = 0; first < dc.size(); first += kPerFrame) {
+    Frame f;
+    const std::size_t n = std::min(kPerFrame, dc.size() - first);
+    for (std::size_t k = 0; k < n; ++k) {
+      const std::uint16_t st = slaves_[dc[first + k]].station;
+      Datagram& t = f.datagrams.emplace_back();
+      t.command = Command::kFprd;
+      t.SetPhysical(st, reg::kDcReceiveTime);
+      t.data.assign(0x20, 0);  // 0x0900..0x091F: ports 0..3, processing unit
+      Datagram& d = f.datagrams.emplace_back();
+      d.command = Command::kFprd;
+      d.SetPhysical(st, reg::kDlStatus);
+      d.data.assign(2, 0);
+    }
+    INKCELL_RETURN_IF_ERROR(
+        link_.TransactWithRetries(f, options_.frame_timeout, r, "DC receive times"));
+    for (std::size_t k = 0; k < n; ++k) {
+      const int i = dc[first + k];
+      const Datagram& t = f.datagrams[2 * k];
+      const Datagram& d = f.datagrams[2 * k + 1];
+      const std::string what = absl::StrCat(Name(i), " DC receive times");
+      INKCELL_RETURN_IF_ERROR(CheckWkc(t.wkc, 1, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(d.wkc, 1, what));
+      DcLatch& l = latches[i];
+      l.dc = true;
+      for (int p = 0; p < 4; ++p) l.port_ns[p] = GetU32(t.data.data() + 4 * p);
+      l.unit_ns = GetU64(t.data.data() + 0x18);
+      l.dl_status = GetU16(d.data.data());
+    }
+  }
+  const std::vector<DcTiming> timing = ComputeDcTimings(latches);
+  for (int i : dc) {
+    SlaveInfo& s = slaves_[i];
+    s.dc_reference = timing[i].reference;
+    s.dc_delay_ns = timing[i].delay_ns;
+    s.dc_offset_ns = static_cast<std::int64_t>(timing[i].offset_ns);
+    const std::string what = absl::StrCat(Name(i), " DC delay and offset");
+    std::array<std::uint8_t, 8> offset{};
+    PutU64(offset.data(), timing[i].offset_ns);
+    INKCELL_ASSIGN_OR_RETURN(
+        std::uint16_t wkc,
+        link_.Write(Command::kFpwr, Address(s.station, reg::kDcSystemTimeOffset), offset, r, what));
+    INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    std::array<std::uint8_t, 4> delay{};
+    PutU32(delay.data(), static_cast<std::uint32_t>(timing[i].delay_ns));
+    INKCELL_ASSIGN_OR_RETURN(
+        wkc,
+        link_.Write(Command::kFpwr, Address(s.station, reg::kDcSystemTimeDelay), delay, r, what));
+    INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+  }
+  return absl::OkStatus();
 }
 
 absl::Status Master::SdoDownload(int slave, std::uint16_t index, std::uint8_t subindex,

@@ -1,9 +1,9 @@
 // inkcell's own EtherCAT master: implements EthercatBus over a FrameTransport (a raw socket on
 // a network interface, or the in-memory link in tests) with the datagram sequence SOEM uses:
 // INIT with acknowledge, slave count by BRD, station addresses by APWR, the SII header and
-// categories (sii.h) through the EEPROM interface, mailbox SMs, CoE SDOs, SM2/SM3 + FMMU0/FMMU1 for
-// one logical image, minimal DC SYNC0, AL control/status, and one LRW (+ a BRD of the AL status)
-// per cycle.
+// categories (sii.h) through the EEPROM interface, DC propagation delays and offsets (dc.h),
+// mailbox SMs, CoE SDOs, SM2/SM3 + FMMU0/FMMU1 for one logical image, minimal DC SYNC0, AL
+// control/status, and one LRW (+ a BRD of the AL status) per cycle.
 //
 //   INKCELL_ASSIGN_OR_RETURN(std::unique_ptr<FrameTransport> t, OpenRawSocket("eth1"));
 //   Master master(*t);
@@ -72,6 +72,7 @@ class Master final : public EthercatBus {
  private:
   absl::StatusOr<std::uint32_t> ReadSii(const SlaveInfo& s, std::uint16_t word);
   absl::StatusOr<SiiInfo> ReadSiiInfo(const SlaveInfo& s);
+  absl::Status MeasureDc();
   absl::Status CheckSlave(int slave) const;
   std::string Name(int slave) const;
 

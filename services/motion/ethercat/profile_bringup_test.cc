@@ -5,15 +5,18 @@
 // mixed chain with the axes in reverse order. Each runs a trajectory to the end on every axis,
 // faults stop it safely, and a cell file naming the wrong device is refused before PRE-OP.
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <numbers>
 #include <ostream>
 #include <string>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "services/motion/core/cell.h"
 #include "services/motion/ethercat/cell_bus.h"
+#include "services/motion/ethercat/dc.h"
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/executor_bus_config.h"
 #include "services/motion/ethercat/master.h"
@@ -277,6 +280,67 @@ INSTANTIATE_TEST_SUITE_P(
                    "slave 8 (0x1008) left OP"},
         ChainFault{"estop", "estop@200", StopReason::kEstop, "e-stop"}),
     [](const ::testing::TestParamInfo<ChainFault>& i) { return std::string(i.param.name); });
+
+// The propagation delays the master measures from the receive-time latches against the
+// simulator's configured delay per hop: drive i is i hops behind the reference (drive 0);
+// the DC-less I/O slaves at the end are forwarded through but have no clock.
+class DcDelayTest : public ::testing::TestWithParam<std::int64_t> {};
+
+TEST_P(DcDelayTest, MeasuredDelaysMatchTheConfiguredHopsWithin20Ns) {
+  const Chain& c = kChains[2];
+  SimOptions o = Options(c);
+  o.dc_hop_delay_ns = GetParam();
+  SimRun run = Start(o);
+  absl::StatusOr<std::vector<SlaveInfo>> slaves = run.master->Scan();
+  ASSERT_TRUE(slaves.ok()) << slaves.status();
+  ASSERT_EQ(slaves->size(), 9u);
+  std::string log;
+  for (const SlaveInfo& s : *slaves) {
+    const bool drive = s.position < 7;
+    EXPECT_EQ(s.dc_supported, drive) << s.position;
+    if (!drive) continue;
+    const std::int64_t truth = s.position * GetParam();
+    EXPECT_EQ(s.dc_reference, s.position == 0);
+    EXPECT_NEAR(static_cast<double>(s.dc_delay_ns), static_cast<double>(truth), 20.0)
+        << "slave " << s.position + 1;
+    // Offsets: each simulated drive's clock runs dc_port_delay_ns ahead of the chain's time.
+    const std::int64_t clock_ahead =
+        ecat_sim::ProfileDescription(c.profiles[s.position], s.position).esc.dc_port_delay_ns;
+    EXPECT_NEAR(static_cast<double>(s.dc_offset_ns), static_cast<double>(-clock_ahead), 20.0)
+        << "slave " << s.position + 1;
+    absl::StrAppend(&log, " ", s.dc_delay_ns, "/", truth);
+  }
+  std::printf("DC delays at %lld ns per hop, measured/configured ns:%s\n",
+              static_cast<long long>(GetParam()), log.c_str());
+  // And the chain still runs with those clocks.
+  absl::StatusOr<ExecutionResult> r = Execute(*run.master, AllAxes(0.6), CellFor(c), run.options);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_TRUE(r->completed) << r->reason_text;
+}
+
+INSTANTIATE_TEST_SUITE_P(HopDelays, DcDelayTest, ::testing::Values(100, 237, 800));
+
+TEST(DcTimingTest, DelaysFromTheLoopTimesAndOffsetsToTheReference) {
+  // Three DC slaves 300 ns apart with a DC-less slave between the 2nd and the 3rd (600 ns):
+  // loops 2 × (900, 600, 0); local clocks far apart; port 1 closed at the end.
+  std::vector<DcLatch> l(4);
+  l[0] = {true, {1000, 1000 + 1800, 0, 0}, 5'000'000'000, 0x0800};
+  l[1] = {true, {0xFFFFFF00u, 0xFFFFFF00u + 1200, 0, 0}, 7'000'000'300, 0x0800};
+  l[2] = {false, {}, 0, 0x0800};
+  l[3] = {true, {42, 42, 0, 0}, 1'000, 0x0400};
+  const std::vector<DcTiming> t = ComputeDcTimings(l);
+  EXPECT_TRUE(t[0].reference);
+  EXPECT_EQ(t[0].loop_ns, 1800);
+  EXPECT_EQ(t[1].loop_ns, 1200) << "across the 32-bit wrap";
+  EXPECT_EQ(t[3].loop_ns, 0);
+  EXPECT_EQ(t[0].delay_ns, 0);
+  EXPECT_EQ(t[1].delay_ns, 300);
+  EXPECT_FALSE(t[2].dc);
+  EXPECT_EQ(t[3].delay_ns, 900);
+  EXPECT_EQ(t[0].offset_ns, 0u);
+  EXPECT_EQ(static_cast<std::int64_t>(t[1].offset_ns), -2'000'000'000);
+  EXPECT_EQ(t[3].offset_ns, 5'000'000'000u + 900 - 1'000);
+}
 
 TEST(SyncTypeTest, Sync0WhereSupportedElseFreeRunElseSmSynchronous) {
   EXPECT_EQ(ChooseSyncType(true, 0x0007), 2);

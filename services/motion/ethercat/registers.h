@@ -70,6 +70,7 @@ inline constexpr std::uint16_t kFmmu0 = 0x0600;       ///< 16 bytes per FMMU
 inline constexpr std::uint16_t kFmmuSize = 16;
 inline constexpr std::uint16_t kSm0 = 0x0800;  ///< 8 bytes per sync manager
 inline constexpr std::uint16_t kSmSize = 8;
+inline constexpr std::uint16_t kDcReceiveTime = 0x0900;        ///< u32 × 4 ports, latch on write
 inline constexpr std::uint16_t kDcSystemTime = 0x0910;         ///< u64 ns
 inline constexpr std::uint16_t kDcSystemTimeOffset = 0x0920;   ///< u64 ns
 inline constexpr std::uint16_t kDcSystemTimeDelay = 0x0928;    ///< u32 ns
