@@ -57,4 +57,6 @@ add_subdirectory(services/inspection/server)
 add_subdirectory(services/motion/server)
 add_subdirectory(sim)
 add_subdirectory(tools)
+# The container images' health check (docker/Dockerfile, deploy/k8s/ exec probes).
+add_subdirectory(docker/health-probe)
 add_subdirectory(tests)

@@ -1,50 +1,111 @@
-# One cell: the five services on one host (see DESIGN.md §1). Build the images with the
-# Dockerfiles in docker/, put the plant CA, a server certificate/key per service and the token
-# file in ./secrets (mounted read-only), then `docker compose -f deploy/compose.yaml up -d`.
-# The stage services share one data volume (the planning service reads the scan service's
-# results, the motion service the planning service's). The motion service drives the EtherCAT
-# NIC directly: host network, CAP_NET_RAW (+ CAP_SYS_NICE for its real-time cycle thread).
-# Files named in requests are opened beneath each service's --file-root only: scans a client
-# names by path go in /data/scan/files (the job service's --scan-root too), the camera's images
-# and the overlays in /data/camera. Tokens in secrets/tokens.txt: 32-4096 characters each.
+# One cell on one host: the five services (DESIGN.md §1) from the images of docker/Dockerfile
+# (tools/images.sh builds them). The same file runs under Docker Compose and under podman's
+# Docker-compatible socket (tests/container_test.sh brings a cell up with it on every test run).
+#
+#   INKCELL_SECRETS=/etc/inkcell/cell-1 docker compose -f deploy/compose.yaml up -d
+#
+# Secrets, the layout the Kubernetes base mounts (deploy/k8s/base): $INKCELL_SECRETS (default
+# ./secrets beside this file) is mounted read-only at /secrets and holds
+#   tls/ca.pem                  the plant CA: verifies servers and (mutual TLS) clients
+#   tls/server.pem, server.key  the cell's server certificate; subjectAltName: scan, planning,
+#                               motion, inspection, job, localhost, 127.0.0.1 (the health probes
+#                               and the job service's calls over the host's loopback)
+#   tls/client.pem, client.key  the cell's client certificate (the job service's calls to its
+#                               peers, the health probes)
+#   tokens/tokens.txt           'ROLE TOKEN [NAME]' per line (roles mes/operator/admin; tokens
+#                               32-4096 printable characters)
+#   tokens/peer.token           the token the job service sends to its peers (an operator's)
+# readable by uid 10001, the images' user inkcell: chown -R 10001:10001 and chmod -R go-rwx.
+#
+# Network: the motion service drives the EtherCAT NIC ($INKCELL_ETHERCAT_NIC, default eth1)
+# through a raw socket, so it runs in the host's network namespace with NET_RAW and SYS_NICE
+# (its real-time cycle thread), the only service given any capability. The job service runs
+# there too, so it reaches motion on the host's loopback without any gateway alias, and the
+# scan, planning and inspection services, on the compose network, through their published
+# ports. Ports: INKCELL_{SCAN,PLANNING,MOTION,INSPECTION,JOB}_PORT (default 7001-7005).
+#
+# Data: one volume at /data shared by the stage services (planning reads the scan service's
+# results, motion the planning service's, inspection the camera's images); scans a client
+# names by path go in /data/scan/files (the job service's --scan-root), the camera writes
+# /data/camera/<ball_id>/{before,after}.png. The images' /data is owned by uid 10001, and so a
+# new volume is. The SQLite job store is /data/jobs.db; a plant's PostgreSQL instead:
+# --store=postgresql://... --cell=NAME (deploy/k8s/overlays).
+# `docker compose run --rm cli --help`: the inkcell tool on the same volume (profile tools).
+x-inkcell-service: &service
+  restart: unless-stopped
+  cap_drop: [ALL]
+  security_opt: [no-new-privileges:true]
+  volumes:
+    - data:/data
+    - ${INKCELL_SECRETS:-./secrets}:/secrets:ro
 services:
   scan:
-    image: inkcell-scand
-    command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --data-dir=/data/scan, --file-root=/data/scan/files]
-    volumes: [data:/data, ./secrets:/secrets:ro]
-    ports: ["7001:7001"]
+    <<: *service
+    image: inkcell-scand:${INKCELL_TAG:-latest}
+    command: [--listen=0.0.0.0:7001, --data-dir=/data/scan, --file-root=/data/scan/files,
+              --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
+              --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
+    ports: ["${INKCELL_SCAN_PORT:-7001}:7001"]
   planning:
-    image: inkcell-pland
-    command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --data-dir=/data/planning, --scan-data=/data/scan]
-    volumes: [data:/data, ./secrets:/secrets:ro]
-    ports: ["7002:7002"]
+    <<: *service
+    image: inkcell-pland:${INKCELL_TAG:-latest}
+    command: [--listen=0.0.0.0:7002, --data-dir=/data/planning, --scan-data=/data/scan,
+              --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
+              --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
+    ports: ["${INKCELL_PLANNING_PORT:-7002}:7002"]
+  inspection:
+    <<: *service
+    image: inkcell-inspectd:${INKCELL_TAG:-latest}
+    command: [--listen=0.0.0.0:7004, --file-root=/data/camera,
+              --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
+              --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
+    ports: ["${INKCELL_INSPECTION_PORT:-7004}:7004"]
   motion:
-    image: inkcell-motiond
+    <<: *service
+    image: inkcell-motiond:${INKCELL_TAG:-latest}
     network_mode: host
     cap_add: [NET_RAW, SYS_NICE]
-    command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --data-dir=/data/motion, --plan-data=/data/planning,
-              --bus=raw:eth1, --rt-priority=80]
-    volumes: [data:/data, ./secrets:/secrets:ro]
-  inspection:
-    image: inkcell-inspectd
-    command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --file-root=/data/camera]
-    volumes: [data:/data, ./secrets:/secrets:ro]
-    ports: ["7004:7004"]
+    # no no-new-privileges: inkcell-motiond gets NET_RAW and SYS_NICE from its file
+    # capabilities, which that flag would ignore.
+    security_opt: []
+    command: ["--listen=0.0.0.0:${INKCELL_MOTION_PORT:-7003}", --data-dir=/data/motion,
+              --plan-data=/data/planning, "--bus=raw:${INKCELL_ETHERCAT_NIC:-eth1}",
+              --rt-priority=80,
+              --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
+              --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
+    healthcheck:
+      test: [CMD, /usr/local/bin/inkcell-health-probe, "--addr=127.0.0.1:${INKCELL_MOTION_PORT:-7003}",
+             --service=inkcell.v1.MotionService]
+      interval: 10s
+      timeout: 5s
+      retries: 3
   job:
-    image: inkcell-jobd
-    command: [--tls-cert=/secrets/server.pem, --tls-key=/secrets/server.key, --tls-ca=/secrets/ca.pem,
-              --tokens=/secrets/tokens.txt, --store=/data/jobs.db, --camera-dir=/data/camera,
-              --scan-root=/data/scan/files,
-              --scan=scan:7001, --planning=planning:7002, --motion=host.docker.internal:7003,
-              --inspection=inspection:7004, --peer-tls-ca=/secrets/ca.pem,
-              --peer-tls-cert=/secrets/client.pem, --peer-tls-key=/secrets/client.key,
-              --peer-token-file=/secrets/operator.token]
-    volumes: [data:/data, ./secrets:/secrets:ro]
-    ports: ["7005:7005"]
-    extra_hosts: ["host.docker.internal:host-gateway"]
+    <<: *service
+    image: inkcell-jobd:${INKCELL_TAG:-latest}
+    network_mode: host
+    depends_on: [scan, planning, motion, inspection]
+    command: ["--listen=0.0.0.0:${INKCELL_JOB_PORT:-7005}", --store=/data/jobs.db,
+              --camera-dir=/data/camera, --scan-root=/data/scan/files,
+              "--scan=127.0.0.1:${INKCELL_SCAN_PORT:-7001}",
+              "--planning=127.0.0.1:${INKCELL_PLANNING_PORT:-7002}",
+              "--motion=127.0.0.1:${INKCELL_MOTION_PORT:-7003}",
+              "--inspection=127.0.0.1:${INKCELL_INSPECTION_PORT:-7004}",
+              --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
+              --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt,
+              --peer-tls-ca=/secrets/tls/ca.pem, --peer-tls-cert=/secrets/tls/client.pem,
+              --peer-tls-key=/secrets/tls/client.key, --peer-token-file=/secrets/tokens/peer.token]
+    healthcheck:
+      test: [CMD, /usr/local/bin/inkcell-health-probe, "--addr=127.0.0.1:${INKCELL_JOB_PORT:-7005}",
+             --service=inkcell.v1.JobService]
+      interval: 10s
+      timeout: 5s
+      retries: 3
+  cli:
+    image: inkcell-cli:${INKCELL_TAG:-latest}
+    profiles: [tools]
+    network_mode: none
+    cap_drop: [ALL]
+    security_opt: [no-new-privileges:true]
+    volumes: [data:/data]
 volumes:
   data: {}

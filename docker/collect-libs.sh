@@ -1,16 +1,55 @@
 #!/usr/bin/env bash
-# Copies a program and the shared libraries it loads (except the C library's own) into DEST, so
-# the runtime image needs no -dev packages:  docker/collect-libs.sh DEST PROGRAM...
+# Copies programs and the shared libraries they load into a runtime image's tree, so the image
+# needs neither -dev packages nor a hand-kept list of runtime packages: the list is what the
+# dynamic loader resolves for these very binaries (ldd: every NEEDED, transitively).
+#   docker/collect-libs.sh ROOT PROGRAM...
+# ROOT/usr/local/bin/PROGRAM, ROOT/usr/local/lib/inkcell/*.so* (the images list it in ld.so.conf.d
+# and ldconfig) and ROOT/usr/local/lib/inkcell/MANIFEST: one line per library, 'SONAME DEBIAN-PACKAGE
+# VERSION', for provenance (which Debian packages an image carries, e.g. for security notices).
+# The C library's own (libc, libm, libpthread, libdl, librt, the loader) come from the base
+# image, which must be the same Debian release as the build (bookworm). Fails when a library is
+# not found.
 set -euo pipefail
-dest=$1
+root=$1
 shift
-mkdir -p "$dest/bin" "$dest/lib"
+bin=$root/usr/local/bin lib=$root/usr/local/lib/inkcell
+mkdir -p "$bin" "$lib"
+libs=()
+declare -A seen=()
 for prog in "$@"; do
-  cp "$prog" "$dest/bin/"
-  ldd "$prog" | awk '/=> \//{print $3}' | while read -r lib; do
-    case "$(basename "$lib")" in
-      libc.so*|libm.so*|libpthread.so*|libdl.so*|librt.so*|ld-linux*) ;;
-      *) cp -Ln "$lib" "$dest/lib/" ;;
+  cp -p "$prog" "$bin/"
+  resolved=$(ldd "$prog")
+  if grep -q 'not found' <<<"$resolved"; then
+    echo "collect-libs: $prog: $(grep 'not found' <<<"$resolved" | head -3 | tr -s ' \t\n' ' ')" >&2
+    exit 1
+  fi
+  while read -r so; do
+    case "${so##*/}" in
+      libc.so* | libm.so* | libpthread.so* | libdl.so* | librt.so* | ld-linux*) continue ;;
     esac
-  done
+    [ -n "${seen[${so##*/}]:-}" ] || [ -e "$lib/${so##*/}" ] && continue
+    seen[${so##*/}]=1
+    libs+=("$so")
+  done < <(awk '/=> \//{print $3}' <<<"$resolved")
 done
+[ ${#libs[@]} -gt 0 ] || exit 0
+cp -L "${libs[@]}" "$lib/"
+# One dpkg -S for all (it reads the whole file database each time it runs). Debian 12 is
+# merged-/usr: dpkg knows a library under the path its package shipped (/lib or /usr/lib).
+declare -A owner=()
+while IFS= read -r line; do
+  owner["${line#*: }"]=${line%%: *}
+done < <(readlink -f "${libs[@]}" | sed 'p;s|^/usr/lib/|/lib/|' | sort -u |
+         xargs dpkg -S 2>/dev/null | grep -v '^diversion' || true)
+declare -A version=()
+while read -r pkg ver; do
+  version[$pkg]=$ver
+done < <(dpkg-query -W -f='${binary:Package} ${Version}\n')
+mapfile -t real < <(readlink -f "${libs[@]}")
+for i in "${!libs[@]}"; do
+  r=${real[$i]}
+  pkg=${owner[$r]:-${owner[${r/#\/usr\/lib\//\/lib\/}]:-?}}
+  pkg=${pkg%%,*}
+  echo "${libs[$i]##*/} $pkg ${version[$pkg]:-${version[${pkg%:*}]:-?}}"
+done | sort >>"$lib/MANIFEST"
+sort -u -o "$lib/MANIFEST" "$lib/MANIFEST"

@@ -119,4 +119,20 @@ if(INKCELL_BUILD_TESTS)
                    $<TARGET_FILE:inkcell-scand> $<TARGET_FILE:inkcell-pland>
                    $<TARGET_FILE:inkcell-inspectd> $<TARGET_FILE:inkcell-jobd>)
   set_tests_properties(layering_test daemon_builds_test PROPERTIES TIMEOUT 60)
+  # The cell in containers: runtime images from these binaries (docker/Dockerfile), compose
+  # through podman's socket with inkcell-motiond-sim, TLS and tokens, one ball to PASSED, down -v
+  # leaving nothing. Root + podman + docker-compose (tools/deps.sh); skips otherwise. ≈ 1.5-2 min
+  # with the base image made (by docker/base-image.sh, 1-3 min, once per content tag).
+  add_test(NAME container_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/container_test.sh ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR})
+  set_tests_properties(container_test PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
+                       LABELS "e2e;container" RUN_SERIAL TRUE)
+  # The Kubernetes manifests (deploy/k8s): kubectl kustomize renders the base and every overlay;
+  # kinds, apiVersions, required fields, images, ports and every daemon flag checked against
+  # the binaries' --help. Skips without kubectl. Seconds.
+  add_test(NAME k8s_manifests_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/k8s_manifests_test.sh ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR})
+  set_tests_properties(k8s_manifests_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()

@@ -4,23 +4,38 @@
 # Used by the README commands, .ci/run and the Dockerfiles.
 #   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts;
 #                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
-#                            postgresql-15: the server the PostgreSQL job store's tests start)
+#                            postgresql-15: the server the PostgreSQL job store's tests start;
+#                            podman, runc, mmdebstrap, docker-compose, netavark, aardvark-dns,
+#                            iptables: the container test, tests/container_test.sh)
+#   tools/deps.sh build      only what building the production targets needs (the image
+#                            builder stage, docker/builder.Dockerfile)
 set -euo pipefail
 
-packages=(
+build_packages=(
   build-essential cmake ninja-build pkg-config ccache git
   libeigen3-dev libabsl-dev nlohmann-json3-dev
-  libgtest-dev libgmock-dev libbenchmark-dev
   libpng-dev zlib1g-dev libssl-dev liblzf-dev
-  libpcl-dev
   libopencv-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsqlite3-dev
-  libpq-dev libpqxx-dev postgresql-15
+  libpq-dev libpqxx-dev
+  libcap2-bin
+)
+packages=(
+  "${build_packages[@]}"
+  libgtest-dev libgmock-dev libbenchmark-dev
+  libpcl-dev
+  postgresql-15
   clang-16 libclang-rt-16-dev
   iproute2 tshark
   python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools
+  podman runc mmdebstrap docker-compose netavark aardvark-dns iptables
 )
+case "${1:-}" in
+  "") ;;
+  build) packages=("${build_packages[@]}") ;;
+  *) echo "usage: $0 [build]" >&2; exit 2 ;;
+esac
 
 missing=()
 for p in "${packages[@]}"; do
