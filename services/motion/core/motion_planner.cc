@@ -25,9 +25,22 @@ struct Raw {
   int curve = -1;  // index of the curve it belongs to (-1: transition, approach, retract)
 };
 
-// Appends the segment from the last point to `p`, subdivided to ≤ step mm.
+// The polyline's neighbours of a segment, for a smooth subdivision: the point before its start
+// and the one after its end (null: none, or a corner there).
+struct Neighbours {
+  const Eigen::Vector3d* before = nullptr;
+  const Eigen::Vector3d* after = nullptr;
+};
+
+// Appends the segment from the last point to `p`, subdivided to ≤ step mm. The inserted points
+// lie on the uniform Catmull–Rom cubic through the neighbours (the 4-point interpolatory scheme
+// at a midpoint), not on the chord: on the chord every input vertex is a kink between two
+// straight pieces, which the joints' C² splines turn into a third derivative — and a jerk —
+// that alternates sample by sample (a tight transition of 0.5 mm points turning 10–18° each
+// needed the pen to crawl). A neighbour across a turn sharper than `corner_cos` is not used, so
+// a corner stays a corner.
 void AppendTo(std::vector<Raw>& out, const Eigen::Vector3d& p, const Eigen::Vector3d& n, double v,
-              bool ink, int curve, double step) {
+              bool ink, int curve, double step, Neighbours nb = {}, double corner_cos = 1.0) {
   if (out.empty()) {
     out.push_back({p, n.normalized(), v, ink, curve});
     return;
@@ -42,11 +55,22 @@ void AppendTo(std::vector<Raw>& out, const Eigen::Vector3d& p, const Eigen::Vect
     out.back().curve = curve;
     return;
   }
+  auto smooth = [&](const Eigen::Vector3d* q, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    // q beyond a, seen from b: usable when the turn at a is gentler than a corner.
+    if (q == nullptr) return false;
+    const Eigen::Vector3d u = a - *q, w = b - a;
+    return u.norm() > 1e-9 && w.norm() > 1e-9 && u.normalized().dot(w.normalized()) >= corner_cos;
+  };
+  const Eigen::Vector3d p0 = smooth(nb.before, last.p, p) ? *nb.before : 2 * last.p - p;
+  const Eigen::Vector3d p3 = smooth(nb.after, p, last.p) ? *nb.after : 2 * p - last.p;
   const int k = std::max(1, static_cast<int>(std::ceil(d / step)));
   for (int i = 1; i <= k; ++i) {
     const double f = static_cast<double>(i) / k;
-    out.push_back(
-        {last.p + f * (p - last.p), ((1 - f) * last.n + f * n).normalized(), v, ink, curve});
+    const Eigen::Vector3d c =
+        i == k ? p
+               : 0.5 * (2 * last.p + (p - p0) * f + (2 * p0 - 5 * last.p + 4 * p - p3) * f * f +
+                        (-p0 + 3 * last.p - 3 * p + p3) * f * f * f);
+    out.push_back({c, ((1 - f) * last.n + f * n).normalized(), v, ink, curve});
   }
 }
 
@@ -81,6 +105,7 @@ std::optional<IkSolution> SolveOnBranch(const Kinematics& kin, const Eigen::Isom
 // at most `o.sample_mm` apart; adds the inked and transition lengths to the report.
 std::vector<Raw> BuildPath(const MotionInput& in, const MotionOptions& o, MotionReport* rep) {
   const double v_ink = o.ink_speed_mm_s;
+  const double corner_cos = std::cos(o.corner_angle_deg * kPi / 180.0);
   std::vector<Raw> raw;
   const auto& c0 = in.curves.front();
   raw.push_back({c0.points.front() + o.approach_mm * c0.normals.front().normalized(),
@@ -93,16 +118,27 @@ std::vector<Raw> BuildPath(const MotionInput& in, const MotionOptions& o, Motion
     raw.back().curve = ci;
     raw.back().ink = true;
     raw.back().v = v_ink;
-    for (std::size_t i = 1; i < c.points.size(); ++i) {
-      AppendTo(raw, c.points[i], c.normals[i], v_ink, true, ci, o.sample_mm);
+    const std::size_t m = c.points.size();
+    for (std::size_t i = 1; i < m; ++i) {
+      Neighbours nb;
+      if (i >= 2 || c.closed) nb.before = &c.points[i >= 2 ? i - 2 : m - 1];
+      if (i + 1 < m || c.closed) nb.after = &c.points[i + 1 < m ? i + 1 : 0];
+      AppendTo(raw, c.points[i], c.normals[i], v_ink, true, ci, o.sample_mm, nb, corner_cos);
     }
-    if (c.closed) AppendTo(raw, c.points.front(), c.normals.front(), v_ink, true, ci, o.sample_mm);
+    if (c.closed) {
+      const Neighbours nb{m >= 2 ? &c.points[m - 2] : nullptr, m >= 2 ? &c.points[1] : nullptr};
+      AppendTo(raw, c.points.front(), c.normals.front(), v_ink, true, ci, o.sample_mm, nb,
+               corner_cos);
+    }
     rep->inked_length_mm += c.length_mm;
     if (k < in.transitions.size()) {
       const auto& t = in.transitions[k];
       for (std::size_t i = 0; i < t.points.size(); ++i) {
         const double f = i < t.speed_factor.size() ? t.speed_factor[i] : 0.5;
-        AppendTo(raw, t.points[i], t.normals[i], f * v_ink, false, -1, o.sample_mm);
+        Neighbours nb;
+        if (i >= 2) nb.before = &t.points[i - 2];
+        if (i + 1 < t.points.size()) nb.after = &t.points[i + 1];
+        AppendTo(raw, t.points[i], t.normals[i], f * v_ink, false, -1, o.sample_mm, nb, corner_cos);
       }
       rep->transition_length_mm += t.length_mm;
     }
@@ -673,11 +709,12 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
         if (jerk_k > jl) {
           // q⃛ = q'''·ṡ³ + 3·q''·ṡ·s̈ + q'·s⃛: the speed as the cube root, s̈ (and with it s⃛)
           // in proportion.
-          // At most a quarter per round: a spike far over the limit is often a place the
-          // smoothing spreads, and lowering all around it at once costs far more time than it
-          // needs.
+          // Gently per round (ṡ² by at most 4×, s̈ by at most 0.7×) and repeated: a spike far over
+          // the limit is often one the smoothing spreads, and lowering all around it at once
+          // costs far more time than it needs (on a tight transition lowering s̈ mostly
+          // lengthens the ramps into it).
           f = std::min(f, std::max(0.25, std::pow(0.9 * m * jl / jerk_k, 2.0 / 3.0)));
-          g = std::min(g, std::max(0.25, 0.9 * m * jl / jerk_k));
+          g = std::min(g, std::max(0.7, 0.9 * m * jl / jerk_k));
         }
         if (f < 1.0 || g < 1.0) {
           violated = true;
@@ -690,9 +727,12 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
             worst_where = absl::StrFormat("q%d at %.3f s (%.1f mm of the path, %.2f× its %s limit)",
                                           j + 1, sm[k].t, s[si], ratio, what);
           }
-          // A neighbourhood of ±10 mm: the interpolant's excess and the smoothing window spread
-          // over several samples.
-          for (std::size_t w = si > 20 ? si - 20 : 0; w <= std::min(n - 1, si + 21); ++w) {
+          // A neighbourhood of ±20 path samples (±10 mm at 0.5 mm): the interpolant's excess
+          // spreads over several samples. Jerk alone: ±8, the smoothing window's reach at the
+          // speeds where jerk binds — wider slows tight transitions far more than they need.
+          const std::size_t reach = v > vl || acc_k > al ? 20 : 8;
+          for (std::size_t w = si > reach ? si - reach : 0; w <= std::min(n - 1, si + reach + 1);
+               ++w) {
             scale[w] = std::min(scale[w], f);
             ascale[w] = std::min(ascale[w], g);
             if (jerk_k > jl) jerk_hit[w] = j;

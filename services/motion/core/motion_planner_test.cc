@@ -227,11 +227,13 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
   EXPECT_NEAR(open, rep.inked_length_mm / options.ink_speed_mm_s, 0.15 * open);
 }
 
-INSTANTIATE_TEST_SUITE_P(Patterns, MotionPlannerTest,
-                         ::testing::Values(sim::GroovePattern::kPaper,
-                                           sim::GroovePattern::kEightPanel,
-                                           sim::GroovePattern::kTwelvePanel),
-                         [](const auto& i) { return sim::GroovePatternTestName(i.param); });
+INSTANTIATE_TEST_SUITE_P(
+    Patterns, MotionPlannerTest,
+    ::testing::Values(sim::GroovePattern::kPaper, sim::GroovePattern::kEightPanel,
+                      sim::GroovePattern::kTwelvePanel, sim::GroovePattern::kClassicEight,
+                      sim::GroovePattern::kClassicEightGap, sim::GroovePattern::kTwelveCurved,
+                      sim::GroovePattern::kShallowCrossing, sim::GroovePattern::kSideBySide),
+    [](const auto& i) { return sim::GroovePatternTestName(i.param); });
 
 // Many orientations of the ball on the holder: every one gives a trajectory within the limits.
 TEST(MotionPlanner, ManyOrientations) {
