@@ -728,9 +728,9 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
                                           j + 1, sm[k].t, s[si], ratio, what);
           }
           // A neighbourhood of ±20 path samples (±10 mm at 0.5 mm): the interpolant's excess
-          // spreads over several samples. Jerk alone: ±8, the smoothing window's reach at the
-          // speeds where jerk binds — wider slows tight transitions far more than they need.
-          const std::size_t reach = v > vl || acc_k > al ? 20 : 8;
+          // spreads over several samples. Jerk alone: ±4 — wider (±20) slowed the tight
+          // transitions of the classic-8-gap ball far more than they need.
+          const std::size_t reach = v > vl || acc_k > al ? 20 : 4;
           for (std::size_t w = si > reach ? si - reach : 0; w <= std::min(n - 1, si + reach + 1);
                ++w) {
             scale[w] = std::min(scale[w], f);
