@@ -39,6 +39,7 @@ images=(inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim inkcell-
 compose=(docker-compose -p "$project" -f "$src/deploy/compose.yaml" -f "$src/tests/container/compose.sim.yaml")
 service_pid=
 
+elapsed() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
 t_start=$(date +%s.%N)
 t_phase=$t_start
 phase_name=
@@ -47,11 +48,11 @@ phase() {  # phase NAME: closes the phase before (its time goes in the summary),
   local now took
   now=$(date +%s.%N)
   if [ -n "$phase_name" ]; then
-    took=$(printf '%.1f' "$(echo "$now - $t_phase" | bc)")
+    took=$(elapsed "$t_phase")
     summary+=("$phase_name ${took} s")
     echo "    ... ${took} s"
   fi
-  [ -n "${1:-}" ] && printf '[%6.1f s] %s\n' "$(echo "$now - $t_start" | bc)" "$1"
+  [ -n "${1:-}" ] && printf '[%6s s] %s\n' "$(elapsed "$t_start")" "$1"
   phase_name=${2:-${1:-}}
   t_phase=$now
 }
@@ -107,8 +108,8 @@ phase "image checks" image-checks
 out=$(podman run --rm "localhost/inkcell-motiond:$tag" --help 2>&1) &&
   fail "inkcell-motiond started without NET_RAW/SYS_NICE"
 echo "  inkcell-motiond without NET_RAW, SYS_NICE: refused ($(grep -o 'operation not permitted' <<<"$out" | head -1))"
-podman run --rm --cap-drop ALL --cap-add NET_RAW,SYS_NICE "localhost/inkcell-motiond:$tag" --help 2>/dev/null |
-  grep -q 'production build' || fail "inkcell-motiond --help with NET_RAW, SYS_NICE did not run"
+out=$(podman run --rm --cap-drop ALL --cap-add NET_RAW,SYS_NICE "localhost/inkcell-motiond:$tag" --help 2>&1)
+grep -q 'production build' <<<"$out" || fail "inkcell-motiond --help with NET_RAW, SYS_NICE did not run: $out"
 echo "  inkcell-motiond with exactly NET_RAW, SYS_NICE: runs"
 pids=()
 for i in inkcell-scand inkcell-pland inkcell-inspectd inkcell-jobd inkcell-motiond-sim; do
@@ -171,7 +172,8 @@ echo "  ports: scan $INKCELL_SCAN_PORT planning $INKCELL_PLANNING_PORT motion $I
 
 phase "health (grpc.health.v1 through each container's health check)" health
 for svc in scan planning motion inspection job; do
-  id=$("${compose[@]}" ps -q "$svc")
+  id=$(podman ps -q --filter "label=com.docker.compose.project=$project" \
+    --filter "label=com.docker.compose.service=$svc")
   [ -n "$id" ] || { logs; fail "no container for $svc"; }
   ok= t0=$(date +%s.%N) tries=0
   for _ in $(seq 120); do
@@ -189,7 +191,7 @@ for svc in scan planning motion inspection job; do
   (( bnd & (1 << 13) )) && caps+=" NET_RAW"
   (( bnd & (1 << 23) )) && caps+=" SYS_NICE"
   printf '  %-10s healthy after %4.1f s (%d probes)  uid %s  capability bounding set %#x%s\n' "$svc" \
-    "$(echo "$(date +%s.%N) - $t0" | bc)" "$tries" "$user" "$bnd" \
+    "$(elapsed "$t0")" "$tries" "$user" "$bnd" \
     "${caps:+ (}${caps# }${caps:+)}"
   [ "$user" = 10001 ] || fail "$svc runs as uid $user, not 10001"
   case $svc in
@@ -199,7 +201,8 @@ for svc in scan planning motion inspection job; do
 done
 
 phase "a ball: simulate-scan in the CLI image into the data volume" ball
-"${compose[@]}" config --services | grep -qx cli || fail "compose.yaml has no cli service"
+services=$("${compose[@]}" config --services 2>&1)
+grep -qx cli <<<"$services" || fail "compose.yaml has no cli service: $services"
 # The CLI image on the cell's volume (plain podman run: docker-compose 1.29's `run` through the
 # socket costs ~60 s here, waiting on the attach).
 cli=(podman run --rm --network none -v "${project}_data:/data" "localhost/inkcell-cli:$tag")
@@ -255,5 +258,4 @@ wait "$service_pid" 2>/dev/null
 service_pid=
 phase ""
 echo "phase times: $(IFS=,; echo "${summary[*]}" | sed 's/,/, /g')"
-printf 'container test: one ball CreateJob -> PASSED through the containers in %.0f s\n' \
-  "$(echo "$(date +%s.%N) - $t_start" | bc)"
+echo "container test: one ball CreateJob -> PASSED through the containers in $(elapsed "$t_start") s"
