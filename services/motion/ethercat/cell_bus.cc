@@ -29,10 +29,11 @@ absl::Status Write(EthercatBus& bus, int slave, std::uint16_t index, std::uint8_
 }
 
 // The PDO mapping of one direction: clear the assignment, write the mapping entries, set the
-// count, then assign the PDO (ETG.1020 order).
+// count, then assign the PDO (ETG.1020 order). Without `reassign` (the slave's SII does not offer
+// PDO assignment) only the mapping of the PDO already assigned is rewritten.
 absl::Status MapPdo(EthercatBus& bus, int slave, std::uint16_t assign, std::uint16_t pdo,
-                    const std::vector<std::uint32_t>& entries) {
-  INKCELL_RETURN_IF_ERROR(Write(bus, slave, assign, 0, Le<std::uint8_t>(0)));
+                    const std::vector<std::uint32_t>& entries, bool reassign) {
+  if (reassign) INKCELL_RETURN_IF_ERROR(Write(bus, slave, assign, 0, Le<std::uint8_t>(0)));
   INKCELL_RETURN_IF_ERROR(Write(bus, slave, pdo, 0, Le<std::uint8_t>(0)));
   for (std::size_t i = 0; i < entries.size(); ++i) {
     INKCELL_RETURN_IF_ERROR(
@@ -40,6 +41,7 @@ absl::Status MapPdo(EthercatBus& bus, int slave, std::uint16_t assign, std::uint
   }
   INKCELL_RETURN_IF_ERROR(
       Write(bus, slave, pdo, 0, Le<std::uint8_t>(static_cast<std::uint8_t>(entries.size()))));
+  if (!reassign) return absl::OkStatus();
   INKCELL_RETURN_IF_ERROR(Write(bus, slave, assign, 1, Le<std::uint16_t>(pdo)));
   return Write(bus, slave, assign, 0, Le<std::uint8_t>(1));
 }
@@ -189,7 +191,10 @@ absl::StatusOr<std::vector<std::uint32_t>> SetUpMapping(EthercatBus& bus, const 
     const SiiPdo* sp = s.sii.FindPdo(pdo);
     const bool configurable =
         (!s.sii.has_general || s.sii.general.pdo_config()) && (sp == nullptr || !sp->fixed());
-    if (configurable) INKCELL_RETURN_IF_ERROR(MapPdo(bus, s.position, assign, pdo, want));
+    const bool reassign = !s.sii.has_general || s.sii.general.pdo_assign();
+    if (configurable) {
+      INKCELL_RETURN_IF_ERROR(MapPdo(bus, s.position, assign, pdo, want, reassign));
+    }
   }
   if (s.has_coe()) {
     absl::StatusOr<std::vector<std::uint32_t>> e = ReadAssignedEntries(bus, s.position, assign);

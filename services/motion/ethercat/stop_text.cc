@@ -63,9 +63,19 @@ std::string StopText(EthercatBus& bus, const StopEvent& stop, bool stop_confirme
       }
       break;
     }
-    case StopReason::kEstop:
-      text = "e-stop input pressed (I/O slave input bit 0)";
+    case StopReason::kEstop: {
+      // The e-stop inputs the chain has (which one was set the image does not say).
+      std::string inputs;
+      const std::vector<SlaveSpec> chain = cfg.Chain();
+      for (std::size_t i = 0; i < chain.size() && i < slaves.size(); ++i) {
+        if (chain[i].role == SlaveRole::kAxis || chain[i].estop_bit < 0) continue;
+        absl::StrAppend(&inputs, inputs.empty() ? "" : ", ",
+                        SlaveName(static_cast<int>(i), slaves[i].station), " input bit ",
+                        chain[i].estop_bit);
+      }
+      text = absl::StrCat("e-stop input pressed (", inputs, ")");
       break;
+    }
     case StopReason::kClientStop:
       text = "stop requested by the client";
       break;

@@ -73,9 +73,9 @@ class DiagnosticsBus : public EthercatBus {
 };
 
 // The cell's chain as a bring-up finds it: 7 drives and the I/O slave at stations 0x1001...
-std::vector<SlaveInfo> Chain() {
-  std::vector<SlaveInfo> s(8);
-  for (int i = 0; i < 8; ++i) {
+std::vector<SlaveInfo> Chain(int n = 8) {
+  std::vector<SlaveInfo> s(n);
+  for (int i = 0; i < n; ++i) {
     s[i].position = i;
     s[i].station = static_cast<std::uint16_t>(0x1001 + i);
   }
@@ -104,7 +104,31 @@ TEST_F(StopTextTest, ACompletedRunHasNoText) {
 
 TEST_F(StopTextTest, FixedTexts) {
   EXPECT_EQ(Text(Event(StopReason::kClientStop)), "stop requested by the client");
-  EXPECT_EQ(Text(Event(StopReason::kEstop)), "e-stop input pressed (I/O slave input bit 0)");
+  EXPECT_EQ(Text(Event(StopReason::kEstop)), "e-stop input pressed (slave 8 (0x1008) input bit 0)");
+}
+
+// A cell file's bus section: the axes in reverse order, the e-stop on bit 5 of slave 9.
+TEST_F(StopTextTest, ABusSectionNamesItsOwnSlavesAndBits) {
+  motion::Cell cell = motion::DefaultCell();
+  for (int p = 0; p < 7; ++p) {
+    motion::BusSlave b;
+    b.axis = 7 - p;
+    cell.bus.push_back(b);
+  }
+  motion::BusSlave valve;
+  valve.role = motion::BusSlave::Role::kValveIo;
+  valve.estop_bit = -1;
+  cell.bus.push_back(valve);
+  motion::BusSlave estop;
+  estop.role = motion::BusSlave::Role::kEstopInput;
+  estop.estop_bit = 5;
+  cell.bus.push_back(estop);
+  const BusConfig cfg = MakeBusConfig(cell, opt_);
+  EXPECT_EQ(StopText(bus_, Event(StopReason::kEstop), true, Chain(9), cfg, opt_),
+            "e-stop input pressed (slave 9 (0x1009) input bit 5)");
+  EXPECT_EQ(StopText(bus_, Event(StopReason::kFollowingError, 1, 6000), true, Chain(9), cfg, opt_)
+                .substr(0, 41),
+            "following error on q2 (slave 6 (0x1006)):");
 }
 
 TEST_F(StopTextTest, AnUnconfirmedQuickStopIsSaid) {
