@@ -95,7 +95,8 @@ absl::Status Master::CheckSlave(int slave) const {
 absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t word) {
   const std::string what =
       absl::StrFormat("%s SII word 0x%04x", SlaveName(s.position, s.station), word);
-  std::array<std::uint8_t, 2> ctrl{};
+  // Control, address and data in one read (0x0502..0x050B): once not busy, the data is there.
+  std::array<std::uint8_t, 10> ctrl{};
   auto read_ctrl = [&]() -> absl::Status {
     INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
                              link_.Read(Command::kFprd, Address(s.station, reg::kSiiControl), ctrl,
@@ -130,11 +131,11 @@ absl::StatusOr<std::uint32_t> Master::ReadSii(const SlaveInfo& s, std::uint16_t 
     return absl::UnavailableError(
         absl::StrCat(what, ": EEPROM error, SII control 0x", absl::Hex(c, absl::kZeroPad4)));
   }
-  std::array<std::uint8_t, 4> data{};
-  INKCELL_ASSIGN_OR_RETURN(wkc, link_.Read(Command::kFprd, Address(s.station, reg::kSiiData), data,
-                                           options_.retries, what));
-  INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
-  return GetU32(data.data());
+  if (GetU16(ctrl.data() + 2) != word) {
+    return absl::UnavailableError(
+        absl::StrFormat("%s: the EEPROM answered word 0x%04x", what, GetU16(ctrl.data() + 2)));
+  }
+  return GetU32(ctrl.data() + (reg::kSiiData - reg::kSiiControl));
 }
 
 absl::StatusOr<SiiInfo> Master::ReadSiiInfo(const SlaveInfo& s) {

@@ -291,7 +291,9 @@ TEST_P(DcDelayTest, MeasuredDelaysMatchTheConfiguredHopsWithin20Ns) {
   SimOptions o = Options(c);
   o.dc_hop_delay_ns = GetParam();
   SimRun run = Start(o);
+  const std::int64_t frames_before = run.sim->frames_sent();
   absl::StatusOr<std::vector<SlaveInfo>> slaves = run.master->Scan();
+  const std::int64_t scan_frames = run.sim->frames_sent() - frames_before;
   ASSERT_TRUE(slaves.ok()) << slaves.status();
   ASSERT_EQ(slaves->size(), 9u);
   std::string log;
@@ -310,8 +312,10 @@ TEST_P(DcDelayTest, MeasuredDelaysMatchTheConfiguredHopsWithin20Ns) {
         << "slave " << s.position + 1;
     absl::StrAppend(&log, " ", s.dc_delay_ns, "/", truth);
   }
-  std::printf("DC delays at %lld ns per hop, measured/configured ns:%s\n",
-              static_cast<long long>(GetParam()), log.c_str());
+  std::printf(
+      "DC delays at %lld ns per hop, measured/configured ns:%s (Scan of 9 slaves: %lld "
+      "frames)\n",
+      static_cast<long long>(GetParam()), log.c_str(), static_cast<long long>(scan_frames));
   // And the chain still runs with those clocks.
   absl::StatusOr<ExecutionResult> r = Execute(*run.master, AllAxes(0.6), CellFor(c), run.options);
   ASSERT_TRUE(r.ok()) << r.status();
