@@ -2,8 +2,9 @@
 // executor) and an EtherCAT master. inkcell's own master (master.h, over a FrameTransport)
 // implements it; a production build could implement it with another master (e.g. SOEM's
 // ecx_* calls: ecx_config_init + ecx_configdc → Scan (SII categories, DC delays),
-// ecx_SDOread/SDOwrite → SdoUpload/SdoDownload, ecx_config_map_group → ConfigureProcessImage, ecx_dcsync0 → ConfigureSync0,
-// ecx_writestate/ecx_statecheck → RequestState/ReadState, send/receive_processdata → Exchange).
+// ecx_SDOread/SDOwrite → SdoUpload/SdoDownload, ecx_config_map_group → ConfigureProcessImage,
+// ecx_dcsync0 → ConfigureSync0, ecx_writestate/ecx_statecheck → RequestState/ReadState,
+// send/receive_processdata → Exchange).
 //
 //   INKCELL_ASSIGN_OR_RETURN(std::vector<SlaveInfo> slaves, bus.Scan());
 //   INKCELL_RETURN_IF_ERROR(bus.RequestState(kAllSlaves, AlState::kPreOp));
