@@ -5,6 +5,10 @@ project(inkcell VERSION 0.1.0 LANGUAGES C CXX)
 option(INKCELL_BUILD_TESTS "Build the unit and integration tests" ON)
 option(INKCELL_BUILD_BENCHMARKS "Build the benchmarks (the scan benchmark needs PCL)" ON)
 option(INKCELL_WERROR "Treat warnings as errors" OFF)
+# A unity build compiles each target's sources in batches, so the heavy headers (gRPC, protobuf,
+# GoogleTest, OpenCV) are parsed once per batch instead of once per file: about half the CPU time
+# of a clean build. Files of one target must therefore not define the same internal names.
+option(INKCELL_UNITY_BUILD "Compile each target's sources in batches of 8 (unity build)" ON)
 # Fuzz build (clang, ASan + UBSan + libFuzzer): only fuzz/ and the libraries it links, not the
 # product; see tools/fuzz.sh.
 option(INKCELL_FUZZ "Build only the libFuzzer targets in fuzz/ (needs clang)" OFF)
@@ -24,6 +28,10 @@ if(CCACHE_PROGRAM)
 endif()
 
 add_compile_options(-Wall -Wextra)
+if(INKCELL_UNITY_BUILD)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
 if(INKCELL_WERROR)
   add_compile_options(-Werror)
 endif()

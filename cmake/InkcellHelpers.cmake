@@ -7,6 +7,9 @@ function(inkcell_test)
     return()
   endif()
   add_executable(${T_NAME} ${T_SOURCES})
+  # A test's own code is not what it measures: -O1 compiles it in well under half the time of
+  # -O3 (gmock/gtest templates), and the libraries under test keep their release flags.
+  target_compile_options(${T_NAME} PRIVATE $<$<CONFIG:Release>:-O1>)
   target_link_libraries(${T_NAME} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main)
   add_test(NAME ${T_NAME} COMMAND ${T_NAME})
   if(NOT T_TIMEOUT)

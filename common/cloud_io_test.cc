@@ -19,6 +19,7 @@
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "common/test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "lzf.h"
@@ -57,13 +58,8 @@ class Buf {
   std::string out_;
 };
 
-// Per-process names: the plain and the ASan binaries may run at the same time under ctest -j.
-std::string TempPath(absl::string_view leaf) {
-  return absl::StrCat(::testing::TempDir(), "inkcell_cloud_io_", ::getpid(), "_", leaf);
-}
-
 std::string WriteTemp(absl::string_view leaf, absl::string_view bytes) {
-  const std::string path = TempPath(leaf);
+  const std::string path = test::TempPath("cloud_io", leaf);
   std::FILE* f = std::fopen(path.c_str(), "wb");
   EXPECT_NE(f, nullptr) << path;
   if (f != nullptr) {
@@ -138,7 +134,7 @@ TEST(CloudIoTest, WritePlyRoundTripWithColorsAndLabels) {
     in.colors.push_back(Rgb{static_cast<std::uint8_t>(i), 200, static_cast<std::uint8_t>(255 - i)});
     in.labels.push_back(i % 2 == 0 ? -i : 100000 * i);
   }
-  const std::string path = TempPath("roundtrip.ply");
+  const std::string path = test::TempPath("cloud_io", "roundtrip.ply");
   ASSERT_TRUE(WritePly(path, in, {}).ok());
   EXPECT_TRUE(absl::StartsWith(ReadAll(path), "ply\nformat binary_little_endian 1.0\n"));
   CloudReadReport report;
@@ -167,7 +163,7 @@ TEST(CloudIoTest, WritePlyOptionsOmitColorsAndLabels) {
   in.points = Pts({{1, 2, 3}, {4, 5, 6}});
   in.colors = {Rgb{1, 2, 3}, Rgb{4, 5, 6}};
   in.labels = {7, 8};
-  const std::string path = TempPath("nocolor.ply");
+  const std::string path = test::TempPath("cloud_io", "nocolor.ply");
   ASSERT_TRUE(WritePly(path, in, {.write_colors = false, .write_labels = false}).ok());
   EXPECT_FALSE(absl::StrContains(ReadAll(path), "red"));
   absl::StatusOr<PointCloud> out = ReadPointCloud(path, {});
@@ -182,21 +178,21 @@ TEST(CloudIoTest, WritePlyRejectsInconsistentCloudAndBadPath) {
   PointCloud in;
   in.points = Pts({{1, 2, 3}, {4, 5, 6}});
   in.colors = {Rgb{1, 2, 3}};
-  absl::Status s = WritePly(TempPath("bad.ply"), in, {});
+  absl::Status s = WritePly(test::TempPath("cloud_io", "bad.ply"), in, {});
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(s.message()), HasSubstr("1 colours for 2 points"));
   in.colors.clear();
   in.labels = {1, 2, 3};
-  s = WritePly(TempPath("bad.ply"), in, {});
+  s = WritePly(test::TempPath("cloud_io", "bad.ply"), in, {});
   EXPECT_THAT(std::string(s.message()), HasSubstr("3 labels for 2 points"));
   in.labels.clear();
-  s = WritePly(TempPath("no/such/dir/out.ply"), in, {});
+  s = WritePly(test::TempPath("cloud_io", "no/such/dir/out.ply"), in, {});
   EXPECT_FALSE(s.ok());
   EXPECT_THAT(std::string(s.message()), HasSubstr("no/such/dir/out.ply"));
 }
 
 TEST(CloudIoTest, MissingFileIsNotFound) {
-  const std::string path = TempPath("does_not_exist.ply");
+  const std::string path = test::TempPath("cloud_io", "does_not_exist.ply");
   absl::StatusOr<PointCloud> out = ReadPointCloud(path, {});
   EXPECT_EQ(out.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(std::string(out.status().message()), HasSubstr(path));
@@ -621,7 +617,7 @@ TEST(CloudIoTest, FiveHundredThousandPointBinaryPlyIsFast) {
   std::mt19937 rng(42);
   std::uniform_real_distribution<float> u(-110.f, 110.f);
   for (std::size_t i = 0; i < n; ++i) in.points.emplace_back(u(rng), u(rng), u(rng));
-  const std::string path = TempPath("big.ply");
+  const std::string path = test::TempPath("cloud_io", "big.ply");
   ASSERT_TRUE(WritePly(path, in, {}).ok());
 
   const auto t0 = std::chrono::steady_clock::now();

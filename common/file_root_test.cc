@@ -13,6 +13,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/client_text.h"
 #include "common/file_util.h"
+#include "common/test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -25,10 +26,7 @@ using ::testing::Not;
 
 void Write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
-std::string Slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::Slurp;
 
 // A temp dir with root/ (holding inside.txt) and outside.txt beside it. Parameter: force the
 // O_NOFOLLOW component walk (the fallback for kernels without openat2).

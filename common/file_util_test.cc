@@ -5,9 +5,11 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "common/test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -16,13 +18,8 @@ namespace {
 
 using ::testing::HasSubstr;
 
-// Per-process names so parallel test binaries never share a file.
-std::string TempPath(absl::string_view leaf) {
-  return absl::StrCat(::testing::TempDir(), "inkcell_file_util_", ::getpid(), "_", leaf);
-}
-
 TEST(FileUtilTest, WriteThenReadBinaryContent) {
-  const std::string path = TempPath("binary.bin");
+  const std::string path = test::TempPath("file_util", "binary.bin");
   const std::string content("a\0b\xff\r\n\x80z", 8);
   ASSERT_TRUE(WriteFileAtomic(path, content).ok());
   absl::StatusOr<std::string> back = ReadFileToString(path);
@@ -32,7 +29,7 @@ TEST(FileUtilTest, WriteThenReadBinaryContent) {
 }
 
 TEST(FileUtilTest, OverwriteReplacesWholeFile) {
-  const std::string path = TempPath("overwrite.txt");
+  const std::string path = test::TempPath("file_util", "overwrite.txt");
   ASSERT_TRUE(WriteFileAtomic(path, "a much longer first version").ok());
   ASSERT_TRUE(WriteFileAtomic(path, "short").ok());
   absl::StatusOr<std::string> back = ReadFileToString(path);
@@ -42,7 +39,7 @@ TEST(FileUtilTest, OverwriteReplacesWholeFile) {
 }
 
 TEST(FileUtilTest, EmptyContent) {
-  const std::string path = TempPath("empty.txt");
+  const std::string path = test::TempPath("file_util", "empty.txt");
   ASSERT_TRUE(WriteFileAtomic(path, "").ok());
   absl::StatusOr<std::string> back = ReadFileToString(path);
   ASSERT_TRUE(back.ok()) << back.status();
@@ -51,21 +48,23 @@ TEST(FileUtilTest, EmptyContent) {
 }
 
 TEST(FileUtilTest, NoTemporaryFileLeftBehind) {
-  const std::string path = TempPath("clean.txt");
+  // A directory of its own: the shared temporary directory holds other processes' files.
+  const std::filesystem::path dir = test::TempPath("file_util", "clean.d");
+  std::filesystem::remove_all(dir);
+  ASSERT_TRUE(std::filesystem::create_directory(dir));
+  const std::string path = (dir / "clean.txt").string();
   ASSERT_TRUE(WriteFileAtomic(path, "x").ok());
-  const std::string leaf = std::filesystem::path(path).filename().string();
-  for (const auto& e :
-       std::filesystem::directory_iterator(std::filesystem::path(path).parent_path())) {
-    const std::string name = e.path().filename().string();
-    EXPECT_FALSE(absl::StartsWith(name, leaf + ".tmp")) << name;
-    EXPECT_FALSE(absl::StartsWith(name, ".inkcell-tmp-")) << name;
+  std::vector<std::string> names;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) {
+    names.push_back(e.path().filename().string());
   }
-  std::remove(path.c_str());
+  EXPECT_EQ(names, std::vector<std::string>{"clean.txt"});
+  std::filesystem::remove_all(dir);
 }
 
 TEST(FileUtilTest, SymlinkAtTheNameIsReplacedNotFollowed) {
-  const std::string target = TempPath("symlink-target.txt");
-  const std::string path = TempPath("symlink.txt");
+  const std::string target = test::TempPath("file_util", "symlink-target.txt");
+  const std::string path = test::TempPath("file_util", "symlink.txt");
   ASSERT_TRUE(WriteFileAtomic(target, "outside").ok());
   std::filesystem::remove(path);
   std::filesystem::create_symlink(target, path);
@@ -78,22 +77,23 @@ TEST(FileUtilTest, SymlinkAtTheNameIsReplacedNotFollowed) {
 }
 
 TEST(FileUtilTest, MissingDirectoryAndNoFileNameAreRefused) {
-  const absl::Status missing = WriteFileAtomic(TempPath("no-such-dir/x.txt"), "x");
+  const absl::Status missing =
+      WriteFileAtomic(test::TempPath("file_util", "no-such-dir/x.txt"), "x");
   EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
   EXPECT_THAT(std::string(missing.message()), HasSubstr("no-such-dir/x.txt"));
-  const absl::Status dir = WriteFileAtomic(TempPath("a-dir") + "/", "x");
+  const absl::Status dir = WriteFileAtomic(test::TempPath("file_util", "a-dir") + "/", "x");
   EXPECT_EQ(dir.code(), absl::StatusCode::kInvalidArgument) << dir;
 }
 
 TEST(FileUtilTest, MissingFileIsNotFound) {
-  const std::string path = TempPath("missing.txt");
+  const std::string path = test::TempPath("file_util", "missing.txt");
   absl::StatusOr<std::string> back = ReadFileToString(path);
   EXPECT_EQ(back.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(std::string(back.status().message()), HasSubstr(path));
 }
 
 TEST(FileUtilTest, SizeLimit) {
-  const std::string path = TempPath("limit.txt");
+  const std::string path = test::TempPath("file_util", "limit.txt");
   ASSERT_TRUE(WriteFileAtomic(path, "0123456789").ok());
   EXPECT_TRUE(ReadFileToString(path, 10).ok());  // the limit is inclusive
   absl::StatusOr<std::string> back = ReadFileToString(path, 9);
@@ -108,7 +108,7 @@ TEST(FileUtilTest, DirectoryIsRefused) {
 }
 
 TEST(FileUtilTest, WriteIntoMissingDirectoryFailsWithoutCreatingAnything) {
-  const std::string dir = TempPath("no_such_dir");
+  const std::string dir = test::TempPath("file_util", "no_such_dir");
   const std::string path = dir + "/out.txt";
   absl::Status s = WriteFileAtomic(path, "x");
   EXPECT_FALSE(s.ok());

@@ -4,6 +4,7 @@
 #include <limits>
 #include <string>
 
+#include "common/test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -13,7 +14,7 @@ namespace {
 using nlohmann::json;
 using ::testing::HasSubstr;
 
-std::string Msg(const absl::Status& s) { return std::string(s.message()); }
+using test::Msg;
 
 Eigen::Isometry3d SomePose() {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();

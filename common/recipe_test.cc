@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -19,11 +20,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-std::string Msg(const absl::Status& s) { return std::string(s.message()); }
-
-std::string TempPath(absl::string_view leaf) {
-  return absl::StrCat(::testing::TempDir(), "inkcell_recipe_", ::getpid(), "_", leaf);
-}
+using test::Msg;
 
 TEST(RecipeTest, DefaultIsTheSeedPaperSize5) {
   const Recipe r;
@@ -197,7 +194,7 @@ TEST(RecipeTest, LoadBuiltinOrFile) {
   ASSERT_TRUE(b.ok()) << b.status();
   EXPECT_EQ(b->name, "size6");
 
-  const std::string path = TempPath("r.json");
+  const std::string path = test::TempPath("recipe", "r.json");
   ASSERT_TRUE(WriteFileAtomic(path, R"({"name": "from_file", "groove_width_mm": 5})").ok());
   absl::StatusOr<Recipe> f = LoadRecipe(path);
   ASSERT_TRUE(f.ok()) << f.status();
@@ -216,7 +213,7 @@ TEST(RecipeTest, LoadBuiltinOrFile) {
   EXPECT_THAT(Msg(bad.status()), HasSubstr(path));
   std::remove(path.c_str());
 
-  absl::StatusOr<Recipe> missing = LoadRecipe(TempPath("missing.json"));
+  absl::StatusOr<Recipe> missing = LoadRecipe(test::TempPath("recipe", "missing.json"));
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
   EXPECT_THAT(Msg(missing.status()), HasSubstr("neither a built-in"));
   EXPECT_THAT(Msg(missing.status()), HasSubstr("missing.json"));

@@ -22,6 +22,8 @@ endforeach()
 
 add_library(inkcell_proto ${gen_sources})
 target_include_directories(inkcell_proto PUBLIC ${gen_dir})
+# Generated files of different .proto files define the same internal names (schemas, ...).
+set_target_properties(inkcell_proto PROPERTIES UNITY_BUILD OFF)
 target_link_libraries(inkcell_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
 # Generated code is not ours to fix.
 target_compile_options(inkcell_proto PRIVATE -Wno-unused-parameter -w)

@@ -22,6 +22,11 @@ target_link_libraries(inkcell_rpc
          absl::flat_hash_map absl::str_format Threads::Threads
   # Linked, not just found: without it reflection is silently absent.
   PRIVATE gRPC::grpc++_reflection)
+# flags.cc defines the daemons' own flags (--listen, --tls-cert, ...) and daemon_main.cc uses
+# them. Each stays an object file of its own in the archive, which the linker takes only into a
+# program that runs a daemon: a client of this library (the health probe) defines flags of the
+# same names for itself.
+set_source_files_properties(flags.cc daemon_main.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 
 inkcell_test(NAME rpc_test SOURCES rpc_test.cc LIBS inkcell_rpc)
 # The daemon main: exit statuses, --help, SIGTERM → clean return.

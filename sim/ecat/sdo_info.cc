@@ -5,17 +5,13 @@
 
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/mailbox.h"
+#include "sim/ecat/le_bytes.h"
 
 namespace inkcell::ecat_sim {
 
 namespace e = ::inkcell::ethercat;
 
 namespace {
-
-void Put16(std::vector<std::uint8_t>& b, std::uint16_t v) {
-  b.push_back(static_cast<std::uint8_t>(v));
-  b.push_back(static_cast<std::uint8_t>(v >> 8));
-}
 
 std::vector<std::vector<std::uint8_t>> Error(std::uint32_t code) {
   std::vector<std::uint8_t> m = {sdo_info::kErrorRequest, 0, 0, 0, 0, 0, 0, 0};
@@ -33,7 +29,7 @@ std::vector<std::vector<std::uint8_t>> Fragments(std::uint8_t opcode,
   for (std::size_t k = 0; k < n; ++k) {
     std::vector<std::uint8_t> f = {
         static_cast<std::uint8_t>(opcode | (k + 1 < n ? sdo_info::kIncomplete : 0)), 0};
-    Put16(f, static_cast<std::uint16_t>(n - 1 - k));
+    AppendLe16(f, static_cast<std::uint16_t>(n - 1 - k));
     const std::size_t from = k * per;
     const std::size_t to = std::min(data.size(), from + per);
     f.insert(f.end(), data.begin() + static_cast<long>(from), data.begin() + static_cast<long>(to));
@@ -88,17 +84,17 @@ std::vector<std::vector<std::uint8_t>> SdoInfoReply(const ObjectDictionary& od,
     case sdo_info::kGetOdListRequest: {
       const std::uint16_t list = index;  // the request's word is the list type
       if (list > 5) return Error(e::sdo::kAbortValueRange);
-      Put16(data, list);
+      AppendLe16(data, list);
       const std::vector<std::uint16_t> all = od.Indexes();
       if (list == 0) {
         for (std::uint16_t l = 1; l <= 5; ++l) {
-          Put16(data,
-                static_cast<std::uint16_t>(std::count_if(
-                    all.begin(), all.end(), [&](std::uint16_t i) { return InList(od, i, l); })));
+          AppendLe16(data, static_cast<std::uint16_t>(
+                               std::count_if(all.begin(), all.end(),
+                                             [&](std::uint16_t i) { return InList(od, i, l); })));
         }
       } else {
         for (std::uint16_t i : all) {
-          if (InList(od, i, list)) Put16(data, i);
+          if (InList(od, i, list)) AppendLe16(data, i);
         }
       }
       return Fragments(sdo_info::kGetOdListResponse, data, max_fragment_bytes);
@@ -106,8 +102,8 @@ std::vector<std::vector<std::uint8_t>> SdoInfoReply(const ObjectDictionary& od,
     case sdo_info::kGetObjectDescriptionRequest: {
       if (!od.HasIndex(index)) return Error(e::sdo::kAbortNoObject);
       const OdObjectInfo info = od.Info(index);
-      Put16(data, index);
-      Put16(data, info.data_type);
+      AppendLe16(data, index);
+      AppendLe16(data, info.data_type);
       data.push_back(od.MaxSub(index));
       data.push_back(static_cast<std::uint8_t>(info.code));
       data.insert(data.end(), info.name.begin(), info.name.end());
@@ -122,12 +118,12 @@ std::vector<std::vector<std::uint8_t>> SdoInfoReply(const ObjectDictionary& od,
       const std::size_t bytes = en->type == OdType::kString
                                     ? std::max(en->max_size, en->value.size())
                                     : OdTypeSize(en->type);
-      Put16(data, index);
+      AppendLe16(data, index);
       data.push_back(sub);
       data.push_back(0);  // value info: no unit, default, minimum or maximum follow
-      Put16(data, OdDataTypeCode(en->type));
-      Put16(data, static_cast<std::uint16_t>(bytes * 8));
-      Put16(data, Access(*en));
+      AppendLe16(data, OdDataTypeCode(en->type));
+      AppendLe16(data, static_cast<std::uint16_t>(bytes * 8));
+      AppendLe16(data, Access(*en));
       const std::string name = EntryName(od, *en);
       data.insert(data.end(), name.begin(), name.end());
       return Fragments(sdo_info::kGetEntryDescriptionResponse, data, max_fragment_bytes);

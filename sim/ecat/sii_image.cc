@@ -4,6 +4,7 @@
 #include <string>
 
 #include "services/motion/ethercat/registers.h"
+#include "sim/ecat/le_bytes.h"
 
 namespace inkcell::ecat_sim {
 
@@ -44,15 +45,6 @@ class StringTable {
   std::vector<std::string> strings_;
 };
 
-void Put16(std::vector<std::uint8_t>& b, std::uint16_t v) {
-  b.push_back(static_cast<std::uint8_t>(v));
-  b.push_back(static_cast<std::uint8_t>(v >> 8));
-}
-void Put32(std::vector<std::uint8_t>& b, std::uint32_t v) {
-  Put16(b, static_cast<std::uint16_t>(v));
-  Put16(b, static_cast<std::uint16_t>(v >> 16));
-}
-
 void PutWords32(std::vector<std::uint16_t>& w, std::size_t at, std::uint32_t v) {
   w[at] = static_cast<std::uint16_t>(v & 0xffff);
   w[at + 1] = static_cast<std::uint16_t>(v >> 16);
@@ -72,20 +64,21 @@ void AddCategory(std::vector<std::uint16_t>& w, std::uint16_t type,
 std::vector<std::uint8_t> PdoBytes(const std::vector<SiiPdo>& pdos, StringTable& strings) {
   std::vector<std::uint8_t> b;
   for (const SiiPdo& p : pdos) {
-    Put16(b, p.index);
+    AppendLe16(b, p.index);
     b.push_back(static_cast<std::uint8_t>(p.entries.size()));
     b.push_back(p.sm);
     b.push_back(0);  // synchronization (DC sync unit): none
     b.push_back(strings.Index(p.name));
-    Put16(b, static_cast<std::uint16_t>((p.mandatory ? kPdoFlagMandatory | kPdoFlagDefault : 0) |
-                                        (p.fixed ? kPdoFlagFixed : 0)));
+    AppendLe16(b,
+               static_cast<std::uint16_t>((p.mandatory ? kPdoFlagMandatory | kPdoFlagDefault : 0) |
+                                          (p.fixed ? kPdoFlagFixed : 0)));
     for (const SiiPdoEntry& en : p.entries) {
-      Put16(b, en.index);
+      AppendLe16(b, en.index);
       b.push_back(en.sub);
       b.push_back(strings.Index(en.name));
       b.push_back(en.data_type);
       b.push_back(en.bits);
-      Put16(b, 0);  // entry flags
+      AppendLe16(b, 0);  // entry flags
     }
   }
   return b;
@@ -149,8 +142,8 @@ std::vector<std::uint16_t> BuildSiiImage(const DeviceDescription& d) {
   if (fmmu.size() % 2) fmmu.push_back(0xff);  // ETG.2010 pads the FMMU list with 0xFF
   std::vector<std::uint8_t> syncm;
   for (const SiiSyncManager& sm : d.sync_managers) {
-    Put16(syncm, sm.start);
-    Put16(syncm, sm.length);
+    AppendLe16(syncm, sm.start);
+    AppendLe16(syncm, sm.length);
     syncm.push_back(sm.control);
     syncm.push_back(0);  // status: don't care
     syncm.push_back(sm.enable ? 0x01 : 0x00);
@@ -160,15 +153,15 @@ std::vector<std::uint16_t> BuildSiiImage(const DeviceDescription& d) {
   const std::vector<std::uint8_t> tx = PdoBytes(d.tx_pdos, strings);
   std::vector<std::uint8_t> dc;
   for (const SiiDcMode& m : d.dc_modes) {
-    Put32(dc, m.cycle_time0_ns);
-    Put32(dc, static_cast<std::uint32_t>(m.shift_time0_ns));
-    Put32(dc, static_cast<std::uint32_t>(m.shift_time1_ns));
-    Put16(dc, static_cast<std::uint16_t>(m.sync1_cycle_factor));
-    Put16(dc, m.assign_activate);
-    Put16(dc, static_cast<std::uint16_t>(m.sync0_cycle_factor));
+    AppendLe32(dc, m.cycle_time0_ns);
+    AppendLe32(dc, static_cast<std::uint32_t>(m.shift_time0_ns));
+    AppendLe32(dc, static_cast<std::uint32_t>(m.shift_time1_ns));
+    AppendLe16(dc, static_cast<std::uint16_t>(m.sync1_cycle_factor));
+    AppendLe16(dc, m.assign_activate);
+    AppendLe16(dc, static_cast<std::uint16_t>(m.sync0_cycle_factor));
     dc.push_back(strings.Index(m.name));
-    dc.push_back(0);  // description string
-    Put32(dc, 0);     // reserved
+    dc.push_back(0);    // description string
+    AppendLe32(dc, 0);  // reserved
   }
 
   AddCategory(w, sii_category::kStrings, strings.Bytes());

@@ -36,8 +36,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int Fail(const absl::Status& s) { return cli::Fail("demo", s); }
-
 bool Resting(v1::JobState s) {
   return s == v1::JOB_STATE_PASSED || s == v1::JOB_STATE_REJECTED || s == v1::JOB_STATE_FAILED ||
          s == v1::JOB_STATE_CANCELLED || s == v1::JOB_STATE_IN_DOUBT;
@@ -90,7 +88,9 @@ int RunDemo(int argc, char** argv) {
   const fs::path w = fs::absolute(workdir);
   std::error_code ec;
   fs::create_directories(w / "balls", ec);
-  if (ec) return Fail(absl::PermissionDeniedError(absl::StrCat(w.string(), ": ", ec.message())));
+  if (ec)
+    return cli::Fail("demo",
+                     absl::PermissionDeniedError(absl::StrCat(w.string(), ": ", ec.message())));
   // A run id keeps the balls of this run apart from earlier runs in the same work dir.
   const std::string run = absl::StrCat("r", std::chrono::duration_cast<std::chrono::seconds>(
                                                 std::chrono::system_clock::now().time_since_epoch())
@@ -110,13 +110,14 @@ int RunDemo(int argc, char** argv) {
     so.random_pose = false;  // on the default cell's holder, in a random orientation
     so.random_rotation = true;
     absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
-    if (!scan.ok()) return Fail(scan.status());
+    if (!scan.ok()) return cli::Fail("demo", scan.status());
     const std::string id = absl::StrCat("ball-", run, "-", i + 1);
     const std::string prefix = (w / "balls" / id).string();
-    if (absl::Status s = WritePly(prefix + ".ply", scan->cloud, {}); !s.ok()) return Fail(s);
+    if (absl::Status s = WritePly(prefix + ".ply", scan->cloud, {}); !s.ok())
+      return cli::Fail("demo", s);
     if (absl::Status s = WriteFileAtomic(prefix + ".truth.json", sim::TruthToJson(scan->truth));
         !s.ok()) {
-      return Fail(s);
+      return cli::Fail("demo", s);
     }
     ball_ids.push_back(id);
     scan_paths.push_back(prefix + ".ply");
@@ -126,7 +127,7 @@ int RunDemo(int argc, char** argv) {
 
   // 2. The cell.
   absl::StatusOr<cell::CellBinaries> bins = cell::FindCellBinaries(SelfDir());
-  if (!bins.ok()) return Fail(bins.status());
+  if (!bins.ok()) return cli::Fail("demo", bins.status());
   cell::CellOptions co;
   co.workdir = w.string();
   co.bins = *bins;
@@ -134,7 +135,7 @@ int RunDemo(int argc, char** argv) {
   std::printf("starting the cell ...\n");
   std::fflush(stdout);
   absl::StatusOr<std::unique_ptr<cell::SimulatedCell>> cell = cell::SimulatedCell::Start(co);
-  if (!cell.ok()) return Fail(cell.status());
+  if (!cell.ok()) return cli::Fail("demo", cell.status());
   std::printf("  services: scan, planning, motion, inspection, job (job service on %s)\n",
               (*cell)->job_address().c_str());
   std::printf("  EtherCAT bus: %s\n", (*cell)->bus_description().c_str());
@@ -162,8 +163,8 @@ int RunDemo(int argc, char** argv) {
     ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
     const grpc::Status s = stub->CreateJob(&ctx, req, &resp);
     if (!s.ok()) {
-      return Fail(absl::Status(static_cast<absl::StatusCode>(s.error_code()),
-                               absl::StrCat("CreateJob: ", s.error_message())));
+      return cli::Fail("demo", absl::Status(static_cast<absl::StatusCode>(s.error_code()),
+                                            absl::StrCat("CreateJob: ", s.error_message())));
     }
     job_ids.push_back(resp.job().job_id());
     std::printf("  submitted %s as job %s\n", ball_ids[i].c_str(), resp.job().job_id().c_str());

@@ -70,8 +70,6 @@ namespace ec = inkcell::ethercat;
 std::atomic<bool> g_interrupted{false};
 extern "C" void OnSignal(int) { g_interrupted.store(true); }
 
-int Fail(const absl::Status& s) { return cli::Fail("execute", s); }
-
 // The record path of run `run` (1-based) of `runs`: the path itself for one run, otherwise
 // "<stem>.run<k><ext>" for runs after the first.
 std::string RecordPath(const std::string& path, int run, int runs) {
@@ -162,20 +160,20 @@ int RunExecute(int argc, char** argv) {
   absl::StatusOr<motion::Cell> cell = cell_path.empty()
                                           ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
                                           : motion::LoadCell(cell_path);
-  if (!cell.ok()) return Fail(cell.status());
+  if (!cell.ok()) return cli::Fail("execute", cell.status());
   absl::StatusOr<motion::Trajectory> traj = motion::ReadTrajectoryCsv(traj_path, {});
-  if (!traj.ok()) return Fail(traj.status());
+  if (!traj.ok()) return cli::Fail("execute", traj.status());
 
   std::unique_ptr<motion_exec::OperationLedger> ledger;
   if (!data_dir.empty()) {
     absl::StatusOr<std::unique_ptr<motion_exec::OperationLedger>> l =
         motion_exec::OperationLedger::Open({.dir = data_dir});
-    if (!l.ok()) return Fail(l.status());
+    if (!l.ok()) return cli::Fail("execute", l.status());
     ledger = *std::move(l);
   }
   absl::StatusOr<std::unique_ptr<motion_exec::ExecutionBus>> bus =
       motion_exec::ExecutionBus::Open(bus_options);
-  if (!bus.ok()) return Fail(bus.status());
+  if (!bus.ok()) return cli::Fail("execute", bus.status());
   if (!quiet) {
     if ((*bus)->simulated()) {
       std::printf(
@@ -247,7 +245,7 @@ int RunExecute(int argc, char** argv) {
       if (absl::Status s = motion_exec::WriteFeedbackCsv(
               RecordPath(record, run, static_cast<int>(repeat)), last);
           !s.ok()) {
-        return Fail(s);
+        return cli::Fail("execute", s);
       }
     }
     // Summary of the run.
@@ -322,7 +320,7 @@ int RunExecute(int argc, char** argv) {
                             {"bus", (*bus)->name()},   {"per_run", runs_json}};
   if (path_actual.size() >= 2) {
     absl::StatusOr<ec::RepeatabilityReport> rep = ec::ComputeRepeatability(path_actual, *cell);
-    if (!rep.ok()) return Fail(rep.status());
+    if (!rep.ok()) return cli::Fail("execute", rep.status());
     std::printf("repeatability over %d runs (pen tip in the robot base frame, mm; Table 1):\n",
                 rep->runs);
     std::printf("  %-8s %10s %10s %10s %12s\n", "point", "sigma_x", "sigma_y", "sigma_z",

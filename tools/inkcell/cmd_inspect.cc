@@ -28,10 +28,6 @@ ABSL_FLAG(std::string, masks, "", "also write PREFIX.groove.png and PREFIX.ink.p
 ABSL_FLAG(bool, no_register, false, "trust the camera: no registration");
 
 namespace inkcell::cli {
-namespace {
-int Fail(const absl::Status& s) { return cli::Fail("inspect", s); }
-}  // namespace
-
 int RunInspect(int argc, char** argv) {
   CommandLine command_line(
       "inkcell inspect",
@@ -59,15 +55,15 @@ int RunInspect(int argc, char** argv) {
   const bool no_register = absl::GetFlag(FLAGS_no_register), quiet = absl::GetFlag(FLAGS_quiet);
 
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
-  if (!recipe.ok()) return Fail(recipe.status());
+  if (!recipe.ok()) return cli::Fail("inspect", recipe.status());
   absl::StatusOr<inspection::Photo> before = inspection::ReadPhoto(before_path);
-  if (!before.ok()) return Fail(before.status());
+  if (!before.ok()) return cli::Fail("inspect", before.status());
   absl::StatusOr<inspection::Photo> after = inspection::ReadPhoto(after_path);
-  if (!after.ok()) return Fail(after.status());
+  if (!after.ok()) return cli::Fail("inspect", after.status());
   std::optional<inspection::Mask> polar;
   if (!polar_path.empty()) {
     absl::StatusOr<inspection::Photo> p = inspection::ReadPhoto(polar_path);
-    if (!p.ok()) return Fail(p.status());
+    if (!p.ok()) return cli::Fail("inspect", p.status());
     polar = inspection::MaskFromPhoto(*p);
   }
   inspection::InspectionOptions o = inspection::InspectionOptions::ForRecipe(*recipe);
@@ -75,11 +71,11 @@ int RunInspect(int argc, char** argv) {
   o.registration.enabled = !no_register;
   absl::StatusOr<inspection::InspectionResult> r =
       inspection::Inspect(*before, *after, o, polar ? &*polar : nullptr);
-  if (!r.ok()) return Fail(r.status());
+  if (!r.ok()) return cli::Fail("inspect", r.status());
   if (!overlay.empty()) {
     const Image img = inspection::RenderOverlay(inspection::ToGrey(*before), r->groove, r->ink,
                                                 r->inspected, r->metrics);
-    if (absl::Status s = WritePng(overlay, img); !s.ok()) return Fail(s);
+    if (absl::Status s = WritePng(overlay, img); !s.ok()) return cli::Fail("inspect", s);
   }
   if (!masks.empty()) {
     for (const auto& [suffix, m] :
@@ -87,12 +83,12 @@ int RunInspect(int argc, char** argv) {
           {".ink.png", &r->ink}}) {
       if (absl::Status s = inspection::WritePhoto(masks + suffix, inspection::MaskToPhoto(*m));
           !s.ok()) {
-        return Fail(s);
+        return cli::Fail("inspect", s);
       }
     }
   }
   if (absl::Status s = WriteFileAtomic(out, inspection::InspectionReportJson(*r)); !s.ok()) {
-    return Fail(s);
+    return cli::Fail("inspect", s);
   }
   if (!quiet) {
     const auto& m = r->metrics.all;

@@ -43,8 +43,6 @@ Rgb Palette(int i) {
   return kColors[static_cast<std::size_t>(i) % std::size(kColors)];
 }
 
-int Fail(const absl::Status& s) { return cli::Fail("plan", s); }
-
 }  // namespace
 
 int RunPlan(int argc, char** argv) {
@@ -80,20 +78,20 @@ int RunPlan(int argc, char** argv) {
   if (!calibration.empty()) {
     absl::StatusOr<std::vector<planning::PointPair>> pairs =
         planning::ReadPointPairsCsv(calibration);
-    if (!pairs.ok()) return Fail(pairs.status());
+    if (!pairs.ok()) return cli::Fail("plan", pairs.status());
     absl::StatusOr<planning::HandEyeResult> he = planning::CalibrateHandEye(*pairs, {});
-    if (!he.ok()) return Fail(he.status());
+    if (!he.ok()) return cli::Fail("plan", he.status());
     calib = *std::move(he);
   }
   absl::StatusOr<ScanInput> in = ReadAndScan(inputs[0], recipe, units, nan_policy);
-  if (!in.ok()) return Fail(in.status());
+  if (!in.ok()) return cli::Fail("plan", in.status());
   const scan::ScanResult& sr = in->result;
   planning::PlannerOptions po = planning::PlannerOptions::ForRecipe(in->recipe);
   po.slicer = slicer;
   po.slice_step_deg = step_deg;
   absl::StatusOr<planning::PlanResult> plan =
       planning::PlanInkPath(sr.groove_B, sr.sphere.radius_mm, po);
-  if (!plan.ok()) return Fail(plan.status());
+  if (!plan.ok()) return cli::Fail("plan", plan.status());
 
   // The preview first: for an incomplete plan it is the diagnosis, written although the plan
   // is not.
@@ -109,13 +107,15 @@ int RunPlan(int argc, char** argv) {
     pin.title = plan->complete ? inputs[0] : absl::StrCat(inputs[0], " (INCOMPLETE)");
     planning::PreviewOptions popt;
     popt.layer_step_deg = step_deg;
-    if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok()) return Fail(s);
+    if (absl::Status s = planning::WritePlanPreview(preview, pin, popt); !s.ok())
+      return cli::Fail("plan", s);
   }
   std::string incomplete;
   if (!plan->complete) {
     incomplete = planning::IncompletePlanReason(*plan, po.min_plan_coverage, sr.T_S_B);
     if (!allow_incomplete) {
-      return Fail(absl::FailedPreconditionError(absl::StrCat("incomplete: ", incomplete)));
+      return cli::Fail("plan",
+                       absl::FailedPreconditionError(absl::StrCat("incomplete: ", incomplete)));
     }
   }
 
@@ -142,11 +142,12 @@ int RunPlan(int argc, char** argv) {
         cloud.labels.push_back(1000 + static_cast<int>(k));
       }
     }
-    if (absl::Status s = WritePly(ply, cloud, {}); !s.ok()) return Fail(s);
+    if (absl::Status s = WritePly(ply, cloud, {}); !s.ok()) return cli::Fail("plan", s);
   }
   report["timings_ms"]["read"] = in->read_ms;
   report["peak_rss_mb"] = PeakRssMb();
-  if (absl::Status s = planning::WritePlanArtifact(out, report); !s.ok()) return Fail(s);
+  if (absl::Status s = planning::WritePlanArtifact(out, report); !s.ok())
+    return cli::Fail("plan", s);
   if (!plan->complete) {  // --allow-incomplete: said even with --quiet
     std::cerr << "inkcell plan: warning: incomplete plan written to " << out
               << " (\"complete\": false; it must not be inked): " << incomplete << "\n";

@@ -37,8 +37,6 @@ ABSL_FLAG(double, brightness, 1, "after image: light factor (1.2 = 20 % brighter
 namespace inkcell::cli {
 namespace {
 
-int Fail(const absl::Status& s) { return cli::Fail("render", s); }
-
 nlohmann::json RegionJson(const inspection::RegionMetrics& r) {
   return {{"coverage", r.coverage},
           {"overflow_of_ink", r.overflow_of_ink},
@@ -92,23 +90,25 @@ int RunRender(int argc, char** argv) {
   std::optional<sim::ScanTruth> truth;
   if (!truth_path.empty()) {
     absl::StatusOr<std::string> text = ReadFileToString(truth_path);
-    if (!text.ok()) return Fail(text.status());
+    if (!text.ok()) return cli::Fail("render", text.status());
     absl::StatusOr<sim::ScanTruth> t = sim::TruthFromJson(*text);
     if (!t.ok())
-      return Fail(absl::InvalidArgumentError(absl::StrCat(truth_path, ": ", t.status().message())));
+      return cli::Fail("render", absl::InvalidArgumentError(
+                                     absl::StrCat(truth_path, ": ", t.status().message())));
     truth = *t;
     pattern = t->pattern;
     T_S_B = t->T_S_B;
   }
   absl::StatusOr<sim::GroovePattern> pat = sim::ParseGroovePattern(pattern);
-  if (!pat.ok()) return Fail(pat.status());
+  if (!pat.ok()) return cli::Fail("render", pat.status());
   ball = truth ? render::BallFromPattern(*pat, truth->radius_mm, truth->groove_width_mm)
                : render::BallFromPattern(*pat);
   if ((!plan_path.empty() || !feedback_path.empty()) && !truth) {
-    return Fail(absl::InvalidArgumentError("--plan and --feedback need --truth (the ball's pose)"));
+    return cli::Fail("render", absl::InvalidArgumentError(
+                                   "--plan and --feedback need --truth (the ball's pose)"));
   }
   if (!plan_path.empty() && !feedback_path.empty()) {
-    return Fail(absl::InvalidArgumentError("give --plan or --feedback, not both"));
+    return cli::Fail("render", absl::InvalidArgumentError("give --plan or --feedback, not both"));
   }
   render::InkPath path;
   std::string source = "perfect";
@@ -116,7 +116,7 @@ int RunRender(int argc, char** argv) {
     // Rendering moves no robot: an incomplete plan is drawn too, to show what it would miss.
     absl::StatusOr<planning::PlanArtifact> plan =
         planning::ReadPlanArtifact(plan_path, {.allow_incomplete = true});
-    if (!plan.ok()) return Fail(plan.status());
+    if (!plan.ok()) return cli::Fail("render", plan.status());
     std::vector<planning::InkCurve> curves = plan->curves;
     std::vector<planning::Transition> none;
     planning::TransformPlan(T_S_B.inverse(), &curves, &none);  // S → the true ball frame
@@ -126,10 +126,10 @@ int RunRender(int argc, char** argv) {
     absl::StatusOr<motion::Cell> cell = cell_path.empty()
                                             ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
                                             : motion::LoadCell(cell_path);
-    if (!cell.ok()) return Fail(cell.status());
+    if (!cell.ok()) return cli::Fail("render", cell.status());
     absl::StatusOr<render::InkPath> p =
         render::PathFromFeedbackCsv(feedback_path, *cell, T_S_B, ball.radius_mm, {});
-    if (!p.ok()) return Fail(p.status());
+    if (!p.ok()) return cli::Fail("render", p.status());
     path = *p;
     source = "feedback";
   } else {
@@ -150,18 +150,19 @@ int RunRender(int argc, char** argv) {
   o.after_brightness = brightness;
   o.seed = static_cast<std::uint64_t>(seed);
   absl::StatusOr<render::RenderedPair> pair = render::RenderPair(ball, path, o);
-  if (!pair.ok()) return Fail(pair.status());
+  if (!pair.ok()) return cli::Fail("render", pair.status());
   const std::pair<std::string, const inspection::Photo*> photos[] = {{".before.png", &pair->before},
                                                                      {".after.png", &pair->after}};
   for (const auto& [suffix, p] : photos) {
-    if (absl::Status s = inspection::WritePhoto(out + suffix, *p); !s.ok()) return Fail(s);
+    if (absl::Status s = inspection::WritePhoto(out + suffix, *p); !s.ok())
+      return cli::Fail("render", s);
   }
   const std::pair<std::string, const inspection::Mask*> masks[] = {
       {".groove.png", &pair->groove}, {".ink.png", &pair->ink}, {".polar.png", &pair->polar}};
   for (const auto& [suffix, m] : masks) {
     if (absl::Status s = inspection::WritePhoto(out + suffix, inspection::MaskToPhoto(*m));
         !s.ok()) {
-      return Fail(s);
+      return cli::Fail("render", s);
     }
   }
   const render::PairTruth& t = pair->truth;
@@ -187,7 +188,7 @@ int RunRender(int argc, char** argv) {
       {"overflow_of_ink", t.roi.overflow_of_ink},
       {"overflow_of_groove", t.roi.overflow_of_groove}};
   if (absl::Status s = WriteFileAtomic(out + ".truth.json", j.dump(2) + "\n"); !s.ok())
-    return Fail(s);
+    return cli::Fail("render", s);
   std::printf("render: %s path, true coverage %.2f %%, overflow %.2f %% of the ink -> %s.*\n",
               source.c_str(), 100 * t.roi.coverage, 100 * t.roi.overflow_of_ink, out.c_str());
   return 0;

@@ -26,8 +26,6 @@ ABSL_FLAG(double, ink_speed, 0,
 namespace inkcell::cli {
 namespace {
 
-int Fail(const absl::Status& s) { return cli::Fail("trajectory", s); }
-
 nlohmann::json Array7(const std::array<double, 7>& a) {
   return nlohmann::json::array({a[0], a[1], a[2], a[3], a[4], a[5], a[6]});
 }
@@ -60,29 +58,30 @@ int RunTrajectory(int argc, char** argv) {
   // would size an enormous trajectory).
   if (ink_speed != 0 &&
       !(ink_speed >= motion::kMinInkSpeedMmS && ink_speed <= motion::kMaxInkSpeedMmS)) {
-    return Fail(absl::InvalidArgumentError(
-        absl::StrCat("--ink-speed: ", ink_speed, " mm/s is outside ", motion::kMinInkSpeedMmS, "–",
-                     motion::kMaxInkSpeedMmS, " mm/s")));
+    return cli::Fail("trajectory",
+                     absl::InvalidArgumentError(absl::StrCat(
+                         "--ink-speed: ", ink_speed, " mm/s is outside ", motion::kMinInkSpeedMmS,
+                         "–", motion::kMaxInkSpeedMmS, " mm/s")));
   }
 
   absl::StatusOr<motion::Cell> cell = cell_path.empty()
                                           ? absl::StatusOr<motion::Cell>(motion::DefaultCell())
                                           : motion::LoadCell(cell_path);
-  if (!cell.ok()) return Fail(cell.status());
+  if (!cell.ok()) return cli::Fail("trajectory", cell.status());
   absl::StatusOr<Recipe> recipe = LoadRecipe(recipe_name);
-  if (!recipe.ok()) return Fail(recipe.status());
+  if (!recipe.ok()) return cli::Fail("trajectory", recipe.status());
   const auto t0 = Clock::now();
   absl::StatusOr<planning::PlanArtifact> plan = planning::ReadPlanArtifact(plan_path);
-  if (!plan.ok()) return Fail(plan.status());
+  if (!plan.ok()) return cli::Fail("trajectory", plan.status());
   const Eigen::Isometry3d T_W_S = plan->T_W_S.value_or(cell->T_W_S);
   absl::StatusOr<motion::MotionInput> input =
       motion::MotionInputFromScanFrame(*cell, plan->curves, plan->transitions, plan->T_S_B, T_W_S);
-  if (!input.ok()) return Fail(input.status());
+  if (!input.ok()) return cli::Fail("trajectory", input.status());
   motion::MotionOptions options;
   options.ink_speed_mm_s = ink_speed != 0 ? ink_speed : recipe->ink_speed_mm_s;
   const auto t1 = Clock::now();
   absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
-  if (!r.ok()) return Fail(r.status());
+  if (!r.ok()) return cli::Fail("trajectory", r.status());
   const auto t2 = Clock::now();
   const motion::MotionReport& rep = r->report;
 
@@ -119,15 +118,17 @@ int RunTrajectory(int argc, char** argv) {
          {{"read_plan", MillisecondsBetween(t0, t1)},
           {"plan_motion", MillisecondsBetween(t1, t2)}}},
         {"peak_rss_mb", PeakRssMb()}};
-    if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok()) return Fail(s);
+    if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok())
+      return cli::Fail("trajectory", s);
   }
   if (!plot_path.empty()) {
     if (absl::Status s = motion::WriteTrajectoryPlot(plot_path, r->trajectory, cell->limits);
         !s.ok()) {
-      return Fail(s);
+      return cli::Fail("trajectory", s);
     }
   }
-  if (absl::Status s = motion::WriteTrajectoryCsv(out, r->trajectory); !s.ok()) return Fail(s);
+  if (absl::Status s = motion::WriteTrajectoryCsv(out, r->trajectory); !s.ok())
+    return cli::Fail("trajectory", s);
   if (!quiet) {
     std::printf(
         "trajectory: %zu samples at %.1f ms, cycle time %.2f s (lower bound %.2f s), "

@@ -19,13 +19,12 @@
 #include "opencv2/features2d.hpp"
 #include "opencv2/imgproc.hpp"
 #include "opencv2/video/tracking.hpp"
+#include "services/inspection/core/cv_view.h"
 
 namespace inkcell::inspection {
 namespace {
 
-cv::Mat View(const GreyImage& g) {
-  return cv::Mat(g.height, g.width, CV_32F, const_cast<float*>(g.data.data()));
-}
+using internal::View;
 
 cv::Mat ToCv(const Eigen::Matrix3d& H) {
   cv::Mat m(3, 3, CV_32F);

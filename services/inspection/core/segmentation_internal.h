@@ -6,16 +6,13 @@
 #include <vector>
 
 #include "opencv2/core.hpp"
+#include "services/inspection/core/cv_view.h"
 #include "services/inspection/core/image.h"
 #include "services/inspection/core/segmentation.h"
 
 namespace inkcell::inspection::segmentation_internal {
 
-// Our images as cv::Mat headers over their pixels (no copy).
-inline cv::Mat View(const GreyImage& g) {
-  return cv::Mat(g.height, g.width, CV_32F, const_cast<float*>(g.data.data()));
-}
-inline cv::Mat View(Mask& m) { return cv::Mat(m.height, m.width, CV_8U, m.data.data()); }
+using internal::View;
 
 // `m` as a `size` image of `type`, its content undefined (its pixels are kept when it already is
 // one).

@@ -83,7 +83,7 @@ static_assert(std::size(kMigrations) == kPostgresSchemaVersion);
 // pg_advisory_xact_lock key that serialises the migrations of cells starting at once.
 constexpr std::int64_t kMigrationLockKey = 0x696e6b63656c6c;  // "inkcell"
 
-constexpr const char* kJobColumns =
+constexpr const char* kPgJobColumns =
     "id, request_id, ball_id, recipe, scan_path, state, version, reason, metrics, created_ms, "
     "updated_ms, n, units, cell";
 
@@ -181,7 +181,7 @@ class PostgresJobStore final : public JobStore {
     INKCELL_RETURN_IF_ERROR(CheckListFilter(f, &after));
     return Transact<JobPage>("list jobs", [&](pqxx::work& tx) -> absl::StatusOr<JobPage> {
       const pqxx::result rows = tx.exec_params(
-          absl::StrCat("SELECT ", kJobColumns,
+          absl::StrCat("SELECT ", kPgJobColumns,
                        " FROM jobs WHERE n > $1 AND ($2::text IS NULL OR cell = $2) "
                        "AND ($3::text IS NULL OR state = $3) AND ($4::text IS NULL OR ball_id = $4)"
                        " ORDER BY n LIMIT $5"),
@@ -271,7 +271,7 @@ class PostgresJobStore final : public JobStore {
         "recover", [&](pqxx::work& tx) -> absl::StatusOr<std::vector<Job>> {
           const std::int64_t now = NowMs();
           const pqxx::result executing = tx.exec_params(
-              absl::StrCat("SELECT ", kJobColumns,
+              absl::StrCat("SELECT ", kPgJobColumns,
                            " FROM jobs WHERE cell = $1 AND state = 'EXECUTING' ORDER BY n "
                            "FOR UPDATE"),
               options_.cell);
@@ -285,7 +285,7 @@ class PostgresJobStore final : public JobStore {
                      now, j.version + 1);
           }
           const pqxx::result rows = tx.exec_params(
-              absl::StrCat("SELECT ", kJobColumns, " FROM jobs WHERE cell = $1 AND state IN ",
+              absl::StrCat("SELECT ", kPgJobColumns, " FROM jobs WHERE cell = $1 AND state IN ",
                            kResumableStatesSql, " ORDER BY n"),
               options_.cell);
           std::vector<Job> resume;
@@ -468,7 +468,7 @@ class PostgresJobStore final : public JobStore {
   absl::StatusOr<Job> JobWhere(pqxx::work& tx, const char* column, const std::string& value,
                                bool for_update = false) {
     const pqxx::result rows =
-        tx.exec_params(absl::StrCat("SELECT ", kJobColumns, " FROM jobs WHERE ", column,
+        tx.exec_params(absl::StrCat("SELECT ", kPgJobColumns, " FROM jobs WHERE ", column,
                                     " = $1 AND cell = $2", for_update ? " FOR UPDATE" : ""),
                        value, options_.cell);
     if (rows.empty()) return JobNotFound(value);

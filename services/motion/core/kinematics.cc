@@ -8,7 +8,6 @@
 namespace inkcell::motion {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 // acos arguments this far outside [−1, 1] are clamped and tried: near the shoulder and elbow
 // singularities rounding (amplified ~1/|sin q5| near the wrist singularity) pushes them just
@@ -21,7 +20,8 @@ constexpr double kWristSingular = 1e-9;
 constexpr double kVerifyPositionMm = 1e-6;
 constexpr double kVerifyRotation = 1e-9;
 
-constexpr std::array<double, 6> kAlpha = {kPi / 2, 0.0, 0.0, kPi / 2, -kPi / 2, 0.0};
+constexpr std::array<double, 6> kAlpha = {std::numbers::pi / 2,  0.0, 0.0, std::numbers::pi / 2,
+                                          -std::numbers::pi / 2, 0.0};
 
 // One standard DH link: Rz(theta) Tz(d) Tx(a) Rx(alpha).
 Eigen::Isometry3d DhLink(double theta, double d, double a, double alpha) {
@@ -71,8 +71,8 @@ std::optional<double> SingularWristQ6(const RobotGeometry& g, const Eigen::Isome
   const double f0 = reach2(0.0);
   if (f0 >= lo && f0 <= hi) return 0.0;
   // The chain's target moves on a circle as q6 turns, so reach2(q6) = A + B cos q6 + C sin q6.
-  const double fpi = reach2(kPi);
-  const double A = 0.5 * (f0 + fpi), B = 0.5 * (f0 - fpi), C = reach2(kPi / 2) - A;
+  const double fpi = reach2(std::numbers::pi);
+  const double A = 0.5 * (f0 + fpi), B = 0.5 * (f0 - fpi), C = reach2(std::numbers::pi / 2) - A;
   const double M = std::hypot(B, C);
   if (!(M > 0.0)) return std::nullopt;
   const double gamma = std::atan2(C, B);
@@ -122,7 +122,7 @@ std::vector<IkSolution> Kinematics::Inverse(const Eigen::Isometry3d& T_W_F) cons
   const double shoulder = std::acos(*shoulder_cos);
 
   for (int bs = 0; bs < 2; ++bs) {
-    const double q1 = phi + kPi / 2 + (bs == 0 ? shoulder : -shoulder);
+    const double q1 = phi + std::numbers::pi / 2 + (bs == 0 ? shoulder : -shoulder);
     const double s1 = std::sin(q1), c1 = std::cos(q1);
 
     // Wrists 2 and 3: z1 = (s1, −c1, 0) seen from the flange frame is (s5·c6, −s5·s6, c5).

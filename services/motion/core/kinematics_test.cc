@@ -11,11 +11,9 @@
 namespace inkcell::motion {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
-
 Joints RandomJoints(Rng& rng) {
   Joints q;
-  for (double& v : q) v = rng.Uniform(-kPi, kPi);
+  for (double& v : q) v = rng.Uniform(-std::numbers::pi, std::numbers::pi);
   return q;
 }
 
@@ -40,8 +38,8 @@ void ExpectPoseNear(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b, doub
 AxisLimits WideLimits() {
   AxisLimits l;
   for (int j = 0; j < 7; ++j) {
-    l.pos_min[j] = -2 * kPi;
-    l.pos_max[j] = 2 * kPi;
+    l.pos_min[j] = -2 * std::numbers::pi;
+    l.pos_max[j] = 2 * std::numbers::pi;
     l.vel[j] = l.acc[j] = l.jerk[j] = 1.0;
   }
   return l;
@@ -49,18 +47,18 @@ AxisLimits WideLimits() {
 
 TEST(WrapAngleTest, IntoHalfOpenInterval) {
   EXPECT_DOUBLE_EQ(WrapAngle(0.0), 0.0);
-  EXPECT_DOUBLE_EQ(WrapAngle(kPi), kPi);
-  EXPECT_DOUBLE_EQ(WrapAngle(-kPi), kPi);
-  EXPECT_NEAR(WrapAngle(3 * kPi), kPi, 1e-12);
-  EXPECT_NEAR(WrapAngle(2 * kPi + 0.25), 0.25, 1e-12);
-  EXPECT_NEAR(WrapAngle(-2 * kPi - 0.25), -0.25, 1e-12);
+  EXPECT_DOUBLE_EQ(WrapAngle(std::numbers::pi), std::numbers::pi);
+  EXPECT_DOUBLE_EQ(WrapAngle(-std::numbers::pi), std::numbers::pi);
+  EXPECT_NEAR(WrapAngle(3 * std::numbers::pi), std::numbers::pi, 1e-12);
+  EXPECT_NEAR(WrapAngle(2 * std::numbers::pi + 0.25), 0.25, 1e-12);
+  EXPECT_NEAR(WrapAngle(-2 * std::numbers::pi - 0.25), -0.25, 1e-12);
   Rng rng(7);
   for (int i = 0; i < 1000; ++i) {
     const double a = rng.Uniform(-100.0, 100.0);
     const double w = WrapAngle(a);
-    EXPECT_GT(w, -kPi);
-    EXPECT_LE(w, kPi);
-    EXPECT_NEAR(std::remainder(a - w, 2 * kPi), 0.0, 1e-12);
+    EXPECT_GT(w, -std::numbers::pi);
+    EXPECT_LE(w, std::numbers::pi);
+    EXPECT_NEAR(std::remainder(a - w, 2 * std::numbers::pi), 0.0, 1e-12);
   }
 }
 
@@ -94,8 +92,8 @@ TEST(KinematicsTest, RandomRoundTripAllSolutionsVerified) {
       SCOPED_TRACE(testing::Message() << "sample " << i << " branch " << s.branch);
       ExpectPoseNear(k.Forward(s.q), T, 1e-9);
       for (double v : s.q) {
-        EXPECT_GT(v, -kPi);
-        EXPECT_LE(v, kPi);
+        EXPECT_GT(v, -std::numbers::pi);
+        EXPECT_LE(v, std::numbers::pi);
       }
       EXPECT_TRUE(branches_here.insert(s.branch).second) << "duplicate branch";
       branches_seen.insert(s.branch);
@@ -187,8 +185,8 @@ TEST(KinematicsTest, NearSingularPosesStillSolve) {
       // moves the wrist more than the stretched arm can follow and solutions may be lost.)
       std::vector<Joints> cases;
       Joints qw = q, qe = q, qb = q;
-      qw[4] = (i % 2 == 0 ? 0.0 : kPi) + eps;
-      qe[2] = (i % 3 == 0 ? kPi : 0.0) - eps;
+      qw[4] = (i % 2 == 0 ? 0.0 : std::numbers::pi) + eps;
+      qe[2] = (i % 3 == 0 ? std::numbers::pi : 0.0) - eps;
       cases = {qw, qe};
       if (eps >= 1e-6 || eps == 0.0) {
         qb[4] = eps;
@@ -218,7 +216,7 @@ TEST(KinematicsTest, SingularityMeasures) {
   }
   // Upper arm and forearm vertical (q2 = −π/2, q3 = 0) and the q5 axis vertical (q4 = −π/2):
   // the wrist centre sits over the q1 axis up to the d4 offset and the shoulder branches meet.
-  Joints q = {0.2, -kPi / 2, 0.0, -kPi / 2, 0.8, 0.1};
+  Joints q = {0.2, -std::numbers::pi / 2, 0.0, -std::numbers::pi / 2, 0.8, 0.1};
   EXPECT_LT(k.ShoulderSingularity(q), 1e-9);
   const std::vector<IkSolution> sols = k.Inverse(k.Forward(q));
   ASSERT_FALSE(sols.empty());
@@ -254,7 +252,7 @@ TEST(KinematicsTest, InverseNearestPicksClosestAndUnwraps) {
     // inside ±2π), so the answer must unwrap toward it.
     Joints ref = q;
     for (int j = 0; j < 6; ++j) {
-      if (rng.Uniform() < 0.5) ref[j] += q[j] < 0 ? 2 * kPi : -2 * kPi;
+      if (rng.Uniform() < 0.5) ref[j] += q[j] < 0 ? 2 * std::numbers::pi : -2 * std::numbers::pi;
       ref[j] += 1e-4;
     }
     const std::optional<IkSolution> s = k.InverseNearestSolution(k.Forward(q), ref, limits);
@@ -269,8 +267,8 @@ TEST(KinematicsTest, InverseNearestRespectsLimits) {
   const Kinematics k{RobotGeometry{}};
   Rng rng(5);
   AxisLimits limits = WideLimits();
-  limits.pos_min = {-1.0, -kPi, 0.0, -2 * kPi, 0.2, -0.5, -1.0};
-  limits.pos_max = {3.0, 0.0, kPi, 0.0, 3.0, 5.0, 1.0};
+  limits.pos_min = {-1.0, -std::numbers::pi, 0.0, -2 * std::numbers::pi, 0.2, -0.5, -1.0};
+  limits.pos_max = {3.0, 0.0, std::numbers::pi, 0.0, 3.0, 5.0, 1.0};
   int found = 0, none = 0;
   for (int i = 0; i < 1000; ++i) {
     const Joints q = RandomJoints(rng);
@@ -284,7 +282,7 @@ TEST(KinematicsTest, InverseNearestRespectsLimits) {
       for (int j = 0; j < 6; ++j) {
         double dj = std::numeric_limits<double>::infinity();
         for (int m = -3; m <= 3; ++m) {
-          const double v = sol.q[j] + 2 * kPi * m;
+          const double v = sol.q[j] + 2 * std::numbers::pi * m;
           if (v >= limits.pos_min[j] && v <= limits.pos_max[j]) {
             dj = std::min(dj, std::abs(v - ref[j]));
           }
@@ -320,16 +318,16 @@ TEST(KinematicsTest, InverseNearestIsContinuousAlongAPath) {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.translation() = centre + 100.0 * Eigen::Vector3d(std::cos(t), std::sin(t), 0.2 * t);
     T.linear() = (Eigen::AngleAxisd(t, Eigen::Vector3d::UnitZ()) *
-                  Eigen::AngleAxisd(kPi - 0.4 * std::sin(t), Eigen::Vector3d::UnitX()))
+                  Eigen::AngleAxisd(std::numbers::pi - 0.4 * std::sin(t), Eigen::Vector3d::UnitX()))
                      .toRotationMatrix();
     return T;
   };
   std::optional<IkSolution> prev = k.InverseNearestSolution(pose_at(0.0), start_ref, limits);
   ASSERT_TRUE(prev.has_value());
-  const int steps = static_cast<int>(2 * kPi * 100.0 / 0.1);
+  const int steps = static_cast<int>(2 * std::numbers::pi * 100.0 / 0.1);
   double max_step = 0.0;
   for (int i = 1; i <= steps; ++i) {
-    const Eigen::Isometry3d T = pose_at(2 * kPi * i / steps);
+    const Eigen::Isometry3d T = pose_at(2 * std::numbers::pi * i / steps);
     const std::optional<IkSolution> cur = k.InverseNearestSolution(T, prev->q, limits);
     ASSERT_TRUE(cur.has_value()) << "step " << i;
     EXPECT_EQ(cur->branch, prev->branch) << "step " << i;

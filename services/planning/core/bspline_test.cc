@@ -10,6 +10,7 @@
 #include "Eigen/Geometry"
 #include "absl/strings/string_view.h"
 #include "common/random.h"
+#include "common/test_util.h"
 #include "gtest/gtest.h"
 
 namespace inkcell::planning {
@@ -18,9 +19,7 @@ namespace {
 constexpr double kPi = std::numbers::pi;
 constexpr double kRadius = 108.5;  // groove ring on a size-5 ball, mm
 
-bool Contains(absl::string_view text, absl::string_view part) {
-  return text.find(part) != absl::string_view::npos;
-}
+using test::Contains;
 
 // A circle of radius `radius` (mm) around `centre` in the plane spanned by unit vectors e1, e2.
 struct Circle {

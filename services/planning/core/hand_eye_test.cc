@@ -13,14 +13,13 @@
 #include "absl/strings/string_view.h"
 #include "common/file_util.h"
 #include "common/random.h"
+#include "common/test_util.h"
 #include "gtest/gtest.h"
 
 namespace inkcell::planning {
 namespace {
 
-bool Contains(absl::string_view text, absl::string_view part) {
-  return text.find(part) != absl::string_view::npos;
-}
+using test::Contains;
 
 Eigen::Vector3d RandomUnit(Rng& rng) {
   return Eigen::Vector3d(rng.Gaussian(), rng.Gaussian(), rng.Gaussian()).normalized();

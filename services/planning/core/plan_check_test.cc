@@ -15,7 +15,6 @@ constexpr double kR = 110.0;    // ball radius, mm
 constexpr double kW = 6.0;      // groove width, mm
 constexpr double kDepth = 1.5;  // groove depth, mm
 constexpr double kStep = 0.3;   // sampling of the groove points, mm
-constexpr double kPi = std::numbers::pi;
 
 Eigen::Vector3d OnSphere(double lon, double lat, double r) {
   return r * Eigen::Vector3d(std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon),
@@ -52,9 +51,9 @@ void AddMeridianGroove(std::vector<Eigen::Vector3f>* pts, double lon, double lat
 InkCurve EquatorCurve() {
   InkCurve c;
   c.closed = true;
-  const int n = static_cast<int>(2 * kPi * kR / 0.5);
+  const int n = static_cast<int>(2 * std::numbers::pi * kR / 0.5);
   for (int i = 0; i < n; ++i) {
-    const double lon = 2 * kPi * i / n;
+    const double lon = 2 * std::numbers::pi * i / n;
     c.points.push_back(OnSphere(lon, 0, kR - kDepth));
     c.normals.push_back(OnSphere(lon, 0, 1));
     c.tangents.push_back(Eigen::Vector3d(-std::sin(lon), std::cos(lon), 0));
@@ -70,7 +69,7 @@ CoverageOptions Options() {
 
 std::vector<Eigen::Vector3f> Equator() {
   std::vector<Eigen::Vector3f> pts;
-  AddGroove(&pts, 0, 0, 2 * kPi * kR, kW, kDepth);
+  AddGroove(&pts, 0, 0, 2 * std::numbers::pi * kR, kW, kDepth);
   return pts;
 }
 
@@ -85,14 +84,14 @@ TEST(PlanCheck, InkedRingIsComplete) {
 TEST(PlanCheck, ShortValleyApartFromTheNetworkIsDetachedNotMissed) {
   // A sunk sliver of panel 30° up: 22 mm long, 9 mm wide, 0.8 mm deep, touching no groove.
   std::vector<Eigen::Vector3f> pts = Equator();
-  AddGroove(&pts, 30 * kPi / 180, 1.0, 22.0, 9.0, 0.8);
+  AddGroove(&pts, 30 * std::numbers::pi / 180, 1.0, 22.0, 9.0, 0.8);
   const PlanCoverage c = MeasureCoverage(pts, {EquatorCurve()}, Options());
   EXPECT_GT(c.fraction, 0.999);
   EXPECT_TRUE(c.uncovered.empty());
   ASSERT_EQ(c.detached.size(), 1u);
   EXPECT_EQ(c.detached[0].kind, "detached");
   EXPECT_NEAR(c.detached[0].length_mm, 22.0, 2.0);
-  EXPECT_NEAR(c.detached[0].centre.z(), kR * std::sin(30 * kPi / 180), 2.0);
+  EXPECT_NEAR(c.detached[0].centre.z(), kR * std::sin(30 * std::numbers::pi / 180), 2.0);
   EXPECT_TRUE(CoverageComplete(c, 0.99));
 
   // Counted when the option is off.
@@ -108,7 +107,7 @@ TEST(PlanCheck, ShortValleyApartFromTheNetworkIsDetachedNotMissed) {
 TEST(PlanCheck, LongGrooveApartFromTheNetworkIsMissed) {
   // 80 mm of groove nobody inked is longer than any sunk sliver: a seam, counted.
   std::vector<Eigen::Vector3f> pts = Equator();
-  AddGroove(&pts, 30 * kPi / 180, 1.0, 80.0, kW, kDepth);
+  AddGroove(&pts, 30 * std::numbers::pi / 180, 1.0, 80.0, kW, kDepth);
   const PlanCoverage c = MeasureCoverage(pts, {EquatorCurve()}, Options());
   EXPECT_TRUE(c.detached.empty());
   ASSERT_EQ(c.uncovered.size(), 1u);
@@ -133,7 +132,8 @@ TEST(PlanCheck, CurveBesideItsFloorIsOffFloor) {
   // 25 mm of the curve 1 mm up the wall: inked beside the floor, within reach of it.
   InkCurve c = EquatorCurve();
   for (std::size_t i = 0; i < c.points.size(); ++i) {
-    const double lon = 2 * kPi * static_cast<double>(i) / static_cast<double>(c.points.size());
+    const double lon =
+        2 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(c.points.size());
     if (lon > 0.5 && lon < 0.5 + 25.0 / kR) c.points[i] = OnSphere(lon, 1.0 / kR, kR - kDepth);
   }
   const PlanCoverage cov = MeasureCoverage(Equator(), {c}, Options());

@@ -16,8 +16,7 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kPi = std::numbers::pi;
-constexpr double kRadius = 119.0;  // mm, a size-7 ball
+constexpr double kBallRadius = 119.0;  // mm, a size-7 ball
 
 std::unique_ptr<Slicer> Conical(double step_deg) {
   absl::StatusOr<std::unique_ptr<Slicer>> s = MakeConicalSlicer(step_deg);
@@ -32,7 +31,7 @@ std::unique_ptr<Slicer> Planar(int layers) {
 }
 
 // Point on the sphere of radius r at polar angle theta from +X and azimuth phi about X.
-Eigen::Vector3f OnSphere(double r, double theta, double phi) {
+Eigen::Vector3f PointOnSphere(double r, double theta, double phi) {
   return Eigen::Vector3d(r * std::cos(theta), r * std::sin(theta) * std::cos(phi),
                          r * std::sin(theta) * std::sin(phi))
       .cast<float>();
@@ -55,7 +54,8 @@ std::vector<int> LayerOf(const std::vector<Layer>& layers, std::size_t n) {
 std::vector<Eigen::Vector3f> RandomSpherePoints(int n, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> g;
-  std::uniform_real_distribution<double> shell(kRadius - 3.0, kRadius + 1.0);  // groove depth
+  std::uniform_real_distribution<double> shell(kBallRadius - 3.0,
+                                               kBallRadius + 1.0);  // groove depth
   std::vector<Eigen::Vector3f> pts;
   for (int i = 0; i < n; ++i) {
     const Eigen::Vector3d d = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
@@ -71,13 +71,13 @@ TEST(SlicerTest, ConicalLayersAndBoundsFromTheStep) {
   ASSERT_NE(s, nullptr);
   EXPECT_EQ(s->name(), "conical");
   EXPECT_EQ(s->layers(), 50);  // the paper: 49 cones, 50 layers
-  EXPECT_NEAR(s->EquatorLayerWidth(kRadius), kRadius * kPi / 50, 1e-12);
-  const std::vector<Layer> layers = s->Slice({}, kRadius);
+  EXPECT_NEAR(s->EquatorLayerWidth(kBallRadius), kBallRadius * std::numbers::pi / 50, 1e-12);
+  const std::vector<Layer> layers = s->Slice({}, kBallRadius);
   ASSERT_EQ(layers.size(), 50u);
   for (int k = 0; k < 50; ++k) {
     EXPECT_EQ(layers[k].index, k);
-    EXPECT_NEAR(layers[k].lower, k * kPi / 50, 1e-12) << k;
-    EXPECT_NEAR(layers[k].upper, (k + 1) * kPi / 50, 1e-12) << k;
+    EXPECT_NEAR(layers[k].lower, k * std::numbers::pi / 50, 1e-12) << k;
+    EXPECT_NEAR(layers[k].upper, (k + 1) * std::numbers::pi / 50, 1e-12) << k;
     EXPECT_TRUE(layers[k].points.empty()) << k;
   }
   EXPECT_EQ(Conical(45.0)->layers(), 4);
@@ -89,13 +89,13 @@ TEST(SlicerTest, PlanarLayersAndBoundsOverTheDiameter) {
   ASSERT_NE(s, nullptr);
   EXPECT_EQ(s->name(), "planar");
   EXPECT_EQ(s->layers(), 50);
-  EXPECT_NEAR(s->EquatorLayerWidth(kRadius), 2 * kRadius / 50, 1e-12);
-  const std::vector<Layer> layers = s->Slice({}, kRadius);
+  EXPECT_NEAR(s->EquatorLayerWidth(kBallRadius), 2 * kBallRadius / 50, 1e-12);
+  const std::vector<Layer> layers = s->Slice({}, kBallRadius);
   ASSERT_EQ(layers.size(), 50u);
   for (int k = 0; k < 50; ++k) {
     EXPECT_EQ(layers[k].index, k);
-    EXPECT_NEAR(layers[k].lower, k * 2 * kRadius / 50, 1e-9) << k;
-    EXPECT_NEAR(layers[k].upper, (k + 1) * 2 * kRadius / 50, 1e-9) << k;
+    EXPECT_NEAR(layers[k].lower, k * 2 * kBallRadius / 50, 1e-9) << k;
+    EXPECT_NEAR(layers[k].upper, (k + 1) * 2 * kBallRadius / 50, 1e-9) << k;
     EXPECT_TRUE(layers[k].points.empty()) << k;
   }
 }
@@ -104,7 +104,7 @@ TEST(SlicerTest, EveryPointInExactlyOneLayerWithinItsBounds) {
   const std::vector<Eigen::Vector3f> pts = RandomSpherePoints(20000, 7);
   for (const std::unique_ptr<Slicer>& s : {Conical(3.6), Planar(50), Conical(15.0), Planar(7)}) {
     ASSERT_NE(s, nullptr);
-    const std::vector<Layer> layers = s->Slice(pts, kRadius);
+    const std::vector<Layer> layers = s->Slice(pts, kBallRadius);
     ASSERT_EQ(static_cast<int>(layers.size()), s->layers()) << s->name();
     std::size_t total = 0;
     for (const Layer& l : layers) total += l.points.size();
@@ -117,7 +117,7 @@ TEST(SlicerTest, EveryPointInExactlyOneLayerWithinItsBounds) {
       ASSERT_GE(of[i], 0) << s->name() << " point " << i << " in no layer";
       const Layer& l = layers[of[i]];
       // The sliced quantity: polar angle (conical) or distance from the +X pole along −X.
-      const double q = s->name() == "conical" ? Theta(pts[i]) : kRadius - pts[i].x();
+      const double q = s->name() == "conical" ? Theta(pts[i]) : kBallRadius - pts[i].x();
       const bool outer = of[i] == 0 || of[i] == s->layers() - 1;  // clamped beyond ±R (planar)
       if (!outer) {
         EXPECT_GE(q, l.lower - 1e-9) << s->name() << " point " << i;
@@ -133,13 +133,13 @@ TEST(SlicerTest, LayerIndexIsMonotoneInTheAngleFromThePlusXPole) {
   std::vector<double> theta;
   for (double phi : {0.3, 2.5}) {
     for (int i = 0; i <= 3000; ++i) {
-      theta.push_back(kPi * i / 3000.0);
-      pts.push_back(OnSphere(kRadius, theta.back(), phi));
+      theta.push_back(std::numbers::pi * i / 3000.0);
+      pts.push_back(PointOnSphere(kBallRadius, theta.back(), phi));
     }
   }
   for (const std::unique_ptr<Slicer>& s : {Conical(3.6), Planar(50)}) {
     ASSERT_NE(s, nullptr);
-    const std::vector<int> of = LayerOf(s->Slice(pts, kRadius), pts.size());
+    const std::vector<int> of = LayerOf(s->Slice(pts, kBallRadius), pts.size());
     for (std::size_t m = 0; m < 2; ++m) {
       const std::size_t begin = m * 3001;
       EXPECT_EQ(of[begin], 0) << s->name() << ": the +X pole is layer 0";
@@ -153,9 +153,11 @@ TEST(SlicerTest, LayerIndexIsMonotoneInTheAngleFromThePlusXPole) {
   // Conical: away from the boundaries, the layer is floor(θ / Δθ) for either meridian.
   std::unique_ptr<Slicer> c = Conical(3.6);
   for (int k = 0; k < 50; ++k) {
-    const double mid = (k + 0.5) * kPi / 50;
+    const double mid = (k + 0.5) * std::numbers::pi / 50;
     const std::vector<int> of =
-        LayerOf(c->Slice({OnSphere(kRadius, mid, 0.0), OnSphere(40.0, mid, 4.0)}, kRadius), 2);
+        LayerOf(c->Slice({PointOnSphere(kBallRadius, mid, 0.0), PointOnSphere(40.0, mid, 4.0)},
+                         kBallRadius),
+                2);
     EXPECT_EQ(of[0], k);
     EXPECT_EQ(of[1], k) << "the conical layer does not depend on the distance from the centre";
   }
@@ -185,7 +187,7 @@ TEST(SlicerTest, PointOnABoundaryBelongsToTheLayerAbove) {
 TEST(SlicerTest, EmptyInputGivesEveryLayerEmpty) {
   for (const std::unique_ptr<Slicer>& s : {Conical(3.6), Planar(12)}) {
     ASSERT_NE(s, nullptr);
-    const std::vector<Layer> layers = s->Slice({}, kRadius);
+    const std::vector<Layer> layers = s->Slice({}, kBallRadius);
     ASSERT_EQ(static_cast<int>(layers.size()), s->layers());
     for (const Layer& l : layers) EXPECT_TRUE(l.points.empty()) << s->name() << " " << l.index;
   }
