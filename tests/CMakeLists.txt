@@ -77,16 +77,21 @@ if(TARGET cell_e2e_test)
   target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond
                    inkcell-motiond-sim inkcell-inspectd inkcell-jobd inkcell-ecat-sim)
-  # Alone: the crash test aims its kills at stages a fraction of a second long (the bus, on
-  # virtual time, no longer needs it: no cycle can be late there).
-  set_tests_properties(cell_e2e_test PROPERTIES RUN_SERIAL TRUE)
+  # The five-ball runs beside other tests; the crash test alone (cell_crash_test): it aims its
+  # kills at stages a fraction of a second long (the bus, on virtual time, no longer needs it: no
+  # cycle can be late there). Costs make CTest start the long entries first, so no long test is
+  # left running alone at the end.
+  set_tests_properties(cell_e2e_test PROPERTIES COST 90)
+  set_property(TEST cell_e2e_test APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=CellE2eTest.*")
+  add_test(NAME cell_crash_test COMMAND cell_e2e_test --gtest_filter=CellCrashTest.*)
+  set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e RUN_SERIAL TRUE COST 45)
   # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
   # the production motion service (inkcell-motiond) on a raw socket (root; skips otherwise).
   # ≈ 35 s; alone, as a real-time bus on a shared 2-core machine needs.
   add_test(NAME cell_veth_test COMMAND cell_e2e_test --gtest_also_run_disabled_tests
                                        --gtest_filter=CellVethTest.*)
   set_tests_properties(cell_veth_test PROPERTIES TIMEOUT 300 LABELS "e2e;wall-clock"
-                       RUN_SERIAL TRUE)
+                       RUN_SERIAL TRUE COST 35)
 endif()
 
 # The attack suite: the hardening probes (FIFOs, /dev/zero, symlink races, traversal, huge and
@@ -104,6 +109,7 @@ if(TARGET attack_test)
     INKCELL_INSPECTD="$<TARGET_FILE:inkcell-inspectd>" INKCELL_JOBD="$<TARGET_FILE:inkcell-jobd>")
   add_dependencies(attack_test inkcell-scand inkcell-pland inkcell-motiond-sim inkcell-inspectd
                    inkcell-jobd)
+  set_tests_properties(attack_test PROPERTIES COST 65)
 endif()
 
 if(INKCELL_BUILD_TESTS)
@@ -126,8 +132,9 @@ if(INKCELL_BUILD_TESTS)
   add_test(NAME container_test
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/container_test.sh ${PROJECT_SOURCE_DIR}
                    ${PROJECT_BINARY_DIR})
+  # Mostly waiting on podman, so it shares the machine with the unit tests; started first.
   set_tests_properties(container_test PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
-                       LABELS "e2e;container" RUN_SERIAL TRUE)
+                       LABELS "e2e;container" COST 100)
   # The Kubernetes manifests (deploy/k8s): kubectl kustomize renders the base and every overlay;
   # kinds, apiVersions, required fields, images, ports and every daemon flag checked against
   # the binaries' --help. Skips without kubectl. Seconds.
