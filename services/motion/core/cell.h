@@ -39,7 +39,7 @@ struct AxisLimits {
   std::array<double, kAxes> pos_max{};  ///< rad
   std::array<double, kAxes> vel{};      ///< rad/s (> 0)
   std::array<double, kAxes> acc{};      ///< rad/s² (> 0)
-  std::array<double, kAxes> jerk{};     ///< rad/s³ (> 0; informational for now)
+  std::array<double, kAxes> jerk{};     ///< rad/s³ (> 0; every 1 ms sample stays within it)
 };
 
 /// One slave of the cell's EtherCAT chain, by position (the cell file's optional "bus" section):
