@@ -47,7 +47,7 @@ struct ExecutorOptions {
   /// With move_to_start: run the trajectory shifted by whole turns of the turntable (q7) to the
   /// turn nearest its actual angle (the same motion of the ball), when that stays within limits.
   bool wrap_turntable = true;
-  double move_limit_fraction = 0.25;  ///< move-to-start speed, fraction of vel/acc limits
+  double move_limit_fraction = 0.25;  ///< move-to-start speed, fraction of vel/acc/jerk limits
   int io_slaves = 1;                  ///< I/O slaves after the 7 drives
   int rt_priority = 0;                ///< SCHED_FIFO priority of the calling thread (0 = unchanged)
   /// The cycle's time base (sleeps, lateness, the bring-up's timeouts); nullptr =

@@ -9,12 +9,14 @@ namespace inkcell::ethercat {
 motion::Trajectory MoveBetween(const std::array<double, kAxes>& from,
                                const std::array<double, kAxes>& to,
                                const motion::AxisLimits& limits, const ExecutorOptions& options) {
-  // Quintic 10u³ − 15u⁴ + 6u⁵: peak velocity 1.875 d/T, peak acceleration 5.7735 d/T².
+  // Quintic 10u³ − 15u⁴ + 6u⁵: peak velocity 1.875 d/T, peak acceleration 5.7735 d/T², peak
+  // jerk 60 d/T³ (at both ends, where the move leaves and reaches rest).
   double T = 0.05;
   for (int j = 0; j < kAxes; ++j) {
     const double d = std::abs(to[j] - from[j]);
     const double f = options.move_limit_fraction;
     T = std::max({T, 1.875 * d / (f * limits.vel[j]), std::sqrt(5.7735 * d / (f * limits.acc[j]))});
+    if (limits.jerk[j] > 0) T = std::max(T, std::cbrt(60 * d / (f * limits.jerk[j])));
   }
   const auto n = static_cast<std::size_t>(std::ceil(T / options.cycle_s)) + 1;
   motion::Trajectory m;

@@ -1,8 +1,9 @@
 // The executor's move to the start pose (ExecutorOptions::move_to_start): a joint-space quintic
 // h(u) = 10u³ − 15u⁴ + 6u⁵ from one pose to another, at rest at both ends (h' = h'' = 0 at
 // u = 0 and 1), its duration T the shortest that keeps every axis within a fraction f of its
-// limits: peak velocity 1.875·d/T ≤ f·vel, peak acceleration 5.7735·d/T² ≤ f·acc (d = |to −
-// from| per axis), and at least 50 ms. Sampled at the bus cycle, valve off. Units: rad, s.
+// limits: peak velocity 1.875·d/T ≤ f·vel, peak acceleration 5.7735·d/T² ≤ f·acc, peak jerk
+// 60·d/T³ ≤ f·jerk (d = |to − from| per axis), and at least 50 ms. Sampled at the bus cycle,
+// valve off. Units: rad, s.
 //
 //   motion::Trajectory m = MoveBetween(actual_rad, traj.samples.front().q, cell.limits, opt);
 //   motion::Trajectory run = PrependMove(m, traj, opt.cycle_s);   // m then traj, re-timed
@@ -17,7 +18,7 @@
 namespace inkcell::ethercat {
 
 /// A slow joint-space move (quintic, at rest at both ends) from `from` to `to` within
-/// options.move_limit_fraction of the velocity and acceleration limits, sampled at the cycle,
+/// options.move_limit_fraction of the velocity, acceleration and jerk limits, sampled at the cycle,
 /// valve off. At least 2 samples; the last equals `to`.
 motion::Trajectory MoveBetween(const std::array<double, kAxes>& from,
                                const std::array<double, kAxes>& to,

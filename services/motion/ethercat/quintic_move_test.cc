@@ -56,6 +56,29 @@ TEST(QuinticMoveTest, VelocityBound) {
   for (int j = 1; j < kAxes; ++j) EXPECT_EQ(PeakVelocity(m, j), 0) << j;
 }
 
+double PeakJerk(const motion::Trajectory& m, int j) {
+  double r = 0;
+  for (std::size_t k = 3; k < m.samples.size(); ++k) {
+    const auto& q = m.samples;
+    const double d3 = q[k].q[j] - 3 * q[k - 1].q[j] + 3 * q[k - 2].q[j] - q[k - 3].q[j];
+    r = std::max(r, std::abs(d3) / (m.cycle_s * m.cycle_s * m.cycle_s));
+  }
+  return r;
+}
+
+TEST(QuinticMoveTest, JerkBound) {
+  // d = 1 rad, jerk 1 rad/s³, f = 0.25: T = cbrt(60 · 1 / 0.25) = 6.2145 s → 6216 samples (the
+  // velocity and acceleration bounds, 0.075 s and 0.48 s, are shorter). Before, the move took
+  // 0.48 s and its jerk, 60 / 0.48³ ≈ 540 rad/s³, was 2 000 times the limit's fraction.
+  const std::array<double, kAxes> from{}, to = {0, 0, 1, 0, 0, 0, 0};
+  motion::AxisLimits limits = Limits(100, 100);
+  limits.jerk.fill(1);
+  const motion::Trajectory m = MoveBetween(from, to, limits, ExecutorOptions{});
+  ASSERT_EQ(m.samples.size(), 6216u);
+  EXPECT_LE(PeakJerk(m, 2), 0.25);
+  EXPECT_NEAR(PeakJerk(m, 2), 0.25, 1e-3);
+}
+
 TEST(QuinticMoveTest, AccelerationBound) {
   // d = 1 rad, acc 1 rad/s², f = 0.25: T = sqrt(5.7735 / 0.25) = 4.8056 s → 4807 samples.
   const std::array<double, kAxes> from{}, to = {0, 0, 0, 0, 0, -1, 0};
