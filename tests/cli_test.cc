@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -246,6 +247,35 @@ TEST_F(CliTest, TrajectoryFromAPlanInTheDefaultCell) {
   EXPECT_EQ(j["limits"]["acc"].size(), 7u);
   EXPECT_LE(j["max_vel_ratio"].get<double>(), 1.0);
   EXPECT_LE(j["max_acc_ratio"].get<double>(), 1.0);
+  EXPECT_LE(j["max_jerk_ratio"].get<double>(), 1.0);
+  EXPECT_GT(j["jerk_window_s"].get<double>(), 0.0);
+  ASSERT_EQ(j["limits"]["jerk"].size(), 7u);
+  ASSERT_EQ(j["max_jerk"].size(), 7u);
+  {
+    // The reported peak jerk is the one the written samples have: third differences over one
+    // cycle of traj.csv itself (its 9 decimals move a third difference by at most 4 rad/s³).
+    std::vector<std::array<double, 7>> q;
+    std::istringstream lines(csv.substr(csv.find('\n') + 1));
+    for (std::string line; std::getline(lines, line);) {
+      std::array<double, 8> v{};
+      ASSERT_EQ(std::sscanf(line.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2],
+                            &v[3], &v[4], &v[5], &v[6], &v[7]),
+                8)
+          << line;
+      q.push_back({v[1], v[2], v[3], v[4], v[5], v[6], v[7]});
+    }
+    const double dt = j["bus_cycle_s"].get<double>();
+    ASSERT_GT(q.size(), 3u);
+    for (int a = 0; a < 7; ++a) {
+      double peak = 0;
+      for (std::size_t k = 3; k < q.size(); ++k) {
+        const double d3 = q[k][a] - 3 * q[k - 1][a] + 3 * q[k - 2][a] - q[k - 3][a];
+        peak = std::max(peak, std::abs(d3) / (dt * dt * dt));
+      }
+      EXPECT_NEAR(peak, j["max_jerk"][a].get<double>(), 4.5) << "axis " << a;
+      EXPECT_LE(peak, j["limits"]["jerk"][a].get<double>() + 4.5) << "axis " << a;
+    }
+  }
   EXPECT_LE(j["cycle_time_s"].get<double>(), 1.15 * j["lower_bound_s"].get<double>());
   EXPECT_EQ(ReadFileToString(P("traj.png")).value_or("").substr(0, 4), "\x89PNG");
   // A scan that was not made in this cell (random pose) is refused, and nothing is written.

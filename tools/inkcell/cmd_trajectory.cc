@@ -95,29 +95,35 @@ int RunTrajectory(int argc, char** argv) {
                           {"where", b.where},
                           {"speed_ratio", b.speed_ratio}});
     }
-    nlohmann::json j = {
-        {"cycle_time_s", rep.cycle_time_s},
-        {"lower_bound_s", rep.lower_bound_s},
-        {"inked_length_mm", rep.inked_length_mm},
-        {"transition_length_mm", rep.transition_length_mm},
-        {"ink_speed_mm_s", rep.ink_speed_mm_s},
-        {"limits", {{"vel", Array7(rep.vel_limits)}, {"acc", Array7(rep.acc_limits)}}},
-        {"max_vel", Array7(rep.max_vel)},
-        {"max_acc", Array7(rep.max_acc)},
-        {"max_vel_ratio", rep.max_vel_ratio},
-        {"max_acc_ratio", rep.max_acc_ratio},
-        {"table_travel_rad", rep.table_travel_rad},
-        {"min_wrist_singularity", rep.min_wrist_singularity},
-        {"bus_cycle_s", r->trajectory.cycle_s},
-        {"samples", r->trajectory.samples.size()},
-        {"path_samples", rep.path_samples},
-        {"limits_bind", bindings},
-        {"cell", cell->name},
-        {"plan", plan_path},
-        {"timings_ms",
-         {{"read_plan", MillisecondsBetween(t0, t1)},
-          {"plan_motion", MillisecondsBetween(t1, t2)}}},
-        {"peak_rss_mb", PeakRssMb()}};
+    nlohmann::json j = {{"cycle_time_s", rep.cycle_time_s},
+                        {"lower_bound_s", rep.lower_bound_s},
+                        {"inked_length_mm", rep.inked_length_mm},
+                        {"transition_length_mm", rep.transition_length_mm},
+                        {"ink_speed_mm_s", rep.ink_speed_mm_s},
+                        {"limits",
+                         {{"vel", Array7(rep.vel_limits)},
+                          {"acc", Array7(rep.acc_limits)},
+                          {"jerk", Array7(rep.jerk_limits)}}},
+                        {"max_vel", Array7(rep.max_vel)},
+                        {"max_acc", Array7(rep.max_acc)},
+                        {"max_jerk", Array7(rep.max_jerk)},
+                        {"max_vel_ratio", rep.max_vel_ratio},
+                        {"max_acc_ratio", rep.max_acc_ratio},
+                        {"max_jerk_ratio", rep.max_jerk_ratio},
+                        {"jerk_window_s", rep.jerk_window_s},
+                        {"corner_stops", rep.corner_stops},
+                        {"table_travel_rad", rep.table_travel_rad},
+                        {"min_wrist_singularity", rep.min_wrist_singularity},
+                        {"bus_cycle_s", r->trajectory.cycle_s},
+                        {"samples", r->trajectory.samples.size()},
+                        {"path_samples", rep.path_samples},
+                        {"limits_bind", bindings},
+                        {"cell", cell->name},
+                        {"plan", plan_path},
+                        {"timings_ms",
+                         {{"read_plan", MillisecondsBetween(t0, t1)},
+                          {"plan_motion", MillisecondsBetween(t1, t2)}}},
+                        {"peak_rss_mb", PeakRssMb()}};
     if (absl::Status s = WriteFileAtomic(report_path, j.dump(2) + "\n"); !s.ok())
       return cli::Fail("trajectory", s);
   }
@@ -136,10 +142,10 @@ int RunTrajectory(int argc, char** argv) {
         r->trajectory.samples.size(), 1000 * r->trajectory.cycle_s, rep.cycle_time_s,
         rep.lower_bound_s, rep.inked_length_mm, rep.ink_speed_mm_s);
     std::printf(
-        "limits: max %.0f %% of a velocity limit, %.0f %% of an acceleration limit; "
-        "%zu stretch(es) where a joint limit sets the speed; turntable %.1f rad\n",
-        100 * rep.max_vel_ratio, 100 * rep.max_acc_ratio, rep.bindings.size(),
-        rep.table_travel_rad);
+        "limits: max %.0f %% of a velocity limit, %.0f %% of an acceleration limit, %.0f %% of a "
+        "jerk limit; %zu stretch(es) where a joint limit sets the speed; turntable %.1f rad\n",
+        100 * rep.max_vel_ratio, 100 * rep.max_acc_ratio, 100 * rep.max_jerk_ratio,
+        rep.bindings.size(), rep.table_travel_rad);
     std::printf("-> %s\n", out.c_str());
   }
   return 0;
