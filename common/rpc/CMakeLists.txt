@@ -6,8 +6,6 @@ add_library(inkcell_rpc
   auth.cc
   call_metadata.cc
   client.cc
-  daemon_main.cc
-  flags.cc
   log.cc
   offload_unary.cc
   server.cc
@@ -22,15 +20,14 @@ target_link_libraries(inkcell_rpc
          absl::flat_hash_map absl::str_format Threads::Threads
   # Linked, not just found: without it reflection is silently absent.
   PRIVATE gRPC::grpc++_reflection)
-# flags.cc defines the daemons' own flags (--listen, --tls-cert, ...) and daemon_main.cc uses
-# them. Each stays an object file of its own in the archive, which the linker takes only into a
-# program that runs a daemon: a client of this library (the health probe) defines flags of the
-# same names for itself.
-set_source_files_properties(flags.cc daemon_main.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+# The daemon main and the daemons' own flags (--listen, --tls-cert, ...): only the daemons link it,
+# so a client of inkcell_rpc (the health probe) may define flags of the same names for itself.
+add_library(inkcell_daemon daemon_main.cc flags.cc)
+target_link_libraries(inkcell_daemon PUBLIC inkcell_rpc)
 
 inkcell_test(NAME rpc_test SOURCES rpc_test.cc LIBS inkcell_rpc)
 # The daemon main: exit statuses, --help, SIGTERM → clean return.
-inkcell_test(NAME daemon_main_test SOURCES daemon_main_test.cc LIBS inkcell_rpc)
+inkcell_test(NAME daemon_main_test SOURCES daemon_main_test.cc LIBS inkcell_daemon)
 # OffloadUnary over real gRPC on loopback: deadline, cancel, full pool, a throwing task.
 inkcell_test(NAME offload_unary_test SOURCES offload_unary_test.cc
   LIBS inkcell_rpc inkcell_proto gRPC::grpc++)

@@ -31,7 +31,8 @@ target_link_libraries(inkcell-ecat-sim PRIVATE inkcell_ecat_sim inkcell_command_
 # (services/motion/server) links none.
 add_executable(inkcell-motiond-sim ${PROJECT_SOURCE_DIR}/services/motion/main.cc
                motiond_simulator.cc)
-target_link_libraries(inkcell-motiond-sim PRIVATE inkcell_motion_server inkcell_ecat_sim_execution)
+target_link_libraries(inkcell-motiond-sim
+  PRIVATE inkcell_daemon inkcell_motion_server inkcell_ecat_sim_execution)
 
 inkcell_test(NAME ecat_sim_test
   SOURCES esc_test.cc sii_image_test.cc sdo_server_test.cc sdo_info_test.cc device_profiles_test.cc sii_driven_bringup_test.cc pcap_tshark_test.cc cia402_drive_test.cc slave_chain_test.cc

@@ -4,4 +4,4 @@ target_link_libraries(inkcell_inspection_server PUBLIC inkcell_inspection inkcel
   inkcell_common)
 
 add_executable(inkcell-inspectd ../main.cc)
-target_link_libraries(inkcell-inspectd PRIVATE inkcell_inspection_server)
+target_link_libraries(inkcell-inspectd PRIVATE inkcell_daemon inkcell_inspection_server)

@@ -13,4 +13,4 @@ target_link_libraries(inkcell_motion_server PUBLIC inkcell_motion_execution inkc
 # as nullptr, so --bus sim is refused. inkcell-motiond-sim (sim/ecat) is the same main.cc with
 # the slave simulator, for simulated cells.
 add_executable(inkcell-motiond ../main.cc ../no_simulator.cc)
-target_link_libraries(inkcell-motiond PRIVATE inkcell_motion_server)
+target_link_libraries(inkcell-motiond PRIVATE inkcell_daemon inkcell_motion_server)

@@ -11,7 +11,7 @@ target_link_libraries(inkcell_planning_server PUBLIC inkcell_plan_store inkcell_
   inkcell_rpc inkcell_proto)
 
 add_executable(inkcell-pland ../main.cc)
-target_link_libraries(inkcell-pland PRIVATE inkcell_planning_server)
+target_link_libraries(inkcell-pland PRIVATE inkcell_daemon inkcell_planning_server)
 
 inkcell_test(NAME plan_store_test SOURCES plan_store_test.cc
   LIBS inkcell_plan_store inkcell_stored_scan_source inkcell_sim GTest::gmock)

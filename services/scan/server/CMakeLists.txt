@@ -7,7 +7,7 @@ add_library(inkcell_scan_server scan_service.cc)
 target_link_libraries(inkcell_scan_server PUBLIC inkcell_scan_store inkcell_rpc inkcell_proto)
 
 add_executable(inkcell-scand ../main.cc)
-target_link_libraries(inkcell-scand PRIVATE inkcell_scan_server)
+target_link_libraries(inkcell-scand PRIVATE inkcell_daemon inkcell_scan_server)
 
 inkcell_test(NAME scan_store_test SOURCES scan_store_test.cc
   LIBS inkcell_scan_store inkcell_sim GTest::gmock)
