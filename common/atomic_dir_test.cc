@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
-#include "common/test_util.h"
+#include "common/file_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 
@@ -18,8 +18,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
-
-using test::Slurp;
 
 // A fill that writes one file `result.txt` holding `text`.
 auto WriteResult(const std::string& text) {
@@ -57,7 +55,7 @@ TEST_F(AtomicDirTest, PublishesTheFilledDirectoryUnderItsName) {
   const absl::StatusOr<Published> p = PublishDirectory(dir_.string(), "sr-1", WriteResult("one"));
   ASSERT_TRUE(p.ok()) << p.status();
   EXPECT_EQ(*p, Published::kCreated);
-  EXPECT_EQ(Slurp(dir_ / "sr-1" / "result.txt"), "one");
+  EXPECT_EQ(ReadFileToString((dir_ / "sr-1" / "result.txt").string()).value_or(""), "one");
   EXPECT_EQ(Entries(), std::vector<std::string>{"sr-1"});  // no temporary directory left
 }
 
@@ -66,13 +64,13 @@ TEST_F(AtomicDirTest, SecondPublishOfTheSameNameKeepsTheFirstUnlessAskedToReplac
   absl::StatusOr<Published> again = PublishDirectory(dir_.string(), "sr-1", WriteResult("two"));
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_EQ(*again, Published::kExisting);
-  EXPECT_EQ(Slurp(dir_ / "sr-1" / "result.txt"), "one");
+  EXPECT_EQ(ReadFileToString((dir_ / "sr-1" / "result.txt").string()).value_or(""), "one");
   EXPECT_EQ(Entries(), std::vector<std::string>{"sr-1"});
 
   again = PublishDirectory(dir_.string(), "sr-1", WriteResult("three"), {.replace = true});
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_EQ(*again, Published::kReplaced);
-  EXPECT_EQ(Slurp(dir_ / "sr-1" / "result.txt"), "three");
+  EXPECT_EQ(ReadFileToString((dir_ / "sr-1" / "result.txt").string()).value_or(""), "three");
   EXPECT_EQ(Entries(), std::vector<std::string>{"sr-1"});  // the old copy is gone
 }
 
@@ -107,8 +105,9 @@ TEST_F(AtomicDirTest, ALeftoverTemporaryDirectoryIsNotAResult) {
   const absl::StatusOr<Published> p = PublishDirectory(dir_.string(), "sr-1", WriteResult("one"));
   ASSERT_TRUE(p.ok()) << p.status();
   EXPECT_EQ(*p, Published::kCreated);
-  EXPECT_EQ(Slurp(dir_ / "sr-1" / "result.txt"), "one");
-  EXPECT_EQ(Slurp(dir_ / leftover / "result.txt"), "half");  // left alone, not taken over
+  EXPECT_EQ(ReadFileToString((dir_ / "sr-1" / "result.txt").string()).value_or(""), "one");
+  EXPECT_EQ(ReadFileToString((dir_ / leftover / "result.txt").string()).value_or(""),
+            "half");  // left alone, not taken over
 }
 
 TEST_F(AtomicDirTest, RefusesNamesThatAreNotOneDirectoryEntry) {

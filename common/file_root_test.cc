@@ -26,8 +26,6 @@ using ::testing::Not;
 
 void Write(const fs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
-using test::Slurp;
-
 // A temp dir with root/ (holding inside.txt) and outside.txt beside it. Parameter: force the
 // O_NOFOLLOW component walk (the fallback for kernels without openat2).
 class FileRootTest : public ::testing::TestWithParam<bool> {
@@ -157,11 +155,11 @@ TEST_P(FileRootTest, ASymlinkSwappedInALoopNeverRedirectsARead) {
 TEST_P(FileRootTest, AtomicWriteReplacesASymlinkInsteadOfFollowingIt) {
   fs::create_symlink(base_ / "outside.txt", base_ / "root" / "overlay.png");
   ASSERT_TRUE(root_.WriteFileAtomic("overlay", "overlay.png", "PNGDATA").ok());
-  EXPECT_EQ(Slurp(base_ / "outside.txt"), "SECRET-OUTSIDE");
+  EXPECT_EQ(ReadFileToString((base_ / "outside.txt").string()).value_or(""), "SECRET-OUTSIDE");
   EXPECT_FALSE(fs::is_symlink(base_ / "root" / "overlay.png"));
-  EXPECT_EQ(Slurp(base_ / "root" / "overlay.png"), "PNGDATA");
+  EXPECT_EQ(ReadFileToString((base_ / "root" / "overlay.png").string()).value_or(""), "PNGDATA");
   ASSERT_TRUE(root_.WriteFileAtomic("overlay", "sub/o.png", "x").ok());
-  EXPECT_EQ(Slurp(base_ / "root" / "sub" / "o.png"), "x");
+  EXPECT_EQ(ReadFileToString((base_ / "root" / "sub" / "o.png").string()).value_or(""), "x");
   // Nothing outside, nothing into a missing directory, no temporary left behind.
   EXPECT_EQ(root_.WriteFileAtomic("overlay", "../o.png", "x").code(),
             absl::StatusCode::kInvalidArgument);

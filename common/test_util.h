@@ -1,9 +1,10 @@
 // Small helpers shared by the unit tests (test-only; never linked into a product binary):
-// per-process temporary paths, whole-file reads and message checks.
+// per-process temporary paths and message checks (whole-file reads: ReadFileToString in
+// common/file_util.h).
 //
-//   const std::string path = test::TempPath("recipe", "bad.json");  //
-//   …/inkcell_recipe_<pid>_bad.json EXPECT_TRUE(test::Contains(test::Msg(status),
-//   "radius_min_mm"));
+//   // TempDir()/inkcell_recipe_<pid>_bad.json
+//   const std::string path = test::TempPath("recipe", "bad.json");
+//   EXPECT_TRUE(test::Contains(test::Msg(status), "radius_min_mm"));
 //
 // They live in one header so that test files built together (a unity build) do not each define
 // their own copy.
@@ -11,9 +12,6 @@
 
 #include <unistd.h>
 
-#include <filesystem>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include "absl/status/status.h"
@@ -27,14 +25,6 @@ namespace inkcell::test {
 /// binaries never share a file): TempDir()/inkcell_<tag>_<pid>_<leaf>.
 inline std::string TempPath(absl::string_view tag, absl::string_view leaf) {
   return absl::StrCat(::testing::TempDir(), "inkcell_", tag, "_", ::getpid(), "_", leaf);
-}
-
-/// The whole content of `p` ("" when it cannot be read).
-inline std::string Slurp(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// True when `part` occurs in `text`.
