@@ -82,24 +82,9 @@ struct SiiDcMode {
   std::uint16_t assign_activate = 0;  ///< 0x0300: cyclic unit + SYNC0
 };
 
-/// CoE details byte of the General category.
-namespace coe_details {
-inline constexpr std::uint8_t kSdo = 0x01;
-inline constexpr std::uint8_t kSdoInfo = 0x02;
-inline constexpr std::uint8_t kPdoAssign = 0x04;
-inline constexpr std::uint8_t kPdoConfig = 0x08;
-inline constexpr std::uint8_t kUploadAtStartup = 0x10;
-inline constexpr std::uint8_t kSdoCompleteAccess = 0x20;
-}  // namespace coe_details
-
-/// Flags byte of the General category.
-namespace general_flags {
-inline constexpr std::uint8_t kEnableSafeOp = 0x01;
-inline constexpr std::uint8_t kEnableNotLrw = 0x02;
-inline constexpr std::uint8_t kMailboxDataLinkLayer = 0x04;  ///< mailbox repeat supported
-inline constexpr std::uint8_t kIdentAlStatus = 0x08;
-inline constexpr std::uint8_t kIdentPhysicalMemory = 0x10;
-}  // namespace general_flags
+// The General category's CoE details and flags bits are the master's (sii.h).
+namespace coe_details = ::inkcell::ethercat::coe_details;
+namespace general_flags = ::inkcell::ethercat::general_flags;
 
 struct DeviceDescription {
   EscIdentity esc;

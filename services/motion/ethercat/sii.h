@@ -97,16 +97,35 @@ struct SiiDcMode {
   std::string name;
 };
 
+/// CoE details byte of the General category.
+namespace coe_details {
+inline constexpr std::uint8_t kSdo = 0x01;
+inline constexpr std::uint8_t kSdoInfo = 0x02;
+inline constexpr std::uint8_t kPdoAssign = 0x04;
+inline constexpr std::uint8_t kPdoConfig = 0x08;
+inline constexpr std::uint8_t kUploadAtStartup = 0x10;
+inline constexpr std::uint8_t kSdoCompleteAccess = 0x20;
+}  // namespace coe_details
+
+/// Flags byte of the General category.
+namespace general_flags {
+inline constexpr std::uint8_t kEnableSafeOp = 0x01;
+inline constexpr std::uint8_t kEnableNotLrw = 0x02;
+inline constexpr std::uint8_t kMailboxDataLinkLayer = 0x04;  ///< mailbox repeat supported
+inline constexpr std::uint8_t kIdentAlStatus = 0x08;
+inline constexpr std::uint8_t kIdentPhysicalMemory = 0x10;
+}  // namespace general_flags
+
 /// General category (32 bytes).
 struct SiiGeneral {
   std::string group, order, name;  ///< from the strings table ("" for index 0)
-  std::uint8_t coe_details = 0;    ///< bit 0 SDO, 1 SDO Info, 2 PDO assign, 3 PDO config
+  std::uint8_t coe_details = 0;    ///< coe_details:: bits
   std::uint8_t foe_details = 0, eoe_details = 0;
-  std::uint8_t flags = 0;
+  std::uint8_t flags = 0;  ///< general_flags:: bits
   std::int16_t ebus_current_ma = 0;
   std::uint16_t physical_ports = 0;
-  bool pdo_assign() const { return (coe_details & 0x04) != 0; }
-  bool pdo_config() const { return (coe_details & 0x08) != 0; }
+  bool pdo_assign() const { return (coe_details & coe_details::kPdoAssign) != 0; }
+  bool pdo_config() const { return (coe_details & coe_details::kPdoConfig) != 0; }
 };
 
 struct SiiInfo {
