@@ -82,7 +82,8 @@ if(TARGET cell_e2e_test)
   # cycle can be late there). Costs make CTest start the long entries first, so no long test is
   # left running alone at the end.
   set_tests_properties(cell_e2e_test PROPERTIES COST 90)
-  set_property(TEST cell_e2e_test APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=CellE2eTest.*")
+  # Everything but the crash test (a new suite in the file runs here without a change).
+  set_property(TEST cell_e2e_test APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-CellCrashTest.*")
   add_test(NAME cell_crash_test COMMAND cell_e2e_test --gtest_filter=CellCrashTest.*)
   set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e RUN_SERIAL TRUE COST 45)
   # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
