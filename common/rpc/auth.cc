@@ -18,8 +18,9 @@ absl::StatusOr<Role> ParseRole(absl::string_view name) {
   if (name == "mes") return Role::kMes;
   if (name == "operator") return Role::kOperator;
   if (name == "admin") return Role::kAdmin;
+  if (name == "plant") return Role::kPlant;
   return absl::InvalidArgumentError(
-      absl::StrCat("role '", name, "' is not one of mes, operator, admin"));
+      absl::StrCat("role '", name, "' is not one of mes, operator, admin, plant"));
 }
 
 const char* RoleName(Role role) {
@@ -30,6 +31,8 @@ const char* RoleName(Role role) {
       return "operator";
     case Role::kAdmin:
       return "admin";
+    case Role::kPlant:
+      return "plant";
   }
   return "?";
 }

@@ -1,7 +1,7 @@
 // Bearer tokens and roles, deny by default.
 //
 // A token file has one token per line: `ROLE TOKEN [NAME]` (whitespace-separated), ROLE one of
-// mes, operator, admin. A line whose first non-blank character is '#' is a comment; a '#'
+// mes, operator, admin, plant (the plant's view across cells: reads only). A line whose first non-blank character is '#' is a comment; a '#'
 // anywhere else is refused (never a silent cut: "TOKEN#x" would otherwise authenticate its
 // prefix). Tokens are kMinTokenLength (32) to 4096 printable ASCII characters without '#', e.g.
 // `openssl rand -hex 16`:
@@ -37,9 +37,9 @@
 
 namespace inkcell::rpc {
 
-enum class Role { kMes, kOperator, kAdmin };
+enum class Role { kMes, kOperator, kAdmin, kPlant };
 
-/// "mes", "operator", "admin" → Role; INVALID_ARGUMENT otherwise.
+/// "mes", "operator", "admin", "plant" → Role; INVALID_ARGUMENT otherwise.
 absl::StatusOr<Role> ParseRole(absl::string_view name);
 const char* RoleName(Role role);
 

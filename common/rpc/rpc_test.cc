@@ -173,6 +173,15 @@ TEST(AuthTest, TokensAndRolesDenyByDefault) {
                 .find("line 1"),
             std::string::npos);
   EXPECT_FALSE(TokenTable::Parse("mes short").ok());
+  // Every role's name parses back to it; an unknown one is refused naming the known ones.
+  for (Role r : {Role::kMes, Role::kOperator, Role::kAdmin, Role::kPlant}) {
+    absl::StatusOr<Role> back = ParseRole(RoleName(r));
+    ASSERT_TRUE(back.ok()) << RoleName(r);
+    EXPECT_EQ(*back, r);
+  }
+  EXPECT_EQ(RoleName(Role::kPlant), std::string("plant"));
+  EXPECT_NE(ParseRole("Plant").status().message().find("mes, operator, admin, plant"),
+            std::string::npos);
   EXPECT_FALSE(TokenTable::Parse("mes a-token-0123456789-0123456789\n"
                                  "admin a-token-0123456789-0123456789")
                    .ok());
