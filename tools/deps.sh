@@ -3,6 +3,7 @@
 # are already installed are not touched, and apt is only called when something is missing.
 # Used by the README commands, .ci/run and the Dockerfiles.
 #   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts;
+#                            python3-torch: tools/train, the inspection segmenter's training;
 #                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
 #                            postgresql-15: the server the PostgreSQL job store's tests start;
 #                            podman, runc, mmdebstrap, docker-compose, netavark, aardvark-dns,
@@ -29,6 +30,7 @@ packages=(
   clang-16 libclang-rt-16-dev
   iproute2 tshark
   python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools
+  python3-torch
   podman runc mmdebstrap docker-compose netavark aardvark-dns iptables
 )
 case "${1:-}" in
