@@ -15,6 +15,7 @@ add_library(inkcell_common
   client_text.cc
   ${INKCELL_CLOUD_IO_SOURCES}
   atomic_dir.cc
+  disk_space.cc
   euclidean_clusters.cc
   file_root.cc
   file_util.cc
@@ -38,6 +39,12 @@ inkcell_test(NAME common_test
   SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc
     atomic_dir_test.cc sha256_test.cc
   LIBS inkcell_common)
+
+# Full disks: a small tmpfs the test mounts and fills (reported skipped where it cannot mount).
+inkcell_test(NAME disk_full_test
+  SOURCES disk_space_test.cc
+  LIBS inkcell_common)
+set_tests_properties(disk_full_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
 
 inkcell_test(NAME command_line_test
   SOURCES command_line_test.cc
