@@ -12,7 +12,7 @@
 #                               and the job service's calls over the host's loopback)
 #   tls/client.pem, client.key  the cell's client certificate (the job service's calls to its
 #                               peers, the health probes)
-#   tokens/tokens.txt           'ROLE TOKEN [NAME]' per line (roles mes/operator/admin; tokens
+#   tokens/tokens.txt           'ROLE TOKEN [NAME]' per line (roles mes/operator/admin/plant; tokens
 #                               32-4096 printable characters)
 #   tokens/peer.token           the token the job service sends to its peers (an operator's)
 # readable by uid 10001, the images' user inkcell: chown -R 10001:10001 and chmod -R go-rwx.

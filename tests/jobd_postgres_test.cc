@@ -13,10 +13,12 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "common/file_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "inkcell/v1/job.grpc.pb.h"
@@ -64,18 +66,35 @@ class JobdPostgresTest : public ::testing::Test {
     fs::remove_all(dir_);
   }
 
-  absl::StatusOr<std::unique_ptr<cell::ChildProcess>> StartJobd(const std::string& cell,
-                                                                const std::string& log) {
-    return cell::ChildProcess::Spawn(
-        {INKCELL_JOBD, "--listen", "127.0.0.1:0", "--store", uri_, "--cell", cell, "--camera-dir",
-         (dir_ / "camera").string(), "--scan-root", "/scans", "--scan", peer_, "--planning", peer_,
-         "--motion", peer_, "--inspection", peer_},
-        (dir_ / log).string(), "listening on ", absl::Seconds(30));
+  absl::StatusOr<std::unique_ptr<cell::ChildProcess>> StartJobd(
+      const std::string& cell, const std::string& log, std::vector<std::string> extra = {}) {
+    std::vector<std::string> argv = {INKCELL_JOBD,  "--listen",     "127.0.0.1:0",
+                                     "--store",     uri_,           "--cell",
+                                     cell,          "--camera-dir", (dir_ / "camera").string(),
+                                     "--scan-root", "/scans",       "--scan",
+                                     peer_,         "--planning",   peer_,
+                                     "--motion",    peer_,          "--inspection",
+                                     peer_};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    return cell::ChildProcess::Spawn(argv, (dir_ / log).string(), "listening on ",
+                                     absl::Seconds(30));
+  }
+  static std::string Address(const cell::ChildProcess& p) {
+    return p.ready_line().substr(std::string("listening on ").size());
   }
   static std::unique_ptr<v1::JobService::Stub> Stub(const cell::ChildProcess& p) {
-    const std::string address = p.ready_line().substr(std::string("listening on ").size());
     return v1::JobService::NewStub(
-        grpc::CreateChannel(address, grpc::InsecureChannelCredentials()));
+        grpc::CreateChannel(Address(p), grpc::InsecureChannelCredentials()));
+  }
+  // A stub over TLS (the test's self-signed certificate as the root) sending `token`.
+  static std::unique_ptr<v1::JobService::Stub> TlsStub(const cell::ChildProcess& p,
+                                                       const std::string& ca_pem,
+                                                       const std::string& token) {
+    grpc::SslCredentialsOptions ssl;
+    ssl.pem_root_certs = ca_pem;
+    return v1::JobService::NewStub(grpc::CreateChannel(
+        Address(p), grpc::CompositeChannelCredentials(grpc::SslCredentials(ssl),
+                                                      grpc::AccessTokenCredentials(token))));
   }
   static grpc::Status Create(v1::JobService::Stub& stub, int n, v1::CreateJobResponse* out) {
     v1::CreateJobRequest req;
@@ -166,6 +185,85 @@ TEST_F(JobdPostgresTest, KillNineMidWriteRestartAndASecondCell) {
   EXPECT_NE(fresh.job().job_id(), replay.job().job_id());
   EXPECT_EQ((*other)->Terminate(absl::Seconds(10)), 0);
   EXPECT_EQ((*jobd)->Terminate(absl::Seconds(10)), 0);
+}
+
+// Two cells' daemons on one database, over TLS with tokens: each cell's MES and operators list
+// only their own cell's jobs; the plant role lists both cells' jobs, each with its cell, and may
+// do nothing else; a cell's MES may not list the plant's view.
+TEST_F(JobdPostgresTest, ThePlantRoleListsEveryCellsJobsAndOnlyThePlantRole) {
+  if (std::system("openssl version > /dev/null 2>&1") != 0) GTEST_SKIP() << "no openssl CLI";
+  const std::string d = dir_.string();
+  const std::string make_cert = "cd " + d +
+                                " && openssl req -x509 -newkey ec -pkeyopt "
+                                "ec_paramgen_curve:prime256v1 -nodes -keyout server.key -out "
+                                "server.pem -days 2 -subj /CN=localhost -addext "
+                                "subjectAltName=IP:127.0.0.1 > openssl.log 2>&1";
+  ASSERT_EQ(std::system(make_cert.c_str()), 0) << "see " << d << "/openssl.log";
+  const std::string mes = "mes-token-0123456789abcdef0123456789";
+  const std::string op = "operator-token-0123456789abcdef012345";
+  const std::string plant = "plant-token-0123456789abcdef01234567";
+  {
+    std::FILE* f = std::fopen((dir_ / "tokens.txt").c_str(), "w");
+    ASSERT_NE(f, nullptr);
+    std::fprintf(f, "mes %s mes-1\noperator %s shift-lead\nplant %s plant-view\n", mes.c_str(),
+                 op.c_str(), plant.c_str());
+    std::fclose(f);
+  }
+  const std::vector<std::string> tls = {"--tls-cert",      d + "/server.pem", "--tls-key",
+                                        d + "/server.key", "--tokens",        d + "/tokens.txt"};
+  const absl::StatusOr<std::string> pem = ReadFileToString(d + "/server.pem");
+  ASSERT_TRUE(pem.ok()) << pem.status();
+  const std::string& ca = *pem;
+
+  auto a = StartJobd("cell-a", "jobd-a.log", tls);
+  ASSERT_TRUE(a.ok()) << a.status();
+  auto b = StartJobd("cell-b", "jobd-b.log", tls);
+  ASSERT_TRUE(b.ok()) << b.status();
+  v1::CreateJobResponse made;
+  ASSERT_TRUE(Create(*TlsStub(**a, ca, mes), 1, &made).ok());
+  ASSERT_TRUE(Create(*TlsStub(**a, ca, mes), 2, &made).ok());
+  ASSERT_TRUE(Create(*TlsStub(**b, ca, mes), 1, &made).ok());
+
+  auto list = [&](v1::JobService::Stub& stub, bool plant_view, v1::ListJobsResponse* resp) {
+    v1::ListJobsRequest req;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    return plant_view ? stub.ListPlantJobs(&ctx, req, resp) : stub.ListJobs(&ctx, req, resp);
+  };
+  // A cell's own view, whoever asks: its jobs only, each marked with the cell.
+  for (const std::string* token : {&mes, &op, &plant}) {
+    v1::ListJobsResponse own;
+    ASSERT_TRUE(list(*TlsStub(**a, ca, *token), false, &own).ok());
+    ASSERT_EQ(own.jobs_size(), 2);
+    for (const v1::Job& j : own.jobs()) EXPECT_EQ(j.cell(), "cell-a");
+  }
+  // The plant's view from either cell's service: all three jobs, with their cells.
+  for (auto* jobd : {&*a, &*b}) {
+    v1::ListJobsResponse all;
+    ASSERT_TRUE(list(*TlsStub(**jobd, ca, plant), true, &all).ok());
+    std::map<std::string, int> per_cell;
+    for (const v1::Job& j : all.jobs()) ++per_cell[j.cell()];
+    EXPECT_EQ(per_cell, (std::map<std::string, int>{{"cell-a", 2}, {"cell-b", 1}}));
+  }
+  // Only the plant (and admin) role: MES and operators are refused, and the plant role may
+  // not create or cancel jobs.
+  for (const std::string* token : {&mes, &op}) {
+    v1::ListJobsResponse resp;
+    EXPECT_EQ(list(*TlsStub(**a, ca, *token), true, &resp).error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+  }
+  EXPECT_EQ(Create(*TlsStub(**a, ca, plant), 9, &made).error_code(),
+            grpc::StatusCode::PERMISSION_DENIED);
+  {
+    v1::CancelJobRequest req;
+    req.set_job_id(made.job().job_id());
+    v1::Job out;
+    grpc::ClientContext ctx;
+    EXPECT_EQ(TlsStub(**a, ca, plant)->CancelJob(&ctx, req, &out).error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+  }
+  EXPECT_EQ((*a)->Terminate(absl::Seconds(10)), 0);
+  EXPECT_EQ((*b)->Terminate(absl::Seconds(10)), 0);
 }
 
 }  // namespace

@@ -36,11 +36,12 @@ using inkcell::rpc::Role;
 
 inkcell::rpc::MethodRoles JobRoles() {
   const std::string p = "/inkcell.v1.JobService/";
-  const std::vector<Role> readers = {Role::kMes, Role::kOperator, Role::kAdmin};
+  const std::vector<Role> readers = {Role::kMes, Role::kOperator, Role::kAdmin, Role::kPlant};
   return {
       {p + "CreateJob", {Role::kMes, Role::kAdmin}},
       {p + "GetJob", readers},
       {p + "ListJobs", readers},
+      {p + "ListPlantJobs", {Role::kPlant, Role::kAdmin}},
       {p + "WatchJob", readers},
       {p + "CancelJob", {Role::kOperator, Role::kAdmin}},
       {p + "ResolveInDoubt", {Role::kOperator, Role::kAdmin}},

@@ -7,7 +7,7 @@
 #     --dry-run=client -o yaml | kubectl apply -f -
 # The server certificate's subjectAltName: scan, planning, motion, inspection, job (the
 # Services the job service calls), localhost (the exec probes, inkcell-health-probe), and the
-# names the MES uses. tokens.txt: 'ROLE TOKEN [NAME]' lines (mes/operator/admin); peer.token:
+# names the MES uses. tokens.txt: 'ROLE TOKEN [NAME]' lines (mes/operator/admin/plant); peer.token:
 # the token the job service sends its peers.
 apiVersion: v1
 kind: Secret

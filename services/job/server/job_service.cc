@@ -90,6 +90,7 @@ v1::Job ToProto(const Job& job) {
   p.set_created_unix_ms(job.created_ms);
   p.set_updated_unix_ms(job.updated_ms);
   p.set_scan_path(job.scan_path);
+  p.set_cell(job.cell);
   p.set_units(job.units == "mm"  ? v1::UNITS_MILLIMETRES
               : job.units == "m" ? v1::UNITS_METRES
                                  : v1::UNITS_AUTO);
@@ -298,9 +299,23 @@ grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ct
 grpc::ServerUnaryReactor* JobServiceImpl::ListJobs(grpc::CallbackServerContext* ctx,
                                                    const v1::ListJobsRequest* req,
                                                    v1::ListJobsResponse* resp) {
+  return List(ctx, req, resp, /*all_cells=*/false);
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListPlantJobs(grpc::CallbackServerContext* ctx,
+                                                        const v1::ListJobsRequest* req,
+                                                        v1::ListJobsResponse* resp) {
+  return List(ctx, req, resp, /*all_cells=*/true);
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::List(grpc::CallbackServerContext* ctx,
+                                               const v1::ListJobsRequest* req,
+                                               v1::ListJobsResponse* resp, bool all_cells) {
   return rpc::OffloadUnary(
-      ctx, pool_, {.method = "ListJobs", .polled = true}, [this, req, resp]() -> absl::Status {
+      ctx, pool_, {.method = all_cells ? "ListPlantJobs" : "ListJobs", .polled = true},
+      [this, req, resp, all_cells]() -> absl::Status {
         JobFilter f;
+        f.all_cells = all_cells;
         if (req->state() != v1::JOB_STATE_UNSPECIFIED) {
           f.state = FromProto(req->state());
           if (!f.state) {

@@ -67,6 +67,9 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   grpc::ServerUnaryReactor* ListJobs(grpc::CallbackServerContext* ctx,
                                      const v1::ListJobsRequest* req,
                                      v1::ListJobsResponse* resp) override;
+  grpc::ServerUnaryReactor* ListPlantJobs(grpc::CallbackServerContext* ctx,
+                                          const v1::ListJobsRequest* req,
+                                          v1::ListJobsResponse* resp) override;
   grpc::ServerWriteReactor<v1::JobEvent>* WatchJob(grpc::CallbackServerContext* ctx,
                                                    const v1::WatchJobRequest* req) override;
   grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx,
@@ -91,6 +94,10 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
 
  private:
   class WatchReactor;
+
+  // ListJobs and ListPlantJobs: the same filter, over this cell's jobs or every cell's.
+  grpc::ServerUnaryReactor* List(grpc::CallbackServerContext* ctx, const v1::ListJobsRequest* req,
+                                 v1::ListJobsResponse* resp, bool all_cells);
 
   NotifyingJobStore& store_;
   JobRunner& runner_;
