@@ -50,6 +50,7 @@ endif()
 
 add_subdirectory(proto)
 add_subdirectory(common)
+add_subdirectory(common/metrics)
 add_subdirectory(services/scan/core)
 add_subdirectory(services/planning/core)
 add_subdirectory(services/motion/core)

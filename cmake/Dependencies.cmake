@@ -17,6 +17,12 @@ else()
   message(STATUS "inkcell: libpqxx not found (libpqxx-dev); the job service has no PostgreSQL "
                  "store (bash tools/deps.sh installs it)")
 endif()
+# cpp-httplib 0.11 (libcpp-httplib-dev, a compiled library with OpenSSL): the metrics endpoint of
+# every daemon (common/metrics) and the operator page (services/hmi).
+if(NOT PkgConfig_FOUND)
+  message(FATAL_ERROR "inkcell: pkg-config not found (bash tools/deps.sh installs it)")
+endif()
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 # gRPC 1.51 + protobuf 3.21 (libgrpc++-dev, protobuf-compiler-grpc): the services and their API.
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)

@@ -7,7 +7,9 @@
 #                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
 #                            postgresql-15: the server the PostgreSQL job store's tests start;
 #                            podman, runc, mmdebstrap, docker-compose, netavark, aardvark-dns,
-#                            iptables: the container test, tests/container_test.sh)
+#                            iptables: the container test, tests/container_test.sh;
+#                            python3-prometheus-client: the metrics test's independent parser;
+#                            chromium: the operator page's browser test)
 #   tools/deps.sh build      only what building the production targets needs (the image
 #                            builder stage, docker/builder.Dockerfile)
 set -euo pipefail
@@ -18,9 +20,10 @@ build_packages=(
   libpng-dev zlib1g-dev libssl-dev liblzf-dev
   libopencv-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
-  libsqlite3-dev
+  libsqlite3-dev libtinyxml2-dev
   libpq-dev libpqxx-dev
   libcap2-bin
+  libcpp-httplib-dev
 )
 packages=(
   "${build_packages[@]}"
@@ -29,7 +32,8 @@ packages=(
   postgresql-15
   clang-16 libclang-rt-16-dev
   iproute2 tshark
-  python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools
+  python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools python3-prometheus-client
+  chromium
   python3-torch
   podman runc mmdebstrap docker-compose netavark aardvark-dns iptables
 )
