@@ -48,8 +48,11 @@ bool Transient(const absl::Status& s) {
 }
 
 // Execution errors that mean "nothing moved": the motion service refused before enabling.
+// RESOURCE_EXHAUSTED is only ever a refusal (the feedback's space is reserved before anything
+// moves, a full queue refuses the call, a too-large message never reaches the service).
 bool RefusedBeforeMotion(const absl::Status& s) {
   return s.code() == absl::StatusCode::kInvalidArgument ||
+         s.code() == absl::StatusCode::kResourceExhausted ||
          s.code() == absl::StatusCode::kFailedPrecondition ||
          s.code() == absl::StatusCode::kNotFound || s.code() == absl::StatusCode::kAlreadyExists ||
          s.code() == absl::StatusCode::kPermissionDenied ||

@@ -6,8 +6,8 @@
 // - Scan, plan, trajectory and inspection are idempotent: a transient failure (UNAVAILABLE,
 //   DEADLINE_EXCEEDED) is retried with backoff, up to `max_attempts`.
 // - Execution is never retried. The job goes EXECUTING (committed) before the motion service is
-//   called. A clear refusal before motion (INVALID_ARGUMENT, FAILED_PRECONDITION, ALREADY_EXISTS)
-//   makes it FAILED; a stop during motion makes it FAILED with the reason; anything ambiguous
+//   called. A clear refusal before motion (INVALID_ARGUMENT, FAILED_PRECONDITION, ALREADY_EXISTS,
+//   RESOURCE_EXHAUSTED: no room for the feedback, or no worker free) makes it FAILED; a stop during motion makes it FAILED with the reason; anything ambiguous
 //   (the call broke off, a deadline passed) makes it IN_DOUBT for an operator.
 // - A job changed by someone else meanwhile (cancel) is re-read; the orchestrator never
 //   overwrites a newer version.

@@ -173,6 +173,18 @@ TEST_F(OrchestratorTest, RefusedOrStoppedExecutionFailsOnce) {
   EXPECT_NE(j.reason.find("0.4 rad"), std::string::npos);
 }
 
+TEST_F(OrchestratorTest, NoRoomForTheFeedbackFailsAtExecutionOnceAndNeverInspects) {
+  runner_.script[Stage::kExecute] = {absl::ResourceExhaustedError(
+      "feedback cannot be recorded, nothing moved: /data/executions/ab: cannot reserve 8 bytes")};
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 1);
+  EXPECT_EQ(runner_.Count(Stage::kInspect), 0);
+  EXPECT_EQ(j.reason.rfind("execute failed: RESOURCE_EXHAUSTED: feedback cannot be recorded", 0),
+            0u)
+      << j.reason;
+}
+
 TEST_F(OrchestratorTest, SafeStopDuringExecutionFails) {
   runner_.script[Stage::kExecute] = {absl::AbortedError("stopped: e-stop input")};
   EXPECT_EQ(Advance().state, JobState::kFailed);

@@ -3,9 +3,12 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <filesystem>
+#include <optional>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
+#include "common/disk_space.h"
 #include "services/motion/ethercat/master.h"
 #include "services/motion/execution/feedback.h"
 
@@ -112,6 +115,28 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   o.dry_run = request.dry_run;
   o.move_to_start = request.move_to_start;
   bus_.ApplyTo(&o);
+  // The feedback's space is taken before anything moves: a ball whose record cannot be written
+  // is never inked. The rows are the executor's buffer (cyclic_run.cc) plus, for a move to the
+  // start, up to kMoveAllowanceS of it; a longer move's rows may still find the disk full.
+  std::optional<ReservedFile> feedback_file;
+  if (record) {
+    constexpr double kMoveAllowanceS = 30;
+    const std::uint64_t rows =
+        traj.samples.size() + static_cast<std::uint64_t>(o.settle_max_cycles) +
+        static_cast<std::uint64_t>(o.quick_stop_budget_cycles + o.disable_cycles) + 16 +
+        (request.move_to_start ? static_cast<std::uint64_t>(kMoveAllowanceS / o.cycle_s) : 0);
+    const std::filesystem::path fb(entry.feedback_csv_path);
+    absl::StatusOr<ReservedFile> f = ReservedFile::Create(
+        fb.parent_path().string(), fb.filename().string(), FeedbackCsvBytesBound(rows));
+    if (!f.ok()) {
+      const absl::Status s(
+          f.status().code(),
+          absl::StrCat("feedback cannot be recorded, nothing moved: ", f.status().message()));
+      (void)ledger_->Finish(entry, "refused", s.message());
+      return s;
+    }
+    feedback_file = *std::move(f);
+  }
   ec::Master master(bus_.transport(), bus_.master_options());
 
   const double duration_s = static_cast<double>(traj.samples.size()) * o.cycle_s;
@@ -154,10 +179,13 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   out.result = *std::move(r);
   const ec::ExecutionResult& res = out.result;
   if (record) {
-    if (WriteFeedbackCsv(entry.feedback_csv_path, res).ok()) {
-      out.feedback_csv_path = entry.feedback_csv_path;
-    }
-    (void)ledger_->Finish(entry, res.completed ? "completed" : "stopped", res.reason_text,
+    const absl::Status written = feedback_file->Commit(FeedbackCsvText(res));
+    if (written.ok()) out.feedback_csv_path = entry.feedback_csv_path;
+    (void)ledger_->Finish(entry, res.completed ? "completed" : "stopped",
+                          written.ok()
+                              ? res.reason_text
+                              : absl::StrCat(res.reason_text, res.reason_text.empty() ? "" : "; ",
+                                             "feedback not recorded: ", written.message()),
                           out.feedback_csv_path);
   }
   std::lock_guard<std::mutex> l(mu_);

@@ -8,8 +8,11 @@
 #include <thread>
 
 #include "common/file_util.h"
+#include "common/test_util.h"
+#include "common/tmpfs_test_util.h"
 #include "gtest/gtest.h"
 #include "services/motion/core/cell.h"
+#include "services/motion/execution/feedback.h"
 #include "sim/ecat/bump_trajectory.h"
 #include "sim/ecat/execution_simulator.h"
 
@@ -136,6 +139,50 @@ TEST_F(ExecutionSessionTest, TheCallersControlStopsItsOwnRun) {
   ASSERT_TRUE(out.ok()) << out.status();
   EXPECT_FALSE(out->result.completed);
   EXPECT_EQ(out->result.reason, ethercat::StopReason::kClientStop);
+}
+
+// The feedback's space is taken before anything moves: on a disk that cannot hold it the run is
+// refused with RESOURCE_EXHAUSTED naming the directory, recorded as refused, and nothing is left
+// in the execution's directory; with the space back a new operation runs and records it.
+TEST(ExecutionSessionDiskTest, RefusesToRunWhenTheFeedbackCannotBeRecorded) {
+  test::SmallTmpfs tmp(16 << 20);
+  if (!tmp.mounted()) GTEST_SKIP() << tmp.why_not();
+  absl::StatusOr<std::unique_ptr<OperationLedger>> ledger = OperationLedger::Open({tmp.path()});
+  ASSERT_TRUE(ledger.ok()) << ledger.status();
+  absl::StatusOr<std::unique_ptr<ExecutionBus>> bus =
+      ExecutionBus::Open({.spec = "sim", .simulator = &ecat_sim::ExecutionSimulator()});
+  ASSERT_TRUE(bus.ok()) << bus.status();
+  const motion::Cell cell = motion::DefaultCell();
+  ExecutionSession session(**bus, cell, SessionOptions{}, ledger->get());
+  tmp.Fill(1 << 20);  // a 0.6 s run with a move to the start reserves ≈ 8 MB
+  absl::StatusOr<ExecutionOutcome> out =
+      session.Run({.operation_id = "op-full", .trajectory_id = "T-bump", .move_to_start = true},
+                  ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
+  ASSERT_EQ(out.status().code(), absl::StatusCode::kResourceExhausted) << out.status();
+  EXPECT_TRUE(test::Contains(out.status().message(), "feedback cannot be recorded, nothing moved"))
+      << out.status();
+  EXPECT_TRUE(test::Contains(out.status().message(), tmp.path() + "/executions/")) << out.status();
+  EXPECT_FALSE(session.busy());
+  for (const auto& e : fs::recursive_directory_iterator(tmp.path() + "/executions")) {
+    EXPECT_FALSE(e.is_regular_file()) << e.path();  // no reservation or partial record left
+  }
+  absl::StatusOr<ExecutionOutcome> again =
+      session.Run({.operation_id = "op-full", .trajectory_id = "T-bump", .move_to_start = true},
+                  ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
+  EXPECT_TRUE(test::Contains(again.status().message(), "already ran (refused)")) << again.status();
+
+  tmp.Unfill();
+  absl::StatusOr<ExecutionOutcome> ok =
+      session.Run({.operation_id = "op-room", .trajectory_id = "T-bump", .move_to_start = true},
+                  ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
+  ASSERT_TRUE(ok.ok()) << ok.status();
+  EXPECT_TRUE(ok->result.completed);
+  absl::StatusOr<FeedbackRecord> fb = ReadFeedbackCsv(ok->feedback_csv_path);
+  ASSERT_TRUE(fb.ok()) << fb.status();
+  EXPECT_EQ(fb->rows.size(), ok->result.feedback.size());
+  // The reservation was cut to the record's length.
+  EXPECT_EQ(fs::file_size(ok->feedback_csv_path), FeedbackCsvText(ok->result).size());
+  EXPECT_LT(FeedbackCsvText(ok->result).size(), FeedbackCsvBytesBound(ok->result.feedback.size()));
 }
 
 TEST(SessionOptions, Validate) {

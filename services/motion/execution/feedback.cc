@@ -49,7 +49,15 @@ std::string FeedbackCsvHeader() {
   return h + ",wkc,status";
 }
 
-absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result) {
+std::uint64_t FeedbackCsvBytesBound(std::uint64_t rows) {
+  // t "%.6f" < 10^6 s: 14; q and target "%.9f" with |q| < 1000: 14 each, 2·kAxes of them; valve,
+  // wkc (≤ 65535) and the longest status ("disable"), a comma before each field but the first.
+  constexpr std::uint64_t kRowBound = 14 + 2 * kAxes * 15 + 2 + 6 + 8 + 1;
+  const std::uint64_t header = SchemaLine().size() + FeedbackCsvHeader().size() + 2;
+  return header + rows * kRowBound;
+}
+
+std::string FeedbackCsvText(const ExecutionResult& result) {
   std::string out = absl::StrCat(SchemaLine(), "\n", FeedbackCsvHeader(), "\n");
   out.reserve(out.size() + result.feedback.size() * 200);
   for (const FeedbackRow& r : result.feedback) {
@@ -59,7 +67,11 @@ absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& re
     for (double q : r.target) absl::StrAppendFormat(&out, ",%.9f", q);
     absl::StrAppend(&out, ",", r.wkc, ",", RowPhaseName(r.phase), "\n");
   }
-  return WriteFileAtomic(path, out);
+  return out;
+}
+
+absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result) {
+  return WriteFileAtomic(path, FeedbackCsvText(result));
 }
 
 bool LooksLikeFeedbackCsv(absl::string_view text) {

@@ -20,6 +20,7 @@
 //                            motion_exec::ReadFeedbackCsv("feedback.csv"));
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -40,6 +41,13 @@ struct FeedbackRecord {
   std::vector<ethercat::FeedbackRow> rows;  ///< FeedbackRow::sample is not stored: −1
   bool schema_inferred = false;  ///< the file had no schema line (written before versioning)
 };
+
+/// The text of feedback.csv for `result.feedback`.
+std::string FeedbackCsvText(const ethercat::ExecutionResult& result);
+
+/// An upper bound of the size of feedback.csv with `rows` rows (bytes): each row's numbers at
+/// their widest for |q| < 1000 rad and t < 10^6 s. For reserving the space before a run.
+std::uint64_t FeedbackCsvBytesBound(std::uint64_t rows);
 
 /// Writes `result.feedback` atomically.
 absl::Status WriteFeedbackCsv(const std::string& path, const ethercat::ExecutionResult& result);

@@ -4,9 +4,11 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "common/atomic_dir.h"
 #include "common/client_text.h"
 #include "common/file_util.h"
 #include "common/sha256.h"
+#include "common/status_macros.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell::motion_exec {
@@ -98,9 +100,9 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
   absl::StatusOr<motion::MotionResult> m = motion::PlanMotion(cell_, *input, mo);
   if (!m.ok()) return m.status();
   const double plan_ms = absl::ToDoubleMilliseconds(absl::Now() - t0);
-  fs::create_directories(dir, ec);
-  if (absl::Status s = motion::WriteTrajectoryCsv(out.csv_path, m->trajectory); !s.ok()) return s;
-  // report.json last: it marks the trajectory as complete.
+  // report.json marks the trajectory as complete; both appear in one rename (atomic_dir.h), so
+  // a full disk or a crash leaves no traj.csv without its report. A directory without a report
+  // (left by an older build) is replaced.
   const nlohmann::json report = {{"cycle_time_s", m->report.cycle_time_s},
                                  {"lower_bound_s", m->report.lower_bound_s},
                                  {"samples", m->trajectory.samples.size()},
@@ -108,9 +110,14 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
                                  {"inked_length_mm", m->report.inked_length_mm},
                                  {"plan_id", r.plan_id},
                                  {"plan_ms", plan_ms}};
-  if (absl::Status s = WriteFileAtomic(report_path.string(), report.dump(2) + "\n"); !s.ok()) {
-    return s;
-  }
+  absl::StatusOr<Published> published = PublishDirectory(
+      options_.dir, out.id,
+      [&](const std::string& tmp) -> absl::Status {
+        INKCELL_RETURN_IF_ERROR(motion::WriteTrajectoryCsv(tmp + "/traj.csv", m->trajectory));
+        return WriteFileAtomic(tmp + "/report.json", report.dump(2) + "\n");
+      },
+      {.replace = true});
+  if (!published.ok()) return published.status();
   out.cycle_time_s = m->report.cycle_time_s;
   out.samples = m->trajectory.samples.size();
   out.cycle_s = m->trajectory.cycle_s;

@@ -47,9 +47,8 @@ std::string UniqueSuffix() {
   return absl::StrCat(::getpid(), "-", counter.fetch_add(1));
 }
 
-absl::Status ErrnoError(absl::string_view what) {
-  return absl::InternalError(absl::StrCat(what, ": ", std::strerror(errno)));
-}
+// ENOSPC/EDQUOT → RESOURCE_EXHAUSTED, EACCES → PERMISSION_DENIED, ... (file_util.h).
+absl::Status ErrnoError(absl::string_view what) { return inkcell::ErrnoToStatus(errno, what); }
 
 nlohmann::json UploadToJson(const UploadInfo& u) {
   return {{"scan_id", u.scan_id},
@@ -246,8 +245,7 @@ absl::Status UploadWriter::Append(absl::string_view chunk) {
   }
   sha_.Update(chunk);
   if (std::fwrite(chunk.data(), 1, chunk.size(), file_) != chunk.size()) {
-    return errno == ENOSPC ? absl::ResourceExhaustedError("disk full while storing the upload")
-                           : ErrnoError("cannot store the upload");
+    return ErrnoError(absl::StrCat(UploadsDir(options_), ": cannot store the upload"));
   }
   received_ += chunk.size();
   return absl::OkStatus();
@@ -267,9 +265,13 @@ absl::StatusOr<UploadInfo> UploadWriter::Commit() {
                      ", received bytes hash to ", got));
   }
   const bool flushed = std::fflush(file_) == 0 && ::fsync(::fileno(file_)) == 0;
+  const int flush_errno = errno;  // fclose may overwrite it
   const bool closed = std::fclose(file_) == 0;
   file_ = nullptr;
-  if (!flushed || !closed) return ErrnoError("cannot store the upload");
+  if (!flushed || !closed) {
+    if (!flushed) errno = flush_errno;
+    return ErrnoError(absl::StrCat(UploadsDir(options_), ": cannot store the upload"));
+  }
 
   std::lock_guard<std::mutex> lock(CommitMutex());
   if (absl::StatusOr<UploadInfo> old = FindUpload(options_, info_.scan_id); old.ok()) {

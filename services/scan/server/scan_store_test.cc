@@ -16,6 +16,7 @@
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "common/sha256.h"
+#include "common/tmpfs_test_util.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "sim/scan/scan_simulator.h"
@@ -314,6 +315,39 @@ TEST_F(ScanStoreTest, LoadStoredScanCodes) {
   std::ofstream(done->dir + "/scan.json", std::ios::trunc) << "{\"recipe\": \"size5\"}";
   EXPECT_EQ(LoadStoredScan(options_.data_dir, done->scan_result_id).status().code(),
             absl::StatusCode::kDataLoss);
+}
+
+// On a full disk an upload and a scan result fail with RESOURCE_EXHAUSTED naming the directory,
+// leave no temporary file, and the store stays as it was: the upload is not found, an earlier
+// result still loads; with the space back the same requests succeed.
+TEST(ScanStoreDiskTest, AFullDiskRefusesUploadsAndResultsAndLeavesTheStoreConsistent) {
+  test::SmallTmpfs tmp(24 << 20);
+  if (!tmp.mounted()) GTEST_SKIP() << tmp.why_not();
+  ScanStoreOptions o;
+  o.data_dir = tmp.path() + "/data";
+  ASSERT_TRUE(PrepareDataDir(o).ok());
+  const sim::SimulatedScan& ball = Ball();
+  const std::string bytes = XyzBytes(ball.cloud);  // 1.2 MB
+  ASSERT_TRUE(Upload(o, HeaderFor("before", bytes), bytes, 1 << 16).ok());
+
+  tmp.Fill(256 << 10);
+  const absl::StatusOr<UploadInfo> up = Upload(o, HeaderFor("full", bytes), bytes, 1 << 16);
+  EXPECT_EQ(up.status().code(), absl::StatusCode::kResourceExhausted) << up.status();
+  EXPECT_THAT(up.status().message(), HasSubstr(o.data_dir + "/uploads"));
+  EXPECT_THAT(Leftovers(o.data_dir + "/uploads"), ::testing::IsEmpty());
+  EXPECT_EQ(FindUpload(o, "full").status().code(), absl::StatusCode::kNotFound);
+
+  const absl::StatusOr<ProcessOutcome> r = ProcessScan(o, ById("before"));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kResourceExhausted) << r.status();
+  EXPECT_THAT(r.status().message(), HasSubstr(o.data_dir + "/scans"));
+  EXPECT_THAT(Leftovers(o.data_dir + "/scans"), ::testing::IsEmpty());
+  EXPECT_TRUE(fs::is_empty(o.data_dir + "/scans"));
+
+  tmp.Unfill();
+  ASSERT_TRUE(Upload(o, HeaderFor("full", bytes), bytes, 1 << 16).ok());
+  const absl::StatusOr<ProcessOutcome> again = ProcessScan(o, ById("before"));
+  ASSERT_TRUE(again.ok()) << again.status();
+  EXPECT_TRUE(LoadStoredScan(o.data_dir, again->scan_result_id).ok());
 }
 
 TEST(ScanStoreOptionsTest, ValidateNamesTheFlag) {
