@@ -24,11 +24,12 @@ add_library(inkcell_common
   json_util.cc
   raster.cc
   recipe.cc
+  retention.cc
   sha256.cc
 )
 target_include_directories(inkcell_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_common PUBLIC
-  Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set nlohmann_json::nlohmann_json)
+  Eigen3::Eigen absl::status absl::statusor absl::strings absl::flat_hash_map absl::flat_hash_set absl::time nlohmann_json::nlohmann_json)
 
 # The command line of every program: Abseil flags, parsed and explained (command_line.h).
 add_library(inkcell_command_line command_line.cc)
@@ -45,6 +46,11 @@ inkcell_test(NAME disk_full_test
   SOURCES disk_space_test.cc
   LIBS inkcell_common)
 set_tests_properties(disk_full_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+
+# The janitor against exact directory state (count, age, bytes, leases, holds, file groups).
+inkcell_test(NAME retention_test
+  SOURCES retention_test.cc
+  LIBS inkcell_common)
 
 inkcell_test(NAME command_line_test
   SOURCES command_line_test.cc

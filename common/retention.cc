@@ -1,0 +1,323 @@
+#include "common/retention.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <filesystem>
+#include <system_error>
+
+#include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_split.h"
+#include "common/atomic_dir.h"
+#include "common/client_text.h"
+#include "common/file_util.h"
+
+namespace inkcell {
+namespace {
+
+namespace fs = std::filesystem;
+
+constexpr char kHoldsDir[] = ".holds";
+
+absl::Status RetentionError(absl::string_view part, absl::string_view why) {
+  return absl::InvalidArgumentError(
+      absl::StrCat("--retention: '", ClientText(part, 200), "': ", why));
+}
+
+// "20G" → 20·2^30. Plain digits are bytes.
+bool ParseBytes(absl::string_view v, std::uint64_t* out) {
+  std::uint64_t mult = 1;
+  if (!v.empty()) {
+    switch (absl::ascii_toupper(v.back())) {
+      case 'K':
+        mult = std::uint64_t{1} << 10;
+        break;
+      case 'M':
+        mult = std::uint64_t{1} << 20;
+        break;
+      case 'G':
+        mult = std::uint64_t{1} << 30;
+        break;
+      case 'T':
+        mult = std::uint64_t{1} << 40;
+        break;
+      default:
+        break;
+    }
+    if (mult != 1) v.remove_suffix(1);
+  }
+  std::uint64_t n = 0;
+  if (!absl::SimpleAtoi(v, &n) || n > UINT64_MAX / mult) return false;
+  *out = n * mult;
+  return true;
+}
+
+// One artifact as found on disk.
+struct OnDiskArtifact {
+  std::string name;                // the directory name or the files' stem
+  std::vector<std::string> files;  // for a file group: its files' names
+  bool is_dir = false;
+  std::uint64_t bytes = 0;
+  absl::Time mtime;  // the newest modification time of the entry (or its group)
+};
+
+absl::Time MtimeOf(const struct stat& st) {
+  return absl::FromUnixSeconds(st.st_mtim.tv_sec) + absl::Nanoseconds(st.st_mtim.tv_nsec);
+}
+
+std::uint64_t TreeBytes(const fs::path& dir) {
+  std::uint64_t total = 0;
+  std::error_code ec;
+  for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    struct stat st {};
+    if (::lstat(it->path().c_str(), &st) == 0 && S_ISREG(st.st_mode)) {
+      total += static_cast<std::uint64_t>(st.st_blocks) * 512;
+    }
+  }
+  return total;
+}
+
+std::string StemOf(const std::string& file) {
+  const std::size_t dot = file.find('.');
+  return dot == std::string::npos ? file : file.substr(0, dot);
+}
+
+// The artifacts of one directory, newest first.
+absl::StatusOr<std::vector<OnDiskArtifact>> ListArtifacts(const std::string& dir) {
+  std::map<std::string, OnDiskArtifact> by_name;
+  std::error_code ec;
+  fs::directory_iterator it(dir, ec);
+  if (ec) return ErrnoToStatus(ec.value(), absl::StrCat("cannot list ", dir));
+  for (fs::directory_iterator end; it != end; it.increment(ec)) {
+    if (ec) return ErrnoToStatus(ec.value(), absl::StrCat("cannot list ", dir));
+    const std::string file = it->path().filename().string();
+    if (file.empty() || file[0] == '.') continue;  // temporary files, holds
+    struct stat st {};
+    if (::lstat(it->path().c_str(), &st) != 0) continue;  // removed meanwhile
+    const bool is_dir = S_ISDIR(st.st_mode);
+    if (!is_dir && !S_ISREG(st.st_mode)) continue;  // not ours to judge
+    OnDiskArtifact& f = by_name[is_dir ? file : StemOf(file)];
+    f.name = is_dir ? file : StemOf(file);
+    f.is_dir = f.is_dir || is_dir;
+    f.mtime = std::max(f.mtime, MtimeOf(st));
+    if (is_dir) {
+      f.bytes += TreeBytes(it->path());
+    } else {
+      f.files.push_back(file);
+      f.bytes += static_cast<std::uint64_t>(st.st_blocks) * 512;
+    }
+  }
+  std::vector<OnDiskArtifact> out;
+  for (auto& [name, f] : by_name) out.push_back(std::move(f));
+  std::sort(out.begin(), out.end(), [](const OnDiskArtifact& a, const OnDiskArtifact& b) {
+    return a.mtime != b.mtime ? a.mtime > b.mtime : a.name > b.name;
+  });
+  return out;
+}
+
+// Removes one artifact so that no reader ever sees part of it; see retention.h.
+absl::Status RemoveArtifact(const ArtifactKind& kind, const OnDiskArtifact& f) {
+  std::error_code ec;
+  if (f.is_dir) {
+    static std::atomic<unsigned> counter{0};
+    const std::string from = absl::StrCat(kind.dir, "/", f.name);
+    const std::string to = absl::StrCat(kind.dir, "/", kPublishTempPrefix, "del-", f.name, "-",
+                                        ::getpid(), "-", counter.fetch_add(1));
+    if (std::rename(from.c_str(), to.c_str()) != 0) {
+      return ErrnoToStatus(errno, absl::StrCat("cannot remove ", from));
+    }
+    fs::remove_all(to, ec);
+    if (ec) return ErrnoToStatus(ec.value(), absl::StrCat("cannot remove ", to));
+    return absl::OkStatus();
+  }
+  std::vector<std::string> files = f.files;
+  // The record first: without it the rest is no artifact to a reader.
+  std::stable_partition(files.begin(), files.end(), [&](const std::string& n) {
+    return !kind.record_suffix.empty() && absl::EndsWith(n, kind.record_suffix);
+  });
+  for (const std::string& n : files) {
+    const std::string path = absl::StrCat(kind.dir, "/", n);
+    if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
+      return ErrnoToStatus(errno, absl::StrCat("cannot remove ", path));
+    }
+  }
+  return absl::OkStatus();
+}
+
+bool IsHeld(const ArtifactKind& kind, const std::string& name) {
+  struct stat st {};
+  return ::lstat(absl::StrCat(kind.dir, "/", kHoldsDir, "/", name).c_str(), &st) == 0;
+}
+
+absl::Status CheckArtifactName(const std::string& name) {
+  if (name.empty() || name[0] == '.' || name.find('/') != std::string::npos) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("artifact name '", ClientText(name), "' is not a plain name"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status RetentionPolicy::Validate() const {
+  if (keep_last < 0) return absl::InvalidArgumentError("retention last: negative");
+  if (!std::isfinite(max_age_s) || max_age_s < 0) {
+    return absl::InvalidArgumentError("retention days/hours: negative or not finite");
+  }
+  if (!std::isfinite(lease_s) || lease_s < 0) {
+    return absl::InvalidArgumentError("retention lease_hours: negative or not finite");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<RetentionPolicies> ParseRetention(absl::string_view spec) {
+  RetentionPolicies out;
+  for (absl::string_view part : absl::StrSplit(spec, ';', absl::SkipWhitespace())) {
+    part = absl::StripAsciiWhitespace(part);
+    const std::size_t colon = part.find(':');
+    if (colon == absl::string_view::npos || colon == 0) {
+      return RetentionError(part, "expected KIND:KEY=VALUE,...");
+    }
+    const std::string kind(absl::StripAsciiWhitespace(part.substr(0, colon)));
+    if (out.count(kind) != 0) return RetentionError(part, "kind given twice");
+    RetentionPolicy p;
+    for (absl::string_view kv : absl::StrSplit(part.substr(colon + 1), ',', absl::SkipEmpty())) {
+      std::pair<absl::string_view, absl::string_view> e = absl::StrSplit(kv, '=');
+      const absl::string_view key = absl::StripAsciiWhitespace(e.first);
+      const absl::string_view value = absl::StripAsciiWhitespace(e.second);
+      double d = 0;
+      if (key == "last") {
+        if (!absl::SimpleAtoi(value, &p.keep_last) || p.keep_last < 0) {
+          return RetentionError(part, "last must be a count ≥ 0");
+        }
+      } else if (key == "days" || key == "hours" || key == "lease_hours") {
+        if (!absl::SimpleAtod(value, &d) || !std::isfinite(d) || d < 0) {
+          return RetentionError(part, absl::StrCat(key, " must be a number ≥ 0"));
+        }
+        if (key == "lease_hours") {
+          p.lease_s = d * 3600;
+        } else {
+          p.max_age_s = d * (key == "days" ? 86400 : 3600);
+        }
+      } else if (key == "bytes") {
+        if (!ParseBytes(value, &p.max_bytes)) {
+          return RetentionError(part, "bytes must be a size (digits, optional K/M/G/T)");
+        }
+      } else {
+        return RetentionError(
+            part, absl::StrCat("unknown key '", key, "' (last, days, hours, bytes, lease_hours)"));
+      }
+    }
+    out[kind] = p;
+  }
+  return out;
+}
+
+absl::Status HoldArtifact(const std::string& dir, const std::string& name,
+                          absl::string_view reason) {
+  if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
+  const std::string holds = absl::StrCat(dir, "/", kHoldsDir);
+  if (::mkdir(holds.c_str(), 0755) != 0 && errno != EEXIST) {
+    return ErrnoToStatus(errno, absl::StrCat("cannot create ", holds));
+  }
+  return WriteFileAtomic(absl::StrCat(holds, "/", name), absl::StrCat(reason, "\n"));
+}
+
+absl::Status ReleaseArtifact(const std::string& dir, const std::string& name) {
+  if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
+  const std::string path = absl::StrCat(dir, "/", kHoldsDir, "/", name);
+  if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
+    return ErrnoToStatus(errno, absl::StrCat("cannot release ", path));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status TouchArtifact(const std::string& dir, const std::string& name) {
+  if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
+  const std::string path = absl::StrCat(dir, "/", name);
+  if (::utimensat(AT_FDCWD, path.c_str(), nullptr, AT_SYMLINK_NOFOLLOW) != 0) {
+    return ErrnoToStatus(errno, absl::StrCat("cannot renew the lease of ", path));
+  }
+  return absl::OkStatus();
+}
+
+Janitor::Janitor(std::vector<ArtifactKind> kinds, RetentionPolicies policies,
+                 std::function<void(absl::string_view line)> log)
+    : kinds_(std::move(kinds)), policies_(std::move(policies)), log_(std::move(log)) {}
+
+JanitorReport Janitor::RunOnce(absl::Time now) const {
+  JanitorReport report;
+  for (const ArtifactKind& kind : kinds_) {
+    KindReport kr;
+    kr.kind = kind.kind;
+    absl::StatusOr<std::vector<OnDiskArtifact>> found = ListArtifacts(kind.dir);
+    if (!found.ok()) {
+      report.errors.push_back(std::string(found.status().message()));
+      report.kinds.push_back(kr);
+      continue;
+    }
+    const auto pit = policies_.find(kind.kind);
+    const RetentionPolicy policy = pit != policies_.end() ? pit->second : RetentionPolicy{};
+    std::int64_t rank = 0;
+    std::uint64_t kept_bytes = 0;
+    for (const OnDiskArtifact& f : *found) {
+      const char* why = nullptr;
+      if (!policy.keeps_everything()) {
+        if (policy.keep_last > 0 && rank >= policy.keep_last) {
+          why = "count";
+        } else if (policy.max_age_s > 0 && now - f.mtime > absl::Seconds(policy.max_age_s)) {
+          why = "age";
+        } else if (policy.max_bytes > 0 && kept_bytes + f.bytes > policy.max_bytes) {
+          why = "bytes";
+        }
+      }
+      if (why != nullptr && now - f.mtime < absl::Seconds(policy.lease_s)) {
+        ++kr.held_by_lease;
+        why = nullptr;
+      } else if (why != nullptr && IsHeld(kind, f.name)) {
+        ++kr.held_by_hold;
+        why = nullptr;
+      }
+      if (why != nullptr) {
+        if (absl::Status s = RemoveArtifact(kind, f); !s.ok()) {
+          report.errors.push_back(std::string(s.message()));
+        } else {
+          report.removed.push_back({kind.kind, f.name, f.bytes, why});
+          report.bytes_removed += f.bytes;
+          if (log_) {
+            log_(absl::StrCat("retention: removed ", kind.kind, " ", f.name, " (", f.bytes,
+                              " bytes, outside the policy's ", why, " limit)"));
+          }
+          continue;
+        }
+      }
+      ++rank;
+      kept_bytes += f.bytes;
+      ++kr.artifacts_held;
+      kr.bytes_held += f.bytes;
+    }
+    report.kinds.push_back(kr);
+  }
+  if (log_ && (!report.removed.empty() || !report.errors.empty())) {
+    std::string held;
+    for (const KindReport& k : report.kinds) {
+      absl::StrAppend(&held, held.empty() ? "" : ", ", k.kind, " ", k.artifacts_held, " (",
+                      k.bytes_held, " bytes)");
+    }
+    log_(absl::StrCat("retention: removed ", report.removed.size(), " artifacts, ",
+                      report.bytes_removed, " bytes; held: ", held,
+                      report.errors.empty() ? "" : "; errors: ",
+                      report.errors.empty() ? "" : report.errors.front()));
+  }
+  return report;
+}
+
+}  // namespace inkcell

@@ -1,0 +1,117 @@
+// Retention: how long a daemon keeps the artifacts it wrote, and the janitor that removes the
+// rest without ever taking one that is still needed.
+//
+// Each artifact kind lives in one directory (the scan service's DIR/uploads and DIR/scans, the
+// planning service's DIR/plans, the motion service's DIR/trajectories and DIR/executions). An
+// artifact is one entry of it: a directory, or the files sharing a stem (uploads/<key>.bin and
+// <key>.json). Names starting with '.' (temporary files, holds) are never artifacts.
+//
+// A policy per kind keeps the newest `keep_last` artifacts, those younger than `max_age_s`, and
+// the newest ones within `max_bytes`; an artifact outside any limit that is set is removed
+// unless it is
+//   - leased: modified (written or touched by a reader, see TouchArtifact) less than `lease_s`
+//     ago — a running job's artifacts are always that fresh, so the janitor never takes one;
+//   - held: DIR/.holds/<name> exists (HoldArtifact). Holds are for the artifacts of REJECTED,
+//     FAILED and IN_DOUBT jobs, kept until an operator releases them (ReleaseArtifact).
+// Removal is atomic for readers: a directory is first renamed to a ".tmp-" name (readers skip
+// those, atomic_dir.h), a file group loses its record file first (the record's presence is what
+// makes it whole). Every removal is logged through the janitor's log function.
+//
+//   INKCELL_ASSIGN_OR_RETURN(RetentionPolicies p, ParseRetention("scans:last=500,days=7;"
+//                                                                "uploads:bytes=20G"));
+//   Janitor janitor({{.kind = "scans", .dir = data + "/scans"},
+//                    {.kind = "uploads", .dir = data + "/uploads", .record_suffix = ".json"}},
+//                   p, [](absl::string_view line) { Log(kInfo, line); });
+//   JanitorReport r = janitor.RunOnce(absl::Now());   // r.kinds[i].bytes_held, r.removed
+//
+// Times in seconds, sizes in bytes.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "absl/time/time.h"
+
+namespace inkcell {
+
+struct RetentionPolicy {
+  std::int64_t keep_last = 0;   ///< newest artifacts always kept by count; 0 = no count limit
+  double max_age_s = 0;         ///< older ones removed; 0 = no age limit
+  std::uint64_t max_bytes = 0;  ///< newest ones within this total kept; 0 = no size limit
+  double lease_s = 6 * 3600.0;  ///< younger than this is never removed (in use)
+  /// True when no limit is set: everything is kept.
+  bool keeps_everything() const { return keep_last == 0 && max_age_s == 0 && max_bytes == 0; }
+  /// INVALID_ARGUMENT naming the field for a negative count or a negative / non-finite time.
+  absl::Status Validate() const;
+};
+
+/// Kind name → policy. A kind not in the map keeps everything.
+using RetentionPolicies = std::map<std::string, RetentionPolicy>;
+
+/// Parses "KIND:KEY=VALUE,...;KIND:..." with keys last (count), days, hours, bytes (with K, M,
+/// G, T suffixes, powers of 1024) and lease_hours. "" = no policy. INVALID_ARGUMENT naming
+/// --retention and the part that is wrong.
+absl::StatusOr<RetentionPolicies> ParseRetention(absl::string_view spec);
+
+/// One kind of artifact a janitor looks after.
+struct ArtifactKind {
+  std::string kind;  ///< the policy's name ("scans")
+  std::string dir;   ///< its directory
+  /// For file groups: the file whose presence makes an artifact whole, removed first (".json").
+  std::string record_suffix = {};
+};
+
+/// Marks DIR/NAME as held (DIR/.holds/NAME, with `reason` inside) until released.
+absl::Status HoldArtifact(const std::string& dir, const std::string& name,
+                          absl::string_view reason);
+/// Removes the hold; OK when there was none.
+absl::Status ReleaseArtifact(const std::string& dir, const std::string& name);
+/// Renews the lease of DIR/NAME (its modification time = now), for a reader that uses it.
+/// NOT_FOUND when there is no such artifact.
+absl::Status TouchArtifact(const std::string& dir, const std::string& name);
+
+struct KindReport {
+  std::string kind;
+  std::int64_t artifacts_held = 0;  ///< what is left after the run
+  std::uint64_t bytes_held = 0;
+  std::int64_t held_by_hold = 0;   ///< outside the policy but held (DIR/.holds)
+  std::int64_t held_by_lease = 0;  ///< outside the policy but leased (in use)
+};
+
+struct RemovedArtifact {
+  std::string kind, name;
+  std::uint64_t bytes = 0;
+  std::string why;  ///< "count", "age" or "bytes"
+};
+
+struct JanitorReport {
+  std::vector<KindReport> kinds;
+  std::vector<RemovedArtifact> removed;
+  std::uint64_t bytes_removed = 0;
+  std::vector<std::string> errors;  ///< a directory that could not be listed, a failed removal
+};
+
+class Janitor {
+ public:
+  /// `log` gets one line per removed artifact and one summary line per run that removed any.
+  Janitor(std::vector<ArtifactKind> kinds, RetentionPolicies policies,
+          std::function<void(absl::string_view line)> log = {});
+
+  /// Applies the policies once, as of `now`. Never throws; what fails is in report.errors.
+  JanitorReport RunOnce(absl::Time now) const;
+
+  const std::vector<ArtifactKind>& kinds() const { return kinds_; }
+
+ private:
+  std::vector<ArtifactKind> kinds_;
+  RetentionPolicies policies_;
+  std::function<void(absl::string_view)> log_;
+};
+
+}  // namespace inkcell
