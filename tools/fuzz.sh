@@ -20,7 +20,8 @@ JOBS=${FUZZ_BUILD_JOBS:-2}
 FUZZ_CC=${FUZZ_CC:-clang-16}
 FUZZ_CXX=${FUZZ_CXX:-clang++-16}
 ALL_TARGETS="cloud_io_fuzzer image_header_fuzzer image_decode_fuzzer ethercat_frame_fuzzer
-  ethercat_mailbox_fuzzer sii_fuzzer recipe_fuzzer cell_fuzzer plan_fuzzer trajectory_fuzzer"
+  ethercat_mailbox_fuzzer sii_fuzzer esi_fuzzer recipe_fuzzer cell_fuzzer plan_fuzzer
+  trajectory_fuzzer"
 TARGETS=${FUZZ_TARGETS:-$ALL_TARGETS}
 
 start=$(date +%s)

@@ -13,9 +13,18 @@ target_include_directories(inkcell_ethercat_wire PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_ethercat_wire PUBLIC absl::status absl::statusor absl::strings
   absl::time Threads::Threads)
 
+# ESI (ETG.2000 XML) device descriptions, for the cell file's bus section and the simulator.
+find_package(tinyxml2 CONFIG REQUIRED)
+add_library(inkcell_ethercat_esi esi.cc)
+target_link_libraries(inkcell_ethercat_esi PUBLIC inkcell_ethercat_wire inkcell_common
+  PRIVATE tinyxml2::tinyxml2)
+
 inkcell_test(NAME ethercat_wire_test
-  SOURCES frame_test.cc
-  LIBS inkcell_ethercat_wire)
+  SOURCES frame_test.cc esi_test.cc
+  LIBS inkcell_ethercat_wire inkcell_ethercat_esi)
+if(TARGET ethercat_wire_test)
+  target_compile_definitions(ethercat_wire_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 
 # The master: datagram exchange, SDO client, our EthercatBus implementation, the cell's bus
 # bring-up, CiA 402, the cyclic executor (executor.h, one concept per file: options, preflight,
