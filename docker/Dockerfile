@@ -130,7 +130,8 @@ CMD ["--listen=0.0.0.0:7005", "--store=/data/jobs.db", "--camera-dir=/data/camer
      "--peer-tls-ca=/secrets/tls/ca.pem", "--peer-tls-cert=/secrets/tls/client.pem", \
      "--peer-tls-key=/secrets/tls/client.key", "--peer-token-file=/secrets/tokens/peer.token"]
 
-# The inkcell command-line tool (every stage in one process; `inkcell --help`).
+# The inkcell command-line tool (every stage in one process; `inkcell --help`): the front end
+# and its inkcell-COMMAND programs.
 FROM runtime AS inkcell-cli
 COPY . /
 RUN ["/sbin/ldconfig"]

@@ -32,6 +32,8 @@ for row in "${images[@]}"; do
   read -r name prog with_probe <<<"$row"
   [ -x "$build/$prog" ] || { echo "stage-images: $build/$prog is not built" >&2; exit 1; }
   progs=("$build/$prog")
+  # The CLI's front end executes inkcell-COMMAND beside it (tools/inkcell/main.cc).
+  [ "$name" = inkcell-cli ] && progs+=("$build"/tools/inkcell/inkcell-*)
   if [ "$with_probe" = 1 ]; then
     [ -x "$probe" ] || { echo "stage-images: $probe is not built" >&2; exit 1; }
     progs+=("$probe")

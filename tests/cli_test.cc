@@ -10,6 +10,7 @@
 #include <fstream>
 #include <numbers>
 #include <sstream>
+#include <filesystem>
 #include <string>
 #include <utility>
 #include <vector>
@@ -71,6 +72,40 @@ TEST_F(CliTest, HelpForEveryCommand) {
   EXPECT_EQ(Run("").code, 2);
   EXPECT_EQ(Run("frobnicate").code, 2);
   EXPECT_EQ(Run("scan --out x.json").code, 2);  // missing INPUT
+}
+
+// The front end runs each command's own program beside it: the commands that read point clouds
+// load neither OpenCV nor gRPC, and `inkcell` alone (its --help) loads none of our libraries.
+// Moved away from its commands, it says which program it could not run.
+TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
+  const std::string cli = INKCELL_CLI;
+  const std::string dir = cli.substr(0, cli.rfind('/') + 1);
+  auto libs = [&](const std::string& program) {
+    const std::string list = P("ldd.txt");
+    EXPECT_EQ(std::system(("ldd '" + program + "' > '" + list + "'").c_str()), 0) << program;
+    return ReadFileToString(list).value_or("");
+  };
+  for (const char* c : {"simulate-scan", "scan", "plan", "trajectory"}) {
+    const std::string l = libs(dir + "inkcell-" + c);
+    EXPECT_EQ(l.find("libopencv"), std::string::npos) << c;
+    EXPECT_EQ(l.find("libgrpc"), std::string::npos) << c;
+    EXPECT_EQ(l.find("libprotobuf"), std::string::npos) << c;
+  }
+  const std::string front = libs(cli);
+  EXPECT_EQ(front.find("libabsl"), std::string::npos) << front;
+  EXPECT_EQ(front.find("libopencv"), std::string::npos) << front;
+
+  ASSERT_EQ(std::system(("cp '" + cli + "' '" + P("inkcell") + "'").c_str()), 0);
+  const std::string alone = P("inkcell");
+  const int status =
+      std::system((alone + " plan --help > /dev/null 2> '" + P("err") + "'").c_str());
+  EXPECT_EQ(WIFEXITED(status) ? WEXITSTATUS(status) : -1, 1);
+  const std::string err = ReadFileToString(P("err")).value_or("");
+  EXPECT_EQ(err.rfind("inkcell plan: cannot run ", 0), 0u) << err;
+  EXPECT_NE(err.find(std::filesystem::canonical(dir_).string() + "/inkcell-plan: "),
+            std::string::npos)
+      << err;
+  EXPECT_EQ(std::system((alone + " --help > /dev/null").c_str()), 0);  // needs no command
 }
 
 // A wrong command line runs nothing: exit 2 and one line on stderr naming the flag.

@@ -3,24 +3,35 @@
 
 # Flags: common/command_line.h over Abseil flags; the ones several commands take in cli_flags.cc,
 # the others in each command's cmd_*.cc.
-add_executable(inkcell
-  main.cc
-  cli_flags.cc
-  scan_input.cc
-  cmd_simulate_scan.cc
-  cmd_scan.cc
-  cmd_plan.cc
-  cmd_trajectory.cc
-  cmd_demo.cc
-  cmd_render.cc
-  cmd_inspect.cc
-  cmd_execute.cc
-)
-target_link_libraries(inkcell PRIVATE inkcell_command_line inkcell_sim inkcell_scan inkcell_planning inkcell_motion
-                      inkcell_planning_preview inkcell_motion_plot
-                      inkcell_inspection inkcell_render inkcell_ethercat inkcell_motion_execution
-                      inkcell_ecat_sim inkcell_ecat_sim_execution
-                      inkcell_cell gRPC::grpc++)
+# `inkcell` is a front end that executes `inkcell-COMMAND` beside it (main.cc): each command is
+# its own program linking only what it uses, so the point-cloud commands load neither OpenCV nor
+# gRPC and `inkcell --help` loads no library of ours at all.
+add_executable(inkcell main.cc)
+add_library(inkcell_cli_flags STATIC cli_flags.cc)
+target_include_directories(inkcell_cli_flags PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(inkcell_cli_flags PUBLIC absl::flags)
+# inkcell_cli_command(COMMAND RUN_FUNCTION SOURCES... LIBS ...): the program inkcell-COMMAND.
+function(inkcell_cli_command command run)
+  cmake_parse_arguments(C "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(inkcell-${command} command_main.cc ${C_SOURCES})
+  target_compile_definitions(inkcell-${command} PRIVATE INKCELL_COMMAND_RUN=${run})
+  target_link_libraries(inkcell-${command} PRIVATE inkcell_cli_flags inkcell_command_line
+                        inkcell_common ${C_LIBS})
+  add_dependencies(inkcell inkcell-${command})
+endfunction()
+inkcell_cli_command(simulate-scan RunSimulateScan SOURCES cmd_simulate_scan.cc LIBS inkcell_sim)
+inkcell_cli_command(scan RunScan SOURCES cmd_scan.cc scan_input.cc LIBS inkcell_scan)
+inkcell_cli_command(plan RunPlan SOURCES cmd_plan.cc scan_input.cc
+  LIBS inkcell_scan inkcell_planning inkcell_planning_preview)
+inkcell_cli_command(trajectory RunTrajectory SOURCES cmd_trajectory.cc
+  LIBS inkcell_planning inkcell_motion inkcell_motion_plot)
+inkcell_cli_command(render RunRender SOURCES cmd_render.cc
+  LIBS inkcell_sim inkcell_render inkcell_inspection inkcell_planning inkcell_motion)
+inkcell_cli_command(inspect RunInspect SOURCES cmd_inspect.cc LIBS inkcell_inspection)
+inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
+  LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
+       inkcell_ecat_sim_execution)
+inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell gRPC::grpc++)
 # `inkcell demo` starts the daemons: build them with the CLI (the motion service as
 # inkcell-motiond on a veth pair, inkcell-motiond-sim with the simulator inside otherwise).
 add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
