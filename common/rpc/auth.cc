@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
@@ -43,8 +44,33 @@ bool IsPublicMethod(absl::string_view method) {
          absl::StartsWith(method, "/grpc.reflection.v1.ServerReflection/");
 }
 
+TokenTable::TokenTable() : by_hash_(std::make_shared<const Map>()) {}
+TokenTable::TokenTable(TokenTable&& o) noexcept : by_hash_(std::make_shared<const Map>()) {
+  Replace(std::move(o));
+}
+TokenTable& TokenTable::operator=(TokenTable&& o) noexcept {
+  if (this != &o) Replace(std::move(o));
+  return *this;
+}
+TokenTable::~TokenTable() = default;
+
+void TokenTable::Replace(TokenTable&& other) {
+  std::shared_ptr<const Map> next;
+  {
+    std::lock_guard<std::mutex> lock(other.mu_);
+    next = std::exchange(other.by_hash_, std::make_shared<const Map>());
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  by_hash_ = std::move(next);
+}
+
+std::size_t TokenTable::size() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return by_hash_->size();
+}
+
 absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text) {
-  TokenTable table;
+  Map map;
   int line_no = 0;
   for (absl::string_view line : absl::StrSplit(text, '\n')) {
     ++line_no;
@@ -54,9 +80,22 @@ absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text) {
         absl::StrSplit(line, absl::ByAnyChar(" \t\r"), absl::SkipEmpty());
     if (cols.empty()) continue;
     const std::string where = absl::StrCat("tokens line ", line_no, ": ");
-    if (cols.size() < 2 || cols.size() > 3) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          where, "want 'ROLE TOKEN [NAME]' (a '#' comment must be on a line of its own)"));
+    absl::Time expires = absl::InfiniteFuture();
+    std::vector<absl::string_view> rest(cols.begin() + std::min<std::size_t>(cols.size(), 2),
+                                        cols.end());
+    if (!rest.empty() && absl::StartsWith(rest.back(), "expires=")) {
+      std::string err;
+      if (!absl::ParseTime(absl::RFC3339_full, rest.back().substr(8), &expires, &err)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(where, "expires= is not an RFC 3339 time (2027-03-01T06:00:00Z)"));
+      }
+      rest.pop_back();
+    }
+    if (cols.size() < 2 || rest.size() > 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(where,
+                       "want 'ROLE TOKEN [NAME] [expires=TIME]' (a '#' comment must be on a "
+                       "line of its own)"));
     }
     absl::StatusOr<Role> role = ParseRole(cols[0]);
     if (!role.ok()) return absl::InvalidArgumentError(absl::StrCat(where, role.status().message()));
@@ -74,16 +113,19 @@ absl::StatusOr<TokenTable> TokenTable::Parse(absl::string_view text) {
                          "without '#' ('#' starts a comment only at the start of a line)"));
       }
     }
-    if (cols.size() == 3 && absl::StrContains(cols[2], '#')) {
+    if (!rest.empty() && absl::StrContains(rest[0], '#')) {
       return absl::InvalidArgumentError(
           absl::StrCat(where, "name has a '#' (a '#' comment must be on a line of its own)"));
     }
-    TokenIdentity id{*role, cols.size() == 3 ? std::string(cols[2])
-                                             : absl::StrCat(RoleName(*role), "-", line_no)};
-    if (!table.by_hash_.emplace(Sha256Hex(token), std::move(id)).second) {
+    TokenIdentity id{
+        *role, !rest.empty() ? std::string(rest[0]) : absl::StrCat(RoleName(*role), "-", line_no),
+        expires};
+    if (!map.emplace(Sha256Hex(token), std::move(id)).second) {
       return absl::InvalidArgumentError(absl::StrCat(where, "duplicate token"));
     }
   }
+  TokenTable table;
+  table.by_hash_ = std::make_shared<const Map>(std::move(map));
   return table;
 }
 
@@ -97,13 +139,19 @@ absl::StatusOr<TokenTable> TokenTable::Load(const std::string& path) {
   return table;
 }
 
-const TokenIdentity* TokenTable::Find(absl::string_view token) const {
-  const auto it = by_hash_.find(Sha256Hex(token));
-  return it == by_hash_.end() ? nullptr : &it->second;
+std::optional<TokenIdentity> TokenTable::Find(absl::string_view token) const {
+  std::shared_ptr<const Map> map;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    map = by_hash_;
+  }
+  const auto it = map->find(Sha256Hex(token));
+  if (it == map->end()) return std::nullopt;
+  return it->second;
 }
 
 absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl::string_view method,
-                       absl::string_view authorization) {
+                       absl::string_view authorization, absl::Time now) {
   if (IsPublicMethod(method)) return absl::OkStatus();
   if (authorization.empty()) {
     return absl::UnauthenticatedError(
@@ -112,8 +160,14 @@ absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl:
   if (authorization.size() < 7 || !absl::EqualsIgnoreCase(authorization.substr(0, 7), "bearer ")) {
     return absl::UnauthenticatedError("'authorization' metadata is not 'Bearer TOKEN'");
   }
-  const TokenIdentity* id = tokens.Find(absl::StripAsciiWhitespace(authorization.substr(7)));
-  if (id == nullptr) return absl::UnauthenticatedError("unknown bearer token");
+  const std::optional<TokenIdentity> id =
+      tokens.Find(absl::StripAsciiWhitespace(authorization.substr(7)));
+  if (!id.has_value()) return absl::UnauthenticatedError("unknown bearer token");
+  if (now >= id->expires) {
+    return absl::UnauthenticatedError(
+        absl::StrCat("token ", id->name, " expired at ",
+                     absl::FormatTime(absl::RFC3339_sec, id->expires, absl::UTCTimeZone())));
+  }
   const auto it = roles.find(method);
   if (it == roles.end() ||
       std::find(it->second.begin(), it->second.end(), id->role) == it->second.end()) {

@@ -1,14 +1,20 @@
 // Bearer tokens and roles, deny by default.
 //
-// A token file has one token per line: `ROLE TOKEN [NAME]` (whitespace-separated), ROLE one of
-// mes, operator, admin, plant (the plant's view across cells: reads only). A line whose first non-blank character is '#' is a comment; a '#'
-// anywhere else is refused (never a silent cut: "TOKEN#x" would otherwise authenticate its
-// prefix). Tokens are kMinTokenLength (32) to 4096 printable ASCII characters without '#', e.g.
+// A token file has one token per line: `ROLE TOKEN [NAME] [expires=TIME]` (whitespace-
+// separated), ROLE one of mes, operator, admin, plant (the plant's view across cells: reads
+// only), TIME an RFC 3339 UTC time after which the token is refused (UNAUTHENTICATED "token
+// expired"). A line whose first non-blank character is '#' is a comment; a '#' anywhere else is
+// refused (never a silent cut: "TOKEN#x" would otherwise authenticate its prefix). Tokens are
+// kMinTokenLength (32) to 4096 printable ASCII characters without '#', e.g.
 // `openssl rand -hex 16`:
 //
 //   # role   token                              name
 //   mes       9f1c...e2   mes-line-3
-//   operator  77ab...01   shift-lead
+//   operator  77ab...01   shift-lead   expires=2027-03-01T06:00:00Z
+//
+// Rotation: the server reloads the file when it changes (server.h); a new table replaces the old
+// one in one step (TokenTable::Replace), so a call sees either table whole. A file that no longer
+// parses is refused and the old table stays (logged).
 //
 // A client sends `authorization: Bearer TOKEN` metadata (grpc::AccessTokenCredentials does).
 // Each service declares which roles may call each of its methods (a MethodRoles table); a method
@@ -26,7 +32,9 @@
 
 #include <chrono>
 #include <functional>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -34,6 +42,8 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "absl/time/clock.h"
+#include "absl/time/time.h"
 
 namespace inkcell::rpc {
 
@@ -56,31 +66,43 @@ inline constexpr std::size_t kMinTokenLength = 32;
 struct TokenIdentity {
   Role role = Role::kMes;
   std::string name;  ///< from the file's third column, or "<role>-<line>"
+  absl::Time expires = absl::InfiniteFuture();  ///< from expires=TIME
 };
 
 /// The tokens of a --tokens file. Looked up by the token's SHA-256, so the lookup time says
-/// nothing about how close a guess was.
+/// nothing about how close a guess was. Thread-safe: Find may run while Replace swaps the table.
 class TokenTable {
  public:
+  TokenTable();
+  TokenTable(TokenTable&&) noexcept;
+  TokenTable& operator=(TokenTable&&) noexcept;
+  ~TokenTable();
+
   /// Parses the file format above. INVALID_ARGUMENT naming the line for a bad role, a missing
   /// token, a token shorter than kMinTokenLength, longer than 4096 or with a '#' or a
-  /// non-printable character, extra columns, or a duplicate (messages never quote a token).
+  /// non-printable character, extra columns, a malformed expires=, or a duplicate (messages
+  /// never quote a token).
   static absl::StatusOr<TokenTable> Parse(absl::string_view text);
   /// Reads and parses a file (NOT_FOUND when missing).
   static absl::StatusOr<TokenTable> Load(const std::string& path);
 
-  /// The identity of `token`, or nullptr.
-  const TokenIdentity* Find(absl::string_view token) const;
-  std::size_t size() const { return by_hash_.size(); }
+  /// The identity of `token` (also when expired: Authorize says so), or nullopt.
+  std::optional<TokenIdentity> Find(absl::string_view token) const;
+  std::size_t size() const;
+  /// Takes `other`'s tokens in one step (calls in flight see the old or the new table).
+  void Replace(TokenTable&& other);
 
  private:
-  absl::flat_hash_map<std::string, TokenIdentity> by_hash_;
+  using Map = absl::flat_hash_map<std::string, TokenIdentity>;
+  mutable std::mutex mu_;
+  std::shared_ptr<const Map> by_hash_;
 };
 
 /// The decision for one call of `method` whose `authorization` metadata is `authorization`
-/// (empty when absent). OK, UNAUTHENTICATED or PERMISSION_DENIED (messages never echo tokens).
+/// (empty when absent), at time `now`. OK, UNAUTHENTICATED (also for an expired token) or
+/// PERMISSION_DENIED (messages never echo tokens).
 absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl::string_view method,
-                       absl::string_view authorization);
+                       absl::string_view authorization, absl::Time now = absl::Now());
 
 struct AuthThrottleOptions {
   int free_failures = 3;           ///< failures a peer may have before it is locked out

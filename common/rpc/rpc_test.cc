@@ -212,6 +212,47 @@ TEST(AuthTest, TokensShorterThanTheMinimumAreRefused) {
   EXPECT_TRUE(TokenTable::Parse("admin " + std::string(kMinTokenLength, 'a')).ok());
 }
 
+TEST(AuthTest, ExpiredTokensAreRefusedAndAReplacedTableTakesEffectWhole) {
+  absl::StatusOr<TokenTable> t = TokenTable::Parse(
+      "operator old-token-0123456789-0123456789abcd shift-a expires=2027-01-01T06:00:00Z\n"
+      "operator new-token-0123456789-0123456789abcd expires=2027-01-02T06:00:00Z\n"
+      "admin forever-token-0123456789-0123456789ab\n");
+  ASSERT_TRUE(t.ok()) << t.status();
+  const MethodRoles roles = {{"/x.S/Op", {Role::kOperator, Role::kAdmin}}};
+  const absl::Time before =
+      absl::FromCivil(absl::CivilSecond(2027, 1, 1, 5, 59, 59), absl::UTCTimeZone());
+  const absl::Time at = before + absl::Seconds(1);
+  EXPECT_TRUE(
+      Authorize(*t, roles, "/x.S/Op", "Bearer old-token-0123456789-0123456789abcd", before).ok());
+  const absl::Status expired =
+      Authorize(*t, roles, "/x.S/Op", "Bearer old-token-0123456789-0123456789abcd", at);
+  EXPECT_EQ(expired.code(), absl::StatusCode::kUnauthenticated);
+  EXPECT_EQ(expired.message(), "token shift-a expired at 2027-01-01T06:00:00+00:00");
+  EXPECT_TRUE(
+      Authorize(*t, roles, "/x.S/Op", "Bearer new-token-0123456789-0123456789abcd", at).ok());
+  EXPECT_TRUE(Authorize(*t, roles, "/x.S/Op", "Bearer forever-token-0123456789-0123456789ab",
+                        absl::FromUnixSeconds(std::int64_t{1} << 40))
+                  .ok());
+  // The name column is optional before expires=; a malformed time or a fourth column is refused.
+  EXPECT_EQ(t->Find("new-token-0123456789-0123456789abcd")->name, "operator-2");
+  EXPECT_NE(TokenTable::Parse("mes a-token-0123456789-0123456789ab n expires=tomorrow")
+                .status()
+                .message()
+                .find("RFC 3339"),
+            std::string::npos);
+  EXPECT_FALSE(TokenTable::Parse("mes a-token-0123456789-0123456789ab n extra").ok());
+
+  // Replace: the old tokens are gone at once, the new ones work.
+  absl::StatusOr<TokenTable> next = TokenTable::Parse("mes next-token-0123456789-0123456789ab\n");
+  ASSERT_TRUE(next.ok());
+  t->Replace(*std::move(next));
+  EXPECT_EQ(t->size(), 1u);
+  EXPECT_EQ(
+      Authorize(*t, roles, "/x.S/Op", "Bearer new-token-0123456789-0123456789abcd", before).code(),
+      absl::StatusCode::kUnauthenticated);
+  EXPECT_EQ(t->Find("next-token-0123456789-0123456789ab")->role, Role::kMes);
+}
+
 TEST(AuthThrottleTest, RepeatedFailuresLockThePeerOutWithGrowingPenalty) {
   auto now = std::make_shared<std::chrono::steady_clock::time_point>();
   AuthThrottleOptions o;
