@@ -31,8 +31,17 @@
 # new volume is. The SQLite job store is /data/jobs.db; a plant's PostgreSQL instead:
 # --store=postgresql://... --cell=NAME (deploy/k8s/overlays).
 # `docker compose run --rm cli --help`: the inkcell tool on the same volume (profile tools).
+#
+# Logs: every daemon writes one JSON line per event to stderr and nothing else (no log files,
+# common/rpc/log.h); what bounds them is the runtime that collects stderr: here the json-file
+# driver keeps at most 5 files of 10 MB per container, under Kubernetes the kubelet's
+# containerLogMaxSize/containerLogMaxFiles (10Mi × 5 by default), under systemd journald's
+# SystemMaxUse. tests/log_bounds_test.sh checks that every service here is bounded.
 x-inkcell-service: &service
   restart: unless-stopped
+  logging: &logging
+    driver: json-file
+    options: {max-size: 10m, max-file: "5"}
   cap_drop: [ALL]
   security_opt: [no-new-privileges:true]
   volumes:
@@ -104,6 +113,7 @@ services:
     image: inkcell-cli:${INKCELL_TAG:-latest}
     profiles: [tools]
     network_mode: none
+    logging: *logging
     cap_drop: [ALL]
     security_opt: [no-new-privileges:true]
     volumes: [data:/data]

@@ -9,6 +9,11 @@
 //   //  "method":"ProcessScan","ball_id":"ball-7","code":"OK","ms":812.5,"msg":"scan processed"}
 //
 // Empty fields are left out. Never call this from a hard real-time thread (it takes a mutex).
+//
+// Stderr only, never a file: whatever collects stderr bounds the logs — Docker/podman's
+// json-file driver with max-size/max-file (deploy/compose.yaml sets 10 MB × 5 per service), the
+// kubelet's containerLogMaxSize/containerLogMaxFiles, journald's SystemMaxUse under systemd. A
+// daemon needs no rotation of its own and never reopens anything (tests/log_bounds_test.sh).
 #pragma once
 
 #include <functional>
