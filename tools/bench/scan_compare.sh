@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # inkcell's scan stage, stock PCL and Open3D side by side on one 500 k-point scan, one core:
-# step times (median of RUNS), the whole `inkcell scan` and `inkcell plan` processes, and the
-# centre error of each against the simulator's ground truth.
+# step times (median of RUNS), the whole `inkcell scan` and `inkcell plan` processes, and
+# Open3D's centre and radius error against the simulator's ground truth (inkcell-bench-scan
+# --seed N prints inkcell's and PCL's).
 #   bash tools/bench/scan_compare.sh [BUILD_DIR] [RUNS]
 # Needs inkcell-bench-scan (PCL, -DINKCELL_BUILD_BENCHMARKS=ON) and Debian's python3-open3d
 # (apt-get install python3-open3d; not in tools/deps.sh: only this benchmark uses it);
