@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages inkcell needs to build, test and run. Idempotent: packages that
 # are already installed are not touched, and apt is only called when something is missing.
 # Used by the README commands, .ci/run and the Dockerfiles.
-#   tools/deps.sh            build + test + run dependencies (python3: the benchmark scripts;
+#   tools/deps.sh            build + test + run dependencies (libfcl-dev: the motion stage's
+#                            collision checking; python3: the benchmark scripts;
 #                            python3-torch: tools/train, the inspection segmenter's training;
 #                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
 #                            postgresql-15: the server the PostgreSQL job store's tests start;
@@ -24,6 +25,7 @@ build_packages=(
   libpq-dev libpqxx-dev
   libcap2-bin
   libcpp-httplib-dev
+  libfcl-dev
 )
 packages=(
   "${build_packages[@]}"
