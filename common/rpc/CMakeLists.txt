@@ -7,6 +7,7 @@ add_library(inkcell_rpc
   call_metadata.cc
   client.cc
   log.cc
+  metrics_interceptor.cc
   offload_unary.cc
   server.cc
   server_options.cc
@@ -16,7 +17,7 @@ add_library(inkcell_rpc
 )
 target_include_directories(inkcell_rpc PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_rpc
-  PUBLIC inkcell_common inkcell_command_line gRPC::grpc++ absl::status absl::statusor absl::strings
+  PUBLIC inkcell_common inkcell_command_line inkcell_metrics gRPC::grpc++ absl::status absl::statusor absl::strings
          absl::flat_hash_map absl::str_format Threads::Threads
   # Linked, not just found: without it reflection is silently absent.
   PRIVATE gRPC::grpc++_reflection)

@@ -64,8 +64,8 @@ int Daemon::Fail(const absl::Status& status, absl::string_view what) const {
   return code;
 }
 
-absl::StatusOr<std::unique_ptr<Server>> Daemon::CreateServer() const {
-  return Server::Create(options_, program_);
+absl::StatusOr<std::unique_ptr<Server>> Daemon::CreateServer() {
+  return Server::Create(options_, program_, &metrics_);
 }
 
 int Daemon::Serve(Server& server, const ServeOptions& options) {
@@ -80,7 +80,12 @@ int Daemon::Serve(Server& server, const ServeOptions& options) {
       return kExitFailure;
     }
   }
-  std::printf("listening on %s%s\n", server.address().c_str(), options.listening_suffix.c_str());
+  // On the line tests and the simulated cell wait for, after the address they cut at the space.
+  const std::string metrics = server.metrics_address().empty()
+                                  ? std::string()
+                                  : absl::StrCat(" (metrics on ", server.metrics_address(), ")");
+  std::printf("listening on %s%s%s\n", server.address().c_str(), metrics.c_str(),
+              options.listening_suffix.c_str());
   std::fflush(stdout);
 
   sigset_t set;

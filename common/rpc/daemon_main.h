@@ -4,7 +4,8 @@
 // prints what the daemon is for, an example, every flag with its default, and the exit statuses
 // below), builds the rpc::Server (health, reflection, TLS, tokens, pool; server.h), prints
 // "listening on HOST:PORT" once serving (tests and the simulated cell wait for that line), waits
-// for SIGTERM/SIGINT and shuts down within the server's bound (shutdown_deadline_s +
+// for SIGTERM/SIGINT (with --metrics-listen the line says "listening on HOST:PORT (metrics on
+// HOST:PORT)") and shuts down within the server's bound (shutdown_deadline_s +
 // shutdown_grace_s, plus the daemon's own slack when it has more to stop).
 //
 // Exit status, the same for every daemon:
@@ -44,6 +45,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "common/command_line.h"
+#include "common/metrics/registry.h"
 #include "common/rpc/server.h"
 #include "common/rpc/server_options.h"
 
@@ -98,8 +100,13 @@ class Daemon {
   /// wrong) and returns ExitCodeFor(status).
   int Fail(const absl::Status& status, absl::string_view what = "") const;
 
-  /// rpc::Server::Create with the parsed options (INVALID_ARGUMENT for refused flag values).
-  absl::StatusOr<std::unique_ptr<Server>> CreateServer() const;
+  /// The daemon's metrics registry: what it registers before its server exists (a store) goes
+  /// here too; CreateServer's server adds its own and serves it all on --metrics-listen.
+  metrics::Registry& metrics() { return metrics_; }
+
+  /// rpc::Server::Create with the parsed options and metrics() (INVALID_ARGUMENT for refused
+  /// flag values).
+  absl::StatusOr<std::unique_ptr<Server>> CreateServer();
 
   /// Starts `server`, runs options.on_started, prints "listening on ADDRESS<suffix>", waits for
   /// SIGTERM/SIGINT, then shuts down (options.on_shutdown alongside). Returns 0 after the
@@ -112,6 +119,7 @@ class Daemon {
   std::string program_;
   ServerOptions defaults_, options_;
   CommandLine command_line_;
+  metrics::Registry metrics_;
 };
 
 }  // namespace inkcell::rpc

@@ -27,6 +27,8 @@ ABSL_FLAG(int, queue, inkcell::rpc::ServerOptions{}.pool.queue_capacity,
 ABSL_FLAG(double, stuck_after, inkcell::rpc::ServerOptions{}.pool.stuck_after_s,
           "seconds after which a running task counts as stuck; while every worker runs a stuck "
           "task, health says NOT_SERVING");
+ABSL_FLAG(std::string, metrics_listen, "",
+          "HOST:PORT to serve Prometheus metrics on (plain HTTP, GET /metrics); empty = off");
 ABSL_FLAG(double, shutdown_deadline, inkcell::rpc::ServerOptions{}.shutdown_deadline_s,
           "seconds calls get to finish on SIGTERM before they are cancelled (0..600)");
 ABSL_FLAG(double, shutdown_grace, inkcell::rpc::ServerOptions{}.shutdown_grace_s,
@@ -47,6 +49,7 @@ void SetServerFlagDefaults(const ServerOptions& d) {
   absl::SetFlag(&FLAGS_workers, d.pool.threads);
   absl::SetFlag(&FLAGS_queue, d.pool.queue_capacity);
   absl::SetFlag(&FLAGS_stuck_after, d.pool.stuck_after_s);
+  absl::SetFlag(&FLAGS_metrics_listen, d.metrics_listen);
   absl::SetFlag(&FLAGS_shutdown_deadline, d.shutdown_deadline_s);
   absl::SetFlag(&FLAGS_shutdown_grace, d.shutdown_grace_s);
 }
@@ -62,6 +65,7 @@ void TakeServerFlags(CommandLine& cl) {
       .Take(FLAGS_workers)
       .Take(FLAGS_queue)
       .Take(FLAGS_stuck_after)
+      .Take(FLAGS_metrics_listen)
       .Take(FLAGS_shutdown_deadline)
       .Take(FLAGS_shutdown_grace);
 }
@@ -77,6 +81,7 @@ ServerOptions ServerOptionsFromFlags(ServerOptions o) {
   o.pool.threads = absl::GetFlag(FLAGS_workers);
   o.pool.queue_capacity = absl::GetFlag(FLAGS_queue);
   o.pool.stuck_after_s = absl::GetFlag(FLAGS_stuck_after);
+  o.metrics_listen = absl::GetFlag(FLAGS_metrics_listen);
   o.shutdown_deadline_s = absl::GetFlag(FLAGS_shutdown_deadline);
   o.shutdown_grace_s = absl::GetFlag(FLAGS_shutdown_grace);
   return o;

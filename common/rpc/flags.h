@@ -1,6 +1,6 @@
 // The flags every inkcell daemon shares, as Abseil flags: --listen, --tls-cert, --tls-key,
 // --tls-ca, --tokens, --max-receive-bytes, --max-send-bytes, --workers, --queue, --stuck-after,
-// --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make (server_options.h,
+// --metrics-listen, --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make (server_options.h,
 // whose Validate() judges them). rpc::Daemon (daemon_main.h) uses these; a daemon's main needs
 // them only through it.
 //

@@ -13,6 +13,7 @@
 #include "common/client_text.h"
 #include "common/file_util.h"
 #include "common/rpc/log.h"
+#include "common/rpc/metrics_interceptor.h"
 #include "common/rpc/status.h"
 #include "common/sha256.h"
 #include "grpc/grpc_security_constants.h"
@@ -118,7 +119,8 @@ Server::Server(const ServerOptions& options, std::string program)
     : options_(options), program_(std::move(program)) {}
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options,
-                                                       std::string program) {
+                                                       std::string program,
+                                                       metrics::Registry* registry) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   SetLogService(program);
   std::unique_ptr<Server> server(new Server(options, std::move(program)));
@@ -144,16 +146,68 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& opti
   absl::StatusOr<std::unique_ptr<WorkerPool>> pool = WorkerPool::Create(options.pool);
   if (!pool.ok()) return pool.status();
   server->pool_ = *std::move(pool);
+  if (registry == nullptr) {
+    server->own_metrics_ = std::make_unique<metrics::Registry>();
+    registry = server->own_metrics_.get();
+  }
+  server->metrics_ = registry;
+  if (absl::Status s = server->RegisterMetrics(); !s.ok()) return s;
   return server;
+}
+
+absl::Status Server::RegisterMetrics() {
+  absl::StatusOr<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> factory =
+      MakeMetricsInterceptorFactory(*metrics_);
+  if (!factory.ok()) return factory.status();
+  interceptor_factory_ = *std::move(factory);
+  WorkerPool* pool = pool_.get();
+  auto one = [](double v) { return std::vector<metrics::GaugeSample>{{{}, v}}; };
+  if (absl::Status s = metrics_->AddGaugeCallback(
+          "inkcell_pool_queued_tasks", "Tasks waiting for a worker of the server's pool.", {},
+          [pool, one] { return one(static_cast<double>(pool->queued())); });
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = metrics_->AddGaugeCallback(
+          "inkcell_pool_running_tasks", "Tasks running on the server's pool.", {},
+          [pool, one] { return one(static_cast<double>(pool->running())); });
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = metrics_->AddGaugeCallback(
+          "inkcell_pool_capacity", "Worker threads and queue slots of the server's pool.", {"kind"},
+          [pool] {
+            return std::vector<metrics::GaugeSample>{
+                {{"threads"}, static_cast<double>(pool->options().threads)},
+                {{"queue"}, static_cast<double>(pool->options().queue_capacity)}};
+          });
+      !s.ok()) {
+    return s;
+  }
+  if (absl::Status s = metrics_->AddGaugeCallback(
+          "inkcell_pool_stuck", "1 while every worker runs a task older than --stuck-after.", {},
+          [pool, one] { return one(pool->stuck() ? 1 : 0); });
+      !s.ok()) {
+    return s;
+  }
+  return metrics_->AddGaugeCallback(
+      "inkcell_pool_task_exceptions", "Pool tasks that threw, since the start.", {},
+      [pool, one] { return one(static_cast<double>(pool->exceptions())); });
+}
+
+std::string Server::metrics_address() const {
+  return exporter_ != nullptr ? exporter_->address() : std::string();
 }
 
 Server::~Server() {
   Shutdown();
   Wait();
+  exporter_.reset();  // its thread reads the registry and the pool
   if (abandoned()) {
     // Abandoned threads still point into these: leave them be (the process is ending).
     (void)server_.release();
     (void)pool_.release();
+    (void)own_metrics_.release();
     for (auto& s : services_) (void)s.release();
     return;
   }
@@ -192,6 +246,11 @@ absl::Status Server::Start() {
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options_.listen, creds, &port_);
   for (auto& s : services_) builder.RegisterService(s.get());
+  if (interceptor_factory_ != nullptr) {
+    std::vector<std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface>> creators;
+    creators.push_back(std::move(interceptor_factory_));
+    builder.experimental().SetInterceptorCreators(std::move(creators));
+  }
   builder.SetMaxReceiveMessageSize(options_.max_receive_bytes);
   builder.SetMaxSendMessageSize(options_.max_send_bytes);
   builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS,
@@ -206,6 +265,21 @@ absl::Status Server::Start() {
     return absl::UnavailableError(
         absl::StrCat("cannot listen on ", options_.listen, " (address in use or not local?)"));
   }
+  if (!options_.metrics_listen.empty()) {
+    std::string metrics_host;
+    int metrics_port = 0;
+    absl::Status s = SplitHostPort(options_.metrics_listen, &metrics_host, &metrics_port);
+    absl::StatusOr<std::unique_ptr<metrics::HttpExporter>> exporter =
+        s.ok() ? metrics::HttpExporter::Start(*metrics_, metrics_host, metrics_port)
+               : absl::StatusOr<std::unique_ptr<metrics::HttpExporter>>(s);
+    if (!exporter.ok()) {
+      server_->Shutdown();
+      server_.reset();
+      return absl::Status(exporter.status().code(),
+                          absl::StrCat("--metrics-listen: ", exporter.status().message()));
+    }
+    exporter_ = *std::move(exporter);
+  }
   {
     std::lock_guard<std::mutex> lock(mu_);
     ApplyHealthLocked();
@@ -214,7 +288,8 @@ absl::Status Server::Start() {
   Log(LogLevel::kInfo, "listening",
       {.detail = absl::StrCat(
            address(), options_.tls() ? (ca_pem_.empty() ? " tls" : " mtls") : " insecure-loopback",
-           tokens_ ? " tokens" : "")});
+           tokens_ ? " tokens" : "",
+           exporter_ ? absl::StrCat(", metrics on ", exporter_->address()) : "")});
   return absl::OkStatus();
 }
 

@@ -8,6 +8,9 @@
 //   - a bounded WorkerPool for the handlers' heavy work, watched: while the pool is stuck (every
 //     worker on a task older than --stuck-after, see worker_pool.h) every health status says
 //     NOT_SERVING, and the services' own statuses come back when a worker is free again;
+//   - Prometheus metrics (common/metrics) on --metrics-listen when set: per-method call counts
+//     and latency by code (metrics_interceptor.h), the worker pool's queue, and whatever the
+//     daemon registers on metrics();
 //   - graceful shutdown with a deadline (on SIGTERM/SIGINT with Daemon::Serve or RunUntilSignal),
 //     bounded whatever is in flight: it returns within shutdown_deadline_s + shutdown_grace_s
 //     (see server_options.h); stuck work is abandoned rather than waited for.
@@ -31,6 +34,8 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "common/metrics/http_exporter.h"
+#include "common/metrics/registry.h"
 #include "common/rpc/auth.h"
 #include "common/rpc/server_options.h"
 #include "common/rpc/worker_pool.h"
@@ -47,8 +52,12 @@ class Server {
  public:
   /// Validates `options`, reads the TLS and token files and starts the worker pool. Nothing is
   /// bound yet. INVALID_ARGUMENT / NOT_FOUND naming the flag on bad options or files.
+  /// `registry` (may be null: the server makes its own) receives the server's metrics and is
+  /// what --metrics-listen serves; a daemon passes its own so that what it makes before the
+  /// server (a store) can register too. It must outlive the server.
   static absl::StatusOr<std::unique_ptr<Server>> Create(const ServerOptions& options,
-                                                        std::string program);
+                                                        std::string program,
+                                                        metrics::Registry* registry = nullptr);
   /// Shutdown() and Wait(), then the services are destroyed.
   ~Server();
   Server(const Server&) = delete;
@@ -57,6 +66,11 @@ class Server {
   /// The pool handlers submit heavy work to; lives until after the gRPC server has stopped.
   WorkerPool& pool() { return *pool_; }
   const ServerOptions& options() const { return options_; }
+  /// The daemon's metrics: served on options.metrics_listen from Start on (the services
+  /// register theirs before Start; the registry lives as long as the server).
+  metrics::Registry& metrics() { return *metrics_; }
+  /// "HOST:PORT" of the metrics endpoint after Start, "" when it is off.
+  std::string metrics_address() const;
 
   /// Registers a service before Start. `full_name` is its proto name ("inkcell.v1.ScanService"),
   /// used for health; `roles` its method table (used when tokens are on).
@@ -95,8 +109,9 @@ class Server {
 
  private:
   Server(const ServerOptions& options, std::string program);
-  void ApplyHealthLocked();  // under mu_
-  void WatchPool();          // the watchdog thread
+  void ApplyHealthLocked();        // under mu_
+  void WatchPool();                // the watchdog thread
+  absl::Status RegisterMetrics();  // the pool's gauges and the call interceptor's families
 
   ServerOptions options_;
   std::string program_;
@@ -104,6 +119,10 @@ class Server {
   std::shared_ptr<TokenTable> tokens_;  // null when tokens are off
   std::string cert_pem_, key_pem_, ca_pem_;
   std::unique_ptr<WorkerPool> pool_;
+  std::unique_ptr<metrics::Registry> own_metrics_;  // when Create was given none
+  metrics::Registry* metrics_ = nullptr;
+  std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> interceptor_factory_;
+  std::unique_ptr<metrics::HttpExporter> exporter_;
   std::vector<std::unique_ptr<grpc::Service>> services_;
   std::shared_ptr<MethodRoles> roles_ = std::make_shared<MethodRoles>();
   std::unique_ptr<grpc::Server> server_;

@@ -48,6 +48,14 @@ absl::Status ServerOptions::Validate() const {
   std::string host;
   int port = 0;
   if (absl::Status s = SplitHostPort(listen, &host, &port); !s.ok()) return s;
+  if (!metrics_listen.empty()) {
+    std::string metrics_host;
+    int metrics_port = 0;
+    if (absl::Status s = SplitHostPort(metrics_listen, &metrics_host, &metrics_port); !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("--metrics-listen: '", metrics_listen.substr(0, 100), "' is not HOST:PORT"));
+    }
+  }
   if (tls_cert.empty() != tls_key.empty()) {
     return absl::InvalidArgumentError(
         "--tls-cert and --tls-key go together: give both (TLS) or neither (loopback only)");

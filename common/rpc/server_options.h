@@ -43,11 +43,14 @@ struct ServerOptions {
   /// abandoned and shutdown returns (s).
   double shutdown_grace_s = 5.0;
   WorkerPoolOptions pool;  ///< heavy work of the handlers
+  /// HOST:PORT of the Prometheus metrics endpoint (plain HTTP, GET /metrics, see
+  /// common/metrics/http_exporter.h); empty = no metrics endpoint.
+  std::string metrics_listen;
 
   /// INVALID_ARGUMENT naming the flag: malformed --listen, a TLS key without a certificate (or
   /// the reverse), --tls-ca or --tokens without TLS, insecure mode on an address that is not
   /// loopback, limits out of range (shutdown deadline and grace 0..600 s, --stuck-after
-  /// 0.01..86400 s).
+  /// 0.01..86400 s), a malformed --metrics-listen.
   absl::Status Validate() const;
   bool tls() const { return !tls_cert.empty(); }
 };
