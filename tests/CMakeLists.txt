@@ -71,7 +71,7 @@ endif()
 # clock).
 inkcell_test(NAME cell_e2e_test SOURCES cell_e2e_test.cc
   LIBS inkcell_cell inkcell_job inkcell_sim inkcell_common gRPC::grpc++ SQLite::SQLite3
-       nlohmann_json::nlohmann_json
+       nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
   TIMEOUT 360 LABELS e2e)
 if(TARGET cell_e2e_test)
   target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

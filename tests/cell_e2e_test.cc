@@ -5,7 +5,11 @@
 // simulated camera — and a client that submits generated balls the way a plant's MES would.
 //
 // - CppClient: 5 balls (paper, 8-panel, 12-panel in turn) → all PASSED with their metrics in
-//   the store; one request id sent 100 times (from 4 threads) → one job.
+//   the store; one request id sent 100 times (from 4 threads) → one job. Then every daemon's
+//   Prometheus endpoint (--metrics-listen) is scraped: the exposition passes an independent
+//   parser (python3-prometheus-client, tests/python/metrics_check.py) and the values agree with
+//   what happened (calls per method and code, jobs per state, the coverage histogram's sum
+//   against the jobs' coverage, executions, cycles, following error per axis).
 // - PythonClient: the same flow from a Python client built from the same protos with Debian's
 //   python3-grpcio (skipped when /usr/bin/python3 lacks grpc).
 // - CrashSafety: a 10-ball run during which inkcell-jobd is killed with SIGKILL 20 times (aimed
@@ -38,10 +42,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "absl/strings/str_join.h"
+#include "absl/strings/str_split.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
+#include "httplib.h"
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
 #include "services/job/core/job_store.h"
@@ -193,6 +199,7 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& b
   o.ink_speed_mm_s = kInkSpeedMmS;
   o.camera_wait_s = kCameraWaitS;
   o.bus = bus;
+  o.metrics = true;
   const auto t0 = Clock::now();
   absl::StatusOr<std::unique_ptr<SimulatedCell>> cell = SimulatedCell::Start(o);
   EXPECT_TRUE(cell.ok()) << cell.status();
@@ -307,6 +314,133 @@ void PrintBallTimes(job::JobStore& store, const std::vector<job::Job>& jobs) {
     }
   }
   std::printf("  mean %.2f s per ball (to its first rest)\n", counted ? total / counted : 0.0);
+}
+
+// GET http://ADDRESS/metrics ("" when it fails).
+std::string ScrapeMetrics(const std::string& address) {
+  const std::size_t colon = address.rfind(':');
+  httplib::Client client(address.substr(0, colon), std::stoi(address.substr(colon + 1)));
+  client.set_read_timeout(10, 0);
+  auto res = client.Get("/metrics");
+  EXPECT_TRUE(res) << address;
+  if (!res) return "";
+  EXPECT_EQ(res->status, 200);
+  EXPECT_EQ(res->get_header_value("Content-Type"), "text/plain; version=0.0.4; charset=utf-8");
+  return res->body;
+}
+
+// The value of one series (`name{labels}` exactly as rendered), NaN when absent.
+double MetricValue(const std::string& text, const std::string& series) {
+  const std::string key = "\n" + series + " ";
+  const std::size_t at = ("\n" + text).find(key);
+  if (at == std::string::npos) return std::nan("");
+  return std::stod(text.substr(at + key.size() - 1));
+}
+
+// Scrapes every daemon after a happy run of `jobs` (all PASSED) made by `create_calls` CreateJob
+// calls, checks the exposition with the independent parser and the values against the run.
+void CheckMetricsAfterHappyRun(const CellRun& run, const std::map<std::string, v1::Job>& jobs,
+                               int create_calls) {
+  const auto& addresses = run.cell->metrics_addresses();
+  ASSERT_EQ(addresses.size(), 5u);
+  std::map<std::string, std::string> text;
+  std::string files;
+  for (const auto& [name, address] : addresses) {
+    ASSERT_FALSE(address.empty()) << name;
+    text[name] = ScrapeMetrics(address);
+    const std::string file = (run.workdir / (name + ".prom")).string();
+    ASSERT_TRUE(WriteFileAtomic(file, text[name]).ok());
+    absl::StrAppend(&files, " ", file);
+    // Every daemon: the pool and the call metrics.
+    EXPECT_GE(MetricValue(text[name], "inkcell_pool_capacity{kind=\"threads\"}"), 1) << name;
+    EXPECT_EQ(MetricValue(text[name], "inkcell_pool_stuck"), 0) << name;
+    EXPECT_NE(text[name].find("# TYPE inkcell_grpc_server_handling_seconds histogram\n"),
+              std::string::npos)
+        << name;
+  }
+  int rc = 0;
+  const std::string parsed =
+      RunShell(absl::StrCat("/usr/bin/python3 ", INKCELL_SOURCE_DIR,
+                            "/tests/python/metrics_check.py", files, " 2>&1"),
+               &rc);
+  EXPECT_EQ(rc, 0) << parsed;
+  for (absl::string_view line : absl::StrSplit(parsed, '\n', absl::SkipEmpty())) {
+    const nlohmann::json j = nlohmann::json::parse(line, nullptr, false);
+    if (j.is_object()) {
+      std::printf("  metrics %s: %d families, %d samples, parsed by prometheus_client\n",
+                  fs::path(j.value("file", "")).stem().c_str(), j.value("families", 0),
+                  j.value("samples", 0));
+    }
+  }
+
+  // What the values must say follows from the jobs as they ended.
+  const int n = static_cast<int>(jobs.size());
+  int passed = 0, inspected = 0;
+  for (const auto& [id, j] : jobs) {
+    passed += j.state() == v1::JOB_STATE_PASSED;
+    inspected += j.state() == v1::JOB_STATE_PASSED || j.state() == v1::JOB_STATE_REJECTED;
+  }
+  const std::string job = text["inkcell-jobd"];
+  EXPECT_EQ(MetricValue(job,
+                        "inkcell_grpc_server_handled_total{grpc_service=\"inkcell.v1."
+                        "JobService\",grpc_method=\"CreateJob\",grpc_type=\"unary\","
+                        "grpc_code=\"OK\"}"),
+            create_calls);
+  EXPECT_EQ(MetricValue(job,
+                        "inkcell_grpc_server_handling_seconds_count{grpc_service=\"inkcell."
+                        "v1.JobService\",grpc_method=\"CreateJob\",grpc_code=\"OK\"}"),
+            create_calls);
+  EXPECT_EQ(MetricValue(job, "inkcell_jobs{state=\"PASSED\"}"), passed);
+  EXPECT_EQ(MetricValue(job, "inkcell_jobs{state=\"IN_DOUBT\"}"), 0);
+  EXPECT_EQ(MetricValue(job, "inkcell_job_balls_finished_total{result=\"PASSED\"}"), passed);
+  EXPECT_EQ(MetricValue(job, "inkcell_job_transitions_total{to=\"EXECUTING\"}"), n);
+  EXPECT_EQ(MetricValue(job, "inkcell_job_balls_per_hour"), inspected);
+  double coverage = 0, overflow = 0;
+  for (const auto& [id, j] : jobs) {
+    if (j.state() != v1::JOB_STATE_PASSED && j.state() != v1::JOB_STATE_REJECTED) continue;
+    coverage += j.metrics().coverage();
+    overflow += j.metrics().overflow_of_ink();
+  }
+  EXPECT_EQ(MetricValue(job, "inkcell_job_coverage_ratio_count{recipe=\"size5\"}"), inspected);
+  EXPECT_NEAR(MetricValue(job, "inkcell_job_coverage_ratio_sum{recipe=\"size5\"}"), coverage, 1e-9);
+  EXPECT_NEAR(MetricValue(job, "inkcell_job_overflow_ratio_sum{recipe=\"size5\"}"), overflow, 1e-9);
+  // The stage services saw one call per ball (no stage failed and was retried); inspection
+  // answered OK for the balls that got a verdict.
+  const struct {
+    const char* daemon;
+    const char* series;
+  } stage_calls[] = {
+      {"inkcell-scand",
+       "grpc_service=\"inkcell.v1.ScanService\",grpc_method=\"ProcessScan\",grpc_type=\"unary\""},
+      {"inkcell-pland",
+       "grpc_service=\"inkcell.v1.PlanningService\",grpc_method=\"PlanPath\",grpc_type=\"unary\""},
+      {"inkcell-motiond-sim",
+       "grpc_service=\"inkcell.v1.MotionService\",grpc_method=\"Execute\",grpc_type=\"server_"
+       "stream\""},
+      {"inkcell-inspectd",
+       "grpc_service=\"inkcell.v1.InspectionService\",grpc_method=\"Inspect\",grpc_type=\"unary\""},
+  };
+  for (const auto& c : stage_calls) {
+    EXPECT_EQ(MetricValue(text[c.daemon], absl::StrCat("inkcell_grpc_server_handled_total{",
+                                                       c.series, ",grpc_code=\"OK\"}")),
+              std::string(c.daemon) == "inkcell-inspectd" ? inspected : n)
+        << c.daemon;
+  }
+  const std::string motion = text["inkcell-motiond-sim"];
+  EXPECT_EQ(MetricValue(motion, "inkcell_motion_executions_total{result=\"completed\"}"), n);
+  EXPECT_EQ(MetricValue(motion, "inkcell_motion_wkc_errors_total"), 0);
+  EXPECT_EQ(MetricValue(motion, "inkcell_motion_lost_frames_total"), 0);
+  const double cycles = MetricValue(motion, "inkcell_motion_cycles_total");
+  EXPECT_GT(cycles, 1000 * n);  // ≥ 1 s of motion per ball at 1 ms
+  // One jitter observation per cycle period (wake-ups - 1 per execution).
+  EXPECT_EQ(MetricValue(motion, "inkcell_motion_cycle_jitter_seconds_count"), cycles - n);
+  for (int axis = 1; axis <= 7; ++axis) {
+    const std::string a = absl::StrCat("{axis=\"q", axis, "\"}");
+    EXPECT_EQ(MetricValue(motion, "inkcell_motion_following_error_radians_count" + a), n) << a;
+    const double last = MetricValue(motion, "inkcell_motion_last_following_error_radians" + a);
+    EXPECT_GE(last, 0) << a;
+    EXPECT_LT(last, 0.03) << a;  // within the following-error window, or the run had stopped
+  }
 }
 
 // Checks the finished store of a happy run: `balls` jobs, all PASSED, with their metrics and
@@ -463,6 +597,7 @@ TEST(CellE2eTest, CppClientFiveBallsPassWithMetricsInTheStore) {
     EXPECT_EQ(resp.jobs_size(), 5) << "the 100 replays made a job";
   }
   EXPECT_TRUE(run->camera->last_error().ok()) << run->camera->last_error();
+  CheckMetricsAfterHappyRun(*run, last, 105);
   // Every ball executed exactly once.
   const auto ops = OpsByJob(run->motion_data());
   for (const std::string& id : job_ids) {

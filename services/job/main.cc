@@ -27,6 +27,7 @@
 #include "services/job/core/open_job_store.h"
 #include "services/job/server/camera.h"
 #include "services/job/server/grpc_stage_runner.h"
+#include "services/job/server/job_metrics.h"
 #include "services/job/server/job_service.h"
 #include "services/job/server/peer_health.h"
 
@@ -148,7 +149,10 @@ int main(int argc, char** argv) {
 
   auto opened = inkcell::job::OpenJobStore(store_spec, cell);
   if (!opened.ok()) return daemon.Fail(opened.status(), "store");
-  inkcell::job::NotifyingJobStore store(*std::move(opened));
+  // Every state change passes the metrics (services/job/server/job_metrics.h) on its way in.
+  auto observed = inkcell::job::MetricsJobStore::Create(*std::move(opened), daemon.metrics());
+  if (!observed.ok()) return daemon.Fail(observed.status(), "metrics");
+  inkcell::job::NotifyingJobStore store(*std::move(observed));
 
   inkcell::job::StagePeers peers;
   for (auto [target, channel] :

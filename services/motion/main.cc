@@ -105,6 +105,7 @@ int main(int argc, char** argv) {
   }
   auto server = daemon.CreateServer();
   if (!server.ok()) return daemon.Fail(server.status());
+  options.metrics = &(*server)->metrics();
   auto service = inkcell::motion_server::MakeMotionService(options, &(*server)->pool());
   if (!service.ok()) return daemon.Fail(service.status());
   (*server)->AddService(*std::move(service), inkcell::motion_server::kMotionServiceName,

@@ -23,6 +23,15 @@ std::string AddressOf(const ChildProcess& p) {
   return rest.substr(0, rest.find(' '));
 }
 
+// "listening on HOST:PORT (metrics on HOST2:PORT2) ..." → "HOST2:PORT2", or "".
+std::string MetricsAddressOf(const ChildProcess& p) {
+  const std::string key = "(metrics on ";
+  const std::size_t at = p.ready_line().find(key);
+  if (at == std::string::npos) return "";
+  const std::string rest = p.ready_line().substr(at + key.size());
+  return rest.substr(0, rest.find(')'));
+}
+
 }  // namespace
 
 absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir) {
@@ -87,12 +96,16 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   c->store_path_ = (w / "jobs.db").string();
   const absl::Duration timeout = absl::Seconds(o.startup_timeout_s);
   auto log = [&](const char* name) { return (w / "logs" / (std::string(name) + ".log")).string(); };
+  const bool daemon_metrics = o.metrics;
   auto spawn = [&](std::unique_ptr<ChildProcess>* out, std::vector<std::string> argv,
                    const char* name, const std::string& ready) -> absl::Status {
+    const bool daemon = ready == "listening on ";
+    if (daemon && daemon_metrics) argv.insert(argv.end(), {"--metrics-listen", "127.0.0.1:0"});
     absl::StatusOr<std::unique_ptr<ChildProcess>> p =
         ChildProcess::Spawn(argv, log(name), ready, timeout);
     if (!p.ok()) return p.status();
     *out = *std::move(p);
+    if (daemon && daemon_metrics) c->metrics_[name] = MetricsAddressOf(**out);
     return absl::OkStatus();
   };
 
@@ -186,32 +199,39 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
 }
 
 absl::Status SimulatedCell::StartJobService() {
-  absl::StatusOr<std::unique_ptr<ChildProcess>> p = ChildProcess::Spawn(
-      {options_.bins.jobd,
-       "--listen",
-       "127.0.0.1:0",
-       "--store",
-       store_path_,
-       "--ink-speed-mm-s",
-       std::to_string(options_.ink_speed_mm_s),
-       "--scan",
-       scan_address_,
-       "--planning",
-       plan_address_,
-       "--motion",
-       motion_address_,
-       "--inspection",
-       inspect_address_,
-       "--camera-dir",
-       camera_dir_,
-       "--camera-wait-s",
-       std::to_string(options_.camera_wait_s),
-       "--scan-root",
-       file_root_},
-      logs_dir_ + "/inkcell-jobd.log", "listening on ", absl::Seconds(options_.startup_timeout_s));
+  std::vector<std::string> argv = {options_.bins.jobd,
+                                   "--listen",
+                                   "127.0.0.1:0",
+                                   "--store",
+                                   store_path_,
+                                   "--ink-speed-mm-s",
+                                   std::to_string(options_.ink_speed_mm_s),
+                                   "--scan",
+                                   scan_address_,
+                                   "--planning",
+                                   plan_address_,
+                                   "--motion",
+                                   motion_address_,
+                                   "--inspection",
+                                   inspect_address_,
+                                   "--camera-dir",
+                                   camera_dir_,
+                                   "--camera-wait-s",
+                                   std::to_string(options_.camera_wait_s),
+                                   "--scan-root",
+                                   file_root_};
+  if (options_.metrics) argv.insert(argv.end(), {"--metrics-listen", "127.0.0.1:0"});
+  if (!options_.job_tls_cert.empty()) {
+    argv.insert(argv.end(), {"--tls-cert", options_.job_tls_cert, "--tls-key", options_.job_tls_key,
+                             "--tokens", options_.job_tokens});
+  }
+  absl::StatusOr<std::unique_ptr<ChildProcess>> p =
+      ChildProcess::Spawn(argv, logs_dir_ + "/inkcell-jobd.log", "listening on ",
+                          absl::Seconds(options_.startup_timeout_s));
   if (!p.ok()) return p.status();
   jobd_ = *std::move(p);
   job_address_ = AddressOf(*jobd_);
+  if (options_.metrics) metrics_["inkcell-jobd"] = MetricsAddressOf(*jobd_);
   return absl::OkStatus();
 }
 

@@ -11,6 +11,7 @@
 //   auto channel = grpc::CreateChannel((*cell)->job_address(), ...);
 #pragma once
 
+#include <map>
 #include <memory>
 #include <string>
 
@@ -44,6 +45,12 @@ struct CellOptions {
   /// one to keep the runs short.
   double ink_speed_mm_s = 0;
   double startup_timeout_s = 30;
+  /// Every daemon serves Prometheus metrics on a free loopback port (--metrics-listen
+  /// 127.0.0.1:0); metrics_addresses() says where.
+  bool metrics = false;
+  /// The job service over TLS with bearer tokens (its --tls-cert, --tls-key, --tokens); all
+  /// three or none. The other services stay insecure on loopback.
+  std::string job_tls_cert, job_tls_key, job_tokens;
 };
 
 class SimulatedCell {
@@ -61,6 +68,10 @@ class SimulatedCell {
   const std::string& camera_dir() const { return camera_dir_; }
   const std::string& store_path() const { return store_path_; }
   const std::string& logs_dir() const { return logs_dir_; }
+  /// With options.metrics: program name ("inkcell-jobd", ...) → "HOST:PORT" of its metrics.
+  const std::map<std::string, std::string>& metrics_addresses() const { return metrics_; }
+  const std::string& motion_address() const { return motion_address_; }
+  const std::string& inspection_address() const { return inspect_address_; }
 
   /// kill -9 of the job service (crash tests). The store and the other services stay.
   void KillJobService();
@@ -77,6 +88,7 @@ class SimulatedCell {
   std::string scan_address_, plan_address_, motion_address_, inspect_address_, job_address_;
   std::string bus_description_, camera_dir_, store_path_, logs_dir_;
   std::string file_root_;  // the work dir: scand's and inspectd's file root, jobd's scan root
+  std::map<std::string, std::string> metrics_;
 };
 
 }  // namespace inkcell::cell

@@ -5,7 +5,7 @@
 add_library(inkcell_stored_plan_source stored_plan_source.cc)
 target_link_libraries(inkcell_stored_plan_source PUBLIC inkcell_plan_store)
 
-add_library(inkcell_motion_server motion_service.cc)
+add_library(inkcell_motion_server motion_service.cc motion_metrics.cc)
 target_link_libraries(inkcell_motion_server PUBLIC inkcell_motion_execution inkcell_motion
   inkcell_stored_plan_source inkcell_rpc inkcell_proto inkcell_common)
 

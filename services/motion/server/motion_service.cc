@@ -19,6 +19,7 @@
 #include "services/motion/execution/execution_session.h"
 #include "services/motion/execution/operation_ledger.h"
 #include "services/motion/execution/trajectory_store.h"
+#include "services/motion/server/motion_metrics.h"
 #include "services/motion/server/stored_plan_source.h"
 
 namespace inkcell::motion_server {
@@ -97,6 +98,11 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     so.rt_priority = options_.rt_priority;
     so.tolerance = options_.tolerance;
     session_ = std::make_unique<mx::ExecutionSession>(*bus_, cell_, so, ledger_.get());
+    if (options_.metrics != nullptr) {
+      INKCELL_ASSIGN_OR_RETURN(metrics_, MotionMetrics::Create(*options_.metrics, [this] {
+                                 return session_->state();
+                               }));
+    }
     return absl::OkStatus();
   }
 
@@ -182,6 +188,7 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
   std::unique_ptr<mx::OperationLedger> ledger_;
   std::unique_ptr<mx::ExecutionBus> bus_;
   std::unique_ptr<mx::ExecutionSession> session_;
+  std::unique_ptr<MotionMetrics> metrics_;  // null without options.metrics
 
   rpc::StreamLimiter execute_streams_{"Execute", options_.max_execute_streams,
                                       "--max-execute-streams"};
@@ -293,6 +300,9 @@ class MotionServiceImpl::ExecuteReactor final
                              Post(m);
                            }));
     const ec::ExecutionResult& r = out.result;
+    if (svc_.metrics_ != nullptr) {
+      svc_.metrics_->Record(r, static_cast<std::int64_t>(svc_.options_.cycle_ms * 1e6));
+    }
     v1::ExecuteProgress fin;
     fin.set_duration_s(static_cast<double>(traj.samples.size()) * cycle_s);
     fin.set_t_s(static_cast<double>(r.samples_sent - r.move_samples) * cycle_s);

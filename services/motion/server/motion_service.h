@@ -22,6 +22,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "common/metrics/registry.h"
 #include "common/rpc/auth.h"
 #include "common/rpc/worker_pool.h"
 #include "grpcpp/impl/service_type.h"
@@ -53,6 +54,8 @@ struct MotionServiceOptions {
   /// Longest trajectory PlanTrajectory makes and Execute reads, in bus cycles (2 M = 2000 s at
   /// 1 ms); beyond it RESOURCE_EXHAUSTED, checked before the memory is allocated.
   std::size_t max_trajectory_samples = 2'000'000;
+  /// Where the execution metrics go (motion_metrics.h); null = none. Outlives the service.
+  metrics::Registry* metrics = nullptr;
   absl::Status Validate() const;
 };
 
