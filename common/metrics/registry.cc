@@ -264,6 +264,7 @@ absl::StatusOr<Family<Counter>*> Registry::AddCounter(std::string name, std::str
   f->counter.reset(new Family<Counter>(f.get(), {}));
   Family<Counter>* out = f->counter.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
+  if (out->owner_->label_names.empty()) out->With({});  // shown as 0 before the first update
   return out;
 }
 
@@ -278,6 +279,7 @@ absl::StatusOr<Family<Gauge>*> Registry::AddGauge(std::string name, std::string 
   f->gauge.reset(new Family<Gauge>(f.get(), {}));
   Family<Gauge>* out = f->gauge.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
+  if (out->owner_->label_names.empty()) out->With({});  // shown as 0 before the first update
   return out;
 }
 
@@ -302,6 +304,7 @@ absl::StatusOr<Family<Histogram>*> Registry::AddHistogram(std::string name, std:
   f->histogram.reset(new Family<Histogram>(f.get(), std::move(bounds)));
   Family<Histogram>* out = f->histogram.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
+  if (out->owner_->label_names.empty()) out->With({});  // shown as 0 before the first update
   return out;
 }
 

@@ -103,7 +103,7 @@ class Registry {
   /// label name that is not [a-zA-Z_][a-zA-Z0-9_]* (or starts with "__", or is "le" on a
   /// histogram), duplicate label names, empty help, or histogram bounds that are not finite and
   /// strictly increasing; ALREADY_EXISTS for a name registered before. The family lives as long
-  /// as the registry.
+  /// as the registry. A family without labels has its one child from the start (rendered as 0).
   absl::StatusOr<Family<Counter>*> AddCounter(std::string name, std::string help,
                                               std::vector<std::string> label_names = {});
   absl::StatusOr<Family<Gauge>*> AddGauge(std::string name, std::string help,

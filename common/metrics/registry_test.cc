@@ -75,6 +75,17 @@ TEST(RegistryTest, UnlabelledHistogramAndCallbackGauge) {
   EXPECT_NE(text.find("inkcell_metrics_callback_errors_total 1\n"), std::string::npos) << text;
 }
 
+TEST(RegistryTest, UnlabelledFamiliesShowZeroBeforeTheFirstUpdate) {
+  Registry r;
+  ASSERT_TRUE(r.AddCounter("c_total", "C.").ok());
+  ASSERT_TRUE(r.AddHistogram("h", "H.", {}, {1}).ok());
+  ASSERT_TRUE(r.AddCounter("l_total", "L.", {"x"}).ok());
+  const std::string text = r.Render();
+  EXPECT_NE(text.find("c_total 0\n"), std::string::npos) << text;
+  EXPECT_NE(text.find("h_bucket{le=\"+Inf\"} 0\nh_sum 0\nh_count 0\n"), std::string::npos) << text;
+  EXPECT_EQ(text.find("l_total{"), std::string::npos) << text;  // no label values yet
+}
+
 TEST(RegistryTest, Refusals) {
   Registry r;
   EXPECT_EQ(r.AddCounter("9bad", "h").status().code(), absl::StatusCode::kInvalidArgument);
