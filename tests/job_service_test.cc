@@ -15,6 +15,7 @@
 #include <mutex>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "common/rpc/client.h"
 #include "common/rpc/server.h"
 #include "grpcpp/grpcpp.h"
@@ -322,6 +323,90 @@ TEST_F(JobServiceTest, HealthAndAJobFromCreationToPassedWatched) {
   EXPECT_DOUBLE_EQ(j.metrics().fit_rms_mm(), 0.031);
   EXPECT_EQ(j.metrics().curves(), 3u);
   EXPECT_EQ(script_.executions, 1);
+}
+
+TEST_F(JobServiceTest, ListJobEventsAnswersTheHistoryAtOnceInPages) {
+  CameraImages("ball-e");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("e"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_PASSED);
+  auto list = [&](std::int64_t after, int page, v1::ListJobEventsResponse* out) {
+    grpc::ClientContext ctx;
+    v1::ListJobEventsRequest r;
+    r.set_job_id(c.job().job_id());
+    r.set_after_seq(after);
+    r.set_page_size(page);
+    return stub_->ListJobEvents(&ctx, r, out);
+  };
+  v1::ListJobEventsResponse all;
+  ASSERT_TRUE(list(0, 0, &all).ok());
+  std::vector<JobState> to;
+  for (const v1::JobEvent& e : all.events()) to.push_back(e.to());
+  EXPECT_EQ(to, (std::vector<JobState>{v1::JOB_STATE_REGISTERED, v1::JOB_STATE_SCANNED,
+                                       v1::JOB_STATE_PLANNED, v1::JOB_STATE_EXECUTING,
+                                       v1::JOB_STATE_EXECUTED, v1::JOB_STATE_INSPECTED,
+                                       v1::JOB_STATE_PASSED}));
+  EXPECT_EQ(all.next_after_seq(), 0);
+  EXPECT_EQ(all.events(6).reason(), "coverage and overflow within the recipe");
+  for (int i = 1; i < all.events_size(); ++i) {
+    EXPECT_GT(all.events(i).seq(), all.events(i - 1).seq());
+    EXPECT_GE(all.events(i).at_unix_ms(), all.events(i - 1).at_unix_ms());
+  }
+  // Pages of 3: 3 + 3 + 1, each continuing where the last ended.
+  std::vector<std::int64_t> seqs;
+  std::int64_t after = 0;
+  for (int page = 0; page < 3; ++page) {
+    v1::ListJobEventsResponse r;
+    ASSERT_TRUE(list(after, 3, &r).ok());
+    for (const v1::JobEvent& e : r.events()) seqs.push_back(e.seq());
+    after = r.next_after_seq();
+    EXPECT_EQ(after == 0, page == 2) << page;
+  }
+  ASSERT_EQ(seqs.size(), 7u);
+  EXPECT_EQ(seqs.back(), all.events(6).seq());
+  v1::ListJobEventsResponse r;
+  EXPECT_EQ(list(0, 1001, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(list(-1, 0, &r).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  grpc::ClientContext ctx;
+  v1::ListJobEventsRequest unknown;
+  unknown.set_job_id("J-000000000000");
+  EXPECT_EQ(stub_->ListJobEvents(&ctx, unknown, &r).error_code(), grpc::StatusCode::NOT_FOUND);
+}
+
+TEST_F(JobServiceTest, AnOperatorsChangeNamesTheCallerInTheJobsEvents) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.break_execution = true;
+  }
+  CameraImages("ball-w");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("w"), &c).ok());
+  Watch(c.job().job_id(), v1::JOB_STATE_IN_DOUBT);
+  runner_->WaitIdle();
+  v1::ResolveInDoubtRequest rr;
+  rr.set_job_id(c.job().job_id());
+  rr.set_request_id("op-w");
+  rr.set_inked(false);
+  rr.set_note("no ink seen on the ball");
+  v1::Job j;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(stub_->ResolveInDoubt(&ctx, rr, &j).ok());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  // Without tokens the caller is its address; with tokens "NAME (ROLE) from ..." (rpc_test).
+  EXPECT_TRUE(absl::StartsWith(
+      j.reason(), "operator: the ball was not inked (request op-w) from ipv4:127.0.0.1:"))
+      << j.reason();
+  EXPECT_TRUE(absl::EndsWith(j.reason(), ": no ink seen on the ball")) << j.reason();
+  grpc::ClientContext lctx;
+  v1::ListJobEventsRequest lr;
+  lr.set_job_id(c.job().job_id());
+  v1::ListJobEventsResponse events;
+  ASSERT_TRUE(stub_->ListJobEvents(&lctx, lr, &events).ok());
+  ASSERT_GT(events.events_size(), 0);
+  const v1::JobEvent& last = events.events(events.events_size() - 1);
+  EXPECT_EQ(last.from(), v1::JOB_STATE_IN_DOUBT);
+  EXPECT_EQ(last.to(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(last.reason(), j.reason());
 }
 
 TEST_F(JobServiceTest, PeerHealthFollowsTheStageServices) {

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/client_text.h"
 #include "common/file_util.h"
@@ -193,6 +194,17 @@ absl::Status Server::RegisterMetrics() {
   return metrics_->AddGaugeCallback(
       "inkcell_pool_task_exceptions", "Pool tasks that threw, since the start.", {},
       [pool, one] { return one(static_cast<double>(pool->exceptions())); });
+}
+
+std::string Server::Caller(const grpc::ServerContextBase& ctx) const {
+  if (tokens_ == nullptr) return "";
+  const auto it = ctx.client_metadata().find("authorization");
+  if (it == ctx.client_metadata().end()) return "";
+  const absl::string_view auth(it->second.data(), it->second.size());
+  if (auth.size() < 7) return "";
+  const std::optional<TokenIdentity> id = tokens_->Find(absl::StripAsciiWhitespace(auth.substr(7)));
+  if (!id.has_value()) return "";
+  return absl::StrCat(id->name, " (", RoleName(id->role), ")");
 }
 
 std::string Server::metrics_address() const {

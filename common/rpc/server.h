@@ -105,6 +105,10 @@ class Server {
   /// True while the worker pool is stuck (health is NOT_SERVING for it).
   bool pool_stuck() const;
 
+  /// Who makes the call `ctx` belongs to: "NAME (ROLE)" of its bearer token when tokens are on
+  /// (the token check already let it through), "" otherwise. Thread-safe.
+  std::string Caller(const grpc::ServerContextBase& ctx) const;
+
   grpc::Server* grpc_server() { return server_.get(); }
 
  private:

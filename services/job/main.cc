@@ -44,6 +44,7 @@ inkcell::rpc::MethodRoles JobRoles() {
       {p + "ListJobs", readers},
       {p + "ListPlantJobs", {Role::kPlant, Role::kAdmin}},
       {p + "WatchJob", readers},
+      {p + "ListJobEvents", readers},
       {p + "CancelJob", {Role::kOperator, Role::kAdmin}},
       {p + "ResolveInDoubt", {Role::kOperator, Role::kAdmin}},
       {p + "CreateRecipe", {Role::kAdmin}},
@@ -183,6 +184,10 @@ int main(int argc, char** argv) {
   if (!server.ok()) return daemon.Fail(server.status());
   inkcell::job::JobServiceOptions service_options;
   service_options.scan_root = scan_root;
+  inkcell::rpc::Server* server_ptr = server->get();
+  service_options.caller = [server_ptr](const grpc::ServerContextBase& ctx) {
+    return server_ptr->Caller(ctx);
+  };
   auto service = std::make_unique<inkcell::job::JobServiceImpl>(store, runner, (*server)->pool(),
                                                                 service_options);
   inkcell::job::JobServiceImpl* service_ptr = service.get();

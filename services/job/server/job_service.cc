@@ -181,7 +181,8 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
   return resp;
 }
 
-absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& req) {
+absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& req,
+                                                    const std::string& who) {
   if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (!req.request_id().empty()) {
     if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
@@ -205,8 +206,8 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
     t.expected_version = j->version;
     t.from = j->state;
     t.to = JobState::kCancelled;
-    t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")",
-                            req.reason().empty() ? "" : ": ", ClientText(req.reason()));
+    t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")", who.empty() ? "" : " ",
+                            who, req.reason().empty() ? "" : ": ", ClientText(req.reason()));
     absl::StatusOr<Job> moved = store_.Transition(t);
     if (moved.ok()) return ToProto(*moved);
     if (moved.status().code() != absl::StatusCode::kAborted) return moved.status();
@@ -215,7 +216,8 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
   return absl::AbortedError(absl::StrCat("job ", req.job_id(), " keeps changing; try again"));
 }
 
-absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoubtRequest& req) {
+absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoubtRequest& req,
+                                                         const std::string& who) {
   if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
   if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
@@ -238,9 +240,9 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
   t.expected_version = j->version;
   t.from = JobState::kInDoubt;
   t.to = req.inked() ? JobState::kExecuted : JobState::kFailed;
-  t.reason =
-      absl::StrCat("operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ",
-                   tag, req.note().empty() ? "" : ": ", ClientText(req.note()));
+  t.reason = absl::StrCat(
+      "operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ", tag,
+      who.empty() ? "" : " ", who, req.note().empty() ? "" : ": ", ClientText(req.note()));
   absl::StatusOr<Job> moved = store_.Transition(t);
   if (!moved.ok()) return moved.status();
   rpc::LogFields f;
@@ -336,12 +338,53 @@ grpc::ServerUnaryReactor* JobServiceImpl::List(grpc::CallbackServerContext* ctx,
       });
 }
 
+std::string JobServiceImpl::Who(const grpc::ServerContextBase& ctx) const {
+  const std::string caller = options_.caller ? options_.caller(ctx) : std::string();
+  return absl::StrCat(caller.empty() ? "" : "by ", caller, caller.empty() ? "" : " ", "from ",
+                      ClientText(ctx.peer()));
+}
+
+absl::StatusOr<v1::ListJobEventsResponse> JobServiceImpl::DoListJobEvents(
+    const v1::ListJobEventsRequest& req) {
+  if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
+  if (req.page_size() < 0 || req.page_size() > 1000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("page_size: ", req.page_size(), " is outside 1–1000 (0 = 1000)"));
+  }
+  if (req.after_seq() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("after_seq: ", req.after_seq(), " < 0"));
+  }
+  const std::int64_t limit = req.page_size() == 0 ? 1000 : req.page_size();
+  if (absl::StatusOr<Job> j = store_.GetJob(req.job_id()); !j.ok()) return j.status();
+  absl::StatusOr<std::vector<JobEvent>> events =
+      store_.Events(req.job_id(), req.after_seq(), limit);
+  if (!events.ok()) return events.status();
+  v1::ListJobEventsResponse resp;
+  for (const JobEvent& e : *events) *resp.add_events() = ToProto(e);
+  if (static_cast<std::int64_t>(events->size()) == limit) {
+    resp.set_next_after_seq(events->back().seq);
+  }
+  return resp;
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListJobEvents(grpc::CallbackServerContext* ctx,
+                                                        const v1::ListJobEventsRequest* req,
+                                                        v1::ListJobEventsResponse* resp) {
+  return rpc::OffloadUnary(ctx, pool_, {.method = "ListJobEvents", .polled = true},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::ListJobEventsResponse> r = DoListJobEvents(*req);
+                             if (!r.ok()) return r.status();
+                             *resp = *std::move(r);
+                             return absl::OkStatus();
+                           });
+}
+
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                     const v1::CancelJobRequest* req,
                                                     v1::Job* resp) {
   return rpc::OffloadUnary(ctx, pool_, {.method = "CancelJob"},
-                           [this, req, resp]() -> absl::Status {
-                             absl::StatusOr<v1::Job> j = DoCancelJob(*req);
+                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
+                             absl::StatusOr<v1::Job> j = DoCancelJob(*req, who);
                              if (!j.ok()) return j.status();
                              *resp = *std::move(j);
                              return absl::OkStatus();
@@ -352,8 +395,8 @@ grpc::ServerUnaryReactor* JobServiceImpl::ResolveInDoubt(grpc::CallbackServerCon
                                                          const v1::ResolveInDoubtRequest* req,
                                                          v1::Job* resp) {
   return rpc::OffloadUnary(ctx, pool_, {.method = "ResolveInDoubt"},
-                           [this, req, resp]() -> absl::Status {
-                             absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req);
+                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
+                             absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req, who);
                              if (!j.ok()) return j.status();
                              *resp = *std::move(j);
                              return absl::OkStatus();

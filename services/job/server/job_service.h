@@ -16,6 +16,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "absl/status/status.h"
@@ -38,6 +39,9 @@ struct JobServiceOptions {
   std::string scan_root = kDefaultScanRoot;
   /// How long a watch waits for a change before checking for cancellation again.
   absl::Duration watch_poll = absl::Milliseconds(250);
+  /// Who makes a call, for the reason of the changes an operator makes ("shift-lead (operator)
+  /// from ipv4:10.0.0.7:51234"); empty = only the peer address. rpc::Server::Caller in jobd.
+  std::function<std::string(const grpc::ServerContextBase&)> caller = {};
 };
 
 /// Core job → API job (metrics unpacked from the job's metrics JSON).
@@ -72,6 +76,9 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
                                           v1::ListJobsResponse* resp) override;
   grpc::ServerWriteReactor<v1::JobEvent>* WatchJob(grpc::CallbackServerContext* ctx,
                                                    const v1::WatchJobRequest* req) override;
+  grpc::ServerUnaryReactor* ListJobEvents(grpc::CallbackServerContext* ctx,
+                                          const v1::ListJobEventsRequest* req,
+                                          v1::ListJobEventsResponse* resp) override;
   grpc::ServerUnaryReactor* CancelJob(grpc::CallbackServerContext* ctx,
                                       const v1::CancelJobRequest* req, v1::Job* resp) override;
   grpc::ServerUnaryReactor* ResolveInDoubt(grpc::CallbackServerContext* ctx,
@@ -88,12 +95,18 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
 
   /// The work behind each call, callable without gRPC (tests, the CLI).
   absl::StatusOr<v1::CreateJobResponse> DoCreateJob(const v1::CreateJobRequest& req);
-  absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req);
-  absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req);
+  /// `who` (may be empty: "by NAME (ROLE) from PEER") goes into the reason of the change: the
+  /// audit trail's who and from where.
+  absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req, const std::string& who = "");
+  absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req,
+                                           const std::string& who = "");
+  absl::StatusOr<v1::ListJobEventsResponse> DoListJobEvents(const v1::ListJobEventsRequest& req);
   absl::StatusOr<v1::Recipe> DoCreateRecipe(const v1::CreateRecipeRequest& req);
 
  private:
   class WatchReactor;
+  // "by NAME (ROLE) from PEER" / "from PEER" for the reason of an operator's change.
+  std::string Who(const grpc::ServerContextBase& ctx) const;
 
   // ListJobs and ListPlantJobs: the same filter, over this cell's jobs or every cell's.
   grpc::ServerUnaryReactor* List(grpc::CallbackServerContext* ctx, const v1::ListJobsRequest* req,
