@@ -1,5 +1,7 @@
 #include "services/job/core/job_runner.h"
 
+#include <chrono>
+
 #include "absl/strings/str_cat.h"
 
 namespace inkcell::job {
@@ -29,9 +31,7 @@ absl::Status JobRunner::Start() {
   started_ = true;
   stop_ = false;
   stages_.ResumeCalls();
-  for (const Job& j : *resume) {
-    if (pending_.insert(j.id).second) queue_.push_back(j.id);
-  }
+  for (const Job& j : *resume) QueueLocked(j.id);
   for (int i = 0; i < options_.workers; ++i) threads_.emplace_back([this] { Work(); });
   cv_.notify_all();
   return absl::OkStatus();
@@ -39,9 +39,40 @@ absl::Status JobRunner::Start() {
 
 void JobRunner::Submit(const std::string& job_id) {
   std::lock_guard<std::mutex> lock(mu_);
+  QueueLocked(job_id);
+  cv_.notify_one();
+}
+
+void JobRunner::QueueLocked(const std::string& job_id) {
   if (!pending_.insert(job_id).second) return;
   queue_.push_back(job_id);
-  cv_.notify_one();
+  const std::uint64_t ticket = next_ticket_++;
+  open_turns_.emplace(ticket, job_id);
+  ticket_of_[job_id] = ticket;
+}
+
+bool JobRunner::Await(const std::string& job_id, const std::atomic<bool>* stop,
+                      absl::Duration* robot_idle) {
+  std::unique_lock<std::mutex> lock(mu_);
+  // Woken by every Release and by Stop; the poll bounds a stop flag set by someone else.
+  while (true) {
+    if ((stop != nullptr && stop->load()) || stop_.load()) return false;
+    auto it = ticket_of_.find(job_id);
+    if (it == ticket_of_.end() || open_turns_.begin()->first == it->second) break;
+    turn_cv_.wait_for(lock, std::chrono::milliseconds(100));
+  }
+  *robot_idle = last_execution_end_ ? absl::Now() - *last_execution_end_ : -absl::Seconds(1);
+  return true;
+}
+
+void JobRunner::Release(const std::string& job_id, bool executed) {
+  std::lock_guard<std::mutex> lock(mu_);
+  if (executed) last_execution_end_ = absl::Now();
+  auto it = ticket_of_.find(job_id);
+  if (it == ticket_of_.end()) return;
+  open_turns_.erase(it->second);
+  ticket_of_.erase(it);
+  turn_cv_.notify_all();
 }
 
 void JobRunner::Stop() {
@@ -50,6 +81,7 @@ void JobRunner::Stop() {
     if (!started_) return;
     stop_ = true;
     cv_.notify_all();
+    turn_cv_.notify_all();
   }
   // A stage call in flight (a hung peer, a camera that never delivers) must not hold the stop
   // up until its deadline: cancel it. The orchestrator sees stop and leaves the job resumable.
@@ -72,7 +104,7 @@ absl::Status JobRunner::last_error() const {
 }
 
 void JobRunner::Work() {
-  Orchestrator orch(store_, stages_, options_.orchestrator);
+  Orchestrator orch(store_, stages_, options_.orchestrator, this);
   while (true) {
     std::string id;
     {
@@ -84,6 +116,9 @@ void JobRunner::Work() {
       ++busy_;
     }
     absl::StatusOr<Job> j = orch.Advance(id, &stop_);
+    // Ended, in doubt or left by stop: either way it does not hold the robot's turn any more
+    // (a stopped job gets a new ticket when it is queued again).
+    Release(id, /*executed=*/false);
     {
       std::lock_guard<std::mutex> lock(mu_);
       --busy_;

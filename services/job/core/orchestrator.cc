@@ -37,7 +37,11 @@ absl::Status OrchestratorOptions::Validate() const {
 }
 
 Orchestrator::Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options)
-    : store_(store), runner_(runner), options_(options) {}
+    : Orchestrator(store, runner, options, nullptr) {}
+
+Orchestrator::Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options,
+                           ExecutionTurns* turns)
+    : store_(store), runner_(runner), options_(options), turns_(turns) {}
 
 namespace {
 
@@ -127,14 +131,36 @@ absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState t
 
 absl::StatusOr<Job> Orchestrator::RunExecute(Job job) {
   if (Stopping()) return job;  // still PLANNED: executed after the next start
+  if (turns_ == nullptr) return RunExecuteInTurn(std::move(job), -absl::Seconds(1), nullptr);
+  // Waiting for the robot: the balls ahead of this one are inked first.
+  const std::string id = job.id;
+  absl::Duration idle = absl::InfiniteDuration();
+  if (!turns_->Await(id, stop_, &idle)) return job;  // stopping: still PLANNED
+  bool called = false;
+  absl::StatusOr<Job> done = RunExecuteInTurn(std::move(job), idle, &called);
+  turns_->Release(id, called);
+  return done;
+}
+
+absl::StatusOr<Job> Orchestrator::RunExecuteInTurn(Job job, absl::Duration robot_idle,
+                                                   bool* called) {
   // Durable before the robot moves: a crash from here on leaves the job EXECUTING, which the
   // next start turns into IN_DOUBT.
   absl::StatusOr<Job> executing = Move(job, JobState::kExecuting, "execution started", nullptr);
   if (!executing.ok()) return executing.status();
   if (executing->state != JobState::kExecuting) return executing;  // cancelled meanwhile
   const std::string op = absl::StrCat(executing->id, "/execute/", executing->version);
+  if (called != nullptr) *called = true;
+  const absl::Time started = absl::Now();
   absl::StatusOr<StepResult> r = runner_.Run(Stage::kExecute, *executing, op);
-  if (r.ok()) return Move(*executing, JobState::kExecuted, "execution completed", &*r);
+  if (r.ok()) {
+    nlohmann::json m = nlohmann::json::parse(r->metrics_json, nullptr, false);
+    if (!m.is_object()) m = nlohmann::json::object();
+    m["execution_s"] = absl::ToDoubleSeconds(absl::Now() - started);
+    if (robot_idle >= absl::ZeroDuration()) m["robot_idle_s"] = absl::ToDoubleSeconds(robot_idle);
+    r->metrics_json = m.dump();
+    return Move(*executing, JobState::kExecuted, "execution completed", &*r);
+  }
   if (RefusedBeforeMotion(r.status()) || r.status().code() == absl::StatusCode::kAborted) {
     // kAborted: the motion service stopped the run safely (fault, e-stop, stop request).
     return Move(*executing, JobState::kFailed, Describe(Stage::kExecute, r.status()), nullptr);

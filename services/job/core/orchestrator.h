@@ -1,14 +1,18 @@
 // Drives one job through the cell's stages (DESIGN.md §1, §8): REGISTERED → scan → SCANNED →
 // plan → PLANNED → execute → EXECUTED → inspect → INSPECTED → PASSED | REJECTED, persisting every
-// step in the JobStore before the next begins.
+// step in the JobStore before the next begins. The EXECUTED step's metrics add the execution's
+// wall time (`execution_s`, s) and, with ExecutionTurns, how long the robot stood idle before it
+// (`robot_idle_s`, s; absent for the first execution of a run): with the trajectory's own
+// duration (`planned_cycle_time_s`) they give each ball's overhead.
 //
 // Rules that keep a ball from being inked twice:
 // - Scan, plan, trajectory and inspection are idempotent: a transient failure (UNAVAILABLE,
 //   DEADLINE_EXCEEDED) is retried with backoff, up to `max_attempts`.
 // - Execution is never retried. The job goes EXECUTING (committed) before the motion service is
 //   called. A clear refusal before motion (INVALID_ARGUMENT, FAILED_PRECONDITION, ALREADY_EXISTS,
-//   RESOURCE_EXHAUSTED: no room for the feedback, or no worker free) makes it FAILED; a stop during motion makes it FAILED with the reason; anything ambiguous
-//   (the call broke off, a deadline passed) makes it IN_DOUBT for an operator.
+//   RESOURCE_EXHAUSTED: no room for the feedback, or no worker free) makes it FAILED; a stop during
+//   motion makes it FAILED with the reason; anything ambiguous (the call broke off, a deadline
+//   passed) makes it IN_DOUBT for an operator.
 // - A job changed by someone else meanwhile (cancel) is re-read; the orchestrator never
 //   overwrites a newer version.
 // - Stop (shutdown) is honoured inside a stage too: the retry loop checks it before every
@@ -59,6 +63,23 @@ class StageRunner {
   virtual void ResumeCalls() {}
 };
 
+/// The robot's turn: a cell has one robot, so executions happen one at a time and in the order
+/// the balls arrived, while the other stages of other jobs go on. The orchestrator asks for the
+/// turn just before a job goes EXECUTING and gives it back when the execute stage has ended,
+/// whatever its outcome. JobRunner implements it; without one, the caller guarantees exclusivity.
+class ExecutionTurns {
+ public:
+  virtual ~ExecutionTurns() = default;
+  /// Blocks until the job may execute; false when `stop` became true first. `robot_idle` is
+  /// set to how long the robot has been idle since the previous execution ended (negative when
+  /// this is the first).
+  virtual bool Await(const std::string& job_id, const std::atomic<bool>* stop,
+                     absl::Duration* robot_idle) = 0;
+  /// The job's execute stage has ended (`executed`: the motion service was called), or the job
+  /// will never execute.
+  virtual void Release(const std::string& job_id, bool executed) = 0;
+};
+
 struct OrchestratorOptions {
   int max_attempts = 3;                                    ///< per idempotent stage
   absl::Duration first_backoff = absl::Milliseconds(200);  ///< doubled per retry
@@ -69,6 +90,10 @@ class Orchestrator {
  public:
   /// `store` and `runner` must outlive the orchestrator.
   Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options);
+  /// `turns` (may be null, must outlive the orchestrator) orders the executions of several
+  /// orchestrators that share one robot.
+  Orchestrator(JobStore& store, StageRunner& runner, OrchestratorOptions options,
+               ExecutionTurns* turns);
 
   /// Advances the job until it is terminal, IN_DOUBT, or `stop` becomes true (between stages,
   /// between attempts, during a backoff wait; a stage call in flight is the StageRunner's to
@@ -82,6 +107,9 @@ class Orchestrator {
   /// Sleeps `d` unless stop is set meanwhile; false when stopped.
   bool SleepUnlessStopped(absl::Duration d) const;
   absl::StatusOr<Job> RunExecute(Job job);
+  /// The execution itself; `robot_idle` < 0: unknown. `*called` (may be null) becomes true once
+  /// the motion service is called.
+  absl::StatusOr<Job> RunExecuteInTurn(Job job, absl::Duration robot_idle, bool* called);
   absl::StatusOr<Job> RunInspect(Job job);
   /// A CAS transition; on ABORTED (someone else changed the job) returns the fresh job instead.
   absl::StatusOr<Job> Move(const Job& job, JobState to, const std::string& reason,
@@ -90,6 +118,7 @@ class Orchestrator {
   JobStore& store_;
   StageRunner& runner_;
   OrchestratorOptions options_;
+  ExecutionTurns* turns_ = nullptr;
   const std::atomic<bool>* stop_ = nullptr;  // of the current Advance
 };
 

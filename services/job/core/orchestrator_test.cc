@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -9,9 +10,12 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
+#include <thread>
 
 #include "gtest/gtest.h"
+#include "nlohmann/json.hpp"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
 
@@ -26,8 +30,10 @@ class ScriptedRunner : public StageRunner {
   std::map<Stage, std::deque<absl::StatusOr<StepResult>>> script;
   std::vector<std::pair<Stage, std::string>> calls;
   std::function<void(Stage, const Job&)> during;  // runs inside Run (e.g. an operator cancels)
+  mutable std::mutex mu;
 
   absl::StatusOr<StepResult> Run(Stage stage, const Job& job, const std::string& op) override {
+    std::lock_guard<std::mutex> lock(mu);  // JobRunner's workers call it at once
     calls.emplace_back(stage, op);
     if (during) during(stage, job);
     auto& q = script[stage];
@@ -42,6 +48,7 @@ class ScriptedRunner : public StageRunner {
     return r;
   }
   int Count(Stage s) const {
+    std::lock_guard<std::mutex> lock(mu);
     int n = 0;
     for (const auto& c : calls) n += c.first == s;
     return n;
@@ -367,6 +374,193 @@ TEST_F(OrchestratorTest, RunnerStopCancelsTheStageCallInFlightAndKeepsTheJob) {
   EXPECT_EQ(stages.cancelled_calls, 1);  // ended by the stop, not by its deadline
   EXPECT_EQ(stages.calls, 1);            // and not tried again
   EXPECT_EQ(store_->GetJob(job_id_)->state, JobState::kRegistered);
+}
+
+}  // namespace
+}  // namespace inkcell::job
+
+namespace inkcell::job {
+namespace {
+
+// Stages that record, per ball, when each ran and how many executions overlapped; `hold` lets a
+// test keep one job's stage waiting until a condition on the others holds.
+class PipelineStages final : public StageRunner {
+ public:
+  absl::StatusOr<StepResult> Run(Stage stage, const Job& job, const std::string&) override {
+    std::unique_lock<std::mutex> lock(mu);
+    if (stage == Stage::kExecute) {
+      ++executing;
+      max_executing = std::max(max_executing, executing);
+      executed.push_back(job.ball_id);
+    }
+    cv.notify_all();
+    if (hold) {
+      // Bounded: a rule that never comes true fails the test's assertions, not its timeout.
+      cv.wait_for(lock, std::chrono::seconds(10), [&] { return !hold(stage, job); });
+    }
+    if (stage == Stage::kExecute) --executing;
+    done[job.ball_id].push_back(stage);
+    cv.notify_all();
+    auto failure = fail.find({job.ball_id, stage});
+    if (failure != fail.end()) return failure->second;
+    StepResult ok;
+    ok.pass = true;
+    return ok;
+  }
+  bool Done(const std::string& ball, Stage stage) const {
+    auto it = done.find(ball);
+    return it != done.end() &&
+           std::find(it->second.begin(), it->second.end(), stage) != it->second.end();
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  std::function<bool(Stage, const Job&)> hold;  // under mu: true = keep waiting
+  std::map<std::pair<std::string, Stage>, absl::Status> fail;
+  int executing = 0, max_executing = 0;
+  std::vector<std::string> executed;  // balls in the order their execution began
+  std::map<std::string, std::vector<Stage>> done;
+};
+
+class PipelineTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("inkcell_pipe_" + std::to_string(::getpid()) + "_" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    store_ = std::make_unique<NotifyingJobStore>(*OpenSqliteJobStore((dir_ / "c.db").string(), {}));
+  }
+  void TearDown() override {
+    store_.reset();
+    fs::remove_all(dir_);
+  }
+  std::string Create(const std::string& ball) {
+    NewJob nj;
+    nj.request_id = "req-" + ball;
+    nj.ball_id = ball;
+    return store_->CreateJob(nj)->job.id;
+  }
+  std::unique_ptr<NotifyingJobStore> store_;
+  fs::path dir_;
+};
+
+// Three workers: ball 3 is planned while ball 1 is being inked (ball 1's inking waits until it
+// is), yet the robot inks one ball at a time and in queue order, though ball 2 was planned
+// before ball 1 was even scanned.
+TEST_F(PipelineTest, TheNextBallIsPlannedDuringAnInkingButNeverOvertakes) {
+  PipelineStages stages;
+  stages.hold = [&](Stage stage, const Job& job) {
+    // Ball 1's scan waits until ball 2 is planned: without turns, ball 2 would execute first.
+    if (job.ball_id == "B1" && stage == Stage::kScan) return !stages.Done("B2", Stage::kPlan);
+    // Ball 1's inking waits until ball 3, started by the third worker, is planned.
+    if (job.ball_id == "B1" && stage == Stage::kExecute) return !stages.Done("B3", Stage::kPlan);
+    return false;
+  };
+  JobRunnerOptions o;
+  o.workers = 3;
+  JobRunner runner(*store_, stages, o);
+  ASSERT_TRUE(runner.Start().ok());
+  std::vector<std::string> ids;
+  for (const char* b : {"B1", "B2", "B3", "B4"}) {
+    ids.push_back(Create(b));
+    runner.Submit(ids.back());
+  }
+  runner.WaitIdle();
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const Job j = *store_->GetJob(ids[i]);
+    EXPECT_EQ(j.state, JobState::kPassed);
+    // Each execution's wall time, and the robot's idle time before it from the second on.
+    const nlohmann::json m = nlohmann::json::parse(j.metrics_json);
+    EXPECT_GE(m.value("execution_s", -1.0), 0.0) << j.metrics_json;
+    EXPECT_EQ(m.contains("robot_idle_s"), i > 0) << j.metrics_json;
+    if (i > 0) {
+      EXPECT_GE(m.value("robot_idle_s", -1.0), 0.0);
+    }
+  }
+  std::lock_guard<std::mutex> lock(stages.mu);
+  EXPECT_EQ(stages.executed, (std::vector<std::string>{"B1", "B2", "B3", "B4"}));
+  EXPECT_EQ(stages.max_executing, 1);
+  runner.Stop();
+}
+
+// The ball ahead fails at planning or is cancelled while it waits for the robot: the balls
+// behind it are not held up, and a cancelled ball is never inked.
+TEST_F(PipelineTest, ABallThatLeavesBeforeItsInkingGivesItsTurnUp) {
+  PipelineStages stages;
+  stages.fail[{"B1", Stage::kPlan}] = absl::InvalidArgumentError("plan incomplete");
+  std::atomic<bool> b3_cancelled{false};
+  stages.hold = [&](Stage stage, const Job& job) {
+    // Ball 2 is being inked until ball 3, planned and waiting for its turn, has been cancelled.
+    return job.ball_id == "B2" && stage == Stage::kExecute && !b3_cancelled.load();
+  };
+  JobRunnerOptions o;
+  o.workers = 3;
+  JobRunner runner(*store_, stages, o);
+  ASSERT_TRUE(runner.Start().ok());
+  const std::string b1 = Create("B1"), b2 = Create("B2"), b3 = Create("B3"), b4 = Create("B4");
+  for (const std::string& id : {b1, b2, b3, b4}) runner.Submit(id);
+  {
+    std::unique_lock<std::mutex> lock(stages.mu);
+    ASSERT_TRUE(stages.cv.wait_for(lock, std::chrono::seconds(10), [&] {
+      return stages.executing == 1 && stages.Done("B3", Stage::kPlan);
+    }));
+  }
+  absl::StatusOr<Job> planned = store_->GetJob(b3);
+  ASSERT_TRUE(planned.ok());
+  ASSERT_EQ(planned->state, JobState::kPlanned);
+  TransitionRequest cancel;
+  cancel.job_id = b3;
+  cancel.expected_version = planned->version;
+  cancel.from = JobState::kPlanned;
+  cancel.to = JobState::kCancelled;
+  cancel.reason = "operator";
+  ASSERT_TRUE(store_->Transition(cancel).ok());
+  {
+    std::lock_guard<std::mutex> lock(stages.mu);
+    b3_cancelled = true;
+    stages.cv.notify_all();
+  }
+  runner.WaitIdle();
+  EXPECT_EQ(store_->GetJob(b1)->state, JobState::kFailed);
+  EXPECT_EQ(store_->GetJob(b2)->state, JobState::kPassed);
+  EXPECT_EQ(store_->GetJob(b3)->state, JobState::kCancelled);
+  EXPECT_EQ(store_->GetJob(b4)->state, JobState::kPassed);
+  std::lock_guard<std::mutex> lock(stages.mu);
+  EXPECT_EQ(stages.executed, (std::vector<std::string>{"B2", "B4"}));
+  runner.Stop();
+}
+
+// Stop while a ball waits for the robot: it stays PLANNED (inked after the next start), and the
+// stop is not held up by the turn.
+TEST_F(PipelineTest, StopWhileWaitingForTheRobotLeavesTheBallPlanned) {
+  PipelineStages stages;
+  std::atomic<bool> release{false};
+  stages.hold = [&](Stage stage, const Job& job) {
+    return job.ball_id == "B1" && stage == Stage::kScan && !release.load();
+  };
+  JobRunnerOptions o;
+  o.workers = 2;
+  JobRunner runner(*store_, stages, o);
+  ASSERT_TRUE(runner.Start().ok());
+  const std::string b1 = Create("B1"), b2 = Create("B2");
+  runner.Submit(b1);
+  runner.Submit(b2);
+  {
+    std::unique_lock<std::mutex> lock(stages.mu);
+    ASSERT_TRUE(stages.cv.wait_for(lock, std::chrono::seconds(10),
+                                   [&] { return stages.Done("B2", Stage::kPlan); }));
+  }
+  std::thread unblock([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    release = true;
+    stages.cv.notify_all();
+  });
+  runner.Stop();
+  unblock.join();
+  EXPECT_EQ(store_->GetJob(b2)->state, JobState::kPlanned);
+  std::lock_guard<std::mutex> lock(stages.mu);
+  EXPECT_TRUE(stages.executed.empty()) << stages.executed.front();
 }
 
 }  // namespace
