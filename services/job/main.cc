@@ -87,7 +87,10 @@ ABSL_FLAG(std::string, scan_root, inkcell::job::kDefaultScanRoot,
 ABSL_FLAG(double, camera_wait_s, 30, "how long inspection waits for the camera's images (s)");
 ABSL_FLAG(double, ink_speed_mm_s, 0,
           "pen speed on the curves for every job, mm/s (0 = the recipe's)");
-ABSL_FLAG(int, job_workers, 1, "jobs advanced at once (1 per robot)");
+ABSL_FLAG(int, job_workers, 2,
+          "jobs advanced at once: with 2 or more, the next balls are scanned and planned and the "
+          "last one inspected while one is inked; the robot inks one ball at a time, in the "
+          "order the jobs came (1: one ball through every stage before the next)");
 ABSL_FLAG(int, max_attempts, 3, "attempts per idempotent stage");
 
 int main(int argc, char** argv) {
