@@ -45,7 +45,9 @@ inkcell_test(NAME common_test
 inkcell_test(NAME disk_full_test
   SOURCES disk_space_test.cc
   LIBS inkcell_common)
-set_tests_properties(disk_full_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+if(TARGET disk_full_test)  # no test targets with INKCELL_BUILD_TESTS=OFF (the image builder)
+  set_tests_properties(disk_full_test PROPERTIES SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+endif()
 
 # The janitor against exact directory state (count, age, bytes, leases, holds, file groups).
 inkcell_test(NAME retention_test

@@ -56,6 +56,12 @@ inkcell_test(NAME motion_service_test SOURCES motion_service_test.cc arc_plan.cc
 # bounded shutdown with a call stuck for good.
 inkcell_test(NAME rpc_server_test SOURCES rpc_server_test.cc
   LIBS inkcell_rpc inkcell_proto gRPC::grpc++ TIMEOUT 300)
+# Rotation without a restart over real gRPC: certificate, key and tokens file replaced while
+# clients call (none with a valid token fails), a token's expiry; health below the free-space
+# floor on a filled tmpfs (skipped where it cannot mount). A few seconds (the token expiry and
+# the providers' one-second re-reads are waited for).
+inkcell_test(NAME rotation_test SOURCES rotation_test.cc service_test_util.cc
+  LIBS inkcell_scan_server inkcell_planning_server inkcell_sim gRPC::grpc++ TIMEOUT 120)
 # `inkcell trajectory` as a process: ink speeds it must refuse (exit code and message).
 inkcell_test(NAME cli_trajectory_test SOURCES cli_trajectory_test.cc arc_plan.cc
   LIBS inkcell_planning inkcell_scan inkcell_motion inkcell_common)
@@ -136,6 +142,12 @@ if(INKCELL_BUILD_TESTS)
   # Mostly waiting on podman, so it shares the machine with the unit tests; started first.
   set_tests_properties(container_test PROPERTIES TIMEOUT 600 SKIP_RETURN_CODE 77
                        LABELS "e2e;container" COST 100)
+  # Logs are stderr only and bounded by the runtime (deploy/compose.yaml); a daemon run writes
+  # no file outside its data directory. Seconds.
+  add_test(NAME log_bounds_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/log_bounds_test.sh ${PROJECT_SOURCE_DIR}
+                   $<TARGET_FILE:inkcell-pland>)
+  set_tests_properties(log_bounds_test PROPERTIES TIMEOUT 60 SKIP_RETURN_CODE 77)
   # The Kubernetes manifests (deploy/k8s): kubectl kustomize renders the base and every overlay;
   # kinds, apiVersions, required fields, images, ports and every daemon flag checked against
   # the binaries' --help. Skips without kubectl. Seconds.
