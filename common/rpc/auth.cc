@@ -1,5 +1,7 @@
 #include "common/rpc/auth.h"
 
+#include <sys/stat.h>
+
 #include <algorithm>
 #include <cmath>
 #include <utility>
@@ -148,6 +150,36 @@ std::optional<TokenIdentity> TokenTable::Find(absl::string_view token) const {
   const auto it = map->find(Sha256Hex(token));
   if (it == map->end()) return std::nullopt;
   return it->second;
+}
+
+TokenFileWatcher::TokenFileWatcher(std::string path, TokenTable* table)
+    : path_(std::move(path)), table_(table), loaded_(StampOf(path_)) {}
+
+TokenFileWatcher::Stamp TokenFileWatcher::StampOf(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return {};
+  return {.dev = static_cast<std::uint64_t>(st.st_dev),
+          .ino = static_cast<std::uint64_t>(st.st_ino),
+          .size = static_cast<std::uint64_t>(st.st_size),
+          .mtime_ns =
+              static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1'000'000'000 + st.st_mtim.tv_nsec};
+}
+
+absl::StatusOr<bool> TokenFileWatcher::Poll() {
+  const Stamp now = StampOf(path_);
+  if (now == loaded_ || (now == refused_ && now.ino != 0)) return false;
+  absl::StatusOr<TokenTable> next = TokenTable::Load(path_);
+  if (!next.ok()) {
+    if (now == refused_) return false;  // missing still: said once
+    refused_ = now;
+    return absl::Status(
+        next.status().code(),
+        absl::StrCat("--tokens: not reloaded, the old tokens stay: ", next.status().message()));
+  }
+  table_->Replace(*std::move(next));
+  loaded_ = now;
+  refused_ = {};
+  return true;
 }
 
 absl::Status Authorize(const TokenTable& tokens, const MethodRoles& roles, absl::string_view method,

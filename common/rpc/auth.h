@@ -31,6 +31,7 @@
 #pragma once
 
 #include <chrono>
+#include <cstdint>
 #include <functional>
 #include <memory>
 #include <mutex>
@@ -96,6 +97,30 @@ class TokenTable {
   using Map = absl::flat_hash_map<std::string, TokenIdentity>;
   mutable std::mutex mu_;
   std::shared_ptr<const Map> by_hash_;
+};
+
+/// Reloads a tokens file into a TokenTable when the file changes (another inode, size or
+/// modification time: an editor's save, a rename into place, a Kubernetes Secret's symlink swap).
+/// Poll() is cheap (one stat) and meant to run every second or so.
+class TokenFileWatcher {
+ public:
+  /// `table` must outlive the watcher; its current contents are taken as the file's.
+  TokenFileWatcher(std::string path, TokenTable* table);
+  /// Reloads when the file changed since the last load: true and OK when the table was replaced;
+  /// false and OK when nothing changed; false and the error when the new file is unreadable or
+  /// does not parse (the old table stays; the same broken file is not reported twice).
+  absl::StatusOr<bool> Poll();
+
+ private:
+  std::string path_;
+  TokenTable* table_;
+  struct Stamp {
+    std::uint64_t dev = 0, ino = 0, size = 0;
+    std::int64_t mtime_ns = 0;
+    bool operator==(const Stamp&) const = default;
+  };
+  Stamp loaded_, refused_;
+  static Stamp StampOf(const std::string& path);
 };
 
 /// The decision for one call of `method` whose `authorization` metadata is `authorization`

@@ -1,5 +1,6 @@
 #include "common/rpc/flags.h"
 
+#include <cstdint>
 #include <string>
 
 #include "absl/flags/flag.h"
@@ -29,6 +30,10 @@ ABSL_FLAG(double, stuck_after, inkcell::rpc::ServerOptions{}.pool.stuck_after_s,
           "task, health says NOT_SERVING");
 ABSL_FLAG(std::string, metrics_listen, "",
           "HOST:PORT to serve Prometheus metrics on (plain HTTP, GET /metrics); empty = off");
+ABSL_FLAG(std::uint64_t, min_free_bytes, inkcell::rpc::ServerOptions{}.min_free_bytes,
+          "health says NOT_SERVING while the data directory's file system has less free space "
+          "than this, bytes (0 = never); writes that find the disk full fail with "
+          "RESOURCE_EXHAUSTED naming the directory");
 ABSL_FLAG(double, shutdown_deadline, inkcell::rpc::ServerOptions{}.shutdown_deadline_s,
           "seconds calls get to finish on SIGTERM before they are cancelled (0..600)");
 ABSL_FLAG(double, shutdown_grace, inkcell::rpc::ServerOptions{}.shutdown_grace_s,
@@ -50,6 +55,7 @@ void SetServerFlagDefaults(const ServerOptions& d) {
   absl::SetFlag(&FLAGS_queue, d.pool.queue_capacity);
   absl::SetFlag(&FLAGS_stuck_after, d.pool.stuck_after_s);
   absl::SetFlag(&FLAGS_metrics_listen, d.metrics_listen);
+  absl::SetFlag(&FLAGS_min_free_bytes, d.min_free_bytes);
   absl::SetFlag(&FLAGS_shutdown_deadline, d.shutdown_deadline_s);
   absl::SetFlag(&FLAGS_shutdown_grace, d.shutdown_grace_s);
 }
@@ -66,6 +72,7 @@ void TakeServerFlags(CommandLine& cl) {
       .Take(FLAGS_queue)
       .Take(FLAGS_stuck_after)
       .Take(FLAGS_metrics_listen)
+      .Take(FLAGS_min_free_bytes)
       .Take(FLAGS_shutdown_deadline)
       .Take(FLAGS_shutdown_grace);
 }
@@ -82,6 +89,7 @@ ServerOptions ServerOptionsFromFlags(ServerOptions o) {
   o.pool.queue_capacity = absl::GetFlag(FLAGS_queue);
   o.pool.stuck_after_s = absl::GetFlag(FLAGS_stuck_after);
   o.metrics_listen = absl::GetFlag(FLAGS_metrics_listen);
+  o.min_free_bytes = absl::GetFlag(FLAGS_min_free_bytes);
   o.shutdown_deadline_s = absl::GetFlag(FLAGS_shutdown_deadline);
   o.shutdown_grace_s = absl::GetFlag(FLAGS_shutdown_grace);
   return o;

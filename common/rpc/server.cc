@@ -12,6 +12,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/client_text.h"
+#include "common/disk_space.h"
 #include "common/file_util.h"
 #include "common/rpc/log.h"
 #include "common/rpc/metrics_interceptor.h"
@@ -22,6 +23,8 @@
 #include "grpcpp/health_check_service_interface.h"
 #include "grpcpp/security/auth_metadata_processor.h"
 #include "grpcpp/security/server_credentials.h"
+#include "grpcpp/security/tls_certificate_provider.h"
+#include "grpcpp/security/tls_credentials_options.h"
 #include "grpcpp/server_builder.h"
 
 namespace inkcell::rpc {
@@ -143,6 +146,8 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& opti
                           absl::StrCat("--tokens: ", tokens.status().message()));
     }
     server->tokens_ = std::make_shared<TokenTable>(*std::move(tokens));
+    server->token_watcher_ =
+        std::make_unique<TokenFileWatcher>(options.tokens_file, server->tokens_.get());
   }
   absl::StatusOr<std::unique_ptr<WorkerPool>> pool = WorkerPool::Create(options.pool);
   if (!pool.ok()) return pool.status();
@@ -242,12 +247,20 @@ absl::Status Server::Start() {
 
   std::shared_ptr<grpc::ServerCredentials> creds;
   if (options_.tls()) {
-    grpc::SslServerCredentialsOptions ssl(
-        ca_pem_.empty() ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
-                        : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
-    ssl.pem_root_certs = ca_pem_;
-    ssl.pem_key_cert_pairs.push_back({key_pem_, cert_pem_});
-    creds = grpc::SslServerCredentials(ssl);
+    // Re-read every second: a rotated certificate, key or CA serves the next handshake.
+    std::shared_ptr<grpc::experimental::CertificateProviderInterface> provider =
+        options_.tls_ca.empty()
+            ? std::make_shared<grpc::experimental::FileWatcherCertificateProvider>(
+                  options_.tls_key, options_.tls_cert, 1)
+            : std::make_shared<grpc::experimental::FileWatcherCertificateProvider>(
+                  options_.tls_key, options_.tls_cert, options_.tls_ca, 1);
+    grpc::experimental::TlsServerCredentialsOptions tls(provider);
+    tls.watch_identity_key_cert_pairs();
+    if (!options_.tls_ca.empty()) tls.watch_root_certs();
+    tls.set_cert_request_type(ca_pem_.empty()
+                                  ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+                                  : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
+    creds = grpc::experimental::TlsServerCredentials(tls);
     if (tokens_ != nullptr) {
       creds->SetAuthMetadataProcessor(std::make_shared<TokenAuthProcessor>(tokens_, roles_));
     }
@@ -317,15 +330,53 @@ void Server::SetServing(const std::string& full_name, bool serving) {
   ApplyHealthLocked();
 }
 
+void Server::WatchFreeSpace(std::string dir) { free_space_dirs_.push_back(std::move(dir)); }
+
+std::string Server::low_disk() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return low_disk_;
+}
+
 void Server::ApplyHealthLocked() {
   if (server_ == nullptr || shutting_down_) return;
   grpc::HealthCheckServiceInterface* health = server_->GetHealthCheckService();
+  const bool able = !pool_stuck_ && low_disk_.empty();
   bool all = true;
   for (const auto& [name, ok] : serving_) {
-    health->SetServingStatus(name, ok && !pool_stuck_);
+    health->SetServingStatus(name, ok && able);
     all = all && ok;
   }
-  health->SetServingStatus("", all && !pool_stuck_);
+  health->SetServingStatus("", all && able);
+}
+
+void Server::WatchFiles() {
+  if (token_watcher_ != nullptr) {
+    absl::StatusOr<bool> reloaded = token_watcher_->Poll();
+    if (!reloaded.ok()) {
+      Log(LogLevel::kError, "tokens file refused", {.detail = reloaded.status().message()});
+    } else if (*reloaded) {
+      Log(LogLevel::kInfo, "tokens file reloaded",
+          {.detail = absl::StrCat(options_.tokens_file, ": ", tokens_->size(), " tokens")});
+    }
+  }
+  if (options_.min_free_bytes == 0) return;
+  std::string low;
+  for (const std::string& dir : free_space_dirs_) {
+    if (std::optional<std::string> why = BelowFreeFloor(dir, options_.min_free_bytes)) {
+      low = *std::move(why);
+      break;
+    }
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  if (low == low_disk_ || shutting_down_) return;
+  const bool was_low = !low_disk_.empty();
+  low_disk_ = low;
+  ApplyHealthLocked();
+  if (!low.empty()) {
+    Log(LogLevel::kError, "disk space below the floor: health NOT_SERVING", {.detail = low});
+  } else if (was_low) {
+    Log(LogLevel::kInfo, "disk space above the floor again: health restored");
+  }
 }
 
 void Server::WatchPool() {
@@ -338,6 +389,7 @@ void Server::WatchPool() {
     cv_.wait_for(lock, period, [this] { return shutting_down_; });
     if (shutting_down_) break;
     lock.unlock();
+    WatchFiles();
     const bool stuck = pool_->stuck();
     const std::size_t running = pool_->running(), queued = pool_->queued();
     lock.lock();

@@ -3,7 +3,12 @@
 //   - grpc.health.v1.Health for "" and each service's full name (SetServing flips one; "" is
 //     SERVING only while every service is), NOT_SERVING for all first thing on shutdown;
 //   - server reflection (grpc.reflection.v1alpha);
-//   - TLS / mutual TLS and bearer tokens with per-method roles when configured (auth.h);
+//   - TLS / mutual TLS and bearer tokens with per-method roles when configured (auth.h), both
+//     rotated without a restart: the certificate, key and CA files are re-read every second
+//     (gRPC's FileWatcherCertificateProvider; a key that does not match its certificate is not
+//     taken) and new connections get the new ones; the tokens file is reloaded when it changes
+//     (a file that does not parse is refused, logged, and the old tokens stay);
+//   - health NOT_SERVING while a watched data directory is below --min-free-bytes;
 //   - message-size limits and a keepalive policy that lets clients ping every 30 s;
 //   - a bounded WorkerPool for the handlers' heavy work, watched: while the pool is stuck (every
 //     worker on a task older than --stuck-after, see worker_pool.h) every health status says
@@ -83,6 +88,12 @@ class Server {
   int port() const { return port_; }
   std::string address() const;
 
+  /// Watches the free space of `dir`'s file system (before Start): while it is below
+  /// options.min_free_bytes every health status says NOT_SERVING (logged once each way).
+  void WatchFreeSpace(std::string dir);
+  /// Why health is NOT_SERVING for free space ("DIR: N bytes free, below the floor of M"), or "".
+  std::string low_disk() const;
+
   /// Health of one registered service (e.g. NOT_SERVING while a dependency is down). "" follows:
   /// SERVING only while every service is. Ignored after shutdown began.
   void SetServing(const std::string& full_name, bool serving);
@@ -115,6 +126,7 @@ class Server {
   Server(const ServerOptions& options, std::string program);
   void ApplyHealthLocked();        // under mu_
   void WatchPool();                // the watchdog thread
+  void WatchFiles();               // on it: tokens file reload, free space
   absl::Status RegisterMetrics();  // the pool's gauges and the call interceptor's families
 
   ServerOptions options_;
@@ -136,8 +148,11 @@ class Server {
   std::map<std::string, bool> serving_;
   bool shutting_down_ = false;
   bool pool_stuck_ = false;
-  bool stopped_ = false;    // Shutdown returned
-  bool abandoned_ = false;  // ... leaving stuck work behind
+  std::vector<std::string> free_space_dirs_;         // set before Start
+  std::string low_disk_;                             // under mu_: why free space is short, or ""
+  std::unique_ptr<TokenFileWatcher> token_watcher_;  // the watchdog's only
+  bool stopped_ = false;                             // Shutdown returned
+  bool abandoned_ = false;                           // ... leaving stuck work behind
   std::thread watchdog_;
   std::once_flag shutdown_once_;
 };

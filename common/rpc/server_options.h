@@ -12,6 +12,7 @@
 //   INKCELL_RETURN_IF_ERROR(options.Validate());    // refuses insecure on 0.0.0.0
 #pragma once
 
+#include <cstdint>
 #include <string>
 
 #include "absl/status/status.h"
@@ -43,6 +44,9 @@ struct ServerOptions {
   /// abandoned and shutdown returns (s).
   double shutdown_grace_s = 5.0;
   WorkerPoolOptions pool;  ///< heavy work of the handlers
+  /// Health says NOT_SERVING while a directory the daemon writes (Server::WatchFreeSpace) has
+  /// less free space than this (bytes); 0 = never.
+  std::uint64_t min_free_bytes = std::uint64_t{1} << 30;
   /// HOST:PORT of the Prometheus metrics endpoint (plain HTTP, GET /metrics, see
   /// common/metrics/http_exporter.h); empty = no metrics endpoint.
   std::string metrics_listen;
