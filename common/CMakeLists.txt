@@ -41,6 +41,12 @@ inkcell_test(NAME common_test
     atomic_dir_test.cc sha256_test.cc
   LIBS inkcell_common)
 
+# --retention and --retention-period, and the janitor they start (retention_flags.h): linked by
+# the daemons that keep artifacts.
+add_library(inkcell_retention_flags retention_flags.cc)
+target_link_libraries(inkcell_retention_flags PUBLIC inkcell_common inkcell_command_line
+  absl::flags)
+
 # Full disks: a small tmpfs the test mounts and fills (reported skipped where it cannot mount).
 inkcell_test(NAME disk_full_test
   SOURCES disk_space_test.cc

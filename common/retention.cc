@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <system_error>
@@ -318,6 +319,48 @@ JanitorReport Janitor::RunOnce(absl::Time now) const {
                       report.errors.empty() ? "" : report.errors.front()));
   }
   return report;
+}
+
+JanitorLoop::JanitorLoop(Janitor janitor, double period_s)
+    : janitor_(std::move(janitor)), period_s_(period_s) {
+  thread_ = std::thread([this] { Loop(); });
+}
+
+JanitorLoop::~JanitorLoop() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+JanitorReport JanitorLoop::last() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return last_;
+}
+
+JanitorReport JanitorLoop::RunNow() {
+  JanitorReport r;
+  {
+    std::lock_guard<std::mutex> run(run_mu_);
+    r = janitor_.RunOnce(absl::Now());
+  }
+  std::lock_guard<std::mutex> lock(mu_);
+  last_ = r;
+  return r;
+}
+
+void JanitorLoop::Loop() {
+  const auto period = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+      std::chrono::duration<double>(period_s_));
+  std::unique_lock<std::mutex> lock(mu_);
+  while (!stop_) {
+    lock.unlock();
+    (void)RunNow();
+    lock.lock();
+    cv_.wait_for(lock, period, [this] { return stop_; });
+  }
 }
 
 }  // namespace inkcell

@@ -27,10 +27,13 @@
 // Times in seconds, sizes in bytes.
 #pragma once
 
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "absl/status/status.h"
@@ -112,6 +115,32 @@ class Janitor {
   std::vector<ArtifactKind> kinds_;
   RetentionPolicies policies_;
   std::function<void(absl::string_view)> log_;
+};
+
+/// Runs a Janitor every `period_s` on a thread of its own (the first run at once) until
+/// destroyed; the destructor returns within one run. The last report is kept for status pages.
+class JanitorLoop {
+ public:
+  JanitorLoop(Janitor janitor, double period_s);
+  ~JanitorLoop();
+  JanitorLoop(const JanitorLoop&) = delete;
+  JanitorLoop& operator=(const JanitorLoop&) = delete;
+
+  /// The report of the most recent run (empty before the first has ended).
+  JanitorReport last() const;
+  /// Runs once now, on the caller's thread (between two runs of the loop), and returns it.
+  JanitorReport RunNow();
+
+ private:
+  void Loop();
+  const Janitor janitor_;
+  const double period_s_;
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  JanitorReport last_;
+  std::mutex run_mu_;  // one run at a time
+  std::thread thread_;
 };
 
 }  // namespace inkcell

@@ -5,9 +5,11 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 
+#include <chrono>
 #include <filesystem>
 #include <set>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "common/file_util.h"
@@ -23,11 +25,11 @@ const absl::Time kNow = absl::FromUnixSeconds(1'800'000'000);
 
 // DIR/NAME/data with `bytes` bytes, modified `age_s` before kNow.
 void MakeDirArtifact(const std::string& dir, const std::string& name, std::size_t bytes,
-                     double age_s) {
+                     double age_s, absl::Time now = kNow) {
   fs::create_directories(dir + "/" + name);
   ASSERT_TRUE(WriteFileAtomic(dir + "/" + name + "/data", std::string(bytes, 'd')).ok());
-  const timespec t[2] = {absl::ToTimespec(kNow - absl::Seconds(age_s)),
-                         absl::ToTimespec(kNow - absl::Seconds(age_s))};
+  const timespec t[2] = {absl::ToTimespec(now - absl::Seconds(age_s)),
+                         absl::ToTimespec(now - absl::Seconds(age_s))};
   ASSERT_EQ(::utimensat(AT_FDCWD, (dir + "/" + name).c_str(), t, 0), 0);
   ASSERT_EQ(::utimensat(AT_FDCWD, (dir + "/" + name + "/data").c_str(), t, 0), 0);
 }
@@ -138,6 +140,26 @@ TEST_F(RetentionTest, NoPolicyKeepsEverythingAndAMissingDirectoryIsReported) {
   EXPECT_EQ(r.kinds[0].artifacts_held, 1);
   ASSERT_EQ(r.errors.size(), 1u);
   EXPECT_TRUE(test::Contains(r.errors[0], dir_ + "/missing")) << r.errors[0];
+}
+
+TEST_F(RetentionTest, TheLoopRunsAtOnceAndOnDemandAndStopsPromptly) {
+  MakeDirArtifact(dir_, "old", 10, 1e6, absl::Now());  // the loop runs on the wall clock
+  MakeDirArtifact(dir_, "new", 10, 0, absl::Now());
+  {
+    JanitorLoop loop(
+        Janitor({{.kind = "scans", .dir = dir_}}, *ParseRetention("scans:last=1,lease_hours=0")),
+        3600);
+    // The first run happens at start, on the loop's thread.
+    while (loop.last().kinds.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    EXPECT_EQ(Names(dir_), (std::set<std::string>{"new"}));
+    EXPECT_EQ(loop.last().removed.size(), 1u);
+    // RunNow after it finds nothing more to do.
+    const JanitorReport r = loop.RunNow();
+    EXPECT_TRUE(r.removed.empty());
+    EXPECT_EQ(r.kinds[0].artifacts_held, 1);
+    EXPECT_TRUE(loop.last().removed.empty());
+  }  // returns without waiting for the hour
+  EXPECT_EQ(Names(dir_), (std::set<std::string>{"new"}));
 }
 
 TEST(ParseRetentionTest, ParsesEveryKeyAndNamesWhatIsWrong) {

@@ -24,7 +24,7 @@ target_link_libraries(inkcell_rpc
 # The daemon main and the daemons' own flags (--listen, --tls-cert, ...): only the daemons link it,
 # so a client of inkcell_rpc (the health probe) may define flags of the same names for itself.
 add_library(inkcell_daemon daemon_main.cc flags.cc)
-target_link_libraries(inkcell_daemon PUBLIC inkcell_rpc)
+target_link_libraries(inkcell_daemon PUBLIC inkcell_rpc inkcell_retention_flags)
 
 inkcell_test(NAME rpc_test SOURCES rpc_test.cc LIBS inkcell_rpc)
 # The daemon main: exit statuses, --help, SIGTERM → clean return.

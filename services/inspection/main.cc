@@ -41,5 +41,6 @@ int main(int argc, char** argv) {
       inkcell::inspection_server::MakeInspectionService(options, &(*server)->pool()),
       inkcell::inspection_server::kInspectionServiceName,
       inkcell::inspection_server::InspectionServiceRoles());
+  (*server)->WatchFreeSpace(options.file_root);  // overlays are written beneath it
   return daemon.Serve(**server);
 }

@@ -19,7 +19,9 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/str_cat.h"
+#include "common/retention_flags.h"
 #include "common/rpc/daemon_main.h"
+#include "common/rpc/log.h"
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/server/motion_service.h"
 
@@ -74,6 +76,7 @@ int main(int argc, char** argv) {
       "raw:eth1",
       defaults);
   daemon.command_line().Take(FLAGS_bus, absl::StrCat(mx::kBusFlagHelp, " (required)"));
+  inkcell::TakeRetentionFlags(daemon.command_line());
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   inkcell::motion_server::MotionServiceOptions options;
   options.data_dir = absl::GetFlag(FLAGS_data_dir);
@@ -110,6 +113,13 @@ int main(int argc, char** argv) {
   if (!service.ok()) return daemon.Fail(service.status());
   (*server)->AddService(*std::move(service), inkcell::motion_server::kMotionServiceName,
                         inkcell::motion_server::MotionServiceRoles());
+  (*server)->WatchFreeSpace(options.data_dir);
+  // The operation records (ops/) stay: they keep an operation from ever running twice.
+  auto janitor = inkcell::StartJanitorFromFlags(
+      {{.kind = "trajectories", .dir = options.data_dir + "/trajectories"},
+       {.kind = "executions", .dir = options.data_dir + "/executions"}},
+      [](absl::string_view line) { inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, line); });
+  if (!janitor.ok()) return daemon.Fail(janitor.status());
   return daemon.Serve(**server,
                       {.listening_suffix = absl::StrCat(" (bus: ", mx::DescribeBus(*bus), ")")});
 }

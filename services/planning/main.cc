@@ -8,7 +8,9 @@
 #include <string>
 
 #include "absl/flags/flag.h"
+#include "common/retention_flags.h"
 #include "common/rpc/daemon_main.h"
+#include "common/rpc/log.h"
 #include "services/planning/server/planning_service.h"
 
 ABSL_FLAG(std::string, data_dir, "inkcell-data", "where plans are written (DIR/plans)");
@@ -22,6 +24,7 @@ int main(int argc, char** argv) {
       "(inkcell.v1.PlanningService).",
       "inkcell-pland --listen 127.0.0.1:7002 --data-dir /var/lib/inkcell --scan-data "
       "/var/lib/inkcell");
+  inkcell::TakeRetentionFlags(daemon.command_line());
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   inkcell::planning_server::PlanStoreOptions store;
   store.data_dir = absl::GetFlag(FLAGS_data_dir);
@@ -32,5 +35,10 @@ int main(int argc, char** argv) {
   if (!service.ok()) return daemon.Fail(service.status());
   (*server)->AddService(*std::move(service), inkcell::planning_server::kPlanningServiceName,
                         inkcell::planning_server::PlanningServiceRoles());
+  (*server)->WatchFreeSpace(store.data_dir);
+  auto janitor = inkcell::StartJanitorFromFlags(
+      {{.kind = "plans", .dir = store.data_dir + "/plans"}},
+      [](absl::string_view line) { inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, line); });
+  if (!janitor.ok()) return daemon.Fail(janitor.status());
   return daemon.Serve(**server);
 }

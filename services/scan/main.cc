@@ -9,7 +9,9 @@
 
 #include "absl/flags/flag.h"
 #include "common/allocator_tuning.h"
+#include "common/retention_flags.h"
 #include "common/rpc/daemon_main.h"
+#include "common/rpc/log.h"
 #include "services/scan/server/scan_service.h"
 
 ABSL_FLAG(std::string, data_dir, "inkcell-data", "uploads and results (DIR/uploads, DIR/scans)");
@@ -38,6 +40,7 @@ int main(int argc, char** argv) {
                               "The scan service: uploads, and raw scan -> sphere, ball frame and "
                               "groove points (inkcell.v1.ScanService).",
                               "inkcell-scand --listen 127.0.0.1:7001 --data-dir /var/lib/inkcell");
+  inkcell::TakeRetentionFlags(daemon.command_line());
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   inkcell::scan_server::ScanStoreOptions store;
   store.data_dir = absl::GetFlag(FLAGS_data_dir);
@@ -54,5 +57,11 @@ int main(int argc, char** argv) {
   if (!service.ok()) return daemon.Fail(service.status());
   (*server)->AddService(*std::move(service), inkcell::scan_server::kScanServiceName,
                         inkcell::scan_server::ScanServiceRoles());
+  (*server)->WatchFreeSpace(store.data_dir);
+  auto janitor = inkcell::StartJanitorFromFlags(
+      {{.kind = "uploads", .dir = store.data_dir + "/uploads", .record_suffix = ".json"},
+       {.kind = "scans", .dir = store.data_dir + "/scans"}},
+      [](absl::string_view line) { inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, line); });
+  if (!janitor.ok()) return daemon.Fail(janitor.status());
   return daemon.Serve(**server);
 }
