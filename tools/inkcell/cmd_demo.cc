@@ -6,6 +6,7 @@
 // block per ball, and a JSON summary as its last line.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -208,7 +209,9 @@ int RunDemo(int argc, char** argv) {
 
   // 5. The report.
   int passed = 0, failed = 0;
-  double cov_sum = 0, ovf_sum = 0, cyc_sum = 0;
+  double cov_sum = 0, ovf_sum = 0, cyc_sum = 0, overhead_sum = 0, overhead_max = 0;
+  int overheads = 0;
+  const bool wall_clock = (*cell)->bus_description().find("virtual time") == std::string::npos;
   int measured = 0;
   std::printf("\nresults\n");
   for (std::size_t i = 0; i < job_ids.size(); ++i) {
@@ -218,6 +221,30 @@ int RunDemo(int argc, char** argv) {
                 StateName(j.state()).c_str());
     std::printf("      sphere fit residual %.3f mm, %u curves, cycle time %.1f s\n", m.fit_rms_mm(),
                 m.curves(), m.cycle_time_s());
+    if (m.execution_s() > 0) {
+      // The robot's time on this ball beyond the inking itself. On a wall-clock bus: the
+      // execution's wall time (move to the start, inking, bus) and the robot's idle time before
+      // it. On virtual time the execution's own duration on the bus clock, and no idle time: the
+      // other stages run on the wall clock, which virtual time outruns.
+      const double overhead = wall_clock
+                                  ? m.execution_s() - m.planned_cycle_time_s() + m.robot_idle_s()
+                                  : m.cycle_time_s() - m.planned_cycle_time_s();
+      if (wall_clock) {
+        std::printf(
+            "      inking %.1f s, execution %.1f s, robot idle before it %.1f s: overhead %.1f s\n",
+            m.planned_cycle_time_s(), m.execution_s(), m.robot_idle_s(), overhead);
+      } else {
+        std::printf(
+            "      inking %.1f s, execution %.1f s on virtual time: overhead at the robot %.1f s "
+            "(idle time between balls is measured on a wall-clock bus only)\n",
+            m.planned_cycle_time_s(), m.cycle_time_s(), overhead);
+      }
+      if (i > 0) {  // the first ball's wait is the cell's start, not an overhead between balls
+        overhead_sum += overhead;
+        overhead_max = std::max(overhead_max, overhead);
+        ++overheads;
+      }
+    }
     std::printf("      coverage %.2f %%, overflow %.2f %% of the ink (%.2f %% of the groove)\n",
                 100 * m.coverage(), 100 * m.overflow_of_ink(), 100 * m.overflow_of_groove());
     if (!j.preview_png_path().empty()) {
@@ -252,6 +279,9 @@ int RunDemo(int argc, char** argv) {
       {"coverage_mean", measured > 0 ? cov_sum / measured : 0.0},
       {"overflow_mean", measured > 0 ? ovf_sum / measured : 0.0},
       {"cycle_time_mean_s", measured > 0 ? cyc_sum / measured : 0.0},
+      {"overhead_mean_s", overheads > 0 ? overhead_sum / overheads : 0.0},
+      {"overhead_max_s", overhead_max},
+      {"overhead_clock", wall_clock ? "wall" : "virtual"},
       {"bus", bus == "in-memory" || (*cell)->bus_description().rfind("in-memory", 0) == 0
                   ? "in-memory"
                   : "veth"},

@@ -110,6 +110,9 @@ v1::Job ToProto(const Job& job) {
     jm->set_overflow_of_ink(num("overflow_of_ink"));
     jm->set_overflow_of_groove(num("overflow_of_groove"));
     jm->set_plan_coverage(num("plan_coverage"));
+    jm->set_planned_cycle_time_s(num("planned_cycle_time_s"));
+    jm->set_execution_s(num("execution_s"));
+    jm->set_robot_idle_s(num("robot_idle_s"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));
