@@ -64,6 +64,7 @@ add_subdirectory(services/planning/server)
 add_subdirectory(services/job/server)
 add_subdirectory(services/inspection/server)
 add_subdirectory(services/motion/server)
+add_subdirectory(services/hmi)
 add_subdirectory(sim)
 add_subdirectory(tools)
 # The container images' health check (docker/Dockerfile, deploy/k8s/ exec probes).

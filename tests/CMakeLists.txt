@@ -156,3 +156,22 @@ if(INKCELL_BUILD_TESTS)
                    ${PROJECT_BINARY_DIR})
   set_tests_properties(k8s_manifests_test PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
 endif()
+
+# The operator page in a real browser: the simulated cell with the job service on TLS and
+# tokens, inkcell-hmi in front of it, playwright-core (npm, into the build tree) driving
+# Debian's chromium headless; a ball reaching PASSED, an IN_DOUBT job refused to the MES role
+# and resolved by an operator, a POST without the CSRF token refused. Screenshots in
+# <build>/tests/hmi-screenshots. Skips (77) only without chromium. ≈ 30 s.
+if(INKCELL_BUILD_TESTS)
+  add_executable(hmi_cell_fixture hmi/hmi_cell_fixture.cc)
+  target_link_libraries(hmi_cell_fixture PRIVATE inkcell_cell inkcell_job inkcell_sim
+    inkcell_common gRPC::grpc++ nlohmann_json::nlohmann_json)
+  add_dependencies(hmi_cell_fixture inkcell-scand inkcell-pland inkcell-motiond
+                   inkcell-motiond-sim inkcell-inspectd inkcell-jobd inkcell-ecat-sim inkcell-hmi)
+  add_test(NAME hmi_browser_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hmi/hmi_browser_test.sh ${PROJECT_SOURCE_DIR}
+                   ${PROJECT_BINARY_DIR} $<TARGET_FILE:hmi_cell_fixture>
+                   $<TARGET_FILE:inkcell-hmi> ${CMAKE_CURRENT_BINARY_DIR}/hmi-screenshots)
+  set_tests_properties(hmi_browser_test PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
+                       LABELS "e2e;browser" COST 30)
+endif()

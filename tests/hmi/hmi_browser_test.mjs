@@ -1,0 +1,126 @@
+// The operator page in a real browser (Playwright's playwright-core driving Debian's chromium,
+// headless): a simulated ball reaching PASSED is shown with its states, coverage and images; an
+// IN_DOUBT job is shown, the resolve action is refused for a token without the operator role
+// (the job service's PERMISSION_DENIED, shown in words) and accepted for the operator, whose
+// name then stands in the job's events; a POST without the CSRF token is refused. Screenshots
+// (1280 × 800) go to OUT_DIR.
+//
+//   node hmi_browser_test.mjs FIXTURE WORKDIR CA SERVER.pem SERVER.key INKCELL-HMI OUT_DIR
+import { spawn } from 'node:child_process';
+import { createInterface } from 'node:readline';
+import { mkdirSync } from 'node:fs';
+import { chromium } from 'playwright-core';
+
+const [fixture, workdir, ca, cert, key, hmi, outDir] = process.argv.slice(2);
+mkdirSync(outDir, { recursive: true });
+const t0 = Date.now();
+const log = (m) => console.log(`[${((Date.now() - t0) / 1000).toFixed(1)} s] ${m}`);
+let failures = 0;
+const check = (ok, what) => { console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`); if (!ok) failures++; };
+
+const child = spawn(fixture, [workdir, ca, cert, key, hmi], { stdio: ['pipe', 'pipe', 'inherit'] });
+const cell = await new Promise((resolve, reject) => {
+  const rl = createInterface({ input: child.stdout });
+  rl.once('line', (l) => resolve(JSON.parse(l)));
+  child.once('exit', (c) => reject(new Error(`fixture exited ${c} before it was ready`)));
+});
+log(`cell up, page at ${cell.url}`);
+
+const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: ['--no-sandbox'] });
+try {
+  const context = await browser.newContext({ ignoreHTTPSErrors: true, viewport: { width: 1280, height: 800 } });
+  const page = await context.newPage();
+  const shot = (name) => page.screenshot({ path: `${outDir}/${name}.png` });
+
+  async function login(token) {
+    await page.goto(cell.url);
+    await page.locator('#login-token').fill(token);
+    await page.locator('#login-button').click();
+    await page.locator('#app').waitFor({ state: 'visible' });
+  }
+  const row = (ball) => page.locator(`#jobs tbody tr[data-ball="${ball}"]`);
+
+  // Without a session the API refuses and the page asks for a token.
+  await page.goto(cell.url);
+  await page.locator('#login-token').waitFor({ state: 'visible' });
+  const anon = await page.evaluate(async () => (await fetch('/api/cell')).status);
+  check(anon === 401, `GET /api/cell without a session is 401 (got ${anon})`);
+  await page.locator('#login-token').fill('not-a-token-' + 'x'.repeat(40));
+  await page.locator('#login-button').click();
+  await page.locator('#who').filter({ hasText: 'login refused' }).waitFor();
+  check(true, 'an unknown token is refused at login');
+
+  // The MES token (no operator role): sees the cell.
+  await login(cell.mes_token);
+  await row(cell.doubt_ball).waitFor();
+  await shot('01-cell-running');
+  // The IN_DOUBT job; the MES token may not resolve it.
+  await row(cell.doubt_ball).click();
+  await page.locator('#detail-state').filter({ hasText: 'IN_DOUBT' }).waitFor();
+  const why = await page.locator('#detail-reason').textContent();
+  check(/an operator must/.test(why), `the reason in words: ${why}`);
+  await page.locator('#resolve-inked').selectOption('not-inked');
+  await page.locator('#resolve-note').fill('checked by hand: no ink');
+  await page.locator('#btn-resolve').click();
+  await page.locator('#confirm').waitFor({ state: 'visible' });
+  await page.locator('#btn-confirm').click();
+  await page.locator('#error').filter({ hasText: 'PERMISSION_DENIED' }).waitFor();
+  check(true, `refused without the operator role: ${await page.locator('#error').textContent()}`);
+  await shot('03-resolve-refused-for-mes');
+  check((await page.locator('#detail-state').textContent()) === 'IN_DOUBT', 'the job stays IN_DOUBT');
+
+  // A POST without the CSRF token is refused, whoever sends it.
+  const csrf = await page.evaluate(async (id) => (await fetch('/api/resolve', {
+    method: 'POST', headers: { 'Content-Type': 'application/json' },
+    body: JSON.stringify({ job_id: id, inked: false }) })).status,
+    await page.locator('#detail-id').textContent());
+  check(csrf === 403, `POST /api/resolve without X-CSRF-Token is 403 (got ${csrf})`);
+
+  // The operator resolves it, after confirming.
+  await page.locator('#logout-button').click();
+  await login(cell.operator_token);
+  await row(cell.doubt_ball).click();
+  await page.locator('#detail-state').filter({ hasText: 'IN_DOUBT' }).waitFor();
+  await page.locator('#resolve-inked').selectOption('not-inked');
+  await page.locator('#resolve-note').fill('checked by hand: no ink');
+  await page.locator('#btn-resolve').click();
+  await page.locator('#confirm').waitFor({ state: 'visible' });
+  await shot('04-resolve-confirm');
+  await page.locator('#btn-confirm').click();
+  await page.locator('#message').filter({ hasText: 'is now FAILED' }).waitFor();
+  await page.locator('#detail-state').filter({ hasText: 'FAILED' }).waitFor();
+  const last = await page.locator('#events tbody tr').last().locator('td').nth(3).textContent();
+  check(/not inked .* by shift-lead \(operator\) from .*via inkcell-hmi from 127\.0\.0\.1: checked by hand: no ink/.test(last),
+        `the audit trail names who, from where and why: ${last}`);
+  await shot('05-resolved-by-operator');
+
+  // Meanwhile the ball went through the cell (seen with the operator's session).
+  // Until the ball rests; anything but PASSED fails the test with the job's reason.
+  await row(cell.ball).locator('td.state-PASSED, td.state-FAILED, td.state-REJECTED').waitFor({ timeout: 90_000 });
+  const rested = await row(cell.ball).locator('td').nth(1).textContent();
+  if (rested !== 'PASSED') {
+    throw new Error(`${cell.ball} ended ${rested}: ${await row(cell.ball).locator('td').nth(5).textContent()}`);
+  }
+  log(`${cell.ball} PASSED on the page`);
+  await row(cell.ball).click();
+  await page.locator('#detail-state').filter({ hasText: 'PASSED' }).waitFor();
+  await page.locator('#events tbody tr').nth(6).waitFor();
+  const states = await page.locator('#events tbody tr td:nth-child(3)').allTextContents();
+  check(JSON.stringify(states) === JSON.stringify(['REGISTERED', 'SCANNED', 'PLANNED', 'EXECUTING', 'EXECUTED', 'INSPECTED', 'PASSED']),
+        `the passed ball's states in order: ${states.join(' → ')}`);
+  const coverage = await page.locator('#detail-coverage').textContent();
+  check(/%.*recipe: at least/.test(coverage), `coverage against the recipe: ${coverage}`);
+  await page.locator('#overlay img').waitFor({ state: 'visible' });
+  const overlayOk = await page.locator('#overlay img').evaluate((img) => img.complete && img.naturalWidth > 0);
+  check(overlayOk, 'the inspection overlay image is shown');
+  const previewShown = await page.locator('#preview').isVisible();
+  console.log(`     plan preview ${previewShown ? 'shown' : 'not in the job record'}`);
+  await shot('02-ball-passed');
+
+} finally {
+  await browser.close();
+  child.stdin.end();
+  await new Promise((r) => child.once('exit', r));
+}
+log(`${failures === 0 ? 'passed' : `${failures} check(s) failed`}; screenshots in ${outDir}`);
+process.exit(failures === 0 ? 0 : 1);
