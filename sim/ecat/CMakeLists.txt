@@ -9,6 +9,7 @@ add_library(inkcell_ecat_sim
   sdo_server.cc
   sdo_info.cc
   device_profiles.cc
+  esi_device.cc
   cia402_drive.cc
   drive_slave.cc
   io_slave.cc
@@ -16,7 +17,7 @@ add_library(inkcell_ecat_sim
   in_process_bus.cc
 )
 target_include_directories(inkcell_ecat_sim PUBLIC ${PROJECT_SOURCE_DIR})
-target_link_libraries(inkcell_ecat_sim PUBLIC inkcell_ethercat_wire inkcell_common
+target_link_libraries(inkcell_ecat_sim PUBLIC inkcell_ethercat_wire inkcell_ethercat_esi inkcell_common
   absl::status absl::statusor absl::strings Threads::Threads)
 
 # The simulator as the motion execution layer's --bus sim, for the programs that offer one.

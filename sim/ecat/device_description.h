@@ -35,6 +35,9 @@ struct EscIdentity {
   bool dc = false;                    ///< 0x0008 bit 2 (and bit 3, 64-bit); false: 0x0900.. read 0
   std::int64_t dc_port_delay_ns = 0;  ///< local clock offset against the chain's time
   bool outputs_in_safeop = false;     ///< LRW writes to SM2 counted (and taken) in SAFE-OP too
+  /// SDO download responses echo the request's bits 0–4 (reserved in a response) instead of
+  /// 0x60, as some slave stacks answer; a master checks the command specifier bits only.
+  bool sdo_reply_echoes_reserved_bits = false;
 };
 
 /// SII SyncM category: the use of a sync manager (ETG.2010 "SM type"), as the master decodes it.
@@ -101,6 +104,12 @@ struct DeviceDescription {
   std::vector<SiiPdo> rx_pdos;
   std::vector<SiiPdo> tx_pdos;
   std::vector<SiiDcMode> dc_modes;  ///< empty: no DC category (a slave without DC)
+  /// CiA 402 drives: the gear ratio 0x6091 (motor : shaft revolutions) that goes with the
+  /// encoder resolution 0x608F (counts per axis revolution / gear increments per motor
+  /// revolution); 0: the drive has neither object. With `feed_constant` also 0x6092 (counts per
+  /// axis revolution of user units per shaft revolution).
+  std::uint32_t gear_ratio = 1;
+  bool feed_constant = true;
 };
 
 }  // namespace inkcell::ecat_sim

@@ -23,6 +23,9 @@ DeviceDescription CompactDrive(int position) {
   d.esc.mbx_in_start = 0x1840;
   d.esc.mbx_in_size = 64;
   d.esc.outputs_in_safeop = true;
+  d.esc.sdo_reply_echoes_reserved_bits = true;
+  d.gear_ratio = 8;  // 0x608F = counts/rev ÷ 8 per motor revolution, 0x6091 = 8:1, no 0x6092
+  d.feed_constant = false;
   d.order = "IC-CSP-2";
   d.coe_details = coe_details::kSdo | coe_details::kSdoInfo;  // PDOs neither assignable nor
                                                               // configurable

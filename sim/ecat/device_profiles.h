@@ -8,7 +8,9 @@
 //                  SM3 0x1180 (10 bytes), configurable PDOs, 0x60F4 mapped, DC (the default)
 //   compact-drive  inkcell compact CSP drive (product 0x00402002): mailbox 0x1800/0x1840 × 64,
 //                  SM2 0x1000 (6 bytes), SM3 0x1200 (6 bytes), fixed PDOs without 0x60F4,
-//                  outputs counted in SAFE-OP, DC
+//                  outputs counted in SAFE-OP, SDO download responses with the request's
+//                  reserved bits echoed (0x63 for 0x23), a gear of 8:1 in 0x6091 and no
+//                  feed constant 0x6092, DC
 //   valve-io       inkcell valve I/O: no mailbox, no DC, SM2 0x1000 / SM3 0x1080 of 1 byte
 //                  (the default I/O slave)
 //   terminal-io    inkcell valve terminal (product 0x00001002): no mailbox, no DC, process data

@@ -112,19 +112,20 @@ TEST(DeviceProfilesTest, CompactDriveFromItsSiiAddresses) {
       Mailbox(bus, e::coe::kSdoRequest, e::SdoUploadRequest(e::obj::kTxPdoMap, 0));
   ASSERT_EQ(r.size(), 1u);
   EXPECT_EQ(r[0].sdo[4], 2) << "statusword + position actual";
-  // SDO Information: the OD list (2 + 26 × 2 bytes) does not fit one 64-byte mailbox message.
+  // SDO Information: the OD list (2 + 28 × 2 bytes) does not fit one 64-byte mailbox message.
   r = Mailbox(bus, sdo_info::kCoeService, {0x01, 0, 0, 0, 0x01, 0x00});
   ASSERT_EQ(r.size(), 2u);
   EXPECT_EQ(r[0].sdo[0], 0x82) << "incomplete";
   EXPECT_EQ(e::GetU16(r[0].sdo.data() + 2), 1) << "one fragment left";
   EXPECT_EQ(r[1].sdo[0], 0x02);
   EXPECT_EQ(e::GetU16(r[1].sdo.data() + 2), 0);
-  EXPECT_EQ(r[0].sdo.size() - 4 + r[1].sdo.size() - 4, 2u + 2u * 26u);
+  EXPECT_EQ(r[0].sdo.size() - 4 + r[1].sdo.size() - 4, 2u + 2u * 28u);
   // Mode CSP, process data at SM2 0x1000 (6 bytes) and SM3 0x1200 (6 bytes).
   r = Mailbox(bus, e::coe::kSdoRequest,
               e::SdoDownloadExpedited(e::obj::kModesOfOperation, 0, Bytes{8}));
   ASSERT_EQ(r.size(), 1u);
-  EXPECT_EQ(r[0].sdo[0], e::sdo::kDownloadResponse);
+  // The compact drive echoes the request's reserved bits (0x2F → 0x6F): the specifier is 3.
+  EXPECT_EQ(r[0].sdo[0], e::sdo::kDownloadResponse | 0x0F);
   ConfigureProcessData(bus, 2, 0x1000, 6, e::sm::kOutputs, 0x1200, 6, e::sm::kInputs);
   EXPECT_EQ(bus.RequestState(Station(0), 0x04).first, 0x04);
   Bytes image(12, 0);

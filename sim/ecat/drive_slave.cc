@@ -20,6 +20,9 @@ namespace {
 constexpr std::uint16_t kAxisName = 0x2000;
 constexpr std::uint16_t kQuickStopDecel = 0x6085;
 constexpr std::uint16_t kSupportedModes = 0x6502;
+constexpr std::uint16_t kEncoderResolution = 0x608F;
+constexpr std::uint16_t kGearRatio = 0x6091;
+constexpr std::uint16_t kFeedConstant = 0x6092;
 constexpr std::uint16_t kIdentity = 0x1018;
 constexpr std::uint16_t kDeviceName = 0x1008;
 constexpr std::uint16_t kSoftwareVersion = 0x100A;
@@ -274,6 +277,25 @@ void DriveSlave::BuildDictionary(const SimOptions& o, const DeviceDescription& d
     od_.AddInt(obj::kFollowingErrorActual, 0, T::kI32, A::kReadOnly, 0, OdPdo::kTx);
   }
   od_.AddInt(kSupportedModes, 0, T::kU32, A::kReadOnly, 0x80);  // bit 7: CSP
+  if (d.gear_ratio > 0) {  // scaling: position encoder resolution, gear ratio, feed constant
+    od_.AddInt(kEncoderResolution, 0, T::kU8, A::kReadOnly, 2);
+    od_.AddInt(kEncoderResolution, 1, T::kU32, A::kReadOnly, o.counts_per_rev / d.gear_ratio);
+    od_.AddInt(kEncoderResolution, 2, T::kU32, A::kReadOnly, 1);
+    od_.AddInt(kGearRatio, 0, T::kU8, A::kReadOnly, 2);
+    od_.AddInt(kGearRatio, 1, T::kU32, A::kReadOnly, d.gear_ratio);
+    od_.AddInt(kGearRatio, 2, T::kU32, A::kReadOnly, 1);
+    if (d.feed_constant) {
+      od_.AddInt(kFeedConstant, 0, T::kU8, A::kReadOnly, 2);
+      od_.AddInt(kFeedConstant, 1, T::kU32, A::kReadOnly, o.counts_per_rev);
+      od_.AddInt(kFeedConstant, 2, T::kU32, A::kReadOnly, 1);
+    }
+  }
+  for (const SiiDcMode& m : d.dc_modes) {
+    if (m.assign_activate & 0x0200) {
+      sync_activation_ = static_cast<std::uint8_t>((m.assign_activate >> 8) & 0x07);
+      break;
+    }
+  }
   DescribeObjects();
 }
 
@@ -313,6 +335,9 @@ void DriveSlave::DescribeObjects() {
       {obj::kInterpolationPeriod, "Interpolation time period", C::kRecord, 0},
       {obj::kFollowingErrorActual, "Following error actual value", C::kVar, 0},
       {kSupportedModes, "Supported drive modes", C::kVar, 0},
+      {kEncoderResolution, "Position encoder resolution", C::kArray, 0},
+      {kGearRatio, "Gear ratio", C::kArray, 0},
+      {kFeedConstant, "Feed constant", C::kArray, 0},
   };
   for (const Object& o : kObjects) od_.Describe(o.index, o.name, o.code, o.data_type);
   struct Entry {
@@ -407,7 +432,9 @@ std::uint16_t DriveSlave::CheckTransition(e::AlState from, e::AlState to) {
     const std::int64_t mode = od_.GetInt(obj::kSyncOutput, 1);
     std::uint8_t cyc[4];
     std::copy_n(Memory(e::reg::kDcSync0Cycle), 4, cyc);
-    const std::uint8_t need = mode == kSyncDc0 ? 0x03 : 0x07;  // cyclic + SYNC0 (+ SYNC1)
+    // Cyclic + SYNC0 (+ SYNC1): what the device's SYNC0 operation mode assigns.
+    const std::uint8_t need =
+        static_cast<std::uint8_t>(mode == kSyncDc0 ? sync_activation_ : sync_activation_ | 0x07);
     if (mode != kSyncFreeRun && mode != kSyncSm &&
         ((*Memory(e::reg::kDcActivation) & need) != need || e::GetU32(cyc) == 0)) {
       return e::al_code::kInvalidDcSync;
@@ -535,6 +562,10 @@ void DriveSlave::OnMailbox(std::span<const std::uint8_t> message) {
   last_request_.assign(request.begin(), request.end());
   std::vector<std::uint8_t> sdo = sdo_.Handle(req->sdo, al_state());
   if (sdo.empty()) return;  // client abort
+  if (identity().sdo_reply_echoes_reserved_bits && !req->sdo.empty() &&
+      e::sdo::Ccs(req->sdo[0]) == e::sdo::kCcsDownloadInit && sdo[0] == e::sdo::kDownloadResponse) {
+    sdo[0] = static_cast<std::uint8_t>(sdo[0] | (req->sdo[0] & 0x1F));
+  }
   e::CoeMailbox resp;
   resp.address = station_address();
   reply_counter_ = static_cast<std::uint8_t>(reply_counter_ % 7 + 1);

@@ -86,6 +86,7 @@ class DriveSlave : public EmulatedEsc {
 
   int position_;
   std::int64_t default_cycle_ns_;
+  std::uint8_t sync_activation_ = 0x03;  // 0x0981 bits SYNC0 needs (AssignActivate >> 8)
   ObjectDictionary od_;
   SdoServer sdo_;
   Cia402Drive model_;

@@ -1,6 +1,8 @@
 #include "sim/ecat/esc.h"
 
 #include <algorithm>
+#include <array>
+#include <cmath>
 
 #include "sim/ecat/sii_image.h"
 
@@ -39,6 +41,11 @@ EmulatedEsc::EmulatedEsc(const DeviceDescription& description)
   }
   e::PutU16(&mem_[e::reg::kWatchdogDivider], 2498);      // 100 µs at 25 MHz
   e::PutU16(&mem_[e::reg::kWatchdogProcessData], 1000);  // × 1000 = 100 ms
+  // Time control loop defaults (ESC datasheets).
+  e::PutU16(&mem_[e::reg::kDcSpeedCounterStart], 0x1000);
+  mem_[e::reg::kDcTimeFilterDepth] = 0x04;
+  mem_[e::reg::kDcSpeedFilterDepth] = 0x0C;
+  local_ns_ = static_cast<double>(identity_.dc_port_delay_ns);
   RefreshReadOnly();
 }
 
@@ -62,8 +69,58 @@ std::int64_t EmulatedEsc::WatchdogTimeNs() const {
   return (divider + 2) * 40 * count;
 }
 
-std::int64_t EmulatedEsc::LocalTime() const {
-  return now_ns_ + ports_.port0_arrival_ns + identity_.dc_port_delay_ns;
+std::int64_t EmulatedEsc::LocalTime() {
+  const std::int64_t t = now_ns_ + ports_.port0_arrival_ns;
+  if (t > chain_ref_ns_) {
+    const double dt = static_cast<double>(t - chain_ref_ns_);
+    const std::uint16_t start =
+        std::max<std::uint16_t>(0x80, e::GetU16(&mem_[e::reg::kDcSpeedCounterStart]));
+    // What is left of the measured difference, at most 1 ns per `start` 10-ns ticks.
+    const double budget = dt / (10.0 * start);
+    const double step = std::clamp(pending_ns_, -budget, budget);
+    pending_ns_ -= step;
+    local_ns_ += dt * (1.0 + drift_ - speed_diff_) - step;
+    chain_ref_ns_ = t;
+  }
+  return static_cast<std::int64_t>(std::llround(local_ns_));
+}
+
+std::int64_t EmulatedEsc::SystemTimeAt(std::int64_t chain_ns) const {
+  const double dt = static_cast<double>(std::max<std::int64_t>(0, chain_ns - chain_ref_ns_));
+  const std::uint16_t start =
+      std::max<std::uint16_t>(0x80, e::GetU16(&mem_[e::reg::kDcSpeedCounterStart]));
+  const double budget = dt / (10.0 * start);
+  const double step = std::clamp(pending_ns_, -budget, budget);
+  return static_cast<std::int64_t>(
+             std::llround(local_ns_ + dt * (1.0 + drift_ - speed_diff_) - step)) +
+         static_cast<std::int64_t>(e::GetU64(&mem_[e::reg::kDcSystemTimeOffset]));
+}
+
+void EmulatedEsc::TimeControl(std::uint64_t received, std::size_t bytes) {
+  const std::uint64_t local_copy =
+      static_cast<std::uint64_t>(LocalTime()) + e::GetU64(&mem_[e::reg::kDcSystemTimeOffset]);
+  const std::uint64_t expected = received + e::GetU32(&mem_[e::reg::kDcSystemTimeDelay]);
+  // A 32-bit write compares the low 32 bits.
+  const std::int64_t d =
+      bytes >= 8 ? static_cast<std::int64_t>(local_copy - expected)
+                 : static_cast<std::int32_t>(static_cast<std::uint32_t>(local_copy - expected));
+  const std::uint16_t start =
+      std::max<std::uint16_t>(0x80, e::GetU16(&mem_[e::reg::kDcSpeedCounterStart]));
+  const int speed_depth = mem_[e::reg::kDcSpeedFilterDepth] & 0x0F;
+  const double rate = 1.0 / (10.0 * start);
+  const double step = rate / static_cast<double>(1 << std::max(0, speed_depth - 8));
+  const double limit = step * (start - 0x7F);
+  pending_ns_ = static_cast<double>(d);
+  speed_diff_ = std::clamp(speed_diff_ + (d > 0 ? step : d < 0 ? -step : 0.0), -limit, limit);
+  const int depth = mem_[e::reg::kDcTimeFilterDepth] & 0x0F;
+  filtered_diff_ns_ +=
+      (static_cast<double>(d) - filtered_diff_ns_) / static_cast<double>(1 << depth);
+  const double mag = std::min(std::abs(filtered_diff_ns_), 2147483647.0);
+  e::PutU32(&mem_[e::reg::kDcSystemTimeDifference], static_cast<std::uint32_t>(std::llround(mag)) |
+                                                        (filtered_diff_ns_ < 0 ? 0x80000000u : 0u));
+  e::PutU16(
+      &mem_[e::reg::kDcSpeedCounterDiff],
+      static_cast<std::uint16_t>(static_cast<std::int16_t>(std::llround(speed_diff_ / step))));
 }
 
 void EmulatedEsc::SetPorts(const EscPorts& ports) {
@@ -134,8 +191,31 @@ bool EmulatedEsc::Read(std::uint16_t address, std::span<std::uint8_t> data, bool
 bool EmulatedEsc::Write(std::uint16_t address, std::span<const std::uint8_t> data) {
   const std::uint32_t len =
       static_cast<std::uint32_t>(std::min<std::size_t>(data.size(), kMemBytes - address));
+  // Registers the ESC computes: the master's bytes there go to the time control loop.
+  const std::array<std::uint8_t, 4> diff_before = {
+      mem_[e::reg::kDcSystemTimeDifference], mem_[e::reg::kDcSystemTimeDifference + 1],
+      mem_[e::reg::kDcSystemTimeDifference + 2], mem_[e::reg::kDcSystemTimeDifference + 3]};
+  const std::array<std::uint8_t, 2> speed_before = {mem_[e::reg::kDcSpeedCounterDiff],
+                                                    mem_[e::reg::kDcSpeedCounterDiff + 1]};
   for (std::uint32_t i = 0; i < len; ++i) {
     if (identity_.dc || !InDcRange(address + i)) mem_[address + i] = data[i];
+  }
+  std::copy(diff_before.begin(), diff_before.end(), &mem_[e::reg::kDcSystemTimeDifference]);
+  std::copy(speed_before.begin(), speed_before.end(), &mem_[e::reg::kDcSpeedCounterDiff]);
+  if (identity_.dc && address == e::reg::kDcSystemTime && len >= 4) {
+    std::uint64_t received = 0;
+    for (std::uint32_t i = 0; i < std::min<std::uint32_t>(len, 8); ++i) {
+      received |= static_cast<std::uint64_t>(data[i]) << (8 * i);
+    }
+    TimeControl(received, len);
+  }
+  if (identity_.dc && Overlaps(address, len, e::reg::kDcSpeedCounterStart, 2)) {
+    speed_diff_ = 0.0;  // a new start value: the learnt difference is reset
+    e::PutU16(&mem_[e::reg::kDcSpeedCounterDiff], 0);
+  }
+  if (identity_.dc && Overlaps(address, len, e::reg::kDcSystemTimeOffset, 8)) {
+    pending_ns_ = 0.0;  // a new offset: the old difference no longer applies
+    filtered_diff_ns_ = 0.0;
   }
   RefreshReadOnly();
   if (Overlaps(address, len, e::reg::kAlControl, 1)) {

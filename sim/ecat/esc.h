@@ -7,7 +7,9 @@
 // empties it; toggling the repeat request 0x080E bit 1 puts the last message read back into
 // SM1 and is acknowledged in 0x080F bit 1), FMMUs for logical addressing, DC registers with a local
 // clock and receive-time latches that see the frame's propagation through the chain (an ESC without
-// DC reads 0x0900– 0x09FF as 0 and ignores writes there, the working counter still counting), DL
+// DC reads 0x0900– 0x09FF as 0 and ignores writes there, the working counter still counting), a
+// local oscillator with a frequency error (SetClockDrift) and the time control loop that makes
+// the system time follow the reference clock's (below), DL
 // status and port descriptor per port for the ESC's place in the chain, and the SM2 output
 // watchdog. The device behind the ESC (a drive, an I/O module) derives from it and implements the
 // application hooks. SlaveChain routes datagrams to it.
@@ -15,6 +17,21 @@
 //   DeviceDescription d;  d.esc.product = 0x00402001;  d.esc.mailbox = true;
 //   MyDevice dev(d);                       // : public EmulatedEsc
 //   std::uint8_t b[2];  dev.Read(ethercat::reg::kAlStatus, b);   // AL status
+//
+// The time control loop (ETG.1000.4 and the ESC datasheets' "system time" section: registers
+// 0x0910 written with the reference clock's time, 0x092C the filtered difference, 0x0930 speed
+// counter start, 0x0932 speed counter difference, 0x0934/0x0935 filter depths). The datasheets
+// give the registers' meaning, not the filter's arithmetic; this is a model of it: each write
+// of the system time (a FRMW/ARMW passing) measures d = local copy − (received + 0x0928) and
+// (1) the ESC works d off by skipping or adding 1 ns every 0x0930 ticks of its 10 ns clock (at
+// most 1/(10 × start) ns per ns: 24.4 ppm at the default 0x1000), (2) it learns the drift: the
+// speed counter difference moves one step (1/16 of that rate at the default speed filter depth
+// 12) in the direction of d on every write, within ±(start − 0x7F) steps, and is applied all
+// the time; (3) 0x092C shows d averaged over 2^depth writes (depth 0x0934, default 4), sign in
+// bit 31. A write of 0x0930 resets the learnt difference. So after many writes close together
+// (static drift compensation) the learnt difference matches the oscillator's error, and the
+// cyclic writes then keep |d| to a few ns; without them d starts at the drift accumulated since
+// the offsets were written and shrinks as the difference is learnt.
 #pragma once
 
 #include <cstdint>
@@ -75,6 +92,11 @@ class EmulatedEsc {
 
   /// The chain's time for the following accesses (DC local clock, watchdog), ns.
   void SetTime(std::int64_t now_ns) { now_ns_ = now_ns; }
+  /// Frequency error of the local DC oscillator, ppm (see the DC comment below).
+  void SetClockDrift(double ppm) { drift_ = ppm * 1e-6; }
+  /// The system time (local time + 0x0920) this ESC has at chain time `chain_ns` (no earlier
+  /// than its last access): what a test compares across slaves for the true sync error.
+  std::int64_t SystemTimeAt(std::int64_t chain_ns) const;
   /// The ESC's place in the chain: DL status 0x0110 per port and the DC receive times.
   void SetPorts(const EscPorts& ports);
 
@@ -154,8 +176,10 @@ class EmulatedEsc {
   bool Overlaps(std::uint32_t a, std::uint32_t n, std::uint32_t b, std::uint32_t m) const {
     return a < b + m && b < a + n;
   }
-  /// DC local time when the current frame passes port 0.
-  std::int64_t LocalTime() const;
+  /// DC local time when the current frame passes port 0 (advances the local clock to then).
+  std::int64_t LocalTime();
+  /// The time control loop for a write of the system time (`received`, `bytes` ≥ 4 of it).
+  void TimeControl(std::uint64_t received, std::size_t bytes);
   bool InProcessDataSm(std::uint32_t address) const;
   static bool InDcRange(std::uint32_t address) { return address >= 0x0900 && address < 0x0A00; }
 
@@ -177,6 +201,14 @@ class EmulatedEsc {
   std::uint8_t sm_pdi_control_[4] = {};       // 0x0807 + 8n, read-only for the master
   bool outputs_valid_ = false;
   std::int64_t last_output_write_ns_ = 0;
+  // DC local clock: local_ns_ at chain time chain_ref_ns_, running at 1 + drift_ − the loop's
+  // learnt correction speed_diff_, minus what is left of the measured difference (pending_ns_).
+  double drift_ = 0.0;
+  double local_ns_ = 0.0;
+  std::int64_t chain_ref_ns_ = 0;
+  double speed_diff_ = 0.0;
+  double pending_ns_ = 0.0;
+  double filtered_diff_ns_ = 0.0;
 };
 
 }  // namespace inkcell::ecat_sim

@@ -62,6 +62,9 @@ class InProcessBus {
   SimStats Stats() const { return chain_->Stats(); }
   /// Frames the master has sent, dropped ones included.
   std::int64_t frames_sent() const;
+  /// The simulated chain (tests: its slaves' clocks and registers), to be read between frames:
+  /// frames are processed in the sender's thread.
+  SlaveChain& chain() { return *chain_; }
 
  private:
   InProcessBus() = default;

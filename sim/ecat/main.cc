@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/command_line.h"
 #include "common/file_util.h"
@@ -48,7 +49,11 @@ ABSL_FLAG(std::vector<std::string>, profile, {},
           "device profile of the slave at a 1-based chain position, POSITION=PROFILE, repeatable "
           "(or A,B): csp-drive (default drive), compact-drive (mailbox 0x1800/0x1840 x 64, SM2 "
           "0x1000, SM3 0x1200, fixed PDOs without 0x60F4), valve-io (default I/O), terminal-io "
-          "(no mailbox, process data on SM0 0x0F00 / SM1 0x1000)");
+          "(no mailbox, process data on SM0 0x0F00 / SM1 0x1000), or esi:FILE[#PRODUCT/REVISION] "
+          "for a device from an ESI (ETG.2000 XML) file");
+ABSL_FLAG(std::vector<std::string>, dc_drift_ppm, {},
+          "frequency error of each slave's DC clock, ppm, one per slave (e.g. 0,40,-25,...): the "
+          "slaves' time control loops must follow the reference clock");
 ABSL_FLAG(std::string, stats, "",
           "write JSON stats on exit (frames, LRWs, per-drive final position, max following "
           "error, valve transitions/cycles, faults, AL states)");
@@ -119,6 +124,11 @@ int main(int argc, char** argv) {
     if (absl::Status s = inkcell::ecat_sim::ParseProfileSpec(spec, o); !s.ok()) {
       return Usage(std::string(s.message()));
     }
+  }
+  for (const std::string& ppm : absl::GetFlag(FLAGS_dc_drift_ppm)) {
+    double v = 0;
+    if (!absl::SimpleAtod(ppm, &v)) return Usage(absl::StrCat("--dc_drift_ppm: '", ppm, "'"));
+    o.dc_drift_ppm.push_back(v);
   }
   absl::StatusOr<std::unique_ptr<inkcell::ecat_sim::SlaveChain>> chain =
       inkcell::ecat_sim::SlaveChain::Create(o);

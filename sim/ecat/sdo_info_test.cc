@@ -57,15 +57,15 @@ Bytes Cat(Bytes a, const Bytes& b) {
 Bytes Text(const std::string& s) { return Bytes(s.begin(), s.end()); }
 
 const std::vector<std::uint16_t> kAllObjects = {
-    0x1000, 0x1008, 0x100A, 0x1018, 0x1600, 0x1A00, 0x1C00, 0x1C12, 0x1C13,
-    0x1C32, 0x2000, 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064,
-    0x6065, 0x6066, 0x607A, 0x607D, 0x607F, 0x6085, 0x60C2, 0x60F4, 0x6502};
+    0x1000, 0x1008, 0x100A, 0x1018, 0x1600, 0x1A00, 0x1C00, 0x1C12, 0x1C13, 0x1C32,
+    0x2000, 0x603F, 0x6040, 0x6041, 0x605A, 0x6060, 0x6061, 0x6064, 0x6065, 0x6066,
+    0x607A, 0x607D, 0x607F, 0x6085, 0x608F, 0x6091, 0x6092, 0x60C2, 0x60F4, 0x6502};
 
 TEST_F(SdoInfoTest, OdListCountsAndAllObjects) {
   std::vector<Bytes> r = Ask({0x01, 0, 0, 0, 0x00, 0x00});
   ASSERT_EQ(r.size(), 1u);
-  EXPECT_EQ(r[0], Cat(Header(0x02, 0), {0, 0, 27, 0, 3, 0, 5, 0, 0, 0, 0, 0}))
-      << "27 objects, 3 RxPDO-mappable, 5 TxPDO-mappable, no backup or startup lists";
+  EXPECT_EQ(r[0], Cat(Header(0x02, 0), {0, 0, 30, 0, 3, 0, 5, 0, 0, 0, 0, 0}))
+      << "30 objects, 3 RxPDO-mappable, 5 TxPDO-mappable, no backup or startup lists";
   r = Ask({0x01, 0, 0, 0, 0x01, 0x00});
   ASSERT_EQ(r.size(), 1u);
   Bytes want = Cat(Header(0x02, 0), {1, 0});
@@ -115,7 +115,7 @@ TEST_F(SdoInfoTest, ErrorsAreSdoInfoErrorRequests) {
 }
 
 TEST_F(SdoInfoTest, LongRepliesComeInFragmentsCountingDown) {
-  // 56 bytes of list (type + 27 indexes) in fragments of 16 data bytes: 4 fragments.
+  // 62 bytes of list (type + 30 indexes) in fragments of 16 data bytes: 4 fragments.
   const std::vector<Bytes> f = SdoInfoReply(chain_->drive(0).od(), Bytes{0x01, 0, 0, 0, 1, 0}, 20);
   ASSERT_EQ(f.size(), 4u);
   Bytes joined;
@@ -124,10 +124,10 @@ TEST_F(SdoInfoTest, LongRepliesComeInFragmentsCountingDown) {
     EXPECT_EQ(f[k][0], last ? 0x02 : 0x82) << "incomplete bit on all but the last";
     EXPECT_EQ(f[k][1], 0);
     EXPECT_EQ(e::GetU16(f[k].data() + 2), 3 - k) << "fragments left";
-    EXPECT_EQ(f[k].size(), last ? 4u + 8u : 20u);
+    EXPECT_EQ(f[k].size(), last ? 4u + 14u : 20u);
     joined.insert(joined.end(), f[k].begin() + 4, f[k].end());
   }
-  ASSERT_EQ(joined.size(), 56u);
+  ASSERT_EQ(joined.size(), 62u);
   EXPECT_EQ(e::GetU16(joined.data()), 1) << "the list type, in the first fragment only";
   for (std::size_t i = 0; i < kAllObjects.size(); ++i) {
     EXPECT_EQ(e::GetU16(joined.data() + 2 + 2 * i), kAllObjects[i]);

@@ -108,7 +108,8 @@ TEST(SiiDrivenBringUpTest, MixedProfilesComeUpFromTheirSiiAlone) {
                          e::SdoDownloadExpedited(e::obj::kModesOfOperation, 0, Bytes{8}),
                          s.mailbox);
       ASSERT_EQ(r.size(), 1u);
-      EXPECT_EQ(r[0].sdo[0], e::sdo::kDownloadResponse);
+      // The command specifier (bits 5–7); the compact drive echoes the reserved bits 0–4.
+      EXPECT_EQ(e::sdo::Ccs(r[0].sdo[0]), e::sdo::Ccs(e::sdo::kDownloadResponse));
     }
   }
   // Process data SMs and FMMUs: all outputs first, then all inputs, in chain order.

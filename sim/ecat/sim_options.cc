@@ -3,9 +3,11 @@
 #include <cmath>
 #include <numbers>
 
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
+#include "absl/strings/strip.h"
 
 namespace inkcell::ecat_sim {
 
@@ -100,7 +102,36 @@ absl::Status ParseProfileSpec(absl::string_view text, SimOptions& options) {
         "profile \"", text.substr(0, 64), "\": expected POSITION=PROFILE with POSITION in 1..",
         options.drives + options.io));
   }
-  absl::StatusOr<DeviceProfile> p = ParseDeviceProfile(text.substr(eq + 1));
+  const absl::string_view value = text.substr(eq + 1);
+  if (absl::StartsWith(value, "esi:")) {
+    SimOptions::EsiSlave e;
+    e.position = position - 1;
+    absl::string_view path = value.substr(4);
+    if (const std::size_t hash = path.rfind('#'); hash != absl::string_view::npos) {
+      const absl::string_view which = path.substr(hash + 1);
+      path = path.substr(0, hash);
+      const std::size_t slash = which.find('/');
+      auto number = [](absl::string_view t, std::uint32_t& out) {
+        if (absl::ConsumePrefix(&t, "0x") || absl::ConsumePrefix(&t, "0X")) {
+          return absl::SimpleHexAtoi(t, &out);
+        }
+        return absl::SimpleAtoi(t, &out);
+      };
+      if (slash == absl::string_view::npos || !number(which.substr(0, slash), e.product) ||
+          !number(which.substr(slash + 1), e.revision)) {
+        return absl::InvalidArgumentError(absl::StrCat("profile \"", text.substr(0, 128),
+                                                       "\": expected esi:FILE#PRODUCT/REVISION"));
+      }
+    }
+    if (path.empty()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("profile \"", text.substr(0, 128), "\": esi: needs a file"));
+    }
+    e.path = std::string(path);
+    options.esi_slaves.push_back(std::move(e));
+    return absl::OkStatus();
+  }
+  absl::StatusOr<DeviceProfile> p = ParseDeviceProfile(value);
   if (!p.ok()) return p.status();
   for (int i = static_cast<int>(options.profiles.size()); i < options.drives + options.io; ++i) {
     options.profiles.push_back(options.ProfileAt(i));
@@ -162,6 +193,25 @@ absl::Status SimOptions::Validate() const {
       return bad(absl::StrCat("profiles[", i + 1, "]"), DeviceProfileName(profiles[i]),
                  drive_position ? "a drive position needs a drive profile"
                                 : "an I/O position needs an I/O profile");
+    }
+  }
+  std::vector<bool> esi_at(static_cast<std::size_t>(drives + io), false);
+  for (const EsiSlave& e : esi_slaves) {
+    if (e.position < 0 || e.position >= drives + io ||
+        esi_at[static_cast<std::size_t>(e.position)]) {
+      return bad("esi_slaves position", e.position + 1,
+                 absl::StrCat("must be in 1..", drives + io, " and given once"));
+    }
+    esi_at[static_cast<std::size_t>(e.position)] = true;
+    if (e.path.empty()) return bad("esi_slaves path", "\"\"", "needs a file");
+  }
+  if (!dc_drift_ppm.empty() && dc_drift_ppm.size() != static_cast<std::size_t>(drives + io)) {
+    return bad("dc_drift_ppm", absl::StrCat(dc_drift_ppm.size(), " values"),
+               absl::StrCat("needs one per slave (", drives + io, ")"));
+  }
+  for (double ppm : dc_drift_ppm) {
+    if (!(std::isfinite(ppm) && std::abs(ppm) <= 1000.0)) {
+      return bad("dc_drift_ppm", ppm, "must be within ±1000 ppm");
     }
   }
   if (dc_hop_delay_ns < 0 || dc_hop_delay_ns > 100000) {

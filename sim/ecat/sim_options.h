@@ -46,8 +46,9 @@ struct FaultSpec {
 absl::StatusOr<FaultSpec> ParseFaultSpec(absl::string_view text);
 
 /// Parses "POSITION=PROFILE" (1-based chain position, e.g. "3=compact-drive") into `options`
-/// (profiles filled with the defaults up to the chain's size). INVALID_ARGUMENT when it does not
-/// parse; ranges are checked by Validate().
+/// (profiles filled with the defaults up to the chain's size), or "POSITION=esi:FILE" /
+/// "POSITION=esi:FILE#PRODUCT/REVISION" (hex or decimal) for a device from an ESI file
+/// (esi_slaves). INVALID_ARGUMENT when it does not parse; ranges are checked by Validate().
 struct SimOptions;
 absl::Status ParseProfileSpec(absl::string_view text, SimOptions& options);
 
@@ -92,10 +93,24 @@ struct SimOptions {
   std::vector<DeviceProfile> profiles;
   /// The profile of the slave at 0-based chain `position`.
   DeviceProfile ProfileAt(int position) const;
+  /// A slave described by an ESI file instead of a profile (esi_device.h): the file and, when it
+  /// describes several devices, the product and revision of the one (0/0: its only device).
+  struct EsiSlave {
+    int position = 0;  ///< 0-based chain position
+    std::string path;
+    std::uint32_t product = 0, revision = 0;
+  };
+  std::vector<EsiSlave> esi_slaves;
+  /// Frequency error of each slave's local DC oscillator, ppm (one per slave, or empty: all
+  /// exact): the local time runs (1 + ppm · 10⁻⁶) times as fast as the chain's, so without the
+  /// time control loop (0x0930..0x0935, esc.h) the system times of the slaves drift apart.
+  std::vector<double> dc_drift_ppm;
 
   /// INVALID_ARGUMENT naming the field and value: drives 0..64, io 0..8, at least one slave,
   /// drop_rate in [0, 1), counts_per_rev 2..2^30, dc_hop_delay_ns in [0, 100 µs],
   /// profiles empty or one per slave with drive profiles on the drives' positions,
+  /// esi_slaves at distinct positions of the chain with a path, dc_drift_ppm empty or one per
+  /// slave within ±1000 ppm,
   /// initial_position_rad empty or one per drive and finite, positive finite model parameters,
   /// default_cycle_ns in [10 µs, 1 s], and every fault's axis/slave in range (estop needs an I/O
   /// slave, delay 1..10000 ms, at_lrw >= 0).

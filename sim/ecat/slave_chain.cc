@@ -11,6 +11,7 @@
 #include "nlohmann/json.hpp"
 #include "sim/ecat/drive_slave.h"
 #include "sim/ecat/esc.h"
+#include "sim/ecat/esi_device.h"
 #include "sim/ecat/io_slave.h"
 
 namespace inkcell::ecat_sim {
@@ -30,19 +31,34 @@ std::int64_t SteadyNowNs() {
 
 absl::StatusOr<std::unique_ptr<SlaveChain>> SlaveChain::Create(const SimOptions& options) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
-  return std::unique_ptr<SlaveChain>(new SlaveChain(options));
+  std::vector<DeviceDescription> descriptions(
+      static_cast<std::size_t>(options.drives + options.io));
+  for (int i = 0; i < options.drives + options.io; ++i) {
+    descriptions[static_cast<std::size_t>(i)] = ProfileDescription(options.ProfileAt(i), i);
+  }
+  for (const SimOptions::EsiSlave& e : options.esi_slaves) {
+    absl::StatusOr<DeviceDescription> d = LoadEsiDescription(e, e.position < options.drives);
+    if (!d.ok()) return d.status();
+    descriptions[static_cast<std::size_t>(e.position)] = *std::move(d);
+  }
+  return std::unique_ptr<SlaveChain>(new SlaveChain(options, descriptions));
 }
 
-SlaveChain::SlaveChain(const SimOptions& options) : options_(options) {
+SlaveChain::SlaveChain(const SimOptions& options,
+                       const std::vector<DeviceDescription>& descriptions)
+    : options_(options) {
   for (int i = 0; i < options.drives; ++i) {
-    auto d = std::make_unique<DriveSlave>(i, options, ProfileDescription(options.ProfileAt(i), i));
+    auto d = std::make_unique<DriveSlave>(i, options, descriptions[static_cast<std::size_t>(i)]);
     drives_.push_back(d.get());
     slaves_.push_back(std::move(d));
   }
   for (int i = options.drives; i < options.drives + options.io; ++i) {
-    auto io = std::make_unique<IoSlave>(ProfileDescription(options.ProfileAt(i), i));
+    auto io = std::make_unique<IoSlave>(descriptions[static_cast<std::size_t>(i)]);
     ios_.push_back(io.get());
     slaves_.push_back(std::move(io));
+  }
+  for (std::size_t i = 0; i < options.dc_drift_ppm.size(); ++i) {
+    slaves_[i]->SetClockDrift(options.dc_drift_ppm[i]);
   }
   // A line: slave i sees the frame i hops after the master sent it; the last slave's closed port
   // 1 turns it round, so it comes back at port 1 of slave i after 2 (n − 1) − i hops.

@@ -144,7 +144,8 @@ class SlaveChain {
   int reply_delay_ms() const { return reply_delay_ms_; }
 
  private:
-  explicit SlaveChain(const SimOptions& options);
+  // `descriptions`: per position, the ESI device there (empty description = the profile's).
+  SlaveChain(const SimOptions& options, const std::vector<DeviceDescription>& descriptions);
   void ProcessDatagram(ethercat::Datagram& d);
   void BeforeLrw();  // counts the LRW, starts the fault clock, fires due faults
   void AfterLrw();   // one bus cycle for every slave

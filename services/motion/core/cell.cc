@@ -190,10 +190,20 @@ absl::StatusOr<std::vector<BusSlave>> BusFromJson(const json& j) {
   for (std::size_t i = 0; i < list.size(); ++i) {
     const json& e = list[i];
     const std::string f = absl::StrCat("bus.slaves[", i, "]");
-    INKCELL_RETURN_IF_ERROR(CheckObject(e, f, {"position", "role", "vendor", "product", "revision"},
-                                        {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
-                                         "estop_bit", "axis_name_object"}));
+    // With an ESI file the identity may come from it (a file of one device).
+    const bool esi = e.is_object() && e.contains("esi");
+    const bool identity_in_file =
+        !esi || e.contains("vendor") || e.contains("product") || e.contains("revision");
+    INKCELL_RETURN_IF_ERROR(
+        identity_in_file
+            ? CheckObject(e, f, {"position", "role", "vendor", "product", "revision"},
+                          {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit", "estop_bit",
+                           "axis_name_object", "esi"})
+            : CheckObject(e, f, {"position", "role"},
+                          {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit", "estop_bit",
+                           "axis_name_object", "esi"}));
     BusSlave b;
+    b.identity_in_file = identity_in_file;
     INKCELL_ASSIGN_OR_RETURN(int position, Int(e["position"], f + ".position"));
     if (position != static_cast<int>(i) + 1) {
       return absl::InvalidArgumentError(absl::StrCat("cell field '", f, ".position' = ", position,
@@ -219,9 +229,20 @@ absl::StatusOr<std::vector<BusSlave>> BusFromJson(const json& j) {
       return absl::InvalidArgumentError(
           absl::StrCat("cell field '", f, ".axis' is for role axis only"));
     }
-    INKCELL_ASSIGN_OR_RETURN(b.vendor, U32(e["vendor"], f + ".vendor"));
-    INKCELL_ASSIGN_OR_RETURN(b.product, U32(e["product"], f + ".product"));
-    INKCELL_ASSIGN_OR_RETURN(b.revision, U32(e["revision"], f + ".revision"));
+    if (b.identity_in_file) {
+      INKCELL_ASSIGN_OR_RETURN(b.vendor, U32(e["vendor"], f + ".vendor"));
+      INKCELL_ASSIGN_OR_RETURN(b.product, U32(e["product"], f + ".product"));
+      INKCELL_ASSIGN_OR_RETURN(b.revision, U32(e["revision"], f + ".revision"));
+    }
+    if (esi) {
+      const json& p = e["esi"];
+      if (!p.is_string() || p.get<std::string>().empty() || p.get<std::string>().size() > 4096) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("cell field '", f, ".esi' must be a file path (1..4096 bytes), got ",
+                         p.dump().substr(0, 64)));
+      }
+      b.esi = p.get<std::string>();
+    }
     if (e.contains("revision_mask")) {
       INKCELL_ASSIGN_OR_RETURN(b.revision_mask, U32(e["revision_mask"], f + ".revision_mask"));
     }
@@ -475,6 +496,13 @@ absl::StatusOr<Cell> LoadCell(const std::string& path) {
     return absl::Status(cell.status().code(),
                         absl::StrCat("cell file '", path, "': ", cell.status().message()));
   }
+  // ESI paths are relative to the cell file.
+  const std::size_t slash = path.rfind('/');
+  for (BusSlave& b : cell->bus) {
+    if (!b.esi.empty() && b.esi[0] != '/' && slash != std::string::npos) {
+      b.esi = path.substr(0, slash + 1) + b.esi;
+    }
+  }
   return cell;
 }
 
@@ -506,9 +534,12 @@ std::string CellToJson(const Cell& cell) {
       e["position"] = i + 1;
       e["role"] = kRoleNames[static_cast<int>(b.role)];
       if (b.role == BusSlave::Role::kAxis) e["axis"] = b.axis;
-      e["vendor"] = Hex(b.vendor);
-      e["product"] = Hex(b.product);
-      e["revision"] = Hex(b.revision);
+      if (!b.esi.empty()) e["esi"] = b.esi;
+      if (b.identity_in_file) {
+        e["vendor"] = Hex(b.vendor);
+        e["product"] = Hex(b.product);
+        e["revision"] = Hex(b.revision);
+      }
       e["revision_mask"] = Hex(b.revision_mask);
       for (const auto& [key, v] :
            {std::pair<const char*, const std::vector<std::uint32_t>*>{"rx_pdo", &b.rx_pdo},

@@ -60,6 +60,13 @@ struct BusSlave {
   int valve_bit = 0;                   ///< kValveIo: output bit of the ink valve
   int estop_bit = 0;                   ///< kValveIo / kEstopInput: input bit; -1 none
   std::uint16_t axis_name_object = 0;  ///< kAxis: vendor object for the axis name; 0 none
+  /// An ESI (ETG.2000 XML) file of the device, read at bring-up for what the entry does not
+  /// spell out: identity, PDO entries, AssignActivate. LoadCell makes a relative path relative
+  /// to the cell file. Empty: none.
+  std::string esi;
+  /// False when vendor/product/revision were left out because the ESI file gives them (its
+  /// only device); then they are 0 here.
+  bool identity_in_file = true;
   bool operator==(const BusSlave&) const = default;
 };
 
@@ -112,9 +119,10 @@ absl::StatusOr<Cell> LoadCell(const std::string& path);
 /// "valve_off_delay_s", "bus_cycle_s" (s), "home" (6 numbers, rad); optional "bus" {"slaves":
 /// [{"position": 1, "role": "axis"|"valve_io"|"estop_input", "axis": 1..7, "vendor",
 /// "product", "revision", optional "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
-/// "estop_bit", "axis_name_object"}]} — identities and PDO entries as numbers or "0x…" hex
-/// strings, positions 1, 2, … in order. Unknown keys at any level are INVALID_ARGUMENT so a
-/// typo cannot pass silently.
+/// "estop_bit", "axis_name_object", "esi"}]} — identities and PDO entries as numbers or "0x…" hex
+/// strings, positions 1, 2, … in order; with "esi" (an ESI file path) vendor/product/revision
+/// may all be left out for a file of one device. Unknown keys at any level are INVALID_ARGUMENT
+/// so a typo cannot pass silently.
 absl::StatusOr<Cell> CellFromJson(absl::string_view text);
 /// The JSON text CellFromJson reads (keys in the order above, doubles in shortest round-trip
 /// form, so CellFromJson(CellToJson(c)) reproduces c exactly).

@@ -49,14 +49,19 @@ add_library(inkcell_ethercat
   turntable_wrap.cc
   repeatability.cc
 )
-target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_motion absl::str_format)
+target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_ethercat_esi inkcell_motion
+  absl::str_format)
 
 # CiA 402 (pure), the clocks, and the master against the slave simulator in-process (in-memory
 # link; the synchronous bus on virtual time, one run on the wall clock to compare): ≈ 2 s.
 inkcell_test(NAME ethercat_master_test
-  SOURCES cia402_test.cc master_test.cc sii_test.cc profile_bringup_test.cc
+  SOURCES cia402_test.cc master_test.cc sii_test.cc profile_bringup_test.cc dc_sync_test.cc
+    esi_bringup_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
   TIMEOUT 60)
+if(TARGET ethercat_master_test)
+  target_compile_definitions(ethercat_master_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+endif()
 
 # The executor's pieces without a bus (stop texts against a bus that only answers the diagnostic
 # reads): options, counts and bus config, preflight, turntable wrap, the quintic move, stop

@@ -55,6 +55,9 @@ struct SlaveInfo {
   bool dc_reference = false;
   std::int64_t dc_delay_ns = 0;
   std::int64_t dc_offset_ns = 0;
+  /// System time difference (0x092C, signed: local copy − received) after the static drift
+  /// compensation; 0 for the reference and for slaves without DC.
+  std::int64_t dc_time_difference_ns = 0;
   SiiInfo sii;  ///< the SII header and categories as read (sii.h)
   bool has_coe() const { return (mailbox_protocols & 0x0004) != 0 && mailbox_out_bytes > 0; }
 };
@@ -92,6 +95,16 @@ struct ProcessImageLayout {
   std::uint16_t expected_wkc = 0;            ///< LRW in OP: 2 per output slave + 1 per input
 };
 
+/// SYNC0 (and SYNC1) of one slave, as the DC operation mode of its ESI/SII gives them.
+struct DcSyncSettings {
+  std::uint32_t cycle_ns = 1'000'000;  ///< SYNC0 cycle (0x09A0), ns
+  std::int32_t shift_ns = 0;           ///< SYNC0 start against the cycle boundary, ns
+  /// AssignActivate of the operation mode: low byte → 0x0980, high byte → 0x0981 (0x0300:
+  /// cyclic unit + SYNC0; 0x0700: + SYNC1).
+  std::uint16_t assign_activate = 0x0300;
+  std::uint32_t sync1_cycle_ns = 0;  ///< 0x09A4, written when AssignActivate enables SYNC1
+};
+
 /// AL state of one slave as read from 0x0130/0x0134.
 struct SlaveState {
   AlState state = AlState::kNone;
@@ -119,7 +132,9 @@ class EthercatBus {
 
   /// Resets the bus to INIT (with error acknowledge), counts the slaves, assigns station
   /// addresses, reads each slave's SII (identity, mailbox layout, categories), configures the
-  /// mailbox sync managers and measures the DC propagation delays (0x0928/0x0920 written).
+  /// mailbox sync managers, measures the DC propagation delays (0x0928/0x0920 written) and
+  /// lets every DC slave's time control loop lock onto the reference clock (static drift
+  /// compensation); from then on every cyclic frame distributes the reference clock.
   /// UNAVAILABLE when no slave answers or the link fails.
   virtual absl::StatusOr<std::vector<SlaveInfo>> Scan() = 0;
   /// Slaves found by the last Scan().
@@ -136,13 +151,16 @@ class EthercatBus {
                                                               std::uint8_t subindex) = 0;
 
   /// Programs SM2/SM3 and FMMU0 (outputs, write) / FMMU1 (inputs, read) of each slave in
-  /// `slaves` for one logical process image and returns the layout. Resets the expected WKC.
+  /// `slaves` for one logical process image, and the SM watchdog (0x0400/0x0420) of slaves
+  /// whose output SM has its watchdog enabled, and returns the layout. Resets the expected WKC.
   virtual absl::StatusOr<ProcessImageLayout> ConfigureProcessImage(
       std::span<const SlaveProcessData> slaves) = 0;
 
-  /// Minimal distributed clocks for `slave`: SYNC0 every `cycle_ns` starting a little ahead
-  /// of the slave's system time, shifted by `shift_ns` (0x0981 = 3 activates it).
-  virtual absl::Status ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int32_t shift_ns) = 0;
+  /// Distributed clocks for `slave`: SYNC0 every `settings.cycle_ns` from a cycle boundary a
+  /// little ahead of the reference clock's system time (the time base every DC slave follows),
+  /// shifted by `shift_ns`, activated with the device's AssignActivate (0x0980/0x0981).
+  /// INVALID_ARGUMENT for a zero cycle or an AssignActivate without cyclic unit + SYNC0.
+  virtual absl::Status ConfigureSync0(int slave, const DcSyncSettings& settings) = 0;
 
   /// Writes the AL control register of `slave` (or of all with kAllSlaves). `ack` sets the
   /// error acknowledge bit. Does not wait.

@@ -1,10 +1,13 @@
 #include "services/motion/ethercat/cell_bus.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/status_macros.h"
+#include "services/motion/ethercat/esi.h"
 #include "services/motion/ethercat/frame.h"
 #include "services/motion/ethercat/sdo_client.h"
 
@@ -376,6 +379,96 @@ absl::Status WaitForState(EthercatBus& bus, int slave, AlState state, absl::Dura
 
 namespace {
 
+// What the cell's ESI file of slave `i` gives its spec (see SlaveSpec::esi_file). Before the
+// scan: a wrong file is INVALID_ARGUMENT naming the bus entry and the file.
+absl::Status ApplyEsi(SlaveSpec& spec, int i) {
+  if (spec.esi_file.empty()) return absl::OkStatus();
+  const std::string f = absl::StrCat("bus.slaves[", i, "].esi");
+  absl::StatusOr<EsiFile> esi = LoadEsiFile(spec.esi_file);
+  if (!esi.ok()) {
+    return absl::Status(esi.status().code(), absl::StrCat(f, ": ", esi.status().message()));
+  }
+  const EsiDevice* d = nullptr;
+  if (spec.identity_from_esi) {
+    if (esi->devices.size() != 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(f, ": '", spec.esi_file, "' describes ", esi->devices.size(),
+                       " devices; give vendor, product and revision to choose one"));
+    }
+    d = &esi->devices[0];
+    spec.identity = {d->vendor, d->product, d->revision};
+  } else {
+    if (esi->vendor != spec.identity.vendor) {
+      return absl::InvalidArgumentError(absl::StrCat(f, ": '", spec.esi_file, "' is of vendor ",
+                                                     Hex8(esi->vendor), ", the entry names vendor ",
+                                                     Hex8(spec.identity.vendor)));
+    }
+    absl::StatusOr<const EsiDevice*> found =
+        esi->Find(spec.identity.product, spec.identity.revision, spec.revision_mask);
+    if (!found.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(f, ": '", spec.esi_file, "': ", found.status().message()));
+    }
+    d = *found;
+  }
+  if (spec.role == SlaveRole::kAxis) {
+    if (spec.rx_entries.empty()) spec.rx_entries = d->EntriesOf(true);
+    if (spec.tx_entries.empty()) spec.tx_entries = d->EntriesOf(false);
+  }
+  if (spec.assign_activate == 0) {
+    if (const SiiDcMode* m = d->Sync0Mode(); m != nullptr) {
+      spec.assign_activate = m->assign_activate;
+      spec.sync1_cycle_factor = m->sync1_cycle_factor;
+    }
+  }
+  return absl::OkStatus();
+}
+
+// SYNC0 settings of a DC drive: the cell's (ESI) AssignActivate, else the SII's SYNC0 mode, else
+// cyclic unit + SYNC0.
+DcSyncSettings SyncSettings(const SlaveSpec& spec, const SlaveInfo& s, std::uint32_t cycle_ns) {
+  DcSyncSettings d;
+  d.cycle_ns = cycle_ns;
+  std::int16_t sync1_factor = spec.sync1_cycle_factor;
+  if (spec.assign_activate != 0) {
+    d.assign_activate = spec.assign_activate;
+  } else {
+    for (const SiiDcMode& m : s.sii.dc_modes) {
+      if (m.assign_activate & 0x0200) {
+        d.assign_activate = m.assign_activate;
+        sync1_factor = m.sync1_cycle_factor;
+        break;
+      }
+    }
+  }
+  if (d.assign_activate & 0x0400) {
+    d.sync1_cycle_ns = cycle_ns * static_cast<std::uint32_t>(std::max<int>(1, sync1_factor));
+  }
+  return d;
+}
+
+// Counts per radian from 0x608F (encoder increments / motor revolutions), 0x6091 (motor / shaft
+// revolutions) and 0x6092 (feed in user units / shaft revolutions); 0 when the drive has none.
+absl::StatusOr<double> DriveCountsPerRad(EthercatBus& bus, int slave) {
+  auto ratio = [&](std::uint16_t index) -> absl::StatusOr<double> {
+    absl::StatusOr<std::uint32_t> num = UploadUnsigned(bus, slave, index, 1);
+    if (!num.ok()) {
+      if (absl::IsFailedPrecondition(num.status())) return 0.0;  // not there: optional
+      return num.status();
+    }
+    INKCELL_ASSIGN_OR_RETURN(std::uint32_t den, UploadUnsigned(bus, slave, index, 2));
+    if (*num == 0 || den == 0) return 0.0;
+    return static_cast<double>(*num) / den;
+  };
+  constexpr double kTwoPi = 6.283185307179586;
+  INKCELL_ASSIGN_OR_RETURN(double feed, ratio(0x6092));
+  if (feed > 0) return feed / kTwoPi;
+  INKCELL_ASSIGN_OR_RETURN(double encoder, ratio(0x608F));
+  if (encoder == 0) return 0.0;
+  INKCELL_ASSIGN_OR_RETURN(double gear, ratio(0x6091));
+  return encoder * (gear > 0 ? gear : 1.0) / kTwoPi;
+}
+
 // CoE configuration of one axis drive in PRE-OP (see the file comment of cell_bus.h).
 absl::Status ConfigureDrive(EthercatBus& bus, const BusConfig& config, const SlaveInfo& s,
                             ConfiguredSlave& c, BringUpResult& result) {
@@ -439,6 +532,14 @@ absl::Status ConfigureDrive(EthercatBus& bus, const BusConfig& config, const Sla
       absl::Status st = Write(bus, i, obj::kSyncOutput, 2, Le<std::uint32_t>(config.cycle_ns));
       if (!st.ok() && !absl::IsFailedPrecondition(st)) return st;
     }
+  }
+  INKCELL_ASSIGN_OR_RETURN(c.drive_counts_per_rad, DriveCountsPerRad(bus, i));
+  if (c.drive_counts_per_rad > 0 && d.counts_per_rad > 0 &&
+      std::abs(c.drive_counts_per_rad - d.counts_per_rad) > 1e-6 * d.counts_per_rad) {
+    result.notes.push_back(absl::StrFormat(
+        "%s: 0x608F/0x6091/0x6092 give %.3f counts/rad, the cell uses %.3f (the cell's value is "
+        "used)",
+        name, c.drive_counts_per_rad, d.counts_per_rad));
   }
   INKCELL_ASSIGN_OR_RETURN(std::vector<std::uint8_t> window,
                            bus.SdoUpload(i, obj::kFollowingErrorWindow, 0));
@@ -525,7 +626,10 @@ absl::Status ConfigureProcessData(EthercatBus& bus, const SlaveInfo& s, Configur
 absl::StatusOr<BringUpResult> BringUpToSafeOp(EthercatBus& bus, const BusConfig& config) {
   INKCELL_RETURN_IF_ERROR(config.Validate());
   BringUpResult result;
-  const std::vector<SlaveSpec> chain = config.Chain();
+  std::vector<SlaveSpec> chain = config.Chain();
+  for (std::size_t i = 0; i < chain.size(); ++i) {
+    INKCELL_RETURN_IF_ERROR(ApplyEsi(chain[i], static_cast<int>(i)));
+  }
   INKCELL_ASSIGN_OR_RETURN(result.slaves, bus.Scan());
   const int expected = static_cast<int>(chain.size());
   if (static_cast<int>(result.slaves.size()) != expected) {
@@ -568,9 +672,11 @@ absl::StatusOr<BringUpResult> BringUpToSafeOp(EthercatBus& bus, const BusConfig&
   }
   // One logical image: every slave's outputs, then its inputs, in chain order.
   INKCELL_ASSIGN_OR_RETURN(result.layout, bus.ConfigureProcessImage(pd));
-  for (const ConfiguredSlave& c : result.configured) {
-    if (c.sync_type == 2)
-      INKCELL_RETURN_IF_ERROR(bus.ConfigureSync0(c.pd.slave, config.cycle_ns, 0));
+  for (ConfiguredSlave& c : result.configured) {
+    if (c.sync_type != 2) continue;
+    const DcSyncSettings sync = SyncSettings(c.spec, result.slaves[c.pd.slave], config.cycle_ns);
+    c.assign_activate = sync.assign_activate;
+    INKCELL_RETURN_IF_ERROR(bus.ConfigureSync0(c.pd.slave, sync));
   }
   INKCELL_RETURN_IF_ERROR(
       WaitForState(bus, kAllSlaves, AlState::kSafeOp, config.state_timeout, {}, config.clock));

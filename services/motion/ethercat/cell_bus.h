@@ -73,6 +73,16 @@ struct SlaveSpec {
   int estop_bit = 0;  ///< kValveIo / kEstopInput: bit of the e-stop in its inputs; -1: none
   /// kAxis: vendor object (0x2000..0x5FFF) that takes the axis name (segmented); 0: none.
   std::uint16_t axis_name_object = 0;
+  /// An ESI file of the device (esi.h), read by BringUpToSafeOp before the scan: it gives the
+  /// identity when `identity_from_esi` (a file of one device), else the device is the file's
+  /// one with this identity; it gives rx/tx_entries when they are empty (its assigned PDOs)
+  /// and the AssignActivate of its SYNC0 operation mode. Empty: none.
+  std::string esi_file;
+  bool identity_from_esi = false;
+  /// AssignActivate for DC SYNC0 (0x0980/0x0981); 0: the SII's SYNC0 operation mode, else
+  /// 0x0300.
+  std::uint16_t assign_activate = 0;
+  std::int16_t sync1_cycle_factor = 0;  ///< SYNC1 cycle in SYNC0 cycles (AssignActivate 0x07xx)
 };
 
 /// Per-drive CoE settings written in PRE-OP.
@@ -83,6 +93,9 @@ struct DriveSettings {
   std::int16_t quick_stop_option = 2;                  ///< 0x605A (2: quick-stop ramp, then SOD)
   std::int32_t min_position_counts = INT32_MIN;        ///< 0x607D:01
   std::int32_t max_position_counts = INT32_MAX;        ///< 0x607D:02
+  /// Counts per radian the executor converts with (the cell's); compared with what the drive's
+  /// 0x608F/0x6091/0x6092 give, a disagreement reported in BringUpResult::notes. 0: unknown.
+  double counts_per_rad = 0.0;
 };
 
 /// The expected bus and its cycle.
@@ -122,6 +135,11 @@ struct ConfiguredSlave {
   /// 0x1C32:01 chosen: 0 free run, 1 SM-synchronous, 2 DC SYNC0; -1: not a CoE drive.
   int sync_type = -1;
   std::uint16_t sync_types_supported = 0;  ///< 0x1C32:04 as read (0: not readable)
+  std::uint16_t assign_activate = 0;       ///< written for SYNC0 (sync_type 2), else 0
+  /// Counts per radian from the drive's position encoder resolution 0x608F, gear ratio 0x6091
+  /// and feed constant 0x6092 (user units per shaft revolution when it has one, else encoder
+  /// increments × gear ratio per revolution) / 2π; 0 when the drive has none of them.
+  double drive_counts_per_rad = 0.0;
 };
 
 /// The sync type (0x1C32:01) for a drive that supports `supported` (0x1C32:04; < 0 when it
@@ -136,6 +154,9 @@ struct BringUpResult {
   std::vector<std::string> device_names;    ///< per axis: 0x1008, else the SII's device name
   std::vector<std::string> axis_names;      ///< per axis: read back from the name object, or ""
   std::vector<ConfiguredSlave> configured;  ///< per chain position
+  /// What the bring-up noticed without refusing, e.g. "slave 2 (0x1002): 0x608F/0x6091/0x6092
+  /// give 166886.054 counts/rad, the cell uses 166886.000 (the cell's value is used)".
+  std::vector<std::string> notes;
 };
 
 /// Scan, identity check, PRE-OP, CoE configuration of every drive, process image, DC, SAFE-OP.

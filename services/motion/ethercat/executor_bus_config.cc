@@ -25,6 +25,7 @@ BusConfig MakeBusConfig(const motion::Cell& cell, const ExecutorOptions& o) {
     const double margin = 0.01 * (cell.limits.pos_max[j] - cell.limits.pos_min[j]);
     d.min_position_counts = ToCounts(cell.limits.pos_min[j] - margin, o.counts_per_rad[j]);
     d.max_position_counts = ToCounts(cell.limits.pos_max[j] + margin, o.counts_per_rad[j]);
+    d.counts_per_rad = o.counts_per_rad[j];
     cfg.drive_settings.push_back(d);
   }
   // The cell file's bus section, when it has one; else the default chain of io_slaves.
@@ -41,6 +42,8 @@ BusConfig MakeBusConfig(const motion::Cell& cell, const ExecutorOptions& o) {
     s.valve_bit = b.valve_bit;
     s.estop_bit = b.estop_bit;
     s.axis_name_object = b.axis_name_object;
+    s.esi_file = b.esi;
+    s.identity_from_esi = !b.identity_in_file;
     cfg.slaves.push_back(s);
   }
   if (!cfg.slaves.empty()) cfg.io_slaves = static_cast<int>(cfg.slaves.size()) - kAxes;

@@ -64,6 +64,15 @@ absl::Status MasterOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("master.max_slaves: ", max_slaves, " is outside [1, 4096]"));
   }
+  if (dc_drift_compensation_frames < 0 || dc_drift_compensation_frames > 100000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("master.dc_drift_compensation_frames: ", dc_drift_compensation_frames,
+                     " is outside [0, 100000]"));
+  }
+  if (sm_watchdog < absl::Microseconds(100) || sm_watchdog > absl::Microseconds(6'553'500)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "master.sm_watchdog: ", absl::FormatDuration(sm_watchdog), " is outside [100us, 6.5535s]"));
+  }
   if (max_sii_words < 64 || max_sii_words > 65536) {
     return absl::InvalidArgumentError(
         absl::StrCat("master.max_sii_words: ", max_sii_words, " is outside [64, 65536]"));
@@ -179,6 +188,8 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
   slaves_.clear();
   sdo_.clear();
   layout_ = {};
+  reference_ = -1;
+  cycle_frame_.datagrams.clear();
   const int r = options_.retries;
   // 1. Every slave to INIT, acknowledging errors.
   INKCELL_RETURN_IF_ERROR(
@@ -279,7 +290,59 @@ absl::StatusOr<std::vector<SlaveInfo>> Master::Scan() {
     sdo_.push_back(s.has_coe() ? std::make_unique<SdoClient>(link_, s, options_.sdo) : nullptr);
   }
   INKCELL_RETURN_IF_ERROR(MeasureDc());
+  INKCELL_RETURN_IF_ERROR(CompensateDrift());
   return slaves_;
+}
+
+absl::Status Master::CompensateDrift() {
+  if (reference_ < 0) return absl::OkStatus();
+  const int r = options_.retries;
+  // A fresh start of every time control loop (a write of the speed counter start resets the
+  // learnt drift), then the reference clock's time to all others, frame after frame.
+  INKCELL_RETURN_IF_ERROR(link_
+                              .Write(Command::kBwr, Address(0, reg::kDcSpeedCounterStart),
+                                     U16Bytes(0x1000), r, "DC speed counter reset (BWR 0x0930)")
+                              .status());
+  Frame f;
+  Datagram& d = f.datagrams.emplace_back();
+  d.command = Command::kArmw;
+  // A lost frame is one write less, not an error (no retry); a link that loses most is.
+  const int n = options_.dc_drift_compensation_frames;
+  int lost = 0;
+  for (int k = 0; k < n; ++k) {
+    d.SetPhysical(AutoIncrementAdp(reference_), reg::kDcSystemTime);
+    d.data.assign(8, 0);
+    absl::Status st = link_.Transact(f, options_.frame_timeout, "DC drift compensation (ARMW)");
+    if (absl::IsDeadlineExceeded(st)) {
+      if (++lost > n / 2) {
+        return absl::UnavailableError(
+            absl::StrCat("DC drift compensation: ", lost, " of ", k + 1, " frames lost"));
+      }
+    } else if (!st.ok()) {
+      return st;
+    }
+  }
+  INKCELL_ASSIGN_OR_RETURN(std::vector<std::int64_t> diff, ReadDcTimeDifferences());
+  for (SlaveInfo& s : slaves_) s.dc_time_difference_ns = diff[s.position];
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<std::int64_t>> Master::ReadDcTimeDifferences() {
+  std::vector<std::int64_t> out(slaves_.size(), 0);
+  for (const SlaveInfo& s : slaves_) {
+    if (!s.dc_supported || s.dc_reference) continue;
+    const std::string what = absl::StrCat(Name(s.position), " DC system time difference");
+    std::array<std::uint8_t, 4> b{};
+    INKCELL_ASSIGN_OR_RETURN(
+        std::uint16_t wkc,
+        link_.Read(Command::kFprd, Address(s.station, reg::kDcSystemTimeDifference), b,
+                   options_.retries, what));
+    INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    const std::uint32_t v = GetU32(b.data());
+    const auto magnitude = static_cast<std::int64_t>(v & 0x7FFFFFFF);
+    out[s.position] = (v & 0x80000000u) ? -magnitude : magnitude;
+  }
+  return out;
 }
 
 absl::Status Master::MeasureDc() {
@@ -331,6 +394,7 @@ absl::Status Master::MeasureDc() {
   for (int i : dc) {
     SlaveInfo& s = slaves_[i];
     s.dc_reference = timing[i].reference;
+    if (s.dc_reference) reference_ = i;
     s.dc_delay_ns = timing[i].delay_ns;
     s.dc_offset_ns = static_cast<std::int64_t>(timing[i].offset_ns);
     const std::string what = absl::StrCat(Name(i), " DC delay and offset");
@@ -402,6 +466,20 @@ absl::StatusOr<ProcessImageLayout> Master::ConfigureProcessImage(
     const std::uint16_t station = slaves_[p.slave].station;
     const std::string name = Name(p.slave);
     const int r = options_.retries;
+    if (p.output_bytes && (p.output_control & sm::kWatchdog)) {
+      // 0x0400 = 2498: (2498 + 2) × 40 ns = 100 µs per step of 0x0420.
+      const std::string what = absl::StrCat(name, " SM watchdog (0x0400/0x0420)");
+      const auto steps = static_cast<std::uint16_t>(
+          std::max<std::int64_t>(1, absl::ToInt64Microseconds(options_.sm_watchdog) / 100));
+      INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
+                               link_.Write(Command::kFpwr, Address(station, reg::kWatchdogDivider),
+                                           U16Bytes(reg::kWatchdogDivider100us), r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+      INKCELL_ASSIGN_OR_RETURN(
+          wkc, link_.Write(Command::kFpwr, Address(station, reg::kWatchdogProcessData),
+                           U16Bytes(steps), r, what));
+      INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
+    }
     if (p.output_bytes) {
       const std::string what =
           absl::StrCat(name, " SM", p.output_sm, "/FMMU", p.output_fmmu, " (outputs)");
@@ -436,8 +514,16 @@ absl::StatusOr<ProcessImageLayout> Master::ConfigureProcessImage(
       INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
     }
   }
-  // The cyclic frame: LRW over the whole image, then the AL status of every slave.
+  // The cyclic frame: the reference clock's system time to every DC slave, LRW over the whole
+  // image, then the AL status of every slave.
   cycle_frame_.datagrams.clear();
+  if (reference_ >= 0) {
+    Datagram& frmw = cycle_frame_.datagrams.emplace_back();
+    frmw.command = Command::kFrmw;
+    frmw.SetPhysical(slaves_[reference_].station, reg::kDcSystemTime);
+    frmw.data.assign(8, 0);
+  }
+  lrw_at_ = cycle_frame_.datagrams.size();
   Datagram& lrw = cycle_frame_.datagrams.emplace_back();
   lrw.command = Command::kLrw;
   lrw.address = layout.logical_start;
@@ -452,10 +538,19 @@ absl::StatusOr<ProcessImageLayout> Master::ConfigureProcessImage(
   return layout;
 }
 
-absl::Status Master::ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int32_t shift_ns) {
+absl::Status Master::ConfigureSync0(int slave, const DcSyncSettings& settings) {
   INKCELL_RETURN_IF_ERROR(CheckSlave(slave));
-  if (cycle_ns == 0) {
+  if (settings.cycle_ns == 0) {
     return absl::InvalidArgumentError(absl::StrCat("sync0 cycle: 0 ns for ", Name(slave)));
+  }
+  const std::uint8_t activation = static_cast<std::uint8_t>(settings.assign_activate >> 8);
+  if ((activation & 0x03) != 0x03) {
+    return absl::InvalidArgumentError(
+        absl::StrFormat("%s: AssignActivate 0x%04x does not activate the cyclic unit and SYNC0",
+                        Name(slave), settings.assign_activate));
+  }
+  if (reference_ < 0 || !slaves_[slave].dc_supported) {
+    return absl::FailedPreconditionError(absl::StrCat(Name(slave), " has no distributed clock"));
   }
   const std::uint16_t st = slaves_[slave].station;
   const std::string what = absl::StrCat(Name(slave), " DC SYNC0");
@@ -465,26 +560,34 @@ absl::Status Master::ConfigureSync0(int slave, std::uint32_t cycle_ns, std::int3
                              link_.Write(Command::kFpwr, Address(st, reg), data, r, what));
     return CheckWkc(wkc, 1, what);
   };
-  const std::uint8_t off = 0;
-  INKCELL_RETURN_IF_ERROR(write(reg::kDcActivation, std::span(&off, 1)));
+  const std::array<std::uint8_t, 2> off{};
+  INKCELL_RETURN_IF_ERROR(write(reg::kDcCyclicUnitControl, off));
+  // The start time in the reference clock's time base, which every DC slave's system time
+  // follows: a cycle boundary a little ahead, plus the shift.
   std::array<std::uint8_t, 8> t{};
-  INKCELL_ASSIGN_OR_RETURN(std::uint16_t wkc,
-                           link_.Read(Command::kFprd, Address(st, reg::kDcSystemTime), t, r, what));
+  INKCELL_ASSIGN_OR_RETURN(
+      std::uint16_t wkc,
+      link_.Read(Command::kFprd, Address(slaves_[reference_].station, reg::kDcSystemTime), t, r,
+                 absl::StrCat(what, ": reference clock")));
   INKCELL_RETURN_IF_ERROR(CheckWkc(wkc, 1, what));
-  // Start on a cycle boundary a little ahead of the slave's clock, plus the shift.
   const std::uint64_t now = GetU64(t.data());
   const std::uint64_t ahead =
       static_cast<std::uint64_t>(absl::ToInt64Nanoseconds(options_.sync0_start_delay));
+  const std::uint32_t cycle_ns = settings.cycle_ns;
   std::uint64_t start = ((now + ahead) / cycle_ns + 1) * cycle_ns;
-  start = static_cast<std::uint64_t>(static_cast<std::int64_t>(start) + shift_ns);
+  start = static_cast<std::uint64_t>(static_cast<std::int64_t>(start) + settings.shift_ns);
   std::array<std::uint8_t, 8> start_bytes{};
   PutU64(start_bytes.data(), start);
   INKCELL_RETURN_IF_ERROR(write(reg::kDcStartTime, start_bytes));
   std::array<std::uint8_t, 4> cycle{};
   PutU32(cycle.data(), cycle_ns);
   INKCELL_RETURN_IF_ERROR(write(reg::kDcSync0Cycle, cycle));
-  const std::uint8_t on = 0x03;  // cyclic operation + SYNC0
-  return write(reg::kDcActivation, std::span(&on, 1));
+  if (activation & 0x04) {  // SYNC1
+    PutU32(cycle.data(), settings.sync1_cycle_ns);
+    INKCELL_RETURN_IF_ERROR(write(reg::kDcSync1Cycle, cycle));
+  }
+  // AssignActivate as ESI/SII give it: low byte 0x0980, high byte 0x0981.
+  return write(reg::kDcCyclicUnitControl, U16Bytes(settings.assign_activate));
 }
 
 absl::Status Master::RequestState(int slave, AlState state, bool ack) {
@@ -527,7 +630,7 @@ absl::StatusOr<CycleResult> Master::Exchange(std::span<const std::uint8_t> outpu
   if (cycle_frame_.datagrams.empty()) {
     return absl::FailedPreconditionError("exchange: the process image is not configured");
   }
-  Datagram& lrw = cycle_frame_.datagrams[0];
+  Datagram& lrw = cycle_frame_.datagrams[lrw_at_];
   if (outputs.size() != layout_.output_bytes || inputs.size() != layout_.input_bytes) {
     return absl::InvalidArgumentError(absl::StrCat("exchange: ", outputs.size(), "/", inputs.size(),
                                                    " bytes given for an image of ",
@@ -535,8 +638,15 @@ absl::StatusOr<CycleResult> Master::Exchange(std::span<const std::uint8_t> outpu
   }
   std::copy(outputs.begin(), outputs.end(), lrw.data.begin());
   std::fill(lrw.data.begin() + static_cast<std::ptrdiff_t>(outputs.size()), lrw.data.end(), 0);
-  if (cycle_frame_.datagrams.size() > 1) {
-    std::fill(cycle_frame_.datagrams[1].data.begin(), cycle_frame_.datagrams[1].data.end(), 0);
+  const bool brd = cycle_frame_.datagrams.size() > lrw_at_ + 1;
+  if (brd) {
+    std::fill(cycle_frame_.datagrams[lrw_at_ + 1].data.begin(),
+              cycle_frame_.datagrams[lrw_at_ + 1].data.end(), 0);
+  }
+  if (lrw_at_ > 0) {  // the FRMW: addressed again, its data filled by the reference clock
+    Datagram& frmw = cycle_frame_.datagrams[0];
+    frmw.SetPhysical(slaves_[reference_].station, reg::kDcSystemTime);
+    std::fill(frmw.data.begin(), frmw.data.end(), 0);
   }
   INKCELL_RETURN_IF_ERROR(link_.Transact(cycle_frame_, options_.cycle_timeout, "cyclic LRW"));
   std::copy(lrw.data.begin() + static_cast<std::ptrdiff_t>(outputs.size()), lrw.data.end(),
@@ -544,12 +654,12 @@ absl::StatusOr<CycleResult> Master::Exchange(std::span<const std::uint8_t> outpu
   CycleResult r;
   r.wkc = lrw.wkc;
   lrw.address = layout_.logical_start;
-  if (cycle_frame_.datagrams.size() > 1) {
-    Datagram& brd = cycle_frame_.datagrams[1];
-    r.al_status = GetU16(brd.data.data());
-    r.al_status_wkc = brd.wkc;
+  if (brd) {
+    Datagram& b = cycle_frame_.datagrams[lrw_at_ + 1];
+    r.al_status = GetU16(b.data.data());
+    r.al_status_wkc = b.wkc;
     r.al_status_read = true;
-    brd.SetPhysical(0, reg::kAlStatus);
+    b.SetPhysical(0, reg::kAlStatus);
   }
   return r;
 }

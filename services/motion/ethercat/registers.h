@@ -62,6 +62,8 @@ inline constexpr std::uint16_t kAlStatus = 0x0130;         ///< u16: state bits 
 inline constexpr std::uint16_t kAlStatusCode = 0x0134;     ///< u16
 inline constexpr std::uint16_t kWatchdogDivider = 0x0400;  ///< u16
 inline constexpr std::uint16_t kWatchdogProcessData = 0x0420;  ///< u16, 0 disables
+/// 0x0400 value for 100 µs watchdog steps: (2498 + 2) × 40 ns.
+inline constexpr std::uint16_t kWatchdogDivider100us = 2498;
 inline constexpr std::uint16_t kSiiConfig = 0x0500;   ///< u8: 0 = EEPROM owned by the master
 inline constexpr std::uint16_t kSiiControl = 0x0502;  ///< u16: 0x0100 read, bit 15 busy
 inline constexpr std::uint16_t kSiiAddress = 0x0504;  ///< u32 word address
@@ -70,14 +72,22 @@ inline constexpr std::uint16_t kFmmu0 = 0x0600;       ///< 16 bytes per FMMU
 inline constexpr std::uint16_t kFmmuSize = 16;
 inline constexpr std::uint16_t kSm0 = 0x0800;  ///< 8 bytes per sync manager
 inline constexpr std::uint16_t kSmSize = 8;
-inline constexpr std::uint16_t kDcReceiveTime = 0x0900;        ///< u32 × 4 ports, latch on write
-inline constexpr std::uint16_t kDcSystemTime = 0x0910;         ///< u64 ns
-inline constexpr std::uint16_t kDcSystemTimeOffset = 0x0920;   ///< u64 ns
-inline constexpr std::uint16_t kDcSystemTimeDelay = 0x0928;    ///< u32 ns
+inline constexpr std::uint16_t kDcReceiveTime = 0x0900;       ///< u32 × 4 ports, latch on write
+inline constexpr std::uint16_t kDcSystemTime = 0x0910;        ///< u64 ns
+inline constexpr std::uint16_t kDcSystemTimeOffset = 0x0920;  ///< u64 ns
+inline constexpr std::uint16_t kDcSystemTimeDelay = 0x0928;   ///< u32 ns
+/// u32 sign-magnitude: bit 31 set when the local copy is smaller than the received time,
+/// bits 30..0 the mean difference (filter depth 0x0934), ns.
+inline constexpr std::uint16_t kDcSystemTimeDifference = 0x092C;
+inline constexpr std::uint16_t kDcSpeedCounterStart = 0x0930;  ///< u16; a write resets 0x0932
+inline constexpr std::uint16_t kDcSpeedCounterDiff = 0x0932;   ///< i16, the learnt drift
+inline constexpr std::uint16_t kDcTimeFilterDepth = 0x0934;    ///< u8 (bits 3..0)
+inline constexpr std::uint16_t kDcSpeedFilterDepth = 0x0935;   ///< u8 (bits 3..0)
 inline constexpr std::uint16_t kDcCyclicUnitControl = 0x0980;  ///< u8
 inline constexpr std::uint16_t kDcActivation = 0x0981;         ///< u8: bit 0 cyclic op, bit 1 SYNC0
 inline constexpr std::uint16_t kDcStartTime = 0x0990;          ///< u64 ns
 inline constexpr std::uint16_t kDcSync0Cycle = 0x09A0;         ///< u32 ns
+inline constexpr std::uint16_t kDcSync1Cycle = 0x09A4;         ///< u32 ns
 /// Offset of SM n's register block.
 constexpr std::uint16_t Sm(int n) { return static_cast<std::uint16_t>(kSm0 + kSmSize * n); }
 /// Offset of FMMU n's register block.
@@ -93,6 +103,7 @@ inline constexpr std::uint8_t kMailboxOut = 0x26;  ///< SM0: master → slave ma
 inline constexpr std::uint8_t kMailboxIn = 0x22;   ///< SM1: slave → master mailbox
 inline constexpr std::uint8_t kOutputs = 0x64;     ///< SM2: process data outputs, watchdog on
 inline constexpr std::uint8_t kInputs = 0x20;      ///< SM3: process data inputs
+inline constexpr std::uint8_t kWatchdog = 0x40;    ///< control bit 6: SM watchdog enabled
 inline constexpr std::uint8_t kStatusMailboxFull = 0x08;
 }  // namespace sm
 

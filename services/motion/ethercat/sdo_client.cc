@@ -119,8 +119,8 @@ absl::Status SdoClient::Download(std::uint16_t index, std::uint8_t subindex,
   if (!segmented && data.size() <= sdo::kExpeditedMax) {
     INKCELL_ASSIGN_OR_RETURN(std::vector<std::uint8_t> r,
                              Roundtrip(SdoDownloadExpedited(index, subindex, data), what));
-    if (r[0] == sdo::kAbort) return AbortStatus(what, r);
-    if (r[0] != sdo::kDownloadResponse) {
+    if (sdo::Ccs(r[0]) == sdo::kCcsAbort) return AbortStatus(what, r);
+    if (sdo::Ccs(r[0]) != sdo::Ccs(sdo::kDownloadResponse)) {  // bits 0–4 reserved
       return absl::UnavailableError(
           absl::StrCat(what, ": unexpected response command 0x", absl::Hex(r[0])));
     }
@@ -136,8 +136,8 @@ absl::Status SdoClient::Download(std::uint16_t index, std::uint8_t subindex,
       Roundtrip(SdoDownloadNormal(index, subindex, static_cast<std::uint32_t>(data.size()),
                                   data.first(first)),
                 what));
-  if (r[0] == sdo::kAbort) return AbortStatus(what, r);
-  if (r[0] != sdo::kDownloadResponse) {
+  if (sdo::Ccs(r[0]) == sdo::kCcsAbort) return AbortStatus(what, r);
+  if (sdo::Ccs(r[0]) != sdo::Ccs(sdo::kDownloadResponse)) {  // bits 0–4 reserved
     return absl::UnavailableError(
         absl::StrCat(what, ": unexpected response command 0x", absl::Hex(r[0])));
   }
@@ -148,7 +148,7 @@ absl::Status SdoClient::Download(std::uint16_t index, std::uint8_t subindex,
     const bool last = sent + n == data.size();
     INKCELL_ASSIGN_OR_RETURN(r, Roundtrip(SdoDownloadSegment(toggle, last, data.subspan(sent, n)),
                                           absl::StrCat(what, " segment")));
-    if (r[0] == sdo::kAbort) return AbortStatus(what, r);
+    if (sdo::Ccs(r[0]) == sdo::kCcsAbort) return AbortStatus(what, r);
     if ((r[0] & 0xE0) != sdo::kDownloadSegmentResponse || ((r[0] & sdo::kToggle) != 0) != toggle) {
       return absl::UnavailableError(absl::StrCat(what, ": unexpected segment response 0x",
                                                  absl::Hex(r[0]), " (toggle ", toggle, ")"));
@@ -165,7 +165,7 @@ absl::StatusOr<std::vector<std::uint8_t>> SdoClient::Upload(std::uint16_t index,
   const std::string what = absl::StrFormat("%s SDO upload 0x%04x:%02x", Name(), index, subindex);
   INKCELL_ASSIGN_OR_RETURN(std::vector<std::uint8_t> r,
                            Roundtrip(SdoUploadRequest(index, subindex), what));
-  if (r[0] == sdo::kAbort) return AbortStatus(what, r);
+  if (sdo::Ccs(r[0]) == sdo::kCcsAbort) return AbortStatus(what, r);
   if (sdo::Ccs(r[0]) != sdo::kCcsUploadInit) {
     return absl::UnavailableError(
         absl::StrCat(what, ": unexpected response command 0x", absl::Hex(r[0])));
@@ -192,7 +192,7 @@ absl::StatusOr<std::vector<std::uint8_t>> SdoClient::Upload(std::uint16_t index,
   for (int segment = 0;; ++segment) {
     INKCELL_ASSIGN_OR_RETURN(
         r, Roundtrip(SdoUploadSegmentRequest(toggle), absl::StrCat(what, " segment")));
-    if (r[0] == sdo::kAbort) return AbortStatus(what, r);
+    if (sdo::Ccs(r[0]) == sdo::kCcsAbort) return AbortStatus(what, r);
     if (sdo::Ccs(r[0]) != 0 || ((r[0] & sdo::kToggle) != 0) != toggle) {
       return absl::UnavailableError(absl::StrCat(what, ": unexpected segment response 0x",
                                                  absl::Hex(r[0]), " (toggle ", toggle, ")"));

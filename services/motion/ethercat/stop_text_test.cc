@@ -36,7 +36,7 @@ class DiagnosticsBus : public EthercatBus {
       std::span<const SlaveProcessData>) override {
     return Unexpected("ConfigureProcessImage");
   }
-  absl::Status ConfigureSync0(int, std::uint32_t, std::int32_t) override {
+  absl::Status ConfigureSync0(int, const DcSyncSettings&) override {
     return Unexpected("ConfigureSync0");
   }
   absl::Status RequestState(int, AlState, bool) override { return Unexpected("RequestState"); }
