@@ -45,14 +45,16 @@ Histogram::Snapshot Histogram::snapshot() const {
   return s;
 }
 
-std::string EscapeLabelValue(absl::string_view v) {
+namespace {
+
+// The text format's escapes: backslash and line feed always, the double quote in label values.
+std::string Escape(absl::string_view v, bool quote) {
   std::string out;
   out.reserve(v.size());
   for (char c : v) {
-    if (c == '\\') {
-      out += "\\\\";
-    } else if (c == '"') {
-      out += "\\\"";
+    if (c == '\\' || (quote && c == '"')) {
+      out += '\\';
+      out += c;
     } else if (c == '\n') {
       out += "\\n";
     } else {
@@ -62,20 +64,10 @@ std::string EscapeLabelValue(absl::string_view v) {
   return out;
 }
 
-std::string EscapeHelp(absl::string_view v) {
-  std::string out;
-  out.reserve(v.size());
-  for (char c : v) {
-    if (c == '\\') {
-      out += "\\\\";
-    } else if (c == '\n') {
-      out += "\\n";
-    } else {
-      out += c;
-    }
-  }
-  return out;
-}
+}  // namespace
+
+std::string EscapeLabelValue(absl::string_view v) { return Escape(v, true); }
+std::string EscapeHelp(absl::string_view v) { return Escape(v, false); }
 
 std::string FormatValue(double v) {
   if (std::isnan(v)) return "NaN";
@@ -145,6 +137,16 @@ struct Registry::FamilyBase {
   std::unique_ptr<Family<Gauge>> gauge;
   std::unique_ptr<Family<Histogram>> histogram;
   GaugeCallback callback;
+
+  static std::unique_ptr<FamilyBase> Make(std::string name, std::string help,
+                                          std::vector<std::string> label_names, MetricKind kind) {
+    auto f = std::make_unique<FamilyBase>();
+    f->name = std::move(name);
+    f->help = std::move(help);
+    f->label_names = std::move(label_names);
+    f->kind = kind;
+    return f;
+  }
 
   void RenderTo(std::string* out, Counter& callback_errors) const {
     absl::StrAppend(out, "# HELP ", name, " ", EscapeHelp(help), "\n# TYPE ", name, " ",
@@ -256,11 +258,8 @@ absl::Status Registry::Insert(std::unique_ptr<FamilyBase> family) {
 absl::StatusOr<Family<Counter>*> Registry::AddCounter(std::string name, std::string help,
                                                       std::vector<std::string> label_names) {
   if (absl::Status s = CheckFamily(name, help, label_names, false); !s.ok()) return s;
-  auto f = std::make_unique<FamilyBase>();
-  f->name = std::move(name);
-  f->help = std::move(help);
-  f->label_names = std::move(label_names);
-  f->kind = MetricKind::kCounter;
+  std::unique_ptr<FamilyBase> f = FamilyBase::Make(std::move(name), std::move(help),
+                                                   std::move(label_names), MetricKind::kCounter);
   f->counter.reset(new Family<Counter>(f.get(), {}));
   Family<Counter>* out = f->counter.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
@@ -271,11 +270,8 @@ absl::StatusOr<Family<Counter>*> Registry::AddCounter(std::string name, std::str
 absl::StatusOr<Family<Gauge>*> Registry::AddGauge(std::string name, std::string help,
                                                   std::vector<std::string> label_names) {
   if (absl::Status s = CheckFamily(name, help, label_names, false); !s.ok()) return s;
-  auto f = std::make_unique<FamilyBase>();
-  f->name = std::move(name);
-  f->help = std::move(help);
-  f->label_names = std::move(label_names);
-  f->kind = MetricKind::kGauge;
+  std::unique_ptr<FamilyBase> f = FamilyBase::Make(std::move(name), std::move(help),
+                                                   std::move(label_names), MetricKind::kGauge);
   f->gauge.reset(new Family<Gauge>(f.get(), {}));
   Family<Gauge>* out = f->gauge.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
@@ -296,11 +292,8 @@ absl::StatusOr<Family<Histogram>*> Registry::AddHistogram(std::string name, std:
           absl::StrCat("metric ", name, ": bucket bounds must be finite and strictly increasing"));
     }
   }
-  auto f = std::make_unique<FamilyBase>();
-  f->name = std::move(name);
-  f->help = std::move(help);
-  f->label_names = std::move(label_names);
-  f->kind = MetricKind::kHistogram;
+  std::unique_ptr<FamilyBase> f = FamilyBase::Make(std::move(name), std::move(help),
+                                                   std::move(label_names), MetricKind::kHistogram);
   f->histogram.reset(new Family<Histogram>(f.get(), std::move(bounds)));
   Family<Histogram>* out = f->histogram.get();
   if (absl::Status s = Insert(std::move(f)); !s.ok()) return s;
@@ -313,11 +306,8 @@ absl::Status Registry::AddGaugeCallback(std::string name, std::string help,
                                         GaugeCallback callback) {
   if (absl::Status s = CheckFamily(name, help, label_names, false); !s.ok()) return s;
   if (!callback) return absl::InvalidArgumentError(absl::StrCat("metric ", name, ": no callback"));
-  auto f = std::make_unique<FamilyBase>();
-  f->name = std::move(name);
-  f->help = std::move(help);
-  f->label_names = std::move(label_names);
-  f->kind = MetricKind::kCallback;
+  std::unique_ptr<FamilyBase> f = FamilyBase::Make(std::move(name), std::move(help),
+                                                   std::move(label_names), MetricKind::kCallback);
   f->callback = std::move(callback);
   return Insert(std::move(f));
 }
