@@ -47,6 +47,8 @@ LABEL org.opencontainers.image.vendor="inkcell" \
 
 FROM runtime AS inkcell-scand
 COPY . /
+# glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
+ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7001
@@ -104,6 +106,8 @@ CMD ["--listen=0.0.0.0:7003", "--data-dir=/data/motion", "--plan-data=/data/plan
 
 FROM runtime AS inkcell-inspectd
 COPY . /
+# glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
+ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7004
@@ -134,6 +138,8 @@ CMD ["--listen=0.0.0.0:7005", "--store=/data/jobs.db", "--camera-dir=/data/camer
 # and its inkcell-COMMAND programs.
 FROM runtime AS inkcell-cli
 COPY . /
+# glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
+ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 ENTRYPOINT ["/usr/local/bin/inkcell"]

@@ -17,9 +17,8 @@ ABSL_FLAG(std::string, model, inkcell::inspection_server::InspectionServiceOptio
           "ONNX segmentation model (empty: classical segmentation)");
 
 int main(int argc, char** argv) {
-  // Large images/clouds: transparent huge pages and freed memory kept in the process (first
-  // touches of fresh pages are expensive; see common/allocator_tuning.h).
-  inkcell::ReexecWithHugePageHeap(argv);
+  // Large images/clouds: freed memory kept in the process, so only the first request faults
+  // its pages in (see common/allocator_tuning.h; the images set GLIBC_TUNABLES for huge pages).
   inkcell::KeepFreedMemoryInProcess();
   inkcell::rpc::ServerOptions defaults;
   defaults.listen = "127.0.0.1:7004";

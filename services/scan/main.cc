@@ -32,9 +32,8 @@ ABSL_FLAG(std::uint64_t, max_upload_bytes,
           "largest total_bytes an upload may declare; larger gets RESOURCE_EXHAUSTED");
 
 int main(int argc, char** argv) {
-  // Large images/clouds: transparent huge pages and freed memory kept in the process (first
-  // touches of fresh pages are expensive; see common/allocator_tuning.h).
-  inkcell::ReexecWithHugePageHeap(argv);
+  // Large images/clouds: freed memory kept in the process, so only the first request faults
+  // its pages in (see common/allocator_tuning.h; the images set GLIBC_TUNABLES for huge pages).
   inkcell::KeepFreedMemoryInProcess();
   inkcell::rpc::Daemon daemon("inkcell-scand",
                               "The scan service: uploads, and raw scan -> sphere, ball frame and "

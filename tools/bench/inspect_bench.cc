@@ -38,7 +38,6 @@ int main(int argc, char** argv) {
       "the median of the others (warm) per step, and the accuracy against the truth.\n\n"
       "example:\n  inspect_bench --runs 3\n");
   command_line.TakeFlagsDefinedIn(__FILE__);
-  // Before the re-execution, so a wrong command line is said once.
   if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
   const int runs = std::max(static_cast<int>(absl::GetFlag(FLAGS_runs)), 1);
   const int width = static_cast<int>(absl::GetFlag(FLAGS_width));
@@ -49,10 +48,7 @@ int main(int argc, char** argv) {
                  "inspect_bench: --width and --height 64..10000, --plain 0 or 1 (see --help)\n");
     return 2;
   }
-  if (plain == 0) {
-    inkcell::ReexecWithHugePageHeap(argv);
-    inkcell::KeepFreedMemoryInProcess();
-  }
+  if (plain == 0) inkcell::KeepFreedMemoryInProcess();
   cv::setNumThreads(1);
   using namespace inkcell;
   const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
