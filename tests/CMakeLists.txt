@@ -131,7 +131,16 @@ if(INKCELL_BUILD_TESTS)
                    $<TARGET_FILE:inkcell-motiond> $<TARGET_FILE:inkcell-motiond-sim>
                    $<TARGET_FILE:inkcell-scand> $<TARGET_FILE:inkcell-pland>
                    $<TARGET_FILE:inkcell-inspectd> $<TARGET_FILE:inkcell-jobd>)
-  set_tests_properties(layering_test daemon_builds_test PROPERTIES TIMEOUT 60)
+  # The production configuration (no tests, no benchmarks), as the image builder runs it
+  # (docker/Dockerfile): a CMake file that assumes test targets exist fails here, not in an
+  # image build. Configure only, in the build tree; 5-10 s.
+  add_test(NAME production_configure_test
+           COMMAND ${CMAKE_COMMAND} -S ${PROJECT_SOURCE_DIR}
+                   -B ${CMAKE_CURRENT_BINARY_DIR}/production-configure -G ${CMAKE_GENERATOR}
+                   -DCMAKE_BUILD_TYPE=Release -DINKCELL_BUILD_TESTS=OFF
+                   -DINKCELL_BUILD_BENCHMARKS=OFF)
+  set_tests_properties(layering_test daemon_builds_test production_configure_test
+                       PROPERTIES TIMEOUT 60)
   # The cell in containers: runtime images from these binaries (docker/Dockerfile), compose
   # through podman's socket with inkcell-motiond-sim, TLS and tokens, one ball to PASSED, down -v
   # leaving nothing. Root + podman + docker-compose (tools/deps.sh); skips otherwise. ≈ 1.5-2 min
