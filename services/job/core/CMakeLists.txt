@@ -7,7 +7,7 @@ else()
 endif()
 add_library(inkcell_job job_state.cc job_store_rules.cc sqlite_job_store.cc
   ${INKCELL_POSTGRES_STORE} open_job_store.cc orchestrator.cc job_runner.cc
-  notifying_job_store.cc job_recipe.cc scan_path.cc)
+  notifying_job_store.cc job_recipe.cc scan_path.cc artifact_holds.cc)
 target_include_directories(inkcell_job PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(inkcell_job PUBLIC inkcell_common absl::status absl::statusor absl::strings
   absl::time
@@ -25,4 +25,5 @@ if(INKCELL_BUILD_TESTS)
 endif()
 
 inkcell_test(NAME job_store_test SOURCES job_store_test.cc orchestrator_test.cc job_inputs_test.cc
+  artifact_holds_test.cc
   LIBS inkcell_job inkcell_postgres_test_server)

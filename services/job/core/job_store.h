@@ -83,6 +83,9 @@ struct TransitionRequest {
   std::string metrics_json;
   /// Stored with the job in the same transaction; a kind already present is replaced.
   std::vector<Artifact> artifacts;
+  /// An event without a state change (to == from == the job's state, in any state, terminal
+  /// too): an operator's act recorded with the job, e.g. the release of its held artifacts.
+  bool note = false;
 };
 
 struct JobFilter {
@@ -126,8 +129,8 @@ class JobStore {
 
   /// One compare-and-set state change with its event row and artifacts, in one transaction.
   /// NOT_FOUND for an unknown job; FAILED_PRECONDITION when the job is not in `from` or
-  /// `from → to` is not a legal transition; ABORTED when the version is not expected_version
-  /// (someone else changed the job: read it again).
+  /// `from → to` is not a legal transition (a note: INVALID_ARGUMENT when to != from); ABORTED when
+  /// the version is not expected_version (someone else changed the job: read it again).
   virtual absl::StatusOr<Job> Transition(const TransitionRequest& request) = 0;
 
   /// Events of a job (or of all jobs when job_id is empty) with seq > after_seq, oldest first,

@@ -113,7 +113,13 @@ absl::StatusOr<Job> TransitionedJob(Job cur, const TransitionRequest& r) {
     return absl::FailedPreconditionError(absl::StrCat(
         "job ", r.job_id, " is ", JobStateName(cur.state), ", not ", JobStateName(r.from)));
   }
-  if (!IsLegalTransition(r.from, r.to)) {
+  if (r.note) {
+    if (r.to != r.from) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("job ", r.job_id, ": a note changes no state (", JobStateName(r.from), " → ",
+                       JobStateName(r.to), ")"));
+    }
+  } else if (!IsLegalTransition(r.from, r.to)) {
     return absl::FailedPreconditionError(absl::StrCat("job ", r.job_id, ": ", JobStateName(r.from),
                                                       " → ", JobStateName(r.to),
                                                       " is not a legal transition"));

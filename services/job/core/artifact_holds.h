@@ -1,0 +1,126 @@
+// Holds on the artifacts of the jobs that went wrong: when a job becomes REJECTED, FAILED or
+// IN_DOUBT, what every stage wrote for it (the scan result, the plan, the trajectory, the
+// execution's feedback, the camera's images) is held, so the stages' janitors (common/
+// retention.h) keep it until an operator releases it (JobService.ReleaseArtifacts).
+//
+// How a stage learns of a hold: through the data layout the cell already shares. The stage
+// services of one cell read each other's directories (planning reads DIR/scan/scans, motion
+// DIR/planning/plans, inspection the camera's images: one volume in deploy/compose.yaml, one
+// ReadWriteMany claim in deploy/k8s), and a janitor keeps whatever has a file DIR/.holds/NAME.
+// So the job service writes that file itself (HoldArtifact, atomic) in each kind's directory,
+// named by --hold-dirs. That needs no call to a stage that may be down or restarting when the job
+// fails, survives every restart (the hold is a file, not a process's memory), and a hold written
+// twice is the same hold. A hold that cannot be written is logged; the artifact's lease (6 h by
+// default) still protects it meanwhile, and the next start holds every IN_DOUBT job again.
+//
+// The artifacts' names come from the job's stored stage results: scan → its scan_result_id,
+// plan → plan_id, trajectory → trajectory_id, execution → the directory of its feedback_csv_path,
+// and the ball id for the camera's images (DIR/<ball_id>, camera.h).
+//
+//   INKCELL_ASSIGN_OR_RETURN(HoldDirs dirs, ParseHoldDirs("scans=/data/scan/scans,"
+//                                                         "images=/data/camera"));
+//   HoldingJobStore store(std::move(inner), dirs, log);   // holds as jobs fail
+//   ReleaseReport r = ReleaseJobArtifacts(dirs, store, job);  // the operator's release
+#pragma once
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
+#include "services/job/core/job_store.h"
+
+namespace inkcell::job {
+
+/// Artifact kind (the janitors' names: scans, plans, trajectories, executions, images) →
+/// its directory as this job service sees it.
+using HoldDirs = std::map<std::string, std::string>;
+
+/// The kinds a job has artifacts of, in stage order.
+extern const char* const kHoldKinds[5];
+
+/// Parses "KIND=DIR,KIND=DIR" (kinds of kHoldKinds, absolute directories). "" = no holds.
+/// INVALID_ARGUMENT naming --hold-dirs and the part that is wrong.
+absl::StatusOr<HoldDirs> ParseHoldDirs(absl::string_view spec);
+
+/// True for the states whose artifacts are held: REJECTED, FAILED, IN_DOUBT.
+bool HoldsArtifacts(JobState state);
+
+struct JobArtifactRef {
+  std::string kind;  ///< kHoldKinds
+  std::string name;  ///< the entry in that kind's directory
+};
+
+/// The artifacts `job` has in the kinds of `dirs`, read from its stored results (a stage it
+/// never reached has none). Store errors other than NOT_FOUND are returned.
+absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs, JobStore& store,
+                                                           const Job& job);
+
+/// Holds every artifact of `job` (reason: the job id and its state). The first error, after
+/// trying all.
+absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job);
+
+struct ReleasedArtifact {
+  std::string kind, name;
+  bool present = false;  ///< still on disk when released (false: removed before it was held)
+};
+
+/// Removes the holds of `job`'s artifacts; what was released, in stage order.
+absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs& dirs,
+                                                                  JobStore& store, const Job& job);
+
+/// The JSON list the job's metrics keep under "released_artifacts":
+/// [{"kind":..,"name":..,"present":..}], and the text of the release's event.
+std::string ReleasedArtifactsJson(const std::vector<ReleasedArtifact>& released);
+std::string ReleasedArtifactsText(const std::vector<ReleasedArtifact>& released);
+
+/// A JobStore that holds a job's artifacts whenever a change leaves it REJECTED, FAILED or
+/// IN_DOUBT (whoever makes it: the orchestrator, an operator, the recovery at start, which
+/// also holds every job already IN_DOUBT). Everything else is forwarded unchanged.
+class HoldingJobStore final : public JobStore {
+ public:
+  HoldingJobStore(std::unique_ptr<JobStore> inner, HoldDirs dirs,
+                  std::function<void(absl::string_view line)> log);
+
+  absl::StatusOr<CreateResult> CreateJob(const NewJob& job) override {
+    return inner_->CreateJob(job);
+  }
+  absl::StatusOr<Job> GetJob(const std::string& job_id) override { return inner_->GetJob(job_id); }
+  absl::StatusOr<Job> GetJobByRequestId(const std::string& request_id) override {
+    return inner_->GetJobByRequestId(request_id);
+  }
+  absl::StatusOr<JobPage> ListJobs(const JobFilter& filter) override {
+    return inner_->ListJobs(filter);
+  }
+  absl::StatusOr<Job> Transition(const TransitionRequest& request) override;
+  absl::StatusOr<std::vector<JobEvent>> Events(const std::string& job_id, std::int64_t after_seq,
+                                               std::int64_t limit) override {
+    return inner_->Events(job_id, after_seq, limit);
+  }
+  absl::StatusOr<std::string> GetArtifact(const std::string& job_id,
+                                          const std::string& kind) override {
+    return inner_->GetArtifact(job_id, kind);
+  }
+  absl::StatusOr<std::vector<Job>> RecoverOnStart() override;
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
+    return inner_->PutRecipe(name, json);
+  }
+  absl::StatusOr<Recipe> GetRecipe(const std::string& name) override {
+    return inner_->GetRecipe(name);
+  }
+  absl::StatusOr<std::vector<Recipe>> ListRecipes() override { return inner_->ListRecipes(); }
+  absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override {
+    return inner_->CountByState();
+  }
+
+ private:
+  void Hold(const Job& job);
+  std::unique_ptr<JobStore> inner_;
+  HoldDirs dirs_;
+  std::function<void(absl::string_view)> log_;
+};
+
+}  // namespace inkcell::job
