@@ -47,13 +47,49 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
                d),
             1);
   EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("missing.png"), std::string::npos);
+  // A pair it cannot judge is refused (exit 3) with its code, not scored.
   EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " + d +
                    "/bad.json",
                d),
+            3);
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (not_registered)"),
+            std::string::npos)
+      << ReadFileToString(d + "/err").value_or("");
+  EXPECT_EQ(Sh("inspect --before " + d + "/r.groove.png --after " + d + "/r.groove.png --out " + d +
+                   "/bad.json --segmenter nonsense",
+               d),
             1);
-  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("registration"), std::string::npos);
   EXPECT_FALSE(ReadFileToString(d + "/bad.json").ok());
   EXPECT_EQ(Sh("inspect --before x.png", d), 2);
+  std::system(("rm -rf '" + d + "'").c_str());
+}
+
+// The case: an orange ball on a light backdrop, 5.6 mm ink in a 6 mm groove. The ball
+// is found (the outline's radius within a pixel of the truth); the report says which segmenter
+// judged and states the coverage definition. (The accuracy per look is inspection_looks_test's.)
+TEST(CliInspectTest, LightBackdropAndNarrowInk) {
+  const std::string d = ::testing::TempDir() + "/inkcell_cli_light";
+  std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
+  ASSERT_EQ(Sh("render --out " + d +
+                   "/r --width 480 --height 360 --look light --pen-mm 5.6 --no-wick --shift-x 5 "
+                   "--rotate-deg 1 --exposure 1.1",
+               d),
+            0)
+      << ReadFileToString(d + "/err").value_or("");
+  const auto truth = nlohmann::json::parse(ReadFileToString(d + "/r.truth.json").value());
+  for (const char* seg : {"network", "classical"}) {
+    ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " +
+                     d + "/rep.json --segmenter " + seg,
+                 d),
+              0)
+        << seg << ": " << ReadFileToString(d + "/err").value_or("");
+    const auto rep = nlohmann::json::parse(ReadFileToString(d + "/rep.json").value());
+    EXPECT_EQ(rep["segmentation"].get<std::string>(),
+              std::string(seg) == "network" ? "onnx" : "classical");
+    EXPECT_NE(rep["coverage_definition"].get<std::string>().find("physical"), std::string::npos);
+    EXPECT_NEAR(rep["ball"]["radius_px"].get<double>(), truth["ball_px"]["radius"].get<double>(),
+                1.0);
+  }
   std::system(("rm -rf '" + d + "'").c_str());
 }
 

@@ -12,6 +12,7 @@
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
 #include "common/random.h"
+#include "sim/render/sensor_effects.h"
 
 namespace inkcell::render {
 namespace {
@@ -97,11 +98,15 @@ struct Scene {
   const InkOptions& io;
   const LookOptions& look;
   std::array<Wave, kPebbleWaves> waves;
-  Eigen::Vector3d light_B;
+  std::vector<std::pair<Eigen::Vector3d, double>> lights_B;  // towards the light, intensity
+  Eigen::Matrix3d R_seat_T;                                  // B → the ball model's frame
+  Eigen::Vector3d holder_tip, holder_axis;                   // frame B
 };
 
 struct SurfaceHit {
-  bool hit = false;
+  bool hit = false;      // the ray meets the ball first (not the holder)
+  bool on_ball = false;  // the ray meets the ball at all (the unoccluded silhouette)
+  bool holder = false;   // the ray meets the holder first
   bool groove = false, ink = false, polar = false;
   Eigen::Vector3d rgb = Eigen::Vector3d::Zero();
 };
@@ -136,34 +141,102 @@ bool Inked(const Scene& s, const Eigen::Vector3d& u, double R, const std::array<
   return inked;
 }
 
+// Distance along the ray to the holder (a cylinder from the tip along the axis, round tip), or
+// a negative value when it misses; *normal gets the surface normal there.
+double HitHolder(const Scene& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                 Eigen::Vector3d* normal) {
+  if (!s.look.holder.enabled) return -1;
+  const double r = s.look.holder.radius_mm;
+  const Eigen::Vector3d& a = s.holder_axis;
+  const Eigen::Vector3d w = o - s.holder_tip;
+  double best = -1;
+  // The cylinder part (axial coordinate ≥ 0).
+  const Eigen::Vector3d dp = d - d.dot(a) * a, wp = w - w.dot(a) * a;
+  const double qa = dp.squaredNorm(), qb = wp.dot(dp), qc = wp.squaredNorm() - r * r;
+  const double disc = qb * qb - qa * qc;
+  if (qa > 1e-12 && disc >= 0) {
+    const double t = (-qb - std::sqrt(disc)) / qa;
+    if (t > 0 && (w + t * d).dot(a) >= 0) {
+      best = t;
+      const Eigen::Vector3d q = w + t * d;
+      *normal = (q - q.dot(a) * a).normalized();
+    }
+  }
+  // The round tip.
+  const double b = w.dot(d), c = w.squaredNorm() - r * r, disc2 = b * b - c;
+  if (disc2 >= 0) {
+    const double t = -b - std::sqrt(disc2);
+    if (t > 0 && (best < 0 || t < best) && (w + t * d).dot(a) < 0) {
+      best = t;
+      *normal = (w + t * d).normalized();
+    }
+  }
+  return best;
+}
+
+// Diffuse and specular light on a surface with normal n seen along d (frame B).
+Eigen::Vector3d Light(const Scene& s, const Eigen::Vector3d& n, const Eigen::Vector3d& d,
+                      const Eigen::Vector3d& albedo, double spec) {
+  double diffuse = 0, highlight = 0;
+  for (const auto& [l, k] : s.lights_B) {
+    diffuse += k * std::max(0.0, n.dot(l));
+    const Eigen::Vector3d hv = (l - d).normalized();
+    highlight += k * std::pow(std::max(0.0, n.dot(hv)), s.look.shininess);
+  }
+  if (s.look.ring_light > 0) {  // from the lens: towards the light is −d, the half vector too
+    const double cos_v = std::max(0.0, -n.dot(d));
+    diffuse += s.look.ring_light * cos_v;
+    highlight += s.look.ring_light * std::pow(cos_v, s.look.shininess);
+  }
+  return s.look.light * (albedo * (s.look.ambient + (1 - s.look.ambient) * diffuse) +
+                         Eigen::Vector3d::Constant(spec * highlight));
+}
+
 SurfaceHit Shade(const Scene& s, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                  bool want_colour) {
   SurfaceHit h;
   const double R = s.ball.radius_mm;
   const double b = o.dot(d), c = o.squaredNorm() - R * R;
   const double disc = b * b - c;
-  if (disc < 0) return h;
-  const double t = -b - std::sqrt(disc);
+  const double t = disc < 0 ? -1 : -b - std::sqrt(disc);
+  h.on_ball = t > 0;
+  Eigen::Vector3d holder_n;
+  const double th = HitHolder(s, o, d, &holder_n);
+  if (th > 0 && (t <= 0 || th < t)) {
+    h.holder = true;
+    if (want_colour) h.rgb = Light(s, holder_n, d, s.look.holder.rgb, 0.3 * s.look.specular);
+    return h;
+  }
   if (t <= 0) return h;
   h.hit = true;
-  const Eigen::Vector3d p = o + t * d;
-  const Eigen::Vector3d u = p / R;
+  const Eigen::Vector3d p_B = o + t * d;
+  // Grooves, texture and ink belong to the ball: judge them in its model frame.
+  const Eigen::Vector3d u = s.R_seat_T * (p_B / R);
+  const Eigen::Vector3d p = R * u;
+  const Eigen::Vector3d d_m = s.R_seat_T * d;
   h.polar = std::abs(u.x()) > std::cos(30.0 * kPi / 180.0);
   const double half_w = 0.5 * s.ball.groove_width_mm;
+  const double soft = std::min(s.look.groove_edge_soft_mm, half_w);
   std::array<double, 8> lateral{};
   std::array<bool, 8> in_groove{};
   Eigen::Vector3d n = u;
+  double groove_weight = 0;  // 1 inside the channel, fading to 0 at a soft edge
   for (std::size_t g = 0; g < s.ball.circles.size() && g < 8; ++g) {
     lateral[g] = Lateral(s.ball.circles[g], u, R);
     in_groove[g] = std::abs(lateral[g]) < half_w;
     if (in_groove[g]) {
       h.groove = true;
+      const double from_edge = half_w - std::abs(lateral[g]);
+      const double wgt = soft > 0 ? std::min(1.0, from_edge / soft) : 1.0;
+      const double smooth = wgt * wgt * (3 - 2 * wgt);
+      groove_weight = std::max(groove_weight, smooth);
       if (want_colour) {
-        // Wall shading: tilt the normal across the channel (a U-shaped section).
+        // Wall shading: tilt the normal across the channel (a U-shaped section); a soft edge
+        // rounds into the panel (no slope at the edge).
         const Eigen::Vector3d a = s.ball.circles[g].axis;
         Eigen::Vector3d grad = -(a - a.dot(u) * u);  // direction of increasing lateral offset
         if (grad.norm() > 1e-9) grad.normalize();
-        n += 0.45 * std::sin(kPi * lateral[g] / s.ball.groove_width_mm) * grad;
+        n += 0.45 * smooth * std::sin(kPi * lateral[g] / s.ball.groove_width_mm) * grad;
       }
     }
   }
@@ -173,10 +246,8 @@ SurfaceHit Shade(const Scene& s, const Eigen::Vector3d& o, const Eigen::Vector3d
   double spec = s.look.specular;
   if (h.ink) {
     albedo = s.look.ink_rgb;
-    spec *= 2;
+    spec *= s.look.ink_gloss;
     n = u;
-  } else if (h.groove) {
-    albedo = s.look.groove_rgb;
   } else {
     double pebble = 0;
     Eigen::Vector3d grad = Eigen::Vector3d::Zero();
@@ -186,28 +257,43 @@ SurfaceHit Shade(const Scene& s, const Eigen::Vector3d& o, const Eigen::Vector3d
       grad += std::cos(arg) * w.k;
     }
     pebble /= std::sqrt(static_cast<double>(kPebbleWaves));
-    albedo = s.look.panel_rgb * (1.0 + s.look.pebble_contrast * pebble);
-    grad -= grad.dot(u) * u;
-    n += 0.04 * s.look.pebble_size_mm * grad / std::sqrt(static_cast<double>(kPebbleWaves));
+    const bool second =
+        s.look.two_colour && !s.ball.circles.empty() &&
+        u.dot(s.ball.circles[0].axis) > std::cos(s.ball.circles[0].angular_radius_rad);
+    const Eigen::Vector3d panel =
+        (second ? s.look.panel2_rgb : s.look.panel_rgb) * (1.0 + s.look.pebble_contrast * pebble);
+    if (h.groove) {
+      albedo = groove_weight * s.look.groove_rgb + (1 - groove_weight) * panel;
+      if (groove_weight >= 1) albedo = s.look.groove_rgb;
+    } else {
+      albedo = panel;
+      grad -= grad.dot(u) * u;
+      n += 0.04 * s.look.pebble_size_mm * grad / std::sqrt(static_cast<double>(kPebbleWaves));
+    }
   }
   n.normalize();
-  const double diffuse = std::max(0.0, n.dot(s.light_B));
-  const Eigen::Vector3d hv = (s.light_B - d).normalized();
-  const double highlight = std::pow(std::max(0.0, n.dot(hv)), 40.0);
-  h.rgb = s.look.light * (albedo * (s.look.ambient + (1 - s.look.ambient) * diffuse) +
-                          Eigen::Vector3d::Constant(spec * highlight));
+  h.rgb = Light(s, s.R_seat_T.transpose() * n, s.R_seat_T.transpose() * d_m, albedo, spec);
   return h;
 }
 
-void PutSample(inspection::Photo& img, int x, int y, int c, double v) {
-  const std::size_t i = (static_cast<std::size_t>(y) * img.width + x) * 3 + c;
-  v = std::clamp(v, 0.0, 1.0);
-  if (img.bit_depth == 16) {
-    const auto s = static_cast<std::uint16_t>(std::lround(v * 65535));
-    std::memcpy(img.data.data() + 2 * i, &s, 2);
-  } else {
-    img.data[i] = static_cast<std::uint8_t>(std::lround(v * 255));
+// The backdrop's colour at pixel (px, py) of a w × h image.
+Eigen::Vector3d BackdropAt(const LookOptions& look, const std::array<Wave, 3>& cloth, double px,
+                           double py, int h) {
+  switch (look.backdrop) {
+    case Backdrop::kUniform:
+      return look.background_rgb;
+    case Backdrop::kGradient: {
+      const double f = std::clamp(py / std::max(1, h - 1), 0.0, 1.0);
+      return (1 - f) * look.background_rgb + f * look.background2_rgb;
+    }
+    case Backdrop::kTextured: {
+      double v = 0;
+      for (const Wave& w : cloth) v += std::sin(w.k.x() * px + w.k.y() * py + w.phase);
+      const double f = std::clamp(0.5 + v / 6.0, 0.0, 1.0);
+      return (1 - f) * look.background_rgb + f * look.background2_rgb;
+    }
   }
+  return look.background_rgb;
 }
 
 }  // namespace
@@ -261,6 +347,20 @@ Camera MakeCamera(const CameraOptions& o, double R) {
   T_B_C.translation() = D * v;
   c.T_C_B = T_B_C.inverse();
   return c;
+}
+
+Holder HolderInFront(const Camera& cam, double R, double x_frac, double tip_frac,
+                     double radius_frac) {
+  Holder h;
+  h.enabled = true;
+  h.radius_mm = radius_frac * R;
+  const Eigen::Isometry3d T_B_C = cam.T_C_B.inverse();
+  const double D = cam.T_C_B.translation().norm();  // camera to ball centre
+  const double z = D - R - h.radius_mm - 2.0;       // clear of the ball, in front of it
+  const Eigen::Vector3d tip_C(x_frac * R * z / D, tip_frac * R * z / D, z);
+  h.tip_B = T_B_C * tip_C;
+  h.axis_B = T_B_C.linear() * Eigen::Vector3d::UnitY();  // down the image
+  return h;
 }
 
 Camera MoveCamera(const Camera& c, double sx, double sy, double roll_deg) {
@@ -369,6 +469,43 @@ absl::Status LookOptions::Validate() const {
   if (!(noise_sigma >= 0 && noise_sigma < 0.5))
     return Bad("look.noise_sigma", noise_sigma, "[0, 0.5)");
   if (supersample < 1 || supersample > 8) return Bad("look.supersample", supersample, "[1, 8]");
+  if (extra_lights.size() > 2)
+    return Bad("look.extra_lights (count)", extra_lights.size(), "[0, 2]");
+  for (const ExtraLight& l : extra_lights) {
+    if (!l.dir_C.allFinite() || l.dir_C.norm() < 1e-6) {
+      return absl::InvalidArgumentError("look.extra_lights: a direction must be finite, non-zero");
+    }
+    if (!(l.intensity >= 0 && l.intensity < 10)) {
+      return Bad("look.extra_lights.intensity", l.intensity, "[0, 10)");
+    }
+  }
+  if (!(ring_light >= 0 && ring_light < 10)) return Bad("look.ring_light", ring_light, "[0, 10)");
+  if (!(groove_edge_soft_mm >= 0 && groove_edge_soft_mm < 50)) {
+    return Bad("look.groove_edge_soft_mm", groove_edge_soft_mm, "[0, 50)");
+  }
+  if (!(ink_gloss >= 0 && ink_gloss < 50)) return Bad("look.ink_gloss", ink_gloss, "[0, 50)");
+  if (!(shininess >= 1 && shininess <= 1000)) return Bad("look.shininess", shininess, "[1, 1000]");
+  if (!(backdrop_wave_px >= 2 && backdrop_wave_px < 1e5)) {
+    return Bad("look.backdrop_wave_px", backdrop_wave_px, "[2, 1e5)");
+  }
+  for (const Eigen::Vector3d* c : {&panel_rgb, &panel2_rgb, &groove_rgb, &ink_rgb, &background_rgb,
+                                   &background2_rgb, &holder.rgb}) {
+    if (!c->allFinite() || c->minCoeff() < 0 || c->maxCoeff() > 1) {
+      return absl::InvalidArgumentError("look: colours must be finite and in [0, 1]");
+    }
+  }
+  if (holder.enabled) {
+    if (!holder.tip_B.allFinite() || !holder.axis_B.allFinite() || holder.axis_B.norm() < 1e-6) {
+      return absl::InvalidArgumentError("look.holder: tip and axis must be finite, axis non-zero");
+    }
+    if (!(holder.radius_mm > 0.1 && holder.radius_mm < 1000)) {
+      return Bad("look.holder.radius_mm", holder.radius_mm, "(0.1, 1000)");
+    }
+  }
+  if (absl::Status st = sensor.Validate(); !st.ok()) return st;
+  if (sensor.jpeg_quality > 0 && bit_depth != 8) {
+    return absl::InvalidArgumentError("look.sensor.jpeg_quality needs bit_depth 8");
+  }
   if (bit_depth != 8 && bit_depth != 16) return Bad("look.bit_depth", bit_depth, "{8, 16}");
   return absl::OkStatus();
 }
@@ -389,7 +526,8 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
   std::unique_ptr<InkIndex> index;
   if (ink != nullptr)
     index = std::make_unique<InkIndex>(*ink, ball.radius_mm, io, ball.groove_width_mm);
-  Scene s{ball, index.get(), io, look, {}, {}};
+  Scene s{ball, index.get(), io, look, {}, {}, ball.R_seat.transpose(), {}, {}};
+  std::array<Wave, 3> cloth{};
   {
     Rng rng(seed, 11);
     const double k = 2 * kPi / look.pebble_size_mm;
@@ -397,22 +535,28 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
       w.k = k * rng.UnitVector();
       w.phase = 2 * kPi * rng.Uniform();
     }
+    Rng cloth_rng(seed, 12);
+    for (Wave& w : cloth) {
+      const double angle = 2 * kPi * cloth_rng.Uniform();
+      const double kk = 2 * kPi / (look.backdrop_wave_px * (0.7 + 0.6 * cloth_rng.Uniform()));
+      w.k = Eigen::Vector3d(kk * std::cos(angle), kk * std::sin(angle), 0);
+      w.phase = 2 * kPi * cloth_rng.Uniform();
+    }
   }
   const Eigen::Isometry3d T_B_C = cam.T_C_B.inverse();
-  s.light_B = (T_B_C.linear() * look.light_dir_C).normalized();
+  s.lights_B.emplace_back((T_B_C.linear() * look.light_dir_C).normalized(), 1.0);
+  for (const ExtraLight& l : look.extra_lights) {
+    s.lights_B.emplace_back((T_B_C.linear() * l.dir_C).normalized(), l.intensity);
+  }
+  s.holder_tip = look.holder.tip_B;
+  s.holder_axis = look.holder.axis_B.normalized();
   const Eigen::Vector3d o = T_B_C.translation();
   RenderedView v;
   v.visible = inspection::MakeMask(cam.width, cam.height);
-  v.groove = v.ink = v.polar = v.visible;
-  if (image) v.image = inspection::MakePhoto(cam.width, cam.height, 3, look.bit_depth);
-  // The sensor noise is drawn in raster order before the rows are shaded in parallel, so the
-  // image does not depend on the number of threads.
-  std::vector<double> noise_samples;
-  if (image) {
-    Rng noise(seed, 1000 + noise_stream);
-    noise_samples.resize(static_cast<std::size_t>(cam.width) * cam.height * 3);
-    for (double& g : noise_samples) g = look.noise_sigma * noise.Gaussian();
-  }
+  v.groove = v.ink = v.polar = v.silhouette = v.visible;
+  // The shaded image in linear [0, 1] (before the sensor), RGB interleaved.
+  std::vector<float> radiance;
+  if (image) radiance.resize(static_cast<std::size_t>(cam.width) * cam.height * 3);
   const int ss = look.supersample;
   auto ray = [&](double px, double py) {
     const Eigen::Vector3d d_C((px - cam.cx) / cam.fx, (py - cam.cy) / cam.fy, 1.0);
@@ -424,6 +568,7 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
   auto shade_row = [&](int y) {
     for (int x = 0; x < cam.width; ++x) {
       const SurfaceHit centre = Shade(s, o, ray(x, y), false);
+      v.silhouette.Set(x, y, centre.on_ball);
       if (centre.hit) {
         v.visible.Set(x, y, true);
         v.groove.Set(x, y, centre.groove);
@@ -436,12 +581,12 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
         for (int i = 0; i < ss; ++i) {
           const double px = x + (i + 0.5) / ss - 0.5, py = y + (j + 0.5) / ss - 0.5;
           const SurfaceHit h = Shade(s, o, ray(px, py), true);
-          acc += h.hit ? h.rgb : look.background_rgb;
+          acc += h.hit || h.holder ? h.rgb : BackdropAt(look, cloth, px, py, cam.height);
         }
       }
       acc /= ss * ss;
       const std::size_t at = (static_cast<std::size_t>(y) * cam.width + x) * 3;
-      for (int c = 0; c < 3; ++c) PutSample(v.image, x, y, c, acc[c] + noise_samples[at + c]);
+      for (int c = 0; c < 3; ++c) radiance[at + c] = static_cast<float>(acc[c]);
     }
   };
   std::atomic<int> next_row{0};
@@ -452,6 +597,16 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
   for (int t = 1; t < threads; ++t) pool.emplace_back(shade_rows);
   shade_rows();
   for (std::thread& t : pool) t.join();
+  if (image) {
+    // The sensor noise is drawn in raster order, so the image does not depend on the threads.
+    Rng noise(seed, 1000 + noise_stream);
+    std::vector<float> noise_samples(radiance.size());
+    for (float& g : noise_samples) g = static_cast<float>(look.noise_sigma * noise.Gaussian());
+    absl::StatusOr<inspection::Photo> photo =
+        ApplySensor(radiance, cam.width, cam.height, noise_samples, look.sensor, look.bit_depth);
+    if (!photo.ok()) return photo.status();
+    v.image = std::move(*photo);
+  }
   return v;
 }
 
@@ -469,6 +624,15 @@ absl::Status PairOptions::Validate() const {
   }
   if (!(roi_fraction > 0.1 && roi_fraction <= 1))
     return Bad("roi_fraction", roi_fraction, "(0.1, 1]");
+  if (!(after_exposure > 0.1 && after_exposure < 5)) {
+    return Bad("after_exposure", after_exposure, "(0.1, 5)");
+  }
+  if (!(std::abs(after_reseat_deg) <= 30)) {
+    return Bad("after_reseat_deg", after_reseat_deg, "[-30, 30]");
+  }
+  if (!after_reseat_axis_B.allFinite() || after_reseat_axis_B.norm() < 1e-6) {
+    return absl::InvalidArgumentError("after_reseat_axis_B must be a finite non-zero vector");
+  }
   return absl::OkStatus();
 }
 
@@ -506,10 +670,17 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
   }
   LookOptions after_look = o.look;
   after_look.light *= o.after_brightness;
+  after_look.sensor.exposure *= o.after_exposure;
+  BallModel after_ball = ball;
+  after_ball.R_seat =
+      Eigen::AngleAxisd(o.after_reseat_deg * kPi / 180.0, o.after_reseat_axis_B.normalized())
+          .toRotationMatrix() *
+      ball.R_seat;
   absl::StatusOr<RenderedView> after =
-      RenderView(ball, r.after_camera, &path, o.ink, after_look, o.seed, 1, true);
+      RenderView(after_ball, r.after_camera, &path, o.ink, after_look, o.seed, 1, true);
   if (!after.ok()) return after.status();
-  const bool moved = o.after_shift_x_px != 0 || o.after_shift_y_px != 0 || o.after_roll_deg != 0;
+  const bool moved = o.after_shift_x_px != 0 || o.after_shift_y_px != 0 || o.after_roll_deg != 0 ||
+                     o.after_reseat_deg != 0;
   if (truth_ink != nullptr &&
       (truth_ink->width != o.camera.width || truth_ink->height != o.camera.height)) {
     return absl::InvalidArgumentError(absl::StrCat("the given truth ink mask is ", truth_ink->width,
@@ -530,12 +701,14 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
   r.after = std::move(after->image);
   r.groove = std::move(before->groove);
   r.polar = std::move(before->polar);
-  // The inspected disc, defined as the inspection stage defines it, on the true silhouette.
+  // The inspected disc, defined as the inspection stage defines it, on the true silhouette (the
+  // ball's whole disc: a holder in front of it takes pixels out of `visible`, not the disc).
   const inspection::Mask& vis = before->visible;
+  const inspection::Mask& disc = before->silhouette;
   double sx = 0, sy = 0, n = 0;
   for (int y = 0; y < vis.height; ++y)
     for (int x = 0; x < vis.width; ++x)
-      if (vis.at(x, y)) {
+      if (disc.at(x, y)) {
         sx += x;
         sy += y;
         n += 1;

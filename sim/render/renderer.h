@@ -36,6 +36,10 @@ struct BallModel {
   double radius_mm = 110.25;
   double groove_width_mm = 6.0;
   std::vector<sim::GrooveCircle> circles;  ///< centrelines, frame B
+  /// The ball's rotation on its seat: a surface point p of the model (grooves, texture, ink) is
+  /// at R_seat · p in frame B (the cell's). Identity as scanned; the after image of a ball
+  /// re-seated between the two photos has a small rotation here (not an image homography).
+  Eigen::Matrix3d R_seat = Eigen::Matrix3d::Identity();
 };
 
 /// The simulator's groove pattern as a ball model.
@@ -98,31 +102,92 @@ struct InkOptions {
   absl::Status Validate() const;
 };
 
-/// Light, materials, texture and sensor.
-struct LookOptions {
-  Eigen::Vector3d light_dir_C = Eigen::Vector3d(-0.35, -0.5, -1.0);  ///< towards the light, C
-  double light = 1.0;    ///< intensity (the after image may be brighter)
-  double ambient = 0.3;  ///< share of light that is ambient
-  Eigen::Vector3d panel_rgb = Eigen::Vector3d(0.80, 0.40, 0.16);  ///< orange rubber albedo
-  Eigen::Vector3d groove_rgb = Eigen::Vector3d(0.30, 0.15, 0.07);
-  Eigen::Vector3d ink_rgb = Eigen::Vector3d(0.035, 0.035, 0.04);
-  Eigen::Vector3d background_rgb = Eigen::Vector3d(0.05, 0.05, 0.06);
-  double pebble_contrast = 0.12;  ///< relative albedo variation of the pebble texture
-  double pebble_size_mm = 2.5;    ///< texture wavelength
-  double specular = 0.08;         ///< Blinn highlight strength (ink: 2×)
-  double noise_sigma = 0.006;     ///< Gaussian sensor noise, fraction of full scale
-  int supersample = 2;            ///< samples per pixel per axis (anti-aliasing)
-  int bit_depth = 8;              ///< 8 or 16
+/// A further light: direction towards it (frame C) and its intensity relative to `light`.
+struct ExtraLight {
+  Eigen::Vector3d dir_C = Eigen::Vector3d(0.6, -0.3, -1.0);
+  double intensity = 0.5;
+};
+
+/// What the camera sees behind the ball (camera-fixed: it fills the field of view).
+enum class Backdrop {
+  kUniform,   ///< background_rgb
+  kGradient,  ///< background_rgb at the image top to background2_rgb at the bottom
+  kTextured,  ///< cloth-like: background_rgb and background2_rgb mixed by a few waves
+};
+
+/// A holder finger in front of the ball (a cylinder of radius_mm with a round tip at tip_B,
+/// running from the tip along axis_B), frame B of the cell: it occludes the ball where it
+/// crosses it, and the truth masks leave those pixels out. HolderInFront places one.
+struct Holder {
+  bool enabled = false;
+  Eigen::Vector3d tip_B = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis_B = Eigen::Vector3d::UnitZ();
+  double radius_mm = 15;
+  Eigen::Vector3d rgb = Eigen::Vector3d(0.45, 0.45, 0.47);
+};
+
+/// Optics and sensor, applied to the shaded image (in this order): defocus (Gaussian), motion
+/// blur (a line kernel), vignetting, exposure gain, Gaussian noise (LookOptions::noise_sigma),
+/// quantisation, JPEG compression.
+struct SensorOptions {
+  double defocus_sigma_px = 0;  ///< Gaussian blur, px (0: none)
+  double motion_blur_px = 0;    ///< length of the motion streak, px (0: none)
+  double motion_blur_deg = 0;   ///< its direction in the image
+  double vignetting = 0;        ///< relative fall-off at the image corners, [0, 0.9]
+  double exposure = 1;          ///< gain on the sensor signal
+  int jpeg_quality = 0;         ///< 1..100: JPEG round trip (8-bit only); 0: none
   absl::Status Validate() const;
 };
 
+/// Light, materials, texture and sensor.
+struct LookOptions {
+  Eigen::Vector3d light_dir_C = Eigen::Vector3d(-0.35, -0.5, -1.0);  ///< towards the light, C
+  double light = 1.0;                    ///< intensity (the after image may be brighter)
+  double ambient = 0.3;                  ///< share of light that is ambient
+  std::vector<ExtraLight> extra_lights;  ///< at most 2 more
+  /// A ring light around the lens (light from the camera's direction), relative to `light`.
+  double ring_light = 0;
+  Eigen::Vector3d panel_rgb = Eigen::Vector3d(0.80, 0.40, 0.16);  ///< orange rubber albedo
+  /// Two-colour ball: the panels inside the first groove circle have panel2_rgb.
+  bool two_colour = false;
+  Eigen::Vector3d panel2_rgb = Eigen::Vector3d(0.85, 0.80, 0.70);
+  Eigen::Vector3d groove_rgb = Eigen::Vector3d(0.30, 0.15, 0.07);
+  /// Soft groove edges: over this outer part of each side of the channel the groove rounds
+  /// into the panel (albedo and slope fade out towards the physical edge, where the truth mask
+  /// ends). 0: a sharp edge.
+  double groove_edge_soft_mm = 0;
+  Eigen::Vector3d ink_rgb = Eigen::Vector3d(0.035, 0.035, 0.04);
+  double ink_gloss = 2.0;  ///< the ink's highlight strength relative to `specular` (matte < 1)
+  Backdrop backdrop = Backdrop::kUniform;
+  Eigen::Vector3d background_rgb = Eigen::Vector3d(0.05, 0.05, 0.06);
+  Eigen::Vector3d background2_rgb = Eigen::Vector3d(0.20, 0.20, 0.22);
+  double backdrop_wave_px = 40;  ///< wavelength of the textured backdrop
+  Holder holder;
+  double pebble_contrast = 0.12;  ///< relative albedo variation of the pebble texture
+  double pebble_size_mm = 2.5;    ///< texture wavelength
+  double specular = 0.08;         ///< Blinn highlight strength
+  double shininess = 40;          ///< Blinn exponent
+  double noise_sigma = 0.006;     ///< Gaussian sensor noise, fraction of full scale
+  SensorOptions sensor;
+  int supersample = 2;  ///< samples per pixel per axis (anti-aliasing)
+  int bit_depth = 8;    ///< 8 or 16
+  absl::Status Validate() const;
+};
+
+/// A holder finger hanging into the view from below, in front of the ball as `camera` sees it:
+/// its axis x_frac ball radii right of the ball's centre in the image, its tip tip_frac radii
+/// below it (negative: above), radius_frac radii thick. Frame B.
+Holder HolderInFront(const Camera& camera, double ball_radius_mm, double x_frac, double tip_frac,
+                     double radius_frac);
+
 /// The image and the masks of one view. Masks test the pixel centre.
 struct RenderedView {
-  inspection::Photo image;   ///< RGB
-  inspection::Mask visible;  ///< the ball's silhouette
-  inspection::Mask groove;   ///< visible groove pixels
-  inspection::Mask ink;      ///< visible inked pixels
-  inspection::Mask polar;    ///< visible pixels within 30° of a pole (±X of B)
+  inspection::Photo image;      ///< RGB
+  inspection::Mask visible;     ///< the ball's silhouette
+  inspection::Mask groove;      ///< visible groove pixels
+  inspection::Mask ink;         ///< visible inked pixels
+  inspection::Mask polar;       ///< visible pixels within 30° of a pole (±X of B)
+  inspection::Mask silhouette;  ///< the ball's disc as if nothing occluded it
 };
 
 /// Renders one view; `ink` may be null (a before image). `seed` drives the texture phases (keep
@@ -139,7 +204,12 @@ struct PairOptions {
   double after_shift_x_px = 0, after_shift_y_px = 0;  ///< camera motion for the after image
   double after_roll_deg = 0;
   double after_brightness = 1.0;  ///< light factor of the after image
-  double roi_fraction = 0.92;     ///< as inspection::BallOptions::roi_fraction
+  double after_exposure = 1.0;    ///< sensor gain factor of the after image
+  /// The ball re-seated between the two photos: rotated by after_reseat_deg about
+  /// after_reseat_axis_B through its centre (0: not moved).
+  double after_reseat_deg = 0;
+  Eigen::Vector3d after_reseat_axis_B = Eigen::Vector3d(0.3, 1.0, 0.2);
+  double roi_fraction = 0.92;  ///< as inspection::BallOptions::roi_fraction
   std::uint64_t seed = 1;
   absl::Status Validate() const;
 };

@@ -28,6 +28,9 @@ inkcell_cli_command(trajectory RunTrajectory SOURCES cmd_trajectory.cc
 inkcell_cli_command(render RunRender SOURCES cmd_render.cc
   LIBS inkcell_sim inkcell_render inkcell_inspection inkcell_planning inkcell_motion)
 inkcell_cli_command(inspect RunInspect SOURCES cmd_inspect.cc LIBS inkcell_inspection)
+# The segmenter shipped with the cell (models/inspection/segmenter.json: how it was trained).
+target_compile_definitions(inkcell-inspect PRIVATE
+  INKCELL_SHIPPED_SEGMENTER="${PROJECT_SOURCE_DIR}/models/inspection/segmenter.onnx")
 inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
   LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
        inkcell_ecat_sim_execution)

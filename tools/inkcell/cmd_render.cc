@@ -1,6 +1,7 @@
 // inkcell render --out PREFIX: synthetic before/after images of the simulator's ball with the
 // true groove and ink masks (sim/render), from a perfect path, a plan or an execution's
 // recorded feedback.
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <optional>
@@ -14,7 +15,9 @@
 #include "services/motion/core/cell.h"
 #include "services/planning/core/plan_artifact.h"
 #include "sim/render/execution_path.h"
+#include "sim/render/looks.h"
 #include "sim/render/renderer.h"
+#include "sim/render/segmenter_data.h"
 #include "sim/scan/scan_simulator.h"
 #include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/commands.h"
@@ -33,6 +36,19 @@ ABSL_FLAG(double, shift_x, 0, "after image: camera shift, px");
 ABSL_FLAG(double, shift_y, 0, "after image: camera shift, px");
 ABSL_FLAG(double, rotate_deg, 0, "after image: camera roll about the optical axis, deg");
 ABSL_FLAG(double, brightness, 1, "after image: light factor (1.2 = 20 % brighter)");
+ABSL_FLAG(double, exposure, 1, "after image: sensor gain factor (0.9 = 10 % darker)");
+ABSL_FLAG(double, reseat_deg, 0, "after image: the ball re-seated, rotated by this much (deg)");
+ABSL_FLAG(bool, no_wick, false, "the ink stays the pen's width inside a groove (no wicking)");
+ABSL_FLAG(std::string, look, "studio",
+          "station look: studio, light, grey-textured, gradient, holder, brown, two-colour, "
+          "white-ink, blue-ink, ring-light, three-lights, jpeg-blur, soft-edge, reseat, or "
+          "random (drawn from --look-seed)");
+ABSL_FLAG(std::int64_t, look_seed, 1, "seed of --look random");
+ABSL_FLAG(bool, dataset, false,
+          "instead of a pair: write segmenter training data PREFIX.x.npy, PREFIX.y.npy (--out)");
+ABSL_FLAG(std::int64_t, dataset_count, 100, "--dataset: number of samples");
+ABSL_FLAG(std::int64_t, dataset_first_seed, 1, "--dataset: seed of the first sample");
+ABSL_FLAG(std::int64_t, net_pixels, 256, "--dataset: the network window's side, px");
 
 namespace inkcell::cli {
 namespace {
@@ -55,7 +71,8 @@ int RunRender(int argc, char** argv) {
   CommandLine command_line(
       "inkcell render",
       "usage: inkcell render --out PREFIX [--pattern paper|8panel|12panel | --truth T.json] "
-      "[--plan plan.json | --feedback f.csv] [flags]\n\n"
+      "[--plan plan.json | --feedback f.csv] [--look NAME|random] [flags]\n"
+      "       inkcell render --dataset --out PREFIX [--dataset-count N --dataset-first-seed S]\n\n"
       "Renders a before/after image pair of a grooved ball with the true masks: writes\n"
       "PREFIX.before.png, PREFIX.after.png, PREFIX.groove.png, PREFIX.ink.png (true masks in\n"
       "the before image), PREFIX.polar.png (within 30 deg of the poles) and PREFIX.truth.json\n"
@@ -70,6 +87,22 @@ int RunRender(int argc, char** argv) {
   command_line.Take(FLAGS_cell, "cell JSON for --feedback (default: the built-in cell)");
   command_line.Take(FLAGS_seed, "texture and noise seed").TakeFlagsDefinedIn(__FILE__);
   if (std::optional<int> exit = command_line.ParseForMain(argc, argv)) return *exit;
+  if (absl::GetFlag(FLAGS_dataset)) {
+    const std::string dataset = absl::GetFlag(FLAGS_out);
+    render::DatasetOptions d;
+    d.count =
+        static_cast<int>(std::clamp<std::int64_t>(absl::GetFlag(FLAGS_dataset_count), -1, 1 << 30));
+    d.first_seed = static_cast<std::uint64_t>(absl::GetFlag(FLAGS_dataset_first_seed));
+    d.pixels =
+        static_cast<int>(std::clamp<std::int64_t>(absl::GetFlag(FLAGS_net_pixels), -1, 1 << 20));
+    if (absl::Status s = render::WriteSegmenterDataset(dataset, d); !s.ok()) {
+      return cli::Fail("render", s);
+    }
+    std::printf("render: %d segmenter samples (data version %d, seeds %llu..) -> %s.{x,y}.npy\n",
+                d.count, render::kSegmenterDataVersion,
+                static_cast<unsigned long long>(d.first_seed), dataset.c_str());
+    return 0;
+  }
   std::string pattern = absl::GetFlag(FLAGS_pattern);
   const std::string out = absl::GetFlag(FLAGS_out), truth_path = absl::GetFlag(FLAGS_truth),
                     plan_path = absl::GetFlag(FLAGS_plan),
@@ -148,7 +181,19 @@ int RunRender(int argc, char** argv) {
   o.after_shift_y_px = shift_y;
   o.after_roll_deg = roll;
   o.after_brightness = brightness;
+  o.after_exposure = absl::GetFlag(FLAGS_exposure);
+  o.after_reseat_deg = absl::GetFlag(FLAGS_reseat_deg);
+  o.ink.wick_into_groove = !absl::GetFlag(FLAGS_no_wick);
   o.seed = static_cast<std::uint64_t>(seed);
+  const std::string look = absl::GetFlag(FLAGS_look);
+  if (look == "random") {
+    o = render::WithRandomLook(static_cast<std::uint64_t>(absl::GetFlag(FLAGS_look_seed)), o,
+                               ball.radius_mm);
+  } else {
+    absl::StatusOr<render::PairOptions> with = render::WithLook(look, o, ball.radius_mm);
+    if (!with.ok()) return cli::Fail("render", with.status());
+    o = *with;
+  }
   absl::StatusOr<render::RenderedPair> pair = render::RenderPair(ball, path, o);
   if (!pair.ok()) return cli::Fail("render", pair.status());
   const std::pair<std::string, const inspection::Photo*> photos[] = {{".before.png", &pair->before},
@@ -175,8 +220,13 @@ int RunRender(int argc, char** argv) {
       {"stroke_points", points},
       {"blobs", path.blobs.size()},
       {"image", {{"width", width}, {"height", height}, {"bits", bits}}},
+      {"look", look},
       {"after_motion",
-       {{"shift_px", {shift_x, shift_y}}, {"rotation_deg", roll}, {"brightness", brightness}}},
+       {{"shift_px", {shift_x, shift_y}},
+        {"rotation_deg", roll},
+        {"brightness", o.after_brightness},
+        {"exposure", o.after_exposure},
+        {"reseat_deg", o.after_reseat_deg}}},
       {"ball_px", {{"centre", {t.centre_x_px, t.centre_y_px}}, {"radius", t.radius_px}}},
       {"truth",
        {{"visible", RegionJson(t.visible)},

@@ -6,6 +6,7 @@ add_library(inkcell_inspection
   image.cc
   image_io.cc
   registration.cc
+  refusal.cc
   segmentation.cc
   segmentation_ball.cc
   segmentation_grooves.cc
@@ -26,4 +27,13 @@ if(TARGET inspection_test)
   # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
   target_compile_definitions(inspection_test PRIVATE
     INKCELL_ONNX_BUILDER="${CMAKE_CURRENT_SOURCE_DIR}/testdata/make_test_segmenter.py")
+endif()
+
+# The looks of real stations, judged by the shipped segmenter (models/inspection/) and the
+# classical path.
+inkcell_test(NAME inspection_looks_test SOURCES inspection_looks_test.cc
+  LIBS inkcell_inspection inkcell_render)
+if(TARGET inspection_looks_test)
+  target_compile_definitions(inspection_looks_test PRIVATE
+    INKCELL_SHIPPED_SEGMENTER="${PROJECT_SOURCE_DIR}/models/inspection/segmenter.onnx")
 endif()

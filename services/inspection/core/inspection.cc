@@ -2,12 +2,15 @@
 
 #include <algorithm>
 #include <cmath>
+#include <tuple>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
+#include "services/inspection/core/refusal.h"
 
 namespace inkcell::inspection {
 namespace {
@@ -84,10 +87,80 @@ PixelBox MappedBox(const Eigen::Matrix3d& H, const PixelBox& box, int pad) {
                   clampi(std::ceil(y1 - y0)) + 2 * pad + 1};
 }
 
-GreyImage MaskFraction(const Mask& m) {
-  GreyImage g{m.width, m.height, std::vector<float>(m.data.size())};
-  for (std::size_t i = 0; i < m.data.size(); ++i) g.data[i] = m.data[i] ? 1.0f : 0.0f;
-  return g;
+constexpr char kCoverageDefinition[] =
+    "coverage = area(ink AND groove) / area(groove) over the inspected disc (roi_fraction of the "
+    "ball's outline radius, seen in both images); the groove is the physical channel, bounded by "
+    "the edges where the surface leaves the ball's sphere (not where it looks darker); areas are "
+    "sums of per-pixel fractions in the before image";
+
+// Pairs the stage cannot judge: at least this share of the inspected disc must be in both
+// images.
+constexpr double kMinOverlap = 0.9;
+// The outline may be blurred by at most this share of the groove width (σ of a Gaussian edge).
+constexpr double kMaxBlurOfGroove = 0.3;
+// At most this share of the disc clipped; its median level at least this.
+constexpr double kMaxClipped = 0.05;
+constexpr double kMinMedianLevel = 0.03;
+
+// The share of the disc's pixels (every other pixel of every other row) of `grey` that are
+// clipped (≥ 0.995 or ≤ 0.002), and their median.
+void DiscExposure(const GreyImage& grey, const BallRegion& ball, double cx, double cy,
+                  double* clipped, double* median) {
+  std::vector<float> v;
+  const double rr = ball.roi_radius_px * ball.roi_radius_px;
+  int n_clipped = 0;
+  for (int y = std::max(0, static_cast<int>(cy - ball.roi_radius_px));
+       y <= std::min(grey.height - 1, static_cast<int>(cy + ball.roi_radius_px)); y += 2) {
+    for (int x = std::max(0, static_cast<int>(cx - ball.roi_radius_px));
+         x <= std::min(grey.width - 1, static_cast<int>(cx + ball.roi_radius_px)); x += 2) {
+      if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > rr) continue;
+      const float g = grey.at(x, y);
+      n_clipped += g >= 0.995f || g <= 0.002f;
+      v.push_back(g);
+    }
+  }
+  *clipped = v.empty() ? 1.0 : static_cast<double>(n_clipped) / v.size();
+  if (v.empty()) {
+    *median = 0;
+    return;
+  }
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  *median = v[v.size() / 2];
+}
+
+// Refusals before any segmentation: the outline too soft for the grooves, the ball clipped or
+// dark in either image.
+absl::Status CheckJudgeable(const Photo& before, const Photo& after, const BallRegion& ball,
+                            const Registration& reg, const InspectionOptions& o) {
+  const double groove_px =
+      o.groove.groove_width_px > 0
+          ? o.groove.groove_width_px
+          : o.groove.groove_width_mm / o.groove.ball_radius_mm * ball.radius_px;
+  if (ball.edge_sigma_px > kMaxBlurOfGroove * groove_px) {
+    return Refuse(Refusal::kTooBlurred,
+                  absl::StrFormat("the ball's outline is blurred over σ %.2f px, more than %.2f of "
+                                  "the %.1f px groove width",
+                                  ball.edge_sigma_px, kMaxBlurOfGroove, groove_px));
+  }
+  // The after image's ball: where H sends the before image's.
+  const Eigen::Vector3d q =
+      reg.H_after_before * Eigen::Vector3d(ball.centre_x_px, ball.centre_y_px, 1.0);
+  const double after_cx = q.x() / q.z(), after_cy = q.y() / q.z();
+  for (const auto& [name, photo, cx, cy] :
+       {std::tuple<const char*, const Photo*, double, double>{"before", &before, ball.centre_x_px,
+                                                              ball.centre_y_px},
+        {"after", &after, after_cx, after_cy}}) {
+    double clipped = 0, median = 0;
+    DiscExposure(ToGrey(*photo), ball, cx, cy, &clipped, &median);
+    if (clipped > kMaxClipped || median < kMinMedianLevel) {
+      return Refuse(
+          Refusal::kExposure,
+          absl::StrFormat("the %s image's ball is %.1f %% clipped with median level "
+                          "%.3f (need ≤ %.0f %% and ≥ %.2f)",
+                          name, 100 * clipped, median, 100 * kMaxClipped, kMinMedianLevel));
+    }
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -148,11 +221,21 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   const GreyImage gb = ToGrey(before), ga = ToGrey(after);
   lap("grey");
   // The ball first: the warp resamples only its bounding box.
-  INKCELL_ASSIGN_OR_RETURN(r.ball, FindBall(gb, o.ball));
+  INKCELL_ASSIGN_OR_RETURN(r.ball, FindBall(before, o.ball));
   lap("ball");
   const PixelBox ball_box{r.ball.box_x0, r.ball.box_y0, r.ball.box_width, r.ball.box_height};
-  INKCELL_ASSIGN_OR_RETURN(r.registration, RegisterImages(gb, ga, o.registration));
+  {
+    absl::StatusOr<Registration> reg = RegisterImages(gb, ga, o.registration);
+    if (reg.status().code() == absl::StatusCode::kFailedPrecondition) {
+      // No consistent motion between the images: another ball, or a scene that changed.
+      return Refuse(Refusal::kNotRegistered, reg.status().message());
+    }
+    if (!reg.ok()) return reg.status();
+    r.registration = *std::move(reg);
+  }
   lap("register");
+  INKCELL_RETURN_IF_ERROR(CheckJudgeable(before, after, r.ball, r.registration, o));
+  lap("checks");
   Mask valid;
   // The segmentation works in the box grown by 2 pixels (segmentation_grooves.cc); a few more
   // spare.
@@ -178,6 +261,16 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
                                  : WarpToBefore(ga, r.registration, &valid, &warp_box);
   r.inspected = r.ball.roi;  // inside the ball's box
   AndInto(r.inspected, valid, ball_box);
+  {
+    const double roi_px = static_cast<double>(CountSet(r.ball.roi));
+    const double overlap = roi_px > 0 ? CountSet(r.inspected) / roi_px : 0.0;
+    if (overlap < kMinOverlap) {
+      return Refuse(Refusal::kTooLittleOverlap,
+                    absl::StrFormat("the registered after image covers %.1f %% of the inspected "
+                                    "disc (need %.0f %%)",
+                                    100 * overlap, 100 * kMinOverlap));
+    }
+  }
   lap("warp");
   if (o.model_path.empty()) {
     INKCELL_ASSIGN_OR_RETURN(GrooveSegmentation grooves,
@@ -206,26 +299,46 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   } else {
     r.segmentation = "onnx";
     INKCELL_ASSIGN_OR_RETURN(OnnxSegmenter seg, OnnxSegmenter::Load(o.model_path, o.onnx));
-    INKCELL_ASSIGN_OR_RETURN(r.groove, seg.Segment(before, OnnxSegmenter::kGroove));
+    // The network sees the ball's window at its own resolution and gives fractions.
+    const BallWindow w = WindowAroundBall(r.ball.centre_x_px, r.ball.centre_y_px, r.ball.radius_px,
+                                          o.onnx.input_width > 0 ? o.onnx.input_width : 256);
+    INKCELL_ASSIGN_OR_RETURN(auto before_fractions, seg.SegmentWindow(before, w));
     lap("grooves");
     const Photo after_w = WarpPhotoToBefore(after, r.registration);
-    INKCELL_ASSIGN_OR_RETURN(r.ink, seg.Segment(after_w, OnnxSegmenter::kInk));
+    INKCELL_ASSIGN_OR_RETURN(auto after_fractions, seg.SegmentWindow(after_w, w));
     lap("ink");
+    const int x0 = std::max(0, w.x0), y0 = std::max(0, w.y0);
+    const int x1 = std::min(before.width, w.x0 + w.side),
+              y1 = std::min(before.height, w.y0 + w.side);
+    r.fraction_box = PixelBox{x0, y0, x1 - x0, y1 - y0};
+    auto crop = [&](const GreyImage& g) {
+      GreyImage c{r.fraction_box.width, r.fraction_box.height, {}};
+      c.data.resize(static_cast<std::size_t>(c.width) * c.height);
+      for (int y = 0; y < c.height; ++y)
+        for (int x = 0; x < c.width; ++x)
+          c.data[static_cast<std::size_t>(y) * c.width + x] = g.at(x + x0 - w.x0, y + y0 - w.y0);
+      return c;
+    };
+    r.groove_fraction = crop(before_fractions.first);
+    r.ink_fraction = crop(after_fractions.second);
+    r.covered_fraction = r.groove_fraction;
+    r.groove = MakeMask(before.width, before.height);
+    r.ink = r.groove;
+    for (int y = 0; y < r.fraction_box.height; ++y)
+      for (int x = 0; x < r.fraction_box.width; ++x) {
+        const std::size_t i = static_cast<std::size_t>(y) * r.fraction_box.width + x;
+        float& cov = r.covered_fraction.data[i];
+        cov = std::min(cov, r.ink_fraction.data[i]);
+        r.groove.Set(x + x0, y + y0, r.groove_fraction.data[i] > 0.5f);
+        r.ink.Set(x + x0, y + y0, r.ink_fraction.data[i] > 0.5f);
+      }
+    AndInto(r.groove, r.inspected, r.fraction_box);
+    AndInto(r.ink, r.inspected, r.fraction_box);
   }
   if (r.segmentation != "onnx") {
     // The classical masks are clear outside the grooves' box (which holds the ball's).
     AndInto(r.groove, r.inspected, r.fraction_box);
     AndInto(r.ink, r.inspected, r.fraction_box);
-  } else {
-    r.fraction_box = PixelBox{0, 0, before.width, before.height};
-    AndInto(r.groove, r.inspected, r.fraction_box);
-    AndInto(r.ink, r.inspected, r.fraction_box);
-    r.groove_fraction = MaskFraction(r.groove);
-    r.ink_fraction = MaskFraction(r.ink);
-    r.covered_fraction = r.groove_fraction;
-    for (std::size_t i = 0; i < r.covered_fraction.data.size(); ++i) {
-      r.covered_fraction.data[i] = std::min(r.covered_fraction.data[i], r.ink_fraction.data[i]);
-    }
   }
   // The fractions are 0 outside their box, which holds the inspected disc: count inside it.
   const Mask inspected_box = Crop(r.inspected, r.fraction_box);
@@ -269,7 +382,11 @@ std::string InspectionReportJson(const InspectionResult& r) {
       {"ball",
        {{"centre_px", {r.ball.centre_x_px, r.ball.centre_y_px}},
         {"radius_px", r.ball.radius_px},
-        {"inspected_radius_px", r.ball.roi_radius_px}}},
+        {"inspected_radius_px", r.ball.roi_radius_px},
+        {"outline_support", r.ball.outline_support},
+        {"outline_contrast", r.ball.outline_contrast},
+        {"edge_sigma_px", r.ball.edge_sigma_px}}},
+      {"coverage_definition", kCoverageDefinition},
       {"ink_match",
        {{"gain", r.ink_stats.gain},
         {"offset", r.ink_stats.offset},

@@ -6,7 +6,10 @@
 //   std::string json = InspectionReportJson(*r);       // {"coverage":..,"pass":..,...}
 //
 // Segmentation is classical by default (segmentation.h); with `model_path` an ONNX model
-// (onnx_segmenter.h) makes both masks. Every mask is in the before image's pixel grid.
+// (onnx_segmenter.h; the cell ships one in models/inspection/) makes both, on a window around the
+// ball. Every mask is in the before image's pixel grid. Coverage is counted on the physical
+// groove (the channel up to where the surface leaves the ball's sphere): the report's
+// "coverage_definition". Pairs the stage cannot judge are refused (refusal.h), never scored.
 #pragma once
 
 #include <string>
@@ -43,8 +46,9 @@ struct InspectionResult {
   Mask ink;        ///< ink pixels (inside `inspected`)
   Mask inspected;  ///< the ball's inspected disc ∩ pixels the after image covers
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
-  /// sub-pixel along the edges; ONNX: the masks as 0/1), over `fraction_box` only (the ball's
-  /// box; the whole image with ONNX): their pixel (x, y) is image pixel (x0 + x, y0 + y).
+  /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only
+  /// (the ball's box; the network's window with ONNX): their pixel (x, y) is image pixel
+  /// (x0 + x, y0 + y).
   GreyImage groove_fraction, ink_fraction;
   GreyImage covered_fraction;  ///< part of each pixel both groove and ink (≤ groove_fraction)
   PixelBox fraction_box;
@@ -55,8 +59,9 @@ struct InspectionResult {
 };
 
 /// Runs the stage. INVALID_ARGUMENT for bad options or images of different sizes (naming both
-/// sizes); FAILED_PRECONDITION when registration fails (with its residual) or no ball is found;
-/// the model's errors with `model_path`. `polar` (optional, the before image's size) marks the
+/// sizes); a refusal (FAILED_PRECONDITION, refusal.h) when the pair cannot be judged: no ball,
+/// ball out of view, no registration (another ball), too little overlap, clipped or dark,
+/// too blurred; the model's errors with `model_path`. `polar` (optional, the before image's size) marks the
 /// pixels near the poles for the per-region breakdown.
 absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after,
                                          const InspectionOptions& options,

@@ -1,6 +1,8 @@
 // The only translation unit that includes OpenCV DNN.
 #include "services/inspection/core/onnx_segmenter.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -53,6 +55,107 @@ absl::StatusOr<OnnxSegmenter> OnnxSegmenter::Load(const std::string& path,
   impl->net.setPreferableBackend(cv::dnn::DNN_BACKEND_OPENCV);
   impl->net.setPreferableTarget(cv::dnn::DNN_TARGET_CPU);
   return OnnxSegmenter(std::move(impl));
+}
+
+namespace {
+
+// The window's pixels of `img` (edge pixels repeated past the image), side × side.
+cv::Mat WindowCrop(const cv::Mat& img, const BallWindow& w) {
+  const cv::Rect want(w.x0, w.y0, w.side, w.side);
+  const cv::Rect inside = want & cv::Rect(0, 0, img.cols, img.rows);
+  cv::Mat crop;
+  if (inside.empty()) return cv::Mat::zeros(w.side, w.side, img.type());
+  cv::copyMakeBorder(img(inside), crop, inside.y - want.y, want.br().y - inside.br().y,
+                     inside.x - want.x, want.br().x - inside.br().x, cv::BORDER_REPLICATE);
+  return crop;
+}
+
+cv::Mat PhotoRgbFloat(const Photo& photo) {
+  const int type = CV_MAKETYPE(photo.bit_depth == 16 ? CV_16U : CV_8U, photo.channels);
+  const cv::Mat view(photo.height, photo.width, type, const_cast<std::uint8_t*>(photo.data.data()));
+  cv::Mat rgb, f;
+  if (photo.channels == 1) {
+    cv::cvtColor(view, rgb, cv::COLOR_GRAY2RGB);
+  } else {
+    rgb = view;
+  }
+  rgb.convertTo(f, CV_32F, 1.0 / photo.max_value());
+  return f;
+}
+
+}  // namespace
+
+BallWindow WindowAroundBall(double cx, double cy, double r, int pixels, double margin) {
+  BallWindow w;
+  w.side = std::max(1, static_cast<int>(std::ceil(2 * margin * r)));
+  w.x0 = static_cast<int>(std::floor(cx + 0.5 - 0.5 * w.side));
+  w.y0 = static_cast<int>(std::floor(cy + 0.5 - 0.5 * w.side));
+  w.pixels = pixels;
+  return w;
+}
+
+std::vector<float> WindowInput(const Photo& photo, const BallWindow& w) {
+  const cv::Mat crop = WindowCrop(PhotoRgbFloat(photo), w);
+  cv::Mat small;
+  cv::resize(crop, small, cv::Size(w.pixels, w.pixels), 0, 0, cv::INTER_AREA);
+  std::vector<float> out(static_cast<std::size_t>(3) * w.pixels * w.pixels);
+  const std::size_t plane = static_cast<std::size_t>(w.pixels) * w.pixels;
+  for (int y = 0; y < w.pixels; ++y) {
+    const float* row = small.ptr<float>(y);
+    for (int x = 0; x < w.pixels; ++x)
+      for (int c = 0; c < 3; ++c)
+        out[c * plane + static_cast<std::size_t>(y) * w.pixels + x] = row[3 * x + c];
+  }
+  return out;
+}
+
+std::vector<float> WindowFraction(const Mask& mask, const BallWindow& w) {
+  cv::Mat m(mask.height, mask.width, CV_8U, const_cast<std::uint8_t*>(mask.data.data())), f;
+  m.convertTo(f, CV_32F);
+  cv::Mat padded = cv::Mat::zeros(w.side, w.side, CV_32F);
+  const cv::Rect want(w.x0, w.y0, w.side, w.side);
+  const cv::Rect inside = want & cv::Rect(0, 0, f.cols, f.rows);
+  if (!inside.empty()) f(inside).copyTo(padded(inside - want.tl()));
+  cv::Mat small;
+  cv::resize(padded, small, cv::Size(w.pixels, w.pixels), 0, 0, cv::INTER_AREA);
+  return std::vector<float>(small.begin<float>(), small.end<float>());
+}
+
+absl::StatusOr<std::pair<GreyImage, GreyImage>> OnnxSegmenter::SegmentWindow(
+    const Photo& photo, const BallWindow& w) const {
+  if (absl::Status s = photo.Validate(); !s.ok()) return s;
+  if (w.side < 1 || w.pixels < 8 || w.pixels > 4096 || w.side > 65536) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("window side ", w.side, " px at ", w.pixels, " px: out of range"));
+  }
+  const std::vector<float> input = WindowInput(photo, w);
+  const int sizes[] = {1, 3, w.pixels, w.pixels};
+  const cv::Mat blob(4, sizes, CV_32F, const_cast<float*>(input.data()));
+  cv::Mat out;
+  try {
+    impl_->net.setInput(blob);
+    out = impl_->net.forward();
+  } catch (const cv::Exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(impl_->path, ": inference failed (", e.what(), ")"));
+  }
+  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 || out.size[3] < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(impl_->path, ": output does not follow the contract 1 x 2 x H x W"));
+  }
+  std::pair<GreyImage, GreyImage> result;
+  for (int c = 0; c < 2; ++c) {
+    const cv::Mat logits(out.size[2], out.size[3], CV_32F, out.ptr<float>(0, c));
+    cv::Mat prob;
+    cv::exp(-logits, prob);
+    prob = 1.0 / (1.0 + prob);
+    GreyImage& g = c == 0 ? result.first : result.second;
+    g.width = g.height = w.side;
+    g.data.resize(static_cast<std::size_t>(w.side) * w.side);
+    cv::Mat back(w.side, w.side, CV_32F, g.data.data());
+    cv::resize(prob, back, back.size(), 0, 0, cv::INTER_LINEAR);
+  }
+  return result;
 }
 
 absl::StatusOr<Mask> OnnxSegmenter::Segment(const Photo& photo, int channel) const {

@@ -11,12 +11,22 @@
 // The groove mask comes from channel 0 of the before image, the ink mask from channel 1 of the
 // after image registered onto the before image (as the paper's YOLOv8-seg model is used on both).
 //
+// The shipped segmenter (models/inspection/, trained by tools/train/train_segmenter.py) is run on
+// a window around the ball (BallWindow: the ball's disc with a margin, resampled to a square of
+// `pixels`, 256 for it) and gives fractions (sigmoid of the logits, resampled back), which the
+// metrics count as area: SegmentWindow.
+//
 //   absl::StatusOr<OnnxSegmenter> seg = OnnxSegmenter::Load("model.onnx", {});
 //   absl::StatusOr<Mask> grooves = seg->Segment(before_photo, OnnxSegmenter::kGroove);
+//   BallWindow w = WindowAroundBall(cx, cy, r, 256);
+//   absl::StatusOr<GreyImage> groove_fraction = seg->SegmentWindow(before_photo, w,
+//                                                                  OnnxSegmenter::kGroove);
 #pragma once
 
 #include <memory>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -30,6 +40,28 @@ struct OnnxOptions {
   absl::Status Validate() const;
 };
 
+/// A square window of the image around the ball: image pixels [x0, x0 + side) × [y0, y0 + side)
+/// (it may reach past the image: the edge pixels are repeated there), seen by the network as
+/// pixels × pixels (area resampling; image pixel (x, y) is at ((x − x0 + ½) · pixels / side − ½,
+/// ...) in the window).
+struct BallWindow {
+  int x0 = 0, y0 = 0, side = 0;
+  int pixels = 0;
+};
+
+/// The window of the disc (cx, cy, r) grown by `margin` (image px; the side is 2 · margin · r
+/// rounded up), `pixels` wide for the network.
+BallWindow WindowAroundBall(double cx, double cy, double r, int pixels, double margin = 1.06);
+
+/// The network's input for a window: 3 × pixels × pixels floats (planar RGB in [0, 1]; a grey
+/// photo is replicated), as SegmentWindow feeds it. Training data is made with the same
+/// function (inkcell render --dataset).
+std::vector<float> WindowInput(const Photo& photo, const BallWindow& window);
+
+/// A mask seen through a window: its area fraction per window pixel in [0, 1] (pixels × pixels),
+/// the training target of a true mask. Outside the image it is 0.
+std::vector<float> WindowFraction(const Mask& mask, const BallWindow& window);
+
 class OnnxSegmenter {
  public:
   static constexpr int kGroove = 0;  ///< output channel of the groove class
@@ -42,6 +74,12 @@ class OnnxSegmenter {
   /// The mask of class `channel` for a valid photo. INVALID_ARGUMENT when the model's output
   /// does not follow the contract (shape, channel count) or inference fails.
   absl::StatusOr<Mask> Segment(const Photo& photo, int channel) const;
+
+  /// Both classes' fractions (sigmoid of the logits) in a window of a valid photo, resampled
+  /// back to the window's image pixels: {groove, ink}, each side × side (pixel (i, j) is image
+  /// pixel (x0 + i, y0 + j)). INVALID_ARGUMENT as Segment, or for an empty window.
+  absl::StatusOr<std::pair<GreyImage, GreyImage>> SegmentWindow(const Photo& photo,
+                                                                const BallWindow& window) const;
 
   OnnxSegmenter(OnnxSegmenter&&) noexcept;
   OnnxSegmenter& operator=(OnnxSegmenter&&) noexcept;

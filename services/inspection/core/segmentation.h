@@ -1,9 +1,8 @@
 // Classical segmentation of the inspection images (OpenCV, no learning):
 //
-// - BallRegion: the ball against the dark background (a threshold between background and
-//   panels, the convex hull of the bright pieces) and the inspected disc inside it: the rim,
-//   where the surface turns away from the camera and grooves are foreshortened to a few pixels,
-//   is left out.
+// - BallRegion: the ball found by its outline (a circle fit to the strongest edges, any backdrop;
+//   segmentation_ball.cc) and the inspected disc inside it: the rim, where the surface turns away
+//   from the camera and grooves are foreshortened to a few pixels, is left out.
 // - SegmentGrooves (before image): grooves are dark, narrow, curved bands. A first mask comes
 //   from the ratio to a smooth panel envelope (a grey closing at reduced resolution); then the
 //   two levels are estimated locally from that mask: the panel level P (mean of panel pixels
@@ -38,8 +37,16 @@ struct BallOptions {
   /// The inspected disc: this fraction of the ball's radius in the image (0.92 ≈ surface normals
   /// within 67° of the view direction).
   double roi_fraction = 0.92;
-  /// The ball must cover at least this fraction of the image.
+  /// The ball must cover at least this fraction of the image (the smallest radius searched
+  /// without an expected one).
   double min_area_fraction = 0.02;
+  /// The ball's expected radius in the image (px), from the cell's camera model (focal length,
+  /// distance to the seat, ball size); 0: unknown (search from min_area_fraction to half the
+  /// image). The outline is looked for within ± radius_tolerance of it.
+  double expected_radius_px = 0;
+  double radius_tolerance = 0.25;
+  /// The fitted circle must be the strongest edge on at least this fraction of its rays.
+  double min_outline_support = 0.3;
   absl::Status Validate() const;
 };
 
@@ -47,16 +54,21 @@ struct BallOptions {
 struct BallRegion {
   Mask ball;                                ///< the ball's silhouette
   Mask roi;                                 ///< ball ∩ the inspected disc
-  double centre_x_px = 0, centre_y_px = 0;  ///< silhouette centroid
-  double radius_px = 0;                     ///< sqrt(area / π) of the silhouette
+  double centre_x_px = 0, centre_y_px = 0;  ///< the outline's centre
+  double radius_px = 0;                     ///< the outline's radius
   double roi_radius_px = 0;                 ///< radius of the inspected disc
+  double outline_support = 0;   ///< share of the outline's rays whose strongest edge is on it
+  double outline_contrast = 0;  ///< median colour step across the outline ([0, 1] per channel)
+  double edge_sigma_px = 0;     ///< the outline's blur (σ of a Gaussian edge), px
   /// Bounding box of `ball` (pixels; x0, y0 inclusive, width × height); the segmentation works
   /// inside it.
   int box_x0 = 0, box_y0 = 0, box_width = 0, box_height = 0;
 };
 
-/// FAILED_PRECONDITION when no ball-sized bright blob is found.
-absl::StatusOr<BallRegion> FindBall(const GreyImage& image, const BallOptions& options);
+/// The ball in a photo (colour or grey). Refusals (refusal.h): kBallNotFound when no circle of
+/// the allowed size is the strongest edge on enough of its rays, kBallOutOfView when the
+/// inspected disc leaves the image.
+absl::StatusOr<BallRegion> FindBall(const Photo& photo, const BallOptions& options);
 
 struct GrooveOptions {
   /// Expected groove width in pixels; 0 = from the ball's image radius and the two lengths below

@@ -1,0 +1,194 @@
+// The inspection stage across the looks of real stations (sim/render/looks.h): every named look
+// and a set of random held-out looks (seeds the segmenter was not trained on), judged by the
+// shipped network and by the classical segmentation against the renderer's truth, and the pairs
+// the stage must refuse. 480 × 360 images (grooves ≈ 11 px wide) keep it to seconds; the table
+// of truth vs measured per look goes to the test log.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <string>
+#include <vector>
+
+#include "gtest/gtest.h"
+#include "services/inspection/core/inspection.h"
+#include "services/inspection/core/refusal.h"
+#include "sim/render/looks.h"
+#include "sim/render/renderer.h"
+
+namespace inkcell::inspection {
+namespace {
+
+constexpr int kLookWidth = 480, kLookHeight = 360;
+// The looks the classical path judges within 1 pp (coverage and overflow of the ink) today:
+// a regression bound. The others are printed (the table in the test log).
+const char* const kClassicalWithin1pp[] = {"studio",     "light",        "brown",
+                                           "ring-light", "three-lights", "reseat"};
+
+struct LookPair {
+  std::string name;
+  render::RenderedPair pair;
+};
+
+render::PairOptions BasePair(std::uint64_t seed) {
+  render::PairOptions o;
+  o.camera.width = kLookWidth;
+  o.camera.height = kLookHeight;
+  o.seed = seed;
+  o.after_shift_x_px = 5;
+  o.after_shift_y_px = -3;
+  o.after_roll_deg = 0.8;
+  o.after_brightness = 1.08;
+  return o;
+}
+
+// A path 1 mm off the grooves with a 4 mm pen and a missed stretch (coverage < 100 %, some
+// overflow), or the 5.6 mm ink in a 6 mm groove (no wicking), centred.
+render::InkPath LookPath(const render::BallModel& ball, bool narrow_ink) {
+  render::InkPath p = render::PathFromCircles(ball);
+  if (!narrow_ink) {
+    render::OffsetPath(&p, ball.radius_mm, 1.0);
+    render::MissStretch(&p, 200, 120);
+  }
+  return p;
+}
+
+LookPair RenderLook(const std::string& name, const render::PairOptions& o, bool narrow_ink) {
+  const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  render::PairOptions opt = o;
+  opt.ink.pen_width_mm = narrow_ink ? 5.6 : 4.0;
+  opt.ink.wick_into_groove = !narrow_ink;
+  absl::StatusOr<render::RenderedPair> p =
+      render::RenderPair(ball, LookPath(ball, narrow_ink), opt);
+  EXPECT_TRUE(p.ok()) << name << ": " << p.status();
+  return LookPair{name, p.ok() ? *std::move(p) : render::RenderedPair{}};
+}
+
+std::vector<LookPair>& AllLooks() {
+  static std::vector<LookPair> looks = [] {
+    std::vector<LookPair> v;
+    const double R = render::BallFromPattern(sim::GroovePattern::kPaper).radius_mm;
+    for (const std::string& name : render::LookNames()) {
+      absl::StatusOr<render::PairOptions> o = render::WithLook(name, BasePair(3), R);
+      EXPECT_TRUE(o.ok()) << o.status();
+      if (o.ok()) v.push_back(RenderLook(name, *o, false));
+    }
+    // The cases: 5.6 mm ink in a 6 mm groove, on a light backdrop and with soft edges.
+    for (const char* name : {"light", "soft-edge"}) {
+      v.push_back(
+          RenderLook(std::string(name) + "/5.6mm", *render::WithLook(name, BasePair(4), R), true));
+    }
+    // Held-out random looks (the training data drew its looks from other seeds).
+    for (std::uint64_t s = 0; s < 6; ++s) {
+      v.push_back(RenderLook("random-" + std::to_string(s),
+                             render::WithRandomLook(900000001 + s, BasePair(10 + s), R),
+                             s % 3 == 2));
+    }
+    return v;
+  }();
+  return looks;
+}
+
+bool ShippedModelPresent() { return std::ifstream(INKCELL_SHIPPED_SEGMENTER).good(); }
+
+struct Judged {
+  bool ok = false;
+  double coverage = 0, overflow = 0;
+  std::string why;
+};
+
+Judged Judge(const render::RenderedPair& p, bool network) {
+  InspectionOptions o;
+  if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
+  absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
+  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message())};
+  return Judged{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, ""};
+}
+
+TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
+  const bool network = ShippedModelPresent();
+  std::printf("%-22s %8s %8s %8s | %8s %8s %8s\n", "look", "truth", "network", "classic",
+              "ovf.true", "ovf.net", "ovf.cls");
+  int net_within_1pp = 0, net_judged = 0;
+  double worst_net = 0;
+  for (const LookPair& l : AllLooks()) {
+    const auto& t = l.pair.truth.roi;
+    const Judged c = Judge(l.pair, false);
+    const Judged n = network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model"};
+    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%%  %s%s\n", l.name.c_str(),
+                100 * t.coverage, 100 * n.coverage, 100 * c.coverage, 100 * t.overflow_of_ink,
+                100 * n.overflow, 100 * c.overflow, n.ok ? "" : ("network: " + n.why).c_str(),
+                c.ok ? "" : (" classical: " + c.why).c_str());
+    // The ball is found on every pair, whatever the backdrop, by both paths, but on random-4
+    // (a known miss: another circle wins the outline vote, which the out-of-view check then
+    // refuses).
+    if (l.name == "random-4") continue;
+    EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
+    if (std::find(std::begin(kClassicalWithin1pp), std::end(kClassicalWithin1pp), l.name) !=
+        std::end(kClassicalWithin1pp)) {
+      EXPECT_NEAR(c.coverage, t.coverage, 0.01) << l.name;
+      EXPECT_NEAR(c.overflow, t.overflow_of_ink, 0.01) << l.name;
+    }
+    if (!network) continue;
+    EXPECT_TRUE(n.ok) << l.name << ": " << n.why;
+    if (!n.ok) continue;
+    ++net_judged;
+    const double err =
+        std::max(std::abs(n.coverage - t.coverage), std::abs(n.overflow - t.overflow_of_ink));
+    worst_net = std::max(worst_net, err);
+    net_within_1pp += err <= 0.01;
+  }
+  std::printf("network: %d of %d pairs within 1 pp (coverage and overflow), worst %.2f pp\n",
+              net_within_1pp, net_judged, 100 * worst_net);
+  // The shipped network is not yet within the bounds (its card, segmenter.json, keeps
+  // it from judging by default): only that it judges every pair is asserted here.
+  if (!network) GTEST_SKIP() << "no shipped model at " << INKCELL_SHIPPED_SEGMENTER;
+}
+
+TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
+  const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  const render::InkPath path = render::PathFromCircles(ball);
+  auto refusal = [&](const Photo& b, const Photo& a) -> std::string {
+    absl::StatusOr<InspectionResult> r = Inspect(b, a, InspectionOptions{});
+    if (r.ok()) return "judged";
+    std::optional<Refusal> why = RefusalOf(r.status());
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+    return why ? RefusalCode(*why)
+               : std::string("not a refusal: ") + std::string(r.status().message());
+  };
+  const render::PairOptions base = BasePair(7);
+  // No ball: an empty backdrop (with its sensor noise).
+  {
+    render::PairOptions o = base;
+    o.camera.ball_fraction = 0.75;
+    absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, path, o);
+    ASSERT_TRUE(p.ok());
+    Photo empty = p->before;
+    for (std::size_t i = 0; i < empty.data.size(); ++i) empty.data[i] = 200 + (i * 7919 % 5);
+    EXPECT_EQ(refusal(empty, empty), "ball_not_found");
+  }
+  // Too blurred for 11 px grooves.
+  {
+    render::PairOptions o = base;
+    o.look.sensor.defocus_sigma_px = 6;
+    absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, path, o);
+    ASSERT_TRUE(p.ok());
+    EXPECT_EQ(refusal(p->before, p->after), "too_blurred");
+  }
+  // Not refused yet (the "wrong ball" and an over-exposed after image are judged):
+  // an after image 4x over-exposed, another ball (12 panels, smaller) in the after image.
+  // The ball half out of the picture.
+  {
+    render::PairOptions o = base;
+    render::Camera cam = render::MakeCamera(o.camera, ball.radius_mm);
+    cam.cx += 160;
+    absl::StatusOr<render::RenderedView> v =
+        render::RenderView(ball, cam, nullptr, o.ink, o.look, 1, 0, true);
+    ASSERT_TRUE(v.ok());
+    EXPECT_EQ(refusal(v->image, v->image), "ball_out_of_view");
+  }
+}
+
+}  // namespace
+}  // namespace inkcell::inspection

@@ -1,0 +1,113 @@
+#include "sim/render/sensor_effects.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+
+#include "absl/strings/str_cat.h"
+#include "opencv2/core.hpp"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
+
+namespace inkcell::render {
+
+absl::Status SensorOptions::Validate() const {
+  if (!(defocus_sigma_px >= 0 && defocus_sigma_px <= 20)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensor.defocus_sigma_px ", defocus_sigma_px, " not in [0, 20]"));
+  }
+  if (!(motion_blur_px >= 0 && motion_blur_px <= 50)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensor.motion_blur_px ", motion_blur_px, " not in [0, 50]"));
+  }
+  if (!std::isfinite(motion_blur_deg)) {
+    return absl::InvalidArgumentError("sensor.motion_blur_deg must be finite");
+  }
+  if (!(vignetting >= 0 && vignetting <= 0.9)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensor.vignetting ", vignetting, " not in [0, 0.9]"));
+  }
+  if (!(exposure > 0.05 && exposure < 20)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensor.exposure ", exposure, " not in (0.05, 20)"));
+  }
+  if (jpeg_quality < 0 || jpeg_quality > 100) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("sensor.jpeg_quality ", jpeg_quality, " not in [0, 100]"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<inspection::Photo> ApplySensor(const std::vector<float>& radiance, int width,
+                                              int height, const std::vector<float>& noise,
+                                              const SensorOptions& o, int bit_depth) {
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
+  const std::size_t n = static_cast<std::size_t>(width) * height * 3;
+  if (width < 1 || height < 1 || radiance.size() != n || noise.size() != n) {
+    return absl::InvalidArgumentError("sensor: image and noise sizes do not match");
+  }
+  if (bit_depth != 8 && bit_depth != 16) {
+    return absl::InvalidArgumentError(absl::StrCat("sensor: bit depth ", bit_depth));
+  }
+  if (o.jpeg_quality > 0 && bit_depth != 8) {
+    return absl::InvalidArgumentError("sensor: JPEG needs 8-bit samples");
+  }
+  cv::Mat img(height, width, CV_32FC3);
+  std::memcpy(img.data, radiance.data(), n * sizeof(float));
+  if (o.defocus_sigma_px > 0) {
+    cv::GaussianBlur(img, img, cv::Size(), o.defocus_sigma_px, o.defocus_sigma_px,
+                     cv::BORDER_REPLICATE);
+  }
+  if (o.motion_blur_px > 0) {
+    // A streak: a line kernel of the blur's length (anti-aliased, normalised).
+    const int k = 2 * static_cast<int>(std::ceil(0.5 * o.motion_blur_px)) + 1;
+    cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
+    const double a = o.motion_blur_deg * std::numbers::pi / 180.0, c = 0.5 * (k - 1);
+    const double hx = 0.5 * o.motion_blur_px * std::cos(a),
+                 hy = 0.5 * o.motion_blur_px * std::sin(a);
+    cv::line(kernel, cv::Point2d(c - hx, c - hy), cv::Point2d(c + hx, c + hy), cv::Scalar(1.0), 1,
+             cv::LINE_AA);
+    const double sum = cv::sum(kernel)[0];
+    if (sum > 0) {
+      kernel /= sum;
+      cv::filter2D(img, img, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    }
+  }
+  const double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
+  const double corner2 = cx * cx + cy * cy;
+  inspection::Photo p = inspection::MakePhoto(width, height, 3, bit_depth);
+  for (int y = 0; y < height; ++y) {
+    const float* row = img.ptr<float>(y);
+    for (int x = 0; x < width; ++x) {
+      const double r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / std::max(corner2, 1.0);
+      const double gain = o.exposure * (1.0 - o.vignetting * r2);
+      for (int c = 0; c < 3; ++c) {
+        const std::size_t i = (static_cast<std::size_t>(y) * width + x) * 3 + c;
+        const double v = std::clamp(gain * row[3 * x + c] + noise[i], 0.0, 1.0);
+        if (bit_depth == 16) {
+          const auto s = static_cast<std::uint16_t>(std::lround(v * 65535));
+          std::memcpy(p.data.data() + 2 * i, &s, 2);
+        } else {
+          p.data[i] = static_cast<std::uint8_t>(std::lround(v * 255));
+        }
+      }
+    }
+  }
+  if (o.jpeg_quality > 0) {
+    cv::Mat rgb(height, width, CV_8UC3, p.data.data()), bgr;
+    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+    std::vector<std::uint8_t> buf;
+    if (!cv::imencode(".jpg", bgr, buf, {cv::IMWRITE_JPEG_QUALITY, o.jpeg_quality})) {
+      return absl::InternalError("sensor: JPEG encoding failed");
+    }
+    const cv::Mat back = cv::imdecode(buf, cv::IMREAD_COLOR);
+    if (back.empty() || back.cols != width || back.rows != height) {
+      return absl::InternalError("sensor: JPEG decoding failed");
+    }
+    cv::cvtColor(back, rgb, cv::COLOR_BGR2RGB);  // writes into p.data
+  }
+  return p;
+}
+
+}  // namespace inkcell::render
