@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -30,6 +31,7 @@
 #include "common/file_util.h"
 #include "gtest/gtest.h"
 #include "nlohmann/json.hpp"
+#include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
 
 namespace {
@@ -192,7 +194,7 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
                               Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
   const pid_t tshark = net.Start({"nice", "-n", "10", "tshark", "-i", net.master_if(), "-f",
-                                  "ether proto 0x88a4", "-w", Path("wire.pcap")},
+                                  "ether proto 0x88a4", "-B", "64", "-w", Path("wire.pcap")},
                                  Path("tshark.out"), Path("tshark.err"));
   ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
       << ReadFile(Path("tshark.err"));
@@ -242,7 +244,8 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
                             "-e ecat.lad -e ecat.cnt -e ecat.reg.alstatus > ",
                             fields, " 2>/dev/null")),
             0);
-  const std::set<unsigned> commands = {0x02, 0x04, 0x05, 0x07, 0x08, 0x0c};  // APWR FP* B* LRW
+  // APWR FP* B* LRW, ARMW (static drift compensation), FRMW (the reference clock every cycle).
+  const std::set<unsigned> commands = {0x02, 0x04, 0x05, 0x07, 0x08, 0x0c, 0x0d, 0x0e};
   std::map<unsigned, int> seen;
   int lrw_in_op = 0, requests = 0, replies = 0;
   for (const std::string& line : Lines(ReadFile(fields))) {
@@ -265,10 +268,15 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
       ASSERT_LT(physical, adp.size()) << line;
       const unsigned a = Hex(adp[physical]), o = Hex(ado[physical]);
       ++physical;
-      if (c == 0x04 || c == 0x05) {  // configured address: a station 0x1001..0x1008
+      if (c == 0x0d || c == 0x0e) {  // the reference clock's system time, 8 bytes
+        EXPECT_EQ(o, 0x0910u) << line;
+      }
+      if (c == 0x04 || c == 0x05 || c == 0x0e) {  // configured address: a station 0x1001..0x1008
         EXPECT_GE(a, 0x1001u) << line;
         EXPECT_LE(a, 0x1008u) << line;
-        EXPECT_LE(std::stoi(cnt[d]), 1) << line;  // one slave answers (0 in the request)
+        if (c != 0x0e) {
+          EXPECT_LE(std::stoi(cnt[d]), 1) << line;  // one slave answers (0 in the request)
+        }
       }
       if (c == 0x02) {
         EXPECT_EQ(o, 0x0010u) << line;  // APWR only sets station addresses
@@ -278,8 +286,10 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
     }
     if (reply) {
       ++replies;
-      if (cmd[0] == "0x0c" && f.size() >= 6 && f[5] == "0x0008") {  // all slaves in OP
-        EXPECT_EQ(cnt[0], "24") << line;
+      // The LRW follows the FRMW of the reference clock in every cyclic frame.
+      const auto lrw = std::find(cmd.begin(), cmd.end(), "0x0c");
+      if (lrw != cmd.end() && f.size() >= 6 && f[5] == "0x0008") {  // all slaves in OP
+        EXPECT_EQ(cnt[static_cast<std::size_t>(lrw - cmd.begin())], "24") << line;
         ++lrw_in_op;
       }
     } else {
@@ -291,6 +301,8 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
   EXPECT_GE(replies, requests - 5);  // a frame or two may straddle the capture's start
   EXPECT_GT(seen[0x02], 0);
   EXPECT_GT(seen[0x07], 0);
+  EXPECT_GT(seen[0x0d], 1000);  // compensation frames (a capture may lose some of the burst)
+  EXPECT_GE(seen[0x0e], 2 * static_cast<int>(traj_.samples.size()));
 
   // CoE: the SDO requests of the configuration, decoded by tshark.
   ASSERT_EQ(Sh(absl::StrCat("tshark -r ", Path("wire.pcap"),
@@ -346,6 +358,81 @@ TEST_F(EcatVethTest, ADriveFaultOnTheWireStopsEverythingAndTurnsTheValveOff) {
     EXPECT_EQ(f[8], "0");
   }
   EXPECT_FALSE(hold.empty());
+}
+
+// A mixed chain over the wire: drives from an ESI file in two revisions (SYNC0, SYNC0 + SYNC1),
+// compact drives, the ESI terminal, each DC clock off by its own ppm; the cell file names the
+// ESI files by paths relative to itself. The run completes and tshark finds no malformed frame.
+TEST_F(EcatVethTest, AMixedEsiChainWithDriftingClocksRunsOverVeth) {
+  VethNamespace net;
+  ASSERT_TRUE(net.ok()) << "could not create the namespace and veth pair";
+  const std::string traj = WriteTrajectory();
+  const std::string testdata =
+      std::string(INKCELL_SOURCE_DIR) + "/services/motion/ethercat/testdata/";
+  ASSERT_EQ(Sh(absl::StrCat("cp ", testdata, "esi_servo_line.xml ", testdata,
+                            "esi_io_terminal.xml ", dir_)),
+            0);
+  inkcell::motion::Cell cell = inkcell::motion::DefaultCell();
+  std::vector<std::string> profiles;
+  for (int p = 0; p < 7; ++p) {
+    inkcell::motion::BusSlave b;
+    b.axis = p + 1;
+    if (p % 3 == 2) {  // compact drives at 3 and 6
+      b.vendor = 0x00000ACE;
+      b.product = 0x00402002;
+      b.revision = 1;
+      profiles.push_back(absl::StrCat(p + 1, "=compact-drive"));
+    } else {
+      const std::uint32_t rev = p % 2 == 0 ? 0x00010003 : 0x00010004;
+      b.esi = "esi_servo_line.xml";
+      b.vendor = 0x00E5A001;
+      b.product = 0x200;
+      b.revision = rev;
+      profiles.push_back(
+          absl::StrCat(p + 1, "=esi:", Path("esi_servo_line.xml"), "#0x200/0x", absl::Hex(rev)));
+    }
+    cell.bus.push_back(b);
+  }
+  inkcell::motion::BusSlave io;
+  io.role = inkcell::motion::BusSlave::Role::kValveIo;
+  io.esi = "esi_io_terminal.xml";
+  io.identity_in_file = false;
+  cell.bus.push_back(io);
+  profiles.push_back(absl::StrCat("8=esi:", Path("esi_io_terminal.xml")));
+  {
+    std::ofstream f(Path("cell.json"));
+    f << inkcell::motion::CellToJson(cell);
+  }
+  std::vector<std::string> argv = {"chrt",
+                                   "-f",
+                                   "40",
+                                   INKCELL_ECAT_SIM,
+                                   "--interface",
+                                   net.sim_if(),
+                                   "--dc_drift_ppm",
+                                   "0,40,-25,60,-10,15,-45,0"};
+  for (const std::string& p : profiles) argv.insert(argv.end(), {"--profile", p});
+  const pid_t sim = net.Start(argv, Path("sim.out"), Path("sim.err"));
+  ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
+  const pid_t tshark = net.Start({"nice", "-n", "10", "tshark", "-i", net.master_if(), "-f",
+                                  "ether proto 0x88a4", "-B", "64", "-w", Path("wire.pcap")},
+                                 Path("tshark.out"), Path("tshark.err"));
+  ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
+      << ReadFile(Path("tshark.err"));
+  const pid_t master =
+      net.Start({INKCELL_CLI, "execute", "--trajectory", traj, "--cell", Path("cell.json"), "--bus",
+                 "raw:" + net.master_if(), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
+                Path("master.out"), Path("master.err"));
+  const int master_rc = net.Join(master);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  net.Stop(tshark, SIGINT);
+  EXPECT_EQ(net.Stop(sim, SIGTERM), 0) << ReadFile(Path("sim.err"));
+  ASSERT_EQ(master_rc, 0) << ReadFile(Path("master.out")) << ReadFile(Path("master.err"));
+  EXPECT_NE(ReadFile(Path("master.out")).find("\"result\":\"completed\""), std::string::npos);
+  ASSERT_EQ(Sh(absl::StrCat("tshark -r ", Path("wire.pcap"), " -Y _ws.malformed > ",
+                            Path("malformed.txt"), " 2>/dev/null")),
+            0);
+  EXPECT_EQ(ReadFile(Path("malformed.txt")), "");
 }
 
 // The CLI without root: the simulator in-process (--bus sim); exit codes 0 / 1 / 2; the
