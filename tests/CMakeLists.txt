@@ -8,7 +8,8 @@ if(INKCELL_BUILD_TESTS)
   inkcell_test(NAME ecat_veth_test SOURCES ecat_veth_test.cc LIBS inkcell_motion TIMEOUT 120
                LABELS wall-clock)
   target_compile_definitions(ecat_veth_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>"
-                             INKCELL_ECAT_SIM="$<TARGET_FILE:inkcell-ecat-sim>")
+                             INKCELL_ECAT_SIM="$<TARGET_FILE:inkcell-ecat-sim>"
+                             INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(ecat_veth_test inkcell inkcell-ecat-sim)
 endif()
 
