@@ -18,6 +18,7 @@
 #include "absl/strings/match.h"
 #include "common/rpc/client.h"
 #include "common/rpc/server.h"
+#include "common/sha256.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -25,6 +26,7 @@
 #include "inkcell/v1/motion.grpc.pb.h"
 #include "inkcell/v1/planning.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
+#include "services/job/core/artifact_holds.h"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
 #include "services/job/server/camera.h"
@@ -187,7 +189,14 @@ class JobServiceTest : public ::testing::Test {
   void StartJobService() {
     auto sqlite = job::OpenSqliteJobStore((dir_ / "jobs.db").string(), {});
     ASSERT_TRUE(sqlite.ok()) << sqlite.status();
-    store_ = std::make_unique<job::NotifyingJobStore>(*std::move(sqlite));
+    // The stages' directories as the shared data volume shows them (artifact_holds.h).
+    hold_dirs_ = {{"images", (dir_ / "camera").string()}};
+    for (const char* k : {"scans", "plans", "trajectories", "executions"}) {
+      fs::create_directories(dir_ / "data" / k);
+      hold_dirs_[k] = (dir_ / "data" / k).string();
+    }
+    store_ = std::make_unique<job::NotifyingJobStore>(
+        std::make_unique<job::HoldingJobStore>(*std::move(sqlite), hold_dirs_, nullptr));
     auto ch = grpc::CreateChannel(peers_address_, grpc::InsecureChannelCredentials());
     camera_ =
         std::make_unique<job::DirectoryCamera>((dir_ / "camera").string(), absl::Milliseconds(200));
@@ -204,6 +213,7 @@ class JobServiceTest : public ::testing::Test {
     job::JobServiceOptions so;
     so.scan_root = "/scans";
     so.watch_poll = watch_poll_;
+    so.hold_dirs = hold_dirs_;
     auto svc = std::make_unique<job::JobServiceImpl>(*store_, *runner_, server_->pool(), so);
     service_ = svc.get();
     server_->AddService(std::move(svc), "inkcell.v1.JobService", {});
@@ -287,6 +297,7 @@ class JobServiceTest : public ::testing::Test {
   }
 
   fs::path dir_;
+  job::HoldDirs hold_dirs_;
   absl::Duration watch_poll_ = absl::Milliseconds(250);
   Script script_;
   std::unique_ptr<FakeScan> scan_;
@@ -407,6 +418,99 @@ TEST_F(JobServiceTest, AnOperatorsChangeNamesTheCallerInTheJobsEvents) {
   EXPECT_EQ(last.from(), v1::JOB_STATE_IN_DOUBT);
   EXPECT_EQ(last.to(), v1::JOB_STATE_FAILED);
   EXPECT_EQ(last.reason(), j.reason());
+}
+
+TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {
+  {
+    std::lock_guard<std::mutex> l(script_.mu);
+    script_.break_execution = true;
+  }
+  CameraImages("ball-h");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("h"), &c).ok());
+  const std::string id = c.job().job_id();
+  Watch(id, v1::JOB_STATE_IN_DOUBT);
+  runner_->WaitIdle();
+  // Every stage's artifact is held: the names the stages answered, the motion ledger's name of
+  // the execution that broke off (sha256 of its operation id), the ball's images.
+  ASSERT_EQ(motion_->ops.size(), 1u);
+  const std::string exec = Sha256Hex(motion_->ops[0]).substr(0, 32);
+  const std::vector<std::pair<std::string, std::string>> held = {
+      {"scans", "scan-ball-h"},
+      {"plans", "plan-of-scan-ball-h"},
+      {"trajectories", "traj-of-plan-of-scan-ball-h"},
+      {"executions", exec},
+      {"images", "ball-h"}};
+  for (const auto& [kind, name] : held) {
+    EXPECT_TRUE(fs::exists(hold_dirs_[kind] + "/.holds/" + name)) << kind << " " << name;
+  }
+  fs::create_directories(hold_dirs_["plans"] + "/plan-of-scan-ball-h");  // on disk: present
+
+  auto release = [&](const std::string& request_id, v1::Job* out) {
+    v1::ReleaseArtifactsRequest rr;
+    rr.set_job_id(id);
+    rr.set_request_id(request_id);
+    rr.set_note("scrap bin, seen by QA");
+    grpc::ClientContext ctx;
+    return stub_->ReleaseArtifacts(&ctx, rr, out);
+  };
+  v1::Job j;
+  // IN_DOUBT: the feedback is the evidence for the decision; resolve first.
+  EXPECT_EQ(release("rel-1", &j).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_TRUE(fs::exists(hold_dirs_["executions"] + "/.holds/" + exec));
+  v1::ResolveInDoubtRequest rr;
+  rr.set_job_id(id);
+  rr.set_request_id("op-h");
+  rr.set_inked(false);
+  {
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub_->ResolveInDoubt(&ctx, rr, &j).ok());
+  }
+  ASSERT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  for (const auto& [kind, name] : held) {
+    EXPECT_TRUE(fs::exists(hold_dirs_[kind] + "/.holds/" + name)) << kind;  // still held
+  }
+  ASSERT_TRUE(release("rel-1", &j).ok());
+  EXPECT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  for (const auto& [kind, name] : held) {
+    EXPECT_FALSE(fs::exists(hold_dirs_[kind] + "/.holds/" + name)) << kind;
+  }
+  ASSERT_EQ(j.released_artifacts_size(), 5);
+  for (int i = 0; i < 5; ++i) {
+    EXPECT_EQ(j.released_artifacts(i).kind(), held[i].first);
+    EXPECT_EQ(j.released_artifacts(i).name(), held[i].second);
+    EXPECT_EQ(j.released_artifacts(i).present(), i == 1 || i == 4) << i;  // plan, images
+  }
+  EXPECT_TRUE(
+      absl::StartsWith(j.reason(), "artifacts released (request rel-1) from ipv4:127.0.0.1:"))
+      << j.reason();
+  EXPECT_TRUE(absl::StrContains(j.reason(),
+                                ": scrap bin, seen by QA [scans/scan-ball-h (already "
+                                "removed), plans/plan-of-scan-ball-h, "))
+      << j.reason();
+  // The release is an event without a state change; a replay adds none.
+  v1::Job again;
+  ASSERT_TRUE(release("rel-1", &again).ok());
+  EXPECT_EQ(again.version(), j.version());
+  grpc::ClientContext lctx;
+  v1::ListJobEventsRequest lr;
+  lr.set_job_id(id);
+  v1::ListJobEventsResponse events;
+  ASSERT_TRUE(stub_->ListJobEvents(&lctx, lr, &events).ok());
+  const v1::JobEvent& last = events.events(events.events_size() - 1);
+  EXPECT_EQ(last.from(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(last.to(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(last.reason(), j.reason());
+  EXPECT_EQ(events.events(events.events_size() - 2).to(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(events.events(events.events_size() - 2).from(), v1::JOB_STATE_IN_DOUBT);
+  // A job that is still running, and a bad request, are refused.
+  {
+    v1::ReleaseArtifactsRequest bad;
+    bad.set_job_id(id);
+    grpc::ClientContext ctx;
+    EXPECT_EQ(stub_->ReleaseArtifacts(&ctx, bad, &j).error_code(),
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
 }
 
 TEST_F(JobServiceTest, PeerHealthFollowsTheStageServices) {

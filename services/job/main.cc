@@ -19,9 +19,11 @@
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "common/recipe.h"
+#include "common/retention_flags.h"
 #include "common/rpc/client.h"
 #include "common/rpc/daemon_main.h"
 #include "common/rpc/log.h"
+#include "services/job/core/artifact_holds.h"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
 #include "services/job/core/open_job_store.h"
@@ -47,6 +49,7 @@ inkcell::rpc::MethodRoles JobRoles() {
       {p + "ListJobEvents", readers},
       {p + "CancelJob", {Role::kOperator, Role::kAdmin}},
       {p + "ResolveInDoubt", {Role::kOperator, Role::kAdmin}},
+      {p + "ReleaseArtifacts", {Role::kOperator, Role::kAdmin}},
       {p + "CreateRecipe", {Role::kAdmin}},
       {p + "GetRecipe", readers},
       {p + "ListRecipes", readers},
@@ -92,6 +95,12 @@ ABSL_FLAG(int, job_workers, 2,
           "last one inspected while one is inked; the robot inks one ball at a time, in the "
           "order the jobs came (1: one ball through every stage before the next)");
 ABSL_FLAG(int, max_attempts, 3, "attempts per idempotent stage");
+ABSL_FLAG(std::string, hold_dirs, "",
+          "where the stages keep each kind of a job's artifacts, as this service sees the shared "
+          "data volume: 'scans=DIR,plans=DIR,trajectories=DIR,executions=DIR,images=DIR' "
+          "(absolute). A job that ends REJECTED, FAILED or IN_DOUBT gets DIR/.holds/NAME for each "
+          "of its artifacts, which the stages' janitors keep until an operator calls "
+          "ReleaseArtifacts. Empty: nothing is held");
 
 int main(int argc, char** argv) {
   inkcell::rpc::ServerOptions defaults;
@@ -115,6 +124,8 @@ int main(int argc, char** argv) {
       "inkcell-jobd --listen 127.0.0.1:7005 --store /var/lib/inkcell/jobs.db --camera-dir "
       "/data/camera --scan-root /data/scan/files",
       defaults);
+  // The janitor here looks after the camera's images (DIR/<ball_id>, --camera-dir).
+  inkcell::TakeRetentionFlags(daemon.command_line());
   if (std::optional<int> exit = daemon.ParseFlags(argc, argv)) return *exit;
   const std::string store_spec = absl::GetFlag(FLAGS_store), cell = absl::GetFlag(FLAGS_cell);
   const std::string scan_peer = absl::GetFlag(FLAGS_scan),
@@ -151,10 +162,21 @@ int main(int argc, char** argv) {
                      inkcell::kInkSpeedBounds.hi)));
   }
 
+  auto hold_dirs = inkcell::job::ParseHoldDirs(absl::GetFlag(FLAGS_hold_dirs));
+  if (!hold_dirs.ok()) return daemon.Fail(hold_dirs.status());
+  auto log_info = [](absl::string_view line) {
+    inkcell::rpc::Log(inkcell::rpc::LogLevel::kInfo, line);
+  };
+  auto janitor = inkcell::StartJanitorFromFlags({{.kind = "images", .dir = camera_dir}}, log_info);
+  if (!janitor.ok()) return daemon.Fail(janitor.status());
+
   auto opened = inkcell::job::OpenJobStore(store_spec, cell);
   if (!opened.ok()) return daemon.Fail(opened.status(), "store");
+  // A change that leaves a job REJECTED, FAILED or IN_DOUBT holds its artifacts (artifact_holds.h).
+  auto holding =
+      std::make_unique<inkcell::job::HoldingJobStore>(*std::move(opened), *hold_dirs, log_info);
   // Every state change passes the metrics (services/job/server/job_metrics.h) on its way in.
-  auto observed = inkcell::job::MetricsJobStore::Create(*std::move(opened), daemon.metrics());
+  auto observed = inkcell::job::MetricsJobStore::Create(std::move(holding), daemon.metrics());
   if (!observed.ok()) return daemon.Fail(observed.status(), "metrics");
   inkcell::job::NotifyingJobStore store(*std::move(observed));
 
@@ -187,6 +209,7 @@ int main(int argc, char** argv) {
   if (!server.ok()) return daemon.Fail(server.status());
   inkcell::job::JobServiceOptions service_options;
   service_options.scan_root = scan_root;
+  service_options.hold_dirs = *hold_dirs;
   inkcell::rpc::Server* server_ptr = server->get();
   service_options.caller = [server_ptr](const grpc::ServerContextBase& ctx) {
     return server_ptr->Caller(ctx);

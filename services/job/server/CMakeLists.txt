@@ -5,4 +5,4 @@ add_library(inkcell_job_server job_service.cc grpc_stage_runner.cc camera.cc pee
                               inkcell_common nlohmann_json::nlohmann_json)
 
 add_executable(inkcell-jobd ../main.cc)
-target_link_libraries(inkcell-jobd PRIVATE inkcell_daemon inkcell_job_server)
+target_link_libraries(inkcell-jobd PRIVATE inkcell_daemon inkcell_job_server inkcell_retention_flags)

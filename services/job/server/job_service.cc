@@ -116,6 +116,15 @@ v1::Job ToProto(const Job& job) {
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));
+    if (m.contains("released_artifacts") && m["released_artifacts"].is_array()) {
+      for (const nlohmann::json& a : m["released_artifacts"]) {
+        if (!a.is_object()) continue;
+        v1::ReleasedArtifact* r = p.add_released_artifacts();
+        r->set_kind(a.value("kind", std::string()));
+        r->set_name(a.value("name", std::string()));
+        r->set_present(a.value("present", false));
+      }
+    }
   }
   return p;
 }
@@ -339,6 +348,70 @@ grpc::ServerUnaryReactor* JobServiceImpl::List(grpc::CallbackServerContext* ctx,
         resp->set_next_page_token(page->next_page_token);
         return absl::OkStatus();
       });
+}
+
+absl::StatusOr<v1::Job> JobServiceImpl::DoReleaseArtifacts(const v1::ReleaseArtifactsRequest& req,
+                                                           const std::string& who) {
+  if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
+  if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
+  if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
+  if (options_.hold_dirs.empty()) {
+    return absl::FailedPreconditionError(
+        "this job service holds no artifacts (inkcell-jobd --hold-dirs is empty)");
+  }
+  const std::string tag = absl::StrCat("(request ", req.request_id(), ")");
+  for (int attempt = 0; attempt < 5; ++attempt) {
+    absl::StatusOr<Job> j = store_.GetJob(req.job_id());
+    if (!j.ok()) return j.status();
+    if (!IsTerminal(j->state)) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "job ", j->id, " is ", JobStateName(j->state),
+          j->state == JobState::kInDoubt ? ": resolve it first (ResolveInDoubt)"
+                                         : ": its artifacts are in use until it ends"));
+    }
+    absl::StatusOr<std::vector<JobEvent>> events = store_.Events(j->id, 0, 100000);
+    if (!events.ok()) return events.status();
+    for (const JobEvent& e : *events) {
+      if (e.from == e.to && absl::StrContains(e.reason, tag)) return ToProto(*j);  // a replay
+    }
+    absl::StatusOr<std::vector<ReleasedArtifact>> released =
+        ReleaseJobArtifacts(options_.hold_dirs, store_, *j);
+    if (!released.ok()) return released.status();
+    TransitionRequest t;
+    t.job_id = j->id;
+    t.expected_version = j->version;
+    t.from = t.to = j->state;
+    t.note = true;
+    t.reason = absl::StrCat("artifacts released ", tag, who.empty() ? "" : " ", who,
+                            req.note().empty() ? "" : ": ", ClientText(req.note()), " [",
+                            ReleasedArtifactsText(*released), "]");
+    t.metrics_json =
+        absl::StrCat(R"({"released_artifacts":)", ReleasedArtifactsJson(*released), "}");
+    absl::StatusOr<Job> noted = store_.Transition(t);
+    if (noted.ok()) {
+      rpc::LogFields f;
+      f.method = "ReleaseArtifacts";
+      f.job_id = noted->id;
+      f.ball_id = noted->ball_id;
+      f.detail = t.reason;
+      rpc::Log(rpc::LogLevel::kInfo, "held artifacts released", f);
+      return ToProto(*noted);
+    }
+    if (noted.status().code() != absl::StatusCode::kAborted) return noted.status();
+  }
+  return absl::AbortedError(absl::StrCat("job ", req.job_id(), " keeps changing; try again"));
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ReleaseArtifacts(grpc::CallbackServerContext* ctx,
+                                                           const v1::ReleaseArtifactsRequest* req,
+                                                           v1::Job* resp) {
+  return rpc::OffloadUnary(ctx, pool_, {.method = "ReleaseArtifacts"},
+                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
+                             absl::StatusOr<v1::Job> j = DoReleaseArtifacts(*req, who);
+                             if (!j.ok()) return j.status();
+                             *resp = *std::move(j);
+                             return absl::OkStatus();
+                           });
 }
 
 std::string JobServiceImpl::Who(const grpc::ServerContextBase& ctx) const {

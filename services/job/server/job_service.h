@@ -22,6 +22,7 @@
 #include "absl/status/status.h"
 #include "common/rpc/worker_pool.h"
 #include "inkcell/v1/job.grpc.pb.h"
+#include "services/job/core/artifact_holds.h"
 #include "services/job/core/job_runner.h"
 #include "services/job/core/notifying_job_store.h"
 
@@ -42,6 +43,9 @@ struct JobServiceOptions {
   /// Who makes a call, for the reason of the changes an operator makes ("shift-lead (operator)
   /// from ipv4:10.0.0.7:51234"); empty = only the peer address. rpc::Server::Caller in jobd.
   std::function<std::string(const grpc::ServerContextBase&)> caller = {};
+  /// Where the stages keep each kind of a job's artifacts (artifact_holds.h), for
+  /// ReleaseArtifacts; empty: this job service holds nothing and refuses it.
+  HoldDirs hold_dirs = {};
 };
 
 /// Core job → API job (metrics unpacked from the job's metrics JSON).
@@ -84,6 +88,9 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   grpc::ServerUnaryReactor* ResolveInDoubt(grpc::CallbackServerContext* ctx,
                                            const v1::ResolveInDoubtRequest* req,
                                            v1::Job* resp) override;
+  grpc::ServerUnaryReactor* ReleaseArtifacts(grpc::CallbackServerContext* ctx,
+                                             const v1::ReleaseArtifactsRequest* req,
+                                             v1::Job* resp) override;
   grpc::ServerUnaryReactor* CreateRecipe(grpc::CallbackServerContext* ctx,
                                          const v1::CreateRecipeRequest* req,
                                          v1::Recipe* resp) override;
@@ -100,6 +107,8 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req, const std::string& who = "");
   absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req,
                                            const std::string& who = "");
+  absl::StatusOr<v1::Job> DoReleaseArtifacts(const v1::ReleaseArtifactsRequest& req,
+                                             const std::string& who = "");
   absl::StatusOr<v1::ListJobEventsResponse> DoListJobEvents(const v1::ListJobEventsRequest& req);
   absl::StatusOr<v1::Recipe> DoCreateRecipe(const v1::CreateRecipeRequest& req);
 
