@@ -10,42 +10,80 @@ namespace inkcell::planning {
 
 std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eigen::Vector3d& t,
                                             const std::vector<Eigen::Vector3f>& groove,
-                                            const SpatialGrid& grid, double w, double max_shift) {
+                                            const SpatialGrid& grid, double w, double max_shift,
+                                            double* neighbour_mm) {
+  if (neighbour_mm != nullptr) *neighbour_mm = std::numeric_limits<double>::infinity();
   const Eigen::Vector3d n = p.normalized();
   const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
   const Eigen::Vector3d lat = n.cross(tan);
-  constexpr double kBin = 0.4, kHalfLen = 2.0;
-  const int nb = static_cast<int>(std::ceil(2 * w / kBin));
-  std::vector<double> sum(nb, 0.0);
-  std::vector<int> cnt(nb, 0);
+  // The profile at 0.2 mm steps, each the kernel-weighted mean radius of the points around it
+  // (triangular kernel, half-width 0.4 mm): a scan gives a few points per square millimetre, so
+  // fixed 0.4 mm bins were often empty and a floor with an empty bin beside it was no floor (a
+  // track into a tangent junction ended at its first step, bridged 0.6 mm off).
+  constexpr double kStep = 0.2, kKernel = 0.4, kHalfLen = 2.0;
+  const int nb = static_cast<int>(std::ceil(2 * w / kStep)) + 1;
+  std::vector<double> sum(nb, 0.0), wsum(nb, 0.0);
+  struct Sample {
+    double d, r;
+  };
+  std::vector<Sample> near;
   grid.ForEachWithin(p.cast<float>(), grid.cell_size(), [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = groove[i].cast<double>();
     const Eigen::Vector3d v = q - p;
     if (std::abs(v.dot(tan)) > kHalfLen) return;
-    const int b = static_cast<int>(std::floor((v.dot(lat) + w) / kBin));
-    if (b < 0 || b >= nb) return;
-    sum[b] += q.norm();
-    ++cnt[b];
+    const double d = v.dot(lat);
+    if (std::abs(d) > w + kKernel) return;
+    const double r = q.norm();
+    near.push_back({d, r});
+    const int lo = std::max(0, static_cast<int>(std::ceil((d - kKernel + w) / kStep)));
+    const int hi = std::min(nb - 1, static_cast<int>(std::floor((d + kKernel + w) / kStep)));
+    for (int b = lo; b <= hi; ++b) {
+      const double k = 1.0 - std::abs(-w + b * kStep - d) / kKernel;
+      if (k <= 0) continue;
+      sum[b] += k * r;
+      wsum[b] += k;
+    }
   });
   std::vector<double> r(nb, std::numeric_limits<double>::quiet_NaN());
   for (int b = 0; b < nb; ++b) {
-    if (cnt[b] >= 3) r[b] = sum[b] / cnt[b];
+    if (wsum[b] >= 2.0) r[b] = sum[b] / wsum[b];
   }
-  auto centre = [&](int b) { return -w + (b + 0.5) * kBin; };
+  auto centre = [&](int b) { return -w + b * kStep; };
   int best = -1;
   for (int b = 1; b + 1 < nb; ++b) {
     if (!std::isfinite(r[b - 1]) || !std::isfinite(r[b]) || !std::isfinite(r[b + 1])) continue;
     if (!(r[b] <= r[b - 1] && r[b] <= r[b + 1])) continue;
-    if (std::abs(centre(b)) > max_shift) continue;
+    if (std::abs(centre(b)) > max_shift + kStep) continue;
     if (best < 0 || std::abs(centre(b)) < std::abs(centre(best))) best = b;
   }
   if (best < 0) return std::nullopt;
-  // Vertex of the parabola through the three bins.
-  const double ym = r[best - 1], y0 = r[best], yp = r[best + 1];
-  const double den = ym - 2 * y0 + yp;
-  const double off = den > 1e-9 ? std::clamp(0.5 * (ym - yp) / den, -0.5, 0.5) : 0.0;
-  const double d = centre(best) + off * kBin;
-  const double bottom = y0 - 0.25 * (ym - yp) * off;
+  // The vertex of a parabola through the raw points within 0.6 mm of that minimum (the kernel's
+  // mean is flattened at the floor; the points are not).
+  double d = centre(best), bottom = r[best];
+  {
+    Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+    int m = 0;
+    for (const Sample& s : near) {
+      const double x = s.d - d;
+      if (std::abs(x) > 0.6) continue;
+      const Eigen::Vector3d f(1, x, x * x);
+      A += f * f.transpose();
+      rhs += f * s.r;
+      ++m;
+    }
+    if (m >= 8) {
+      const Eigen::Vector3d c = A.ldlt().solve(rhs);
+      if (c.allFinite() && c[2] > 1e-3) {
+        const double off = -c[1] / (2 * c[2]);
+        if (std::abs(off) <= kStep) {
+          d += off;
+          bottom = c[0] - c[1] * c[1] / (4 * c[2]);
+        }
+      }
+    }
+  }
+  if (std::abs(d) > max_shift) return std::nullopt;
   // The walls: both sides must rise clearly within 0.8–1.6 mm of the floor.
   for (int side : {-1, 1}) {
     double top = -1e300;
@@ -54,6 +92,25 @@ std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eige
       if (dd >= 0.8 && dd <= 1.6 && std::isfinite(r[b])) top = std::max(top, r[b]);
     }
     if (!(top >= bottom + 0.12)) return std::nullopt;
+  }
+  // The nearest other valley: a local minimum with a ridge between it and this floor.
+  if (neighbour_mm != nullptr) {
+    for (int b = 1; b + 1 < nb; ++b) {
+      if (b == best || !std::isfinite(r[b - 1]) || !std::isfinite(r[b]) ||
+          !std::isfinite(r[b + 1]) || !(r[b] <= r[b - 1] && r[b] <= r[b + 1])) {
+        continue;
+      }
+      double ridge = -1e300;
+      bool complete = true;
+      for (int k = std::min(b, best); k <= std::max(b, best); ++k) {
+        if (!std::isfinite(r[k]))
+          complete = false;
+        else
+          ridge = std::max(ridge, r[k]);
+      }
+      if (!complete || ridge < std::max(r[b], bottom) + 0.08) continue;
+      *neighbour_mm = std::min(*neighbour_mm, std::abs(centre(b) - d));
+    }
   }
   return (p + d * lat).normalized() * bottom;
 }

@@ -28,9 +28,12 @@ inline float FloorGridCell(double groove_width_mm) {
 }
 
 /// `groove`: groove points (frame B, mm) indexed by `grid` (cell ≥ FloorGridCell(w)); `t` the
-/// groove direction at p (any length); `w` the groove width, mm.
+/// groove direction at p (any length); `w` the groove width, mm. `neighbour_mm` (optional): the
+/// lateral distance from the floor found to the nearest other valley of the cross-section (a
+/// second groove in a merged channel, a ridge between them), +inf when there is none, mm.
 std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eigen::Vector3d& t,
                                             const std::vector<Eigen::Vector3f>& groove,
-                                            const SpatialGrid& grid, double w, double max_shift);
+                                            const SpatialGrid& grid, double w, double max_shift,
+                                            double* neighbour_mm = nullptr);
 
 }  // namespace inkcell::planning

@@ -92,6 +92,18 @@ std::optional<Eigen::Vector3d> PredictStep(const std::vector<Eigen::Vector3d>& h
   return ch.Direction({x, c[0] + c[1] * x + c[2] * x * x}) * r;
 }
 
+// Distance from q to the polyline through `pts` (open).
+double DistanceToPolyline(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& q) {
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    const Eigen::Vector3d ab = pts[i + 1] - pts[i];
+    const double t = std::clamp((q - pts[i]).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
+    best = std::min(best, (pts[i] + t * ab - q).norm());
+  }
+  if (pts.size() == 1) best = (pts[0] - q).norm();
+  return best;
+}
+
 // Removes from `chain` every short run of path points with a gap on both sides: where two
 // seams cross at a shallow angle, the merged channel's middle is measured as a groove of its own
 // for a few millimetres at the crossing; its direction there is neither seam's, and a bridge held
@@ -235,10 +247,21 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
           while ((hist[0] - target).norm() > (2.0 + misses) * o.spacing_mm) {
             const std::optional<Eigen::Vector3d> next =
                 PredictStep(hist, (1 + misses) * o.spacing_mm);
-            if (!next) break;
+            // A track that no longer closes in on the far end has left its groove.
+            if (!next || (*next - target).norm() >= (hist[0] - target).norm()) break;
             if (!run[1 - sd].empty() && (*next - run[1 - sd].back()).norm() < o.spacing_mm) break;
-            const std::optional<Eigen::Vector3d> snap = FindOwnFloor(
-                *next, *next - hist[0], groove, *grid, o.groove_width_mm, o.max_snap_mm);
+            double neighbour = 0;
+            const std::optional<Eigen::Vector3d> snap =
+                FindOwnFloor(*next, *next - hist[0], groove, *grid, o.groove_width_mm,
+                             (1 + misses) * o.max_snap_mm, &neighbour);
+            // The other groove of a merged channel this close: the two valleys are about to
+            // become one, and a floor found farther in is no longer this groove's own.
+            if (snap && neighbour < o.min_separation * o.groove_width_mm) break;
+            // A track corrects the bridge fitted to both sides (0.6 mm off at worst on the
+            // classic balls); one that leaves it farther has jumped onto another groove.
+            if (snap && DistanceToPolyline(pts, *snap) > o.max_departure * o.groove_width_mm) {
+              break;
+            }
             // One noisy cross-section does not end the track: look a step farther, up to
             // track_misses times (more, and a track can jump to the other groove's floor).
             if (!snap) {

@@ -44,6 +44,13 @@ struct JunctionOptions {
   /// sections) and bridged 0.3-0.5 mm off; at 2 they are tracked to the merge (lateral RMS
   /// 0.026-0.059 mm on 10 seeds); at 4 a track can jump onto the other groove.
   int track_misses = 2;
+  /// A track ends where the other groove of a merged channel is closer than this × the groove
+  /// width: nearer the merge the two valleys blur into one, and a track that goes on follows the
+  /// merged floor onto the other groove.
+  double min_separation = 0.3;
+  /// A track ends where its floor lies farther than this × the groove width from the bridge
+  /// fitted to both sides: it has jumped onto another groove.
+  double max_departure = 0.15;
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.
