@@ -18,6 +18,25 @@ struct OnnxSegmenter::Impl {
   mutable cv::dnn::Net net;
   OnnxOptions options;
   std::string path;
+
+  // The logits for `blob` (1 × 3 × H × W), checked against the contract (1 × 2 × H' × W').
+  absl::StatusOr<cv::Mat> Forward(const cv::Mat& blob) const {
+    cv::Mat out;
+    try {
+      net.setInput(blob);
+      out = net.forward();
+    } catch (const cv::Exception& e) {
+      return absl::InvalidArgumentError(absl::StrCat(path, ": inference failed (", e.what(), ")"));
+    }
+    if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 ||
+        out.size[3] < 1) {
+      std::string shape;
+      for (int i = 0; i < out.dims; ++i) absl::StrAppend(&shape, i ? " x " : "", out.size[i]);
+      return absl::InvalidArgumentError(absl::StrCat(
+          path, ": output shape ", shape, " does not follow the contract 1 x 2 x H x W"));
+    }
+    return out;
+  }
 };
 
 absl::Status OnnxOptions::Validate() const {
@@ -131,18 +150,9 @@ absl::StatusOr<std::pair<GreyImage, GreyImage>> OnnxSegmenter::SegmentWindow(
   const std::vector<float> input = WindowInput(photo, w);
   const int sizes[] = {1, 3, w.pixels, w.pixels};
   const cv::Mat blob(4, sizes, CV_32F, const_cast<float*>(input.data()));
-  cv::Mat out;
-  try {
-    impl_->net.setInput(blob);
-    out = impl_->net.forward();
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(impl_->path, ": inference failed (", e.what(), ")"));
-  }
-  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 || out.size[3] < 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(impl_->path, ": output does not follow the contract 1 x 2 x H x W"));
-  }
+  absl::StatusOr<cv::Mat> forward = impl_->Forward(blob);
+  if (!forward.ok()) return forward.status();
+  cv::Mat& out = *forward;
   std::pair<GreyImage, GreyImage> result;
   for (int c = 0; c < 2; ++c) {
     const cv::Mat logits(out.size[2], out.size[3], CV_32F, out.ptr<float>(0, c));
@@ -175,22 +185,11 @@ absl::StatusOr<Mask> OnnxSegmenter::Segment(const Photo& photo, int channel) con
   rgb.convertTo(f, CV_32F, 1.0 / photo.max_value());
   const OnnxOptions& o = impl_->options;
   const cv::Size in_size = o.input_width > 0 ? cv::Size(o.input_width, o.input_height) : f.size();
-  cv::Mat out;
-  try {
-    // blobFromImage: HWC → 1×C×H×W, no channel swap (the photo is already RGB).
-    const cv::Mat blob = cv::dnn::blobFromImage(f, 1.0, in_size, cv::Scalar(), false, false);
-    impl_->net.setInput(blob);
-    out = impl_->net.forward();
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(impl_->path, ": inference failed (", e.what(), ")"));
-  }
-  if (out.dims != 4 || out.size[0] != 1 || out.size[1] != 2 || out.size[2] < 1 || out.size[3] < 1) {
-    std::string shape;
-    for (int i = 0; i < out.dims; ++i) absl::StrAppend(&shape, i ? " x " : "", out.size[i]);
-    return absl::InvalidArgumentError(absl::StrCat(impl_->path, ": output shape ", shape,
-                                                   " does not follow the contract 1 x 2 x H x W"));
-  }
+  // blobFromImage: HWC → 1×C×H×W, no channel swap (the photo is already RGB).
+  absl::StatusOr<cv::Mat> forward =
+      impl_->Forward(cv::dnn::blobFromImage(f, 1.0, in_size, cv::Scalar(), false, false));
+  if (!forward.ok()) return forward.status();
+  cv::Mat& out = *forward;
   const cv::Mat logits(out.size[2], out.size[3], CV_32F, out.ptr<float>(0, channel));
   cv::Mat full;
   if (logits.size() != f.size()) {
