@@ -32,6 +32,15 @@
 # --store=postgresql://... --cell=NAME (deploy/k8s/overlays).
 # `docker compose run --rm cli --help`: the inkcell tool on the same volume (profile tools).
 #
+# Retention (common/retention.h): each daemon's janitor keeps its kinds within a few days and a
+# byte budget, some 12 GB in all at ~21 MB a ball (scan and plan results, trajectory, 7 MB of
+# feedback, 5 MB of images); feedback the longest (30 days, 4 GB), because it is what a
+# complaint about a ball is answered from. Nothing modified within the last hour (lease_hours=1:
+# a ball is through the cell in minutes) is removed, nor anything of a REJECTED, FAILED or
+# IN_DOUBT job: the job service holds those (--hold-dirs, the same volume's directories) until
+# an operator calls JobService.ReleaseArtifacts. The job service's janitor looks after the
+# camera's images. Scans a client put in /data/scan/files are the client's and never removed.
+#
 # Logs: every daemon writes one JSON line per event to stderr and nothing else (no log files,
 # common/rpc/log.h); what bounds them is the runtime that collects stderr: here the json-file
 # driver keeps at most 5 files of 10 MB per container, under Kubernetes the kubelet's
@@ -52,6 +61,7 @@ services:
     <<: *service
     image: inkcell-scand:${INKCELL_TAG:-latest}
     command: [--listen=0.0.0.0:7001, --data-dir=/data/scan, --file-root=/data/scan/files,
+              "--retention=uploads:days=1,bytes=1G,lease_hours=1;scans:days=7,bytes=1G,lease_hours=1",
               --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
               --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
     ports: ["${INKCELL_SCAN_PORT:-7001}:7001"]
@@ -59,6 +69,7 @@ services:
     <<: *service
     image: inkcell-pland:${INKCELL_TAG:-latest}
     command: [--listen=0.0.0.0:7002, --data-dir=/data/planning, --scan-data=/data/scan,
+              "--retention=plans:days=7,bytes=1G,lease_hours=1",
               --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
               --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
     ports: ["${INKCELL_PLANNING_PORT:-7002}:7002"]
@@ -79,6 +90,7 @@ services:
     security_opt: []
     command: ["--listen=0.0.0.0:${INKCELL_MOTION_PORT:-7003}", --data-dir=/data/motion,
               --plan-data=/data/planning, "--bus=raw:${INKCELL_ETHERCAT_NIC:-eth1}",
+              "--retention=trajectories:days=7,bytes=2G,lease_hours=1;executions:days=30,bytes=4G,lease_hours=1",
               --rt-priority=80,
               --tls-cert=/secrets/tls/server.pem, --tls-key=/secrets/tls/server.key,
               --tls-ca=/secrets/tls/ca.pem, --tokens=/secrets/tokens/tokens.txt]
@@ -95,6 +107,8 @@ services:
     depends_on: [scan, planning, motion, inspection]
     command: ["--listen=0.0.0.0:${INKCELL_JOB_PORT:-7005}", --store=/data/jobs.db,
               --camera-dir=/data/camera, --scan-root=/data/scan/files,
+              "--retention=images:days=7,bytes=3G,lease_hours=1",
+              "--hold-dirs=scans=/data/scan/scans,plans=/data/planning/plans,trajectories=/data/motion/trajectories,executions=/data/motion/executions,images=/data/camera",
               "--scan=127.0.0.1:${INKCELL_SCAN_PORT:-7001}",
               "--planning=127.0.0.1:${INKCELL_PLANNING_PORT:-7002}",
               "--motion=127.0.0.1:${INKCELL_MOTION_PORT:-7003}",

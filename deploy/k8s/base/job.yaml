@@ -62,6 +62,8 @@ spec:
             - --store=/data/jobs.db
             - --camera-dir=/data/camera
             - --scan-root=/data/scan/files
+            - "--retention=images:days=7,bytes=3G,lease_hours=1"
+            - "--hold-dirs=scans=/data/scan/scans,plans=/data/planning/plans,trajectories=/data/motion/trajectories,executions=/data/motion/executions,images=/data/camera"
             - --scan=scan:7001
             - --planning=planning:7002
             - --motion=motion:7003

@@ -63,6 +63,7 @@ spec:
             - --listen=0.0.0.0:7003
             - --data-dir=/data/motion
             - --plan-data=/data/planning
+            - "--retention=trajectories:days=7,bytes=2G,lease_hours=1;executions:days=30,bytes=4G,lease_hours=1"
             - --bus=raw:eth1
             - --rt-priority=80
             - --tls-cert=/secrets/tls/server.pem

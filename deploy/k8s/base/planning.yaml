@@ -60,6 +60,7 @@ spec:
             - --listen=0.0.0.0:7002
             - --data-dir=/data/planning
             - --scan-data=/data/scan
+            - "--retention=plans:days=7,bytes=1G,lease_hours=1"
             - --tls-cert=/secrets/tls/server.pem
             - --tls-key=/secrets/tls/server.key
             - --tls-ca=/secrets/tls/ca.pem

@@ -60,6 +60,7 @@ spec:
             - --listen=0.0.0.0:7001
             - --data-dir=/data/scan
             - --file-root=/data/scan/files
+            - "--retention=uploads:days=1,bytes=1G,lease_hours=1;scans:days=7,bytes=1G,lease_hours=1"
             - --tls-cert=/secrets/tls/server.pem
             - --tls-key=/secrets/tls/server.key
             - --tls-ca=/secrets/tls/ca.pem

@@ -6,7 +6,8 @@
 // How a stage learns of a hold: through the data layout the cell already shares. The stage
 // services of one cell read each other's directories (planning reads DIR/scan/scans, motion
 // DIR/planning/plans, inspection the camera's images: one volume in deploy/compose.yaml, one
-// ReadWriteMany claim in deploy/k8s), and a janitor keeps whatever has a file DIR/.holds/NAME.
+// claim mounted by every pod of the cell on its node in deploy/k8s), and a janitor keeps
+// whatever has a file DIR/.holds/NAME.
 // So the job service writes that file itself (HoldArtifact, atomic) in each kind's directory,
 // named by --hold-dirs. That needs no call to a stage that may be down or restarting when the job
 // fails, survives every restart (the hold is a file, not a process's memory), and a hold written
