@@ -1,14 +1,19 @@
 # Motion stage core: plan (curves in the ball frame) → robot + turntable joint trajectory at the
-# bus cycle. Pure C++ (Eigen + Abseil), no gRPC.
+# bus cycle. Pure C++ (Eigen + Abseil; FCL for collision distances, inside
+# fcl_collision_checker.cc only), no gRPC.
+find_package(fcl REQUIRED)
 add_library(inkcell_motion
   cell.cc
+  collision_checker.cc
+  collision_model.cc
   cubic_spline.cc
+  fcl_collision_checker.cc
   jerk_profile.cc
   kinematics.cc
   motion_planner.cc
   trajectory.cc
 )
-target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_plan_types)
+target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_plan_types PRIVATE fcl)
 
 # The trajectory's picture for people (trajectory_plot.h): linked by the CLI and tests, not by the
 # core or the daemons.
@@ -17,7 +22,9 @@ target_link_libraries(inkcell_motion_plot PUBLIC inkcell_motion)
 
 inkcell_test(NAME motion_core_test
   SOURCES kinematics_test.cc cell_test.cc trajectory_test.cc jerk_profile_test.cc
-    cubic_spline_test.cc
+    cubic_spline_test.cc collision_checker_test.cc
   LIBS inkcell_motion inkcell_motion_plot)
 inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
   LIBS inkcell_motion inkcell_planning inkcell_scan inkcell_sim)
+# FCL's headers are heavy templates: keep them out of the unity batches.
+set_source_files_properties(fcl_collision_checker.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

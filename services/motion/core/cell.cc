@@ -377,6 +377,7 @@ absl::Status Cell::Validate() const {
                                   limits.pos_max[i], "] rad"));
     }
   }
+  INKCELL_RETURN_IF_ERROR(collision.Validate());
   return ValidateBus(bus);
 }
 
@@ -425,6 +426,7 @@ Cell DefaultCell() {
   // pen about its own axis). kinematics_test/cell_test check it by forward kinematics.
   c.home = {0.25924013709247351, -2.0238263758602884, -1.1953268340730792,
             1.648356883138471,   -1.5707963267948966, 0.0};
+  c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
   return c;
 }
 
@@ -435,7 +437,7 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
       CheckObject(j, "",
                   {"name", "robot", "limits", "T_F_P", "T_W_T", "T_T_B", "T_W_S",
                    "valve_on_delay_s", "valve_off_delay_s", "bus_cycle_s", "home"},
-                  {"description", "bus"}));
+                  {"description", "bus", "collision"}));
   Cell c;
   if (!j["name"].is_string()) {
     return absl::InvalidArgumentError(
@@ -479,6 +481,11 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
   INKCELL_RETURN_IF_ERROR(NumberArray(j["home"], "home", c.home));
   if (j.contains("bus")) {
     INKCELL_ASSIGN_OR_RETURN(c.bus, BusFromJson(j["bus"]));
+  }
+  if (j.contains("collision")) {
+    INKCELL_ASSIGN_OR_RETURN(c.collision, CollisionModelFromJson(j["collision"].dump()));
+  } else {
+    c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
   }
 
   INKCELL_RETURN_IF_ERROR(c.Validate());
@@ -526,6 +533,7 @@ std::string CellToJson(const Cell& cell) {
   j["valve_off_delay_s"] = cell.valve_off_delay_s;
   j["bus_cycle_s"] = cell.bus_cycle_s;
   j["home"] = cell.home;
+  j["collision"] = ordered_json::parse(CollisionModelToJson(cell.collision));
   if (!cell.bus.empty()) {
     ordered_json slaves = ordered_json::array();
     for (std::size_t i = 0; i < cell.bus.size(); ++i) {

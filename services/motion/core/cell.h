@@ -19,6 +19,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
 #include "services/motion/core/axes.h"
+#include "services/motion/core/collision_model.h"
 
 namespace inkcell::motion {
 
@@ -94,19 +95,24 @@ struct Cell {
   std::array<double, 6> home{};
   /// The EtherCAT chain by position (index 0 = the first slave); empty: the default chain.
   std::vector<BusSlave> bus;
+  /// The bodies every trajectory sample is checked against and the clearance it keeps
+  /// (collision_model.h).
+  CollisionModel collision;
 
   /// OK, or INVALID_ARGUMENT naming the first bad field and its value: every number finite;
   /// |a2|, |a3| in (50, 2000) mm; d1, d4, d5, d6 in (0, 1000] mm; per axis pos_min < pos_max and
   /// vel, acc, jerk > 0; transforms proper rigid (rotation orthonormal to 1e-6, det +1); valve
   /// delays in [0, 0.5] s; bus_cycle_s in [0.0001, 0.01] s; home within the position limits;
   /// bus empty or ≤ 72 slaves with every axis 1..7 exactly once, exactly one valve_io, bits in
-  /// [0, 8191] (e-stop −1 for none), axis_name_object 0 or in 0x2000..0x5FFF.
+  /// [0, 8191] (e-stop −1 for none), axis_name_object 0 or in 0x2000..0x5FFF; the collision
+  /// model as CollisionModel::Validate says.
   absl::Status Validate() const;
 };
 
 /// The built-in default cell (also in deploy/cells/default.json, which must stay equal to it):
 /// ball centre at W (520, 0, 130) mm on a turntable at W (520, 0, −150), pen 120 mm along the
-/// flange z axis, home with the pen tip at W (520, 0, 330) pointing straight down.
+/// flange z axis, home with the pen tip at W (520, 0, 330) pointing straight down; the collision
+/// model DefaultCollisionModel(robot, T_F_P, T_T_B).
 Cell DefaultCell();
 /// Reads and validates a cell JSON file. NOT_FOUND when the file cannot be opened;
 /// INVALID_ARGUMENT (prefixed with the path) for malformed JSON, a missing or unknown key, a
@@ -121,8 +127,9 @@ absl::StatusOr<Cell> LoadCell(const std::string& path);
 /// "product", "revision", optional "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
 /// "estop_bit", "axis_name_object", "esi"}]} — identities and PDO entries as numbers or "0x…" hex
 /// strings, positions 1, 2, … in order; with "esi" (an ESI file path) vendor/product/revision
-/// may all be left out for a file of one device. Unknown keys at any level are INVALID_ARGUMENT
-/// so a typo cannot pass silently.
+/// may all be left out for a file of one device; optional "collision" (CollisionModelFromJson's
+/// object; absent: DefaultCollisionModel of the file's robot, pen and holder). Unknown keys at any
+/// level are INVALID_ARGUMENT so a typo cannot pass silently.
 absl::StatusOr<Cell> CellFromJson(absl::string_view text);
 /// The JSON text CellFromJson reads (keys in the order above, doubles in shortest round-trip
 /// form, so CellFromJson(CellToJson(c)) reproduces c exactly).

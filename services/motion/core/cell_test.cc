@@ -52,6 +52,7 @@ void ExpectCellsEqual(const Cell& a, const Cell& b) {
   EXPECT_EQ(a.bus_cycle_s, b.bus_cycle_s);
   EXPECT_EQ(a.home, b.home);
   EXPECT_EQ(a.bus, b.bus);
+  EXPECT_EQ(a.collision, b.collision);
 }
 
 // The default cell's JSON with one edit applied.

@@ -105,6 +105,15 @@ Eigen::Isometry3d Kinematics::Forward(const Joints& q) const {
   return T;
 }
 
+std::array<Eigen::Isometry3d, 7> Kinematics::LinkFrames(const Joints& q) const {
+  const std::array<double, 6> a = {0.0, g_.a2, g_.a3, 0.0, 0.0, 0.0};
+  const std::array<double, 6> d = {g_.d1, 0.0, 0.0, g_.d4, g_.d5, g_.d6};
+  std::array<Eigen::Isometry3d, 7> T;
+  T[0] = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 6; ++i) T[i + 1] = T[i] * DhLink(q[i], d[i], a[i], kAlpha[i]);
+  return T;
+}
+
 std::vector<IkSolution> Kinematics::Inverse(const Eigen::Isometry3d& T_W_F) const {
   std::vector<IkSolution> out;
   if (!T_W_F.matrix().allFinite()) return out;

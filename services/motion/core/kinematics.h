@@ -49,6 +49,9 @@ class Kinematics {
 
   /// Flange pose T_W_F (maps flange coordinates into W; mm) for joint angles q (rad).
   Eigen::Isometry3d Forward(const Joints& q) const;
+  /// The DH link frames in W for q: [0] = W itself, [i] = frame i (moves with joints 1..i), so
+  /// [6] = Forward(q).
+  std::array<Eigen::Isometry3d, 7> LinkFrames(const Joints& q) const;
   /// All real solutions (0 to 8) of Forward(q) = T_W_F, each verified by Forward (position within
   /// 1e-6 mm, rotation matrix element-wise within 1e-9; worse ones are dropped), ordered by
   /// branch. At a wrist singularity, |sin q5| < 1e-9, the q2, q3, q4 and q6 axes are parallel and

@@ -8,8 +8,10 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/time/clock.h"
 #include "common/status_macros.h"
 #include "services/motion/core/cubic_spline.h"
+#include "services/motion/core/fcl_collision_checker.h"
 #include "services/motion/core/jerk_profile.h"
 
 namespace inkcell::motion {
@@ -234,6 +236,226 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
   return q7;
 }
 
+// One choice of the planner's freedom (step 3b).
+struct Choice {
+  double roll_rad = 0, azimuth_offset_rad = 0;
+  int branch = 0;
+  bool branch_required = false;  // not the home branch: refuse the choice when it is not there
+};
+
+// Steps 2–3 for one choice: the turntable angle and the robot joints at every path sample
+// (out[i][6] the table). OUT_OF_RANGE naming the point when a pose is unreachable or a joint
+// would jump.
+absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
+                         const std::vector<double>& s, const MotionOptions& o,
+                         const Kinematics& kin, const Choice& c,
+                         std::vector<std::array<double, 7>>* out, double* min_wrist,
+                         int* branch_out) {
+  const std::size_t n = raw.size();
+  MotionOptions oc = o;
+  oc.preferred_azimuth_rad += c.azimuth_offset_rad;
+  const std::vector<double> q7 = TableAngles(cell, in.R_T_B, raw, s, oc);
+  const Eigen::Isometry3d T_P_F = cell.T_F_P.inverse();
+  std::vector<std::array<double, 7>>& q = *out;
+  q.assign(n, {});
+  Joints ref = cell.home;
+  int branch = c.branch;
+  const Eigen::Matrix3d roll = Eigen::AngleAxisd(c.roll_rad, Eigen::Vector3d::UnitZ()).matrix();
+  // Solve with open position limits; each joint's whole range is then shifted by the multiple of
+  // 2π that fits it inside the real limits (a wrist may need most of its ±2π, not from where the
+  // first sample happens to unwrap).
+  AxisLimits open = cell.limits;
+  for (int j = 0; j < 6; ++j) {
+    open.pos_min[j] = -1e3;
+    open.pos_max[j] = 1e3;
+  }
+  Eigen::Vector3d last_x = Eigen::Vector3d::UnitY();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Isometry3d T_W_B = BallInWorld(cell, in.R_T_B, q7[i]);
+    const Eigen::Vector3d z = -(T_W_B.linear() * raw[i].n).normalized();
+    Eigen::Vector3d x = Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(z) * z;
+    x = x.norm() > 0.2 ? x.normalized() : (last_x - last_x.dot(z) * z).normalized();
+    last_x = x;
+    Eigen::Isometry3d T_W_P = Eigen::Isometry3d::Identity();
+    T_W_P.linear().col(0) = x;
+    T_W_P.linear().col(1) = z.cross(x);
+    T_W_P.linear().col(2) = z;
+    T_W_P.linear() = T_W_P.linear() * roll;  // the pen's roll about its own axis
+    T_W_P.translation() = T_W_B * raw[i].p;
+    const std::optional<IkSolution> ik = SolveOnBranch(kin, T_W_P * T_P_F, ref, branch, open);
+    std::optional<Joints> sol;
+    if (ik) {
+      sol = ik->q;
+      if (i == 0) {
+        // Another branch asked for but not there at the start: the same as one tried already.
+        if (ik->branch != branch && c.branch_required) {
+          return absl::OutOfRangeError(
+              absl::StrCat("IK branch ", c.branch, " does not exist at the start"));
+        }
+        branch = ik->branch;
+        *branch_out = branch;
+      }
+    }
+    const std::string where = raw[i].curve >= 0
+                                  ? absl::StrFormat("curve '%s' at %.1f mm of the path",
+                                                    in.curves[raw[i].curve].name, s[i])
+                                  : absl::StrFormat("a transition at %.1f mm of the path", s[i]);
+    if (!sol) {
+      const Eigen::Vector3d pw = T_W_P.translation();
+      return absl::OutOfRangeError(absl::StrFormat(
+          "%s (pen tip (%.1f, %.1f, %.1f) mm in W) is not reachable within the joint limits", where,
+          pw.x(), pw.y(), pw.z()));
+    }
+    if (i > 0) {
+      double step = 0;
+      int worst = 0;
+      for (int j = 0; j < 6; ++j) {
+        if (std::abs((*sol)[j] - ref[j]) > step) {
+          step = std::abs((*sol)[j] - ref[j]);
+          worst = j;
+        }
+      }
+      if (step > o.max_joint_step_rad) {
+        return absl::OutOfRangeError(absl::StrFormat(
+            "%s needs joint q%d to jump from %.3f to %.3f rad between neighbouring samples (a "
+            "branch switch, a singularity or the end of its range)",
+            where, worst + 1, ref[worst], (*sol)[worst]));
+      }
+    }
+    ref = *sol;
+    for (int j = 0; j < 6; ++j) q[i][j] = (*sol)[j];
+    q[i][6] = q7[i];
+    *min_wrist = std::min(*min_wrist, kin.WristSingularity(*sol));
+  }
+  for (int j = 0; j < 7; ++j) {
+    double lo = q[0][j], hi = q[0][j];
+    for (const auto& qi : q) {
+      lo = std::min(lo, qi[j]);
+      hi = std::max(hi, qi[j]);
+    }
+    const double lim_lo = cell.limits.pos_min[j], lim_hi = cell.limits.pos_max[j];
+    // Candidate shifts k·2π that fit [lo, hi] inside the limits; prefer the one that starts
+    // nearest the home configuration (the table: nearest 0).
+    const double start_ref = j < 6 ? cell.home[j] : 0.0;
+    const double k_min = std::ceil((lim_lo - lo) / (2 * kPi) - 1e-12);
+    const double k_max = std::floor((lim_hi - hi) / (2 * kPi) + 1e-12);
+    if (k_min > k_max) {
+      return absl::OutOfRangeError(absl::StrFormat(
+          "the path needs joint q%d over %.3f rad (from %.3f to %.3f), more than its limits "
+          "[%.3f, %.3f] allow",
+          j + 1, hi - lo, lo, hi, lim_lo, lim_hi));
+    }
+    const double k_best = std::clamp(std::round((start_ref - q[0][j]) / (2 * kPi)), k_min, k_max);
+    for (auto& qi : q) qi[j] += 2 * kPi * k_best;
+  }
+
+  return absl::OkStatus();
+}
+
+// Where path position `sk` (mm) is, for people: "curve 3 'ring-1' at 41.5 mm of 216.0 mm (path
+// 812.0 mm)", "the transition after curve 2, 3.1 mm into it (path ...)", "the approach ...".
+std::string DescribePathPosition(const std::vector<Raw>& raw, const std::vector<double>& s,
+                                 const MotionInput& in, double sk) {
+  const std::size_t n = raw.size();
+  std::size_t i = static_cast<std::size_t>(std::upper_bound(s.begin(), s.end(), sk) - s.begin());
+  i = i == 0 ? 0 : std::min(n - 1, i - 1);
+  if (raw[i].curve >= 0 && raw[i].ink) {
+    const int c = raw[i].curve;
+    std::size_t j = i;
+    while (j > 0 && raw[j - 1].curve == c && raw[j - 1].ink) --j;
+    return absl::StrFormat("curve %d '%s' at %.1f mm of %.1f mm (path %.1f mm)", c,
+                           in.curves[c].name, sk - s[j], in.curves[c].length_mm, sk);
+  }
+  std::size_t j = i;
+  while (j > 0 && !(raw[j].curve >= 0 && raw[j].ink)) --j;
+  if (!(raw[j].curve >= 0 && raw[j].ink)) {
+    return absl::StrFormat("the approach to curve 0, %.1f mm into it (path %.1f mm)", sk, sk);
+  }
+  const int c = raw[j].curve;
+  const bool last = static_cast<std::size_t>(c) + 1 >= in.curves.size();
+  return absl::StrFormat("the %s after curve %d '%s', %.1f mm into it (path %.1f mm)",
+                         last ? "retract" : "transition", c, in.curves[c].name, sk - s[j], sk);
+}
+
+// A checker with no bodies: the preferred choice is taken as it is.
+class NoCollisions final : public CollisionChecker {
+ public:
+  const std::vector<std::string>& body_names() const override { return names_; }
+  const std::vector<BodyPair>& pairs() const override { return pairs_; }
+  void Distances(const AxisState&, std::span<const std::size_t>, std::span<double>) const override {
+  }
+  const AxisState& Levers(int) const override { return levers_; }
+
+ private:
+  std::vector<std::string> names_;
+  std::vector<BodyPair> pairs_;
+  AxisState levers_{};
+};
+
+// Step 3b: the choices of the planner's freedom in order of preference; the first whose path
+// samples all keep the clearance gives *q. When none does, the preferred reachable one (the
+// bus-cycle check then names its first collision) and *path_clear = false; when none is
+// reachable, the preferred choice's error.
+absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
+                          const std::vector<double>& s, const MotionOptions& o,
+                          const Kinematics& kin, const CollisionChecker& checker,
+                          std::vector<std::array<double, 7>>* q, bool* path_clear,
+                          MotionReport* rep) {
+  const int home = kin.BranchOf(cell.home);
+  std::vector<int> branches = {home};
+  if (o.try_other_branches) branches.insert(branches.end(), {home ^ 2, home ^ 1});
+  absl::Status first_error;
+  std::optional<std::vector<std::array<double, 7>>> fallback;
+  Choice fallback_choice;
+  double fallback_wrist = 1;
+  int fallback_branch = home;
+  std::size_t tried = 0;
+  auto accept = [&](std::vector<std::array<double, 7>>&& joints, const Choice& c, double wrist,
+                    int branch) {
+    *q = std::move(joints);
+    rep->roll_offset_rad = c.roll_rad;
+    rep->azimuth_offset_rad = c.azimuth_offset_rad;
+    rep->ik_branch = branch;
+    rep->min_wrist_singularity = wrist;
+    rep->avoidance_candidates = tried;
+  };
+  for (std::size_t bi = 0; bi < branches.size(); ++bi) {
+    for (double az : o.azimuth_offsets_rad) {
+      for (double roll : o.roll_offsets_rad) {
+        const Choice c{roll, az, branches[bi], bi > 0};
+        std::vector<std::array<double, 7>> joints;
+        double wrist = 1;
+        int branch = c.branch;
+        ++tried;
+        const absl::Status st = SolveJoints(cell, in, raw, s, o, kin, c, &joints, &wrist, &branch);
+        if (!st.ok()) {
+          if (first_error.ok()) first_error = st;
+          continue;
+        }
+        const ClearanceResult r = CheckClearance(
+            checker, joints.size(), [&](std::size_t k) -> const AxisState& { return joints[k]; },
+            cell.collision.clearance_mm, /*stop_at_first=*/true);
+        rep->collision_queries += r.queries;
+        if (!r.first) {
+          accept(std::move(joints), c, wrist, branch);
+          *path_clear = true;
+          return absl::OkStatus();
+        }
+        if (!fallback) {
+          fallback = std::move(joints);
+          fallback_choice = c;
+          fallback_wrist = wrist;
+          fallback_branch = branch;
+        }
+      }
+    }
+  }
+  if (!fallback) return first_error;
+  accept(std::move(*fallback), fallback_choice, fallback_wrist, fallback_branch);
+  *path_clear = false;
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::Status MotionOptions::Validate() const {
@@ -263,6 +485,19 @@ absl::Status MotionOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("sample_mm: ", sample_mm, " is below 0.05 mm"));
   }
   if (max_samples == 0) return absl::InvalidArgumentError("max_samples: 0");
+  for (const auto& [name, values] :
+       {std::pair<const char*, const std::vector<double>*>{"roll_offsets_rad", &roll_offsets_rad},
+        {"azimuth_offsets_rad", &azimuth_offsets_rad}}) {
+    if (values->empty() || values->size() > 16) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(name, ": ", values->size(), " values, need 1..16"));
+    }
+    for (double v : *values) {
+      if (!std::isfinite(v) || std::abs(v) > 2 * kPi) {
+        return absl::InvalidArgumentError(absl::StrCat(name, ": ", v, " is not finite within ±2π"));
+      }
+    }
+  }
   if (!(approach_speed_factor > 0 && approach_speed_factor <= 1) ||
       !(limit_margin > 0 && limit_margin <= 1) || sample_mm > 2) {
     return absl::InvalidArgumentError(
@@ -361,6 +596,10 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       }
     }
   }
+  if (!std::isfinite(in.ball_radius_mm) || in.ball_radius_mm < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "ball_radius_mm: ", in.ball_radius_mm, " is not a finite radius ≥ 0 (0: from the curves)"));
+  }
   INKCELL_RETURN_IF_ERROR(CheckPathSize(in, o));
   const double v_ink = o.ink_speed_mm_s;
   MotionResult result;
@@ -381,92 +620,43 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     INKCELL_RETURN_IF_ERROR(CheckDuration(t_min, cell.bus_cycle_s, o));
   }
 
-  const std::vector<double> q7 = TableAngles(cell, in.R_T_B, raw, s, o);
-
-  // 3. Robot joints along the path.
   const Kinematics kin(cell.robot);
-  const Eigen::Isometry3d T_P_F = cell.T_F_P.inverse();
-  std::vector<std::array<double, 7>> q(n);
-  Joints ref = cell.home;
-  int branch = kin.BranchOf(cell.home);  // stay on the home configuration's branch
-  // Solve with open position limits; each joint's whole range is then shifted by the multiple of
-  // 2π that fits it inside the real limits (a wrist may need most of its ±2π, not from where the
-  // first sample happens to unwrap).
-  AxisLimits open = cell.limits;
-  for (int j = 0; j < 6; ++j) {
-    open.pos_min[j] = -1e3;
-    open.pos_max[j] = 1e3;
-  }
-  Eigen::Vector3d last_x = Eigen::Vector3d::UnitY();
-  for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Isometry3d T_W_B = BallInWorld(cell, in.R_T_B, q7[i]);
-    const Eigen::Vector3d z = -(T_W_B.linear() * raw[i].n).normalized();
-    Eigen::Vector3d x = Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(z) * z;
-    x = x.norm() > 0.2 ? x.normalized() : (last_x - last_x.dot(z) * z).normalized();
-    last_x = x;
-    Eigen::Isometry3d T_W_P = Eigen::Isometry3d::Identity();
-    T_W_P.linear().col(0) = x;
-    T_W_P.linear().col(1) = z.cross(x);
-    T_W_P.linear().col(2) = z;
-    T_W_P.translation() = T_W_B * raw[i].p;
-    const std::optional<IkSolution> ik = SolveOnBranch(kin, T_W_P * T_P_F, ref, branch, open);
-    std::optional<Joints> sol;
-    if (ik) {
-      sol = ik->q;
-      if (i == 0) branch = ik->branch;
-    }
-    const std::string where = raw[i].curve >= 0
-                                  ? absl::StrFormat("curve '%s' at %.1f mm of the path",
-                                                    in.curves[raw[i].curve].name, s[i])
-                                  : absl::StrFormat("a transition at %.1f mm of the path", s[i]);
-    if (!sol) {
-      const Eigen::Vector3d pw = T_W_P.translation();
-      return absl::OutOfRangeError(absl::StrFormat(
-          "%s (pen tip (%.1f, %.1f, %.1f) mm in W) is not reachable within the joint limits", where,
-          pw.x(), pw.y(), pw.z()));
-    }
-    if (i > 0) {
-      double step = 0;
-      int worst = 0;
-      for (int j = 0; j < 6; ++j) {
-        if (std::abs((*sol)[j] - ref[j]) > step) {
-          step = std::abs((*sol)[j] - ref[j]);
-          worst = j;
-        }
-      }
-      if (step > o.max_joint_step_rad) {
-        return absl::OutOfRangeError(absl::StrFormat(
-            "%s needs joint q%d to jump from %.3f to %.3f rad between neighbouring samples (a "
-            "branch switch, a singularity or the end of its range)",
-            where, worst + 1, ref[worst], (*sol)[worst]));
+  // 3b. The collision bodies; the ball is the scan's fitted sphere (or the curves' outermost
+  // point) minus the model's margin.
+  rep.ball_radius_mm = in.ball_radius_mm;
+  rep.ball_radius_source = "scan";
+  if (in.ball_radius_mm == 0) {
+    rep.ball_radius_source = "curves";
+    for (const auto& c : in.curves) {
+      for (const Eigen::Vector3d& p : c.points) {
+        rep.ball_radius_mm = std::max(rep.ball_radius_mm, p.norm());
       }
     }
-    ref = *sol;
-    for (int j = 0; j < 6; ++j) q[i][j] = (*sol)[j];
-    q[i][6] = q7[i];
-    rep.min_wrist_singularity = std::min(rep.min_wrist_singularity, kin.WristSingularity(*sol));
   }
-  for (int j = 0; j < 7; ++j) {
-    double lo = q[0][j], hi = q[0][j];
-    for (const auto& qi : q) {
-      lo = std::min(lo, qi[j]);
-      hi = std::max(hi, qi[j]);
-    }
-    const double lim_lo = cell.limits.pos_min[j], lim_hi = cell.limits.pos_max[j];
-    // Candidate shifts k·2π that fit [lo, hi] inside the limits; prefer the one that starts
-    // nearest the home configuration (the table: nearest 0).
-    const double start_ref = j < 6 ? cell.home[j] : 0.0;
-    const double k_min = std::ceil((lim_lo - lo) / (2 * kPi) - 1e-12);
-    const double k_max = std::floor((lim_hi - hi) / (2 * kPi) + 1e-12);
-    if (k_min > k_max) {
-      return absl::OutOfRangeError(absl::StrFormat(
-          "the path needs joint q%d over %.3f rad (from %.3f to %.3f), more than its limits "
-          "[%.3f, %.3f] allow",
-          j + 1, hi - lo, lo, hi, lim_lo, lim_hi));
-    }
-    const double k_best = std::clamp(std::round((start_ref - q[0][j]) / (2 * kPi)), k_min, k_max);
-    for (auto& qi : q) qi[j] += 2 * kPi * k_best;
+  rep.clearance_mm = cell.collision.clearance_mm;
+  std::unique_ptr<CollisionChecker> checker;
+  if (o.collisions != CollisionPolicy::kOff) {
+    INKCELL_ASSIGN_OR_RETURN(checker, MakeFclCollisionChecker(cell, rep.ball_radius_mm));
   }
+  std::vector<std::array<double, 7>> q;
+  std::vector<double> q7;
+  bool path_clear = false;
+  const absl::Time t_choose = absl::Now();
+  if (o.collisions == CollisionPolicy::kRefuse) {
+    INKCELL_RETURN_IF_ERROR(
+        ChooseJoints(cell, in, raw, s, o, kin, *checker, &q, &path_clear, &rep));
+  } else {
+    // The preferred choice only.
+    MotionOptions one = o;
+    one.roll_offsets_rad = {o.roll_offsets_rad.front()};
+    one.azimuth_offsets_rad = {o.azimuth_offsets_rad.front()};
+    one.try_other_branches = false;
+    const NoCollisions none;
+    INKCELL_RETURN_IF_ERROR(ChooseJoints(cell, in, raw, s, one, kin, none, &q, &path_clear, &rep));
+  }
+  rep.collision_check_ms += absl::ToDoubleMilliseconds(absl::Now() - t_choose);
+  q7.resize(n);
+  for (std::size_t i = 0; i < n; ++i) q7[i] = q[i][6];
 
   // 4. Time law over the squared path speed x = ṡ².
   std::vector<std::array<double, 7>> d1(n), d2(n);
@@ -753,6 +943,45 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
         accel_scale[i] *= ascale[i];
         repaired[i] = 1;
         if (jerk_hit[i] >= 0) jerk_axis[i] = jerk_hit[i];
+      }
+    }
+  }
+  // 6. Every bus-cycle sample against the collision model.
+  if (checker != nullptr) {
+    const absl::Time t_check = absl::Now();
+    const ClearanceResult cr = CheckClearance(
+        *checker, traj.samples.size(),
+        [&](std::size_t k) -> const AxisState& { return traj.samples[k].q; },
+        cell.collision.clearance_mm, /*stop_at_first=*/false);
+    rep.collision_check_ms += absl::ToDoubleMilliseconds(absl::Now() - t_check);
+    rep.collision_queries += cr.queries;
+    rep.clearances = cr.pairs;
+    if (cr.closest) {
+      const PairClearance& c = cr.pairs[*cr.closest];
+      rep.min_clearance_mm = c.min_mm;
+      rep.min_clearance_pair = absl::StrCat(c.a, " / ", c.b);
+      rep.min_clearance_sample = c.sample;
+      rep.min_clearance_t_s = traj.samples[c.sample].t;
+      rep.min_clearance_where = DescribePathPosition(raw, s, in, sample_s[c.sample]);
+    }
+    if (cr.first) {
+      const PairClearance& c = cr.pairs[cr.first->pair];
+      rep.collision = absl::StrFormat(
+          "collision at trajectory sample %zu (t = %.3f s), %s: '%s' and '%s' %s, under the "
+          "cell's clearance of %.1f mm; %s",
+          cr.first->sample, traj.samples[cr.first->sample].t,
+          DescribePathPosition(raw, s, in, sample_s[cr.first->sample]), c.a, c.b,
+          cr.first->distance_mm < 0 ? std::string("overlap")
+                                    : absl::StrFormat("are %.3f mm apart", cr.first->distance_mm),
+          cell.collision.clearance_mm,
+          o.collisions == CollisionPolicy::kReport
+              ? std::string("reported only (CollisionPolicy::kReport: no other choice tried)")
+          : path_clear ? "the path samples were clear, the motion between them is not"
+                       : absl::StrFormat("none of the %zu choices tried (pen rolls, turntable "
+                                         "azimuth offsets, IK branches) keeps the path clear",
+                                         rep.avoidance_candidates));
+      if (o.collisions == CollisionPolicy::kRefuse) {
+        return absl::FailedPreconditionError(rep.collision);
       }
     }
   }

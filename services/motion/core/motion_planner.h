@@ -9,6 +9,10 @@
 // 3. Robot: the pen along the inward normal, its roll about the pen axis fixed to the robot's
 //    y axis (the pen is round, so the roll is free: keeping it fixed keeps the wrist quiet), by
 //    analytic IK with branch continuity. An unreachable sample is an error naming the point.
+// 3b. Collisions (collision_checker.h, the cell's collision model): every path sample of steps
+//    2–3 is checked; where a pair comes closer than the cell's clearance, the planner uses its
+//    freedom — another pen roll, another turntable azimuth, another IK branch, in that order of
+//    preference — and takes the first choice that keeps every path sample clear.
 // 4. Time law: the fastest speed profile along the path under the desired speeds, every joint's
 //    velocity and acceleration limit (both the q'·s̈ and the q''·ṡ² terms) and a path
 //    acceleration limit: a forward and a backward pass over the squared speed; then, for jerk,
@@ -21,6 +25,8 @@
 //    advanced by the valve's delays so ink starts and stops at the curve ends. Every sample is
 //    checked by finite differences against each joint's velocity, acceleration and jerk limit;
 //    where one is exceeded the speed and path acceleration there are lowered and 4–5 repeated.
+// 6. Every bus-cycle sample is checked for collisions (each proven clear or computed); the first
+//    sample closer than the clearance is a FAILED_PRECONDITION naming it.
 //
 //   auto r = inkcell::motion::PlanMotion(cell, input, options);
 //   // r->trajectory (traj.csv), r->report (report.json)
@@ -33,6 +39,7 @@
 #include "Eigen/Geometry"
 #include "absl/status/statusor.h"
 #include "services/motion/core/cell.h"
+#include "services/motion/core/collision_checker.h"
 #include "services/motion/core/kinematics.h"
 #include "services/motion/core/trajectory.h"
 #include "services/planning/core/plan.h"
@@ -48,7 +55,18 @@ inline constexpr double kMaxInkSpeedMmS = 2000.0;
 /// Most pen-tip path samples a plan may produce at sample_mm (≈ 2.5 km of path at 0.5 mm).
 inline constexpr std::size_t kMaxPathSamples = 5'000'000;
 
+/// What the planner does with collisions (steps 3b and 6).
+enum class CollisionPolicy {
+  kOff,     ///< not checked
+  kReport,  ///< every bus-cycle sample checked and reported (MotionReport::collision); no search
+  kRefuse,  ///< the freedom searched for a clear choice; FAILED_PRECONDITION when none is
+};
+
 struct MotionOptions {
+  /// kReport until the default cell's geometry lets its balls clear (the wrist meets the
+  /// turntable under the ball, the folded upper arm the ball): kRefuse is the setting for a cell
+  /// whose model is right.
+  CollisionPolicy collisions = CollisionPolicy::kReport;
   /// Pen speed over the ball surface while inking (recipe), kMinInkSpeedMmS–kMaxInkSpeedMmS.
   double ink_speed_mm_s = 100.0;
   double path_accel_mm_s2 =
@@ -72,6 +90,19 @@ struct MotionOptions {
   /// Most bus-cycle samples a trajectory may have: 2 M = 2000 s at a 1 ms cycle, ≈ 150 MB in
   /// memory. Checked before anything that size is allocated (RESOURCE_EXHAUSTED).
   std::size_t max_samples = 2'000'000;
+  /// Collision avoidance (step 3b): the pen rolls about its axis (rad, added to the fixed roll),
+  /// the turntable azimuth offsets (rad, added to preferred_azimuth_rad) and, with
+  /// try_other_branches, the home branch's wrist and elbow flips (kinematics.h). Tried with the
+  /// home branch first, then each azimuth, each roll innermost; the first entries are the
+  /// preferred choice. 1..16 finite values each, within ±2π.
+  std::vector<double> roll_offsets_rad = {0.0,
+                                          1.0471975511965976,
+                                          -1.0471975511965976,
+                                          2.0943951023931953,
+                                          -2.0943951023931953,
+                                          3.141592653589793};
+  std::vector<double> azimuth_offsets_rad = {0.0, 0.35, -0.35, 0.7, -0.7};
+  bool try_other_branches = true;
   /// INVALID_ARGUMENT naming the field: NaN/inf anywhere, ink_speed_mm_s outside
   /// kMinInkSpeedMmS–kMaxInkSpeedMmS, sample_mm outside 0.05–2, max_samples 0, ...
   absl::Status Validate() const;
@@ -84,6 +115,10 @@ struct MotionInput {
   /// Orientation of B in the turntable frame at table angle 0 (from the scan and T_W_S); the
   /// ball centre is the cell's holder (cell.T_T_B's translation).
   Eigen::Matrix3d R_T_B = Eigen::Matrix3d::Identity();
+  /// The scan's fitted sphere radius (mm), for the ball's collision body; 0: the largest
+  /// distance of a curve point from the centre (the grooves lie at or below the surface, so that
+  /// is at most the radius), said in MotionReport::ball_radius_source.
+  double ball_radius_mm = 0;
 };
 
 /// A stretch of the path where a joint limit, not the desired speed, set the speed.
@@ -111,6 +146,26 @@ struct MotionReport {
   std::vector<LimitBinding> bindings;
   std::size_t path_samples = 0;
   std::size_t corner_stops = 0;  ///< path corners where the pen comes to a stop
+  /// Collisions, over every bus-cycle sample: each checked pair's smallest distance (and the
+  /// sample: index into Trajectory::samples), the cell's clearance, the closest pair.
+  std::vector<PairClearance> clearances;
+  double clearance_mm = 0;
+  double min_clearance_mm = 0;     ///< the closest pair's distance
+  std::string min_clearance_pair;  ///< "pen / holder"
+  std::size_t min_clearance_sample = 0;
+  double min_clearance_t_s = 0;
+  std::string min_clearance_where;    ///< e.g. "curve 3 'ring-1' at 41.5 mm of 216.0 mm"
+  double ball_radius_mm = 0;          ///< of the fitted sphere (the body is this − the margin)
+  std::string ball_radius_source;     ///< "scan" or "curves" (MotionInput::ball_radius_mm)
+  std::size_t collision_queries = 0;  ///< pair distances computed over all checks
+  double collision_check_ms = 0;      ///< time spent checking (path and bus samples)
+  /// The first bus-cycle sample closer than the clearance, as the refusal would say it (empty:
+  /// none, or not checked); with CollisionPolicy::kRefuse the plan is refused instead.
+  std::string collision;
+  /// The choice that keeps the path clear (step 3b) and how many were tried.
+  double roll_offset_rad = 0, azimuth_offset_rad = 0;
+  int ik_branch = 0;
+  std::size_t avoidance_candidates = 0;
 };
 
 /// One path sample (for checks and plots): target in B and the joints found.
@@ -133,7 +188,11 @@ struct MotionResult {
 };
 
 /// INVALID_ARGUMENT for bad options/input; OUT_OF_RANGE naming the point when a pose is not
-/// reachable within the joint limits or needs a branch switch. RESOURCE_EXHAUSTED, before the
+/// reachable within the joint limits or needs a branch switch (for every avoidance choice; the
+/// preferred choice's error is returned). FAILED_PRECONDITION when no choice keeps the cell's
+/// clearance: "collision at trajectory sample K (t = T s), curve C 'NAME' at X mm of L mm
+/// (path S mm): 'A' and 'B' are D mm apart, under the cell's clearance of E mm; ...", the first
+/// such sample of the preferred choice that can be reached. RESOURCE_EXHAUSTED, before the
 /// memory is allocated, when the path would need more than kMaxPathSamples samples or the
 /// trajectory more than options.max_samples bus cycles (too slow an ink speed or speed factor
 /// for the plan's length): the message names the duration and the limit.

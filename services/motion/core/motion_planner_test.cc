@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "gtest/gtest.h"
+#include "services/motion/core/fcl_collision_checker.h"
 #include "services/planning/core/planner.h"
 #include "services/scan/core/scan_stage.h"
 #include "sim/scan/scan_simulator.h"
@@ -389,6 +390,160 @@ TEST(MotionPlanner, PathBeyondMaxPathSamplesIsResourceExhaustedBeforeBuildingIt)
   const absl::Status s = PlanMotion(DefaultCell(), in, {}).status();
   EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
   EXPECT_NE(s.message().find("path: "), std::string::npos) << s;
+}
+
+// A 22 mm arc on a 110 mm ball, 60° from its top, in B (= T's orientation).
+MotionInput ShortArcInput() {
+  MotionInput in;
+  planning::InkCurve arc;
+  arc.name = "arc";
+  for (int i = 0; i <= 40; ++i) {
+    const double az = kDeg * (170.0 + 0.3 * i), polar = 60 * kDeg;
+    arc.points.emplace_back(110 * std::sin(polar) * std::cos(az),
+                            110 * std::sin(polar) * std::sin(az), 110 * std::cos(polar));
+    arc.normals.push_back(arc.points.back().normalized());
+  }
+  arc.length_mm = 110 * std::sin(60 * kDeg) * 12 * kDeg;
+  in.curves.push_back(arc);
+  in.ball_radius_mm = 110;
+  return in;
+}
+
+// Only the pen's bodies (the test's own obstacles added to them).
+Cell PenOnlyCell() {
+  Cell cell = DefaultCell();
+  std::vector<CollisionBody> keep;
+  for (const CollisionBody& b : cell.collision.bodies) {
+    if (b.name == "pen" || b.name == "pen_nib") keep.push_back(b);
+  }
+  cell.collision.bodies = keep;
+  cell.collision.allowed = {{"pen_nib", "ball"}};
+  return cell;
+}
+
+double PairDistanceAt(const CollisionChecker& c, const AxisState& q, const std::string& a,
+                      const std::string& b) {
+  for (std::size_t p = 0; p < c.pairs().size(); ++p) {
+    const std::string& x = c.body_names()[c.pairs()[p].a];
+    const std::string& y = c.body_names()[c.pairs()[p].b];
+    if ((x == a && y == b) || (x == b && y == a)) {
+      const std::size_t w[] = {p};
+      double d[1];
+      c.Distances(q, w, d);
+      return d[0];
+    }
+  }
+  ADD_FAILURE() << a << " / " << b << " is not checked";
+  return NAN;
+}
+
+// A 12 mm pen: its tool flange reaches past the tip, into the ball. The refusal names the first
+// sample closer than the clearance; the same plan reported (not refused) gives the trajectory,
+// where the named distance is recomputed and every earlier sample of the pair is clear.
+TEST(MotionPlannerCollisions, ImpossiblePenIsRefusedAtTheFirstCollidingSample) {
+  Cell cell = PenOnlyCell();
+  cell.T_F_P.translation() = Eigen::Vector3d(0, 0, 12);
+  cell.collision.bodies = DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_T_B).bodies;
+  cell.collision.bodies.erase(cell.collision.bodies.begin(), cell.collision.bodies.begin() + 6);
+  cell.collision.bodies.resize(2);  // pen (tool flange only: no room for a shaft) and nib
+  ASSERT_EQ(cell.collision.bodies[0].name, "pen");
+  MotionOptions o;
+  o.collisions = CollisionPolicy::kRefuse;
+  const MotionInput in = ShortArcInput();
+  auto r = PlanMotion(cell, in, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+  const std::string msg(r.status().message());
+  std::printf("%s\n", msg.c_str());
+  std::size_t k = 0;
+  double t = 0, d = 0;
+  char where[64] = {0};
+  ASSERT_EQ(std::sscanf(msg.c_str(), "collision at trajectory sample %zu (t = %lf s), the %63s", &k,
+                        &t, where),
+            3)
+      << msg;
+  EXPECT_STREQ(where, "approach");  // the flange meets the ball before the tip does
+  const std::size_t at = msg.find("'pen' and 'ball' are ");
+  ASSERT_NE(at, std::string::npos) << msg;
+  ASSERT_EQ(std::sscanf(msg.c_str() + at, "'pen' and 'ball' are %lf mm apart", &d), 1);
+  EXPECT_LT(d, 5.0);
+  EXPECT_GT(d, 4.9);  // the approach moves 0.05 mm per sample
+  EXPECT_NE(msg.find("under the cell's clearance of 5.0 mm"), std::string::npos);
+  EXPECT_NE(msg.find("none of the 90 choices tried"), std::string::npos);
+  // Reported instead of refused: the same first sample.
+  o.collisions = CollisionPolicy::kReport;
+  o.roll_offsets_rad = {0};
+  o.azimuth_offsets_rad = {0};
+  auto rep = PlanMotion(cell, in, o);
+  ASSERT_TRUE(rep.ok()) << rep.status();
+  ASSERT_FALSE(rep->report.collision.empty());
+  EXPECT_EQ(rep->report.collision.substr(0, 60), msg.substr(0, 60));
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  const auto& samples = rep->trajectory.samples;
+  ASSERT_LT(k, samples.size());
+  EXPECT_NEAR(samples[k].t, t, 5e-4);
+  EXPECT_NEAR(PairDistanceAt(**checker, samples[k].q, "pen", "ball"), d, 0.005);
+  for (std::size_t i = 0; i < k; ++i) {
+    ASSERT_GE(PairDistanceAt(**checker, samples[i].q, "pen", "ball"), 5.0) << i;
+  }
+}
+
+// An obstacle beside the pen's shaft where the preferred choice puts it: the planner turns the
+// table to another azimuth and keeps every sample clear; with only the preferred choice it
+// refuses naming the obstacle. (The check off, nothing notices.)
+TEST(MotionPlannerCollisions, AnotherTableAngleAvoidsAnObstacle) {
+  Cell cell = PenOnlyCell();
+  const MotionInput in = ShortArcInput();
+  MotionOptions o;
+  auto base = PlanMotion(cell, in, o);
+  ASSERT_TRUE(base.ok()) << base.status();
+  EXPECT_TRUE(base->report.collision.empty()) << base->report.collision;
+  // The pen's shaft halfway along the arc.
+  const AxisState& q = base->trajectory.samples[base->trajectory.samples.size() / 2].q;
+  const Kinematics kin(cell.robot);
+  const Eigen::Isometry3d T_W_F = kin.Forward({q[0], q[1], q[2], q[3], q[4], q[5]});
+  const Eigen::Vector3d mid = T_W_F * Eigen::Vector3d(0, 0, 60);
+  const Eigen::Vector3d axis = T_W_F.linear().col(2);
+  const Eigen::Vector3d side = axis.cross(Eigen::Vector3d::UnitZ()).normalized();
+  CollisionShape obstacle;
+  obstacle.kind = CollisionShape::Kind::kSphere;
+  obstacle.a = mid + 11.0 * side;  // 11 − 7 (shaft) − 2 = 2 mm from the shaft
+  obstacle.radius = 2;
+  cell.collision.bodies.push_back({"obstacle", CollisionFrame::kW, {obstacle}});
+  ASSERT_TRUE(cell.Validate().ok());
+
+  o.collisions = CollisionPolicy::kRefuse;
+  auto r = PlanMotion(cell, in, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NE(r->report.azimuth_offset_rad, 0.0);
+  EXPECT_GT(r->report.avoidance_candidates, 1u);
+  EXPECT_GE(r->report.min_clearance_mm, 5.0);
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  double worst = 1e9;
+  for (const auto& s : r->trajectory.samples) {
+    worst = std::min(worst, PairDistanceAt(**checker, s.q, "pen", "obstacle"));
+  }
+  EXPECT_GE(worst, 5.0);
+  std::printf(
+      "obstacle avoided at azimuth offset %.2f rad, roll %.2f rad (choice %zu): pen / "
+      "obstacle ≥ %.2f mm at every sample, closest pair %s %.2f mm\n",
+      r->report.azimuth_offset_rad, r->report.roll_offset_rad, r->report.avoidance_candidates,
+      worst, r->report.min_clearance_pair.c_str(), r->report.min_clearance_mm);
+
+  o.roll_offsets_rad = {0};
+  o.azimuth_offsets_rad = {0};
+  o.try_other_branches = false;
+  auto refused = PlanMotion(cell, in, o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(refused.status().message().find("curve 0 'arc' at "), absl::string_view::npos)
+      << refused.status();
+  EXPECT_NE(refused.status().message().find("'pen' and 'obstacle' are "), absl::string_view::npos)
+      << refused.status();
+  o.collisions = CollisionPolicy::kOff;
+  EXPECT_TRUE(PlanMotion(cell, in, o).ok());
 }
 
 }  // namespace
