@@ -3,7 +3,10 @@
 # against its lower bound (inked length / ink speed + transitions at their own speeds), for the
 # three groove patterns on the default cell, one core. max_jerk is the largest |third finite
 # difference| of the written 1 ms samples over the axis's jerk limit (deploy/cells/default.json),
-# worst axis; the CSV's 9 decimals make that at most ±4 rad/s³ of noise.
+# worst axis; the CSV's 9 decimals make that at most ±4 rad/s³ of noise. check_ms is the time
+# of the collision check inside plan_ms (every bus-cycle sample against the cell's collision
+# model, CollisionPolicy::kReport), queries the pair distances it computed, and min_mm/pair the
+# closest pair over the trajectory (negative: overlapping).
 #   bash tools/bench/trajectory_bench.sh [BUILD_DIR] [INK_SPEED_MM_S]
 set -euo pipefail
 BUILD=${1:-build}
@@ -12,8 +15,8 @@ INKCELL="$BUILD/tools/inkcell/inkcell"
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 CPU=$(( $(nproc) - 1 ))
-printf '%-8s %10s %12s %12s %9s %10s %8s %8s %9s %5s\n' pattern plan_ms cycle_s bound_s over_% \
-  inked_mm max_vel max_acc max_jerk axis
+printf '%-8s %10s %12s %12s %9s %10s %8s %8s %9s %5s %9s %8s %8s %s\n' pattern plan_ms cycle_s \
+  bound_s over_% inked_mm max_vel max_acc max_jerk axis check_ms queries min_mm pair
 for pattern in paper 8panel 12panel; do
   "$INKCELL" simulate-scan --out "$WORK/$pattern" --pattern "$pattern" --on-holder --seed 2 \
     > /dev/null
@@ -37,7 +40,9 @@ for a in range(7):
 print(f"{sys.argv[2]:<8} {j['timings_ms']['plan_motion']:10.1f} {j['cycle_time_s']:12.2f} "
       f"{j['lower_bound_s']:12.2f} {100 * (j['cycle_time_s'] / j['lower_bound_s'] - 1):9.1f} "
       f"{j['inked_length_mm']:10.0f} {j['max_vel_ratio']:8.2f} {j['max_acc_ratio']:8.2f} "
-      f"{jerk:9.2f} {'q' + str(axis):>5}")
+      f"{jerk:9.2f} {'q' + str(axis):>5} {j['collisions']['check_ms']:9.1f} "
+      f"{j['collisions']['distance_queries']:8d} {j['collisions']['min_clearance_mm']:8.2f} "
+      f"{j['collisions']['min_clearance_pair']}")
 PY
 done
 echo "ink speed $SPEED mm/s; the seed paper reports 24.93 s per ball (its pattern) on its cell"

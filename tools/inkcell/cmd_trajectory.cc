@@ -19,6 +19,10 @@
 
 ABSL_FLAG(std::string, report, "", "also write a JSON report (cycle time, limits, ...)");
 ABSL_FLAG(std::string, plot, "", "also write a PNG of joint positions and velocities");
+ABSL_FLAG(std::string, collisions, "report",
+          "collision checking against the cell's collision model: report (every sample checked, "
+          "the clearances in the report), refuse (the planner searches pen roll, table angle and "
+          "IK branch for a clear choice and refuses when there is none) or off");
 ABSL_FLAG(double, ink_speed, 0,
           "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan whose "
           "trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");
@@ -79,6 +83,17 @@ int RunTrajectory(int argc, char** argv) {
   if (!input.ok()) return cli::Fail("trajectory", input.status());
   motion::MotionOptions options;
   options.ink_speed_mm_s = ink_speed != 0 ? ink_speed : recipe->ink_speed_mm_s;
+  input->ball_radius_mm = plan->radius_mm;
+  const std::string collisions = absl::GetFlag(FLAGS_collisions);
+  if (collisions == "off") {
+    options.collisions = motion::CollisionPolicy::kOff;
+  } else if (collisions == "refuse") {
+    options.collisions = motion::CollisionPolicy::kRefuse;
+  } else if (collisions != "report") {
+    return cli::Fail("trajectory",
+                     absl::InvalidArgumentError(absl::StrCat("--collisions: '", collisions,
+                                                             "' is not report, refuse or off")));
+  }
   const auto t1 = Clock::now();
   absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
   if (!r.ok()) return cli::Fail("trajectory", r.status());
@@ -95,6 +110,32 @@ int RunTrajectory(int argc, char** argv) {
                           {"where", b.where},
                           {"speed_ratio", b.speed_ratio}});
     }
+    nlohmann::json pairs = nlohmann::json::array();
+    for (const motion::PairClearance& c : rep.clearances) {
+      pairs.push_back({{"a", c.a},
+                       {"b", c.b},
+                       {"min_mm", c.min_mm},
+                       {"lower_bound_mm", c.lower_bound_mm},
+                       {"sample", c.sample},
+                       {"t_s", r->trajectory.samples[c.sample].t}});
+    }
+    const nlohmann::json collisions_json = {{"policy", collisions},
+                                            {"clearance_mm", rep.clearance_mm},
+                                            {"ball_radius_mm", rep.ball_radius_mm},
+                                            {"ball_radius_source", rep.ball_radius_source},
+                                            {"min_clearance_mm", rep.min_clearance_mm},
+                                            {"min_clearance_pair", rep.min_clearance_pair},
+                                            {"min_clearance_sample", rep.min_clearance_sample},
+                                            {"min_clearance_t_s", rep.min_clearance_t_s},
+                                            {"min_clearance_where", rep.min_clearance_where},
+                                            {"first_collision", rep.collision},
+                                            {"roll_offset_rad", rep.roll_offset_rad},
+                                            {"azimuth_offset_rad", rep.azimuth_offset_rad},
+                                            {"ik_branch", rep.ik_branch},
+                                            {"choices_tried", rep.avoidance_candidates},
+                                            {"distance_queries", rep.collision_queries},
+                                            {"check_ms", rep.collision_check_ms},
+                                            {"pairs", pairs}};
     nlohmann::json j = {{"cycle_time_s", rep.cycle_time_s},
                         {"lower_bound_s", rep.lower_bound_s},
                         {"inked_length_mm", rep.inked_length_mm},
@@ -118,6 +159,7 @@ int RunTrajectory(int argc, char** argv) {
                         {"samples", r->trajectory.samples.size()},
                         {"path_samples", rep.path_samples},
                         {"limits_bind", bindings},
+                        {"collisions", collisions_json},
                         {"cell", cell->name},
                         {"plan", plan_path},
                         {"timings_ms",
@@ -128,7 +170,13 @@ int RunTrajectory(int argc, char** argv) {
       return cli::Fail("trajectory", s);
   }
   if (!plot_path.empty()) {
-    if (absl::Status s = motion::WriteTrajectoryPlot(plot_path, r->trajectory, cell->limits);
+    motion::TrajectoryPlotMarks marks;
+    if (!rep.clearances.empty()) {
+      marks.min_clearance_sample = rep.min_clearance_sample;
+      marks.min_clearance_label =
+          absl::StrCat("min clearance ", rep.min_clearance_mm, " mm, ", rep.min_clearance_pair);
+    }
+    if (absl::Status s = motion::WriteTrajectoryPlot(plot_path, r->trajectory, cell->limits, marks);
         !s.ok()) {
       return cli::Fail("trajectory", s);
     }
@@ -146,6 +194,12 @@ int RunTrajectory(int argc, char** argv) {
         "jerk limit; %zu stretch(es) where a joint limit sets the speed; turntable %.1f rad\n",
         100 * rep.max_vel_ratio, 100 * rep.max_acc_ratio, 100 * rep.max_jerk_ratio,
         rep.bindings.size(), rep.table_travel_rad);
+    if (!rep.clearances.empty()) {
+      std::printf("collisions: closest %s %.2f mm at %.3f s (%s); clearance %.1f mm%s%s\n",
+                  rep.min_clearance_pair.c_str(), rep.min_clearance_mm, rep.min_clearance_t_s,
+                  rep.min_clearance_where.c_str(), rep.clearance_mm,
+                  rep.collision.empty() ? "" : "; COLLISION: ", rep.collision.c_str());
+    }
     std::printf("-> %s\n", out.c_str());
   }
   return 0;

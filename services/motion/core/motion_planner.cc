@@ -432,9 +432,11 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
           if (first_error.ok()) first_error = st;
           continue;
         }
+        const absl::Time t0 = absl::Now();
         const ClearanceResult r = CheckClearance(
             checker, joints.size(), [&](std::size_t k) -> const AxisState& { return joints[k]; },
             cell.collision.clearance_mm, /*stop_at_first=*/true);
+        rep->collision_check_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
         rep->collision_queries += r.queries;
         if (!r.first) {
           accept(std::move(joints), c, wrist, branch);
@@ -641,7 +643,6 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   std::vector<std::array<double, 7>> q;
   std::vector<double> q7;
   bool path_clear = false;
-  const absl::Time t_choose = absl::Now();
   if (o.collisions == CollisionPolicy::kRefuse) {
     INKCELL_RETURN_IF_ERROR(
         ChooseJoints(cell, in, raw, s, o, kin, *checker, &q, &path_clear, &rep));
@@ -654,7 +655,6 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     const NoCollisions none;
     INKCELL_RETURN_IF_ERROR(ChooseJoints(cell, in, raw, s, one, kin, none, &q, &path_clear, &rep));
   }
-  rep.collision_check_ms += absl::ToDoubleMilliseconds(absl::Now() - t_choose);
   q7.resize(n);
   for (std::size_t i = 0; i < n; ++i) q7[i] = q[i][6];
 

@@ -42,6 +42,7 @@ constexpr Rgb kZero{170, 170, 170};
 constexpr Rgb kValve{255, 200, 60};
 constexpr double kValveAlpha = 0.28;
 constexpr Rgb kViolation{220, 0, 0};
+constexpr Rgb kClearanceMark{130, 40, 200};
 constexpr std::array<Rgb, kAxes> kAxisColor = {{
     {31, 119, 180},   // q1 blue
     {255, 127, 14},   // q2 orange
@@ -334,7 +335,17 @@ double Excess(double v, double lo, double hi) { return std::max(v - hi, lo - v);
 
 absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
                                  const AxisLimits& limits) {
+  return WriteTrajectoryPlot(path, traj, limits, TrajectoryPlotMarks{});
+}
+
+absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
+                                 const AxisLimits& limits, const TrajectoryPlotMarks& marks) {
   INKCELL_RETURN_IF_ERROR(CheckPlotInput(traj, limits));
+  if (marks.min_clearance_sample && *marks.min_clearance_sample >= traj.samples.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_clearance_sample ", *marks.min_clearance_sample, " is not one of the ",
+                     traj.samples.size(), " samples"));
+  }
   const auto& s = traj.samples;
   const std::size_t n = s.size();
   const double cycle = n >= 2 ? (s.back().t - s.front().t) / static_cast<double>(n - 1)
@@ -543,6 +554,15 @@ absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj
     }
   }
   DrawPanelFrame(image, velp);
+  if (marks.min_clearance_sample) {
+    const int x = static_cast<int>(velp.X(s[*marks.min_clearance_sample].t));
+    DrawDashedLine(image, x, 130, x, velp.y0 + velp.h - 1, kClearanceMark, 2.0, 8.0, 5.0);
+    const std::string label =
+        absl::StrCat(marks.min_clearance_label, " at ", Fixed(s[*marks.min_clearance_sample].t, 3),
+                     " s (dashed violet line)");
+    DrawText(image, kTrajectoryPlotWidth - 20 - TextWidth(label, kTextScale), 72, label,
+             kClearanceMark, kTextScale);
+  }
   const char* caption = "time (s)";
   DrawText(image, kLeft + plot_w / 2 - TextWidth(caption, kTextScale) / 2, velp.y0 + velp.h + 34,
            caption, kText, kTextScale);

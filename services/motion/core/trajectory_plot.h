@@ -6,6 +6,7 @@
 //       inkcell::motion::WriteTrajectoryPlot("traj.png", traj, cell.limits));
 #pragma once
 
+#include <optional>
 #include <string>
 
 #include "absl/status/status.h"
@@ -34,5 +35,16 @@ inline constexpr int kTrajectoryPlotHeight = 1000;
 /// limits.vel not positive and finite, or pos_min > pos_max; otherwise the errors of WritePng.
 absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
                                  const AxisLimits& limits);
+
+/// What else a plot marks.
+struct TrajectoryPlotMarks {
+  /// The sample of minimum clearance (MotionReport::min_clearance_sample): a dashed violet line
+  /// through every panel at its time, and `min_clearance_label` (e.g. "min clearance 18.0 mm,
+  /// pen / ball") under the legend. nullopt: none. Out of range: INVALID_ARGUMENT.
+  std::optional<std::size_t> min_clearance_sample;
+  std::string min_clearance_label;
+};
+absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
+                                 const AxisLimits& limits, const TrajectoryPlotMarks& marks);
 
 }  // namespace inkcell::motion
