@@ -185,3 +185,13 @@ if(INKCELL_BUILD_TESTS)
   set_tests_properties(hmi_browser_test PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
                        LABELS "e2e;browser" COST 30)
 endif()
+
+# The soak (issue 19): balls through the whole cell with seeded faults, under retention; the
+# default run is 6 balls (INKCELL_SOAK_BALLS), tools/soak.sh runs the long one.
+inkcell_test(NAME soak_test SOURCES soak_test.cc
+  LIBS inkcell_cell inkcell_sim inkcell_common gRPC::grpc++ nlohmann_json::nlohmann_json
+  TIMEOUT 240 LABELS e2e)
+if(TARGET soak_test)
+  add_dependencies(soak_test inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
+                   inkcell-inspectd inkcell-jobd inkcell-ecat-sim)
+endif()

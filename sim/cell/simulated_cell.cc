@@ -100,6 +100,9 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   auto spawn = [&](std::unique_ptr<ChildProcess>* out, std::vector<std::string> argv,
                    const char* name, const std::string& ready) -> absl::Status {
     const bool daemon = ready == "listening on ";
+    if (auto extra = o.extra_args.find(name); extra != o.extra_args.end()) {
+      argv.insert(argv.end(), extra->second.begin(), extra->second.end());
+    }
     if (daemon && daemon_metrics) argv.insert(argv.end(), {"--metrics-listen", "127.0.0.1:0"});
     absl::StatusOr<std::unique_ptr<ChildProcess>> p =
         ChildProcess::Spawn(argv, log(name), ready, timeout);
@@ -198,6 +201,17 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   return c;
 }
 
+std::map<std::string, int> SimulatedCell::daemon_pids() const {
+  std::map<std::string, int> out;
+  for (const auto& [name, p] :
+       {std::pair{"inkcell-scand", &scand_}, std::pair{"inkcell-pland", &pland_},
+        std::pair{"inkcell-motiond", &motiond_}, std::pair{"inkcell-inspectd", &inspectd_},
+        std::pair{"inkcell-jobd", &jobd_}}) {
+    if (*p != nullptr) out[name] = (*p)->pid();
+  }
+  return out;
+}
+
 absl::Status SimulatedCell::StartJobService() {
   std::vector<std::string> argv = {options_.bins.jobd,
                                    "--listen",
@@ -221,6 +235,9 @@ absl::Status SimulatedCell::StartJobService() {
                                    "--scan-root",
                                    file_root_};
   if (options_.metrics) argv.insert(argv.end(), {"--metrics-listen", "127.0.0.1:0"});
+  if (auto extra = options_.extra_args.find("inkcell-jobd"); extra != options_.extra_args.end()) {
+    argv.insert(argv.end(), extra->second.begin(), extra->second.end());
+  }
   if (!options_.job_tls_cert.empty()) {
     argv.insert(argv.end(), {"--tls-cert", options_.job_tls_cert, "--tls-key", options_.job_tls_key,
                              "--tokens", options_.job_tokens});

@@ -14,6 +14,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "sim/cell/child_process.h"
@@ -51,6 +52,9 @@ struct CellOptions {
   /// The job service over TLS with bearer tokens (its --tls-cert, --tls-key, --tokens); all
   /// three or none. The other services stay insecure on loopback.
   std::string job_tls_cert, job_tls_key, job_tokens;
+  /// More arguments per program ("inkcell-scand", ..., "inkcell-jobd"), appended to its command
+  /// line (a soak's --retention, --hold-dirs).
+  std::map<std::string, std::vector<std::string>> extra_args;
 };
 
 class SimulatedCell {
@@ -72,6 +76,8 @@ class SimulatedCell {
   const std::map<std::string, std::string>& metrics_addresses() const { return metrics_; }
   const std::string& motion_address() const { return motion_address_; }
   const std::string& inspection_address() const { return inspect_address_; }
+  /// Program name → process id of the daemons running now (memory sampling).
+  std::map<std::string, int> daemon_pids() const;
 
   /// kill -9 of the job service (crash tests). The store and the other services stay.
   void KillJobService();
