@@ -193,11 +193,18 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
                                "--stats", Path("stats.json")},
                               Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
-  const pid_t tshark = net.Start({"nice", "-n", "10", "tshark", "-i", net.master_if(), "-f",
-                                  "ether proto 0x88a4", "-B", "64", "-w", Path("wire.pcap")},
+  // dumpcap writes the capture itself: through tshark, which reads dumpcap's pipe, the start of
+  // a capture went missing under load (the drift compensation's 15 000-frame burst follows the
+  // bring-up within a second). -B: a kernel buffer for that burst.
+  const pid_t tshark = net.Start({"dumpcap", "-i", net.master_if(), "-f", "ether proto 0x88a4",
+                                  "-B", "256", "-w", Path("wire.pcap")},
                                  Path("tshark.out"), Path("tshark.err"));
   ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
       << ReadFile(Path("tshark.err"));
+  // dumpcap says "Capturing on" when it has opened the interface, a moment before frames are
+  // captured (measured here: the first ~0.5 s of a run went missing without this wait); the
+  // master's first frames (the station addresses) follow within milliseconds of its start.
+  std::this_thread::sleep_for(std::chrono::seconds(1));
   const pid_t master = net.Start(
       {INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(), "--record",
        Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
@@ -414,11 +421,15 @@ TEST_F(EcatVethTest, AMixedEsiChainWithDriftingClocksRunsOverVeth) {
   for (const std::string& p : profiles) argv.insert(argv.end(), {"--profile", p});
   const pid_t sim = net.Start(argv, Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
-  const pid_t tshark = net.Start({"nice", "-n", "10", "tshark", "-i", net.master_if(), "-f",
-                                  "ether proto 0x88a4", "-B", "64", "-w", Path("wire.pcap")},
+  const pid_t tshark = net.Start({"dumpcap", "-i", net.master_if(), "-f", "ether proto 0x88a4",
+                                  "-B", "256", "-w", Path("wire.pcap")},
                                  Path("tshark.out"), Path("tshark.err"));
   ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
       << ReadFile(Path("tshark.err"));
+  // dumpcap says "Capturing on" when it has opened the interface, a moment before frames are
+  // captured (measured here: the first ~0.5 s of a run went missing without this wait); the
+  // master's first frames (the station addresses) follow within milliseconds of its start.
+  std::this_thread::sleep_for(std::chrono::seconds(1));
   const pid_t master =
       net.Start({INKCELL_CLI, "execute", "--trajectory", traj, "--cell", Path("cell.json"), "--bus",
                  "raw:" + net.master_if(), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
