@@ -26,8 +26,9 @@ images=(
 )
 [ "$with_sim" = --with-sim ] && images+=("inkcell-motiond-sim sim/ecat/inkcell-motiond-sim 1")
 
-rm -rf "$out"
+# Emptied, not removed: in tools/images.sh OUT_DIR is a volume mounted into the builder.
 mkdir -p "$out"
+find "$out" -mindepth 1 -delete
 for row in "${images[@]}"; do
   read -r name prog with_probe <<<"$row"
   [ -x "$build/$prog" ] || { echo "stage-images: $build/$prog is not built" >&2; exit 1; }
