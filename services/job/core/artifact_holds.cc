@@ -166,31 +166,31 @@ std::string ReleasedArtifactsText(const std::vector<ReleasedArtifact>& released)
 
 HoldingJobStore::HoldingJobStore(std::unique_ptr<JobStore> inner, HoldDirs dirs,
                                  std::function<void(absl::string_view line)> log)
-    : inner_(std::move(inner)), dirs_(std::move(dirs)), log_(std::move(log)) {}
+    : ForwardingJobStore(std::move(inner)), dirs_(std::move(dirs)), log_(std::move(log)) {}
 
 void HoldingJobStore::Hold(const Job& job) {
   if (dirs_.empty() || !HoldsArtifacts(job.state)) return;
-  if (absl::Status s = HoldJobArtifacts(dirs_, *inner_, job); !s.ok() && log_) {
+  if (absl::Status s = HoldJobArtifacts(dirs_, inner(), job); !s.ok() && log_) {
     log_(absl::StrCat("job ", job.id, ": cannot hold its artifacts (", JobStateName(job.state),
                       "): ", s.message()));
   }
 }
 
 absl::StatusOr<Job> HoldingJobStore::Transition(const TransitionRequest& request) {
-  absl::StatusOr<Job> j = inner_->Transition(request);
+  absl::StatusOr<Job> j = inner().Transition(request);
   if (j.ok() && !request.note) Hold(*j);
   return j;
 }
 
 absl::StatusOr<std::vector<Job>> HoldingJobStore::RecoverOnStart() {
-  absl::StatusOr<std::vector<Job>> resume = inner_->RecoverOnStart();
+  absl::StatusOr<std::vector<Job>> resume = inner().RecoverOnStart();
   if (!resume.ok() || dirs_.empty()) return resume;
   // Every IN_DOUBT job, the ones just found EXECUTING and those left from before.
   JobFilter f;
   f.state = JobState::kInDoubt;
   f.page_size = 1000;
   for (;;) {
-    absl::StatusOr<JobPage> page = inner_->ListJobs(f);
+    absl::StatusOr<JobPage> page = inner().ListJobs(f);
     if (!page.ok()) {
       if (log_) log_(absl::StrCat("cannot list IN_DOUBT jobs to hold: ", page.status().message()));
       break;

@@ -32,6 +32,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "services/job/core/forwarding_job_store.h"
 #include "services/job/core/job_store.h"
 
 namespace inkcell::job {
@@ -81,45 +82,16 @@ std::string ReleasedArtifactsText(const std::vector<ReleasedArtifact>& released)
 /// A JobStore that holds a job's artifacts whenever a change leaves it REJECTED, FAILED or
 /// IN_DOUBT (whoever makes it: the orchestrator, an operator, the recovery at start, which
 /// also holds every job already IN_DOUBT). Everything else is forwarded unchanged.
-class HoldingJobStore final : public JobStore {
+class HoldingJobStore final : public ForwardingJobStore {
  public:
   HoldingJobStore(std::unique_ptr<JobStore> inner, HoldDirs dirs,
                   std::function<void(absl::string_view line)> log);
 
-  absl::StatusOr<CreateResult> CreateJob(const NewJob& job) override {
-    return inner_->CreateJob(job);
-  }
-  absl::StatusOr<Job> GetJob(const std::string& job_id) override { return inner_->GetJob(job_id); }
-  absl::StatusOr<Job> GetJobByRequestId(const std::string& request_id) override {
-    return inner_->GetJobByRequestId(request_id);
-  }
-  absl::StatusOr<JobPage> ListJobs(const JobFilter& filter) override {
-    return inner_->ListJobs(filter);
-  }
   absl::StatusOr<Job> Transition(const TransitionRequest& request) override;
-  absl::StatusOr<std::vector<JobEvent>> Events(const std::string& job_id, std::int64_t after_seq,
-                                               std::int64_t limit) override {
-    return inner_->Events(job_id, after_seq, limit);
-  }
-  absl::StatusOr<std::string> GetArtifact(const std::string& job_id,
-                                          const std::string& kind) override {
-    return inner_->GetArtifact(job_id, kind);
-  }
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override;
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
-    return inner_->PutRecipe(name, json);
-  }
-  absl::StatusOr<Recipe> GetRecipe(const std::string& name) override {
-    return inner_->GetRecipe(name);
-  }
-  absl::StatusOr<std::vector<Recipe>> ListRecipes() override { return inner_->ListRecipes(); }
-  absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override {
-    return inner_->CountByState();
-  }
 
  private:
   void Hold(const Job& job);
-  std::unique_ptr<JobStore> inner_;
   HoldDirs dirs_;
   std::function<void(absl::string_view)> log_;
 };

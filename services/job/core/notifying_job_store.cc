@@ -36,19 +36,19 @@ void NotifyingJobStore::Bump() {
 }
 
 absl::StatusOr<CreateResult> NotifyingJobStore::CreateJob(const NewJob& job) {
-  absl::StatusOr<CreateResult> r = inner_->CreateJob(job);
+  absl::StatusOr<CreateResult> r = inner().CreateJob(job);
   if (r.ok() && r->created) Bump();
   return r;
 }
 
 absl::StatusOr<Job> NotifyingJobStore::Transition(const TransitionRequest& request) {
-  absl::StatusOr<Job> r = inner_->Transition(request);
+  absl::StatusOr<Job> r = inner().Transition(request);
   if (r.ok()) Bump();
   return r;
 }
 
 absl::StatusOr<std::vector<Job>> NotifyingJobStore::RecoverOnStart() {
-  absl::StatusOr<std::vector<Job>> r = inner_->RecoverOnStart();
+  absl::StatusOr<std::vector<Job>> r = inner().RecoverOnStart();
   if (r.ok()) Bump();
   return r;
 }

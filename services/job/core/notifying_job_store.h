@@ -15,13 +15,14 @@
 #include <mutex>
 
 #include "absl/time/time.h"
-#include "services/job/core/job_store.h"
+#include "services/job/core/forwarding_job_store.h"
 
 namespace inkcell::job {
 
-class NotifyingJobStore final : public JobStore {
+class NotifyingJobStore final : public ForwardingJobStore {
  public:
-  explicit NotifyingJobStore(std::unique_ptr<JobStore> inner) : inner_(std::move(inner)) {}
+  explicit NotifyingJobStore(std::unique_ptr<JobStore> inner)
+      : ForwardingJobStore(std::move(inner)) {}
 
   /// The change counter (starts at 0).
   std::uint64_t generation() const;
@@ -39,38 +40,12 @@ class NotifyingJobStore final : public JobStore {
   std::uint64_t waits_returned() const { return waits_returned_.load(); }
 
   absl::StatusOr<CreateResult> CreateJob(const NewJob& job) override;
-  absl::StatusOr<Job> GetJob(const std::string& job_id) override { return inner_->GetJob(job_id); }
-  absl::StatusOr<Job> GetJobByRequestId(const std::string& request_id) override {
-    return inner_->GetJobByRequestId(request_id);
-  }
-  absl::StatusOr<JobPage> ListJobs(const JobFilter& filter) override {
-    return inner_->ListJobs(filter);
-  }
   absl::StatusOr<Job> Transition(const TransitionRequest& request) override;
-  absl::StatusOr<std::vector<JobEvent>> Events(const std::string& job_id, std::int64_t after_seq,
-                                               std::int64_t limit) override {
-    return inner_->Events(job_id, after_seq, limit);
-  }
-  absl::StatusOr<std::string> GetArtifact(const std::string& job_id,
-                                          const std::string& kind) override {
-    return inner_->GetArtifact(job_id, kind);
-  }
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override;
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
-    return inner_->PutRecipe(name, json);
-  }
-  absl::StatusOr<Recipe> GetRecipe(const std::string& name) override {
-    return inner_->GetRecipe(name);
-  }
-  absl::StatusOr<std::vector<Recipe>> ListRecipes() override { return inner_->ListRecipes(); }
-  absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override {
-    return inner_->CountByState();
-  }
 
  private:
   void Bump();
 
-  std::unique_ptr<JobStore> inner_;
   mutable std::mutex mu_;
   mutable std::condition_variable cv_;
   std::uint64_t generation_ = 0;
