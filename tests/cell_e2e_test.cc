@@ -941,14 +941,19 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
       std::this_thread::sleep_for(std::chrono::milliseconds(20));
       continue;
     }
+    // The job service pipelines (several balls between scan and inspection at once): aim at
+    // any unfinished job in the aimed stage, else the oldest unfinished one.
+    Kill& kill = kills[k];
     const v1::Job* current = nullptr;
+    const v1::Job* in_aimed_stage = nullptr;
     int unfinished = 0;
     for (const v1::Job& j : resp.jobs()) {
       if (Resting(j.state())) continue;
       if (current == nullptr) current = &j;
+      if (in_aimed_stage == nullptr && InStage(kill.aim, j.state())) in_aimed_stage = &j;
       ++unfinished;
     }
-    Kill& kill = kills[k];
+    if (in_aimed_stage != nullptr) current = in_aimed_stage;
     if (current != nullptr && unfinished == 1 && resp.jobs_size() == kBalls &&
         kills.size() - k > 1) {
       // The last ball, and more kills to come (balls the motion service failed on its own
