@@ -27,6 +27,7 @@ target_include_directories(inkcell_fuzz_image_io SYSTEM PRIVATE ${OpenCV_INCLUDE
 # planning stage, minutes more to build instrumented for two readers that use neither.
 add_library(inkcell_fuzz_motion_io STATIC
   ${PROJECT_SOURCE_DIR}/services/motion/core/cell.cc
+  ${PROJECT_SOURCE_DIR}/services/motion/core/collision_model.cc
   ${PROJECT_SOURCE_DIR}/services/motion/core/trajectory.cc)
 target_link_libraries(inkcell_fuzz_motion_io PUBLIC inkcell_common)
 

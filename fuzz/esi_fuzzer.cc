@@ -5,7 +5,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
-#include <string_view>
+#include "absl/strings/string_view.h"
 
 #include "services/motion/ethercat/esi.h"
 
@@ -13,7 +13,7 @@ namespace ec = inkcell::ethercat;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   absl::StatusOr<ec::EsiFile> f =
-      ec::ParseEsi(std::string_view(reinterpret_cast<const char*>(data), size));
+      ec::ParseEsi(absl::string_view(reinterpret_cast<const char*>(data), size));
   if (!f.ok()) {
     if (f.status().code() != absl::StatusCode::kInvalidArgument) std::abort();
     return 0;
