@@ -9,8 +9,9 @@
 //     it waits, the operator's ReleaseArtifacts removes the holds (the last such job keeps its);
 //   - disk bounded: after a janitor period each kind holds at most its policy's count plus what
 //     is held;
-//   - memory: each daemon's RSS sampled (VmRSS) and printed; with 300 balls or more, the last
-//     sample of every daemon is within 10 % (+ 8 MiB) of its value after the first 100 balls.
+//   - memory: each daemon's RSS (VmRSS) and open descriptors sampled and printed; with 300 balls
+//     or more, every daemon's peak over the last fifth of the run (the job service, restarted,
+//     aside) is within 10 % (+ 8 MiB) of its peak over balls 100-199.
 // The default (ctest) run is INKCELL_SOAK_BALLS=6; tools/soak.sh runs the long one.
 #include <unistd.h>
 
@@ -26,8 +27,8 @@
 #include <thread>
 #include <vector>
 
-#include "absl/strings/match.h"
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/cloud_io.h"
@@ -201,7 +202,9 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   };
   std::map<int, std::string> job_of;  // ball → job id
   std::map<int, v1::Job> finished;    // ball → its last state
-  std::map<std::string, long> rss_at_100, rss_last;
+  // Peak RSS per daemon over balls 100-199 and over the last fifth of the run: a daemon's RSS
+  // moves with the ball in hand (a trajectory's size), a leak moves the peaks.
+  std::map<std::string, long> rss_early_peak, rss_late_peak;
   std::vector<int> outstanding;
   int next = 0, released = 0, held_checked = 0, restarts = 0;
   std::map<std::string, int> by_state;
@@ -227,11 +230,19 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
                                     static_cast<int>(SoakSince(t0)), " s] RSS MiB:");
     for (const auto& [name, pid] : cell->daemon_pids()) {
       const long kib = RssKiB(pid);
-      rss_last[name] = kib;
-      if (done >= std::min(100, balls) && rss_at_100.count(name) == 0 && name != "inkcell-jobd") {
-        rss_at_100[name] = kib;
+      if (name != "inkcell-jobd" && done >= 100 && done < 200) {
+        rss_early_peak[name] = std::max(rss_early_peak[name], kib);
       }
-      absl::StrAppend(&line, " ", name.substr(8), "=", kib / 1024);
+      if (name != "inkcell-jobd" && done >= balls - balls / 5) {
+        rss_late_peak[name] = std::max(rss_late_peak[name], kib);
+      }
+      std::error_code fec;
+      int fds = 0;
+      for (const auto& f : fs::directory_iterator(absl::StrCat("/proc/", pid, "/fd"), fec)) {
+        (void)f;
+        ++fds;
+      }
+      absl::StrAppend(&line, " ", name.substr(8), "=", kib / 1024, "/", fds, "fd");
     }
     absl::StrAppend(&line, " | held MiB:");
     for (const auto& [k, d] : kind_dirs) {
@@ -376,9 +387,12 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
       "held jobs checked; states:%s\n",
       balls, run_s, run_s / balls, restarts, released, held_checked, states.c_str());
   if (balls >= 300) {
-    for (const auto& [name, kib] : rss_at_100) {
-      EXPECT_LE(rss_last[name], kib + kib / 10 + 8192)
-          << name << " RSS grew from " << kib << " KiB after 100 balls to " << rss_last[name];
+    for (const auto& [name, kib] : rss_early_peak) {
+      std::printf("RSS peak %s: %ld KiB over balls 100-199, %ld KiB over the last fifth\n",
+                  name.c_str(), kib, rss_late_peak[name]);
+      EXPECT_LE(rss_late_peak[name], kib + kib / 10 + 8192)
+          << name << " RSS grew from a peak of " << kib << " KiB over balls 100-199 to "
+          << rss_late_peak[name];
     }
   }
   camera.Stop();
