@@ -151,6 +151,22 @@ class EcatVethTest : public ::testing::Test {
   }
   std::string Path(const std::string& name) const { return dir_ + "/" + name; }
 
+  // Captures the master's end into wire.pcap; the capture's pid once it is live, -1 otherwise.
+  // dumpcap writes the file itself: through tshark, which reads dumpcap's pipe, the start of a
+  // capture went missing under load (the drift compensation's 15 000-frame burst follows the
+  // bring-up within a second); -B is a kernel buffer for that burst. dumpcap says "Capturing on"
+  // when it has opened the interface, a moment before frames are captured (the first ~0.5 s of
+  // a run went missing without the wait); the master's first frames (the station addresses)
+  // follow within milliseconds of its start.
+  pid_t StartCapture(VethNamespace& net) {
+    const pid_t pid = net.Start({"dumpcap", "-i", net.master_if(), "-f", "ether proto 0x88a4", "-B",
+                                 "256", "-w", Path("wire.pcap")},
+                                Path("tshark.out"), Path("tshark.err"));
+    if (!WaitForText(Path("tshark.err"), "Capturing on", 10000)) return -1;
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    return pid;
+  }
+
   // 0.8 s: every axis out by ±0.2 rad and back from 0, valve on in the middle 80 %.
   std::string WriteTrajectory() {
     inkcell::motion::Trajectory t;
@@ -193,18 +209,8 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
                                "--stats", Path("stats.json")},
                               Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
-  // dumpcap writes the capture itself: through tshark, which reads dumpcap's pipe, the start of
-  // a capture went missing under load (the drift compensation's 15 000-frame burst follows the
-  // bring-up within a second). -B: a kernel buffer for that burst.
-  const pid_t tshark = net.Start({"dumpcap", "-i", net.master_if(), "-f", "ether proto 0x88a4",
-                                  "-B", "256", "-w", Path("wire.pcap")},
-                                 Path("tshark.out"), Path("tshark.err"));
-  ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
-      << ReadFile(Path("tshark.err"));
-  // dumpcap says "Capturing on" when it has opened the interface, a moment before frames are
-  // captured (measured here: the first ~0.5 s of a run went missing without this wait); the
-  // master's first frames (the station addresses) follow within milliseconds of its start.
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const pid_t tshark = StartCapture(net);
+  ASSERT_GT(tshark, 0) << ReadFile(Path("tshark.err"));
   const pid_t master = net.Start(
       {INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(), "--record",
        Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
@@ -421,15 +427,8 @@ TEST_F(EcatVethTest, AMixedEsiChainWithDriftingClocksRunsOverVeth) {
   for (const std::string& p : profiles) argv.insert(argv.end(), {"--profile", p});
   const pid_t sim = net.Start(argv, Path("sim.out"), Path("sim.err"));
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
-  const pid_t tshark = net.Start({"dumpcap", "-i", net.master_if(), "-f", "ether proto 0x88a4",
-                                  "-B", "256", "-w", Path("wire.pcap")},
-                                 Path("tshark.out"), Path("tshark.err"));
-  ASSERT_TRUE(WaitForText(Path("tshark.err"), "Capturing on", 10000))
-      << ReadFile(Path("tshark.err"));
-  // dumpcap says "Capturing on" when it has opened the interface, a moment before frames are
-  // captured (measured here: the first ~0.5 s of a run went missing without this wait); the
-  // master's first frames (the station addresses) follow within milliseconds of its start.
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const pid_t tshark = StartCapture(net);
+  ASSERT_GT(tshark, 0) << ReadFile(Path("tshark.err"));
   const pid_t master =
       net.Start({INKCELL_CLI, "execute", "--trajectory", traj, "--cell", Path("cell.json"), "--bus",
                  "raw:" + net.master_if(), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
