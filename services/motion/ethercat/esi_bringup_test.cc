@@ -20,6 +20,7 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/executor_bus_config.h"
 #include "services/motion/ethercat/master.h"
+#include "services/motion/ethercat/test_sim_bus.h"
 #include "services/motion/ethercat/test_trajectory.h"
 #include "sim/ecat/in_process_bus.h"
 
@@ -64,26 +65,8 @@ motion::Cell EsiCell() {
   return cell;
 }
 
-struct EsiRun {
-  std::unique_ptr<ecat_sim::InProcessBus> sim;
-  std::unique_ptr<Master> master;
-  ExecutorOptions options;
-};
-
-EsiRun StartEsi(const ecat_sim::SimOptions& o) {
-  EsiRun r;
-  absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus = ecat_sim::InProcessBus::Start(o);
-  EXPECT_TRUE(bus.ok()) << bus.status();
-  r.sim = *std::move(bus);
-  MasterOptions mo;
-  mo.clock = &r.sim->clock();
-  r.master = std::make_unique<Master>(r.sim->transport(), mo);
-  r.options.clock = &r.sim->clock();
-  return r;
-}
-
 TEST(EsiBringUpTest, ChainFromEsiFilesRunsATrajectoryWithEachDevicesAssignActivate) {
-  EsiRun run = StartEsi(EsiChain());
+  SimBusRun run = StartSimBus(EsiChain());
   const motion::Cell cell = EsiCell();
   BusConfig cfg = MakeBusConfig(cell, run.options);
   absl::StatusOr<BringUpResult> up = BringUpToSafeOp(*run.master, cfg);
@@ -102,7 +85,7 @@ TEST(EsiBringUpTest, ChainFromEsiFilesRunsATrajectoryWithEachDevicesAssignActiva
   EXPECT_EQ(up->configured[7].pd.output_sm, 0);
   EXPECT_TRUE(up->notes.empty()) << absl::StrJoin(up->notes, "; ");
 
-  EsiRun again = StartEsi(EsiChain());
+  SimBusRun again = StartSimBus(EsiChain());
   const motion::Trajectory traj = OutAndBack(0.6, {0.05, -0.08, 0.11, -0.14, 0.17, -0.20, 0.23});
   absl::StatusOr<ExecutionResult> r = Execute(*again.master, traj, cell, again.options, nullptr);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -111,7 +94,7 @@ TEST(EsiBringUpTest, ChainFromEsiFilesRunsATrajectoryWithEachDevicesAssignActiva
 }
 
 TEST(EsiBringUpTest, AFixedSync0ActivationDoesNotBringTheSync1DrivesToOp) {
-  EsiRun run = StartEsi(EsiChain());
+  SimBusRun run = StartSimBus(EsiChain());
   BusConfig cfg = MakeBusConfig(EsiCell(), run.options);
   for (SlaveSpec& s : cfg.slaves) s.assign_activate = 0x0300;  // what the master used to write
   absl::StatusOr<BringUpResult> up = BringUpToSafeOp(*run.master, cfg);
@@ -125,7 +108,7 @@ TEST(EsiBringUpTest, AFixedSync0ActivationDoesNotBringTheSync1DrivesToOp) {
 }
 
 TEST(EsiBringUpTest, AnEsiFileWithoutTheDeviceIsRefusedBeforeTheBusIsTouched) {
-  EsiRun run = StartEsi(EsiChain());
+  SimBusRun run = StartSimBus(EsiChain());
   motion::Cell cell = EsiCell();
   cell.bus[2].revision = 0x00010009;
   const std::int64_t frames = run.sim->frames_sent();
@@ -173,7 +156,7 @@ TEST(EsiBringUpTest, DriveScalingObjectsAgainstTheCellsCountsPerRadian) {
   o.drives = 2;
   o.profiles = {ecat_sim::DeviceProfile::kCspDrive, ecat_sim::DeviceProfile::kCompactDrive,
                 ecat_sim::DeviceProfile::kValveIo};
-  EsiRun run = StartEsi(o);
+  SimBusRun run = StartSimBus(o);
   BusConfig cfg;
   cfg.drives = 2;
   cfg.clock = &run.sim->clock();

@@ -20,6 +20,7 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/executor_bus_config.h"
 #include "services/motion/ethercat/master.h"
+#include "services/motion/ethercat/test_sim_bus.h"
 #include "services/motion/ethercat/test_trajectory.h"
 #include "sim/ecat/device_profiles.h"
 #include "sim/ecat/in_process_bus.h"
@@ -87,25 +88,6 @@ motion::Trajectory AllAxes(double seconds) {
   return OutAndBack(seconds, {0.05, -0.08, 0.11, -0.14, 0.17, -0.20, 0.23});
 }
 
-struct SimRun {
-  std::unique_ptr<ecat_sim::InProcessBus> sim;
-  std::unique_ptr<Master> master;
-  ExecutorOptions options;
-};
-
-SimRun Start(const SimOptions& o) {
-  SimRun r;
-  absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus = ecat_sim::InProcessBus::Start(o);
-  EXPECT_TRUE(bus.ok()) << bus.status();
-  r.sim = *std::move(bus);
-  MasterOptions mo;
-  mo.clock = &r.sim->clock();
-  r.master = std::make_unique<Master>(r.sim->transport(), mo);
-  r.options.clock = &r.sim->clock();
-  r.options.reply_timeout_cycles = 0.9;
-  return r;
-}
-
 const Chain kChains[] = {
     {"compact_drives",
      {kCompact, kCompact, kCompact, kCompact, kCompact, kCompact, kCompact, kValve}},
@@ -120,7 +102,7 @@ class ProfileChainTest : public ::testing::TestWithParam<Chain> {};
 
 TEST_P(ProfileChainTest, RunsATrajectoryOnEveryAxisFromTheDevicesOwnDescription) {
   const Chain& c = GetParam();
-  SimRun run = Start(Options(c));
+  SimBusRun run = StartSimBus(Options(c));
   const motion::Trajectory traj = AllAxes(0.6);
   absl::StatusOr<ExecutionResult> r = Execute(*run.master, traj, CellFor(c), run.options, nullptr);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -164,7 +146,7 @@ INSTANTIATE_TEST_SUITE_P(Chains, ProfileChainTest, ::testing::ValuesIn(kChains),
 
 TEST(ProfileBringUpTest, WindowsOffsetsAndSyncComeFromTheDevice) {
   const Chain& c = kChains[2];
-  SimRun run = Start(Options(c));
+  SimBusRun run = StartSimBus(Options(c));
   const BusConfig cfg = MakeBusConfig(CellFor(c), run.options);
   ASSERT_EQ(cfg.slaves.size(), 9u);
   EXPECT_EQ(cfg.io_slaves, 2);
@@ -205,7 +187,7 @@ TEST(ProfileBringUpTest, WindowsOffsetsAndSyncComeFromTheDevice) {
 
 TEST(ProfileBringUpTest, AWrongDeviceInTheCellFileIsRefusedBeforePreOp) {
   Chain c = kChains[2];
-  SimRun run = Start(Options(c));
+  SimBusRun run = StartSimBus(Options(c));
   motion::Cell cell = CellFor(c);
   cell.bus[2].product = 0x00402002;  // the cell file says compact drive; a csp drive is there
   cell.bus[2].revision = 0x00000003;
@@ -246,7 +228,7 @@ TEST_P(MixedChainFaultTest, StopsAllAxesValveOff) {
   absl::StatusOr<ecat_sim::FaultSpec> spec = ecat_sim::ParseFaultSpec(f.fault);
   ASSERT_TRUE(spec.ok()) << spec.status();
   o.faults.push_back(*spec);
-  SimRun run = Start(o);
+  SimBusRun run = StartSimBus(o);
   absl::StatusOr<ExecutionResult> r =
       Execute(*run.master, AllAxes(1.0), CellFor(c), run.options, nullptr);
   ASSERT_TRUE(r.ok()) << r.status();
@@ -290,7 +272,7 @@ TEST_P(DcDelayTest, MeasuredDelaysMatchTheConfiguredHopsWithin20Ns) {
   const Chain& c = kChains[2];
   SimOptions o = Options(c);
   o.dc_hop_delay_ns = GetParam();
-  SimRun run = Start(o);
+  SimBusRun run = StartSimBus(o);
   const std::int64_t frames_before = run.sim->frames_sent();
   absl::StatusOr<std::vector<SlaveInfo>> slaves = run.master->Scan();
   const std::int64_t scan_frames = run.sim->frames_sent() - frames_before;
