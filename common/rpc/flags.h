@@ -1,8 +1,8 @@
 // The flags every inkcell daemon shares, as Abseil flags: --listen, --tls-cert, --tls-key,
 // --tls-ca, --tokens, --max-receive-bytes, --max-send-bytes, --workers, --queue, --stuck-after,
-// --metrics-listen, --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make (server_options.h,
-// whose Validate() judges them). rpc::Daemon (daemon_main.h) uses these; a daemon's main needs
-// them only through it.
+// --metrics-listen, --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make
+// (server_options.h, whose Validate() judges them). rpc::Daemon (daemon_main.h) uses these; a
+// daemon's main needs them only through it.
 //
 //   inkcell::rpc::ServerOptions defaults;
 //   defaults.listen = "127.0.0.1:7004";                // this daemon's default

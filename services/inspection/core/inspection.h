@@ -61,8 +61,8 @@ struct InspectionResult {
 /// Runs the stage. INVALID_ARGUMENT for bad options or images of different sizes (naming both
 /// sizes); a refusal (FAILED_PRECONDITION, refusal.h) when the pair cannot be judged: no ball,
 /// ball out of view, no registration (another ball), too little overlap, clipped or dark,
-/// too blurred; the model's errors with `model_path`. `polar` (optional, the before image's size) marks the
-/// pixels near the poles for the per-region breakdown.
+/// too blurred; the model's errors with `model_path`. `polar` (optional, the before image's size)
+/// marks the pixels near the poles for the per-region breakdown.
 absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after,
                                          const InspectionOptions& options,
                                          const Mask* polar = nullptr);

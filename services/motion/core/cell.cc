@@ -195,13 +195,12 @@ absl::StatusOr<std::vector<BusSlave>> BusFromJson(const json& j) {
     const bool identity_in_file =
         !esi || e.contains("vendor") || e.contains("product") || e.contains("revision");
     INKCELL_RETURN_IF_ERROR(
-        identity_in_file
-            ? CheckObject(e, f, {"position", "role", "vendor", "product", "revision"},
-                          {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit", "estop_bit",
-                           "axis_name_object", "esi"})
-            : CheckObject(e, f, {"position", "role"},
-                          {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit", "estop_bit",
-                           "axis_name_object", "esi"}));
+        identity_in_file ? CheckObject(e, f, {"position", "role", "vendor", "product", "revision"},
+                                       {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
+                                        "estop_bit", "axis_name_object", "esi"})
+                         : CheckObject(e, f, {"position", "role"},
+                                       {"axis", "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
+                                        "estop_bit", "axis_name_object", "esi"}));
     BusSlave b;
     b.identity_in_file = identity_in_file;
     INKCELL_ASSIGN_OR_RETURN(int position, Int(e["position"], f + ".position"));

@@ -99,9 +99,8 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     so.tolerance = options_.tolerance;
     session_ = std::make_unique<mx::ExecutionSession>(*bus_, cell_, so, ledger_.get());
     if (options_.metrics != nullptr) {
-      INKCELL_ASSIGN_OR_RETURN(metrics_, MotionMetrics::Create(*options_.metrics, [this] {
-                                 return session_->state();
-                               }));
+      INKCELL_ASSIGN_OR_RETURN(
+          metrics_, MotionMetrics::Create(*options_.metrics, [this] { return session_->state(); }));
     }
     return absl::OkStatus();
   }
