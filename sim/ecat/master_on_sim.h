@@ -1,4 +1,4 @@
-// Test helper: the in-process slave simulator (sim/ecat/in_process_bus.h) with a master on its
+// For tests: the in-process slave simulator (sim/ecat/in_process_bus.h) with a master on its
 // transport, both on the simulator's virtual clock, and executor options on the same clock.
 //
 //   SimBusRun run = StartSimBus(options);

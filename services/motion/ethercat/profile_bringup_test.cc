@@ -20,10 +20,10 @@
 #include "services/motion/ethercat/executor.h"
 #include "services/motion/ethercat/executor_bus_config.h"
 #include "services/motion/ethercat/master.h"
-#include "services/motion/ethercat/test_sim_bus.h"
 #include "services/motion/ethercat/test_trajectory.h"
 #include "sim/ecat/device_profiles.h"
 #include "sim/ecat/in_process_bus.h"
+#include "sim/ecat/master_on_sim.h"
 
 namespace inkcell::ethercat {
 namespace {
