@@ -153,6 +153,7 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
     c->bus_description_ = absl::StrCat("veth pair ", c->veth_a_, " <-> ", c->veth_b_,
                                        " (the slave simulator in network namespace ", c->netns_,
                                        ", the master in inkcell-motiond)");
+    c->bus_on_wall_clock_ = true;
   } else {
     c->bus_description_ =
         o.bus == "in-memory"

@@ -69,6 +69,9 @@ class SimulatedCell {
   /// One line: "veth pair ikA1234 ⇄ ikB1234 (simulator in namespace inkcell-1234)" or
   /// "in-memory (the slave simulator runs inside inkcell-motiond-sim, on virtual time ...)".
   const std::string& bus_description() const { return bus_description_; }
+  /// True for the veth bus (real frames on the wall clock), false for the in-process simulator
+  /// on virtual time.
+  bool bus_on_wall_clock() const { return bus_on_wall_clock_; }
   const std::string& camera_dir() const { return camera_dir_; }
   const std::string& store_path() const { return store_path_; }
   const std::string& logs_dir() const { return logs_dir_; }
@@ -93,6 +96,7 @@ class SimulatedCell {
   std::unique_ptr<ChildProcess> ecat_sim_, scand_, pland_, motiond_, inspectd_, jobd_;
   std::string scan_address_, plan_address_, motion_address_, inspect_address_, job_address_;
   std::string bus_description_, camera_dir_, store_path_, logs_dir_;
+  bool bus_on_wall_clock_ = false;
   std::string file_root_;  // the work dir: scand's and inspectd's file root, jobd's scan root
   std::map<std::string, std::string> metrics_;
 };

@@ -211,7 +211,7 @@ int RunDemo(int argc, char** argv) {
   int passed = 0, failed = 0;
   double cov_sum = 0, ovf_sum = 0, cyc_sum = 0, overhead_sum = 0, overhead_max = 0;
   int overheads = 0;
-  const bool wall_clock = (*cell)->bus_description().find("virtual time") == std::string::npos;
+  const bool wall_clock = (*cell)->bus_on_wall_clock();
   int measured = 0;
   std::printf("\nresults\n");
   for (std::size_t i = 0; i < job_ids.size(); ++i) {
@@ -282,9 +282,7 @@ int RunDemo(int argc, char** argv) {
       {"overhead_mean_s", overheads > 0 ? overhead_sum / overheads : 0.0},
       {"overhead_max_s", overhead_max},
       {"overhead_clock", wall_clock ? "wall" : "virtual"},
-      {"bus", bus == "in-memory" || (*cell)->bus_description().rfind("in-memory", 0) == 0
-                  ? "in-memory"
-                  : "veth"},
+      {"bus", wall_clock ? "veth" : "in-memory"},
       {"workdir", w.string()}};
   std::printf("%s\n", summary.dump().c_str());
   return failed == 0 ? 0 : 1;
