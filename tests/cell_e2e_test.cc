@@ -991,12 +991,16 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
         lost.push_back(absl::StrCat(ball, " (job ", job, ") at kill ", k + 1));
       }
     }
+    // Every job the crash left EXECUTING (with pipelining it need not be the first unfinished
+    // one); the first unfinished job is the one the log line names.
+    for (const StoreSnapshot::Row& r : snap.jobs) {
+      if (r.state == "EXECUTING") executing_at_a_kill.insert(r.id);
+    }
     for (const StoreSnapshot::Row& r : snap.jobs) {
       if (!StoredResting(r.state)) {
         kill.job = r.id;
         kill.ball = r.ball_id;
         kill.state = r.state;
-        if (r.state == "EXECUTING") executing_at_a_kill.insert(r.id);
         break;
       }
     }
