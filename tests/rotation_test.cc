@@ -98,7 +98,10 @@ TEST(RotationTest, CertificatesAndTokensRotateWhileCallsRunAndExpiredTokensAreRe
   fs::create_directories(dir);
   fs::copy_file(pki.server_cert, dir + "/server.pem");
   fs::copy_file(pki.server_key, dir + "/server.key");
-  const absl::Time short_expiry = absl::Now() + absl::Seconds(3);
+  // On a whole second: the tokens file's RFC 3339 time has whole seconds, and an expiry cut
+  // down to them would end the token up to 1 s before the test expects.
+  const absl::Time short_expiry =
+      absl::FromUnixSeconds(absl::ToUnixSeconds(absl::Now() + absl::Seconds(3)) + 1);
   ASSERT_TRUE(WriteFileAtomic(
                   dir + "/tokens.txt",
                   absl::StrCat("operator ", kOld, " old\n", "operator ", kNew, " new\n",
