@@ -1,8 +1,8 @@
-# inkcell_test(NAME name SOURCES a.cc b.cc LIBS lib1 lib2 [LABELS l])
+# inkcell_test(NAME name SOURCES a.cc b.cc LIBS lib1 lib2 [LABELS l] [TIMEOUT s] [COST s])
 # A GoogleTest executable registered with CTest (one CTest entry per executable keeps CTest fast;
 # gtest prints the individual cases).
 function(inkcell_test)
-  cmake_parse_arguments(T "" "NAME;TIMEOUT" "SOURCES;LIBS;LABELS" ${ARGN})
+  cmake_parse_arguments(T "" "NAME;TIMEOUT;COST" "SOURCES;LIBS;LABELS" ${ARGN})
   if(NOT INKCELL_BUILD_TESTS)
     return()
   endif()
@@ -18,5 +18,11 @@ function(inkcell_test)
   set_tests_properties(${T_NAME} PROPERTIES TIMEOUT ${T_TIMEOUT})
   if(T_LABELS)
     set_tests_properties(${T_NAME} PROPERTIES LABELS "${T_LABELS}")
+  endif()
+  # COST: the test's usual run time in seconds. A fresh build tree has no CTest timing record,
+  # so CTest orders by COST alone: without it a long test may start last and run alone at the
+  # end while the other core idles.
+  if(T_COST)
+    set_tests_properties(${T_NAME} PROPERTIES COST ${T_COST})
   endif()
 endfunction()

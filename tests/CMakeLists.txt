@@ -1,12 +1,13 @@
 # End-to-end tests of the `inkcell` command-line tool: real processes, real files in a temp dir.
 if(INKCELL_BUILD_TESTS)
-  inkcell_test(NAME cli_test SOURCES cli_test.cc cli_inspect_test.cc LIBS inkcell_sim inkcell_common)
+  inkcell_test(NAME cli_test SOURCES cli_test.cc cli_inspect_test.cc LIBS inkcell_sim inkcell_common
+               COST 15)
   target_compile_definitions(cli_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>")
   add_dependencies(cli_test inkcell)
   # The EtherCAT master and the slave simulator as two processes on a veth pair (root only;
   # skips otherwise), with tshark checking the wire. On the wall clock, as a real bus.
   inkcell_test(NAME ecat_veth_test SOURCES ecat_veth_test.cc LIBS inkcell_motion TIMEOUT 120
-               LABELS wall-clock)
+               LABELS wall-clock COST 10)
   target_compile_definitions(ecat_veth_test PRIVATE INKCELL_CLI="$<TARGET_FILE:inkcell>"
                              INKCELL_ECAT_SIM="$<TARGET_FILE:inkcell-ecat-sim>"
                              INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -190,7 +191,7 @@ endif()
 # default run is 6 balls (INKCELL_SOAK_BALLS), tools/soak.sh runs the long one.
 inkcell_test(NAME soak_test SOURCES soak_test.cc
   LIBS inkcell_cell inkcell_sim inkcell_common gRPC::grpc++ nlohmann_json::nlohmann_json
-  TIMEOUT 240 LABELS e2e)
+  TIMEOUT 240 LABELS e2e COST 40)
 if(TARGET soak_test)
   add_dependencies(soak_test inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
                    inkcell-inspectd inkcell-jobd inkcell-ecat-sim)

@@ -22,7 +22,7 @@ target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DI
 
 inkcell_test(NAME inspection_test
   SOURCES image_io_test.cc metrics_test.cc inspection_test.cc onnx_segmenter_test.cc
-  LIBS inkcell_inspection inkcell_render)
+  LIBS inkcell_inspection inkcell_render COST 13)
 if(TARGET inspection_test)
   # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
   target_compile_definitions(inspection_test PRIVATE
@@ -32,7 +32,7 @@ endif()
 # The looks of real stations, judged by the shipped segmenter (models/inspection/) and the
 # classical path.
 inkcell_test(NAME inspection_looks_test SOURCES inspection_looks_test.cc
-  LIBS inkcell_inspection inkcell_render)
+  LIBS inkcell_inspection inkcell_render COST 16)
 if(TARGET inspection_looks_test)
   target_compile_definitions(inspection_looks_test PRIVATE
     INKCELL_SHIPPED_SEGMENTER="${PROJECT_SOURCE_DIR}/models/inspection/segmenter.onnx")

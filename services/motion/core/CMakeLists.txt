@@ -25,6 +25,6 @@ inkcell_test(NAME motion_core_test
     cubic_spline_test.cc collision_checker_test.cc
   LIBS inkcell_motion inkcell_motion_plot)
 inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
-  LIBS inkcell_motion inkcell_planning inkcell_scan inkcell_sim)
+  LIBS inkcell_motion inkcell_planning inkcell_scan inkcell_sim COST 12)
 # FCL's headers are heavy templates: keep them out of the unity batches.
 set_source_files_properties(fcl_collision_checker.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)

@@ -58,7 +58,7 @@ inkcell_test(NAME ethercat_master_test
   SOURCES cia402_test.cc master_test.cc sii_test.cc profile_bringup_test.cc dc_sync_test.cc
     esi_bringup_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
-  TIMEOUT 60)
+  TIMEOUT 60 COST 9)
 if(TARGET ethercat_master_test)
   target_compile_definitions(ethercat_master_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 endif()

@@ -30,7 +30,7 @@ inkcell_test(NAME planning_core_test
   SOURCES bspline_test.cc hand_eye_test.cc plan_check_test.cc slicer_test.cc
   LIBS inkcell_planning)
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
-  LIBS inkcell_planning inkcell_scan inkcell_sim)
+  LIBS inkcell_planning inkcell_scan inkcell_sim COST 8)
 inkcell_test(NAME plan_artifact_test SOURCES plan_artifact_test.cc
   LIBS inkcell_planning GTest::gmock)
 inkcell_test(NAME plan_reader_test SOURCES plan_reader_test.cc LIBS inkcell_planning)
@@ -39,4 +39,4 @@ if(TARGET plan_reader_test)
 endif()
 inkcell_test(NAME planning_preview_test SOURCES preview_test.cc LIBS inkcell_planning_preview)
 inkcell_test(NAME planning_layouts_test SOURCES real_layouts_test.cc
-  LIBS inkcell_planning inkcell_planning_preview inkcell_scan inkcell_sim)
+  LIBS inkcell_planning inkcell_planning_preview inkcell_scan inkcell_sim COST 24)
