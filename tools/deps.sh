@@ -4,7 +4,6 @@
 # Used by the README commands, .ci/run and the Dockerfiles.
 #   tools/deps.sh            build + test + run dependencies (libfcl-dev: the motion stage's
 #                            collision checking; python3: the benchmark scripts;
-#                            python3-torch: tools/train, the inspection segmenter's training;
 #                            clang-16 + libclang-rt-16-dev: the libFuzzer build of tools/fuzz.sh;
 #                            postgresql-15: the server the PostgreSQL job store's tests start;
 #                            podman, runc, mmdebstrap, docker-compose, netavark, aardvark-dns,
@@ -13,6 +12,9 @@
 #                            chromium: the operator page's browser test)
 #   tools/deps.sh build      only what building the production targets needs (the image
 #                            builder stage, docker/builder.Dockerfile)
+#   tools/deps.sh train      everything above plus python3-torch (≈ 230 MB with libtorch) for
+#                            tools/train, the inspection segmenter's training; no test needs it,
+#                            so the test command does not install it
 set -euo pipefail
 
 build_packages=(
@@ -36,13 +38,13 @@ packages=(
   iproute2 tshark
   python3 python3-numpy python3-onnx python3-grpcio python3-grpc-tools python3-prometheus-client
   chromium
-  python3-torch
   podman runc mmdebstrap docker-compose netavark aardvark-dns iptables
 )
 case "${1:-}" in
   "") ;;
   build) packages=("${build_packages[@]}") ;;
-  *) echo "usage: $0 [build]" >&2; exit 2 ;;
+  train) packages+=(python3-torch) ;;
+  *) echo "usage: $0 [build|train]" >&2; exit 2 ;;
 esac
 
 missing=()

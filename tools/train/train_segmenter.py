@@ -8,6 +8,7 @@ on domain-randomised renders (`inkcell render --dataset`, sim/render/segmenter_d
 true masks' area fractions as soft targets (binary cross-entropy), so that the sigmoid of a logit
 is the pixel's fraction, which the inspection counts as area.
 
+    bash tools/deps.sh train   # python3-torch: not installed by the test command
     # data (about 5 min on 2 cores), then training (<= --minutes of CPU, 2 threads)
     build/tools/inkcell/inkcell render --dataset --out /tmp/seg/train --dataset-count 1200 \
         --dataset-first-seed 1
