@@ -26,4 +26,4 @@ endif()
 
 inkcell_test(NAME job_store_test SOURCES job_store_test.cc orchestrator_test.cc job_inputs_test.cc
   artifact_holds_test.cc
-  LIBS inkcell_job inkcell_postgres_test_server)
+  LIBS inkcell_job inkcell_postgres_test_server SQLite::SQLite3)

@@ -43,13 +43,20 @@ class ForwardingJobStore : public JobStore {
     return inner_->GetArtifact(job_id, kind);
   }
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override { return inner_->RecoverOnStart(); }
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
-    return inner_->PutRecipe(name, json);
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                   const AuditRecord* audit) override {
+    return inner_->PutRecipe(name, json, audit);
   }
   absl::StatusOr<Recipe> GetRecipe(const std::string& name) override {
     return inner_->GetRecipe(name);
   }
   absl::StatusOr<std::vector<Recipe>> ListRecipes() override { return inner_->ListRecipes(); }
+  absl::Status AppendAudit(const AuditRecord& record) override {
+    return inner_->AppendAudit(record);
+  }
+  absl::StatusOr<AuditPage> ListAudit(const AuditFilter& filter) override {
+    return inner_->ListAudit(filter);
+  }
   absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override {
     return inner_->CountByState();
   }

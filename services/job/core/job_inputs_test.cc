@@ -54,7 +54,8 @@ class RecipeOnlyStore final : public JobStore {
     return Unimpl();
   }
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override { return Unimpl(); }
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                   const AuditRecord*) override {
     recipes_[name] = json;
     return Recipe{name, json, 1};
   }
@@ -64,6 +65,8 @@ class RecipeOnlyStore final : public JobStore {
     return Recipe{name, it->second, 1};
   }
   absl::StatusOr<std::vector<Recipe>> ListRecipes() override { return Unimpl(); }
+  absl::Status AppendAudit(const AuditRecord&) override { return Unimpl(); }
+  absl::StatusOr<AuditPage> ListAudit(const AuditFilter&) override { return Unimpl(); }
   absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override {
     return Unimpl();
   }
@@ -81,7 +84,7 @@ TEST(JobRecipeTest, AStoredRecipeKeepsItsOwnValuesAndRunsOnItsBuiltinBase) {
   slow.min_plan_coverage = 0.995;
   slow.min_coverage = 0.97;
   slow.radius_min_mm += 0.5;  // narrower than size7's range: still its base
-  ASSERT_TRUE(store.PutRecipe(slow.name, RecipeToJson(slow)).ok());
+  ASSERT_TRUE(store.PutRecipe(slow.name, RecipeToJson(slow), nullptr).ok());
   absl::StatusOr<JobRecipe> r = ResolveJobRecipe(store, "size7-slow");
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_TRUE(r->stored);
@@ -106,11 +109,11 @@ TEST(JobRecipeTest, UnknownBadOrBaselessRecipesAreRefusedWithTheReason) {
   youth.name = "youth";
   youth.radius_min_mm = 100;
   youth.radius_max_mm = 105;
-  ASSERT_TRUE(store.PutRecipe(youth.name, RecipeToJson(youth)).ok());
+  ASSERT_TRUE(store.PutRecipe(youth.name, RecipeToJson(youth), nullptr).ok());
   const absl::Status s = ResolveJobRecipe(store, "youth").status();
   EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition);
   EXPECT_THAT(std::string(s.message()), HasSubstr("built-in base"));
-  ASSERT_TRUE(store.PutRecipe("broken", R"({"ink_speed_mm_s": 1e-9})").ok());
+  ASSERT_TRUE(store.PutRecipe("broken", R"({"ink_speed_mm_s": 1e-9})", nullptr).ok());
   EXPECT_EQ(ResolveJobRecipe(store, "broken").status().code(), absl::StatusCode::kDataLoss);
 }
 

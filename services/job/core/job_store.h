@@ -21,6 +21,7 @@
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "services/job/core/audit_record.h"
 #include "services/job/core/job_state.h"
 
 namespace inkcell::job {
@@ -50,6 +51,9 @@ struct NewJob {
   std::string recipe = "size5";  ///< an id: a built-in or stored recipe name
   std::string scan_path;
   std::string units = "auto";  ///< "mm", "m" or "auto"
+  /// Written with the job in the same transaction when the job is made (its id as the target);
+  /// nothing is written for a replay (created = false): the caller appends that on its own.
+  std::optional<AuditRecord> audit;
 };
 
 struct CreateResult {
@@ -86,6 +90,8 @@ struct TransitionRequest {
   /// An event without a state change (to == from == the job's state, in any state, terminal
   /// too): an operator's act recorded with the job, e.g. the release of its held artifacts.
   bool note = false;
+  /// Written in the same transaction as the change (target empty: the job id).
+  std::optional<AuditRecord> audit;
 };
 
 struct JobFilter {
@@ -148,10 +154,18 @@ class JobStore {
   virtual absl::StatusOr<std::vector<Job>> RecoverOnStart() = 0;
 
   /// Creates or replaces a recipe (version + 1; the same content again keeps the version, so a
-  /// replayed request changes nothing). INVALID_ARGUMENT for a name that is not an id.
-  virtual absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) = 0;
+  /// replayed request changes nothing). INVALID_ARGUMENT for a name that is not an id. `audit`
+  /// (may be null; target empty: the recipe's name) is written in the same transaction.
+  virtual absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                           const AuditRecord* audit) = 0;
   virtual absl::StatusOr<Recipe> GetRecipe(const std::string& name) = 0;
   virtual absl::StatusOr<std::vector<Recipe>> ListRecipes() = 0;
+
+  /// Appends one audit record on its own: a call that changed nothing (refused, or a replay).
+  virtual absl::Status AppendAudit(const AuditRecord& record) = 0;
+  /// The audit trail (this cell's, in a shared store), one page. INVALID_ARGUMENT for a page
+  /// size outside 1–1000 or a negative cursor.
+  virtual absl::StatusOr<AuditPage> ListAudit(const AuditFilter& filter) = 0;
 
   /// Number of jobs per state name, for status pages and tests.
   virtual absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() = 0;

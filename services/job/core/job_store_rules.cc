@@ -185,4 +185,25 @@ absl::Status RecipeNotFound(const std::string& name) {
   return absl::NotFoundError(absl::StrCat("recipe '", name, "' is not in the store"));
 }
 
+AuditRecord BoundedAudit(const AuditRecord& record, const std::string& default_target) {
+  AuditRecord a = record;
+  for (std::string* f : {&a.identity, &a.role, &a.peer, &a.method, &a.target, &a.code}) {
+    *f = ClientText(*f, kMaxAuditFieldBytes);
+  }
+  a.message = ClientText(a.message, kMaxAuditMessageBytes);
+  if (a.target.empty()) a.target = ClientText(default_target, kMaxAuditFieldBytes);
+  if (a.code.empty()) a.code = "OK";
+  if (a.at_ms == 0) a.at_ms = NowMs();
+  return a;
+}
+
+absl::Status CheckAuditFilter(const AuditFilter& f) {
+  if (f.page_size < 1 || f.page_size > 1000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("page_size: ", f.page_size, " is outside 1–1000"));
+  }
+  if (f.cursor < 0) return absl::InvalidArgumentError(absl::StrCat("cursor: ", f.cursor, " < 0"));
+  return absl::OkStatus();
+}
+
 }  // namespace inkcell::job

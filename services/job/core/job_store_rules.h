@@ -57,6 +57,13 @@ std::string PageTokenAfter(std::int64_t n);
 /// Events' limit check (1–100000).
 absl::Status CheckEventsLimit(std::int64_t limit);
 
+/// The record a store writes for `record`: every text field made safe and capped
+/// (ClientText, kMaxAuditFieldBytes; the message kMaxAuditMessageBytes), the target
+/// `default_target` when empty, the time now when 0, the code "OK" when empty.
+AuditRecord BoundedAudit(const AuditRecord& record, const std::string& default_target);
+/// ListAudit's checks: page size 1–1000, cursor >= 0 (INVALID_ARGUMENT).
+absl::Status CheckAuditFilter(const AuditFilter& filter);
+
 /// NOT_FOUND messages, the same from every store.
 absl::Status JobNotFound(const std::string& job_id);
 absl::Status RequestIdNotFound(const std::string& request_id);

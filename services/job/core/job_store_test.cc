@@ -5,6 +5,7 @@
 #include "services/job/core/job_store.h"
 
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -18,6 +19,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
+#include "services/job/core/audit_record.h"
 #include "services/job/core/open_job_store.h"
 #include "services/job/core/postgres_job_store.h"
 #include "services/job/core/postgres_test_server.h"
@@ -99,6 +101,58 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
     auto s = OpenStore();
     EXPECT_TRUE(s.ok()) << s.status();
     return s.ok() ? *std::move(s) : nullptr;
+  }
+
+  // SQL run on the test's store from outside it (a second connection): sets up faults.
+  absl::Status RawSql(const std::string& sql) {
+    if (GetParam() == Backend::kPostgres) return pg_->Sql(uri_, sql).status();
+    sqlite3* db = nullptr;
+    if (sqlite3_open(path_.c_str(), &db) != SQLITE_OK) {
+      sqlite3_close(db);
+      return absl::InternalError("open " + path_);
+    }
+    char* err = nullptr;
+    const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err);
+    const std::string why = err != nullptr ? err : "";
+    sqlite3_free(err);
+    sqlite3_close(db);
+    return rc == SQLITE_OK ? absl::OkStatus() : absl::InternalError(why);
+  }
+  // Makes every insert into `table` by this test's store fail, as a full disk would.
+  absl::Status FailInserts(const std::string& table) {
+    const std::string name = "fail_" + table;
+    if (GetParam() == Backend::kSqlite) {
+      return RawSql("CREATE TRIGGER " + name + " BEFORE INSERT ON " + table +
+                    " BEGIN SELECT RAISE(ABORT, 'disk full (test)'); END");
+    }
+    std::string fn = name + "_" + cell_;
+    for (char& c : fn) {
+      if (c == '-') c = '_';
+    }
+    return RawSql("CREATE FUNCTION " + fn +
+                  "() RETURNS trigger AS $$ BEGIN RAISE EXCEPTION 'disk full (test)'; END $$ "
+                  "LANGUAGE plpgsql; CREATE TRIGGER " +
+                  fn + " BEFORE INSERT ON " + table + " FOR EACH ROW WHEN (NEW.cell = '" + cell_ +
+                  "') EXECUTE FUNCTION " + fn + "()");
+  }
+  absl::Status StopFailingInserts(const std::string& table) {
+    const std::string name = "fail_" + table;
+    if (GetParam() == Backend::kSqlite) return RawSql("DROP TRIGGER " + name);
+    std::string fn = name + "_" + cell_;
+    for (char& c : fn) {
+      if (c == '-') c = '_';
+    }
+    return RawSql("DROP TRIGGER " + fn + " ON " + table + "; DROP FUNCTION " + fn + "()");
+  }
+
+  static AuditRecord Who(const std::string& method, const std::string& message) {
+    AuditRecord a;
+    a.identity = "shift-lead";
+    a.role = "operator";
+    a.peer = "ipv4:10.0.0.7:51234";
+    a.method = method;
+    a.message = message;
+    return a;
   }
 
   static NewJob Ball(const std::string& n) {
@@ -225,6 +279,141 @@ TEST_P(JobStoreTest, TransitionsAreCompareAndSetWithOneEventEach) {
   EXPECT_EQ(store->GetJob(j.id)->state, JobState::kPlanned);
 }
 
+// Every change carries its audit row, written with it; a refusal is appended on its own; the
+// trail reads back exactly, newest or oldest first, per job, in pages.
+TEST_P(JobStoreTest, AuditRowsAreWrittenWithTheirChangesAndReadBackExactly) {
+  auto store = Open();
+  NewJob nj = Ball("1");
+  nj.audit = Who("CreateJob", "created");
+  nj.audit->identity = "mes-1";
+  nj.audit->role = "mes";
+  Job j = store->CreateJob(nj)->job;
+  // A replay writes nothing (its caller appends that it changed nothing).
+  ASSERT_FALSE(store->CreateJob(nj)->created);
+  AuditRecord refused = Who("ResolveInDoubt", "job is REGISTERED, not IN_DOUBT");
+  refused.target = j.id;
+  refused.code = "FAILED_PRECONDITION";
+  ASSERT_TRUE(store->AppendAudit(refused).ok());
+  TransitionRequest cancel =
+      Tr(j.id, j.version, JobState::kRegistered, JobState::kCancelled, "cancelled");
+  cancel.audit = Who("CancelJob", "cancelled");
+  ASSERT_TRUE(store->Transition(cancel).ok());
+  AuditRecord recipe = Who("CreateRecipe", "stored");
+  recipe.role = "admin";
+  ASSERT_TRUE(store->PutRecipe("size7-slow", "{}", &recipe).ok());
+  // A control character and an overlong message are made safe, never refused.
+  AuditRecord odd = Who("CancelJob", std::string(5000, 'm'));
+  odd.identity = "evil\nname";
+  odd.code = "INVALID_ARGUMENT";
+  ASSERT_TRUE(store->AppendAudit(odd).ok());
+
+  AuditFilter newest;
+  auto page = store->ListAudit(newest);
+  ASSERT_TRUE(page.ok()) << page.status();
+  ASSERT_EQ(page->records.size(), 5u);
+  EXPECT_EQ(page->next_cursor, 0);
+  const std::vector<AuditRecord>& r = page->records;
+  // Newest first: method, target, who, code.
+  auto row = [](const AuditRecord& a) {
+    return absl::StrCat(a.method, "|", a.target, "|", a.identity, "|", a.role, "|", a.peer, "|",
+                        a.code, "|", a.message.substr(0, 40));
+  };
+  EXPECT_EQ(row(r[4]),
+            absl::StrCat("CreateJob|", j.id, "|mes-1|mes|ipv4:10.0.0.7:51234|OK|created"));
+  EXPECT_EQ(row(r[3]), absl::StrCat("ResolveInDoubt|", j.id,
+                                    "|shift-lead|operator|ipv4:10.0.0.7:51234|FAILED_PRECONDITION|"
+                                    "job is REGISTERED, not IN_DOUBT"));
+  EXPECT_EQ(row(r[2]), absl::StrCat("CancelJob|", j.id,
+                                    "|shift-lead|operator|ipv4:10.0.0.7:51234|OK|cancelled"));
+  EXPECT_EQ(row(r[1]), "CreateRecipe|size7-slow|shift-lead|admin|ipv4:10.0.0.7:51234|OK|stored");
+  EXPECT_EQ(r[0].identity, "evil?name");
+  EXPECT_EQ(r[0].target, "");
+  EXPECT_LT(r[0].message.size(), kMaxAuditMessageBytes + 40);
+  for (std::size_t i = 0; i + 1 < r.size(); ++i) {
+    EXPECT_GT(r[i].seq, r[i + 1].seq);
+    EXPECT_GE(r[i].at_ms, r[i + 1].at_ms);
+    EXPECT_GT(r[i].at_ms, 0);
+  }
+  // One job's rows, oldest first, two per page.
+  AuditFilter of_job;
+  of_job.target = j.id;
+  of_job.newest_first = false;
+  of_job.page_size = 2;
+  auto first = store->ListAudit(of_job);
+  ASSERT_TRUE(first.ok());
+  ASSERT_EQ(first->records.size(), 2u);
+  EXPECT_EQ(first->records[0].method, "CreateJob");
+  EXPECT_EQ(first->records[1].method, "ResolveInDoubt");
+  ASSERT_NE(first->next_cursor, 0);
+  of_job.cursor = first->next_cursor;
+  auto second = store->ListAudit(of_job);
+  ASSERT_TRUE(second.ok());
+  ASSERT_EQ(second->records.size(), 1u);
+  EXPECT_EQ(second->records[0].method, "CancelJob");
+  EXPECT_EQ(second->next_cursor, 0);
+  // Newest first from a cursor: the rows below it.
+  AuditFilter older;
+  older.cursor = r[1].seq;
+  auto below = store->ListAudit(older);
+  ASSERT_TRUE(below.ok());
+  ASSERT_EQ(below->records.size(), 3u);
+  EXPECT_EQ(below->records[0].seq, r[2].seq);
+  AuditFilter bad;
+  bad.page_size = 0;
+  EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad.page_size = 10;
+  bad.cursor = -1;
+  EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// A change whose audit row cannot be written is not made, and an audit row whose change cannot
+// be written is not kept: the two are one transaction.
+TEST_P(JobStoreTest, AFailedWriteLeavesNeitherTheChangeNorItsAuditRow) {
+  auto store = Open();
+  NewJob nj = Ball("1");
+  nj.audit = Who("CreateJob", "created");
+  Job j = store->CreateJob(nj)->job;
+  auto audit_rows = [&]() -> std::size_t {
+    AuditFilter f;
+    auto p = store->ListAudit(f);
+    EXPECT_TRUE(p.ok()) << p.status();
+    return p.ok() ? p->records.size() : 0;
+  };
+  ASSERT_EQ(audit_rows(), 1u);
+
+  // The audit insert fails: no cancel, no event, no new job, no recipe.
+  ASSERT_TRUE(FailInserts("audit").ok());
+  TransitionRequest cancel =
+      Tr(j.id, j.version, JobState::kRegistered, JobState::kCancelled, "cancelled");
+  cancel.audit = Who("CancelJob", "cancelled");
+  EXPECT_FALSE(store->Transition(cancel).ok());
+  EXPECT_EQ(store->GetJob(j.id)->state, JobState::kRegistered);
+  EXPECT_EQ(store->GetJob(j.id)->version, j.version);
+  EXPECT_EQ(store->Events(j.id, 0)->size(), 1u);
+  NewJob second = Ball("2");
+  second.audit = Who("CreateJob", "created");
+  EXPECT_FALSE(store->CreateJob(second).ok());
+  EXPECT_EQ(store->GetJobByRequestId(second.request_id).status().code(),
+            absl::StatusCode::kNotFound);
+  AuditRecord recipe = Who("CreateRecipe", "stored");
+  EXPECT_FALSE(store->PutRecipe("size7-slow", "{}", &recipe).ok());
+  EXPECT_EQ(store->GetRecipe("size7-slow").status().code(), absl::StatusCode::kNotFound);
+  ASSERT_TRUE(StopFailingInserts("audit").ok());
+  EXPECT_EQ(audit_rows(), 1u);
+
+  // The event insert fails: the transition and its audit row are both rolled back.
+  ASSERT_TRUE(FailInserts("job_events").ok());
+  EXPECT_FALSE(store->Transition(cancel).ok());
+  EXPECT_EQ(store->GetJob(j.id)->state, JobState::kRegistered);
+  EXPECT_EQ(audit_rows(), 1u);
+  ASSERT_TRUE(StopFailingInserts("job_events").ok());
+
+  // And with the store healthy again the same change goes through with its row.
+  ASSERT_TRUE(store->Transition(cancel).ok());
+  EXPECT_EQ(store->GetJob(j.id)->state, JobState::kCancelled);
+  EXPECT_EQ(audit_rows(), 2u);
+}
+
 TEST_P(JobStoreTest, ListFiltersAndPages) {
   auto store = Open();
   std::vector<std::string> ids;
@@ -303,12 +492,13 @@ TEST_P(JobStoreTest, RestartTurnsExecutingIntoInDoubtAndResumesTheRest) {
 TEST_P(JobStoreTest, RecipesAreVersioned) {
   auto store = Open();
   EXPECT_EQ(store->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
-  EXPECT_EQ(store->PutRecipe("size7", "{}")->version, 1);
-  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})")->version, 2);
-  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})")->version, 2);  // replay
+  EXPECT_EQ(store->PutRecipe("size7", "{}", nullptr)->version, 1);
+  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})", nullptr)->version, 2);
+  EXPECT_EQ(store->PutRecipe("size7", R"({"ink_speed_mm_s":80})", nullptr)->version, 2);  // replay
   EXPECT_EQ(store->GetRecipe("size7")->json, R"({"ink_speed_mm_s":80})");
   EXPECT_EQ(store->ListRecipes()->size(), 1u);
-  EXPECT_EQ(store->PutRecipe("", "{}").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(store->PutRecipe("", "{}", nullptr).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST_P(JobStoreTest, BadStoresAreRefusedClearly) {
@@ -352,13 +542,17 @@ TEST_P(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
       if (!s.ok()) ::_exit(3);
       auto& store = *s;
       for (int i = 0;; ++i) {
-        auto c = store->CreateJob(Ball(std::to_string(round) + "-" + std::to_string(i)));
+        NewJob nj = Ball(std::to_string(round) + "-" + std::to_string(i));
+        nj.audit = Who("CreateJob", "created");
+        auto c = store->CreateJob(nj);
         if (!c.ok()) ::_exit(4);
         Job j = c->job;
         for (JobState st = JobState::kRegistered; NextStageState(st);) {
           const JobState next = *NextStageState(st);
-          auto t = store->Transition(
-              Tr(j.id, j.version, st, next, "step", R"({"k":1})", {{"a", std::string(1000, 'z')}}));
+          TransitionRequest tr =
+              Tr(j.id, j.version, st, next, "step", R"({"k":1})", {{"a", std::string(1000, 'z')}});
+          tr.audit = Who("Step", "step");
+          auto t = store->Transition(tr);
           if (!t.ok()) ::_exit(5);
           j = *t;
           st = next;
@@ -381,6 +575,13 @@ TEST_P(JobStoreTest, KillNineMidWriteLeavesAConsistentStore) {
       ASSERT_TRUE(ev.ok());
       ASSERT_EQ(static_cast<std::int64_t>(ev->size()), j.version) << j.id;
       EXPECT_EQ(ev->back().to, j.state) << j.id;
+      // One audit row per change, neither more nor less.
+      AuditFilter f;
+      f.target = j.id;
+      f.page_size = 1000;
+      auto audit = store->ListAudit(f);
+      ASSERT_TRUE(audit.ok()) << audit.status();
+      ASSERT_EQ(static_cast<std::int64_t>(audit->records.size()), j.version) << j.id;
     }
   }
 }
@@ -459,7 +660,7 @@ TEST_F(PostgresJobStoreTest, CellsSharingADatabaseSeeOnlyTheirOwnJobsUnlessAllCe
   const std::vector<std::pair<std::string, std::int64_t>> b_counts = {{"REGISTERED", 1}};
   EXPECT_EQ(*b->CountByState(), b_counts);
   // Recipes are per cell too.
-  ASSERT_TRUE(a->PutRecipe("size7", R"({"ink_speed_mm_s":80})").ok());
+  ASSERT_TRUE(a->PutRecipe("size7", R"({"ink_speed_mm_s":80})", nullptr).ok());
   EXPECT_EQ(b->GetRecipe("size7").status().code(), absl::StatusCode::kNotFound);
   EXPECT_TRUE(b->ListRecipes()->empty());
   // The plant's view: every cell's jobs, oldest first, paged, each naming its cell.
@@ -530,11 +731,13 @@ TEST_F(PostgresJobStoreTest, MigrationsApplyOnceKeepTheJobsAndANewerSchemaIsRefu
     ASSERT_NE(store, nullptr);
     EXPECT_EQ(store->GetJob(id)->ball_id, "B-1");
   }
-  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n");
+  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n3\n");
   EXPECT_EQ(Query("SELECT to_regclass('jobs_cell_state') IS NULL"), "f\n");
+  EXPECT_EQ(Query("SELECT to_regclass('audit') IS NULL"), "f\n");
   // Several job services starting at once on a fresh database: each migration applied once.
   ASSERT_TRUE(
-      pg_->Sql(uri_, "DROP TABLE artifacts, job_events, jobs, recipes, schema_version").ok());
+      pg_->Sql(uri_, "DROP TABLE artifacts, job_events, jobs, recipes, audit, schema_version")
+          .ok());
   std::vector<std::thread> threads;
   std::vector<absl::Status> opened(4);
   for (int i = 0; i < 4; ++i) {
@@ -544,7 +747,7 @@ TEST_F(PostgresJobStoreTest, MigrationsApplyOnceKeepTheJobsAndANewerSchemaIsRefu
   }
   for (auto& t : threads) t.join();
   for (const absl::Status& s : opened) EXPECT_TRUE(s.ok()) << s;
-  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n");
+  EXPECT_EQ(Query("SELECT version FROM schema_version ORDER BY version"), "1\n2\n3\n");
   // A database a newer build migrated is refused, saying which version it is.
   ASSERT_TRUE(pg_->Sql(uri_, "INSERT INTO schema_version VALUES (99, 0, 'from the future')").ok());
   auto newer = OpenPostgresJobStore(uri_, Cell("cell-1"));

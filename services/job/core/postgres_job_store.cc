@@ -77,6 +77,21 @@ CREATE INDEX jobs_cell_state ON jobs(cell, state, n);
 CREATE INDEX jobs_cell_ball ON jobs(cell, ball_id, n);
 CREATE INDEX job_events_cell ON job_events(cell, seq);
 )sql"},
+    {"the audit trail: one row per state-changing call, each owned by a cell", R"sql(
+CREATE TABLE audit (
+  seq BIGSERIAL PRIMARY KEY,
+  cell TEXT NOT NULL,
+  at_ms BIGINT NOT NULL,
+  identity TEXT NOT NULL,
+  role TEXT NOT NULL,
+  peer TEXT NOT NULL,
+  method TEXT NOT NULL,
+  target TEXT NOT NULL,
+  code TEXT NOT NULL,
+  message TEXT NOT NULL);
+CREATE INDEX audit_cell ON audit(cell, seq);
+CREATE INDEX audit_cell_target ON audit(cell, target, seq);
+)sql"},
 };
 static_assert(std::size(kMigrations) == kPostgresSchemaVersion);
 
@@ -160,6 +175,7 @@ class PostgresJobStore final : public JobStore {
         // Otherwise the id was taken (by any cell): draw again.
       }
       AddEvent(tx, j.id, std::nullopt, j.state, j.reason, j.created_ms, j.version);
+      if (nj.audit) AddAudit(tx, *nj.audit, j.id);
       return CreateResult{j, true};
     });
   }
@@ -222,6 +238,7 @@ class PostgresJobStore final : public JobStore {
             "ON CONFLICT (job_id, kind) DO UPDATE SET content = excluded.content",
             j.id, a.kind, pqxx::binarystring(a.content));
       }
+      if (r.audit) AddAudit(tx, *r.audit, j.id);
       return j;
     });
   }
@@ -294,7 +311,8 @@ class PostgresJobStore final : public JobStore {
         });
   }
 
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                   const AuditRecord* audit) override {
     INKCELL_RETURN_IF_ERROR(ValidateId("recipe name", name));
     return Transact<Recipe>("store recipe", [&](pqxx::work& tx) -> absl::StatusOr<Recipe> {
       // A replay with the same content keeps the version (the WHERE skips the update).
@@ -306,7 +324,50 @@ class PostgresJobStore final : public JobStore {
       const pqxx::result v = tx.exec_params(
           "SELECT version FROM recipes WHERE cell = $1 AND name = $2", options_.cell, name);
       if (v.empty()) return absl::InternalError("store recipe: the row is gone");
+      if (audit != nullptr) AddAudit(tx, *audit, name);
       return Recipe{name, json, v[0][0].as<std::int64_t>()};
+    });
+  }
+
+  absl::Status AppendAudit(const AuditRecord& record) override {
+    return Transact<bool>("append audit",
+                          [&](pqxx::work& tx) -> absl::StatusOr<bool> {
+                            AddAudit(tx, record, "");
+                            return true;
+                          })
+        .status();
+  }
+
+  absl::StatusOr<AuditPage> ListAudit(const AuditFilter& f) override {
+    INKCELL_RETURN_IF_ERROR(CheckAuditFilter(f));
+    return Transact<AuditPage>("read audit", [&](pqxx::work& tx) -> absl::StatusOr<AuditPage> {
+      const pqxx::result rows = tx.exec_params(
+          absl::StrCat("SELECT seq, at_ms, identity, role, peer, method, target, code, message, "
+                       "cell FROM audit WHERE cell = $1 AND ($2::bigint = 0 OR seq ",
+                       f.newest_first ? "<" : ">",
+                       " $2) AND ($3::text IS NULL OR target = $3) ORDER BY seq ",
+                       f.newest_first ? "DESC" : "ASC", " LIMIT $4"),
+          options_.cell, f.cursor, f.target.empty() ? nullptr : f.target.c_str(), f.page_size + 1);
+      AuditPage page;
+      for (const pqxx::row& r : rows) {
+        if (static_cast<std::int64_t>(page.records.size()) == f.page_size) {
+          page.next_cursor = page.records.back().seq;
+          break;
+        }
+        AuditRecord a;
+        a.seq = r[0].as<std::int64_t>();
+        a.at_ms = r[1].as<std::int64_t>();
+        a.identity = r[2].as<std::string>();
+        a.role = r[3].as<std::string>();
+        a.peer = r[4].as<std::string>();
+        a.method = r[5].as<std::string>();
+        a.target = r[6].as<std::string>();
+        a.code = r[7].as<std::string>();
+        a.message = r[8].as<std::string>();
+        a.cell = r[9].as<std::string>();
+        page.records.push_back(std::move(a));
+      }
+      return page;
     });
   }
 
@@ -481,6 +542,15 @@ class PostgresJobStore final : public JobStore {
         "INSERT INTO job_events(job_id, cell, from_state, to_state, reason, at_ms, version) "
         "VALUES ($1, $2, $3, $4, $5, $6, $7)",
         job_id, options_.cell, NullableState(from), JobStateName(to), reason, at_ms, version);
+  }
+
+  // Inside a transaction: the audit row of the change being written.
+  void AddAudit(pqxx::work& tx, const AuditRecord& record, const std::string& default_target) {
+    const AuditRecord a = BoundedAudit(record, default_target);
+    tx.exec_params(
+        "INSERT INTO audit(cell, at_ms, identity, role, peer, method, target, code, message) "
+        "VALUES ($1, $2, $3, $4, $5, $6, $7, $8, $9)",
+        options_.cell, a.at_ms, a.identity, a.role, a.peer, a.method, a.target, a.code, a.message);
   }
 
   const std::string uri_;

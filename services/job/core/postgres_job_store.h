@@ -36,7 +36,7 @@
 namespace inkcell::job {
 
 /// The newest schema version this build knows.
-inline constexpr int kPostgresSchemaVersion = 2;
+inline constexpr int kPostgresSchemaVersion = 3;
 
 struct PostgresOptions {
   /// Required: this cell's name, an id (common/ids.h).

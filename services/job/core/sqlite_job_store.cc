@@ -55,6 +55,17 @@ CREATE TABLE IF NOT EXISTS recipes (
   name TEXT PRIMARY KEY,
   json TEXT NOT NULL,
   version INTEGER NOT NULL) STRICT;
+CREATE TABLE IF NOT EXISTS audit (
+  seq INTEGER PRIMARY KEY AUTOINCREMENT,
+  at_ms INTEGER NOT NULL,
+  identity TEXT NOT NULL,
+  role TEXT NOT NULL,
+  peer TEXT NOT NULL,
+  method TEXT NOT NULL,
+  target TEXT NOT NULL,
+  code TEXT NOT NULL,
+  message TEXT NOT NULL) STRICT;
+CREATE INDEX IF NOT EXISTS audit_target ON audit(target, seq);
 )sql";
 
 // A prepared statement, reset on destruction so the cached statement can be reused.
@@ -195,6 +206,7 @@ class SqliteJobStore final : public JobStore {
       }
       INKCELL_RETURN_IF_ERROR(
           AddEvent(j.id, std::nullopt, j.state, j.reason, j.created_ms, j.version));
+      if (nj.audit) INKCELL_RETURN_IF_ERROR(AddAudit(*nj.audit, j.id));
       return CreateResult{j, true};
     });
   }
@@ -260,6 +272,7 @@ class SqliteJobStore final : public JobStore {
         ins.Bind(1, j.id).Bind(2, a.kind).BindBlob(3, a.content);
         if (ins.Step() != SQLITE_DONE) return Error("store artifact");
       }
+      if (r.audit) INKCELL_RETURN_IF_ERROR(AddAudit(*r.audit, j.id));
       return j;
     });
   }
@@ -333,7 +346,8 @@ class SqliteJobStore final : public JobStore {
     });
   }
 
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override {
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                   const AuditRecord* audit) override {
     INKCELL_RETURN_IF_ERROR(ValidateId("recipe name", name));
     std::lock_guard<std::mutex> lock(mu_);
     return InTransaction<Recipe>([&]() -> absl::StatusOr<Recipe> {
@@ -348,8 +362,54 @@ class SqliteJobStore final : public JobStore {
       Stmt q = Prepare("SELECT version FROM recipes WHERE name = ?1");
       q.Bind(1, name);
       if (q.Step() != SQLITE_ROW) return Error("read recipe");
+      if (audit != nullptr) INKCELL_RETURN_IF_ERROR(AddAudit(*audit, name));
       return Recipe{name, json, q.Int(0)};
     });
+  }
+
+  absl::Status AppendAudit(const AuditRecord& record) override {
+    std::lock_guard<std::mutex> lock(mu_);
+    return InTransaction<bool>([&]() -> absl::StatusOr<bool> {
+             INKCELL_RETURN_IF_ERROR(AddAudit(record, ""));
+             return true;
+           })
+        .status();
+  }
+
+  absl::StatusOr<AuditPage> ListAudit(const AuditFilter& f) override {
+    INKCELL_RETURN_IF_ERROR(CheckAuditFilter(f));
+    std::lock_guard<std::mutex> lock(mu_);
+    std::string sql =
+        "SELECT seq, at_ms, identity, role, peer, method, target, code, message FROM audit "
+        "WHERE 1";
+    if (f.cursor > 0) absl::StrAppend(&sql, f.newest_first ? " AND seq < ?1" : " AND seq > ?1");
+    if (!f.target.empty()) absl::StrAppend(&sql, " AND target = ?2");
+    absl::StrAppend(&sql, " ORDER BY seq ", f.newest_first ? "DESC" : "ASC", " LIMIT ?3");
+    Stmt q = Prepare(sql);
+    if (f.cursor > 0) q.Bind(1, f.cursor);
+    if (!f.target.empty()) q.Bind(2, f.target);
+    q.Bind(3, f.page_size + 1);
+    AuditPage page;
+    int rc;
+    while ((rc = q.Step()) == SQLITE_ROW) {
+      if (static_cast<std::int64_t>(page.records.size()) == f.page_size) {
+        page.next_cursor = page.records.back().seq;
+        break;
+      }
+      AuditRecord a;
+      a.seq = q.Int(0);
+      a.at_ms = q.Int(1);
+      a.identity = q.Text(2);
+      a.role = q.Text(3);
+      a.peer = q.Text(4);
+      a.method = q.Text(5);
+      a.target = q.Text(6);
+      a.code = q.Text(7);
+      a.message = q.Text(8);
+      page.records.push_back(std::move(a));
+    }
+    if (rc != SQLITE_ROW && rc != SQLITE_DONE) return Error("read audit");
+    return page;
   }
 
   absl::StatusOr<Recipe> GetRecipe(const std::string& name) override {
@@ -498,6 +558,18 @@ class SqliteJobStore final : public JobStore {
     }
     ins.Bind(3, std::string(JobStateName(to))).Bind(4, reason).Bind(5, at_ms).Bind(6, version);
     if (ins.Step() != SQLITE_DONE) return Error("insert event");
+    return absl::OkStatus();
+  }
+
+  // Inside a transaction: the audit row of the change being written.
+  absl::Status AddAudit(const AuditRecord& record, const std::string& default_target) {
+    const AuditRecord a = BoundedAudit(record, default_target);
+    Stmt ins = Prepare(
+        "INSERT INTO audit(at_ms, identity, role, peer, method, target, code, message) "
+        "VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)");
+    ins.Bind(1, a.at_ms).Bind(2, a.identity).Bind(3, a.role).Bind(4, a.peer).Bind(5, a.method);
+    ins.Bind(6, a.target).Bind(7, a.code).Bind(8, a.message);
+    if (ins.Step() != SQLITE_DONE) return Error("insert audit");
     return absl::OkStatus();
   }
 

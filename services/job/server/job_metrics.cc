@@ -147,9 +147,15 @@ absl::StatusOr<std::string> MetricsJobStore::GetArtifact(const std::string& job_
                                                          const std::string& kind) {
   return inner_->GetArtifact(job_id, kind);
 }
-absl::StatusOr<Recipe> MetricsJobStore::PutRecipe(const std::string& name,
-                                                  const std::string& json) {
-  return inner_->PutRecipe(name, json);
+absl::StatusOr<Recipe> MetricsJobStore::PutRecipe(const std::string& name, const std::string& json,
+                                                  const AuditRecord* audit) {
+  return inner_->PutRecipe(name, json, audit);
+}
+absl::Status MetricsJobStore::AppendAudit(const AuditRecord& record) {
+  return inner_->AppendAudit(record);
+}
+absl::StatusOr<AuditPage> MetricsJobStore::ListAudit(const AuditFilter& filter) {
+  return inner_->ListAudit(filter);
 }
 absl::StatusOr<Recipe> MetricsJobStore::GetRecipe(const std::string& name) {
   return inner_->GetRecipe(name);

@@ -45,7 +45,10 @@ class MetricsJobStore final : public JobStore {
   absl::StatusOr<std::string> GetArtifact(const std::string& job_id,
                                           const std::string& kind) override;
   absl::StatusOr<std::vector<Job>> RecoverOnStart() override;
-  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json) override;
+  absl::StatusOr<Recipe> PutRecipe(const std::string& name, const std::string& json,
+                                   const AuditRecord* audit) override;
+  absl::Status AppendAudit(const AuditRecord& record) override;
+  absl::StatusOr<AuditPage> ListAudit(const AuditFilter& filter) override;
   absl::StatusOr<Recipe> GetRecipe(const std::string& name) override;
   absl::StatusOr<std::vector<Recipe>> ListRecipes() override;
   absl::StatusOr<std::vector<std::pair<std::string, std::int64_t>>> CountByState() override;

@@ -280,7 +280,7 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
   }
   absl::Status valid = r.Validate();
   if (!valid.ok()) return valid;  // INVALID_ARGUMENT "recipe field '<field>' must be ..."
-  absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r));
+  absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r), nullptr);
   if (!stored.ok()) return stored.status();
   return rpc::RecipeToProto(r, stored->version);
 }
