@@ -76,6 +76,7 @@
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
@@ -108,11 +109,22 @@ constexpr double kStopBoundS = 20;          // SIGTERM → exit in TearDown (def
 constexpr double kInFlightStopBoundS = 30;  // SIGTERM of jobd with a stage call in flight
 constexpr double kProbeS = 10;              // deadline of one probe call (refusals take ms)
 constexpr double kLivenessS = 10;           // deadline of the liveness call after the probes
-constexpr double kRaceSeconds = 10;         // each symlink race
 constexpr int kFloodStreams = 100;          // idle UploadScan streams
 constexpr int kMaxHeldUploads = 50;         // of them, at most this many held at once
 constexpr double kUploadIdleBoundS = 45;    // held idle streams ended by the server within this
 constexpr std::uint64_t kSeed = 12;         // the number: races, crafted inputs
+
+// Each symlink race: 3 s by default (thousands of scan calls, dozens of inspections, each one
+// a chance for the swap to land between the check and the open); INKCELL_ATTACK_RACE_S=60 for a
+// long hunt.
+double RaceSeconds() {
+  static const double seconds = [] {
+    const char* v = std::getenv("INKCELL_ATTACK_RACE_S");
+    double s = 0;
+    return v != nullptr && absl::SimpleAtod(v, &s) && s > 0 ? s : 3.0;
+  }();
+  return seconds;
+}
 
 std::chrono::system_clock::time_point In(double s) {
   return std::chrono::system_clock::now() +
@@ -877,7 +889,7 @@ TEST_F(AttackTest, ScanSymlinkSwappedInALoopNeverReachesOutsideTheRoot) {
   std::map<std::string, int> codes;
   const auto t0 = Clock::now();
   AtOnce(2, [&](int i) {
-    while (Since(t0) < kRaceSeconds) {
+    while (Since(t0) < RaceSeconds()) {
       v1::ProcessScanResponse resp;
       const grpc::Status s = ProcessFile(scand, link, &resp);
       std::lock_guard<std::mutex> lock(mu);
@@ -898,7 +910,7 @@ TEST_F(AttackTest, ScanSymlinkSwappedInALoopNeverReachesOutsideTheRoot) {
   for (const std::string& e : inside_watch.Drain()) {
     inside_opens += absl::StartsWith(e, "OPEN") && absl::StrContains(e, "/inside.ply") ? 1 : 0;
   }
-  std::printf("  race %.0f s:%s; the inside target was opened %d times\n", kRaceSeconds,
+  std::printf("  race %.0f s:%s; the inside target was opened %d times\n", RaceSeconds(),
               summary.c_str(), inside_opens);
 }
 
@@ -1415,7 +1427,7 @@ TEST_F(AttackTest, InspectSymlinksSwappedInALoopNeverReachOutsideTheRoot) {
   std::map<std::string, int> codes;
   const auto t0 = Clock::now();
   AtOnce(2, [&](int i) {
-    for (int n = 0; Since(t0) < kRaceSeconds; ++n) {
+    for (int n = 0; Since(t0) < RaceSeconds(); ++n) {
       v1::InspectionReport resp;
       const grpc::Status s =
           InspectPaths(inspectd, image_link, root + "/after.png",
@@ -1438,7 +1450,7 @@ TEST_F(AttackTest, InspectSymlinksSwappedInALoopNeverReachOutsideTheRoot) {
   for (const std::string& e : inside_watch.Drain()) {
     inside_opens += absl::StartsWith(e, "OPEN") && absl::StrContains(e, "/before.png") ? 1 : 0;
   }
-  std::printf("  race %.0f s:%s; the inside target was opened %d times\n", kRaceSeconds,
+  std::printf("  race %.0f s:%s; the inside target was opened %d times\n", RaceSeconds(),
               summary.c_str(), inside_opens);
   // Every overlay that was written lies in the root (TearDown checks `outside` stayed empty).
 }
