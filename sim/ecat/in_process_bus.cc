@@ -27,6 +27,7 @@ class SyncTransport final : public ethercat::FrameTransport {
   absl::Status Send(std::span<const std::uint8_t> bytes) override {
     ++sent_;
     if (drop_rate_ > 0 && rng_.Uniform() < drop_rate_) return absl::OkStatus();
+    if (chain_.TakeBurstDrop()) return absl::OkStatus();  // the drop fault's burst
     if (!ethercat::DecodeFrameInto(bytes, frame_).ok()) return absl::OkStatus();  // as a wire
     const std::int64_t now = clock_.NowNs();
     chain_.ProcessFrame(frame_, now);

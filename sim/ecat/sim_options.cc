@@ -25,6 +25,8 @@ const char* KindName(FaultKind k) {
       return "estop";
     case FaultKind::kDelay:
       return "delay";
+    case FaultKind::kDrop:
+      return "drop";
   }
   return "?";
 }
@@ -64,6 +66,8 @@ absl::StatusOr<FaultSpec> ParseFaultSpec(absl::string_view text) {
     f.kind = FaultKind::kSafeOp;
   } else if (kv[0] == "delay") {
     f.kind = FaultKind::kDelay;
+  } else if (kv[0] == "drop") {
+    f.kind = FaultKind::kDrop;
   } else {
     return BadFault(text, absl::StrCat("unknown fault kind '", kv[0], "'"));
   }
@@ -237,6 +241,11 @@ absl::Status SimOptions::Validate() const {
         break;
       case FaultKind::kDelay:
         if (f.target < 1 || f.target > 10000) return bad(name, f.target, "must be 1..10000 ms");
+        break;
+      case FaultKind::kDrop:
+        if (f.target < 1 || f.target > 100000) {
+          return bad(name, f.target, "must be 1..100000 frames");
+        }
         break;
     }
   }

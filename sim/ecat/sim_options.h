@@ -30,18 +30,21 @@ enum class FaultKind {
   kSafeOp,      ///< slave at chain position `target` (1-based) falls back to SAFE-OP, AL 0x001B
   kEstop,       ///< I/O slave input bit 0 (e-stop pressed) set; `target` unused
   kDelay,       ///< every reply from then on is delayed by `target` ms
+  kDrop,        ///< the next `target` frames after that LRW are lost (a burst: no reply)
 };
 
 /// One fault: what, on which axis/slave (or how many ms for kDelay), and when.
 struct FaultSpec {
   FaultKind kind = FaultKind::kDriveFault;
-  int target = 0;  ///< 1-based axis (drive-fault, stall), chain position (safeop), ms (delay)
+  /// 1-based axis (drive-fault, stall), chain position (safeop), ms (delay), frames (drop)
+  int target = 0;
   std::int64_t at_lrw = 0;  ///< LRW number counted from the first LRW with all drives enabled
   /// The text form, e.g. "stall:3@200".
   std::string ToString() const;
 };
 
-/// Parses "drive-fault:AXIS@N", "stall:AXIS@N", "safeop:SLAVE@N", "estop@N" or "delay:MS@N".
+/// Parses "drive-fault:AXIS@N", "stall:AXIS@N", "safeop:SLAVE@N", "estop@N", "delay:MS@N" or
+/// "drop:FRAMES@N".
 /// INVALID_ARGUMENT naming the text when it does not parse (ranges are checked by Validate()).
 absl::StatusOr<FaultSpec> ParseFaultSpec(absl::string_view text);
 

@@ -205,6 +205,13 @@ void SlaveChain::BeforeLrw() {
   }
 }
 
+bool SlaveChain::TakeBurstDrop() {
+  if (burst_drops_left_ <= 0) return false;
+  --burst_drops_left_;
+  ++live_.frames_dropped;
+  return true;
+}
+
 void SlaveChain::AfterLrw() {
   for (auto& s : slaves_) s->Cycle();
 }
@@ -226,6 +233,9 @@ void SlaveChain::FireFault(const FaultSpec& f) {
       break;
     case FaultKind::kDelay:
       reply_delay_ms_ = f.target;
+      break;
+    case FaultKind::kDrop:
+      burst_drops_left_ = f.target;
       break;
   }
   live_.faults_fired.push_back({f.ToString(), live_.enabled_lrw});
@@ -293,6 +303,11 @@ absl::Status SlaveChain::Serve(e::FrameTransport& transport, const std::atomic<b
       return n.status();
     }
     ++live_.frames_seen;
+    if (TakeBurstDrop()) {
+      CheckWatchdogs(now);
+      Publish();
+      continue;
+    }
     if (options_.drop_rate > 0.0 && drop_rng.Uniform() < options_.drop_rate) {
       ++live_.frames_dropped;
       CheckWatchdogs(now);

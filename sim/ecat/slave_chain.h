@@ -142,6 +142,10 @@ class SlaveChain {
   IoSlave& io(int i);
   /// Current reply delay (delay fault), ms.
   int reply_delay_ms() const { return reply_delay_ms_; }
+  /// While a drop fault's burst lasts: true for each frame received (it is lost, counted in
+  /// frames_dropped) until the burst's frames are used up. Called once per frame by whoever
+  /// carries them (the serving loop, the in-process transport).
+  bool TakeBurstDrop();
 
  private:
   // `descriptions`: per position, the ESI device there (empty description = the profile's).
@@ -159,7 +163,8 @@ class SlaveChain {
   std::vector<bool> fault_done_;
   std::int64_t now_ns_ = 0;
   int reply_delay_ms_ = 0;
-  SimStats live_;  // counters updated by the serving thread
+  int burst_drops_left_ = 0;  // drop fault: frames still to lose
+  SimStats live_;             // counters updated by the serving thread
 
   mutable std::mutex mu_;
   SimStats published_;  // guarded by mu_

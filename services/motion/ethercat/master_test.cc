@@ -519,6 +519,7 @@ INSTANTIATE_TEST_SUITE_P(
         FaultCase{"estop", "estop@200", 0, false, StopReason::kEstop, "e-stop"},
         FaultCase{"delay", "delay:5@200", 0, false, StopReason::kLostFrame, "lost or late", true},
         FaultCase{"drops", "", 0.01, false, StopReason::kLostFrame, "lost or late"},
+        FaultCase{"drop_burst", "drop:3@200", 0, false, StopReason::kLostFrame, "lost or late"},
         FaultCase{"client_stop", "", 0, true, StopReason::kClientStop, "client"}),
     [](const ::testing::TestParamInfo<FaultCase>& i) { return std::string(i.param.name); });
 
