@@ -420,6 +420,91 @@ TEST_F(JobServiceTest, AnOperatorsChangeNamesTheCallerInTheJobsEvents) {
   EXPECT_EQ(last.reason(), j.reason());
 }
 
+// Every state-changing call leaves one audit record: a change in its own transaction, a
+// refusal or a replay on its own, each with the method, the job or recipe, the code and the
+// peer. The trail reads back exactly, per job too, and a bad page is refused.
+TEST_F(JobServiceTest, EveryStateChangingCallIsAuditedRefusalsAndReplaysToo) {
+  CameraImages("ball-a");
+  v1::CreateJobResponse c;
+  ASSERT_TRUE(Create(Request("a"), &c).ok());  // 1 OK (written)
+  ASSERT_TRUE(Create(Request("a"), &c).ok());  // 2 OK, a replay
+  v1::CreateJobRequest bad = Request("b");
+  bad.set_ball_id("../etc");
+  EXPECT_EQ(Create(bad, &c).error_code(), grpc::StatusCode::INVALID_ARGUMENT);  // 3
+  const std::string id = c.job().job_id();
+  Watch(id, v1::JOB_STATE_PASSED);
+  runner_->WaitIdle();
+  {
+    grpc::ClientContext ctx;
+    v1::ResolveInDoubtRequest r;
+    r.set_job_id(id);
+    r.set_request_id("op-1");
+    v1::Job j;
+    EXPECT_EQ(stub_->ResolveInDoubt(&ctx, r, &j).error_code(),  // 4
+              grpc::StatusCode::FAILED_PRECONDITION);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::CancelJobRequest r;
+    r.set_job_id(id);
+    v1::Job j;
+    EXPECT_EQ(stub_->CancelJob(&ctx, r, &j).error_code(),  // 5
+              grpc::StatusCode::FAILED_PRECONDITION);
+  }
+  {
+    grpc::ClientContext ctx;
+    v1::CreateRecipeRequest r;
+    r.mutable_recipe()->set_name("size5");
+    v1::Recipe out;
+    EXPECT_EQ(stub_->CreateRecipe(&ctx, r, &out).error_code(),  // 6
+              grpc::StatusCode::INVALID_ARGUMENT);
+  }
+  auto list = [&](const std::string& target, bool oldest_first, int page_size,
+                  v1::ListAuditResponse* out) {
+    grpc::ClientContext ctx;
+    v1::ListAuditRequest r;
+    r.set_target(target);
+    r.set_oldest_first(oldest_first);
+    r.set_page_size(page_size);
+    return stub_->ListAudit(&ctx, r, out);
+  };
+  v1::ListAuditResponse all;
+  ASSERT_TRUE(list("", true, 0, &all).ok());
+  std::vector<std::string> rows;
+  for (const v1::AuditRecord& a : all.records()) {
+    rows.push_back(a.method() + " " + a.target() + " " + a.code());
+    EXPECT_TRUE(absl::StartsWith(a.peer(), "ipv4:127.0.0.1:")) << a.peer();
+    EXPECT_EQ(a.identity(), "");  // no tokens on this server
+    EXPECT_GT(a.at_unix_ms(), 0);
+  }
+  EXPECT_EQ(rows, (std::vector<std::string>{
+                      "CreateJob " + id + " OK",
+                      "CreateJob " + id + " OK",
+                      "CreateJob  INVALID_ARGUMENT",
+                      "ResolveInDoubt " + id + " FAILED_PRECONDITION",
+                      "CancelJob " + id + " FAILED_PRECONDITION",
+                      "CreateRecipe size5 INVALID_ARGUMENT",
+                  }));
+  ASSERT_EQ(all.records_size(), 6);
+  EXPECT_TRUE(absl::StartsWith(all.records(0).message(), "created for ball ball-a, recipe size7"))
+      << all.records(0).message();
+  EXPECT_TRUE(absl::StrContains(all.records(1).message(), "nothing changed"))
+      << all.records(1).message();
+  EXPECT_TRUE(absl::StrContains(all.records(2).message(), "ball_id")) << all.records(2).message();
+  EXPECT_TRUE(absl::StrContains(all.records(3).message(), "not IN_DOUBT"))
+      << all.records(3).message();
+  // One job's records, newest first, in pages of 3.
+  v1::ListAuditResponse page;
+  ASSERT_TRUE(list(id, false, 0, &page).ok());
+  EXPECT_EQ(page.records_size(), 4);
+  ASSERT_TRUE(list(id, /*oldest_first=*/false, 3, &page).ok());
+  ASSERT_EQ(page.records_size(), 3);
+  EXPECT_EQ(page.records(0).method(), "CancelJob");
+  EXPECT_NE(page.next_cursor(), 0);
+  EXPECT_EQ(list("", false, 1001, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(list("../x", false, 0, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+}
+
 TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {
   {
     std::lock_guard<std::mutex> l(script_.mu);

@@ -18,6 +18,8 @@
 #include <thread>
 #include <vector>
 
+#include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
@@ -158,6 +160,24 @@ TEST_F(JobdPostgresTest, KillNineMidWriteRestartAndASecondCell) {
     EXPECT_EQ(ev->back().to, j.state) << j.id;
   }
   std::printf("%zu jobs at the kill, %d of them FAILED by the runner\n", page->jobs.size(), failed);
+  // The audit trail has exactly one CreateJob record per job, none for a job that is not there.
+  std::map<std::string, int> created;
+  for (std::int64_t cursor = 0;;) {
+    job::AuditFilter f;
+    f.newest_first = false;
+    f.cursor = cursor;
+    f.page_size = 1000;
+    auto trail = (*store)->ListAudit(f);
+    ASSERT_TRUE(trail.ok()) << trail.status();
+    for (const job::AuditRecord& r : trail->records) {
+      if (r.method == "CreateJob" && r.code == "OK") ++created[r.target];
+    }
+    if (trail->next_cursor == 0) break;
+    cursor = trail->next_cursor;
+  }
+  std::map<std::string, int> expected;
+  for (const job::Job& j : page->jobs) expected[j.id] = 1;
+  EXPECT_EQ(created, expected);
 
   // The restarted daemon has them: an acknowledged request replayed is the same job.
   jobd = StartJobd("cell-a", "jobd-a2.log");
@@ -167,6 +187,19 @@ TEST_F(JobdPostgresTest, KillNineMidWriteRestartAndASecondCell) {
   ASSERT_TRUE(Create(*stub, 0, &replay).ok());
   EXPECT_FALSE(replay.created());
   EXPECT_EQ(replay.job().job_id(), page->jobs[0].id);
+  {
+    // The restarted daemon serves the trail written before the kill, and the replay's record.
+    v1::ListAuditRequest req;
+    req.set_target(page->jobs[0].id);
+    req.set_oldest_first(true);
+    v1::ListAuditResponse resp;
+    grpc::ClientContext ctx;
+    ASSERT_TRUE(stub->ListAudit(&ctx, req, &resp).ok());
+    ASSERT_EQ(resp.records_size(), 2);
+    EXPECT_EQ(resp.records(0).method(), "CreateJob");
+    EXPECT_TRUE(absl::StrContains(resp.records(1).message(), "nothing changed"))
+        << resp.records(1).message();
+  }
 
   // Cell B's daemon on the same database: none of A's jobs, and its own request 0 is new.
   auto other = StartJobd("cell-b", "jobd-b.log");
@@ -262,6 +295,58 @@ TEST_F(JobdPostgresTest, ThePlantRoleListsEveryCellsJobsAndOnlyThePlantRole) {
     EXPECT_EQ(TlsStub(**a, ca, plant)->CancelJob(&ctx, req, &out).error_code(),
               grpc::StatusCode::PERMISSION_DENIED);
   }
+  // MES may not cancel either; the call names its job in metadata for the audit trail.
+  v1::ListJobsResponse own;
+  ASSERT_TRUE(list(*TlsStub(**a, ca, op), false, &own).ok());
+  ASSERT_EQ(own.jobs_size(), 2);
+  const std::string first = own.jobs(0).job_id(), second = own.jobs(1).job_id();
+  {
+    v1::CancelJobRequest req;
+    req.set_job_id(first);
+    v1::Job out;
+    grpc::ClientContext ctx;
+    ctx.AddMetadata("inkcell-job-id", first);
+    EXPECT_EQ(TlsStub(**a, ca, mes)->CancelJob(&ctx, req, &out).error_code(),
+              grpc::StatusCode::PERMISSION_DENIED);
+  }
+  // Cell A's audit trail, read by its operator: the two jobs MES made, in their transactions,
+  // and the three calls the token check refused (written on their own, so wait for them).
+  auto audit = [&](const cell::ChildProcess& jobd, const std::string& token,
+                   v1::ListAuditResponse* resp) {
+    v1::ListAuditRequest req;
+    req.set_oldest_first(true);
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+    return TlsStub(jobd, ca, token)->ListAudit(&ctx, req, resp);
+  };
+  v1::ListAuditResponse trail;
+  for (int i = 0; i < 500; ++i) {
+    trail.Clear();
+    ASSERT_TRUE(audit(**a, op, &trail).ok());
+    if (trail.records_size() >= 5) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::vector<std::string> rows;
+  for (const v1::AuditRecord& r : trail.records()) {
+    rows.push_back(absl::StrCat(r.method(), " ", r.target(), " ", r.identity(), " ", r.role(), " ",
+                                r.code(), " ", r.cell()));
+  }
+  EXPECT_EQ(rows, (std::vector<std::string>{
+                      "CreateJob " + first + " mes-1 mes OK cell-a",
+                      "CreateJob " + second + " mes-1 mes OK cell-a",
+                      "CreateJob  plant-view plant PERMISSION_DENIED cell-a",
+                      "CancelJob  plant-view plant PERMISSION_DENIED cell-a",
+                      "CancelJob " + first + " mes-1 mes PERMISSION_DENIED cell-a",
+                  }));
+  for (int i = 2; i < trail.records_size(); ++i) {
+    EXPECT_TRUE(absl::StartsWith(trail.records(i).peer(), "conn:")) << trail.records(i).peer();
+  }
+  // Cell B's trail is its own; MES may not read a trail.
+  v1::ListAuditResponse trail_b;
+  ASSERT_TRUE(audit(**b, plant, &trail_b).ok());
+  ASSERT_EQ(trail_b.records_size(), 1);
+  EXPECT_EQ(trail_b.records(0).cell(), "cell-b");
+  EXPECT_EQ(audit(**a, mes, &trail_b).error_code(), grpc::StatusCode::PERMISSION_DENIED);
   EXPECT_EQ((*a)->Terminate(absl::Seconds(10)), 0);
   EXPECT_EQ((*b)->Terminate(absl::Seconds(10)), 0);
 }

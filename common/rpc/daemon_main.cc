@@ -64,8 +64,8 @@ int Daemon::Fail(const absl::Status& status, absl::string_view what) const {
   return code;
 }
 
-absl::StatusOr<std::unique_ptr<Server>> Daemon::CreateServer() {
-  return Server::Create(options_, program_, &metrics_);
+absl::StatusOr<std::unique_ptr<Server>> Daemon::CreateServer(RefusalObserver on_refused) {
+  return Server::Create(options_, program_, &metrics_, std::move(on_refused));
 }
 
 int Daemon::Serve(Server& server, const ServeOptions& options) {

@@ -105,8 +105,8 @@ class Daemon {
   metrics::Registry& metrics() { return metrics_; }
 
   /// rpc::Server::Create with the parsed options and metrics() (INVALID_ARGUMENT for refused
-  /// flag values).
-  absl::StatusOr<std::unique_ptr<Server>> CreateServer();
+  /// flag values); `on_refused` sees the calls the token check refuses (server.h).
+  absl::StatusOr<std::unique_ptr<Server>> CreateServer(RefusalObserver on_refused = {});
 
   /// Starts `server`, runs options.on_started, prints "listening on ADDRESS<suffix>", waits for
   /// SIGTERM/SIGINT, then shuts down (options.on_shutdown alongside). Returns 0 after the

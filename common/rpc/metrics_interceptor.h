@@ -1,6 +1,7 @@
 // Request metrics of a gRPC server, recorded by a server interceptor on every call that reaches
-// a service (calls the token check refuses are refused before any interceptor runs; they show
-// in the log as "call refused"):
+// a service (calls the token check refuses are refused before any interceptor runs; the server
+// counts them in inkcell_grpc_server_refused_total{grpc_service,grpc_method,grpc_code},
+// server.h, and logs "call refused"):
 //   inkcell_grpc_server_started_total{grpc_service,grpc_method,grpc_type}
 //   inkcell_grpc_server_handled_total{grpc_service,grpc_method,grpc_type,grpc_code}
 //   inkcell_grpc_server_handling_seconds{grpc_service,grpc_method,grpc_code}  (histogram, from

@@ -10,10 +10,13 @@
 #include <cstdlib>
 
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/strip.h"
 #include "common/client_text.h"
 #include "common/disk_space.h"
 #include "common/file_util.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
 #include "common/rpc/metrics_interceptor.h"
 #include "common/rpc/status.h"
@@ -44,18 +47,23 @@ sigset_t ShutdownSignals() {
 class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
  public:
   TokenAuthProcessor(std::shared_ptr<const TokenTable> tokens,
-                     std::shared_ptr<const MethodRoles> roles)
-      : tokens_(std::move(tokens)), roles_(std::move(roles)) {}
+                     std::shared_ptr<const MethodRoles> roles,
+                     metrics::Family<metrics::Counter>* refused, RefusalObserver on_refused)
+      : tokens_(std::move(tokens)),
+        roles_(std::move(roles)),
+        refused_(refused),
+        on_refused_(std::move(on_refused)) {}
 
   bool IsBlocking() const override { return false; }
 
   grpc::Status Process(const InputMetadata& md, grpc::AuthContext* context,
                        OutputMetadata* /*consumed*/, OutputMetadata* /*response*/) override {
-    absl::string_view method, authorization;
+    absl::string_view method, authorization, job_id;
     for (const auto& [key, value] : md) {
       const absl::string_view k(key.data(), key.size());
       if (k == ":path") method = absl::string_view(value.data(), value.size());
       if (k == "authorization") authorization = absl::string_view(value.data(), value.size());
+      if (k == kJobIdMetadata) job_id = absl::string_view(value.data(), value.size());
     }
     if (method.empty()) return grpc::Status(grpc::StatusCode::INTERNAL, "call without :path");
     if (IsPublicMethod(method)) return grpc::Status::OK;  // probes work even during a lockout
@@ -70,6 +78,7 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
           {.method = ClientText(method),
            .code = absl::StatusCodeToString(s.code()),
            .detail = s.message()});
+      Refused(method, authorization, job_id, peer, s);
     }
     return ToGrpcStatus(s);
   }
@@ -95,9 +104,39 @@ class TokenAuthProcessor : public grpc::AuthMetadataProcessor {
     return id;
   }
 
+  // Counts the refusal (a method outside the roles table is "unknown": a client must not make
+  // labels up) and tells the observer.
+  void Refused(absl::string_view method, absl::string_view authorization, absl::string_view job_id,
+               const std::string& peer, const absl::Status& s) {
+    std::string service = "unknown", name = "unknown";
+    if (roles_->contains(method)) {
+      const absl::string_view path = absl::StripPrefix(method, "/");
+      const std::size_t slash = path.find('/');
+      if (slash != absl::string_view::npos) {
+        service = std::string(path.substr(0, slash));
+        name = std::string(path.substr(slash + 1));
+      }
+    }
+    if (refused_ != nullptr) {
+      refused_->With({service, name, absl::StatusCodeToString(s.code())}).Inc();
+    }
+    if (!on_refused_) return;
+    RefusedCall call;
+    call.method = ClientText(method);
+    call.peer = peer;
+    call.job_id = ClientText(job_id);
+    if (authorization.size() > 7 && absl::EqualsIgnoreCase(authorization.substr(0, 7), "bearer ")) {
+      call.identity = tokens_->Find(absl::StripAsciiWhitespace(authorization.substr(7)));
+    }
+    call.status = s;
+    on_refused_(call);
+  }
+
   static constexpr char kConnectionProperty[] = "inkcell_connection";
   std::shared_ptr<const TokenTable> tokens_;
   std::shared_ptr<const MethodRoles> roles_;
+  metrics::Family<metrics::Counter>* refused_;
+  RefusalObserver on_refused_;
   AuthThrottle throttle_;
   std::mutex context_mu_;
   std::atomic<std::uint64_t> next_connection_{1};
@@ -124,7 +163,8 @@ Server::Server(const ServerOptions& options, std::string program)
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& options,
                                                        std::string program,
-                                                       metrics::Registry* registry) {
+                                                       metrics::Registry* registry,
+                                                       RefusalObserver on_refused) {
   if (absl::Status s = options.Validate(); !s.ok()) return s;
   SetLogService(program);
   std::unique_ptr<Server> server(new Server(options, std::move(program)));
@@ -157,6 +197,7 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Create(const ServerOptions& opti
     registry = server->own_metrics_.get();
   }
   server->metrics_ = registry;
+  server->on_refused_ = std::move(on_refused);
   if (absl::Status s = server->RegisterMetrics(); !s.ok()) return s;
   return server;
 }
@@ -166,6 +207,13 @@ absl::Status Server::RegisterMetrics() {
       MakeMetricsInterceptorFactory(*metrics_);
   if (!factory.ok()) return factory.status();
   interceptor_factory_ = *std::move(factory);
+  absl::StatusOr<metrics::Family<metrics::Counter>*> refused = metrics_->AddCounter(
+      "inkcell_grpc_server_refused_total",
+      "Calls the token check refused before they reached a service (UNAUTHENTICATED, "
+      "PERMISSION_DENIED); grpc_method \"unknown\" for a method the server does not have.",
+      {"grpc_service", "grpc_method", "grpc_code"});
+  if (!refused.ok()) return refused.status();
+  refused_ = *refused;
   WorkerPool* pool = pool_.get();
   auto one = [](double v) { return std::vector<metrics::GaugeSample>{{{}, v}}; };
   if (absl::Status s = metrics_->AddGaugeCallback(
@@ -201,13 +249,17 @@ absl::Status Server::RegisterMetrics() {
       [pool, one] { return one(static_cast<double>(pool->exceptions())); });
 }
 
-std::string Server::Caller(const grpc::ServerContextBase& ctx) const {
-  if (tokens_ == nullptr) return "";
+std::optional<TokenIdentity> Server::Identify(const grpc::ServerContextBase& ctx) const {
+  if (tokens_ == nullptr) return std::nullopt;
   const auto it = ctx.client_metadata().find("authorization");
-  if (it == ctx.client_metadata().end()) return "";
+  if (it == ctx.client_metadata().end()) return std::nullopt;
   const absl::string_view auth(it->second.data(), it->second.size());
-  if (auth.size() < 7) return "";
-  const std::optional<TokenIdentity> id = tokens_->Find(absl::StripAsciiWhitespace(auth.substr(7)));
+  if (auth.size() < 7) return std::nullopt;
+  return tokens_->Find(absl::StripAsciiWhitespace(auth.substr(7)));
+}
+
+std::string Server::Caller(const grpc::ServerContextBase& ctx) const {
+  const std::optional<TokenIdentity> id = Identify(ctx);
   if (!id.has_value()) return "";
   return absl::StrCat(id->name, " (", RoleName(id->role), ")");
 }
@@ -262,7 +314,8 @@ absl::Status Server::Start() {
                                   : GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY);
     creds = grpc::experimental::TlsServerCredentials(tls);
     if (tokens_ != nullptr) {
-      creds->SetAuthMetadataProcessor(std::make_shared<TokenAuthProcessor>(tokens_, roles_));
+      creds->SetAuthMetadataProcessor(
+          std::make_shared<TokenAuthProcessor>(tokens_, roles_, refused_, on_refused_));
     }
   } else {
     creds = grpc::InsecureServerCredentials();

@@ -30,9 +30,11 @@
 #pragma once
 
 #include <condition_variable>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -53,6 +55,23 @@ namespace inkcell::rpc {
 /// RunUntilSignal can wait for them. Call first thing in main().
 void BlockShutdownSignals();
 
+/// A call the token check refused (UNAUTHENTICATED or PERMISSION_DENIED), for a daemon that
+/// records them (the job service's audit trail). The token check sees no network address: `peer`
+/// is its key for the client, "cert:SHA256" of the client certificate under mutual TLS, else
+/// "conn:N" for the connection.
+struct RefusedCall {
+  std::string method;                     ///< full name, "/inkcell.v1.JobService/CancelJob"
+  std::string peer;                       ///< see above
+  std::optional<TokenIdentity> identity;  ///< the token's, when the token is known
+  /// The call's inkcell-job-id metadata (call_metadata.h): the job the client says the call is
+  /// for (the token check cannot read the request), at most 200 characters, or "".
+  std::string job_id;
+  absl::Status status;  ///< the refusal
+};
+/// Called on gRPC's authentication thread for every refused call: it must not block (queue the
+/// work). Every refusal is also counted in inkcell_grpc_server_refused_total.
+using RefusalObserver = std::function<void(const RefusedCall&)>;
+
 class Server {
  public:
   /// Validates `options`, reads the TLS and token files and starts the worker pool. Nothing is
@@ -60,9 +79,11 @@ class Server {
   /// `registry` (may be null: the server makes its own) receives the server's metrics and is
   /// what --metrics-listen serves; a daemon passes its own so that what it makes before the
   /// server (a store) can register too. It must outlive the server.
+  /// `on_refused` (may be empty) sees every call the token check refuses.
   static absl::StatusOr<std::unique_ptr<Server>> Create(const ServerOptions& options,
                                                         std::string program,
-                                                        metrics::Registry* registry = nullptr);
+                                                        metrics::Registry* registry = nullptr,
+                                                        RefusalObserver on_refused = {});
   /// Shutdown() and Wait(), then the services are destroyed.
   ~Server();
   Server(const Server&) = delete;
@@ -119,6 +140,8 @@ class Server {
   /// Who makes the call `ctx` belongs to: "NAME (ROLE)" of its bearer token when tokens are on
   /// (the token check already let it through), "" otherwise. Thread-safe.
   std::string Caller(const grpc::ServerContextBase& ctx) const;
+  /// The identity of the call's bearer token when tokens are on, else nullopt. Thread-safe.
+  std::optional<TokenIdentity> Identify(const grpc::ServerContextBase& ctx) const;
 
   grpc::Server* grpc_server() { return server_.get(); }
 
@@ -138,6 +161,8 @@ class Server {
   std::unique_ptr<metrics::Registry> own_metrics_;  // when Create was given none
   metrics::Registry* metrics_ = nullptr;
   std::unique_ptr<grpc::experimental::ServerInterceptorFactoryInterface> interceptor_factory_;
+  metrics::Family<metrics::Counter>* refused_ = nullptr;  // inkcell_grpc_server_refused_total
+  RefusalObserver on_refused_;
   std::unique_ptr<metrics::HttpExporter> exporter_;
   std::vector<std::unique_ptr<grpc::Service>> services_;
   std::shared_ptr<MethodRoles> roles_ = std::make_shared<MethodRoles>();

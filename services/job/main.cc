@@ -10,6 +10,7 @@
 // short leaves its job where it was (resumed at the next start); an execution cut short is
 // quick-stopped by the motion service and its job is IN_DOUBT for an operator.
 #include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
@@ -32,6 +33,7 @@
 #include "services/job/server/job_metrics.h"
 #include "services/job/server/job_service.h"
 #include "services/job/server/peer_health.h"
+#include "services/job/server/refusal_audit.h"
 
 namespace {
 
@@ -53,6 +55,8 @@ inkcell::rpc::MethodRoles JobRoles() {
       {p + "CreateRecipe", {Role::kAdmin}},
       {p + "GetRecipe", readers},
       {p + "ListRecipes", readers},
+      // Who did what in the cell: the people who run it and the plant, not the MES.
+      {p + "ListAudit", {Role::kOperator, Role::kAdmin, Role::kPlant}},
   };
 }
 
@@ -204,15 +208,22 @@ int main(int argc, char** argv) {
   ro.orchestrator.max_attempts = max_attempts;
   inkcell::job::JobRunner runner(store, stages, ro);
 
+  // The calls the token check refuses go to the audit trail too; it outlives the server.
+  inkcell::job::RefusalAudit refusals(store, {});
   // After the runner and the store: the server and its service go first.
-  auto server = daemon.CreateServer();
+  auto server = daemon.CreateServer(refusals.Observer());
   if (!server.ok()) return daemon.Fail(server.status());
   inkcell::job::JobServiceOptions service_options;
   service_options.scan_root = scan_root;
   service_options.hold_dirs = *hold_dirs;
   inkcell::rpc::Server* server_ptr = server->get();
   service_options.caller = [server_ptr](const grpc::ServerContextBase& ctx) {
-    return server_ptr->Caller(ctx);
+    inkcell::job::CallerIdentity who;
+    if (std::optional<inkcell::rpc::TokenIdentity> id = server_ptr->Identify(ctx)) {
+      who.name = id->name;
+      who.role = inkcell::rpc::RoleName(id->role);
+    }
+    return who;
   };
   auto service = std::make_unique<inkcell::job::JobServiceImpl>(store, runner, (*server)->pool(),
                                                                 service_options);

@@ -141,6 +141,27 @@ v1::JobEvent ToProto(const JobEvent& e) {
   return p;
 }
 
+v1::AuditRecord ToProto(const AuditRecord& a) {
+  v1::AuditRecord p;
+  p.set_seq(a.seq);
+  p.set_at_unix_ms(a.at_ms);
+  p.set_identity(a.identity);
+  p.set_role(a.role);
+  p.set_peer(a.peer);
+  p.set_method(a.method);
+  p.set_target(a.target);
+  p.set_code(a.code);
+  p.set_message(a.message);
+  p.set_cell(a.cell);
+  return p;
+}
+
+std::string AuditedCall::Who() const {
+  const AuditRecord& r = record;
+  if (r.identity.empty()) return absl::StrCat("from ", r.peer);
+  return absl::StrCat("by ", r.identity, " (", r.role, ") from ", r.peer);
+}
+
 JobServiceImpl::JobServiceImpl(NotifyingJobStore& store, JobRunner& runner, rpc::WorkerPool& pool,
                                JobServiceOptions options)
     : store_(store), runner_(runner), pool_(pool), options_(options) {}
@@ -152,7 +173,10 @@ void JobServiceImpl::Shutdown() {
   store_.WakeAll();
 }
 
-absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::CreateJobRequest& req) {
+absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::CreateJobRequest& req,
+                                                                  AuditedCall& call) {
+  call.record.message = absl::StrCat("create a job for ball ", ClientText(req.ball_id()),
+                                     " (request ", ClientText(req.request_id()), ")");
   NewJob nj;
   nj.request_id = req.request_id();
   nj.ball_id = req.ball_id();
@@ -167,6 +191,9 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
   absl::StatusOr<std::string> scan_path = ConfineScanPath(options_.scan_root, req.scan_path());
   if (!scan_path.ok()) return scan_path.status();
   nj.scan_path = *std::move(scan_path);
+  nj.audit = call.record;
+  nj.audit->message = absl::StrCat("created for ball ", nj.ball_id, ", recipe ", nj.recipe,
+                                   " (request ", nj.request_id, ")");
   // A recipe the cell can run: built in, or stored with a built-in base (job_recipe.h).
   absl::StatusOr<JobRecipe> recipe = ResolveJobRecipe(store_, nj.recipe);
   if (!recipe.ok()) {
@@ -177,6 +204,12 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
   }
   absl::StatusOr<CreateResult> r = store_.CreateJob(nj);
   if (!r.ok()) return r.status();
+  call.written = r->created;
+  if (!r->created) {
+    call.record.target = r->job.id;
+    call.record.message =
+        absl::StrCat("replay of request ", nj.request_id, ": the job exists, nothing changed");
+  }
   if (r->created) {
     rpc::LogFields f;
     f.method = "CreateJob";
@@ -194,7 +227,9 @@ absl::StatusOr<v1::CreateJobResponse> JobServiceImpl::DoCreateJob(const v1::Crea
 }
 
 absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& req,
-                                                    const std::string& who) {
+                                                    AuditedCall& call) {
+  const std::string who = call.Who();
+  call.record.message = absl::StrCat("cancel (request ", ClientText(req.request_id()), ")");
   if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (!req.request_id().empty()) {
     if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
@@ -202,7 +237,10 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
   for (int attempt = 0; attempt < 5; ++attempt) {
     absl::StatusOr<Job> j = store_.GetJob(req.job_id());
     if (!j.ok()) return j.status();
-    if (j->state == JobState::kCancelled) return ToProto(*j);  // a replay, or cancelled already
+    if (j->state == JobState::kCancelled) {  // a replay, or cancelled already
+      call.record.message = "the job is CANCELLED already: nothing changed";
+      return ToProto(*j);
+    }
     if (j->state == JobState::kExecuting) {
       return absl::FailedPreconditionError(
           absl::StrCat("job ", j->id,
@@ -220,8 +258,15 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
     t.to = JobState::kCancelled;
     t.reason = absl::StrCat("cancelled (request ", req.request_id(), ")", who.empty() ? "" : " ",
                             who, req.reason().empty() ? "" : ": ", ClientText(req.reason()));
+    t.audit = call.record;
+    t.audit->message =
+        absl::StrCat(JobStateName(t.from), " → CANCELLED (request ", req.request_id(), ")",
+                     req.reason().empty() ? "" : ": ", ClientText(req.reason()));
     absl::StatusOr<Job> moved = store_.Transition(t);
-    if (moved.ok()) return ToProto(*moved);
+    if (moved.ok()) {
+      call.written = true;
+      return ToProto(*moved);
+    }
     if (moved.status().code() != absl::StatusCode::kAborted) return moved.status();
     // The orchestrator moved the job meanwhile: read it again.
   }
@@ -229,7 +274,10 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoCancelJob(const v1::CancelJobRequest& 
 }
 
 absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoubtRequest& req,
-                                                         const std::string& who) {
+                                                         AuditedCall& call) {
+  const std::string who = call.Who();
+  call.record.message = absl::StrCat("resolve as ", req.inked() ? "inked" : "not inked",
+                                     " (request ", ClientText(req.request_id()), ")");
   if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
   if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
@@ -241,7 +289,11 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
     absl::StatusOr<std::vector<JobEvent>> events = store_.Events(j->id, 0, 100000);
     if (events.ok()) {
       for (const JobEvent& e : *events) {
-        if (e.from == JobState::kInDoubt && absl::StrContains(e.reason, tag)) return ToProto(*j);
+        if (e.from == JobState::kInDoubt && absl::StrContains(e.reason, tag)) {
+          call.record.message =
+              absl::StrCat("replay of request ", req.request_id(), ": resolved already");
+          return ToProto(*j);
+        }
       }
     }
     return absl::FailedPreconditionError(
@@ -255,8 +307,13 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
   t.reason = absl::StrCat(
       "operator: ", req.inked() ? "the ball was inked" : "the ball was not inked", " ", tag,
       who.empty() ? "" : " ", who, req.note().empty() ? "" : ": ", ClientText(req.note()));
+  t.audit = call.record;
+  t.audit->message = absl::StrCat("IN_DOUBT → ", JobStateName(t.to), ": the ball was ",
+                                  req.inked() ? "inked" : "not inked", " ", tag,
+                                  req.note().empty() ? "" : ": ", ClientText(req.note()));
   absl::StatusOr<Job> moved = store_.Transition(t);
   if (!moved.ok()) return moved.status();
+  call.written = true;
   rpc::LogFields f;
   f.method = "ResolveInDoubt";
   f.job_id = moved->id;
@@ -267,7 +324,9 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoResolveInDoubt(const v1::ResolveInDoub
   return ToProto(*moved);
 }
 
-absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipeRequest& req) {
+absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipeRequest& req,
+                                                          AuditedCall& call) {
+  call.record.message = absl::StrCat("store recipe (request ", ClientText(req.request_id()), ")");
   // Presence, not zero: an unset min_plan_coverage keeps the default (0.99).
   const inkcell::Recipe r = rpc::RecipeFromProto(req.recipe());
   if (!req.request_id().empty()) {
@@ -280,21 +339,69 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
   }
   absl::Status valid = r.Validate();
   if (!valid.ok()) return valid;  // INVALID_ARGUMENT "recipe field '<field>' must be ..."
-  absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r), nullptr);
+  AuditRecord audit = call.record;
+  audit.target = r.name;
+  audit.message = absl::StrCat("recipe ", r.name, " stored (request ", req.request_id(), ")");
+  absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r), &audit);
   if (!stored.ok()) return stored.status();
+  call.written = true;
   return rpc::RecipeToProto(r, stored->version);
+}
+
+AuditedCall JobServiceImpl::StartAudit(const grpc::ServerContextBase& ctx, const char* method,
+                                       const std::string& target) const {
+  AuditedCall call;
+  if (options_.caller) {
+    const CallerIdentity id = options_.caller(ctx);
+    call.record.identity = id.name;
+    call.record.role = id.role;
+  }
+  call.record.peer = ClientText(ctx.peer());
+  call.record.method = method;
+  call.record.target = ClientText(target, kMaxAuditFieldBytes);
+  return call;
+}
+
+void JobServiceImpl::FinishAudit(AuditedCall& call, const absl::Status& status) {
+  if (call.written) return;
+  AuditRecord a = call.record;
+  a.code = status.ok() ? "OK" : absl::StatusCodeToString(status.code());
+  if (!status.ok()) {
+    a.message = absl::StrCat(a.message, a.message.empty() ? "" : ": ", status.message());
+  } else if (a.message.empty()) {
+    a.message = "nothing changed";
+  }
+  if (absl::Status s = store_.AppendAudit(a); !s.ok()) {
+    rpc::LogFields f;
+    f.method = a.method;
+    f.job_id = a.target;
+    f.code = absl::StatusCodeToString(s.code());
+    f.detail = s.message();
+    rpc::Log(rpc::LogLevel::kError, "audit record not written", f);
+  }
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::Audited(grpc::CallbackServerContext* ctx,
+                                                  const char* method, const std::string& target,
+                                                  std::function<absl::Status(AuditedCall&)> work) {
+  return rpc::OffloadUnary(
+      ctx, pool_, {.method = method},
+      [this, call = StartAudit(*ctx, method, target), work = std::move(work)]() mutable {
+        const absl::Status s = work(call);
+        FinishAudit(call, s);
+        return s;
+      });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CreateJob(grpc::CallbackServerContext* ctx,
                                                     const v1::CreateJobRequest* req,
                                                     v1::CreateJobResponse* resp) {
-  return rpc::OffloadUnary(ctx, pool_, {.method = "CreateJob"},
-                           [this, req, resp]() -> absl::Status {
-                             absl::StatusOr<v1::CreateJobResponse> r = DoCreateJob(*req);
-                             if (!r.ok()) return r.status();
-                             *resp = *std::move(r);
-                             return absl::OkStatus();
-                           });
+  return Audited(ctx, "CreateJob", "", [this, req, resp](AuditedCall& call) -> absl::Status {
+    absl::StatusOr<v1::CreateJobResponse> r = DoCreateJob(*req, call);
+    if (!r.ok()) return r.status();
+    *resp = *std::move(r);
+    return absl::OkStatus();
+  });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetJob(grpc::CallbackServerContext* ctx,
@@ -351,7 +458,10 @@ grpc::ServerUnaryReactor* JobServiceImpl::List(grpc::CallbackServerContext* ctx,
 }
 
 absl::StatusOr<v1::Job> JobServiceImpl::DoReleaseArtifacts(const v1::ReleaseArtifactsRequest& req,
-                                                           const std::string& who) {
+                                                           AuditedCall& call) {
+  const std::string who = call.Who();
+  call.record.message =
+      absl::StrCat("release held artifacts (request ", ClientText(req.request_id()), ")");
   if (absl::Status s = ValidateId("job_id", req.job_id()); !s.ok()) return s;
   if (req.request_id().empty()) return absl::InvalidArgumentError("request_id: empty");
   if (absl::Status s = ValidateRequestId("request_id", req.request_id()); !s.ok()) return s;
@@ -372,7 +482,11 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoReleaseArtifacts(const v1::ReleaseArti
     absl::StatusOr<std::vector<JobEvent>> events = store_.Events(j->id, 0, 100000);
     if (!events.ok()) return events.status();
     for (const JobEvent& e : *events) {
-      if (e.from == e.to && absl::StrContains(e.reason, tag)) return ToProto(*j);  // a replay
+      if (e.from == e.to && absl::StrContains(e.reason, tag)) {  // a replay
+        call.record.message =
+            absl::StrCat("replay of request ", req.request_id(), ": released already");
+        return ToProto(*j);
+      }
     }
     absl::StatusOr<std::vector<ReleasedArtifact>> released =
         ReleaseJobArtifacts(options_.hold_dirs, store_, *j);
@@ -387,8 +501,13 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoReleaseArtifacts(const v1::ReleaseArti
                             ReleasedArtifactsText(*released), "]");
     t.metrics_json =
         absl::StrCat(R"({"released_artifacts":)", ReleasedArtifactsJson(*released), "}");
+    t.audit = call.record;
+    t.audit->message =
+        absl::StrCat("artifacts released ", tag, req.note().empty() ? "" : ": ",
+                     ClientText(req.note()), " [", ReleasedArtifactsText(*released), "]");
     absl::StatusOr<Job> noted = store_.Transition(t);
     if (noted.ok()) {
+      call.written = true;
       rpc::LogFields f;
       f.method = "ReleaseArtifacts";
       f.job_id = noted->id;
@@ -405,19 +524,13 @@ absl::StatusOr<v1::Job> JobServiceImpl::DoReleaseArtifacts(const v1::ReleaseArti
 grpc::ServerUnaryReactor* JobServiceImpl::ReleaseArtifacts(grpc::CallbackServerContext* ctx,
                                                            const v1::ReleaseArtifactsRequest* req,
                                                            v1::Job* resp) {
-  return rpc::OffloadUnary(ctx, pool_, {.method = "ReleaseArtifacts"},
-                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
-                             absl::StatusOr<v1::Job> j = DoReleaseArtifacts(*req, who);
-                             if (!j.ok()) return j.status();
-                             *resp = *std::move(j);
-                             return absl::OkStatus();
-                           });
-}
-
-std::string JobServiceImpl::Who(const grpc::ServerContextBase& ctx) const {
-  const std::string caller = options_.caller ? options_.caller(ctx) : std::string();
-  return absl::StrCat(caller.empty() ? "" : "by ", caller, caller.empty() ? "" : " ", "from ",
-                      ClientText(ctx.peer()));
+  return Audited(ctx, "ReleaseArtifacts", req->job_id(),
+                 [this, req, resp](AuditedCall& call) -> absl::Status {
+                   absl::StatusOr<v1::Job> j = DoReleaseArtifacts(*req, call);
+                   if (!j.ok()) return j.status();
+                   *resp = *std::move(j);
+                   return absl::OkStatus();
+                 });
 }
 
 absl::StatusOr<v1::ListJobEventsResponse> JobServiceImpl::DoListJobEvents(
@@ -458,37 +571,37 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListJobEvents(grpc::CallbackServerCont
 grpc::ServerUnaryReactor* JobServiceImpl::CancelJob(grpc::CallbackServerContext* ctx,
                                                     const v1::CancelJobRequest* req,
                                                     v1::Job* resp) {
-  return rpc::OffloadUnary(ctx, pool_, {.method = "CancelJob"},
-                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
-                             absl::StatusOr<v1::Job> j = DoCancelJob(*req, who);
-                             if (!j.ok()) return j.status();
-                             *resp = *std::move(j);
-                             return absl::OkStatus();
-                           });
+  return Audited(ctx, "CancelJob", req->job_id(),
+                 [this, req, resp](AuditedCall& call) -> absl::Status {
+                   absl::StatusOr<v1::Job> j = DoCancelJob(*req, call);
+                   if (!j.ok()) return j.status();
+                   *resp = *std::move(j);
+                   return absl::OkStatus();
+                 });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::ResolveInDoubt(grpc::CallbackServerContext* ctx,
                                                          const v1::ResolveInDoubtRequest* req,
                                                          v1::Job* resp) {
-  return rpc::OffloadUnary(ctx, pool_, {.method = "ResolveInDoubt"},
-                           [this, req, resp, who = Who(*ctx)]() -> absl::Status {
-                             absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req, who);
-                             if (!j.ok()) return j.status();
-                             *resp = *std::move(j);
-                             return absl::OkStatus();
-                           });
+  return Audited(ctx, "ResolveInDoubt", req->job_id(),
+                 [this, req, resp](AuditedCall& call) -> absl::Status {
+                   absl::StatusOr<v1::Job> j = DoResolveInDoubt(*req, call);
+                   if (!j.ok()) return j.status();
+                   *resp = *std::move(j);
+                   return absl::OkStatus();
+                 });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::CreateRecipe(grpc::CallbackServerContext* ctx,
                                                        const v1::CreateRecipeRequest* req,
                                                        v1::Recipe* resp) {
-  return rpc::OffloadUnary(ctx, pool_, {.method = "CreateRecipe"},
-                           [this, req, resp]() -> absl::Status {
-                             absl::StatusOr<v1::Recipe> r = DoCreateRecipe(*req);
-                             if (!r.ok()) return r.status();
-                             *resp = *std::move(r);
-                             return absl::OkStatus();
-                           });
+  return Audited(ctx, "CreateRecipe", req->recipe().name(),
+                 [this, req, resp](AuditedCall& call) -> absl::Status {
+                   absl::StatusOr<v1::Recipe> r = DoCreateRecipe(*req, call);
+                   if (!r.ok()) return r.status();
+                   *resp = *std::move(r);
+                   return absl::OkStatus();
+                 });
 }
 
 grpc::ServerUnaryReactor* JobServiceImpl::GetRecipe(grpc::CallbackServerContext* ctx,
@@ -527,6 +640,42 @@ grpc::ServerUnaryReactor* JobServiceImpl::ListRecipes(grpc::CallbackServerContex
                                if (!p.ok()) return p.status();
                                *resp->add_recipes() = *std::move(p);
                              }
+                             return absl::OkStatus();
+                           });
+}
+
+absl::StatusOr<v1::ListAuditResponse> JobServiceImpl::DoListAudit(const v1::ListAuditRequest& req) {
+  AuditFilter f;
+  if (!req.target().empty()) {
+    if (absl::Status s = ValidateId("target", req.target()); !s.ok()) return s;
+  }
+  if (req.page_size() < 0 || req.page_size() > 1000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("page_size: ", req.page_size(), " is outside 1–1000 (0 = 100)"));
+  }
+  if (req.cursor() < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("cursor: ", req.cursor(), " < 0"));
+  }
+  f.target = req.target();
+  f.newest_first = !req.oldest_first();
+  f.cursor = req.cursor();
+  f.page_size = req.page_size() == 0 ? 100 : req.page_size();
+  absl::StatusOr<AuditPage> page = store_.ListAudit(f);
+  if (!page.ok()) return page.status();
+  v1::ListAuditResponse resp;
+  for (const AuditRecord& a : page->records) *resp.add_records() = ToProto(a);
+  resp.set_next_cursor(page->next_cursor);
+  return resp;
+}
+
+grpc::ServerUnaryReactor* JobServiceImpl::ListAudit(grpc::CallbackServerContext* ctx,
+                                                    const v1::ListAuditRequest* req,
+                                                    v1::ListAuditResponse* resp) {
+  return rpc::OffloadUnary(ctx, pool_, {.method = "ListAudit", .polled = true},
+                           [this, req, resp]() -> absl::Status {
+                             absl::StatusOr<v1::ListAuditResponse> r = DoListAudit(*req);
+                             if (!r.ok()) return r.status();
+                             *resp = *std::move(r);
                              return absl::OkStatus();
                            });
 }

@@ -34,15 +34,33 @@ namespace inkcell::job {
 /// service refuses the path (outside its root) rather than read another file of that name.
 inline constexpr const char* kDefaultScanRoot = "/data/scan/files";
 
+/// Who makes a call: the bearer token's name and role (both empty on a server without tokens).
+struct CallerIdentity {
+  std::string name;
+  std::string role;
+};
+
+/// One state-changing call as the audit trail records it (audit_record.h). The handler fills in
+/// who, from where, the method and the target it names; the work sets `record.message` to what
+/// it does and, when it writes a change, hands `record` to the store with that change and sets
+/// `written`. Otherwise the handler appends the record on its own with the call's result.
+struct AuditedCall {
+  AuditRecord record;
+  bool written = false;
+  /// "by NAME (ROLE) from PEER" ("from PEER" without tokens), for the reason of a change.
+  std::string Who() const;
+};
+
 struct JobServiceOptions {
   int max_watchers = 64;  ///< concurrent WatchJob streams
   /// CreateJob's scan_path must name a file beneath this absolute directory (scan_path.h).
   std::string scan_root = kDefaultScanRoot;
   /// How long a watch waits for a change before checking for cancellation again.
   absl::Duration watch_poll = absl::Milliseconds(250);
-  /// Who makes a call, for the reason of the changes an operator makes ("shift-lead (operator)
-  /// from ipv4:10.0.0.7:51234"); empty = only the peer address. rpc::Server::Caller in jobd.
-  std::function<std::string(const grpc::ServerContextBase&)> caller = {};
+  /// Who makes a call, for the audit trail and the reason of the changes an operator makes
+  /// ("by shift-lead (operator) from ipv4:10.0.0.7:51234"); empty = nobody is named, only the
+  /// peer address. rpc::Server::Identify in jobd.
+  std::function<CallerIdentity(const grpc::ServerContextBase&)> caller = {};
   /// Where the stages keep each kind of a job's artifacts (artifact_holds.h), for
   /// ReleaseArtifacts; empty: this job service holds nothing and refuses it.
   HoldDirs hold_dirs = {};
@@ -51,6 +69,7 @@ struct JobServiceOptions {
 /// Core job → API job (metrics unpacked from the job's metrics JSON).
 v1::Job ToProto(const Job& job);
 v1::JobEvent ToProto(const JobEvent& event);
+v1::AuditRecord ToProto(const AuditRecord& record);
 v1::JobState ToProto(JobState state);
 /// UNSPECIFIED → nullopt.
 std::optional<JobState> FromProto(v1::JobState state);
@@ -99,23 +118,34 @@ class JobServiceImpl final : public v1::JobService::CallbackService {
   grpc::ServerUnaryReactor* ListRecipes(grpc::CallbackServerContext* ctx,
                                         const v1::ListRecipesRequest* req,
                                         v1::ListRecipesResponse* resp) override;
+  grpc::ServerUnaryReactor* ListAudit(grpc::CallbackServerContext* ctx,
+                                      const v1::ListAuditRequest* req,
+                                      v1::ListAuditResponse* resp) override;
 
-  /// The work behind each call, callable without gRPC (tests, the CLI).
-  absl::StatusOr<v1::CreateJobResponse> DoCreateJob(const v1::CreateJobRequest& req);
-  /// `who` (may be empty: "by NAME (ROLE) from PEER") goes into the reason of the change: the
-  /// audit trail's who and from where.
-  absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req, const std::string& who = "");
-  absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req,
-                                           const std::string& who = "");
+  /// The work behind each call, callable without gRPC (tests, the CLI). `call` is the call's
+  /// audit record (see AuditedCall): a change is written with it.
+  absl::StatusOr<v1::CreateJobResponse> DoCreateJob(const v1::CreateJobRequest& req,
+                                                    AuditedCall& call);
+  absl::StatusOr<v1::Job> DoCancelJob(const v1::CancelJobRequest& req, AuditedCall& call);
+  absl::StatusOr<v1::Job> DoResolveInDoubt(const v1::ResolveInDoubtRequest& req, AuditedCall& call);
   absl::StatusOr<v1::Job> DoReleaseArtifacts(const v1::ReleaseArtifactsRequest& req,
-                                             const std::string& who = "");
+                                             AuditedCall& call);
+  absl::StatusOr<v1::Recipe> DoCreateRecipe(const v1::CreateRecipeRequest& req, AuditedCall& call);
   absl::StatusOr<v1::ListJobEventsResponse> DoListJobEvents(const v1::ListJobEventsRequest& req);
-  absl::StatusOr<v1::Recipe> DoCreateRecipe(const v1::CreateRecipeRequest& req);
+  absl::StatusOr<v1::ListAuditResponse> DoListAudit(const v1::ListAuditRequest& req);
+  /// Records `call` when its work did not (a refusal, a replay) with the work's result
+  /// `status`; a store that cannot take it is logged (the call's result stays `status`).
+  void FinishAudit(AuditedCall& call, const absl::Status& status);
 
  private:
   class WatchReactor;
-  // "by NAME (ROLE) from PEER" / "from PEER" for the reason of an operator's change.
-  std::string Who(const grpc::ServerContextBase& ctx) const;
+  // The call's audit record so far: who, from where, `method`, `target`.
+  AuditedCall StartAudit(const grpc::ServerContextBase& ctx, const char* method,
+                         const std::string& target) const;
+  // Runs `work` on the pool like OffloadUnary and records the call (FinishAudit).
+  grpc::ServerUnaryReactor* Audited(grpc::CallbackServerContext* ctx, const char* method,
+                                    const std::string& target,
+                                    std::function<absl::Status(AuditedCall&)> work);
 
   // ListJobs and ListPlantJobs: the same filter, over this cell's jobs or every cell's.
   grpc::ServerUnaryReactor* List(grpc::CallbackServerContext* ctx, const v1::ListJobsRequest* req,
