@@ -440,6 +440,14 @@ TEST(ScanServerSecurityTest, MutualTlsTokensAndRoles) {
   EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED) << s.error_message();
   EXPECT_NE(s.error_message().find("too many failed authentications"), std::string::npos)
       << s.error_message();
+  // Every refusal of the token check is counted per method and code: MES once, then five
+  // UNAUTHENTICATED (no token, a guess, two more guesses, the locked-out operator).
+  const std::string text = server->metrics().Render();
+  const std::string labels =
+      "inkcell_grpc_server_refused_total{grpc_service=\"inkcell.v1.ScanService\","
+      "grpc_method=\"ProcessScan\",grpc_code=";
+  EXPECT_NE(text.find(labels + "\"PERMISSION_DENIED\"} 1\n"), std::string::npos) << text;
+  EXPECT_NE(text.find(labels + "\"UNAUTHENTICATED\"} 5\n"), std::string::npos) << text;
   // Mutual TLS: no client certificate, or one from another CA, fails the handshake.
   EXPECT_EQ(process(channel("operator-token-0123456789abcdefgh", "", "")).error_code(),
             grpc::StatusCode::UNAVAILABLE);
