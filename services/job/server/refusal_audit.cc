@@ -55,7 +55,9 @@ rpc::RefusalObserver RefusalAudit::Observer() {
 }
 
 void RefusalAudit::Offer(const rpc::RefusedCall& call) {
-  if (!IsAuditedJobMethod(call.method)) return;
+  // Nobody to name (no token, an unknown one): counted and logged by the server, not recorded,
+  // so a flood of guesses cannot fill the trail.
+  if (!IsAuditedJobMethod(call.method) || !call.identity.has_value()) return;
   AuditRecord a = RefusalRecord(call);
   a.at_ms = absl::ToUnixMillis(absl::Now());  // when refused, not when written
   bool log_drop = false;

@@ -3,7 +3,8 @@
 // must never wait on the store, so it only queues: at most `capacity` records wait, one thread
 // appends them, and what a flood of refusals leaves over is counted as dropped (and logged once
 // per burst) rather than held in memory. Only the state-changing methods are recorded
-// (IsAuditedJobMethod); every refusal is counted in the server's metrics anyway.
+// (IsAuditedJobMethod), and only for a known token (PERMISSION_DENIED, or an expired token's
+// UNAUTHENTICATED); every refusal is counted in the server's metrics anyway.
 //
 //   RefusalAudit refusals(store, {});
 //   auto server = daemon.CreateServer(refusals.Observer());   // refusals outlives the server
