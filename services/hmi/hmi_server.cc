@@ -3,7 +3,9 @@
 #include <openssl/rand.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
+#include <deque>
 #include <map>
 #include <mutex>
 #include <optional>
@@ -17,8 +19,11 @@
 #include "absl/strings/strip.h"
 #include "common/client_text.h"
 #include "common/file_root.h"
+#include "common/ids.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/client.h"
 #include "common/rpc/server_options.h"
+#include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
 #include "httplib.h"
 #include "inkcell/v1/job.grpc.pb.h"
@@ -34,6 +39,16 @@ using json = nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
 constexpr char kCookie[] = "inkcell_hmi";
+constexpr std::size_t kShownJobs = 100;
+constexpr auto kFullListEvery = std::chrono::seconds(60);
+constexpr v1::JobState kLiveStates[] = {v1::JOB_STATE_REGISTERED, v1::JOB_STATE_SCANNED,
+                                        v1::JOB_STATE_PLANNED,    v1::JOB_STATE_EXECUTING,
+                                        v1::JOB_STATE_EXECUTED,   v1::JOB_STATE_INSPECTED,
+                                        v1::JOB_STATE_IN_DOUBT};
+
+bool IsLive(v1::JobState s) {
+  return std::find(std::begin(kLiveStates), std::end(kLiveStates), s) != std::end(kLiveStates);
+}
 constexpr std::size_t kMaxImageBytes = 32 << 20;
 
 std::string RandomHex(int bytes) {
@@ -105,6 +120,16 @@ struct HmiSession {
   std::chrono::steady_clock::time_point expires;
 };
 
+// What one session's page was last shown, so that a poll asks only for the jobs that can still
+// change: the live ones (not terminal) by state, and each one that left them. A full listing
+// runs at the first poll and then every kFullListEvery (a job made and ended between two polls
+// is seen then).
+struct CellView {
+  std::map<std::string, v1::Job> live;             // by id: REGISTERED … INSPECTED and IN_DOUBT
+  std::deque<v1::Job> history;                     // the newest terminal jobs, newest first
+  std::chrono::steady_clock::time_point listed{};  // the last full listing; {} = never
+};
+
 absl::Status HmiOptions::Validate() const {
   std::string host;
   int port = 0;
@@ -140,6 +165,7 @@ struct HmiServer::Impl {
   std::optional<FileRoot> images;
   std::mutex mu;
   std::map<std::string, HmiSession> sessions;
+  std::map<std::string, CellView> views;  // by session id
   std::thread thread;
 
   // A call context with the session's token (on TLS channels: gRPC drops call credentials on
@@ -214,9 +240,18 @@ struct HmiServer::Impl {
     return body;
   }
 
+  // Every job of the cell, oldest first (a full listing), or the gRPC error.
+  grpc::Status ListAll(const std::string& token, std::vector<v1::Job>* all);
+  // `view` brought up to date: a full listing when due, else the live jobs by state and a
+  // GetJob of each that left them.
+  grpc::Status UpdateView(const std::string& token, CellView* view);
+
   void Routes();
   void Login(const httplib::Request& req, httplib::Response& res);
   void Cell(const httplib::Request& req, httplib::Response& res);
+  void Audit(const httplib::Request& req, httplib::Response& res);
+  void Recipes(const httplib::Request& req, httplib::Response& res);
+  void SaveRecipe(const httplib::Request& req, httplib::Response& res);
   void JobDetail(const httplib::Request& req, httplib::Response& res);
   void Image(const httplib::Request& req, httplib::Response& res);
   void Cancel(const httplib::Request& req, httplib::Response& res);
@@ -248,7 +283,12 @@ void HmiServer::Impl::Login(const httplib::Request& req, httplib::Response& res)
   {
     std::lock_guard<std::mutex> lock(mu);
     for (auto it = sessions.begin(); it != sessions.end();) {
-      it = Clock::now() >= it->second.expires ? sessions.erase(it) : std::next(it);
+      if (Clock::now() < it->second.expires) {
+        ++it;
+        continue;
+      }
+      views.erase(it->first);
+      it = sessions.erase(it);
     }
     sessions[id] = session;
   }
@@ -257,34 +297,103 @@ void HmiServer::Impl::Login(const httplib::Request& req, httplib::Response& res)
   SendJson(res, 200, {{"csrf", session.csrf}});
 }
 
-void HmiServer::Impl::Cell(const httplib::Request& req, httplib::Response& res) {
-  std::optional<HmiSession> session = Reader(req, res);
-  if (!session) return;
-  json jobs_json = json::array(), queue = json::array(), current = nullptr;
+grpc::Status HmiServer::Impl::ListAll(const std::string& token, std::vector<v1::Job>* all) {
   std::string page_token;
-  std::vector<v1::Job> all;
   do {  // oldest first; a cell's recent history fits in a few pages
     grpc::ClientContext ctx;
-    ForJobs(ctx, session->token);
+    ForJobs(ctx, token);
     v1::ListJobsRequest lr;
     lr.set_page_size(1000);
     lr.set_page_token(page_token);
     v1::ListJobsResponse out;
-    const grpc::Status s = jobs->ListJobs(&ctx, lr, &out);
-    if (!s.ok()) return SendError(res, s);
-    for (const v1::Job& j : out.jobs()) all.push_back(j);
+    if (grpc::Status s = jobs->ListJobs(&ctx, lr, &out); !s.ok()) return s;
+    for (const v1::Job& j : out.jobs()) all->push_back(j);
     page_token = out.next_page_token();
-  } while (!page_token.empty() && all.size() < 10000);
-  for (const v1::Job& j : all) {
-    const v1::JobState st = j.state();
-    if (st == v1::JOB_STATE_REGISTERED) queue.push_back(JobJson(j));
-    const bool active = st == v1::JOB_STATE_SCANNED || st == v1::JOB_STATE_PLANNED ||
-                        st == v1::JOB_STATE_EXECUTING || st == v1::JOB_STATE_EXECUTED ||
-                        st == v1::JOB_STATE_INSPECTED;
-    if (active && current.is_null()) current = JobJson(j);
+  } while (!page_token.empty() && all->size() < 10000);
+  return grpc::Status::OK;
+}
+
+grpc::Status HmiServer::Impl::UpdateView(const std::string& token, CellView* view) {
+  if (view->listed == Clock::time_point{} || Clock::now() - view->listed >= kFullListEvery) {
+    std::vector<v1::Job> all;
+    if (grpc::Status s = ListAll(token, &all); !s.ok()) return s;
+    view->live.clear();
+    view->history.clear();
+    for (auto it = all.rbegin(); it != all.rend(); ++it) {
+      if (IsLive(it->state())) {
+        view->live[it->job_id()] = *it;
+      } else if (view->history.size() < kShownJobs) {
+        view->history.push_back(*it);
+      }
+    }
+    view->listed = Clock::now();
+    return grpc::Status::OK;
   }
-  const std::size_t first = all.size() > 100 ? all.size() - 100 : 0;
-  for (std::size_t i = all.size(); i-- > first;) jobs_json.push_back(JobJson(all[i]));
+  std::map<std::string, v1::Job> live;
+  for (v1::JobState state : kLiveStates) {
+    grpc::ClientContext ctx;
+    ForJobs(ctx, token);
+    v1::ListJobsRequest lr;
+    lr.set_state(state);
+    lr.set_page_size(1000);
+    v1::ListJobsResponse out;
+    if (grpc::Status s = jobs->ListJobs(&ctx, lr, &out); !s.ok()) return s;
+    for (const v1::Job& j : out.jobs()) live[j.job_id()] = j;
+  }
+  for (const auto& [id, was] : view->live) {
+    if (live.contains(id)) continue;
+    // It left the live states between the two listings: it ended (or was changed meanwhile).
+    grpc::ClientContext ctx;
+    ForJobs(ctx, token);
+    v1::GetJobRequest gr;
+    gr.set_job_id(id);
+    v1::Job now;
+    if (grpc::Status s = jobs->GetJob(&ctx, gr, &now); !s.ok()) return s;
+    if (IsLive(now.state())) {
+      live[id] = now;
+    } else {
+      view->history.push_front(now);
+    }
+  }
+  while (view->history.size() > kShownJobs) view->history.pop_back();
+  view->live = std::move(live);
+  return grpc::Status::OK;
+}
+
+void HmiServer::Impl::Cell(const httplib::Request& req, httplib::Response& res) {
+  std::optional<HmiSession> session = Reader(req, res);
+  if (!session) return;
+  const std::string sid = SessionIdOf(req);
+  CellView view;
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    view = views[sid];
+  }
+  if (grpc::Status s = UpdateView(session->token, &view); !s.ok()) return SendError(res, s);
+  json jobs_json = json::array(), queue = json::array(), current = nullptr;
+  std::vector<const v1::Job*> shown;  // the live jobs and the history, newest first
+  for (const auto& [id, j] : view.live) shown.push_back(&j);
+  for (const v1::Job& j : view.history) shown.push_back(&j);
+  std::sort(shown.begin(), shown.end(), [](const v1::Job* a, const v1::Job* b) {
+    return a->created_unix_ms() != b->created_unix_ms()
+               ? a->created_unix_ms() > b->created_unix_ms()
+               : a->job_id() > b->job_id();
+  });
+  for (auto it = shown.rbegin(); it != shown.rend(); ++it) {  // oldest first
+    const v1::JobState st = (*it)->state();
+    if (st == v1::JOB_STATE_REGISTERED) queue.push_back(JobJson(**it));
+    if (IsLive(st) && st != v1::JOB_STATE_REGISTERED && st != v1::JOB_STATE_IN_DOUBT &&
+        current.is_null()) {
+      current = JobJson(**it);
+    }
+  }
+  for (std::size_t i = 0; i < shown.size() && i < kShownJobs; ++i) {
+    jobs_json.push_back(JobJson(*shown[i]));
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    if (sessions.contains(sid)) views[sid] = std::move(view);
+  }
   json bus = nullptr;
   if (motion != nullptr) {
     grpc::ClientContext ctx;
@@ -391,6 +500,8 @@ void HmiServer::Impl::Cancel(const httplib::Request& req, httplib::Response& res
       absl::StrCat("via inkcell-hmi from ", req.remote_addr, ": ", body->value("reason", "")));
   grpc::ClientContext ctx;
   ForJobs(ctx, session->token);
+  // The job, for the audit record of a refusal by the token check (which sees no request).
+  if (ValidateId("job_id", cr.job_id()).ok()) ctx.AddMetadata(rpc::kJobIdMetadata, cr.job_id());
   v1::Job job;
   if (grpc::Status s = jobs->CancelJob(&ctx, cr, &job); !s.ok()) return SendError(res, s);
   SendJson(res, 200, {{"job", JobJson(job)}});
@@ -412,9 +523,86 @@ void HmiServer::Impl::Resolve(const httplib::Request& req, httplib::Response& re
       absl::StrCat("via inkcell-hmi from ", req.remote_addr, ": ", body->value("note", "")));
   grpc::ClientContext ctx;
   ForJobs(ctx, session->token);
+  // The job, for the audit record of a refusal by the token check (which sees no request).
+  if (ValidateId("job_id", rr.job_id()).ok()) ctx.AddMetadata(rpc::kJobIdMetadata, rr.job_id());
   v1::Job job;
   if (grpc::Status s = jobs->ResolveInDoubt(&ctx, rr, &job); !s.ok()) return SendError(res, s);
   SendJson(res, 200, {{"job", JobJson(job)}});
+}
+
+void HmiServer::Impl::Audit(const httplib::Request& req, httplib::Response& res) {
+  std::optional<HmiSession> session = Reader(req, res);
+  if (!session) return;
+  grpc::ClientContext ctx;
+  ForJobs(ctx, session->token);
+  v1::ListAuditRequest ar;
+  ar.set_target(req.get_param_value("job"));
+  ar.set_page_size(50);
+  v1::ListAuditResponse out;
+  if (grpc::Status s = jobs->ListAudit(&ctx, ar, &out); !s.ok()) return SendError(res, s);
+  json records = json::array();
+  for (const v1::AuditRecord& a : out.records()) {
+    records.push_back({{"seq", a.seq()},
+                       {"at_ms", a.at_unix_ms()},
+                       {"identity", a.identity()},
+                       {"role", a.role()},
+                       {"peer", a.peer()},
+                       {"method", a.method()},
+                       {"target", a.target()},
+                       {"code", a.code()},
+                       {"message", a.message()}});
+  }
+  SendJson(res, 200, {{"records", records}});
+}
+
+void HmiServer::Impl::Recipes(const httplib::Request& req, httplib::Response& res) {
+  std::optional<HmiSession> session = Reader(req, res);
+  if (!session) return;
+  grpc::ClientContext ctx;
+  ForJobs(ctx, session->token);
+  v1::ListRecipesResponse out;
+  if (grpc::Status s = jobs->ListRecipes(&ctx, v1::ListRecipesRequest(), &out); !s.ok()) {
+    return SendError(res, s);
+  }
+  json recipes = json::array();
+  google::protobuf::util::JsonPrintOptions po;
+  po.preserve_proto_field_names = true;
+  po.always_print_primitive_fields = true;
+  for (const v1::Recipe& r : out.recipes()) {
+    std::string text;
+    if (!google::protobuf::util::MessageToJsonString(r, &text, po).ok()) continue;
+    recipes.push_back(json::parse(text, nullptr, false));
+  }
+  SendJson(res, 200, {{"recipes", recipes}});
+}
+
+// Admin: creates or replaces a stored recipe. The job service checks the role (admin), every
+// bound and the name, and records the call in its audit trail.
+void HmiServer::Impl::SaveRecipe(const httplib::Request& req, httplib::Response& res) {
+  std::optional<HmiSession> session = Writer(req, res);
+  if (!session) return;
+  std::optional<json> body = Body(req, res);
+  if (!body) return;
+  if (!body->contains("recipe") || !(*body)["recipe"].is_object()) {
+    return SendJson(res, 400, {{"error", "recipe: an object"}, {"code", "INVALID_ARGUMENT"}});
+  }
+  v1::CreateRecipeRequest cr;
+  google::protobuf::util::JsonParseOptions jo;
+  jo.ignore_unknown_fields = false;
+  if (auto st = google::protobuf::util::JsonStringToMessage((*body)["recipe"].dump(),
+                                                            cr.mutable_recipe(), jo);
+      !st.ok()) {
+    return SendJson(res, 400,
+                    {{"error", ClientText(absl::StrCat("recipe: ", st.message().as_string()))},
+                     {"code", "INVALID_ARGUMENT"}});
+  }
+  cr.mutable_recipe()->set_version(0);
+  cr.set_request_id("hmi-" + RandomHex(8));
+  grpc::ClientContext ctx;
+  ForJobs(ctx, session->token);
+  v1::Recipe out;
+  if (grpc::Status s = jobs->CreateRecipe(&ctx, cr, &out); !s.ok()) return SendError(res, s);
+  SendJson(res, 200, {{"recipe", {{"name", out.name()}, {"version", out.version()}}}});
 }
 
 void HmiServer::Impl::Routes() {
@@ -440,6 +628,7 @@ void HmiServer::Impl::Routes() {
     if (!Writer(q, r)) return;
     std::lock_guard<std::mutex> lock(mu);
     sessions.erase(SessionIdOf(q));
+    views.erase(SessionIdOf(q));
     SendJson(r, 200, json::object());
   });
   srv.Get("/api/session", [this](const httplib::Request& q, httplib::Response& r) {
@@ -452,6 +641,11 @@ void HmiServer::Impl::Routes() {
            [this](const httplib::Request& q, httplib::Response& r) { Cancel(q, r); });
   srv.Post("/api/resolve",
            [this](const httplib::Request& q, httplib::Response& r) { Resolve(q, r); });
+  srv.Get("/api/audit", [this](const httplib::Request& q, httplib::Response& r) { Audit(q, r); });
+  srv.Get("/api/recipes",
+          [this](const httplib::Request& q, httplib::Response& r) { Recipes(q, r); });
+  srv.Post("/api/recipe",
+           [this](const httplib::Request& q, httplib::Response& r) { SaveRecipe(q, r); });
 }
 
 HmiServer::HmiServer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}

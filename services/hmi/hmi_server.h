@@ -14,10 +14,16 @@
 //   POST /api/login {token}          → {csrf}; 401 when the job service refuses the token
 //   POST /api/logout
 //   GET  /api/session                → {csrf}
-//   GET  /api/cell                   → {current, queue[], jobs[], bus}
+//   GET  /api/cell                   → {current, queue[], jobs[], bus}: the live jobs listed by
+//        state each poll, a GetJob for each that ended, a full listing only every 60 s
+//   GET  /api/audit[?job=J]          → {records[]}: the newest 50 of the audit trail (ListAudit;
+//        operator, admin, plant)
+//   GET  /api/recipes                → {recipes[]}
+//   POST /api/recipe {recipe}        → {recipe: {name, version}} (CreateRecipe: admin only)
 //   GET  /api/job?id=J               → {job, events[]}
 //   GET  /api/image?id=J&kind=preview|overlay → image/png
-//   POST /api/cancel {job_id, reason}, /api/resolve {job_id, inked, note} → {job} or
+//   POST /api/cancel {job_id, reason}, /api/resolve {job_id, inked, note} → {job}; all POSTs
+//        answer
 //        {error, code} with 400/401/403/404/409 for INVALID_ARGUMENT, UNAUTHENTICATED,
 //        PERMISSION_DENIED, NOT_FOUND, FAILED_PRECONDITION
 #pragma once

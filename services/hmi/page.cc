@@ -42,6 +42,28 @@ absl::string_view PageHtml() {
       <table id="jobs"><thead><tr><th>Ball</th><th>State</th><th>Updated</th><th>Coverage</th>
         <th>Overflow</th><th>Reason</th></tr></thead><tbody></tbody></table>
     </section>
+    <section id="audit-section">
+      <h2>Audit trail <span class="hint">the newest 50 calls that change the cell, refused ones too</span></h2>
+      <div id="audit-error" role="alert"></div>
+      <table id="audit"><thead><tr><th>Time</th><th>Who</th><th>From</th><th>Call</th>
+        <th>Job / recipe</th><th>Result</th><th>Message</th></tr></thead><tbody></tbody></table>
+    </section>
+    <section id="recipes-section">
+      <h2>Recipes <span class="hint">saving one needs the admin role</span></h2>
+      <table id="recipes"><thead><tr><th>Name</th><th>Version</th><th>Radius, mm</th>
+        <th>Groove w × d, mm</th><th>Pen, mm</th><th>Ink speed, mm/s</th><th>Coverage ≥</th>
+        <th>Overflow ≤</th><th>Plan coverage ≥</th></tr></thead><tbody></tbody></table>
+      <div id="recipe-form">
+        <label>Start from <select id="recipe-base"></select></label>
+        <label>Name <input id="recipe-name" size="18" maxlength="64"></label>
+        <span id="recipe-fields"></span>
+        <button id="btn-save-recipe">Save recipe…</button>
+      </div>
+      <div id="recipe-confirm" hidden><span id="recipe-confirm-text"></span>
+        <button id="btn-recipe-confirm">Confirm</button><button id="btn-recipe-back">Back</button></div>
+      <div id="recipe-message" role="status"></div>
+      <div id="recipe-error" role="alert"></div>
+    </section>
     <section id="detail" hidden>
       <h2>Job <span id="detail-id"></span> – ball <span id="detail-ball"></span></h2>
       <div class="row"><span class="label">State</span><span id="detail-state"></span></div>
@@ -96,16 +118,28 @@ th, td { text-align: left; padding: 2px 6px; border-bottom: 1px solid #eceef1; v
 #confirm { background: #fff6d6; border: 1px solid #e0c060; padding: 4px 8px; margin: 4px 0; }
 .images { display: flex; gap: 12px; } figure { margin: 4px 0; } figure img { max-height: 220px; max-width: 600px; border: 1px solid #d0d4d9; }
 button { font-size: 14px; padding: 3px 10px; }
+.hint { font-weight: normal; font-size: 12px; color: #5b6570; margin-left: .6em; }
+#audit-section { max-height: 200px; overflow: auto; }
+.code-OK { color: #11733a; } .code-refused { color: #b3261e; font-weight: 600; }
+#recipe-form label { margin-right: .6em; white-space: nowrap; } #recipe-form input[type=number] { width: 5.5em; }
+#recipe-confirm { background: #fff6d6; border: 1px solid #e0c060; padding: 4px 8px; margin: 4px 0; }
+#audit-error, #recipe-error { color: #b3261e; } #recipe-message { color: #11733a; }
 )css";
 }
 
 absl::string_view PageJs() {
   return R"js('use strict';
-// The operator page: polls /api/cell every second and the selected job's details; actions go
+// The operator page: polls /api/cell every second (the server asks the job service only for the
+// live jobs), the selected job's details, and every third second the audit trail; actions go
 // through a confirmation step and carry the session's CSRF token.
 let csrf = '';
 let selected = '';
 let pending = null;  // the action waiting for confirmation
+let recipePending = null;
+let recipes = [];
+let polls = 0;
+const RECIPE_FIELDS = ['radius_min_mm', 'radius_max_mm', 'groove_width_mm', 'groove_depth_mm',
+  'pen_diameter_mm', 'ink_speed_mm_s', 'min_coverage', 'max_overflow', 'min_plan_coverage'];
 const $ = (id) => document.getElementById(id);
 const fmtTime = (ms) => ms ? new Date(ms).toLocaleTimeString() : '–';
 const pct = (v) => (100 * v).toFixed(1) + ' %';
@@ -142,7 +176,7 @@ async function login() {
 
 async function logout() {
   await api('/api/logout', {});
-  csrf = ''; selected = '';
+  csrf = ''; selected = ''; recipes = [];
   $('who').textContent = '';
   showLogin();
 }
@@ -253,6 +287,94 @@ async function act(path, body, done) {
     $('error').textContent = 'Refused (' + (r.data.code || r.status) + '): ' + (r.data.error || 'no answer');
   }
   await refresh();
+  await refreshAudit();
+}
+
+function renderAudit(d) {
+  const t = $('audit').tBodies[0];
+  t.replaceChildren();
+  for (const a of d.records) {
+    const tr = document.createElement('tr');
+    cell(tr, fmtTime(a.at_ms));
+    cell(tr, a.identity ? a.identity + ' (' + a.role + ')' : '–');
+    cell(tr, a.peer); cell(tr, a.method); cell(tr, a.target || '–');
+    cell(tr, a.code, a.code === 'OK' ? 'code-OK' : 'code-refused');
+    cell(tr, a.message);
+    t.appendChild(tr);
+  }
+}
+
+async function refreshAudit() {
+  const r = await api('/api/audit');
+  if (r.status === 200) { $('audit-error').textContent = ''; renderAudit(r.data); return; }
+  $('audit').tBodies[0].replaceChildren();
+  $('audit-error').textContent = 'Not shown (' + (r.data.code || r.status) + '): ' + (r.data.error || '');
+}
+
+const num = (v) => (v === undefined || v === null) ? '–' : String(v);
+
+function renderRecipes() {
+  const t = $('recipes').tBodies[0];
+  t.replaceChildren();
+  const base = $('recipe-base');
+  const chosen = base.value;
+  base.replaceChildren();
+  for (const r of recipes) {
+    const tr = document.createElement('tr');
+    tr.dataset.recipe = r.name;
+    cell(tr, r.name); cell(tr, r.version ? String(r.version) : 'built in');
+    cell(tr, num(r.radius_min_mm) + '–' + num(r.radius_max_mm));
+    cell(tr, num(r.groove_width_mm) + ' × ' + num(r.groove_depth_mm));
+    cell(tr, num(r.pen_diameter_mm)); cell(tr, num(r.ink_speed_mm_s));
+    cell(tr, pct(r.min_coverage)); cell(tr, pct(r.max_overflow));
+    cell(tr, r.min_plan_coverage === undefined ? '–' : pct(r.min_plan_coverage));
+    t.appendChild(tr);
+    const o = document.createElement('option');
+    o.value = r.name; o.textContent = r.name;
+    base.appendChild(o);
+  }
+  if (chosen) base.value = chosen;
+}
+
+function fillRecipeForm() {
+  const r = recipes.find((x) => x.name === $('recipe-base').value);
+  if (!r) return;
+  for (const f of RECIPE_FIELDS) $('recipe-' + f).value = r[f] === undefined ? '' : r[f];
+}
+
+async function refreshRecipes() {
+  const r = await api('/api/recipes');
+  if (r.status !== 200) return;
+  const first = recipes.length === 0;
+  recipes = r.data.recipes;
+  renderRecipes();
+  if (first) fillRecipeForm();
+}
+
+function askSaveRecipe() {
+  $('recipe-message').textContent = ''; $('recipe-error').textContent = '';
+  const recipe = {name: $('recipe-name').value.trim()};
+  for (const f of RECIPE_FIELDS) {
+    const v = $('recipe-' + f).value;
+    if (v === '') continue;
+    const x = Number(v);
+    if (!Number.isFinite(x)) { $('recipe-error').textContent = f + ': not a number'; return; }
+    recipe[f] = x;
+  }
+  if (!recipe.name) { $('recipe-error').textContent = 'Give the recipe a name.'; return; }
+  recipePending = async () => {
+    $('recipe-confirm').hidden = true; recipePending = null;
+    const r = await api('/api/recipe', {recipe});
+    if (r.status === 200) {
+      $('recipe-message').textContent = 'Saved: ' + r.data.recipe.name + ' version ' + r.data.recipe.version;
+    } else {
+      $('recipe-error').textContent = 'Refused (' + (r.data.code || r.status) + '): ' + (r.data.error || 'no answer');
+    }
+    await refreshRecipes();
+    await refreshAudit();
+  };
+  $('recipe-confirm-text').textContent = 'Save recipe ' + recipe.name + ' (new jobs naming it use these values)? ';
+  $('recipe-confirm').hidden = false;
 }
 
 async function refresh() {
@@ -261,6 +383,8 @@ async function refresh() {
   if (r.status === 401) { csrf = ''; showLogin(); return; }
   if (r.status === 200) renderCell(r.data);
   if (selected) await select(selected);
+  if (polls++ % 3 === 0) await refreshAudit();
+  if (recipes.length === 0) await refreshRecipes();
 }
 
 async function start() {
@@ -271,6 +395,18 @@ async function start() {
   $('btn-cancel-job').addEventListener('click', askCancel);
   $('btn-confirm').addEventListener('click', () => { if (pending) pending(); });
   $('btn-back').addEventListener('click', hideConfirm);
+  for (const f of RECIPE_FIELDS) {
+    const l = document.createElement('label');
+    l.textContent = f + ' ';
+    const i = document.createElement('input');
+    i.type = 'number'; i.step = 'any'; i.id = 'recipe-' + f;
+    l.appendChild(i);
+    $('recipe-fields').appendChild(l);
+  }
+  $('recipe-base').addEventListener('change', fillRecipeForm);
+  $('btn-save-recipe').addEventListener('click', askSaveRecipe);
+  $('btn-recipe-confirm').addEventListener('click', () => { if (recipePending) recipePending(); });
+  $('btn-recipe-back').addEventListener('click', () => { recipePending = null; $('recipe-confirm').hidden = true; });
   const r = await api('/api/session');
   if (r.status === 200) { csrf = r.data.csrf; showApp(); refresh(); } else { showLogin(); }
   setInterval(refresh, 1000);

@@ -2,8 +2,9 @@
 // headless): a simulated ball reaching PASSED is shown with its states, coverage and images; an
 // IN_DOUBT job is shown, the resolve action is refused for a token without the operator role
 // (the job service's PERMISSION_DENIED, shown in words) and accepted for the operator, whose
-// name then stands in the job's events; a POST without the CSRF token is refused. Screenshots
-// (1280 × 800) go to OUT_DIR.
+// name then stands in the job's events and in the audit view (with the MES's refused try); a
+// POST without the CSRF token is refused; saving a recipe without the admin role is refused,
+// shown and audited; MES may not see the audit trail. Screenshots (1280 × 800) go to OUT_DIR.
 //
 //   node hmi_browser_test.mjs FIXTURE WORKDIR CA SERVER.pem SERVER.key INKCELL-HMI OUT_DIR
 import { spawn } from 'node:child_process';
@@ -68,6 +69,9 @@ try {
   check(true, `refused without the operator role: ${await page.locator('#error').textContent()}`);
   await shot('03-resolve-refused-for-mes');
   check((await page.locator('#detail-state').textContent()) === 'IN_DOUBT', 'the job stays IN_DOUBT');
+  // MES may not read the audit trail: the page says so instead of showing it.
+  await page.locator('#audit-error').filter({ hasText: 'PERMISSION_DENIED' }).waitFor();
+  check(true, 'the audit trail is not shown to the MES role');
 
   // A POST without the CSRF token is refused, whoever sends it.
   const csrf = await page.evaluate(async (id) => (await fetch('/api/resolve', {
@@ -93,6 +97,34 @@ try {
   check(/not inked .* by shift-lead \(operator\) from .*via inkcell-hmi from 127\.0\.0\.1: checked by hand: no ink/.test(last),
         `the audit trail names who, from where and why: ${last}`);
   await shot('05-resolved-by-operator');
+
+  // The audit view: the operator's resolve, and the MES's refused one, with who and the result.
+  const auditRow = (method, code) => page.locator('#audit tbody tr')
+    .filter({ has: page.locator('td:nth-child(4)', { hasText: new RegExp(`^${method}$`) }) })
+    .filter({ has: page.locator('td:nth-child(6)', { hasText: new RegExp(`^${code}$`) }) });
+  await auditRow('ResolveInDoubt', 'OK').first().waitFor();
+  const resolved = await auditRow('ResolveInDoubt', 'OK').first().locator('td').allTextContents();
+  check(resolved[1] === 'shift-lead (operator)' && /IN_DOUBT → FAILED: the ball was not inked/.test(resolved[6]),
+        `the audit view shows the operator's resolve: ${resolved.join(' | ')}`);
+  const refusedRow = await auditRow('ResolveInDoubt', 'PERMISSION_DENIED').first().locator('td').allTextContents();
+  check(refusedRow[1] === 'mes-line-1 (mes)' && refusedRow[4] !== '–',
+        `... and the MES's refused one, with its job: ${refusedRow.join(' | ')}`);
+
+  // Recipes: the operator sees them; saving one needs the admin role, and the refusal is shown
+  // and recorded.
+  await page.locator('#recipes tbody tr[data-recipe="size5"]').waitFor();
+  await page.locator('#recipe-base').selectOption('size5');
+  await page.locator('#recipe-name').fill('size5-slow');
+  await page.locator('#recipe-ink_speed_mm_s').fill('60');
+  await page.locator('#btn-save-recipe').click();
+  await page.locator('#recipe-confirm').waitFor({ state: 'visible' });
+  await page.locator('#btn-recipe-confirm').click();
+  await page.locator('#recipe-error').filter({ hasText: 'PERMISSION_DENIED' }).waitFor();
+  check(true, `saving a recipe without the admin role is refused: ${await page.locator('#recipe-error').textContent()}`);
+  check(await page.locator('#recipes tbody tr[data-recipe="size5-slow"]').count() === 0, 'no recipe was stored');
+  await auditRow('CreateRecipe', 'PERMISSION_DENIED').first().waitFor({ timeout: 10_000 });
+  check(true, 'the refused recipe change is in the audit view');
+  await shot('06-audit-and-recipe-refused');
 
   // Meanwhile the ball went through the cell (seen with the operator's session).
   // Until the ball rests; anything but PASSED fails the test with the job's reason.
