@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <tuple>
 #include <vector>
 
@@ -85,6 +86,22 @@ PixelBox MappedBox(const Eigen::Matrix3d& H, const PixelBox& box, int pad) {
   return PixelBox{clampi(std::floor(x0)) - pad, clampi(std::floor(y0)) - pad,
                   clampi(std::ceil(x1 - x0)) + 2 * pad + 1,
                   clampi(std::ceil(y1 - y0)) + 2 * pad + 1};
+}
+
+// The after image's ball must be the before image's: the camera and the seat move little, so
+// its outline's radius stays within this share.
+constexpr double kMaxRadiusChange = 0.04;
+
+absl::Status CheckSameBall(const BallRegion& before, const BallRegion& after) {
+  const double change = std::abs(after.radius_px / before.radius_px - 1);
+  if (change > kMaxRadiusChange) {
+    return Refuse(
+        Refusal::kDifferentBall,
+        absl::StrFormat("the after image's ball is %.1f px in radius, the before "
+                        "image's %.1f px (%.1f %% apart, at most %.0f %% allowed)",
+                        after.radius_px, before.radius_px, 100 * change, 100 * kMaxRadiusChange));
+  }
+  return absl::OkStatus();
 }
 
 constexpr char kCoverageDefinition[] =
@@ -225,7 +242,26 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   lap("ball");
   const PixelBox ball_box{r.ball.box_x0, r.ball.box_y0, r.ball.box_width, r.ball.box_height};
   {
-    absl::StatusOr<Registration> reg = RegisterImages(gb, ga, o.registration);
+    // The motion of the ball, not of the backdrop (which may stay with the camera): fitted on
+    // each image's ball.
+    // The same ball is looked for at the before image's size (the seat and the camera move
+    // little): another circle of the scene cannot win the outline vote there.
+    BallOptions after_options = o.ball;
+    after_options.expected_radius_px = r.ball.radius_px;
+    after_options.radius_tolerance = std::min(o.ball.radius_tolerance, 2 * kMaxRadiusChange);
+    absl::StatusOr<BallRegion> after_ball = FindBall(after, after_options);
+    if (!after_ball.ok()) {
+      // Said of the after image, with its refusal code kept.
+      const absl::Status& st = after_ball.status();
+      std::optional<Refusal> why = RefusalOf(st);
+      if (!why) return st;
+      absl::string_view m = st.message();
+      m.remove_prefix(std::min(m.size(), m.find("): ") + 3));
+      return Refuse(*why, absl::StrCat("the after image: ", m));
+    }
+    INKCELL_RETURN_IF_ERROR(CheckSameBall(r.ball, *after_ball));
+    absl::StatusOr<Registration> reg =
+        RegisterImages(gb, ga, o.registration, {&r.ball.ball, &after_ball->ball});
     if (reg.status().code() == absl::StatusCode::kFailedPrecondition) {
       // No consistent motion between the images: another ball, or a scene that changed.
       return Refuse(Refusal::kNotRegistered, reg.status().message());

@@ -17,6 +17,7 @@
 
 #include "gtest/gtest.h"
 #include "services/inspection/core/image_io.h"
+#include "services/inspection/core/refusal.h"
 #include "sim/render/renderer.h"
 
 namespace inkcell::inspection {
@@ -396,13 +397,14 @@ TEST(InspectionTest, MismatchedSizesAndUnrelatedImagesAreRefused) {
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(r.status().message()).find("64 x 48"), std::string::npos);
-  // A ball against an image of something else: registration refuses, naming the residual.
+  // A ball against an image of something else: refused, the after image showing no ball.
   Photo noise = Before().image;
   for (std::size_t i = 0; i < noise.data.size(); ++i) noise.data[i] = (i * 7919) % 251;
   r = Inspect(Before().image, noise, InspectionOptions{});
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
-  EXPECT_NE(std::string(r.status().message()).find("registration"), std::string::npos);
+  EXPECT_EQ(RefusalOf(r.status()), Refusal::kBallNotFound) << r.status();
+  EXPECT_NE(std::string(r.status().message()).find("the after image"), std::string::npos);
 }
 
 }  // namespace

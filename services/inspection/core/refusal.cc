@@ -9,9 +9,10 @@ namespace inkcell::inspection {
 namespace {
 
 constexpr char kRefusalPayload[] = "type.inkcell.dev/inspection.Refusal";
-constexpr std::array<Refusal, 6> kAllRefusals = {
-    Refusal::kBallNotFound, Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
-    Refusal::kExposure,     Refusal::kTooBlurred,    Refusal::kNotRegistered};
+constexpr std::array<Refusal, 8> kAllRefusals = {
+    Refusal::kBallNotFound,  Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
+    Refusal::kExposure,      Refusal::kTooBlurred,    Refusal::kNotRegistered,
+    Refusal::kDifferentBall, Refusal::kLowContrast};
 
 }  // namespace
 
@@ -27,6 +28,10 @@ std::string RefusalCode(Refusal r) {
       return "exposure";
     case Refusal::kTooBlurred:
       return "too_blurred";
+    case Refusal::kDifferentBall:
+      return "different_ball";
+    case Refusal::kLowContrast:
+      return "low_contrast";
     case Refusal::kNotRegistered:
       return "not_registered";
   }

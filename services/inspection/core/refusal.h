@@ -22,10 +22,12 @@ enum class Refusal {
   kExposure,          ///< the ball is clipped or too dark in one of the images
   kTooBlurred,        ///< the outline is too soft for edges a groove width apart
   kNotRegistered,     ///< no consistent motion maps the after image onto the before image
+  kDifferentBall,     ///< the after image shows another ball (size, or panels that changed)
+  kLowContrast,       ///< the change from before to after cannot tell ink from groove
 };
 
 /// "ball_not_found", "ball_out_of_view", "too_little_overlap", "exposure", "too_blurred",
-/// "not_registered".
+/// "not_registered", "different_ball", "low_contrast".
 std::string RefusalCode(Refusal refusal);
 
 /// FAILED_PRECONDITION "refused (<code>): <why>" with the code as payload.

@@ -153,6 +153,8 @@ struct SparseFit {
 
 // Brightness above which a before pixel shows the ball, not the dark background.
 constexpr float kBallLevel = 0.1f;
+// With the balls' regions: the share of a ball's pixels left unclipped (see RegisterImages).
+constexpr double kClipQuantile = 0.85;
 
 // Refines H (before level pixels → after level pixels) by robust inverse-compositional
 // Gauss-Newton on a sparse set of before pixels: in each cell of a grid over the ball, the pixel
@@ -163,16 +165,26 @@ constexpr float kBallLevel = 0.1f;
 // offset fitted along with H; residuals are weighted by Huber (first iteration) then Tukey
 // weights scaled by the residuals' median absolute deviation, so changes the mask missed (ink,
 // highlights) do not pull the fit.
+// `region` (empty, or a CV_8U mask of this level): the ball's pixels, instead of the brightness
+// test.
 SparseFit RefineSparse(const cv::Mat& b, const cv::Mat& a, const Eigen::Matrix3d& H0,
-                       const cv::Mat& excluded, int shift, double gain,
+                       const cv::Mat& region, const cv::Mat& excluded, int shift, double gain,
                        const RegistrationOptions& o) {
   SparseFit fit;
   const int w = b.cols, h = b.rows, m = 2;  // margin: the gradient and the ball test
   auto candidate = [&](int x, int y) {
-    const float* r = b.ptr<float>(y);
-    if (!(r[x] > kBallLevel && r[x - m] > kBallLevel && r[x + m] > kBallLevel &&
-          b.at<float>(y - m, x) > kBallLevel && b.at<float>(y + m, x) > kBallLevel)) {
-      return false;
+    if (!region.empty()) {
+      if (region.at<std::uint8_t>(y, x) == 0 || region.at<std::uint8_t>(y - m, x) == 0 ||
+          region.at<std::uint8_t>(y + m, x) == 0 || region.at<std::uint8_t>(y, x - m) == 0 ||
+          region.at<std::uint8_t>(y, x + m) == 0) {
+        return false;
+      }
+    } else {
+      const float* r = b.ptr<float>(y);
+      if (!(r[x] > kBallLevel && r[x - m] > kBallLevel && r[x + m] > kBallLevel &&
+            b.at<float>(y - m, x) > kBallLevel && b.at<float>(y + m, x) > kBallLevel)) {
+        return false;
+      }
     }
     if (excluded.empty()) return true;
     // Coarse pixel i is fine pixel 2^shift · i.
@@ -312,8 +324,13 @@ SparseFit RefineSparse(const cv::Mat& b, const cv::Mat& a, const Eigen::Matrix3d
     if (moved < 0.005) break;
   }
   if (!H.allFinite()) return fit;
-  // Plausibility: the refinement corrects ECC's estimate by a few pixels at most.
-  for (const auto& [x, y] : {std::pair{0, 0}, {w - 1, 0}, {0, h - 1}, {w - 1, h - 1}}) {
+  // Plausibility: the refinement corrects ECC's estimate by a few pixels at most (where it
+  // fitted: the region's box, else the image).
+  const cv::Rect fitted = region.empty() ? cv::Rect(0, 0, w, h) : cv::boundingRect(region);
+  for (const auto& [x, y] : {std::pair{fitted.x, fitted.y},
+                             {fitted.br().x - 1, fitted.y},
+                             {fitted.x, fitted.br().y - 1},
+                             {fitted.br().x - 1, fitted.br().y - 1}}) {
     const Eigen::Vector3d p(x, y, 1), q1 = H * p, q0 = H0 * p;
     if (!((q1.hnormalized() - q0.hnormalized()).norm() < 8)) return fit;
   }
@@ -390,7 +407,8 @@ absl::Status RegistrationOptions::Validate() const {
 }
 
 absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyImage& after,
-                                            const RegistrationOptions& o) {
+                                            const RegistrationOptions& o,
+                                            const RegistrationRegions& regions) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   if (before.width < 8 || before.height < 8 ||
       before.data.size() != static_cast<std::size_t>(before.width) * before.height) {
@@ -402,11 +420,63 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
                                                    after.height, ", before image is ", before.width,
                                                    " x ", before.height, ": sizes must match"));
   }
+  for (const Mask* m : {regions.before, regions.after}) {
+    if (m != nullptr && (m->width != before.width || m->height != before.height ||
+                         m->data.size() != before.data.size())) {
+      return absl::InvalidArgumentError(absl::StrCat("registration region is ", m->width, " x ",
+                                                     m->height, ", images are ", before.width,
+                                                     " x ", before.height));
+    }
+  }
   Registration r;
   if (!o.enabled) return r;
 
-  // Pyramids: level 0 is full resolution.
-  std::vector<cv::Mat> pb{View(before)}, pa{View(after)};
+  // Pyramids: level 0 is full resolution. With the balls' regions, each image outside its ball
+  // (grown by a margin that keeps the outline) is the median of the backdrop just around it: the
+  // backdrop's texture is gone and each outline stays where its ball is.
+  auto margin_of = [](const Mask& m) {
+    const double r = std::sqrt(static_cast<double>(CountSet(m)) / std::numbers::pi);
+    return std::max(2, static_cast<int>(std::lround(0.03 * r)));
+  };
+  auto filled = [&](const GreyImage& g, const Mask* m) {
+    if (m == nullptr) return View(g);
+    const int k = margin_of(*m);
+    const cv::Mat mv(g.height, g.width, CV_8U, const_cast<std::uint8_t*>(m->data.data()));
+    cv::Mat keep, ring;
+    cv::dilate(mv, keep,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * k + 1, 2 * k + 1)));
+    cv::dilate(mv, ring,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(4 * k + 1, 4 * k + 1)));
+    std::vector<float> around;
+    for (std::size_t i = 0; i < g.data.size(); i += 3) {
+      if (ring.data[i] && !keep.data[i]) around.push_back(g.data[i]);
+    }
+    float fill = 0;
+    if (!around.empty()) {
+      std::nth_element(around.begin(), around.begin() + around.size() / 2, around.end());
+      fill = around[around.size() / 2];
+    }
+    // The ball's brightest pixels are clipped to its kClipQuantile level: an ink brighter than
+    // the panels (white) would invert the grooves' contrast, which pulls the correlation; clipped
+    // it only hides them, as a dark ink does.
+    std::vector<float> on_ball;
+    for (std::size_t i = 0; i < g.data.size(); i += 3) {
+      if (m->data[i]) on_ball.push_back(g.data[i]);
+    }
+    float clip = 1e30f;
+    if (!on_ball.empty()) {
+      auto at = on_ball.begin() + static_cast<std::ptrdiff_t>(kClipQuantile * (on_ball.size() - 1));
+      std::nth_element(on_ball.begin(), at, on_ball.end());
+      clip = *at;
+    }
+    cv::Mat out(g.height, g.width, CV_32F);
+    float* q = out.ptr<float>(0);
+    for (std::size_t i = 0; i < g.data.size(); ++i) {
+      q[i] = keep.data[i] ? std::min(g.data[i], clip) : fill;
+    }
+    return out;
+  };
+  std::vector<cv::Mat> pb{filled(before, regions.before)}, pa{filled(after, regions.after)};
   while (pb.back().cols > o.coarse_width_px && pb.back().rows > 16) {
     cv::Mat nb, na;
     cv::pyrDown(pb.back(), nb);
@@ -415,6 +485,27 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     pa.push_back(na);
   }
   const int top = static_cast<int>(pb.size()) - 1;
+  // The before region at every level (the refinement's pixels): a coarse pixel is in it when all it
+  // averages is (pyrDown of the 0/1 mask, kept where ≥ 0.99).
+  std::vector<cv::Mat> masks;
+  if (regions.before != nullptr) {
+    // The ball less the margin (its edge pixels mix in the backdrop).
+    const int k = margin_of(*regions.before);
+    cv::Mat inner;
+    cv::erode(cv::Mat(before.height, before.width, CV_8U,
+                      const_cast<std::uint8_t*>(regions.before->data.data())),
+              inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * k + 1, 2 * k + 1)));
+    cv::Mat level;
+    inner.convertTo(level, CV_32F);  // 0/1
+    for (int l = 0; l <= top; ++l) {
+      if (l > 0) {
+        cv::Mat next;
+        cv::pyrDown(level, next, pb[l].size());
+        level = next;
+      }
+      masks.push_back(level >= 0.99f);
+    }
+  }
   int finest = 0;
   while (finest < top && pb[finest].cols > o.finest_width_px) ++finest;
   // High-passed copies of the levels ECC uses (the phase correlation and the change mask below
@@ -488,7 +579,9 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
       const float* b = pb[l].ptr<float>(y);
       const float* a = aw.ptr<float>(y);
       for (int x = 0; x < aw.cols; x += 2) {
-        if (b[x] > kBallLevel && a[x] > 0) q.push_back(a[x] / b[x]);
+        const bool on_ball =
+            masks.empty() ? b[x] > kBallLevel : masks[l].at<std::uint8_t>(y, x) != 0;
+        if (on_ball && b[x] > 1e-3f && a[x] > 0) q.push_back(a[x] / b[x]);
       }
     }
     float gain = 1;
@@ -500,11 +593,13 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     // does not brighten with the ball, which would look like a change of scale.
     const cv::Mat box3 = cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3));
     cv::Mat ball;
-    cv::erode(pb[l] > kBallLevel, ball, box3);
+    cv::erode(masks.empty() ? pb[l] > kBallLevel : masks[l], ball, box3);
     cv::Mat excluded = ball == 0;
     if (o.mask_changes) {
-      // Only on the ball (the background carries no ink, and its noise is not a change).
-      cv::Mat changed = (aw < 0.75f * gain * pb[l]) & (pb[l] > kBallLevel) & (aw > 0.0f);
+      // Only on the ball (the background carries no ink, and its noise is not a change). Ink
+      // of any colour: much darker or much brighter than the gain predicts.
+      cv::Mat changed =
+          ((aw < 0.75f * gain * pb[l]) | (aw > 1.33f * gain * pb[l])) & (ball != 0) & (aw > 0.0f);
       cv::dilate(changed, changed, box3);
       r.masked_px = cv::countNonZero(changed);
       excluded |= changed;
@@ -513,7 +608,8 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     for (int k = finest - 1; k >= refine_to; --k) {
       const double f = std::pow(2.0, k);
       const SparseFit fit =
-          RefineSparse(pb[k], pa[k], ScaleH(run.H, 1 / f), excluded, finest - k, gain, o);
+          RefineSparse(pb[k], pa[k], ScaleH(run.H, 1 / f), masks.empty() ? cv::Mat() : masks[k],
+                       excluded, finest - k, gain, o);
       if (!fit.ok) break;
       run.H = ScaleH(fit.H, f);
       run.correlation = fit.correlation;

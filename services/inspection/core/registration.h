@@ -75,11 +75,22 @@ struct Registration {
                             ///< or failed, and the homography is ECC's)
 };
 
+/// Where the ball is in each image (each mask in its own image; either may be null): the motion
+/// is fitted on the ball alone. A backdrop that stays with the camera while the ball moves (a
+/// textured cloth, a gradient) would otherwise pull the estimate towards no motion. Outside its
+/// region each image is taken as its region's mean; the refinement fits only before pixels of
+/// `before`'s region. Without regions the ball is what is brighter than a dark background.
+struct RegistrationRegions {
+  const Mask* before = nullptr;
+  const Mask* after = nullptr;
+};
+
 /// Registers `after` onto `before` (same size). INVALID_ARGUMENT for mismatched or empty
-/// images; FAILED_PRECONDITION naming the residual when no start converges to a correlation
-/// ≥ min_correlation with a plausible scale.
+/// images (or a region of another size); FAILED_PRECONDITION naming the residual when no start
+/// converges to a correlation ≥ min_correlation with a plausible scale.
 absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyImage& after,
-                                            const RegistrationOptions& options);
+                                            const RegistrationOptions& options,
+                                            const RegistrationRegions& regions = {});
 
 /// The after image resampled (bilinear) into the before image's pixel grid. `valid` (optional)
 /// receives the pixels whose source lies inside the after image. With `box` (optional) only the
