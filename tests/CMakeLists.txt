@@ -188,7 +188,8 @@ if(INKCELL_BUILD_TESTS)
 endif()
 
 # The soak (issue 19): balls through the whole cell with seeded faults, under retention; the
-# default run is 6 balls (INKCELL_SOAK_BALLS), tools/soak.sh runs the long one.
+# default run is 16 balls (INKCELL_SOAK_BALLS), every fault kind once; tools/soak.sh runs the
+# long one.
 inkcell_test(NAME soak_test SOURCES soak_test.cc
   LIBS inkcell_cell inkcell_sim inkcell_common gRPC::grpc++ nlohmann_json::nlohmann_json
   TIMEOUT 240 LABELS e2e COST 40)

@@ -1,18 +1,28 @@
 // A soak of the whole cell (issue 19): balls through the five daemons as processes, the bus on
 // virtual time inside the motion service, under a tight retention policy in every daemon, with
-// seeded faults sprinkled in: kill -9 of the job service (restarted, the client re-sends its
-// CreateJobs), a job cancelled while queued, and the executions the simulated drives break off
-// (IN_DOUBT, resolved by an operator). Checked at the end:
-//   - every ball is accounted for exactly once: one job per ball, each in a terminal state, no
-//     job with more than one execute operation in the motion service's records;
-//   - the artifacts of every REJECTED, FAILED or IN_DOUBT job are held (DIR/.holds/NAME) while
-//     it waits, the operator's ReleaseArtifacts removes the holds (the last such job keeps its);
-//   - disk bounded: after a janitor period each kind holds at most its policy's count plus what
-//     is held;
-//   - memory: each daemon's RSS (VmRSS) and open descriptors sampled and printed; with 300 balls
-//     or more, every daemon's peak over the last fifth of the run (the job service, restarted,
-//     aside) is within 10 % (+ 8 MiB) of its peak over balls 100-199.
-// The default (ctest) run is INKCELL_SOAK_BALLS=6; tools/soak.sh runs the long one.
+// seeded faults sprinkled in:
+//   - kill -9 of the job service (restarted; the client re-sends its CreateJobs) every ~500 balls;
+//   - kill -9 of a stage service — scan, planning, inspection — restarted on its address;
+//   - a drive fault and a dropped-frame burst during an execution: the motion service is killed
+//     and started again with the simulator's --sim-faults (drive-fault:AXIS@N, drop:FRAMES@N),
+//     which fire once at that LRW of its life;
+//   - a job cancelled while queued every ~97 balls; IN_DOUBT jobs resolved by an operator, and
+//     the artifacts of REJECTED, FAILED and IN_DOUBT jobs released (the last ones keep theirs).
+// Every ball still goes through every stage over gRPC. The camera renders each ball's after view
+// from its own recorded feedback, at 648 x 486 (INKCELL_SOAK_CAMERA_WIDTH), and reuses the
+// before view of a scan it has seen (SimCameraOptions::reuse_before_views), so most of the soak's
+// wall time is the services' own.
+// Checked at the end, and printed as tables:
+//   - every ball accounted for exactly once: one job per ball, each in a terminal state, every
+//     IN_DOUBT with a reason; no ball inked twice (at most one execute operation per job in the
+//     motion service's ledger);
+//   - disk bounded by the retention policy: after a janitor period each kind holds at most its
+//     count and its bytes plus what is held;
+//   - memory and descriptors: each daemon's VmRSS and open fds (/proc/PID) sampled; for every
+//     daemon life of 300 balls or more, its peak RSS over the last fifth of the life is within
+//     10 % of its peak over balls 100-199 of the life, and its fds within 2 of theirs.
+// The default (ctest) run is INKCELL_SOAK_BALLS=16 (every fault kind once); tools/soak.sh runs
+// the long one.
 #include <unistd.h>
 
 #include <algorithm>
@@ -31,6 +41,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "common/cloud_io.h"
 #include "common/file_util.h"
 #include "grpcpp/grpcpp.h"
@@ -79,32 +90,48 @@ long RssKiB(int pid) {
   return 0;
 }
 
+int OpenFds(int pid) {
+  std::error_code ec;
+  int n = 0;
+  for (const auto& f : fs::directory_iterator(absl::StrCat("/proc/", pid, "/fd"), ec)) {
+    (void)f;
+    ++n;
+  }
+  return n;
+}
+
 struct KindUse {
   int artifacts = 0, holds = 0;
-  std::uintmax_t bytes = 0;
+  std::uintmax_t bytes = 0, held_bytes = 0;  // all, and of the held artifacts
 };
 
 // The artifacts (entries not starting with '.') of one kind's directory, their bytes, its holds.
 KindUse UseOf(const fs::path& dir) {
   KindUse u;
   std::error_code ec;
-  std::set<std::string> stems;
+  std::set<std::string> held;
+  for (const auto& e : fs::directory_iterator(dir / ".holds", ec)) {
+    held.insert(e.path().filename().string());
+  }
+  u.holds = static_cast<int>(held.size());
+  std::map<std::string, std::uintmax_t> bytes_of;  // artifact (stem) → bytes
   for (const auto& e : fs::directory_iterator(dir, ec)) {
     const std::string n = e.path().filename().string();
     if (n.empty() || n[0] == '.') continue;
-    stems.insert(e.is_directory() ? n : n.substr(0, n.find('.')));
+    const std::string stem = e.is_directory() ? n : n.substr(0, n.find('.'));
+    std::uintmax_t& b = bytes_of[stem];
     if (e.is_directory()) {
       for (const auto& f : fs::recursive_directory_iterator(e.path(), ec)) {
-        if (f.is_regular_file()) u.bytes += f.file_size();
+        if (f.is_regular_file()) b += f.file_size();
       }
     } else if (e.is_regular_file()) {
-      u.bytes += e.file_size();
+      b += e.file_size();
     }
   }
-  u.artifacts = static_cast<int>(stems.size());
-  for (const auto& e : fs::directory_iterator(dir / ".holds", ec)) {
-    (void)e;
-    ++u.holds;
+  u.artifacts = static_cast<int>(bytes_of.size());
+  for (const auto& [stem, b] : bytes_of) {
+    u.bytes += b;
+    if (held.count(stem) != 0) u.held_bytes += b;
   }
   return u;
 }
@@ -115,10 +142,63 @@ std::string SelfDirOfSoak() {
   return ec ? std::string(".") : exe.parent_path().string();
 }
 
+// One daemon process's life: its RSS and fds sampled, by balls done.
+struct SoakLife {
+  std::string daemon;
+  int pid = 0, from_ball = 0, to_ball = 0;
+  std::vector<std::pair<int, long>> rss;  // (balls done, KiB)
+  std::vector<std::pair<int, int>> fds;   // (balls done, open fds)
+};
+
+// Peak of the samples whose ball lies in [from, to).
+template <typename T>
+T PeakIn(const std::vector<std::pair<int, T>>& s, int from, int to) {
+  T peak = 0;
+  for (const auto& [ball, v] : s) {
+    if (ball >= from && ball < to) peak = std::max(peak, v);
+  }
+  return peak;
+}
+
+// The faults, by the count of balls finished at which each fires.
+struct SoakFault {
+  int at = 0;
+  std::string kind;  // "jobd", "inkcell-scand", ..., "drive-fault", "drop-burst"
+};
+
+std::vector<SoakFault> SoakFaults(int balls, std::mt19937& rng) {
+  std::vector<SoakFault> f;
+  auto jitter = [&](int span) { return span <= 0 ? 0 : static_cast<int>(rng() % span); };
+  if (balls < 250) {
+    // The short run: each kind once, spread over the run.
+    const std::vector<std::string> kinds = {"inkcell-scand", "drive-fault", "inkcell-pland",
+                                            "jobd",          "drop-burst",  "inkcell-inspectd"};
+    const int step = std::max(1, balls / static_cast<int>(kinds.size() + 1));
+    for (std::size_t k = 0; k < kinds.size(); ++k) {
+      f.push_back({static_cast<int>(k + 1) * step + jitter(2), kinds[k]});
+    }
+  } else {
+    // The long run: the job service every ~500 balls, each other stage every ~1000, a drive fault
+    // and a dropped-frame burst every ~1500 (each restarting the motion service). Few enough that
+    // every daemon has lives of hundreds of balls for the memory check.
+    for (int k = 250 + jitter(250); k < balls; k += 500) f.push_back({k, "jobd"});
+    for (const char* stage : {"inkcell-scand", "inkcell-pland", "inkcell-inspectd"}) {
+      for (int k = 100 + jitter(800); k < balls; k += 1000) f.push_back({k, stage});
+    }
+    for (int k = 100 + jitter(600); k < balls; k += 1500) {
+      f.push_back({k, "drive-fault"});
+      if (k + 750 < balls) f.push_back({k + 750, "drop-burst"});
+    }
+  }
+  std::sort(f.begin(), f.end(), [](const SoakFault& a, const SoakFault& b) { return a.at < b.at; });
+  return f;
+}
+
 TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
-  const int balls = SoakEnvInt("INKCELL_SOAK_BALLS", 6);
+  const int balls = SoakEnvInt("INKCELL_SOAK_BALLS", 16);
   const int seed = SoakEnvInt("INKCELL_SOAK_SEED", 1);
-  const int sample_every = std::max(1, balls / 50);
+  const int progress_every = std::max(1, balls / 50);
+  const int probe_every = std::clamp(balls / 100, 1, 10);  // memory samples
   const fs::path work = fs::path(::testing::TempDir()) / absl::StrCat("inkcell-soak-", ::getpid());
   fs::remove_all(work);
   fs::create_directories(work / "balls");
@@ -150,8 +230,17 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   o.bus = "in-memory";
   o.ink_speed_mm_s = 300;
   o.camera_wait_s = 30;
-  const std::string last = absl::StrCat("last=", kSoakKeepLast, ",lease_hours=0");
-  const std::vector<std::string> common = {"--retention-period=10", "--min-free-bytes=0"};
+  // Per kind: the last 4, and at most these bytes (a little above 4 of the largest seen).
+  const std::map<std::string, std::uintmax_t> cap_mib = {{"scans", 8},       {"uploads", 8},
+                                                         {"plans", 8},       {"trajectories", 16},
+                                                         {"executions", 40}, {"images", 32}};
+  auto policy = [&](const std::string& kind) {
+    return absl::StrCat(kind, ":last=", kSoakKeepLast, ",bytes=", cap_mib.at(kind),
+                        "M,lease_hours=0");
+  };
+  const int janitor_s = 10;  // the janitors' period (the least they take), s
+  const std::vector<std::string> common = {absl::StrCat("--retention-period=", janitor_s),
+                                           "--min-free-bytes=0"};
   auto with = [&](std::vector<std::string> v) {
     v.insert(v.end(), common.begin(), common.end());
     return v;
@@ -167,13 +256,13 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
     absl::StrAppend(&hold_dirs, hold_dirs.empty() ? "" : ",", k, "=", d.string());
   }
   o.extra_args = {
-      {"inkcell-scand", with({absl::StrCat("--retention=scans:", last, ";uploads:", last)})},
-      {"inkcell-pland", with({absl::StrCat("--retention=plans:", last)})},
+      {"inkcell-scand",
+       with({absl::StrCat("--retention=", policy("scans"), ";", policy("uploads"))})},
+      {"inkcell-pland", with({"--retention=" + policy("plans")})},
       {"inkcell-motiond-sim",
-       with({absl::StrCat("--retention=trajectories:", last, ";executions:", last)})},
+       with({absl::StrCat("--retention=", policy("trajectories"), ";", policy("executions"))})},
       {"inkcell-inspectd", {"--min-free-bytes=0"}},
-      {"inkcell-jobd",
-       with({absl::StrCat("--retention=images:", last), "--hold-dirs=" + hold_dirs})}};
+      {"inkcell-jobd", with({"--retention=" + policy("images"), "--hold-dirs=" + hold_dirs})}};
   const auto t0 = SoakClock::now();
   absl::StatusOr<std::unique_ptr<SimulatedCell>> started = SimulatedCell::Start(o);
   ASSERT_TRUE(started.ok()) << started.status();
@@ -184,15 +273,19 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   SimCameraOptions co;
   co.dir = cell->camera_dir();
   co.motion_data_dir = (data / "motion").string();
+  co.poll_s = 0.05;
+  co.reuse_before_views = true;
+  co.width = SoakEnvInt("INKCELL_SOAK_CAMERA_WIDTH", 648);
+  co.height = co.width * 3 / 4;
   SimCamera camera(job_channel(), co);
   camera.Start();
   auto stub = v1::JobService::NewStub(job_channel());
 
-  // Seeded faults: where the job service is killed, which ball is cancelled while queued.
+  // Seeded: the faults, the balls cancelled while queued, the faults' axes and frames.
   std::mt19937 rng(static_cast<unsigned>(seed));
-  std::set<int> kills;
-  for (int k = 250 + static_cast<int>(rng() % 250); k < balls; k += 500) kills.insert(k);
-  if (balls < 250) kills.insert(balls / 2);
+  const std::vector<SoakFault> faults = SoakFaults(balls, rng);
+  std::size_t next_fault = 0;
+  std::map<std::string, int> fired;  // kind → times
   std::set<int> cancels;
   for (int c = 1 + static_cast<int>(rng() % 97); c < balls; c += 97) cancels.insert(c);
   if (balls < 97) cancels.insert(balls - 2);
@@ -202,11 +295,13 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   };
   std::map<int, std::string> job_of;  // ball → job id
   std::map<int, v1::Job> finished;    // ball → its last state
-  // Peak RSS per daemon over balls 100-199 and over the last fifth of the run: a daemon's RSS
-  // moves with the ball in hand (a trajectory's size), a leak moves the peaks.
-  std::map<std::string, long> rss_early_peak, rss_late_peak;
+  std::map<int, std::string> in_doubt_reason;
+  std::vector<SoakLife> lives;
+  std::map<std::string, std::size_t> life_of;  // daemon → index in lives of its running process
+  std::map<std::string, std::uintmax_t> peak_bytes;  // kind → most bytes seen during the run
   std::vector<int> outstanding;
-  int next = 0, released = 0, held_checked = 0, restarts = 0;
+  std::vector<std::pair<int, int>> fault_windows;  // [first, last) ball a fault may spoil
+  int next = 0, released = 0, held_checked = 0;
   std::map<std::string, int> by_state;
   auto create = [&](int i) -> bool {
     v1::CreateJobRequest req;
@@ -225,34 +320,114 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
     job_of[i] = resp.job().job_id();
     return true;
   };
-  auto sample = [&](int done) {
-    std::string line = absl::StrCat("[", done, "/", balls, " balls, ",
-                                    static_cast<int>(SoakSince(t0)), " s] RSS MiB:");
+  auto probe = [&](int done) {
     for (const auto& [name, pid] : cell->daemon_pids()) {
-      const long kib = RssKiB(pid);
-      if (name != "inkcell-jobd" && done >= 100 && done < 200) {
-        rss_early_peak[name] = std::max(rss_early_peak[name], kib);
+      auto it = life_of.find(name);
+      if (it == life_of.end() || lives[it->second].pid != pid) {
+        life_of[name] = lives.size();
+        lives.push_back({name, pid, done, done, {}, {}});
       }
-      if (name != "inkcell-jobd" && done >= balls - balls / 5) {
-        rss_late_peak[name] = std::max(rss_late_peak[name], kib);
+      SoakLife& l = lives[life_of[name]];
+      l.to_ball = done;
+      l.rss.push_back({done, RssKiB(pid)});
+      l.fds.push_back({done, OpenFds(pid)});
+    }
+    for (const auto& [k, d] : kind_dirs) peak_bytes[k] = std::max(peak_bytes[k], UseOf(d).bytes);
+  };
+  // The disk and memory tables; with `final` their checks too (mid-run the janitor may lag).
+  auto tables = [&](bool final) {
+    std::printf("\n%-13s %9s %9s %9s %9s %9s %6s\n", "disk", "artifacts", "held", "MiB", "held MiB",
+                "cap MiB", "check");
+    for (const auto& [k, d] : kind_dirs) {
+      const KindUse u = UseOf(d);
+      const std::uintmax_t cap = cap_mib.at(k) << 20;
+      const bool ok = u.artifacts - u.holds <= kSoakKeepLast && u.bytes - u.held_bytes <= cap;
+      std::printf("%-13s %9d %9d %9.1f %9.1f %9ju %6s  (at most %.1f MiB during the run)\n",
+                  k.c_str(), u.artifacts, u.holds, u.bytes / 1048576.0, u.held_bytes / 1048576.0,
+                  cap_mib.at(k), ok ? "ok" : "FAILED", peak_bytes[k] / 1048576.0);
+      if (final) {
+        EXPECT_LE(u.artifacts, kSoakKeepLast + u.holds)
+            << k << ": " << u.artifacts << " artifacts, " << u.holds << " held";
+        EXPECT_LE(u.bytes - u.held_bytes, cap) << k << ": bytes beyond the policy";
       }
-      std::error_code fec;
-      int fds = 0;
-      for (const auto& f : fs::directory_iterator(absl::StrCat("/proc/", pid, "/fd"), fec)) {
-        (void)f;
-        ++fds;
+    }
+
+    // Memory: per daemon life, peaks over balls 100-199 of it against its last fifth.
+    std::printf("\n%-18s %7s %11s %11s %11s %8s %9s %6s\n", "memory", "pid", "balls", "RSS@100-199",
+                "RSS last 5th", "change", "fds", "check");
+    for (const SoakLife& l : lives) {
+      const int span = l.to_ball - l.from_ball;
+      const long early = PeakIn(l.rss, l.from_ball + 100, l.from_ball + 200);
+      const long late = PeakIn(l.rss, l.to_ball - span / 5, l.to_ball + 1);
+      const int fds_early = PeakIn(l.fds, l.from_ball + 100, l.from_ball + 200);
+      const int fds_late = PeakIn(l.fds, l.to_ball - span / 5, l.to_ball + 1);
+      const bool judged = span >= 300 && early > 0;
+      const bool ok = !judged || (late <= early + early / 10 && fds_late <= fds_early + 2);
+      std::printf("%-18s %7d %5d-%-5d %8ld KiB %8ld KiB %7.1f%% %4d→%-4d %6s\n", l.daemon.c_str(),
+                  l.pid, l.from_ball, l.to_ball, early, late,
+                  early > 0 ? 100.0 * (late - early) / early : 0.0, fds_early, fds_late,
+                  !judged ? "short"
+                  : ok    ? "ok"
+                          : "FAILED");
+      if (judged && final) {
+        EXPECT_LE(late, early + early / 10)
+            << l.daemon << " (pid " << l.pid << ") RSS grew from a peak of " << early
+            << " KiB over balls 100-199 of its life to " << late;
+        EXPECT_LE(fds_late, fds_early + 2) << l.daemon << " (pid " << l.pid << ") open fds grew";
       }
-      absl::StrAppend(&line, " ", name.substr(8), "=", kib / 1024, "/", fds, "fd");
+    }
+    std::fflush(stdout);
+  };
+  auto progress = [&](int done) {
+    std::string line = absl::StrCat("[", done, "/", balls, " balls, ",
+                                    static_cast<int>(SoakSince(t0)), " s] RSS MiB/fds:");
+    for (const auto& [name, pid] : cell->daemon_pids()) {
+      absl::StrAppend(&line, " ", name.substr(8), "=", RssKiB(pid) / 1024, "/", OpenFds(pid));
     }
     absl::StrAppend(&line, " | held MiB:");
     for (const auto& [k, d] : kind_dirs) {
       const KindUse u = UseOf(d);
       absl::StrAppend(&line, " ", k, "=", u.bytes >> 20, "(", u.artifacts, ")");
     }
-    std::printf("%s\n", line.c_str());
+    std::string states;
+    for (const auto& [s, n] : by_state) absl::StrAppend(&states, " ", s, "=", n);
+    std::printf("%s |%s\n", line.c_str(), states.c_str());
     std::fflush(stdout);
   };
+  auto restart_job_service = [&] {
+    cell->KillJobService();
+    EXPECT_TRUE(cell->RestartJobService().ok());
+    stub = v1::JobService::NewStub(job_channel());
+    camera.SetJobService(job_channel());
+    for (int i : outstanding) EXPECT_TRUE(create(i)) << "re-sent ball " << i;
+  };
+  auto fire = [&](const SoakFault& f, int done) {
+    std::string what;
+    absl::Status s;
+    if (f.kind == "jobd") {
+      restart_job_service();
+      what = "job service killed (-9) and restarted";
+    } else if (f.kind == "drive-fault" || f.kind == "drop-burst") {
+      // Early in the next execution's inking (a ball's run is 10 000-30 000 LRWs).
+      const int at = 2000 + static_cast<int>(rng() % 6000);
+      const std::string spec =
+          f.kind == "drive-fault"
+              ? absl::StrCat("drive-fault:", 1 + static_cast<int>(rng() % 7), "@", at)
+              : absl::StrCat("drop:", 2 + static_cast<int>(rng() % 5), "@", at);
+      s = cell->RestartStage("inkcell-motiond", {"--sim-faults=" + spec});
+      what = absl::StrCat("motion service killed (-9) and restarted with --sim-faults=", spec);
+    } else {
+      s = cell->RestartStage(f.kind);
+      what = absl::StrCat(f.kind, " killed (-9) and restarted on its address");
+    }
+    EXPECT_TRUE(s.ok()) << f.kind << ": " << s;
+    ++fired[f.kind];
+    // The balls a fault may spoil: those in the cell, and the next few while a stage comes back.
+    fault_windows.push_back({outstanding.empty() ? next : outstanding.front(), next + 6});
+    std::printf("fault after %d balls: %s\n", done, what.c_str());
+  };
 
+  probe(0);
   while (static_cast<int>(finished.size()) < balls && SoakSince(t0) < 40.0 * balls + 120) {
     // Keep three jobs in the cell: one at the robot, the next planned, one queued.
     while (next < balls && outstanding.size() < 3) {
@@ -269,15 +444,9 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
       }
       outstanding.push_back(next++);
     }
-    if (kills.count(static_cast<int>(finished.size())) != 0) {
-      kills.erase(static_cast<int>(finished.size()));
-      cell->KillJobService();
-      ASSERT_TRUE(cell->RestartJobService().ok());
-      ++restarts;
-      stub = v1::JobService::NewStub(job_channel());
-      camera.SetJobService(job_channel());
-      for (int i : outstanding) ASSERT_TRUE(create(i)) << "re-sent ball " << i;
-      std::printf("job service killed (-9) and restarted after %zu balls\n", finished.size());
+    const int done_now = static_cast<int>(finished.size());
+    while (next_fault < faults.size() && faults[next_fault].at <= done_now) {
+      fire(faults[next_fault++], done_now);
     }
     std::vector<int> still;
     for (int i : outstanding) {
@@ -296,11 +465,15 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         // A job that got past its scan holds what it has: some hold names it.
         const std::string mark = absl::StrCat("job ", j.job_id(), " ");
         bool found = false;
-        for (const auto& [k, d] : kind_dirs) {
-          std::error_code hec;
-          for (const auto& h : fs::directory_iterator(d / ".holds", hec)) {
-            absl::StatusOr<std::string> t = ReadFileToString(h.path().string());
-            found = found || (t.ok() && absl::StartsWith(*t, mark));
+        // The holds are written right after the change is stored: a moment to appear.
+        for (int tries = 0; !found && tries < 50; ++tries) {
+          if (tries > 0) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+          for (const auto& [k, d] : kind_dirs) {
+            std::error_code hec;
+            for (const auto& h : fs::directory_iterator(d / ".holds", hec)) {
+              absl::StatusOr<std::string> t = ReadFileToString(h.path().string());
+              found = found || (t.ok() && absl::StartsWith(*t, mark));
+            }
           }
         }
         EXPECT_TRUE(found) << "ball " << i << " is " << v1::JobState_Name(j.state())
@@ -308,13 +481,16 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         ++held_checked;
       }
       if (j.state() == v1::JOB_STATE_IN_DOUBT) {  // the operator: not inked
+        in_doubt_reason[i] = j.reason();
+        EXPECT_FALSE(j.reason().empty()) << "ball " << i << " IN_DOUBT without a reason";
         v1::ResolveInDoubtRequest r;
         r.set_job_id(j.job_id());
         r.set_request_id(absl::StrCat("resolve-", i));
         r.set_inked(false);
         grpc::ClientContext rc;
         rc.set_deadline(deadline(10));
-        ASSERT_TRUE(stub->ResolveInDoubt(&rc, r, &j).ok());
+        const grpc::Status rs = stub->ResolveInDoubt(&rc, r, &j);
+        EXPECT_TRUE(rs.ok()) << "ball " << i << ": " << rs.error_message();
       }
       const bool last_held = i >= balls - 3;  // the last ones keep their holds to the end
       if (held && !last_held) {
@@ -329,21 +505,23 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         if (s.ok()) ++released;
       }
       finished[i] = j;
+      ++by_state[v1::JobState_Name(j.state()).substr(10)];
       const int done = static_cast<int>(finished.size());
-      if (done % sample_every == 0 || done == balls) sample(done);
+      if (done % probe_every == 0) probe(done);
+      if (done % progress_every == 0 || done == balls) progress(done);
+      if (balls >= 250 && done % (progress_every * 5) == 0 && done < balls) tables(false);
     }
     outstanding = still;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
   const double run_s = SoakSince(t0);
   ASSERT_EQ(static_cast<int>(finished.size()), balls) << "balls not finished in time";
 
-  // Every ball once, in a terminal state; no job executed twice.
+  // Every ball once, in a terminal state; no ball inked twice.
   std::set<std::string> ids;
   for (const auto& [i, j] : finished) {
     EXPECT_TRUE(ids.insert(j.job_id()).second) << "ball " << i;
     EXPECT_TRUE(SoakResting(j.state()) && j.state() != v1::JOB_STATE_IN_DOUBT) << "ball " << i;
-    ++by_state[v1::JobState_Name(j.state()).substr(10)];
   }
   std::map<std::string, int> ops_per_job;
   std::error_code ec;
@@ -354,47 +532,72 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
     const std::string op = j.is_object() ? j.value("operation_id", std::string()) : "";
     ++ops_per_job[op.substr(0, op.find('/'))];
   }
-  for (const auto& [job, n] : ops_per_job) EXPECT_LE(n, 1) << job << " executed " << n << " times";
+  int inked_twice = 0;
+  for (const auto& [job, n] : ops_per_job) {
+    EXPECT_LE(n, 1) << job << " executed " << n << " times";
+    if (n > 1) ++inked_twice;
+  }
+  std::set<std::string> stored_balls;
+  int stored = 0;
   {
     v1::ListJobsRequest lr;
     lr.set_page_size(1000);
-    int total = 0;
     for (;;) {
       v1::ListJobsResponse page;
       grpc::ClientContext ctx;
       ASSERT_TRUE(stub->ListJobs(&ctx, lr, &page).ok());
-      total += page.jobs_size();
+      for (const v1::Job& j : page.jobs()) {
+        ++stored;
+        EXPECT_TRUE(stored_balls.insert(j.ball_id()).second) << j.ball_id() << " has two jobs";
+      }
       if (page.next_page_token().empty()) break;
       lr.set_page_token(page.next_page_token());
     }
-    EXPECT_EQ(total, balls) << "jobs in the store";
   }
+  EXPECT_EQ(stored, balls) << "jobs in the store";
 
-  // Disk: after a janitor period every kind is within its count plus what is held.
-  std::this_thread::sleep_for(std::chrono::seconds(12));
-  sample(balls);
-  for (const auto& [k, d] : kind_dirs) {
-    const KindUse u = UseOf(d);
-    EXPECT_LE(u.artifacts, kSoakKeepLast + u.holds)
-        << k << ": " << u.artifacts << " artifacts, " << u.holds << " held";
-    std::printf("end: %s %d artifacts, %d held, %ju bytes\n", k.c_str(), u.artifacts, u.holds,
-                u.bytes);
-  }
+  // Disk: after a janitor period every kind is within its policy plus what is held.
+  std::this_thread::sleep_for(std::chrono::seconds(janitor_s + 2));
+  probe(balls);
   std::string states;
-  for (const auto& [s, n] : by_state) absl::StrAppend(&states, " ", s, "=", n);
-  std::printf(
-      "soak: %d balls in %.0f s (%.2f s/ball), %d job service restarts, %d releases, %d "
-      "held jobs checked; states:%s\n",
-      balls, run_s, run_s / balls, restarts, released, held_checked, states.c_str());
-  if (balls >= 300) {
-    for (const auto& [name, kib] : rss_early_peak) {
-      std::printf("RSS peak %s: %ld KiB over balls 100-199, %ld KiB over the last fifth\n",
-                  name.c_str(), kib, rss_late_peak[name]);
-      EXPECT_LE(rss_late_peak[name], kib + kib / 10 + 8192)
-          << name << " RSS grew from a peak of " << kib << " KiB over balls 100-199 to "
-          << rss_late_peak[name];
+  for (const auto& [st, n] : by_state) absl::StrAppend(&states, " ", st, "=", n);
+  std::string fault_list;
+  for (const auto& [k, n] : fired) absl::StrAppend(&fault_list, " ", k, "×", n);
+  std::printf("\nsoak: %d balls in %.0f s (%.3f s/ball), seed %d\n", balls, run_s, run_s / balls,
+              seed);
+  std::printf("  faults:%s\n", fault_list.c_str());
+  std::printf("  camera: %d x %d, %d pairs written, %d before views reused\n", co.width, co.height,
+              camera.rendered(), camera.reused_before_views());
+  std::printf("\n%-28s %10s %s\n", "accounting", "value", "check");
+  auto row = [](const std::string& what, const std::string& value, bool ok) {
+    std::printf("%-28s %10s %s\n", what.c_str(), value.c_str(), ok ? "ok" : "FAILED");
+  };
+  row("balls finished", absl::StrCat(finished.size()), static_cast<int>(finished.size()) == balls);
+  row("jobs in the store", absl::StrCat(stored), stored == balls);
+  row("balls with two jobs", absl::StrCat(stored - static_cast<int>(stored_balls.size())),
+      stored == static_cast<int>(stored_balls.size()));
+  row("jobs executed twice", absl::StrCat(inked_twice), inked_twice == 0);
+  int unexplained = 0;
+  for (const auto& [i, j] : finished) {
+    if (j.state() == v1::JOB_STATE_PASSED || j.state() == v1::JOB_STATE_CANCELLED) continue;
+    bool near = false;
+    for (const auto& [from, to] : fault_windows) near = near || (i >= from && i < to);
+    if (!near) {
+      ++unexplained;
+      ADD_FAILURE() << "ball " << i << " is " << v1::JobState_Name(j.state())
+                    << " with no fault near it: " << j.reason();
     }
   }
+  row("not passed without a fault", absl::StrCat(unexplained), unexplained == 0);
+  row("IN_DOUBT (resolved)", absl::StrCat(in_doubt_reason.size()), true);
+  for (const auto& [i, why] : in_doubt_reason) {
+    std::printf("    ball %d IN_DOUBT: %s\n", i, why.c_str());
+  }
+  std::printf("  final states:%s; %d held jobs checked, %d released\n", states.c_str(),
+              held_checked, released);
+
+  tables(true);
+  for (const SoakFault& f : faults) EXPECT_GT(fired[f.kind], 0) << f.kind << " never fired";
   camera.Stop();
   EXPECT_TRUE(camera.last_error().ok()) << camera.last_error();
   cell.reset();

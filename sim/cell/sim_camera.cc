@@ -6,6 +6,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/sha256.h"
 #include "grpcpp/client_context.h"
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
@@ -129,6 +130,31 @@ std::string SimCamera::FeedbackFromOps(const std::string& job_id) const {
   return "";
 }
 
+std::shared_ptr<const SimCamera::BeforeView> SimCamera::BeforeFor(const std::string& scan_path) {
+  const std::string truth_path = TruthPathForScan(scan_path);
+  std::string key;
+  if (options_.reuse_before_views) {
+    absl::StatusOr<std::string> truth = ReadFileToString(truth_path);
+    if (!truth.ok()) return nullptr;
+    key = Sha256Hex(*truth);
+    if (auto it = by_truth_.find(key); it != by_truth_.end()) {
+      ++reused_;
+      return it->second;
+    }
+  }
+  absl::StatusOr<Ball> ball = LoadBall(truth_path);
+  if (!ball.ok()) return nullptr;
+  absl::StatusOr<render::RenderedView> view = render::RenderBefore(ball->model, PairFor(options_));
+  if (!view.ok()) return nullptr;
+  auto b = std::make_shared<const BeforeView>(
+      BeforeView{std::move(ball->model), ball->T_S_B, std::move(*view)});
+  if (!key.empty()) {
+    if (by_truth_.size() >= 32) by_truth_.clear();  // more balls than a soak reuses
+    by_truth_[key] = b;
+  }
+  return b;
+}
+
 void SimCamera::Run() {
   std::unique_ptr<v1::JobService::Stub> stub;
   int gen = -1;
@@ -157,16 +183,8 @@ void SimCamera::Run() {
       for (const v1::Job& j : ahead.jobs()) {
         if (done_.count(j.job_id()) != 0 || before_.count(j.job_id()) != 0) continue;
         if (before_.size() >= 8) before_.clear();
-        // Tried once: a ball whose truth or view fails is held as null and rendered whole
-        // when inked, which reports the error.
-        std::unique_ptr<BeforeView>& held = before_[j.job_id()];
-        absl::StatusOr<Ball> ball = LoadBall(TruthPathForScan(j.scan_path()));
-        if (!ball.ok()) continue;
-        absl::StatusOr<render::RenderedView> view =
-            render::RenderBefore(ball->model, PairFor(options_));
-        if (!view.ok()) continue;
-        held = std::make_unique<BeforeView>(
-            BeforeView{std::move(ball->model), ball->T_S_B, std::move(*view)});
+        // Tried once: a ball whose truth or view fails is held as null.
+        before_[j.job_id()] = BeforeFor(j.scan_path());
       }
     }
     v1::ListJobsResponse resp;
@@ -180,9 +198,14 @@ void SimCamera::Run() {
       }
       const std::string out = (std::filesystem::path(options_.dir) / j.ball_id()).string();
       absl::Status s;
-      if (auto it = before_.find(j.job_id()); it != before_.end() && it->second != nullptr) {
-        const BeforeView& b = *it->second;
-        s = RenderAndWrite(b.model, b.T_S_B, &b.view, feedback, out, options_);
+      std::shared_ptr<const BeforeView> b;
+      if (auto it = before_.find(j.job_id()); it != before_.end()) {
+        b = it->second;
+      } else if (options_.reuse_before_views) {
+        b = BeforeFor(j.scan_path());
+      }
+      if (b != nullptr) {
+        s = RenderAndWrite(b->model, b->T_S_B, &b->view, feedback, out, options_);
       } else {
         s = RenderBall(TruthPathForScan(j.scan_path()), feedback, out, options_);
       }

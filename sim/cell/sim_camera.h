@@ -33,6 +33,11 @@ struct SimCameraOptions {
   /// rendered from the feedback of its operation in DIR/ops (what a stopped execution did), or
   /// as an un-inked ball when the motion service never ran it. Unset: such jobs are skipped.
   std::string motion_data_dir;
+  /// Keep each ball's before view by the SHA-256 of its truth JSON and use it again for every
+  /// later ball with the same truth (a run that reuses a few scans: a soak). The before view is a
+  /// seeded, pure function of the truth and these options, so the images are the same as
+  /// rendered afresh; the after view is always rendered from the ball's own feedback.
+  bool reuse_before_views = false;
 };
 
 class SimCamera {
@@ -45,6 +50,8 @@ class SimCamera {
   void SetJobService(std::shared_ptr<grpc::Channel> job_service);
   /// Images rendered so far, and the first error met (OK when none).
   int rendered() const { return rendered_.load(); }
+  /// Before views taken from reuse_before_views' memory instead of rendered.
+  int reused_before_views() const { return reused_.load(); }
   absl::Status last_error() const;
 
   /// Renders one ball's pair: `truth_path` the simulator's truth JSON, `feedback_csv` the
@@ -55,6 +62,9 @@ class SimCamera {
 
  private:
   struct BeforeView;  // a ball's model and its before view, rendered ahead (sim_camera.cc)
+  /// The before view of the ball of `scan_path` (rendered, or reused); null when its truth or
+  /// view fails (the ball is then rendered whole when inked, which reports the error).
+  std::shared_ptr<const BeforeView> BeforeFor(const std::string& scan_path);
 
   void Run();
 
@@ -66,9 +76,11 @@ class SimCamera {
   int channel_gen_ = 0;                     // guarded by mu_; bumped by SetJobService
   SimCameraOptions options_;
   std::atomic<bool> stop_{false};
-  std::atomic<int> rendered_{0};
+  std::atomic<int> rendered_{0}, reused_{0};
   std::set<std::string> done_;  // job ids rendered (touched by the thread only)
-  std::map<std::string, std::unique_ptr<BeforeView>> before_;  // by job id (the thread only)
+  std::map<std::string, std::shared_ptr<const BeforeView>> before_;  // by job id (the thread)
+  // reuse_before_views: by the truth JSON's SHA-256 (the thread only).
+  std::map<std::string, std::shared_ptr<const BeforeView>> by_truth_;
   mutable std::mutex mu_;
   absl::Status last_error_;
   std::thread thread_;

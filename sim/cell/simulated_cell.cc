@@ -109,6 +109,13 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
     if (!p.ok()) return p.status();
     *out = *std::move(p);
     if (daemon && daemon_metrics) c->metrics_[name] = MetricsAddressOf(**out);
+    if (daemon) {
+      // Restarted on the address it got: the job service has it on its command line.
+      for (std::size_t i = 0; i + 1 < argv.size(); ++i) {
+        if (argv[i] == "--listen") argv[i + 1] = AddressOf(**out);
+      }
+      c->stage_argv_[name] = std::move(argv);
+    }
     return absl::OkStatus();
   };
 
@@ -263,6 +270,40 @@ void SimulatedCell::KillJobService() {
 absl::Status SimulatedCell::RestartJobService() {
   KillJobService();
   return StartJobService();
+}
+
+std::unique_ptr<ChildProcess>* SimulatedCell::StageSlot(const std::string& name) {
+  if (name == "inkcell-scand") return &scand_;
+  if (name == "inkcell-pland") return &pland_;
+  if (name == "inkcell-motiond" || name == "inkcell-motiond-sim") return &motiond_;
+  if (name == "inkcell-inspectd") return &inspectd_;
+  return nullptr;
+}
+
+absl::Status SimulatedCell::RestartStage(const std::string& name,
+                                         const std::vector<std::string>& extra) {
+  std::unique_ptr<ChildProcess>* slot = StageSlot(name);
+  auto it = stage_argv_.end();
+  for (auto a = stage_argv_.begin(); a != stage_argv_.end(); ++a) {
+    if (StageSlot(a->first) == slot) it = a;
+  }
+  if (slot == nullptr || it == stage_argv_.end()) {
+    return absl::NotFoundError(absl::StrCat("RestartStage: no stage service named ", name));
+  }
+  if (*slot != nullptr) {
+    (*slot)->Signal(SIGKILL);
+    (void)(*slot)->Wait(absl::Seconds(10));
+    slot->reset();
+  }
+  std::vector<std::string> argv = it->second;
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  absl::StatusOr<std::unique_ptr<ChildProcess>> p =
+      ChildProcess::Spawn(argv, logs_dir_ + "/" + it->first + ".log", "listening on ",
+                          absl::Seconds(options_.startup_timeout_s));
+  if (!p.ok()) return p.status();
+  *slot = *std::move(p);
+  if (options_.metrics) metrics_[it->first] = MetricsAddressOf(**slot);
+  return absl::OkStatus();
 }
 
 SimulatedCell::~SimulatedCell() {

@@ -86,12 +86,23 @@ class SimulatedCell {
   void KillJobService();
   /// Starts the job service again (after KillJobService), on a new port; job_address() changes.
   absl::Status RestartJobService();
+  /// kill -9 of a stage service — "inkcell-scand", "inkcell-pland", "inkcell-motiond" (either
+  /// build) or "inkcell-inspectd" — and a start again on the same address, where the job service
+  /// keeps calling it; the calls it had in hand are lost as in a crash. `extra` is appended to its
+  /// command line for this start only (the simulator's --sim-faults). NOT_FOUND for another
+  /// name; the start's error (its log's tail) when it does not come up.
+  absl::Status RestartStage(const std::string& name, const std::vector<std::string>& extra = {});
 
  private:
   SimulatedCell() = default;
   absl::Status StartJobService();
 
+  std::unique_ptr<ChildProcess>* StageSlot(const std::string& name);
+
   CellOptions options_;
+  // Per stage slot name ("inkcell-scand", ...): the command line it was started with, its address
+  // in place of port 0, and its log.
+  std::map<std::string, std::vector<std::string>> stage_argv_;
   std::string netns_, veth_a_, veth_b_;
   std::unique_ptr<ChildProcess> ecat_sim_, scand_, pland_, motiond_, inspectd_, jobd_;
   std::string scan_address_, plan_address_, motion_address_, inspect_address_, job_address_;
