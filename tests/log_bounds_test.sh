@@ -38,7 +38,7 @@ EOF
 mkdir -p "$tmp/cwd" "$tmp/data" "$tmp/scan" "$tmp/tmpdir"
 touch "$tmp/before"
 (cd "$tmp/cwd" && TMPDIR="$tmp/tmpdir" exec "$pland" --listen 127.0.0.1:0 \
-  --data-dir "$tmp/data" --scan-data "$tmp/scan" >"$tmp/out" 2>"$tmp/err" </dev/null) &
+  --data-dir "$tmp/data" --scan-data "$tmp/scan" --log-format json >"$tmp/out" 2>"$tmp/err" </dev/null) &
 pid=$!
 for _ in $(seq 1 100); do
   grep -q 'listening on' "$tmp/out" 2>/dev/null && break

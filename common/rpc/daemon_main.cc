@@ -53,6 +53,10 @@ std::optional<int> Daemon::ParseFlags(int argc, const char* const* argv) {
     std::cout << command_line_.Help() << kExitStatusHelp;
     return kExitClean;
   }
+  if (absl::Status s = ApplyLogFlags(); !s.ok()) {
+    std::cerr << program_ << ": " << s.message() << "\n(see --help)\n";
+    return kExitBadCommandLine;
+  }
   options_ = ServerOptionsFromFlags(defaults_);
   return std::nullopt;
 }

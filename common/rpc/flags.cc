@@ -4,6 +4,7 @@
 #include <string>
 
 #include "absl/flags/flag.h"
+#include "common/rpc/log.h"
 
 // Defaults are ServerOptions' own; a daemon replaces them with SetServerFlagDefaults.
 ABSL_FLAG(std::string, listen, inkcell::rpc::ServerOptions{}.listen,
@@ -41,7 +42,18 @@ ABSL_FLAG(double, shutdown_grace, inkcell::rpc::ServerOptions{}.shutdown_grace_s
           "abandoned, so shutdown ends within --shutdown-deadline + --shutdown-grace seconds "
           "whatever is in flight (0..600)");
 
+ABSL_FLAG(std::string, log_format, "text",
+          "stderr log lines: 'text' (one line of words per event, the ball first) or 'json' "
+          "(one JSON object per line, for a log collector)");
+
 namespace inkcell::rpc {
+
+absl::Status ApplyLogFlags() {
+  absl::StatusOr<LogFormat> f = ParseLogFormat(absl::GetFlag(FLAGS_log_format));
+  if (!f.ok()) return f.status();
+  SetLogFormat(*f);
+  return absl::OkStatus();
+}
 
 void SetServerFlagDefaults(const ServerOptions& d) {
   absl::SetFlag(&FLAGS_listen, d.listen);
@@ -74,7 +86,8 @@ void TakeServerFlags(CommandLine& cl) {
       .Take(FLAGS_metrics_listen)
       .Take(FLAGS_min_free_bytes)
       .Take(FLAGS_shutdown_deadline)
-      .Take(FLAGS_shutdown_grace);
+      .Take(FLAGS_shutdown_grace)
+      .Take(FLAGS_log_format);
 }
 
 ServerOptions ServerOptionsFromFlags(ServerOptions o) {

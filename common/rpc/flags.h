@@ -1,6 +1,7 @@
 // The flags every inkcell daemon shares, as Abseil flags: --listen, --tls-cert, --tls-key,
 // --tls-ca, --tokens, --max-receive-bytes, --max-send-bytes, --workers, --queue, --stuck-after,
-// --metrics-listen, --shutdown-deadline, --shutdown-grace; and the rpc::ServerOptions they make
+// --metrics-listen, --shutdown-deadline, --shutdown-grace, --log-format; and the
+// rpc::ServerOptions they make
 // (server_options.h, whose Validate() judges them). rpc::Daemon (daemon_main.h) uses these; a
 // daemon's main needs them only through it.
 //
@@ -13,6 +14,7 @@
 //   inkcell::rpc::ServerOptions options = inkcell::rpc::ServerOptionsFromFlags(defaults);
 #pragma once
 
+#include "absl/status/status.h"
 #include "common/command_line.h"
 #include "common/rpc/server_options.h"
 
@@ -28,5 +30,9 @@ void TakeServerFlags(CommandLine& command_line);
 /// `base` with every field the shared flags set replaced by the flag's value (the keepalive
 /// settings have no flag and stay `base`'s).
 ServerOptions ServerOptionsFromFlags(ServerOptions base);
+
+/// Sets the log format from --log-format (log.h); INVALID_ARGUMENT for a value that is neither
+/// text nor json.
+absl::Status ApplyLogFlags();
 
 }  // namespace inkcell::rpc

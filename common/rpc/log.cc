@@ -7,6 +7,7 @@
 #include <ctime>
 #include <mutex>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "nlohmann/json.hpp"
 
@@ -17,6 +18,7 @@ struct LogState {
   std::mutex mu;
   std::string service;
   LogLevel level = LogLevel::kInfo;
+  LogFormat format = LogFormat::kText;
   std::function<void(absl::string_view)> sink;
 };
 
@@ -50,7 +52,57 @@ std::string NowUtc() {
                          tm.tm_mday, tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
 }
 
+// One line of words: control characters (newlines too) become '?'.
+void AppendOneLine(std::string* out, absl::string_view text) {
+  for (char c : text) {
+    const auto u = static_cast<unsigned char>(c);
+    out->push_back(u < 0x20 || u == 0x7f ? '?' : c);
+  }
+}
+
+std::string TextLine(LogLevel level, absl::string_view message, const LogFields& f,
+                     const std::string& service) {
+  std::string line = absl::StrFormat("%s %-5s ", NowUtc(), LevelName(level));
+  if (!f.ball_id.empty() || !f.job_id.empty()) {
+    if (!f.ball_id.empty()) {
+      line += "ball ";
+      AppendOneLine(&line, f.ball_id);
+    }
+    if (!f.job_id.empty()) {
+      line += f.ball_id.empty() ? "job " : ", job ";
+      AppendOneLine(&line, f.job_id);
+    }
+    line += ": ";
+  }
+  AppendOneLine(&line, message);
+  if (!f.detail.empty()) {
+    line += ": ";
+    AppendOneLine(&line, f.detail);
+  }
+  std::string rest;
+  for (absl::string_view part : {absl::string_view(service), f.method, f.code}) {
+    if (part.empty()) continue;
+    if (!rest.empty()) rest += ' ';
+    AppendOneLine(&rest, part);
+  }
+  if (f.ms) absl::StrAppend(&rest, rest.empty() ? "" : " ", std::round(*f.ms * 10) / 10, " ms");
+  if (!rest.empty()) absl::StrAppend(&line, " [", rest, "]");
+  return line + "\n";
+}
+
 }  // namespace
+
+absl::StatusOr<LogFormat> ParseLogFormat(absl::string_view name) {
+  if (name == "text") return LogFormat::kText;
+  if (name == "json") return LogFormat::kJson;
+  return absl::InvalidArgumentError(
+      absl::StrCat("--log-format: '", name.substr(0, 40), "' is not text or json"));
+}
+
+void SetLogFormat(LogFormat format) {
+  std::lock_guard<std::mutex> lock(State().mu);
+  State().format = format;
+}
 
 void SetLogService(std::string service) {
   std::lock_guard<std::mutex> lock(State().mu);
@@ -69,10 +121,13 @@ void SetLogSink(std::function<void(absl::string_view line)> sink) {
 
 std::string FormatLogLine(LogLevel level, absl::string_view message, const LogFields& fields) {
   std::string service;
+  LogFormat format;
   {
     std::lock_guard<std::mutex> lock(State().mu);
     service = State().service;
+    format = State().format;
   }
+  if (format == LogFormat::kText) return TextLine(level, message, fields, service);
   // ordered_json keeps the field order stable for people reading the log.
   nlohmann::ordered_json j;
   j["time"] = NowUtc();

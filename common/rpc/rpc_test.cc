@@ -335,6 +335,7 @@ TEST(StatusTest, CodesAndMessagesRoundTrip) {
 
 TEST(LogTest, OneJsonObjectPerLine) {
   std::vector<std::string> lines;
+  SetLogFormat(LogFormat::kJson);
   SetLogSink([&lines](absl::string_view l) { lines.emplace_back(l); });
   SetLogService("inkcell-test");
   Log(LogLevel::kInfo, "done",
@@ -352,6 +353,31 @@ TEST(LogTest, OneJsonObjectPerLine) {
   EXPECT_EQ(j["level"], "info");
   EXPECT_FALSE(j.contains("job_id"));
   EXPECT_EQ(j["time"].get<std::string>().size(), 24u);  // 2024-05-01T10:00:00.123Z
+  SetLogFormat(LogFormat::kText);
+}
+
+TEST(LogTest, TextLinesNameTheBallFirstAndStayOneLine) {
+  std::vector<std::string> lines;
+  SetLogSink([&lines](absl::string_view l) { lines.emplace_back(l); });
+  SetLogService("inkcell-test");
+  Log(LogLevel::kWarning, "call failed",
+      {.method = "ProcessScan",
+       .job_id = "J-1",
+       .ball_id = "b-1",
+       .code = "NOT_FOUND",
+       .ms = 1.25,
+       .detail = "no such scan\nsecond line"});
+  Log(LogLevel::kInfo, "listening", {.detail = "127.0.0.1:7001"});
+  SetLogSink(nullptr);
+  ASSERT_EQ(lines.size(), 2u);
+  // After the 24-character time and the level: the ball, the job, what, why, then the rest.
+  ASSERT_GT(lines[0].size(), 31u);
+  EXPECT_EQ(lines[0].substr(24),
+            " warning ball b-1, job J-1: call failed: no such scan?second line "
+            "[inkcell-test ProcessScan NOT_FOUND 1.3 ms]\n");
+  EXPECT_EQ(lines[1].substr(24), " info  listening: 127.0.0.1:7001 [inkcell-test]\n");
+  EXPECT_EQ(ParseLogFormat("json").value(), LogFormat::kJson);
+  EXPECT_EQ(ParseLogFormat("xml").status().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace
