@@ -22,13 +22,19 @@ inline std::uint64_t PackCell(std::int64_t x, std::int64_t y, std::int64_t z) {
          (static_cast<std::uint64_t>(z + kOff) & kMask);
 }
 
+/// floor(v) as an integer, for |v| < 2^63: equal to static_cast<std::int64_t>(std::floor(v)),
+/// without the libm call std::floor is on baseline x86-64 (a hot path of every grid).
+inline std::int64_t FloorToInt64(double v) {
+  const auto t = static_cast<std::int64_t>(v);  // truncates towards zero
+  return t - (static_cast<double>(t) > v ? 1 : 0);
+}
+
 /// Key of the cell (edge 1 / inv_cell) holding p, shifted by (dx, dy, dz) cells. The cell index
 /// is floor(coordinate · inv_cell), computed in double.
 inline std::uint64_t CellKey(const Eigen::Vector3f& p, double inv_cell, int dx = 0, int dy = 0,
                              int dz = 0) {
-  return PackCell(static_cast<std::int64_t>(std::floor(p.x() * inv_cell)) + dx,
-                  static_cast<std::int64_t>(std::floor(p.y() * inv_cell)) + dy,
-                  static_cast<std::int64_t>(std::floor(p.z() * inv_cell)) + dz);
+  return PackCell(FloorToInt64(p.x() * inv_cell) + dx, FloorToInt64(p.y() * inv_cell) + dy,
+                  FloorToInt64(p.z() * inv_cell) + dz);
 }
 
 }  // namespace inkcell

@@ -2,19 +2,61 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace inkcell {
 
 SpatialGrid::SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_size)
-    : points_(points), cell_size_(cell_size), inv_cell_(1.0f / cell_size) {
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(points.size());
-  for (std::uint32_t i = 0; i < points.size(); ++i) {
+    : cell_size_(cell_size), inv_cell_(1.0f / cell_size) {
+  const std::size_t n = points.size();
+  order_.resize(n);
+  cells_.reserve(n / 4 + 16);
+  if (n == 0) return;
+  // Integer cell per point and the box they span.
+  std::vector<int> cx(n), cy(n), cz(n);
+  int lo[3] = {std::numeric_limits<int>::max(), std::numeric_limits<int>::max(),
+               std::numeric_limits<int>::max()};
+  int hi[3] = {std::numeric_limits<int>::min(), std::numeric_limits<int>::min(),
+               std::numeric_limits<int>::min()};
+  for (std::size_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = points[i];
-    keyed[i] = {Key(Coord(p.x()), Coord(p.y()), Coord(p.z())), i};
+    cx[i] = Coord(p.x()), cy[i] = Coord(p.y()), cz[i] = Coord(p.z());
+    lo[0] = std::min(lo[0], cx[i]), hi[0] = std::max(hi[0], cx[i]);
+    lo[1] = std::min(lo[1], cy[i]), hi[1] = std::max(hi[1], cy[i]);
+    lo[2] = std::min(lo[2], cz[i]), hi[2] = std::max(hi[2], cz[i]);
   }
+  const double sx = static_cast<double>(hi[0]) - lo[0] + 1,
+               sy = static_cast<double>(hi[1]) - lo[1] + 1,
+               sz = static_cast<double>(hi[2]) - lo[2] + 1;
+  // The same order as sorting (PackCell key, index): x major, then y, then z, and points of one
+  // cell by index, so queries visit neighbours in the same order on either path.
+  if (sx * sy * sz <= 4.0 * static_cast<double>(n) + 4096.0) {
+    // A box of at most a few cells per point (a ball's surface at any useful cell size): a
+    // counting sort over the box, linear and allocation-light.
+    const auto ny = static_cast<std::size_t>(sy), nz = static_cast<std::size_t>(sz);
+    const std::size_t cells = static_cast<std::size_t>(sx) * ny * nz;
+    std::vector<std::uint32_t> dense(n), start(cells + 1, 0);
+    for (std::size_t i = 0; i < n; ++i) {
+      dense[i] = static_cast<std::uint32_t>(
+          (static_cast<std::size_t>(cx[i] - lo[0]) * ny + static_cast<std::size_t>(cy[i] - lo[1])) *
+              nz +
+          static_cast<std::size_t>(cz[i] - lo[2]));
+      ++start[dense[i] + 1];
+    }
+    for (std::size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
+    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t i = 0; i < n; ++i) order_[fill[dense[i]]++] = static_cast<std::uint32_t>(i);
+    Gather(points);
+    for (std::size_t c = 0; c < cells; ++c) {
+      if (start[c] == start[c + 1]) continue;
+      const std::uint32_t i = order_[start[c]];
+      cells_.emplace(Key(cx[i], cy[i], cz[i]), std::make_pair(start[c], start[c + 1]));
+    }
+    return;
+  }
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+  for (std::uint32_t i = 0; i < n; ++i) keyed[i] = {Key(cx[i], cy[i], cz[i]), i};
   std::sort(keyed.begin(), keyed.end());
-  order_.resize(points.size());
-  cells_.reserve(points.size() / 4 + 16);
   std::uint32_t begin = 0;
   for (std::uint32_t k = 0; k < keyed.size(); ++k) {
     order_[k] = keyed[k].second;
@@ -23,6 +65,12 @@ SpatialGrid::SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_
       begin = k + 1;
     }
   }
+  Gather(points);
+}
+
+void SpatialGrid::Gather(const std::vector<Eigen::Vector3f>& points) {
+  sorted_.resize(order_.size());
+  for (std::size_t k = 0; k < order_.size(); ++k) sorted_[k] = points[order_[k]];
 }
 
 }  // namespace inkcell

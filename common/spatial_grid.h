@@ -2,7 +2,8 @@
 //
 // Cheaper than a k-d tree for the clouds we see (near-uniform density on a sphere, query radius
 // close to the cell size): building is one sort, a query visits the 27 cells around the query.
-// The grid keeps a pointer to the points: they must outlive it and not move.
+// The grid keeps its own copy of the points, sorted by cell (12 bytes a point), so a query reads
+// memory in a row instead of gathering through an index.
 //
 //   inkcell::SpatialGrid grid(cloud.points, /*cell_size=*/5.0f);
 //   grid.ForEachWithin(q, 5.0f, [&](std::uint32_t i, float d2) { ... });
@@ -35,9 +36,8 @@ class SpatialGrid {
           auto it = cells_.find(Key(cx + dx, cy + dy, cz + dz));
           if (it == cells_.end()) continue;
           for (std::uint32_t k = it->second.first; k < it->second.second; ++k) {
-            const std::uint32_t i = order_[k];
-            const float d2 = (points_[i] - q).squaredNorm();
-            if (d2 <= r2) fn(i, d2);
+            const float d2 = (sorted_[k] - q).squaredNorm();
+            if (d2 <= r2) fn(order_[k], d2);
           }
         }
       }
@@ -47,13 +47,18 @@ class SpatialGrid {
   float cell_size() const { return cell_size_; }
 
  private:
-  int Coord(float v) const { return static_cast<int>(std::floor(v * inv_cell_)); }
+  int Coord(float v) const {  // floor, without a libm call
+    const float f = v * inv_cell_;
+    const int t = static_cast<int>(f);
+    return t - (static_cast<float>(t) > f ? 1 : 0);
+  }
   static std::uint64_t Key(int x, int y, int z) { return PackCell(x, y, z); }
+  void Gather(const std::vector<Eigen::Vector3f>& points);  // sorted_ from order_
 
-  const std::vector<Eigen::Vector3f>& points_;
   float cell_size_;
   float inv_cell_;
-  std::vector<std::uint32_t> order_;  // point indices sorted by cell
+  std::vector<std::uint32_t> order_;     // point indices sorted by cell
+  std::vector<Eigen::Vector3f> sorted_;  // the points in that order: a query reads them in a row
   absl::flat_hash_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells_;
 };
 

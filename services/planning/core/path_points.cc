@@ -192,7 +192,7 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
       for (const auto& [d, r] : dr) {
         const double e = std::abs(d - c0);
         const Eigen::Vector4d x(1, e, e * e, e * e * e);
-        A.selfadjointView<Eigen::Upper>().rankUpdate(x);
+        A.noalias() += x * x.transpose();  // inlined; rankUpdate is an out-of-line call
         b += x * r;
         rr += r * r;
       }

@@ -10,6 +10,9 @@ add_library(inkcell_scan
   voxel_filter.cc
 )
 target_link_libraries(inkcell_scan PUBLIC inkcell_common)
+# No errno from sqrt & co. (nothing here reads it): the call-free sqrt lets the outlier filter's
+# pair loop vectorise; results are unchanged (IEEE sqrt is exact either way).
+target_compile_options(inkcell_scan PRIVATE -fno-math-errno)
 
 inkcell_test(NAME scan_core_test
   SOURCES sphere_fit_test.cc voxel_filter_test.cc outlier_filter_test.cc groove_extractor_test.cc

@@ -52,6 +52,78 @@ void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double c
   pts->swap(dense);
 }
 
+// The cells of edge 1 / inv around seed points (each seed's cell and its 26 neighbours) as a bit
+// per cell over the box they span: ~60 kB for a ball at 3 mm, so the membership test run on every
+// point of the scan stays in cache (a hash set of the same cells missed it on most points).
+// Contains(q) is exactly "CellKey(q, inv) is a seed cell or a neighbour of one".
+class SeedCells {
+ public:
+  SeedCells(const std::vector<Eigen::Vector3f>& seeds, double inv) : inv_(inv) {
+    if (seeds.empty()) return;
+    std::int64_t lo[3], hi[3];
+    for (int a = 0; a < 3; ++a) lo[a] = hi[a] = FloorToInt64(seeds[0][a] * inv);
+    for (const Eigen::Vector3f& g : seeds) {
+      for (int a = 0; a < 3; ++a) {
+        const std::int64_t c = FloorToInt64(g[a] * inv);
+        lo[a] = std::min(lo[a], c), hi[a] = std::max(hi[a], c);
+      }
+    }
+    double cells = 1;
+    for (int a = 0; a < 3; ++a) {
+      lo_[a] = lo[a] - 1;
+      n_[a] = hi[a] - lo[a] + 3;
+      cells *= static_cast<double>(n_[a]);
+    }
+    if (cells > 64e6) {  // far-flung seeds (not a ball): the hash set
+      hashed_.reserve(seeds.size() * 27);
+      for (const Eigen::Vector3f& g : seeds) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dz = -1; dz <= 1; ++dz) hashed_.insert(CellKey(g, inv, dx, dy, dz));
+          }
+        }
+      }
+      use_hash_ = true;
+      return;
+    }
+    bits_.assign(static_cast<std::size_t>(cells) / 64 + 1, 0);
+    for (const Eigen::Vector3f& g : seeds) {
+      const std::int64_t x = FloorToInt64(g.x() * inv) - lo_[0],
+                         y = FloorToInt64(g.y() * inv) - lo_[1],
+                         z = FloorToInt64(g.z() * inv) - lo_[2];
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
+            const std::size_t k = Index(x + dx, y + dy, z + dz);
+            bits_[k >> 6] |= std::uint64_t{1} << (k & 63);
+          }
+        }
+      }
+    }
+  }
+
+  bool Contains(const Eigen::Vector3f& q) const {
+    if (use_hash_) return hashed_.contains(CellKey(q, inv_));
+    if (bits_.empty()) return false;
+    const std::int64_t x = FloorToInt64(q.x() * inv_) - lo_[0],
+                       y = FloorToInt64(q.y() * inv_) - lo_[1],
+                       z = FloorToInt64(q.z() * inv_) - lo_[2];
+    if (x < 0 || y < 0 || z < 0 || x >= n_[0] || y >= n_[1] || z >= n_[2]) return false;
+    const std::size_t k = Index(x, y, z);
+    return (bits_[k >> 6] >> (k & 63)) & 1;
+  }
+
+ private:
+  std::size_t Index(std::int64_t x, std::int64_t y, std::int64_t z) const {
+    return static_cast<std::size_t>((z * n_[1] + y) * n_[0] + x);
+  }
+  double inv_;
+  std::int64_t lo_[3] = {0, 0, 0}, n_[3] = {0, 0, 0};
+  std::vector<std::uint64_t> bits_;
+  bool use_hash_ = false;
+  absl::flat_hash_set<std::uint64_t> hashed_;
+};
+
 }  // namespace
 
 std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
@@ -59,16 +131,7 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
                                                const std::vector<Eigen::Vector3f>& groove_seed,
                                                double cell_mm, const GrooveOptions& options,
                                                const LocalSurface* surface) {
-  const double inv = 1.0 / cell_mm;
-  absl::flat_hash_set<std::uint64_t> cells;
-  cells.reserve(groove_seed.size() * 27);
-  for (const Eigen::Vector3f& g : groove_seed) {
-    for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dz = -1; dz <= 1; ++dz) cells.insert(CellKey(g, inv, dx, dy, dz));
-      }
-    }
-  }
+  const SeedCells cells(groove_seed, 1.0 / cell_mm);
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
   const float hi2 = static_cast<float>(r_hi * r_hi), lo2 = static_cast<float>(r_lo * r_lo);
@@ -86,13 +149,13 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
     const float d2 = q.squaredNorm();
     if (surface != nullptr) {
       // Cheap radial prefilter (a groove lies within a few mm of the sphere), then the relief.
-      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.contains(CellKey(q, inv))) continue;
+      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.Contains(q)) continue;
       const double relief = surface->Relief(q);
       if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) out.push_back(q);
       continue;
     }
     if (d2 >= hi2 || d2 <= lo2) continue;
-    if (cells.contains(CellKey(q, inv))) out.push_back(q);
+    if (cells.Contains(q)) out.push_back(q);
   }
   DropIsolated(&out, options.min_neighbors, options.neighbor_cell_mm);
   return out;

@@ -79,7 +79,7 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
         Vector6 x;
         x << 1, l.x(), l.y(), l.x() * l.x(), l.x() * l.y(), l.y() * l.y();
         if (l.z() < coef.dot(x) - o.tolerance_mm) continue;
-        A.selfadjointView<Eigen::Upper>().rankUpdate(x);
+        A.noalias() += x * x.transpose();  // inlined; rankUpdate is an out-of-line call
         b += x * l.z();
         ++used;
       }

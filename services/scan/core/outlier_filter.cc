@@ -77,6 +77,30 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
   return true;
 }
 
+// Distances from point i to points [j0, j1) (cell-sorted arrays), those within r (r2 = r²)
+// added to s[j] and counted in c[j]; dist[j − j0] gets each distance, 0 beyond r. Returns the
+// count within r. Branch-free, so it vectorises; a far pair adds exactly 0 (x + 0.0f == x), so
+// the sums are bit for bit those of a loop that skips far pairs. Not inlined: inlined, the
+// restrict qualifiers are lost and the loop no longer vectorises.
+[[gnu::noinline]] int AddPairDistances(const float* __restrict x, const float* __restrict y,
+                                       const float* __restrict z, std::uint32_t i, std::uint32_t j0,
+                                       std::uint32_t j1, float r2, float* __restrict s,
+                                       int* __restrict c, float* __restrict dist) {
+  const float xi = x[i], yi = y[i], zi = z[i];
+  int count = 0;
+  for (std::uint32_t j = j0; j < j1; ++j) {
+    const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+    const float d2 = dx * dx + dy * dy + dz * dz;
+    const int in = d2 <= r2 ? 1 : 0;
+    const float d = in != 0 ? std::sqrt(d2) : 0.0f;
+    dist[j - j0] = d;
+    s[j] += d;
+    c[j] += in;
+    count += in;
+  }
+  return count;
+}
+
 // Sum of neighbour distances and neighbour count per point (original order).
 void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vector<double>* sum,
                     std::vector<int>* count) {
@@ -102,23 +126,17 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
   static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0}, {-1, -1, 1},
                                       {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1}, {1, 0, 1},
                                       {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+  std::vector<float> dist(64);
   auto pair_range = [&](std::uint32_t a0, std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
                         bool same) {
+    if (dist.size() < b1 - b0) dist.resize(b1 - b0);
     for (std::uint32_t i = a0; i < a1; ++i) {
-      const float xi = g.x[i], yi = g.y[i], zi = g.z[i];
+      const std::uint32_t j0 = same ? i + 1 : b0;
+      const int ci = AddPairDistances(g.x.data(), g.y.data(), g.z.data(), i, j0, b1, r2, s.data(),
+                                      c.data(), dist.data());
+      // i's own sum in the order of the branching loop (each far pair adds exactly 0).
       float si = 0;
-      int ci = 0;
-      for (std::uint32_t j = same ? i + 1 : b0; j < b1; ++j) {
-        const float dx = g.x[j] - xi, dy = g.y[j] - yi, dz = g.z[j] - zi;
-        const float d2 = dx * dx + dy * dy + dz * dz;
-        if (d2 <= r2) {
-          const float d = std::sqrt(d2);
-          si += d;
-          ++ci;
-          s[j] += d;
-          ++c[j];
-        }
-      }
+      for (std::uint32_t j = j0; j < b1; ++j) si += dist[j - j0];
       s[i] += si;
       c[i] += ci;
     }
