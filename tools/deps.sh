@@ -15,6 +15,8 @@
 #   tools/deps.sh train      everything above plus python3-torch (≈ 230 MB with libtorch) for
 #                            tools/train, the inspection segmenter's training; no test needs it,
 #                            so the test command does not install it
+#   tools/deps.sh bench      everything above but python3-torch, plus python3-open3d for the
+#                            Open3D column of tools/bench/scan_compare.sh; no test needs it
 set -euo pipefail
 
 build_packages=(
@@ -44,7 +46,8 @@ case "${1:-}" in
   "") ;;
   build) packages=("${build_packages[@]}") ;;
   train) packages+=(python3-torch) ;;
-  *) echo "usage: $0 [build|train]" >&2; exit 2 ;;
+  bench) packages+=(python3-open3d) ;;
+  *) echo "usage: $0 [build|train|bench]" >&2; exit 2 ;;
 esac
 
 missing=()

@@ -5,8 +5,8 @@
 # --seed N prints inkcell's and PCL's).
 #   bash tools/bench/scan_compare.sh [BUILD_DIR] [RUNS]
 # Needs inkcell-bench-scan (PCL, -DINKCELL_BUILD_BENCHMARKS=ON) and Debian's python3-open3d
-# (apt-get install python3-open3d; not in tools/deps.sh: only this benchmark uses it);
-# a column whose tool is missing says so.
+# (`bash tools/deps.sh bench` installs it; only this benchmark uses it); a column whose tool is
+# missing says so.
 set -euo pipefail
 BUILD=${1:-build}
 RUNS=${2:-5}
