@@ -1,7 +1,8 @@
 // inkcell-jobd as a process: SIGTERM while a stage call hangs. The daemon must exit within its
 // stated bound (--shutdown-deadline + --shutdown-grace + 5 s) with the job left resumable, and
 // start no new attempt after the signal. The stage services are an in-process stand-in whose scan
-// never answers until its call is cancelled.
+// never answers until its call is cancelled. And --min-free-bytes: health NOT_SERVING while the
+// store's or the camera's file system is below the floor, naming it.
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -13,6 +14,8 @@
 #include <string>
 #include <thread>
 
+#include "common/file_util.h"
+#include "common/rpc/client.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "inkcell/v1/job.grpc.pb.h"
@@ -139,6 +142,54 @@ TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobR
   EXPECT_EQ(j->state, job::JobState::kRegistered) << j->reason;
   EXPECT_EQ(j->scan_path, "/scans/hang.ply");
   store->reset();
+  peers->Shutdown();
+  fs::remove_all(dir);
+}
+
+TEST(JobdDiskFloorTest, HealthIsNotServingBelowTheFreeSpaceFloorAndNamesTheDirectory) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("inkcell_jobd_floor_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir / "camera");
+  // Peers that answer health: the job service's own health then depends on its disk only.
+  grpc::EnableDefaultHealthCheckService(true);
+  HangingScan scan;
+  grpc::ServerBuilder b;
+  int peer_port = 0;
+  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &peer_port);
+  b.RegisterService(&scan);
+  std::unique_ptr<grpc::Server> peers = b.BuildAndStart();
+  ASSERT_NE(peers, nullptr);
+  const std::string peer = "127.0.0.1:" + std::to_string(peer_port);
+  // No floor, then one no disk meets (2^62 bytes).
+  for (const std::string floor : {"0", "4611686018427387904"}) {
+    const std::string log = (dir / ("jobd-" + floor + ".log")).string();
+    absl::StatusOr<std::unique_ptr<cell::ChildProcess>> jobd = cell::ChildProcess::Spawn(
+        {INKCELL_JOBD, "--listen", "127.0.0.1:0", "--store", (dir / "jobs.db").string(),
+         "--camera-dir", (dir / "camera").string(), "--scan-root", "/scans", "--scan", peer,
+         "--planning", peer, "--motion", peer, "--inspection", peer, "--min-free-bytes", floor},
+        log, "listening on ", absl::Seconds(30));
+    ASSERT_TRUE(jobd.ok()) << jobd.status();
+    const std::string address = (*jobd)->ready_line().substr(std::string("listening on ").size());
+    auto channel = grpc::CreateChannel(address.substr(0, address.find(' ')),
+                                       grpc::InsecureChannelCredentials());
+    const bool want = floor == "0";
+    absl::StatusOr<bool> serving = !want;
+    // The disk and the peers are looked at every second or so.
+    for (int i = 0; i < 100 && (!serving.ok() || *serving != want); ++i) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      serving = rpc::CheckHealth(channel, "", 2.0);
+    }
+    ASSERT_TRUE(serving.ok()) << serving.status();
+    EXPECT_EQ(*serving, want) << "--min-free-bytes " << floor;
+    (*jobd)->Signal(SIGTERM);
+    (void)(*jobd)->Wait(absl::Seconds(20));
+    absl::StatusOr<std::string> text = ReadFileToString(log);
+    ASSERT_TRUE(text.ok()) << text.status();
+    const bool said = text->find("disk space below the floor") != std::string::npos &&
+                      text->find(dir.string()) != std::string::npos;
+    EXPECT_EQ(said, !want) << *text;
+  }
   peers->Shutdown();
   fs::remove_all(dir);
 }

@@ -9,6 +9,7 @@
 // within --shutdown-deadline + --shutdown-grace + 5 s (15 s by default). An idempotent stage cut
 // short leaves its job where it was (resumed at the next start); an execution cut short is
 // quick-stopped by the motion service and its job is IN_DOUBT for an operator.
+#include <filesystem>
 #include <memory>
 #include <optional>
 #include <string>
@@ -17,6 +18,7 @@
 
 #include "absl/flags/flag.h"
 #include "absl/strings/ascii.h"
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "common/recipe.h"
@@ -213,6 +215,16 @@ int main(int argc, char** argv) {
   // After the runner and the store: the server and its service go first.
   auto server = daemon.CreateServer(refusals.Observer());
   if (!server.ok()) return daemon.Fail(server.status());
+  // Health is NOT_SERVING below --min-free-bytes where the job service writes: an SQLite store's
+  // directory (a PostgreSQL store is another machine's disk) and the camera's images.
+  if (!absl::StartsWith(store_spec, "postgresql://") &&
+      !absl::StartsWith(store_spec, "postgres://")) {
+    const std::string file =
+        absl::StartsWith(store_spec, "sqlite:") ? store_spec.substr(7) : store_spec;
+    const std::string parent = std::filesystem::path(file).parent_path().string();
+    (*server)->WatchFreeSpace(parent.empty() ? "." : parent);
+  }
+  (*server)->WatchFreeSpace(camera_dir);
   inkcell::job::JobServiceOptions service_options;
   service_options.scan_root = scan_root;
   service_options.hold_dirs = *hold_dirs;
