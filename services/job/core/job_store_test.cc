@@ -118,6 +118,14 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
     sqlite3_close(db);
     return rc == SQLITE_OK ? absl::OkStatus() : absl::InternalError(why);
   }
+  // The PostgreSQL trigger (and function) name of FailInserts: one per table and test cell.
+  std::string PgTrigger(const std::string& table) const {
+    std::string fn = "fail_" + table + "_" + cell_;
+    for (char& c : fn) {
+      if (c == '-') c = '_';
+    }
+    return fn;
+  }
   // Makes every insert into `table` by this test's store fail, as a full disk would.
   absl::Status FailInserts(const std::string& table) {
     const std::string name = "fail_" + table;
@@ -125,10 +133,7 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
       return RawSql("CREATE TRIGGER " + name + " BEFORE INSERT ON " + table +
                     " BEGIN SELECT RAISE(ABORT, 'disk full (test)'); END");
     }
-    std::string fn = name + "_" + cell_;
-    for (char& c : fn) {
-      if (c == '-') c = '_';
-    }
+    const std::string fn = PgTrigger(table);
     return RawSql("CREATE FUNCTION " + fn +
                   "() RETURNS trigger AS $$ BEGIN RAISE EXCEPTION 'disk full (test)'; END $$ "
                   "LANGUAGE plpgsql; CREATE TRIGGER " +
@@ -138,10 +143,7 @@ class JobStoreTest : public ::testing::TestWithParam<Backend> {
   absl::Status StopFailingInserts(const std::string& table) {
     const std::string name = "fail_" + table;
     if (GetParam() == Backend::kSqlite) return RawSql("DROP TRIGGER " + name);
-    std::string fn = name + "_" + cell_;
-    for (char& c : fn) {
-      if (c == '-') c = '_';
-    }
+    const std::string fn = PgTrigger(table);
     return RawSql("DROP TRIGGER " + fn + " ON " + table + "; DROP FUNCTION " + fn + "()");
   }
 
