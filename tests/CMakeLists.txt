@@ -192,7 +192,7 @@ endif()
 # long one.
 inkcell_test(NAME soak_test SOURCES soak_test.cc
   LIBS inkcell_cell inkcell_sim inkcell_common gRPC::grpc++ nlohmann_json::nlohmann_json
-  TIMEOUT 240 LABELS e2e COST 40)
+  TIMEOUT 240 LABELS e2e COST 45)
 if(TARGET soak_test)
   add_dependencies(soak_test inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
                    inkcell-inspectd inkcell-jobd inkcell-ecat-sim)
