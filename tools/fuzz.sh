@@ -4,7 +4,8 @@
 # crash, leak, sanitizer report, 10 s stall or 2 GB of memory, leaving the input as
 # <build dir>/artifacts/<target>/crash-<sha1> (or leak-, timeout-, oom-); the others still run,
 # and the script fails if any target stopped.
-#   bash tools/fuzz.sh          10 s per target (the short run tools/test.sh does)
+#   bash tools/fuzz.sh          10 s per target
+#   bash tools/fuzz.sh 5        5 s per target (the short run tools/test.sh does)
 #   bash tools/fuzz.sh 600      the long run
 #   FUZZ_TARGETS="cloud_io_fuzzer" bash tools/fuzz.sh 60    one target
 #   FUZZ_PARALLEL=1 bash tools/fuzz.sh 600                    one target at a time (default: one
