@@ -90,6 +90,7 @@ TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
     EXPECT_EQ(l.find("libopencv"), std::string::npos) << c;
     EXPECT_EQ(l.find("libgrpc"), std::string::npos) << c;
     EXPECT_EQ(l.find("libprotobuf"), std::string::npos) << c;
+    EXPECT_EQ(l.find("libabsl"), std::string::npos) << c;  // linked statically: a faster start
   }
   const std::string front = libs(cli);
   EXPECT_EQ(front.find("libabsl"), std::string::npos) << front;

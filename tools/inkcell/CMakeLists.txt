@@ -35,6 +35,12 @@ inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
   LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
        inkcell_ecat_sim_execution)
 inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell gRPC::grpc++)
+# The commands without gRPC, protobuf or OpenCV link Abseil statically (cmake/link_absl_static.sh):
+# ~38 fewer shared objects to map at every start.
+foreach(c simulate-scan scan plan trajectory execute)
+  set_target_properties(inkcell-${c} PROPERTIES
+    RULE_LAUNCH_LINK "bash ${PROJECT_SOURCE_DIR}/cmake/link_absl_static.sh")
+endforeach()
 # `inkcell demo` starts the daemons: build them with the CLI (the motion service as
 # inkcell-motiond on a veth pair, inkcell-motiond-sim with the simulator inside otherwise).
 add_dependencies(inkcell inkcell-scand inkcell-pland inkcell-motiond inkcell-motiond-sim
