@@ -77,12 +77,21 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
       key[i] = static_cast<std::uint32_t>((iz * sy + iy) * sx + ix);
       idx[i] = static_cast<std::uint32_t>(i);
     }
-    for (int shift = 0; shift < 24; shift += 8) {
-      std::uint32_t count[257] = {0};
-      for (std::size_t i = 0; i < n; ++i) ++count[((key[i] >> shift) & 0xFF) + 1];
-      for (int b = 0; b < 256; ++b) count[b + 1] += count[b];
+    // As few passes as digits of ≤ 12 bits cover the box's cells (a ball at 1.5 mm: 22 bits, two
+    // passes of 11); a stable sort, so the order is the same for any split into digits.
+    int bits = 1;
+    while (bits < 24 && (std::uint64_t{1} << bits) < static_cast<std::uint64_t>(sx * sy * sz)) {
+      ++bits;
+    }
+    const int passes = (bits + 11) / 12, digit = (bits + passes - 1) / passes;
+    const std::uint32_t mask = (std::uint32_t{1} << digit) - 1;
+    std::vector<std::uint32_t> count((std::size_t{1} << digit) + 1);
+    for (int pass = 0, shift = 0; pass < passes; ++pass, shift += digit) {
+      std::fill(count.begin(), count.end(), 0);
+      for (std::size_t i = 0; i < n; ++i) ++count[((key[i] >> shift) & mask) + 1];
+      for (std::size_t b = 0; b + 1 < count.size(); ++b) count[b + 1] += count[b];
       for (std::size_t i = 0; i < n; ++i) {
-        const std::uint32_t k = count[(key[i] >> shift) & 0xFF]++;
+        const std::uint32_t k = count[(key[i] >> shift) & mask]++;
         key2[k] = key[i];
         idx2[k] = idx[i];
       }
