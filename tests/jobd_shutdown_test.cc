@@ -51,6 +51,17 @@ class HangingScan final : public v1::ScanService::Service {
   int calls = 0, cancelled = 0;
 };
 
+// The stand-in stage services on a free loopback port; *address is "127.0.0.1:PORT".
+std::unique_ptr<grpc::Server> StartPeers(HangingScan& scan, std::string* address) {
+  grpc::ServerBuilder b;
+  int port = 0;
+  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  b.RegisterService(&scan);
+  std::unique_ptr<grpc::Server> server = b.BuildAndStart();
+  *address = "127.0.0.1:" + std::to_string(port);
+  return server;
+}
+
 TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobResumable) {
   const fs::path dir =
       fs::temp_directory_path() / ("inkcell_jobd_stop_" + std::to_string(::getpid()));
@@ -58,13 +69,9 @@ TEST(JobdShutdownTest, SigtermWhileAStageHangsStopsWithinTheBoundAndKeepsTheJobR
   fs::create_directories(dir / "camera");
 
   HangingScan scan;
-  grpc::ServerBuilder b;
-  int peer_port = 0;
-  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &peer_port);
-  b.RegisterService(&scan);
-  std::unique_ptr<grpc::Server> peers = b.BuildAndStart();
+  std::string peer;
+  std::unique_ptr<grpc::Server> peers = StartPeers(scan, &peer);
   ASSERT_NE(peers, nullptr);
-  const std::string peer = "127.0.0.1:" + std::to_string(peer_port);
 
   constexpr double kShutdownDeadlineS = 1, kShutdownGraceS = 1;
   // The bound jobd states: --shutdown-deadline + --shutdown-grace + 5 s.
@@ -154,13 +161,9 @@ TEST(JobdDiskFloorTest, HealthIsNotServingBelowTheFreeSpaceFloorAndNamesTheDirec
   // Peers that answer health: the job service's own health then depends on its disk only.
   grpc::EnableDefaultHealthCheckService(true);
   HangingScan scan;
-  grpc::ServerBuilder b;
-  int peer_port = 0;
-  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &peer_port);
-  b.RegisterService(&scan);
-  std::unique_ptr<grpc::Server> peers = b.BuildAndStart();
+  std::string peer;
+  std::unique_ptr<grpc::Server> peers = StartPeers(scan, &peer);
   ASSERT_NE(peers, nullptr);
-  const std::string peer = "127.0.0.1:" + std::to_string(peer_port);
   // No floor, then one no disk meets (2^62 bytes).
   for (const std::string floor : {"0", "4611686018427387904"}) {
     const std::string log = (dir / ("jobd-" + floor + ".log")).string();
