@@ -14,19 +14,26 @@ CPU=$(( $(nproc) - 1 ))
 "$INKCELL" simulate-scan --out "$WORK/ball" --seed 1 --logos 1 --noise 0.05 --outliers 0.01 \
   > /dev/null
 echo "scan file: 500000 points, $(stat -c %s "$WORK/ball.ply") bytes; one core (cpu $CPU)"
+# Wall time and CPU time (user + sys) of each run: on a shared, loaded machine the wall time
+# includes waiting for the core; the CPU time is what the process itself costs.
 times=()
+cpus=()
+TIMEFORMAT='%3R %3U %3S'
 for i in $(seq "$RUNS"); do
-  start=$(date +%s%N)
-  taskset -c "$CPU" "$INKCELL" plan "$WORK/ball.ply" --out "$WORK/plan.json" --quiet
-  end=$(date +%s%N)
-  times+=($(( (end - start) / 1000 )))
+  read -r wall user sys < <({ time taskset -c "$CPU" "$INKCELL" plan "$WORK/ball.ply" \
+    --out "$WORK/plan.json" --quiet >/dev/null; } 2>&1)
+  times+=("$(awk -v w="$wall" 'BEGIN { printf "%d", w * 1e6 }')")
+  cpus+=("$(awk -v u="$user" -v s="$sys" 'BEGIN { printf "%.0f", (u + s) * 1000 }')")
 done
 median_us=$(printf '%s\n' "${times[@]}" | sort -n | sed -n "$(( (RUNS + 1) / 2 ))p")
+cpu_min=$(printf '%s\n' "${cpus[@]}" | sort -n | head -1)
+cpu_median=$(printf '%s\n' "${cpus[@]}" | sort -n | sed -n "$(( (RUNS + 1) / 2 ))p")
+echo "inkcell plan, whole process CPU time (user + sys): min $cpu_min ms, median $cpu_median ms"
 python3 - "$WORK/plan.json" "$median_us" <<'PY' 2>/dev/null || true
 import json, sys
 j = json.load(open(sys.argv[1]))
 t, s = j["timings_ms"], j["scan"]["timings_ms"]
-print(f"inkcell plan, whole process (median of runs): {int(sys.argv[2]) / 1000:.1f} ms")
+print(f"inkcell plan, whole process wall time (median of runs): {int(sys.argv[2]) / 1000:.1f} ms")
 print(f"  read {t['read']:.1f} ms | scan {s['total']:.1f} ms (voxel {s['voxel']:.1f}, outliers "
       f"{s['outliers']:.1f}, sphere {s['sphere']:.1f}, groove {s['groove']:.1f}, frame "
       f"{s['frame']:.1f}) | plan {t['plan_total']:.1f} ms (slice+points "
