@@ -85,15 +85,15 @@ if(TARGET cell_e2e_test)
   target_compile_definitions(cell_e2e_test PRIVATE INKCELL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   add_dependencies(cell_e2e_test inkcell-scand inkcell-pland inkcell-motiond
                    inkcell-motiond-sim inkcell-inspectd inkcell-jobd inkcell-ecat-sim)
-  # The five-ball runs beside other tests; the crash test alone (cell_crash_test): it aims its
-  # kills at stages a fraction of a second long (the bus, on virtual time, no longer needs it: no
-  # cycle can be late there). Costs make CTest start the long entries first, so no long test is
-  # left running alone at the end.
+  # The five-ball runs and the crash test (cell_crash_test) run beside other tests: on virtual
+  # time no cycle can be late, and a loaded machine only lengthens the stages the crash test aims
+  # its kills at (all 20 land at load 13). Costs make CTest start the long entries first, so no
+  # long test is left running alone at the end.
   set_tests_properties(cell_e2e_test PROPERTIES COST 90)
   # Everything but the crash test (a new suite in the file runs here without a change).
   set_property(TEST cell_e2e_test APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-CellCrashTest.*")
   add_test(NAME cell_crash_test COMMAND cell_e2e_test --gtest_filter=CellCrashTest.*)
-  set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e RUN_SERIAL TRUE COST 45)
+  set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e COST 45)
   # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
   # the production motion service (inkcell-motiond) on a raw socket (root; skips otherwise).
   # ≈ 35 s; alone, as a real-time bus on a shared 2-core machine needs.
