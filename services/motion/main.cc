@@ -48,6 +48,9 @@ ABSL_FLAG(double, overrun_stop_cycles, Defaults{}.tolerance.overrun_stop_cycles,
           inkcell::motion_exec::kOverrunStopFlagHelp);
 ABSL_FLAG(int, wkc_error_tolerance, Defaults{}.tolerance.wkc_error_tolerance,
           inkcell::motion_exec::kWkcToleranceFlagHelp);
+ABSL_FLAG(bool, keep_bus_up, Defaults{}.keep_bus_up,
+          "keep the EtherCAT bus in OP between executions, the drives holding the last one's end "
+          "(false: every execution brings the bus up and leaves it in INIT)");
 ABSL_FLAG(int, max_execute_streams, Defaults{}.max_execute_streams,
           "Execute streams open at once (each holds a thread); more get RESOURCE_EXHAUSTED");
 ABSL_FLAG(std::uint64_t, max_trajectory_samples, Defaults{}.max_trajectory_samples,
@@ -89,6 +92,7 @@ int main(int argc, char** argv) {
   options.tolerance.reply_timeout_cycles = absl::GetFlag(FLAGS_reply_timeout_cycles);
   options.tolerance.overrun_stop_cycles = absl::GetFlag(FLAGS_overrun_stop_cycles);
   options.tolerance.wkc_error_tolerance = absl::GetFlag(FLAGS_wkc_error_tolerance);
+  options.keep_bus_up = absl::GetFlag(FLAGS_keep_bus_up);
   options.max_execute_streams = absl::GetFlag(FLAGS_max_execute_streams);
   options.max_trajectory_samples =
       static_cast<std::size_t>(absl::GetFlag(FLAGS_max_trajectory_samples));

@@ -31,6 +31,9 @@
 ABSL_FLAG(std::int64_t, balls, 3, "number of generated balls (1–50)");
 ABSL_FLAG(std::string, workdir, "inkcell-demo",
           "work directory (created; reused runs add new jobs)");
+ABSL_FLAG(bool, keep_bus_up, true,
+          "keep the EtherCAT bus in OP between balls (false: every execution brings it up, the "
+          "way to see what holding it saves)");
 
 namespace inkcell::cli {
 namespace {
@@ -133,6 +136,11 @@ int RunDemo(int argc, char** argv) {
   co.workdir = w.string();
   co.bins = *bins;
   co.bus = bus;
+  if (!absl::GetFlag(FLAGS_keep_bus_up)) {
+    for (const char* motiond : {"inkcell-motiond", "inkcell-motiond-sim"}) {
+      co.extra_args[motiond].push_back("--keep-bus-up=false");
+    }
+  }
   std::printf("starting the cell ...\n");
   std::fflush(stdout);
   absl::StatusOr<std::unique_ptr<cell::SimulatedCell>> cell = cell::SimulatedCell::Start(co);
@@ -224,20 +232,21 @@ int RunDemo(int argc, char** argv) {
     if (m.execution_s() > 0) {
       // The robot's time on this ball beyond the inking itself. On a wall-clock bus: the
       // execution's wall time (move to the start, inking, bus) and the robot's idle time before
-      // it. On virtual time the execution's own duration on the bus clock, and no idle time: the
-      // other stages run on the wall clock, which virtual time outruns.
+      // it. On virtual time the execution on the bus clock (bring-up, move to the start, inking,
+      // settle), and no idle time: the other stages run on the wall clock, which virtual time
+      // outruns.
       const double overhead = wall_clock
                                   ? m.execution_s() - m.planned_cycle_time_s() + m.robot_idle_s()
-                                  : m.cycle_time_s() - m.planned_cycle_time_s();
+                                  : m.execution_bus_s() - m.planned_cycle_time_s();
       if (wall_clock) {
         std::printf(
             "      inking %.1f s, execution %.1f s, robot idle before it %.1f s: overhead %.1f s\n",
             m.planned_cycle_time_s(), m.execution_s(), m.robot_idle_s(), overhead);
       } else {
         std::printf(
-            "      inking %.1f s, execution %.1f s on virtual time: overhead at the robot %.1f s "
-            "(idle time between balls is measured on a wall-clock bus only)\n",
-            m.planned_cycle_time_s(), m.cycle_time_s(), overhead);
+            "      inking %.1f s, execution %.1f s on virtual time (bus bring-up %.1f s): overhead "
+            "at the robot %.1f s (idle time between balls is measured on a wall-clock bus only)\n",
+            m.planned_cycle_time_s(), m.execution_bus_s(), m.bring_up_s(), overhead);
       }
       if (i > 0) {  // the first ball's wait is the cell's start, not an overhead between balls
         overhead_sum += overhead;

@@ -137,6 +137,8 @@ int RunTrajectory(int argc, char** argv) {
                                             {"check_ms", rep.collision_check_ms},
                                             {"pairs", pairs}};
     nlohmann::json j = {{"cycle_time_s", rep.cycle_time_s},
+                        {"park_in_s", rep.park_in_s},
+                        {"park_out_s", rep.park_out_s},
                         {"lower_bound_s", rep.lower_bound_s},
                         {"inked_length_mm", rep.inked_length_mm},
                         {"transition_length_mm", rep.transition_length_mm},

@@ -323,6 +323,8 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
                                   {"bus_cycles", last.cycles()},
                                   {"wkc_errors", last.wkc_errors()},
                                   {"max_following_error_rad", last.max_following_error_rad()},
+                                  {"execution_bus_s", last.bus_time_s()},
+                                  {"bring_up_s", last.bring_up_s()},
                                   {"feedback_csv_path", last.feedback_csv_path()}}
                        .dump();
   r.artifacts.push_back({"execution", ToJson(last)});

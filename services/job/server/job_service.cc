@@ -113,6 +113,8 @@ v1::Job ToProto(const Job& job) {
     jm->set_planned_cycle_time_s(num("planned_cycle_time_s"));
     jm->set_execution_s(num("execution_s"));
     jm->set_robot_idle_s(num("robot_idle_s"));
+    jm->set_execution_bus_s(num("execution_bus_s"));
+    jm->set_bring_up_s(num("bring_up_s"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));

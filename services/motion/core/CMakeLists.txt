@@ -9,6 +9,7 @@ add_library(inkcell_motion
   cubic_spline.cc
   fcl_collision_checker.cc
   jerk_profile.cc
+  joint_move.cc
   kinematics.cc
   motion_planner.cc
   trajectory.cc

@@ -376,6 +376,15 @@ absl::Status Cell::Validate() const {
                                   limits.pos_max[i], "] rad"));
     }
   }
+  for (int i = 0; i < kAxes; ++i) {
+    const std::string field = absl::StrCat("park[", i, "]");
+    INKCELL_RETURN_IF_ERROR(Finite(field, park[i]));
+    if (park[i] < limits.pos_min[i] || park[i] > limits.pos_max[i]) {
+      return Invalid(field, park[i],
+                     absl::StrCat("is outside the axis limits [", limits.pos_min[i], ", ",
+                                  limits.pos_max[i], "] rad"));
+    }
+  }
   INKCELL_RETURN_IF_ERROR(collision.Validate());
   return ValidateBus(bus);
 }
@@ -425,6 +434,7 @@ Cell DefaultCell() {
   // pen about its own axis). kinematics_test/cell_test check it by forward kinematics.
   c.home = {0.25924013709247351, -2.0238263758602884, -1.1953268340730792,
             1.648356883138471,   -1.5707963267948966, 0.0};
+  c.park = {c.home[0], c.home[1], c.home[2], c.home[3], c.home[4], c.home[5], 0.0};
   c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
   return c;
 }
@@ -436,7 +446,7 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
       CheckObject(j, "",
                   {"name", "robot", "limits", "T_F_P", "T_W_T", "T_T_B", "T_W_S",
                    "valve_on_delay_s", "valve_off_delay_s", "bus_cycle_s", "home"},
-                  {"description", "bus", "collision"}));
+                  {"description", "park", "bus", "collision"}));
   Cell c;
   if (!j["name"].is_string()) {
     return absl::InvalidArgumentError(
@@ -478,6 +488,12 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
                            Number(j["valve_off_delay_s"], "valve_off_delay_s"));
   INKCELL_ASSIGN_OR_RETURN(c.bus_cycle_s, Number(j["bus_cycle_s"], "bus_cycle_s"));
   INKCELL_RETURN_IF_ERROR(NumberArray(j["home"], "home", c.home));
+  if (j.contains("park")) {
+    INKCELL_RETURN_IF_ERROR(NumberArray(j["park"], "park", c.park));
+  } else {
+    for (int i = 0; i < kRobotJoints; ++i) c.park[i] = c.home[i];
+    c.park[kTurntableAxis] = 0.0;
+  }
   if (j.contains("bus")) {
     INKCELL_ASSIGN_OR_RETURN(c.bus, BusFromJson(j["bus"]));
   }
@@ -532,6 +548,7 @@ std::string CellToJson(const Cell& cell) {
   j["valve_off_delay_s"] = cell.valve_off_delay_s;
   j["bus_cycle_s"] = cell.bus_cycle_s;
   j["home"] = cell.home;
+  j["park"] = cell.park;
   j["collision"] = ordered_json::parse(CollisionModelToJson(cell.collision));
   if (!cell.bus.empty()) {
     ordered_json slaves = ordered_json::array();

@@ -93,6 +93,11 @@ struct Cell {
   double bus_cycle_s = 0.001;        ///< EtherCAT cycle = trajectory sample period, s
   /// Robot configuration the cell starts from and returns to (rad).
   std::array<double, 6> home{};
+  /// Where every trajectory starts and ends (rad, q1..q6 and the turntable q7; the table's
+  /// angle modulo whole turns): the planner moves from it to the first path sample and from the
+  /// last back to it, so each ball's execution starts where the previous one ended. Optional in
+  /// the file ("park", 7 numbers); absent: home with the table at 0.
+  std::array<double, kAxes> park{};
   /// The EtherCAT chain by position (index 0 = the first slave); empty: the default chain.
   std::vector<BusSlave> bus;
   /// The bodies every trajectory sample is checked against and the clearance it keeps
@@ -103,9 +108,9 @@ struct Cell {
   /// |a2|, |a3| in (50, 2000) mm; d1, d4, d5, d6 in (0, 1000] mm; per axis pos_min < pos_max and
   /// vel, acc, jerk > 0; transforms proper rigid (rotation orthonormal to 1e-6, det +1); valve
   /// delays in [0, 0.5] s; bus_cycle_s in [0.0001, 0.01] s; home within the position limits;
-  /// bus empty or ≤ 72 slaves with every axis 1..7 exactly once, exactly one valve_io, bits in
-  /// [0, 8191] (e-stop −1 for none), axis_name_object 0 or in 0x2000..0x5FFF; the collision
-  /// model as CollisionModel::Validate says.
+  /// park within the position limits; bus empty or ≤ 72 slaves with every axis 1..7 exactly once,
+  /// exactly one valve_io, bits in [0, 8191] (e-stop −1 for none), axis_name_object 0 or in
+  /// 0x2000..0x5FFF; the collision model as CollisionModel::Validate says.
   absl::Status Validate() const;
 };
 
@@ -127,7 +132,8 @@ absl::StatusOr<Cell> LoadCell(const std::string& path);
 /// "product", "revision", optional "revision_mask", "rx_pdo", "tx_pdo", "valve_bit",
 /// "estop_bit", "axis_name_object", "esi"}]} — identities and PDO entries as numbers or "0x…" hex
 /// strings, positions 1, 2, … in order; with "esi" (an ESI file path) vendor/product/revision
-/// may all be left out for a file of one device; optional "collision" (CollisionModelFromJson's
+/// may all be left out for a file of one device; optional "park" (7 numbers, rad; absent: home
+/// and table 0); optional "collision" (CollisionModelFromJson's
 /// object; absent: DefaultCollisionModel of the file's robot, pen and holder). Unknown keys at any
 /// level are INVALID_ARGUMENT so a typo cannot pass silently.
 absl::StatusOr<Cell> CellFromJson(absl::string_view text);

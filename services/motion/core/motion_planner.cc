@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <numbers>
 #include <optional>
 
 #include "absl/strings/str_cat.h"
@@ -13,6 +12,7 @@
 #include "services/motion/core/cubic_spline.h"
 #include "services/motion/core/fcl_collision_checker.h"
 #include "services/motion/core/jerk_profile.h"
+#include "services/motion/core/joint_move.h"
 
 namespace inkcell::motion {
 namespace {
@@ -487,6 +487,10 @@ absl::Status MotionOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("sample_mm: ", sample_mm, " is below 0.05 mm"));
   }
   if (max_samples == 0) return absl::InvalidArgumentError("max_samples: 0");
+  if (!(park_limit_fraction > 0 && park_limit_fraction <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("park_limit_fraction: ", park_limit_fraction, " is not in (0, 1]"));
+  }
   for (const auto& [name, values] :
        {std::pair<const char*, const std::vector<double>*>{"roll_offsets_rad", &roll_offsets_rad},
         {"azimuth_offsets_rad", &azimuth_offsets_rad}}) {
@@ -946,6 +950,67 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       }
     }
   }
+  // 5b. From the park pose to the path's start and from its end back to the park pose (the
+  // table to the park angle's whole turn nearest the end), so that the next ball's trajectory
+  // starts where this one ends. The moves' samples take the path position −1 (before) and
+  // end + 1 (after), so the valve timing below never looks into them.
+  std::size_t park_in = 0;
+  const std::size_t path_samples = traj.samples.size();
+  double t_in = 0;
+  if (o.park_moves) {
+    AxisState end_park = cell.park;
+    const double turns =
+        std::round((traj.samples.back().q[kTurntableAxis] - cell.park[kTurntableAxis]) / (2 * kPi));
+    const double table = cell.park[kTurntableAxis] + turns * 2 * kPi;
+    if (table >= cell.limits.pos_min[kTurntableAxis] &&
+        table <= cell.limits.pos_max[kTurntableAxis]) {
+      end_park[kTurntableAxis] = table;
+    }
+    const Trajectory move_in = QuinticJointMove(cell.park, traj.samples.front().q, cell.limits,
+                                                o.park_limit_fraction, traj.cycle_s);
+    const Trajectory move_out = QuinticJointMove(traj.samples.back().q, end_park, cell.limits,
+                                                 o.park_limit_fraction, traj.cycle_s);
+    park_in = move_in.samples.size() - 1;  // its last sample is the path's first
+    const std::size_t park_out = move_out.samples.size() - 1;
+    std::vector<TrajectorySample> all(move_in.samples.begin(), move_in.samples.end() - 1);
+    all.insert(all.end(), traj.samples.begin(), traj.samples.end());
+    all.insert(all.end(), move_out.samples.begin() + 1, move_out.samples.end());
+    for (std::size_t k = 0; k < all.size(); ++k) all[k].t = k * traj.cycle_s;
+    traj.samples = std::move(all);
+    std::vector<double> ss(park_in, -1.0);
+    ss.insert(ss.end(), sample_s.begin(), sample_s.end());
+    ss.insert(ss.end(), park_out, s.back() + 1.0);
+    sample_s = std::move(ss);
+    t_in = park_in * traj.cycle_s;
+    rep.park_in_s = t_in;
+    rep.park_out_s = park_out * traj.cycle_s;
+    // The moves and their junctions with the path, by the same finite differences.
+    const auto& sm = traj.samples;
+    const double dtc = traj.cycle_s;
+    // The path's interior was checked above.
+    const std::size_t skip_from = park_in + 2, skip_to = park_in + path_samples - 3;
+    for (std::size_t k = 1; k + 2 < sm.size(); ++k) {
+      if (k > skip_from && k < skip_to) {
+        k = skip_to - 1;
+        continue;
+      }
+      for (int j = 0; j < 7; ++j) {
+        rep.max_vel[j] = std::max(rep.max_vel[j], std::abs(sm[k + 1].q[j] - sm[k].q[j]) / dtc);
+        rep.max_acc[j] =
+            std::max(rep.max_acc[j],
+                     std::abs(sm[k + 1].q[j] - 2 * sm[k].q[j] + sm[k - 1].q[j]) / (dtc * dtc));
+        rep.max_jerk[j] = std::max(rep.max_jerk[j], std::abs(sm[k + 2].q[j] - 3 * sm[k + 1].q[j] +
+                                                             3 * sm[k].q[j] - sm[k - 1].q[j]) /
+                                                        (dtc * dtc * dtc));
+      }
+    }
+  }
+  auto where = [&](std::size_t k) {
+    if (k < park_in) return std::string("the move from the park pose to the start");
+    if (k >= park_in + path_samples) return std::string("the move from the end to the park pose");
+    return DescribePathPosition(raw, s, in, sample_s[k]);
+  };
+
   // 6. Every bus-cycle sample against the collision model.
   if (checker != nullptr) {
     const absl::Time t_check = absl::Now();
@@ -962,15 +1027,14 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       rep.min_clearance_pair = absl::StrCat(c.a, " / ", c.b);
       rep.min_clearance_sample = c.sample;
       rep.min_clearance_t_s = traj.samples[c.sample].t;
-      rep.min_clearance_where = DescribePathPosition(raw, s, in, sample_s[c.sample]);
+      rep.min_clearance_where = where(c.sample);
     }
     if (cr.first) {
       const PairClearance& c = cr.pairs[cr.first->pair];
       rep.collision = absl::StrFormat(
           "collision at trajectory sample %zu (t = %.3f s), %s: '%s' and '%s' %s, under the "
           "cell's clearance of %.1f mm; %s",
-          cr.first->sample, traj.samples[cr.first->sample].t,
-          DescribePathPosition(raw, s, in, sample_s[cr.first->sample]), c.a, c.b,
+          cr.first->sample, traj.samples[cr.first->sample].t, where(cr.first->sample), c.a, c.b,
           cr.first->distance_mm < 0 ? std::string("overlap")
                                     : absl::StrFormat("are %.3f mm apart", cr.first->distance_mm),
           cell.collision.clearance_mm,
@@ -995,9 +1059,9 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       while (k + 2 < sample_s.size() && sample_s[k + 1] < s[i]) ++k;
       const double s0 = sample_s[k], s1 = sample_s[k + 1];
       const double f = s1 > s0 ? std::clamp((s[i] - s0) / (s1 - s0), 0.0, 1.0) : 0.0;
-      t[i] = std::min(T, (k + f) * traj.cycle_s);
+      t[i] = std::min(t_in + T, (k + f) * traj.cycle_s);
     }
-    t.back() = T;
+    t.back() = t_in + T;
   }
   std::vector<std::pair<double, double>> windows;
   for (std::size_t i = 0; i < n;) {
@@ -1021,7 +1085,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     ps.s_mm = s[i];
     ps.t_s = t[i];
     ps.v_desired = raw[i].v;
-    ps.v = profile->At(t[i]).v_mm_s;
+    ps.v = profile->At(t[i] - t_in).v_mm_s;
     ps.ink = raw[i].ink;
     ps.limited = (x[i] < 0.98 * xfree[i] && tight_axis[i] >= 0) || repaired[i];
     ps.q = q[i];
@@ -1051,7 +1115,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   }
 
   // 6. Report, from the samples themselves.
-  rep.cycle_time_s = T;
+  rep.cycle_time_s = static_cast<double>(traj.samples.size() - 1) * traj.cycle_s;
   rep.ink_speed_mm_s = v_ink;
   rep.path_samples = n;
   rep.vel_limits = cell.limits.vel;

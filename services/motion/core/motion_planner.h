@@ -103,6 +103,11 @@ struct MotionOptions {
                                           3.141592653589793};
   std::vector<double> azimuth_offsets_rad = {0.0, 0.35, -0.35, 0.7, -0.7};
   bool try_other_branches = true;
+  /// Start and end every trajectory at the cell's park pose (Cell::park): a joint move from it
+  /// to the path's start and one from the path's end back to it, checked for collisions with
+  /// the rest (step 6), at park_limit_fraction of every axis's limits (joint_move.h).
+  bool park_moves = true;
+  double park_limit_fraction = 0.9;
   /// INVALID_ARGUMENT naming the field: NaN/inf anywhere, ink_speed_mm_s outside
   /// kMinInkSpeedMmS–kMaxInkSpeedMmS, sample_mm outside 0.05–2, max_samples 0, ...
   absl::Status Validate() const;
@@ -131,7 +136,9 @@ struct LimitBinding {
 };
 
 struct MotionReport {
-  double cycle_time_s = 0;
+  double cycle_time_s = 0;  ///< the whole trajectory, the park moves included
+  /// The moves from the park pose to the path's start and from its end back (0 without them).
+  double park_in_s = 0, park_out_s = 0;
   double inked_length_mm = 0;
   double ink_speed_mm_s = 0;
   double transition_length_mm = 0;

@@ -181,7 +181,13 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
   double worst_pos = 0, worst_angle = 0, worst_speed = 0;
   std::size_t speed_checked = 0;
   Eigen::Vector3d prev_B = Eigen::Vector3d::Zero();
-  for (std::size_t k = 0; k < traj.samples.size(); ++k) {
+  // The path's samples: after the move from the park pose, before the move back to it.
+  const auto k0 = static_cast<std::size_t>(std::lround(r->report.park_in_s / dt));
+  const std::size_t k1 =
+      traj.samples.size() - static_cast<std::size_t>(std::lround(r->report.park_out_s / dt));
+  ASSERT_GT(k0, 0u);
+  ASSERT_LT(k1, traj.samples.size());
+  for (std::size_t k = k0; k < k1; ++k) {
     const auto& q = traj.samples[k].q;
     const Joints j6 = {q[0], q[1], q[2], q[3], q[4], q[5]};
     const Eigen::Isometry3d T_W_P = kin.Forward(j6) * cell.T_F_P;
@@ -195,7 +201,7 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
     while (seg + 2 < r->path.size() && r->path[seg + 1].t_s <= traj.samples[k].t) ++seg;
     const PathSample& a = r->path[seg];
     const PathSample& b = r->path[seg + 1];
-    if (k > 0 && a.ink && b.ink && !a.limited && !b.limited &&
+    if (k > k0 && a.ink && b.ink && !a.limited && !b.limited &&
         std::abs(a.v - a.v_desired) < 1e-3 * a.v_desired &&
         std::abs(b.v - b.v_desired) < 1e-3 * b.v_desired) {
       const double v = (p_B - prev_B).norm() / dt;
@@ -217,11 +223,13 @@ TEST_P(MotionPlannerTest, TrajectoryFollowsThePathWithinEveryLimit) {
   EXPECT_GT(speed_checked, traj.samples.size() / 4);
   EXPECT_LE(worst_speed, 0.02);
   std::printf(
-      "%s: cycle/bound %.3f (%.2f s / %.2f s), jerk window %.0f ms, peak jerk rad/s³ "
-      "(limit %.0f, from traj.csv):%s\n",
-      name.c_str(), rep.cycle_time_s / rep.lower_bound_s, rep.cycle_time_s, rep.lower_bound_s,
-      1000 * rep.jerk_window_s, cell.limits.jerk[0], jerks.c_str());
-  EXPECT_LE(rep.cycle_time_s, 1.15 * rep.lower_bound_s);
+      "%s: path/bound %.3f (%.2f s / %.2f s; park moves %.2f + %.2f s), jerk window %.0f ms, "
+      "peak jerk rad/s³ (limit %.0f, from traj.csv):%s\n",
+      name.c_str(), (rep.cycle_time_s - rep.park_in_s - rep.park_out_s) / rep.lower_bound_s,
+      rep.cycle_time_s - rep.park_in_s - rep.park_out_s, rep.lower_bound_s, rep.park_in_s,
+      rep.park_out_s, 1000 * rep.jerk_window_s, cell.limits.jerk[0], jerks.c_str());
+  // The path's time (the park moves are the cell's, not the path's).
+  EXPECT_LE(rep.cycle_time_s - rep.park_in_s - rep.park_out_s, 1.15 * rep.lower_bound_s);
   // The valve is open about as long as the inked length takes.
   double open = 0;
   for (const auto& sm : traj.samples) open += sm.valve ? dt : 0;
@@ -254,7 +262,18 @@ TEST(MotionPlanner, ManyOrientations) {
                         p.jerk[j] / cell.limits.jerk[j]});
     }
     EXPECT_LE(worst, 1.0) << "seed " << seed;
-    EXPECT_LE(r->report.cycle_time_s, 1.15 * r->report.lower_bound_s) << "seed " << seed;
+    EXPECT_LE(r->report.cycle_time_s - r->report.park_in_s - r->report.park_out_s,
+              1.15 * r->report.lower_bound_s)
+        << "seed " << seed;
+    // It starts at the park pose and ends there (the table at a whole turn of it).
+    const AxisState& first = r->trajectory.samples.front().q;
+    const AxisState& last = r->trajectory.samples.back().q;
+    for (int j = 0; j < kAxes; ++j) {
+      EXPECT_EQ(first[j], cell.park[j]) << "seed " << seed << " q" << j + 1;
+      const double d = last[j] - cell.park[j];
+      EXPECT_NEAR(j == kTurntableAxis ? std::remainder(d, 2 * std::numbers::pi) : d, 0.0, 1e-9)
+          << "seed " << seed << " q" << j + 1;
+    }
     ok += worst <= 1.0;
   }
   std::printf("%d of %d orientations within every limit\n", ok, n);
@@ -544,6 +563,45 @@ TEST(MotionPlannerCollisions, AnotherTableAngleAvoidsAnObstacle) {
       << refused.status();
   o.collisions = CollisionPolicy::kOff;
   EXPECT_TRUE(PlanMotion(cell, in, o).ok());
+}
+
+// The move from the park pose to the start is checked like the path: a post where the pen's
+// nib passes halfway through that move is refused there, naming the move and both bodies; the
+// same plan reported gives the post's distance at that sample.
+TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsRefusedNamingTheBodies) {
+  Cell cell = PenOnlyCell();
+  const MotionInput in = ShortArcInput();
+  MotionOptions o;
+  auto base = PlanMotion(cell, in, o);
+  ASSERT_TRUE(base.ok()) << base.status();
+  EXPECT_TRUE(base->report.collision.empty()) << base->report.collision;
+  const auto park_in =
+      static_cast<std::size_t>(std::lround(base->report.park_in_s / base->trajectory.cycle_s));
+  ASSERT_GT(park_in, 100u);
+  const AxisState& q = base->trajectory.samples[park_in / 2].q;
+  const Kinematics kin(cell.robot);
+  const Eigen::Isometry3d T_W_F = kin.Forward({q[0], q[1], q[2], q[3], q[4], q[5]});
+  CollisionShape post;
+  post.kind = CollisionShape::Kind::kSphere;
+  post.a = T_W_F * Eigen::Vector3d(0, 0, 119);  // at the nib's tip, 9 mm beyond the shaft
+  post.radius = 5;
+  cell.collision.bodies.push_back({"post", CollisionFrame::kW, {post}});
+  ASSERT_TRUE(cell.Validate().ok());
+
+  o.collisions = CollisionPolicy::kRefuse;
+  auto refused = PlanMotion(cell, in, o);
+  ASSERT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition) << refused.status();
+  const absl::string_view m = refused.status().message();
+  EXPECT_NE(m.find("the move from the park pose to the start"), absl::string_view::npos) << m;
+  EXPECT_NE(m.find("'pen_nib' and 'post'"), absl::string_view::npos) << m;
+
+  o.collisions = CollisionPolicy::kReport;
+  auto reported = PlanMotion(cell, in, o);
+  ASSERT_TRUE(reported.ok()) << reported.status();
+  EXPECT_EQ(reported->report.min_clearance_pair, "pen_nib / post");
+  EXPECT_LT(reported->report.min_clearance_sample, park_in);
+  EXPECT_EQ(reported->report.min_clearance_where, "the move from the park pose to the start");
+  EXPECT_LT(reported->report.min_clearance_mm, 0.0);
 }
 
 }  // namespace

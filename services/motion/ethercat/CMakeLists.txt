@@ -43,6 +43,7 @@ add_library(inkcell_ethercat
   executor.cc
   executor_bus_config.cc
   executor_options.cc
+  held_bus.cc
   preflight.cc
   quintic_move.cc
   stop_text.cc
@@ -56,7 +57,7 @@ target_link_libraries(inkcell_ethercat PUBLIC inkcell_ethercat_wire inkcell_ethe
 # link; the synchronous bus on virtual time, one run on the wall clock to compare): ≈ 2 s.
 inkcell_test(NAME ethercat_master_test
   SOURCES cia402_test.cc master_test.cc sii_test.cc profile_bringup_test.cc dc_sync_test.cc
-    esi_bringup_test.cc
+    esi_bringup_test.cc held_bus_test.cc
   LIBS inkcell_ethercat inkcell_ecat_sim
   TIMEOUT 60 COST 9)
 if(TARGET ethercat_master_test)

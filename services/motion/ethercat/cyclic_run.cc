@@ -220,7 +220,10 @@ void CyclicRun::Run() {
           done &=
               std::abs(target_[j] - actual_[j]) <= o_.settle_tolerance_rad * o_.counts_per_rad[j];
         }
-        if (done || ++settle > o_.settle_max_cycles) phase_ = Phase::kDisable;
+        // Holding (a HeldBus): the drives stay enabled at the last sample after the run.
+        if (done || ++settle > o_.settle_max_cycles) {
+          phase_ = o_.hold_at_end ? Phase::kDone : Phase::kDisable;
+        }
         break;
       }
       case Phase::kStop: {

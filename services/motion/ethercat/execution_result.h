@@ -77,6 +77,17 @@ struct ExecutionResult {
   /// Wake-up times of the cycle thread, ns on ExecutorOptions::clock, one per cycle.
   std::vector<std::int64_t> wake_ns;
   std::string cleanup_error;  ///< set when returning the bus to INIT failed
+  /// Time of the whole Execute on the options' clock (bring-up, move to start, trajectory,
+  /// settle, stop), s.
+  double bus_time_s = 0;
+  /// This run brought the bus up (scan to OP), and how long that took on the options' clock;
+  /// false and 0 when it found the bus held in OP (held_bus.h).
+  bool brought_up = false;
+  double bring_up_s = 0;
+  /// Why a held bus had to be brought up again (it left OP: HeldBus::dropped); "" otherwise.
+  std::string bring_up_reason;
+  /// The run ended with the bus held in OP, the drives enabled at its last sample.
+  bool holding = false;
 };
 
 }  // namespace inkcell::ethercat

@@ -29,6 +29,7 @@
 #include "services/motion/ethercat/execution_control.h"
 #include "services/motion/ethercat/execution_result.h"
 #include "services/motion/ethercat/executor_options.h"
+#include "services/motion/ethercat/held_bus.h"
 #include "services/motion/ethercat/preflight.h"
 #include "services/motion/ethercat/quintic_move.h"
 
@@ -39,8 +40,17 @@ namespace inkcell::ethercat {
 /// actual position (without move_to_start) — in both cases no setpoint is sent. Bring-up errors
 /// as BringUpToSafeOp. A run that started and stopped returns OK with completed = false and
 /// the reason. `control` may be null.
+///
+/// With `held` (held_bus.h; may be null): a bus held in OP is checked with one hold cycle and
+/// used as it is — no scan, no drift compensation, no state changes, the drives already enabled
+/// — and one that is not (the first run, or it dropped out: result.bring_up_reason) is brought
+/// up. A completed run then ends in OP with the drives holding its last sample (held->in_op,
+/// result.holding) and the caller keeps it cycling (HoldCycle) until the next run; a stopped one
+/// disables the drives and returns the bus to INIT as without `held`. A refusal leaves a held
+/// bus holding. A dry run on a held bus validates and checks the start only.
 absl::StatusOr<ExecutionResult> Execute(EthercatBus& bus, const motion::Trajectory& traj,
                                         const motion::Cell& cell, const ExecutorOptions& options,
-                                        ExecutionControl* control = nullptr);
+                                        ExecutionControl* control = nullptr,
+                                        HeldBus* held = nullptr);
 
 }  // namespace inkcell::ethercat

@@ -44,6 +44,9 @@ struct ExecutorOptions {
   int disable_cycles = 3;      ///< cycles of "disable voltage" before leaving
   bool dry_run = false;        ///< validate and reach OP, never enable the drives
   bool move_to_start = false;  ///< prepend a slow joint move from the actual position
+  /// A completed run ends in OP with the drives enabled at its last sample, not disabled (the
+  /// caller keeps the bus cycling: held_bus.h). Execute sets it when given a HeldBus.
+  bool hold_at_end = false;
   /// With move_to_start: run the trajectory shifted by whole turns of the turntable (q7) to the
   /// turn nearest its actual angle (the same motion of the ball), when that stays within limits.
   bool wrap_turntable = true;

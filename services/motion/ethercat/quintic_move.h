@@ -1,4 +1,5 @@
-// The executor's move to the start pose (ExecutorOptions::move_to_start): a joint-space quintic
+// The executor's move to the start pose (ExecutorOptions::move_to_start): motion::QuinticJointMove
+// (services/motion/core/joint_move.h), a joint-space quintic
 // h(u) = 10u³ − 15u⁴ + 6u⁵ from one pose to another, at rest at both ends (h' = h'' = 0 at
 // u = 0 and 1), its duration T the shortest that keeps every axis within a fraction f of its
 // limits: peak velocity 1.875·d/T ≤ f·vel, peak acceleration 5.7735·d/T² ≤ f·acc, peak jerk

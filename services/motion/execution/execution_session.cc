@@ -1,5 +1,7 @@
 #include "services/motion/execution/execution_session.h"
 
+#include <sched.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -48,9 +50,57 @@ ExecutionSession::ExecutionSession(ExecutionBus& bus, const motion::Cell& cell,
     : bus_(bus), cell_(cell), options_(std::move(options)), ledger_(ledger) {}
 
 ExecutionSession::~ExecutionSession() {
-  std::unique_lock<std::mutex> l(mu_);
-  if (control_ != nullptr) control_->stop = true;
-  idle_cv_.wait(l, [&] { return !busy_; });
+  {
+    std::unique_lock<std::mutex> l(mu_);
+    if (control_ != nullptr) control_->stop = true;
+    idle_cv_.wait(l, [&] { return !busy_; });
+  }
+  StopHold();
+  if (held_.in_op && master_ != nullptr) {
+    // No drive stays enabled after the session: quick stop at the held position, disable, INIT.
+    ec::ExecutorOptions o = options_.ExecutorOptions();
+    bus_.ApplyTo(&o);
+    ec::DropHeld(*master_, held_, o, "");
+  }
+}
+
+void ExecutionSession::Event(const std::string& text) {
+  if (options_.on_bus_event) options_.on_bus_event(text);
+}
+
+void ExecutionSession::StartHold() {
+  // On virtual time the clock stands still between runs: nothing to cycle.
+  if (!options_.keep_bus_up || !held_.in_op || master_ == nullptr || bus_.clock() != nullptr) {
+    return;
+  }
+  hold_stop_ = false;
+  hold_thread_ = std::thread([this] {
+    ec::ExecutorOptions o = options_.ExecutorOptions();
+    bus_.ApplyTo(&o);
+    if (o.rt_priority > 0) {
+      sched_param p{};
+      p.sched_priority = o.rt_priority;
+      (void)sched_setscheduler(0, SCHED_FIFO, &p);  // this thread only; the runs report failure
+    }
+    while (!hold_stop_.load(std::memory_order_relaxed) && held_.in_op) {
+      ec::HoldCycle(*master_, held_, o);
+    }
+    if (held_.in_op) return;
+    {
+      std::lock_guard<std::mutex> l(mu_);
+      state_.operational = false;
+      state_.holding = false;
+      state_.last_drop = held_.dropped;
+      state_.last_error = held_.dropped;
+    }
+    Event(absl::StrCat("bus dropped out of OP between executions (", held_.dropped,
+                       "): drives disabled, slaves in INIT; the next execution brings it up"));
+  });
+}
+
+void ExecutionSession::StopHold() {
+  hold_stop_ = true;
+  if (hold_thread_.joinable()) hold_thread_.join();
 }
 
 bool ExecutionSession::Stop(absl::string_view reason) {
@@ -137,7 +187,14 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
     }
     feedback_file = *std::move(f);
   }
-  ec::Master master(bus_.transport(), bus_.master_options());
+  StopHold();  // the hold thread hands the bus over (and is started again below)
+  if (!options_.keep_bus_up || !held_.in_op || master_ == nullptr) {
+    master_ = std::make_unique<ec::Master>(bus_.transport(), bus_.master_options());
+  }
+  struct RestartHold {
+    ExecutionSession* s;
+    ~RestartHold() { s->StartHold(); }
+  } restart_hold{this};
 
   const double duration_s = static_cast<double>(traj.samples.size()) * o.cycle_s;
   std::atomic<bool> done{false};
@@ -163,7 +220,7 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   }
   absl::StatusOr<ec::ExecutionResult> r;
   try {
-    r = ec::Execute(master, traj, cell_, o, &control);
+    r = ec::Execute(*master_, traj, cell_, o, &control, options_.keep_bus_up ? &held_ : nullptr);
   } catch (...) {
     done = true;
     if (progress.joinable()) progress.join();
@@ -171,6 +228,15 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   }
   done = true;
   if (progress.joinable()) progress.join();
+  {
+    std::lock_guard<std::mutex> l(mu_);
+    state_.holding = held_.in_op;
+    state_.bring_ups = held_.bring_ups;
+    if (r.ok() && !r->bring_up_reason.empty()) state_.last_drop = r->bring_up_reason;
+  }
+  if (r.ok() && !r->bring_up_reason.empty()) {
+    Event(absl::StrCat("bus dropped out of OP (", r->bring_up_reason, "): brought up again"));
+  }
   if (!r.ok()) {
     if (record) (void)ledger_->Finish(entry, "refused", r.status().message());
     return r.status();  // nothing moved

@@ -3,7 +3,10 @@
 // operation id goes through the ledger before anything moves (when there is one), progress is
 // reported through a callback on a thread of the session's, Stop() or the caller's control stops
 // the motion (quick stop, valve off), and the feedback of a recorded operation is kept beside its
-// record. No gRPC: the motion daemon and `inkcell execute` both use it.
+// record. The bus stays in OP between runs (SessionOptions::keep_bus_up): the first run brings
+// it up, a completed run leaves the drives enabled holding its last sample, and only a fault or
+// a bus that left OP makes the next run bring it up again (BusState says which, on_bus_event
+// tells the log). No gRPC: the motion daemon and `inkcell execute` both use it.
 //
 //   ExecutionSession session(*bus, cell, options, ledger.get());   // ledger may be null
 //   ethercat::ExecutionControl control;                             // control.stop to stop
@@ -13,11 +16,14 @@
 //   // from another thread: session.Stop("operator pressed stop");
 #pragma once
 
+#include <atomic>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -25,6 +31,8 @@
 #include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
 #include "services/motion/ethercat/executor.h"
+#include "services/motion/ethercat/held_bus.h"
+#include "services/motion/ethercat/master.h"
 #include "services/motion/execution/execution_bus.h"
 #include "services/motion/execution/operation_ledger.h"
 
@@ -37,6 +45,15 @@ struct SessionOptions {
   /// virtual time (the in-process simulator), where the cycle thread never sleeps.
   int rt_priority = 0;
   TolerancePolicy tolerance;
+  /// Keep the bus in OP between executions (ethercat/held_bus.h): brought up by the first run,
+  /// then held — on a wall-clock bus by a hold thread cycling it with the drives enabled at the
+  /// last run's end; on virtual time no time passes between runs, so nothing needs to cycle —
+  /// and brought up again only after a fault or when it left OP. False: every run brings the
+  /// bus up and leaves it in INIT.
+  bool keep_bus_up = true;
+  /// Told (from the thread that noticed) when the bus left OP between runs and when a run
+  /// brought it up again, with why: for the program's log. May be empty.
+  std::function<void(const std::string&)> on_bus_event = {};
   double start_tolerance_rad = 0.002;        ///< |first sample − actual| allowed per axis, rad
   double following_error_window_rad = 0.03;  ///< per axis, rad (0x6065 and the master's check)
   /// INVALID_ARGUMENT naming the field: cycle_ms outside 0.125–100, progress_period_s outside
@@ -78,6 +95,11 @@ struct BusState {
   std::uint16_t expected_wkc = 0;
   bool estop_pressed = false;
   std::string last_error = {};
+  /// Held in OP between runs, the drives enabled at the last run's end (keep_bus_up).
+  bool holding = false;
+  std::int64_t bring_ups = 0;  ///< bring-ups (scan to OP) since the session started
+  /// Why the bus was last brought up again or dropped out of OP, e.g. "hold: e-stop"; "" never.
+  std::string last_drop = {};
 };
 
 class ExecutionSession {
@@ -113,10 +135,21 @@ class ExecutionSession {
                                              ethercat::ExecutionControl& control,
                                              const ProgressFn& on_progress);
 
+  // The hold thread (wall-clock bus only): cycles held_ until StopHold().
+  void StartHold();
+  void StopHold();
+  void Event(const std::string& text);
+
   ExecutionBus& bus_;
   const motion::Cell& cell_;
   const SessionOptions options_;
   OperationLedger* const ledger_;
+
+  // The bus between runs; used by one thread at a time: Run, or the hold thread between runs.
+  std::unique_ptr<ethercat::Master> master_;
+  ethercat::HeldBus held_;
+  std::thread hold_thread_;
+  std::atomic<bool> hold_stop_{false};
 
   mutable std::mutex mu_;
   std::condition_variable idle_cv_;

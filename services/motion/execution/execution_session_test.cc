@@ -5,7 +5,9 @@
 #include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "common/file_util.h"
 #include "common/test_util.h"
@@ -199,6 +201,34 @@ TEST(SessionOptions, Validate) {
   o = {};
   o.rt_priority = 100;
   EXPECT_NE(o.Validate().message().find("rt_priority"), absl::string_view::npos);
+}
+
+TEST_F(ExecutionSessionTest, KeepsTheBusInOpAcrossExecutions) {
+  OpenBus(false);
+  std::vector<std::string> events;
+  SessionOptions o;
+  o.on_bus_event = [&](const std::string& e) { events.push_back(e); };
+  session_ = std::make_unique<ExecutionSession>(*bus_, cell_, o, ledger_.get());
+  for (int i = 0; i < 2; ++i) {
+    absl::StatusOr<ExecutionOutcome> out =
+        session_->Run({.operation_id = "op-" + std::to_string(i),
+                       .trajectory_id = "T-bump",
+                       .move_to_start = true},
+                      ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
+    ASSERT_TRUE(out.ok()) << out.status();
+    EXPECT_TRUE(out->result.completed) << out->result.reason_text;
+    EXPECT_EQ(out->result.brought_up, i == 0);
+    EXPECT_TRUE(out->result.holding);
+    const BusState st = session_->state();
+    EXPECT_TRUE(st.holding);
+    EXPECT_EQ(st.bring_ups, 1);
+  }
+  EXPECT_TRUE(events.empty());
+  // Between and after the runs the drives are enabled at the trajectory's end (q = 0).
+  for (const SimDriveState& d : bus_->SimDrives()) EXPECT_EQ(d.statusword & 0x6F, 0x27);
+  // The session's end disables them.
+  session_.reset();
+  for (const SimDriveState& d : bus_->SimDrives()) EXPECT_NE(d.statusword & 0x6F, 0x27);
 }
 
 }  // namespace

@@ -103,13 +103,36 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
   // report.json marks the trajectory as complete; both appear in one rename (atomic_dir.h), so
   // a full disk or a crash leaves no traj.csv without its report. A directory without a report
   // (left by an older build) is replaced.
-  const nlohmann::json report = {{"cycle_time_s", m->report.cycle_time_s},
-                                 {"lower_bound_s", m->report.lower_bound_s},
+  const motion::MotionReport& rep = m->report;
+  // The collisions as checked: the smallest distance of every checked body pair, the closest
+  // pair and where, and the first sample under the clearance (kReport: said, not refused).
+  nlohmann::json pairs = nlohmann::json::array();
+  for (const motion::PairClearance& c : rep.clearances) {
+    pairs.push_back({{"a", c.a},
+                     {"b", c.b},
+                     {"min_mm", c.min_mm},
+                     {"sample", c.sample},
+                     {"t_s", m->trajectory.samples[c.sample].t}});
+  }
+  const nlohmann::json report = {{"cycle_time_s", rep.cycle_time_s},
+                                 {"park_in_s", rep.park_in_s},
+                                 {"park_out_s", rep.park_out_s},
+                                 {"lower_bound_s", rep.lower_bound_s},
                                  {"samples", m->trajectory.samples.size()},
                                  {"cycle_s", m->trajectory.cycle_s},
-                                 {"inked_length_mm", m->report.inked_length_mm},
+                                 {"inked_length_mm", rep.inked_length_mm},
                                  {"plan_id", r.plan_id},
-                                 {"plan_ms", plan_ms}};
+                                 {"plan_ms", plan_ms},
+                                 {"collisions",
+                                  {{"clearance_mm", rep.clearance_mm},
+                                   {"ball_radius_mm", rep.ball_radius_mm},
+                                   {"ball_radius_source", rep.ball_radius_source},
+                                   {"min_clearance_mm", rep.min_clearance_mm},
+                                   {"min_clearance_pair", rep.min_clearance_pair},
+                                   {"min_clearance_t_s", rep.min_clearance_t_s},
+                                   {"min_clearance_where", rep.min_clearance_where},
+                                   {"first_collision", rep.collision},
+                                   {"pairs", pairs}}}};
   absl::StatusOr<Published> published = PublishDirectory(
       options_.dir, out.id,
       [&](const std::string& tmp) -> absl::Status {

@@ -97,6 +97,10 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     so.progress_period_s = options_.progress_period_s;
     so.rt_priority = options_.rt_priority;
     so.tolerance = options_.tolerance;
+    so.keep_bus_up = options_.keep_bus_up;
+    so.on_bus_event = [](const std::string& text) {
+      rpc::Log(rpc::LogLevel::kWarning, "EtherCAT bus", {.detail = text});
+    };
     session_ = std::make_unique<mx::ExecutionSession>(*bus_, cell_, so, ledger_.get());
     if (options_.metrics != nullptr) {
       INKCELL_ASSIGN_OR_RETURN(
@@ -117,8 +121,10 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     INKCELL_ASSIGN_OR_RETURN(
         mx::StoredTrajectory t,
         store_->GetOrPlan(request, [&]() -> absl::StatusOr<motion::MotionInput> {
-          return motion::MotionInputFromScanFrame(cell_, plan.curves, plan.transitions, plan.T_S_B,
-                                                  plan.T_W_S.value_or(cell_.T_W_S));
+          absl::StatusOr<motion::MotionInput> in = motion::MotionInputFromScanFrame(
+              cell_, plan.curves, plan.transitions, plan.T_S_B, plan.T_W_S.value_or(cell_.T_W_S));
+          if (in.ok()) in->ball_radius_mm = plan.radius_mm;  // the ball's body: the fitted sphere
+          return in;
         }));
     resp->set_trajectory_id(t.id);
     resp->set_trajectory_csv_path(t.csv_path);
@@ -165,6 +171,9 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     resp->set_estop_pressed(s.estop_pressed);
     resp->set_last_error(s.last_error);
     resp->set_interface(bus_->name());
+    resp->set_holding(s.holding);
+    resp->set_bring_ups(s.bring_ups);
+    resp->set_last_drop(s.last_drop);
     const std::vector<mx::SimDriveState> drives = bus_->SimDrives();
     for (std::size_t i = 0; i < drives.size(); ++i) {
       v1::DriveStatus* d = resp->add_drives();
@@ -311,6 +320,10 @@ class MotionServiceImpl::ExecuteReactor final
     double max_fe = 0;
     for (double e : r.max_following_error_rad) max_fe = std::max(max_fe, e);
     fin.set_max_following_error_rad(max_fe);
+    fin.set_bus_time_s(r.bus_time_s);
+    fin.set_brought_up(r.brought_up);
+    fin.set_bring_up_s(r.bring_up_s);
+    fin.set_bring_up_reason(r.bring_up_reason);
     if (r.dry_run) {
       fin.set_result(r.completed ? v1::EXECUTION_RESULT_DRY_RUN_OK : v1::EXECUTION_RESULT_STOPPED);
     } else {

@@ -47,6 +47,8 @@ struct MotionServiceOptions {
   /// with the in-process simulator (virtual time: the cycle thread never sleeps).
   int rt_priority = 0;
   motion_exec::TolerancePolicy tolerance;  ///< reply timeout, overrun stop, WKC tolerance
+  /// Keep the bus in OP between executions (motion_exec::SessionOptions::keep_bus_up).
+  bool keep_bus_up = true;
   /// Execute streams open at once (each has a thread of its own while it lasts); more are
   /// RESOURCE_EXHAUSTED at once. Only one executes at a time; the others are refused
   /// (FAILED_PRECONDITION) after reading their trajectory.
