@@ -560,8 +560,22 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   }
   EXPECT_EQ(stored, balls) << "jobs in the store";
 
-  // Disk: after a janitor period every kind is within its policy plus what is held.
-  std::this_thread::sleep_for(std::chrono::seconds(janitor_s + 2));
+  // Disk: within a janitor period every kind is within its policy plus what is held (checked
+  // by tables(true); here only waited for).
+  auto within_policy = [&] {
+    for (const auto& [k, d] : kind_dirs) {
+      const KindUse u = UseOf(d);
+      if (u.artifacts - u.holds > keep.at(k).first ||
+          u.bytes - u.held_bytes > (keep.at(k).second << 20)) {
+        return false;
+      }
+    }
+    return true;
+  };
+  for (const auto until = SoakClock::now() + std::chrono::seconds(janitor_s + 2);
+       !within_policy() && SoakClock::now() < until;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
   probe(balls);
   std::string states;
   for (const auto& [st, n] : by_state) absl::StrAppend(&states, " ", st, "=", n);
