@@ -39,8 +39,25 @@ motion::Trajectory OutOnly(double seconds) {
   return t;
 }
 
-// The LRW after which the drives were enabled for the first time, for faults placed in time.
-std::int64_t EnabledLrw(const SimBusRun& run) { return run.sim->Stats().enabled_lrw; }
+// A simulator with `fault` ("KIND@N") placed `after` LRWs past the end of a first run of `out`
+// (the fault clock counts LRWs since the drives were first enabled): a first pass without
+// faults gives that count.
+SimBusRun StartWithFaultAfterFirstRun(const motion::Trajectory& out, const std::string& fault,
+                                      std::int64_t after) {
+  std::int64_t lrw_after_first = 0;
+  {
+    SimBusRun run = StartSimBus({});
+    HeldBus held;
+    EXPECT_TRUE(Execute(*run.master, out, motion::DefaultCell(), run.options, nullptr, &held).ok());
+    lrw_after_first = run.sim->Stats().enabled_lrw;
+  }
+  ecat_sim::SimOptions o;
+  absl::StatusOr<ecat_sim::FaultSpec> f =
+      ecat_sim::ParseFaultSpec(fault + "@" + std::to_string(lrw_after_first + after));
+  EXPECT_TRUE(f.ok()) << f.status();
+  if (f.ok()) o.faults.push_back(*f);
+  return StartSimBus(o);
+}
 
 TEST(HeldBusTest, TwoRunsOneBringUpDrivesHeldEnabledAtTheEnd) {
   SimBusRun run = StartSimBus({});
@@ -88,23 +105,12 @@ TEST(HeldBusTest, TwoRunsOneBringUpDrivesHeldEnabledAtTheEnd) {
 }
 
 TEST(HeldBusTest, AFaultInARunDisablesAndTheNextRunBringsTheBusUpAgain) {
-  // A first pass without faults gives the LRW at which the second run starts.
-  std::int64_t lrw_after_first = 0;
   const motion::Cell cell = motion::DefaultCell();
   const motion::Trajectory out = OutOnly(0.4);
   const motion::Trajectory stay = StayAt(out.samples.back().q, 0.5);
-  {
-    SimBusRun run = StartSimBus({});
-    HeldBus held;
-    ASSERT_TRUE(Execute(*run.master, out, cell, run.options, nullptr, &held).ok());
-    lrw_after_first = EnabledLrw(run);
-  }
-  ecat_sim::SimOptions o;
-  absl::StatusOr<ecat_sim::FaultSpec> f =
-      ecat_sim::ParseFaultSpec("drive-fault:3@" + std::to_string(lrw_after_first + 200));
-  ASSERT_TRUE(f.ok()) << f.status();
-  o.faults.push_back(*f);
-  SimBusRun run = StartSimBus(o);
+  // 200 cycles into the second run.
+  SimBusRun run = StartWithFaultAfterFirstRun(out, "drive-fault:3", 200);
+  ASSERT_NE(run.sim, nullptr);
   HeldBus held;
   absl::StatusOr<ExecutionResult> a = Execute(*run.master, out, cell, run.options, nullptr, &held);
   ASSERT_TRUE(a.ok() && a->completed);
@@ -130,21 +136,11 @@ TEST(HeldBusTest, AFaultInARunDisablesAndTheNextRunBringsTheBusUpAgain) {
 }
 
 TEST(HeldBusTest, ASlaveLeavingOpDuringTheHoldDropsTheBusAndIsBroughtUpAgain) {
-  std::int64_t lrw_after_first = 0;
   const motion::Cell cell = motion::DefaultCell();
   const motion::Trajectory out = OutOnly(0.4);
-  {
-    SimBusRun run = StartSimBus({});
-    HeldBus held;
-    ASSERT_TRUE(Execute(*run.master, out, cell, run.options, nullptr, &held).ok());
-    lrw_after_first = EnabledLrw(run);
-  }
-  ecat_sim::SimOptions o;
-  absl::StatusOr<ecat_sim::FaultSpec> f =
-      ecat_sim::ParseFaultSpec("safeop:4@" + std::to_string(lrw_after_first + 50));
-  ASSERT_TRUE(f.ok()) << f.status();
-  o.faults.push_back(*f);
-  SimBusRun run = StartSimBus(o);
+  // 50 hold cycles after the first run.
+  SimBusRun run = StartWithFaultAfterFirstRun(out, "safeop:4", 50);
+  ASSERT_NE(run.sim, nullptr);
   HeldBus held;
   ASSERT_TRUE(Execute(*run.master, out, cell, run.options, nullptr, &held).ok());
   int cycles = 0;
