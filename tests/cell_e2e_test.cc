@@ -490,6 +490,7 @@ struct StoreSnapshot {
     std::string id, request_id, ball_id, state, reason;
   };
   std::vector<Row> jobs;
+  std::map<std::string, int> created_audit;  // job id → audit records of its creation
 };
 StoreSnapshot ReadStoreReadOnly(const std::string& path) {
   StoreSnapshot snap;
@@ -520,6 +521,12 @@ StoreSnapshot ReadStoreReadOnly(const std::string& path) {
         [&](sqlite3_stmt* st) {
           snap.jobs.push_back({text(st, 0), text(st, 1), text(st, 2), text(st, 3), text(st, 4)});
         });
+  // The records written with a job's creation (a replayed request has one of its own that
+  // says nothing changed).
+  query(
+      "SELECT target, COUNT(*) FROM audit WHERE method = 'CreateJob' AND code = 'OK' "
+      "AND message LIKE 'created for ball %' GROUP BY target",
+      [&](sqlite3_stmt* st) { snap.created_audit[text(st, 0)] = sqlite3_column_int(st, 1); });
   sqlite3_close(db);
   return snap;
 }
@@ -926,7 +933,7 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   mes.Start();
   std::set<std::string> seen_at_a_kill;       // jobs in the store at some crash
   std::set<std::string> executing_at_a_kill;  // jobs the crash left EXECUTING
-  std::vector<std::string> integrity_errors, lost, duplicated;
+  std::vector<std::string> integrity_errors, lost, duplicated, audit_mismatch;
   auto watch = v1::JobService::NewStub(run->JobChannel());
   std::size_t k = 0;
   const double kRunTimeoutS = 600;
@@ -985,6 +992,13 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
       seen_at_a_kill.insert(r.id);
       stored[r.ball_id] = r.id;
     }
+    // The audit trail is in step with the jobs: one CreateJob record per job, none without one.
+    std::map<std::string, int> one_each;
+    for (const StoreSnapshot::Row& r : snap.jobs) one_each[r.id] = 1;
+    if (snap.created_audit != one_each) {
+      audit_mismatch.push_back(absl::StrCat("kill ", k + 1, ": ", snap.jobs.size(), " jobs, ",
+                                            snap.created_audit.size(), " created in the audit"));
+    }
     // Every CreateJob the MES got an answer to is durable.
     for (const auto& [ball, job] : mes.Acknowledged()) {
       if (stored.count(ball) == 0 || stored[ball] != job) {
@@ -1034,6 +1048,7 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   EXPECT_EQ(mes.resend_mismatches, 0) << absl::StrJoin(mes.errors, "\n");
   EXPECT_GE(mes.resends, kKills) << "CreateJob was not re-sent after the restarts";
   EXPECT_TRUE(integrity_errors.empty()) << absl::StrJoin(integrity_errors, "\n");
+  EXPECT_TRUE(audit_mismatch.empty()) << absl::StrJoin(audit_mismatch, "\n");
   EXPECT_TRUE(duplicated.empty()) << "balls with two jobs: " << absl::StrJoin(duplicated, ", ");
   EXPECT_TRUE(lost.empty()) << "acknowledged jobs missing from the store a crash left: "
                             << absl::StrJoin(lost, ", ");
