@@ -55,7 +55,7 @@ int RunInspect(int argc, char** argv) {
       "image is unreadable, the sizes differ or registration fails; exit 3 with\n"
       "\"refused (<code>): ...\" when the pair cannot be judged (ball_not_found,\n"
       "ball_out_of_view, too_little_overlap, exposure, too_blurred,\n"
-      "not_registered).\n"
+      "not_registered, different_ball: the after image's ball is another size).\n"
       "The grooves and the ink come from the shipped network (--segmenter auto) or the\n"
       "classical segmentation; the groove is the physical channel up to its edge.\n\n"
       "example:\n  inkcell inspect --before b.png --after a.png --out report.json --overlay "
