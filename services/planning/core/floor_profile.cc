@@ -116,3 +116,80 @@ std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eige
 }
 
 }  // namespace inkcell::planning
+
+namespace inkcell::planning {
+
+std::optional<double> FindGrooveCentre(const Eigen::Vector3d& p, const Eigen::Vector3d& t,
+                                       const std::vector<Eigen::Vector3f>& groove,
+                                       const SpatialGrid& grid, double w, double search_mm,
+                                       const std::function<bool(std::uint32_t)>& keep) {
+  const Eigen::Vector3d n = p.normalized();
+  const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
+  const Eigen::Vector3d lat = n.cross(tan);
+  // 1.5 mm along: about 60 points of a 500 k-point scan on each side of a 6 mm groove, and a
+  // curvature bias κh²/6 of 0.005 mm on the tightest seams.
+  constexpr double kHalfLen = 1.5, kCoarse = 0.1;
+  const double h = 0.45 * w, r0 = p.norm();
+  struct Sample {
+    double d, r;
+  };
+  std::vector<Sample> near;
+  const float reach =
+      std::min(static_cast<float>(std::hypot(kHalfLen, search_mm + h)), grid.cell_size());
+  grid.ForEachWithin(p.cast<float>(), reach, [&](std::uint32_t i, float) {
+    const Eigen::Vector3d q = groove[i].cast<double>();
+    const Eigen::Vector3d v = q - p;
+    if (std::abs(v.dot(tan)) > kHalfLen) return;
+    const double d = v.dot(lat);
+    if (std::abs(d) > search_mm + h || (keep && !keep(i))) return;
+    near.push_back({d, q.norm() - r0});
+  });
+  // Mean squared residual of the even profile about c over the window |d − c| ≤ h; +inf when
+  // either side of the window has too few points to mirror the other.
+  auto misfit = [&](double c) {
+    Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
+    Eigen::Vector4d b = Eigen::Vector4d::Zero();
+    double rr = 0;
+    int m = 0, left = 0, right = 0;
+    for (const Sample& s : near) {
+      const double e = s.d - c;
+      if (std::abs(e) > h) continue;
+      const double a = std::abs(e);
+      const Eigen::Vector4d x(1, a, a * a, a * a * a);
+      A.noalias() += x * x.transpose();
+      b += x * s.r;
+      rr += s.r * s.r;
+      ++m;
+      left += e < -0.4 * h;
+      right += e > 0.4 * h;
+    }
+    if (m < 12 || left < 4 || right < 4) return std::numeric_limits<double>::infinity();
+    const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
+    const double ss = rr - k.dot(b);
+    return std::isfinite(ss) ? std::max(0.0, ss) / m : std::numeric_limits<double>::infinity();
+  };
+  // Coarse steps over the whole search (the misfit has local minima a wall apart), then a
+  // golden-section search about the best step.
+  double best_c = 0, best = std::numeric_limits<double>::infinity();
+  const int steps = static_cast<int>(std::floor(search_mm / kCoarse));
+  for (int i = -steps; i <= steps; ++i) {
+    const double f = misfit(i * kCoarse);
+    if (f < best) best = f, best_c = i * kCoarse;
+  }
+  if (!std::isfinite(best)) return std::nullopt;
+  const double g = 0.5 * (std::sqrt(5.0) - 1);
+  double lo = best_c - kCoarse, hi = best_c + kCoarse;
+  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  double f1 = misfit(x1), f2 = misfit(x2);
+  while (hi - lo > 0.005) {
+    if (f1 < f2) {
+      hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = misfit(x1);
+    } else {
+      lo = x1, x1 = x2, f1 = f2, x2 = lo + g * (hi - lo), f2 = misfit(x2);
+    }
+  }
+  const double c = 0.5 * (lo + hi);
+  return misfit(c) <= best ? c : best_c;
+}
+
+}  // namespace inkcell::planning

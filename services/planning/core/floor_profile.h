@@ -9,11 +9,19 @@
 // grooves have merged into one channel their floors stay two valleys while they are apart; where
 // they are not (or at a crossing, where the cross-section is all floor) there is no answer.
 //
+// FindGrooveCentre answers where the groove's centre lies by its walls instead: the offset about
+// which the cross-section is most nearly mirror-symmetric. On a flat floor there is no deepest
+// line and a floor valley's walls may be missing from the groove points; the centre of symmetry
+// is still there.
+//
 //   SpatialGrid grid(groove_B, FloorGridCell(w));
 //   std::optional<Eigen::Vector3d> f = FindOwnFloor(p, t, groove_B, grid, w, 0.6);
+//   std::optional<double> c = FindGrooveCentre(p, t, groove_B, grid, w, 1.5);
 #pragma once
 
 #include <cmath>
+#include <cstdint>
+#include <functional>
 #include <optional>
 #include <vector>
 
@@ -35,5 +43,17 @@ std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eige
                                             const std::vector<Eigen::Vector3f>& groove,
                                             const SpatialGrid& grid, double w, double max_shift,
                                             double* neighbour_mm = nullptr);
+
+/// The lateral offset (mm, along n × t, n = p/‖p‖) from p of the groove's centre of symmetry:
+/// the c within ±`search_mm` that minimises the residual of an even profile r = f(|d − c|) (f a
+/// cubic) fitted to the groove points within 1.5 mm along t and 0.45 w of c across (a window
+/// symmetric about c, so only the walls' symmetry decides, not the floor's lowest point).
+/// Nothing when the cross-section has too few points on either side to judge. `keep` (optional)
+/// says which groove points (by index) belong to this groove's cross-section: near a crossing the
+/// other groove's points are left out.
+std::optional<double> FindGrooveCentre(const Eigen::Vector3d& p, const Eigen::Vector3d& t,
+                                       const std::vector<Eigen::Vector3f>& groove,
+                                       const SpatialGrid& grid, double w, double search_mm,
+                                       const std::function<bool(std::uint32_t)>& keep = nullptr);
 
 }  // namespace inkcell::planning

@@ -86,7 +86,9 @@ struct UncoveredStretch {
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< its middle, frame B, mm
   double length_mm = 0;                              ///< along the groove
   /// "groove": detected groove floor far from every curve; "off_floor": a curve stretch whose
-  /// groove floor lies more than the tolerance aside (it would ink beside it); "gap": a curve
+  /// groove floor lies more than the tolerance aside (it would ink beside it); "off_centre": a
+  /// curve stretch whose groove's centre of symmetry (its walls) lies aside, where a flat floor
+  /// shows no floor line to be beside (CoverageOptions::centre_tolerance_mm); "gap": a curve
   /// ends without meeting another groove (an unscanned or undetected stretch between `start` and
   /// `end`, or beyond `start` when no other end faces it); "detached": a valley connected to no
   /// inked groove (PlanCoverage::detached).

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <optional>
 
 #include "Eigen/Eigenvalues"
@@ -126,10 +127,13 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
 
   std::vector<Eigen::Vector3f> path;
   std::vector<std::size_t> path_curve;  // the curve of every path point
+  std::vector<Eigen::Vector3d> path_tangent;
   for (std::size_t k = 0; k < curves.size(); ++k) {
-    for (const auto& p : curves[k].points) {
-      path.push_back(p.cast<float>());
+    for (std::size_t i = 0; i < curves[k].points.size(); ++i) {
+      path.push_back(curves[k].points[i].cast<float>());
       path_curve.push_back(k);
+      path_tangent.push_back(i < curves[k].tangents.size() ? curves[k].tangents[i]
+                                                           : Eigen::Vector3d::Zero());
     }
   }
   if (!path.empty() && !floor.empty()) {
@@ -153,19 +157,33 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
     if (floor_grid == nullptr) own.emplace(groove_B, FloorGridCell(w));
     const SpatialGrid& grid = floor_grid != nullptr ? *floor_grid : *own;
     const SpatialGrid path_grid(path, static_cast<float>(o.tolerance_mm));
+    const float other_reach = static_cast<float>(1.2 * w);
+    const SpatialGrid other_grid(path, other_reach);
     for (std::size_t k = 0; k < curves.size(); ++k) {
       const InkCurve& c = curves[k];
       const std::size_t n = c.points.size();
-      UncoveredStretch off;
-      std::vector<Eigen::Vector3d> run;
-      auto close_run = [&]() {
-        if (off.length_mm >= o.min_stretch_mm) {
-          off.centre = run[run.size() / 2];
-          cov.uncovered.push_back(off);
-          cov.covered_length_mm = std::max(0.0, cov.covered_length_mm - off.length_mm);
+      // One run per kind: ink beside the floor, ink beside the centre of the walls.
+      struct Run {
+        UncoveredStretch u;
+        std::vector<Eigen::Vector3d> points;
+      };
+      Run runs[2];
+      runs[0].u.kind = "off_floor";
+      runs[1].u.kind = "off_centre";
+      auto close_run = [&](Run& r) {
+        if (r.u.length_mm >= (&r == &runs[1] ? o.min_off_centre_mm : o.min_stretch_mm)) {
+          r.u.centre = r.points[r.points.size() / 2];
+          cov.uncovered.push_back(r.u);
+          cov.covered_length_mm = std::max(0.0, cov.covered_length_mm - r.u.length_mm);
         }
-        off = UncoveredStretch();
-        run.clear();
+        r.u.length_mm = 0;
+        r.points.clear();
+      };
+      auto extend_run = [&](Run& r, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+        if (r.u.length_mm == 0) r.u.start = a;
+        r.u.end = b;
+        r.u.length_mm += (b - a).norm();
+        r.points.push_back(b);
       };
       // Every ~2 mm of curve (the cross-section needs no finer sampling than that).
       constexpr std::size_t kStride = 4;
@@ -190,19 +208,47 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
                                     [&](std::uint32_t j, float) { beside &= path_curve[j] == k; });
           }
         }
-        if (!beside) {
-          close_run();
-          continue;
+        // The centre of the walls, from this groove's cross-section alone: where another curve
+        // crosses within 1.2 widths its groove points (nearer to it than the tolerance beyond
+        // its half-width) are left out; where one runs alongside (within 20°: a merged channel,
+        // a tangent junction) the cross-section is no one groove's and nothing is judged.
+        bool off_centre = false, judged_centre = !in_core;
+        if (!in_core && o.centre_search_mm > 0) {
+          bool parallel = false, crossed = false;
+          const Eigen::Vector3d& t = c.tangents[i];
+          other_grid.ForEachWithin(a.cast<float>(), other_reach, [&](std::uint32_t j, float) {
+            if (path_curve[j] == k) return;
+            crossed = true;
+            parallel |= std::abs(path_tangent[j].dot(t)) > std::cos(20.0 * std::numbers::pi / 180);
+          });
+          const float clear = static_cast<float>(0.5 * w + o.tolerance_mm);
+          auto own = [&](std::uint32_t g) {
+            bool mine = true;
+            other_grid.ForEachWithin(groove_B[g], clear,
+                                     [&](std::uint32_t j, float) { mine &= path_curve[j] == k; });
+            return mine;
+          };
+          std::optional<double> centre;
+          if (!parallel) {
+            centre = crossed ? FindGrooveCentre(a, t, groove_B, grid, w, o.centre_search_mm, own)
+                             : FindGrooveCentre(a, t, groove_B, grid, w, o.centre_search_mm);
+          }
+          // Ink beside the floor is that stretch already: not counted twice.
+          off_centre = !beside && centre && std::abs(*centre) > o.centre_tolerance_mm;
+          // Where the cross-section says nothing new, a run of ink beside the centre goes on.
+          if (!centre || beside) judged_centre = false;
         }
-        if (off.length_mm == 0) {
-          off.kind = "off_floor";
-          off.start = a;
+        for (int kind = 0; kind < 2; ++kind) {
+          if (kind == 1 && !judged_centre && !off_centre) continue;
+          if (kind == 0 ? beside : off_centre) {
+            extend_run(runs[kind], a, b);
+          } else {
+            close_run(runs[kind]);
+          }
         }
-        off.end = b;
-        off.length_mm += (b - a).norm();
-        run.push_back(b);
       }
-      close_run();
+      close_run(runs[0]);
+      close_run(runs[1]);
     }
   }
   // Floor far from every curve. Where it lies in a small valley of its own, connected to no
@@ -339,6 +385,8 @@ bool CoverageComplete(const PlanCoverage& coverage, double min_fraction, double 
     if (u.kind == "gap") return false;
     // Ink beside the groove is overflow on the panel, not a missed bit of floor.
     if (u.kind == "off_floor" && u.length_mm > max_off_floor_mm) return false;
+    // Ink beside the groove's centre of symmetry: a path gone astray on a flat floor.
+    if (u.kind == "off_centre") return false;
   }
   return true;
 }

@@ -10,7 +10,12 @@
 // Where the cross-section under the path shows the groove's own floor (floor_profile.h) farther
 // than `tolerance_mm` aside, the stretch is "off_floor": inked beside the floor, counted as
 // uncovered (this is what catches a path gone astray in a junction next to another groove's
-// floor). Uncovered floor in a short piece of its own, connected to no inked floor, is
+// floor). A flat floor has no floor line to be beside, so the walls decide as well: where the
+// cross-section's centre of symmetry (FindGrooveCentre, this groove's points alone) lies more than
+// `centre_tolerance_mm` from the path for `min_off_centre_mm` of curve, the stretch is
+// "off_centre", counted as uncovered and the plan incomplete. Neither is judged within one groove
+// width of a junction or where another curve runs alongside. Uncovered floor in a short piece of
+// its own, connected to no inked floor, is
 // "detached": listed apart, not counted (a valley that is not part of the seam network). An open
 // curve whose end meets no other groove is a gap: a groove that the scan or the
 // detection lost (a seam under the holder, a scan hole); it makes the plan incomplete whatever the
@@ -41,6 +46,16 @@ struct CoverageOptions {
   /// A piece of groove points connected to no inked floor and no longer than this is a valley
   /// of its own (a sunk sliver of panel), reported in `detached`, not counted; 0: none is.
   double max_detached_mm = 40.0;
+  /// The groove's centre of symmetry (FindGrooveCentre) is looked for this far either side of
+  /// the path; 0: not checked.
+  double centre_search_mm = 1.5;
+  /// Ink farther than this from the centre of symmetry is "off_centre", mm: below the coverage
+  /// tolerance, because the centre found is itself 0.05-0.1 mm short of a path's real offset
+  /// where the path has left the groove's middle.
+  double centre_tolerance_mm = 0.35;
+  /// A run of off-centre ink shorter than this (2 mm between samples) is the cross-section's
+  /// noise (a single sample's centre is off by 0.5-1 mm about once in 150), mm.
+  double min_off_centre_mm = 5.0;
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
@@ -54,8 +69,8 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
                              const SpatialGrid* floor_grid = nullptr,
                              const std::vector<Junction>& junctions = {});
 
-/// True when the fraction reaches `min_fraction`, no curve ends in a gap and no stretch of curve
-/// longer than `max_off_floor_mm` lies beside its groove's floor.
+/// True when the fraction reaches `min_fraction`, no curve ends in a gap, no stretch of curve
+/// longer than `max_off_floor_mm` lies beside its groove's floor and none is off its centre.
 bool CoverageComplete(const PlanCoverage& coverage, double min_fraction,
                       double max_off_floor_mm = 4.0);
 

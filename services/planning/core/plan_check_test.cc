@@ -2,6 +2,7 @@
 // detached or connected, short or long.
 #include "services/planning/core/plan_check.h"
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -142,6 +143,68 @@ TEST(PlanCheck, CurveBesideItsFloorIsOffFloor) {
   EXPECT_NEAR(cov.uncovered[0].length_mm, 25.0, 5.0);
   EXPECT_NEAR(cov.uncovered[0].centre.y(), kR * std::sin(0.5 + 12.5 / kR), 5.0);
   EXPECT_FALSE(CoverageComplete(cov, 0.99));
+}
+
+// A flat-floored groove along the equator: a 0.6 mm deep floor 0.2 widths wide, cos² walls to
+// the surface, no deepest line anywhere on the floor. (Narrower than the simulator's half-width
+// floor, so that a path 0.6 mm aside still reaches all of it and only the walls can tell.)
+std::vector<Eigen::Vector3f> FlatEquator() {
+  constexpr double kFlatDepth = 0.6;
+  std::vector<Eigen::Vector3f> pts;
+  for (double s = 0; s <= 2 * std::numbers::pi * kR; s += kStep) {
+    for (double d = -0.5 * kW; d <= 0.5 * kW; d += kStep) {
+      const double wall = std::max(0.0, std::abs(d) - 0.1 * kW) / (0.8 * kW);
+      const double c = std::cos(std::numbers::pi * wall);
+      pts.push_back(OnSphere(s / kR, d / kR, kR - kFlatDepth * c * c).cast<float>());
+    }
+  }
+  return pts;
+}
+
+// The equator curve with `length_mm` of it from longitude 0.5 moved `offset_mm` sideways.
+InkCurve EquatorWithDetour(double offset_mm, double length_mm, double radius) {
+  InkCurve c = EquatorCurve();
+  for (std::size_t i = 0; i < c.points.size(); ++i) {
+    const double lon =
+        2 * std::numbers::pi * static_cast<double>(i) / static_cast<double>(c.points.size());
+    c.points[i] = OnSphere(lon, 0, radius);
+    if (lon > 0.5 && lon < 0.5 + length_mm / kR)
+      c.points[i] = OnSphere(lon, offset_mm / kR, radius);
+  }
+  return c;
+}
+
+TEST(PlanCheck, CurveOnAFlatFloorsCentreIsComplete) {
+  const std::vector<Eigen::Vector3f> pts = FlatEquator();
+  const PlanCoverage c = MeasureCoverage(pts, {EquatorWithDetour(0.2, 30.0, kR - 0.6)}, Options());
+  EXPECT_GT(c.fraction, 0.999);
+  for (const auto& u : c.uncovered)
+    ADD_FAILURE() << u.kind << " " << u.length_mm << " at " << u.centre.transpose();
+  EXPECT_TRUE(CoverageComplete(c, 0.99));
+}
+
+TEST(PlanCheck, CurveOffAFlatFloorsCentreIsOffCentre) {
+  // 30 mm of the curve 0.6 mm off the middle of a flat floor: still on the floor, but off the
+  // centre of the walls. (The floor test and the fraction catch a few mm of its ends here too.)
+  const std::vector<Eigen::Vector3f> pts = FlatEquator();
+  const InkCurve detour = EquatorWithDetour(0.6, 30.0, kR - 0.6);
+  const PlanCoverage c = MeasureCoverage(pts, {detour}, Options());
+  double off_centre = 0;
+  for (const UncoveredStretch& u : c.uncovered) {
+    if (u.kind != "off_centre") continue;
+    off_centre += u.length_mm;
+    EXPECT_NEAR(u.centre.y(), kR * std::sin(0.5 + 15.0 / kR), 16.0);
+  }
+  EXPECT_GT(off_centre, 15.0);
+  EXPECT_LT(off_centre, 35.0);
+  EXPECT_FALSE(CoverageComplete(c, 0.99));
+
+  // Not judged when the option is off.
+  CoverageOptions o = Options();
+  o.centre_search_mm = 0;
+  for (const UncoveredStretch& u : MeasureCoverage(pts, {detour}, o).uncovered) {
+    EXPECT_NE(u.kind, "off_centre");
+  }
 }
 
 }  // namespace

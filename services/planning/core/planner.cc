@@ -139,9 +139,13 @@ std::string IncompletePlanReason(const PlanResult& plan, double min_plan_coverag
                     " without meeting another groove");
   } else {
     absl::StrAppend(&out, "; largest uncovered stretch: ", absl::StrFormat("%.1f", u.length_mm),
-                    " mm ", u.kind == "gap" ? "of unscanned groove" : "of groove", " from B ",
-                    xyz(u.start), " to ", xyz(u.end), " (S ", xyz(T_S_B * u.start), " to ",
-                    xyz(T_S_B * u.end), ")");
+                    " mm ",
+                    u.kind == "gap"          ? "of unscanned groove"
+                    : u.kind == "off_floor"  ? "of ink beside the groove floor"
+                    : u.kind == "off_centre" ? "of ink off the groove's centre"
+                                             : "of groove",
+                    " from B ", xyz(u.start), " to ", xyz(u.end), " (S ", xyz(T_S_B * u.start),
+                    " to ", xyz(T_S_B * u.end), ")");
   }
   if (plan.coverage.uncovered.size() > 1) {
     absl::StrAppend(&out, "; ", plan.coverage.uncovered.size() - 1, " more");

@@ -159,7 +159,8 @@ std::vector<Case> Cases() {
   // tangent junctions: the pillowed (0.34 [0.34], 9 of 10 within the bar) and faceted (0.46
   // [0.46], 9 of 10) classic balls; faceted was 0.27 [0.29, 6 of 10] before the tracking. Two
   // great circles crossing at 5° (never more than 10.4 mm apart, merged for 140 mm at each
-  // crossing) are refused.
+  // crossing) are refused. Flat-floored seed 6 (0.59 mm off for 40 mm beside a 35° crossing,
+  // 99.07 % of the truth) is refused as off the groove's centre; it was called complete.
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
@@ -267,9 +268,11 @@ TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
     EXPECT_LE(s.lateral_max_mm, c.max_lateral_mm) << where;
     // Safety, every case: a plan called complete follows the grooves; one that misses them is
     // refused, and the self-check's estimate agrees with the truth.
+    // Since the self-check measures the path against the groove's centre of symmetry
+    // (off_centre), no plan called complete on 10 seeds of any case is more than 0.46 mm off.
     if (o.plan.complete) {
       EXPECT_EQ(s.curves, s.grooves) << where;
-      EXPECT_LE(s.lateral_max_mm, 1.0) << where;
+      EXPECT_LE(s.lateral_max_mm, 0.5) << where;
       EXPECT_GE(s.covered, 0.98) << where;
     }
     // Worst case seen: +11 points (classic8, 8 mm grooves), where a path gone astray in a
