@@ -197,7 +197,9 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   const int balls = SoakEnvInt("INKCELL_SOAK_BALLS", 16);
   const int seed = SoakEnvInt("INKCELL_SOAK_SEED", 1);
   const int progress_every = std::max(1, balls / 50);
-  const int probe_every = std::clamp(balls / 100, 1, 10);  // memory samples
+  // Memory samples: at most every 7 balls, prime to the 6 scans' cycle, so that every scan's
+  // ball (and its trajectory's size in the motion service) is seen in every window.
+  const int probe_every = std::clamp(balls / 100, 1, 7);
   const fs::path work = fs::path(::testing::TempDir()) / absl::StrCat("inkcell-soak-", ::getpid());
   fs::remove_all(work);
   fs::create_directories(work / "balls");
