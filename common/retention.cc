@@ -153,6 +153,19 @@ absl::Status RemoveArtifact(const ArtifactKind& kind, const OnDiskArtifact& f) {
   return absl::OkStatus();
 }
 
+// Whether the artifact was modified (or its lease renewed, TouchArtifact) after it was listed:
+// a reader that reused it between the listing and now must not lose it.
+bool RenewedSinceListed(const ArtifactKind& kind, const OnDiskArtifact& f) {
+  const std::vector<std::string> names = f.is_dir ? std::vector<std::string>{f.name} : f.files;
+  for (const std::string& n : names) {
+    struct stat st {};
+    if (::lstat(absl::StrCat(kind.dir, "/", n).c_str(), &st) == 0 && MtimeOf(st) > f.mtime) {
+      return true;
+    }
+  }
+  return false;
+}
+
 bool IsHeld(const ArtifactKind& kind, const std::string& name) {
   struct stat st {};
   return ::lstat(absl::StrCat(kind.dir, "/", kHoldsDir, "/", name).c_str(), &st) == 0;
@@ -285,6 +298,9 @@ JanitorReport Janitor::RunOnce(absl::Time now) const {
         why = nullptr;
       } else if (why != nullptr && IsHeld(kind, f.name)) {
         ++kr.held_by_hold;
+        why = nullptr;
+      } else if (why != nullptr && RenewedSinceListed(kind, f)) {
+        ++kr.held_by_lease;  // reused since the listing: newest again, not ours to take
         why = nullptr;
       }
       if (why != nullptr) {

@@ -75,8 +75,10 @@ absl::Status HoldArtifact(const std::string& dir, const std::string& name,
                           absl::string_view reason);
 /// Removes the hold; OK when there was none.
 absl::Status ReleaseArtifact(const std::string& dir, const std::string& name);
-/// Renews the lease of DIR/NAME (its modification time = now), for a reader that uses it.
-/// NOT_FOUND when there is no such artifact.
+/// Renews the lease of DIR/NAME (its modification time = now), for a reader that uses it: a
+/// store that reuses a content-addressed artifact calls it first, so the artifact counts as the
+/// newest of its kind again (a janitor that listed it before checks again before removing).
+/// NOT_FOUND when there is no such artifact (then the store makes it anew).
 absl::Status TouchArtifact(const std::string& dir, const std::string& name);
 
 struct KindReport {

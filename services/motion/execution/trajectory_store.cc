@@ -7,6 +7,7 @@
 #include "common/atomic_dir.h"
 #include "common/client_text.h"
 #include "common/file_util.h"
+#include "common/retention.h"
 #include "common/sha256.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
@@ -83,7 +84,11 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
   const fs::path report_path = dir / "report.json";
   out.csv_path = (dir / "traj.csv").string();
   std::error_code ec;
-  if (fs::is_regular_file(report_path, ec)) {  // planned before: the same answer
+  // Planned before: the same answer, its lease renewed first so the janitor does not take it
+  // before the job executes it (gone meanwhile: planned anew).
+  const absl::Status touched = TouchArtifact(options_.dir, out.id);
+  if (!touched.ok() && !absl::IsNotFound(touched)) return touched;
+  if (touched.ok() && fs::is_regular_file(report_path, ec)) {
     absl::StatusOr<std::string> text = ReadFileToString(report_path.string(), 1 << 20);
     const nlohmann::json j =
         text.ok() ? nlohmann::json::parse(*text, nullptr, false) : nlohmann::json();
@@ -151,6 +156,8 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
 absl::StatusOr<motion::Trajectory> TrajectoryStore::Load(absl::string_view trajectory_id) const {
   if (absl::Status s = CheckId("trajectory_id", trajectory_id); !s.ok()) return s;
   const fs::path path = fs::path(options_.dir) / std::string(trajectory_id) / "traj.csv";
+  // Executed now: its lease is renewed like a reuse's (NOT_FOUND is reported by the read below).
+  (void)TouchArtifact(options_.dir, std::string(trajectory_id));
   absl::StatusOr<motion::Trajectory> traj =
       motion::ReadTrajectoryCsv(path.string(), {.max_rows = options_.max_samples});
   if (!traj.ok() && traj.status().code() == absl::StatusCode::kNotFound) {

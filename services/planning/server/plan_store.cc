@@ -10,6 +10,7 @@
 #include "common/ids.h"
 #include "common/json_util.h"
 #include "common/recipe.h"
+#include "common/retention.h"
 #include "common/sha256.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
@@ -100,10 +101,14 @@ absl::StatusOr<PlanOutcome> PlanPath(const PlanStoreOptions& options, const Scan
       "pl-", Sha256Hex(absl::StrCat(kPlanVersion, "\n", req.scan_result_id, "\n", recipe_json))
                  .substr(0, 32));
   out.dir = absl::StrCat(PlansDir(options), "/", out.plan_id);
-  if (fs::exists(out.dir + "/plan.json")) {
+  // Reused: renew its lease first (see scan_store.cc); gone meanwhile means it is made anew.
+  if (absl::Status touched = TouchArtifact(PlansDir(options), out.plan_id);
+      fs::exists(out.dir + "/plan.json") && touched.ok()) {
     INKCELL_RETURN_IF_ERROR(ReadBack(&out));
     out.reused = true;
     return out;
+  } else if (!touched.ok() && !absl::IsNotFound(touched)) {
+    return touched;
   }
 
   const Clock::time_point t0 = Clock::now();

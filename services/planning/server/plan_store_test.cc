@@ -5,6 +5,7 @@
 
 #include <stdlib.h>
 
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -140,9 +141,14 @@ TEST_F(PlanStoreTest, PlanIsStoredReadBackAndReused) {
   std::ifstream in(first->dir + "/plan.json");
   EXPECT_EQ(nlohmann::json::parse(in), first->plan);
 
+  // A day old when it is reused: the reuse renews its lease (a janitor keeping the newest plans
+  // must not take the one a job is about to use).
+  const auto day_ago = fs::file_time_type::clock::now() - std::chrono::hours(24);
+  fs::last_write_time(first->dir, day_ago);
   const absl::StatusOr<PlanOutcome> again = PlanPath(options_, Scans(), Request());
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_TRUE(again->reused);
+  EXPECT_GT(fs::last_write_time(first->dir), day_ago + std::chrono::hours(23));
   EXPECT_EQ(again->compute_ms, 0.0);
   EXPECT_EQ(again->plan_id, first->plan_id);
   EXPECT_EQ(again->plan, first->plan);

@@ -18,6 +18,7 @@
 #include "common/file_root.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
+#include "common/retention.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "services/scan/core/scan_artifact.h"
@@ -384,10 +385,15 @@ absl::StatusOr<ProcessOutcome> ProcessScan(const ScanStoreOptions& options,
   ProcessOutcome out;
   out.scan_result_id = id;
   out.dir = absl::StrCat(ScansDir(options.data_dir), "/", id);
-  if (fs::exists(out.dir + "/scan.json")) {
+  // Reused: renew its lease first, so the janitor does not take it from under the job; gone
+  // meanwhile (NOT_FOUND) means it is made anew.
+  if (absl::Status touched = TouchArtifact(ScansDir(options.data_dir), id);
+      fs::exists(out.dir + "/scan.json") && touched.ok()) {
     INKCELL_ASSIGN_OR_RETURN(out.scan, ReadStoredScanJson(out.dir));
     out.reused = true;
     return out;
+  } else if (!touched.ok() && !absl::IsNotFound(touched)) {
+    return touched;
   }
 
   const Clock::time_point t0 = Clock::now();
