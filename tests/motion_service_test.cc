@@ -11,7 +11,9 @@
 #include <limits>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/raster.h"
 #include "common/rpc/client.h"
 #include "common/rpc/server.h"
 #include "grpcpp/grpcpp.h"
@@ -152,6 +154,36 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   }
   EXPECT_EQ(a.trajectory_id(), b.trajectory_id());
   EXPECT_DOUBLE_EQ(a.cycle_time_s(), b.cycle_time_s());
+  // Its picture, drawn from the stored trajectory: a PNG of the plot's size with something on it.
+  {
+    grpc::ClientContext ctx;
+    v1::GetTrajectoryPlotRequest preq;
+    preq.set_trajectory_id(a.trajectory_id());
+    v1::TrajectoryPlot plot;
+    const grpc::Status s = stub_->GetTrajectoryPlot(&ctx, preq, &plot);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    EXPECT_TRUE(plot.png().starts_with("\x89PNG\r\n\x1a\n"));
+    EXPECT_GT(plot.png().size(), 20'000u);  // curves, labels, limits: not a blank canvas
+    EXPECT_LE(plot.png().size(), motion_server::kMaxTrajectoryPlotBytes);
+    absl::StatusOr<Image> image = DecodePng(plot.png());
+    ASSERT_TRUE(image.ok()) << image.status();
+    EXPECT_EQ(image->width, 1600);
+    EXPECT_EQ(image->height, 1000);
+  }
+  // An unknown trajectory and ids that are not ids (a path, empty).
+  for (const auto& [id, code] : std::vector<std::pair<std::string, grpc::StatusCode>>{
+           {"T-0000000000000000", grpc::StatusCode::NOT_FOUND},
+           {"../trajectories/" + a.trajectory_id(), grpc::StatusCode::INVALID_ARGUMENT},
+           {"", grpc::StatusCode::INVALID_ARGUMENT}}) {
+    grpc::ClientContext ctx;
+    v1::GetTrajectoryPlotRequest preq;
+    preq.set_trajectory_id(id);
+    v1::TrajectoryPlot plot;
+    const grpc::Status s = stub_->GetTrajectoryPlot(&ctx, preq, &plot);
+    EXPECT_EQ(s.error_code(), code) << id << ": " << s.error_message();
+    EXPECT_NE(s.error_message().find("trajectory"), std::string::npos) << s.error_message();
+    EXPECT_TRUE(plot.png().empty());
+  }
   // Unknown and malformed plan ids.
   for (const char* id : {"P-404", "../etc"}) {
     grpc::ClientContext ctx;
@@ -162,6 +194,24 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
                 s.error_code() == grpc::StatusCode::INVALID_ARGUMENT)
         << id << ": " << s.error_message();
     EXPECT_NE(s.error_message().find("plan_id"), std::string::npos) << s.error_message();
+  }
+}
+
+// Every method of the service has its roles (a method missing from the table is refused for
+// everybody): the stage's callers, operator and admin, never MES or the plant's readers.
+TEST(MotionServiceRolesTest, EveryMethodIsForOperatorAndAdminOnly) {
+  const google::protobuf::ServiceDescriptor* service =
+      v1::PlanTrajectoryRequest::descriptor()->file()->FindServiceByName("MotionService");
+  ASSERT_NE(service, nullptr);
+  const rpc::MethodRoles roles = motion_server::MotionServiceRoles();
+  EXPECT_EQ(roles.size(), static_cast<std::size_t>(service->method_count()));
+  for (int i = 0; i < service->method_count(); ++i) {
+    const std::string name =
+        absl::StrCat("/", service->full_name(), "/", service->method(i)->name());
+    auto it = roles.find(name);
+    ASSERT_NE(it, roles.end()) << name;
+    EXPECT_EQ(it->second, (std::vector<rpc::Role>{rpc::Role::kOperator, rpc::Role::kAdmin}))
+        << name;
   }
 }
 

@@ -16,8 +16,8 @@ add_library(inkcell_motion
 )
 target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_plan_types PRIVATE fcl)
 
-# The trajectory's picture for people (trajectory_plot.h): linked by the CLI and tests, not by the
-# core or the daemons.
+# The trajectory's picture for people (trajectory_plot.h): linked by the CLI, the motion service
+# (GetTrajectoryPlot) and tests, not by the core.
 add_library(inkcell_motion_plot trajectory_plot.cc)
 target_link_libraries(inkcell_motion_plot PUBLIC inkcell_motion)
 

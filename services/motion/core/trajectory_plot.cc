@@ -1,5 +1,6 @@
-// WriteTrajectoryPlot: joint positions and velocities of a trajectory over time, with the
-// limits, the valve-on spans and every limit violation marked (see trajectory_plot.h).
+// WriteTrajectoryPlot / EncodeTrajectoryPlot: joint positions and velocities of a trajectory over
+// time, with the limits, the valve-on spans and every limit violation marked (see
+// trajectory_plot.h).
 #include "services/motion/core/trajectory_plot.h"
 
 #include <algorithm>
@@ -13,6 +14,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
+#include "common/file_util.h"
 #include "common/raster.h"
 #include "common/status_macros.h"
 
@@ -340,6 +342,13 @@ absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj
 
 absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
                                  const AxisLimits& limits, const TrajectoryPlotMarks& marks) {
+  if (path.empty()) return absl::InvalidArgumentError("PNG path: empty");
+  INKCELL_ASSIGN_OR_RETURN(const std::string png, EncodeTrajectoryPlot(traj, limits, marks));
+  return WriteFileAtomic(path, png);
+}
+
+absl::StatusOr<std::string> EncodeTrajectoryPlot(const Trajectory& traj, const AxisLimits& limits,
+                                                 const TrajectoryPlotMarks& marks) {
   INKCELL_RETURN_IF_ERROR(CheckPlotInput(traj, limits));
   if (marks.min_clearance_sample && *marks.min_clearance_sample >= traj.samples.size()) {
     return absl::InvalidArgumentError(
@@ -567,7 +576,7 @@ absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj
   DrawText(image, kLeft + plot_w / 2 - TextWidth(caption, kTextScale) / 2, velp.y0 + velp.h + 34,
            caption, kText, kTextScale);
 
-  return WritePng(path, image);
+  return EncodePng(image);
 }
 
 }  // namespace inkcell::motion

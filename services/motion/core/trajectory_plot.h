@@ -1,6 +1,7 @@
 // A picture of a trajectory for people (`inkcell trajectory --plot traj.png`): joint positions
 // and velocities over time with the limits, the valve-on spans and every limit violation marked.
-// Its own library (inkcell_motion_plot), linked by the CLI and tests, not by the motion core.
+// Its own library (inkcell_motion_plot), linked by the CLI, the motion service and tests, not by
+// the motion core.
 //
 //   INKCELL_RETURN_IF_ERROR(
 //       inkcell::motion::WriteTrajectoryPlot("traj.png", traj, cell.limits));
@@ -10,6 +11,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "services/motion/core/cell.h"
 #include "services/motion/core/trajectory.h"
 
@@ -46,5 +48,11 @@ struct TrajectoryPlotMarks {
 };
 absl::Status WriteTrajectoryPlot(const std::string& path, const Trajectory& traj,
                                  const AxisLimits& limits, const TrajectoryPlotMarks& marks);
+
+/// The same picture as PNG bytes in memory (the motion service's GetTrajectoryPlot): always
+/// kTrajectoryPlotWidth × kTrajectoryPlotHeight, so its size is bounded whatever the trajectory's
+/// length. The input errors of WriteTrajectoryPlot; INTERNAL if the encoder fails.
+absl::StatusOr<std::string> EncodeTrajectoryPlot(const Trajectory& traj, const AxisLimits& limits,
+                                                 const TrajectoryPlotMarks& marks = {});
 
 }  // namespace inkcell::motion

@@ -7,7 +7,7 @@ target_link_libraries(inkcell_stored_plan_source PUBLIC inkcell_plan_store)
 
 add_library(inkcell_motion_server motion_service.cc motion_metrics.cc)
 target_link_libraries(inkcell_motion_server PUBLIC inkcell_motion_execution inkcell_motion
-  inkcell_stored_plan_source inkcell_rpc inkcell_proto inkcell_common)
+  inkcell_motion_plot inkcell_stored_plan_source inkcell_rpc inkcell_proto inkcell_common)
 
 # The production daemon links no simulator: no_simulator.cc defines motion_exec::DaemonSimulator()
 # as nullptr, so --bus sim is refused. inkcell-motiond-sim (sim/ecat) is the same main.cc with

@@ -16,6 +16,7 @@
 #include "inkcell/v1/motion.grpc.pb.h"
 #include "services/motion/core/cell.h"
 #include "services/motion/core/motion_planner.h"
+#include "services/motion/core/trajectory_plot.h"
 #include "services/motion/execution/execution_session.h"
 #include "services/motion/execution/operation_ledger.h"
 #include "services/motion/execution/trajectory_store.h"
@@ -53,7 +54,8 @@ rpc::MethodRoles MotionServiceRoles() {
   return {{p + "PlanTrajectory", ops},
           {p + "Execute", ops},
           {p + "Stop", ops},
-          {p + "GetBusStatus", ops}};
+          {p + "GetBusStatus", ops},
+          {p + "GetTrajectoryPlot", ops}};
 }
 
 namespace {
@@ -145,6 +147,32 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     return rpc::OffloadUnary(
         ctx, *pool_, {.method = "PlanTrajectory"},
         [this, req, resp]() -> absl::Status { return DoPlanTrajectory(*req, resp); });
+  }
+
+  // ---- GetTrajectoryPlot ----
+
+  absl::Status DoGetTrajectoryPlot(const v1::GetTrajectoryPlotRequest& r,
+                                   v1::TrajectoryPlot* resp) {
+    INKCELL_RETURN_IF_ERROR(mx::TrajectoryStore::CheckId("trajectory_id", r.trajectory_id()));
+    INKCELL_ASSIGN_OR_RETURN(const motion::Trajectory traj, store_->Load(r.trajectory_id()));
+    INKCELL_ASSIGN_OR_RETURN(std::string png, motion::EncodeTrajectoryPlot(traj, cell_.limits));
+    // A line drawing of fixed size compresses to far less; beyond this a client's default
+    // message limit would refuse it.
+    if (png.size() > kMaxTrajectoryPlotBytes) {
+      return absl::InternalError(absl::StrCat(
+          "trajectory plot: ", png.size(), " bytes of PNG, more than ", kMaxTrajectoryPlotBytes));
+    }
+    *resp->mutable_png() = std::move(png);
+    return absl::OkStatus();
+  }
+
+  grpc::ServerUnaryReactor* GetTrajectoryPlot(grpc::CallbackServerContext* ctx,
+                                              const v1::GetTrajectoryPlotRequest* req,
+                                              v1::TrajectoryPlot* resp) override {
+    // Reading and drawing up to max_trajectory_samples: off the gRPC threads, like planning.
+    return rpc::OffloadUnary(
+        ctx, *pool_, {.method = "GetTrajectoryPlot"},
+        [this, req, resp]() -> absl::Status { return DoGetTrajectoryPlot(*req, resp); });
   }
 
   // ---- Execute ----

@@ -1,5 +1,6 @@
 // inkcell.v1.MotionService over gRPC: PlanTrajectory (plan → joint trajectory), Execute (the
-// trajectory on the drives over EtherCAT, server-streaming progress), Stop and GetBusStatus.
+// trajectory on the drives over EtherCAT, server-streaming progress), Stop, GetBusStatus and
+// GetTrajectoryPlot (a stored trajectory's picture, trajectory_plot.h, rendered on request).
 // The reactor only: the rules live in the execution layer (services/motion/execution/) that
 // `inkcell execute` uses too — the trajectory store, the operation ledger (never run an
 // operation id twice, ALREADY_EXISTS), the execution session (one at a time,
@@ -32,6 +33,8 @@
 namespace inkcell::motion_server {
 
 inline constexpr char kMotionServiceName[] = "inkcell.v1.MotionService";
+/// Largest PNG GetTrajectoryPlot answers with (below gRPC's default 4 MiB message limit).
+inline constexpr std::size_t kMaxTrajectoryPlotBytes = 3 << 20;
 
 struct MotionServiceOptions {
   std::string data_dir = "inkcell-data";  ///< trajectories, operation records, feedback
