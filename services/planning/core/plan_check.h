@@ -54,8 +54,10 @@ struct CoverageOptions {
   /// where the path has left the groove's middle.
   double centre_tolerance_mm = 0.35;
   /// A run of off-centre ink shorter than this (2 mm between samples) is the cross-section's
-  /// noise (a single sample's centre is off by 0.5-1 mm about once in 150), mm.
-  double min_off_centre_mm = 5.0;
+  /// noise, mm: a single sample's centre is off by 0.5-1 mm about once in 150, and runs of 6 mm
+  /// (four samples) were found on 4 of 18 plans of the standard patterns whose ink is within
+  /// 0.1-0.2 mm of the true centreline everywhere (planning_stage_test).
+  double min_off_centre_mm = 10.0;
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
