@@ -47,12 +47,13 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
                d),
             1);
   EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("missing.png"), std::string::npos);
-  // A pair it cannot judge is refused (exit 3) with its code, not scored.
+  // A pair it cannot judge is refused (exit 3) with its code, not scored: the groove mask as the
+  // after image shows no ball.
   EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " + d +
                    "/bad.json",
                d),
             3);
-  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (not_registered)"),
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (ball_not_found)"),
             std::string::npos)
       << ReadFileToString(d + "/err").value_or("");
   EXPECT_EQ(Sh("inspect --before " + d + "/r.groove.png --after " + d + "/r.groove.png --out " + d +

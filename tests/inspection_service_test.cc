@@ -159,7 +159,9 @@ TEST_F(InspectionServiceTest, ErrorsNameTheField) {
   {
     v1::InspectRequest r = ByPath();
     r.mutable_after()->set_path(Path("unrelated.png"));
-    cases.push_back({"unrelated images", r, grpc::StatusCode::FAILED_PRECONDITION, "regist"});
+    // Noise as the after image: refused with a code (the ball it finds there is not the before
+    // image's ball, or none is found), never scored.
+    cases.push_back({"unrelated images", r, grpc::StatusCode::FAILED_PRECONDITION, "refused ("});
   }
   for (const Case& c : cases) {
     v1::InspectionReport rep;

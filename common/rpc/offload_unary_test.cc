@@ -77,16 +77,21 @@ class StandInService final : public v1::ScanService::CallbackService {
   std::shared_ptr<Probe> probe_;
 };
 
-// Captures the log lines of the process while it lives.
+// Captures the log lines of the process while it lives, in the JSON format (its fields are
+// what the tests check; the text format's words are checked in rpc_test).
 class LogCapture {
  public:
   LogCapture() {
+    SetLogFormat(LogFormat::kJson);
     SetLogSink([this](absl::string_view line) {
       std::lock_guard<std::mutex> lock(mu_);
       lines_.emplace_back(line);
     });
   }
-  ~LogCapture() { SetLogSink(nullptr); }
+  ~LogCapture() {
+    SetLogSink(nullptr);
+    SetLogFormat(LogFormat::kText);
+  }
 
   // Waits (bounded) for a line holding every one of `parts`.
   bool Has(const std::vector<std::string>& parts) {
