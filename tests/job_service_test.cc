@@ -333,6 +333,8 @@ TEST_F(JobServiceTest, HealthAndAJobFromCreationToPassedWatched) {
   EXPECT_DOUBLE_EQ(j.metrics().coverage(), 0.99);
   EXPECT_DOUBLE_EQ(j.metrics().fit_rms_mm(), 0.031);
   EXPECT_EQ(j.metrics().curves(), 3u);
+  // The trajectory it planned and executed (for its plot): the motion service's id.
+  EXPECT_TRUE(j.trajectory_id().starts_with("traj-of-plan-of-")) << j.trajectory_id();
   EXPECT_EQ(script_.executions, 1);
 }
 

@@ -50,6 +50,7 @@ bool IsLive(v1::JobState s) {
   return std::find(std::begin(kLiveStates), std::end(kLiveStates), s) != std::end(kLiveStates);
 }
 constexpr std::size_t kMaxImageBytes = 32 << 20;
+constexpr absl::string_view kPngSignature = "\x89PNG\r\n\x1a\n";
 
 std::string RandomHex(int bytes) {
   std::string raw(static_cast<std::size_t>(bytes), '\0');
@@ -254,6 +255,7 @@ struct HmiServer::Impl {
   void SaveRecipe(const httplib::Request& req, httplib::Response& res);
   void JobDetail(const httplib::Request& req, httplib::Response& res);
   void Image(const httplib::Request& req, httplib::Response& res);
+  void SendTrajectoryPlot(const v1::Job& job, const std::string& token, httplib::Response& res);
   void Cancel(const httplib::Request& req, httplib::Response& res);
   void Resolve(const httplib::Request& req, httplib::Response& res);
 };
@@ -458,16 +460,20 @@ void HmiServer::Impl::JobDetail(const httplib::Request& req, httplib::Response& 
                 {"max_overflow", r.max_overflow()}};
     }
   }
-  SendJson(res, 200, {{"job", JobJson(job)}, {"events", events}, {"recipe", recipe}});
+  json job_json = JobJson(job);
+  // The trajectory plot comes from the motion service (GetTrajectoryPlot), when there is one.
+  job_json["has_trajectory"] = motion != nullptr && !job.trajectory_id().empty();
+  SendJson(res, 200, {{"job", job_json}, {"events", events}, {"recipe", recipe}});
 }
 
 void HmiServer::Impl::Image(const httplib::Request& req, httplib::Response& res) {
   std::optional<HmiSession> session = Reader(req, res);
   if (!session) return;
   const std::string kind = req.get_param_value("kind");
-  if (kind != "preview" && kind != "overlay") {
-    return SendJson(res, 400,
-                    {{"error", "kind: preview or overlay"}, {"code", "INVALID_ARGUMENT"}});
+  if (kind != "preview" && kind != "overlay" && kind != "trajectory") {
+    return SendJson(
+        res, 400,
+        {{"error", "kind: preview, overlay or trajectory"}, {"code", "INVALID_ARGUMENT"}});
   }
   grpc::ClientContext ctx;
   ForJobs(ctx, session->token);
@@ -475,17 +481,40 @@ void HmiServer::Impl::Image(const httplib::Request& req, httplib::Response& res)
   gr.set_job_id(req.get_param_value("id"));
   v1::Job job;
   if (grpc::Status s = jobs->GetJob(&ctx, gr, &job); !s.ok()) return SendError(res, s);
+  if (kind == "trajectory") return SendTrajectoryPlot(job, session->token, res);
   const std::string& path = kind == "preview" ? job.preview_png_path() : job.overlay_png_path();
   if (path.empty() || !images.has_value()) {
     return SendJson(res, 404, {{"error", "no such image"}, {"code", "NOT_FOUND"}});
   }
   absl::StatusOr<std::string> bytes = images->ReadFile("image", path, kMaxImageBytes);
-  if (!bytes.ok() || !absl::StartsWith(*bytes, "\x89PNG\r\n\x1a\n")) {
+  if (!bytes.ok() || !absl::StartsWith(*bytes, kPngSignature)) {
     return SendJson(res, 404,
                     {{"error", bytes.ok() ? "not a PNG" : ClientText(bytes.status().message())},
                      {"code", "NOT_FOUND"}});
   }
   res.set_content(*std::move(bytes), "image/png");
+}
+
+// The plot of the trajectory the job names, drawn by the motion service with the operator's
+// token: the page never reads the motion service's directory.
+void HmiServer::Impl::SendTrajectoryPlot(const v1::Job& job, const std::string& token,
+                                         httplib::Response& res) {
+  if (motion == nullptr || job.trajectory_id().empty()) {
+    return SendJson(res, 404, {{"error", "no trajectory plot"}, {"code", "NOT_FOUND"}});
+  }
+  grpc::ClientContext ctx;
+  Prepare(ctx, token, !options.motion_tls_ca.empty());
+  v1::GetTrajectoryPlotRequest pr;
+  pr.set_trajectory_id(job.trajectory_id());
+  v1::TrajectoryPlot plot;
+  if (grpc::Status s = motion->GetTrajectoryPlot(&ctx, pr, &plot); !s.ok()) {
+    return SendError(res, s);
+  }
+  if (!absl::StartsWith(plot.png(), kPngSignature)) {
+    return SendJson(res, 502,
+                    {{"error", "the motion service's plot is not a PNG"}, {"code", "UNAVAILABLE"}});
+  }
+  res.set_content(std::move(*plot.mutable_png()), "image/png");
 }
 
 void HmiServer::Impl::Cancel(const httplib::Request& req, httplib::Response& res) {

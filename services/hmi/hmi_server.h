@@ -5,7 +5,8 @@
 // its answer), kept server-side in a session whose id is an HttpOnly, SameSite=Strict cookie;
 // every state-changing request also needs the session's CSRF token in X-CSRF-Token and, when
 // the browser sends one, an Origin equal to the page's. Images (plan preview, inspection
-// overlay) are the files the job record names, served only from beneath image_root.
+// overlay) are the files the job record names, served only from beneath image_root; the
+// trajectory plot is the motion service's (GetTrajectoryPlot, with the session's token).
 //
 //   HmiOptions o;  o.job_target = "127.0.0.1:7005";  o.job_tls_ca = "ca.pem";
 //   auto hmi = HmiServer::Start(o);          // binds o.listen; (*hmi)->port()
@@ -21,7 +22,7 @@
 //   GET  /api/recipes                → {recipes[]}
 //   POST /api/recipe {recipe}        → {recipe: {name, version}} (CreateRecipe: admin only)
 //   GET  /api/job?id=J               → {job, events[]}
-//   GET  /api/image?id=J&kind=preview|overlay → image/png
+//   GET  /api/image?id=J&kind=preview|overlay|trajectory → image/png
 //   POST /api/cancel {job_id, reason}, /api/resolve {job_id, inked, note} → {job}; all POSTs
 //        answer
 //        {error, code} with 400/401/403/404/409 for INVALID_ARGUMENT, UNAUTHENTICATED,
@@ -40,8 +41,9 @@ struct HmiOptions {
   std::string listen = "127.0.0.1:8443";  ///< HOST:PORT; port 0 picks a free one
   /// PEM certificate chain and key of the page (HTTPS). Both empty: plain HTTP, loopback only.
   std::string tls_cert, tls_key;
-  std::string job_target;     ///< the job service, HOST:PORT (required)
-  std::string motion_target;  ///< the motion service (bus state); empty = not shown
+  std::string job_target;  ///< the job service, HOST:PORT (required)
+  /// The motion service (bus state, trajectory plots); empty = neither shown.
+  std::string motion_target;
   /// CA bundles for TLS to the job and the motion service (empty: an insecure channel, loopback
   /// only; no token is sent on it, so that service must run without tokens).
   std::string job_tls_ca, motion_tls_ca;

@@ -1,9 +1,10 @@
 // inkcell-hmi: the operator page of a cell, in the browser of a panel PC. A small HTTPS service
 // that talks to the job and motion services over their gRPC API only (hmi_server.h): the cell
 // now (current ball and state, bus state, the queue), each job's states with times, the plan
-// preview and inspection overlay, coverage and overflow against the recipe, the reason of a
-// failure; an operator cancels a queued job or resolves an IN_DOUBT one, each confirmed on the
-// page and recorded in the job's events with who did it. Logins are the cell's bearer tokens.
+// preview, inspection overlay and trajectory plot, coverage and overflow against the recipe, the
+// reason of a failure; an operator cancels a queued job or resolves an IN_DOUBT one, each confirmed
+// on the page and recorded in the job's events with who did it. Logins are the cell's bearer
+// tokens.
 //
 //   inkcell-hmi --listen 0.0.0.0:8443 --tls-cert hmi.pem --tls-key hmi.key
 //       --job jobd.cell-3:7005 --motion motiond.cell-3:7003 --job-tls-ca ca.pem --motion-tls-ca
@@ -26,7 +27,8 @@ ABSL_FLAG(std::string, listen, inkcell::hmi::HmiOptions{}.listen,
 ABSL_FLAG(std::string, tls_cert, "", "PEM certificate chain of the page (HTTPS)");
 ABSL_FLAG(std::string, tls_key, "", "PEM private key of the page");
 ABSL_FLAG(std::string, job, "127.0.0.1:7005", "the job service, HOST:PORT");
-ABSL_FLAG(std::string, motion, "", "the motion service, HOST:PORT (bus state); empty = not shown");
+ABSL_FLAG(std::string, motion, "",
+          "the motion service, HOST:PORT (bus state, trajectory plots); empty = not shown");
 ABSL_FLAG(std::string, job_tls_ca, "",
           "CA bundle for TLS to the job service; the operator's token is sent on each call "
           "(empty: an insecure loopback channel to a job service without tokens)");

@@ -90,6 +90,7 @@ absl::string_view PageHtml() {
       <div class="images">
         <figure id="preview" hidden><img alt="plan preview"><figcaption>Plan preview</figcaption></figure>
         <figure id="overlay" hidden><img alt="inspection overlay"><figcaption>Inspection overlay</figcaption></figure>
+        <figure id="trajectory" hidden><img alt="trajectory plot"><figcaption>Trajectory: joints over time</figcaption></figure>
       </div>
     </section>
   </div>
@@ -116,7 +117,7 @@ th, td { text-align: left; padding: 2px 6px; border-bottom: 1px solid #eceef1; v
 .state-IN_DOUBT { color: #9a5b00; font-weight: 600; } .state-CANCELLED { color: #5b6570; }
 #error { color: #b3261e; } #message { color: #11733a; }
 #confirm { background: #fff6d6; border: 1px solid #e0c060; padding: 4px 8px; margin: 4px 0; }
-.images { display: flex; gap: 12px; } figure { margin: 4px 0; } figure img { max-height: 220px; max-width: 600px; border: 1px solid #d0d4d9; }
+.images { display: flex; flex-wrap: wrap; gap: 12px; } figure { margin: 4px 0; } figure img { max-height: 220px; max-width: 600px; border: 1px solid #d0d4d9; }
 button { font-size: 14px; padding: 3px 10px; }
 .hint { font-weight: normal; font-size: 12px; color: #5b6570; margin-left: .6em; }
 #audit-section { max-height: 200px; overflow: auto; }
@@ -241,9 +242,9 @@ function renderDetail(d) {
     cell(tr, fmtTime(e.at_ms)); cell(tr, e.from || '–'); cell(tr, e.to, 'state-' + e.to); cell(tr, e.reason);
     ev.appendChild(tr);
   }
-  for (const kind of ['preview', 'overlay']) {
+  for (const kind of ['preview', 'overlay', 'trajectory']) {
     const fig = $(kind);
-    const has = kind === 'preview' ? j.has_preview : j.has_overlay;
+    const has = j['has_' + kind];
     fig.hidden = !has;
     const src = '/api/image?id=' + encodeURIComponent(j.job_id) + '&kind=' + kind;
     if (has && fig.querySelector('img').getAttribute('src') !== src) fig.querySelector('img').src = src;

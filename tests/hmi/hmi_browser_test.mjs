@@ -1,10 +1,11 @@
 // The operator page in a real browser (Playwright's playwright-core driving Debian's chromium,
-// headless): a simulated ball reaching PASSED is shown with its states, coverage and images; an
-// IN_DOUBT job is shown, the resolve action is refused for a token without the operator role
-// (the job service's PERMISSION_DENIED, shown in words) and accepted for the operator, whose
-// name then stands in the job's events and in the audit view (with the MES's refused try); a
-// POST without the CSRF token is refused; saving a recipe without the admin role is refused,
-// shown and audited; MES may not see the audit trail. Screenshots (1280 × 800) go to OUT_DIR.
+// headless): a simulated ball reaching PASSED is shown with its states, coverage and images (the
+// trajectory plot, from the motion service, among them); an IN_DOUBT job is shown, the resolve
+// action is refused for a token without the operator role (the job service's PERMISSION_DENIED,
+// shown in words) and accepted for the operator, whose name then stands in the job's events and
+// in the audit view (with the MES's refused try); a POST without the CSRF token is refused;
+// saving a recipe without the admin role is refused, shown and audited; MES may not see the
+// audit trail. Screenshots (1280 × 800) go to OUT_DIR.
 //
 //   node hmi_browser_test.mjs FIXTURE WORKDIR CA SERVER.pem SERVER.key INKCELL-HMI OUT_DIR
 import { spawn } from 'node:child_process';
@@ -145,9 +146,19 @@ try {
   await page.locator('#overlay img').waitFor({ state: 'visible' });
   const overlayOk = await page.locator('#overlay img').evaluate((img) => img.complete && img.naturalWidth > 0);
   check(overlayOk, 'the inspection overlay image is shown');
+  // The trajectory plot: drawn by the motion service from the trajectory the job executed.
+  await page.locator('#trajectory img').waitFor({ state: 'visible' });
+  const plot = await page.locator('#trajectory img').evaluate(
+    (img) => new Promise((resolve) => {
+      const size = () => resolve({ ok: img.complete && img.naturalWidth > 0, w: img.naturalWidth, h: img.naturalHeight });
+      if (img.complete) size(); else { img.addEventListener('load', size); img.addEventListener('error', size); }
+    }));
+  check(plot.ok && plot.w === 1600 && plot.h === 1000, `the trajectory plot is shown (${plot.w} × ${plot.h})`);
   const previewShown = await page.locator('#preview').isVisible();
   console.log(`     plan preview ${previewShown ? 'shown' : 'not in the job record'}`);
   await shot('02-ball-passed');
+  await page.locator('#trajectory').scrollIntoViewIfNeeded();
+  await shot('07-ball-passed-images');
 
 } finally {
   await browser.close();

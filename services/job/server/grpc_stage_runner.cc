@@ -266,7 +266,8 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
                      {"inked_length_mm", plan.inked_length_mm()},
                      {"plan_coverage", MetricValue(plan.metrics(), "plan_coverage", 0)},
                      {"planned_cycle_time_s", traj.cycle_time_s()},
-                     {"preview_png_path", plan.preview_png_path()}}
+                     {"preview_png_path", plan.preview_png_path()},
+                     {"trajectory_id", traj.trajectory_id()}}
           .dump();
   r.artifacts.push_back({"plan", ToJson(plan)});
   r.artifacts.push_back({"trajectory", ToJson(traj)});

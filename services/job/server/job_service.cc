@@ -118,6 +118,7 @@ v1::Job ToProto(const Job& job) {
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));
+    p.set_trajectory_id(str("trajectory_id"));
     if (m.contains("released_artifacts") && m["released_artifacts"].is_array()) {
       for (const nlohmann::json& a : m["released_artifacts"]) {
         if (!a.is_object()) continue;
