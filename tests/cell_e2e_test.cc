@@ -142,13 +142,7 @@ std::vector<Ball> MakeBalls(const fs::path& dir, int n, std::uint64_t seed,
                             const std::string& prefix) {
   std::vector<Ball> balls;
   for (int i = 0; i < n; ++i) {
-    sim::ScanSimOptions so;
-    so.seed = seed * 1000 + static_cast<std::uint64_t>(i);
-    so.pattern = static_cast<sim::GroovePattern>(i % 3);
-    so.noise_sigma_mm = 0.05;
-    so.outlier_fraction = 0.01;
-    so.random_pose = false;
-    so.random_rotation = true;
+    const sim::ScanSimOptions so = sim::CellBallScanOptions(seed, i);
     absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
     EXPECT_TRUE(scan.ok()) << scan.status();
     if (!scan.ok()) return {};

@@ -208,14 +208,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   // The scans, written once (PLY + the truth the camera renders from).
   std::vector<std::string> scans;
   for (int i = 0; i < kSoakScans; ++i) {
-    sim::ScanSimOptions so;
-    so.seed = static_cast<std::uint64_t>(seed) * 1000 + i;
-    so.pattern = static_cast<sim::GroovePattern>(i % 3);
-    so.noise_sigma_mm = 0.05;
-    so.outlier_fraction = 0.01;
-    so.random_pose = false;
-    so.random_rotation = true;
-    absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
+    absl::StatusOr<sim::SimulatedScan> scan =
+        sim::SimulateScan(sim::CellBallScanOptions(static_cast<std::uint64_t>(seed), i));
     ASSERT_TRUE(scan.ok()) << scan.status();
     const std::string p = (work / "balls" / absl::StrCat("scan-", i)).string();
     ASSERT_TRUE(WritePly(p + ".ply", scan->cloud, {}).ok());

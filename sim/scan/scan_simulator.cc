@@ -622,6 +622,17 @@ absl::Status ScanSimOptions::Validate() const {
   return absl::OkStatus();
 }
 
+ScanSimOptions CellBallScanOptions(std::uint64_t run_seed, int index) {
+  ScanSimOptions so;
+  so.seed = run_seed * 1000 + static_cast<std::uint64_t>(index);
+  so.pattern = static_cast<GroovePattern>(index % 3);
+  so.noise_sigma_mm = 0.05;
+  so.outlier_fraction = 0.01;
+  so.random_pose = false;  // on the holder
+  so.random_rotation = true;
+  return so;
+}
+
 absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   INKCELL_RETURN_IF_ERROR(o.Validate());
   const double R = o.radius_mm;

@@ -167,6 +167,12 @@ struct SimulatedScan {
 /// Generates a scan. Same options (including seed) ⇒ bit-identical output.
 absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& options);
 
+/// The simulated cell's ball `index` (0-based) of a run seeded `run_seed`: the paper, 8-panel
+/// and 12-panel patterns in turn, 0.05 mm noise, 1 % outliers, on the default cell's holder in a
+/// random orientation (seed run_seed·1000 + index). The demo, the e2e tests and the soak scan
+/// these balls.
+ScanSimOptions CellBallScanOptions(std::uint64_t run_seed, int index);
+
 /// Truth as JSON: {"units":"mm","frame":"scan","sphere":{"center":[..],"radius":r},
 /// "T_S_B":[[4x4 row-major]],"groove":{"width":w,"depth":d},"pattern":..,"file_units":..,
 /// "seed":..,"points":..,"outliers":..,"centrelines":[{"name":..,"closed":true,"points":[[x,y,z],..]}]}

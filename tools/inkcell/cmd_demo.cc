@@ -106,13 +106,7 @@ int RunDemo(int argc, char** argv) {
               w.string().c_str());
   std::vector<std::string> ball_ids, scan_paths;
   for (int i = 0; i < balls; ++i) {
-    sim::ScanSimOptions so;
-    so.seed = static_cast<std::uint64_t>(seed) * 1000 + i;
-    so.pattern = static_cast<sim::GroovePattern>(i % 3);
-    so.noise_sigma_mm = 0.05;
-    so.outlier_fraction = 0.01;
-    so.random_pose = false;  // on the default cell's holder, in a random orientation
-    so.random_rotation = true;
+    const sim::ScanSimOptions so = sim::CellBallScanOptions(seed, i);
     absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
     if (!scan.ok()) return cli::Fail("demo", scan.status());
     const std::string id = absl::StrCat("ball-", run, "-", i + 1);
