@@ -359,8 +359,13 @@ TEST_F(CliTest, IncompletePlanIsRefusedWrittenOnlyWhenAllowedAndNeverBecomesATra
   auto T_S_B = IsometryFromJson(j["T_S_B"], "T_S_B");
   ASSERT_TRUE(T_S_B.ok()) << T_S_B.status();
   double sum = 0;
+  int missed = 0;  // the hidden seam: groove floor no ink reaches, or a gap in a curve
   for (const nlohmann::json& u : cov["uncovered"]) {
-    EXPECT_TRUE(u["kind"] == "groove" || u["kind"] == "gap") << u.dump();
+    // Every kind plan.json documents (README) may be listed; the seam must be among them.
+    EXPECT_TRUE(u["kind"] == "groove" || u["kind"] == "gap" || u["kind"] == "off_floor" ||
+                u["kind"] == "off_centre")
+        << u.dump();
+    missed += u["kind"] == "groove" || u["kind"] == "gap" ? 1 : 0;
     sum += u["length_mm"].get<double>();
     for (const char* where : {"start", "end", "centre"}) {
       auto b = Vector3FromJson(u[std::string(where) + "_B"], where);
@@ -369,6 +374,7 @@ TEST_F(CliTest, IncompletePlanIsRefusedWrittenOnlyWhenAllowedAndNeverBecomesATra
       EXPECT_LT((*T_S_B * *b - *s).norm(), 1e-3) << where;
     }
   }
+  EXPECT_GT(missed, 0) << cov.dump();
   EXPECT_NEAR(cov["uncovered_length_mm"].get<double>(), sum, 1e-6 * (1 + sum));
   ASSERT_TRUE(j["junctions"].is_array());
   for (const nlohmann::json& x : j["junctions"]) {
