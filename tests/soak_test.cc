@@ -225,14 +225,14 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   o.bus = "in-memory";
   o.ink_speed_mm_s = 300;
   o.camera_wait_s = 30;
-  // Per kind: the last N and at most these MiB. The per-ball kinds (uploads, executions,
-  // images) keep 4. Scans, plans and trajectories are content-addressed: a reused scan gets its
-  // stored result, plan and trajectory back, and their lease is not renewed by that reuse (no
-  // service calls TouchArtifact yet). With fewer kept than the soak's 6 scans, a janitor removed
-  // a trajectory between PlanTrajectory and Execute (Execute: NOT_FOUND); so they keep 8.
+  // Per kind: the last N and at most these MiB, 4 of every kind. Scans, plans and trajectories
+  // are content-addressed: a reused scan gets its stored result, plan and trajectory back, fewer
+  // are kept than the soak's 6 scans, and so each reuse must renew its artifact's lease
+  // (TouchArtifact). Before it did, a janitor removed a trajectory between PlanTrajectory and
+  // Execute (Execute: NOT_FOUND, a failure without a fault).
   const std::map<std::string, std::pair<int, std::uintmax_t>> keep = {
       {"uploads", {4, 8}}, {"executions", {4, 40}}, {"images", {4, 32}},
-      {"scans", {8, 16}},  {"plans", {8, 16}},      {"trajectories", {8, 32}}};
+      {"scans", {4, 16}},  {"plans", {4, 16}},      {"trajectories", {4, 32}}};
   auto policy = [&](const std::string& kind) {
     return absl::StrCat(kind, ":last=", keep.at(kind).first, ",bytes=", keep.at(kind).second,
                         "M,lease_hours=0");
