@@ -508,6 +508,15 @@ TEST(MotionPlannerCollisions, ImpossiblePenIsRefusedAtTheFirstCollidingSample) {
   }
 }
 
+// The plan an obstacle test starts from: planned with `o` and clear of every body, so what the
+// test then places is the only thing in the way.
+void PlanClearBase(const Cell& cell, const MotionInput& in, const MotionOptions& o,
+                   absl::StatusOr<MotionResult>* base) {
+  *base = PlanMotion(cell, in, o);
+  ASSERT_TRUE(base->ok()) << base->status();
+  EXPECT_TRUE((*base)->report.collision.empty()) << (*base)->report.collision;
+}
+
 // An obstacle beside the pen's shaft where the preferred choice puts it: the planner turns the
 // table to another azimuth and keeps every sample clear; with only the preferred choice it
 // refuses naming the obstacle. (The check off, nothing notices.)
@@ -515,9 +524,8 @@ TEST(MotionPlannerCollisions, AnotherTableAngleAvoidsAnObstacle) {
   Cell cell = PenOnlyCell();
   const MotionInput in = ShortArcInput();
   MotionOptions o;
-  auto base = PlanMotion(cell, in, o);
-  ASSERT_TRUE(base.ok()) << base.status();
-  EXPECT_TRUE(base->report.collision.empty()) << base->report.collision;
+  absl::StatusOr<MotionResult> base;
+  ASSERT_NO_FATAL_FAILURE(PlanClearBase(cell, in, o, &base));
   // The pen's shaft halfway along the arc.
   const AxisState& q = base->trajectory.samples[base->trajectory.samples.size() / 2].q;
   const Kinematics kin(cell.robot);
@@ -572,9 +580,8 @@ TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsRefusedNamingT
   Cell cell = PenOnlyCell();
   const MotionInput in = ShortArcInput();
   MotionOptions o;
-  auto base = PlanMotion(cell, in, o);
-  ASSERT_TRUE(base.ok()) << base.status();
-  EXPECT_TRUE(base->report.collision.empty()) << base->report.collision;
+  absl::StatusOr<MotionResult> base;
+  ASSERT_NO_FATAL_FAILURE(PlanClearBase(cell, in, o, &base));
   const auto park_in =
       static_cast<std::size_t>(std::lround(base->report.park_in_s / base->trajectory.cycle_s));
   ASSERT_GT(park_in, 100u);
