@@ -29,7 +29,9 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <random>
@@ -108,6 +110,28 @@ std::string RunShell(const std::string& cmd, int* rc) {
   return out;
 }
 
+// The last few warning and error lines of every daemon log in `dir`, cut to a readable width.
+void PrintLastComplaints(const fs::path& dir) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    std::ifstream in(e.path());
+    std::deque<std::string> last;
+    for (std::string line; std::getline(in, line);) {
+      // --log-format text ("Z warning ") or json ("level":"warning").
+      const bool complaint = absl::StrContains(line, "Z warning ") ||
+                             absl::StrContains(line, "Z error ") ||
+                             absl::StrContains(line, "\"level\":\"warning\"") ||
+                             absl::StrContains(line, "\"level\":\"error\"");
+      if (!complaint) continue;
+      last.push_back(line.substr(0, 400));
+      if (last.size() > 6) last.pop_front();
+    }
+    if (last.empty()) continue;
+    std::printf("last warnings of %s:\n", e.path().filename().c_str());
+    for (const std::string& l : last) std::printf("  %s\n", l.c_str());
+  }
+}
+
 // A fresh work dir per test, removed when the test passed (kept with the logs otherwise).
 class WorkDir {
  public:
@@ -119,6 +143,9 @@ class WorkDir {
   }
   ~WorkDir() {
     if (::testing::Test::HasFailure()) {
+      // CI shows only the end of a failed test's output: the daemons' last warnings and errors
+      // go there, so a failure on a machine nobody can log into still says why.
+      PrintLastComplaints(path_ / "logs");
       std::printf("work dir kept (logs in %s/logs)\n", path_.c_str());
     } else {
       std::error_code ec;

@@ -506,7 +506,13 @@ TEST_F(PipelineTest, ABallThatLeavesBeforeItsInkingGivesItsTurnUp) {
       return stages.executing == 1 && stages.Done("B3", Stage::kPlan);
     }));
   }
+  // The stage has returned; the runner writes PLANNED just after, so wait for the store to say it.
   absl::StatusOr<Job> planned = store_->GetJob(b3);
+  for (const absl::Time until = absl::Now() + absl::Seconds(10);
+       planned.ok() && planned->state != JobState::kPlanned && absl::Now() < until;
+       planned = store_->GetJob(b3)) {
+    store_->WaitForChange(store_->generation(), absl::Milliseconds(50));
+  }
   ASSERT_TRUE(planned.ok());
   ASSERT_EQ(planned->state, JobState::kPlanned);
   TransitionRequest cancel;
