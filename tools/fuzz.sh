@@ -10,6 +10,8 @@
 #   FUZZ_TARGETS="cloud_io_fuzzer" bash tools/fuzz.sh 60    one target
 #   FUZZ_PARALLEL=1 bash tools/fuzz.sh 600                    one target at a time (default: one
 #                                                              per core)
+#   FUZZ_BUILD_ONLY=1 bash tools/fuzz.sh                      build, run nothing (tools/test.sh
+#                                                              builds in the background this way)
 # New inputs found during a run go to <build dir>/corpus/<target>/, never into the repository's
 # corpus: add an interesting one by hand.
 set -euo pipefail
@@ -32,6 +34,10 @@ CC=$FUZZ_CC CXX=$FUZZ_CXX cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE
   >"$BUILD_DIR/configure.log" 2>&1 || { cat "$BUILD_DIR/configure.log"; exit 1; }
 cmake --build "$BUILD_DIR" --target inkcell_fuzzers -j "$JOBS"
 built=$(date +%s)
+if [ -n "${FUZZ_BUILD_ONLY:-}" ]; then
+  echo "fuzz: built in $((built - start)) s"
+  exit 0
+fi
 echo "fuzz: built in $((built - start)) s; running ${SECONDS_PER_TARGET} s per target"
 
 # One target per core at a time (each libFuzzer run is one process): the short run takes

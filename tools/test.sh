@@ -4,12 +4,34 @@
 # Installs missing Debian packages first. Safe to run twice: the build is incremental and the
 # tests use temporary directories.
 #   bash tools/test.sh            (as root, or with sudo available)
+# Two jobs need nothing from the main build and run beside it at the lowest CPU priority (nice
+# 19), on what the build's link steps and the tests' waits leave idle: the fuzz build (clang,
+# build-fuzz/, one compiler at a time to bound memory; waited for before the fuzz run) and the
+# container test's base image (docker/base-image.sh: mmdebstrap, mostly apt downloads; the test
+# waits on its lock). Each logs to BUILD_DIR/{fuzz-build,base-image}.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/deps.sh
 BUILD_DIR=${INKCELL_BUILD_DIR:-build}
+mkdir -p "$BUILD_DIR"
+bg_pids=()
+# Background jobs get their own process group (set -m), so that an early exit stops their
+# compilers too; they stay in this session, where nice ranks them below the build and the tests.
+stop_background() { for p in "${bg_pids[@]}"; do kill -- -"$p" 2>/dev/null || true; done; }
+trap stop_background EXIT
+set -m
+FUZZ_BUILD_ONLY=1 FUZZ_BUILD_JOBS=1 nice -n 19 bash tools/fuzz.sh >"$BUILD_DIR/fuzz-build.log" 2>&1 &
+fuzz_build=$!
+bg_pids+=("$fuzz_build")
+if [ "$(id -u)" -eq 0 ] && command -v podman >/dev/null && command -v mmdebstrap >/dev/null; then
+  nice -n 19 bash docker/base-image.sh podman >"$BUILD_DIR/base-image.log" 2>&1 &
+  bg_pids+=($!)
+fi
+set +m
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DINKCELL_WERROR=ON \
   -DINKCELL_BUILD_TESTS=ON -DINKCELL_BUILD_BENCHMARKS=ON
 cmake --build "$BUILD_DIR" -j "$(nproc)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
+wait "$fuzz_build" || { cat "$BUILD_DIR/fuzz-build.log"; echo "fuzz build failed"; exit 1; }
+tail -1 "$BUILD_DIR/fuzz-build.log"
 bash tools/fuzz.sh 5
