@@ -69,6 +69,11 @@ using Clock = std::chrono::steady_clock;
 constexpr double kInkSpeedMmS = 300;
 // How long inspection waits for the camera's images (the camera renders within ~2 s).
 constexpr double kCameraWaitS = 30;
+// The camera: the C++ client's run and the veth ball take the full 1296 x 972 image (the
+// camera's own size, half the paper's); the Python client's run and the crash test judge the
+// protocol and crash safety, not the images, and take 648 x 486 as the soak does: a quarter of
+// the pixels to render and inspect, the same stages and checks (coverage, overflow, verdict).
+constexpr int kFullCameraWidth = 1296, kSmallCameraWidth = 648;
 
 double Since(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
@@ -210,7 +215,9 @@ struct CellRun {
 
 // `bus`: "in-memory" (the simulator inside the motion service, virtual time) or "veth" (the
 // simulator as a process on a veth pair, the wall clock).
-std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& bus = "in-memory") {
+// `camera_width`: the simulated camera's image width, px (height 3/4 of it).
+std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& bus = "in-memory",
+                                   int camera_width = kFullCameraWidth) {
   absl::StatusOr<CellBinaries> bins = FindCellBinaries(SelfDir());
   EXPECT_TRUE(bins.ok()) << bins.status();
   if (!bins.ok()) return nullptr;
@@ -231,6 +238,8 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& b
   SimCameraOptions co;
   co.dir = run->cell->camera_dir();
   co.motion_data_dir = run->motion_data();
+  co.width = camera_width;
+  co.height = camera_width * 3 / 4;
   run->camera = std::make_unique<SimCamera>(run->JobChannel(), co);
   run->camera->Start();
   std::printf("cell up in %.1f s; job service %s; bus: %s\n", Since(t0),
@@ -464,9 +473,15 @@ void CheckMetricsAfterHappyRun(const CellRun& run, const std::map<std::string, v
   }
 }
 
+// The master's stop text when its cycle thread woke later than its overrun limit.
+constexpr char kHostStall[] = "cycle thread woke ";
+
 // Checks the finished store of a happy run: `balls` jobs, all PASSED, with their metrics and
-// artifacts; prints the per-ball numbers.
-void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ball>& balls) {
+// artifacts; prints the per-ball numbers. `stalled`: balls whose execution the master's own
+// watchdog stopped because the host did not run its cycle thread (see the veth test); they must be
+// FAILED for exactly that and are not counted as happy.
+void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ball>& balls,
+                             const std::set<std::string>& stalled = {}) {
   absl::StatusOr<std::unique_ptr<job::JobStore>> store = job::OpenSqliteJobStore(store_path, {});
   ASSERT_TRUE(store.ok()) << store.status();
   job::JobFilter f;
@@ -480,6 +495,11 @@ void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ba
   for (std::size_t i = 0; i < page->jobs.size(); ++i) {
     const job::Job& j = page->jobs[i];
     ids.insert(j.ball_id);
+    if (stalled.count(j.ball_id)) {
+      EXPECT_EQ(j.state, job::JobState::kFailed) << j.ball_id;
+      EXPECT_TRUE(absl::StrContains(j.reason, kHostStall)) << j.ball_id << ": " << j.reason;
+      continue;
+    }
     EXPECT_EQ(j.state, job::JobState::kPassed) << j.ball_id << ": " << j.reason;
     const nlohmann::json m = nlohmann::json::parse(j.metrics_json, nullptr, false);
     ASSERT_TRUE(m.is_object()) << j.metrics_json;
@@ -647,27 +667,45 @@ TEST(CellVethTest, DISABLED_OneBallPassesOnTheWallClockOverVeth) {
   if (::geteuid() != 0 || rc != 0) GTEST_SKIP() << "a veth pair needs root and iproute2 (ip)";
   const auto t0 = Clock::now();
   WorkDir w("veth");
-  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 1, 1, "veth-ball");
-  ASSERT_EQ(balls.size(), 1u);
+  // A spare ball: a virtual machine can leave the master's cycle thread unscheduled for longer
+  // than its overrun limit (50 ms; a probe at the same priority saw 10-13 ms stalls at load 12
+  // here, CI once 100 ms). The master then stops the ball, as it must. That stop is checked, and
+  // the spare ball is run; any other failure, or a second stall, fails the test.
+  const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 2, 1, "veth-ball");
+  ASSERT_EQ(balls.size(), 2u);
   std::unique_ptr<CellRun> run = StartCell(w.path(), "veth");
   ASSERT_NE(run, nullptr);
   EXPECT_EQ(run->cell->bus_description().rfind("veth pair ", 0), 0u)
       << run->cell->bus_description();
   auto stub = v1::JobService::NewStub(run->JobChannel());
-  grpc::ClientContext ctx;
-  ctx.set_deadline(In(10));
-  v1::CreateJobResponse resp;
-  const grpc::Status s = stub->CreateJob(&ctx, CreateRequest(balls[0], "veth-"), &resp);
-  ASSERT_TRUE(s.ok()) << s.error_message();
-  const std::string id = resp.job().job_id();
-  const std::map<std::string, v1::Job> last = FollowJobs(*stub, {id}, 300);
-  ASSERT_TRUE(last.count(id));
-  EXPECT_EQ(last.at(id).state(), v1::JOB_STATE_PASSED) << last.at(id).reason();
-  const auto ops = OpsByJob(run->motion_data());
-  EXPECT_EQ(ops.count(id) ? ops.at(id).size() : 0u, 1u);
+  std::set<std::string> stalled;
+  std::vector<Ball> ran;
+  for (const Ball& ball : balls) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(In(10));
+    v1::CreateJobResponse resp;
+    const grpc::Status s = stub->CreateJob(&ctx, CreateRequest(ball, "veth-"), &resp);
+    ASSERT_TRUE(s.ok()) << s.error_message();
+    ran.push_back(ball);
+    const std::string id = resp.job().job_id();
+    const std::map<std::string, v1::Job> last = FollowJobs(*stub, {id}, 300);
+    ASSERT_TRUE(last.count(id));
+    const v1::Job& job = last.at(id);
+    const auto ops = OpsByJob(run->motion_data());
+    EXPECT_EQ(ops.count(id) ? ops.at(id).size() : 0u, 1u);
+    if (job.state() == v1::JOB_STATE_FAILED && absl::StrContains(job.reason(), kHostStall) &&
+        stalled.empty()) {
+      std::printf("the host stalled the master (%s): the ball failed safely; the spare ball runs\n",
+                  job.reason().c_str());
+      stalled.insert(ball.id);
+      continue;
+    }
+    EXPECT_EQ(job.state(), v1::JOB_STATE_PASSED) << job.reason();
+    break;
+  }
   const std::string store_path = run->cell->store_path();
   run.reset();
-  CheckStoreAfterHappyRun(store_path, balls);
+  CheckStoreAfterHappyRun(store_path, ran, stalled);
   std::printf("Veth: %.1f s\n", Since(t0));
 }
 
@@ -686,7 +724,7 @@ TEST(CellE2eTest, PythonClientFiveBallsPass) {
   ASSERT_EQ(rc, 0) << gen;
   const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 5, 2, "py-ball");
   ASSERT_EQ(balls.size(), 5u);
-  std::unique_ptr<CellRun> run = StartCell(w.path());
+  std::unique_ptr<CellRun> run = StartCell(w.path(), "in-memory", kSmallCameraWidth);
   ASSERT_NE(run, nullptr);
 
   std::string cmd = absl::StrCat("PYTHONPATH=", w.path().string(), "/py /usr/bin/python3 -u ",

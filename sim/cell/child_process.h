@@ -1,6 +1,8 @@
 // A daemon started as a child process: stdout's first lines are read until one starts with a
 // given prefix (the daemons print "listening on HOST:PORT" once they serve), everything else goes
-// to a log file. The child gets SIGTERM (then SIGKILL) when the object goes away.
+// to a log file. The child gets SIGTERM (then SIGKILL) when the object goes away, and SIGKILL
+// when the thread that spawned it ends (PR_SET_PDEATHSIG: a killed test or demo leaves no
+// daemons behind), so spawn from a thread that outlives the child.
 //
 //   auto p = ChildProcess::Spawn({"inkcell-scand", "--listen", "127.0.0.1:0"}, "scand.log",
 //                                "listening on ", absl::Seconds(20));
