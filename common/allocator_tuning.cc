@@ -15,4 +15,12 @@ void KeepFreedMemoryInProcess() {
 #endif
 }
 
+void ReturnLargeFreedBlocksToSystem() {
+#if defined(__GLIBC__)
+  mallopt(M_MMAP_THRESHOLD, 256 << 10);  // setting it stops glibc from raising both thresholds
+  mallopt(M_TRIM_THRESHOLD, 1 << 20);
+  malloc_trim(0);
+#endif
+}
+
 }  // namespace inkcell

@@ -11,10 +11,20 @@
 //    command it executes (tools/inkcell/main.cc), the images' environment for the daemons
 //    (docker/Dockerfile). No program re-executes itself for it.
 //
+// The opposite need: a daemon whose every request allocates and frees a large working set on a
+// thread of its own (the motion service: a ball's trajectory, its feedback and the feedback CSV,
+// 10-30 MB). glibc gives threads arenas of their own (up to 8 per core), and once a large block
+// has been freed it serves blocks up to that size from the arenas and trims an arena's top only
+// when twice that much is free there: each arena a request lands in keeps a working set resident
+// (locked, under mlockall) for good, and the resident size grows for as long as requests land in
+// new ones. ReturnLargeFreedBlocksToSystem() fixes both thresholds low instead.
+//
 //   int main(int argc, char** argv) {
 //     inkcell::KeepFreedMemoryInProcess();
 //     ...
 //   }
+//   // or, in a daemon of the second kind, before it serves:
+//   inkcell::ReturnLargeFreedBlocksToSystem();
 #pragma once
 
 namespace inkcell {
@@ -22,5 +32,12 @@ namespace inkcell {
 /// Raises glibc's mmap and trim thresholds (32 MiB, its maximum, / 1 GiB) so freed buffers are
 /// reused by the process instead of being unmapped. No effect on other C libraries.
 void KeepFreedMemoryInProcess();
+
+/// Fixes glibc's mmap threshold at 256 KiB and its trim threshold at 1 MiB (instead of letting
+/// them rise to the largest block freed so far): a block of 256 KiB or more is mapped on its own
+/// and unmapped when freed, and an arena gives back a free top of 1 MiB or more. Then malloc_trim
+/// gives back the free pages inside the arenas. Costs a page fault per 4 KiB of each large block
+/// (the blocks are fresh every time). No effect on other C libraries.
+void ReturnLargeFreedBlocksToSystem();
 
 }  // namespace inkcell

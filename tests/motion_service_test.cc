@@ -3,6 +3,7 @@
 // one execution at a time, Stop and a dropped client stopping the motion, and the error codes.
 #include "services/motion/server/motion_service.h"
 
+#include <malloc.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -478,6 +479,54 @@ TEST_F(MotionServiceTest, ErrorsQuoteAtMostTwoHundredBytesOfAClientId) {
   EXPECT_EQ(again.status.error_code(), grpc::StatusCode::ALREADY_EXISTS);
   EXPECT_LT(again.status.error_message().size(), 400u) << again.status.error_message();
   EXPECT_EQ(again.status.error_message().find('\x01'), std::string::npos);
+}
+
+// Resident anonymous memory that malloc holds free: VmRSS's anonymous part less what the
+// program has allocated (in arenas and mapped on its own). Thread stacks are in it too (small).
+std::int64_t ResidentFreeHeapBytes() {
+  std::ifstream status("/proc/self/status");
+  std::int64_t anon_kib = -1;
+  for (std::string line; std::getline(status, line);) {
+    if (line.rfind("RssAnon:", 0) == 0) anon_kib = std::stoll(line.substr(8));
+  }
+  const struct mallinfo2 m = mallinfo2();
+  return anon_kib * 1024 - static_cast<std::int64_t>(m.uordblks + m.hblkhd);
+}
+
+// Every execution allocates and frees tens of MB on a thread of its own (a ball's trajectory,
+// its feedback and the feedback CSV). With glibc's own thresholds they stayed resident in that
+// thread's arena (20-36 MiB free and resident after each run here), so the daemon's RSS grew by
+// a ball's working set for every arena an execution landed in, with or without a drive fault.
+// Now nothing of it stays resident once the call is done.
+TEST_F(MotionServiceTest, AnExecutionsMemoryIsGivenBackWhenItEnds) {
+  const double seconds[] = {14, 26, 20, 30, 17, 23};  // ball-sized runs, as the soak's
+  for (std::size_t i = 0; i < std::size(seconds); ++i) {
+    const fs::path d = dir_ / "data/trajectories" / absl::StrCat("T-ball", i);
+    fs::create_directories(d);
+    ASSERT_TRUE(
+        motion::WriteTrajectoryCsv((d / "traj.csv").string(), ecat_sim::BumpTrajectory(seconds[i]))
+            .ok());
+  }
+  // The soak's case: a life that began with a drive fault, which stops the first run.
+  StartServer(
+      [](motion_server::MotionServiceOptions& o) { o.bus.sim_faults = "drive-fault:3@3000"; });
+  std::int64_t most = 0;
+  for (int k = 0; k < 12; ++k) {
+    const std::size_t i = static_cast<std::size_t>(k) % std::size(seconds);
+    Run r = Execute(absl::StrCat("T-ball", i), absl::StrCat("op-ball-", k));
+    ASSERT_TRUE(r.status.ok()) << r.status.error_message();
+    ASSERT_FALSE(r.messages.empty());
+    EXPECT_EQ(r.messages.back().result(),
+              k == 0 ? v1::EXECUTION_RESULT_STOPPED : v1::EXECUTION_RESULT_COMPLETED)
+        << k << ": " << r.messages.back().stop_reason();
+    // Its large blocks were unmapped when freed, before the call's status was sent.
+    const std::int64_t held = ResidentFreeHeapBytes();
+    std::printf("execution %d (%s s): %.1f MiB resident and free\n", k,
+                absl::StrCat(seconds[i]).c_str(), static_cast<double>(held) / (1 << 20));
+    most = std::max(most, held);
+  }
+  // One run's working set is 10-30 MB; what stays is stacks and small free chunks.
+  EXPECT_LT(most, 8 << 20) << "malloc kept " << most << " bytes resident after an execution";
 }
 
 // The bus is never implied: no bus, or one that is neither raw:IFNAME nor sim, is refused before

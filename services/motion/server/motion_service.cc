@@ -7,6 +7,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
+#include "common/allocator_tuning.h"
 #include "common/client_text.h"
 #include "common/rpc/log.h"
 #include "common/rpc/offload_unary.h"
@@ -396,6 +397,9 @@ absl::StatusOr<std::unique_ptr<grpc::Service>> MakeMotionService(
   if (!cell.ok()) return cell.status();
   auto svc = std::make_unique<MotionServiceImpl>(options, pool, *std::move(cell));
   INKCELL_RETURN_IF_ERROR(svc->Open());
+  // Each execution allocates and frees a ball's trajectory, feedback and CSV on a thread of its
+  // own: without this, every malloc arena an execution lands in keeps them resident for good.
+  ReturnLargeFreedBlocksToSystem();
   return std::unique_ptr<grpc::Service>(std::move(svc));
 }
 

@@ -71,6 +71,9 @@ rpc::MethodRoles MotionServiceRoles();
 /// Prepares the data directory, opens the bus (or starts the in-process simulator) and makes
 /// the service. INVALID_ARGUMENT for bad options (an empty or unknown bus among them);
 /// NOT_FOUND / PERMISSION_DENIED for the interface or the data directory; the cell's errors.
+/// Also sets the process's allocator to give large freed blocks back
+/// (ReturnLargeFreedBlocksToSystem, common/allocator_tuning.h): every execution frees a ball's
+/// working set on a thread of its own.
 absl::StatusOr<std::unique_ptr<grpc::Service>> MakeMotionService(
     const MotionServiceOptions& options, rpc::WorkerPool* pool);
 
