@@ -11,6 +11,7 @@ add_library(inkcell_inspection
   segmentation_ball.cc
   segmentation_grooves.cc
   segmentation_ink.cc
+  ink_channel.cc
   onnx_segmenter.cc
   metrics.cc
   inspection.cc

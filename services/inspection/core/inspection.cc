@@ -11,6 +11,7 @@
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
+#include "services/inspection/core/ink_channel.h"
 #include "services/inspection/core/refusal.h"
 
 namespace inkcell::inspection {
@@ -86,6 +87,52 @@ PixelBox MappedBox(const Eigen::Matrix3d& H, const PixelBox& box, int pad) {
   return PixelBox{clampi(std::floor(x0)) - pad, clampi(std::floor(y0)) - pad,
                   clampi(std::ceil(x1 - x0)) + 2 * pad + 1,
                   clampi(std::ceil(y1 - y0)) + 2 * pad + 1};
+}
+
+// The colour of a ball's inspected disc (a subsample of its pixels): the median of the
+// specular-free luma's share of the luma (see ColourShare: ≈ 2/3 for an orange or brown ball,
+// ≈ 0 for a grey one), and the share of its pixels that are neutral (that share below
+// `neutral`) and at least as bright as its median (a white ink, highlights).
+struct BallColour {
+  double colour_share = 0, bright_neutral = 0;
+};
+BallColour BallColourOf(const Photo& photo, const GreyImage& grey, const BallRegion& ball,
+                        double neutral) {
+  const PixelBox box{ball.box_x0, ball.box_y0, ball.box_width, ball.box_height};
+  const GreyImage sf = SpecularFreeGrey(photo, &box);
+  std::vector<float> share, level;
+  for (int y = box.y0; y < box.y0 + box.height; y += 2) {
+    for (int x = box.x0 + (y / 2) % 2; x < box.x0 + box.width; x += 2) {
+      if (!ball.roi.at(x, y)) continue;
+      const float g = grey.at(x, y);
+      share.push_back(g > 1e-3f ? sf.at(x, y) / g : 0.0f);
+      level.push_back(g);
+    }
+  }
+  BallColour c;
+  if (share.empty()) return c;
+  std::vector<float> sorted = level;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const float median_level = sorted[sorted.size() / 2];
+  int n = 0;
+  for (std::size_t i = 0; i < share.size(); ++i)
+    n += share[i] < neutral && level[i] >= median_level;
+  c.bright_neutral = static_cast<double>(n) / share.size();
+  std::nth_element(share.begin(), share.begin() + share.size() / 2, share.end());
+  c.colour_share = share[share.size() / 2];
+  return c;
+}
+
+// A coloured ball is registered without its neutral part when the after image has at least this
+// share more of its inspected disc bright and neutral than the before image (a white ink).
+constexpr double kMinBrightNeutralGain = 0.01;
+
+// The pixels the registration reads around a ball: its box grown by a sixth of its radius (the
+// registration fills the backdrop from a ring of about an eighth of the radius around it).
+PixelBox RegistrationBox(const BallRegion& ball) {
+  const int pad = static_cast<int>(std::ceil(ball.radius_px / 6)) + 4;
+  return PixelBox{ball.box_x0 - pad, ball.box_y0 - pad, ball.box_width + 2 * pad,
+                  ball.box_height + 2 * pad};
 }
 
 // The after image's ball must be the before image's: the camera and the seat move little, so
@@ -197,6 +244,7 @@ absl::Status InspectionOptions::Validate() const {
   INKCELL_RETURN_IF_ERROR(groove.Validate());
   INKCELL_RETURN_IF_ERROR(ink.Validate());
   INKCELL_RETURN_IF_ERROR(onnx.Validate());
+  INKCELL_RETURN_IF_ERROR(ink_channel.Validate());
   if (!(thresholds.min_coverage >= 0 && thresholds.min_coverage <= 1)) {
     return absl::InvalidArgumentError(
         absl::StrCat("thresholds.min_coverage ", thresholds.min_coverage, " not in [0, 1]"));
@@ -260,8 +308,30 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       return Refuse(*why, absl::StrCat("the after image: ", m));
     }
     INKCELL_RETURN_IF_ERROR(CheckSameBall(r.ball, *after_ball));
+    // A coloured ball that turned partly bright and neutral (a white ink) is registered without
+    // its neutral part (SpecularFreeGrey): the white ink turns the grooves from dark to bright
+    // in the luma, which pulls the correlation tens of pixels off, while without the neutral
+    // part it is about as dark as the groove it covers. Otherwise the luma (the colour of a
+    // JPEG is coarser and the specular-free image noisier: 1.6 px off on JPEG + blur, 0.2 px in
+    // the luma).
+    GreyImage rb, ra;
+    bool register_specular_free =
+        o.registration_specular_free && before.channels == 3 && after.channels == 3;
+    if (register_specular_free) {
+      const BallColour cb = BallColourOf(before, gb, r.ball, o.ink.min_groove_colour),
+                       ca = BallColourOf(after, ga, *after_ball, o.ink.min_groove_colour);
+      register_specular_free = cb.colour_share >= o.ink.min_groove_colour &&
+                               ca.bright_neutral - cb.bright_neutral >= kMinBrightNeutralGain;
+    }
+    if (register_specular_free) {
+      const PixelBox before_box = RegistrationBox(r.ball),
+                     after_box_r = RegistrationBox(*after_ball);
+      rb = SpecularFreeGrey(before, &before_box);
+      ra = SpecularFreeGrey(after, &after_box_r);
+    }
     absl::StatusOr<Registration> reg =
-        RegisterImages(gb, ga, o.registration, {&r.ball.ball, &after_ball->ball});
+        RegisterImages(register_specular_free ? rb : gb, register_specular_free ? ra : ga,
+                       o.registration, {&r.ball.ball, &after_ball->ball});
     if (reg.status().code() == absl::StatusCode::kFailedPrecondition) {
       // No consistent motion between the images: another ball, or a scene that changed.
       return Refuse(Refusal::kNotRegistered, reg.status().message());
@@ -285,13 +355,11 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
   const bool specular_free =
       o.model_path.empty() && o.ink.specular_free && before.channels == 3 && after.channels == 3;
   GreyImage sb;
-  PixelBox after_box;  // the after pixels the warp of warp_box reads
-  if (specular_free) {
-    const PixelBox colour_box{ball_box.x0 - kColourPad, ball_box.y0 - kColourPad,
-                              ball_box.width + 2 * kColourPad, ball_box.height + 2 * kColourPad};
-    sb = SpecularFreeGrey(before, &colour_box);
-    after_box = MappedBox(r.registration.H_after_before, warp_box, kColourPad);
-  }
+  const PixelBox colour_box{ball_box.x0 - kColourPad, ball_box.y0 - kColourPad,
+                            ball_box.width + 2 * kColourPad, ball_box.height + 2 * kColourPad};
+  // The after pixels the warp of warp_box reads.
+  const PixelBox after_box = MappedBox(r.registration.H_after_before, warp_box, kColourPad);
+  if (specular_free) sb = SpecularFreeGrey(before, &colour_box);
   GreyImage ga_w = specular_free ? WarpToBefore(SpecularFreeGrey(after, &after_box), r.registration,
                                                 &valid, &warp_box)
                                  : WarpToBefore(ga, r.registration, &valid, &warp_box);
@@ -320,6 +388,25 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       INKCELL_ASSIGN_OR_RETURN(grooves, SegmentGrooves(gb, r.ball, o.groove));
       ga_w = WarpToBefore(ga, r.registration, &valid, &warp_box);
     }
+    const std::vector<InkChannel> channels = InkChannels();
+    std::string channel = channels[judged_specular_free ? 1 : 0].name;
+    if (o.choose_ink_channel && before.channels == 3 && after.channels == 3) {
+      // The grey form in which the ink darkens the grooves most (a blue ink hardly changes the
+      // specular-free luma of a brown groove); a pair whose ink changes the grooves' colour but
+      // darkens them in no form is refused (low_contrast).
+      INKCELL_ASSIGN_OR_RETURN(
+          const InkChannelChoice choice,
+          ChooseInkChannel(before, after, r.registration, grooves, r.ball.roi,
+                           channels[judged_specular_free ? 1 : 0], o.ink_channel));
+      if (choice.channel.name != channel) {
+        channel = choice.channel.name;
+        sb = WeightedGrey(before, &colour_box, choice.channel.weights);
+        ga_w = WarpToBefore(WeightedGrey(after, &after_box, choice.channel.weights), r.registration,
+                            &valid, &warp_box);
+        INKCELL_ASSIGN_OR_RETURN(grooves, SegmentGrooves(sb, r.ball, o.groove));
+        judged_specular_free = true;
+      }
+    }
     lap("grooves");
     INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink, SegmentInk(judged_specular_free ? sb : gb, ga_w,
                                                              valid, r.ball, grooves, o.ink));
@@ -332,6 +419,7 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     r.covered_fraction = std::move(ink.covered);
     r.ink_stats = ink.stats;
     r.ink_stats.specular_free = judged_specular_free;
+    r.ink_stats.channel = channel;
   } else {
     r.segmentation = "onnx";
     INKCELL_ASSIGN_OR_RETURN(OnnxSegmenter seg, OnnxSegmenter::Load(o.model_path, o.onnx));
@@ -428,7 +516,8 @@ std::string InspectionReportJson(const InspectionResult& r) {
         {"offset", r.ink_stats.offset},
         {"ink_level", r.ink_stats.ink_level},
         {"local_gain", {r.ink_stats.local_gain_min, r.ink_stats.local_gain_max}},
-        {"specular_free", r.ink_stats.specular_free}}},
+        {"specular_free", r.ink_stats.specular_free},
+        {"channel", r.ink_stats.channel}}},
       {"segmentation", r.segmentation},
       {"timings_ms", timings}};
   if (m.has_regions) {

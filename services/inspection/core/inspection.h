@@ -19,6 +19,7 @@
 #include "absl/status/statusor.h"
 #include "common/recipe.h"
 #include "services/inspection/core/image.h"
+#include "services/inspection/core/ink_channel.h"
 #include "services/inspection/core/metrics.h"
 #include "services/inspection/core/onnx_segmenter.h"
 #include "services/inspection/core/registration.h"
@@ -32,6 +33,14 @@ struct InspectionOptions {
   GrooveOptions groove;
   InkOptions ink;
   Thresholds thresholds;
+  /// Register a coloured ball (both photos colour, its specular-free share of the luma at
+  /// least ink.min_groove_colour) on SpecularFreeGrey instead of the luma when the after image
+  /// has more of it bright and neutral (a white ink).
+  bool registration_specular_free = true;
+  /// Classical segmentation of two colour photos: judge the grey form in which the ink darkens
+  /// the grooves most (ink_channel.h), not always the (specular-free) luma.
+  bool choose_ink_channel = true;
+  InkChannelOptions ink_channel;
   std::string model_path;  ///< ONNX model; empty = classical segmentation
   OnnxOptions onnx;
   /// Thresholds and groove size from a recipe.

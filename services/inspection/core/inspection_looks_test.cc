@@ -6,8 +6,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -25,9 +27,10 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 // The bound each named look is judged within today (|measured − truth| of coverage and of the
 // ink's overflow, fractions): 1 pp where that is met; elsewhere the measured error with a little
 // margin, so the table cannot get worse unnoticed. The classical path is known to be wrong on
-// white and blue ink (the ink hardly changes the judged grey level), on the holder's edge, on
-// JPEG + blur and on soft groove edges (their outer part is judged panel); these pairs are not
-// refused yet.
+// the holder's edge, on JPEG + blur and on soft groove edges (their outer part is judged panel);
+// these pairs are not refused yet. White and blue ink are within 1 pp: the white ink's pair is
+// registered without the neutral part of the images, the blue ink judged in the red channel
+// (ink_channel.h).
 struct LookBound {
   const char* name;
   double coverage, overflow;
@@ -37,7 +40,7 @@ constexpr LookBound kClassicalBounds[] = {
     {"gradient", 0.01, 0.01},        {"brown", 0.01, 0.01},     {"ring-light", 0.01, 0.01},
     {"three-lights", 0.01, 0.01},    {"reseat", 0.01, 0.01},    {"two-colour", 0.015, 0.01},
     {"holder", 0.10, 0.03},          {"jpeg-blur", 0.15, 0.01}, {"soft-edge", 0.01, 0.22},
-    {"white-ink", 0.70, 0.85},       {"blue-ink", 0.60, 0.01},  {"light/5.6mm", 0.06, 0.01},
+    {"white-ink", 0.01, 0.01},       {"blue-ink", 0.01, 0.01},  {"light/5.6mm", 0.06, 0.01},
     {"soft-edge/5.6mm", 0.07, 0.17},
 };
 struct LookPair {
@@ -83,18 +86,27 @@ std::vector<LookPair>& AllLooks() {
   static std::vector<LookPair> looks = [] {
     std::vector<LookPair> v;
     const double R = render::BallFromPattern(sim::GroovePattern::kPaper).radius_mm;
+    // INKCELL_LOOKS (a comma-separated list of names, for working on some looks): only those.
+    const char* only = std::getenv("INKCELL_LOOKS");
+    auto wanted = [&](const std::string& name) {
+      return only == nullptr ||
+             ("," + std::string(only) + ",").find("," + name + ",") != std::string::npos;
+    };
     for (const std::string& name : render::LookNames()) {
+      if (!wanted(name)) continue;
       absl::StatusOr<render::PairOptions> o = render::WithLook(name, BasePair(3), R);
       EXPECT_TRUE(o.ok()) << o.status();
       if (o.ok()) v.push_back(RenderLook(name, *o, false));
     }
     // The cases: 5.6 mm ink in a 6 mm groove, on a light backdrop and with soft edges.
     for (const char* name : {"light", "soft-edge"}) {
+      if (!wanted(std::string(name) + "/5.6mm")) continue;
       v.push_back(
           RenderLook(std::string(name) + "/5.6mm", *render::WithLook(name, BasePair(4), R), true));
     }
     // Held-out random looks (the training data drew its looks from other seeds).
     for (std::uint64_t s = 0; s < 3; ++s) {
+      if (!wanted("random-" + std::to_string(s))) continue;
       v.push_back(RenderLook("random-" + std::to_string(s),
                              render::WithRandomLook(900000001 + s, BasePair(10 + s), R),
                              s % 3 == 2));
@@ -110,29 +122,47 @@ struct Judged {
   bool ok = false;
   double coverage = 0, overflow = 0;
   std::string why;
+  double registration_px = 0;  ///< worst distance from the true motion on the inspected disc
 };
+
+// How far the registration is from the camera's true motion (TrueHomography; a re-seated ball
+// moves besides, so there it is not zero): the worst of 16 points on the inspected disc's rim.
+double RegistrationError(const render::RenderedPair& p, const InspectionResult& r) {
+  const Eigen::Matrix3d T = render::TrueHomography(p.before_camera, p.after_camera);
+  double worst = 0;
+  for (int i = 0; i < 16; ++i) {
+    const double a = i * std::numbers::pi / 8;
+    const Eigen::Vector3d x(r.ball.centre_x_px + r.ball.roi_radius_px * std::cos(a),
+                            r.ball.centre_y_px + r.ball.roi_radius_px * std::sin(a), 1);
+    const Eigen::Vector3d e = r.registration.H_after_before * x, t = T * x;
+    worst = std::max(worst, (e.hnormalized() - t.hnormalized()).norm());
+  }
+  return worst;
+}
 
 Judged Judge(const render::RenderedPair& p, bool network) {
   InspectionOptions o;
   if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
   absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
   if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message())};
-  return Judged{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, ""};
+  return Judged{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "",
+                RegistrationError(p, *r)};
 }
 
 TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   const bool network = ShippedModelPresent();
-  std::printf("%-22s %8s %8s %8s | %8s %8s %8s\n", "look", "truth", "network", "classic",
-              "ovf.true", "ovf.net", "ovf.cls");
+  std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s\n", "look", "truth", "network", "classic",
+              "ovf.true", "ovf.net", "ovf.cls", "reg.px");
   int net_within_1pp = 0, net_judged = 0;
   double worst_net = 0;
   for (const LookPair& l : AllLooks()) {
     const auto& t = l.pair.truth.roi;
     const Judged c = Judge(l.pair, false);
     const Judged n = network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model"};
-    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%%  %s%s\n", l.name.c_str(),
-                100 * t.coverage, 100 * n.coverage, 100 * c.coverage, 100 * t.overflow_of_ink,
-                100 * n.overflow, 100 * c.overflow, n.ok ? "" : ("network: " + n.why).c_str(),
+    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f  %s%s\n",
+                l.name.c_str(), 100 * t.coverage, 100 * n.coverage, 100 * c.coverage,
+                100 * t.overflow_of_ink, 100 * n.overflow, 100 * c.overflow, c.registration_px,
+                n.ok ? "" : ("network: " + n.why).c_str(),
                 c.ok ? "" : (" classical: " + c.why).c_str());
     // The ball is found on every pair, whatever the backdrop.
     EXPECT_TRUE(c.ok) << l.name << ": " << c.why;

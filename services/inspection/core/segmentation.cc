@@ -188,6 +188,12 @@ namespace inkcell::inspection {
 
 GreyImage SpecularFreeGrey(const Photo& p, const PixelBox* box) {
   if (p.channels != 3) return ToGrey(p);
+  // luma − min = the luma weights (0.299, 0.587, 0.114) on the channels less their minimum.
+  return WeightedGrey(p, box, ChannelWeights{0.299f, 0.587f, 0.114f, true});
+}
+
+GreyImage WeightedGrey(const Photo& p, const PixelBox* box, const ChannelWeights& w) {
+  if (p.channels != 3) return ToGrey(p);
   GreyImage g{p.width, p.height,
               std::vector<float>(static_cast<std::size_t>(p.width) * p.height, 0.0f)};
   int x0 = 0, y0 = 0, x1 = p.width, y1 = p.height;
@@ -197,9 +203,8 @@ GreyImage SpecularFreeGrey(const Photo& p, const PixelBox* box) {
     x1 = std::clamp(box->x0 + box->width, x0, p.width);
     y1 = std::clamp(box->y0 + box->height, y0, p.height);
   }
-  // luma − min = the luma weights (0.299, 0.587, 0.114) on the channels less their minimum.
   const float scale = 1.0f / static_cast<float>(p.max_value());
-  const float wr = 0.299f * scale, wg = 0.587f * scale, wb = 0.114f * scale;
+  const float wr = w.red * scale, wg = w.green * scale, wb = w.blue * scale;
   for (int y = y0; y < y1; ++y) {
     float* out = g.data.data() + static_cast<std::size_t>(y) * p.width;
     const std::uint8_t* row = p.data.data() + static_cast<std::size_t>(y) * p.row_bytes();
@@ -207,13 +212,13 @@ GreyImage SpecularFreeGrey(const Photo& p, const PixelBox* box) {
       for (int x = x0; x < x1; ++x) {
         std::uint16_t v[3];
         std::memcpy(v, row + 6 * static_cast<std::size_t>(x), sizeof v);
-        const int m = std::min(std::min(v[0], v[1]), v[2]);
+        const int m = w.less_min ? std::min(std::min(v[0], v[1]), v[2]) : 0;
         out[x] = wr * (v[0] - m) + wg * (v[1] - m) + wb * (v[2] - m);
       }
     } else {
       for (int x = x0; x < x1; ++x) {
         const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
-        const int m = std::min(std::min(q[0], q[1]), q[2]);
+        const int m = w.less_min ? std::min(std::min(q[0], q[1]), q[2]) : 0;
         out[x] = wr * (q[0] - m) + wg * (q[1] - m) + wb * (q[2] - m);
       }
     }

@@ -27,6 +27,8 @@
 //       SegmentInk(before, after_in_before, valid, *ball, *grooves, {});
 #pragma once
 
+#include <string>
+
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "services/inspection/core/image.h"
@@ -142,6 +144,9 @@ struct InkStats {
   double local_gain_min = 1, local_gain_max = 1;  ///< range of the smooth local gain refinement
   /// Inspect judged the specular-free images (SpecularFreeGrey), not the luma.
   bool specular_free = false;
+  /// Inspect: the grey form judged ("luma", "luma-min" = SpecularFreeGrey, "red-min", ...;
+  /// ink_channel.h).
+  std::string channel;
 };
 
 /// The ink of the after image, in the before image's grid; the images cover only `box` (the
@@ -175,6 +180,19 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
 /// computed when it is given, the rest are 0. A grey (1-channel) photo has no colour to tell a
 /// highlight by: ToGrey(photo).
 GreyImage SpecularFreeGrey(const Photo& photo, const PixelBox* box = nullptr);
+
+/// A grey form of a colour photo: red · R + green · G + blue · B of its channels (scaled to
+/// [0, 1]), each less min(R, G, B) first when `less_min` (specular-free, see SpecularFreeGrey).
+/// {0.299, 0.587, 0.114, true} is SpecularFreeGrey; {1, 0, 0, true} (R − min) keeps an orange
+/// ball's shading while a black, white or blue ink all go to ≈ 0.
+struct ChannelWeights {
+  float red = 0.299f, green = 0.587f, blue = 0.114f;
+  bool less_min = true;
+};
+
+/// The photo's `w` grey form over `box` (clipped to the photo; all of it when null; the rest is
+/// 0). A grey (1-channel) photo: ToGrey(photo).
+GreyImage WeightedGrey(const Photo& photo, const PixelBox* box, const ChannelWeights& w);
 
 /// The pixels of `mask` with an unset 4-neighbour (or on the image edge): its outline.
 Mask Outline(const Mask& mask);

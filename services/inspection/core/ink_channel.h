@@ -1,0 +1,76 @@
+// Which grey form of the photos the classical ink segmentation judges (segmentation.h judges one
+// grey level): the one in which the ink darkens the grooves most. The luma less its neutral part
+// (SpecularFreeGrey) suits a black or white ink, but a blue ink on an orange ball's brown groove
+// reads 0.124 there against the bare groove's 0.116: no change to judge. The ink is found by the
+// change of colour instead (the after pixel's distance from the before pixel in RGB, after each
+// channel's exposure gain), and each candidate form (the luma and each channel, plain or less
+// min(R, G, B)) is scored by how much darker it makes those grooves (the median after / before
+// ratio there; in the red channel the blue ink is ≈ 0.3 of the groove).
+//
+//   absl::StatusOr<InkChannelChoice> c =
+//       ChooseInkChannel(before, after, registration, grooves, ball.roi, preferred, {});
+//   if (!c.ok()) ...  // refused (low_contrast): the ink changes the grooves' colour, not darkens
+//   GreyImage b = WeightedGrey(before, &box, c->channel.weights);
+//
+// Pixel coordinates are the before image's (image.h); photos are scaled to [0, 1].
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "absl/status/statusor.h"
+#include "services/inspection/core/image.h"
+#include "services/inspection/core/registration.h"
+#include "services/inspection/core/segmentation.h"
+
+namespace inkcell::inspection {
+
+struct InkChannel {
+  std::string name;  ///< see InkChannels()
+  ChannelWeights weights;
+};
+
+/// The candidates, in that order: "luma" ({0.299, 0.587, 0.114}), "luma-min" (SpecularFreeGrey),
+/// "red", "green", "blue", "red-min", "green-min", "blue-min".
+std::vector<InkChannel> InkChannels();
+
+struct InkChannelOptions {
+  /// The preferred form stays while the ink brings the grooves to at most this share of their
+  /// level in it (the ink segmentation's surely-inked ratio is 0.45).
+  double keep_ratio = 0.4;
+  /// Refused (low_contrast) when in no form the ink brings the grooves below this share.
+  double max_ratio = 0.6;
+  /// A groove pixel is changed when its colour moved by more than this share of its level and
+  /// more than `noise_factor` × the panels' median relative change plus 6 MADs.
+  double min_relative_change = 0.15;
+  double noise_factor = 1.0;
+  /// Fewer changed groove samples than this share of them (and than 30): no ink to judge by.
+  double min_changed_share = 0.01;
+  absl::Status Validate() const;
+};
+
+struct InkChannelChoice {
+  InkChannel channel;
+  bool ink_seen = false;  ///< enough groove pixels changed colour to score the forms
+  double ratio = 1;       ///< the chosen form's median after / before on them (1: unscored)
+  /// Every candidate's ratio, in InkChannels() order (1 where it could not be scored: a form in
+  /// which the grooves are not darker than the panels, or ≈ 0).
+  std::vector<double> ratios;
+  int groove_samples = 0, changed_samples = 0;
+};
+
+/// Chooses the form for the pair: `preferred` unless the ink is seen and darkens the grooves
+/// less than keep_ratio in it; then the plain channel or luma that darkens them most if that is
+/// within keep_ratio (a plain mix of the channels keeps a pixel half inked half way), else the
+/// candidate that darkens them most. `grooves` from
+/// SegmentGrooves on the before image (any grey form), `roi` the inspected disc. A refusal
+/// (kLowContrast) when the ink is seen but darkens the grooves by less than max_ratio in every
+/// form; INVALID_ARGUMENT for bad options, grey photos or masks of another size.
+absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Photo& after,
+                                                  const Registration& registration,
+                                                  const GrooveSegmentation& grooves,
+                                                  const Mask& roi, const InkChannel& preferred,
+                                                  const InkChannelOptions& options);
+
+}  // namespace inkcell::inspection
