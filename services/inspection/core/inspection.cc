@@ -165,63 +165,86 @@ constexpr double kMaxBlurOfGroove = 0.3;
 // At most this share of the disc clipped; its median level at least this.
 constexpr double kMaxClipped = 0.05;
 constexpr double kMinMedianLevel = 0.03;
+// At most this share of the disc saturated in some channel (an over-exposed panel; the named looks
+// reach 10 %, a 4x over-exposed after image ≈ all).
+constexpr double kMaxChannelClipped = 0.25;
 
-// The share of the disc's pixels (every other pixel of every other row) of `grey` that are
-// clipped (≥ 0.995 or ≤ 0.002), and their median.
-void DiscExposure(const GreyImage& grey, const BallRegion& ball, double cx, double cy,
-                  double* clipped, double* median) {
+// The inspected disc's exposure in one image (every other pixel of every other row): the share
+// of its pixels whose luma is clipped (≥ 0.995 or ≤ 0.002), the share with at least one channel
+// saturated (≥ 0.995; a colour lost there), and the luma's median.
+struct DiscExposure {
+  double clipped = 1, channel_clipped = 1, median = 0;
+};
+DiscExposure DiscExposureOf(const Photo& photo, const BallRegion& ball, double cx, double cy) {
+  DiscExposure e;
   std::vector<float> v;
   const double rr = ball.roi_radius_px * ball.roi_radius_px;
-  int n_clipped = 0;
+  int n_clipped = 0, n_channel = 0;
   for (int y = std::max(0, static_cast<int>(cy - ball.roi_radius_px));
-       y <= std::min(grey.height - 1, static_cast<int>(cy + ball.roi_radius_px)); y += 2) {
+       y <= std::min(photo.height - 1, static_cast<int>(cy + ball.roi_radius_px)); y += 2) {
     for (int x = std::max(0, static_cast<int>(cx - ball.roi_radius_px));
-         x <= std::min(grey.width - 1, static_cast<int>(cx + ball.roi_radius_px)); x += 2) {
+         x <= std::min(photo.width - 1, static_cast<int>(cx + ball.roi_radius_px)); x += 2) {
       if ((x - cx) * (x - cx) + (y - cy) * (y - cy) > rr) continue;
-      const float g = grey.at(x, y);
+      float g = 0;
+      bool saturated = false;
+      if (photo.channels == 3) {
+        const double r = photo.Sample(x, y, 0), gr = photo.Sample(x, y, 1),
+                     b = photo.Sample(x, y, 2);
+        g = static_cast<float>(0.299 * r + 0.587 * gr + 0.114 * b);
+        saturated = std::max({r, gr, b}) >= 0.995;
+      } else {
+        g = static_cast<float>(photo.Sample(x, y, 0));
+        saturated = g >= 0.995f;
+      }
       n_clipped += g >= 0.995f || g <= 0.002f;
+      n_channel += saturated;
       v.push_back(g);
     }
   }
-  *clipped = v.empty() ? 1.0 : static_cast<double>(n_clipped) / v.size();
-  if (v.empty()) {
-    *median = 0;
-    return;
-  }
+  if (v.empty()) return e;
+  e.clipped = static_cast<double>(n_clipped) / v.size();
+  e.channel_clipped = static_cast<double>(n_channel) / v.size();
   std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-  *median = v[v.size() / 2];
+  e.median = v[v.size() / 2];
+  return e;
 }
 
-// Refusals before any segmentation: the outline too soft for the grooves, the ball clipped or
-// dark in either image.
+// Refusals before the registration: an outline too soft for the grooves, the ball clipped,
+// over-exposed or dark in either image (`after_ball`: the after image's, found at the before
+// image's size).
 absl::Status CheckJudgeable(const Photo& before, const Photo& after, const BallRegion& ball,
-                            const Registration& reg, const InspectionOptions& o) {
+                            const BallRegion& after_ball, const InspectionOptions& o) {
   const double groove_px =
       o.groove.groove_width_px > 0
           ? o.groove.groove_width_px
           : o.groove.groove_width_mm / o.groove.ball_radius_mm * ball.radius_px;
-  if (ball.edge_sigma_px > kMaxBlurOfGroove * groove_px) {
-    return Refuse(Refusal::kTooBlurred,
-                  absl::StrFormat("the ball's outline is blurred over σ %.2f px, more than %.2f of "
-                                  "the %.1f px groove width",
-                                  ball.edge_sigma_px, kMaxBlurOfGroove, groove_px));
+  for (const auto& [name, b] :
+       {std::pair<const char*, const BallRegion*>{"before", &ball}, {"after", &after_ball}}) {
+    if (b->edge_sigma_px > kMaxBlurOfGroove * groove_px) {
+      return Refuse(Refusal::kTooBlurred,
+                    absl::StrFormat("the %s image's ball outline is blurred over σ %.2f px, more "
+                                    "than %.2f of the %.1f px groove width",
+                                    name, b->edge_sigma_px, kMaxBlurOfGroove, groove_px));
+    }
   }
-  // The after image's ball: where H sends the before image's.
-  const Eigen::Vector3d q =
-      reg.H_after_before * Eigen::Vector3d(ball.centre_x_px, ball.centre_y_px, 1.0);
-  const double after_cx = q.x() / q.z(), after_cy = q.y() / q.z();
   for (const auto& [name, photo, cx, cy] :
        {std::tuple<const char*, const Photo*, double, double>{"before", &before, ball.centre_x_px,
                                                               ball.centre_y_px},
-        {"after", &after, after_cx, after_cy}}) {
-    double clipped = 0, median = 0;
-    DiscExposure(ToGrey(*photo), ball, cx, cy, &clipped, &median);
-    if (clipped > kMaxClipped || median < kMinMedianLevel) {
+        {"after", &after, after_ball.centre_x_px, after_ball.centre_y_px}}) {
+    const DiscExposure e = DiscExposureOf(*photo, ball, cx, cy);
+    if (e.clipped > kMaxClipped || e.median < kMinMedianLevel) {
       return Refuse(
           Refusal::kExposure,
           absl::StrFormat("the %s image's ball is %.1f %% clipped with median level "
                           "%.3f (need ≤ %.0f %% and ≥ %.2f)",
-                          name, 100 * clipped, median, 100 * kMaxClipped, kMinMedianLevel));
+                          name, 100 * e.clipped, e.median, 100 * kMaxClipped, kMinMedianLevel));
+    }
+    if (e.channel_clipped > kMaxChannelClipped) {
+      return Refuse(Refusal::kExposure,
+                    absl::StrFormat("the %s image's ball has %.1f %% of its pixels saturated in "
+                                    "at least one colour channel (need ≤ %.0f %%): over-exposed, "
+                                    "its shading and colour are lost there",
+                                    name, 100 * e.channel_clipped, 100 * kMaxChannelClipped));
     }
   }
   return absl::OkStatus();
@@ -308,6 +331,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       return Refuse(*why, absl::StrCat("the after image: ", m));
     }
     INKCELL_RETURN_IF_ERROR(CheckSameBall(r.ball, *after_ball));
+    INKCELL_RETURN_IF_ERROR(CheckJudgeable(before, after, r.ball, *after_ball, o));
+    lap("checks");
     // A coloured ball that turned partly bright and neutral (a white ink) is registered without
     // its neutral part (SpecularFreeGrey): the white ink turns the grooves from dark to bright
     // in the luma, which pulls the correlation tens of pixels off, while without the neutral
@@ -340,8 +365,7 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     r.registration = *std::move(reg);
   }
   lap("register");
-  INKCELL_RETURN_IF_ERROR(CheckJudgeable(before, after, r.ball, r.registration, o));
-  lap("checks");
+
   Mask valid;
   // The segmentation works in the box grown by 2 pixels (segmentation_grooves.cc); a few more
   // spare.

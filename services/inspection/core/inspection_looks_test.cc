@@ -217,16 +217,25 @@ TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
     ASSERT_TRUE(p.ok());
     EXPECT_EQ(refusal(p->before, p->after), "too_blurred");
   }
-  // Another ball (12 panels, 15 % or 50 % smaller) in the after image is refused (its outline
-  // is looked for at the before image's size); an after image 4x over-exposed is not refused
-  // yet (printed, not asserted).
+  // An after image 4x over-exposed: the panels' red and green channels saturate.
   {
     render::PairOptions o = base;
     o.after_exposure = 4;
     absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, path, o);
     ASSERT_TRUE(p.ok());
-    std::printf("after 4x over-exposed: %s\n", refusal(p->before, p->after).c_str());
+    EXPECT_EQ(refusal(p->before, p->after), "exposure");
   }
+  // An ink 0.75 of the groove's colour: it changes the grooves, but too little to tell ink from
+  // groove in any grey form.
+  {
+    render::PairOptions o = base;
+    o.look.ink_rgb = 0.75 * o.look.groove_rgb;
+    absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, path, o);
+    ASSERT_TRUE(p.ok());
+    EXPECT_EQ(refusal(p->before, p->after), "low_contrast");
+  }
+  // Another ball (12 panels, 15 % or 50 % smaller) in the after image is refused (its outline
+  // is looked for at the before image's size).
   for (double fraction : {0.75 * 0.85, 0.75 * 0.5}) {
     render::PairOptions o = base;
     o.camera.ball_fraction = fraction;
