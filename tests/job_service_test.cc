@@ -1201,5 +1201,100 @@ TEST_F(JobServiceTest, RestartTurnsAnExecutingJobInDoubtAndFinishesTheRest) {
   EXPECT_EQ(motion_->ops[0].rfind(planned_id, 0), 0u) << motion_->ops[0];
 }
 
+// ---- an execution and a motion service that is restarting ---------------------------------------
+
+// A job that has its trajectory, in a store of its own (the fixture's runner never sees it), and
+// a stage runner whose motion service is at `motion_address`.
+struct DirectExecution {
+  std::unique_ptr<job::JobStore> store;
+  job::Job job;
+  std::unique_ptr<job::DirectoryCamera> camera;
+  std::unique_ptr<job::GrpcStageRunner> runner;
+};
+DirectExecution MakeDirectExecution(const fs::path& dir, const std::string& motion_address,
+                                    absl::Duration connect_wait) {
+  DirectExecution d;
+  auto store = job::OpenSqliteJobStore((dir / "direct.db").string(), {});
+  EXPECT_TRUE(store.ok()) << store.status();
+  if (!store.ok()) return d;
+  d.store = *std::move(store);
+  job::NewJob nj;
+  nj.request_id = "direct";
+  nj.ball_id = "ball-direct";
+  d.job = d.store->CreateJob(nj)->job;
+  job::TransitionRequest note;
+  note.job_id = d.job.id;
+  note.expected_version = d.job.version;
+  note.from = note.to = d.job.state;
+  note.note = true;
+  note.reason = "trajectory";
+  note.artifacts = {{"trajectory", R"({"trajectory_id":"T-1","cycle_time_s":0.5})"}};
+  auto noted = d.store->Transition(note);
+  EXPECT_TRUE(noted.ok()) << noted.status();
+  if (noted.ok()) d.job = *noted;
+  d.camera =
+      std::make_unique<job::DirectoryCamera>((dir / "camera").string(), absl::Milliseconds(200));
+  auto ch = grpc::CreateChannel(motion_address, grpc::InsecureChannelCredentials());
+  job::StageDeadlines deadlines;
+  deadlines.motion_connect_wait = connect_wait;
+  d.runner = std::make_unique<job::GrpcStageRunner>(*d.store, job::StagePeers{ch, ch, ch, ch},
+                                                    deadlines, *d.camera);
+  return d;
+}
+
+// The soak's case: the motion service killed and started again on its address. The execution
+// that reaches it meanwhile waits for the connection, is sent once, and runs.
+TEST_F(JobServiceTest, AnExecutionWaitsForARestartedMotionServiceAndIsSentOnce) {
+  FakeMotion motion(script_);
+  int port = 0;
+  {
+    grpc::ServerBuilder b;  // the motion service's first life: it had the address, and is gone
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(&motion);
+    std::unique_ptr<grpc::Server> first = b.BuildAndStart();
+    ASSERT_NE(first, nullptr);
+    first->Shutdown();
+  }
+  const std::string address = "127.0.0.1:" + std::to_string(port);
+  DirectExecution d = MakeDirectExecution(dir_, address, absl::Seconds(30));
+  ASSERT_NE(d.runner, nullptr);
+  std::unique_ptr<grpc::Server> second;
+  std::thread restart([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));  // connections refused meanwhile
+    grpc::ServerBuilder b;
+    b.AddListeningPort(address, grpc::InsecureServerCredentials());
+    b.RegisterService(&motion);
+    second = b.BuildAndStart();
+  });
+  absl::StatusOr<job::StepResult> r = d.runner->Run(job::Stage::kExecute, d.job, "op-restart");
+  restart.join();
+  ASSERT_NE(second, nullptr);
+  EXPECT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(motion.ops, std::vector<std::string>{"op-restart"});
+  second->Shutdown();
+}
+
+// A motion service that does not come back: the execution fails before anything is sent, as a
+// refusal (FAILED_PRECONDITION: the orchestrator makes the job FAILED, not IN_DOUBT).
+TEST_F(JobServiceTest, AnExecutionForAMotionServiceThatStaysDownIsRefusedUnsent) {
+  int port = 0;
+  {
+    FakeMotion gone(script_);
+    grpc::ServerBuilder b;
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+    b.RegisterService(&gone);
+    std::unique_ptr<grpc::Server> first = b.BuildAndStart();
+    ASSERT_NE(first, nullptr);
+    first->Shutdown();
+  }
+  DirectExecution d =
+      MakeDirectExecution(dir_, "127.0.0.1:" + std::to_string(port), absl::Milliseconds(300));
+  ASSERT_NE(d.runner, nullptr);
+  absl::StatusOr<job::StepResult> r = d.runner->Run(job::Stage::kExecute, d.job, "op-down");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "nothing was sent")) << r.status();
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "not reachable for 300ms")) << r.status();
+}
+
 }  // namespace
 }  // namespace inkcell

@@ -101,6 +101,11 @@ ABSL_FLAG(int, job_workers, 2,
           "last one inspected while one is inked; the robot inks one ball at a time, in the "
           "order the jobs came (1: one ball through every stage before the next)");
 ABSL_FLAG(int, max_attempts, 3, "attempts per idempotent stage");
+ABSL_FLAG(double, stage_unavailable_wait_s, 10,
+          "how long a stage service that is restarting is waited for, s (0..600): an idempotent "
+          "stage (scan, plan, inspect) answering UNAVAILABLE is retried past --max-attempts for "
+          "this long (0: --max-attempts only), and an execution waits this long for the motion "
+          "service's connection before its request is sent. An execution is never sent twice");
 ABSL_FLAG(std::string, hold_dirs, "",
           "where the stages keep each kind of a job's artifacts, as this service sees the shared "
           "data volume: 'scans=DIR,plans=DIR,trajectories=DIR,executions=DIR,images=DIR' "
@@ -148,6 +153,7 @@ int main(int argc, char** argv) {
   const int workers = absl::GetFlag(FLAGS_job_workers),
             max_attempts = absl::GetFlag(FLAGS_max_attempts);
   const double camera_wait_s = absl::GetFlag(FLAGS_camera_wait_s);
+  const double unavailable_wait_s = absl::GetFlag(FLAGS_stage_unavailable_wait_s);
   const double ink_speed = absl::GetFlag(FLAGS_ink_speed_mm_s);
   if (!peer_token_file.empty()) {
     absl::StatusOr<std::string> t = inkcell::ReadFileToString(peer_token_file, 4096);
@@ -160,6 +166,9 @@ int main(int argc, char** argv) {
   }
   if (!(camera_wait_s >= 0 && camera_wait_s <= 3600)) {
     return daemon.Fail(absl::InvalidArgumentError("--camera-wait-s: must be 0..3600"));
+  }
+  if (!(unavailable_wait_s >= 0 && unavailable_wait_s <= 600)) {
+    return daemon.Fail(absl::InvalidArgumentError("--stage-unavailable-wait-s: must be 0..600"));
   }
   if (!(ink_speed == 0 ||
         (ink_speed >= inkcell::kInkSpeedBounds.lo && ink_speed <= inkcell::kInkSpeedBounds.hi))) {
@@ -204,10 +213,12 @@ int main(int argc, char** argv) {
   inkcell::job::StageDeadlines deadlines;
   deadlines.ink_speed_mm_s = ink_speed;
   deadlines.scan_root = scan_root;
+  deadlines.motion_connect_wait = absl::Seconds(unavailable_wait_s);
   inkcell::job::GrpcStageRunner stages(store, peers, deadlines, camera);
   inkcell::job::JobRunnerOptions ro;
   ro.workers = workers;
   ro.orchestrator.max_attempts = max_attempts;
+  ro.orchestrator.unavailable_wait = absl::Seconds(unavailable_wait_s);
   inkcell::job::JobRunner runner(store, stages, ro);
 
   // The calls the token check refuses go to the audit trail too; it outlives the server.

@@ -33,6 +33,14 @@ absl::Status OrchestratorOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("first_backoff: ", absl::FormatDuration(first_backoff), " is outside 0–60 s"));
   }
+  if (unavailable_wait < absl::ZeroDuration() || unavailable_wait > absl::Minutes(10)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "unavailable_wait: ", absl::FormatDuration(unavailable_wait), " is outside 0–10 min"));
+  }
+  if (max_backoff < absl::ZeroDuration() || max_backoff > absl::Seconds(60)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_backoff: ", absl::FormatDuration(max_backoff), " is outside 0–60 s"));
+  }
   return absl::OkStatus();
 }
 
@@ -108,7 +116,8 @@ bool Orchestrator::SleepUnlessStopped(absl::Duration d) const {
 absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState to) {
   absl::Duration backoff = options_.first_backoff;
   absl::Status last;
-  for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+  const absl::Time first = absl::Now();
+  for (int attempt = 1;; ++attempt) {
     if (Stopping()) return job;  // left where it was: resumed on the next start
     absl::StatusOr<StepResult> r =
         runner_.Run(stage, job, absl::StrCat(job.id, "/", StageName(stage), "/", attempt));
@@ -118,9 +127,14 @@ absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState t
     if (Stopping() && (Transient(last) || last.code() == absl::StatusCode::kCancelled)) {
       return job;
     }
-    if (!Transient(last) || attempt == options_.max_attempts) break;
+    if (!Transient(last)) break;
+    // A stage service that is restarting answers UNAVAILABLE: wait for it a bounded time.
+    const bool again = attempt < options_.max_attempts ||
+                       (last.code() == absl::StatusCode::kUnavailable &&
+                        absl::Now() + backoff - first <= options_.unavailable_wait);
+    if (!again) break;
     if (!SleepUnlessStopped(backoff)) return job;
-    backoff *= 2;
+    backoff = std::max(options_.first_backoff, std::min(backoff * 2, options_.max_backoff));
     // The job may have been cancelled while we waited.
     absl::StatusOr<Job> fresh = store_.GetJob(job.id);
     if (!fresh.ok()) return fresh.status();

@@ -7,7 +7,9 @@
 //
 // Rules that keep a ball from being inked twice:
 // - Scan, plan, trajectory and inspection are idempotent: a transient failure (UNAVAILABLE,
-//   DEADLINE_EXCEEDED) is retried with backoff, up to `max_attempts`.
+//   DEADLINE_EXCEEDED) is retried with backoff, up to `max_attempts`. UNAVAILABLE (a stage
+//   service restarting, no connection) is retried beyond that until `unavailable_wait` after the
+//   stage's first attempt, so a stage that comes back within seconds does not fail the ball.
 // - Execution is never retried. The job goes EXECUTING (committed) before the motion service is
 //   called. A clear refusal before motion (INVALID_ARGUMENT, FAILED_PRECONDITION, ALREADY_EXISTS,
 //   RESOURCE_EXHAUSTED: no room for the feedback, or no worker free) makes it FAILED; a stop during
@@ -83,6 +85,14 @@ class ExecutionTurns {
 struct OrchestratorOptions {
   int max_attempts = 3;                                    ///< per idempotent stage
   absl::Duration first_backoff = absl::Milliseconds(200);  ///< doubled per retry
+  /// An idempotent stage answering UNAVAILABLE is attempted again, after max_attempts too, as
+  /// long as the next attempt starts within this time of its first. Zero: max_attempts only.
+  /// Never the execution, which is never retried.
+  absl::Duration unavailable_wait = absl::Seconds(10);
+  /// The backoff stops doubling here (or stays at first_backoff when that is longer).
+  absl::Duration max_backoff = absl::Seconds(2);
+  /// INVALID_ARGUMENT naming the field: max_attempts outside 1–20, first_backoff outside 0–60 s,
+  /// unavailable_wait outside 0–10 min, max_backoff outside 0–60 s.
   absl::Status Validate() const;
 };
 

@@ -73,9 +73,12 @@ class OrchestratorTest : public ::testing::Test {
     store_.reset();
     fs::remove_all(dir_);
   }
-  Job Advance() {
+  static OrchestratorOptions Fast() {
     OrchestratorOptions o;
     o.first_backoff = absl::Milliseconds(1);
+    return o;
+  }
+  Job Advance(const OrchestratorOptions& o = Fast()) {
     Orchestrator orch(*store_, runner_, o);
     auto j = orch.Advance(job_id_);
     EXPECT_TRUE(j.ok()) << j.status();
@@ -128,11 +131,49 @@ TEST_F(OrchestratorTest, TransientScanFailuresAreRetried) {
 TEST_F(OrchestratorTest, PersistentScanFailureFailsTheJobWithTheReason) {
   runner_.script[Stage::kScan] = {absl::UnavailableError("a"), absl::UnavailableError("b"),
                                   absl::UnavailableError("scan service down")};
-  Job j = Advance();
+  OrchestratorOptions o = Fast();
+  o.unavailable_wait = absl::ZeroDuration();  // max_attempts only
+  Job j = Advance(o);
   EXPECT_EQ(j.state, JobState::kFailed);
   EXPECT_NE(j.reason.find("scan service down"), std::string::npos) << j.reason;
   EXPECT_EQ(runner_.Count(Stage::kScan), 3);
   EXPECT_EQ(runner_.Count(Stage::kPlan), 0);
+}
+
+// A stage service restarted (killed, started again on its address within a second or two)
+// answers UNAVAILABLE meanwhile: the ball waits for it instead of failing after max_attempts.
+TEST_F(OrchestratorTest, AStageThatIsRestartingIsWaitedForPastMaxAttempts) {
+  for (int i = 0; i < 6; ++i) {
+    runner_.script[Stage::kPlan].push_back(absl::UnavailableError("connection refused"));
+  }
+  Job j = Advance();  // waits up to 10 s; these six take 1+2+...+32 ms
+  EXPECT_EQ(j.state, JobState::kPassed) << j.reason;
+  EXPECT_EQ(runner_.Count(Stage::kPlan), 7);
+  EXPECT_EQ(runner_.calls[7].second, absl::StrCat(job_id_, "/plan/7"));
+}
+
+TEST_F(OrchestratorTest, AStageThatStaysUnavailableFailsTheJobAfterTheWait) {
+  for (int i = 0; i < 10000; ++i) {
+    runner_.script[Stage::kInspect].push_back(absl::UnavailableError("inspection service down"));
+  }
+  OrchestratorOptions o = Fast();
+  o.unavailable_wait = absl::Milliseconds(30);
+  o.max_backoff = absl::Milliseconds(4);
+  Job j = Advance(o);
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_NE(j.reason.find("inspection service down"), std::string::npos) << j.reason;
+  EXPECT_GE(runner_.Count(Stage::kInspect), 3);  // at least max_attempts, then until the wait
+  EXPECT_LT(runner_.Count(Stage::kInspect), 10000);
+}
+
+// Only UNAVAILABLE is waited for: a stage that is slow (DEADLINE_EXCEEDED) gets max_attempts.
+TEST_F(OrchestratorTest, ADeadlineExceededStageGetsMaxAttemptsOnly) {
+  for (int i = 0; i < 5; ++i) {
+    runner_.script[Stage::kScan].push_back(absl::DeadlineExceededError("slow"));
+  }
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kFailed);
+  EXPECT_EQ(runner_.Count(Stage::kScan), 3);
 }
 
 TEST_F(OrchestratorTest, BadInputIsNotRetried) {
@@ -306,6 +347,12 @@ TEST(OrchestratorOptionsTest, Validate) {
   EXPECT_TRUE(o.Validate().ok());
   o.max_attempts = 0;
   EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
+  o = {};
+  o.unavailable_wait = absl::Minutes(11);
+  EXPECT_NE(o.Validate().message().find("unavailable_wait"), absl::string_view::npos);
+  o = {};
+  o.max_backoff = -absl::Seconds(1);
+  EXPECT_NE(o.Validate().message().find("max_backoff"), absl::string_view::npos);
 }
 
 }  // namespace

@@ -1,17 +1,22 @@
 #include "services/job/server/grpc_stage_runner.h"
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <mutex>
 #include <set>
 
 #include "absl/strings/str_cat.h"
+#include "absl/time/clock.h"
 #include "common/client_text.h"
 #include "common/ids.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
+#include "common/status_macros.h"
 #include "google/protobuf/util/json_util.h"
+#include "grpcpp/channel.h"
 #include "grpcpp/client_context.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
 #include "inkcell/v1/motion.grpc.pb.h"
@@ -30,6 +35,7 @@ struct GrpcStageRunner::Stubs {
   std::unique_ptr<v1::PlanningService::Stub> planning;
   std::unique_ptr<v1::MotionService::Stub> motion;
   std::unique_ptr<v1::InspectionService::Stub> inspection;
+  std::shared_ptr<grpc::Channel> motion_channel;
 };
 
 // The calls in flight, so that CancelCalls can end them (shutdown).
@@ -77,6 +83,32 @@ void Prepare(grpc::ClientContext& ctx, absl::Duration d, const Job& job) {
   ctx.set_deadline(std::chrono::system_clock::now() + absl::ToChronoMilliseconds(d));
   ctx.AddMetadata(rpc::kJobIdMetadata, job.id);
   ctx.AddMetadata(rpc::kBallIdMetadata, job.ball_id);
+}
+
+// Waits until `channel` is connected (READY: only then does a call's request leave), at most
+// `wait`, looking at `cancelled` every 100 ms. FAILED_PRECONDITION when it did not connect or the
+// job service is stopping: nothing was sent.
+absl::Status AwaitConnected(grpc::Channel& channel, absl::Duration wait,
+                            const std::atomic<bool>& cancelled) {
+  const absl::Time until = absl::Now() + wait;
+  for (;;) {
+    const grpc_connectivity_state state = channel.GetState(/*try_to_connect=*/true);
+    if (state == GRPC_CHANNEL_READY) return absl::OkStatus();
+    if (cancelled.load()) {
+      return absl::FailedPreconditionError(
+          "execution not started: the job service is stopping; nothing was sent");
+    }
+    const absl::Time now = absl::Now();
+    if (now >= until) {
+      return absl::FailedPreconditionError(absl::StrCat(
+          "execution not started: the motion service was not reachable for ",
+          absl::FormatDuration(wait), " (channel ",
+          state == GRPC_CHANNEL_TRANSIENT_FAILURE ? "failing to connect" : "not connected",
+          "); nothing was sent"));
+    }
+    (void)channel.WaitForStateChange(
+        state, absl::ToChronoTime(std::min(until, now + absl::Milliseconds(100))));
+  }
 }
 
 std::string ToJson(const google::protobuf::Message& m) {
@@ -128,6 +160,7 @@ GrpcStageRunner::GrpcStageRunner(JobStore& store, StagePeers peers, StageDeadlin
   stubs_->scan = v1::ScanService::NewStub(peers.scan);
   stubs_->planning = v1::PlanningService::NewStub(peers.planning);
   stubs_->motion = v1::MotionService::NewStub(peers.motion);
+  stubs_->motion_channel = peers.motion;
   stubs_->inspection = v1::InspectionService::NewStub(peers.inspection);
 }
 
@@ -297,6 +330,12 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
     // The job is EXECUTING already, but the motion service was never called: nothing moved.
     return absl::FailedPreconditionError(
         "execution not started: the job service is stopping; nothing moved");
+  }
+  // A motion service being restarted refuses connections for a second or two; a call on a
+  // channel that is not connected would fail UNAVAILABLE and leave the job IN_DOUBT.
+  if (stubs_->motion_channel != nullptr) {
+    INKCELL_RETURN_IF_ERROR(
+        AwaitConnected(*stubs_->motion_channel, deadlines_.motion_connect_wait, cancelled_));
   }
   std::unique_ptr<grpc::ClientReader<v1::ExecuteProgress>> reader =
       stubs_->motion->Execute(&ctx, req);

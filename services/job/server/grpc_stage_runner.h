@@ -11,7 +11,9 @@
 // (and the camera's wait) at once, for a shutdown within its bound.
 //
 // Status codes pass through unchanged (the Orchestrator decides what is retried); an Execute
-// stream that ends without its final message is UNAVAILABLE (ambiguous: maybe inked).
+// stream that ends without its final message is UNAVAILABLE (ambiguous: maybe inked). Execute is
+// sent only once the motion service's channel is connected (StageDeadlines::motion_connect_wait);
+// when it does not connect in time, FAILED_PRECONDITION says nothing was sent.
 //
 //   GrpcStageRunner runner(store, peers, {}, camera);
 //   Orchestrator orch(store, runner, {});
@@ -40,6 +42,11 @@ struct StageDeadlines {
   /// Execute gets the trajectory's duration plus this.
   absl::Duration execute_margin = absl::Seconds(60);
   absl::Duration inspect = absl::Seconds(60);
+  /// Execute first waits up to this long for the motion service's channel to be connected (a
+  /// motion service restarting refuses connections meanwhile): a request is sent only on a
+  /// connected channel, so the wait can never ink a ball twice. Not connected by then:
+  /// FAILED_PRECONDITION, nothing sent. A call that fails once started stays ambiguous.
+  absl::Duration motion_connect_wait = absl::Seconds(10);
   double ink_speed_mm_s = 0;  ///< passed to PlanTrajectory; 0 = the job recipe's
   /// When set, a job's scan_path is confined beneath it again before the scan (rows written
   /// before the rule); the job service checks it at CreateJob (scan_path.h).
