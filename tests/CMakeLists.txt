@@ -76,7 +76,9 @@ endif()
 # service, inkcell-motiond-sim, on virtual time, SQLite, the simulated camera): 5 balls from a
 # C++ client, 5 from a Python client, and a 10-ball run with 20 kill -9s of inkcell-jobd. ≈ 2 min
 # on 2 cores (a ball ≈ 5.5 s, its 15–29 s of motion 0.15–0.3 s of it; was ≈ 8.5 min on the wall
-# clock).
+# clock). The C++ client's balls are imaged at the camera's 1296 × 972; the Python client's and
+# the crash test's at 648 × 486 (they judge the protocol and crash safety, not the images): about
+# half their CPU.
 inkcell_test(NAME cell_e2e_test SOURCES cell_e2e_test.cc
   LIBS inkcell_cell inkcell_job inkcell_sim inkcell_common gRPC::grpc++ SQLite::SQLite3
        nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
@@ -89,11 +91,11 @@ if(TARGET cell_e2e_test)
   # time no cycle can be late, and a loaded machine only lengthens the stages the crash test aims
   # its kills at (all 20 land at load 13). Costs make CTest start the long entries first, so no
   # long test is left running alone at the end.
-  set_tests_properties(cell_e2e_test PROPERTIES COST 90)
+  set_tests_properties(cell_e2e_test PROPERTIES COST 75)
   # Everything but the crash test (a new suite in the file runs here without a change).
   set_property(TEST cell_e2e_test APPEND PROPERTY ENVIRONMENT "GTEST_FILTER=-CellCrashTest.*")
   add_test(NAME cell_crash_test COMMAND cell_e2e_test --gtest_filter=CellCrashTest.*)
-  set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e COST 45)
+  set_tests_properties(cell_crash_test PROPERTIES TIMEOUT 300 LABELS e2e COST 30)
   # One ball through the same cell on the wall clock: the simulator as a process on a veth pair,
   # the production motion service (inkcell-motiond) on a raw socket (root; skips otherwise).
   # ≈ 35 s; alone, as a real-time bus on a shared 2-core machine needs.

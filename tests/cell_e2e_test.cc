@@ -967,12 +967,12 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   WorkDir w("crash");
   const std::vector<Ball> balls = MakeBalls(w.path() / "balls", kBalls, 3, "crash-ball");
   ASSERT_EQ(balls.size(), static_cast<std::size_t>(kBalls));
-  std::unique_ptr<CellRun> run = StartCell(w.path());
+  std::unique_ptr<CellRun> run = StartCell(w.path(), "in-memory", kSmallCameraWidth);
   ASSERT_NE(run, nullptr);
 
   // The kills, aimed at the stage the current job is in, each after a seeded random delay into
   // it (stage times here: scan ≈ 0.2 s, plan ≈ 0.9 s, execution 0.15–0.3 s — 20–35 s of motion
-  // on virtual time, the trajectory's planning included — inspection ≈ 4 s).
+  // on virtual time, the trajectory's planning included — inspection ≈ 2–4 s at 648 × 486).
   // Per job: scan, plan, then execution (the job ends IN_DOUBT) or inspection (it goes on to
   // PASSED); 8 jobs take the 20 kills, the last 2 run undisturbed. Execution kills dominate:
   // they are what must never ink twice, and they keep the run short.
