@@ -23,7 +23,7 @@ target_link_libraries(inkcell_motion_plot PUBLIC inkcell_motion)
 
 inkcell_test(NAME motion_core_test
   SOURCES kinematics_test.cc cell_test.cc trajectory_test.cc jerk_profile_test.cc
-    cubic_spline_test.cc collision_checker_test.cc
+    cubic_spline_test.cc collision_checker_test.cc joint_move_test.cc
   LIBS inkcell_motion inkcell_motion_plot)
 inkcell_test(NAME motion_planner_test SOURCES motion_planner_test.cc
   LIBS inkcell_motion inkcell_planning inkcell_scan inkcell_sim COST 12)

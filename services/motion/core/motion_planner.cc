@@ -966,10 +966,10 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
         table <= cell.limits.pos_max[kTurntableAxis]) {
       end_park[kTurntableAxis] = table;
     }
-    const Trajectory move_in = QuinticJointMove(cell.park, traj.samples.front().q, cell.limits,
-                                                o.park_limit_fraction, traj.cycle_s);
-    const Trajectory move_out = QuinticJointMove(traj.samples.back().q, end_park, cell.limits,
-                                                 o.park_limit_fraction, traj.cycle_s);
+    const Trajectory move_in = JerkLimitedJointMove(cell.park, traj.samples.front().q, cell.limits,
+                                                    o.park_limit_fraction, traj.cycle_s);
+    const Trajectory move_out = JerkLimitedJointMove(traj.samples.back().q, end_park, cell.limits,
+                                                     o.park_limit_fraction, traj.cycle_s);
     park_in = move_in.samples.size() - 1;  // its last sample is the path's first
     const std::size_t park_out = move_out.samples.size() - 1;
     std::vector<TrajectorySample> all(move_in.samples.begin(), move_in.samples.end() - 1);

@@ -105,7 +105,9 @@ struct MotionOptions {
   bool try_other_branches = true;
   /// Start and end every trajectory at the cell's park pose (Cell::park): a joint move from it
   /// to the path's start and one from the path's end back to it, checked for collisions with
-  /// the rest (step 6), at park_limit_fraction of every axis's limits (joint_move.h).
+  /// the rest (step 6): the shortest jerk-limited straight joint move within
+  /// park_limit_fraction of every axis's velocity, acceleration and jerk limit
+  /// (JerkLimitedJointMove, joint_move.h).
   bool park_moves = true;
   double park_limit_fraction = 0.9;
   /// INVALID_ARGUMENT naming the field: NaN/inf anywhere, ink_speed_mm_s outside
