@@ -1242,19 +1242,25 @@ DirectExecution MakeDirectExecution(const fs::path& dir, const std::string& moti
   return d;
 }
 
+// A loopback port that a server with `service` listened on and has left (a service that went
+// away: connections to it are refused); 0 when no server started.
+int PortOfAGoneService(grpc::Service& service) {
+  int port = 0;
+  grpc::ServerBuilder b;
+  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  b.RegisterService(&service);
+  std::unique_ptr<grpc::Server> server = b.BuildAndStart();
+  if (server == nullptr) return 0;
+  server->Shutdown();
+  return port;
+}
+
 // The soak's case: the motion service killed and started again on its address. The execution
 // that reaches it meanwhile waits for the connection, is sent once, and runs.
 TEST_F(JobServiceTest, AnExecutionWaitsForARestartedMotionServiceAndIsSentOnce) {
   FakeMotion motion(script_);
-  int port = 0;
-  {
-    grpc::ServerBuilder b;  // the motion service's first life: it had the address, and is gone
-    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    b.RegisterService(&motion);
-    std::unique_ptr<grpc::Server> first = b.BuildAndStart();
-    ASSERT_NE(first, nullptr);
-    first->Shutdown();
-  }
+  const int port = PortOfAGoneService(motion);
+  ASSERT_GT(port, 0);
   const std::string address = "127.0.0.1:" + std::to_string(port);
   DirectExecution d = MakeDirectExecution(dir_, address, absl::Seconds(30));
   ASSERT_NE(d.runner, nullptr);
@@ -1277,16 +1283,9 @@ TEST_F(JobServiceTest, AnExecutionWaitsForARestartedMotionServiceAndIsSentOnce) 
 // A motion service that does not come back: the execution fails before anything is sent, as a
 // refusal (FAILED_PRECONDITION: the orchestrator makes the job FAILED, not IN_DOUBT).
 TEST_F(JobServiceTest, AnExecutionForAMotionServiceThatStaysDownIsRefusedUnsent) {
-  int port = 0;
-  {
-    FakeMotion gone(script_);
-    grpc::ServerBuilder b;
-    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
-    b.RegisterService(&gone);
-    std::unique_ptr<grpc::Server> first = b.BuildAndStart();
-    ASSERT_NE(first, nullptr);
-    first->Shutdown();
-  }
+  FakeMotion gone(script_);
+  const int port = PortOfAGoneService(gone);
+  ASSERT_GT(port, 0);
   DirectExecution d =
       MakeDirectExecution(dir_, "127.0.0.1:" + std::to_string(port), absl::Milliseconds(300));
   ASSERT_NE(d.runner, nullptr);
