@@ -66,6 +66,10 @@ absl::Status InkChannelOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("min_relative_change ", min_relative_change, " not in (0, 1)"));
   }
+  if (!(specular_free_gain > 0 && specular_free_gain <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("specular_free_gain ", specular_free_gain, " not in (0, 1]"));
+  }
   if (!(noise_factor >= 0 && noise_factor <= 100)) {
     return absl::InvalidArgumentError(
         absl::StrCat("noise_factor ", noise_factor, " not in [0, 100]"));
@@ -180,6 +184,15 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
   }
   if (preferred_index >= 0 && out.ratios[preferred_index] <= o.keep_ratio) {
     out.ratio = out.ratios[preferred_index];
+    // The specular-free luma is noisier than the luma and, in a JPEG, only as sharp as its
+    // chroma (half the resolution): 68 % coverage instead of 80 % on JPEG + blur. Taken only
+    // where it darkens the ink clearly more (a neutral ink's highlight).
+    const int luma = 0;  // InkChannels() order
+    if (channels[preferred_index].weights.less_min && out.ratios[luma] <= o.keep_ratio &&
+        out.ratios[preferred_index] > o.specular_free_gain * out.ratios[luma]) {
+      out.channel = channels[luma];
+      out.ratio = out.ratios[luma];
+    }
     return out;
   }
   if (best_linear >= 0 && out.ratios[best_linear] <= o.keep_ratio) best = best_linear;

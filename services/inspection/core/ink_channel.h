@@ -39,6 +39,11 @@ struct InkChannelOptions {
   /// The preferred form stays while the ink brings the grooves to at most this share of their
   /// level in it (the ink segmentation's surely-inked ratio is 0.45).
   double keep_ratio = 0.4;
+  /// A preferred form less min(R, G, B) gives way to the luma (sharper in a JPEG, less noisy)
+  /// when the luma is within keep_ratio and the preferred form's ratio is not below this share
+  /// of the luma's (a black ink: 0.03 against 0.22 in the luma; with JPEG chroma 0.29 against
+  /// 0.30).
+  double specular_free_gain = 0.5;
   /// Refused (low_contrast) when in no form the ink brings the grooves below this share.
   double max_ratio = 0.6;
   /// A groove pixel is changed when its colour moved by more than this share of its level and
@@ -60,13 +65,13 @@ struct InkChannelChoice {
   int groove_samples = 0, changed_samples = 0;
 };
 
-/// Chooses the form for the pair: `preferred` unless the ink is seen and darkens the grooves
-/// less than keep_ratio in it; then the plain channel or luma that darkens them most if that is
-/// within keep_ratio (a plain mix of the channels keeps a pixel half inked half way), else the
-/// candidate that darkens them most. `grooves` from
-/// SegmentGrooves on the before image (any grey form), `roi` the inspected disc. A refusal
-/// (kLowContrast) when the ink is seen but darkens the grooves by less than max_ratio in every
-/// form; INVALID_ARGUMENT for bad options, grey photos or masks of another size.
+/// Chooses the form for the pair: `preferred` (or the luma, see specular_free_gain) unless the
+/// ink is seen and darkens the grooves less than keep_ratio in it; then the plain channel or luma
+/// that darkens them most if that is within keep_ratio (a plain mix of the channels keeps a pixel
+/// half inked half way), else the candidate that darkens them most. `grooves` from SegmentGrooves
+/// on the before image (any grey form), `roi` the inspected disc. A refusal (kLowContrast) when the
+/// ink is seen but darkens the grooves by less than max_ratio in every form; INVALID_ARGUMENT for
+/// bad options, grey photos or masks of another size.
 absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Photo& after,
                                                   const Registration& registration,
                                                   const GrooveSegmentation& grooves,

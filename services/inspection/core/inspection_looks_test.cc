@@ -24,24 +24,27 @@ namespace {
 
 constexpr int kLookWidth = 480, kLookHeight = 360;
 
-// The bound each named look is judged within today (|measured − truth| of coverage and of the
-// ink's overflow, fractions): 1 pp where that is met; elsewhere the measured error with a little
+// The bound each look is judged within today (|measured − truth| of coverage and of the ink's
+// overflow, fractions): 1 pp where that is met; elsewhere the measured error with a little
 // margin, so the table cannot get worse unnoticed. The classical path is known to be wrong on
-// the holder's edge, on JPEG + blur and on soft groove edges (their outer part is judged panel);
-// these pairs are not refused yet. White and blue ink are within 1 pp: the white ink's pair is
-// registered without the neutral part of the images, the blue ink judged in the red channel
-// (ink_channel.h).
+// the holder (judged groove where it covers the ball), on soft groove edges (their outer part is
+// judged panel) and on the held-out random looks (holder, soft edges, a two-colour ball with
+// neutral panels: judged groove in the specular-free luma); these pairs are not refused yet.
+// White and blue ink and JPEG + blur are within 1 pp: the white ink's pair is registered
+// without the neutral part of the images, the blue ink judged in the red channel and the JPEG
+// in the luma (ink_channel.h).
 struct LookBound {
   const char* name;
   double coverage, overflow;
 };
 constexpr LookBound kClassicalBounds[] = {
-    {"studio", 0.01, 0.01},          {"light", 0.01, 0.01},     {"grey-textured", 0.01, 0.01},
-    {"gradient", 0.01, 0.01},        {"brown", 0.01, 0.01},     {"ring-light", 0.01, 0.01},
-    {"three-lights", 0.01, 0.01},    {"reseat", 0.01, 0.01},    {"two-colour", 0.015, 0.01},
-    {"holder", 0.10, 0.03},          {"jpeg-blur", 0.15, 0.01}, {"soft-edge", 0.01, 0.22},
-    {"white-ink", 0.01, 0.01},       {"blue-ink", 0.01, 0.01},  {"light/5.6mm", 0.06, 0.01},
-    {"soft-edge/5.6mm", 0.07, 0.17},
+    {"studio", 0.01, 0.01},          {"light", 0.01, 0.01},      {"grey-textured", 0.01, 0.01},
+    {"gradient", 0.01, 0.01},        {"brown", 0.01, 0.01},      {"ring-light", 0.01, 0.01},
+    {"three-lights", 0.01, 0.01},    {"reseat", 0.01, 0.01},     {"two-colour", 0.015, 0.01},
+    {"holder", 0.09, 0.025},         {"jpeg-blur", 0.011, 0.01}, {"soft-edge", 0.01, 0.21},
+    {"white-ink", 0.01, 0.01},       {"blue-ink", 0.01, 0.01},   {"light/5.6mm", 0.05, 0.01},
+    {"soft-edge/5.6mm", 0.06, 0.16}, {"random-0", 0.06, 0.20},   {"random-1", 0.13, 0.165},
+    {"random-2", 0.65, 0.39},
 };
 struct LookPair {
   std::string name;
@@ -123,6 +126,7 @@ struct Judged {
   double coverage = 0, overflow = 0;
   std::string why;
   double registration_px = 0;  ///< worst distance from the true motion on the inspected disc
+  std::string channel;         ///< the grey form the ink was judged in (classical)
 };
 
 // How far the registration is from the camera's true motion (TrueHomography; a re-seated ball
@@ -144,25 +148,25 @@ Judged Judge(const render::RenderedPair& p, bool network) {
   InspectionOptions o;
   if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
   absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
-  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message())};
-  return Judged{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "",
-                RegistrationError(p, *r)};
+  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, ""};
+  return Judged{true, r->metrics.all.coverage,  r->metrics.all.overflow_of_ink,
+                "",   RegistrationError(p, *r), r->ink_stats.channel};
 }
 
 TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   const bool network = ShippedModelPresent();
   std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s\n", "look", "truth", "network", "classic",
-              "ovf.true", "ovf.net", "ovf.cls", "reg.px");
+              "ovf.true", "ovf.net", "ovf.cls", "reg.px");  // + the classical ink channel
   int net_within_1pp = 0, net_judged = 0;
   double worst_net = 0;
   for (const LookPair& l : AllLooks()) {
     const auto& t = l.pair.truth.roi;
     const Judged c = Judge(l.pair, false);
-    const Judged n = network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model"};
-    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f  %s%s\n",
+    const Judged n = network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, ""};
+    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %s%s\n",
                 l.name.c_str(), 100 * t.coverage, 100 * n.coverage, 100 * c.coverage,
                 100 * t.overflow_of_ink, 100 * n.overflow, 100 * c.overflow, c.registration_px,
-                n.ok ? "" : ("network: " + n.why).c_str(),
+                c.channel.c_str(), n.ok ? "" : ("network: " + n.why).c_str(),
                 c.ok ? "" : (" classical: " + c.why).c_str());
     // The ball is found on every pair, whatever the backdrop.
     EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
