@@ -31,3 +31,11 @@ if(INKCELL_BUILD_BENCHMARKS)
                              INKCELL_ECAT_SIM="$<TARGET_FILE:inkcell-ecat-sim>")
   add_dependencies(ecat_cycle_bench inkcell-ecat-sim)
 endif()
+
+# Where the motion planner's paths start and end on the simulated cell's balls, and what the park
+# moves from a park pose cost (times, clearance); --search finds the pose that minimises them.
+if(INKCELL_BUILD_BENCHMARKS)
+  add_executable(park_pose_bench park_pose_bench.cc)
+  target_link_libraries(park_pose_bench PRIVATE inkcell_motion inkcell_planning inkcell_scan
+                      inkcell_sim inkcell_command_line)
+endif()

@@ -434,7 +434,12 @@ Cell DefaultCell() {
   // pen about its own axis). kinematics_test/cell_test check it by forward kinematics.
   c.home = {0.25924013709247351, -2.0238263758602884, -1.1953268340730792,
             1.648356883138471,   -1.5707963267948966, 0.0};
-  c.park = {c.home[0], c.home[1], c.home[2], c.home[3], c.home[4], c.home[5], 0.0};
+  // Park: the arm folded close over the ball, its wrist 30 mm clear of the largest simulated
+  // ball (110.2 mm fitted), the table at 0 — where park_pose_bench --search puts it: the mean
+  // park moves per ball (to the start and back, the simulated cell's balls) take 1.53 s from
+  // here against 2.35 s from home, which is 200 mm above the ball with the wrist turned 1.6 rad
+  // from the usual start and end poses.
+  c.park = {0.2592, -2.0301, -1.8578, -0.9704, -1.5708, 0.0, 0.0};
   c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
   return c;
 }

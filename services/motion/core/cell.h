@@ -116,8 +116,10 @@ struct Cell {
 
 /// The built-in default cell (also in deploy/cells/default.json, which must stay equal to it):
 /// ball centre at W (520, 0, 130) mm on a turntable at W (520, 0, −150), pen 120 mm along the
-/// flange z axis, home with the pen tip at W (520, 0, 330) pointing straight down; the collision
-/// model DefaultCollisionModel(robot, T_F_P, T_T_B).
+/// flange z axis, home with the pen tip at W (520, 0, 330) pointing straight down, park with the
+/// arm folded close over the ball (the shortest park moves under 30 mm of clearance to the ball;
+/// tools/bench/park_pose_bench.cc); the collision model DefaultCollisionModel(robot, T_F_P,
+/// T_T_B).
 Cell DefaultCell();
 /// Reads and validates a cell JSON file. NOT_FOUND when the file cannot be opened;
 /// INVALID_ARGUMENT (prefixed with the path) for malformed JSON, a missing or unknown key, a
