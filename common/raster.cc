@@ -495,13 +495,9 @@ absl::StatusOr<std::string> EncodePng(const Image& image) {
   png.height = static_cast<png_uint_32>(image.height);
   png.format = PNG_FORMAT_RGB;
   const png_int_32 stride = 3 * image.width;
-  png_alloc_size_t size = 0;
-  if (!png_image_write_get_memory_size(png, size, /*convert_to_8_bit=*/0, image.rgb.data(), stride,
-                                       nullptr)) {
-    const std::string message = png.message;
-    png_image_free(&png);
-    return absl::InternalError(absl::StrCat("PNG encoding failed: ", message));
-  }
+  // One pass into a buffer of libpng's upper bound: asking for the size first
+  // (png_image_write_get_memory_size) would compress the whole image twice.
+  png_alloc_size_t size = PNG_IMAGE_PNG_SIZE_MAX(png);
   std::string out(size, '\0');
   if (!png_image_write_to_memory(&png, out.data(), &size, /*convert_to_8_bit=*/0, image.rgb.data(),
                                  stride, nullptr)) {
@@ -510,6 +506,7 @@ absl::StatusOr<std::string> EncodePng(const Image& image) {
     return absl::InternalError(absl::StrCat("PNG encoding failed: ", message));
   }
   out.resize(size);
+  out.shrink_to_fit();
   return out;
 }
 
