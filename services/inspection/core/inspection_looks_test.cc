@@ -127,6 +127,7 @@ struct Judged {
   std::string why;
   double registration_px = 0;  ///< worst distance from the true motion on the inspected disc
   std::string channel;         ///< the grey form the ink was judged in (classical)
+  double groove_share = 0;     ///< judged groove area / inspected disc
 };
 
 // How far the registration is from the camera's true motion (TrueHomography; a re-seated ball
@@ -148,33 +149,41 @@ Judged Judge(const render::RenderedPair& p, bool network) {
   InspectionOptions o;
   if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
   absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
-  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, ""};
-  return Judged{true, r->metrics.all.coverage,  r->metrics.all.overflow_of_ink,
-                "",   RegistrationError(p, *r), r->ink_stats.channel};
+  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, "", 0};
+  Judged j{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "", 0, "", 0};
+  j.registration_px = RegistrationError(p, *r);
+  j.channel = r->ink_stats.channel;
+  j.groove_share = r->metrics.all.groove_px / std::max<double>(1, CountSet(r->inspected));
+  return j;
 }
 
 TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   const bool network = ShippedModelPresent();
-  std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s\n", "look", "truth", "network", "classic",
-              "ovf.true", "ovf.net", "ovf.cls", "reg.px");  // + the classical ink channel
+  // reg.px: the classical registration's error (RegistrationError); channel: the grey form the
+  // classical ink was judged in; groove: its groove area's share of the inspected disc.
+  std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s %-9s %6s\n", "look", "truth", "network",
+              "classic", "ovf.true", "ovf.net", "ovf.cls", "reg.px", "channel", "groove");
   int net_within_1pp = 0, net_judged = 0;
   double worst_net = 0;
   for (const LookPair& l : AllLooks()) {
     const auto& t = l.pair.truth.roi;
     const Judged c = Judge(l.pair, false);
-    const Judged n = network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, ""};
-    std::printf("%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %s%s\n",
-                l.name.c_str(), 100 * t.coverage, 100 * n.coverage, 100 * c.coverage,
-                100 * t.overflow_of_ink, 100 * n.overflow, 100 * c.overflow, c.registration_px,
-                c.channel.c_str(), n.ok ? "" : ("network: " + n.why).c_str(),
-                c.ok ? "" : (" classical: " + c.why).c_str());
-    // The ball is found on every pair, whatever the backdrop.
+    const Judged n =
+        network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, "", 0};
+    std::printf(
+        "%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %5.1f%% %s%s\n",
+        l.name.c_str(), 100 * t.coverage, 100 * n.coverage, 100 * c.coverage,
+        100 * t.overflow_of_ink, 100 * n.overflow, 100 * c.overflow, c.registration_px,
+        c.channel.c_str(), 100 * c.groove_share, n.ok ? "" : ("network: " + n.why).c_str(),
+        c.ok ? "" : (" classical: " + c.why).c_str());
+    // The ball is found on every pair, whatever the backdrop, and each is judged within its
+    // bound.
+    const LookBound* bound = nullptr;
+    for (const LookBound& b : kClassicalBounds) bound = l.name == b.name ? &b : bound;
+    ASSERT_NE(bound, nullptr) << l.name << " has no bound";
     EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
-    for (const LookBound& b : kClassicalBounds) {
-      if (l.name != b.name) continue;
-      EXPECT_NEAR(c.coverage, t.coverage, b.coverage) << l.name;
-      EXPECT_NEAR(c.overflow, t.overflow_of_ink, b.overflow) << l.name;
-    }
+    EXPECT_NEAR(c.coverage, t.coverage, bound->coverage) << l.name;
+    EXPECT_NEAR(c.overflow, t.overflow_of_ink, bound->overflow) << l.name;
     if (!network) continue;
     EXPECT_TRUE(n.ok) << l.name << ": " << n.why;
     if (!n.ok) continue;
