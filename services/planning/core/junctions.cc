@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <optional>
 
 #include "Eigen/Dense"
@@ -192,6 +193,53 @@ void DropDuplicates(const std::vector<PathNode>& nodes, TopologyResult* top,
   top->curves = std::move(kept);
 }
 
+// Each side's last path points of the gap after chain position i (nearest the gap first), up to
+// the next gap and within the span.
+void GapSides(const std::vector<PathNode>& nodes, const NodeChain& chain, int i,
+              const JunctionOptions& o, std::vector<Eigen::Vector3d> side[2]) {
+  const int n = static_cast<int>(chain.nodes.size());
+  auto P = [&](int k) -> const Eigen::Vector3d& {
+    return nodes[chain.nodes[((k % n) + n) % n]].node.point;
+  };
+  for (int sd = 0; sd < 2; ++sd) {
+    side[sd].clear();
+    const int dir = sd == 0 ? -1 : 1;
+    int j = sd == 0 ? i : i + 1;
+    Eigen::Vector3d prev = P(j);
+    const Eigen::Vector3d end = prev;
+    for (int k = 0; k < o.side_points && k < n - 1; ++k, j += dir) {
+      const Eigen::Vector3d p = P(j);
+      if ((p - prev).norm() > o.min_gap_mm && k > 0) break;
+      if ((p - end).norm() > o.side_span_mm) break;
+      side[sd].push_back(p);
+      prev = p;
+    }
+  }
+}
+
+// Whether q lies within `reach` of one of the other gaps' bridges where that bridge runs within
+// 30° of parallel to `dir`: two seams crossing at a shallow angle are that close only where their
+// channels have merged, and a track beyond it follows the merged floor (0.4-0.8 mm off at 8°).
+bool NearParallelBridge(const std::vector<std::vector<Eigen::Vector3d>>& bridges, std::size_t own,
+                        const Eigen::Vector3d& q, const Eigen::Vector3d& dir, double reach) {
+  const Eigen::Vector3d u = dir.normalized();
+  for (std::size_t b = 0; b < bridges.size(); ++b) {
+    if (b == own) continue;
+    const std::vector<Eigen::Vector3d>& pts = bridges[b];
+    for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+      const Eigen::Vector3d ab = pts[i + 1] - pts[i];
+      const double L2 = ab.squaredNorm();
+      if (L2 < 1e-12) continue;
+      const double t = std::clamp((q - pts[i]).dot(ab) / L2, 0.0, 1.0);
+      if ((pts[i] + t * ab - q).squaredNorm() > reach * reach) continue;
+      if (std::abs(ab.dot(u)) > std::cos(30.0 * std::numbers::pi / 180) * std::sqrt(L2)) {
+        return true;
+      }
+    }
+  }
+  return false;
+}
+
 }  // namespace
 
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* top,
@@ -202,8 +250,25 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
     double length;
   };
   std::vector<Gap> gaps;
+  // First every gap's bridge from its two sides alone, so that a track into one gap knows where
+  // the other seams run through theirs.
+  std::vector<std::vector<Eigen::Vector3d>> initial;
   for (NodeChain& chain : top->curves) {
     DropIslands(*nodes, &chain, o);
+    const int n = static_cast<int>(chain.nodes.size());
+    if (n < 4) continue;
+    const int pairs = chain.closed ? n : n - 1;
+    for (int i = 0; i < pairs; ++i) {
+      const Eigen::Vector3d& a = (*nodes)[chain.nodes[i]].node.point;
+      const Eigen::Vector3d& b = (*nodes)[chain.nodes[(i + 1) % n]].node.point;
+      if ((b - a).norm() <= o.min_gap_mm) continue;
+      std::vector<Eigen::Vector3d> side[2];
+      GapSides(*nodes, chain, i, o, side);
+      initial.push_back(Bridge(side[0], side[1], o.spacing_mm));
+    }
+  }
+  std::size_t gap_index = 0;
+  for (NodeChain& chain : top->curves) {
     const int n = static_cast<int>(chain.nodes.size());
     if (n < 4) continue;
     auto P = [&](int i) -> Eigen::Vector3d {
@@ -217,22 +282,10 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
       const Eigen::Vector3d a = P(i), b = P(i + 1);
       const double g = (b - a).norm();
       if (g <= o.min_gap_mm) continue;
-      // Each side's last path points, up to the next gap and within the span.
       std::vector<Eigen::Vector3d> side[2];
-      for (int sd = 0; sd < 2; ++sd) {
-        const int dir = sd == 0 ? -1 : 1;
-        int j = sd == 0 ? i : i + 1;
-        Eigen::Vector3d prev = P(j);
-        const Eigen::Vector3d end = prev;
-        for (int k = 0; k < o.side_points && k < n - 1; ++k, j += dir) {
-          const Eigen::Vector3d p = P(j);
-          if ((p - prev).norm() > o.min_gap_mm && k > 0) break;
-          if ((p - end).norm() > o.side_span_mm) break;
-          side[sd].push_back(p);
-          prev = p;
-        }
-      }
-      std::vector<Eigen::Vector3d> pts = Bridge(side[0], side[1], o.spacing_mm);
+      GapSides(*nodes, chain, i, o, side);
+      const std::size_t own = gap_index++;
+      std::vector<Eigen::Vector3d> pts = initial[own];
       if (pts.empty()) continue;
       // Measure what can be measured: from each side, track the groove into the gap — predict
       // a step ahead from the last measured points (direction and curvature), put the
@@ -260,6 +313,12 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
             // A track corrects the bridge fitted to both sides (0.6 mm off at worst on the
             // classic balls); one that leaves it farther has jumped onto another groove.
             if (snap && DistanceToPolyline(pts, *snap) > o.max_departure * o.groove_width_mm) {
+              break;
+            }
+            // Where another seam's bridge runs alongside this close, the channels have merged
+            // (one valley, no neighbour to see): the floor found is no longer this groove's own.
+            if (snap && NearParallelBridge(initial, own, *snap, *snap - hist[0],
+                                           o.min_separation * o.groove_width_mm)) {
               break;
             }
             // One noisy cross-section does not end the track: look a step farther, up to

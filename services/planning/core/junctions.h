@@ -15,7 +15,10 @@
 // bridged again, shorter. A short run of path points between two gaps (the merged channel's
 // middle at a shallow crossing, measured for a few millimetres as a groove of its own) is
 // dropped first: it belongs to neither seam's direction. Every gap becomes bridge nodes (flag
-// `bridged`); nearby gaps are one junction in the report.
+// `bridged`); nearby gaps are one junction in the report. A track into a gap also ends where
+// another gap's bridge (fitted from its own sides first) runs alongside within min_separation
+// widths: two seams crossing at 5-8° merge into one valley with no neighbour to see, and a track
+// beyond follows the merged floor (0.4-0.8 mm off).
 //
 //   SpatialGrid grid(groove_B, FloorGridCell(w));
 //   std::vector<Junction> j = BridgeJunctions(&nodes, &topology, groove_B, &grid, {});
@@ -44,9 +47,10 @@ struct JunctionOptions {
   /// sections) and bridged 0.3-0.5 mm off; at 2 they are tracked to the merge (lateral RMS
   /// 0.026-0.059 mm on 10 seeds); at 4 a track can jump onto the other groove.
   int track_misses = 2;
-  /// A track ends where the other groove of a merged channel is closer than this × the groove
-  /// width: nearer the merge the two valleys blur into one, and a track that goes on follows the
-  /// merged floor onto the other groove.
+  /// A track ends where the other groove of a merged channel (its valley, or another gap's bridge
+  /// within 30° of parallel) is closer than this × the groove width: nearer the merge the two
+  /// valleys blur into one, and a track that goes on follows the merged floor onto the other
+  /// groove.
   double min_separation = 0.3;
   /// A track ends where its floor lies farther than this × the groove width from the bridge
   /// fitted to both sides: it has jumped onto another groove.

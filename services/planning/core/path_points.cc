@@ -31,9 +31,11 @@ struct Local {
   double l1 = 0, l2 = 0;                            // tangent-plane variances, l1 ≥ l2
 };
 
-// Statistics of the groove points within `r` of p, in the tangent plane at p.
+// Statistics of the groove points within `r` of p, in the tangent plane at p; with `band_mm` >
+// 0, only those within band_mm of p across the direction `lat` (one groove's strip).
 Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& grid,
-                    const Eigen::Vector3d& p, double r) {
+                    const Eigen::Vector3d& p, double r,
+                    const Eigen::Vector3d& lat = Eigen::Vector3d::Zero(), double band_mm = 0) {
   Local L;
   Eigen::Vector3d n = p.normalized(), e1, e2;
   TangentBasis(n, &e1, &e2);
@@ -42,6 +44,7 @@ Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& 
   grid.ForEachWithin(p.cast<float>(), static_cast<float>(r), [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = pts[i].cast<double>();
     const Eigen::Vector3d d = q - p;
+    if (band_mm > 0 && std::abs(d.dot(lat)) > band_mm) return;
     const double x = d.dot(e1), y = d.dot(e2);
     sx += x;
     sy += y;
@@ -71,9 +74,10 @@ Local Neighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& 
 
 // The crossing test's neighbourhood (radius r about p, groove direction t): all groove points,
 // unless those outside p's own band (|lateral| > 0.6 w) are one other groove running beside this
-// one — on one side, nearly parallel, its points on average more than 0.9 widths away — in which
-// case only the band's own points count. Two seams converging at 5° run 9-14 mm apart for 100 mm on
-// each side of their crossing: each is a groove of its own there, not a junction.
+// one — on one side, within 13° of parallel, its points on average more than 0.9 widths away — in
+// which case only the band's own points (a strip across the whole radius) count. Two seams crossing
+// at 5° on a size-5 ball are never more than 9.5 mm apart, and 5.4-9.5 mm apart over 120° of
+// each: each is a groove of its own there, not a junction.
 Local CrossingNeighbourhood(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& grid,
                             const Eigen::Vector3d& p, const Eigen::Vector3d& t, double r,
                             double w) {
@@ -104,11 +108,18 @@ Local CrossingNeighbourhood(const std::vector<Eigen::Vector3f>& pts, const Spati
   const double b = (sxd / m - (sx / m) * (sd / m)) / vx;
   const double a = sd / m - b * sx / m;
   const double vd = sdd / m - (sd / m) * (sd / m) - b * b * vx;  // residual variance
-  if (std::abs(b) > std::tan(20.0 * std::numbers::pi / 180) || std::abs(a) < 0.9 * w ||
+  // Within 13° of parallel: a seam crossing another at 5° is beside it for 100 mm (the slope of
+  // the other groove's few points is a few degrees noisy); at 20° (the limit this had while the
+  // band's neighbourhood was a disc that failed the ratio test anyway) the classic ball's curved
+  // seams counted as beside the equator in their tangent junctions, and their biased path points
+  // put faceted balls' curves up to 0.64 mm off (10 seeds).
+  if (std::abs(b) > std::tan(13.0 * std::numbers::pi / 180) || std::abs(a) < 0.9 * w ||
       vd > 0.35 * 0.35 * w * w) {
     return all;
   }
-  return Neighbourhood(pts, grid, p, 0.6 * w);
+  // The band's own points over the whole radius: a disc of 0.6 w cut by the floor band is
+  // nearly as wide as long (λ₂/λ₁ ≈ 0.35, a crossing by the ratio test); the strip is a groove.
+  return Neighbourhood(pts, grid, p, r, lat, 0.6 * w);
 }
 
 // Cross-section fit: the groove points within `half_len` along the groove and `half_width`

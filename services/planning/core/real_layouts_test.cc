@@ -151,16 +151,16 @@ std::vector<Case> Cases() {
   std::vector<Case> cases;
   // Worst lateral max over the seeds (10 seeds in brackets, INKCELL_TEST_SEEDS=10). The seams
   // are tracked into tangent junctions on a kernel-weighted cross-section profile until the
-  // other groove's valley is within 0.3 widths. Meet the bar: classic8 0.17 mm, RMS ≤ 0.030
-  // [0.40; 9 of 10 seeds within the bar], classic8-gap 0.16 [0.20], 12curved 0.09 [0.11; 1/10
-  // left a loop open and was refused], shallow 8° 0.13 [0.22], 18° 0.10, side-by-side 0.04,
-  // flat-floored 0.6 mm grooves on a pillowed ball 0.25, 3 mm V grooves (3-D RMS 0.03 mm), 8 mm
-  // grooves 0.22 [0.29, 10 of 10]. Complete on all 10 seeds but short of the bar at the
-  // tangent junctions: the pillowed (0.34 [0.34], 9 of 10 within the bar) and faceted (0.46
-  // [0.46], 9 of 10) classic balls; faceted was 0.27 [0.29, 6 of 10] before the tracking. Two
-  // great circles crossing at 5° (never more than 10.4 mm apart, merged for 140 mm at each
-  // crossing) are refused. Flat-floored seed 6 (0.59 mm off for 40 mm beside a 35° crossing,
-  // 99.07 % of the truth) is refused as off the groove's centre; it was called complete.
+  // other groove's valley, or another seam's bridge alongside, is within 0.3 widths. Meet the
+  // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.15 [0.20], 12curved 0.09 [0.09;
+  // 1/10 left a loop open and was refused], shallow 5° 0.25 [0.25, 10 of 10], 8° 0.07 [0.11],
+  // 18° 0.20 [0.20], side-by-side 0.04 [0.10], out-of-round 0.05, flat-floored 0.6 mm grooves
+  // on a pillowed ball 0.24 [0.33, 9 of 10], 3 mm V grooves (3-D RMS 0.03 mm), 8 mm grooves
+  // 0.22 [0.23]. Complete on all 10 seeds, mostly within the bar: the pillowed (0.23 [0.23], 10
+  // of 10 within the bar) and faceted (0.32 [0.32], 9 of 10) classic balls. Two great circles
+  // crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at each crossing) are
+  // planned as two grooves wherever the other lies beside one (within 13° of parallel, ≥ 0.9
+  // widths away) and bridged through the merged channel; they were refused before.
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
@@ -179,8 +179,8 @@ std::vector<Case> Cases() {
   for (double a : {5.0, 8.0, 18.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
-    c.max_lateral_mm = a < 6 ? 3.0 : 0.3;
-    c.accurate = a > 6;
+    c.max_lateral_mm = 0.3;
+    c.accurate = true;
     cases.push_back(c);
   }
   {
