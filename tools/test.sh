@@ -6,9 +6,10 @@
 #   bash tools/test.sh            (as root, or with sudo available)
 # Two jobs need nothing from the main build and run beside it at the lowest CPU priority (nice
 # 19), on what the build's link steps and the tests' waits leave idle: the fuzz build (clang,
-# build-fuzz/, one compiler at a time to bound memory; waited for before the fuzz run) and the
-# container test's base image (docker/base-image.sh: mmdebstrap, mostly apt downloads; the test
-# waits on its lock). Each logs to BUILD_DIR/{fuzz-build,base-image}.log.
+# build-fuzz/, one compiler at a time to bound memory; what is not built when CTest ends is built
+# in the foreground by the fuzz run) and the container test's base image (docker/base-image.sh:
+# mmdebstrap, mostly apt downloads; the test waits on its lock). Each logs to
+# BUILD_DIR/{fuzz-build,base-image}.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/deps.sh
@@ -32,6 +33,14 @@ cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DINKCELL_WERROR=
   -DINKCELL_BUILD_TESTS=ON -DINKCELL_BUILD_BENCHMARKS=ON
 cmake --build "$BUILD_DIR" -j "$(nproc)"
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
-wait "$fuzz_build" || { cat "$BUILD_DIR/fuzz-build.log"; echo "fuzz build failed"; exit 1; }
-tail -1 "$BUILD_DIR/fuzz-build.log"
+if kill -0 "$fuzz_build" 2>/dev/null; then
+  # Not done on the idle CPU: stopped (ninja removes what it was writing), and tools/fuzz.sh
+  # below builds the rest on both cores at normal priority.
+  echo "fuzz: the background build is not done yet; finishing it in the foreground"
+  kill -- -"$fuzz_build" 2>/dev/null || true
+  wait "$fuzz_build" 2>/dev/null || true
+else
+  wait "$fuzz_build" || { cat "$BUILD_DIR/fuzz-build.log"; echo "fuzz build failed"; exit 1; }
+  echo "$(tail -1 "$BUILD_DIR/fuzz-build.log") (in the background)"
+fi
 bash tools/fuzz.sh 5
