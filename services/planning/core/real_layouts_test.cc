@@ -154,13 +154,13 @@ std::vector<Case> Cases() {
   // other groove's valley, or another seam's bridge alongside, is within 0.3 widths. Meet the
   // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.15 [0.20], 12curved 0.09 [0.09;
   // 1/10 left a loop open and was refused], shallow 5° 0.25 [0.25, 10 of 10], 8° 0.07 [0.11],
-  // 18° 0.20 [0.20], side-by-side 0.04 [0.10], out-of-round 0.05, flat-floored 0.6 mm grooves
-  // on a pillowed ball 0.24 [0.33, 9 of 10], 3 mm V grooves (3-D RMS 0.03 mm), 8 mm grooves
-  // 0.22 [0.23]. Complete on all 10 seeds, mostly within the bar: the pillowed (0.23 [0.23], 10
-  // of 10 within the bar) and faceted (0.32 [0.32], 9 of 10) classic balls. Two great circles
-  // crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at each crossing) are
-  // planned as two grooves wherever the other lies beside one (within 13° of parallel, ≥ 0.9
-  // widths away) and bridged through the merged channel; they were refused before.
+  // 12° 0.06 [0.18], 18° 0.20 [0.20], 20° 0.05 [0.10], side-by-side 0.04 [0.10], out-of-round 0.05,
+  // flat-floored 0.6 mm grooves on a pillowed ball 0.24 [0.33, 9 of 10], 3 mm V grooves (3-D RMS
+  // 0.03 mm), 8 mm grooves 0.22 [0.23]. Complete on all 10 seeds, mostly within the bar: the
+  // pillowed (0.23 [0.23], 10 of 10 within the bar) and faceted (0.32 [0.32], 9 of 10) classic
+  // balls. Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at
+  // each crossing) are planned as two grooves wherever the other lies beside one (within 13° of
+  // parallel, ≥ 0.9 widths away) and bridged through the merged channel; they were refused before.
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
@@ -176,7 +176,7 @@ std::vector<Case> Cases() {
     c.accurate = true;
     cases.push_back(c);
   }
-  for (double a : {5.0, 8.0, 18.0}) {
+  for (double a : {5.0, 8.0, 12.0, 18.0, 20.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
     c.max_lateral_mm = 0.3;
