@@ -961,9 +961,9 @@ struct Kill {
   double restart_s = 0;          // how long the restart took
 };
 
-TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
+TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTwelveBalls) {
   const auto t0 = Clock::now();
-  constexpr int kBalls = 10, kKills = 20;
+  constexpr int kBalls = 12, kKills = 20;
   WorkDir w("crash");
   const std::vector<Ball> balls = MakeBalls(w.path() / "balls", kBalls, 3, "crash-ball");
   ASSERT_EQ(balls.size(), static_cast<std::size_t>(kBalls));
@@ -974,7 +974,9 @@ TEST(CellCrashTest, KillJobServiceTwentyTimesDuringTenBalls) {
   // it (stage times here: scan ≈ 0.2 s, plan ≈ 0.9 s, execution 0.15–0.3 s — 20–35 s of motion
   // on virtual time, the trajectory's planning included — inspection ≈ 2–4 s at 648 × 486).
   // Per job: scan, plan, then execution (the job ends IN_DOUBT) or inspection (it goes on to
-  // PASSED); 8 jobs take the 20 kills, the last 2 run undisturbed. Execution kills dominate:
+  // PASSED); about 8 jobs take the 20 kills, the rest run undisturbed (the cell pipelines, so a
+  // kill aimed at a stage often lands in a later one; with 10 balls, faster inspection and park
+  // moves let the run end after 17-18 kills). Execution kills dominate:
   // they are what must never ink twice, and they keep the run short.
   const Aim S = Aim::kScan, P = Aim::kPlan, E = Aim::kExecute, I = Aim::kInspect;
   const std::vector<Aim> aims = {S, P, E, S, P, I, S, P, E, S, P, E, S, P, I, S, P, E, E, E};

@@ -78,6 +78,14 @@ absl::Status InkChannelOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("min_changed_share ", min_changed_share, " not in [0, 1)"));
   }
+  if (!(min_darkening_ratio > max_ratio && min_darkening_ratio <= 10)) {
+    return absl::InvalidArgumentError(absl::StrCat("min_darkening_ratio ", min_darkening_ratio,
+                                                   " not in (max_ratio = ", max_ratio, ", 10]"));
+  }
+  if (!(min_refused_share >= 0 && min_refused_share <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_refused_share ", min_refused_share, " not in [0, 1]"));
+  }
   return absl::OkStatus();
 }
 
@@ -197,6 +205,13 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
   }
   if (best_linear >= 0 && out.ratios[best_linear] <= o.keep_ratio) best = best_linear;
   if (best < 0 || out.ratios[best] > o.max_ratio) {
+    const double darkest = best < 0 ? 1.0 : out.ratios[best];
+    if (changed.size() < o.min_refused_share * groove.size() || darkest > o.min_darkening_ratio) {
+      // Too little changed, or nothing darkened, to say an ink is there but unseen: judged as
+      // it is.
+      out.ratio = out.ratios[preferred_index >= 0 ? preferred_index : 0];
+      return out;
+    }
     std::vector<std::string> each;
     for (std::size_t k = 0; k < channels.size(); ++k) {
       each.push_back(absl::StrFormat("%s %.2f", channels[k].name, out.ratios[k]));

@@ -52,6 +52,15 @@ struct InkChannelOptions {
   double noise_factor = 1.0;
   /// Fewer changed groove samples than this share of them (and than 30): no ink to judge by.
   double min_changed_share = 0.01;
+  /// Refused (low_contrast) only when at least this share of the groove samples changed: a ball
+  /// whose inking stopped early (or never began) changes a few percent of them by noise and
+  /// stray ink, and is judged as it is, in the preferred form, where its coverage says it is
+  /// not inked (an execution cut off by a crash changed 2.4-2.8 %).
+  double min_refused_share = 0.10;
+  /// Nor when no form darkens the changed samples below this: grooves that only brightened
+  /// (a tone or exposure change the panels' gain does not undo; 1.19-1.48 with no ink at all)
+  /// are not an ink too faint to see.
+  double min_darkening_ratio = 0.9;
   absl::Status Validate() const;
 };
 
@@ -70,7 +79,9 @@ struct InkChannelChoice {
 /// that darkens them most if that is within keep_ratio (a plain mix of the channels keeps a pixel
 /// half inked half way), else the candidate that darkens them most. `grooves` from SegmentGrooves
 /// on the before image (any grey form), `roi` the inspected disc. A refusal (kLowContrast) when the
-/// ink is seen but darkens the grooves by less than max_ratio in every form; INVALID_ARGUMENT for
+/// ink is seen on at least min_refused_share of the grooves and darkens them below
+/// min_darkening_ratio in some form but to no less than max_ratio in any (otherwise the preferred
+/// form); INVALID_ARGUMENT for
 /// bad options, grey photos or masks of another size.
 absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Photo& after,
                                                   const Registration& registration,

@@ -247,6 +247,29 @@ TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
     ASSERT_TRUE(p.ok());
     EXPECT_EQ(refusal(p->before, p->after), "low_contrast");
   }
+  // A ball whose inking stopped early (here: never began, or only 150 mm of ink) changes a few
+  // groove samples by noise and stray ink: it is judged, and its coverage says it is not inked
+  // (a crashed execution's ball was refused low_contrast for 2.4-2.8 % of changed samples).
+  for (double inked_mm : {0.0, 150.0}) {
+    render::InkPath some = path;
+    MissStretch(&some, inked_mm, 1e6);
+    absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, some, base);
+    ASSERT_TRUE(p.ok());
+    absl::StatusOr<InspectionResult> r = Inspect(p->before, p->after, InspectionOptions{});
+    ASSERT_TRUE(r.ok()) << inked_mm << " mm: " << r.status();
+    EXPECT_LT(r->metrics.all.coverage, 0.05) << inked_mm << " mm";
+    InspectionOptions strict;  // the refusal as it was: any share, any change
+    strict.ink_channel.min_refused_share = 0;
+    strict.ink_channel.min_darkening_ratio = 10;
+    absl::StatusOr<InspectionResult> s = Inspect(p->before, p->after, strict);
+    std::printf("inked %.0f mm: coverage %.4f; refusing at any share: %s\n", inked_mm,
+                r->metrics.all.coverage,
+                s.ok() ? "judged" : std::string(s.status().message()).c_str());
+    // The case is the one the old refusal got wrong (else this test could not fail).
+    if (inked_mm == 0) {
+      EXPECT_FALSE(s.ok());
+    }
+  }
   // Another ball (12 panels, 15 % or 50 % smaller) in the after image is refused (its outline
   // is looked for at the before image's size).
   for (double fraction : {0.75 * 0.85, 0.75 * 0.5}) {
