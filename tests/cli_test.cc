@@ -427,6 +427,31 @@ TEST_F(CliTest, DemoRunsOneBallThroughTheCellAndEndsWithJson) {
   EXPECT_TRUE(Exists("demo/jobs.db"));
   EXPECT_NE(r.out.find("inspection overlay: "), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("plan preview: "), std::string::npos) << r.out;
+  // The job's record splits the robot's time: its park moves are the trajectory's own (its
+  // report.json), the inking is the trajectory without them, and inking + overhead is the
+  // robot's time for the ball, here the execution on the bus's virtual clock.
+  ASSERT_EQ(j["per_ball"].size(), 1u) << last;
+  const nlohmann::json& b = j["per_ball"][0];
+  const std::string report_path = P("demo") + "/data/motion/trajectories/" +
+                                  b["trajectory_id"].get<std::string>() + "/report.json";
+  std::ifstream report_file(report_path);
+  ASSERT_TRUE(report_file.good()) << report_path;
+  const nlohmann::json rep = nlohmann::json::parse(report_file);
+  EXPECT_GT(rep["park_in_s"].get<double>(), 0.0);
+  EXPECT_GT(rep["park_out_s"].get<double>(), 0.0);
+  EXPECT_DOUBLE_EQ(b["park_in_s"].get<double>(), rep["park_in_s"].get<double>());
+  EXPECT_DOUBLE_EQ(b["park_out_s"].get<double>(), rep["park_out_s"].get<double>());
+  EXPECT_NEAR(b["inking_s"].get<double>(),
+              rep["cycle_time_s"].get<double>() - rep["park_in_s"].get<double>() -
+                  rep["park_out_s"].get<double>(),
+              1e-9);
+  EXPECT_DOUBLE_EQ(b["robot_time_s"].get<double>(), b["execution_bus_s"].get<double>());
+  EXPECT_NEAR(b["inking_s"].get<double>() + b["overhead_s"].get<double>(),
+              b["robot_time_s"].get<double>(), 1e-9);
+  // The overhead holds at least the park moves, which the inking no longer hides.
+  EXPECT_GE(b["overhead_s"].get<double>(),
+            rep["park_in_s"].get<double>() + rep["park_out_s"].get<double>());
+  EXPECT_NE(r.out.find("park moves "), std::string::npos) << r.out;
 }
 
 }  // namespace

@@ -72,6 +72,13 @@ int RunDemo(int argc, char** argv) {
       "orientation on the holder) are submitted as jobs and followed to the end. Logs of\n"
       "every service are in DIR/logs; artifacts under DIR/data and DIR/camera. The last\n"
       "line is a JSON summary.\n\n"
+      "Per ball it prints the job's record of the robot's time: the inking (the path's own\n"
+      "time, valve phases included, without the park moves), the park moves (park pose to the\n"
+      "path's start and back), and the overhead: everything of the robot's time for the ball\n"
+      "that is not inking (park moves, bus bring-up, move to the start, settle and, on a\n"
+      "wall-clock bus, the idle before it; on virtual time the idle is not comparable and is\n"
+      "left out). The summary's overhead_mean_s and overhead_max_s are over balls 2..N (the\n"
+      "first ball's is the cell's start); per_ball has every ball's numbers.\n\n"
       "example:\n  inkcell demo --balls 5 --workdir out/demo\n");
   command_line.TakeFlagsDefinedIn(__FILE__);
   command_line.Take(FLAGS_bus, "auto (veth when root, else in-memory), veth or in-memory");
@@ -213,6 +220,7 @@ int RunDemo(int argc, char** argv) {
   int passed = 0, failed = 0;
   double cov_sum = 0, ovf_sum = 0, cyc_sum = 0, overhead_sum = 0, overhead_max = 0;
   int overheads = 0;
+  nlohmann::json per_ball = nlohmann::json::array();
   const bool wall_clock = (*cell)->bus_on_wall_clock();
   int measured = 0;
   std::printf("\nresults\n");
@@ -224,24 +232,34 @@ int RunDemo(int argc, char** argv) {
     std::printf("      sphere fit residual %.3f mm, %u curves, cycle time %.1f s\n", m.fit_rms_mm(),
                 m.curves(), m.cycle_time_s());
     if (m.execution_s() > 0) {
-      // The robot's time on this ball beyond the inking itself. On a wall-clock bus: the
-      // execution's wall time (move to the start, inking, bus) and the robot's idle time before
-      // it. On virtual time the execution on the bus clock (bring-up, move to the start, inking,
-      // settle), and no idle time: the other stages run on the wall clock, which virtual time
-      // outruns.
-      const double overhead = wall_clock
-                                  ? m.execution_s() - m.planned_cycle_time_s() + m.robot_idle_s()
-                                  : m.execution_bus_s() - m.planned_cycle_time_s();
+      // The job's record splits the robot's time for this ball: the inking (the path without
+      // the park moves) and everything else (park moves, bring-up, move to the start, settle,
+      // and on a wall-clock bus the idle before it; on virtual time wall-clock idle is not
+      // comparable and is left out).
+      const double overhead = m.overhead_s();
       if (wall_clock) {
         std::printf(
-            "      inking %.1f s, execution %.1f s, robot idle before it %.1f s: overhead %.1f s\n",
-            m.planned_cycle_time_s(), m.execution_s(), m.robot_idle_s(), overhead);
+            "      inking %.2f s, park moves %.2f + %.2f s; robot's time %.2f s (execution %.2f s, "
+            "idle before it %.2f s): overhead %.2f s\n",
+            m.inking_s(), m.park_in_s(), m.park_out_s(), m.robot_time_s(), m.execution_s(),
+            m.robot_idle_s(), overhead);
       } else {
         std::printf(
-            "      inking %.1f s, execution %.1f s on virtual time (bus bring-up %.1f s): overhead "
-            "at the robot %.1f s (idle time between balls is measured on a wall-clock bus only)\n",
-            m.planned_cycle_time_s(), m.execution_bus_s(), m.bring_up_s(), overhead);
+            "      inking %.2f s, park moves %.2f + %.2f s; robot's time %.2f s on virtual time "
+            "(bus bring-up %.2f s): overhead %.2f s\n",
+            m.inking_s(), m.park_in_s(), m.park_out_s(), m.robot_time_s(), m.bring_up_s(),
+            overhead);
       }
+      per_ball.push_back({{"ball", ball_ids[i]},
+                          {"trajectory_id", j.trajectory_id()},
+                          {"execution_s", m.execution_s()},
+                          {"execution_bus_s", m.execution_bus_s()},
+                          {"robot_idle_s", m.robot_idle_s()},
+                          {"inking_s", m.inking_s()},
+                          {"park_in_s", m.park_in_s()},
+                          {"park_out_s", m.park_out_s()},
+                          {"robot_time_s", m.robot_time_s()},
+                          {"overhead_s", overhead}});
       if (i > 0) {  // the first ball's wait is the cell's start, not an overhead between balls
         overhead_sum += overhead;
         overhead_max = std::max(overhead_max, overhead);
@@ -285,6 +303,7 @@ int RunDemo(int argc, char** argv) {
       {"overhead_mean_s", overheads > 0 ? overhead_sum / overheads : 0.0},
       {"overhead_max_s", overhead_max},
       {"overhead_clock", wall_clock ? "wall" : "virtual"},
+      {"per_ball", per_ball},
       {"bus", wall_clock ? "veth" : "in-memory"},
       {"workdir", w.string()}};
   std::printf("%s\n", summary.dump().c_str());

@@ -1,6 +1,8 @@
 #include "services/job/core/orchestrator.h"
 
 #include <algorithm>
+#include <optional>
+#include <string>
 #include <thread>
 
 #include "absl/strings/str_cat.h"
@@ -78,6 +80,33 @@ constexpr std::size_t kMaxStageMessage = 1000;
 std::string Describe(Stage stage, const absl::Status& s) {
   return absl::StrCat(StageName(stage), " failed: ", absl::StatusCodeToString(s.code()), ": ",
                       ClientText(s.message(), kMaxStageMessage));
+}
+
+// The ball's time at the robot (`robot_time_s`) and the share of it that is not inking
+// (`overhead_s`), added to the execution's metrics `m` from the plan's (`planned_json`: inking_s,
+// or planned_cycle_time_s from a runner that reports no park moves). On a wall-clock bus the
+// robot's time is the execution's wall time and the idle before it; on virtual time the
+// execution on the bus clock alone, since wall-clock idle is not comparable to virtual seconds.
+void AddRobotTimeSplit(const std::string& planned_json, nlohmann::json& m) {
+  const nlohmann::json planned = nlohmann::json::parse(planned_json, nullptr, false);
+  if (!planned.is_object()) return;
+  const auto number = [](const nlohmann::json& j, const char* k) -> std::optional<double> {
+    if (!j.contains(k) || !j[k].is_number()) return std::nullopt;
+    return j[k].get<double>();
+  };
+  std::optional<double> inking = number(planned, "inking_s");
+  if (!inking.has_value()) inking = number(planned, "planned_cycle_time_s");
+  if (!inking.has_value()) return;
+  const bool virtual_time = m.value("bus_virtual_time", false);
+  const std::optional<double> bus = number(m, "execution_bus_s");
+  double robot = 0;
+  if (virtual_time && bus.has_value()) {
+    robot = *bus;
+  } else {
+    robot = number(m, "execution_s").value_or(0) + number(m, "robot_idle_s").value_or(0);
+  }
+  m["robot_time_s"] = robot;
+  m["overhead_s"] = robot - *inking;
 }
 
 }  // namespace
@@ -172,6 +201,7 @@ absl::StatusOr<Job> Orchestrator::RunExecuteInTurn(Job job, absl::Duration robot
     if (!m.is_object()) m = nlohmann::json::object();
     m["execution_s"] = absl::ToDoubleSeconds(absl::Now() - started);
     if (robot_idle >= absl::ZeroDuration()) m["robot_idle_s"] = absl::ToDoubleSeconds(robot_idle);
+    AddRobotTimeSplit(executing->metrics_json, m);
     r->metrics_json = m.dump();
     return Move(*executing, JobState::kExecuted, "execution completed", &*r);
   }

@@ -2,8 +2,11 @@
 // plan → PLANNED → execute → EXECUTED → inspect → INSPECTED → PASSED | REJECTED, persisting every
 // step in the JobStore before the next begins. The EXECUTED step's metrics add the execution's
 // wall time (`execution_s`, s) and, with ExecutionTurns, how long the robot stood idle before it
-// (`robot_idle_s`, s; absent for the first execution of a run): with the trajectory's own
-// duration (`planned_cycle_time_s`) they give each ball's overhead.
+// (`robot_idle_s`, s; absent for the first execution of a run), and from them and the plan's
+// `inking_s` (the trajectory without its park moves; `planned_cycle_time_s` when the runner
+// reports none) the robot's time for the ball (`robot_time_s`: execution_s + robot_idle_s, or
+// `execution_bus_s` alone when the execution reports `bus_virtual_time`) and its `overhead_s`
+// (robot_time_s − inking_s: park moves, bring-up, move to the start, settle, idle).
 //
 // Rules that keep a ball from being inked twice:
 // - Scan, plan, trajectory and inspection are idempotent: a transient failure (UNAVAILABLE,

@@ -299,6 +299,10 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
                      {"inked_length_mm", plan.inked_length_mm()},
                      {"plan_coverage", MetricValue(plan.metrics(), "plan_coverage", 0)},
                      {"planned_cycle_time_s", traj.cycle_time_s()},
+                     // The trajectory's park moves, and the path's own time without them.
+                     {"park_in_s", traj.park_in_s()},
+                     {"park_out_s", traj.park_out_s()},
+                     {"inking_s", traj.cycle_time_s() - traj.park_in_s() - traj.park_out_s()},
                      {"preview_png_path", plan.preview_png_path()},
                      {"trajectory_id", traj.trajectory_id()}}
           .dump();
@@ -365,6 +369,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Execute(const Job& job,
                                   {"max_following_error_rad", last.max_following_error_rad()},
                                   {"execution_bus_s", last.bus_time_s()},
                                   {"bring_up_s", last.bring_up_s()},
+                                  {"bus_virtual_time", last.bus_virtual_time()},
                                   {"feedback_csv_path", last.feedback_csv_path()}}
                        .dump();
   r.artifacts.push_back({"execution", ToJson(last)});

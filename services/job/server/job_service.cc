@@ -115,6 +115,11 @@ v1::Job ToProto(const Job& job) {
     jm->set_robot_idle_s(num("robot_idle_s"));
     jm->set_execution_bus_s(num("execution_bus_s"));
     jm->set_bring_up_s(num("bring_up_s"));
+    jm->set_inking_s(num("inking_s"));
+    jm->set_park_in_s(num("park_in_s"));
+    jm->set_park_out_s(num("park_out_s"));
+    jm->set_robot_time_s(num("robot_time_s"));
+    jm->set_overhead_s(num("overhead_s"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));

@@ -96,6 +96,8 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
       out.cycle_time_s = j.value("cycle_time_s", 0.0);
       out.samples = j.value("samples", std::uint64_t{0});
       out.cycle_s = j.value("cycle_s", 0.0);
+      out.park_in_s = j.value("park_in_s", 0.0);
+      out.park_out_s = j.value("park_out_s", 0.0);
       return out;
     }
   }
@@ -149,6 +151,8 @@ absl::StatusOr<StoredTrajectory> TrajectoryStore::GetOrPlan(
   out.cycle_time_s = m->report.cycle_time_s;
   out.samples = m->trajectory.samples.size();
   out.cycle_s = m->trajectory.cycle_s;
+  out.park_in_s = rep.park_in_s;
+  out.park_out_s = rep.park_out_s;
   out.plan_ms = plan_ms;
   return out;
 }

@@ -51,6 +51,8 @@ struct StoredTrajectory {
   double cycle_time_s = 0;
   std::uint64_t samples = 0;
   double cycle_s = 0;
+  /// The park moves inside the trajectory (report.json's park_in_s, park_out_s), s.
+  double park_in_s = 0, park_out_s = 0;
   std::optional<double> plan_ms;  ///< set when planned by this call (not found stored)
 };
 

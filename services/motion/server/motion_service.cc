@@ -134,6 +134,8 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     resp->set_cycle_time_s(t.cycle_time_s);
     resp->set_samples(t.samples);
     resp->set_cycle_s(t.cycle_s);
+    resp->set_park_in_s(t.park_in_s);
+    resp->set_park_out_s(t.park_out_s);
     if (t.plan_ms.has_value()) {
       v1::Metric* metric = resp->add_metrics();
       metric->set_name("plan_ms");
@@ -353,6 +355,8 @@ class MotionServiceImpl::ExecuteReactor final
     fin.set_brought_up(r.brought_up);
     fin.set_bring_up_s(r.bring_up_s);
     fin.set_bring_up_reason(r.bring_up_reason);
+    // The in-process simulator unpaced: its clock outruns the wall clock.
+    fin.set_bus_virtual_time(svc_.bus_->simulated() && !svc_.options_.bus.sim_paced);
     if (r.dry_run) {
       fin.set_result(r.completed ? v1::EXECUTION_RESULT_DRY_RUN_OK : v1::EXECUTION_RESULT_STOPPED);
     } else {
