@@ -135,6 +135,12 @@ class VethNamespace {
   std::vector<pid_t> children_;
 };
 
+// Missed replies in a row a run tolerates (the drives hold their last setpoint meanwhile): the
+// build machine's kernel does not preempt (PREEMPT_NONE), and at load 7 a SCHED_FIFO master and
+// simulator were held off for 19 ms (4 replies lost at a 20-cycle reply timeout). These tests are
+// about the wire, not the machine's latency; a real cell keeps the default 0 on an RT kernel.
+constexpr char kStallTolerance[] = "25";
+
 class EcatVethTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -211,10 +217,11 @@ TEST_F(EcatVethTest, RunsATrajectoryOverVethAndTheWireIsValidEthercat) {
   ASSERT_TRUE(WaitForText(Path("sim.out"), "inkcell-ecat-sim:", 5000)) << ReadFile(Path("sim.err"));
   const pid_t tshark = StartCapture(net);
   ASSERT_GT(tshark, 0) << ReadFile(Path("tshark.err"));
-  const pid_t master = net.Start(
-      {INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(), "--record",
-       Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
-      Path("master.out"), Path("master.err"));
+  const pid_t master =
+      net.Start({INKCELL_CLI, "execute", "--trajectory", traj, "--bus", "raw:" + net.master_if(),
+                 "--record", Path("feedback.csv"), "--reply-timeout-cycles", "20", "--rt-priority",
+                 "40", "--wkc-error-tolerance", kStallTolerance},
+                Path("master.out"), Path("master.err"));
   const int master_rc = net.Join(master);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // tshark writes the last frames
   net.Stop(tshark, SIGINT);
@@ -431,7 +438,8 @@ TEST_F(EcatVethTest, AMixedEsiChainWithDriftingClocksRunsOverVeth) {
   ASSERT_GT(tshark, 0) << ReadFile(Path("tshark.err"));
   const pid_t master =
       net.Start({INKCELL_CLI, "execute", "--trajectory", traj, "--cell", Path("cell.json"), "--bus",
-                 "raw:" + net.master_if(), "--reply-timeout-cycles", "20", "--rt-priority", "40"},
+                 "raw:" + net.master_if(), "--reply-timeout-cycles", "20", "--rt-priority", "40",
+                 "--wkc-error-tolerance", kStallTolerance},
                 Path("master.out"), Path("master.err"));
   const int master_rc = net.Join(master);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));
