@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
+#include "common/status_macros.h"
 
 namespace inkcell {
 
@@ -65,7 +66,8 @@ ReservedFile::ReservedFile(ReservedFile&& o) noexcept
       tmp_(std::exchange(o.tmp_, {})),
       dir_fd_(std::move(o.dir_fd_)),
       fd_(std::move(o.fd_)),
-      reserved_(o.reserved_) {}
+      reserved_(o.reserved_),
+      written_(o.written_) {}
 
 ReservedFile& ReservedFile::operator=(ReservedFile&& o) noexcept {
   if (this != &o) {
@@ -76,6 +78,7 @@ ReservedFile& ReservedFile::operator=(ReservedFile&& o) noexcept {
     dir_fd_ = std::move(o.dir_fd_);
     fd_ = std::move(o.fd_);
     reserved_ = o.reserved_;
+    written_ = o.written_;
   }
   return *this;
 }
@@ -88,7 +91,27 @@ void ReservedFile::Discard() {
   tmp_.clear();
 }
 
-absl::Status ReservedFile::Commit(absl::string_view content) {
+absl::Status ReservedFile::Append(absl::string_view chunk) {
+  if (tmp_.empty() || !fd_.valid()) {
+    return absl::FailedPreconditionError(absl::StrCat(path(), ": reservation already used"));
+  }
+  std::size_t done = 0;
+  while (done < chunk.size()) {
+    const ssize_t n = ::pwrite(fd_.get(), chunk.data() + done, chunk.size() - done,
+                               static_cast<off_t>(written_ + done));
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      const int err = n < 0 ? errno : ENOSPC;
+      Discard();
+      return ErrnoToStatus(err, absl::StrCat(dir_, ": ", name_, ": cannot write"));
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  written_ += done;
+  return absl::OkStatus();
+}
+
+absl::Status ReservedFile::Commit() {
   if (tmp_.empty() || !fd_.valid()) {
     return absl::FailedPreconditionError(absl::StrCat(path(), ": reservation already used"));
   }
@@ -96,15 +119,7 @@ absl::Status ReservedFile::Commit(absl::string_view content) {
     Discard();
     return ErrnoToStatus(err, absl::StrCat(dir_, ": ", name_, ": ", doing));
   };
-  std::size_t done = 0;
-  while (done < content.size()) {
-    const ssize_t n =
-        ::pwrite(fd_.get(), content.data() + done, content.size() - done, static_cast<off_t>(done));
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return fail(n < 0 ? errno : ENOSPC, "cannot write");
-    done += static_cast<std::size_t>(n);
-  }
-  if (::ftruncate(fd_.get(), static_cast<off_t>(content.size())) != 0) {
+  if (::ftruncate(fd_.get(), static_cast<off_t>(written_)) != 0) {
     return fail(errno, "cannot truncate");
   }
   if (::fdatasync(fd_.get()) != 0) return fail(errno, "cannot write");
@@ -115,6 +130,11 @@ absl::Status ReservedFile::Commit(absl::string_view content) {
   tmp_.clear();
   (void)::fsync(dir_fd_.get());  // the rename is durable once the directory is
   return absl::OkStatus();
+}
+
+absl::Status ReservedFile::Commit(absl::string_view content) {
+  INKCELL_RETURN_IF_ERROR(Append(content));
+  return Commit();
 }
 
 }  // namespace inkcell

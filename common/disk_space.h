@@ -7,7 +7,8 @@
 //   INKCELL_ASSIGN_OR_RETURN(ReservedFile f, ReservedFile::Create(dir, "feedback.csv", 2 << 20));
 //   // RESOURCE_EXHAUSTED "DIR: cannot reserve 2097152 bytes: No space left on device": refuse
 //   ... run the motion ...
-//   INKCELL_RETURN_IF_ERROR(f.Commit(csv_text));   // DIR/feedback.csv whole, or the old file
+//   for (...) INKCELL_RETURN_IF_ERROR(f.Append(rows_text));  // streamed, a piece at a time
+//   INKCELL_RETURN_IF_ERROR(f.Commit());   // DIR/feedback.csv whole, or the old file
 //
 //   INKCELL_ASSIGN_OR_RETURN(DiskSpace d, QueryDiskSpace("/var/lib/inkcell"));
 //   if (d.free_bytes < floor) ...;   // or BelowFreeFloor(dir, floor) for a message
@@ -42,9 +43,10 @@ absl::StatusOr<DiskSpace> QueryDiskSpace(const std::string& dir);
 std::optional<std::string> BelowFreeFloor(const std::string& dir, std::uint64_t min_free_bytes);
 
 /// A file under construction whose blocks are allocated up front (posix_fallocate): writing up
-/// to the reserved size cannot fail for want of space. Commit writes the content over the
-/// reservation, cuts it to length, flushes it and renames it onto the final name; destroying an
-/// uncommitted ReservedFile removes it. Move-only.
+/// to the reserved size cannot fail for want of space. Append writes content over the
+/// reservation piece by piece (a large record is streamed, never held whole in memory); Commit
+/// cuts the file to what was appended, flushes it and renames it onto the final name; destroying
+/// an uncommitted ReservedFile removes it. Move-only.
 class ReservedFile {
  public:
   /// Creates DIR/.inkcell-reserve-PID-N and allocates `bytes` for it. RESOURCE_EXHAUSTED naming
@@ -60,9 +62,16 @@ class ReservedFile {
   std::string path() const { return dir_ + "/" + name_; }
   std::uint64_t reserved_bytes() const { return reserved_; }
 
-  /// Writes `content` (longer than the reservation is allowed, the excess may then fail with
-  /// RESOURCE_EXHAUSTED), truncates to its length, fdatasync, renames onto DIR/NAME. Once only:
+  /// Writes `chunk` after what was appended before (beyond the reservation is allowed, the
+  /// excess may then fail with RESOURCE_EXHAUSTED naming DIR). On failure the reservation is
+  /// removed and later calls are FAILED_PRECONDITION.
+  absl::Status Append(absl::string_view chunk);
+
+  /// Truncates to what was appended, fdatasync, renames onto DIR/NAME. Once only:
   /// FAILED_PRECONDITION afterwards. On failure the reservation is removed.
+  absl::Status Commit();
+
+  /// Append(content), then Commit().
   absl::Status Commit(absl::string_view content);
 
  private:
@@ -71,6 +80,7 @@ class ReservedFile {
   std::string dir_, name_, tmp_;
   UniqueFd dir_fd_, fd_;
   std::uint64_t reserved_ = 0;
+  std::uint64_t written_ = 0;  // bytes appended so far
 };
 
 }  // namespace inkcell

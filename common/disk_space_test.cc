@@ -1,6 +1,6 @@
 // The common write paths on a full disk (a tmpfs the test mounts and fills): each fails with
 // RESOURCE_EXHAUSTED naming the directory and leaves nothing behind; a reservation made before
-// the disk filled still holds its content.
+// the disk filled still holds its content, also when it is streamed in pieces.
 #include "common/disk_space.h"
 
 #include <filesystem>
@@ -103,6 +103,38 @@ TEST(DiskSpaceTest, AReservationHoldsItsContentAfterTheDiskFilled) {
   EXPECT_EQ(ReadFileToString(tmp.path() + "/feedback.csv").value_or(""), content);
   EXPECT_EQ(EntriesOf(tmp.path()), std::vector<std::string>{"feedback.csv"});
   EXPECT_EQ(f->Commit("again").code(), absl::StatusCode::kFailedPrecondition);
+}
+
+// A record streamed in pieces: what was appended is published at its length; a piece the disk
+// cannot hold fails with RESOURCE_EXHAUSTED naming the directory, removes the reservation and
+// leaves the old file as it was.
+TEST(DiskSpaceTest, AStreamedRecordIsPublishedWholeOrNotAtAll) {
+  test::SmallTmpfs tmp(kFsBytes);
+  if (!tmp.mounted()) GTEST_SKIP() << tmp.why_not();
+  absl::StatusOr<ReservedFile> f = ReservedFile::Create(tmp.path(), "feedback.csv", 256 << 10);
+  ASSERT_TRUE(f.ok()) << f.status();
+  std::string whole;
+  for (char c : {'a', 'b', 'c'}) {
+    const std::string piece(50 << 10, c);
+    ASSERT_TRUE(f->Append(piece).ok());
+    whole += piece;
+  }
+  ASSERT_TRUE(f->Commit().ok());
+  EXPECT_EQ(ReadFileToString(tmp.path() + "/feedback.csv").value_or(""), whole);
+  EXPECT_EQ(f->Append("x").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(f->Commit().code(), absl::StatusCode::kFailedPrecondition);
+
+  absl::StatusOr<ReservedFile> g = ReservedFile::Create(tmp.path(), "feedback.csv", 64 << 10);
+  ASSERT_TRUE(g.ok()) << g.status();
+  tmp.Fill(16 << 10);
+  absl::Status s;
+  for (int k = 0; k < 64 && s.ok(); ++k) s = g->Append(std::string(32 << 10, 'n'));
+  EXPECT_EQ(s.code(), absl::StatusCode::kResourceExhausted) << s;
+  EXPECT_TRUE(test::Contains(s.message(), tmp.path())) << s;
+  EXPECT_EQ(g->Append("more").code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(g->Commit().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(ReadFileToString(tmp.path() + "/feedback.csv").value_or(""), whole);
+  EXPECT_EQ(EntriesOf(tmp.path()), std::vector<std::string>{"feedback.csv"});
 }
 
 TEST(DiskSpaceTest, AnUncommittedReservationIsRemoved) {

@@ -245,7 +245,7 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::RunLocked(const ExecutionRequ
   out.result = *std::move(r);
   const ec::ExecutionResult& res = out.result;
   if (record) {
-    const absl::Status written = feedback_file->Commit(FeedbackCsvText(res));
+    const absl::Status written = WriteFeedbackCsv(*feedback_file, res);
     if (written.ok()) out.feedback_csv_path = entry.feedback_csv_path;
     (void)ledger_->Finish(entry, res.completed ? "completed" : "stopped",
                           written.ok()

@@ -1,7 +1,9 @@
 #include "services/motion/execution/feedback.h"
 
 #include <cmath>
+#include <filesystem>
 
+#include "absl/functional/function_ref.h"
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
@@ -10,6 +12,7 @@
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
 #include "common/file_util.h"
+#include "common/status_macros.h"
 
 namespace inkcell::motion_exec {
 namespace {
@@ -57,21 +60,55 @@ std::uint64_t FeedbackCsvBytesBound(std::uint64_t rows) {
   return header + rows * kRowBound;
 }
 
-std::string FeedbackCsvText(const ExecutionResult& result) {
+namespace {
+
+// Formats the record a buffer at a time and hands each full buffer to `sink`, so a writer holds
+// at most one buffer of text, whatever the record's length.
+absl::Status FormatFeedbackCsv(const ExecutionResult& result,
+                               absl::FunctionRef<absl::Status(absl::string_view)> sink) {
+  constexpr std::size_t kFlushBytes = 64 << 10;
   std::string out = absl::StrCat(SchemaLine(), "\n", FeedbackCsvHeader(), "\n");
-  out.reserve(out.size() + result.feedback.size() * 200);
+  out.reserve(kFlushBytes + 512);  // a row is < 256 bytes (FeedbackCsvBytesBound)
   for (const FeedbackRow& r : result.feedback) {
     absl::StrAppendFormat(&out, "%.6f", r.t);
     for (double q : r.q) absl::StrAppendFormat(&out, ",%.9f", q);
     absl::StrAppend(&out, ",", r.valve ? 1 : 0);
     for (double q : r.target) absl::StrAppendFormat(&out, ",%.9f", q);
     absl::StrAppend(&out, ",", r.wkc, ",", RowPhaseName(r.phase), "\n");
+    if (out.size() >= kFlushBytes) {
+      INKCELL_RETURN_IF_ERROR(sink(out));
+      out.clear();
+    }
   }
-  return out;
+  return out.empty() ? absl::OkStatus() : sink(out);
+}
+
+}  // namespace
+
+std::string FeedbackCsvText(const ExecutionResult& result) {
+  std::string text;
+  (void)FormatFeedbackCsv(result, [&](absl::string_view chunk) {
+    text.append(chunk.data(), chunk.size());
+    return absl::OkStatus();
+  });  // this sink never fails
+  return text;
+}
+
+absl::Status WriteFeedbackCsv(ReservedFile& file, const ExecutionResult& result) {
+  INKCELL_RETURN_IF_ERROR(
+      FormatFeedbackCsv(result, [&](absl::string_view chunk) { return file.Append(chunk); }));
+  return file.Commit();
 }
 
 absl::Status WriteFeedbackCsv(const std::string& path, const ExecutionResult& result) {
-  return WriteFileAtomic(path, FeedbackCsvText(result));
+  const std::filesystem::path p(path);
+  if (!p.has_filename()) {
+    return absl::InvalidArgumentError(absl::StrCat("'", path, "' names no file"));
+  }
+  const std::string dir = p.has_parent_path() ? p.parent_path().string() : ".";
+  // Nothing reserved: the CLI's record has no run to refuse, only a write that may fail.
+  INKCELL_ASSIGN_OR_RETURN(ReservedFile file, ReservedFile::Create(dir, p.filename().string(), 0));
+  return WriteFeedbackCsv(file, result);
 }
 
 bool LooksLikeFeedbackCsv(absl::string_view text) {

@@ -16,6 +16,7 @@
 // version-1 layout and is read as version 1, flagged schema_inferred.
 //
 //   INKCELL_RETURN_IF_ERROR(motion_exec::WriteFeedbackCsv("feedback.csv", *result));
+//   INKCELL_RETURN_IF_ERROR(motion_exec::WriteFeedbackCsv(reserved, *result));  // a ReservedFile
 //   INKCELL_ASSIGN_OR_RETURN(motion_exec::FeedbackRecord fb,
 //                            motion_exec::ReadFeedbackCsv("feedback.csv"));
 #pragma once
@@ -26,6 +27,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "common/disk_space.h"
 #include "services/motion/ethercat/execution_result.h"
 
 namespace inkcell::motion_exec {
@@ -49,7 +51,15 @@ std::string FeedbackCsvText(const ethercat::ExecutionResult& result);
 /// their widest for |q| < 1000 rad and t < 10^6 s. For reserving the space before a run.
 std::uint64_t FeedbackCsvBytesBound(std::uint64_t rows);
 
-/// Writes `result.feedback` atomically.
+/// Writes `result.feedback` into `file` and commits it: the text is formatted and written a
+/// buffer (64 KiB) at a time, never held whole (a ball's record is 4-8 MB), and its bytes are
+/// FeedbackCsvText's. ReservedFile's errors (RESOURCE_EXHAUSTED naming the directory when the
+/// disk is full); on any error nothing is published.
+absl::Status WriteFeedbackCsv(ReservedFile& file, const ethercat::ExecutionResult& result);
+
+/// Writes `result.feedback` atomically to `path` (a temporary file beside it, streamed as above,
+/// then a rename): NOT_FOUND for a missing directory, RESOURCE_EXHAUSTED naming the directory
+/// when the disk is full, and nothing at `path` changes on an error.
 absl::Status WriteFeedbackCsv(const std::string& path, const ethercat::ExecutionResult& result);
 
 /// True when `text` begins like a feedback record (schema line or feedback header), so a reader

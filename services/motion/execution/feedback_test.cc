@@ -4,6 +4,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 
@@ -93,6 +94,40 @@ TEST_F(FeedbackTest, AnEmptyRecordIsARecord) {
   const absl::StatusOr<FeedbackRecord> r = ReadFeedbackCsv(Path());
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_TRUE(r->rows.empty());
+}
+
+// A ball-like record is formatted a buffer at a time: the file (through a path or a reservation)
+// is FeedbackCsvText byte for byte, one line per row.
+TEST_F(FeedbackTest, ARecordOfManyBuffersIsWrittenWhole) {
+  ExecutionResult big;
+  for (int i = 0; i < 4000; ++i) {
+    FeedbackRow row = Example().feedback[static_cast<std::size_t>(i % 10)];
+    row.t = 0.001 * i;
+    row.q[0] += 1e-4 * i;
+    big.feedback.push_back(row);
+  }
+  const std::string text = FeedbackCsvText(big);
+  ASSERT_GT(text.size(), std::size_t{8} * (64 << 10));  // several buffers
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 4002);
+  ASSERT_TRUE(WriteFeedbackCsv(Path(), big).ok());
+  EXPECT_EQ(ReadFileToString(Path()).value_or(""), text);
+  absl::StatusOr<ReservedFile> f = ReservedFile::Create(dir_, "reserved.csv", 64 << 10);
+  ASSERT_TRUE(f.ok()) << f.status();
+  ASSERT_TRUE(WriteFeedbackCsv(*f, big).ok());
+  EXPECT_EQ(ReadFileToString(dir_ + "/reserved.csv").value_or(""), text);
+  const absl::StatusOr<FeedbackRecord> r = ReadFeedbackCsv(Path());
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->rows.size(), big.feedback.size());
+}
+
+// Nothing is published on an error: a missing directory is NOT_FOUND naming it, and a path
+// that names no file is refused.
+TEST_F(FeedbackTest, AWriteThatFailsPublishesNothing) {
+  const absl::Status missing = WriteFeedbackCsv(dir_ + "/no/feedback.csv", Example());
+  EXPECT_EQ(missing.code(), absl::StatusCode::kNotFound) << missing;
+  EXPECT_THAT(missing.message(), HasSubstr(dir_ + "/no")) << missing;
+  EXPECT_EQ(WriteFeedbackCsv(dir_ + "/", Example()).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(std::filesystem::is_empty(dir_));
 }
 
 TEST_F(FeedbackTest, WithoutTheSchemaLineItIsReadAsVersionOne) {
