@@ -217,9 +217,16 @@ absl::StatusOr<Trajectory> ParseTrajectoryCsv(absl::string_view text,
     return error(1, "header must be exactly '", kHeader, "', got ", Quote(line));
   }
 
-  // Reserve no more than the row limit and than the text can hold (a row is ≥ 18 bytes).
+  // Reserve the rows the text has (its lines left, one pass of memchr-speed counting), at most
+  // the row limit: an estimate from the byte count (a row is ≥ 18 bytes) over-reserved a ball's
+  // typical ~110-byte rows about six times.
   Trajectory traj;
-  traj.samples.reserve(std::min(options.max_rows, (text.size() - pos) / 18 + 1));
+  const std::size_t lines_left =
+      pos >= text.size() ? 0
+                         : static_cast<std::size_t>(std::count(
+                               text.begin() + static_cast<std::ptrdiff_t>(pos), text.end(), '\n')) +
+                               1;
+  traj.samples.reserve(std::min(options.max_rows, lines_left));
   double first_step = 0;
   std::size_t first_step_line = 0;
   std::size_t blank_line = 0;  // first blank line not yet followed by data, 0 if none

@@ -344,6 +344,8 @@ TEST(TrajectoryCsvTest, ThirtySecondsWriteAndReadQuickly) {
   const auto t2 = std::chrono::steady_clock::now();
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->samples.size(), traj.samples.size());
+  // The reader reserves the rows the file has (a byte-count estimate held ~6x as many).
+  EXPECT_LE(back->samples.capacity(), traj.samples.size() + 1);
   const double write_ms = std::chrono::duration<double, std::milli>(t1 - t0).count();
   const double read_ms = std::chrono::duration<double, std::milli>(t2 - t1).count();
   std::printf("30001 rows (%ju bytes): write %.1f ms, read %.1f ms\n",
