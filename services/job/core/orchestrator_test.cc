@@ -100,6 +100,38 @@ class OrchestratorTest : public ::testing::Test {
   ScriptedRunner runner_;
 };
 
+// The robot's time for the ball is split into inking (the plan's, without the park moves) and
+// overhead: on the simulator's virtual time the execution on the bus clock alone; on a
+// wall-clock bus the execution's wall time (measured here, so only the sum is checked).
+TEST_F(OrchestratorTest, RobotTimeIsInkingPlusOverhead) {
+  for (const bool virtual_time : {true, false}) {
+    SCOPED_TRACE(virtual_time ? "virtual time" : "wall clock");
+    NewJob nj;
+    nj.request_id = virtual_time ? "r-virtual" : "r-wall";
+    nj.ball_id = "B-2";
+    job_id_ = store_->CreateJob(nj)->job.id;
+    StepResult plan;
+    plan.metrics_json =
+        R"({"planned_cycle_time_s":25.5,"park_in_s":0.75,"park_out_s":0.5,"inking_s":24.25})";
+    runner_.script[Stage::kPlan].push_back(plan);
+    StepResult exec;
+    exec.metrics_json =
+        nlohmann::json{{"execution_bus_s", 27.0}, {"bus_virtual_time", virtual_time}}.dump();
+    runner_.script[Stage::kExecute].push_back(exec);
+    const Job j = Advance();
+    EXPECT_EQ(j.state, JobState::kPassed);
+    const nlohmann::json m = nlohmann::json::parse(j.metrics_json);
+    ASSERT_TRUE(m.contains("robot_time_s") && m.contains("overhead_s")) << j.metrics_json;
+    if (virtual_time) {
+      EXPECT_DOUBLE_EQ(m["robot_time_s"].get<double>(), 27.0);
+      EXPECT_DOUBLE_EQ(m["overhead_s"].get<double>(), 27.0 - 24.25);
+    } else {
+      EXPECT_DOUBLE_EQ(m["robot_time_s"].get<double>(), m["execution_s"].get<double>());
+      EXPECT_NEAR(m["overhead_s"].get<double>() + 24.25, m["robot_time_s"].get<double>(), 1e-9);
+    }
+  }
+}
+
 TEST_F(OrchestratorTest, HappyPathEndsPassedWithEveryStepRecorded) {
   StepResult insp;
   insp.metrics_json = R"({"coverage":0.991})";
