@@ -155,6 +155,12 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   }
   EXPECT_EQ(a.trajectory_id(), b.trajectory_id());
   EXPECT_DOUBLE_EQ(a.cycle_time_s(), b.cycle_time_s());
+  // The park moves inside it, the same when answered from the store (its report.json).
+  EXPECT_GT(a.park_in_s(), 0);
+  EXPECT_GT(a.park_out_s(), 0);
+  EXPECT_LT(a.park_in_s() + a.park_out_s(), a.cycle_time_s());
+  EXPECT_DOUBLE_EQ(a.park_in_s(), b.park_in_s());
+  EXPECT_DOUBLE_EQ(a.park_out_s(), b.park_out_s());
   // Its picture, drawn from the stored trajectory: a PNG of the plot's size with something on it.
   {
     grpc::ClientContext ctx;
@@ -300,7 +306,8 @@ TEST_F(MotionServiceTest, ExecutesToTheEndAndNeverRunsAnOperationTwice) {
   const v1::ExecuteProgress& fin = r.messages.back();
   EXPECT_EQ(fin.result(), v1::EXECUTION_RESULT_COMPLETED) << fin.stop_reason();
   EXPECT_EQ(fin.wkc_errors(), 0u) << fin.stop_reason();
-  EXPECT_EQ(fin.late_cycles(), 0u);  // the in-process simulator runs on virtual time
+  EXPECT_EQ(fin.late_cycles(), 0u);     // the in-process simulator runs on virtual time
+  EXPECT_TRUE(fin.bus_virtual_time());  // and says so: its bus_time_s is not wall time
   EXPECT_LT(fin.max_following_error_rad(), 0.03);
   ASSERT_FALSE(fin.feedback_csv_path().empty());
   std::ifstream fb(fin.feedback_csv_path());
@@ -372,7 +379,8 @@ TEST_F(MotionServiceTest, OneAtATimeAndStopStopsIt) {
   EXPECT_EQ(first.messages.back().result(), v1::EXECUTION_RESULT_STOPPED);
   EXPECT_NE(first.messages.back().stop_reason().find("operator pressed stop"), std::string::npos)
       << first.messages.back().stop_reason();
-  EXPECT_LT(first.messages.back().t_s(), 7.0);  // it did not run to the end
+  EXPECT_LT(first.messages.back().t_s(), 7.0);             // it did not run to the end
+  EXPECT_FALSE(first.messages.back().bus_virtual_time());  // paced: held to the wall clock
 }
 
 TEST_F(MotionServiceTest, ADroppedClientStopsTheMotion) {
