@@ -1,6 +1,6 @@
 # Inspection stage core: before/after images -> registration -> groove and ink masks -> coverage,
 # overflow, pass/fail (DESIGN.md §7). OpenCV is used only inside image_io.cc, registration.cc,
-# segmentation*.cc (segmentation_internal.h is private to them) and onnx_segmenter.cc; no public
+# inspection.cc (the occluder), segmentation*.cc (segmentation_internal.h is private to them) and onnx_segmenter.cc; no public
 # header includes it.
 add_library(inkcell_inspection
   image.cc

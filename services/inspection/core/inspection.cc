@@ -1,7 +1,9 @@
 #include "services/inspection/core/inspection.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <numbers>
 #include <optional>
 #include <tuple>
 #include <vector>
@@ -11,6 +13,7 @@
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
+#include "opencv2/imgproc.hpp"
 #include "services/inspection/core/ink_channel.h"
 #include "services/inspection/core/refusal.h"
 
@@ -150,6 +153,157 @@ absl::Status CheckSameBall(const BallRegion& before, const BallRegion& after) {
   }
   return absl::OkStatus();
 }
+
+// Something in front of the ball (a holder or gripper finger): it is not the ball's surface, so
+// its pixels are no groove, no ink and no panel and are taken out of the inspected disc, like the
+// pixels the after image does not cover. It is found where it crosses the ball's outline: there
+// the outline has no colour step (the occluder is on both sides of it) and the outside stays
+// alike farther out (it reaches in from beyond the ball); from those rays it is grown inwards
+// over pixels that continue its colour smoothly; its colour must differ from the backdrop's. A
+// region narrower than about two grooves is not kept (a dark groove meeting a dark backdrop at the
+// rim), nor one that does not reach the inspected disc.
+struct OccluderOptions {
+  double probe_px = 4;             // the outline is compared this far inside and outside it
+  double seed_step = 0.25;         // a ray's step below this share of the median step: occluded
+  double grow_step = 0.03;         // the largest colour change between neighbours (3 × 3 means)
+  double grow_range = 0.12;        // the largest colour change from the ray it was grown from
+  double min_width = 2.0;          // the narrowest occluder kept, in groove widths
+  double min_off_backdrop = 0.05;  // an occluder's colour differs this much from the backdrop
+  int edge_px = 2;                 // its anti-aliased edge, also taken out
+};
+
+// The 3 × 3 mean colour around (x, y) (grey photos: the grey three times).
+std::array<double, 3> MeanColour3(const Photo& photo, int x, int y) {
+  std::array<double, 3> c{0, 0, 0};
+  int n = 0;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx) {
+      const int px = std::clamp(x + dx, 0, photo.width - 1),
+                py = std::clamp(y + dy, 0, photo.height - 1);
+      for (int k = 0; k < 3; ++k) c[k] += photo.Sample(px, py, photo.channels == 3 ? k : 0);
+      ++n;
+    }
+  for (double& v : c) v /= n;
+  return c;
+}
+
+double ColourDistance(const std::array<double, 3>& a, const std::array<double, 3>& b) {
+  return std::max({std::abs(a[0] - b[0]), std::abs(a[1] - b[1]), std::abs(a[2] - b[2])});
+}
+
+// The occluded part of the ball's disc (full-size mask, set only inside the ball's box).
+Mask FindOccluder(const Photo& photo, const BallRegion& ball, double groove_px,
+                  const OccluderOptions& o) {
+  Mask occ = MakeMask(photo.width, photo.height);
+  const double cx = ball.centre_x_px, cy = ball.centre_y_px, R = ball.radius_px;
+  const double a = std::max(o.probe_px, 1.5 * ball.edge_sigma_px + 2);
+  const int rays = std::max(90, static_cast<int>(2 * std::numbers::pi * R / 2));
+  auto at = [&](double r, double t) {
+    return std::pair<int, int>{static_cast<int>(std::lround(cx + r * std::cos(t))),
+                               static_cast<int>(std::lround(cy + r * std::sin(t)))};
+  };
+  auto inside_image = [&](std::pair<int, int> p) {
+    return p.first >= 1 && p.second >= 1 && p.first < photo.width - 1 &&
+           p.second < photo.height - 1;
+  };
+  struct Ray {
+    std::pair<int, int> in;
+    std::array<double, 3> in_c, out_c;
+    double step, outward;
+  };
+  std::vector<Ray> rim;
+  std::vector<double> steps;
+  for (int i = 0; i < rays; ++i) {
+    const double t = 2 * std::numbers::pi * i / rays;
+    const auto pi = at(R - a, t), po = at(R + a, t), pf = at(R + 3 * a, t);
+    if (!inside_image(pi) || !inside_image(po) || !inside_image(pf)) continue;
+    const auto ci = MeanColour3(photo, pi.first, pi.second);
+    const auto co = MeanColour3(photo, po.first, po.second);
+    const auto cf = MeanColour3(photo, pf.first, pf.second);
+    rim.push_back(Ray{pi, ci, co, ColourDistance(ci, co), ColourDistance(co, cf)});
+    steps.push_back(rim.back().step);
+  }
+  if (steps.empty()) return occ;
+  std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+  const double seed_below = std::max(0.02, o.seed_step * steps[steps.size() / 2]);
+  // The backdrop: the median colour outside the outline. A ray whose outside is about that
+  // colour shows the backdrop meeting a rim as dark or as light as it (a shaded rim, a panel of
+  // the backdrop's colour), not an occluder.
+  std::array<double, 3> backdrop{};
+  for (int k = 0; k < 3; ++k) {
+    std::vector<double> v;
+    for (const Ray& ray : rim) v.push_back(ray.out_c[k]);
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    backdrop[k] = v[v.size() / 2];
+  }
+  const double off_backdrop = std::max(o.min_off_backdrop, 2 * seed_below);
+  // Grown inside the ball's disc, breadth first, each pixel from the ray it was reached from.
+  const int x0 = ball.box_x0, y0 = ball.box_y0, bw = ball.box_width, bh = ball.box_height;
+  std::vector<int> from(static_cast<std::size_t>(bw) * bh, -1);
+  std::vector<std::array<double, 3>> colour(from.size());
+  std::vector<bool> known(from.size(), false);
+  auto colour_at = [&](int x, int y) -> const std::array<double, 3>& {
+    const std::size_t k = static_cast<std::size_t>(y - y0) * bw + (x - x0);
+    if (!known[k]) {
+      colour[k] = MeanColour3(photo, x, y);
+      known[k] = true;
+    }
+    return colour[k];
+  };
+  std::vector<std::pair<int, int>> queue;
+  for (std::size_t i = 0; i < rim.size(); ++i) {
+    const Ray& ray = rim[i];
+    if (ray.step >= seed_below || ray.outward >= seed_below ||
+        ColourDistance(ray.out_c, backdrop) < off_backdrop) {
+      continue;
+    }
+    const auto [x, y] = ray.in;
+    if (x < x0 || y < y0 || x >= x0 + bw || y >= y0 + bh || !ball.ball.at(x, y)) continue;
+    const std::size_t k = static_cast<std::size_t>(y - y0) * bw + (x - x0);
+    if (from[k] >= 0) continue;
+    from[k] = static_cast<int>(i);
+    queue.emplace_back(x, y);
+  }
+  for (std::size_t head = 0; head < queue.size(); ++head) {
+    const auto [x, y] = queue[head];
+    const std::array<double, 3> c = colour_at(x, y);
+    const int seed = from[static_cast<std::size_t>(y - y0) * bw + (x - x0)];
+    for (const auto& [dx, dy] : {std::pair{1, 0}, {-1, 0}, {0, 1}, {0, -1}}) {
+      const int nx = x + dx, ny = y + dy;
+      if (nx < x0 || ny < y0 || nx >= x0 + bw || ny >= y0 + bh || !ball.ball.at(nx, ny)) continue;
+      const std::size_t k = static_cast<std::size_t>(ny - y0) * bw + (nx - x0);
+      if (from[k] >= 0) continue;
+      const std::array<double, 3>& n = colour_at(nx, ny);
+      if (ColourDistance(n, c) > o.grow_step || ColourDistance(n, rim[seed].in_c) > o.grow_range) {
+        continue;
+      }
+      from[k] = seed;
+      queue.emplace_back(nx, ny);
+    }
+  }
+  if (queue.empty()) return occ;
+  // Narrow parts out (an opening by a disc about two grooves wide), the edge in.
+  cv::Mat grown(bh, bw, CV_8U, cv::Scalar(0));
+  for (const auto& [x, y] : queue) grown.at<std::uint8_t>(y - y0, x - x0) = 255;
+  const int d = std::max(3, static_cast<int>(std::lround(o.min_width * groove_px)) | 1);
+  cv::morphologyEx(grown, grown, cv::MORPH_OPEN,
+                   cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(d, d)));
+  cv::dilate(
+      grown, grown,
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * o.edge_px + 1, 2 * o.edge_px + 1)));
+  bool reaches_roi = false;
+  for (int y = 0; y < bh; ++y)
+    for (int x = 0; x < bw; ++x) {
+      if (grown.at<std::uint8_t>(y, x) == 0 || !ball.ball.at(x + x0, y + y0)) continue;
+      occ.Set(x + x0, y + y0, true);
+      reaches_roi = reaches_roi || ball.roi.at(x + x0, y + y0);
+    }
+  if (!reaches_roi) occ = MakeMask(photo.width, photo.height);
+  return occ;
+}
+
+// At most this share of the inspected disc may be hidden by something in front of the ball.
+constexpr double kMaxOccluded = 0.25;
 
 constexpr char kCoverageDefinition[] =
     "coverage = area(ink AND groove) / area(groove) over the inspected disc (roi_fraction of the "
@@ -333,6 +487,31 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     INKCELL_RETURN_IF_ERROR(CheckSameBall(r.ball, *after_ball));
     INKCELL_RETURN_IF_ERROR(CheckJudgeable(before, after, r.ball, *after_ball, o));
     lap("checks");
+    // Something in front of the ball (it is in both images and moves with the seat, so it does
+    // not disturb the registration) is no part of the inspected disc.
+    {
+      const double groove_px =
+          o.groove.groove_width_px > 0
+              ? o.groove.groove_width_px
+              : o.groove.groove_width_mm / o.groove.ball_radius_mm * r.ball.radius_px;
+      const Mask occluder = FindOccluder(before, r.ball, groove_px, OccluderOptions{});
+      const double roi_px = static_cast<double>(CountSet(r.ball.roi));
+      double hidden = 0;
+      for (std::size_t i = 0; i < occluder.data.size(); ++i) {
+        if (occluder.data[i] && r.ball.roi.data[i]) {
+          hidden += 1;
+          r.ball.roi.data[i] = 0;
+        }
+      }
+      r.occluded_share = roi_px > 0 ? hidden / roi_px : 0.0;
+      if (r.occluded_share > kMaxOccluded) {
+        return Refuse(Refusal::kTooLittleOverlap,
+                      absl::StrFormat("something in front of the ball hides %.1f %% of the "
+                                      "inspected disc (at most %.0f %% allowed)",
+                                      100 * r.occluded_share, 100 * kMaxOccluded));
+      }
+    }
+    lap("occluder");
     // A coloured ball that turned partly bright and neutral (a white ink) is registered without
     // its neutral part (SpecularFreeGrey): the white ink turns the grooves from dark to bright
     // in the luma, which pulls the correlation tens of pixels off, while without the neutral
@@ -533,7 +712,8 @@ std::string InspectionReportJson(const InspectionResult& r) {
         {"inspected_radius_px", r.ball.roi_radius_px},
         {"outline_support", r.ball.outline_support},
         {"outline_contrast", r.ball.outline_contrast},
-        {"edge_sigma_px", r.ball.edge_sigma_px}}},
+        {"edge_sigma_px", r.ball.edge_sigma_px},
+        {"occluded_share", r.occluded_share}}},
       {"coverage_definition", kCoverageDefinition},
       {"ink_match",
        {{"gain", r.ink_stats.gain},

@@ -9,7 +9,9 @@
 // (onnx_segmenter.h; the cell ships one in models/inspection/) makes both, on a window around the
 // ball. Every mask is in the before image's pixel grid. Coverage is counted on the physical
 // groove (the channel up to where the surface leaves the ball's sphere): the report's
-// "coverage_definition". Pairs the stage cannot judge are refused (refusal.h), never scored.
+// "coverage_definition". Something in front of the ball (a holder finger crossing its outline) is
+// left out of the inspected disc; the report gives its share ("ball"."occluded_share"). Pairs the
+// stage cannot judge are refused (refusal.h), never scored.
 #pragma once
 
 #include <string>
@@ -51,9 +53,12 @@ struct InspectionOptions {
 struct InspectionResult {
   Registration registration;
   BallRegion ball;
-  Mask groove;     ///< groove pixels (inside `inspected`)
-  Mask ink;        ///< ink pixels (inside `inspected`)
-  Mask inspected;  ///< the ball's inspected disc ∩ pixels the after image covers
+  Mask groove;  ///< groove pixels (inside `inspected`)
+  Mask ink;     ///< ink pixels (inside `inspected`)
+  /// The ball's inspected disc ∩ pixels the after image covers, without what something in
+  /// front of the ball (a holder) hides.
+  Mask inspected;
+  double occluded_share = 0;  ///< share of the inspected disc hidden by something in front
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
   /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only
   /// (the ball's box; the network's window with ONNX): their pixel (x, y) is image pixel

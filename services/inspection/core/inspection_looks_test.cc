@@ -26,10 +26,13 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 
 // The bound each look is judged within today (|measured − truth| of coverage and of the ink's
 // overflow, fractions): 1 pp where that is met; elsewhere the measured error with a little
-// margin, so the table cannot get worse unnoticed. The classical path is known to be wrong on
-// the holder (judged groove where it covers the ball), on soft groove edges (their outer part is
-// judged panel) and on the held-out random looks (holder, soft edges, a two-colour ball with
-// neutral panels: judged groove in the specular-free luma); these pairs are not refused yet.
+// margin, so the table cannot get worse unnoticed. A holder in front of the ball is found where
+// it crosses the outline and left out of the inspected disc (it was judged groove and ink:
+// 86.6 % for 78.5 %). The classical path is known to be wrong on soft groove edges (their outer
+// part is judged panel) and on the held-out random looks (soft edges, a two-colour ball with
+// neutral panels: judged groove in the specular-free luma; random-0's and random-1's holders,
+// about the colour of the panels or the backdrop next to them, are not found and leave ≈ 5 %
+// of the disc to be judged); these pairs are not refused yet.
 // White and blue ink and JPEG + blur are within 1 pp: the white ink's pair is registered
 // without the neutral part of the images, the blue ink judged in the red channel and the JPEG
 // in the luma (ink_channel.h).
@@ -41,9 +44,9 @@ constexpr LookBound kClassicalBounds[] = {
     {"studio", 0.01, 0.01},          {"light", 0.01, 0.01},      {"grey-textured", 0.01, 0.01},
     {"gradient", 0.01, 0.01},        {"brown", 0.01, 0.01},      {"ring-light", 0.01, 0.01},
     {"three-lights", 0.01, 0.01},    {"reseat", 0.01, 0.01},     {"two-colour", 0.015, 0.01},
-    {"holder", 0.09, 0.025},         {"jpeg-blur", 0.011, 0.01}, {"soft-edge", 0.01, 0.21},
+    {"holder", 0.01, 0.01},          {"jpeg-blur", 0.011, 0.01}, {"soft-edge", 0.01, 0.21},
     {"white-ink", 0.01, 0.01},       {"blue-ink", 0.01, 0.01},   {"light/5.6mm", 0.05, 0.01},
-    {"soft-edge/5.6mm", 0.06, 0.16}, {"random-0", 0.06, 0.20},   {"random-1", 0.13, 0.165},
+    {"soft-edge/5.6mm", 0.06, 0.16}, {"random-0", 0.03, 0.20},   {"random-1", 0.13, 0.165},
     {"random-2", 0.65, 0.39},
 };
 struct LookPair {
@@ -128,6 +131,9 @@ struct Judged {
   double registration_px = 0;  ///< worst distance from the true motion on the inspected disc
   std::string channel;         ///< the grey form the ink was judged in (classical)
   double groove_share = 0;     ///< judged groove area / inspected disc
+  /// Share of the inspected disc outside the truth's (holder pixels, and the outline fit's
+  /// difference along the rim).
+  double outside_truth = 0;
 };
 
 // How far the registration is from the camera's true motion (TrueHomography; a re-seated ball
@@ -149,20 +155,27 @@ Judged Judge(const render::RenderedPair& p, bool network) {
   InspectionOptions o;
   if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
   absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
-  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, "", 0};
-  Judged j{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "", 0, "", 0};
+  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, "", 0, 0};
+  Judged j{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "", 0, "", 0, 0};
   j.registration_px = RegistrationError(p, *r);
   j.channel = r->ink_stats.channel;
-  j.groove_share = r->metrics.all.groove_px / std::max<double>(1, CountSet(r->inspected));
+  const double inspected = std::max<double>(1, CountSet(r->inspected));
+  j.groove_share = r->metrics.all.groove_px / inspected;
+  double outside = 0;
+  for (std::size_t i = 0; i < p.roi.data.size(); ++i)
+    outside += r->inspected.data[i] && !p.roi.data[i];
+  j.outside_truth = outside / inspected;
   return j;
 }
 
 TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   const bool network = ShippedModelPresent();
   // reg.px: the classical registration's error (RegistrationError); channel: the grey form the
-  // classical ink was judged in; groove: its groove area's share of the inspected disc.
-  std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s %-9s %6s\n", "look", "truth", "network",
-              "classic", "ovf.true", "ovf.net", "ovf.cls", "reg.px", "channel", "groove");
+  // classical ink was judged in; groove: its groove area's share of the inspected disc;
+  // outside: the share of the inspected disc outside the truth's (a holder's pixels judged).
+  std::printf("%-22s %8s %8s %8s | %8s %8s %8s | %7s %-9s %6s %7s\n", "look", "truth", "network",
+              "classic", "ovf.true", "ovf.net", "ovf.cls", "reg.px", "channel", "groove",
+              "outside");
   int net_within_1pp = 0, net_judged = 0;
   double worst_net = 0;
   for (const LookPair& l : AllLooks()) {
@@ -171,11 +184,12 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
     const Judged n =
         network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, "", 0};
     std::printf(
-        "%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %5.1f%% %s%s\n",
+        "%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %5.1f%% %6.2f%% "
+        "%s%s\n",
         l.name.c_str(), 100 * t.coverage, 100 * n.coverage, 100 * c.coverage,
         100 * t.overflow_of_ink, 100 * n.overflow, 100 * c.overflow, c.registration_px,
-        c.channel.c_str(), 100 * c.groove_share, n.ok ? "" : ("network: " + n.why).c_str(),
-        c.ok ? "" : (" classical: " + c.why).c_str());
+        c.channel.c_str(), 100 * c.groove_share, 100 * c.outside_truth,
+        n.ok ? "" : ("network: " + n.why).c_str(), c.ok ? "" : (" classical: " + c.why).c_str());
     // The ball is found on every pair, whatever the backdrop, and each is judged within its
     // bound.
     const LookBound* bound = nullptr;
@@ -184,6 +198,10 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
     EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
     EXPECT_NEAR(c.coverage, t.coverage, bound->coverage) << l.name;
     EXPECT_NEAR(c.overflow, t.overflow_of_ink, bound->overflow) << l.name;
+    // The holder is no part of the inspected disc (it was judged groove and ink).
+    if (l.name == "holder") {
+      EXPECT_LT(c.outside_truth, 0.01);
+    }
     if (!network) continue;
     EXPECT_TRUE(n.ok) << l.name << ": " << n.why;
     if (!n.ok) continue;
