@@ -8,6 +8,7 @@
 #include <string>
 
 #include "absl/flags/flag.h"
+#include "common/allocator_tuning.h"
 #include "common/retention_flags.h"
 #include "common/rpc/daemon_main.h"
 #include "common/rpc/log.h"
@@ -18,6 +19,11 @@ ABSL_FLAG(std::string, scan_data, "inkcell-data",
           "the scan service's --data-dir (processed scans are read from DIR/scans)");
 
 int main(int argc, char** argv) {
+  // Large clouds, as in the scan and inspection services: freed memory is kept in the process,
+  // so the working set is faulted in on the first plans and stays (common/allocator_tuning.h).
+  // With glibc's sliding thresholds a restarted planning service climbed to that plateau over
+  // hundreds of balls (67 -> 78 MiB over balls 630-994 of a soak; its first life sat at 77).
+  inkcell::KeepFreedMemoryInProcess();
   inkcell::rpc::Daemon daemon(
       "inkcell-pland",
       "The planning service: processed scan -> ordered ink curves with tool poses and a preview "
