@@ -154,6 +154,12 @@ absl::Status CheckSameBall(const BallRegion& before, const BallRegion& after) {
   return absl::OkStatus();
 }
 
+// The groove's width in the image, px (given, or from the recipe's lengths and the outline).
+double GrooveWidthPx(const GrooveOptions& g, const BallRegion& ball) {
+  return g.groove_width_px > 0 ? g.groove_width_px
+                               : g.groove_width_mm / g.ball_radius_mm * ball.radius_px;
+}
+
 // Something in front of the ball (a holder or gripper finger): it is not the ball's surface, so
 // its pixels are no groove, no ink and no panel and are taken out of the inspected disc, like the
 // pixels the after image does not cover. It is found where it crosses the ball's outline: there
@@ -368,10 +374,7 @@ DiscExposure DiscExposureOf(const Photo& photo, const BallRegion& ball, double c
 // image's size).
 absl::Status CheckJudgeable(const Photo& before, const Photo& after, const BallRegion& ball,
                             const BallRegion& after_ball, const InspectionOptions& o) {
-  const double groove_px =
-      o.groove.groove_width_px > 0
-          ? o.groove.groove_width_px
-          : o.groove.groove_width_mm / o.groove.ball_radius_mm * ball.radius_px;
+  const double groove_px = GrooveWidthPx(o.groove, ball);
   for (const auto& [name, b] :
        {std::pair<const char*, const BallRegion*>{"before", &ball}, {"after", &after_ball}}) {
     if (b->edge_sigma_px > kMaxBlurOfGroove * groove_px) {
@@ -490,11 +493,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     // Something in front of the ball (it is in both images and moves with the seat, so it does
     // not disturb the registration) is no part of the inspected disc.
     {
-      const double groove_px =
-          o.groove.groove_width_px > 0
-              ? o.groove.groove_width_px
-              : o.groove.groove_width_mm / o.groove.ball_radius_mm * r.ball.radius_px;
-      const Mask occluder = FindOccluder(before, r.ball, groove_px, OccluderOptions{});
+      const Mask occluder =
+          FindOccluder(before, r.ball, GrooveWidthPx(o.groove, r.ball), OccluderOptions{});
       const double roi_px = static_cast<double>(CountSet(r.ball.roi));
       double hidden = 0;
       for (std::size_t i = 0; i < occluder.data.size(); ++i) {

@@ -301,6 +301,22 @@ TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
     std::printf("another ball at %.2f of the image: %s\n", fraction, why.c_str());
     EXPECT_NE(why, "judged") << fraction;
   }
+  // A wide holder in front of the ball hides 73 % of the inspected disc: too little of
+  // the ball is left to judge.
+  {
+    render::PairOptions o = base;
+    o.look.background_rgb = Eigen::Vector3d(0.70, 0.70, 0.72);
+    o.look.holder = render::HolderInFront(render::MakeCamera(o.camera, ball.radius_mm),
+                                          ball.radius_mm, 0.0, -0.3, 0.45);
+    absl::StatusOr<render::RenderedPair> p = render::RenderPair(ball, path, o);
+    ASSERT_TRUE(p.ok());
+    absl::StatusOr<InspectionResult> r = Inspect(p->before, p->after, InspectionOptions{});
+    const double disc = std::numbers::pi * std::pow(0.92 * p->truth.radius_px, 2);
+    std::printf("a holder 0.9 ball radii wide (hides %.1f %% of the disc): %s\n",
+                100 * (1 - CountSet(p->roi) / disc),
+                r.ok() ? "judged" : std::string(r.status().message()).c_str());
+    EXPECT_EQ(refusal(p->before, p->after), "too_little_overlap");
+  }
   // The ball half out of the picture.
   {
     render::PairOptions o = base;
