@@ -30,12 +30,11 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 // it crosses the outline and left out of the inspected disc (it was judged groove and ink:
 // 86.6 % for 78.5 %). The classical path is known to be wrong on soft groove edges (their outer
 // part is judged panel) and on the held-out random looks (soft edges, a two-colour ball with
-// neutral panels: judged groove in the specular-free luma; random-0's and random-1's holders,
-// about the colour of the panels or the backdrop next to them, are not found and leave ≈ 5 %
-// of the disc to be judged); these pairs are not refused yet.
-// White and blue ink and JPEG + blur are within 1 pp: the white ink's pair is registered
-// without the neutral part of the images, the blue ink judged in the red channel and the JPEG
-// in the luma (ink_channel.h).
+// neutral panels: judged groove in the specular-free luma; random-0's and random-1's holders
+// are not (wholly) found: ≈ 5 % of their inspected disc is outside the truth's); these pairs are
+// not refused yet. White and blue ink and JPEG + blur are within 1 pp: the white ink's pair is
+// registered without the neutral part of the images, the blue ink judged in the red channel and the
+// JPEG in the luma (ink_channel.h).
 struct LookBound {
   const char* name;
   double coverage, overflow;
