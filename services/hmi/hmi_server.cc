@@ -80,7 +80,12 @@ json JobJson(const v1::Job& j) {
             {"cycle_time_s", m.cycle_time_s()},
             {"coverage", m.coverage()},
             {"overflow_of_ink", m.overflow_of_ink()},
-            {"plan_coverage", m.plan_coverage()}}}};
+            {"plan_coverage", m.plan_coverage()},
+            {"inking_s", m.inking_s()},
+            {"park_in_s", m.park_in_s()},
+            {"park_out_s", m.park_out_s()},
+            {"robot_time_s", m.robot_time_s()},
+            {"overhead_s", m.overhead_s()}}}};
 }
 
 int HttpStatusFor(grpc::StatusCode c) {

@@ -70,6 +70,7 @@ absl::string_view PageHtml() {
       <div class="row"><span class="label">Why</span><span id="detail-reason"></span></div>
       <div class="row"><span class="label">Coverage</span><span id="detail-coverage"></span>
         <span class="label">Overflow</span><span id="detail-overflow"></span></div>
+      <div class="row"><span class="label">At the robot</span><span id="detail-robot"></span></div>
       <div id="actions">
         <div id="cancel-action" hidden><button id="btn-cancel-job">Cancel this queued job…</button></div>
         <div id="resolve-action" hidden>
@@ -233,6 +234,10 @@ function renderDetail(d) {
   const inspected = j.metrics.coverage > 0 || j.state === 'PASSED' || j.state === 'REJECTED';
   $('detail-coverage').textContent = inspected ? limitText(j.metrics.coverage, d.recipe && d.recipe.min_coverage, true) : '–';
   $('detail-overflow').textContent = inspected ? limitText(j.metrics.overflow_of_ink, d.recipe && d.recipe.max_overflow, false) : '–';
+  const m = j.metrics;
+  $('detail-robot').textContent = m.robot_time_s > 0
+      ? `${m.robot_time_s.toFixed(1)} s: inking ${m.inking_s.toFixed(1)} s, overhead ${m.overhead_s.toFixed(1)} s (park moves ${(m.park_in_s + m.park_out_s).toFixed(1)} s)`
+      : '–';
   $('cancel-action').hidden = j.state !== 'REGISTERED';
   $('resolve-action').hidden = j.state !== 'IN_DOUBT';
   const ev = $('events').tBodies[0];

@@ -143,6 +143,9 @@ try {
         `the passed ball's states in order: ${states.join(' → ')}`);
   const coverage = await page.locator('#detail-coverage').textContent();
   check(/%.*recipe: at least/.test(coverage), `coverage against the recipe: ${coverage}`);
+  const robot = await page.locator('#detail-robot').textContent();
+  check(/^\d+\.\d s: inking \d+\.\d s, overhead \d+\.\d s \(park moves \d+\.\d s\)$/.test(robot),
+        `the robot's time split into inking and overhead: ${robot}`);
   await page.locator('#overlay img').waitFor({ state: 'visible' });
   const overlayOk = await page.locator('#overlay img').evaluate((img) => img.complete && img.naturalWidth > 0);
   check(overlayOk, 'the inspection overlay image is shown');
