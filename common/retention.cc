@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <mutex>
 #include <system_error>
 
 #include "absl/strings/ascii.h"
@@ -153,6 +154,15 @@ absl::Status RemoveArtifact(const ArtifactKind& kind, const OnDiskArtifact& f) {
   return absl::OkStatus();
 }
 
+// Held by a renewal (TouchArtifact) and by a janitor from its re-check of an artifact through
+// its removal. Without it a janitor could check an artifact, a store renew it and hand it on,
+// and the janitor remove it: a soak saw a scan removed 12 ms after it was handed to a ball. One
+// lock for every directory: a janitor removes for milliseconds every few seconds.
+std::mutex& RenewOrRemoveMutex() {
+  static std::mutex mu;
+  return mu;
+}
+
 // Whether the artifact was modified (or its lease renewed, TouchArtifact) after it was listed:
 // a reader that reused it between the listing and now must not lose it.
 bool RenewedSinceListed(const ArtifactKind& kind, const OnDiskArtifact& f) {
@@ -257,6 +267,7 @@ absl::Status ReleaseArtifact(const std::string& dir, const std::string& name) {
 absl::Status TouchArtifact(const std::string& dir, const std::string& name) {
   if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
   const std::string path = absl::StrCat(dir, "/", name);
+  std::lock_guard<std::mutex> lock(RenewOrRemoveMutex());
   if (::utimensat(AT_FDCWD, path.c_str(), nullptr, AT_SYMLINK_NOFOLLOW) != 0) {
     return ErrnoToStatus(errno, absl::StrCat("cannot renew the lease of ", path));
   }
@@ -299,12 +310,17 @@ JanitorReport Janitor::RunOnce(absl::Time now) const {
       } else if (why != nullptr && IsHeld(kind, f.name)) {
         ++kr.held_by_hold;
         why = nullptr;
-      } else if (why != nullptr && RenewedSinceListed(kind, f)) {
+      }
+      std::unique_lock<std::mutex> lock(RenewOrRemoveMutex(), std::defer_lock);
+      if (why != nullptr) lock.lock();  // from the re-check through the removal
+      if (why != nullptr && RenewedSinceListed(kind, f)) {
         ++kr.held_by_lease;  // reused since the listing: newest again, not ours to take
         why = nullptr;
       }
       if (why != nullptr) {
-        if (absl::Status s = RemoveArtifact(kind, f); !s.ok()) {
+        absl::Status removed = RemoveArtifact(kind, f);
+        lock.unlock();
+        if (absl::Status s = std::move(removed); !s.ok()) {
           report.errors.push_back(std::string(s.message()));
         } else {
           report.removed.push_back({kind.kind, f.name, f.bytes, why});

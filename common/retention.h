@@ -78,7 +78,10 @@ absl::Status ReleaseArtifact(const std::string& dir, const std::string& name);
 /// Renews the lease of DIR/NAME (its modification time = now), for a reader that uses it: a
 /// store that reuses a content-addressed artifact calls it first, so the artifact counts as the
 /// newest of its kind again (a janitor that listed it before checks again before removing).
-/// NOT_FOUND when there is no such artifact (then the store makes it anew).
+/// NOT_FOUND when there is no such artifact (then the store makes it anew). Renewals and a
+/// Janitor's re-check-and-remove exclude each other within the process (each retained directory
+/// is renewed and cleaned by the one daemon that owns it): an artifact renewed here is not
+/// removed by a janitor that listed it before, however the two interleave.
 absl::Status TouchArtifact(const std::string& dir, const std::string& name);
 
 struct KindReport {

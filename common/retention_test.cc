@@ -5,6 +5,7 @@
 #include <fcntl.h>
 #include <sys/stat.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <set>
@@ -160,6 +161,39 @@ TEST_F(RetentionTest, TheLoopRunsAtOnceAndOnDemandAndStopsPromptly) {
     EXPECT_TRUE(loop.last().removed.empty());
   }  // returns without waiting for the hour
   EXPECT_EQ(Names(dir_), (std::set<std::string>{"new"}));
+}
+
+// A store renews "x" and hands it on while a janitor keeps removing what is beyond its count:
+// once a renewal has returned OK, x must still be there (the janitor may have listed it as the
+// oldest just before, and its re-check and removal must not straddle the renewal).
+TEST_F(RetentionTest, ARenewedArtifactIsNeverRemovedAfterItsRenewalReturned) {
+  const Janitor janitor({{.kind = "scans", .dir = dir_}},
+                        *ParseRetention("scans:last=1,lease_hours=0"));
+  std::atomic<bool> stop{false};
+  std::thread cleaner([&] {
+    while (!stop.load()) {
+      // "y" newer than an unrenewed x: x is the one beyond the count.
+      if (!fs::exists(dir_ + "/y")) MakeDirArtifact(dir_, "y", 10, 0.5, absl::Now());
+      (void)janitor.RunOnce(absl::Now());
+    }
+  });
+  int renewed = 0, lost = 0;
+  const absl::Time until = absl::Now() + absl::Seconds(1.5);
+  while (absl::Now() < until) {
+    if (!fs::exists(dir_ + "/x")) MakeDirArtifact(dir_, "x", 10, 5, absl::Now());
+    if (TouchArtifact(dir_, "x").ok()) {
+      ++renewed;
+      if (!fs::exists(dir_ + "/x/data")) ++lost;
+      // Old again, for the next round.
+      const absl::Time old = absl::Now() - absl::Seconds(5);
+      const timespec t[2] = {absl::ToTimespec(old), absl::ToTimespec(old)};
+      (void)::utimensat(AT_FDCWD, (dir_ + "/x").c_str(), t, 0);
+    }
+  }
+  stop = true;
+  cleaner.join();
+  EXPECT_GT(renewed, 100);
+  EXPECT_EQ(lost, 0) << "of " << renewed << " renewals";
 }
 
 TEST(ParseRetentionTest, ParsesEveryKeyAndNamesWhatIsWrong) {
