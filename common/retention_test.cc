@@ -169,21 +169,31 @@ TEST_F(RetentionTest, TheLoopRunsAtOnceAndOnDemandAndStopsPromptly) {
 TEST_F(RetentionTest, ARenewedArtifactIsNeverRemovedAfterItsRenewalReturned) {
   const Janitor janitor({{.kind = "scans", .dir = dir_}},
                         *ParseRetention("scans:last=1,lease_hours=0"));
+  // Like MakeDirArtifact, but the janitor may take the artifact at any moment meanwhile.
+  auto make = [&](const std::string& name, double age_s) {
+    std::error_code ec;
+    fs::create_directories(dir_ + "/" + name, ec);
+    (void)WriteFileAtomic(dir_ + "/" + name + "/data", "d");
+    const timespec t[2] = {absl::ToTimespec(absl::Now() - absl::Seconds(age_s)),
+                           absl::ToTimespec(absl::Now() - absl::Seconds(age_s))};
+    (void)::utimensat(AT_FDCWD, (dir_ + "/" + name + "/data").c_str(), t, 0);
+    (void)::utimensat(AT_FDCWD, (dir_ + "/" + name).c_str(), t, 0);
+  };
   std::atomic<bool> stop{false};
   std::thread cleaner([&] {
     while (!stop.load()) {
       // "y" newer than an unrenewed x: x is the one beyond the count.
-      if (!fs::exists(dir_ + "/y")) MakeDirArtifact(dir_, "y", 10, 0.5, absl::Now());
+      if (!fs::exists(dir_ + "/y")) make("y", 0.5);
       (void)janitor.RunOnce(absl::Now());
     }
   });
   int renewed = 0, lost = 0;
   const absl::Time until = absl::Now() + absl::Seconds(1.5);
   while (absl::Now() < until) {
-    if (!fs::exists(dir_ + "/x")) MakeDirArtifact(dir_, "x", 10, 5, absl::Now());
+    if (!fs::exists(dir_ + "/x")) make("x", 5);
     if (TouchArtifact(dir_, "x").ok()) {
       ++renewed;
-      if (!fs::exists(dir_ + "/x/data")) ++lost;
+      if (!fs::exists(dir_ + "/x")) ++lost;
       // Old again, for the next round.
       const absl::Time old = absl::Now() - absl::Seconds(5);
       const timespec t[2] = {absl::ToTimespec(old), absl::ToTimespec(old)};
