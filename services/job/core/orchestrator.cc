@@ -156,20 +156,28 @@ absl::StatusOr<Job> Orchestrator::RunIdempotent(Job job, Stage stage, JobState t
     if (Stopping() && (Transient(last) || last.code() == absl::StatusCode::kCancelled)) {
       return job;
     }
-    if (!Transient(last)) break;
-    // A stage service that is restarting answers UNAVAILABLE: wait for it a bounded time.
-    const bool again = attempt < options_.max_attempts ||
-                       (last.code() == absl::StatusCode::kUnavailable &&
-                        absl::Now() + backoff - first <= options_.unavailable_wait);
-    if (!again) break;
+    if (!TryAgain(attempt, last, backoff, first)) break;
     if (!SleepUnlessStopped(backoff)) return job;
-    backoff = std::max(options_.first_backoff, std::min(backoff * 2, options_.max_backoff));
+    backoff = NextBackoff(backoff);
     // The job may have been cancelled while we waited.
     absl::StatusOr<Job> fresh = store_.GetJob(job.id);
     if (!fresh.ok()) return fresh.status();
     if (fresh->version != job.version) return *fresh;
   }
   return Move(job, JobState::kFailed, Describe(stage, last), nullptr);
+}
+
+bool Orchestrator::TryAgain(int attempt, const absl::Status& last, absl::Duration backoff,
+                            absl::Time first) const {
+  if (!Transient(last)) return false;
+  // A stage service that is restarting answers UNAVAILABLE: wait for it a bounded time.
+  return attempt < options_.max_attempts ||
+         (last.code() == absl::StatusCode::kUnavailable &&
+          absl::Now() + backoff - first <= options_.unavailable_wait);
+}
+
+absl::Duration Orchestrator::NextBackoff(absl::Duration backoff) const {
+  return std::max(options_.first_backoff, std::min(backoff * 2, options_.max_backoff));
 }
 
 absl::StatusOr<Job> Orchestrator::RunExecute(Job job) {
@@ -230,7 +238,8 @@ absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
   }
   absl::Duration backoff = options_.first_backoff;
   absl::Status last;
-  for (int attempt = 1; attempt <= options_.max_attempts; ++attempt) {
+  const absl::Time first = absl::Now();
+  for (int attempt = 1;; ++attempt) {
     if (Stopping()) return job;
     absl::StatusOr<StepResult> r =
         runner_.Run(Stage::kInspect, job, absl::StrCat(job.id, "/inspect/", attempt));
@@ -250,9 +259,10 @@ absl::StatusOr<Job> Orchestrator::RunInspect(Job job) {
     if (Stopping() && (Transient(last) || last.code() == absl::StatusCode::kCancelled)) {
       return job;
     }
-    if (!Transient(last) || attempt == options_.max_attempts) break;
+    // The same waiting as the other idempotent stages (a restarting inspection service).
+    if (!TryAgain(attempt, last, backoff, first)) break;
     if (!SleepUnlessStopped(backoff)) return job;
-    backoff *= 2;
+    backoff = NextBackoff(backoff);
   }
   return Move(job, JobState::kFailed, Describe(Stage::kInspect, last), nullptr);
 }

@@ -119,6 +119,12 @@ class Orchestrator {
   bool Stopping() const { return stop_ != nullptr && stop_->load(); }
   /// Sleeps `d` unless stop is set meanwhile; false when stopped.
   bool SleepUnlessStopped(absl::Duration d) const;
+  // Whether a stage call that failed with `last` on `attempt` (the first one at `first`) is made
+  // again after `backoff`: transient failures up to max_attempts, UNAVAILABLE up to
+  // unavailable_wait.
+  bool TryAgain(int attempt, const absl::Status& last, absl::Duration backoff,
+                absl::Time first) const;
+  absl::Duration NextBackoff(absl::Duration backoff) const;
   absl::StatusOr<Job> RunExecute(Job job);
   /// The execution itself; `robot_idle` < 0: unknown. `*called` (may be null) becomes true once
   /// the motion service is called.

@@ -184,6 +184,19 @@ TEST_F(OrchestratorTest, AStageThatIsRestartingIsWaitedForPastMaxAttempts) {
   EXPECT_EQ(runner_.calls[7].second, absl::StrCat(job_id_, "/plan/7"));
 }
 
+// The inspection stage waits like the others: a soak ball FAILED "inspect failed: UNAVAILABLE
+// ... Connection refused" 1.6 s after its execution, at a kill of the inspection service, when
+// inspection had max_attempts only.
+TEST_F(OrchestratorTest, AnInspectionServiceThatIsRestartingIsWaitedForPastMaxAttempts) {
+  for (int i = 0; i < 6; ++i) {
+    runner_.script[Stage::kInspect].push_back(absl::UnavailableError("connection refused"));
+  }
+  Job j = Advance();
+  EXPECT_EQ(j.state, JobState::kPassed) << j.reason;
+  EXPECT_EQ(runner_.Count(Stage::kInspect), 7);
+  EXPECT_EQ(runner_.Count(Stage::kExecute), 1);  // the ball is not inked again
+}
+
 TEST_F(OrchestratorTest, AStageThatStaysUnavailableFailsTheJobAfterTheWait) {
   for (int i = 0; i < 10000; ++i) {
     runner_.script[Stage::kInspect].push_back(absl::UnavailableError("inspection service down"));
