@@ -505,6 +505,25 @@ TEST_F(JobServiceTest, EveryStateChangingCallIsAuditedRefusalsAndReplaysToo) {
   EXPECT_NE(page.next_cursor(), 0);
   EXPECT_EQ(list("", false, 1001, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
   EXPECT_EQ(list("../x", false, 0, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  // A time window: [since, until) in Unix milliseconds, either side open at 0.
+  auto window = [&](std::int64_t since, std::int64_t until, v1::ListAuditResponse* out) {
+    grpc::ClientContext ctx;
+    v1::ListAuditRequest r;
+    r.set_since_unix_ms(since);
+    r.set_until_unix_ms(until);
+    return stub_->ListAudit(&ctx, r, out);
+  };
+  const std::int64_t oldest = all.records(0).at_unix_ms(), newest = all.records(5).at_unix_ms();
+  ASSERT_TRUE(window(oldest, newest + 1, &page).ok());
+  EXPECT_EQ(page.records_size(), 6);
+  ASSERT_TRUE(window(newest + 1, 0, &page).ok());
+  EXPECT_EQ(page.records_size(), 0);
+  ASSERT_TRUE(window(0, oldest, &page).ok());
+  EXPECT_EQ(page.records_size(), 0);
+  ASSERT_TRUE(window(0, newest + 1, &page).ok());
+  EXPECT_EQ(page.records_size(), 6);
+  EXPECT_EQ(window(oldest, oldest, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(window(-1, 0, &page).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
 }
 
 TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {

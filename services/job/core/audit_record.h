@@ -11,7 +11,7 @@
 //   a.method = "CancelJob";     a.message = "cancelled";
 //   TransitionRequest t = ...;  t.audit = a;        // target = the job id, code "OK"
 //   (*store)->Transition(t);
-//   AuditFilter f;  f.target = "J-00000000002a";
+//   AuditFilter f;  f.target = "J-00000000002a";  f.since_ms = now_ms - 3'600'000;  // last hour
 //   absl::StatusOr<AuditPage> page = (*store)->ListAudit(f);   // newest first
 #pragma once
 
@@ -47,6 +47,10 @@ struct AuditFilter {
   /// 0 = from the newest (oldest); else the records with seq below (above) it.
   std::int64_t cursor = 0;
   std::int64_t page_size = 100;  ///< 1–1000
+  /// A time window in Unix milliseconds: records at or after since_ms and before until_ms;
+  /// 0 leaves that side open. A window that is empty (until_ms <= since_ms) is refused.
+  std::int64_t since_ms = 0;
+  std::int64_t until_ms = 0;
 };
 
 struct AuditPage {

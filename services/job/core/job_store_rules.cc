@@ -203,6 +203,16 @@ absl::Status CheckAuditFilter(const AuditFilter& f) {
         absl::StrCat("page_size: ", f.page_size, " is outside 1–1000"));
   }
   if (f.cursor < 0) return absl::InvalidArgumentError(absl::StrCat("cursor: ", f.cursor, " < 0"));
+  if (f.since_ms < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("since_ms: ", f.since_ms, " < 0"));
+  }
+  if (f.until_ms < 0) {
+    return absl::InvalidArgumentError(absl::StrCat("until_ms: ", f.until_ms, " < 0"));
+  }
+  if (f.until_ms > 0 && f.until_ms <= f.since_ms) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("until_ms: ", f.until_ms, " is not after since_ms ", f.since_ms));
+  }
   return absl::OkStatus();
 }
 

@@ -368,6 +368,62 @@ TEST_P(JobStoreTest, AuditRowsAreWrittenWithTheirChangesAndReadBackExactly) {
   EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
 }
 
+// The trail read in a time window [since_ms, until_ms), alone or with a job and pages; an empty
+// or negative window is refused.
+TEST_P(JobStoreTest, AuditReadsATimeWindow) {
+  auto store = Open();
+  for (std::int64_t at : {1000, 2000, 3000, 4000, 5000}) {
+    AuditRecord a = Who("CancelJob", absl::StrCat("at ", at));
+    a.at_ms = at;
+    a.target = at % 2000 == 0 ? "J-even" : "J-odd";
+    ASSERT_TRUE(store->AppendAudit(a).ok());
+  }
+  auto messages = [&](const AuditFilter& f) {
+    std::vector<std::string> m;
+    auto page = store->ListAudit(f);
+    EXPECT_TRUE(page.ok()) << page.status();
+    if (page.ok()) {
+      for (const AuditRecord& a : page->records) m.push_back(a.message);
+    }
+    return m;
+  };
+  using V = std::vector<std::string>;
+  AuditFilter f;
+  f.since_ms = 2000;
+  f.until_ms = 4000;
+  EXPECT_EQ(messages(f), (V{"at 3000", "at 2000"}));
+  f.until_ms = 0;
+  EXPECT_EQ(messages(f), (V{"at 5000", "at 4000", "at 3000", "at 2000"}));
+  f.since_ms = 0;
+  f.until_ms = 3000;
+  EXPECT_EQ(messages(f), (V{"at 2000", "at 1000"}));
+  f.since_ms = 5001;
+  f.until_ms = 0;
+  EXPECT_EQ(messages(f), V{});
+  // With a job, oldest first, one per page.
+  AuditFilter g;
+  g.target = "J-odd";
+  g.since_ms = 2000;
+  g.newest_first = false;
+  g.page_size = 1;
+  auto first = store->ListAudit(g);
+  ASSERT_TRUE(first.ok()) << first.status();
+  ASSERT_EQ(first->records.size(), 1u);
+  EXPECT_EQ(first->records[0].message, "at 3000");
+  g.cursor = first->next_cursor;
+  EXPECT_EQ(messages(g), V{"at 5000"});
+  AuditFilter bad;
+  bad.since_ms = 3000;
+  bad.until_ms = 3000;
+  EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad.until_ms = 0;
+  bad.since_ms = -1;
+  EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
+  bad.since_ms = 0;
+  bad.until_ms = -5;
+  EXPECT_EQ(store->ListAudit(bad).status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 // A change whose audit row cannot be written is not made, and an audit row whose change cannot
 // be written is not kept: the two are one transaction.
 TEST_P(JobStoreTest, AFailedWriteLeavesNeitherTheChangeNorItsAuditRow) {

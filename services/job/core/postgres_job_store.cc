@@ -345,9 +345,11 @@ class PostgresJobStore final : public JobStore {
           absl::StrCat("SELECT seq, at_ms, identity, role, peer, method, target, code, message, "
                        "cell FROM audit WHERE cell = $1 AND ($2::bigint = 0 OR seq ",
                        f.newest_first ? "<" : ">",
-                       " $2) AND ($3::text IS NULL OR target = $3) ORDER BY seq ",
+                       " $2) AND ($3::text IS NULL OR target = $3) AND ($5::bigint = 0 OR "
+                       "at_ms >= $5) AND ($6::bigint = 0 OR at_ms < $6) ORDER BY seq ",
                        f.newest_first ? "DESC" : "ASC", " LIMIT $4"),
-          options_.cell, f.cursor, f.target.empty() ? nullptr : f.target.c_str(), f.page_size + 1);
+          options_.cell, f.cursor, f.target.empty() ? nullptr : f.target.c_str(), f.page_size + 1,
+          f.since_ms, f.until_ms);
       AuditPage page;
       for (const pqxx::row& r : rows) {
         if (static_cast<std::int64_t>(page.records.size()) == f.page_size) {

@@ -384,11 +384,15 @@ class SqliteJobStore final : public JobStore {
         "WHERE 1";
     if (f.cursor > 0) absl::StrAppend(&sql, f.newest_first ? " AND seq < ?1" : " AND seq > ?1");
     if (!f.target.empty()) absl::StrAppend(&sql, " AND target = ?2");
+    if (f.since_ms > 0) absl::StrAppend(&sql, " AND at_ms >= ?4");
+    if (f.until_ms > 0) absl::StrAppend(&sql, " AND at_ms < ?5");
     absl::StrAppend(&sql, " ORDER BY seq ", f.newest_first ? "DESC" : "ASC", " LIMIT ?3");
     Stmt q = Prepare(sql);
     if (f.cursor > 0) q.Bind(1, f.cursor);
     if (!f.target.empty()) q.Bind(2, f.target);
     q.Bind(3, f.page_size + 1);
+    if (f.since_ms > 0) q.Bind(4, f.since_ms);
+    if (f.until_ms > 0) q.Bind(5, f.until_ms);
     AuditPage page;
     int rc;
     while ((rc = q.Step()) == SQLITE_ROW) {

@@ -668,7 +668,9 @@ absl::StatusOr<v1::ListAuditResponse> JobServiceImpl::DoListAudit(const v1::List
   f.newest_first = !req.oldest_first();
   f.cursor = req.cursor();
   f.page_size = req.page_size() == 0 ? 100 : req.page_size();
-  absl::StatusOr<AuditPage> page = store_.ListAudit(f);
+  f.since_ms = req.since_unix_ms();
+  f.until_ms = req.until_unix_ms();
+  absl::StatusOr<AuditPage> page = store_.ListAudit(f);  // checks the window
   if (!page.ok()) return page.status();
   v1::ListAuditResponse resp;
   for (const AuditRecord& a : page->records) *resp.add_records() = ToProto(a);
