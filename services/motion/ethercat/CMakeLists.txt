@@ -28,7 +28,7 @@ endif()
 
 # The master: datagram exchange, SDO client, our EthercatBus implementation, the cell's bus
 # bring-up, CiA 402, the cyclic executor (executor.h, one concept per file: options, preflight,
-# turntable wrap, quintic move to start, bus config, the cyclic loop, stop texts, the result
+# turntable wrap, the jerk-limited move to the start, bus config, the cyclic loop, stop texts, the result
 # types, cycle timing) and the repeatability statistics. The feedback record's contract is the
 # execution layer's (services/motion/execution/feedback.h).
 add_library(inkcell_ethercat
@@ -45,7 +45,7 @@ add_library(inkcell_ethercat
   executor_options.cc
   held_bus.cc
   preflight.cc
-  quintic_move.cc
+  start_move.cc
   stop_text.cc
   turntable_wrap.cc
   repeatability.cc
@@ -65,9 +65,9 @@ if(TARGET ethercat_master_test)
 endif()
 
 # The executor's pieces without a bus (stop texts against a bus that only answers the diagnostic
-# reads): options, counts and bus config, preflight, turntable wrap, the quintic move, stop
+# reads): options, counts and bus config, preflight, turntable wrap, the move to the start, stop
 # texts, result names, cycle timing. Milliseconds.
 inkcell_test(NAME ethercat_executor_test
-  SOURCES executor_options_test.cc preflight_test.cc turntable_wrap_test.cc quintic_move_test.cc
+  SOURCES executor_options_test.cc preflight_test.cc turntable_wrap_test.cc start_move_test.cc
     stop_text_test.cc execution_result_test.cc cycle_timing_test.cc
   LIBS inkcell_ethercat GTest::gmock)

@@ -16,7 +16,7 @@
 //   // the record: motion_exec::WriteFeedbackCsv (services/motion/execution/feedback.h)
 //
 // The pieces, one concept each: executor_options.h (the options), preflight.h (trajectory, actual
-// positions and start checks), turntable_wrap.h, quintic_move.h (move to start),
+// positions and start checks), turntable_wrap.h, start_move.h (move to start),
 // executor_bus_config.h, cyclic_run.h (the loop), stop_text.h (the reason text),
 // execution_result.h and execution_control.h (what a run returns and shares), cycle_timing.h.
 #pragma once
@@ -31,7 +31,7 @@
 #include "services/motion/ethercat/executor_options.h"
 #include "services/motion/ethercat/held_bus.h"
 #include "services/motion/ethercat/preflight.h"
-#include "services/motion/ethercat/quintic_move.h"
+#include "services/motion/ethercat/start_move.h"
 
 namespace inkcell::ethercat {
 

@@ -1,10 +1,10 @@
-// The executor's move to the start pose (ExecutorOptions::move_to_start): motion::QuinticJointMove
-// (services/motion/core/joint_move.h), a joint-space quintic
-// h(u) = 10u³ − 15u⁴ + 6u⁵ from one pose to another, at rest at both ends (h' = h'' = 0 at
-// u = 0 and 1), its duration T the shortest that keeps every axis within a fraction f of its
-// limits: peak velocity 1.875·d/T ≤ f·vel, peak acceleration 5.7735·d/T² ≤ f·acc, peak jerk
-// 60·d/T³ ≤ f·jerk (d = |to − from| per axis), and at least 50 ms. Sampled at the bus cycle,
-// valve off. Units: rad, s.
+// The executor's move to the start pose (ExecutorOptions::move_to_start): motion::
+// JerkLimitedJointMove (services/motion/core/joint_move.h), the time-optimal rest-to-rest move
+// along the straight line in joint space from where the arm stands to the trajectory's first
+// sample, under options.move_limit_fraction of every axis's velocity, acceleration and jerk
+// limit (the "double S": jerk bounded, acceleration continuous, at rest at both ends) — the
+// same law as the planner's park moves, so no sample the drives get has unbounded jerk. Sampled
+// at the bus cycle, valve off. Units: rad, s.
 //
 //   motion::Trajectory m = MoveBetween(actual_rad, traj.samples.front().q, cell.limits, opt);
 //   motion::Trajectory run = PrependMove(m, traj, opt.cycle_s);   // m then traj, re-timed
@@ -18,9 +18,9 @@
 
 namespace inkcell::ethercat {
 
-/// A slow joint-space move (quintic, at rest at both ends) from `from` to `to` within
-/// options.move_limit_fraction of the velocity, acceleration and jerk limits, sampled at the cycle,
-/// valve off. At least 2 samples; the last equals `to`.
+/// The jerk-limited joint move from `from` to `to` within options.move_limit_fraction of the
+/// velocity, acceleration and jerk limits, sampled at options.cycle_s, valve off. At least 2
+/// samples; the first equals `from`, the last `to` (a move of no distance: `to` twice).
 motion::Trajectory MoveBetween(const std::array<double, kAxes>& from,
                                const std::array<double, kAxes>& to,
                                const motion::AxisLimits& limits, const ExecutorOptions& options);

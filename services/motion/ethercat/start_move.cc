@@ -1,4 +1,4 @@
-#include "services/motion/ethercat/quintic_move.h"
+#include "services/motion/ethercat/start_move.h"
 
 #include "services/motion/core/joint_move.h"
 
@@ -7,7 +7,8 @@ namespace inkcell::ethercat {
 motion::Trajectory MoveBetween(const std::array<double, kAxes>& from,
                                const std::array<double, kAxes>& to,
                                const motion::AxisLimits& limits, const ExecutorOptions& options) {
-  return motion::QuinticJointMove(from, to, limits, options.move_limit_fraction, options.cycle_s);
+  return motion::JerkLimitedJointMove(from, to, limits, options.move_limit_fraction,
+                                      options.cycle_s);
 }
 
 motion::Trajectory PrependMove(motion::Trajectory move, const motion::Trajectory& path,
