@@ -14,6 +14,7 @@
 #include "absl/strings/ascii.h"
 #include "absl/strings/escaping.h"
 #include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_split.h"
 #include "absl/strings/strip.h"
@@ -572,6 +573,18 @@ void HmiServer::Impl::Audit(const httplib::Request& req, httplib::Response& res)
   v1::ListAuditRequest ar;
   ar.set_target(req.get_param_value("job"));
   ar.set_page_size(50);
+  // The last N minutes by this server's clock (the panel's may be off): 1 minute to 30 days.
+  if (const std::string m = req.get_param_value("minutes"); !m.empty()) {
+    int minutes = 0;
+    if (!absl::SimpleAtoi(m, &minutes) || minutes < 1 || minutes > 43200) {
+      return SendJson(res, 400,
+                      {{"error", "minutes: a whole number 1–43200"}, {"code", "INVALID_ARGUMENT"}});
+    }
+    const std::int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
+    ar.set_since_unix_ms(now_ms - std::int64_t{minutes} * 60'000);
+  }
   v1::ListAuditResponse out;
   if (grpc::Status s = jobs->ListAudit(&ctx, ar, &out); !s.ok()) return SendError(res, s);
   json records = json::array();

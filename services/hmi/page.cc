@@ -44,6 +44,13 @@ absl::string_view PageHtml() {
     </section>
     <section id="audit-section">
       <h2>Audit trail <span class="hint">the newest 50 calls that change the cell, refused ones too</span></h2>
+      <div id="audit-filter">
+        <label>Job / recipe <input id="audit-target" size="20" maxlength="64" placeholder="all"></label>
+        <button id="btn-audit-selected">The selected job</button>
+        <label>When <select id="audit-window"><option value="">any time</option>
+          <option value="10">last 10 minutes</option><option value="60">last hour</option>
+          <option value="1440">last 24 hours</option></select></label>
+      </div>
       <div id="audit-error" role="alert"></div>
       <table id="audit"><thead><tr><th>Time</th><th>Who</th><th>From</th><th>Call</th>
         <th>Job / recipe</th><th>Result</th><th>Message</th></tr></thead><tbody></tbody></table>
@@ -123,7 +130,7 @@ button { font-size: 14px; padding: 3px 10px; }
 .hint { font-weight: normal; font-size: 12px; color: #5b6570; margin-left: .6em; }
 #audit-section { max-height: 200px; overflow: auto; }
 .code-OK { color: #11733a; } .code-refused { color: #b3261e; font-weight: 600; }
-#recipe-form label { margin-right: .6em; white-space: nowrap; } #recipe-form input[type=number] { width: 5.5em; }
+#audit-filter label, #recipe-form label { margin-right: .6em; white-space: nowrap; } #recipe-form input[type=number] { width: 5.5em; }
 #recipe-confirm { background: #fff6d6; border: 1px solid #e0c060; padding: 4px 8px; margin: 4px 0; }
 #audit-error, #recipe-error { color: #b3261e; } #recipe-message { color: #11733a; }
 )css";
@@ -179,6 +186,13 @@ async function login() {
 async function logout() {
   await api('/api/logout', {});
   csrf = ''; selected = ''; recipes = [];
+  // Nothing of this session stays for the next one to see or act on.
+  for (const t of ['jobs', 'queue', 'audit', 'recipes', 'events']) $(t).tBodies[0].replaceChildren();
+  $('recipe-base').replaceChildren();
+  for (const id of ['recipe-name', 'resolve-note', 'audit-target', 'audit-window']) $(id).value = '';
+  for (const id of ['message', 'error', 'recipe-message', 'recipe-error', 'audit-error']) $(id).textContent = '';
+  $('detail').hidden = true;
+  hideConfirm(); recipePending = null; $('recipe-confirm').hidden = true;
   $('who').textContent = '';
   showLogin();
 }
@@ -311,13 +325,17 @@ function renderAudit(d) {
 }
 
 async function refreshAudit() {
-  const r = await api('/api/audit');
+  const q = new URLSearchParams();
+  const target = $('audit-target').value.trim();
+  if (target) q.set('job', target);
+  if ($('audit-window').value) q.set('minutes', $('audit-window').value);
+  const r = await api('/api/audit' + (q.toString() ? '?' + q : ''));
   if (r.status === 200) { $('audit-error').textContent = ''; renderAudit(r.data); return; }
   $('audit').tBodies[0].replaceChildren();
   $('audit-error').textContent = 'Not shown (' + (r.data.code || r.status) + '): ' + (r.data.error || '');
 }
 
-const num = (v) => (v === undefined || v === null) ? '–' : String(v);
+const num = (v) => (v === undefined || v === null) ? '–' : String(Math.round(v * 1000) / 1000);
 
 function renderRecipes() {
   const t = $('recipes').tBodies[0];
@@ -342,17 +360,21 @@ function renderRecipes() {
   if (chosen) base.value = chosen;
 }
 
+// A stored recipe is edited under its own name (saved as its next version); a built-in one is
+// a starting point for a new name, since built-ins cannot be replaced.
 function fillRecipeForm() {
   const r = recipes.find((x) => x.name === $('recipe-base').value);
   if (!r) return;
   for (const f of RECIPE_FIELDS) $('recipe-' + f).value = r[f] === undefined ? '' : r[f];
+  $('recipe-name').value = r.version ? r.name : '';
 }
 
 async function refreshRecipes() {
   const r = await api('/api/recipes');
   if (r.status !== 200) return;
   const first = recipes.length === 0;
-  recipes = r.data.recipes;
+  // int64 fields come as strings in protobuf's JSON
+  recipes = r.data.recipes.map((x) => ({...x, version: Number(x.version)}));
   renderRecipes();
   if (first) fillRecipeForm();
 }
@@ -379,7 +401,10 @@ function askSaveRecipe() {
     await refreshRecipes();
     await refreshAudit();
   };
-  $('recipe-confirm-text').textContent = 'Save recipe ' + recipe.name + ' (new jobs naming it use these values)? ';
+  const old = recipes.find((x) => x.name === recipe.name);
+  $('recipe-confirm-text').textContent = (old && old.version
+      ? 'Replace recipe ' + recipe.name + ' version ' + old.version + ' with version ' + (old.version + 1)
+      : 'Create recipe ' + recipe.name) + ' (new jobs naming it use these values)? ';
   $('recipe-confirm').hidden = false;
 }
 
@@ -410,6 +435,9 @@ async function start() {
     $('recipe-fields').appendChild(l);
   }
   $('recipe-base').addEventListener('change', fillRecipeForm);
+  $('audit-target').addEventListener('change', refreshAudit);
+  $('audit-window').addEventListener('change', refreshAudit);
+  $('btn-audit-selected').addEventListener('click', () => { $('audit-target').value = selected; refreshAudit(); });
   $('btn-save-recipe').addEventListener('click', askSaveRecipe);
   $('btn-recipe-confirm').addEventListener('click', () => { if (recipePending) recipePending(); });
   $('btn-recipe-back').addEventListener('click', () => { recipePending = null; $('recipe-confirm').hidden = true; });

@@ -3,9 +3,10 @@
 // trajectory plot, from the motion service, among them); an IN_DOUBT job is shown, the resolve
 // action is refused for a token without the operator role (the job service's PERMISSION_DENIED,
 // shown in words) and accepted for the operator, whose name then stands in the job's events and
-// in the audit view (with the MES's refused try); a POST without the CSRF token is refused;
-// saving a recipe without the admin role is refused, shown and audited; MES may not see the
-// audit trail. Screenshots (1280 × 800) go to OUT_DIR.
+// in the audit view (with the MES's refused try), which filters by job and time; a POST without
+// the CSRF token is refused; saving a recipe without the admin role is refused, shown and
+// audited; the admin creates a recipe and edits it, both audited with their values; MES may not
+// see the audit trail. Screenshots (1280 × 800) go to OUT_DIR.
 //
 //   node hmi_browser_test.mjs FIXTURE WORKDIR CA SERVER.pem SERVER.key INKCELL-HMI OUT_DIR
 import { spawn } from 'node:child_process';
@@ -127,7 +128,55 @@ try {
   check(true, 'the refused recipe change is in the audit view');
   await shot('06-audit-and-recipe-refused');
 
-  // Meanwhile the ball went through the cell (seen with the operator's session).
+  // The audit view of the selected (resolved) job alone, then of the last 10 minutes.
+  const doubtId = await page.locator('#detail-id').textContent();
+  const auditTargets = () => page.locator('#audit tbody tr td:nth-child(5)').allTextContents();
+  await page.locator('#btn-audit-selected').click();
+  await page.waitForFunction((id) => {
+    const cells = [...document.querySelectorAll('#audit tbody tr td:nth-child(5)')];
+    return cells.length > 0 && cells.every((c) => c.textContent === id);
+  }, doubtId);
+  const ofJob = await page.locator('#audit tbody tr td:nth-child(4)').allTextContents();
+  check(ofJob.includes('ResolveInDoubt') && !ofJob.includes('CreateRecipe'),
+        `the audit view of job ${doubtId} alone: ${ofJob.join(', ')}`);
+  await page.locator('#audit-target').fill('');
+  await page.locator('#audit-window').selectOption('10');
+  await page.waitForFunction(() =>
+    [...document.querySelectorAll('#audit tbody tr td:nth-child(4)')].some((c) => c.textContent === 'CreateRecipe'));
+  check(new Set(await auditTargets()).size > 1, 'the last 10 minutes: every job and recipe again');
+
+  // The admin creates a recipe from a built-in one, then edits it (its next version); both are
+  // confirmed first and stand in the audit trail with their values.
+  await page.locator('#logout-button').click();
+  await login(cell.admin_token);
+  await page.locator('#recipes tbody tr[data-recipe="size5"]').waitFor();
+  await page.locator('#recipe-base').selectOption('size5');
+  check(await page.locator('#recipe-name').inputValue() === '', 'a built-in recipe is a start for a new name');
+  await page.locator('#recipe-name').fill('size5-slow');
+  await page.locator('#recipe-ink_speed_mm_s').fill('60');
+  await page.locator('#btn-save-recipe').click();
+  await page.locator('#recipe-confirm-text').filter({ hasText: 'Create recipe size5-slow' }).waitFor();
+  await page.locator('#btn-recipe-confirm').click();
+  await page.locator('#recipe-message').filter({ hasText: 'Saved: size5-slow version 1' }).waitFor();
+  await page.locator('#recipes tbody tr[data-recipe="size5-slow"]').waitFor();
+  await page.locator('#recipe-base').selectOption('size5-slow');
+  const editing = [await page.locator('#recipe-name').inputValue(), await page.locator('#recipe-ink_speed_mm_s').inputValue()];
+  check(editing[0] === 'size5-slow' && editing[1] === '60', `the stored recipe in the form to edit: ${editing.join(', ')} mm/s`);
+  await page.locator('#recipe-ink_speed_mm_s').fill('80');
+  await page.locator('#btn-save-recipe').click();
+  await page.locator('#recipe-confirm-text').filter({ hasText: 'Replace recipe size5-slow version 1 with version 2' }).waitFor();
+  await page.locator('#btn-recipe-confirm').click();
+  await page.locator('#recipe-message').filter({ hasText: 'Saved: size5-slow version 2' }).waitFor();
+  const slow = await page.locator('#recipes tbody tr[data-recipe="size5-slow"] td').allTextContents();
+  check(slow[1] === '2' && slow[5] === '80', `the edited recipe's row: ${slow.join(' | ')}`);
+  await auditRow('CreateRecipe', 'OK').nth(1).waitFor();
+  const saves = await auditRow('CreateRecipe', 'OK').evaluateAll((rows) => rows.map((r) => r.cells[6].textContent));
+  const admin = await auditRow('CreateRecipe', 'OK').first().locator('td').nth(1).textContent();
+  check(admin === 'recipe-admin (admin)' && /ink speed 80 mm\/s/.test(saves[0]) && /ink speed 60 mm\/s/.test(saves[1]),
+        `the admin's two saves in the audit view: ${saves.join(' / ')}`);
+  await shot('08-recipe-edited-by-admin');
+
+  // Meanwhile the ball went through the cell (seen with the admin's session).
   // Until the ball rests; anything but PASSED fails the test with the job's reason.
   await row(cell.ball).locator('td.state-PASSED, td.state-FAILED, td.state-REJECTED').waitFor({ timeout: 90_000 });
   const rested = await row(cell.ball).locator('td').nth(1).textContent();

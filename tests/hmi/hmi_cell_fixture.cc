@@ -74,10 +74,11 @@ int main(int argc, char** argv) {
   fs::create_directories(work / "balls");
   const std::string mes_token = "mes-token-" + std::string(40, 'm');
   const std::string operator_token = "operator-token-" + std::string(40, 'o');
+  const std::string admin_token = "admin-token-" + std::string(40, 'a');
   const std::string tokens = (work / "tokens").string();
-  if (absl::Status s =
-          WriteFileAtomic(tokens, absl::StrCat("mes ", mes_token, " mes-line-1\n", "operator ",
-                                               operator_token, " shift-lead\n"));
+  if (absl::Status s = WriteFileAtomic(
+          tokens, absl::StrCat("mes ", mes_token, " mes-line-1\n", "operator ", operator_token,
+                               " shift-lead\n", "admin ", admin_token, " recipe-admin\n"));
       !s.ok()) {
     return Die("tokens", s);
   }
@@ -152,6 +153,7 @@ int main(int argc, char** argv) {
   std::printf("%s\n", nlohmann::json{{"url", "https://" + hmi_address},
                                      {"mes_token", mes_token},
                                      {"operator_token", operator_token},
+                                     {"admin_token", admin_token},
                                      {"ball", ball},
                                      {"doubt_ball", doubt},
                                      {"logs", (work / "logs").string()}}

@@ -349,7 +349,12 @@ absl::StatusOr<v1::Recipe> JobServiceImpl::DoCreateRecipe(const v1::CreateRecipe
   if (!valid.ok()) return valid;  // INVALID_ARGUMENT "recipe field '<field>' must be ..."
   AuditRecord audit = call.record;
   audit.target = r.name;
-  audit.message = absl::StrCat("recipe ", r.name, " stored (request ", req.request_id(), ")");
+  // The values themselves: what a job naming the recipe from now on is made with.
+  audit.message = absl::StrCat(
+      "recipe ", r.name, " stored (request ", req.request_id(), "): radius ", r.radius_min_mm, "–",
+      r.radius_max_mm, " mm, groove ", r.groove_width_mm, " × ", r.groove_depth_mm, " mm, pen ",
+      r.pen_diameter_mm, " mm, ink speed ", r.ink_speed_mm_s, " mm/s, coverage ≥ ", r.min_coverage,
+      ", overflow ≤ ", r.max_overflow, ", plan coverage ≥ ", r.min_plan_coverage);
   absl::StatusOr<Recipe> stored = store_.PutRecipe(r.name, RecipeToJson(r), &audit);
   if (!stored.ok()) return stored.status();
   call.written = true;
