@@ -23,6 +23,7 @@
 #include "common/ids.h"
 #include "common/rpc/call_metadata.h"
 #include "common/rpc/client.h"
+#include "common/rpc/log.h"
 #include "common/rpc/server_options.h"
 #include "google/protobuf/util/json_util.h"
 #include "grpcpp/grpcpp.h"
@@ -117,6 +118,24 @@ void SendError(httplib::Response& res, const grpc::Status& s) {
   SendJson(res, HttpStatusFor(s.error_code()),
            {{"error", ClientText(s.error_message())},
             {"code", absl::StatusCodeToString(static_cast<absl::StatusCode>(s.error_code()))}});
+}
+
+// One log line in words for a request that acts (log.h: the ball first when known): what it did
+// or why it was refused, and from which browser. The token is never logged.
+void LogRequest(const char* method, const grpc::Status& s, absl::string_view done,
+                absl::string_view refused, const httplib::Request& req,
+                absl::string_view job_id = "", absl::string_view ball_id = "") {
+  const std::string code = absl::StatusCodeToString(static_cast<absl::StatusCode>(s.error_code()));
+  const std::string detail =
+      s.ok() ? absl::StrCat("from ", req.remote_addr)
+             : absl::StrCat("from ", req.remote_addr, ": ", ClientText(s.error_message()));
+  rpc::LogFields f;
+  f.method = method;
+  f.job_id = job_id;
+  f.ball_id = ball_id;
+  f.code = code;
+  f.detail = detail;
+  rpc::Log(s.ok() ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning, s.ok() ? done : refused, f);
 }
 
 }  // namespace
@@ -227,10 +246,15 @@ struct HmiServer::Impl {
     const std::string origin = req.get_header_value("Origin");
     const std::string host = req.get_header_value("Host");
     if (!origin.empty() && origin != absl::StrCat(tls ? "https://" : "http://", host)) {
+      LogRequest(req.path.c_str(), grpc::Status(grpc::PERMISSION_DENIED, "cross-origin request"),
+                 "", "request refused", req);
       SendJson(res, 403, {{"error", "cross-origin request refused"}, {"code", "CSRF"}});
       return std::nullopt;
     }
     if (req.get_header_value("X-CSRF-Token") != s->csrf) {
+      LogRequest(req.path.c_str(),
+                 grpc::Status(grpc::PERMISSION_DENIED, "missing or wrong CSRF token"), "",
+                 "request refused", req);
       SendJson(res, 403, {{"error", "missing or wrong CSRF token"}, {"code", "CSRF"}});
       return std::nullopt;
     }
@@ -283,6 +307,7 @@ void HmiServer::Impl::Login(const httplib::Request& req, httplib::Response& res)
   probe.set_page_size(1);
   v1::ListJobsResponse out;
   const grpc::Status s = jobs->ListJobs(&ctx, probe, &out);
+  LogRequest("login", s, "logged in", "login refused", req);
   if (!s.ok()) return SendError(res, s);
   HmiSession session{token, RandomHex(16),
                      Clock::now() + std::chrono::duration_cast<Clock::duration>(
@@ -538,7 +563,10 @@ void HmiServer::Impl::Cancel(const httplib::Request& req, httplib::Response& res
   // The job, for the audit record of a refusal by the token check (which sees no request).
   if (ValidateId("job_id", cr.job_id()).ok()) ctx.AddMetadata(rpc::kJobIdMetadata, cr.job_id());
   v1::Job job;
-  if (grpc::Status s = jobs->CancelJob(&ctx, cr, &job); !s.ok()) return SendError(res, s);
+  const grpc::Status s = jobs->CancelJob(&ctx, cr, &job);
+  LogRequest("CancelJob", s, "cancelled on the page", "cancel refused", req,
+             ClientText(cr.job_id()), job.ball_id());
+  if (!s.ok()) return SendError(res, s);
   SendJson(res, 200, {{"job", JobJson(job)}});
 }
 
@@ -561,7 +589,12 @@ void HmiServer::Impl::Resolve(const httplib::Request& req, httplib::Response& re
   // The job, for the audit record of a refusal by the token check (which sees no request).
   if (ValidateId("job_id", rr.job_id()).ok()) ctx.AddMetadata(rpc::kJobIdMetadata, rr.job_id());
   v1::Job job;
-  if (grpc::Status s = jobs->ResolveInDoubt(&ctx, rr, &job); !s.ok()) return SendError(res, s);
+  const grpc::Status s = jobs->ResolveInDoubt(&ctx, rr, &job);
+  LogRequest("ResolveInDoubt", s,
+             absl::StrCat("resolved on the page as ", rr.inked() ? "inked" : "not inked", ", now ",
+                          StateName(job.state())),
+             "resolve refused", req, ClientText(rr.job_id()), job.ball_id());
+  if (!s.ok()) return SendError(res, s);
   SendJson(res, 200, {{"job", JobJson(job)}});
 }
 
@@ -648,7 +681,11 @@ void HmiServer::Impl::SaveRecipe(const httplib::Request& req, httplib::Response&
   grpc::ClientContext ctx;
   ForJobs(ctx, session->token);
   v1::Recipe out;
-  if (grpc::Status s = jobs->CreateRecipe(&ctx, cr, &out); !s.ok()) return SendError(res, s);
+  const grpc::Status s = jobs->CreateRecipe(&ctx, cr, &out);
+  LogRequest("CreateRecipe", s,
+             absl::StrCat("recipe ", out.name(), " saved as version ", out.version()),
+             absl::StrCat("saving recipe ", ClientText(cr.recipe().name(), 64), " refused"), req);
+  if (!s.ok()) return SendError(res, s);
   SendJson(res, 200, {{"recipe", {{"name", out.name()}, {"version", out.version()}}}});
 }
 
@@ -673,6 +710,7 @@ void HmiServer::Impl::Routes() {
   srv.Post("/api/login", [this](const httplib::Request& q, httplib::Response& r) { Login(q, r); });
   srv.Post("/api/logout", [this](const httplib::Request& q, httplib::Response& r) {
     if (!Writer(q, r)) return;
+    LogRequest("logout", grpc::Status::OK, "logged out", "", q);
     std::lock_guard<std::mutex> lock(mu);
     sessions.erase(SessionIdOf(q));
     views.erase(SessionIdOf(q));

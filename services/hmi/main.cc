@@ -11,6 +11,7 @@
 //       ca.pem
 //       --image-root /data
 //
+// Logs one line per login, logout and action on stderr (--log-format text or json, log.h).
 // Prints "listening on HOST:PORT" once serving; SIGTERM/SIGINT stop it (exit 0). Exit 2 for a
 // bad command line, 1 when it cannot start.
 #include <signal.h>
@@ -20,6 +21,7 @@
 
 #include "absl/flags/flag.h"
 #include "common/command_line.h"
+#include "common/rpc/log.h"
 #include "services/hmi/hmi_server.h"
 
 ABSL_FLAG(std::string, listen, inkcell::hmi::HmiOptions{}.listen,
@@ -37,6 +39,9 @@ ABSL_FLAG(std::string, peer_server_name, "", "the services' certificate name whe
 ABSL_FLAG(std::string, image_root, "",
           "absolute directory beneath which the preview and overlay images a job names are "
           "served (empty: no images)");
+ABSL_FLAG(std::string, log_format, "text",
+          "stderr log lines: 'text' (one line of words per event, the ball first) or 'json' "
+          "(one JSON object per line, for a log collector)");
 ABSL_FLAG(double, session_ttl_s, inkcell::hmi::HmiOptions{}.session_ttl_s,
           "a login lasts this long, s (60..604800)");
 
@@ -59,6 +64,14 @@ int main(int argc, char** argv) {
     std::cout << cl.Help();
     return 0;
   }
+  absl::StatusOr<inkcell::rpc::LogFormat> format =
+      inkcell::rpc::ParseLogFormat(absl::GetFlag(FLAGS_log_format));
+  if (!format.ok()) {
+    std::cerr << "inkcell-hmi: " << format.status().message() << "\n(see --help)\n";
+    return 2;
+  }
+  inkcell::rpc::SetLogFormat(*format);
+  inkcell::rpc::SetLogService("inkcell-hmi");
   inkcell::hmi::HmiOptions o;
   o.listen = absl::GetFlag(FLAGS_listen);
   o.tls_cert = absl::GetFlag(FLAGS_tls_cert);

@@ -11,7 +11,7 @@
 //   node hmi_browser_test.mjs FIXTURE WORKDIR CA SERVER.pem SERVER.key INKCELL-HMI OUT_DIR
 import { spawn } from 'node:child_process';
 import { createInterface } from 'node:readline';
-import { mkdirSync } from 'node:fs';
+import { mkdirSync, readFileSync } from 'node:fs';
 import { chromium } from 'playwright-core';
 
 const [fixture, workdir, ca, cert, key, hmi, outDir] = process.argv.slice(2);
@@ -212,6 +212,16 @@ try {
   await page.locator('#trajectory').scrollIntoViewIfNeeded();
   await shot('07-ball-passed-images');
 
+  // inkcell-hmi's log: one line in words per action, the ball first, refusals too.
+  const hmiLog = readFileSync(`${cell.logs}/inkcell-hmi.log`, 'utf8').split('\n');
+  const resolvedLine = hmiLog.find((l) => / info  ball doubt-ball-1, job J-[0-9a-f]+: resolved on the page as not inked, now FAILED: from 127\.0\.0\.1 \[inkcell-hmi ResolveInDoubt OK\]$/.test(l));
+  check(resolvedLine !== undefined, `inkcell-hmi logs the resolve in words: ${resolvedLine}`);
+  const refusedLine = hmiLog.find((l) => / warning job J-[0-9a-f]+: resolve refused: from 127\.0\.0\.1: role 'mes' .*\[inkcell-hmi ResolveInDoubt PERMISSION_DENIED\]$/.test(l));
+  check(refusedLine !== undefined, `... and the MES's refused one: ${refusedLine}`);
+  check(hmiLog.some((l) => /recipe size5-slow saved as version 2/.test(l)) &&
+        hmiLog.some((l) => /request refused: from 127\.0\.0\.1: missing or wrong CSRF token \[inkcell-hmi \/api\/resolve PERMISSION_DENIED\]$/.test(l)),
+        'the recipe saves and the CSRF refusal are logged');
+  check(!hmiLog.some((l) => l.includes(cell.operator_token) || l.includes(cell.admin_token)), 'no token in the log');
 } finally {
   await browser.close();
   child.stdin.end();
