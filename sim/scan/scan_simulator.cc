@@ -423,10 +423,11 @@ absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name) {
   if (name == "12curved") return GroovePattern::kTwelveCurved;
   if (name == "shallow") return GroovePattern::kShallowCrossing;
   if (name == "side-by-side") return GroovePattern::kSideBySide;
+  if (name == "curved-shallow") return GroovePattern::kCurvedShallowCrossing;
   return absl::InvalidArgumentError(
       absl::StrCat("pattern = '", name,
                    "' is unknown: use paper, 8panel, 12panel, classic8, classic8-gap, 12curved, "
-                   "shallow or side-by-side"));
+                   "shallow, side-by-side or curved-shallow"));
 }
 
 std::string GroovePatternTestName(GroovePattern pattern) {
@@ -447,6 +448,8 @@ std::string GroovePatternTestName(GroovePattern pattern) {
       return "shallow_crossing";
     case GroovePattern::kSideBySide:
       return "side_by_side";
+    case GroovePattern::kCurvedShallowCrossing:
+      return "curved_shallow_crossing";
   }
   return "unknown";
 }
@@ -469,6 +472,8 @@ absl::string_view GroovePatternName(GroovePattern pattern) {
       return "shallow";
     case GroovePattern::kSideBySide:
       return "side-by-side";
+    case GroovePattern::kCurvedShallowCrossing:
+      return "curved-shallow";
   }
   return "unknown";
 }
@@ -549,6 +554,23 @@ std::vector<Seam> PatternSeams(GroovePattern pattern, double crossing_deg, doubl
           spacing_rad));
       break;
     }
+    case GroovePattern::kCurvedShallowCrossing: {
+      // Latitude above ring-1 against the longitude ψ from +Y: zero at ψ = 0 and π only (the
+      // sin 3ψ term never cancels the larger sin ψ one elsewhere), slope a − 0.18 = tan(crossing)
+      // there, so it crosses ring-1 at exactly crossing_deg; the sin 3ψ term curves it.
+      const double b = -0.06, a = std::tan(crossing_deg * kDegToRad) - 3.0 * b;
+      Seam s = ClosedSeam(
+          "ring-3",
+          [&](double t) {
+            const double psi = 2.0 * kPi * t;
+            const double th = a * std::sin(psi) + b * std::sin(3.0 * psi);
+            return Eigen::Vector3d(-std::cos(th) * std::sin(psi), std::cos(th) * std::cos(psi),
+                                   std::sin(th));
+          },
+          spacing_rad);
+      seams.push_back(std::move(s));
+      break;
+    }
     default:
       break;
   }
@@ -597,6 +619,9 @@ absl::Status ScanSimOptions::Validate() const {
   }
   if (!InClosed(crossing_deg, 1.0, 60.0)) {
     return OutOfRange("crossing_deg", crossing_deg, "[1, 60]");
+  }
+  if (pattern == GroovePattern::kCurvedShallowCrossing && crossing_deg > 30.0) {
+    return OutOfRange("crossing_deg", crossing_deg, "[1, 30] for the curved-shallow pattern");
   }
   if (!InClosed(pillow_mm, 0.0, 5.0)) return OutOfRange("pillow_mm", pillow_mm, "[0, 5]");
   if (!InClosed(pillow_round_mm, 1.0, 50.0)) {

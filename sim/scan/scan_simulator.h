@@ -63,10 +63,16 @@ enum class GroovePattern {
   /// ring-1, ring-2 and a loop that runs beside ring-1, 9 mm centre to centre at its closest
   /// (less than two groove widths) and within 12 mm of it for about 100 mm.
   kSideBySide,
+  /// ring-1, ring-2 and a curved, non-planar seam (ring-3) crossing ring-1 at ±Y at a shallow
+  /// angle (ScanSimOptions::crossing_deg, 1–30°): latitude a·sin ψ − 0.06·sin 3ψ above ring-1
+  /// (ψ: longitude from +Y, a = tan(crossing) + 0.18), so it bends away from ring-1 on both sides
+  /// of each crossing (geodesic radius of curvature ≈ 300 mm 30-70 mm out) and crosses ring-2 at
+  /// ±X at latitude ±(a + 0.06).
+  kCurvedShallowCrossing,
 };
 
-/// "paper", "8panel", "12panel", "classic8", "classic8-gap", "12curved", "shallow" or
-/// "side-by-side"; INVALID_ARGUMENT otherwise.
+/// "paper", "8panel", "12panel", "classic8", "classic8-gap", "12curved", "shallow",
+/// "side-by-side" or "curved-shallow"; INVALID_ARGUMENT otherwise.
 absl::StatusOr<GroovePattern> ParseGroovePattern(absl::string_view name);
 absl::string_view GroovePatternName(GroovePattern pattern);
 /// "paper", "eight_panel", "twelve_panel": names usable as GoogleTest parameter names.
@@ -83,7 +89,8 @@ struct GrooveCircle {
 /// whose seams are not circles (use PatternSeams).
 std::vector<GrooveCircle> PatternCircles(GroovePattern pattern);
 
-/// The centrelines of a pattern (`crossing_deg` for kShallowCrossing), frame B,
+/// The centrelines of a pattern (`crossing_deg` for kShallowCrossing and
+/// kCurvedShallowCrossing), frame B,
 /// unit vectors ≤ `spacing_rad` apart, rings first.
 std::vector<Seam> PatternSeams(GroovePattern pattern, double crossing_deg, double spacing_rad);
 
@@ -118,7 +125,7 @@ struct ScanSimOptions {
   /// With random_pose false: random rotation at the fixed position (145.15, −11.8859,
   /// −326.682) mm in S (where the default cell's scanner sees the ball holder).
   bool random_rotation = false;
-  double crossing_deg = 12.0;  ///< kShallowCrossing: angle between ring-3 and ring-1, degrees
+  double crossing_deg = 12.0;  ///< k(Curved)ShallowCrossing: ring-3's angle to ring-1, degrees
   /// Pillowed panels: each panel's surface is raised or lowered by a smooth random field of up
   /// to ±pillow_mm, rounding into the grooves over `pillow_round_mm` from the groove edge.
   double pillow_mm = 0.0;

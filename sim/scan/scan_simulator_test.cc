@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "Eigen/Eigenvalues"
 #include "absl/status/status.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -141,6 +142,40 @@ TEST(PatternTest, NamesRoundTrip) {
   EXPECT_EQ(*ParseGrooveProfile("v"), GrooveProfile::kV);
   EXPECT_EQ(*ParseGrooveProfile("flat"), GrooveProfile::kFlat);
   EXPECT_EQ(ParseGrooveProfile("w").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+// The curved seam of kCurvedShallowCrossing crosses ring-1 (z = 0) only at ±Y, at the angle
+// asked for (measured from the samples), and is no circle: its points fit no plane.
+TEST(PatternTest, CurvedShallowCrossingCrossesRingOneAtTheAngle) {
+  EXPECT_EQ(*ParseGroovePattern("curved-shallow"), GroovePattern::kCurvedShallowCrossing);
+  const std::vector<Seam> seams =
+      PatternSeams(GroovePattern::kCurvedShallowCrossing, 5.0, 0.5 / 110.25);
+  ASSERT_EQ(seams.size(), 3u);
+  const std::vector<Eigen::Vector3d>& d = seams[2].dirs;
+  int crossings = 0;
+  for (std::size_t i = 0; i < d.size(); ++i) {
+    const Eigen::Vector3d& a = d[i];
+    const Eigen::Vector3d& b = d[(i + 1) % d.size()];
+    if ((a.z() < 0) == (b.z() < 0)) continue;
+    ++crossings;
+    EXPECT_GT(std::abs(a.y()), 0.999) << a.transpose();
+    // Angle between the chord and ring-1's direction (±X at ±Y) in the tangent plane.
+    const Eigen::Vector3d t = (b - a).normalized();
+    EXPECT_NEAR(std::atan2(std::abs(t.z()), std::abs(t.x())) / kDeg, 5.0, 0.05);
+  }
+  EXPECT_EQ(crossings, 2);
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& u : d) mean += u;
+  mean /= static_cast<double>(d.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& u : d) cov += (u - mean) * (u - mean).transpose();
+  const double smallest =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(cov / d.size()).eigenvalues().minCoeff();
+  EXPECT_GT(std::sqrt(smallest) * 110.25, 3.0);  // mm out of its best plane, RMS
+  ScanSimOptions o;
+  o.pattern = GroovePattern::kCurvedShallowCrossing;
+  o.crossing_deg = 31;
+  EXPECT_THAT(o.Validate().message(), HasSubstr("crossing_deg"));
 }
 
 TEST(PatternTest, Circles) {

@@ -11,7 +11,8 @@ ABSL_FLAG(std::string, pattern, "paper",
           "where the meridian crosses it), classic8-gap (the same, curved seams 2.5 deg off the "
           "equator), 12curved (12 panels, wavy non-planar loops), shallow (a third great circle "
           "crossing ring-1 at --crossing degrees), side-by-side (a loop 9 mm beside ring-1 for "
-          "~100 mm)");
+          "~100 mm), curved-shallow (a curved non-planar seam crossing ring-1 at --crossing "
+          "degrees, at most 30)");
 ABSL_FLAG(std::string, units, "auto",
           "input units: auto (decided from the fitted radius), mm or m");
 ABSL_FLAG(std::string, recipe, "size5", "size5, size6, size7 or a recipe JSON file");

@@ -21,7 +21,8 @@ using Defaults = inkcell::sim::ScanSimOptions;
 }  // namespace
 
 ABSL_FLAG(double, crossing, Defaults{}.crossing_deg,
-          "shallow: crossing angle of ring-3 with ring-1, degrees (1..60)");
+          "shallow, curved-shallow: crossing angle of ring-3 with ring-1, degrees (1..60; "
+          "curved-shallow 1..30)");
 ABSL_FLAG(double, pillow, Defaults{}.pillow_mm,
           "pillowed panels: smooth random bulge of up to +-this, mm, rounding into the grooves "
           "(0..5; 0 = none)");

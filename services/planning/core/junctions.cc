@@ -93,24 +93,33 @@ std::optional<Eigen::Vector3d> PredictStep(const std::vector<Eigen::Vector3d>& h
   return ch.Direction({x, c[0] + c[1] * x + c[2] * x * x}) * r;
 }
 
-// Distance from q to the polyline through `pts` (open).
-double DistanceToPolyline(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& q) {
+// Distance from q to the polyline through `pts` (open); `nearest` (optional): the point of it
+// nearest q.
+double DistanceToPolyline(const std::vector<Eigen::Vector3d>& pts, const Eigen::Vector3d& q,
+                          Eigen::Vector3d* nearest = nullptr) {
   double best = std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
     const Eigen::Vector3d ab = pts[i + 1] - pts[i];
     const double t = std::clamp((q - pts[i]).dot(ab) / std::max(ab.squaredNorm(), 1e-12), 0.0, 1.0);
-    best = std::min(best, (pts[i] + t * ab - q).norm());
+    const double d = (pts[i] + t * ab - q).norm();
+    if (d < best) {
+      best = d;
+      if (nearest != nullptr) *nearest = pts[i] + t * ab;
+    }
   }
-  if (pts.size() == 1) best = (pts[0] - q).norm();
+  if (pts.size() == 1) {
+    best = (pts[0] - q).norm();
+    if (nearest != nullptr) *nearest = pts[0];
+  }
   return best;
 }
 
-// Removes from `chain` every short run of path points with a gap on both sides: where two
-// seams cross at a shallow angle, the merged channel's middle is measured as a groove of its own
-// for a few millimetres at the crossing; its direction there is neither seam's, and a bridge held
-// by it bends (0.6-1.2 mm off at 8 degrees). Without it the whole channel is one bridge, held by
-// the two seams' well-measured sides (0.06-0.14 mm over 150 mm).
-void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const JunctionOptions& o) {
+// Removes from `chain` every run of path points with a gap on both sides for which
+// `drop(first, last, span, before, after)` holds (chain positions first..last, possibly past the
+// end of a closed chain; its length along the chain and the gaps before and after it, mm).
+template <typename Pred>
+void DropRuns(const std::vector<PathNode>& nodes, NodeChain* chain, const JunctionOptions& o,
+              Pred drop_run) {
   const int n = static_cast<int>(chain->nodes.size());
   if (n < 8) return;
   auto P = [&](int i) -> const Eigen::Vector3d& {
@@ -129,12 +138,11 @@ void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const Jun
   for (int k = 0; k + 1 < g || (chain->closed && k < g); ++k) {
     const int first = gap_after[k] + 1;
     const int last = k + 1 < g ? gap_after[k + 1] : gap_after[0] + n;
+    if (last - first + 1 >= n / 2) continue;
     double span = 0;
     for (int i = first; i < last; ++i) span += (P(i + 1) - P(i)).norm();
-    // Short against the gaps around it too: 24 mm of channel middle between two 74 mm gaps.
     const double before = (P(first) - P(first - 1)).norm(), after = (P(last + 1) - P(last)).norm();
-    const double limit = std::max(o.island_mm, 0.4 * std::min(before, after));
-    if (span >= limit || last - first + 1 >= n / 2) continue;
+    if (!drop_run(first, last, span, before, after)) continue;
     for (int i = first; i <= last; ++i) drop[((i % n) + n) % n] = 1;
     any = true;
   }
@@ -144,6 +152,18 @@ void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const Jun
     if (!drop[i]) kept.push_back(chain->nodes[i]);
   }
   if (kept.size() >= 8) chain->nodes = std::move(kept);
+}
+
+// Removes from `chain` every short run of path points with a gap on both sides: where two
+// seams cross at a shallow angle, the merged channel's middle is measured as a groove of its own
+// for a few millimetres at the crossing; its direction there is neither seam's, and a bridge held
+// by it bends (0.6-1.2 mm off at 8 degrees). Without it the whole channel is one bridge, held by
+// the two seams' well-measured sides (0.06-0.14 mm over 150 mm).
+void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const JunctionOptions& o) {
+  DropRuns(nodes, chain, o, [&](int, int, double span, double before, double after) {
+    // Short against the gaps around it too: 24 mm of channel middle between two 74 mm gaps.
+    return span < std::max(o.island_mm, 0.4 * std::min(before, after));
+  });
 }
 
 // Distance from q to the polyline through `chain`'s nodes (closed chains wrap).
@@ -253,20 +273,67 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
   // First every gap's bridge from its two sides alone, so that a track into one gap knows where
   // the other seams run through theirs.
   std::vector<std::vector<Eigen::Vector3d>> initial;
-  for (NodeChain& chain : top->curves) {
-    DropIslands(*nodes, &chain, o);
-    const int n = static_cast<int>(chain.nodes.size());
-    if (n < 4) continue;
-    const int pairs = chain.closed ? n : n - 1;
-    for (int i = 0; i < pairs; ++i) {
-      const Eigen::Vector3d& a = (*nodes)[chain.nodes[i]].node.point;
-      const Eigen::Vector3d& b = (*nodes)[chain.nodes[(i + 1) % n]].node.point;
-      if ((b - a).norm() <= o.min_gap_mm) continue;
-      std::vector<Eigen::Vector3d> side[2];
-      GapSides(*nodes, chain, i, o, side);
-      initial.push_back(Bridge(side[0], side[1], o.spacing_mm));
+  std::vector<std::size_t> initial_chain;  // the chain each initial bridge belongs to
+  auto bridge_all = [&] {
+    initial.clear();
+    initial_chain.clear();
+    for (std::size_t c = 0; c < top->curves.size(); ++c) {
+      const NodeChain& chain = top->curves[c];
+      const int n = static_cast<int>(chain.nodes.size());
+      if (n < 4) continue;
+      const int pairs = chain.closed ? n : n - 1;
+      for (int i = 0; i < pairs; ++i) {
+        const Eigen::Vector3d& a = (*nodes)[chain.nodes[i]].node.point;
+        const Eigen::Vector3d& b = (*nodes)[chain.nodes[(i + 1) % n]].node.point;
+        if ((b - a).norm() <= o.min_gap_mm) continue;
+        std::vector<Eigen::Vector3d> side[2];
+        GapSides(*nodes, chain, i, o, side);
+        initial.push_back(Bridge(side[0], side[1], o.spacing_mm));
+        initial_chain.push_back(c);
+      }
     }
+  };
+  for (NodeChain& chain : top->curves) DropIslands(*nodes, &chain, o);
+  bridge_all();
+  // A run between two gaps that lies along another seam's bridge all the way is the merged
+  // channel's middle at a shallow crossing, however long: the two seams are a millimetre or two
+  // apart there, one valley, and its middle is neither's centreline (0.45-0.78 mm off a curved
+  // seam crossing another at 5 degrees, 10-17 mm from the crossing). Two equal grooves merged
+  // into one valley make it mirror-symmetric about their midpoint, which is what a path point
+  // measures: this seam lies as far beyond it as the other seam lies before it. Each such node
+  // is put there, reflected about the other seam's bridge across the groove.
+  std::vector<std::pair<int, Eigen::Vector3d>> reflected;
+  for (std::size_t c = 0; c < top->curves.size(); ++c) {
+    NodeChain& chain = top->curves[c];
+    const int n = static_cast<int>(chain.nodes.size());
+    DropRuns(*nodes, &chain, o, [&](int first, int last, double, double, double) {
+      std::vector<std::pair<int, Eigen::Vector3d>> run;
+      for (int i = first; i <= last; ++i) {
+        const int k = chain.nodes[((i % n) + n) % n];
+        const Eigen::Vector3d& q = (*nodes)[k].node.point;
+        double best = o.shared_mm;
+        Eigen::Vector3d other = q;
+        for (std::size_t b = 0; b < initial.size(); ++b) {
+          if (initial_chain[b] == c) continue;
+          Eigen::Vector3d x = q;
+          const double d = DistanceToPolyline(initial[b], q, &x);
+          if (d < best) best = d, other = x;
+        }
+        if (!(best < o.shared_mm)) return false;
+        // Across the groove only: the tangent-plane part of q − other, at q's radius.
+        const Eigen::Vector3d u = q.normalized();
+        const Eigen::Vector3d v = (q - other) - (q - other).dot(u) * u;
+        run.push_back({k, (q + v).normalized() * q.norm()});
+      }
+      reflected.insert(reflected.end(), run.begin(), run.end());
+      return false;
+    });
   }
+  for (const auto& [k, q] : reflected) {
+    (*nodes)[k].node.point = q;
+    (*nodes)[k].bottom_radius_mm = q.norm();
+  }
+  if (!reflected.empty()) bridge_all();
   std::size_t gap_index = 0;
   for (NodeChain& chain : top->curves) {
     const int n = static_cast<int>(chain.nodes.size());

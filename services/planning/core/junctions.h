@@ -42,6 +42,10 @@ struct JunctionOptions {
   double groove_width_mm = 6.0;  ///< recipe groove width (the floor search looks ±1 width)
   double max_snap_mm = 0.45;     ///< farthest a bridge point moves onto a measured floor
   double island_mm = 15.0;       ///< runs of path points this short between two gaps are dropped
+  /// Runs of path points between two gaps that lie this close to another seam's bridge all the
+  /// way are the merged channel's middle at a shallow crossing: they are reflected about that
+  /// bridge onto their own seam, mm.
+  double shared_mm = 2.0;
   /// Cross-sections in a row without the groove's own floor before its track into a gap ends:
   /// at 0 a classic ball's curved seams were tracked 0-16 mm into their tangent junctions (noisy
   /// sections) and bridged 0.3-0.5 mm off; at 2 they are tracked to the merge (lateral RMS

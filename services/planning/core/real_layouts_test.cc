@@ -161,6 +161,9 @@ std::vector<Case> Cases() {
   // balls. Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at
   // each crossing) are planned as two grooves wherever the other lies beside one (within 13° of
   // parallel, ≥ 0.9 widths away) and bridged through the merged channel; they were refused before.
+  // A curved seam crossing ring-1 at 5° (curved_shallow_5) 0.10 [0.15, 10 of 10]: the merged
+  // channel's middle, a run of path points along ring-1's bridge, is reflected about it onto the
+  // curved seam (0.36 [0.65, 1 of 10] kept as measured, 1.03 dropped and bridged over).
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
@@ -179,6 +182,18 @@ std::vector<Case> Cases() {
   for (double a : {5.0, 8.0, 12.0, 18.0, 20.0}) {
     Case c{absl::StrCat("shallow_", static_cast<int>(a)), Base(P::kShallowCrossing)};
     c.sim.crossing_deg = a;
+    // 5° is the hardest (longest merged channel); the others are well within the bar on 10
+    // seeds, two each keep the run short.
+    if (a != 5.0) c.seeds = 2;
+    c.max_lateral_mm = 0.3;
+    c.accurate = true;
+    cases.push_back(c);
+  }
+  {
+    // A curved, non-planar seam crossing ring-1 at 5°: the bridge through the merged channel
+    // must follow its bend, not a great circle's.
+    Case c{"curved_shallow_5", Base(P::kCurvedShallowCrossing)};
+    c.sim.crossing_deg = 5.0;
     c.max_lateral_mm = 0.3;
     c.accurate = true;
     cases.push_back(c);
