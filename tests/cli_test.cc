@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "Eigen/Geometry"
+#include "absl/strings/match.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
 #include "common/random.h"
@@ -126,6 +127,7 @@ TEST_F(CliTest, UsageErrorsAreOneLineAndExitTwo) {
        "inkcell render: --shift-x: 'inf' is not a finite number"},
       {"demo --balls many", "inkcell demo: --balls: 'many' is not a valid integer"},
       {"demo --balls -1", "inkcell demo: --balls -1 is outside 1–50"},
+      {"demo --log-format xml", "inkcell demo: --log-format: 'xml' is not text or json"},
       {"execute --trajectory " + P("t.csv"), "inkcell execute: --bus is required"},
   };
   for (const auto& [args, message] : cases) {
@@ -410,10 +412,37 @@ TEST_F(CliTest, CollinearCalibrationIsRefused) {
 }
 
 // The README's main job: the whole cell as processes (in-memory bus here, on virtual time; the
-// veth bus is covered by cell_veth_test), one ball to PASSED, the JSON summary last.
+// veth bus is covered by cell_veth_test), one ball to PASSED, the JSON summary last. With
+// --log-format json its events and the services' logs are JSON lines, the ball named in each.
 TEST_F(CliTest, DemoRunsOneBallThroughTheCellAndEndsWithJson) {
-  Result r = Run("demo --balls 1 --bus in-memory --workdir " + P("demo"));
+  Result r = Run("demo --balls 1 --bus in-memory --log-format json --workdir " + P("demo"));
   ASSERT_EQ(r.code, 0) << r.out << r.err;
+  {
+    std::vector<std::string> states;
+    std::istringstream lines(r.out);
+    for (std::string line; std::getline(lines, line);) {
+      if (line.rfind("{\"time\":", 0) != 0) continue;
+      const nlohmann::json e = nlohmann::json::parse(line);
+      EXPECT_EQ(e["service"], "inkcell demo") << line;
+      EXPECT_TRUE(absl::StartsWith(e["ball_id"].get<std::string>(), "ball-")) << line;
+      states.push_back(e["msg"].get<std::string>());
+    }
+    ASSERT_GE(states.size(), 3u) << r.out;
+    EXPECT_TRUE(absl::StartsWith(states[0], "generated, paper pattern")) << states[0];
+    EXPECT_TRUE(absl::StartsWith(states[1], "submitted as job J-")) << states[1];
+    EXPECT_EQ(states.back(), "PASSED") << r.out;
+    // The job service's log: JSON lines, its "job created" naming the ball.
+    std::ifstream jobd(P("demo") + "/logs/inkcell-jobd.log");
+    bool created = false;
+    for (std::string line; std::getline(jobd, line);) {
+      if (line.rfind('{', 0) != 0) continue;  // "listening on" is for the cell, not a log line
+      const nlohmann::json e = nlohmann::json::parse(line);
+      if (e.value("msg", "") == "job created") {
+        created = absl::StartsWith(e.value("ball_id", ""), "ball-");
+      }
+    }
+    EXPECT_TRUE(created);
+  }
   const std::string last = r.out.substr(r.out.rfind('\n', r.out.size() - 2) + 1);
   nlohmann::json j = nlohmann::json::parse(last);
   EXPECT_EQ(j["balls"], 1);

@@ -17,6 +17,7 @@
 
 #include "absl/strings/match.h"
 #include "common/rpc/client.h"
+#include "common/rpc/log.h"
 #include "common/rpc/server.h"
 #include "common/sha256.h"
 #include "grpcpp/grpcpp.h"
@@ -31,6 +32,7 @@
 #include "services/job/core/notifying_job_store.h"
 #include "services/job/server/camera.h"
 #include "services/job/server/grpc_stage_runner.h"
+#include "services/job/server/logging_job_store.h"
 #include "services/job/server/peer_health.h"
 
 namespace inkcell {
@@ -1312,6 +1314,52 @@ TEST_F(JobServiceTest, AnExecutionForAMotionServiceThatStaysDownIsRefusedUnsent)
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << r.status();
   EXPECT_TRUE(absl::StrContains(r.status().message(), "nothing was sent")) << r.status();
   EXPECT_TRUE(absl::StrContains(r.status().message(), "not reachable for 300ms")) << r.status();
+}
+
+// Every state change of a job is one log line in words, the ball first; FAILED is a warning; a
+// refused change logs nothing.
+TEST(LoggingJobStoreTest, EachChangeIsOneLineBallFirst) {
+  const fs::path dir = fs::temp_directory_path() / ("inkcell_joblog_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  auto sqlite = job::OpenSqliteJobStore((dir / "jobs.db").string(), {});
+  ASSERT_TRUE(sqlite.ok()) << sqlite.status();
+  job::LoggingJobStore store(*std::move(sqlite));
+  rpc::SetLogService("inkcell-jobd");
+  std::vector<std::string> lines;
+  std::mutex mu;
+  rpc::SetLogSink([&](absl::string_view l) {
+    std::lock_guard<std::mutex> lock(mu);
+    lines.emplace_back(l);
+  });
+  job::NewJob nj;
+  nj.request_id = "r-1";
+  nj.ball_id = "B-7";
+  const job::Job j = store.CreateJob(nj)->job;
+  job::TransitionRequest t;
+  t.job_id = j.id;
+  t.expected_version = j.version;
+  t.from = job::JobState::kRegistered;
+  t.to = job::JobState::kScanned;
+  t.reason = "sphere r = 110.2 mm";
+  ASSERT_TRUE(store.Transition(t).ok());
+  EXPECT_FALSE(store.Transition(t).ok());  // the version moved on: refused, not logged
+  t.expected_version = j.version + 1;
+  t.from = job::JobState::kScanned;
+  t.to = job::JobState::kFailed;
+  t.reason = "planning: 2 % of the groove not covered";
+  ASSERT_TRUE(store.Transition(t).ok());
+  rpc::SetLogSink(nullptr);
+  ASSERT_EQ(lines.size(), 2u);
+  auto after_time = [](const std::string& l) { return l.substr(l.find(' ') + 1); };
+  EXPECT_EQ(after_time(lines[0]),
+            absl::StrCat("info  ball B-7, job ", j.id,
+                         ": REGISTERED → SCANNED: sphere r = 110.2 mm [inkcell-jobd]\n"));
+  EXPECT_EQ(
+      after_time(lines[1]),
+      absl::StrCat("warning ball B-7, job ", j.id,
+                   ": SCANNED → FAILED: planning: 2 % of the groove not covered [inkcell-jobd]\n"));
+  fs::remove_all(dir);
 }
 
 }  // namespace

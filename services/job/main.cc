@@ -34,6 +34,7 @@
 #include "services/job/server/grpc_stage_runner.h"
 #include "services/job/server/job_metrics.h"
 #include "services/job/server/job_service.h"
+#include "services/job/server/logging_job_store.h"
 #include "services/job/server/peer_health.h"
 #include "services/job/server/refusal_audit.h"
 
@@ -191,7 +192,9 @@ int main(int argc, char** argv) {
   auto holding =
       std::make_unique<inkcell::job::HoldingJobStore>(*std::move(opened), *hold_dirs, log_info);
   // Every state change passes the metrics (services/job/server/job_metrics.h) on its way in.
-  auto observed = inkcell::job::MetricsJobStore::Create(std::move(holding), daemon.metrics());
+  // ... and is logged, one line per change, the ball first (logging_job_store.h).
+  auto logged = std::make_unique<inkcell::job::LoggingJobStore>(std::move(holding));
+  auto observed = inkcell::job::MetricsJobStore::Create(std::move(logged), daemon.metrics());
   if (!observed.ok()) return daemon.Fail(observed.status(), "metrics");
   inkcell::job::NotifyingJobStore store(*std::move(observed));
 

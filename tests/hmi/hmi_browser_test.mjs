@@ -41,6 +41,11 @@ try {
     await page.locator('#login-button').click();
     await page.locator('#app').waitFor({ state: 'visible' });
   }
+  // Until the server has ended the session (a navigation before it would keep it).
+  async function logout() {
+    await page.locator('#logout-button').click();
+    await page.locator('#login-token').waitFor({ state: 'visible' });
+  }
   const row = (ball) => page.locator(`#jobs tbody tr[data-ball="${ball}"]`);
 
   // Without a session the API refuses and the page asks for a token.
@@ -83,7 +88,7 @@ try {
   check(csrf === 403, `POST /api/resolve without X-CSRF-Token is 403 (got ${csrf})`);
 
   // The operator resolves it, after confirming.
-  await page.locator('#logout-button').click();
+  await logout();
   await login(cell.operator_token);
   await row(cell.doubt_ball).click();
   await page.locator('#detail-state').filter({ hasText: 'IN_DOUBT' }).waitFor();
@@ -147,7 +152,7 @@ try {
 
   // The admin creates a recipe from a built-in one, then edits it (its next version); both are
   // confirmed first and stand in the audit trail with their values.
-  await page.locator('#logout-button').click();
+  await logout();
   await login(cell.admin_token);
   await page.locator('#recipes tbody tr[data-recipe="size5"]').waitFor();
   await page.locator('#recipe-base').selectOption('size5');
@@ -195,16 +200,18 @@ try {
   const robot = await page.locator('#detail-robot').textContent();
   check(/^\d+\.\d s: inking \d+\.\d s, overhead \d+\.\d s \(park moves \d+\.\d s\)$/.test(robot),
         `the robot's time split into inking and overhead: ${robot}`);
-  await page.locator('#overlay img').waitFor({ state: 'visible' });
-  const overlayOk = await page.locator('#overlay img').evaluate((img) => img.complete && img.naturalWidth > 0);
-  check(overlayOk, 'the inspection overlay image is shown');
-  // The trajectory plot: drawn by the motion service from the trajectory the job executed.
-  await page.locator('#trajectory img').waitFor({ state: 'visible' });
-  const plot = await page.locator('#trajectory img').evaluate(
-    (img) => new Promise((resolve) => {
+  // An image once the browser has loaded (or failed to load) it.
+  const loaded = async (sel) => {
+    await page.locator(sel).waitFor({ state: 'visible' });
+    return page.locator(sel).evaluate((img) => new Promise((resolve) => {
       const size = () => resolve({ ok: img.complete && img.naturalWidth > 0, w: img.naturalWidth, h: img.naturalHeight });
       if (img.complete) size(); else { img.addEventListener('load', size); img.addEventListener('error', size); }
     }));
+  };
+  const overlay = await loaded('#overlay img');
+  check(overlay.ok, `the inspection overlay image is shown (${overlay.w} × ${overlay.h})`);
+  // The trajectory plot: drawn by the motion service from the trajectory the job executed.
+  const plot = await loaded('#trajectory img');
   check(plot.ok && plot.w === 1600 && plot.h === 1000, `the trajectory plot is shown (${plot.w} × ${plot.h})`);
   const previewShown = await page.locator('#preview').isVisible();
   console.log(`     plan preview ${previewShown ? 'shown' : 'not in the job record'}`);

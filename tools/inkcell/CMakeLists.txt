@@ -34,7 +34,8 @@ target_compile_definitions(inkcell-inspect PRIVATE
 inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
   LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
        inkcell_ecat_sim_execution)
-inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell gRPC::grpc++)
+inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell inkcell_rpc
+  gRPC::grpc++)
 # The commands without gRPC, protobuf or OpenCV link Abseil statically (cmake/link_absl_static.sh):
 # ~38 fewer shared objects to map at every start.
 foreach(c simulate-scan scan plan trajectory execute)

@@ -19,6 +19,7 @@
 #include "common/cloud_io.h"
 #include "common/command_line.h"
 #include "common/file_util.h"
+#include "common/rpc/log.h"
 #include "grpcpp/grpcpp.h"
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
@@ -31,6 +32,9 @@
 ABSL_FLAG(std::int64_t, balls, 3, "number of generated balls (1–50)");
 ABSL_FLAG(std::string, workdir, "inkcell-demo",
           "work directory (created; reused runs add new jobs)");
+ABSL_FLAG(std::string, log_format, "text",
+          "the events (each ball's every state change, the ball first) and the services' logs in "
+          "DIR/logs: 'text' (a line of words each) or 'json' (a JSON object each, for machines)");
 ABSL_FLAG(bool, keep_bus_up, true,
           "keep the EtherCAT bus in OP between balls (false: every execution brings it up, the "
           "way to see what holding it saves)");
@@ -55,6 +59,24 @@ std::string SelfDir() {
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
   return ec ? std::string(".") : exe.parent_path().string();
+}
+
+// One event of the demo on stdout: a line of words, the ball first (text), or a log line of
+// log.h (json). `t_s`: seconds since the jobs were submitted; < 0 before.
+void PrintEvent(bool json, double t_s, const std::string& ball, const std::string& job,
+                const std::string& what) {
+  if (json) {
+    const std::string detail = t_s < 0 ? "" : absl::StrCat("t ", absl::SixDigits(t_s), " s");
+    std::fputs(rpc::FormatLogLine(rpc::LogLevel::kInfo, what,
+                                  {.job_id = job, .ball_id = ball, .detail = detail})
+                   .c_str(),
+               stdout);
+  } else if (t_s < 0) {
+    std::printf("  %s: %s\n", ball.c_str(), what.c_str());
+  } else {
+    std::printf("  [%6.1f s] %s: %s\n", t_s, ball.c_str(), what.c_str());
+  }
+  std::fflush(stdout);
 }
 
 }  // namespace
@@ -95,6 +117,14 @@ int RunDemo(int argc, char** argv) {
     std::cerr << "inkcell demo: --bus '" << bus << "' is not auto, veth or in-memory\n";
     return 2;
   }
+  absl::StatusOr<rpc::LogFormat> log_format = rpc::ParseLogFormat(absl::GetFlag(FLAGS_log_format));
+  if (!log_format.ok()) {
+    std::cerr << "inkcell demo: " << log_format.status().message() << "\n";
+    return 2;
+  }
+  const bool json_events = *log_format == rpc::LogFormat::kJson;
+  rpc::SetLogFormat(*log_format);
+  rpc::SetLogService("inkcell demo");
   const auto t_start = std::chrono::steady_clock::now();
   const fs::path w = fs::absolute(workdir);
   std::error_code ec;
@@ -126,8 +156,9 @@ int RunDemo(int argc, char** argv) {
     }
     ball_ids.push_back(id);
     scan_paths.push_back(prefix + ".ply");
-    std::printf("  generated %s: %s pattern, %zu points\n", id.c_str(),
-                std::string(sim::GroovePatternName(so.pattern)).c_str(), scan->cloud.size());
+    PrintEvent(json_events, -1, id, "",
+               absl::StrCat("generated, ", sim::GroovePatternName(so.pattern), " pattern, ",
+                            scan->cloud.size(), " points"));
   }
 
   // 2. The cell.
@@ -137,6 +168,11 @@ int RunDemo(int argc, char** argv) {
   co.workdir = w.string();
   co.bins = *bins;
   co.bus = bus;
+  for (const char* daemon : {"inkcell-scand", "inkcell-pland", "inkcell-motiond",
+                             "inkcell-motiond-sim", "inkcell-inspectd", "inkcell-jobd"}) {
+    co.extra_args[daemon].insert(co.extra_args[daemon].end(),
+                                 {"--log-format", absl::GetFlag(FLAGS_log_format)});
+  }
   if (!absl::GetFlag(FLAGS_keep_bus_up)) {
     for (const char* motiond : {"inkcell-motiond", "inkcell-motiond-sim"}) {
       co.extra_args[motiond].push_back("--keep-bus-up=false");
@@ -177,7 +213,8 @@ int RunDemo(int argc, char** argv) {
                                             absl::StrCat("CreateJob: ", s.error_message())));
     }
     job_ids.push_back(resp.job().job_id());
-    std::printf("  submitted %s as job %s\n", ball_ids[i].c_str(), resp.job().job_id().c_str());
+    PrintEvent(json_events, -1, ball_ids[i], resp.job().job_id(),
+               absl::StrCat("submitted as job ", resp.job().job_id()));
   }
   std::fflush(stdout);
 
@@ -201,8 +238,10 @@ int RunDemo(int argc, char** argv) {
       if (it == last.end() || it->second.state() != j.state()) {
         const double t =
             std::chrono::duration<double>(std::chrono::steady_clock::now() - t_jobs).count();
-        std::printf("  [%6.1f s] %s: %s\n", t, ball_ids[i].c_str(), StateName(j.state()).c_str());
-        std::fflush(stdout);
+        // A ball that rests anywhere but PASSED says why, in the job's words.
+        const bool why = Resting(j.state()) && j.state() != v1::JOB_STATE_PASSED;
+        PrintEvent(json_events, t, ball_ids[i], j.job_id(),
+                   absl::StrCat(StateName(j.state()), why ? ": " : "", why ? j.reason() : ""));
       }
       last[j.job_id()] = j;
       if (!Resting(j.state())) all = false;

@@ -5,10 +5,12 @@
 #include <optional>
 #include <thread>
 
+#include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/time/clock.h"
 #include "common/allocator_tuning.h"
 #include "common/client_text.h"
+#include "common/rpc/call_metadata.h"
 #include "common/rpc/log.h"
 #include "common/rpc/offload_unary.h"
 #include "common/rpc/status.h"
@@ -241,8 +243,14 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
 class MotionServiceImpl::ExecuteReactor final
     : public grpc::ServerWriteReactor<v1::ExecuteProgress> {
  public:
-  ExecuteReactor(MotionServiceImpl& svc, v1::ExecuteRequest req, rpc::StreamSlot slot)
-      : svc_(svc), req_(std::move(req)), slot_(std::move(slot)) {
+  // `job_id` and `ball_id`: the call's metadata (empty when the caller sent none), for its log.
+  ExecuteReactor(MotionServiceImpl& svc, v1::ExecuteRequest req, rpc::StreamSlot slot,
+                 std::string job_id, std::string ball_id)
+      : svc_(svc),
+        req_(std::move(req)),
+        slot_(std::move(slot)),
+        job_id_(std::move(job_id)),
+        ball_id_(std::move(ball_id)) {
     worker_ = std::thread([this] { Run(); });
   }
 
@@ -314,9 +322,25 @@ class MotionServiceImpl::ExecuteReactor final
       rpc::Log(rpc::LogLevel::kError, "execution threw", {.detail = ClientText(e.what())});
       s = absl::InternalError("internal error during the execution (details in the server log)");
     }
-    LogCall("Execute", s, ClientText(req_.operation_id()),
-            absl::ToDoubleMilliseconds(absl::Now() - start));
+    LogExecution(s, absl::ToDoubleMilliseconds(absl::Now() - start));
     End(rpc::ToGrpcStatus(s));
+  }
+
+  // One line in words for the execution, the ball first: how it ended, or why it was refused.
+  void LogExecution(const absl::Status& s, double ms) const {
+    const std::string code = absl::StatusCodeToString(s.code());
+    const std::string op = ClientText(req_.operation_id());
+    const std::string detail = s.ok() ? absl::StrCat("operation ", op) : std::string(s.message());
+    rpc::LogFields f;
+    f.method = "Execute";
+    f.job_id = job_id_.empty() ? absl::string_view(op) : absl::string_view(job_id_);
+    f.ball_id = ball_id_;
+    f.code = code;
+    f.ms = ms;
+    f.detail = detail;
+    const bool stopped = s.ok() && absl::StartsWith(outcome_, "execution stopped");
+    rpc::Log(s.ok() && !stopped ? rpc::LogLevel::kInfo : rpc::LogLevel::kWarning,
+             s.ok() ? outcome_ : "execution refused", f);
   }
 
   absl::Status RunExecution() {
@@ -364,6 +388,12 @@ class MotionServiceImpl::ExecuteReactor final
       fin.set_feedback_csv_path(out.feedback_csv_path);
     }
     if (!r.completed) fin.set_stop_reason(out.stop_reason);
+    outcome_ = absl::StrCat(
+        r.dry_run ? "dry run " : "execution ",
+        r.completed ? "completed" : "stopped: ", r.completed ? "" : ClientText(out.stop_reason),
+        ", ", absl::SixDigits(fin.t_s()), " s of ", absl::SixDigits(fin.duration_s()),
+        " s of trajectory, ", r.cycles, " cycles, ", r.wkc_errors, " working-counter errors, ",
+        r.late_cycles, " late cycles, max following error ", absl::SixDigits(max_fe), " rad");
     Post(fin);
     return absl::OkStatus();
   }
@@ -371,6 +401,8 @@ class MotionServiceImpl::ExecuteReactor final
   MotionServiceImpl& svc_;
   v1::ExecuteRequest req_;
   rpc::StreamSlot slot_;  // one of the service's Execute streams, freed with the reactor
+  const std::string job_id_, ball_id_;
+  std::string outcome_;  // how the execution ended, in words (set by RunExecution)
   ec::ExecutionControl control_;
   std::thread worker_;
   std::mutex mu_;
@@ -380,14 +412,16 @@ class MotionServiceImpl::ExecuteReactor final
 };
 
 grpc::ServerWriteReactor<v1::ExecuteProgress>* MotionServiceImpl::Execute(
-    grpc::CallbackServerContext*, const v1::ExecuteRequest* req) {
+    grpc::CallbackServerContext* ctx, const v1::ExecuteRequest* req) {
   // Each stream has a thread of its own: capped, and refused before the thread exists.
   absl::StatusOr<rpc::StreamSlot> slot = execute_streams_.Acquire();
   if (!slot.ok()) {
     LogCall("Execute", slot.status(), ClientText(req->operation_id()));
     return rpc::RefuseServerStream<v1::ExecuteProgress>(slot.status());
   }
-  return new ExecuteReactor(*this, *req, *std::move(slot));
+  return new ExecuteReactor(*this, *req, *std::move(slot),
+                            ClientText(rpc::ClientMetadata(*ctx, rpc::kJobIdMetadata)),
+                            ClientText(rpc::ClientMetadata(*ctx, rpc::kBallIdMetadata)));
 }
 
 }  // namespace
