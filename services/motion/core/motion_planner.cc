@@ -196,7 +196,7 @@ absl::Status CheckDuration(double duration_s, double cycle_s, const MotionOption
 // smoothed along the path and weighted by sin² of its angle from the table axis.
 std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
                                 const std::vector<Raw>& raw, const std::vector<double>& s,
-                                const MotionOptions& o) {
+                                const MotionOptions& o, const std::vector<double>& az_offset) {
   const std::size_t n = raw.size();
   const Eigen::Vector3d c_T = cell.T_T_B.translation();
   std::vector<double> target(n), weight(n);
@@ -205,7 +205,7 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
     const Eigen::Vector3d p_T = c_T + R_T_B * raw[i].p;
     const double rho2 = p_T.x() * p_T.x() + p_T.y() * p_T.y();
     weight[i] = rho2 / std::max(1e-9, (p_T - c_T).squaredNorm());
-    double a = o.preferred_azimuth_rad - std::atan2(p_T.y(), p_T.x());
+    double a = o.preferred_azimuth_rad + az_offset[i] - std::atan2(p_T.y(), p_T.x());
     a = i == 0 ? WrapAngle(a) : prev + WrapAngle(a - prev);  // unwrap: continuous table angle
     target[i] = a;
     prev = a;
@@ -236,31 +236,121 @@ std::vector<double> TableAngles(const Cell& cell, const Eigen::Matrix3d& R_T_B,
   return q7;
 }
 
-// One choice of the planner's freedom (step 3b).
+// One choice of the planner's freedom (step 3b): a pen roll and a table azimuth offset per curve
+// (index into MotionOptions::roll_offsets_rad / azimuth_offsets_rad), one IK branch for the
+// whole path.
 struct Choice {
-  double roll_rad = 0, azimuth_offset_rad = 0;
+  std::vector<std::size_t> roll, azimuth;  // per curve
   int branch = 0;
   bool branch_required = false;  // not the home branch: refuse the choice when it is not there
 };
+
+// Where each path sample stands between the curves, for values chosen per curve: on curve k
+// the value of k; on the transition from k to k+1 a smoothstep from k's to k+1's over its path
+// length (so the table and the pen's roll change while the pen is off the ball); the approach
+// takes the first curve's, the retract the last's. owner[i] is the curve whose choice a
+// collision at sample i is blamed on: its own, or the next one for a transition (the one it
+// leads to), the last for the retract.
+struct CurveBlend {
+  std::vector<int> prev, next;  // curve before/after (−1: none), equal on a curve
+  std::vector<double> f;        // weight of `next` (0 on a curve)
+  std::vector<int> owner;
+};
+
+CurveBlend BlendAlongPath(const std::vector<Raw>& raw, const std::vector<double>& s) {
+  const std::size_t n = raw.size();
+  CurveBlend b;
+  b.prev.assign(n, -1);
+  b.next.assign(n, -1);
+  b.f.assign(n, 0.0);
+  b.owner.assign(n, 0);
+  std::vector<double> s_prev_end(n, 0.0), s_next_start(n, 0.0);
+  int last = -1;
+  double last_s = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    if (raw[i].curve >= 0) {
+      last = raw[i].curve;
+      last_s = s[i];
+    }
+    b.prev[i] = last;
+    s_prev_end[i] = last_s;
+  }
+  int next = -1;
+  double next_s = 0;
+  for (std::size_t i = n; i-- > 0;) {
+    if (raw[i].curve >= 0) {
+      next = raw[i].curve;
+      next_s = s[i];
+    }
+    b.next[i] = next;
+    s_next_start[i] = next_s;
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    if (raw[i].curve >= 0) {
+      b.prev[i] = b.next[i] = raw[i].curve;
+    } else if (b.prev[i] < 0) {
+      b.prev[i] = b.next[i];  // the approach
+    } else if (b.next[i] < 0) {
+      b.next[i] = b.prev[i];  // the retract
+    } else {
+      const double len = s_next_start[i] - s_prev_end[i];
+      const double u = len > 0 ? std::clamp((s[i] - s_prev_end[i]) / len, 0.0, 1.0) : 1.0;
+      b.f[i] = u * u * (3 - 2 * u);
+    }
+    b.owner[i] = b.next[i];
+  }
+  return b;
+}
+
+// The per-sample value of a per-curve choice.
+std::vector<double> Blended(const CurveBlend& b, const std::vector<double>& options,
+                            const std::vector<std::size_t>& per_curve) {
+  std::vector<double> v(b.f.size());
+  for (std::size_t i = 0; i < v.size(); ++i) {
+    const double a = options[per_curve[b.prev[i]]], c = options[per_curve[b.next[i]]];
+    v[i] = a + b.f[i] * (c - a);
+  }
+  return v;
+}
+
+// Whether the pen's roll about its axis can move any collision body. With the pen on the
+// flange's z axis the roll turns only q6, so only the bodies carried by the flange, and those
+// only when not symmetric about that axis (the default pen's cylinders and capsules lie on it).
+// Otherwise the rolls are not searched: every one would give the same distances.
+bool RollMovesABody(const Cell& cell) {
+  auto on_axis = [](const Eigen::Vector3d& p) { return std::hypot(p.x(), p.y()) < 1e-9; };
+  // A pen off the q6 axis or tilted to it: its roll moves the whole wrist.
+  if (!on_axis(cell.T_F_P.translation()) || !on_axis(cell.T_F_P.linear().col(2))) return true;
+  for (const CollisionBody& b : cell.collision.bodies) {
+    if (b.frame != CollisionFrame::kF) continue;
+    for (const CollisionShape& sh : b.shapes) {
+      const bool axial =
+          sh.kind == CollisionShape::Kind::kBox
+              ? false
+              : on_axis(sh.a) && (sh.kind == CollisionShape::Kind::kSphere || on_axis(sh.b));
+      if (!axial) return true;
+    }
+  }
+  return false;
+}
 
 // Steps 2–3 for one choice: the turntable angle and the robot joints at every path sample
 // (out[i][6] the table). OUT_OF_RANGE naming the point when a pose is unreachable or a joint
 // would jump.
 absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
                          const std::vector<double>& s, const MotionOptions& o,
-                         const Kinematics& kin, const Choice& c,
+                         const Kinematics& kin, const CurveBlend& blend, const Choice& c,
                          std::vector<std::array<double, 7>>* out, double* min_wrist,
                          int* branch_out) {
   const std::size_t n = raw.size();
-  MotionOptions oc = o;
-  oc.preferred_azimuth_rad += c.azimuth_offset_rad;
-  const std::vector<double> q7 = TableAngles(cell, in.R_T_B, raw, s, oc);
+  const std::vector<double> q7 =
+      TableAngles(cell, in.R_T_B, raw, s, o, Blended(blend, o.azimuth_offsets_rad, c.azimuth));
+  const std::vector<double> rolls = Blended(blend, o.roll_offsets_rad, c.roll);
   const Eigen::Isometry3d T_P_F = cell.T_F_P.inverse();
   std::vector<std::array<double, 7>>& q = *out;
   q.assign(n, {});
   Joints ref = cell.home;
   int branch = c.branch;
-  const Eigen::Matrix3d roll = Eigen::AngleAxisd(c.roll_rad, Eigen::Vector3d::UnitZ()).matrix();
   // Solve with open position limits; each joint's whole range is then shifted by the multiple of
   // 2π that fits it inside the real limits (a wrist may need most of its ±2π, not from where the
   // first sample happens to unwrap).
@@ -280,7 +370,8 @@ absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vec
     T_W_P.linear().col(0) = x;
     T_W_P.linear().col(1) = z.cross(x);
     T_W_P.linear().col(2) = z;
-    T_W_P.linear() = T_W_P.linear() * roll;  // the pen's roll about its own axis
+    // The pen's roll about its own axis.
+    T_W_P.linear() = T_W_P.linear() * Eigen::AngleAxisd(rolls[i], Eigen::Vector3d::UnitZ());
     T_W_P.translation() = T_W_B * raw[i].p;
     const std::optional<IkSolution> ik = SolveOnBranch(kin, T_W_P * T_P_F, ref, branch, open);
     std::optional<Joints> sol;
@@ -392,10 +483,14 @@ class NoCollisions final : public CollisionChecker {
   AxisState levers_{};
 };
 
-// Step 3b: the choices of the planner's freedom in order of preference; the first whose path
-// samples all keep the clearance gives *q. When none does, the preferred reachable one (the
-// bus-cycle check then names its first collision) and *path_clear = false; when none is
-// reachable, the preferred choice's error.
+// Step 3b: the planner's freedom, searched per curve. For each IK branch (the home branch,
+// then its wrist and elbow flips) every curve starts at the preferred roll and azimuth offset;
+// the path samples are checked in order and the curve a collision is blamed on (CurveBlend::owner)
+// moves to its next choice (azimuths outermost, rolls innermost), until the whole path keeps the
+// clearance — each curve's choice only ever advances, so at most the sum of the curves' choices
+// are solved per branch — or a curve has no choice left, which ends the branch. The first clear
+// path gives *q. When none is, the preferred reachable one (the bus-cycle check then names its
+// first collision) and *path_clear = false; when none is reachable, the preferred choice's error.
 absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
                           const std::vector<double>& s, const MotionOptions& o,
                           const Kinematics& kin, const CollisionChecker& checker,
@@ -404,6 +499,10 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
   const int home = kin.BranchOf(cell.home);
   std::vector<int> branches = {home};
   if (o.try_other_branches) branches.insert(branches.end(), {home ^ 2, home ^ 1});
+  const CurveBlend blend = BlendAlongPath(raw, s);
+  const std::size_t curves = in.curves.size();
+  const std::size_t n_roll = RollMovesABody(cell) ? o.roll_offsets_rad.size() : 1;
+  const std::size_t n_choices = o.azimuth_offsets_rad.size() * n_roll;
   absl::Status first_error;
   std::optional<std::vector<std::array<double, 7>>> fallback;
   Choice fallback_choice;
@@ -413,25 +512,32 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
   auto accept = [&](std::vector<std::array<double, 7>>&& joints, const Choice& c, double wrist,
                     int branch) {
     *q = std::move(joints);
-    rep->roll_offset_rad = c.roll_rad;
-    rep->azimuth_offset_rad = c.azimuth_offset_rad;
+    rep->curve_roll_offsets_rad.resize(curves);
+    rep->curve_azimuth_offsets_rad.resize(curves);
+    for (std::size_t k = 0; k < curves; ++k) {
+      rep->curve_roll_offsets_rad[k] = o.roll_offsets_rad[c.roll[k]];
+      rep->curve_azimuth_offsets_rad[k] = o.azimuth_offsets_rad[c.azimuth[k]];
+    }
+    rep->roll_offset_rad = rep->curve_roll_offsets_rad.front();
+    rep->azimuth_offset_rad = rep->curve_azimuth_offsets_rad.front();
     rep->ik_branch = branch;
     rep->min_wrist_singularity = wrist;
     rep->avoidance_candidates = tried;
   };
   for (std::size_t bi = 0; bi < branches.size(); ++bi) {
-    for (double az : o.azimuth_offsets_rad) {
-      for (double roll : o.roll_offsets_rad) {
-        const Choice c{roll, az, branches[bi], bi > 0};
-        std::vector<std::array<double, 7>> joints;
-        double wrist = 1;
-        int branch = c.branch;
-        ++tried;
-        const absl::Status st = SolveJoints(cell, in, raw, s, o, kin, c, &joints, &wrist, &branch);
-        if (!st.ok()) {
-          if (first_error.ok()) first_error = st;
-          continue;
-        }
+    Choice c{std::vector<std::size_t>(curves, 0), std::vector<std::size_t>(curves, 0), branches[bi],
+             bi > 0};
+    std::vector<std::size_t> index(curves, 0);  // per curve: azimuth · n_roll + roll
+    std::size_t changed = 0;                    // the curve whose choice changed last
+    for (;;) {
+      std::vector<std::array<double, 7>> joints;
+      double wrist = 1;
+      int branch = c.branch;
+      ++tried;
+      const absl::Status st =
+          SolveJoints(cell, in, raw, s, o, kin, blend, c, &joints, &wrist, &branch);
+      std::optional<std::size_t> hit;  // the first colliding path sample
+      if (st.ok()) {
         const absl::Time t0 = absl::Now();
         const ClearanceResult r = CheckClearance(
             checker, joints.size(), [&](std::size_t k) -> const AxisState& { return joints[k]; },
@@ -443,13 +549,26 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
           *path_clear = true;
           return absl::OkStatus();
         }
+        hit = r.first->sample;
         if (!fallback) {
           fallback = std::move(joints);
           fallback_choice = c;
           fallback_wrist = wrist;
           fallback_branch = branch;
         }
+      } else if (first_error.ok()) {
+        first_error = st;
       }
+      // An unreachable choice: the branch ends when it is its first (preferred) one, else the
+      // curve changed last (which made it unreachable) moves on.
+      if (!hit && std::all_of(index.begin(), index.end(), [](std::size_t v) { return v == 0; })) {
+        break;
+      }
+      const std::size_t k = hit ? static_cast<std::size_t>(blend.owner[*hit]) : changed;
+      if (++index[k] >= n_choices) break;  // the curve has no choice left: the branch fails
+      changed = k;
+      c.azimuth[k] = index[k] / n_roll;
+      c.roll[k] = index[k] % n_roll;
     }
   }
   if (!fallback) return first_error;
@@ -1041,8 +1160,9 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
           o.collisions == CollisionPolicy::kReport
               ? std::string("reported only (CollisionPolicy::kReport: no other choice tried)")
           : path_clear ? "the path samples were clear, the motion between them is not"
-                       : absl::StrFormat("none of the %zu choices tried (pen rolls, turntable "
-                                         "azimuth offsets, IK branches) keeps the path clear",
+                       : absl::StrFormat("none of the %zu choices tried (turntable azimuth "
+                                         "offsets and pen rolls per curve, IK branches) keeps "
+                                         "the path clear",
                                          rep.avoidance_candidates));
       if (o.collisions == CollisionPolicy::kRefuse) {
         return absl::FailedPreconditionError(rep.collision);

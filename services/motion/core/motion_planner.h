@@ -11,8 +11,11 @@
 //    analytic IK with branch continuity. An unreachable sample is an error naming the point.
 // 3b. Collisions (collision_checker.h, the cell's collision model): every path sample of steps
 //    2–3 is checked; where a pair comes closer than the cell's clearance, the planner uses its
-//    freedom — another pen roll, another turntable azimuth, another IK branch, in that order of
-//    preference — and takes the first choice that keeps every path sample clear.
+//    freedom per curve — another turntable azimuth or pen roll for the curve the collision is on
+//    (or the one a transition leads to), blended over the transitions so the table and the roll
+//    change while the pen is off the ball — and, for the whole path, another IK branch; it takes
+//    the first choice that keeps every path sample clear. Rolls are searched only where they
+//    can move a body (a pen on the flange axis with round bodies: they turn q6 alone).
 // 4. Time law: the fastest speed profile along the path under the desired speeds, every joint's
 //    velocity and acceleration limit (both the q'·s̈ and the q''·ṡ² terms) and a path
 //    acceleration limit: a forward and a backward pass over the squared speed; then, for jerk,
@@ -90,11 +93,11 @@ struct MotionOptions {
   /// Most bus-cycle samples a trajectory may have: 2 M = 2000 s at a 1 ms cycle, ≈ 150 MB in
   /// memory. Checked before anything that size is allocated (RESOURCE_EXHAUSTED).
   std::size_t max_samples = 2'000'000;
-  /// Collision avoidance (step 3b): the pen rolls about its axis (rad, added to the fixed roll),
-  /// the turntable azimuth offsets (rad, added to preferred_azimuth_rad) and, with
-  /// try_other_branches, the home branch's wrist and elbow flips (kinematics.h). Tried with the
-  /// home branch first, then each azimuth, each roll innermost; the first entries are the
-  /// preferred choice. 1..16 finite values each, within ±2π.
+  /// Collision avoidance (step 3b): the pen rolls about its axis (rad, added to the fixed roll)
+  /// and the turntable azimuth offsets (rad, added to preferred_azimuth_rad), chosen per curve,
+  /// and, with try_other_branches, the home branch's wrist and elbow flips (kinematics.h) for
+  /// the whole path. Per curve each azimuth in turn, each roll innermost; the first entries are
+  /// the preferred choice. 1..16 finite values each, within ±2π.
   std::vector<double> roll_offsets_rad = {0.0,
                                           1.0471975511965976,
                                           -1.0471975511965976,
@@ -171,7 +174,10 @@ struct MotionReport {
   /// The first bus-cycle sample closer than the clearance, as the refusal would say it (empty:
   /// none, or not checked); with CollisionPolicy::kRefuse the plan is refused instead.
   std::string collision;
-  /// The choice that keeps the path clear (step 3b) and how many were tried.
+  /// The choice that keeps the path clear (step 3b; the preferred one when none does): per
+  /// curve (ink order) the pen roll and table azimuth offset, curve 0's also in the scalars; the
+  /// IK branch; how many choices were solved.
+  std::vector<double> curve_roll_offsets_rad, curve_azimuth_offsets_rad;
   double roll_offset_rad = 0, azimuth_offset_rad = 0;
   int ik_branch = 0;
   std::size_t avoidance_candidates = 0;

@@ -488,7 +488,9 @@ TEST(MotionPlannerCollisions, ImpossiblePenIsRefusedAtTheFirstCollidingSample) {
   EXPECT_LT(d, 5.0);
   EXPECT_GT(d, 4.9);  // the approach moves 0.05 mm per sample
   EXPECT_NE(msg.find("under the cell's clearance of 5.0 mm"), std::string::npos);
-  EXPECT_NE(msg.find("none of the 90 choices tried"), std::string::npos);
+  // 5 azimuths × 3 IK branches: the round pen on the flange axis makes every roll alike, so
+  // rolls are not searched (they were: 90 choices).
+  EXPECT_NE(msg.find("none of the 15 choices tried"), std::string::npos);
   // Reported instead of refused: the same first sample.
   o.collisions = CollisionPolicy::kReport;
   o.roll_offsets_rad = {0};
@@ -609,6 +611,210 @@ TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsRefusedNamingT
   EXPECT_LT(reported->report.min_clearance_sample, park_in);
   EXPECT_EQ(reported->report.min_clearance_where, "the move from the park pose to the start");
   EXPECT_LT(reported->report.min_clearance_mm, 0.0);
+}
+
+}  // namespace
+}  // namespace inkcell::motion
+
+namespace inkcell::motion {
+namespace {
+
+// Two arcs of 12° about the axis of a 110 mm ball, 'a' 40° from its top and 'b' 75° (so the pen
+// inks them 56 mm apart in height: the table brings each to the robot), joined by a transition
+// along the great circle lifted up to 10 mm off the surface. The table's smoothing along the
+// path (±3σ = 120 mm) mixes some of one curve's angle into the other.
+MotionInput TwoArcInput() {
+  auto dir = [](double az_deg, double polar_deg) {
+    const double polar = polar_deg * kDeg, az = az_deg * kDeg;
+    return Eigen::Vector3d(std::sin(polar) * std::cos(az), std::sin(polar) * std::sin(az),
+                           std::cos(polar));
+  };
+  auto arc = [&](const char* name, double az0_deg, double polar_deg) {
+    planning::InkCurve c;
+    c.name = name;
+    for (int i = 0; i <= 40; ++i) {
+      c.points.push_back(110 * dir(az0_deg + 0.3 * i, polar_deg));
+      c.normals.push_back(c.points.back().normalized());
+    }
+    c.length_mm = 110 * std::sin(polar_deg * kDeg) * 12 * kDeg;
+    return c;
+  };
+  MotionInput in;
+  in.curves = {arc("a", 170, 40), arc("b", 170, 75)};
+  planning::Transition t;
+  t.from = "a";
+  t.to = "b";
+  const Eigen::Vector3d u0 = dir(182, 40), u1 = dir(170, 75);
+  const double angle = std::acos(u0.dot(u1));
+  const int k = static_cast<int>(std::ceil(110 * angle));  // ~1 mm apart
+  for (int i = 1; i < k; ++i) {
+    const double f = static_cast<double>(i) / k;
+    const Eigen::Vector3d u =
+        (std::sin((1 - f) * angle) * u0 + std::sin(f * angle) * u1) / std::sin(angle);
+    t.points.push_back((110 + 10 * std::sin(std::numbers::pi * f)) * u);
+    t.normals.push_back(u);
+    t.speed_factor.push_back(1.0);
+  }
+  t.length_mm = 110 * angle;
+  in.transitions = {t};
+  in.ball_radius_mm = 110;
+  return in;
+}
+
+// Where the preferred choice with only table azimuth offset `az` puts the pen's shaft at the
+// middle of curve `curve`, 2 mm beside it (the shaft's radius is 7 mm): a sphere of 2 mm fixed
+// in W (one turning with the ball would stay beside the shaft at every table angle, which keeps
+// the contact point under the pen).
+CollisionShape ObstacleBesideTheShaft(const Cell& cell, const MotionInput& in, int curve,
+                                      double az) {
+  MotionOptions o;
+  o.collisions = CollisionPolicy::kReport;
+  o.azimuth_offsets_rad = {az};
+  o.roll_offsets_rad = {0};
+  o.try_other_branches = false;
+  auto r = PlanMotion(cell, in, o);
+  EXPECT_TRUE(r.ok()) << r.status();
+  if (!r.ok()) return {};
+  EXPECT_TRUE(r->report.collision.empty()) << r->report.collision;
+  const Eigen::Vector3d mid = in.curves[curve].points[20];
+  std::size_t best = 0;
+  for (std::size_t i = 0; i < r->path.size(); ++i) {
+    if ((r->path[i].p_B - mid).norm() < (r->path[best].p_B - mid).norm()) best = i;
+  }
+  const auto& q = r->path[best].q;
+  const Eigen::Isometry3d T_W_F =
+      Kinematics(cell.robot).Forward({q[0], q[1], q[2], q[3], q[4], q[5]});
+  const Eigen::Vector3d axis = T_W_F.linear().col(2);
+  const Eigen::Vector3d p_W =
+      T_W_F * Eigen::Vector3d(0, 0, 60) + 11.0 * axis.cross(Eigen::Vector3d::UnitZ()).normalized();
+  CollisionShape s;
+  s.kind = CollisionShape::Kind::kSphere;
+  s.a = p_W;
+  s.radius = 2;
+  return s;
+}
+
+double MinPairDistance(const CollisionChecker& c, const Trajectory& traj, const std::string& a,
+                       const std::string& b) {
+  double worst = std::numeric_limits<double>::infinity();
+  for (const auto& s : traj.samples) worst = std::min(worst, PairDistanceAt(c, s.q, a, b));
+  return worst;
+}
+
+// Curve 'a' meets an obstacle at the preferred table azimuth, curve 'b' one at every other
+// azimuth offset: no single choice for the whole path is clear (each refused), but choosing per
+// curve — 'a' turned to another azimuth, 'b' left at the preferred one — keeps every bus-cycle
+// sample at the cell's clearance.
+TEST(MotionPlannerCollisions, EachCurveGetsItsOwnTableAngle) {
+  Cell cell = PenOnlyCell();
+  const MotionInput in = TwoArcInput();
+  const MotionOptions defaults;
+  CollisionBody block_a{"obstacle_a", CollisionFrame::kW, {}};
+  CollisionBody block_b{"obstacle_b", CollisionFrame::kW, {}};
+  block_a.shapes.push_back(ObstacleBesideTheShaft(cell, in, 0, 0.0));
+  for (std::size_t i = 1; i < defaults.azimuth_offsets_rad.size(); ++i) {
+    block_b.shapes.push_back(ObstacleBesideTheShaft(cell, in, 1, defaults.azimuth_offsets_rad[i]));
+  }
+  ASSERT_FALSE(HasFailure());
+  cell.collision.bodies.push_back(block_a);
+  cell.collision.bodies.push_back(block_b);
+  ASSERT_TRUE(cell.Validate().ok());
+
+  MotionOptions o;
+  o.collisions = CollisionPolicy::kRefuse;
+  for (double az : defaults.azimuth_offsets_rad) {
+    MotionOptions one = o;
+    one.azimuth_offsets_rad = {az};
+    one.try_other_branches = false;
+    const absl::Status st = PlanMotion(cell, in, one).status();
+    EXPECT_EQ(st.code(), absl::StatusCode::kFailedPrecondition) << "azimuth offset " << az;
+    EXPECT_NE(st.message().find(az == 0.0 ? "'pen' and 'obstacle_a'" : "'pen' and 'obstacle_b'"),
+              absl::string_view::npos)
+        << st;
+  }
+
+  auto r = PlanMotion(cell, in, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->report.curve_azimuth_offsets_rad.size(), 2u);
+  // 'a' at another azimuth (−0.35 rad: at +0.35 the table's smoothing along the path still
+  // brings 'b' near its obstacle for +0.35), 'b' at the preferred one.
+  EXPECT_NE(r->report.curve_azimuth_offsets_rad[0], 0.0);
+  EXPECT_EQ(r->report.curve_azimuth_offsets_rad[1], 0.0);
+  EXPECT_GE(r->report.avoidance_candidates, 2u);
+  EXPECT_TRUE(r->report.collision.empty()) << r->report.collision;
+  EXPECT_GE(r->report.min_clearance_mm, 5.0);
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  const double to_a = MinPairDistance(**checker, r->trajectory, "pen", "obstacle_a");
+  const double to_b = MinPairDistance(**checker, r->trajectory, "pen", "obstacle_b");
+  EXPECT_GE(to_a, 5.0);
+  EXPECT_GE(to_b, 5.0);
+  std::printf(
+      "per curve: 'a' at azimuth offset %.2f rad, 'b' at %.2f rad (%zu choices solved); pen / "
+      "obstacle_a ≥ %.1f mm, pen / obstacle_b ≥ %.1f mm at every sample (2.0 mm at the "
+      "preferred choice); closest pair %s %.2f mm\n",
+      r->report.curve_azimuth_offsets_rad[0], r->report.curve_azimuth_offsets_rad[1],
+      r->report.avoidance_candidates, to_a, to_b, r->report.min_clearance_pair.c_str(),
+      r->report.min_clearance_mm);
+}
+
+// An obstacle beside the shaft at the middle of curve 'a' for every table azimuth offset: no
+// choice frees it. FAILED_PRECONDITION at the preferred choice's first sample under the
+// clearance, naming the curve, the position along it, both bodies and their distance — which
+// the same plan, reported instead of refused, gives at that sample.
+TEST(MotionPlannerCollisions, ACurveNoChoiceFreesIsRefusedNamingCurvePositionBodiesDistance) {
+  Cell cell = PenOnlyCell();
+  const MotionInput in = TwoArcInput();
+  const MotionOptions defaults;
+  CollisionBody block{"obstacle_a", CollisionFrame::kW, {}};
+  for (double az : defaults.azimuth_offsets_rad) {
+    block.shapes.push_back(ObstacleBesideTheShaft(cell, in, 0, az));
+  }
+  ASSERT_FALSE(HasFailure());
+  cell.collision.bodies.push_back(block);
+  ASSERT_TRUE(cell.Validate().ok());
+
+  MotionOptions o;
+  o.collisions = CollisionPolicy::kRefuse;
+  auto refused = PlanMotion(cell, in, o);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition) << refused.status();
+  const std::string msg(refused.status().message());
+  std::printf("%s\n", msg.c_str());
+  std::size_t k = 0;
+  double t = 0, at_mm = 0, of_mm = 0, path_mm = 0, d = 0;
+  ASSERT_EQ(std::sscanf(msg.c_str(),
+                        "collision at trajectory sample %zu (t = %lf s), curve 0 'a' at %lf mm of "
+                        "%lf mm (path %lf mm): 'pen' and 'obstacle_a' are %lf mm apart",
+                        &k, &t, &at_mm, &of_mm, &path_mm, &d),
+            6)
+      << msg;
+  EXPECT_NEAR(of_mm, in.curves[0].length_mm, 0.05);
+  // The shaft comes within the clearance before the middle of the arc (11 mm), where it is 2 mm
+  // from the obstacle.
+  EXPECT_GT(at_mm, 0.0);
+  EXPECT_LT(at_mm, 11.0);
+  EXPECT_LT(d, 5.0);
+  EXPECT_GE(d, 2.0 - 0.05);
+  EXPECT_NE(msg.find("under the cell's clearance of 5.0 mm"), std::string::npos);
+  // Each branch: curve 'a' through its 5 azimuths.
+  EXPECT_NE(msg.find("none of the 15 choices tried"), std::string::npos) << msg;
+
+  o.collisions = CollisionPolicy::kReport;
+  o.azimuth_offsets_rad = {0};
+  o.try_other_branches = false;
+  auto reported = PlanMotion(cell, in, o);
+  ASSERT_TRUE(reported.ok()) << reported.status();
+  EXPECT_EQ(reported->report.collision.substr(0, 80), msg.substr(0, 80));
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  const auto& samples = reported->trajectory.samples;
+  ASSERT_LT(k, samples.size());
+  EXPECT_NEAR(samples[k].t, t, 5e-4);
+  EXPECT_NEAR(PairDistanceAt(**checker, samples[k].q, "pen", "obstacle_a"), d, 0.005);
+  for (std::size_t i = 0; i < k; ++i) {
+    ASSERT_GE(PairDistanceAt(**checker, samples[i].q, "pen", "obstacle_a"), 5.0) << i;
+  }
 }
 
 }  // namespace
