@@ -6,8 +6,13 @@
 #   2. docker run --rm -v "$PWD/out/images:/stage" inkcell-builder \
 #        bash docker/stage-images.sh /build /stage            (a tree per image, libraries by ldd)
 #   3. docker build -f docker/Dockerfile --target inkcell-scand -t inkcell-scand \
-#        out/images/inkcell-scand      (and so on; context: that image's staged tree, COPY . /,
-#                                       so the builder stage is not built again)
+#        out/images/inkcell-scand      (and so on; context: that image's staged tree, so the
+#                                       builder stage is not built again)
+# A runtime image copies its tree in two layers: the libraries (with their ld.so.cache) first,
+# the programs as the stage's last step. Everything before that changes only with the Debian
+# packages, so a rebuild after a code change takes it from the layer cache (images with the same
+# libraries, scand and pland, motiond and motiond-sim, share it) and copies only the programs'
+# few MB. (COPY makes root-owned files whatever USER says, so its place changes no file.)
 # The container test (tests/container_test.sh) runs step 3 on trees staged from the binaries the
 # build just made, in seconds. podman: `--format docker` (OCI images drop HEALTHCHECK).
 #
@@ -46,10 +51,10 @@ LABEL org.opencontainers.image.vendor="inkcell" \
       org.opencontainers.image.source="docker/Dockerfile"
 
 FROM runtime AS inkcell-scand
-COPY . /
+COPY usr/local/lib /usr/local/lib
+RUN ["/sbin/ldconfig"]
 # glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
 ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
-RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7001
 HEALTHCHECK --interval=10s --timeout=5s --start-period=30s --retries=3 \
@@ -58,9 +63,10 @@ ENTRYPOINT ["/usr/local/bin/inkcell-scand"]
 CMD ["--listen=0.0.0.0:7001", "--data-dir=/data/scan", "--file-root=/data/scan/files", \
      "--tls-cert=/secrets/tls/server.pem", "--tls-key=/secrets/tls/server.key", \
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt"]
+COPY usr/local/bin /usr/local/bin
 
 FROM runtime AS inkcell-pland
-COPY . /
+COPY usr/local/lib /usr/local/lib
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7002
@@ -70,13 +76,14 @@ ENTRYPOINT ["/usr/local/bin/inkcell-pland"]
 CMD ["--listen=0.0.0.0:7002", "--data-dir=/data/planning", "--scan-data=/data/scan", \
      "--tls-cert=/secrets/tls/server.pem", "--tls-key=/secrets/tls/server.key", \
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt"]
+COPY usr/local/bin /usr/local/bin
 
 # The production motion service (no simulator linked). inkcell-motiond carries the file
 # capabilities cap_net_raw (raw EtherCAT socket) and cap_sys_nice (--rt-priority): it starts
 # only in a container given NET_RAW and SYS_NICE (compose cap_add, Kubernetes securityContext),
 # and no other image has or needs them.
 FROM runtime AS inkcell-motiond
-COPY . /
+COPY usr/local/lib /usr/local/lib
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 LABEL io.inkcell.capabilities="NET_RAW,SYS_NICE"
@@ -88,11 +95,12 @@ CMD ["--listen=0.0.0.0:7003", "--data-dir=/data/motion", "--plan-data=/data/plan
      "--bus=raw:eth1", "--rt-priority=80", \
      "--tls-cert=/secrets/tls/server.pem", "--tls-key=/secrets/tls/server.key", \
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt"]
+COPY usr/local/bin /usr/local/bin
 
 # Tests only, never shipped: the motion service with the EtherCAT slave simulator inside
 # (--bus sim, virtual time), staged by `stage-images.sh --with-sim`; no capabilities.
 FROM runtime AS inkcell-motiond-sim
-COPY . /
+COPY usr/local/lib /usr/local/lib
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7003
@@ -103,12 +111,13 @@ CMD ["--listen=0.0.0.0:7003", "--data-dir=/data/motion", "--plan-data=/data/plan
      "--bus=sim", \
      "--tls-cert=/secrets/tls/server.pem", "--tls-key=/secrets/tls/server.key", \
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt"]
+COPY usr/local/bin /usr/local/bin
 
 FROM runtime AS inkcell-inspectd
-COPY . /
+COPY usr/local/lib /usr/local/lib
+RUN ["/sbin/ldconfig"]
 # glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
 ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
-RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7004
 HEALTHCHECK --interval=10s --timeout=5s --start-period=30s --retries=3 \
@@ -117,9 +126,10 @@ ENTRYPOINT ["/usr/local/bin/inkcell-inspectd"]
 CMD ["--listen=0.0.0.0:7004", "--file-root=/data/camera", \
      "--tls-cert=/secrets/tls/server.pem", "--tls-key=/secrets/tls/server.key", \
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt"]
+COPY usr/local/bin /usr/local/bin
 
 FROM runtime AS inkcell-jobd
-COPY . /
+COPY usr/local/lib /usr/local/lib
 RUN ["/sbin/ldconfig"]
 USER 10001:10001
 EXPOSE 7005
@@ -133,14 +143,16 @@ CMD ["--listen=0.0.0.0:7005", "--store=/data/jobs.db", "--camera-dir=/data/camer
      "--tls-ca=/secrets/tls/ca.pem", "--tokens=/secrets/tokens/tokens.txt", \
      "--peer-tls-ca=/secrets/tls/ca.pem", "--peer-tls-cert=/secrets/tls/client.pem", \
      "--peer-tls-key=/secrets/tls/client.key", "--peer-token-file=/secrets/tokens/peer.token"]
+COPY usr/local/bin /usr/local/bin
 
 # The inkcell command-line tool (every stage in one process; `inkcell --help`): the front end
 # and its inkcell-COMMAND programs.
 FROM runtime AS inkcell-cli
-COPY . /
+COPY usr/local/lib /usr/local/lib
+RUN ["/sbin/ldconfig"]
 # glibc's heap on transparent huge pages (common/allocator_tuning.h): big clouds and images.
 ENV GLIBC_TUNABLES=glibc.malloc.hugetlb=1
-RUN ["/sbin/ldconfig"]
 USER 10001:10001
 ENTRYPOINT ["/usr/local/bin/inkcell"]
 CMD ["--help"]
+COPY usr/local/bin /usr/local/bin

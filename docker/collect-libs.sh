@@ -33,7 +33,9 @@ for prog in "$@"; do
   done < <(awk '/=> \//{print $3}' <<<"$resolved")
 done
 [ ${#libs[@]} -gt 0 ] || exit 0
-cp -L "${libs[@]}" "$lib/"
+# Their own times (the package's), so that two stagings of the same libraries are the same
+# layer for an image build's cache.
+cp -L --preserve=timestamps "${libs[@]}" "$lib/"
 # One dpkg -S for all (it reads the whole file database each time it runs). Debian 12 is
 # merged-/usr: dpkg knows a library under the path its package shipped (/lib or /usr/lib).
 declare -A owner=()
@@ -53,3 +55,10 @@ for i in "${!libs[@]}"; do
   echo "${libs[$i]##*/} $pkg ${version[$pkg]:-${version[${pkg%:*}]:-?}}"
 done | sort >>"$lib/MANIFEST"
 sort -u -o "$lib/MANIFEST" "$lib/MANIFEST"
+# The MANIFEST and the directories get the newest library's time too: the same libraries then
+# stage to the same bytes and times, which an image build's layer cache finds again.
+newest=
+for f in "$lib"/*.so*; do
+  if [ -z "$newest" ] || [ "$f" -nt "$newest" ]; then newest=$f; fi
+done
+touch -r "$newest" "$lib/MANIFEST" "$lib" "$root/usr/local/lib"

@@ -4,8 +4,10 @@
 # Docker-compatible socket (docker-compose 1.29, the motion service as inkcell-motiond-sim on the
 # simulated bus: tests/container/compose.sim.yaml), TLS certificates and tokens made here, and one
 # ball taken from CreateJob to PASSED through the containers (the test plays the MES client and
-# the camera: `inkcell render` in the CLI image from the execution's feedback). Then `down -v`
-# must leave no container, volume or network of the project behind.
+# the camera: `inkcell render` in the CLI image from the execution's feedback, at 648 x 486, as
+# the e2e tests' protocol balls: this test judges the containers, not the images). Then `down -v`
+# must leave no container, volume or network of the project behind. The images' library layers
+# stay, tagged localhost/inkcell-ctest-libs:NAME, for the next run's layer cache.
 #   bash tests/container_test.sh SOURCE_DIR BUILD_DIR
 # Exit 77 (ctest: skipped) where podman, docker-compose, mmdebstrap, openssl or python3-grpcio
 # is missing or the test does not run as root, saying which. The base image
@@ -40,21 +42,33 @@ compose=(docker-compose -p "$project" -f "$src/deploy/compose.yaml" -f "$src/tes
 service_pid=
 
 elapsed() { awk -v a="$1" -v b="$(date +%s.%N)" 'BEGIN { printf "%.1f", b - a }'; }
+# CPU seconds (user + system) of this shell and the children it has waited for (podman, the
+# clients), for the phase summary; not the containers' (conmon is no child of ours) nor the podman
+# service's until it ends (compose's work shows there: in the last phase). `times` runs in this
+# shell itself: a command substitution would be a fresh process that has used none.
+cpu_now() {
+  times >"$tmp/times"
+  cpu=$(tr 'ms' '  ' <"$tmp/times" | awk '{ s += $1 * 60 + $2 + $3 * 60 + $4 } END { printf "%.1f", s }')
+}
 t_start=$(date +%s.%N)
 t_phase=$t_start
+cpu_now
+c_phase=$cpu
 phase_name=
 summary=()
 phase() {  # phase NAME: closes the phase before (its time goes in the summary), opens NAME
-  local now took
+  local now took cpu
   now=$(date +%s.%N)
+  cpu_now
   if [ -n "$phase_name" ]; then
     took=$(elapsed "$t_phase")
-    summary+=("$phase_name ${took} s")
+    summary+=("$phase_name ${took} s (cpu $(awk -v a="$c_phase" -v b="$cpu" 'BEGIN { printf "%.1f", b - a }'))")
     echo "    ... ${took} s"
   fi
   [ -n "${1:-}" ] && printf '[%6s s] %s\n' "$(elapsed "$t_start")" "$1"
   phase_name=${2:-${1:-}}
   t_phase=$now
+  c_phase=$cpu
 }
 
 cleanup() {
@@ -63,7 +77,10 @@ cleanup() {
     kill "$service_pid" 2>/dev/null
     wait "$service_pid" 2>/dev/null
   fi
-  for i in "${images[@]}"; do podman rmi -f "localhost/$i:$tag" >/dev/null 2>&1; done
+  # One call for all (each costs a second or more); the library layers stay (tagged above).
+  local names=()
+  for i in "${images[@]}"; do names+=("localhost/$i:$tag"); done
+  podman rmi -f "${names[@]}" >/dev/null 2>&1
   rm -rf "$tmp"
 }
 trap cleanup EXIT
@@ -86,39 +103,63 @@ bash "$src/docker/stage-images.sh" "$build" "$tmp/stage" --with-sim >"$tmp/stage
 sed 's/^/  /' "$tmp/stage.log"
 
 phase "runtime images (${images[*]}) on $base" images
-# Two at a time (2 cores): each is a COPY of the staged tree and an ldconfig.
+# Two at a time (2 cores): each is a layer of its libraries (with ld.so.cache), its settings and,
+# last, a layer of its programs (docker/Dockerfile). What comes before the programs is kept
+# between runs (tagged localhost/inkcell-ctest-libs:NAME below), so after a code change only the
+# programs are copied.
 build_one() {
-  podman build --quiet --pull=never --format docker --build-arg "RUNTIME_BASE=$base" \
+  podman build --pull=never --format docker --build-arg "RUNTIME_BASE=$base" \
     -f "$src/docker/Dockerfile" --target "$1" -t "localhost/$1:$tag" "$tmp/stage/$1" \
     >"$tmp/build-$1.log" 2>&1 || { cat "$tmp/build-$1.log"; echo "podman build --target $1 failed"; return 1; }
 }
-# The runtime stage (user, /data) first, once, so that the parallel builds find it cached.
+# The runtime stage (user, /data) first, once, so that the parallel builds find it cached; the
+# images that share a library layer with an earlier one (pland with scand, motiond-sim with
+# motiond) last, so that they find it cached too.
 build_one inkcell-scand || fail "image build"
 pids=()
-for i in "${images[@]:1}"; do
+for i in inkcell-motiond inkcell-inspectd inkcell-jobd inkcell-cli inkcell-pland inkcell-motiond-sim; do
   build_one "$i" &
   pids+=($!)
   if [ ${#pids[@]} -ge 2 ]; then wait "${pids[0]}" || fail "image build"; pids=("${pids[@]:1}"); fi
 done
 for p in "${pids[@]}"; do wait "$p" || fail "image build"; done
+# Keeps each image's last step before its programs (from the build's log: the "--> ID" before
+# the programs' COPY) for the next run; one that a new one replaced is removed once no name
+# holds it.
+for i in "${images[@]}"; do
+  kept=$(awk '/^--> /{id=$NF} /STEP [0-9]+\/[0-9]+: COPY usr\/local\/bin /{print id; exit}' \
+         "$tmp/build-$i.log")
+  [ -n "$kept" ] || continue
+  old=$(podman image inspect --format '{{.Id}}' "localhost/inkcell-ctest-libs:$i" 2>/dev/null)
+  podman tag "$kept" "localhost/inkcell-ctest-libs:$i"
+  if [ -n "$old" ] && [ "${old:0:${#kept}}" != "$kept" ]; then podman rmi "$old" >/dev/null 2>&1; fi
+done
 podman images --format '  {{.Repository}}:{{.Tag}} {{.Size}}' | grep ":$tag "
 
 phase "image checks" image-checks
 # The production motion image starts only with the EtherCAT capabilities; no other image has any.
-out=$(podman run --rm "localhost/inkcell-motiond:$tag" --help 2>&1) &&
-  fail "inkcell-motiond started without NET_RAW/SYS_NICE"
-echo "  inkcell-motiond without NET_RAW, SYS_NICE: refused ($(grep -o 'operation not permitted' <<<"$out" | head -1))"
-out=$(podman run --rm --cap-drop ALL --cap-add NET_RAW,SYS_NICE "localhost/inkcell-motiond:$tag" --help 2>&1)
-grep -q 'production build' <<<"$out" || fail "inkcell-motiond --help with NET_RAW, SYS_NICE did not run: $out"
-echo "  inkcell-motiond with exactly NET_RAW, SYS_NICE: runs"
+# All at once: each podman run costs a second or more, mostly waiting.
+podman run --rm "localhost/inkcell-motiond:$tag" --help >"$tmp/check-motiond-nocap" 2>&1 &
+nocap=$!
+podman run --rm --cap-drop ALL --cap-add NET_RAW,SYS_NICE "localhost/inkcell-motiond:$tag" --help \
+  >"$tmp/check-motiond-caps" 2>&1 &
+caps=$!
+podman run --rm "localhost/inkcell-cli:$tag" --help >/dev/null 2>&1 &
+cli_help=$!
 pids=()
 for i in inkcell-scand inkcell-pland inkcell-inspectd inkcell-jobd inkcell-motiond-sim; do
   podman run --rm --cap-drop ALL "localhost/$i:$tag" --help >/dev/null 2>&1 &
   pids+=($!)
 done
+wait "$nocap" && fail "inkcell-motiond started without NET_RAW/SYS_NICE"
+echo "  inkcell-motiond without NET_RAW, SYS_NICE: refused ($(grep -o 'operation not permitted' "$tmp/check-motiond-nocap" | head -1))"
+wait "$caps"
+grep -q 'production build' "$tmp/check-motiond-caps" ||
+  fail "inkcell-motiond --help with NET_RAW, SYS_NICE did not run: $(cat "$tmp/check-motiond-caps")"
+echo "  inkcell-motiond with exactly NET_RAW, SYS_NICE: runs"
 for p in "${pids[@]}"; do wait "$p" || fail "a daemon's --help failed with no capability"; done
 echo "  scand, pland, inspectd, jobd, motiond-sim: run with no capability at all"
-podman run --rm "localhost/inkcell-cli:$tag" --help >/dev/null 2>&1 || fail "the CLI image does not start"
+wait "$cli_help" || fail "the CLI image does not start"
 for i in inkcell-scand inkcell-jobd; do
   hc=$(podman image inspect --format '{{json .Config.Healthcheck.Test}}' "localhost/$i:$tag")
   grep -q inkcell-health-probe <<<"$hc" || fail "$i has no health check: $hc"
@@ -232,7 +273,7 @@ phase "the camera: inkcell render in the CLI image from the execution's feedback
 podman run --rm --network none -v "${project}_data:/data" --entrypoint /bin/sh "localhost/inkcell-cli:$tag" -c "
   set -e; d=/data/camera/.render-ball-1; mkdir -p \$d /data/camera/ball-1
   inkcell render --out \$d/pair --truth /data/scan/files/ball-1.truth.json --feedback '$feedback' \
-    --width 1296 --height 972 >/dev/null
+    --width 648 --height 486 >/dev/null
   mv \$d/pair.before.png /data/camera/ball-1/before.png
   mv \$d/pair.after.png /data/camera/ball-1/after.png
   rm -rf \$d" >"$tmp/render.log" 2>&1 || { cat "$tmp/render.log"; fail "render in the CLI image"; }
