@@ -4,6 +4,7 @@
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "absl/time/clock.h"
 #include "common/client_text.h"
 #include "common/file_root.h"
@@ -158,10 +159,15 @@ class InspectionServiceImpl final : public v1::InspectionService::CallbackServic
   grpc::ServerUnaryReactor* Inspect(grpc::CallbackServerContext* ctx, const v1::InspectRequest* req,
                                     v1::InspectionReport* resp) override {
     return rpc::OffloadUnary(ctx, *pool_, {.method = "Inspect", .ball_id = req->ball_id()},
-                             [this, req, resp]() -> absl::Status {
+                             [this, req, resp](std::string* note) -> absl::Status {
                                absl::StatusOr<v1::InspectionReport> r = RunInspect(*req, options_);
                                if (!r.ok()) return r.status();
                                *resp = *std::move(r);
+                               // The verdict in words on the call's log line.
+                               *note = absl::StrFormat(
+                                   "%s: coverage %.2f %%, overflow %.2f %% of the ink",
+                                   resp->pass() ? "passed" : "not passed", 100 * resp->coverage(),
+                                   100 * resp->overflow_of_ink());
                                return absl::OkStatus();
                              });
   }
