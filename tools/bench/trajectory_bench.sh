@@ -6,25 +6,42 @@
 # worst axis; the CSV's 9 decimals make that at most ±4 rad/s³ of noise. check_ms is the time
 # of the collision check inside plan_ms (every bus-cycle sample against the cell's collision
 # model, CollisionPolicy::kReport), queries the pair distances it computed, and min_mm/pair the
-# closest pair over the trajectory (negative: overlapping).
-#   bash tools/bench/trajectory_bench.sh [BUILD_DIR] [INK_SPEED_MM_S]
+# closest pair over the trajectory (negative: overlapping). refuse: the same plan with
+# --collisions refuse (the planner's search for a clear choice per curve): "clean" with the
+# choices it solved, or the pair of the first collision it names.
+#   bash tools/bench/trajectory_bench.sh [BUILD_DIR] [INK_SPEED_MM_S] [CELL_JSON]
 set -euo pipefail
 BUILD=${1:-build}
 SPEED=${2:-100}
+CELL_ARGS=()
+if [[ -n "${3:-}" ]]; then CELL_ARGS=(--cell "$3"); fi
 INKCELL="$BUILD/tools/inkcell/inkcell"
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 CPU=$(( $(nproc) - 1 ))
-printf '%-8s %10s %12s %12s %9s %10s %8s %8s %9s %5s %9s %8s %8s %s\n' pattern plan_ms cycle_s \
-  bound_s over_% inked_mm max_vel max_acc max_jerk axis check_ms queries min_mm pair
+printf '%-8s %10s %12s %12s %9s %10s %8s %8s %9s %5s %9s %8s %8s %-18s %s\n' pattern plan_ms \
+  cycle_s bound_s over_% inked_mm max_vel max_acc max_jerk axis check_ms queries min_mm pair \
+  refuse
 for pattern in paper 8panel 12panel; do
   "$INKCELL" simulate-scan --out "$WORK/$pattern" --pattern "$pattern" --on-holder --seed 2 \
     > /dev/null
   "$INKCELL" plan "$WORK/$pattern.ply" --out "$WORK/$pattern.plan.json" --quiet
   taskset -c "$CPU" "$INKCELL" trajectory --plan "$WORK/$pattern.plan.json" \
-    --out "$WORK/$pattern.csv" --report "$WORK/$pattern.report.json" --ink-speed "$SPEED" --quiet
+    --out "$WORK/$pattern.csv" --report "$WORK/$pattern.report.json" --ink-speed "$SPEED" --quiet \
+    "${CELL_ARGS[@]}"
+  if taskset -c "$CPU" "$INKCELL" trajectory --plan "$WORK/$pattern.plan.json" \
+    --out "$WORK/$pattern.refuse.csv" --report "$WORK/$pattern.refuse.json" --ink-speed "$SPEED" \
+    --quiet --collisions refuse "${CELL_ARGS[@]}" 2> "$WORK/$pattern.refuse.txt"; then
+    refuse=$(python3 -c 'import json, sys; c = json.load(open(sys.argv[1]))["collisions"]
+print(f"clean ({c[\"choices_tried\"]} choices, min {c[\"min_clearance_mm\"]:.1f} mm)")' \
+      "$WORK/$pattern.refuse.json")
+  else
+    refuse=$(sed -n "s/.*: '\([^']*\)' and '\([^']*\)'.*/refused: \1 \/ \2/p" \
+      "$WORK/$pattern.refuse.txt" | head -1)
+    refuse=${refuse:-"refused: $(head -c 120 "$WORK/$pattern.refuse.txt")"}
+  fi
   python3 - "$WORK/$pattern.report.json" "$pattern" "$WORK/$pattern.csv" \
-    "$(dirname "$0")/../../deploy/cells/default.json" <<'PY'
+    "${3:-$(dirname "$0")/../../deploy/cells/default.json}" "$refuse" <<'PY'
 import csv, json, sys
 j = json.load(open(sys.argv[1]))
 jerk_limits = json.load(open(sys.argv[4]))["limits"]["jerk"]
@@ -42,7 +59,7 @@ print(f"{sys.argv[2]:<8} {j['timings_ms']['plan_motion']:10.1f} {j['cycle_time_s
       f"{j['inked_length_mm']:10.0f} {j['max_vel_ratio']:8.2f} {j['max_acc_ratio']:8.2f} "
       f"{jerk:9.2f} {'q' + str(axis):>5} {j['collisions']['check_ms']:9.1f} "
       f"{j['collisions']['distance_queries']:8d} {j['collisions']['min_clearance_mm']:8.2f} "
-      f"{j['collisions']['min_clearance_pair']}")
+      f"{j['collisions']['min_clearance_pair']:<18} {sys.argv[5]}")
 PY
 done
 echo "ink speed $SPEED mm/s; the seed paper reports 24.93 s per ball (its pattern) on its cell"
