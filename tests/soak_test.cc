@@ -333,7 +333,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
     }
     for (const auto& [k, d] : kind_dirs) peak_bytes[k] = std::max(peak_bytes[k], UseOf(d).bytes);
   };
-  // The disk and memory tables; with `final` their checks too (mid-run the janitor may lag).
+  // The disk and memory tables; with `final` their checks too (mid-run the janitor may lag, and
+  // the balls in the cell hold their artifacts: a kind over its policy then says "over").
   auto tables = [&](bool final) {
     std::printf("\n%-13s %9s %9s %9s %9s %9s %6s\n", "disk", "artifacts", "held", "MiB", "held MiB",
                 "cap MiB", "check");
@@ -344,7 +345,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
       const bool ok = u.artifacts - u.holds <= last && u.bytes - u.held_bytes <= cap;
       std::printf("%-13s %9d %9d %9.1f %9.1f %9ju %6s  (at most %.1f MiB during the run)\n",
                   k.c_str(), u.artifacts, u.holds, u.bytes / 1048576.0, u.held_bytes / 1048576.0,
-                  keep.at(k).second, ok ? "ok" : "FAILED", peak_bytes[k] / 1048576.0);
+                  keep.at(k).second, ok ? "ok" : (final ? "FAILED" : "over"),
+                  peak_bytes[k] / 1048576.0);
       if (final) {
         EXPECT_LE(u.artifacts, last + u.holds)
             << k << ": " << u.artifacts << " artifacts, " << u.holds << " held";
