@@ -86,7 +86,8 @@ int RunDemo(int argc, char** argv) {
   absl::SetFlag(&FLAGS_seed, 1);
   CommandLine command_line(
       "inkcell demo",
-      "usage: inkcell demo [--balls N] [--workdir DIR] [--bus auto|veth|in-memory]\n\n"
+      "usage: inkcell demo [--balls N] [--workdir DIR] [--bus auto|veth|in-memory]\n"
+      "                   [--log-format text|json]\n\n"
       "Runs the whole cell in simulation: the scan, planning, motion, inspection and job\n"
       "services as processes on loopback, the job store (SQLite) in DIR, the EtherCAT slave\n"
       "simulator on a veth pair (root) or inside the motion service, and a simulated camera.\n"
