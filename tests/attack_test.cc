@@ -1557,18 +1557,23 @@ class MotionAttackTest : public AttackTest {
       p->error = absl::StrCat("ProcessScan: ", Show(s));
       return p;
     }
-    auto stub = v1::PlanningService::NewStub((*pland)->channel());
-    grpc::ClientContext ctx;
-    ctx.set_deadline(In(300));
-    v1::PlanPathRequest req;
-    req.set_scan_result_id(sr.scan_result_id());
-    v1::PlanPathResponse pr;
-    s = stub->PlanPath(&ctx, req, &pr);
-    if (!s.ok()) {
-      p->error = absl::StrCat("PlanPath: ", Show(s));
-      return p;
+    {
+      auto stub = v1::PlanningService::NewStub((*pland)->channel());
+      grpc::ClientContext ctx;
+      ctx.set_deadline(In(300));
+      v1::PlanPathRequest req;
+      req.set_scan_result_id(sr.scan_result_id());
+      v1::PlanPathResponse pr;
+      s = stub->PlanPath(&ctx, req, &pr);
+      if (!s.ok()) {
+        p->error = absl::StrCat("PlanPath: ", Show(s));
+        return p;
+      }
+      p->plan_id = pr.plan_id();
     }
-    p->plan_id = pr.plan_id();
+    // Our connections closed first: with them open each stop took its 5 s shutdown deadline.
+    (*scand)->CloseChannel();
+    (*pland)->CloseChannel();
     (*scand)->Terminate(absl::Seconds(kStopBoundS));
     (*pland)->Terminate(absl::Seconds(kStopBoundS));
     return p;
@@ -2023,15 +2028,16 @@ TEST_F(AttackTest, JobCancellingOneOfSeveralWatchersLeavesTheOthersIdle) {
   }
   ASSERT_TRUE(all_received()) << "not every watcher got the job's first event";
   watchers[0]->ctx.TryCancel();
-  std::this_thread::sleep_for(std::chrono::seconds(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
   // With nothing happening to the job, the job service should be idle: a busy-spinning watcher
-  // burns a core. 0.75 s of CPU in 5 s is far above an idle daemon and far below a spin.
+  // burns a core. 15 % of a core (0.3 s of CPU in 2 s) is far above an idle daemon (0.01 s in
+  // 5 s measured) and far below a spin.
   const double cpu0 = jobd->CpuSeconds();
-  std::this_thread::sleep_for(std::chrono::seconds(5));
+  std::this_thread::sleep_for(std::chrono::seconds(2));
   const double cpu = jobd->CpuSeconds() - cpu0;
-  std::printf("  jobd CPU over 5 s after one watcher was cancelled: %.2f s\n", cpu);
-  EXPECT_LT(cpu, 0.75) << "inkcell-jobd used " << cpu
-                       << " s of CPU in 5 s with 3 idle watchers (busy-spinning)";
+  std::printf("  jobd CPU over 2 s after one watcher was cancelled: %.2f s\n", cpu);
+  EXPECT_LT(cpu, 0.3) << "inkcell-jobd used " << cpu
+                      << " s of CPU in 2 s with 3 idle watchers (busy-spinning)";
   // The others still follow the job: cancel it, each sees CANCELLED and its stream ends OK.
   {
     grpc::ClientContext ctx;

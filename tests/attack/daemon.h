@@ -47,6 +47,10 @@ class Daemon {
   const std::string& log_path() const { return spec_.log_path; }
   /// One insecure channel to it, made once.
   std::shared_ptr<grpc::Channel> channel();
+  /// Drops that channel; its connection closes once no stub holds it any more. A daemon told to
+  /// stop while a client's idle connection stays open waits its whole shutdown deadline (5 s)
+  /// for that client to go (gRPC's server shutdown waits for every connection).
+  void CloseChannel() { channel_.reset(); }
 
   /// "" while it runs; otherwise how it ended ("exited with status 1", "killed by signal 6
   /// (Aborted)"). Reaps it when it has ended.
