@@ -456,6 +456,23 @@ double PairDistanceAt(const CollisionChecker& c, const AxisState& q, const std::
   return NAN;
 }
 
+// What a refusal said, recomputed on the same plan reported instead: sample k is at time t and
+// bodies a and b are d mm apart there (the ball at 110 mm), and every earlier sample of the pair
+// keeps the cell's clearance.
+void ExpectFirstUnderTheClearanceAt(const Cell& cell, const Trajectory& traj, std::size_t k,
+                                    double t, const std::string& a, const std::string& b,
+                                    double d) {
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  const auto& samples = traj.samples;
+  ASSERT_LT(k, samples.size());
+  EXPECT_NEAR(samples[k].t, t, 5e-4);
+  EXPECT_NEAR(PairDistanceAt(**checker, samples[k].q, a, b), d, 0.005);
+  for (std::size_t i = 0; i < k; ++i) {
+    ASSERT_GE(PairDistanceAt(**checker, samples[i].q, a, b), cell.collision.clearance_mm) << i;
+  }
+}
+
 // A 12 mm pen: its tool flange reaches past the tip, into the ball. The refusal names the first
 // sample closer than the clearance; the same plan reported (not refused) gives the trajectory,
 // where the named distance is recomputed and every earlier sample of the pair is clear.
@@ -499,15 +516,7 @@ TEST(MotionPlannerCollisions, ImpossiblePenIsRefusedAtTheFirstCollidingSample) {
   ASSERT_TRUE(rep.ok()) << rep.status();
   ASSERT_FALSE(rep->report.collision.empty());
   EXPECT_EQ(rep->report.collision.substr(0, 60), msg.substr(0, 60));
-  auto checker = MakeFclCollisionChecker(cell, 110);
-  ASSERT_TRUE(checker.ok());
-  const auto& samples = rep->trajectory.samples;
-  ASSERT_LT(k, samples.size());
-  EXPECT_NEAR(samples[k].t, t, 5e-4);
-  EXPECT_NEAR(PairDistanceAt(**checker, samples[k].q, "pen", "ball"), d, 0.005);
-  for (std::size_t i = 0; i < k; ++i) {
-    ASSERT_GE(PairDistanceAt(**checker, samples[i].q, "pen", "ball"), 5.0) << i;
-  }
+  ExpectFirstUnderTheClearanceAt(cell, rep->trajectory, k, t, "pen", "ball", d);
 }
 
 // The plan an obstacle test starts from: planned with `o` and clear of every body, so what the
@@ -806,15 +815,7 @@ TEST(MotionPlannerCollisions, ACurveNoChoiceFreesIsRefusedNamingCurvePositionBod
   auto reported = PlanMotion(cell, in, o);
   ASSERT_TRUE(reported.ok()) << reported.status();
   EXPECT_EQ(reported->report.collision.substr(0, 80), msg.substr(0, 80));
-  auto checker = MakeFclCollisionChecker(cell, 110);
-  ASSERT_TRUE(checker.ok());
-  const auto& samples = reported->trajectory.samples;
-  ASSERT_LT(k, samples.size());
-  EXPECT_NEAR(samples[k].t, t, 5e-4);
-  EXPECT_NEAR(PairDistanceAt(**checker, samples[k].q, "pen", "obstacle_a"), d, 0.005);
-  for (std::size_t i = 0; i < k; ++i) {
-    ASSERT_GE(PairDistanceAt(**checker, samples[i].q, "pen", "obstacle_a"), 5.0) << i;
-  }
+  ExpectFirstUnderTheClearanceAt(cell, reported->trajectory, k, t, "pen", "obstacle_a", d);
 }
 
 }  // namespace
