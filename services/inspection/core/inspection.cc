@@ -429,6 +429,12 @@ absl::Status InspectionOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("thresholds.min_coverage ", thresholds.min_coverage, " not in [0, 1]"));
   }
+  if (!(min_groove_width_ratio >= 0 && min_groove_width_ratio <= 1 && max_groove_width_ratio >= 1 &&
+        max_groove_width_ratio < 100)) {
+    return absl::InvalidArgumentError(absl::StrCat("groove width ratios ", min_groove_width_ratio,
+                                                   " .. ", max_groove_width_ratio,
+                                                   " not in [0, 1] .. [1, 100)"));
+  }
   if (!(thresholds.max_overflow >= 0 && thresholds.max_overflow <= 1)) {
     return absl::InvalidArgumentError(
         absl::StrCat("thresholds.max_overflow ", thresholds.max_overflow, " not in [0, 1]"));
@@ -666,6 +672,21 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     // The classical masks are clear outside the grooves' box (which holds the ball's).
     AndInto(r.groove, r.inspected, r.fraction_box);
     AndInto(r.ink, r.inspected, r.fraction_box);
+    // The mask's edge must be the physical groove edge: its mean width (twice its area over its
+    // outline, a band's width) is the recipe's.
+    const double outline = static_cast<double>(CountSet(Outline(r.groove)));
+    const double width_px = GrooveWidthPx(o.groove, r.ball);
+    r.groove_width_ratio = outline > 0 ? 2 * CountSet(r.groove) / outline / width_px : 0.0;
+    if (outline > 0 && (r.groove_width_ratio < o.min_groove_width_ratio ||
+                        r.groove_width_ratio > o.max_groove_width_ratio)) {
+      return Refuse(
+          Refusal::kGrooveWidth,
+          absl::StrFormat("the grooves found are %.2f of the recipe's width on average (%.1f of "
+                          "%.1f px; allowed %.2f .. %.2f): their edges are soft (the mask ends "
+                          "inside the physical edge) or panels were taken for groove",
+                          r.groove_width_ratio, r.groove_width_ratio * width_px, width_px,
+                          o.min_groove_width_ratio, o.max_groove_width_ratio));
+    }
   }
   // The fractions are 0 outside their box, which holds the inspected disc: count inside it.
   const Mask inspected_box = Crop(r.inspected, r.fraction_box);
@@ -714,6 +735,7 @@ std::string InspectionReportJson(const InspectionResult& r) {
         {"outline_contrast", r.ball.outline_contrast},
         {"edge_sigma_px", r.ball.edge_sigma_px},
         {"occluded_share", r.occluded_share}}},
+      {"groove_width_ratio", r.groove_width_ratio},
       {"coverage_definition", kCoverageDefinition},
       {"ink_match",
        {{"gain", r.ink_stats.gain},

@@ -43,6 +43,12 @@ struct InspectionOptions {
   /// the grooves most (ink_channel.h), not always the (specular-free) luma.
   bool choose_ink_channel = true;
   InkChannelOptions ink_channel;
+  /// Classical segmentation: the grooves found must be this share of the recipe's width on
+  /// average (2 · area / outline length against groove.groove_width_mm in the image), else the
+  /// pair is refused (groove_width). Soft, rounded groove edges read about 0.8 (the mask ends
+  /// where the groove is half dark, inside its physical edge) and panels taken for groove
+  /// change it too; sharp grooves read 0.95-1.02 on the renderer's looks.
+  double min_groove_width_ratio = 0.9, max_groove_width_ratio = 1.15;
   std::string model_path;  ///< ONNX model; empty = classical segmentation
   OnnxOptions onnx;
   /// Thresholds and groove size from a recipe.
@@ -59,6 +65,8 @@ struct InspectionResult {
   /// front of the ball (a holder) hides.
   Mask inspected;
   double occluded_share = 0;  ///< share of the inspected disc hidden by something in front
+  /// Classical: the grooves' mean width found / the recipe's (InspectionOptions).
+  double groove_width_ratio = 0;
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
   /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only
   /// (the ball's box; the network's window with ONNX): their pixel (x, y) is image pixel
@@ -75,8 +83,9 @@ struct InspectionResult {
 /// Runs the stage. INVALID_ARGUMENT for bad options or images of different sizes (naming both
 /// sizes); a refusal (FAILED_PRECONDITION, refusal.h) when the pair cannot be judged: no ball,
 /// ball out of view, no registration (another ball), too little overlap, clipped or dark,
-/// too blurred; the model's errors with `model_path`. `polar` (optional, the before image's size)
-/// marks the pixels near the poles for the per-region breakdown.
+/// too blurred, grooves not of the recipe's width; the model's errors with `model_path`. `polar`
+/// (optional, the before image's size) marks the pixels near the poles for the per-region
+/// breakdown.
 absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after,
                                          const InspectionOptions& options,
                                          const Mask* polar = nullptr);

@@ -28,25 +28,41 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 // overflow, fractions): 1 pp where that is met; elsewhere the measured error with a little
 // margin, so the table cannot get worse unnoticed. A holder in front of the ball is found where
 // it crosses the outline and left out of the inspected disc (it was judged groove and ink:
-// 86.6 % for 78.5 %). The classical path is known to be wrong on soft groove edges (their outer
-// part is judged panel) and on the held-out random looks (soft edges, a two-colour ball with
-// neutral panels: judged groove in the specular-free luma; random-0's and random-1's holders
-// are not (wholly) found: ≈ 5 % of their inspected disc is outside the truth's); these pairs are
-// not refused yet. White and blue ink and JPEG + blur are within 1 pp: the white ink's pair is
-// registered without the neutral part of the images, the blue ink judged in the red channel and the
-// JPEG in the luma (ink_channel.h).
+// 86.6 % for 78.5 %). Grooves whose mask is not of the recipe's width are refused
+// (groove_width): soft, rounded groove edges (the mask ends where the groove is half dark,
+// inside its physical edge: soft-edge was judged 20.3 % overflow for none, random-0 19.4 %) and
+// random-2's two-colour ball whose neutral panels were partly judged groove (30.6 % for 94.2 %).
+// Known wrong and not refused yet: 5.6 mm ink in a 6 mm groove reads 99 % for 94 % (a groove-edge
+// pixel counts as covered when its 3 × 3 neighbourhood is 75 % darkened, see
+// InkOptions::covered_tolerance) and random-1, whose holder is not found (≈ 5 % of its inspected
+// disc is outside the truth's). White and blue ink and JPEG + blur are within 1 pp: the white
+// ink's pair is registered without the neutral part of the images, the blue ink judged in the
+// red channel and the JPEG in the luma (ink_channel.h).
 struct LookBound {
   const char* name;
   double coverage, overflow;
+  const char* refusal = nullptr;  ///< the refusal code the pair must get; null: judged
 };
 constexpr LookBound kClassicalBounds[] = {
-    {"studio", 0.01, 0.01},          {"light", 0.01, 0.01},      {"grey-textured", 0.01, 0.01},
-    {"gradient", 0.01, 0.01},        {"brown", 0.01, 0.01},      {"ring-light", 0.01, 0.01},
-    {"three-lights", 0.01, 0.01},    {"reseat", 0.01, 0.01},     {"two-colour", 0.015, 0.01},
-    {"holder", 0.01, 0.01},          {"jpeg-blur", 0.011, 0.01}, {"soft-edge", 0.01, 0.21},
-    {"white-ink", 0.01, 0.01},       {"blue-ink", 0.01, 0.01},   {"light/5.6mm", 0.05, 0.01},
-    {"soft-edge/5.6mm", 0.06, 0.16}, {"random-0", 0.03, 0.20},   {"random-1", 0.13, 0.165},
-    {"random-2", 0.65, 0.39},
+    {"studio", 0.01, 0.01},
+    {"light", 0.01, 0.01},
+    {"grey-textured", 0.01, 0.01},
+    {"gradient", 0.01, 0.01},
+    {"brown", 0.01, 0.01},
+    {"ring-light", 0.01, 0.01},
+    {"three-lights", 0.01, 0.01},
+    {"reseat", 0.01, 0.01},
+    {"two-colour", 0.015, 0.01},
+    {"holder", 0.01, 0.01},
+    {"jpeg-blur", 0.011, 0.01},
+    {"soft-edge", 0, 0, "groove_width"},
+    {"white-ink", 0.01, 0.01},
+    {"blue-ink", 0.01, 0.01},
+    {"light/5.6mm", 0.05, 0.01},
+    {"soft-edge/5.6mm", 0, 0, "groove_width"},
+    {"random-0", 0, 0, "groove_width"},
+    {"random-1", 0.13, 0.165},
+    {"random-2", 0, 0, "groove_width"},
 };
 struct LookPair {
   std::string name;
@@ -133,6 +149,7 @@ struct Judged {
   /// Share of the inspected disc outside the truth's (holder pixels, and the outline fit's
   /// difference along the rim).
   double outside_truth = 0;
+  std::string refusal;  ///< the refusal's code when refused
 };
 
 // How far the registration is from the camera's true motion (TrueHomography; a re-seated ball
@@ -154,8 +171,12 @@ Judged Judge(const render::RenderedPair& p, bool network) {
   InspectionOptions o;
   if (network) o.model_path = INKCELL_SHIPPED_SEGMENTER;
   absl::StatusOr<InspectionResult> r = Inspect(p.before, p.after, o);
-  if (!r.ok()) return Judged{false, 0, 0, std::string(r.status().message()), 0, "", 0, 0};
-  Judged j{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "", 0, "", 0, 0};
+  if (!r.ok()) {
+    Judged j{false, 0, 0, std::string(r.status().message()), 0, "", 0, 0, ""};
+    if (std::optional<Refusal> why = RefusalOf(r.status())) j.refusal = RefusalCode(*why);
+    return j;
+  }
+  Judged j{true, r->metrics.all.coverage, r->metrics.all.overflow_of_ink, "", 0, "", 0, 0, ""};
   j.registration_px = RegistrationError(p, *r);
   j.channel = r->ink_stats.channel;
   const double inspected = std::max<double>(1, CountSet(r->inspected));
@@ -181,7 +202,7 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
     const auto& t = l.pair.truth.roi;
     const Judged c = Judge(l.pair, false);
     const Judged n =
-        network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, "", 0};
+        network ? Judge(l.pair, true) : Judged{false, 0, 0, "no shipped model", 0, "", 0, 0, ""};
     std::printf(
         "%-22s %7.2f%% %7.2f%% %7.2f%% | %7.2f%% %7.2f%% %7.2f%% | %7.2f %-9s %5.1f%% %6.2f%% "
         "%s%s\n",
@@ -194,9 +215,15 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
     const LookBound* bound = nullptr;
     for (const LookBound& b : kClassicalBounds) bound = l.name == b.name ? &b : bound;
     ASSERT_NE(bound, nullptr) << l.name << " has no bound";
-    EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
-    EXPECT_NEAR(c.coverage, t.coverage, bound->coverage) << l.name;
-    EXPECT_NEAR(c.overflow, t.overflow_of_ink, bound->overflow) << l.name;
+    if (bound->refusal != nullptr) {
+      // A pair the classical path would judge wrong is refused, with its code.
+      EXPECT_FALSE(c.ok) << l.name << " judged " << c.coverage << ", " << c.overflow;
+      EXPECT_EQ(c.refusal, bound->refusal) << l.name << ": " << c.why;
+    } else {
+      EXPECT_TRUE(c.ok) << l.name << ": " << c.why;
+      EXPECT_NEAR(c.coverage, t.coverage, bound->coverage) << l.name;
+      EXPECT_NEAR(c.overflow, t.overflow_of_ink, bound->overflow) << l.name;
+    }
     // The holder is no part of the inspected disc (it was judged groove and ink).
     if (l.name == "holder") {
       EXPECT_LT(c.outside_truth, 0.01);

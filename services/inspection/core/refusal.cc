@@ -9,10 +9,10 @@ namespace inkcell::inspection {
 namespace {
 
 constexpr char kRefusalPayload[] = "type.inkcell.dev/inspection.Refusal";
-constexpr std::array<Refusal, 8> kAllRefusals = {
+constexpr std::array<Refusal, 9> kAllRefusals = {
     Refusal::kBallNotFound,  Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
     Refusal::kExposure,      Refusal::kTooBlurred,    Refusal::kNotRegistered,
-    Refusal::kDifferentBall, Refusal::kLowContrast};
+    Refusal::kDifferentBall, Refusal::kLowContrast,   Refusal::kGrooveWidth};
 
 }  // namespace
 
@@ -34,6 +34,8 @@ std::string RefusalCode(Refusal r) {
       return "low_contrast";
     case Refusal::kNotRegistered:
       return "not_registered";
+    case Refusal::kGrooveWidth:
+      return "groove_width";
   }
   return "unknown";
 }

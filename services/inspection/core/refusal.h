@@ -24,10 +24,13 @@ enum class Refusal {
   kNotRegistered,     ///< no consistent motion maps the after image onto the before image
   kDifferentBall,     ///< the after image shows another ball (size, or panels that changed)
   kLowContrast,       ///< the change from before to after cannot tell ink from groove
+  /// The grooves found are not as wide as the recipe's: their physical edge is not where they
+  /// turn dark (soft, rounded edges) or panels were taken for groove.
+  kGrooveWidth,
 };
 
 /// "ball_not_found", "ball_out_of_view", "too_little_overlap", "exposure", "too_blurred",
-/// "not_registered", "different_ball", "low_contrast".
+/// "not_registered", "different_ball", "low_contrast", "groove_width".
 std::string RefusalCode(Refusal refusal);
 
 /// FAILED_PRECONDITION "refused (<code>): <why>" with the code as payload.
