@@ -1349,8 +1349,29 @@ TEST(LoggingJobStoreTest, EachChangeIsOneLineBallFirst) {
   t.to = job::JobState::kFailed;
   t.reason = "planning: 2 % of the groove not covered";
   ASSERT_TRUE(store.Transition(t).ok());
+  // A ball caught EXECUTING by a restart is IN_DOUBT and said to be waiting.
+  nj.request_id = "r-2";
+  nj.ball_id = "B-8";
+  job::Job k = store.CreateJob(nj)->job;
+  for (auto [from, to] : {std::pair{job::JobState::kRegistered, job::JobState::kScanned},
+                          std::pair{job::JobState::kScanned, job::JobState::kPlanned},
+                          std::pair{job::JobState::kPlanned, job::JobState::kExecuting}}) {
+    job::TransitionRequest e;
+    e.job_id = k.id;
+    e.expected_version = k.version;
+    e.from = from;
+    e.to = to;
+    e.reason = "simulated history";
+    auto moved = store.Transition(e);
+    ASSERT_TRUE(moved.ok()) << moved.status();
+    k = *moved;
+  }
+  ASSERT_TRUE(store.RecoverOnStart().ok());
   rpc::SetLogSink(nullptr);
-  ASSERT_EQ(lines.size(), 2u);
+  ASSERT_EQ(lines.size(), 6u);
+  EXPECT_TRUE(absl::StrContains(lines[5], absl::StrCat(" warning ball B-8, job ", k.id,
+                                                       ": IN_DOUBT, waiting for an operator: ")))
+      << lines[5];
   auto after_time = [](const std::string& l) { return l.substr(l.find(' ') + 1); };
   EXPECT_EQ(after_time(lines[0]),
             absl::StrCat("info  ball B-7, job ", j.id,

@@ -23,4 +23,23 @@ absl::StatusOr<Job> LoggingJobStore::Transition(const TransitionRequest& request
   return j;
 }
 
+absl::StatusOr<std::vector<Job>> LoggingJobStore::RecoverOnStart() {
+  absl::StatusOr<std::vector<Job>> resumed = ForwardingJobStore::RecoverOnStart();
+  if (!resumed.ok()) return resumed;
+  JobFilter f;
+  f.state = JobState::kInDoubt;
+  f.page_size = 1000;
+  absl::StatusOr<JobPage> doubt = ForwardingJobStore::ListJobs(f);
+  if (doubt.ok()) {
+    for (const Job& j : doubt->jobs) {
+      rpc::LogFields lf;
+      lf.job_id = j.id;
+      lf.ball_id = j.ball_id;
+      lf.detail = j.reason;
+      rpc::Log(rpc::LogLevel::kWarning, "IN_DOUBT, waiting for an operator", lf);
+    }
+  }
+  return resumed;
+}
+
 }  // namespace inkcell::job

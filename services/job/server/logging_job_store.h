@@ -12,6 +12,7 @@
 #pragma once
 
 #include <memory>
+#include <vector>
 
 #include "services/job/core/forwarding_job_store.h"
 
@@ -22,6 +23,9 @@ class LoggingJobStore final : public ForwardingJobStore {
   using ForwardingJobStore::ForwardingJobStore;
 
   absl::StatusOr<Job> Transition(const TransitionRequest& request) override;
+  /// Also logs every job IN_DOUBT after the recovery (those it made and those still waiting
+  /// from before), each as a warning: an operator must resolve them.
+  absl::StatusOr<std::vector<Job>> RecoverOnStart() override;
 };
 
 }  // namespace inkcell::job
