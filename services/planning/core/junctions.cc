@@ -166,6 +166,59 @@ void DropIslands(const std::vector<PathNode>& nodes, NodeChain* chain, const Jun
   });
 }
 
+// Removes from `chain` every path point that lies off the curve through its neighbours (two on
+// each side, no gap between them) by more than max_node_offset_mm across it: on a flat floor
+// the cross-section fit of a single path point now and then settles a wall's way off the centre
+// (0.4-0.8 mm on a 0.6 mm flat-floored groove, its neighbours 0.02-0.09 mm), and the spline
+// follows it. The worst of a neighbourhood goes first, so one bad point does not take a good
+// one with it.
+void DropOffsetNodes(const std::vector<PathNode>& nodes, NodeChain* chain,
+                     const JunctionOptions& o) {
+  for (int pass = 0; pass < 4; ++pass) {
+    const int n = static_cast<int>(chain->nodes.size());
+    if (n < 8) return;
+    auto P = [&](int i) -> const Eigen::Vector3d& {
+      return nodes[chain->nodes[((i % n) + n) % n]].node.point;
+    };
+    std::vector<double> off(n, 0.0);
+    for (int i = 0; i < n; ++i) {
+      if (!chain->closed && (i < 2 || i + 2 >= n)) continue;
+      bool gap = false;
+      for (int k = i - 2; k < i + 2 && !gap; ++k) gap = (P(k + 1) - P(k)).norm() > o.min_gap_mm;
+      if (gap) continue;
+      const GnomonicChart ch = GnomonicChart::Between(P(i - 1), P(i + 1));
+      Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d rhs = Eigen::Vector3d::Zero();
+      for (int k : {i - 2, i - 1, i + 1, i + 2}) {
+        const Eigen::Vector2d c = ch.To(P(k));
+        const Eigen::Vector3d x(1, c.x(), c.x() * c.x());
+        A += x * x.transpose();
+        rhs += x * c.y();
+      }
+      const Eigen::Vector3d c = A.ldlt().solve(rhs);
+      const Eigen::Vector2d q = ch.To(P(i));
+      const double e = (q.y() - (c[0] + c[1] * q.x() + c[2] * q.x() * q.x())) * P(i).norm();
+      if (std::isfinite(e)) off[i] = std::abs(e);
+    }
+    std::vector<int> kept;
+    bool any = false;
+    for (int i = 0; i < n; ++i) {
+      bool worst = off[i] > o.max_node_offset_mm;
+      for (int k = i - 2; k <= i + 2 && worst; ++k) {
+        const int j = ((k % n) + n) % n;
+        if (k != i && (chain->closed || (k >= 0 && k < n))) worst = off[j] < off[i];
+      }
+      if (worst) {
+        any = true;
+        continue;
+      }
+      kept.push_back(chain->nodes[i]);
+    }
+    if (!any) return;
+    chain->nodes = std::move(kept);
+  }
+}
+
 // Distance from q to the polyline through `chain`'s nodes (closed chains wrap).
 double DistanceToChain(const std::vector<PathNode>& nodes, const NodeChain& chain,
                        const Eigen::Vector3d& q) {
@@ -293,7 +346,10 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
       }
     }
   };
-  for (NodeChain& chain : top->curves) DropIslands(*nodes, &chain, o);
+  for (NodeChain& chain : top->curves) {
+    DropOffsetNodes(*nodes, &chain, o);
+    DropIslands(*nodes, &chain, o);
+  }
   bridge_all();
   // A run between two gaps that lies along another seam's bridge all the way is the merged
   // channel's middle at a shallow crossing, however long: the two seams are a millimetre or two

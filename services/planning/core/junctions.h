@@ -46,6 +46,9 @@ struct JunctionOptions {
   /// way are the merged channel's middle at a shallow crossing: they are reflected about that
   /// bridge onto their own seam, mm.
   double shared_mm = 2.0;
+  /// Path points farther than this across the curve through their neighbours (two on each side)
+  /// are dropped before bridging: a cross-section fit gone astray, mm.
+  double max_node_offset_mm = 0.25;
   /// Cross-sections in a row without the groove's own floor before its track into a gap ends:
   /// at 0 a classic ball's curved seams were tracked 0-16 mm into their tangent junctions (noisy
   /// sections) and bridged 0.3-0.5 mm off; at 2 they are tracked to the merge (lateral RMS

@@ -155,11 +155,13 @@ std::vector<Case> Cases() {
   // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.15 [0.20], 12curved 0.09 [0.09;
   // 1/10 left a loop open and was refused], shallow 5° 0.25 [0.25, 10 of 10], 8° 0.07 [0.11],
   // 12° 0.06 [0.18], 18° 0.20 [0.20], 20° 0.05 [0.10], side-by-side 0.04 [0.10], out-of-round 0.05,
-  // flat-floored 0.6 mm grooves on a pillowed ball 0.24 [0.33, 9 of 10], 3 mm V grooves (3-D RMS
-  // 0.03 mm), 8 mm grooves 0.22 [0.23]. Complete on all 10 seeds, mostly within the bar: the
-  // pillowed (0.23 [0.23], 10 of 10 within the bar) and faceted (0.32 [0.32], 9 of 10) classic
-  // balls. Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at
-  // each crossing) are planned as two grooves wherever the other lies beside one (within 13° of
+  // flat-floored 0.6 mm grooves on a pillowed ball 0.17 [0.19, 10 of 10; 0.33, 9 of 10 before a
+  // path point off the curve through its neighbours was dropped], 3 mm V grooves (3-D RMS
+  // 0.03 mm), 8 mm grooves 0.22 [0.23], pillowed classic ball 0.23 [0.23]. Complete on all 10
+  // seeds, not always within the bar: the faceted classic ball (0.32 [0.32], 9 of 10; a curved
+  // seam tracked into its tangent junction along the facets' lowest points, 0.3-0.4 mm towards
+  // the equator). Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm
+  // at each crossing) are planned as two grooves wherever the other lies beside one (within 13° of
   // parallel, ≥ 0.9 widths away) and bridged through the merged channel; they were refused before.
   // A curved seam crossing ring-1 at 5° (curved_shallow_5) 0.10 [0.15, 10 of 10]: the merged
   // channel's middle, a run of path points along ring-1's bridge, is reflected about it onto the
@@ -206,7 +208,7 @@ std::vector<Case> Cases() {
   {
     Case c{"pillowed", Base(P::kClassicEight)};
     c.sim.pillow_mm = 1.5;
-    c.max_lateral_mm = 0.41;
+    c.accurate = true;
     cases.push_back(c);
   }
   {
@@ -248,7 +250,7 @@ std::vector<Case> Cases() {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
-    c.max_lateral_mm = 0.55;
+    c.max_lateral_mm = 0.38;
     cases.push_back(c);
   }
   return cases;
@@ -261,7 +263,9 @@ TEST_P(RealLayout, PathFollowsTheTrueCentrelines) {
   // More seeds for a longer check: INKCELL_TEST_SEEDS=N.
   const char* more = std::getenv("INKCELL_TEST_SEEDS");
   const int seeds = more != nullptr ? std::max(1, std::atoi(more)) : c.seeds;
-  for (int seed = 1; seed <= seeds; ++seed) {
+  // One seed's diagnosis: INKCELL_TEST_FIRST_SEED=K (with INKCELL_TEST_SEEDS=K: seed K alone).
+  const char* first = std::getenv("INKCELL_TEST_FIRST_SEED");
+  for (int seed = first != nullptr ? std::max(1, std::atoi(first)) : 1; seed <= seeds; ++seed) {
     sim::ScanSimOptions so = c.sim;
     so.seed = static_cast<std::uint64_t>(seed);
     const Outcome o = ScanAndPlan(so);
