@@ -1094,9 +1094,12 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
   const std::string idle_flag = FlagContaining(kScand, "idle");
   std::vector<std::string> extra;
   double idle_bound = kUploadIdleBoundS;
+  // The held streams' idle deadline, s (from each stream's start, which is after t0 below).
+  double idle_s = kUploadIdleBoundS;
   if (!idle_flag.empty()) {
-    extra = {"--" + idle_flag, absl::EndsWith(idle_flag, "-ms") ? "3000" : "3"};
-    idle_bound = 3 + 15;
+    idle_s = 5;
+    extra = {"--" + idle_flag, absl::EndsWith(idle_flag, "-ms") ? "5000" : "5"};
+    idle_bound = idle_s + 15;
   }
   std::vector<std::string> args = {"--data-dir", Dir("scan-data"), "--file-root", ScanRoot()};
   args.insert(args.end(), extra.begin(), extra.end());
@@ -1154,11 +1157,16 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
   while (headers_sent < kFloodStreams && Since(t0) < 30) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
-  std::this_thread::sleep_for(std::chrono::seconds(3));
+  // A second after the last header. A stream starts after t0, so one that ended before t0 +
+  // idle_s was not ended by the idle deadline: it was refused. One that ended later was held
+  // until its deadline (at 3 s after the last header, the deadline had ended held streams on a
+  // loaded machine, and they were taken for refusals).
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const double snapshot_s = Since(t0);
   int held = 0;
   std::map<std::string, int> early;
   for (auto& s : streams) {
-    if (!s->done) {
+    if (!s->done || s->ended_s >= idle_s) {
       ++held;
     } else {
       ++early[CodeName(s->status.error_code())];
@@ -1168,13 +1176,14 @@ TEST_F(AttackTest, ScanFloodOfIdleUploadStreamsIsCappedAndTimedOut) {
   std::string early_codes;
   for (const auto& [c, n] : early) absl::StrAppend(&early_codes, " ", c, "×", n);
   std::printf(
-      "  flood: %d of %d streams held after 3 s (ended:%s); data-dir fds %d → %d; idle flag %s\n",
-      held, kFloodStreams, early_codes.c_str(), fds_before, fds_held,
+      "  flood: %d of %d streams held at %.1f s (ended:%s); data-dir fds %d → %d; idle flag %s\n",
+      held, kFloodStreams, snapshot_s, early_codes.c_str(), fds_before, fds_held,
       idle_flag.empty() ? "(none)" : idle_flag.c_str());
   EXPECT_LE(held, kMaxHeldUploads)
       << "no cap on concurrent UploadScan streams: " << held << " idle streams held";
+  // Ended before any idle deadline could fire: refused for the cap, nothing else.
   for (auto& s : streams) {
-    if (s->done) {
+    if (s->done && s->ended_s < idle_s) {
       Expect("UploadScan flood: a stream refused at once", s->status,
              {StatusCode::RESOURCE_EXHAUSTED});
     }
