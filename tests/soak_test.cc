@@ -92,10 +92,9 @@ long RssKiB(int pid) {
 int OpenFds(int pid) {
   std::error_code ec;
   int n = 0;
-  for (const auto& f : fs::directory_iterator(absl::StrCat("/proc/", pid, "/fd"), ec)) {
-    (void)f;
-    ++n;
-  }
+  // Explicit increments with an error code: the process may end (a fault) while it is counted.
+  fs::directory_iterator it(absl::StrCat("/proc/", pid, "/fd"), ec), end;
+  for (; !ec && it != end; it.increment(ec)) ++n;
   return n;
 }
 
@@ -104,27 +103,48 @@ struct KindUse {
   std::uintmax_t bytes = 0, held_bytes = 0;  // all, and of the held artifacts
 };
 
+// Bytes of the regular files under `dir`, 0 for what vanishes meanwhile: a janitor removes
+// artifacts while they are counted, so no call here may throw (the range-for's increment and
+// file_size without an error code did, and ended a 10 000-ball run at ball 3 865).
+std::uintmax_t BytesUnder(const fs::path& dir) {
+  std::uintmax_t b = 0;
+  std::error_code ec;
+  fs::recursive_directory_iterator it(dir, ec), end;
+  while (!ec && it != end) {
+    std::error_code fe;
+    if (it->is_regular_file(fe)) {
+      const std::uintmax_t n = it->file_size(fe);
+      if (!fe) b += n;
+    }
+    it.increment(ec);
+  }
+  return b;
+}
+
 // The artifacts (entries not starting with '.') of one kind's directory, their bytes, its holds.
+// Never throws (see BytesUnder).
 KindUse UseOf(const fs::path& dir) {
   KindUse u;
-  std::error_code ec;
   std::set<std::string> held;
-  for (const auto& e : fs::directory_iterator(dir / ".holds", ec)) {
-    held.insert(e.path().filename().string());
+  std::map<std::string, std::uintmax_t> bytes_of;  // artifact (stem) → bytes
+  std::error_code ec;
+  for (fs::directory_iterator it(dir / ".holds", ec), end; !ec && it != end; it.increment(ec)) {
+    held.insert(it->path().filename().string());
   }
   u.holds = static_cast<int>(held.size());
-  std::map<std::string, std::uintmax_t> bytes_of;  // artifact (stem) → bytes
-  for (const auto& e : fs::directory_iterator(dir, ec)) {
-    const std::string n = e.path().filename().string();
+  ec.clear();
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string n = it->path().filename().string();
     if (n.empty() || n[0] == '.') continue;
-    const std::string stem = e.is_directory() ? n : n.substr(0, n.find('.'));
+    std::error_code fe;
+    const bool is_dir = it->is_directory(fe);
+    const std::string stem = is_dir ? n : n.substr(0, n.find('.'));
     std::uintmax_t& b = bytes_of[stem];
-    if (e.is_directory()) {
-      for (const auto& f : fs::recursive_directory_iterator(e.path(), ec)) {
-        if (f.is_regular_file()) b += f.file_size();
-      }
-    } else if (e.is_regular_file()) {
-      b += e.file_size();
+    if (is_dir) {
+      b += BytesUnder(it->path());
+    } else if (it->is_regular_file(fe)) {
+      const std::uintmax_t size = it->file_size(fe);
+      if (!fe) b += size;
     }
   }
   u.artifacts = static_cast<int>(bytes_of.size());
