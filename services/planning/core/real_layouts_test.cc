@@ -152,13 +152,14 @@ std::vector<Case> Cases() {
   // Worst lateral max over the seeds (10 seeds in brackets, INKCELL_TEST_SEEDS=10). The seams
   // are tracked into tangent junctions on a kernel-weighted cross-section profile until the
   // other groove's valley, or another seam's bridge alongside, is within 0.3 widths. Meet the
-  // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.15 [0.20], 12curved 0.09 [0.09;
-  // 1/10 left a loop open and was refused], shallow 5° 0.25 [0.25, 10 of 10], 8° 0.07 [0.11],
-  // 12° 0.06 [0.18], 18° 0.20 [0.20], 20° 0.05 [0.10], side-by-side 0.04 [0.10], out-of-round 0.05,
-  // flat-floored 0.6 mm grooves on a pillowed ball 0.17 [0.19, 10 of 10; 0.33, 9 of 10 before a
-  // path point off the curve through its neighbours was dropped], 3 mm V grooves (3-D RMS
-  // 0.03 mm), 8 mm grooves 0.22 [0.23], pillowed classic ball 0.23 [0.23]. Complete on all 10
-  // seeds, not always within the bar: the faceted classic ball (0.32 [0.32], 9 of 10; a curved
+  // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.16 [0.16], 12curved 0.08 [0.09,
+  // 10 of 10; 9 of 10 before the points the outlier statistic removed linked the groove
+  // network's pieces: a loop left open over 40 mm was refused], shallow 5° 0.25 [0.25, 10 of 10],
+  // 8° 0.07 [0.07], 12° 0.05 [0.18], 18° 0.08 [0.20], 20° 0.04 [0.10], side-by-side 0.04 [0.10],
+  // out-of-round 0.05, flat-floored 0.6 mm grooves on a pillowed ball 0.17 [0.17, 10 of 10; 0.33,
+  // 9 of 10 before a path point off the curve through its neighbours was dropped], 3 mm V grooves
+  // (3-D RMS 0.03 mm), 8 mm grooves 0.22 [0.22], pillowed classic ball 0.22 [0.22]. Complete on all
+  // 10 seeds, not always within the bar: the faceted classic ball (0.32 [0.32], 9 of 10; a curved
   // seam tracked into its tangent junction along the facets' lowest points, 0.3-0.4 mm towards
   // the equator). Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm
   // at each crossing) are planned as two grooves wherever the other lies beside one (within 13° of

@@ -162,37 +162,50 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
 }
 
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
-                            const GrooveOptions& options, const LocalSurface* surface) {
+                            const GrooveOptions& options, const LocalSurface* surface,
+                            const std::vector<Eigen::Vector3f>* link_only) {
   GrooveResult result;
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
   const double hi2 = r_hi * r_hi, lo2 = r_lo * r_lo;
-  std::vector<Eigen::Vector3f> cand;
-  for (const Eigen::Vector3f& p : centred) {
+  auto is_candidate = [&](const Eigen::Vector3f& p) {
     if (surface != nullptr) {
       const double relief = surface->Relief(p);
-      if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) cand.push_back(p);
-      continue;
+      return relief > options.relief_threshold_mm && relief < options.max_depth_mm;
     }
     const double d2 = p.squaredNorm();
-    if (d2 < hi2 && d2 > lo2) cand.push_back(p);
+    return d2 < hi2 && d2 > lo2;
+  };
+  std::vector<Eigen::Vector3f> cand;
+  for (const Eigen::Vector3f& p : centred) {
+    if (is_candidate(p)) cand.push_back(p);
   }
   DropIsolated(&cand, options.min_neighbors, options.neighbor_cell_mm);
   result.candidates = cand.size();
   if (cand.empty()) return result;
+  const std::size_t own = cand.size();
+  if (link_only != nullptr) {
+    for (const Eigen::Vector3f& p : *link_only) {
+      if (is_candidate(p)) cand.push_back(p);
+    }
+    result.link_candidates = cand.size() - own;
+  }
   std::vector<std::size_t> sizes;
   const std::vector<int> label = EuclideanClusters(cand, options.cluster_tolerance_mm, &sizes);
-  result.clusters_found = sizes.size();
-  result.largest_cluster = sizes.empty() ? 0 : sizes[0];
+  // A cluster's size is its candidates: link points connect, they do not make a groove.
+  std::vector<std::size_t> members(sizes.size(), 0);
+  for (std::size_t i = 0; i < own; ++i) ++members[label[i]];
+  for (std::size_t m : members) {
+    result.clusters_found += m > 0 ? 1 : 0;
+    result.largest_cluster = std::max(result.largest_cluster, m);
+  }
   const std::size_t floor = std::max<std::size_t>(
       options.min_cluster_points,
       static_cast<std::size_t>(std::ceil(options.min_cluster_fraction * result.largest_cluster)));
-  std::size_t kept_clusters = 0;
-  for (std::size_t s : sizes) kept_clusters += s >= floor ? 1 : 0;
-  result.clusters_kept = kept_clusters;
-  result.points.reserve(cand.size());
-  for (std::size_t i = 0; i < cand.size(); ++i) {
-    if (sizes[label[i]] >= floor) result.points.push_back(cand[i]);
+  for (std::size_t m : members) result.clusters_kept += m > 0 && m >= floor ? 1 : 0;
+  result.points.reserve(own);
+  for (std::size_t i = 0; i < own; ++i) {
+    if (members[label[i]] >= floor) result.points.push_back(cand[i]);
   }
   return result;
 }

@@ -39,9 +39,10 @@ struct GrooveOptions {
 struct GrooveResult {
   std::vector<Eigen::Vector3f> points;  ///< kept groove points, same frame as the input
   std::size_t candidates = 0;           ///< points passing the radial test
-  std::size_t clusters_found = 0;
+  std::size_t link_candidates = 0;      ///< `link_only` points passing it
+  std::size_t clusters_found = 0;       ///< clusters holding at least one candidate
   std::size_t clusters_kept = 0;
-  std::size_t largest_cluster = 0;
+  std::size_t largest_cluster = 0;  ///< candidates (not link points) of the largest
 };
 
 /// Full-resolution groove points: the points of `points` (scan frame, not centred) that pass the
@@ -56,8 +57,12 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
                                                const LocalSurface* surface = nullptr);
 
 /// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius;
-/// `surface` (optional) the panel surface of the same points.
+/// `surface` (optional) the panel surface of the same points. `link_only` (optional, same frame):
+/// points that pass the same groove test join clusters (connect candidates, count for nothing)
+/// but are never returned: surface points an outlier test removed, which must not cut the groove
+/// network into pieces too small to keep.
 GrooveResult ExtractGrooves(const std::vector<Eigen::Vector3f>& centred, double radius_mm,
-                            const GrooveOptions& options, const LocalSurface* surface = nullptr);
+                            const GrooveOptions& options, const LocalSurface* surface = nullptr,
+                            const std::vector<Eigen::Vector3f>* link_only = nullptr);
 
 }  // namespace inkcell::scan

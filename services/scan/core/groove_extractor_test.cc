@@ -39,5 +39,36 @@ TEST(GrooveExtractor, KeepsTheRingAndDropsIsolatedDeepPoints) {
   EXPECT_EQ(g.clusters_kept, 1u);
 }
 
+// A ring cut by two 4 mm gaps (points an outlier test removed) leaves a 5.7 mm piece below the
+// size floor (1 % of the rest): alone it is dropped with its stretch of groove; the removed points
+// as link points join it to the ring again, and are not returned.
+TEST(GrooveExtractor, LinkPointsKeepAPieceCutOffByGaps) {
+  const double R = 110.0;
+  std::vector<Eigen::Vector3f> kept, removed;
+  for (int i = 0; i < 3600; ++i) {
+    const double t = 2 * std::numbers::pi * i / 3600.0;
+    const Eigen::Vector3f p =
+        ((R - 1.0) * Eigen::Vector3d(std::cos(t), std::sin(t), 0)).cast<float>();
+    const bool in_gap = (i >= 1000 && i < 1021) || (i >= 1051 && i < 1072);
+    (in_gap ? removed : kept).push_back(p);
+  }
+  removed.push_back({0, 0, float(R)});  // on the surface: links nothing
+  for (int i = 0; i < 50; ++i) {        // deep, far from the ring: a cluster of link points only
+    removed.push_back({0.1f * i, 0, float(-(R - 1.0))});
+  }
+  const GrooveResult alone = ExtractGrooves(kept, R, {});
+  EXPECT_EQ(alone.points.size(), 3600u - 42u - 30u);
+  EXPECT_EQ(alone.clusters_found, 2u);
+  EXPECT_EQ(alone.clusters_kept, 1u);
+
+  const GrooveResult linked = ExtractGrooves(kept, R, {}, nullptr, &removed);
+  EXPECT_EQ(linked.candidates, kept.size());
+  EXPECT_EQ(linked.link_candidates, 42u + 50u);
+  EXPECT_EQ(linked.points, kept);  // every candidate, in order, and no link point
+  EXPECT_EQ(linked.clusters_found, 1u);
+  EXPECT_EQ(linked.clusters_kept, 1u);
+  EXPECT_EQ(linked.largest_cluster, kept.size());
+}
+
 }  // namespace
 }  // namespace inkcell::scan

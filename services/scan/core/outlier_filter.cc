@@ -197,6 +197,7 @@ OutlierResult RemoveOutliers(const std::vector<Eigen::Vector3f>& points,
     if (mean_d[i] < 0) continue;
     if (mean_d[i] > threshold) {
       ++result.removed_statistic;
+      result.statistic_outliers.push_back(points[i]);
       continue;
     }
     result.kept.push_back(points[i]);

@@ -28,8 +28,12 @@ struct OutlierResult {
   std::vector<Eigen::Vector3f> kept;
   std::size_t removed_sparse = 0;     ///< too few neighbours
   std::size_t removed_statistic = 0;  ///< d̄ above the threshold
-  double mean_distance_mm = 0;        ///< μ
-  double stddev_distance_mm = 0;      ///< σ
+  /// The points the d̄ test removed (not the sparse ones), input order. On a clean scan these are
+  /// mostly surface points: σ is small (≈ 0.08 mm at μ ≈ 3.4 mm for a 1.5 mm voxel grid), so
+  /// μ + σ cuts ~16 % of the surface at random.
+  std::vector<Eigen::Vector3f> statistic_outliers;
+  double mean_distance_mm = 0;    ///< μ
+  double stddev_distance_mm = 0;  ///< σ
 };
 
 OutlierResult RemoveOutliers(const std::vector<Eigen::Vector3f>& points,

@@ -23,6 +23,16 @@ TEST(OutlierFilter, RemovesIsolatedAndOffSurfacePoints) {
   EXPECT_FALSE(hover_kept);
   EXPECT_GT(r.kept.size(), plane / 2);
   EXPECT_GT(r.mean_distance_mm, 0.0);
+  // What the statistic removed is handed back, the hovering point among it; the sparse one not.
+  ASSERT_EQ(r.statistic_outliers.size(), r.removed_statistic);
+  EXPECT_EQ(r.kept.size() + r.removed_statistic + r.removed_sparse, pts.size());
+  bool hover_returned = false, isolated_returned = false;
+  for (const auto& p : r.statistic_outliers) {
+    hover_returned |= p.z() > 1.0f && p.z() < 10.0f;
+    isolated_returned |= p.z() > 10.0f;
+  }
+  EXPECT_TRUE(hover_returned);
+  EXPECT_FALSE(isolated_returned);
 }
 
 TEST(OutlierFilter, EmptyInput) {

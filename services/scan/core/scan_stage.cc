@@ -205,7 +205,15 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
     r.counts.surface_cells_unfitted = surface->cells_without_fit();
   }
   const LocalSurface* panels = surface ? &*surface : nullptr;
-  GrooveResult groove = ExtractGrooves(clean.kept, r.sphere.radius_mm, options.groove, panels);
+  // The points the outlier statistic removed link groove points, with the panels: on a clean
+  // surface that test drops ~16 % of the points at random (more on a groove floor), which cut the
+  // groove network into pieces at the clustering tolerance, and a piece below the size floor took
+  // a stretch of real groove with it.
+  if (panels != nullptr) {
+    for (auto& p : clean.statistic_outliers) p -= c;
+  }
+  GrooveResult groove = ExtractGrooves(clean.kept, r.sphere.radius_mm, options.groove, panels,
+                                       panels != nullptr ? &clean.statistic_outliers : nullptr);
   r.counts.groove_candidates = groove.candidates;
   r.counts.groove_points = groove.points.size();
   r.counts.groove_clusters = groove.clusters_kept;
