@@ -26,11 +26,19 @@ absl::StatusOr<Job> LoggingJobStore::Transition(const TransitionRequest& request
 absl::StatusOr<std::vector<Job>> LoggingJobStore::RecoverOnStart() {
   absl::StatusOr<std::vector<Job>> resumed = ForwardingJobStore::RecoverOnStart();
   if (!resumed.ok()) return resumed;
+  // Every IN_DOUBT job, page by page (a cell left unattended can hold more than a page).
   JobFilter f;
   f.state = JobState::kInDoubt;
   f.page_size = 1000;
-  absl::StatusOr<JobPage> doubt = ForwardingJobStore::ListJobs(f);
-  if (doubt.ok()) {
+  do {
+    absl::StatusOr<JobPage> doubt = ForwardingJobStore::ListJobs(f);
+    if (!doubt.ok()) {
+      // Recovery itself succeeded; only the list for the log failed: say so, do not hide it.
+      rpc::LogFields lf;
+      lf.detail = std::string(doubt.status().message());
+      rpc::Log(rpc::LogLevel::kWarning, "could not list the IN_DOUBT jobs to log them", lf);
+      break;
+    }
     for (const Job& j : doubt->jobs) {
       rpc::LogFields lf;
       lf.job_id = j.id;
@@ -38,7 +46,8 @@ absl::StatusOr<std::vector<Job>> LoggingJobStore::RecoverOnStart() {
       lf.detail = j.reason;
       rpc::Log(rpc::LogLevel::kWarning, "IN_DOUBT, waiting for an operator", lf);
     }
-  }
+    f.page_token = doubt->next_page_token;
+  } while (!f.page_token.empty());
   return resumed;
 }
 
