@@ -19,8 +19,11 @@
 //   - disk bounded by the retention policy: after a janitor period each kind holds at most its
 //     count and its bytes plus what is held;
 //   - memory and descriptors: each daemon's VmRSS and open fds (/proc/PID) sampled; for every
-//     daemon life of 300 balls or more, its peak RSS over the last fifth of the life is within
-//     10 % of its peak over balls 100-199 of the life, and its fds within 2 of theirs.
+//     daemon life of 300 balls or more, its median RSS over the last 100 balls of the life is
+//     within 10 % of its median over balls 100-199 of the life, and its peak fds within 2 of
+//     theirs. Equal windows and a median: a sample lands anywhere in an execution (the motion
+//     service holds 10-30 MB of trajectory and feedback while it runs one), and the peak of a
+//     longer window is higher by chance alone (a 742-ball life's last fifth once read +20 %).
 // The default (ctest) run is INKCELL_SOAK_BALLS=16 (every fault kind once); tools/soak.sh runs
 // the long one.
 #include <unistd.h>
@@ -177,6 +180,18 @@ T PeakIn(const std::vector<std::pair<int, T>>& s, int from, int to) {
     if (ball >= from && ball < to) peak = std::max(peak, v);
   }
   return peak;
+}
+
+// Median (the upper one of an even count) of the samples whose ball lies in [from, to); 0 if none.
+template <typename T>
+T MedianIn(const std::vector<std::pair<int, T>>& s, int from, int to) {
+  std::vector<T> v;
+  for (const auto& [ball, x] : s) {
+    if (ball >= from && ball < to) v.push_back(x);
+  }
+  if (v.empty()) return 0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
 }
 
 // The faults, by the count of balls finished at which each fires.
@@ -374,15 +389,15 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
       }
     }
 
-    // Memory: per daemon life, peaks over balls 100-199 of it against its last fifth.
+    // Memory: per daemon life, medians over balls 100-199 of it against its last 100 balls.
     std::printf("\n%-18s %7s %11s %11s %11s %8s %9s %6s\n", "memory", "pid", "balls", "RSS@100-199",
-                "RSS last 5th", "change", "fds", "check");
+                "RSS last 100", "change", "fds", "check");
     for (const SoakLife& l : lives) {
       const int span = l.to_ball - l.from_ball;
-      const long early = PeakIn(l.rss, l.from_ball + 100, l.from_ball + 200);
-      const long late = PeakIn(l.rss, l.to_ball - span / 5, l.to_ball + 1);
+      const long early = MedianIn(l.rss, l.from_ball + 100, l.from_ball + 200);
+      const long late = MedianIn(l.rss, l.to_ball - 99, l.to_ball + 1);
       const int fds_early = PeakIn(l.fds, l.from_ball + 100, l.from_ball + 200);
-      const int fds_late = PeakIn(l.fds, l.to_ball - span / 5, l.to_ball + 1);
+      const int fds_late = PeakIn(l.fds, l.to_ball - 99, l.to_ball + 1);
       const bool judged = span >= 300 && early > 0;
       const bool ok = !judged || (late <= early + early / 10 && fds_late <= fds_early + 2);
       std::printf("%-18s %7d %5d-%-5d %8ld KiB %8ld KiB %7.1f%% %4d→%-4d %6s\n", l.daemon.c_str(),
@@ -393,8 +408,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
                           : "FAILED");
       if (judged && final) {
         EXPECT_LE(late, early + early / 10)
-            << l.daemon << " (pid " << l.pid << ") RSS grew from a peak of " << early
-            << " KiB over balls 100-199 of its life to " << late;
+            << l.daemon << " (pid " << l.pid << ") RSS grew from a median of " << early
+            << " KiB over balls 100-199 of its life to " << late << " over its last 100";
         EXPECT_LE(fds_late, fds_early + 2) << l.daemon << " (pid " << l.pid << ") open fds grew";
       }
     }
