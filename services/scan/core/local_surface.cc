@@ -13,6 +13,8 @@ namespace inkcell::scan {
 namespace {
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
+// Per neighbour of a panel fit: the 21 products x_i·x_j (i ≤ j) of its monomials, then x_i·h.
+constexpr int kSurfaceTerms = 21 + 6;
 }  // namespace
 
 absl::Status LocalSurfaceOptions::Validate() const {
@@ -41,6 +43,8 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
   const SpatialGrid grid(pts, static_cast<float>(o.radius_mm));
   std::vector<Eigen::Vector3d> local;  // (x, y, h)
   std::vector<double> hs;
+  std::vector<Vector6> xs;
+  std::vector<double> products;
   for (const auto& [key, s] : sums) {
     const Eigen::Vector3d centre = s.first / s.second;
     const Eigen::Vector3d n = centre.normalized();
@@ -67,23 +71,42 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     std::nth_element(hs.begin(), hs.begin() + k, hs.end());
     // h = c0 + c1·x + c2·y + c3·x² + c4·x·y + c5·y²: a quadric, so a panel that rounds into
     // the groove (pillowed) or a ridge beside it is followed, not cut by a plane.
+    // Each neighbour's monomials x = (1, x, y, x², xy, y²), the upper triangle of x·xᵀ and x·h,
+    // once for all iterations: an iteration only chooses which neighbours count, and sums the
+    // same products in the same order as accumulating x·xᵀ and x·h point by point.
+    xs.resize(local.size());
+    products.resize(local.size() * kSurfaceTerms);
+    for (std::size_t j = 0; j < local.size(); ++j) {
+      const Eigen::Vector3d& l = local[j];
+      Vector6& x = xs[j];
+      x << 1, l.x(), l.y(), l.x() * l.x(), l.x() * l.y(), l.y() * l.y();
+      double* t = &products[j * kSurfaceTerms];
+      for (int r = 0; r < 6; ++r) {
+        for (int c = r; c < 6; ++c) *t++ = x[r] * x[c];
+      }
+      for (int r = 0; r < 6; ++r) *t++ = x[r] * l.z();
+    }
     Vector6 coef = Vector6::Zero();
     coef[0] = hs[k];
     bool ok = false;
     const double r2 = o.radius_mm * o.radius_mm;
     for (int it = 0; it < o.iterations; ++it) {
-      Matrix6 A = Matrix6::Zero();
-      Vector6 b = Vector6::Zero();
+      double sum[kSurfaceTerms] = {};
       std::size_t used = 0;
-      for (const auto& l : local) {
-        Vector6 x;
-        x << 1, l.x(), l.y(), l.x() * l.x(), l.x() * l.y(), l.y() * l.y();
-        if (l.z() < coef.dot(x) - o.tolerance_mm) continue;
-        A.noalias() += x * x.transpose();  // inlined; rankUpdate is an out-of-line call
-        b += x * l.z();
+      for (std::size_t j = 0; j < local.size(); ++j) {
+        if (local[j].z() < coef.dot(xs[j]) - o.tolerance_mm) continue;
+        const double* t = &products[j * kSurfaceTerms];
+        for (int q = 0; q < kSurfaceTerms; ++q) sum[q] += t[q];
         ++used;
       }
       if (used < o.min_points) break;
+      Matrix6 A;
+      Vector6 b;
+      const double* t = sum;
+      for (int r = 0; r < 6; ++r) {
+        for (int c = r; c < 6; ++c) A(r, c) = A(c, r) = *t++;
+      }
+      for (int r = 0; r < 6; ++r) b[r] = *t++;
       // Ridge terms keep the fit finite when the panel points lie along a strip: slopes and
       // curvatures are pulled towards a flat panel, weakly (scaled to the disc's size).
       const double lam = 1e-3 * static_cast<double>(used);
