@@ -129,6 +129,12 @@ BallColour BallColourOf(const Photo& photo, const GreyImage& grey, const BallReg
 // A coloured ball is registered without its neutral part when the after image has at least this
 // share more of its inspected disc bright and neutral than the before image (a white ink).
 constexpr double kMinBrightNeutralGain = 0.01;
+// ... counting as neutral the pixels whose specular-free share of the luma is below this: a white
+// ink reads ≈ 0.02 (up to ≈ 0.1 under JPEG and its highlight), a coloured one 0.3 and more (a
+// pink ink (0.68, 0.28, 0.38) reads 0.32: at the grooves' 0.25, JPEG noise and highlights made
+// 4.5 % of random-1's disc "neutral", and it was registered without the inked grooves, 1.7 px
+// off).
+constexpr double kMaxWhiteInkColour = 0.12;
 
 // The pixels the registration reads around a ball: its box grown by a sixth of its radius (the
 // registration fills the backdrop from a ring of about an eighth of the radius around it).
@@ -214,7 +220,7 @@ Mask FindOccluder(const Photo& photo, const BallRegion& ball, double groove_px,
   };
   struct Ray {
     std::pair<int, int> in;
-    std::array<double, 3> in_c, out_c;
+    std::array<double, 3> in_c, out_c, far_c;
     double step, outward;
   };
   std::vector<Ray> rim;
@@ -226,23 +232,43 @@ Mask FindOccluder(const Photo& photo, const BallRegion& ball, double groove_px,
     const auto ci = MeanColour3(photo, pi.first, pi.second);
     const auto co = MeanColour3(photo, po.first, po.second);
     const auto cf = MeanColour3(photo, pf.first, pf.second);
-    rim.push_back(Ray{pi, ci, co, ColourDistance(ci, co), ColourDistance(co, cf)});
+    rim.push_back(Ray{pi, ci, co, cf, ColourDistance(ci, co), ColourDistance(co, cf)});
     steps.push_back(rim.back().step);
   }
   if (steps.empty()) return occ;
   std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
   const double seed_below = std::max(0.02, o.seed_step * steps[steps.size() / 2]);
-  // The backdrop: the median colour outside the outline. A ray whose outside is about that
-  // colour shows the backdrop meeting a rim as dark or as light as it (a shaded rim, a panel of
-  // the backdrop's colour), not an occluder.
-  std::array<double, 3> backdrop{};
-  for (int k = 0; k < 3; ++k) {
-    std::vector<double> v;
-    for (const Ray& ray : rim) v.push_back(ray.out_c[k]);
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    backdrop[k] = v[v.size() / 2];
+  // The backdrop next to each ray: the far outside of the nearest rays on either side whose
+  // outline has a clear step (the ball meets the backdrop there). A ray whose outside is about
+  // that colour shows the backdrop meeting a rim as dark or as light as it (a shaded rim, a panel
+  // of the backdrop's colour), not an occluder. Judged against the backdrop next to it, not the
+  // median of the whole outline's outside: on a gradient a grey holder was as far from that
+  // median as the backdrop itself, and it was judged against half the ball's contrast (a light
+  // grey finger on a light gradient, random-1's, was not found at all).
+  std::vector<int> clear_before(rim.size(), -1), clear_after(rim.size(), -1);
+  {
+    const int n = static_cast<int>(rim.size());
+    int last = -1;
+    for (int pass = 0; pass < 2; ++pass) {  // twice: the outline is closed
+      for (int i = 0; i < n; ++i) {
+        if (rim[i].step >= seed_below) last = i;
+        clear_before[i] = last;
+      }
+    }
+    last = -1;
+    for (int pass = 0; pass < 2; ++pass) {
+      for (int i = n - 1; i >= 0; --i) {
+        if (rim[i].step >= seed_below) last = i;
+        clear_after[i] = last;
+      }
+    }
   }
-  const double off_backdrop = std::max(o.min_off_backdrop, 2 * seed_below);
+  auto off_local_backdrop = [&](std::size_t i) {  // 1e9 when no ray has a clear step
+    double d = 1e9;
+    for (int j : {clear_before[i], clear_after[i]})
+      if (j >= 0) d = std::min(d, ColourDistance(rim[i].out_c, rim[j].far_c));
+    return d;
+  };
   // Grown inside the ball's disc, breadth first, each pixel from the ray it was reached from.
   const int x0 = ball.box_x0, y0 = ball.box_y0, bw = ball.box_width, bh = ball.box_height;
   std::vector<int> from(static_cast<std::size_t>(bw) * bh, -1);
@@ -259,10 +285,8 @@ Mask FindOccluder(const Photo& photo, const BallRegion& ball, double groove_px,
   std::vector<std::pair<int, int>> queue;
   for (std::size_t i = 0; i < rim.size(); ++i) {
     const Ray& ray = rim[i];
-    if (ray.step >= seed_below || ray.outward >= seed_below ||
-        ColourDistance(ray.out_c, backdrop) < off_backdrop) {
-      continue;
-    }
+    if (ray.step >= seed_below || ray.outward >= seed_below) continue;
+    if (off_local_backdrop(i) < o.min_off_backdrop) continue;
     const auto [x, y] = ray.in;
     if (x < x0 || y < y0 || x >= x0 + bw || y >= y0 + bh || !ball.ball.at(x, y)) continue;
     const std::size_t k = static_cast<std::size_t>(y - y0) * bw + (x - x0);
@@ -510,6 +534,17 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
         }
       }
       r.occluded_share = roi_px > 0 ? hidden / roi_px : 0.0;
+      // The after image's disc without it too (it moved with the ball), so the two discs'
+      // colours below are compared on the same part of the ball.
+      const int dx = static_cast<int>(std::lround(after_ball->centre_x_px - r.ball.centre_x_px)),
+                dy = static_cast<int>(std::lround(after_ball->centre_y_px - r.ball.centre_y_px));
+      for (int y = 0; y < occluder.height; ++y)
+        for (int x = 0; x < occluder.width; ++x) {
+          if (occluder.at(x, y) && x + dx >= 0 && y + dy >= 0 && x + dx < occluder.width &&
+              y + dy < occluder.height) {
+            after_ball->roi.Set(x + dx, y + dy, false);
+          }
+        }
       if (r.occluded_share > kMaxOccluded) {
         return Refuse(Refusal::kTooLittleOverlap,
                       absl::StrFormat("something in front of the ball hides %.1f %% of the "
@@ -528,8 +563,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     bool register_specular_free =
         o.registration_specular_free && before.channels == 3 && after.channels == 3;
     if (register_specular_free) {
-      const BallColour cb = BallColourOf(before, gb, r.ball, o.ink.min_groove_colour),
-                       ca = BallColourOf(after, ga, *after_ball, o.ink.min_groove_colour);
+      const BallColour cb = BallColourOf(before, gb, r.ball, kMaxWhiteInkColour),
+                       ca = BallColourOf(after, ga, *after_ball, kMaxWhiteInkColour);
       register_specular_free = cb.colour_share >= o.ink.min_groove_colour &&
                                ca.bright_neutral - cb.bright_neutral >= kMinBrightNeutralGain;
     }
@@ -672,8 +707,13 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     // The classical masks are clear outside the grooves' box (which holds the ball's).
     AndInto(r.groove, r.inspected, r.fraction_box);
     AndInto(r.ink, r.inspected, r.fraction_box);
+  }
+  {
     // The mask's edge must be the physical groove edge: its mean width (twice its area over its
-    // outline, a band's width) is the recipe's.
+    // outline, a band's width) is the recipe's. The network's mask too: the shipped one reads
+    // 0.94-0.96 on most looks with sharp grooves, 0.88-0.90 on a brown ball, under a ring light
+    // and on JPEG + blur, 0.79-0.83 on soft edges and 0.61-0.68 where a neutral panel was partly
+    // taken for groove.
     const double outline = static_cast<double>(CountSet(Outline(r.groove)));
     const double width_px = GrooveWidthPx(o.groove, r.ball);
     r.groove_width_ratio = outline > 0 ? 2 * CountSet(r.groove) / outline / width_px : 0.0;

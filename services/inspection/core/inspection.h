@@ -43,7 +43,7 @@ struct InspectionOptions {
   /// the grooves most (ink_channel.h), not always the (specular-free) luma.
   bool choose_ink_channel = true;
   InkChannelOptions ink_channel;
-  /// Classical segmentation: the grooves found must be this share of the recipe's width on
+  /// The grooves found (classical or network) must be this share of the recipe's width on
   /// average (2 · area / outline length against groove.groove_width_mm in the image), else the
   /// pair is refused (groove_width). Soft, rounded groove edges read about 0.8 (the mask ends
   /// where the groove is half dark, inside its physical edge) and panels taken for groove
@@ -65,7 +65,7 @@ struct InspectionResult {
   /// front of the ball (a holder) hides.
   Mask inspected;
   double occluded_share = 0;  ///< share of the inspected disc hidden by something in front
-  /// Classical: the grooves' mean width found / the recipe's (InspectionOptions).
+  /// The grooves' mean width found / the recipe's (InspectionOptions).
   double groove_width_ratio = 0;
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
   /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only

@@ -349,6 +349,10 @@ TEST(InspectionTest, OnnxModelMakesTheMasks) {
   InspectionOptions o;
   o.model_path = model;
   o.registration.enabled = false;
+  // Its grooves are not the recipe's width (it is no segmenter): held to it, it is refused.
+  EXPECT_EQ(RefusalOf(Inspect(Before().image, Before().image, o).status()), Refusal::kGrooveWidth);
+  o.min_groove_width_ratio = 0;
+  o.max_groove_width_ratio = 99;
   absl::StatusOr<InspectionResult> r = Inspect(Before().image, Before().image, o);
   ASSERT_TRUE(r.ok()) << r.status();
   EXPECT_EQ(r->segmentation, "onnx");
