@@ -35,9 +35,12 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 // random-1's light grey holder on a light gradient is found against the backdrop next to it (it
 // was not found: 68.3 % for 80.9 %, ≈ 5 % of the disc outside the truth's) and its pink ink no
 // longer takes the white ink's registration (1.7 px off).
-// Known wrong and not refused yet: 5.6 mm ink in a 6 mm groove reads 99 % for 94 % (a groove-edge
-// pixel counts as covered when its 3 × 3 neighbourhood is 75 % darkened, see
-// InkOptions::covered_tolerance) and random-1's overflow, 17.7 % for none (not yet understood:
+// 5.6 mm ink in a 6 mm groove is refused (ink_edge_unresolved): its 0.24 px bare strips along the
+// groove edges hide in the covered part's tolerance (a groove-edge pixel counts as covered when
+// its 3 × 3 neighbourhood is 75 % darkened, InkOptions::covered_tolerance; it read 99.1 % for
+// 94.2 %), but the edges are darkened 0.90 as much as the centres (ink filling the groove:
+// 0.97-1.01, JPEG + blur 0.93; InkOptions::min_edge_darkening).
+// Known wrong and not refused yet: random-1's overflow, 17.7 % for none (not yet understood:
 // its soft 0.57 mm groove edges pass the width check, and its pink ink is judged in green − min,
 // where the rendered ink is only ≈ 0.025 darker than the groove). White and blue ink and JPEG +
 // blur are within 1 pp: the white ink's pair is registered without the neutral part of the images,
@@ -62,7 +65,7 @@ constexpr LookBound kClassicalBounds[] = {
     {"soft-edge", 0, 0, "groove_width"},
     {"white-ink", 0.01, 0.01},
     {"blue-ink", 0.01, 0.01},
-    {"light/5.6mm", 0.05, 0.01},
+    {"light/5.6mm", 0, 0, "ink_edge_unresolved"},
     {"soft-edge/5.6mm", 0, 0, "groove_width"},
     {"random-0", 0, 0, "groove_width"},
     {"random-1", 0.015, 0.185},

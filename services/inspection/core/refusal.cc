@@ -9,10 +9,11 @@ namespace inkcell::inspection {
 namespace {
 
 constexpr char kRefusalPayload[] = "type.inkcell.dev/inspection.Refusal";
-constexpr std::array<Refusal, 9> kAllRefusals = {
-    Refusal::kBallNotFound,  Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
-    Refusal::kExposure,      Refusal::kTooBlurred,    Refusal::kNotRegistered,
-    Refusal::kDifferentBall, Refusal::kLowContrast,   Refusal::kGrooveWidth};
+constexpr std::array<Refusal, 10> kAllRefusals = {
+    Refusal::kBallNotFound,     Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
+    Refusal::kExposure,         Refusal::kTooBlurred,    Refusal::kNotRegistered,
+    Refusal::kDifferentBall,    Refusal::kLowContrast,   Refusal::kGrooveWidth,
+    Refusal::kInkEdgeUnresolved};
 
 }  // namespace
 
@@ -36,6 +37,8 @@ std::string RefusalCode(Refusal r) {
       return "not_registered";
     case Refusal::kGrooveWidth:
       return "groove_width";
+    case Refusal::kInkEdgeUnresolved:
+      return "ink_edge_unresolved";
   }
   return "unknown";
 }

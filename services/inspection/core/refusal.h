@@ -27,10 +27,14 @@ enum class Refusal {
   /// The grooves found are not as wide as the recipe's: their physical edge is not where they
   /// turn dark (soft, rounded edges) or panels were taken for groove.
   kGrooveWidth,
+  /// The ink darkens the groove edges less than their centres: it leaves a bare strip along
+  /// them narrower than a pixel (ink narrower than the groove), which cannot be measured.
+  kInkEdgeUnresolved,
 };
 
 /// "ball_not_found", "ball_out_of_view", "too_little_overlap", "exposure", "too_blurred",
-/// "not_registered", "different_ball", "low_contrast", "groove_width".
+/// "not_registered", "different_ball", "low_contrast", "groove_width",
+/// "ink_edge_unresolved".
 std::string RefusalCode(Refusal refusal);
 
 /// FAILED_PRECONDITION "refused (<code>): <why>" with the code as payload.

@@ -128,6 +128,12 @@ struct InkOptions {
   /// pixel is only known on average), and a covered part judged by the same g must not lose
   /// that error twice.
   double covered_tolerance = 0.25;
+  /// Refuse (ink_edge_unresolved) when the ink darkens the groove-edge pixels (and the panel
+  /// pixels next to them) less than this share of what it does at the inked groove centres:
+  /// ink narrower than the groove leaves bare strips under a pixel wide, which the covered
+  /// part above does not see (5.6 mm ink in a 6 mm groove at 7.3 px: 0.90; ink filling the
+  /// groove: 0.97-1.01, 0.93 after JPEG + blur). 0: no check.
+  double min_edge_darkening = 0.915;
   /// Inspect: judge the images without their white highlights (SpecularFreeGrey) when both are
   /// colour photos; else (or false) their luma.
   bool specular_free = true;
@@ -142,6 +148,9 @@ struct InkStats {
   double gain = 1, offset = 0;  ///< after ≈ gain · before + offset on unchanged pixels (global)
   double ink_level = 0;         ///< median ink level in the before image's brightness
   double local_gain_min = 1, local_gain_max = 1;  ///< range of the smooth local gain refinement
+  /// The groove edges' darkening as a share of the inked centres' (InkOptions::
+  /// min_edge_darkening); 0 when there was too little inked edge to judge.
+  double edge_darkening = 0;
   /// Inspect judged the specular-free images (SpecularFreeGrey), not the luma.
   bool specular_free = false;
   /// Inspect: the grey form judged ("luma", "luma-min" = SpecularFreeGrey, "red-min", ...;

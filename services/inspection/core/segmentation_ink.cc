@@ -6,8 +6,10 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgproc.hpp"
+#include "services/inspection/core/refusal.h"
 #include "services/inspection/core/segmentation.h"
 #include "services/inspection/core/segmentation_internal.h"
 
@@ -36,6 +38,9 @@ struct InkScratch {
   cv::Mat ink_level, ink_fallback;    // CV_32F: the local ink level, and its median where unknown
   cv::Mat sums;                       // CV_32FC3: change, groove capacity, groove fraction
   cv::Mat mask, inner, outer;         // CV_8U: the ink mask, its interior and its band
+  cv::Mat edge_full, edge_centre;     // CV_8U: whole groove pixels, and the grooves' centres
+  cv::Mat edge_inked, edge_bare;      // CV_8U: near inked / bare groove centre pixels
+  cv::Mat edge_groove;                // CV_8U: groove pixels and the pixels next to them
 };
 
 }  // namespace
@@ -64,6 +69,10 @@ absl::Status InkOptions::Validate() const {
   if (!(ink_window_factor >= 0.5 && ink_window_factor <= 10)) {
     return absl::InvalidArgumentError(
         absl::StrCat("ink_window_factor ", ink_window_factor, " not in [0.5, 10]"));
+  }
+  if (!(min_edge_darkening >= 0 && min_edge_darkening < 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_edge_darkening ", min_edge_darkening, " not in [0, 1)"));
   }
   if (edge_band_px < 1 || edge_band_px > 8) {
     return absl::InvalidArgumentError(
@@ -243,6 +252,80 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
       // fractions above).
       q[2] = std::min(std::max(pf[x], 0.0f), 1.0f);
       q[1] = q[2] * std::max(pg[x] - pi[x], 0.02f);
+    }
+  }
+  // The grooves' edges against their centres, where the ink is: the change summed over the
+  // groove-edge pixels and the panel pixels next to them (where the warp spreads it) against
+  // their groove capacity, as a share of the same at the inked groove centres. Ink narrower than
+  // the groove leaves a bare strip of a fraction of a pixel along each edge, which the 3 × 3
+  // covered part below cannot see (covered_tolerance): 5.6 mm ink in a 6 mm groove (0.24 px
+  // strips at 7.3 px) reads 0.90, ink filling the groove 0.97-1.01 (0.93 after JPEG + blur).
+  if (o.min_edge_darkening > 0) {
+    cv::Mat &full = Sized(work.edge_full, size, CV_8U),
+            &centre = Sized(work.edge_centre, size, CV_8U),
+            &inked = Sized(work.edge_inked, size, CV_8U),
+            &bare = Sized(work.edge_bare, size, CV_8U),
+            &any_groove = Sized(work.edge_groove, size, CV_8U);
+    for (int y = 0; y < size.height; ++y) {
+      const float* pf = g.ptr<float>(y);
+      const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
+      std::uint8_t *fu = full.ptr<std::uint8_t>(y), *ag = any_groove.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        fu[x] = pf[x] >= 0.999f && c[x] != 0 ? 255 : 0;
+        ag[x] = pf[x] > 0 ? 255 : 0;
+      }
+    }
+    cv::erode(full, centre, Square(3));
+    for (int y = 0; y < size.height; ++y) {
+      const float* q = sums.ptr<float>(y);
+      const std::uint8_t* ce = centre.ptr<std::uint8_t>(y);
+      std::uint8_t *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        const bool is_inked = q[3 * x] > 0.5f * std::max(q[3 * x + 1], 1e-4f);
+        ik[x] = ce[x] != 0 && is_inked ? 255 : 0;
+        ba[x] = ce[x] != 0 && !is_inked ? 255 : 0;
+      }
+    }
+    // Edge pixels near inked centre pixels and away from bare ones (the end of an inked stretch
+    // is no bare strip).
+    const cv::Mat near_kernel = Square((static_cast<int>(gw) | 1) + 2);
+    cv::dilate(inked, inked, near_kernel);  // in place: the centre's ink state is read below
+    cv::dilate(bare, bare, near_kernel);
+    cv::dilate(any_groove, any_groove, Square(3));
+    double centre_change = 0, centre_capacity = 0, edge_change = 0, edge_capacity = 0;
+    for (int y = 0; y < size.height; ++y) {
+      const float *q = sums.ptr<float>(y), *pf = g.ptr<float>(y);
+      const std::uint8_t *c = cmp.ptr<std::uint8_t>(y), *ce = centre.ptr<std::uint8_t>(y),
+                         *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y),
+                         *ag = any_groove.ptr<std::uint8_t>(y);
+      for (int x = 0; x < size.width; ++x) {
+        if (c[x] == 0 || ik[x] == 0 || ba[x] != 0) continue;
+        if (ce[x] != 0) {
+          centre_change += q[3 * x];
+          centre_capacity += q[3 * x + 1];
+        } else if (pf[x] > 0) {
+          edge_change += q[3 * x];
+          edge_capacity += q[3 * x + 1];
+        } else if (ag[x] != 0) {
+          edge_change += q[3 * x];  // the panel next to the edge: the warp's spread
+        }
+      }
+    }
+    // Only with enough edge to judge (a few groove widths of it on each side).
+    const double min_capacity = 0.02 * 8 * gw;
+    if (edge_capacity > min_capacity && centre_capacity > min_capacity && centre_change > 0) {
+      const double edge_ratio = (edge_change / edge_capacity) / (centre_change / centre_capacity);
+      out.stats.edge_darkening = edge_ratio;
+      if (edge_ratio < o.min_edge_darkening) {
+        return Refuse(
+            Refusal::kInkEdgeUnresolved,
+            absl::StrFormat(
+                "the ink darkens the grooves' edge pixels %.3f as much as their centres (at "
+                "least %.3f for ink that fills the groove): the ink leaves a bare strip along "
+                "the groove edges narrower than a pixel (ink narrower than the groove), which "
+                "the coverage cannot measure",
+                edge_ratio, o.min_edge_darkening));
+      }
     }
   }
   cv::boxFilter(sums, sums, CV_32F, cv::Size(3, 3));
