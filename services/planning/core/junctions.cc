@@ -456,11 +456,46 @@ std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResu
             if (hist.size() > static_cast<std::size_t>(o.side_points)) hist.pop_back();
           }
         }
+        // Each side's measured points, nearest the gap first: the tracked floors, then the path.
+        auto tracked_side = [&](int sd) {
+          std::vector<Eigen::Vector3d> s(run[sd].rbegin(), run[sd].rend());
+          s.insert(s.end(), side[sd].begin(), side[sd].end());
+          return s;
+        };
+        // A track's last floor is judged against the curve the rest holds across the gap (its
+        // own earlier floors and path, and the other side): it is dropped where it lies farther
+        // than max_node_offset_mm from that curve while the floor before it lies within half of
+        // that of the curve held without both, i.e. where the floor jumps off a curve that fits
+        // the track up to it. On a faceted ball a curved seam's track into its tangent junction
+        // ended on a floor 0.40 mm off the centre towards the equator (0.34 mm off that curve,
+        // the floor before it 0.08), and the bridge started from it. Where the curve itself
+        // misses the track (88 mm left of a shallow crossing's merged channel: the last floor
+        // 0.28 mm off it, the one before 0.25), the floor stays: dropped, it put the seam 0.25 mm
+        // off where it had been 0.05.
+        auto end_offset = [&](int sd, double* off) {
+          const Eigen::Vector3d end = run[sd].back();
+          run[sd].pop_back();
+          std::vector<Eigen::Vector3d> s[2] = {tracked_side(0), tracked_side(1)};
+          std::vector<Eigen::Vector3d> held = Bridge(s[0], s[1], o.spacing_mm);
+          run[sd].push_back(end);
+          if (held.empty()) return false;
+          held.insert(held.begin(), s[0][0]);
+          held.push_back(s[1][0]);
+          *off = DistanceToPolyline(held, end);
+          return true;
+        };
+        for (int sd = 0; sd < 2; ++sd) {
+          double off = 0, before = 0;
+          if (run[sd].size() < 2 || !end_offset(sd, &off) || !(off > o.max_node_offset_mm)) {
+            continue;
+          }
+          const Eigen::Vector3d end = run[sd].back();
+          run[sd].pop_back();
+          if (!end_offset(sd, &before) || !(before <= 0.5 * o.max_node_offset_mm))
+            run[sd].push_back(end);
+        }
         if (!run[0].empty() || !run[1].empty()) {
-          std::vector<Eigen::Vector3d> sa(run[0].rbegin(), run[0].rend()),
-              sb(run[1].rbegin(), run[1].rend());
-          sa.insert(sa.end(), side[0].begin(), side[0].end());
-          sb.insert(sb.end(), side[1].begin(), side[1].end());
+          std::vector<Eigen::Vector3d> sa = tracked_side(0), sb = tracked_side(1);
           std::vector<Eigen::Vector3d> middle;
           if ((sb[0] - sa[0]).norm() > o.spacing_mm) middle = Bridge(sa, sb, o.spacing_mm);
           std::vector<Eigen::Vector3d> all = run[0];

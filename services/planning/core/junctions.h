@@ -18,7 +18,8 @@
 // `bridged`); nearby gaps are one junction in the report. A track into a gap also ends where
 // another gap's bridge (fitted from its own sides first) runs alongside within min_separation
 // widths: two seams crossing at 5-8° merge into one valley with no neighbour to see, and a track
-// beyond follows the merged floor (0.4-0.8 mm off).
+// beyond follows the merged floor (0.4-0.8 mm off). A track's last floor that jumps off the bridge
+// held by the rest of the measured points is dropped before the gap is bridged from them.
 //
 //   SpatialGrid grid(groove_B, FloorGridCell(w));
 //   std::vector<Junction> j = BridgeJunctions(&nodes, &topology, groove_B, &grid, {});
@@ -47,7 +48,9 @@ struct JunctionOptions {
   /// bridge onto their own seam, mm.
   double shared_mm = 2.0;
   /// Path points farther than this across the curve through their neighbours (two on each side)
-  /// are dropped before bridging: a cross-section fit gone astray, mm.
+  /// are dropped before bridging: a cross-section fit gone astray; so is a track's last floor
+  /// this far off the bridge the rest of the measured points hold across the gap, where the
+  /// floor before it lies within half of this of theirs (a floor that jumps off the track), mm.
   double max_node_offset_mm = 0.25;
   /// Cross-sections in a row without the groove's own floor before its track into a gap ends:
   /// at 0 a classic ball's curved seams were tracked 0-16 mm into their tangent junctions (noisy

@@ -155,18 +155,20 @@ std::vector<Case> Cases() {
   // bar: classic8 0.14 mm [0.14, 10 of 10], classic8-gap 0.16 [0.16], 12curved 0.08 [0.09,
   // 10 of 10; 9 of 10 before the points the outlier statistic removed linked the groove
   // network's pieces: a loop left open over 40 mm was refused], shallow 5° 0.25 [0.25, 10 of 10],
-  // 8° 0.07 [0.07], 12° 0.05 [0.18], 18° 0.08 [0.20], 20° 0.04 [0.10], side-by-side 0.04 [0.10],
+  // 8° 0.07 [0.07], 12° 0.05 [0.18], 18° 0.08 [0.08], 20° 0.04 [0.07], side-by-side 0.04 [0.07],
   // out-of-round 0.05, flat-floored 0.6 mm grooves on a pillowed ball 0.17 [0.17, 10 of 10; 0.33,
   // 9 of 10 before a path point off the curve through its neighbours was dropped], 3 mm V grooves
-  // (3-D RMS 0.03 mm), 8 mm grooves 0.22 [0.22], pillowed classic ball 0.22 [0.22]. Complete on all
-  // 10 seeds, not always within the bar: the faceted classic ball (0.32 [0.32], 9 of 10; a curved
-  // seam tracked into its tangent junction along the facets' lowest points, 0.3-0.4 mm towards
-  // the equator). Two great circles crossing at 5° (never more than 9.5 mm apart, merged for 140 mm
-  // at each crossing) are planned as two grooves wherever the other lies beside one (within 13° of
-  // parallel, ≥ 0.9 widths away) and bridged through the merged channel; they were refused before.
-  // A curved seam crossing ring-1 at 5° (curved_shallow_5) 0.10 [0.15, 10 of 10]: the merged
-  // channel's middle, a run of path points along ring-1's bridge, is reflected about it onto the
-  // curved seam (0.36 [0.65, 1 of 10] kept as measured, 1.03 dropped and bridged over).
+  // (3-D RMS 0.03 mm), 8 mm grooves 0.22 [0.22], pillowed classic ball 0.22 [0.22], faceted
+  // classic ball 0.16 [0.22, 10 of 10; 0.32, 9 of 10, before a track's last floor that jumps off
+  // the bridge held by the rest was dropped: a curved seam's track into its tangent junction
+  // ended 0.40 mm towards the equator and the bridge started there; 18°, 20°, side-by-side and
+  // curved_shallow_5 were 0.20, 0.10, 0.10 and 0.15 on 10 seeds then]. Two great circles
+  // crossing at 5° (never more than 9.5 mm apart, merged for 140 mm at each crossing) are planned
+  // as two grooves wherever the other lies beside one (within 13° of parallel, ≥ 0.9 widths away)
+  // and bridged through the merged channel; they were refused before. A curved seam crossing ring-1
+  // at 5° (curved_shallow_5) 0.10 [0.10, 10 of 10]: the merged channel's middle, a run of path
+  // points along ring-1's bridge, is reflected about it onto the curved seam (0.36 [0.65, 1 of 10]
+  // kept as measured, 1.03 dropped and bridged over).
   {
     Case c{"classic8", Base(P::kClassicEight)};
     c.accurate = true;
@@ -251,7 +253,8 @@ std::vector<Case> Cases() {
     Case c{"faceted", Base(P::kClassicEight)};
     c.sim.facet_mm = 1.5;
     c.sim.pebble_amplitude_mm = 0.0;
-    c.max_lateral_mm = 0.38;
+    c.max_lateral_mm = 0.3;
+    c.accurate = true;
     cases.push_back(c);
   }
   return cases;
