@@ -537,8 +537,12 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         r.set_note("soak: inspected and scrapped");
         grpc::ClientContext rc;
         rc.set_deadline(deadline(10));
-        const grpc::Status s = stub->ReleaseArtifacts(&rc, r, &j);
+        // Into its own message: the released job's reason is the release note, and the checks
+        // below report why the ball ended as it did.
+        v1::Job released_job;
+        const grpc::Status s = stub->ReleaseArtifacts(&rc, r, &released_job);
         EXPECT_TRUE(s.ok()) << s.error_message();
+        EXPECT_TRUE(!s.ok() || released_job.state() == j.state()) << "ball " << i;
         if (s.ok()) ++released;
       }
       finished[i] = j;
