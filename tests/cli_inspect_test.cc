@@ -67,7 +67,10 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
 
 // The case: an orange ball on a light backdrop, 5.6 mm ink in a 6 mm groove. The ball
 // is found (the outline's radius within a pixel of the truth); the report says which segmenter
-// judged and states the coverage definition. (The accuracy per look is inspection_looks_test's.)
+// judged and states the coverage definition. The classical segmentation refuses the pair
+// (exit 3, ink_edge_unresolved): the 0.2 mm bare strips along the groove edges are narrower than
+// a pixel here, and judged they read ≈ 99 % for 94 %. (The accuracy per look is
+// inspection_looks_test's.)
 TEST(CliInspectTest, LightBackdropAndNarrowInk) {
   const std::string d = ::testing::TempDir() + "/inkcell_cli_light";
   std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
@@ -78,7 +81,15 @@ TEST(CliInspectTest, LightBackdropAndNarrowInk) {
             0)
       << ReadFileToString(d + "/err").value_or("");
   const auto truth = nlohmann::json::parse(ReadFileToString(d + "/r.truth.json").value());
-  for (const char* seg : {"network", "classical"}) {
+  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " + d +
+                   "/classical.json --segmenter classical",
+               d),
+            3);
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (ink_edge_unresolved)"),
+            std::string::npos)
+      << ReadFileToString(d + "/err").value_or("");
+  EXPECT_FALSE(ReadFileToString(d + "/classical.json").ok()) << "a refused pair wrote a report";
+  for (const char* seg : {"network"}) {
     ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " +
                      d + "/rep.json --segmenter " + seg,
                  d),
