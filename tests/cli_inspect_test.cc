@@ -18,6 +18,21 @@ int Sh(const std::string& args, const std::string& dir) {
   return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
 }
 
+// `inkcell inspect` on a pair it must not judge: exit 3, "refused (CODE)" on stderr, no report.
+void ExpectInspectRefused(const std::string& before, const std::string& after,
+                          const std::string& extra, const std::string& code,
+                          const std::string& dir) {
+  const std::string report = dir + "/refused.json";
+  EXPECT_EQ(Sh("inspect --before " + before + " --after " + after + " --out " + report + extra,
+               dir),
+            3)
+      << code;
+  EXPECT_NE(ReadFileToString(dir + "/err").value_or("").find("refused (" + code + ")"),
+            std::string::npos)
+      << ReadFileToString(dir + "/err").value_or("");
+  EXPECT_FALSE(ReadFileToString(report).ok()) << "a refused pair wrote a report";
+}
+
 TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
   const std::string d = ::testing::TempDir() + "/inkcell_cli_inspect";
   std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
@@ -49,13 +64,7 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
   EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("missing.png"), std::string::npos);
   // A pair it cannot judge is refused (exit 3) with its code, not scored: the groove mask as the
   // after image shows no ball.
-  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.groove.png --out " + d +
-                   "/bad.json",
-               d),
-            3);
-  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (ball_not_found)"),
-            std::string::npos)
-      << ReadFileToString(d + "/err").value_or("");
+  ExpectInspectRefused(d + "/r.before.png", d + "/r.groove.png", "", "ball_not_found", d);
   EXPECT_EQ(Sh("inspect --before " + d + "/r.groove.png --after " + d + "/r.groove.png --out " + d +
                    "/bad.json --segmenter nonsense",
                d),
@@ -81,14 +90,8 @@ TEST(CliInspectTest, LightBackdropAndNarrowInk) {
             0)
       << ReadFileToString(d + "/err").value_or("");
   const auto truth = nlohmann::json::parse(ReadFileToString(d + "/r.truth.json").value());
-  EXPECT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " + d +
-                   "/classical.json --segmenter classical",
-               d),
-            3);
-  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("refused (ink_edge_unresolved)"),
-            std::string::npos)
-      << ReadFileToString(d + "/err").value_or("");
-  EXPECT_FALSE(ReadFileToString(d + "/classical.json").ok()) << "a refused pair wrote a report";
+  ExpectInspectRefused(d + "/r.before.png", d + "/r.after.png", " --segmenter classical",
+                       "ink_edge_unresolved", d);
   for (const char* seg : {"network"}) {
     ASSERT_EQ(Sh("inspect --before " + d + "/r.before.png --after " + d + "/r.after.png --out " +
                      d + "/rep.json --segmenter " + seg,
