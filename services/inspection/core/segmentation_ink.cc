@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -42,6 +43,76 @@ struct InkScratch {
   cv::Mat edge_inked, edge_bare;      // CV_8U: near inked / bare groove centre pixels
   cv::Mat edge_groove;                // CV_8U: groove pixels and the pixels next to them
 };
+
+// The grooves' edges against their centres, where the ink is: the change summed over the
+// groove-edge pixels and the panel pixels next to them (where the warp spreads it) against
+// their groove capacity, as a share of the same at the inked groove centres. Ink narrower than
+// the groove leaves a bare strip of a fraction of a pixel along each edge, which the 3 × 3
+// covered part below cannot see (covered_tolerance): 5.6 mm ink in a 6 mm groove (0.24 px
+// strips at 7.3 px) reads 0.90, ink filling the groove 0.97-1.01 (0.93 after JPEG + blur).
+// `g` is the groove fraction, `cmp` the compared pixels, `sums` (change, groove capacity, groove
+// fraction) before its 3 × 3 smoothing, `gw` the groove width, px. nullopt: too little edge or
+// inked centre to judge (a few groove widths of each).
+std::optional<double> InkEdgeDarkening(const cv::Mat& g, const cv::Mat& cmp, const cv::Mat& sums,
+                                       double gw, InkScratch& work) {
+  const cv::Size size = g.size();
+  cv::Mat &full = Sized(work.edge_full, size, CV_8U),
+          &centre = Sized(work.edge_centre, size, CV_8U),
+          &inked = Sized(work.edge_inked, size, CV_8U),
+          &bare = Sized(work.edge_bare, size, CV_8U),
+          &any_groove = Sized(work.edge_groove, size, CV_8U);
+  for (int y = 0; y < size.height; ++y) {
+    const float* pf = g.ptr<float>(y);
+    const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
+    std::uint8_t *fu = full.ptr<std::uint8_t>(y), *ag = any_groove.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      fu[x] = pf[x] >= 0.999f && c[x] != 0 ? 255 : 0;
+      ag[x] = pf[x] > 0 ? 255 : 0;
+    }
+  }
+  cv::erode(full, centre, Square(3));
+  for (int y = 0; y < size.height; ++y) {
+    const float* q = sums.ptr<float>(y);
+    const std::uint8_t* ce = centre.ptr<std::uint8_t>(y);
+    std::uint8_t *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      const bool is_inked = q[3 * x] > 0.5f * std::max(q[3 * x + 1], 1e-4f);
+      ik[x] = ce[x] != 0 && is_inked ? 255 : 0;
+      ba[x] = ce[x] != 0 && !is_inked ? 255 : 0;
+    }
+  }
+  // Edge pixels near inked centre pixels and away from bare ones (the end of an inked stretch
+  // is no bare strip).
+  const cv::Mat near_kernel = Square((static_cast<int>(gw) | 1) + 2);
+  cv::dilate(inked, inked, near_kernel);  // in place: the centre's ink state is read below
+  cv::dilate(bare, bare, near_kernel);
+  cv::dilate(any_groove, any_groove, Square(3));
+  double centre_change = 0, centre_capacity = 0, edge_change = 0, edge_capacity = 0;
+  for (int y = 0; y < size.height; ++y) {
+    const float *q = sums.ptr<float>(y), *pf = g.ptr<float>(y);
+    const std::uint8_t *c = cmp.ptr<std::uint8_t>(y), *ce = centre.ptr<std::uint8_t>(y),
+                       *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y),
+                       *ag = any_groove.ptr<std::uint8_t>(y);
+    for (int x = 0; x < size.width; ++x) {
+      if (c[x] == 0 || ik[x] == 0 || ba[x] != 0) continue;
+      if (ce[x] != 0) {
+        centre_change += q[3 * x];
+        centre_capacity += q[3 * x + 1];
+      } else if (pf[x] > 0) {
+        edge_change += q[3 * x];
+        edge_capacity += q[3 * x + 1];
+      } else if (ag[x] != 0) {
+        edge_change += q[3 * x];  // the panel next to the edge: the warp's spread
+      }
+    }
+  }
+  // Only with enough edge to judge (a few groove widths of it on each side).
+  const double min_capacity = 0.02 * 8 * gw;
+  if (edge_capacity > min_capacity && centre_capacity > min_capacity && centre_change > 0) {
+    return (edge_change / edge_capacity) / (centre_change / centre_capacity);
+  }
+  return std::nullopt;
+}
 
 }  // namespace
 
@@ -254,69 +325,12 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
       q[1] = q[2] * std::max(pg[x] - pi[x], 0.02f);
     }
   }
-  // The grooves' edges against their centres, where the ink is: the change summed over the
-  // groove-edge pixels and the panel pixels next to them (where the warp spreads it) against
-  // their groove capacity, as a share of the same at the inked groove centres. Ink narrower than
-  // the groove leaves a bare strip of a fraction of a pixel along each edge, which the 3 × 3
-  // covered part below cannot see (covered_tolerance): 5.6 mm ink in a 6 mm groove (0.24 px
-  // strips at 7.3 px) reads 0.90, ink filling the groove 0.97-1.01 (0.93 after JPEG + blur).
+  // Ink narrower than the groove: refused, not judged nearly full (InkEdgeDarkening).
   if (o.min_edge_darkening > 0) {
-    cv::Mat &full = Sized(work.edge_full, size, CV_8U),
-            &centre = Sized(work.edge_centre, size, CV_8U),
-            &inked = Sized(work.edge_inked, size, CV_8U),
-            &bare = Sized(work.edge_bare, size, CV_8U),
-            &any_groove = Sized(work.edge_groove, size, CV_8U);
-    for (int y = 0; y < size.height; ++y) {
-      const float* pf = g.ptr<float>(y);
-      const std::uint8_t* c = cmp.ptr<std::uint8_t>(y);
-      std::uint8_t *fu = full.ptr<std::uint8_t>(y), *ag = any_groove.ptr<std::uint8_t>(y);
-      for (int x = 0; x < size.width; ++x) {
-        fu[x] = pf[x] >= 0.999f && c[x] != 0 ? 255 : 0;
-        ag[x] = pf[x] > 0 ? 255 : 0;
-      }
-    }
-    cv::erode(full, centre, Square(3));
-    for (int y = 0; y < size.height; ++y) {
-      const float* q = sums.ptr<float>(y);
-      const std::uint8_t* ce = centre.ptr<std::uint8_t>(y);
-      std::uint8_t *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y);
-      for (int x = 0; x < size.width; ++x) {
-        const bool is_inked = q[3 * x] > 0.5f * std::max(q[3 * x + 1], 1e-4f);
-        ik[x] = ce[x] != 0 && is_inked ? 255 : 0;
-        ba[x] = ce[x] != 0 && !is_inked ? 255 : 0;
-      }
-    }
-    // Edge pixels near inked centre pixels and away from bare ones (the end of an inked stretch
-    // is no bare strip).
-    const cv::Mat near_kernel = Square((static_cast<int>(gw) | 1) + 2);
-    cv::dilate(inked, inked, near_kernel);  // in place: the centre's ink state is read below
-    cv::dilate(bare, bare, near_kernel);
-    cv::dilate(any_groove, any_groove, Square(3));
-    double centre_change = 0, centre_capacity = 0, edge_change = 0, edge_capacity = 0;
-    for (int y = 0; y < size.height; ++y) {
-      const float *q = sums.ptr<float>(y), *pf = g.ptr<float>(y);
-      const std::uint8_t *c = cmp.ptr<std::uint8_t>(y), *ce = centre.ptr<std::uint8_t>(y),
-                         *ik = inked.ptr<std::uint8_t>(y), *ba = bare.ptr<std::uint8_t>(y),
-                         *ag = any_groove.ptr<std::uint8_t>(y);
-      for (int x = 0; x < size.width; ++x) {
-        if (c[x] == 0 || ik[x] == 0 || ba[x] != 0) continue;
-        if (ce[x] != 0) {
-          centre_change += q[3 * x];
-          centre_capacity += q[3 * x + 1];
-        } else if (pf[x] > 0) {
-          edge_change += q[3 * x];
-          edge_capacity += q[3 * x + 1];
-        } else if (ag[x] != 0) {
-          edge_change += q[3 * x];  // the panel next to the edge: the warp's spread
-        }
-      }
-    }
-    // Only with enough edge to judge (a few groove widths of it on each side).
-    const double min_capacity = 0.02 * 8 * gw;
-    if (edge_capacity > min_capacity && centre_capacity > min_capacity && centre_change > 0) {
-      const double edge_ratio = (edge_change / edge_capacity) / (centre_change / centre_capacity);
-      out.stats.edge_darkening = edge_ratio;
-      if (edge_ratio < o.min_edge_darkening) {
+    if (const std::optional<double> edge_ratio = InkEdgeDarkening(g, cmp, sums, gw, work);
+        edge_ratio.has_value()) {
+      out.stats.edge_darkening = *edge_ratio;
+      if (*edge_ratio < o.min_edge_darkening) {
         return Refuse(
             Refusal::kInkEdgeUnresolved,
             absl::StrFormat(
@@ -324,7 +338,7 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
                 "least %.3f for ink that fills the groove): the ink leaves a bare strip along "
                 "the groove edges narrower than a pixel (ink narrower than the groove), which "
                 "the coverage cannot measure",
-                edge_ratio, o.min_edge_darkening));
+                *edge_ratio, o.min_edge_darkening));
       }
     }
   }
