@@ -17,6 +17,7 @@
 #include "absl/strings/match.h"
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "absl/strings/str_split.h"
 #include "common/atomic_dir.h"
 #include "common/client_text.h"
@@ -245,23 +246,100 @@ absl::StatusOr<RetentionPolicies> ParseRetention(absl::string_view spec) {
   return out;
 }
 
-absl::Status HoldArtifact(const std::string& dir, const std::string& name,
-                          absl::string_view reason) {
+namespace {
+
+constexpr std::size_t kMaxHoldBytes = 1 << 20;  // thousands of reasons
+
+std::string HoldPath(const std::string& dir, const std::string& name) {
+  return absl::StrCat(dir, "/", kHoldsDir, "/", name);
+}
+
+// The hold's reasons rewritten: those starting with `drop` (when not empty) removed, `add` (when
+// not empty and not there) appended; the file is removed when none is left.
+absl::Status RewriteHold(const std::string& dir, const std::string& name, absl::string_view drop,
+                         absl::string_view add) {
   if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
+  const std::string path = HoldPath(dir, name);
+  std::vector<std::string> reasons;
+  bool existed = false, changed = false;
+  if (absl::StatusOr<std::string> text = ReadFileToString(path, kMaxHoldBytes); text.ok()) {
+    existed = true;
+    for (absl::string_view line : absl::StrSplit(*text, '\n', absl::SkipEmpty())) {
+      if (!drop.empty() && absl::StartsWith(line, drop)) {
+        changed = true;
+        continue;
+      }
+      reasons.emplace_back(line);
+    }
+  } else if (text.status().code() != absl::StatusCode::kNotFound) {
+    return text.status();
+  }
+  std::string add_line(add);
+  std::replace(add_line.begin(), add_line.end(), '\n', ' ');  // one reason, one line
+  if (!add_line.empty() && std::find(reasons.begin(), reasons.end(), add_line) == reasons.end()) {
+    reasons.push_back(std::move(add_line));
+    changed = true;
+  }
+  if (!changed && (existed || reasons.empty())) return absl::OkStatus();  // as it was: no write
+  if (reasons.empty()) {
+    if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
+      return ErrnoToStatus(errno, absl::StrCat("cannot release ", path));
+    }
+    return absl::OkStatus();
+  }
   const std::string holds = absl::StrCat(dir, "/", kHoldsDir);
   if (::mkdir(holds.c_str(), 0755) != 0 && errno != EEXIST) {
     return ErrnoToStatus(errno, absl::StrCat("cannot create ", holds));
   }
-  return WriteFileAtomic(absl::StrCat(holds, "/", name), absl::StrCat(reason, "\n"));
+  return WriteFileAtomic(path, absl::StrCat(absl::StrJoin(reasons, "\n"), "\n"));
+}
+
+}  // namespace
+
+absl::Status HoldArtifact(const std::string& dir, const std::string& name,
+                          absl::string_view reason, absl::string_view replace_prefix) {
+  // An empty reason still holds: the hold is the file.
+  return RewriteHold(dir, name, replace_prefix, reason.empty() ? "held" : reason);
+}
+
+absl::Status ReleaseHold(const std::string& dir, const std::string& name,
+                         absl::string_view prefix) {
+  if (prefix.empty()) return ReleaseArtifact(dir, name);
+  return RewriteHold(dir, name, prefix, "");
 }
 
 absl::Status ReleaseArtifact(const std::string& dir, const std::string& name) {
   if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
-  const std::string path = absl::StrCat(dir, "/", kHoldsDir, "/", name);
+  const std::string path = HoldPath(dir, name);
   if (::unlink(path.c_str()) != 0 && errno != ENOENT) {
     return ErrnoToStatus(errno, absl::StrCat("cannot release ", path));
   }
   return absl::OkStatus();
+}
+
+absl::StatusOr<std::vector<std::string>> HoldReasons(const std::string& dir,
+                                                     const std::string& name) {
+  if (absl::Status s = CheckArtifactName(name); !s.ok()) return s;
+  absl::StatusOr<std::string> text = ReadFileToString(HoldPath(dir, name), kMaxHoldBytes);
+  if (!text.ok()) return text.status();
+  std::vector<std::string> reasons = absl::StrSplit(*text, '\n', absl::SkipEmpty());
+  return reasons;
+}
+
+absl::StatusOr<std::vector<std::string>> ListHolds(const std::string& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  const std::filesystem::path holds = std::filesystem::path(dir) / kHoldsDir;
+  std::filesystem::directory_iterator it(holds, ec);
+  if (ec == std::errc::no_such_file_or_directory) return names;
+  if (ec) return ErrnoToStatus(ec.value(), absl::StrCat("cannot list ", holds.string()));
+  for (; !ec && it != std::filesystem::directory_iterator(); it.increment(ec)) {
+    std::string name = it->path().filename().string();
+    if (!name.empty() && name[0] != '.') names.push_back(std::move(name));  // not a temporary
+  }
+  if (ec) return ErrnoToStatus(ec.value(), absl::StrCat("cannot list ", holds.string()));
+  std::sort(names.begin(), names.end());
+  return names;
 }
 
 absl::Status TouchArtifact(const std::string& dir, const std::string& name) {

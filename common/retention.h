@@ -11,8 +11,11 @@
 // unless it is
 //   - leased: modified (written or touched by a reader, see TouchArtifact) less than `lease_s`
 //     ago — a running job's artifacts are always that fresh, so the janitor never takes one;
-//   - held: DIR/.holds/<name> exists (HoldArtifact). Holds are for the artifacts of REJECTED,
-//     FAILED and IN_DOUBT jobs, kept until an operator releases them (ReleaseArtifact).
+//   - held: DIR/.holds/<name> exists (HoldArtifact). The job service holds what a job still
+//     needs while it runs (released when it PASSES or is cancelled), and the artifacts of
+//     REJECTED, FAILED and IN_DOUBT jobs until an operator releases them (ReleaseArtifact).
+//     The lease alone does not protect a running job: a job can wait longer than its lease
+//     (lease_hours=0, or a ball left planned over a weekend).
 // Removal is atomic for readers: a directory is first renamed to a ".tmp-" name (readers skip
 // those, atomic_dir.h), a file group loses its record file first (the record's presence is what
 // makes it whole). Every removal is logged through the janitor's log function.
@@ -70,11 +73,27 @@ struct ArtifactKind {
   std::string record_suffix = {};
 };
 
-/// Marks DIR/NAME as held (DIR/.holds/NAME, with `reason` inside) until released.
+/// Holds. DIR/NAME is held while DIR/.holds/NAME exists; the file holds one reason per line,
+/// one per holder ("job j-5 in use", "job j-9 FAILED"), so an artifact two jobs share (a
+/// content-addressed scan, the images of a ball inked twice) stays held until the last lets go.
+/// Read-modify-write: the callers of one directory's holds are one process (the job service),
+/// which serialises them.
+///
+/// Adds `reason` to the hold of DIR/NAME (creating it; a reason already there is not repeated),
+/// first dropping the reasons that start with `replace_prefix` when it is not empty. Atomic.
 absl::Status HoldArtifact(const std::string& dir, const std::string& name,
-                          absl::string_view reason);
-/// Removes the hold; OK when there was none.
+                          absl::string_view reason, absl::string_view replace_prefix = {});
+/// Drops the reasons of DIR/NAME's hold that start with `prefix`; the hold goes with its last
+/// reason. OK when there was none.
+absl::Status ReleaseHold(const std::string& dir, const std::string& name,
+                         absl::string_view prefix);
+/// Removes the hold whatever its reasons; OK when there was none.
 absl::Status ReleaseArtifact(const std::string& dir, const std::string& name);
+/// The reasons DIR/NAME is held for, in the order they were added; NOT_FOUND when it is not.
+absl::StatusOr<std::vector<std::string>> HoldReasons(const std::string& dir,
+                                                     const std::string& name);
+/// The names held in DIR, sorted; empty when nothing is (or DIR/.holds does not exist).
+absl::StatusOr<std::vector<std::string>> ListHolds(const std::string& dir);
 /// Renews the lease of DIR/NAME (its modification time = now), for a reader that uses it: a
 /// store that reuses a content-addressed artifact calls it first, so the artifact counts as the
 /// newest of its kind again (a janitor that listed it before checks again before removing).

@@ -206,6 +206,39 @@ TEST_F(RetentionTest, ARenewedArtifactIsNeverRemovedAfterItsRenewalReturned) {
   EXPECT_EQ(lost, 0) << "of " << renewed << " renewals";
 }
 
+TEST_F(RetentionTest, AHoldIsASetOfReasonsAndGoesWithItsLast) {
+  MakeDirArtifact(dir_, "scan-x", 1000, 7200);
+  MakeDirArtifact(dir_, "scan-y", 1000, 7200);
+  ASSERT_TRUE(HoldArtifact(dir_, "scan-x", "job j-1 in use").ok());
+  ASSERT_TRUE(HoldArtifact(dir_, "scan-x", "job j-10 in use").ok());
+  ASSERT_TRUE(HoldArtifact(dir_, "scan-x", "job j-1 in use").ok());  // not repeated
+  EXPECT_EQ(*HoldReasons(dir_, "scan-x"),
+            (std::vector<std::string>{"job j-1 in use", "job j-10 in use"}));
+  // j-1 fails: its reason replaces its own, j-10's stays (the prefix ends at the space).
+  ASSERT_TRUE(HoldArtifact(dir_, "scan-x", "job j-1 FAILED", "job j-1 ").ok());
+  EXPECT_EQ(*HoldReasons(dir_, "scan-x"),
+            (std::vector<std::string>{"job j-10 in use", "job j-1 FAILED"}));
+  EXPECT_EQ(*ReadFileToString(dir_ + "/.holds/scan-x"), "job j-10 in use\njob j-1 FAILED\n");
+  ASSERT_TRUE(HoldArtifact(dir_, "scan-y", "one\nline").ok());  // a reason is one line
+  EXPECT_EQ(*HoldReasons(dir_, "scan-y"), std::vector<std::string>{"one line"});
+  EXPECT_EQ(*ListHolds(dir_), (std::vector<std::string>{"scan-x", "scan-y"}));
+
+  RetentionPolicies p = *ParseRetention("scans:last=0,hours=1,lease_hours=0");
+  Janitor j({{.kind = "scans", .dir = dir_}}, p);
+  ASSERT_TRUE(ReleaseHold(dir_, "scan-x", "job j-10 ").ok());
+  ASSERT_TRUE(ReleaseHold(dir_, "scan-y", "nobody").ok());  // no such reason: still held
+  EXPECT_TRUE(j.RunOnce(kNow).removed.empty());
+  ASSERT_TRUE(ReleaseHold(dir_, "scan-x", "job j-1 ").ok());  // the last reason: the hold goes
+  EXPECT_EQ(HoldReasons(dir_, "scan-x").status().code(), absl::StatusCode::kNotFound);
+  const JanitorReport r = j.RunOnce(kNow);
+  ASSERT_EQ(r.removed.size(), 1u);
+  EXPECT_EQ(r.removed[0].name, "scan-x");
+  ASSERT_TRUE(ReleaseArtifact(dir_, "scan-y").ok());  // every reason at once
+  EXPECT_TRUE(ListHolds(dir_)->empty());
+  EXPECT_TRUE(ListHolds(dir_ + "/none")->empty());
+  EXPECT_EQ(ReleaseHold(dir_, "../x", "a").code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(ParseRetentionTest, ParsesEveryKeyAndNamesWhatIsWrong) {
   absl::StatusOr<RetentionPolicies> p =
       ParseRetention("scans:last=500,days=7; uploads:bytes=20G,hours=12,lease_hours=2");

@@ -509,7 +509,9 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
             std::error_code hec;
             for (const auto& h : fs::directory_iterator(d / ".holds", hec)) {
               absl::StatusOr<std::string> t = ReadFileToString(h.path().string());
-              found = found || (t.ok() && absl::StartsWith(*t, mark));
+              // One reason per line (retention.h): this job's may follow another job's.
+              found = found || (t.ok() && absl::StrContains(absl::StrCat("\n", *t),
+                                                            absl::StrCat("\n", mark)));
             }
           }
         }

@@ -110,9 +110,11 @@ ABSL_FLAG(double, stage_unavailable_wait_s, 10,
 ABSL_FLAG(std::string, hold_dirs, "",
           "where the stages keep each kind of a job's artifacts, as this service sees the shared "
           "data volume: 'scans=DIR,plans=DIR,trajectories=DIR,executions=DIR,images=DIR' "
-          "(absolute). A job that ends REJECTED, FAILED or IN_DOUBT gets DIR/.holds/NAME for each "
-          "of its artifacts, which the stages' janitors keep until an operator calls "
-          "ReleaseArtifacts. Empty: nothing is held");
+          "(absolute). A running job holds what it has so far (DIR/.holds/NAME, reason 'job ID in "
+          "use') until it passes or is cancelled; one that ends REJECTED, FAILED or IN_DOUBT "
+          "holds every artifact until an operator calls ReleaseArtifacts. The stages' janitors "
+          "keep what is held. Empty: nothing is held (the stages' leases alone protect a running "
+          "job)");
 
 int main(int argc, char** argv) {
   inkcell::rpc::ServerOptions defaults;

@@ -81,6 +81,16 @@ bool HoldsArtifacts(JobState state) {
   return state == JobState::kRejected || state == JobState::kFailed || state == JobState::kInDoubt;
 }
 
+bool HoldsInUse(JobState state) {
+  return state == JobState::kScanned || state == JobState::kPlanned ||
+         state == JobState::kExecuting || state == JobState::kExecuted ||
+         state == JobState::kInspected;
+}
+
+std::string InUseHoldReason(const std::string& job_id) {
+  return absl::StrCat("job ", job_id, " in use");
+}
+
 absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs, JobStore& store,
                                                            const Job& job) {
   std::vector<JobArtifactRef> out;
@@ -123,12 +133,77 @@ absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs,
 absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job) {
   absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
   if (!refs.ok()) return refs.status();
+  // This job's reason replaces the one it had (in use), other jobs' reasons stay.
   const std::string reason = absl::StrCat("job ", job.id, " ", JobStateName(job.state));
+  const std::string own = absl::StrCat("job ", job.id, " ");
   absl::Status first;
   for (const JobArtifactRef& r : *refs) {
-    first.Update(HoldArtifact(dirs.at(r.kind), r.name, reason));
+    first.Update(HoldArtifact(dirs.at(r.kind), r.name, reason, own));
   }
   return first;
+}
+
+absl::Status HoldJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job) {
+  absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
+  if (!refs.ok()) return refs.status();
+  // Each change of a running job names the artifacts it had before again; a hold that has the
+  // reason already is not written again.
+  const std::string reason = InUseHoldReason(job.id);
+  absl::Status first;
+  for (const JobArtifactRef& r : *refs) first.Update(HoldArtifact(dirs.at(r.kind), r.name, reason));
+  return first;
+}
+
+absl::Status ReleaseJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job) {
+  absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
+  if (!refs.ok()) return refs.status();
+  const std::string reason = InUseHoldReason(job.id);
+  absl::Status first;
+  for (const JobArtifactRef& r : *refs) first.Update(ReleaseHold(dirs.at(r.kind), r.name, reason));
+  return first;
+}
+
+absl::StatusOr<int> ReleaseStaleInUseHolds(const HoldDirs& dirs, JobStore& store) {
+  int released = 0;
+  absl::Status first;
+  std::map<std::string, bool> stale;  // job id → its in-use holds are stale
+  auto is_stale = [&](const std::string& id) {
+    auto [it, fresh] = stale.emplace(id, false);
+    if (fresh) {
+      absl::StatusOr<Job> j = store.GetJob(id);
+      if (j.ok()) {
+        it->second = j->state == JobState::kPassed || j->state == JobState::kCancelled;
+      } else if (j.status().code() == absl::StatusCode::kNotFound) {
+        it->second = true;
+      } else {
+        first.Update(j.status());
+      }
+    }
+    return it->second;
+  };
+  for (const auto& [kind, dir] : dirs) {
+    absl::StatusOr<std::vector<std::string>> names = ListHolds(dir);
+    if (!names.ok()) {
+      first.Update(names.status());
+      continue;
+    }
+    for (const std::string& name : *names) {
+      absl::StatusOr<std::vector<std::string>> reasons = HoldReasons(dir, name);
+      if (!reasons.ok()) continue;  // released meanwhile
+      for (const std::string& reason : *reasons) {
+        absl::string_view id = reason;
+        if (!absl::ConsumePrefix(&id, "job ") || !absl::ConsumeSuffix(&id, " in use")) continue;
+        if (!is_stale(std::string(id))) continue;
+        if (absl::Status s = ReleaseHold(dir, name, reason); s.ok()) {
+          ++released;
+        } else {
+          first.Update(s);
+        }
+      }
+    }
+  }
+  if (!first.ok()) return first;
+  return released;
 }
 
 absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs& dirs,
@@ -138,7 +213,11 @@ absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs
   std::vector<ReleasedArtifact> out;
   for (const JobArtifactRef& r : *refs) {
     const std::string& dir = dirs.at(r.kind);
-    if (absl::Status s = ReleaseArtifact(dir, r.name); !s.ok()) return s;
+    // This job's reasons only: a content-addressed scan or a ball's images another job holds
+    // stay held for it.
+    if (absl::Status s = ReleaseHold(dir, r.name, absl::StrCat("job ", job.id, " ")); !s.ok()) {
+      return s;
+    }
     out.push_back({r.kind, r.name,
                    Exists(absl::StrCat(dir, "/", r.name)) ||
                        Exists(absl::StrCat(dir, "/", r.name, ".json"))});
@@ -169,9 +248,21 @@ HoldingJobStore::HoldingJobStore(std::unique_ptr<JobStore> inner, HoldDirs dirs,
     : ForwardingJobStore(std::move(inner)), dirs_(std::move(dirs)), log_(std::move(log)) {}
 
 void HoldingJobStore::Hold(const Job& job) {
-  if (dirs_.empty() || !HoldsArtifacts(job.state)) return;
-  if (absl::Status s = HoldJobArtifacts(dirs_, inner(), job); !s.ok() && log_) {
-    log_(absl::StrCat("job ", job.id, ": cannot hold its artifacts (", JobStateName(job.state),
+  if (dirs_.empty()) return;
+  std::lock_guard<std::mutex> lock(mu_);
+  absl::Status s;
+  const char* what = "hold its artifacts";
+  if (HoldsArtifacts(job.state)) {
+    s = HoldJobArtifacts(dirs_, inner(), job);
+  } else if (HoldsInUse(job.state)) {
+    s = HoldJobArtifactsInUse(dirs_, inner(), job);
+    what = "hold its artifacts in use";
+  } else if (job.state == JobState::kPassed || job.state == JobState::kCancelled) {
+    s = ReleaseJobArtifactsInUse(dirs_, inner(), job);
+    what = "release its in-use holds";
+  }
+  if (!s.ok() && log_) {
+    log_(absl::StrCat("job ", job.id, ": cannot ", what, " (", JobStateName(job.state),
                       "): ", s.message()));
   }
 }
@@ -198,6 +289,12 @@ absl::StatusOr<std::vector<Job>> HoldingJobStore::RecoverOnStart() {
     for (const Job& j : page->jobs) Hold(j);
     if (page->next_page_token.empty()) break;
     f.page_token = page->next_page_token;
+  }
+  absl::StatusOr<int> stale = ReleaseStaleInUseHolds(dirs_, inner());
+  if (!stale.ok() && log_) {
+    log_(absl::StrCat("cannot release stale in-use holds: ", stale.status().message()));
+  } else if (stale.ok() && *stale > 0 && log_) {
+    log_(absl::StrCat("released ", *stale, " in-use holds of jobs that ended before this start"));
   }
   return resume;
 }

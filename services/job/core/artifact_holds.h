@@ -1,7 +1,16 @@
-// Holds on the artifacts of the jobs that went wrong: when a job becomes REJECTED, FAILED or
-// IN_DOUBT, what every stage wrote for it (the scan result, the plan, the trajectory, the
-// execution's feedback, the camera's images) is held, so the stages' janitors (common/
-// retention.h) keep it until an operator releases it (JobService.ReleaseArtifacts).
+// Holds on a job's artifacts: what every stage wrote for it (the scan result, the plan, the
+// trajectory, the execution's feedback, the camera's images) is held while the job runs and, when
+// it becomes REJECTED, FAILED or IN_DOUBT, until an operator releases it
+// (JobService.ReleaseArtifacts); the stages' janitors (common/retention.h) keep whatever is held.
+//   - In use: from SCANNED to INSPECTED, each artifact the job has so far is held for the reason
+//     "job <id> in use"; PASSED and CANCELLED drop that reason. A stage's lease does not do
+//     this: a ball can wait for its camera or its turn longer than the lease (a soak with
+//     lease_hours=0 lost a ball's feedback while the ball waited 91 s for its images).
+//   - Failed: REJECTED, FAILED and IN_DOUBT hold everything for "job <id> <STATE>", which
+//     replaces the job's in-use reason, until an operator releases the job's artifacts.
+// A hold is a set of reasons (retention.h): an artifact two jobs share (a content-addressed scan,
+// the images of a ball inked a second time) stays held while either job holds it, and
+// releasing one job's artifacts drops only that job's reasons.
 //
 // How a stage learns of a hold: through the data layout the cell already shares. The stage
 // services of one cell read each other's directories (planning reads DIR/scan/scans, motion
@@ -12,7 +21,9 @@
 // named by --hold-dirs. That needs no call to a stage that may be down or restarting when the job
 // fails, survives every restart (the hold is a file, not a process's memory), and a hold written
 // twice is the same hold. A hold that cannot be written is logged; the artifact's lease (6 h by
-// default) still protects it meanwhile, and the next start holds every IN_DOUBT job again.
+// default) still protects it meanwhile, and the next start holds every IN_DOUBT job again and
+// releases the in-use holds of jobs that ended while the service was stopping (PASSED,
+// CANCELLED, or gone from the store).
 //
 // The artifacts' names come from the job's stored stage results: scan → its scan_result_id,
 // plan → plan_id, trajectory → trajectory_id, execution → the directory of its feedback_csv_path,
@@ -20,13 +31,14 @@
 //
 //   INKCELL_ASSIGN_OR_RETURN(HoldDirs dirs, ParseHoldDirs("scans=/data/scan/scans,"
 //                                                         "images=/data/camera"));
-//   HoldingJobStore store(std::move(inner), dirs, log);   // holds as jobs fail
+//   HoldingJobStore store(std::move(inner), dirs, log);   // holds as jobs run and fail
 //   ReleaseReport r = ReleaseJobArtifacts(dirs, store, job);  // the operator's release
 #pragma once
 
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -48,8 +60,14 @@ extern const char* const kHoldKinds[5];
 /// INVALID_ARGUMENT naming --hold-dirs and the part that is wrong.
 absl::StatusOr<HoldDirs> ParseHoldDirs(absl::string_view spec);
 
-/// True for the states whose artifacts are held: REJECTED, FAILED, IN_DOUBT.
+/// True for the states whose artifacts are held until an operator releases them: REJECTED,
+/// FAILED, IN_DOUBT.
 bool HoldsArtifacts(JobState state);
+/// True for the states of a running job whose artifacts are held in use: SCANNED, PLANNED,
+/// EXECUTING, EXECUTED, INSPECTED.
+bool HoldsInUse(JobState state);
+/// The reason of an in-use hold: "job <id> in use".
+std::string InUseHoldReason(const std::string& job_id);
 
 struct JobArtifactRef {
   std::string kind;  ///< kHoldKinds
@@ -65,12 +83,26 @@ absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs,
 /// trying all.
 absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job);
 
+/// Holds every artifact of the running `job` in use (InUseHoldReason), writing only the holds
+/// that do not say so already. The first error, after trying all.
+absl::Status HoldJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job);
+
+/// Releases the holds of `job`'s artifacts that are its in-use holds; any other hold of the
+/// same name (another job's, a failed one's) stays. The first error, after trying all.
+absl::Status ReleaseJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job);
+
+/// Releases every in-use hold in `dirs` whose job is PASSED, CANCELLED or not in the store (it
+/// ended while the job service was stopping, between its change and the release). Returns how
+/// many were released; the first error, after trying all.
+absl::StatusOr<int> ReleaseStaleInUseHolds(const HoldDirs& dirs, JobStore& store);
+
 struct ReleasedArtifact {
   std::string kind, name;
   bool present = false;  ///< still on disk when released (false: removed before it was held)
 };
 
-/// Removes the holds of `job`'s artifacts; what was released, in stage order.
+/// Drops `job`'s reasons from the holds of its artifacts (another job's reason on a shared one
+/// stays); what was released, in stage order.
 absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs& dirs,
                                                                   JobStore& store, const Job& job);
 
@@ -79,9 +111,12 @@ absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs
 std::string ReleasedArtifactsJson(const std::vector<ReleasedArtifact>& released);
 std::string ReleasedArtifactsText(const std::vector<ReleasedArtifact>& released);
 
-/// A JobStore that holds a job's artifacts whenever a change leaves it REJECTED, FAILED or
-/// IN_DOUBT (whoever makes it: the orchestrator, an operator, the recovery at start, which
-/// also holds every job already IN_DOUBT). Everything else is forwarded unchanged.
+/// A JobStore that holds a job's artifacts in use while changes leave it running, releases
+/// those holds when one leaves it PASSED or CANCELLED, and holds everything when one leaves it
+/// REJECTED, FAILED or IN_DOUBT (whoever makes the change: the orchestrator, an operator, the
+/// recovery at start, which also holds every job already IN_DOUBT and releases stale in-use
+/// holds). Everything else is forwarded unchanged. Holds are rewritten one change at a time (a
+/// mutex): a hold's reasons are read, changed and written back (retention.h).
 class HoldingJobStore final : public ForwardingJobStore {
  public:
   HoldingJobStore(std::unique_ptr<JobStore> inner, HoldDirs dirs,
@@ -93,6 +128,7 @@ class HoldingJobStore final : public ForwardingJobStore {
  private:
   void Hold(const Job& job);
   HoldDirs dirs_;
+  std::mutex mu_;  // one change's holds at a time
   std::function<void(absl::string_view)> log_;
 };
 

@@ -1,7 +1,9 @@
-// Holds on a failed job's artifacts (artifact_holds.h) against the stages' janitor
-// (common/retention.h) on real directories: a job that ends FAILED, REJECTED or IN_DOUBT keeps
-// every stage's artifact through a janitor run that removes everything else, a PASSED job's
-// go, a release removes the holds and the next run takes them; --hold-dirs is checked.
+// Holds on a job's artifacts (artifact_holds.h) against the stages' janitor (common/retention.h)
+// on real directories: a running job keeps what it has so far through a janitor run that
+// removes everything else, and a PASSED or CANCELLED one lets go; a job that ends FAILED,
+// REJECTED or IN_DOUBT keeps every stage's artifact until released; an artifact two jobs share
+// stays held for the one still holding it; a start releases the in-use holds of jobs that ended
+// unreleased; --hold-dirs is checked.
 #include "services/job/core/artifact_holds.h"
 
 #include <sys/stat.h>
@@ -59,10 +61,10 @@ class ArtifactHoldsTest : public ::testing::Test {
 
   // A job driven to EXECUTING (scan, plan, trajectory stored and on disk) and then, when
   // `executed`, to EXECUTED with its feedback directory.
-  Job Drive(const std::string& tag, bool executed) {
+  Job Drive(const std::string& tag, bool executed, const std::string& ball = "") {
     NewJob nj;
     nj.request_id = "req-" + tag;
-    nj.ball_id = "B-" + tag;
+    nj.ball_id = ball.empty() ? "B-" + tag : ball;
     auto c = store_->CreateJob(nj);
     EXPECT_TRUE(c.ok()) << c.status();
     Job j = c->job;
@@ -83,7 +85,7 @@ class ArtifactHoldsTest : public ::testing::Test {
     MakeArtifact("plans", "pl-" + tag);
     MakeArtifact("trajectories", "tr-" + tag);
     MakeArtifact("executions", exec_name_[tag]);
-    MakeArtifact("images", "B-" + tag);
+    MakeArtifact("images", nj.ball_id);
     if (executed) {
       step(JobState::kExecuted,
            {{"execution",
@@ -164,6 +166,84 @@ TEST_F(ArtifactHoldsTest, FailedRejectedAndInDoubtJobsKeepEveryStageUntilRelease
   (void)passed;
 }
 
+TEST_F(ArtifactHoldsTest, ARunningJobKeepsWhatItHasAndLetsGoWhenItPassesOrIsCancelled) {
+  const Job running = Drive("u", true);  // INSPECTED: waiting for its verdict
+  NewJob nj;
+  nj.request_id = "req-c";
+  nj.ball_id = "B-c";
+  Job cancelled = store_->CreateJob(nj)->job;
+  TransitionRequest scanned =
+      HoldsChange(cancelled.id, cancelled.version, JobState::kRegistered, JobState::kScanned);
+  scanned.artifacts = {{"scan", nlohmann::json{{"scan_result_id", "sc-c"}}.dump()}};
+  cancelled = *store_->Transition(scanned);
+  MakeArtifact("scans", "sc-c");
+  MakeArtifact("plans", "pl-other");  // nobody's
+  JanitorReport r = Sweep();
+  EXPECT_TRUE(r.errors.empty());
+  ExpectAll("u", true);
+  EXPECT_TRUE(Present("scans", "sc-c"));
+  EXPECT_FALSE(Present("plans", "pl-other"));
+  const std::vector<std::string> in_use{absl::StrCat("job ", running.id, " in use")};
+  EXPECT_EQ(*HoldReasons(dirs_["executions"], exec_name_["u"]), in_use);
+  EXPECT_EQ(*HoldReasons(dirs_["images"], "B-u"), in_use);
+
+  Move(running, JobState::kPassed);
+  Move(cancelled, JobState::kCancelled);
+  for (const char* k : kHoldKinds) EXPECT_TRUE(ListHolds(dirs_[k])->empty()) << k;
+  r = Sweep();
+  ExpectAll("u", false);
+  EXPECT_FALSE(Present("scans", "sc-c"));
+  EXPECT_TRUE(log_.empty()) << log_.front();
+}
+
+TEST_F(ArtifactHoldsTest, AnArtifactTwoJobsShareStaysHeldForTheOneStillHoldingIt) {
+  // A ball inked twice: the first job FAILED, the second runs and passes; the camera's images of
+  // the ball are the first job's evidence and stay held until that job is released.
+  const Job first = Move(Drive("s1", true, "B-same"), JobState::kFailed);
+  const Job second = Drive("s2", true, "B-same");
+  EXPECT_EQ(*HoldReasons(dirs_["images"], "B-same"),
+            (std::vector<std::string>{absl::StrCat("job ", first.id, " FAILED"),
+                                      absl::StrCat("job ", second.id, " in use")}));
+  // An operator releasing the running job's artifacts drops its reasons only.
+  ASSERT_TRUE(ReleaseJobArtifacts(dirs_, *store_, second).ok());
+  EXPECT_EQ(*HoldReasons(dirs_["images"], "B-same"),
+            std::vector<std::string>{absl::StrCat("job ", first.id, " FAILED")});
+  Move(*store_->GetJob(second.id), JobState::kPassed);
+  (void)Sweep();
+  EXPECT_TRUE(Present("images", "B-same"));
+  EXPECT_TRUE(Present("plans", "pl-s1"));
+  EXPECT_FALSE(Present("plans", "pl-s2"));
+  ASSERT_TRUE(ReleaseJobArtifacts(dirs_, *store_, first).ok());
+  (void)Sweep();
+  EXPECT_FALSE(Present("images", "B-same"));
+  ExpectAll("s1", false);
+}
+
+TEST_F(ArtifactHoldsTest, AStartReleasesTheInUseHoldsOfJobsThatEndedUnreleased) {
+  const Job ended = Drive("e", true);    // PASSED below behind the holding store's back
+  const Job running = Drive("k", true);  // still waiting for its verdict
+  const Job failed = Move(Drive("f", true), JobState::kFailed);
+  // The job service stopped between recording PASSED and dropping the holds: the change is in
+  // the store, the holds are on disk.
+  auto plain = OpenSqliteJobStore(root_ + "/jobs.db", {.synchronous_full = false});
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  ASSERT_TRUE((*plain)->Transition(HoldsChange(ended.id, ended.version, JobState::kInspected,
+                                               JobState::kPassed)).ok());
+  // And a hold of a job the store no longer has (a store restored from a backup).
+  ASSERT_TRUE(HoldArtifact(dirs_["plans"], "pl-k", "job j-gone in use").ok());
+  auto resume = store_->RecoverOnStart();
+  ASSERT_TRUE(resume.ok()) << resume.status();
+  ASSERT_EQ(log_.size(), 1u);
+  EXPECT_EQ(log_[0], "released 6 in-use holds of jobs that ended before this start");
+  EXPECT_EQ(*HoldReasons(dirs_["plans"], "pl-k"),
+            std::vector<std::string>{absl::StrCat("job ", running.id, " in use")});
+  (void)Sweep();
+  ExpectAll("e", false);
+  ExpectAll("k", true);
+  ExpectAll("f", true);
+  (void)failed;
+}
+
 TEST_F(ArtifactHoldsTest, ANoteChangesNoStateAndIsAnEvent) {
   const Job failed = Move(Drive("n", false), JobState::kFailed);
   TransitionRequest note = HoldsChange(failed.id, failed.version, JobState::kFailed,
@@ -207,9 +287,11 @@ TEST_F(ArtifactHoldsTest, HoldThatCannotBeWrittenIsLogged) {
   store_ = std::make_unique<HoldingJobStore>(*std::move(sqlite), bad,
                                              [this](absl::string_view l) { log_.emplace_back(l); });
   const Job j = Move(Drive("b", false), JobState::kFailed);
-  ASSERT_EQ(log_.size(), 1u);
-  EXPECT_TRUE(test::Contains(log_[0], "cannot hold its artifacts (FAILED)")) << log_[0];
-  EXPECT_TRUE(test::Contains(log_[0], "missing/plans")) << log_[0];
+  // PLANNED and EXECUTING could not hold the plan in use, FAILED could not hold it.
+  ASSERT_EQ(log_.size(), 3u);
+  EXPECT_TRUE(test::Contains(log_[0], "cannot hold its artifacts in use (PLANNED)")) << log_[0];
+  EXPECT_TRUE(test::Contains(log_[2], "cannot hold its artifacts (FAILED)")) << log_[2];
+  EXPECT_TRUE(test::Contains(log_[2], "missing/plans")) << log_[2];
   EXPECT_TRUE(fs::exists(dirs_["scans"] + "/.holds/sc-b"));  // the others are held
   (void)j;
 }
