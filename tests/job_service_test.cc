@@ -575,6 +575,8 @@ TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {
     ASSERT_TRUE(stub_->ResolveInDoubt(&ctx, rr, &j).ok());
   }
   ASSERT_EQ(j.state(), v1::JOB_STATE_FAILED);
+  const std::string verdict = j.reason();
+  EXPECT_FALSE(verdict.empty());
   for (const auto& [kind, name] : held) {
     EXPECT_TRUE(fs::exists(hold_dirs_[kind] + "/.holds/" + name)) << kind;  // still held
   }
@@ -589,13 +591,7 @@ TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {
     EXPECT_EQ(j.released_artifacts(i).name(), held[i].second);
     EXPECT_EQ(j.released_artifacts(i).present(), i == 1 || i == 4) << i;  // plan, images
   }
-  EXPECT_TRUE(
-      absl::StartsWith(j.reason(), "artifacts released (request rel-1) from ipv4:127.0.0.1:"))
-      << j.reason();
-  EXPECT_TRUE(absl::StrContains(j.reason(),
-                                ": scrap bin, seen by QA [scans/scan-ball-h (already "
-                                "removed), plans/plan-of-scan-ball-h, "))
-      << j.reason();
+  EXPECT_EQ(j.reason(), verdict);  // the job keeps why it FAILED; the release is an event
   // The release is an event without a state change; a replay adds none.
   v1::Job again;
   ASSERT_TRUE(release("rel-1", &again).ok());
@@ -608,7 +604,15 @@ TEST_F(JobServiceTest, AFailedJobsArtifactsAreHeldUntilAnOperatorReleasesThem) {
   const v1::JobEvent& last = events.events(events.events_size() - 1);
   EXPECT_EQ(last.from(), v1::JOB_STATE_FAILED);
   EXPECT_EQ(last.to(), v1::JOB_STATE_FAILED);
-  EXPECT_EQ(last.reason(), j.reason());
+  EXPECT_TRUE(
+      absl::StartsWith(last.reason(), "artifacts released (request rel-1) from ipv4:127.0.0.1:"))
+      << last.reason();
+  EXPECT_TRUE(absl::StrContains(last.reason(),
+                                ": scrap bin, seen by QA [scans/scan-ball-h (already "
+                                "removed), plans/plan-of-scan-ball-h, "))
+      << last.reason();
+  EXPECT_EQ(events.events(events.events_size() - 2).reason(), verdict);
+  EXPECT_EQ(again.reason(), verdict);
   EXPECT_EQ(events.events(events.events_size() - 2).to(), v1::JOB_STATE_FAILED);
   EXPECT_EQ(events.events(events.events_size() - 2).from(), v1::JOB_STATE_IN_DOUBT);
   // A job that is still running, and a bad request, are refused.

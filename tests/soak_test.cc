@@ -539,12 +539,13 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         r.set_note("soak: inspected and scrapped");
         grpc::ClientContext rc;
         rc.set_deadline(deadline(10));
-        // Into its own message: the released job's reason is the release note, and the checks
-        // below report why the ball ended as it did.
+        // The release is an event of its own: the job keeps its state and why it ended.
         v1::Job released_job;
         const grpc::Status s = stub->ReleaseArtifacts(&rc, r, &released_job);
         EXPECT_TRUE(s.ok()) << s.error_message();
-        EXPECT_TRUE(!s.ok() || released_job.state() == j.state()) << "ball " << i;
+        EXPECT_TRUE(!s.ok() || (released_job.state() == j.state() &&
+                                released_job.reason() == j.reason()))
+            << "ball " << i << ": " << released_job.reason();
         if (s.ok()) ++released;
       }
       finished[i] = j;

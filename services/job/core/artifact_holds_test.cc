@@ -253,6 +253,7 @@ TEST_F(ArtifactHoldsTest, ANoteChangesNoStateAndIsAnEvent) {
   auto j = store_->Transition(note);
   ASSERT_TRUE(j.ok()) << j.status();
   EXPECT_EQ(j->state, JobState::kFailed);
+  EXPECT_EQ(j->reason, failed.reason);  // the job keeps why it failed
   EXPECT_EQ(j->version, failed.version + 1);
   EXPECT_EQ(nlohmann::json::parse(j->metrics_json)["released_artifacts"], nlohmann::json::array());
   auto events = store_->Events(failed.id, 0, 100);

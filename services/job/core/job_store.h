@@ -89,6 +89,7 @@ struct TransitionRequest {
   std::vector<Artifact> artifacts;
   /// An event without a state change (to == from == the job's state, in any state, terminal
   /// too): an operator's act recorded with the job, e.g. the release of its held artifacts.
+  /// `reason` is the event's; the job keeps its own (why it is in its state).
   bool note = false;
   /// Written in the same transaction as the change (target empty: the job id).
   std::optional<AuditRecord> audit;

@@ -126,7 +126,8 @@ absl::StatusOr<Job> TransitionedJob(Job cur, const TransitionRequest& r) {
   }
   cur.metrics_json = MergeMetrics(cur.metrics_json, r.metrics_json);
   cur.state = r.to;
-  cur.reason = r.reason;
+  // A note is an event of its own: the job's reason stays why it is in its state.
+  if (!r.note) cur.reason = r.reason;
   cur.updated_ms = NowMs();
   return cur;
 }
