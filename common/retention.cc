@@ -296,8 +296,8 @@ absl::Status RewriteHold(const std::string& dir, const std::string& name, absl::
 
 }  // namespace
 
-absl::Status HoldArtifact(const std::string& dir, const std::string& name,
-                          absl::string_view reason, absl::string_view replace_prefix) {
+absl::Status HoldArtifact(const std::string& dir, const std::string& name, absl::string_view reason,
+                          absl::string_view replace_prefix) {
   // An empty reason still holds: the hold is the file.
   return RewriteHold(dir, name, replace_prefix, reason.empty() ? "held" : reason);
 }

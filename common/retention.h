@@ -81,12 +81,11 @@ struct ArtifactKind {
 ///
 /// Adds `reason` to the hold of DIR/NAME (creating it; a reason already there is not repeated),
 /// first dropping the reasons that start with `replace_prefix` when it is not empty. Atomic.
-absl::Status HoldArtifact(const std::string& dir, const std::string& name,
-                          absl::string_view reason, absl::string_view replace_prefix = {});
+absl::Status HoldArtifact(const std::string& dir, const std::string& name, absl::string_view reason,
+                          absl::string_view replace_prefix = {});
 /// Drops the reasons of DIR/NAME's hold that start with `prefix`; the hold goes with its last
 /// reason. OK when there was none.
-absl::Status ReleaseHold(const std::string& dir, const std::string& name,
-                         absl::string_view prefix);
+absl::Status ReleaseHold(const std::string& dir, const std::string& name, absl::string_view prefix);
 /// Removes the hold whatever its reasons; OK when there was none.
 absl::Status ReleaseArtifact(const std::string& dir, const std::string& name);
 /// The reasons DIR/NAME is held for, in the order they were added; NOT_FOUND when it is not.

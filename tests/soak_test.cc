@@ -543,8 +543,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
         v1::Job released_job;
         const grpc::Status s = stub->ReleaseArtifacts(&rc, r, &released_job);
         EXPECT_TRUE(s.ok()) << s.error_message();
-        EXPECT_TRUE(!s.ok() || (released_job.state() == j.state() &&
-                                released_job.reason() == j.reason()))
+        EXPECT_TRUE(!s.ok() ||
+                    (released_job.state() == j.state() && released_job.reason() == j.reason()))
             << "ball " << i << ": " << released_job.reason();
         if (s.ok()) ++released;
       }

@@ -227,8 +227,10 @@ TEST_F(ArtifactHoldsTest, AStartReleasesTheInUseHoldsOfJobsThatEndedUnreleased) 
   // the store, the holds are on disk.
   auto plain = OpenSqliteJobStore(root_ + "/jobs.db", {.synchronous_full = false});
   ASSERT_TRUE(plain.ok()) << plain.status();
-  ASSERT_TRUE((*plain)->Transition(HoldsChange(ended.id, ended.version, JobState::kInspected,
-                                               JobState::kPassed)).ok());
+  ASSERT_TRUE((*plain)
+                  ->Transition(
+                      HoldsChange(ended.id, ended.version, JobState::kInspected, JobState::kPassed))
+                  .ok());
   // And a hold of a job the store no longer has (a store restored from a backup).
   ASSERT_TRUE(HoldArtifact(dirs_["plans"], "pl-k", "job j-gone in use").ok());
   auto resume = store_->RecoverOnStart();
