@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "absl/strings/match.h"
 #include "gtest/gtest.h"
 #include "services/inspection/core/inspection.h"
 #include "services/inspection/core/refusal.h"
@@ -258,6 +259,45 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   // it from judging by default): only that it judges every pair or refuses it for the grooves'
   // width is asserted here.
   if (!network) GTEST_SKIP() << "no shipped model at " << INKCELL_SHIPPED_SEGMENTER;
+}
+
+// The ink-edge check on its own: the 5.6 mm ink in a 6 mm groove is refused with the ratio it
+// measured, and the pair it refuses is one the coverage reads wrong (with the check off,
+// min_edge_darkening = 0, it is judged nearly full); ink that fills the groove on the same
+// backdrop passes it, with its ratio recorded; a threshold outside [0, 1) is refused.
+TEST(InspectionLooksTest, TheInkEdgeCheckRefusesInkNarrowerThanTheGrooveAndOnlyThat) {
+  const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  const double R = ball.radius_mm;
+  const LookPair narrow =
+      RenderLook("light/5.6mm", *render::WithLook("light", BasePair(4), R), true);
+  const LookPair full = RenderLook("light", *render::WithLook("light", BasePair(3), R), false);
+  InspectionOptions o;
+  absl::StatusOr<InspectionResult> r = Inspect(narrow.pair.before, narrow.pair.after, o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(RefusalOf(r.status()).has_value()) << r.status();
+  EXPECT_EQ(RefusalCode(*RefusalOf(r.status())), "ink_edge_unresolved");
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "at least 0.915")) << r.status();
+
+  o.ink.min_edge_darkening = 0;  // off: judged, and wrongly (the bare strips hide)
+  r = Inspect(narrow.pair.before, narrow.pair.after, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  const double truth = narrow.pair.truth.roi.coverage;
+  EXPECT_GT(r->metrics.all.coverage, truth + 0.03) << "truth " << truth;
+  EXPECT_EQ(r->ink_stats.edge_darkening, 0);  // not measured
+
+  o = InspectionOptions{};
+  r = Inspect(full.pair.before, full.pair.after, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_GE(r->ink_stats.edge_darkening, o.ink.min_edge_darkening);
+  EXPECT_LT(r->ink_stats.edge_darkening, 1.1);
+
+  for (double bad : {1.0, -0.1, std::nan("")}) {
+    o.ink.min_edge_darkening = bad;
+    r = Inspect(full.pair.before, full.pair.after, o);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "min_edge_darkening")) << r.status();
+  }
 }
 
 TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
