@@ -44,6 +44,30 @@ struct ColourSample {
   ChannelRgb before, after;
 };
 
+// The per-channel median colour of `samples` (`of` picks the colour of each).
+template <typename Of>
+ChannelRgb MedianColour(const std::vector<ColourSample>& samples, Of of) {
+  ChannelRgb m{0, 0, 0};
+  std::vector<float> v;
+  for (int c = 0; c < 3; ++c) {
+    v.clear();
+    for (const ColourSample& s : samples) v.push_back(of(s)[c]);
+    m[c] = static_cast<float>(MedianOr(v, 0));
+  }
+  return m;
+}
+
+// How far a pixel half `ink`, half `bare` reads from `bare` towards `ink` in the form `w`, as a
+// share of the whole way: 0.5 in a plain mix of the channels; more in a form less min(R, G, B)
+// when the ink's smallest channel is another than the bare surface's. 0.5 when the form does
+// not darken the ink (then it judges no ink, far or near).
+double MixShare(const ChannelRgb& ink, const ChannelRgb& bare, const ChannelWeights& w) {
+  const ChannelRgb mix{(ink[0] + bare[0]) / 2, (ink[1] + bare[1]) / 2, (ink[2] + bare[2]) / 2};
+  const double way = GreyOf(bare, w) - GreyOf(ink, w);
+  if (!(way > 1e-3)) return 0.5;
+  return (GreyOf(bare, w) - GreyOf(mix, w)) / way;
+}
+
 }  // namespace
 
 std::vector<InkChannel> InkChannels() {
@@ -81,6 +105,10 @@ absl::Status InkChannelOptions::Validate() const {
   if (!(min_darkening_ratio > max_ratio && min_darkening_ratio <= 10)) {
     return absl::InvalidArgumentError(absl::StrCat("min_darkening_ratio ", min_darkening_ratio,
                                                    " not in (max_ratio = ", max_ratio, ", 10]"));
+  }
+  if (!(max_mix_share >= 0.5 && max_mix_share <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("max_mix_share ", max_mix_share, " not in [0.5, 1]"));
   }
   if (!(min_refused_share >= 0 && min_refused_share <= 1)) {
     return absl::InvalidArgumentError(
@@ -165,6 +193,34 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
   out.changed_samples = static_cast<int>(changed.size());
   if (changed.size() < std::max<double>(30, o.min_changed_share * groove.size())) return out;
   out.ink_seen = true;
+  // The chosen form must place the ink's edge: a pixel part ink, part bare groove or panel has to
+  // read no nearer the ink than its share of ink (less min(R, G, B), a pink ink whose smallest
+  // channel is green on a brown ball whose is blue reads a half-inked pixel as fully inked, and
+  // the judged ink grows a pixel past every groove edge: 17.7 % overflow read for none).
+  const ChannelRgb ink_colour =
+      MedianColour(changed, [&](const ColourSample& s) { return matched(s); });
+  const ChannelRgb groove_colour =
+      MedianColour(groove, [](const ColourSample& s) { return s.before; });
+  const ChannelRgb panel_colour =
+      MedianColour(panel, [](const ColourSample& s) { return s.before; });
+  auto checked_mixing = [&]() -> absl::StatusOr<InkChannelChoice> {
+    const ChannelWeights& w = out.channel.weights;
+    out.mix_share =
+        std::max(MixShare(ink_colour, groove_colour, w), MixShare(ink_colour, panel_colour, w));
+    if (o.max_mix_share < 1 && out.mix_share > o.max_mix_share) {
+      return Refuse(
+          Refusal::kInkEdgeUnresolved,
+          absl::StrFormat(
+              "the ink (RGB %.2f %.2f %.2f on grooves of %.2f %.2f %.2f, panels of %.2f %.2f "
+              "%.2f) darkens the grooves only in %s, where a pixel half ink, half groove or "
+              "panel reads %.0f %% of the way to the ink (at most %.0f %%): the ink's edge "
+              "cannot be placed, and the coverage and overflow along it cannot be measured",
+              ink_colour[0], ink_colour[1], ink_colour[2], groove_colour[0], groove_colour[1],
+              groove_colour[2], panel_colour[0], panel_colour[1], panel_colour[2], out.channel.name,
+              100 * out.mix_share, 100 * o.max_mix_share));
+    }
+    return out;
+  };
   // Each form's ratio, where its grooves are darker than its panels (SegmentGrooves needs that)
   // and not ≈ 0.
   // best: of all forms; best_linear: of those without less_min (a pixel half ink, half groove
@@ -201,7 +257,7 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
       out.channel = channels[luma];
       out.ratio = out.ratios[luma];
     }
-    return out;
+    return checked_mixing();
   }
   if (best_linear >= 0 && out.ratios[best_linear] <= o.keep_ratio) best = best_linear;
   if (best < 0 || out.ratios[best] > o.max_ratio) {
@@ -210,7 +266,7 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
       // Too little changed, or nothing darkened, to say an ink is there but unseen: judged as
       // it is.
       out.ratio = out.ratios[preferred_index >= 0 ? preferred_index : 0];
-      return out;
+      return out;  // no ink colour to check the mixing with
     }
     std::vector<std::string> each;
     for (std::size_t k = 0; k < channels.size(); ++k) {
@@ -226,7 +282,7 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
   }
   out.channel = channels[best];
   out.ratio = out.ratios[best];
-  return out;
+  return checked_mixing();
 }
 
 }  // namespace inkcell::inspection

@@ -61,6 +61,11 @@ struct InkChannelOptions {
   /// (a tone or exposure change the panels' gain does not undo; 1.19-1.48 with no ink at all)
   /// are not an ink too faint to see.
   double min_darkening_ratio = 0.9;
+  /// Refused (ink_edge_unresolved) when in the chosen form a pixel half ink, half bare groove or
+  /// panel reads more than this share of the way to the ink (a plain mix of the channels: 0.5;
+  /// a form less min(R, G, B) more when the ink's smallest channel is another than the bare
+  /// surface's): the judged ink would grow past the groove edges. 1: no check.
+  double max_mix_share = 0.75;
   absl::Status Validate() const;
 };
 
@@ -72,6 +77,9 @@ struct InkChannelChoice {
   /// which the grooves are not darker than the panels, or ≈ 0).
   std::vector<double> ratios;
   int groove_samples = 0, changed_samples = 0;
+  /// The chosen form's worst MixShare: how far a pixel half ink, half groove (or panel) reads
+  /// towards the ink (0.5 in a plain form; InkChannelOptions::max_mix_share). 0.5 unmeasured.
+  double mix_share = 0.5;
 };
 
 /// Chooses the form for the pair: `preferred` (or the luma, see specular_free_gain) unless the
@@ -81,7 +89,8 @@ struct InkChannelChoice {
 /// on the before image (any grey form), `roi` the inspected disc. A refusal (kLowContrast) when the
 /// ink is seen on at least min_refused_share of the grooves and darkens them below
 /// min_darkening_ratio in some form but to no less than max_ratio in any (otherwise the preferred
-/// form); INVALID_ARGUMENT for
+/// form); kInkEdgeUnresolved when, in the chosen form, a pixel half ink, half bare reads more
+/// than max_mix_share of the way to the ink; INVALID_ARGUMENT for
 /// bad options, grey photos or masks of another size.
 absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Photo& after,
                                                   const Registration& registration,

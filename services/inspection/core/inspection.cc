@@ -431,6 +431,28 @@ absl::Status CheckJudgeable(const Photo& before, const Photo& after, const BallR
   return absl::OkStatus();
 }
 
+// The mask's edge must be the physical groove edge: its mean width (twice its area over its
+// outline, a band's width) is the recipe's, or the pair is refused (groove_width). The network's
+// mask too: the shipped one reads 0.94-0.96 on most looks with sharp grooves, 0.88-0.90 on a
+// brown ball, under a ring light and on JPEG + blur, 0.79-0.83 on soft edges and 0.61-0.68 where
+// a neutral panel was partly taken for groove. `ratio` gets the mean width / the recipe's.
+absl::Status CheckGrooveWidth(const Mask& groove, const InspectionOptions& o,
+                              const BallRegion& ball, double* ratio) {
+  const double outline = static_cast<double>(CountSet(Outline(groove)));
+  const double width_px = GrooveWidthPx(o.groove, ball);
+  *ratio = outline > 0 ? 2 * CountSet(groove) / outline / width_px : 0.0;
+  if (outline > 0 && (*ratio < o.min_groove_width_ratio || *ratio > o.max_groove_width_ratio)) {
+    return Refuse(
+        Refusal::kGrooveWidth,
+        absl::StrFormat("the grooves found are %.2f of the recipe's width on average (%.1f of "
+                        "%.1f px; allowed %.2f .. %.2f): their edges are soft (the mask ends "
+                        "inside the physical edge) or panels were taken for groove",
+                        *ratio, *ratio * width_px, width_px, o.min_groove_width_ratio,
+                        o.max_groove_width_ratio));
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 InspectionOptions InspectionOptions::ForRecipe(const Recipe& recipe) {
@@ -652,6 +674,14 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       }
     }
     lap("grooves");
+    {
+      // The grooves are judged before the ink: soft groove edges also make the ink's edges read
+      // wrong (ink_edge_unresolved), but the grooves are the cause.
+      Mask inspected_grooves = grooves.mask;
+      AndInto(inspected_grooves, r.inspected, grooves.box);
+      INKCELL_RETURN_IF_ERROR(
+          CheckGrooveWidth(inspected_grooves, o, r.ball, &r.groove_width_ratio));
+    }
     INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink, SegmentInk(judged_specular_free ? sb : gb, ga_w,
                                                              valid, r.ball, grooves, o.ink));
     lap("ink");
@@ -708,25 +738,9 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     AndInto(r.groove, r.inspected, r.fraction_box);
     AndInto(r.ink, r.inspected, r.fraction_box);
   }
-  {
-    // The mask's edge must be the physical groove edge: its mean width (twice its area over its
-    // outline, a band's width) is the recipe's. The network's mask too: the shipped one reads
-    // 0.94-0.96 on most looks with sharp grooves, 0.88-0.90 on a brown ball, under a ring light
-    // and on JPEG + blur, 0.79-0.83 on soft edges and 0.61-0.68 where a neutral panel was partly
-    // taken for groove.
-    const double outline = static_cast<double>(CountSet(Outline(r.groove)));
-    const double width_px = GrooveWidthPx(o.groove, r.ball);
-    r.groove_width_ratio = outline > 0 ? 2 * CountSet(r.groove) / outline / width_px : 0.0;
-    if (outline > 0 && (r.groove_width_ratio < o.min_groove_width_ratio ||
-                        r.groove_width_ratio > o.max_groove_width_ratio)) {
-      return Refuse(
-          Refusal::kGrooveWidth,
-          absl::StrFormat("the grooves found are %.2f of the recipe's width on average (%.1f of "
-                          "%.1f px; allowed %.2f .. %.2f): their edges are soft (the mask ends "
-                          "inside the physical edge) or panels were taken for groove",
-                          r.groove_width_ratio, r.groove_width_ratio * width_px, width_px,
-                          o.min_groove_width_ratio, o.max_groove_width_ratio));
-    }
+  // The network's grooves are held to the recipe's width too (the classical ones were, above).
+  if (r.segmentation == "onnx") {
+    INKCELL_RETURN_IF_ERROR(CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio));
   }
   // The fractions are 0 outside their box, which holds the inspected disc: count inside it.
   const Mask inspected_box = Crop(r.inspected, r.fraction_box);

@@ -41,11 +41,14 @@ constexpr int kLookWidth = 480, kLookHeight = 360;
 // its 3 × 3 neighbourhood is 75 % darkened, InkOptions::covered_tolerance; it read 99.1 % for
 // 94.2 %), but the edges are darkened 0.90 as much as the centres (ink filling the groove:
 // 0.97-1.01, JPEG + blur 0.93; InkOptions::min_edge_darkening).
-// Known wrong and not refused yet: random-1's overflow, 17.7 % for none (not yet understood:
-// its soft 0.57 mm groove edges pass the width check, and its pink ink is judged in green − min,
-// where the rendered ink is only ≈ 0.025 darker than the groove). White and blue ink and JPEG +
-// blur are within 1 pp: the white ink's pair is registered without the neutral part of the images,
-// the blue ink judged in the red channel and the JPEG in the luma (ink_channel.h).
+// random-1's pink ink on a brown ball is refused (ink_edge_unresolved) instead of read as 17.7 %
+// overflow for none: the ink darkens the grooves only in green − min, where a pixel half pink,
+// half brown reads as fully inked (the pink's smallest channel is green, the brown's blue), so
+// the judged ink was a pixel wider than the groove along every edge. A half-inked pixel reads
+// 1.00 of the way to the ink there (0.88 on the panels); on every other look 0.50-0.54
+// (InkChannelOptions::max_mix_share 0.75). White and blue ink and JPEG + blur are within 1 pp:
+// the white ink's pair is registered without the neutral part of the images, the blue ink judged
+// in the red channel and the JPEG in the luma (ink_channel.h).
 struct LookBound {
   const char* name;
   double coverage, overflow;
@@ -69,7 +72,7 @@ constexpr LookBound kClassicalBounds[] = {
     {"light/5.6mm", 0, 0, "ink_edge_unresolved"},
     {"soft-edge/5.6mm", 0, 0, "groove_width"},
     {"random-0", 0, 0, "groove_width"},
-    {"random-1", 0.015, 0.185},
+    {"random-1", 0, 0, "ink_edge_unresolved"},
     {"random-2", 0, 0, "groove_width"},
 };
 struct LookPair {
@@ -264,8 +267,9 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
 // The ink-edge check on its own: the 5.6 mm ink in a 6 mm groove is refused with the ratio it
 // measured, and the pair it refuses is one the coverage reads wrong (with the check off,
 // min_edge_darkening = 0, it is judged nearly full); ink that fills the groove on the same
-// backdrop passes it, with its ratio recorded; a threshold outside [0, 1) is refused.
-TEST(InspectionLooksTest, TheInkEdgeCheckRefusesInkNarrowerThanTheGrooveAndOnlyThat) {
+// backdrop passes it, with its ratio recorded; a threshold outside [0, 1) is refused. And a
+// pink ink whose only darkening form reads a half-inked pixel as ink is refused too.
+TEST(InspectionLooksTest, AnInkWhoseEdgeCannotBePlacedIsRefused) {
   const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
   const double R = ball.radius_mm;
   const LookPair narrow =
@@ -297,6 +301,29 @@ TEST(InspectionLooksTest, TheInkEdgeCheckRefusesInkNarrowerThanTheGrooveAndOnlyT
     r = Inspect(full.pair.before, full.pair.after, o);
     EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << bad;
     EXPECT_TRUE(absl::StrContains(r.status().message(), "min_edge_darkening")) << r.status();
+  }
+
+  // The other way the ink's edge is lost: random-1's pink ink darkens its brown ball's grooves
+  // only in green − min, where a half-inked pixel reads as ink. Refused, naming the form; with
+  // the check off (max_mix_share = 1) it reads its overflow more than 10 pp above none.
+  const LookPair pink =
+      RenderLook("random-1", render::WithRandomLook(900000002, BasePair(11), R), false);
+  o = InspectionOptions{};
+  r = Inspect(pink.pair.before, pink.pair.after, o);
+  ASSERT_FALSE(r.ok());
+  ASSERT_TRUE(RefusalOf(r.status()).has_value()) << r.status();
+  EXPECT_EQ(RefusalCode(*RefusalOf(r.status())), "ink_edge_unresolved");
+  EXPECT_TRUE(absl::StrContains(r.status().message(), "only in green-min")) << r.status();
+  o.ink_channel.max_mix_share = 1;
+  r = Inspect(pink.pair.before, pink.pair.after, o);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->ink_stats.channel, "green-min");
+  EXPECT_GT(r->metrics.all.overflow_of_ink, pink.pair.truth.roi.overflow_of_ink + 0.10);
+  for (double bad : {0.4, 1.5, std::nan("")}) {
+    o.ink_channel.max_mix_share = bad;
+    r = Inspect(pink.pair.before, pink.pair.after, o);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << bad;
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "max_mix_share")) << r.status();
   }
 }
 

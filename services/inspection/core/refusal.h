@@ -28,7 +28,9 @@ enum class Refusal {
   /// turn dark (soft, rounded edges) or panels were taken for groove.
   kGrooveWidth,
   /// The ink darkens the groove edges less than their centres: it leaves a bare strip along
-  /// them narrower than a pixel (ink narrower than the groove), which cannot be measured.
+  /// them narrower than a pixel (ink narrower than the groove), which cannot be measured; or
+  /// the only grey form the ink darkens the grooves in reads a pixel half ink, half bare as
+  /// (nearly) full ink, so the ink's edge cannot be placed (ink_channel.h).
   kInkEdgeUnresolved,
 };
 
