@@ -60,6 +60,11 @@ inkcell_test(NAME retention_test
   SOURCES retention_test.cc
   LIBS inkcell_common)
 
+# The neighbour grid against brute force, on its dense and its hashed layout.
+inkcell_test(NAME spatial_grid_test
+  SOURCES spatial_grid_test.cc
+  LIBS inkcell_common)
+
 inkcell_test(NAME command_line_test
   SOURCES command_line_test.cc
   LIBS inkcell_command_line)
