@@ -12,7 +12,15 @@
 # BUILD_DIR/{fuzz-build,base-image}.log.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# Where the time goes, printed at the end (CI keeps only the totals otherwise).
+phase_start=$SECONDS
+phases=""
+phase_done() {
+  phases="$phases $1 $((SECONDS - phase_start)) s,"
+  phase_start=$SECONDS
+}
 bash tools/deps.sh
+phase_done deps
 BUILD_DIR=${INKCELL_BUILD_DIR:-build}
 mkdir -p "$BUILD_DIR"
 bg_pids=()
@@ -32,7 +40,9 @@ set +m
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release -DINKCELL_WERROR=ON \
   -DINKCELL_BUILD_TESTS=ON -DINKCELL_BUILD_BENCHMARKS=ON
 cmake --build "$BUILD_DIR" -j "$(nproc)"
+phase_done build
 ctest --test-dir "$BUILD_DIR" --output-on-failure -j "$(nproc)"
+phase_done ctest
 if kill -0 "$fuzz_build" 2>/dev/null; then
   # Not done on the idle CPU: stopped (ninja removes what it was writing), and tools/fuzz.sh
   # below builds the rest on both cores at normal priority.
@@ -44,3 +54,5 @@ else
   echo "$(tail -1 "$BUILD_DIR/fuzz-build.log") (in the background)"
 fi
 bash tools/fuzz.sh 5
+phase_done fuzz
+echo "test.sh: ${phases%,}; total $SECONDS s"
