@@ -130,37 +130,44 @@ absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs,
   return out;
 }
 
-absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job) {
+namespace {
+
+// Applies `change(dir, name)` to the hold of each artifact of `job`; the first error, after
+// trying all.
+template <typename Change>
+absl::Status ChangeEachHold(const HoldDirs& dirs, JobStore& store, const Job& job, Change change) {
   absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
   if (!refs.ok()) return refs.status();
+  absl::Status first;
+  for (const JobArtifactRef& r : *refs) first.Update(change(dirs.at(r.kind), r.name));
+  return first;
+}
+
+}  // namespace
+
+absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job) {
   // This job's reason replaces the one it had (in use), other jobs' reasons stay.
   const std::string reason = absl::StrCat("job ", job.id, " ", JobStateName(job.state));
   const std::string own = absl::StrCat("job ", job.id, " ");
-  absl::Status first;
-  for (const JobArtifactRef& r : *refs) {
-    first.Update(HoldArtifact(dirs.at(r.kind), r.name, reason, own));
-  }
-  return first;
+  return ChangeEachHold(dirs, store, job, [&](const std::string& dir, const std::string& name) {
+    return HoldArtifact(dir, name, reason, own);
+  });
 }
 
 absl::Status HoldJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job) {
-  absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
-  if (!refs.ok()) return refs.status();
   // Each change of a running job names the artifacts it had before again; a hold that has the
   // reason already is not written again.
   const std::string reason = InUseHoldReason(job.id);
-  absl::Status first;
-  for (const JobArtifactRef& r : *refs) first.Update(HoldArtifact(dirs.at(r.kind), r.name, reason));
-  return first;
+  return ChangeEachHold(dirs, store, job, [&](const std::string& dir, const std::string& name) {
+    return HoldArtifact(dir, name, reason);
+  });
 }
 
 absl::Status ReleaseJobArtifactsInUse(const HoldDirs& dirs, JobStore& store, const Job& job) {
-  absl::StatusOr<std::vector<JobArtifactRef>> refs = ArtifactsOfJob(dirs, store, job);
-  if (!refs.ok()) return refs.status();
   const std::string reason = InUseHoldReason(job.id);
-  absl::Status first;
-  for (const JobArtifactRef& r : *refs) first.Update(ReleaseHold(dirs.at(r.kind), r.name, reason));
-  return first;
+  return ChangeEachHold(dirs, store, job, [&](const std::string& dir, const std::string& name) {
+    return ReleaseHold(dir, name, reason);
+  });
 }
 
 absl::StatusOr<int> ReleaseStaleInUseHolds(const HoldDirs& dirs, JobStore& store) {
