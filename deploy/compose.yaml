@@ -36,8 +36,9 @@
 # byte budget, some 12 GB in all at ~21 MB a ball (scan and plan results, trajectory, 7 MB of
 # feedback, 5 MB of images); feedback the longest (30 days, 4 GB), because it is what a
 # complaint about a ball is answered from. Nothing modified within the last hour (lease_hours=1:
-# a ball is through the cell in minutes) is removed, nor anything of a REJECTED, FAILED or
-# IN_DOUBT job: the job service holds those (--hold-dirs, the same volume's directories) until
+# a ball is through the cell in minutes) is removed, nor anything a running job has (held until
+# it passes or is cancelled, however long it waits) or a REJECTED, FAILED or IN_DOUBT job has:
+# the job service holds those (--hold-dirs, the same volume's directories), the last ones until
 # an operator calls JobService.ReleaseArtifacts. The job service's janitor looks after the
 # camera's images. Scans a client put in /data/scan/files are the client's and never removed.
 #
