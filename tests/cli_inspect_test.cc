@@ -23,9 +23,8 @@ void ExpectInspectRefused(const std::string& before, const std::string& after,
                           const std::string& extra, const std::string& code,
                           const std::string& dir) {
   const std::string report = dir + "/refused.json";
-  EXPECT_EQ(Sh("inspect --before " + before + " --after " + after + " --out " + report + extra,
-               dir),
-            3)
+  EXPECT_EQ(
+      Sh("inspect --before " + before + " --after " + after + " --out " + report + extra, dir), 3)
       << code;
   EXPECT_NE(ReadFileToString(dir + "/err").value_or("").find("refused (" + code + ")"),
             std::string::npos)

@@ -58,8 +58,7 @@ std::optional<double> InkEdgeDarkening(const cv::Mat& g, const cv::Mat& cmp, con
   const cv::Size size = g.size();
   cv::Mat &full = Sized(work.edge_full, size, CV_8U),
           &centre = Sized(work.edge_centre, size, CV_8U),
-          &inked = Sized(work.edge_inked, size, CV_8U),
-          &bare = Sized(work.edge_bare, size, CV_8U),
+          &inked = Sized(work.edge_inked, size, CV_8U), &bare = Sized(work.edge_bare, size, CV_8U),
           &any_groove = Sized(work.edge_groove, size, CV_8U);
   for (int y = 0; y < size.height; ++y) {
     const float* pf = g.ptr<float>(y);
