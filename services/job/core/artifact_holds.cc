@@ -87,8 +87,17 @@ bool HoldsInUse(JobState state) {
          state == JobState::kInspected;
 }
 
+namespace {
+
+// Every reason a job gives a hold starts with this ("job ID "), so a job's reasons are found by
+// it and another job's are not.
+std::string JobReasonPrefix(absl::string_view job_id) { return absl::StrCat("job ", job_id, " "); }
+constexpr absl::string_view kInUse = "in use";
+
+}  // namespace
+
 std::string InUseHoldReason(const std::string& job_id) {
-  return absl::StrCat("job ", job_id, " in use");
+  return absl::StrCat(JobReasonPrefix(job_id), kInUse);
 }
 
 absl::StatusOr<std::vector<JobArtifactRef>> ArtifactsOfJob(const HoldDirs& dirs, JobStore& store,
@@ -147,8 +156,8 @@ absl::Status ChangeEachHold(const HoldDirs& dirs, JobStore& store, const Job& jo
 
 absl::Status HoldJobArtifacts(const HoldDirs& dirs, JobStore& store, const Job& job) {
   // This job's reason replaces the one it had (in use), other jobs' reasons stay.
-  const std::string reason = absl::StrCat("job ", job.id, " ", JobStateName(job.state));
-  const std::string own = absl::StrCat("job ", job.id, " ");
+  const std::string own = JobReasonPrefix(job.id);
+  const std::string reason = absl::StrCat(own, JobStateName(job.state));
   return ChangeEachHold(dirs, store, job, [&](const std::string& dir, const std::string& name) {
     return HoldArtifact(dir, name, reason, own);
   });
@@ -199,7 +208,10 @@ absl::StatusOr<int> ReleaseStaleInUseHolds(const HoldDirs& dirs, JobStore& store
       if (!reasons.ok()) continue;  // released meanwhile
       for (const std::string& reason : *reasons) {
         absl::string_view id = reason;
-        if (!absl::ConsumePrefix(&id, "job ") || !absl::ConsumeSuffix(&id, " in use")) continue;
+        if (!absl::ConsumePrefix(&id, "job ") || !absl::ConsumeSuffix(&id, kInUse) ||
+            !absl::ConsumeSuffix(&id, " ") || reason != InUseHoldReason(std::string(id))) {
+          continue;
+        }
         if (!is_stale(std::string(id))) continue;
         if (absl::Status s = ReleaseHold(dir, name, reason); s.ok()) {
           ++released;
@@ -222,7 +234,7 @@ absl::StatusOr<std::vector<ReleasedArtifact>> ReleaseJobArtifacts(const HoldDirs
     const std::string& dir = dirs.at(r.kind);
     // This job's reasons only: a content-addressed scan or a ball's images another job holds
     // stay held for it.
-    if (absl::Status s = ReleaseHold(dir, r.name, absl::StrCat("job ", job.id, " ")); !s.ok()) {
+    if (absl::Status s = ReleaseHold(dir, r.name, JobReasonPrefix(job.id)); !s.ok()) {
       return s;
     }
     out.push_back({r.kind, r.name,
