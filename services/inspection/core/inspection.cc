@@ -674,18 +674,15 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       }
     }
     lap("grooves");
-    {
-      // The grooves are judged before the ink: soft groove edges also make the ink's edges read
-      // wrong (ink_edge_unresolved), but the grooves are the cause.
-      Mask inspected_grooves = grooves.mask;
-      AndInto(inspected_grooves, r.inspected, grooves.box);
-      INKCELL_RETURN_IF_ERROR(
-          CheckGrooveWidth(inspected_grooves, o, r.ball, &r.groove_width_ratio));
-    }
+    // The grooves are judged before the ink: soft groove edges also make the ink's edges read
+    // wrong (ink_edge_unresolved), but the grooves are the cause. The judged mask is the
+    // inspected part of theirs (SegmentInk still gets all of it).
+    r.groove = grooves.mask;
+    AndInto(r.groove, r.inspected, grooves.box);
+    INKCELL_RETURN_IF_ERROR(CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio));
     INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink, SegmentInk(judged_specular_free ? sb : gb, ga_w,
                                                              valid, r.ball, grooves, o.ink));
     lap("ink");
-    r.groove = std::move(grooves.mask);
     r.fraction_box = grooves.box;
     r.groove_fraction = std::move(grooves.fraction);
     r.ink = std::move(ink.mask);
@@ -734,8 +731,8 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     AndInto(r.ink, r.inspected, r.fraction_box);
   }
   if (r.segmentation != "onnx") {
-    // The classical masks are clear outside the grooves' box (which holds the ball's).
-    AndInto(r.groove, r.inspected, r.fraction_box);
+    // The classical ink mask is clear outside the grooves' box (which holds the ball's); the
+    // groove mask was cut to the inspected disc above.
     AndInto(r.ink, r.inspected, r.fraction_box);
   }
   // The network's grooves are held to the recipe's width too (the classical ones were, above).
