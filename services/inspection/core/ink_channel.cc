@@ -197,14 +197,15 @@ absl::StatusOr<InkChannelChoice> ChooseInkChannel(const Photo& before, const Pho
   // read no nearer the ink than its share of ink (less min(R, G, B), a pink ink whose smallest
   // channel is green on a brown ball whose is blue reads a half-inked pixel as fully inked, and
   // the judged ink grows a pixel past every groove edge: 17.7 % overflow read for none).
-  const ChannelRgb ink_colour =
-      MedianColour(changed, [&](const ColourSample& s) { return matched(s); });
-  const ChannelRgb groove_colour =
-      MedianColour(groove, [](const ColourSample& s) { return s.before; });
-  const ChannelRgb panel_colour =
-      MedianColour(panel, [](const ColourSample& s) { return s.before; });
   auto checked_mixing = [&]() -> absl::StatusOr<InkChannelChoice> {
     const ChannelWeights& w = out.channel.weights;
+    if (!w.less_min) return out;  // a plain mix of the channels reads a half-inked pixel half way
+    const ChannelRgb ink_colour =
+        MedianColour(changed, [&](const ColourSample& s) { return matched(s); });
+    const ChannelRgb groove_colour =
+        MedianColour(groove, [](const ColourSample& s) { return s.before; });
+    const ChannelRgb panel_colour =
+        MedianColour(panel, [](const ColourSample& s) { return s.before; });
     out.mix_share =
         std::max(MixShare(ink_colour, groove_colour, w), MixShare(ink_colour, panel_colour, w));
     if (o.max_mix_share < 1 && out.mix_share > o.max_mix_share) {
