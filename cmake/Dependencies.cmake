@@ -35,7 +35,11 @@ if(NOT TARGET liblzf::liblzf)
                       "(bash tools/deps.sh installs every dependency)")
 endif()
 # The inspection stage (services/inspection/core) and its benchmark; OpenCV 4.6 (libopencv-dev).
+# imgcodecs only for the test that compares our image decoders with OpenCV's: the product reads
+# and writes images through libpng, libjpeg-turbo and libtiff directly (image_codecs.h).
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video features2d calib3d dnn)
+find_package(JPEG REQUIRED)
+find_package(TIFF REQUIRED)
 
 if(INKCELL_BUILD_TESTS)
   find_package(GTest REQUIRED)

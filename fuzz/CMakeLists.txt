@@ -18,10 +18,12 @@ add_subdirectory(${PROJECT_SOURCE_DIR}/services/motion/ethercat ${CMAKE_BINARY_D
 # The image codec without the rest of the inspection stage (registration, ONNX, ...).
 add_library(inkcell_fuzz_image_io STATIC
   ${PROJECT_SOURCE_DIR}/services/inspection/core/image.cc
-  ${PROJECT_SOURCE_DIR}/services/inspection/core/image_io.cc)
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/image_io.cc
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/image_codec_png.cc
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/image_codec_jpeg.cc
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/image_codec_tiff.cc)
 target_link_libraries(inkcell_fuzz_image_io PUBLIC inkcell_common
-                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
-target_include_directories(inkcell_fuzz_image_io SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF)
 
 # cell.json and traj.csv without the rest of the motion stage: the motion library links the whole
 # planning stage, minutes more to build instrumented for two readers that use neither.

@@ -22,7 +22,7 @@ set -euo pipefail
 build_packages=(
   build-essential cmake ninja-build pkg-config ccache git
   libeigen3-dev libabsl-dev nlohmann-json3-dev
-  libpng-dev zlib1g-dev libssl-dev liblzf-dev
+  libpng-dev libjpeg-dev libtiff-dev zlib1g-dev libssl-dev liblzf-dev
   libopencv-dev
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler grpc-proto
   libsqlite3-dev libtinyxml2-dev

@@ -7,8 +7,8 @@
 
 #include "absl/strings/str_cat.h"
 #include "opencv2/core.hpp"
-#include "opencv2/imgcodecs.hpp"
 #include "opencv2/imgproc.hpp"
+#include "services/inspection/core/image_io.h"
 
 namespace inkcell::render {
 
@@ -95,17 +95,16 @@ absl::StatusOr<inspection::Photo> ApplySensor(const std::vector<float>& radiance
     }
   }
   if (o.jpeg_quality > 0) {
-    cv::Mat rgb(height, width, CV_8UC3, p.data.data()), bgr;
-    cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
-    std::vector<std::uint8_t> buf;
-    if (!cv::imencode(".jpg", bgr, buf, {cv::IMWRITE_JPEG_QUALITY, o.jpeg_quality})) {
-      return absl::InternalError("sensor: JPEG encoding failed");
-    }
-    const cv::Mat back = cv::imdecode(buf, cv::IMREAD_COLOR);
-    if (back.empty() || back.cols != width || back.rows != height) {
+    // The station's JPEG round trip, through the same codec the inspection reads with.
+    inspection::PhotoWriteOptions w;
+    w.jpeg_quality = o.jpeg_quality;
+    absl::StatusOr<std::string> jpg = inspection::EncodePhoto(p, "jpg", w);
+    if (!jpg.ok()) return absl::InternalError(absl::StrCat("sensor: ", jpg.status().message()));
+    absl::StatusOr<inspection::Photo> back = inspection::DecodePhoto(*jpg, "sensor JPEG");
+    if (!back.ok() || back->width != width || back->height != height || back->channels != 3) {
       return absl::InternalError("sensor: JPEG decoding failed");
     }
-    cv::cvtColor(back, rgb, cv::COLOR_BGR2RGB);  // writes into p.data
+    p = *std::move(back);
   }
   return p;
 }

@@ -1,7 +1,7 @@
 // The camera's optics and sensor applied to a shaded image (the renderer's last step): defocus,
 // motion blur, vignetting, exposure, noise, quantisation and a JPEG round trip, in that order
-// (SensorOptions, renderer.h). The only file of the renderer that uses OpenCV (blur kernels and
-// libjpeg through imgcodecs).
+// (SensorOptions, renderer.h). The only file of the renderer that uses OpenCV (blur kernels); the
+// JPEG round trip is the inspection's own codec (image_io.h).
 //
 //   std::vector<float> rgb = ...;   // width × height × 3, linear [0, 1], row-major
 //   absl::StatusOr<inspection::Photo> photo =

@@ -1,10 +1,14 @@
 # Inspection stage core: before/after images -> registration -> groove and ink masks -> coverage,
-# overflow, pass/fail (DESIGN.md §7). OpenCV is used only inside image_io.cc, registration.cc,
+# overflow, pass/fail (DESIGN.md §7). Images are read and written through libpng, libjpeg and
+# libtiff (image_codec_*.cc). OpenCV is used only inside registration.cc,
 # inspection.cc (the occluder), segmentation*.cc (segmentation_internal.h is private to them) and onnx_segmenter.cc; no public
 # header includes it.
 add_library(inkcell_inspection
   image.cc
   image_io.cc
+  image_codec_png.cc
+  image_codec_jpeg.cc
+  image_codec_tiff.cc
   registration.cc
   refusal.cc
   segmentation.cc
@@ -17,13 +21,14 @@ add_library(inkcell_inspection
   inspection.cc
 )
 target_link_libraries(inkcell_inspection PUBLIC inkcell_common
-                      PRIVATE opencv_core opencv_imgproc opencv_imgcodecs opencv_video
-                              opencv_features2d opencv_calib3d opencv_dnn)
+                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF opencv_core opencv_imgproc
+                              opencv_video opencv_features2d opencv_calib3d opencv_dnn)
 target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 inkcell_test(NAME inspection_test
-  SOURCES image_io_test.cc metrics_test.cc inspection_test.cc onnx_segmenter_test.cc
-  LIBS inkcell_inspection inkcell_render COST 13)
+  SOURCES image_io_test.cc image_codecs_test.cc metrics_test.cc inspection_test.cc
+          onnx_segmenter_test.cc
+  LIBS inkcell_inspection inkcell_render opencv_core opencv_imgcodecs COST 13)
 if(TARGET inspection_test)
   # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
   target_compile_definitions(inspection_test PRIVATE

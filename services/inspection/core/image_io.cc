@@ -1,23 +1,17 @@
-// One of the few translation units that include OpenCV (imgcodecs).
+// The header parsers, written from the format specifications; the pixels are decoded by
+// image_codec_{png,jpeg,tiff}.cc.
 #include "services/inspection/core/image_io.h"
-
-#include <fcntl.h>
-#include <unistd.h>
 
 #include <array>
 #include <atomic>
-#include <cstdio>
 #include <cstring>
 #include <initializer_list>
-#include <mutex>
 #include <vector>
 
 #include "absl/strings/ascii.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
-#include "opencv2/core.hpp"
-#include "opencv2/imgcodecs.hpp"
-#include "opencv2/imgproc.hpp"
+#include "services/inspection/core/image_codecs.h"
 
 namespace inkcell::inspection {
 namespace {
@@ -475,89 +469,32 @@ absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name
   // Nothing reaches the decoder before its header has been parsed and its size bounded.
   absl::StatusOr<ImageHeader> header = ReadImageHeader(data, name, o);
   if (!header.ok()) return header.status();
-  cv::Mat m;
-  try {
-    const cv::Mat buf(1, static_cast<int>(data.size()), CV_8U, const_cast<char*>(data.data()));
-    // libpng's (and libtiff's) default error handlers print their own line to stderr before
-    // OpenCV gives up, and OpenCV offers no way to install ours: stderr points at /dev/null
-    // while the decoder runs (serialised, so one decode does not restore another's), and the
-    // one-line error below is the only output.
-    static std::mutex quiet_mutex;
-    std::lock_guard<std::mutex> lock(quiet_mutex);
-    std::fflush(stderr);
-    const int saved = ::dup(STDERR_FILENO);
-    const int devnull = ::open("/dev/null", O_WRONLY | O_CLOEXEC);
-    if (saved >= 0 && devnull >= 0) ::dup2(devnull, STDERR_FILENO);
-    struct Restore {
-      int saved, devnull;
-      ~Restore() {
-        if (saved >= 0) {
-          ::dup2(saved, STDERR_FILENO);
-          ::close(saved);
-        }
-        if (devnull >= 0) ::close(devnull);
-      }
-    } restore{saved, devnull};
-    g_decoder_runs.fetch_add(1);
-    m = cv::imdecode(buf, cv::IMREAD_UNCHANGED);
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": corrupt image (", e.what(), ")"));
+  g_decoder_runs.fetch_add(1);
+  absl::StatusOr<Photo> p;
+  switch (header->format) {
+    case ImageFormat::kPng:
+      p = internal::DecodePng(data, name);
+      break;
+    case ImageFormat::kJpeg:
+      p = internal::DecodeJpeg(data, name);
+      break;
+    case ImageFormat::kTiff:
+      p = internal::DecodeTiff(data, name);
+      break;
   }
-  if (m.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": corrupt or truncated image (the decoder could not read it)"));
-  }
-  if (m.dims != 2) return absl::InvalidArgumentError(absl::StrCat(name, ": not a 2-D image"));
+  if (!p.ok()) return p.status();
   // The decoder must have read the image our parser sized, not another one in the same file;
-  // a TIFF Orientation of 5-8 makes it come out transposed, which is the same image turned.
-  const bool as_declared = m.cols == header->width && m.rows == header->height;
-  const bool transposed = m.cols == header->height && m.rows == header->width;
+  // a 16-bit TIFF with an Orientation of 5-8 may be the same image turned.
+  const bool as_declared = p->width == header->width && p->height == header->height;
+  const bool transposed = p->width == header->height && p->height == header->width;
   if (!as_declared && !transposed) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": decoded ", m.cols, " x ", m.rows,
+    return absl::InvalidArgumentError(absl::StrCat(name, ": decoded ", p->width, " x ", p->height,
                                                    " pixels, the header declares ", header->width,
                                                    " x ", header->height));
   }
-  if (static_cast<std::int64_t>(m.cols) * m.rows > o.max_pixels) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": ", m.cols, " x ", m.rows, " pixels (limit ", o.max_pixels, ")"));
-  }
-  if (m.cols < o.min_side || m.rows < o.min_side) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": image ", m.cols, " x ", m.rows,
-                                                   " is smaller than ", o.min_side, " pixels"));
-  }
-  if (m.depth() != CV_8U && m.depth() != CV_16U) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(name, ": unsupported sample type (only 8- and 16-bit unsigned)"));
-  }
-  cv::Mat out;
-  try {
-    switch (m.channels()) {
-      case 1:
-        out = m;
-        break;
-      case 3:
-        cv::cvtColor(m, out, cv::COLOR_BGR2RGB);
-        break;
-      case 4:
-        cv::cvtColor(m, out, cv::COLOR_BGRA2RGB);
-        break;
-      case 2: {  // grey + alpha
-        std::vector<cv::Mat> planes;
-        cv::split(m, planes);
-        out = planes[0];
-        break;
-      }
-      default:
-        return absl::InvalidArgumentError(
-            absl::StrCat(name, ": ", m.channels(), " channels (need 1, 3 or 4)"));
-    }
-  } catch (const cv::Exception& e) {
-    return absl::InvalidArgumentError(absl::StrCat(name, ": cannot convert (", e.what(), ")"));
-  }
-  Photo p = MakePhoto(out.cols, out.rows, out.channels(), out.depth() == CV_16U ? 16 : 8);
-  const std::size_t row = p.row_bytes();
-  for (int y = 0; y < out.rows; ++y) {
-    std::memcpy(p.data.data() + y * row, out.ptr(y), row);
+  if (absl::Status s = p->Validate(); !s.ok()) {
+    return absl::InternalError(
+        absl::StrCat(name, ": decoder gave an invalid photo: ", s.message()));
   }
   return p;
 }
@@ -569,43 +506,26 @@ absl::StatusOr<Photo> ReadPhoto(const std::string& path, const PhotoReadOptions&
   return DecodePhoto(*bytes, path, o);
 }
 
-absl::StatusOr<std::string> EncodePhoto(const Photo& photo, absl::string_view format) {
+absl::Status PhotoWriteOptions::Validate() const {
+  if (jpeg_quality < 1 || jpeg_quality > 100) {
+    return absl::InvalidArgumentError(absl::StrCat("jpeg_quality ", jpeg_quality, " (1-100)"));
+  }
+  if (png_compression < 0 || png_compression > 9) {
+    return absl::InvalidArgumentError(absl::StrCat("png_compression ", png_compression, " (0-9)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<std::string> EncodePhoto(const Photo& photo, absl::string_view format,
+                                        const PhotoWriteOptions& o) {
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
   if (absl::Status s = photo.Validate(); !s.ok()) return s;
   const std::string f = absl::AsciiStrToLower(format);
-  std::string ext;
-  std::vector<int> params;
-  if (f == "png") {
-    ext = ".png";
-    params = {cv::IMWRITE_PNG_COMPRESSION, 1};
-  } else if (f == "jpg" || f == "jpeg") {
-    if (photo.bit_depth != 8) {
-      return absl::InvalidArgumentError("JPEG needs an 8-bit image, got bit_depth 16");
-    }
-    ext = ".jpg";
-    params = {cv::IMWRITE_JPEG_QUALITY, 95};
-  } else if (f == "tif" || f == "tiff") {
-    ext = ".tiff";
-  } else {
-    return absl::InvalidArgumentError(
-        absl::StrCat("image format '", format, "' is not png, jpg or tiff"));
-  }
-  const int type = CV_MAKETYPE(photo.bit_depth == 16 ? CV_16U : CV_8U, photo.channels);
-  const cv::Mat view(photo.height, photo.width, type, const_cast<std::uint8_t*>(photo.data.data()));
-  std::vector<unsigned char> buf;
-  try {
-    cv::Mat bgr;
-    if (photo.channels == 3) {
-      cv::cvtColor(view, bgr, cv::COLOR_RGB2BGR);
-    } else {
-      bgr = view;
-    }
-    if (!cv::imencode(ext, bgr, buf, params)) {
-      return absl::InternalError(absl::StrCat("cannot encode ", f));
-    }
-  } catch (const cv::Exception& e) {
-    return absl::InternalError(absl::StrCat("cannot encode ", f, ": ", e.what()));
-  }
-  return std::string(buf.begin(), buf.end());
+  if (f == "png") return internal::EncodePng(photo, o.png_compression);
+  if (f == "jpg" || f == "jpeg") return internal::EncodeJpeg(photo, o.jpeg_quality);
+  if (f == "tif" || f == "tiff") return internal::EncodeTiff(photo);
+  return absl::InvalidArgumentError(
+      absl::StrCat("image format '", format, "' is not png, jpg or tiff"));
 }
 
 absl::Status WritePhoto(const std::string& path, const Photo& photo) {

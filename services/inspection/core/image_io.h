@@ -1,6 +1,7 @@
 // Reading and writing the inspection camera's images: PNG, JPEG and TIFF, 8 or 16 bits per
-// sample, grey or colour (an alpha channel is dropped). Decoding is by OpenCV's imgcodecs, behind
-// our own parser of each format's header (PNG IHDR and chunk list, JPEG frame header, TIFF first
+// sample, grey or colour (an alpha channel is dropped). Decoding is by each format's reference
+// library (libpng, libjpeg-turbo, libtiff; image_codecs.h), behind our own parser of each
+// format's header (PNG IHDR and chunk list, JPEG frame header, TIFF first
 // IFD), so the declared size is known and bounded before the decoder allocates anything: corrupt
 // or hostile files give an INVALID_ARGUMENT naming the file instead of a crash or a huge
 // allocation. Sizes are in pixels and bytes.
@@ -64,16 +65,24 @@ absl::StatusOr<ImageHeader> ReadImageHeader(absl::string_view data, absl::string
 absl::StatusOr<Photo> DecodePhoto(absl::string_view data, absl::string_view name,
                                   const PhotoReadOptions& options = {});
 
-/// How many times DecodePhoto has handed data to the pixel decoder (cv::imdecode) in this
+/// How many times DecodePhoto has handed data to a pixel decoder (libpng, libjpeg, libtiff) in this
 /// process. Tests use it to prove that a refused file never reached the decoder.
 std::int64_t PixelDecoderRunsForTesting();
 
 /// Reads and decodes a file (see DecodePhoto). NOT_FOUND when it cannot be opened.
 absl::StatusOr<Photo> ReadPhoto(const std::string& path, const PhotoReadOptions& options = {});
 
-/// Encodes a valid photo; `format` is "png", "jpg"/"jpeg" (8-bit only, quality 95) or
-/// "tif"/"tiff". INVALID_ARGUMENT for an invalid photo, an unknown format or 16-bit JPEG.
-absl::StatusOr<std::string> EncodePhoto(const Photo& photo, absl::string_view format);
+/// How EncodePhoto compresses.
+struct PhotoWriteOptions {
+  int jpeg_quality = 95;    ///< 1-100 (libjpeg's scale; 4:2:0 chroma)
+  int png_compression = 1;  ///< zlib level 0-9: 1 is fast and near the best size for photos
+  absl::Status Validate() const;
+};
+
+/// Encodes a valid photo; `format` is "png", "jpg"/"jpeg" (8-bit only) or "tif"/"tiff" (LZW).
+/// INVALID_ARGUMENT for an invalid photo or options, an unknown format or 16-bit JPEG.
+absl::StatusOr<std::string> EncodePhoto(const Photo& photo, absl::string_view format,
+                                        const PhotoWriteOptions& options = {});
 
 /// Writes a photo atomically (temporary file + rename) in the format given by the path's
 /// extension (.png, .jpg, .jpeg, .tif, .tiff; case-insensitive).
