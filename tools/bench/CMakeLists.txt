@@ -13,7 +13,7 @@ if(INKCELL_BUILD_BENCHMARKS)
   add_executable(inspect_bench inspect_bench.cc)
   target_include_directories(inspect_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(inspect_bench PRIVATE inkcell_inspection inkcell_render inkcell_command_line
-                      opencv_core)
+                        opencv_core opencv_imgproc opencv_imgcodecs)
 endif()
 
 # The job service under many concurrent readers (GetJob/ListJobs over gRPC on loopback).

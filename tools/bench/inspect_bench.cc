@@ -1,7 +1,8 @@
 // inspect_bench: inspection time for a 2592 × 1944 pair (the paper's camera), single thread.
 // Renders one pair (perfect path, after image shifted 20 px, rotated 2°, 20 % brighter), then
 // runs the inspection stage N times and prints the first (cold) run and the median of the others
-// (warm) per step, and the accuracy vs truth.
+// (warm) per step, the accuracy vs truth, and the image codecs' times beside OpenCV's imgcodecs
+// (which only this benchmark and image_codecs_test link).
 //
 // Like the CLI, the benchmark re-executes itself with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 and
 // keeps freed memory in the process (common/allocator_tuning.h); --plain 1 runs without both.
@@ -19,6 +20,8 @@
 #include "common/command_line.h"
 #include "common/stopwatch.h"
 #include "opencv2/core.hpp"
+#include "opencv2/imgcodecs.hpp"
+#include "opencv2/imgproc.hpp"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
 #include "sim/render/renderer.h"
@@ -29,6 +32,56 @@ ABSL_FLAG(std::uint32_t, width, 2592, "image width, px (64..10000)");
 ABSL_FLAG(std::uint32_t, height, 1944, "image height, px (64..10000)");
 ABSL_FLAG(std::uint32_t, plain, 0,
           "1: run without the huge-page heap and the kept freed memory (0 or 1)");
+
+namespace {
+
+// Encode and decode of one image per format: ours (libpng, libjpeg-turbo, libtiff directly) and
+// OpenCV's imgcodecs on the same pixels, median of `runs`, and the file sizes.
+void PrintCodecTimes(const inkcell::inspection::Photo& photo, int runs) {
+  using namespace inkcell;
+  const cv::Mat rgb(photo.height, photo.width, CV_8UC3,
+                    const_cast<std::uint8_t*>(photo.data.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    return v[v.size() / 2];
+  };
+  std::printf("image codecs, %d x %d RGB 8-bit (ms, median of %d; size in KB): ours | OpenCV\n",
+              photo.width, photo.height, runs);
+  struct Format {
+    const char* name;
+    const char* ext;
+    std::vector<int> params;
+  };
+  for (const Format& f :
+       {Format{"png", ".png", {cv::IMWRITE_PNG_COMPRESSION, 1}},
+        Format{"jpg", ".jpg", {cv::IMWRITE_JPEG_QUALITY, 95}}, Format{"tiff", ".tiff", {}}}) {
+    std::vector<double> enc, dec, cv_enc, cv_dec;
+    std::string ours;
+    std::vector<unsigned char> theirs;
+    for (int r = 0; r < runs; ++r) {
+      auto t = Clock::now();
+      ours = *inspection::EncodePhoto(photo, f.name);
+      enc.push_back(MillisecondsSince(t));
+      t = Clock::now();
+      auto back = inspection::DecodePhoto(ours, f.name);
+      dec.push_back(MillisecondsSince(t));
+      if (!back.ok()) std::fprintf(stderr, "%s\n", std::string(back.status().message()).c_str());
+      t = Clock::now();
+      cv::imencode(f.ext, bgr, theirs, f.params);
+      cv_enc.push_back(MillisecondsSince(t));
+      t = Clock::now();
+      const cv::Mat m = cv::imdecode(theirs, cv::IMREAD_UNCHANGED);
+      cv_dec.push_back(MillisecondsSince(t));
+    }
+    std::printf("  %-5s encode %6.1f | %6.1f   decode %6.1f | %6.1f   size %6zu | %6zu\n", f.name,
+                median(enc), median(cv_enc), median(dec), median(cv_dec), ours.size() / 1024,
+                theirs.size() / 1024);
+  }
+}
+
+}  // namespace
 
 int main(int argc, char** argv) {
   inkcell::CommandLine command_line(
@@ -107,6 +160,7 @@ int main(int argc, char** argv) {
     std::printf("  %-10s %8.1f %8.1f\n", k.c_str(), v.front(), median(warm));
   }
   std::printf("  (PNG decode of one image: %.1f ms, not included)\n", median(decode));
+  PrintCodecTimes(pair->after, runs);
   const auto& t = pair->truth.roi;
   const auto& m = last.metrics.all;
   std::printf(

@@ -9,6 +9,7 @@ add_library(inkcell_inspection
   image_codec_png.cc
   image_codec_jpeg.cc
   image_codec_tiff.cc
+  disc_morphology.cc
   registration.cc
   refusal.cc
   segmentation.cc
@@ -26,9 +27,9 @@ target_link_libraries(inkcell_inspection PUBLIC inkcell_common
 target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 inkcell_test(NAME inspection_test
-  SOURCES image_io_test.cc image_codecs_test.cc metrics_test.cc inspection_test.cc
-          onnx_segmenter_test.cc
-  LIBS inkcell_inspection inkcell_render opencv_core opencv_imgcodecs COST 13)
+  SOURCES image_io_test.cc image_codecs_test.cc disc_morphology_test.cc metrics_test.cc
+          inspection_test.cc onnx_segmenter_test.cc
+  LIBS inkcell_inspection inkcell_render opencv_core opencv_imgproc opencv_imgcodecs COST 13)
 if(TARGET inspection_test)
   # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
   target_compile_definitions(inspection_test PRIVATE

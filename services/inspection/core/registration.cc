@@ -20,6 +20,7 @@
 #include "opencv2/imgproc.hpp"
 #include "opencv2/video/tracking.hpp"
 #include "services/inspection/core/cv_view.h"
+#include "services/inspection/core/disc_morphology.h"
 
 namespace inkcell::inspection {
 namespace {
@@ -441,12 +442,7 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   auto filled = [&](const GreyImage& g, const Mask* m) {
     if (m == nullptr) return View(g);
     const int k = margin_of(*m);
-    const cv::Mat mv(g.height, g.width, CV_8U, const_cast<std::uint8_t*>(m->data.data()));
-    cv::Mat keep, ring;
-    cv::dilate(mv, keep,
-               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * k + 1, 2 * k + 1)));
-    cv::dilate(mv, ring,
-               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(4 * k + 1, 4 * k + 1)));
+    const Mask keep = DilateDisc(*m, k), ring = DilateDisc(*m, 2 * k);
     std::vector<float> around;
     for (std::size_t i = 0; i < g.data.size(); i += 3) {
       if (ring.data[i] && !keep.data[i]) around.push_back(g.data[i]);
@@ -490,13 +486,10 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   std::vector<cv::Mat> masks;
   if (regions.before != nullptr) {
     // The ball less the margin (its edge pixels mix in the backdrop).
-    const int k = margin_of(*regions.before);
-    cv::Mat inner;
-    cv::erode(cv::Mat(before.height, before.width, CV_8U,
-                      const_cast<std::uint8_t*>(regions.before->data.data())),
-              inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * k + 1, 2 * k + 1)));
+    const Mask inner = ErodeDisc(*regions.before, margin_of(*regions.before));
     cv::Mat level;
-    inner.convertTo(level, CV_32F);  // 0/1
+    cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(inner.data.data()))
+        .convertTo(level, CV_32F);  // 0/1
     for (int l = 0; l <= top; ++l) {
       if (l > 0) {
         cv::Mat next;
