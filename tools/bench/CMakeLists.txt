@@ -14,6 +14,8 @@ if(INKCELL_BUILD_BENCHMARKS)
   target_include_directories(inspect_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(inspect_bench PRIVATE inkcell_inspection inkcell_render inkcell_command_line
                         opencv_core opencv_imgproc opencv_imgcodecs)
+  target_compile_definitions(inspect_bench PRIVATE
+    INKCELL_SHIPPED_SEGMENTER="${PROJECT_SOURCE_DIR}/models/inspection/segmenter.onnx")
 endif()
 
 # The job service under many concurrent readers (GetJob/ListJobs over gRPC on loopback).

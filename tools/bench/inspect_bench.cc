@@ -7,7 +7,7 @@
 // Like the CLI, the benchmark re-executes itself with GLIBC_TUNABLES=glibc.malloc.hugetlb=1 and
 // keeps freed memory in the process (common/allocator_tuning.h); --plain 1 runs without both.
 //
-//   inspect_bench [--runs N] [--width W --height H] [--plain 1]
+//   inspect_bench [--runs N] [--width W --height H] [--plain 1] [--model PATH]
 #include <algorithm>
 #include <cstdio>
 #include <ctime>
@@ -30,6 +30,9 @@ ABSL_FLAG(std::uint32_t, runs, 5,
           "inspection runs: the first is cold, the median of the rest warm");
 ABSL_FLAG(std::uint32_t, width, 2592, "image width, px (64..10000)");
 ABSL_FLAG(std::uint32_t, height, 1944, "image height, px (64..10000)");
+ABSL_FLAG(std::string, model, INKCELL_SHIPPED_SEGMENTER,
+          "ONNX segmenter timed beside the classical path (default: the shipped model); "
+          "empty: the classical path only");
 ABSL_FLAG(std::uint32_t, plain, 0,
           "1: run without the huge-page heap and the kept freed memory (0 or 1)");
 
@@ -86,7 +89,7 @@ void PrintCodecTimes(const inkcell::inspection::Photo& photo, int runs) {
 int main(int argc, char** argv) {
   inkcell::CommandLine command_line(
       "inspect_bench",
-      "usage: inspect_bench [--runs N] [--width W --height H] [--plain 1]\n\n"
+      "usage: inspect_bench [--runs N] [--width W --height H] [--plain 1] [--model PATH]\n\n"
       "Inspection time for a rendered 2592 x 1944 pair on one thread: the first (cold) run and\n"
       "the median of the others (warm) per step, and the accuracy against the truth.\n\n"
       "example:\n  inspect_bench --runs 3\n");
@@ -121,7 +124,10 @@ int main(int argc, char** argv) {
   // Decoding cost, for reference (PNG at compression 1).
   auto png = inspection::EncodePhoto(pair->after, "png");
   std::vector<double> decode;
-  std::map<std::string, std::vector<double>> steps;
+  std::map<std::string, std::vector<double>> steps, net_steps;
+  const std::string model = absl::GetFlag(FLAGS_model);
+  std::string net_error;
+  double net_coverage = 0;
   std::vector<std::string> order;
   inspection::InspectionResult last;
   for (int r = 0; r < runs; ++r) {
@@ -146,18 +152,50 @@ int main(int argc, char** argv) {
     steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
     last = std::move(*res);
   }
+  // The same pair through the ONNX segmenter, after the classical runs (interleaved, each path
+  // would run on the other's cache and heap). The model is loaded in each call, as Inspect does.
+  for (int r = 0; r < runs && !model.empty() && net_error.empty(); ++r) {
+    timespec c0{}, c1{};
+    inspection::InspectionOptions no;
+    no.model_path = model;
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+    auto net = inspection::Inspect(pair->before, pair->after, no, &pair->polar);
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+    if (!net.ok()) {
+      net_error = std::string(net.status().message());
+      break;
+    }
+    for (const auto& [k, v] : net->timings_ms) net_steps[k].push_back(v);
+    net_steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) +
+                                     1e-6 * (c1.tv_nsec - c0.tv_nsec));
+    net_coverage = net->metrics.all.coverage;
+  }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
+  const bool net = !model.empty() && net_error.empty() && !net_steps.empty();
   std::printf(
       "inspection, 1 thread (ms), allocator tuning %s: first (cold) run, median of the "
-      "other %d (warm)\n",
-      plain ? "off" : "on", runs - 1);
-  for (const auto& k : order) {
-    const std::vector<double>& v = steps[k];
+      "other %d (warm); classical%s\n",
+      plain ? "off" : "on", runs - 1, net ? " | ONNX segmenter" : "");
+  auto cold_warm = [&](const std::vector<double>& v) {
     const std::vector<double> warm(v.size() > 1 ? v.begin() + 1 : v.begin(), v.end());
-    std::printf("  %-10s %8.1f %8.1f\n", k.c_str(), v.front(), median(warm));
+    return std::pair<double, double>(v.front(), median(warm));
+  };
+  for (const auto& k : order) {
+    const auto [cold, warm] = cold_warm(steps[k]);
+    std::printf("  %-10s %8.1f %8.1f", k.c_str(), cold, warm);
+    if (net && !net_steps[k].empty()) {
+      const auto [ncold, nwarm] = cold_warm(net_steps[k]);
+      std::printf("   | %8.1f %8.1f", ncold, nwarm);
+    }
+    std::printf("\n");
+  }
+  if (net) {
+    std::printf("  ONNX segmenter %s: coverage %.2f %%\n", model.c_str(), 100 * net_coverage);
+  } else if (!model.empty()) {
+    std::printf("  ONNX segmenter %s: %s\n", model.c_str(), net_error.c_str());
   }
   std::printf("  (PNG decode of one image: %.1f ms, not included)\n", median(decode));
   PrintCodecTimes(pair->after, runs);
