@@ -24,17 +24,33 @@ std::vector<int> HalfWidths(int r) {
   return w;
 }
 
-// Runs of pixels whose value equals `set` (1 for the mask, 0 for its complement), per row.
+// The first index in [x, n) whose byte is non-zero (want_set) or zero (!want_set); n if none.
+// Eight bytes at a time over long uniform stretches (a mask row is mostly a few long runs).
+int Next(const std::uint8_t* p, int x, int n, bool want_set) {
+  constexpr std::uint64_t kOnes = 0x0101010101010101ull, kHighs = 0x8080808080808080ull;
+  while (x + 8 <= n) {
+    std::uint64_t v;
+    std::memcpy(&v, p + x, 8);
+    // No byte of interest in these eight: all zero (looking for a set one), or none zero.
+    const bool none = want_set ? v == 0 : ((v - kOnes) & ~v & kHighs) == 0;
+    if (!none) break;
+    x += 8;
+  }
+  while (x < n && (p[x] != 0) != want_set) ++x;
+  return x;
+}
+
+// Runs of pixels whose value equals `set` (non-zero for the mask, zero for its complement), per
+// row.
 std::vector<std::vector<Run>> Runs(const Mask& m, bool set) {
   std::vector<std::vector<Run>> rows(static_cast<std::size_t>(m.height));
   for (int y = 0; y < m.height; ++y) {
     const std::uint8_t* p = m.data.data() + static_cast<std::size_t>(y) * m.width;
-    int x = 0;
+    int x = Next(p, 0, m.width, set);
     while (x < m.width) {
-      while (x < m.width && (p[x] != 0) != set) ++x;
-      const int x0 = x;
-      while (x < m.width && (p[x] != 0) == set) ++x;
-      if (x > x0) rows[y].push_back({x0, x});
+      const int x1 = Next(p, x, m.width, !set);
+      rows[y].push_back({x, x1});
+      x = Next(p, x1, m.width, set);
     }
   }
   return rows;
@@ -45,21 +61,33 @@ std::vector<std::vector<Run>> Runs(const Mask& m, bool set) {
 Mask Grow(const Mask& m, int r, bool set) {
   const std::vector<std::vector<Run>> runs = Runs(m, set);
   const std::vector<int> w = HalfWidths(r);
+  // Per row: how many rows above it have runs, and how many are one run over the whole width
+  // (a window holding such a row is painted whole, one holding no run not at all).
+  std::vector<int> with_runs(m.height + 1, 0), whole(m.height + 1, 0);
+  for (int y = 0; y < m.height; ++y) {
+    with_runs[y + 1] = with_runs[y] + !runs[y].empty();
+    whole[y + 1] =
+        whole[y] + (runs[y].size() == 1 && runs[y][0].x0 == 0 && runs[y][0].x1 == m.width);
+  }
   Mask out = MakeMask(m.width, m.height);
   if (!set) std::fill(out.data.begin(), out.data.end(), 1);
   std::vector<Run> row;
   for (int y = 0; y < m.height; ++y) {
+    const int lo = std::max(0, y - r), hi = std::min(m.height - 1, y + r);
+    if (with_runs[hi + 1] == with_runs[lo]) continue;
+    std::uint8_t* q = out.data.data() + static_cast<std::size_t>(y) * m.width;
+    if (whole[hi + 1] != whole[lo]) {
+      std::memset(q, set ? 1 : 0, static_cast<std::size_t>(m.width));
+      continue;
+    }
     row.clear();
-    for (int dy = -r; dy <= r; ++dy) {
-      const int sy = y + dy;
-      if (sy < 0 || sy >= m.height) continue;
+    for (int sy = lo; sy <= hi; ++sy) {
+      const int hw = w[sy - y + r];
       for (const Run& s : runs[sy]) {
-        row.push_back({std::max(0, s.x0 - w[dy + r]), std::min(m.width, s.x1 + w[dy + r])});
+        row.push_back({std::max(0, s.x0 - hw), std::min(m.width, s.x1 + hw)});
       }
     }
-    if (row.empty()) continue;
     std::sort(row.begin(), row.end(), [](const Run& a, const Run& b) { return a.x0 < b.x0; });
-    std::uint8_t* q = out.data.data() + static_cast<std::size_t>(y) * m.width;
     int x0 = row[0].x0, x1 = row[0].x1;
     auto paint = [&] { std::memset(q + x0, set ? 1 : 0, static_cast<std::size_t>(x1 - x0)); };
     for (std::size_t i = 1; i < row.size(); ++i) {

@@ -102,13 +102,14 @@ struct BallColour {
 BallColour BallColourOf(const Photo& photo, const GreyImage& grey, const BallRegion& ball,
                         double neutral) {
   const PixelBox box{ball.box_x0, ball.box_y0, ball.box_width, ball.box_height};
-  const GreyImage sf = SpecularFreeGrey(photo, &box);
+  // SpecularFreeGrey's value at the pixels read only (a quarter of the box).
   std::vector<float> share, level;
   for (int y = box.y0; y < box.y0 + box.height; y += 2) {
     for (int x = box.x0 + (y / 2) % 2; x < box.x0 + box.width; x += 2) {
       if (!ball.roi.at(x, y)) continue;
       const float g = grey.at(x, y);
-      share.push_back(g > 1e-3f ? sf.at(x, y) / g : 0.0f);
+      const float sf = photo.channels == 3 ? WeightedGreyAt(photo, x, y, kSpecularFreeWeights) : g;
+      share.push_back(g > 1e-3f ? sf / g : 0.0f);
       level.push_back(g);
     }
   }

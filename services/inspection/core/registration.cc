@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <iterator>
 #include <numbers>
 #include <optional>
 #include <utility>
@@ -443,10 +444,36 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     if (m == nullptr) return View(g);
     const int k = margin_of(*m);
     const Mask keep = DilateDisc(*m, k), ring = DilateDisc(*m, 2 * k);
-    std::vector<float> around;
-    for (std::size_t i = 0; i < g.data.size(); i += 3) {
-      if (ring.data[i] && !keep.data[i]) around.push_back(g.data[i]);
+    // Every set pixel of the three masks lies in the ring's bounding rows and columns; the loops
+    // below visit only those, in the same order (every third pixel of the image, row-major).
+    const int w = g.width;
+    int bx0 = w, bx1 = -1, by0 = g.height, by1 = -1;
+    for (int y = 0; y < g.height; ++y) {
+      const std::uint8_t* row = ring.data.data() + static_cast<std::size_t>(y) * w;
+      const std::uint8_t* first = std::find(row, row + w, 1);
+      if (first == row + w) continue;
+      const std::uint8_t* last =
+          std::find(std::make_reverse_iterator(row + w), std::make_reverse_iterator(row), 1)
+              .base() -
+          1;
+      bx0 = std::min(bx0, static_cast<int>(first - row));
+      bx1 = std::max(bx1, static_cast<int>(last - row));
+      by0 = std::min(by0, y);
+      by1 = y;
     }
+    // Each third pixel in the box: the first x of row y with (y·w + x) ≡ 0 (mod 3), then by 3.
+    auto every_third = [&](auto&& visit) {
+      for (int y = by0; y <= by1; ++y) {
+        const std::size_t row = static_cast<std::size_t>(y) * w;
+        for (std::size_t i = row + bx0 + (3 - (row + bx0) % 3) % 3; i <= row + bx1; i += 3) {
+          visit(i);
+        }
+      }
+    };
+    std::vector<float> around;
+    every_third([&](std::size_t i) {
+      if (ring.data[i] && !keep.data[i]) around.push_back(g.data[i]);
+    });
     float fill = 0;
     if (!around.empty()) {
       std::nth_element(around.begin(), around.begin() + around.size() / 2, around.end());
@@ -456,19 +483,22 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
     // the panels (white) would invert the grooves' contrast, which pulls the correlation; clipped
     // it only hides them, as a dark ink does.
     std::vector<float> on_ball;
-    for (std::size_t i = 0; i < g.data.size(); i += 3) {
+    every_third([&](std::size_t i) {
       if (m->data[i]) on_ball.push_back(g.data[i]);
-    }
+    });
     float clip = 1e30f;
     if (!on_ball.empty()) {
       auto at = on_ball.begin() + static_cast<std::ptrdiff_t>(kClipQuantile * (on_ball.size() - 1));
       std::nth_element(on_ball.begin(), at, on_ball.end());
       clip = *at;
     }
-    cv::Mat out(g.height, g.width, CV_32F);
-    float* q = out.ptr<float>(0);
-    for (std::size_t i = 0; i < g.data.size(); ++i) {
-      q[i] = keep.data[i] ? std::min(g.data[i], clip) : fill;
+    cv::Mat out(g.height, g.width, CV_32F, cv::Scalar(fill));
+    for (int y = by0; y <= by1; ++y) {
+      float* q = out.ptr<float>(y);
+      const std::size_t row = static_cast<std::size_t>(y) * w;
+      for (int x = bx0; x <= bx1; ++x) {
+        if (keep.data[row + x]) q[x] = std::min(g.data[row + x], clip);
+      }
     }
     return out;
   };

@@ -189,7 +189,7 @@ namespace inkcell::inspection {
 GreyImage SpecularFreeGrey(const Photo& p, const PixelBox* box) {
   if (p.channels != 3) return ToGrey(p);
   // luma − min = the luma weights (0.299, 0.587, 0.114) on the channels less their minimum.
-  return WeightedGrey(p, box, ChannelWeights{0.299f, 0.587f, 0.114f, true});
+  return WeightedGrey(p, box, kSpecularFreeWeights);
 }
 
 GreyImage WeightedGrey(const Photo& p, const PixelBox* box, const ChannelWeights& w) {

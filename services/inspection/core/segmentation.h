@@ -27,6 +27,9 @@
 //       SegmentInk(before, after_in_before, valid, *ball, *grooves, {});
 #pragma once
 
+#include <algorithm>
+#include <cstdint>
+#include <cstring>
 #include <string>
 
 #include "absl/status/status.h"
@@ -199,9 +202,31 @@ struct ChannelWeights {
   bool less_min = true;
 };
 
+/// SpecularFreeGrey's weights: the luma less the pixel's smallest channel.
+inline constexpr ChannelWeights kSpecularFreeWeights{0.299f, 0.587f, 0.114f, true};
+
 /// The photo's `w` grey form over `box` (clipped to the photo; all of it when null; the rest is
 /// 0). A grey (1-channel) photo: ToGrey(photo).
 GreyImage WeightedGrey(const Photo& photo, const PixelBox* box, const ChannelWeights& w);
+
+/// One pixel of WeightedGrey's result (the same arithmetic, so the same float), for a caller that
+/// reads a few pixels of a large box; a colour photo only, (x, y) in range.
+inline float WeightedGreyAt(const Photo& p, int x, int y, const ChannelWeights& w) {
+  const float scale = 1.0f / static_cast<float>(p.max_value());
+  const float wr = w.red * scale, wg = w.green * scale, wb = w.blue * scale;
+  const std::uint8_t* row = p.data.data() + static_cast<std::size_t>(y) * p.row_bytes();
+  int v[3];
+  if (p.bit_depth == 16) {
+    std::uint16_t s[3];
+    std::memcpy(s, row + 6 * static_cast<std::size_t>(x), sizeof s);
+    v[0] = s[0], v[1] = s[1], v[2] = s[2];
+  } else {
+    const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
+    v[0] = q[0], v[1] = q[1], v[2] = q[2];
+  }
+  const int m = w.less_min ? std::min(std::min(v[0], v[1]), v[2]) : 0;
+  return wr * (v[0] - m) + wg * (v[1] - m) + wb * (v[2] - m);
+}
 
 /// The pixels of `mask` with an unset 4-neighbour (or on the image edge): its outline.
 Mask Outline(const Mask& mask);
