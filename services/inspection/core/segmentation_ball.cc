@@ -94,8 +94,37 @@ struct RimSample {
 // Along `rays` rays from the circle's centre, the strongest edge within ±search of its radius,
 // found on profiles ±window long sampled every 0.25 px of the (lightly smoothed) full-resolution
 // image; the step is the colour change between the profile's ends.
-std::vector<RimSample> RimSamples(const cv::Mat& img, const Circle& c, int rays, double window,
+// The rim is read from `near`: the smoothed photo over its `roi` only (NearRim).
+struct NearRim {
+  cv::Mat img;   // the full-resolution photo smoothed, over roi
+  cv::Rect roi;  // image pixels
+};
+
+// The smallest box that holds every sample RimSamples reads for `c` and `window` (and the
+// interpolation's neighbours), clipped to the image.
+cv::Rect RimBox(const Circle& c, double window, const cv::Size& image) {
+  const double reach = c.r + window + 2;
+  const int x0 = std::max(0, static_cast<int>(std::floor(c.cx - reach)));
+  const int y0 = std::max(0, static_cast<int>(std::floor(c.cy - reach)));
+  const int x1 = std::min(image.width, static_cast<int>(std::ceil(c.cx + reach)) + 1);
+  const int y1 = std::min(image.height, static_cast<int>(std::ceil(c.cy + reach)) + 1);
+  return cv::Rect(x0, y0, std::max(0, x1 - x0), std::max(0, y1 - y0));
+}
+
+// `near` smoothed (a Gaussian of σ 0.7 px) over at least RimBox(c, window), with room for the
+// circle to move: blurring a box of the photo gives the same values as blurring all of it
+// (OpenCV reads the pixels around a box for its border), so only the box is computed.
+void EnsureNear(const cv::Mat& full, const Circle& c, double window, NearRim& near) {
+  const cv::Rect need = RimBox(c, window, full.size());
+  if ((need & near.roi) == need && !near.img.empty()) return;
+  near.roi = RimBox(c, window + 0.1 * c.r + 8, full.size()) | need;
+  cv::GaussianBlur(full(near.roi), near.img, cv::Size(), 0.7);
+}
+
+std::vector<RimSample> RimSamples(const NearRim& near, const Circle& c, int rays, double window,
                                   double search) {
+  const cv::Mat& img = near.img;
+  const float ox = static_cast<float>(near.roi.x), oy = static_cast<float>(near.roi.y);
   constexpr double kStep = 0.25;
   const int m = 2 * static_cast<int>(std::ceil(window / kStep)) + 1;
   cv::Mat mapx(rays, m, CV_32F), mapy(rays, m, CV_32F);
@@ -103,8 +132,10 @@ std::vector<RimSample> RimSamples(const cv::Mat& img, const Circle& c, int rays,
     const double a = 2 * kBallPi * i / rays, ca = std::cos(a), sa = std::sin(a);
     for (int j = 0; j < m; ++j) {
       const double r = c.r - window + j * kStep;
-      mapx.at<float>(i, j) = static_cast<float>(c.cx + r * ca);
-      mapy.at<float>(i, j) = static_cast<float>(c.cy + r * sa);
+      // The image coordinate as a float, less the box's integer origin: exact, so the samples
+      // are those of the whole image.
+      mapx.at<float>(i, j) = static_cast<float>(c.cx + r * ca) - ox;
+      mapy.at<float>(i, j) = static_cast<float>(c.cy + r * sa) - oy;
     }
   }
   cv::Mat prof;
@@ -275,15 +306,15 @@ absl::StatusOr<BallRegion> FindBall(const Photo& photo, const BallOptions& o) {
                   "no ball found: no circular outline of the expected size");
   }
   // 3. Sub-pixel: the strongest edge along radial profiles near that circle, a robust fit.
-  cv::Mat smooth;
-  cv::GaussianBlur(full, smooth, cv::Size(), 0.7);
+  NearRim near;
   Circle c{peak.x / scale + 0.5 / scale - 0.5, peak.y / scale + 0.5 / scale - 0.5, best_r / scale};
   const int rays = std::clamp(static_cast<int>(2 * kBallPi * c.r / 3), 90, 720);
   std::vector<RimSample> rim;
   std::vector<cv::Point2d> inliers;
   double window = std::max(4.0, 2.5 / scale);
   for (int pass = 0; pass < 3; ++pass) {
-    rim = RimSamples(smooth, c, rays, window, window);
+    EnsureNear(full, c, window, near);
+    rim = RimSamples(near, c, rays, window, window);
     std::vector<double> res;
     for (RimSample& s : rim) {
       s.residual = std::hypot(s.at.x - c.cx, s.at.y - c.cy) - c.r;
@@ -302,7 +333,8 @@ absl::StatusOr<BallRegion> FindBall(const Photo& photo, const BallOptions& o) {
   // Support: rays whose strongest edge lies on the final circle (a hidden rim, a holder in
   // front, a ball partly out of the picture lose theirs). The step is measured farther out, so
   // that a blurred edge shows its whole height.
-  rim = RimSamples(smooth, c, rays, std::max(10.0, 0.05 * c.r), 2.0);
+  EnsureNear(full, c, std::max(10.0, 0.05 * c.r), near);
+  rim = RimSamples(near, c, rays, std::max(10.0, 0.05 * c.r), 2.0);
   std::vector<double> peaks, steps;
   int on_circle = 0;
   for (const RimSample& s : rim) {
