@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <numbers>
 #include <optional>
 #include <tuple>
@@ -148,6 +149,35 @@ PixelBox RegistrationBox(const BallRegion& ball) {
 // The after image's ball must be the before image's: the camera and the seat move little, so
 // its outline's radius stays within this share.
 constexpr double kMaxRadiusChange = 0.04;
+
+// The model of `path`, loaded once per thread (a cv::dnn::Net is not for concurrent use; the
+// inspection service runs pairs on a pool) and again when the file changes (size, modification
+// time) or other options are asked for.
+absl::StatusOr<const OnnxSegmenter*> CachedSegmenter(const std::string& path,
+                                                     const OnnxOptions& options) {
+  struct Entry {
+    std::string path;
+    OnnxOptions options;
+    std::uintmax_t size = 0;
+    std::filesystem::file_time_type mtime;
+    std::optional<OnnxSegmenter> model;
+  };
+  thread_local Entry cached;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  const auto mtime =
+      ec ? std::filesystem::file_time_type{} : std::filesystem::last_write_time(path, ec);
+  const bool same = cached.model && !ec && cached.path == path && cached.size == size &&
+                    cached.mtime == mtime && cached.options.input_width == options.input_width &&
+                    cached.options.input_height == options.input_height;
+  if (!same) {
+    cached.model.reset();
+    absl::StatusOr<OnnxSegmenter> loaded = OnnxSegmenter::Load(path, options);
+    if (!loaded.ok()) return loaded.status();
+    cached = Entry{path, options, size, mtime, *std::move(loaded)};
+  }
+  return &*cached.model;
+}
 
 absl::Status CheckSameBall(const BallRegion& before, const BallRegion& after) {
   const double change = std::abs(after.radius_px / before.radius_px - 1);
@@ -694,14 +724,16 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     r.ink_stats.channel = channel;
   } else {
     r.segmentation = "onnx";
-    INKCELL_ASSIGN_OR_RETURN(OnnxSegmenter seg, OnnxSegmenter::Load(o.model_path, o.onnx));
+    INKCELL_ASSIGN_OR_RETURN(const OnnxSegmenter* seg, CachedSegmenter(o.model_path, o.onnx));
     // The network sees the ball's window at its own resolution and gives fractions.
     const BallWindow w = WindowAroundBall(r.ball.centre_x_px, r.ball.centre_y_px, r.ball.radius_px,
                                           o.onnx.input_width > 0 ? o.onnx.input_width : 256);
-    INKCELL_ASSIGN_OR_RETURN(auto before_fractions, seg.SegmentWindow(before, w));
+    INKCELL_ASSIGN_OR_RETURN(auto before_fractions, seg->SegmentWindow(before, w));
     lap("grooves");
-    const Photo after_w = WarpPhotoToBefore(after, r.registration);
-    INKCELL_ASSIGN_OR_RETURN(auto after_fractions, seg.SegmentWindow(after_w, w));
+    // Only the window is resampled (WindowInput reads nothing else).
+    const PixelBox window_box{w.x0, w.y0, w.side, w.side};
+    const Photo after_w = WarpPhotoToBefore(after, r.registration, &window_box);
+    INKCELL_ASSIGN_OR_RETURN(auto after_fractions, seg->SegmentWindow(after_w, w));
     lap("ink");
     const int x0 = std::max(0, w.x0), y0 = std::max(0, w.y0);
     const int x1 = std::min(before.width, w.x0 + w.side),

@@ -684,12 +684,16 @@ GreyImage WarpToBefore(const GreyImage& after, const Registration& reg, Mask* va
   return out;
 }
 
-Photo WarpPhotoToBefore(const Photo& after, const Registration& reg) {
+Photo WarpPhotoToBefore(const Photo& after, const Registration& reg, const PixelBox* box) {
   Photo out = MakePhoto(after.width, after.height, after.channels, after.bit_depth);
   const int type = CV_MAKETYPE(after.bit_depth == 16 ? CV_16U : CV_8U, after.channels);
   const cv::Mat src(after.height, after.width, type, const_cast<std::uint8_t*>(after.data.data()));
-  cv::Mat dst(out.height, out.width, type, out.data.data());
-  cv::warpPerspective(src, dst, ToCv(reg.H_after_before), dst.size(),
+  const cv::Rect all(0, 0, out.width, out.height);
+  const cv::Rect rect =
+      box == nullptr ? all : cv::Rect(box->x0, box->y0, box->width, box->height) & all;
+  if (rect.empty()) return out;
+  cv::Mat dst = cv::Mat(out.height, out.width, type, out.data.data())(rect);
+  cv::warpPerspective(src, dst, ToCv(ForCrop(reg.H_after_before, rect.tl())), dst.size(),
                       cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, 0);
   return out;
 }

@@ -98,7 +98,9 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
 GreyImage WarpToBefore(const GreyImage& after, const Registration& registration, Mask* valid,
                        const PixelBox* box = nullptr);
 
-/// The same for a whole photo (every channel, same bit depth), e.g. for a learned segmenter.
-Photo WarpPhotoToBefore(const Photo& after, const Registration& registration);
+/// The same for a photo (every channel, same bit depth), e.g. for a learned segmenter; with `box`
+/// only its pixels (clipped to the image) are resampled, the rest is black.
+Photo WarpPhotoToBefore(const Photo& after, const Registration& registration,
+                        const PixelBox* box = nullptr);
 
 }  // namespace inkcell::inspection
