@@ -106,6 +106,10 @@ absl::Status TiffReadChunky(TIFF* t, int spp, bool min_is_white, Photo& p) {
   const int channels = p.channels;
   const std::size_t in_px = static_cast<std::size_t>(spp) * bytes;
   auto copy_px = [&](const std::uint8_t* src, std::uint8_t* dst, std::size_t n) {
+    if (spp == channels && !min_is_white) {  // the common case: the row as it is
+      std::memcpy(dst, src, n * in_px);
+      return;
+    }
     for (std::size_t i = 0; i < n; ++i, src += in_px, dst += bytes * channels) {
       std::memcpy(dst, src, bytes * channels);
       if (!min_is_white) continue;
@@ -168,7 +172,7 @@ absl::StatusOr<Photo> DecodeTiff(absl::string_view data, absl::string_view name)
     return absl::InvalidArgumentError(absl::StrCat(
         name, ": ", what, f.message.empty() ? "" : absl::StrCat(" (", f.message, ")")));
   };
-  TiffPtr t = TiffOpen(f, "rm");
+  TiffPtr t = TiffOpen(f, "r");  // memory-mapped: strips are read in place
   if (t == nullptr) return fail("corrupt TIFF");
   std::uint32_t w = 0, h = 0;
   if (TIFFGetField(t.get(), TIFFTAG_IMAGEWIDTH, &w) != 1 ||
