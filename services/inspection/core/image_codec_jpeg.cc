@@ -1,12 +1,14 @@
 // JPEG through libjpeg(-turbo). Its errors arrive at error_exit, which must not return: it
 // longjmps back. As in image_codec_png.cc, what the error path reads lives on the heap behind a
 // pointer set before setjmp.
-#include <jerror.h>  // JWRN_JPEG_EOF
+// clang-format off
+#include <cstdio>  // jpeglib.h needs FILE and size_t first
 #include <jpeglib.h>
+#include <jerror.h>  // JWRN_JPEG_EOF
+// clang-format on
 
 #include <algorithm>
 #include <csetjmp>
-#include <cstdio>  // jpeglib.h needs FILE and size_t first
 #include <cstdlib>
 #include <cstring>
 #include <memory>

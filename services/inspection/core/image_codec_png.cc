@@ -79,7 +79,10 @@ absl::StatusOr<Photo> DecodePng(absl::string_view data, absl::string_view name) 
   const int depth = png_get_bit_depth(png, info);
   if (colour == PNG_COLOR_TYPE_PALETTE) png_set_palette_to_rgb(png);
   if (colour == PNG_COLOR_TYPE_GRAY && depth < 8) png_set_expand_gray_1_2_4_to_8(png);
-  if ((colour & PNG_COLOR_MASK_ALPHA) != 0) png_set_strip_alpha(png);
+  // An alpha channel, or the one a palette's transparency (tRNS) expands to, is dropped.
+  if ((colour & PNG_COLOR_MASK_ALPHA) != 0 || png_get_valid(png, info, PNG_INFO_tRNS) != 0) {
+    png_set_strip_alpha(png);
+  }
   if (depth == 16 && PngLittleEndian()) png_set_swap(png);
   png_set_interlace_handling(png);
   png_read_update_info(png, info);

@@ -2,8 +2,18 @@
 // an independent implementation of the same formats, OpenCV's imgcodecs: files written by each
 // are read by the other, and the pixels must agree exactly (lossless formats) or be the same
 // decode of the same bytes (JPEG). The product does not link imgcodecs; only this test does.
+// clang-format off
+#include <cstdio>  // jpeglib.h needs FILE and size_t first
+#include <jpeglib.h>
+// clang-format on
+#include <png.h>
+#include <tiffio.h>
+
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <random>
 #include <string>
 #include <vector>
@@ -203,6 +213,202 @@ TEST(ImageCodecsTest, WriteOptionsAreChecked) {
   auto back = DecodePhoto(*small, "s");
   ASSERT_TRUE(back.ok());
   EXPECT_EQ(back->data, tex.data);
+}
+
+// Files of layouts neither our writer nor OpenCV's makes, written with the reference libraries
+// directly: a palette PNG with transparency, grey + alpha PNG, 2-bit grey PNG, Adam7-interlaced
+// PNG, a 1-bit and a palette TIFF, a tiled 16-bit TIFF, a CMYK JPEG (as Adobe writes it).
+std::string PngOf(int w, int h, int colour, int depth, bool interlace,
+                  const std::vector<std::uint8_t>& rows_bytes, int palette_size = 0) {
+  std::string out;
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  png_set_write_fn(
+      png, &out,
+      [](png_structp p, png_bytep d, png_size_t n) {
+        static_cast<std::string*>(png_get_io_ptr(p))->append(reinterpret_cast<char*>(d), n);
+      },
+      nullptr);
+  png_set_IHDR(png, info, w, h, depth, colour, interlace ? PNG_INTERLACE_ADAM7 : PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  std::vector<png_color> pal;
+  std::vector<png_byte> trans;
+  for (int i = 0; i < palette_size; ++i) {
+    pal.push_back({static_cast<png_byte>(i * 7), static_cast<png_byte>(255 - i * 5),
+                   static_cast<png_byte>(i * 13)});
+    trans.push_back(static_cast<png_byte>(i * 9));
+  }
+  if (palette_size > 0) {
+    png_set_PLTE(png, info, pal.data(), palette_size);
+    png_set_tRNS(png, info, trans.data(), palette_size, nullptr);
+  }
+  png_write_info(png, info);
+  const std::size_t row = rows_bytes.size() / h;
+  std::vector<png_bytep> rows(h);
+  for (int y = 0; y < h; ++y) rows[y] = const_cast<png_bytep>(rows_bytes.data() + y * row);
+  png_write_image(png, rows.data());
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return out;
+}
+
+std::string TiffOf(int w, int h, int spp, int bps, int photometric, int tile,
+                   const std::vector<std::uint8_t>& bytes, int compression = COMPRESSION_NONE) {
+  // libtiff writes to a file; the test reads it back into memory.
+  const std::string path = ::testing::TempDir() + "/codec_test.tiff";
+  TIFF* t = TIFFOpen(path.c_str(), "w");
+  TIFFSetField(t, TIFFTAG_IMAGEWIDTH, w);
+  TIFFSetField(t, TIFFTAG_IMAGELENGTH, h);
+  TIFFSetField(t, TIFFTAG_SAMPLESPERPIXEL, spp);
+  TIFFSetField(t, TIFFTAG_BITSPERSAMPLE, bps);
+  TIFFSetField(t, TIFFTAG_PHOTOMETRIC, photometric);
+  TIFFSetField(t, TIFFTAG_PLANARCONFIG, PLANARCONFIG_CONTIG);
+  TIFFSetField(t, TIFFTAG_COMPRESSION, compression);
+  std::vector<std::uint16_t> r(1 << bps), g(1 << bps), b(1 << bps);
+  if (photometric == PHOTOMETRIC_PALETTE) {
+    for (int i = 0; i < (1 << bps); ++i) {
+      r[i] = static_cast<std::uint16_t>(i * 257 * 3 % 65536);
+      g[i] = static_cast<std::uint16_t>(65535 - i * 257);
+      b[i] = static_cast<std::uint16_t>(i * 1000 % 65536);
+    }
+    TIFFSetField(t, TIFFTAG_COLORMAP, r.data(), g.data(), b.data());
+  }
+  const std::size_t row = bytes.size() / h;
+  if (tile > 0) {
+    TIFFSetField(t, TIFFTAG_TILEWIDTH, tile);
+    TIFFSetField(t, TIFFTAG_TILELENGTH, tile);
+    const std::size_t px = row / w;
+    std::vector<std::uint8_t> buf(static_cast<std::size_t>(tile) * tile * px);
+    for (int y0 = 0; y0 < h; y0 += tile) {
+      for (int x0 = 0; x0 < w; x0 += tile) {
+        std::fill(buf.begin(), buf.end(), 0);
+        for (int y = 0; y < tile && y0 + y < h; ++y) {
+          for (int x = 0; x < tile && x0 + x < w; ++x) {
+            std::memcpy(&buf[(static_cast<std::size_t>(y) * tile + x) * px],
+                        &bytes[(y0 + y) * row + (x0 + x) * px], px);
+          }
+        }
+        TIFFWriteTile(t, buf.data(), x0, y0, 0, 0);
+      }
+    }
+  } else {
+    TIFFSetField(t, TIFFTAG_ROWSPERSTRIP, 4);
+    std::vector<std::uint8_t> line(row);
+    for (int y = 0; y < h; ++y) {
+      std::memcpy(line.data(), bytes.data() + y * row, row);
+      TIFFWriteScanline(t, line.data(), y, 0);
+    }
+  }
+  TIFFClose(t);
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+std::string CmykJpegOf(int w, int h, const std::vector<std::uint8_t>& cmyk) {
+  jpeg_compress_struct c{};
+  jpeg_error_mgr err{};
+  c.err = jpeg_std_error(&err);
+  jpeg_create_compress(&c);
+  unsigned char* buf = nullptr;
+  unsigned long size = 0;  // NOLINT(runtime/int)
+  jpeg_mem_dest(&c, &buf, &size);
+  c.image_width = w;
+  c.image_height = h;
+  c.input_components = 4;
+  c.in_color_space = JCS_CMYK;
+  jpeg_set_defaults(&c);
+  jpeg_set_quality(&c, 90, TRUE);
+  c.write_Adobe_marker = TRUE;
+  jpeg_start_compress(&c, TRUE);
+  for (int y = 0; y < h; ++y) {
+    JSAMPROW row = const_cast<unsigned char*>(&cmyk[static_cast<std::size_t>(y) * w * 4]);
+    jpeg_write_scanlines(&c, &row, 1);
+  }
+  jpeg_finish_compress(&c);
+  jpeg_destroy_compress(&c);
+  std::string out(reinterpret_cast<char*>(buf), size);
+  std::free(buf);
+  return out;
+}
+
+cv::Mat CvDecode(const std::string& bytes) {
+  return cv::imdecode(std::vector<unsigned char>(bytes.begin(), bytes.end()), cv::IMREAD_COLOR);
+}
+
+// Compares in RGB 8-bit: OpenCV's IMREAD_COLOR form (BGR, 8-bit) of the same file.
+void ExpectColourSame(const Photo& p, const cv::Mat& bgr, const std::string& what, double tol) {
+  ASSERT_FALSE(bgr.empty()) << what;
+  ASSERT_EQ(p.width, bgr.cols) << what;
+  ASSERT_EQ(p.height, bgr.rows) << what;
+  double worst = 0;
+  for (int y = 0; y < p.height; ++y) {
+    for (int x = 0; x < p.width; ++x) {
+      for (int c = 0; c < 3; ++c) {
+        const int ch = p.channels == 3 ? c : 0;
+        const double ours = p.Sample(x, y, ch) * 255;
+        const double theirs = bgr.at<cv::Vec3b>(y, x)[2 - c];
+        worst = std::max(worst, std::abs(ours - theirs));
+      }
+    }
+  }
+  EXPECT_LE(worst, tol) << what;
+}
+
+TEST(ImageCodecsTest, LayoutsOtherWritersMakeDecodeAsOpenCvReadsThem) {
+  const int w = 37, h = 23;
+  std::mt19937 rng(4);
+  std::uniform_int_distribution<int> byte(0, 255);
+  auto random_bytes = [&](std::size_t n, int mask = 255) {
+    std::vector<std::uint8_t> v(n);
+    for (auto& b : v) b = static_cast<std::uint8_t>(byte(rng) & mask);
+    return v;
+  };
+  struct Case {
+    std::string name, bytes;
+    int channels, bits;
+  };
+  std::vector<Case> cases = {
+      {"palette PNG with tRNS",
+       PngOf(w, h, PNG_COLOR_TYPE_PALETTE, 8, false, random_bytes(w * h, 15), 16), 3, 8},
+      {"grey + alpha PNG",
+       PngOf(w, h, PNG_COLOR_TYPE_GRAY_ALPHA, 8, false, random_bytes(w * h * 2)), 1, 8},
+      {"2-bit grey PNG",
+       PngOf(w, h, PNG_COLOR_TYPE_GRAY, 2, false, random_bytes(((w * 2 + 7) / 8) * h)), 1, 8},
+      {"interlaced RGB PNG", PngOf(w, h, PNG_COLOR_TYPE_RGB, 8, true, random_bytes(w * h * 3)), 3,
+       8},
+      {"1-bit TIFF", TiffOf(w, h, 1, 1, PHOTOMETRIC_MINISBLACK, 0, random_bytes(((w + 7) / 8) * h)),
+       1, 8},
+      {"palette TIFF",
+       TiffOf(w, h, 1, 8, PHOTOMETRIC_PALETTE, 0, random_bytes(w * h), COMPRESSION_LZW), 3, 8},
+      {"min-is-white TIFF", TiffOf(w, h, 1, 8, PHOTOMETRIC_MINISWHITE, 0, random_bytes(w * h)), 1,
+       8},
+      {"tiled 8-bit RGB TIFF",
+       TiffOf(w, h, 3, 8, PHOTOMETRIC_RGB, 16, random_bytes(w * h * 3), COMPRESSION_ADOBE_DEFLATE),
+       3, 8},
+  };
+  for (const Case& c : cases) {
+    auto ours = DecodePhoto(c.bytes, c.name);
+    ASSERT_TRUE(ours.ok()) << c.name << ": " << ours.status();
+    EXPECT_EQ(ours->channels, c.channels) << c.name;
+    EXPECT_EQ(ours->bit_depth, c.bits) << c.name;
+    ExpectColourSame(*ours, CvDecode(c.bytes), c.name, 0);
+  }
+  // A tiled 16-bit grey TIFF: the samples exactly as stored (OpenCV's IMREAD_UNCHANGED).
+  std::vector<std::uint8_t> grey16 = random_bytes(w * h * 2);
+  const std::string tiled16 = TiffOf(w, h, 1, 16, PHOTOMETRIC_MINISBLACK, 16, grey16);
+  auto t16 = DecodePhoto(tiled16, "tiled 16-bit TIFF");
+  ASSERT_TRUE(t16.ok()) << t16.status();
+  ExpectSame(*t16,
+             cv::imdecode(std::vector<unsigned char>(tiled16.begin(), tiled16.end()),
+                          cv::IMREAD_UNCHANGED),
+             "tiled 16-bit TIFF");
+  // CMYK as Adobe writes it (inverted): we convert R = C·K / 255, OpenCV by K − ((255 − C)·K >> 8),
+  // which is up to two levels off that.
+  const std::string cmyk = CmykJpegOf(w, h, random_bytes(w * h * 4));
+  auto j = DecodePhoto(cmyk, "CMYK JPEG");
+  ASSERT_TRUE(j.ok()) << j.status();
+  EXPECT_EQ(j->channels, 3);
+  ExpectColourSame(*j, CvDecode(cmyk), "CMYK JPEG", 2);
 }
 
 }  // namespace
