@@ -212,14 +212,12 @@ GreyImage WeightedGrey(const Photo& p, const PixelBox* box, const ChannelWeights
       for (int x = x0; x < x1; ++x) {
         std::uint16_t v[3];
         std::memcpy(v, row + 6 * static_cast<std::size_t>(x), sizeof v);
-        const int m = w.less_min ? std::min(std::min(v[0], v[1]), v[2]) : 0;
-        out[x] = wr * (v[0] - m) + wg * (v[1] - m) + wb * (v[2] - m);
+        out[x] = WeightedSample(v[0], v[1], v[2], wr, wg, wb, w.less_min);
       }
     } else {
       for (int x = x0; x < x1; ++x) {
         const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
-        const int m = w.less_min ? std::min(std::min(q[0], q[1]), q[2]) : 0;
-        out[x] = wr * (q[0] - m) + wg * (q[1] - m) + wb * (q[2] - m);
+        out[x] = WeightedSample(q[0], q[1], q[2], wr, wg, wb, w.less_min);
       }
     }
   }

@@ -209,23 +209,28 @@ inline constexpr ChannelWeights kSpecularFreeWeights{0.299f, 0.587f, 0.114f, tru
 /// 0). A grey (1-channel) photo: ToGrey(photo).
 GreyImage WeightedGrey(const Photo& photo, const PixelBox* box, const ChannelWeights& w);
 
-/// One pixel of WeightedGrey's result (the same arithmetic, so the same float), for a caller that
-/// reads a few pixels of a large box; a colour photo only, (x, y) in range.
+/// The `w` grey value of one pixel's samples (r, g, b as stored), with the weights already scaled
+/// by 1 / max_value: the arithmetic WeightedGrey and WeightedGreyAt share, so both give the same
+/// float.
+inline float WeightedSample(int r, int g, int b, float wr, float wg, float wb, bool less_min) {
+  const int m = less_min ? std::min(std::min(r, g), b) : 0;
+  return wr * (r - m) + wg * (g - m) + wb * (b - m);
+}
+
+/// One pixel of WeightedGrey's result, for a caller that reads a few pixels of a large box; a
+/// colour photo only, (x, y) in range.
 inline float WeightedGreyAt(const Photo& p, int x, int y, const ChannelWeights& w) {
   const float scale = 1.0f / static_cast<float>(p.max_value());
-  const float wr = w.red * scale, wg = w.green * scale, wb = w.blue * scale;
   const std::uint8_t* row = p.data.data() + static_cast<std::size_t>(y) * p.row_bytes();
-  int v[3];
   if (p.bit_depth == 16) {
-    std::uint16_t s[3];
-    std::memcpy(s, row + 6 * static_cast<std::size_t>(x), sizeof s);
-    v[0] = s[0], v[1] = s[1], v[2] = s[2];
-  } else {
-    const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
-    v[0] = q[0], v[1] = q[1], v[2] = q[2];
+    std::uint16_t v[3];
+    std::memcpy(v, row + 6 * static_cast<std::size_t>(x), sizeof v);
+    return WeightedSample(v[0], v[1], v[2], w.red * scale, w.green * scale, w.blue * scale,
+                          w.less_min);
   }
-  const int m = w.less_min ? std::min(std::min(v[0], v[1]), v[2]) : 0;
-  return wr * (v[0] - m) + wg * (v[1] - m) + wb * (v[2] - m);
+  const std::uint8_t* q = row + 3 * static_cast<std::size_t>(x);
+  return WeightedSample(q[0], q[1], q[2], w.red * scale, w.green * scale, w.blue * scale,
+                        w.less_min);
 }
 
 /// The pixels of `mask` with an unset 4-neighbour (or on the image edge): its outline.
