@@ -8,6 +8,7 @@
 #include "gtest/gtest.h"
 #include "opencv2/core.hpp"
 #include "opencv2/imgproc.hpp"
+#include "services/inspection/core/cv_view.h"
 
 namespace inkcell::inspection {
 namespace {
@@ -26,21 +27,19 @@ Mask Blobs(int w, int h, unsigned seed) {
   return out;
 }
 
-cv::Mat Cv(const Mask& m) {
-  return cv::Mat(m.height, m.width, CV_8U, const_cast<std::uint8_t*>(m.data.data()));
-}
+using internal::View;
 
 TEST(DiscMorphologyTest, SameAsOpenCvsEllipseMorphology) {
   for (unsigned seed = 1; seed <= 4; ++seed) {
-    const Mask m = Blobs(301, 203, seed);
+    Mask m = Blobs(301, 203, seed);
     for (int r : {1, 2, 3, 7, 12, 24, 48}) {
       const cv::Mat se = cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1});
       cv::Mat dil, ero;
-      cv::dilate(Cv(m), dil, se);
-      cv::erode(Cv(m), ero, se);
-      const Mask d = DilateDisc(m, r), e = ErodeDisc(m, r);
-      EXPECT_EQ(cv::countNonZero(Cv(d) != dil), 0) << "dilate seed " << seed << " r " << r;
-      EXPECT_EQ(cv::countNonZero(Cv(e) != ero), 0) << "erode seed " << seed << " r " << r;
+      cv::dilate(View(m), dil, se);
+      cv::erode(View(m), ero, se);
+      Mask d = DilateDisc(m, r), e = ErodeDisc(m, r);
+      EXPECT_EQ(cv::countNonZero(View(d) != dil), 0) << "dilate seed " << seed << " r " << r;
+      EXPECT_EQ(cv::countNonZero(View(e) != ero), 0) << "erode seed " << seed << " r " << r;
       EXPECT_GT(CountSet(d), CountSet(m));
       EXPECT_LT(CountSet(e), CountSet(m));
     }

@@ -516,10 +516,9 @@ absl::StatusOr<Registration> RegisterImages(const GreyImage& before, const GreyI
   std::vector<cv::Mat> masks;
   if (regions.before != nullptr) {
     // The ball less the margin (its edge pixels mix in the backdrop).
-    const Mask inner = ErodeDisc(*regions.before, margin_of(*regions.before));
+    Mask inner = ErodeDisc(*regions.before, margin_of(*regions.before));
     cv::Mat level;
-    cv::Mat(before.height, before.width, CV_8U, const_cast<std::uint8_t*>(inner.data.data()))
-        .convertTo(level, CV_32F);  // 0/1
+    View(inner).convertTo(level, CV_32F);  // 0/1
     for (int l = 0; l <= top; ++l) {
       if (l > 0) {
         cv::Mat next;
