@@ -91,10 +91,7 @@ struct RimSample {
   double residual = 0;
 };
 
-// Along `rays` rays from the circle's centre, the strongest edge within ±search of its radius,
-// found on profiles ±window long sampled every 0.25 px of the (lightly smoothed) full-resolution
-// image; the step is the colour change between the profile's ends.
-// The rim is read from `near`: the smoothed photo over its `roi` only (NearRim).
+// The smoothed photo over a box of it only, kept between RimSamples calls.
 struct NearRim {
   cv::Mat img;   // the full-resolution photo smoothed, over roi
   cv::Rect roi;  // image pixels
@@ -117,12 +114,17 @@ cv::Rect RimBox(const Circle& c, double window, const cv::Size& image) {
 void EnsureNear(const cv::Mat& full, const Circle& c, double window, NearRim& near) {
   const cv::Rect need = RimBox(c, window, full.size());
   if ((need & near.roi) == need && !near.img.empty()) return;
-  near.roi = RimBox(c, window + 0.1 * c.r + 8, full.size()) | need;
+  near.roi = RimBox(c, window + 0.1 * c.r + 8, full.size());  // holds `need`
   cv::GaussianBlur(full(near.roi), near.img, cv::Size(), 0.7);
 }
 
-std::vector<RimSample> RimSamples(const NearRim& near, const Circle& c, int rays, double window,
-                                  double search) {
+// Along `rays` rays from the circle's centre, the strongest edge within ±search of its radius,
+// found on profiles ±window long sampled every 0.25 px of the (lightly smoothed) full-resolution
+// image; the step is the colour change between the profile's ends.
+// The smoothed image is `near`, grown from `full` when the circle needs more of it.
+std::vector<RimSample> RimSamples(const cv::Mat& full, NearRim& near, const Circle& c, int rays,
+                                  double window, double search) {
+  EnsureNear(full, c, window, near);
   const cv::Mat& img = near.img;
   const float ox = static_cast<float>(near.roi.x), oy = static_cast<float>(near.roi.y);
   constexpr double kStep = 0.25;
@@ -313,8 +315,7 @@ absl::StatusOr<BallRegion> FindBall(const Photo& photo, const BallOptions& o) {
   std::vector<cv::Point2d> inliers;
   double window = std::max(4.0, 2.5 / scale);
   for (int pass = 0; pass < 3; ++pass) {
-    EnsureNear(full, c, window, near);
-    rim = RimSamples(near, c, rays, window, window);
+    rim = RimSamples(full, near, c, rays, window, window);
     std::vector<double> res;
     for (RimSample& s : rim) {
       s.residual = std::hypot(s.at.x - c.cx, s.at.y - c.cy) - c.r;
@@ -333,8 +334,7 @@ absl::StatusOr<BallRegion> FindBall(const Photo& photo, const BallOptions& o) {
   // Support: rays whose strongest edge lies on the final circle (a hidden rim, a holder in
   // front, a ball partly out of the picture lose theirs). The step is measured farther out, so
   // that a blurred edge shows its whole height.
-  EnsureNear(full, c, std::max(10.0, 0.05 * c.r), near);
-  rim = RimSamples(near, c, rays, std::max(10.0, 0.05 * c.r), 2.0);
+  rim = RimSamples(full, near, c, rays, std::max(10.0, 0.05 * c.r), 2.0);
   std::vector<double> peaks, steps;
   int on_circle = 0;
   for (const RimSample& s : rim) {
