@@ -65,8 +65,14 @@ void PrintCodecTimes(const inkcell::inspection::Photo& photo, int runs) {
     std::vector<unsigned char> theirs;
     for (int r = 0; r < runs; ++r) {
       auto t = Clock::now();
-      ours = *inspection::EncodePhoto(photo, f.name);
+      absl::StatusOr<std::string> encoded = inspection::EncodePhoto(photo, f.name);
       enc.push_back(MillisecondsSince(t));
+      if (!encoded.ok()) {
+        std::fprintf(stderr, "encode %s: %s\n", f.name,
+                     std::string(encoded.status().message()).c_str());
+        return;
+      }
+      ours = *std::move(encoded);
       t = Clock::now();
       auto back = inspection::DecodePhoto(ours, f.name);
       dec.push_back(MillisecondsSince(t));
@@ -121,9 +127,6 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("rendered %d x %d pair in %.0f ms\n", width, height, MillisecondsSince(t0));
-  // Decoding cost, for reference (PNG at compression 1).
-  auto png = inspection::EncodePhoto(pair->after, "png");
-  std::vector<double> decode;
   std::map<std::string, std::vector<double>> steps, net_steps;
   const std::string model = absl::GetFlag(FLAGS_model);
   std::string net_error;
@@ -131,9 +134,6 @@ int main(int argc, char** argv) {
   std::vector<std::string> order;
   inspection::InspectionResult last;
   for (int r = 0; r < runs; ++r) {
-    const auto td = Clock::now();
-    auto dec = inspection::DecodePhoto(*png, "after.png");
-    decode.push_back(MillisecondsSince(td));
     timespec c0{}, c1{};
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
     auto res = inspection::Inspect(pair->before, pair->after, {}, &pair->polar);
@@ -197,7 +197,7 @@ int main(int argc, char** argv) {
   } else if (!model.empty()) {
     std::printf("  ONNX segmenter %s: %s\n", model.c_str(), net_error.c_str());
   }
-  std::printf("  (PNG decode of one image: %.1f ms, not included)\n", median(decode));
+  std::printf("  (decoding the images is not included: see the codec lines below)\n");
   PrintCodecTimes(pair->after, runs);
   const auto& t = pair->truth.roi;
   const auto& m = last.metrics.all;
