@@ -24,9 +24,9 @@ planning::InkCurve ArcCurve() {
   arc.name = "ring-1";
   for (int i = 0; i <= 100; ++i) {
     const double a = 0.02 * i;
-    arc.points.emplace_back(108 * std::cos(a), 108 * std::sin(a), 0);
+    arc.points.emplace_back(108 * std::cos(a), 0, 108 * std::sin(a));
     arc.normals.push_back(arc.points.back().normalized());
-    arc.tangents.emplace_back(-std::sin(a), std::cos(a), 0);
+    arc.tangents.emplace_back(-std::sin(a), 0, std::cos(a));
   }
   arc.length_mm = 216;
   return arc;

@@ -1,5 +1,5 @@
 // A small complete plan.json for the motion tests: a 216 mm arc on a 108 mm groove radius, with
-// the ball where the default cell's holder is (so the holder check passes), written as the
+// the ball where the default cell's gripper holds it (so the holder check passes), written as the
 // planning service stores it.
 //
 //   ASSERT_TRUE(inkcell::testing::WriteArcPlan(dir / "plan.json").ok());
@@ -14,7 +14,9 @@
 
 namespace inkcell::testing {
 
-/// The arc: 101 points from (108, 0, 0) towards +Y in the z = 0 plane of frame B, 216 mm.
+/// The arc: 101 points from (108, 0, 0) towards +Z in the y = 0 plane of frame B, 216 mm: with
+/// B's axes the scanner's, a great circle about the default cell's gripper axis (W y = −B y), so
+/// no point of it is under the gripper's cups.
 planning::InkCurve ArcCurve();
 
 /// Writes the plan to `plan_json`, creating its directory.

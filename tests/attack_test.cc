@@ -1532,6 +1532,7 @@ class MotionAttackTest : public AttackTest {
     so.points = 150'000;
     so.random_pose = false;
     so.random_rotation = true;
+    so.clamp_axis_S = sim::kCellClampAxisS;  // as the default cell's gripper holds it
     absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(so);
     if (!scan.ok()) {
       p->error = absl::StrCat("simulate: ", scan.status().message());

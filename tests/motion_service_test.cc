@@ -120,6 +120,7 @@ TEST_F(MotionServiceTest, PlansATrajectoryFromAPlanIdempotently) {
   so.points = 150'000;
   so.random_pose = false;
   so.random_rotation = true;
+  so.clamp_axis_S = sim::kCellClampAxisS;  // as the default cell's gripper holds it
   auto scan = sim::SimulateScan(so);
   ASSERT_TRUE(scan.ok()) << scan.status();
   auto sr = scan::RunScanStage(scan->cloud, scan::ScanOptions::ForRecipe(*LoadRecipe("size5")));

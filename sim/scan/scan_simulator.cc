@@ -89,9 +89,15 @@ double ProfileDepth(GrooveProfile profile, double d, double width, double depth)
   return 0.0;
 }
 
-// The direction farthest from every groove (a panel centre) and its clearance (rad). A fixed
-// Fibonacci lattice (ties: first lattice point) then a pattern search, so it is deterministic.
-std::pair<Eigen::Vector3d, double> FindPanelCentre(const SeamField& grooves) {
+// The direction farthest from every groove (a panel centre) and its clearance (rad); with
+// `antipodal`, the direction whose point and opposite point are both farthest (a gripper's two
+// cups on one axis): the clearance is the smaller of the two. A fixed Fibonacci lattice (ties:
+// first lattice point) then a pattern search, so it is deterministic.
+std::pair<Eigen::Vector3d, double> FindPanelCentre(const SeamField& grooves,
+                                                   bool antipodal = false) {
+  auto clearance = [&](const Eigen::Vector3d& u) {
+    return antipodal ? std::min(grooves.Clearance(u), grooves.Clearance(-u)) : grooves.Clearance(u);
+  };
   const double golden_angle = kPi * (3.0 - std::sqrt(5.0));
   Eigen::Vector3d best(1, 0, 0);
   double best_clearance = -1;
@@ -100,7 +106,7 @@ std::pair<Eigen::Vector3d, double> FindPanelCentre(const SeamField& grooves) {
     const double s = std::sqrt(std::max(0.0, 1.0 - z * z));
     const double phi = golden_angle * i;
     const Eigen::Vector3d u(s * std::cos(phi), s * std::sin(phi), z);
-    const double c = grooves.Clearance(u);
+    const double c = clearance(u);
     if (c > best_clearance) {
       best_clearance = c;
       best = u;
@@ -115,7 +121,7 @@ std::pair<Eigen::Vector3d, double> FindPanelCentre(const SeamField& grooves) {
     for (int k = 0; k < kDirections; ++k) {
       const double a = 2.0 * kPi * k / kDirections;
       const Eigen::Vector3d u = (best + step * (std::cos(a) * e1 + std::sin(a) * e2)).normalized();
-      const double c = grooves.Clearance(u);
+      const double c = clearance(u);
       if (c > best_clearance) {
         best_clearance = c;
         best = u;
@@ -183,7 +189,7 @@ struct PebbleWave {
   double phase = 0;
 };
 
-Eigen::Isometry3d MakePose(const ScanSimOptions& o) {
+Eigen::Isometry3d MakePose(const ScanSimOptions& o, const SeamField& grooves) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   if (!o.random_pose && !o.random_rotation) {
     T.translation() = Eigen::Vector3d(kPaperCentreMm[0], kPaperCentreMm[1], kPaperCentreMm[2]);
@@ -199,6 +205,14 @@ Eigen::Isometry3d MakePose(const ScanSimOptions& o) {
   const Eigen::Quaterniond q(s2 * std::cos(a3), s1 * std::sin(a2), s1 * std::cos(a2),
                              s2 * std::sin(a3));
   T.linear() = q.normalized().toRotationMatrix();
+  if (!o.random_pose && o.clamp_axis_S.squaredNorm() > 0) {
+    // Clamped on the panel pair farthest from every groove: that axis of B along the gripper's,
+    // turned about it by the random quaternion's angle a2.
+    const Eigen::Vector3d u_B = FindPanelCentre(grooves, /*antipodal=*/true).first;
+    const Eigen::Matrix3d onto =
+        Eigen::Quaterniond::FromTwoVectors(u_B, o.clamp_axis_S.normalized()).toRotationMatrix();
+    T.linear() = Eigen::AngleAxisd(a2, o.clamp_axis_S.normalized()).toRotationMatrix() * onto;
+  }
   if (!o.random_pose) {  // random orientation at the fixed position (a ball on a fixed holder)
     T.translation() = Eigen::Vector3d(kPaperCentreMm[0], kPaperCentreMm[1], kPaperCentreMm[2]);
     return T;
@@ -653,8 +667,9 @@ ScanSimOptions CellBallScanOptions(std::uint64_t run_seed, int index) {
   so.pattern = static_cast<GroovePattern>(index % 3);
   so.noise_sigma_mm = 0.05;
   so.outlier_fraction = 0.01;
-  so.random_pose = false;  // on the holder
+  so.random_pose = false;  // in the gripper
   so.random_rotation = true;
+  so.clamp_axis_S = kCellClampAxisS;
   return so;
 }
 
@@ -680,7 +695,7 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   const SeamField far(decimate(8), pillow_reach);
   const Eigen::Vector3d axes(1.0 + o.out_of_round, 1.0 - o.out_of_round,
                              1.0 + 0.3 * o.out_of_round);
-  const Eigen::Isometry3d T_S_B = MakePose(o);
+  const Eigen::Isometry3d T_S_B = MakePose(o, grooves);
   const Eigen::Matrix3d R_S_B = T_S_B.linear();
   const Eigen::Vector3d centre = T_S_B.translation();
 

@@ -125,6 +125,11 @@ struct ScanSimOptions {
   /// With random_pose false: random rotation at the fixed position (145.15, −11.8859,
   /// −326.682) mm in S (where the default cell's scanner sees the ball holder).
   bool random_rotation = false;
+  /// With random_pose false and this non-zero (a direction in S): the ball is clamped by a
+  /// rotary gripper whose axis is this direction: B's antipodal pair of panel points farthest
+  /// from every groove lies on it (where a loader clamps a ball: on panels), turned about it at
+  /// random. Zero: random_rotation as above.
+  Eigen::Vector3d clamp_axis_S = Eigen::Vector3d::Zero();
   double crossing_deg = 12.0;  ///< k(Curved)ShallowCrossing: ring-3's angle to ring-1, degrees
   /// Pillowed panels: each panel's surface is raised or lowered by a smooth random field of up
   /// to ±pillow_mm, rounding into the grooves over `pillow_round_mm` from the groove edge.
@@ -174,10 +179,14 @@ struct SimulatedScan {
 /// Generates a scan. Same options (including seed) ⇒ bit-identical output.
 absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& options);
 
+/// The default cell's gripper axis (W (sin 0.6, cos 0.6, 0), cell.cc) seen from its scanner
+/// (S = diag(1, −1, −1) of W).
+inline const Eigen::Vector3d kCellClampAxisS{0.5646424733950354, -0.8253356149096783, 0.0};
+
 /// The simulated cell's ball `index` (0-based) of a run seeded `run_seed`: the paper, 8-panel
-/// and 12-panel patterns in turn, 0.05 mm noise, 1 % outliers, on the default cell's holder in a
-/// random orientation (seed run_seed·1000 + index). The demo, the e2e tests and the soak scan
-/// these balls.
+/// and 12-panel patterns in turn, 0.05 mm noise, 1 % outliers, clamped in the default cell's
+/// rotary gripper on its panel pair farthest from the grooves, turned about the gripper axis at
+/// random (seed run_seed·1000 + index). The demo, the e2e tests and the soak scan these balls.
 ScanSimOptions CellBallScanOptions(std::uint64_t run_seed, int index);
 
 /// Truth as JSON: {"units":"mm","frame":"scan","sphere":{"center":[..],"radius":r},

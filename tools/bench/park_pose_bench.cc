@@ -5,8 +5,9 @@
 // park_limit_fraction) and the clearance of every body pair along them (the cell's collision
 // model, the ball at its fitted radius). For the cell's park pose and, with --search, for the pose
 // that minimises the mean time of both moves per ball under a clearance of --margin mm beyond the
-// cell's at the pose itself (coordinate descent over q1..q6 from the joints' mid-range of the
-// starts and ends; the table at 0, the moves end at its nearest whole turn).
+// cell's at the pose itself and the cell's clearance along every move (coordinate descent over
+// q1..q6 from the joints' mid-range of the starts and ends; the table at 0, the moves end at its
+// nearest whole turn).
 //
 //   park_pose_bench --balls 30 --search
 #include <algorithm>
@@ -34,6 +35,9 @@ ABSL_FLAG(std::uint64_t, seed, 1, "run seed of the balls (sim::CellBallScanOptio
 ABSL_FLAG(std::string, cell, "", "cell file (default: the built-in default cell)");
 ABSL_FLAG(bool, search, false, "also search the park pose that minimises the park moves");
 ABSL_FLAG(double, margin, 25.0, "search: clearance beyond the cell's at the park pose, mm");
+ABSL_FLAG(double, move_margin, 5.0,
+          "search: clearance beyond the cell's along every park move, mm (other balls' moves "
+          "differ a little from these)");
 
 namespace inkcell::motion {
 namespace {
@@ -72,6 +76,24 @@ double MeanParkSeconds(const Cell& cell, const std::vector<BallEnds>& balls, con
            MoveSeconds(cell, b.end, EndPark(park, b.end), fraction);
   }
   return sum / static_cast<double>(balls.size());
+}
+
+// How many park moves (to each start, from each end) come closer than the cell's clearance at
+// some sample (the ball at the checker's radius).
+int MovesInCollision(const Cell& cell, const CollisionChecker& c,
+                     const std::vector<BallEnds>& balls, const Pose& park, double fraction) {
+  int n = 0;
+  for (const BallEnds& b : balls) {
+    for (const auto& [from, to] :
+         {std::pair{park, b.start}, std::pair{b.end, EndPark(park, b.end)}}) {
+      const Trajectory m = JerkLimitedJointMove(from, to, cell.limits, fraction, cell.bus_cycle_s);
+      const ClearanceResult r = CheckClearance(
+          c, m.samples.size(), [&](std::size_t k) -> const AxisState& { return m.samples[k].q; },
+          cell.collision.clearance_mm + absl::GetFlag(FLAGS_move_margin), /*stop_at_first=*/true);
+      n += r.first ? 1 : 0;
+    }
+  }
+  return n;
 }
 
 // The smallest pair distance at one pose over the pairs with the ball, the holder or the table
@@ -168,7 +190,8 @@ void Report(const char* label, Cell cell, const std::vector<BallEnds>& balls, co
 int Main(int argc, char** argv) {
   CommandLine command_line(
       "park_pose_bench",
-      "usage: park_pose_bench [--balls N] [--seed S] [--cell FILE] [--search [--margin MM]]\n\n"
+      "usage: park_pose_bench [--balls N] [--seed S] [--cell FILE] [--search [--margin MM] "
+      "[--move-margin MM]]\n\n"
       "Where the motion planner's paths start and end on the simulated cell's balls and what\n"
       "the park moves from a park pose cost (times, clearance along them); --search also finds\n"
       "the pose that minimises them under a clearance margin.\n\n"
@@ -254,8 +277,12 @@ int Main(int argc, char** argv) {
     park[j] = 0.5 * (lo + hi);
   }
   std::string pair;
+  // The pose itself at the margin; every move from and to it that is not clear costs 10 s more,
+  // so the descent can leave a pose whose moves collide.
   auto cost = [&](const Pose& p) {
-    return clear_enough(p) ? MeanParkSeconds(cell, balls, p, fraction)
+    return clear_enough(p) ? MeanParkSeconds(cell, balls, p, fraction) +
+                                 10.0 * MovesInCollision(cell, **checker, balls, p, fraction) /
+                                     static_cast<double>(balls.size())
                            : std::numeric_limits<double>::infinity();
   };
   double best = cost(park);

@@ -33,8 +33,8 @@ for pattern in paper 8panel 12panel; do
     --out "$WORK/$pattern.refuse.csv" --report "$WORK/$pattern.refuse.json" --ink-speed "$SPEED" \
     --quiet --collisions refuse "${CELL_ARGS[@]}" 2> "$WORK/$pattern.refuse.txt"; then
     refuse=$(python3 -c 'import json, sys; c = json.load(open(sys.argv[1]))["collisions"]
-print(f"clean ({c[\"choices_tried\"]} choices, min {c[\"min_clearance_mm\"]:.1f} mm)")' \
-      "$WORK/$pattern.refuse.json")
+print("clean ({} choices, branch {}, min {:.1f} mm {})".format(c["choices_tried"], c["ik_branch"],
+      c["min_clearance_mm"], c["min_clearance_pair"]))' "$WORK/$pattern.refuse.json")
   else
     refuse=$(sed -n "s/.*: '\([^']*\)' and '\([^']*\)'.*/refused: \1 \/ \2/p" \
       "$WORK/$pattern.refuse.txt" | head -1)

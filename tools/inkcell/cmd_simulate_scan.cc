@@ -61,7 +61,9 @@ ABSL_FLAG(double, holder_cap, Defaults{}.holder_cap_deg,
 ABSL_FLAG(bool, one_sided, Defaults{}.one_sided,
           "scan only the half facing the scanner (directions with z_S > 0.05)");
 ABSL_FLAG(bool, on_holder, false,
-          "random orientation, centre fixed at the default cell's ball holder (for motion)");
+          "the ball as the default cell holds it (for motion): centre fixed, clamped in its rotary "
+          "gripper on the panel pair farthest from the grooves, turned about the gripper axis at "
+          "random");
 ABSL_FLAG(bool, fixed_pose, false,
           "no random pose: identity rotation, centre (145.15, -11.8859, -326.682) mm in S (the "
           "seed paper's); default is a random rotation and a centre in x, y in [-200, 200], z in "
@@ -155,6 +157,7 @@ int RunSimulateScan(int argc, char** argv) {
   o.metres = units == "m";
   o.random_pose = !fixed_pose && !on_holder;
   o.random_rotation = on_holder;
+  if (on_holder) o.clamp_axis_S = sim::kCellClampAxisS;
   if (const absl::Status s = o.Validate(); !s.ok()) return UsageError(s.message());
 
   absl::StatusOr<sim::SimulatedScan> scan = sim::SimulateScan(o);

@@ -20,9 +20,10 @@
 ABSL_FLAG(std::string, report, "", "also write a JSON report (cycle time, limits, ...)");
 ABSL_FLAG(std::string, plot, "", "also write a PNG of joint positions and velocities");
 ABSL_FLAG(std::string, collisions, "report",
-          "collision checking against the cell's collision model: report (every sample checked, "
-          "the clearances in the report), refuse (the planner searches pen roll, table angle and "
-          "IK branch for a clear choice and refuses when there is none) or off");
+          "collision checking against the cell's collision model: report (every sample checked "
+          "and the clearances in the report, the trajectory written whatever they are), refuse "
+          "(the planner searches pen roll, table angle, IK branch and the park moves' route for "
+          "a clear choice and refuses when there is none, naming the first collision) or off");
 ABSL_FLAG(double, ink_speed, 0,
           "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan whose "
           "trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");
@@ -89,10 +90,12 @@ int RunTrajectory(int argc, char** argv) {
     options.collisions = motion::CollisionPolicy::kOff;
   } else if (collisions == "refuse") {
     options.collisions = motion::CollisionPolicy::kRefuse;
-  } else if (collisions != "report") {
+  } else if (collisions == "report") {
+    options.collisions = motion::CollisionPolicy::kReport;
+  } else {
     return cli::Fail("trajectory",
                      absl::InvalidArgumentError(absl::StrCat("--collisions: '", collisions,
-                                                             "' is not report, refuse or off")));
+                                                             "' is not refuse, report or off")));
   }
   const auto t1 = Clock::now();
   absl::StatusOr<motion::MotionResult> r = motion::PlanMotion(*cell, *input, options);
@@ -141,6 +144,7 @@ int RunTrajectory(int argc, char** argv) {
         {"pairs", pairs}};
     nlohmann::json j = {{"cycle_time_s", rep.cycle_time_s},
                         {"park_in_s", rep.park_in_s},
+                        {"park_moves_via", rep.park_moves_via},
                         {"park_out_s", rep.park_out_s},
                         {"lower_bound_s", rep.lower_bound_s},
                         {"inked_length_mm", rep.inked_length_mm},

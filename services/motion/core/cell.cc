@@ -414,10 +414,28 @@ Cell DefaultCell() {
 
   c.T_F_P = Eigen::Isometry3d::Identity();
   c.T_F_P.translation() = Eigen::Vector3d(0.0, 0.0, 120.0);  // pen tip on the flange z axis
-  c.T_W_T = Eigen::Isometry3d::Identity();
-  c.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);  // table axis = W z, 520 mm out
-  c.T_T_B = Eigen::Isometry3d::Identity();
-  c.T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);  // ball centre: W (520, 0, 130)
+  // The ball is clamped by a rotary gripper on a horizontal axis through its centre at
+  // W (520, 0, 130), as in the seed paper's cell: turning the ball brings every groove but the
+  // clamped panels to the upper side, where the arm reaches it from above. (A turntable under the
+  // ball leaves everything below about −45° latitude out of reach: the arm's links meet the ball
+  // and the table there.) T's x and y are turned about the axis so that the motion planner's
+  // preferred azimuth (MotionOptions::preferred_azimuth_rad, 3.40 rad) points 20° from straight
+  // up towards the robot: the contact point is kept on the ball's upper side, facing the arm.
+  {
+    constexpr double kTowardRobot = 0.35, kPreferredAzimuth = 3.40;
+    // The axis turned 0.6 rad from W y towards W x: along W y it is parallel to the arm's
+    // shoulder and elbow axes, and a groove near a clamped panel, whose normal then points along
+    // it, puts the wrist in its singularity (q5 = 0) at every table angle.
+    constexpr double kGripperYawRad = 0.6;
+    const double g = -kTowardRobot - kPreferredAzimuth;
+    const Eigen::Vector3d x(std::sin(g), 0.0, std::cos(g)), z = Eigen::Vector3d::UnitY();
+    Eigen::Matrix3d R;
+    R << x, z.cross(x), z;
+    c.T_W_T = Eigen::Isometry3d::Identity();
+    c.T_W_T.linear() = Eigen::AngleAxisd(-kGripperYawRad, Eigen::Vector3d::UnitZ()) * R;
+    c.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, 130.0);
+  }
+  c.T_T_B = Eigen::Isometry3d::Identity();  // the ball centre on the gripper axis
   // Scanner looking down (x kept, y and z flipped), placed so that the S point
   // (145.15, −11.8859, −326.682), where the simulator puts a ball with a fixed pose, maps to the
   // ball centre W (520, 0, 130): t = (520, 0, 130) − R·c_S.
@@ -434,13 +452,14 @@ Cell DefaultCell() {
   // pen about its own axis). kinematics_test/cell_test check it by forward kinematics.
   c.home = {0.25924013709247351, -2.0238263758602884, -1.1953268340730792,
             1.648356883138471,   -1.5707963267948966, 0.0};
-  // Park: the arm folded close over the ball, its wrist 30 mm clear of the largest simulated
-  // ball (110.2 mm fitted), the table at 0 — where park_pose_bench --search puts it: the mean
-  // park moves per ball (to the start and back, the simulated cell's balls) take 1.53 s from
-  // here against 2.35 s from home, which is 200 mm above the ball with the wrist turned 1.6 rad
-  // from the usual start and end poses.
-  c.park = {0.2592, -2.0301, -1.8578, -0.9704, -1.5708, 0.0, 0.0};
-  c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
+  // Park: the pen 137 mm above the ball centre and 277 mm from it on the robot's side, the
+  // gripper at 0 — where `park_pose_bench --search` puts it (the pose 30 mm clear of the largest
+  // simulated ball, 110.2 mm fitted, and every park move of its 30 balls 10 mm clear): the mean
+  // park moves per ball (to the start and back) take 1.49 s from here against 2.69 s from the
+  // pose folded over the ball that the turntable cell used. (Searched with the gripper axis
+  // along W y, before its 0.6 rad yaw; not searched again since.)
+  c.park = {0.2592, -2.0301, -1.8578, 1.3671, -1.8833, 0.0, 0.0};
+  c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_W_T, c.T_T_B);
   return c;
 }
 
@@ -505,7 +524,7 @@ absl::StatusOr<Cell> CellFromJson(absl::string_view text) {
   if (j.contains("collision")) {
     INKCELL_ASSIGN_OR_RETURN(c.collision, CollisionModelFromJson(j["collision"].dump()));
   } else {
-    c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_T_B);
+    c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_W_T, c.T_T_B);
   }
 
   INKCELL_RETURN_IF_ERROR(c.Validate());

@@ -2,6 +2,7 @@
 // proof against computing every pair at every sample.
 #include "services/motion/core/collision_checker.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -54,9 +55,14 @@ AxisState Home(const Cell& cell) {
   return q;
 }
 
-// A cell whose bodies sit at places where the distances are known by hand.
+// A cell whose bodies sit at places where the distances are known by hand, on a turntable: the
+// table axis W z through the ball centre W (520, 0, 130), its top (T's origin) at W z = −150.
 Cell ProbeCell() {
   Cell cell = DefaultCell();
+  cell.T_W_T = Eigen::Isometry3d::Identity();
+  cell.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
+  cell.T_T_B = Eigen::Isometry3d::Identity();
+  cell.T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);
   CollisionModel& m = cell.collision;
   m.bodies.clear();
   m.allowed.clear();
@@ -111,20 +117,54 @@ TEST(FclCollisionChecker, DistancesMatchTheGeometryWorkedOutByHand) {
   EXPECT_LT(Distance(**c2, q, "nib", "target"), 0.0);
 }
 
+// What carries the ball follows the rotary axis: a horizontal one (the default cell) is a
+// gripper clamping the ball on it, a vertical one a turntable with a holder under the ball.
+TEST(DefaultCollisionModel, GripperOnAHorizontalAxisHolderOnAVerticalOne) {
+  auto names = [](const CollisionModel& m) {
+    std::vector<std::string> v;
+    for (const CollisionBody& b : m.bodies) v.push_back(b.name);
+    return v;
+  };
+  const Cell cell = DefaultCell();
+  const CollisionModel gripper =
+      DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_W_T, cell.T_T_B);
+  EXPECT_EQ(gripper, cell.collision);
+  const std::vector<std::string> g = names(gripper);
+  EXPECT_NE(std::find(g.begin(), g.end(), "gripper_cups"), g.end());
+  EXPECT_NE(std::find(g.begin(), g.end(), "gripper_frame"), g.end());
+  EXPECT_EQ(std::find(g.begin(), g.end(), "holder"), g.end());
+  // The cups on the axis through the ball centre, touching a 110 mm ball at their 28 mm rims.
+  const CollisionBody& cups = gripper.bodies[g.size() - 2];
+  ASSERT_EQ(cups.frame, CollisionFrame::kT);
+  EXPECT_NEAR(cups.shapes[0].a.norm(), std::sqrt(110.0 * 110.0 - 28.0 * 28.0), 1e-9);
+  EXPECT_NEAR(cups.shapes[0].a.head<2>().norm(), 0.0, 1e-12);
+  EXPECT_EQ(cups.shapes[0].radius, 28.0);
+  Eigen::Isometry3d T_W_T = Eigen::Isometry3d::Identity(), T_T_B = T_W_T;
+  T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
+  T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);
+  const std::vector<std::string> h =
+      names(DefaultCollisionModel(cell.robot, cell.T_F_P, T_W_T, T_T_B));
+  EXPECT_NE(std::find(h.begin(), h.end(), "holder"), h.end());
+  EXPECT_NE(std::find(h.begin(), h.end(), "turntable"), h.end());
+  EXPECT_EQ(std::find(h.begin(), h.end(), "gripper_cups"), h.end());
+}
+
 TEST(FclCollisionChecker, PairsLeaveOutNeighboursSameFrameAndAllowed) {
   const Cell cell = DefaultCell();
   auto c = MakeFclCollisionChecker(cell, 110.0);
   ASSERT_TRUE(c.ok()) << c.status();
-  EXPECT_EQ(PairIndex(**c, "pen_nib", "ball"), -1);     // allowed: the nib touches the groove
-  EXPECT_EQ(PairIndex(**c, "holder", "ball"), -1);      // the ball sits on it (same frame too)
-  EXPECT_EQ(PairIndex(**c, "forearm", "wrist_1"), -1);  // L3–L4: joint 4 joins them
-  EXPECT_EQ(PairIndex(**c, "pen", "pen_nib"), -1);      // both in F
-  EXPECT_EQ(PairIndex(**c, "wrist_2", "pen"), -1);      // L5–F
+  EXPECT_EQ(PairIndex(**c, "pen_nib", "ball"), -1);       // allowed: the nib touches the groove
+  EXPECT_EQ(PairIndex(**c, "gripper_cups", "ball"), -1);  // they clamp it (same frame too)
+  EXPECT_EQ(PairIndex(**c, "gripper_cups", "gripper_frame"), -1);  // allowed: turn in it
+  EXPECT_EQ(PairIndex(**c, "forearm", "wrist_1"), -1);             // L3–L4: joint 4 joins them
+  EXPECT_EQ(PairIndex(**c, "pen", "pen_nib"), -1);                 // both in F
+  EXPECT_EQ(PairIndex(**c, "wrist_2", "pen"), -1);                 // L5–F
   EXPECT_GE(PairIndex(**c, "pen", "ball"), 0);
-  EXPECT_GE(PairIndex(**c, "pen_nib", "holder"), 0);
+  EXPECT_GE(PairIndex(**c, "pen_nib", "gripper_cups"), 0);
+  EXPECT_GE(PairIndex(**c, "pen", "gripper_frame"), 0);
   EXPECT_GE(PairIndex(**c, "forearm", "wrist_2"), 0);  // the arm against itself, L3–L5
   EXPECT_GE(PairIndex(**c, "upper_arm", "pen"), 0);
-  EXPECT_GE(PairIndex(**c, "wrist_1", "turntable"), 0);
+  EXPECT_GE(PairIndex(**c, "wrist_1", "gripper_frame"), 0);
   // Home is clear of everything by more than the clearance.
   std::vector<std::size_t> all(c->get()->pairs().size());
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = i;
@@ -231,7 +271,7 @@ TEST(CollisionModel, JsonRoundTripAndFieldErrors) {
   cj["robot"]["a2"] = -600.0;
   auto c2 = CellFromJson(cj.dump());
   ASSERT_TRUE(c2.ok()) << c2.status();
-  EXPECT_EQ(c2->collision, DefaultCollisionModel(c2->robot, c2->T_F_P, c2->T_T_B));
+  EXPECT_EQ(c2->collision, DefaultCollisionModel(c2->robot, c2->T_F_P, c2->T_W_T, c2->T_T_B));
   EXPECT_NE(c2->collision, cell.collision);
   // The ball body must not be empty.
   EXPECT_EQ(MakeFclCollisionChecker(cell, 2.0).status().code(), absl::StatusCode::kInvalidArgument);

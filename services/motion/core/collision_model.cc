@@ -147,6 +147,7 @@ absl::Status CollisionModel::Validate() const {
 }
 
 CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isometry3d& T_F_P,
+                                     const Eigen::Isometry3d& T_W_T,
                                      const Eigen::Isometry3d& T_T_B) {
   using V = Eigen::Vector3d;
   // Link radii in proportion to the link lengths, as on UR-family arms (a UR5: 425 mm upper arm
@@ -187,9 +188,36 @@ CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isomet
   m.bodies.push_back(pen);
   m.bodies.push_back(
       {"pen_nib", CollisionFrame::kF, {Capsule(tip - kNib * u, tip - kNibR * u, kNibR)}});
+  const V c = T_T_B.translation();
+  if (std::abs(T_W_T.linear().col(2).z()) < 0.5) {
+    // A horizontal axis: a rotary gripper. Two cups on the axis whose 28 mm rims clamp a 110 mm
+    // ball and the spindles behind them turn with the ball (frame T: never checked against the
+    // ball, which turns with them); the drive head and the tail stock at the spindles' ends and
+    // the legs that carry them down to the floor 150 mm below the robot base stand still (W).
+    const double contact = std::sqrt(110.0 * 110.0 - 28.0 * 28.0);
+    constexpr double kCup = 20, kSpindleEnd = 300, kHead = 60, kHeadR = 30, kLegR = 25;
+    constexpr double kFloorZ = -150;
+    CollisionBody cups{"gripper_cups", CollisionFrame::kT, {}};
+    CollisionBody heads{"gripper_frame", CollisionFrame::kW, {}};
+    const V axis_W = T_W_T.linear().col(2), centre_W = T_W_T * c;
+    for (double side : {1.0, -1.0}) {
+      const V z(0, 0, side);
+      cups.shapes.push_back(Cylinder(c + contact * z, c + (contact + kCup) * z, 28));
+      cups.shapes.push_back(Cylinder(c + (contact + kCup) * z, c + kSpindleEnd * z, 15));
+      const V head_a = centre_W + side * kSpindleEnd * axis_W;
+      const V head_b = centre_W + side * (kSpindleEnd + kHead) * axis_W;
+      heads.shapes.push_back(Cylinder(head_a, head_b, kHeadR));
+      const V foot = 0.5 * (head_a + head_b);
+      heads.shapes.push_back(Cylinder(foot, V(foot.x(), foot.y(), kFloorZ), kLegR));
+    }
+    m.bodies.push_back(std::move(cups));
+    m.bodies.push_back(std::move(heads));
+    // The spindles turn in the head and the tail stock: joined by design.
+    m.allowed = {{"pen_nib", std::string(kBallBodyName)}, {"gripper_cups", "gripper_frame"}};
+    return m;
+  }
   // The holder: a post on the table axis under the ball and a cup whose 28 mm rim carries a
   // 110 mm ball (a size-5 ball; a larger one sits on the rim a little higher, still touching).
-  const V c = T_T_B.translation();
   const double rim = c.z() - std::sqrt(110.0 * 110.0 - 28.0 * 28.0);
   m.bodies.push_back({"holder",
                       CollisionFrame::kT,

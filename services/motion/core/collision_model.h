@@ -4,7 +4,7 @@
 // that touch by design. The ball itself is not listed: it is the scan's fitted sphere minus
 // `ball_margin_mm` (collision_checker.h), named "ball".
 //
-//   CollisionModel m = DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_T_B);
+//   CollisionModel m = DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_W_T, cell.T_T_B);
 //   m.clearance_mm = 8;
 //   INKCELL_RETURN_IF_ERROR(m.Validate());
 //
@@ -81,11 +81,21 @@ struct CollisionModel {
 /// A model for a UR-family arm of geometry `g` (link radii scaled from its link lengths, the
 /// links on the DH lines with the upper arm offset by d4 along the joint axes as on a UR arm), a
 /// pen along the z axis of T_F_P ending at its origin (a 15 mm nib of radius 1.5 mm, a 7 mm
-/// radius shaft, a 31.5 mm radius tool flange), a ball holder on the table axis under the ball
-/// centre T_T_B (a 12 mm post and a 28 mm cup whose rim carries a 110 mm ball), and a 200 mm
-/// radius, 30 mm thick turntable top under T's origin. Clearance 5 mm, ball margin 3 mm;
-/// allowed: the nib and the ball, the holder and the ball.
+/// radius shaft, a 31.5 mm radius tool flange) and what carries the ball, chosen by the rotary
+/// axis (T_W_T's z):
+/// - horizontal (|z·W z| < 0.5; the default cell): a rotary gripper clamping the ball on the axis
+///   through its centre T_T_B: "gripper_cups" (frame T: two cups whose 28 mm rims clamp a 110 mm
+///   ball and 15 mm spindles to 300 mm from the centre) and "gripper_frame" (frame W: a 30 mm
+///   radius drive head and tail stock 300-360 mm out on the axis and 25 mm legs from them down
+///   to the floor at W z = −150; nearer or thicker, the forearm meets them on some balls of the
+///   12curved pattern, whose grooves come within 20° of the clamped panels' centres);
+/// - otherwise: a ball holder on the table axis under the ball centre (a 12 mm post and a 28 mm
+///   cup whose rim carries a 110 mm ball) and a 200 mm radius, 30 mm thick turntable top under
+///   T's origin.
+/// Clearance 5 mm, ball margin 3 mm; allowed: the nib and the ball, and the cups and the frame
+/// (the spindles turn in it) or the holder and the ball.
 CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isometry3d& T_F_P,
+                                     const Eigen::Isometry3d& T_W_T,
                                      const Eigen::Isometry3d& T_T_B);
 
 /// Reads the cell file's "collision" object (JSON text): {"clearance_mm", "ball_margin_mm",

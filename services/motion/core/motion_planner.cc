@@ -336,12 +336,12 @@ bool RollMovesABody(const Cell& cell) {
 
 // Steps 2–3 for one choice: the turntable angle and the robot joints at every path sample
 // (out[i][6] the table). OUT_OF_RANGE naming the point when a pose is unreachable or a joint
-// would jump.
+// would jump, *fail_at that path sample.
 absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
                          const std::vector<double>& s, const MotionOptions& o,
                          const Kinematics& kin, const CurveBlend& blend, const Choice& c,
                          std::vector<std::array<double, 7>>* out, double* min_wrist,
-                         int* branch_out) {
+                         int* branch_out, std::optional<std::size_t>* fail_at) {
   const std::size_t n = raw.size();
   const std::vector<double> q7 =
       TableAngles(cell, in.R_T_B, raw, s, o, Blended(blend, o.azimuth_offsets_rad, c.azimuth));
@@ -392,6 +392,7 @@ absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vec
                                                     in.curves[raw[i].curve].name, s[i])
                                   : absl::StrFormat("a transition at %.1f mm of the path", s[i]);
     if (!sol) {
+      *fail_at = i;
       const Eigen::Vector3d pw = T_W_P.translation();
       return absl::OutOfRangeError(absl::StrFormat(
           "%s (pen tip (%.1f, %.1f, %.1f) mm in W) is not reachable within the joint limits", where,
@@ -407,6 +408,7 @@ absl::Status SolveJoints(const Cell& cell, const MotionInput& in, const std::vec
         }
       }
       if (step > o.max_joint_step_rad) {
+        *fail_at = i;
         return absl::OutOfRangeError(absl::StrFormat(
             "%s needs joint q%d to jump from %.3f to %.3f rad between neighbouring samples (a "
             "branch switch, a singularity or the end of its range)",
@@ -483,6 +485,63 @@ class NoCollisions final : public CollisionChecker {
   AxisState levers_{};
 };
 
+// The park pose a trajectory ending at `end` returns to: the cell's, the table at the park
+// angle's whole turn nearest the end (within the table's limits).
+AxisState EndPark(const Cell& cell, const AxisState& end) {
+  AxisState end_park = cell.park;
+  const double turns = std::round((end[kTurntableAxis] - cell.park[kTurntableAxis]) / (2 * kPi));
+  const double table = cell.park[kTurntableAxis] + turns * 2 * kPi;
+  if (table >= cell.limits.pos_min[kTurntableAxis] &&
+      table <= cell.limits.pos_max[kTurntableAxis]) {
+    end_park[kTurntableAxis] = table;
+  }
+  return end_park;
+}
+
+// A park move, rest to rest: along the joints' straight line; where that comes closer than the
+// clearance (the arm folding through itself or past the ball between two poses that are clear),
+// the same move in two legs through a via pose, the first of these that is clear: the cell's
+// home pose (the pen high above the ball), the arm's joints (q1..q3) moved first and the wrist's
+// (q4..q6) after, the wrist's first, the home pose's arm with the target's or the start's wrist;
+// the table half way. *clear says whether the move returned keeps the clearance (always true
+// without a checker); *via counts the moves made in two legs.
+Trajectory ParkMove(const Cell& cell, const CollisionChecker* checker, const AxisState& from,
+                    const AxisState& to, const MotionOptions& o, double cycle_s, int* via_count,
+                    bool* clear) {
+  Trajectory direct = JerkLimitedJointMove(from, to, cell.limits, o.park_limit_fraction, cycle_s);
+  *clear = true;
+  if (checker == nullptr) return direct;
+  auto is_clear = [&](const Trajectory& m) {
+    return !CheckClearance(
+                *checker, m.samples.size(),
+                [&](std::size_t k) -> const AxisState& { return m.samples[k].q; },
+                cell.collision.clearance_mm, /*stop_at_first=*/true)
+                .first;
+  };
+  if (is_clear(direct)) return direct;
+  // Arm joints from / wrist joints from: 0 home, 1 the move's start, 2 its target.
+  constexpr int kArm[5] = {0, 2, 1, 0, 0}, kWrist[5] = {0, 1, 2, 2, 1};
+  for (int kind = 0; kind < 5; ++kind) {
+    AxisState via = from;
+    for (int j = 0; j < kRobotJoints; ++j) {
+      const int src = j < 3 ? kArm[kind] : kWrist[kind];
+      via[j] = src == 0 ? cell.home[j] : src == 1 ? from[j] : to[j];
+    }
+    via[kTurntableAxis] = 0.5 * (from[kTurntableAxis] + to[kTurntableAxis]);
+    Trajectory legs = JerkLimitedJointMove(from, via, cell.limits, o.park_limit_fraction, cycle_s);
+    const Trajectory second =
+        JerkLimitedJointMove(via, to, cell.limits, o.park_limit_fraction, cycle_s);
+    legs.samples.insert(legs.samples.end(), second.samples.begin() + 1, second.samples.end());
+    for (std::size_t k = 0; k < legs.samples.size(); ++k) legs.samples[k].t = k * cycle_s;
+    if (is_clear(legs)) {
+      ++*via_count;
+      return legs;
+    }
+  }
+  *clear = false;
+  return direct;
+}
+
 // Step 3b: the planner's freedom, searched per curve. For each IK branch (the home branch,
 // then its wrist and elbow flips) every curve starts at the preferred roll and azimuth offset;
 // the path samples are checked in order and the curve a collision is blamed on (CurveBlend::owner)
@@ -534,8 +593,9 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
       double wrist = 1;
       int branch = c.branch;
       ++tried;
+      std::optional<std::size_t> fail_at;  // the path sample a failed choice failed at
       const absl::Status st =
-          SolveJoints(cell, in, raw, s, o, kin, blend, c, &joints, &wrist, &branch);
+          SolveJoints(cell, in, raw, s, o, kin, blend, c, &joints, &wrist, &branch, &fail_at);
       std::optional<std::size_t> hit;  // the first colliding path sample
       if (st.ok()) {
         const absl::Time t0 = absl::Now();
@@ -544,20 +604,39 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
             cell.collision.clearance_mm, /*stop_at_first=*/true);
         rep->collision_check_ms += absl::ToDoubleMilliseconds(absl::Now() - t0);
         rep->collision_queries += r.queries;
-        if (!r.first) {
+        // The park moves to the path's start and from its end must be clear too: where one is
+        // not, the first or the last curve's choice moves on.
+        std::optional<std::size_t> park_hit;
+        if (!r.first && o.park_moves) {
+          bool in_clear = true, out_clear = true;
+          int vias = 0;
+          ParkMove(cell, &checker, cell.park, joints.front(), o, cell.bus_cycle_s, &vias,
+                   &in_clear);
+          if (in_clear) {
+            ParkMove(cell, &checker, joints.back(), EndPark(cell, joints.back()), o,
+                     cell.bus_cycle_s, &vias, &out_clear);
+          }
+          if (!in_clear) park_hit = 0;
+          if (!out_clear) park_hit = joints.size() - 1;
+        }
+        if (!r.first && !park_hit) {
           accept(std::move(joints), c, wrist, branch);
           *path_clear = true;
           return absl::OkStatus();
         }
-        hit = r.first->sample;
+        hit = r.first ? r.first->sample : *park_hit;
         if (!fallback) {
           fallback = std::move(joints);
           fallback_choice = c;
           fallback_wrist = wrist;
           fallback_branch = branch;
         }
-      } else if (first_error.ok()) {
-        first_error = st;
+      } else {
+        if (first_error.ok()) first_error = st;
+        // Unreachable or through a wrist singularity at a path sample: that sample's curve moves
+        // on to its next choice, as for a collision (another table angle turns the pen's
+        // orientation relative to the arm).
+        hit = fail_at;
       }
       // An unreachable choice: the branch ends when it is its first (preferred) one, else the
       // curve changed last (which made it unreachable) moves on.
@@ -1077,18 +1156,12 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   const std::size_t path_samples = traj.samples.size();
   double t_in = 0;
   if (o.park_moves) {
-    AxisState end_park = cell.park;
-    const double turns =
-        std::round((traj.samples.back().q[kTurntableAxis] - cell.park[kTurntableAxis]) / (2 * kPi));
-    const double table = cell.park[kTurntableAxis] + turns * 2 * kPi;
-    if (table >= cell.limits.pos_min[kTurntableAxis] &&
-        table <= cell.limits.pos_max[kTurntableAxis]) {
-      end_park[kTurntableAxis] = table;
-    }
-    const Trajectory move_in = JerkLimitedJointMove(cell.park, traj.samples.front().q, cell.limits,
-                                                    o.park_limit_fraction, traj.cycle_s);
-    const Trajectory move_out = JerkLimitedJointMove(traj.samples.back().q, end_park, cell.limits,
-                                                     o.park_limit_fraction, traj.cycle_s);
+    const AxisState end_park = EndPark(cell, traj.samples.back().q);
+    bool in_clear = true, out_clear = true;
+    const Trajectory move_in = ParkMove(cell, checker.get(), cell.park, traj.samples.front().q, o,
+                                        traj.cycle_s, &rep.park_moves_via, &in_clear);
+    const Trajectory move_out = ParkMove(cell, checker.get(), traj.samples.back().q, end_park, o,
+                                         traj.cycle_s, &rep.park_moves_via, &out_clear);
     park_in = move_in.samples.size() - 1;  // its last sample is the path's first
     const std::size_t park_out = move_out.samples.size() - 1;
     std::vector<TrajectorySample> all(move_in.samples.begin(), move_in.samples.end() - 1);
@@ -1149,13 +1222,26 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
       rep.min_clearance_where = where(c.sample);
     }
     if (cr.first) {
-      const PairClearance& c = cr.pairs[cr.first->pair];
+      // Refused because no choice kept the path clear: the path's own first collision is the
+      // one to name (a park move may come under the clearance earlier, near the same body).
+      ClearanceViolation first = *cr.first;
+      if (o.collisions == CollisionPolicy::kRefuse && !path_clear) {
+        const ClearanceResult on_path = CheckClearance(
+            *checker, path_samples,
+            [&](std::size_t k) -> const AxisState& { return traj.samples[park_in + k].q; },
+            cell.collision.clearance_mm, /*stop_at_first=*/true);
+        if (on_path.first) {
+          first = *on_path.first;
+          first.sample += park_in;
+        }
+      }
+      const PairClearance& c = cr.pairs[first.pair];
       rep.collision = absl::StrFormat(
           "collision at trajectory sample %zu (t = %.3f s), %s: '%s' and '%s' %s, under the "
           "cell's clearance of %.1f mm; %s",
-          cr.first->sample, traj.samples[cr.first->sample].t, where(cr.first->sample), c.a, c.b,
-          cr.first->distance_mm < 0 ? std::string("overlap")
-                                    : absl::StrFormat("are %.3f mm apart", cr.first->distance_mm),
+          first.sample, traj.samples[first.sample].t, where(first.sample), c.a, c.b,
+          first.distance_mm < 0 ? std::string("overlap")
+                                : absl::StrFormat("are %.3f mm apart", first.distance_mm),
           cell.collision.clearance_mm,
           o.collisions == CollisionPolicy::kReport
               ? std::string("reported only (CollisionPolicy::kReport: no other choice tried)")

@@ -66,9 +66,10 @@ enum class CollisionPolicy {
 };
 
 struct MotionOptions {
-  /// kReport until the default cell's geometry lets its balls clear (the wrist meets the
-  /// turntable under the ball, the folded upper arm the ball): kRefuse is the setting for a cell
-  /// whose model is right.
+  /// kReport until every simulated ball of the default cell clears under kRefuse: with the
+  /// rotary gripper most do (tools/bench/trajectory_bench.sh), but a groove within ~20° of a
+  /// clamped panel's centre brings the nib within the clearance of a cup on some balls. kRefuse
+  /// is the setting for a real cell whose model is right.
   CollisionPolicy collisions = CollisionPolicy::kReport;
   /// Pen speed over the ball surface while inking (recipe), kMinInkSpeedMmS–kMaxInkSpeedMmS.
   double ink_speed_mm_s = 100.0;
@@ -144,6 +145,10 @@ struct MotionReport {
   double cycle_time_s = 0;  ///< the whole trajectory, the park moves included
   /// The moves from the park pose to the path's start and from its end back (0 without them).
   double park_in_s = 0, park_out_s = 0;
+  /// Park moves (0..2) made in two legs through a via pose (the home pose, or the arm's and
+  /// the wrist's joints one after the other) because the direct one came closer than the
+  /// clearance.
+  int park_moves_via = 0;
   double inked_length_mm = 0;
   double ink_speed_mm_s = 0;
   double transition_length_mm = 0;

@@ -85,6 +85,7 @@ absl::StatusOr<MotionInput> InputFor(const Cell& cell, std::uint64_t seed,
   so.points = 200'000;
   so.random_pose = false;
   so.random_rotation = true;
+  so.clamp_axis_S = sim::kCellClampAxisS;  // clamped in the default cell's gripper on panels
   so.noise_sigma_mm = 0.05;
   auto scan_sim = sim::SimulateScan(so);
   if (!scan_sim.ok()) return scan_sim.status();
@@ -437,6 +438,14 @@ Cell PenOnlyCell() {
   }
   cell.collision.bodies = keep;
   cell.collision.allowed = {{"pen_nib", "ball"}};
+  // A turntable under the ball (a vertical axis; the default cell's gripper axis is horizontal)
+  // and the arm parked folded over the ball: the arcs of the tests below are laid out about a
+  // vertical table axis, and their obstacles stay off these park moves.
+  cell.T_W_T = Eigen::Isometry3d::Identity();
+  cell.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
+  cell.T_T_B = Eigen::Isometry3d::Identity();
+  cell.T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);
+  cell.park = {0.2592, -2.0301, -1.8578, -0.9704, -1.5708, 0.0, 0.0};
   return cell;
 }
 
@@ -479,7 +488,8 @@ void ExpectFirstUnderTheClearanceAt(const Cell& cell, const Trajectory& traj, st
 TEST(MotionPlannerCollisions, ImpossiblePenIsRefusedAtTheFirstCollidingSample) {
   Cell cell = PenOnlyCell();
   cell.T_F_P.translation() = Eigen::Vector3d(0, 0, 12);
-  cell.collision.bodies = DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_T_B).bodies;
+  cell.collision.bodies =
+      DefaultCollisionModel(cell.robot, cell.T_F_P, cell.T_W_T, cell.T_T_B).bodies;
   cell.collision.bodies.erase(cell.collision.bodies.begin(), cell.collision.bodies.begin() + 6);
   cell.collision.bodies.resize(2);  // pen (tool flange only: no room for a shaft) and nib
   ASSERT_EQ(cell.collision.bodies[0].name, "pen");
@@ -585,14 +595,16 @@ TEST(MotionPlannerCollisions, AnotherTableAngleAvoidsAnObstacle) {
 }
 
 // The move from the park pose to the start is checked like the path: a post where the pen's
-// nib passes halfway through that move is refused there, naming the move and both bodies; the
-// same plan reported gives the post's distance at that sample.
-TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsRefusedNamingTheBodies) {
+// nib passes halfway through the direct move is gone round through a via pose (every sample then
+// clear of it, the report counting the move), and where every route passes it the plan is
+// refused naming the move and both bodies. With the check off, the direct move goes through it.
+TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsGoneRoundOrRefused) {
   Cell cell = PenOnlyCell();
   const MotionInput in = ShortArcInput();
   MotionOptions o;
   absl::StatusOr<MotionResult> base;
   ASSERT_NO_FATAL_FAILURE(PlanClearBase(cell, in, o, &base));
+  EXPECT_EQ(base->report.park_moves_via, 0);
   const auto park_in =
       static_cast<std::size_t>(std::lround(base->report.park_in_s / base->trajectory.cycle_s));
   ASSERT_GT(park_in, 100u);
@@ -607,19 +619,40 @@ TEST(MotionPlannerCollisions, ACollisionInTheMoveFromTheParkPoseIsRefusedNamingT
   ASSERT_TRUE(cell.Validate().ok());
 
   o.collisions = CollisionPolicy::kRefuse;
+  auto around = PlanMotion(cell, in, o);
+  ASSERT_TRUE(around.ok()) << around.status();
+  EXPECT_GE(around->report.park_moves_via, 1);
+  EXPECT_TRUE(around->report.collision.empty()) << around->report.collision;
+  auto checker = MakeFclCollisionChecker(cell, 110);
+  ASSERT_TRUE(checker.ok());
+  double nib = 1e9, pen = 1e9;
+  for (const TrajectorySample& sm : around->trajectory.samples) {
+    nib = std::min(nib, PairDistanceAt(**checker, sm.q, "pen_nib", "post"));
+    pen = std::min(pen, PairDistanceAt(**checker, sm.q, "pen", "post"));
+  }
+  EXPECT_GE(nib, 5.0);
+  EXPECT_GE(pen, 5.0);
+  EXPECT_GT(around->report.park_in_s, base->report.park_in_s);
+  EXPECT_EQ(around->trajectory.samples.front().q, cell.park);
+
+  o.collisions = CollisionPolicy::kOff;
+  auto unchecked = PlanMotion(cell, in, o);
+  ASSERT_TRUE(unchecked.ok()) << unchecked.status();
+  EXPECT_LT(
+      PairDistanceAt(**checker, unchecked->trajectory.samples[park_in / 2].q, "pen_nib", "post"),
+      0.0);
+
+  // A post on the park pose's pen tip itself: no route leaves it.
+  const Eigen::Isometry3d T_W_park = kin.Forward(
+      {cell.park[0], cell.park[1], cell.park[2], cell.park[3], cell.park[4], cell.park[5]});
+  post.a = T_W_park * Eigen::Vector3d(0, 0, 119);
+  cell.collision.bodies.back().shapes = {post};
+  o.collisions = CollisionPolicy::kRefuse;
   auto refused = PlanMotion(cell, in, o);
   ASSERT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition) << refused.status();
   const absl::string_view m = refused.status().message();
   EXPECT_NE(m.find("the move from the park pose to the start"), absl::string_view::npos) << m;
   EXPECT_NE(m.find("'pen_nib' and 'post'"), absl::string_view::npos) << m;
-
-  o.collisions = CollisionPolicy::kReport;
-  auto reported = PlanMotion(cell, in, o);
-  ASSERT_TRUE(reported.ok()) << reported.status();
-  EXPECT_EQ(reported->report.min_clearance_pair, "pen_nib / post");
-  EXPECT_LT(reported->report.min_clearance_sample, park_in);
-  EXPECT_EQ(reported->report.min_clearance_where, "the move from the park pose to the start");
-  EXPECT_LT(reported->report.min_clearance_mm, 0.0);
 }
 
 }  // namespace
