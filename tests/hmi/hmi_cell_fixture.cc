@@ -88,7 +88,8 @@ int main(int argc, char** argv) {
   so.noise_sigma_mm = 0.05;
   so.outlier_fraction = 0.01;
   so.random_pose = false;
-  so.random_rotation = false;  // on the holder as the cell's default orientation
+  so.random_rotation = true;  // clamped in the cell's gripper on its panels, turned at random
+  so.clamp_axis_S = sim::kCellClampAxisS;
   auto scan = sim::SimulateScan(so);
   if (!scan.ok()) return Die("scan", scan.status());
   const std::string ball = "hmi-ball-1", doubt = "doubt-ball-1";

@@ -19,11 +19,12 @@
 
 ABSL_FLAG(std::string, report, "", "also write a JSON report (cycle time, limits, ...)");
 ABSL_FLAG(std::string, plot, "", "also write a PNG of joint positions and velocities");
-ABSL_FLAG(std::string, collisions, "report",
-          "collision checking against the cell's collision model: report (every sample checked "
-          "and the clearances in the report, the trajectory written whatever they are), refuse "
-          "(the planner searches pen roll, table angle, IK branch and the park moves' route for "
-          "a clear choice and refuses when there is none, naming the first collision) or off");
+ABSL_FLAG(std::string, collisions, "refuse",
+          "collision checking against the cell's collision model: refuse (the planner searches "
+          "pen roll, table angle, IK branch and the park moves' route for a clear choice and "
+          "refuses when there is none, naming the first collision), report (every sample "
+          "checked and the clearances reported, the trajectory written whatever they are: for "
+          "studying a cell model) or off");
 ABSL_FLAG(double, ink_speed, 0,
           "pen speed on the curves in mm/s, 1 to 2000 (overrides the recipe); a plan whose "
           "trajectory would pass 2 M bus cycles (2000 s at 1 ms) is refused");

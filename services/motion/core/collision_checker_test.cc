@@ -133,12 +133,12 @@ TEST(DefaultCollisionModel, GripperOnAHorizontalAxisHolderOnAVerticalOne) {
   EXPECT_NE(std::find(g.begin(), g.end(), "gripper_cups"), g.end());
   EXPECT_NE(std::find(g.begin(), g.end(), "gripper_frame"), g.end());
   EXPECT_EQ(std::find(g.begin(), g.end(), "holder"), g.end());
-  // The cups on the axis through the ball centre, touching a 110 mm ball at their 28 mm rims.
+  // The cups on the axis through the ball centre, touching a 110 mm ball at their 20 mm rims.
   const CollisionBody& cups = gripper.bodies[g.size() - 2];
   ASSERT_EQ(cups.frame, CollisionFrame::kT);
-  EXPECT_NEAR(cups.shapes[0].a.norm(), std::sqrt(110.0 * 110.0 - 28.0 * 28.0), 1e-9);
+  EXPECT_NEAR(cups.shapes[0].a.norm(), std::sqrt(110.0 * 110.0 - 20.0 * 20.0), 1e-9);
   EXPECT_NEAR(cups.shapes[0].a.head<2>().norm(), 0.0, 1e-12);
-  EXPECT_EQ(cups.shapes[0].radius, 28.0);
+  EXPECT_EQ(cups.shapes[0].radius, 20.0);
   Eigen::Isometry3d T_W_T = Eigen::Isometry3d::Identity(), T_T_B = T_W_T;
   T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
   T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);

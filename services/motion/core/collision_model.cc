@@ -190,11 +190,12 @@ CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isomet
       {"pen_nib", CollisionFrame::kF, {Capsule(tip - kNib * u, tip - kNibR * u, kNibR)}});
   const V c = T_T_B.translation();
   if (std::abs(T_W_T.linear().col(2).z()) < 0.5) {
-    // A horizontal axis: a rotary gripper. Two cups on the axis whose 28 mm rims clamp a 110 mm
+    // A horizontal axis: a rotary gripper. Two cups on the axis whose 20 mm rims clamp a 110 mm
     // ball and the spindles behind them turn with the ball (frame T: never checked against the
     // ball, which turns with them); the drive head and the tail stock at the spindles' ends and
     // the legs that carry them down to the floor 150 mm below the robot base stand still (W).
-    const double contact = std::sqrt(110.0 * 110.0 - 28.0 * 28.0);
+    constexpr double kCupR = 20;
+    const double contact = std::sqrt(110.0 * 110.0 - kCupR * kCupR);
     constexpr double kCup = 20, kSpindleEnd = 300, kHead = 60, kHeadR = 30, kLegR = 25;
     constexpr double kFloorZ = -150;
     CollisionBody cups{"gripper_cups", CollisionFrame::kT, {}};
@@ -202,7 +203,7 @@ CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isomet
     const V axis_W = T_W_T.linear().col(2), centre_W = T_W_T * c;
     for (double side : {1.0, -1.0}) {
       const V z(0, 0, side);
-      cups.shapes.push_back(Cylinder(c + contact * z, c + (contact + kCup) * z, 28));
+      cups.shapes.push_back(Cylinder(c + contact * z, c + (contact + kCup) * z, kCupR));
       cups.shapes.push_back(Cylinder(c + (contact + kCup) * z, c + kSpindleEnd * z, 15));
       const V head_a = centre_W + side * kSpindleEnd * axis_W;
       const V head_b = centre_W + side * (kSpindleEnd + kHead) * axis_W;

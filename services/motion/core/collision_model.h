@@ -84,7 +84,7 @@ struct CollisionModel {
 /// radius shaft, a 31.5 mm radius tool flange) and what carries the ball, chosen by the rotary
 /// axis (T_W_T's z):
 /// - horizontal (|z·W z| < 0.5; the default cell): a rotary gripper clamping the ball on the axis
-///   through its centre T_T_B: "gripper_cups" (frame T: two cups whose 28 mm rims clamp a 110 mm
+///   through its centre T_T_B: "gripper_cups" (frame T: two cups whose 20 mm rims clamp a 110 mm
 ///   ball and 15 mm spindles to 300 mm from the centre) and "gripper_frame" (frame W: a 30 mm
 ///   radius drive head and tail stock 300-360 mm out on the axis and 25 mm legs from them down
 ///   to the floor at W z = −150; nearer or thicker, the forearm meets them on some balls of the

@@ -66,11 +66,9 @@ enum class CollisionPolicy {
 };
 
 struct MotionOptions {
-  /// kReport until every simulated ball of the default cell clears under kRefuse: with the
-  /// rotary gripper most do (tools/bench/trajectory_bench.sh), but a groove within ~20° of a
-  /// clamped panel's centre brings the nib within the clearance of a cup on some balls. kRefuse
-  /// is the setting for a real cell whose model is right.
-  CollisionPolicy collisions = CollisionPolicy::kReport;
+  /// kRefuse: a trajectory that would bring two bodies closer than the cell's clearance is never
+  /// handed out. kReport is for studying a cell whose model is not right yet.
+  CollisionPolicy collisions = CollisionPolicy::kRefuse;
   /// Pen speed over the ball surface while inking (recipe), kMinInkSpeedMmS–kMaxInkSpeedMmS.
   double ink_speed_mm_s = 100.0;
   double path_accel_mm_s2 =

@@ -128,7 +128,10 @@ absl::StatusOr<ExecutionOutcome> ExecutionSession::Run(const ExecutionRequest& r
   ec::ExecutionControl own;
   ec::ExecutionControl& c = control != nullptr ? *control : own;
   {
-    std::lock_guard<std::mutex> l(mu_);
+    std::unique_lock<std::mutex> l(mu_);
+    if (busy_ && control_ != nullptr && control_->stop.load()) {
+      idle_cv_.wait_for(l, kStoppingRunWait, [&] { return !busy_; });
+    }
     if (busy_) {
       return absl::FailedPreconditionError("another execution is running; wait or Stop it");
     }

@@ -17,6 +17,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <functional>
@@ -114,7 +115,10 @@ class ExecutionSession {
   ExecutionSession& operator=(const ExecutionSession&) = delete;
 
   /// Runs `traj`. FAILED_PRECONDITION while another execution runs ("another execution is
-  /// running; wait or Stop it"); with a ledger: INVALID_ARGUMENT for a bad operation id and
+  /// running; wait or Stop it"), except that a run already asked to stop (Stop(), or its
+  /// caller's control: a client gone away) is waited for up to kStoppingRunWait first (a job
+  /// service restarted after a crash sends the next ball while the last one still quick-stops);
+  /// with a ledger: INVALID_ARGUMENT for a bad operation id and
   /// ALREADY_EXISTS for one already used; the executor's refusals (nothing moved; recorded as
   /// "refused"). OK with result.completed = false for a run that started and stopped.
   /// `control` (may be null) lets the caller stop its own run; `on_progress` may be empty.
@@ -126,6 +130,8 @@ class ExecutionSession {
   /// Stops the running execution, if any (`reason` goes in front of its stop reason). Returns
   /// whether one was running.
   bool Stop(absl::string_view reason);
+  /// How long Run waits for a run that is stopping (a quick stop takes well under a second).
+  static constexpr std::chrono::seconds kStoppingRunWait{5};
   bool busy() const;
   BusState state() const;
 

@@ -130,6 +130,33 @@ TEST_F(ExecutionSessionTest, OneAtATimeWithProgressAndStop) {
   EXPECT_TRUE(after->result.completed) << after->result.reason_text;
 }
 
+// A run whose caller has asked it to stop (a client gone away) is waited for: the next run
+// starts once it has stopped instead of being refused.
+TEST_F(ExecutionSessionTest, ARunThatIsStoppingIsWaitedFor) {
+  OpenBus(true);
+  ethercat::ExecutionControl control;
+  std::atomic<int> progress{0};
+  absl::StatusOr<ExecutionOutcome> first;
+  std::thread t([&] {
+    first =
+        session_->Run({.operation_id = "op-gone", .trajectory_id = "T-long", .move_to_start = true},
+                      ecat_sim::BumpTrajectory(8.0), &control, [&](const ExecutionProgress& p) {
+                        if (p.phase == 2 && p.duration_s > 7.9) ++progress;
+                      });
+  });
+  while (progress.load() < 2) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  control.stop = true;  // as the motion service does when the client's call is cancelled
+  absl::StatusOr<ExecutionOutcome> next =
+      session_->Run({.operation_id = "op-next", .trajectory_id = "T-short", .move_to_start = true},
+                    ecat_sim::BumpTrajectory(0.6), nullptr, nullptr);
+  t.join();
+  ASSERT_TRUE(first.ok()) << first.status();
+  EXPECT_FALSE(first->result.completed);
+  ASSERT_TRUE(next.ok()) << next.status();
+  EXPECT_TRUE(next->result.completed) << next->result.reason_text;
+  EXPECT_FALSE(session_->busy());
+}
+
 TEST_F(ExecutionSessionTest, TheCallersControlStopsItsOwnRun) {
   OpenBus(true);
   ethercat::ExecutionControl control;
