@@ -203,13 +203,15 @@ CollisionModel DefaultCollisionModel(const RobotGeometry& g, const Eigen::Isomet
     const V axis_W = T_W_T.linear().col(2), centre_W = T_W_T * c;
     for (double side : {1.0, -1.0}) {
       const V z(0, 0, side);
-      cups.shapes.push_back(Cylinder(c + contact * z, c + (contact + kCup) * z, kCupR));
-      cups.shapes.push_back(Cylinder(c + (contact + kCup) * z, c + kSpindleEnd * z, 15));
+      // Capsules, not cylinders: FCL computes capsule–capsule distances in closed form, and the
+      // arm is capsules; against cylinders it runs GJK, which took half of a refused plan's time.
+      cups.shapes.push_back(Capsule(c + contact * z, c + (contact + kCup) * z, kCupR));
+      cups.shapes.push_back(Capsule(c + (contact + kCup) * z, c + kSpindleEnd * z, 15));
       const V head_a = centre_W + side * kSpindleEnd * axis_W;
       const V head_b = centre_W + side * (kSpindleEnd + kHead) * axis_W;
-      heads.shapes.push_back(Cylinder(head_a, head_b, kHeadR));
+      heads.shapes.push_back(Capsule(head_a, head_b, kHeadR));
       const V foot = 0.5 * (head_a + head_b);
-      heads.shapes.push_back(Cylinder(foot, V(foot.x(), foot.y(), kFloorZ), kLegR));
+      heads.shapes.push_back(Capsule(foot, V(foot.x(), foot.y(), kFloorZ), kLegR));
     }
     m.bodies.push_back(std::move(cups));
     m.bodies.push_back(std::move(heads));
