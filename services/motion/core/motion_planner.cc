@@ -1248,7 +1248,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
           : path_clear ? "the path samples were clear, the motion between them is not"
                        : absl::StrFormat("none of the %zu choices tried (turntable azimuth "
                                          "offsets and pen rolls per curve, IK branches) keeps "
-                                         "the path clear",
+                                         "the path and its park moves clear",
                                          rep.avoidance_candidates));
       if (o.collisions == CollisionPolicy::kRefuse) {
         return absl::FailedPreconditionError(rep.collision);

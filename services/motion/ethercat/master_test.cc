@@ -47,7 +47,13 @@ class SimBus {
       master_end_ = std::move(a);
       sim_end_ = std::move(b);
       thread_ = std::thread([this] { served_ = sim_->Serve(*sim_end_, stop_); });
-      master_ = std::make_unique<Master>(*master_end_);
+      // The simulator answers from its own thread on the wall clock: on a loaded machine it can
+      // be descheduled past the production 900 µs (a CI run failed "no reply within 900us").
+      // These tests are about frames, mailboxes and counters; the deadline is tested on virtual
+      // time.
+      MasterOptions mo;
+      mo.cycle_timeout = absl::Milliseconds(50);
+      master_ = std::make_unique<Master>(*master_end_, mo);
     } else {
       absl::StatusOr<std::unique_ptr<ecat_sim::InProcessBus>> bus =
           ecat_sim::InProcessBus::Start(options, time);
