@@ -419,10 +419,12 @@ Cell DefaultCell() {
   // clamped panels to the upper side, where the arm reaches it from above. (A turntable under the
   // ball leaves everything below about −45° latitude out of reach: the arm's links meet the ball
   // and the table there.) T's x and y are turned about the axis so that the motion planner's
-  // preferred azimuth (MotionOptions::preferred_azimuth_rad, 3.40 rad) points 20° from straight
+  // preferred azimuth (MotionOptions::preferred_azimuth_rad, 3.40 rad) points 40° from straight
   // up towards the robot: the contact point is kept on the ball's upper side, facing the arm.
+  // (At 20° the 8- and 12-panel balls needed the −0.35 rad offset on most curves, 5 and 9 choices
+  // solved; at 40° the first choice is clear on paper, 8- and 12-panel balls of seeds 2-4.)
   {
-    constexpr double kTowardRobot = 0.35, kPreferredAzimuth = 3.40;
+    constexpr double kTowardRobot = 0.7, kPreferredAzimuth = 3.40;
     // The axis turned 0.6 rad from W y towards W x: along W y it is parallel to the arm's
     // shoulder and elbow axes, and a groove near a clamped panel, whose normal then points along
     // it, puts the wrist in its singularity (q5 = 0) at every table angle.
