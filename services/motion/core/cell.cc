@@ -459,8 +459,8 @@ Cell DefaultCell() {
   // simulated ball, 110.2 mm fitted, and every park move of its 30 balls 10 mm clear): the mean
   // park moves per ball (to the start and back) take 1.49 s from here against 2.69 s from the
   // pose folded over the ball that the turntable cell used. (Searched with the gripper axis
-  // along W y; with its 0.6 rad yaw the moves take 1.66 s a ball from here, every one ≥ 10 mm
-  // clear, and a new search finds 1.62 s: kept.)
+  // along W y; with its 0.6 rad yaw and the contact 40° towards the robot the moves take 1.69 s
+  // a ball from here, every one ≥ 10 mm clear; a search with the yaw found 1.62 s: kept.)
   c.park = {0.2592, -2.0301, -1.8578, 1.3671, -1.8833, 0.0, 0.0};
   c.collision = DefaultCollisionModel(c.robot, c.T_F_P, c.T_W_T, c.T_T_B);
   return c;
