@@ -684,3 +684,53 @@ TEST(SimulateScanTest, FiveHundredThousandPointsQuickly) {
 
 }  // namespace
 }  // namespace inkcell::sim
+
+namespace inkcell::sim {
+namespace {
+
+// The smallest angle (deg) between the gripper axis (either way) and the directions from the
+// ball centre to the grooves' centrelines.
+double GrooveAngleFromAxisDeg(const ScanTruth& t, const Eigen::Vector3d& axis) {
+  double best = 180;
+  for (const TrueCentreline& c : t.centrelines) {
+    for (const Eigen::Vector3d& p : c.points) {
+      const double cosine = std::abs((p - t.center_mm).normalized().dot(axis.normalized()));
+      best = std::min(best, std::acos(std::min(1.0, cosine)) * 180 / std::numbers::pi);
+    }
+  }
+  return best;
+}
+
+// Clamped in the gripper: B's panel pair farthest from every groove lies on the gripper axis,
+// whatever the random turn about it; the grooves keep that pair's clearance (paper 45°, 8-panel
+// 25°, 12-panel 20°), where a random orientation brings one within a few degrees of the axis.
+TEST(ClampTest, TheGrooveFreePanelPairIsOnTheGripperAxis) {
+  const std::pair<GroovePattern, double> cases[] = {{GroovePattern::kPaper, 44.0},
+                                                    {GroovePattern::kEightPanel, 24.0},
+                                                    {GroovePattern::kTwelvePanel, 19.0}};
+  for (const auto& [pattern, min_deg] : cases) {
+    double random_min = 180;
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      ScanSimOptions o;
+      o.seed = seed;
+      o.pattern = pattern;
+      o.points = 20'000;
+      o.random_pose = false;
+      o.random_rotation = true;
+      auto loose = SimulateScan(o);
+      ASSERT_TRUE(loose.ok()) << loose.status();
+      random_min = std::min(random_min, GrooveAngleFromAxisDeg(loose->truth, kCellClampAxisS));
+      o.clamp_axis_S = kCellClampAxisS;
+      auto clamped = SimulateScan(o);
+      ASSERT_TRUE(clamped.ok()) << clamped.status();
+      EXPECT_GE(GrooveAngleFromAxisDeg(clamped->truth, kCellClampAxisS), min_deg)
+          << GroovePatternName(pattern) << " seed " << seed;
+      // The centre stays where the cell holds the ball; the turn about the axis is the seed's.
+      EXPECT_LT((clamped->truth.center_mm - loose->truth.center_mm).norm(), 1e-9);
+    }
+    EXPECT_LT(random_min, min_deg) << GroovePatternName(pattern);
+  }
+}
+
+}  // namespace
+}  // namespace inkcell::sim
