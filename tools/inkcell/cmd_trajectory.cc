@@ -42,9 +42,12 @@ int RunTrajectory(int argc, char** argv) {
   CommandLine command_line(
       "inkcell trajectory",
       "usage: inkcell trajectory --plan plan.json --out traj.csv [flags]\n\n"
-      "Turns a plan into the cell's joint trajectory: 6 robot joints and the turntable,\n"
-      "sampled at the bus cycle, pen speed constant over the ball surface on the curves,\n"
-      "within every joint's velocity and acceleration limit. traj.csv has the header\n"
+      "Turns a plan into the cell's joint trajectory: 6 robot joints and the rotary axis\n"
+      "that carries the ball, sampled at the bus cycle, pen speed constant over the ball\n"
+      "surface on the curves, within every joint's velocity, acceleration and jerk limit,\n"
+      "from the cell's park pose and back. Every sample is checked against the cell's\n"
+      "collision model; a plan that cannot keep the clearance is refused (exit 1) naming the\n"
+      "curve, the position, the two bodies and their distance. traj.csv has the header\n"
       "t,q1,...,q7,valve (seconds, radians, valve 0/1).\n\n"
       "example:\n  inkcell trajectory --plan plan.json --out traj.csv --report traj.json\n");
   command_line.Take(FLAGS_plan).Require(FLAGS_plan);
