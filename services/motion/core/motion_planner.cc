@@ -542,6 +542,12 @@ Trajectory ParkMove(const Cell& cell, const CollisionChecker* checker, const Axi
   return direct;
 }
 
+// The park moves of a chosen path (ParkMove both ways) and how many of them go through a via.
+struct ParkMoves {
+  Trajectory in, out;
+  int vias = 0;
+};
+
 // Step 3b: the planner's freedom, searched per curve. For each IK branch (the home branch,
 // then its wrist and elbow flips) every curve starts at the preferred roll and azimuth offset;
 // the path samples are checked in order and the curve a collision is blamed on (CurveBlend::owner)
@@ -550,11 +556,13 @@ Trajectory ParkMove(const Cell& cell, const CollisionChecker* checker, const Axi
 // are solved per branch — or a curve has no choice left, which ends the branch. The first clear
 // path gives *q. When none is, the preferred reachable one (the bus-cycle check then names its
 // first collision) and *path_clear = false; when none is reachable, the preferred choice's error.
+// With `park` (and MotionOptions::park_moves) a path counts as clear only with its park moves
+// clear too, and the accepted path's moves are left in *park for step 5b.
 absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::vector<Raw>& raw,
                           const std::vector<double>& s, const MotionOptions& o,
                           const Kinematics& kin, const CollisionChecker& checker,
                           std::vector<std::array<double, 7>>* q, bool* path_clear,
-                          MotionReport* rep) {
+                          MotionReport* rep, std::optional<ParkMoves>* park) {
   const int home = kin.BranchOf(cell.home);
   std::vector<int> branches = {home};
   if (o.try_other_branches) branches.insert(branches.end(), {home ^ 2, home ^ 1});
@@ -607,20 +615,21 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
         // The park moves to the path's start and from its end must be clear too: where one is
         // not, the first or the last curve's choice moves on.
         std::optional<std::size_t> park_hit;
-        if (!r.first && o.park_moves) {
+        ParkMoves moves;
+        if (!r.first && o.park_moves && park != nullptr) {
           bool in_clear = true, out_clear = true;
-          int vias = 0;
-          ParkMove(cell, &checker, cell.park, joints.front(), o, cell.bus_cycle_s, &vias,
-                   &in_clear);
+          moves.in = ParkMove(cell, &checker, cell.park, joints.front(), o, cell.bus_cycle_s,
+                              &moves.vias, &in_clear);
           if (in_clear) {
-            ParkMove(cell, &checker, joints.back(), EndPark(cell, joints.back()), o,
-                     cell.bus_cycle_s, &vias, &out_clear);
+            moves.out = ParkMove(cell, &checker, joints.back(), EndPark(cell, joints.back()), o,
+                                 cell.bus_cycle_s, &moves.vias, &out_clear);
           }
           if (!in_clear) park_hit = 0;
           if (!out_clear) park_hit = joints.size() - 1;
         }
         if (!r.first && !park_hit) {
           accept(std::move(joints), c, wrist, branch);
+          if (park != nullptr && o.park_moves) *park = std::move(moves);
           *path_clear = true;
           return absl::OkStatus();
         }
@@ -845,9 +854,10 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   std::vector<std::array<double, 7>> q;
   std::vector<double> q7;
   bool path_clear = false;
+  std::optional<ParkMoves> chosen_park;  // the park moves the search checked (kRefuse)
   if (o.collisions == CollisionPolicy::kRefuse) {
     INKCELL_RETURN_IF_ERROR(
-        ChooseJoints(cell, in, raw, s, o, kin, *checker, &q, &path_clear, &rep));
+        ChooseJoints(cell, in, raw, s, o, kin, *checker, &q, &path_clear, &rep, &chosen_park));
   } else {
     // The preferred choice only.
     MotionOptions one = o;
@@ -855,7 +865,8 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
     one.azimuth_offsets_rad = {o.azimuth_offsets_rad.front()};
     one.try_other_branches = false;
     const NoCollisions none;
-    INKCELL_RETURN_IF_ERROR(ChooseJoints(cell, in, raw, s, one, kin, none, &q, &path_clear, &rep));
+    INKCELL_RETURN_IF_ERROR(
+        ChooseJoints(cell, in, raw, s, one, kin, none, &q, &path_clear, &rep, nullptr));
   }
   q7.resize(n);
   for (std::size_t i = 0; i < n; ++i) q7[i] = q[i][6];
@@ -1157,11 +1168,23 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   double t_in = 0;
   if (o.park_moves) {
     const AxisState end_park = EndPark(cell, traj.samples.back().q);
+    // The search's own moves when they join the timed path exactly (its first and last sample are
+    // the path's first and last pose); otherwise made again here.
+    const bool reuse = chosen_park && chosen_park->in.cycle_s == traj.cycle_s &&
+                       !chosen_park->in.samples.empty() && !chosen_park->out.samples.empty() &&
+                       chosen_park->in.samples.back().q == traj.samples.front().q &&
+                       chosen_park->out.samples.front().q == traj.samples.back().q &&
+                       chosen_park->out.samples.back().q == end_park;
     bool in_clear = true, out_clear = true;
-    const Trajectory move_in = ParkMove(cell, checker.get(), cell.park, traj.samples.front().q, o,
-                                        traj.cycle_s, &rep.park_moves_via, &in_clear);
-    const Trajectory move_out = ParkMove(cell, checker.get(), traj.samples.back().q, end_park, o,
-                                         traj.cycle_s, &rep.park_moves_via, &out_clear);
+    if (reuse) rep.park_moves_via = chosen_park->vias;
+    const Trajectory move_in =
+        reuse ? std::move(chosen_park->in)
+              : ParkMove(cell, checker.get(), cell.park, traj.samples.front().q, o, traj.cycle_s,
+                         &rep.park_moves_via, &in_clear);
+    const Trajectory move_out = reuse
+                                    ? std::move(chosen_park->out)
+                                    : ParkMove(cell, checker.get(), traj.samples.back().q, end_park,
+                                               o, traj.cycle_s, &rep.park_moves_via, &out_clear);
     park_in = move_in.samples.size() - 1;  // its last sample is the path's first
     const std::size_t park_out = move_out.samples.size() - 1;
     std::vector<TrajectorySample> all(move_in.samples.begin(), move_in.samples.end() - 1);
