@@ -245,7 +245,15 @@ INSTANTIATE_TEST_SUITE_P(
                       sim::GroovePattern::kShallowCrossing, sim::GroovePattern::kSideBySide),
     [](const auto& i) { return sim::GroovePatternTestName(i.param); });
 
-// Many orientations of the ball on the holder: every one gives a trajectory within the limits.
+// The simulator clamps the cell's balls on kCellClampAxisS, a constant (the simulator does not
+// link the motion stage): it must be the default cell's gripper axis seen from its scanner.
+TEST(MotionPlanner, TheSimulatorsClampAxisIsTheDefaultCellsGripperAxis) {
+  const Cell cell = DefaultCell();
+  const Eigen::Vector3d axis_S = cell.T_W_S.linear().transpose() * cell.T_W_T.linear().col(2);
+  EXPECT_LT((axis_S - sim::kCellClampAxisS).norm(), 1e-12) << axis_S.transpose();
+}
+
+// Many orientations of the ball in the gripper: every one gives a trajectory within the limits.
 TEST(MotionPlanner, ManyOrientations) {
   const Cell cell = DefaultCell();
   int ok = 0;
