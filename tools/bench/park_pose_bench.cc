@@ -53,15 +53,6 @@ struct BallEnds {
 
 const char* PatternName(int p) { return p == 0 ? "paper" : p == 1 ? "8panel" : "12panel"; }
 
-// The planner's end park: the table at the park angle's whole turn nearest the end.
-Pose EndPark(const Pose& park, const Pose& end) {
-  Pose p = park;
-  p[kTurntableAxis] +=
-      2 * std::numbers::pi *
-      std::round((end[kTurntableAxis] - park[kTurntableAxis]) / (2 * std::numbers::pi));
-  return p;
-}
-
 double MoveSeconds(const Cell& cell, const Pose& a, const Pose& b, double fraction) {
   const Trajectory m = JerkLimitedJointMove(a, b, cell.limits, fraction, cell.bus_cycle_s);
   return static_cast<double>(m.samples.size() - 1) * m.cycle_s;
@@ -73,7 +64,7 @@ double MeanParkSeconds(const Cell& cell, const std::vector<BallEnds>& balls, con
   double sum = 0;
   for (const BallEnds& b : balls) {
     sum += MoveSeconds(cell, park, b.start, fraction) +
-           MoveSeconds(cell, b.end, EndPark(park, b.end), fraction);
+           MoveSeconds(cell, b.end, EndParkPose(park, cell.limits, b.end), fraction);
   }
   return sum / static_cast<double>(balls.size());
 }
@@ -85,7 +76,7 @@ int MovesInCollision(const Cell& cell, const CollisionChecker& c,
   int n = 0;
   for (const BallEnds& b : balls) {
     for (const auto& [from, to] :
-         {std::pair{park, b.start}, std::pair{b.end, EndPark(park, b.end)}}) {
+         {std::pair{park, b.start}, std::pair{b.end, EndParkPose(park, cell.limits, b.end)}}) {
       const Trajectory m = JerkLimitedJointMove(from, to, cell.limits, fraction, cell.bus_cycle_s);
       const ClearanceResult r = CheckClearance(
           c, m.samples.size(), [&](std::size_t k) -> const AxisState& { return m.samples[k].q; },

@@ -485,19 +485,6 @@ class NoCollisions final : public CollisionChecker {
   AxisState levers_{};
 };
 
-// The park pose a trajectory ending at `end` returns to: the cell's, the table at the park
-// angle's whole turn nearest the end (within the table's limits).
-AxisState EndPark(const Cell& cell, const AxisState& end) {
-  AxisState end_park = cell.park;
-  const double turns = std::round((end[kTurntableAxis] - cell.park[kTurntableAxis]) / (2 * kPi));
-  const double table = cell.park[kTurntableAxis] + turns * 2 * kPi;
-  if (table >= cell.limits.pos_min[kTurntableAxis] &&
-      table <= cell.limits.pos_max[kTurntableAxis]) {
-    end_park[kTurntableAxis] = table;
-  }
-  return end_park;
-}
-
 // A park move, rest to rest: along the joints' straight line; where that comes closer than the
 // clearance (the arm folding through itself or past the ball between two poses that are clear),
 // the same move in two legs through a via pose, the first of these that is clear: the cell's
@@ -621,7 +608,8 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
           moves.in = ParkMove(cell, &checker, cell.park, joints.front(), o, cell.bus_cycle_s,
                               &moves.vias, &in_clear);
           if (in_clear) {
-            moves.out = ParkMove(cell, &checker, joints.back(), EndPark(cell, joints.back()), o,
+            moves.out = ParkMove(cell, &checker, joints.back(),
+                                 EndParkPose(cell.park, cell.limits, joints.back()), o,
                                  cell.bus_cycle_s, &moves.vias, &out_clear);
           }
           if (!in_clear) park_hit = 0;
@@ -666,6 +654,16 @@ absl::Status ChooseJoints(const Cell& cell, const MotionInput& in, const std::ve
 }
 
 }  // namespace
+
+AxisState EndParkPose(const AxisState& park, const AxisLimits& limits, const AxisState& end) {
+  AxisState end_park = park;
+  const double turns = std::round((end[kTurntableAxis] - park[kTurntableAxis]) / (2 * kPi));
+  const double table = park[kTurntableAxis] + turns * 2 * kPi;
+  if (table >= limits.pos_min[kTurntableAxis] && table <= limits.pos_max[kTurntableAxis]) {
+    end_park[kTurntableAxis] = table;
+  }
+  return end_park;
+}
 
 absl::Status MotionOptions::Validate() const {
   auto positive = [](const char* name, double v) -> absl::Status {
@@ -1167,7 +1165,7 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
   const std::size_t path_samples = traj.samples.size();
   double t_in = 0;
   if (o.park_moves) {
-    const AxisState end_park = EndPark(cell, traj.samples.back().q);
+    const AxisState end_park = EndParkPose(cell.park, cell.limits, traj.samples.back().q);
     // The search's own moves when they join the timed path exactly (its first and last sample are
     // the path's first and last pose); otherwise made again here.
     const bool reuse = chosen_park && chosen_park->in.cycle_s == traj.cycle_s &&

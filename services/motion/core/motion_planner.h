@@ -205,6 +205,11 @@ struct MotionResult {
   std::vector<PathSample> path;
 };
 
+/// The pose a trajectory ending at `end` returns to: `park` with the table at the park angle's
+/// whole turn nearest the end (kept at the park angle when that turn is outside the table's
+/// limits), so that the next ball's trajectory, which starts at the park pose, starts there.
+AxisState EndParkPose(const AxisState& park, const AxisLimits& limits, const AxisState& end);
+
 /// INVALID_ARGUMENT for bad options/input; OUT_OF_RANGE naming the point when a pose is not
 /// reachable within the joint limits or needs a branch switch (for every avoidance choice; the
 /// preferred choice's error is returned). FAILED_PRECONDITION when no choice keeps the cell's
