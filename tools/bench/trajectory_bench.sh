@@ -6,9 +6,10 @@
 # worst axis; the CSV's 9 decimals make that at most ±4 rad/s³ of noise. check_ms is the time
 # of the collision check inside plan_ms (every bus-cycle sample against the cell's collision
 # model, CollisionPolicy::kReport), queries the pair distances it computed, and min_mm/pair the
-# closest pair over the trajectory (negative: overlapping). refuse: the same plan with
-# --collisions refuse (the planner's search for a clear choice per curve): "clean" with the
-# choices it solved, or the pair of the first collision it names.
+# closest pair over the trajectory (negative: overlapping); these columns are the preferred
+# choice's, --collisions report. refuse: the same plan with --collisions refuse (the default: the
+# planner's search for a clear choice per curve and park move): "clean" with its planning time
+# and the choices it solved, or the pair of the first collision it names.
 #   bash tools/bench/trajectory_bench.sh [BUILD_DIR] [INK_SPEED_MM_S] [CELL_JSON]
 set -euo pipefail
 BUILD=${1:-build}
@@ -28,13 +29,15 @@ for pattern in paper 8panel 12panel; do
   "$INKCELL" plan "$WORK/$pattern.ply" --out "$WORK/$pattern.plan.json" --quiet
   taskset -c "$CPU" "$INKCELL" trajectory --plan "$WORK/$pattern.plan.json" \
     --out "$WORK/$pattern.csv" --report "$WORK/$pattern.report.json" --ink-speed "$SPEED" --quiet \
-    "${CELL_ARGS[@]}"
+    --collisions report "${CELL_ARGS[@]}"
   if taskset -c "$CPU" "$INKCELL" trajectory --plan "$WORK/$pattern.plan.json" \
     --out "$WORK/$pattern.refuse.csv" --report "$WORK/$pattern.refuse.json" --ink-speed "$SPEED" \
     --quiet --collisions refuse "${CELL_ARGS[@]}" 2> "$WORK/$pattern.refuse.txt"; then
     refuse=$(python3 -c 'import json, sys; c = json.load(open(sys.argv[1]))["collisions"]
-print("clean ({} choices, branch {}, min {:.1f} mm {})".format(c["choices_tried"], c["ik_branch"],
-      c["min_clearance_mm"], c["min_clearance_pair"]))' "$WORK/$pattern.refuse.json")
+j = json.load(open(sys.argv[1]))
+print("clean in {:.0f} ms ({} choices, branch {}, min {:.1f} mm {})".format(
+      j["timings_ms"]["plan_motion"], c["choices_tried"], c["ik_branch"], c["min_clearance_mm"],
+      c["min_clearance_pair"]))' "$WORK/$pattern.refuse.json")
   else
     refuse=$(sed -n "s/.*: '\([^']*\)' and '\([^']*\)'.*/refused: \1 \/ \2/p" \
       "$WORK/$pattern.refuse.txt" | head -1)
