@@ -55,14 +55,20 @@ AxisState Home(const Cell& cell) {
   return q;
 }
 
-// A cell whose bodies sit at places where the distances are known by hand, on a turntable: the
-// table axis W z through the ball centre W (520, 0, 130), its top (T's origin) at W z = −150.
-Cell ProbeCell() {
+// The default cell on a turntable instead of its gripper: the table axis W z through the ball
+// centre W (520, 0, 130), its top (T's origin) at W z = −150.
+Cell TurntableCell() {
   Cell cell = DefaultCell();
   cell.T_W_T = Eigen::Isometry3d::Identity();
   cell.T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
   cell.T_T_B = Eigen::Isometry3d::Identity();
   cell.T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);
+  return cell;
+}
+
+// A cell whose bodies sit at places where the distances are known by hand, on a turntable.
+Cell ProbeCell() {
+  Cell cell = TurntableCell();
   CollisionModel& m = cell.collision;
   m.bodies.clear();
   m.allowed.clear();
@@ -139,11 +145,9 @@ TEST(DefaultCollisionModel, GripperOnAHorizontalAxisHolderOnAVerticalOne) {
   EXPECT_NEAR(cups.shapes[0].a.norm(), std::sqrt(110.0 * 110.0 - 20.0 * 20.0), 1e-9);
   EXPECT_NEAR(cups.shapes[0].a.head<2>().norm(), 0.0, 1e-12);
   EXPECT_EQ(cups.shapes[0].radius, 20.0);
-  Eigen::Isometry3d T_W_T = Eigen::Isometry3d::Identity(), T_T_B = T_W_T;
-  T_W_T.translation() = Eigen::Vector3d(520.0, 0.0, -150.0);
-  T_T_B.translation() = Eigen::Vector3d(0.0, 0.0, 280.0);
+  const Cell table = TurntableCell();
   const std::vector<std::string> h =
-      names(DefaultCollisionModel(cell.robot, cell.T_F_P, T_W_T, T_T_B));
+      names(DefaultCollisionModel(table.robot, table.T_F_P, table.T_W_T, table.T_T_B));
   EXPECT_NE(std::find(h.begin(), h.end(), "holder"), h.end());
   EXPECT_NE(std::find(h.begin(), h.end(), "turntable"), h.end());
   EXPECT_EQ(std::find(h.begin(), h.end(), "gripper_cups"), h.end());
