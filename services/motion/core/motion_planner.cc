@@ -490,12 +490,15 @@ class NoCollisions final : public CollisionChecker {
 // the same move in two legs through a via pose, the first of these that is clear: the cell's
 // home pose (the pen high above the ball), the arm's joints (q1..q3) moved first and the wrist's
 // (q4..q6) after, the wrist's first, the home pose's arm with the target's or the start's wrist;
-// the table half way. *clear says whether the move returned keeps the clearance (always true
-// without a checker); *via counts the moves made in two legs.
+// the table half way. *clear (may be null: step 6 checks every sample anyway) says whether the
+// move returned keeps the clearance (always true without a checker); *via_count counts the
+// moves made in two legs.
 Trajectory ParkMove(const Cell& cell, const CollisionChecker* checker, const AxisState& from,
                     const AxisState& to, const MotionOptions& o, double cycle_s, int* via_count,
                     bool* clear) {
   Trajectory direct = JerkLimitedJointMove(from, to, cell.limits, o.park_limit_fraction, cycle_s);
+  bool ignored = true;
+  if (clear == nullptr) clear = &ignored;
   *clear = true;
   if (checker == nullptr) return direct;
   auto is_clear = [&](const Trajectory& m) {
@@ -1173,16 +1176,15 @@ absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
                        chosen_park->in.samples.back().q == traj.samples.front().q &&
                        chosen_park->out.samples.front().q == traj.samples.back().q &&
                        chosen_park->out.samples.back().q == end_park;
-    bool in_clear = true, out_clear = true;
     if (reuse) rep.park_moves_via = chosen_park->vias;
     const Trajectory move_in =
         reuse ? std::move(chosen_park->in)
               : ParkMove(cell, checker.get(), cell.park, traj.samples.front().q, o, traj.cycle_s,
-                         &rep.park_moves_via, &in_clear);
+                         &rep.park_moves_via, nullptr);
     const Trajectory move_out = reuse
                                     ? std::move(chosen_park->out)
                                     : ParkMove(cell, checker.get(), traj.samples.back().q, end_park,
-                                               o, traj.cycle_s, &rep.park_moves_via, &out_clear);
+                                               o, traj.cycle_s, &rep.park_moves_via, nullptr);
     park_in = move_in.samples.size() - 1;  // its last sample is the path's first
     const std::size_t park_out = move_out.samples.size() - 1;
     std::vector<TrajectorySample> all(move_in.samples.begin(), move_in.samples.end() - 1);
