@@ -189,7 +189,11 @@ struct PebbleWave {
   double phase = 0;
 };
 
-Eigen::Isometry3d MakePose(const ScanSimOptions& o, const SeamField& grooves) {
+// Whether the ball is clamped in a gripper (ScanSimOptions::clamp_axis_S).
+bool Clamped(const ScanSimOptions& o) { return !o.random_pose && o.clamp_axis_S.squaredNorm() > 0; }
+
+// `clamp_B`: the clamped panel pair's axis in B (Clamped only).
+Eigen::Isometry3d MakePose(const ScanSimOptions& o, const Eigen::Vector3d& clamp_B) {
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   if (!o.random_pose && !o.random_rotation) {
     T.translation() = Eigen::Vector3d(kPaperCentreMm[0], kPaperCentreMm[1], kPaperCentreMm[2]);
@@ -205,12 +209,11 @@ Eigen::Isometry3d MakePose(const ScanSimOptions& o, const SeamField& grooves) {
   const Eigen::Quaterniond q(s2 * std::cos(a3), s1 * std::sin(a2), s1 * std::cos(a2),
                              s2 * std::sin(a3));
   T.linear() = q.normalized().toRotationMatrix();
-  if (!o.random_pose && o.clamp_axis_S.squaredNorm() > 0) {
+  if (Clamped(o)) {
     // Clamped on the panel pair farthest from every groove: that axis of B along the gripper's,
     // turned about it by the random quaternion's angle a2.
-    const Eigen::Vector3d u_B = FindPanelCentre(grooves, /*antipodal=*/true).first;
     const Eigen::Matrix3d onto =
-        Eigen::Quaterniond::FromTwoVectors(u_B, o.clamp_axis_S.normalized()).toRotationMatrix();
+        Eigen::Quaterniond::FromTwoVectors(clamp_B, o.clamp_axis_S.normalized()).toRotationMatrix();
     T.linear() = Eigen::AngleAxisd(a2, o.clamp_axis_S.normalized()).toRotationMatrix() * onto;
   }
   if (!o.random_pose) {  // random orientation at the fixed position (a ball on a fixed holder)
@@ -695,13 +698,19 @@ absl::StatusOr<SimulatedScan> SimulateScan(const ScanSimOptions& o) {
   const SeamField far(decimate(8), pillow_reach);
   const Eigen::Vector3d axes(1.0 + o.out_of_round, 1.0 - o.out_of_round,
                              1.0 + 0.3 * o.out_of_round);
-  const Eigen::Isometry3d T_S_B = MakePose(o, grooves);
+  const Eigen::Vector3d clamp_B =
+      Clamped(o) ? FindPanelCentre(grooves, /*antipodal=*/true).first : Eigen::Vector3d::Zero();
+  const Eigen::Isometry3d T_S_B = MakePose(o, clamp_B);
   const Eigen::Matrix3d R_S_B = T_S_B.linear();
   const Eigen::Vector3d centre = T_S_B.translation();
 
-  // Hidden regions, frame B. The holder sits on the panel centre farthest from every groove.
+  // Hidden regions, frame B. The holder sits on the panel centre farthest from every groove; a
+  // gripper's two cups on the clamped pair.
   std::vector<Cap> holder;
-  if (o.holder_cap_deg > 0) {
+  if (o.holder_cap_deg > 0 && Clamped(o)) {
+    holder.push_back(MakeCap(clamp_B, o.holder_cap_deg * kDegToRad));
+    holder.push_back(MakeCap(-clamp_B, o.holder_cap_deg * kDegToRad));
+  } else if (o.holder_cap_deg > 0) {
     holder.push_back(MakeCap(FindPanelCentre(grooves).first, o.holder_cap_deg * kDegToRad));
   }
   INKCELL_ASSIGN_OR_RETURN(const std::vector<Cap> logos, PlaceLogos(o, grooves, holder));

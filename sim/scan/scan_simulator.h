@@ -119,9 +119,11 @@ struct ScanSimOptions {
   int floating_blobs = 0;             ///< clusters of ~300 points 10–40 mm off the surface
   int logos = 0;                      ///< black-logo holes (no returns), placed inside panels
   double logo_radius_deg = 22.0;      ///< angular radius of each logo hole
-  double holder_cap_deg = 0.0;        ///< unscanned cap (holder) centred on a panel; 0 = none
-  bool one_sided = false;             ///< only the half facing the scanner (+Z of S) is seen
-  bool random_pose = true;            ///< random rotation and position of B in S
+  /// Unscanned cap (the holder) centred on the panel farthest from the grooves, or, clamped
+  /// (clamp_axis_S), one on each clamped panel (the gripper's cups); degrees, 0 = none.
+  double holder_cap_deg = 0.0;
+  bool one_sided = false;   ///< only the half facing the scanner (+Z of S) is seen
+  bool random_pose = true;  ///< random rotation and position of B in S
   /// With random_pose false: random rotation at the fixed position (145.15, −11.8859,
   /// −326.682) mm in S (where the default cell's scanner sees the ball holder).
   bool random_rotation = false;

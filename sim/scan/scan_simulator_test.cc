@@ -732,5 +732,33 @@ TEST(ClampTest, TheGrooveFreePanelPairIsOnTheGripperAxis) {
   }
 }
 
+// A clamped ball's holder cap is the gripper's two cups: nothing is scanned within the cap's
+// radius of either end of the clamp axis, and points are scanned just outside it.
+TEST(ClampTest, TheHolderCapIsOneCupOnEachClampedPanel) {
+  ScanSimOptions o;
+  o.seed = 5;
+  o.pattern = GroovePattern::kTwelvePanel;
+  o.points = 100'000;
+  o.noise_sigma_mm = 0;
+  o.random_pose = false;
+  o.random_rotation = true;
+  o.clamp_axis_S = kCellClampAxisS;
+  o.holder_cap_deg = 15;
+  auto scan = SimulateScan(o);
+  ASSERT_TRUE(scan.ok()) << scan.status();
+  int near_plus = 0, near_minus = 0, inside = 0;
+  for (const Eigen::Vector3f& p : scan->cloud.points) {
+    const Eigen::Vector3d u = (p.cast<double>() - scan->truth.center_mm).normalized();
+    const double deg =
+        std::acos(std::clamp(u.dot(kCellClampAxisS), -1.0, 1.0)) * 180 / std::numbers::pi;
+    inside += deg < 14.5 || deg > 165.5;
+    near_plus += deg >= 15.5 && deg < 20;
+    near_minus += deg > 160 && deg <= 164.5;
+  }
+  EXPECT_EQ(inside, 0);
+  EXPECT_GT(near_plus, 100);
+  EXPECT_GT(near_minus, 100);
+}
+
 }  // namespace
 }  // namespace inkcell::sim
