@@ -31,6 +31,9 @@ ABSL_FLAG(std::string, segmenter, "auto",
           "held-out windows, else classical), network or classical");
 ABSL_FLAG(double, ball_radius_px, 0,
           "the ball's expected radius in the image from the camera model, px (0: unknown)");
+ABSL_FLAG(double, focal_px, 0,
+          "the camera's focal length from its calibration, px (0: unknown): grooves with soft "
+          "shoulders are then widened to the recipe's width on the ball and judged, not refused");
 ABSL_FLAG(std::string, polar_mask, "",
           "mask image (non-zero = near a pole) for the per-region breakdown, e.g. the "
           "PREFIX.polar.png of `inkcell render`");
@@ -57,7 +60,9 @@ int RunInspect(int argc, char** argv) {
       "ball_out_of_view, too_little_overlap, exposure, too_blurred,\n"
       "not_registered, different_ball: the after image's ball is another size,\n"
       "low_contrast: the ink changes the grooves' colour but darkens them in no channel,\n"
-      "groove_width: the grooves found are not the recipe's width, e.g. soft groove edges,\n"
+      "groove_width: the grooves found are not the recipe's width, e.g. soft groove edges\n"
+      "(with --focal-px those are widened to the recipe's width on the ball and judged,\n"
+      "within 3 pp on the renderer's soft looks),\n"
       "ink_edge_unresolved: the ink leaves the groove edges less dark than the centres, a\n"
       "bare strip under a pixel wide along them).\n"
       "The grooves and the ink come from the shipped network (--segmenter auto) or the\n"
@@ -119,6 +124,7 @@ int RunInspect(int argc, char** argv) {
   }
   o.registration.enabled = !no_register;
   o.ball.expected_radius_px = absl::GetFlag(FLAGS_ball_radius_px);
+  o.camera_focal_px = absl::GetFlag(FLAGS_focal_px);
   absl::StatusOr<inspection::InspectionResult> r =
       inspection::Inspect(*before, *after, o, polar ? &*polar : nullptr);
   if (!r.ok()) {

@@ -10,6 +10,7 @@ add_library(inkcell_inspection
   image_codec_jpeg.cc
   image_codec_tiff.cc
   disc_morphology.cc
+  groove_edge.cc
   registration.cc
   refusal.cc
   segmentation.cc
@@ -27,7 +28,8 @@ target_link_libraries(inkcell_inspection PUBLIC inkcell_common
 target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 inkcell_test(NAME inspection_test
-  SOURCES image_io_test.cc image_codecs_test.cc disc_morphology_test.cc metrics_test.cc
+  SOURCES image_io_test.cc image_codecs_test.cc disc_morphology_test.cc groove_edge_test.cc
+          metrics_test.cc
           inspection_test.cc onnx_segmenter_test.cc
   LIBS inkcell_inspection inkcell_render opencv_core opencv_imgproc opencv_imgcodecs PNG::PNG
        JPEG::JPEG TIFF::TIFF COST 13)

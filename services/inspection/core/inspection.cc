@@ -15,6 +15,7 @@
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
 #include "opencv2/imgproc.hpp"
+#include "services/inspection/core/groove_edge.h"
 #include "services/inspection/core/ink_channel.h"
 #include "services/inspection/core/refusal.h"
 
@@ -484,6 +485,124 @@ absl::Status CheckGrooveWidth(const Mask& groove, const InspectionOptions& o,
   return absl::OkStatus();
 }
 
+// A widened groove's chords across (GrooveWidthOnBall): their interquartile range at most this
+// share of their median (soft looks of the renderer: 7 %; a two-colour ball whose neutral panels
+// were partly taken for groove: 93 %).
+constexpr double kMaxChordSpread = 0.25;
+
+// The mean foreshortening of a band on the inspected disc (roi 0.92: normals within 67° of the
+// view), for the band's width in pixels.
+constexpr double kMeanForeshortening = 0.8;
+
+// The darkening share (WidenSoftShoulders' measure: the band against the ring as wide beyond it)
+// of a band `band_px` wide outside a sharp edge blurred by a Gaussian of σ `sigma_px`: a step's
+// darkening at x beyond its half level is Q(x/σ) = 1 − Φ(x/σ), and ∫ Q(x/σ) dx = σ·F(x/σ),
+// F(u) = u·Q(u) − φ(u). The band's pixels (groove fraction < 1/2) start half a pixel out.
+// Checked against sharp grooves judged with a wider recipe: 2592 × 1944, 4.7 px band: 0.045
+// predicted, 0.035 measured; 480 × 360, 1.0 px: 0.19 and 0.15.
+double SharpEdgeBandDarkening(double band_px, double sigma_px) {
+  constexpr double kStart = 0.5;
+  if (!(band_px > kStart) || !(sigma_px > 0)) return 1;
+  auto F = [](double u) {
+    const double q = 0.5 * std::erfc(u / std::numbers::sqrt2);
+    return u * q - std::exp(-0.5 * u * u) / std::sqrt(2 * std::numbers::pi);
+  };
+  const double w = band_px - kStart;
+  const double band = sigma_px * (F(band_px / sigma_px) - F(kStart / sigma_px)) / w;
+  const double ring = sigma_px * (F((2 * band_px - kStart) / sigma_px) - F(band_px / sigma_px)) / w;
+  return (band - ring) / (1 - ring);
+}
+
+// A refusal's reason without its "refused (code): " prefix.
+std::string RefusalWhy(const absl::Status& refusal) {
+  const absl::string_view m = refusal.message();
+  const std::size_t k = m.find("): ");
+  return std::string(k == absl::string_view::npos ? m : m.substr(k + 3));
+}
+
+// Soft groove shoulders (groove_edge.h): a classical mask narrower than the recipe's, widened
+// on the ball to the recipe's width when the camera's focal length is known and the band it adds
+// is darkened like a shoulder; else `refusal` (groove_width) stands, with what was missing.
+// Fills r's groove-edge fields; returns the physical groove fraction (grooves.box).
+absl::StatusOr<GreyImage> WidenSoftShoulders(const absl::Status& refusal, const GreyImage& before,
+                                             const GrooveSegmentation& grooves,
+                                             const Mask& inspected, const BallRegion& ball,
+                                             const InspectionOptions& o, InspectionResult* r) {
+  if (o.camera_focal_px <= 0) {
+    return Refuse(Refusal::kGrooveWidth,
+                  absl::StrCat(RefusalWhy(refusal),
+                               "; with the camera's focal length (--focal-px) "
+                               "soft shoulders are widened to the recipe's "
+                               "width and judged"));
+  }
+  INKCELL_ASSIGN_OR_RETURN(
+      const BallProjection p,
+      BallProjection::FromOutline(ball.centre_x_px, ball.centre_y_px, ball.radius_px,
+                                  o.camera_focal_px, o.groove.ball_radius_mm));
+  const PixelBox& box = grooves.box;
+  const Mask inspected_box = Crop(inspected, box);
+  INKCELL_ASSIGN_OR_RETURN(const GrooveWidth chords,
+                           GrooveWidthOnBall(grooves.fraction, box, inspected_box, p));
+  const double width_mm = chords.median_mm;
+  r->groove_width_on_ball_mm = width_mm;
+  // Soft grooves are bands of one width (chords within ±4 %); panels taken for groove are blobs.
+  if (chords.quartile3_mm - chords.quartile1_mm > kMaxChordSpread * width_mm) {
+    return Refuse(
+        Refusal::kGrooveWidth,
+        absl::StrFormat("%s; the grooves found are no bands of one width (half their "
+                        "chords across are %.2f-%.2f mm on the ball, median %.2f)",
+                        RefusalWhy(refusal), chords.quartile1_mm, chords.quartile3_mm, width_mm));
+  }
+  const double per_side = 0.5 * (o.groove.groove_width_mm - width_mm);
+  if (per_side <= 0) return refusal;
+  GreyImage physical = WidenOnBall(grooves.fraction, box, p, per_side);
+  // The band the widening adds must be a shoulder: darker than the panel just beyond it (a ring
+  // as wide again), towards the groove's level. (The local panel level P is no reference: its
+  // panel pixels include the shoulders.)
+  const GreyImage ring = WidenOnBall(physical, box, p, per_side);
+  double band_sum = 0, band_n = 0, ring_sum = 0, ring_n = 0, floor_sum = 0;
+  for (int y = 0; y < box.height; ++y) {
+    for (int x = 0; x < box.width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * box.width + x;
+      const int X = x + box.x0, Y = y + box.y0;
+      if (!inspected_box.data[i] || X < 0 || Y < 0 || X >= before.width || Y >= before.height) {
+        continue;
+      }
+      const float g = grooves.fraction.data[i], phys = physical.data[i];
+      if (g < 0.5f && phys >= 0.5f) {
+        band_sum += before.at(X, Y), floor_sum += grooves.floor.data[i], ++band_n;
+      } else if (phys < 0.5f && ring.data[i] >= 0.5f) {
+        ring_sum += before.at(X, Y), ++ring_n;
+      }
+    }
+  }
+  if (band_n > 0 && ring_n > 0) {
+    const double panel = ring_sum / ring_n, band = band_sum / band_n, floor = floor_sum / band_n;
+    r->shoulder_darkening = (panel - band) / std::max(panel - floor, 1e-3);
+  }
+  // What the image's blur alone gives a sharp edge there (a step blurred by the outline's σ): a
+  // band under a few σ wide is darkened by it as much as by a shoulder (480 × 360, 0.6 mm ≈
+  // 0.7 px: 0.15 on a sharp groove against 0.22-0.27 on soft ones), so the shoulder is the
+  // darkening beyond it.
+  const double sigma = std::max(ball.edge_sigma_px, 0.3);
+  const double band_px = per_side * p.centre_scale() * kMeanForeshortening;
+  r->blur_darkening = SharpEdgeBandDarkening(band_px, sigma);
+  if (r->shoulder_darkening - r->blur_darkening < o.min_shoulder_darkening) {
+    return Refuse(
+        Refusal::kGrooveWidth,
+        absl::StrFormat("%s; the %.2f mm (%.1f px) the recipe's width adds on each side is not "
+                        "darkened like a shoulder (%.3f of the groove's depth, of which the "
+                        "image's blur, σ %.2f px, gives a sharp edge %.3f; need %.3f more): the "
+                        "grooves are sharp and narrower than the recipe's (wrong recipe?), or "
+                        "their shoulders are too narrow for this resolution",
+                        RefusalWhy(refusal), per_side, band_px, r->shoulder_darkening, sigma,
+                        r->blur_darkening, o.min_shoulder_darkening));
+  }
+  r->groove_edge = "recipe_width";
+  r->groove_widened_mm = per_side;
+  return physical;
+}
+
 }  // namespace
 
 InspectionOptions InspectionOptions::ForRecipe(const Recipe& recipe) {
@@ -511,6 +630,14 @@ absl::Status InspectionOptions::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("groove width ratios ", min_groove_width_ratio,
                                                    " .. ", max_groove_width_ratio,
                                                    " not in [0, 1] .. [1, 100)"));
+  }
+  if (!(camera_focal_px >= 0 && camera_focal_px < 1e6)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("camera_focal_px ", camera_focal_px, " not in [0, 1e6) px"));
+  }
+  if (!(min_shoulder_darkening >= 0 && min_shoulder_darkening < 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("min_shoulder_darkening ", min_shoulder_darkening, " not in [0, 1)"));
   }
   if (!(thresholds.max_overflow >= 0 && thresholds.max_overflow <= 1)) {
     return absl::InvalidArgumentError(
@@ -710,15 +837,40 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     // inspected part of theirs (SegmentInk still gets all of it).
     r.groove = grooves.mask;
     AndInto(r.groove, r.inspected, grooves.box);
-    INKCELL_RETURN_IF_ERROR(CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio));
-    INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink, SegmentInk(judged_specular_free ? sb : gb, ga_w,
-                                                             valid, r.ball, grooves, o.ink));
+    const GreyImage& judged_before = judged_specular_free ? sb : gb;
+    std::optional<GreyImage> physical;
+    if (absl::Status width = CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio);
+        !width.ok()) {
+      if (r.groove_width_ratio > o.max_groove_width_ratio) return width;
+      INKCELL_ASSIGN_OR_RETURN(
+          physical, WidenSoftShoulders(width, judged_before, grooves, r.inspected, r.ball, o, &r));
+      lap("groove edge");
+    }
+    INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink,
+                             SegmentInk(judged_before, ga_w, valid, r.ball, grooves, o.ink));
     lap("ink");
     r.fraction_box = grooves.box;
-    r.groove_fraction = std::move(grooves.fraction);
     r.ink = std::move(ink.mask);
     r.ink_fraction = std::move(ink.fraction);
     r.covered_fraction = std::move(ink.covered);
+    if (physical) {
+      // Counted on the physical groove: the covered part of a pixel the widening reached is the
+      // inked part of its physical groove.
+      for (std::size_t i = 0; i < physical->data.size(); ++i) {
+        if (grooves.fraction.data[i] >= 1) continue;
+        r.covered_fraction.data[i] =
+            std::min(std::max(r.ink_fraction.data[i], 0.0f), physical->data[i]);
+      }
+      grooves.fraction = std::move(*physical);
+      for (int y = 0; y < grooves.box.height; ++y) {
+        for (int x = 0; x < grooves.box.width; ++x) {
+          const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
+          if (X < 0 || Y < 0 || X >= before.width || Y >= before.height) continue;
+          r.groove.Set(X, Y, grooves.fraction.at(x, y) > 0.5f && r.inspected.at(X, Y));
+        }
+      }
+    }
+    r.groove_fraction = std::move(grooves.fraction);
     r.ink_stats = ink.stats;
     r.ink_stats.specular_free = judged_specular_free;
     r.ink_stats.channel = channel;
@@ -820,6 +972,11 @@ std::string InspectionReportJson(const InspectionResult& r) {
         {"edge_sigma_px", r.ball.edge_sigma_px},
         {"occluded_share", r.occluded_share}}},
       {"groove_width_ratio", r.groove_width_ratio},
+      {"groove_edge", r.groove_edge},
+      {"groove_width_on_ball_mm", r.groove_width_on_ball_mm},
+      {"groove_widened_mm", r.groove_widened_mm},
+      {"shoulder_darkening", r.shoulder_darkening},
+      {"blur_darkening", r.blur_darkening},
       {"coverage_definition", kCoverageDefinition},
       {"ink_match",
        {{"gain", r.ink_stats.gain},

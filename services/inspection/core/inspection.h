@@ -49,6 +49,16 @@ struct InspectionOptions {
   /// where the groove is half dark, inside its physical edge) and panels taken for groove
   /// change it too; sharp grooves read 0.95-1.02 on the renderer's looks.
   double min_groove_width_ratio = 0.9, max_groove_width_ratio = 1.15;
+  /// The inspection camera's focal length (px, from its calibration); 0: unknown. With it,
+  /// classical grooves narrower than min_groove_width_ratio whose edges show a soft shoulder
+  /// are widened to the recipe's width on the ball (groove_edge.h) and judged; without it, or
+  /// with no shoulder to see, they are refused (groove_width).
+  double camera_focal_px = 0;
+  /// A widened groove's added band must be darkened by at least this share of the groove's
+  /// depth more than the image's blur darkens it beside a sharp edge: the shoulder the mask left
+  /// out. A groove that is sharp but narrower than the recipe (a wrong recipe) shows none there,
+  /// and a shoulder too narrow for the resolution none beyond the blur: both are refused.
+  double min_shoulder_darkening = 0.05;
   std::string model_path;  ///< ONNX model; empty = classical segmentation
   OnnxOptions onnx;
   /// Thresholds and groove size from a recipe.
@@ -67,6 +77,13 @@ struct InspectionResult {
   double occluded_share = 0;  ///< share of the inspected disc hidden by something in front
   /// The grooves' mean width found / the recipe's (InspectionOptions).
   double groove_width_ratio = 0;
+  /// The grooves' edge the coverage is counted on: "observed" (where a pixel is half as dark
+  /// as the groove) or "recipe_width" (soft shoulders: the mask widened on the ball, below).
+  std::string groove_edge = "observed";
+  double groove_width_on_ball_mm = 0;  ///< the observed mask's mean width on the ball (widened)
+  double groove_widened_mm = 0;        ///< added on each side, mm on the ball
+  double shoulder_darkening = 0;       ///< the added band's mean darkening share
+  double blur_darkening = 0;  ///< what the image's blur alone would give a sharp edge there
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
   /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only
   /// (the ball's box; the network's window with ONNX): their pixel (x, y) is image pixel

@@ -264,6 +264,94 @@ TEST(InspectionLooksTest, EveryLookIsJudgedNearTheTruth) {
   if (!network) GTEST_SKIP() << "no shipped model at " << INKCELL_SHIPPED_SEGMENTER;
 }
 
+// Soft groove shoulders with the camera's focal length (InspectionOptions::camera_focal_px,
+// groove_edge.h): the looks the default refuses for the grooves' width are judged on grooves
+// widened to the recipe's width on the ball. What that gets right: the physical groove's area
+// (within 1.5 % of the truth's; the mask that was refused held 79 % of it). What it does not yet:
+// the ink's edge on a shoulder reads 0.05-0.1 px (480 × 360) outside the truth's, and a bare
+// strip under a pixel wide there is not seen, so coverage and overflow are within 3 pp, not 1
+// (hence off by default; issue 16). A two-colour ball whose panels were partly taken for groove
+// stays refused (its chords across are no band's), and so is a sharp groove judged against a
+// wider recipe (no shoulder darkens the band the widening adds). A sharp look is unchanged.
+TEST(InspectionLooksTest, SoftShouldersAreWidenedToTheRecipesWidthWithTheCamerasFocalLength) {
+  struct Expect {
+    const char* name;
+    double coverage, overflow, groove_area;  ///< bounds (fractions); 0: refused
+    const char* refusal = nullptr;
+  };
+  // random-0's mask (behind a holder) reads 3.4 % more groove than the truth's.
+  constexpr Expect kSoft[] = {{"soft-edge", 0.03, 0.03, 0.015},
+                              {"soft-edge/5.6mm", 0.03, 0.03, 0.015},
+                              {"random-0", 0.03, 0.03, 0.04},
+                              {"random-2", 0, 0, 0, "groove_width"},
+                              {"studio", 0.01, 0.01, 0.01}};
+  std::printf("%-16s %8s %8s | %8s %8s | %8s %8s %6s %s %s %s\n", "look", "truth", "measured",
+              "ovf.true", "ovf.meas", "groove", "g.truth", "+mm", "edge", "shoulder", "blur");
+  for (const LookPair& l : AllLooks()) {
+    const Expect* e = nullptr;
+    for (const Expect& k : kSoft) e = l.name == k.name ? &k : e;
+    if (e == nullptr) continue;
+    InspectionOptions o;
+    o.camera_focal_px = l.pair.before_camera.fx;
+    absl::StatusOr<InspectionResult> r = Inspect(l.pair.before, l.pair.after, o);
+    if (e->refusal != nullptr) {
+      ASSERT_FALSE(r.ok()) << l.name;
+      ASSERT_TRUE(RefusalOf(r.status()).has_value()) << r.status();
+      EXPECT_EQ(RefusalCode(*RefusalOf(r.status())), e->refusal) << r.status();
+      EXPECT_TRUE(absl::StrContains(r.status().message(), "no bands of one width")) << r.status();
+      std::printf("%-16s refused: %s\n", l.name.c_str(), std::string(r.status().message()).c_str());
+      continue;
+    }
+    ASSERT_TRUE(r.ok()) << l.name << ": " << r.status();
+    // The physical groove's area: the judged fractions against the truth's pixels.
+    double truth_px = 0, judged_px = 0;
+    const PixelBox& b = r->fraction_box;
+    for (int y = 0; y < b.height; ++y) {
+      for (int x = 0; x < b.width; ++x) {
+        if (!r->inspected.at(x + b.x0, y + b.y0)) continue;
+        truth_px += l.pair.groove.at(x + b.x0, y + b.y0);
+        judged_px += r->groove_fraction.at(x, y);
+      }
+    }
+    const auto& t = l.pair.truth.roi;
+    std::printf("%-16s %7.2f%% %7.2f%% | %7.2f%% %7.2f%% | %8.0f %8.0f %6.3f %s %.3f %.3f\n",
+                l.name.c_str(), 100 * t.coverage, 100 * r->metrics.all.coverage,
+                100 * t.overflow_of_ink, 100 * r->metrics.all.overflow_of_ink, judged_px, truth_px,
+                r->groove_widened_mm, r->groove_edge.c_str(), r->shoulder_darkening,
+                r->blur_darkening);
+    EXPECT_NEAR(r->metrics.all.coverage, t.coverage, e->coverage) << l.name;
+    EXPECT_NEAR(r->metrics.all.overflow_of_ink, t.overflow_of_ink, e->overflow) << l.name;
+    EXPECT_NEAR(judged_px, truth_px, e->groove_area * truth_px) << l.name;
+    if (l.name == "studio") {
+      EXPECT_EQ(r->groove_edge, "observed");
+      EXPECT_EQ(r->groove_widened_mm, 0);
+    } else {
+      EXPECT_EQ(r->groove_edge, "recipe_width") << l.name;
+      // The refused mask was 0.77-0.79 of the recipe's width: 0.6-0.7 mm a side.
+      EXPECT_GT(r->groove_widened_mm, 0.4) << l.name;
+      EXPECT_GT(r->shoulder_darkening, o.min_shoulder_darkening) << l.name;
+    }
+  }
+  // A sharp groove judged against a recipe 1.5 mm wider: the band the widening adds is panel.
+  for (const LookPair& l : AllLooks()) {
+    if (l.name != "studio") continue;
+    InspectionOptions o;
+    o.camera_focal_px = l.pair.before_camera.fx;
+    o.groove.groove_width_mm = 7.5;
+    absl::StatusOr<InspectionResult> r = Inspect(l.pair.before, l.pair.after, o);
+    ASSERT_FALSE(r.ok());
+    ASSERT_TRUE(RefusalOf(r.status()).has_value()) << r.status();
+    EXPECT_EQ(RefusalCode(*RefusalOf(r.status())), "groove_width");
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "not darkened like a shoulder"))
+        << r.status();
+    // Without the focal length the refusal says what would judge it.
+    o.camera_focal_px = 0;
+    r = Inspect(l.pair.before, l.pair.after, o);
+    ASSERT_FALSE(r.ok());
+    EXPECT_TRUE(absl::StrContains(r.status().message(), "--focal-px")) << r.status();
+  }
+}
+
 // The ink-edge check on its own: the 5.6 mm ink in a 6 mm groove is refused with the ratio it
 // measured, and the pair it refuses is one the coverage reads wrong (with the check off,
 // min_edge_darkening = 0, it is judged nearly full); ink that fills the groove on the same
