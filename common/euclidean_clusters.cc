@@ -1,40 +1,105 @@
 #include "common/euclidean_clusters.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <numeric>
 
-#include "common/spatial_grid.h"
+#include "absl/container/flat_hash_map.h"
+#include "common/grid_key.h"
 
 namespace inkcell {
+namespace {
+
+// Union-find over point indices (union by size, path halving).
+class Components {
+ public:
+  explicit Components(std::size_t n) : parent_(n), size_(n, 1) {
+    std::iota(parent_.begin(), parent_.end(), 0u);
+  }
+  std::uint32_t Find(std::uint32_t i) {
+    while (parent_[i] != i) i = parent_[i] = parent_[parent_[i]];
+    return i;
+  }
+  void Union(std::uint32_t a, std::uint32_t b) {
+    a = Find(a), b = Find(b);
+    if (a == b) return;
+    if (size_[a] < size_[b]) std::swap(a, b);
+    parent_[b] = a;
+    size_[a] += size_[b];
+  }
+
+ private:
+  std::vector<std::uint32_t> parent_, size_;
+};
+
+}  // namespace
 
 std::vector<int> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, double tolerance_mm,
                                    std::vector<std::size_t>* sizes) {
+  const std::size_t n = points.size();
+  if (sizes != nullptr) sizes->clear();
+  if (n == 0) return {};
   const float tol = static_cast<float>(tolerance_mm);
-  SpatialGrid grid(points, tol);
-  std::vector<int> label(points.size(), -1);
-  std::vector<std::size_t> raw_sizes;
-  std::vector<std::uint32_t> stack;
-  for (std::uint32_t seed = 0; seed < points.size(); ++seed) {
-    if (label[seed] >= 0) continue;
-    const int id = static_cast<int>(raw_sizes.size());
-    std::size_t size = 0;
-    label[seed] = id;
-    stack.push_back(seed);
-    while (!stack.empty()) {
-      const std::uint32_t i = stack.back();
-      stack.pop_back();
-      ++size;
-      grid.ForEachWithin(points[i], tol, [&](std::uint32_t j, float) {
-        if (label[j] < 0) {
-          label[j] = id;
-          stack.push_back(j);
-        }
-      });
-    }
-    raw_sizes.push_back(size);
+  const float r2 = tol * tol;
+  // Cells of edge tol/√3 (a little less, for rounding): two points of one cell are within tol,
+  // so a cell is connected in itself, and two cells are joined by the first pair within tol
+  // found between them (cells up to two apart on each axis can hold one). One test per pair of
+  // cells where a query per point visited every neighbour.
+  const double inv = std::sqrt(3.0) / (0.999 * tolerance_mm);
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+  for (std::uint32_t i = 0; i < n; ++i) keyed[i] = {CellKey(points[i], inv), i};
+  std::sort(keyed.begin(), keyed.end());
+  std::vector<Eigen::Vector3f> sorted(n);
+  for (std::size_t k = 0; k < n; ++k) sorted[k] = points[keyed[k].second];
+  absl::flat_hash_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells;
+  for (std::uint32_t k = 0; k < n;) {
+    std::uint32_t e = k;
+    while (e < n && keyed[e].first == keyed[k].first) ++e;
+    cells.emplace(keyed[k].first, std::make_pair(k, e));
+    k = e;
   }
-  // Renumber by decreasing size (ties by first point) so labels are stable and meaningful.
+  Components comp(n);  // over sorted positions
+  for (const auto& [key, range] : cells) {
+    for (std::uint32_t k = range.first + 1; k < range.second; ++k) comp.Union(range.first, k);
+  }
+  for (const auto& [key, a] : cells) {
+    const Eigen::Vector3f& q = sorted[a.first];
+    for (int dz = 0; dz <= 2; ++dz) {
+      for (int dy = dz == 0 ? 0 : -2; dy <= 2; ++dy) {
+        for (int dx = dz == 0 && dy == 0 ? 1 : -2; dx <= 2; ++dx) {
+          auto it = cells.find(CellKey(q, inv, dx, dy, dz));
+          if (it == cells.end()) continue;
+          const auto b = it->second;
+          if (comp.Find(a.first) == comp.Find(b.first)) continue;
+          bool joined = false;
+          for (std::uint32_t i = a.first; i < a.second && !joined; ++i) {
+            for (std::uint32_t j = b.first; j < b.second; ++j) {
+              if ((sorted[j] - sorted[i]).squaredNorm() <= r2) {
+                joined = true;
+                break;
+              }
+            }
+          }
+          if (joined) comp.Union(a.first, b.first);
+        }
+      }
+    }
+  }
+  // Labels as a flood fill from the first point of each cluster gives them: clusters in order
+  // of their first point, then renumbered by decreasing size (stable, so ties by first point).
+  std::vector<std::uint32_t> root(n);
+  for (std::size_t k = 0; k < n; ++k)
+    root[keyed[k].second] = comp.Find(static_cast<std::uint32_t>(k));
+  absl::flat_hash_map<std::uint32_t, int> raw_id;
+  std::vector<std::size_t> raw_sizes;
+  std::vector<int> label(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    auto [it, fresh] = raw_id.try_emplace(root[i], static_cast<int>(raw_sizes.size()));
+    if (fresh) raw_sizes.push_back(0);
+    label[i] = it->second;
+    ++raw_sizes[it->second];
+  }
   std::vector<int> order(raw_sizes.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(),
