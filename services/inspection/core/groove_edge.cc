@@ -84,7 +84,8 @@ GreyImage Smooth(const GreyImage& g) {
   return out;
 }
 
-// The widening of WidenOnBall on an already smoothed fraction; `original` keeps its whole pixels.
+// The widening of WidenOnBall: `smooth` (Smooth(original)) widened, read only near the pixels
+// where `original` has groove.
 GreyImage Widen(const GreyImage& original, const GreyImage& smooth, const PixelBox& box,
                 const BallProjection& p, double per_side_mm) {
   GreyImage out = smooth;
