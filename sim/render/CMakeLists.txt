@@ -3,8 +3,8 @@
 # sensor_effects.cc (blur kernels).
 add_library(inkcell_render renderer.cc sensor_effects.cc looks.cc segmenter_data.cc
             execution_path.cc)
-target_link_libraries(inkcell_render PUBLIC inkcell_inspection inkcell_sim inkcell_motion
-                      inkcell_motion_feedback inkcell_common
+target_link_libraries(inkcell_render PUBLIC inkcell_inspection_image inkcell_sim
+                      inkcell_motion_model inkcell_motion_feedback inkcell_common
                       PRIVATE opencv_core opencv_imgproc)
 target_include_directories(inkcell_render SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 

@@ -9,7 +9,6 @@
 #include "absl/strings/strip.h"
 #include "common/file_util.h"
 #include "services/motion/core/kinematics.h"
-#include "services/motion/core/motion_planner.h"
 #include "services/motion/core/trajectory.h"
 #include "services/motion/execution/feedback.h"
 

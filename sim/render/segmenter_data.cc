@@ -8,7 +8,7 @@
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "common/random.h"
-#include "services/inspection/core/onnx_segmenter.h"
+#include "services/inspection/core/onnx_window.h"
 #include "sim/render/looks.h"
 #include "sim/render/renderer.h"
 

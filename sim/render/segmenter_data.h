@@ -1,6 +1,6 @@
 // Training and held-out data for the inspection segmenter (tools/train/train_segmenter.py):
 // domain-randomised views of the simulator's ball (looks.h) seen through the window the
-// inspection gives the network (onnx_segmenter.h, BallWindow), with the true groove and ink
+// inspection gives the network (onnx_window.h, BallWindow), with the true groove and ink
 // masks' area fractions as targets. Written as two NumPy arrays (.npy, uint8):
 //   PREFIX.x.npy  N × 3 × P × P   the window's RGB, 0..255
 //   PREFIX.y.npy  N × 2 × P × P   groove and ink fractions, 0..255 (the physical groove edge)

@@ -26,7 +26,7 @@ inkcell_cli_command(plan RunPlan SOURCES cmd_plan.cc scan_input.cc
 inkcell_cli_command(trajectory RunTrajectory SOURCES cmd_trajectory.cc
   LIBS inkcell_planning inkcell_motion inkcell_motion_plot)
 inkcell_cli_command(render RunRender SOURCES cmd_render.cc
-  LIBS inkcell_sim inkcell_render inkcell_inspection inkcell_planning inkcell_motion)
+  LIBS inkcell_sim inkcell_render inkcell_planning)
 inkcell_cli_command(inspect RunInspect SOURCES cmd_inspect.cc LIBS inkcell_inspection)
 # The segmenter shipped with the cell (models/inspection/segmenter.json: how it was trained).
 target_compile_definitions(inkcell-inspect PRIVATE
@@ -36,9 +36,10 @@ inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
        inkcell_ecat_sim_execution)
 inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell inkcell_rpc
   gRPC::grpc++)
-# The commands without gRPC, protobuf or OpenCV link Abseil statically (cmake/link_absl_static.sh):
-# ~38 fewer shared objects to map at every start.
-foreach(c simulate-scan scan plan trajectory execute)
+# The commands without gRPC (the one library here built on the shared Abseil: OpenCV, protobuf,
+# FCL and the image libraries use none, by ldd) link Abseil statically
+# (cmake/link_absl_static.sh): ~38 fewer shared objects to map at every start.
+foreach(c simulate-scan scan plan trajectory execute render inspect)
   set_target_properties(inkcell-${c} PROPERTIES
     RULE_LAUNCH_LINK "bash ${PROJECT_SOURCE_DIR}/cmake/link_absl_static.sh")
 endforeach()

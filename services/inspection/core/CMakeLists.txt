@@ -1,14 +1,23 @@
 # Inspection stage core: before/after images -> registration -> groove and ink masks -> coverage,
 # overflow, pass/fail (DESIGN.md §7). Images are read and written through libpng, libjpeg and
 # libtiff (image_codec_*.cc). OpenCV is used only inside registration.cc,
-# inspection.cc (the occluder), segmentation*.cc (segmentation_internal.h is private to them) and onnx_segmenter.cc; no public
-# header includes it.
-add_library(inkcell_inspection
+# inspection.cc (the occluder), segmentation*.cc (segmentation_internal.h is private to them),
+# onnx_segmenter.cc and onnx_window.cc; no public header includes it.
+# Images, their files, the metrics and the network's window: what the renderer links (no
+# registration, segmentation or DNN, so no OpenCV module beyond core and imgproc).
+add_library(inkcell_inspection_image
   image.cc
   image_io.cc
   image_codec_png.cc
   image_codec_jpeg.cc
   image_codec_tiff.cc
+  metrics.cc
+  onnx_window.cc
+)
+target_link_libraries(inkcell_inspection_image PUBLIC inkcell_common
+                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF opencv_core opencv_imgproc)
+target_include_directories(inkcell_inspection_image SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+add_library(inkcell_inspection
   disc_morphology.cc
   groove_edge.cc
   registration.cc
@@ -19,12 +28,11 @@ add_library(inkcell_inspection
   segmentation_ink.cc
   ink_channel.cc
   onnx_segmenter.cc
-  metrics.cc
   inspection.cc
 )
-target_link_libraries(inkcell_inspection PUBLIC inkcell_common
-                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF opencv_core opencv_imgproc
-                              opencv_video opencv_features2d opencv_calib3d opencv_dnn)
+target_link_libraries(inkcell_inspection PUBLIC inkcell_inspection_image
+                      PRIVATE opencv_core opencv_imgproc opencv_video opencv_features2d
+                              opencv_calib3d opencv_dnn)
 target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 
 inkcell_test(NAME inspection_test

@@ -31,6 +31,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "services/inspection/core/image.h"
+#include "services/inspection/core/onnx_window.h"
 
 namespace inkcell::inspection {
 
@@ -39,28 +40,6 @@ struct OnnxOptions {
   int input_height = 0;  ///< 0: the image's height
   absl::Status Validate() const;
 };
-
-/// A square window of the image around the ball: image pixels [x0, x0 + side) × [y0, y0 + side)
-/// (it may reach past the image: the edge pixels are repeated there), seen by the network as
-/// pixels × pixels (area resampling; image pixel (x, y) is at ((x − x0 + ½) · pixels / side − ½,
-/// ...) in the window).
-struct BallWindow {
-  int x0 = 0, y0 = 0, side = 0;
-  int pixels = 0;
-};
-
-/// The window of the disc (cx, cy, r) grown by `margin` (image px; the side is 2 · margin · r
-/// rounded up), `pixels` wide for the network.
-BallWindow WindowAroundBall(double cx, double cy, double r, int pixels, double margin = 1.06);
-
-/// The network's input for a window: 3 × pixels × pixels floats (planar RGB in [0, 1]; a grey
-/// photo is replicated), as SegmentWindow feeds it. Training data is made with the same
-/// function (inkcell render --dataset).
-std::vector<float> WindowInput(const Photo& photo, const BallWindow& window);
-
-/// A mask seen through a window: its area fraction per window pixel in [0, 1] (pixels × pixels),
-/// the training target of a true mask. Outside the image it is 0.
-std::vector<float> WindowFraction(const Mask& mask, const BallWindow& window);
 
 class OnnxSegmenter {
  public:

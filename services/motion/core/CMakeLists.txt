@@ -2,19 +2,24 @@
 # bus cycle. Pure C++ (Eigen + Abseil; FCL for collision distances, inside
 # fcl_collision_checker.cc only), no gRPC.
 find_package(fcl REQUIRED)
-add_library(inkcell_motion
+# The cell and its arm without the planner (and FCL): what a program that only reads cells,
+# trajectories and poses links (inkcell render's --feedback).
+add_library(inkcell_motion_model
   cell.cc
-  collision_checker.cc
   collision_model.cc
+  kinematics.cc
+  trajectory.cc
+)
+target_link_libraries(inkcell_motion_model PUBLIC inkcell_common inkcell_plan_types)
+add_library(inkcell_motion
+  collision_checker.cc
   cubic_spline.cc
   fcl_collision_checker.cc
   jerk_profile.cc
   joint_move.cc
-  kinematics.cc
   motion_planner.cc
-  trajectory.cc
 )
-target_link_libraries(inkcell_motion PUBLIC inkcell_common inkcell_plan_types PRIVATE fcl)
+target_link_libraries(inkcell_motion PUBLIC inkcell_motion_model PRIVATE fcl)
 
 # The trajectory's picture for people (trajectory_plot.h): linked by the CLI, the motion service
 # (GetTrajectoryPlot) and tests, not by the core.

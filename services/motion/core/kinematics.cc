@@ -251,4 +251,16 @@ int Kinematics::BranchOf(const Joints& q) const {
   return 4 * shoulder + 2 * wrist + elbow;
 }
 
+Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7) {
+  Eigen::Isometry3d T_T_B = Eigen::Isometry3d::Identity();
+  T_T_B.linear() = R_T_B;
+  T_T_B.translation() = cell.T_T_B.translation();
+  return cell.T_W_T * Eigen::AngleAxisd(q7, Eigen::Vector3d::UnitZ()) * T_T_B;
+}
+
+Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, kAxes>& q) {
+  const Joints j = {q[0], q[1], q[2], q[3], q[4], q[5]};
+  return (k.Forward(j) * cell.T_F_P).translation();
+}
+
 }  // namespace inkcell::motion

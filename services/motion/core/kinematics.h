@@ -94,4 +94,9 @@ class Kinematics {
   RobotGeometry g_;
 };
 
+/// The pen tip in W for a joint vector (robot FK, pen offset).
+Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, kAxes>& q);
+/// The ball frame in W at table angle q7.
+Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7);
+
 }  // namespace inkcell::motion

@@ -762,18 +762,6 @@ absl::StatusOr<MotionInput> MotionInputFromBallFrame(const Cell& cell,
   return in;
 }
 
-Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7) {
-  Eigen::Isometry3d T_T_B = Eigen::Isometry3d::Identity();
-  T_T_B.linear() = R_T_B;
-  T_T_B.translation() = cell.T_T_B.translation();
-  return cell.T_W_T * Eigen::AngleAxisd(q7, Eigen::Vector3d::UnitZ()) * T_T_B;
-}
-
-Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, 7>& q) {
-  const Joints j = {q[0], q[1], q[2], q[3], q[4], q[5]};
-  return (k.Forward(j) * cell.T_F_P).translation();
-}
-
 absl::StatusOr<MotionResult> PlanMotion(const Cell& cell, const MotionInput& in,
                                         const MotionOptions& o) {
   INKCELL_RETURN_IF_ERROR(o.Validate());

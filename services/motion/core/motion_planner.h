@@ -238,9 +238,6 @@ absl::StatusOr<MotionInput> MotionInputFromBallFrame(
     std::vector<planning::Transition> transitions_B, const Eigen::Isometry3d& T_S_B,
     const Eigen::Isometry3d& T_W_S, double holder_tolerance_mm = 10.0);
 
-/// The pen tip in W for a joint vector (robot FK, pen offset).
-Eigen::Vector3d PenTipW(const Cell& cell, const Kinematics& k, const std::array<double, kAxes>& q);
-/// The ball frame in W at table angle q7.
-Eigen::Isometry3d BallInWorld(const Cell& cell, const Eigen::Matrix3d& R_T_B, double q7);
+// PenTipW and BallInWorld: kinematics.h.
 
 }  // namespace inkcell::motion
