@@ -91,14 +91,17 @@ std::vector<int> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, d
   std::vector<std::uint32_t> root(n);
   for (std::size_t k = 0; k < n; ++k)
     root[keyed[k].second] = comp.Find(static_cast<std::uint32_t>(k));
-  absl::flat_hash_map<std::uint32_t, int> raw_id;
+  std::vector<int> raw_id(n, -1);  // per root (a sorted position): the cluster's number
   std::vector<std::size_t> raw_sizes;
   std::vector<int> label(n);
   for (std::size_t i = 0; i < n; ++i) {
-    auto [it, fresh] = raw_id.try_emplace(root[i], static_cast<int>(raw_sizes.size()));
-    if (fresh) raw_sizes.push_back(0);
-    label[i] = it->second;
-    ++raw_sizes[it->second];
+    int& id = raw_id[root[i]];
+    if (id < 0) {
+      id = static_cast<int>(raw_sizes.size());
+      raw_sizes.push_back(0);
+    }
+    label[i] = id;
+    ++raw_sizes[id];
   }
   std::vector<int> order(raw_sizes.size());
   std::iota(order.begin(), order.end(), 0);
