@@ -499,7 +499,8 @@ constexpr double kMeanForeshortening = 0.8;
 // darkening at x beyond its half level is Q(x/σ) = 1 − Φ(x/σ), and ∫ Q(x/σ) dx = σ·F(x/σ),
 // F(u) = u·Q(u) − φ(u). The band's pixels (groove fraction < 1/2) start half a pixel out.
 // Checked against sharp grooves judged with a wider recipe: 2592 × 1944, 4.7 px band: 0.045
-// predicted, 0.035 measured; 480 × 360, 1.0 px: 0.19 and 0.15.
+// predicted, 0.035 measured; 480 × 360, 1.0 px: 0.19 and 0.15. A band under half a pixel holds
+// no pixel to judge: 1 (no shoulder can be told from the blur).
 double SharpEdgeBandDarkening(double band_px, double sigma_px) {
   constexpr double kStart = 0.5;
   if (!(band_px > kStart) || !(sigma_px > 0)) return 1;
@@ -554,11 +555,16 @@ absl::StatusOr<GreyImage> WidenSoftShoulders(const absl::Status& refusal, const 
                         RefusalWhy(refusal), chords.quartile1_mm, chords.quartile3_mm, width_mm));
   }
   const double per_side = 0.5 * (o.groove.groove_width_mm - width_mm);
-  if (per_side <= 0) return refusal;
+  if (per_side <= 0) {
+    return Refuse(Refusal::kGrooveWidth,
+                  absl::StrFormat("%s; on the ball the grooves are %.2f mm across (median chord), "
+                                  "not narrower than the recipe's %.2f mm: nothing to widen",
+                                  RefusalWhy(refusal), width_mm, o.groove.groove_width_mm));
+  }
   GreyImage physical = WidenOnBall(grooves.fraction, box, p, per_side);
   // The band the widening adds must be a shoulder: darker than the panel just beyond it (a ring
-  // as wide again), towards the groove's level. (The local panel level P is no reference: its
-  // panel pixels include the shoulders.)
+  // as wide again), towards the groove's level. (Against the local panel level P the soft-edge
+  // look's band read −0.07: P is not the panel right beside the groove.)
   const GreyImage ring = WidenOnBall(physical, box, p, per_side);
   double band_sum = 0, band_n = 0, ring_sum = 0, ring_n = 0, floor_sum = 0;
   for (int y = 0; y < box.height; ++y) {

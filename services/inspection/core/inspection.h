@@ -80,10 +80,12 @@ struct InspectionResult {
   /// The grooves' edge the coverage is counted on: "observed" (where a pixel is half as dark
   /// as the groove) or "recipe_width" (soft shoulders: the mask widened on the ball, below).
   std::string groove_edge = "observed";
-  double groove_width_on_ball_mm = 0;  ///< the observed mask's mean width on the ball (widened)
-  double groove_widened_mm = 0;        ///< added on each side, mm on the ball
-  double shoulder_darkening = 0;       ///< the added band's mean darkening share
-  double blur_darkening = 0;  ///< what the image's blur alone would give a sharp edge there
+  /// The observed mask's width on the ball, its median chord (GrooveWidthOnBall; set when the
+  /// widening was tried).
+  double groove_width_on_ball_mm = 0;
+  double groove_widened_mm = 0;   ///< added on each side, mm on the ball
+  double shoulder_darkening = 0;  ///< the added band's mean darkening share
+  double blur_darkening = 0;      ///< what the image's blur alone would give a sharp edge there
   /// Per-pixel groove and ink fractions in [0, 1] the metrics count (classical segmentation:
   /// sub-pixel along the edges; ONNX: the network's sigmoid outputs), over `fraction_box` only
   /// (the ball's box; the network's window with ONNX): their pixel (x, y) is image pixel
