@@ -393,12 +393,13 @@ function askSaveRecipe() {
   recipePending = async () => {
     $('recipe-confirm').hidden = true; recipePending = null;
     const r = await api('/api/recipe', {recipe});
+    // The table first: "Saved" must not stand beside the old version's row.
+    await refreshRecipes();
     if (r.status === 200) {
       $('recipe-message').textContent = 'Saved: ' + r.data.recipe.name + ' version ' + r.data.recipe.version;
     } else {
       $('recipe-error').textContent = 'Refused (' + (r.data.code || r.status) + '): ' + (r.data.error || 'no answer');
     }
-    await refreshRecipes();
     await refreshAudit();
   };
   const old = recipes.find((x) => x.name === recipe.name);
