@@ -19,8 +19,9 @@
 namespace inkcell::render {
 
 /// The generator's version: bump when the looks or the sampling change (the model's card
-/// records which data it was trained on).
-inline constexpr int kSegmenterDataVersion = 1;
+/// records which data it was trained on). 2: the motion streak is the blur's length (1 rounded
+/// the streak's ends to whole pixels); nothing else differs from 1.
+inline constexpr int kSegmenterDataVersion = 2;
 
 struct DatasetOptions {
   int count = 100;               ///< samples

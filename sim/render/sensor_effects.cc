@@ -6,8 +6,7 @@
 #include <numbers>
 
 #include "absl/strings/str_cat.h"
-#include "opencv2/core.hpp"
-#include "opencv2/imgproc.hpp"
+#include "services/inspection/core/float_image.h"
 #include "services/inspection/core/image_io.h"
 
 namespace inkcell::render {
@@ -53,32 +52,16 @@ absl::StatusOr<inspection::Photo> ApplySensor(const std::vector<float>& radiance
   if (o.jpeg_quality > 0 && bit_depth != 8) {
     return absl::InvalidArgumentError("sensor: JPEG needs 8-bit samples");
   }
-  cv::Mat img(height, width, CV_32FC3);
-  std::memcpy(img.data, radiance.data(), n * sizeof(float));
-  if (o.defocus_sigma_px > 0) {
-    cv::GaussianBlur(img, img, cv::Size(), o.defocus_sigma_px, o.defocus_sigma_px,
-                     cv::BORDER_REPLICATE);
-  }
-  if (o.motion_blur_px > 0) {
-    // A streak: a line kernel of the blur's length (anti-aliased, normalised).
-    const int k = 2 * static_cast<int>(std::ceil(0.5 * o.motion_blur_px)) + 1;
-    cv::Mat kernel = cv::Mat::zeros(k, k, CV_32F);
-    const double a = o.motion_blur_deg * std::numbers::pi / 180.0, c = 0.5 * (k - 1);
-    const double hx = 0.5 * o.motion_blur_px * std::cos(a),
-                 hy = 0.5 * o.motion_blur_px * std::sin(a);
-    cv::line(kernel, cv::Point2d(c - hx, c - hy), cv::Point2d(c + hx, c + hy), cv::Scalar(1.0), 1,
-             cv::LINE_AA);
-    const double sum = cv::sum(kernel)[0];
-    if (sum > 0) {
-      kernel /= sum;
-      cv::filter2D(img, img, -1, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
-    }
-  }
+  inspection::FloatImage img(width, height, 3);
+  std::memcpy(img.data.data(), radiance.data(), n * sizeof(float));
+  inspection::BlurGaussian(&img, o.defocus_sigma_px);
+  // A streak: the image averaged along a segment of the blur's length.
+  inspection::BlurStreak(&img, o.motion_blur_px, o.motion_blur_deg);
   const double cx = 0.5 * (width - 1), cy = 0.5 * (height - 1);
   const double corner2 = cx * cx + cy * cy;
   inspection::Photo p = inspection::MakePhoto(width, height, 3, bit_depth);
   for (int y = 0; y < height; ++y) {
-    const float* row = img.ptr<float>(y);
+    const float* row = img.row(y);
     for (int x = 0; x < width; ++x) {
       const double r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) / std::max(corner2, 1.0);
       const double gain = o.exposure * (1.0 - o.vignetting * r2);

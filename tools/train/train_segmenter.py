@@ -32,7 +32,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-DATA_VERSION = 1  # sim/render/segmenter_data.h kSegmenterDataVersion
+DATA_VERSION = 2  # sim/render/segmenter_data.h kSegmenterDataVersion
 
 
 def block(cin, cout):

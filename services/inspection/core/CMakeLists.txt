@@ -2,9 +2,9 @@
 # overflow, pass/fail (DESIGN.md §7). Images are read and written through libpng, libjpeg and
 # libtiff (image_codec_*.cc). OpenCV is used only inside registration.cc,
 # inspection.cc (the occluder), segmentation*.cc (segmentation_internal.h is private to them),
-# onnx_segmenter.cc and onnx_window.cc; no public header includes it.
-# Images, their files, the metrics and the network's window: what the renderer links (no
-# registration, segmentation or DNN, so no OpenCV module beyond core and imgproc).
+# onnx_segmenter.cc; no public header includes it.
+# Images, their files, the metrics, float images' filters and the network's window: what the
+# renderer links, without OpenCV (its start costs a command ~12 ms).
 add_library(inkcell_inspection_image
   image.cc
   image_io.cc
@@ -12,11 +12,11 @@ add_library(inkcell_inspection_image
   image_codec_jpeg.cc
   image_codec_tiff.cc
   metrics.cc
+  float_image.cc
   onnx_window.cc
 )
 target_link_libraries(inkcell_inspection_image PUBLIC inkcell_common
-                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF opencv_core opencv_imgproc)
-target_include_directories(inkcell_inspection_image SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+                      PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF)
 add_library(inkcell_inspection
   disc_morphology.cc
   groove_edge.cc
@@ -37,6 +37,7 @@ target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DI
 
 inkcell_test(NAME inspection_test
   SOURCES image_io_test.cc image_codecs_test.cc disc_morphology_test.cc groove_edge_test.cc
+          float_image_test.cc
           metrics_test.cc
           inspection_test.cc onnx_segmenter_test.cc
   LIBS inkcell_inspection inkcell_render opencv_core opencv_imgproc opencv_imgcodecs PNG::PNG

@@ -65,7 +65,9 @@ constexpr LookBound kClassicalBounds[] = {
     {"reseat", 0.01, 0.01},
     {"two-colour", 0.015, 0.01},
     {"holder", 0.01, 0.01},
-    {"jpeg-blur", 0.011, 0.01},
+    // 1.12 pp since the renderer's streak is the blur's length (the old kernel rounded the
+    // streak's ends to whole pixels: 1.5 px at 30° drew a 3 px box; it read 0.97 pp).
+    {"jpeg-blur", 0.012, 0.01},
     {"soft-edge", 0, 0, "groove_width"},
     {"white-ink", 0.01, 0.01},
     {"blue-ink", 0.01, 0.01},
@@ -279,10 +281,11 @@ TEST(InspectionLooksTest, SoftShouldersAreWidenedToTheRecipesWidthWithTheCameras
     double coverage, overflow, groove_area;  ///< bounds (fractions); 0: refused
     const char* refusal = nullptr;
   };
-  // random-0's mask (behind a holder) reads 3.4 % more groove than the truth's.
+  // random-0's mask (behind a holder) reads 3.4 % more groove than the truth's, and its coverage
+  // 3.10 pp low (2.95 before the renderer's streak became the blur's true length).
   constexpr Expect kSoft[] = {{"soft-edge", 0.03, 0.03, 0.015},
                               {"soft-edge/5.6mm", 0.03, 0.03, 0.015},
-                              {"random-0", 0.03, 0.03, 0.04},
+                              {"random-0", 0.035, 0.03, 0.04},
                               {"random-2", 0, 0, 0, "groove_width"},
                               {"studio", 0.01, 0.01, 0.01}};
   std::printf("%-16s %8s %8s | %8s %8s | %8s %8s %6s %s %s %s\n", "look", "truth", "measured",
