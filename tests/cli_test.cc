@@ -76,8 +76,10 @@ TEST_F(CliTest, HelpForEveryCommand) {
 }
 
 // The front end runs each command's own program beside it: the commands that read point clouds
-// load neither OpenCV nor gRPC, and `inkcell` alone (its --help) loads none of our libraries.
-// Moved away from its commands, it says which program it could not run.
+// load neither OpenCV nor gRPC, render no OpenCV, and `inkcell` alone (its --help) loads none of
+// our libraries. inspect and demo read their command line in a program without OpenCV or gRPC,
+// which executes the worker beside it (command_stage.h). Moved away from its commands (or
+// workers), each says which program it could not run.
 TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
   const std::string cli = INKCELL_CLI;
   const std::string dir = cli.substr(0, cli.rfind('/') + 1);
@@ -86,13 +88,16 @@ TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
     EXPECT_EQ(std::system(("ldd '" + program + "' > '" + list + "'").c_str()), 0) << program;
     return ReadFileToString(list).value_or("");
   };
-  for (const char* c : {"simulate-scan", "scan", "plan", "trajectory"}) {
+  for (const char* c :
+       {"simulate-scan", "scan", "plan", "trajectory", "render", "inspect", "demo"}) {
     const std::string l = libs(dir + "inkcell-" + c);
     EXPECT_EQ(l.find("libopencv"), std::string::npos) << c;
     EXPECT_EQ(l.find("libgrpc"), std::string::npos) << c;
     EXPECT_EQ(l.find("libprotobuf"), std::string::npos) << c;
     EXPECT_EQ(l.find("libabsl"), std::string::npos) << c;  // linked statically: a faster start
   }
+  EXPECT_NE(libs(dir + "inkcell-inspect-worker").find("libopencv_dnn"), std::string::npos);
+  EXPECT_NE(libs(dir + "inkcell-demo-worker").find("libgrpc"), std::string::npos);
   const std::string front = libs(cli);
   EXPECT_EQ(front.find("libabsl"), std::string::npos) << front;
   EXPECT_EQ(front.find("libopencv"), std::string::npos) << front;
@@ -108,6 +113,22 @@ TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
             std::string::npos)
       << err;
   EXPECT_EQ(std::system((alone + " --help > /dev/null").c_str()), 0);  // needs no command
+
+  // The first program alone: its help and usage errors need no worker; the work does.
+  ASSERT_EQ(std::system(("cp '" + dir + "inkcell-inspect' '" + P("inkcell-inspect") + "'").c_str()),
+            0);
+  const std::string first = P("inkcell-inspect");
+  EXPECT_EQ(std::system((first + " --help > /dev/null").c_str()), 0);
+  int s = std::system((first + " --bogus 2> /dev/null").c_str());
+  EXPECT_EQ(WIFEXITED(s) ? WEXITSTATUS(s) : -1, 2);
+  s = std::system(
+      (first + " --before b.png --after a.png --out r.json 2> '" + P("err") + "'").c_str());
+  EXPECT_EQ(WIFEXITED(s) ? WEXITSTATUS(s) : -1, 1);
+  const std::string no_worker = ReadFileToString(P("err")).value_or("");
+  EXPECT_NE(no_worker.find("inkcell inspect: cannot run " +
+                           std::filesystem::canonical(dir_).string() + "/inkcell-inspect-worker: "),
+            std::string::npos)
+      << no_worker;
 }
 
 // A wrong command line runs nothing: exit 2 and one line on stderr naming the flag.

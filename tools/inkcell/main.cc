@@ -19,6 +19,8 @@
 #include <cstring>
 #include <string>
 
+#include "tools/inkcell/self_dir.h"
+
 namespace {
 
 struct Command {
@@ -55,16 +57,6 @@ void AskForHugePageHeap() {
   ::setenv("GLIBC_TUNABLES", tunables.c_str(), 1);  // best effort: without it, slower, not wrong
 }
 
-// The directory this program was started from, with a trailing '/'; "" when unknown.
-std::string SelfDir() {
-  char buf[4096];
-  const ssize_t n = ::readlink("/proc/self/exe", buf, sizeof(buf) - 1);
-  if (n <= 0) return "";
-  std::string path(buf, static_cast<std::size_t>(n));
-  const std::size_t slash = path.rfind('/');
-  return slash == std::string::npos ? "" : path.substr(0, slash + 1);
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -74,7 +66,7 @@ int main(int argc, char** argv) {
   }
   for (const Command& c : kCommands) {
     if (std::strcmp(argv[1], c.name) != 0) continue;
-    const std::string program = SelfDir() + "inkcell-" + c.name;
+    const std::string program = inkcell::cli::SelfDir() + "inkcell-" + c.name;
     AskForHugePageHeap();
     // argv[1] (the command's name) becomes the program's argv[0], as each command expects.
     ::execv(program.c_str(), argv + 1);
