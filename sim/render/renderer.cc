@@ -732,4 +732,34 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
   return r;
 }
 
+inspection::GrooveModel GrooveModelOf(const BallModel& ball, double spacing_mm) {
+  inspection::GrooveModel m;
+  m.radius_mm = ball.radius_mm;
+  m.groove_width_mm = ball.groove_width_mm;
+  for (const sim::GrooveCircle& c : ball.circles) {
+    const Eigen::Vector3d a = c.axis.normalized();
+    const Eigen::Vector3d e1 = a.unitOrthogonal(), e2 = a.cross(e1);
+    const double rho = c.angular_radius_rad;
+    const double length = 2 * std::numbers::pi * ball.radius_mm * std::sin(rho);
+    const int n = std::max(8, static_cast<int>(std::ceil(length / spacing_mm)));
+    std::vector<Eigen::Vector3d> line;
+    for (int i = 0; i < n; ++i) {
+      const double phi = 2 * std::numbers::pi * i / n;
+      const Eigen::Vector3d p =
+          std::cos(rho) * a + std::sin(rho) * (std::cos(phi) * e1 + std::sin(phi) * e2);
+      line.push_back(ball.R_seat * (ball.radius_mm * p));
+    }
+    m.centrelines_B.push_back(std::move(line));
+    m.closed.push_back(true);
+  }
+  return m;
+}
+
+inspection::CameraModel CameraModelOf(const Camera& camera) {
+  inspection::CameraModel c;
+  c.fx = camera.fx, c.fy = camera.fy, c.cx = camera.cx, c.cy = camera.cy;
+  c.T_C_B = camera.T_C_B;
+  return c;
+}
+
 }  // namespace inkcell::render

@@ -25,6 +25,7 @@
 #include "Eigen/Geometry"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "services/inspection/core/groove_model.h"
 #include "services/inspection/core/image.h"
 #include "services/inspection/core/metrics.h"
 #include "sim/scan/scan_simulator.h"
@@ -243,6 +244,12 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
                                         const PairOptions& options,
                                         const RenderedView* before = nullptr,
                                         const inspection::Mask* truth_ink = nullptr);
+
+/// The ball's grooves as the inspection's groove model (groove_model.h): each circle a closed
+/// polyline with points `spacing_mm` apart, frame B (the seat's rotation applied).
+inspection::GrooveModel GrooveModelOf(const BallModel& ball, double spacing_mm = 1.0);
+/// The camera as the inspection's camera model.
+inspection::CameraModel CameraModelOf(const Camera& camera);
 
 /// The homography H_after_before (homogeneous pixels of the before image → the after image) of
 /// a camera moved by MoveCamera: K_after · R_roll · K_before⁻¹ (exact for a pure rotation about

@@ -13,6 +13,7 @@ add_library(inkcell_inspection_image
   image_codec_tiff.cc
   metrics.cc
   float_image.cc
+  groove_model.cc
   onnx_window.cc
 )
 target_link_libraries(inkcell_inspection_image PUBLIC inkcell_common
@@ -50,7 +51,7 @@ endif()
 
 # The looks of real stations, judged by the shipped segmenter (models/inspection/) and the
 # classical path.
-inkcell_test(NAME inspection_looks_test SOURCES inspection_looks_test.cc
+inkcell_test(NAME inspection_looks_test SOURCES inspection_looks_test.cc groove_model_test.cc
   LIBS inkcell_inspection inkcell_render COST 16)
 if(TARGET inspection_looks_test)
   target_compile_definitions(inspection_looks_test PRIVATE

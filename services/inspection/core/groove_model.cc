@@ -1,0 +1,551 @@
+#include "services/inspection/core/groove_model.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+
+#include "Eigen/Dense"
+#include "absl/container/flat_hash_map.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "common/file_util.h"
+#include "nlohmann/json.hpp"
+
+namespace inkcell::inspection {
+namespace {
+
+bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+
+// The centrelines' segments on a grid of cells one groove width wide: Distance(p) is exact when a
+// segment lies within a width of p, and at least a width otherwise.
+class SegmentGrid {
+ public:
+  explicit SegmentGrid(const GrooveModel& m)
+      : width_(m.groove_width_mm), lo_(-(m.radius_mm + 2 * m.groove_width_mm)) {
+    n_ = static_cast<int>(std::ceil(-2 * lo_ / width_)) + 1;
+    cells_.resize(static_cast<std::size_t>(n_) * n_ * n_);
+    for (std::size_t c = 0; c < m.centrelines_B.size(); ++c) {
+      const auto& line = m.centrelines_B[c];
+      const std::size_t segments = m.closed[c] ? line.size() : line.size() - 1;
+      for (std::size_t i = 0; i < segments; ++i) {
+        const Eigen::Vector3d& a = line[i];
+        const Eigen::Vector3d& b = line[(i + 1) % line.size()];
+        const int id = static_cast<int>(a_.size());
+        a_.push_back(a);
+        b_.push_back(b);
+        const Eigen::Vector3d lo = a.cwiseMin(b).array() - width_;
+        const Eigen::Vector3d hi = a.cwiseMax(b).array() + width_;
+        int l[3], h[3];
+        for (int k = 0; k < 3; ++k) l[k] = Cell(lo[k]), h[k] = Cell(hi[k]);
+        for (int z = l[2]; z <= h[2]; ++z)
+          for (int y = l[1]; y <= h[1]; ++y)
+            for (int x = l[0]; x <= h[0]; ++x) cells_[Index(x, y, z)].push_back(id);
+      }
+    }
+  }
+
+  double Distance(const Eigen::Vector3d& p) const {
+    double best = width_ * width_;
+    for (int id : cells_[Index(Cell(p.x()), Cell(p.y()), Cell(p.z()))]) {
+      const Eigen::Vector3d ab = b_[id] - a_[id];
+      const double len2 = ab.squaredNorm();
+      const double t = len2 > 0 ? std::clamp((p - a_[id]).dot(ab) / len2, 0.0, 1.0) : 0.0;
+      best = std::min(best, (a_[id] + t * ab - p).squaredNorm());
+    }
+    return std::sqrt(best);
+  }
+
+ private:
+  int Cell(double v) const {
+    return std::clamp(static_cast<int>(std::floor((v - lo_) / width_)), 0, n_ - 1);
+  }
+  std::size_t Index(int x, int y, int z) const {
+    return (static_cast<std::size_t>(z) * n_ + y) * n_ + x;
+  }
+  double width_, lo_;
+  int n_ = 0;
+  std::vector<std::vector<int>> cells_;
+  std::vector<Eigen::Vector3d> a_, b_;
+};
+
+Eigen::Vector2d Project(const CameraModel& c, const Eigen::Vector3d& p_C) {
+  return {c.fx * p_C.x() / p_C.z() + c.cx, c.fy * p_C.y() / p_C.z() + c.cy};
+}
+
+float Bilinear(const GreyImage& g, double x, double y) {
+  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
+  if (x0 < 0 || y0 < 0 || x0 + 1 >= g.width || y0 + 1 >= g.height) return 0;
+  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  return (1 - fy) * ((1 - fx) * g.at(x0, y0) + fx * g.at(x0 + 1, y0)) +
+         fy * ((1 - fx) * g.at(x0, y0 + 1) + fx * g.at(x0 + 1, y0 + 1));
+}
+
+struct Sample {
+  Eigen::Vector3d q_B, t_B;  // on the sphere; unit tangent
+};
+
+// Samples every `step` mm along the centrelines, projected onto the sphere, minus those within
+// `near` mm of another groove (another centreline, or the same one more than 3 widths along).
+std::vector<Sample> Samples(const GrooveModel& m, double step, double near) {
+  struct Raw {
+    Sample s;
+    int line;
+    double along, length;
+  };
+  std::vector<Raw> raw;
+  for (std::size_t c = 0; c < m.centrelines_B.size(); ++c) {
+    const auto& line = m.centrelines_B[c];
+    const std::size_t segments = m.closed[c] ? line.size() : line.size() - 1;
+    double length = 0;
+    for (std::size_t i = 0; i < segments; ++i)
+      length += (line[(i + 1) % line.size()] - line[i]).norm();
+    double next = 0.5 * step, along = 0;
+    for (std::size_t i = 0; i < segments; ++i) {
+      const Eigen::Vector3d& a = line[i];
+      const Eigen::Vector3d& b = line[(i + 1) % line.size()];
+      const double len = (b - a).norm();
+      if (len <= 0) continue;
+      while (next < along + len) {
+        const Eigen::Vector3d p = a + (next - along) / len * (b - a);
+        raw.push_back(
+            {{m.radius_mm * p.normalized(), (b - a) / len}, static_cast<int>(c), next, length});
+        next += step;
+      }
+      along += len;
+    }
+  }
+  // A grid of cells `near` wide for the neighbour test.
+  const double inv = 1.0 / near;
+  auto key = [&](const Eigen::Vector3d& p, int dx, int dy, int dz) {
+    const auto f = [&](double v, int d) {
+      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + d +
+                                        (1 << 20)) &
+             0x1FFFFF;
+    };
+    return (f(p.x(), dx) << 42) | (f(p.y(), dy) << 21) | f(p.z(), dz);
+  };
+  absl::flat_hash_map<std::uint64_t, std::vector<int>> grid;
+  for (std::size_t i = 0; i < raw.size(); ++i) grid[key(raw[i].s.q_B, 0, 0, 0)].push_back(i);
+  const double same_line_skip = 3 * m.groove_width_mm;
+  std::vector<Sample> out;
+  for (std::size_t i = 0; i < raw.size(); ++i) {
+    bool crowded = false;
+    for (int dx = -1; dx <= 1 && !crowded; ++dx)
+      for (int dy = -1; dy <= 1 && !crowded; ++dy)
+        for (int dz = -1; dz <= 1 && !crowded; ++dz) {
+          auto it = grid.find(key(raw[i].s.q_B, dx, dy, dz));
+          if (it == grid.end()) continue;
+          for (int j : it->second) {
+            if ((raw[j].s.q_B - raw[i].s.q_B).norm() >= near) continue;
+            if (raw[j].line == raw[i].line) {
+              double d = std::abs(raw[j].along - raw[i].along);
+              if (m.closed[raw[i].line]) d = std::min(d, raw[i].length - d);
+              if (d <= same_line_skip) continue;
+            }
+            crowded = true;
+            break;
+          }
+        }
+    if (!crowded) out.push_back(raw[i].s);
+  }
+  return out;
+}
+
+Eigen::Matrix3d Rotation(const Eigen::Vector3d& w) {
+  const double a = w.norm();
+  if (a < 1e-15) return Eigen::Matrix3d::Identity();
+  return Eigen::AngleAxisd(a, w / a).toRotationMatrix();
+}
+
+// Where one sample lies in the image under a pose, with its band's direction across.
+struct Seen {
+  bool ok = false;
+  Eigen::Vector2d u, across;  // image point; unit vector across the band
+  double width_px = 0;
+};
+
+Seen See(const Sample& s, const CameraModel& cam, double half_width, double min_cos) {
+  Seen v;
+  const Eigen::Matrix3d& R = cam.T_C_B.linear();
+  const Eigen::Vector3d c = cam.T_C_B.translation();
+  const Eigen::Vector3d n = R * s.q_B.normalized();
+  const Eigen::Vector3d q = c + R * s.q_B;
+  if (q.z() <= 0 || -q.normalized().dot(n) < min_cos) return v;
+  const Eigen::Vector3d t = R * s.t_B, side = t.cross(n).normalized();
+  const Eigen::Vector2d a = Project(cam, q + half_width * side),
+                        b = Project(cam, q - half_width * side);
+  // Across the band is perpendicular to its image, not along the side vector's image (they part
+  // with the obliquity): a slide along the band must not read as an offset.
+  const Eigen::Vector2d along =
+      Project(cam, q + 0.5 * half_width * t) - Project(cam, q - 0.5 * half_width * t);
+  if (!(along.norm() > 1e-9)) return v;
+  v.across = Eigen::Vector2d(-along.y(), along.x()).normalized();
+  if (v.across.dot(a - b) < 0) v.across = -v.across;
+  v.width_px = v.across.dot(a - b);
+  if (!(v.width_px > 0.5)) return v;
+  // The band's middle in the image: perspective makes it the middle of its edges' images, not the
+  // centreline's.
+  v.u = 0.5 * (a + b);
+  v.ok = true;
+  return v;
+}
+
+// The ball rotated by w about its centre and moved by t (camera frame).
+CameraModel Moved(const CameraModel& cam, const Eigen::Vector3d& w, const Eigen::Vector3d& t) {
+  CameraModel m = cam;
+  m.T_C_B.linear() = Rotation(w) * cam.T_C_B.linear();
+  m.T_C_B.translation() = cam.T_C_B.translation() + t;
+  return m;
+}
+
+}  // namespace
+
+absl::Status GrooveModel::Validate() const {
+  if (!(radius_mm > 0 && radius_mm < 1e4) ||
+      !(groove_width_mm > 0 && groove_width_mm < radius_mm)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove model: radius_mm ", radius_mm, " and groove_width_mm ",
+                     groove_width_mm, " must be positive, the width below the radius"));
+  }
+  if (centrelines_B.empty() || closed.size() != centrelines_B.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove model: ", centrelines_B.size(), " centrelines and ", closed.size(),
+                     " closed flags (need at least one centreline and a flag each)"));
+  }
+  for (std::size_t c = 0; c < centrelines_B.size(); ++c) {
+    if (centrelines_B[c].size() < 2) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("groove model: centreline ", c, " has fewer than 2 points"));
+    }
+    for (const Eigen::Vector3d& p : centrelines_B[c]) {
+      if (!Finite(p) || std::abs(p.norm() - radius_mm) > 0.1 * radius_mm) {
+        return absl::InvalidArgumentError(absl::StrFormat(
+            "groove model: centreline %zu has a point (%g, %g, %g) not within 10 %% of the "
+            "sphere of radius %g mm (frame B is centred on the ball)",
+            c, p.x(), p.y(), p.z(), radius_mm));
+      }
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CameraModel::Validate() const {
+  if (!(fx > 0 && fy > 0 && fx < 1e6 && fy < 1e6) || !std::isfinite(cx) || !std::isfinite(cy) ||
+      !T_C_B.matrix().allFinite()) {
+    return absl::InvalidArgumentError(absl::StrCat("camera model: fx ", fx, ", fy ", fy, ", cx ",
+                                                   cx, ", cy ", cy,
+                                                   ": need finite intrinsics, fx and fy > 0"));
+  }
+  const Eigen::Matrix3d R = T_C_B.linear();
+  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+    return absl::InvalidArgumentError("camera model: T_C_B's rotation is not a rotation");
+  }
+  if (!(T_C_B.translation().z() > 0)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("camera model: the ball's centre is not in front of the camera (z ",
+                     T_C_B.translation().z(), " mm)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status GroovePoseOptions::Validate() const {
+  if (!(sample_mm > 0.1 && sample_mm <= 20) || iterations < 1 || iterations > 100 ||
+      !(max_view_deg > 0 && max_view_deg < 90) || !(junction_widths >= 0) ||
+      !(max_rotation_deg > 0) || !(max_shift_mm > 0) || min_samples < 6 ||
+      !(min_seen_share >= 0 && min_seen_share <= 1) ||
+      !(max_rms_widths > 0 && max_rms_widths < 1)) {
+    return absl::InvalidArgumentError(
+        "groove pose options: need 0.1 < sample_mm ≤ 20, 1 ≤ iterations ≤ 100, 0 < max_view_deg "
+        "< 90, junction_widths ≥ 0, positive bounds, min_samples ≥ 6, min_seen_share in [0, 1], "
+        "0 < max_rms_widths < 1");
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+
+absl::Status Malformed(const std::string& path, absl::string_view what) {
+  return absl::InvalidArgumentError(absl::StrCat(path, ": ", what));
+}
+
+bool ReadVector(const nlohmann::json& j, Eigen::Vector3d* v) {
+  if (!j.is_array() || j.size() != 3) return false;
+  for (int k = 0; k < 3; ++k) {
+    if (!j[k].is_number()) return false;
+    (*v)[k] = j[k].get<double>();
+  }
+  return true;
+}
+
+}  // namespace
+
+absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path) {
+  absl::StatusOr<std::string> text = ReadFileToString(path);
+  if (!text.ok()) return text.status();
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (!j.is_object()) return Malformed(path, "not a JSON object");
+  GrooveModel m;
+  if (!j.contains("radius_mm") || !j["radius_mm"].is_number()) {
+    return Malformed(path, "radius_mm: missing or not a number");
+  }
+  if (!j.contains("groove_width_mm") || !j["groove_width_mm"].is_number()) {
+    return Malformed(path, "groove_width_mm: missing or not a number");
+  }
+  m.radius_mm = j["radius_mm"].get<double>();
+  m.groove_width_mm = j["groove_width_mm"].get<double>();
+  if (!j.contains("centrelines_B") || !j["centrelines_B"].is_array()) {
+    return Malformed(path, "centrelines_B: missing or not an array");
+  }
+  for (const auto& line : j["centrelines_B"]) {
+    if (!line.is_array()) return Malformed(path, "centrelines_B: a centreline is not an array");
+    std::vector<Eigen::Vector3d> pts;
+    for (const auto& p : line) {
+      Eigen::Vector3d v;
+      if (!ReadVector(p, &v)) return Malformed(path, "centrelines_B: a point is not [x, y, z]");
+      pts.push_back(v);
+    }
+    m.centrelines_B.push_back(std::move(pts));
+  }
+  if (!j.contains("closed") || !j["closed"].is_array()) {
+    return Malformed(path, "closed: missing or not an array");
+  }
+  for (const auto& c : j["closed"]) {
+    if (!c.is_boolean()) return Malformed(path, "closed: not true or false");
+    m.closed.push_back(c.get<bool>());
+  }
+  if (absl::Status s = m.Validate(); !s.ok()) return Malformed(path, s.message());
+  return m;
+}
+
+absl::StatusOr<CameraModel> ReadCameraModel(const std::string& path) {
+  absl::StatusOr<std::string> text = ReadFileToString(path);
+  if (!text.ok()) return text.status();
+  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
+  if (!j.is_object()) return Malformed(path, "not a JSON object");
+  CameraModel c;
+  for (const auto& [name, field] : {std::pair<const char*, double*>{"fx", &c.fx},
+                                    {"fy", &c.fy},
+                                    {"cx", &c.cx},
+                                    {"cy", &c.cy}}) {
+    if (!j.contains(name) || !j[name].is_number()) {
+      return Malformed(path, absl::StrCat(name, ": missing or not a number"));
+    }
+    *field = j[name].get<double>();
+  }
+  const auto& T = j.contains("T_C_B") ? j["T_C_B"] : nlohmann::json();
+  if (!T.is_array() || T.size() != 4) return Malformed(path, "T_C_B: not 4 rows");
+  Eigen::Matrix4d M;
+  for (int r = 0; r < 4; ++r) {
+    if (!T[r].is_array() || T[r].size() != 4)
+      return Malformed(path, "T_C_B: a row is not 4 numbers");
+    for (int k = 0; k < 4; ++k) {
+      if (!T[r][k].is_number()) return Malformed(path, "T_C_B: a row is not 4 numbers");
+      M(r, k) = T[r][k].get<double>();
+    }
+  }
+  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9) {
+    return Malformed(path, "T_C_B: the last row is not 0 0 0 1");
+  }
+  c.T_C_B.matrix() = M;
+  if (absl::Status s = c.Validate(); !s.ok()) return Malformed(path, s.message());
+  return c;
+}
+
+std::string GrooveModelJson(const GrooveModel& m) {
+  nlohmann::json lines = nlohmann::json::array();
+  for (const auto& line : m.centrelines_B) {
+    nlohmann::json pts = nlohmann::json::array();
+    for (const Eigen::Vector3d& p : line) pts.push_back({p.x(), p.y(), p.z()});
+    lines.push_back(std::move(pts));
+  }
+  nlohmann::json closed = nlohmann::json::array();
+  for (bool c : m.closed) closed.push_back(c);
+  return nlohmann::json{{"radius_mm", m.radius_mm},
+                        {"groove_width_mm", m.groove_width_mm},
+                        {"centrelines_B", std::move(lines)},
+                        {"closed", std::move(closed)}}
+             .dump() +
+         "\n";
+}
+
+std::string CameraModelJson(const CameraModel& c) {
+  nlohmann::json T = nlohmann::json::array();
+  for (int r = 0; r < 4; ++r) {
+    T.push_back({c.T_C_B.matrix()(r, 0), c.T_C_B.matrix()(r, 1), c.T_C_B.matrix()(r, 2),
+                 c.T_C_B.matrix()(r, 3)});
+  }
+  return nlohmann::json{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"T_C_B", T}}.dump(
+             1) +
+         "\n";
+}
+
+absl::StatusOr<GroovePose> FitGroovePose(const GreyImage& fraction, const PixelBox& box,
+                                         const Mask& inspected, const GrooveModel& model,
+                                         const CameraModel& prior, const GroovePoseOptions& o) {
+  if (absl::Status s = model.Validate(); !s.ok()) return s;
+  if (absl::Status s = prior.Validate(); !s.ok()) return s;
+  if (absl::Status s = o.Validate(); !s.ok()) return s;
+  if (fraction.width != box.width || fraction.height != box.height ||
+      inspected.width != box.width || inspected.height != box.height) {
+    return absl::InvalidArgumentError("groove pose: the fraction, the mask and the box differ");
+  }
+  const double w = model.groove_width_mm;
+  const std::vector<Sample> samples = Samples(model, o.sample_mm, o.junction_widths * w);
+  const double min_cos = std::cos(o.max_view_deg * std::numbers::pi / 180);
+  auto inside = [&](const Eigen::Vector2d& u) {
+    const int x = static_cast<int>(std::lround(u.x())) - box.x0,
+              y = static_cast<int>(std::lround(u.y())) - box.y0;
+    return x >= 0 && y >= 0 && x < box.width && y < box.height && inspected.at(x, y);
+  };
+  GroovePose pose;
+  pose.camera = prior;
+  const double fd_rot = 1e-5, fd_mm = 1e-3;
+  std::vector<double> residuals;
+  for (int it = 0; it < o.iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> A = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> b = Eigen::Matrix<double, 6, 1>::Zero();
+    residuals.clear();
+    double width_sum = 0;
+    int in_view = 0;
+    CameraModel moved[6];
+    for (int k = 0; k < 6; ++k) {
+      Eigen::Vector3d dw = Eigen::Vector3d::Zero(), dt = Eigen::Vector3d::Zero();
+      (k < 3 ? dw : dt)[k % 3] = k < 3 ? fd_rot : fd_mm;
+      moved[k] = Moved(pose.camera, dw, dt);
+    }
+    for (const Sample& s : samples) {
+      const Seen v = See(s, pose.camera, 0.5 * w, min_cos);
+      if (!v.ok) continue;
+      // The observed band's centre across: the centroid of its profile over ±1.25 widths.
+      const double half = 1.25 * v.width_px, step = std::max(0.25, v.width_px / 40);
+      if (!inside(v.u + half * v.across) || !inside(v.u - half * v.across)) continue;
+      ++in_view;
+      double sum = 0, moment = 0, ends = 0;
+      const int steps = static_cast<int>(std::ceil(half / step));
+      for (int k = -steps; k <= steps; ++k) {  // symmetric about u
+        const Eigen::Vector2d p = v.u + k * step * v.across;
+        const double f = Bilinear(fraction, p.x() - box.x0, p.y() - box.y0);
+        sum += f, moment += f * k * step;
+        if (std::abs(k) >= steps - 1) ends = std::max(ends, f);
+      }
+      const double observed_px = sum * step;
+      // A profile that is no one band: an unseen groove, a panel taken for groove, the holder,
+      // or another groove reaching into the window (its ends are not clear panel).
+      if (observed_px < 0.5 * v.width_px || observed_px > 1.2 * v.width_px || ends > 0.05) {
+        continue;
+      }
+      const double r = moment / sum;
+      Eigen::Matrix<double, 6, 1> J;
+      for (int k = 0; k < 6; ++k) {
+        const Seen m = See(s, moved[k], 0.5 * w, 0.0);
+        J[k] = m.ok ? v.across.dot(m.u - v.u) / (k < 3 ? fd_rot : fd_mm) : 0.0;
+      }
+      // Huber weights: a sample off by more than a tenth of a width counts as that.
+      const double k_huber = std::max(0.5, 0.1 * v.width_px);
+      const double wt = std::abs(r) <= k_huber ? 1.0 : k_huber / std::abs(r);
+      A += wt * J * J.transpose();
+      b += wt * J * r;
+      residuals.push_back(r);
+      width_sum += v.width_px;
+    }
+    pose.samples = static_cast<int>(residuals.size());
+    pose.seen_share = in_view > 0 ? static_cast<double>(pose.samples) / in_view : 0.0;
+    if (pose.samples < o.min_samples) break;
+    pose.groove_width_px = width_sum / pose.samples;
+    for (int k = 0; k < 6; ++k) A(k, k) += 1e-9 * A.trace() + 1e-12;
+    const Eigen::Matrix<double, 6, 1> d = A.ldlt().solve(b);
+    if (!d.allFinite()) break;
+    pose.camera = Moved(pose.camera, d.head<3>(), d.tail<3>());
+    pose.iterations = it + 1;
+    if (d.head<3>().norm() < 1e-7 && d.tail<3>().norm() < 1e-4) break;
+  }
+  if (pose.samples < o.min_samples) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the scan's grooves are seen as bands at %d places in the image, need %d: the camera "
+        "model or the ball's pose is wrong, or the grooves are not visible",
+        pose.samples, o.min_samples));
+  }
+  if (pose.seen_share < o.min_seen_share) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "of the scan's grooves in view on the inspected disc, %.0f %% are grooves in the image "
+        "(need %.0f %%): another ball's grooves, or a wrong camera model",
+        100 * pose.seen_share, 100 * o.min_seen_share));
+  }
+  double ss = 0;
+  for (double r : residuals) ss += r * r;
+  pose.rms_px = std::sqrt(ss / residuals.size());
+  const Eigen::Matrix3d dR = pose.camera.T_C_B.linear() * prior.T_C_B.linear().transpose();
+  pose.rotation_deg = Eigen::AngleAxisd(dR).angle() * 180 / std::numbers::pi;
+  pose.shift_mm = (pose.camera.T_C_B.translation() - prior.T_C_B.translation()).norm();
+  if (pose.rotation_deg > o.max_rotation_deg || pose.shift_mm > o.max_shift_mm) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the scan's grooves fit the image only with the ball turned %.2f deg and moved %.1f mm "
+        "from the camera model's pose (at most %.1f deg, %.1f mm): another ball, or a wrong "
+        "camera model",
+        pose.rotation_deg, pose.shift_mm, o.max_rotation_deg, o.max_shift_mm));
+  }
+  if (pose.rms_px > o.max_rms_widths * pose.groove_width_px) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the scan's grooves lie %.2f px (rms) from the grooves in the image after the fit, more "
+        "than %.0f %% of their %.1f px width: another ball's grooves, or a wrong camera model",
+        pose.rms_px, 100 * o.max_rms_widths, pose.groove_width_px));
+  }
+  return pose;
+}
+
+GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& cam,
+                                 const PixelBox& box) {
+  GreyImage out{box.width, box.height,
+                std::vector<float>(static_cast<std::size_t>(box.width) * box.height, 0.0f)};
+  const SegmentGrid grid(model);
+  const Eigen::Isometry3d T_B_C = cam.T_C_B.inverse();
+  const Eigen::Vector3d c = cam.T_C_B.translation();
+  const double R = model.radius_mm, half = 0.5 * model.groove_width_mm;
+  // The point of the ball a line of sight through (x, y) meets first, frame B; false: none.
+  auto hit = [&](double x, double y, Eigen::Vector3d* p_B, double* depth, double* cos_view) {
+    const Eigen::Vector3d d =
+        Eigen::Vector3d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1).normalized();
+    const double dc = d.dot(c), disc = dc * dc - c.squaredNorm() + R * R;
+    if (disc < 0) return false;
+    const double t = dc - std::sqrt(disc);
+    const Eigen::Vector3d p = t * d;
+    *p_B = T_B_C * p;
+    *depth = t;
+    *cos_view = std::max(-d.dot((p - c) / R), 1e-3);
+    return true;
+  };
+  constexpr int kSub = 4;
+  for (int y = 0; y < box.height; ++y) {
+    for (int x = 0; x < box.width; ++x) {
+      const double X = x + box.x0, Y = y + box.y0;
+      Eigen::Vector3d p;
+      double depth, cos_view;
+      if (!hit(X, Y, &p, &depth, &cos_view)) continue;
+      const double d = grid.Distance(p);
+      // The pixel's reach on the surface: half its diagonal, stretched by the obliquity.
+      const double reach = 0.71 * depth / std::min(cam.fx, cam.fy) / cos_view;
+      float& f = out.data[static_cast<std::size_t>(y) * box.width + x];
+      if (d + reach <= half) {
+        f = 1;
+      } else if (d - reach >= half) {
+        f = 0;
+      } else {
+        int in = 0;
+        for (int sy = 0; sy < kSub; ++sy)
+          for (int sx = 0; sx < kSub; ++sx) {
+            Eigen::Vector3d q;
+            double dq, cq;
+            if (hit(X - 0.5 + (sx + 0.5) / kSub, Y - 0.5 + (sy + 0.5) / kSub, &q, &dq, &cq) &&
+                grid.Distance(q) <= half) {
+              ++in;
+            }
+          }
+        f = static_cast<float>(in) / (kSub * kSub);
+      }
+    }
+  }
+  return out;
+}
+
+}  // namespace inkcell::inspection
