@@ -9,6 +9,7 @@
 #include "common/file_util.h"
 #include "common/test_util.h"
 #include "gtest/gtest.h"
+#include "services/inspection/core/inspection.h"
 #include "sim/render/renderer.h"
 
 namespace inkcell::inspection {
@@ -227,6 +228,23 @@ TEST(GrooveModelFiles, RoundTripAndSayWhatIsWrong) {
       << behind.status();
   EXPECT_EQ(ReadCameraModel(test::TempPath("groove_model", "none.json")).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+TEST(InspectionOptions, AGrooveModelNeedsACameraAndTheClassicalSegmentation) {
+  InspectionOptions o;
+  o.groove_model = render::GrooveModelOf(Small().ball);
+  absl::Status s = o.Validate();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("needs a camera model"), std::string::npos) << s;
+  o.camera = render::CameraModelOf(Small().camera);
+  EXPECT_TRUE(o.Validate().ok()) << o.Validate();
+  o.model_path = "segmenter.onnx";
+  s = o.Validate();
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("classical segmentation only"), std::string::npos) << s;
+  o.model_path.clear();
+  o.groove_model->closed.pop_back();
+  EXPECT_EQ(o.Validate().code(), absl::StatusCode::kInvalidArgument);
 }
 
 }  // namespace

@@ -641,6 +641,20 @@ absl::Status InspectionOptions::Validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("camera_focal_px ", camera_focal_px, " not in [0, 1e6) px"));
   }
+  if (groove_model.has_value() != camera.has_value()) {
+    return absl::InvalidArgumentError(
+        "a groove model needs a camera model and a camera model a groove model");
+  }
+  if (groove_model) {
+    INKCELL_RETURN_IF_ERROR(groove_model->Validate());
+    INKCELL_RETURN_IF_ERROR(camera->Validate());
+    INKCELL_RETURN_IF_ERROR(groove_pose.Validate());
+    if (!model_path.empty()) {
+      return absl::InvalidArgumentError(
+          "the scan's groove model is used with the classical segmentation only (the network "
+          "gives its own grooves)");
+    }
+  }
   if (!(min_shoulder_darkening >= 0 && min_shoulder_darkening < 1)) {
     return absl::InvalidArgumentError(
         absl::StrCat("min_shoulder_darkening ", min_shoulder_darkening, " not in [0, 1)"));
@@ -845,9 +859,23 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     AndInto(r.groove, r.inspected, grooves.box);
     const GreyImage& judged_before = judged_specular_free ? sb : gb;
     std::optional<GreyImage> physical;
-    if (absl::Status width = CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio);
-        !width.ok()) {
-      if (r.groove_width_ratio > o.max_groove_width_ratio) return width;
+    const absl::Status width = CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio);
+    if (!width.ok() && r.groove_width_ratio > o.max_groove_width_ratio) return width;
+    if (o.groove_model && o.camera) {
+      // The physical groove from the scan: the pose fitted to the grooves found, the band
+      // projected through it.
+      absl::StatusOr<GroovePose> pose =
+          FitGroovePose(grooves.fraction, grooves.box, Crop(r.inspected, grooves.box),
+                        *o.groove_model, *o.camera, o.groove_pose);
+      if (pose.status().code() == absl::StatusCode::kFailedPrecondition) {
+        return Refuse(Refusal::kGrooveModel, pose.status().message());
+      }
+      if (!pose.ok()) return pose.status();
+      physical = PhysicalGrooveFraction(*o.groove_model, pose->camera, grooves.box);
+      r.groove_pose = *std::move(pose);
+      r.groove_edge = "scan_model";
+      lap("groove model");
+    } else if (!width.ok()) {
       INKCELL_ASSIGN_OR_RETURN(
           physical, WidenSoftShoulders(width, judged_before, grooves, r.inspected, r.ball, o, &r));
       lap("groove edge");
@@ -860,12 +888,23 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     r.ink_fraction = std::move(ink.fraction);
     r.covered_fraction = std::move(ink.covered);
     if (physical) {
-      // Counted on the physical groove: the covered part of a pixel the widening reached is the
-      // inked part of its physical groove.
+      // Counted on the physical groove. The fractions are unclamped estimates (noise averages
+      // out), so a pixel wholly in the physical groove keeps them as they are: the segmentation's
+      // covered share where the observed mask holds it whole, else its ink share (clipping them
+      // at 1 took 3 pp off the coverage of a sharp groove). A pixel the physical edge crosses
+      // counts the inked part of its physical groove.
+      const bool scan_model = r.groove_edge == "scan_model";
       for (std::size_t i = 0; i < physical->data.size(); ++i) {
-        if (grooves.fraction.data[i] >= 1) continue;
-        r.covered_fraction.data[i] =
-            std::min(std::max(r.ink_fraction.data[i], 0.0f), physical->data[i]);
+        float& covered = r.covered_fraction.data[i];
+        const float g = grooves.fraction.data[i], ph = physical->data[i];
+        const float ink = r.ink_fraction.data[i];
+        if (scan_model && ph >= 1) {
+          if (g < 1) covered = ink;
+        } else if (scan_model) {
+          covered = std::clamp(std::min(ink, ph), 0.0f, ph);
+        } else if (g < 1) {  // widened: the band it reached
+          covered = std::min(std::max(ink, 0.0f), ph);
+        }
       }
       grooves.fraction = std::move(*physical);
       for (int y = 0; y < grooves.box.height; ++y) {
@@ -995,6 +1034,22 @@ std::string InspectionReportJson(const InspectionResult& r) {
       {"timings_ms", timings}};
   if (m.has_regions) {
     j["regions"] = {{"polar", RegionJson(m.polar)}, {"elsewhere", RegionJson(m.elsewhere)}};
+  }
+  if (r.groove_pose) {
+    const GroovePose& p = *r.groove_pose;
+    nlohmann::json T = nlohmann::json::array();
+    for (int i = 0; i < 4; ++i) {
+      T.push_back({p.camera.T_C_B.matrix()(i, 0), p.camera.T_C_B.matrix()(i, 1),
+                   p.camera.T_C_B.matrix()(i, 2), p.camera.T_C_B.matrix()(i, 3)});
+    }
+    j["groove_model"] = {{"rotation_deg", p.rotation_deg},
+                         {"shift_mm", p.shift_mm},
+                         {"rms_px", p.rms_px},
+                         {"groove_width_px", p.groove_width_px},
+                         {"samples", p.samples},
+                         {"seen_share", p.seen_share},
+                         {"iterations", p.iterations},
+                         {"T_C_B", T}};
   }
   return j.dump(2) + "\n";
 }

@@ -14,12 +14,14 @@
 // stage cannot judge are refused (refusal.h), never scored.
 #pragma once
 
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "common/recipe.h"
+#include "services/inspection/core/groove_model.h"
 #include "services/inspection/core/image.h"
 #include "services/inspection/core/ink_channel.h"
 #include "services/inspection/core/metrics.h"
@@ -59,6 +61,15 @@ struct InspectionOptions {
   /// out. A groove that is sharp but narrower than the recipe (a wrong recipe) shows none there,
   /// and a shoulder too narrow for the resolution none beyond the blur: both are refused.
   double min_shoulder_darkening = 0.05;
+  /// The scan's grooves (frame B) and the calibrated camera with the ball's pose in it
+  /// (groove_model.h). With both (classical segmentation), the groove is the physical band
+  /// projected through the camera after the pose is fitted to the grooves found in the image —
+  /// soft shoulders, unevenly lit walls and panels of the grooves' colour do not move its edge —
+  /// and a model that does not fit is refused (groove_model). The groove-width check then only
+  /// refuses masks wider than max_groove_width_ratio.
+  std::optional<GrooveModel> groove_model;
+  std::optional<CameraModel> camera;
+  GroovePoseOptions groove_pose;
   std::string model_path;  ///< ONNX model; empty = classical segmentation
   OnnxOptions onnx;
   /// Thresholds and groove size from a recipe.
@@ -78,8 +89,12 @@ struct InspectionResult {
   /// The grooves' mean width found / the recipe's (InspectionOptions).
   double groove_width_ratio = 0;
   /// The grooves' edge the coverage is counted on: "observed" (where a pixel is half as dark
-  /// as the groove) or "recipe_width" (soft shoulders: the mask widened on the ball, below).
+  /// as the groove), "recipe_width" (soft shoulders: the mask widened on the ball, below) or
+  /// "scan_model" (the scan's grooves through the camera, InspectionOptions::groove_model).
   std::string groove_edge = "observed";
+  /// With a groove model: the fitted pose (groove_model.h; the correction's rotation and
+  /// translation, the rms offset from the grooves' centres and the samples used).
+  std::optional<GroovePose> groove_pose;
   /// The observed mask's width on the ball, its median chord (GrooveWidthOnBall; set when the
   /// widening was tried).
   double groove_width_on_ball_mm = 0;

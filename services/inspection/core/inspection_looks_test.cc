@@ -529,5 +529,68 @@ TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
   }
 }
 
+// The scan's grooves through the camera (groove_model.h): the camera model's pose is off by
+// 0.9° and 2.2 mm (a calibration's and a seat's error) and is fitted to the grooves the classical
+// segmentation finds. What it must do: land within 0.25° and 1 mm of the true pose on every judged
+// look (soft shoulders, lights from every side, JPEG + blur, a holder in front), and refuse the
+// two-colour ball whose panels were partly taken for groove (random-2: too few of the scan's
+// grooves are bands in the image). What it does not yet: with the true band the classical ink
+// reads 2.6-4.2 pp below the truth and 2.5-4.0 % overflow on the sharp looks (studio 78.31 % /
+// 3.79 % for 81.38 % / 0), 3.3-8.0 pp and 4.7-8.3 % on soft-edge, jpeg-blur, random-0 and 5.6 mm
+// ink in soft grooves (observed 0.05-0.20° and 0.1-0.9 mm from the true pose): the ink's edge is
+// placed against the observed mask, which under a directional light sits 0.17 px towards the shaded
+// wall (the centroids of the two masks on studio), and the observed mask's coverage is within 1 pp
+// only because the two offsets cancel. So the model is opt-in and the coverage is bounded here
+// as it stands (8.5 pp, overflow 9 %), not as the gate asks.
+TEST(InspectionLooksTest, TheScansGroovesThroughTheCameraGiveTheBallsPose) {
+  const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
+  std::printf("%-16s %8s %8s | %8s %8s | %7s %7s | %7s %6s %6s %5s\n", "look", "truth", "measured",
+              "ovf.true", "ovf.meas", "err.deg", "err.mm", "fit.deg", "shift", "rms.px", "seen");
+  int judged = 0;
+  for (const LookPair& l : AllLooks()) {
+    InspectionOptions o;
+    o.groove_model = render::GrooveModelOf(ball);
+    const CameraModel truth = render::CameraModelOf(l.pair.before_camera);
+    CameraModel c = truth;
+    c.T_C_B.linear() = Eigen::AngleAxisd(0.9 * std::numbers::pi / 180,
+                                         Eigen::Vector3d(0.6, -0.5, 0.62).normalized())
+                           .toRotationMatrix() *
+                       c.T_C_B.linear();
+    c.T_C_B.translation() += Eigen::Vector3d(1.2, -0.8, 1.6);
+    o.camera = c;
+    const auto& t = l.pair.truth.roi;
+    absl::StatusOr<InspectionResult> r = Inspect(l.pair.before, l.pair.after, o);
+    if (!r.ok()) {
+      std::printf("%-16s %7.2f%% %8s | %7.2f%% %8s | %s\n", l.name.c_str(), 100 * t.coverage, "-",
+                  100 * t.overflow_of_ink, "-", std::string(r.status().message()).c_str());
+      const std::optional<Refusal> why = RefusalOf(r.status());
+      if (l.name == "random-2") {
+        EXPECT_EQ(why, Refusal::kGrooveModel) << r.status();
+      } else {  // the ink's own refusals stand (light/5.6mm, random-1)
+        EXPECT_EQ(why, Refusal::kInkEdgeUnresolved) << l.name << ": " << r.status();
+      }
+      continue;
+    }
+    ++judged;
+    EXPECT_EQ(r->groove_edge, "scan_model");
+    const GroovePose& p = *r->groove_pose;
+    const double err_deg =
+        Eigen::AngleAxisd(p.camera.T_C_B.linear() * truth.T_C_B.linear().transpose()).angle() *
+        180 / std::numbers::pi;
+    const double err_mm = (p.camera.T_C_B.translation() - truth.T_C_B.translation()).norm();
+    std::printf("%-16s %7.2f%% %7.2f%% | %7.2f%% %7.2f%% | %7.3f %7.2f | %7.3f %6.2f %6.2f %5.2f\n",
+                l.name.c_str(), 100 * t.coverage, 100 * r->metrics.all.coverage,
+                100 * t.overflow_of_ink, 100 * r->metrics.all.overflow_of_ink, err_deg, err_mm,
+                p.rotation_deg, p.shift_mm, p.rms_px, p.seen_share);
+    EXPECT_LT(err_deg, 0.25) << l.name;
+    EXPECT_LT(err_mm, 1.0) << l.name;
+    EXPECT_NEAR(r->metrics.all.coverage, t.coverage, 0.085) << l.name;
+    EXPECT_LT(r->metrics.all.overflow_of_ink, t.overflow_of_ink + 0.09) << l.name;
+  }
+  if (std::getenv("INKCELL_LOOKS") == nullptr) {
+    EXPECT_EQ(judged, 16);
+  }
+}
+
 }  // namespace
 }  // namespace inkcell::inspection

@@ -9,11 +9,11 @@ namespace inkcell::inspection {
 namespace {
 
 constexpr char kRefusalPayload[] = "type.inkcell.dev/inspection.Refusal";
-constexpr std::array<Refusal, 10> kAllRefusals = {
+constexpr std::array<Refusal, 11> kAllRefusals = {
     Refusal::kBallNotFound,     Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
     Refusal::kExposure,         Refusal::kTooBlurred,    Refusal::kNotRegistered,
     Refusal::kDifferentBall,    Refusal::kLowContrast,   Refusal::kGrooveWidth,
-    Refusal::kInkEdgeUnresolved};
+    Refusal::kInkEdgeUnresolved, Refusal::kGrooveModel};
 
 }  // namespace
 
@@ -39,6 +39,8 @@ std::string RefusalCode(Refusal r) {
       return "groove_width";
     case Refusal::kInkEdgeUnresolved:
       return "ink_edge_unresolved";
+    case Refusal::kGrooveModel:
+      return "groove_model";
   }
   return "unknown";
 }

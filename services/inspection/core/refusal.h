@@ -32,11 +32,14 @@ enum class Refusal {
   /// the only grey form the ink darkens the grooves in reads a pixel half ink, half bare as
   /// (nearly) full ink, so the ink's edge cannot be placed (ink_channel.h).
   kInkEdgeUnresolved,
+  /// The scan's grooves, projected through the camera model, do not match the grooves in the
+  /// image (groove_model.h): another ball's, or a wrong camera model or pose.
+  kGrooveModel,
 };
 
 /// "ball_not_found", "ball_out_of_view", "too_little_overlap", "exposure", "too_blurred",
 /// "not_registered", "different_ball", "low_contrast", "groove_width",
-/// "ink_edge_unresolved".
+/// "ink_edge_unresolved", "groove_model".
 std::string RefusalCode(Refusal refusal);
 
 /// FAILED_PRECONDITION "refused (<code>): <why>" with the code as payload.
