@@ -79,6 +79,39 @@ TEST(CliInspectTest, RenderThenInspectMatchesTheTruth) {
 // (exit 3, ink_edge_unresolved): the 0.2 mm bare strips along the groove edges are narrower than
 // a pixel here, and judged they read ≈ 99 % for 94 %. (The accuracy per look is
 // inspection_looks_test's.)
+// The scan's grooves through the camera: render writes its ball's grooves and camera, inspect
+// fits the pose to the image and judges on the projected band; another ball's grooves are
+// refused; --grooves without --camera is an error.
+TEST(CliInspectTest, TheScansGroovesAndTheCameraFromFiles) {
+  const std::string d = ::testing::TempDir() + "/inkcell_cli_inspect_grooves";
+  std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());
+  ASSERT_EQ(Sh("render --out " + d + "/r --width 480 --height 360 --look soft-edge", d), 0)
+      << ReadFileToString(d + "/err").value_or("");
+  const std::string pair = " --before " + d + "/r.before.png --after " + d + "/r.after.png";
+  ASSERT_EQ(Sh("inspect" + pair + " --out " + d + "/rep.json --grooves " + d +
+                   "/r.grooves.json --camera " + d + "/r.camera.json",
+               d),
+            0)
+      << ReadFileToString(d + "/err").value_or("");
+  const nlohmann::json j = nlohmann::json::parse(ReadFileToString(d + "/rep.json").value_or("{}"));
+  EXPECT_EQ(j.value("groove_edge", ""), "scan_model");
+  ASSERT_TRUE(j.contains("groove_model"));
+  EXPECT_GT(j["groove_model"].value("samples", 0), 200);
+  EXPECT_LT(j["groove_model"].value("rotation_deg", 9.0), 0.2);  // the camera file is exact
+  EXPECT_NE(ReadFileToString(d + "/out").value_or("").find("grooves: the scan's"),
+            std::string::npos);
+  // The 12-panel ball's grooves.
+  ASSERT_EQ(Sh("render --out " + d + "/o --width 480 --height 360 --pattern 12panel", d), 0);
+  ExpectInspectRefused(d + "/r.before.png", d + "/r.after.png",
+                       " --grooves " + d + "/o.grooves.json --camera " + d + "/r.camera.json",
+                       "groove_model", d);
+  EXPECT_EQ(Sh("inspect" + pair + " --out " + d + "/x.json --grooves " + d + "/r.grooves.json", d),
+            1);
+  EXPECT_NE(ReadFileToString(d + "/err").value_or("").find("--grooves and --camera go together"),
+            std::string::npos);
+  EXPECT_FALSE(ReadFileToString(d + "/x.json").ok());
+}
+
 TEST(CliInspectTest, LightBackdropAndNarrowInk) {
   const std::string d = ::testing::TempDir() + "/inkcell_cli_light";
   std::system(("rm -rf '" + d + "' && mkdir -p '" + d + "'").c_str());

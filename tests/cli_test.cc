@@ -77,8 +77,9 @@ TEST_F(CliTest, HelpForEveryCommand) {
 
 // The front end runs each command's own program beside it: the commands that read point clouds
 // load neither OpenCV nor gRPC, render no OpenCV, and `inkcell` alone (its --help) loads none of
-// our libraries. inspect and demo read their command line in a program without OpenCV or gRPC,
-// which executes the worker beside it (command_stage.h). Moved away from its commands (or
+// our libraries. inspect, demo, trajectory and execute read their command line in a program
+// without OpenCV, gRPC, FCL or the EtherCAT stack, which executes the worker beside it
+// (command_stage.h). Moved away from its commands (or
 // workers), each says which program it could not run.
 TEST_F(CliTest, EachCommandIsItsOwnProgramLinkingOnlyWhatItUses) {
   const std::string cli = INKCELL_CLI;

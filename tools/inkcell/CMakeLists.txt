@@ -44,7 +44,8 @@ inkcell_cli_command(scan RunScan SOURCES cmd_scan.cc scan_input.cc LIBS inkcell_
 inkcell_cli_command(plan RunPlan SOURCES cmd_plan.cc scan_input.cc
   LIBS inkcell_scan inkcell_planning inkcell_planning_preview)
 inkcell_cli_command(trajectory RunTrajectory SOURCES cmd_trajectory.cc
-  LIBS inkcell_planning inkcell_motion inkcell_motion_plot)
+  LIBS inkcell_planning inkcell_motion inkcell_motion_plot
+  LINE TrajectoryCommandLine cmd_trajectory_line.cc)
 inkcell_cli_command(render RunRender SOURCES cmd_render.cc
   LIBS inkcell_sim inkcell_render inkcell_planning)
 inkcell_cli_command(inspect RunInspect SOURCES cmd_inspect.cc LIBS inkcell_inspection
@@ -56,13 +57,13 @@ foreach(t inkcell-inspect inkcell-inspect-worker)
 endforeach()
 inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
   LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
-       inkcell_ecat_sim_execution)
+       inkcell_ecat_sim_execution LINE ExecuteCommandLine cmd_execute_line.cc)
 inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell inkcell_rpc
   gRPC::grpc++ LINE DemoCommandLine cmd_demo_line.cc)
 # The commands without gRPC (the one library here built on the shared Abseil: OpenCV, protobuf,
 # FCL and the image libraries use none, by ldd) link Abseil statically
 # (cmake/link_absl_static.sh): ~38 fewer shared objects to map at every start.
-foreach(c simulate-scan scan plan trajectory execute render inspect-worker)
+foreach(c simulate-scan scan plan trajectory-worker execute-worker render inspect-worker)
   set_target_properties(inkcell-${c} PROPERTIES
     RULE_LAUNCH_LINK "bash ${PROJECT_SOURCE_DIR}/cmake/link_absl_static.sh")
 endforeach()

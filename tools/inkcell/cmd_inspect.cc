@@ -79,6 +79,28 @@ int RunInspect(int argc, char** argv) {
   o.registration.enabled = !no_register;
   o.ball.expected_radius_px = absl::GetFlag(FLAGS_ball_radius_px);
   o.camera_focal_px = absl::GetFlag(FLAGS_focal_px);
+  const std::string grooves_path = absl::GetFlag(FLAGS_grooves),
+                    camera_path = absl::GetFlag(FLAGS_camera);
+  if (grooves_path.empty() != camera_path.empty()) {
+    return cli::Fail("inspect", absl::InvalidArgumentError(
+                                    "--grooves and --camera go together (the scan's grooves are "
+                                    "seen through the camera)"));
+  }
+  if (!grooves_path.empty()) {
+    absl::StatusOr<inspection::GrooveModel> g = inspection::ReadGrooveModel(grooves_path);
+    if (!g.ok()) return cli::Fail("inspect", g.status());
+    absl::StatusOr<inspection::CameraModel> c = inspection::ReadCameraModel(camera_path);
+    if (!c.ok()) return cli::Fail("inspect", c.status());
+    if (segmenter == "network") {
+      return cli::Fail("inspect", absl::InvalidArgumentError(
+                                      "--grooves needs the classical segmentation (--segmenter "
+                                      "auto or classical): the network gives its own grooves"));
+    }
+    o.groove_model = *std::move(g);
+    o.camera = *std::move(c);
+    if (!o.model_path.empty()) segmenter_note = " (auto: the scan's grooves go with it)";
+    o.model_path.clear();
+  }
   absl::StatusOr<inspection::InspectionResult> r =
       inspection::Inspect(*before, *after, o, polar ? &*polar : nullptr);
   if (!r.ok()) {
@@ -117,6 +139,13 @@ int RunInspect(int argc, char** argv) {
         o.model_path.empty() ? ("classical" + segmenter_note).c_str()
                              : ("network " + o.model_path).c_str(),
         out.c_str());
+    if (r->groove_pose) {
+      std::printf(
+          "grooves: the scan's, the ball's pose corrected by %.2f deg and %.2f mm (%d places, "
+          "%.2f px rms)\n",
+          r->groove_pose->rotation_deg, r->groove_pose->shift_mm, r->groove_pose->samples,
+          r->groove_pose->rms_px);
+    }
   }
   return 0;
 }

@@ -18,6 +18,14 @@ ABSL_FLAG(double, ball_radius_px, 0,
 ABSL_FLAG(double, focal_px, 0,
           "the camera's focal length from its calibration, px (0: unknown): grooves with soft "
           "shoulders are then widened to the recipe's width on the ball and judged, not refused");
+ABSL_FLAG(std::string, grooves, "",
+          "the scan's grooves (groove model JSON, e.g. PREFIX.grooves.json of `inkcell render`); "
+          "with --camera the groove is the physical band projected through the camera after the "
+          "ball's pose is fitted to the grooves in the image (experimental: the pose is found "
+          "within 0.05-0.2 deg, but the classical ink's blur reads 3-8 pp low against it)");
+ABSL_FLAG(std::string, camera, "",
+          "the calibrated camera and the ball's pose in it (camera model JSON, e.g. "
+          "PREFIX.camera.json of `inkcell render`); needs --grooves");
 ABSL_FLAG(std::string, polar_mask, "",
           "mask image (non-zero = near a pole) for the per-region breakdown, e.g. the "
           "PREFIX.polar.png of `inkcell render`");
@@ -45,7 +53,8 @@ CommandLine InspectCommandLine() {
       "(with --focal-px those are widened to the recipe's width on the ball and judged,\n"
       "within 3 pp on the renderer's soft looks),\n"
       "ink_edge_unresolved: the ink leaves the groove edges less dark than the centres, a\n"
-      "bare strip under a pixel wide along them).\n"
+      "bare strip under a pixel wide along them,\n"
+      "groove_model: with --grooves/--camera, the scan's grooves do not match the image's).\n"
       "The grooves and the ink come from the shipped network (--segmenter auto) or the\n"
       "classical segmentation; the groove is the physical channel up to its edge.\n\n"
       "example:\n  inkcell inspect --before b.png --after a.png --out report.json --overlay "

@@ -75,8 +75,10 @@ int RunRender(int argc, char** argv) {
       "       inkcell render --dataset --out PREFIX [--dataset-count N --dataset-first-seed S]\n\n"
       "Renders a before/after image pair of a grooved ball with the true masks: writes\n"
       "PREFIX.before.png, PREFIX.after.png, PREFIX.groove.png, PREFIX.ink.png (true masks in\n"
-      "the before image), PREFIX.polar.png (within 30 deg of the poles) and PREFIX.truth.json\n"
-      "(the true coverage and overflow). The ink follows the grooves perfectly unless --plan\n"
+      "the before image), PREFIX.polar.png (within 30 deg of the poles), PREFIX.truth.json\n"
+      "(the true coverage and overflow), PREFIX.grooves.json and PREFIX.camera.json (the ball's\n"
+      "grooves and the before camera, for inkcell inspect --grooves --camera). The ink follows the "
+      "grooves perfectly unless --plan\n"
       "(curves as planned, mapped into the ball by the simulator's truth) or --feedback (a\n"
       "recorded execution or a traj.csv: columns t,q1..q7,valve by name; the pen tip by forward\n"
       "kinematics of the cell, into the ball through the turntable angle q7; needs --truth).\n\n"
@@ -239,6 +241,20 @@ int RunRender(int argc, char** argv) {
       {"overflow_of_groove", t.roi.overflow_of_groove}};
   if (absl::Status s = WriteFileAtomic(out + ".truth.json", j.dump(2) + "\n"); !s.ok())
     return cli::Fail("render", s);
+  // The ball's grooves and the before camera as the inspection's models (groove_model.h): what a
+  // cell gives `inkcell inspect --grooves --camera` from its scan and its calibration (exact
+  // here; a test perturbs the pose).
+  if (absl::Status s = WriteFileAtomic(out + ".grooves.json",
+                                       inspection::GrooveModelJson(render::GrooveModelOf(ball)));
+      !s.ok()) {
+    return cli::Fail("render", s);
+  }
+  if (absl::Status s =
+          WriteFileAtomic(out + ".camera.json",
+                          inspection::CameraModelJson(render::CameraModelOf(pair->before_camera)));
+      !s.ok()) {
+    return cli::Fail("render", s);
+  }
   std::printf("render: %s path, true coverage %.2f %%, overflow %.2f %% of the ink -> %s.*\n",
               source.c_str(), 100 * t.roi.coverage, 100 * t.roi.overflow_of_ink, out.c_str());
   return 0;
