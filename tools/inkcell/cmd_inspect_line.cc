@@ -21,8 +21,10 @@ ABSL_FLAG(double, focal_px, 0,
 ABSL_FLAG(std::string, grooves, "",
           "the scan's grooves (groove model JSON, e.g. PREFIX.grooves.json of `inkcell render`); "
           "with --camera the groove is the physical band projected through the camera after the "
-          "ball's pose is fitted to the grooves in the image (experimental: the pose is found "
-          "within 0.05-0.2 deg, but the classical ink's blur reads 3-8 pp low against it)");
+          "ball's pose is fitted to the grooves in the image, and the ink is judged against it: "
+          "soft groove shoulders are judged (renderer's soft looks: within 0.5 pp at 1296 px and "
+          "more, overflow 1-1.7 % for none), but the ink-edge check refuses more pairs than on "
+          "the grooves seen (JPEG + blur, two-colour balls, a sharp ball at 2592 px)");
 ABSL_FLAG(std::string, camera, "",
           "the calibrated camera and the ball's pose in it (camera model JSON, e.g. "
           "PREFIX.camera.json of `inkcell render`); needs --grooves");

@@ -880,31 +880,54 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
           physical, WidenSoftShoulders(width, judged_before, grooves, r.inspected, r.ball, o, &r));
       lap("groove edge");
     }
+    // With the scan's grooves the ink is judged against the physical band itself: the ink's
+    // model (segmentation.h: the change a pixel's groove part and panel part can take) reads
+    // each pixel's groove share from it, so the covered part is counted on the physical groove
+    // with the ink's own blur tolerance.
+    const bool scan_model = r.groove_edge == "scan_model";
+    GrooveSegmentation judged_grooves;
+    if (scan_model) {
+      judged_grooves = grooves;
+      judged_grooves.fraction = *physical;
+      // The groove part's level from the before image itself, B = g·G + (1 − g)·P: a soft
+      // shoulder is groove on the scan's band but not as dark as the floor, and read against
+      // the floor's level the ink's darkening of it would spill into the panel part (overflow).
+      for (int y = 0; y < grooves.box.height; ++y) {
+        for (int x = 0; x < grooves.box.width; ++x) {
+          const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
+          if (X < 0 || Y < 0 || X >= judged_before.width || Y >= judged_before.height) continue;
+          const std::size_t i = static_cast<std::size_t>(y) * grooves.box.width + x;
+          const float g = physical->data[i];
+          if (g < 0.25f) continue;
+          const float P = grooves.panel.data[i], B = judged_before.at(X, Y);
+          float& G = judged_grooves.floor.data[i];
+          G = std::clamp((B - (1 - g) * P) / g, std::min(G, P), P);
+        }
+      }
+      for (int y = 0; y < grooves.box.height; ++y) {
+        for (int x = 0; x < grooves.box.width; ++x) {
+          const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
+          if (X < 0 || Y < 0 || X >= before.width || Y >= before.height) continue;
+          judged_grooves.mask.Set(X, Y, physical->at(x, y) > 0.5f && r.ball.roi.at(X, Y));
+        }
+      }
+    }
     INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink,
-                             SegmentInk(judged_before, ga_w, valid, r.ball, grooves, o.ink));
+                             SegmentInk(judged_before, ga_w, valid, r.ball,
+                                        scan_model ? judged_grooves : grooves, o.ink));
     lap("ink");
     r.fraction_box = grooves.box;
     r.ink = std::move(ink.mask);
     r.ink_fraction = std::move(ink.fraction);
     r.covered_fraction = std::move(ink.covered);
     if (physical) {
-      // Counted on the physical groove. The fractions are unclamped estimates (noise averages
-      // out), so a pixel wholly in the physical groove keeps them as they are: the segmentation's
-      // covered share where the observed mask holds it whole, else its ink share (clipping them
-      // at 1 took 3 pp off the coverage of a sharp groove). A pixel the physical edge crosses
-      // counts the inked part of its physical groove.
-      const bool scan_model = r.groove_edge == "scan_model";
-      for (std::size_t i = 0; i < physical->data.size(); ++i) {
-        float& covered = r.covered_fraction.data[i];
-        const float g = grooves.fraction.data[i], ph = physical->data[i];
-        const float ink = r.ink_fraction.data[i];
-        if (scan_model && ph >= 1) {
-          if (g < 1) covered = ink;
-        } else if (scan_model) {
-          covered = std::clamp(std::min(ink, ph), 0.0f, ph);
-        } else if (g < 1) {  // widened: the band it reached
-          covered = std::min(std::max(ink, 0.0f), ph);
-        }
+      // Widened (soft shoulders): counted on the physical groove, the covered part of a pixel
+      // the widening reached is the inked part of its physical groove. (The scan's band was
+      // given to the ink's segmentation itself, above.)
+      for (std::size_t i = 0; i < physical->data.size() && !scan_model; ++i) {
+        if (grooves.fraction.data[i] >= 1) continue;
+        r.covered_fraction.data[i] =
+            std::min(std::max(r.ink_fraction.data[i], 0.0f), physical->data[i]);
       }
       grooves.fraction = std::move(*physical);
       for (int y = 0; y < grooves.box.height; ++y) {

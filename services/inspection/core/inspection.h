@@ -64,9 +64,12 @@ struct InspectionOptions {
   /// The scan's grooves (frame B) and the calibrated camera with the ball's pose in it
   /// (groove_model.h). With both (classical segmentation), the groove is the physical band
   /// projected through the camera after the pose is fitted to the grooves found in the image —
-  /// soft shoulders, unevenly lit walls and panels of the grooves' colour do not move its edge —
-  /// and a model that does not fit is refused (groove_model). The groove-width check then only
-  /// refuses masks wider than max_groove_width_ratio.
+  /// soft shoulders and unevenly lit walls do not move its edge — the ink is judged against it
+  /// (each pixel's groove part at its own level in the before image), and a model that does not
+  /// fit is refused (groove_model). The groove-width check then only refuses masks wider than
+  /// max_groove_width_ratio. On the renderer's looks: sharp grooves within 0.5 pp, soft
+  /// shoulders within 1.3 pp (overflow up to 2.7 %); the ink-edge check refuses more pairs
+  /// (JPEG + blur, a two-colour ball) than on the observed mask.
   std::optional<GrooveModel> groove_model;
   std::optional<CameraModel> camera;
   GroovePoseOptions groove_pose;

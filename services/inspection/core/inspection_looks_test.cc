@@ -531,17 +531,16 @@ TEST(InspectionLooksTest, UnjudgeablePairsAreRefusedWithTheirCode) {
 
 // The scan's grooves through the camera (groove_model.h): the camera model's pose is off by
 // 0.9° and 2.2 mm (a calibration's and a seat's error) and is fitted to the grooves the classical
-// segmentation finds. What it must do: land within 0.25° and 1 mm of the true pose on every judged
-// look (soft shoulders, lights from every side, JPEG + blur, a holder in front), and refuse the
-// two-colour ball whose panels were partly taken for groove (random-2: too few of the scan's
-// grooves are bands in the image). What it does not yet: with the true band the classical ink
-// reads 2.6-4.2 pp below the truth and 2.5-4.0 % overflow on the sharp looks (studio 78.31 % /
-// 3.79 % for 81.38 % / 0), 3.3-8.0 pp and 4.7-8.3 % on soft-edge, jpeg-blur, random-0 and 5.6 mm
-// ink in soft grooves (observed 0.05-0.20° and 0.1-0.9 mm from the true pose): the ink's edge is
-// placed against the observed mask, which under a directional light sits 0.17 px towards the shaded
-// wall (the centroids of the two masks on studio), and the observed mask's coverage is within 1 pp
-// only because the two offsets cancel. So the model is opt-in and the coverage is bounded here
-// as it stands (8.5 pp, overflow 9 %), not as the gate asks.
+// segmentation finds; the ink is then judged against the projected physical band, each pixel's
+// groove part at its own level in the before image (a soft shoulder is groove, lighter than the
+// floor). Measured: the pose within 0.05-0.20° and 0.1-0.9 mm of the truth; the sharp looks
+// within 0.5 pp (studio 81.59 % for 81.38 %, overflow 0), soft-edge 81.70 % with 2.69 % overflow
+// (the default path refuses it, --focal-px reads 82.01 / 2.44), random-0 76.66 % / 1.27 % for
+// 77.94 / 0. The ink-edge check, read on the physical band, refuses 5.6 mm ink in soft grooves
+// (the default path: groove_width; the widening read it 96.96 % for 94.18) and also jpeg-blur
+// and the two-colour ball (edge ratios 0.84-0.89, judged within 1 pp on the observed mask).
+// Another ball's grooves are refused (random-2's two-colour panels taken for groove: 31 % of
+// the scan's grooves are bands in the image).
 TEST(InspectionLooksTest, TheScansGroovesThroughTheCameraGiveTheBallsPose) {
   const render::BallModel ball = render::BallFromPattern(sim::GroovePattern::kPaper);
   std::printf("%-16s %8s %8s | %8s %8s | %7s %7s | %7s %6s %6s %5s\n", "look", "truth", "measured",
@@ -566,8 +565,11 @@ TEST(InspectionLooksTest, TheScansGroovesThroughTheCameraGiveTheBallsPose) {
       const std::optional<Refusal> why = RefusalOf(r.status());
       if (l.name == "random-2") {
         EXPECT_EQ(why, Refusal::kGrooveModel) << r.status();
-      } else {  // the ink's own refusals stand (light/5.6mm, random-1)
+      } else {
         EXPECT_EQ(why, Refusal::kInkEdgeUnresolved) << l.name << ": " << r.status();
+        for (const char* judged_here : {"studio", "soft-edge", "random-0", "holder", "reseat"}) {
+          EXPECT_NE(l.name, judged_here) << r.status();
+        }
       }
       continue;
     }
@@ -584,11 +586,12 @@ TEST(InspectionLooksTest, TheScansGroovesThroughTheCameraGiveTheBallsPose) {
                 p.rotation_deg, p.shift_mm, p.rms_px, p.seen_share);
     EXPECT_LT(err_deg, 0.25) << l.name;
     EXPECT_LT(err_mm, 1.0) << l.name;
-    EXPECT_NEAR(r->metrics.all.coverage, t.coverage, 0.085) << l.name;
-    EXPECT_LT(r->metrics.all.overflow_of_ink, t.overflow_of_ink + 0.09) << l.name;
+    const bool soft = l.name == "soft-edge" || l.name == "random-0";
+    EXPECT_NEAR(r->metrics.all.coverage, t.coverage, soft ? 0.015 : 0.006) << l.name;
+    EXPECT_LT(r->metrics.all.overflow_of_ink, t.overflow_of_ink + (soft ? 0.03 : 0.005)) << l.name;
   }
   if (std::getenv("INKCELL_LOOKS") == nullptr) {
-    EXPECT_EQ(judged, 16);
+    EXPECT_EQ(judged, 13);
   }
 }
 
