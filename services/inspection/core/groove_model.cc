@@ -10,12 +10,12 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/file_util.h"
+#include "common/json_util.h"
+#include "common/status_macros.h"
 #include "nlohmann/json.hpp"
 
 namespace inkcell::inspection {
 namespace {
-
-bool Finite(const Eigen::Vector3d& v) { return v.allFinite(); }
 
 // The centrelines' segments on a grid of cells one groove width wide: Distance(p) is exact when a
 // segment lies within a width of p, and at least a width otherwise.
@@ -219,7 +219,7 @@ absl::Status GrooveModel::Validate() const {
           absl::StrCat("groove model: centreline ", c, " has fewer than 2 points"));
     }
     for (const Eigen::Vector3d& p : centrelines_B[c]) {
-      if (!Finite(p) || std::abs(p.norm() - radius_mm) > 0.1 * radius_mm) {
+      if (!p.allFinite() || std::abs(p.norm() - radius_mm) > 0.1 * radius_mm) {
         return absl::InvalidArgumentError(absl::StrFormat(
             "groove model: centreline %zu has a point (%g, %g, %g) not within 10 %% of the "
             "sphere of radius %g mm (frame B is centred on the ball)",
@@ -265,90 +265,67 @@ absl::Status GroovePoseOptions::Validate() const {
 
 namespace {
 
-absl::Status Malformed(const std::string& path, absl::string_view what) {
-  return absl::InvalidArgumentError(absl::StrCat(path, ": ", what));
+// `status` with the file's path in front.
+absl::Status InFile(const std::string& path, const absl::Status& status) {
+  return absl::Status(status.code(), absl::StrCat(path, ": ", status.message()));
 }
 
-bool ReadVector(const nlohmann::json& j, Eigen::Vector3d* v) {
-  if (!j.is_array() || j.size() != 3) return false;
-  for (int k = 0; k < 3; ++k) {
-    if (!j[k].is_number()) return false;
-    (*v)[k] = j[k].get<double>();
+absl::StatusOr<GrooveModel> GrooveModelFromJson(const nlohmann::json& j) {
+  if (!j.is_object()) return absl::InvalidArgumentError("not a JSON object");
+  GrooveModel m;
+  INKCELL_ASSIGN_OR_RETURN(m.radius_mm, JsonNumber(j, "radius_mm", ""));
+  INKCELL_ASSIGN_OR_RETURN(m.groove_width_mm, JsonNumber(j, "groove_width_mm", ""));
+  INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* lines, JsonMember(j, "centrelines_B", ""));
+  if (!lines->is_array()) return absl::InvalidArgumentError("centrelines_B: not an array");
+  for (std::size_t c = 0; c < lines->size(); ++c) {
+    const nlohmann::json& line = (*lines)[c];
+    if (!line.is_array()) {
+      return absl::InvalidArgumentError(absl::StrCat("centrelines_B[", c, "]: not an array"));
+    }
+    std::vector<Eigen::Vector3d> pts;
+    for (const nlohmann::json& p : line) {
+      INKCELL_ASSIGN_OR_RETURN(const Eigen::Vector3d v,
+                               Vector3FromJson(p, absl::StrCat("centrelines_B[", c, "]")));
+      pts.push_back(v);
+    }
+    m.centrelines_B.push_back(std::move(pts));
   }
-  return true;
+  INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* closed, JsonMember(j, "closed", ""));
+  if (!closed->is_array()) return absl::InvalidArgumentError("closed: not an array");
+  for (const nlohmann::json& c : *closed) {
+    if (!c.is_boolean()) return absl::InvalidArgumentError("closed: not true or false");
+    m.closed.push_back(c.get<bool>());
+  }
+  INKCELL_RETURN_IF_ERROR(m.Validate());
+  return m;
+}
+
+absl::StatusOr<CameraModel> CameraModelFromJson(const nlohmann::json& j) {
+  if (!j.is_object()) return absl::InvalidArgumentError("not a JSON object");
+  CameraModel c;
+  INKCELL_ASSIGN_OR_RETURN(c.fx, JsonNumber(j, "fx", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.fy, JsonNumber(j, "fy", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.cx, JsonNumber(j, "cx", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.cy, JsonNumber(j, "cy", ""));
+  INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* T, JsonMember(j, "T_C_B", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.T_C_B, IsometryFromJson(*T, "T_C_B"));
+  INKCELL_RETURN_IF_ERROR(c.Validate());
+  return c;
 }
 
 }  // namespace
 
 absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path) {
-  absl::StatusOr<std::string> text = ReadFileToString(path);
-  if (!text.ok()) return text.status();
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object()) return Malformed(path, "not a JSON object");
-  GrooveModel m;
-  if (!j.contains("radius_mm") || !j["radius_mm"].is_number()) {
-    return Malformed(path, "radius_mm: missing or not a number");
-  }
-  if (!j.contains("groove_width_mm") || !j["groove_width_mm"].is_number()) {
-    return Malformed(path, "groove_width_mm: missing or not a number");
-  }
-  m.radius_mm = j["radius_mm"].get<double>();
-  m.groove_width_mm = j["groove_width_mm"].get<double>();
-  if (!j.contains("centrelines_B") || !j["centrelines_B"].is_array()) {
-    return Malformed(path, "centrelines_B: missing or not an array");
-  }
-  for (const auto& line : j["centrelines_B"]) {
-    if (!line.is_array()) return Malformed(path, "centrelines_B: a centreline is not an array");
-    std::vector<Eigen::Vector3d> pts;
-    for (const auto& p : line) {
-      Eigen::Vector3d v;
-      if (!ReadVector(p, &v)) return Malformed(path, "centrelines_B: a point is not [x, y, z]");
-      pts.push_back(v);
-    }
-    m.centrelines_B.push_back(std::move(pts));
-  }
-  if (!j.contains("closed") || !j["closed"].is_array()) {
-    return Malformed(path, "closed: missing or not an array");
-  }
-  for (const auto& c : j["closed"]) {
-    if (!c.is_boolean()) return Malformed(path, "closed: not true or false");
-    m.closed.push_back(c.get<bool>());
-  }
-  if (absl::Status s = m.Validate(); !s.ok()) return Malformed(path, s.message());
+  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  absl::StatusOr<GrooveModel> m = GrooveModelFromJson(nlohmann::json::parse(text, nullptr, false));
+  if (!m.ok()) return InFile(path, m.status());
   return m;
 }
 
 absl::StatusOr<CameraModel> ReadCameraModel(const std::string& path) {
-  absl::StatusOr<std::string> text = ReadFileToString(path);
-  if (!text.ok()) return text.status();
-  const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);
-  if (!j.is_object()) return Malformed(path, "not a JSON object");
-  CameraModel c;
-  for (const auto& [name, field] : {std::pair<const char*, double*>{"fx", &c.fx},
-                                    {"fy", &c.fy},
-                                    {"cx", &c.cx},
-                                    {"cy", &c.cy}}) {
-    if (!j.contains(name) || !j[name].is_number()) {
-      return Malformed(path, absl::StrCat(name, ": missing or not a number"));
-    }
-    *field = j[name].get<double>();
-  }
-  const auto& T = j.contains("T_C_B") ? j["T_C_B"] : nlohmann::json();
-  if (!T.is_array() || T.size() != 4) return Malformed(path, "T_C_B: not 4 rows");
-  Eigen::Matrix4d M;
-  for (int r = 0; r < 4; ++r) {
-    if (!T[r].is_array() || T[r].size() != 4)
-      return Malformed(path, "T_C_B: a row is not 4 numbers");
-    for (int k = 0; k < 4; ++k) {
-      if (!T[r][k].is_number()) return Malformed(path, "T_C_B: a row is not 4 numbers");
-      M(r, k) = T[r][k].get<double>();
-    }
-  }
-  if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9) {
-    return Malformed(path, "T_C_B: the last row is not 0 0 0 1");
-  }
-  c.T_C_B.matrix() = M;
-  if (absl::Status s = c.Validate(); !s.ok()) return Malformed(path, s.message());
+  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  absl::StatusOr<CameraModel> c = CameraModelFromJson(nlohmann::json::parse(text, nullptr, false));
+  if (!c.ok()) return InFile(path, c.status());
   return c;
 }
 
@@ -356,27 +333,21 @@ std::string GrooveModelJson(const GrooveModel& m) {
   nlohmann::json lines = nlohmann::json::array();
   for (const auto& line : m.centrelines_B) {
     nlohmann::json pts = nlohmann::json::array();
-    for (const Eigen::Vector3d& p : line) pts.push_back({p.x(), p.y(), p.z()});
+    for (const Eigen::Vector3d& p : line) pts.push_back(ToJson(p));
     lines.push_back(std::move(pts));
   }
-  nlohmann::json closed = nlohmann::json::array();
-  for (bool c : m.closed) closed.push_back(c);
   return nlohmann::json{{"radius_mm", m.radius_mm},
                         {"groove_width_mm", m.groove_width_mm},
                         {"centrelines_B", std::move(lines)},
-                        {"closed", std::move(closed)}}
+                        {"closed", m.closed}}
              .dump() +
          "\n";
 }
 
 std::string CameraModelJson(const CameraModel& c) {
-  nlohmann::json T = nlohmann::json::array();
-  for (int r = 0; r < 4; ++r) {
-    T.push_back({c.T_C_B.matrix()(r, 0), c.T_C_B.matrix()(r, 1), c.T_C_B.matrix()(r, 2),
-                 c.T_C_B.matrix()(r, 3)});
-  }
-  return nlohmann::json{{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"T_C_B", T}}.dump(
-             1) +
+  return nlohmann::json{
+             {"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"T_C_B", ToJson(c.T_C_B)}}
+             .dump(1) +
          "\n";
 }
 

@@ -210,7 +210,7 @@ TEST(GrooveModelFiles, RoundTripAndSayWhatIsWrong) {
       {"{\"radius_mm\": 110, \"groove_width_mm\": 6, \"centrelines_B\": [[[0, 0, 110], [0, 0, "
        "3]]], \"closed\": [false]}",
        "not within 10 % of the sphere"},
-      {"{\"radius_mm\": \"big\"}", "radius_mm: missing or not a number"},
+      {"{\"radius_mm\": \"big\"}", "'radius_mm' must be a finite number"},
   };
   for (const auto& b : bad_models) {
     ASSERT_TRUE(WriteFileAtomic(m, b.text).ok());

@@ -11,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "common/json_util.h"
 #include "common/status_macros.h"
 #include "common/stopwatch.h"
 #include "nlohmann/json.hpp"
@@ -1060,11 +1061,6 @@ std::string InspectionReportJson(const InspectionResult& r) {
   }
   if (r.groove_pose) {
     const GroovePose& p = *r.groove_pose;
-    nlohmann::json T = nlohmann::json::array();
-    for (int i = 0; i < 4; ++i) {
-      T.push_back({p.camera.T_C_B.matrix()(i, 0), p.camera.T_C_B.matrix()(i, 1),
-                   p.camera.T_C_B.matrix()(i, 2), p.camera.T_C_B.matrix()(i, 3)});
-    }
     j["groove_model"] = {{"rotation_deg", p.rotation_deg},
                          {"shift_mm", p.shift_mm},
                          {"rms_px", p.rms_px},
@@ -1072,7 +1068,7 @@ std::string InspectionReportJson(const InspectionResult& r) {
                          {"samples", p.samples},
                          {"seen_share", p.seen_share},
                          {"iterations", p.iterations},
-                         {"T_C_B", T}};
+                         {"T_C_B", ToJson(p.camera.T_C_B)}};
   }
   return j.dump(2) + "\n";
 }

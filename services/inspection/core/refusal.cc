@@ -10,9 +10,9 @@ namespace {
 
 constexpr char kRefusalPayload[] = "type.inkcell.dev/inspection.Refusal";
 constexpr std::array<Refusal, 11> kAllRefusals = {
-    Refusal::kBallNotFound,     Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
-    Refusal::kExposure,         Refusal::kTooBlurred,    Refusal::kNotRegistered,
-    Refusal::kDifferentBall,    Refusal::kLowContrast,   Refusal::kGrooveWidth,
+    Refusal::kBallNotFound,      Refusal::kBallOutOfView, Refusal::kTooLittleOverlap,
+    Refusal::kExposure,          Refusal::kTooBlurred,    Refusal::kNotRegistered,
+    Refusal::kDifferentBall,     Refusal::kLowContrast,   Refusal::kGrooveWidth,
     Refusal::kInkEdgeUnresolved, Refusal::kGrooveModel};
 
 }  // namespace
