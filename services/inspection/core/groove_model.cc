@@ -487,33 +487,56 @@ GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& ca
     return true;
   };
   constexpr int kSub = 4;
-  for (int y = 0; y < box.height; ++y) {
-    for (int x = 0; x < box.width; ++x) {
-      const double X = x + box.x0, Y = y + box.y0;
-      Eigen::Vector3d p;
-      double depth, cos_view;
-      if (!hit(X, Y, &p, &depth, &cos_view)) continue;
-      const double d = grid.Distance(p);
-      // The pixel's reach on the surface: half its diagonal, stretched by the obliquity.
-      const double reach = 0.71 * depth / std::min(cam.fx, cam.fy) / cos_view;
-      float& f = out.data[static_cast<std::size_t>(y) * box.width + x];
-      if (d + reach <= half) {
-        f = 1;
-      } else if (d - reach >= half) {
-        f = 0;
-      } else {
-        int in = 0;
-        for (int sy = 0; sy < kSub; ++sy)
-          for (int sx = 0; sx < kSub; ++sx) {
-            Eigen::Vector3d q;
-            double dq, cq;
-            if (hit(X - 0.5 + (sx + 0.5) / kSub, Y - 0.5 + (sy + 0.5) / kSub, &q, &dq, &cq) &&
-                grid.Distance(q) <= half) {
-              ++in;
-            }
+  auto pixel = [&](int x, int y) {
+    const double X = x + box.x0, Y = y + box.y0;
+    Eigen::Vector3d p;
+    double depth, cos_view;
+    if (!hit(X, Y, &p, &depth, &cos_view)) return;
+    const double d = grid.Distance(p);
+    // The pixel's reach on the surface: half its diagonal, stretched by the obliquity.
+    const double reach = 0.71 * depth / std::min(cam.fx, cam.fy) / cos_view;
+    float& f = out.data[static_cast<std::size_t>(y) * box.width + x];
+    if (d + reach <= half) {
+      f = 1;
+    } else if (d - reach >= half) {
+      f = 0;
+    } else {
+      int in = 0;
+      for (int sy = 0; sy < kSub; ++sy)
+        for (int sx = 0; sx < kSub; ++sx) {
+          Eigen::Vector3d q;
+          double dq, cq;
+          if (hit(X - 0.5 + (sx + 0.5) / kSub, Y - 0.5 + (sy + 0.5) / kSub, &q, &dq, &cq) &&
+              grid.Distance(q) <= half) {
+            ++in;
           }
-        f = static_cast<float>(in) / (kSub * kSub);
+        }
+      f = static_cast<float>(in) / (kSub * kSub);
+    }
+  };
+  // Blocks of 8 × 8 pixels wholly on the ball and farther from every centreline than the block
+  // reaches on the surface (the distance is 1-Lipschitz; the block's reach is its corners' farthest
+  // hit from its centre's, with a margin for the sphere's curvature) are panel: most of the
+  // ball at a station's resolution. Grid distances are capped at a groove width, so a block that
+  // reaches more than half a width is never skipped.
+  constexpr int kBlock = 8;
+  for (int by = 0; by < box.height; by += kBlock) {
+    for (int bx = 0; bx < box.width; bx += kBlock) {
+      const int x1 = std::min(bx + kBlock, box.width), y1 = std::min(by + kBlock, box.height);
+      const double cx = 0.5 * (bx + x1 - 1) + box.x0, cy = 0.5 * (by + y1 - 1) + box.y0;
+      Eigen::Vector3d centre = Eigen::Vector3d::Zero(), corner = Eigen::Vector3d::Zero();
+      double depth, cos_view;
+      bool panel = hit(cx, cy, &centre, &depth, &cos_view);
+      double reach = 0;
+      for (int k = 0; k < 4 && panel; ++k) {
+        const double X = (k & 1 ? x1 - 1 : bx) + box.x0 + (k & 1 ? 0.5 : -0.5);
+        const double Y = (k & 2 ? y1 - 1 : by) + box.y0 + (k & 2 ? 0.5 : -0.5);
+        panel = hit(X, Y, &corner, &depth, &cos_view);
+        reach = std::max(reach, (corner - centre).norm());
       }
+      if (panel && grid.Distance(centre) - 1.1 * reach >= half) continue;  // all 0
+      for (int y = by; y < y1; ++y)
+        for (int x = bx; x < x1; ++x) pixel(x, y);
     }
   }
   return out;
