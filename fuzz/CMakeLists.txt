@@ -38,6 +38,11 @@ add_library(inkcell_fuzz_plan_reader STATIC
   ${PROJECT_SOURCE_DIR}/services/planning/core/plan_artifact.cc)
 target_link_libraries(inkcell_fuzz_plan_reader PUBLIC inkcell_common)
 
+# The groove and camera models' readers without the rest of the inspection stage.
+add_library(inkcell_fuzz_groove_model STATIC
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/groove_model.cc)
+target_link_libraries(inkcell_fuzz_groove_model PUBLIC inkcell_common)
+
 add_custom_target(inkcell_fuzzers)
 function(inkcell_fuzzer name)
   add_executable(${name} ${name}.cc)
@@ -60,6 +65,7 @@ inkcell_fuzzer(recipe_fuzzer inkcell_common)
 inkcell_fuzzer(cell_fuzzer inkcell_fuzz_motion_io)
 inkcell_fuzzer(plan_fuzzer inkcell_fuzz_plan_reader)
 inkcell_fuzzer(trajectory_fuzzer inkcell_fuzz_motion_io)
+inkcell_fuzzer(groove_model_fuzzer inkcell_fuzz_groove_model)
 
 # Writes the seed corpus (fuzz/corpus/<target>/) with the product's own encoders and writers:
 #   build-fuzz/fuzz_make_corpus fuzz/corpus

@@ -24,7 +24,7 @@ FUZZ_CC=${FUZZ_CC:-clang-16}
 FUZZ_CXX=${FUZZ_CXX:-clang++-16}
 ALL_TARGETS="cloud_io_fuzzer image_header_fuzzer image_decode_fuzzer ethercat_frame_fuzzer
   ethercat_mailbox_fuzzer sii_fuzzer esi_fuzzer recipe_fuzzer cell_fuzzer plan_fuzzer
-  trajectory_fuzzer"
+  trajectory_fuzzer groove_model_fuzzer"
 TARGETS=${FUZZ_TARGETS:-$ALL_TARGETS}
 
 start=$(date +%s)

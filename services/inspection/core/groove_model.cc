@@ -315,16 +315,24 @@ absl::StatusOr<CameraModel> CameraModelFromJson(const nlohmann::json& j) {
 
 }  // namespace
 
+absl::StatusOr<GrooveModel> ParseGrooveModel(absl::string_view json) {
+  return GrooveModelFromJson(nlohmann::json::parse(json, nullptr, false));
+}
+
+absl::StatusOr<CameraModel> ParseCameraModel(absl::string_view json) {
+  return CameraModelFromJson(nlohmann::json::parse(json, nullptr, false));
+}
+
 absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path) {
   INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
-  absl::StatusOr<GrooveModel> m = GrooveModelFromJson(nlohmann::json::parse(text, nullptr, false));
+  absl::StatusOr<GrooveModel> m = ParseGrooveModel(text);
   if (!m.ok()) return InFile(path, m.status());
   return m;
 }
 
 absl::StatusOr<CameraModel> ReadCameraModel(const std::string& path) {
   INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
-  absl::StatusOr<CameraModel> c = CameraModelFromJson(nlohmann::json::parse(text, nullptr, false));
+  absl::StatusOr<CameraModel> c = ParseCameraModel(text);
   if (!c.ok()) return InFile(path, c.status());
   return c;
 }

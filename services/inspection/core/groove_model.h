@@ -31,6 +31,7 @@
 #include "Eigen/Geometry"
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
+#include "absl/strings/string_view.h"
 #include "services/inspection/core/image.h"
 
 namespace inkcell::inspection {
@@ -62,6 +63,9 @@ struct CameraModel {
 /// naming the field for a malformed file; the reading errors of file_util.h otherwise.
 absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path);
 absl::StatusOr<CameraModel> ReadCameraModel(const std::string& path);
+/// The same from a file's text (INVALID_ARGUMENT naming the field; no path in the message).
+absl::StatusOr<GrooveModel> ParseGrooveModel(absl::string_view json);
+absl::StatusOr<CameraModel> ParseCameraModel(absl::string_view json);
 std::string GrooveModelJson(const GrooveModel& model);
 std::string CameraModelJson(const CameraModel& camera);
 

@@ -1,0 +1,14 @@
+// Fuzzes the inspection's groove-model and camera-model JSON readers
+// (services/inspection/core/groove_model.h ParseGrooveModel, ParseCameraModel): files a cell
+// hands to `inkcell inspect --grooves --camera`.
+#include <cstddef>
+#include <cstdint>
+
+#include "services/inspection/core/groove_model.h"
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  const absl::string_view text(reinterpret_cast<const char*>(data), size);
+  (void)inkcell::inspection::ParseGrooveModel(text);
+  (void)inkcell::inspection::ParseCameraModel(text);
+  return 0;
+}
