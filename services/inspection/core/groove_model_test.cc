@@ -157,6 +157,27 @@ TEST(FitGroovePose, RecoversAPoseOffByADegreeAndMillimetres) {
   }
 }
 
+// A calibration off by up to 4° about any axis still lands on the same pose (the profiles reach
+// 1.25 widths either side and the steps bring the rest in).
+TEST(FitGroovePose, CapturesAPoseUpToFourDegreesOff) {
+  const Scene& s = Small();
+  const GrooveModel model = render::GrooveModelOf(s.ball);
+  const CameraModel truth = render::CameraModelOf(s.camera);
+  const PixelBox box{0, 0, s.groove.width, s.groove.height};
+  for (double deg : {2.0, 4.0}) {
+    for (const Eigen::Vector3d& axis :
+         {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 1, 0), Eigen::Vector3d(0, 0, 1),
+          Eigen::Vector3d(0.6, -0.5, 0.62)}) {
+      SCOPED_TRACE(testing::Message() << deg << " deg about " << axis.transpose());
+      const CameraModel prior = Perturbed(truth, deg * axis.normalized(), {0, 0, 0});
+      absl::StatusOr<GroovePose> pose =
+          FitGroovePose(AsFraction(s.groove), box, All(box.width, box.height), model, prior, {});
+      ASSERT_TRUE(pose.ok()) << pose.status();
+      EXPECT_LT(AngleDeg(pose->camera, truth), 0.1);
+    }
+  }
+}
+
 TEST(FitGroovePose, RefusesAnotherBallsGroovesAndAWrongPose) {
   const Scene& s = Small();
   const CameraModel truth = render::CameraModelOf(s.camera);
