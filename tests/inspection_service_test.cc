@@ -38,6 +38,12 @@ class InspectionServiceTest : public ::testing::Test {
     ASSERT_TRUE(pair.ok()) << pair.status();
     ASSERT_TRUE(inspection::WritePhoto(Path("before.png"), pair->before).ok());
     ASSERT_TRUE(inspection::WritePhoto(Path("after.png"), pair->after).ok());
+    // The ball's grooves and the before camera, as a cell gives them from its scan and its
+    // calibration.
+    std::ofstream(Path("grooves.json")) << inspection::GrooveModelJson(render::GrooveModelOf(ball));
+    std::ofstream(Path("camera.json"))
+        << inspection::CameraModelJson(render::CameraModelOf(pair->before_camera));
+    std::ofstream(Path("bad-grooves.json")) << "{\"radius_mm\": 110}";
     // An "after" image that is not the same scene: seeded noise of the same size.
     inspection::Photo noise = pair->after;
     std::mt19937 rng(7);
@@ -181,6 +187,41 @@ TEST_F(InspectionServiceTest, ErrorsNameTheField) {
   EXPECT_EQ(stub_->Inspect(&ctx, ByPath(), &rep).error_code(), grpc::StatusCode::DEADLINE_EXCEEDED);
 }
 
+// The scan's grooves and the camera by path: the stage's numbers on the projected band, the
+// fit's correction among the metrics; both or neither; a malformed model names its field.
+TEST_F(InspectionServiceTest, TheScansGroovesAndTheCameraByPath) {
+  v1::InspectRequest req = ByPath();
+  req.set_groove_model_path(Path("grooves.json"));
+  req.set_camera_model_path(Path("camera.json"));
+  v1::InspectionReport rep;
+  const grpc::Status s = Call(req, &rep);
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  inspection::InspectionOptions o = inspection::InspectionOptions::ForRecipe(*LoadRecipe("size7"));
+  o.groove_model = *inspection::ReadGrooveModel(Path("grooves.json"));
+  o.camera = *inspection::ReadCameraModel(Path("camera.json"));
+  auto direct = inspection::Inspect(*inspection::ReadPhoto(Path("before.png")),
+                                    *inspection::ReadPhoto(Path("after.png")), o);
+  ASSERT_TRUE(direct.ok()) << direct.status();
+  EXPECT_DOUBLE_EQ(rep.coverage(), direct->metrics.all.coverage);
+  double samples = 0, rotation = -1;
+  for (const v1::Metric& m : rep.metrics()) {
+    if (m.name() == "groove_model_samples") samples = m.value();
+    if (m.name() == "groove_model_rotation_deg") rotation = m.value();
+  }
+  EXPECT_GT(samples, 200);
+  EXPECT_GE(rotation, 0);
+  EXPECT_LT(rotation, 0.2);  // the camera file is the renderer's own
+  req.clear_camera_model_path();
+  EXPECT_EQ(Call(req, &rep).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  req.set_camera_model_path(Path("camera.json"));
+  req.set_groove_model_path(Path("bad-grooves.json"));
+  const grpc::Status bad = Call(req, &rep);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_NE(bad.error_message().find("groove_model_path"), std::string::npos)
+      << bad.error_message();
+  EXPECT_NE(bad.error_message().find("groove_width_mm"), std::string::npos) << bad.error_message();
+}
+
 TEST_F(InspectionServiceTest, PathsAreOpenedBeneathTheFileRootOnly) {
   // Each probe is refused with INVALID_ARGUMENT naming the field, at once (a FIFO is never
   // waited on), quoting nothing of a file outside the root; the service stays up.
@@ -215,6 +256,18 @@ TEST_F(InspectionServiceTest, PathsAreOpenedBeneathTheFileRootOnly) {
        "overlay_png_path"},
       {"overlay dot-dot", [](auto& r) { r.set_overlay_png_path("../secret.txt"); },
        "overlay_png_path"},
+      {"groove model outside",
+       [](auto& r) {
+         r.set_groove_model_path(Outside("secret.txt"));
+         r.set_camera_model_path(Path("camera.json"));
+       },
+       "groove_model_path"},
+      {"camera model FIFO",
+       [](auto& r) {
+         r.set_groove_model_path(Path("grooves.json"));
+         r.set_camera_model_path(Path("pipe.json"));
+       },
+       "camera_model_path"},
   };
   for (const Case& c : cases) {
     v1::InspectRequest r = ByPath();

@@ -47,6 +47,21 @@ absl::StatusOr<inspection::Photo> ReadImage(const std::string& field, const v1::
   }
 }
 
+// A groove or camera model file beneath the file root; INVALID_ARGUMENT naming the field.
+template <typename Model>
+absl::StatusOr<Model> ReadModel(const char* field, const std::string& path, const FileRoot& root,
+                                std::size_t max_bytes,
+                                absl::StatusOr<Model> (*parse)(absl::string_view)) {
+  absl::StatusOr<std::string> json = root.ReadFile(field, path, max_bytes);
+  if (!json.ok()) return json.status();
+  absl::StatusOr<Model> m = parse(*json);
+  if (!m.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, " '", ClientText(path), "': ", m.status().message()));
+  }
+  return m;
+}
+
 // A built-in recipe name, or a JSON recipe file beneath the file root (at most 1 MiB).
 absl::StatusOr<Recipe> ResolveRecipe(const std::string& name, const FileRoot& root) {
   if (name.empty()) return BuiltinRecipe("size5");
@@ -106,6 +121,22 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
   if (!after.ok()) return after.status();
   inspection::InspectionOptions options = inspection::InspectionOptions::ForRecipe(recipe);
   options.model_path = o.model_path;
+  if (req.groove_model_path().empty() != req.camera_model_path().empty()) {
+    return absl::InvalidArgumentError(
+        "groove_model_path and camera_model_path go together (the scan's grooves are seen "
+        "through the camera)");
+  }
+  if (!req.groove_model_path().empty()) {
+    INKCELL_ASSIGN_OR_RETURN(
+        options.groove_model,
+        ReadModel<inspection::GrooveModel>("groove_model_path", req.groove_model_path(), root,
+                                           std::size_t{64} << 20, inspection::ParseGrooveModel));
+    INKCELL_ASSIGN_OR_RETURN(
+        options.camera,
+        ReadModel<inspection::CameraModel>("camera_model_path", req.camera_model_path(), root,
+                                           std::size_t{1} << 20, inspection::ParseCameraModel));
+    options.model_path.clear();  // the scan's grooves go with the classical segmentation
+  }
   absl::StatusOr<inspection::InspectionResult> r = inspection::Inspect(*before, *after, options);
   if (!r.ok()) return r.status();
   v1::InspectionReport rep;
@@ -137,6 +168,17 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
     INKCELL_ASSIGN_OR_RETURN(const std::string png, EncodePng(overlay));
     INKCELL_RETURN_IF_ERROR(root.WriteFileAtomic("overlay_png_path", req.overlay_png_path(), png));
     rep.set_overlay_png_path(req.overlay_png_path());
+  }
+  if (r->groove_pose) {
+    for (const auto& [name, value] :
+         {std::pair<const char*, double>{"groove_model_rotation_deg", r->groove_pose->rotation_deg},
+          {"groove_model_shift_mm", r->groove_pose->shift_mm},
+          {"groove_model_rms_px", r->groove_pose->rms_px},
+          {"groove_model_samples", r->groove_pose->samples}}) {
+      v1::Metric* metric = rep.add_metrics();
+      metric->set_name(name);
+      metric->set_value(value);
+    }
   }
   for (const auto& [step, ms] : r->timings_ms) {
     v1::Metric* metric = rep.add_metrics();
