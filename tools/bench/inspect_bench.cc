@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <ctime>
 #include <map>
+#include <numbers>
 #include <string>
 #include <vector>
 
@@ -24,6 +25,7 @@
 #include "opencv2/imgproc.hpp"
 #include "services/inspection/core/image_io.h"
 #include "services/inspection/core/inspection.h"
+#include "sim/render/looks.h"
 #include "sim/render/renderer.h"
 
 ABSL_FLAG(std::uint32_t, runs, 5,
@@ -33,6 +35,9 @@ ABSL_FLAG(std::uint32_t, height, 1944, "image height, px (64..10000)");
 ABSL_FLAG(std::string, model, INKCELL_SHIPPED_SEGMENTER,
           "ONNX segmenter timed beside the classical path (default: the shipped model); "
           "empty: the classical path only");
+ABSL_FLAG(std::string, look, "studio",
+          "the renderer's look of the pair (inkcell render --look): e.g. soft-edge, where the "
+          "classical path refuses and the scan's grooves judge");
 ABSL_FLAG(std::uint32_t, plain, 0,
           "1: run without the huge-page heap and the kept freed memory (0 or 1)");
 
@@ -95,7 +100,8 @@ void PrintCodecTimes(const inkcell::inspection::Photo& photo, int runs) {
 int main(int argc, char** argv) {
   inkcell::CommandLine command_line(
       "inspect_bench",
-      "usage: inspect_bench [--runs N] [--width W --height H] [--plain 1] [--model PATH]\n\n"
+      "usage: inspect_bench [--runs N] [--width W --height H] [--look NAME] [--plain 1] "
+      "[--model PATH]\n\n"
       "Inspection time for a rendered 2592 x 1944 pair on one thread: the first (cold) run and\n"
       "the median of the others (warm) per step, and the accuracy against the truth.\n\n"
       "example:\n  inspect_bench --runs 3\n");
@@ -120,6 +126,15 @@ int main(int argc, char** argv) {
   o.after_shift_x_px = 20;
   o.after_roll_deg = 2;
   o.after_brightness = 1.2;
+  {
+    absl::StatusOr<render::PairOptions> with =
+        render::WithLook(absl::GetFlag(FLAGS_look), o, ball.radius_mm);
+    if (!with.ok()) {
+      std::fprintf(stderr, "inspect_bench: %s\n", std::string(with.status().message()).c_str());
+      return 2;
+    }
+    o = *with;
+  }
   const auto t0 = Clock::now();
   auto pair = render::RenderPair(ball, render::PathFromCircles(ball), o);
   if (!pair.ok()) {
@@ -127,10 +142,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("rendered %d x %d pair in %.0f ms\n", width, height, MillisecondsSince(t0));
-  std::map<std::string, std::vector<double>> steps, net_steps;
+  std::map<std::string, std::vector<double>> steps;
+  std::string classical_error;
   const std::string model = absl::GetFlag(FLAGS_model);
-  std::string net_error;
-  double net_coverage = 0;
   std::vector<std::string> order;
   inspection::InspectionResult last;
   for (int r = 0; r < runs; ++r) {
@@ -139,8 +153,8 @@ int main(int argc, char** argv) {
     auto res = inspection::Inspect(pair->before, pair->after, {}, &pair->polar);
     clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
     if (!res.ok()) {
-      std::fprintf(stderr, "inspect: %s\n", std::string(res.status().message()).c_str());
-      return 1;
+      classical_error = std::string(res.status().message());
+      break;
     }
     for (const auto& [k, v] : res->timings_ms) {
       if (steps[k].empty()) order.push_back(k);
@@ -152,54 +166,114 @@ int main(int argc, char** argv) {
     steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) + 1e-6 * (c1.tv_nsec - c0.tv_nsec));
     last = std::move(*res);
   }
-  // The same pair through the ONNX segmenter, after the classical runs (interleaved, each path
-  // would run on the other's cache and heap). The model is loaded in each call, as Inspect does.
-  for (int r = 0; r < runs && !model.empty() && net_error.empty(); ++r) {
-    timespec c0{}, c1{};
-    inspection::InspectionOptions no;
-    no.model_path = model;
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
-    auto net = inspection::Inspect(pair->before, pair->after, no, &pair->polar);
-    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
-    if (!net.ok()) {
-      net_error = std::string(net.status().message());
-      break;
-    }
-    for (const auto& [k, v] : net->timings_ms) net_steps[k].push_back(v);
-    net_steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) +
+  // The same pair through the ONNX segmenter and through the scan's grooves (the camera's pose
+  // given 0.9° and 2.2 mm off, as a calibration would be), after the classical runs (interleaved,
+  // each path would run on the other's cache and heap). The model is loaded in each call, as
+  // Inspect does.
+  struct Path {
+    std::string name;
+    inspection::InspectionOptions options;
+    std::map<std::string, std::vector<double>> steps;
+    std::string error;
+    double coverage = 0, overflow = 0;
+  };
+  std::vector<Path> paths;
+  if (!model.empty()) {
+    Path p{"ONNX segmenter", {}, {}, "", 0, 0};
+    p.options.model_path = model;
+    paths.push_back(std::move(p));
+  }
+  {
+    Path p{"scan's grooves", {}, {}, "", 0, 0};
+    p.options.groove_model = render::GrooveModelOf(ball);
+    inspection::CameraModel c = render::CameraModelOf(pair->before_camera);
+    c.T_C_B.linear() = Eigen::AngleAxisd(0.9 * std::numbers::pi / 180,
+                                         Eigen::Vector3d(0.6, -0.5, 0.62).normalized())
+                           .toRotationMatrix() *
+                       c.T_C_B.linear();
+    c.T_C_B.translation() += Eigen::Vector3d(1.2, -0.8, 1.6);
+    p.options.camera = c;
+    paths.push_back(std::move(p));
+  }
+  for (Path& p : paths) {
+    for (int r = 0; r < runs && p.error.empty(); ++r) {
+      timespec c0{}, c1{};
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c0);
+      auto res = inspection::Inspect(pair->before, pair->after, p.options, &pair->polar);
+      clock_gettime(CLOCK_THREAD_CPUTIME_ID, &c1);
+      if (!res.ok()) {
+        p.error = std::string(res.status().message());
+        break;
+      }
+      std::string previous;
+      for (const auto& [k, v] : res->timings_ms) {
+        if (std::find(order.begin(), order.end(), k) == order.end()) {
+          // A step of this path only: listed after the step it follows here.
+          auto at = std::find(order.begin(), order.end(), previous);
+          order.insert(at == order.end() ? order.begin() : at + 1, k);
+        }
+        previous = k;
+        p.steps[k].push_back(v);
+      }
+      p.steps["total CPU"].push_back(1e3 * (c1.tv_sec - c0.tv_sec) +
                                      1e-6 * (c1.tv_nsec - c0.tv_nsec));
-    net_coverage = net->metrics.all.coverage;
+      p.coverage = res->metrics.all.coverage;
+      p.overflow = res->metrics.all.overflow_of_ink;
+    }
+  }
+  if (std::find(order.begin(), order.end(), "total CPU") == order.end()) {
+    order.push_back("total CPU");
   }
   auto median = [](std::vector<double> v) {
     std::sort(v.begin(), v.end());
     return v[v.size() / 2];
   };
-  const bool net = !model.empty() && net_error.empty() && !net_steps.empty();
+  std::string heads;
+  for (const Path& p : paths) {
+    if (p.error.empty()) heads += " | " + p.name;
+  }
   std::printf(
       "inspection, 1 thread (ms), allocator tuning %s: first (cold) run, median of the "
       "other %d (warm); classical%s\n",
-      plain ? "off" : "on", runs - 1, net ? " | ONNX segmenter" : "");
+      plain ? "off" : "on", runs - 1, heads.c_str());
   auto cold_warm = [&](const std::vector<double>& v) {
     const std::vector<double> warm(v.size() > 1 ? v.begin() + 1 : v.begin(), v.end());
     return std::pair<double, double>(v.front(), median(warm));
   };
   for (const auto& k : order) {
-    const auto [cold, warm] = cold_warm(steps[k]);
-    std::printf("  %-10s %8.1f %8.1f", k.c_str(), cold, warm);
-    if (net && !net_steps[k].empty()) {
-      const auto [ncold, nwarm] = cold_warm(net_steps[k]);
-      std::printf("   | %8.1f %8.1f", ncold, nwarm);
+    if (!steps[k].empty()) {
+      const auto [cold, warm] = cold_warm(steps[k]);
+      std::printf("  %-12s %8.1f %8.1f", k.c_str(), cold, warm);
+    } else {
+      std::printf("  %-12s %8s %8s", k.c_str(), "-", "-");
+    }
+    for (Path& p : paths) {
+      if (!p.error.empty()) continue;
+      if (p.steps[k].empty()) {
+        std::printf("   | %8s %8s", "-", "-");
+      } else {
+        const auto [pc, pw] = cold_warm(p.steps[k]);
+        std::printf("   | %8.1f %8.1f", pc, pw);
+      }
     }
     std::printf("\n");
   }
-  if (net) {
-    std::printf("  ONNX segmenter %s: coverage %.2f %%\n", model.c_str(), 100 * net_coverage);
-  } else if (!model.empty()) {
-    std::printf("  ONNX segmenter %s: %s\n", model.c_str(), net_error.c_str());
+  for (const Path& p : paths) {
+    if (p.error.empty()) {
+      std::printf("  %s: coverage %.2f %%, overflow of ink %.2f %%\n", p.name.c_str(),
+                  100 * p.coverage, 100 * p.overflow);
+    } else {
+      std::printf("  %s: %s\n", p.name.c_str(), p.error.c_str());
+    }
   }
   std::printf("  (decoding the images is not included: see the codec lines below)\n");
   PrintCodecTimes(pair->after, runs);
   const auto& t = pair->truth.roi;
+  if (!classical_error.empty()) {
+    std::printf("classical: %s\ntruth: coverage %.2f %%, overflow of ink %.2f %%\n",
+                classical_error.c_str(), 100 * t.coverage, 100 * t.overflow_of_ink);
+    return 0;
+  }
   const auto& m = last.metrics.all;
   std::printf(
       "accuracy: coverage %.2f %% (truth %.2f %%), overflow of ink %.2f %% (truth %.2f %%), "
