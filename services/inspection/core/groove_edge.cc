@@ -39,18 +39,6 @@ std::vector<std::uint8_t> Near(const GreyImage& g, int r) {
   return out;
 }
 
-// Bilinear read of `g` at (x, y) (pixel centres at integers), 0 outside.
-float Bilinear(const GreyImage& g, double x, double y) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
-  const double ax = x - fx, ay = y - fy;
-  auto px = [&](int xx, int yy) -> double {
-    return xx < 0 || yy < 0 || xx >= g.width || yy >= g.height ? 0.0 : g.at(xx, yy);
-  };
-  return static_cast<float>((1 - ay) * ((1 - ax) * px(x0, y0) + ax * px(x0 + 1, y0)) +
-                            ay * ((1 - ax) * px(x0, y0 + 1) + ax * px(x0 + 1, y0 + 1)));
-}
-
 // `g` blurred by a Gaussian of σ = 0.8 px (5 taps, separable, 0 outside): a pixel-stepped edge
 // (a mask's, or the segmentation's with sub-pixel values only next to it) becomes a smooth ramp
 // about the same sub-pixel position, with the same area. The widening below reads it: on a

@@ -73,14 +73,6 @@ Eigen::Vector2d Project(const CameraModel& c, const Eigen::Vector3d& p_C) {
   return {c.fx * p_C.x() / p_C.z() + c.cx, c.fy * p_C.y() / p_C.z() + c.cy};
 }
 
-float Bilinear(const GreyImage& g, double x, double y) {
-  const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-  if (x0 < 0 || y0 < 0 || x0 + 1 >= g.width || y0 + 1 >= g.height) return 0;
-  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
-  return (1 - fy) * ((1 - fx) * g.at(x0, y0) + fx * g.at(x0 + 1, y0)) +
-         fy * ((1 - fx) * g.at(x0, y0 + 1) + fx * g.at(x0 + 1, y0 + 1));
-}
-
 struct Sample {
   Eigen::Vector3d q_B, t_B;  // on the sphere; unit tangent
 };

@@ -1,6 +1,7 @@
 #include "services/inspection/core/image.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
@@ -47,6 +48,17 @@ Photo MakePhoto(int width, int height, int channels, int bit_depth) {
     p.data.assign(static_cast<std::size_t>(height) * p.row_bytes(), 0);
   }
   return p;
+}
+
+float Bilinear(const GreyImage& g, double x, double y) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  const double ax = x - fx, ay = y - fy;
+  auto px = [&](int xx, int yy) -> double {
+    return xx < 0 || yy < 0 || xx >= g.width || yy >= g.height ? 0.0 : g.at(xx, yy);
+  };
+  return static_cast<float>((1 - ay) * ((1 - ax) * px(x0, y0) + ax * px(x0 + 1, y0)) +
+                            ay * ((1 - ax) * px(x0, y0 + 1) + ax * px(x0 + 1, y0 + 1)));
 }
 
 GreyImage ToGrey(const Photo& p) {

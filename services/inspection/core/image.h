@@ -59,6 +59,9 @@ struct GreyImage {
 /// The grey form of a valid photo (luma 0.299 R + 0.587 G + 0.114 B for colour).
 GreyImage ToGrey(const Photo& photo);
 
+/// Bilinear read of `g` at (x, y) (pixel centres at integers); pixels outside the image read 0.
+float Bilinear(const GreyImage& g, double x, double y);
+
 /// A binary mask: data[y · width + x] is 1 (set) or 0.
 struct Mask {
   int width = 0;
