@@ -40,7 +40,8 @@ target_link_libraries(inkcell_fuzz_plan_reader PUBLIC inkcell_common)
 
 # The groove and camera models' readers without the rest of the inspection stage.
 add_library(inkcell_fuzz_groove_model STATIC
-  ${PROJECT_SOURCE_DIR}/services/inspection/core/groove_model.cc)
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/groove_model.cc
+  ${PROJECT_SOURCE_DIR}/services/inspection/core/image.cc)
 target_link_libraries(inkcell_fuzz_groove_model PUBLIC inkcell_common)
 
 add_custom_target(inkcell_fuzzers)
