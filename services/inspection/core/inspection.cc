@@ -885,52 +885,46 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     // model (segmentation.h: the change a pixel's groove part and panel part can take) reads
     // each pixel's groove share from it, so the covered part is counted on the physical groove
     // with the ink's own blur tolerance.
-    const bool scan_model = r.groove_edge == "scan_model";
-    GrooveSegmentation judged_grooves;
+    const bool scan_model = r.groove_pose.has_value();
     if (scan_model) {
-      judged_grooves = grooves;
-      judged_grooves.fraction = *physical;
-      // The groove part's level from the before image itself, B = g·G + (1 − g)·P: a soft
-      // shoulder is groove on the scan's band but not as dark as the floor, and read against
-      // the floor's level the ink's darkening of it would spill into the panel part (overflow).
-      for (int y = 0; y < grooves.box.height; ++y) {
-        for (int x = 0; x < grooves.box.width; ++x) {
-          const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
-          if (X < 0 || Y < 0 || X >= judged_before.width || Y >= judged_before.height) continue;
-          const std::size_t i = static_cast<std::size_t>(y) * grooves.box.width + x;
-          const float g = physical->data[i];
-          if (g < 0.25f) continue;
-          const float P = grooves.panel.data[i], B = judged_before.at(X, Y);
-          float& G = judged_grooves.floor.data[i];
-          G = std::clamp((B - (1 - g) * P) / g, std::min(G, P), P);
-        }
-      }
+      // The ink is judged against the scan's band: its fraction and mask replace the observed
+      // ones (which the fit above has used), and the groove part's level comes from the before
+      // image itself, B = g·G + (1 − g)·P: a soft shoulder is groove on the band but not as dark
+      // as the floor, and read against the floor's level the ink's darkening of it would spill
+      // into the panel part (overflow).
+      grooves.fraction = std::move(*physical);
       for (int y = 0; y < grooves.box.height; ++y) {
         for (int x = 0; x < grooves.box.width; ++x) {
           const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
           if (X < 0 || Y < 0 || X >= before.width || Y >= before.height) continue;
-          judged_grooves.mask.Set(X, Y, physical->at(x, y) > 0.5f && r.ball.roi.at(X, Y));
+          const std::size_t i = static_cast<std::size_t>(y) * grooves.box.width + x;
+          const float g = grooves.fraction.data[i];
+          grooves.mask.Set(X, Y, g > 0.5f && r.ball.roi.at(X, Y));
+          if (g < 0.25f) continue;
+          const float P = grooves.panel.data[i], B = judged_before.at(X, Y);
+          float& G = grooves.floor.data[i];
+          G = std::clamp((B - (1 - g) * P) / g, std::min(G, P), P);
         }
       }
     }
     INKCELL_ASSIGN_OR_RETURN(InkSegmentation ink,
-                             SegmentInk(judged_before, ga_w, valid, r.ball,
-                                        scan_model ? judged_grooves : grooves, o.ink));
+                             SegmentInk(judged_before, ga_w, valid, r.ball, grooves, o.ink));
     lap("ink");
     r.fraction_box = grooves.box;
     r.ink = std::move(ink.mask);
     r.ink_fraction = std::move(ink.fraction);
     r.covered_fraction = std::move(ink.covered);
-    if (physical) {
+    if (physical && !scan_model) {
       // Widened (soft shoulders): counted on the physical groove, the covered part of a pixel
-      // the widening reached is the inked part of its physical groove. (The scan's band was
-      // given to the ink's segmentation itself, above.)
-      for (std::size_t i = 0; i < physical->data.size() && !scan_model; ++i) {
+      // the widening reached is the inked part of its physical groove.
+      for (std::size_t i = 0; i < physical->data.size(); ++i) {
         if (grooves.fraction.data[i] >= 1) continue;
         r.covered_fraction.data[i] =
             std::min(std::max(r.ink_fraction.data[i], 0.0f), physical->data[i]);
       }
       grooves.fraction = std::move(*physical);
+    }
+    if (physical) {  // the judged groove mask: the physical band on the inspected disc
       for (int y = 0; y < grooves.box.height; ++y) {
         for (int x = 0; x < grooves.box.width; ++x) {
           const int X = x + grooves.box.x0, Y = y + grooves.box.y0;
