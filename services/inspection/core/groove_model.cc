@@ -6,11 +6,11 @@
 #include <numbers>
 
 #include "Eigen/Dense"
-#include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
+#include "common/spatial_grid.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
 
@@ -108,37 +108,28 @@ std::vector<Sample> Samples(const GrooveModel& m, double step, double near) {
     }
   }
   // A grid of cells `near` wide for the neighbour test.
-  const double inv = 1.0 / near;
-  auto key = [&](const Eigen::Vector3d& p, int dx, int dy, int dz) {
-    const auto f = [&](double v, int d) {
-      return static_cast<std::uint64_t>(static_cast<std::int64_t>(std::floor(v * inv)) + d +
-                                        (1 << 20)) &
-             0x1FFFFF;
-    };
-    return (f(p.x(), dx) << 42) | (f(p.y(), dy) << 21) | f(p.z(), dz);
-  };
-  absl::flat_hash_map<std::uint64_t, std::vector<int>> grid;
-  for (std::size_t i = 0; i < raw.size(); ++i) grid[key(raw[i].s.q_B, 0, 0, 0)].push_back(i);
+  if (!(near > 0)) {  // junction_widths 0: no sample is left out
+    std::vector<Sample> all;
+    for (const Raw& r : raw) all.push_back(r.s);
+    return all;
+  }
+  std::vector<Eigen::Vector3f> points;
+  points.reserve(raw.size());
+  for (const Raw& r : raw) points.push_back(r.s.q_B.cast<float>());
+  const SpatialGrid grid(points, static_cast<float>(near));
   const double same_line_skip = 3 * m.groove_width_mm;
   std::vector<Sample> out;
   for (std::size_t i = 0; i < raw.size(); ++i) {
     bool crowded = false;
-    for (int dx = -1; dx <= 1 && !crowded; ++dx)
-      for (int dy = -1; dy <= 1 && !crowded; ++dy)
-        for (int dz = -1; dz <= 1 && !crowded; ++dz) {
-          auto it = grid.find(key(raw[i].s.q_B, dx, dy, dz));
-          if (it == grid.end()) continue;
-          for (int j : it->second) {
-            if ((raw[j].s.q_B - raw[i].s.q_B).norm() >= near) continue;
-            if (raw[j].line == raw[i].line) {
-              double d = std::abs(raw[j].along - raw[i].along);
-              if (m.closed[raw[i].line]) d = std::min(d, raw[i].length - d);
-              if (d <= same_line_skip) continue;
-            }
-            crowded = true;
-            break;
-          }
-        }
+    grid.ForEachWithin(points[i], static_cast<float>(near), [&](std::uint32_t j, float) {
+      if (crowded || (raw[j].s.q_B - raw[i].s.q_B).norm() >= near) return;
+      if (raw[j].line == raw[i].line) {
+        double d = std::abs(raw[j].along - raw[i].along);
+        if (m.closed[raw[i].line]) d = std::min(d, raw[i].length - d);
+        if (d <= same_line_skip) return;
+      }
+      crowded = true;
+    });
     if (!crowded) out.push_back(raw[i].s);
   }
   return out;

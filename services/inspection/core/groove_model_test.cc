@@ -178,6 +178,26 @@ TEST(FitGroovePose, CapturesAPoseUpToFourDegreesOff) {
   }
 }
 
+// Junctions kept (junction_widths 0): more samples, and still the pose; a crossing's profile is
+// no single band, so those samples leave themselves out.
+TEST(FitGroovePose, KeepsJunctionSamplesWhenAskedTo) {
+  const Scene& s = Small();
+  const GrooveModel model = render::GrooveModelOf(s.ball);
+  const CameraModel truth = render::CameraModelOf(s.camera);
+  const PixelBox box{0, 0, s.groove.width, s.groove.height};
+  GroovePoseOptions o;
+  o.junction_widths = 0;
+  const CameraModel prior = Perturbed(truth, {1.0, -0.8, 0.6}, {1.5, -1.0, 3.0});
+  absl::StatusOr<GroovePose> all =
+      FitGroovePose(AsFraction(s.groove), box, All(box.width, box.height), model, prior, o);
+  absl::StatusOr<GroovePose> some =
+      FitGroovePose(AsFraction(s.groove), box, All(box.width, box.height), model, prior, {});
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_TRUE(some.ok()) << some.status();
+  EXPECT_GT(all->samples, some->samples);
+  EXPECT_LT(AngleDeg(all->camera, truth), 0.1);
+}
+
 TEST(FitGroovePose, RefusesAnotherBallsGroovesAndAWrongPose) {
   const Scene& s = Small();
   const CameraModel truth = render::CameraModelOf(s.camera);
