@@ -216,8 +216,11 @@ struct CellRun {
 // `bus`: "in-memory" (the simulator inside the motion service, virtual time) or "veth" (the
 // simulator as a process on a veth pair, the wall clock).
 // `camera_width`: the simulated camera's image width, px (height 3/4 of it).
+// `station_camera`: a calibrated camera fixed in the cell (each ball judged against its scan's
+// grooves); false: the camera placed relative to each ball's own frame, judged from the images.
 std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& bus = "in-memory",
-                                   int camera_width = kFullCameraWidth) {
+                                   int camera_width = kFullCameraWidth,
+                                   bool station_camera = false) {
   absl::StatusOr<CellBinaries> bins = FindCellBinaries(SelfDir());
   EXPECT_TRUE(bins.ok()) << bins.status();
   if (!bins.ok()) return nullptr;
@@ -228,6 +231,10 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& b
   o.camera_wait_s = kCameraWaitS;
   o.bus = bus;
   o.metrics = true;
+  // A calibrated station camera: each ball is judged against its scan's grooves.
+  if (station_camera) {
+    o.camera_calibration = DefaultStationCamera(camera_width, camera_width * 3 / 4);
+  }
   const auto t0 = Clock::now();
   absl::StatusOr<std::unique_ptr<SimulatedCell>> cell = SimulatedCell::Start(o);
   EXPECT_TRUE(cell.ok()) << cell.status();
@@ -240,6 +247,9 @@ std::unique_ptr<CellRun> StartCell(const fs::path& workdir, const std::string& b
   co.motion_data_dir = run->motion_data();
   co.width = camera_width;
   co.height = camera_width * 3 / 4;
+  co.calibration = o.camera_calibration;
+  co.calibration_error_deg = 0.5;  // the real camera a little off its calibration
+  co.calibration_error_mm = 1.5;
   run->camera = std::make_unique<SimCamera>(run->JobChannel(), co);
   run->camera->Start();
   std::printf("cell up in %.1f s; job service %s; bus: %s\n", Since(t0),
@@ -480,8 +490,11 @@ constexpr char kHostStall[] = "cycle thread woke ";
 // artifacts; prints the per-ball numbers. `stalled`: balls whose execution the master's own
 // watchdog stopped because the host did not run its cycle thread (see the veth test); they must be
 // FAILED for exactly that and are not counted as happy.
+// `station_camera`: the run's camera was the calibrated station camera, so every ball must have
+// been judged against its scan's grooves.
 void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ball>& balls,
-                             const std::set<std::string>& stalled = {}) {
+                             const std::set<std::string>& stalled = {},
+                             bool station_camera = false) {
   absl::StatusOr<std::unique_ptr<job::JobStore>> store = job::OpenSqliteJobStore(store_path, {});
   ASSERT_TRUE(store.ok()) << store.status();
   job::JobFilter f;
@@ -512,7 +525,25 @@ void CheckStoreAfterHappyRun(const std::string& store_path, const std::vector<Ba
     EXPECT_GE(curves, 3) << j.ball_id;
     EXPECT_GT(cycle, 0) << j.ball_id;
     EXPECT_TRUE(m.value("pass", false)) << j.ball_id;
-    for (const char* kind : {"scan", "plan", "trajectory", "execution", "inspection"}) {
+    // Judged against the scan's grooves through the calibrated camera, not the image alone, and
+    // held to the simulated camera's truth of the pair (the fixed camera sees some balls'
+    // grooves mostly near the limb, where the coverage reads up to 2.8 pp low).
+    EXPECT_EQ(m.value("grooves_from", std::string()), station_camera ? "scan" : "image")
+        << j.ball_id;
+    absl::StatusOr<std::string> truth_text = ReadFileToString(
+        (fs::path(store_path).parent_path() / "camera" / j.ball_id / "truth.json").string());
+    ASSERT_TRUE(truth_text.ok()) << truth_text.status();
+    const nlohmann::json truth = nlohmann::json::parse(*truth_text, nullptr, false);
+    EXPECT_NEAR(coverage, truth.value("coverage", -1.0), 0.03) << j.ball_id;
+    EXPECT_NEAR(overflow, truth.value("overflow_of_ink", -1.0), 0.01) << j.ball_id;
+    std::printf(
+        "  %-22s truth: coverage %.2f %%, overflow %.2f %%; pose corrected %.2f deg, "
+        "%.1f mm\n",
+        j.ball_id.c_str(), 100 * truth.value("coverage", -1.0),
+        100 * truth.value("overflow_of_ink", -1.0), m.value("groove_fit_deg", -1.0),
+        m.value("groove_fit_mm", -1.0));
+    for (const char* kind :
+         {"scan", "plan", "trajectory", "groove_model", "execution", "inspection"}) {
       EXPECT_TRUE((*store)->GetArtifact(j.id, kind).ok()) << j.ball_id << " has no " << kind;
     }
     const std::string pattern = i < balls.size() ? balls[i].pattern : "?";
@@ -579,7 +610,8 @@ TEST(CellE2eTest, CppClientFiveBallsPassWithMetricsInTheStore) {
   WorkDir w("cpp");
   const std::vector<Ball> balls = MakeBalls(w.path() / "balls", 5, 1, "cpp-ball");
   ASSERT_EQ(balls.size(), 5u);
-  std::unique_ptr<CellRun> run = StartCell(w.path());
+  std::unique_ptr<CellRun> run =
+      StartCell(w.path(), "in-memory", kFullCameraWidth, /*station_camera=*/true);
   ASSERT_NE(run, nullptr);
   auto stub = v1::JobService::NewStub(run->JobChannel());
 
@@ -653,7 +685,7 @@ TEST(CellE2eTest, CppClientFiveBallsPassWithMetricsInTheStore) {
   }
   const std::string store_path = run->cell->store_path();
   run.reset();  // stops the cell: the store is ours now
-  CheckStoreAfterHappyRun(store_path, balls);
+  CheckStoreAfterHappyRun(store_path, balls, {}, /*station_camera=*/true);
   std::printf("CppClient: %.1f s\n", Since(t0));
 }
 

@@ -10,8 +10,10 @@
 #include <functional>
 #include <random>
 
+#include "common/file_util.h"
 #include "common/rpc/client.h"
 #include "common/rpc/server.h"
+#include "common/rpc/transform_proto.h"
 #include "grpcpp/grpcpp.h"
 #include "gtest/gtest.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
@@ -220,6 +222,87 @@ TEST_F(InspectionServiceTest, TheScansGroovesAndTheCameraByPath) {
   EXPECT_NE(bad.error_message().find("groove_model_path"), std::string::npos)
       << bad.error_message();
   EXPECT_NE(bad.error_message().find("groove_width_mm"), std::string::npos) << bad.error_message();
+}
+
+double MetricOf(const v1::InspectionReport& rep, const std::string& name, double absent = -1) {
+  for (const v1::Metric& m : rep.metrics()) {
+    if (m.name() == name) return m.value();
+  }
+  return absent;
+}
+
+// The cell's way: the groove model inline and the ball's pose in W; the service's own camera
+// calibration places the camera. The same numbers as the model files by path; without a
+// calibration the pair is judged from the images alone and the report says so.
+TEST_F(InspectionServiceTest, TheScansGroovesInlineThroughTheServicesCalibration) {
+  const inspection::CameraModel cam = *inspection::ReadCameraModel(Path("camera.json"));
+  const Eigen::Isometry3d T_W_B = Eigen::Translation3d(520, 0, 130) *
+                                  Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.2, 0.5, 1).normalized());
+  const inspection::CameraCalibration cal{.width = 640,
+                                          .height = 480,
+                                          .fx = cam.fx,
+                                          .fy = cam.fy,
+                                          .cx = cam.cx,
+                                          .cy = cam.cy,
+                                          .T_W_C = T_W_B * cam.T_C_B.inverse()};
+  v1::InspectRequest req = ByPath();
+  req.set_groove_model_json(*ReadFileToString(Path("grooves.json")));
+  rpc::TransformToProto(T_W_B, req.mutable_t_w_b());
+  inspection_server::InspectionServiceOptions o;
+  o.file_root = (*dir_ / "root").string();
+
+  absl::StatusOr<v1::InspectionReport> plain = inspection_server::RunInspect(req, o);
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(MetricOf(*plain, "groove_model_used"), 0);
+  EXPECT_EQ(MetricOf(*plain, "groove_model_samples"), -1);  // no fit ran
+
+  o.camera_calibration = cal;
+  absl::StatusOr<v1::InspectionReport> used = inspection_server::RunInspect(req, o);
+  ASSERT_TRUE(used.ok()) << used.status();
+  EXPECT_EQ(MetricOf(*used, "groove_model_used"), 1);
+  EXPECT_GT(MetricOf(*used, "groove_model_samples"), 200);
+  EXPECT_LT(MetricOf(*used, "groove_model_rotation_deg"), 0.2);
+  v1::InspectRequest by_path = ByPath();
+  by_path.set_groove_model_path(Path("grooves.json"));
+  by_path.set_camera_model_path(Path("camera.json"));
+  absl::StatusOr<v1::InspectionReport> files = inspection_server::RunInspect(by_path, o);
+  ASSERT_TRUE(files.ok()) << files.status();
+  EXPECT_NEAR(used->coverage(), files->coverage(), 1e-9);
+  EXPECT_NEAR(used->overflow_of_ink(), files->overflow_of_ink(), 1e-9);
+  EXPECT_NE(used->coverage(), plain->coverage());  // the band, not the image's mask
+
+  // What is refused, and how.
+  auto expect = [&](const v1::InspectRequest& r,
+                    const inspection_server::InspectionServiceOptions& opt, absl::StatusCode code,
+                    const std::string& text) {
+    absl::StatusOr<v1::InspectionReport> rep = inspection_server::RunInspect(r, opt);
+    ASSERT_FALSE(rep.ok()) << text;
+    EXPECT_EQ(rep.status().code(), code) << rep.status();
+    EXPECT_NE(rep.status().message().find(text), std::string::npos) << rep.status();
+  };
+  v1::InspectRequest r = req;
+  r.clear_t_w_b();
+  expect(r, o, absl::StatusCode::kInvalidArgument, "go together");
+  r = req;
+  r.set_groove_model_path(Path("grooves.json"));
+  r.set_camera_model_path(Path("camera.json"));
+  expect(r, o, absl::StatusCode::kInvalidArgument, "not both");
+  r = req;
+  r.set_groove_model_json("{\"radius_mm\": 110}");
+  expect(r, o, absl::StatusCode::kInvalidArgument, "groove_model_json");
+  r = req;
+  r.mutable_t_w_b()->mutable_m()->RemoveLast();
+  expect(r, o, absl::StatusCode::kInvalidArgument, "t_w_b: 15 numbers");
+  r = req;
+  r.mutable_t_w_b()->set_m(0, 2.0);  // a scaled axis: no rotation
+  expect(r, o, absl::StatusCode::kInvalidArgument, "t_w_b: not a rigid transform");
+  r = req;
+  rpc::TransformToProto(cal.T_W_C * Eigen::Translation3d(0, 0, -500), r.mutable_t_w_b());
+  expect(r, o, absl::StatusCode::kInvalidArgument, "not in front of the camera");
+  inspection_server::InspectionServiceOptions other = o;
+  other.camera_calibration->width = 1296;
+  other.camera_calibration->height = 972;
+  expect(req, other, absl::StatusCode::kFailedPrecondition, "the camera calibration's 1296 x 972");
 }
 
 TEST_F(InspectionServiceTest, PathsAreOpenedBeneathTheFileRootOnly) {

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "absl/flags/flag.h"
+#include "absl/strings/str_cat.h"
 #include "common/allocator_tuning.h"
 #include "common/rpc/daemon_main.h"
 #include "services/inspection/server/inspection_service.h"
@@ -15,6 +16,11 @@ ABSL_FLAG(std::string, file_root, inkcell::inspection_server::InspectionServiceO
           "inkcell-data/files, created)");
 ABSL_FLAG(std::string, model, inkcell::inspection_server::InspectionServiceOptions{}.model_path,
           "ONNX segmentation model (empty: classical segmentation)");
+ABSL_FLAG(std::string, camera_calibration, "",
+          "the station camera's calibration JSON ({width, height, fx, fy, cx, cy, T_W_C}: px, "
+          "and its pose in the robot base frame W, mm): requests carrying the scan's grooves and "
+          "the ball's pose in the cell (what the job service sends) are judged against the "
+          "grooves projected through it. Empty: such requests are judged from the images alone");
 
 int main(int argc, char** argv) {
   // Large images/clouds: freed memory kept in the process, so only the first request faults
@@ -31,6 +37,15 @@ int main(int argc, char** argv) {
   inkcell::inspection_server::InspectionServiceOptions options;
   options.file_root = absl::GetFlag(FLAGS_file_root);
   options.model_path = absl::GetFlag(FLAGS_model);
+  if (const std::string cal = absl::GetFlag(FLAGS_camera_calibration); !cal.empty()) {
+    absl::StatusOr<inkcell::inspection::CameraCalibration> c =
+        inkcell::inspection::ReadCameraCalibration(cal);
+    if (!c.ok()) {
+      return daemon.Fail(absl::Status(
+          c.status().code(), absl::StrCat("--camera-calibration: ", c.status().message())));
+    }
+    options.camera_calibration = *c;
+  }
   if (absl::Status s = inkcell::inspection_server::PrepareFileRoot(options); !s.ok()) {
     return daemon.Fail(s);
   }

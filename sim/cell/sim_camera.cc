@@ -1,12 +1,15 @@
 #include "sim/cell/sim_camera.h"
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
+#include <numbers>
 
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
 #include "common/sha256.h"
+#include "common/status_macros.h"
 #include "grpcpp/client_context.h"
 #include "inkcell/v1/job.grpc.pb.h"
 #include "nlohmann/json.hpp"
@@ -49,10 +52,35 @@ absl::StatusOr<Ball> LoadBall(const std::string& truth_path) {
               truth->T_S_B};
 }
 
-render::PairOptions PairFor(const SimCameraOptions& options) {
+// The pair's options for a ball at T_S_B (the truth's).
+absl::StatusOr<render::PairOptions> PairFor(const SimCameraOptions& options,
+                                            const Eigen::Isometry3d& T_S_B) {
   render::PairOptions o;
   o.camera.width = options.width;
   o.camera.height = options.height;
+  if (!options.calibration) return o;
+  const inspection::CameraCalibration& cal = *options.calibration;
+  const motion::Cell cell = motion::DefaultCell();
+  // The real camera, a little off its calibration.
+  const Eigen::Isometry3d error =
+      Eigen::Translation3d(options.calibration_error_mm *
+                           Eigen::Vector3d(0.5, 0.7, -0.5).normalized()) *
+      Eigen::AngleAxisd(options.calibration_error_deg * std::numbers::pi / 180,
+                        Eigen::Vector3d(0.6, -0.3, 0.74).normalized());
+  inspection::CameraCalibration real = cal;
+  real.T_W_C = cal.T_W_C * error;
+  INKCELL_ASSIGN_OR_RETURN(const inspection::CameraModel m,
+                           real.ModelFor(motion::BallInCell(cell, cell.T_W_S, T_S_B,
+                                                            cell.park[motion::kTurntableAxis])));
+  o.camera.width = cal.width;
+  o.camera.height = cal.height;
+  o.fixed_camera = render::Camera{.width = cal.width,
+                                  .height = cal.height,
+                                  .fx = m.fx,
+                                  .fy = m.fy,
+                                  .cx = m.cx,
+                                  .cy = m.cy,
+                                  .T_C_B = m.T_C_B};
   return o;
 }
 
@@ -67,18 +95,57 @@ absl::Status RenderAndWrite(const render::BallModel& model, const Eigen::Isometr
                                        {});
     if (!path.ok()) return path.status();
   }
+  INKCELL_ASSIGN_OR_RETURN(const render::PairOptions pair_options, PairFor(options, T_S_B));
   absl::StatusOr<render::RenderedPair> pair =
-      render::RenderPair(model, *path, PairFor(options), before);
+      render::RenderPair(model, *path, pair_options, before);
   if (!pair.ok()) return pair.status();
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
-  // before first, after last: the job service starts once both exist.
+  // before first, after last: the job service starts once both exist. Between them what a real
+  // camera cannot write: the pair's truth over the inspected disc, to hold the cell's
+  // inspection to.
   absl::Status s = inspection::WritePhoto(out_dir + "/before.png", pair->before);
+  if (!s.ok()) return s;
+  const inspection::RegionMetrics& t = pair->truth.roi;
+  s = WriteFileAtomic(out_dir + "/truth.json",
+                      nlohmann::json{{"coverage", t.coverage},
+                                     {"overflow_of_ink", t.overflow_of_ink},
+                                     {"overflow_of_groove", t.overflow_of_groove},
+                                     {"groove_px", t.groove_px},
+                                     {"ink_px", t.ink_px}}
+                              .dump() +
+                          "\n");
   if (!s.ok()) return s;
   return inspection::WritePhoto(out_dir + "/after.png", pair->after);
 }
 
 }  // namespace
+
+inspection::CameraCalibration DefaultStationCamera(int width, int height) {
+  const motion::Cell cell = motion::DefaultCell();
+  const Eigen::Vector3d centre_W =
+      cell.T_W_T * Eigen::AngleAxisd(cell.park[motion::kTurntableAxis], Eigen::Vector3d::UnitZ()) *
+      cell.T_T_B.translation();
+  const double f = 1.6 * width, r_px = 0.375 * height, radius_mm = 110.25;
+  const double distance_mm = radius_mm / std::sin(std::atan(r_px / f));
+  const Eigen::Vector3d d = Eigen::Vector3d(1.0, 0.9, 0.7).normalized();  // ball → camera
+  const Eigen::Vector3d z = -d;                                           // the optical axis
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d y = -(up - up.dot(z) * z).normalized();  // image down
+  const Eigen::Vector3d x = y.cross(z);
+  Eigen::Isometry3d T_W_C = Eigen::Isometry3d::Identity();
+  T_W_C.linear().col(0) = x;
+  T_W_C.linear().col(1) = y;
+  T_W_C.linear().col(2) = z;
+  T_W_C.translation() = centre_W + distance_mm * d;
+  return {.width = width,
+          .height = height,
+          .fx = f,
+          .fy = f,
+          .cx = (width - 1) / 2.0,
+          .cy = (height - 1) / 2.0,
+          .T_W_C = T_W_C};
+}
 
 SimCamera::SimCamera(std::shared_ptr<grpc::Channel> job_service, SimCameraOptions options)
     : channel_(std::move(job_service)), options_(std::move(options)) {}
@@ -144,7 +211,9 @@ std::shared_ptr<const SimCamera::BeforeView> SimCamera::BeforeFor(const std::str
   }
   absl::StatusOr<Ball> ball = LoadBall(truth_path);
   if (!ball.ok()) return nullptr;
-  absl::StatusOr<render::RenderedView> view = render::RenderBefore(ball->model, PairFor(options_));
+  absl::StatusOr<render::PairOptions> pair_options = PairFor(options_, ball->T_S_B);
+  if (!pair_options.ok()) return nullptr;
+  absl::StatusOr<render::RenderedView> view = render::RenderBefore(ball->model, *pair_options);
   if (!view.ok()) return nullptr;
   auto b = std::make_shared<const BeforeView>(
       BeforeView{std::move(ball->model), ball->T_S_B, std::move(*view)});

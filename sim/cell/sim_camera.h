@@ -2,7 +2,9 @@
 // was just executed and, for each, renders the before/after images a fixed camera would take —
 // from the simulator's truth of the ball (pattern, radius, pose) and the drives' recorded
 // feedback (forward kinematics → where the pen really put ink) — into
-// DIR/<ball_id>/{before,after}.png, where the job service's DirectoryCamera picks them up.
+// DIR/<ball_id>/{before,after}.png, where the job service's DirectoryCamera picks them up, and
+// beside them truth.json: the pair's true coverage and overflow over the inspected disc (what a
+// real camera cannot know; tests and the demo hold the cell's inspection to it).
 // As a camera station does, it takes the before view while the ball is scanned, planned or
 // being inked (a job seen SCANNED, PLANNED or EXECUTING), so only the after view is left to
 // render once the ball is inked. A real cell has a real camera writing the same files.
@@ -15,12 +17,14 @@
 #include <map>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <set>
 #include <string>
 #include <thread>
 
 #include "absl/status/status.h"
 #include "grpcpp/channel.h"
+#include "services/inspection/core/groove_model.h"
 
 namespace inkcell::cell {
 
@@ -38,7 +42,23 @@ struct SimCameraOptions {
   /// seeded, pure function of the truth and these options, so the images are the same as
   /// rendered afresh; the after view is always rendered from the ball's own feedback.
   bool reuse_before_views = false;
+  /// The station camera's calibration (what inkcell-inspectd --camera-calibration reads): the
+  /// views are rendered through it, with the ball where the cell holds it for the photos (the
+  /// turntable at the park angle, the ball as scanned: the truth's T_S_B) — as a fixed camera in
+  /// the cell sees each ball, one side or another. Its size replaces width × height. Unset: a
+  /// camera placed relative to the ball's own frame (every ball seen from the same side of its
+  /// pattern).
+  std::optional<inspection::CameraCalibration> calibration;
+  /// How far the real camera is from its calibration: turned calibration_error_deg about an
+  /// oblique axis through its centre and shifted calibration_error_mm (fixed directions).
+  double calibration_error_deg = 0, calibration_error_mm = 0;
 };
+
+/// The simulated station's camera calibration for the default cell (motion::DefaultCell()):
+/// width × height px, focal length 1.6 × width, looking at the ball's centre at the park angle
+/// from the far side of the turntable from the robot and above it (direction (1, 0.9, 0.7) in
+/// W), at the distance that makes a 110.25 mm ball 0.75 of the image height.
+inspection::CameraCalibration DefaultStationCamera(int width = 1296, int height = 972);
 
 class SimCamera {
  public:

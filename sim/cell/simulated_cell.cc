@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "common/file_util.h"
 #include "common/status_macros.h"
 
 namespace inkcell::cell {
@@ -201,9 +202,15 @@ absl::StatusOr<std::unique_ptr<SimulatedCell>> SimulatedCell::Start(const CellOp
   }
   INKCELL_RETURN_IF_ERROR(spawn(&c->motiond_, motion, motiond_name, "listening on "));
   c->motion_address_ = AddressOf(*c->motiond_);
-  INKCELL_RETURN_IF_ERROR(spawn(
-      &c->inspectd_, {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root", c->file_root_},
-      "inkcell-inspectd", "listening on "));
+  std::vector<std::string> inspect = {o.bins.inspectd, "--listen", "127.0.0.1:0", "--file-root",
+                                      c->file_root_};
+  if (o.camera_calibration) {
+    const std::string cal = (w / "camera-calibration.json").string();
+    INKCELL_RETURN_IF_ERROR(
+        WriteFileAtomic(cal, inspection::CameraCalibrationJson(*o.camera_calibration)));
+    inspect.insert(inspect.end(), {"--camera-calibration", cal});
+  }
+  INKCELL_RETURN_IF_ERROR(spawn(&c->inspectd_, inspect, "inkcell-inspectd", "listening on "));
   c->inspect_address_ = AddressOf(*c->inspectd_);
   INKCELL_RETURN_IF_ERROR(c->StartJobService());
   return c;

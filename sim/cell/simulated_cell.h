@@ -13,10 +13,12 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "absl/status/statusor.h"
+#include "services/inspection/core/groove_model.h"
 #include "sim/cell/child_process.h"
 
 namespace inkcell::cell {
@@ -55,6 +57,11 @@ struct CellOptions {
   /// More arguments per program ("inkcell-scand", ..., "inkcell-jobd"), appended to its command
   /// line (a soak's --retention, --hold-dirs).
   std::map<std::string, std::vector<std::string>> extra_args;
+  /// The station camera's calibration: written to WORKDIR/camera-calibration.json and given to
+  /// the inspection service (--camera-calibration), which then judges each ball against the
+  /// scan's grooves projected through it. The simulated camera must render through the same
+  /// (SimCameraOptions::calibration). Unset: inspection from the images alone.
+  std::optional<inspection::CameraCalibration> camera_calibration;
 };
 
 class SimulatedCell {

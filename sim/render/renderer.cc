@@ -633,13 +633,33 @@ absl::Status PairOptions::Validate() const {
   if (!after_reseat_axis_B.allFinite() || after_reseat_axis_B.norm() < 1e-6) {
     return absl::InvalidArgumentError("after_reseat_axis_B must be a finite non-zero vector");
   }
+  if (fixed_camera) {
+    const Camera& c = *fixed_camera;
+    if (c.width != camera.width || c.height != camera.height) {
+      return absl::InvalidArgumentError(absl::StrCat("fixed_camera is ", c.width, " x ", c.height,
+                                                     " px, camera ", camera.width, " x ",
+                                                     camera.height));
+    }
+    if (!(c.fx > 0 && c.fy > 0) || !std::isfinite(c.cx) || !std::isfinite(c.cy) ||
+        !c.T_C_B.matrix().allFinite() || !(c.T_C_B.translation().z() > 0)) {
+      return absl::InvalidArgumentError(
+          "fixed_camera: need finite intrinsics, fx, fy > 0 and the ball in front");
+    }
+  }
   return absl::OkStatus();
 }
 
+namespace {
+
+Camera BeforeCamera(const PairOptions& o, double radius_mm) {
+  return o.fixed_camera ? *o.fixed_camera : MakeCamera(o.camera, radius_mm);
+}
+
+}  // namespace
+
 absl::StatusOr<RenderedView> RenderBefore(const BallModel& ball, const PairOptions& o) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
-  return RenderView(ball, MakeCamera(o.camera, ball.radius_mm), nullptr, o.ink, o.look, o.seed, 0,
-                    true);
+  return RenderView(ball, BeforeCamera(o, ball.radius_mm), nullptr, o.ink, o.look, o.seed, 0, true);
 }
 
 Eigen::Matrix3d TrueHomography(const Camera& b, const Camera& a) {
@@ -655,7 +675,7 @@ absl::StatusOr<RenderedPair> RenderPair(const BallModel& ball, const InkPath& pa
                                         const inspection::Mask* truth_ink) {
   if (absl::Status s = o.Validate(); !s.ok()) return s;
   RenderedPair r;
-  r.before_camera = MakeCamera(o.camera, ball.radius_mm);
+  r.before_camera = BeforeCamera(o, ball.radius_mm);
   r.after_camera =
       MoveCamera(r.before_camera, o.after_shift_x_px, o.after_shift_y_px, o.after_roll_deg);
   absl::StatusOr<RenderedView> before =

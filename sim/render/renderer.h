@@ -20,6 +20,7 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "Eigen/Geometry"
@@ -200,6 +201,10 @@ absl::StatusOr<RenderedView> RenderView(const BallModel& ball, const Camera& cam
 
 struct PairOptions {
   CameraOptions camera;
+  /// A calibrated camera fixed in the cell (intrinsics and the ball's pose in it), used instead
+  /// of MakeCamera(camera, radius) — the simulated cell's station camera; its size must be
+  /// camera.width × camera.height.
+  std::optional<Camera> fixed_camera;
   LookOptions look;
   InkOptions ink;
   double after_shift_x_px = 0, after_shift_y_px = 0;  ///< camera motion for the after image

@@ -137,6 +137,7 @@ int RunDemo(int argc, char** argv) {
   co.workdir = w.string();
   co.bins = *bins;
   co.bus = bus;
+  co.camera_calibration = cell::DefaultStationCamera(1296, 972);
   for (const char* daemon : {"inkcell-scand", "inkcell-pland", "inkcell-motiond",
                              "inkcell-motiond-sim", "inkcell-inspectd", "inkcell-jobd"}) {
     co.extra_args[daemon].insert(co.extra_args[daemon].end(),
@@ -160,6 +161,12 @@ int RunDemo(int argc, char** argv) {
   auto channel = grpc::CreateChannel((*cell)->job_address(), grpc::InsecureChannelCredentials());
   cell::SimCameraOptions cam_options;
   cam_options.dir = (*cell)->camera_dir();
+  // The station camera as calibrated, and the real one half a degree and 1.5 mm off it: the
+  // inspection fits the ball's pose to the image before it judges the ink against the scan's
+  // grooves.
+  cam_options.calibration = co.camera_calibration;
+  cam_options.calibration_error_deg = 0.5;
+  cam_options.calibration_error_mm = 1.5;
   cell::SimCamera camera(channel, cam_options);
   camera.Start();
   auto stub = v1::JobService::NewStub(channel);
@@ -276,6 +283,24 @@ int RunDemo(int argc, char** argv) {
     }
     std::printf("      coverage %.2f %%, overflow %.2f %% of the ink (%.2f %% of the groove)\n",
                 100 * m.coverage(), 100 * m.overflow_of_ink(), 100 * m.overflow_of_groove());
+    if (m.grooves_from() == "scan") {
+      std::printf(
+          "      grooves: the scan's, seen through the calibrated camera (the ball's pose "
+          "corrected from the image by %.2f deg, %.1f mm)\n",
+          m.groove_fit_deg(), m.groove_fit_mm());
+    } else if (!m.grooves_from().empty()) {
+      std::printf("      grooves: from the before image alone\n");
+    }
+    // The simulated camera's truth of the pair (a real camera has none).
+    if (absl::StatusOr<std::string> t = ReadFileToString(
+            (std::filesystem::path((*cell)->camera_dir()) / ball_ids[i] / "truth.json").string());
+        t.ok() && m.coverage() > 0) {
+      const nlohmann::json truth = nlohmann::json::parse(*t, nullptr, false);
+      if (truth.is_object()) {
+        std::printf("      truth (the simulated camera's): coverage %.2f %%, overflow %.2f %%\n",
+                    100 * truth.value("coverage", 0.0), 100 * truth.value("overflow_of_ink", 0.0));
+      }
+    }
     if (!j.preview_png_path().empty()) {
       std::printf("      plan preview: %s\n", j.preview_png_path().c_str());
     }

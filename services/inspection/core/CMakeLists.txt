@@ -5,18 +5,23 @@
 # onnx_segmenter.cc; no public header includes it.
 # Images, their files, the metrics, float images' filters and the network's window: what the
 # renderer links, without OpenCV (its start costs a command ~12 ms).
-add_library(inkcell_inspection_image
+# The image types and the scan's groove model (with the station camera's calibration): what the
+# job service links to hand the inspection its grooves, without the image codecs.
+add_library(inkcell_inspection_model
   image.cc
+  groove_model.cc
+)
+target_link_libraries(inkcell_inspection_model PUBLIC inkcell_common)
+add_library(inkcell_inspection_image
   image_io.cc
   image_codec_png.cc
   image_codec_jpeg.cc
   image_codec_tiff.cc
   metrics.cc
   float_image.cc
-  groove_model.cc
   onnx_window.cc
 )
-target_link_libraries(inkcell_inspection_image PUBLIC inkcell_common
+target_link_libraries(inkcell_inspection_image PUBLIC inkcell_inspection_model
                       PRIVATE PNG::PNG JPEG::JPEG TIFF::TIFF)
 add_library(inkcell_inspection
   disc_morphology.cc

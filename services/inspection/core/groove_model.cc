@@ -232,16 +232,87 @@ absl::Status CameraModel::Validate() const {
   return absl::OkStatus();
 }
 
+absl::Status CameraCalibration::Validate() const {
+  if (width < 16 || height < 16 || width > 20000 || height > 20000) {
+    return absl::InvalidArgumentError(absl::StrCat("camera calibration: image size ", width, " x ",
+                                                   height, " px: need 16..20000 each way"));
+  }
+  Eigen::Isometry3d ahead = Eigen::Isometry3d::Identity();
+  ahead.translation().z() = 1;  // the intrinsics' checks only
+  const CameraModel probe{.fx = fx, .fy = fy, .cx = cx, .cy = cy, .T_C_B = ahead};
+  if (absl::Status s = probe.Validate(); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("camera calibration: ", s.message()));
+  }
+  const Eigen::Matrix3d R = T_W_C.linear();
+  if (!T_W_C.matrix().allFinite() ||
+      (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+    return absl::InvalidArgumentError("camera calibration: T_W_C is not a finite rigid transform");
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<CameraModel> CameraCalibration::ModelFor(const Eigen::Isometry3d& T_W_B) const {
+  INKCELL_RETURN_IF_ERROR(Validate());
+  CameraModel m{.fx = fx, .fy = fy, .cx = cx, .cy = cy, .T_C_B = T_W_C.inverse() * T_W_B};
+  if (absl::Status s = m.Validate(); !s.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the ball at T_W_B seen from the calibrated camera: ", s.message()));
+  }
+  return m;
+}
+
+absl::StatusOr<GrooveModel> GrooveModelFromCurves(
+    const std::vector<std::vector<Eigen::Vector3d>>& points_B, const std::vector<bool>& closed,
+    double radius_mm, double groove_width_mm, double spacing_mm) {
+  if (closed.size() != points_B.size()) {
+    return absl::InvalidArgumentError("groove model from curves: one closed flag per curve");
+  }
+  if (!(spacing_mm > 0 && spacing_mm <= 2)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove model from curves: spacing ", spacing_mm, " mm: need (0, 2]"));
+  }
+  GrooveModel m;
+  m.radius_mm = radius_mm;
+  m.groove_width_mm = groove_width_mm;
+  for (std::size_t c = 0; c < points_B.size(); ++c) {
+    std::vector<Eigen::Vector3d> line;
+    for (std::size_t i = 0; i < points_B[c].size(); ++i) {
+      const Eigen::Vector3d& p = points_B[c][i];
+      if (!p.allFinite() || p.norm() < 1e-9) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("groove model from curves: curve ", c, " point ", i, " is not finite"));
+      }
+      const Eigen::Vector3d q = p * (radius_mm / p.norm());  // groove floor → the sphere
+      // Thinned, but never past spacing_mm: a point is kept when the next would be too far.
+      const bool last = i + 1 == points_B[c].size();
+      if (line.empty() || last ||
+          (points_B[c][i + 1] * (radius_mm / points_B[c][i + 1].norm()) - line.back()).norm() >
+              spacing_mm) {
+        line.push_back(q);
+      }
+    }
+    m.centrelines_B.push_back(std::move(line));
+    m.closed.push_back(closed[c]);
+  }
+  if (absl::Status s = m.Validate(); !s.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat("groove model from curves: ", s.message()));
+  }
+  return m;
+}
+
 absl::Status GroovePoseOptions::Validate() const {
   if (!(sample_mm > 0.1 && sample_mm <= 20) || iterations < 1 || iterations > 100 ||
       !(max_view_deg > 0 && max_view_deg < 90) || !(junction_widths >= 0) ||
       !(max_rotation_deg > 0) || !(max_shift_mm > 0) || min_samples < 6 ||
       !(min_seen_share >= 0 && min_seen_share <= 1) ||
-      !(max_rms_widths > 0 && max_rms_widths < 1)) {
+      !(max_rms_widths > 0 && max_rms_widths < 1) || !(prior_rotation_deg > 0) ||
+      !(prior_shift_mm > 0) || !(residual_px > 0) ||
+      !(edge_check_view_deg > 0 && edge_check_view_deg <= 90)) {
     return absl::InvalidArgumentError(
         "groove pose options: need 0.1 < sample_mm ≤ 20, 1 ≤ iterations ≤ 100, 0 < max_view_deg "
         "< 90, junction_widths ≥ 0, positive bounds, min_samples ≥ 6, min_seen_share in [0, 1], "
-        "0 < max_rms_widths < 1");
+        "0 < max_rms_widths < 1, positive prior errors and residual_px, edge_check_view_deg in "
+        "(0, 90]");
   }
   return absl::OkStatus();
 }
@@ -304,6 +375,50 @@ absl::StatusOr<GrooveModel> ParseGrooveModel(absl::string_view json) {
 
 absl::StatusOr<CameraModel> ParseCameraModel(absl::string_view json) {
   return CameraModelFromJson(nlohmann::json::parse(json, nullptr, false));
+}
+
+absl::StatusOr<CameraCalibration> ParseCameraCalibration(absl::string_view json) {
+  const nlohmann::json j = nlohmann::json::parse(json, nullptr, false);
+  if (!j.is_object()) return absl::InvalidArgumentError("not a JSON object");
+  CameraCalibration c;
+  for (auto [key, out] : {std::pair{"width", &c.width}, std::pair{"height", &c.height}}) {
+    INKCELL_ASSIGN_OR_RETURN(const std::uint64_t n, JsonCount(j, key, ""));
+    if (n > 20000) return absl::InvalidArgumentError(absl::StrCat(key, ": ", n, " px"));
+    *out = static_cast<int>(n);
+  }
+  INKCELL_ASSIGN_OR_RETURN(c.fx, JsonNumber(j, "fx", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.fy, JsonNumber(j, "fy", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.cx, JsonNumber(j, "cx", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.cy, JsonNumber(j, "cy", ""));
+  INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* T, JsonMember(j, "T_W_C", ""));
+  INKCELL_ASSIGN_OR_RETURN(c.T_W_C, IsometryFromJson(*T, "T_W_C"));
+  for (const auto& [key, value] : j.items()) {
+    if (key != "width" && key != "height" && key != "fx" && key != "fy" && key != "cx" &&
+        key != "cy" && key != "T_W_C") {
+      return absl::InvalidArgumentError(absl::StrCat("unknown key '", key, "'"));
+    }
+  }
+  INKCELL_RETURN_IF_ERROR(c.Validate());
+  return c;
+}
+
+absl::StatusOr<CameraCalibration> ReadCameraCalibration(const std::string& path) {
+  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  absl::StatusOr<CameraCalibration> c = ParseCameraCalibration(text);
+  if (!c.ok()) return InFile(path, c.status());
+  return c;
+}
+
+std::string CameraCalibrationJson(const CameraCalibration& c) {
+  return nlohmann::json{{"width", c.width},
+                        {"height", c.height},
+                        {"fx", c.fx},
+                        {"fy", c.fy},
+                        {"cx", c.cx},
+                        {"cy", c.cy},
+                        {"T_W_C", ToJson(c.T_W_C)}}
+             .dump(1) +
+         "\n";
 }
 
 absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path) {
@@ -415,7 +530,22 @@ absl::StatusOr<GroovePose> FitGroovePose(const GreyImage& fraction, const PixelB
     pose.seen_share = in_view > 0 ? static_cast<double>(pose.samples) / in_view : 0.0;
     if (pose.samples < o.min_samples) break;
     pose.groove_width_px = width_sum / pose.samples;
-    for (int k = 0; k < 6; ++k) A(k, k) += 1e-9 * A.trace() + 1e-12;
+    // The camera model is a measurement too (MAP, not least squares alone): the correction so
+    // far, x, is held to the calibration's error. It matters only where the image cannot tell
+    // poses apart — a turn of the ball about an axis across the view and a shift that undoes
+    // it move a front patch of grooves alike — and keeps the fit from sliding along that valley.
+    const Eigen::AngleAxisd aa(
+        Eigen::Matrix3d(pose.camera.T_C_B.linear() * prior.T_C_B.linear().transpose()));
+    Eigen::Matrix<double, 6, 1> x;
+    x << aa.angle() * aa.axis(), pose.camera.T_C_B.translation() - prior.T_C_B.translation();
+    const double s2 = o.residual_px * o.residual_px;
+    const double w_rot = s2 / std::pow(o.prior_rotation_deg * std::numbers::pi / 180, 2),
+                 w_shift = s2 / (o.prior_shift_mm * o.prior_shift_mm);
+    for (int k = 0; k < 6; ++k) {
+      const double wk = k < 3 ? w_rot : w_shift;
+      A(k, k) += wk + 1e-9 * A.trace() + 1e-12;
+      b[k] -= wk * x[k];
+    }
     const Eigen::Matrix<double, 6, 1> d = A.ldlt().solve(b);
     if (!d.allFinite()) break;
     pose.camera = Moved(pose.camera, d.head<3>(), d.tail<3>());
@@ -531,6 +661,25 @@ GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& ca
     }
   }
   return out;
+}
+
+Mask SeenWithin(const CameraModel& cam, double radius_mm, int width, int height,
+                const PixelBox& box, double max_view_deg) {
+  Mask m = MakeMask(width, height);
+  const Eigen::Vector3d c = cam.T_C_B.translation();
+  const double min_cos = std::cos(max_view_deg * std::numbers::pi / 180);
+  const double R = radius_mm;
+  for (int y = std::max(0, box.y0); y < std::min(height, box.y0 + box.height); ++y) {
+    for (int x = std::max(0, box.x0); x < std::min(width, box.x0 + box.width); ++x) {
+      const Eigen::Vector3d d =
+          Eigen::Vector3d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1).normalized();
+      const double dc = d.dot(c), disc = dc * dc - c.squaredNorm() + R * R;
+      if (disc < 0) continue;
+      const Eigen::Vector3d p = (dc - std::sqrt(disc)) * d;  // the first hit, frame C
+      m.Set(x, y, -d.dot((p - c) / R) >= min_cos);
+    }
+  }
+  return m;
 }
 
 }  // namespace inkcell::inspection

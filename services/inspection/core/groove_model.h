@@ -57,6 +57,37 @@ struct CameraModel {
   absl::Status Validate() const;
 };
 
+/// The inspection station's calibrated camera, fixed in the cell: intrinsics (px), image size
+/// and its pose in the robot base frame W (T_W_C maps camera coordinates into W; C: x right,
+/// y down, z along the optical axis). With the ball's pose in W at the photos (the turntable at
+/// the park angle; the motion service reports it per trajectory) it gives the camera model:
+///
+///   CameraModel cam = CameraCalibration{...}.ModelFor(T_W_B);   // T_C_B = T_W_C⁻¹ · T_W_B
+struct CameraCalibration {
+  int width = 0, height = 0;  ///< the images' size, px (a pair of another size is refused)
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  Eigen::Isometry3d T_W_C = Eigen::Isometry3d::Identity();
+  /// INVALID_ARGUMENT unless the size is 16..20000 px each way, the intrinsics finite with
+  /// fx, fy > 0, and T_W_C finite and rigid.
+  absl::Status Validate() const;
+  /// The camera model of a ball at T_W_B (INVALID_ARGUMENT when the ball is not in front).
+  absl::StatusOr<CameraModel> ModelFor(const Eigen::Isometry3d& T_W_B) const;
+};
+
+/// {"width", "height", "fx", "fy", "cx", "cy", "T_W_C": 4 × 4 rows, mm}. INVALID_ARGUMENT
+/// naming the field (and, for Read, the file) for a malformed file.
+absl::StatusOr<CameraCalibration> ParseCameraCalibration(absl::string_view json);
+absl::StatusOr<CameraCalibration> ReadCameraCalibration(const std::string& path);
+std::string CameraCalibrationJson(const CameraCalibration& calibration);
+
+/// The scan's grooves as a groove model: the planned ink curves' contact points (frame B, on the
+/// groove floor) moved out onto the sphere and thinned to about `spacing_mm` (≤ 2 mm), with the
+/// ball's fitted radius and the recipe's groove width. INVALID_ARGUMENT when the result does not
+/// validate (no curve of two points, a point far from the sphere).
+absl::StatusOr<GrooveModel> GrooveModelFromCurves(
+    const std::vector<std::vector<Eigen::Vector3d>>& points_B, const std::vector<bool>& closed,
+    double radius_mm, double groove_width_mm, double spacing_mm = 1.5);
+
 /// JSON files (the renderer writes both for its pairs; a cell writes them from its scan and its
 /// calibration): {"radius_mm", "groove_width_mm", "centrelines_B": [[[x, y, z], ...], ...],
 /// "closed": [true, ...]} and {"fx", "fy", "cx", "cy", "T_C_B": 4 × 4 rows}. INVALID_ARGUMENT
@@ -81,6 +112,18 @@ struct GroovePoseOptions {
   /// the image (the others: junction-free grooves the image does not show — another ball's).
   double min_seen_share = 0.75;
   double max_rms_widths = 0.12;  ///< rms offset from the bands' centres, groove widths
+  /// How far the camera model is trusted (one standard deviation of the calibration's error,
+  /// per axis) against the bands' centres measured to residual_px: the fit minimises both
+  /// together, so where the image cannot tell two poses apart the nearer one wins.
+  double prior_rotation_deg = 1.0;
+  double prior_shift_mm = 3.0;
+  double residual_px = 0.25;
+  /// The ink-edge check (InkOptions::min_edge_darkening) looks only where the ball's surface is
+  /// seen within this of its normal: nearer the limb a groove's walls take its edge pixels
+  /// and the foreshortened band is a few pixels wide, so ink that fills the groove reads there
+  /// as ink leaving bare strips (a ball whose grooves in view lie mostly near the limb was
+  /// refused at 0.77 for ink that fills them).
+  double edge_check_view_deg = 60;
   absl::Status Validate() const;
 };
 
@@ -112,5 +155,11 @@ absl::StatusOr<GroovePose> FitGroovePose(const GreyImage& fraction, const PixelB
 /// samples in pixels the band's edge crosses, the pixel centre elsewhere).
 GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& camera,
                                  const PixelBox& box);
+
+/// The pixels of a width × height image, within `box`, whose line of sight meets the sphere of
+/// `radius_mm` about B's origin at most `max_view_deg` from its normal (the rest of the image:
+/// not set).
+Mask SeenWithin(const CameraModel& camera, double radius_mm, int width, int height,
+                const PixelBox& box, double max_view_deg);
 
 }  // namespace inkcell::inspection

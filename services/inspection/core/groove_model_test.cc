@@ -3,7 +3,9 @@
 #include "services/inspection/core/groove_model.h"
 
 #include <cstdio>
+#include <limits>
 #include <numbers>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "common/file_util.h"
@@ -269,6 +271,113 @@ TEST(GrooveModelFiles, RoundTripAndSayWhatIsWrong) {
       << behind.status();
   EXPECT_EQ(ReadCameraModel(test::TempPath("groove_model", "none.json")).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+// The station camera's file: round trip, the camera model of a ball at T_W_B, and the errors.
+TEST(CameraCalibration, GivesTheCameraModelOfABallInTheCell) {
+  CameraCalibration c{
+      .width = 1296, .height = 972, .fx = 2073.6, .fy = 2073.6, .cx = 647.5, .cy = 485.5};
+  c.T_W_C = Eigen::Translation3d(900, 340, 400) *
+            Eigen::AngleAxisd(2.2, Eigen::Vector3d(0.3, -0.8, 0.5).normalized());
+  absl::StatusOr<CameraCalibration> back = ParseCameraCalibration(CameraCalibrationJson(c));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->width, 1296);
+  EXPECT_EQ(back->height, 972);
+  EXPECT_DOUBLE_EQ(back->fx, c.fx);
+  EXPECT_LT((back->T_W_C.matrix() - c.T_W_C.matrix()).norm(), 1e-12);
+  // A ball 600 mm along the optical axis: T_C_B = T_W_C⁻¹ · T_W_B.
+  const Eigen::Isometry3d T_W_B = c.T_W_C * Eigen::Translation3d(10, -5, 600) *
+                                  Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitX());
+  absl::StatusOr<CameraModel> m = c.ModelFor(T_W_B);
+  ASSERT_TRUE(m.ok()) << m.status();
+  EXPECT_LT((m->T_C_B.translation() - Eigen::Vector3d(10, -5, 600)).norm(), 1e-9);
+  EXPECT_DOUBLE_EQ(m->cy, 485.5);
+  absl::StatusOr<CameraModel> behind = c.ModelFor(c.T_W_C * Eigen::Translation3d(0, 0, -600));
+  EXPECT_EQ(behind.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(behind.status().message().find("not in front"), std::string::npos);
+
+  const std::string good = CameraCalibrationJson(c);
+  const std::size_t fx_at = good.find("\"fx\"");
+  struct Bad {
+    std::string name, text, needle;
+  };
+  const std::vector<Bad> bad = {
+      {"unknown key", good.substr(0, good.rfind('}')) + ", \"fov\": 30}", "unknown key 'fov'"},
+      {"no T_W_C",
+       "{\"width\": 640, \"height\": 480, \"fx\": 800, \"fy\": 800, \"cx\": 320, \"cy\": 240}",
+       "T_W_C"},
+      {"tiny image",
+       "{\"width\": 8, \"height\": 480, \"fx\": 800, \"fy\": 800, \"cx\": 4, \"cy\": 240, "
+       "\"T_W_C\": [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]}",
+       "16..20000"},
+      {"negative focal", good.substr(0, fx_at) + "\"fx\": -5" + good.substr(good.find(',', fx_at)),
+       "fx"},
+      {"not JSON", "width=640", "not a JSON object"}};
+  for (const Bad& b : bad) {
+    absl::StatusOr<CameraCalibration> r = ParseCameraCalibration(b.text);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument) << b.name << ": " << b.text;
+    EXPECT_NE(r.status().message().find(b.needle), std::string::npos)
+        << b.name << ": " << r.status();
+  }
+}
+
+// The plan's contact points (on the groove floor) become a model on the sphere, ≤ 1.5 mm apart.
+TEST(GrooveModelFromCurves, PutsTheFloorOnTheSphereAndThinsIt) {
+  const double R = 110.25, floor = 108.75;
+  std::vector<Eigen::Vector3d> ring;
+  for (int i = 0; i < 2000; ++i) {  // 0.34 mm apart on the floor
+    const double a = 2 * std::numbers::pi * i / 2000;
+    ring.emplace_back(0, floor * std::cos(a), floor * std::sin(a));
+  }
+  absl::StatusOr<GrooveModel> m = GrooveModelFromCurves({ring}, {true}, R, 6.0);
+  ASSERT_TRUE(m.ok()) << m.status();
+  ASSERT_EQ(m->centrelines_B.size(), 1u);
+  const std::vector<Eigen::Vector3d>& line = m->centrelines_B[0];
+  EXPECT_LT(line.size(), 600u);  // 2π · 110 mm / 1.5 mm ≈ 462 spans
+  EXPECT_GT(line.size(), 400u);
+  for (std::size_t i = 0; i < line.size(); ++i) {
+    EXPECT_NEAR(line[i].norm(), R, 1e-9);
+    if (i > 0) {
+      EXPECT_LE((line[i] - line[i - 1]).norm(), 1.5 + 1e-9) << i;
+    }
+  }
+  EXPECT_TRUE(m->closed[0]);
+  EXPECT_EQ(GrooveModelFromCurves({ring}, {}, R, 6.0).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  std::vector<Eigen::Vector3d> bad = ring;
+  bad[7].x() = std::numeric_limits<double>::quiet_NaN();
+  absl::StatusOr<GrooveModel> nan = GrooveModelFromCurves({bad}, {true}, R, 6.0);
+  EXPECT_EQ(nan.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(nan.status().message().find("curve 0 point 7"), std::string::npos) << nan.status();
+  EXPECT_EQ(GrooveModelFromCurves({{ring[0]}}, {false}, R, 6.0).status().code(),
+            absl::StatusCode::kInvalidArgument);  // one point is no centreline
+}
+
+// The surface seen within 60° of its normal: the disc's centre, not its rim; of the ball's disc
+// seen from 640 mm about sin²(60°) = 75 %.
+TEST(SeenWithin, IsTheSurfaceSeenWithinTheAngle) {
+  CameraModel cam{.fx = 800, .fy = 800, .cx = 319.5, .cy = 239.5};
+  cam.T_C_B.translation() = Eigen::Vector3d(0, 0, 640);
+  const PixelBox box{0, 0, 640, 480};
+  const Mask m = SeenWithin(cam, 110.25, 640, 480, box, 60);
+  const Mask all = SeenWithin(cam, 110.25, 640, 480, box, 90);
+  EXPECT_TRUE(m.at(320, 240));
+  int seen = 0, disc = 0;
+  for (int y = 0; y < 480; ++y) {
+    for (int x = 0; x < 640; ++x) {
+      seen += m.at(x, y);
+      disc += all.at(x, y);
+    }
+  }
+  ASSERT_GT(disc, 10000);
+  EXPECT_NEAR(static_cast<double>(seen) / disc, 0.75, 0.03);
+  // The rim of the disc (its radius is about 800 · 110.25 / 630.4 = 140 px) is not.
+  EXPECT_TRUE(all.at(320 + 136, 240));
+  EXPECT_FALSE(m.at(320 + 136, 240));
+  // Only the box is set.
+  const Mask part = SeenWithin(cam, 110.25, 640, 480, PixelBox{0, 0, 320, 480}, 60);
+  EXPECT_FALSE(part.at(330, 240));
+  EXPECT_TRUE(part.at(310, 240));
 }
 
 TEST(InspectionOptions, AGrooveModelNeedsACameraAndTheClassicalSegmentation) {

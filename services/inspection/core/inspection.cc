@@ -861,7 +861,12 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     const GreyImage& judged_before = judged_specular_free ? sb : gb;
     std::optional<GreyImage> physical;
     const absl::Status width = CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio);
-    if (!width.ok() && r.groove_width_ratio > o.max_groove_width_ratio) return width;
+    // Grooves wider than the recipe's: panels taken for groove, or another ball — unless the
+    // scan's grooves are given, whose fit below judges that (and whose band replaces the mask).
+    const bool with_model = o.groove_model.has_value() && o.camera.has_value();
+    if (!width.ok() && r.groove_width_ratio > o.max_groove_width_ratio && !with_model) {
+      return width;
+    }
     if (o.groove_model && o.camera) {
       // The physical groove from the scan: the pose fitted to the grooves found, the band
       // projected through it.
@@ -893,6 +898,9 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
       // as the floor, and read against the floor's level the ink's darkening of it would spill
       // into the panel part (overflow).
       grooves.fraction = std::move(*physical);
+      grooves.edge_judged =
+          SeenWithin(r.groove_pose->camera, o.groove_model->radius_mm, before.width, before.height,
+                     grooves.box, o.groove_pose.edge_check_view_deg);
       for (int y = 0; y < grooves.box.height; ++y) {
         for (int x = 0; x < grooves.box.width; ++x) {
           const int X = x + grooves.box.x0, Y = y + grooves.box.y0;

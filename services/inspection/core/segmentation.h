@@ -103,6 +103,9 @@ struct GrooveSegmentation {
   GreyImage floor;          ///< local groove level G around every pixel of the ball
   double width_px = 0;      ///< the groove width used
   double groove_ratio = 0;  ///< median G / P over the grooves
+  /// Where SegmentInk's ink-edge check looks (the image's size; empty: everywhere on the ball):
+  /// with the scan's grooves, the surface seen within GroovePoseOptions::edge_check_view_deg.
+  Mask edge_judged;
 };
 
 /// The groove segmentation of the before image inside ball.roi. INVALID_ARGUMENT for bad

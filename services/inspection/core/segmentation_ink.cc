@@ -42,6 +42,7 @@ struct InkScratch {
   cv::Mat edge_full, edge_centre;     // CV_8U: whole groove pixels, and the grooves' centres
   cv::Mat edge_inked, edge_bare;      // CV_8U: near inked / bare groove centre pixels
   cv::Mat edge_groove;                // CV_8U: groove pixels and the pixels next to them
+  cv::Mat edge_compared;              // CV_8U: the compared pixels the edge check looks at
 };
 
 // The grooves' edges against their centres, where the ink is: the change summed over the
@@ -326,7 +327,14 @@ absl::StatusOr<InkSegmentation> SegmentInk(const GreyImage& before, const GreyIm
   }
   // Ink narrower than the groove: refused, not judged nearly full (InkEdgeDarkening).
   if (o.min_edge_darkening > 0) {
-    if (const std::optional<double> edge_ratio = InkEdgeDarkening(g, cmp, sums, gw, work);
+    cv::Mat edge_cmp = cmp;
+    if (grooves.edge_judged.width == w && grooves.edge_judged.height == h) {
+      const cv::Mat judged =
+          cv::Mat(h, w, CV_8U, const_cast<std::uint8_t*>(grooves.edge_judged.data.data()))(box);
+      cv::bitwise_and(cmp, judged, work.edge_compared);
+      edge_cmp = work.edge_compared;
+    }
+    if (const std::optional<double> edge_ratio = InkEdgeDarkening(g, edge_cmp, sums, gw, work);
         edge_ratio.has_value()) {
       out.stats.edge_darkening = *edge_ratio;
       if (*edge_ratio < o.min_edge_darkening) {

@@ -12,6 +12,7 @@
 #include "common/recipe.h"
 #include "common/rpc/offload_unary.h"
 #include "common/rpc/status.h"
+#include "common/rpc/transform_proto.h"
 #include "common/status_macros.h"
 #include "inkcell/v1/inspection.grpc.pb.h"
 #include "services/inspection/core/image_io.h"
@@ -137,6 +138,48 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
                                            std::size_t{1} << 20, inspection::ParseCameraModel));
     options.model_path.clear();  // the scan's grooves go with the classical segmentation
   }
+  // The cell's way: the model inline, the ball's pose in W, the service's calibration.
+  std::optional<bool> groove_model_used;
+  if (!req.groove_model_json().empty() || req.has_t_w_b()) {
+    if (req.groove_model_json().empty() || !req.has_t_w_b()) {
+      return absl::InvalidArgumentError(
+          "groove_model_json and t_w_b go together (the scan's grooves, and where the ball is "
+          "in the cell when photographed)");
+    }
+    if (!req.groove_model_path().empty()) {
+      return absl::InvalidArgumentError(
+          "groove_model_json and groove_model_path: send the scan's grooves one way, not both");
+    }
+    if (req.groove_model_json().size() > (std::size_t{4} << 20)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "groove_model_json: ", req.groove_model_json().size(), " bytes, more than 4 MiB"));
+    }
+    absl::StatusOr<inspection::GrooveModel> model =
+        inspection::ParseGrooveModel(req.groove_model_json());
+    if (!model.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("groove_model_json: ", model.status().message()));
+    }
+    INKCELL_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_B,
+                             rpc::TransformFromProto(req.t_w_b(), "t_w_b"));
+    groove_model_used = o.camera_calibration.has_value();
+    if (o.camera_calibration) {
+      const inspection::CameraCalibration& cal = *o.camera_calibration;
+      if (before->width != cal.width || before->height != cal.height) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("the images are ", before->width, " x ", before->height,
+                         " px, the camera calibration's ", cal.width, " x ", cal.height,
+                         ": they are not this station camera's (or its calibration is another's)"));
+      }
+      absl::StatusOr<inspection::CameraModel> camera = cal.ModelFor(T_W_B);
+      if (!camera.ok()) {
+        return absl::InvalidArgumentError(absl::StrCat("t_w_b: ", camera.status().message()));
+      }
+      options.groove_model = *std::move(model);
+      options.camera = *camera;
+      options.model_path.clear();
+    }
+  }
   absl::StatusOr<inspection::InspectionResult> r = inspection::Inspect(*before, *after, options);
   if (!r.ok()) return r.status();
   v1::InspectionReport rep;
@@ -168,6 +211,11 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
     INKCELL_ASSIGN_OR_RETURN(const std::string png, EncodePng(overlay));
     INKCELL_RETURN_IF_ERROR(root.WriteFileAtomic("overlay_png_path", req.overlay_png_path(), png));
     rep.set_overlay_png_path(req.overlay_png_path());
+  }
+  if (groove_model_used) {
+    v1::Metric* metric = rep.add_metrics();
+    metric->set_name("groove_model_used");
+    metric->set_value(*groove_model_used ? 1 : 0);
   }
   if (r->groove_pose) {
     for (const auto& [name, value] :

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "absl/status/statusor.h"
@@ -18,6 +19,7 @@
 #include "common/rpc/worker_pool.h"
 #include "grpcpp/impl/service_type.h"
 #include "inkcell/v1/inspection.pb.h"
+#include "services/inspection/core/groove_model.h"
 
 namespace inkcell::inspection_server {
 
@@ -31,6 +33,11 @@ struct InspectionServiceOptions {
   std::string file_root;
   /// ONNX segmentation model for every request (empty: classical segmentation).
   std::string model_path;
+  /// The station camera's calibration (--camera-calibration): requests that carry the scan's
+  /// grooves and the ball's pose in the cell (InspectRequest.groove_model_json, t_w_b) are
+  /// judged against the grooves projected through it. Unset: such requests are judged from the
+  /// images alone (metric groove_model_used 0).
+  std::optional<inspection::CameraCalibration> camera_calibration;
 
   /// `file_root`, or kDefaultFileRoot when that is empty.
   std::string EffectiveFileRoot() const {

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <mutex>
+#include <optional>
 #include <set>
 
 #include "absl/strings/str_cat.h"
@@ -23,6 +24,7 @@
 #include "inkcell/v1/planning.grpc.pb.h"
 #include "inkcell/v1/scan.grpc.pb.h"
 #include "nlohmann/json.hpp"
+#include "services/inspection/core/groove_model.h"
 #include "services/job/core/job_recipe.h"
 #include "services/job/core/scan_path.h"
 
@@ -261,6 +263,33 @@ absl::StatusOr<StepResult> GrpcStageRunner::Scan(const Job& job) {
   return r;
 }
 
+namespace {
+
+// The inspection's groove model (services/inspection/core/groove_model.h) of a plan returned with
+// its points: the curves' pen contact points (frame B), the ball's fitted radius and the recipe's
+// groove width. nullopt when the plan has no points (a planning service that ignores
+// include_points) or they make no model: the ball is then inspected from its images alone, which
+// its record says (grooves_from "image").
+std::optional<std::string> GrooveModelOfPlan(const v1::PlanPathResponse& plan, double radius_mm,
+                                             double groove_width_mm) {
+  std::vector<std::vector<Eigen::Vector3d>> points;
+  std::vector<bool> closed;
+  for (const v1::InkCurve& c : plan.curves()) {
+    std::vector<Eigen::Vector3d>& line = points.emplace_back();
+    line.reserve(c.points_size());
+    for (const v1::ToolPoint& p : c.points()) {
+      line.emplace_back(p.position_mm().x(), p.position_mm().y(), p.position_mm().z());
+    }
+    closed.push_back(c.closed());
+  }
+  absl::StatusOr<inspection::GrooveModel> m =
+      inspection::GrooveModelFromCurves(points, closed, radius_mm, groove_width_mm);
+  if (!m.ok()) return std::nullopt;
+  return inspection::GrooveModelJson(*m);
+}
+
+}  // namespace
+
 absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   absl::StatusOr<v1::ProcessScanResponse> scan =
       FromJsonArtifact<v1::ProcessScanResponse>(store_, job, "scan");
@@ -270,6 +299,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   v1::PlanPathRequest preq;
   preq.set_scan_result_id(scan->scan_result_id());
   preq.set_recipe(recipe->base);
+  preq.set_include_points(true);  // the scan's grooves for the inspection (below)
   *preq.mutable_recipe_values() = rpc::RecipeToProto(recipe->values, 0);
   v1::PlanPathResponse plan;
   {
@@ -293,6 +323,11 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
     const grpc::Status s = stubs_->motion->PlanTrajectory(&ctx, treq, &traj);
     if (!s.ok()) return FromGrpc(s, "motion service (trajectory)");
   }
+  // The planned curves are the scan's groove centrelines: the inspection judges the ink against
+  // them, seen through its calibrated camera. The points stay out of the stored plan.
+  std::optional<std::string> grooves =
+      GrooveModelOfPlan(plan, scan->sphere().radius_mm(), recipe->values.groove_width_mm);
+  for (v1::InkCurve& c : *plan.mutable_curves()) c.clear_points();
   StepResult r;
   r.metrics_json =
       nlohmann::json{{"curves", plan.curves_size()},
@@ -308,6 +343,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
           .dump();
   r.artifacts.push_back({"plan", ToJson(plan)});
   r.artifacts.push_back({"trajectory", ToJson(traj)});
+  if (grooves) r.artifacts.push_back({"groove_model", *std::move(grooves)});
   return r;
 }
 
@@ -389,6 +425,17 @@ absl::StatusOr<StepResult> GrpcStageRunner::Inspect(const Job& job) {
   req.set_recipe(recipe->base);
   req.set_ball_id(job.ball_id);
   req.set_overlay_png_path(images->overlay_path);
+  // The scan's grooves and where the ball is when photographed, when the plan left them (a job
+  // planned by an older build did not: judged from the images alone).
+  if (absl::StatusOr<std::string> grooves = store_.GetArtifact(job.id, "groove_model");
+      grooves.ok()) {
+    absl::StatusOr<v1::PlanTrajectoryResponse> traj =
+        FromJsonArtifact<v1::PlanTrajectoryResponse>(store_, job, "trajectory");
+    if (traj.ok() && traj->has_t_w_b_photos()) {
+      req.set_groove_model_json(*std::move(grooves));
+      *req.mutable_t_w_b() = traj->t_w_b_photos();
+    }
+  }
   v1::InspectionReport rep;
   grpc::ClientContext ctx;
   Prepare(ctx, deadlines_.inspect, job);
@@ -400,12 +447,21 @@ absl::StatusOr<StepResult> GrpcStageRunner::Inspect(const Job& job) {
   // A stored recipe's thresholds are the job's own (the service judged against the base's).
   r.pass = recipe->stored ? PassesInspection(recipe->values, rep.coverage(), rep.overflow_of_ink())
                           : rep.pass();
-  r.metrics_json = nlohmann::json{{"coverage", rep.coverage()},
-                                  {"overflow_of_ink", rep.overflow_of_ink()},
-                                  {"overflow_of_groove", rep.overflow_of_groove()},
-                                  {"overlay_png_path", rep.overlay_png_path()},
-                                  {"inspect_ms", MetricValue(rep.metrics(), "total_ms", 0)}}
-                       .dump();
+  r.metrics_json = nlohmann::json{
+      {"coverage", rep.coverage()},
+      {"overflow_of_ink", rep.overflow_of_ink()},
+      {"overflow_of_groove", rep.overflow_of_groove()},
+      {"overlay_png_path", rep.overlay_png_path()},
+      {"inspect_ms", MetricValue(rep.metrics(), "total_ms", 0)},
+      // Where the groove came from: the scan through the calibrated
+      // camera, or the before image alone.
+      {"grooves_from", MetricValue(rep.metrics(), "groove_model_used", 0) > 0 ? "scan" : "image"},
+      // How far the image moved the ball from where the cell
+      // said it was (0 when the image alone was used).
+      {"groove_fit_deg", MetricValue(rep.metrics(), "groove_model_rotation_deg", 0)},
+      {"groove_fit_mm",
+       MetricValue(rep.metrics(), "groove_model_shift_mm",
+                   0)}}.dump();
   r.artifacts.push_back({"inspection", ToJson(rep)});
   return r;
 }

@@ -120,6 +120,9 @@ v1::Job ToProto(const Job& job) {
     jm->set_park_out_s(num("park_out_s"));
     jm->set_robot_time_s(num("robot_time_s"));
     jm->set_overhead_s(num("overhead_s"));
+    jm->set_grooves_from(str("grooves_from"));
+    jm->set_groove_fit_deg(num("groove_fit_deg"));
+    jm->set_groove_fit_mm(num("groove_fit_mm"));
     p.set_preview_png_path(str("preview_png_path"));
     p.set_overlay_png_path(str("overlay_png_path"));
     p.set_feedback_csv_path(str("feedback_csv_path"));

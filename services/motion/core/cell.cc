@@ -389,6 +389,12 @@ absl::Status Cell::Validate() const {
   return ValidateBus(bus);
 }
 
+Eigen::Isometry3d BallInCell(const Cell& cell, const Eigen::Isometry3d& T_W_S,
+                             const Eigen::Isometry3d& T_S_B, double table_rad) {
+  return cell.T_W_T * Eigen::AngleAxisd(table_rad, Eigen::Vector3d::UnitZ()) *
+         cell.T_W_T.inverse() * T_W_S * T_S_B;
+}
+
 Cell DefaultCell() {
   constexpr double kTwoPi = 2.0 * std::numbers::pi;
   Cell c;

@@ -114,6 +114,12 @@ struct Cell {
   absl::Status Validate() const;
 };
 
+/// Where a scanned ball is in W with the turntable at `table_rad`: T_W_T · Rz(table_rad) ·
+/// T_W_T⁻¹ · T_W_S · T_S_B (T_W_S the scanner placement the scan was taken with). At the park
+/// angle it is where every trajectory starts and ends — where the inspection camera sees it.
+Eigen::Isometry3d BallInCell(const Cell& cell, const Eigen::Isometry3d& T_W_S,
+                             const Eigen::Isometry3d& T_S_B, double table_rad);
+
 /// The built-in default cell (also in deploy/cells/default.json, which must stay equal to it):
 /// ball centre at W (520, 0, 130) mm on a turntable at W (520, 0, −150), pen 120 mm along the
 /// flange z axis, home with the pen tip at W (520, 0, 330) pointing straight down, park with the

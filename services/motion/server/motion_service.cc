@@ -15,6 +15,7 @@
 #include "common/rpc/offload_unary.h"
 #include "common/rpc/status.h"
 #include "common/rpc/stream_limits.h"
+#include "common/rpc/transform_proto.h"
 #include "common/status_macros.h"
 #include "inkcell/v1/motion.grpc.pb.h"
 #include "services/motion/core/cell.h"
@@ -138,6 +139,9 @@ class MotionServiceImpl final : public v1::MotionService::CallbackService {
     resp->set_cycle_s(t.cycle_s);
     resp->set_park_in_s(t.park_in_s);
     resp->set_park_out_s(t.park_out_s);
+    rpc::TransformToProto(motion::BallInCell(cell_, plan.T_W_S.value_or(cell_.T_W_S), plan.T_S_B,
+                                             cell_.park[motion::kTurntableAxis]),
+                          resp->mutable_t_w_b_photos());
     if (t.plan_ms.has_value()) {
       v1::Metric* metric = resp->add_metrics();
       metric->set_name("plan_ms");
