@@ -1,9 +1,11 @@
 #include "common/json_util.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "absl/strings/str_cat.h"
+#include "common/rotation.h"
 
 namespace inkcell {
 
@@ -54,8 +56,7 @@ absl::StatusOr<Eigen::Isometry3d> IsometryFromJson(const nlohmann::json& j,
       m(r, c) = j[r][c].get<double>();
     }
   }
-  const Eigen::Matrix3d R = m.topLeftCorner<3, 3>();
-  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+  if (!IsProperRotation(m.topLeftCorner<3, 3>())) {
     return absl::InvalidArgumentError(
         absl::StrCat("'", field, "' rotation part is not a proper rotation"));
   }
@@ -144,6 +145,17 @@ absl::StatusOr<bool> JsonBool(const nlohmann::json& j, absl::string_view key,
   if (!v.ok()) return v.status();
   if (!(*v)->is_boolean()) return WrongType(where, key, "true or false", **v);
   return (*v)->get<bool>();
+}
+
+absl::Status JsonOnlyKeys(const nlohmann::json& j, std::initializer_list<absl::string_view> keys,
+                          absl::string_view where) {
+  if (!j.is_object()) return absl::OkStatus();
+  for (const auto& [key, value] : j.items()) {
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) {
+      return absl::InvalidArgumentError(absl::StrCat("unknown key '", JsonPath(where, key), "'"));
+    }
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace inkcell

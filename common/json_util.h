@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstdint>
+#include <initializer_list>
 #include <string>
 
 #include "Eigen/Geometry"
@@ -48,5 +49,9 @@ absl::StatusOr<std::string> JsonString(const nlohmann::json& j, absl::string_vie
                                        absl::string_view where);
 absl::StatusOr<bool> JsonBool(const nlohmann::json& j, absl::string_view key,
                               absl::string_view where);
+/// INVALID_ARGUMENT "unknown key '<where>.<key>'" for the first member of `j` outside `keys` (a
+/// typo must not pass as a default); OK for a non-object (the member readers say what it is).
+absl::Status JsonOnlyKeys(const nlohmann::json& j, std::initializer_list<absl::string_view> keys,
+                          absl::string_view where);
 
 }  // namespace inkcell

@@ -103,5 +103,15 @@ TEST(JsonUtilTest, IsometryRotationChecks) {
   EXPECT_FALSE(IsometryFromJson(near, "T").ok());
 }
 
+TEST(JsonUtilTest, OnlyKeysNamesTheFirstUnknownOne) {
+  const json j = json::parse(R"({"fx": 1, "fov": 30, "cx": 2})");
+  EXPECT_TRUE(JsonOnlyKeys(j, {"fx", "fov", "cx", "cy"}, "").ok());  // a key may be absent
+  absl::Status s = JsonOnlyKeys(j, {"fx", "cx"}, "");
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(Msg(s), HasSubstr("unknown key 'fov'"));
+  EXPECT_THAT(Msg(JsonOnlyKeys(j, {"fx", "cx"}, "camera")), HasSubstr("unknown key 'camera.fov'"));
+  EXPECT_TRUE(JsonOnlyKeys(json::array({1, 2}), {}, "").ok());  // not an object: the readers say
+}
+
 }  // namespace
 }  // namespace inkcell

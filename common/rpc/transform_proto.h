@@ -12,6 +12,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
+#include "common/rotation.h"
 #include "inkcell/v1/common.pb.h"
 
 namespace inkcell::rpc {
@@ -38,9 +39,8 @@ inline absl::StatusOr<Eigen::Isometry3d> TransformFromProto(const v1::Transform&
     }
     M(i / 4, i % 4) = p.m(i);
   }
-  const Eigen::Matrix3d R = M.topLeftCorner<3, 3>();
   if ((M.row(3) - Eigen::RowVector4d(0, 0, 0, 1)).norm() > 1e-9 ||
-      (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+      !IsProperRotation(M.topLeftCorner<3, 3>())) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, ": not a rigid transform (rotation orthonormal, last row 0 0 0 1)"));
   }

@@ -4,12 +4,14 @@
 #include <cmath>
 #include <cstdint>
 #include <numbers>
+#include <optional>
 
 #include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "common/file_util.h"
 #include "common/json_util.h"
+#include "common/rotation.h"
 #include "common/spatial_grid.h"
 #include "common/status_macros.h"
 #include "nlohmann/json.hpp"
@@ -213,15 +215,26 @@ absl::Status GrooveModel::Validate() const {
   return absl::OkStatus();
 }
 
-absl::Status CameraModel::Validate() const {
-  if (!(fx > 0 && fy > 0 && fx < 1e6 && fy < 1e6) || !std::isfinite(cx) || !std::isfinite(cy) ||
-      !T_C_B.matrix().allFinite()) {
-    return absl::InvalidArgumentError(absl::StrCat("camera model: fx ", fx, ", fy ", fy, ", cx ",
-                                                   cx, ", cy ", cy,
+namespace {
+
+// The pinhole's own checks, shared by the camera model and the station's calibration.
+absl::Status IntrinsicsStatus(absl::string_view what, double fx, double fy, double cx, double cy) {
+  if (!(fx > 0 && fy > 0 && fx < 1e6 && fy < 1e6) || !std::isfinite(cx) || !std::isfinite(cy)) {
+    return absl::InvalidArgumentError(absl::StrCat(what, ": fx ", fx, ", fy ", fy, ", cx ", cx,
+                                                   ", cy ", cy,
                                                    ": need finite intrinsics, fx and fy > 0"));
   }
-  const Eigen::Matrix3d R = T_C_B.linear();
-  if ((R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status CameraModel::Validate() const {
+  INKCELL_RETURN_IF_ERROR(IntrinsicsStatus("camera model", fx, fy, cx, cy));
+  if (!T_C_B.matrix().allFinite()) {
+    return absl::InvalidArgumentError("camera model: T_C_B is not finite");
+  }
+  if (!IsProperRotation(T_C_B.linear())) {
     return absl::InvalidArgumentError("camera model: T_C_B's rotation is not a rotation");
   }
   if (!(T_C_B.translation().z() > 0)) {
@@ -237,22 +250,15 @@ absl::Status CameraCalibration::Validate() const {
     return absl::InvalidArgumentError(absl::StrCat("camera calibration: image size ", width, " x ",
                                                    height, " px: need 16..20000 each way"));
   }
-  Eigen::Isometry3d ahead = Eigen::Isometry3d::Identity();
-  ahead.translation().z() = 1;  // the intrinsics' checks only
-  const CameraModel probe{.fx = fx, .fy = fy, .cx = cx, .cy = cy, .T_C_B = ahead};
-  if (absl::Status s = probe.Validate(); !s.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat("camera calibration: ", s.message()));
-  }
-  const Eigen::Matrix3d R = T_W_C.linear();
-  if (!T_W_C.matrix().allFinite() ||
-      (R * R.transpose() - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0) {
+  INKCELL_RETURN_IF_ERROR(IntrinsicsStatus("camera calibration", fx, fy, cx, cy));
+  if (!T_W_C.matrix().allFinite() || !IsProperRotation(T_W_C.linear())) {
     return absl::InvalidArgumentError("camera calibration: T_W_C is not a finite rigid transform");
   }
   return absl::OkStatus();
 }
 
 absl::StatusOr<CameraModel> CameraCalibration::ModelFor(const Eigen::Isometry3d& T_W_B) const {
-  INKCELL_RETURN_IF_ERROR(Validate());
+  // The model's own checks cover the intrinsics, the rotation and the ball in front.
   CameraModel m{.fx = fx, .fy = fy, .cx = cx, .cy = cy, .T_C_B = T_W_C.inverse() * T_W_B};
   if (absl::Status s = m.Validate(); !s.ok()) {
     return absl::InvalidArgumentError(
@@ -354,13 +360,20 @@ absl::StatusOr<GrooveModel> GrooveModelFromJson(const nlohmann::json& j) {
   return m;
 }
 
-absl::StatusOr<CameraModel> CameraModelFromJson(const nlohmann::json& j) {
-  if (!j.is_object()) return absl::InvalidArgumentError("not a JSON object");
-  CameraModel c;
+// fx, fy, cx, cy of a camera file into `c` (a CameraModel or a CameraCalibration).
+template <typename Camera>
+absl::Status ReadIntrinsics(const nlohmann::json& j, Camera& c) {
   INKCELL_ASSIGN_OR_RETURN(c.fx, JsonNumber(j, "fx", ""));
   INKCELL_ASSIGN_OR_RETURN(c.fy, JsonNumber(j, "fy", ""));
   INKCELL_ASSIGN_OR_RETURN(c.cx, JsonNumber(j, "cx", ""));
   INKCELL_ASSIGN_OR_RETURN(c.cy, JsonNumber(j, "cy", ""));
+  return absl::OkStatus();
+}
+
+absl::StatusOr<CameraModel> CameraModelFromJson(const nlohmann::json& j) {
+  if (!j.is_object()) return absl::InvalidArgumentError("not a JSON object");
+  CameraModel c;
+  INKCELL_RETURN_IF_ERROR(ReadIntrinsics(j, c));
   INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* T, JsonMember(j, "T_C_B", ""));
   INKCELL_ASSIGN_OR_RETURN(c.T_C_B, IsometryFromJson(*T, "T_C_B"));
   INKCELL_RETURN_IF_ERROR(c.Validate());
@@ -386,18 +399,11 @@ absl::StatusOr<CameraCalibration> ParseCameraCalibration(absl::string_view json)
     if (n > 20000) return absl::InvalidArgumentError(absl::StrCat(key, ": ", n, " px"));
     *out = static_cast<int>(n);
   }
-  INKCELL_ASSIGN_OR_RETURN(c.fx, JsonNumber(j, "fx", ""));
-  INKCELL_ASSIGN_OR_RETURN(c.fy, JsonNumber(j, "fy", ""));
-  INKCELL_ASSIGN_OR_RETURN(c.cx, JsonNumber(j, "cx", ""));
-  INKCELL_ASSIGN_OR_RETURN(c.cy, JsonNumber(j, "cy", ""));
+  INKCELL_RETURN_IF_ERROR(ReadIntrinsics(j, c));
   INKCELL_ASSIGN_OR_RETURN(const nlohmann::json* T, JsonMember(j, "T_W_C", ""));
   INKCELL_ASSIGN_OR_RETURN(c.T_W_C, IsometryFromJson(*T, "T_W_C"));
-  for (const auto& [key, value] : j.items()) {
-    if (key != "width" && key != "height" && key != "fx" && key != "fy" && key != "cx" &&
-        key != "cy" && key != "T_W_C") {
-      return absl::InvalidArgumentError(absl::StrCat("unknown key '", key, "'"));
-    }
-  }
+  INKCELL_RETURN_IF_ERROR(
+      JsonOnlyKeys(j, {"width", "height", "fx", "fy", "cx", "cy", "T_W_C"}, ""));
   INKCELL_RETURN_IF_ERROR(c.Validate());
   return c;
 }
