@@ -71,6 +71,25 @@ class SegmentGrid {
   std::vector<Eigen::Vector3d> a_, b_;
 };
 
+// Where the line of sight through image point (x, y) first meets the sphere of radius R about
+// B's origin: the point (frame C), its distance from the camera along the ray, and the cosine
+// between the ray back to the camera and the surface's normal there. nullopt: it misses.
+struct SphereHit {
+  Eigen::Vector3d p_C;
+  double depth, cos_view;
+};
+
+std::optional<SphereHit> HitSphere(const CameraModel& cam, double R, double x, double y) {
+  const Eigen::Vector3d c = cam.T_C_B.translation();
+  const Eigen::Vector3d d =
+      Eigen::Vector3d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1).normalized();
+  const double dc = d.dot(c), disc = dc * dc - c.squaredNorm() + R * R;
+  if (disc < 0) return std::nullopt;
+  const double t = dc - std::sqrt(disc);
+  const Eigen::Vector3d p = t * d;
+  return SphereHit{p, t, -d.dot((p - c) / R)};
+}
+
 Eigen::Vector2d Project(const CameraModel& c, const Eigen::Vector3d& p_C) {
   return {c.fx * p_C.x() / p_C.z() + c.cx, c.fy * p_C.y() / p_C.z() + c.cy};
 }
@@ -174,6 +193,16 @@ Seen See(const Sample& s, const CameraModel& cam, double half_width, double min_
   v.u = 0.5 * (a + b);
   v.ok = true;
   return v;
+}
+
+// The correction from `prior` to `now`: the rotation vector of the ball about its centre and the
+// translation of its centre (camera frame, rad and mm), as Moved applies them.
+Eigen::Matrix<double, 6, 1> Correction(const CameraModel& prior, const CameraModel& now) {
+  const Eigen::AngleAxisd aa(
+      Eigen::Matrix3d(now.T_C_B.linear() * prior.T_C_B.linear().transpose()));
+  Eigen::Matrix<double, 6, 1> x;
+  x << aa.angle() * aa.axis(), now.T_C_B.translation() - prior.T_C_B.translation();
+  return x;
 }
 
 // The ball rotated by w about its centre and moved by t (camera frame).
@@ -281,20 +310,22 @@ absl::StatusOr<GrooveModel> GrooveModelFromCurves(
   m.radius_mm = radius_mm;
   m.groove_width_mm = groove_width_mm;
   for (std::size_t c = 0; c < points_B.size(); ++c) {
-    std::vector<Eigen::Vector3d> line;
+    std::vector<Eigen::Vector3d> on;  // groove floor → the sphere
+    on.reserve(points_B[c].size());
     for (std::size_t i = 0; i < points_B[c].size(); ++i) {
       const Eigen::Vector3d& p = points_B[c][i];
       if (!p.allFinite() || p.norm() < 1e-9) {
         return absl::InvalidArgumentError(
             absl::StrCat("groove model from curves: curve ", c, " point ", i, " is not finite"));
       }
-      const Eigen::Vector3d q = p * (radius_mm / p.norm());  // groove floor → the sphere
-      // Thinned, but never past spacing_mm: a point is kept when the next would be too far.
-      const bool last = i + 1 == points_B[c].size();
-      if (line.empty() || last ||
-          (points_B[c][i + 1] * (radius_mm / points_B[c][i + 1].norm()) - line.back()).norm() >
-              spacing_mm) {
-        line.push_back(q);
+      on.push_back(p * (radius_mm / p.norm()));
+    }
+    // Thinned, but never past spacing_mm: a point is kept when the next would be too far; the
+    // first and the last always.
+    std::vector<Eigen::Vector3d> line;
+    for (std::size_t i = 0; i < on.size(); ++i) {
+      if (line.empty() || i + 1 == on.size() || (on[i + 1] - line.back()).norm() > spacing_mm) {
+        line.push_back(on[i]);
       }
     }
     m.centrelines_B.push_back(std::move(line));
@@ -540,10 +571,7 @@ absl::StatusOr<GroovePose> FitGroovePose(const GreyImage& fraction, const PixelB
     // far, x, is held to the calibration's error. It matters only where the image cannot tell
     // poses apart — a turn of the ball about an axis across the view and a shift that undoes
     // it move a front patch of grooves alike — and keeps the fit from sliding along that valley.
-    const Eigen::AngleAxisd aa(
-        Eigen::Matrix3d(pose.camera.T_C_B.linear() * prior.T_C_B.linear().transpose()));
-    Eigen::Matrix<double, 6, 1> x;
-    x << aa.angle() * aa.axis(), pose.camera.T_C_B.translation() - prior.T_C_B.translation();
+    const Eigen::Matrix<double, 6, 1> x = Correction(prior, pose.camera);
     const double s2 = o.residual_px * o.residual_px;
     const double w_rot = s2 / std::pow(o.prior_rotation_deg * std::numbers::pi / 180, 2),
                  w_shift = s2 / (o.prior_shift_mm * o.prior_shift_mm);
@@ -573,9 +601,9 @@ absl::StatusOr<GroovePose> FitGroovePose(const GreyImage& fraction, const PixelB
   double ss = 0;
   for (double r : residuals) ss += r * r;
   pose.rms_px = std::sqrt(ss / residuals.size());
-  const Eigen::Matrix3d dR = pose.camera.T_C_B.linear() * prior.T_C_B.linear().transpose();
-  pose.rotation_deg = Eigen::AngleAxisd(dR).angle() * 180 / std::numbers::pi;
-  pose.shift_mm = (pose.camera.T_C_B.translation() - prior.T_C_B.translation()).norm();
+  const Eigen::Matrix<double, 6, 1> correction = Correction(prior, pose.camera);
+  pose.rotation_deg = correction.head<3>().norm() * 180 / std::numbers::pi;
+  pose.shift_mm = correction.tail<3>().norm();
   if (pose.rotation_deg > o.max_rotation_deg || pose.shift_mm > o.max_shift_mm) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "the scan's grooves fit the image only with the ball turned %.2f deg and moved %.1f mm "
@@ -598,19 +626,14 @@ GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& ca
                 std::vector<float>(static_cast<std::size_t>(box.width) * box.height, 0.0f)};
   const SegmentGrid grid(model);
   const Eigen::Isometry3d T_B_C = cam.T_C_B.inverse();
-  const Eigen::Vector3d c = cam.T_C_B.translation();
   const double R = model.radius_mm, half = 0.5 * model.groove_width_mm;
   // The point of the ball a line of sight through (x, y) meets first, frame B; false: none.
   auto hit = [&](double x, double y, Eigen::Vector3d* p_B, double* depth, double* cos_view) {
-    const Eigen::Vector3d d =
-        Eigen::Vector3d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1).normalized();
-    const double dc = d.dot(c), disc = dc * dc - c.squaredNorm() + R * R;
-    if (disc < 0) return false;
-    const double t = dc - std::sqrt(disc);
-    const Eigen::Vector3d p = t * d;
-    *p_B = T_B_C * p;
-    *depth = t;
-    *cos_view = std::max(-d.dot((p - c) / R), 1e-3);
+    const std::optional<SphereHit> h = HitSphere(cam, R, x, y);
+    if (!h) return false;
+    *p_B = T_B_C * h->p_C;
+    *depth = h->depth;
+    *cos_view = std::max(h->cos_view, 1e-3);
     return true;
   };
   constexpr int kSub = 4;
@@ -672,17 +695,11 @@ GreyImage PhysicalGrooveFraction(const GrooveModel& model, const CameraModel& ca
 Mask SeenWithin(const CameraModel& cam, double radius_mm, int width, int height,
                 const PixelBox& box, double max_view_deg) {
   Mask m = MakeMask(width, height);
-  const Eigen::Vector3d c = cam.T_C_B.translation();
   const double min_cos = std::cos(max_view_deg * std::numbers::pi / 180);
-  const double R = radius_mm;
   for (int y = std::max(0, box.y0); y < std::min(height, box.y0 + box.height); ++y) {
     for (int x = std::max(0, box.x0); x < std::min(width, box.x0 + box.width); ++x) {
-      const Eigen::Vector3d d =
-          Eigen::Vector3d((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy, 1).normalized();
-      const double dc = d.dot(c), disc = dc * dc - c.squaredNorm() + R * R;
-      if (disc < 0) continue;
-      const Eigen::Vector3d p = (dc - std::sqrt(disc)) * d;  // the first hit, frame C
-      m.Set(x, y, -d.dot((p - c) / R) >= min_cos);
+      const std::optional<SphereHit> h = HitSphere(cam, radius_mm, x, y);
+      if (h) m.Set(x, y, h->cos_view >= min_cos);
     }
   }
   return m;

@@ -863,11 +863,11 @@ absl::StatusOr<InspectionResult> Inspect(const Photo& before, const Photo& after
     const absl::Status width = CheckGrooveWidth(r.groove, o, r.ball, &r.groove_width_ratio);
     // Grooves wider than the recipe's: panels taken for groove, or another ball — unless the
     // scan's grooves are given, whose fit below judges that (and whose band replaces the mask).
-    const bool with_model = o.groove_model.has_value() && o.camera.has_value();
+    const bool with_model = o.groove_model.has_value();  // Validate: with its camera
     if (!width.ok() && r.groove_width_ratio > o.max_groove_width_ratio && !with_model) {
       return width;
     }
-    if (o.groove_model && o.camera) {
+    if (with_model) {
       // The physical groove from the scan: the pose fitted to the grooves found, the band
       // projected through it.
       absl::StatusOr<GroovePose> pose =
