@@ -63,6 +63,56 @@ absl::StatusOr<Model> ReadModel(const char* field, const std::string& path, cons
   return m;
 }
 
+// The scan's grooves a request carries: by path (the groove and camera model files beneath the
+// root) or the cell's way (the model inline and the ball's pose in W, for the service's
+// calibration); none, or INVALID_ARGUMENT naming the field.
+struct RequestGrooves {
+  std::optional<inspection::GrooveModel> model;
+  std::optional<inspection::CameraModel> camera;  // by path
+  std::optional<Eigen::Isometry3d> T_W_B;         // inline
+};
+
+absl::StatusOr<RequestGrooves> ReadRequestGrooves(const v1::InspectRequest& req,
+                                                  const FileRoot& root) {
+  RequestGrooves g;
+  if (req.groove_model_path().empty() != req.camera_model_path().empty()) {
+    return absl::InvalidArgumentError(
+        "groove_model_path and camera_model_path go together (the scan's grooves are seen "
+        "through the camera)");
+  }
+  if (!req.groove_model_path().empty()) {
+    INKCELL_ASSIGN_OR_RETURN(g.model, ReadModel<inspection::GrooveModel>(
+                                          "groove_model_path", req.groove_model_path(), root,
+                                          std::size_t{64} << 20, inspection::ParseGrooveModel));
+    INKCELL_ASSIGN_OR_RETURN(g.camera, ReadModel<inspection::CameraModel>(
+                                           "camera_model_path", req.camera_model_path(), root,
+                                           std::size_t{1} << 20, inspection::ParseCameraModel));
+  }
+  if (req.groove_model_json().empty() && !req.has_t_w_b()) return g;
+  if (req.groove_model_json().empty() || !req.has_t_w_b()) {
+    return absl::InvalidArgumentError(
+        "groove_model_json and t_w_b go together (the scan's grooves, and where the ball is "
+        "in the cell when photographed)");
+  }
+  if (!req.groove_model_path().empty()) {
+    return absl::InvalidArgumentError(
+        "groove_model_json and groove_model_path: send the scan's grooves one way, not both");
+  }
+  if (req.groove_model_json().size() > (std::size_t{4} << 20)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "groove_model_json: ", req.groove_model_json().size(), " bytes, more than 4 MiB"));
+  }
+  absl::StatusOr<inspection::GrooveModel> model =
+      inspection::ParseGrooveModel(req.groove_model_json());
+  if (!model.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("groove_model_json: ", model.status().message()));
+  }
+  g.model = *std::move(model);
+  INKCELL_ASSIGN_OR_RETURN(g.T_W_B, rpc::TransformFromProto(req.t_w_b(), "t_w_b"));
+  return g;
+}
+
 // A built-in recipe name, or a JSON recipe file beneath the file root (at most 1 MiB).
 absl::StatusOr<Recipe> ResolveRecipe(const std::string& name, const FileRoot& root) {
   if (name.empty()) return BuiltinRecipe("size5");
@@ -116,52 +166,21 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
     absl::StatusOr<std::string> rel = root.Relative("overlay_png_path", req.overlay_png_path());
     if (!rel.ok()) return rel.status();
   }
+  // The scan's grooves are read and checked before the images are decoded: a bad request is
+  // refused before the work.
+  INKCELL_ASSIGN_OR_RETURN(RequestGrooves grooves, ReadRequestGrooves(req, root));
   absl::StatusOr<inspection::Photo> before = ReadImage("before", req.before(), root);
   if (!before.ok()) return before.status();
   absl::StatusOr<inspection::Photo> after = ReadImage("after", req.after(), root);
   if (!after.ok()) return after.status();
   inspection::InspectionOptions options = inspection::InspectionOptions::ForRecipe(recipe);
   options.model_path = o.model_path;
-  if (req.groove_model_path().empty() != req.camera_model_path().empty()) {
-    return absl::InvalidArgumentError(
-        "groove_model_path and camera_model_path go together (the scan's grooves are seen "
-        "through the camera)");
-  }
-  if (!req.groove_model_path().empty()) {
-    INKCELL_ASSIGN_OR_RETURN(
-        options.groove_model,
-        ReadModel<inspection::GrooveModel>("groove_model_path", req.groove_model_path(), root,
-                                           std::size_t{64} << 20, inspection::ParseGrooveModel));
-    INKCELL_ASSIGN_OR_RETURN(
-        options.camera,
-        ReadModel<inspection::CameraModel>("camera_model_path", req.camera_model_path(), root,
-                                           std::size_t{1} << 20, inspection::ParseCameraModel));
-    options.model_path.clear();  // the scan's grooves go with the classical segmentation
-  }
-  // The cell's way: the model inline, the ball's pose in W, the service's calibration.
   std::optional<bool> groove_model_used;
-  if (!req.groove_model_json().empty() || req.has_t_w_b()) {
-    if (req.groove_model_json().empty() || !req.has_t_w_b()) {
-      return absl::InvalidArgumentError(
-          "groove_model_json and t_w_b go together (the scan's grooves, and where the ball is "
-          "in the cell when photographed)");
-    }
-    if (!req.groove_model_path().empty()) {
-      return absl::InvalidArgumentError(
-          "groove_model_json and groove_model_path: send the scan's grooves one way, not both");
-    }
-    if (req.groove_model_json().size() > (std::size_t{4} << 20)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "groove_model_json: ", req.groove_model_json().size(), " bytes, more than 4 MiB"));
-    }
-    absl::StatusOr<inspection::GrooveModel> model =
-        inspection::ParseGrooveModel(req.groove_model_json());
-    if (!model.ok()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("groove_model_json: ", model.status().message()));
-    }
-    INKCELL_ASSIGN_OR_RETURN(const Eigen::Isometry3d T_W_B,
-                             rpc::TransformFromProto(req.t_w_b(), "t_w_b"));
+  if (grooves.camera) {  // by path
+    options.groove_model = *std::move(grooves.model);
+    options.camera = *std::move(grooves.camera);
+    options.model_path.clear();  // the scan's grooves go with the classical segmentation
+  } else if (grooves.T_W_B) {    // the cell's way: placed by the service's calibration
     groove_model_used = o.camera_calibration.has_value();
     if (o.camera_calibration) {
       const inspection::CameraCalibration& cal = *o.camera_calibration;
@@ -171,11 +190,11 @@ absl::StatusOr<v1::InspectionReport> RunInspect(const v1::InspectRequest& req,
                          " px, the camera calibration's ", cal.width, " x ", cal.height,
                          ": they are not this station camera's (or its calibration is another's)"));
       }
-      absl::StatusOr<inspection::CameraModel> camera = cal.ModelFor(T_W_B);
+      absl::StatusOr<inspection::CameraModel> camera = cal.ModelFor(*grooves.T_W_B);
       if (!camera.ok()) {
         return absl::InvalidArgumentError(absl::StrCat("t_w_b: ", camera.status().message()));
       }
-      options.groove_model = *std::move(model);
+      options.groove_model = *std::move(grooves.model);
       options.camera = *camera;
       options.model_path.clear();
     }
