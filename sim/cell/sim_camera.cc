@@ -52,6 +52,12 @@ absl::StatusOr<Ball> LoadBall(const std::string& truth_path) {
               truth->T_S_B};
 }
 
+// The cell the simulation runs (motion::DefaultCell()), built once.
+const motion::Cell& SimCell() {
+  static const motion::Cell cell = motion::DefaultCell();
+  return cell;
+}
+
 // The pair's options for a ball at T_S_B (the truth's).
 absl::StatusOr<render::PairOptions> PairFor(const SimCameraOptions& options,
                                             const Eigen::Isometry3d& T_S_B) {
@@ -60,7 +66,7 @@ absl::StatusOr<render::PairOptions> PairFor(const SimCameraOptions& options,
   o.camera.height = options.height;
   if (!options.calibration) return o;
   const inspection::CameraCalibration& cal = *options.calibration;
-  const motion::Cell cell = motion::DefaultCell();
+  const motion::Cell& cell = SimCell();
   // The real camera, a little off its calibration.
   const Eigen::Isometry3d error =
       Eigen::Translation3d(options.calibration_error_mm *
@@ -91,8 +97,7 @@ absl::Status RenderAndWrite(const render::BallModel& model, const Eigen::Isometr
                             const std::string& out_dir, const SimCameraOptions& options) {
   absl::StatusOr<render::InkPath> path = render::InkPath{};  // no feedback: nothing inked
   if (!feedback_csv.empty()) {
-    path = render::PathFromFeedbackCsv(feedback_csv, motion::DefaultCell(), T_S_B, model.radius_mm,
-                                       {});
+    path = render::PathFromFeedbackCsv(feedback_csv, SimCell(), T_S_B, model.radius_mm, {});
     if (!path.ok()) return path.status();
   }
   INKCELL_ASSIGN_OR_RETURN(const render::PairOptions pair_options, PairFor(options, T_S_B));
@@ -122,29 +127,25 @@ absl::Status RenderAndWrite(const render::BallModel& model, const Eigen::Isometr
 }  // namespace
 
 inspection::CameraCalibration DefaultStationCamera(int width, int height) {
-  const motion::Cell cell = motion::DefaultCell();
+  const motion::Cell& cell = SimCell();
   const Eigen::Vector3d centre_W =
       cell.T_W_T * Eigen::AngleAxisd(cell.park[motion::kTurntableAxis], Eigen::Vector3d::UnitZ()) *
       cell.T_T_B.translation();
-  const double f = 1.6 * width, r_px = 0.375 * height, radius_mm = 110.25;
-  const double distance_mm = radius_mm / std::sin(std::atan(r_px / f));
-  const Eigen::Vector3d d = Eigen::Vector3d(1.0, 0.9, 0.7).normalized();  // ball → camera
-  const Eigen::Vector3d z = -d;                                           // the optical axis
-  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
-  const Eigen::Vector3d y = -(up - up.dot(z) * z).normalized();  // image down
-  const Eigen::Vector3d x = y.cross(z);
-  Eigen::Isometry3d T_W_C = Eigen::Isometry3d::Identity();
-  T_W_C.linear().col(0) = x;
-  T_W_C.linear().col(1) = y;
-  T_W_C.linear().col(2) = z;
-  T_W_C.translation() = centre_W + distance_mm * d;
+  // The renderer's look-at camera in a frame with W's axes at the ball's centre. Its up_B is the
+  // image's downward direction, so W's −z is: W's z is up in the image.
+  render::CameraOptions o;
+  o.width = width;
+  o.height = height;
+  o.view_dir_B = Eigen::Vector3d(1.0, 0.9, 0.7);
+  o.up_B = -Eigen::Vector3d::UnitZ();
+  const render::Camera cam = render::MakeCamera(o, 110.25);
   return {.width = width,
           .height = height,
-          .fx = f,
-          .fy = f,
-          .cx = (width - 1) / 2.0,
-          .cy = (height - 1) / 2.0,
-          .T_W_C = T_W_C};
+          .fx = cam.fx,
+          .fy = cam.fy,
+          .cx = cam.cx,
+          .cy = cam.cy,
+          .T_W_C = Eigen::Translation3d(centre_W) * cam.T_C_B.inverse()};
 }
 
 SimCamera::SimCamera(std::shared_ptr<grpc::Channel> job_service, SimCameraOptions options)

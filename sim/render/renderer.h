@@ -61,7 +61,9 @@ struct CameraOptions {
   /// Direction from the ball centre to the camera, frame B (normalised). The default sees the
   /// +X pole about 40° from the image centre, so the polar region is in view.
   Eigen::Vector3d view_dir_B = Eigen::Vector3d(1.0, 0.9, 0.7);
-  Eigen::Vector3d up_B = Eigen::Vector3d(0, 0, 1);  ///< roughly image-up, frame B
+  /// Frame B; projected across the view it is the image's y axis, i.e. it points *down* the image
+  /// (MakeCamera: y = z × (z × −up_B)). Renders and the shipped model's data were made with it.
+  Eigen::Vector3d up_B = Eigen::Vector3d(0, 0, 1);
   double ball_fraction = 0.75;  ///< ball diameter in the image / the smaller image side
   absl::Status Validate() const;
 };
