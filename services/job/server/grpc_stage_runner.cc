@@ -13,6 +13,7 @@
 #include "common/client_text.h"
 #include "common/ids.h"
 #include "common/rpc/call_metadata.h"
+#include "common/rpc/log.h"
 #include "common/rpc/recipe_proto.h"
 #include "common/rpc/status.h"
 #include "common/status_macros.h"
@@ -268,10 +269,10 @@ namespace {
 // The inspection's groove model (services/inspection/core/groove_model.h) of a plan returned with
 // its points: the curves' pen contact points (frame B), the ball's fitted radius and the recipe's
 // groove width. nullopt when the plan has no points (a planning service that ignores
-// include_points) or they make no model: the ball is then inspected from its images alone, which
-// its record says (grooves_from "image").
-std::optional<std::string> GrooveModelOfPlan(const v1::PlanPathResponse& plan, double radius_mm,
-                                             double groove_width_mm) {
+// include_points) or they make no model (logged with why): the ball is then inspected from its
+// images alone, which its record says (grooves_from "image").
+std::optional<std::string> GrooveModelOfPlan(const Job& job, const v1::PlanPathResponse& plan,
+                                             double radius_mm, double groove_width_mm) {
   std::vector<std::vector<Eigen::Vector3d>> points;
   std::vector<bool> closed;
   for (const v1::InkCurve& c : plan.curves()) {
@@ -282,9 +283,21 @@ std::optional<std::string> GrooveModelOfPlan(const v1::PlanPathResponse& plan, d
     }
     closed.push_back(c.closed());
   }
+  if (std::all_of(points.begin(), points.end(), [](const auto& l) { return l.empty(); })) {
+    return std::nullopt;  // a planning service that sends no points
+  }
   absl::StatusOr<inspection::GrooveModel> m =
       inspection::GrooveModelFromCurves(points, closed, radius_mm, groove_width_mm);
-  if (!m.ok()) return std::nullopt;
+  if (!m.ok()) {
+    rpc::LogFields f;
+    f.method = "PlanPath";
+    f.job_id = job.id;
+    f.ball_id = job.ball_id;
+    f.detail = m.status().message();
+    rpc::Log(rpc::LogLevel::kWarning,
+             "the plan's curves make no groove model: the ball is inspected from its images", f);
+    return std::nullopt;
+  }
   return inspection::GrooveModelJson(*m);
 }
 
@@ -326,7 +339,7 @@ absl::StatusOr<StepResult> GrpcStageRunner::Plan(const Job& job) {
   // The planned curves are the scan's groove centrelines: the inspection judges the ink against
   // them, seen through its calibrated camera. The points stay out of the stored plan.
   std::optional<std::string> grooves =
-      GrooveModelOfPlan(plan, scan->sphere().radius_mm(), recipe->values.groove_width_mm);
+      GrooveModelOfPlan(job, plan, scan->sphere().radius_mm(), recipe->values.groove_width_mm);
   for (v1::InkCurve& c : *plan.mutable_curves()) c.clear_points();
   StepResult r;
   r.metrics_json =
