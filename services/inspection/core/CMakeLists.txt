@@ -43,10 +43,10 @@ target_include_directories(inkcell_inspection SYSTEM PRIVATE ${OpenCV_INCLUDE_DI
 
 inkcell_test(NAME inspection_test
   SOURCES image_io_test.cc image_codecs_test.cc disc_morphology_test.cc groove_edge_test.cc
-          float_image_test.cc
+          float_image_test.cc camera_model_opencv_test.cc
           metrics_test.cc
           inspection_test.cc onnx_segmenter_test.cc
-  LIBS inkcell_inspection inkcell_render opencv_core opencv_imgproc opencv_imgcodecs PNG::PNG
+  LIBS inkcell_inspection inkcell_render opencv_core opencv_imgproc opencv_imgcodecs opencv_calib3d PNG::PNG
        JPEG::JPEG TIFF::TIFF COST 13)
 if(TARGET inspection_test)
   # The ONNX test builds its model with Debian's /usr/bin/python3 (python3-onnx).
