@@ -36,7 +36,8 @@ std::string MetricsAddressOf(const ChildProcess& p) {
 }  // namespace
 
 absl::StatusOr<CellBinaries> FindCellBinaries(const std::string& dir) {
-  const fs::path d = fs::absolute(dir);
+  fs::path d = fs::absolute(dir);
+  if (!d.has_filename()) d = d.parent_path();  // "DIR/" as "DIR": the build tree is above it
   struct Want {
     std::string* out;
     const char* name;

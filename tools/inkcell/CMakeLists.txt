@@ -58,7 +58,7 @@ endforeach()
 inkcell_cli_command(execute RunExecute SOURCES cmd_execute.cc
   LIBS inkcell_motion inkcell_ethercat inkcell_motion_execution inkcell_ecat_sim
        inkcell_ecat_sim_execution LINE ExecuteCommandLine cmd_execute_line.cc)
-inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc LIBS inkcell_sim inkcell_cell inkcell_rpc
+inkcell_cli_command(demo RunDemo SOURCES cmd_demo.cc self_dir.cc LIBS inkcell_sim inkcell_cell inkcell_rpc
   gRPC::grpc++ LINE DemoCommandLine cmd_demo_line.cc)
 # The commands without gRPC (the one library here built on the shared Abseil: OpenCV, protobuf,
 # FCL and the image libraries use none, by ldd) link Abseil statically

@@ -29,6 +29,7 @@
 #include "tools/inkcell/cli_flags.h"
 #include "tools/inkcell/command_lines.h"
 #include "tools/inkcell/commands.h"
+#include "tools/inkcell/self_dir.h"
 
 namespace inkcell::cli {
 namespace {
@@ -43,13 +44,6 @@ bool Resting(v1::JobState s) {
 std::string StateName(v1::JobState s) {
   std::string n = v1::JobState_Name(s);
   return n.rfind("JOB_STATE_", 0) == 0 ? n.substr(10) : n;
-}
-
-// Where this program's siblings are (the daemons).
-std::string SelfDir() {
-  std::error_code ec;
-  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  return ec ? std::string(".") : exe.parent_path().string();
 }
 
 // One event of the demo on stdout: a line of words, the ball first (text), or a log line of
