@@ -187,6 +187,14 @@ if(INKCELL_BUILD_TESTS)
                    $<TARGET_FILE:inkcell-hmi> ${CMAKE_CURRENT_BINARY_DIR}/hmi-screenshots)
   set_tests_properties(hmi_browser_test PROPERTIES TIMEOUT 180 SKIP_RETURN_CODE 77
                        LABELS "e2e;browser" COST 30)
+  # Chromium abandons a navigation when the host's network interfaces change
+  # (net::ERR_NETWORK_CHANGED: a fresh-clone CI run failed so while podman set up the container
+  # test's network), so the browser never runs beside the tests that add interfaces.
+  foreach(t hmi_browser_test container_test ecat_veth_test)
+    if(TEST ${t})
+      set_property(TEST ${t} APPEND PROPERTY RESOURCE_LOCK network_interfaces)
+    endif()
+  endforeach()
 endif()
 
 # The soak (issue 19): balls through the whole cell with seeded faults, under retention; the
