@@ -1,6 +1,7 @@
 #include "common/file_util.h"
 
 #include <fcntl.h>
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -9,7 +10,10 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 
+#include "absl/strings/match.h"
+#include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "common/client_text.h"
 #include "common/unique_fd.h"
@@ -84,10 +88,8 @@ absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_
 
 absl::Status WriteFileAtomicAt(int dir_fd, const std::string& base, absl::string_view content,
                                absl::string_view what) {
-  // Unique per process and call, so concurrent writers never share a temporary file; short, so it
-  // fits NAME_MAX whatever the final name's length.
-  static std::atomic<unsigned> counter{0};
-  const std::string tmp = absl::StrCat(".inkcell-tmp-", ::getpid(), "-", counter.fetch_add(1));
+  // Short, so it fits NAME_MAX whatever the final name's length.
+  const std::string tmp = TemporaryFileName();
   UniqueFd out(
       ::openat(dir_fd, tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644));
   if (!out.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot create"));
@@ -124,6 +126,33 @@ absl::Status WriteFileAtomic(const std::string& path, absl::string_view content)
   UniqueFd dir(::open(parent.c_str(), O_PATH | O_DIRECTORY | O_CLOEXEC));
   if (!dir.valid()) return ErrnoToStatus(errno, absl::StrCat(what, ": cannot open its directory"));
   return WriteFileAtomicAt(dir.get(), base, content, what);
+}
+
+namespace {
+constexpr char kTemporaryPrefix[] = ".inkcell-tmp-";
+}  // namespace
+
+std::string TemporaryFileName() {
+  // Unique per process and call, so concurrent writers never share a temporary file.
+  static std::atomic<unsigned> counter{0};
+  return absl::StrCat(kTemporaryPrefix, ::getpid(), "-", counter.fetch_add(1));
+}
+
+int RemoveStaleTemporaries(const std::string& dir) {
+  int removed = 0;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = e.path().filename().string();
+    if (!absl::StartsWith(name, kTemporaryPrefix)) continue;
+    const std::string rest = name.substr(sizeof(kTemporaryPrefix) - 1);
+    int pid = 0;
+    if (!absl::SimpleAtoi(rest.substr(0, rest.find('-')), &pid) || pid <= 0) continue;
+    // ESRCH: no such process. EPERM means it lives (another user's); keep it.
+    if (::kill(pid, 0) == 0 || errno != ESRCH) continue;
+    std::error_code rm;
+    if (std::filesystem::remove(e.path(), rm)) ++removed;
+  }
+  return removed;
 }
 
 }  // namespace inkcell

@@ -44,4 +44,15 @@ absl::Status WriteFileAtomic(const std::string& path, absl::string_view content)
 absl::Status WriteFileAtomicAt(int dir_fd, const std::string& base, absl::string_view content,
                                absl::string_view what);
 
+/// A new name for a temporary file beside the one being written: ".inkcell-tmp-PID-N", unique
+/// per process and call. WriteFileAtomic uses it; so does a writer that finishes its file another
+/// way (link(2), to refuse replacing one), so that RemoveStaleTemporaries knows every kind.
+std::string TemporaryFileName();
+
+/// Removes from `dir` (not below it) the temporary files of TemporaryFileName whose writing
+/// process is gone: a crash between creating one and renaming it leaves it behind, and a reader
+/// of the directory must not take it for a file of its own. A live process's are kept. Returns
+/// how many it removed (0 when `dir` cannot be read).
+int RemoveStaleTemporaries(const std::string& dir);
+
 }  // namespace inkcell

@@ -1,5 +1,6 @@
 #include "common/file_util.h"
 
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -114,6 +115,33 @@ TEST(FileUtilTest, WriteIntoMissingDirectoryFailsWithoutCreatingAnything) {
   EXPECT_FALSE(s.ok());
   EXPECT_THAT(std::string(s.message()), HasSubstr(path));
   EXPECT_FALSE(std::filesystem::exists(dir));
+}
+
+// What a crash between creating a temporary and renaming it leaves: swept when its writer is
+// gone, kept while it lives; other files untouched.
+TEST(FileUtilTest, StaleTemporariesOfGoneWritersAreRemoved) {
+  const std::filesystem::path d = test::TempPath("file_util", "stale.d");
+  std::filesystem::remove_all(d);
+  ASSERT_TRUE(std::filesystem::create_directory(d));
+  const std::string dir = d.string();
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);  // a pid whose process is gone
+  const std::string dead = dir + "/.inkcell-tmp-" + std::to_string(child) + "-3";
+  const std::string live = dir + "/" + TemporaryFileName();  // this process's
+  for (const std::string& p : {dead, live, dir + "/record.json", dir + "/.inkcell-tmp-notapid-1"}) {
+    ASSERT_TRUE(WriteFileAtomic(p, "{}").ok()) << p;
+  }
+  EXPECT_THAT(live, ::testing::HasSubstr(absl::StrCat(".inkcell-tmp-", ::getpid(), "-")));
+  EXPECT_EQ(RemoveStaleTemporaries(dir), 1);
+  EXPECT_FALSE(std::filesystem::exists(dead));
+  EXPECT_TRUE(std::filesystem::exists(live));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/record.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/.inkcell-tmp-notapid-1"));
+  EXPECT_EQ(RemoveStaleTemporaries(dir + "/missing"), 0);
+  std::filesystem::remove_all(d);
 }
 
 }  // namespace

@@ -298,6 +298,8 @@ std::map<std::string, std::vector<Op>> OpsByJob(const std::string& motion_data) 
   std::map<std::string, std::vector<Op>> out;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(fs::path(motion_data) / "ops", ec)) {
+    // The records (HASH.json), not a temporary copy a killed motion service left beside them.
+    if (e.path().extension() != ".json") continue;
     absl::StatusOr<std::string> text = ReadFileToString(e.path().string());
     if (!text.ok()) continue;
     const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);

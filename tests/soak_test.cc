@@ -570,6 +570,8 @@ TEST(SoakTest, BallsThroughTheCellWithFaultsStayAccountedBoundedAndFlat) {
   std::map<std::string, int> ops_per_job;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(data / "motion" / "ops", ec)) {
+    // The records (HASH.json), not a temporary copy a killed motion service left beside them.
+    if (e.path().extension() != ".json") continue;
     absl::StatusOr<std::string> text = ReadFileToString(e.path().string());
     if (!text.ok()) continue;
     const nlohmann::json j = nlohmann::json::parse(*text, nullptr, false);

@@ -3,7 +3,6 @@
 #include <fcntl.h>
 #include <unistd.h>
 
-#include <atomic>
 #include <cerrno>
 #include <chrono>
 #include <filesystem>
@@ -30,9 +29,8 @@ std::int64_t NowUnixMs() {
 // link(2), which fails with EEXIST instead of replacing, then the directory synced.
 absl::Status CreateExclusive(const std::string& path, absl::string_view content, bool* existed) {
   *existed = false;
-  // Unique per process and call: concurrent callers must not share a temporary file.
-  static std::atomic<std::uint64_t> counter{0};
-  const std::string tmp = absl::StrCat(path, ".tmp.", ::getpid(), ".", counter.fetch_add(1));
+  // Named as WriteFileAtomic's are, so Open sweeps the ones a crash leaves behind.
+  const std::string tmp = (fs::path(path).parent_path() / TemporaryFileName()).string();
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
   if (fd < 0) return ErrnoToStatus(errno, tmp);
   std::size_t off = 0;
@@ -92,6 +90,9 @@ absl::StatusOr<std::unique_ptr<OperationLedger>> OperationLedger::Open(
           absl::StrCat("data_dir: cannot create ", p.string(), ": ", e.message()));
     }
   }
+  // A motion service killed while it wrote a record left its temporary file among the records:
+  // a whole copy of one, which a reader of ops/ would count as a second operation.
+  RemoveStaleTemporaries((fs::path(options.dir) / "ops").string());
   return std::unique_ptr<OperationLedger>(new OperationLedger(options.dir));
 }
 

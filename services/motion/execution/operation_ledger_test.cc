@@ -74,6 +74,25 @@ TEST_F(OperationLedgerTest, NeverTheSameOperationTwiceAlsoAfterReopening) {
   }
 }
 
+// A motion service killed while it rewrote a record leaves the temporary copy among the records
+// (the soak test once counted one as a second execution of its job); the next Open sweeps it.
+TEST_F(OperationLedgerTest, OpenSweepsTheTemporaryCopiesACrashLeft) {
+  std::unique_ptr<OperationLedger> ledger = Open();
+  ASSERT_NE(ledger, nullptr);
+  absl::StatusOr<OperationLedger::Entry> e = ledger->Begin("op-5", "T-1");
+  ASSERT_TRUE(e.ok()) << e.status();
+  const pid_t child = ::fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) ::_exit(0);
+  int status = 0;
+  ASSERT_EQ(::waitpid(child, &status, 0), child);
+  const fs::path left = dir_ / "ops" / (".inkcell-tmp-" + std::to_string(child) + "-0");
+  ASSERT_TRUE(WriteFileAtomic(left.string(), *ReadFileToString(e->record_path)).ok());
+  ASSERT_NE(Open(), nullptr);
+  EXPECT_FALSE(fs::exists(left));
+  EXPECT_TRUE(fs::exists(e->record_path));
+}
+
 TEST_F(OperationLedgerTest, OfConcurrentCallersExactlyOneWins) {
   std::unique_ptr<OperationLedger> ledger = Open();
   ASSERT_NE(ledger, nullptr);
