@@ -5,7 +5,6 @@
 #include <cstdint>
 #include <numeric>
 
-#include "absl/container/flat_hash_map.h"
 #include "common/grid_key.h"
 
 namespace inkcell {
@@ -45,52 +44,82 @@ std::vector<int> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, d
   // Cells of edge tol/√3 (a little less, for rounding): two points of one cell are within tol,
   // so a cell is connected in itself, and two cells are joined by the first pair within tol
   // found between them (cells up to two apart on each axis can hold one). One test per pair of
-  // cells where a query per point visited every neighbour.
+  // cells where a query per point visited every neighbour, and no hashing: the cells sorted in
+  // (x, y, z) order are swept once per neighbour column.
   const double inv = std::sqrt(3.0) / (0.999 * tolerance_mm);
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
-  for (std::uint32_t i = 0; i < n; ++i) keyed[i] = {CellKey(points[i], inv), i};
-  std::sort(keyed.begin(), keyed.end());
+  struct Cell {
+    std::int64_t x, y, z;
+    std::uint32_t begin, end;  // its points in `sorted`
+  };
+  auto before = [](const Cell& a, std::int64_t x, std::int64_t y, std::int64_t z) {
+    return a.x != x ? a.x < x : a.y != y ? a.y < y : a.z < z;
+  };
+  std::vector<Cell> point_cell(n);
+  for (std::uint32_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f& p = points[i];
+    point_cell[i] = {FloorToInt64(p.x() * inv), FloorToInt64(p.y() * inv),
+                     FloorToInt64(p.z() * inv), i, 0};
+  }
+  std::vector<std::uint32_t> by_cell(n);
+  std::iota(by_cell.begin(), by_cell.end(), 0u);
+  std::sort(by_cell.begin(), by_cell.end(), [&](std::uint32_t a, std::uint32_t b) {
+    const Cell& p = point_cell[a];
+    const Cell& q = point_cell[b];
+    return before(p, q.x, q.y, q.z) || (!before(q, p.x, p.y, p.z) && a < b);
+  });
   std::vector<Eigen::Vector3f> sorted(n);
-  for (std::size_t k = 0; k < n; ++k) sorted[k] = points[keyed[k].second];
-  absl::flat_hash_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells;
+  for (std::size_t k = 0; k < n; ++k) sorted[k] = points[by_cell[k]];
+  std::vector<Cell> cells;  // in (x, y, z) order
   for (std::uint32_t k = 0; k < n;) {
-    std::uint32_t e = k;
-    while (e < n && keyed[e].first == keyed[k].first) ++e;
-    cells.emplace(keyed[k].first, std::make_pair(k, e));
+    const Cell& c = point_cell[by_cell[k]];
+    std::uint32_t e = k + 1;
+    while (e < n && point_cell[by_cell[e]].x == c.x && point_cell[by_cell[e]].y == c.y &&
+           point_cell[by_cell[e]].z == c.z) {
+      ++e;
+    }
+    cells.push_back({c.x, c.y, c.z, k, e});
     k = e;
   }
   Components comp(n);  // over sorted positions
-  for (const auto& [key, range] : cells) {
-    for (std::uint32_t k = range.first + 1; k < range.second; ++k) comp.Union(range.first, k);
+  for (const Cell& c : cells) {
+    for (std::uint32_t k = c.begin + 1; k < c.end; ++k) comp.Union(c.begin, k);
   }
-  for (const auto& [key, a] : cells) {
-    const Eigen::Vector3f& q = sorted[a.first];
-    for (int dz = 0; dz <= 2; ++dz) {
-      for (int dy = dz == 0 ? 0 : -2; dy <= 2; ++dy) {
-        for (int dx = dz == 0 && dy == 0 ? 1 : -2; dx <= 2; ++dx) {
-          auto it = cells.find(CellKey(q, inv, dx, dy, dz));
-          if (it == cells.end()) continue;
-          const auto b = it->second;
-          if (comp.Find(a.first) == comp.Find(b.first)) continue;
-          bool joined = false;
-          for (std::uint32_t i = a.first; i < a.second && !joined; ++i) {
-            for (std::uint32_t j = b.first; j < b.second; ++j) {
-              if ((sorted[j] - sorted[i]).squaredNorm() <= r2) {
-                joined = true;
-                break;
-              }
+  // The neighbours "after" a cell in (x, y, z) order, as 13 columns (dx, dy) with a z range:
+  // each is a run of `cells`, found by a pointer that only moves forward as the cell does.
+  struct Column {
+    int dx, dy, dz0, dz1;
+  };
+  std::vector<Column> columns = {{0, 0, 1, 2}, {0, 1, -2, 2}, {0, 2, -2, 2}};
+  for (int dx = 1; dx <= 2; ++dx) {
+    for (int dy = -2; dy <= 2; ++dy) columns.push_back({dx, dy, -2, 2});
+  }
+  std::vector<std::size_t> at(columns.size(), 0);
+  for (const Cell& a : cells) {
+    for (std::size_t c = 0; c < columns.size(); ++c) {
+      const Column& col = columns[c];
+      const std::int64_t x = a.x + col.dx, y = a.y + col.dy;
+      std::size_t& q = at[c];
+      while (q < cells.size() && before(cells[q], x, y, a.z + col.dz0)) ++q;
+      for (std::size_t k = q; k < cells.size() && before(cells[k], x, y, a.z + col.dz1 + 1); ++k) {
+        const Cell& b = cells[k];
+        if (comp.Find(a.begin) == comp.Find(b.begin)) continue;
+        bool joined = false;
+        for (std::uint32_t i = a.begin; i < a.end && !joined; ++i) {
+          for (std::uint32_t j = b.begin; j < b.end; ++j) {
+            if ((sorted[j] - sorted[i]).squaredNorm() <= r2) {
+              joined = true;
+              break;
             }
           }
-          if (joined) comp.Union(a.first, b.first);
         }
+        if (joined) comp.Union(a.begin, b.begin);
       }
     }
   }
   // Labels as a flood fill from the first point of each cluster gives them: clusters in order
   // of their first point, then renumbered by decreasing size (stable, so ties by first point).
   std::vector<std::uint32_t> root(n);
-  for (std::size_t k = 0; k < n; ++k)
-    root[keyed[k].second] = comp.Find(static_cast<std::uint32_t>(k));
+  for (std::size_t k = 0; k < n; ++k) root[by_cell[k]] = comp.Find(static_cast<std::uint32_t>(k));
   std::vector<int> raw_id(n, -1);  // per root (a sorted position): the cluster's number
   std::vector<std::size_t> raw_sizes;
   std::vector<int> label(n);

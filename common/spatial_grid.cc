@@ -10,7 +10,6 @@ SpatialGrid::SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_
     : cell_size_(cell_size), inv_cell_(1.0f / cell_size) {
   const std::size_t n = points.size();
   order_.resize(n);
-  cells_.reserve(n / 4 + 16);
   if (n == 0) return;
   // Integer cell per point and the box they span.
   std::vector<int> cx(n), cy(n), cz(n);
@@ -30,30 +29,31 @@ SpatialGrid::SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_
                sz = static_cast<double>(hi[2]) - lo[2] + 1;
   // The same order as sorting (PackCell key, index): x major, then y, then z, and points of one
   // cell by index, so queries visit neighbours in the same order on either path.
-  if (sx * sy * sz <= 4.0 * static_cast<double>(n) + 4096.0) {
+  if (sx * sy * sz <= 16.0 * static_cast<double>(n) + 65536.0) {
     // A box of at most a few cells per point (a ball's surface at any useful cell size): a
-    // counting sort over the box, linear and allocation-light.
+    // counting sort over the box, linear and allocation-light, and queries index the box.
     const auto ny = static_cast<std::size_t>(sy), nz = static_cast<std::size_t>(sz);
     const std::size_t cells = static_cast<std::size_t>(sx) * ny * nz;
-    std::vector<std::uint32_t> dense(n), start(cells + 1, 0);
+    std::vector<std::uint32_t> dense(n);
+    start_.assign(cells + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
       dense[i] = static_cast<std::uint32_t>(
           (static_cast<std::size_t>(cx[i] - lo[0]) * ny + static_cast<std::size_t>(cy[i] - lo[1])) *
               nz +
           static_cast<std::size_t>(cz[i] - lo[2]));
-      ++start[dense[i] + 1];
+      ++start_[dense[i] + 1];
     }
-    for (std::size_t c = 0; c < cells; ++c) start[c + 1] += start[c];
-    std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
+    for (std::size_t c = 0; c < cells; ++c) start_[c + 1] += start_[c];
+    std::vector<std::uint32_t> fill(start_.begin(), start_.end() - 1);
     for (std::size_t i = 0; i < n; ++i) order_[fill[dense[i]]++] = static_cast<std::uint32_t>(i);
     Gather(points);
-    for (std::size_t c = 0; c < cells; ++c) {
-      if (start[c] == start[c + 1]) continue;
-      const std::uint32_t i = order_[start[c]];
-      cells_.emplace(Key(cx[i], cy[i], cz[i]), std::make_pair(start[c], start[c + 1]));
-    }
+    for (int a = 0; a < 3; ++a) lo_[a] = lo[a];
+    size_[0] = static_cast<std::int64_t>(sx);
+    size_[1] = static_cast<std::int64_t>(sy);
+    size_[2] = static_cast<std::int64_t>(sz);
     return;
   }
+  cells_.reserve(n / 4 + 16);
   std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
   for (std::uint32_t i = 0; i < n; ++i) keyed[i] = {Key(cx[i], cy[i], cz[i]), i};
   std::sort(keyed.begin(), keyed.end());

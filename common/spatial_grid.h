@@ -9,6 +9,7 @@
 //   grid.ForEachWithin(q, 5.0f, [&](std::uint32_t i, float d2) { ... });
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <vector>
@@ -25,20 +26,45 @@ class SpatialGrid {
   SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_size);
 
   /// Calls fn(index, squared_distance) for every point within `radius` of `q` (q itself included
-  /// when it is one of the points). `radius` must be ≤ cell_size.
+  /// when it is one of the points), in the grid's cell order. Any radius ≥ 0; a query visits the
+  /// cells its bounding box touches, about (2·radius / cell_size + 1)³ of them.
   template <typename Fn>
   void ForEachWithin(const Eigen::Vector3f& q, float radius, Fn&& fn) const {
     const float r2 = radius * radius;
-    const int cx = Coord(q.x()), cy = Coord(q.y()), cz = Coord(q.z());
-    for (int dx = -1; dx <= 1; ++dx) {
-      for (int dy = -1; dy <= 1; ++dy) {
-        for (int dz = -1; dz <= 1; ++dz) {
-          auto it = cells_.find(Key(cx + dx, cy + dy, cz + dz));
-          if (it == cells_.end()) continue;
-          for (std::uint32_t k = it->second.first; k < it->second.second; ++k) {
-            const float d2 = (sorted_[k] - q).squaredNorm();
-            if (d2 <= r2) fn(order_[k], d2);
-          }
+    // The cells the query's bounding box touches, in the grid's order (x major, then y, then z):
+    // the same points in the same order for any cell size, fewer cells for a small radius.
+    const int x0 = Coord(q.x() - radius), x1 = Coord(q.x() + radius);
+    const int y0 = Coord(q.y() - radius), y1 = Coord(q.y() + radius);
+    const int z0 = Coord(q.z() - radius), z1 = Coord(q.z() + radius);
+    auto visit = [&](std::uint32_t begin, std::uint32_t end) {
+      for (std::uint32_t k = begin; k < end; ++k) {
+        const float d2 = (sorted_[k] - q).squaredNorm();
+        if (d2 <= r2) fn(order_[k], d2);
+      }
+    };
+    if (!start_.empty()) {
+      // Dense box: the cells along z of one (x, y) are one run of the sorted points.
+      const std::int64_t zl = std::max<std::int64_t>(std::int64_t{z0} - lo_[2], 0),
+                         zh = std::min<std::int64_t>(std::int64_t{z1} - lo_[2], size_[2] - 1);
+      if (zl > zh) return;
+      const std::int64_t xl = std::max<std::int64_t>(std::int64_t{x0} - lo_[0], 0),
+                         xh = std::min<std::int64_t>(std::int64_t{x1} - lo_[0], size_[0] - 1);
+      const std::int64_t yl = std::max<std::int64_t>(std::int64_t{y0} - lo_[1], 0),
+                         yh = std::min<std::int64_t>(std::int64_t{y1} - lo_[1], size_[1] - 1);
+      for (std::int64_t x = xl; x <= xh; ++x) {
+        for (std::int64_t y = yl; y <= yh; ++y) {
+          const std::size_t base = static_cast<std::size_t>((x * size_[1] + y) * size_[2]);
+          visit(start_[base + static_cast<std::size_t>(zl)],
+                start_[base + static_cast<std::size_t>(zh) + 1]);
+        }
+      }
+      return;
+    }
+    for (int x = x0; x <= x1; ++x) {
+      for (int y = y0; y <= y1; ++y) {
+        for (int z = z0; z <= z1; ++z) {
+          auto it = cells_.find(Key(x, y, z));
+          if (it != cells_.end()) visit(it->second.first, it->second.second);
         }
       }
     }
@@ -59,6 +85,10 @@ class SpatialGrid {
   float inv_cell_;
   std::vector<std::uint32_t> order_;     // point indices sorted by cell
   std::vector<Eigen::Vector3f> sorted_;  // the points in that order: a query reads them in a row
+  // A box of few cells per point: start_[c]..start_[c + 1] are cell c's points (x major, then y,
+  // then z, over the box lo_ + [0, size_)), and cells_ stays empty. Otherwise start_ is empty.
+  std::vector<std::uint32_t> start_;
+  std::int64_t lo_[3] = {0, 0, 0}, size_[3] = {0, 0, 0};
   absl::flat_hash_map<std::uint64_t, std::pair<std::uint32_t, std::uint32_t>> cells_;
 };
 

@@ -1,6 +1,7 @@
 // SpatialGrid against a brute-force search on seeded clouds, through both of its ways to sort the
 // points by cell: a ball's surface at a cell about the query radius (few cells in the box: the
-// counting sort) and at a finer cell, and points scattered far apart (the general sort). Every
+// counting sort and an indexed box) and at a finer cell, and points scattered far apart (the
+// general sort and hashed cells), with radii from a fraction of a cell to several cells. Every
 // point within the radius is found once with its squared distance, none beyond it, and in the
 // documented order (cells x major, then y, then z; the points of one cell by index), which the
 // planner's sums rely on to be the same whichever layout the grid took.
@@ -82,6 +83,11 @@ TEST(SpatialGridTest, ABallSurfaceFindsWhatBruteForceFindsInOrder) {
   // 5 mm cells: 110 k cells in the box for 60 k points, counting sort; 2 mm: 1.7 M, sort.
   ExpectSameAsBruteForce(pts, 5.0f, queries, 5.0f);
   ExpectSameAsBruteForce(pts, 2.0f, queries, 1.5f);
+  // A radius of several cells (the query visits the cells its box touches) and one far below
+  // the cell, in either layout.
+  ExpectSameAsBruteForce(pts, 4.5f, queries, 9.0f);
+  ExpectSameAsBruteForce(pts, 2.0f, queries, 5.0f);
+  ExpectSameAsBruteForce(pts, 8.0f, queries, 0.7f);
   // Queries outside the cells' box, beyond it by less and more than a cell.
   ExpectSameAsBruteForce(
       pts, 5.0f,
@@ -95,6 +101,7 @@ TEST(SpatialGridTest, ScatteredPointsFindWhatBruteForceFindsInOrder) {
   const std::vector<Eigen::Vector3f> pts = Scattered(1000, 1e4f, 3);
   std::vector<Eigen::Vector3f> queries(pts.begin(), pts.begin() + 300);
   ExpectSameAsBruteForce(pts, 1.0f, queries, 1.0f);
+  ExpectSameAsBruteForce(pts, 0.25f, queries, 0.8f);
 }
 
 TEST(SpatialGridTest, NoPointsAndOnePoint) {

@@ -1,7 +1,6 @@
 #include "services/planning/core/floor_profile.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -29,7 +28,7 @@ std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eige
     double d, r;
   };
   std::vector<Sample> near;
-  grid.ForEachWithin(p.cast<float>(), grid.cell_size(), [&](std::uint32_t i, float) {
+  grid.ForEachWithin(p.cast<float>(), FloorReach(w), [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = groove[i].cast<double>();
     const Eigen::Vector3d v = q - p;
     if (std::abs(v.dot(tan)) > kHalfLen) return;
@@ -123,69 +122,138 @@ namespace inkcell::planning {
 
 namespace {
 
-// Two doubles a vector (GCC/Clang vector extension, SSE2 on baseline x86-64): the even-profile
-// sums of two trial centres in one pass over the cross-section.
-using CentreLanes = double __attribute__((vector_size(16)));
-using CentreMask = std::int64_t __attribute__((vector_size(16)));
+// The cross-section sorted by lateral offset d, with prefix sums of d^j (j ≤ 6), r·d^j (j ≤ 3)
+// and r²: the normal equations of the even profile r = k0 + k1·a + k2·a² + k3·a³ (a = |d − c|)
+// over any window c − h ≤ d ≤ c + h come from a few differences and the binomial expansion of
+// (±(d − c))^k, in O(log n) a centre instead of a pass over the points.
+class CrossSection {
+ public:
+  struct Sums {
+    std::size_t m = 0, left = 0, right = 0;  // in the window; beyond 0.4·h on either side
+    double a[7] = {};                        // Σa^k, k = 0..6
+    double ar[4] = {};                       // Σa^k·r, k = 0..3
+    double rr = 0;                           // Σr²
+  };
 
-// The normal equations of r = k0 + k1·a + k2·a² + k3·a³ (a = |d − c|) over the window |d − c| ≤ h,
-// per lane. With x = (1, a, a², a³) the matrix Σ x·xᵀ has 10 distinct entries of which these 7
-// differ (x0·xj = xj exactly, a·a = a², a·a² = a²·a), so each entry is the same sum, in the same
-// order, as accumulating the whole outer product point by point.
-struct CentreSums {
-  CentreLanes s1, s2, s3, t13, t22, t23, t33;  // Σa, Σa², Σa³, Σa·a³, Σa²·a², Σa²·a³, Σa³·a³
-  CentreLanes b0, b1, b2, b3, rr;  // Σr, Σa·r, Σa²·r, Σa³·r, Σr²
-  CentreMask m, left, right;       // counts, as minus the sum of true masks
+  CrossSection(std::vector<std::pair<double, double>> dr) {  // (d, r)
+    std::sort(dr.begin(), dr.end());
+    const std::size_t n = dr.size();
+    d_.resize(n);
+    prefix_.assign((n + 1) * kTerms, 0.0);
+    for (std::size_t i = 0; i < n; ++i) {
+      const double d = dr[i].first, r = dr[i].second;
+      d_[i] = d;
+      const double* p = &prefix_[i * kTerms];
+      double* q = &prefix_[(i + 1) * kTerms];
+      double dj = 1;
+      for (int j = 0; j <= 6; ++j, dj *= d) {
+        q[j] = p[j] + dj;
+        if (j <= 3) q[7 + j] = p[7 + j] + dj * r;
+      }
+      q[11] = p[11] + r * r;
+    }
+  }
+
+  Sums About(double c, double h) const {
+    Sums s;
+    const std::size_t lo = Lower(c - h), mid = Lower(c), hi = Upper(c + h);
+    s.m = hi - lo;
+    s.left = Lower(c - 0.4 * h) - lo;
+    s.right = hi - Upper(c + 0.4 * h);
+    // Side σ = −1 (d < c, a = c − d) and σ = +1 (d ≥ c, a = d − c): Σa^k = σ^k Σ_j C(k,j)
+    // (−c)^(k−j) Σd^j.
+    AddSide(lo, mid, -1.0, c, &s);
+    AddSide(mid, hi, 1.0, c, &s);
+    s.rr = Term(hi, 11) - Term(lo, 11);
+    return s;
+  }
+
+ private:
+  static constexpr int kTerms = 12;  // Σd^0..6, Σr·d^0..3, Σr²
+  double Term(std::size_t i, int j) const { return prefix_[i * kTerms + j]; }
+  std::size_t Lower(double v) const {
+    return static_cast<std::size_t>(std::lower_bound(d_.begin(), d_.end(), v) - d_.begin());
+  }
+  std::size_t Upper(double v) const {
+    return static_cast<std::size_t>(std::upper_bound(d_.begin(), d_.end(), v) - d_.begin());
+  }
+  void AddSide(std::size_t i0, std::size_t i1, double sigma, double c, Sums* s) const {
+    if (i0 >= i1) return;
+    double S[7], T[4];
+    for (int j = 0; j <= 6; ++j) S[j] = Term(i1, j) - Term(i0, j);
+    for (int j = 0; j <= 3; ++j) T[j] = Term(i1, 7 + j) - Term(i0, 7 + j);
+    static constexpr double kBinom[7][7] = {{1},
+                                            {1, 1},
+                                            {1, 2, 1},
+                                            {1, 3, 3, 1},
+                                            {1, 4, 6, 4, 1},
+                                            {1, 5, 10, 10, 5, 1},
+                                            {1, 6, 15, 20, 15, 6, 1}};
+    double mc[7];  // (−c)^j
+    mc[0] = 1;
+    for (int j = 1; j <= 6; ++j) mc[j] = mc[j - 1] * -c;
+    double sk = 1;  // σ^k
+    for (int k = 0; k <= 6; ++k, sk *= sigma) {
+      double v = 0, w = 0;
+      for (int j = 0; j <= k; ++j) {
+        v += kBinom[k][j] * mc[k - j] * S[j];
+        if (k <= 3) w += kBinom[k][j] * mc[k - j] * T[j];
+      }
+      s->a[k] += sk * v;
+      if (k <= 3) s->ar[k] += sk * w;
+    }
+  }
+
+  std::vector<double> d_;
+  std::vector<double> prefix_;  // (n + 1) rows of kTerms
 };
 
-// Points outside a lane's window add +0.0, which changes no sum: every sum starts at +0.0 and a
-// sum of doubles from +0.0 is never −0.0, so the sums are bit for bit those of a loop that skips
-// them. Branch-free: which points fall in a window is as good as random in scan order.
-CentreSums SumAboutCentres(const double* d, const double* r, const double* r2, std::size_t n,
-                           CentreLanes c, double h) {
-  const CentreLanes hv = {h, h}, lo = {-0.4 * h, -0.4 * h}, hi = {0.4 * h, 0.4 * h},
-                    zero = {0.0, 0.0};
-  const CentreMask abs_bits = {0x7fffffffffffffff, 0x7fffffffffffffff};
-  CentreSums s{};
-  for (std::size_t i = 0; i < n; ++i) {
-    const CentreLanes dv = {d[i], d[i]}, rv = {r[i], r[i]}, r2v = {r2[i], r2[i]};
-    const CentreLanes e = dv - c;
-    const CentreLanes a = std::bit_cast<CentreLanes>(std::bit_cast<CentreMask>(e) & abs_bits);
-    const CentreMask in = ~(a > hv);
-    const CentreLanes a2 = a * a, a3 = a2 * a;
-    s.s1 += in ? a : zero;
-    s.s2 += in ? a2 : zero;
-    s.s3 += in ? a3 : zero;
-    s.t13 += in ? a * a3 : zero;
-    s.t22 += in ? a2 * a2 : zero;
-    s.t23 += in ? a2 * a3 : zero;
-    s.t33 += in ? a3 * a3 : zero;
-    s.b0 += in ? rv : zero;
-    s.b1 += in ? a * rv : zero;
-    s.b2 += in ? a2 * rv : zero;
-    s.b3 += in ? a3 * rv : zero;
-    s.rr += in ? r2v : zero;
-    s.m += in;
-    s.left += in & (e < lo);
-    s.right += in & (e > hi);
+// bᵀA⁻¹b for a symmetric positive definite 4×4 A, by Cholesky; nullopt when a pivot is not
+// clearly positive.
+std::optional<double> GramQuadraticForm(const Eigen::Matrix4d& A, const Eigen::Vector4d& b) {
+  double L[4][4] = {};
+  for (int j = 0; j < 4; ++j) {
+    double d = A(j, j);
+    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
+    if (!(d > 1e-12 * A(j, j))) return std::nullopt;
+    L[j][j] = std::sqrt(d);
+    for (int i = j + 1; i < 4; ++i) {
+      double v = A(i, j);
+      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
+      L[i][j] = v / L[j][j];
+    }
   }
-  return s;
+  double q = 0, y[4];
+  for (int i = 0; i < 4; ++i) {
+    double v = b[i];
+    for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
+    y[i] = v / L[i][i];
+    q += y[i] * y[i];
+  }
+  return q;
 }
 
-// Mean squared residual of the even profile in lane `l` of `s`; +inf when either side of the
-// window has too few points to mirror the other.
-double CentreMisfit(const CentreSums& s, int l) {
-  const std::int64_t m = -s.m[l], left = -s.left[l], right = -s.right[l];
-  if (m < 12 || left < 4 || right < 4) return std::numeric_limits<double>::infinity();
+// Mean squared residual of the even profile over a window; +inf when either side of the window
+// has too few points to mirror the other.
+double CentreMisfit(const CrossSection::Sums& s) {
+  if (s.m < 12 || s.left < 4 || s.right < 4) return std::numeric_limits<double>::infinity();
   Eigen::Matrix4d A;
-  A << static_cast<double>(m), s.s1[l], s.s2[l], s.s3[l],  //
-      s.s1[l], s.s2[l], s.s3[l], s.t13[l],                 //
-      s.s2[l], s.s3[l], s.t22[l], s.t23[l],                //
-      s.s3[l], s.t13[l], s.t23[l], s.t33[l];
-  const Eigen::Vector4d b(s.b0[l], s.b1[l], s.b2[l], s.b3[l]);
-  const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
-  const double ss = s.rr[l] - k.dot(b);
-  return std::isfinite(ss) ? std::max(0.0, ss) / static_cast<double>(m)
+  A << static_cast<double>(s.m), s.a[1], s.a[2], s.a[3],  //
+      s.a[1], s.a[2], s.a[3], s.a[4],                     //
+      s.a[2], s.a[3], s.a[4], s.a[5],                     //
+      s.a[3], s.a[4], s.a[5], s.a[6];
+  const Eigen::Vector4d b(s.ar[0], s.ar[1], s.ar[2], s.ar[3]);
+  // The residual Σr² − bᵀA⁻¹b needs no coefficients: with A = L·Lᵀ it is Σr² − ‖L⁻¹b‖², one
+  // unrolled Cholesky and a forward substitution. A Gram matrix that is not numerically positive
+  // definite (too few distinct offsets) takes the pivoting solver.
+  double ss;
+  if (std::optional<double> q = GramQuadraticForm(A, b)) {
+    ss = s.rr - *q;
+  } else {
+    const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
+    ss = s.rr - k.dot(b);
+  }
+  return std::isfinite(ss) ? std::max(0.0, ss) / static_cast<double>(s.m)
                            : std::numeric_limits<double>::infinity();
 }
 
@@ -202,52 +270,33 @@ std::optional<double> FindGrooveCentre(const Eigen::Vector3d& p, const Eigen::Ve
   // curvature bias κh²/6 of 0.005 mm on the tightest seams.
   constexpr double kHalfLen = 1.5, kCoarse = 0.1;
   const double h = 0.45 * w, r0 = p.norm();
-  // The cross-section as (lateral offset d, radius − r0, its square), in the grid's order.
-  std::vector<double> ds, rs, r2s;
+  // The cross-section as (lateral offset d, radius − r0).
+  std::vector<std::pair<double, double>> dr;
   const float reach =
-      std::min(static_cast<float>(std::hypot(kHalfLen, search_mm + h)), grid.cell_size());
+      std::min(static_cast<float>(std::hypot(kHalfLen, search_mm + h)), FloorReach(w));
   grid.ForEachWithin(p.cast<float>(), reach, [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = groove[i].cast<double>();
     const Eigen::Vector3d v = q - p;
     if (std::abs(v.dot(tan)) > kHalfLen) return;
     const double d = v.dot(lat);
     if (std::abs(d) > search_mm + h || (keep && !keep(i))) return;
-    const double r = q.norm() - r0;
-    ds.push_back(d);
-    rs.push_back(r);
-    r2s.push_back(r * r);
+    dr.emplace_back(d, q.norm() - r0);
   });
-  // Misfits of the even profile about two centres at once (mean squared residual over the
-  // window |d − c| ≤ h; +inf when either side has too few points to mirror the other).
-  auto misfit2 = [&](double c0, double c1, double* f0, double* f1) {
-    const CentreSums s =
-        SumAboutCentres(ds.data(), rs.data(), r2s.data(), ds.size(), CentreLanes{c0, c1}, h);
-    *f0 = CentreMisfit(s, 0);
-    if (f1 != nullptr) *f1 = CentreMisfit(s, 1);
-  };
-  auto misfit = [&](double c) {
-    double f;
-    misfit2(c, c, &f, nullptr);
-    return f;
-  };
+  const CrossSection section(std::move(dr));
+  auto misfit = [&](double c) { return CentreMisfit(section.About(c, h)); };
   // Coarse steps over the whole search (the misfit has local minima a wall apart), then a
   // golden-section search about the best step.
   double best_c = 0, best = std::numeric_limits<double>::infinity();
   const int steps = static_cast<int>(std::floor(search_mm / kCoarse));
-  for (int i = -steps; i <= steps; i += 2) {
-    double f[2];
-    const bool pair = i + 1 <= steps;
-    misfit2(i * kCoarse, (pair ? i + 1 : i) * kCoarse, &f[0], pair ? &f[1] : nullptr);
-    for (int j = 0; j < (pair ? 2 : 1); ++j) {
-      if (f[j] < best) best = f[j], best_c = (i + j) * kCoarse;
-    }
+  for (int i = -steps; i <= steps; ++i) {
+    const double f = misfit(i * kCoarse);
+    if (f < best) best = f, best_c = i * kCoarse;
   }
   if (!std::isfinite(best)) return std::nullopt;
   const double g = 0.5 * (std::sqrt(5.0) - 1);
   double lo = best_c - kCoarse, hi = best_c + kCoarse;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
-  double f1, f2;
-  misfit2(x1, x2, &f1, &f2);
+  double f1 = misfit(x1), f2 = misfit(x2);
   while (hi - lo > 0.005) {
     if (f1 < f2) {
       hi = x2, x2 = x1, f2 = f1, x1 = hi - g * (hi - lo), f1 = misfit(x1);

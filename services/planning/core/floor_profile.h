@@ -30,13 +30,18 @@
 
 namespace inkcell::planning {
 
-/// The cell size a SpatialGrid over the groove points needs for FindOwnFloor, mm.
-inline float FloorGridCell(double groove_width_mm) {
+/// The radius of FindOwnFloor's query, mm: the cross-section 2 mm along and a width aside.
+inline float FloorReach(double groove_width_mm) {
   return static_cast<float>(std::hypot(groove_width_mm, 2.0) + 0.1);
 }
 
-/// `groove`: groove points (frame B, mm) indexed by `grid` (cell ≥ FloorGridCell(w)); `t` the
-/// groove direction at p (any length); `w` the groove width, mm. `neighbour_mm` (optional): the
+/// The cell size of a SpatialGrid over the groove points for FindOwnFloor and FindGrooveCentre,
+/// mm: half the reach, so a query visits about half the volume it would with cells of the reach
+/// (any cell size gives the same points).
+inline float FloorGridCell(double groove_width_mm) { return 0.5f * FloorReach(groove_width_mm); }
+
+/// `groove`: groove points (frame B, mm) indexed by `grid` (FloorGridCell(w) is a good cell); `t`
+/// the groove direction at p (any length); `w` the groove width, mm. `neighbour_mm` (optional): the
 /// lateral distance from the floor found to the nearest other valley of the cross-section (a
 /// second groove in a merged channel, a ridge between them), +inf when there is none, mm.
 std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eigen::Vector3d& t,

@@ -13,8 +13,18 @@ namespace inkcell::scan {
 namespace {
 using Vector6 = Eigen::Matrix<double, 6, 1>;
 using Matrix6 = Eigen::Matrix<double, 6, 6>;
-// Per neighbour of a panel fit: the 21 products x_i·x_j (i ≤ j) of its monomials, then x_i·h.
-constexpr int kSurfaceTerms = 21 + 6;
+// The sums of a panel fit: the 15 moments x^i·y^j (i + j ≤ 4) of its neighbours, then the 6 of
+// h·(1, x, y, x², xy, y²).
+constexpr int kSurfaceTerms = 15 + 6;
+
+// Adds (sign +1) or removes (−1) one neighbour's terms, in the order above.
+void AddMoments(double x, double y, double h, double sign, double* sum) {
+  const double x2 = x * x, xy = x * y, y2 = y * y;
+  const double t[kSurfaceTerms] = {1,       x,      y,      x2,      xy,      y2,      x2 * x,
+                                   x2 * y,  x * y2, y2 * y, x2 * x2, x2 * xy, x2 * y2, xy * y2,
+                                   y2 * y2, h,      x * h,  y * h,   x2 * h,  xy * h,  y2 * h};
+  for (int q = 0; q < kSurfaceTerms; ++q) sum[q] += sign * t[q];
+}
 }  // namespace
 
 absl::Status LocalSurfaceOptions::Validate() const {
@@ -40,11 +50,14 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     s.first += p.cast<double>();
     ++s.second;
   }
-  const SpatialGrid grid(pts, static_cast<float>(o.radius_mm));
+  // Every other point is plenty for six coefficients (~50 of ~110 neighbours at a 1.5 mm voxel
+  // grid): the fits index the even-numbered points only, with cells of half the radius (a query
+  // then visits about half the volume of one with cells of the radius).
+  const std::vector<Eigen::Vector3f>& even = pts;
+  const SpatialGrid grid(even, static_cast<float>(0.5 * o.radius_mm));
   std::vector<Eigen::Vector3d> local;  // (x, y, h)
   std::vector<double> hs;
-  std::vector<Vector6> xs;
-  std::vector<double> products;
+  std::vector<char> in;  // whether each neighbour counts as panel in the current fit
   for (const auto& [key, s] : sums) {
     const Eigen::Vector3d centre = s.first / s.second;
     const Eigen::Vector3d n = centre.normalized();
@@ -52,12 +65,9 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
         std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
     const Eigen::Vector3d e1 = n.cross(a).normalized(), e2 = n.cross(e1);
     local.clear();
-    // Every other neighbour is plenty for six coefficients (~50 of ~110 at a 1.5 mm voxel grid).
-    std::size_t seen = 0;
     grid.ForEachWithin(centre.cast<float>(), static_cast<float>(o.radius_mm),
                        [&](std::uint32_t i, float) {
-                         if (seen++ % 2 != 0) return;
-                         const Eigen::Vector3d q = pts[i].cast<double>();
+                         const Eigen::Vector3d q = even[i].cast<double>();
                          const Eigen::Vector3d d = q - centre;
                          local.emplace_back(d.dot(e1), d.dot(e2), q.norm() - radius_mm);
                        });
@@ -70,43 +80,44 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     const std::size_t k = static_cast<std::size_t>(o.start_quantile * (hs.size() - 1));
     std::nth_element(hs.begin(), hs.begin() + k, hs.end());
     // h = c0 + c1·x + c2·y + c3·x² + c4·x·y + c5·y²: a quadric, so a panel that rounds into
-    // the groove (pillowed) or a ridge beside it is followed, not cut by a plane.
-    // Each neighbour's monomials x = (1, x, y, x², xy, y²), the upper triangle of x·xᵀ and x·h,
-    // once for all iterations: an iteration only chooses which neighbours count, and sums the
-    // same products in the same order as accumulating x·xᵀ and x·h point by point.
-    xs.resize(local.size());
-    products.resize(local.size() * kSurfaceTerms);
-    for (std::size_t j = 0; j < local.size(); ++j) {
-      const Eigen::Vector3d& l = local[j];
-      Vector6& x = xs[j];
-      x << 1, l.x(), l.y(), l.x() * l.x(), l.x() * l.y(), l.y() * l.y();
-      double* t = &products[j * kSurfaceTerms];
-      for (int r = 0; r < 6; ++r) {
-        for (int c = r; c < 6; ++c) *t++ = x[r] * x[c];
-      }
-      for (int r = 0; r < 6; ++r) *t++ = x[r] * l.z();
-    }
+    // the groove (pillowed) or a ridge beside it is followed, not cut by a plane. The normal
+    // equations need the 15 moments of x, y up to degree 4 and 6 of h; an iteration only
+    // changes which neighbours count, so after the first it adds and removes the few that
+    // changed side instead of summing all again.
     Vector6 coef = Vector6::Zero();
     coef[0] = hs[k];
     bool ok = false;
     const double r2 = o.radius_mm * o.radius_mm;
+    double sum[kSurfaceTerms] = {};
+    std::size_t used = 0;
+    in.assign(local.size(), 0);
     for (int it = 0; it < o.iterations; ++it) {
-      double sum[kSurfaceTerms] = {};
-      std::size_t used = 0;
+      std::size_t changed = 0;
       for (std::size_t j = 0; j < local.size(); ++j) {
-        if (local[j].z() < coef.dot(xs[j]) - o.tolerance_mm) continue;
-        const double* t = &products[j * kSurfaceTerms];
-        for (int q = 0; q < kSurfaceTerms; ++q) sum[q] += t[q];
-        ++used;
+        const Eigen::Vector3d& l = local[j];
+        const double x = l.x(), y = l.y();
+        const double panel = coef[0] + coef[1] * x + coef[2] * y + coef[3] * x * x +
+                             coef[4] * x * y + coef[5] * y * y;
+        const char now = l.z() < panel - o.tolerance_mm ? 0 : 1;
+        if (now == in[j]) continue;
+        in[j] = now;
+        ++changed;
+        AddMoments(x, y, l.z(), now != 0 ? 1.0 : -1.0, sum);
+        used += now != 0 ? 1 : std::size_t(-1);
       }
       if (used < o.min_points) break;
+      if (it > 0 && changed == 0) break;  // the same neighbours: the same fit
+      // x = (1, x, y, x², xy, y²): A = Σ x·xᵀ from the moments, b = Σ x·h.
+      const double* m = sum;
       Matrix6 A;
+      A << m[0], m[1], m[2], m[3], m[4], m[5],    //
+          m[1], m[3], m[4], m[6], m[7], m[8],     //
+          m[2], m[4], m[5], m[7], m[8], m[9],     //
+          m[3], m[6], m[7], m[10], m[11], m[12],  //
+          m[4], m[7], m[8], m[11], m[12], m[13],  //
+          m[5], m[8], m[9], m[12], m[13], m[14];
       Vector6 b;
-      const double* t = sum;
-      for (int r = 0; r < 6; ++r) {
-        for (int c = r; c < 6; ++c) A(r, c) = A(c, r) = *t++;
-      }
-      for (int r = 0; r < 6; ++r) b[r] = *t++;
+      b << m[15], m[16], m[17], m[18], m[19], m[20];
       // Ridge terms keep the fit finite when the panel points lie along a strip: slopes and
       // curvatures are pulled towards a flat panel, weakly (scaled to the disc's size).
       const double lam = 1e-3 * static_cast<double>(used);

@@ -79,9 +79,8 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
 
 // Distances from point i to points [j0, j1) (cell-sorted arrays), those within r (r2 = r²)
 // added to s[j] and counted in c[j]; dist[j − j0] gets each distance, 0 beyond r. Returns the
-// count within r. Branch-free, so it vectorises; a far pair adds exactly 0 (x + 0.0f == x), so
-// the sums are bit for bit those of a loop that skips far pairs. Not inlined: inlined, the
-// restrict qualifiers are lost and the loop no longer vectorises.
+// count within r. Branch-free, so it vectorises (a far pair adds exactly 0). Not inlined:
+// inlined, the restrict qualifiers are lost and the loop no longer vectorises.
 [[gnu::noinline]] int AddPairDistances(const float* __restrict x, const float* __restrict y,
                                        const float* __restrict z, std::uint32_t i, std::uint32_t j0,
                                        std::uint32_t j1, float r2, float* __restrict s,
@@ -99,6 +98,18 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
     count += in;
   }
   return count;
+}
+
+// The sum of d[0, n) in eight lanes: a serial float sum is a chain of dependent adds.
+float LaneSum(const float* __restrict d, std::uint32_t n) {
+  constexpr std::uint32_t kLanes = 8;
+  float acc[kLanes] = {};
+  std::uint32_t j = 0;
+  for (; j + kLanes <= n; j += kLanes) {
+    for (std::uint32_t l = 0; l < kLanes; ++l) acc[l] += d[j + l];
+  }
+  for (std::uint32_t l = 0; j < n; ++j, ++l) acc[l] += d[j];
+  return ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
 }
 
 // Sum of neighbour distances and neighbour count per point (original order).
@@ -122,38 +133,41 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
   // float sums: ≤ a few hundred distances of ≤ r each, far inside float's precision here.
   std::vector<float> s(pts.size(), 0.0f);
   std::vector<int> c(pts.size(), 0);
-  // The 13 "forward" neighbour offsets plus the cell itself cover every unordered cell pair once.
-  static constexpr int kOff[13][3] = {{1, 0, 0},  {-1, 1, 0}, {0, 1, 0},  {1, 1, 0}, {-1, -1, 1},
-                                      {0, -1, 1}, {1, -1, 1}, {-1, 0, 1}, {0, 0, 1}, {1, 0, 1},
-                                      {-1, 1, 1}, {0, 1, 1},  {1, 1, 1}};
+  // Every unordered pair of neighbouring cells once: a cell with itself and its 13 "forward"
+  // neighbours, which lie in four runs of the x-fastest cell order: the cell and the next along
+  // x, and the rows x−1..x+1 at (y+1, z), (y−1, z+1), (y, z+1), (y+1, z+1).
   std::vector<float> dist(64);
-  auto pair_range = [&](std::uint32_t a0, std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
-                        bool same) {
-    if (dist.size() < b1 - b0) dist.resize(b1 - b0);
-    for (std::uint32_t i = a0; i < a1; ++i) {
-      const std::uint32_t j0 = same ? i + 1 : b0;
-      const int ci = AddPairDistances(g.x.data(), g.y.data(), g.z.data(), i, j0, b1, r2, s.data(),
-                                      c.data(), dist.data());
-      // i's own sum in the order of the branching loop (each far pair adds exactly 0).
-      float si = 0;
-      for (std::uint32_t j = j0; j < b1; ++j) si += dist[j - j0];
-      s[i] += si;
-      c[i] += ci;
-    }
+  auto pairs = [&](std::uint32_t i, std::uint32_t j0, std::uint32_t j1) {
+    if (j0 >= j1) return;
+    if (dist.size() < j1 - j0) dist.resize(j1 - j0);
+    c[i] += AddPairDistances(g.x.data(), g.y.data(), g.z.data(), i, j0, j1, r2, s.data(), c.data(),
+                             dist.data());
+    s[i] += LaneSum(dist.data(), j1 - j0);
   };
+  auto cell_of = [&](int x, int y, int z) {
+    return (static_cast<std::size_t>(z) * g.ny + y) * g.nx + x;
+  };
+  static constexpr int kRows[4][2] = {{1, 0}, {-1, 1}, {0, 1}, {1, 1}};  // (dy, dz)
   for (int iz = 0; iz < g.nz; ++iz) {
     for (int iy = 0; iy < g.ny; ++iy) {
       for (int ix = 0; ix < g.nx; ++ix) {
-        const std::size_t cell = (static_cast<std::size_t>(iz) * g.ny + iy) * g.nx + ix;
+        const std::size_t cell = cell_of(ix, iy, iz);
         const std::uint32_t a0 = g.start[cell], a1 = g.start[cell + 1];
         if (a0 == a1) continue;
-        pair_range(a0, a1, a0, a1, true);
-        for (const auto& o : kOff) {
-          const int jx = ix + o[0], jy = iy + o[1], jz = iz + o[2];
-          if (jx < 0 || jy < 0 || jz < 0 || jx >= g.nx || jy >= g.ny || jz >= g.nz) continue;
-          const std::size_t other = (static_cast<std::size_t>(jz) * g.ny + jy) * g.nx + jx;
-          const std::uint32_t b0 = g.start[other], b1 = g.start[other + 1];
-          if (b0 != b1) pair_range(a0, a1, b0, b1, false);
+        const std::uint32_t own_end = g.start[ix + 1 < g.nx ? cell + 2 : cell + 1];
+        std::uint32_t row[4][2];
+        for (int k = 0; k < 4; ++k) {
+          const int jy = iy + kRows[k][0], jz = iz + kRows[k][1];
+          if (jy < 0 || jz < 0 || jy >= g.ny || jz >= g.nz) {
+            row[k][0] = row[k][1] = 0;
+            continue;
+          }
+          row[k][0] = g.start[cell_of(std::max(ix - 1, 0), jy, jz)];
+          row[k][1] = g.start[cell_of(std::min(ix + 1, g.nx - 1), jy, jz) + 1];
+        }
+        for (std::uint32_t i = a0; i < a1; ++i) {
+          pairs(i, i + 1, own_end);
+          for (const auto& r : row) pairs(i, r[0], r[1]);
         }
       }
     }
