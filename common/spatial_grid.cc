@@ -69,8 +69,13 @@ SpatialGrid::SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_
 }
 
 void SpatialGrid::Gather(const std::vector<Eigen::Vector3f>& points) {
-  sorted_.resize(order_.size());
-  for (std::size_t k = 0; k < order_.size(); ++k) sorted_[k] = points[order_[k]];
+  x_.resize(order_.size());
+  y_.resize(order_.size());
+  z_.resize(order_.size());
+  for (std::size_t k = 0; k < order_.size(); ++k) {
+    const Eigen::Vector3f& p = points[order_[k]];
+    x_[k] = p.x(), y_[k] = p.y(), z_[k] = p.z();
+  }
 }
 
 }  // namespace inkcell

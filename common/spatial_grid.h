@@ -1,9 +1,10 @@
-// A uniform hashed grid over a point array, for fixed-radius neighbour queries.
+// A uniform grid over a point array, for fixed-radius neighbour queries: a box of cells indexed
+// directly, or hashed cells when the points are far-flung.
 //
 // Cheaper than a k-d tree for the clouds we see (near-uniform density on a sphere, query radius
-// close to the cell size): building is one sort, a query visits the 27 cells around the query.
-// The grid keeps its own copy of the points, sorted by cell (12 bytes a point), so a query reads
-// memory in a row instead of gathering through an index.
+// close to the cell size): building is one sort, a query visits the cells its bounding box
+// touches. The grid keeps its own copy of the points, sorted by cell (12 bytes a point), so a
+// query reads memory in a row instead of gathering through an index.
 //
 //   inkcell::SpatialGrid grid(cloud.points, /*cell_size=*/5.0f);
 //   grid.ForEachWithin(q, 5.0f, [&](std::uint32_t i, float d2) { ... });
@@ -26,8 +27,9 @@ class SpatialGrid {
   SpatialGrid(const std::vector<Eigen::Vector3f>& points, float cell_size);
 
   /// Calls fn(index, squared_distance) for every point within `radius` of `q` (q itself included
-  /// when it is one of the points), in the grid's cell order. Any radius ≥ 0; a query visits the
-  /// cells its bounding box touches, about (2·radius / cell_size + 1)³ of them.
+  /// when it is one of the points; squared_distance = dx² + dy² + dz² in float, in that order)
+  /// in the grid's cell order. Any radius ≥ 0; a query visits the cells its bounding box touches,
+  /// about (2·radius / cell_size + 1)³ of them.
   template <typename Fn>
   void ForEachWithin(const Eigen::Vector3f& q, float radius, Fn&& fn) const {
     const float r2 = radius * radius;
@@ -36,10 +38,28 @@ class SpatialGrid {
     const int x0 = Coord(q.x() - radius), x1 = Coord(q.x() + radius);
     const int y0 = Coord(q.y() - radius), y1 = Coord(q.y() + radius);
     const int z0 = Coord(q.z() - radius), z1 = Coord(q.z() + radius);
+    // A run of points in chunks: the distances and the list of those within the radius first,
+    // branch-free (whether a point is near is a coin toss the branch predictor loses), then
+    // the calls.
     auto visit = [&](std::uint32_t begin, std::uint32_t end) {
-      for (std::uint32_t k = begin; k < end; ++k) {
-        const float d2 = (sorted_[k] - q).squaredNorm();
-        if (d2 <= r2) fn(order_[k], d2);
+      constexpr std::uint32_t kChunk = 64;
+      float d2[kChunk];
+      std::uint32_t hit[kChunk];
+      for (std::uint32_t k0 = begin; k0 < end; k0 += kChunk) {
+        const std::uint32_t m = std::min(kChunk, end - k0);
+        const float* __restrict x = &x_[k0];
+        const float* __restrict y = &y_[k0];
+        const float* __restrict z = &z_[k0];
+        for (std::uint32_t j = 0; j < m; ++j) {
+          const float dx = x[j] - q.x(), dy = y[j] - q.y(), dz = z[j] - q.z();
+          d2[j] = dx * dx + dy * dy + dz * dz;
+        }
+        std::uint32_t hits = 0;
+        for (std::uint32_t j = 0; j < m; ++j) {
+          hit[hits] = j;
+          hits += d2[j] <= r2 ? 1u : 0u;
+        }
+        for (std::uint32_t h = 0; h < hits; ++h) fn(order_[k0 + hit[h]], d2[hit[h]]);
       }
     };
     if (!start_.empty()) {
@@ -79,12 +99,14 @@ class SpatialGrid {
     return t - (static_cast<float>(t) > f ? 1 : 0);
   }
   static std::uint64_t Key(int x, int y, int z) { return PackCell(x, y, z); }
-  void Gather(const std::vector<Eigen::Vector3f>& points);  // sorted_ from order_
+  void Gather(const std::vector<Eigen::Vector3f>& points);  // x_, y_, z_ from order_
 
   float cell_size_;
   float inv_cell_;
-  std::vector<std::uint32_t> order_;     // point indices sorted by cell
-  std::vector<Eigen::Vector3f> sorted_;  // the points in that order: a query reads them in a row
+  std::vector<std::uint32_t> order_;  // point indices sorted by cell
+  // The points in that order, one array a coordinate: a query reads them in a row, and its
+  // distances vectorise.
+  std::vector<float> x_, y_, z_;
   // A box of few cells per point: start_[c]..start_[c + 1] are cell c's points (x major, then y,
   // then z, over the box lo_ + [0, size_)), and cells_ stays empty. Otherwise start_ is empty.
   std::vector<std::uint32_t> start_;

@@ -67,7 +67,8 @@ void ExpectSameAsBruteForce(const std::vector<Eigen::Vector3f>& pts, float cell,
     });
     ASSERT_EQ(got, expected);
     for (std::size_t k = 0; k < got.size(); ++k) {
-      EXPECT_EQ(got_d2[k], (pts[std::get<3>(got[k])] - q).squaredNorm());
+      const Eigen::Vector3f d = pts[std::get<3>(got[k])] - q;
+      EXPECT_EQ(got_d2[k], d.x() * d.x() + d.y() * d.y() + d.z() * d.z());
     }
     found_any += !got.empty();
   }
