@@ -55,18 +55,31 @@ std::vector<int> EuclideanClusters(const std::vector<Eigen::Vector3f>& points, d
     return a.x != x ? a.x < x : a.y != y ? a.y < y : a.z < z;
   };
   std::vector<Cell> point_cell(n);
+  bool packable = true;  // every cell within PackCell's ±2^20, where its key order is (x, y, z)
+  constexpr std::int64_t kPackable = (std::int64_t{1} << 20) - 4;
   for (std::uint32_t i = 0; i < n; ++i) {
     const Eigen::Vector3f& p = points[i];
-    point_cell[i] = {FloorToInt64(p.x() * inv), FloorToInt64(p.y() * inv),
-                     FloorToInt64(p.z() * inv), i, 0};
+    Cell& c = point_cell[i];
+    c = {FloorToInt64(p.x() * inv), FloorToInt64(p.y() * inv), FloorToInt64(p.z() * inv), i, 0};
+    packable &= std::abs(c.x) < kPackable && std::abs(c.y) < kPackable && std::abs(c.z) < kPackable;
   }
   std::vector<std::uint32_t> by_cell(n);
-  std::iota(by_cell.begin(), by_cell.end(), 0u);
-  std::sort(by_cell.begin(), by_cell.end(), [&](std::uint32_t a, std::uint32_t b) {
-    const Cell& p = point_cell[a];
-    const Cell& q = point_cell[b];
-    return before(p, q.x, q.y, q.z) || (!before(q, p.x, p.y, p.z) && a < b);
-  });
+  if (packable) {  // one 64-bit key a point: a sort of contiguous pairs
+    std::vector<std::pair<std::uint64_t, std::uint32_t>> keyed(n);
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const Cell& c = point_cell[i];
+      keyed[i] = {PackCell(c.x, c.y, c.z), i};
+    }
+    std::sort(keyed.begin(), keyed.end());
+    for (std::size_t k = 0; k < n; ++k) by_cell[k] = keyed[k].second;
+  } else {
+    std::iota(by_cell.begin(), by_cell.end(), 0u);
+    std::sort(by_cell.begin(), by_cell.end(), [&](std::uint32_t a, std::uint32_t b) {
+      const Cell& p = point_cell[a];
+      const Cell& q = point_cell[b];
+      return before(p, q.x, q.y, q.z) || (!before(q, p.x, p.y, p.z) && a < b);
+    });
+  }
   std::vector<Eigen::Vector3f> sorted(n);
   for (std::size_t k = 0; k < n; ++k) sorted[k] = points[by_cell[k]];
   std::vector<Cell> cells;  // in (x, y, z) order

@@ -1,5 +1,6 @@
 // EuclideanClusters against a brute-force flood fill (every pair's distance): the same labels,
-// in the same order, on seeded clouds of curves, blobs and strays at several tolerances.
+// in the same order, on seeded clouds of curves, blobs and strays at several tolerances, near the
+// origin and kilometres out.
 #include "common/euclidean_clusters.h"
 
 #include <cmath>
@@ -79,6 +80,15 @@ TEST(EuclideanClusters, SameLabelsAsEveryPairsFloodFill) {
       EXPECT_EQ(sizes, want_sizes) << "seed " << seed << " tolerance " << tol;
       EXPECT_GT(want_sizes.size(), 1u);  // the cloud does split at every tolerance
     }
+  }
+  // Far out (cells beyond the ±2^20 a packed cell key holds: the other sort, the same sweep).
+  for (std::uint32_t seed : {4u, 5u}) {
+    std::vector<Eigen::Vector3f> pts = Cloud(seed);
+    for (std::size_t i = 0; i < pts.size(); i += 3) pts[i] += Eigen::Vector3f(4e6f, -3e6f, 0);
+    std::vector<std::size_t> sizes, want_sizes;
+    const std::vector<int> got = EuclideanClusters(pts, 0.5, &sizes);
+    EXPECT_EQ(got, BruteForce(pts, 0.5f, &want_sizes)) << "seed " << seed;
+    EXPECT_EQ(sizes, want_sizes) << "seed " << seed;
   }
   std::vector<std::size_t> sizes = {7};
   EXPECT_TRUE(EuclideanClusters({}, 1.0, &sizes).empty());

@@ -50,13 +50,16 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     s.first += p.cast<double>();
     ++s.second;
   }
-  // Every other point is plenty for six coefficients (~50 of ~110 neighbours at a 1.5 mm voxel
-  // grid): the fits index the even-numbered points only, with cells of half the radius (a query
-  // then visits about half the volume of one with cells of the radius).
-  const std::vector<Eigen::Vector3f>& even = pts;
-  const SpatialGrid grid(even, static_cast<float>(0.5 * o.radius_mm));
+  // Every neighbour counts (with every other one, which curves a pillowed ball's plan found
+  // depended on the draw). Cells of half the radius: a query visits about half the volume it
+  // would with cells of the radius. Heights above the sphere once a point, not once a fit.
+  const SpatialGrid grid(pts, static_cast<float>(0.5 * o.radius_mm));
+  std::vector<double> height(pts.size());
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    height[i] = pts[i].cast<double>().norm() - radius_mm;
+  }
   std::vector<Eigen::Vector3d> local;  // (x, y, h)
-  std::vector<double> hs;
+  std::vector<float> hs;
   std::vector<char> in;  // whether each neighbour counts as panel in the current fit
   for (const auto& [key, s] : sums) {
     const Eigen::Vector3d centre = s.first / s.second;
@@ -67,16 +70,15 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     local.clear();
     grid.ForEachWithin(centre.cast<float>(), static_cast<float>(o.radius_mm),
                        [&](std::uint32_t i, float) {
-                         const Eigen::Vector3d q = even[i].cast<double>();
-                         const Eigen::Vector3d d = q - centre;
-                         local.emplace_back(d.dot(e1), d.dot(e2), q.norm() - radius_mm);
+                         const Eigen::Vector3d d = pts[i].cast<double>() - centre;
+                         local.emplace_back(d.dot(e1), d.dot(e2), height[i]);
                        });
     if (local.size() < o.min_points) {
       ++unfitted_;
       continue;
     }
     hs.clear();
-    for (const auto& l : local) hs.push_back(l.z());
+    for (const auto& l : local) hs.push_back(static_cast<float>(l.z()));
     const std::size_t k = static_cast<std::size_t>(o.start_quantile * (hs.size() - 1));
     std::nth_element(hs.begin(), hs.begin() + k, hs.end());
     // h = c0 + c1·x + c2·y + c3·x² + c4·x·y + c5·y²: a quadric, so a panel that rounds into
