@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "Eigen/Geometry"
+#include "common/spd_solve.h"
 
 namespace inkcell::planning {
 
@@ -74,7 +75,8 @@ std::optional<Eigen::Vector3d> FindOwnFloor(const Eigen::Vector3d& p, const Eige
       ++m;
     }
     if (m >= 8) {
-      const Eigen::Vector3d c = A.ldlt().solve(rhs);
+      const std::optional<Eigen::Vector3d> fast = SolveSpd(A, rhs);
+      const Eigen::Vector3d c = fast ? *fast : Eigen::Vector3d(A.ldlt().solve(rhs));
       if (c.allFinite() && c[2] > 1e-3) {
         const double off = -c[1] / (2 * c[2]);
         if (std::abs(off) <= kStep) {
@@ -208,31 +210,6 @@ class CrossSection {
   std::vector<double> prefix_;  // (n + 1) rows of kTerms
 };
 
-// bᵀA⁻¹b for a symmetric positive definite 4×4 A, by Cholesky; nullopt when a pivot is not
-// clearly positive.
-std::optional<double> GramQuadraticForm(const Eigen::Matrix4d& A, const Eigen::Vector4d& b) {
-  double L[4][4] = {};
-  for (int j = 0; j < 4; ++j) {
-    double d = A(j, j);
-    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
-    if (!(d > 1e-12 * A(j, j))) return std::nullopt;
-    L[j][j] = std::sqrt(d);
-    for (int i = j + 1; i < 4; ++i) {
-      double v = A(i, j);
-      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
-      L[i][j] = v / L[j][j];
-    }
-  }
-  double q = 0, y[4];
-  for (int i = 0; i < 4; ++i) {
-    double v = b[i];
-    for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
-    y[i] = v / L[i][i];
-    q += y[i] * y[i];
-  }
-  return q;
-}
-
 // Mean squared residual of the even profile over a window; +inf when either side of the window
 // has too few points to mirror the other.
 double CentreMisfit(const CrossSection::Sums& s) {
@@ -243,16 +220,11 @@ double CentreMisfit(const CrossSection::Sums& s) {
       s.a[2], s.a[3], s.a[4], s.a[5],                     //
       s.a[3], s.a[4], s.a[5], s.a[6];
   const Eigen::Vector4d b(s.ar[0], s.ar[1], s.ar[2], s.ar[3]);
-  // The residual Σr² − bᵀA⁻¹b needs no coefficients: with A = L·Lᵀ it is Σr² − ‖L⁻¹b‖², one
-  // unrolled Cholesky and a forward substitution. A Gram matrix that is not numerically positive
-  // definite (too few distinct offsets) takes the pivoting solver.
-  double ss;
-  if (std::optional<double> q = GramQuadraticForm(A, b)) {
-    ss = s.rr - *q;
-  } else {
-    const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
-    ss = s.rr - k.dot(b);
-  }
+  // The residual Σr² − bᵀA⁻¹b. A Gram matrix that is not numerically positive definite (too few
+  // distinct offsets) takes the pivoting solver.
+  const std::optional<Eigen::Vector4d> fast = SolveSpd(A, b);
+  const Eigen::Vector4d k = fast ? *fast : Eigen::Vector4d(A.ldlt().solve(b));
+  const double ss = s.rr - k.dot(b);
   return std::isfinite(ss) ? std::max(0.0, ss) / static_cast<double>(s.m)
                            : std::numeric_limits<double>::infinity();
 }

@@ -12,6 +12,7 @@
 #include "common/euclidean_clusters.h"
 #include "common/grid_key.h"
 #include "common/spatial_grid.h"
+#include "common/spd_solve.h"
 
 namespace inkcell::planning {
 namespace {
@@ -175,7 +176,8 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
       right += d > 0.25 * half_width;
     }
     if (m < 10 || left < 3 || right < 3) return out;
-    coef = A.ldlt().solve(b);
+    const std::optional<Eigen::Vector3d> fast = SolveSpd(A, b);
+    coef = fast ? *fast : Eigen::Vector3d(A.ldlt().solve(b));
     double ss = 0;
     for (const auto& [d, r] : dr) {
       const double e = r - (coef[0] + coef[1] * d + coef[2] * d * d);
@@ -207,7 +209,9 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
         b += x * r;
         rr += r * r;
       }
-      const Eigen::Vector4d k = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
+      const Eigen::Matrix4d full = A.selfadjointView<Eigen::Upper>();
+      const std::optional<Eigen::Vector4d> fast = SolveSpd(full, b);
+      const Eigen::Vector4d k = fast ? *fast : Eigen::Vector4d(full.ldlt().solve(b));
       if (floor != nullptr) *floor = k[0];
       return rr - k.dot(b);  // residual sum of squares
     };

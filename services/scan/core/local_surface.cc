@@ -3,11 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 
 #include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
 #include "common/grid_key.h"
 #include "common/spatial_grid.h"
+#include "common/spd_solve.h"
 
 namespace inkcell::scan {
 namespace {
@@ -126,7 +128,8 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
       A(1, 1) += lam;
       A(2, 2) += lam;
       for (int j = 3; j < 6; ++j) A(j, j) += lam * r2;
-      coef = A.selfadjointView<Eigen::Upper>().ldlt().solve(b);
+      const std::optional<Vector6> fast = SolveSpd(A, b);
+      coef = fast ? *fast : Vector6(A.ldlt().solve(b));
       ok = coef.allFinite();
       if (!ok) break;
     }

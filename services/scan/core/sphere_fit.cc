@@ -7,6 +7,7 @@
 #include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
 #include "common/random.h"
+#include "common/spd_solve.h"
 
 namespace inkcell::scan {
 namespace {
@@ -39,20 +40,29 @@ void GeometricRefine(const std::vector<Eigen::Vector3f>& points,
                      const std::vector<std::uint32_t>& idx, Eigen::Vector3d* c, double* r,
                      std::size_t stride = 1) {
   for (int it = 0; it < 10; ++it) {
-    Eigen::Matrix4d JtJ = Eigen::Matrix4d::Zero();
-    Eigen::Vector4d Jte = Eigen::Vector4d::Zero();
+    // J = (−u, −1) with u the unit vector from the centre: JᵀJ and Jᵀe from the 14 distinct sums.
+    double uu[6] = {}, us[3] = {}, ue[3] = {}, m = 0, es = 0;
+    const Eigen::Vector3d centre = *c;
     for (std::size_t k = 0; k < idx.size(); k += stride) {
-      const std::uint32_t i = idx[k];
-      const Eigen::Vector3d d = points[i].cast<double>() - *c;
+      const Eigen::Vector3d d = points[idx[k]].cast<double>() - centre;
       const double n = d.norm();
       if (n < 1e-9) continue;
+      const Eigen::Vector3d u = d / n;
       const double e = n - *r;
-      Eigen::Vector4d J;
-      J << -d / n, -1.0;
-      JtJ.noalias() += J * J.transpose();
-      Jte.noalias() += J * e;
+      uu[0] += u.x() * u.x(), uu[1] += u.x() * u.y(), uu[2] += u.x() * u.z();
+      uu[3] += u.y() * u.y(), uu[4] += u.y() * u.z(), uu[5] += u.z() * u.z();
+      us[0] += u.x(), us[1] += u.y(), us[2] += u.z();
+      ue[0] += u.x() * e, ue[1] += u.y() * e, ue[2] += u.z() * e;
+      m += 1, es += e;
     }
-    const Eigen::Vector4d step = JtJ.ldlt().solve(-Jte);
+    Eigen::Matrix4d JtJ;
+    JtJ << uu[0], uu[1], uu[2], us[0],  //
+        uu[1], uu[3], uu[4], us[1],     //
+        uu[2], uu[4], uu[5], us[2],     //
+        us[0], us[1], us[2], m;
+    const Eigen::Vector4d Jte(-ue[0], -ue[1], -ue[2], -es);
+    const std::optional<Eigen::Vector4d> fast = SolveSpd(JtJ, Eigen::Vector4d(-Jte));
+    const Eigen::Vector4d step = fast ? *fast : Eigen::Vector4d(JtJ.ldlt().solve(-Jte));
     if (!step.allFinite()) return;
     *c += step.head<3>();
     *r += step[3];
