@@ -8,6 +8,7 @@ target_link_libraries(inkcell_plan_types INTERFACE inkcell_common)
 add_library(inkcell_planning
   bspline.cc
   continuation.cc
+  cross_section.cc
   floor_profile.cc
   hand_eye.cc
   junctions.cc
@@ -27,7 +28,7 @@ add_library(inkcell_planning_preview preview.cc)
 target_link_libraries(inkcell_planning_preview PUBLIC inkcell_planning)
 
 inkcell_test(NAME planning_core_test
-  SOURCES bspline_test.cc hand_eye_test.cc plan_check_test.cc slicer_test.cc
+  SOURCES bspline_test.cc cross_section_test.cc hand_eye_test.cc plan_check_test.cc slicer_test.cc
   LIBS inkcell_planning)
 inkcell_test(NAME planning_stage_test SOURCES planner_test.cc
   LIBS inkcell_planning inkcell_scan inkcell_sim COST 8)

@@ -6,7 +6,7 @@
 #include <limits>
 
 #include "Eigen/Geometry"
-#include "common/spd_solve.h"
+#include "services/planning/core/cross_section.h"
 
 namespace inkcell::planning {
 
@@ -124,107 +124,11 @@ namespace inkcell::planning {
 
 namespace {
 
-// The cross-section sorted by lateral offset d, with prefix sums of d^j (j ≤ 6), r·d^j (j ≤ 3)
-// and r²: the normal equations of the even profile r = k0 + k1·a + k2·a² + k3·a³ (a = |d − c|)
-// over any window c − h ≤ d ≤ c + h come from a few differences and the binomial expansion of
-// (±(d − c))^k, in O(log n) a centre instead of a pass over the points.
-class CrossSection {
- public:
-  struct Sums {
-    std::size_t m = 0, left = 0, right = 0;  // in the window; beyond 0.4·h on either side
-    double a[7] = {};                        // Σa^k, k = 0..6
-    double ar[4] = {};                       // Σa^k·r, k = 0..3
-    double rr = 0;                           // Σr²
-  };
-
-  CrossSection(std::vector<std::pair<double, double>> dr) {  // (d, r)
-    std::sort(dr.begin(), dr.end());
-    const std::size_t n = dr.size();
-    d_.resize(n);
-    prefix_.assign((n + 1) * kTerms, 0.0);
-    for (std::size_t i = 0; i < n; ++i) {
-      const double d = dr[i].first, r = dr[i].second;
-      d_[i] = d;
-      const double* p = &prefix_[i * kTerms];
-      double* q = &prefix_[(i + 1) * kTerms];
-      double dj = 1;
-      for (int j = 0; j <= 6; ++j, dj *= d) {
-        q[j] = p[j] + dj;
-        if (j <= 3) q[7 + j] = p[7 + j] + dj * r;
-      }
-      q[11] = p[11] + r * r;
-    }
-  }
-
-  Sums About(double c, double h) const {
-    Sums s;
-    const std::size_t lo = Lower(c - h), mid = Lower(c), hi = Upper(c + h);
-    s.m = hi - lo;
-    s.left = Lower(c - 0.4 * h) - lo;
-    s.right = hi - Upper(c + 0.4 * h);
-    // Side σ = −1 (d < c, a = c − d) and σ = +1 (d ≥ c, a = d − c): Σa^k = σ^k Σ_j C(k,j)
-    // (−c)^(k−j) Σd^j.
-    AddSide(lo, mid, -1.0, c, &s);
-    AddSide(mid, hi, 1.0, c, &s);
-    s.rr = Term(hi, 11) - Term(lo, 11);
-    return s;
-  }
-
- private:
-  static constexpr int kTerms = 12;  // Σd^0..6, Σr·d^0..3, Σr²
-  double Term(std::size_t i, int j) const { return prefix_[i * kTerms + j]; }
-  std::size_t Lower(double v) const {
-    return static_cast<std::size_t>(std::lower_bound(d_.begin(), d_.end(), v) - d_.begin());
-  }
-  std::size_t Upper(double v) const {
-    return static_cast<std::size_t>(std::upper_bound(d_.begin(), d_.end(), v) - d_.begin());
-  }
-  void AddSide(std::size_t i0, std::size_t i1, double sigma, double c, Sums* s) const {
-    if (i0 >= i1) return;
-    double S[7], T[4];
-    for (int j = 0; j <= 6; ++j) S[j] = Term(i1, j) - Term(i0, j);
-    for (int j = 0; j <= 3; ++j) T[j] = Term(i1, 7 + j) - Term(i0, 7 + j);
-    static constexpr double kBinom[7][7] = {{1},
-                                            {1, 1},
-                                            {1, 2, 1},
-                                            {1, 3, 3, 1},
-                                            {1, 4, 6, 4, 1},
-                                            {1, 5, 10, 10, 5, 1},
-                                            {1, 6, 15, 20, 15, 6, 1}};
-    double mc[7];  // (−c)^j
-    mc[0] = 1;
-    for (int j = 1; j <= 6; ++j) mc[j] = mc[j - 1] * -c;
-    double sk = 1;  // σ^k
-    for (int k = 0; k <= 6; ++k, sk *= sigma) {
-      double v = 0, w = 0;
-      for (int j = 0; j <= k; ++j) {
-        v += kBinom[k][j] * mc[k - j] * S[j];
-        if (k <= 3) w += kBinom[k][j] * mc[k - j] * T[j];
-      }
-      s->a[k] += sk * v;
-      if (k <= 3) s->ar[k] += sk * w;
-    }
-  }
-
-  std::vector<double> d_;
-  std::vector<double> prefix_;  // (n + 1) rows of kTerms
-};
-
 // Mean squared residual of the even profile over a window; +inf when either side of the window
 // has too few points to mirror the other.
 double CentreMisfit(const CrossSection::Sums& s) {
   if (s.m < 12 || s.left < 4 || s.right < 4) return std::numeric_limits<double>::infinity();
-  Eigen::Matrix4d A;
-  A << static_cast<double>(s.m), s.a[1], s.a[2], s.a[3],  //
-      s.a[1], s.a[2], s.a[3], s.a[4],                     //
-      s.a[2], s.a[3], s.a[4], s.a[5],                     //
-      s.a[3], s.a[4], s.a[5], s.a[6];
-  const Eigen::Vector4d b(s.ar[0], s.ar[1], s.ar[2], s.ar[3]);
-  // The residual Σr² − bᵀA⁻¹b. A Gram matrix that is not numerically positive definite (too few
-  // distinct offsets) takes the pivoting solver.
-  const std::optional<Eigen::Vector4d> fast = SolveSpd(A, b);
-  const Eigen::Vector4d k = fast ? *fast : Eigen::Vector4d(A.ldlt().solve(b));
-  const double ss = s.rr - k.dot(b);
+  const double ss = FitEvenProfile(s).residual;
   return std::isfinite(ss) ? std::max(0.0, ss) / static_cast<double>(s.m)
                            : std::numeric_limits<double>::infinity();
 }

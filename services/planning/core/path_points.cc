@@ -13,6 +13,7 @@
 #include "common/grid_key.h"
 #include "common/spatial_grid.h"
 #include "common/spd_solve.h"
+#include "services/planning/core/cross_section.h"
 
 namespace inkcell::planning {
 namespace {
@@ -198,22 +199,16 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
   // |d − d0| (U, V and flat-floored grooves alike): d0 by golden-section search on the fit's
   // residual near the parabola's vertex, the floor f(0).
   if (out.ok) {
+    // Radii about the first sample's: the fit's k0 absorbs it, and Σr² keeps its precision.
+    const double r0 = dr.front().second;
+    std::vector<std::pair<double, double>> rel;
+    rel.reserve(dr.size());
+    for (const auto& [d, r] : dr) rel.emplace_back(d, r - r0);
+    const CrossSection section(std::move(rel));
     auto even_fit = [&](double c0, double* floor) {
-      Eigen::Matrix4d A = Eigen::Matrix4d::Zero();
-      Eigen::Vector4d b = Eigen::Vector4d::Zero();
-      double rr = 0;
-      for (const auto& [d, r] : dr) {
-        const double e = std::abs(d - c0);
-        const Eigen::Vector4d x(1, e, e * e, e * e * e);
-        A.noalias() += x * x.transpose();  // inlined; rankUpdate is an out-of-line call
-        b += x * r;
-        rr += r * r;
-      }
-      const Eigen::Matrix4d full = A.selfadjointView<Eigen::Upper>();
-      const std::optional<Eigen::Vector4d> fast = SolveSpd(full, b);
-      const Eigen::Vector4d k = fast ? *fast : Eigen::Vector4d(full.ldlt().solve(b));
-      if (floor != nullptr) *floor = k[0];
-      return rr - k.dot(b);  // residual sum of squares
+      const EvenProfileFit fit = FitEvenProfile(section.About(c0));
+      if (floor != nullptr) *floor = fit.k0 + r0;
+      return fit.residual;  // residual sum of squares
     };
     if (even) {
       const double g = 0.5 * (std::sqrt(5.0) - 1);
