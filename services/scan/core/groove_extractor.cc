@@ -1,7 +1,6 @@
 #include "services/scan/core/groove_extractor.h"
 
 #include <algorithm>
-#include <bit>
 #include <cmath>
 
 #include "absl/container/flat_hash_map.h"
@@ -53,14 +52,13 @@ void DropIsolated(std::vector<Eigen::Vector3f>* pts, int min_neighbors, double c
   pts->swap(dense);
 }
 
-// The cells of edge 1 / inv around seed points (each seed's cell and the cells up to `ring` away
-// on every axis: its 26 neighbours at ring 1) as a bit per cell over the box they span: ~60 kB
-// for a ball at 3 mm, so the membership test run on every point of the scan stays in cache (a
-// hash set of the same cells missed it on most points). Contains(q) is exactly "CellKey(q, inv)
-// is within `ring` cells of a seed's cell".
+// The cells of edge 1 / inv around seed points (each seed's cell and its 26 neighbours) as a bit
+// per cell over the box they span: ~60 kB for a ball at 3 mm, so the membership test run on every
+// point of the scan stays in cache (a hash set of the same cells missed it on most points).
+// Contains(q) is exactly "CellKey(q, inv) is a seed cell or a neighbour of one".
 class SeedCells {
  public:
-  SeedCells(const std::vector<Eigen::Vector3f>& seeds, double inv, int ring = 1) : inv_(inv) {
+  SeedCells(const std::vector<Eigen::Vector3f>& seeds, double inv) : inv_(inv) {
     if (seeds.empty()) return;
     std::int64_t lo[3], hi[3];
     for (int a = 0; a < 3; ++a) lo[a] = hi[a] = FloorToInt64(seeds[0][a] * inv);
@@ -72,16 +70,16 @@ class SeedCells {
     }
     double cells = 1;
     for (int a = 0; a < 3; ++a) {
-      lo_[a] = lo[a] - ring;
-      n_[a] = hi[a] - lo[a] + 1 + 2 * ring;
+      lo_[a] = lo[a] - 1;
+      n_[a] = hi[a] - lo[a] + 3;
       cells *= static_cast<double>(n_[a]);
     }
     if (cells > 64e6) {  // far-flung seeds (not a ball): the hash set
       hashed_.reserve(seeds.size() * 27);
       for (const Eigen::Vector3f& g : seeds) {
-        for (int dx = -ring; dx <= ring; ++dx) {
-          for (int dy = -ring; dy <= ring; ++dy) {
-            for (int dz = -ring; dz <= ring; ++dz) hashed_.insert(CellKey(g, inv, dx, dy, dz));
+        for (int dx = -1; dx <= 1; ++dx) {
+          for (int dy = -1; dy <= 1; ++dy) {
+            for (int dz = -1; dz <= 1; ++dz) hashed_.insert(CellKey(g, inv, dx, dy, dz));
           }
         }
       }
@@ -93,9 +91,9 @@ class SeedCells {
       const std::int64_t x = FloorToInt64(g.x() * inv) - lo_[0],
                          y = FloorToInt64(g.y() * inv) - lo_[1],
                          z = FloorToInt64(g.z() * inv) - lo_[2];
-      for (int dx = -ring; dx <= ring; ++dx) {
-        for (int dy = -ring; dy <= ring; ++dy) {
-          for (int dz = -ring; dz <= ring; ++dz) {
+      for (int dx = -1; dx <= 1; ++dx) {
+        for (int dy = -1; dy <= 1; ++dy) {
+          for (int dz = -1; dz <= 1; ++dz) {
             const std::size_t k = Index(x + dx, y + dy, z + dz);
             bits_[k >> 6] |= std::uint64_t{1} << (k & 63);
           }
@@ -132,8 +130,7 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
                                                const Eigen::Vector3f& center, double radius_mm,
                                                const std::vector<Eigen::Vector3f>& groove_seed,
                                                double cell_mm, const GrooveOptions& options,
-                                               const LocalSurface* surface,
-                                               const VoxelBuckets& voxels) {
+                                               const LocalSurface* surface) {
   const SeedCells cells(groove_seed, 1.0 / cell_mm);
   const double r_hi = radius_mm - options.depth_threshold_mm;
   const double r_lo = radius_mm - options.max_depth_mm;
@@ -145,47 +142,20 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
                                                  options.relief_threshold_mm + 0.3
                                            : radius_mm;
   const float wide_hi2 = static_cast<float>(r_wide * r_wide);
-  auto groove = [&](const Eigen::Vector3f& q) {
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(groove_seed.size() * 8);
+  for (const Eigen::Vector3f& p : points) {
+    const Eigen::Vector3f q = p - center;
     const float d2 = q.squaredNorm();
     if (surface != nullptr) {
       // Cheap radial prefilter (a groove lies within a few mm of the sphere), then the relief.
-      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.Contains(q)) return false;
+      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.Contains(q)) continue;
       const double relief = surface->Relief(q);
-      return relief > options.relief_threshold_mm && relief < options.max_depth_mm;
+      if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) out.push_back(q);
+      continue;
     }
-    return d2 < hi2 && d2 > lo2 && cells.Contains(q);
-  };
-  std::vector<Eigen::Vector3f> out;
-  out.reserve(groove_seed.size() * 8);
-  const bool bucketed = voxels.centroids != nullptr && voxels.members != nullptr &&
-                        voxels.members->start.size() == voxels.centroids->size() + 1 &&
-                        voxels.members->order.size() == points.size() &&
-                        cell_mm >= std::sqrt(3.0) * voxels.leaf_mm;
-  if (!bucketed) {
-    for (const Eigen::Vector3f& p : points) {
-      const Eigen::Vector3f q = p - center;
-      if (groove(q)) out.push_back(q);
-    }
-  } else {
-    // A voxel's points lie within leaf·√3 ≤ one cell of its centroid, so their cells are within
-    // one of the centroid's: a voxel whose centroid has no seed cell within two holds no point
-    // the test above accepts. The accepted ones are marked and emitted in the points' order.
-    const SeedCells near(groove_seed, 1.0 / cell_mm, 2);
-    std::vector<std::uint64_t> accepted((points.size() + 63) / 64, 0);
-    const std::vector<std::uint32_t>& order = voxels.members->order;
-    const std::vector<std::uint32_t>& start = voxels.members->start;
-    for (std::size_t v = 0; v < voxels.centroids->size(); ++v) {
-      if (!near.Contains((*voxels.centroids)[v] - center)) continue;
-      for (std::uint32_t k = start[v]; k < start[v + 1]; ++k) {
-        const std::uint32_t i = order[k];
-        if (groove(points[i] - center)) accepted[i >> 6] |= std::uint64_t{1} << (i & 63);
-      }
-    }
-    for (std::size_t w = 0; w < accepted.size(); ++w) {
-      for (std::uint64_t bits = accepted[w]; bits != 0; bits &= bits - 1) {
-        out.push_back(points[w * 64 + static_cast<std::size_t>(std::countr_zero(bits))] - center);
-      }
-    }
+    if (d2 >= hi2 || d2 <= lo2) continue;
+    if (cells.Contains(q)) out.push_back(q);
   }
   DropIsolated(&out, options.min_neighbors, options.neighbor_cell_mm);
   return out;

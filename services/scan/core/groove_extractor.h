@@ -18,7 +18,6 @@
 #include "Eigen/Core"
 #include "absl/status/status.h"
 #include "services/scan/core/local_surface.h"
-#include "services/scan/core/voxel_filter.h"
 
 namespace inkcell::scan {
 
@@ -51,21 +50,11 @@ struct GrooveResult {
 /// to a cell (edge `cell_mm`) holding one of `groove_seed` (centred groove points from the
 /// cleaned voxel cloud, which already passed outlier removal and clustering). Returns them
 /// centred. About 7× denser than the voxel-level result at 1.5 mm, for the centreline fit.
-/// The scan's voxels with the points each holds (VoxelDownsample's result), so that
-/// DenseGroovePoints visits only the points of voxels near a seed; the same result as a pass
-/// over every point.
-struct VoxelBuckets {
-  const std::vector<Eigen::Vector3f>* centroids = nullptr;  // scan frame
-  const VoxelMembers* members = nullptr;
-  double leaf_mm = 0;
-};
-
 std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f>& points,
                                                const Eigen::Vector3f& center, double radius_mm,
                                                const std::vector<Eigen::Vector3f>& groove_seed,
                                                double cell_mm, const GrooveOptions& options,
-                                               const LocalSurface* surface = nullptr,
-                                               const VoxelBuckets& voxels = {});
+                                               const LocalSurface* surface = nullptr);
 
 /// `centred` are points with the sphere centre at the origin; `radius_mm` the fitted radius;
 /// `surface` (optional) the panel surface of the same points. `link_only` (optional, same frame):

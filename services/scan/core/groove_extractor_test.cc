@@ -2,12 +2,9 @@
 
 #include <cmath>
 #include <numbers>
-#include <random>
 
 #include "common/euclidean_clusters.h"
 #include "gtest/gtest.h"
-#include "services/scan/core/local_surface.h"
-#include "services/scan/core/voxel_filter.h"
 
 namespace inkcell::scan {
 namespace {
@@ -71,44 +68,6 @@ TEST(GrooveExtractor, LinkPointsKeepAPieceCutOffByGaps) {
   EXPECT_EQ(linked.clusters_found, 1u);
   EXPECT_EQ(linked.clusters_kept, 1u);
   EXPECT_EQ(linked.largest_cluster, kept.size());
-}
-
-// The dense pass through the voxels' members gives exactly the points of a pass over every
-// point, in the same order: a seeded scan of a ball (off-centre, in random order) with a 1 mm
-// groove ring, seeds from the voxel-level grooves, with and without a panel surface.
-TEST(GrooveExtractor, DensePointsThroughVoxelsAreThoseOfTheFullPass) {
-  const double R = 118.0;
-  const Eigen::Vector3f centre(40.0f, -25.0f, 310.0f);
-  std::mt19937 rng(7);
-  std::normal_distribution<float> g(0, 1), noise(0, 0.03f);
-  std::vector<Eigen::Vector3f> scan;
-  for (int i = 0; i < 200000; ++i) {
-    Eigen::Vector3f u(g(rng), g(rng), g(rng));
-    u.normalize();
-    if (u.z() < -0.3f) continue;  // the side the scanner sees
-    const float depth = std::abs(u.z() * R) < 3.0 ? 1.0f : 0.0f;
-    scan.push_back(centre + u * static_cast<float>(R - depth + noise(rng)));
-  }
-  VoxelOptions vo;
-  VoxelMembers members;
-  const std::vector<Eigen::Vector3f> voxels = VoxelDownsample(scan, vo, &members);
-  ASSERT_EQ(members.start.size(), voxels.size() + 1);
-  ASSERT_EQ(members.order.size(), scan.size());
-  std::vector<Eigen::Vector3f> centred;
-  for (const auto& v : voxels) centred.push_back(v - centre);
-  const LocalSurface surface(centred, R, {});
-  GrooveOptions go;
-  for (const LocalSurface* panels : {static_cast<const LocalSurface*>(nullptr), &surface}) {
-    const GrooveResult seeds = ExtractGrooves(centred, R, go, panels);
-    ASSERT_GT(seeds.points.size(), 500u);
-    const std::vector<Eigen::Vector3f> full =
-        DenseGroovePoints(scan, centre, R, seeds.points, 2.0 * vo.leaf_mm, go, panels);
-    const std::vector<Eigen::Vector3f> bucketed =
-        DenseGroovePoints(scan, centre, R, seeds.points, 2.0 * vo.leaf_mm, go, panels,
-                          {&voxels, &members, vo.leaf_mm});
-    EXPECT_GT(full.size(), 2000u);  // a real share of the ring, not an empty match
-    EXPECT_EQ(bucketed, full) << (panels != nullptr ? "relief" : "radial window");
-  }
 }
 
 }  // namespace

@@ -155,9 +155,7 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   const auto t1 = Clock::now();
 
   // 2. Voxel grid.
-  VoxelMembers members;
-  std::vector<Eigen::Vector3f> voxels =
-      VoxelDownsample(*pts, options.voxel, options.dense_grooves ? &members : nullptr);
+  std::vector<Eigen::Vector3f> voxels = VoxelDownsample(*pts, options.voxel);
   r.counts.after_voxel = voxels.size();
   const auto t2 = Clock::now();
 
@@ -173,7 +171,7 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   }
   r.counts.removed_sparse = clean.removed_sparse;
   r.counts.removed_statistic = clean.removed_statistic;
-  if (!options.dense_grooves) std::vector<Eigen::Vector3f>().swap(voxels);
+  std::vector<Eigen::Vector3f>().swap(voxels);
   const auto t3 = Clock::now();
 
   // 4. Sphere.
@@ -221,9 +219,8 @@ absl::StatusOr<ScanResult> RunScanStage(const PointCloud& cloud, const ScanOptio
   r.counts.groove_clusters = groove.clusters_kept;
   GrooveResult dense;
   if (options.dense_grooves) {
-    dense.points =
-        DenseGroovePoints(*pts, c, r.sphere.radius_mm, groove.points, 2.0 * options.voxel.leaf_mm,
-                          options.dense_groove, panels, {&voxels, &members, options.voxel.leaf_mm});
+    dense.points = DenseGroovePoints(*pts, c, r.sphere.radius_mm, groove.points,
+                                     2.0 * options.voxel.leaf_mm, options.dense_groove, panels);
     r.counts.dense_groove_points = dense.points.size();
   }
   std::vector<Eigen::Vector3f>().swap(scaled);

@@ -42,8 +42,7 @@ absl::Status VoxelOptions::Validate() const {
 }
 
 std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>& points,
-                                             const VoxelOptions& options, VoxelMembers* members) {
-  if (members != nullptr) *members = {};
+                                             const VoxelOptions& options) {
   if (points.empty()) return {};
   const double inv = 1.0 / options.leaf_mm;
   Eigen::Vector3f lo = points[0], hi = points[0];
@@ -99,23 +98,14 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
       key.swap(key2);
       idx.swap(idx2);
     }
-    std::vector<std::uint32_t> start;
     for (std::size_t i = 0; i < n; ++i) {
-      if (i == 0 || key[i] != key[i - 1]) {
-        acc.emplace_back();
-        if (members != nullptr) start.push_back(static_cast<std::uint32_t>(i));
-      }
+      if (i == 0 || key[i] != key[i - 1]) acc.emplace_back();
       const Eigen::Vector3f& p = points[idx[i]];
       Acc& a = acc.back();
       a.x += p.x();
       a.y += p.y();
       a.z += p.z();
       ++a.n;
-    }
-    if (members != nullptr) {
-      start.push_back(static_cast<std::uint32_t>(n));
-      members->order = std::move(idx);
-      members->start = std::move(start);
     }
     return Centroids(acc);
   }
