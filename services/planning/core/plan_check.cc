@@ -264,7 +264,9 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
   }
   std::vector<int> component(thin.size(), 0);
   std::vector<char> inked, small;
-  if (!thin.empty() && o.max_detached_mm > 0) {
+  // Which pieces of the network are inked matters only for floor no curve covers.
+  const bool any_missed = std::find(covered.begin(), covered.end(), 0) != covered.end();
+  if (any_missed && !thin.empty() && o.max_detached_mm > 0) {
     std::vector<std::size_t> sizes;
     component = EuclideanClusters(thin, o.network_link_mm, &sizes);
     inked.assign(sizes.size(), 0);
