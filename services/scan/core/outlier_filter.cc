@@ -77,39 +77,43 @@ bool SortIntoCells(const std::vector<Eigen::Vector3f>& pts, float r, CellSorted*
   return true;
 }
 
-// Distances from point i to points [j0, j1) (cell-sorted arrays), those within r (r2 = r²)
-// added to s[j] and counted in c[j]; dist[j − j0] gets each distance, 0 beyond r. Returns the
-// count within r. Branch-free, so it vectorises (a far pair adds exactly 0). Not inlined:
-// inlined, the restrict qualifiers are lost and the loop no longer vectorises.
-[[gnu::noinline]] int AddPairDistances(const float* __restrict x, const float* __restrict y,
-                                       const float* __restrict z, std::uint32_t i, std::uint32_t j0,
-                                       std::uint32_t j1, float r2, float* __restrict s,
-                                       int* __restrict c, float* __restrict dist) {
-  const float xi = x[i], yi = y[i], zi = z[i];
-  int count = 0;
-  for (std::uint32_t j = j0; j < j1; ++j) {
-    const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
-    const float d2 = dx * dx + dy * dy + dz * dz;
-    const int in = d2 <= r2 ? 1 : 0;
-    const float d = in != 0 ? std::sqrt(d2) : 0.0f;
-    dist[j - j0] = d;
-    s[j] += d;
-    c[j] += in;
-    count += in;
+// For every point i of [a0, a1) (cell-sorted arrays), the distances to the points of [b0, b1)
+// (to those after i when `after`), those within r (r2 = r²) added to s and counted in c on both
+// sides. The inner loop is branch-free, so it vectorises (a far pair adds exactly 0); i's own sum
+// runs in eight lanes (a serial float sum is a chain of dependent adds) from `dist`, scratch of
+// at least b1 − b0 floats. A block a call: a call per point cost more than its short runs.
+// Not inlined: inlined, the restrict qualifiers are lost and the loop no longer vectorises.
+[[gnu::noinline]] void AddBlockDistances(const float* __restrict x, const float* __restrict y,
+                                         const float* __restrict z, std::uint32_t a0,
+                                         std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
+                                         bool after, float r2, float* __restrict s,
+                                         int* __restrict c, float* __restrict dist) {
+  for (std::uint32_t i = a0; i < a1; ++i) {
+    const std::uint32_t j0 = after ? i + 1 : b0;
+    if (j0 >= b1) continue;
+    const float xi = x[i], yi = y[i], zi = z[i];
+    int count = 0;
+    for (std::uint32_t j = j0; j < b1; ++j) {
+      const float dx = x[j] - xi, dy = y[j] - yi, dz = z[j] - zi;
+      const float d2 = dx * dx + dy * dy + dz * dz;
+      const int in = d2 <= r2 ? 1 : 0;
+      const float d = in != 0 ? std::sqrt(d2) : 0.0f;
+      dist[j - j0] = d;
+      s[j] += d;
+      c[j] += in;
+      count += in;
+    }
+    constexpr std::uint32_t kLanes = 8;
+    float acc[kLanes] = {};
+    const std::uint32_t n = b1 - j0;
+    std::uint32_t k = 0;
+    for (; k + kLanes <= n; k += kLanes) {
+      for (std::uint32_t l = 0; l < kLanes; ++l) acc[l] += dist[k + l];
+    }
+    for (std::uint32_t l = 0; k < n; ++k, ++l) acc[l] += dist[k];
+    s[i] += ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
+    c[i] += count;
   }
-  return count;
-}
-
-// The sum of d[0, n) in eight lanes: a serial float sum is a chain of dependent adds.
-float LaneSum(const float* __restrict d, std::uint32_t n) {
-  constexpr std::uint32_t kLanes = 8;
-  float acc[kLanes] = {};
-  std::uint32_t j = 0;
-  for (; j + kLanes <= n; j += kLanes) {
-    for (std::uint32_t l = 0; l < kLanes; ++l) acc[l] += d[j + l];
-  }
-  for (std::uint32_t l = 0; j < n; ++j, ++l) acc[l] += d[j];
-  return ((acc[0] + acc[4]) + (acc[1] + acc[5])) + ((acc[2] + acc[6]) + (acc[3] + acc[7]));
 }
 
 // Sum of neighbour distances and neighbour count per point (original order).
@@ -137,12 +141,12 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
   // neighbours, which lie in four runs of the x-fastest cell order: the cell and the next along
   // x, and the rows x−1..x+1 at (y+1, z), (y−1, z+1), (y, z+1), (y+1, z+1).
   std::vector<float> dist(64);
-  auto pairs = [&](std::uint32_t i, std::uint32_t j0, std::uint32_t j1) {
-    if (j0 >= j1) return;
-    if (dist.size() < j1 - j0) dist.resize(j1 - j0);
-    c[i] += AddPairDistances(g.x.data(), g.y.data(), g.z.data(), i, j0, j1, r2, s.data(), c.data(),
-                             dist.data());
-    s[i] += LaneSum(dist.data(), j1 - j0);
+  auto block = [&](std::uint32_t a0, std::uint32_t a1, std::uint32_t b0, std::uint32_t b1,
+                   bool after) {
+    if (b0 >= b1) return;
+    if (dist.size() < b1 - b0) dist.resize(b1 - b0);
+    AddBlockDistances(g.x.data(), g.y.data(), g.z.data(), a0, a1, b0, b1, after, r2, s.data(),
+                      c.data(), dist.data());
   };
   auto cell_of = [&](int x, int y, int z) {
     return (static_cast<std::size_t>(z) * g.ny + y) * g.nx + x;
@@ -165,10 +169,8 @@ void NeighbourStats(const std::vector<Eigen::Vector3f>& pts, float r, std::vecto
           row[k][0] = g.start[cell_of(std::max(ix - 1, 0), jy, jz)];
           row[k][1] = g.start[cell_of(std::min(ix + 1, g.nx - 1), jy, jz) + 1];
         }
-        for (std::uint32_t i = a0; i < a1; ++i) {
-          pairs(i, i + 1, own_end);
-          for (const auto& r : row) pairs(i, r[0], r[1]);
-        }
+        block(a0, a1, a0, own_end, true);
+        for (const auto& r : row) block(a0, a1, r[0], r[1], false);
       }
     }
   }
