@@ -20,6 +20,7 @@ add_library(inkcell_common
   file_root.cc
   file_util.cc
   ids.cc
+  kth_smallest.cc
   spatial_grid.cc
   spd_solve.cc
   json_util.cc
@@ -40,6 +41,7 @@ target_link_libraries(inkcell_command_line PUBLIC inkcell_common absl::flags abs
 inkcell_test(NAME common_test
   SOURCES recipe_test.cc ids_test.cc json_util_test.cc file_util_test.cc file_root_test.cc
     atomic_dir_test.cc sha256_test.cc euclidean_clusters_test.cc spd_solve_test.cc
+    kth_smallest_test.cc
   LIBS inkcell_common)
 
 # --retention and --retention-period, and the janitor they start (retention_flags.h): linked by

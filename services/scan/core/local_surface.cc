@@ -8,6 +8,7 @@
 #include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
 #include "common/grid_key.h"
+#include "common/kth_smallest.h"
 #include "common/spatial_grid.h"
 #include "common/spd_solve.h"
 
@@ -82,14 +83,14 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     hs.clear();
     for (const auto& l : local) hs.push_back(static_cast<float>(l.z()));
     const std::size_t k = static_cast<std::size_t>(o.start_quantile * (hs.size() - 1));
-    std::nth_element(hs.begin(), hs.begin() + k, hs.end());
+    const float start = KthSmallest(hs.data(), hs.size(), k);
     // h = c0 + c1·x + c2·y + c3·x² + c4·x·y + c5·y²: a quadric, so a panel that rounds into
     // the groove (pillowed) or a ridge beside it is followed, not cut by a plane. The normal
     // equations need the 15 moments of x, y up to degree 4 and 6 of h; an iteration only
     // changes which neighbours count, so after the first it adds and removes the few that
     // changed side instead of summing all again.
     Vector6 coef = Vector6::Zero();
-    coef[0] = hs[k];
+    coef[0] = start;
     bool ok = false;
     const double r2 = o.radius_mm * o.radius_mm;
     double sum[kSurfaceTerms] = {};
