@@ -108,9 +108,13 @@ class SeedCells {
     const std::int64_t x = FloorToInt64(q.x() * inv_) - lo_[0],
                        y = FloorToInt64(q.y() * inv_) - lo_[1],
                        z = FloorToInt64(q.z() * inv_) - lo_[2];
-    if (x < 0 || y < 0 || z < 0 || x >= n_[0] || y >= n_[1] || z >= n_[2]) return false;
-    const std::size_t k = Index(x, y, z);
-    return (bits_[k >> 6] >> (k & 63)) & 1;
+    // Branch-free: outside the box reads cell 0 and masks the answer (most points of a scan
+    // are tested, and which are near a seed is as good as random to the branch predictor).
+    const bool inside = static_cast<std::uint64_t>(x) < static_cast<std::uint64_t>(n_[0]) &&
+                        static_cast<std::uint64_t>(y) < static_cast<std::uint64_t>(n_[1]) &&
+                        static_cast<std::uint64_t>(z) < static_cast<std::uint64_t>(n_[2]);
+    const std::size_t k = inside ? Index(x, y, z) : 0;
+    return inside & static_cast<bool>((bits_[k >> 6] >> (k & 63)) & 1);
   }
 
  private:
@@ -144,18 +148,29 @@ std::vector<Eigen::Vector3f> DenseGroovePoints(const std::vector<Eigen::Vector3f
   const float wide_hi2 = static_cast<float>(r_wide * r_wide);
   std::vector<Eigen::Vector3f> out;
   out.reserve(groove_seed.size() * 8);
-  for (const Eigen::Vector3f& p : points) {
-    const Eigen::Vector3f q = p - center;
-    const float d2 = q.squaredNorm();
-    if (surface != nullptr) {
-      // Cheap radial prefilter (a groove lies within a few mm of the sphere), then the relief.
-      if (d2 >= wide_hi2 || d2 <= lo2 || !cells.Contains(q)) continue;
+  // In chunks: first which points are in the radial band and near a seed, branch-free, into a
+  // list; then the relief of those (a groove lies within a few mm of the sphere).
+  const float band_hi2 = surface != nullptr ? wide_hi2 : hi2;
+  constexpr std::size_t kChunk = 1024;
+  std::uint32_t near[kChunk];
+  for (std::size_t c0 = 0; c0 < points.size(); c0 += kChunk) {
+    const std::size_t m = std::min(kChunk, points.size() - c0);
+    std::uint32_t n_near = 0;
+    for (std::size_t j = 0; j < m; ++j) {
+      const Eigen::Vector3f q = points[c0 + j] - center;
+      const float d2 = q.squaredNorm();
+      near[n_near] = static_cast<std::uint32_t>(j);
+      n_near += (d2 < band_hi2) & (d2 > lo2) & cells.Contains(q) ? 1 : 0;
+    }
+    for (std::uint32_t k = 0; k < n_near; ++k) {
+      const Eigen::Vector3f q = points[c0 + near[k]] - center;
+      if (surface == nullptr) {
+        out.push_back(q);
+        continue;
+      }
       const double relief = surface->Relief(q);
       if (relief > options.relief_threshold_mm && relief < options.max_depth_mm) out.push_back(q);
-      continue;
     }
-    if (d2 >= hi2 || d2 <= lo2) continue;
-    if (cells.Contains(q)) out.push_back(q);
   }
   DropIsolated(&out, options.min_neighbors, options.neighbor_cell_mm);
   return out;
