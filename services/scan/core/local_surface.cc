@@ -28,6 +28,40 @@ void AddMoments(double x, double y, double h, double sign, double* sum) {
                                    y2 * y2, h,      x * h,  y * h,   x2 * h,  xy * h,  y2 * h};
   for (int q = 0; q < kSurfaceTerms; ++q) sum[q] += sign * t[q];
 }
+// The first fit's sums: the neighbours at or above `floor` (the start height less the
+// tolerance: the first estimate is flat), two at a time in the lanes of a vector. Marks them in
+// `in`; returns how many.
+std::size_t FirstSums(const std::vector<Eigen::Vector3d>& local, double floor,
+                      std::vector<char>* in, double* sum) {
+  using D2 = double __attribute__((vector_size(16)));
+  D2 acc[kSurfaceTerms] = {};
+  std::size_t used = 0, j = 0;
+  for (; j + 1 < local.size(); j += 2) {
+    const Eigen::Vector3d &p = local[j], &q = local[j + 1];
+    const bool wp = !(p.z() < floor), wq = !(q.z() < floor);
+    (*in)[j] = wp, (*in)[j + 1] = wq;
+    used += wp + wq;
+    const D2 w = {wp ? 1.0 : 0.0, wq ? 1.0 : 0.0};
+    const D2 x = {p.x(), q.x()}, y = {p.y(), q.y()}, h = {p.z(), q.z()};
+    const D2 wx = w * x, wy = w * y, wh = w * h;
+    const D2 x2 = x * x, xy = x * y, y2 = y * y;
+    const D2 wx2 = wx * x, wxy = wx * y, wy2 = wy * y;
+    acc[0] += w, acc[1] += wx, acc[2] += wy, acc[3] += wx2, acc[4] += wxy, acc[5] += wy2;
+    acc[6] += wx2 * x, acc[7] += wx2 * y, acc[8] += wxy * y, acc[9] += wy2 * y;
+    acc[10] += wx2 * x2, acc[11] += wx2 * xy, acc[12] += wx2 * y2, acc[13] += wxy * y2;
+    acc[14] += wy2 * y2;
+    acc[15] += wh, acc[16] += wh * x, acc[17] += wh * y, acc[18] += wh * x2;
+    acc[19] += wh * xy, acc[20] += wh * y2;
+  }
+  for (int t = 0; t < kSurfaceTerms; ++t) sum[t] = acc[t][0] + acc[t][1];
+  if (j < local.size() && !(local[j].z() < floor)) {
+    (*in)[j] = 1;
+    ++used;
+    AddMoments(local[j].x(), local[j].y(), local[j].z(), 1.0, sum);
+  }
+  return used;
+}
+
 }  // namespace
 
 absl::Status LocalSurfaceOptions::Validate() const {
@@ -98,7 +132,10 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     in.assign(local.size(), 0);
     for (int it = 0; it < o.iterations; ++it) {
       std::size_t changed = 0;
-      for (std::size_t j = 0; j < local.size(); ++j) {
+      if (it == 0) {
+        used = changed = FirstSums(local, coef[0] - o.tolerance_mm, &in, sum);
+      }
+      for (std::size_t j = 0; it > 0 && j < local.size(); ++j) {
         const Eigen::Vector3d& l = local[j];
         const double x = l.x(), y = l.y();
         const double panel = coef[0] + coef[1] * x + coef[2] * y + coef[3] * x * x +
