@@ -27,12 +27,28 @@ CrossSection::CrossSection(std::vector<std::pair<double, double>> samples) {
   }
 }
 
-std::size_t CrossSection::Lower(double v) const {
-  return static_cast<std::size_t>(std::lower_bound(d_.begin(), d_.end(), v) - d_.begin());
+// Branch-free binary searches (the comparisons on a cross-section's offsets are coin tosses to
+// the branch predictor): the same indices as std::lower_bound and std::upper_bound.
+std::size_t CrossSection::Lower(double v) const {  // first d ≥ v
+  if (d_.empty()) return 0;
+  std::size_t base = 0, n = d_.size();
+  while (n > 1) {
+    const std::size_t half = n / 2;
+    base = d_[base + half] < v ? base + half : base;
+    n -= half;
+  }
+  return base + (d_[base] < v ? 1 : 0);
 }
 
-std::size_t CrossSection::Upper(double v) const {
-  return static_cast<std::size_t>(std::upper_bound(d_.begin(), d_.end(), v) - d_.begin());
+std::size_t CrossSection::Upper(double v) const {  // first d > v
+  if (d_.empty()) return 0;
+  std::size_t base = 0, n = d_.size();
+  while (n > 1) {
+    const std::size_t half = n / 2;
+    base = !(v < d_[base + half]) ? base + half : base;
+    n -= half;
+  }
+  return base + (!(v < d_[base]) ? 1 : 0);
 }
 
 CrossSection::Sums CrossSection::About(double c, double h) const {

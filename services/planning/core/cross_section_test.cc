@@ -61,6 +61,18 @@ TEST(CrossSection, WindowSumsAreThoseOfTheSamples) {
     }
   }
   EXPECT_EQ(CrossSection({}).About(0.0, 1.0).m, 0u);
+  // Windows whose ends fall exactly on samples, with repeated offsets: both ends count.
+  std::vector<std::pair<double, double>> ties;
+  for (int i = 0; i < 40; ++i) ties.emplace_back(0.25 * (i / 3), 0.0);  // offsets 0..3.25, thrice
+  const CrossSection tied(ties);
+  for (int a = 0; a < 14; ++a) {
+    for (int b = a; b < 14; ++b) {
+      const double c = 0.125 * (a + b), h = 0.125 * (b - a);  // [0.25 a, 0.25 b]
+      std::size_t want = 0;
+      for (const auto& [d, r] : ties) want += d >= c - h && d <= c + h;
+      EXPECT_EQ(tied.About(c, h).m, want) << a << " " << b;
+    }
+  }
 }
 
 TEST(CrossSection, EvenFitIsTheLeastSquaresFit) {
