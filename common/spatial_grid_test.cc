@@ -71,6 +71,7 @@ void ExpectSameAsBruteForce(const std::vector<Eigen::Vector3f>& pts, float cell,
       EXPECT_EQ(got_d2[k], d.x() * d.x() + d.y() * d.y() + d.z() * d.z());
     }
     found_any += !got.empty();
+    EXPECT_EQ(grid.AnyWithin(q, radius), !expected.empty());
   }
   // The test looked at something (most queries sit on a point).
   EXPECT_GT(found_any, static_cast<int>(queries.size()) / 4);
@@ -119,6 +120,9 @@ TEST(SpatialGridTest, NoPointsAndOnePoint) {
   one.ForEachWithin(Eigen::Vector3f(1.0f, 0.5f, 2.0f), 1.0f,
                     [&](std::uint32_t, float) { ++calls; });
   EXPECT_EQ(calls, 1);
+  EXPECT_FALSE(empty.AnyWithin(Eigen::Vector3f(0, 0, 0), 5.0f));
+  EXPECT_TRUE(one.AnyWithin(Eigen::Vector3f(-0.5f, 0.5f, 2.5f), 0.5f));  // exactly at the radius
+  EXPECT_FALSE(one.AnyWithin(Eigen::Vector3f(-0.5f, 0.5f, 2.5f), 0.49f));
 }
 
 }  // namespace

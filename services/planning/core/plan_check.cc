@@ -71,12 +71,6 @@ std::vector<std::size_t> Floor(const std::vector<Eigen::Vector3f>& thin, double 
   return floor;
 }
 
-bool AnyWithin(const SpatialGrid& grid, const Eigen::Vector3f& q, float r) {
-  bool hit = false;
-  grid.ForEachWithin(q, r, [&](std::uint32_t, float) { hit = true; });
-  return hit;
-}
-
 // An uncovered cluster as a stretch: its extreme points along its principal direction.
 UncoveredStretch Stretch(const std::vector<Eigen::Vector3f>& pts, double cell) {
   Eigen::Vector3d mean = Eigen::Vector3d::Zero();
@@ -144,7 +138,7 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
         if (!c.closed && i + 1 == n) break;
         const Eigen::Vector3d& a = c.points[i];
         const Eigen::Vector3d& b = c.points[(i + 1) % n];
-        if (AnyWithin(floor_grid, (0.5 * (a + b)).cast<float>(), reach)) {
+        if (floor_grid.AnyWithin((0.5 * (a + b)).cast<float>(), reach)) {
           cov.covered_length_mm += (b - a).norm();
         }
       }
@@ -260,7 +254,7 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
   if (!path.empty()) {
     const SpatialGrid path_grid(path, reach);
     for (std::size_t k = 0; k < floor.size(); ++k)
-      covered[k] = AnyWithin(path_grid, floor[k], reach);
+      covered[k] = path_grid.AnyWithin(floor[k], reach);
   }
   std::vector<int> component(thin.size(), 0);
   std::vector<char> inked, small;
