@@ -1,4 +1,4 @@
-// The k-th smallest of a small float array, the value std::nth_element finds, by a quickselect
+// The k-th smallest of a float or double array, the value std::nth_element finds, by a quickselect
 // whose partition is branch-free (each step swaps and advances by the comparison): on the ~130
 // heights of one panel fit, std::nth_element's branches mispredicted most of its time away
 // (2.8 k cycles a call; this takes a third of that).
@@ -14,5 +14,6 @@
 namespace inkcell {
 
 float KthSmallest(float* a, std::size_t n, std::size_t k);
+double KthSmallest(double* a, std::size_t n, std::size_t k);
 
 }  // namespace inkcell

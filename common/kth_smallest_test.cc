@@ -20,6 +20,9 @@ void ExpectAsNthElement(const std::vector<float>& v) {
     std::vector<float> sorted = v;
     std::sort(sorted.begin(), sorted.end());
     ASSERT_EQ(a, sorted);  // a permutation of the input
+    std::vector<double> d(v.begin(), v.end()), e = d;
+    std::nth_element(e.begin(), e.begin() + static_cast<std::ptrdiff_t>(k), e.end());
+    ASSERT_EQ(KthSmallest(d.data(), d.size(), k), e[k]);
   }
 }
 

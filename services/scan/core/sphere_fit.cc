@@ -6,6 +6,7 @@
 
 #include "Eigen/Dense"
 #include "absl/strings/str_cat.h"
+#include "common/kth_smallest.h"
 #include "common/random.h"
 #include "common/spd_solve.h"
 
@@ -189,7 +190,7 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
     GeometricRefine(points, inliers, &fit.center, &fit.radius_mm, coarse);
     std::vector<double> res;
     std::vector<std::uint32_t> kept;
-    // Median and MAD from a fixed subsample: plenty for a trimming band, and nth_element over
+    // Median and MAD from a fixed subsample: plenty for a trimming band, and a selection over
     // all inliers would cost more than the fit itself.
     const std::size_t stride = std::max<std::size_t>(1, inliers.size() / 20000);
     std::vector<double> sorted;
@@ -201,11 +202,9 @@ absl::StatusOr<SphereFit> FitSphere(const std::vector<Eigen::Vector3f>& points,
       sorted.clear();
       for (std::size_t k = 0; k < res.size(); k += stride) sorted.push_back(res[k]);
       const std::size_t mid = sorted.size() / 2;
-      std::nth_element(sorted.begin(), sorted.begin() + mid, sorted.end());
-      const double median = sorted[mid];
+      const double median = KthSmallest(sorted.data(), sorted.size(), mid);
       for (double& v : sorted) v = std::abs(v - median);
-      std::nth_element(sorted.begin(), sorted.begin() + mid, sorted.end());
-      const double sigma = std::max(1.4826 * sorted[mid], 1e-4);
+      const double sigma = std::max(1.4826 * KthSmallest(sorted.data(), sorted.size(), mid), 1e-4);
       kept.clear();
       for (std::size_t k = 0; k < inliers.size(); ++k) {
         if (std::abs(res[k] - median) < options.trim_sigmas * sigma) kept.push_back(inliers[k]);
