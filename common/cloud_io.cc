@@ -148,9 +148,9 @@ absl::StatusOr<PointCloud> ParsePointCloud(absl::string_view bytes, const CloudR
 
 absl::StatusOr<PointCloud> ReadPointCloud(const std::string& path, const CloudReadOptions& options,
                                           CloudReadReport* report) {
-  absl::StatusOr<std::string> bytes = ReadFileToString(path);
+  absl::StatusOr<FileBytes> bytes = ReadFileBytes(path);
   if (!bytes.ok()) return bytes.status();
-  return ParsePointCloud(*bytes, options, path, report);
+  return ParsePointCloud(bytes->view(), options, path, report);
 }
 
 }  // namespace inkcell

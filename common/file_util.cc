@@ -55,7 +55,12 @@ absl::Status RequireRegularFile(int fd, absl::string_view what) {
   return absl::InvalidArgumentError(absl::StrCat(what, " is ", kind, ", not a regular file"));
 }
 
-absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std::size_t max_bytes) {
+namespace {
+
+// The whole of an open regular file into `data` (a buffer of the size fstat gives, allocated by
+// `allocate`), from its start.
+template <typename Allocate>
+absl::Status ReadWhole(int fd, absl::string_view what, std::size_t max_bytes, Allocate allocate) {
   if (absl::Status s = RequireRegularFile(fd, what); !s.ok()) return s;
   struct stat st {};
   if (::fstat(fd, &st) != 0) return ErrnoToStatus(errno, absl::StrCat("cannot stat ", what));
@@ -63,12 +68,13 @@ absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std:
     return absl::InvalidArgumentError(
         absl::StrCat(what, " is ", st.st_size, " bytes, above the limit of ", max_bytes));
   }
-  std::string data(static_cast<std::size_t>(st.st_size), '\0');
+  const std::size_t size = static_cast<std::size_t>(st.st_size);
+  char* data = allocate(size);
   std::size_t got = 0;
   // pread from 0: the descriptor may have been read before. A file that grows while it is read
   // is cut at the size fstat gave; one that shrinks is a short read.
-  while (got < data.size()) {
-    const ssize_t n = ::pread(fd, data.data() + got, data.size() - got, static_cast<off_t>(got));
+  while (got < size) {
+    const ssize_t n = ::pread(fd, data + got, size - got, static_cast<off_t>(got));
     if (n < 0) {
       if (errno == EINTR) continue;
       return ErrnoToStatus(errno, absl::StrCat("cannot read ", what));
@@ -76,7 +82,33 @@ absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std:
     if (n == 0) return absl::DataLossError(absl::StrCat("short read on ", what));
     got += static_cast<std::size_t>(n);
   }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> ReadRegularFile(int fd, absl::string_view what, std::size_t max_bytes) {
+  std::string data;
+  absl::Status s = ReadWhole(fd, what, max_bytes, [&](std::size_t n) {
+    data.resize(n);
+    return data.data();
+  });
+  if (!s.ok()) return s;
   return data;
+}
+
+absl::StatusOr<FileBytes> ReadFileBytes(const std::string& path, std::size_t max_bytes) {
+  const std::string what = absl::StrCat("'", ClientText(path), "'");
+  UniqueFd fd(::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_NOCTTY | O_CLOEXEC));
+  if (!fd.valid()) return ErrnoToStatus(errno, absl::StrCat("cannot open ", what));
+  FileBytes bytes;
+  absl::Status s = ReadWhole(fd.get(), what, max_bytes, [&](std::size_t n) {
+    bytes.data.reset(new char[n]);  // default-initialised: not zeroed
+    bytes.size = n;
+    return bytes.data.get();
+  });
+  if (!s.ok()) return s;
+  return bytes;
 }
 
 absl::StatusOr<std::string> ReadFileToString(const std::string& path, std::size_t max_bytes) {

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <cstddef>
+#include <memory>
 #include <string>
 
 #include "absl/status/status.h"
@@ -17,6 +18,18 @@ namespace inkcell {
 /// Messages quote the path (capped, see client_text.h), never the file's content.
 absl::StatusOr<std::string> ReadFileToString(const std::string& path,
                                              std::size_t max_bytes = std::size_t{4} << 30);
+
+/// A whole file's bytes in a buffer that was never zeroed (a 6 MB scan's zeroing cost as much
+/// as its read).
+struct FileBytes {
+  std::unique_ptr<char[]> data;
+  std::size_t size = 0;
+  absl::string_view view() const { return absl::string_view(data.get(), size); }
+};
+
+/// ReadFileToString into FileBytes: the same checks and errors.
+absl::StatusOr<FileBytes> ReadFileBytes(const std::string& path,
+                                        std::size_t max_bytes = std::size_t{4} << 30);
 
 /// Reads the whole of an open regular file from its start (`what` names it in errors). For
 /// descriptors opened with O_NONBLOCK: refuses anything but a regular file before reading.

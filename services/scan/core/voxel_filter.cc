@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 
 #include "absl/container/flat_hash_map.h"
 #include "absl/strings/str_cat.h"
@@ -63,7 +64,10 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
     const auto sx = static_cast<std::int64_t>(nx), sy = static_cast<std::int64_t>(ny),
                sz = static_cast<std::int64_t>(nz);
     const std::size_t n = points.size();
-    std::vector<std::uint32_t> key(n), idx(n), key2(n), idx2(n);
+    // Not zeroed (every entry is written before it is read): zeroing 8 MB of fresh pages cost
+    // as much as the sort.
+    std::unique_ptr<std::uint32_t[]> key(new std::uint32_t[n]), idx(new std::uint32_t[n]),
+        key2(new std::uint32_t[n]), idx2(new std::uint32_t[n]);
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = points[i];
       // p·inv − f ≥ 0 up to rounding, so truncation is floor (std::floor is a libm call on
