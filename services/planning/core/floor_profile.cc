@@ -144,7 +144,7 @@ std::optional<double> FindGrooveCentre(const Eigen::Vector3d& p, const Eigen::Ve
   const Eigen::Vector3d lat = n.cross(tan);
   // 1.5 mm along: about 60 points of a 500 k-point scan on each side of a 6 mm groove, and a
   // curvature bias κh²/6 of 0.005 mm on the tightest seams.
-  constexpr double kHalfLen = 1.5, kCoarse = 0.1;
+  constexpr double kHalfLen = 1.5, kCoarse = 0.2;
   const double h = 0.45 * w, r0 = p.norm();
   // The cross-section as (lateral offset d, radius − r0).
   std::vector<std::pair<double, double>> dr;
