@@ -1,6 +1,7 @@
 #include "services/scan/core/voxel_filter.h"
 
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -58,16 +59,29 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
   std::vector<Acc> acc;
   acc.reserve(points.size() / 4 + 16);
   if (nx * ny * nz <= static_cast<double>(kMaxDenseCells)) {
-    // Cell index per point, then a 3-pass LSD radix sort of (cell, point) and one sequential
-    // accumulation: no random access into a table larger than the cache (the points of a scan
-    // may come in any order).
+    // Cell index per point; then one stable counting pass that moves (cell, point) records into
+    // buckets of the cell index's high bits, and per bucket an accumulation into a table of its
+    // low bits (small enough for the cache), emitted in increasing cell order: the voxels in
+    // the order, and each one's sum in the order of its points, of a full sort by cell, without
+    // a second pass or a gather through indices (the points of a scan may come in any order).
     const auto sx = static_cast<std::int64_t>(nx), sy = static_cast<std::int64_t>(ny),
                sz = static_cast<std::int64_t>(nz);
     const std::size_t n = points.size();
-    // Not zeroed (every entry is written before it is read): zeroing 8 MB of fresh pages cost
-    // as much as the sort.
-    std::unique_ptr<std::uint32_t[]> key(new std::uint32_t[n]), idx(new std::uint32_t[n]),
-        key2(new std::uint32_t[n]), idx2(new std::uint32_t[n]);
+    int bits = 1;
+    while (bits < 24 && (std::uint64_t{1} << bits) < static_cast<std::uint64_t>(sx * sy * sz)) {
+      ++bits;
+    }
+    const int low_bits = std::min(bits, 11), high_bits = bits - low_bits;
+    const std::uint32_t low_mask = (std::uint32_t{1} << low_bits) - 1;
+    struct Record {
+      std::uint32_t key;
+      float x, y, z;
+    };
+    // Not zeroed (every entry is written before it is read): zeroing megabytes of fresh pages
+    // cost as much as the pass.
+    std::unique_ptr<std::uint32_t[]> key(new std::uint32_t[n]);
+    std::unique_ptr<Record[]> sorted(new Record[n]);
+    std::vector<std::uint32_t> start((std::size_t{1} << high_bits) + 1, 0);
     for (std::size_t i = 0; i < n; ++i) {
       const Eigen::Vector3f& p = points[i];
       // p·inv − f ≥ 0 up to rounding, so truncation is floor (std::floor is a libm call on
@@ -79,37 +93,39 @@ std::vector<Eigen::Vector3f> VoxelDownsample(const std::vector<Eigen::Vector3f>&
       const auto iz =
           std::clamp<std::int64_t>(static_cast<std::int64_t>(p.z() * inv - fz), 0, sz - 1);
       key[i] = static_cast<std::uint32_t>((iz * sy + iy) * sx + ix);
-      idx[i] = static_cast<std::uint32_t>(i);
+      ++start[(key[i] >> low_bits) + 1];
     }
-    // As few passes as digits of ≤ 12 bits cover the box's cells (a ball at 1.5 mm: 22 bits, two
-    // passes of 11); a stable sort, so the order is the same for any split into digits.
-    int bits = 1;
-    while (bits < 24 && (std::uint64_t{1} << bits) < static_cast<std::uint64_t>(sx * sy * sz)) {
-      ++bits;
-    }
-    const int passes = (bits + 11) / 12, digit = (bits + passes - 1) / passes;
-    const std::uint32_t mask = (std::uint32_t{1} << digit) - 1;
-    std::vector<std::uint32_t> count((std::size_t{1} << digit) + 1);
-    for (int pass = 0, shift = 0; pass < passes; ++pass, shift += digit) {
-      std::fill(count.begin(), count.end(), 0);
-      for (std::size_t i = 0; i < n; ++i) ++count[((key[i] >> shift) & mask) + 1];
-      for (std::size_t b = 0; b + 1 < count.size(); ++b) count[b + 1] += count[b];
+    for (std::size_t b = 0; b + 1 < start.size(); ++b) start[b + 1] += start[b];
+    {
+      std::vector<std::uint32_t> fill(start.begin(), start.end() - 1);
       for (std::size_t i = 0; i < n; ++i) {
-        const std::uint32_t k = count[(key[i] >> shift) & mask]++;
-        key2[k] = key[i];
-        idx2[k] = idx[i];
+        const Eigen::Vector3f& p = points[i];
+        sorted[fill[key[i] >> low_bits]++] = {key[i], p.x(), p.y(), p.z()};
       }
-      key.swap(key2);
-      idx.swap(idx2);
     }
-    for (std::size_t i = 0; i < n; ++i) {
-      if (i == 0 || key[i] != key[i - 1]) acc.emplace_back();
-      const Eigen::Vector3f& p = points[idx[i]];
-      Acc& a = acc.back();
-      a.x += p.x();
-      a.y += p.y();
-      a.z += p.z();
-      ++a.n;
+    key.reset();
+    std::vector<Acc> table(std::size_t{1} << low_bits);
+    std::vector<std::uint64_t> used(((std::size_t{1} << low_bits) + 63) / 64, 0);
+    for (std::size_t b = 0; b + 1 < start.size(); ++b) {
+      if (start[b] == start[b + 1]) continue;
+      for (std::uint32_t k = start[b]; k < start[b + 1]; ++k) {
+        const Record& r = sorted[k];
+        const std::uint32_t low = r.key & low_mask;
+        Acc& a = table[low];
+        a.x += r.x;
+        a.y += r.y;
+        a.z += r.z;
+        ++a.n;
+        used[low >> 6] |= std::uint64_t{1} << (low & 63);
+      }
+      for (std::size_t w = 0; w < used.size(); ++w) {
+        for (std::uint64_t m = used[w]; m != 0; m &= m - 1) {
+          Acc& a = table[w * 64 + static_cast<std::size_t>(std::countr_zero(m))];
+          acc.push_back(a);
+          a = Acc{};
+        }
+        used[w] = 0;
+      }
     }
     return Centroids(acc);
   }
