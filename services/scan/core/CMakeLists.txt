@@ -16,6 +16,7 @@ target_compile_options(inkcell_scan PRIVATE -fno-math-errno)
 
 inkcell_test(NAME scan_core_test
   SOURCES sphere_fit_test.cc voxel_filter_test.cc outlier_filter_test.cc groove_extractor_test.cc
+    local_surface_test.cc
   LIBS inkcell_scan)
 inkcell_test(NAME scan_artifact_test SOURCES scan_artifact_test.cc LIBS inkcell_scan GTest::gmock)
 inkcell_test(NAME scan_stage_test SOURCES scan_stage_test.cc LIBS inkcell_scan inkcell_sim

@@ -1,6 +1,7 @@
 #include "services/scan/core/local_surface.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <optional>
@@ -80,13 +81,21 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
                            const LocalSurfaceOptions& o)
     : radius_(radius_mm), inv_cell_(1.0 / o.cell_mm) {
   // Cell centres.
-  absl::flat_hash_map<std::uint64_t, std::pair<Eigen::Vector3d, int>> sums;
+  struct CellSum {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    int n = 0;
+    std::int64_t x = 0, y = 0, z = 0;
+  };
+  absl::flat_hash_map<std::uint64_t, CellSum> sums;
   for (const Eigen::Vector3f& p : pts) {
-    auto& s = sums[CellKey(p, inv_cell_)];
-    if (s.second == 0) s.first.setZero();
-    s.first += p.cast<double>();
-    ++s.second;
+    const std::int64_t x = FloorToInt64(p.x() * inv_cell_), y = FloorToInt64(p.y() * inv_cell_),
+                       z = FloorToInt64(p.z() * inv_cell_);
+    CellSum& s = sums[PackCell(x, y, z)];
+    if (s.n == 0) s.x = x, s.y = y, s.z = z;
+    s.sum += p.cast<double>();
+    ++s.n;
   }
+  std::vector<std::array<std::int64_t, 3>> fit_cells;
   // Every neighbour counts (with every other one, which curves a pillowed ball's plan found
   // depended on the draw). Cells of half the radius: a query visits about half the volume it
   // would with cells of the radius. Heights above the sphere once a point, not once a fit.
@@ -99,7 +108,7 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
   std::vector<float> hs;
   std::vector<char> in;  // whether each neighbour counts as panel in the current fit
   for (const auto& [key, s] : sums) {
-    const Eigen::Vector3d centre = s.first / s.second;
+    const Eigen::Vector3d centre = s.sum / s.n;
     const Eigen::Vector3d n = centre.normalized();
     const Eigen::Vector3d a =
         std::abs(n.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
@@ -181,22 +190,56 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     f.e2 = e2.cast<float>();
     for (int j = 0; j < 6; ++j) f.c[j] = static_cast<float>(coef[j]);
     max_height_ = std::max(max_height_, coef[0]);
-    fits_.emplace(key, f);
+    fits_.push_back(f);
+    fit_cells.push_back({s.x, s.y, s.z});
+    index_.emplace(key, static_cast<std::uint32_t>(fits_.size() - 1));
   }
+  if (fits_.empty()) return;
+  std::int64_t hi[3];
+  for (int a = 0; a < 3; ++a) lo_[a] = hi[a] = fit_cells[0][a];
+  for (const auto& c : fit_cells) {
+    for (int a = 0; a < 3; ++a) lo_[a] = std::min(lo_[a], c[a]), hi[a] = std::max(hi[a], c[a]);
+  }
+  double cells = 1;
+  for (int a = 0; a < 3; ++a) {
+    lo_[a] -= 1;
+    n_[a] = hi[a] - lo_[a] + 2;
+    cells *= static_cast<double>(n_[a]);
+  }
+  if (cells > 8.0 * static_cast<double>(fits_.size()) + 65536.0) return;  // far-flung: hashed
+  dense_.assign(static_cast<std::size_t>(cells), -1);
+  for (std::size_t k = 0; k < fit_cells.size(); ++k) {
+    const auto& c = fit_cells[k];
+    dense_[static_cast<std::size_t>(((c[0] - lo_[0]) * n_[1] + (c[1] - lo_[1])) * n_[2] +
+                                    (c[2] - lo_[2]))] = static_cast<std::int32_t>(k);
+  }
+  index_.clear();
+}
+
+const LocalSurface::Fit* LocalSurface::FitAt(std::int64_t x, std::int64_t y, std::int64_t z) const {
+  if (dense_.empty()) {
+    auto it = index_.find(PackCell(x, y, z));
+    return it != index_.end() ? &fits_[it->second] : nullptr;
+  }
+  x -= lo_[0], y -= lo_[1], z -= lo_[2];
+  if (x < 0 || y < 0 || z < 0 || x >= n_[0] || y >= n_[1] || z >= n_[2]) return nullptr;
+  const std::int32_t k = dense_[static_cast<std::size_t>((x * n_[1] + y) * n_[2] + z)];
+  return k >= 0 ? &fits_[static_cast<std::size_t>(k)] : nullptr;
 }
 
 double LocalSurface::Relief(const Eigen::Vector3f& q) const {
-  auto it = fits_.find(CellKey(q, inv_cell_));
-  const Fit* fit = it != fits_.end() ? &it->second : nullptr;
+  const std::int64_t cx = FloorToInt64(q.x() * inv_cell_), cy = FloorToInt64(q.y() * inv_cell_),
+                     cz = FloorToInt64(q.z() * inv_cell_);
+  const Fit* fit = FitAt(cx, cy, cz);
   if (fit == nullptr) {  // a cell without a fit of its own: the nearest neighbour's
     float best = std::numeric_limits<float>::max();
     for (int dx = -1; dx <= 1; ++dx) {
       for (int dy = -1; dy <= 1; ++dy) {
         for (int dz = -1; dz <= 1; ++dz) {
-          auto n = fits_.find(CellKey(q, inv_cell_, dx, dy, dz));
-          if (n == fits_.end()) continue;
-          const float d2 = (n->second.origin - q).squaredNorm();
-          if (d2 < best) best = d2, fit = &n->second;
+          const Fit* n = FitAt(cx + dx, cy + dy, cz + dz);
+          if (n == nullptr) continue;
+          const float d2 = (n->origin - q).squaredNorm();
+          if (d2 < best) best = d2, fit = n;
         }
       }
     }

@@ -53,9 +53,16 @@ class LocalSurface {
     Eigen::Vector3f e1, e2;  // tangent basis at origin
     float c[6] = {};         // h = c0 + c1·x + c2·y + c3·x² + c4·x·y + c5·y²
   };
+  const Fit* FitAt(std::int64_t x, std::int64_t y, std::int64_t z) const;  // cell (x, y, z)
+
   double radius_;
   double inv_cell_;
-  absl::flat_hash_map<std::uint64_t, Fit> fits_;
+  std::vector<Fit> fits_;
+  // Cell → index into fits_: over the fits' box (one cell of margin) where it holds few cells
+  // per fit (dense_, lo_, n_; −1 for none), else hashed (index_).
+  std::vector<std::int32_t> dense_;
+  std::int64_t lo_[3] = {0, 0, 0}, n_[3] = {0, 0, 0};
+  absl::flat_hash_map<std::uint64_t, std::uint32_t> index_;
   std::size_t unfitted_ = 0;
   double max_height_ = 0;
 };
