@@ -256,30 +256,58 @@ PlanCoverage MeasureCoverage(const std::vector<Eigen::Vector3f>& groove_B,
     for (std::size_t k = 0; k < floor.size(); ++k)
       covered[k] = path_grid.AnyWithin(floor[k], reach);
   }
-  std::vector<int> component(thin.size(), 0);
-  std::vector<char> inked, small;
-  // Which pieces of the network are inked matters only for floor no curve covers.
+  // Whether a floor point no curve covers lies in a piece of the network no curve inks (a
+  // detached valley): a walk from it over the thinned points within the link distance, which
+  // stops at the first covered floor point it reaches (or a point a walk found inked); a piece
+  // walked whole without one is measured. Only uncovered floor needs the answer, so this walks
+  // a few points where clustering the whole network took milliseconds.
+  enum : char { kUnseen, kInked, kSmall, kLarge };
+  std::vector<char> piece_of(thin.size(), kUnseen);
   const bool any_missed = std::find(covered.begin(), covered.end(), 0) != covered.end();
   if (any_missed && !thin.empty() && o.max_detached_mm > 0) {
-    std::vector<std::size_t> sizes;
-    component = EuclideanClusters(thin, o.network_link_mm, &sizes);
-    inked.assign(sizes.size(), 0);
+    std::vector<int> thin_floor(thin.size(), -1);  // the floor point a thinned point is, if any
+    for (std::size_t k = 0; k < floor.size(); ++k) thin_floor[floor_index[k]] = static_cast<int>(k);
+    const float link = static_cast<float>(o.network_link_mm);
+    const SpatialGrid thin_grid(thin, link);
+    std::vector<std::uint32_t> walk_of(thin.size(), 0), piece, stack;
+    std::uint32_t walk = 0;
     for (std::size_t k = 0; k < floor.size(); ++k) {
-      if (covered[k]) inked[component[floor_index[k]]] = 1;
-    }
-    std::vector<std::vector<Eigen::Vector3f>> members(sizes.size());
-    for (std::size_t i = 0; i < thin.size(); ++i) {
-      if (!inked[component[i]]) members[component[i]].push_back(thin[i]);
-    }
-    small.assign(sizes.size(), 0);
-    for (std::size_t c = 0; c < sizes.size(); ++c) {
-      small[c] = !inked[c] && Stretch(members[c], o.cell_mm).length_mm <= o.max_detached_mm;
+      const std::size_t i0 = floor_index[k];
+      if (covered[k] || piece_of[i0] != kUnseen) continue;
+      ++walk;
+      piece.assign(1, static_cast<std::uint32_t>(i0));
+      stack.assign(1, static_cast<std::uint32_t>(i0));
+      walk_of[i0] = walk;
+      bool inked = false;
+      while (!stack.empty() && !inked) {
+        const std::uint32_t i = stack.back();
+        stack.pop_back();
+        thin_grid.ForEachWithin(thin[i], link, [&](std::uint32_t j, float) {
+          if (inked || walk_of[j] == walk) return;
+          walk_of[j] = walk;
+          if (piece_of[j] == kInked || (thin_floor[j] >= 0 && covered[thin_floor[j]])) {
+            inked = true;
+            return;
+          }
+          piece.push_back(j);
+          stack.push_back(j);
+        });
+      }
+      char kind = kInked;
+      if (!inked) {
+        std::sort(piece.begin(), piece.end());  // the piece's points in the network's order
+        std::vector<Eigen::Vector3f> members;
+        members.reserve(piece.size());
+        for (std::uint32_t i : piece) members.push_back(thin[i]);
+        kind = Stretch(members, o.cell_mm).length_mm <= o.max_detached_mm ? kSmall : kLarge;
+      }
+      for (std::uint32_t i : piece) piece_of[i] = kind;
     }
   }
   std::vector<Eigen::Vector3f> missed, detached;
   for (std::size_t k = 0; k < floor.size(); ++k) {
     if (covered[k]) continue;
-    const bool apart = !small.empty() && small[component[floor_index[k]]];
+    const bool apart = piece_of[floor_index[k]] == kSmall;
     (apart ? detached : missed).push_back(floor[k]);
   }
   auto stretches = [&](const std::vector<Eigen::Vector3f>& pts, const char* kind,
