@@ -612,9 +612,17 @@ TEST_P(VirtualTimeTest, ExecutionGivesTheSameFeedbackAsOnTheWallClock) {
     out.frames_sent = bus.frames_sent();
     return out;
   };
-  const Run wall = run(ecat_sim::SimTime::kWall);
+  // A wall-clock run the machine stalled (its cycle thread woke too late: a fresh CI run saw
+  // 100 ms while the fuzz targets built beside the tests) says nothing about virtual time: it
+  // is run again, at most twice more.
+  Run wall = run(ecat_sim::SimTime::kWall);
+  for (int again = 0;
+       again < 2 && !wall.result.completed && wall.result.reason == StopReason::kCycleOverrun;
+       ++again) {
+    wall = run(ecat_sim::SimTime::kWall);
+  }
   const Run virt = run(ecat_sim::SimTime::kVirtual);
-  for (const Run* r : {&wall, &virt}) {
+  for (const Run* r : {static_cast<const Run*>(&wall), &virt}) {
     EXPECT_TRUE(r->result.completed) << r->result.reason_text;
     EXPECT_EQ(r->result.wkc_errors, 0);
     if (c.drop_rate == 0) {
