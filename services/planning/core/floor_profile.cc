@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "Eigen/Geometry"
+#include "common/spd_solve.h"
 #include "services/planning/core/cross_section.h"
 
 namespace inkcell::planning {

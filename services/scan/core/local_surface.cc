@@ -192,7 +192,6 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     max_height_ = std::max(max_height_, coef[0]);
     fits_.push_back(f);
     fit_cells.push_back({s.x, s.y, s.z});
-    index_.emplace(key, static_cast<std::uint32_t>(fits_.size() - 1));
   }
   if (fits_.empty()) return;
   std::int64_t hi[3];
@@ -206,14 +205,19 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
     n_[a] = hi[a] - lo_[a] + 2;
     cells *= static_cast<double>(n_[a]);
   }
-  if (cells > 8.0 * static_cast<double>(fits_.size()) + 65536.0) return;  // far-flung: hashed
+  if (cells > 8.0 * static_cast<double>(fits_.size()) + 65536.0) {  // far-flung: hashed
+    for (std::size_t k = 0; k < fit_cells.size(); ++k) {
+      const auto& c = fit_cells[k];
+      index_.emplace(PackCell(c[0], c[1], c[2]), static_cast<std::uint32_t>(k));
+    }
+    return;
+  }
   dense_.assign(static_cast<std::size_t>(cells), -1);
   for (std::size_t k = 0; k < fit_cells.size(); ++k) {
     const auto& c = fit_cells[k];
     dense_[static_cast<std::size_t>(((c[0] - lo_[0]) * n_[1] + (c[1] - lo_[1])) * n_[2] +
                                     (c[2] - lo_[2]))] = static_cast<std::int32_t>(k);
   }
-  index_.clear();
 }
 
 const LocalSurface::Fit* LocalSurface::FitAt(std::int64_t x, std::int64_t y, std::int64_t z) const {
