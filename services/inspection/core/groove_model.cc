@@ -356,9 +356,16 @@ absl::Status GroovePoseOptions::Validate() const {
 
 namespace {
 
-// `status` with the file's path in front.
-absl::Status InFile(const std::string& path, const absl::Status& status) {
-  return absl::Status(status.code(), absl::StrCat(path, ": ", status.message()));
+// The file at `path` read whole and parsed; a parse error with the file's path in front.
+template <typename Parse>
+auto ReadFile(const std::string& path, Parse parse) -> decltype(parse(std::string())) {
+  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
+  auto parsed = parse(text);
+  if (!parsed.ok()) {
+    return absl::Status(parsed.status().code(),
+                        absl::StrCat(path, ": ", parsed.status().message()));
+  }
+  return parsed;
 }
 
 absl::StatusOr<GrooveModel> GrooveModelFromJson(const nlohmann::json& j) {
@@ -440,10 +447,7 @@ absl::StatusOr<CameraCalibration> ParseCameraCalibration(absl::string_view json)
 }
 
 absl::StatusOr<CameraCalibration> ReadCameraCalibration(const std::string& path) {
-  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
-  absl::StatusOr<CameraCalibration> c = ParseCameraCalibration(text);
-  if (!c.ok()) return InFile(path, c.status());
-  return c;
+  return ReadFile(path, [](const std::string& text) { return ParseCameraCalibration(text); });
 }
 
 std::string CameraCalibrationJson(const CameraCalibration& c) {
@@ -459,17 +463,11 @@ std::string CameraCalibrationJson(const CameraCalibration& c) {
 }
 
 absl::StatusOr<GrooveModel> ReadGrooveModel(const std::string& path) {
-  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
-  absl::StatusOr<GrooveModel> m = ParseGrooveModel(text);
-  if (!m.ok()) return InFile(path, m.status());
-  return m;
+  return ReadFile(path, [](const std::string& text) { return ParseGrooveModel(text); });
 }
 
 absl::StatusOr<CameraModel> ReadCameraModel(const std::string& path) {
-  INKCELL_ASSIGN_OR_RETURN(const std::string text, ReadFileToString(path));
-  absl::StatusOr<CameraModel> c = ParseCameraModel(text);
-  if (!c.ok()) return InFile(path, c.status());
-  return c;
+  return ReadFile(path, [](const std::string& text) { return ParseCameraModel(text); });
 }
 
 std::string GrooveModelJson(const GrooveModel& m) {
