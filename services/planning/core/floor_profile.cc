@@ -149,8 +149,8 @@ std::optional<double> FindGrooveCentre(const Eigen::Vector3d& p, const Eigen::Ve
   const double h = 0.45 * w, r0 = p.norm();
   // The cross-section as (lateral offset d, radius − r0).
   std::vector<std::pair<double, double>> dr;
-  const float reach =
-      std::min(static_cast<float>(std::hypot(kHalfLen, search_mm + h)), FloorReach(w));
+  // The window's corner: the query reaches the whole window (any radius on the grid).
+  const float reach = static_cast<float>(std::hypot(kHalfLen, search_mm + h));
   grid.ForEachWithin(p.cast<float>(), reach, [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = groove[i].cast<double>();
     const Eigen::Vector3d v = q - p;

@@ -146,8 +146,9 @@ Profile FitProfile(const std::vector<Eigen::Vector3f>& pts, const SpatialGrid& g
   const Eigen::Vector3d tan = (t - t.dot(n) * n).normalized();
   const Eigen::Vector3d lat = n.cross(tan);
   std::vector<std::pair<double, double>> dr;  // (d, radius)
-  const double reach =
-      std::min(std::hypot(half_len, half_width), static_cast<double>(grid.cell_size()));
+  // The window's corner: the query reaches the whole window (the grid takes any radius; the cap
+  // at its cell size dated from when it took no more).
+  const double reach = std::hypot(half_len, half_width);
   grid.ForEachWithin(p.cast<float>(), static_cast<float>(reach), [&](std::uint32_t i, float) {
     const Eigen::Vector3d q = pts[i].cast<double>();
     const Eigen::Vector3d v = q - p;

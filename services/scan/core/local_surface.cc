@@ -107,7 +107,8 @@ LocalSurface::LocalSurface(const std::vector<Eigen::Vector3f>& pts, double radiu
   std::vector<Eigen::Vector3d> local;  // (x, y, h)
   std::vector<float> hs;
   std::vector<char> in;  // whether each neighbour counts as panel in the current fit
-  for (const auto& [key, s] : sums) {
+  for (const auto& cell : sums) {
+    const CellSum& s = cell.second;
     const Eigen::Vector3d centre = s.sum / s.n;
     const Eigen::Vector3d n = centre.normalized();
     const Eigen::Vector3d a =
