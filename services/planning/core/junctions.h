@@ -68,10 +68,10 @@ struct JunctionOptions {
 };
 
 /// Inserts bridge nodes into `nodes` and the chains of `topology`; returns the junctions.
-/// `groove` (frame B, mm) are the groove points, indexed by `grid` (cell ≥
-/// FloorGridCell(groove_width_mm); null: bridge without measuring): where a bridge point finds
-/// its own groove's floor in them (a valley with walls on both sides within max_snap_mm), it is
-/// put there and the rest of the gap is bridged again from the measured points.
+/// `groove` (frame B, mm) are the groove points, indexed by `grid` (any cell;
+/// FloorGridCell(groove_width_mm) is the fast one; null: bridge without measuring): where a bridge
+/// point finds its own groove's floor in them (a valley with walls on both sides within
+/// max_snap_mm), it is put there and the rest of the gap is bridged again from the measured points.
 std::vector<Junction> BridgeJunctions(std::vector<PathNode>* nodes, TopologyResult* topology,
                                       const std::vector<Eigen::Vector3f>& groove,
                                       const SpatialGrid* grid, const JunctionOptions& options);

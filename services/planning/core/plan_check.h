@@ -61,8 +61,8 @@ struct CoverageOptions {
 };
 
 /// `groove_B`: the groove points the plan was made from (frame B, mm); `curves`: the ink curves.
-/// `floor_grid`: a SpatialGrid over groove_B with cell ≥ FloorGridCell(groove_width_mm), when
-/// the caller has one already (null: built here).
+/// `floor_grid`: a SpatialGrid over groove_B (any cell; FloorGridCell(groove_width_mm) is the
+/// fast one), when the caller has one already (null: built here).
 /// `junctions`: where grooves meet (BridgeJunctions). Within one groove width of a junction's
 /// position the seams lie on one floor (a tangent kiss: 0.26 mm apart 6 mm out), and the
 /// cross-section there is no single groove's, so "beside the floor" is not judged there.
